@@ -1,0 +1,319 @@
+"""The paper's Extended Kalman Filter for rotor speed and rotor flux: Python API.
+
+:class:`EkfConfig` holds every value the paper leaves out (sample period, Q,
+R, P0, initial state, discretization), each a named default with its source.
+:func:`run_ekf` runs a whole record in one compiled call;
+:class:`ExtendedKalmanFilter` steps one sample at a time. The compiled
+recursion is :mod:`imekf.estimators.ekf_kernel`, the filter models
+:mod:`imekf.estimators.filter_model`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from imekf.errors import DivergenceError, ParameterError
+from imekf.estimators import ekf_kernel as kernel
+from imekf.estimators.filter_model import DISCRETIZATIONS
+from imekf.motor.parameters import MotorParameters
+
+DEFAULT_SAMPLE_PERIOD = 100e-6
+"""s. Not in the paper; 10 kHz is the usual PWM and control rate of a
+TMS320LF2407A drive like the paper's."""
+
+
+@dataclass(frozen=True)
+class EkfConfig:
+    """Settings of the speed and flux EKF (SI units, variances per sample).
+
+    Parameters
+    ----------
+    sample_period : float
+        T, s (default :data:`DEFAULT_SAMPLE_PERIOD`, 100 us).
+    discretization : str
+        Filter model: ``"zoh"`` (exact zero-order hold of the electrical model
+        with the speed frozen over T; default, chosen by measurement, see
+        docs/estimator.md) or ``"euler"`` (the paper's forward Euler step).
+    process_noise_current : float
+        Q entries of i_sa, i_sb, A^2. Default (0.02 A)^2: the current a 1 %
+        voltage error drives through sigma L_s in one period is of this order
+        on the shipped motors; it mainly sets how much the currents are
+        trusted over the model.
+    process_noise_flux : float
+        Q entries of psi_ra, psi_rb, Wb^2. Default (1e-4 Wb)^2 (flux changes
+        slowly: tau_r of 0.1 to 1.4 s).
+    process_noise_speed : float
+        Q entry of omega_r, (electrical rad/s)^2. Default (0.5 rad/s)^2 per
+        step: a speed random walk that lets the estimate follow accelerations
+        of several thousand electrical rad/s^2 at 10 kHz.
+    measurement_noise : float
+        R diagonal, A^2. Default (0.05 A)^2, a little above the noise of a
+        12-bit current channel of a few amperes.
+    initial_covariance : tuple of 5 float
+        P0 diagonal (A^2, A^2, Wb^2, Wb^2, (rad/s)^2). Default: 1 A^2 on the
+        currents, 1 Wb^2 on the fluxes, (200 rad/s)^2 on the speed (an estimate
+        started at zero speed may be far from the truth).
+    initial_state : tuple of 5 float
+        x0 = [i_sa, i_sb, psi_ra, psi_rb, omega_r] (A, Wb, electrical rad/s);
+        default all zero (standstill, de-energised).
+    """
+
+    sample_period: float = DEFAULT_SAMPLE_PERIOD
+    discretization: str = "zoh"
+    process_noise_current: float = 0.02**2
+    process_noise_flux: float = 1e-4**2
+    process_noise_speed: float = 0.5**2
+    measurement_noise: float = 0.05**2
+    initial_covariance: tuple[float, float, float, float, float] = (1.0, 1.0, 1.0, 1.0, 200.0**2)
+    initial_state: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        def positive(name, value):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ParameterError(f"ekf.{name} must be a positive number, got {value!r}")
+
+        positive("sample_period", self.sample_period)
+        if self.discretization not in DISCRETIZATIONS:
+            raise ParameterError(
+                f"ekf.discretization must be one of {', '.join(DISCRETIZATIONS)}, "
+                f"got {self.discretization!r}"
+            )
+        for name in ("process_noise_current", "process_noise_flux", "process_noise_speed",
+                     "measurement_noise"):
+            positive(name, getattr(self, name))
+        for name in ("initial_covariance", "initial_state"):
+            value = tuple(getattr(self, name))
+            if len(value) != 5 or not all(
+                isinstance(v, (int, float)) and math.isfinite(v) for v in value
+            ):
+                raise ParameterError(f"ekf.{name} must be 5 finite numbers, got {value!r}")
+            object.__setattr__(self, name, tuple(float(v) for v in value))
+        if not all(v > 0 for v in self.initial_covariance):
+            raise ParameterError("ekf.initial_covariance entries must be positive")
+
+    @property
+    def process_noise(self) -> np.ndarray:
+        """Q, shape (5, 5)."""
+        q_i, q_psi, q_w = (self.process_noise_current, self.process_noise_flux,
+                           self.process_noise_speed)
+        return np.diag([q_i, q_i, q_psi, q_psi, q_w])
+
+    @property
+    def measurement_covariance(self) -> np.ndarray:
+        """R, shape (2, 2)."""
+        return np.eye(2) * self.measurement_noise
+
+    @property
+    def initial_covariance_matrix(self) -> np.ndarray:
+        """P0, shape (5, 5)."""
+        return np.diag(self.initial_covariance)
+
+    @property
+    def discretization_code(self) -> int:
+        return DISCRETIZATIONS[self.discretization]
+
+    def with_changes(self, **changes) -> EkfConfig:
+        """A copy with some fields replaced (validated again)."""
+        names = {f.name for f in fields(self)}
+        unknown = set(changes) - names
+        if unknown:
+            raise ParameterError(f"unknown ekf setting(s): {', '.join(sorted(unknown))}")
+        return EkfConfig(**{**{n: getattr(self, n) for n in names}, **changes})
+
+
+@dataclass(frozen=True)
+class EkfResult:
+    """Estimates at each sample instant (one row per input row).
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        s.
+    stator_current : ndarray, shape (N, 2)
+        Estimated stator current alpha, beta, A.
+    rotor_flux : ndarray, shape (N, 2)
+        Estimated rotor flux alpha, beta, Wb.
+    electrical_speed : ndarray, shape (N,)
+        Estimated rotor speed, electrical rad/s.
+    covariance_diagonal : ndarray, shape (N, 5)
+        Diagonal of P after each update (A^2, Wb^2, (rad/s)^2).
+    innovation : ndarray, shape (N, 2)
+        Measured minus predicted current, A.
+    pole_pairs : int
+        To convert the speed to rpm.
+    config : EkfConfig
+        The settings that made it.
+    """
+
+    time: np.ndarray
+    stator_current: np.ndarray
+    rotor_flux: np.ndarray
+    electrical_speed: np.ndarray
+    covariance_diagonal: np.ndarray
+    innovation: np.ndarray
+    pole_pairs: int
+    config: EkfConfig = field(repr=False)
+
+    @property
+    def flux_magnitude(self) -> np.ndarray:
+        """|psi_r|, Wb."""
+        return np.hypot(self.rotor_flux[:, 0], self.rotor_flux[:, 1])
+
+    @property
+    def flux_angle(self) -> np.ndarray:
+        """Rotor flux angle in the stationary frame, rad in (-pi, pi]."""
+        return np.arctan2(self.rotor_flux[:, 1], self.rotor_flux[:, 0])
+
+    @property
+    def speed_rpm(self) -> np.ndarray:
+        """Estimated mechanical speed, rpm."""
+        return self.electrical_speed * 60.0 / (2.0 * math.pi * self.pole_pairs)
+
+
+def _as_record(name: str, values, n: int | None = None) -> np.ndarray:
+    array = np.ascontiguousarray(values, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] != 2:
+        raise ParameterError(f"{name} must have shape (N, 2), got {array.shape}")
+    if n is not None and array.shape[0] != n:
+        raise ParameterError(f"{name} has {array.shape[0]} rows, expected {n}")
+    return array
+
+
+def run_ekf(
+    motor: MotorParameters,
+    stator_voltage: np.ndarray,
+    stator_current: np.ndarray,
+    config: EkfConfig | None = None,
+    time: np.ndarray | None = None,
+    update_first: bool = True,
+) -> EkfResult:
+    """Estimate speed and rotor flux over a whole record (one compiled call).
+
+    Parameters
+    ----------
+    motor : MotorParameters
+        The filter's model of the motor.
+    stator_voltage : array_like, shape (N, 2)
+        Alpha-beta voltage, V; row k is applied over [t_k, t_k+1).
+    stator_current : array_like, shape (N, 2)
+        Alpha-beta current sampled at t_k, A.
+    config : EkfConfig, optional
+        Settings; defaults of :class:`EkfConfig` if omitted.
+    time : array_like, shape (N,), optional
+        Sample instants for the result and error messages; k T by default.
+    update_first : bool
+        Correct the initial state with the current at t_0 (default true).
+
+    Raises
+    ------
+    DivergenceError
+        With the sample index and time where the filter failed.
+    """
+    config = EkfConfig() if config is None else config
+    current = _as_record("stator_current", stator_current)
+    n = current.shape[0]
+    voltage = _as_record("stator_voltage", stator_voltage, n)
+    if n < 2:
+        raise ParameterError(f"the EKF needs at least 2 samples, got {n}")
+    t = np.arange(n) * config.sample_period if time is None else np.asarray(time, float)
+    states = np.zeros((n, 5))
+    diag = np.zeros((n, 5))
+    innovations = np.zeros((n, 2))
+    status, index = kernel.run_sequence(
+        np.array(config.initial_state), config.initial_covariance_matrix, voltage, current,
+        config.process_noise, config.measurement_covariance, motor.pack(),
+        config.sample_period, config.discretization_code, update_first, states, diag,
+        innovations,
+    )
+    if status != kernel.OK:
+        raise DivergenceError(
+            f"EKF diverged at sample {index} (t = {t[index]:.6g} s): "
+            f"{kernel.status_message(status)}",
+            sample_index=int(index),
+            time=float(t[index]),
+        )
+    return EkfResult(
+        time=t,
+        stator_current=states[:, 0:2],
+        rotor_flux=states[:, 2:4],
+        electrical_speed=states[:, 4],
+        covariance_diagonal=diag,
+        innovation=innovations,
+        pole_pairs=motor.pole_pairs,
+        config=config,
+    )
+
+
+class ExtendedKalmanFilter:
+    """The speed and flux EKF, one sample at a time (for loops written in Python).
+
+    Each :meth:`step` calls the compiled kernel once (about a microsecond of
+    call overhead); for whole records use :func:`run_ekf`, and for the closed
+    loop the compiled simulation calls the kernel directly.
+
+    Parameters
+    ----------
+    motor : MotorParameters
+        The filter's model of the motor.
+    config : EkfConfig, optional
+        Settings.
+    """
+
+    def __init__(self, motor: MotorParameters, config: EkfConfig | None = None):
+        self.motor = motor
+        self.config = EkfConfig() if config is None else config
+        self._params = motor.pack()
+        self._Q = self.config.process_noise
+        self._R = self.config.measurement_covariance
+        self._work = kernel.make_workspace()
+        self._innovation = np.zeros(2)
+        self.step_count = 0
+        self.reset()
+
+    def reset(self, state=None, covariance=None) -> None:
+        """Restart from ``state`` (5,) and ``covariance`` (5, 5), or the config's."""
+        self.state = np.array(self.config.initial_state if state is None else state, float)
+        self.covariance = (self.config.initial_covariance_matrix if covariance is None
+                           else np.array(covariance, float))
+        self.step_count = 0
+
+    def step(self, applied_voltage, measured_current) -> np.ndarray:
+        """Predict over one period with the voltage applied during it, then
+        correct with the current sampled at its end.
+
+        Parameters
+        ----------
+        applied_voltage : array_like, shape (2,)
+            Alpha-beta voltage over [t_k, t_k+1), V.
+        measured_current : array_like, shape (2,)
+            Alpha-beta current at t_k+1, A.
+
+        Returns
+        -------
+        ndarray, shape (5,)
+            The new estimate (a copy).
+        """
+        status = kernel.ekf_step(
+            self.state, self.covariance, float(applied_voltage[0]), float(applied_voltage[1]),
+            float(measured_current[0]), float(measured_current[1]), self._Q, self._R,
+            self._params, self.config.sample_period, self.config.discretization_code,
+            self._work, self._innovation,
+        )
+        self.step_count += 1
+        if status != kernel.OK:
+            k = self.step_count
+            raise DivergenceError(
+                f"EKF diverged at step {k} (t = {k * self.config.sample_period:.6g} s): "
+                f"{kernel.status_message(status)}",
+                sample_index=k,
+                time=k * self.config.sample_period,
+            )
+        return self.state.copy()
+
+    @property
+    def innovation(self) -> np.ndarray:
+        """Last measured minus predicted current, A."""
+        return self._innovation.copy()

@@ -1,0 +1,1 @@
+"""Two-level voltage-source inverter models: space-vector modulation, switched model."""

@@ -1,0 +1,147 @@
+"""Motor files (TOML) and the shipped presets.
+
+Format (SI units; speed in rpm, voltage line-to-line rms, current rms)::
+
+    [motor]
+    name = "my-motor"
+    source = "where the values come from"      # optional
+    stator_resistance = 3.7        # ohm
+    rotor_resistance = 2.1         # ohm, referred to the stator
+    stator_inductance = 0.245      # H
+    rotor_inductance = 0.224       # H
+    magnetizing_inductance = 0.224 # H
+    pole_pairs = 2
+    inertia = 0.015                # kg m^2
+    friction = 0.0                 # N m s / rad
+
+    [motor.rated]
+    power = 2200       # W
+    voltage = 400      # V line-to-line rms
+    current = 5.0      # A rms
+    speed = 1438       # rpm
+    frequency = 50     # Hz
+    connection = "star"  # optional, "star" (default) or "delta"
+
+Everywhere a motor is asked for, a preset name or a path to such a file is
+accepted (:func:`load_motor`).
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from imekf.errors import InputDataError, ParameterError
+from imekf.motor.parameters import MotorParameters, RatedValues
+
+MOTOR_KEYS = (
+    "stator_resistance",
+    "rotor_resistance",
+    "stator_inductance",
+    "rotor_inductance",
+    "magnetizing_inductance",
+    "pole_pairs",
+    "inertia",
+    "friction",
+)
+RATED_KEYS = ("power", "voltage", "current", "speed", "frequency")
+_OPTIONAL_MOTOR_KEYS = ("name", "source", "rated")
+_OPTIONAL_RATED_KEYS = ("connection",)
+
+
+def preset_names() -> list[str]:
+    """Names of the shipped motor presets."""
+    folder = resources.files("imekf.motor") / "presets"
+    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def _unknown_key_message(where: str, key: str, allowed: tuple[str, ...]) -> str:
+    message = f"{where}: unknown key '{key}'"
+    close = difflib.get_close_matches(key, allowed, n=1)
+    if close:
+        message += f" (did you mean '{close[0]}'?)"
+    return message
+
+
+def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters:
+    """Build and validate a motor from a parsed TOML document (``{"motor": {...}}``).
+
+    Errors name the file (``where``), the table and the key.
+    """
+    if "motor" not in data or not isinstance(data["motor"], dict):
+        raise InputDataError(f"{where}: no [motor] table")
+    table = data["motor"]
+    for key in table:
+        if key not in MOTOR_KEYS + _OPTIONAL_MOTOR_KEYS:
+            raise InputDataError(
+                _unknown_key_message(f"{where} [motor]", key, MOTOR_KEYS + _OPTIONAL_MOTOR_KEYS)
+            )
+    missing = [k for k in MOTOR_KEYS if k not in table]
+    if missing:
+        raise InputDataError(f"{where} [motor]: missing key(s) {', '.join(missing)}")
+    rated = table.get("rated")
+    if not isinstance(rated, dict):
+        raise InputDataError(f"{where}: no [motor.rated] table")
+    for key in rated:
+        if key not in RATED_KEYS + _OPTIONAL_RATED_KEYS:
+            raise InputDataError(
+                _unknown_key_message(
+                    f"{where} [motor.rated]", key, RATED_KEYS + _OPTIONAL_RATED_KEYS
+                )
+            )
+    missing = [k for k in RATED_KEYS if k not in rated]
+    if missing:
+        raise InputDataError(f"{where} [motor.rated]: missing key(s) {', '.join(missing)}")
+    try:
+        rated_values = RatedValues(**rated)
+        return MotorParameters(
+            name=str(table.get("name", where)),
+            source=str(table.get("source", where)),
+            rated=rated_values,
+            **{k: table[k] for k in MOTOR_KEYS},
+        )
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+
+
+def read_motor_file(path: str | Path) -> MotorParameters:
+    """Read and validate a motor TOML file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputDataError(f"{path}: motor file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputDataError(f"{path}: cannot read motor file ({exc})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputDataError(f"{path}: not valid TOML ({exc})") from None
+    return motor_from_mapping(data, where=str(path))
+
+
+def load_motor(name_or_path: str | Path | MotorParameters) -> MotorParameters:
+    """A motor from a preset name, a TOML path, or a MotorParameters (returned as is).
+
+    Raises
+    ------
+    InputDataError
+        For an unknown preset name (listing the presets) or a bad file.
+    """
+    if isinstance(name_or_path, MotorParameters):
+        return name_or_path
+    text = str(name_or_path)
+    names = preset_names()
+    if text in names:
+        preset = resources.files("imekf.motor") / "presets" / f"{text}.toml"
+        return motor_from_mapping(tomllib.loads(preset.read_text(encoding="utf-8")), text)
+    path = Path(text)
+    if path.suffix.lower() == ".toml" or path.exists():
+        return read_motor_file(path)
+    message = f"unknown motor '{text}': not a preset ({', '.join(names)}) nor a .toml file"
+    close = difflib.get_close_matches(text, names, n=1)
+    if close:
+        message += f"; did you mean '{close[0]}'?"
+    raise InputDataError(message)

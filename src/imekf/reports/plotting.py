@@ -1,0 +1,24 @@
+"""Matplotlib set-up shared by the reports: a non-interactive backend and atomic saving."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from imekf.io.atomic import atomic_write  # noqa: E402
+
+
+def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
+    """Save a figure atomically (the format follows the suffix) and close it."""
+    path = Path(path)
+    with atomic_write(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+__all__ = ["plt", "save_figure"]

@@ -1,0 +1,104 @@
+"""`imekf motor`: output, consistency warning, exit codes."""
+
+import subprocess
+import sys
+
+import pytest
+
+from imekf.cli.main import main
+
+
+def test_motor_report_of_paper_motor_warns(capsys):
+    assert main(["motor", "paper-2.2kw"]) == 0
+    out = capsys.readouterr().out
+    assert "leakage factor sigma" in out
+    assert "cannot carry rated torque" in out
+    assert "4.98 N m" in out
+
+
+def test_motor_report_of_loaded_motor_is_clean(capsys):
+    assert main(["motor", "motulator-2.2kw"]) == 0
+    out = capsys.readouterr().out
+    assert "agree with the nameplate" in out
+    assert "WARNING" not in out
+
+
+def test_motor_list(capsys):
+    assert main(["motor", "--list"]) == 0
+    assert "paper-2.2kw" in capsys.readouterr().out.split()
+
+
+def test_torque_speed_plot(tmp_path, capsys):
+    fig = tmp_path / "ts.png"
+    assert main(["motor", "motulator-2.2kw", "--plot", str(fig)]) == 0
+    assert fig.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_unknown_preset_exits_2(capsys):
+    assert main(["motor", "paper-2.2kv"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: unknown motor 'paper-2.2kv'")
+    assert "did you mean 'paper-2.2kw'" in err
+
+
+GOOD_TOML = """
+[motor]
+name = "t"
+stator_resistance = 3.7
+rotor_resistance = 2.1
+stator_inductance = 0.245
+rotor_inductance = 0.224
+magnetizing_inductance = 0.224
+pole_pairs = 2
+inertia = 0.015
+friction = 0.0
+[motor.rated]
+power = 2200
+voltage = 400
+current = 5.0
+speed = 1438
+frequency = 50
+"""
+
+
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("[motor\nname=1", "not valid TOML"),
+        (GOOD_TOML.replace("inertia = 0.015", "inertia = -0.015"),
+         "motor.inertia must be positive"),
+        (GOOD_TOML.replace("friction = 0.0\n", ""), "missing key(s) friction"),
+        (GOOD_TOML.replace("pole_pairs", "pole_pair"), "unknown key 'pole_pair'"),
+        (GOOD_TOML.replace("speed = 1438", "sped = 1438"), "[motor.rated]: unknown key 'sped'"),
+        (GOOD_TOML.replace("[motor.rated]", "[other]"), "no [motor.rated] table"),
+        (GOOD_TOML.replace("magnetizing_inductance = 0.224", "magnetizing_inductance = 0.3"),
+         "magnetizing_inductance must be below stator_inductance"),
+    ],
+)
+def test_bad_motor_file_exits_2(tmp_path, capsys, text, words):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert main(["motor", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ")
+    assert str(path) in err
+    assert words in err
+
+
+def test_good_motor_file(tmp_path, capsys):
+    path = tmp_path / "good.toml"
+    path.write_text(GOOD_TOML)
+    assert main(["motor", str(path)]) == 0
+
+
+def test_missing_file_exits_2(tmp_path, capsys):
+    assert main(["motor", str(tmp_path / "none.toml")]) == 2
+    assert "motor file not found" in capsys.readouterr().err
+
+
+def test_console_script_has_no_traceback():
+    proc = subprocess.run([sys.executable, "-m", "imekf.cli.main", "motor", "nope"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.startswith("error: ")

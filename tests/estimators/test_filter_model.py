@@ -1,0 +1,103 @@
+"""Filter models against independent references: finite differences, scipy's expm,
+and the continuous model they discretize."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.linalg import expm
+
+from imekf.estimators.filter_model import euler_predict, zoh_predict
+from imekf.io.motor_file import load_motor
+from imekf.motor.model import electrical_derivatives
+
+MOTORS = {name: load_motor(name).pack() for name in ("paper-2.2kw", "motulator-2.2kw")}
+
+states = st.tuples(
+    st.floats(-20, 20), st.floats(-20, 20), st.floats(-1.5, 1.5), st.floats(-1.5, 1.5),
+    st.floats(-700, 700),
+)
+voltages = st.tuples(st.floats(-400, 400), st.floats(-400, 400))
+
+
+def _finite_difference_jacobian(fn, x, u, params, T):
+    J = np.zeros((5, 5))
+    scratch = np.zeros((5, 5))
+    for j in range(5):
+        h = 1e-6 * max(1.0, abs(x[j]))
+        up, down = x.copy(), x.copy()
+        up[j] += h
+        down[j] -= h
+        f_up, f_down = np.zeros(5), np.zeros(5)
+        fn(up, *u, params, T, f_up, scratch)
+        fn(down, *u, params, T, f_down, scratch)
+        J[:, j] = (f_up - f_down) / (2 * h)
+    return J
+
+
+@settings(max_examples=60, deadline=None)
+@given(states, voltages, st.sampled_from(sorted(MOTORS)), st.sampled_from([50e-6, 100e-6, 1e-3]),
+       st.sampled_from(["euler", "zoh"]))
+def test_jacobian_equals_central_differences(x, u, motor, T, which):
+    fn = euler_predict if which == "euler" else zoh_predict
+    x = np.array(x)
+    params = MOTORS[motor]
+    x_pred, A = np.zeros(5), np.zeros((5, 5))
+    fn(x, *u, params, T, x_pred, A)
+    J = _finite_difference_jacobian(fn, x, u, params, T)
+    scale = np.maximum(np.abs(A), 1e-3 * np.abs(A).max(axis=1, keepdims=True))
+    np.testing.assert_array_less(np.abs(J - A), 2e-5 * scale + 1e-10)
+
+
+def test_euler_jacobian_is_the_checked_matrix():
+    """Spot entries of equations.md's Jacobian (the paper misprints rows 2, 4, 5)."""
+    params = MOTORS["motulator-2.2kw"]
+    m = load_motor("motulator-2.2kw")
+    T = 1e-4
+    x = np.array([1.0, 2.0, 0.3, -0.6, 250.0])
+    A = np.zeros((5, 5))
+    euler_predict(x, 0.0, 0.0, params, T, np.zeros(5), A)
+    sigma, tau_r = m.leakage_factor, m.rotor_time_constant
+    eta = m.magnetizing_inductance / (sigma * m.stator_inductance * m.rotor_inductance)
+    assert np.isclose(A[1, 3], +eta * T / tau_r)  # paper: minus
+    assert np.isclose(A[1, 4], -eta * T * x[2])  # paper: psi_rb
+    assert np.isclose(A[3, 3], 1 - T / tau_r)  # paper: -T/tau_r
+    np.testing.assert_array_equal(A[4], [0, 0, 0, 0, 1])
+
+
+@settings(max_examples=40, deadline=None)
+@given(states, voltages, st.sampled_from(sorted(MOTORS)), st.sampled_from([100e-6, 1e-3]))
+def test_zoh_equals_scipy_expm_of_the_continuous_model(x, u, motor, T):
+    """Build the continuous matrices by probing electrical_derivatives, discretize with expm."""
+    params = MOTORS[motor]
+    w = x[4]
+    Ac = np.zeros((4, 4))
+    Bc = np.zeros((4, 2))
+    for j in range(4):
+        e = np.zeros(4)
+        e[j] = 1.0
+        Ac[:, j] = electrical_derivatives(*e, w, 0.0, 0.0, params)
+    for j in range(2):
+        v = np.zeros(2)
+        v[j] = 1.0
+        Bc[:, j] = electrical_derivatives(0.0, 0.0, 0.0, 0.0, w, *v, params)
+    block = np.zeros((6, 6))
+    block[:4, :4] = Ac
+    block[:4, 4:] = Bc
+    E = expm(block * T)
+    expected = E[:4, :4] @ np.array(x[:4]) + E[:4, 4:] @ np.array(u)
+    x_pred, A = np.zeros(5), np.zeros((5, 5))
+    zoh_predict(np.array(x), *u, params, T, x_pred, A)
+    tol = 1e-12 * (1 + np.abs(expected).max())
+    np.testing.assert_allclose(x_pred[:4], expected, rtol=1e-10, atol=tol)
+    np.testing.assert_allclose(A[:4, :4], E[:4, :4], rtol=1e-10, atol=1e-13)
+    assert x_pred[4] == w
+
+
+def test_euler_is_one_step_of_the_continuous_model():
+    params = MOTORS["paper-2.2kw"]
+    x = np.array([1.0, -2.0, 0.5, 0.2, 300.0])
+    T = 1e-4
+    x_pred = np.zeros(5)
+    euler_predict(x, 100.0, 50.0, params, T, x_pred, np.zeros((5, 5)))
+    d = electrical_derivatives(*x, 100.0, 50.0, params)
+    np.testing.assert_allclose(x_pred[:4], x[:4] + T * np.array(d), rtol=1e-15)
