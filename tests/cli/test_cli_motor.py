@@ -93,7 +93,7 @@ def test_good_motor_file(tmp_path, capsys):
 
 def test_missing_file_exits_2(tmp_path, capsys):
     assert main(["motor", str(tmp_path / "none.toml")]) == 2
-    assert "motor file not found" in capsys.readouterr().err
+    assert "file not found" in capsys.readouterr().err
 
 
 def test_console_script_has_no_traceback():

@@ -91,13 +91,28 @@ def test_zoh_removes_the_euler_speed_bias(loaded_motor, rated_load_log):
 def test_step_api_equals_sequence(loaded_motor, rated_load_log):
     voltage, current, _ = rated_load_log
     n = 300
-    whole = run_ekf(loaded_motor, voltage[:n], current[:n], update_first=False)
+    whole = run_ekf(loaded_motor, voltage[:n], current[:n])
     ekf = ExtendedKalmanFilter(loaded_motor)
+    ekf.correct(current[0])
+    np.testing.assert_allclose(ekf.state, whole.stator_current[0].tolist() + [0, 0, 0])
     for k in range(1, n):
         state = ekf.step(voltage[k - 1], current[k])
     np.testing.assert_allclose(state[4], whole.electrical_speed[-1], rtol=1e-12)
     np.testing.assert_allclose(state[2:4], whole.rotor_flux[-1], rtol=1e-12)
     assert ekf.step_count == n - 1
+
+
+def test_chunked_run_with_progress_equals_one_call(loaded_motor, rated_load_log, monkeypatch):
+    from imekf.estimators import ekf as ekf_module
+
+    voltage, current, _ = rated_load_log
+    whole = run_ekf(loaded_motor, voltage, current)
+    monkeypatch.setattr(ekf_module, "CHUNK_ROWS", 999)
+    seen = []
+    chunked = run_ekf(loaded_motor, voltage, current, progress=seen.append)
+    np.testing.assert_array_equal(chunked.electrical_speed, whole.electrical_speed)
+    np.testing.assert_array_equal(chunked.covariance_diagonal, whole.covariance_diagonal)
+    assert len(seen) == -(-len(current) // 999) and seen[-1] == 1.0
 
 
 def test_covariance_stays_symmetric_positive(loaded_motor, rated_load_log):

@@ -11,6 +11,7 @@ recursion is :mod:`imekf.estimators.ekf_kernel`, the filter models
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -54,8 +55,13 @@ class EkfConfig:
         12-bit current channel of a few amperes.
     initial_covariance : tuple of 5 float
         P0 diagonal (A^2, A^2, Wb^2, Wb^2, (rad/s)^2). Default: 1 A^2 on the
-        currents, 1 Wb^2 on the fluxes, (200 rad/s)^2 on the speed (an estimate
-        started at zero speed may be far from the truth).
+        currents, 0.1 Wb^2 on the fluxes (about a third of a rated flux of roughly
+        1 Wb) and (200 rad/s)^2 on the speed (an estimate started at zero may be
+        far from the truth). Measured on the shipped motors at rated and no
+        load (benchmarks/accuracy_discretization.py data): 1 Wb^2 lets the first
+        corrections throw the flux estimate to 20 Wb and the speed through
+        -900 rpm before it converges in 0.2 to 0.25 s; 0.1 Wb^2 converges
+        within 0.5 % of rated speed in 0.02 to 0.065 s with no overshoot.
     initial_state : tuple of 5 float
         x0 = [i_sa, i_sb, psi_ra, psi_rb, omega_r] (A, Wb, electrical rad/s);
         default all zero (standstill, de-energised).
@@ -67,7 +73,7 @@ class EkfConfig:
     process_noise_flux: float = 1e-4**2
     process_noise_speed: float = 0.5**2
     measurement_noise: float = 0.05**2
-    initial_covariance: tuple[float, float, float, float, float] = (1.0, 1.0, 1.0, 1.0, 200.0**2)
+    initial_covariance: tuple[float, float, float, float, float] = (1.0, 1.0, 0.1, 0.1, 200.0**2)
     initial_state: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
@@ -182,15 +188,19 @@ def _as_record(name: str, values, n: int | None = None) -> np.ndarray:
     return array
 
 
+CHUNK_ROWS = 250_000
+"""Rows per compiled call when :func:`run_ekf` reports progress."""
+
+
 def run_ekf(
     motor: MotorParameters,
     stator_voltage: np.ndarray,
     stator_current: np.ndarray,
     config: EkfConfig | None = None,
     time: np.ndarray | None = None,
-    update_first: bool = True,
+    progress: Callable[[float], None] | None = None,
 ) -> EkfResult:
-    """Estimate speed and rotor flux over a whole record (one compiled call).
+    """Estimate speed and rotor flux over a whole record (compiled).
 
     Parameters
     ----------
@@ -204,8 +214,14 @@ def run_ekf(
         Settings; defaults of :class:`EkfConfig` if omitted.
     time : array_like, shape (N,), optional
         Sample instants for the result and error messages; k T by default.
-    update_first : bool
-        Correct the initial state with the current at t_0 (default true).
+    progress : callable, optional
+        Called with the fraction done (0 to 1) after each chunk of
+        :data:`CHUNK_ROWS` rows; without it the record runs in one call.
+
+    Returns
+    -------
+    EkfResult
+        Row 0 is the initial state corrected with the current at t_0.
 
     Raises
     ------
@@ -219,22 +235,28 @@ def run_ekf(
     if n < 2:
         raise ParameterError(f"the EKF needs at least 2 samples, got {n}")
     t = np.arange(n) * config.sample_period if time is None else np.asarray(time, float)
-    states = np.zeros((n, 5))
-    diag = np.zeros((n, 5))
-    innovations = np.zeros((n, 2))
-    status, index = kernel.run_sequence(
-        np.array(config.initial_state), config.initial_covariance_matrix, voltage, current,
-        config.process_noise, config.measurement_covariance, motor.pack(),
-        config.sample_period, config.discretization_code, update_first, states, diag,
-        innovations,
-    )
-    if status != kernel.OK:
-        raise DivergenceError(
-            f"EKF diverged at sample {index} (t = {t[index]:.6g} s): "
-            f"{kernel.status_message(status)}",
-            sample_index=int(index),
-            time=float(t[index]),
+    states = np.empty((n, 5))
+    diag = np.empty((n, 5))
+    innovations = np.empty((n, 2))
+    x = np.array(config.initial_state)
+    P = config.initial_covariance_matrix
+    chunk = n if progress is None else CHUNK_ROWS
+    for start in range(0, n, chunk):
+        stop = min(start + chunk, n)
+        status, index = kernel.run_sequence(
+            x, P, voltage, current, config.process_noise, config.measurement_covariance,
+            motor.pack(), config.sample_period, config.discretization_code, start, stop,
+            states, diag, innovations,
         )
+        if status != kernel.OK:
+            raise DivergenceError(
+                f"EKF diverged at sample {index} (t = {t[index]:.6g} s): "
+                f"{kernel.status_message(status)}",
+                sample_index=int(index),
+                time=float(t[index]),
+            )
+        if progress is not None:
+            progress(stop / n)
     return EkfResult(
         time=t,
         stator_current=states[:, 0:2],
@@ -280,6 +302,33 @@ class ExtendedKalmanFilter:
                            else np.array(covariance, float))
         self.step_count = 0
 
+    def correct(self, measured_current) -> np.ndarray:
+        """Measurement update only (e.g. with the first current, before any step).
+
+        Parameters
+        ----------
+        measured_current : array_like, shape (2,)
+            Alpha-beta current at the current instant, A.
+        """
+        status = kernel.measurement_update(
+            self.state, self.covariance, float(measured_current[0]),
+            float(measured_current[1]), self._R, self._work, self._innovation,
+        )
+        if status == kernel.OK:
+            status = kernel.check_health(self.state, self.covariance)
+        self._raise_on(status)
+        return self.state.copy()
+
+    def _raise_on(self, status: int) -> None:
+        if status != kernel.OK:
+            k = self.step_count
+            raise DivergenceError(
+                f"EKF diverged at step {k} (t = {k * self.config.sample_period:.6g} s): "
+                f"{kernel.status_message(status)}",
+                sample_index=k,
+                time=k * self.config.sample_period,
+            )
+
     def step(self, applied_voltage, measured_current) -> np.ndarray:
         """Predict over one period with the voltage applied during it, then
         correct with the current sampled at its end.
@@ -303,14 +352,7 @@ class ExtendedKalmanFilter:
             self._work, self._innovation,
         )
         self.step_count += 1
-        if status != kernel.OK:
-            k = self.step_count
-            raise DivergenceError(
-                f"EKF diverged at step {k} (t = {k * self.config.sample_period:.6g} s): "
-                f"{kernel.status_message(status)}",
-                sample_index=k,
-                time=k * self.config.sample_period,
-            )
+        self._raise_on(status)
         return self.state.copy()
 
     @property

@@ -214,46 +214,34 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, sample_period, discretiza
 
 
 @njit(cache=True)
-def run_sequence(x0, P0, stator_voltage, stator_current, Q, R, params, sample_period,
-                 discretization, update_first, states, covariance_diagonal, innovations):
-    """Run the filter over a whole record.
+def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_period,
+                 discretization, start, stop, states, covariance_diagonal, innovations):
+    """Run the filter over rows [start, stop) of a record, x and P updated in place.
 
     Row k of the record holds the current sampled at t_k and the voltage
-    applied over [t_k, t_k+1). Row 0 of the output is the initial estimate
-    corrected with the current at t_0 when ``update_first`` is true; row k > 0 is
-    the posterior after predicting with voltage k-1 and correcting with current k.
+    applied over [t_k, t_k+1). Output row k is the posterior at t_k: for k > 0,
+    predicted from row k-1 with voltage k-1 and corrected with current k; for
+    k = 0 (when ``start`` is 0) the given x, P corrected with current 0. Calls
+    with consecutive ranges continue exactly where the previous one stopped.
 
     Returns
     -------
     (int, int)
-        (status, index): status :data:`OK` and index -1 on success, else the
-        failure code and the sample index where it happened (rows from it on
-        are left unwritten).
+        (status, index): :data:`OK` and -1 on success, else the failure code and
+        the row where it happened (rows from it on are left unwritten).
     """
-    n = stator_current.shape[0]
-    x = x0.copy()
-    P = P0.copy()
     work = np.zeros((4, N_STATES, N_STATES))
     innovation = np.zeros(2)
-    if update_first:
-        status = measurement_update(x, P, stator_current[0, 0], stator_current[0, 1], R,
-                                    work, innovation)
-        if status == OK:
-            status = check_health(x, P)
-        if status != OK:
-            return status, 0
-    else:
-        innovation[0] = stator_current[0, 0] - x[0]
-        innovation[1] = stator_current[0, 1] - x[1]
-    for j in range(N_STATES):
-        states[0, j] = x[j]
-        covariance_diagonal[0, j] = P[j, j]
-    innovations[0, 0] = innovation[0]
-    innovations[0, 1] = innovation[1]
-    for k in range(1, n):
-        status = ekf_step(x, P, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
-                          stator_current[k, 0], stator_current[k, 1], Q, R, params,
-                          sample_period, discretization, work, innovation)
+    for k in range(start, stop):
+        if k == 0:
+            status = measurement_update(x, P, stator_current[0, 0], stator_current[0, 1], R,
+                                        work, innovation)
+            if status == OK:
+                status = check_health(x, P)
+        else:
+            status = ekf_step(x, P, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
+                              stator_current[k, 0], stator_current[k, 1], Q, R, params,
+                              sample_period, discretization, work, innovation)
         if status != OK:
             return status, k
         for j in range(N_STATES):

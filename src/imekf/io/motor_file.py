@@ -34,6 +34,7 @@ from importlib import resources
 from pathlib import Path
 
 from imekf.errors import InputDataError, ParameterError
+from imekf.io.config_file import check_keys, read_toml
 from imekf.motor.parameters import MotorParameters, RatedValues
 
 MOTOR_KEYS = (
@@ -57,14 +58,6 @@ def preset_names() -> list[str]:
     return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
-def _unknown_key_message(where: str, key: str, allowed: tuple[str, ...]) -> str:
-    message = f"{where}: unknown key '{key}'"
-    close = difflib.get_close_matches(key, allowed, n=1)
-    if close:
-        message += f" (did you mean '{close[0]}'?)"
-    return message
-
-
 def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters:
     """Build and validate a motor from a parsed TOML document (``{"motor": {...}}``).
 
@@ -73,24 +66,14 @@ def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters
     if "motor" not in data or not isinstance(data["motor"], dict):
         raise InputDataError(f"{where}: no [motor] table")
     table = data["motor"]
-    for key in table:
-        if key not in MOTOR_KEYS + _OPTIONAL_MOTOR_KEYS:
-            raise InputDataError(
-                _unknown_key_message(f"{where} [motor]", key, MOTOR_KEYS + _OPTIONAL_MOTOR_KEYS)
-            )
+    check_keys(table, MOTOR_KEYS + _OPTIONAL_MOTOR_KEYS, f"{where} [motor]")
     missing = [k for k in MOTOR_KEYS if k not in table]
     if missing:
         raise InputDataError(f"{where} [motor]: missing key(s) {', '.join(missing)}")
     rated = table.get("rated")
     if not isinstance(rated, dict):
         raise InputDataError(f"{where}: no [motor.rated] table")
-    for key in rated:
-        if key not in RATED_KEYS + _OPTIONAL_RATED_KEYS:
-            raise InputDataError(
-                _unknown_key_message(
-                    f"{where} [motor.rated]", key, RATED_KEYS + _OPTIONAL_RATED_KEYS
-                )
-            )
+    check_keys(rated, RATED_KEYS + _OPTIONAL_RATED_KEYS, f"{where} [motor.rated]")
     missing = [k for k in RATED_KEYS if k not in rated]
     if missing:
         raise InputDataError(f"{where} [motor.rated]: missing key(s) {', '.join(missing)}")
@@ -108,18 +91,7 @@ def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters
 
 def read_motor_file(path: str | Path) -> MotorParameters:
     """Read and validate a motor TOML file."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputDataError(f"{path}: motor file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputDataError(f"{path}: cannot read motor file ({exc})") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputDataError(f"{path}: not valid TOML ({exc})") from None
-    return motor_from_mapping(data, where=str(path))
+    return motor_from_mapping(read_toml(path), where=str(path))
 
 
 def load_motor(name_or_path: str | Path | MotorParameters) -> MotorParameters:

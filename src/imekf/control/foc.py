@@ -1,0 +1,619 @@
+"""Rotor-flux-oriented vector control (FOC) with a speed loop, as compiled pieces.
+
+The d axis of the rotating frame lies along the rotor flux linkage, at the
+angle theta = atan2(psi_rb, psi_ra) from the alpha axis; the q axis leads it by
+90 degrees. In that frame (amplitude-invariant transforms, SI units) the
+stator voltage equation of the model in :mod:`imekf.motor.model` reads
+
+    u_d = R_sigma i_d + sigma L_s di_d/dt - omega_s sigma L_s i_q - (L_m R_r / L_r^2) psi_r
+    u_q = R_sigma i_q + sigma L_s di_q/dt + omega_s sigma L_s i_d + omega_r (L_m / L_r) psi_r
+
+with R_sigma = R_s + R_r (L_m / L_r)^2 the resistance a fast current change
+sees, omega_s the synchronous (flux) speed, omega_r the rotor speed (both
+electrical rad/s), and
+
+    T_e = (3/2) p (L_m / L_r) psi_r i_q,     tau_r d psi_r/dt + psi_r = L_m i_d,
+    omega_s = omega_r + R_r L_m i_q / (L_r psi_r).
+
+The pieces, each a plain function over floats and float64 arrays, compiled
+with numba and usable alone (also with ``NUMBA_DISABLE_JIT=1``):
+
+* :func:`current_controller_gains`: internal-model design from a bandwidth.
+* :func:`speed_controller_gains`: two-degree-of-freedom speed PI from J.
+* :func:`flux_reference`, :func:`magnetizing_current`: the flux ramp and the
+  forcing term i_d* = (psi* + tau_r dpsi*/dt) / L_m.
+* :func:`synchronous_speed`, :func:`torque_per_current`: from the motor model.
+* :func:`current_references`: torque to i_q*, current limit with i_d priority.
+* :func:`speed_controller_step`, :func:`current_controller_step`: the PIs
+  (:func:`imekf.control.pi.pi_step`) with anti-windup.
+* :func:`foc_step`: all of it for one sample: measured current, flux and speed
+  in, limited alpha-beta voltage reference out.
+
+Constant settings are packed into one float64 array by :func:`pack_controller`
+(slots ``S_*``); the controller's memory is a float64 array made by
+:func:`make_controller_state` (slots ``C_*``); :func:`foc_step` writes its
+signals into an array of ``N_OUTPUTS`` slots (``O_*``).
+
+The motor equations themselves are not written here: torque, flux and
+synchronous speed come from :mod:`imekf.motor.model`, the voltage limit from
+:mod:`imekf.inverter.svm`, the transforms from :mod:`imekf.control.transforms`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from imekf.control.pi import pi_step
+from imekf.control.transforms import inverse_park, limit_vector, park
+from imekf.errors import ParameterError
+from imekf.inverter.svm import limit_voltage
+from imekf.motor.model import electrical_derivatives, electromagnetic_torque, model_coefficients
+from imekf.motor.parameters import INERTIA, LM, LR, POLE_PAIRS
+
+# Slots of the packed controller settings (pack_controller).
+S_KP_CURRENT = 0  # current PI proportional gain, V/A
+S_KI_CURRENT = 1  # current PI integral gain, V/(A s)
+S_KP_SPEED = 2  # speed PI proportional gain, N m s/rad (mechanical rad)
+S_KI_SPEED = 3  # speed PI integral gain, N m/rad (mechanical rad)
+S_TORQUE_LIMIT = 4  # |T*| limit, N m
+S_CURRENT_LIMIT = 5  # |i_dq*| limit, A (peak, amplitude-invariant)
+S_FLUX_REFERENCE = 6  # psi_ref, Wb
+S_FLUX_RAMP_TIME = 7  # s
+S_MAGNETIZING_TIME = 8  # s
+S_DC_LINK = 9  # u_dc, V
+S_VOLTAGE_LIMIT = 10  # radius of the SVM linear range, V
+S_SAMPLE_PERIOD = 11  # T, s
+S_DELAY_COMPENSATION = 12  # periods of angle advance of the output voltage
+N_SETTINGS = 13
+
+# Slots of the controller state (make_controller_state).
+C_INTEGRAL_D = 0  # d current PI integrator, V
+C_INTEGRAL_Q = 1  # q current PI integrator, V
+C_INTEGRAL_SPEED = 2  # speed PI integrator, N m
+C_ANGLE = 3  # last usable flux angle, rad
+N_CONTROLLER_STATES = 4
+
+# Slots of the per-sample outputs (foc_step).
+O_U_ALPHA = 0  # voltage reference, limited, V
+O_U_BETA = 1
+O_I_D_REF = 2  # current references, A
+O_I_Q_REF = 3
+O_I_D = 4  # measured current in the controller's d-q frame, A
+O_I_Q = 5
+O_FLUX_REF = 6  # psi*, Wb
+O_TORQUE_REF = 7  # T*, N m
+O_SPEED_REF = 8  # the speed reference actually used (zero while magnetising), rad/s el.
+O_SYNCHRONOUS_SPEED = 9  # omega_s, electrical rad/s
+O_ANGLE = 10  # flux angle used for the Park transform, rad
+N_OUTPUTS = 11
+
+DELAY_PERIODS = 1.5
+"""Periods between the sample instant t_k and the middle of the period
+[t_k+1, t_k+2) over which the voltage computed at t_k is applied (one period
+of computation on the DSP plus half a period of zero-order hold). The output
+voltage is rotated ahead by omega_s T times this."""
+
+FLUX_ANGLE_FLOOR = 1e-3
+"""Fraction of psi_ref below which the flux angle is not trusted: the
+controller keeps the last usable angle (at standstill before magnetising, the
+flux and so its angle are zero or noise)."""
+
+FLUX_DIVISOR_FLOOR = 0.1
+"""Fraction of psi_ref used as the smallest flux in the divisions of
+T* / ((3/2) p (L_m/L_r) psi_r) and the slip (only matters while magnetising)."""
+
+
+@njit(cache=True)
+def current_controller_gains(params, bandwidth):
+    """Gains of the d and q current PIs by internal-model design.
+
+    With the decoupling and back-EMF terms fed forward, each axis is the plant
+    1 / (sigma L_s s + R_sigma). Cancelling its pole with the PI zero and asking
+    for the first-order closed loop alpha_c / (s + alpha_c) gives
+
+        kp = alpha_c sigma L_s,   ki = alpha_c R_sigma,
+        R_sigma = R_s + R_r (L_m / L_r)^2.
+
+    sigma L_s and R_sigma are taken from :func:`imekf.motor.model.model_coefficients`
+    (b = 1/(sigma L_s), xi = R_sigma / (sigma L_s)).
+
+    Parameters
+    ----------
+    params : ndarray
+        Packed motor parameters (:meth:`MotorParameters.pack`), the
+        controller's model of the motor.
+    bandwidth : float
+        alpha_c, closed-loop current bandwidth, rad/s.
+
+    Returns
+    -------
+    kp : float
+        Proportional gain, V/A.
+    ki : float
+        Integral gain, V/(A s).
+    """
+    xi, _, b, _ = model_coefficients(params)
+    transient_inductance = 1.0 / b  # sigma L_s, H
+    r_sigma = xi / b  # R_s + R_r (L_m/L_r)^2, ohm
+    return bandwidth * transient_inductance, bandwidth * r_sigma
+
+
+@njit(cache=True)
+def speed_controller_gains(params, bandwidth):
+    """Gains of the speed PI, for a critically damped loop at alpha_s.
+
+    Plant J d omega_m/dt = T_e - T_L (the torque loop taken as ideal). The
+    controller is a PI with its proportional part on the measured speed only
+    (two-degree-of-freedom, "IP" form, see :func:`speed_controller_step`):
+
+        T* = ki integral(omega_m* - omega_m) dt - kp omega_m,
+
+    so the closed loop is J s^2 + kp s + ki = J (s + alpha_s)^2 with
+
+        kp = 2 alpha_s J,   ki = alpha_s^2 J,
+
+    and the speed follows its reference as alpha_s^2 / (s + alpha_s)^2: no
+    overshoot, 10-90 % rise 3.36 / alpha_s, within 2 % after 5.83 / alpha_s.
+    A step of load T_L makes a dip of T_L / (e J alpha_s) at t = 1 / alpha_s.
+
+    Parameters
+    ----------
+    params : ndarray
+        Packed motor parameters (inertia J used).
+    bandwidth : float
+        alpha_s, rad/s.
+
+    Returns
+    -------
+    kp : float
+        N m s/rad (per mechanical rad/s).
+    ki : float
+        N m/rad (per mechanical rad).
+    """
+    inertia = params[INERTIA]
+    return 2.0 * bandwidth * inertia, bandwidth * bandwidth * inertia
+
+
+@njit(cache=True)
+def flux_reference(t, flux_ref, ramp_time):
+    """The rotor-flux reference ramp psi*(t) and its slope.
+
+    Parameters
+    ----------
+    t : float
+        Time since the start, s.
+    flux_ref : float
+        Final flux psi_ref, Wb.
+    ramp_time : float
+        Duration of the ramp from 0 to psi_ref, s; zero means a step at t = 0.
+
+    Returns
+    -------
+    psi : float
+        psi*(t), Wb.
+    dpsi : float
+        d psi*/dt, Wb/s.
+    """
+    if ramp_time <= 0.0 or t >= ramp_time:
+        return flux_ref, 0.0
+    if t < 0.0:
+        return 0.0, 0.0
+    slope = flux_ref / ramp_time
+    return slope * t, slope
+
+
+@njit(cache=True)
+def magnetizing_current(psi, dpsi, params):
+    """d-axis current reference that makes the rotor flux follow psi*(t).
+
+    Inverse of the rotor-flux equation in rotor-flux coordinates,
+    tau_r d psi_r/dt + psi_r = L_m i_d, so i_d* = (psi* + tau_r dpsi*/dt) / L_m
+    (the forcing term tau_r dpsi*/dt builds the flux along the ramp instead of
+    with the time constant tau_r: 1.43 s on the paper's motor).
+
+    Parameters
+    ----------
+    psi : float
+        psi*, Wb.
+    dpsi : float
+        d psi*/dt, Wb/s.
+    params : ndarray
+        Packed motor parameters.
+
+    Returns
+    -------
+    float
+        i_d*, A.
+    """
+    _, _, _, inv_tau_r = model_coefficients(params)
+    return (psi + dpsi / inv_tau_r) / params[LM]
+
+
+@njit(cache=True)
+def torque_per_current(psi_r, params):
+    """dT_e/di_q at rotor flux psi_r: (3/2) p (L_m/L_r) psi_r, N m/A.
+
+    Evaluated by :func:`imekf.motor.model.electromagnetic_torque` in rotor-flux
+    coordinates (psi = (psi_r, 0), i = (0, 1 A)); the cross product is frame
+    invariant.
+    """
+    return electromagnetic_torque(0.0, 1.0, psi_r, 0.0, params)
+
+
+@njit(cache=True)
+def synchronous_speed(i_d, i_q, psi_r, omega_r, params):
+    """Speed of the rotor flux, omega_s = omega_r + R_r L_m i_q / (L_r psi_r).
+
+    Taken from the rotor-flux equation of :func:`imekf.motor.model.electrical_derivatives`
+    evaluated in rotor-flux coordinates: with psi = (psi_r, 0) the flux
+    angle moves at (d psi_rb/dt) / psi_r.
+
+    Parameters
+    ----------
+    i_d, i_q : float
+        Stator current in rotor-flux coordinates, A.
+    psi_r : float
+        Rotor flux magnitude, Wb (positive).
+    omega_r : float
+        Rotor speed, electrical rad/s.
+    params : ndarray
+        Packed motor parameters.
+
+    Returns
+    -------
+    float
+        omega_s, electrical rad/s.
+    """
+    _, _, _, d_psi_rb = electrical_derivatives(i_d, i_q, psi_r, 0.0, omega_r, 0.0, 0.0, params)
+    return d_psi_rb / psi_r
+
+
+@njit(cache=True)
+def current_references(i_d_demand, torque_demand, psi_r, params, current_limit):
+    """d-q current references with the current limit, i_d having priority.
+
+    i_d* is the flux demand limited to the current limit (:func:`limit_vector`);
+    the torque limit seen by the speed loop is the smaller of the set limit
+    and what the remaining q current can give at this flux; then
+    i_q* = T* / ((3/2) p (L_m/L_r) psi_r) is limited to the remaining
+    sqrt(i_max^2 - i_d*^2).
+
+    Parameters
+    ----------
+    i_d_demand : float
+        d current wanted for the flux, A.
+    torque_demand : float
+        T*, N m (the speed PI limits it to :func:`available_torque`).
+    psi_r : float
+        Rotor flux used for the torque constant, Wb (positive).
+    params : ndarray
+        Packed motor parameters.
+    current_limit : float
+        i_max, largest |i_dq*|, A.
+
+    Returns
+    -------
+    i_d : float
+        i_d*, A.
+    i_q : float
+        i_q*, A.
+    """
+    i_d, _ = limit_vector(i_d_demand, 0.0, current_limit)
+    i_q_max = math.sqrt(max(current_limit * current_limit - i_d * i_d, 0.0))
+    i_q = torque_demand / torque_per_current(psi_r, params)
+    i_q = min(max(i_q, -i_q_max), i_q_max)
+    return limit_vector(i_d, i_q, current_limit)
+
+
+@njit(cache=True)
+def available_torque(i_d, psi_r, params, current_limit, torque_limit):
+    """Torque the speed PI may ask for: min(T_max, (3/2) p (L_m/L_r) psi_r i_q,max), N m.
+
+    i_q,max = sqrt(i_max^2 - i_d^2) is the q current left by the d current, so
+    the speed PI's anti-windup also sees the current limit.
+    """
+    i_q_max = math.sqrt(max(current_limit * current_limit - i_d * i_d, 0.0))
+    return min(torque_limit, torque_per_current(psi_r, params) * i_q_max)
+
+
+@njit(cache=True)
+def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, sample_period,
+                          torque_limit, inertia):
+    """Speed PI, proportional part on the measurement, with feed-forward and anti-windup.
+
+    T* = clip(I - kp omega_m + J a*, -T_max, T_max),
+    I += ki T (omega_m* - omega_m + (kp / ki) a*)   (a* = d omega_m*/dt),
+
+    the increment skipped when it would drive T* further into the limit. On
+    a step of the reference (a* = 0 at the sample instants) the loop answers
+    as alpha_s^2 / (s + alpha_s)^2 (:func:`speed_controller_gains`); the two
+    feed-forward terms make (J s^2 + kp s + ki) omega_m = (J s^2 + kp s + ki)
+    omega_m*, so a ramp is followed without the lag 2 a* / alpha_s that the
+    proportional part on the measurement alone would leave.
+
+    Written with :func:`imekf.control.pi.pi_step` as the integrator: called
+    with zero proportional gain and the output limits -T_max + kp omega_m - J a*
+    and T_max + kp omega_m - J a*, its output plus J a* - kp omega_m is T*,
+    and its clamping anti-windup and integrator clip see the true T*.
+
+    Parameters
+    ----------
+    speed_ref : float
+        omega_m*, mechanical speed reference, rad/s.
+    speed_ref_slope : float
+        a* = d omega_m*/dt, rad/s^2 (zero for no feed-forward).
+    speed : float
+        omega_m, mechanical speed feedback, rad/s.
+    integral : float
+        Integrator state I, N m.
+    kp, ki : float
+        Gains (:func:`speed_controller_gains`).
+    sample_period : float
+        T, s.
+    torque_limit : float
+        |T*| limit, N m.
+    inertia : float
+        J of the controller's model, kg m^2.
+
+    Returns
+    -------
+    torque : float
+        T*, N m.
+    integral : float
+        New integrator state, N m.
+    """
+    offset = inertia * speed_ref_slope - kp * speed
+    error = speed_ref - speed + kp / ki * speed_ref_slope
+    output, integral = pi_step(error, integral, 0.0, ki, sample_period,
+                               -torque_limit - offset, torque_limit - offset)
+    return output + offset, integral
+
+
+@njit(cache=True)
+def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral_d,
+                            integral_q, kp, ki, sample_period, dc_link_voltage, voltage_limit):
+    """d and q current PIs plus feed-forward, limited to the SVM circle.
+
+    u_x = ff_x + kp e_x + I_x on each axis. The vector is limited to the
+    linear range of SVM keeping its angle (:func:`imekf.inverter.svm.limit_voltage`;
+    the circle is the same in any rotating frame). Each PI is then given the
+    headroom the limited vector leaves it, |u_x| <= sqrt(u_max^2 - u'_y^2) with
+    u'_y the other axis' limited voltage, as its output limits: unlimited, the
+    vector is strictly inside and nothing changes; limited, the PI outputs are
+    exactly the limited vector and their clamping anti-windup
+    (:func:`imekf.control.pi.pi_step`) stops integrating outward.
+
+    Parameters
+    ----------
+    i_d_ref, i_q_ref : float
+        Current references, A.
+    i_d, i_q : float
+        Measured current in the same frame, A.
+    feed_d, feed_q : float
+        Feed-forward (decoupling and back-EMF) voltages, V.
+    integral_d, integral_q : float
+        Integrator states, V.
+    kp, ki : float
+        Gains (:func:`current_controller_gains`).
+    sample_period : float
+        T, s.
+    dc_link_voltage : float
+        u_dc, V.
+    voltage_limit : float
+        u_max, radius of the SVM linear range for u_dc, V.
+
+    Returns
+    -------
+    u_d, u_q : float
+        Limited voltage reference, V.
+    integral_d, integral_q : float
+        New integrator states, V.
+    """
+    e_d = i_d_ref - i_d
+    e_q = i_q_ref - i_q
+    wanted_d = feed_d + kp * e_d + integral_d
+    wanted_q = feed_q + kp * e_q + integral_q
+    limited_d, limited_q = limit_voltage(wanted_d, wanted_q, dc_link_voltage)
+    square = voltage_limit * voltage_limit
+    room_d = math.sqrt(max(square - limited_q * limited_q, 0.0))
+    room_q = math.sqrt(max(square - limited_d * limited_d, 0.0))
+    out_d, integral_d = pi_step(e_d, integral_d, kp, ki, sample_period,
+                                -room_d - feed_d, room_d - feed_d)
+    out_q, integral_q = pi_step(e_q, integral_q, kp, ki, sample_period,
+                                -room_q - feed_q, room_q - feed_q)
+    u_d, u_q = limit_voltage(feed_d + out_d, feed_q + out_q, dc_link_voltage)
+    return u_d, u_q, integral_d, integral_q
+
+
+def pack_controller(
+    params: np.ndarray,
+    sample_period: float,
+    dc_link_voltage: float,
+    current_bandwidth: float,
+    speed_bandwidth: float,
+    torque_limit: float,
+    current_limit: float,
+    flux_ref: float,
+    flux_ramp_time: float,
+    magnetizing_time: float,
+    delay_compensation: float = DELAY_PERIODS,
+) -> np.ndarray:
+    """The controller's constant settings as a float64 array (slots ``S_*``).
+
+    Parameters
+    ----------
+    params : ndarray
+        Packed motor parameters of the controller's model of the motor.
+    sample_period : float
+        T, s.
+    dc_link_voltage : float
+        u_dc, V.
+    current_bandwidth : float
+        alpha_c, rad/s (:func:`current_controller_gains`).
+    speed_bandwidth : float
+        alpha_s, rad/s (:func:`speed_controller_gains`).
+    torque_limit : float
+        N m.
+    current_limit : float
+        A, peak (amplitude-invariant d-q magnitude).
+    flux_ref : float
+        psi_ref, Wb.
+    flux_ramp_time : float
+        s.
+    magnetizing_time : float
+        The speed reference is held at zero before this time, s.
+    delay_compensation : float
+        Angle advance of the output voltage in sample periods (default
+        :data:`DELAY_PERIODS`; 0 switches it off).
+    """
+    values = {
+        "sample_period": sample_period,
+        "dc_link_voltage": dc_link_voltage,
+        "current_bandwidth": current_bandwidth,
+        "speed_bandwidth": speed_bandwidth,
+        "torque_limit": torque_limit,
+        "current_limit": current_limit,
+        "flux_ref": flux_ref,
+    }
+    for name, value in values.items():
+        if not (math.isfinite(value) and value > 0):
+            raise ParameterError(f"controller {name} must be positive, got {value!r}")
+    for name, value in (("flux_ramp_time", flux_ramp_time),
+                        ("magnetizing_time", magnetizing_time),
+                        ("delay_compensation", delay_compensation)):
+        if not (math.isfinite(value) and value >= 0):
+            raise ParameterError(f"controller {name} must be zero or positive, got {value!r}")
+    params = np.ascontiguousarray(params, dtype=np.float64)
+    kp_c, ki_c = current_controller_gains(params, float(current_bandwidth))
+    kp_s, ki_s = speed_controller_gains(params, float(speed_bandwidth))
+    settings = np.zeros(N_SETTINGS)
+    settings[S_KP_CURRENT] = kp_c
+    settings[S_KI_CURRENT] = ki_c
+    settings[S_KP_SPEED] = kp_s
+    settings[S_KI_SPEED] = ki_s
+    settings[S_TORQUE_LIMIT] = torque_limit
+    settings[S_CURRENT_LIMIT] = current_limit
+    settings[S_FLUX_REFERENCE] = flux_ref
+    settings[S_FLUX_RAMP_TIME] = flux_ramp_time
+    settings[S_MAGNETIZING_TIME] = magnetizing_time
+    settings[S_DC_LINK] = dc_link_voltage
+    # the radius of SVM's linear range, as svm.limit_voltage defines it
+    settings[S_VOLTAGE_LIMIT] = limit_voltage(2.0 * dc_link_voltage, 0.0, dc_link_voltage)[0]
+    settings[S_SAMPLE_PERIOD] = sample_period
+    settings[S_DELAY_COMPENSATION] = delay_compensation
+    return settings
+
+
+def make_controller_state() -> np.ndarray:
+    """Zeroed controller memory (slots ``C_*``): integrators empty, angle 0."""
+    return np.zeros(N_CONTROLLER_STATES)
+
+
+@njit(cache=True)
+def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta, omega_r,
+             params, settings, state, out):
+    """One sample of the speed-controlled rotor-flux-oriented drive.
+
+    1. Flux: psi*(t) ramp and i_d* = (psi* + tau_r dpsi*/dt) / L_m.
+    2. Speed: reference (and its slope) held at zero while t < magnetizing
+       time; speed PI (:func:`speed_controller_step`) on mechanical speed with
+       acceleration feed-forward, its torque limit reduced to what the
+       current limit leaves (:func:`available_torque`).
+    3. i_q* = T* / ((3/2) p (L_m/L_r) psi_r), current limit with i_d priority.
+    4. Current PIs in the frame of the flux angle theta with the feed-forward
+       u_d,ff = -omega_s sigma L_s i_q*, u_q,ff = omega_s sigma L_s i_d* +
+       omega_r (L_m/L_r) psi_r (the references are used, not the noisy
+       measurements; they agree in steady state), limited to the SVM circle
+       with anti-windup (:func:`current_controller_step`).
+    5. Back to alpha-beta at theta + 1.5 omega_s T (the voltage computed at
+       t_k acts over [t_k+1, t_k+2); see :data:`DELAY_PERIODS`).
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    speed_ref : float
+        Speed reference, electrical rad/s.
+    speed_ref_slope : float
+        Its time derivative, electrical rad/s^2 (acceleration feed-forward;
+        zero for none).
+    i_alpha, i_beta : float
+        Measured stator current, A.
+    psi_alpha, psi_beta : float
+        Rotor flux (estimated or true), Wb; its angle orients the frame.
+    omega_r : float
+        Rotor speed (estimated or true), electrical rad/s.
+    params : ndarray
+        Packed motor parameters (the controller's model of the motor).
+    settings : ndarray
+        :func:`pack_controller`.
+    state : ndarray
+        :func:`make_controller_state`; updated in place.
+    out : ndarray, shape (N_OUTPUTS,)
+        Output signals (slots ``O_*``), written in place.
+    """
+    T = settings[S_SAMPLE_PERIOD]
+    psi_set = settings[S_FLUX_REFERENCE]
+    i_max = settings[S_CURRENT_LIMIT]
+    pole_pairs = params[POLE_PAIRS]
+
+    # flux feedback: angle (kept while the flux is too small to give one) and magnitude
+    psi_mag = math.hypot(psi_alpha, psi_beta)
+    if psi_mag > FLUX_ANGLE_FLOOR * psi_set:
+        theta = math.atan2(psi_beta, psi_alpha)
+        state[C_ANGLE] = theta
+    else:
+        theta = state[C_ANGLE]
+    psi_used = max(psi_mag, FLUX_DIVISOR_FLOOR * psi_set)
+
+    # 1. flux reference and magnetizing current
+    psi_star, dpsi_star = flux_reference(t, psi_set, settings[S_FLUX_RAMP_TIME])
+    i_d_demand = magnetizing_current(psi_star, dpsi_star, params)
+    i_d_limited, _ = limit_vector(i_d_demand, 0.0, i_max)
+
+    # 2. speed loop (mechanical rad/s)
+    if t < settings[S_MAGNETIZING_TIME]:
+        speed_ref = 0.0
+        speed_ref_slope = 0.0
+    torque_max = available_torque(i_d_limited, psi_used, params, i_max,
+                                  settings[S_TORQUE_LIMIT])
+    torque_star, state[C_INTEGRAL_SPEED] = speed_controller_step(
+        speed_ref / pole_pairs, speed_ref_slope / pole_pairs, omega_r / pole_pairs,
+        state[C_INTEGRAL_SPEED], settings[S_KP_SPEED], settings[S_KI_SPEED], T, torque_max,
+        params[INERTIA])
+
+    # 3. current references
+    i_d_star, i_q_star = current_references(i_d_demand, torque_star, psi_used, params, i_max)
+
+    # 4. current loop in the flux frame
+    i_d, i_q = park(i_alpha, i_beta, theta)
+    omega_s = synchronous_speed(i_d_star, i_q_star, psi_used, omega_r, params)
+    _, _, b, _ = model_coefficients(params)
+    transient_inductance = 1.0 / b  # sigma L_s
+    flux_coupling = params[LM] / params[LR] * psi_mag  # (L_m/L_r) psi_r, Wb
+    feed_d = -omega_s * transient_inductance * i_q_star
+    feed_q = omega_s * transient_inductance * i_d_star + omega_r * flux_coupling
+    u_d, u_q, state[C_INTEGRAL_D], state[C_INTEGRAL_Q] = current_controller_step(
+        i_d_star, i_q_star, i_d, i_q, feed_d, feed_q, state[C_INTEGRAL_D],
+        state[C_INTEGRAL_Q], settings[S_KP_CURRENT], settings[S_KI_CURRENT], T,
+        settings[S_DC_LINK], settings[S_VOLTAGE_LIMIT])
+
+    # 5. to the stationary frame, with the angle advanced over the output delay
+    advance = settings[S_DELAY_COMPENSATION] * omega_s * T
+    u_alpha, u_beta = inverse_park(u_d, u_q, theta + advance)
+    u_alpha, u_beta = limit_voltage(u_alpha, u_beta, settings[S_DC_LINK])
+
+    out[O_U_ALPHA] = u_alpha
+    out[O_U_BETA] = u_beta
+    out[O_I_D_REF] = i_d_star
+    out[O_I_Q_REF] = i_q_star
+    out[O_I_D] = i_d
+    out[O_I_Q] = i_q
+    out[O_FLUX_REF] = psi_star
+    out[O_TORQUE_REF] = torque_star
+    out[O_SPEED_REF] = speed_ref
+    out[O_SYNCHRONOUS_SPEED] = omega_s
+    out[O_ANGLE] = theta

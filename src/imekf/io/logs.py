@@ -1,0 +1,527 @@
+"""Reading logged drive data (CSV or Parquet) for the speed and flux estimator.
+
+File layout
+-----------
+One row per sample, a header row naming the columns (matched exactly after
+stripping whitespace; other columns are ignored):
+
+``t``
+    Sample time, s. Strictly increasing and uniformly sampled.
+``u_alpha, u_beta, i_alpha, i_beta``
+    Stator voltage (V) and current (A) in the stationary alpha-beta frame,
+    amplitude invariant, **or**
+``u_a, u_b, u_c, i_a, i_b, i_c``
+    Phase voltages (V) and currents (A), converted with the amplitude-invariant
+    Clarke transform. When both sets are complete the alpha-beta one is used.
+``speed_rpm`` (optional)
+    Measured mechanical speed, r/min, for comparison only.
+
+CSV files may be compressed (``.csv.gz``, ``.csv.bz2``, ``.csv.zst``...,
+detected by suffix); ``.parquet`` and ``.pq`` files are read as Parquet.
+
+Timing convention
+-----------------
+A DSP typically logs, in the interrupt at ``t_k``, the currents it has just
+sampled and the voltage it is about to apply. :class:`LoggedData` always uses
+that convention ("applied-from"): ``stator_current[k]`` was sampled at
+``time[k]`` and ``stator_voltage[k]`` is applied over ``[time[k], time[k+1])``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import numbers
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from imekf.errors import InputDataError, ParameterError
+from imekf.io import _csv
+
+__all__ = [
+    "ALPHA_BETA_COLUMNS",
+    "PARQUET_SUFFIXES",
+    "PHASE_COLUMNS",
+    "SPEED_COLUMN",
+    "TIME_COLUMN",
+    "VOLTAGE_TIMINGS",
+    "LoggedData",
+    "read_log",
+]
+
+TIME_COLUMN = "t"
+"""Name of the time column (s)."""
+ALPHA_BETA_COLUMNS = ("u_alpha", "u_beta", "i_alpha", "i_beta")
+"""Voltage (V) and current (A) columns of the alpha-beta layout."""
+PHASE_COLUMNS = ("u_a", "u_b", "u_c", "i_a", "i_b", "i_c")
+"""Voltage (V) and current (A) columns of the phase layout."""
+SPEED_COLUMN = "speed_rpm"
+"""Name of the optional measured-speed column (r/min)."""
+VOLTAGE_TIMINGS = ("applied-from", "applied-until")
+"""Accepted values of ``read_log(voltage_timing=...)``."""
+PARQUET_SUFFIXES = (".parquet", ".pq")
+"""File suffixes read as Parquet; any other file is read as CSV."""
+
+_KNOWN = frozenset((TIME_COLUMN, SPEED_COLUMN, *ALPHA_BETA_COLUMNS, *PHASE_COLUMNS))
+_CLOSE_MATCH = 0.6  # difflib ratio for "did you mean"
+_TIME_ALIASES = ("time", "t_s", "ts", "t[s]", "t [s]", "t(s)", "t (s)", "timestamp")
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LoggedData:
+    """Logged stator quantities of a drive, ready for an estimator.
+
+    Always in the "applied-from" timing convention: ``stator_current[k]`` was
+    sampled at ``time[k]`` and ``stator_voltage[k]`` is the voltage applied
+    from ``time[k]`` until ``time[k + 1]`` (for the last sample, until
+    ``time[-1] + sample_period``).
+
+    Attributes
+    ----------
+    time : ndarray, shape (N,)
+        Sample times, s, strictly increasing, uniformly spaced.
+    stator_voltage : ndarray, shape (N, 2)
+        Stator voltage, V, amplitude-invariant alpha-beta components
+        (column 0 alpha, column 1 beta), float64, C-contiguous.
+    stator_current : ndarray, shape (N, 2)
+        Stator current, A, amplitude-invariant alpha-beta components,
+        float64, C-contiguous.
+    measured_speed_rpm : ndarray, shape (N,), or None
+        Measured mechanical rotor speed, r/min (for comparison only), or None
+        when the log has no ``speed_rpm`` column.
+    sample_period : float
+        Sampling period, s.
+    source : str
+        Path of the file the data was read from (empty if built in memory).
+
+    Notes
+    -----
+    Inputs are converted to float64 C-contiguous arrays on construction;
+    inconsistent shapes raise :class:`~imekf.errors.ParameterError`.
+    """
+
+    time: FloatArray
+    stator_voltage: FloatArray
+    stator_current: FloatArray
+    measured_speed_rpm: FloatArray | None
+    sample_period: float
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        def convert(name: str, value: object, shape: tuple[int, ...]) -> FloatArray:
+            array = np.ascontiguousarray(value, dtype=np.float64)
+            if array.shape != shape:
+                raise ParameterError(f"LoggedData.{name}: shape {array.shape}, expected {shape}")
+            return array
+
+        time = np.ascontiguousarray(self.time, dtype=np.float64)
+        if time.ndim != 1:
+            raise ParameterError(f"LoggedData.time: shape {time.shape}, expected (N,)")
+        n = time.shape[0]
+        object.__setattr__(self, "time", time)
+        object.__setattr__(
+            self, "stator_voltage", convert("stator_voltage", self.stator_voltage, (n, 2))
+        )
+        object.__setattr__(
+            self, "stator_current", convert("stator_current", self.stator_current, (n, 2))
+        )
+        if self.measured_speed_rpm is not None:
+            object.__setattr__(
+                self,
+                "measured_speed_rpm",
+                convert("measured_speed_rpm", self.measured_speed_rpm, (n,)),
+            )
+        period = float(self.sample_period)
+        if not (math.isfinite(period) and period > 0.0):
+            raise ParameterError(
+                f"LoggedData.sample_period: {self.sample_period!r} s, expected a positive number"
+            )
+        object.__setattr__(self, "sample_period", period)
+        object.__setattr__(self, "source", str(self.source))
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples N."""
+        return int(self.time.shape[0])
+
+
+def read_log(
+    path: str | os.PathLike[str],
+    *,
+    sample_period: float | None = None,
+    voltage_timing: str = "applied-from",
+    time_tolerance: float = 1e-3,
+    min_rows: int = 10,
+) -> LoggedData:
+    """Read and validate a logged drive record (CSV or Parquet).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The log. ``.parquet`` / ``.pq`` files are read as Parquet, all others
+        as CSV with a header row (comma separated, ``.`` as decimal point,
+        optionally compressed, e.g. ``.csv.gz``). Required columns: ``t``
+        (s) and either ``u_alpha, u_beta, i_alpha, i_beta`` (V, A,
+        amplitude-invariant alpha-beta) or ``u_a, u_b, u_c, i_a, i_b, i_c``
+        (V, A, converted with the amplitude-invariant Clarke transform); the
+        alpha-beta set wins when both are complete. Optional ``speed_rpm``
+        (r/min). Names are matched exactly after stripping whitespace; other
+        columns are ignored.
+    sample_period : float, optional
+        Expected sampling period, s. When given, the median time step of the
+        file must agree with it within ``time_tolerance`` (relative), and it is
+        returned as :attr:`LoggedData.sample_period`. When omitted the mean
+        time step ``(t[-1] - t[0]) / (rows - 1)`` of the file is returned.
+    voltage_timing : {"applied-from", "applied-until"}, optional
+        How the file's voltage columns relate to its time column.
+
+        ``"applied-from"`` (default, how a DSP usually logs)
+            Row k holds the currents sampled at ``t_k`` and the voltage
+            applied from ``t_k`` to ``t_{k+1}``. The data are returned as is.
+        ``"applied-until"``
+            Row k holds the currents sampled at ``t_k`` and the voltage that
+            was applied up to ``t_k``, i.e. over ``[t_{k-1}, t_k)``. The voltage
+            applied from ``t_k`` is therefore in row k+1: voltages are moved
+            one row earlier (``u[k] := u[k+1]``) and the voltage of the first row
+            (applied before the first current sample) is discarded. The voltage
+            applied after the last sample is not in the file: the last row
+            repeats the last logged voltage. An estimator never uses it (at
+            row k the EKF predicts with the voltage of row k-1), so every row
+            of the file keeps its currents and gets an estimate.
+    time_tolerance : float, optional
+        Relative tolerance of the sampling: every time step must lie within
+        ``time_tolerance * median_step`` of the median step. Default 1e-3.
+    min_rows : int, optional
+        Fewest samples accepted in the result (at least 2). Default 10.
+
+    Returns
+    -------
+    LoggedData
+        Time (s), alpha-beta stator voltage (V) and current (A), optional
+        measured speed (r/min), sample period (s) and the source path.
+
+    Raises
+    ------
+    InputDataError
+        The file is missing, unreadable or empty; a required column is
+        missing (with "did you mean" suggestions for near misses) or appears
+        twice; a value is not a number, NaN or infinite; the time column is not
+        strictly increasing or not uniformly sampled; the sampling disagrees
+        with ``sample_period``; or there are fewer than ``min_rows`` samples.
+        The message names the file, the column and the row: for CSV the
+        1-based data row (the first row after the header is data row 1) and
+        its line number in the file, for Parquet the 1-based row.
+    ParameterError
+        An argument is invalid (e.g. an unknown ``voltage_timing``).
+    """
+    period = _check_arguments(sample_period, voltage_timing, time_tolerance, min_rows)
+    label = os.fspath(path)
+    file = Path(path)
+    _csv.check_file(file, label)
+    source: _Source
+    if file.suffix.lower() in PARQUET_SUFFIXES:
+        source = _ParquetSource(file, label)
+    else:
+        source = _CsvSource(file, label)
+
+    wanted, phases = _select_columns(source.names, label, source.hint)
+    columns = source.read_floats(wanted)
+    rows = len(columns[TIME_COLUMN])
+    _check_row_count(rows, min_rows, label)
+    for name, values in columns.items():
+        if voltage_timing == "applied-until" and name.startswith("u_"):
+            # Row 1 holds the voltage applied before the first sample; it is discarded.
+            _check_finite(values[1:], name, label, lambda i: source.where(i + 1))
+        else:
+            _check_finite(values, name, label, source.where)
+    time = columns[TIME_COLUMN]
+    median_step = _check_time(time, time_tolerance, label, source.where)
+    if period is not None:
+        if abs(period - median_step) > time_tolerance * median_step:
+            raise InputDataError(
+                f"{label}: sample_period={period:.9g} s was given, but the median time step "
+                f"in column {TIME_COLUMN!r} is {median_step:.9g} s "
+                f"(relative tolerance {time_tolerance:g})"
+            )
+    else:
+        period = float(time[-1] - time[0]) / (rows - 1)
+
+    if phases:
+        voltage = _clarke_stack(columns["u_a"], columns["u_b"], columns["u_c"])
+        current = _clarke_stack(columns["i_a"], columns["i_b"], columns["i_c"])
+    else:
+        voltage = np.column_stack((columns["u_alpha"], columns["u_beta"]))
+        current = np.column_stack((columns["i_alpha"], columns["i_beta"]))
+    speed = columns.get(SPEED_COLUMN)
+
+    if voltage_timing == "applied-until":
+        voltage = np.ascontiguousarray(np.vstack((voltage[1:], voltage[-1:])))
+    return LoggedData(
+        time=_owned(time),
+        stator_voltage=voltage,
+        stator_current=current,
+        measured_speed_rpm=None if speed is None else _owned(speed),
+        sample_period=period,
+        source=label,
+    )
+
+
+# --------------------------------------------------------------------------- checks
+
+
+def _check_arguments(
+    sample_period: float | None, voltage_timing: str, time_tolerance: float, min_rows: int
+) -> float | None:
+    """Validate the keyword arguments of :func:`read_log`; return the sample period."""
+    if voltage_timing not in VOLTAGE_TIMINGS:
+        accepted = ", ".join(repr(v) for v in VOLTAGE_TIMINGS)
+        raise ParameterError(
+            f"read_log: voltage_timing={voltage_timing!r} is not accepted; use one of {accepted}"
+        )
+    if isinstance(time_tolerance, bool) or not (
+        isinstance(time_tolerance, numbers.Real)
+        and math.isfinite(time_tolerance)
+        and time_tolerance >= 0
+    ):
+        raise ParameterError(
+            f"read_log: time_tolerance={time_tolerance!r}, expected a non-negative number"
+        )
+    if isinstance(min_rows, bool) or not isinstance(min_rows, numbers.Integral) or min_rows < 2:
+        raise ParameterError(f"read_log: min_rows={min_rows!r}, expected an integer >= 2")
+    if sample_period is None:
+        return None
+    if isinstance(sample_period, bool) or not (
+        isinstance(sample_period, numbers.Real)
+        and math.isfinite(sample_period)
+        and sample_period > 0
+    ):
+        raise ParameterError(
+            f"read_log: sample_period={sample_period!r} s, expected a positive number"
+        )
+    return float(sample_period)
+
+
+def _check_row_count(rows: int, min_rows: int, label: str) -> None:
+    """Require at least ``min_rows`` samples."""
+    if rows == 0:
+        raise InputDataError(f"{label}: no data rows (at least {min_rows} are required)")
+    if rows < min_rows:
+        raise InputDataError(
+            f"{label}: only {rows} data rows, at least {min_rows} are required (min_rows)"
+        )
+
+
+def _check_finite(values: FloatArray, name: str, label: str, where: Callable[[int], str]) -> None:
+    """Reject NaN and infinite values, naming the first one."""
+    finite = np.isfinite(values)
+    if finite.all():
+        return
+    index = int(np.argmin(finite))
+    value = values[index]
+    what = "NaN" if np.isnan(value) else ("+inf" if value > 0 else "-inf")
+    raise InputDataError(f"{label}: column {name!r}, {where(index)}: value is {what}")
+
+
+def _check_time(
+    time: FloatArray, tolerance: float, label: str, where: Callable[[int], str]
+) -> float:
+    """Require strictly increasing, uniformly sampled times; return the median step (s)."""
+    steps = np.diff(time)
+    not_increasing = np.flatnonzero(steps <= 0.0)
+    if not_increasing.size:
+        i = int(not_increasing[0])
+        raise InputDataError(
+            f"{label}: column {TIME_COLUMN!r}, {where(i + 1)}: time {time[i + 1]:.10g} s is "
+            f"not after the previous row's {time[i]:.10g} s (time must be strictly increasing)"
+        )
+    median = float(np.median(steps))
+    uneven = np.flatnonzero(np.abs(steps - median) > tolerance * median)
+    if uneven.size:
+        i = int(uneven[0])
+        raise InputDataError(
+            f"{label}: column {TIME_COLUMN!r}, {where(i + 1)}: time step {steps[i]:.9g} s from "
+            f"the previous row, expected {median:.9g} s (the median step) within a relative "
+            f"tolerance of {tolerance:g}; the log must be uniformly sampled"
+        )
+    return median
+
+
+def _clarke_stack(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
+    """Amplitude-invariant Clarke transform of phase arrays into an (N, 2) array.
+
+    ``alpha = (2a - b - c) / 3``, ``beta = (b - c) / sqrt(3)`` (zero sequence removed).
+    """
+    from imekf.control.transforms import clarke  # numba import only for phase logs
+
+    alpha, beta = clarke(a, b, c)
+    return np.column_stack((alpha, beta))
+
+
+# --------------------------------------------------------------------------- columns
+
+
+def _select_columns(names: Sequence[str], label: str, hint: str) -> tuple[list[str], bool]:
+    """Choose the column set to read; return (names, uses_phase_quantities)."""
+    present = set(names)
+    has_time = TIME_COLUMN in present
+    if has_time and present.issuperset(ALPHA_BETA_COLUMNS):
+        layout, phases = list(ALPHA_BETA_COLUMNS), False
+    elif has_time and present.issuperset(PHASE_COLUMNS):
+        layout, phases = list(PHASE_COLUMNS), True
+    else:
+        raise InputDataError(_missing_message(names, label, hint))
+    wanted = [TIME_COLUMN, *layout]
+    if SPEED_COLUMN in present:
+        wanted.append(SPEED_COLUMN)
+    repeated = _csv.duplicated(names, wanted)
+    if repeated is not None:
+        raise InputDataError(f"{label}: {repeated} in the header")
+    return wanted, phases
+
+
+def _missing_message(names: Sequence[str], label: str, hint: str) -> str:
+    """Describe the missing columns of the layout the file comes closest to.
+
+    Closeness counts exact names and near misses; a tie goes to alpha-beta.
+    """
+    present = set(names)
+    candidates = [n for n in names if n and n not in _KNOWN]
+    options = []
+    for layout in (ALPHA_BETA_COLUMNS, PHASE_COLUMNS):
+        missing = [n for n in (TIME_COLUMN, *layout) if n not in present]
+        suggestions = _suggest(missing, candidates)
+        score = (len(layout) + 1 - len(missing) + len(suggestions)) / (len(layout) + 1)
+        options.append((score, missing, suggestions))
+    _, missing, suggestions = max(options, key=lambda option: option[0])  # first on a tie
+    parts = []
+    for name in missing:
+        guess = suggestions.get(name)
+        parts.append(f"{name!r}" + (f" (did you mean {guess!r}?)" if guess else ""))
+    plural = "s" if len(missing) > 1 else ""
+    shown = ", ".join(repr(n) for n in names[:20]) + (", ..." if len(names) > 20 else "")
+    return (
+        f"{label}: missing column{plural} {', '.join(parts)}; a log needs "
+        f"{TIME_COLUMN!r} and either {', '.join(map(repr, ALPHA_BETA_COLUMNS))} or "
+        f"{', '.join(map(repr, PHASE_COLUMNS))}; the header has {shown or 'no names'}{hint}"
+    )
+
+
+def _suggest(missing: Sequence[str], candidates: Sequence[str]) -> dict[str, str]:
+    """Pair missing names with near-miss header names (case-insensitive), each used once."""
+    scored = []
+    for name in missing:
+        for candidate in candidates:
+            lowered = candidate.lower()
+            ratio = difflib.SequenceMatcher(None, name.lower(), lowered).ratio()
+            if name == TIME_COLUMN and (lowered.startswith("time") or lowered in _TIME_ALIASES):
+                ratio = max(ratio, 0.9)
+            if ratio >= _CLOSE_MATCH:
+                scored.append((ratio, name, candidate))
+    scored.sort(key=lambda item: -item[0])  # stable: ties keep header order
+    pairs: dict[str, str] = {}
+    used: set[str] = set()
+    for _, name, candidate in scored:
+        if name not in pairs and candidate not in used:
+            pairs[name] = candidate
+            used.add(candidate)
+    return pairs
+
+
+# --------------------------------------------------------------------------- sources
+
+
+class _Source:
+    """A tabular file: its stripped column names and a reader of float columns."""
+
+    names: list[str]
+    hint: str = ""
+
+    def where(self, index: int) -> str:
+        """Describe the 0-based row ``index`` for a message."""
+        raise NotImplementedError
+
+    def read_floats(self, wanted: Sequence[str]) -> dict[str, FloatArray]:
+        """Read the ``wanted`` columns as float64 arrays (possibly read-only views)."""
+        raise NotImplementedError
+
+
+class _CsvSource(_Source):
+    def __init__(self, path: Path, label: str) -> None:
+        self.path = path
+        self.label = label
+        self.names = _csv.read_header(path, label)
+        self.hint = _csv.separator_hint(self.names)
+
+    def where(self, index: int) -> str:
+        return _csv.where_data_row(self.path, index + 1)
+
+    def read_floats(self, wanted: Sequence[str]) -> dict[str, FloatArray]:
+        positions = [self.names.index(name) for name in wanted]
+        table = _csv.read_csv(
+            self.path, self.label, self.names, include=positions, float_columns=positions
+        )
+        return {
+            name: np.asarray(table.column(f"c{position}").to_numpy(), dtype=np.float64)
+            for name, position in zip(wanted, positions, strict=True)
+        }
+
+
+class _ParquetSource(_Source):
+    def __init__(self, path: Path, label: str) -> None:
+        self.path = path
+        self.label = label
+        try:
+            self._file = pq.ParquetFile(path)
+            self._raw = list(self._file.schema_arrow.names)
+        except (OSError, pa.ArrowException) as exc:
+            raise InputDataError(f"{label}: cannot read as Parquet: {exc}") from None
+        self.names = [name.strip() for name in self._raw]
+
+    def where(self, index: int) -> str:
+        return f"row {index + 1}"
+
+    def read_floats(self, wanted: Sequence[str]) -> dict[str, FloatArray]:
+        raw = [self._raw[self.names.index(name)] for name in wanted]
+        try:
+            table = self._file.read(columns=raw)
+        except (OSError, pa.ArrowException) as exc:
+            raise InputDataError(f"{self.label}: cannot read as Parquet: {exc}") from None
+        return {name: self._to_float(table.column(i), name) for i, name in enumerate(wanted)}
+
+    def _to_float(self, column: pa.ChunkedArray, name: str) -> FloatArray:
+        """Convert a Parquet column to float64, locating nulls and non-numbers."""
+        prefix = f"{self.label}: column {name!r}"
+        if column.null_count:
+            index = int(np.argmax(pc.is_null(column).to_numpy(zero_copy_only=False)))
+            raise InputDataError(f"{prefix}, {self.where(index)}: value is missing (null)")
+        kind = column.type
+        if pa.types.is_dictionary(kind):
+            column = column.cast(kind.value_type)
+            kind = column.type
+        if pa.types.is_string(kind) or pa.types.is_large_string(kind):
+            index = _csv.first_unparsable(column)
+            if index is not None:
+                reason = _csv.describe_bad_value(column[index].as_py())
+                raise InputDataError(f"{prefix}, {self.where(index)}: {reason}")
+            column = pc.cast(pc.utf8_trim_whitespace(column), pa.float64())
+        elif not (
+            pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_decimal(kind)
+        ):
+            raise InputDataError(f"{prefix}: has type {kind}, expected numbers")
+        return np.asarray(column.cast(pa.float64()).to_numpy(), dtype=np.float64)
+
+
+def _owned(values: np.ndarray) -> FloatArray:
+    """Return ``values`` as a writable float64 array (pyarrow may hand out read-only views)."""
+    array = np.asarray(values, dtype=np.float64)
+    return array if array.flags.writeable else array.copy()

@@ -1,0 +1,275 @@
+"""Writing and reading column tables (CSV or Parquet) of simulation and estimator results.
+
+The format follows the file suffix: ``.csv`` (comma separated, a header row,
+floats written with the shortest text that reads back to the identical
+float64) or ``.parquet`` / ``.pq`` (typed, compressed). Files are written
+atomically: an interrupted or failing write never leaves a partial file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections import deque
+from collections.abc import Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pyarrow as pa
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+
+from imekf.errors import InputDataError, ParameterError
+from imekf.io import _csv
+from imekf.io.atomic import atomic_write
+
+__all__ = ["TABLE_SUFFIXES", "read_table", "write_table"]
+
+TABLE_SUFFIXES = (".csv", ".parquet", ".pq")
+"""Accepted file suffixes (case-insensitive)."""
+
+_CSV_BATCH_ROWS = 8192  # rows per batch of pyarrow's CSV writer (larger is slower)
+_CSV_SLICE_ROWS = 1 << 18  # rows formatted per task when several threads format
+_CSV_MAX_WORKERS = 4
+
+
+def _format_of(path: Path) -> str:
+    """Return "csv" or "parquet" from the suffix, or "" if it is not accepted."""
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        return "csv"
+    if suffix in (".parquet", ".pq"):
+        return "parquet"
+    return ""
+
+
+def _accepted() -> str:
+    return ", ".join(repr(s) for s in TABLE_SUFFIXES)
+
+
+def write_table(
+    path: str | os.PathLike[str],
+    columns: Mapping[str, npt.ArrayLike],
+    *,
+    durable: bool = True,
+) -> Path:
+    """Write equal-length 1-D columns to a CSV or Parquet file, atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output file; ``.csv`` writes CSV, ``.parquet`` or ``.pq`` writes Parquet.
+        An existing file is replaced only once the new one is complete.
+    columns : mapping of str to array_like
+        Column name to 1-D values (numbers, booleans or strings), in the order
+        they should appear. Units are the caller's (put them in the names, e.g.
+        ``speed_rpm``). Names must be non-empty, without leading or trailing
+        whitespace (readers strip it) and without line breaks.
+    durable : bool, optional
+        Flush the file to disk before it replaces ``path`` (default true).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    ParameterError
+        Unknown suffix, no columns, a bad column name, a column that is not
+        1-D, columns of different lengths, or values the format cannot store.
+
+    Notes
+    -----
+    CSV floats are written with the shortest representation that parses back
+    to the same float64 (``0.1``, ``0.3333333333333333``, ``1e-300``), so
+    :func:`read_table` returns them bit for bit, ``nan``, ``inf`` and ``-0``
+    included.
+    """
+    target = Path(path)
+    kind = _format_of(target)
+    if not kind:
+        raise ParameterError(
+            f"write_table: {os.fspath(path)}: unknown suffix {target.suffix!r}; "
+            f"use one of {_accepted()}"
+        )
+    table = _to_arrow(columns, os.fspath(path))
+    with atomic_write(target, durable=durable) as temp:
+        try:
+            if kind == "parquet":
+                pq.write_table(table, temp)
+            else:
+                _write_csv(table, temp)
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:
+            raise ParameterError(
+                f"write_table: {os.fspath(path)}: cannot write as {kind}: {exc}"
+            ) from None
+    return target
+
+
+def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str) -> pa.Table:
+    """Validate the columns and build a pyarrow table."""
+    if not isinstance(columns, Mapping) or not columns:
+        raise ParameterError(f"write_table: {label}: columns must be a non-empty mapping")
+    arrays: dict[str, pa.Array] = {}
+    length: int | None = None
+    first = ""
+    for name, values in columns.items():
+        if not isinstance(name, str) or not name or name != name.strip():
+            raise ParameterError(
+                f"write_table: {label}: column name {name!r} must be a non-empty string "
+                "without leading or trailing whitespace"
+            )
+        if "\n" in name or "\r" in name:
+            raise ParameterError(f"write_table: {label}: column name {name!r} has a line break")
+        array = np.asarray(values)
+        if array.ndim != 1:
+            raise ParameterError(
+                f"write_table: {label}: column {name!r} has shape {array.shape}, expected 1-D"
+            )
+        if length is None:
+            length, first = array.shape[0], name
+        elif array.shape[0] != length:
+            raise ParameterError(
+                f"write_table: {label}: column {name!r} has {array.shape[0]} values but "
+                f"column {first!r} has {length}"
+            )
+        try:
+            arrays[name] = pa.array(array)
+        except (pa.ArrowException, TypeError, ValueError) as exc:
+            raise ParameterError(
+                f"write_table: {label}: column {name!r} (dtype {array.dtype}) cannot be "
+                f"stored: {exc}"
+            ) from None
+    return pa.table(arrays)
+
+
+def _write_csv(table: pa.Table, path: Path) -> None:
+    """Write ``table`` as CSV with a plain header row (names quoted only when needed).
+
+    pyarrow formats CSV on one thread; long tables are cut into slices that a
+    few threads format into memory while this thread writes them out in order
+    (at most ``2 * workers`` slices are held at a time).
+    """
+    header = io.StringIO()
+    csv.writer(header, lineterminator="\n").writerow(table.column_names)
+    options = pacsv.WriteOptions(include_header=False, batch_size=_CSV_BATCH_ROWS)
+    workers = min(_CSV_MAX_WORKERS, os.cpu_count() or 1)
+
+    def render(start: int) -> pa.Buffer:
+        buffer = pa.BufferOutputStream()
+        pacsv.write_csv(table.slice(start, _CSV_SLICE_ROWS), buffer, write_options=options)
+        return buffer.getvalue()
+
+    with pa.OSFile(str(path), "wb") as sink:
+        sink.write(header.getvalue().encode("utf-8"))
+        if workers == 1 or table.num_rows <= _CSV_SLICE_ROWS:
+            pacsv.write_csv(table, sink, write_options=options)
+            return
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            pending: deque[Future[pa.Buffer]] = deque()
+            for start in range(0, table.num_rows, _CSV_SLICE_ROWS):
+                pending.append(pool.submit(render, start))
+                if len(pending) > 2 * workers:
+                    sink.write(pending.popleft().result())
+            while pending:
+                sink.write(pending.popleft().result())
+
+
+def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """Read a CSV or Parquet table into a dict of column name to 1-D array.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A ``.csv``, ``.parquet`` or ``.pq`` file, e.g. one written by
+        :func:`write_table`. CSV needs a header row; names are stripped of
+        surrounding whitespace.
+
+    Returns
+    -------
+    dict of str to ndarray
+        Columns in file order. Parquet keeps its types. CSV carries no types:
+        numeric columns are returned as float64 (exactly as written by
+        :func:`write_table`; integers beyond 2**53 lose precision), ``true`` /
+        ``false`` columns as bool, other columns as object arrays of str. Empty
+        fields and ``NA``-like words in a numeric CSV column become NaN.
+
+    Raises
+    ------
+    InputDataError
+        Unknown suffix, missing or unreadable file, malformed content (naming
+        the data row and line), or a column name that appears twice.
+    """
+    label = os.fspath(path)
+    file = Path(path)
+    kind = _format_of(file)
+    if not kind:
+        raise InputDataError(f"{label}: unknown suffix {file.suffix!r}; use one of {_accepted()}")
+    _csv.check_file(file, label)
+    if kind == "parquet":
+        try:
+            table = pq.read_table(file)
+        except (OSError, pa.ArrowException) as exc:
+            raise InputDataError(f"{label}: cannot read as Parquet: {exc}") from None
+        names = [name.strip() for name in table.column_names]
+    else:
+        names = _csv.read_header(file, label)
+    repeated = _csv.duplicated(names, names)
+    if repeated is not None:
+        raise InputDataError(f"{label}: {repeated}")
+    if kind == "csv":
+        table = _read_csv_typed(file, label, names)
+    return {name: _to_numpy(table.column(i), csv=kind == "csv") for i, name in enumerate(names)}
+
+
+def _read_csv_typed(path: Path, label: str, names: list[str]) -> pa.Table:
+    """Read a CSV, converting the columns that look numeric straight to float64.
+
+    Types are inferred from the first block; reading those columns as float64
+    (rather than letting ``1`` become int64) keeps ``-0`` and integral floats
+    exact. If a later row breaks the guess, pyarrow's own inference is used.
+    """
+    generated = _csv.generated_names(len(names))
+    numeric: list[int] = []
+    try:
+        reader = pacsv.open_csv(
+            str(path),
+            read_options=pacsv.ReadOptions(column_names=generated, skip_rows=1),
+        )
+        schema = reader.schema
+        reader.close()
+    except (OSError, pa.ArrowException):
+        schema = None  # let the full read below report the problem with its location
+    if schema is not None:
+        numeric = [
+            i
+            for i, field in enumerate(schema)
+            if pa.types.is_integer(field.type)
+            or pa.types.is_floating(field.type)
+            or pa.types.is_null(field.type)
+        ]
+    try:
+        return _csv.read_csv(path, label, names, float_columns=numeric, strict_numbers=False)
+    except InputDataError:
+        if not numeric:
+            raise
+    return _csv.read_csv(path, label, names, strict_numbers=False)
+
+
+def _to_numpy(column: pa.ChunkedArray, *, csv: bool) -> np.ndarray:
+    """Convert a column to a writable numpy array (nulls in numeric columns become NaN).
+
+    For CSV, integer and all-null columns are returned as float64 (see :func:`read_table`).
+    """
+    if pa.types.is_null(column.type):
+        return np.full(len(column), np.nan)
+    if csv and pa.types.is_integer(column.type):
+        column = column.cast(pa.float64())
+    array = column.to_numpy()
+    if not array.flags.writeable:
+        array = array.copy()
+    return array

@@ -1,0 +1,136 @@
+"""Reports of an estimation run over a log: output table, speed-error summary, plot."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from imekf.estimators.ekf import EkfResult
+
+OUTPUT_COLUMNS = (
+    "t",
+    "i_alpha_hat",
+    "i_beta_hat",
+    "psi_alpha_hat",
+    "psi_beta_hat",
+    "psi_magnitude_hat",
+    "psi_angle_hat",
+    "omega_hat",
+    "speed_rpm_hat",
+)
+"""Columns of the estimate file: s, A, A, Wb, Wb, Wb, rad, electrical rad/s, rpm."""
+
+
+def estimate_columns(result: EkfResult) -> dict[str, np.ndarray]:
+    """The estimate as named columns, in the order of :data:`OUTPUT_COLUMNS`."""
+    return {
+        "t": result.time,
+        "i_alpha_hat": result.stator_current[:, 0],
+        "i_beta_hat": result.stator_current[:, 1],
+        "psi_alpha_hat": result.rotor_flux[:, 0],
+        "psi_beta_hat": result.rotor_flux[:, 1],
+        "psi_magnitude_hat": result.flux_magnitude,
+        "psi_angle_hat": result.flux_angle,
+        "omega_hat": result.electrical_speed,
+        "speed_rpm_hat": result.speed_rpm,
+    }
+
+
+@dataclass(frozen=True)
+class SpeedErrorSummary:
+    """Estimated minus measured speed after a start-up share of the record is skipped.
+
+    Attributes
+    ----------
+    rms_rpm, max_rpm : float
+        RMS and maximum absolute error, rpm.
+    mean_rpm : float
+        Mean error (bias), rpm.
+    skipped_fraction : float
+        Share of the record left out at its start.
+    from_time : float
+        Time from which the error is taken, s.
+    """
+
+    rms_rpm: float
+    max_rpm: float
+    mean_rpm: float
+    skipped_fraction: float
+    from_time: float
+
+
+def speed_error_summary(time, estimated_rpm, measured_rpm,
+                        skip_fraction: float = 0.1) -> SpeedErrorSummary:
+    """RMS, max and mean of estimated minus measured speed after ``skip_fraction``."""
+    start = int(np.ceil(skip_fraction * len(time)))
+    error = np.asarray(estimated_rpm)[start:] - np.asarray(measured_rpm)[start:]
+    return SpeedErrorSummary(
+        rms_rpm=float(np.sqrt(np.mean(error**2))),
+        max_rpm=float(np.max(np.abs(error))),
+        mean_rpm=float(np.mean(error)),
+        skipped_fraction=skip_fraction,
+        from_time=float(time[start]),
+    )
+
+
+def summary_text(result: EkfResult, measured_rpm=None, skip_fraction: float = 0.1) -> str:
+    """A few lines for the terminal."""
+    n = len(result.time)
+    tail = slice(int(np.ceil(skip_fraction * n)), None)
+    lines = [
+        f"samples {n}, {result.time[-1] - result.time[0]:.4g} s at "
+        f"T = {result.config.sample_period * 1e6:.4g} us, model '{result.config.discretization}'",
+        f"estimated speed: mean {np.mean(result.speed_rpm[tail]):.2f} rpm over the last "
+        f"{100 * (1 - skip_fraction):.0f} %, final {result.speed_rpm[-1]:.2f} rpm",
+        f"estimated rotor flux magnitude: mean {np.mean(result.flux_magnitude[tail]):.4f} Wb",
+    ]
+    if measured_rpm is not None:
+        s = speed_error_summary(result.time, result.speed_rpm, measured_rpm, skip_fraction)
+        lines.append(
+            f"speed error vs speed_rpm after t = {s.from_time:.4g} s (first "
+            f"{100 * skip_fraction:.0f} % skipped): RMS {s.rms_rpm:.3f} rpm, "
+            f"max {s.max_rpm:.3f} rpm, mean {s.mean_rpm:+.3f} rpm"
+        )
+    return "\n".join(lines)
+
+
+MAX_PLOT_POINTS = 20_000
+
+
+def _decimate(n: int) -> slice:
+    return slice(None, None, max(1, n // MAX_PLOT_POINTS))
+
+
+def plot_estimate(result: EkfResult, path: str | Path, measured_rpm=None,
+                  title: str = "", zoom_duration: float = 0.1) -> Path:
+    """Three panels: estimated (and measured) speed over the record, the estimated
+    flux magnitude over the record, and the flux components over its last
+    ``zoom_duration`` seconds at full resolution (long records are thinned to
+    about :data:`MAX_PLOT_POINTS` points in the first two)."""
+    from imekf.reports.plotting import plt, save_figure
+
+    every = _decimate(len(result.time))
+    t = result.time[every]
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(9, 8.5))
+    if measured_rpm is not None:
+        ax1.plot(t, np.asarray(measured_rpm)[every], color="k", lw=1.0, label="measured")
+    ax1.plot(t, result.speed_rpm[every], color="tab:blue", lw=1.0, label="estimated")
+    ax1.set_ylabel("speed (rpm)")
+    ax1.legend(loc="best")
+    ax2.plot(t, result.flux_magnitude[every], color="k", lw=1.0)
+    ax2.set_ylabel("|psi_r| estimated (Wb)")
+    ax2.set_xlabel("time (s)")
+    zoom = result.time >= result.time[-1] - zoom_duration
+    ax3.plot(result.time[zoom], result.rotor_flux[zoom, 0], label="psi_alpha")
+    ax3.plot(result.time[zoom], result.rotor_flux[zoom, 1], label="psi_beta")
+    ax3.set_ylabel("rotor flux estimated (Wb)")
+    ax3.set_xlabel(f"time (s), last {zoom_duration:g} s")
+    ax3.legend(loc="upper right")
+    for ax in (ax1, ax2, ax3):
+        ax.grid(True, alpha=0.3)
+    if title:
+        ax1.set_title(title)
+    fig.tight_layout()
+    return save_figure(fig, path)

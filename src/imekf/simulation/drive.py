@@ -1,0 +1,560 @@
+"""The closed-loop drive: induction motor, inverter, current sensing, EKF and FOC.
+
+:func:`simulate_drive` runs the compiled loop of :mod:`imekf.simulation.drive_loop`
+(timing documented there) for a speed-reference and a load-torque
+:class:`~imekf.simulation.profiles.Profile`, with the settings of a
+:class:`DriveConfig`, and returns a :class:`DriveResult` of named arrays.
+
+Every default of :class:`DriveConfig` is named below with its reason. Those
+left as ``None`` depend on the motor and are filled in by
+:meth:`DriveConfig.resolve` from the nameplate and circuit of the motor the
+drive is set up for (``model_motor``, by default the plant motor).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
+
+from imekf.control.foc import pack_controller
+from imekf.errors import DivergenceError, ParameterError
+from imekf.estimators import ekf_kernel
+from imekf.estimators.ekf import EkfConfig
+from imekf.motor.parameters import MotorParameters
+from imekf.motor.plant import substeps_for
+from imekf.motor.steady_state import operating_point
+from imekf.simulation import drive_loop as loop
+from imekf.simulation.profiles import Profile, as_profile
+
+DEFAULT_SAMPLE_PERIOD = 100e-6
+"""s: 10 kHz, the usual PWM and control rate of a TMS320LF2407A drive like the
+paper's (the paper gives none)."""
+DEFAULT_DEAD_TIME = 2e-6
+"""s: a typical interlock time of IGBT modules of a few kW."""
+DEFAULT_CURRENT_NOISE = 0.02
+"""A (std per phase): the sensor noise of equations.md's experiment note."""
+DEFAULT_ADC_BITS = 12
+"""The ADC of a TMS320LF2407A (10 bits there; 12 bits is the common C2000 part
+and the figure used in equations.md's experiment note)."""
+ADC_FULL_SCALE_FACTOR = 2.5
+"""ADC range +-(this x rated peak current): room for the 1.5 x rated current
+limit and for transients, at about 8 mA per code on the 2.2 kW motors."""
+TORQUE_LIMIT_FACTOR = 2.0
+"""Torque limit = this x rated torque (the usual short-time overload of a
+standard drive). The paper's motor cannot produce it (breakdown about 5 N m,
+equations.md): there the current and voltage limits bind first."""
+CURRENT_LIMIT_FACTOR = 1.5
+"""Current limit = this x rated peak current (the usual 150 % overload of an
+inverter rating)."""
+DEFAULT_FLUX_MARGIN = 0.95
+"""Flux reference = this x the no-load rotor flux at rated voltage and frequency.
+5 % below rated flux leaves voltage room: the paper's motor needs about 296 V at
+1500 rpm and 0.82 Wb (the full 0.86 Wb needs 310 V of the 311.8 V of a 540 V
+link) and the 2.2 kW motulator machine carries rated torque at 1400 rpm within
+the 566 V link's 326.8 V."""
+DEFAULT_CURRENT_BANDWIDTH = 2.0 * math.pi * 400.0
+"""rad/s (400 Hz). With the 1.5 T delay of a DSP at 10 kHz the loop's phase
+margin is 90 - 1.5 T alpha_c = 68 degrees; a decade above the 50 Hz rated
+frequency."""
+DEFAULT_SPEED_BANDWIDTH = 2.0 * math.pi * 5.0
+"""rad/s (5 Hz): critically damped speed loop, within 2 % of a step after
+5.83 / alpha_s = 0.19 s; slow enough for the EKF speed estimate, whose noise the
+loop would otherwise amplify; ratio 80 to the current loop."""
+DEFAULT_FLUX_RAMP_TIME = 0.3
+"""s. With the forcing term the d current peaks at (psi_ref + tau_r psi_ref / t_ramp)
+/ L_m: 4.9 A on the paper's motor (tau_r 1.43 s), within its 9.5 A limit."""
+DEFAULT_MAGNETIZING_TIME = 0.4
+"""s: the flux ramp plus 0.1 s for the current step at the ramp's end and the
+EKF's flux estimate to settle."""
+CHUNK_TIME = 0.1
+"""s of simulated time per compiled call; ``progress`` is called between calls."""
+
+INVERTERS = {"averaged": loop.INVERTER_AVERAGED, "switched": loop.INVERTER_SWITCHED}
+ESTIMATOR_VOLTAGES = {"commanded": loop.FEED_COMMANDED, "true-average": loop.FEED_TRUE_AVERAGE}
+
+
+def default_dc_link_voltage(motor: MotorParameters) -> float:
+    """sqrt(2) x rated line voltage, rounded to the volt: the DC link of a
+    diode-bridge rectifier at light load (537 V for 380 V, 566 V for 400 V)."""
+    return float(round(math.sqrt(2.0) * motor.rated.voltage))
+
+
+def no_load_rotor_flux(motor: MotorParameters) -> float:
+    """Rotor flux of the equivalent circuit at zero slip, rated voltage and
+    frequency, Wb peak (= alpha-beta magnitude)."""
+    return operating_point(motor, 0.0).rotor_flux_rms * math.sqrt(2.0)
+
+
+def _number(name: str, value, *, positive: bool = True, allow_none: bool = False) -> None:
+    if value is None and allow_none:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"drive.{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"drive.{name} must be finite, got {value!r}")
+    if positive and not value > 0:
+        raise ParameterError(f"drive.{name} must be positive, got {value!r}")
+    if not positive and value < 0:
+        raise ParameterError(f"drive.{name} must be zero or positive, got {value!r}")
+
+
+@dataclass(frozen=True)
+class DriveConfig:
+    """Settings of the closed-loop drive (SI units; validated when built).
+
+    Parameters
+    ----------
+    sample_period : float
+        T, s: sampling, control and PWM period (:data:`DEFAULT_SAMPLE_PERIOD`).
+        The EKF runs at it too (``ekf.sample_period`` is replaced by it).
+    dc_link_voltage : float or None
+        u_dc, V; None: :func:`default_dc_link_voltage` of the nameplate.
+    inverter : str
+        ``"averaged"`` (each period's average voltage, default) or
+        ``"switched"`` (the pole voltages of a center-aligned carrier with dead
+        time, :func:`imekf.inverter.svm.switched_segments`).
+    dead_time : float
+        s, switched inverter only (:data:`DEFAULT_DEAD_TIME`).
+    estimator_voltage : str
+        Voltage fed to the EKF: ``"commanded"`` (default: the reference sent to
+        the inverter, known to the DSP, used for the period it was applied in)
+        or ``"true-average"`` (the average the inverter really applied, as a
+        voltage measurement would give).
+    current_noise : float
+        Std of the current-sensor noise on each measured phase, A
+        (:data:`DEFAULT_CURRENT_NOISE`); zero allowed.
+    adc_bits : int or None
+        ADC resolution (:data:`DEFAULT_ADC_BITS`); None: no quantisation.
+    adc_full_scale : float or None
+        ADC range +-full scale, A; None: :data:`ADC_FULL_SCALE_FACTOR` x rated
+        peak current.
+    adc_offset : tuple of 2 float
+        Offset of the phase a and phase b current channels, A (default none).
+    sensorless : bool
+        True (default): the controller uses the EKF's flux angle and speed;
+        False: the true rotor-flux angle and speed (ideal sensors).
+    current_bandwidth : float
+        alpha_c, rad/s (:data:`DEFAULT_CURRENT_BANDWIDTH`); gains
+        kp = alpha_c sigma L_s, ki = alpha_c R_sigma.
+    speed_bandwidth : float
+        alpha_s, rad/s (:data:`DEFAULT_SPEED_BANDWIDTH`); gains
+        kp = 2 alpha_s J, ki = alpha_s^2 J.
+    torque_limit : float or None
+        N m; None: :data:`TORQUE_LIMIT_FACTOR` x rated torque.
+    current_limit : float or None
+        |i_dq*| limit, A peak; None: :data:`CURRENT_LIMIT_FACTOR` x rated peak current.
+    flux_reference : float or None
+        psi_ref, Wb; None: ``flux_margin`` x :func:`no_load_rotor_flux`.
+    flux_margin : float
+        Factor for the default flux reference (:data:`DEFAULT_FLUX_MARGIN`).
+    flux_ramp_time : float
+        Ramp of psi* from 0 to psi_ref, s (:data:`DEFAULT_FLUX_RAMP_TIME`); zero:
+        psi_ref from the start (for a flying start).
+    magnetizing_time : float
+        The speed reference is held at zero before this time, s
+        (:data:`DEFAULT_MAGNETIZING_TIME`).
+    ekf : EkfConfig
+        Q, R, P0, initial state and filter model of the EKF.
+    seed : int
+        Seed of the current-sensor noise.
+    """
+
+    sample_period: float = DEFAULT_SAMPLE_PERIOD
+    dc_link_voltage: float | None = None
+    inverter: str = "averaged"
+    dead_time: float = DEFAULT_DEAD_TIME
+    estimator_voltage: str = "commanded"
+    current_noise: float = DEFAULT_CURRENT_NOISE
+    adc_bits: int | None = DEFAULT_ADC_BITS
+    adc_full_scale: float | None = None
+    adc_offset: tuple[float, float] = (0.0, 0.0)
+    sensorless: bool = True
+    current_bandwidth: float = DEFAULT_CURRENT_BANDWIDTH
+    speed_bandwidth: float = DEFAULT_SPEED_BANDWIDTH
+    torque_limit: float | None = None
+    current_limit: float | None = None
+    flux_reference: float | None = None
+    flux_margin: float = DEFAULT_FLUX_MARGIN
+    flux_ramp_time: float = DEFAULT_FLUX_RAMP_TIME
+    magnetizing_time: float = DEFAULT_MAGNETIZING_TIME
+    ekf: EkfConfig = field(default_factory=EkfConfig)
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _number("sample_period", self.sample_period)
+        for name in ("dc_link_voltage", "adc_full_scale", "torque_limit", "current_limit",
+                     "flux_reference"):
+            _number(name, getattr(self, name), allow_none=True)
+        for name in ("current_bandwidth", "speed_bandwidth", "flux_margin"):
+            _number(name, getattr(self, name))
+        for name in ("dead_time", "current_noise", "flux_ramp_time", "magnetizing_time"):
+            _number(name, getattr(self, name), positive=False)
+        if self.inverter not in INVERTERS:
+            raise ParameterError(
+                f"drive.inverter must be one of {', '.join(INVERTERS)}, got {self.inverter!r}"
+            )
+        if self.estimator_voltage not in ESTIMATOR_VOLTAGES:
+            raise ParameterError(
+                f"drive.estimator_voltage must be one of {', '.join(ESTIMATOR_VOLTAGES)}, "
+                f"got {self.estimator_voltage!r}"
+            )
+        if not self.dead_time < self.sample_period:
+            raise ParameterError(
+                f"drive.dead_time ({self.dead_time!r} s) must be shorter than "
+                f"sample_period ({self.sample_period!r} s)"
+            )
+        bits = self.adc_bits
+        if bits is not None and (isinstance(bits, bool) or not isinstance(bits, (int, np.integer))
+                                 or not 2 <= bits <= 32):
+            raise ParameterError(f"drive.adc_bits must be an integer 2..32 or None, got {bits!r}")
+        try:
+            offset = tuple(float(v) for v in self.adc_offset)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"drive.adc_offset must be two numbers (A), got {self.adc_offset!r}"
+            ) from None
+        if len(offset) != 2 or not all(math.isfinite(v) for v in offset):
+            raise ParameterError(
+                f"drive.adc_offset must be two finite numbers (A), got {self.adc_offset!r}"
+            )
+        object.__setattr__(self, "adc_offset", offset)
+        if not isinstance(self.sensorless, (bool, np.bool_)):
+            raise ParameterError(f"drive.sensorless must be true or false, got {self.sensorless!r}")
+        if not isinstance(self.ekf, EkfConfig):
+            raise ParameterError(f"drive.ekf must be an EkfConfig, got {self.ekf!r}")
+        if self.ekf.sample_period != self.sample_period:
+            object.__setattr__(self, "ekf", self.ekf.with_changes(sample_period=self.sample_period))
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
+                or self.seed < 0:
+            raise ParameterError(f"drive.seed must be a non-negative integer, got {self.seed!r}")
+
+    def with_changes(self, **changes) -> DriveConfig:
+        """A copy with some fields replaced (validated again)."""
+        names = {f.name for f in fields(self)}
+        unknown = set(changes) - names
+        if unknown:
+            raise ParameterError(f"unknown drive setting(s): {', '.join(sorted(unknown))}")
+        return replace(self, **changes)
+
+    def resolve(self, motor: MotorParameters) -> DriveConfig:
+        """This config with every motor-dependent default (None) filled in for ``motor``."""
+        peak_current = math.sqrt(2.0) * motor.rated.current
+        return replace(
+            self,
+            dc_link_voltage=(default_dc_link_voltage(motor) if self.dc_link_voltage is None
+                             else self.dc_link_voltage),
+            adc_full_scale=(ADC_FULL_SCALE_FACTOR * peak_current if self.adc_full_scale is None
+                            else self.adc_full_scale),
+            torque_limit=(TORQUE_LIMIT_FACTOR * motor.rated_torque if self.torque_limit is None
+                          else self.torque_limit),
+            current_limit=(CURRENT_LIMIT_FACTOR * peak_current if self.current_limit is None
+                           else self.current_limit),
+            flux_reference=(self.flux_margin * no_load_rotor_flux(motor)
+                            if self.flux_reference is None else self.flux_reference),
+        )
+
+    @property
+    def voltage_limit(self) -> float:
+        """Radius of the SVM linear range u_dc / sqrt(3), V (resolved configs only)."""
+        if self.dc_link_voltage is None:
+            raise ParameterError("drive.dc_link_voltage is not resolved; call resolve(motor)")
+        return self.dc_link_voltage / math.sqrt(3.0)
+
+
+@dataclass(frozen=True)
+class DriveResult:
+    """A closed-loop run: one row per sample instant t_k = k T (N rows).
+
+    Attributes
+    ----------
+    time : ndarray (N,)
+        t_k, s.
+    stator_current, rotor_flux : ndarray (N, 2)
+        True alpha-beta stator current (A) and rotor flux (Wb) at t_k.
+    electrical_speed, speed_rpm : ndarray (N,)
+        True rotor speed, electrical rad/s and mechanical rpm.
+    torque : ndarray (N,)
+        True electromagnetic torque, N m.
+    estimated_current, estimated_flux : ndarray (N, 2)
+        EKF posterior at t_k, A and Wb.
+    estimated_electrical_speed, estimated_speed_rpm : ndarray (N,)
+        EKF speed, electrical rad/s and rpm.
+    covariance_diagonal : ndarray (N, 5)
+        Diagonal of the EKF covariance (A^2, Wb^2, (rad/s)^2).
+    speed_reference_rpm : ndarray (N,)
+        Speed reference the controller used (zero while magnetising), rpm.
+    flux_reference : ndarray (N,)
+        psi*, Wb.
+    torque_reference : ndarray (N,)
+        T* of the speed PI, N m.
+    current_reference_dq, current_dq : ndarray (N, 2)
+        i_d*, i_q* and the measured current in the controller's frame, A.
+    voltage_reference : ndarray (N, 2)
+        Limited alpha-beta voltage reference computed at t_k (applied over
+        [t_k+1, t_k+2)), V.
+    applied_voltage : ndarray (N, 2)
+        Average alpha-beta voltage the inverter applied over [t_k, t_k+1), V.
+    load_torque : ndarray (N,)
+        Load torque over [t_k, t_k+1), N m.
+    sampled_current : ndarray (N, 2)
+        ADC current at t_k (noise, offset, quantisation), alpha-beta, A.
+    config : DriveConfig
+        The resolved settings.
+    pole_pairs : int
+        Of the plant motor.
+    diverged_at : int or None
+        The period where the run stopped (EKF or plant failure), else None;
+        the arrays then hold the rows before it.
+    divergence_message : str or None
+        What failed, with the index and time.
+    """
+
+    time: np.ndarray
+    stator_current: np.ndarray
+    rotor_flux: np.ndarray
+    electrical_speed: np.ndarray
+    speed_rpm: np.ndarray
+    torque: np.ndarray
+    estimated_current: np.ndarray
+    estimated_flux: np.ndarray
+    estimated_electrical_speed: np.ndarray
+    estimated_speed_rpm: np.ndarray
+    covariance_diagonal: np.ndarray
+    speed_reference_rpm: np.ndarray
+    flux_reference: np.ndarray
+    torque_reference: np.ndarray
+    current_reference_dq: np.ndarray
+    current_dq: np.ndarray
+    voltage_reference: np.ndarray
+    applied_voltage: np.ndarray
+    load_torque: np.ndarray
+    sampled_current: np.ndarray
+    config: DriveConfig = field(repr=False)
+    pole_pairs: int = 2
+    diverged_at: int | None = None
+    divergence_message: str | None = None
+
+    @property
+    def diverged(self) -> bool:
+        """True when the run stopped early."""
+        return self.diverged_at is not None
+
+    @property
+    def flux_magnitude(self) -> np.ndarray:
+        """True |psi_r|, Wb."""
+        return np.hypot(self.rotor_flux[:, 0], self.rotor_flux[:, 1])
+
+    @property
+    def flux_angle(self) -> np.ndarray:
+        """True rotor-flux angle, rad in (-pi, pi]."""
+        return np.arctan2(self.rotor_flux[:, 1], self.rotor_flux[:, 0])
+
+    @property
+    def estimated_flux_magnitude(self) -> np.ndarray:
+        """Estimated |psi_r|, Wb."""
+        return np.hypot(self.estimated_flux[:, 0], self.estimated_flux[:, 1])
+
+    @property
+    def estimated_flux_angle(self) -> np.ndarray:
+        """Estimated rotor-flux angle, rad in (-pi, pi]."""
+        return np.arctan2(self.estimated_flux[:, 1], self.estimated_flux[:, 0])
+
+    @property
+    def flux_angle_error(self) -> np.ndarray:
+        """Estimated minus true flux angle, wrapped to (-pi, pi], rad."""
+        return np.angle(np.exp(1j * (self.estimated_flux_angle - self.flux_angle)))
+
+    @property
+    def speed_error_rpm(self) -> np.ndarray:
+        """Estimated minus true speed, rpm."""
+        return self.estimated_speed_rpm - self.speed_rpm
+
+
+def _state(name: str, value) -> np.ndarray:
+    x = np.array(value, dtype=np.float64).reshape(-1)
+    if x.shape != (5,) or not np.all(np.isfinite(x)):
+        raise ParameterError(
+            f"{name} must be 5 finite numbers [i_sa, i_sb, psi_ra, psi_rb, omega_r] "
+            f"(A, Wb, electrical rad/s), got {value!r}"
+        )
+    return x
+
+
+def _drive_settings(config: DriveConfig, plant_motor: MotorParameters) -> np.ndarray:
+    drive = np.zeros(loop.N_DRIVE_SETTINGS)
+    drive[loop.D_SAMPLE_PERIOD] = config.sample_period
+    drive[loop.D_DC_LINK] = config.dc_link_voltage
+    drive[loop.D_DEAD_TIME] = config.dead_time
+    drive[loop.D_INVERTER] = INVERTERS[config.inverter]
+    drive[loop.D_FEED] = ESTIMATOR_VOLTAGES[config.estimator_voltage]
+    drive[loop.D_SENSORLESS] = 1.0 if config.sensorless else 0.0
+    drive[loop.D_DISCRETIZATION] = config.ekf.discretization_code
+    drive[loop.D_SUBSTEPS] = substeps_for(config.sample_period)
+    if config.adc_bits is not None:
+        codes = 2 ** int(config.adc_bits)
+        drive[loop.D_ADC_LSB] = 2.0 * config.adc_full_scale / codes
+        drive[loop.D_ADC_MIN_CODE] = -codes // 2
+        drive[loop.D_ADC_MAX_CODE] = codes // 2 - 1
+    drive[loop.D_OFFSET_A], drive[loop.D_OFFSET_B] = config.adc_offset
+    return drive
+
+
+def simulate_drive(
+    plant_motor: MotorParameters,
+    config: DriveConfig | None,
+    speed_reference: Profile | float,
+    load_torque: Profile | float,
+    duration: float,
+    model_motor: MotorParameters | None = None,
+    plant_initial_state=None,
+    estimator_initial_state=None,
+    progress: Callable[[float], None] | None = None,
+    raise_on_divergence: bool = True,
+) -> DriveResult:
+    """Simulate the speed-controlled drive in closed loop (compiled).
+
+    Parameters
+    ----------
+    plant_motor : MotorParameters
+        The true motor.
+    config : DriveConfig or None
+        Settings (defaults of :class:`DriveConfig` if None); motor-dependent
+        defaults are resolved for ``model_motor``.
+    speed_reference : Profile or float
+        Mechanical speed reference, rpm, against time (s). It is overridden
+        with zero before ``config.magnetizing_time``.
+    load_torque : Profile or float
+        Load torque, N m (positive opposes positive rotation).
+    duration : float
+        Simulated time, s (rounded to whole sample periods).
+    model_motor : MotorParameters, optional
+        What the controller and the EKF believe the motor is (default: the
+        plant motor); for parameter-mismatch studies.
+    plant_initial_state : array_like (5,), optional
+        True [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t = 0 (A, Wb, electrical
+        rad/s); default zero (standstill, de-energised). For a flying start.
+    estimator_initial_state : array_like (5,), optional
+        EKF initial estimate; default ``config.ekf.initial_state``.
+    progress : callable, optional
+        Called with the fraction done (0 to 1) after each :data:`CHUNK_TIME`
+        of simulated time.
+    raise_on_divergence : bool
+        If true (default) a failure of the EKF or the plant raises
+        :class:`~imekf.errors.DivergenceError` with the sample index and time;
+        if false the result is returned truncated, with ``diverged_at`` and
+        ``divergence_message`` set.
+
+    Returns
+    -------
+    DriveResult
+    """
+    if not isinstance(plant_motor, MotorParameters):
+        raise ParameterError("plant_motor must be a MotorParameters")
+    model_motor = plant_motor if model_motor is None else model_motor
+    if not isinstance(model_motor, MotorParameters):
+        raise ParameterError("model_motor must be a MotorParameters")
+    config = (DriveConfig() if config is None else config).resolve(model_motor)
+    speed_profile = as_profile("speed_reference", speed_reference)
+    load_profile = as_profile("load_torque", load_torque)
+    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0):
+        raise ParameterError(f"duration must be a positive number of seconds, got {duration!r}")
+    T = config.sample_period
+    n = max(1, int(round(duration / T)))
+
+    model_params = model_motor.pack()
+    plant_params = plant_motor.pack()
+    controller = pack_controller(
+        model_params, T, config.dc_link_voltage, config.current_bandwidth,
+        config.speed_bandwidth, config.torque_limit, config.current_limit,
+        config.flux_reference, config.flux_ramp_time, config.magnetizing_time,
+    )
+    drive = _drive_settings(config, plant_motor)
+    speed_times = speed_profile.times_array
+    speed_values = model_motor.electrical_from_rpm(speed_profile.values_array)
+    load_times = load_profile.times_array
+    load_values = load_profile.values_array
+
+    x = (np.zeros(5) if plant_initial_state is None
+         else _state("plant_initial_state", plant_initial_state))
+    x_hat = _state("estimator_initial_state",
+                   config.ekf.initial_state if estimator_initial_state is None
+                   else estimator_initial_state)
+    P = config.ekf.initial_covariance_matrix.astype(np.float64)
+    Q = config.ekf.process_noise.astype(np.float64)
+    R = config.ekf.measurement_covariance.astype(np.float64)
+    control_state = np.zeros(4)
+    memory = np.zeros(loop.N_MEMORY)
+    log = np.zeros((n, loop.N_LOG))
+    rng = np.random.default_rng(config.seed)
+
+    chunk = max(1, int(round(CHUNK_TIME / T)))
+    status, index = ekf_kernel.OK, -1
+    for start in range(0, n, chunk):
+        stop = min(start + chunk, n)
+        if config.current_noise > 0:
+            noise = config.current_noise * rng.standard_normal((stop - start, 2))
+        else:
+            noise = np.zeros((stop - start, 2))
+        status, index = loop.run_drive(
+            start, stop, plant_params, model_params, drive, controller, speed_times,
+            speed_values, load_times, load_values, noise, Q, R, x, x_hat, P, control_state,
+            memory, log,
+        )
+        if status != ekf_kernel.OK:
+            break
+        if progress is not None:
+            progress(stop / n)
+
+    diverged_at = None
+    message = None
+    rows = n
+    if status != ekf_kernel.OK:
+        diverged_at = int(index)
+        rows = diverged_at
+        what = ("the plant state is not finite" if status == loop.PLANT_NOT_FINITE
+                else f"EKF: {ekf_kernel.status_message(status)}")
+        message = f"drive diverged at sample {index} (t = {index * T:.6g} s): {what}"
+        if raise_on_divergence:
+            raise DivergenceError(message, sample_index=diverged_at, time=index * T)
+    return _result(log[:rows], T, plant_motor, config, diverged_at, message)
+
+
+def _result(log: np.ndarray, T: float, motor: MotorParameters, config: DriveConfig,
+            diverged_at: int | None, message: str | None) -> DriveResult:
+    def pair(col: int) -> np.ndarray:
+        return log[:, col:col + 2].copy()
+
+    def one(col: int) -> np.ndarray:
+        return log[:, col].copy()
+
+    speed = one(loop.L_SPEED)
+    est_speed = one(loop.L_ESTIMATE + 4)
+    return DriveResult(
+        time=np.arange(log.shape[0]) * T,
+        stator_current=pair(loop.L_CURRENT),
+        rotor_flux=pair(loop.L_FLUX),
+        electrical_speed=speed,
+        speed_rpm=motor.rpm_from_electrical(speed),
+        torque=one(loop.L_TORQUE),
+        estimated_current=pair(loop.L_ESTIMATE),
+        estimated_flux=pair(loop.L_ESTIMATE + 2),
+        estimated_electrical_speed=est_speed,
+        estimated_speed_rpm=motor.rpm_from_electrical(est_speed),
+        covariance_diagonal=log[:, loop.L_COVARIANCE:loop.L_COVARIANCE + 5].copy(),
+        speed_reference_rpm=motor.rpm_from_electrical(one(loop.L_SPEED_REF)),
+        flux_reference=one(loop.L_FLUX_REF),
+        torque_reference=one(loop.L_TORQUE_REF),
+        current_reference_dq=pair(loop.L_CURRENT_REF),
+        current_dq=pair(loop.L_CURRENT_DQ),
+        voltage_reference=pair(loop.L_VOLTAGE_REF),
+        applied_voltage=pair(loop.L_VOLTAGE_APPLIED),
+        load_torque=one(loop.L_LOAD),
+        sampled_current=pair(loop.L_SAMPLED_CURRENT),
+        config=config,
+        pole_pairs=motor.pole_pairs,
+        diverged_at=diverged_at,
+        divergence_message=message,
+    )

@@ -1,0 +1,277 @@
+"""The compiled closed loop of the drive: plant, current sampling, EKF, FOC, inverter.
+
+Timing of one period k (t_k = k T), as on a DSP that samples at the start of
+the PWM period, computes during it, and loads the new duty cycles for the next:
+
+1. sample the plant current at t_k (true current + noise + offset on phases
+   a and b, quantised by the ADC, c = -a - b, Clarke);
+2. EKF step (k >= 1): predict over [t_k-1, t_k) with the voltage applied over
+   that interval (the command computed at t_k-2, or the inverter's true
+   average voltage of that interval), correct with the current of step 1;
+   at k = 0 the initial estimate stands;
+3. controller (:func:`imekf.control.foc.foc_step`) from the estimate
+   (sensorless) or the true plant state (sensored): the voltage reference
+   u*_k, which the inverter applies over [t_k+1, t_k+2);
+4. the plant integrates [t_k, t_k+1) with the command computed at t_k-1
+   (zero at k = 0), RK4 sub-steps (:func:`imekf.motor.plant.rk4_advance`):
+   averaged inverter, one constant voltage; switched inverter, each segment of
+   :func:`imekf.inverter.svm.switched_segments` in turn (dead time, current
+   signs from t_k).
+
+Everything the loop remembers lives in arrays passed in, so consecutive calls
+over [k_start, k_stop) continue exactly. Row k of the log holds the values
+at t_k (plant state before step 4, posterior estimate, references) and the
+voltages of period k (slots ``L_*``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from imekf.control.foc import (
+    N_OUTPUTS,
+    O_FLUX_REF,
+    O_I_D,
+    O_I_D_REF,
+    O_I_Q,
+    O_I_Q_REF,
+    O_SPEED_REF,
+    O_TORQUE_REF,
+    O_U_ALPHA,
+    O_U_BETA,
+    foc_step,
+)
+from imekf.control.transforms import clarke, inverse_clarke
+from imekf.estimators.ekf_kernel import OK, ekf_step
+from imekf.inverter.svm import (
+    MAX_SWITCHED_SEGMENTS,
+    average_voltage,
+    duty_cycles,
+    switched_segments,
+)
+from imekf.motor.model import electromagnetic_torque
+from imekf.motor.plant import rk4_advance
+from imekf.simulation.profiles import evaluate
+
+# Slots of the packed drive settings (float64 array).
+D_SAMPLE_PERIOD = 0  # T, s
+D_DC_LINK = 1  # u_dc, V
+D_DEAD_TIME = 2  # s
+D_INVERTER = 3  # INVERTER_AVERAGED or INVERTER_SWITCHED
+D_FEED = 4  # FEED_COMMANDED or FEED_TRUE_AVERAGE
+D_SENSORLESS = 5  # 1 sensorless, 0 sensored
+D_DISCRETIZATION = 6  # EKF filter model code
+D_SUBSTEPS = 7  # RK4 sub-steps per period
+D_ADC_LSB = 8  # A per code; 0 = no quantisation
+D_ADC_MIN_CODE = 9  # most negative code
+D_ADC_MAX_CODE = 10  # most positive code
+D_OFFSET_A = 11  # ADC offset phase a, A
+D_OFFSET_B = 12  # ADC offset phase b, A
+N_DRIVE_SETTINGS = 13
+
+INVERTER_AVERAGED = 0
+INVERTER_SWITCHED = 1
+FEED_COMMANDED = 0
+FEED_TRUE_AVERAGE = 1
+
+# Slots of the loop memory carried between periods and chunks.
+M_U_NEXT_ALPHA = 0  # command computed at t_k-1, applied over [t_k, t_k+1), V
+M_U_NEXT_BETA = 1
+M_U_FILTER_ALPHA = 2  # voltage the EKF uses over [t_k-1, t_k), V
+M_U_FILTER_BETA = 3
+N_MEMORY = 4
+
+# Columns of the log (one row per sample instant t_k).
+L_CURRENT = 0  # true stator current alpha, beta (2), A
+L_FLUX = 2  # true rotor flux alpha, beta (2), Wb
+L_SPEED = 4  # true rotor speed, electrical rad/s
+L_TORQUE = 5  # electromagnetic torque, N m
+L_ESTIMATE = 6  # EKF posterior (5): current (2), flux (2), speed
+L_SPEED_REF = 11  # speed reference used, electrical rad/s
+L_FLUX_REF = 12  # psi*, Wb
+L_CURRENT_REF = 13  # i_d*, i_q* (2), A
+L_CURRENT_DQ = 15  # measured i_d, i_q in the controller frame (2), A
+L_VOLTAGE_REF = 17  # voltage reference computed at t_k, alpha, beta (2), V
+L_VOLTAGE_APPLIED = 19  # average voltage applied over [t_k, t_k+1) (2), V
+L_LOAD = 21  # load torque over [t_k, t_k+1), N m
+L_SAMPLED_CURRENT = 22  # ADC current alpha, beta (2), A
+L_COVARIANCE = 24  # diagonal of P (5)
+L_TORQUE_REF = 29  # T*, N m
+N_LOG = 30
+
+PLANT_NOT_FINITE = 101
+"""Status returned when the plant state stops being finite (EKF codes are below 100)."""
+
+
+@njit(cache=True)
+def adc_sample(current, noise, offset, lsb, min_code, max_code):
+    """One phase current through the sensor and the ADC, A.
+
+    Mid-tread quantiser: code = round((i + noise + offset) / lsb) clipped to
+    [min_code, max_code]; value = code lsb. ``lsb`` zero skips quantisation.
+    """
+    value = current + noise + offset
+    if lsb > 0.0:
+        code = math.floor(value / lsb + 0.5)
+        code = min(max(code, min_code), max_code)
+        value = code * lsb
+    return value
+
+
+@njit(cache=True)
+def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
+              speed_times, speed_values, load_times, load_values, noise, Q, R,
+              x, x_hat, P, control_state, memory, log):
+    """Run periods k_start .. k_stop - 1 of the closed loop, state updated in place.
+
+    Parameters
+    ----------
+    k_start, k_stop : int
+        Period range.
+    plant_params, model_params : ndarray
+        Packed parameters of the true motor and of the controller's and
+        EKF's model of it.
+    drive : ndarray
+        Drive settings (slots ``D_*``).
+    controller : ndarray
+        :func:`imekf.control.foc.pack_controller`.
+    speed_times, speed_values : ndarray
+        Speed reference corners: s, electrical rad/s.
+    load_times, load_values : ndarray
+        Load torque corners: s, N m.
+    noise : ndarray, shape (k_stop - k_start, 2)
+        Current-sensor noise of phases a and b for these periods, A.
+    Q, R : ndarray
+        EKF noise covariances.
+    x : ndarray, shape (5,)
+        Plant state at t_k_start; advanced.
+    x_hat, P : ndarray
+        EKF posterior at t_k_start - 1 (or the initial estimate); advanced.
+    control_state : ndarray
+        Controller memory; updated.
+    memory : ndarray, shape (N_MEMORY,)
+        Loop memory (slots ``M_*``); updated.
+    log : ndarray, shape (N, N_LOG)
+        Rows k_start .. k_stop - 1 are written.
+
+    Returns
+    -------
+    (int, int)
+        (status, index): (0, -1) when all periods ran; otherwise the EKF
+        status code (or :data:`PLANT_NOT_FINITE`) and the period where it
+        failed (log rows from it on are not valid).
+    """
+    T = drive[D_SAMPLE_PERIOD]
+    u_dc = drive[D_DC_LINK]
+    dead_time = drive[D_DEAD_TIME]
+    switched = int(drive[D_INVERTER]) == INVERTER_SWITCHED
+    true_average = int(drive[D_FEED]) == FEED_TRUE_AVERAGE
+    sensorless = drive[D_SENSORLESS] != 0.0
+    discretization = int(drive[D_DISCRETIZATION])
+    n_substeps = int(drive[D_SUBSTEPS])
+    lsb = drive[D_ADC_LSB]
+    min_code = drive[D_ADC_MIN_CODE]
+    max_code = drive[D_ADC_MAX_CODE]
+    offset_a = drive[D_OFFSET_A]
+    offset_b = drive[D_OFFSET_B]
+
+    work = np.zeros((4, 5, 5))
+    innovation = np.zeros(2)
+    rk4_work = np.zeros((5, 5))
+    out = np.zeros(N_OUTPUTS)
+    seg_duration = np.zeros(MAX_SWITCHED_SEGMENTS)
+    seg_u_alpha = np.zeros(MAX_SWITCHED_SEGMENTS)
+    seg_u_beta = np.zeros(MAX_SWITCHED_SEGMENTS)
+
+    for k in range(k_start, k_stop):
+        t = k * T
+        j = k - k_start
+
+        # 1. current sampling at t_k
+        i_a, i_b, _ = inverse_clarke(x[0], x[1])
+        s_a = adc_sample(i_a, noise[j, 0], offset_a, lsb, min_code, max_code)
+        s_b = adc_sample(i_b, noise[j, 1], offset_b, lsb, min_code, max_code)
+        y_alpha, y_beta = clarke(s_a, s_b, -s_a - s_b)
+
+        # 2. EKF over [t_k-1, t_k)
+        if k > 0:
+            status = ekf_step(x_hat, P, memory[M_U_FILTER_ALPHA], memory[M_U_FILTER_BETA],
+                              y_alpha, y_beta, Q, R, model_params, T, discretization,
+                              work, innovation)
+            if status != OK:
+                return status, k
+
+        # 3. controller
+        speed_ref, speed_slope = evaluate(t, speed_times, speed_values)
+        if sensorless:
+            foc_step(t, speed_ref, speed_slope, y_alpha, y_beta, x_hat[2], x_hat[3],
+                     x_hat[4], model_params, controller, control_state, out)
+        else:
+            foc_step(t, speed_ref, speed_slope, y_alpha, y_beta, x[2], x[3], x[4],
+                     model_params, controller, control_state, out)
+
+        row = log[k]
+        for m in range(2):
+            row[L_CURRENT + m] = x[m]
+            row[L_FLUX + m] = x[2 + m]
+        row[L_SPEED] = x[4]
+        row[L_TORQUE] = electromagnetic_torque(x[0], x[1], x[2], x[3], plant_params)
+        for m in range(5):
+            row[L_ESTIMATE + m] = x_hat[m]
+            row[L_COVARIANCE + m] = P[m, m]
+        row[L_SPEED_REF] = out[O_SPEED_REF]
+        row[L_FLUX_REF] = out[O_FLUX_REF]
+        row[L_CURRENT_REF] = out[O_I_D_REF]
+        row[L_CURRENT_REF + 1] = out[O_I_Q_REF]
+        row[L_CURRENT_DQ] = out[O_I_D]
+        row[L_CURRENT_DQ + 1] = out[O_I_Q]
+        row[L_VOLTAGE_REF] = out[O_U_ALPHA]
+        row[L_VOLTAGE_REF + 1] = out[O_U_BETA]
+        row[L_SAMPLED_CURRENT] = y_alpha
+        row[L_SAMPLED_CURRENT + 1] = y_beta
+        row[L_TORQUE_REF] = out[O_TORQUE_REF]
+
+        # 4. plant over [t_k, t_k+1) with the command computed at t_k-1
+        load, _ = evaluate(t, load_times, load_values)
+        u_alpha = memory[M_U_NEXT_ALPHA]
+        u_beta = memory[M_U_NEXT_BETA]
+        d_a, d_b, d_c = duty_cycles(u_alpha, u_beta, u_dc)
+        if switched:
+            i_a, i_b, i_c = inverse_clarke(x[0], x[1])
+            count = switched_segments(d_a, d_b, d_c, u_dc, dead_time, i_a, i_b, i_c, T,
+                                      seg_duration, seg_u_alpha, seg_u_beta)
+            avg_alpha = 0.0
+            avg_beta = 0.0
+            for s in range(count):
+                duration = seg_duration[s]
+                steps = max(1, int(math.ceil(n_substeps * duration / T - 1e-9)))
+                rk4_advance(x, seg_u_alpha[s], seg_u_beta[s], load, False, plant_params,
+                            duration, steps, rk4_work)
+                avg_alpha += duration * seg_u_alpha[s]
+                avg_beta += duration * seg_u_beta[s]
+            avg_alpha /= T
+            avg_beta /= T
+        else:
+            avg_alpha, avg_beta = average_voltage(d_a, d_b, d_c, u_dc)
+            rk4_advance(x, avg_alpha, avg_beta, load, False, plant_params, T, n_substeps,
+                        rk4_work)
+        row[L_VOLTAGE_APPLIED] = avg_alpha
+        row[L_VOLTAGE_APPLIED + 1] = avg_beta
+        row[L_LOAD] = load
+
+        if true_average:
+            memory[M_U_FILTER_ALPHA] = avg_alpha
+            memory[M_U_FILTER_BETA] = avg_beta
+        else:
+            memory[M_U_FILTER_ALPHA] = u_alpha
+            memory[M_U_FILTER_BETA] = u_beta
+        memory[M_U_NEXT_ALPHA] = out[O_U_ALPHA]
+        memory[M_U_NEXT_BETA] = out[O_U_BETA]
+
+        for m in range(5):
+            if not math.isfinite(x[m]):
+                return PLANT_NOT_FINITE, k
+    return OK, -1

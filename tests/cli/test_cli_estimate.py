@@ -1,0 +1,153 @@
+"""`imekf estimate`: a log from the project's plant goes in, estimates come out;
+bad input exits 2 with one line naming the problem and leaves no partial output."""
+
+import numpy as np
+import pytest
+from sim_data import loaded_steady_state_log
+
+from imekf.cli.main import main
+from imekf.io.tables import read_table, write_table
+
+
+@pytest.fixture(scope="module")
+def log_columns(loaded_motor):
+    voltage, current, truth = loaded_steady_state_log(
+        loaded_motor, loaded_motor.rated_torque, duration=0.5
+    )
+    n = len(current)
+    return {
+        "t": np.arange(n) * 1e-4,
+        "u_alpha": voltage[:, 0],
+        "u_beta": voltage[:, 1],
+        "i_alpha": current[:, 0],
+        "i_beta": current[:, 1],
+        "speed_rpm": loaded_motor.rpm_from_electrical(truth[:, 4]),
+    }
+
+
+@pytest.fixture()
+def log_csv(tmp_path, log_columns):
+    path = tmp_path / "log.csv"
+    write_table(path, log_columns)
+    return path
+
+
+def test_estimate_writes_one_row_per_input_row(tmp_path, log_csv, log_columns, capsys):
+    out = tmp_path / "est.csv"
+    fig = tmp_path / "est.png"
+    code = main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
+                 "--plot", str(fig), "--no-progress"])
+    assert code == 0
+    table = read_table(out)
+    assert list(table) == ["t", "i_alpha_hat", "i_beta_hat", "psi_alpha_hat", "psi_beta_hat",
+                           "psi_magnitude_hat", "psi_angle_hat", "omega_hat", "speed_rpm_hat"]
+    assert len(table["t"]) == len(log_columns["t"])
+    np.testing.assert_allclose(table["t"], log_columns["t"])
+    tail = slice(len(table["t"]) // 2, None)
+    np.testing.assert_allclose(table["speed_rpm_hat"][tail], log_columns["speed_rpm"][tail],
+                               atol=7.2)  # 0.5 % of rated speed
+    text = capsys.readouterr().out
+    assert "RMS" in text and "first 10 % skipped" in text
+    assert fig.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_estimate_from_phase_columns_equals_alpha_beta(tmp_path, log_columns, capsys):
+    s3 = np.sqrt(3.0)
+    phases = {"t": log_columns["t"]}
+    for kind in ("u", "i"):
+        alpha, beta = log_columns[f"{kind}_alpha"], log_columns[f"{kind}_beta"]
+        phases[f"{kind}_a"] = alpha
+        phases[f"{kind}_b"] = -0.5 * alpha + s3 / 2 * beta
+        phases[f"{kind}_c"] = -0.5 * alpha - s3 / 2 * beta
+    write_table(tmp_path / "phases.csv", phases)
+    write_table(tmp_path / "ab.csv", {k: log_columns[k] for k in
+                                      ("t", "u_alpha", "u_beta", "i_alpha", "i_beta")})
+    for name in ("phases", "ab"):
+        assert main(["estimate", str(tmp_path / f"{name}.csv"), "--motor", "motulator-2.2kw",
+                     "--out", str(tmp_path / f"{name}-est.csv"), "--no-progress"]) == 0
+    a = read_table(tmp_path / "phases-est.csv")["speed_rpm_hat"]
+    b = read_table(tmp_path / "ab-est.csv")["speed_rpm_hat"]
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-6)
+
+
+def test_config_file_and_euler(tmp_path, log_csv, capsys):
+    cfg = tmp_path / "ekf.toml"
+    cfg.write_text('[ekf]\ndiscretization = "euler"\nprocess_noise_speed = 0.01\n')
+    out = tmp_path / "est.csv"
+    assert main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
+                 "--config", str(cfg), "--no-progress"]) == 0
+    assert "model 'euler'" in capsys.readouterr().out
+
+
+def _edit_csv(path, row, column, value):
+    lines = path.read_text().splitlines()
+    header = lines[0].split(",")
+    cells = lines[row].split(",")
+    cells[header.index(column)] = value
+    lines[row] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+
+
+@pytest.mark.parametrize(
+    "mutate, words",
+    [
+        (lambda p: p.write_text(p.read_text().replace("i_alpha", "i_alfa", 1)),
+         ["i_alpha", "i_alfa"]),
+        (lambda p: _edit_csv(p, 17, "u_beta", "abc"), ["u_beta", "abc"]),
+        (lambda p: _edit_csv(p, 40, "i_beta", "nan"), ["i_beta", "NaN"]),
+        (lambda p: _edit_csv(p, 40, "i_beta", "inf"), ["i_beta"]),
+        (lambda p: _edit_csv(p, 30, "t", "0.0001"), ["t", "increasing"]),
+        (lambda p: _edit_csv(p, 30, "t", "0.00295"), ["t", "uniform"]),
+        (lambda p: p.write_text("\n".join(p.read_text().splitlines()[:4]) + "\n"), ["rows"]),
+    ],
+)
+def test_bad_input_exits_2_and_keeps_old_output(tmp_path, log_csv, capsys, mutate, words):
+    out = tmp_path / "est.csv"
+    out.write_text("old results\n")
+    mutate(log_csv)
+    code = main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
+                 "--no-progress"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    for word in words:
+        assert word.lower() in err.lower(), err
+    assert out.read_text() == "old results\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["est.csv", "log.csv"]
+
+
+def test_unknown_motor_and_bad_config_key(tmp_path, log_csv, capsys):
+    out = tmp_path / "est.csv"
+    assert main(["estimate", str(log_csv), "--motor", "nope", "--out", str(out)]) == 2
+    assert "unknown motor 'nope'" in capsys.readouterr().err
+    cfg = tmp_path / "ekf.toml"
+    cfg.write_text("[ekf]\nprocess_noise_sped = 0.01\n")
+    assert main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
+                 "--config", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "unknown key 'process_noise_sped'" in err and "process_noise_speed" in err
+    assert not out.exists()
+
+
+def test_sample_period_mismatch(tmp_path, log_csv, capsys):
+    out = tmp_path / "est.csv"
+    assert main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
+                 "--sample-period", "5e-5"]) == 2
+    assert "sample" in capsys.readouterr().err.lower()
+
+
+def test_voltage_timing_applied_until(tmp_path, log_columns, capsys):
+    """A log whose voltage column is the one applied up to t_k gives the same estimates."""
+    shifted = dict(log_columns)
+    for key in ("u_alpha", "u_beta"):
+        shifted[key] = np.concatenate([[0.0], log_columns[key][:-1]])
+    write_table(tmp_path / "until.csv", shifted)
+    write_table(tmp_path / "from.csv", log_columns)
+    for name, timing in (("until", "applied-until"), ("from", "applied-from")):
+        assert main(["estimate", str(tmp_path / f"{name}.csv"), "--motor", "motulator-2.2kw",
+                     "--out", str(tmp_path / f"{name}-est.csv"), "--voltage-timing", timing,
+                     "--no-progress"]) == 0
+    a = read_table(tmp_path / "until-est.csv")
+    b = read_table(tmp_path / "from-est.csv")
+    assert len(a["t"]) == len(b["t"])  # one row per input row
+    np.testing.assert_allclose(a["speed_rpm_hat"], b["speed_rpm_hat"], rtol=1e-12)

@@ -1,0 +1,137 @@
+"""atomic_write and helpers: all or nothing."""
+
+from __future__ import annotations
+
+import os
+import stat
+
+import pytest
+
+from imekf.errors import ParameterError
+from imekf.io.atomic import atomic_open, atomic_write, atomic_write_bytes, atomic_write_text
+
+
+class Boom(Exception):
+    pass
+
+
+def test_success_creates_file_and_leaves_no_temp(tmp_path):
+    target = tmp_path / "out.txt"
+    with atomic_write(target) as temp:
+        assert temp.parent == tmp_path
+        assert temp.name.startswith(".out.tmp-") and temp.suffix == ".txt"
+        assert temp.exists() and not target.exists()
+        temp.write_text("new")
+    assert target.read_text() == "new"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.txt"]
+
+
+def test_success_replaces_existing(tmp_path):
+    target = tmp_path / "out.txt"
+    target.write_text("old")
+    with atomic_write(target) as temp:
+        temp.write_text("new")
+    assert target.read_text() == "new"
+    assert len(list(tmp_path.iterdir())) == 1
+
+
+def test_failure_leaves_no_file(tmp_path):
+    target = tmp_path / "out.txt"
+    with pytest.raises(Boom), atomic_write(target) as temp:
+        temp.write_text("partial")
+        raise Boom
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failure_keeps_old_file(tmp_path):
+    target = tmp_path / "out.txt"
+    target.write_text("old")
+    with pytest.raises(Boom), atomic_write(target) as temp:
+        temp.write_text("partial")
+        raise Boom
+    assert target.read_text() == "old"
+    assert list(tmp_path.iterdir()) == [target]
+
+
+def test_interrupt_keeps_old_file(tmp_path):
+    target = tmp_path / "out.txt"
+    target.write_text("old")
+    with pytest.raises(KeyboardInterrupt), atomic_open(target) as handle:
+        handle.write("partial")
+        raise KeyboardInterrupt
+    assert target.read_text() == "old"
+    assert list(tmp_path.iterdir()) == [target]
+
+
+def test_writer_removing_temp_raises_and_keeps_old(tmp_path):
+    target = tmp_path / "out.txt"
+    target.write_text("old")
+    with pytest.raises(FileNotFoundError), atomic_write(target) as temp:
+        temp.unlink()
+    assert target.read_text() == "old"
+
+
+def test_keeps_permissions_of_replaced_file(tmp_path):
+    target = tmp_path / "private.txt"
+    target.write_text("old")
+    target.chmod(0o600)
+    atomic_write_text(target, "new")
+    assert stat.S_IMODE(target.stat().st_mode) == 0o600
+
+
+def test_new_file_gets_umask_permissions(tmp_path):
+    umask = os.umask(0o022)
+    os.umask(umask)
+    target = tmp_path / "new.txt"
+    atomic_write_text(target, "x")
+    assert stat.S_IMODE(target.stat().st_mode) == 0o666 & ~umask
+
+
+def test_text_and_bytes_helpers(tmp_path):
+    atomic_write_text(tmp_path / "a.txt", "line\r\nnext\n")
+    assert (tmp_path / "a.txt").read_bytes() == b"line\r\nnext\n"
+    atomic_write_bytes(tmp_path / "b.bin", b"\x00\x01", durable=False)
+    assert (tmp_path / "b.bin").read_bytes() == b"\x00\x01"
+    with atomic_open(tmp_path / "c.bin", "wb") as handle:
+        handle.write(b"abc")
+    assert (tmp_path / "c.bin").read_bytes() == b"abc"
+
+
+def test_bad_mode(tmp_path):
+    with (
+        pytest.raises(ParameterError, match=r"mode='a'.*'w', 'wt', 'wb'"),
+        atomic_open(tmp_path / "x.txt", "a"),
+    ):
+        pass
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_missing_directory(tmp_path):
+    with (
+        pytest.raises(FileNotFoundError, match="directory does not exist"),
+        atomic_write(tmp_path / "no" / "out.txt"),
+    ):
+        pass
+
+
+def test_symlink_is_written_through(tmp_path):
+    real = tmp_path / "real.txt"
+    real.write_text("old")
+    link = tmp_path / "link.txt"
+    link.symlink_to(real)
+    atomic_write_text(link, "new")
+    assert link.is_symlink() and real.read_text() == "new"
+
+
+def test_savefig_infers_format_from_kept_suffix(tmp_path):
+    matplotlib = pytest.importorskip("matplotlib")
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(1, 1))
+    figure.add_subplot().plot([0, 1], [1, 0])
+    for name, magic in (("fig.png", b"\x89PNG"), ("fig.pdf", b"%PDF")):
+        with atomic_write(tmp_path / name) as temp:
+            figure.savefig(temp)
+        assert (tmp_path / name).read_bytes().startswith(magic)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.pdf", "fig.png"]

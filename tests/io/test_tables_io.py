@@ -1,0 +1,190 @@
+"""write_table / read_table: CSV and Parquet round trips, validation, atomic writing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from imekf.errors import InputDataError, ParameterError
+from imekf.io.tables import read_table, write_table
+
+SPECIAL = np.array(
+    [
+        0.0,
+        -0.0,
+        1.0,
+        0.1,
+        1 / 3,
+        np.pi * 1e300,
+        5e-324,
+        2.2250738585072014e-308,
+        -1e22,
+        np.nan,
+        np.inf,
+        -np.inf,
+        123456789.123456789,
+        2.0**53 + 2,
+    ]
+)
+
+
+def assert_bitwise_equal(actual: np.ndarray, expected: np.ndarray) -> None:
+    """Identical float64 bits (signed zeros included); any NaN matches any NaN payload."""
+    assert actual.dtype == np.float64
+    nan = np.isnan(expected)
+    np.testing.assert_array_equal(np.isnan(actual), nan)
+    np.testing.assert_array_equal(actual[~nan].view(np.int64), expected[~nan].view(np.int64))
+
+
+@pytest.mark.parametrize("name", ["table.csv", "table.parquet", "table.pq", "TABLE.CSV"])
+def test_float_round_trip_is_exact(tmp_path, name):
+    rng = np.random.default_rng(7)
+    columns = {
+        "special": SPECIAL,
+        "random": rng.normal(scale=1e3, size=SPECIAL.size),
+        "integral_floats": np.arange(SPECIAL.size, dtype=np.float64) - 3.0,
+    }
+    back = read_table(write_table(tmp_path / name, columns))
+    assert list(back) == list(columns)
+    for key, values in columns.items():
+        assert_bitwise_equal(back[key], values)
+
+
+@settings(max_examples=25, deadline=None)
+@given(values=arrays(np.float64, st.integers(1, 30), elements=st.floats(width=64)))
+def test_csv_float_round_trip_property(tmp_path_factory, values):
+    path = tmp_path_factory.mktemp("prop") / "x.csv"
+    back = read_table(write_table(path, {"x": values}, durable=False))
+    assert_bitwise_equal(back["x"], values)
+
+
+def test_csv_header_is_plain_and_quotes_only_when_needed(tmp_path):
+    path = write_table(tmp_path / "t.csv", {"t": [0.0, 0.5], "a,b": [1.0, 2.0]})
+    assert path.read_text().splitlines() == ['t,"a,b"', "0,1", "0.5,2"]
+    assert list(read_table(path)) == ["t", "a,b"]
+
+
+def test_csv_types(tmp_path):
+    columns = {
+        "n": np.arange(3, dtype=np.int64),
+        "flag": np.array([True, False, True]),
+        "label": np.array(["a", "b c", "d"]),
+    }
+    back = read_table(write_table(tmp_path / "t.csv", columns))
+    assert back["n"].dtype == np.float64  # CSV has no types: numbers are float64
+    np.testing.assert_array_equal(back["n"], [0.0, 1.0, 2.0])
+    np.testing.assert_array_equal(back["flag"], columns["flag"])
+    assert list(back["label"]) == ["a", "b c", "d"]
+
+
+def test_parquet_keeps_types(tmp_path):
+    columns = {
+        "n": np.arange(3, dtype=np.int32),
+        "flag": np.array([True, False, True]),
+        "x": np.array([0.5, 1.5, 2.5], dtype=np.float32),
+    }
+    back = read_table(write_table(tmp_path / "t.parquet", columns))
+    for key, values in columns.items():
+        assert back[key].dtype == values.dtype
+        np.testing.assert_array_equal(back[key], values)
+    assert pq.read_metadata(tmp_path / "t.parquet").num_rows == 3
+
+
+def test_zero_rows(tmp_path):
+    back = read_table(write_table(tmp_path / "empty.csv", {"a": np.array([]), "b": []}))
+    assert back["a"].shape == (0,) and back["b"].shape == (0,)
+
+
+def test_csv_column_turning_to_text_late_falls_back_to_inference(tmp_path):
+    path = tmp_path / "late.csv"
+    path.write_text("x,y\n" + "1.5,2\n" * 300_000 + "abc,3\n")  # past the first 1 MB block
+    back = read_table(path)
+    assert back["x"].dtype == object and back["x"][-1] == "abc"
+    assert back["y"].dtype == np.float64
+
+
+@pytest.mark.parametrize("name", ["t.txt", "t.json", "t"])
+def test_unknown_suffix(tmp_path, name):
+    with pytest.raises(ParameterError, match=r"unknown suffix.*'.csv', '.parquet', '.pq'"):
+        write_table(tmp_path / name, {"a": [1.0]})
+    (tmp_path / name).write_text("a\n1\n")
+    with pytest.raises(InputDataError, match=r"unknown suffix.*'.csv', '.parquet', '.pq'"):
+        read_table(tmp_path / name)
+
+
+@pytest.mark.parametrize(
+    ("columns", "pattern"),
+    [
+        ({}, "non-empty mapping"),
+        ({"a": np.zeros((2, 2))}, r"column 'a' has shape \(2, 2\), expected 1-D"),
+        ({"a": [1.0, 2.0], "b": [1.0]}, "column 'b' has 1 values but column 'a' has 2"),
+        ({"": [1.0]}, "column name ''"),
+        ({" a": [1.0]}, "whitespace"),
+        ({"a\nb": [1.0]}, "line break"),
+        ({"z": np.array([1j])}, "column 'z'.*cannot be stored"),
+    ],
+)
+def test_bad_columns(tmp_path, columns, pattern):
+    with pytest.raises(ParameterError, match=pattern):
+        write_table(tmp_path / "t.csv", columns)
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("name", ["t.csv", "t.parquet"])
+def test_failed_write_keeps_old_file(tmp_path, monkeypatch, name):
+    target = write_table(tmp_path / name, {"a": [1.0, 2.0]})
+    old = target.read_bytes()
+
+    def fail(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr("imekf.io.tables.pq.write_table", fail)
+    monkeypatch.setattr("imekf.io.tables.pacsv.write_csv", fail)
+    with pytest.raises(OSError, match="disk full"):
+        write_table(target, {"a": [3.0, 4.0]})
+    assert target.read_bytes() == old
+    assert list(tmp_path.iterdir()) == [target]
+
+
+def test_read_missing_file(tmp_path):
+    with pytest.raises(InputDataError, match="none.parquet: file not found"):
+        read_table(tmp_path / "none.parquet")
+
+
+def test_read_duplicate_names(tmp_path):
+    path = tmp_path / "dup.csv"
+    path.write_text("a, b,b\n1,2,3\n")
+    with pytest.raises(
+        InputDataError, match=r"dup.csv: column 'b' appears 2 times \(columns 2, 3\)"
+    ):
+        read_table(path)
+
+
+def test_read_bad_row(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("a,b\n1,2\n3,4\n5\n")
+    with pytest.raises(InputDataError, match=r"bad.csv: data row 3 \(line 4\): 1 fields"):
+        read_table(path)
+
+
+def test_type_csv_cannot_hold(tmp_path):
+    records = np.empty(2, dtype=object)
+    records[:] = [{"x": 1}, {"x": 2}]
+    with pytest.raises(ParameterError, match="t.csv: cannot write as csv"):
+        write_table(tmp_path / "t.csv", {"records": records})
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_csv_written_in_parallel_slices_is_identical(tmp_path, monkeypatch):
+    rng = np.random.default_rng(3)
+    columns = {"t": np.arange(1000) * 1e-4, "x": rng.normal(size=1000)}
+    whole = write_table(tmp_path / "whole.csv", columns).read_bytes()
+    monkeypatch.setattr("imekf.io.tables._CSV_SLICE_ROWS", 64)
+    monkeypatch.setattr("imekf.io.tables.os.cpu_count", lambda: 2)
+    sliced = write_table(tmp_path / "sliced.csv", columns)
+    assert sliced.read_bytes() == whole
+    assert_bitwise_equal(read_table(sliced)["x"], columns["x"])
