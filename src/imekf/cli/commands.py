@@ -61,3 +61,120 @@ def register(sub) -> None:
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
     p.set_defaults(handler=_cmd_estimate)
+    register_drive_commands(sub)
+
+
+# The paper's figures (Fig. 3) set no numeric targets; these are the project's
+# acceptance limits for the reproduction (issue "sensorless vector control ...").
+REPRODUCE_LIMITS = {
+    "flux_magnitude_ripple_percent": lambda v: ("< 1 %", v < 1.0),
+    "flux_phase_shift_deg": lambda v: ("90 +- 1 deg", abs(v - 90.0) <= 1.0),
+    "flux_estimation_error_percent": lambda v: ("< 2 %", v < 2.0),
+    "speed_error_rms_rpm_steady": lambda v: ("< 3 rpm", v < 3.0),
+    "speed_error_max_rpm_startup": lambda v: ("< 30 rpm", v < 30.0),
+}
+
+ASSUMPTIONS = (
+    "The paper gives the motor's circuit and nameplate only. Assumed here (each settable):",
+    "  rotor inertia 0.015 kg m^2, no friction (motor file paper-2.2kw)",
+    "  sample/PWM period 100 us, 540 V DC link (sqrt(2) x 380 V), averaged SVM inverter",
+    "  12-bit current ADC over +-2.5 x rated peak current, 0.02 A noise per phase",
+    "  EKF: zero-order-hold filter model (the paper's Euler model is biased, docs/estimator.md),",
+    "       Q, R, P0 of imekf.estimators.ekf.EkfConfig; fed the commanded voltage",
+    "  flux reference 0.95 x no-load rated flux; speed ramp 0 -> 1500 rpm in 1 s after",
+    "       0.4 s of flux build-up; current loops 200 Hz, speed loop 5 Hz",
+    "The paper's motor CANNOT carry rated load: its breakdown torque at rated voltage is",
+    "  about 5.0 N m against a rated 14.6 N m (imekf motor paper-2.2kw). No-load only;",
+    "  use motulator-2.2kw for loaded work.",
+)
+
+
+def _run_with_progress(scenario, label: str, progress: bool):
+    from imekf.scenarios.scenario import run_scenario
+
+    return run_scenario(scenario, progress=Progress(label) if progress else None,
+                        raise_on_divergence=False)
+
+
+def _report_divergence(result) -> None:
+    if result.diverged:
+        import sys
+
+        print(f"warning: {result.divergence_message}; the outputs hold the run up to there",
+              file=sys.stderr)
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    import time
+
+    from imekf.io.scenario_file import load_scenario
+    from imekf.reports.run_report import metrics_table, write_run
+
+    scenario = load_scenario("paper-startup")
+    if args.euler:
+        scenario = scenario.with_drive(ekf=scenario.drive.ekf.with_changes(
+            discretization="euler"))
+    start = time.perf_counter()
+    result = _run_with_progress(scenario, "reproduce", args.progress)
+    simulated = time.perf_counter() - start
+    report = write_run(
+        scenario, result, args.out, speed_plot_until=2.2,
+        extra={"assumptions": list(ASSUMPTIONS), "simulation_wall_time_s": simulated},
+    )
+    print("imekf reproduce: the paper's experiment (Fig. 3), paper's motor, sensorless EKF")
+    print("\n".join(ASSUMPTIONS))
+    print(f"\nsimulated {scenario.duration:g} s in {simulated:.2f} s; metrics "
+          f"(steady state = last {scenario.steady_window:g} s):")
+    print(metrics_table(report["metrics"], REPRODUCE_LIMITS))
+    _report_divergence(result)
+    print("\nfiles:")
+    for label, path in report["files"].items():
+        print(f"  {label:18} {path}")
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from imekf.io.scenario_file import load_scenario
+    from imekf.reports.run_report import metrics_table, write_run
+
+    scenario = load_scenario(args.scenario)
+    if args.sensored:
+        scenario = scenario.with_drive(sensorless=False)
+    if args.duration:
+        scenario = scenario.shortened(args.duration)
+    result = _run_with_progress(scenario, "simulate", args.progress)
+    out = args.out or f"imekf-{scenario.name}"
+    report = write_run(scenario, result, out)
+    print(f"scenario {scenario.name}: {scenario.description}")
+    print(metrics_table(report["metrics"]))
+    _report_divergence(result)
+    print("files:")
+    for label, path in report["files"].items():
+        print(f"  {label:18} {path}")
+    return 0
+
+
+def register_drive_commands(sub) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        help="the paper's experiment: sensorless start-up of the paper's motor to 1500 rpm",
+        description="Reproduce the paper's Fig. 3: magnetise, start from standstill to "
+                    "1500 rpm (50 Hz), no load, sensorless EKF; write figures, traces and "
+                    "metrics.",
+    )
+    p.add_argument("--out", default="imekf-reproduce", metavar="DIR",
+                   help="output folder (default: imekf-reproduce)")
+    p.add_argument("--euler", action="store_true",
+                   help="use the paper's Euler filter model instead of the zero-order hold")
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.set_defaults(handler=_cmd_reproduce)
+
+    p = sub.add_parser("simulate", help="run a drive scenario (TOML file or shipped name)")
+    p.add_argument("scenario", help="scenario .toml file or shipped name "
+                                    "(see imekf simulate --list)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default imekf-NAME)")
+    p.add_argument("--sensored", action="store_true",
+                   help="use the true flux angle and speed instead of the EKF")
+    p.add_argument("--duration", type=float, metavar="S", help="cut the run to S seconds")
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.set_defaults(handler=_cmd_simulate)

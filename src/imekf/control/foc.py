@@ -507,9 +507,30 @@ def pack_controller(
     return settings
 
 
-def make_controller_state() -> np.ndarray:
-    """Zeroed controller memory (slots ``C_*``): integrators empty, angle 0."""
-    return np.zeros(N_CONTROLLER_STATES)
+def make_controller_state(settings: np.ndarray | None = None,
+                          mechanical_speed: float = 0.0) -> np.ndarray:
+    """Controller memory (slots ``C_*``) for a bumpless start.
+
+    The current integrators start empty (the feed-forward carries the
+    steady-state voltage) and the angle at 0. The speed integrator holds
+    I = kp omega_m in steady state (the proportional part acts on the
+    measurement, :func:`speed_controller_step`), so it starts at
+    kp omega_m(0): the first torque reference is zero at any initial speed
+    instead of a full brake on a motor that is already turning.
+
+    Parameters
+    ----------
+    settings : ndarray, optional
+        :func:`pack_controller` (needed when ``mechanical_speed`` is not zero).
+    mechanical_speed : float
+        Speed feedback at the start, mechanical rad/s.
+    """
+    state = np.zeros(N_CONTROLLER_STATES)
+    if mechanical_speed != 0.0:
+        if settings is None:
+            raise ParameterError("make_controller_state needs the settings for a non-zero speed")
+        state[C_INTEGRAL_SPEED] = settings[S_KP_SPEED] * mechanical_speed
+    return state
 
 
 @njit(cache=True)
@@ -518,16 +539,22 @@ def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta
     """One sample of the speed-controlled rotor-flux-oriented drive.
 
     1. Flux: psi*(t) ramp and i_d* = (psi* + tau_r dpsi*/dt) / L_m.
-    2. Speed: reference (and its slope) held at zero while t < magnetizing
-       time; speed PI (:func:`speed_controller_step`) on mechanical speed with
+    2. Speed: while t < magnetizing time, no torque (the speed integrator held
+       for a bumpless start) and the frame fixed on the alpha axis (DC
+       magnetisation); then the speed PI (:func:`speed_controller_step`) on mechanical speed with
        acceleration feed-forward, its torque limit reduced to what the
        current limit leaves (:func:`available_torque`).
     3. i_q* = T* / ((3/2) p (L_m/L_r) psi_r), current limit with i_d priority.
     4. Current PIs in the frame of the flux angle theta with the feed-forward
-       u_d,ff = -omega_s sigma L_s i_q*, u_q,ff = omega_s sigma L_s i_d* +
-       omega_r (L_m/L_r) psi_r (the references are used, not the noisy
-       measurements; they agree in steady state), limited to the SVM circle
-       with anti-windup (:func:`current_controller_step`).
+       u_d,ff = -omega_s sigma L_s i_q* - (L_m R_r / L_r^2) psi_r and
+       u_q,ff = omega_s sigma L_s i_d* + omega_r (L_m/L_r) psi_r, limited to the
+       SVM circle with anti-windup (:func:`current_controller_step`). The
+       cross terms use the references, not the noisy measurements (they agree
+       in steady state). The flux term of u_d,ff completes the decoupling of
+       the voltage equations in the module docstring, so each axis is exactly
+       the plant 1 / (sigma L_s s + R_sigma) the gains were designed for; an
+       uncompensated voltage would be rejected only with that plant's slow
+       pole R_sigma / (sigma L_s) (4 rad/s on the paper's motor).
     5. Back to alpha-beta at theta + 1.5 omega_s T (the voltage computed at
        t_k acts over [t_k+1, t_k+2); see :data:`DELAY_PERIODS`).
 
@@ -562,7 +589,14 @@ def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta
 
     # flux feedback: angle (kept while the flux is too small to give one) and magnitude
     psi_mag = math.hypot(psi_alpha, psi_beta)
-    if psi_mag > FLUX_ANGLE_FLOOR * psi_set:
+    magnetizing = t < settings[S_MAGNETIZING_TIME]
+    if magnetizing:
+        # DC magnetisation along the alpha axis, as drives do before a start: the
+        # rotor flux builds along the current, so the frame is known without any
+        # estimate (which cannot give an angle before there is flux)
+        theta = 0.0
+        state[C_ANGLE] = theta
+    elif psi_mag > FLUX_ANGLE_FLOOR * psi_set:
         theta = math.atan2(psi_beta, psi_alpha)
         state[C_ANGLE] = theta
     else:
@@ -574,16 +608,21 @@ def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta
     i_d_demand = magnetizing_current(psi_star, dpsi_star, params)
     i_d_limited, _ = limit_vector(i_d_demand, 0.0, i_max)
 
-    # 2. speed loop (mechanical rad/s)
-    if t < settings[S_MAGNETIZING_TIME]:
+    # 2. speed loop (mechanical rad/s). While magnetising it gives no torque: the
+    # speed is not observable while the flux is building, and a speed loop acting
+    # on that estimate would only inject noise as torque. Its integrator waits at
+    # kp omega_m so that the torque starts from zero when it is released.
+    if magnetizing:
         speed_ref = 0.0
-        speed_ref_slope = 0.0
-    torque_max = available_torque(i_d_limited, psi_used, params, i_max,
-                                  settings[S_TORQUE_LIMIT])
-    torque_star, state[C_INTEGRAL_SPEED] = speed_controller_step(
-        speed_ref / pole_pairs, speed_ref_slope / pole_pairs, omega_r / pole_pairs,
-        state[C_INTEGRAL_SPEED], settings[S_KP_SPEED], settings[S_KI_SPEED], T, torque_max,
-        params[INERTIA])
+        torque_star = 0.0
+        state[C_INTEGRAL_SPEED] = settings[S_KP_SPEED] * omega_r / pole_pairs
+    else:
+        torque_max = available_torque(i_d_limited, psi_used, params, i_max,
+                                      settings[S_TORQUE_LIMIT])
+        torque_star, state[C_INTEGRAL_SPEED] = speed_controller_step(
+            speed_ref / pole_pairs, speed_ref_slope / pole_pairs, omega_r / pole_pairs,
+            state[C_INTEGRAL_SPEED], settings[S_KP_SPEED], settings[S_KI_SPEED], T,
+            torque_max, params[INERTIA])
 
     # 3. current references
     i_d_star, i_q_star = current_references(i_d_demand, torque_star, psi_used, params, i_max)
@@ -591,10 +630,10 @@ def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta
     # 4. current loop in the flux frame
     i_d, i_q = park(i_alpha, i_beta, theta)
     omega_s = synchronous_speed(i_d_star, i_q_star, psi_used, omega_r, params)
-    _, _, b, _ = model_coefficients(params)
+    _, _, b, inv_tau_r = model_coefficients(params)
     transient_inductance = 1.0 / b  # sigma L_s
     flux_coupling = params[LM] / params[LR] * psi_mag  # (L_m/L_r) psi_r, Wb
-    feed_d = -omega_s * transient_inductance * i_q_star
+    feed_d = -omega_s * transient_inductance * i_q_star - inv_tau_r * flux_coupling
     feed_q = omega_s * transient_inductance * i_d_star + omega_r * flux_coupling
     u_d, u_q, state[C_INTEGRAL_D], state[C_INTEGRAL_Q] = current_controller_step(
         i_d_star, i_q_star, i_d, i_q, feed_d, feed_q, state[C_INTEGRAL_D],

@@ -11,6 +11,20 @@ One step, from the posterior at t_k to the posterior at t_k+1
 
 The step returns a status code instead of raising, so it can sit inside a
 compiled closed loop; :func:`status_message` turns a code into words.
+
+How it is kept fast (docs/performance.md has the measurements): the structure
+of the filter is used, not general matrix products. Row 4 of A is
+[0 0 0 0 1], so row 4 of A P is row 4 of P. C = [I2 0], so S and K only read
+the first two columns of P~ and I - K C differs from I only in its first two
+columns: the Joseph products touch two columns instead of five, and only one
+triangle is computed and mirrored. The sums keep the order of the general
+products, so the results are the same numbers (the skipped terms are exact
+zeros and ones). The per-record constants of the filter model
+(:func:`~.filter_model.filter_constants`) are computed once per record by
+:func:`run_sequence`. The positive-definiteness check is an LDL^T
+factorisation in local variables. No step creates an array or an array view:
+in compiled code each view costs two atomic reference-count updates, and
+before this layout those were most of the time of a step.
 """
 
 from __future__ import annotations
@@ -20,7 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
-from imekf.estimators.filter_model import predict
+from imekf.estimators.filter_model import filter_constants, predict_with
 
 N_STATES = 5
 OK = 0
@@ -34,6 +48,12 @@ _MESSAGES = {
     INNOVATION_SINGULAR: "the innovation covariance is singular",
 }
 
+# Planes of the (4, 5, 5) workspace
+_JACOBIAN = 0  # A
+_AP = 1  # A P during the prediction; K (columns 0-1) and I - K C (columns 2-3) in the update
+_PREDICTION = 2  # row 0: x~
+_M = 3  # (I - K C) P~
+
 
 def status_message(status: int) -> str:
     """Words for a non-zero status returned by :func:`ekf_step`."""
@@ -46,8 +66,61 @@ def make_workspace() -> np.ndarray:
 
 
 @njit(cache=True)
-def is_positive_definite(P):
-    """Cholesky test of a symmetric 5 x 5 matrix (no allocation)."""
+def _pivots_positive_5(P):
+    """LDL^T of a symmetric 5 x 5 matrix in local variables: are all pivots > 0?
+
+    Gaussian elimination without pivoting on the lower triangle; a symmetric
+    matrix is positive definite exactly when every pivot d_j is positive
+    (d_j = L_jj^2 of the Cholesky factor). Four divisions, no square roots,
+    nothing stored. A NaN pivot counts as not positive.
+    """
+    d = P[0, 0]
+    if not d > 0.0:
+        return False
+    r = 1.0 / d  # eliminate column 0
+    l1 = P[1, 0] * r
+    l2 = P[2, 0] * r
+    l3 = P[3, 0] * r
+    l4 = P[4, 0] * r
+    a11 = P[1, 1] - l1 * P[1, 0]
+    a21 = P[2, 1] - l2 * P[1, 0]
+    a31 = P[3, 1] - l3 * P[1, 0]
+    a41 = P[4, 1] - l4 * P[1, 0]
+    a22 = P[2, 2] - l2 * P[2, 0]
+    a32 = P[3, 2] - l3 * P[2, 0]
+    a42 = P[4, 2] - l4 * P[2, 0]
+    a33 = P[3, 3] - l3 * P[3, 0]
+    a43 = P[4, 3] - l4 * P[3, 0]
+    a44 = P[4, 4] - l4 * P[4, 0]
+    if not a11 > 0.0:
+        return False
+    r = 1.0 / a11  # column 1
+    l2 = a21 * r
+    l3 = a31 * r
+    l4 = a41 * r
+    a22 -= l2 * a21
+    a32 -= l3 * a21
+    a42 -= l4 * a21
+    a33 -= l3 * a31
+    a43 -= l4 * a31
+    a44 -= l4 * a41
+    if not a22 > 0.0:
+        return False
+    r = 1.0 / a22  # column 2
+    l3 = a32 * r
+    l4 = a42 * r
+    a33 -= l3 * a32
+    a43 -= l4 * a32
+    a44 -= l4 * a42
+    if not a33 > 0.0:
+        return False
+    a44 -= a43 * (a43 / a33)  # column 3
+    return a44 > 0.0
+
+
+@njit(cache=True)
+def _cholesky_positive(P):
+    """Cholesky test of a symmetric n x n matrix, n <= 5 (the general path)."""
     n = P.shape[0]
     L = np.empty((N_STATES, N_STATES))
     for j in range(n):
@@ -63,6 +136,61 @@ def is_positive_definite(P):
                 v -= L[i, k] * L[j, k]
             L[i, j] = v / L[j, j]
     return True
+
+
+@njit(cache=True)
+def is_positive_definite(P):
+    """Is the symmetric matrix P positive definite? (Reads its lower triangle.)
+
+    A 5 x 5 matrix (the filter's) is tested by :func:`_pivots_positive_5`, which
+    allocates nothing; other sizes up to 5 by a Cholesky factorisation.
+
+    Parameters
+    ----------
+    P : ndarray, shape (n, n), n <= 5
+        Symmetric matrix.
+
+    Returns
+    -------
+    bool
+    """
+    if P.shape[0] == N_STATES:
+        return _pivots_positive_5(P)
+    return _cholesky_positive(P)
+
+
+@njit(cache=True)
+def predict_covariance(P, Q, work):
+    """P <- A P A^T + Q in place, with A in ``work[0]`` (its row 4 is [0 0 0 0 1]).
+
+    Parameters
+    ----------
+    P : ndarray, shape (5, 5)
+        Posterior covariance at t_k, replaced by the prior at t_k+1
+        (A^2, Wb^2, (rad/s)^2 and their products).
+    Q : ndarray, shape (5, 5)
+        Process noise covariance per step, same units.
+    work : ndarray, shape (4, 5, 5)
+        Scratch space; ``work[0]`` holds the Jacobian A (dimensionless and
+        mixed units, see :mod:`.filter_model`).
+    """
+    n = N_STATES
+    for i in range(n - 1):  # rows 0-3 of A P
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += work[_JACOBIAN, i, k] * P[k, j]
+            work[_AP, i, j] = acc
+    for j in range(n):  # row 4 of A P is row 4 of P
+        work[_AP, n - 1, j] = P[n - 1, j]
+    for i in range(n):  # lower triangle of (A P) A^T + Q, mirrored
+        for j in range(min(i + 1, n - 1)):
+            acc = Q[i, j]
+            for k in range(n):
+                acc += work[_AP, i, k] * work[_JACOBIAN, j, k]
+            P[i, j] = acc
+            P[j, i] = acc
+    P[n - 1, n - 1] = Q[n - 1, n - 1] + work[_AP, n - 1, n - 1]  # (A P A^T)[4, 4] = P[4, 4]
 
 
 @njit(cache=True)
@@ -90,9 +218,6 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
         :data:`OK` or :data:`INNOVATION_SINGULAR`.
     """
     n = N_STATES
-    K = work[1]  # columns 0, 1 used
-    IKC = work[2]
-    M = work[3]
     s00 = P[0, 0] + R[0, 0]
     s01 = P[0, 1] + R[0, 1]
     s10 = P[1, 0] + R[1, 0]
@@ -104,34 +229,43 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
     inv01 = -s01 / det
     inv10 = -s10 / det
     inv11 = s00 / det
-    for i in range(n):  # K = P C^T S^-1, P C^T is the first two columns of P
-        K[i, 0] = P[i, 0] * inv00 + P[i, 1] * inv10
-        K[i, 1] = P[i, 0] * inv01 + P[i, 1] * inv11
+    # K = P C^T S^-1 (P C^T is the first two columns of P) in work[1][:, 0:2], and
+    # the two columns of I - K C that differ from I in work[1][:, 2:4]
+    for i in range(n):
+        k0 = P[i, 0] * inv00 + P[i, 1] * inv10
+        k1 = P[i, 0] * inv01 + P[i, 1] * inv11
+        work[_AP, i, 0] = k0
+        work[_AP, i, 1] = k1
+        work[_AP, i, 2] = (1.0 if i == 0 else 0.0) - k0
+        work[_AP, i, 3] = (1.0 if i == 1 else 0.0) - k1
     e_a = y_a - x[0]
     e_b = y_b - x[1]
     innovation[0] = e_a
     innovation[1] = e_b
     for i in range(n):
-        x[i] += K[i, 0] * e_a + K[i, 1] * e_b
-    # Joseph form: P = (I - K C) P (I - K C)^T + K R K^T
+        x[i] += work[_AP, i, 0] * e_a + work[_AP, i, 1] * e_b
+    # Joseph form P = (I - K C) P (I - K C)^T + K R K^T. (I - K C) P needs only
+    # rows 0 and 1 of P besides the identity; of M = (I - K C) P the second
+    # product reads only columns 0, 1 and the diagonal's side (j <= i).
     for i in range(n):
-        for j in range(n):
-            IKC[i, j] = 1.0 if i == j else 0.0
-        IKC[i, 0] -= K[i, 0]
-        IKC[i, 1] -= K[i, 1]
+        c0 = work[_AP, i, 2]
+        c1 = work[_AP, i, 3]
+        for j in range(max(i + 1, 2)):
+            acc = c0 * P[0, j] + c1 * P[1, j]
+            if i >= 2:
+                acc += P[i, j]
+            work[_M, i, j] = acc
     for i in range(n):
-        for j in range(n):
-            acc = 0.0
-            for k in range(n):
-                acc += IKC[i, k] * P[k, j]
-            M[i, j] = acc
-    for i in range(n):
-        kr0 = K[i, 0] * R[0, 0] + K[i, 1] * R[1, 0]
-        kr1 = K[i, 0] * R[0, 1] + K[i, 1] * R[1, 1]
+        kr0 = work[_AP, i, 0] * R[0, 0] + work[_AP, i, 1] * R[1, 0]
+        kr1 = work[_AP, i, 0] * R[0, 1] + work[_AP, i, 1] * R[1, 1]
+        m0 = work[_M, i, 0]
+        m1 = work[_M, i, 1]
         for j in range(i + 1):
-            acc = kr0 * K[j, 0] + kr1 * K[j, 1]
-            for k in range(n):
-                acc += M[i, k] * IKC[j, k]
+            acc = kr0 * work[_AP, j, 0] + kr1 * work[_AP, j, 1]
+            acc += m0 * work[_AP, j, 2]
+            acc += m1 * work[_AP, j, 3]
+            if j >= 2:
+                acc += work[_M, i, j]
             P[i, j] = acc
             P[j, i] = acc
     return OK
@@ -139,7 +273,20 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
 
 @njit(cache=True)
 def check_health(x, P):
-    """:data:`OK`, :data:`NOT_FINITE` or :data:`NOT_POSITIVE_DEFINITE`."""
+    """:data:`OK`, :data:`NOT_FINITE` or :data:`NOT_POSITIVE_DEFINITE`.
+
+    Parameters
+    ----------
+    x : ndarray, shape (5,)
+        State estimate (A, Wb, rad/s).
+    P : ndarray, shape (5, 5)
+        Its covariance; every entry is checked for finiteness, the lower
+        triangle for positive definiteness.
+
+    Returns
+    -------
+    int
+    """
     for i in range(N_STATES):
         if not math.isfinite(x[i]):
             return NOT_FINITE
@@ -149,6 +296,30 @@ def check_health(x, P):
     if not is_positive_definite(P):
         return NOT_POSITIVE_DEFINITE
     return OK
+
+
+@njit(cache=True)
+def ekf_step_with(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, constants, sample_period,
+                  discretization, work, innovation):
+    """:func:`ekf_step` with the per-record model constants given.
+
+    Parameters
+    ----------
+    constants : tuple of float
+        :func:`~.filter_model.filter_constants` of ``params`` and ``sample_period``.
+
+    Other parameters and the return value are those of :func:`ekf_step`.
+    """
+    n = N_STATES
+    predict_with(discretization, x, u_sa, u_sb, params, constants, sample_period,
+                 work[_PREDICTION, 0], work[_JACOBIAN])
+    for i in range(n):
+        x[i] = work[_PREDICTION, 0, i]
+    predict_covariance(P, Q, work)
+    status = measurement_update(x, P, y_a, y_b, R, work, innovation)
+    if status != OK:
+        return status
+    return check_health(x, P)
 
 
 @njit(cache=True)
@@ -186,31 +357,9 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, sample_period, discretiza
     int
         :data:`OK` or the code of the failure found.
     """
-    n = N_STATES
-    A = work[0]
-    AP = work[1]
-    x_pred = work[2, 0]
-    predict(discretization, x, u_sa, u_sb, params, sample_period, x_pred, A)
-    for i in range(n):
-        x[i] = x_pred[i]
-    # P~ = A P A^T + Q (AP in work[1], result written into P)
-    for i in range(n):
-        for j in range(n):
-            acc = 0.0
-            for k in range(n):
-                acc += A[i, k] * P[k, j]
-            AP[i, j] = acc
-    for i in range(n):
-        for j in range(i + 1):
-            acc = Q[i, j]
-            for k in range(n):
-                acc += AP[i, k] * A[j, k]
-            P[i, j] = acc
-            P[j, i] = acc
-    status = measurement_update(x, P, y_a, y_b, R, work, innovation)
-    if status != OK:
-        return status
-    return check_health(x, P)
+    return ekf_step_with(x, P, u_sa, u_sb, y_a, y_b, Q, R, params,
+                         filter_constants(params, sample_period), sample_period,
+                         discretization, work, innovation)
 
 
 @njit(cache=True)
@@ -232,6 +381,7 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
     """
     work = np.zeros((4, N_STATES, N_STATES))
     innovation = np.zeros(2)
+    constants = filter_constants(params, sample_period)
     for k in range(start, stop):
         if k == 0:
             status = measurement_update(x, P, stator_current[0, 0], stator_current[0, 1], R,
@@ -239,9 +389,9 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
             if status == OK:
                 status = check_health(x, P)
         else:
-            status = ekf_step(x, P, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
-                              stator_current[k, 0], stator_current[k, 1], Q, R, params,
-                              sample_period, discretization, work, innovation)
+            status = ekf_step_with(x, P, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
+                                   stator_current[k, 0], stator_current[k, 1], Q, R, params,
+                                   constants, sample_period, discretization, work, innovation)
         if status != OK:
             return status, k
         for j in range(N_STATES):

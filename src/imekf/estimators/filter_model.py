@@ -44,6 +44,77 @@ DISCRETIZATIONS = {"euler": EULER, "zoh": ZOH}
 
 
 @njit(cache=True)
+def filter_constants(params, sample_period):
+    """Per-record constants of both filter models, from :func:`model_coefficients`.
+
+    The models divide by motor parameters and take exponentials of constant
+    arguments; a record computes these once and passes them to
+    :func:`euler_predict_with`, :func:`zoh_predict_with` or :func:`predict_with`.
+
+    Parameters
+    ----------
+    params : ndarray
+        Packed motor parameters (:meth:`MotorParameters.pack`).
+    sample_period : float
+        T, s.
+
+    Returns
+    -------
+    tuple of 7 float
+        (xi in 1/s, eta in 1/(H s), b in 1/H, 1/tau_r in 1/s, Lm in H,
+        exp(sigma), expm1(sigma)) with sigma = -(xi + 1/tau_r) T / 2, the real part
+        of s T in the ZOH model (dimensionless).
+    """
+    xi, eta, b, inv_tau_r = model_coefficients(params)
+    sigma = 0.5 * (-xi - inv_tau_r) * sample_period
+    return xi, eta, b, inv_tau_r, params[LM], math.exp(sigma), math.expm1(sigma)
+
+
+@njit(cache=True)
+def euler_predict_with(x, u_sa, u_sb, params, constants, sample_period, x_pred, jacobian):
+    """:func:`euler_predict` with the per-record constants given (:func:`filter_constants`).
+
+    The prediction is one step of :func:`imekf.motor.model.electrical_derivatives`
+    itself (so it reads ``params``); the Jacobian uses ``constants``.
+    """
+    T = sample_period
+    xi, eta, _, inv_tau_r, lm, _, _ = constants
+    i_sa, i_sb, psi_ra, psi_rb, w = x[0], x[1], x[2], x[3], x[4]
+    d0, d1, d2, d3 = electrical_derivatives(i_sa, i_sb, psi_ra, psi_rb, w, u_sa, u_sb, params)
+    x_pred[0] = i_sa + T * d0
+    x_pred[1] = i_sb + T * d1
+    x_pred[2] = psi_ra + T * d2
+    x_pred[3] = psi_rb + T * d3
+    x_pred[4] = w
+
+    jacobian[0, 0] = 1.0 - xi * T
+    jacobian[0, 1] = 0.0
+    jacobian[0, 2] = eta * T * inv_tau_r
+    jacobian[0, 3] = eta * T * w
+    jacobian[0, 4] = eta * T * psi_rb
+    jacobian[1, 0] = 0.0
+    jacobian[1, 1] = 1.0 - xi * T
+    jacobian[1, 2] = -eta * T * w
+    jacobian[1, 3] = eta * T * inv_tau_r
+    jacobian[1, 4] = -eta * T * psi_ra
+    jacobian[2, 0] = lm * T * inv_tau_r
+    jacobian[2, 1] = 0.0
+    jacobian[2, 2] = 1.0 - T * inv_tau_r
+    jacobian[2, 3] = -T * w
+    jacobian[2, 4] = -T * psi_rb
+    jacobian[3, 0] = 0.0
+    jacobian[3, 1] = lm * T * inv_tau_r
+    jacobian[3, 2] = T * w
+    jacobian[3, 3] = 1.0 - T * inv_tau_r
+    jacobian[3, 4] = T * psi_ra
+    jacobian[4, 0] = 0.0
+    jacobian[4, 1] = 0.0
+    jacobian[4, 2] = 0.0
+    jacobian[4, 3] = 0.0
+    jacobian[4, 4] = 1.0
+
+
+@njit(cache=True)
 def euler_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
     """Forward-Euler filter model and its Jacobian (equations.md, "Filter model").
 
@@ -62,77 +133,43 @@ def euler_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
     jacobian : ndarray, shape (5, 5)
         Output: A = d x_pred / d x.
     """
-    T = sample_period
-    i_sa, i_sb, psi_ra, psi_rb, w = x[0], x[1], x[2], x[3], x[4]
-    d0, d1, d2, d3 = electrical_derivatives(i_sa, i_sb, psi_ra, psi_rb, w, u_sa, u_sb, params)
-    x_pred[0] = i_sa + T * d0
-    x_pred[1] = i_sb + T * d1
-    x_pred[2] = psi_ra + T * d2
-    x_pred[3] = psi_rb + T * d3
-    x_pred[4] = w
-
-    xi, eta, _, inv_tau_r = model_coefficients(params)
-    lm = params[LM]
-    A = jacobian
-    A[0, 0] = 1.0 - xi * T
-    A[0, 1] = 0.0
-    A[0, 2] = eta * T * inv_tau_r
-    A[0, 3] = eta * T * w
-    A[0, 4] = eta * T * psi_rb
-    A[1, 0] = 0.0
-    A[1, 1] = 1.0 - xi * T
-    A[1, 2] = -eta * T * w
-    A[1, 3] = eta * T * inv_tau_r
-    A[1, 4] = -eta * T * psi_ra
-    A[2, 0] = lm * T * inv_tau_r
-    A[2, 1] = 0.0
-    A[2, 2] = 1.0 - T * inv_tau_r
-    A[2, 3] = -T * w
-    A[2, 4] = -T * psi_rb
-    A[3, 0] = 0.0
-    A[3, 1] = lm * T * inv_tau_r
-    A[3, 2] = T * w
-    A[3, 3] = 1.0 - T * inv_tau_r
-    A[3, 4] = T * psi_ra
-    A[4, 0] = 0.0
-    A[4, 1] = 0.0
-    A[4, 2] = 0.0
-    A[4, 3] = 0.0
-    A[4, 4] = 1.0
+    euler_predict_with(x, u_sa, u_sb, params, filter_constants(params, sample_period),
+                       sample_period, x_pred, jacobian)
 
 
 @njit(cache=True)
-def _put_complex(A, row, col, c):
+def _put_complex(jacobian, row, col, c):
     """Write multiplication by the complex number c as a real 2 x 2 block."""
-    A[row, col] = c.real
-    A[row, col + 1] = -c.imag
-    A[row + 1, col] = c.imag
-    A[row + 1, col + 1] = c.real
+    jacobian[row, col] = c.real
+    jacobian[row, col + 1] = -c.imag
+    jacobian[row + 1, col] = c.imag
+    jacobian[row + 1, col + 1] = c.real
 
 
 @njit(cache=True)
-def _complex_expm1(z):
-    """exp(z) - 1 without cancellation for small |z|."""
-    x = z.real
-    y = z.imag
-    half_sin = math.sin(0.5 * y)
-    return complex(math.expm1(x) * math.cos(y) - 2.0 * half_sin * half_sin,
-                   math.exp(x) * math.sin(y))
+def _reciprocal(z):
+    """1 / z of a complex z, finite and not 0, with one real division."""
+    r = 1.0 / (z.real * z.real + z.imag * z.imag)
+    return complex(z.real * r, -z.imag * r)
 
 
 @njit(cache=True)
-def zoh_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
-    """Exact zero-order-hold filter model (speed frozen over T) and its Jacobian.
+def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
+    """:func:`zoh_predict` with the per-record constants given (:func:`filter_constants`).
 
-    Same arguments as :func:`euler_predict`.
+    The same expressions as the module docstring, evaluated with few elementary
+    functions (each costs 10 to 30 ns): e^{sT} from the constant e^sigma and
+    sin, cos of w T / 4; cosh(qT) - 1 = 2 sinh^2(qT/2) and
+    sinh(qT) = 2 sinh(qT/2) cosh(qT/2) from sinh, cosh of Re(qT)/2 and sin, cos of
+    Im(qT)/2; e ch - 1 = (e^{sT} - 1) + e^{sT} (cosh(qT) - 1), every term free of
+    cancellation; divisions by det M and q as products with their reciprocals.
     """
     T = sample_period
-    xi, eta, b, inv_tau_r = model_coefficients(params)
-    lm = params[LM]
+    xi, eta, b, inv_tau_r, lm, exp_sigma, expm1_sigma = constants
     w = x[4]
     i0 = complex(x[0], x[1])
     psi0 = complex(x[2], x[3])
-    u = complex(u_sa, u_sb)
+    bu = complex(b * u_sa, b * u_sb)
 
     # M = [[m11, m12], [m21, m22]] and its derivative d/d omega_r = [[0, dm12], [0, dm22]]
     m11 = complex(-xi, 0.0)
@@ -142,25 +179,42 @@ def zoh_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
     dm12 = complex(0.0, -eta)
     dm22 = complex(0.0, 1.0)
 
-    s = 0.5 * (m11 + m22)
-    h = 0.5 * (m11 - m22)  # N = M - sI = [[h, m12], [m21, -h]]
+    # s = tr M / 2 (s T = sigma + j w T / 2), N = M - sI = [[h, m12], [m21, -h]], N^2 = q^2 I
+    h = 0.5 * (m11 - m22)
     q2 = h * h + m12 * m21
     q = cmath.sqrt(q2)
     ds = 0.5 * dm22
     dh = -0.5 * dm22
     dq2 = 2.0 * h * dh + dm12 * m21
 
-    e = cmath.exp(s * T)
+    # e = exp(sT) and e - 1, through the half angle w T / 4
+    sin_quarter = math.sin(0.25 * w * T)
+    cos_m1 = -2.0 * sin_quarter * sin_quarter  # cos(w T / 2) - 1
+    sin_half = 2.0 * sin_quarter * math.cos(0.25 * w * T)  # sin(w T / 2)
+    e = complex(exp_sigma * (1.0 + cos_m1), exp_sigma * sin_half)
+    e_minus_1 = complex(expm1_sigma * (1.0 + cos_m1) + cos_m1, exp_sigma * sin_half)
+
     qT = q * T
-    if abs(qT) < 1e-4:  # series of cosh, sinh(qT)/q and its q-derivative / (2q)
-        ch = 1.0 + 0.5 * qT * qT
-        g = T * (1.0 + qT * qT / 6.0)
+    if qT.real * qT.real + qT.imag * qT.imag < 1e-8:  # |qT| < 1e-4: series in qT
+        ch_minus_1 = 0.5 * qT * qT
+        g = T * (1.0 + qT * qT / 6.0)  # sinh(qT) / q
         dg_dq2 = T * T * T / 6.0
     else:
-        ch = cmath.cosh(qT)
-        sh = cmath.sinh(qT)
-        g = sh / q
-        dg_dq2 = (T * ch - g) / (2.0 * q2)
+        half_re = 0.5 * qT.real
+        half_im = 0.5 * qT.imag
+        em = math.expm1(half_re)  # sinh and cosh of half_re without cancellation
+        inv_exp = 1.0 / (em + 1.0)
+        sinh_re = 0.5 * em * (em + 2.0) * inv_exp
+        cosh_re = sinh_re + inv_exp
+        sin_im = math.sin(half_im)
+        cos_im = math.cos(half_im)
+        sinh_half = complex(sinh_re * cos_im, cosh_re * sin_im)  # sinh(qT/2)
+        cosh_half = complex(cosh_re * cos_im, sinh_re * sin_im)  # cosh(qT/2)
+        ch_minus_1 = 2.0 * sinh_half * sinh_half
+        inv_q = _reciprocal(q)
+        g = 2.0 * sinh_half * cosh_half * inv_q
+        dg_dq2 = (T * (1.0 + ch_minus_1) - g) * (0.5 * inv_q * inv_q)
+    ch = 1.0 + ch_minus_1  # cosh(qT)
     dch_dq2 = 0.5 * T * g  # d cosh(qT) / d(q^2) = T sinh(qT) / (2q)
 
     # Phi = e (ch I + g N)
@@ -170,13 +224,12 @@ def zoh_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
     p22 = e * (ch - g * h)
 
     # Gamma u = M^-1 (Phi - I) [b u, 0]; Phi_11 - 1 = (e ch - 1) + e g h with
-    # e ch - 1 = (expm1((s + q) T) + expm1((s - q) T)) / 2, free of cancellation
-    e_ch_minus_1 = 0.5 * (_complex_expm1((s + q) * T) + _complex_expm1((s - q) * T))
-    det = m11 * m22 - m12 * m21
-    w1 = (e_ch_minus_1 + e * g * h) * b * u
-    w2 = p21 * b * u
-    gu1 = (m22 * w1 - m12 * w2) / det
-    gu2 = (-m21 * w1 + m11 * w2) / det
+    # e ch - 1 = (e - 1) + e (ch - 1), free of cancellation
+    inv_det = _reciprocal(m11 * m22 - m12 * m21)
+    w1 = (e_minus_1 + e * ch_minus_1 + e * g * h) * bu
+    w2 = p21 * bu
+    gu1 = (m22 * w1 - m12 * w2) * inv_det
+    gu2 = (-m21 * w1 + m11 * w2) * inv_det
 
     i1 = p11 * i0 + p12 * psi0 + gu1
     psi1 = p21 * i0 + p22 * psi0 + gu2
@@ -194,33 +247,50 @@ def zoh_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
     dp21 = T * ds * p21 + e * (dg * m21)
     dp22 = T * ds * p22 + e * (dch - dg * h - g * dh)
     # d(Gamma u) / d omega = M^-1 (dPhi [b u, 0] - dM Gamma u)
-    v1 = dp11 * b * u - dm12 * gu2
-    v2 = dp21 * b * u - dm22 * gu2
-    dgu1 = (m22 * v1 - m12 * v2) / det
-    dgu2 = (-m21 * v1 + m11 * v2) / det
+    v1 = dp11 * bu - dm12 * gu2
+    v2 = dp21 * bu - dm22 * gu2
+    dgu1 = (m22 * v1 - m12 * v2) * inv_det
+    dgu2 = (-m21 * v1 + m11 * v2) * inv_det
     di = dp11 * i0 + dp12 * psi0 + dgu1
     dpsi = dp21 * i0 + dp22 * psi0 + dgu2
 
-    A = jacobian
-    _put_complex(A, 0, 0, p11)
-    _put_complex(A, 0, 2, p12)
-    _put_complex(A, 2, 0, p21)
-    _put_complex(A, 2, 2, p22)
-    A[0, 4] = di.real
-    A[1, 4] = di.imag
-    A[2, 4] = dpsi.real
-    A[3, 4] = dpsi.imag
-    A[4, 0] = 0.0
-    A[4, 1] = 0.0
-    A[4, 2] = 0.0
-    A[4, 3] = 0.0
-    A[4, 4] = 1.0
+    _put_complex(jacobian, 0, 0, p11)
+    _put_complex(jacobian, 0, 2, p12)
+    _put_complex(jacobian, 2, 0, p21)
+    _put_complex(jacobian, 2, 2, p22)
+    jacobian[0, 4] = di.real
+    jacobian[1, 4] = di.imag
+    jacobian[2, 4] = dpsi.real
+    jacobian[3, 4] = dpsi.imag
+    jacobian[4, 0] = 0.0
+    jacobian[4, 1] = 0.0
+    jacobian[4, 2] = 0.0
+    jacobian[4, 3] = 0.0
+    jacobian[4, 4] = 1.0
+
+
+@njit(cache=True)
+def zoh_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
+    """Exact zero-order-hold filter model (speed frozen over T) and its Jacobian.
+
+    Same arguments as :func:`euler_predict`.
+    """
+    zoh_predict_with(x, u_sa, u_sb, filter_constants(params, sample_period), sample_period,
+                     x_pred, jacobian)
+
+
+@njit(cache=True)
+def predict_with(discretization, x, u_sa, u_sb, params, constants, sample_period, x_pred,
+                 jacobian):
+    """:func:`predict` with the per-record constants given (:func:`filter_constants`)."""
+    if discretization == ZOH:
+        zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian)
+    else:
+        euler_predict_with(x, u_sa, u_sb, params, constants, sample_period, x_pred, jacobian)
 
 
 @njit(cache=True)
 def predict(discretization, x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
     """Dispatch on the discretization code (:data:`EULER` or :data:`ZOH`)."""
-    if discretization == ZOH:
-        zoh_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian)
-    else:
-        euler_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian)
+    predict_with(discretization, x, u_sa, u_sb, params, filter_constants(params, sample_period),
+                 sample_period, x_pred, jacobian)

@@ -19,10 +19,11 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from imekf.control.foc import pack_controller
+from imekf.control.foc import make_controller_state, pack_controller
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators import ekf_kernel
 from imekf.estimators.ekf import EkfConfig
+from imekf.inverter.svm import limit_voltage
 from imekf.motor.parameters import MotorParameters
 from imekf.motor.plant import substeps_for
 from imekf.motor.steady_state import operating_point
@@ -51,24 +52,41 @@ CURRENT_LIMIT_FACTOR = 1.5
 inverter rating)."""
 DEFAULT_FLUX_MARGIN = 0.95
 """Flux reference = this x the no-load rotor flux at rated voltage and frequency.
-5 % below rated flux leaves voltage room: the paper's motor needs about 296 V at
-1500 rpm and 0.82 Wb (the full 0.86 Wb needs 310 V of the 311.8 V of a 540 V
-link) and the 2.2 kW motulator machine carries rated torque at 1400 rpm within
-the 566 V link's 326.8 V."""
-DEFAULT_CURRENT_BANDWIDTH = 2.0 * math.pi * 400.0
-"""rad/s (400 Hz). With the 1.5 T delay of a DSP at 10 kHz the loop's phase
-margin is 90 - 1.5 T alpha_c = 68 degrees; a decade above the 50 Hz rated
-frequency."""
+5 % below rated flux leaves voltage room for the current controllers: at
+1500 rpm the paper's motor needs about 297 V at 0.82 Wb of the 310 V that the
+default 537 V link allows (the full 0.86 Wb would need 310 V), and the
+motulator machine carries rated torque at 1400 rpm with about 322 V of 327 V."""
+DEFAULT_CURRENT_BANDWIDTH = 2.0 * math.pi * 200.0
+"""rad/s (200 Hz): four times the rated 50 Hz and 1/50 of the sampling rate.
+The DSP's delay of 1.5 T costs 1.5 T alpha_c = 11 degrees of the loop's 90, so
+the phase margin is 79 degrees. Not higher because kp = alpha_c sigma L_s puts
+current-sensor noise on the voltage: 279 V/A on the paper's motor (sigma L_s
+= 0.22 H), so 0.02 A of noise is about 6 V, against the 14 V of headroom at
+1500 rpm (26 V/A on the motulator machine)."""
 DEFAULT_SPEED_BANDWIDTH = 2.0 * math.pi * 5.0
 """rad/s (5 Hz): critically damped speed loop, within 2 % of a step after
 5.83 / alpha_s = 0.19 s; slow enough for the EKF speed estimate, whose noise the
 loop would otherwise amplify; ratio 80 to the current loop."""
 DEFAULT_FLUX_RAMP_TIME = 0.3
-"""s. With the forcing term the d current peaks at (psi_ref + tau_r psi_ref / t_ramp)
-/ L_m: 4.9 A on the paper's motor (tau_r 1.43 s), within its 9.5 A limit."""
+"""s. With the forcing term the d current during the ramp is
+(psi* + tau_r psi_ref / t_ramp) / L_m, at most 5.9 A on the paper's motor
+(tau_r 1.43 s), within its 9.5 A limit (5.5 A of 10.6 A on the motulator
+machine)."""
 DEFAULT_MAGNETIZING_TIME = 0.4
 """s: the flux ramp plus 0.1 s for the current step at the ramp's end and the
 EKF's flux estimate to settle."""
+STANDSTILL_COVARIANCE = (0.1**2, 0.1**2, 1e-3**2, 1e-3**2, 1.0**2)
+"""P0 diagonal (A^2, A^2, Wb^2, Wb^2, (electrical rad/s)^2) of the drive's default
+EKF: a drive switched on knows its motor is de-energised and standing (the
+default plant start), so the filter starts at zero with 0.1 A, 1 mWb and
+1 rad/s of doubt instead of the wide P0 of :class:`EkfConfig` (meant for logs
+of unknown start). With the wide P0 the unobservable speed at standstill
+(zero stator frequency while magnetising) lets the estimate swing by 60 rpm
+on the paper's motor, and the sensorless speed loop moves the rotor with it.
+For a flying start give ``ekf`` a P0 that matches the initial estimate."""
+DEFAULT_EKF = EkfConfig(initial_covariance=STANDSTILL_COVARIANCE)
+"""The EKF settings of :class:`DriveConfig` by default: :class:`EkfConfig`'s Q, R
+and filter model with :data:`STANDSTILL_COVARIANCE`."""
 CHUNK_TIME = 0.1
 """s of simulated time per compiled call; ``progress`` is called between calls."""
 
@@ -157,7 +175,8 @@ class DriveConfig:
         The speed reference is held at zero before this time, s
         (:data:`DEFAULT_MAGNETIZING_TIME`).
     ekf : EkfConfig
-        Q, R, P0, initial state and filter model of the EKF.
+        Q, R, P0, initial state and filter model of the EKF (default
+        :data:`DEFAULT_EKF`: the P0 of a known standstill start).
     seed : int
         Seed of the current-sensor noise.
     """
@@ -180,7 +199,7 @@ class DriveConfig:
     flux_margin: float = DEFAULT_FLUX_MARGIN
     flux_ramp_time: float = DEFAULT_FLUX_RAMP_TIME
     magnetizing_time: float = DEFAULT_MAGNETIZING_TIME
-    ekf: EkfConfig = field(default_factory=EkfConfig)
+    ekf: EkfConfig = DEFAULT_EKF
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -258,10 +277,11 @@ class DriveConfig:
 
     @property
     def voltage_limit(self) -> float:
-        """Radius of the SVM linear range u_dc / sqrt(3), V (resolved configs only)."""
+        """Radius of the SVM linear range (u_dc / sqrt 3), V (resolved configs only)."""
         if self.dc_link_voltage is None:
             raise ParameterError("drive.dc_link_voltage is not resolved; call resolve(motor)")
-        return self.dc_link_voltage / math.sqrt(3.0)
+        u_dc = float(self.dc_link_voltage)
+        return float(limit_voltage(2.0 * u_dc, 0.0, u_dc)[0])
 
 
 @dataclass(frozen=True)
@@ -383,7 +403,7 @@ def _state(name: str, value) -> np.ndarray:
     return x
 
 
-def _drive_settings(config: DriveConfig, plant_motor: MotorParameters) -> np.ndarray:
+def _drive_settings(config: DriveConfig) -> np.ndarray:
     drive = np.zeros(loop.N_DRIVE_SETTINGS)
     drive[loop.D_SAMPLE_PERIOD] = config.sample_period
     drive[loop.D_DC_LINK] = config.dc_link_voltage
@@ -471,7 +491,7 @@ def simulate_drive(
         config.speed_bandwidth, config.torque_limit, config.current_limit,
         config.flux_reference, config.flux_ramp_time, config.magnetizing_time,
     )
-    drive = _drive_settings(config, plant_motor)
+    drive = _drive_settings(config)
     speed_times = speed_profile.times_array
     speed_values = model_motor.electrical_from_rpm(speed_profile.values_array)
     load_times = load_profile.times_array
@@ -485,7 +505,8 @@ def simulate_drive(
     P = config.ekf.initial_covariance_matrix.astype(np.float64)
     Q = config.ekf.process_noise.astype(np.float64)
     R = config.ekf.measurement_covariance.astype(np.float64)
-    control_state = np.zeros(4)
+    feedback_speed = x_hat[4] if config.sensorless else x[4]
+    control_state = make_controller_state(controller, feedback_speed / model_motor.pole_pairs)
     memory = np.zeros(loop.N_MEMORY)
     log = np.zeros((n, loop.N_LOG))
     rng = np.random.default_rng(config.seed)

@@ -205,7 +205,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
                 return status, k
 
         # 3. controller
-        speed_ref, speed_slope = evaluate(t, speed_times, speed_values)
+        speed_ref, speed_slope = evaluate(t, speed_times, speed_values, T)
         if sensorless:
             foc_step(t, speed_ref, speed_slope, y_alpha, y_beta, x_hat[2], x_hat[3],
                      x_hat[4], model_params, controller, control_state, out)
@@ -235,7 +235,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
         row[L_TORQUE_REF] = out[O_TORQUE_REF]
 
         # 4. plant over [t_k, t_k+1) with the command computed at t_k-1
-        load, _ = evaluate(t, load_times, load_values)
+        load, _ = evaluate(t, load_times, load_values, T)
         u_alpha = memory[M_U_NEXT_ALPHA]
         u_beta = memory[M_U_NEXT_BETA]
         d_a, d_b, d_c = duty_cycles(u_alpha, u_beta, u_dc)

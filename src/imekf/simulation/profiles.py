@@ -12,7 +12,6 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
-
 from numba import njit
 
 from imekf.errors import ParameterError
@@ -131,7 +130,7 @@ def as_profile(name: str, value: Profile | float) -> Profile:
 
 
 @njit(cache=True)
-def evaluate(t, times, values):
+def evaluate(t, times, values, shortest_ramp):
     """Value and slope of a piecewise-linear profile at time t (compiled).
 
     Parameters
@@ -140,20 +139,28 @@ def evaluate(t, times, values):
         Time, s.
     times, values : ndarray
         Corners (:attr:`Profile.times_array`, :attr:`Profile.values_array`).
+    shortest_ramp : float
+        Segments shorter than this (s) count as steps: their slope is
+        reported as zero (the drive passes its sample period, so a step never
+        gives an acceleration feed-forward, wherever the sample falls).
 
     Returns
     -------
     value : float
         Linear interpolation, held constant outside the corners.
     slope : float
-        d value/dt on the segment containing t (zero outside), per s; at a
-        corner, the slope of the segment that starts there.
+        d value/dt on the segment containing t (zero outside and on steps),
+        per s; at a corner, the slope of the segment that ends there.
     """
     n = times.shape[0]
-    if n == 1 or t < times[0]:
+    if n == 1 or t <= times[0]:
         return values[0], 0.0
-    if t >= times[n - 1]:
+    if t > times[n - 1]:
         return values[n - 1], 0.0
-    k = np.searchsorted(times, t, side="right") - 1
-    slope = (values[k + 1] - values[k]) / (times[k + 1] - times[k])
-    return values[k] + slope * (t - times[k]), slope
+    k = np.searchsorted(times, t, side="left") - 1  # times[k] < t <= times[k + 1]
+    width = times[k + 1] - times[k]
+    slope = (values[k + 1] - values[k]) / width
+    value = values[k] + slope * (t - times[k])
+    if width < shortest_ramp:
+        slope = 0.0
+    return value, slope

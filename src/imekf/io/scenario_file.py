@@ -1,0 +1,160 @@
+"""Scenario files (TOML): a drive experiment a user can copy and edit.
+
+Format (SI units; speeds in rpm)::
+
+    [scenario]
+    name = "load-step"
+    description = "rated-load step at rated speed, then load removal"
+    motor = "motulator-2.2kw"        # preset name, or a motor .toml path
+                                     # (relative paths are from this file's folder)
+    duration = 3.0                   # s
+    steady_window = 0.5              # s, final window used for steady-state metrics
+    plant_initial_speed_rpm = 0.0    # rpm, real motor's speed at t = 0 (flying start)
+
+    [scenario.speed_reference]       # piecewise linear, rpm; held outside the corners
+    times = [0.0, 0.5, 1.3]          # s, strictly increasing
+    values = [0.0, 0.0, 1400.0]
+
+    [scenario.load_torque]           # piecewise linear, N m
+    times = [0.0, 1.8, 1.8001]
+    values = [0.0, 0.0, 1.0]
+    unit = "rated"                   # "N m" (default) or "rated": fractions of rated torque
+
+    [scenario.plant_scaling]         # optional: the real motor differs from the nominal
+    rotor_resistance = 1.5           # factor on the field of the same name
+
+    [drive]                          # optional: any field of imekf.simulation.drive.DriveConfig
+    sensorless = true
+    inverter = "averaged"
+
+    [ekf]                            # optional: any field of imekf.estimators.ekf.EkfConfig
+    discretization = "zoh"
+
+Unknown keys are errors that name the key and the table.
+"""
+
+from __future__ import annotations
+
+import difflib
+from dataclasses import fields, replace
+from importlib import resources
+from pathlib import Path
+
+from imekf.errors import InputDataError, ParameterError
+from imekf.io.config_file import check_keys, ekf_config_from_mapping, read_toml
+from imekf.io.motor_file import load_motor
+from imekf.scenarios.scenario import Scenario
+from imekf.simulation.drive import DriveConfig
+from imekf.simulation.profiles import Profile
+
+_SCENARIO_KEYS = ("name", "description", "motor", "duration", "steady_window",
+                  "plant_initial_speed_rpm", "speed_reference", "load_torque", "plant_scaling")
+_PROFILE_KEYS = ("times", "values", "unit")
+
+
+def library_names() -> list[str]:
+    """Names of the shipped scenarios."""
+    folder = resources.files("imekf.scenarios") / "library"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def _profile(table, where: str, rated: float | None = None) -> Profile:
+    if isinstance(table, (int, float)):
+        table = {"times": [0.0], "values": [float(table)]}
+    if not isinstance(table, dict):
+        raise InputDataError(f"{where} must be a table with times and values, or a number")
+    check_keys(table, _PROFILE_KEYS, where)
+    for key in ("times", "values"):
+        if key not in table:
+            raise InputDataError(f"{where}: missing key '{key}'")
+    unit = table.get("unit", "N m" if rated is not None else "rpm")
+    values = table["values"]
+    if rated is not None and unit == "rated":
+        values = [v * rated for v in values]
+    elif unit not in ("N m", "rpm"):
+        raise InputDataError(f"{where}: unit must be 'N m' or 'rated', got {unit!r}")
+    try:
+        return Profile(tuple(table["times"]), tuple(values))
+    except (ParameterError, TypeError) as exc:
+        raise InputDataError(f"{where}: {exc}") from None
+
+
+def drive_config_from_mapping(table: dict, where: str, base: DriveConfig) -> DriveConfig:
+    """A DriveConfig from a ``[drive]`` table over ``base``."""
+    names = [f.name for f in fields(DriveConfig) if f.name != "ekf"]
+    check_keys(table, names, where)
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
+    try:
+        return replace(base, **values)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+
+
+def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) -> Scenario:
+    """Build a Scenario from a parsed scenario document."""
+    check_keys(data, ["scenario", "drive", "ekf"], where)
+    table = data.get("scenario")
+    if not isinstance(table, dict):
+        raise InputDataError(f"{where}: no [scenario] table")
+    check_keys(table, _SCENARIO_KEYS, f"{where} [scenario]")
+    for key in ("motor", "duration", "speed_reference"):
+        if key not in table:
+            raise InputDataError(f"{where} [scenario]: missing key '{key}'")
+    motor_ref = str(table["motor"])
+    if folder is not None and motor_ref.endswith(".toml") and not Path(motor_ref).is_absolute():
+        motor_ref = str(folder / motor_ref)
+    motor = load_motor(motor_ref)
+    drive = DriveConfig()
+    if "ekf" in data:
+        drive = replace(drive, ekf=ekf_config_from_mapping(data["ekf"], f"{where} [ekf]",
+                                                           base=drive.ekf))
+    if "drive" in data:
+        drive = drive_config_from_mapping(data["drive"], f"{where} [drive]", drive)
+    scaling = table.get("plant_scaling", {})
+    if not isinstance(scaling, dict):
+        raise InputDataError(f"{where} [scenario.plant_scaling] must be a table")
+    check_keys(scaling, [f.name for f in fields(motor) if isinstance(getattr(motor, f.name),
+                                                                      float)],
+               f"{where} [scenario.plant_scaling]")
+    try:
+        return Scenario(
+            name=str(table.get("name", Path(where).stem)),
+            description=str(table.get("description", "")),
+            motor=motor,
+            duration=float(table["duration"]),
+            speed_reference=_profile(table["speed_reference"],
+                                     f"{where} [scenario.speed_reference]"),
+            load_torque=_profile(table.get("load_torque", 0.0),
+                                 f"{where} [scenario.load_torque]", motor.rated_torque),
+            drive=drive,
+            plant_scaling=dict(scaling),
+            plant_initial_speed_rpm=float(table.get("plant_initial_speed_rpm", 0.0)),
+            steady_window=float(table.get("steady_window", 0.5)),
+        )
+    except (ParameterError, TypeError, ValueError) as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A shipped scenario by name, or a scenario TOML file by path."""
+    text = str(name_or_path)
+    names = library_names()
+    if text in names:
+        resource = resources.files("imekf.scenarios") / "library" / f"{text}.toml"
+        import tomllib
+
+        return scenario_from_mapping(tomllib.loads(resource.read_text(encoding="utf-8")), text)
+    path = Path(text)
+    if path.suffix.lower() == ".toml" or path.exists():
+        return scenario_from_mapping(read_toml(path), str(path), path.parent)
+    message = f"unknown scenario '{text}': not a shipped scenario ({', '.join(names)}) " \
+              "nor a .toml file"
+    close = difflib.get_close_matches(text, names, n=1)
+    if close:
+        message += f"; did you mean '{close[0]}'?"
+    raise InputDataError(message)
+
+
+def scenario_library_path(name: str) -> Path:
+    """Path of a shipped scenario file (to copy and edit)."""
+    return Path(str(resources.files("imekf.scenarios") / "library" / f"{name}.toml"))

@@ -1,0 +1,252 @@
+"""Metrics, traces and figures of a closed-loop run (from results only).
+
+Windows: *steady* is the final ``steady_window`` seconds of the run; *start-up*
+runs from the end of magnetising (the speed reference leaving zero) to the
+start of the steady window.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from imekf.simulation.drive import DriveResult
+
+
+def _fundamental(signal: np.ndarray, time: np.ndarray, frequency: float) -> complex:
+    """Complex amplitude of ``signal`` at ``frequency`` (Hz), by projection."""
+    phasor = np.exp(-2j * math.pi * frequency * time)
+    return complex(2.0 * np.mean((signal - np.mean(signal)) * phasor))
+
+
+def windows(result: DriveResult, steady_window: float) -> tuple[slice, slice]:
+    """(start-up, steady) index ranges of a run."""
+    n = len(result.time)
+    T = result.config.sample_period
+    steady_start = max(0, n - int(round(steady_window / T)))
+    moving = np.nonzero(np.abs(result.speed_reference_rpm[:steady_start]) > 0)[0]
+    startup_start = int(moving[0]) if len(moving) else 0
+    return slice(startup_start, steady_start), slice(steady_start, n)
+
+
+def drive_metrics(result: DriveResult, steady_window: float = 0.5) -> dict[str, float]:
+    """The numbers of a run (SI except where the name gives rpm, deg or percent).
+
+    Keys
+    ----
+    flux_magnitude_ripple_percent
+        Peak-to-peak of the estimated |psi_r| over its mean, steady window, %.
+    flux_phase_shift_deg
+        Phase of the estimated psi_beta's fundamental minus psi_alpha's, steady
+        window (90 for a positive-sequence rotating flux), degrees.
+    flux_estimation_error_percent
+        RMS of |psi_est - psi_true| (vector) over the mean true |psi|, steady, %.
+    flux_magnitude_error_percent
+        Mean estimated over mean true |psi| minus one, steady, %.
+    flux_angle_error_deg, flux_angle_error_max_deg
+        RMS and maximum of the estimated minus true flux angle, steady, degrees.
+    speed_error_rms_rpm_startup, speed_error_max_rpm_startup
+        Estimated minus true speed during start-up, rpm.
+    speed_error_rms_rpm_steady, speed_error_max_rpm_steady, speed_error_mean_rpm_steady
+        Estimated minus true speed, steady window, rpm.
+    steady_speed_rpm
+        Mean true speed in the steady window, rpm.
+    speed_reference_rpm
+        Final speed reference, rpm.
+    speed_tracking_error_rpm
+        Mean true speed minus reference in the steady window, rpm.
+    steady_flux_wb
+        Mean true |psi_r| in the steady window, Wb.
+    electrical_frequency_hz
+        Stator (flux) frequency in the steady window, Hz.
+    """
+    startup, steady = windows(result, steady_window)
+    t = result.time
+    est = result.estimated_flux[steady]
+    true = result.rotor_flux[steady]
+    est_mag = result.estimated_flux_magnitude[steady]
+    true_mag = result.flux_magnitude[steady]
+    angle = np.unwrap(result.flux_angle[steady])
+    frequency = (angle[-1] - angle[0]) / (t[steady][-1] - t[steady][0]) / (2 * math.pi)
+    if abs(frequency) > 0.5:
+        a = _fundamental(est[:, 0], t[steady], frequency)
+        b = _fundamental(est[:, 1], t[steady], frequency)
+        # projecting on the rotation's own phasor, beta lags alpha by +90 degrees
+        # in the direction of rotation, for either sign of the frequency
+        shift = -math.degrees(np.angle(b / a))
+    else:
+        shift = float("nan")
+    angle_error = np.degrees(result.flux_angle_error[steady])
+    speed_error = result.speed_error_rpm
+    ss = speed_error[steady]
+    su = speed_error[startup] if startup.stop > startup.start else speed_error[steady]
+    return {
+        "flux_magnitude_ripple_percent": float(100 * np.ptp(est_mag) / np.mean(est_mag)),
+        "flux_phase_shift_deg": float(shift),
+        "flux_estimation_error_percent": float(
+            100 * np.sqrt(np.mean(np.sum((est - true) ** 2, axis=1))) / np.mean(true_mag)
+        ),
+        "flux_magnitude_error_percent": float(100 * (np.mean(est_mag) / np.mean(true_mag) - 1)),
+        "flux_angle_error_deg": float(np.sqrt(np.mean(angle_error**2))),
+        "flux_angle_error_max_deg": float(np.max(np.abs(angle_error))),
+        "speed_error_rms_rpm_startup": float(np.sqrt(np.mean(su**2))),
+        "speed_error_max_rpm_startup": float(np.max(np.abs(su))),
+        "speed_error_rms_rpm_steady": float(np.sqrt(np.mean(ss**2))),
+        "speed_error_max_rpm_steady": float(np.max(np.abs(ss))),
+        "speed_error_mean_rpm_steady": float(np.mean(ss)),
+        "steady_speed_rpm": float(np.mean(result.speed_rpm[steady])),
+        "speed_reference_rpm": float(result.speed_reference_rpm[-1]),
+        "speed_tracking_error_rpm": float(np.mean(result.speed_rpm[steady]
+                                                  - result.speed_reference_rpm[steady])),
+        "steady_flux_wb": float(np.mean(true_mag)),
+        "electrical_frequency_hz": float(frequency),
+    }
+
+
+TRACE_UNITS = {
+    "t": "s",
+    "speed_rpm": "rpm (true)",
+    "speed_rpm_hat": "rpm (estimated)",
+    "speed_reference_rpm": "rpm",
+    "psi_alpha": "Wb (true)",
+    "psi_beta": "Wb (true)",
+    "psi_alpha_hat": "Wb (estimated)",
+    "psi_beta_hat": "Wb (estimated)",
+    "psi_magnitude": "Wb (true)",
+    "psi_magnitude_hat": "Wb (estimated)",
+    "i_alpha": "A (true)",
+    "i_beta": "A (true)",
+    "i_alpha_measured": "A (ADC)",
+    "i_beta_measured": "A (ADC)",
+    "i_d_reference": "A",
+    "i_q_reference": "A",
+    "u_alpha": "V (average applied)",
+    "u_beta": "V (average applied)",
+    "torque": "N m (electromagnetic, true)",
+    "load_torque": "N m",
+}
+"""Columns of the traces file and their units."""
+
+
+def drive_traces(result: DriveResult, every: int = 1) -> dict[str, np.ndarray]:
+    """The run as named columns (see :data:`TRACE_UNITS`), every ``every``-th row."""
+    s = slice(None, None, every)
+    return {
+        "t": result.time[s],
+        "speed_rpm": result.speed_rpm[s],
+        "speed_rpm_hat": result.estimated_speed_rpm[s],
+        "speed_reference_rpm": result.speed_reference_rpm[s],
+        "psi_alpha": result.rotor_flux[s, 0],
+        "psi_beta": result.rotor_flux[s, 1],
+        "psi_alpha_hat": result.estimated_flux[s, 0],
+        "psi_beta_hat": result.estimated_flux[s, 1],
+        "psi_magnitude": result.flux_magnitude[s],
+        "psi_magnitude_hat": result.estimated_flux_magnitude[s],
+        "i_alpha": result.stator_current[s, 0],
+        "i_beta": result.stator_current[s, 1],
+        "i_alpha_measured": result.sampled_current[s, 0],
+        "i_beta_measured": result.sampled_current[s, 1],
+        "i_d_reference": result.current_reference_dq[s, 0],
+        "i_q_reference": result.current_reference_dq[s, 1],
+        "u_alpha": result.applied_voltage[s, 0],
+        "u_beta": result.applied_voltage[s, 1],
+        "torque": result.torque[s],
+        "load_torque": result.load_torque[s],
+    }
+
+
+def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0,
+                     with_truth: bool = False, title: str = "") -> Path:
+    """Like the paper's Fig. 3 (a), (b): estimated psi_alpha and psi_beta over a few
+    steady-state periods, one above the other (true values dashed if asked)."""
+    from imekf.reports.plotting import plt, save_figure
+
+    metrics_frequency = drive_metrics(result, 0.5)["electrical_frequency_hz"]
+    span = periods / abs(metrics_frequency) if abs(metrics_frequency) > 0.5 else 0.1
+    rows = result.time >= result.time[-1] - span
+    t = result.time[rows]
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for k, (ax, name) in enumerate(zip(axes, ("alpha", "beta"), strict=True)):
+        ax.plot(t, result.estimated_flux[rows, k], color="tab:blue", lw=1.3,
+                label=f"estimated psi_{name}")
+        if with_truth:
+            ax.plot(t, result.rotor_flux[rows, k], color="k", lw=1.0, ls="--",
+                    label=f"true psi_{name}")
+        ax.set_ylabel(f"psi_r{name[0]} (Wb)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right")
+    axes[0].set_title(title or f"rotor flux in steady state ({metrics_frequency:.1f} Hz)")
+    axes[1].set_xlabel("time (s)")
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
+               title: str = "", t_max: float | None = None) -> Path:
+    """Like the paper's Fig. 3 (c), (d): estimated and measured (true) speed, one above
+    the other, with the reference; a third panel shows the estimation error."""
+    from imekf.reports.plotting import plt, save_figure
+
+    rows = slice(None) if t_max is None else result.time <= t_max
+    t = result.time[rows]
+    fig, axes = plt.subplots(3 if with_truth else 2, 1, figsize=(8, 8 if with_truth else 5.5),
+                             sharex=True)
+    axes[0].plot(t, result.estimated_speed_rpm[rows], color="tab:blue", lw=1.2,
+                 label="estimated (EKF)")
+    axes[0].plot(t, result.speed_reference_rpm[rows], color="grey", lw=0.8, ls=":",
+                 label="reference")
+    axes[0].set_ylabel("estimated speed (rpm)")
+    axes[1].plot(t, result.speed_rpm[rows], color="k", lw=1.2, label="measured (true)")
+    axes[1].plot(t, result.speed_reference_rpm[rows], color="grey", lw=0.8, ls=":",
+                 label="reference")
+    axes[1].set_ylabel("measured speed (rpm)")
+    if with_truth:
+        axes[1].plot(t, result.estimated_speed_rpm[rows], color="tab:blue", lw=0.8,
+                     alpha=0.7, label="estimated")
+        axes[2].plot(t, result.speed_error_rpm[rows], color="tab:red", lw=0.8)
+        axes[2].set_ylabel("estimated - true (rpm)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="lower right")
+    axes[0].set_title(title or "speed during start-up")
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Path:
+    """Whole run: speed (true, estimated, reference), flux magnitude, torque, d-q currents."""
+    from imekf.reports.plotting import plt, save_figure
+
+    t = result.time
+    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+    axes[0].plot(t, result.speed_reference_rpm, color="grey", ls=":", label="reference")
+    axes[0].plot(t, result.speed_rpm, color="k", label="true")
+    axes[0].plot(t, result.estimated_speed_rpm, color="tab:blue", lw=0.8, label="estimated")
+    axes[0].set_ylabel("speed (rpm)")
+    axes[1].plot(t, result.flux_reference, color="grey", ls=":", label="reference")
+    axes[1].plot(t, result.flux_magnitude, color="k", label="true |psi_r|")
+    axes[1].plot(t, result.estimated_flux_magnitude, color="tab:blue", lw=0.8,
+                 label="estimated |psi_r|")
+    axes[1].set_ylabel("rotor flux (Wb)")
+    axes[2].plot(t, result.torque, color="k", lw=0.8, label="electromagnetic")
+    axes[2].plot(t, result.load_torque, color="tab:red", label="load")
+    axes[2].set_ylabel("torque (N m)")
+    axes[3].plot(t, result.current_dq[:, 0], lw=0.8, label="i_d")
+    axes[3].plot(t, result.current_dq[:, 1], lw=0.8, label="i_q")
+    axes[3].plot(t, result.current_reference_dq[:, 0], ls=":", color="tab:blue",
+                 label="i_d*")
+    axes[3].plot(t, result.current_reference_dq[:, 1], ls=":", color="tab:orange",
+                 label="i_q*")
+    axes[3].set_ylabel("current (A)")
+    axes[3].set_xlabel("time (s)")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    if title:
+        axes[0].set_title(title)
+    fig.tight_layout()
+    return save_figure(fig, path)

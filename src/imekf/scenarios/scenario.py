@@ -1,0 +1,123 @@
+"""A scenario: one named drive experiment (motor, references, load, drive settings).
+
+Scenarios are data (:class:`Scenario`); the shipped ones are TOML files in
+``scenarios/library/`` that a user can copy and edit (format in
+:mod:`imekf.io.scenario_file`). :func:`run_scenario` runs one through the
+closed-loop simulation.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from imekf.errors import ParameterError
+from imekf.motor.parameters import MotorParameters
+from imekf.simulation.drive import DriveConfig, DriveResult, simulate_drive
+from imekf.simulation.profiles import Profile
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A drive experiment.
+
+    Parameters
+    ----------
+    name : str
+        Short name (the file's stem for shipped scenarios).
+    description : str
+        One or two sentences for reports.
+    motor : MotorParameters
+        The motor as the controller and the estimator know it (nominal values).
+    duration : float
+        Simulated time, s.
+    speed_reference : Profile
+        Speed reference, rpm.
+    load_torque : Profile
+        Load torque, N m.
+    drive : DriveConfig
+        Drive, controller, sensor and estimator settings.
+    plant_scaling : dict of str to float
+        Factors applied to the real (plant) motor's fields, e.g.
+        ``{"rotor_resistance": 1.5}`` for a hot rotor; the controller and the
+        estimator keep the nominal ``motor``.
+    plant_initial_speed_rpm : float
+        Speed of the real motor at t = 0, rpm (a flying start when non-zero;
+        the estimator still starts from its own initial state).
+    steady_window : float
+        Length of the final window taken as steady state in metrics, s.
+    """
+
+    name: str
+    description: str
+    motor: MotorParameters
+    duration: float
+    speed_reference: Profile
+    load_torque: Profile
+    drive: DriveConfig = field(default_factory=DriveConfig)
+    plant_scaling: dict[str, float] = field(default_factory=dict)
+    plant_initial_speed_rpm: float = 0.0
+    steady_window: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise ParameterError(f"scenario.duration must be positive, got {self.duration!r}")
+        if not (0 < self.steady_window <= self.duration):
+            raise ParameterError(
+                f"scenario.steady_window must be in (0, duration], got {self.steady_window!r}"
+            )
+        if not math.isfinite(self.plant_initial_speed_rpm):
+            raise ParameterError("scenario.plant_initial_speed_rpm must be finite")
+        for key, factor in self.plant_scaling.items():
+            if not (isinstance(factor, (int, float)) and math.isfinite(factor) and factor > 0):
+                raise ParameterError(
+                    f"scenario.plant_scaling.{key} must be a positive factor, got {factor!r}"
+                )
+        self.plant_motor  # noqa: B018 -- validates the scaled motor now
+
+    @property
+    def plant_motor(self) -> MotorParameters:
+        """The real motor: ``motor`` with :attr:`plant_scaling` applied."""
+        if not self.plant_scaling:
+            return self.motor
+        changes = {}
+        for key, factor in self.plant_scaling.items():
+            value = getattr(self.motor, key, None)
+            if not isinstance(value, float) or key == "pole_pairs":
+                raise ParameterError(f"scenario.plant_scaling: '{key}' is not a scalable "
+                                     "motor parameter")
+            changes[key] = value * factor
+        return self.motor.with_changes(**changes)
+
+    def with_drive(self, **changes) -> Scenario:
+        """A copy with some drive settings replaced."""
+        return replace(self, drive=replace(self.drive, **changes))
+
+    def shortened(self, duration: float) -> Scenario:
+        """A copy cut to ``duration`` seconds (for quick checks)."""
+        return replace(self, duration=duration,
+                       steady_window=min(self.steady_window, 0.5 * duration))
+
+
+def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
+                 raise_on_divergence: bool = True) -> DriveResult:
+    """Simulate a scenario in closed loop."""
+    plant = scenario.plant_motor
+    initial = None
+    if scenario.plant_initial_speed_rpm:
+        initial = np.zeros(5)
+        initial[4] = plant.electrical_from_rpm(scenario.plant_initial_speed_rpm)
+    return simulate_drive(
+        plant,
+        scenario.drive,
+        scenario.speed_reference,
+        scenario.load_torque,
+        scenario.duration,
+        model_motor=scenario.motor if plant is not scenario.motor else None,
+        plant_initial_state=initial,
+        progress=progress,
+        raise_on_divergence=raise_on_divergence,
+    )
