@@ -62,6 +62,7 @@ def register(sub) -> None:
                    help="do not print progress")
     p.set_defaults(handler=_cmd_estimate)
     register_drive_commands(sub)
+    register_compare(sub)
 
 
 # The paper's figures (Fig. 3) set no numeric targets; these are the project's
@@ -178,3 +179,73 @@ def register_drive_commands(sub) -> None:
     p.add_argument("--duration", type=float, metavar="S", help="cut the run to S seconds")
     p.add_argument("--no-progress", dest="progress", action="store_false")
     p.set_defaults(handler=_cmd_simulate)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    import json
+
+    from imekf.estimators.choice import ESTIMATORS, check_estimator
+    from imekf.io.atomic import atomic_write_text
+    from imekf.io.scenario_file import library_names, load_scenario
+    from imekf.io.tables import write_table
+    from imekf.reports.compare_report import (
+        cell_metrics,
+        csv_columns,
+        markdown_table,
+        plot_scenario,
+    )
+    from imekf.scenarios.scenario import run_scenario
+
+    scenario_names = args.scenarios or library_names()
+    estimators = args.estimators or list(ESTIMATORS)
+    for name in estimators:
+        check_estimator(name)
+    scenarios = [load_scenario(name) for name in scenario_names]
+    if args.duration:
+        scenarios = [s.shortened(min(args.duration, s.duration)) for s in scenarios]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    total = len(scenarios) * len(estimators)
+    progress = Progress("compare") if args.progress else None
+    figures = []
+    for i, scenario in enumerate(scenarios):
+        results = {}
+        for j, estimator in enumerate(estimators):
+            result = run_scenario(scenario.with_drive(estimator=estimator, sensorless=True),
+                                  raise_on_divergence=False)
+            results[estimator] = result
+            rows.append(cell_metrics(scenario, estimator, result))
+            if progress:
+                progress((i * len(estimators) + j + 1) / total)
+        figures.append(plot_scenario(scenario, results, out / f"{scenario.name}.png"))
+    table = markdown_table(rows)
+    write_table(out / "comparison.csv", csv_columns(rows))
+    atomic_write_text(out / "comparison.md", table + "\n")
+    atomic_write_text(out / "comparison.json", json.dumps(rows, indent=2, default=str))
+    print(table)
+    print(f"\ntable: {out / 'comparison.md'}, {out / 'comparison.csv'}")
+    print("figures: " + ", ".join(str(f) for f in figures))
+    return 0
+
+
+def register_compare(sub) -> None:
+    from imekf.estimators.choice import ESTIMATORS
+
+    p = sub.add_parser(
+        "compare",
+        help="estimators side by side on the standard scenarios",
+        description="Run every scenario with every estimator (each closing the loop) and "
+                    "write a table (Markdown, CSV, JSON) and one figure per scenario. "
+                    f"Estimators: {', '.join(ESTIMATORS)}.",
+    )
+    p.add_argument("--scenarios", nargs="+", metavar="NAME_OR_TOML",
+                   help="scenario names or files (default: all shipped)")
+    p.add_argument("--estimators", nargs="+", metavar="NAME",
+                   help=f"estimators (default: all: {', '.join(ESTIMATORS)})")
+    p.add_argument("--out", default="imekf-compare", metavar="DIR",
+                   help="output folder (default imekf-compare)")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="cut every scenario to at most S seconds (quick look)")
+    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.set_defaults(handler=_cmd_compare)

@@ -34,7 +34,14 @@ import math
 import numpy as np
 from numba import njit
 
-from imekf.estimators.filter_model import filter_constants, predict_with
+from imekf.estimators.filter_model import (
+    ZOH,
+    euler_predict_from,
+    filter_constants,
+    predict_with,
+    zoh_predict_with,
+)
+from imekf.motor.model import electrical_derivatives
 
 N_STATES = 5
 OK = 0
@@ -66,32 +73,54 @@ def make_workspace() -> np.ndarray:
 
 
 @njit(cache=True)
-def _pivots_positive_5(P):
-    """LDL^T of a symmetric 5 x 5 matrix in local variables: are all pivots > 0?
+def _where(condition, if_true, if_false):
+    """``if_true if condition else if_false`` (as a call: an inline conditional
+    expression whose result is stored into an array makes Numba keep reference
+    counts, see :func:`measurement_update`)."""
+    return if_true if condition else if_false
 
-    Gaussian elimination without pivoting on the lower triangle; a symmetric
-    matrix is positive definite exactly when every pivot d_j is positive
-    (d_j = L_jj^2 of the Cholesky factor). Four divisions, no square roots,
-    nothing stored. A NaN pivot counts as not positive.
+
+@njit(cache=True)
+def _lower_triangle(P):
+    """The 15 entries of the lower triangle of a 5 x 5 matrix, row by row."""
+    return (P[0, 0],
+            P[1, 0], P[1, 1],
+            P[2, 0], P[2, 1], P[2, 2],
+            P[3, 0], P[3, 1], P[3, 2], P[3, 3],
+            P[4, 0], P[4, 1], P[4, 2], P[4, 3], P[4, 4])
+
+
+@njit(cache=True)
+def _positive_pivots(lower):
+    """LDL^T of a symmetric 5 x 5 matrix given by its lower triangle: all pivots > 0?
+
+    Gaussian elimination without pivoting; a symmetric matrix is positive
+    definite exactly when every pivot d_j is positive (d_j = L_jj^2 of its
+    Cholesky factor). Four divisions, no square root, nothing stored; a NaN
+    pivot counts as not positive.
     """
-    d = P[0, 0]
-    if not d > 0.0:
+    (a00,
+     a10, a11,
+     a20, a21, a22,
+     a30, a31, a32, a33,
+     a40, a41, a42, a43, a44) = lower
+    if not a00 > 0.0:
         return False
-    r = 1.0 / d  # eliminate column 0
-    l1 = P[1, 0] * r
-    l2 = P[2, 0] * r
-    l3 = P[3, 0] * r
-    l4 = P[4, 0] * r
-    a11 = P[1, 1] - l1 * P[1, 0]
-    a21 = P[2, 1] - l2 * P[1, 0]
-    a31 = P[3, 1] - l3 * P[1, 0]
-    a41 = P[4, 1] - l4 * P[1, 0]
-    a22 = P[2, 2] - l2 * P[2, 0]
-    a32 = P[3, 2] - l3 * P[2, 0]
-    a42 = P[4, 2] - l4 * P[2, 0]
-    a33 = P[3, 3] - l3 * P[3, 0]
-    a43 = P[4, 3] - l4 * P[3, 0]
-    a44 = P[4, 4] - l4 * P[4, 0]
+    r = 1.0 / a00  # eliminate column 0
+    l1 = a10 * r
+    l2 = a20 * r
+    l3 = a30 * r
+    l4 = a40 * r
+    a11 -= l1 * a10
+    a21 -= l2 * a10
+    a31 -= l3 * a10
+    a41 -= l4 * a10
+    a22 -= l2 * a20
+    a32 -= l3 * a20
+    a42 -= l4 * a20
+    a33 -= l3 * a30
+    a43 -= l4 * a30
+    a44 -= l4 * a40
     if not a11 > 0.0:
         return False
     r = 1.0 / a11  # column 1
@@ -142,44 +171,49 @@ def _cholesky_positive(P):
 def is_positive_definite(P):
     """Is the symmetric matrix P positive definite? (Reads its lower triangle.)
 
-    A 5 x 5 matrix (the filter's) is tested by :func:`_pivots_positive_5`, which
-    allocates nothing; other sizes up to 5 by a Cholesky factorisation.
-
     Parameters
     ----------
     P : ndarray, shape (n, n), n <= 5
-        Symmetric matrix.
+        Symmetric matrix. The filter's 5 x 5 covariance is tested by an LDL^T
+        factorisation in local variables (no allocation); other sizes by a
+        Cholesky factorisation.
 
     Returns
     -------
     bool
     """
     if P.shape[0] == N_STATES:
-        return _pivots_positive_5(P)
+        return _positive_pivots(_lower_triangle(P))
     return _cholesky_positive(P)
 
 
 @njit(cache=True)
-def predict_covariance(P, Q, work):
-    """P <- A P A^T + Q in place, with A in ``work[0]`` (its row 4 is [0 0 0 0 1]).
+def predict_covariance(P, jacobian, Q, work):
+    """P <- A P A^T + Q in place, using that row 4 of A is [0 0 0 0 1].
 
     Parameters
     ----------
     P : ndarray, shape (5, 5)
         Posterior covariance at t_k, replaced by the prior at t_k+1
         (A^2, Wb^2, (rad/s)^2 and their products).
+    jacobian : ndarray, shape (5, 5)
+        A = d f / d x at the posterior (from :mod:`.filter_model`).
     Q : ndarray, shape (5, 5)
-        Process noise covariance per step, same units.
+        Process noise covariance per step, units of P.
     work : ndarray, shape (4, 5, 5)
-        Scratch space; ``work[0]`` holds the Jacobian A (dimensionless and
-        mixed units, see :mod:`.filter_model`).
+        Scratch space; ``work[1]`` receives A P.
+
+    Notes
+    -----
+    The sums run in the order of the general products A P and (A P) A^T; only
+    terms that are exact zeros are skipped, so the result is the same number.
     """
     n = N_STATES
     for i in range(n - 1):  # rows 0-3 of A P
         for j in range(n):
             acc = 0.0
             for k in range(n):
-                acc += work[_JACOBIAN, i, k] * P[k, j]
+                acc += jacobian[i, k] * P[k, j]
             work[_AP, i, j] = acc
     for j in range(n):  # row 4 of A P is row 4 of P
         work[_AP, n - 1, j] = P[n - 1, j]
@@ -187,7 +221,7 @@ def predict_covariance(P, Q, work):
         for j in range(min(i + 1, n - 1)):
             acc = Q[i, j]
             for k in range(n):
-                acc += work[_AP, i, k] * work[_JACOBIAN, j, k]
+                acc += work[_AP, i, k] * jacobian[j, k]
             P[i, j] = acc
             P[j, i] = acc
     P[n - 1, n - 1] = Q[n - 1, n - 1] + work[_AP, n - 1, n - 1]  # (A P A^T)[4, 4] = P[4, 4]
@@ -215,7 +249,21 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
     Returns
     -------
     int
-        :data:`OK` or :data:`INNOVATION_SINGULAR`.
+        :data:`OK`, or :data:`INNOVATION_SINGULAR` with x, P and ``innovation``
+        left as they were.
+
+    Notes
+    -----
+    With C = [I2 0], K = P C^T S^-1 reads the first two columns of P, and
+    I - K C differs from the identity only in its first two columns, so both
+    Joseph products need two columns instead of five; the sums keep the order
+    of the general products (the skipped terms are exact zeros and ones).
+
+    The singular case is a flag, not an early return: a compiled function that
+    returns early, or touches an array inside a branch, makes Numba keep an
+    atomic reference-count update per array argument per call
+    (docs/performance.md). So the update is computed with a harmless divisor
+    and written back only if S is positive definite.
     """
     n = N_STATES
     s00 = P[0, 0] + R[0, 0]
@@ -223,8 +271,8 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
     s10 = P[1, 0] + R[1, 0]
     s11 = P[1, 1] + R[1, 1]
     det = s00 * s11 - s01 * s10
-    if not (det > 0.0 and s00 > 0.0):
-        return INNOVATION_SINGULAR
+    ok = det > 0.0 and s00 > 0.0
+    det = det if ok else 1.0
     inv00 = s11 / det
     inv01 = -s01 / det
     inv10 = -s10 / det
@@ -240,13 +288,17 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
         work[_AP, i, 3] = (1.0 if i == 1 else 0.0) - k1
     e_a = y_a - x[0]
     e_b = y_b - x[1]
-    innovation[0] = e_a
-    innovation[1] = e_b
+    old_a = innovation[0]
+    old_b = innovation[1]
+    innovation[0] = _where(ok, e_a, old_a)
+    innovation[1] = _where(ok, e_b, old_b)
     for i in range(n):
-        x[i] += work[_AP, i, 0] * e_a + work[_AP, i, 1] * e_b
-    # Joseph form P = (I - K C) P (I - K C)^T + K R K^T. (I - K C) P needs only
-    # rows 0 and 1 of P besides the identity; of M = (I - K C) P the second
-    # product reads only columns 0, 1 and the diagonal's side (j <= i).
+        old = x[i]
+        new = old + (work[_AP, i, 0] * e_a + work[_AP, i, 1] * e_b)
+        x[i] = _where(ok, new, old)
+    # Joseph form P = (I - K C) P (I - K C)^T + K R K^T. M = (I - K C) P adds
+    # multiples of rows 0 and 1 of P; the second product reads columns 0 and 1
+    # of M and its entries on the diagonal's side (j <= i).
     for i in range(n):
         c0 = work[_AP, i, 2]
         c1 = work[_AP, i, 3]
@@ -266,9 +318,11 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
             acc += m1 * work[_AP, j, 3]
             if j >= 2:
                 acc += work[_M, i, j]
-            P[i, j] = acc
-            P[j, i] = acc
-    return OK
+            old_ij = P[i, j]
+            old_ji = P[j, i]
+            P[i, j] = _where(ok, acc, old_ij)
+            P[j, i] = _where(ok, acc, old_ji)
+    return OK if ok else INNOVATION_SINGULAR
 
 
 @njit(cache=True)
@@ -281,19 +335,24 @@ def check_health(x, P):
         State estimate (A, Wb, rad/s).
     P : ndarray, shape (5, 5)
         Its covariance; every entry is checked for finiteness, the lower
-        triangle for positive definiteness.
+        triangle for positive definiteness (LDL^T, :func:`is_positive_definite`).
 
     Returns
     -------
     int
     """
+    # 0 * v is 0 for every finite v and NaN for an infinity or a NaN, so the sum
+    # is 0 exactly when all are finite (one test, no early return)
+    zero = 0.0
     for i in range(N_STATES):
-        if not math.isfinite(x[i]):
-            return NOT_FINITE
+        zero += x[i] * 0.0
         for j in range(N_STATES):
-            if not math.isfinite(P[i, j]):
-                return NOT_FINITE
-    if not is_positive_definite(P):
+            zero += P[i, j] * 0.0
+    finite = zero == 0.0
+    positive = _positive_pivots(_lower_triangle(P))
+    if not finite:
+        return NOT_FINITE
+    if not positive:
         return NOT_POSITIVE_DEFINITE
     return OK
 
@@ -310,16 +369,15 @@ def ekf_step_with(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, constants, sample_pe
 
     Other parameters and the return value are those of :func:`ekf_step`.
     """
-    n = N_STATES
     predict_with(discretization, x, u_sa, u_sb, params, constants, sample_period,
                  work[_PREDICTION, 0], work[_JACOBIAN])
-    for i in range(n):
+    for i in range(N_STATES):
         x[i] = work[_PREDICTION, 0, i]
-    predict_covariance(P, Q, work)
+    predict_covariance(P, work[_JACOBIAN], Q, work)
     status = measurement_update(x, P, y_a, y_b, R, work, innovation)
-    if status != OK:
-        return status
-    return check_health(x, P)
+    if status == OK:
+        status = check_health(x, P)
+    return status
 
 
 @njit(cache=True)
@@ -363,6 +421,87 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, sample_period, discretiza
 
 
 @njit(cache=True)
+def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, sample_period,
+             discretization, start, stop, states, covariance_diagonal, innovations, speed):
+    """The filter over rows [start, stop) of a record: the loop of every compiled runner.
+
+    Parameters
+    ----------
+    x, P : ndarray, shapes (5,) and (5, 5)
+        Estimate and covariance before row ``start``; updated in place.
+    stator_voltage, stator_current : ndarray, shape (N, 2)
+        The record (V, A), as in :func:`run_sequence`.
+    Q, R : ndarray, shapes (5, 5) and (2, 2)
+        Process and measurement noise covariances.
+    params : ndarray
+        Packed motor parameters.
+    constants : tuple of float
+        :func:`~.filter_model.filter_constants` of ``params`` and ``sample_period``.
+    sample_period : float
+        T, s.
+    discretization : int
+        Filter model code.
+    start, stop : int
+        Rows to run.
+    states, covariance_diagonal : ndarray, shape (N, 5) or (0, 5)
+        Outputs per row: posterior and diagonal of P; not written if they have no rows.
+    innovations : ndarray, shape (N, 2) or (0, 2)
+        Output per row, A; not written if it has no rows.
+    speed : ndarray, shape (N,) or (0,)
+        Output per row: the speed estimate, electrical rad/s; not written if empty.
+
+    Returns
+    -------
+    (int, int)
+        As :func:`run_sequence`.
+
+    Notes
+    -----
+    The step is spelled out here rather than calling :func:`ekf_step_with`:
+    each compiled call that can return an error and holds arrays costs an
+    atomic reference-count update per array, while the functions called here
+    are leaves that hold none (docs/performance.md).
+    """
+    work = np.zeros((4, N_STATES, N_STATES))
+    x_pred = np.zeros(N_STATES)
+    jacobian = np.zeros((N_STATES, N_STATES))
+    innovation = np.zeros(2)
+    write_states = states.shape[0] > 0
+    write_innovations = innovations.shape[0] > 0
+    write_speed = speed.shape[0] > 0
+    for k in range(start, stop):
+        if k > 0:
+            u_sa = stator_voltage[k - 1, 0]
+            u_sb = stator_voltage[k - 1, 1]
+            if discretization == ZOH:
+                zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian)
+            else:
+                derivatives = electrical_derivatives(x[0], x[1], x[2], x[3], x[4], u_sa, u_sb,
+                                                     params)
+                euler_predict_from(x, derivatives, constants, sample_period, x_pred, jacobian)
+            for i in range(N_STATES):
+                x[i] = x_pred[i]
+            predict_covariance(P, jacobian, Q, work)
+        # k = 0: the given x, P corrected with current 0
+        status = measurement_update(x, P, stator_current[k, 0], stator_current[k, 1], R, work,
+                                    innovation)
+        if status == OK:
+            status = check_health(x, P)
+        if status != OK:
+            return status, k
+        if write_states:
+            for j in range(N_STATES):
+                states[k, j] = x[j]
+                covariance_diagonal[k, j] = P[j, j]
+        if write_innovations:
+            innovations[k, 0] = innovation[0]
+            innovations[k, 1] = innovation[1]
+        if write_speed:
+            speed[k] = x[4]
+    return OK, -1
+
+
+@njit(cache=True)
 def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_period,
                  discretization, start, stop, states, covariance_diagonal, innovations):
     """Run the filter over rows [start, stop) of a record, x and P updated in place.
@@ -379,24 +518,6 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
         (status, index): :data:`OK` and -1 on success, else the failure code and
         the row where it happened (rows from it on are left unwritten).
     """
-    work = np.zeros((4, N_STATES, N_STATES))
-    innovation = np.zeros(2)
-    constants = filter_constants(params, sample_period)
-    for k in range(start, stop):
-        if k == 0:
-            status = measurement_update(x, P, stator_current[0, 0], stator_current[0, 1], R,
-                                        work, innovation)
-            if status == OK:
-                status = check_health(x, P)
-        else:
-            status = ekf_step_with(x, P, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
-                                   stator_current[k, 0], stator_current[k, 1], Q, R, params,
-                                   constants, sample_period, discretization, work, innovation)
-        if status != OK:
-            return status, k
-        for j in range(N_STATES):
-            states[k, j] = x[j]
-            covariance_diagonal[k, j] = P[j, j]
-        innovations[k, 0] = innovation[0]
-        innovations[k, 1] = innovation[1]
-    return OK, -1
+    return run_rows(x, P, stator_voltage, stator_current, Q, R, params,
+                    filter_constants(params, sample_period), sample_period, discretization,
+                    start, stop, states, covariance_diagonal, innovations, np.empty(0))

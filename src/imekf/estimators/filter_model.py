@@ -29,7 +29,6 @@ Both write the prediction and the Jacobian A = d x~ / d x into caller arrays.
 
 from __future__ import annotations
 
-import cmath
 import math
 
 from numba import njit
@@ -71,16 +70,35 @@ def filter_constants(params, sample_period):
 
 
 @njit(cache=True)
-def euler_predict_with(x, u_sa, u_sb, params, constants, sample_period, x_pred, jacobian):
-    """:func:`euler_predict` with the per-record constants given (:func:`filter_constants`).
+def euler_predict_from(x, derivatives, constants, sample_period, x_pred, jacobian):
+    """Forward-Euler prediction and Jacobian from given time derivatives.
 
-    The prediction is one step of :func:`imekf.motor.model.electrical_derivatives`
-    itself (so it reads ``params``); the Jacobian uses ``constants``.
+    Parameters
+    ----------
+    x : ndarray, shape (5,)
+        Estimate [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t_k (A, Wb, rad/s).
+    derivatives : tuple of 4 float
+        :func:`imekf.motor.model.electrical_derivatives` at ``x`` and the
+        voltage over [t_k, t_k+1) (A/s, A/s, Wb/s, Wb/s).
+    constants : tuple of float
+        :func:`filter_constants` of the motor parameters and ``sample_period``.
+    sample_period : float
+        T, s.
+    x_pred : ndarray, shape (5,)
+        Output: predicted state at t_k+1.
+    jacobian : ndarray, shape (5, 5)
+        Output: A = d x_pred / d x.
+
+    Notes
+    -----
+    Calls nothing, so that Numba keeps no reference counts of its arrays: the
+    compiled loops call :func:`~imekf.motor.model.electrical_derivatives`
+    themselves and pass the result here.
     """
     T = sample_period
     xi, eta, _, inv_tau_r, lm, _, _ = constants
+    d0, d1, d2, d3 = derivatives
     i_sa, i_sb, psi_ra, psi_rb, w = x[0], x[1], x[2], x[3], x[4]
-    d0, d1, d2, d3 = electrical_derivatives(i_sa, i_sb, psi_ra, psi_rb, w, u_sa, u_sb, params)
     x_pred[0] = i_sa + T * d0
     x_pred[1] = i_sb + T * d1
     x_pred[2] = psi_ra + T * d2
@@ -112,6 +130,17 @@ def euler_predict_with(x, u_sa, u_sb, params, constants, sample_period, x_pred, 
     jacobian[4, 2] = 0.0
     jacobian[4, 3] = 0.0
     jacobian[4, 4] = 1.0
+
+
+@njit(cache=True)
+def euler_predict_with(x, u_sa, u_sb, params, constants, sample_period, x_pred, jacobian):
+    """:func:`euler_predict` with the per-record constants given (:func:`filter_constants`).
+
+    The prediction is one step of :func:`imekf.motor.model.electrical_derivatives`
+    itself (so it reads ``params``); the Jacobian uses ``constants``.
+    """
+    derivatives = electrical_derivatives(x[0], x[1], x[2], x[3], x[4], u_sa, u_sb, params)
+    euler_predict_from(x, derivatives, constants, sample_period, x_pred, jacobian)
 
 
 @njit(cache=True)
@@ -147,22 +176,17 @@ def _put_complex(jacobian, row, col, c):
 
 
 @njit(cache=True)
-def _reciprocal(z):
-    """1 / z of a complex z, finite and not 0, with one real division."""
-    r = 1.0 / (z.real * z.real + z.imag * z.imag)
-    return complex(z.real * r, -z.imag * r)
-
-
-@njit(cache=True)
 def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
     """:func:`zoh_predict` with the per-record constants given (:func:`filter_constants`).
 
     The same expressions as the module docstring, evaluated with few elementary
     functions (each costs 10 to 30 ns): e^{sT} from the constant e^sigma and
     sin, cos of w T / 4; cosh(qT) - 1 = 2 sinh^2(qT/2) and
-    sinh(qT) = 2 sinh(qT/2) cosh(qT/2) from sinh, cosh of Re(qT)/2 and sin, cos of
+    sinh(qT) = 2 sinh(qT/2) cosh(qT/2) from expm1 of Re(qT)/2 and sin, cos of
     Im(qT)/2; e ch - 1 = (e^{sT} - 1) + e^{sT} (cosh(qT) - 1), every term free of
     cancellation; divisions by det M and q as products with their reciprocals.
+    It calls no function that can fail (no ``cmath.sqrt``, no complex division),
+    so that Numba keeps no reference counts of its arrays (docs/performance.md).
     """
     T = sample_period
     xi, eta, b, inv_tau_r, lm, exp_sigma, expm1_sigma = constants
@@ -182,7 +206,14 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
     # s = tr M / 2 (s T = sigma + j w T / 2), N = M - sI = [[h, m12], [m21, -h]], N^2 = q^2 I
     h = 0.5 * (m11 - m22)
     q2 = h * h + m12 * m21
-    q = cmath.sqrt(q2)
+    # q = principal square root of q2 (|q2| is far from overflow for any motor)
+    r = math.sqrt(q2.real * q2.real + q2.imag * q2.imag)
+    t = math.sqrt(0.5 * (r + abs(q2.real)))
+    t2 = 2.0 * t if t > 0.0 else 1.0  # q2 = 0 gives q = 0
+    if q2.real >= 0.0:
+        q = complex(t, q2.imag / t2)
+    else:
+        q = complex(abs(q2.imag) / t2, math.copysign(t, q2.imag))
     ds = 0.5 * dm22
     dh = -0.5 * dm22
     dq2 = 2.0 * h * dh + dm12 * m21
@@ -211,7 +242,7 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
         sinh_half = complex(sinh_re * cos_im, cosh_re * sin_im)  # sinh(qT/2)
         cosh_half = complex(cosh_re * cos_im, sinh_re * sin_im)  # cosh(qT/2)
         ch_minus_1 = 2.0 * sinh_half * sinh_half
-        inv_q = _reciprocal(q)
+        inv_q = q.conjugate() * (1.0 / (q.real * q.real + q.imag * q.imag))
         g = 2.0 * sinh_half * cosh_half * inv_q
         dg_dq2 = (T * (1.0 + ch_minus_1) - g) * (0.5 * inv_q * inv_q)
     ch = 1.0 + ch_minus_1  # cosh(qT)
@@ -225,7 +256,8 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
 
     # Gamma u = M^-1 (Phi - I) [b u, 0]; Phi_11 - 1 = (e ch - 1) + e g h with
     # e ch - 1 = (e - 1) + e (ch - 1), free of cancellation
-    inv_det = _reciprocal(m11 * m22 - m12 * m21)
+    det = m11 * m22 - m12 * m21  # not 0: (R_s / (sigma L_s)) (1/tau_r - j omega_r)
+    inv_det = det.conjugate() * (1.0 / (det.real * det.real + det.imag * det.imag))
     w1 = (e_minus_1 + e * ch_minus_1 + e * g * h) * bu
     w2 = p21 * bu
     gu1 = (m22 * w1 - m12 * w2) * inv_det

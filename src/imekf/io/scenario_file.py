@@ -27,8 +27,14 @@ Format (SI units; speeds in rpm)::
     sensorless = true
     inverter = "averaged"
 
+    estimator = "ekf"                # or ekf-load, ekf-rr, ekf-rr-sensorless, mras,
+                                     # current-model (imekf.estimators.choice)
+
     [ekf]                            # optional: any field of imekf.estimators.ekf.EkfConfig
     discretization = "zoh"
+
+    [estimator]                      # optional: imekf.estimators.choice.EstimatorSettings
+    mras_kp = 150.0
 
 Unknown keys are errors that name the key and the table.
 """
@@ -41,6 +47,7 @@ from importlib import resources
 from pathlib import Path
 
 from imekf.errors import InputDataError, ParameterError
+from imekf.estimators.choice import EstimatorSettings
 from imekf.io.config_file import check_keys, ekf_config_from_mapping, read_toml
 from imekf.io.motor_file import load_motor
 from imekf.scenarios.scenario import Scenario
@@ -81,7 +88,7 @@ def _profile(table, where: str, rated: float | None = None) -> Profile:
 
 def drive_config_from_mapping(table: dict, where: str, base: DriveConfig) -> DriveConfig:
     """A DriveConfig from a ``[drive]`` table over ``base``."""
-    names = [f.name for f in fields(DriveConfig) if f.name != "ekf"]
+    names = [f.name for f in fields(DriveConfig) if f.name not in ("ekf", "estimator_settings")]
     check_keys(table, names, where)
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
     try:
@@ -92,7 +99,7 @@ def drive_config_from_mapping(table: dict, where: str, base: DriveConfig) -> Dri
 
 def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) -> Scenario:
     """Build a Scenario from a parsed scenario document."""
-    check_keys(data, ["scenario", "drive", "ekf"], where)
+    check_keys(data, ["scenario", "drive", "ekf", "estimator"], where)
     table = data.get("scenario")
     if not isinstance(table, dict):
         raise InputDataError(f"{where}: no [scenario] table")
@@ -108,6 +115,13 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
     if "ekf" in data:
         drive = replace(drive, ekf=ekf_config_from_mapping(data["ekf"], f"{where} [ekf]",
                                                            base=drive.ekf))
+    if "estimator" in data:
+        table_e = data["estimator"]
+        check_keys(table_e, [f.name for f in fields(EstimatorSettings)], f"{where} [estimator]")
+        try:
+            drive = replace(drive, estimator_settings=EstimatorSettings(**table_e))
+        except ParameterError as exc:
+            raise ParameterError(f"{where} [estimator]: {exc}") from None
     if "drive" in data:
         drive = drive_config_from_mapping(data["drive"], f"{where} [drive]", drive)
     scaling = table.get("plant_scaling", {})

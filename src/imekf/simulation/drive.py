@@ -22,6 +22,7 @@ import numpy as np
 from imekf.control.foc import make_controller_state, pack_controller
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators import ekf_kernel
+from imekf.estimators.choice import EstimatorSettings, check_estimator, initial_arrays
 from imekf.estimators.ekf import EkfConfig
 from imekf.inverter.svm import limit_voltage
 from imekf.motor.parameters import MotorParameters
@@ -179,6 +180,12 @@ class DriveConfig:
         :data:`DEFAULT_EKF`: the P0 of a known standstill start).
     seed : int
         Seed of the current-sensor noise.
+    estimator : str
+        What gives the controller its flux angle and speed when ``sensorless``:
+        one of :data:`imekf.estimators.choice.ESTIMATORS` (default ``"ekf"``,
+        the paper's filter). ``current-model`` uses the true speed.
+    estimator_settings : EstimatorSettings
+        Settings of the estimators other than the paper's EKF.
     """
 
     sample_period: float = DEFAULT_SAMPLE_PERIOD
@@ -201,6 +208,8 @@ class DriveConfig:
     magnetizing_time: float = DEFAULT_MAGNETIZING_TIME
     ekf: EkfConfig = DEFAULT_EKF
     seed: int = 0
+    estimator: str = "ekf"
+    estimator_settings: EstimatorSettings = field(default_factory=EstimatorSettings)
 
     def __post_init__(self) -> None:
         _number("sample_period", self.sample_period)
@@ -246,6 +255,9 @@ class DriveConfig:
             raise ParameterError(f"drive.ekf must be an EkfConfig, got {self.ekf!r}")
         if self.ekf.sample_period != self.sample_period:
             object.__setattr__(self, "ekf", self.ekf.with_changes(sample_period=self.sample_period))
+        check_estimator(self.estimator)
+        if not isinstance(self.estimator_settings, EstimatorSettings):
+            raise ParameterError("drive.estimator_settings must be an EstimatorSettings")
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
                 or self.seed < 0:
             raise ParameterError(f"drive.seed must be a non-negative integer, got {self.seed!r}")
@@ -321,6 +333,10 @@ class DriveResult:
         Load torque over [t_k, t_k+1), N m.
     sampled_current : ndarray (N, 2)
         ADC current at t_k (noise, offset, quantisation), alpha-beta, A.
+    estimated_extra : ndarray (N,)
+        The extra state of an EKF variant (load torque, N m, or rotor
+        resistance, ohm; :data:`imekf.estimators.choice.EXTRA_QUANTITY`), NaN
+        for the other estimators.
     config : DriveConfig
         The resolved settings.
     pole_pairs : int
@@ -352,6 +368,7 @@ class DriveResult:
     applied_voltage: np.ndarray
     load_torque: np.ndarray
     sampled_current: np.ndarray
+    estimated_extra: np.ndarray
     config: DriveConfig = field(repr=False)
     pole_pairs: int = 2
     diverged_at: int | None = None
@@ -505,6 +522,9 @@ def simulate_drive(
     P = config.ekf.initial_covariance_matrix.astype(np.float64)
     Q = config.ekf.process_noise.astype(np.float64)
     R = config.ekf.measurement_covariance.astype(np.float64)
+    z, Pz, Qz, Rz, gains = initial_arrays(config.estimator, config.ekf,
+                                          config.estimator_settings, model_motor, x_hat)
+    estimator = check_estimator(config.estimator)
     feedback_speed = x_hat[4] if config.sensorless else x[4]
     control_state = make_controller_state(controller, feedback_speed / model_motor.pole_pairs)
     memory = np.zeros(loop.N_MEMORY)
@@ -522,7 +542,7 @@ def simulate_drive(
         status, index = loop.run_drive(
             start, stop, plant_params, model_params, drive, controller, speed_times,
             speed_values, load_times, load_values, noise, Q, R, x, x_hat, P, control_state,
-            memory, log,
+            memory, log, estimator, z, Pz, Qz, Rz, gains,
         )
         if status != ekf_kernel.OK:
             break
@@ -536,7 +556,7 @@ def simulate_drive(
         diverged_at = int(index)
         rows = diverged_at
         what = ("the plant state is not finite" if status == loop.PLANT_NOT_FINITE
-                else f"EKF: {ekf_kernel.status_message(status)}")
+                else f"{config.estimator}: {ekf_kernel.status_message(status)}")
         message = f"drive diverged at sample {index} (t = {index * T:.6g} s): {what}"
         if raise_on_divergence:
             raise DivergenceError(message, sample_index=diverged_at, time=index * T)
@@ -574,6 +594,7 @@ def _result(log: np.ndarray, T: float, motor: MotorParameters, config: DriveConf
         applied_voltage=pair(loop.L_VOLTAGE_APPLIED),
         load_torque=one(loop.L_LOAD),
         sampled_current=pair(loop.L_SAMPLED_CURRENT),
+        estimated_extra=one(loop.L_EXTRA),
         config=config,
         pole_pairs=motor.pole_pairs,
         diverged_at=diverged_at,

@@ -45,7 +45,10 @@ from imekf.control.foc import (
     foc_step,
 )
 from imekf.control.transforms import clarke, inverse_clarke
+from imekf.estimators.choice import EKF
 from imekf.estimators.ekf_kernel import OK, ekf_step
+from imekf.estimators.flux_models import flux_model_step
+from imekf.estimators.variants import EKF_LOAD, EKF_RR_SENSORLESS, variant_step
 from imekf.inverter.svm import (
     MAX_SWITCHED_SEGMENTS,
     average_voltage,
@@ -100,7 +103,8 @@ L_LOAD = 21  # load torque over [t_k, t_k+1), N m
 L_SAMPLED_CURRENT = 22  # ADC current alpha, beta (2), A
 L_COVARIANCE = 24  # diagonal of P (5)
 L_TORQUE_REF = 29  # T*, N m
-N_LOG = 30
+L_EXTRA = 30  # entry 5 of a variant's state (load torque N m, rotor resistance ohm)
+N_LOG = 31
 
 PLANT_NOT_FINITE = 101
 """Status returned when the plant state stops being finite (EKF codes are below 100)."""
@@ -124,7 +128,7 @@ def adc_sample(current, noise, offset, lsb, min_code, max_code):
 @njit(cache=True)
 def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
               speed_times, speed_values, load_times, load_values, noise, Q, R,
-              x, x_hat, P, control_state, memory, log):
+              x, x_hat, P, control_state, memory, log, estimator, z, Pz, Qz, Rz, gains):
     """Run periods k_start .. k_stop - 1 of the closed loop, state updated in place.
 
     Parameters
@@ -156,6 +160,13 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
         Loop memory (slots ``M_*``); updated.
     log : ndarray, shape (N, N_LOG)
         Rows k_start .. k_stop - 1 are written.
+    estimator : int
+        :data:`imekf.estimators.choice.EKF` (the paper's filter, in x_hat and P)
+        or the code of another estimator of :mod:`imekf.estimators.choice`,
+        whose state is z (its first five entries read like x_hat).
+    z, Pz, Qz, Rz, gains : ndarray
+        State, covariance, process and measurement noise, MRAS gains of the
+        other estimators (:func:`imekf.estimators.choice.initial_arrays`).
 
     Returns
     -------
@@ -180,6 +191,8 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
 
     work = np.zeros((4, 5, 5))
     innovation = np.zeros(2)
+    work_z = np.zeros((4, Pz.shape[0], Pz.shape[0]))
+    innovation_z = np.zeros(3)
     rk4_work = np.zeros((5, 5))
     out = np.zeros(N_OUTPUTS)
     seg_duration = np.zeros(MAX_SWITCHED_SEGMENTS)
@@ -196,13 +209,24 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
         s_b = adc_sample(i_b, noise[j, 1], offset_b, lsb, min_code, max_code)
         y_alpha, y_beta = clarke(s_a, s_b, -s_a - s_b)
 
-        # 2. EKF over [t_k-1, t_k)
+        # 2. estimator over [t_k-1, t_k)
         if k > 0:
-            status = ekf_step(x_hat, P, memory[M_U_FILTER_ALPHA], memory[M_U_FILTER_BETA],
-                              y_alpha, y_beta, Q, R, model_params, T, discretization,
-                              work, innovation)
+            u_f_alpha = memory[M_U_FILTER_ALPHA]
+            u_f_beta = memory[M_U_FILTER_BETA]
+            if estimator == EKF:
+                status = ekf_step(x_hat, P, u_f_alpha, u_f_beta, y_alpha, y_beta, Q, R,
+                                  model_params, T, discretization, work, innovation)
+            elif estimator <= EKF_RR_SENSORLESS:
+                status = variant_step(estimator, z, Pz, u_f_alpha, u_f_beta, y_alpha, y_beta,
+                                      x[4], Qz, Rz, model_params, T, work_z, innovation_z)
+            else:
+                status = flux_model_step(estimator, z, u_f_alpha, u_f_beta, y_alpha, y_beta,
+                                         x[4], model_params, T, gains)
             if status != OK:
                 return status, k
+        if estimator != EKF:
+            for m in range(5):
+                x_hat[m] = z[m]
 
         # 3. controller
         speed_ref, speed_slope = evaluate(t, speed_times, speed_values, T)
@@ -221,7 +245,11 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
         row[L_TORQUE] = electromagnetic_torque(x[0], x[1], x[2], x[3], plant_params)
         for m in range(5):
             row[L_ESTIMATE + m] = x_hat[m]
-            row[L_COVARIANCE + m] = P[m, m]
+            if estimator == EKF:
+                row[L_COVARIANCE + m] = P[m, m]
+            elif estimator <= EKF_RR_SENSORLESS:
+                row[L_COVARIANCE + m] = Pz[m, m]
+        row[L_EXTRA] = z[5] if EKF_LOAD <= estimator <= EKF_RR_SENSORLESS else math.nan
         row[L_SPEED_REF] = out[O_SPEED_REF]
         row[L_FLUX_REF] = out[O_FLUX_REF]
         row[L_CURRENT_REF] = out[O_I_D_REF]

@@ -1,0 +1,178 @@
+"""Estimators side by side: per-cell metrics, the table (Markdown, CSV), figures."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from imekf.estimators.choice import EXTRA_QUANTITY
+from imekf.reports.drive_report import windows
+from imekf.scenarios.scenario import Scenario
+from imekf.simulation.drive import DriveResult
+
+CONVERGENCE_BAND = 0.02
+"""Convergence: the speed error stays within this share of rated speed from then on."""
+
+ANGLE_BIASED = 5.0
+"""Flux angle error RMS (degrees) above which a cell is at best 'biased'."""
+ANGLE_FAILED = 30.0
+"""Flux angle error RMS (degrees) above which a cell has 'failed'."""
+
+COLUMNS = (
+    ("scenario", "scenario", "{}"),
+    ("estimator", "estimator", "{}"),
+    ("verdict", "verdict", "{}"),
+    ("speed_error_rms_rpm", "speed err RMS (rpm)", "{:.2f}"),
+    ("speed_error_rms_percent", "RMS (% rated)", "{:.2f}"),
+    ("speed_error_max_rpm", "speed err max (rpm)", "{:.1f}"),
+    ("speed_error_max_percent", "max (% rated)", "{:.1f}"),
+    ("speed_error_rms_rpm_steady", "steady RMS (rpm)", "{:.2f}"),
+    ("speed_tracking_error_rpm", "true - ref, steady (rpm)", "{:.2f}"),
+    ("flux_angle_error_deg", "flux angle err RMS (deg)", "{:.2f}"),
+    ("flux_magnitude_error_percent", "flux mag err (%)", "{:.2f}"),
+    ("extra_error", "extra state err", "{}"),
+    ("convergence_time_s", "converged at (s)", "{:.3f}"),
+)
+"""Table columns: key, heading, format."""
+
+
+def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dict:
+    """The numbers of one scenario x estimator run.
+
+    Speed errors are estimated minus true speed from the end of magnetising to
+    the end (``_rpm``, ``_percent`` of rated speed) and in the steady window;
+    flux errors are RMS over the time after magnetising; ``extra_error`` is the
+    final error of a variant's extra state against the truth in the steady
+    window (load torque in % of rated torque, rotor resistance in % of the
+    plant's value); ``convergence_time_s`` is the time from which the speed
+    error stays within :data:`CONVERGENCE_BAND` of rated speed (NaN: never).
+    """
+    motor = scenario.motor
+    rated_rpm = motor.rated.speed
+    row = {"scenario": scenario.name, "estimator": estimator, "diverged": result.diverged,
+           "divergence_message": result.divergence_message or ""}
+    nan = float("nan")
+    if len(result.time) < 10:
+        row.update({key: nan for key, _, _ in COLUMNS[3:]})
+        row["extra_error"] = "diverged"
+        row["verdict"] = "diverged"
+        return row
+    startup, steady = windows(result, min(scenario.steady_window, 0.5 * result.time[-1]))
+    active = slice(startup.start, None)
+    error = result.speed_error_rpm
+    e = error[active]
+    # flux errors where there is a flux to speak of (half the reference or more)
+    fluxed = np.zeros(len(result.time), dtype=bool)
+    fluxed[active] = result.flux_magnitude[active] > 0.5 * result.config.flux_reference
+    if not fluxed.any():
+        fluxed[active] = True
+    angle = np.degrees(result.flux_angle_error[fluxed])
+    true_mag = result.flux_magnitude[fluxed]
+    est_mag = result.estimated_flux_magnitude[fluxed]
+    row.update({
+        "speed_error_rms_rpm": float(np.sqrt(np.mean(e**2))),
+        "speed_error_max_rpm": float(np.max(np.abs(e))),
+        "speed_error_rms_rpm_steady": float(np.sqrt(np.mean(error[steady] ** 2))),
+        "speed_tracking_error_rpm": float(np.mean(result.speed_rpm[steady]
+                                                  - result.speed_reference_rpm[steady])),
+        "flux_angle_error_deg": float(np.sqrt(np.mean(angle**2))),
+        "flux_magnitude_error_percent": float(100 * np.sqrt(np.mean((est_mag - true_mag) ** 2))
+                                              / np.mean(true_mag)),
+    })
+    row["speed_error_rms_percent"] = 100 * row["speed_error_rms_rpm"] / rated_rpm
+    row["speed_error_max_percent"] = 100 * row["speed_error_max_rpm"] / rated_rpm
+    outside = np.nonzero(np.abs(error) > CONVERGENCE_BAND * rated_rpm)[0]
+    if result.diverged:
+        row["convergence_time_s"] = nan
+    elif len(outside) == 0:
+        row["convergence_time_s"] = 0.0
+    elif outside[-1] + 1 < len(error):
+        row["convergence_time_s"] = float(result.time[outside[-1] + 1])
+    else:
+        row["convergence_time_s"] = nan
+    row["extra_error"] = _extra_error(scenario, estimator, result, steady)
+    row["verdict"] = verdict(row, rated_rpm)
+    return row
+
+
+def verdict(row: dict, rated_rpm: float) -> str:
+    """``ok``, ``biased``, ``failed`` or ``diverged`` from a row of :func:`cell_metrics`.
+
+    ok: in the steady window the speed estimate is within 1 % of rated speed
+    (RMS), the true speed within 1 % of the reference, and the flux angle error
+    (RMS after magnetising) at most :data:`ANGLE_BIASED`; biased: within 5 % and
+    :data:`ANGLE_FAILED`; failed: worse (the drive lost the speed, or the
+    orientation is wrong); diverged:
+    a non-finite estimate or covariance stopped the run.
+    """
+    if row["diverged"]:
+        return "diverged"
+    worst = max(row["speed_error_rms_rpm_steady"], abs(row["speed_tracking_error_rpm"]))
+    angle = row["flux_angle_error_deg"]
+    if not (math.isfinite(worst) and math.isfinite(angle)) or worst > 0.05 * rated_rpm \
+            or angle > ANGLE_FAILED:
+        return "failed"
+    return "ok" if worst <= 0.01 * rated_rpm and angle <= ANGLE_BIASED else "biased"
+
+
+def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady) -> str:
+    if estimator not in EXTRA_QUANTITY:
+        return "-"
+    if result.diverged:
+        return "diverged"
+    value = float(np.mean(result.estimated_extra[steady]))
+    if estimator == "ekf-load":
+        truth = float(np.mean(result.load_torque[steady]))
+        error = 100 * (value - truth) / scenario.motor.rated_torque
+        return f"T_L {value:.2f} N m ({error:+.1f} % rated)"
+    truth = scenario.plant_motor.rotor_resistance
+    return f"R_r {value:.3f} ohm ({100 * (value / truth - 1):+.1f} %)"
+
+
+def _format(value, fmt: str) -> str:
+    if isinstance(value, float) and math.isnan(value):
+        return "n/a"
+    if isinstance(value, bool):
+        return "DIVERGED" if value else "no"
+    return fmt.format(value)
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The grid as a Markdown table."""
+    lines = ["| " + " | ".join(h for _, h, _ in COLUMNS) + " |",
+             "|" + "---|" * len(COLUMNS)]
+    for row in rows:
+        lines.append("| " + " | ".join(_format(row[k], f) for k, _, f in COLUMNS) + " |")
+    return "\n".join(lines)
+
+
+def csv_columns(rows: list[dict]) -> dict[str, list]:
+    """The grid as columns for :func:`imekf.io.tables.write_table` (numbers stay numbers)."""
+    keys = [k for k, _, _ in COLUMNS] + ["diverged", "divergence_message"]
+    return {k: [row[k] if not isinstance(row[k], bool) else int(row[k]) for row in rows]
+            for k in keys}
+
+
+def plot_scenario(scenario: Scenario, results: dict[str, DriveResult], path: str | Path) -> Path:
+    """One panel per estimator: its estimated speed against the true speed of its run."""
+    from imekf.reports.plotting import plt, save_figure
+
+    n = len(results)
+    fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 1.0), sharex=True, squeeze=False)
+    for ax, (name, result) in zip(axes[:, 0], results.items(), strict=True):
+        t = result.time
+        ax.plot(t, result.speed_reference_rpm, color="grey", ls=":", lw=0.8, label="reference")
+        ax.plot(t, result.speed_rpm, color="k", lw=1.2, label="true")
+        ax.plot(t, result.estimated_speed_rpm, color="tab:blue", lw=0.8, label="estimated")
+        label = name + ("  (DIVERGED)" if result.diverged else "")
+        ax.set_ylabel("rpm")
+        ax.set_title(label, fontsize=9, loc="left")
+        ax.grid(True, alpha=0.3)
+        ax.set_xlim(0, scenario.duration)
+    axes[0, 0].legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.suptitle(f"{scenario.name}: {scenario.description}", fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
