@@ -77,6 +77,7 @@ def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dic
         "speed_error_rms_rpm_steady": float(np.sqrt(np.mean(error[steady] ** 2))),
         "speed_tracking_error_rpm": float(np.mean(result.speed_rpm[steady]
                                                   - result.speed_reference_rpm[steady])),
+        "speed_reference_rpm": float(np.mean(result.speed_reference_rpm[steady])),
         "flux_angle_error_deg": float(np.sqrt(np.mean(angle**2))),
         "flux_magnitude_error_percent": float(100 * np.sqrt(np.mean((est_mag - true_mag) ** 2))
                                               / np.mean(true_mag)),
@@ -101,7 +102,8 @@ def verdict(row: dict, rated_rpm: float) -> str:
     """``ok``, ``biased``, ``failed`` or ``diverged`` from a row of :func:`cell_metrics`.
 
     ok: in the steady window the speed estimate is within 1 % of rated speed
-    (RMS), the true speed within 1 % of the reference, and the flux angle error
+    (RMS; at low speed within 10 % of the reference, but never tighter than
+    0.2 % of rated speed), the true speed within 1 % of the reference, and the flux angle error
     (RMS after magnetising) at most :data:`ANGLE_BIASED`; biased: within 5 % and
     :data:`ANGLE_FAILED`; failed: worse (the drive lost the speed, or the
     orientation is wrong); diverged:
@@ -111,10 +113,14 @@ def verdict(row: dict, rated_rpm: float) -> str:
         return "diverged"
     worst = max(row["speed_error_rms_rpm_steady"], abs(row["speed_tracking_error_rpm"]))
     angle = row["flux_angle_error_deg"]
+    # at low speed an error is judged against the speed itself too: 10 % of the
+    # reference, but no tighter than 0.2 % of rated speed
+    low = max(0.1 * abs(row["speed_reference_rpm"]), 0.002 * rated_rpm)
+    ok_limit = min(0.01 * rated_rpm, low)
     if not (math.isfinite(worst) and math.isfinite(angle)) or worst > 0.05 * rated_rpm \
             or angle > ANGLE_FAILED:
         return "failed"
-    return "ok" if worst <= 0.01 * rated_rpm and angle <= ANGLE_BIASED else "biased"
+    return "ok" if worst <= ok_limit and angle <= ANGLE_BIASED else "biased"
 
 
 def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady) -> str:
