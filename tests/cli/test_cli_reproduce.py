@@ -73,3 +73,10 @@ sensorless = true
     assert "unknown key 'sensorles'" in err and "did you mean 'sensorless'" in err
     assert main(["simulate", "no-such-scenario"]) == 2
     assert "unknown scenario" in capsys.readouterr().err
+
+
+def test_simulate_lists_the_shipped_scenarios(capsys):
+    assert main(["simulate", "--list"]) == 0
+    out = capsys.readouterr().out
+    assert "paper-startup" in out and "paper-startup.toml" in out
+    assert main(["simulate"]) == 2

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from imekf.cli.progress import Progress
+from imekf.errors import ImekfError
 
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
@@ -138,6 +139,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from imekf.io.scenario_file import load_scenario
     from imekf.reports.run_report import metrics_table, write_run
 
+    if args.list or args.scenario is None:
+        from imekf.io.scenario_file import library_names, scenario_library_path
+
+        if args.scenario is None and not args.list:
+            raise ImekfError("give a scenario name or .toml file (imekf simulate --list)")
+        for name in library_names():
+            print(f"{name:16} {load_scenario(name).description}")
+            print(f"{'':16} {scenario_library_path(name)}")
+        return 0
     scenario = load_scenario(args.scenario)
     if args.sensored:
         scenario = scenario.with_drive(sensorless=False)
@@ -171,8 +181,10 @@ def register_drive_commands(sub) -> None:
     p.set_defaults(handler=_cmd_reproduce)
 
     p = sub.add_parser("simulate", help="run a drive scenario (TOML file or shipped name)")
-    p.add_argument("scenario", help="scenario .toml file or shipped name "
-                                    "(see imekf simulate --list)")
+    p.add_argument("scenario", nargs="?", help="scenario .toml file or shipped name "
+                                               "(see imekf simulate --list)")
+    p.add_argument("--list", action="store_true",
+                   help="list the shipped scenarios and where their files are (to copy)")
     p.add_argument("--out", metavar="DIR", help="output folder (default imekf-NAME)")
     p.add_argument("--sensored", action="store_true",
                    help="use the true flux angle and speed instead of the EKF")

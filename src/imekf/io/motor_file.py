@@ -28,13 +28,10 @@ accepted (:func:`load_motor`).
 
 from __future__ import annotations
 
-import difflib
-import tomllib
-from importlib import resources
 from pathlib import Path
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.io.config_file import check_keys, read_toml
+from imekf.io.config_file import check_keys, read_named_toml, read_toml, shipped_names
 from imekf.motor.parameters import MotorParameters, RatedValues
 
 MOTOR_KEYS = (
@@ -54,8 +51,7 @@ _OPTIONAL_RATED_KEYS = ("connection",)
 
 def preset_names() -> list[str]:
     """Names of the shipped motor presets."""
-    folder = resources.files("imekf.motor") / "presets"
-    return sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_names("imekf.motor", "presets")
 
 
 def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters:
@@ -104,16 +100,5 @@ def load_motor(name_or_path: str | Path | MotorParameters) -> MotorParameters:
     """
     if isinstance(name_or_path, MotorParameters):
         return name_or_path
-    text = str(name_or_path)
-    names = preset_names()
-    if text in names:
-        preset = resources.files("imekf.motor") / "presets" / f"{text}.toml"
-        return motor_from_mapping(tomllib.loads(preset.read_text(encoding="utf-8")), text)
-    path = Path(text)
-    if path.suffix.lower() == ".toml" or path.exists():
-        return read_motor_file(path)
-    message = f"unknown motor '{text}': not a preset ({', '.join(names)}) nor a .toml file"
-    close = difflib.get_close_matches(text, names, n=1)
-    if close:
-        message += f"; did you mean '{close[0]}'?"
-    raise InputDataError(message)
+    document, where, _ = read_named_toml(name_or_path, "imekf.motor", "presets", "motor")
+    return motor_from_mapping(document, where)

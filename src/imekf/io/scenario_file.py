@@ -41,14 +41,18 @@ Unknown keys are errors that name the key and the table.
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.estimators.choice import EstimatorSettings
-from imekf.io.config_file import check_keys, ekf_config_from_mapping, read_toml
+from imekf.io.config_file import (
+    check_keys,
+    ekf_config_from_mapping,
+    read_named_toml,
+    shipped_names,
+)
 from imekf.io.motor_file import load_motor
 from imekf.scenarios.scenario import Scenario
 from imekf.simulation.drive import DriveConfig
@@ -61,8 +65,7 @@ _PROFILE_KEYS = ("times", "values", "unit")
 
 def library_names() -> list[str]:
     """Names of the shipped scenarios."""
-    folder = resources.files("imekf.scenarios") / "library"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+    return shipped_names("imekf.scenarios", "library")
 
 
 def _profile(table, where: str, rated: float | None = None) -> Profile:
@@ -151,24 +154,11 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A shipped scenario by name, or a scenario TOML file by path."""
-    text = str(name_or_path)
-    names = library_names()
-    if text in names:
-        resource = resources.files("imekf.scenarios") / "library" / f"{text}.toml"
-        import tomllib
-
-        return scenario_from_mapping(tomllib.loads(resource.read_text(encoding="utf-8")), text)
-    path = Path(text)
-    if path.suffix.lower() == ".toml" or path.exists():
-        return scenario_from_mapping(read_toml(path), str(path), path.parent)
-    message = f"unknown scenario '{text}': not a shipped scenario ({', '.join(names)}) " \
-              "nor a .toml file"
-    close = difflib.get_close_matches(text, names, n=1)
-    if close:
-        message += f"; did you mean '{close[0]}'?"
-    raise InputDataError(message)
+    document, where, folder = read_named_toml(name_or_path, "imekf.scenarios", "library",
+                                              "scenario")
+    return scenario_from_mapping(document, where, folder)
 
 
 def scenario_library_path(name: str) -> Path:
-    """Path of a shipped scenario file (to copy and edit)."""
+    """Path of a shipped scenario file (to copy and edit; ``imekf simulate --list``)."""
     return Path(str(resources.files("imekf.scenarios") / "library" / f"{name}.toml"))
