@@ -206,7 +206,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         markdown_table,
         plot_scenario,
     )
-    from imekf.scenarios.scenario import run_scenario
+    from imekf.scenarios.batch import run_scenarios
 
     scenario_names = args.scenarios or library_names()
     estimators = args.estimators or list(ESTIMATORS)
@@ -222,14 +222,12 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     progress = Progress("compare") if args.progress else None
     figures = []
     for i, scenario in enumerate(scenarios):
-        results = {}
-        for j, estimator in enumerate(estimators):
-            result = run_scenario(scenario.with_drive(estimator=estimator, sensorless=True),
-                                  raise_on_divergence=False)
-            results[estimator] = result
-            rows.append(cell_metrics(scenario, estimator, result))
-            if progress:
-                progress((i * len(estimators) + j + 1) / total)
+        runs = [scenario.with_drive(estimator=e, sensorless=True) for e in estimators]
+        done = i * len(estimators)
+        results = dict(zip(estimators, run_scenarios(
+            runs, progress=(lambda f, d=done: progress((d + f * len(estimators)) / total))
+            if progress else None), strict=True))
+        rows.extend(cell_metrics(scenario, e, r) for e, r in results.items())
         figures.append(plot_scenario(scenario, results, out / f"{scenario.name}.png"))
     table = markdown_table(rows)
     write_table(out / "comparison.csv", csv_columns(rows))

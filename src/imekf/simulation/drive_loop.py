@@ -125,7 +125,7 @@ def adc_sample(current, noise, offset, lsb, min_code, max_code):
     return value
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # releases the GIL: drives can run in parallel threads
 def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
               speed_times, speed_values, load_times, load_values, noise, Q, R,
               x, x_hat, P, control_state, memory, log, estimator, z, Pz, Qz, Rz, gains):
