@@ -12,19 +12,24 @@ One step, from the posterior at t_k to the posterior at t_k+1
 The step returns a status code instead of raising, so it can sit inside a
 compiled closed loop; :func:`status_message` turns a code into words.
 
-How it is kept fast (docs/performance.md has the measurements): the structure
-of the filter is used, not general matrix products. Row 4 of A is
-[0 0 0 0 1], so row 4 of A P is row 4 of P. C = [I2 0], so S and K only read
-the first two columns of P~ and I - K C differs from I only in its first two
-columns: the Joseph products touch two columns instead of five, and only one
-triangle is computed and mirrored. The sums keep the order of the general
-products, so the results are the same numbers (the skipped terms are exact
-zeros and ones). The per-record constants of the filter model
-(:func:`~.filter_model.filter_constants`) are computed once per record by
-:func:`run_sequence`. The positive-definiteness check is an LDL^T
-factorisation in local variables. No step creates an array or an array view:
-in compiled code each view costs two atomic reference-count updates, and
-before this layout those were most of the time of a step.
+How it is kept fast (docs/performance.md has the measurements and the why):
+
+- the structure is used, not general products: row 4 of A is [0 0 0 0 1], so
+  row 4 of A P is row 4 of P; C = [I2 0], so S and K read two columns of P~ and
+  I - K C differs from I in two columns, and the Joseph products touch two
+  columns instead of five; one triangle is computed and mirrored. The sums keep
+  the order of the general products (the skipped terms are exact zeros and
+  ones), so the Euler filter gives the same numbers bit for bit; the ZOH model
+  (:mod:`.filter_model`) agrees with its first implementation to ~1e-14;
+- the model's per-record constants (:func:`~.filter_model.filter_constants`)
+  are computed once per call of :func:`run_rows`, not per step;
+- the positive-definiteness check is an LDL^T factorisation in local
+  variables (no allocation, no square root);
+- the loop (:func:`run_rows`) creates no array or view per step and calls only
+  "leaf" functions: no early return, no array access inside a branch, no call
+  that can report an error. A compiled function that breaks one of these rules
+  keeps an atomic reference-count update per array argument per call, and
+  those were most of the time of a step before (about 24 pairs per step).
 """
 
 from __future__ import annotations
@@ -38,10 +43,10 @@ from imekf.estimators.filter_model import (
     ZOH,
     euler_predict_from,
     filter_constants,
-    predict_with,
     zoh_predict_with,
 )
 from imekf.motor.model import electrical_derivatives
+from imekf.motor.parameters import N_PACKED
 
 N_STATES = 5
 OK = 0
@@ -73,6 +78,21 @@ def make_workspace() -> np.ndarray:
 
 
 @njit(cache=True)
+def _parameter_tuple(params):
+    """The packed motor parameters as a tuple of :data:`~imekf.motor.parameters.N_PACKED` floats.
+
+    :func:`~imekf.motor.model.electrical_derivatives` compiled for a tuple holds
+    no array (so no reference counts in the loop) and its divisions by
+    parameters become loop invariants.
+    """
+    return (params[0], params[1], params[2], params[3], params[4], params[5], params[6],
+            params[7])
+
+
+assert N_PACKED == 8, "update _parameter_tuple"
+
+
+@njit(cache=True)
 def _where(condition, if_true, if_false):
     """``if_true if condition else if_false`` (as a call: an inline conditional
     expression whose result is stored into an array makes Numba keep reference
@@ -96,15 +116,16 @@ def _positive_pivots(lower):
 
     Gaussian elimination without pivoting; a symmetric matrix is positive
     definite exactly when every pivot d_j is positive (d_j = L_jj^2 of its
-    Cholesky factor). Four divisions, no square root, nothing stored; a NaN
-    pivot counts as not positive.
+    Cholesky factor). Four divisions, no square root, nothing stored. A pivot
+    must also be finite: then every entry is finite, since a NaN or an infinity
+    anywhere in the triangle makes some pivot NaN or infinite.
     """
     (a00,
      a10, a11,
      a20, a21, a22,
      a30, a31, a32, a33,
      a40, a41, a42, a43, a44) = lower
-    if not a00 > 0.0:
+    if not 0.0 < a00 < math.inf:
         return False
     r = 1.0 / a00  # eliminate column 0
     l1 = a10 * r
@@ -121,7 +142,7 @@ def _positive_pivots(lower):
     a33 -= l3 * a30
     a43 -= l4 * a30
     a44 -= l4 * a40
-    if not a11 > 0.0:
+    if not 0.0 < a11 < math.inf:
         return False
     r = 1.0 / a11  # column 1
     l2 = a21 * r
@@ -133,7 +154,7 @@ def _positive_pivots(lower):
     a33 -= l3 * a31
     a43 -= l4 * a31
     a44 -= l4 * a41
-    if not a22 > 0.0:
+    if not 0.0 < a22 < math.inf:
         return False
     r = 1.0 / a22  # column 2
     l3 = a32 * r
@@ -141,10 +162,10 @@ def _positive_pivots(lower):
     a33 -= l3 * a32
     a43 -= l4 * a32
     a44 -= l4 * a42
-    if not a33 > 0.0:
+    if not 0.0 < a33 < math.inf:
         return False
     a44 -= a43 * (a43 / a33)  # column 3
-    return a44 > 0.0
+    return 0.0 < a44 < math.inf
 
 
 @njit(cache=True)
@@ -211,19 +232,20 @@ def predict_covariance(P, jacobian, Q, work):
     n = N_STATES
     for i in range(n - 1):  # rows 0-3 of A P
         for j in range(n):
-            acc = 0.0
-            for k in range(n):
+            acc = jacobian[i, 0] * P[0, j]
+            for k in range(1, n):
                 acc += jacobian[i, k] * P[k, j]
             work[_AP, i, j] = acc
     for j in range(n):  # row 4 of A P is row 4 of P
         work[_AP, n - 1, j] = P[n - 1, j]
     for i in range(n):  # lower triangle of (A P) A^T + Q, mirrored
-        for j in range(min(i + 1, n - 1)):
-            acc = Q[i, j]
-            for k in range(n):
-                acc += work[_AP, i, k] * jacobian[j, k]
-            P[i, j] = acc
-            P[j, i] = acc
+        for j in range(n - 1):
+            if j <= i:
+                acc = Q[i, j]
+                for k in range(n):
+                    acc += work[_AP, i, k] * jacobian[j, k]
+                P[i, j] = acc
+                P[j, i] = acc
     P[n - 1, n - 1] = Q[n - 1, n - 1] + work[_AP, n - 1, n - 1]  # (A P A^T)[4, 4] = P[4, 4]
 
 
@@ -249,8 +271,10 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
     Returns
     -------
     int
-        :data:`OK`, or :data:`INNOVATION_SINGULAR` with x, P and ``innovation``
-        left as they were.
+        :data:`OK`, or :data:`INNOVATION_SINGULAR` if S = C P C^T + R is not
+        positive definite: then x and ``innovation`` are left as they were, and
+        so is P if it is finite and symmetric (the update runs with K = 0, which
+        reproduces such a P exactly).
 
     Notes
     -----
@@ -262,8 +286,7 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
     The singular case is a flag, not an early return: a compiled function that
     returns early, or touches an array inside a branch, makes Numba keep an
     atomic reference-count update per array argument per call
-    (docs/performance.md). So the update is computed with a harmless divisor
-    and written back only if S is positive definite.
+    (docs/performance.md).
     """
     n = N_STATES
     s00 = P[0, 0] + R[0, 0]
@@ -272,11 +295,11 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
     s11 = P[1, 1] + R[1, 1]
     det = s00 * s11 - s01 * s10
     ok = det > 0.0 and s00 > 0.0
-    det = det if ok else 1.0
-    inv00 = s11 / det
-    inv01 = -s01 / det
-    inv10 = -s10 / det
-    inv11 = s00 / det
+    # S^-1; a zero gain if S is not positive definite (leaves P exactly as it is)
+    inv00 = s11 / det if ok else 0.0
+    inv01 = -s01 / det if ok else 0.0
+    inv10 = -s10 / det if ok else 0.0
+    inv11 = s00 / det if ok else 0.0
     # K = P C^T S^-1 (P C^T is the first two columns of P) in work[1][:, 0:2], and
     # the two columns of I - K C that differ from I in work[1][:, 2:4]
     for i in range(n):
@@ -299,29 +322,30 @@ def measurement_update(x, P, y_a, y_b, R, work, innovation):
     # Joseph form P = (I - K C) P (I - K C)^T + K R K^T. M = (I - K C) P adds
     # multiples of rows 0 and 1 of P; the second product reads columns 0 and 1
     # of M and its entries on the diagonal's side (j <= i).
+    # (loops with constant bounds and conditions inside compile to straight code)
     for i in range(n):
         c0 = work[_AP, i, 2]
         c1 = work[_AP, i, 3]
-        for j in range(max(i + 1, 2)):
-            acc = c0 * P[0, j] + c1 * P[1, j]
-            if i >= 2:
-                acc += P[i, j]
-            work[_M, i, j] = acc
+        for j in range(n):
+            if j <= i or j < 2:
+                acc = c0 * P[0, j] + c1 * P[1, j]
+                if i >= 2:
+                    acc += P[i, j]
+                work[_M, i, j] = acc
     for i in range(n):
         kr0 = work[_AP, i, 0] * R[0, 0] + work[_AP, i, 1] * R[1, 0]
         kr1 = work[_AP, i, 0] * R[0, 1] + work[_AP, i, 1] * R[1, 1]
         m0 = work[_M, i, 0]
         m1 = work[_M, i, 1]
-        for j in range(i + 1):
-            acc = kr0 * work[_AP, j, 0] + kr1 * work[_AP, j, 1]
-            acc += m0 * work[_AP, j, 2]
-            acc += m1 * work[_AP, j, 3]
-            if j >= 2:
-                acc += work[_M, i, j]
-            old_ij = P[i, j]
-            old_ji = P[j, i]
-            P[i, j] = _where(ok, acc, old_ij)
-            P[j, i] = _where(ok, acc, old_ji)
+        for j in range(n):
+            if j <= i:
+                acc = kr0 * work[_AP, j, 0] + kr1 * work[_AP, j, 1]
+                acc += m0 * work[_AP, j, 2]
+                acc += m1 * work[_AP, j, 3]
+                if j >= 2:
+                    acc += work[_M, i, j]
+                P[i, j] = acc
+                P[j, i] = acc
     return OK if ok else INNOVATION_SINGULAR
 
 
@@ -358,9 +382,26 @@ def check_health(x, P):
 
 
 @njit(cache=True)
+def _symmetric_health(x, P):
+    """:data:`OK` if x is finite and the exactly symmetric P is finite and
+    positive definite, else :data:`NOT_POSITIVE_DEFINITE` (to be classified by
+    :func:`check_health`). Checks x and the pivots of P only: finite positive
+    pivots imply a finite lower triangle, and P is mirrored by every update.
+    """
+    zero = x[0] * 0.0 + x[1] * 0.0 + x[2] * 0.0 + x[3] * 0.0 + x[4] * 0.0
+    lower = _lower_triangle(P)  # every array read before the first branch
+    if zero == 0.0 and _positive_pivots(lower):
+        return OK
+    return NOT_POSITIVE_DEFINITE
+
+
+@njit(cache=True, inline="always")
 def ekf_step_with(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, constants, sample_period,
                   discretization, work, innovation):
     """:func:`ekf_step` with the per-record model constants given.
+
+    Inlined (Numba IR) into its callers, so that :func:`ekf_step` is one
+    compiled function: each level of call costs reference-count updates.
 
     Parameters
     ----------
@@ -369,13 +410,23 @@ def ekf_step_with(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, constants, sample_pe
 
     Other parameters and the return value are those of :func:`ekf_step`.
     """
-    predict_with(discretization, x, u_sa, u_sb, params, constants, sample_period,
-                 work[_PREDICTION, 0], work[_JACOBIAN])
+    x_pred = work[_PREDICTION, 0]
+    jacobian = work[_JACOBIAN]
+    if discretization == ZOH:
+        zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian)
+    else:
+        derivatives = electrical_derivatives(x[0], x[1], x[2], x[3], x[4], u_sa, u_sb,
+                                             _parameter_tuple(params))
+        euler_predict_from(x, derivatives, constants, sample_period, x_pred, jacobian)
     for i in range(N_STATES):
-        x[i] = work[_PREDICTION, 0, i]
-    predict_covariance(P, work[_JACOBIAN], Q, work)
+        x[i] = x_pred[i]
+    predict_covariance(P, jacobian, Q, work)
     status = measurement_update(x, P, y_a, y_b, R, work, innovation)
     if status == OK:
+        status = _symmetric_health(x, P)
+    if status == OK:
+        return OK
+    if status != INNOVATION_SINGULAR:
         status = check_health(x, P)
     return status
 
@@ -469,6 +520,7 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, samp
     write_states = states.shape[0] > 0
     write_innovations = innovations.shape[0] > 0
     write_speed = speed.shape[0] > 0
+    motor = _parameter_tuple(params)
     for k in range(start, stop):
         if k > 0:
             u_sa = stator_voltage[k - 1, 0]
@@ -477,7 +529,7 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, samp
                 zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian)
             else:
                 derivatives = electrical_derivatives(x[0], x[1], x[2], x[3], x[4], u_sa, u_sb,
-                                                     params)
+                                                     motor)
                 euler_predict_from(x, derivatives, constants, sample_period, x_pred, jacobian)
             for i in range(N_STATES):
                 x[i] = x_pred[i]
@@ -486,8 +538,10 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, samp
         status = measurement_update(x, P, stator_current[k, 0], stator_current[k, 1], R, work,
                                     innovation)
         if status == OK:
-            status = check_health(x, P)
+            status = _symmetric_health(x, P)
         if status != OK:
+            if status != INNOVATION_SINGULAR:
+                status = check_health(x, P)  # the exact code (a failure is rare)
             return status, k
         if write_states:
             for j in range(N_STATES):

@@ -25,6 +25,14 @@ continuous model (:mod:`imekf.motor.model`):
     This removes the Euler model's speed bias (equations.md, "Numerical notes").
 
 Both write the prediction and the Jacobian A = d x~ / d x into caller arrays.
+
+Entry points: :func:`euler_predict`, :func:`zoh_predict` and :func:`predict`
+take the packed parameters; the ``*_with`` variants and
+:func:`euler_predict_from` take the per-record constants of
+:func:`filter_constants` instead, so that a compiled loop computes those once
+(the kernel's loops use :func:`euler_predict_from` and :func:`zoh_predict_with`,
+which call no compiled function that could report an error: see
+docs/performance.md for why that matters).
 """
 
 from __future__ import annotations
@@ -60,7 +68,7 @@ def filter_constants(params, sample_period):
     Returns
     -------
     tuple of 7 float
-        (xi in 1/s, eta in 1/(H s), b in 1/H, 1/tau_r in 1/s, Lm in H,
+        (xi in 1/s, eta in 1/H, b in 1/H, 1/tau_r in 1/s, Lm in H,
         exp(sigma), expm1(sigma)) with sigma = -(xi + 1/tau_r) T / 2, the real part
         of s T in the ZOH model (dimensionless).
     """
@@ -176,17 +184,51 @@ def _put_complex(jacobian, row, col, c):
 
 
 @njit(cache=True)
+def _scale(z, c):
+    """z c for complex z and real c: two products (Numba multiplies a real by a
+    complex as two complex numbers: four products and two sums, same result)."""
+    return complex(z.real * c, z.imag * c)
+
+
+@njit(cache=True)
+def _times_j(z, c):
+    """z (j c) for complex z and real c, the product with an imaginary number."""
+    return complex(-(z.imag * c), z.real * c)
+
+
+@njit(cache=True)
 def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
     """:func:`zoh_predict` with the per-record constants given (:func:`filter_constants`).
 
-    The same expressions as the module docstring, evaluated with few elementary
-    functions (each costs 10 to 30 ns): e^{sT} from the constant e^sigma and
-    sin, cos of w T / 4; cosh(qT) - 1 = 2 sinh^2(qT/2) and
-    sinh(qT) = 2 sinh(qT/2) cosh(qT/2) from expm1 of Re(qT)/2 and sin, cos of
-    Im(qT)/2; e ch - 1 = (e^{sT} - 1) + e^{sT} (cosh(qT) - 1), every term free of
-    cancellation; divisions by det M and q as products with their reciprocals.
-    It calls no function that can fail (no ``cmath.sqrt``, no complex division),
-    so that Numba keeps no reference counts of its arrays (docs/performance.md).
+    The expressions of the module docstring, evaluated for speed:
+
+    - few elementary functions (each costs 5 to 30 ns): e^{sT} from the
+      constant e^sigma and sin, cos of w T / 4; cosh(qT) - 1 = 2 sinh^2(qT/2)
+      and sinh(qT) = 2 sinh(qT/2) cosh(qT/2) from expm1 of Re(qT)/2 and sin, cos
+      of Im(qT)/2; e ch - 1 = (e^{sT} - 1) + e^{sT} (cosh(qT) - 1), every term
+      free of cancellation;
+    - divisions by det M and q as products with their reciprocals;
+    - M_11 = -xi and M_21 = Lm / tau_r are real and dM/d omega_r is imaginary,
+      so their products are :func:`_scale` and :func:`_times_j`, not complex
+      products (the same numbers: the skipped terms are exact zeros);
+    - no function that can fail is called (no ``cmath.sqrt``, no complex
+      division), so that Numba keeps no reference counts of the arrays
+      (docs/performance.md).
+
+    Parameters
+    ----------
+    x : ndarray, shape (5,)
+        Estimate [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t_k (A, Wb, rad/s).
+    u_sa, u_sb : float
+        Stator voltage applied over [t_k, t_k+1), V.
+    constants : tuple of float
+        :func:`filter_constants` of the motor parameters and ``sample_period``.
+    sample_period : float
+        T, s.
+    x_pred : ndarray, shape (5,)
+        Output: predicted state at t_k+1.
+    jacobian : ndarray, shape (5, 5)
+        Output: A = d x_pred / d x.
     """
     T = sample_period
     xi, eta, b, inv_tau_r, lm, exp_sigma, expm1_sigma = constants
@@ -195,17 +237,16 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
     psi0 = complex(x[2], x[3])
     bu = complex(b * u_sa, b * u_sb)
 
-    # M = [[m11, m12], [m21, m22]] and its derivative d/d omega_r = [[0, dm12], [0, dm22]]
-    m11 = complex(-xi, 0.0)
+    # M = [[m11, m12], [m21, m22]] (m11, m21 real) and its derivative
+    # d/d omega_r = [[0, dm12], [0, dm22]] = [[0, -j eta], [0, j]]
+    m11 = -xi
     m12 = complex(eta * inv_tau_r, -eta * w)
-    m21 = complex(lm * inv_tau_r, 0.0)
+    m21 = lm * inv_tau_r
     m22 = complex(-inv_tau_r, w)
-    dm12 = complex(0.0, -eta)
-    dm22 = complex(0.0, 1.0)
 
     # s = tr M / 2 (s T = sigma + j w T / 2), N = M - sI = [[h, m12], [m21, -h]], N^2 = q^2 I
-    h = 0.5 * (m11 - m22)
-    q2 = h * h + m12 * m21
+    h = complex(0.5 * (m11 + inv_tau_r), -0.5 * w)
+    q2 = h * h + _scale(m12, m21)
     # q = principal square root of q2 (|q2| is far from overflow for any motor)
     r = math.sqrt(q2.real * q2.real + q2.imag * q2.imag)
     t = math.sqrt(0.5 * (r + abs(q2.real)))
@@ -214,9 +255,8 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
         q = complex(t, q2.imag / t2)
     else:
         q = complex(abs(q2.imag) / t2, math.copysign(t, q2.imag))
-    ds = 0.5 * dm22
-    dh = -0.5 * dm22
-    dq2 = 2.0 * h * dh + dm12 * m21
+    # ds = dm22 / 2 = j / 2, dh = -dm22 / 2 = -j / 2, dq2 = 2 h dh + dm12 m21
+    dq2 = complex(h.imag, -h.real - eta * m21)
 
     # e = exp(sT) and e - 1, through the half angle w T / 4
     sin_quarter = math.sin(0.25 * w * T)
@@ -225,11 +265,11 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
     e = complex(exp_sigma * (1.0 + cos_m1), exp_sigma * sin_half)
     e_minus_1 = complex(expm1_sigma * (1.0 + cos_m1) + cos_m1, exp_sigma * sin_half)
 
-    qT = q * T
+    qT = _scale(q, T)
     if qT.real * qT.real + qT.imag * qT.imag < 1e-8:  # |qT| < 1e-4: series in qT
-        ch_minus_1 = 0.5 * qT * qT
-        g = T * (1.0 + qT * qT / 6.0)  # sinh(qT) / q
-        dg_dq2 = T * T * T / 6.0
+        ch_minus_1 = _scale(qT * qT, 0.5)
+        g = _scale(1.0 + qT * qT / 6.0, T)  # sinh(qT) / q
+        dg_dq2 = complex(T * T * T / 6.0, 0.0)
     else:
         half_re = 0.5 * qT.real
         half_im = 0.5 * qT.imag
@@ -241,27 +281,28 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
         cos_im = math.cos(half_im)
         sinh_half = complex(sinh_re * cos_im, cosh_re * sin_im)  # sinh(qT/2)
         cosh_half = complex(cosh_re * cos_im, sinh_re * sin_im)  # cosh(qT/2)
-        ch_minus_1 = 2.0 * sinh_half * sinh_half
-        inv_q = q.conjugate() * (1.0 / (q.real * q.real + q.imag * q.imag))
-        g = 2.0 * sinh_half * cosh_half * inv_q
-        dg_dq2 = (T * (1.0 + ch_minus_1) - g) * (0.5 * inv_q * inv_q)
+        ch_minus_1 = _scale(sinh_half * sinh_half, 2.0)
+        inv_q = _scale(q.conjugate(), 1.0 / (q.real * q.real + q.imag * q.imag))
+        g = _scale(sinh_half * cosh_half, 2.0) * inv_q
+        dg_dq2 = (_scale(1.0 + ch_minus_1, T) - g) * _scale(inv_q * inv_q, 0.5)
     ch = 1.0 + ch_minus_1  # cosh(qT)
-    dch_dq2 = 0.5 * T * g  # d cosh(qT) / d(q^2) = T sinh(qT) / (2q)
+    dch_dq2 = _scale(g, 0.5 * T)  # d cosh(qT) / d(q^2) = T sinh(qT) / (2q)
 
     # Phi = e (ch I + g N)
+    eg = e * g
     p11 = e * (ch + g * h)
-    p12 = e * g * m12
-    p21 = e * g * m21
+    p12 = eg * m12
+    p21 = _scale(eg, m21)
     p22 = e * (ch - g * h)
 
     # Gamma u = M^-1 (Phi - I) [b u, 0]; Phi_11 - 1 = (e ch - 1) + e g h with
     # e ch - 1 = (e - 1) + e (ch - 1), free of cancellation
-    det = m11 * m22 - m12 * m21  # not 0: (R_s / (sigma L_s)) (1/tau_r - j omega_r)
-    inv_det = det.conjugate() * (1.0 / (det.real * det.real + det.imag * det.imag))
-    w1 = (e_minus_1 + e * ch_minus_1 + e * g * h) * bu
+    det = _scale(m22, m11) - _scale(m12, m21)  # (R_s / (sigma L_s)) (1/tau_r - j omega_r)
+    inv_det = _scale(det.conjugate(), 1.0 / (det.real * det.real + det.imag * det.imag))
+    w1 = (e_minus_1 + e * ch_minus_1 + eg * h) * bu
     w2 = p21 * bu
     gu1 = (m22 * w1 - m12 * w2) * inv_det
-    gu2 = (-m21 * w1 + m11 * w2) * inv_det
+    gu2 = (_scale(w1, -m21) + _scale(w2, m11)) * inv_det
 
     i1 = p11 * i0 + p12 * psi0 + gu1
     psi1 = p21 * i0 + p22 * psi0 + gu2
@@ -274,15 +315,17 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
     # d Phi / d omega = T ds Phi + e (dch I + dg N + g dN), dN = [[dh, dm12], [0, -dh]]
     dch = dch_dq2 * dq2
     dg = dg_dq2 * dq2
-    dp11 = T * ds * p11 + e * (dch + dg * h + g * dh)
-    dp12 = T * ds * p12 + e * (dg * m12 + g * dm12)
-    dp21 = T * ds * p21 + e * (dg * m21)
-    dp22 = T * ds * p22 + e * (dch - dg * h - g * dh)
+    half_T = T * 0.5
+    g_dh = _times_j(g, -0.5)
+    dp11 = _times_j(p11, half_T) + e * (dch + dg * h + g_dh)
+    dp12 = _times_j(p12, half_T) + e * (dg * m12 + _times_j(g, -eta))
+    dp21 = _times_j(p21, half_T) + e * _scale(dg, m21)
+    dp22 = _times_j(p22, half_T) + e * (dch - dg * h - g_dh)
     # d(Gamma u) / d omega = M^-1 (dPhi [b u, 0] - dM Gamma u)
-    v1 = dp11 * bu - dm12 * gu2
-    v2 = dp21 * bu - dm22 * gu2
+    v1 = dp11 * bu - _times_j(gu2, -eta)
+    v2 = dp21 * bu - _times_j(gu2, 1.0)
     dgu1 = (m22 * v1 - m12 * v2) * inv_det
-    dgu2 = (-m21 * v1 + m11 * v2) * inv_det
+    dgu2 = (_scale(v1, -m21) + _scale(v2, m11)) * inv_det
     di = dp11 * i0 + dp12 * psi0 + dgu1
     dpsi = dp21 * i0 + dp22 * psi0 + dgu2
 

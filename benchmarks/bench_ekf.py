@@ -1,0 +1,385 @@
+"""Per-step cost of the speed and flux EKF: the compiled kernel, filterpy, plain NumPy, batches.
+
+    python benchmarks/bench_ekf.py [--samples 200000] [--reference-samples 3000]
+                                   [--batch-samples 1000] [--batch-sizes 1000 10000]
+                                   [--repeats 5] [--json out.json]
+
+One run, one data set: a loaded steady state of the self-consistent 2.2 kW motor
+from the project's plant (tests/sim_data.py: rated load on a sinusoidal supply,
+12-bit ADC, 0.02 A noise), sampled at 10 kHz. Measured, each as the best of
+``--repeats`` runs (the machine may be shared, so the minimum is the figure):
+
+(a) the compiled kernel through :func:`imekf.estimators.ekf.run_ekf`
+    (``run_sequence``), Euler and ZOH models, over ``--samples`` samples;
+(b) filterpy's ``ExtendedKalmanFilter`` driven with the same f and Jacobian
+    (the project's filter models, called from ``predict_x``) and the same
+    Q, R, P0 and x0, over the first ``--reference-samples`` samples (the
+    measurement goes in as a (2, 1) column: a 1-D vector silently corrupts x);
+(c) a plain NumPy EKF written below (general 5 x 5 products, Joseph form,
+    Cholesky check) on the same models, same samples as (b);
+(d) the compiled pieces of one step alone, each in its own compiled loop;
+(e) :func:`imekf.estimators.batch.run_ekf_batch` with N filters on one shared
+    record of ``--batch-samples`` samples, 1 and 2 Numba threads.
+
+It checks that (b), (c) and a batch member give the kernel's estimates (prints
+the largest difference) and prints the ratios. Not part of the test suite.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+from numba import njit
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from sim_data import loaded_steady_state_log  # noqa: E402
+
+from imekf.estimators import ekf_kernel as kernel  # noqa: E402
+from imekf.estimators.batch import run_ekf_batch  # noqa: E402
+from imekf.estimators.ekf import EkfConfig, run_ekf  # noqa: E402
+from imekf.estimators.filter_model import (  # noqa: E402
+    euler_predict,
+    euler_predict_from,
+    filter_constants,
+    predict,
+    zoh_predict,
+    zoh_predict_with,
+)
+from imekf.io.motor_file import load_motor  # noqa: E402
+from imekf.motor.model import electrical_derivatives  # noqa: E402
+
+MODELS = {"euler": euler_predict, "zoh": zoh_predict}
+C = np.hstack([np.eye(2), np.zeros((2, 3))])
+
+
+def best_of(repeats: int, fn) -> float:
+    """Smallest wall time of ``repeats`` calls of fn(), s."""
+    best = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def estimates(result) -> np.ndarray:
+    return np.column_stack([result.stator_current, result.rotor_flux, result.electrical_speed])
+
+
+def filterpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
+    """filterpy's EKF with the project's model as f (predict_x) and A (F)."""
+    from filterpy.kalman import ExtendedKalmanFilter
+
+    model = MODELS[config.discretization]
+    T = config.sample_period
+    ekf = ExtendedKalmanFilter(dim_x=5, dim_z=2)
+    ekf.x = np.array(config.initial_state).reshape(5, 1)
+    ekf.P = config.initial_covariance_matrix
+    ekf.Q = config.process_noise
+    ekf.R = config.measurement_covariance
+
+    def predict_x(u):
+        x_pred, A = np.empty(5), np.empty((5, 5))
+        model(ekf.x.ravel(), u[0], u[1], params, T, x_pred, A)
+        ekf.F = A  # predict() then forms P = F P F^T + Q
+        ekf.x = x_pred.reshape(5, 1)
+
+    ekf.predict_x = predict_x
+
+    def hx(x):
+        return C @ x
+
+    def h_jacobian(x):
+        return C
+
+    out = np.empty((len(current), 5))
+    ekf.update(current[0].reshape(2, 1), h_jacobian, hx)
+    out[0] = ekf.x.ravel()
+    for k in range(1, len(current)):
+        ekf.predict(u=voltage[k - 1])
+        ekf.update(current[k].reshape(2, 1), h_jacobian, hx)
+        out[k] = ekf.x.ravel()
+    return out
+
+
+def numpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
+    """A plain NumPy EKF: general products, Joseph form, Cholesky health check."""
+    model = MODELS[config.discretization]
+    T = config.sample_period
+    Q, R = config.process_noise, config.measurement_covariance
+    eye = np.eye(5)
+    x = np.array(config.initial_state)
+    P = config.initial_covariance_matrix
+    x_pred, A = np.empty(5), np.empty((5, 5))
+    out = np.empty((len(current), 5))
+    for k in range(len(current)):
+        if k > 0:
+            model(x, voltage[k - 1, 0], voltage[k - 1, 1], params, T, x_pred, A)
+            x = x_pred.copy()
+            P = A @ P @ A.T + Q
+        S = C @ P @ C.T + R
+        K = P @ C.T @ np.linalg.inv(S)
+        x = x + K @ (current[k] - C @ x)
+        IKC = eye - K @ C
+        P = IKC @ P @ IKC.T + K @ R @ K.T
+        P = 0.5 * (P + P.T)
+        np.linalg.cholesky(P)
+        out[k] = x
+    return out
+
+
+# --- the pieces of one step, each alone in a compiled loop ------------------------------
+
+@njit(cache=True)
+def _loop_euler(states, voltage, params, constants, T, x_pred, jacobian):
+    motor = kernel._parameter_tuple(params)
+    x = np.empty(5)
+    for k in range(states.shape[0]):
+        for i in range(5):
+            x[i] = states[k, i]
+        d = electrical_derivatives(x[0], x[1], x[2], x[3], x[4], voltage[k, 0], voltage[k, 1],
+                                   motor)
+        euler_predict_from(x, d, constants, T, x_pred, jacobian)
+    return x_pred[4]
+
+
+@njit(cache=True)
+def _loop_zoh(states, voltage, params, constants, T, x_pred, jacobian):
+    x = np.empty(5)
+    for k in range(states.shape[0]):
+        for i in range(5):
+            x[i] = states[k, i]
+        zoh_predict_with(x, voltage[k, 0], voltage[k, 1], constants, T, x_pred, jacobian)
+    return x_pred[4]
+
+
+@njit(cache=True)
+def _loop_copy(n, P0, P):
+    for _ in range(n):
+        for i in range(5):
+            for j in range(5):
+                P[i, j] = P0[i, j]
+    return P[0, 0]
+
+
+@njit(cache=True)
+def _loop_covariance(n, P0, P, jacobian, Q, work):
+    for _ in range(n):
+        for i in range(5):
+            for j in range(5):
+                P[i, j] = P0[i, j]
+        kernel.predict_covariance(P, jacobian, Q, work)
+    return P[0, 0]
+
+
+@njit(cache=True)
+def _loop_update(states, current, P0, P, R, work, innovation):
+    x = np.empty(5)
+    for k in range(states.shape[0]):
+        for i in range(5):
+            x[i] = states[k, i]
+            for j in range(5):
+                P[i, j] = P0[i, j]
+        kernel.measurement_update(x, P, current[k, 0], current[k, 1], R, work, innovation)
+    return x[4]
+
+
+@njit(cache=True)
+def _loop_health(states, P):
+    failures = 0
+    x = np.empty(5)
+    for k in range(states.shape[0]):
+        for i in range(5):
+            x[i] = states[k, i]
+        failures += kernel._symmetric_health(x, P) != kernel.OK
+    return failures
+
+
+def components(motor, voltage, current, result, repeats: int) -> dict:
+    """ns per call of each piece (copies of P included where the piece overwrites it)."""
+    config = result.config
+    T = config.sample_period
+    params = motor.pack()
+    constants = filter_constants(params, T)
+    states = np.ascontiguousarray(estimates(result))
+    n = len(states)
+    x_end, P0 = np.array(config.initial_state), config.initial_covariance_matrix
+    kernel.run_sequence(x_end, P0, voltage, current, config.process_noise,  # P0: final P
+                        config.measurement_covariance, params, T, config.discretization_code,
+                        0, n, np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)))
+    x_pred, A, work = np.empty(5), np.empty((5, 5)), kernel.make_workspace()
+    innovation = np.empty(2)
+    predict(config.discretization_code, x_end, voltage[-1, 0], voltage[-1, 1], params, T,
+            x_pred, A)
+    Q, R = config.process_noise, config.measurement_covariance
+    P = np.empty((5, 5))
+    runs = {
+        "Euler model (electrical_derivatives + Jacobian)":
+            lambda: _loop_euler(states, voltage, params, constants, T, x_pred, A),
+        "ZOH model": lambda: _loop_zoh(states, voltage, params, constants, T, x_pred, A),
+        "copy of P (5 x 5, subtracted below)": lambda: _loop_copy(n, P0, P),
+        "covariance prediction A P A^T + Q": lambda: _loop_covariance(n, P0, P, A, Q, work),
+        "measurement update (gain, state, Joseph)":
+            lambda: _loop_update(states, current, P0, P, R, work, innovation),
+        "health check (finite x, LDL^T of P)": lambda: _loop_health(states, P0),
+    }
+    for fn in runs.values():
+        fn()  # compile or load
+    out = {name: best_of(repeats, fn) / n * 1e9 for name, fn in runs.items()}
+    copy = out["copy of P (5 x 5, subtracted below)"]
+    for name in ("covariance prediction A P A^T + Q", "measurement update (gain, state, Joseph)"):
+        out[name] -= copy
+    return out
+
+
+def machine() -> dict:
+    model = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": model, "nproc": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__,
+            "numba_threads": numba.config.NUMBA_NUM_THREADS,
+            "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", "")}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=200_000)
+    parser.add_argument("--reference-samples", type=int, default=3000)
+    parser.add_argument("--batch-samples", type=int, default=1000)
+    parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1000, 10_000])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--json", help="write the figures as JSON to this path")
+    args = parser.parse_args()
+
+    start = time.perf_counter()
+    motor = load_motor("motulator-2.2kw")
+    T = EkfConfig().sample_period
+    voltage, current, _ = loaded_steady_state_log(motor, motor.rated_torque,
+                                                  duration=args.samples * T, settle=0.5)
+    params = motor.pack()
+    report = {"machine": machine(), "samples": len(current), "kernel": {}, "filterpy": {},
+              "numpy": {}, "components": {}, "batch": []}
+    print(f"data: {len(current)} samples of the loaded 2.2 kW motor at 10 kHz "
+          f"({time.perf_counter() - start:.1f} s to simulate)")
+    m = report["machine"]
+    print(f"machine: {m['cpu']}, {m['nproc']} CPUs, numba {m['numba']}, "
+          f"numpy {m['numpy']}, python {m['python']}")
+
+    n_ref = min(args.reference_samples, len(current))
+    for name in ("euler", "zoh"):
+        config = EkfConfig(discretization=name)
+        run_ekf(motor, voltage[:10], current[:10], config)  # compile or load
+        seconds = best_of(args.repeats, lambda c=config: run_ekf(motor, voltage, current, c))
+        kernel_ns = seconds / len(current) * 1e9
+        result = run_ekf(motor, voltage, current, config)
+        ours = estimates(result)[:n_ref]
+        scale = np.abs(ours).max(axis=0)
+        fp_seconds = best_of(min(args.repeats, 3),
+                             lambda c=config: filterpy_run(params, voltage[:n_ref],
+                                                           current[:n_ref], c))
+        fp = filterpy_run(params, voltage[:n_ref], current[:n_ref], config)
+        np_seconds = best_of(min(args.repeats, 3),
+                             lambda c=config: numpy_run(params, voltage[:n_ref],
+                                                        current[:n_ref], c))
+        npy = numpy_run(params, voltage[:n_ref], current[:n_ref], config)
+        report["kernel"][name] = {"ns_per_step": kernel_ns}
+        report["filterpy"][name] = {
+            "ns_per_step": fp_seconds / n_ref * 1e9,
+            "ratio_to_kernel": fp_seconds / n_ref * 1e9 / kernel_ns,
+            "max_scaled_difference": float((np.abs(fp - ours) / scale).max()),
+            "max_speed_difference_rad_s": float(np.abs(fp[:, 4] - ours[:, 4]).max()),
+        }
+        report["numpy"][name] = {
+            "ns_per_step": np_seconds / n_ref * 1e9,
+            "ratio_to_kernel": np_seconds / n_ref * 1e9 / kernel_ns,
+            "max_scaled_difference": float((np.abs(npy - ours) / scale).max()),
+            "max_speed_difference_rad_s": float(np.abs(npy[:, 4] - ours[:, 4]).max()),
+        }
+        report["components"][name] = components(motor, voltage, current, result, args.repeats)
+
+    max_threads = numba.config.NUMBA_NUM_THREADS
+    threads = sorted({1, min(2, max_threads)})
+    record_v = voltage[:args.batch_samples]
+    record_i = current[:args.batch_samples]
+    for name in ("euler", "zoh"):
+        config = EkfConfig(discretization=name)
+        single = run_ekf(motor, record_v, record_i, config)
+        run_ekf_batch(motor, record_v, record_i, config, initial_state=np.zeros((2, 5)))
+        for n_filters in args.batch_sizes:
+            x0 = np.zeros((n_filters, 5))
+            for t in threads:
+                seconds = best_of(max(1, min(args.repeats, 2)), lambda c=config, x0=x0, t=t:
+                                  run_ekf_batch(motor, record_v, record_i, c,
+                                                initial_state=x0, threads=t))
+                batch = run_ekf_batch(motor, record_v, record_i, config,
+                                      initial_state=x0[:2], keep_speed=True)
+                report["batch"].append({
+                    "discretization": name, "filters": n_filters, "threads": t,
+                    "samples": len(record_i),
+                    "ns_per_filter_step": seconds / (n_filters * len(record_i)) * 1e9,
+                    "member_max_speed_difference_rad_s": float(
+                        np.abs(batch.speed[0] - single.electrical_speed).max()),
+                })
+
+    print()
+    print(f"{'':44s}{'euler':>12s}{'zoh':>12s}")
+    row = "{:44s}{:>12s}{:>12s}"
+    k, f, p = report["kernel"], report["filterpy"], report["numpy"]
+    print(row.format("kernel, run_ekf (ns/step)", *(f"{k[d]['ns_per_step']:.0f}"
+                                                     for d in ("euler", "zoh"))))
+    print(row.format("filterpy ExtendedKalmanFilter (ns/step)",
+                     *(f"{f[d]['ns_per_step']:.0f}" for d in ("euler", "zoh"))))
+    print(row.format("  ratio filterpy / kernel", *(f"{f[d]['ratio_to_kernel']:.0f}x"
+                                                    for d in ("euler", "zoh"))))
+    print(row.format("  max scaled difference of estimates",
+                     *(f"{f[d]['max_scaled_difference']:.1e}" for d in ("euler", "zoh"))))
+    print(row.format("plain NumPy (ns/step)", *(f"{p[d]['ns_per_step']:.0f}"
+                                                for d in ("euler", "zoh"))))
+    print(row.format("  ratio NumPy / kernel", *(f"{p[d]['ratio_to_kernel']:.0f}x"
+                                                 for d in ("euler", "zoh"))))
+    print(row.format("  max scaled difference of estimates",
+                     *(f"{p[d]['max_scaled_difference']:.1e}" for d in ("euler", "zoh"))))
+    print("pieces of a step, alone (ns/call):")
+    for piece in report["components"]["euler"]:
+        values = [report["components"][d][piece] for d in ("euler", "zoh")]
+        if piece.startswith("Euler model"):
+            values[1] = math.nan
+        if piece.startswith("ZOH model"):
+            values[0] = math.nan
+        print(row.format("  " + piece[:42], *("" if math.isnan(v) else f"{v:.0f}"
+                                              for v in values)))
+    print(f"batch, one shared record of {len(record_i)} samples (ns per filter-step):")
+    for n_filters in args.batch_sizes:
+        for t in threads:
+            cells = [next(b for b in report["batch"] if b["discretization"] == d
+                          and b["filters"] == n_filters and b["threads"] == t)
+                     for d in ("euler", "zoh")]
+            print(row.format(f"  N = {n_filters}, {t} thread{'s' if t > 1 else ''}",
+                             *(f"{c['ns_per_filter_step']:.0f}" for c in cells)))
+    worst = max(b["member_max_speed_difference_rad_s"] for b in report["batch"])
+    print(f"  batch member vs run_ekf, max speed difference: {worst:.1e} rad/s")
+    report["wall_s"] = time.perf_counter() - start
+    print(f"total {report['wall_s']:.0f} s")
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2))
+        print(f"wrote {args.json}")
+
+
+if __name__ == "__main__":
+    main()
