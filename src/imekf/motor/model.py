@@ -119,6 +119,31 @@ def speed_derivative(torque, load_torque, omega_r, params):
 
 
 @njit(cache=True)
+def state_derivatives(i_sa, i_sb, psi_ra, psi_rb, omega_r, u_sa, u_sb, load_torque,
+                      speed_locked, params):
+    """Derivative of the full plant state, as a tuple (no arrays: for hot loops).
+
+    Same quantities as :func:`state_derivative`; ``params`` may be the packed
+    array or a tuple of its entries (a tuple lets the compiler hoist the
+    coefficient divisions out of a loop).
+
+    Returns
+    -------
+    tuple of 5 float
+        d i_sa/dt, d i_sb/dt (A/s), d psi_ra/dt, d psi_rb/dt (Wb/s),
+        d omega_r/dt (electrical rad/s^2).
+    """
+    d0, d1, d2, d3 = electrical_derivatives(i_sa, i_sb, psi_ra, psi_rb, omega_r, u_sa, u_sb,
+                                            params)
+    if speed_locked:
+        d4 = 0.0
+    else:
+        torque = electromagnetic_torque(i_sa, i_sb, psi_ra, psi_rb, params)
+        d4 = speed_derivative(torque, load_torque, omega_r, params)
+    return d0, d1, d2, d3, d4
+
+
+@njit(cache=True)
 def state_derivative(x, u_sa, u_sb, load_torque, speed_locked, params, dx):
     """Derivative of the full plant state x = [i_sa, i_sb, psi_ra, psi_rb, omega_r].
 
@@ -137,13 +162,7 @@ def state_derivative(x, u_sa, u_sb, load_torque, speed_locked, params, dx):
     dx : ndarray, shape (5,)
         Output, written in place.
     """
-    d0, d1, d2, d3 = electrical_derivatives(x[0], x[1], x[2], x[3], x[4], u_sa, u_sb, params)
-    dx[0] = d0
-    dx[1] = d1
-    dx[2] = d2
-    dx[3] = d3
-    if speed_locked:
-        dx[4] = 0.0
-    else:
-        torque = electromagnetic_torque(x[0], x[1], x[2], x[3], params)
-        dx[4] = speed_derivative(torque, load_torque, x[4], params)
+    d = state_derivatives(x[0], x[1], x[2], x[3], x[4], u_sa, u_sb, load_torque,
+                          speed_locked, params)
+    for j in range(5):
+        dx[j] = d[j]

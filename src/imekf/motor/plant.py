@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from imekf.errors import ParameterError
-from imekf.motor.model import electromagnetic_torque, state_derivative
+from imekf.motor.model import electromagnetic_torque, state_derivatives
 from imekf.motor.parameters import MotorParameters
 
 N_STATES = 5
@@ -47,28 +47,41 @@ def rk4_advance(x, u_sa, u_sb, load_torque, speed_locked, params, duration, n_su
         Interval length, s.
     n_substeps : int
         Number of equal RK4 steps.
-    work : ndarray, shape (5, 5)
-        Scratch space (rows: k1, k2, k3, k4, stage state).
+    work : ndarray
+        Unused; kept so callers written for an array workspace keep working.
+
+    Notes
+    -----
+    The stages are scalar locals and the parameters a tuple read once, so the
+    loop allocates nothing and the coefficient divisions of the model are
+    computed once per call rather than once per stage.
     """
+    p = (params[0], params[1], params[2], params[3], params[4], params[5], params[6],
+         params[7])
     h = duration / n_substeps
-    k1 = work[0]
-    k2 = work[1]
-    k3 = work[2]
-    k4 = work[3]
-    stage = work[4]
+    a0, a1, a2, a3, a4 = x[0], x[1], x[2], x[3], x[4]
     for _ in range(n_substeps):
-        state_derivative(x, u_sa, u_sb, load_torque, speed_locked, params, k1)
-        for j in range(N_STATES):
-            stage[j] = x[j] + 0.5 * h * k1[j]
-        state_derivative(stage, u_sa, u_sb, load_torque, speed_locked, params, k2)
-        for j in range(N_STATES):
-            stage[j] = x[j] + 0.5 * h * k2[j]
-        state_derivative(stage, u_sa, u_sb, load_torque, speed_locked, params, k3)
-        for j in range(N_STATES):
-            stage[j] = x[j] + h * k3[j]
-        state_derivative(stage, u_sa, u_sb, load_torque, speed_locked, params, k4)
-        for j in range(N_STATES):
-            x[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        k1 = state_derivatives(a0, a1, a2, a3, a4, u_sa, u_sb, load_torque, speed_locked, p)
+        k2 = state_derivatives(a0 + 0.5 * h * k1[0], a1 + 0.5 * h * k1[1],
+                               a2 + 0.5 * h * k1[2], a3 + 0.5 * h * k1[3],
+                               a4 + 0.5 * h * k1[4], u_sa, u_sb, load_torque, speed_locked, p)
+        k3 = state_derivatives(a0 + 0.5 * h * k2[0], a1 + 0.5 * h * k2[1],
+                               a2 + 0.5 * h * k2[2], a3 + 0.5 * h * k2[3],
+                               a4 + 0.5 * h * k2[4], u_sa, u_sb, load_torque, speed_locked, p)
+        k4 = state_derivatives(a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2],
+                               a3 + h * k3[3], a4 + h * k3[4], u_sa, u_sb, load_torque,
+                               speed_locked, p)
+        w = h / 6.0
+        a0 += w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        a1 += w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        a2 += w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        a3 += w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        a4 += w * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+    x[0] = a0
+    x[1] = a1
+    x[2] = a2
+    x[3] = a3
+    x[4] = a4
 
 
 @njit(cache=True)
