@@ -1,23 +1,30 @@
-"""Wall time of the compiled closed-loop drive, and the paper's experiment metrics.
+"""Wall time of the compiled closed-loop drive: real-time factors, parallel runs, the
+paper's experiment at two speed process noises.
 
-    python benchmarks/bench_drive.py [--repeat 5]
+    python benchmarks/bench_drive.py [--repeat 5] [--json out.json]
 
-Prints the wall time of one simulated second at 10 kHz (after compilation)
-for the averaged and the switched inverter, sensorless, on the paper's motor
-and on the motulator machine; then the metrics of the paper's start-up
-(sensorless, averaged inverter, 12-bit ADC, 0.02 A noise, no load, a 1 s
-ramp to 1500 rpm after 0.4 s of magnetising) for two speed process noises.
+1. one simulated second at 10 kHz (after compilation), sensorless, averaged and
+   switched inverter, on the paper's motor and the motulator machine: best of
+   ``--repeat``; as ms per simulated second and as simulated seconds per wall second;
+2. a batch of 8 one-second runs through :func:`imekf.scenarios.batch.run_scenarios`
+   with 1 and 2 worker threads (simulated seconds per wall second);
+3. the metrics of the paper's start-up (scenario ``paper-startup``) with the speed
+   process noise of the scenario, (0.71 rad/s)^2, and the EKF default (0.5 rad/s)^2.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
-
-import numpy as np
+from pathlib import Path
 
 from imekf.io.motor_file import load_motor
-from imekf.simulation.drive import DEFAULT_EKF, DriveConfig, simulate_drive
+from imekf.io.scenario_file import load_scenario
+from imekf.reports.drive_report import drive_metrics
+from imekf.scenarios.batch import run_scenarios
+from imekf.scenarios.scenario import run_scenario
+from imekf.simulation.drive import DriveConfig, simulate_drive
 from imekf.simulation.profiles import Profile
 
 
@@ -33,43 +40,48 @@ def wall_time(motor, config, repeat: int) -> float:
     return best
 
 
-def paper_metrics(motor, config) -> dict[str, float]:
-    r = simulate_drive(motor, config, Profile.ramp(0.4, 1.4, 0.0, 1500.0), 0.0, 2.2)
-    steady = r.time >= 1.7
-    flux = r.flux_magnitude[steady]
-    error = r.speed_error_rpm
-    voltage = np.hypot(*r.voltage_reference[steady].T)
-    return {
-        "flux ripple %": 100 * (flux.max() - flux.min()) / flux.mean(),
-        "flux error %": 100 * np.mean(np.abs(r.estimated_flux_magnitude[steady] - flux) / flux),
-        "speed error RMS rpm": float(np.sqrt(np.mean(error[steady] ** 2))),
-        "speed error mean rpm": float(error[steady].mean()),
-        "start-up max speed error rpm": float(np.abs(error[r.time < 1.7]).max()),
-        "tracking RMS rpm": float(np.sqrt(np.mean((r.speed_rpm[steady] - 1500.0) ** 2))),
-        "flux angle error RMS deg": float(np.degrees(np.sqrt(np.mean(
-            r.flux_angle_error[steady] ** 2)))),
-        "voltage mean V": float(voltage.mean()),
-        "voltage limit V": r.config.voltage_limit,
-        "samples at the voltage limit %": 100 * float(
-            np.mean(voltage > r.config.voltage_limit * (1 - 1e-9))),
-    }
+def batch_rate(workers: int, runs: int = 8) -> float:
+    """Simulated seconds per wall second for ``runs`` one-second runs."""
+    base = load_scenario("load-step").shortened(1.0)
+    scenarios = [base.with_drive(seed=k) for k in range(runs)]
+    run_scenarios(scenarios[:2], workers=workers)
+    start = time.perf_counter()
+    run_scenarios(scenarios, workers=workers)
+    return runs / (time.perf_counter() - start)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--json", help="write the figures as JSON")
     args = parser.parse_args()
+    figures: dict = {"single_run": [], "batch": {}, "paper_experiment": {}}
+    print("one simulated second at 10 kHz, sensorless")
     for name in ("paper-2.2kw", "motulator-2.2kw"):
         motor = load_motor(name)
         for inverter in ("averaged", "switched"):
             seconds = wall_time(motor, DriveConfig(inverter=inverter), args.repeat)
-            print(f"{name:16s} {inverter:9s} {1e3 * seconds:7.1f} ms per simulated second")
-    paper = load_motor("paper-2.2kw")
-    for q in (0.25, 0.5):
-        config = DriveConfig(ekf=DEFAULT_EKF.with_changes(process_noise_speed=q))
+            figures["single_run"].append({"motor": name, "inverter": inverter,
+                                          "wall_ms_per_simulated_s": 1e3 * seconds,
+                                          "real_time_factor": 1.0 / seconds})
+            print(f"  {name:16s} {inverter:9s} {1e3 * seconds:7.1f} ms per simulated second "
+                  f"({1.0 / seconds:5.0f} x real time)")
+    for workers in (1, 2):
+        rate = batch_rate(workers)
+        figures["batch"][f"{workers}_workers_simulated_s_per_wall_s"] = rate
+        print(f"batch of 8 runs, {workers} worker(s): {rate:6.1f} simulated s per wall s")
+    scenario = load_scenario("paper-startup")
+    for q in (scenario.drive.ekf.process_noise_speed, 0.25):
+        run = scenario.with_drive(ekf=scenario.drive.ekf.with_changes(process_noise_speed=q))
+        metrics = drive_metrics(run_scenario(run), scenario.steady_window)
+        figures["paper_experiment"][f"process_noise_speed={q}"] = metrics
         print(f"\npaper's experiment, speed process noise {q} (rad/s)^2 per step")
-        for key, value in paper_metrics(paper, config).items():
-            print(f"  {key:32s} {value:9.3f}")
+        for key in ("flux_magnitude_ripple_percent", "flux_estimation_error_percent",
+                    "speed_error_rms_rpm_steady", "speed_error_max_rpm_startup",
+                    "speed_tracking_error_rpm"):
+            print(f"  {key:34s} {metrics[key]:9.3f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=2))
 
 
 if __name__ == "__main__":
