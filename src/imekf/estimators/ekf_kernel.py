@@ -45,6 +45,7 @@ from imekf.estimators.filter_model import (
     filter_constants,
     zoh_predict_with,
 )
+from imekf.estimators.linalg import cholesky_lower
 from imekf.motor.model import electrical_derivatives
 from imekf.motor.parameters import N_PACKED
 
@@ -171,21 +172,8 @@ def _positive_pivots(lower):
 @njit(cache=True)
 def _cholesky_positive(P):
     """Cholesky test of a symmetric n x n matrix, n <= 5 (the general path)."""
-    n = P.shape[0]
     L = np.empty((N_STATES, N_STATES))
-    for j in range(n):
-        d = P[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:
-            return False
-        L[j, j] = math.sqrt(d)
-        for i in range(j + 1, n):
-            v = P[i, j]
-            for k in range(j):
-                v -= L[i, k] * L[j, k]
-            L[i, j] = v / L[j, j]
-    return True
+    return cholesky_lower(P, P.shape[0], L)
 
 
 @njit(cache=True)

@@ -38,6 +38,7 @@ import numpy as np
 from numba import njit
 
 from imekf.estimators.filter_model import zoh_predict
+from imekf.estimators.linalg import cholesky_lower
 from imekf.motor.model import electromagnetic_torque, speed_derivative
 from imekf.motor.parameters import FRICTION, INERTIA, LM, LR, POLE_PAIRS, RR
 
@@ -112,23 +113,6 @@ def rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A):
 
 
 @njit(cache=True)
-def _cholesky_ok(P, n, L):
-    for j in range(n):
-        d = P[j, j]
-        for k in range(j):
-            d -= L[j, k] * L[j, k]
-        if not d > 0.0:
-            return False
-        L[j, j] = math.sqrt(d)
-        for i in range(j + 1, n):
-            v = P[i, j]
-            for k in range(j):
-                v -= L[i, k] * L[j, k]
-            L[i, j] = v / L[j, j]
-    return True
-
-
-@njit(cache=True)
 def ekf_update(n, z, P, y, measured, m, R, work, innovation):
     """Joseph-form update of (z, P[:n, :n]) with m direct measurements.
 
@@ -144,7 +128,7 @@ def ekf_update(n, z, P, y, measured, m, R, work, innovation):
             S[a, b] = P[measured[a], measured[b]] + R[a, b]
     # invert S (m <= 3) through its Cholesky factor
     L = np.zeros((3, 3))
-    if not _cholesky_ok(S, m, L):
+    if not cholesky_lower(S, m, L):
         return INNOVATION_SINGULAR
     inv = np.zeros((3, 3))
     for col in range(m):  # solve L L^T v = e_col
@@ -264,6 +248,6 @@ def variant_step(kind, z, P, u_sa, u_sb, y_a, y_b, measured_speed, Q, R, params,
         if not math.isfinite(z[i]):
             return NOT_FINITE
     L = np.zeros((MAX_STATES, MAX_STATES))
-    if not _cholesky_ok(P, n, L):
+    if not cholesky_lower(P, n, L):
         return NOT_POSITIVE_DEFINITE
     return OK
