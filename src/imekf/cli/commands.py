@@ -177,7 +177,8 @@ def register_drive_commands(sub) -> None:
                    help="output folder (default: imekf-reproduce)")
     p.add_argument("--euler", action="store_true",
                    help="use the paper's Euler filter model instead of the zero-order hold")
-    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="do not print progress")
     p.set_defaults(handler=_cmd_reproduce)
 
     p = sub.add_parser("simulate", help="run a drive scenario (TOML file or shipped name)")
@@ -189,7 +190,8 @@ def register_drive_commands(sub) -> None:
     p.add_argument("--sensored", action="store_true",
                    help="use the true flux angle and speed instead of the EKF")
     p.add_argument("--duration", type=float, metavar="S", help="cut the run to S seconds")
-    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="do not print progress")
     p.set_defaults(handler=_cmd_simulate)
 
 
@@ -257,5 +259,6 @@ def register_compare(sub) -> None:
                    help="output folder (default imekf-compare)")
     p.add_argument("--duration", type=float, metavar="S",
                    help="cut every scenario to at most S seconds (quick look)")
-    p.add_argument("--no-progress", dest="progress", action="store_false")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="do not print progress")
     p.set_defaults(handler=_cmd_compare)
