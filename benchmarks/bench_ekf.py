@@ -19,7 +19,10 @@ from the project's plant (tests/sim_data.py: rated load on a sinusoidal supply,
     Cholesky check) on the same models, same samples as (b);
 (d) the compiled pieces of one step alone, each in its own compiled loop;
 (e) :func:`imekf.estimators.batch.run_ekf_batch` with N filters on one shared
-    record of ``--batch-samples`` samples, 1 and 2 Numba threads.
+    record of ``--batch-samples`` samples, 1 and 2 Numba threads: the
+    per-filter path (every filter through ``run_rows``, as before the lanes)
+    and the lane path (groups of ``batch_lanes.LANES`` filters in SIMD lanes,
+    what ``run_ekf_batch`` uses for N >= LANES).
 
 It checks that (b), (c) and a batch member give the kernel's estimates (prints
 the largest difference) and prints the ratios. Not part of the test suite.
@@ -44,8 +47,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from sim_data import loaded_steady_state_log  # noqa: E402
 
+from imekf.estimators import batch as batch_module  # noqa: E402
 from imekf.estimators import ekf_kernel as kernel  # noqa: E402
 from imekf.estimators.batch import run_ekf_batch  # noqa: E402
+from imekf.estimators.batch_lanes import LANES  # noqa: E402
 from imekf.estimators.ekf import EkfConfig, run_ekf  # noqa: E402
 from imekf.estimators.filter_model import (  # noqa: E402
     euler_predict,
@@ -320,22 +325,25 @@ def main() -> None:
     for name in ("euler", "zoh"):
         config = EkfConfig(discretization=name)
         single = run_ekf(motor, record_v, record_i, config)
-        run_ekf_batch(motor, record_v, record_i, config, initial_state=np.zeros((2, 5)))
-        for n_filters in args.batch_sizes:
-            x0 = np.zeros((n_filters, 5))
-            for t in threads:
-                seconds = best_of(max(1, min(args.repeats, 2)), lambda c=config, x0=x0, t=t:
-                                  run_ekf_batch(motor, record_v, record_i, c,
-                                                initial_state=x0, threads=t))
-                batch = run_ekf_batch(motor, record_v, record_i, config,
-                                      initial_state=x0[:2], keep_speed=True)
-                report["batch"].append({
-                    "discretization": name, "filters": n_filters, "threads": t,
-                    "samples": len(record_i),
-                    "ns_per_filter_step": seconds / (n_filters * len(record_i)) * 1e9,
-                    "member_max_speed_difference_rad_s": float(
-                        np.abs(batch.speed[0] - single.electrical_speed).max()),
-                })
+        for path in ("filters", "lanes"):
+            batch_module._USE_LANES = path == "lanes"
+            run_ekf_batch(motor, record_v, record_i, config, initial_state=np.zeros((16, 5)))
+            for n_filters in args.batch_sizes:
+                x0 = np.zeros((n_filters, 5))
+                for t in threads:
+                    seconds = best_of(max(1, min(args.repeats, 2)), lambda c=config, x0=x0, t=t:
+                                      run_ekf_batch(motor, record_v, record_i, c,
+                                                    initial_state=x0, threads=t))
+                    batch = run_ekf_batch(motor, record_v, record_i, config,
+                                          initial_state=x0[:16], keep_speed=True)
+                    report["batch"].append({
+                        "discretization": name, "path": path, "filters": n_filters,
+                        "threads": t, "samples": len(record_i),
+                        "ns_per_filter_step": seconds / (n_filters * len(record_i)) * 1e9,
+                        "member_max_speed_difference_rad_s": float(
+                            np.abs(batch.speed - single.electrical_speed).max()),
+                    })
+    batch_module._USE_LANES = True
 
     print()
     print(f"{'':44s}{'euler':>12s}{'zoh':>12s}")
@@ -365,15 +373,17 @@ def main() -> None:
         print(row.format("  " + piece[:42], *("" if math.isnan(v) else f"{v:.0f}"
                                               for v in values)))
     print(f"batch, one shared record of {len(record_i)} samples (ns per filter-step):")
-    for n_filters in args.batch_sizes:
-        for t in threads:
-            cells = [next(b for b in report["batch"] if b["discretization"] == d
-                          and b["filters"] == n_filters and b["threads"] == t)
-                     for d in ("euler", "zoh")]
-            print(row.format(f"  N = {n_filters}, {t} thread{'s' if t > 1 else ''}",
-                             *(f"{c['ns_per_filter_step']:.0f}" for c in cells)))
+    for path, label in (("filters", "per filter"), ("lanes", f"lanes of {LANES}")):
+        for n_filters in args.batch_sizes:
+            for t in threads:
+                cells = [next(b for b in report["batch"] if b["discretization"] == d
+                              and b["path"] == path and b["filters"] == n_filters
+                              and b["threads"] == t)
+                         for d in ("euler", "zoh")]
+                print(row.format(f"  {label}, N = {n_filters}, {t} thread{'s' if t > 1 else ''}",
+                                 *(f"{c['ns_per_filter_step']:.0f}" for c in cells)))
     worst = max(b["member_max_speed_difference_rad_s"] for b in report["batch"])
-    print(f"  batch member vs run_ekf, max speed difference: {worst:.1e} rad/s")
+    print(f"  batch members (16, both paths) vs run_ekf, max speed difference: {worst:.1e} rad/s")
     report["wall_s"] = time.perf_counter() - start
     print(f"total {report['wall_s']:.0f} s")
     if args.json:

@@ -4,10 +4,14 @@
 shared record), each with its own motor parameters, Q and R diagonals, initial
 state and covariance, in one compiled call that spreads the filters over the
 CPU cores (Numba ``prange``; the thread count is Numba's, or ``threads``).
-Every filter runs the same compiled loop as :func:`~imekf.estimators.ekf.run_ekf`
-(:func:`~imekf.estimators.ekf_kernel.run_rows`), so a member's estimates are the
-numbers ``run_ekf`` gives on its data and settings. A member that diverges
-stops and is reported in :attr:`BatchResult.status`; the others carry on.
+Groups of :data:`~imekf.estimators.batch_lanes.LANES` filters run side by side
+in SIMD lanes (:mod:`imekf.estimators.batch_lanes`: the same arithmetic as the
+kernel, vectorized across filters); the filters left over run the compiled
+loop of :func:`~imekf.estimators.ekf.run_ekf`
+(:func:`~imekf.estimators.ekf_kernel.run_rows`). Either way a member's
+estimates are the numbers ``run_ekf`` gives on its data and settings (to
+1e-12 relative; on the machines measured, to the bit). A member that diverges
+is reported in :attr:`BatchResult.status`; the others carry on.
 """
 
 from __future__ import annotations
@@ -21,11 +25,13 @@ from numba import njit, prange
 
 from imekf.errors import ParameterError
 from imekf.estimators import ekf_kernel as kernel
+from imekf.estimators.batch_lanes import LANES, run_lanes
 from imekf.estimators.ekf import EkfConfig
 from imekf.estimators.filter_model import filter_constants
 from imekf.motor.parameters import LM, LR, LS, N_PACKED, RR, RS, MotorParameters
 
 N_STATES = kernel.N_STATES
+_USE_LANES = True  # False: every filter on the per-filter path (for benchmarks and tests)
 
 
 @dataclass(frozen=True)
@@ -107,6 +113,23 @@ def _run_batch(params, q_diag, r_diag, x0, p0_diag, voltage, current, sample_per
             states[f, i] = x[i]
             for j in range(N_STATES):
                 covariances[f, i, j] = P[i, j]
+
+
+def _run_lanes_and_rest(params, q, r, x0, p0, voltage, current, sample_period,
+                        discretization, states, covariances, status, index, speed):
+    """Groups of LANES filters in SIMD lanes (:mod:`.batch_lanes`), the rest one by one."""
+    n_filters = params.shape[0]
+    n_groups = n_filters // LANES if _USE_LANES else 0
+    if n_groups > 0:
+        run_lanes(n_groups, params, q, r, x0, p0, voltage, current, sample_period,
+                  discretization, states, covariances, status, index, speed)
+    rest = n_groups * LANES
+    if rest < n_filters:
+        shared = current.shape[0] == 1
+        _run_batch(params[rest:], q[rest:], r[rest:], x0[rest:], p0[rest:],
+                   voltage if shared else voltage[rest:], current if shared else current[rest:],
+                   sample_period, discretization, states[rest:], covariances[rest:],
+                   status[rest:], index[rest:], speed[rest:] if speed.shape[0] else speed)
 
 
 def _packed_motors(motors) -> np.ndarray:
@@ -264,8 +287,9 @@ def run_ekf_batch(
     if threads is not None:
         numba.set_num_threads(int(threads))
     try:
-        _run_batch(params, q, r, x0, p0, voltage, current, float(config.sample_period),
-                   config.discretization_code, states, covariances, status, index, speed)
+        _run_lanes_and_rest(params, q, r, x0, p0, voltage, current,
+                            float(config.sample_period), config.discretization_code, states,
+                            covariances, status, index, speed)
     finally:
         if threads is not None:
             numba.set_num_threads(previous)
