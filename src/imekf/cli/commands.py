@@ -98,6 +98,12 @@ def _run_with_progress(scenario, label: str, progress: bool):
                         raise_on_divergence=False)
 
 
+def _print_files(files: dict) -> None:
+    print("\nfiles:")
+    for label, path in files.items():
+        print(f"  {label:18} {path}")
+
+
 def _report_divergence(result) -> None:
     if result.diverged:
         import sys
@@ -129,9 +135,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
           f"(steady state = last {scenario.steady_window:g} s):")
     print(metrics_table(report["metrics"], REPRODUCE_LIMITS))
     _report_divergence(result)
-    print("\nfiles:")
-    for label, path in report["files"].items():
-        print(f"  {label:18} {path}")
+    _print_files(report["files"])
     return 0
 
 
@@ -159,9 +163,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     print(f"scenario {scenario.name}: {scenario.description}")
     print(metrics_table(report["metrics"]))
     _report_divergence(result)
-    print("files:")
-    for label, path in report["files"].items():
-        print(f"  {label:18} {path}")
+    _print_files(report["files"])
     return 0
 
 
