@@ -56,18 +56,25 @@ INNOVATION_SINGULAR = 3
 
 
 @njit(cache=True)
-def load_torque_predict(z, u_sa, u_sb, params, T, z_pred, A):
-    """6-state model with load torque and the equation of motion; Jacobian in A[:6, :6]."""
+def _electrical_part(z, u_sa, u_sb, params, T, z_pred, A):
+    """The zero-order-hold prediction of the first five states into z_pred[:5] and
+    A[:5, :5] (speed frozen: z_pred[4] = z[4], A[4] = [0 0 0 0 1]); the rest of A zeroed."""
     x_pred = np.empty(5)
     A5 = np.empty((5, 5))
     zoh_predict(z[:5], u_sa, u_sb, params, T, x_pred, A5)
     for i in range(6):
         for j in range(6):
             A[i, j] = 0.0
-    for i in range(4):
+    for i in range(5):
         z_pred[i] = x_pred[i]
         for j in range(5):
             A[i, j] = A5[i, j]
+
+
+@njit(cache=True)
+def load_torque_predict(z, u_sa, u_sb, params, T, z_pred, A):
+    """6-state model with load torque and the equation of motion; Jacobian in A[:6, :6]."""
+    _electrical_part(z, u_sa, u_sb, params, T, z_pred, A)
     torque = electromagnetic_torque(z[0], z[1], z[2], z[3], params)
     z_pred[4] = z[4] + T * speed_derivative(torque, z[5], z[4], params)
     z_pred[5] = z[5]
@@ -89,21 +96,13 @@ def rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A):
     """6-state model with R_r as a random walk; Jacobian in A[:6, :6]."""
     local = params.copy()
     local[RR] = z[5]
-    x_pred = np.empty(5)
-    A5 = np.empty((5, 5))
-    zoh_predict(z[:5], u_sa, u_sb, local, T, x_pred, A5)
-    for i in range(6):
-        for j in range(6):
-            A[i, j] = 0.0
-    for i in range(5):
-        z_pred[i] = x_pred[i]
-        for j in range(5):
-            A[i, j] = A5[i, j]
+    _electrical_part(z, u_sa, u_sb, local, T, z_pred, A)
     z_pred[5] = z[5]
     A[5, 5] = 1.0
     h = 1e-6 * max(abs(z[5]), 1e-3)
     up = np.empty(5)
     down = np.empty(5)
+    A5 = np.empty((5, 5))  # scratch: the Jacobians of the shifted models are not needed
     local[RR] = z[5] + h
     zoh_predict(z[:5], u_sa, u_sb, local, T, up, A5)
     local[RR] = z[5] - h
