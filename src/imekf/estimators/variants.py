@@ -112,6 +112,17 @@ def rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A):
 
 
 @njit(cache=True)
+def _product(X, Y, n, out):
+    """out[:n, :n] = X[:n, :n] @ Y[:n, :n] (no allocation)."""
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += X[i, k] * Y[k, j]
+            out[i, j] = acc
+
+
+@njit(cache=True)
 def ekf_update(n, z, P, y, measured, m, R, work, innovation):
     """Joseph-form update of (z, P[:n, :n]) with m direct measurements.
 
@@ -160,12 +171,7 @@ def ekf_update(n, z, P, y, measured, m, R, work, innovation):
             IKC[i, j] = 1.0 if i == j else 0.0
         for a in range(m):
             IKC[i, measured[a]] -= K[i, a]
-    for i in range(n):
-        for j in range(n):
-            acc = 0.0
-            for k in range(n):
-                acc += IKC[i, k] * P[k, j]
-            M[i, j] = acc
+    _product(IKC, P, n, M)
     for i in range(n):
         for j in range(i + 1):
             acc = 0.0
@@ -221,12 +227,7 @@ def variant_step(kind, z, P, u_sa, u_sb, y_a, y_b, measured_speed, Q, R, params,
     for i in range(n):
         z[i] = z_pred[i]
     AP = work[0]
-    for i in range(n):
-        for j in range(n):
-            acc = 0.0
-            for k in range(n):
-                acc += A[i, k] * P[k, j]
-            AP[i, j] = acc
+    _product(A, P, n, AP)
     for i in range(n):
         for j in range(i + 1):
             acc = Q[i, j]
