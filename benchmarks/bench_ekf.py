@@ -54,14 +54,12 @@ from imekf.estimators.batch_lanes import LANES  # noqa: E402
 from imekf.estimators.ekf import EkfConfig, run_ekf  # noqa: E402
 from imekf.estimators.filter_model import (  # noqa: E402
     euler_predict,
-    euler_predict_from,
     filter_constants,
+    model,
     predict,
     zoh_predict,
-    zoh_predict_with,
 )
 from imekf.io.motor_file import load_motor  # noqa: E402
-from imekf.motor.model import electrical_derivatives  # noqa: E402
 
 MODELS = {"euler": euler_predict, "zoh": zoh_predict}
 C = np.hstack([np.eye(2), np.zeros((2, 3))])
@@ -144,74 +142,57 @@ def numpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
 
 
 # --- the pieces of one step, each alone in a compiled loop ------------------------------
+# (compiled as the kernel is; the covariance prediction and the correction are chained,
+# each call on the result of the previous one, as in the filter)
 
-@njit(cache=True)
-def _loop_euler(states, voltage, params, constants, T, x_pred, jacobian):
+_PIECE = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
+
+
+@njit(**_PIECE)
+def _loop_model(discretization, states, voltage, params, constants, T):
     motor = kernel._parameter_tuple(params)
-    x = np.empty(5)
+    total = 0.0
     for k in range(states.shape[0]):
-        for i in range(5):
-            x[i] = states[k, i]
-        d = electrical_derivatives(x[0], x[1], x[2], x[3], x[4], voltage[k, 0], voltage[k, 1],
-                                   motor)
-        euler_predict_from(x, d, constants, T, x_pred, jacobian)
-    return x_pred[4]
+        x = (states[k, 0], states[k, 1], states[k, 2], states[k, 3], states[k, 4])
+        prediction, rows = model(discretization, x, voltage[k, 0], voltage[k, 1], motor,
+                                 constants, T)
+        total += prediction[0] + rows[4] + rows[19]
+    return total
 
 
-@njit(cache=True)
-def _loop_zoh(states, voltage, params, constants, T, x_pred, jacobian):
-    x = np.empty(5)
-    for k in range(states.shape[0]):
-        for i in range(5):
-            x[i] = states[k, i]
-        zoh_predict_with(x, voltage[k, 0], voltage[k, 1], constants, T, x_pred, jacobian)
-    return x_pred[4]
-
-
-@njit(cache=True)
-def _loop_copy(n, P0, P):
+@njit(**_PIECE)
+def _loop_covariance(n, P0, jacobian, Q):
+    p, q = kernel.lower_triangle(P0), kernel.lower_triangle(Q)
+    rows = (jacobian[0, 0], jacobian[0, 1], jacobian[0, 2], jacobian[0, 3], jacobian[0, 4],
+            jacobian[1, 0], jacobian[1, 1], jacobian[1, 2], jacobian[1, 3], jacobian[1, 4],
+            jacobian[2, 0], jacobian[2, 1], jacobian[2, 2], jacobian[2, 3], jacobian[2, 4],
+            jacobian[3, 0], jacobian[3, 1], jacobian[3, 2], jacobian[3, 3], jacobian[3, 4])
     for _ in range(n):
-        for i in range(5):
-            for j in range(5):
-                P[i, j] = P0[i, j]
-    return P[0, 0]
+        p = kernel.covariance_prediction(p, rows, q)
+    return p[0]
 
 
-@njit(cache=True)
-def _loop_covariance(n, P0, P, jacobian, Q, work):
-    for _ in range(n):
-        for i in range(5):
-            for j in range(5):
-                P[i, j] = P0[i, j]
-        kernel.predict_covariance(P, jacobian, Q, work)
-    return P[0, 0]
-
-
-@njit(cache=True)
-def _loop_update(states, current, P0, P, R, work, innovation):
-    x = np.empty(5)
+@njit(**_PIECE)
+def _loop_update(states, current, P0, R):
+    x = (states[0, 0], states[0, 1], states[0, 2], states[0, 3], states[0, 4])
+    p, r = kernel.lower_triangle(P0), (R[0, 0], R[1, 0], R[1, 1])
     for k in range(states.shape[0]):
-        for i in range(5):
-            x[i] = states[k, i]
-            for j in range(5):
-                P[i, j] = P0[i, j]
-        kernel.measurement_update(x, P, current[k, 0], current[k, 1], R, work, innovation)
-    return x[4]
+        x, p, _, _ = kernel.correction(x, p, current[k, 0], current[k, 1], r)
+    return x[4] + p[14]
 
 
-@njit(cache=True)
+@njit(**_PIECE)
 def _loop_health(states, P):
+    p = kernel.lower_triangle(P)
     failures = 0
-    x = np.empty(5)
     for k in range(states.shape[0]):
-        for i in range(5):
-            x[i] = states[k, i]
-        failures += kernel._symmetric_health(x, P) != kernel.OK
+        x = (states[k, 0], states[k, 1], states[k, 2], states[k, 3], states[k, 4])
+        failures += not kernel._healthy(x, p)
     return failures
 
 
 def components(motor, voltage, current, result, repeats: int) -> dict:
-    """ns per call of each piece (copies of P included where the piece overwrites it)."""
+    """ns per call of each piece of a step."""
     config = result.config
     T = config.sample_period
     params = motor.pack()
@@ -222,29 +203,21 @@ def components(motor, voltage, current, result, repeats: int) -> dict:
     kernel.run_sequence(x_end, P0, voltage, current, config.process_noise,  # P0: final P
                         config.measurement_covariance, params, T, config.discretization_code,
                         0, n, np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)))
-    x_pred, A, work = np.empty(5), np.empty((5, 5)), kernel.make_workspace()
-    innovation = np.empty(2)
+    x_pred, A = np.empty(5), np.empty((5, 5))
     predict(config.discretization_code, x_end, voltage[-1, 0], voltage[-1, 1], params, T,
             x_pred, A)
     Q, R = config.process_noise, config.measurement_covariance
-    P = np.empty((5, 5))
+    code = config.discretization_code
     runs = {
-        "Euler model (electrical_derivatives + Jacobian)":
-            lambda: _loop_euler(states, voltage, params, constants, T, x_pred, A),
-        "ZOH model": lambda: _loop_zoh(states, voltage, params, constants, T, x_pred, A),
-        "copy of P (5 x 5, subtracted below)": lambda: _loop_copy(n, P0, P),
-        "covariance prediction A P A^T + Q": lambda: _loop_covariance(n, P0, P, A, Q, work),
-        "measurement update (gain, state, Joseph)":
-            lambda: _loop_update(states, current, P0, P, R, work, innovation),
-        "health check (finite x, LDL^T of P)": lambda: _loop_health(states, P0),
+        f"{config.discretization} model (prediction + Jacobian)":
+            lambda: _loop_model(code, states, voltage, params, constants, T),
+        "covariance prediction A P A^T + Q": lambda: _loop_covariance(n, P0, A, Q),
+        "measurement update (gain, state, Joseph)": lambda: _loop_update(states, current, P0, R),
+        "health check (finite x, P positive definite)": lambda: _loop_health(states, P0),
     }
     for fn in runs.values():
         fn()  # compile or load
-    out = {name: best_of(repeats, fn) / n * 1e9 for name, fn in runs.items()}
-    copy = out["copy of P (5 x 5, subtracted below)"]
-    for name in ("covariance prediction A P A^T + Q", "measurement update (gain, state, Joseph)"):
-        out[name] -= copy
-    return out
+    return {name: best_of(repeats, fn) / n * 1e9 for name, fn in runs.items()}
 
 
 def machine() -> dict:
@@ -365,13 +338,10 @@ def main() -> None:
                      *(f"{p[d]['max_scaled_difference']:.1e}" for d in ("euler", "zoh"))))
     print("pieces of a step, alone (ns/call):")
     for piece in report["components"]["euler"]:
-        values = [report["components"][d][piece] for d in ("euler", "zoh")]
-        if piece.startswith("Euler model"):
-            values[1] = math.nan
-        if piece.startswith("ZOH model"):
-            values[0] = math.nan
-        print(row.format("  " + piece[:42], *("" if math.isnan(v) else f"{v:.0f}"
-                                              for v in values)))
+        values = [report["components"][d].get(piece.replace("euler", d), math.nan)
+                  for d in ("euler", "zoh")]
+        label = piece.replace("euler model", "model")
+        print(row.format("  " + label[:42], *(f"{v:.0f}" for v in values)))
     print(f"batch, one shared record of {len(record_i)} samples (ns per filter-step):")
     for path, label in (("filters", "per filter"), ("lanes", f"lanes of {LANES}")):
         for n_filters in args.batch_sizes:

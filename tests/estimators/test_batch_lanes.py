@@ -54,13 +54,23 @@ def _reference(params, q, r, x0, p0, voltage, current, config):
     return status, index, states, diagonal, P
 
 
+# The lanes follow the kernel's formulas without its fused multiply-adds and with the
+# closed forms of the ZOH functions instead of its power series: equal to rounding,
+# which the filter's start-up transient amplifies to about 1e-12 of the speed scale.
+AGREEMENT = 1e-10
+
+
 def _assert_member(batch, f, reference):
     status, index, states, diagonal, P = reference
     assert batch.status[f] == status and batch.divergence_index[f] == index
     scale = np.abs(states).max(axis=0)
-    np.testing.assert_array_less(np.abs(batch.speed[f] - states[:, 4]), 1e-12 * scale[4])
-    np.testing.assert_array_less(np.abs(batch.state[f] - states[-1]), 1e-12 * scale + 1e-300)
-    np.testing.assert_allclose(batch.covariance[f], P, rtol=1e-12, atol=0)
+    np.testing.assert_array_less(np.abs(batch.speed[f] - states[:, 4]), AGREEMENT * scale[4])
+    np.testing.assert_array_less(np.abs(batch.state[f] - states[-1]),
+                                  AGREEMENT * scale + 1e-300)
+    # each entry on the scale sqrt(P_ii P_jj) of its row and column (an entry far
+    # below that scale carries the cancellation error of the sums that form it)
+    scale = np.sqrt(np.outer(np.diag(P), np.diag(P)))
+    np.testing.assert_array_less(np.abs(batch.covariance[f] - P), AGREEMENT * scale)
     np.testing.assert_array_equal(batch.covariance[f], batch.covariance[f].T)
 
 
@@ -108,7 +118,7 @@ def test_a_diverging_lane_is_reported_and_the_others_are_untouched(loaded_motor,
         if f in (bad, LANES):
             k = expected_index[f]
             states = reference[2]
-            np.testing.assert_allclose(batch.speed[f, :k], states[:k, 4], rtol=1e-12)
+            np.testing.assert_allclose(batch.speed[f, :k], states[:k, 4], rtol=AGREEMENT)
             assert np.isnan(batch.state[f, :2]).all()  # the state at the failing sample
             continue
         _assert_member(batch, f, reference)

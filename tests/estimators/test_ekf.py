@@ -143,6 +143,18 @@ def test_step_divergence_raises(loaded_motor):
         ekf.step([0.0, 0.0], [np.nan, 0.0])
 
 
+@pytest.mark.parametrize("covariance", [
+    np.eye(4), np.diag([1.0, 1.0, 1.0, 1.0, -1.0]), np.triu(np.ones((5, 5))),
+    np.diag([1.0, np.nan, 1.0, 1.0, 1.0]),
+])
+def test_reset_rejects_a_covariance_that_is_not_one(loaded_motor, covariance):
+    ekf = ExtendedKalmanFilter(loaded_motor)
+    with pytest.raises(ParameterError, match="symmetric positive definite 5 x 5"):
+        ekf.reset(covariance=covariance)
+    with pytest.raises(ParameterError, match="state must be 5 finite numbers"):
+        ekf.reset(state=[0.0, 0.0, 0.0])
+
+
 @pytest.mark.parametrize(
     "changes, field",
     [

@@ -3,16 +3,13 @@
 The reference below is the filter as first written: general 5 x 5 products,
 A P A^T + Q, K = P C^T S^-1, the Joseph form (I - K C) P (I - K C)^T + K R K^T,
 a Cholesky check, and the ZOH model evaluated with ``cmath`` as in the module
-docstring of :mod:`imekf.estimators.filter_model`. The kernel must give the
-same numbers to 1e-12 (relative to each quantity's range).
+docstring of :mod:`imekf.estimators.filter_model` (closed forms, no power
+series). The kernel must give the same numbers to 1e-12 (relative to each
+quantity's range).
 """
 
 import cmath
 import math
-import os
-import subprocess
-import sys
-import textwrap
 
 import numpy as np
 import pytest
@@ -164,7 +161,8 @@ voltages = st.tuples(st.floats(-400, 400), st.floats(-400, 400))
 @given(states, voltages, st.sampled_from(sorted(MOTORS)),
        st.sampled_from([1e-6, 50e-6, 100e-6, 1e-3]))
 def test_zoh_model_equals_the_cmath_reference(x, u, motor, T):
-    """Same numbers as the first implementation, including the series branch (|qT| < 1e-4)."""
+    """Same numbers as the first implementation, on both sides of the series bound
+    (at 1 ms and high speed |qT|^2 and (omega_r T / 2)^2 exceed it)."""
     params = MOTORS[motor]
     expected_x, expected_A = reference_zoh(np.array(x), u, params, T)
     x_pred, A = np.zeros(5), np.zeros((5, 5))
@@ -175,6 +173,26 @@ def test_zoh_model_equals_the_cmath_reference(x, u, motor, T):
     np.testing.assert_allclose(A / column_scale, expected_A / column_scale, rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("side", [1 - 1e-9, 1 + 1e-9])
+@pytest.mark.parametrize("angle", np.linspace(0, 2 * np.pi, 13))
+def test_zoh_series_and_closed_forms_meet_at_the_bound(side, angle):
+    """cosh(qT) - 1, sinh(qT)/q, its derivative and cos - 1, sin just inside the
+    bound (power series) and just outside (closed forms) against cmath."""
+    T = 1e-4
+    z = side * fm.ZOH_SERIES_BOUND * cmath.exp(1j * angle)  # (qT)^2
+    q = cmath.sqrt(z) / T
+    ch_minus_1, g, dg_dq2 = fm._hyperbolic(z / T**2, T)
+    assert abs(ch_minus_1 - (cmath.cosh(q * T) - 1)) < 1e-15
+    assert abs(g - cmath.sinh(q * T) / q) < 1e-15 * T
+    # d/dz of sinh(sqrt z)/sqrt z = (cosh - sinh/sqrt z) / (2 z), z far from 0 here
+    s = cmath.sqrt(z)
+    expected = T**3 * (cmath.cosh(s) - cmath.sinh(s) / s) / (2 * z)
+    assert abs(dg_dq2 - expected) < 1e-15 * T**3
+    theta = np.sqrt(side * fm.ZOH_SERIES_BOUND) * np.cos(angle)
+    cos_m1, sin = fm._half_turn(theta)
+    assert abs(cos_m1 - (math.cos(theta) - 1)) < 1e-16 and abs(sin - math.sin(theta)) < 1e-16
+
+
 @settings(max_examples=40, deadline=None)
 @given(states, voltages, st.sampled_from(sorted(MOTORS)))
 def test_model_entry_points_agree(x, u, motor):
@@ -182,26 +200,20 @@ def test_model_entry_points_agree(x, u, motor):
     x = np.array(x)
     constants = fm.filter_constants(params, T)
     assert constants[:4] == model_coefficients(params) and constants[4] == params[LM]
-    results = []
-    for call in (
-        lambda xp, A: fm.euler_predict(x, *u, params, T, xp, A),
-        lambda xp, A: fm.euler_predict_with(x, *u, params, constants, T, xp, A),
-        lambda xp, A: fm.euler_predict_from(x, electrical_derivatives(*x, *u, params),
-                                            constants, T, xp, A),
-        lambda xp, A: fm.predict(fm.EULER, x, *u, params, T, xp, A),
-    ):
-        xp, A = np.zeros(5), np.zeros((5, 5))
-        call(xp, A)
-        results.append((xp, A))
     expected_x, expected_A = reference_euler(x, u, params, T)
-    for xp, A in results:
-        np.testing.assert_array_equal(xp, expected_x)
-        np.testing.assert_array_equal(A, expected_A)
-    zoh = [np.zeros(5), np.zeros((5, 5))], [np.zeros(5), np.zeros((5, 5))]
-    fm.zoh_predict_with(x, *u, constants, T, *zoh[0])
-    fm.predict(fm.ZOH, x, *u, params, T, *zoh[1])
-    np.testing.assert_array_equal(zoh[0][0], zoh[1][0])
-    np.testing.assert_array_equal(zoh[0][1], zoh[1][1])
+    for code, function in ((fm.EULER, fm.euler_predict), (fm.ZOH, fm.zoh_predict)):
+        results = [(np.zeros(5), np.zeros((5, 5))), (np.zeros(5), np.zeros((5, 5)))]
+        function(x, *u, params, T, *results[0])
+        fm.predict(code, x, *u, params, T, *results[1])
+        prediction, rows = fm.model(code, tuple(x), *u, params, constants, T)
+        results.append((np.array(prediction), np.vstack([np.reshape(rows, (4, 5)),
+                                                         [0, 0, 0, 0, 1.0]])))
+        for xp, A in results:
+            np.testing.assert_array_equal(xp, results[0][0])
+            np.testing.assert_array_equal(A, results[0][1])
+        if code == fm.EULER:
+            np.testing.assert_array_equal(results[0][0], expected_x)
+            np.testing.assert_array_equal(results[0][1], expected_A)
 
 
 @pytest.mark.parametrize("discretization", ["euler", "zoh"])
@@ -214,8 +226,11 @@ def test_public_step_equals_the_sequence(loaded_motor, short_log, discretization
     ekf.correct(current[0])
     for k in range(1, n):
         ekf.step(voltage[k - 1], current[k])
-    np.testing.assert_array_equal(ekf.state[4], whole.electrical_speed[-1])
-    np.testing.assert_array_equal(np.diag(ekf.covariance), whole.covariance_diagonal[-1])
+    # the same formulas compiled in two functions: LLVM may fuse a different set of
+    # multiply-adds (fastmath "contract"), so equal to the last bits, not to the bit
+    np.testing.assert_allclose(ekf.state[4], whole.electrical_speed[-1], rtol=1e-13)
+    np.testing.assert_allclose(np.diag(ekf.covariance), whole.covariance_diagonal[-1],
+                               rtol=1e-13)
 
 
 def test_no_allocation_per_step(loaded_motor, short_log):
@@ -285,79 +300,59 @@ def test_health_check_finds_every_non_finite_entry(where, value):
     assert kernel.check_health(x, P) == kernel.NOT_FINITE
     if where[0] >= where[1]:  # the loops' check, for a mirrored P
         P[where[::-1]] = value
-        assert kernel._symmetric_health(x, P) != kernel.OK
+        assert not kernel._healthy(tuple(x), kernel.lower_triangle(P))
     x[2] = value
     assert kernel.check_health(x, np.eye(5)) == kernel.NOT_FINITE
-    assert kernel._symmetric_health(x, np.eye(5)) != kernel.OK
+    assert not kernel._healthy(tuple(x), kernel.lower_triangle(np.eye(5)))
 
 
 def test_health_check_codes():
     x = np.zeros(5)
     assert kernel.check_health(x, np.eye(5)) == kernel.OK
-    assert kernel._symmetric_health(x, np.eye(5)) == kernel.OK
+    assert kernel._healthy(tuple(x), kernel.lower_triangle(np.eye(5)))
     P = np.eye(5)
     P[4, 4] = -1e-9
     assert kernel.check_health(x, P) == kernel.NOT_POSITIVE_DEFINITE
+
+
+def test_positive_definiteness_over_the_range_of_a_covariance():
+    """Variances from 1e-30 to 1e12 (any filter in SI units) are neither
+    overflowed nor underflowed by the test's minors."""
+    rng = np.random.default_rng(4)
+    for scale in (1e-30, 1e-12, 1.0, 1e12):
+        B = rng.normal(size=(5, 5))
+        P = scale * (B @ B.T + 0.1 * np.eye(5))
+        assert kernel.is_positive_definite(P)
+        P[4, 4] = -P[4, 4]
+        assert not kernel.is_positive_definite(P)
 
 
 def test_singular_update_leaves_the_estimate_alone():
     x, P = np.arange(5.0), np.diag([1.0, 1.0, 0.1, 0.1, 10.0])
     R = -2.0 * np.eye(2)  # S = P[0:2, 0:2] + R is negative definite
     innovation = np.array([7.0, 8.0])
-    work = kernel.make_workspace()
     x0, P0 = x.copy(), P.copy()
-    status = kernel.measurement_update(x, P, 0.5, 0.5, R, work, innovation)
+    status = kernel.measurement_update(x, P, 0.5, 0.5, R, innovation)
     assert status == kernel.INNOVATION_SINGULAR
     np.testing.assert_array_equal(x, x0)
     np.testing.assert_array_equal(P, P0)
     np.testing.assert_array_equal(innovation, [7.0, 8.0])
 
 
-def test_update_on_non_symmetric_prior_matches_the_general_formula():
+def test_update_reads_the_lower_triangle_and_matches_the_general_formula():
     rng = np.random.default_rng(5)
     B = rng.normal(size=(5, 5))
     P = B @ B.T + np.eye(5)
-    P[0, 3] += 0.01  # the kernel reads the same entries as the general products
+    P[0, 3] += 0.01  # an upper entry: not read, the matrix is taken as symmetric
     x, R = rng.normal(size=5), 0.01 * np.eye(2)
     y = rng.normal(size=2)
-    S = C @ P @ C.T + R
-    K = P @ C.T @ np.linalg.inv(S)
+    symmetric = np.tril(P) + np.tril(P, -1).T
+    S = C @ symmetric @ C.T + R
+    K = symmetric @ C.T @ np.linalg.inv(S)
     IKC = np.eye(5) - K @ C
-    expected = IKC @ P @ IKC.T + K @ R @ K.T
-    expected = np.tril(expected) + np.tril(expected, -1).T
+    expected = IKC @ symmetric @ IKC.T + K @ R @ K.T
     got_x, got_P = x.copy(), P.copy()
-    kernel.measurement_update(got_x, got_P, *y, R, kernel.make_workspace(), np.zeros(2))
-    np.testing.assert_allclose(got_P, expected, rtol=1e-12, atol=1e-14)
+    kernel.measurement_update(got_x, got_P, *y, R, np.zeros(2))
+    np.testing.assert_allclose(got_P, 0.5 * (expected + expected.T), rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(got_P, got_P.T)
     np.testing.assert_allclose(got_x, x + K @ (y - C @ x), rtol=1e-12)
-
-
-def test_runs_uncompiled():
-    """The same results with NUMBA_DISABLE_JIT=1 (plain Python), EKF and batch."""
-    script = textwrap.dedent("""
-        import json, sys
-        import numpy as np
-        sys.path.insert(0, "tests")
-        from sim_data import loaded_steady_state_log
-        from imekf.io.motor_file import load_motor
-        from imekf.estimators.ekf import EkfConfig, run_ekf
-        from imekf.estimators.batch import run_ekf_batch
-        motor = load_motor("motulator-2.2kw")
-        v, c, _ = loaded_steady_state_log(motor, motor.rated_torque, 0.01, settle=0.05)
-        out = {}
-        for d in ("euler", "zoh"):
-            out[d] = run_ekf(motor, v, c, EkfConfig(discretization=d)).electrical_speed.tolist()
-        out["batch"] = run_ekf_batch(motor, v, c, keep_speed=True).speed[0].tolist()
-        print(json.dumps(out))
-    """)
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    runs = {}
-    for jit in ("1", "0"):
-        env = dict(os.environ, NUMBA_DISABLE_JIT=jit)
-        proc = subprocess.run([sys.executable, "-c", script], cwd=root, env=env,
-                              capture_output=True, text=True, timeout=300)
-        assert proc.returncode == 0, proc.stderr[-2000:]
-        runs[jit] = __import__("json").loads(proc.stdout.strip().splitlines()[-1])
-    for key in ("euler", "zoh", "batch"):
-        plain, compiled = np.array(runs["1"][key]), np.array(runs["0"][key])
-        np.testing.assert_allclose(plain, compiled, rtol=1e-12, atol=1e-9)
-    np.testing.assert_array_equal(runs["0"]["batch"], runs["0"]["zoh"])

@@ -290,16 +290,25 @@ class ExtendedKalmanFilter:
         self._params = motor.pack()
         self._Q = self.config.process_noise
         self._R = self.config.measurement_covariance
-        self._work = kernel.make_workspace()
         self._innovation = np.zeros(2)
         self.step_count = 0
         self.reset()
 
     def reset(self, state=None, covariance=None) -> None:
         """Restart from ``state`` (5,) and ``covariance`` (5, 5), or the config's."""
-        self.state = np.array(self.config.initial_state if state is None else state, float)
-        self.covariance = (self.config.initial_covariance_matrix if covariance is None
-                           else np.array(covariance, float))
+        state = np.array(self.config.initial_state if state is None else state, float)
+        if state.shape != (5,) or not np.isfinite(state).all():
+            raise ParameterError(f"state must be 5 finite numbers, got {state!r}")
+        if covariance is None:
+            covariance = self.config.initial_covariance_matrix
+        covariance = np.array(covariance, float)
+        if (covariance.shape != (5, 5) or not np.isfinite(covariance).all()
+                or not np.array_equal(covariance, covariance.T)
+                or not kernel.is_positive_definite(covariance)):
+            raise ParameterError("covariance must be a symmetric positive definite 5 x 5 "
+                                 "matrix of finite numbers")
+        self.state = state
+        self.covariance = covariance
         self.step_count = 0
 
     def correct(self, measured_current) -> np.ndarray:
@@ -312,7 +321,7 @@ class ExtendedKalmanFilter:
         """
         status = kernel.measurement_update(
             self.state, self.covariance, float(measured_current[0]),
-            float(measured_current[1]), self._R, self._work, self._innovation,
+            float(measured_current[1]), self._R, self._innovation,
         )
         if status == kernel.OK:
             status = kernel.check_health(self.state, self.covariance)
@@ -349,7 +358,7 @@ class ExtendedKalmanFilter:
             self.state, self.covariance, float(applied_voltage[0]), float(applied_voltage[1]),
             float(measured_current[0]), float(measured_current[1]), self._Q, self._R,
             self._params, self.config.sample_period, self.config.discretization_code,
-            self._work, self._innovation,
+            self._innovation,
         )
         self.step_count += 1
         self._raise_on(status)

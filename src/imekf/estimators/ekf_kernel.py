@@ -7,29 +7,28 @@ One step, from the posterior at t_k to the posterior at t_k+1
     P~ = A P A^T + Q                      (A = df/dx at x^)
     S  = C P~ C^T + R,  K = P~ C^T S^-1   (C = [I2 0]: y = stator current)
     x^ = x~ + K (y_k+1 - C x~)
-    P  = (I - K C) P~ (I - K C)^T + K R K^T   (Joseph form, then symmetrised)
+    P  = (I - K C) P~ (I - K C)^T + K R K^T   (Joseph form)
 
 The step returns a status code instead of raising, so it can sit inside a
 compiled closed loop; :func:`status_message` turns a code into words.
 
 How it is kept fast (docs/performance.md has the measurements and the why):
 
+- the state is a tuple of 5 floats and the covariance the tuple of the 15
+  entries of its lower triangle (row by row: P00, P10, P11, P20, ...); the
+  filter models return tuples too. Inside a compiled loop these are values in
+  registers, not arrays: no loads and stores between the pieces of a step, no
+  aliasing for the compiler to fear and no reference counting;
 - the structure is used, not general products: row 4 of A is [0 0 0 0 1], so
   row 4 of A P is row 4 of P; C = [I2 0], so S and K read two columns of P~ and
-  I - K C differs from I in two columns, and the Joseph products touch two
-  columns instead of five; one triangle is computed and mirrored. The sums keep
-  the order of the general products (the skipped terms are exact zeros and
-  ones), so the Euler filter gives the same numbers bit for bit; the ZOH model
-  (:mod:`.filter_model`) agrees with its first implementation to ~1e-14;
+  I - K C differs from I in two columns, which the Joseph products use; P is
+  symmetric by construction (one triangle is computed);
+- the positive-definiteness check needs one division (a Schur complement and
+  Sylvester's criterion, :func:`covariance_is_positive_definite`);
 - the model's per-record constants (:func:`~.filter_model.filter_constants`)
   are computed once per call of :func:`run_rows`, not per step;
-- the positive-definiteness check is an LDL^T factorisation in local
-  variables (no allocation, no square root);
-- the loop (:func:`run_rows`) creates no array or view per step and calls only
-  "leaf" functions: no early return, no array access inside a branch, no call
-  that can report an error. A compiled function that breaks one of these rules
-  keeps an atomic reference-count update per array argument per call, and
-  those were most of the time of a step before (about 24 pairs per step).
+- products and sums may be fused (``fastmath={"contract"}``: one rounding
+  instead of two; nothing else of fastmath).
 """
 
 from __future__ import annotations
@@ -39,14 +38,8 @@ import math
 import numpy as np
 from numba import njit
 
-from imekf.estimators.filter_model import (
-    ZOH,
-    euler_predict_from,
-    filter_constants,
-    zoh_predict_with,
-)
+from imekf.estimators.filter_model import filter_constants, model
 from imekf.estimators.linalg import cholesky_lower
-from imekf.motor.model import electrical_derivatives
 from imekf.motor.parameters import N_PACKED
 
 N_STATES = 5
@@ -61,11 +54,8 @@ _MESSAGES = {
     INNOVATION_SINGULAR: "the innovation covariance is singular",
 }
 
-# Planes of the (4, 5, 5) workspace
-_JACOBIAN = 0  # A
-_AP = 1  # A P during the prediction; K (columns 0-1) and I - K C (columns 2-3) in the update
-_PREDICTION = 2  # row 0: x~
-_M = 3  # (I - K C) P~
+_FAST = {"contract"}
+"""The only fastmath flag used: fused multiply-add."""
 
 
 def status_message(status: int) -> str:
@@ -73,18 +63,12 @@ def status_message(status: int) -> str:
     return _MESSAGES.get(status, f"unknown status {status}")
 
 
-def make_workspace() -> np.ndarray:
-    """Scratch memory for :func:`ekf_step`: shape (4, 5, 5) float64."""
-    return np.zeros((4, N_STATES, N_STATES))
-
-
 @njit(cache=True)
 def _parameter_tuple(params):
     """The packed motor parameters as a tuple of :data:`~imekf.motor.parameters.N_PACKED` floats.
 
     :func:`~imekf.motor.model.electrical_derivatives` compiled for a tuple holds
-    no array (so no reference counts in the loop) and its divisions by
-    parameters become loop invariants.
+    no array and its divisions by parameters become loop invariants.
     """
     return (params[0], params[1], params[2], params[3], params[4], params[5], params[6],
             params[7])
@@ -94,15 +78,7 @@ assert N_PACKED == 8, "update _parameter_tuple"
 
 
 @njit(cache=True)
-def _where(condition, if_true, if_false):
-    """``if_true if condition else if_false`` (as a call: an inline conditional
-    expression whose result is stored into an array makes Numba keep reference
-    counts, see :func:`measurement_update`)."""
-    return if_true if condition else if_false
-
-
-@njit(cache=True)
-def _lower_triangle(P):
+def lower_triangle(P):
     """The 15 entries of the lower triangle of a 5 x 5 matrix, row by row."""
     return (P[0, 0],
             P[1, 0], P[1, 1],
@@ -112,229 +88,240 @@ def _lower_triangle(P):
 
 
 @njit(cache=True)
-def _positive_pivots(lower):
-    """LDL^T of a symmetric 5 x 5 matrix given by its lower triangle: all pivots > 0?
+def store_symmetric(p, P):
+    """Write the symmetric matrix with lower triangle ``p`` (15-tuple) into P (5, 5)."""
+    n = 0
+    for i in range(N_STATES):
+        for j in range(i + 1):
+            P[i, j] = p[n]
+            P[j, i] = p[n]
+            n += 1
 
-    Gaussian elimination without pivoting; a symmetric matrix is positive
-    definite exactly when every pivot d_j is positive (d_j = L_jj^2 of its
-    Cholesky factor). Four divisions, no square root, nothing stored. A pivot
-    must also be finite: then every entry is finite, since a NaN or an infinity
-    anywhere in the triangle makes some pivot NaN or infinite.
+
+@njit(cache=True, inline="always")
+def _rows(p):
+    """The five rows of the symmetric matrix whose lower triangle is ``p``."""
+    (p00,
+     p10, p11,
+     p20, p21, p22,
+     p30, p31, p32, p33,
+     p40, p41, p42, p43, p44) = p
+    return ((p00, p10, p20, p30, p40), (p10, p11, p21, p31, p41), (p20, p21, p22, p32, p42),
+            (p30, p31, p32, p33, p43), (p40, p41, p42, p43, p44))
+
+
+@njit(cache=True, inline="always")
+def _dot(a, b):
+    """a . b for two 5-tuples, summed from the first term."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3] + a[4] * b[4]
+
+
+@njit(cache=True, inline="always")
+def covariance_prediction(p, jacobian, q):
+    """Lower triangle of A P A^T + Q.
+
+    Parameters
+    ----------
+    p : tuple of 15 float
+        Lower triangle of the posterior covariance at t_k, row by row
+        (A^2, Wb^2, (rad/s)^2 and their products).
+    jacobian : tuple of 20 float
+        Rows 0-3 of A = d f / d x at the posterior (:mod:`.filter_model`);
+        row 4 is [0 0 0 0 1].
+    q : tuple of 15 float
+        Lower triangle of the process noise covariance per step, units of P.
+
+    Returns
+    -------
+    tuple of 15 float
+        Lower triangle of the prior covariance at t_k+1.
     """
-    (a00,
-     a10, a11,
-     a20, a21, a22,
-     a30, a31, a32, a33,
-     a40, a41, a42, a43, a44) = lower
-    if not 0.0 < a00 < math.inf:
-        return False
-    r = 1.0 / a00  # eliminate column 0
-    l1 = a10 * r
-    l2 = a20 * r
-    l3 = a30 * r
-    l4 = a40 * r
-    a11 -= l1 * a10
-    a21 -= l2 * a10
-    a31 -= l3 * a10
-    a41 -= l4 * a10
-    a22 -= l2 * a20
-    a32 -= l3 * a20
-    a42 -= l4 * a20
-    a33 -= l3 * a30
-    a43 -= l4 * a30
-    a44 -= l4 * a40
-    if not 0.0 < a11 < math.inf:
-        return False
-    r = 1.0 / a11  # column 1
-    l2 = a21 * r
-    l3 = a31 * r
-    l4 = a41 * r
-    a22 -= l2 * a21
-    a32 -= l3 * a21
-    a42 -= l4 * a21
-    a33 -= l3 * a31
-    a43 -= l4 * a31
-    a44 -= l4 * a41
-    if not 0.0 < a22 < math.inf:
-        return False
-    r = 1.0 / a22  # column 2
-    l3 = a32 * r
-    l4 = a42 * r
-    a33 -= l3 * a32
-    a43 -= l4 * a32
-    a44 -= l4 * a42
-    if not 0.0 < a33 < math.inf:
-        return False
-    a44 -= a43 * (a43 / a33)  # column 3
-    return 0.0 < a44 < math.inf
+    a0, a1, a2, a3 = jacobian[0:5], jacobian[5:10], jacobian[10:15], jacobian[15:20]
+    r0, r1, r2, r3, r4 = _rows(p)
+    # W = A P (row 4 of W is row 4 of P); column j of P is row j
+    w0 = (_dot(a0, r0), _dot(a0, r1), _dot(a0, r2), _dot(a0, r3), _dot(a0, r4))
+    w1 = (_dot(a1, r0), _dot(a1, r1), _dot(a1, r2), _dot(a1, r3), _dot(a1, r4))
+    w2 = (_dot(a2, r0), _dot(a2, r1), _dot(a2, r2), _dot(a2, r3), _dot(a2, r4))
+    w3 = (_dot(a3, r0), _dot(a3, r1), _dot(a3, r2), _dot(a3, r3), _dot(a3, r4))
+    # W A^T + Q: entry (i, j) is row i of W . row j of A; (4, 4) is P44 + Q44
+    return (q[0] + _dot(w0, a0),
+            q[1] + _dot(w1, a0), q[2] + _dot(w1, a1),
+            q[3] + _dot(w2, a0), q[4] + _dot(w2, a1), q[5] + _dot(w2, a2),
+            q[6] + _dot(w3, a0), q[7] + _dot(w3, a1), q[8] + _dot(w3, a2), q[9] + _dot(w3, a3),
+            q[10] + _dot(r4, a0), q[11] + _dot(r4, a1), q[12] + _dot(r4, a2),
+            q[13] + _dot(r4, a3), q[14] + p[14])
 
 
-@njit(cache=True)
-def _cholesky_positive(P):
-    """Cholesky test of a symmetric n x n matrix, n <= 5 (the general path)."""
-    L = np.empty((N_STATES, N_STATES))
-    return cholesky_lower(P, P.shape[0], L)
+@njit(cache=True, inline="always")
+def _combination(c, r0, r1):
+    """c[0] r0 + c[1] r1 for two 5-tuples r0, r1."""
+    return (c[0] * r0[0] + c[1] * r1[0], c[0] * r0[1] + c[1] * r1[1],
+            c[0] * r0[2] + c[1] * r1[2], c[0] * r0[3] + c[1] * r1[3],
+            c[0] * r0[4] + c[1] * r1[4])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _plus(a, b):
+    """a + b for two 5-tuples."""
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4])
+
+
+@njit(cache=True, inline="always")
+def _joseph_entry(kr_i, m_i, k_j, l_j):
+    """(K R K^T + M (I - K C)^T)[i, j] without the M[i, j] term of j >= 2."""
+    return kr_i[0] * k_j[0] + kr_i[1] * k_j[1] + m_i[0] * l_j[0] + m_i[1] * l_j[1]
+
+
+@njit(cache=True, inline="always")
+def correction(x, p, y_a, y_b, r):
+    """Correct (x, P) with a stator-current measurement.
+
+    Parameters
+    ----------
+    x : tuple of 5 float
+        Prior state (A, Wb, rad/s).
+    p : tuple of 15 float
+        Lower triangle of the prior covariance.
+    y_a, y_b : float
+        Measured stator current alpha, beta, A.
+    r : tuple of 3 float
+        Lower triangle of the measurement noise covariance (R00, R10, R11), A^2.
+
+    Returns
+    -------
+    x : tuple of 5 float
+        Posterior state.
+    p : tuple of 15 float
+        Lower triangle of the posterior covariance (Joseph form).
+    innovation : tuple of 2 float
+        y - C x (before the update), A.
+    ok : bool
+        False if S = C P C^T + R is not positive definite: then the update ran
+        with K = 0, which leaves a finite x and P exactly as they were.
+    """
+    rows = _rows(p)
+    r0, r1, r2, r3, r4 = rows
+    s00 = p[0] + r[0]
+    s10 = p[1] + r[1]
+    s11 = p[2] + r[2]
+    det = s00 * s11 - s10 * s10
+    ok = det > 0.0 and s00 > 0.0
+    inv_det = 1.0 / det if ok else 0.0  # zero gain if S is not positive definite
+    i00 = s11 * inv_det
+    i10 = -s10 * inv_det
+    i11 = s00 * inv_det
+    # K = P C^T S^-1: row i is (P_i0, P_i1) S^-1
+    k0 = (r0[0] * i00 + r0[1] * i10, r0[0] * i10 + r0[1] * i11)
+    k1 = (r1[0] * i00 + r1[1] * i10, r1[0] * i10 + r1[1] * i11)
+    k2 = (r2[0] * i00 + r2[1] * i10, r2[0] * i10 + r2[1] * i11)
+    k3 = (r3[0] * i00 + r3[1] * i10, r3[0] * i10 + r3[1] * i11)
+    k4 = (r4[0] * i00 + r4[1] * i10, r4[0] * i10 + r4[1] * i11)
+    e_a = y_a - x[0]
+    e_b = y_b - x[1]
+    x = (x[0] + (k0[0] * e_a + k0[1] * e_b), x[1] + (k1[0] * e_a + k1[1] * e_b),
+         x[2] + (k2[0] * e_a + k2[1] * e_b), x[3] + (k3[0] * e_a + k3[1] * e_b),
+         x[4] + (k4[0] * e_a + k4[1] * e_b))
+    # I - K C differs from I in columns 0 and 1; row j of it, columns 0-1: l_j
+    l0 = (1.0 - k0[0], -k0[1])
+    l1 = (-k1[0], 1.0 - k1[1])
+    l2 = (-k2[0], -k2[1])
+    l3 = (-k3[0], -k3[1])
+    l4 = (-k4[0], -k4[1])
+    # M = (I - K C) P, row by row: row i of P (for i >= 2) plus l_i of rows 0 and 1
+    m0 = _combination(l0, r0, r1)
+    m1 = _combination(l1, r0, r1)
+    m2 = _plus(_combination(l2, r0, r1), r2)
+    m3 = _plus(_combination(l3, r0, r1), r3)
+    m4 = _plus(_combination(l4, r0, r1), r4)
+    # K R (R symmetric)
+    kr0 = (k0[0] * r[0] + k0[1] * r[1], k0[0] * r[1] + k0[1] * r[2])
+    kr1 = (k1[0] * r[0] + k1[1] * r[1], k1[0] * r[1] + k1[1] * r[2])
+    kr2 = (k2[0] * r[0] + k2[1] * r[1], k2[0] * r[1] + k2[1] * r[2])
+    kr3 = (k3[0] * r[0] + k3[1] * r[1], k3[0] * r[1] + k3[1] * r[2])
+    kr4 = (k4[0] * r[0] + k4[1] * r[1], k4[0] * r[1] + k4[1] * r[2])
+    # P = M (I - K C)^T + K R K^T, lower triangle; columns j >= 2 of (I - K C)^T
+    # are the unit vectors, which add M[i, j]
+    p = (_joseph_entry(kr0, m0, k0, l0),
+         _joseph_entry(kr1, m1, k0, l0), _joseph_entry(kr1, m1, k1, l1),
+         _joseph_entry(kr2, m2, k0, l0), _joseph_entry(kr2, m2, k1, l1),
+         _joseph_entry(kr2, m2, k2, l2) + m2[2],
+         _joseph_entry(kr3, m3, k0, l0), _joseph_entry(kr3, m3, k1, l1),
+         _joseph_entry(kr3, m3, k2, l2) + m3[2], _joseph_entry(kr3, m3, k3, l3) + m3[3],
+         _joseph_entry(kr4, m4, k0, l0), _joseph_entry(kr4, m4, k1, l1),
+         _joseph_entry(kr4, m4, k2, l2) + m4[2], _joseph_entry(kr4, m4, k3, l3) + m4[3],
+         _joseph_entry(kr4, m4, k4, l4) + m4[4])
+    return x, p, (e_a, e_b), ok
+
+
+@njit(cache=True, inline="always")
+def _all_finite(values):
+    """Are all entries of a tuple finite? (0 * v is 0 for every finite v and NaN
+    for an infinity or a NaN: one comparison, no branch per entry.)"""
+    zero = 0.0
+    for v in values:
+        zero += v * 0.0
+    return zero == 0.0
+
+
+@njit(cache=True, inline="always")
+def covariance_is_positive_definite(p):
+    """Is the symmetric 5 x 5 matrix with lower triangle ``p`` finite and positive definite?
+
+    With P = [[A, B^T], [B, D]] (A the 2 x 2 current block), P > 0 exactly when
+    A > 0 and its Schur complement D - B A^-1 B^T > 0 (3 x 3); A > 0 when
+    A00 > 0 and det A > 0, and the complement by Sylvester's criterion: its
+    leading minors of orders 1, 2 and 3 positive. One division, by det A;
+    the minors scale as the third power of the entries, which stays far from
+    overflow and underflow for any covariance in SI units.
+    """
+    (p00,
+     p10, p11,
+     p20, p21, p22,
+     p30, p31, p32, p33,
+     p40, p41, p42, p43, p44) = p
+    det_a = p00 * p11 - p10 * p10
+    inv_det_a = 1.0 / det_a if det_a > 0.0 else 0.0
+    # rows of B adj(A), adj(A) = [[p11, -p10], [-p10, p00]]
+    t2 = (p20 * p11 - p21 * p10, p21 * p00 - p20 * p10)
+    t3 = (p30 * p11 - p31 * p10, p31 * p00 - p30 * p10)
+    t4 = (p40 * p11 - p41 * p10, p41 * p00 - p40 * p10)
+    s22 = p22 - (t2[0] * p20 + t2[1] * p21) * inv_det_a
+    s32 = p32 - (t3[0] * p20 + t3[1] * p21) * inv_det_a
+    s33 = p33 - (t3[0] * p30 + t3[1] * p31) * inv_det_a
+    s42 = p42 - (t4[0] * p20 + t4[1] * p21) * inv_det_a
+    s43 = p43 - (t4[0] * p30 + t4[1] * p31) * inv_det_a
+    s44 = p44 - (t4[0] * p40 + t4[1] * p41) * inv_det_a
+    minor2 = s22 * s33 - s32 * s32
+    minor3 = (minor2 * s44 - s43 * (s22 * s43 - s32 * s42)
+              + s42 * (s32 * s43 - s33 * s42))
+    return (_all_finite(p) and p00 > 0.0 and det_a > 0.0 and s22 > 0.0 and minor2 > 0.0
+            and minor3 > 0.0)
+
+
+@njit(cache=True, inline="always")
+def _healthy(x, p):
+    """x finite and P finite and positive definite."""
+    return _all_finite(x) and covariance_is_positive_definite(p)
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def is_positive_definite(P):
     """Is the symmetric matrix P positive definite? (Reads its lower triangle.)
 
     Parameters
     ----------
     P : ndarray, shape (n, n), n <= 5
-        Symmetric matrix. The filter's 5 x 5 covariance is tested by an LDL^T
-        factorisation in local variables (no allocation); other sizes by a
-        Cholesky factorisation.
+        Symmetric matrix. The filter's 5 x 5 covariance is tested by
+        :func:`covariance_is_positive_definite`, other sizes by a Cholesky
+        factorisation.
 
     Returns
     -------
     bool
     """
     if P.shape[0] == N_STATES:
-        return _positive_pivots(_lower_triangle(P))
-    return _cholesky_positive(P)
-
-
-@njit(cache=True)
-def predict_covariance(P, jacobian, Q, work):
-    """P <- A P A^T + Q in place, using that row 4 of A is [0 0 0 0 1].
-
-    Parameters
-    ----------
-    P : ndarray, shape (5, 5)
-        Posterior covariance at t_k, replaced by the prior at t_k+1
-        (A^2, Wb^2, (rad/s)^2 and their products).
-    jacobian : ndarray, shape (5, 5)
-        A = d f / d x at the posterior (from :mod:`.filter_model`).
-    Q : ndarray, shape (5, 5)
-        Process noise covariance per step, units of P.
-    work : ndarray, shape (4, 5, 5)
-        Scratch space; ``work[1]`` receives A P.
-
-    Notes
-    -----
-    The sums run in the order of the general products A P and (A P) A^T; only
-    terms that are exact zeros are skipped, so the result is the same number.
-    """
-    n = N_STATES
-    for i in range(n - 1):  # rows 0-3 of A P
-        for j in range(n):
-            acc = jacobian[i, 0] * P[0, j]
-            for k in range(1, n):
-                acc += jacobian[i, k] * P[k, j]
-            work[_AP, i, j] = acc
-    for j in range(n):  # row 4 of A P is row 4 of P
-        work[_AP, n - 1, j] = P[n - 1, j]
-    for i in range(n):  # lower triangle of (A P) A^T + Q, mirrored
-        for j in range(n - 1):
-            if j <= i:
-                acc = Q[i, j]
-                for k in range(n):
-                    acc += work[_AP, i, k] * jacobian[j, k]
-                P[i, j] = acc
-                P[j, i] = acc
-    P[n - 1, n - 1] = Q[n - 1, n - 1] + work[_AP, n - 1, n - 1]  # (A P A^T)[4, 4] = P[4, 4]
-
-
-@njit(cache=True)
-def measurement_update(x, P, y_a, y_b, R, work, innovation):
-    """Correct (x, P) in place with a stator-current measurement.
-
-    Parameters
-    ----------
-    x : ndarray, shape (5,)
-        Prior state, replaced by the posterior.
-    P : ndarray, shape (5, 5)
-        Prior covariance, replaced by the posterior (Joseph form, symmetrised).
-    y_a, y_b : float
-        Measured stator current alpha, beta, A.
-    R : ndarray, shape (2, 2)
-        Measurement noise covariance, A^2.
-    work : ndarray, shape (4, 5, 5)
-        Scratch space.
-    innovation : ndarray, shape (2,)
-        Output: y - C x (before the update), A.
-
-    Returns
-    -------
-    int
-        :data:`OK`, or :data:`INNOVATION_SINGULAR` if S = C P C^T + R is not
-        positive definite: then x and ``innovation`` are left as they were, and
-        so is P if it is finite and symmetric (the update runs with K = 0, which
-        reproduces such a P exactly).
-
-    Notes
-    -----
-    With C = [I2 0], K = P C^T S^-1 reads the first two columns of P, and
-    I - K C differs from the identity only in its first two columns, so both
-    Joseph products need two columns instead of five; the sums keep the order
-    of the general products (the skipped terms are exact zeros and ones).
-
-    The singular case is a flag, not an early return: a compiled function that
-    returns early, or touches an array inside a branch, makes Numba keep an
-    atomic reference-count update per array argument per call
-    (docs/performance.md).
-    """
-    n = N_STATES
-    s00 = P[0, 0] + R[0, 0]
-    s01 = P[0, 1] + R[0, 1]
-    s10 = P[1, 0] + R[1, 0]
-    s11 = P[1, 1] + R[1, 1]
-    det = s00 * s11 - s01 * s10
-    ok = det > 0.0 and s00 > 0.0
-    # S^-1; a zero gain if S is not positive definite (leaves P exactly as it is)
-    inv00 = s11 / det if ok else 0.0
-    inv01 = -s01 / det if ok else 0.0
-    inv10 = -s10 / det if ok else 0.0
-    inv11 = s00 / det if ok else 0.0
-    # K = P C^T S^-1 (P C^T is the first two columns of P) in work[1][:, 0:2], and
-    # the two columns of I - K C that differ from I in work[1][:, 2:4]
-    for i in range(n):
-        k0 = P[i, 0] * inv00 + P[i, 1] * inv10
-        k1 = P[i, 0] * inv01 + P[i, 1] * inv11
-        work[_AP, i, 0] = k0
-        work[_AP, i, 1] = k1
-        work[_AP, i, 2] = (1.0 if i == 0 else 0.0) - k0
-        work[_AP, i, 3] = (1.0 if i == 1 else 0.0) - k1
-    e_a = y_a - x[0]
-    e_b = y_b - x[1]
-    old_a = innovation[0]
-    old_b = innovation[1]
-    innovation[0] = _where(ok, e_a, old_a)
-    innovation[1] = _where(ok, e_b, old_b)
-    for i in range(n):
-        old = x[i]
-        new = old + (work[_AP, i, 0] * e_a + work[_AP, i, 1] * e_b)
-        x[i] = _where(ok, new, old)
-    # Joseph form P = (I - K C) P (I - K C)^T + K R K^T. M = (I - K C) P adds
-    # multiples of rows 0 and 1 of P; the second product reads columns 0 and 1
-    # of M and its entries on the diagonal's side (j <= i).
-    # (loops with constant bounds and conditions inside compile to straight code)
-    for i in range(n):
-        c0 = work[_AP, i, 2]
-        c1 = work[_AP, i, 3]
-        for j in range(n):
-            if j <= i or j < 2:
-                acc = c0 * P[0, j] + c1 * P[1, j]
-                if i >= 2:
-                    acc += P[i, j]
-                work[_M, i, j] = acc
-    for i in range(n):
-        kr0 = work[_AP, i, 0] * R[0, 0] + work[_AP, i, 1] * R[1, 0]
-        kr1 = work[_AP, i, 0] * R[0, 1] + work[_AP, i, 1] * R[1, 1]
-        m0 = work[_M, i, 0]
-        m1 = work[_M, i, 1]
-        for j in range(n):
-            if j <= i:
-                acc = kr0 * work[_AP, j, 0] + kr1 * work[_AP, j, 1]
-                acc += m0 * work[_AP, j, 2]
-                acc += m1 * work[_AP, j, 3]
-                if j >= 2:
-                    acc += work[_M, i, j]
-                P[i, j] = acc
-                P[j, i] = acc
-    return OK if ok else INNOVATION_SINGULAR
+        return covariance_is_positive_definite(lower_triangle(P))
+    return cholesky_lower(P, P.shape[0], P.copy())
 
 
 @njit(cache=True)
@@ -347,81 +334,71 @@ def check_health(x, P):
         State estimate (A, Wb, rad/s).
     P : ndarray, shape (5, 5)
         Its covariance; every entry is checked for finiteness, the lower
-        triangle for positive definiteness (LDL^T, :func:`is_positive_definite`).
+        triangle for positive definiteness (:func:`is_positive_definite`).
 
     Returns
     -------
     int
     """
-    # 0 * v is 0 for every finite v and NaN for an infinity or a NaN, so the sum
-    # is 0 exactly when all are finite (one test, no early return)
-    zero = 0.0
+    finite = True
     for i in range(N_STATES):
-        zero += x[i] * 0.0
+        finite = finite and math.isfinite(x[i])
         for j in range(N_STATES):
-            zero += P[i, j] * 0.0
-    finite = zero == 0.0
-    positive = _positive_pivots(_lower_triangle(P))
+            finite = finite and math.isfinite(P[i, j])
     if not finite:
         return NOT_FINITE
-    if not positive:
+    if not is_positive_definite(P):
         return NOT_POSITIVE_DEFINITE
     return OK
 
 
-@njit(cache=True)
-def _symmetric_health(x, P):
-    """:data:`OK` if x is finite and the exactly symmetric P is finite and
-    positive definite, else :data:`NOT_POSITIVE_DEFINITE` (to be classified by
-    :func:`check_health`). Checks x and the pivots of P only: finite positive
-    pivots imply a finite lower triangle, and P is mirrored by every update.
-    """
-    zero = x[0] * 0.0 + x[1] * 0.0 + x[2] * 0.0 + x[3] * 0.0 + x[4] * 0.0
-    lower = _lower_triangle(P)  # every array read before the first branch
-    if zero == 0.0 and _positive_pivots(lower):
-        return OK
-    return NOT_POSITIVE_DEFINITE
-
-
 @njit(cache=True, inline="always")
-def ekf_step_with(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, constants, sample_period,
-                  discretization, work, innovation):
-    """:func:`ekf_step` with the per-record model constants given.
+def _prediction(x, p, u_sa, u_sb, q, motor, constants, sample_period, discretization):
+    """Model step and covariance prediction: (x~, lower triangle of P~)."""
+    x, jacobian = model(discretization, x, u_sa, u_sb, motor, constants, sample_period)
+    return x, covariance_prediction(p, jacobian, q)
 
-    Inlined (Numba IR) into its callers, so that :func:`ekf_step` is one
-    compiled function: each level of call costs reference-count updates.
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def measurement_update(x, P, y_a, y_b, R, innovation):
+    """Correct (x, P) in place with a stator-current measurement (:func:`correction`).
 
     Parameters
     ----------
-    constants : tuple of float
-        :func:`~.filter_model.filter_constants` of ``params`` and ``sample_period``.
+    x : ndarray, shape (5,)
+        Prior state, replaced by the posterior.
+    P : ndarray, shape (5, 5)
+        Prior covariance (its lower triangle is read), replaced by the
+        posterior (Joseph form, symmetric).
+    y_a, y_b : float
+        Measured stator current alpha, beta, A.
+    R : ndarray, shape (2, 2)
+        Measurement noise covariance, A^2 (its lower triangle is read).
+    innovation : ndarray, shape (2,)
+        Output: y - C x (before the update), A.
 
-    Other parameters and the return value are those of :func:`ekf_step`.
+    Returns
+    -------
+    int
+        :data:`OK`, or :data:`INNOVATION_SINGULAR` if S = C P C^T + R is not
+        positive definite: then x, P and ``innovation`` are left as they were.
     """
-    x_pred = work[_PREDICTION, 0]
-    jacobian = work[_JACOBIAN]
-    if discretization == ZOH:
-        zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian)
-    else:
-        derivatives = electrical_derivatives(x[0], x[1], x[2], x[3], x[4], u_sa, u_sb,
-                                             _parameter_tuple(params))
-        euler_predict_from(x, derivatives, constants, sample_period, x_pred, jacobian)
+    state = (x[0], x[1], x[2], x[3], x[4])
+    state, p, e, ok = correction(state, lower_triangle(P), y_a, y_b,
+                                 (R[0, 0], R[1, 0], R[1, 1]))
+    if not ok:
+        return INNOVATION_SINGULAR
     for i in range(N_STATES):
-        x[i] = x_pred[i]
-    predict_covariance(P, jacobian, Q, work)
-    status = measurement_update(x, P, y_a, y_b, R, work, innovation)
-    if status == OK:
-        status = _symmetric_health(x, P)
-    if status == OK:
-        return OK
-    if status != INNOVATION_SINGULAR:
-        status = check_health(x, P)
-    return status
+        x[i] = state[i]
+    store_symmetric(p, P)
+    innovation[0] = e[0]
+    innovation[1] = e[1]
+    return OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, sample_period, discretization,
-             work, innovation):
+             innovation):
     """One EKF step in place: predict over [t_k, t_k+1) with u_k, correct with y_k+1.
 
     Parameters
@@ -429,37 +406,48 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, sample_period, discretiza
     x : ndarray, shape (5,)
         Posterior at t_k [i_sa, i_sb, psi_ra, psi_rb, omega_r]; becomes the one at t_k+1.
     P : ndarray, shape (5, 5)
-        Its covariance; updated.
+        Its covariance (symmetric; the lower triangle is read); updated.
     u_sa, u_sb : float
         Voltage applied over [t_k, t_k+1), V.
     y_a, y_b : float
         Stator current sampled at t_k+1, A.
     Q : ndarray, shape (5, 5)
-        Process noise covariance per step (A^2, Wb^2, (rad/s)^2).
+        Process noise covariance per step (A^2, Wb^2, (rad/s)^2), symmetric.
     R : ndarray, shape (2, 2)
-        Measurement noise covariance, A^2.
+        Measurement noise covariance, A^2, symmetric.
     params : ndarray
         Packed motor parameters (the filter's model of the motor).
     sample_period : float
         T, s.
     discretization : int
         Filter model code (:data:`~.filter_model.EULER` or :data:`~.filter_model.ZOH`).
-    work : ndarray, shape (4, 5, 5)
-        Scratch space (:func:`make_workspace`).
     innovation : ndarray, shape (2,)
         Output: measured minus predicted current, A.
 
     Returns
     -------
     int
-        :data:`OK` or the code of the failure found.
+        :data:`OK` or the code of the failure found. x and P hold the failing
+        values (a singular innovation covariance leaves the prediction).
     """
-    return ekf_step_with(x, P, u_sa, u_sb, y_a, y_b, Q, R, params,
-                         filter_constants(params, sample_period), sample_period,
-                         discretization, work, innovation)
+    state, p = _prediction((x[0], x[1], x[2], x[3], x[4]), lower_triangle(P), u_sa, u_sb,
+                           lower_triangle(Q), _parameter_tuple(params),
+                           filter_constants(params, sample_period), sample_period,
+                           discretization)
+    state, p, e, ok = correction(state, p, y_a, y_b, (R[0, 0], R[1, 0], R[1, 1]))
+    for i in range(N_STATES):
+        x[i] = state[i]
+    store_symmetric(p, P)
+    if not ok:
+        return INNOVATION_SINGULAR
+    innovation[0] = e[0]
+    innovation[1] = e[1]
+    if _healthy(state, p):
+        return OK
+    return check_health(x, P)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
 def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, sample_period,
              discretization, start, stop, states, covariance_diagonal, innovations, speed):
     """The filter over rows [start, stop) of a record: the loop of every compiled runner.
@@ -467,11 +455,12 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, samp
     Parameters
     ----------
     x, P : ndarray, shapes (5,) and (5, 5)
-        Estimate and covariance before row ``start``; updated in place.
+        Estimate and covariance (symmetric) before row ``start``; updated in
+        place (on a failure, to the failing values).
     stator_voltage, stator_current : ndarray, shape (N, 2)
         The record (V, A), as in :func:`run_sequence`.
     Q, R : ndarray, shapes (5, 5) and (2, 2)
-        Process and measurement noise covariances.
+        Process and measurement noise covariances (symmetric).
     params : ndarray
         Packed motor parameters.
     constants : tuple of float
@@ -493,54 +482,51 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, samp
     -------
     (int, int)
         As :func:`run_sequence`.
-
-    Notes
-    -----
-    The step is spelled out here rather than calling :func:`ekf_step_with`:
-    each compiled call that can return an error and holds arrays costs an
-    atomic reference-count update per array, while the functions called here
-    are leaves that hold none (docs/performance.md).
     """
-    work = np.zeros((4, N_STATES, N_STATES))
-    x_pred = np.zeros(N_STATES)
-    jacobian = np.zeros((N_STATES, N_STATES))
-    innovation = np.zeros(2)
     write_states = states.shape[0] > 0
     write_innovations = innovations.shape[0] > 0
     write_speed = speed.shape[0] > 0
     motor = _parameter_tuple(params)
+    q = lower_triangle(Q)
+    r = (R[0, 0], R[1, 0], R[1, 1])
+    state = (x[0], x[1], x[2], x[3], x[4])
+    p = lower_triangle(P)
+    status = OK
+    failed_at = -1
     for k in range(start, stop):
         if k > 0:
-            u_sa = stator_voltage[k - 1, 0]
-            u_sb = stator_voltage[k - 1, 1]
-            if discretization == ZOH:
-                zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian)
-            else:
-                derivatives = electrical_derivatives(x[0], x[1], x[2], x[3], x[4], u_sa, u_sb,
-                                                     motor)
-                euler_predict_from(x, derivatives, constants, sample_period, x_pred, jacobian)
-            for i in range(N_STATES):
-                x[i] = x_pred[i]
-            predict_covariance(P, jacobian, Q, work)
+            state, p = _prediction(state, p, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
+                                   q, motor, constants, sample_period, discretization)
         # k = 0: the given x, P corrected with current 0
-        status = measurement_update(x, P, stator_current[k, 0], stator_current[k, 1], R, work,
-                                    innovation)
-        if status == OK:
-            status = _symmetric_health(x, P)
-        if status != OK:
-            if status != INNOVATION_SINGULAR:
-                status = check_health(x, P)  # the exact code (a failure is rare)
-            return status, k
+        state, p, e, ok = correction(state, p, stator_current[k, 0], stator_current[k, 1], r)
+        if not (ok and _healthy(state, p)):
+            status = OK if ok else INNOVATION_SINGULAR
+            failed_at = k
+            break
         if write_states:
-            for j in range(N_STATES):
-                states[k, j] = x[j]
-                covariance_diagonal[k, j] = P[j, j]
+            states[k, 0] = state[0]
+            states[k, 1] = state[1]
+            states[k, 2] = state[2]
+            states[k, 3] = state[3]
+            states[k, 4] = state[4]
+            covariance_diagonal[k, 0] = p[0]
+            covariance_diagonal[k, 1] = p[2]
+            covariance_diagonal[k, 2] = p[5]
+            covariance_diagonal[k, 3] = p[9]
+            covariance_diagonal[k, 4] = p[14]
         if write_innovations:
-            innovations[k, 0] = innovation[0]
-            innovations[k, 1] = innovation[1]
+            innovations[k, 0] = e[0]
+            innovations[k, 1] = e[1]
         if write_speed:
-            speed[k] = x[4]
-    return OK, -1
+            speed[k] = state[4]
+    for i in range(N_STATES):
+        x[i] = state[i]
+    store_symmetric(p, P)
+    if failed_at >= 0 and status == OK:
+        status = check_health(x, P)  # the exact code (a failure is rare)
+        if status == OK:  # not reached: both tests are the same
+            status = NOT_POSITIVE_DEFINITE
+    return status, failed_at
 
 
 @njit(cache=True)

@@ -24,15 +24,21 @@ continuous model (:mod:`imekf.motor.model`):
     Jacobian's speed column is the analytic derivative of that expression.
     This removes the Euler model's speed bias (equations.md, "Numerical notes").
 
-Both write the prediction and the Jacobian A = d x~ / d x into caller arrays.
+The models take the state as a tuple and return tuples, (prediction,
+jacobian): the predicted state [i_sa, i_sb, psi_ra, psi_rb, omega_r] and rows
+0-3 of A = d x~ / d x, row by row (20 floats; row 4 is always [0 0 0 0 1]).
+They hold no array, so a compiled loop keeps them in registers with no
+reference counting (docs/performance.md). :func:`euler_model` and
+:func:`zoh_model` take the per-record constants of :func:`filter_constants`,
+so that a loop computes those once; :func:`euler_predict`, :func:`zoh_predict`
+and :func:`predict` take the packed parameters and write caller arrays.
 
-Entry points: :func:`euler_predict`, :func:`zoh_predict` and :func:`predict`
-take the packed parameters; the ``*_with`` variants and
-:func:`euler_predict_from` take the per-record constants of
-:func:`filter_constants` instead, so that a compiled loop computes those once
-(the kernel's loops use :func:`euler_predict_from` and :func:`zoh_predict_with`,
-which call no compiled function that could report an error: see
-docs/performance.md for why that matters).
+The ZOH model needs e^{sT}, cosh(qT) and sinh(qT)/q. At the usual sample
+rates |qT| and |omega_r T| are small (|qT|^2 is about 0.02 at 3000 rad/s and
+100 us for the shipped motors), and there they come from power series in
+(qT)^2 and (omega_r T / 2)^2, truncated where the next term is below 1e-17 of
+the sum: no square root (cosh(qT) and sinh(qT)/q are functions of q^2), no
+sin, cos or expm1. Beyond the series' range the closed forms are used.
 """
 
 from __future__ import annotations
@@ -56,7 +62,7 @@ def filter_constants(params, sample_period):
 
     The models divide by motor parameters and take exponentials of constant
     arguments; a record computes these once and passes them to
-    :func:`euler_predict_with`, :func:`zoh_predict_with` or :func:`predict_with`.
+    :func:`euler_model`, :func:`zoh_model` or :func:`model`.
 
     Parameters
     ----------
@@ -77,83 +83,87 @@ def filter_constants(params, sample_period):
     return xi, eta, b, inv_tau_r, params[LM], math.exp(sigma), math.expm1(sigma)
 
 
-@njit(cache=True)
-def euler_predict_from(x, derivatives, constants, sample_period, x_pred, jacobian):
-    """Forward-Euler prediction and Jacobian from given time derivatives.
+# The power series of the ZOH model, 8 terms each, lowest power first: at the bound
+# the first omitted term is below 1e-19 of the sum.
+ZOH_SERIES_BOUND = 0.25
+"""|qT|^2 and (omega_r T / 2)^2 up to which the ZOH model uses its power series."""
+_COSH_M1 = tuple(1.0 / math.factorial(2 * n) for n in range(1, 9))  # (cosh(qT) - 1) / z
+_SINH_M1 = tuple(1.0 / math.factorial(2 * n + 1) for n in range(1, 9))  # (sinh(qT)/(qT) - 1) / z
+_COS_M1 = tuple((-1.0) ** n / math.factorial(2 * n) for n in range(1, 9))  # (cos t - 1) / t^2
+_SIN = tuple((-1.0) ** n / math.factorial(2 * n + 1) for n in range(8))  # sin(t) / t
+
+
+@njit(cache=True, inline="always")
+def _series(z, z2, z4, c):
+    """sum_n c_n z^n for 8 coefficients, lowest power first, given z^2 and z^4
+    (Estrin's scheme: three levels of products instead of seven in a row)."""
+    return ((c[0] + _scale(z, c[1])) + z2 * (c[2] + _scale(z, c[3]))
+            + z4 * ((c[4] + _scale(z, c[5])) + z2 * (c[6] + _scale(z, c[7]))))
+
+
+@njit(cache=True, inline="always")
+def _series_real(t, t2, t4, c):
+    """:func:`_series` for real t."""
+    return ((c[0] + c[1] * t) + t2 * (c[2] + c[3] * t)
+            + t4 * ((c[4] + c[5] * t) + t2 * (c[6] + c[7] * t)))
+
+
+@njit(cache=True, inline="always")
+def euler_model(x, u_sa, u_sb, motor, constants, sample_period):
+    """Forward-Euler filter model and its Jacobian (equations.md, "Filter model").
 
     Parameters
     ----------
-    x : ndarray, shape (5,)
+    x : tuple of 5 float
         Estimate [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t_k (A, Wb, rad/s).
-    derivatives : tuple of 4 float
-        :func:`imekf.motor.model.electrical_derivatives` at ``x`` and the
-        voltage over [t_k, t_k+1) (A/s, A/s, Wb/s, Wb/s).
+    u_sa, u_sb : float
+        Stator voltage applied over [t_k, t_k+1), V.
+    motor : ndarray or tuple of float
+        Packed motor parameters, given to
+        :func:`imekf.motor.model.electrical_derivatives` (a tuple makes its
+        divisions loop invariants in a compiled loop).
     constants : tuple of float
         :func:`filter_constants` of the motor parameters and ``sample_period``.
     sample_period : float
         T, s.
-    x_pred : ndarray, shape (5,)
-        Output: predicted state at t_k+1.
-    jacobian : ndarray, shape (5, 5)
-        Output: A = d x_pred / d x.
 
-    Notes
-    -----
-    Calls nothing, so that Numba keeps no reference counts of its arrays: the
-    compiled loops call :func:`~imekf.motor.model.electrical_derivatives`
-    themselves and pass the result here.
+    Returns
+    -------
+    prediction : tuple of 5 float
+        x~ = x + T dx/dt at t_k+1 (the speed unchanged).
+    jacobian : tuple of 20 float
+        Rows 0-3 of A = d x~ / d x, row by row.
     """
     T = sample_period
     xi, eta, _, inv_tau_r, lm, _, _ = constants
-    d0, d1, d2, d3 = derivatives
-    i_sa, i_sb, psi_ra, psi_rb, w = x[0], x[1], x[2], x[3], x[4]
-    x_pred[0] = i_sa + T * d0
-    x_pred[1] = i_sb + T * d1
-    x_pred[2] = psi_ra + T * d2
-    x_pred[3] = psi_rb + T * d3
-    x_pred[4] = w
-
-    jacobian[0, 0] = 1.0 - xi * T
-    jacobian[0, 1] = 0.0
-    jacobian[0, 2] = eta * T * inv_tau_r
-    jacobian[0, 3] = eta * T * w
-    jacobian[0, 4] = eta * T * psi_rb
-    jacobian[1, 0] = 0.0
-    jacobian[1, 1] = 1.0 - xi * T
-    jacobian[1, 2] = -eta * T * w
-    jacobian[1, 3] = eta * T * inv_tau_r
-    jacobian[1, 4] = -eta * T * psi_ra
-    jacobian[2, 0] = lm * T * inv_tau_r
-    jacobian[2, 1] = 0.0
-    jacobian[2, 2] = 1.0 - T * inv_tau_r
-    jacobian[2, 3] = -T * w
-    jacobian[2, 4] = -T * psi_rb
-    jacobian[3, 0] = 0.0
-    jacobian[3, 1] = lm * T * inv_tau_r
-    jacobian[3, 2] = T * w
-    jacobian[3, 3] = 1.0 - T * inv_tau_r
-    jacobian[3, 4] = T * psi_ra
-    jacobian[4, 0] = 0.0
-    jacobian[4, 1] = 0.0
-    jacobian[4, 2] = 0.0
-    jacobian[4, 3] = 0.0
-    jacobian[4, 4] = 1.0
+    i_sa, i_sb, psi_ra, psi_rb, w = x
+    d0, d1, d2, d3 = electrical_derivatives(i_sa, i_sb, psi_ra, psi_rb, w, u_sa, u_sb, motor)
+    prediction = (i_sa + T * d0, i_sb + T * d1, psi_ra + T * d2, psi_rb + T * d3, w)
+    jacobian = (
+        1.0 - xi * T, 0.0, eta * T * inv_tau_r, eta * T * w, eta * T * psi_rb,
+        0.0, 1.0 - xi * T, -eta * T * w, eta * T * inv_tau_r, -eta * T * psi_ra,
+        lm * T * inv_tau_r, 0.0, 1.0 - T * inv_tau_r, -T * w, -T * psi_rb,
+        0.0, lm * T * inv_tau_r, T * w, 1.0 - T * inv_tau_r, T * psi_ra,
+    )
+    return prediction, jacobian
 
 
 @njit(cache=True)
-def euler_predict_with(x, u_sa, u_sb, params, constants, sample_period, x_pred, jacobian):
-    """:func:`euler_predict` with the per-record constants given (:func:`filter_constants`).
-
-    The prediction is one step of :func:`imekf.motor.model.electrical_derivatives`
-    itself (so it reads ``params``); the Jacobian uses ``constants``.
-    """
-    derivatives = electrical_derivatives(x[0], x[1], x[2], x[3], x[4], u_sa, u_sb, params)
-    euler_predict_from(x, derivatives, constants, sample_period, x_pred, jacobian)
+def _write(prediction, jacobian, x_pred, A):
+    """Store a model's tuples into x_pred (5,) and A (5, 5)."""
+    for i in range(5):
+        x_pred[i] = prediction[i]
+    for i in range(4):
+        for j in range(5):
+            A[i, j] = jacobian[5 * i + j]
+    for j in range(4):
+        A[4, j] = 0.0
+    A[4, 4] = 1.0
 
 
 @njit(cache=True)
 def euler_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
-    """Forward-Euler filter model and its Jacobian (equations.md, "Filter model").
+    """:func:`euler_model` on arrays.
 
     Parameters
     ----------
@@ -170,54 +180,99 @@ def euler_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
     jacobian : ndarray, shape (5, 5)
         Output: A = d x_pred / d x.
     """
-    euler_predict_with(x, u_sa, u_sb, params, filter_constants(params, sample_period),
-                       sample_period, x_pred, jacobian)
+    prediction, rows = euler_model((x[0], x[1], x[2], x[3], x[4]), u_sa, u_sb, params,
+                                   filter_constants(params, sample_period), sample_period)
+    _write(prediction, rows, x_pred, jacobian)
 
 
-@njit(cache=True)
-def _put_complex(jacobian, row, col, c):
-    """Write multiplication by the complex number c as a real 2 x 2 block."""
-    jacobian[row, col] = c.real
-    jacobian[row, col + 1] = -c.imag
-    jacobian[row + 1, col] = c.imag
-    jacobian[row + 1, col + 1] = c.real
-
-
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _scale(z, c):
     """z c for complex z and real c: two products (Numba multiplies a real by a
     complex as two complex numbers: four products and two sums, same result)."""
     return complex(z.real * c, z.imag * c)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _times_j(z, c):
     """z (j c) for complex z and real c, the product with an imaginary number."""
     return complex(-(z.imag * c), z.real * c)
 
 
-@njit(cache=True)
-def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
-    """:func:`zoh_predict` with the per-record constants given (:func:`filter_constants`).
+@njit(cache=True, inline="always")
+def _hyperbolic(q2, sample_period):
+    """cosh(qT) - 1, g = sinh(qT) / q and dg / d(q^2) for q^2 = ``q2`` (complex).
+
+    Power series in z = q^2 T^2 for |z| <= :data:`ZOH_SERIES_BOUND`, else the
+    closed forms through q = sqrt(q2): cosh(qT) - 1 = 2 sinh^2(qT/2) and
+    sinh(qT) = 2 sinh(qT/2) cosh(qT/2) from expm1 of Re(qT)/2 and sin, cos of
+    Im(qT)/2, every term free of cancellation.
+    """
+    T = sample_period
+    z = _scale(q2, T * T)
+    if z.real * z.real + z.imag * z.imag <= ZOH_SERIES_BOUND * ZOH_SERIES_BOUND:
+        # with C1 = (cosh(qT) - 1) / z and S1 = (sinh(qT) / (qT) - 1) / z:
+        # sinh(qT) / (qT) = 1 + z S1, and its derivative in z is (C1 - S1) / 2
+        z2 = z * z
+        z4 = z2 * z2
+        c1 = _series(z, z2, z4, _COSH_M1)
+        s1 = _series(z, z2, z4, _SINH_M1)
+        return z * c1, _scale(1.0 + z * s1, T), _scale(c1 - s1, 0.5 * T * T * T)
+    # q = principal square root of q2 (|q2| is far from overflow for any motor)
+    r = math.sqrt(q2.real * q2.real + q2.imag * q2.imag)
+    t = math.sqrt(0.5 * (r + abs(q2.real)))  # > 0 here
+    if q2.real >= 0.0:
+        q = complex(t, q2.imag / (2.0 * t))
+    else:
+        q = complex(abs(q2.imag) / (2.0 * t), math.copysign(t, q2.imag))
+    half_re = 0.5 * T * q.real
+    half_im = 0.5 * T * q.imag
+    em = math.expm1(half_re)  # sinh and cosh of half_re without cancellation
+    inv_exp = 1.0 / (em + 1.0)
+    sinh_re = 0.5 * em * (em + 2.0) * inv_exp
+    cosh_re = sinh_re + inv_exp
+    sin_im = math.sin(half_im)
+    cos_im = math.cos(half_im)
+    sinh_half = complex(sinh_re * cos_im, cosh_re * sin_im)  # sinh(qT/2)
+    cosh_half = complex(cosh_re * cos_im, sinh_re * sin_im)  # cosh(qT/2)
+    ch_minus_1 = _scale(sinh_half * sinh_half, 2.0)
+    inv_q = _scale(q.conjugate(), 1.0 / (q.real * q.real + q.imag * q.imag))
+    g = _scale(sinh_half * cosh_half, 2.0) * inv_q
+    dg_dq2 = (_scale(1.0 + ch_minus_1, T) - g) * _scale(inv_q * inv_q, 0.5)
+    return ch_minus_1, g, dg_dq2
+
+
+@njit(cache=True, inline="always")
+def _half_turn(theta):
+    """cos(theta) - 1 and sin(theta), without cancellation: power series for
+    theta^2 <= :data:`ZOH_SERIES_BOUND`, else through sin and cos of theta / 2."""
+    t2 = theta * theta
+    if t2 <= ZOH_SERIES_BOUND:
+        t4 = t2 * t2
+        t8 = t4 * t4
+        return (t2 * _series_real(t2, t4, t8, _COS_M1),
+                theta * _series_real(t2, t4, t8, _SIN))
+    sin_half = math.sin(0.5 * theta)
+    return -2.0 * sin_half * sin_half, 2.0 * sin_half * math.cos(0.5 * theta)
+
+
+@njit(cache=True, inline="always")
+def zoh_model(x, u_sa, u_sb, constants, sample_period):
+    """Exact zero-order-hold filter model (speed frozen over T) and its Jacobian.
 
     The expressions of the module docstring, evaluated for speed:
 
-    - few elementary functions (each costs 5 to 30 ns): e^{sT} from the
-      constant e^sigma and sin, cos of w T / 4; cosh(qT) - 1 = 2 sinh^2(qT/2)
-      and sinh(qT) = 2 sinh(qT/2) cosh(qT/2) from expm1 of Re(qT)/2 and sin, cos
-      of Im(qT)/2; e ch - 1 = (e^{sT} - 1) + e^{sT} (cosh(qT) - 1), every term
-      free of cancellation;
-    - divisions by det M and q as products with their reciprocals;
-    - M_11 = -xi and M_21 = Lm / tau_r are real and dM/d omega_r is imaginary,
-      so their products are :func:`_scale` and :func:`_times_j`, not complex
-      products (the same numbers: the skipped terms are exact zeros);
-    - no function that can fail is called (no ``cmath.sqrt``, no complex
-      division), so that Numba keeps no reference counts of the arrays
-      (docs/performance.md).
+    - e^{sT} = e^sigma e^{j omega_r T/2} from the constant e^sigma and
+      cos - 1, sin of omega_r T / 2 (:func:`_half_turn`); cosh(qT) - 1 and
+      sinh(qT) / q as functions of q^2 (:func:`_hyperbolic`);
+      e ch - 1 = (e^{sT} - 1) + e^{sT} (cosh(qT) - 1), every term free of
+      cancellation;
+    - one division (by |det M|^2); M_11 = -xi and M_21 = Lm / tau_r are real and
+      dM/d omega_r is imaginary, so their products are :func:`_scale` and
+      :func:`_times_j`, not complex products (the skipped terms are exact zeros).
 
     Parameters
     ----------
-    x : ndarray, shape (5,)
+    x : tuple of 5 float
         Estimate [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t_k (A, Wb, rad/s).
     u_sa, u_sb : float
         Stator voltage applied over [t_k, t_k+1), V.
@@ -225,10 +280,13 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
         :func:`filter_constants` of the motor parameters and ``sample_period``.
     sample_period : float
         T, s.
-    x_pred : ndarray, shape (5,)
-        Output: predicted state at t_k+1.
-    jacobian : ndarray, shape (5, 5)
-        Output: A = d x_pred / d x.
+
+    Returns
+    -------
+    prediction : tuple of 5 float
+        x~ at t_k+1 (the speed unchanged).
+    jacobian : tuple of 20 float
+        Rows 0-3 of A = d x~ / d x, row by row.
     """
     T = sample_period
     xi, eta, b, inv_tau_r, lm, exp_sigma, expm1_sigma = constants
@@ -247,44 +305,13 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
     # s = tr M / 2 (s T = sigma + j w T / 2), N = M - sI = [[h, m12], [m21, -h]], N^2 = q^2 I
     h = complex(0.5 * (m11 + inv_tau_r), -0.5 * w)
     q2 = h * h + _scale(m12, m21)
-    # q = principal square root of q2 (|q2| is far from overflow for any motor)
-    r = math.sqrt(q2.real * q2.real + q2.imag * q2.imag)
-    t = math.sqrt(0.5 * (r + abs(q2.real)))
-    t2 = 2.0 * t if t > 0.0 else 1.0  # q2 = 0 gives q = 0
-    if q2.real >= 0.0:
-        q = complex(t, q2.imag / t2)
-    else:
-        q = complex(abs(q2.imag) / t2, math.copysign(t, q2.imag))
     # ds = dm22 / 2 = j / 2, dh = -dm22 / 2 = -j / 2, dq2 = 2 h dh + dm12 m21
     dq2 = complex(h.imag, -h.real - eta * m21)
 
-    # e = exp(sT) and e - 1, through the half angle w T / 4
-    sin_quarter = math.sin(0.25 * w * T)
-    cos_m1 = -2.0 * sin_quarter * sin_quarter  # cos(w T / 2) - 1
-    sin_half = 2.0 * sin_quarter * math.cos(0.25 * w * T)  # sin(w T / 2)
-    e = complex(exp_sigma * (1.0 + cos_m1), exp_sigma * sin_half)
+    cos_m1, sin_half = _half_turn(0.5 * w * T)  # cos(w T / 2) - 1, sin(w T / 2)
+    e = complex(exp_sigma * (1.0 + cos_m1), exp_sigma * sin_half)  # e^{sT}
     e_minus_1 = complex(expm1_sigma * (1.0 + cos_m1) + cos_m1, exp_sigma * sin_half)
-
-    qT = _scale(q, T)
-    if qT.real * qT.real + qT.imag * qT.imag < 1e-8:  # |qT| < 1e-4: series in qT
-        ch_minus_1 = _scale(qT * qT, 0.5)
-        g = _scale(1.0 + qT * qT / 6.0, T)  # sinh(qT) / q
-        dg_dq2 = complex(T * T * T / 6.0, 0.0)
-    else:
-        half_re = 0.5 * qT.real
-        half_im = 0.5 * qT.imag
-        em = math.expm1(half_re)  # sinh and cosh of half_re without cancellation
-        inv_exp = 1.0 / (em + 1.0)
-        sinh_re = 0.5 * em * (em + 2.0) * inv_exp
-        cosh_re = sinh_re + inv_exp
-        sin_im = math.sin(half_im)
-        cos_im = math.cos(half_im)
-        sinh_half = complex(sinh_re * cos_im, cosh_re * sin_im)  # sinh(qT/2)
-        cosh_half = complex(cosh_re * cos_im, sinh_re * sin_im)  # cosh(qT/2)
-        ch_minus_1 = _scale(sinh_half * sinh_half, 2.0)
-        inv_q = _scale(q.conjugate(), 1.0 / (q.real * q.real + q.imag * q.imag))
-        g = _scale(sinh_half * cosh_half, 2.0) * inv_q
-        dg_dq2 = (_scale(1.0 + ch_minus_1, T) - g) * _scale(inv_q * inv_q, 0.5)
+    ch_minus_1, g, dg_dq2 = _hyperbolic(q2, T)
     ch = 1.0 + ch_minus_1  # cosh(qT)
     dch_dq2 = _scale(g, 0.5 * T)  # d cosh(qT) / d(q^2) = T sinh(qT) / (2q)
 
@@ -295,8 +322,7 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
     p21 = _scale(eg, m21)
     p22 = e * (ch - g * h)
 
-    # Gamma u = M^-1 (Phi - I) [b u, 0]; Phi_11 - 1 = (e ch - 1) + e g h with
-    # e ch - 1 = (e - 1) + e (ch - 1), free of cancellation
+    # Gamma u = M^-1 (Phi - I) [b u, 0]; Phi_11 - 1 = (e ch - 1) + e g h
     det = _scale(m22, m11) - _scale(m12, m21)  # (R_s / (sigma L_s)) (1/tau_r - j omega_r)
     inv_det = _scale(det.conjugate(), 1.0 / (det.real * det.real + det.imag * det.imag))
     w1 = (e_minus_1 + e * ch_minus_1 + eg * h) * bu
@@ -306,11 +332,6 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
 
     i1 = p11 * i0 + p12 * psi0 + gu1
     psi1 = p21 * i0 + p22 * psi0 + gu2
-    x_pred[0] = i1.real
-    x_pred[1] = i1.imag
-    x_pred[2] = psi1.real
-    x_pred[3] = psi1.imag
-    x_pred[4] = w
 
     # d Phi / d omega = T ds Phi + e (dch I + dg N + g dN), dN = [[dh, dm12], [0, -dh]]
     dch = dch_dq2 * dq2
@@ -329,43 +350,36 @@ def zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian):
     di = dp11 * i0 + dp12 * psi0 + dgu1
     dpsi = dp21 * i0 + dp22 * psi0 + dgu2
 
-    _put_complex(jacobian, 0, 0, p11)
-    _put_complex(jacobian, 0, 2, p12)
-    _put_complex(jacobian, 2, 0, p21)
-    _put_complex(jacobian, 2, 2, p22)
-    jacobian[0, 4] = di.real
-    jacobian[1, 4] = di.imag
-    jacobian[2, 4] = dpsi.real
-    jacobian[3, 4] = dpsi.imag
-    jacobian[4, 0] = 0.0
-    jacobian[4, 1] = 0.0
-    jacobian[4, 2] = 0.0
-    jacobian[4, 3] = 0.0
-    jacobian[4, 4] = 1.0
+    # the 2 x 2 blocks of A are multiplications by p11, p12, p21, p22
+    prediction = (i1.real, i1.imag, psi1.real, psi1.imag, w)
+    jacobian = (
+        p11.real, -p11.imag, p12.real, -p12.imag, di.real,
+        p11.imag, p11.real, p12.imag, p12.real, di.imag,
+        p21.real, -p21.imag, p22.real, -p22.imag, dpsi.real,
+        p21.imag, p21.real, p22.imag, p22.real, dpsi.imag,
+    )
+    return prediction, jacobian
 
 
 @njit(cache=True)
 def zoh_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
-    """Exact zero-order-hold filter model (speed frozen over T) and its Jacobian.
-
-    Same arguments as :func:`euler_predict`.
-    """
-    zoh_predict_with(x, u_sa, u_sb, filter_constants(params, sample_period), sample_period,
-                     x_pred, jacobian)
+    """:func:`zoh_model` on arrays; the arguments of :func:`euler_predict`."""
+    prediction, rows = zoh_model((x[0], x[1], x[2], x[3], x[4]), u_sa, u_sb,
+                                 filter_constants(params, sample_period), sample_period)
+    _write(prediction, rows, x_pred, jacobian)
 
 
-@njit(cache=True)
-def predict_with(discretization, x, u_sa, u_sb, params, constants, sample_period, x_pred,
-                 jacobian):
-    """:func:`predict` with the per-record constants given (:func:`filter_constants`)."""
+@njit(cache=True, inline="always")
+def model(discretization, x, u_sa, u_sb, motor, constants, sample_period):
+    """:func:`zoh_model` or :func:`euler_model` by code (:data:`ZOH` or :data:`EULER`)."""
     if discretization == ZOH:
-        zoh_predict_with(x, u_sa, u_sb, constants, sample_period, x_pred, jacobian)
-    else:
-        euler_predict_with(x, u_sa, u_sb, params, constants, sample_period, x_pred, jacobian)
+        return zoh_model(x, u_sa, u_sb, constants, sample_period)
+    return euler_model(x, u_sa, u_sb, motor, constants, sample_period)
 
 
 @njit(cache=True)
 def predict(discretization, x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
-    """Dispatch on the discretization code (:data:`EULER` or :data:`ZOH`)."""
-    predict_with(discretization, x, u_sa, u_sb, params, filter_constants(params, sample_period),
-                 sample_period, x_pred, jacobian)
+    """:func:`model` on arrays: dispatch on the discretization code."""
+    prediction, rows = model(discretization, (x[0], x[1], x[2], x[3], x[4]), u_sa, u_sb,
+                             params, filter_constants(params, sample_period), sample_period)
+    _write(prediction, rows, x_pred, jacobian)

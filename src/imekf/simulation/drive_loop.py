@@ -189,7 +189,6 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
     offset_a = drive[D_OFFSET_A]
     offset_b = drive[D_OFFSET_B]
 
-    work = np.zeros((4, 5, 5))
     innovation = np.zeros(2)
     work_z = np.zeros((4, Pz.shape[0], Pz.shape[0]))
     innovation_z = np.zeros(3)
@@ -215,7 +214,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
             u_f_beta = memory[M_U_FILTER_BETA]
             if estimator == EKF:
                 status = ekf_step(x_hat, P, u_f_alpha, u_f_beta, y_alpha, y_beta, Q, R,
-                                  model_params, T, discretization, work, innovation)
+                                  model_params, T, discretization, innovation)
             elif estimator <= EKF_RR_SENSORLESS:
                 status = variant_step(estimator, z, Pz, u_f_alpha, u_f_beta, y_alpha, y_beta,
                                       x[4], Qz, Rz, model_params, T, work_z, innovation_z)
