@@ -9,8 +9,12 @@ from the project's plant (tests/sim_data.py: rated load on a sinusoidal supply,
 12-bit ADC, 0.02 A noise), sampled at 10 kHz. Measured, each as the best of
 ``--repeats`` runs (the machine may be shared, so the minimum is the figure):
 
-(a) the compiled kernel through :func:`imekf.estimators.ekf.run_ekf`
-    (``run_sequence``), Euler and ZOH models, over ``--samples`` samples;
+(a) the compiled kernel (``ekf_kernel.run_sequence``, the loop of
+    :func:`imekf.estimators.ekf.run_ekf`), Euler and ZOH models, over
+    ``--samples`` samples, writing states, covariance diagonals and innovations
+    into arrays allocated once (as (b) and (c) write into theirs); and
+    ``run_ekf`` itself, which allocates its result arrays on every call (the
+    first touch of fresh memory is slow on this VM, see docs/performance.md);
 (b) filterpy's ``ExtendedKalmanFilter`` driven with the same f and Jacobian
     (the project's filter models, called from ``predict_x``) and the same
     Q, R, P0 and x0, over the first ``--reference-samples`` samples (the
@@ -77,6 +81,22 @@ def best_of(repeats: int, fn) -> float:
 
 def estimates(result) -> np.ndarray:
     return np.column_stack([result.stator_current, result.rotor_flux, result.electrical_speed])
+
+
+_OUTPUTS: dict = {}
+
+
+def kernel_run(params, voltage, current, config: EkfConfig) -> None:
+    """The compiled kernel (run_sequence) over the record, writing what run_ekf
+    returns (states, covariance diagonals, innovations) into arrays allocated
+    once, as the references write into theirs."""
+    n = len(current)
+    if _OUTPUTS.get("rows") != n:
+        _OUTPUTS.update(rows=n, arrays=(np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2))))
+    kernel.run_sequence(np.array(config.initial_state), config.initial_covariance_matrix,
+                        voltage, current, config.process_noise, config.measurement_covariance,
+                        params, config.sample_period, config.discretization_code, 0, n,
+                        *_OUTPUTS["arrays"])
 
 
 def filterpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
@@ -149,13 +169,11 @@ _PIECE = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
 
 
 @njit(**_PIECE)
-def _loop_model(discretization, states, voltage, params, constants, T):
-    motor = kernel._parameter_tuple(params)
+def _loop_model(discretization, states, voltage, constants, T):
     total = 0.0
     for k in range(states.shape[0]):
         x = (states[k, 0], states[k, 1], states[k, 2], states[k, 3], states[k, 4])
-        prediction, rows = model(discretization, x, voltage[k, 0], voltage[k, 1], motor,
-                                 constants, T)
+        prediction, rows = model(discretization, x, voltage[k, 0], voltage[k, 1], constants, T)
         total += prediction[0] + rows[4] + rows[19]
     return total
 
@@ -187,7 +205,7 @@ def _loop_health(states, P):
     failures = 0
     for k in range(states.shape[0]):
         x = (states[k, 0], states[k, 1], states[k, 2], states[k, 3], states[k, 4])
-        failures += not kernel._healthy(x, p)
+        failures += kernel.step_status(x, p, True) != kernel.OK
     return failures
 
 
@@ -210,7 +228,7 @@ def components(motor, voltage, current, result, repeats: int) -> dict:
     code = config.discretization_code
     runs = {
         f"{config.discretization} model (prediction + Jacobian)":
-            lambda: _loop_model(code, states, voltage, params, constants, T),
+            lambda: _loop_model(code, states, voltage, constants, T),
         "covariance prediction A P A^T + Q": lambda: _loop_covariance(n, P0, A, Q),
         "measurement update (gain, state, Joseph)": lambda: _loop_update(states, current, P0, R),
         "health check (finite x, P positive definite)": lambda: _loop_health(states, P0),
@@ -263,8 +281,10 @@ def main() -> None:
     for name in ("euler", "zoh"):
         config = EkfConfig(discretization=name)
         run_ekf(motor, voltage[:10], current[:10], config)  # compile or load
-        seconds = best_of(args.repeats, lambda c=config: run_ekf(motor, voltage, current, c))
+        seconds = best_of(args.repeats, lambda c=config: kernel_run(params, voltage, current, c))
         kernel_ns = seconds / len(current) * 1e9
+        whole_ns = best_of(args.repeats, lambda c=config: run_ekf(motor, voltage, current, c)
+                           ) / len(current) * 1e9
         result = run_ekf(motor, voltage, current, config)
         ours = estimates(result)[:n_ref]
         scale = np.abs(ours).max(axis=0)
@@ -276,7 +296,7 @@ def main() -> None:
                              lambda c=config: numpy_run(params, voltage[:n_ref],
                                                         current[:n_ref], c))
         npy = numpy_run(params, voltage[:n_ref], current[:n_ref], config)
-        report["kernel"][name] = {"ns_per_step": kernel_ns}
+        report["kernel"][name] = {"ns_per_step": kernel_ns, "run_ekf_ns_per_step": whole_ns}
         report["filterpy"][name] = {
             "ns_per_step": fp_seconds / n_ref * 1e9,
             "ratio_to_kernel": fp_seconds / n_ref * 1e9 / kernel_ns,
@@ -322,8 +342,10 @@ def main() -> None:
     print(f"{'':44s}{'euler':>12s}{'zoh':>12s}")
     row = "{:44s}{:>12s}{:>12s}"
     k, f, p = report["kernel"], report["filterpy"], report["numpy"]
-    print(row.format("kernel, run_ekf (ns/step)", *(f"{k[d]['ns_per_step']:.0f}"
-                                                     for d in ("euler", "zoh"))))
+    print(row.format("kernel, run_sequence (ns/step)", *(f"{k[d]['ns_per_step']:.0f}"
+                                                          for d in ("euler", "zoh"))))
+    print(row.format("  run_ekf, new result arrays (ns/step)",
+                     *(f"{k[d]['run_ekf_ns_per_step']:.0f}" for d in ("euler", "zoh"))))
     print(row.format("filterpy ExtendedKalmanFilter (ns/step)",
                      *(f"{f[d]['ns_per_step']:.0f}" for d in ("euler", "zoh"))))
     print(row.format("  ratio filterpy / kernel", *(f"{f[d]['ratio_to_kernel']:.0f}x"

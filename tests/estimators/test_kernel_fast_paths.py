@@ -173,24 +173,26 @@ def test_zoh_model_equals_the_cmath_reference(x, u, motor, T):
     np.testing.assert_allclose(A / column_scale, expected_A / column_scale, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize("side", [1 - 1e-9, 1 + 1e-9])
+@pytest.mark.parametrize("functions", ["series", "closed form"])
 @pytest.mark.parametrize("angle", np.linspace(0, 2 * np.pi, 13))
-def test_zoh_series_and_closed_forms_meet_at_the_bound(side, angle):
-    """cosh(qT) - 1, sinh(qT)/q, its derivative and cos - 1, sin just inside the
-    bound (power series) and just outside (closed forms) against cmath."""
+def test_zoh_functions_at_the_series_bound(functions, angle):
+    """cosh(qT) - 1, sinh(qT)/q, its derivative, cos - 1 and sin at the bound of
+    the power series (where they are least accurate), both ways, against cmath."""
     T = 1e-4
-    z = side * fm.ZOH_SERIES_BOUND * cmath.exp(1j * angle)  # (qT)^2
-    q = cmath.sqrt(z) / T
-    ch_minus_1, g, dg_dq2 = fm._hyperbolic(z / T**2, T)
-    assert abs(ch_minus_1 - (cmath.cosh(q * T) - 1)) < 1e-15
-    assert abs(g - cmath.sinh(q * T) / q) < 1e-15 * T
-    # d/dz of sinh(sqrt z)/sqrt z = (cosh - sinh/sqrt z) / (2 z), z far from 0 here
+    z = fm.ZOH_SERIES_BOUND * cmath.exp(1j * angle)  # (qT)^2
+    theta = math.sqrt(fm.ZOH_SERIES_BOUND) * math.cos(angle)
+    assert fm._in_series_range(z / T**2 * (1 - 1e-12), theta * (1 - 1e-12), T)
+    assert not fm._in_series_range(z / T**2 * (1 + 1e-12), 0.0, T)
+    evaluate = fm._series_functions if functions == "series" else fm._closed_form_functions
+    (ch_minus_1, g, dg_dq2), (cos_m1, sin) = evaluate(z / T**2, theta, T)
     s = cmath.sqrt(z)
+    assert abs(ch_minus_1 - (cmath.cosh(s) - 1)) < 1e-15
+    assert abs(g - T * cmath.sinh(s) / s) < 1e-15 * T
+    # d/dz of sinh(sqrt z)/sqrt z = (cosh - sinh/sqrt z) / (2 z)
     expected = T**3 * (cmath.cosh(s) - cmath.sinh(s) / s) / (2 * z)
-    assert abs(dg_dq2 - expected) < 1e-15 * T**3
-    theta = np.sqrt(side * fm.ZOH_SERIES_BOUND) * np.cos(angle)
-    cos_m1, sin = fm._half_turn(theta)
-    assert abs(cos_m1 - (math.cos(theta) - 1)) < 1e-16 and abs(sin - math.sin(theta)) < 1e-16
+    assert abs(dg_dq2 - expected) < 1e-14 * T**3
+    assert abs(cos_m1 - (math.cos(theta) - 1)) < 1e-16
+    assert abs(sin - math.sin(theta)) < 1e-16
 
 
 @settings(max_examples=40, deadline=None)
@@ -205,7 +207,7 @@ def test_model_entry_points_agree(x, u, motor):
         results = [(np.zeros(5), np.zeros((5, 5))), (np.zeros(5), np.zeros((5, 5)))]
         function(x, *u, params, T, *results[0])
         fm.predict(code, x, *u, params, T, *results[1])
-        prediction, rows = fm.model(code, tuple(x), *u, params, constants, T)
+        prediction, rows = fm.model(code, tuple(x), *u, constants, T)
         results.append((np.array(prediction), np.vstack([np.reshape(rows, (4, 5)),
                                                          [0, 0, 0, 0, 1.0]])))
         for xp, A in results:
@@ -300,19 +302,24 @@ def test_health_check_finds_every_non_finite_entry(where, value):
     assert kernel.check_health(x, P) == kernel.NOT_FINITE
     if where[0] >= where[1]:  # the loops' check, for a mirrored P
         P[where[::-1]] = value
-        assert not kernel._healthy(tuple(x), kernel.lower_triangle(P))
+        assert kernel.step_status(tuple(x), kernel.lower_triangle(P), True) == kernel.NOT_FINITE
     x[2] = value
     assert kernel.check_health(x, np.eye(5)) == kernel.NOT_FINITE
-    assert not kernel._healthy(tuple(x), kernel.lower_triangle(np.eye(5)))
+    assert kernel.step_status(tuple(x), kernel.lower_triangle(np.eye(5)),
+                              True) == kernel.NOT_FINITE
 
 
 def test_health_check_codes():
     x = np.zeros(5)
     assert kernel.check_health(x, np.eye(5)) == kernel.OK
-    assert kernel._healthy(tuple(x), kernel.lower_triangle(np.eye(5)))
+    assert kernel.step_status(tuple(x), kernel.lower_triangle(np.eye(5)), True) == kernel.OK
+    assert (kernel.step_status(tuple(x), kernel.lower_triangle(np.eye(5)), False)
+            == kernel.INNOVATION_SINGULAR)
     P = np.eye(5)
     P[4, 4] = -1e-9
     assert kernel.check_health(x, P) == kernel.NOT_POSITIVE_DEFINITE
+    assert kernel.step_status(tuple(x), kernel.lower_triangle(P), True) == (
+        kernel.NOT_POSITIVE_DEFINITE)
 
 
 def test_positive_definiteness_over_the_range_of_a_covariance():

@@ -100,7 +100,7 @@ def _run_batch(params, q_diag, r_diag, x0, p0_diag, voltage, current, sample_per
         trace = speed[f] if keep_speed else np.empty(0)
         no_rows = np.empty((0, N_STATES))
         code, k = kernel.run_rows(
-            x, P, voltage[record], current[record], Q, R, params[f],
+            x, P, voltage[record], current[record], Q, R,
             filter_constants(params[f], sample_period), sample_period, discretization, 0, n,
             no_rows, no_rows, np.empty((0, 2)), trace,
         )

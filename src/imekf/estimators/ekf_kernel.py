@@ -40,7 +40,6 @@ from numba import njit
 
 from imekf.estimators.filter_model import filter_constants, model
 from imekf.estimators.linalg import cholesky_lower
-from imekf.motor.parameters import N_PACKED
 
 N_STATES = 5
 OK = 0
@@ -61,20 +60,6 @@ _FAST = {"contract"}
 def status_message(status: int) -> str:
     """Words for a non-zero status returned by :func:`ekf_step`."""
     return _MESSAGES.get(status, f"unknown status {status}")
-
-
-@njit(cache=True)
-def _parameter_tuple(params):
-    """The packed motor parameters as a tuple of :data:`~imekf.motor.parameters.N_PACKED` floats.
-
-    :func:`~imekf.motor.model.electrical_derivatives` compiled for a tuple holds
-    no array and its divisions by parameters become loop invariants.
-    """
-    return (params[0], params[1], params[2], params[3], params[4], params[5], params[6],
-            params[7])
-
-
-assert N_PACKED == 8, "update _parameter_tuple"
 
 
 @njit(cache=True)
@@ -205,7 +190,7 @@ def correction(x, p, y_a, y_b, r):
     s10 = p[1] + r[1]
     s11 = p[2] + r[2]
     det = s00 * s11 - s10 * s10
-    ok = det > 0.0 and s00 > 0.0
+    ok = (det > 0.0) & (s00 > 0.0)
     inv_det = 1.0 / det if ok else 0.0  # zero gain if S is not positive definite
     i00 = s11 * inv_det
     i10 = -s10 * inv_det
@@ -294,14 +279,34 @@ def covariance_is_positive_definite(p):
     minor2 = s22 * s33 - s32 * s32
     minor3 = (minor2 * s44 - s43 * (s22 * s43 - s32 * s42)
               + s42 * (s32 * s43 - s33 * s42))
-    return (_all_finite(p) and p00 > 0.0 and det_a > 0.0 and s22 > 0.0 and minor2 > 0.0
-            and minor3 > 0.0)
+    # & rather than and: no branch, so that loops over filters vectorize (batch_lanes)
+    return (_all_finite(p) & (p00 > 0.0) & (det_a > 0.0) & (s22 > 0.0) & (minor2 > 0.0)
+            & (minor3 > 0.0))
 
 
 @njit(cache=True, inline="always")
-def _healthy(x, p):
-    """x finite and P finite and positive definite."""
-    return _all_finite(x) and covariance_is_positive_definite(p)
+def step_status(x, p, ok):
+    """Status of a corrected step, without a branch.
+
+    Parameters
+    ----------
+    x : tuple of 5 float
+        Posterior state.
+    p : tuple of 15 float
+        Lower triangle of the posterior covariance.
+    ok : bool
+        The ``ok`` of :func:`correction`.
+
+    Returns
+    -------
+    int
+        :data:`INNOVATION_SINGULAR` if not ``ok``, else :data:`NOT_FINITE` if an
+        entry of x or P is not finite, else :data:`NOT_POSITIVE_DEFINITE` or
+        :data:`OK`.
+    """
+    code = OK if covariance_is_positive_definite(p) else NOT_POSITIVE_DEFINITE
+    code = code if _all_finite(x) & _all_finite(p) else NOT_FINITE
+    return code if ok else INNOVATION_SINGULAR
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -353,9 +358,9 @@ def check_health(x, P):
 
 
 @njit(cache=True, inline="always")
-def _prediction(x, p, u_sa, u_sb, q, motor, constants, sample_period, discretization):
+def _prediction(x, p, u_sa, u_sb, q, constants, sample_period, discretization):
     """Model step and covariance prediction: (x~, lower triangle of P~)."""
-    x, jacobian = model(discretization, x, u_sa, u_sb, motor, constants, sample_period)
+    x, jacobian = model(discretization, x, u_sa, u_sb, constants, sample_period)
     return x, covariance_prediction(p, jacobian, q)
 
 
@@ -431,24 +436,21 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, sample_period, discretiza
         values (a singular innovation covariance leaves the prediction).
     """
     state, p = _prediction((x[0], x[1], x[2], x[3], x[4]), lower_triangle(P), u_sa, u_sb,
-                           lower_triangle(Q), _parameter_tuple(params),
-                           filter_constants(params, sample_period), sample_period,
+                           lower_triangle(Q), filter_constants(params, sample_period),
+                           sample_period,
                            discretization)
     state, p, e, ok = correction(state, p, y_a, y_b, (R[0, 0], R[1, 0], R[1, 1]))
     for i in range(N_STATES):
         x[i] = state[i]
     store_symmetric(p, P)
-    if not ok:
-        return INNOVATION_SINGULAR
-    innovation[0] = e[0]
-    innovation[1] = e[1]
-    if _healthy(state, p):
-        return OK
-    return check_health(x, P)
+    if ok:
+        innovation[0] = e[0]
+        innovation[1] = e[1]
+    return step_status(state, p, ok)
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, sample_period,
+def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_period,
              discretization, start, stop, states, covariance_diagonal, innovations, speed):
     """The filter over rows [start, stop) of a record: the loop of every compiled runner.
 
@@ -461,10 +463,9 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, samp
         The record (V, A), as in :func:`run_sequence`.
     Q, R : ndarray, shapes (5, 5) and (2, 2)
         Process and measurement noise covariances (symmetric).
-    params : ndarray
-        Packed motor parameters.
     constants : tuple of float
-        :func:`~.filter_model.filter_constants` of ``params`` and ``sample_period``.
+        :func:`~.filter_model.filter_constants` of the packed motor parameters
+        and ``sample_period``.
     sample_period : float
         T, s.
     discretization : int
@@ -486,7 +487,6 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, samp
     write_states = states.shape[0] > 0
     write_innovations = innovations.shape[0] > 0
     write_speed = speed.shape[0] > 0
-    motor = _parameter_tuple(params)
     q = lower_triangle(Q)
     r = (R[0, 0], R[1, 0], R[1, 1])
     state = (x[0], x[1], x[2], x[3], x[4])
@@ -496,11 +496,11 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, samp
     for k in range(start, stop):
         if k > 0:
             state, p = _prediction(state, p, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
-                                   q, motor, constants, sample_period, discretization)
+                                   q, constants, sample_period, discretization)
         # k = 0: the given x, P corrected with current 0
         state, p, e, ok = correction(state, p, stator_current[k, 0], stator_current[k, 1], r)
-        if not (ok and _healthy(state, p)):
-            status = OK if ok else INNOVATION_SINGULAR
+        status = step_status(state, p, ok)
+        if status != OK:
             failed_at = k
             break
         if write_states:
@@ -522,10 +522,6 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, params, constants, samp
     for i in range(N_STATES):
         x[i] = state[i]
     store_symmetric(p, P)
-    if failed_at >= 0 and status == OK:
-        status = check_health(x, P)  # the exact code (a failure is rare)
-        if status == OK:  # not reached: both tests are the same
-            status = NOT_POSITIVE_DEFINITE
     return status, failed_at
 
 
@@ -546,6 +542,6 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
         (status, index): :data:`OK` and -1 on success, else the failure code and
         the row where it happened (rows from it on are left unwritten).
     """
-    return run_rows(x, P, stator_voltage, stator_current, Q, R, params,
+    return run_rows(x, P, stator_voltage, stator_current, Q, R,
                     filter_constants(params, sample_period), sample_period, discretization,
                     start, stop, states, covariance_diagonal, innovations, np.empty(0))

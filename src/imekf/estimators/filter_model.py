@@ -47,8 +47,8 @@ import math
 
 from numba import njit
 
-from imekf.motor.model import electrical_derivatives, model_coefficients
-from imekf.motor.parameters import LM
+from imekf.motor.model import electrical_derivatives_from, model_coefficients
+from imekf.motor.parameters import LM, RS
 
 EULER = 0
 ZOH = 1
@@ -73,116 +73,30 @@ def filter_constants(params, sample_period):
 
     Returns
     -------
-    tuple of 7 float
-        (xi in 1/s, eta in 1/H, b in 1/H, 1/tau_r in 1/s, Lm in H,
-        exp(sigma), expm1(sigma)) with sigma = -(xi + 1/tau_r) T / 2, the real part
-        of s T in the ZOH model (dimensionless).
+    tuple of :data:`N_CONSTANTS` float
+        (xi in 1/s, eta in 1/H, b in 1/H, 1/tau_r in 1/s, Lm in H, exp(sigma),
+        expm1(sigma), sigma Ls / Rs in s) with sigma = -(xi + 1/tau_r) T / 2, the
+        real part of s T in the ZOH model (dimensionless), and
+        sigma Ls / Rs = 1 / (b Rs).
     """
     xi, eta, b, inv_tau_r = model_coefficients(params)
     sigma = 0.5 * (-xi - inv_tau_r) * sample_period
-    return xi, eta, b, inv_tau_r, params[LM], math.exp(sigma), math.expm1(sigma)
+    return (xi, eta, b, inv_tau_r, params[LM], math.exp(sigma), math.expm1(sigma),
+            1.0 / (b * params[RS]))
 
 
-# The power series of the ZOH model, 8 terms each, lowest power first: at the bound
-# the first omitted term is below 1e-19 of the sum.
-ZOH_SERIES_BOUND = 0.25
+N_CONSTANTS = 8
+"""Length of the tuple of :func:`filter_constants`."""
+
+
+# The power series of the ZOH model, 6 terms each, lowest power first: at the bound
+# the first omitted term is below 1e-17 of the sum.
+ZOH_SERIES_BOUND = 1.0 / 16.0
 """|qT|^2 and (omega_r T / 2)^2 up to which the ZOH model uses its power series."""
-_COSH_M1 = tuple(1.0 / math.factorial(2 * n) for n in range(1, 9))  # (cosh(qT) - 1) / z
-_SINH_M1 = tuple(1.0 / math.factorial(2 * n + 1) for n in range(1, 9))  # (sinh(qT)/(qT) - 1) / z
-_COS_M1 = tuple((-1.0) ** n / math.factorial(2 * n) for n in range(1, 9))  # (cos t - 1) / t^2
-_SIN = tuple((-1.0) ** n / math.factorial(2 * n + 1) for n in range(8))  # sin(t) / t
-
-
-@njit(cache=True, inline="always")
-def _series(z, z2, z4, c):
-    """sum_n c_n z^n for 8 coefficients, lowest power first, given z^2 and z^4
-    (Estrin's scheme: three levels of products instead of seven in a row)."""
-    return ((c[0] + _scale(z, c[1])) + z2 * (c[2] + _scale(z, c[3]))
-            + z4 * ((c[4] + _scale(z, c[5])) + z2 * (c[6] + _scale(z, c[7]))))
-
-
-@njit(cache=True, inline="always")
-def _series_real(t, t2, t4, c):
-    """:func:`_series` for real t."""
-    return ((c[0] + c[1] * t) + t2 * (c[2] + c[3] * t)
-            + t4 * ((c[4] + c[5] * t) + t2 * (c[6] + c[7] * t)))
-
-
-@njit(cache=True, inline="always")
-def euler_model(x, u_sa, u_sb, motor, constants, sample_period):
-    """Forward-Euler filter model and its Jacobian (equations.md, "Filter model").
-
-    Parameters
-    ----------
-    x : tuple of 5 float
-        Estimate [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t_k (A, Wb, rad/s).
-    u_sa, u_sb : float
-        Stator voltage applied over [t_k, t_k+1), V.
-    motor : ndarray or tuple of float
-        Packed motor parameters, given to
-        :func:`imekf.motor.model.electrical_derivatives` (a tuple makes its
-        divisions loop invariants in a compiled loop).
-    constants : tuple of float
-        :func:`filter_constants` of the motor parameters and ``sample_period``.
-    sample_period : float
-        T, s.
-
-    Returns
-    -------
-    prediction : tuple of 5 float
-        x~ = x + T dx/dt at t_k+1 (the speed unchanged).
-    jacobian : tuple of 20 float
-        Rows 0-3 of A = d x~ / d x, row by row.
-    """
-    T = sample_period
-    xi, eta, _, inv_tau_r, lm, _, _ = constants
-    i_sa, i_sb, psi_ra, psi_rb, w = x
-    d0, d1, d2, d3 = electrical_derivatives(i_sa, i_sb, psi_ra, psi_rb, w, u_sa, u_sb, motor)
-    prediction = (i_sa + T * d0, i_sb + T * d1, psi_ra + T * d2, psi_rb + T * d3, w)
-    jacobian = (
-        1.0 - xi * T, 0.0, eta * T * inv_tau_r, eta * T * w, eta * T * psi_rb,
-        0.0, 1.0 - xi * T, -eta * T * w, eta * T * inv_tau_r, -eta * T * psi_ra,
-        lm * T * inv_tau_r, 0.0, 1.0 - T * inv_tau_r, -T * w, -T * psi_rb,
-        0.0, lm * T * inv_tau_r, T * w, 1.0 - T * inv_tau_r, T * psi_ra,
-    )
-    return prediction, jacobian
-
-
-@njit(cache=True)
-def _write(prediction, jacobian, x_pred, A):
-    """Store a model's tuples into x_pred (5,) and A (5, 5)."""
-    for i in range(5):
-        x_pred[i] = prediction[i]
-    for i in range(4):
-        for j in range(5):
-            A[i, j] = jacobian[5 * i + j]
-    for j in range(4):
-        A[4, j] = 0.0
-    A[4, 4] = 1.0
-
-
-@njit(cache=True)
-def euler_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
-    """:func:`euler_model` on arrays.
-
-    Parameters
-    ----------
-    x : ndarray, shape (5,)
-        Estimate [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t_k (A, Wb, rad/s).
-    u_sa, u_sb : float
-        Stator voltage applied over [t_k, t_k+1), V.
-    params : ndarray
-        Packed motor parameters.
-    sample_period : float
-        T, s.
-    x_pred : ndarray, shape (5,)
-        Output: predicted state at t_k+1.
-    jacobian : ndarray, shape (5, 5)
-        Output: A = d x_pred / d x.
-    """
-    prediction, rows = euler_model((x[0], x[1], x[2], x[3], x[4]), u_sa, u_sb, params,
-                                   filter_constants(params, sample_period), sample_period)
-    _write(prediction, rows, x_pred, jacobian)
+_COSH_M1 = tuple(1.0 / math.factorial(2 * n) for n in range(1, 7))  # (cosh(qT) - 1) / z
+_SINH_M1 = tuple(1.0 / math.factorial(2 * n + 1) for n in range(1, 7))  # (sinh(qT)/(qT) - 1) / z
+_COS_M1 = tuple((-1.0) ** n / math.factorial(2 * n) for n in range(1, 7))  # (cos t - 1) / t^2
+_SIN = tuple((-1.0) ** n / math.factorial(2 * n + 1) for n in range(6))  # sin(t) / t
 
 
 @njit(cache=True, inline="always")
@@ -199,31 +113,119 @@ def _times_j(z, c):
 
 
 @njit(cache=True, inline="always")
-def _hyperbolic(q2, sample_period):
-    """cosh(qT) - 1, g = sinh(qT) / q and dg / d(q^2) for q^2 = ``q2`` (complex).
+def _series(z, z2, z4, c):
+    """sum_n c_n z^n for 6 real coefficients, lowest power first, given z^2 and
+    z^4 (Estrin's scheme: two levels of products instead of five in a row)."""
+    return ((c[0] + _scale(z, c[1])) + z2 * (c[2] + _scale(z, c[3]))
+            + z4 * (c[4] + _scale(z, c[5])))
 
-    Power series in z = q^2 T^2 for |z| <= :data:`ZOH_SERIES_BOUND`, else the
-    closed forms through q = sqrt(q2): cosh(qT) - 1 = 2 sinh^2(qT/2) and
-    sinh(qT) = 2 sinh(qT/2) cosh(qT/2) from expm1 of Re(qT)/2 and sin, cos of
-    Im(qT)/2, every term free of cancellation.
+
+@njit(cache=True, inline="always")
+def _series_real(t, t2, t4, c):
+    """:func:`_series` for real t."""
+    return (c[0] + c[1] * t) + t2 * (c[2] + c[3] * t) + t4 * (c[4] + c[5] * t)
+
+
+@njit(cache=True, inline="always")
+def euler_model(x, u_sa, u_sb, constants, sample_period):
+    """Forward-Euler filter model and its Jacobian (equations.md, "Filter model").
+
+    Parameters
+    ----------
+    x : tuple of 5 float
+        Estimate [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t_k (A, Wb, rad/s).
+    u_sa, u_sb : float
+        Stator voltage applied over [t_k, t_k+1), V.
+    constants : tuple of float
+        :func:`filter_constants` of the motor parameters and ``sample_period``.
+    sample_period : float
+        T, s.
+
+    Returns
+    -------
+    prediction : tuple of 5 float
+        x~ = x + T dx/dt at t_k+1 (the speed unchanged), dx/dt from the motor
+        model itself (:func:`imekf.motor.model.electrical_derivatives_from`).
+    jacobian : tuple of 20 float
+        Rows 0-3 of A = d x~ / d x, row by row.
+    """
+    T = sample_period
+    xi, eta, b, inv_tau_r, lm, _, _, _ = constants
+    i_sa, i_sb, psi_ra, psi_rb, w = x
+    d0, d1, d2, d3 = electrical_derivatives_from(i_sa, i_sb, psi_ra, psi_rb, w, u_sa, u_sb,
+                                                 xi, eta, b, inv_tau_r, lm)
+    prediction = (i_sa + T * d0, i_sb + T * d1, psi_ra + T * d2, psi_rb + T * d3, w)
+    jacobian = (
+        1.0 - xi * T, 0.0, eta * T * inv_tau_r, eta * T * w, eta * T * psi_rb,
+        0.0, 1.0 - xi * T, -eta * T * w, eta * T * inv_tau_r, -eta * T * psi_ra,
+        lm * T * inv_tau_r, 0.0, 1.0 - T * inv_tau_r, -T * w, -T * psi_rb,
+        0.0, lm * T * inv_tau_r, T * w, 1.0 - T * inv_tau_r, T * psi_ra,
+    )
+    return prediction, jacobian
+
+
+@njit(cache=True, inline="always")
+def _q2(w, constants):
+    """h = N_11 and q^2 = h^2 + m12 m21 at speed w (module docstring)."""
+    xi, eta, _, inv_tau_r, lm, _, _, _ = constants
+    h = complex(0.5 * (inv_tau_r - xi), -0.5 * w)
+    return h, h * h + _scale(complex(eta * inv_tau_r, -eta * w), lm * inv_tau_r)
+
+
+@njit(cache=True, inline="always")
+def _in_series_range(q2, theta, sample_period):
+    """|q2 T^2| and theta^2 within :data:`ZOH_SERIES_BOUND`?"""
+    z = _scale(q2, sample_period * sample_period)
+    return ((z.real * z.real + z.imag * z.imag <= ZOH_SERIES_BOUND * ZOH_SERIES_BOUND)
+            & (theta * theta <= ZOH_SERIES_BOUND))
+
+
+@njit(cache=True, inline="always")
+def zoh_in_series_range(w, constants, sample_period):
+    """Does :func:`zoh_model_series` hold at speed w (electrical rad/s)?"""
+    _, q2 = _q2(w, constants)
+    return _in_series_range(q2, 0.5 * w * sample_period, sample_period)
+
+
+@njit(cache=True, inline="always")
+def _series_functions(q2, theta, sample_period):
+    """(cosh(qT) - 1, g = sinh(qT) / q, dg / d(q^2)) and (cos(theta) - 1, sin(theta))
+    from the power series in z = q^2 T^2 and theta^2 (within the bound).
+
+    With C1 = (cosh(qT) - 1) / z and S1 = (sinh(qT) / (qT) - 1) / z:
+    sinh(qT) / (qT) = 1 + z S1, and its derivative in z is (C1 - S1) / 2.
     """
     T = sample_period
     z = _scale(q2, T * T)
-    if z.real * z.real + z.imag * z.imag <= ZOH_SERIES_BOUND * ZOH_SERIES_BOUND:
-        # with C1 = (cosh(qT) - 1) / z and S1 = (sinh(qT) / (qT) - 1) / z:
-        # sinh(qT) / (qT) = 1 + z S1, and its derivative in z is (C1 - S1) / 2
-        z2 = z * z
-        z4 = z2 * z2
-        c1 = _series(z, z2, z4, _COSH_M1)
-        s1 = _series(z, z2, z4, _SINH_M1)
-        return z * c1, _scale(1.0 + z * s1, T), _scale(c1 - s1, 0.5 * T * T * T)
-    # q = principal square root of q2 (|q2| is far from overflow for any motor)
+    z2 = z * z
+    z4 = z2 * z2
+    c1 = _series(z, z2, z4, _COSH_M1)
+    s1 = _series(z, z2, z4, _SINH_M1)
+    t2 = theta * theta
+    t4 = t2 * t2
+    t8 = t4 * t4
+    return ((z * c1, _scale(1.0 + z * s1, T), _scale(c1 - s1, 0.5 * T * T * T)),
+            (t2 * _series_real(t2, t4, t8, _COS_M1), theta * _series_real(t2, t4, t8, _SIN)))
+
+
+@njit(cache=True)
+def _closed_form_functions(q2, theta, sample_period):
+    """:func:`_series_functions` from the closed forms, for any q2 and theta.
+
+    q = sqrt(q2) (principal root); cosh(qT) - 1 = 2 sinh^2(qT/2) and
+    sinh(qT) = 2 sinh(qT/2) cosh(qT/2) from expm1 of Re(qT)/2 and sin, cos of
+    Im(qT)/2; cos(theta) - 1 = -2 sin^2(theta/2). Every term is free of
+    cancellation, except dg / d(q^2) = (T cosh(qT) - g) / (2 q^2) for |qT| -> 0
+    (not used there: the series cover |qT|^2 <= 1/16).
+    """
+    T = sample_period
     r = math.sqrt(q2.real * q2.real + q2.imag * q2.imag)
-    t = math.sqrt(0.5 * (r + abs(q2.real)))  # > 0 here
+    t = math.sqrt(0.5 * (r + abs(q2.real)))
+    t2 = 2.0 * t if t > 0.0 else 1.0  # q2 = 0 gives q = 0
     if q2.real >= 0.0:
-        q = complex(t, q2.imag / (2.0 * t))
+        q = complex(t, q2.imag / t2)
     else:
-        q = complex(abs(q2.imag) / (2.0 * t), math.copysign(t, q2.imag))
+        q = complex(abs(q2.imag) / t2, math.copysign(t, q2.imag))
     half_re = 0.5 * T * q.real
     half_im = 0.5 * T * q.imag
     em = math.expm1(half_re)  # sinh and cosh of half_re without cancellation
@@ -238,37 +240,103 @@ def _hyperbolic(q2, sample_period):
     inv_q = _scale(q.conjugate(), 1.0 / (q.real * q.real + q.imag * q.imag))
     g = _scale(sinh_half * cosh_half, 2.0) * inv_q
     dg_dq2 = (_scale(1.0 + ch_minus_1, T) - g) * _scale(inv_q * inv_q, 0.5)
-    return ch_minus_1, g, dg_dq2
+    sin_quarter = math.sin(0.5 * theta)
+    return ((ch_minus_1, g, dg_dq2),
+            (-2.0 * sin_quarter * sin_quarter, 2.0 * sin_quarter * math.cos(0.5 * theta)))
 
 
 @njit(cache=True, inline="always")
-def _half_turn(theta):
-    """cos(theta) - 1 and sin(theta), without cancellation: power series for
-    theta^2 <= :data:`ZOH_SERIES_BOUND`, else through sin and cos of theta / 2."""
-    t2 = theta * theta
-    if t2 <= ZOH_SERIES_BOUND:
-        t4 = t2 * t2
-        t8 = t4 * t4
-        return (t2 * _series_real(t2, t4, t8, _COS_M1),
-                theta * _series_real(t2, t4, t8, _SIN))
-    sin_half = math.sin(0.5 * theta)
-    return -2.0 * sin_half * sin_half, 2.0 * sin_half * math.cos(0.5 * theta)
+def _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions):
+    """The ZOH model and its Jacobian from h and the elementary functions
+    (:func:`_series_functions` or :func:`_closed_form_functions`).
+
+    The expressions of the module docstring, evaluated for speed:
+
+    - e^{sT} = e^sigma e^{j omega_r T/2} from the constants e^sigma and
+      e^sigma - 1; e ch - 1 = (e^{sT} - 1) + e^{sT} (cosh(qT) - 1), every term
+      free of cancellation;
+    - as m12 = -eta m22, det M = -rho m22 with rho = R_s / (sigma L_s), and
+      M^-1 = -(1/rho) [[1, eta], [-m21 / m22, m11 / m22]]: one division (by
+      |m22|^2) per step, none by det M;
+    - M_11 = -xi and M_21 = Lm / tau_r are real and dM/d omega_r is imaginary,
+      so their products are :func:`_scale` and :func:`_times_j`, not complex
+      products (the skipped terms are exact zeros).
+    """
+    T = sample_period
+    xi, eta, b, inv_tau_r, lm, exp_sigma, expm1_sigma, inv_rho = constants
+    (ch_minus_1, g, dg_dq2), (cos_m1, sin_half) = functions
+    w = x[4]
+    i0 = complex(x[0], x[1])
+    psi0 = complex(x[2], x[3])
+
+    # M = [[m11, m12], [m21, m22]] (m11, m21 real); d/d omega_r = [[0, -j eta], [0, j]]
+    m12 = complex(eta * inv_tau_r, -eta * w)
+    m21 = lm * inv_tau_r
+    m22 = complex(-inv_tau_r, w)
+    # dq2 = 2 h dh + dm12 m21 with dh = -j / 2
+    dq2 = complex(h.imag, -h.real - eta * m21)
+
+    e = complex(exp_sigma * (1.0 + cos_m1), exp_sigma * sin_half)  # e^{sT}
+    e_minus_1 = complex(expm1_sigma * (1.0 + cos_m1) + cos_m1, exp_sigma * sin_half)
+    ch = 1.0 + ch_minus_1  # cosh(qT)
+    dch_dq2 = _scale(g, 0.5 * T)  # d cosh(qT) / d(q^2) = T sinh(qT) / (2q)
+
+    # Phi = e (ch I + g N), N = [[h, m12], [m21, -h]]
+    eg = e * g
+    gh = g * h
+    p11 = e * (ch + gh)
+    p12 = eg * m12
+    p21 = _scale(eg, m21)
+    p22 = e * (ch - gh)
+
+    # Gamma u = M^-1 (Phi - I) [b u, 0]; Phi_11 - 1 = (e ch - 1) + e g h with
+    # e ch - 1 = (e - 1) + e (ch - 1), free of cancellation. As m12 = -eta m22,
+    # det M = -rho m22 (rho = R_s / (sigma L_s)) and
+    # M^-1 = -(1/rho) [[1, eta], [-m21 / m22, m11 / m22]]: one division, by |m22|^2
+    inv_m22 = _scale(m22.conjugate(), 1.0 / (m22.real * m22.real + m22.imag * m22.imag))
+    bu = complex(b * u_sa, b * u_sb)
+    w1 = (e_minus_1 + e * ch_minus_1 + eg * h) * bu
+    w2 = p21 * bu
+    gu1 = _scale(w1 + _scale(w2, eta), -inv_rho)
+    gu2 = (_scale(w1, m21 * inv_rho) + _scale(w2, xi * inv_rho)) * inv_m22
+    i1 = p11 * i0 + p12 * psi0 + gu1
+    psi1 = p21 * i0 + p22 * psi0 + gu2
+
+    # d Phi / d omega = T ds Phi + e (dch I + dg N + g dN), ds = j/2, dN = [[dh, dm12], [0, -dh]]
+    dch = dch_dq2 * dq2
+    dg = dg_dq2 * dq2
+    half_T = T * 0.5
+    g_dh = _times_j(g, -0.5)
+    dgh = dg * h
+    dp11 = _times_j(p11, half_T) + e * (dch + dgh + g_dh)
+    dp12 = _times_j(p12, half_T) + e * (dg * m12 + _times_j(g, -eta))
+    dp21 = _times_j(p21, half_T) + e * _scale(dg, m21)
+    dp22 = _times_j(p22, half_T) + e * (dch - dgh - g_dh)
+    # d(Gamma u) / d omega = M^-1 (dPhi [b u, 0] - dM Gamma u), dM Gamma u = j gu2 [-eta, 1]
+    # (whose part in the first row of M^-1 cancels exactly: dropped)
+    v1 = dp11 * bu
+    v2 = dp21 * bu
+    dgu1 = _scale(v1 + _scale(v2, eta), -inv_rho)
+    j_gu2 = _times_j(gu2, 1.0)
+    dgu2 = (_scale(v1 + _scale(j_gu2, eta), m21 * inv_rho)
+            + _scale(v2 - j_gu2, xi * inv_rho)) * inv_m22
+    di = dp11 * i0 + dp12 * psi0 + dgu1
+    dpsi = dp21 * i0 + dp22 * psi0 + dgu2
+
+    # the 2 x 2 blocks of A are multiplications by p11, p12, p21, p22
+    prediction = (i1.real, i1.imag, psi1.real, psi1.imag, w)
+    jacobian = (
+        p11.real, -p11.imag, p12.real, -p12.imag, di.real,
+        p11.imag, p11.real, p12.imag, p12.real, di.imag,
+        p21.real, -p21.imag, p22.real, -p22.imag, dpsi.real,
+        p21.imag, p21.real, p22.imag, p22.real, dpsi.imag,
+    )
+    return prediction, jacobian
 
 
 @njit(cache=True, inline="always")
 def zoh_model(x, u_sa, u_sb, constants, sample_period):
     """Exact zero-order-hold filter model (speed frozen over T) and its Jacobian.
-
-    The expressions of the module docstring, evaluated for speed:
-
-    - e^{sT} = e^sigma e^{j omega_r T/2} from the constant e^sigma and
-      cos - 1, sin of omega_r T / 2 (:func:`_half_turn`); cosh(qT) - 1 and
-      sinh(qT) / q as functions of q^2 (:func:`_hyperbolic`);
-      e ch - 1 = (e^{sT} - 1) + e^{sT} (cosh(qT) - 1), every term free of
-      cancellation;
-    - one division (by |det M|^2); M_11 = -xi and M_21 = Lm / tau_r are real and
-      dM/d omega_r is imaginary, so their products are :func:`_scale` and
-      :func:`_times_j`, not complex products (the skipped terms are exact zeros).
 
     Parameters
     ----------
@@ -288,98 +356,79 @@ def zoh_model(x, u_sa, u_sb, constants, sample_period):
     jacobian : tuple of 20 float
         Rows 0-3 of A = d x~ / d x, row by row.
     """
-    T = sample_period
-    xi, eta, b, inv_tau_r, lm, exp_sigma, expm1_sigma = constants
-    w = x[4]
-    i0 = complex(x[0], x[1])
-    psi0 = complex(x[2], x[3])
-    bu = complex(b * u_sa, b * u_sb)
-
-    # M = [[m11, m12], [m21, m22]] (m11, m21 real) and its derivative
-    # d/d omega_r = [[0, dm12], [0, dm22]] = [[0, -j eta], [0, j]]
-    m11 = -xi
-    m12 = complex(eta * inv_tau_r, -eta * w)
-    m21 = lm * inv_tau_r
-    m22 = complex(-inv_tau_r, w)
-
-    # s = tr M / 2 (s T = sigma + j w T / 2), N = M - sI = [[h, m12], [m21, -h]], N^2 = q^2 I
-    h = complex(0.5 * (m11 + inv_tau_r), -0.5 * w)
-    q2 = h * h + _scale(m12, m21)
-    # ds = dm22 / 2 = j / 2, dh = -dm22 / 2 = -j / 2, dq2 = 2 h dh + dm12 m21
-    dq2 = complex(h.imag, -h.real - eta * m21)
-
-    cos_m1, sin_half = _half_turn(0.5 * w * T)  # cos(w T / 2) - 1, sin(w T / 2)
-    e = complex(exp_sigma * (1.0 + cos_m1), exp_sigma * sin_half)  # e^{sT}
-    e_minus_1 = complex(expm1_sigma * (1.0 + cos_m1) + cos_m1, exp_sigma * sin_half)
-    ch_minus_1, g, dg_dq2 = _hyperbolic(q2, T)
-    ch = 1.0 + ch_minus_1  # cosh(qT)
-    dch_dq2 = _scale(g, 0.5 * T)  # d cosh(qT) / d(q^2) = T sinh(qT) / (2q)
-
-    # Phi = e (ch I + g N)
-    eg = e * g
-    p11 = e * (ch + g * h)
-    p12 = eg * m12
-    p21 = _scale(eg, m21)
-    p22 = e * (ch - g * h)
-
-    # Gamma u = M^-1 (Phi - I) [b u, 0]; Phi_11 - 1 = (e ch - 1) + e g h
-    det = _scale(m22, m11) - _scale(m12, m21)  # (R_s / (sigma L_s)) (1/tau_r - j omega_r)
-    inv_det = _scale(det.conjugate(), 1.0 / (det.real * det.real + det.imag * det.imag))
-    w1 = (e_minus_1 + e * ch_minus_1 + eg * h) * bu
-    w2 = p21 * bu
-    gu1 = (m22 * w1 - m12 * w2) * inv_det
-    gu2 = (_scale(w1, -m21) + _scale(w2, m11)) * inv_det
-
-    i1 = p11 * i0 + p12 * psi0 + gu1
-    psi1 = p21 * i0 + p22 * psi0 + gu2
-
-    # d Phi / d omega = T ds Phi + e (dch I + dg N + g dN), dN = [[dh, dm12], [0, -dh]]
-    dch = dch_dq2 * dq2
-    dg = dg_dq2 * dq2
-    half_T = T * 0.5
-    g_dh = _times_j(g, -0.5)
-    dp11 = _times_j(p11, half_T) + e * (dch + dg * h + g_dh)
-    dp12 = _times_j(p12, half_T) + e * (dg * m12 + _times_j(g, -eta))
-    dp21 = _times_j(p21, half_T) + e * _scale(dg, m21)
-    dp22 = _times_j(p22, half_T) + e * (dch - dg * h - g_dh)
-    # d(Gamma u) / d omega = M^-1 (dPhi [b u, 0] - dM Gamma u)
-    v1 = dp11 * bu - _times_j(gu2, -eta)
-    v2 = dp21 * bu - _times_j(gu2, 1.0)
-    dgu1 = (m22 * v1 - m12 * v2) * inv_det
-    dgu2 = (_scale(v1, -m21) + _scale(v2, m11)) * inv_det
-    di = dp11 * i0 + dp12 * psi0 + dgu1
-    dpsi = dp21 * i0 + dp22 * psi0 + dgu2
-
-    # the 2 x 2 blocks of A are multiplications by p11, p12, p21, p22
-    prediction = (i1.real, i1.imag, psi1.real, psi1.imag, w)
-    jacobian = (
-        p11.real, -p11.imag, p12.real, -p12.imag, di.real,
-        p11.imag, p11.real, p12.imag, p12.real, di.imag,
-        p21.real, -p21.imag, p22.real, -p22.imag, dpsi.real,
-        p21.imag, p21.real, p22.imag, p22.real, dpsi.imag,
-    )
-    return prediction, jacobian
-
-
-@njit(cache=True)
-def zoh_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
-    """:func:`zoh_model` on arrays; the arguments of :func:`euler_predict`."""
-    prediction, rows = zoh_model((x[0], x[1], x[2], x[3], x[4]), u_sa, u_sb,
-                                 filter_constants(params, sample_period), sample_period)
-    _write(prediction, rows, x_pred, jacobian)
+    theta = 0.5 * x[4] * sample_period
+    h, q2 = _q2(x[4], constants)
+    if _in_series_range(q2, theta, sample_period):
+        functions = _series_functions(q2, theta, sample_period)
+    else:
+        functions = _closed_form_functions(q2, theta, sample_period)
+    return _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions)
 
 
 @njit(cache=True, inline="always")
-def model(discretization, x, u_sa, u_sb, motor, constants, sample_period):
+def zoh_model_series(x, u_sa, u_sb, constants, sample_period):
+    """:func:`zoh_model` where :func:`zoh_in_series_range` holds: no branch and no
+    call, for loops that the compiler vectorizes (the batch's lanes)."""
+    theta = 0.5 * x[4] * sample_period
+    h, q2 = _q2(x[4], constants)
+    return _zoh_with(x, u_sa, u_sb, constants, sample_period, h,
+                     _series_functions(q2, theta, sample_period))
+
+
+@njit(cache=True, inline="always")
+def model(discretization, x, u_sa, u_sb, constants, sample_period):
     """:func:`zoh_model` or :func:`euler_model` by code (:data:`ZOH` or :data:`EULER`)."""
     if discretization == ZOH:
         return zoh_model(x, u_sa, u_sb, constants, sample_period)
-    return euler_model(x, u_sa, u_sb, motor, constants, sample_period)
+    return euler_model(x, u_sa, u_sb, constants, sample_period)
+
+
+@njit(cache=True)
+def _write(prediction, jacobian, x_pred, A):
+    """Store a model's tuples into x_pred (5,) and A (5, 5)."""
+    for i in range(5):
+        x_pred[i] = prediction[i]
+    for i in range(4):
+        for j in range(5):
+            A[i, j] = jacobian[5 * i + j]
+    for j in range(4):
+        A[4, j] = 0.0
+    A[4, 4] = 1.0
 
 
 @njit(cache=True)
 def predict(discretization, x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
-    """:func:`model` on arrays: dispatch on the discretization code."""
+    """:func:`model` on arrays.
+
+    Parameters
+    ----------
+    discretization : int
+        :data:`EULER` or :data:`ZOH`.
+    x : ndarray, shape (5,)
+        Estimate [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t_k (A, Wb, rad/s).
+    u_sa, u_sb : float
+        Stator voltage applied over [t_k, t_k+1), V.
+    params : ndarray
+        Packed motor parameters.
+    sample_period : float
+        T, s.
+    x_pred : ndarray, shape (5,)
+        Output: predicted state at t_k+1.
+    jacobian : ndarray, shape (5, 5)
+        Output: A = d x_pred / d x.
+    """
     prediction, rows = model(discretization, (x[0], x[1], x[2], x[3], x[4]), u_sa, u_sb,
-                             params, filter_constants(params, sample_period), sample_period)
+                             filter_constants(params, sample_period), sample_period)
     _write(prediction, rows, x_pred, jacobian)
+
+
+@njit(cache=True)
+def euler_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
+    """:func:`euler_model` on arrays (the arguments of :func:`predict` after its first)."""
+    predict(EULER, x, u_sa, u_sb, params, sample_period, x_pred, jacobian)
+
+
+@njit(cache=True)
+def zoh_predict(x, u_sa, u_sb, params, sample_period, x_pred, jacobian):
+    """:func:`zoh_model` on arrays (the arguments of :func:`predict` after its first)."""
+    predict(ZOH, x, u_sa, u_sb, params, sample_period, x_pred, jacobian)

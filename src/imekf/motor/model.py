@@ -84,7 +84,15 @@ def electrical_derivatives(i_sa, i_sb, psi_ra, psi_rb, omega_r, u_sa, u_sb, para
         (d i_sa/dt, d i_sb/dt) in A/s, (d psi_ra/dt, d psi_rb/dt) in Wb/s.
     """
     xi, eta, b, inv_tau_r = model_coefficients(params)
-    lm = params[LM]
+    return electrical_derivatives_from(i_sa, i_sb, psi_ra, psi_rb, omega_r, u_sa, u_sb,
+                                       xi, eta, b, inv_tau_r, params[LM])
+
+
+@njit(cache=True, inline="always")
+def electrical_derivatives_from(i_sa, i_sb, psi_ra, psi_rb, omega_r, u_sa, u_sb, xi, eta, b,
+                                inv_tau_r, lm):
+    """:func:`electrical_derivatives` from the coefficients of :func:`model_coefficients`
+    and Lm (H): the equations themselves, for loops that compute the coefficients once."""
     d_i_sa = -xi * i_sa + eta * inv_tau_r * psi_ra + eta * omega_r * psi_rb + b * u_sa
     d_i_sb = -xi * i_sb - eta * omega_r * psi_ra + eta * inv_tau_r * psi_rb + b * u_sb
     d_psi_ra = lm * inv_tau_r * i_sa - inv_tau_r * psi_ra - omega_r * psi_rb
