@@ -18,7 +18,7 @@ import numpy as np
 
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators import ekf_kernel as kernel
-from imekf.estimators.filter_model import DISCRETIZATIONS
+from imekf.estimators.filter_model import DISCRETIZATIONS, filter_constants
 from imekf.motor.parameters import MotorParameters
 
 DEFAULT_SAMPLE_PERIOD = 100e-6
@@ -287,7 +287,7 @@ class ExtendedKalmanFilter:
     def __init__(self, motor: MotorParameters, config: EkfConfig | None = None):
         self.motor = motor
         self.config = EkfConfig() if config is None else config
-        self._params = motor.pack()
+        self._constants = filter_constants(motor.pack(), self.config.sample_period)
         self._Q = self.config.process_noise
         self._R = self.config.measurement_covariance
         self._innovation = np.zeros(2)
@@ -357,7 +357,7 @@ class ExtendedKalmanFilter:
         status = kernel.ekf_step(
             self.state, self.covariance, float(applied_voltage[0]), float(applied_voltage[1]),
             float(measured_current[0]), float(measured_current[1]), self._Q, self._R,
-            self._params, self.config.sample_period, self.config.discretization_code,
+            self._constants, self.config.sample_period, self.config.discretization_code,
             self._innovation,
         )
         self.step_count += 1

@@ -402,7 +402,7 @@ def measurement_update(x, P, y_a, y_b, R, innovation):
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, sample_period, discretization,
+def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, constants, sample_period, discretization,
              innovation):
     """One EKF step in place: predict over [t_k, t_k+1) with u_k, correct with y_k+1.
 
@@ -420,8 +420,9 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, sample_period, discretiza
         Process noise covariance per step (A^2, Wb^2, (rad/s)^2), symmetric.
     R : ndarray, shape (2, 2)
         Measurement noise covariance, A^2, symmetric.
-    params : ndarray
-        Packed motor parameters (the filter's model of the motor).
+    constants : tuple of float
+        :func:`~.filter_model.filter_constants` of the packed motor parameters
+        (the filter's model of the motor) and ``sample_period``.
     sample_period : float
         T, s.
     discretization : int
@@ -436,8 +437,7 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, params, sample_period, discretiza
         values (a singular innovation covariance leaves the prediction).
     """
     state, p = _prediction((x[0], x[1], x[2], x[3], x[4]), lower_triangle(P), u_sa, u_sb,
-                           lower_triangle(Q), filter_constants(params, sample_period),
-                           sample_period,
+                           lower_triangle(Q), constants, sample_period,
                            discretization)
     state, p, e, ok = correction(state, p, y_a, y_b, (R[0, 0], R[1, 0], R[1, 1]))
     for i in range(N_STATES):

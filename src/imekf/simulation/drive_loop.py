@@ -47,6 +47,7 @@ from imekf.control.foc import (
 from imekf.control.transforms import clarke, inverse_clarke
 from imekf.estimators.choice import EKF
 from imekf.estimators.ekf_kernel import OK, ekf_step
+from imekf.estimators.filter_model import filter_constants
 from imekf.estimators.flux_models import flux_model_step
 from imekf.estimators.variants import EKF_LOAD, EKF_RR_SENSORLESS, variant_step
 from imekf.inverter.svm import (
@@ -190,6 +191,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
     offset_b = drive[D_OFFSET_B]
 
     innovation = np.zeros(2)
+    constants = filter_constants(model_params, T)
     work_z = np.zeros((4, Pz.shape[0], Pz.shape[0]))
     innovation_z = np.zeros(3)
     rk4_work = np.zeros((5, 5))
@@ -214,7 +216,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
             u_f_beta = memory[M_U_FILTER_BETA]
             if estimator == EKF:
                 status = ekf_step(x_hat, P, u_f_alpha, u_f_beta, y_alpha, y_beta, Q, R,
-                                  model_params, T, discretization, innovation)
+                                  constants, T, discretization, innovation)
             elif estimator <= EKF_RR_SENSORLESS:
                 status = variant_step(estimator, z, Pz, u_f_alpha, u_f_beta, y_alpha, y_beta,
                                       x[4], Qz, Rz, model_params, T, work_z, innovation_z)
