@@ -54,9 +54,9 @@ def _reference(params, q, r, x0, p0, voltage, current, config):
     return status, index, states, diagonal, P
 
 
-# The lanes follow the kernel's formulas without its fused multiply-adds and with the
-# closed forms of the ZOH functions instead of its power series: equal to rounding,
-# which the filter's start-up transient amplifies to about 1e-12 of the speed scale.
+# The lanes run the kernel's functions, but LLVM may fuse other multiply-adds in the
+# vector loop than in the scalar one: equal to rounding, which the filter's start-up
+# transient amplifies to a few 1e-12 of the speed scale.
 AGREEMENT = 1e-10
 
 

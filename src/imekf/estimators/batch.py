@@ -5,13 +5,13 @@ shared record), each with its own motor parameters, Q and R diagonals, initial
 state and covariance, in one compiled call that spreads the filters over the
 CPU cores (Numba ``prange``; the thread count is Numba's, or ``threads``).
 Groups of :data:`~imekf.estimators.batch_lanes.LANES` filters run side by side
-in SIMD lanes (:mod:`imekf.estimators.batch_lanes`: the same arithmetic as the
-kernel, vectorized across filters); the filters left over run the compiled
-loop of :func:`~imekf.estimators.ekf.run_ekf`
-(:func:`~imekf.estimators.ekf_kernel.run_rows`). Either way a member's
-estimates are the numbers ``run_ekf`` gives on its data and settings (to
-1e-12 relative; on the machines measured, to the bit). A member that diverges
-is reported in :attr:`BatchResult.status`; the others carry on.
+in SIMD lanes (:mod:`imekf.estimators.batch_lanes`: the kernel's own step,
+vectorized across filters); the filters left over run the compiled loop of
+:func:`~imekf.estimators.ekf.run_ekf` (:func:`~imekf.estimators.ekf_kernel.run_rows`).
+Either way a member's estimates are the numbers ``run_ekf`` gives on its data
+and settings, to rounding (the lanes may fuse other multiply-adds than the
+scalar loop: about 1e-12 of the speed). A member that diverges is reported in
+:attr:`BatchResult.status`; the others carry on.
 """
 
 from __future__ import annotations
