@@ -338,23 +338,8 @@ def _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions):
 def zoh_model(x, u_sa, u_sb, constants, sample_period):
     """Exact zero-order-hold filter model (speed frozen over T) and its Jacobian.
 
-    Parameters
-    ----------
-    x : tuple of 5 float
-        Estimate [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t_k (A, Wb, rad/s).
-    u_sa, u_sb : float
-        Stator voltage applied over [t_k, t_k+1), V.
-    constants : tuple of float
-        :func:`filter_constants` of the motor parameters and ``sample_period``.
-    sample_period : float
-        T, s.
-
-    Returns
-    -------
-    prediction : tuple of 5 float
-        x~ at t_k+1 (the speed unchanged).
-    jacobian : tuple of 20 float
-        Rows 0-3 of A = d x~ / d x, row by row.
+    Arguments and results as :func:`euler_model`: the prediction x~ at t_k+1
+    (the speed unchanged) and rows 0-3 of A = d x~ / d x, as tuples.
     """
     theta = 0.5 * x[4] * sample_period
     h, q2 = _q2(x[4], constants)
