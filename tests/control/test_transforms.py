@@ -13,6 +13,7 @@ from imekf.control.transforms import (
     inverse_park,
     limit_vector,
     park,
+    polar,
 )
 from imekf.errors import ParameterError
 
@@ -116,3 +117,12 @@ def test_limit_vector(x, y, limit):
 def test_limit_vector_rejects_negative_limit():
     with pytest.raises(ParameterError):
         limit_vector(1.0, 0.0, -1.0)
+
+
+@given(st.floats(0.0, 1e3), st.floats(-np.pi, np.pi))
+def test_polar_inverts_the_polar_form(magnitude, angle):
+    vectors = np.array([[magnitude * np.cos(angle), magnitude * np.sin(angle)]])
+    got_magnitude, got_angle = polar(vectors)
+    assert got_magnitude[0] == pytest.approx(magnitude, rel=1e-12, abs=1e-12)
+    if magnitude > 1e-6:
+        assert np.cos(got_angle[0] - angle) == pytest.approx(1.0, abs=1e-9)

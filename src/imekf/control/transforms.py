@@ -167,3 +167,22 @@ def limit_vector(x: float, y: float, limit: float) -> tuple[float, float]:
         return 1.0 * x, 1.0 * y
     scale = limit / magnitude
     return x * scale, y * scale
+
+
+def polar(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Magnitude and angle of alpha-beta vectors.
+
+    Parameters
+    ----------
+    vectors : ndarray, shape (N, 2)
+        Alpha and beta components (any unit, e.g. Wb for a flux).
+
+    Returns
+    -------
+    magnitude : ndarray, shape (N,)
+        In the unit of ``vectors``.
+    angle : ndarray, shape (N,)
+        Angle from the alpha axis, rad in (-pi, pi].
+    """
+    return (np.hypot(vectors[:, 0], vectors[:, 1]),
+            np.arctan2(vectors[:, 1], vectors[:, 0]))

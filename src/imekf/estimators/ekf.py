@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from imekf.control.transforms import polar
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators import ekf_kernel as kernel
 from imekf.estimators.filter_model import DISCRETIZATIONS, filter_constants
@@ -166,12 +167,12 @@ class EkfResult:
     @property
     def flux_magnitude(self) -> np.ndarray:
         """|psi_r|, Wb."""
-        return np.hypot(self.rotor_flux[:, 0], self.rotor_flux[:, 1])
+        return polar(self.rotor_flux)[0]
 
     @property
     def flux_angle(self) -> np.ndarray:
         """Rotor flux angle in the stationary frame, rad in (-pi, pi]."""
-        return np.arctan2(self.rotor_flux[:, 1], self.rotor_flux[:, 0])
+        return polar(self.rotor_flux)[1]
 
     @property
     def speed_rpm(self) -> np.ndarray:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from imekf.control.foc import make_controller_state, pack_controller
+from imekf.control.transforms import polar
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators import ekf_kernel
 from imekf.estimators.choice import EstimatorSettings, check_estimator, initial_arrays
@@ -382,22 +383,22 @@ class DriveResult:
     @property
     def flux_magnitude(self) -> np.ndarray:
         """True |psi_r|, Wb."""
-        return np.hypot(self.rotor_flux[:, 0], self.rotor_flux[:, 1])
+        return polar(self.rotor_flux)[0]
 
     @property
     def flux_angle(self) -> np.ndarray:
         """True rotor-flux angle, rad in (-pi, pi]."""
-        return np.arctan2(self.rotor_flux[:, 1], self.rotor_flux[:, 0])
+        return polar(self.rotor_flux)[1]
 
     @property
     def estimated_flux_magnitude(self) -> np.ndarray:
         """Estimated |psi_r|, Wb."""
-        return np.hypot(self.estimated_flux[:, 0], self.estimated_flux[:, 1])
+        return polar(self.estimated_flux)[0]
 
     @property
     def estimated_flux_angle(self) -> np.ndarray:
         """Estimated rotor-flux angle, rad in (-pi, pi]."""
-        return np.arctan2(self.estimated_flux[:, 1], self.estimated_flux[:, 0])
+        return polar(self.estimated_flux)[1]
 
     @property
     def flux_angle_error(self) -> np.ndarray:
