@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from imekf.io.motor_file import load_motor
+from imekf.motor.motor_file import load_motor
 from imekf.motor.plant import simulate_open_loop, sinusoidal_voltage
 from imekf.motor.steady_state import operating_point_at_speed
 

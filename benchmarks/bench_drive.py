@@ -19,11 +19,11 @@ import json
 import time
 from pathlib import Path
 
-from imekf.io.motor_file import load_motor
-from imekf.io.scenario_file import load_scenario
+from imekf.motor.motor_file import load_motor
 from imekf.reports.drive_report import drive_metrics
 from imekf.scenarios.batch import run_scenarios
 from imekf.scenarios.scenario import run_scenario
+from imekf.scenarios.scenario_file import load_scenario
 from imekf.simulation.drive import DriveConfig, simulate_drive
 from imekf.simulation.profiles import Profile
 

@@ -63,7 +63,7 @@ from imekf.estimators.filter_model import (  # noqa: E402
     predict,
     zoh_predict,
 )
-from imekf.io.motor_file import load_motor  # noqa: E402
+from imekf.motor.motor_file import load_motor  # noqa: E402
 
 MODELS = {"euler": euler_predict, "zoh": zoh_predict}
 C = np.hstack([np.eye(2), np.zeros((2, 3))])

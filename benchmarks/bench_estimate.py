@@ -27,8 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from sim_data import measured_alpha_beta  # noqa: E402
 
-from imekf.io.motor_file import load_motor  # noqa: E402
 from imekf.io.tables import write_table  # noqa: E402
+from imekf.motor.motor_file import load_motor  # noqa: E402
 from imekf.motor.plant import simulate_open_loop, sinusoidal_voltage  # noqa: E402
 
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from imekf.io.motor_file import load_motor
+from imekf.motor.motor_file import load_motor
 
 
 @pytest.fixture(scope="session")

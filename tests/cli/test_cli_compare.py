@@ -7,8 +7,8 @@ import pytest
 
 from imekf.cli.main import main
 from imekf.estimators.choice import ESTIMATORS
-from imekf.io.scenario_file import library_names, load_scenario
 from imekf.scenarios.scenario import run_scenario
+from imekf.scenarios.scenario_file import library_names, load_scenario
 
 
 def test_every_cell_of_a_shortened_grid_runs(tmp_path, capsys):

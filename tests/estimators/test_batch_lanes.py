@@ -143,7 +143,7 @@ def test_lanes_run_uncompiled():
         import numpy as np
         sys.path.insert(0, "tests")
         from sim_data import loaded_steady_state_log
-        from imekf.io.motor_file import load_motor
+        from imekf.motor.motor_file import load_motor
         from imekf.estimators.ekf import EkfConfig
         from imekf.estimators.batch import run_ekf_batch
         from imekf.estimators.batch_lanes import LANES

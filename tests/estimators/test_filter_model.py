@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 from scipy.linalg import expm
 
 from imekf.estimators.filter_model import euler_predict, zoh_predict
-from imekf.io.motor_file import load_motor
 from imekf.motor.model import electrical_derivatives
+from imekf.motor.motor_file import load_motor
 
 MOTORS = {name: load_motor(name).pack() for name in ("paper-2.2kw", "motulator-2.2kw")}
 

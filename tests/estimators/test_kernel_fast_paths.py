@@ -21,8 +21,8 @@ from sim_data import loaded_steady_state_log
 from imekf.estimators import ekf_kernel as kernel
 from imekf.estimators import filter_model as fm
 from imekf.estimators.ekf import EkfConfig, ExtendedKalmanFilter, run_ekf
-from imekf.io.motor_file import load_motor
 from imekf.motor.model import electrical_derivatives, model_coefficients
+from imekf.motor.motor_file import load_motor
 from imekf.motor.parameters import LM
 
 MOTORS = {name: load_motor(name).pack() for name in ("paper-2.2kw", "motulator-2.2kw",

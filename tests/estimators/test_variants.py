@@ -18,7 +18,7 @@ from imekf.estimators.variants import (
     rotor_resistance_predict,
     variant_step,
 )
-from imekf.io.motor_file import load_motor
+from imekf.motor.motor_file import load_motor
 
 PARAMS = load_motor("motulator-2.2kw").pack()
 states6 = st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(-1.2, 1.2),

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from imekf.control.transforms import clarke
 from imekf.errors import ParameterError
+from imekf.frames import clarke
 from imekf.inverter.svm import (
     MAX_SWITCHED_SEGMENTS,
     average_voltage,

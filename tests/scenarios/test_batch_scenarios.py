@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from imekf.io.scenario_file import load_scenario
 from imekf.scenarios.batch import run_scenarios
 from imekf.scenarios.scenario import run_scenario
+from imekf.scenarios.scenario_file import load_scenario
 
 
 def test_parallel_runs_equal_serial_runs():

@@ -3,7 +3,7 @@
 import pytest
 
 from imekf.errors import ImekfError
-from imekf.io.scenario_file import library_names, load_scenario, scenario_from_mapping
+from imekf.scenarios.scenario_file import library_names, load_scenario, scenario_from_mapping
 
 
 @pytest.mark.parametrize("name", library_names())

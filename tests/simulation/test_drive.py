@@ -231,7 +231,7 @@ def test_runs_uncompiled():
     of 1e-13 A into whole codes, and the loop amplifies them)."""
     code = (
         "import numpy as np\n"
-        "from imekf.io.motor_file import load_motor\n"
+        "from imekf.motor.motor_file import load_motor\n"
         "from imekf.simulation import DriveConfig, simulate_drive\n"
         "m = load_motor('motulator-2.2kw')\n"
         "for inverter in ('averaged', 'switched'):\n"

@@ -10,11 +10,11 @@ from imekf.errors import ImekfError
 
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
+    from imekf.estimators.config_file import read_ekf_config
     from imekf.estimators.ekf import EkfConfig, run_ekf
-    from imekf.io.config_file import read_ekf_config
     from imekf.io.logs import read_log
-    from imekf.io.motor_file import load_motor
     from imekf.io.tables import write_table
+    from imekf.motor.motor_file import load_motor
     from imekf.reports.estimate_report import estimate_columns, plot_estimate, summary_text
 
     motor = load_motor(args.motor)
@@ -115,8 +115,8 @@ def _report_divergence(result) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import time
 
-    from imekf.io.scenario_file import load_scenario
     from imekf.reports.run_report import metrics_table, write_run
+    from imekf.scenarios.scenario_file import load_scenario
 
     scenario = load_scenario("paper-startup")
     if args.euler:
@@ -140,11 +140,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from imekf.io.scenario_file import load_scenario
     from imekf.reports.run_report import metrics_table, write_run
+    from imekf.scenarios.scenario_file import load_scenario
 
     if args.list or args.scenario is None:
-        from imekf.io.scenario_file import library_names, scenario_library_path
+        from imekf.scenarios.scenario_file import library_names, scenario_library_path
 
         if args.scenario is None and not args.list:
             raise ImekfError("give a scenario name or .toml file (imekf simulate --list)")
@@ -202,7 +202,6 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     from imekf.estimators.choice import ESTIMATORS, check_estimator
     from imekf.io.atomic import atomic_write_text
-    from imekf.io.scenario_file import library_names, load_scenario
     from imekf.io.tables import write_table
     from imekf.reports.compare_report import (
         cell_metrics,
@@ -211,6 +210,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         plot_scenario,
     )
     from imekf.scenarios.batch import run_scenarios
+    from imekf.scenarios.scenario_file import library_names, load_scenario
 
     scenario_names = args.scenarios or library_names()
     estimators = args.estimators or list(ESTIMATORS)

@@ -15,7 +15,7 @@ from imekf.errors import ImekfError
 
 
 def _cmd_motor(args: argparse.Namespace) -> int:
-    from imekf.io.motor_file import load_motor, preset_names
+    from imekf.motor.motor_file import load_motor, preset_names
     from imekf.reports.motor_report import motor_report_text, plot_torque_speed
 
     if args.list:

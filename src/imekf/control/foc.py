@@ -36,7 +36,7 @@ signals into an array of ``N_OUTPUTS`` slots (``O_*``).
 
 The motor equations themselves are not written here: torque, flux and
 synchronous speed come from :mod:`imekf.motor.model`, the voltage limit from
-:mod:`imekf.inverter.svm`, the transforms from :mod:`imekf.control.transforms`.
+:mod:`imekf.inverter.svm`, the transforms from :mod:`imekf.frames`.
 """
 
 from __future__ import annotations
@@ -47,8 +47,8 @@ import numpy as np
 from numba import njit
 
 from imekf.control.pi import pi_step
-from imekf.control.transforms import inverse_park, limit_vector, park
 from imekf.errors import ParameterError
+from imekf.frames import inverse_park, limit_vector, park
 from imekf.inverter.svm import limit_voltage
 from imekf.motor.model import electrical_derivatives, electromagnetic_torque, model_coefficients
 from imekf.motor.parameters import INERTIA, LM, LR, POLE_PAIRS

@@ -19,7 +19,7 @@ limit as soon as the error changes sign.
 The state is passed in and returned explicitly so the function can be called
 from compiled simulation loops; it is compiled with numba and works on float
 scalars.  The vector limit for d-q current references is
-:func:`imekf.control.transforms.limit_vector`.
+:func:`imekf.frames.limit_vector`.
 """
 
 from __future__ import annotations

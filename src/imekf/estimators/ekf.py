@@ -16,10 +16,10 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from imekf.control.transforms import polar
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators import ekf_kernel as kernel
 from imekf.estimators.filter_model import DISCRETIZATIONS, filter_constants
+from imekf.frames import polar
 from imekf.motor.parameters import MotorParameters
 
 DEFAULT_SAMPLE_PERIOD = 100e-6

@@ -5,7 +5,7 @@ Conventions
 * Voltages are in V, currents in A, times in s; duty cycles are
   dimensionless in [0, 1].
 * Alpha-beta quantities use the amplitude-invariant Clarke transform of
-  :mod:`imekf.control.transforms`.  The pole voltages (leg output to the
+  :mod:`imekf.frames`.  The pole voltages (leg output to the
   negative DC rail) are ``d * u_dc`` on average; their common-mode part does
   not reach a star-connected machine with isolated neutral and drops out of
   the alpha-beta voltage.
@@ -32,8 +32,8 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
-from imekf.control.transforms import clarke, inverse_clarke, limit_vector
 from imekf.errors import ParameterError
+from imekf.frames import clarke, inverse_clarke, limit_vector
 
 MAX_SWITCHED_SEGMENTS = 7
 """Most segments :func:`switched_segments` can write in one period.

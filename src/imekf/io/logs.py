@@ -361,7 +361,7 @@ def _clarke_stack(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
 
     ``alpha = (2a - b - c) / 3``, ``beta = (b - c) / sqrt(3)`` (zero sequence removed).
     """
-    from imekf.control.transforms import clarke  # numba import only for phase logs
+    from imekf.frames import clarke  # numba import only for phase logs
 
     alpha, beta = clarke(a, b, c)
     return np.column_stack((alpha, beta))

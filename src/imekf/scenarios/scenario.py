@@ -2,7 +2,7 @@
 
 Scenarios are data (:class:`Scenario`); the shipped ones are TOML files in
 ``scenarios/library/`` that a user can copy and edit (format in
-:mod:`imekf.io.scenario_file`). :func:`run_scenario` runs one through the
+:mod:`imekf.scenarios.scenario_file`). :func:`run_scenario` runs one through the
 closed-loop simulation.
 """
 

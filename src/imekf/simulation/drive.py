@@ -20,11 +20,11 @@ from dataclasses import dataclass, field, fields, replace
 import numpy as np
 
 from imekf.control.foc import make_controller_state, pack_controller
-from imekf.control.transforms import polar
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators import ekf_kernel
 from imekf.estimators.choice import EstimatorSettings, check_estimator, initial_arrays
 from imekf.estimators.ekf import EkfConfig
+from imekf.frames import polar
 from imekf.inverter.svm import limit_voltage
 from imekf.motor.parameters import MotorParameters
 from imekf.motor.plant import substeps_for

@@ -44,12 +44,12 @@ from imekf.control.foc import (
     O_U_BETA,
     foc_step,
 )
-from imekf.control.transforms import clarke, inverse_clarke
 from imekf.estimators.choice import EKF
 from imekf.estimators.ekf_kernel import OK, ekf_step
 from imekf.estimators.filter_model import filter_constants
 from imekf.estimators.flux_models import flux_model_step
 from imekf.estimators.variants import EKF_LOAD, EKF_RR_SENSORLESS, variant_step
+from imekf.frames import clarke, inverse_clarke
 from imekf.inverter.svm import (
     MAX_SWITCHED_SEGMENTS,
     average_voltage,

@@ -7,7 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from imekf.control.transforms import (
+from imekf.errors import ParameterError
+from imekf.frames import (
     clarke,
     inverse_clarke,
     inverse_park,
@@ -15,7 +16,6 @@ from imekf.control.transforms import (
     park,
     polar,
 )
-from imekf.errors import ParameterError
 
 values = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False)
 angles = st.floats(min_value=-20.0, max_value=20.0, allow_nan=False)

@@ -31,7 +31,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.io.config_file import check_keys, read_named_toml, read_toml, shipped_names
+from imekf.io.toml_file import check_keys, read_named_toml, read_toml, shipped_names
 from imekf.motor.parameters import MotorParameters, RatedValues
 
 MOTOR_KEYS = (

@@ -47,13 +47,9 @@ from pathlib import Path
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.estimators.choice import EstimatorSettings
-from imekf.io.config_file import (
-    check_keys,
-    ekf_config_from_mapping,
-    read_named_toml,
-    shipped_names,
-)
-from imekf.io.motor_file import load_motor
+from imekf.estimators.config_file import ekf_config_from_mapping
+from imekf.io.toml_file import check_keys, read_named_toml, shipped_names
+from imekf.motor.motor_file import load_motor
 from imekf.scenarios.scenario import Scenario
 from imekf.simulation.drive import DriveConfig
 from imekf.simulation.profiles import Profile

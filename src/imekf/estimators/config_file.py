@@ -1,0 +1,53 @@
+"""Configuration files (TOML) for the estimator and the drive.
+
+An EKF configuration file holds one ``[ekf]`` table whose keys are the fields
+of :class:`imekf.estimators.ekf.EkfConfig` (SI units, variances per sample)::
+
+    [ekf]
+    sample_period = 1e-4             # s
+    discretization = "zoh"           # or "euler" (the paper's)
+    process_noise_current = 4e-4     # A^2
+    process_noise_flux = 1e-8        # Wb^2
+    process_noise_speed = 0.25       # (electrical rad/s)^2
+    measurement_noise = 2.5e-3       # A^2
+    initial_covariance = [1, 1, 0.1, 0.1, 40000]
+    initial_state = [0, 0, 0, 0, 0]  # A, A, Wb, Wb, electrical rad/s
+
+Keys left out keep their defaults. An unknown key is an error that names it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from pathlib import Path
+
+from imekf.errors import InputDataError, ParameterError
+from imekf.estimators.ekf import EkfConfig
+from imekf.io.toml_file import check_keys, read_toml
+
+
+def ekf_config_from_mapping(table: dict, where: str = "[ekf]",
+                            base: EkfConfig | None = None) -> EkfConfig:
+    """An :class:`EkfConfig` from the keys of an ``[ekf]`` table over ``base``."""
+    base = EkfConfig() if base is None else base
+    names = [f.name for f in fields(EkfConfig)]
+    check_keys(table, names, where)
+    values = dict(table)
+    for key in ("initial_covariance", "initial_state"):
+        if key in values:
+            if not isinstance(values[key], list):
+                raise InputDataError(f"{where}: {key} must be a list of 5 numbers")
+            values[key] = tuple(values[key])
+    try:
+        return base.with_changes(**values)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
+
+
+def read_ekf_config(path: str | Path, base: EkfConfig | None = None) -> EkfConfig:
+    """Read an EKF configuration file (one ``[ekf]`` table)."""
+    data = read_toml(path)
+    check_keys(data, ["ekf"], str(path))
+    if "ekf" not in data or not isinstance(data["ekf"], dict):
+        raise InputDataError(f"{path}: no [ekf] table")
+    return ekf_config_from_mapping(data["ekf"], f"{path} [ekf]", base)
