@@ -95,7 +95,7 @@ def kernel_run(params, voltage, current, config: EkfConfig) -> None:
         _OUTPUTS.update(rows=n, arrays=(np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2))))
     kernel.run_sequence(np.array(config.initial_state), config.initial_covariance_matrix,
                         voltage, current, config.process_noise, config.measurement_covariance,
-                        params, config.sample_period, config.discretization_code, 0, n,
+                        params, config.resolved_sample_period, config.discretization_code, 0, n,
                         *_OUTPUTS["arrays"])
 
 
@@ -104,7 +104,7 @@ def filterpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
     from filterpy.kalman import ExtendedKalmanFilter
 
     model = MODELS[config.discretization]
-    T = config.sample_period
+    T = config.resolved_sample_period
     ekf = ExtendedKalmanFilter(dim_x=5, dim_z=2)
     ekf.x = np.array(config.initial_state).reshape(5, 1)
     ekf.P = config.initial_covariance_matrix
@@ -138,7 +138,7 @@ def filterpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
 def numpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
     """A plain NumPy EKF: general products, Joseph form, Cholesky health check."""
     model = MODELS[config.discretization]
-    T = config.sample_period
+    T = config.resolved_sample_period
     Q, R = config.process_noise, config.measurement_covariance
     eye = np.eye(5)
     x = np.array(config.initial_state)
@@ -212,7 +212,7 @@ def _loop_health(states, P):
 def components(motor, voltage, current, result, repeats: int) -> dict:
     """ns per call of each piece of a step."""
     config = result.config
-    T = config.sample_period
+    T = config.resolved_sample_period
     params = motor.pack()
     constants = filter_constants(params, T)
     states = np.ascontiguousarray(estimates(result))
@@ -265,7 +265,7 @@ def main() -> None:
 
     start = time.perf_counter()
     motor = load_motor("motulator-2.2kw")
-    T = EkfConfig().sample_period
+    T = EkfConfig().resolved_sample_period
     voltage, current, _ = loaded_steady_state_log(motor, motor.rated_torque,
                                                   duration=args.samples * T, settle=0.5)
     params = motor.pack()

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from imekf.cli.main import main
-from imekf.estimators.choice import ESTIMATORS
+from imekf.estimators.registry import REGISTRY
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import library_names, load_scenario
 
@@ -15,8 +15,8 @@ def test_every_cell_of_a_shortened_grid_runs(tmp_path, capsys):
     assert main(["compare", "--duration", "0.8", "--out", str(tmp_path), "--no-progress"]) == 0
     with open(tmp_path / "comparison.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == len(library_names()) * len(ESTIMATORS)
-    assert {r["estimator"] for r in rows} == set(ESTIMATORS)
+    assert len(rows) == len(library_names()) * len(REGISTRY)
+    assert {r["estimator"] for r in rows} == set(REGISTRY)
     assert all(r["verdict"] in ("ok", "biased", "failed", "diverged") for r in rows)
     for name in library_names():
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
@@ -53,4 +53,4 @@ def test_failures_are_reported_not_hidden(tmp_path, capsys):
 
 def test_unknown_estimator_exits_2(tmp_path, capsys):
     assert main(["compare", "--estimators", "kalman", "--out", str(tmp_path)]) == 2
-    assert "drive.estimator must be one of" in capsys.readouterr().err
+    assert "--estimators must be one of" in capsys.readouterr().err

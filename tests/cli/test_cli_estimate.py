@@ -40,7 +40,8 @@ def test_estimate_writes_one_row_per_input_row(tmp_path, log_csv, log_columns, c
     assert code == 0
     table = read_table(out)
     assert list(table) == ["t", "i_alpha_hat", "i_beta_hat", "psi_alpha_hat", "psi_beta_hat",
-                           "psi_magnitude_hat", "psi_angle_hat", "omega_hat", "speed_rpm_hat"]
+                           "psi_magnitude_hat", "psi_angle_hat", "omega_hat", "speed_rpm_hat",
+                           "nis", "log_likelihood"]
     assert len(table["t"]) == len(log_columns["t"])
     np.testing.assert_allclose(table["t"], log_columns["t"])
     tail = slice(len(table["t"]) // 2, None)
@@ -48,6 +49,8 @@ def test_estimate_writes_one_row_per_input_row(tmp_path, log_csv, log_columns, c
                                atol=7.2)  # 0.5 % of rated speed
     text = capsys.readouterr().out
     assert "RMS" in text and "first 10 % skipped" in text
+    assert "mean NIS" in text
+    np.testing.assert_array_less(0.0, table["nis"])
     assert fig.read_bytes()[:4] == b"\x89PNG"
 
 
@@ -151,3 +154,33 @@ def test_voltage_timing_applied_until(tmp_path, log_columns, capsys):
     b = read_table(tmp_path / "from-est.csv")
     assert len(a["t"]) == len(b["t"])  # one row per input row
     np.testing.assert_allclose(a["speed_rpm_hat"], b["speed_rpm_hat"], rtol=1e-12)
+
+
+def test_estimate_runs_another_registered_estimator(tmp_path, log_csv, capsys):
+    out = tmp_path / "est.csv"
+    assert main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
+                 "--estimator", "ekf-load", "--no-progress"]) == 0
+    table = read_table(out)
+    assert "load_torque_hat" in table
+    assert "estimator ekf-load" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", ["ekf-rr", "current-model", "nope"])
+def test_estimate_refuses_an_estimator_a_log_cannot_run(tmp_path, log_csv, capsys, name):
+    out = tmp_path / "est.csv"
+    assert main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
+                 "--estimator", name]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "mras" in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_a_config_sample_period_that_contradicts_the_log_is_refused(tmp_path, log_csv, capsys):
+    config = tmp_path / "ekf.toml"
+    config.write_text("[ekf]\nsample_period = 2e-4\n")
+    out = tmp_path / "est.csv"
+    assert main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
+                 "--config", str(config)]) == 2
+    err = capsys.readouterr().err
+    assert "sample_period" in err and "log" in err
+    assert not out.exists()

@@ -36,7 +36,9 @@ def test_reproduce_writes_figures_traces_and_assumptions(reproduced):
     assert {"speed_rpm", "speed_rpm_hat", "psi_alpha_hat", "psi_beta_hat"} <= set(traces)
     document = json.loads((reproduced / "metrics.json").read_text())
     text = " ".join(document["assumptions"])
-    assert "inertia" in text and "CANNOT carry rated load" in text
+    assert "inertia" in text and "cannot carry rated torque" in text
+    # written from the resolved settings, not by hand: the DC link and the scenario's Q
+    assert "537 V DC link" in text and "0.5 (rad/s)^2" in text
     assert document["settings"]["motor"] == "paper-2.2kw"
     assert document["diverged"] is False
 

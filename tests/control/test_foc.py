@@ -226,18 +226,19 @@ def test_foc_step_orients_on_the_flux(motor):
     theta = 0.7
     psi = 0.9 * np.array([math.cos(theta), math.sin(theta)])
     i_ab = 4.0 * np.array([math.cos(theta), math.sin(theta)])
-    foc.foc_step(1.0, 0.0, 0.0, i_ab[0], i_ab[1], psi[0], psi[1], 0.0, params, settings_, state,
-                 out)
+    foc.foc_step(1.0, SAMPLE_PERIOD, 0.0, 0.0, i_ab[0], i_ab[1], psi[0], psi[1], 0.0, params,
+                 settings_, state, out)
     assert out[foc.O_ANGLE] == pytest.approx(theta)
     assert out[foc.O_I_D] == pytest.approx(4.0) and out[foc.O_I_Q] == pytest.approx(0.0, abs=1e-12)
     assert out[foc.O_FLUX_REF] == pytest.approx(0.9)
     assert out[foc.O_I_D_REF] == pytest.approx(0.9 / motor.magnetizing_inductance)
     # with no flux the last usable angle is kept
-    foc.foc_step(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, params, settings_, state, out)
+    foc.foc_step(1.0, SAMPLE_PERIOD, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, params, settings_, state,
+                 out)
     assert out[foc.O_ANGLE] == pytest.approx(theta)
     # while magnetizing: no speed reference, no torque, the frame on the alpha axis
-    foc.foc_step(0.1, 100.0, 5.0, i_ab[0], i_ab[1], psi[0], psi[1], 30.0, params, settings_,
-                 state, out)
+    foc.foc_step(0.1, SAMPLE_PERIOD, 100.0, 5.0, i_ab[0], i_ab[1], psi[0], psi[1], 30.0, params,
+                 settings_, state, out)
     assert out[foc.O_SPEED_REF] == 0.0
     assert out[foc.O_TORQUE_REF] == 0.0 and out[foc.O_I_Q_REF] == 0.0
     assert out[foc.O_ANGLE] == 0.0

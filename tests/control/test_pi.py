@@ -59,16 +59,43 @@ def test_anti_windup_leaves_saturation_quickly():
 @settings(deadline=None)
 @given(
     st.floats(min_value=-1e3, max_value=1e3),
-    st.floats(min_value=-5.0, max_value=5.0),
+    st.floats(min_value=-2.0, max_value=3.0),
     st.floats(min_value=0.0, max_value=10.0),
     st.floats(min_value=0.0, max_value=1e3),
 )
-def test_output_and_integrator_stay_within_limits(error, integral, kp, ki):
-    output, new_integral = pi_step(error, integral, kp, ki, 1e-3, -2.0, 3.0)
-    assert -2.0 <= output <= 3.0
-    assert -2.0 <= new_integral <= 3.0
-    if -2.0 < kp * error + integral < 3.0:
-        assert output == kp * error + integral
+def test_output_is_the_clipped_pi_law_and_the_integrator_stops_only_into_saturation(
+        error, integral, kp, ki):
+    """The documented law (module docstring of control/pi.py), not only its bounds:
+    u = clip(kp e + I); I moves by exactly ki T e unless the output is saturated
+    and the step points further in, then it holds."""
+    T, low, high = 1e-3, -2.0, 3.0
+    output, new_integral = pi_step(error, integral, kp, ki, T, low, high)
+    unsaturated = kp * error + integral
+    assert output == min(max(unsaturated, low), high)
+    step = ki * T * error
+    if (unsaturated >= high and step > 0) or (unsaturated <= low and step < 0):
+        assert new_integral == integral
+    else:
+        assert new_integral == min(max(integral + step, low), high)
+
+
+@pytest.mark.parametrize("args, expected", [
+    # inside the limits: u = 2 * 0.5 + 1.0 = 2.0, I = 1.0 + 100 * 1e-3 * 0.5 = 1.05
+    ((0.5, 1.0, 2.0, 100.0, 1e-3, -2.0, 3.0), (2.0, 1.05)),
+    # saturated high (2 * 2 + 1 = 5 > 3), step +0.2 into saturation: u = 3, I holds
+    ((2.0, 1.0, 2.0, 100.0, 1e-3, -2.0, 3.0), (3.0, 1.0)),
+    # saturated high, error negative (-0.5 * 2 + 5 = 4 > 3 only by an I above the
+    # limit): the step -0.05 leads out, I = 5 - 0.05 clipped to 3
+    ((-0.5, 5.0, 2.0, 100.0, 1e-3, -2.0, 3.0), (3.0, 3.0)),
+    # not saturated (u = 2.9) but the step 1.0 takes I past the limit: I = 3
+    ((1.0, 2.9, 0.0, 1000.0, 1e-3, -2.0, 3.0), (2.9, 3.0)),
+    # saturated low (-3 * 1 - 1.5 = -4.5 < -2), step -0.3 into it: u = -2, I holds
+    ((-3.0, -1.5, 1.0, 100.0, 1e-3, -2.0, 3.0), (-2.0, -1.5)),
+])
+def test_known_answers(args, expected):
+    output, integral = pi_step(*args)
+    assert output == pytest.approx(expected[0], abs=1e-15)
+    assert integral == pytest.approx(expected[1], abs=1e-15)
 
 
 def test_no_integration_into_saturation():

@@ -63,8 +63,8 @@ def _run_sequence(motor, voltage, current, config, R):
     states = np.empty((n, 5))
     status, _ = kernel.run_sequence(
         np.array(config.initial_state), config.initial_covariance_matrix, voltage, current,
-        config.process_noise, R, motor.pack(), config.sample_period, config.discretization_code,
-        0, n, states, np.empty((n, 5)), np.empty((n, 2)))
+        config.process_noise, R, motor.pack(), config.resolved_sample_period,
+        config.discretization_code, 0, n, states, np.empty((n, 5)), np.empty((n, 2)))
     assert status == kernel.OK
     return states
 

@@ -14,6 +14,7 @@ from imekf.estimators import ekf_kernel as kernel
 from imekf.estimators.batch import run_ekf_batch
 from imekf.estimators.batch_lanes import LANES
 from imekf.estimators.ekf import EkfConfig
+from imekf.estimators.filter_model import filter_constants, zoh_in_series_range
 
 N_FILTERS = 2 * LANES + 3  # two groups of lanes and a remainder on the per-filter path
 
@@ -49,8 +50,9 @@ def _reference(params, q, r, x0, p0, voltage, current, config):
     states, diagonal = np.empty((n, 5)), np.empty((n, 5))
     P = np.diag(p0)
     status, index = kernel.run_sequence(
-        x0.copy(), P, voltage, current, np.diag(q), np.diag(r), params, config.sample_period,
-        config.discretization_code, 0, n, states, diagonal, np.empty((n, 2)))
+        x0.copy(), P, voltage, current, np.diag(q), np.diag(r), params,
+        config.resolved_sample_period, config.discretization_code, 0, n, states, diagonal,
+        np.empty((n, 2)))
     return status, index, states, diagonal, P
 
 
@@ -174,3 +176,26 @@ def test_lanes_run_uncompiled():
         np.testing.assert_allclose(plain[0], compiled[0], rtol=1e-12, atol=1e-9)
         assert plain[1] == compiled[1] and plain[2] == compiled[2]
         assert compiled[1][2] == kernel.NOT_FINITE and compiled[2][2] == 10
+
+
+def test_lanes_outside_the_zoh_series_range_use_the_closed_forms(loaded_motor):
+    """At T = 2 ms the rated speed (301 electrical rad/s) puts (omega_r T / 2)^2 at
+    0.09, beyond ZOH_SERIES_BOUND (1/16): the lanes must take the closed-form ZOH
+    (zoh_model) there, and every member still equals run_ekf's loop. (With the
+    Euler model or the series in that branch the members differ by percent.)"""
+    T = 2e-3
+    voltage, current, _ = loaded_steady_state_log(loaded_motor, 0.5 * loaded_motor.rated_torque,
+                                                  duration=0.4, sample_period=T, settle=1.0)
+    config = EkfConfig(sample_period=T, discretization="zoh")
+    params, q, r, x0, p0 = _settings(loaded_motor, config, LANES)
+    x0[:, 4] = 250.0  # near the speed: no start-up transient to amplify rounding
+    batch = run_ekf_batch(params, voltage, current, config, process_noise=q,
+                          measurement_noise=r, initial_state=x0, initial_covariance=p0,
+                          keep_speed=True)
+    assert (batch.status == kernel.OK).all()
+    constants = filter_constants(params[0], T)
+    outside = [not zoh_in_series_range(w, constants, T) for w in batch.speed[0]]
+    assert np.mean(outside) > 0.9  # the fallback is what runs
+    for f in range(LANES):
+        _assert_member(batch, f, _reference(params[f], q[f], r[f], x0[f], p0[f], voltage,
+                                            current, config))

@@ -1,4 +1,5 @@
-"""The EKF against filterpy, and on data from the project's plant."""
+"""The EKF against filterpy (driven with the reference filter's model), and on data
+from the project's plant."""
 
 import numpy as np
 import pytest
@@ -6,8 +7,8 @@ from filterpy.kalman import ExtendedKalmanFilter as FilterpyEKF
 from sim_data import loaded_steady_state_log
 
 from imekf.errors import DivergenceError, ParameterError
+from imekf.estimators import reference
 from imekf.estimators.ekf import EkfConfig, ExtendedKalmanFilter, run_ekf
-from imekf.estimators.filter_model import euler_predict, zoh_predict
 
 
 @pytest.fixture(scope="module")
@@ -15,51 +16,90 @@ def rated_load_log(loaded_motor):
     return loaded_steady_state_log(loaded_motor, loaded_motor.rated_torque, duration=1.0)
 
 
+class _FilterpyMotorEKF(FilterpyEKF):
+    """filterpy's EKF with the reference filter's model as its state transition.
+
+    filterpy's ``predict()`` calls ``predict_x`` and then computes
+    P = F P F^T + Q itself; ``update()`` computes S, K, the residual and the
+    Joseph-form P. Only f and its Jacobian F come from outside, and they come
+    from :mod:`imekf.estimators.reference` (derived from the continuous model,
+    F by the complex step), not from imekf's ``filter_model``.
+    """
+
+    def __init__(self, motor, sample_period, discretization):
+        super().__init__(dim_x=5, dim_z=2)
+        self.motor, self.T, self.discretization = motor, sample_period, discretization
+
+    def predict_x(self, u=0):
+        self.x = reference.f(self.x.ravel(), u, self.motor, self.T,
+                             self.discretization).reshape(5, 1)
+
+    def predict_with(self, u):
+        self.F = reference.jacobian(self.x.ravel(), u, self.motor, self.T, self.discretization)
+        self.predict(u)
+
+
 @pytest.mark.parametrize("discretization", ["euler", "zoh"])
 def test_agrees_with_filterpy(loaded_motor, rated_load_log, discretization):
-    """Same f, same Jacobian, same Q, R, P0, same data: filterpy's EKF to 1e-9."""
+    """The whole filter (prediction, covariance prediction, update and the
+    innovation diagnostics) against filterpy's ExtendedKalmanFilter given an
+    independently written f and F, the same Q, R, P0 and data.
+
+    Tolerance 1e-11 of each quantity's range: the two compute the same
+    recursion by different operations (rounding of 1e-16 per step, carried over
+    800 steps through the convergence from zero speed; measured 3e-14).
+    """
     voltage, current, _ = rated_load_log
     n = 800
-    config = EkfConfig(discretization=discretization)
+    config = EkfConfig(sample_period=1e-4, discretization=discretization)
     ours = run_ekf(loaded_motor, voltage[:n], current[:n], config)
 
-    params = loaded_motor.pack()
-    model = zoh_predict if discretization == "zoh" else euler_predict
-    T = config.sample_period
-    fp = FilterpyEKF(dim_x=5, dim_z=2)
+    fp = _FilterpyMotorEKF(loaded_motor, config.resolved_sample_period, discretization)
     fp.x = np.array(config.initial_state).reshape(5, 1)
     fp.P = config.initial_covariance_matrix
     fp.Q = config.process_noise
     fp.R = config.measurement_covariance
-    C = np.hstack([np.eye(2), np.zeros((2, 3))])
+    H = reference.H
 
     def hx(x):
-        return C @ x
+        return H @ x
 
     def h_jacobian(x):
-        return C
+        return H
 
-    expected = np.zeros((n, 5))
-    fp.update(current[0].reshape(2, 1), h_jacobian, hx)  # correct x0 with y0, as run_ekf does
-    expected[0] = fp.x.ravel()
+    expected = {name: np.zeros(shape) for name, shape in
+                (("x", (n, 5)), ("diag P", (n, 5)), ("y", (n, 2)), ("NIS", n),
+                 ("log-likelihood", n))}
+    for k in range(n):
+        if k > 0:
+            fp.predict_with(voltage[k - 1])
+        fp.update(current[k].reshape(2, 1), h_jacobian, hx)  # row 0: x0 corrected with y0
+        expected["x"][k] = fp.x.ravel()
+        expected["diag P"][k] = np.diag(fp.P)
+        expected["y"][k] = fp.y.ravel()
+        expected["NIS"][k] = fp.mahalanobis**2
+        expected["log-likelihood"][k] = fp.log_likelihood
+    got = {"x": np.column_stack([ours.stator_current, ours.rotor_flux, ours.electrical_speed]),
+           "diag P": ours.covariance_diagonal, "y": ours.innovation, "NIS": ours.nis,
+           "log-likelihood": ours.log_likelihood}
+    for name, theirs in expected.items():
+        scale = np.abs(theirs).max(axis=0)
+        np.testing.assert_allclose(got[name] / scale, theirs / scale, rtol=0, atol=1e-11,
+                                   err_msg=name)
+    # the full covariance at the end, through the step API
+    ekf = ExtendedKalmanFilter(loaded_motor, config)
+    ekf.correct(current[0])
     for k in range(1, n):
-        x_pred, A = np.zeros(5), np.zeros((5, 5))
-        model(fp.x.ravel().copy(), voltage[k - 1, 0], voltage[k - 1, 1], params, T, x_pred, A)
-        fp.F = A
-        fp.x = x_pred.reshape(5, 1)
-        fp.P = A @ fp.P @ A.T + fp.Q  # filterpy's predict() with our model
-        fp.update(current[k].reshape(2, 1), h_jacobian, hx)
-        expected[k] = fp.x.ravel()
-    got = np.column_stack([ours.stator_current, ours.rotor_flux, ours.electrical_speed])
-    scale = np.abs(expected).max(axis=0)
-    np.testing.assert_allclose(got / scale, expected / scale, rtol=0, atol=1e-9)
+        ekf.step(voltage[k - 1], current[k])
+    scale = np.sqrt(np.outer(np.diag(fp.P), np.diag(fp.P)))
+    np.testing.assert_allclose(ekf.covariance / scale, fp.P / scale, rtol=0, atol=1e-11)
 
 
 def test_converges_at_rated_load_from_zero_speed(loaded_motor, rated_load_log):
     """Within 0.5 % of rated speed in 0.3 s and stays; flux angle error under 1 degree."""
     voltage, current, truth = rated_load_log
     result = run_ekf(loaded_motor, voltage, current)
-    T = result.config.sample_period
+    T = result.config.resolved_sample_period
     rated = loaded_motor.rated_electrical_speed
     error = np.abs(result.electrical_speed - truth[:, 4]) / rated
     assert error[0] > 0.9  # it really started from zero speed
@@ -75,7 +115,8 @@ def test_converges_at_rated_load_from_zero_speed(loaded_motor, rated_load_log):
 
 def test_zoh_removes_the_euler_speed_bias(loaded_motor, rated_load_log):
     """The paper's Euler model biases the speed low; the ZOH model of the same
-    equations removes the bias at the same Q and R (measured: about -3 % vs 0.00 %)."""
+    equations removes the bias at the same Q and R (measured on these data at the
+    default Q: -7.8 % against +0.0006 % of rated speed)."""
     voltage, current, truth = rated_load_log
     rated = loaded_motor.rated_electrical_speed
     steady = slice(6000, None)

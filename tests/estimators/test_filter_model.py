@@ -1,16 +1,18 @@
 """Filter models against independent references: finite differences, scipy's expm,
-and the continuous model they discretize."""
+and the reference filter (imekf.estimators.reference)."""
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import expm
 
+from imekf.estimators import reference
 from imekf.estimators.filter_model import euler_predict, zoh_predict
 from imekf.motor.model import electrical_derivatives
 from imekf.motor.motor_file import load_motor
 
-MOTORS = {name: load_motor(name).pack() for name in ("paper-2.2kw", "motulator-2.2kw")}
+MOTOR_PARAMETERS = {name: load_motor(name) for name in ("paper-2.2kw", "motulator-2.2kw")}
+MOTORS = {name: motor.pack() for name, motor in MOTOR_PARAMETERS.items()}
 
 states = st.tuples(
     st.floats(-20, 20), st.floats(-20, 20), st.floats(-1.5, 1.5), st.floats(-1.5, 1.5),
@@ -49,7 +51,7 @@ def test_jacobian_equals_central_differences(x, u, motor, T, which):
 
 
 def test_euler_jacobian_is_the_checked_matrix():
-    """Spot entries of equations.md's Jacobian (the paper misprints rows 2, 4, 5)."""
+    """Spot entries of the Jacobian of docs/model.md (the paper misprints rows 2, 4, 5)."""
     params = MOTORS["motulator-2.2kw"]
     m = load_motor("motulator-2.2kw")
     T = 1e-4
@@ -93,11 +95,22 @@ def test_zoh_equals_scipy_expm_of_the_continuous_model(x, u, motor, T):
     assert x_pred[4] == w
 
 
-def test_euler_is_one_step_of_the_continuous_model():
-    params = MOTORS["paper-2.2kw"]
-    x = np.array([1.0, -2.0, 0.5, 0.2, 300.0])
-    T = 1e-4
-    x_pred = np.zeros(5)
-    euler_predict(x, 100.0, 50.0, params, T, x_pred, np.zeros((5, 5)))
-    d = electrical_derivatives(*x, 100.0, 50.0, params)
-    np.testing.assert_allclose(x_pred[:4], x[:4] + T * np.array(d), rtol=1e-15)
+@settings(max_examples=40, deadline=None)
+@given(states, voltages, st.sampled_from(sorted(MOTORS)), st.sampled_from([100e-6, 1e-3]),
+       st.sampled_from(["euler", "zoh"]))
+def test_models_equal_the_reference_filter(x, u, motor, T, which):
+    """Prediction and Jacobian against :mod:`imekf.estimators.reference`, which
+    writes the continuous model again as A_c(omega) x + B_c u (checked against
+    the motor model in tests/estimators/test_reference.py), steps it by its own
+    Euler step or scipy's expm, and differentiates by the complex step."""
+    fn = euler_predict if which == "euler" else zoh_predict
+    parameters = MOTOR_PARAMETERS[motor]
+    x = np.array(x)
+    x_pred, A = np.zeros(5), np.zeros((5, 5))
+    fn(x, *u, parameters.pack(), T, x_pred, A)
+    expected = reference.f(x, u, parameters, T, which)
+    F = reference.jacobian(x, u, parameters, T, which)
+    np.testing.assert_allclose(x_pred, expected, rtol=1e-12,
+                               atol=1e-12 * np.abs(expected).max())
+    column_scale = np.abs(F).max(axis=0)
+    np.testing.assert_allclose(A / column_scale, F / column_scale, rtol=0, atol=1e-12)

@@ -113,7 +113,7 @@ def reference_update(x, P, y, R):
 
 def reference_run(params, voltage, current, config):
     model = reference_zoh if config.discretization == "zoh" else reference_euler
-    Q, R, T = config.process_noise, config.measurement_covariance, config.sample_period
+    Q, R, T = config.process_noise, config.measurement_covariance, config.resolved_sample_period
     x, P = np.array(config.initial_state), config.initial_covariance_matrix
     rows = []
     for k in range(len(current)):
@@ -244,7 +244,7 @@ def test_no_allocation_per_step(loaded_motor, short_log):
     def allocations(n):
         args = (np.zeros(5), config.initial_covariance_matrix, voltage, current,
                 config.process_noise, config.measurement_covariance, loaded_motor.pack(),
-                config.sample_period, config.discretization_code, 0, n, np.empty((n, 5)),
+                config.resolved_sample_period, config.discretization_code, 0, n, np.empty((n, 5)),
                 np.empty((n, 5)), np.empty((n, 2)))
         before = rtsys.get_allocation_stats().alloc
         status, _ = kernel.run_sequence(*args)

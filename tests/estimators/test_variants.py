@@ -8,9 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from sim_data import loaded_steady_state_log
 
-from imekf.estimators.choice import EstimatorSettings, initial_arrays
 from imekf.estimators.ekf import EkfConfig
+from imekf.estimators.filter_model import filter_constants
 from imekf.estimators.flux_models import CURRENT_MODEL, MRAS, flux_model_step
+from imekf.estimators.registry import EstimatorSettings, make_workspace
 from imekf.estimators.variants import (
     EKF_LOAD,
     EKF_RR,
@@ -29,9 +30,15 @@ states6 = st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(-1.2, 1.2)
 @given(states6, st.tuples(st.floats(-300, 300), st.floats(-300, 300)),
        st.sampled_from(["load", "rr"]))
 def test_variant_jacobians_equal_central_differences(z, u, which):
-    fn = load_torque_predict if which == "load" else rotor_resistance_predict
-    z = np.array(z)
     T = 1e-4
+
+    def fn(z, u_a, u_b, params, T, z_pred, A):
+        if which == "load":
+            load_torque_predict(z, u_a, u_b, params, filter_constants(params, T), T, z_pred, A)
+        else:
+            rotor_resistance_predict(z, u_a, u_b, params, T, z_pred, A, np.zeros(14))
+
+    z = np.array(z)
     z_pred, A = np.zeros(6), np.zeros((6, 6))
     fn(z, *u, PARAMS, T, z_pred, A)
     J = np.zeros((6, 6))
@@ -60,15 +67,14 @@ def hot_log():
 def _run(kind, nominal, voltage, current, truth):
     ekf = EkfConfig()
     name = {EKF_LOAD: "ekf-load", EKF_RR: "ekf-rr"}[kind]
-    z, P, Q, R, _ = initial_arrays(name, ekf, EstimatorSettings(), nominal, np.zeros(5))
-    work = np.zeros((4, 7, 7))
-    innovation = np.zeros(3)
+    ws = make_workspace(name, ekf, EstimatorSettings(), nominal, np.zeros(5))
+    params = nominal.pack()
+    constants = filter_constants(params, 1e-4)
     for k in range(1, len(current)):
-        status = variant_step(kind, z, P, voltage[k - 1, 0], voltage[k - 1, 1], current[k, 0],
-                              current[k, 1], truth[k, 4], Q, R, nominal.pack(), 1e-4, work,
-                              innovation)
+        status = variant_step(kind, ws, voltage[k - 1, 0], voltage[k - 1, 1], current[k, 0],
+                              current[k, 1], truth[k, 4], params, constants, 1e-4)
         assert status == 0
-    return z
+    return ws.state
 
 
 def test_rotor_resistance_ekf_with_speed_finds_the_hot_rotor(hot_log):

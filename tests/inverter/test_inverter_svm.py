@@ -16,9 +16,18 @@ no_deadline = settings(deadline=None)
 
 @no_deadline
 @given(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4), dc_links)
-def test_duty_cycles_in_unit_interval(u_alpha, u_beta, u_dc):
-    for d in duty_cycles(u_alpha, u_beta, u_dc):
-        assert 0.0 <= d <= 1.0
+def test_duty_cycles_are_centred_and_realise_the_limited_line_voltages(u_alpha, u_beta, u_dc):
+    """What the final clip to [0, 1] does not give: symmetric SVM splits the
+    zero-vector time equally (max d + min d = 1), and the legs' differences are
+    the line voltages of the limited reference over u_dc, for any reference."""
+    d = duty_cycles(u_alpha, u_beta, u_dc)
+    assert all(0.0 <= x <= 1.0 for x in d)
+    assert max(d) + min(d) == pytest.approx(1.0, abs=1e-12)
+    limited = limit_voltage(u_alpha, u_beta, u_dc)
+    u_a, u_b = limited[0], -0.5 * limited[0] + math.sqrt(3.0) / 2.0 * limited[1]
+    u_c = -u_a - u_b
+    assert (d[0] - d[1]) * u_dc == pytest.approx(u_a - u_b, abs=1e-9 * u_dc)
+    assert (d[1] - d[2]) * u_dc == pytest.approx(u_b - u_c, abs=1e-9 * u_dc)
 
 
 @no_deadline
@@ -26,7 +35,9 @@ def test_duty_cycles_in_unit_interval(u_alpha, u_beta, u_dc):
 def test_reference_inside_linear_range_is_reproduced(fraction, angle, u_dc):
     magnitude = fraction * u_dc / math.sqrt(3.0)
     u_alpha, u_beta = magnitude * math.cos(angle), magnitude * math.sin(angle)
-    assert limit_voltage(u_alpha, u_beta, u_dc) == (u_alpha, u_beta)
+    # unchanged (on the circle itself, fraction = 1, a rescaling by 1 may move the last bit)
+    assert limit_voltage(u_alpha, u_beta, u_dc) == pytest.approx((u_alpha, u_beta), rel=1e-15,
+                                                                 abs=1e-15 * u_dc)
     avg_alpha, avg_beta = average_voltage(*duty_cycles(u_alpha, u_beta, u_dc), u_dc)
     assert avg_alpha == pytest.approx(u_alpha, abs=1e-9 * u_dc)
     assert avg_beta == pytest.approx(u_beta, abs=1e-9 * u_dc)

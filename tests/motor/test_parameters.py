@@ -89,7 +89,7 @@ def test_frozen_and_with_changes():
 
 
 def test_paper_paper_values_paper_derived(paper_motor):
-    # equations.md: sigma = 0.2416, tau_r = 1.434 s, leakage 118.5 mH a side
+    # docs/motors.md: sigma = 0.2416, tau_r = 1.434 s, leakage 118.5 mH a side
     assert paper_motor.leakage_factor == pytest.approx(0.2416, abs=5e-5)
     assert paper_motor.rotor_time_constant == pytest.approx(1.434, abs=5e-4)
     assert paper_motor.stator_leakage_inductance == pytest.approx(0.1185, abs=5e-5)

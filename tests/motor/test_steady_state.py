@@ -1,5 +1,5 @@
-"""The equivalent circuit against the figures of equations.md, and the dynamic
-model against the equivalent circuit."""
+"""The equivalent circuit against the published figures of the shipped motors
+(docs/motors.md), and the dynamic model against the equivalent circuit."""
 
 import math
 
@@ -19,7 +19,7 @@ from imekf.motor.steady_state import (
 @pytest.mark.parametrize(
     "speed, current, torque", [(1440, 3.07, 2.18), (1470, 2.88, 3.79)]
 )
-def test_paper_motor_table_of_equations_md(paper_motor, speed, current, torque):
+def test_paper_motor_circuit_table(paper_motor, speed, current, torque):
     op = operating_point_at_speed(paper_motor, speed, phase_voltage=220.0)
     assert op.stator_current_rms == pytest.approx(current, abs=0.015)
     assert op.torque == pytest.approx(torque, abs=0.03)
@@ -46,7 +46,7 @@ def test_loaded_motor_is_consistent(loaded_motor):
     report = consistency_report(loaded_motor)
     assert report.warnings == ()
     at = report.at_rated_torque
-    # equations.md: 14.6 N m at about 1438 rpm, 4.8 A, pf 0.77
+    # docs/motors.md: 14.6 N m at about 1438 rpm, 4.8 A, pf 0.77
     assert at.speed_rpm == pytest.approx(1438, abs=2)
     assert at.stator_current_rms == pytest.approx(4.8, abs=0.05)
     assert at.power_factor == pytest.approx(0.77, abs=0.01)

@@ -138,8 +138,8 @@ def test_paper_experiment(paper_motor):
     """The paper's start-up: sensorless, averaged inverter, 12-bit ADC, 0.02 A
     noise, no load, a 1 s ramp to 1500 rpm after magnetising.
 
-    Limits from the brief (prototype in equations.md: 0.3 % ripple, 1.6 rpm
-    RMS, 22.5 rpm maximum): flux ripple under 1 %, steady-state speed error RMS
+    Limits from the brief (what `imekf reproduce` measures is in docs/drive.md):
+    flux ripple under 1 %, steady-state speed error RMS
     under 3 rpm, start-up maximum speed error under 30 rpm (speed errors are
     estimate minus truth). Q of the speed is (0.71 rad/s)^2 per step: with
     the EkfConfig default (0.5 rad/s)^2 the filter lags the 1500 rpm/s ramp by

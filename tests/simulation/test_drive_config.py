@@ -64,7 +64,7 @@ def test_defaults_from_the_nameplate(paper_motor, loaded_motor):
     assert paper.torque_limit == pytest.approx(2 * paper_motor.rated_torque)
     assert loaded.current_limit == pytest.approx(1.5 * math.sqrt(2) * 5.0)
     assert loaded.adc_full_scale == pytest.approx(2.5 * math.sqrt(2) * 5.0)
-    # no-load rotor flux at rated voltage: 0.86 Wb on the paper's motor (equations.md)
+    # no-load rotor flux at rated voltage: 0.86 Wb on the paper's motor (docs/motors.md)
     assert no_load_rotor_flux(paper_motor) == pytest.approx(0.86, abs=0.005)
     assert paper.flux_reference == pytest.approx(0.95 * no_load_rotor_flux(paper_motor))
     # explicit values are kept
@@ -76,3 +76,18 @@ def test_defaults_from_the_nameplate(paper_motor, loaded_motor):
 def test_voltage_limit_needs_a_resolved_config():
     with pytest.raises(ParameterError, match="dc_link_voltage"):
         _ = DriveConfig().voltage_limit
+
+
+def test_one_sample_period_for_the_drive_and_its_ekf():
+    config = DriveConfig(sample_period=2e-4)
+    assert config.ekf.sample_period == 2e-4  # an unset EKF period follows the drive's
+    assert DriveConfig(sample_period=2e-4, ekf=EkfConfig(sample_period=2e-4)).ekf \
+        .sample_period == 2e-4
+    with pytest.raises(ParameterError, match="contradicts"):
+        DriveConfig(sample_period=2e-4, ekf=EkfConfig(sample_period=1e-4))
+
+
+@pytest.mark.parametrize("name", ["sample_period", "dead_time", "current_noise"])
+def test_a_boolean_is_not_a_number(name):
+    with pytest.raises(ParameterError, match=f"drive.{name} must be a number"):
+        DriveConfig(**{name: True})

@@ -11,22 +11,26 @@ from imekf.errors import ImekfError
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
     from imekf.estimators.config_file import read_ekf_config
-    from imekf.estimators.ekf import EkfConfig, run_ekf
+    from imekf.estimators.ekf import EkfConfig
+    from imekf.estimators.record import check_runs_on_a_log, run_estimator
     from imekf.io.logs import read_log
     from imekf.io.tables import write_table
     from imekf.motor.motor_file import load_motor
     from imekf.reports.estimate_report import estimate_columns, plot_estimate, summary_text
 
+    check_runs_on_a_log(args.estimator)
     motor = load_motor(args.motor)
     config = read_ekf_config(args.config) if args.config else EkfConfig()
     log = read_log(args.input, sample_period=args.sample_period,
                    voltage_timing=args.voltage_timing)
-    # the record's own sampling (checked against --sample-period when given) drives the filter
-    config = config.with_changes(sample_period=log.sample_period)
-    result = run_ekf(motor, log.stator_voltage, log.stator_current, config, time=log.time,
-                     progress=Progress("estimate") if args.progress else None)
+    # the record's own sampling (checked against --sample-period when given) drives the
+    # filter; an [ekf] sample_period that contradicts it is refused
+    config = config.at_sample_period(log.sample_period, f"the log {args.input}")
+    result = run_estimator(motor, log.stator_voltage, log.stator_current, args.estimator,
+                           config, time=log.time,
+                           progress=Progress("estimate") if args.progress else None)
     out = write_table(args.out, estimate_columns(result))
-    print(f"motor {motor.name}; log {log.source}")
+    print(f"estimator {args.estimator}; motor {motor.name}; log {log.source}")
     print(summary_text(result, log.measured_speed_rpm))
     print(f"estimates: {out}")
     if args.plot:
@@ -40,9 +44,10 @@ def register(sub) -> None:
     """Add the sub-command parsers to ``sub`` (an argparse sub-parsers action)."""
     p = sub.add_parser(
         "estimate",
-        help="run the speed and flux EKF over a log of stator voltages and currents",
+        help="run the speed and flux EKF (or another estimator) over a log of stator "
+             "voltages and currents",
         description=(
-            "Run the EKF over a CSV or Parquet log with columns t and either "
+            "Run the EKF (or --estimator) over a CSV or Parquet log with columns t and either "
             "u_alpha,u_beta,i_alpha,i_beta or u_a,u_b,u_c,i_a,i_b,i_c (V, A), "
             "optionally speed_rpm (measured, for comparison). Row k: currents sampled "
             "at t_k, voltage applied from t_k to t_k+1 (see --voltage-timing)."
@@ -53,6 +58,9 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="estimates to write (.csv or .parquet)")
     p.add_argument("--plot", metavar="FIG.png", help="plot estimated vs measured speed and flux")
     p.add_argument("--config", metavar="EKF.toml", help="EKF settings ([ekf] table)")
+    p.add_argument("--estimator", default="ekf", metavar="NAME",
+                   help="an estimator of imekf.estimators.registry that needs no true "
+                        "speed (default ekf, the paper's; a wrong name lists the choices)")
     p.add_argument("--sample-period", type=float, metavar="S",
                    help="expected sample period in s (checked against the time column)")
     p.add_argument("--voltage-timing", choices=["applied-from", "applied-until"],
@@ -75,21 +83,6 @@ REPRODUCE_LIMITS = {
     "speed_error_rms_rpm_steady": lambda v: ("< 3 rpm", v < 3.0),
     "speed_error_max_rpm_startup": lambda v: ("< 30 rpm", v < 30.0),
 }
-
-ASSUMPTIONS = (
-    "The paper gives the motor's circuit and nameplate only. Assumed here (each settable):",
-    "  rotor inertia 0.015 kg m^2, no friction (motor file paper-2.2kw)",
-    "  sample/PWM period 100 us, 540 V DC link (sqrt(2) x 380 V), averaged SVM inverter",
-    "  12-bit current ADC over +-2.5 x rated peak current, 0.02 A noise per phase",
-    "  EKF: zero-order-hold filter model (the paper's Euler model is biased, docs/estimator.md),",
-    "       Q, R, P0 of imekf.estimators.ekf.EkfConfig; fed the commanded voltage",
-    "  flux reference 0.95 x no-load rated flux; speed ramp 0 -> 1500 rpm in 1 s after",
-    "       0.4 s of flux build-up; current loops 200 Hz, speed loop 5 Hz",
-    "The paper's motor CANNOT carry rated load: its breakdown torque at rated voltage is",
-    "  about 5.0 N m against a rated 14.6 N m (imekf motor paper-2.2kw). No-load only;",
-    "  use motulator-2.2kw for loaded work.",
-)
-
 
 def _run_with_progress(scenario, label: str, progress: bool):
     from imekf.scenarios.scenario import run_scenario
@@ -115,7 +108,7 @@ def _report_divergence(result) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import time
 
-    from imekf.reports.run_report import metrics_table, write_run
+    from imekf.reports.run_report import assumptions, metrics_table, write_run
     from imekf.scenarios.scenario_file import load_scenario
 
     scenario = load_scenario("paper-startup")
@@ -127,10 +120,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     simulated = time.perf_counter() - start
     report = write_run(
         scenario, result, args.out, speed_plot_until=2.2,
-        extra={"assumptions": list(ASSUMPTIONS), "simulation_wall_time_s": simulated},
+        extra={"assumptions": assumptions(scenario, result),
+               "simulation_wall_time_s": simulated},
     )
     print("imekf reproduce: the paper's experiment (Fig. 3), paper's motor, sensorless EKF")
-    print("\n".join(ASSUMPTIONS))
+    print("\n".join(assumptions(scenario, result)))
     print(f"\nsimulated {scenario.duration:g} s in {simulated:.2f} s; metrics "
           f"(steady state = last {scenario.steady_window:g} s):")
     print(metrics_table(report["metrics"], REPRODUCE_LIMITS))
@@ -200,7 +194,7 @@ def register_drive_commands(sub) -> None:
 def _cmd_compare(args: argparse.Namespace) -> int:
     import json
 
-    from imekf.estimators.choice import ESTIMATORS, check_estimator
+    from imekf.estimators.registry import estimator_names, estimator_spec
     from imekf.io.atomic import atomic_write_text
     from imekf.io.tables import write_table
     from imekf.reports.compare_report import (
@@ -213,9 +207,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from imekf.scenarios.scenario_file import library_names, load_scenario
 
     scenario_names = args.scenarios or library_names()
-    estimators = args.estimators or list(ESTIMATORS)
+    estimators = args.estimators or estimator_names()
     for name in estimators:
-        check_estimator(name)
+        estimator_spec(name, "--estimators")
     scenarios = [load_scenario(name) for name in scenario_names]
     if args.duration:
         scenarios = [s.shortened(min(args.duration, s.duration)) for s in scenarios]
@@ -244,19 +238,17 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def register_compare(sub) -> None:
-    from imekf.estimators.choice import ESTIMATORS
-
     p = sub.add_parser(
         "compare",
         help="estimators side by side on the standard scenarios",
         description="Run every scenario with every estimator (each closing the loop) and "
-                    "write a table (Markdown, CSV, JSON) and one figure per scenario. "
-                    f"Estimators: {', '.join(ESTIMATORS)}.",
+                    "write a table (Markdown, CSV, JSON) and one figure per scenario.",
     )
     p.add_argument("--scenarios", nargs="+", metavar="NAME_OR_TOML",
                    help="scenario names or files (default: all shipped)")
     p.add_argument("--estimators", nargs="+", metavar="NAME",
-                   help=f"estimators (default: all: {', '.join(ESTIMATORS)})")
+                   help="estimators (default: every one in imekf.estimators.registry; "
+                        "a wrong name lists them)")
     p.add_argument("--out", default="imekf-compare", metavar="DIR",
                    help="output folder (default imekf-compare)")
     p.add_argument("--duration", type=float, metavar="S",

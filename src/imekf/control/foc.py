@@ -29,10 +29,10 @@ with numba and usable alone (also with ``NUMBA_DISABLE_JIT=1``):
 * :func:`foc_step`: all of it for one sample: measured current, flux and speed
   in, limited alpha-beta voltage reference out.
 
-Constant settings are packed into one float64 array by :func:`pack_controller`
-(slots ``S_*``); the controller's memory is a float64 array made by
-:func:`make_controller_state` (slots ``C_*``); :func:`foc_step` writes its
-signals into an array of ``N_OUTPUTS`` slots (``O_*``).
+Constant settings are one :class:`ControllerSettings` (a NamedTuple, which compiled
+code takes as one argument) made by :func:`pack_controller`; the controller's memory
+is a float64 array made by :func:`make_controller_state` (slots ``C_*``);
+:func:`foc_step` writes its signals into an array of ``N_OUTPUTS`` slots (``O_*``).
 
 The motor equations themselves are not written here: torque, flux and
 synchronous speed come from :mod:`imekf.motor.model`, the voltage limit from
@@ -42,6 +42,7 @@ synchronous speed come from :mod:`imekf.motor.model`, the voltage limit from
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -53,21 +54,52 @@ from imekf.inverter.svm import limit_voltage
 from imekf.motor.model import electrical_derivatives, electromagnetic_torque, model_coefficients
 from imekf.motor.parameters import INERTIA, LM, LR, POLE_PAIRS
 
-# Slots of the packed controller settings (pack_controller).
-S_KP_CURRENT = 0  # current PI proportional gain, V/A
-S_KI_CURRENT = 1  # current PI integral gain, V/(A s)
-S_KP_SPEED = 2  # speed PI proportional gain, N m s/rad (mechanical rad)
-S_KI_SPEED = 3  # speed PI integral gain, N m/rad (mechanical rad)
-S_TORQUE_LIMIT = 4  # |T*| limit, N m
-S_CURRENT_LIMIT = 5  # |i_dq*| limit, A (peak, amplitude-invariant)
-S_FLUX_REFERENCE = 6  # psi_ref, Wb
-S_FLUX_RAMP_TIME = 7  # s
-S_MAGNETIZING_TIME = 8  # s
-S_DC_LINK = 9  # u_dc, V
-S_VOLTAGE_LIMIT = 10  # radius of the SVM linear range, V
-S_SAMPLE_PERIOD = 11  # T, s
-S_DELAY_COMPENSATION = 12  # periods of angle advance of the output voltage
-N_SETTINGS = 13
+
+class ControllerSettings(NamedTuple):
+    """The controller's constants, made by :func:`pack_controller` (one argument of the
+    compiled :func:`foc_step`; the sample period is the drive's and is passed to it).
+
+    Attributes
+    ----------
+    kp_current : float
+        Current PI proportional gain, V/A.
+    ki_current : float
+        Current PI integral gain, V/(A s).
+    kp_speed : float
+        Speed PI proportional gain, N m s/rad (mechanical rad).
+    ki_speed : float
+        Speed PI integral gain, N m/rad (mechanical rad).
+    torque_limit : float
+        |T*| limit, N m.
+    current_limit : float
+        |i_dq*| limit, A (peak, amplitude-invariant).
+    flux_reference : float
+        psi_ref, Wb.
+    flux_ramp_time : float
+        s.
+    magnetizing_time : float
+        s.
+    dc_link_voltage : float
+        u_dc the controller uses for its voltage limit, V.
+    voltage_limit : float
+        Radius of the SVM linear range, V.
+    delay_compensation : float
+        Periods of angle advance of the output voltage.
+    """
+
+    kp_current: float
+    ki_current: float
+    kp_speed: float
+    ki_speed: float
+    torque_limit: float
+    current_limit: float
+    flux_reference: float
+    flux_ramp_time: float
+    magnetizing_time: float
+    dc_link_voltage: float
+    voltage_limit: float
+    delay_compensation: float
+
 
 # Slots of the controller state (make_controller_state).
 C_INTEGRAL_D = 0  # d current PI integrator, V
@@ -440,15 +472,15 @@ def pack_controller(
     flux_ramp_time: float,
     magnetizing_time: float,
     delay_compensation: float = DELAY_PERIODS,
-) -> np.ndarray:
-    """The controller's constant settings as a float64 array (slots ``S_*``).
+) -> ControllerSettings:
+    """The controller's constant settings (:class:`ControllerSettings`).
 
     Parameters
     ----------
     params : ndarray
         Packed motor parameters of the controller's model of the motor.
     sample_period : float
-        T, s.
+        T, s (validated here; the compiled step takes it as an argument).
     dc_link_voltage : float
         u_dc, V.
     current_bandwidth : float
@@ -489,25 +521,24 @@ def pack_controller(
     params = np.ascontiguousarray(params, dtype=np.float64)
     kp_c, ki_c = current_controller_gains(params, float(current_bandwidth))
     kp_s, ki_s = speed_controller_gains(params, float(speed_bandwidth))
-    settings = np.zeros(N_SETTINGS)
-    settings[S_KP_CURRENT] = kp_c
-    settings[S_KI_CURRENT] = ki_c
-    settings[S_KP_SPEED] = kp_s
-    settings[S_KI_SPEED] = ki_s
-    settings[S_TORQUE_LIMIT] = torque_limit
-    settings[S_CURRENT_LIMIT] = current_limit
-    settings[S_FLUX_REFERENCE] = flux_ref
-    settings[S_FLUX_RAMP_TIME] = flux_ramp_time
-    settings[S_MAGNETIZING_TIME] = magnetizing_time
-    settings[S_DC_LINK] = dc_link_voltage
-    # the radius of SVM's linear range, as svm.limit_voltage defines it
-    settings[S_VOLTAGE_LIMIT] = limit_voltage(2.0 * dc_link_voltage, 0.0, dc_link_voltage)[0]
-    settings[S_SAMPLE_PERIOD] = sample_period
-    settings[S_DELAY_COMPENSATION] = delay_compensation
-    return settings
+    return ControllerSettings(
+        kp_current=kp_c,
+        ki_current=ki_c,
+        kp_speed=kp_s,
+        ki_speed=ki_s,
+        torque_limit=float(torque_limit),
+        current_limit=float(current_limit),
+        flux_reference=float(flux_ref),
+        flux_ramp_time=float(flux_ramp_time),
+        magnetizing_time=float(magnetizing_time),
+        dc_link_voltage=float(dc_link_voltage),
+        # the radius of SVM's linear range, as svm.limit_voltage defines it
+        voltage_limit=float(limit_voltage(2.0 * dc_link_voltage, 0.0, dc_link_voltage)[0]),
+        delay_compensation=float(delay_compensation),
+    )
 
 
-def make_controller_state(settings: np.ndarray | None = None,
+def make_controller_state(settings: ControllerSettings | None = None,
                           mechanical_speed: float = 0.0) -> np.ndarray:
     """Controller memory (slots ``C_*``) for a bumpless start.
 
@@ -520,7 +551,7 @@ def make_controller_state(settings: np.ndarray | None = None,
 
     Parameters
     ----------
-    settings : ndarray, optional
+    settings : ControllerSettings, optional
         :func:`pack_controller` (needed when ``mechanical_speed`` is not zero).
     mechanical_speed : float
         Speed feedback at the start, mechanical rad/s.
@@ -529,13 +560,13 @@ def make_controller_state(settings: np.ndarray | None = None,
     if mechanical_speed != 0.0:
         if settings is None:
             raise ParameterError("make_controller_state needs the settings for a non-zero speed")
-        state[C_INTEGRAL_SPEED] = settings[S_KP_SPEED] * mechanical_speed
+        state[C_INTEGRAL_SPEED] = settings.kp_speed * mechanical_speed
     return state
 
 
 @njit(cache=True)
-def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta, omega_r,
-             params, settings, state, out):
+def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha,
+             psi_beta, omega_r, params, settings, state, out):
     """One sample of the speed-controlled rotor-flux-oriented drive.
 
     1. Flux: psi*(t) ramp and i_d* = (psi* + tau_r dpsi*/dt) / L_m.
@@ -562,6 +593,8 @@ def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta
     ----------
     t : float
         Time, s.
+    sample_period : float
+        T, s: the period of the PIs' integrators and of the output delay.
     speed_ref : float
         Speed reference, electrical rad/s.
     speed_ref_slope : float
@@ -575,21 +608,21 @@ def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta
         Rotor speed (estimated or true), electrical rad/s.
     params : ndarray
         Packed motor parameters (the controller's model of the motor).
-    settings : ndarray
+    settings : ControllerSettings
         :func:`pack_controller`.
     state : ndarray
         :func:`make_controller_state`; updated in place.
     out : ndarray, shape (N_OUTPUTS,)
         Output signals (slots ``O_*``), written in place.
     """
-    T = settings[S_SAMPLE_PERIOD]
-    psi_set = settings[S_FLUX_REFERENCE]
-    i_max = settings[S_CURRENT_LIMIT]
+    T = sample_period
+    psi_set = settings.flux_reference
+    i_max = settings.current_limit
     pole_pairs = params[POLE_PAIRS]
 
     # flux feedback: angle (kept while the flux is too small to give one) and magnitude
     psi_mag = math.hypot(psi_alpha, psi_beta)
-    magnetizing = t < settings[S_MAGNETIZING_TIME]
+    magnetizing = t < settings.magnetizing_time
     if magnetizing:
         # DC magnetisation along the alpha axis, as drives do before a start: the
         # rotor flux builds along the current, so the frame is known without any
@@ -604,7 +637,7 @@ def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta
     psi_used = max(psi_mag, FLUX_DIVISOR_FLOOR * psi_set)
 
     # 1. flux reference and magnetizing current
-    psi_star, dpsi_star = flux_reference(t, psi_set, settings[S_FLUX_RAMP_TIME])
+    psi_star, dpsi_star = flux_reference(t, psi_set, settings.flux_ramp_time)
     i_d_demand = magnetizing_current(psi_star, dpsi_star, params)
     i_d_limited, _ = limit_vector(i_d_demand, 0.0, i_max)
 
@@ -615,13 +648,13 @@ def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta
     if magnetizing:
         speed_ref = 0.0
         torque_star = 0.0
-        state[C_INTEGRAL_SPEED] = settings[S_KP_SPEED] * omega_r / pole_pairs
+        state[C_INTEGRAL_SPEED] = settings.kp_speed * omega_r / pole_pairs
     else:
         torque_max = available_torque(i_d_limited, psi_used, params, i_max,
-                                      settings[S_TORQUE_LIMIT])
+                                      settings.torque_limit)
         torque_star, state[C_INTEGRAL_SPEED] = speed_controller_step(
             speed_ref / pole_pairs, speed_ref_slope / pole_pairs, omega_r / pole_pairs,
-            state[C_INTEGRAL_SPEED], settings[S_KP_SPEED], settings[S_KI_SPEED], T,
+            state[C_INTEGRAL_SPEED], settings.kp_speed, settings.ki_speed, T,
             torque_max, params[INERTIA])
 
     # 3. current references
@@ -637,13 +670,13 @@ def foc_step(t, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_alpha, psi_beta
     feed_q = omega_s * transient_inductance * i_d_star + omega_r * flux_coupling
     u_d, u_q, state[C_INTEGRAL_D], state[C_INTEGRAL_Q] = current_controller_step(
         i_d_star, i_q_star, i_d, i_q, feed_d, feed_q, state[C_INTEGRAL_D],
-        state[C_INTEGRAL_Q], settings[S_KP_CURRENT], settings[S_KI_CURRENT], T,
-        settings[S_DC_LINK], settings[S_VOLTAGE_LIMIT])
+        state[C_INTEGRAL_Q], settings.kp_current, settings.ki_current, T,
+        settings.dc_link_voltage, settings.voltage_limit)
 
     # 5. to the stationary frame, with the angle advanced over the output delay
-    advance = settings[S_DELAY_COMPENSATION] * omega_s * T
+    advance = settings.delay_compensation * omega_s * T
     u_alpha, u_beta = inverse_park(u_d, u_q, theta + advance)
-    u_alpha, u_beta = limit_voltage(u_alpha, u_beta, settings[S_DC_LINK])
+    u_alpha, u_beta = limit_voltage(u_alpha, u_beta, settings.dc_link_voltage)
 
     out[O_U_ALPHA] = u_alpha
     out[O_U_BETA] = u_beta

@@ -25,6 +25,7 @@ from numba import njit, prange
 
 from imekf.errors import ParameterError
 from imekf.estimators import ekf_kernel as kernel
+from imekf.estimators import status as status_codes
 from imekf.estimators.batch_lanes import LANES, run_lanes
 from imekf.estimators.ekf import EkfConfig
 from imekf.estimators.filter_model import filter_constants
@@ -46,8 +47,8 @@ class BatchResult:
     covariance : ndarray, shape (N, 5, 5)
         Its covariance (A^2, Wb^2, (rad/s)^2 and products), same convention.
     status : ndarray of int, shape (N,)
-        :data:`~imekf.estimators.ekf_kernel.OK` (0) or the failure code
-        (:func:`~imekf.estimators.ekf_kernel.status_message` gives the words).
+        :data:`~imekf.estimators.status.OK` (0) or the failure code
+        (:func:`~imekf.estimators.status.status_message` gives the words).
     divergence_index : ndarray of int, shape (N,)
         Sample where the filter failed, -1 if it did not.
     speed : ndarray, shape (N, n), or None
@@ -68,7 +69,7 @@ class BatchResult:
     @property
     def diverged(self) -> np.ndarray:
         """Boolean mask of the filters that failed, shape (N,)."""
-        return self.status != kernel.OK
+        return self.status != status_codes.OK
 
     @property
     def electrical_speed(self) -> np.ndarray:
@@ -77,7 +78,8 @@ class BatchResult:
 
     def messages(self) -> list[str]:
         """Words for each filter's status ("ok" for the ones that ran through)."""
-        return ["ok" if s == kernel.OK else kernel.status_message(int(s)) for s in self.status]
+        return ["ok" if s == status_codes.OK else status_codes.status_message(int(s))
+                for s in self.status]
 
 
 @njit(parallel=True, cache=True)
@@ -104,7 +106,7 @@ def _run_batch(params, q_diag, r_diag, x0, p0_diag, voltage, current, sample_per
             filter_constants(params[f], sample_period), sample_period, discretization, 0, n,
             no_rows, no_rows, np.empty((0, 2)), trace,
         )
-        if code != kernel.OK and keep_speed:
+        if code != status_codes.OK and keep_speed:
             for j in range(k, n):
                 trace[j] = np.nan
         status[f] = code
@@ -288,8 +290,8 @@ def run_ekf_batch(
         numba.set_num_threads(int(threads))
     try:
         _run_lanes_and_rest(params, q, r, x0, p0, voltage, current,
-                            float(config.sample_period), config.discretization_code, states,
-                            covariances, status, index, speed)
+                            float(config.resolved_sample_period), config.discretization_code,
+                            states, covariances, status, index, speed)
     finally:
         if threads is not None:
             numba.set_num_threads(previous)

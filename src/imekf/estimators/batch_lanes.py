@@ -41,7 +41,6 @@ from numba import njit, prange
 
 from imekf.estimators.ekf_kernel import (
     N_STATES,
-    OK,
     correction,
     covariance_prediction,
     step_status,
@@ -55,6 +54,7 @@ from imekf.estimators.filter_model import (
     zoh_model,
     zoh_model_series,
 )
+from imekf.estimators.status import OK
 
 LANES = 8
 """Filters per group (8 doubles fill an AVX-512 register, two AVX2 registers)."""

@@ -18,9 +18,11 @@ import numpy as np
 
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators import ekf_kernel as kernel
+from imekf.estimators import status as status_codes
 from imekf.estimators.filter_model import DISCRETIZATIONS, filter_constants
 from imekf.frames import polar
 from imekf.motor.parameters import MotorParameters
+from imekf.validation import check_choice, check_number, number_tuple
 
 DEFAULT_SAMPLE_PERIOD = 100e-6
 """s. Not in the paper; 10 kHz is the usual PWM and control rate of a
@@ -33,8 +35,12 @@ class EkfConfig:
 
     Parameters
     ----------
-    sample_period : float
-        T, s (default :data:`DEFAULT_SAMPLE_PERIOD`, 100 us).
+    sample_period : float or None
+        T, s. None (default): the period of what the filter runs on, the drive's
+        (:attr:`DriveConfig.sample_period`) or the log's (``imekf estimate``), and
+        :data:`DEFAULT_SAMPLE_PERIOD` (100 us) for :func:`run_ekf` on bare arrays. A
+        value that contradicts the drive's or the log's is refused
+        (:meth:`at_sample_period`).
     discretization : str
         Filter model: ``"zoh"`` (exact zero-order hold of the electrical model
         with the speed frozen over T; default, chosen by measurement, see
@@ -68,7 +74,7 @@ class EkfConfig:
         default all zero (standstill, de-energised).
     """
 
-    sample_period: float = DEFAULT_SAMPLE_PERIOD
+    sample_period: float | None = None
     discretization: str = "zoh"
     process_noise_current: float = 0.02**2
     process_noise_flux: float = 1e-4**2
@@ -78,28 +84,37 @@ class EkfConfig:
     initial_state: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        def positive(name, value):
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ParameterError(f"ekf.{name} must be a positive number, got {value!r}")
-
-        positive("sample_period", self.sample_period)
-        if self.discretization not in DISCRETIZATIONS:
-            raise ParameterError(
-                f"ekf.discretization must be one of {', '.join(DISCRETIZATIONS)}, "
-                f"got {self.discretization!r}"
-            )
+        check_number("ekf", "sample_period", self.sample_period, allow_none=True)
+        check_choice("ekf", "discretization", self.discretization, list(DISCRETIZATIONS))
         for name in ("process_noise_current", "process_noise_flux", "process_noise_speed",
                      "measurement_noise"):
-            positive(name, getattr(self, name))
-        for name in ("initial_covariance", "initial_state"):
-            value = tuple(getattr(self, name))
-            if len(value) != 5 or not all(
-                isinstance(v, (int, float)) and math.isfinite(v) for v in value
-            ):
-                raise ParameterError(f"ekf.{name} must be 5 finite numbers, got {value!r}")
-            object.__setattr__(self, name, tuple(float(v) for v in value))
-        if not all(v > 0 for v in self.initial_covariance):
-            raise ParameterError("ekf.initial_covariance entries must be positive")
+            check_number("ekf", name, getattr(self, name))
+        object.__setattr__(self, "initial_covariance", number_tuple(
+            "ekf", "initial_covariance", self.initial_covariance, 5, positive=True))
+        object.__setattr__(self, "initial_state", number_tuple(
+            "ekf", "initial_state", self.initial_state, 5))
+
+    @property
+    def resolved_sample_period(self) -> float:
+        """T, s: :attr:`sample_period`, or :data:`DEFAULT_SAMPLE_PERIOD` when unset."""
+        return DEFAULT_SAMPLE_PERIOD if self.sample_period is None else self.sample_period
+
+    def at_sample_period(self, sample_period: float, source: str) -> EkfConfig:
+        """This config running at ``sample_period`` (s), the period of ``source`` (the
+        drive, a log): an unset :attr:`sample_period` takes it, an equal one (within
+        1 ppm) stays, a different one is refused, never silently replaced.
+
+        Raises
+        ------
+        ParameterError
+            Naming both periods.
+        """
+        if self.sample_period is not None and not math.isclose(
+                self.sample_period, sample_period, rel_tol=1e-6, abs_tol=0.0):
+            raise ParameterError(
+                f"ekf.sample_period = {self.sample_period!r} s contradicts the sample period "
+                f"of {source} ({sample_period!r} s); leave it out to use {source}'s")
+        return self.with_changes(sample_period=float(sample_period))
 
     @property
     def process_noise(self) -> np.ndarray:
@@ -153,6 +168,28 @@ class EkfResult:
         To convert the speed to rpm.
     config : EkfConfig
         The settings that made it.
+    nis : ndarray, shape (N,)
+        Normalised innovation squared e^T S^-1 e per sample (dimensionless),
+        e the innovation and S = C P~ C^T + R its covariance at that step.
+        If the filter's model and Q, R describe the data, it is chi-square
+        distributed with 2 degrees of freedom (the two measured currents):
+        mean 2, and 95 % of the samples below 5.99. A mean well above 2 says
+        the filter trusts its prediction too much (Q or R too small, or the
+        model is wrong), well below 2 that Q or R are too large. Rows where the
+        filter is still converging from its initial state are not
+        representative. None if the result was made without diagnostics.
+    log_likelihood : ndarray, shape (N,)
+        log N(e; 0, S) = -(NIS + log det(2 pi S)) / 2 per sample (S in A^2),
+        filterpy's ``log_likelihood``; :attr:`total_log_likelihood` is the sum.
+        Of two tunings on the same record, the one with the larger sum
+        explains the measured currents better.
+    estimator : str
+        The registry name of the estimator that made it (:func:`run_estimator` runs any
+        that needs no true speed; for estimators without a covariance,
+        ``covariance_diagonal``, ``innovation`` and the diagnostics are NaN or None).
+    extra_state : ndarray, shape (N,) or None
+        State entry 5 of an EKF variant (load torque N m, rotor resistance ohm; see
+        :attr:`~imekf.estimators.registry.EstimatorSpec.extra_quantity`), else None.
     """
 
     time: np.ndarray
@@ -163,6 +200,20 @@ class EkfResult:
     innovation: np.ndarray
     pole_pairs: int
     config: EkfConfig = field(repr=False)
+    nis: np.ndarray | None = field(default=None, repr=False)
+    log_likelihood: np.ndarray | None = field(default=None, repr=False)
+    estimator: str = "ekf"
+    extra_state: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def total_log_likelihood(self) -> float:
+        """Sum of :attr:`log_likelihood` over the record."""
+        return float(np.sum(self.log_likelihood))
+
+    @property
+    def mean_nis(self) -> float:
+        """Mean of :attr:`nis` over the record (about 2 for a consistent filter)."""
+        return float(np.mean(self.nis))
 
     @property
     def flux_magnitude(self) -> np.ndarray:
@@ -180,7 +231,9 @@ class EkfResult:
         return self.electrical_speed * 60.0 / (2.0 * math.pi * self.pole_pairs)
 
 
-def _as_record(name: str, values, n: int | None = None) -> np.ndarray:
+def as_record(name: str, values, n: int | None = None) -> np.ndarray:
+    """``values`` as a C-contiguous float64 array of shape (N, 2) (N = ``n`` if given);
+    ParameterError naming ``name`` otherwise."""
     array = np.ascontiguousarray(values, dtype=np.float64)
     if array.ndim != 2 or array.shape[1] != 2:
         raise ParameterError(f"{name} must have shape (N, 2), got {array.shape}")
@@ -230,15 +283,18 @@ def run_ekf(
         With the sample index and time where the filter failed.
     """
     config = EkfConfig() if config is None else config
-    current = _as_record("stator_current", stator_current)
+    current = as_record("stator_current", stator_current)
     n = current.shape[0]
-    voltage = _as_record("stator_voltage", stator_voltage, n)
+    voltage = as_record("stator_voltage", stator_voltage, n)
     if n < 2:
         raise ParameterError(f"the EKF needs at least 2 samples, got {n}")
-    t = np.arange(n) * config.sample_period if time is None else np.asarray(time, float)
+    T = config.resolved_sample_period
+    t = np.arange(n) * T if time is None else np.asarray(time, float)
     states = np.empty((n, 5))
     diag = np.empty((n, 5))
     innovations = np.empty((n, 2))
+    nis = np.empty(n)
+    log_likelihood = np.empty(n)
     x = np.array(config.initial_state)
     P = config.initial_covariance_matrix
     chunk = n if progress is None else CHUNK_ROWS
@@ -246,13 +302,13 @@ def run_ekf(
         stop = min(start + chunk, n)
         status, index = kernel.run_sequence(
             x, P, voltage, current, config.process_noise, config.measurement_covariance,
-            motor.pack(), config.sample_period, config.discretization_code, start, stop,
-            states, diag, innovations,
+            motor.pack(), T, config.discretization_code, start, stop,
+            states, diag, innovations, nis, log_likelihood,
         )
-        if status != kernel.OK:
+        if status != status_codes.OK:
             raise DivergenceError(
                 f"EKF diverged at sample {index} (t = {t[index]:.6g} s): "
-                f"{kernel.status_message(status)}",
+                f"{status_codes.status_message(status)}",
                 sample_index=int(index),
                 time=float(t[index]),
             )
@@ -267,6 +323,8 @@ def run_ekf(
         innovation=innovations,
         pole_pairs=motor.pole_pairs,
         config=config,
+        nis=nis,
+        log_likelihood=log_likelihood,
     )
 
 
@@ -288,7 +346,7 @@ class ExtendedKalmanFilter:
     def __init__(self, motor: MotorParameters, config: EkfConfig | None = None):
         self.motor = motor
         self.config = EkfConfig() if config is None else config
-        self._constants = filter_constants(motor.pack(), self.config.sample_period)
+        self._constants = filter_constants(motor.pack(), self.config.resolved_sample_period)
         self._Q = self.config.process_noise
         self._R = self.config.measurement_covariance
         self._innovation = np.zeros(2)
@@ -324,19 +382,19 @@ class ExtendedKalmanFilter:
             self.state, self.covariance, float(measured_current[0]),
             float(measured_current[1]), self._R, self._innovation,
         )
-        if status == kernel.OK:
+        if status == status_codes.OK:
             status = kernel.check_health(self.state, self.covariance)
         self._raise_on(status)
         return self.state.copy()
 
     def _raise_on(self, status: int) -> None:
-        if status != kernel.OK:
+        if status != status_codes.OK:
             k = self.step_count
             raise DivergenceError(
-                f"EKF diverged at step {k} (t = {k * self.config.sample_period:.6g} s): "
-                f"{kernel.status_message(status)}",
+                f"EKF diverged at step {k} (t = {k * self.config.resolved_sample_period:.6g} s): "
+                f"{status_codes.status_message(status)}",
                 sample_index=k,
-                time=k * self.config.sample_period,
+                time=k * self.config.resolved_sample_period,
             )
 
     def step(self, applied_voltage, measured_current) -> np.ndarray:
@@ -358,7 +416,7 @@ class ExtendedKalmanFilter:
         status = kernel.ekf_step(
             self.state, self.covariance, float(applied_voltage[0]), float(applied_voltage[1]),
             float(measured_current[0]), float(measured_current[1]), self._Q, self._R,
-            self._constants, self.config.sample_period, self.config.discretization_code,
+            self._constants, self.config.resolved_sample_period, self.config.discretization_code,
             self._innovation,
         )
         self.step_count += 1

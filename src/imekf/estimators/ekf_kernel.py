@@ -1,7 +1,7 @@
 """Compiled EKF recursion for rotor speed and rotor flux (the paper's filter).
 
 One step, from the posterior at t_k to the posterior at t_k+1
-(equations.md, "Recursion"):
+(docs/model.md, "The EKF recursion"):
 
     x~ = f(x^, u_k)                       (filter model, :mod:`.filter_model`)
     P~ = A P A^T + Q                      (A = df/dx at x^)
@@ -9,8 +9,16 @@ One step, from the posterior at t_k to the posterior at t_k+1
     x^ = x~ + K (y_k+1 - C x~)
     P  = (I - K C) P~ (I - K C)^T + K R K^T   (Joseph form)
 
+The specification is :mod:`imekf.estimators.reference`: the same filter in
+plain NumPy with the literature's names (x, P, F, H, Q, R, K, S, y), its model
+and Jacobian derived again from the continuous equations. This kernel is
+tested against it (``tests/estimators/test_reference.py``: every output of
+:func:`run_rows` over a record, both models, to 1e-12 of its range); read it
+first, then this file for how the same numbers are computed fast.
+
 The step returns a status code instead of raising, so it can sit inside a
-compiled closed loop; :func:`status_message` turns a code into words.
+compiled closed loop; the codes and :func:`~.status.status_message` are in
+:mod:`imekf.estimators.status`.
 
 How it is kept fast (docs/performance.md has the measurements and the why):
 
@@ -40,26 +48,21 @@ from numba import njit
 
 from imekf.estimators.filter_model import filter_constants, model
 from imekf.estimators.linalg import cholesky_lower
+from imekf.estimators.status import (  # noqa: F401  (re-exported: the kernel's codes)
+    INNOVATION_SINGULAR,
+    NOT_FINITE,
+    NOT_POSITIVE_DEFINITE,
+    OK,
+    status_message,
+)
 
 N_STATES = 5
-OK = 0
-NOT_FINITE = 1
-NOT_POSITIVE_DEFINITE = 2
-INNOVATION_SINGULAR = 3
 
-_MESSAGES = {
-    NOT_FINITE: "the state estimate or covariance is not finite",
-    NOT_POSITIVE_DEFINITE: "the covariance matrix is no longer positive definite",
-    INNOVATION_SINGULAR: "the innovation covariance is singular",
-}
+_LOG_2PI = math.log(2.0 * math.pi)
+"""log(2 pi): log det(2 pi S) = 2 log(2 pi) + log det S for the 2 x 2 S."""
 
 _FAST = {"contract"}
 """The only fastmath flag used: fused multiply-add."""
-
-
-def status_message(status: int) -> str:
-    """Words for a non-zero status returned by :func:`ekf_step`."""
-    return _MESSAGES.get(status, f"unknown status {status}")
 
 
 @njit(cache=True)
@@ -451,7 +454,8 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, constants, sample_period, discret
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_period,
-             discretization, start, stop, states, covariance_diagonal, innovations, speed):
+             discretization, start, stop, states, covariance_diagonal, innovations, speed,
+             nis=None, log_likelihood=None):
     """The filter over rows [start, stop) of a record: the loop of every compiled runner.
 
     Parameters
@@ -478,15 +482,25 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
         Output per row, A; not written if it has no rows.
     speed : ndarray, shape (N,) or (0,)
         Output per row: the speed estimate, electrical rad/s; not written if empty.
+    nis, log_likelihood : ndarray, shape (N,) or (0,), optional
+        Innovation diagnostics per row, written only if ``nis`` has rows (then
+        both must): the normalised innovation squared e^T S^-1 e and the
+        log-likelihood log N(e; 0, S) = -(e^T S^-1 e + log det(2 pi S)) / 2,
+        with e the innovation and S = C P~ C^T + R its covariance at that
+        row (filterpy's ``mahalanobis**2`` and ``log_likelihood``;
+        :mod:`imekf.estimators.reference` states them).
 
     Returns
     -------
     (int, int)
         As :func:`run_sequence`.
     """
+    nis = np.empty(0) if nis is None else nis
+    log_likelihood = np.empty(0) if log_likelihood is None else log_likelihood
     write_states = states.shape[0] > 0
     write_innovations = innovations.shape[0] > 0
     write_speed = speed.shape[0] > 0
+    write_nis = nis.shape[0] > 0
     q = lower_triangle(Q)
     r = (R[0, 0], R[1, 0], R[1, 1])
     state = (x[0], x[1], x[2], x[3], x[4])
@@ -498,11 +512,21 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
             state, p = _prediction(state, p, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
                                    q, constants, sample_period, discretization)
         # k = 0: the given x, P corrected with current 0
+        prior = p
         state, p, e, ok = correction(state, p, stator_current[k, 0], stator_current[k, 1], r)
         status = step_status(state, p, ok)
         if status != OK:
             failed_at = k
             break
+        if write_nis:
+            # S = C P~ C^T + R of this row (positive definite: the step was OK)
+            s00 = prior[0] + r[0]
+            s10 = prior[1] + r[1]
+            s11 = prior[2] + r[2]
+            det = s00 * s11 - s10 * s10
+            squared = (s11 * e[0] * e[0] - 2.0 * s10 * e[0] * e[1] + s00 * e[1] * e[1]) / det
+            nis[k] = squared
+            log_likelihood[k] = -0.5 * (squared + math.log(det)) - _LOG_2PI
         if write_states:
             states[k, 0] = state[0]
             states[k, 1] = state[1]
@@ -527,7 +551,8 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
 
 @njit(cache=True)
 def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_period,
-                 discretization, start, stop, states, covariance_diagonal, innovations):
+                 discretization, start, stop, states, covariance_diagonal, innovations,
+                 nis=None, log_likelihood=None):
     """Run the filter over rows [start, stop) of a record, x and P updated in place.
 
     Row k of the record holds the current sampled at t_k and the voltage
@@ -535,6 +560,9 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
     predicted from row k-1 with voltage k-1 and corrected with current k; for
     k = 0 (when ``start`` is 0) the given x, P corrected with current 0. Calls
     with consecutive ranges continue exactly where the previous one stopped.
+
+    ``nis`` and ``log_likelihood`` (optional, shape (N,)) receive the
+    innovation diagnostics of :func:`run_rows`.
 
     Returns
     -------
@@ -544,4 +572,166 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
     """
     return run_rows(x, P, stator_voltage, stator_current, Q, R,
                     filter_constants(params, sample_period), sample_period, discretization,
-                    start, stop, states, covariance_diagonal, innovations, np.empty(0))
+                    start, stop, states, covariance_diagonal, innovations, np.empty(0),
+                    nis, log_likelihood)
+
+
+# --- The same recursion for n states and m direct measurements (the EKF variants) ---
+#
+# The paper's filter above is written out for its structure (5 states, C = [I2 0]). The
+# variants of :mod:`.variants` carry a sixth state and, for ``ekf-rr``, a third
+# measurement; they run the general form below, which is the same prediction and the same
+# Joseph-form update on the leading n x n block of arrays, allocating nothing (every
+# buffer is a slice of the scratch array the caller owns). The tests hold the two forms
+# equal on the paper's filter (tests/estimators/test_ekf_kernel_general.py).
+
+SCRATCH_MATRICES = 8
+"""Matrices in the scratch array of the general recursion (see :func:`joseph_update`)."""
+SCRATCH_VECTORS = 6
+"""Vectors in its scratch vector array."""
+
+
+@njit(cache=True)
+def matrix_product(X, Y, n, out):
+    """out[:n, :n] = X[:n, :n] @ Y[:n, :n] (no allocation)."""
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += X[i, k] * Y[k, j]
+            out[i, j] = acc
+
+
+@njit(cache=True)
+def covariance_predict(n, A, P, Q, scratch):
+    """P[:n, :n] = A P A^T + Q in place, symmetric by construction.
+
+    Parameters
+    ----------
+    n : int
+        Number of states.
+    A : ndarray, shape (>= n, >= n)
+        Jacobian of the model at the posterior.
+    P : ndarray, shape (>= n, >= n)
+        Posterior covariance, replaced by the prior.
+    Q : ndarray, shape (>= n, >= n)
+        Process noise covariance per step.
+    scratch : ndarray, shape (SCRATCH_MATRICES, >= n, >= n)
+        Work space (matrix 0 holds A P).
+    """
+    AP = scratch[0]
+    matrix_product(A, P, n, AP)
+    for i in range(n):
+        for j in range(i + 1):
+            acc = Q[i, j]
+            for k in range(n):
+                acc += AP[i, k] * A[j, k]
+            P[i, j] = acc
+            P[j, i] = acc
+
+
+@njit(cache=True)
+def joseph_update(n, z, P, y, measured, m, R, scratch, vectors, innovation):
+    """Joseph-form update of (z, P[:n, :n]) with m direct measurements, in place.
+
+    Measurement j observes state ``measured[j]`` (C is a selection matrix) with noise
+    covariance R[:m, :m]:
+
+        S = C P C^T + R,  K = P C^T S^-1,  z += K (y - C z),
+        P = (I - K C) P (I - K C)^T + K R K^T.
+
+    Parameters
+    ----------
+    n : int
+        Number of states.
+    z : ndarray, shape (>= n,)
+        Prior state, replaced by the posterior.
+    P : ndarray, shape (>= n, >= n)
+        Prior covariance (symmetric), replaced by the posterior.
+    y : ndarray, shape (>= m,)
+        Measurements.
+    measured : tuple of int
+        The state each measurement observes.
+    m : int
+        Number of measurements (at most 3).
+    R : ndarray, shape (>= m, >= m)
+        Measurement noise covariance.
+    scratch : ndarray, shape (SCRATCH_MATRICES, >= n, >= n)
+        Work space: 0 S, 1 K, 2 I - K C, 3 (I - K C) P, 6 the Cholesky factor of S,
+        7 S^-1.
+    vectors : ndarray, shape (SCRATCH_VECTORS, >= n)
+        Work space (vector 2).
+    innovation : ndarray, shape (>= m,)
+        Output: y - C z before the update.
+
+    Returns
+    -------
+    int
+        :data:`OK`, or :data:`INNOVATION_SINGULAR` (then z and P are unchanged).
+    """
+    S = scratch[0]
+    K = scratch[1]
+    IKC = scratch[2]
+    M = scratch[3]
+    L = scratch[6]
+    inv = scratch[7]
+    v = vectors[2]
+    for a in range(m):
+        for b in range(m):
+            S[a, b] = P[measured[a], measured[b]] + R[a, b]
+    # invert S (m <= 3) through its Cholesky factor
+    if not cholesky_lower(S, m, L):
+        return INNOVATION_SINGULAR
+    for col in range(m):  # solve L L^T v = e_col
+        for r in range(m):
+            acc = 1.0 if r == col else 0.0
+            for k in range(r):
+                acc -= L[r, k] * v[k]
+            v[r] = acc / L[r, r]
+        for r in range(m - 1, -1, -1):
+            acc = v[r]
+            for k in range(r + 1, m):
+                acc -= L[k, r] * v[k]
+            v[r] = acc / L[r, r]
+        for r in range(m):
+            inv[r, col] = v[r]
+    for i in range(n):
+        for b in range(m):
+            acc = 0.0
+            for a in range(m):
+                acc += P[i, measured[a]] * inv[a, b]
+            K[i, b] = acc
+    for a in range(m):
+        innovation[a] = y[a] - z[measured[a]]
+    for i in range(n):
+        for a in range(m):
+            z[i] += K[i, a] * innovation[a]
+    for i in range(n):
+        for j in range(n):
+            IKC[i, j] = 1.0 if i == j else 0.0
+        for a in range(m):
+            IKC[i, measured[a]] -= K[i, a]
+    matrix_product(IKC, P, n, M)
+    for i in range(n):
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(n):
+                acc += M[i, k] * IKC[j, k]
+            for a in range(m):
+                for b in range(m):
+                    acc += K[i, a] * R[a, b] * K[j, b]
+            P[i, j] = acc
+            P[j, i] = acc
+    return OK
+
+
+@njit(cache=True)
+def general_status(n, z, P, scratch):
+    """:data:`OK`, :data:`NOT_FINITE` (state) or :data:`NOT_POSITIVE_DEFINITE` (P[:n, :n],
+    Cholesky into scratch matrix 5) of a corrected n-state step."""
+    for i in range(n):
+        if not math.isfinite(z[i]):
+            return NOT_FINITE
+    if not cholesky_lower(P, n, scratch[5]):
+        return NOT_POSITIVE_DEFINITE
+    return OK

@@ -1,5 +1,9 @@
 """The EKF's discrete filter models and their Jacobians (the one place they live).
 
+Their specification, written independently in plain NumPy (``scipy.linalg.expm``
+and a complex-step Jacobian), is :mod:`imekf.estimators.reference`; the tests
+hold these models to it (``tests/estimators/test_filter_model.py``).
+
 State x = [i_sa, i_sb, psi_ra, psi_rb, omega_r] (A, A, Wb, Wb, electrical
 rad/s), input u = [u_sa, u_sb] (V) held over the period T, and, as in the
 paper, d omega_r / dt = 0 over a period. Two discretizations of the same
@@ -7,7 +11,7 @@ continuous model (:mod:`imekf.motor.model`):
 
 ``euler`` (the paper's)
     x~ = x + T dx/dt, from :func:`imekf.motor.model.electrical_derivatives`
-    itself. Its Jacobian is the matrix of ``shared/reference/equations.md``
+    itself. Its Jacobian is the matrix of docs/model.md, "The Jacobian"
     (the paper's printed one has four wrong entries, docs/corrections.md).
 
 ``zoh`` (exact zero-order hold with the speed frozen over the period)
@@ -22,7 +26,7 @@ continuous model (:mod:`imekf.motor.model`):
     s = tr M / 2, N = M - s I, N^2 = q^2 I) and Gamma u = M^-1 (Phi - I) [b u, 0]
     (M is invertible: det M = (R_s / (sigma L_s)) (1/tau_r - j omega_r)). The
     Jacobian's speed column is the analytic derivative of that expression.
-    This removes the Euler model's speed bias (equations.md, "Numerical notes").
+    This removes the Euler model's speed bias (docs/estimator.md, measured).
 
 The models take the state as a tuple and return tuples, (prediction,
 jacobian): the predicted state [i_sa, i_sb, psi_ra, psi_rb, omega_r] and rows
@@ -128,7 +132,7 @@ def _series_real(t, t2, t4, c):
 
 @njit(cache=True, inline="always")
 def euler_model(x, u_sa, u_sb, constants, sample_period):
-    """Forward-Euler filter model and its Jacobian (equations.md, "Filter model").
+    """Forward-Euler filter model and its Jacobian (docs/model.md, "The filter's model").
 
     Parameters
     ----------

@@ -44,13 +44,12 @@ import math
 
 from numba import njit
 
+from imekf.estimators.status import NOT_FINITE, OK
 from imekf.motor.parameters import LM, LR, LS, RR, RS
 
 CURRENT_MODEL = 4
 MRAS = 5
 N_FLUX_MODEL_STATE = 14
-OK = 0
-NOT_FINITE = 1
 
 
 @njit(cache=True)

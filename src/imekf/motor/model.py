@@ -7,8 +7,8 @@ Stationary alpha-beta frame, amplitude-invariant Clarke transform, state
 stator current (A), rotor flux linkage (Wb) and rotor speed in electrical
 rad/s (omega_r = p omega_m). With sigma = 1 - Lm^2/(Ls Lr), tau_r = Lr/Rr,
 xi = Rs/(sigma Ls) + Lm^2/(sigma Ls Lr tau_r), eta = Lm/(sigma Ls Lr) and
-b = 1/(sigma Ls) (``shared/reference/equations.md``, "Continuous-time model";
-the paper's printed signs are wrong in three places, see docs/corrections.md):
+b = 1/(sigma Ls) (docs/model.md, "The continuous-time motor model"; the
+paper's printed signs are wrong in three places, see docs/corrections.md):
 
     d i_sa/dt   = -xi i_sa + (eta/tau_r) psi_ra + eta omega_r psi_rb + b u_sa
     d i_sb/dt   = -xi i_sb - eta omega_r psi_ra + (eta/tau_r) psi_rb + b u_sb
@@ -26,6 +26,15 @@ from __future__ import annotations
 from numba import njit
 
 from imekf.motor.parameters import FRICTION, INERTIA, LM, LR, LS, POLE_PAIRS, RR, RS
+
+
+@njit(cache=True)
+def parameter_tuple(params):
+    """The packed parameters (:meth:`MotorParameters.pack`) as a tuple of 8 floats in slot
+    order: read once, then held in registers by a compiled loop (the same slot constants
+    index it, so every function here takes either)."""
+    return (params[RS], params[RR], params[LS], params[LR], params[LM], params[POLE_PAIRS],
+            params[INERTIA], params[FRICTION])
 
 
 @njit(cache=True)

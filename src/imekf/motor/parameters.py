@@ -1,8 +1,8 @@
 """Induction-motor parameters: the T-equivalent circuit referred to the stator.
 
-The model, the derived quantities and the conventions follow the checked page
-``shared/reference/equations.md`` of this project (not the paper's printed
-equations, which carry nine errors; see ``docs/corrections.md``).
+The model, the derived quantities and the conventions are those of
+``docs/model.md`` (not the paper's printed equations, which carry nine errors;
+see ``docs/corrections.md``).
 
 Compiled kernels take the parameters as one float64 array made by
 :meth:`MotorParameters.pack`; the index constants below name its slots.
@@ -16,6 +16,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from imekf.errors import ParameterError
+from imekf.validation import check_number
 
 # Slots of the packed parameter array (see MotorParameters.pack).
 RS = 0  # stator resistance, ohm
@@ -29,16 +30,9 @@ FRICTION = 7  # viscous friction coefficient, N m s / rad
 N_PACKED = 8
 
 
+
 def _check_finite_positive(owner: str, name: str, value: float, allow_zero: bool = False) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise ParameterError(f"{owner}.{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ParameterError(f"{owner}.{name} must be finite, got {value!r}")
-    if allow_zero:
-        if value < 0:
-            raise ParameterError(f"{owner}.{name} must be zero or positive, got {value!r}")
-    elif value <= 0:
-        raise ParameterError(f"{owner}.{name} must be positive, got {value!r}")
+    check_number(owner, name, value, allow_zero=allow_zero)
 
 
 @dataclass(frozen=True)
@@ -157,7 +151,7 @@ class MotorParameters:
         if not isinstance(self.rated, RatedValues):
             raise ParameterError("motor.rated must be a RatedValues")
 
-    # Derived quantities (equations.md, "Conventions") -------------------------
+    # Derived quantities (docs/model.md, "Parameters and derived constants") ----
 
     @property
     def leakage_factor(self) -> float:

@@ -4,7 +4,7 @@ Voltages are held constant over each sample period (zero-order hold, as an
 inverter's averaged output or a DSP's commanded voltage); inside each period
 the model is integrated by classical fourth-order Runge-Kutta with equal
 sub-steps. Forward Euler is not used for the plant: it is unstable on the flux
-equations at ordinary sample periods (equations.md, "Numerical notes").
+equations at ordinary sample periods (docs/model.md, "Numerical notes").
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from imekf.errors import ParameterError
-from imekf.motor.model import electromagnetic_torque, state_derivatives
+from imekf.motor.model import electromagnetic_torque, parameter_tuple, state_derivatives
 from imekf.motor.parameters import MotorParameters
 
 N_STATES = 5
@@ -28,7 +28,7 @@ step stays below 0.05."""
 
 
 @njit(cache=True)
-def rk4_advance(x, u_sa, u_sb, load_torque, speed_locked, params, duration, n_substeps, work):
+def rk4_advance(x, u_sa, u_sb, load_torque, speed_locked, params, duration, n_substeps):
     """Advance the plant state in place over ``duration`` with constant voltage.
 
     Parameters
@@ -47,8 +47,6 @@ def rk4_advance(x, u_sa, u_sb, load_torque, speed_locked, params, duration, n_su
         Interval length, s.
     n_substeps : int
         Number of equal RK4 steps.
-    work : ndarray
-        Unused; kept so callers written for an array workspace keep working.
 
     Notes
     -----
@@ -56,8 +54,7 @@ def rk4_advance(x, u_sa, u_sb, load_torque, speed_locked, params, duration, n_su
     loop allocates nothing and the coefficient divisions of the model are
     computed once per call rather than once per stage.
     """
-    p = (params[0], params[1], params[2], params[3], params[4], params[5], params[6],
-         params[7])
+    p = parameter_tuple(params)
     h = duration / n_substeps
     a0, a1, a2, a3, a4 = x[0], x[1], x[2], x[3], x[4]
     for _ in range(n_substeps):
@@ -91,12 +88,11 @@ def _run_open_loop(initial_state, stator_voltage, load_torque, speed_locked, par
     states = np.empty((n + 1, N_STATES))
     torque = np.empty(n + 1)
     x = initial_state.copy()
-    work = np.empty((5, N_STATES))
     states[0] = x
     torque[0] = electromagnetic_torque(x[0], x[1], x[2], x[3], params)
     for k in range(n):
         rk4_advance(x, stator_voltage[k, 0], stator_voltage[k, 1], load_torque[k],
-                    speed_locked, params, sample_period, n_substeps, work)
+                    speed_locked, params, sample_period, n_substeps)
         states[k + 1] = x
         torque[k + 1] = electromagnetic_torque(x[0], x[1], x[2], x[3], params)
     return states, torque

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from imekf.estimators.choice import EXTRA_QUANTITY
+from imekf.estimators.registry import REGISTRY
 from imekf.reports.drive_report import windows
 from imekf.scenarios.scenario import Scenario
 from imekf.simulation.drive import DriveResult
@@ -124,7 +124,7 @@ def verdict(row: dict, rated_rpm: float) -> str:
 
 
 def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady) -> str:
-    if estimator not in EXTRA_QUANTITY:
+    if REGISTRY[estimator].extra_quantity is None:
         return "-"
     if result.diverged:
         return "diverged"

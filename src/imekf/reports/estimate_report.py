@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from imekf.estimators.ekf import EkfResult
+from imekf.estimators.registry import REGISTRY
 
 OUTPUT_COLUMNS = (
     "t",
@@ -23,9 +24,21 @@ OUTPUT_COLUMNS = (
 """Columns of the estimate file: s, A, A, Wb, Wb, Wb, rad, electrical rad/s, rpm."""
 
 
+EXTRA_COLUMNS = {"load torque (N m)": "load_torque_hat",
+                 "rotor resistance (ohm)": "rotor_resistance_hat"}
+"""Column of an EKF variant's extra state (N m or ohm), after :data:`OUTPUT_COLUMNS`."""
+
+DIAGNOSTIC_COLUMNS = ("nis", "log_likelihood")
+"""Innovation diagnostics per row, after the estimate when the filter has them
+(:attr:`EkfResult.nis`, dimensionless; :attr:`EkfResult.log_likelihood`, of a
+density in 1/A^2)."""
+
+
 def estimate_columns(result: EkfResult) -> dict[str, np.ndarray]:
-    """The estimate as named columns, in the order of :data:`OUTPUT_COLUMNS`."""
-    return {
+    """The estimate as named columns, in the order of :data:`OUTPUT_COLUMNS`, then the
+    extra state of an EKF variant (:data:`EXTRA_COLUMNS`) and the innovation diagnostics
+    (:data:`DIAGNOSTIC_COLUMNS`) when the result has them."""
+    columns = {
         "t": result.time,
         "i_alpha_hat": result.stator_current[:, 0],
         "i_beta_hat": result.stator_current[:, 1],
@@ -36,6 +49,13 @@ def estimate_columns(result: EkfResult) -> dict[str, np.ndarray]:
         "omega_hat": result.electrical_speed,
         "speed_rpm_hat": result.speed_rpm,
     }
+    if result.extra_state is not None:
+        quantity = REGISTRY[result.estimator].extra_quantity
+        columns[EXTRA_COLUMNS.get(quantity, "extra_state_hat")] = result.extra_state
+    if result.nis is not None:
+        columns["nis"] = result.nis
+        columns["log_likelihood"] = result.log_likelihood
+    return columns
 
 
 @dataclass(frozen=True)
@@ -81,11 +101,18 @@ def summary_text(result: EkfResult, measured_rpm=None, skip_fraction: float = 0.
     tail = slice(int(np.ceil(skip_fraction * n)), None)
     lines = [
         f"samples {n}, {result.time[-1] - result.time[0]:.4g} s at "
-        f"T = {result.config.sample_period * 1e6:.4g} us, model '{result.config.discretization}'",
+        f"T = {result.config.resolved_sample_period * 1e6:.4g} us, "
+        f"model '{result.config.discretization}'",
         f"estimated speed: mean {np.mean(result.speed_rpm[tail]):.2f} rpm over the last "
         f"{100 * (1 - skip_fraction):.0f} %, final {result.speed_rpm[-1]:.2f} rpm",
         f"estimated rotor flux magnitude: mean {np.mean(result.flux_magnitude[tail]):.4f} Wb",
     ]
+    if result.nis is not None:
+        lines.append(
+            f"innovations: mean NIS {np.mean(result.nis[tail]):.3g} over the last "
+            f"{100 * (1 - skip_fraction):.0f} % (2 if the model, Q and R describe the data; "
+            f"above: R or Q too small), log-likelihood {result.total_log_likelihood:.6g}"
+        )
     if measured_rpm is not None:
         s = speed_error_summary(result.time, result.speed_rpm, measured_rpm, skip_fraction)
         lines.append(

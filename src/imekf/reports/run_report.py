@@ -9,6 +9,7 @@ from pathlib import Path
 
 from imekf.io.atomic import atomic_write_text
 from imekf.io.tables import write_table
+from imekf.motor.steady_state import consistency_report
 from imekf.reports.drive_report import (
     TRACE_UNITS,
     drive_metrics,
@@ -47,6 +48,50 @@ def scenario_settings(scenario: Scenario, result: DriveResult) -> dict:
                            "values": list(scenario.load_torque.values)},
         "drive": drive,
     }
+
+
+def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
+    """The values a run assumed, written from the resolved settings that made it.
+
+    Lines for the terminal and the metrics file: the motor's mechanical values, timing
+    and DC link, the sensors, the estimator (its filter model, Q, R and P0 as used), the
+    flux reference, the speed reference and the loop bandwidths, then the motor file's
+    consistency warnings (:func:`imekf.motor.steady_state.consistency_report`).
+    """
+    config = result.config
+    motor = scenario.motor
+    ekf = config.ekf
+    T = config.sample_period
+    inverter = (f"switched SVM inverter, {config.dead_time * 1e6:g} us dead time"
+                if config.inverter == "switched" else "averaged SVM inverter")
+    adc = ("no ADC quantisation" if config.adc_bits is None else
+           f"{config.adc_bits}-bit current ADC over +-{config.adc_full_scale:.3g} A")
+    model = {"zoh": "zero-order-hold", "euler": "the paper's forward-Euler"}[ekf.discretization]
+    speed = scenario.speed_reference
+    corners = ", ".join(f"{v:g} rpm at {t:g} s" for t, v in zip(speed.times, speed.values,
+                                                               strict=True))
+    lines = [
+        "Assumed (the paper gives the motor's circuit and nameplate only; each is a setting):",
+        f"  rotor inertia {motor.inertia:g} kg m^2, friction {motor.friction:g} N m s/rad "
+        f"(motor {motor.name})",
+        f"  sample/PWM period {T * 1e6:g} us, {config.dc_link_voltage:g} V DC link, {inverter}",
+        f"  {adc}, {config.current_noise:g} A noise per phase, offsets "
+        f"{config.adc_offset[0]:g}/{config.adc_offset[1]:g} A",
+        f"  estimator {config.estimator} ({'sensorless' if config.sensorless else 'sensored'}), "
+        f"fed the {config.estimator_voltage} voltage; EKF {model} model, per step",
+        f"       Q = diag({ekf.process_noise_current:.3g} A^2, {ekf.process_noise_flux:.3g} Wb^2,"
+        f" {ekf.process_noise_speed:.3g} (rad/s)^2), R = {ekf.measurement_noise:.3g} A^2,",
+        "       P0 = diag(" + ", ".join(f"{v:.3g}" for v in ekf.initial_covariance) + ")",
+        f"  flux reference {config.flux_reference:.4g} Wb, ramp {config.flux_ramp_time:g} s, "
+        f"magnetising until {config.magnetizing_time:g} s",
+        f"  speed reference corners: {corners}",
+        f"  current loops {config.current_bandwidth / (2 * math.pi):g} Hz, speed loop "
+        f"{config.speed_bandwidth / (2 * math.pi):g} Hz, torque limit "
+        f"{config.torque_limit:.3g} N m, current limit {config.current_limit:.3g} A",
+    ]
+    warnings = consistency_report(motor).warnings
+    lines += [f"Motor {motor.name}: {w}." for w in warnings]
+    return lines
 
 
 def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,

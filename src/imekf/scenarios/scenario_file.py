@@ -28,12 +28,12 @@ Format (SI units; speeds in rpm)::
     inverter = "averaged"
 
     estimator = "ekf"                # or ekf-load, ekf-rr, ekf-rr-sensorless, mras,
-                                     # current-model (imekf.estimators.choice)
+                                     # current-model (imekf.estimators.registry)
 
     [ekf]                            # optional: any field of imekf.estimators.ekf.EkfConfig
     discretization = "zoh"
 
-    [estimator]                      # optional: imekf.estimators.choice.EstimatorSettings
+    [estimator]                      # optional: imekf.estimators.registry.EstimatorSettings
     mras_kp = 150.0
 
 Unknown keys are errors that name the key and the table.
@@ -46,8 +46,8 @@ from importlib import resources
 from pathlib import Path
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.estimators.choice import EstimatorSettings
 from imekf.estimators.config_file import ekf_config_from_mapping
+from imekf.estimators.registry import EstimatorSettings
 from imekf.io.toml_file import check_keys, read_named_toml, shipped_names
 from imekf.motor.motor_file import load_motor
 from imekf.scenarios.scenario import Scenario

@@ -21,9 +21,9 @@ import numpy as np
 
 from imekf.control.foc import make_controller_state, pack_controller
 from imekf.errors import DivergenceError, ParameterError
-from imekf.estimators import ekf_kernel
-from imekf.estimators.choice import EstimatorSettings, check_estimator, initial_arrays
-from imekf.estimators.ekf import EkfConfig
+from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD, EkfConfig
+from imekf.estimators.registry import EstimatorSettings, estimator_spec, make_workspace
+from imekf.estimators.status import OK, status_message
 from imekf.frames import polar
 from imekf.inverter.svm import limit_voltage
 from imekf.motor.parameters import MotorParameters
@@ -31,24 +31,29 @@ from imekf.motor.plant import substeps_for
 from imekf.motor.steady_state import operating_point
 from imekf.simulation import drive_loop as loop
 from imekf.simulation.profiles import Profile, as_profile
+from imekf.validation import (
+    check_choice,
+    check_flag,
+    check_integer,
+    check_number,
+    number_tuple,
+)
 
-DEFAULT_SAMPLE_PERIOD = 100e-6
-"""s: 10 kHz, the usual PWM and control rate of a TMS320LF2407A drive like the
-paper's (the paper gives none)."""
 DEFAULT_DEAD_TIME = 2e-6
 """s: a typical interlock time of IGBT modules of a few kW."""
 DEFAULT_CURRENT_NOISE = 0.02
-"""A (std per phase): the sensor noise of equations.md's experiment note."""
+"""A (std per phase): not in the paper; the value assumed for its experiment
+(docs/corrections.md, "Values the paper does not give")."""
 DEFAULT_ADC_BITS = 12
 """The ADC of a TMS320LF2407A (10 bits there; 12 bits is the common C2000 part
-and the figure used in equations.md's experiment note)."""
+and the value assumed for the paper's experiment, docs/corrections.md)."""
 ADC_FULL_SCALE_FACTOR = 2.5
 """ADC range +-(this x rated peak current): room for the 1.5 x rated current
 limit and for transients, at about 8 mA per code on the 2.2 kW motors."""
 TORQUE_LIMIT_FACTOR = 2.0
 """Torque limit = this x rated torque (the usual short-time overload of a
 standard drive). The paper's motor cannot produce it (breakdown about 5 N m,
-equations.md): there the current and voltage limits bind first."""
+docs/motors.md): there the current and voltage limits bind first."""
 CURRENT_LIMIT_FACTOR = 1.5
 """Current limit = this x rated peak current (the usual 150 % overload of an
 inverter rating)."""
@@ -108,19 +113,6 @@ def no_load_rotor_flux(motor: MotorParameters) -> float:
     return operating_point(motor, 0.0).rotor_flux_rms * math.sqrt(2.0)
 
 
-def _number(name: str, value, *, positive: bool = True, allow_none: bool = False) -> None:
-    if value is None and allow_none:
-        return
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParameterError(f"drive.{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise ParameterError(f"drive.{name} must be finite, got {value!r}")
-    if positive and not value > 0:
-        raise ParameterError(f"drive.{name} must be positive, got {value!r}")
-    if not positive and value < 0:
-        raise ParameterError(f"drive.{name} must be zero or positive, got {value!r}")
-
-
 @dataclass(frozen=True)
 class DriveConfig:
     """Settings of the closed-loop drive (SI units; validated when built).
@@ -128,8 +120,9 @@ class DriveConfig:
     Parameters
     ----------
     sample_period : float
-        T, s: sampling, control and PWM period (:data:`DEFAULT_SAMPLE_PERIOD`).
-        The EKF runs at it too (``ekf.sample_period`` is replaced by it).
+        T, s: sampling, control, PWM and estimator period
+        (:data:`~imekf.estimators.ekf.DEFAULT_SAMPLE_PERIOD`). ``ekf.sample_period``
+        must be unset (it then takes this one) or equal to it.
     dc_link_voltage : float or None
         u_dc, V; None: :func:`default_dc_link_voltage` of the nameplate.
     inverter : str
@@ -183,7 +176,7 @@ class DriveConfig:
         Seed of the current-sensor noise.
     estimator : str
         What gives the controller its flux angle and speed when ``sensorless``:
-        one of :data:`imekf.estimators.choice.ESTIMATORS` (default ``"ekf"``,
+        a name of :data:`imekf.estimators.registry.REGISTRY` (default ``"ekf"``,
         the paper's filter). ``current-model`` uses the true speed.
     estimator_settings : EstimatorSettings
         Settings of the estimators other than the paper's EKF.
@@ -213,55 +206,36 @@ class DriveConfig:
     estimator_settings: EstimatorSettings = field(default_factory=EstimatorSettings)
 
     def __post_init__(self) -> None:
-        _number("sample_period", self.sample_period)
+        check_number("drive", "sample_period", self.sample_period)
         for name in ("dc_link_voltage", "adc_full_scale", "torque_limit", "current_limit",
                      "flux_reference"):
-            _number(name, getattr(self, name), allow_none=True)
+            check_number("drive", name, getattr(self, name), allow_none=True)
         for name in ("current_bandwidth", "speed_bandwidth", "flux_margin"):
-            _number(name, getattr(self, name))
+            check_number("drive", name, getattr(self, name))
         for name in ("dead_time", "current_noise", "flux_ramp_time", "magnetizing_time"):
-            _number(name, getattr(self, name), positive=False)
-        if self.inverter not in INVERTERS:
-            raise ParameterError(
-                f"drive.inverter must be one of {', '.join(INVERTERS)}, got {self.inverter!r}"
-            )
-        if self.estimator_voltage not in ESTIMATOR_VOLTAGES:
-            raise ParameterError(
-                f"drive.estimator_voltage must be one of {', '.join(ESTIMATOR_VOLTAGES)}, "
-                f"got {self.estimator_voltage!r}"
-            )
+            check_number("drive", name, getattr(self, name), allow_zero=True)
+        check_choice("drive", "inverter", self.inverter, list(INVERTERS))
+        check_choice("drive", "estimator_voltage", self.estimator_voltage,
+                     list(ESTIMATOR_VOLTAGES))
         if not self.dead_time < self.sample_period:
             raise ParameterError(
                 f"drive.dead_time ({self.dead_time!r} s) must be shorter than "
                 f"sample_period ({self.sample_period!r} s)"
             )
-        bits = self.adc_bits
-        if bits is not None and (isinstance(bits, bool) or not isinstance(bits, (int, np.integer))
-                                 or not 2 <= bits <= 32):
-            raise ParameterError(f"drive.adc_bits must be an integer 2..32 or None, got {bits!r}")
-        try:
-            offset = tuple(float(v) for v in self.adc_offset)
-        except (TypeError, ValueError):
-            raise ParameterError(
-                f"drive.adc_offset must be two numbers (A), got {self.adc_offset!r}"
-            ) from None
-        if len(offset) != 2 or not all(math.isfinite(v) for v in offset):
-            raise ParameterError(
-                f"drive.adc_offset must be two finite numbers (A), got {self.adc_offset!r}"
-            )
-        object.__setattr__(self, "adc_offset", offset)
-        if not isinstance(self.sensorless, (bool, np.bool_)):
-            raise ParameterError(f"drive.sensorless must be true or false, got {self.sensorless!r}")
+        check_integer("drive", "adc_bits", self.adc_bits, minimum=2, maximum=32,
+                      allow_none=True)
+        object.__setattr__(self, "adc_offset",
+                           number_tuple("drive", "adc_offset", self.adc_offset, 2))
+        check_flag("drive", "sensorless", self.sensorless)
         if not isinstance(self.ekf, EkfConfig):
             raise ParameterError(f"drive.ekf must be an EkfConfig, got {self.ekf!r}")
-        if self.ekf.sample_period != self.sample_period:
-            object.__setattr__(self, "ekf", self.ekf.with_changes(sample_period=self.sample_period))
-        check_estimator(self.estimator)
+        # one sample period: the EKF runs at the drive's (a different [ekf] one is refused)
+        object.__setattr__(self, "ekf", self.ekf.at_sample_period(self.sample_period,
+                                                                  "the drive"))
+        estimator_spec(self.estimator, "drive.estimator")
         if not isinstance(self.estimator_settings, EstimatorSettings):
             raise ParameterError("drive.estimator_settings must be an EstimatorSettings")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
-                or self.seed < 0:
-            raise ParameterError(f"drive.seed must be a non-negative integer, got {self.seed!r}")
+        check_integer("drive", "seed", self.seed, minimum=0)
 
     def with_changes(self, **changes) -> DriveConfig:
         """A copy with some fields replaced (validated again)."""
@@ -336,7 +310,7 @@ class DriveResult:
         ADC current at t_k (noise, offset, quantisation), alpha-beta, A.
     estimated_extra : ndarray (N,)
         The extra state of an EKF variant (load torque, N m, or rotor
-        resistance, ohm; :data:`imekf.estimators.choice.EXTRA_QUANTITY`), NaN
+        resistance, ohm; :attr:`imekf.estimators.registry.EstimatorSpec.extra_quantity`), NaN
         for the other estimators.
     config : DriveConfig
         The resolved settings.
@@ -421,23 +395,31 @@ def _state(name: str, value) -> np.ndarray:
     return x
 
 
-def _drive_settings(config: DriveConfig) -> np.ndarray:
-    drive = np.zeros(loop.N_DRIVE_SETTINGS)
-    drive[loop.D_SAMPLE_PERIOD] = config.sample_period
-    drive[loop.D_DC_LINK] = config.dc_link_voltage
-    drive[loop.D_DEAD_TIME] = config.dead_time
-    drive[loop.D_INVERTER] = INVERTERS[config.inverter]
-    drive[loop.D_FEED] = ESTIMATOR_VOLTAGES[config.estimator_voltage]
-    drive[loop.D_SENSORLESS] = 1.0 if config.sensorless else 0.0
-    drive[loop.D_DISCRETIZATION] = config.ekf.discretization_code
-    drive[loop.D_SUBSTEPS] = substeps_for(config.sample_period)
+def _drive_settings(config: DriveConfig) -> loop.DriveSettings:
+    spec = estimator_spec(config.estimator)
     if config.adc_bits is not None:
         codes = 2 ** int(config.adc_bits)
-        drive[loop.D_ADC_LSB] = 2.0 * config.adc_full_scale / codes
-        drive[loop.D_ADC_MIN_CODE] = -codes // 2
-        drive[loop.D_ADC_MAX_CODE] = codes // 2 - 1
-    drive[loop.D_OFFSET_A], drive[loop.D_OFFSET_B] = config.adc_offset
-    return drive
+        lsb, min_code, max_code = 2.0 * config.adc_full_scale / codes, -codes // 2, codes // 2 - 1
+    else:
+        lsb, min_code, max_code = 0.0, 0, 0
+    return loop.DriveSettings(
+        sample_period=float(config.sample_period),
+        dc_link_voltage=float(config.dc_link_voltage),
+        dead_time=float(config.dead_time),
+        inverter=INVERTERS[config.inverter],
+        estimator_voltage=ESTIMATOR_VOLTAGES[config.estimator_voltage],
+        sensorless=bool(config.sensorless),
+        discretization=config.ekf.discretization_code,
+        substeps=substeps_for(config.sample_period),
+        adc_lsb=float(lsb),
+        adc_min_code=float(min_code),
+        adc_max_code=float(max_code),
+        offset_a=float(config.adc_offset[0]),
+        offset_b=float(config.adc_offset[1]),
+        estimator=spec.code,
+        covariance_logged=min(5, spec.covariance_size),
+        extra_logged=spec.extra_quantity is not None,
+    )
 
 
 def simulate_drive(
@@ -520,12 +502,9 @@ def simulate_drive(
     x_hat = _state("estimator_initial_state",
                    config.ekf.initial_state if estimator_initial_state is None
                    else estimator_initial_state)
-    P = config.ekf.initial_covariance_matrix.astype(np.float64)
-    Q = config.ekf.process_noise.astype(np.float64)
-    R = config.ekf.measurement_covariance.astype(np.float64)
-    z, Pz, Qz, Rz, gains = initial_arrays(config.estimator, config.ekf,
-                                          config.estimator_settings, model_motor, x_hat)
-    estimator = check_estimator(config.estimator)
+    workspace = make_workspace(config.estimator, config.ekf, config.estimator_settings,
+                               model_motor, x_hat)
+    references = loop.References(speed_times, speed_values, load_times, load_values)
     feedback_speed = x_hat[4] if config.sensorless else x[4]
     control_state = make_controller_state(controller, feedback_speed / model_motor.pole_pairs)
     memory = np.zeros(loop.N_MEMORY)
@@ -533,7 +512,7 @@ def simulate_drive(
     rng = np.random.default_rng(config.seed)
 
     chunk = max(1, int(round(CHUNK_TIME / T)))
-    status, index = ekf_kernel.OK, -1
+    status, index = OK, -1
     for start in range(0, n, chunk):
         stop = min(start + chunk, n)
         if config.current_noise > 0:
@@ -541,11 +520,10 @@ def simulate_drive(
         else:
             noise = np.zeros((stop - start, 2))
         status, index = loop.run_drive(
-            start, stop, plant_params, model_params, drive, controller, speed_times,
-            speed_values, load_times, load_values, noise, Q, R, x, x_hat, P, control_state,
-            memory, log, estimator, z, Pz, Qz, Rz, gains,
+            start, stop, plant_params, model_params, drive, controller, references, noise, x,
+            workspace, control_state, memory, log,
         )
-        if status != ekf_kernel.OK:
+        if status != OK:
             break
         if progress is not None:
             progress(stop / n)
@@ -553,11 +531,11 @@ def simulate_drive(
     diverged_at = None
     message = None
     rows = n
-    if status != ekf_kernel.OK:
+    if status != OK:
         diverged_at = int(index)
         rows = diverged_at
         what = ("the plant state is not finite" if status == loop.PLANT_NOT_FINITE
-                else f"{config.estimator}: {ekf_kernel.status_message(status)}")
+                else f"{config.estimator}: {status_message(status)}")
         message = f"drive diverged at sample {index} (t = {index * T:.6g} s): {what}"
         if raise_on_divergence:
             raise DivergenceError(message, sample_index=diverged_at, time=index * T)

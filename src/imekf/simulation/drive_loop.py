@@ -5,10 +5,11 @@ the PWM period, computes during it, and loads the new duty cycles for the next:
 
 1. sample the plant current at t_k (true current + noise + offset on phases
    a and b, quantised by the ADC, c = -a - b, Clarke);
-2. EKF step (k >= 1): predict over [t_k-1, t_k) with the voltage applied over
-   that interval (the command computed at t_k-2, or the inverter's true
-   average voltage of that interval), correct with the current of step 1;
-   at k = 0 the initial estimate stands;
+2. estimator step (k >= 1, :func:`imekf.estimators.registry.estimator_step`):
+   predict over [t_k-1, t_k) with the voltage applied over that interval (the
+   command computed at t_k-2, or the inverter's true average voltage of that
+   interval), correct with the current of step 1; at k = 0 the initial
+   estimate stands;
 3. controller (:func:`imekf.control.foc.foc_step`) from the estimate
    (sensorless) or the true plant state (sensored): the voltage reference
    u*_k, which the inverter applies over [t_k+1, t_k+2);
@@ -18,8 +19,11 @@ the PWM period, computes during it, and loads the new duty cycles for the next:
    :func:`imekf.inverter.svm.switched_segments` in turn (dead time, current
    signs from t_k).
 
-Everything the loop remembers lives in arrays passed in, so consecutive calls
-over [k_start, k_stop) continue exactly. Row k of the log holds the values
+Constants come in NamedTuples (:class:`DriveSettings`, :class:`References`,
+:class:`~imekf.control.foc.ControllerSettings`); everything the loop remembers lives
+in arrays passed in (the plant state, the estimator's
+:class:`~imekf.estimators.registry.Workspace`, the controller state, the loop memory),
+so consecutive calls over [k_start, k_stop) continue exactly. Row k of the log holds the values
 at t_k (plant state before step 4, posterior estimate, references) and the
 voltages of period k (slots ``L_*``).
 """
@@ -27,6 +31,7 @@ voltages of period k (slots ``L_*``).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -44,11 +49,9 @@ from imekf.control.foc import (
     O_U_BETA,
     foc_step,
 )
-from imekf.estimators.choice import EKF
-from imekf.estimators.ekf_kernel import OK, ekf_step
 from imekf.estimators.filter_model import filter_constants
-from imekf.estimators.flux_models import flux_model_step
-from imekf.estimators.variants import EKF_LOAD, EKF_RR_SENSORLESS, variant_step
+from imekf.estimators.registry import estimator_step
+from imekf.estimators.status import OK
 from imekf.frames import clarke, inverse_clarke
 from imekf.inverter.svm import (
     MAX_SWITCHED_SEGMENTS,
@@ -60,31 +63,87 @@ from imekf.motor.model import electromagnetic_torque
 from imekf.motor.plant import rk4_advance
 from imekf.simulation.profiles import evaluate
 
-# Slots of the packed drive settings (float64 array).
-D_SAMPLE_PERIOD = 0  # T, s
-D_DC_LINK = 1  # u_dc, V
-D_DEAD_TIME = 2  # s
-D_INVERTER = 3  # INVERTER_AVERAGED or INVERTER_SWITCHED
-D_FEED = 4  # FEED_COMMANDED or FEED_TRUE_AVERAGE
-D_SENSORLESS = 5  # 1 sensorless, 0 sensored
-D_DISCRETIZATION = 6  # EKF filter model code
-D_SUBSTEPS = 7  # RK4 sub-steps per period
-D_ADC_LSB = 8  # A per code; 0 = no quantisation
-D_ADC_MIN_CODE = 9  # most negative code
-D_ADC_MAX_CODE = 10  # most positive code
-D_OFFSET_A = 11  # ADC offset phase a, A
-D_OFFSET_B = 12  # ADC offset phase b, A
-N_DRIVE_SETTINGS = 13
-
 INVERTER_AVERAGED = 0
 INVERTER_SWITCHED = 1
 FEED_COMMANDED = 0
 FEED_TRUE_AVERAGE = 1
 
+
+class DriveSettings(NamedTuple):
+    """Constant settings of the loop (one argument of :func:`run_drive`).
+
+    Attributes
+    ----------
+    sample_period : float
+        T, s: sampling, control, PWM and estimator period (the only copy the loop has).
+    dc_link_voltage : float
+        u_dc of the inverter, V.
+    dead_time : float
+        s (switched inverter).
+    inverter : int
+        :data:`INVERTER_AVERAGED` or :data:`INVERTER_SWITCHED`.
+    estimator_voltage : int
+        :data:`FEED_COMMANDED` or :data:`FEED_TRUE_AVERAGE`.
+    sensorless : bool
+        The controller uses the estimate (True) or the plant's true flux and speed.
+    discretization : int
+        Filter model code of the paper's EKF.
+    substeps : int
+        RK4 sub-steps per period.
+    adc_lsb : float
+        A per code; 0 = no quantisation.
+    adc_min_code, adc_max_code : float
+        Most negative and most positive ADC code.
+    offset_a, offset_b : float
+        ADC offsets of phases a and b, A.
+    estimator : int
+        Registry code of the estimator (:mod:`imekf.estimators.registry`).
+    covariance_logged : int
+        Diagonal entries of the estimator's covariance written to the log (0 for an
+        estimator without one, at most 5).
+    extra_logged : bool
+        Write state entry 5 (the extra state of an EKF variant) to the log.
+    """
+
+    sample_period: float
+    dc_link_voltage: float
+    dead_time: float
+    inverter: int
+    estimator_voltage: int
+    sensorless: bool
+    discretization: int
+    substeps: int
+    adc_lsb: float
+    adc_min_code: float
+    adc_max_code: float
+    offset_a: float
+    offset_b: float
+    estimator: int
+    covariance_logged: int
+    extra_logged: bool
+
+
+class References(NamedTuple):
+    """Speed reference and load torque corners (:class:`~.profiles.Profile` arrays).
+
+    Attributes
+    ----------
+    speed_times, speed_values : ndarray
+        s, electrical rad/s.
+    load_times, load_values : ndarray
+        s, N m.
+    """
+
+    speed_times: np.ndarray
+    speed_values: np.ndarray
+    load_times: np.ndarray
+    load_values: np.ndarray
+
+
 # Slots of the loop memory carried between periods and chunks.
 M_U_NEXT_ALPHA = 0  # command computed at t_k-1, applied over [t_k, t_k+1), V
 M_U_NEXT_BETA = 1
-M_U_FILTER_ALPHA = 2  # voltage the EKF uses over [t_k-1, t_k), V
+M_U_FILTER_ALPHA = 2  # voltage the estimator uses over [t_k-1, t_k), V
 M_U_FILTER_BETA = 3
 N_MEMORY = 4
 
@@ -93,7 +152,7 @@ L_CURRENT = 0  # true stator current alpha, beta (2), A
 L_FLUX = 2  # true rotor flux alpha, beta (2), Wb
 L_SPEED = 4  # true rotor speed, electrical rad/s
 L_TORQUE = 5  # electromagnetic torque, N m
-L_ESTIMATE = 6  # EKF posterior (5): current (2), flux (2), speed
+L_ESTIMATE = 6  # estimator posterior (5): current (2), flux (2), speed
 L_SPEED_REF = 11  # speed reference used, electrical rad/s
 L_FLUX_REF = 12  # psi*, Wb
 L_CURRENT_REF = 13  # i_d*, i_q* (2), A
@@ -108,7 +167,7 @@ L_EXTRA = 30  # entry 5 of a variant's state (load torque N m, rotor resistance 
 N_LOG = 31
 
 PLANT_NOT_FINITE = 101
-"""Status returned when the plant state stops being finite (EKF codes are below 100)."""
+"""Status returned when the plant state stops being finite (estimator codes are below 100)."""
 
 
 @njit(cache=True)
@@ -127,9 +186,8 @@ def adc_sample(current, noise, offset, lsb, min_code, max_code):
 
 
 @njit(cache=True, nogil=True)  # releases the GIL: drives can run in parallel threads
-def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
-              speed_times, speed_values, load_times, load_values, noise, Q, R,
-              x, x_hat, P, control_state, memory, log, estimator, z, Pz, Qz, Rz, gains):
+def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, references,
+              noise, x, workspace, control_state, memory, log):
     """Run periods k_start .. k_stop - 1 of the closed loop, state updated in place.
 
     Parameters
@@ -138,63 +196,43 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
         Period range.
     plant_params, model_params : ndarray
         Packed parameters of the true motor and of the controller's and
-        EKF's model of it.
-    drive : ndarray
-        Drive settings (slots ``D_*``).
-    controller : ndarray
+        estimator's model of it.
+    drive : DriveSettings
+        Loop settings.
+    controller : ControllerSettings
         :func:`imekf.control.foc.pack_controller`.
-    speed_times, speed_values : ndarray
-        Speed reference corners: s, electrical rad/s.
-    load_times, load_values : ndarray
-        Load torque corners: s, N m.
+    references : References
+        Speed reference and load torque corners.
     noise : ndarray, shape (k_stop - k_start, 2)
         Current-sensor noise of phases a and b for these periods, A.
-    Q, R : ndarray
-        EKF noise covariances.
     x : ndarray, shape (5,)
         Plant state at t_k_start; advanced.
-    x_hat, P : ndarray
-        EKF posterior at t_k_start - 1 (or the initial estimate); advanced.
+    workspace : Workspace
+        The estimator's arrays (:func:`imekf.estimators.registry.make_workspace`),
+        posterior at t_k_start - 1 (or the initial estimate); advanced.
     control_state : ndarray
         Controller memory; updated.
     memory : ndarray, shape (N_MEMORY,)
         Loop memory (slots ``M_*``); updated.
     log : ndarray, shape (N, N_LOG)
         Rows k_start .. k_stop - 1 are written.
-    estimator : int
-        :data:`imekf.estimators.choice.EKF` (the paper's filter, in x_hat and P)
-        or the code of another estimator of :mod:`imekf.estimators.choice`,
-        whose state is z (its first five entries read like x_hat).
-    z, Pz, Qz, Rz, gains : ndarray
-        State, covariance, process and measurement noise, MRAS gains of the
-        other estimators (:func:`imekf.estimators.choice.initial_arrays`).
 
     Returns
     -------
     (int, int)
-        (status, index): (0, -1) when all periods ran; otherwise the EKF
+        (status, index): (0, -1) when all periods ran; otherwise the estimator
         status code (or :data:`PLANT_NOT_FINITE`) and the period where it
         failed (log rows from it on are not valid).
     """
-    T = drive[D_SAMPLE_PERIOD]
-    u_dc = drive[D_DC_LINK]
-    dead_time = drive[D_DEAD_TIME]
-    switched = int(drive[D_INVERTER]) == INVERTER_SWITCHED
-    true_average = int(drive[D_FEED]) == FEED_TRUE_AVERAGE
-    sensorless = drive[D_SENSORLESS] != 0.0
-    discretization = int(drive[D_DISCRETIZATION])
-    n_substeps = int(drive[D_SUBSTEPS])
-    lsb = drive[D_ADC_LSB]
-    min_code = drive[D_ADC_MIN_CODE]
-    max_code = drive[D_ADC_MAX_CODE]
-    offset_a = drive[D_OFFSET_A]
-    offset_b = drive[D_OFFSET_B]
+    T = drive.sample_period
+    u_dc = drive.dc_link_voltage
+    switched = drive.inverter == INVERTER_SWITCHED
+    true_average = drive.estimator_voltage == FEED_TRUE_AVERAGE
+    n_substeps = drive.substeps
+    estimate = workspace.state
+    P = workspace.covariance
 
-    innovation = np.zeros(2)
     constants = filter_constants(model_params, T)
-    work_z = np.zeros((4, Pz.shape[0], Pz.shape[0]))
-    innovation_z = np.zeros(3)
-    rk4_work = np.zeros((5, 5))
     out = np.zeros(N_OUTPUTS)
     seg_duration = np.zeros(MAX_SWITCHED_SEGMENTS)
     seg_u_alpha = np.zeros(MAX_SWITCHED_SEGMENTS)
@@ -206,36 +244,27 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
 
         # 1. current sampling at t_k
         i_a, i_b, _ = inverse_clarke(x[0], x[1])
-        s_a = adc_sample(i_a, noise[j, 0], offset_a, lsb, min_code, max_code)
-        s_b = adc_sample(i_b, noise[j, 1], offset_b, lsb, min_code, max_code)
+        s_a = adc_sample(i_a, noise[j, 0], drive.offset_a, drive.adc_lsb, drive.adc_min_code,
+                         drive.adc_max_code)
+        s_b = adc_sample(i_b, noise[j, 1], drive.offset_b, drive.adc_lsb, drive.adc_min_code,
+                         drive.adc_max_code)
         y_alpha, y_beta = clarke(s_a, s_b, -s_a - s_b)
 
         # 2. estimator over [t_k-1, t_k)
         if k > 0:
-            u_f_alpha = memory[M_U_FILTER_ALPHA]
-            u_f_beta = memory[M_U_FILTER_BETA]
-            if estimator == EKF:
-                status = ekf_step(x_hat, P, u_f_alpha, u_f_beta, y_alpha, y_beta, Q, R,
-                                  constants, T, discretization, innovation)
-            elif estimator <= EKF_RR_SENSORLESS:
-                status = variant_step(estimator, z, Pz, u_f_alpha, u_f_beta, y_alpha, y_beta,
-                                      x[4], Qz, Rz, model_params, T, work_z, innovation_z)
-            else:
-                status = flux_model_step(estimator, z, u_f_alpha, u_f_beta, y_alpha, y_beta,
-                                         x[4], model_params, T, gains)
+            status = estimator_step(drive.estimator, workspace, memory[M_U_FILTER_ALPHA],
+                                    memory[M_U_FILTER_BETA], y_alpha, y_beta, x[4],
+                                    model_params, constants, T, drive.discretization)
             if status != OK:
                 return status, k
-        if estimator != EKF:
-            for m in range(5):
-                x_hat[m] = z[m]
 
         # 3. controller
-        speed_ref, speed_slope = evaluate(t, speed_times, speed_values, T)
-        if sensorless:
-            foc_step(t, speed_ref, speed_slope, y_alpha, y_beta, x_hat[2], x_hat[3],
-                     x_hat[4], model_params, controller, control_state, out)
+        speed_ref, speed_slope = evaluate(t, references.speed_times, references.speed_values, T)
+        if drive.sensorless:
+            foc_step(t, T, speed_ref, speed_slope, y_alpha, y_beta, estimate[2], estimate[3],
+                     estimate[4], model_params, controller, control_state, out)
         else:
-            foc_step(t, speed_ref, speed_slope, y_alpha, y_beta, x[2], x[3], x[4],
+            foc_step(t, T, speed_ref, speed_slope, y_alpha, y_beta, x[2], x[3], x[4],
                      model_params, controller, control_state, out)
 
         row = log[k]
@@ -245,12 +274,10 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
         row[L_SPEED] = x[4]
         row[L_TORQUE] = electromagnetic_torque(x[0], x[1], x[2], x[3], plant_params)
         for m in range(5):
-            row[L_ESTIMATE + m] = x_hat[m]
-            if estimator == EKF:
-                row[L_COVARIANCE + m] = P[m, m]
-            elif estimator <= EKF_RR_SENSORLESS:
-                row[L_COVARIANCE + m] = Pz[m, m]
-        row[L_EXTRA] = z[5] if EKF_LOAD <= estimator <= EKF_RR_SENSORLESS else math.nan
+            row[L_ESTIMATE + m] = estimate[m]
+        for m in range(drive.covariance_logged):
+            row[L_COVARIANCE + m] = P[m, m]
+        row[L_EXTRA] = estimate[5] if drive.extra_logged else math.nan
         row[L_SPEED_REF] = out[O_SPEED_REF]
         row[L_FLUX_REF] = out[O_FLUX_REF]
         row[L_CURRENT_REF] = out[O_I_D_REF]
@@ -264,13 +291,13 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
         row[L_TORQUE_REF] = out[O_TORQUE_REF]
 
         # 4. plant over [t_k, t_k+1) with the command computed at t_k-1
-        load, _ = evaluate(t, load_times, load_values, T)
+        load, _ = evaluate(t, references.load_times, references.load_values, T)
         u_alpha = memory[M_U_NEXT_ALPHA]
         u_beta = memory[M_U_NEXT_BETA]
         d_a, d_b, d_c = duty_cycles(u_alpha, u_beta, u_dc)
         if switched:
             i_a, i_b, i_c = inverse_clarke(x[0], x[1])
-            count = switched_segments(d_a, d_b, d_c, u_dc, dead_time, i_a, i_b, i_c, T,
+            count = switched_segments(d_a, d_b, d_c, u_dc, drive.dead_time, i_a, i_b, i_c, T,
                                       seg_duration, seg_u_alpha, seg_u_beta)
             avg_alpha = 0.0
             avg_beta = 0.0
@@ -278,15 +305,14 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller,
                 duration = seg_duration[s]
                 steps = max(1, int(math.ceil(n_substeps * duration / T - 1e-9)))
                 rk4_advance(x, seg_u_alpha[s], seg_u_beta[s], load, False, plant_params,
-                            duration, steps, rk4_work)
+                            duration, steps)
                 avg_alpha += duration * seg_u_alpha[s]
                 avg_beta += duration * seg_u_beta[s]
             avg_alpha /= T
             avg_beta /= T
         else:
             avg_alpha, avg_beta = average_voltage(d_a, d_b, d_c, u_dc)
-            rk4_advance(x, avg_alpha, avg_beta, load, False, plant_params, T, n_substeps,
-                        rk4_work)
+            rk4_advance(x, avg_alpha, avg_beta, load, False, plant_params, T, n_substeps)
         row[L_VOLTAGE_APPLIED] = avg_alpha
         row[L_VOLTAGE_APPLIED + 1] = avg_beta
         row[L_LOAD] = load

@@ -1,0 +1,142 @@
+"""Any registered estimator over a logged record: :func:`run_estimator`.
+
+The paper's EKF runs through :func:`imekf.estimators.ekf.run_ekf` (its own compiled
+record loop, with the innovation diagnostics); every other estimator of
+:mod:`imekf.estimators.registry` that needs no true speed runs through the registry's
+:func:`~imekf.estimators.registry.run_record`, one compiled call per chunk.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from imekf.errors import DivergenceError, ParameterError
+from imekf.estimators.ekf import CHUNK_ROWS, EkfConfig, EkfResult, as_record, run_ekf
+from imekf.estimators.filter_model import filter_constants
+from imekf.estimators.registry import (
+    REGISTRY,
+    EstimatorSettings,
+    EstimatorSpec,
+    estimator_names,
+    estimator_spec,
+    make_workspace,
+    run_record,
+)
+from imekf.estimators.status import OK, status_message
+from imekf.motor.parameters import MotorParameters
+
+
+def check_runs_on_a_log(estimator: str) -> EstimatorSpec:
+    """The registry entry of ``estimator`` if it runs on voltages and currents alone.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name or one that needs the true speed, listing the choices.
+    """
+    choices = ", ".join(estimator_names(needs_true_speed=False))
+    if estimator not in REGISTRY:
+        raise ParameterError(f"estimator must be one of {choices}, got {estimator!r}")
+    spec = estimator_spec(estimator)
+    if spec.needs_true_speed:
+        raise ParameterError(
+            f"estimator {estimator!r} needs the true (encoder) speed, which a record of "
+            f"voltages and currents does not give; use one of {choices}")
+    return spec
+
+
+def run_estimator(
+    motor: MotorParameters,
+    stator_voltage: np.ndarray,
+    stator_current: np.ndarray,
+    estimator: str = "ekf",
+    config: EkfConfig | None = None,
+    settings: EstimatorSettings | None = None,
+    time: np.ndarray | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> EkfResult:
+    """Estimate speed and rotor flux over a record with any estimator that needs no
+    true speed.
+
+    Parameters
+    ----------
+    motor : MotorParameters
+        The estimator's model of the motor.
+    stator_voltage : array_like, shape (N, 2)
+        Alpha-beta voltage, V; row k is applied over [t_k, t_k+1).
+    stator_current : array_like, shape (N, 2)
+        Alpha-beta current sampled at t_k, A.
+    estimator : str
+        A name of :data:`~imekf.estimators.registry.REGISTRY` whose spec does not need
+        the true speed (:func:`~imekf.estimators.registry.estimator_names` with
+        ``needs_true_speed=False``).
+    config : EkfConfig, optional
+        Q, R, P0, initial state and sample period of the first five states.
+    settings : EstimatorSettings, optional
+        The other estimators' settings.
+    time : array_like, shape (N,), optional
+        Sample instants for the result and messages; k T by default.
+    progress : callable, optional
+        Called with the fraction done after each chunk of :data:`CHUNK_ROWS` rows.
+
+    Returns
+    -------
+    EkfResult
+        With ``estimator`` set; ``extra_state`` for the EKF variants.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown estimator or one that needs the true speed.
+    DivergenceError
+        With the sample index and time where it failed.
+    """
+    spec = check_runs_on_a_log(estimator)
+    if estimator == "ekf":
+        return run_ekf(motor, stator_voltage, stator_current, config, time, progress)
+    config = EkfConfig() if config is None else config
+    settings = EstimatorSettings() if settings is None else settings
+    current = as_record("stator_current", stator_current)
+    n = current.shape[0]
+    voltage = as_record("stator_voltage", stator_voltage, n)
+    if n < 2:
+        raise ParameterError(f"the estimator needs at least 2 samples, got {n}")
+    T = config.resolved_sample_period
+    t = np.arange(n) * T if time is None else np.asarray(time, float)
+    params = motor.pack()
+    ws = make_workspace(estimator, config, settings, motor, np.array(config.initial_state))
+    states = np.empty((n, 6))
+    diag = np.empty((n, 5))
+    innovations = np.empty((n, 2))
+    chunk = n if progress is None else CHUNK_ROWS
+    constants = filter_constants(params, T)
+    for start in range(0, n, chunk):
+        stop = min(start + chunk, n)
+        status, index = run_record(spec.code, ws, voltage, current, params, constants, T,
+                                   config.discretization_code, start, stop, states, diag,
+                                   innovations)
+        if status != OK:
+            raise DivergenceError(
+                f"{estimator} diverged at sample {index} (t = {t[index]:.6g} s): "
+                f"{status_message(status)}",
+                sample_index=int(index), time=float(t[index]))
+        if progress is not None:
+            progress(stop / n)
+    kalman = spec.covariance_size > 0
+    if not kalman:
+        diag[:] = np.nan
+        innovations[:] = np.nan
+    return EkfResult(
+        time=t,
+        stator_current=states[:, 0:2],
+        rotor_flux=states[:, 2:4],
+        electrical_speed=states[:, 4],
+        covariance_diagonal=diag,
+        innovation=innovations,
+        pole_pairs=motor.pole_pairs,
+        config=config,
+        estimator=estimator,
+        extra_state=states[:, 5].copy() if REGISTRY[estimator].extra_quantity else None,
+    )

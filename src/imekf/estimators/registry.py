@@ -1,0 +1,390 @@
+"""The estimators a drive or a record can run: one registry, one workspace, one step.
+
+Every estimator is an entry of :data:`REGISTRY` (name -> :class:`EstimatorSpec`: its
+kernel code, state size, covariance size, whether it needs the true speed, what its
+extra state is, how its workspace starts) and a branch of the compiled
+:func:`estimator_step`, which dispatches on the code explicitly and returns
+:data:`~imekf.estimators.status.UNKNOWN_ESTIMATOR` for any other code.
+
+Every estimator works in the same :class:`Workspace`: a state vector whose first five
+entries are ``[i_sa, i_sb, psi_ra, psi_rb, omega_r]`` (A, Wb, electrical rad/s), so the
+controller reads the flux (entries 2, 3) and the speed (entry 4) of whichever runs; entry
+5 holds the extra quantity of an EKF variant (load torque, N m; rotor resistance, ohm);
+the flux models keep their memory in the entries after it.
+
+=====================  ==========================================================
+name                   what it is
+=====================  ==========================================================
+``ekf``                the paper's 5-state EKF (:mod:`.ekf_kernel`)
+``ekf-load``           + load torque state and the equation of motion (:mod:`.variants`)
+``ekf-rr``             + rotor resistance state, speed measured (:mod:`.variants`)
+``ekf-rr-sensorless``  + rotor resistance state, currents only (shows unobservability)
+``current-model``      rotor current model with the true speed (sensored reference)
+``mras``               Schauder's rotor-flux MRAS (:mod:`.flux_models`)
+=====================  ==========================================================
+
+Adding an estimator (docs/architecture.md): write its compiled step in its own module
+(it reads and writes the :class:`Workspace`), give it a new code there, and in this
+module add its :class:`EstimatorSpec` to :data:`REGISTRY`, a branch to
+:func:`estimator_step` and, if it has settings, their fields to
+:class:`EstimatorSettings`. Nothing else: the drive loop, ``imekf simulate``,
+``imekf compare`` and ``imekf estimate --estimator`` take it from the registry.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from imekf.errors import ParameterError
+from imekf.estimators.ekf_kernel import SCRATCH_MATRICES, SCRATCH_VECTORS, ekf_step
+from imekf.estimators.flux_models import CURRENT_MODEL, MRAS, N_FLUX_MODEL_STATE, flux_model_step
+from imekf.estimators.status import UNKNOWN_ESTIMATOR
+from imekf.estimators.variants import (
+    EKF_LOAD,
+    EKF_RR,
+    EKF_RR_SENSORLESS,
+    N_VARIANT_STATES,
+    variant_step,
+)
+
+EKF = 0
+"""Kernel code of the paper's filter."""
+MAX_STATE = N_FLUX_MODEL_STATE
+"""Length of every workspace's state vector (the longest estimator memory, the MRAS's)."""
+MAX_COVARIANCE = 7
+"""Size of every workspace's square matrices (room for one state more than the variants)."""
+MAX_MEASUREMENTS = 3
+"""Size of R: the two currents and a measured speed."""
+
+
+@dataclass(frozen=True)
+class EstimatorSettings:
+    """Settings of the estimators beyond the paper's EKF (its own are :class:`EkfConfig`).
+
+    The EKF variants take Q, R and P0 of the first five states from the
+    drive's :class:`~imekf.estimators.ekf.EkfConfig` and add:
+
+    Parameters
+    ----------
+    process_noise_load_torque : float
+        Q of T_L, (N m)^2 per step. Default (0.02 N m)^2: a random walk that
+        follows a rated-load step (14.6 N m) in a few tens of milliseconds.
+    initial_covariance_load_torque : float
+        P0 of T_L, (N m)^2. Default (15 N m)^2, about rated torque.
+    process_noise_speed_with_mechanics : float
+        Q of omega_r in ``ekf-load``, (rad/s)^2 per step. Default (0.05 rad/s)^2:
+        the equation of motion now carries the speed, so it needs far less
+        random walk than the paper's filter.
+    process_noise_rotor_resistance : float
+        Q of R_r, ohm^2 per step. Default (1e-4 ohm)^2: a thermal drift.
+    initial_covariance_rotor_resistance : float
+        P0 of R_r, ohm^2. Default 1 ohm^2.
+    speed_measurement_noise : float
+        R of the encoder speed in ``ekf-rr``, (electrical rad/s)^2. Default 1.
+    mras_kp : float
+        MRAS proportional gain, rad/s per unit of the normalised flux cross
+        product. Default 150: with ``mras_ki`` a speed loop of about 15 Hz
+        natural frequency and damping 0.8 (omega_n^2 = ki, 2 zeta omega_n = kp).
+    mras_ki : float
+        MRAS integral gain, rad/s^2. Default 9000.
+    mras_cutoff : float
+        Low-pass cutoff replacing the voltage model's integrator, rad/s.
+        Default 5 rad/s (0.8 Hz).
+    """
+
+    process_noise_load_torque: float = 0.02**2
+    initial_covariance_load_torque: float = 15.0**2
+    process_noise_speed_with_mechanics: float = 0.05**2
+    process_noise_rotor_resistance: float = 1e-4**2
+    initial_covariance_rotor_resistance: float = 1.0
+    speed_measurement_noise: float = 1.0
+    mras_kp: float = 150.0
+    mras_ki: float = 9000.0
+    mras_cutoff: float = 5.0
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool)
+                    and math.isfinite(value) and value > 0):
+                raise ParameterError(f"estimator.{name} must be a positive number, got {value!r}")
+
+
+class Workspace(NamedTuple):
+    """The arrays of one running estimator, the same shapes for every estimator.
+
+    Passed whole to the compiled steps (Numba takes a NamedTuple of arrays as one
+    argument); every array is owned by the caller and updated in place, and the steps
+    allocate nothing.
+
+    Attributes
+    ----------
+    state : ndarray, shape (MAX_STATE,)
+        ``[i_sa, i_sb, psi_ra, psi_rb, omega_r, ...]`` (A, Wb, electrical rad/s, then
+        the estimator's own entries).
+    covariance : ndarray, shape (MAX_COVARIANCE, MAX_COVARIANCE)
+        P of a Kalman filter in its leading block (units of the state's squares); unused
+        diagonal entries are 1.
+    process_noise : ndarray, shape (MAX_COVARIANCE, MAX_COVARIANCE)
+        Q per step, units of P.
+    measurement_noise : ndarray, shape (MAX_MEASUREMENTS, MAX_MEASUREMENTS)
+        R of the two currents (A^2) and of a measured speed ((electrical rad/s)^2).
+    gains : ndarray, shape (3,)
+        MRAS kp (rad/s), ki (rad/s^2), low-pass cutoff (rad/s).
+    scratch : ndarray, shape (SCRATCH_MATRICES, MAX_COVARIANCE, MAX_COVARIANCE)
+        Work space of the general recursion (:func:`~.ekf_kernel.joseph_update`).
+    vectors : ndarray, shape (SCRATCH_VECTORS, MAX_STATE)
+        Work vectors.
+    innovation : ndarray, shape (MAX_MEASUREMENTS,)
+        Last measured minus predicted measurement (A; rad/s), written by the Kalman filters.
+    """
+
+    state: np.ndarray
+    covariance: np.ndarray
+    process_noise: np.ndarray
+    measurement_noise: np.ndarray
+    gains: np.ndarray
+    scratch: np.ndarray
+    vectors: np.ndarray
+    innovation: np.ndarray
+
+
+@dataclass(frozen=True)
+class EstimatorSpec:
+    """One entry of the registry.
+
+    Attributes
+    ----------
+    name : str
+        What users type (``DriveConfig.estimator``, ``--estimator``, scenario files).
+    code : int
+        The branch of :func:`estimator_step`.
+    description : str
+        One line for listings.
+    state_size : int
+        Entries of the state that are estimates (5, or 6 with an extra state); the
+        rest of the workspace state is the estimator's memory.
+    covariance_size : int
+        Size of the covariance block a Kalman filter keeps; 0 for an estimator
+        without one.
+    needs_true_speed : bool
+        The step reads the encoder speed (``ekf-rr``, ``current-model``): not
+        runnable on a log without a speed column, and not sensorless.
+    extra_quantity : str or None
+        What state entry 5 is, with its unit, for the estimators that have one.
+    configure : callable or None
+        ``configure(workspace, ekf_config, settings, motor)`` sets the estimator's own
+        entries of a workspace whose first five states are already set.
+    """
+
+    name: str
+    code: int
+    description: str
+    state_size: int = 5
+    covariance_size: int = 0
+    needs_true_speed: bool = False
+    extra_quantity: str | None = None
+    configure: Callable | None = None
+
+
+def _configure_load_torque(ws: Workspace, ekf_config, settings: EstimatorSettings,
+                           motor) -> None:
+    ws.process_noise[4, 4] = settings.process_noise_speed_with_mechanics
+    ws.process_noise[5, 5] = settings.process_noise_load_torque
+    ws.covariance[5, 5] = settings.initial_covariance_load_torque
+
+
+def _configure_rotor_resistance(ws: Workspace, ekf_config, settings: EstimatorSettings,
+                                motor) -> None:
+    ws.state[5] = motor.rotor_resistance
+    ws.process_noise[5, 5] = settings.process_noise_rotor_resistance
+    ws.covariance[5, 5] = settings.initial_covariance_rotor_resistance
+
+
+_RR = "rotor resistance (ohm)"
+REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
+    EstimatorSpec("ekf", EKF, "the paper's 5-state EKF (speed as a random walk)",
+                  covariance_size=5),
+    EstimatorSpec("ekf-load", EKF_LOAD, "EKF + load torque state and the equation of motion",
+                  state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
+                  extra_quantity="load torque (N m)", configure=_configure_load_torque),
+    EstimatorSpec("ekf-rr", EKF_RR, "EKF + rotor resistance state, speed measured",
+                  state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
+                  needs_true_speed=True, extra_quantity=_RR,
+                  configure=_configure_rotor_resistance),
+    EstimatorSpec("ekf-rr-sensorless", EKF_RR_SENSORLESS,
+                  "EKF + rotor resistance state, currents only (shows unobservability)",
+                  state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
+                  extra_quantity=_RR, configure=_configure_rotor_resistance),
+    EstimatorSpec("current-model", CURRENT_MODEL,
+                  "rotor current model with the true speed (sensored reference)",
+                  needs_true_speed=True),
+    EstimatorSpec("mras", MRAS, "Schauder's rotor-flux MRAS"),
+)}
+"""Every estimator, by name."""
+
+if len({spec.code for spec in REGISTRY.values()}) != len(REGISTRY):  # pragma: no cover
+    raise RuntimeError("two estimators share a kernel code")
+
+
+def estimator_names(needs_true_speed: bool | None = None) -> list[str]:
+    """Names in the registry; with ``needs_true_speed`` False, only those that run on
+    currents and voltages alone."""
+    return [name for name, spec in REGISTRY.items()
+            if needs_true_speed is None or spec.needs_true_speed == needs_true_speed]
+
+
+def estimator_spec(name: str, what: str = "estimator") -> EstimatorSpec:
+    """The registry entry of ``name`` (ParameterError naming ``what`` and the choices)."""
+    if name not in REGISTRY:
+        raise ParameterError(f"{what} must be one of {', '.join(REGISTRY)}, got {name!r}")
+    return REGISTRY[name]
+
+
+def make_workspace(name: str, ekf_config, settings: EstimatorSettings, motor,
+                   initial_state) -> Workspace:
+    """A fresh workspace for estimator ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A registry name.
+    ekf_config : EkfConfig
+        Q, R and P0 of the first five states.
+    settings : EstimatorSettings
+        The settings of the other estimators.
+    motor : MotorParameters
+        The estimator's model of the motor (the initial R_r of the R_r variants).
+    initial_state : array_like, shape (5,)
+        Initial ``[i_sa, i_sb, psi_ra, psi_rb, omega_r]`` (A, Wb, electrical rad/s).
+    """
+    spec = estimator_spec(name)
+    n = MAX_COVARIANCE
+    ws = Workspace(
+        state=np.zeros(MAX_STATE),
+        covariance=np.zeros((n, n)),
+        process_noise=np.zeros((n, n)),
+        measurement_noise=np.zeros((MAX_MEASUREMENTS, MAX_MEASUREMENTS)),
+        gains=np.array([settings.mras_kp, settings.mras_ki, settings.mras_cutoff]),
+        scratch=np.zeros((SCRATCH_MATRICES, n, n)),
+        vectors=np.zeros((SCRATCH_VECTORS, MAX_STATE)),
+        innovation=np.zeros(MAX_MEASUREMENTS),
+    )
+    ws.state[:5] = initial_state
+    ws.covariance[:5, :5] = ekf_config.initial_covariance_matrix
+    ws.process_noise[:5, :5] = ekf_config.process_noise
+    ws.measurement_noise[:2, :2] = ekf_config.measurement_covariance
+    ws.measurement_noise[2, 2] = settings.speed_measurement_noise
+    if spec.configure is not None:
+        spec.configure(ws, ekf_config, settings, motor)
+    for k in range(n):  # unused diagonal: keep P positive definite
+        if ws.covariance[k, k] == 0.0:
+            ws.covariance[k, k] = 1.0
+    return ws
+
+
+@njit(cache=True)
+def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+                   sample_period, discretization):
+    """One period of the estimator ``code``: from t_k to t_k+1, the workspace in place.
+
+    Parameters
+    ----------
+    code : int
+        :attr:`EstimatorSpec.code`.
+    ws : Workspace
+        The estimator's arrays; updated.
+    u_sa, u_sb : float
+        Voltage applied over [t_k, t_k+1), V.
+    y_a, y_b : float
+        Stator current sampled at t_k+1, A.
+    true_speed : float
+        Encoder speed at t_k+1, electrical rad/s (read only by the estimators that
+        need it).
+    params : ndarray
+        Packed motor parameters of the estimator's model of the motor.
+    constants : tuple of float
+        :func:`~.filter_model.filter_constants` of ``params`` and ``sample_period``.
+    sample_period : float
+        T, s.
+    discretization : int
+        Filter model code of the paper's EKF (:data:`~.filter_model.ZOH` or
+        :data:`~.filter_model.EULER`).
+
+    Returns
+    -------
+    int
+        A code of :mod:`imekf.estimators.status`.
+    """
+    if code == EKF:
+        return ekf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
+                        ws.measurement_noise, constants, sample_period, discretization,
+                        ws.innovation)
+    if code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS:
+        return variant_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+                            sample_period)
+    if code == CURRENT_MODEL or code == MRAS:
+        return flux_model_step(code, ws.state, u_sa, u_sb, y_a, y_b, true_speed, params,
+                               sample_period, ws.gains)
+    return UNKNOWN_ESTIMATOR
+
+
+@njit(cache=True, nogil=True)
+def run_record(code, ws, stator_voltage, stator_current, params, constants, sample_period,
+               discretization, start, stop, states, covariance_diagonal, innovations):
+    """Estimator ``code`` over rows [start, stop) of a record, the workspace in place.
+
+    The timing of :func:`imekf.estimators.ekf_kernel.run_sequence`: row k holds the
+    current sampled at t_k and the voltage applied over [t_k, t_k+1); output row k is the
+    estimate at t_k (for k > 0, stepped from row k-1 with voltage k-1 and current k; row
+    0 is the initial state). Consecutive ranges continue exactly.
+
+    Parameters
+    ----------
+    code : int
+        :attr:`EstimatorSpec.code` of an estimator that needs no true speed.
+    ws : Workspace
+        The estimator's arrays; updated.
+    stator_voltage, stator_current : ndarray, shape (N, 2)
+        V and A.
+    params : ndarray
+        Packed motor parameters.
+    constants : tuple of float
+        :func:`~.filter_model.filter_constants` of ``params`` and ``sample_period``.
+    sample_period : float
+        T, s.
+    discretization : int
+        Filter model code of the paper's EKF.
+    start, stop : int
+        Rows to run.
+    states : ndarray, shape (N, 6)
+        Output: state entries 0-5 per row.
+    covariance_diagonal : ndarray, shape (N, 5)
+        Output: the diagonal of P (first five entries) per row.
+    innovations : ndarray, shape (N, 2)
+        Output: the current innovation per row, A (zero for row 0).
+
+    Returns
+    -------
+    (int, int)
+        (status, row): (OK, -1), or the failure code and the row where it happened.
+    """
+    for k in range(start, stop):
+        if k > 0:
+            status = estimator_step(code, ws, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
+                                    stator_current[k, 0], stator_current[k, 1], 0.0, params,
+                                    constants, sample_period, discretization)
+            if status != 0:
+                return status, k
+        for m in range(6):
+            states[k, m] = ws.state[m]
+        for m in range(5):
+            covariance_diagonal[k, m] = ws.covariance[m, m]
+        innovations[k, 0] = ws.innovation[0] if k > 0 else 0.0
+        innovations[k, 1] = ws.innovation[1] if k > 0 else 0.0
+    return 0, -1

@@ -1,0 +1,140 @@
+"""The estimator registry: one workspace shape, an explicit branch per code, any estimator
+over a record, and the general recursion of the variants equal to the paper's kernel."""
+
+import numpy as np
+import pytest
+from sim_data import loaded_steady_state_log
+
+from imekf.errors import ParameterError
+from imekf.estimators import ekf_kernel as kernel
+from imekf.estimators.ekf import EkfConfig, run_ekf
+from imekf.estimators.filter_model import ZOH, filter_constants, predict
+from imekf.estimators.record import run_estimator
+from imekf.estimators.registry import (
+    REGISTRY,
+    EstimatorSettings,
+    estimator_names,
+    estimator_step,
+    make_workspace,
+)
+from imekf.estimators.status import OK, UNKNOWN_ESTIMATOR
+from imekf.motor.motor_file import load_motor
+
+MOTOR = load_motor("motulator-2.2kw")
+T = 1e-4
+
+
+@pytest.fixture(scope="module")
+def loaded_log():
+    return loaded_steady_state_log(MOTOR, 0.5 * MOTOR.rated_torque, duration=1.0)
+
+
+def _workspace(name, x0=(0.1, -0.2, 0.8, 0.1, 100.0)):
+    return make_workspace(name, EkfConfig(), EstimatorSettings(), MOTOR, np.array(x0))
+
+
+def test_every_workspace_has_the_same_shapes():
+    shapes = {name: tuple(a.shape for a in _workspace(name)) for name in REGISTRY}
+    assert len(set(shapes.values())) == 1, shapes
+
+
+def test_codes_are_unique_and_each_has_its_own_branch():
+    params = MOTOR.pack()
+    constants = filter_constants(params, T)
+    assert len({spec.code for spec in REGISTRY.values()}) == len(REGISTRY)
+    for name, spec in REGISTRY.items():
+        ws = _workspace(name)
+        before = ws.state.copy()
+        status = estimator_step(spec.code, ws, 10.0, -5.0, 0.1, -0.2, 100.0, params, constants,
+                                T, ZOH)
+        assert status == OK, name
+        assert not np.array_equal(ws.state, before), f"{name}: the step changed nothing"
+    unknown = max(spec.code for spec in REGISTRY.values()) + 1
+    ws = _workspace("ekf")
+    before = ws.state.copy()
+    assert estimator_step(unknown, ws, 10.0, -5.0, 0.1, -0.2, 100.0, params, constants, T,
+                          ZOH) == UNKNOWN_ESTIMATOR
+    np.testing.assert_array_equal(ws.state, before)
+
+
+def test_the_paper_filter_through_the_registry_is_the_kernel(loaded_log):
+    """estimator_step's EKF branch on the oversized workspace = run_ekf to 1e-12."""
+    voltage, current, _ = loaded_log
+    config = EkfConfig()
+    reference = run_ekf(MOTOR, voltage, current, config)
+    ws = make_workspace("ekf", config, EstimatorSettings(), MOTOR, np.zeros(5))
+    # run_ekf's row 0 is the initial state corrected with current 0
+    kernel.measurement_update(ws.state, ws.covariance, current[0, 0], current[0, 1],
+                              ws.measurement_noise, ws.innovation)
+    params = MOTOR.pack()
+    constants = filter_constants(params, T)
+    speed = np.empty(len(current))
+    speed[0] = ws.state[4]
+    for k in range(1, len(current)):
+        assert estimator_step(0, ws, voltage[k - 1, 0], voltage[k - 1, 1], current[k, 0],
+                              current[k, 1], 0.0, params, constants, T, ZOH) == OK
+        speed[k] = ws.state[4]
+    np.testing.assert_allclose(speed, reference.electrical_speed, rtol=0, atol=1e-12 * 300)
+    np.testing.assert_allclose(ws.state[2:4], reference.rotor_flux[-1], rtol=0, atol=1e-12)
+
+
+def test_the_general_recursion_equals_the_paper_kernel():
+    """covariance_predict + joseph_update with n = 5, C = [I2 0] give ekf_step's result."""
+    rng = np.random.default_rng(3)
+    params = MOTOR.pack()
+    constants = filter_constants(params, T)
+    config = EkfConfig()
+    Q, R = config.process_noise, config.measurement_covariance
+    for _ in range(20):
+        x = rng.normal([0, 0, 0.5, 0.5, 100], [5, 5, 0.3, 0.3, 100])
+        B = rng.normal(size=(5, 5)) * [0.1, 0.1, 0.01, 0.01, 5.0]
+        P = B @ B.T + 1e-6 * np.eye(5)
+        u_a, u_b, y_a, y_b = rng.normal(0, [100, 100, 5, 5])
+        x_fast, P_fast = x.copy(), P.copy()
+        assert kernel.ekf_step(x_fast, P_fast, u_a, u_b, y_a, y_b, Q, R, constants, T, ZOH,
+                               np.zeros(2)) == OK
+        x_general, P_general = np.zeros(5), P.copy()
+        A = np.zeros((5, 5))
+        predict(ZOH, x, u_a, u_b, params, T, x_general, A)
+        scratch = np.zeros((kernel.SCRATCH_MATRICES, 5, 5))
+        vectors = np.zeros((kernel.SCRATCH_VECTORS, 5))
+        kernel.covariance_predict(5, A, P_general, Q, scratch)
+        assert kernel.joseph_update(5, x_general, P_general, np.array([y_a, y_b]), (0, 1), 2,
+                                    R, scratch, vectors, np.zeros(2)) == OK
+        scale = np.sqrt(np.outer(np.diag(P_fast), np.diag(P_fast)))
+        # the same arithmetic in another order (and fused multiply-adds in the kernel):
+        # equal to rounding, measured on the scale of the state
+        np.testing.assert_allclose(x_general, x_fast, rtol=0,
+                                   atol=1e-11 * np.abs(x_fast).max())
+        np.testing.assert_array_less(np.abs(P_general - P_fast), 1e-10 * scale)
+
+
+def test_run_estimator_runs_each_sensorless_estimator_on_a_log(loaded_log):
+    voltage, current, truth = loaded_log
+    names = estimator_names(needs_true_speed=False)
+    assert "ekf" in names and "mras" in names and "ekf-rr" not in names
+    tail = slice(-2000, None)
+    for name in names:
+        # start each from the true initial speed and flux, as a log of a running drive allows
+        config = EkfConfig(initial_state=tuple(truth[0]),
+                           initial_covariance=(1.0, 1.0, 1e-3, 1e-3, 10.0))
+        result = run_estimator(MOTOR, voltage, current, name, config)
+        assert result.estimator == name
+        error = result.electrical_speed[tail] - truth[tail, 4]
+        # ekf-rr-sensorless trades speed for R_r (unobservable pair): it runs, but drifts
+        bound = 0.05 if name == "ekf-rr-sensorless" else 0.01
+        assert np.abs(error).mean() < bound * MOTOR.rated_electrical_speed, name
+        assert (result.extra_state is not None) == (REGISTRY[name].extra_quantity is not None)
+        if REGISTRY[name].covariance_size == 0:
+            assert np.isnan(result.covariance_diagonal).all()
+    load = run_estimator(MOTOR, voltage, current, "ekf-load",
+                         EkfConfig(initial_state=tuple(truth[0])))
+    assert load.extra_state[tail].mean() == pytest.approx(0.5 * MOTOR.rated_torque,
+                                                          abs=0.05 * MOTOR.rated_torque)
+
+
+@pytest.mark.parametrize("name", ["ekf-rr", "current-model", "kalman"])
+def test_run_estimator_refuses_what_a_log_cannot_run(loaded_log, name):
+    voltage, current, _ = loaded_log
+    with pytest.raises(ParameterError, match="ekf-load"):
+        run_estimator(MOTOR, voltage, current, name)

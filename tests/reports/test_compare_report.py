@@ -1,0 +1,46 @@
+"""The verdicts of `imekf compare` on rows whose answers are worked out by hand.
+
+verdict: worst = max(steady RMS speed error, |true - reference|); ok if worst is
+within min(1 % of rated, max(10 % of the reference, 0.2 % of rated)) and the
+flux angle error RMS within 5 degrees; failed if worst > 5 % of rated or the
+angle > 30 degrees or either is not finite; biased otherwise.
+"""
+
+import math
+
+import pytest
+
+from imekf.reports.compare_report import verdict
+
+RATED = 1500.0  # rpm: 1 % = 15, 5 % = 75, 0.2 % = 3
+
+
+def row(rms, tracking=0.0, angle=1.0, reference=1000.0, diverged=False):
+    return {"diverged": diverged, "speed_error_rms_rpm_steady": rms,
+            "speed_tracking_error_rpm": tracking, "flux_angle_error_deg": angle,
+            "speed_reference_rpm": reference}
+
+
+@pytest.mark.parametrize("cell, expected", [
+    (row(10.0), "ok"),  # 10 <= min(15, 100)
+    (row(15.0), "ok"),  # on the limit
+    (row(15.1), "biased"),
+    (row(2.0, tracking=-16.0), "biased"),  # the true speed misses the reference
+    (row(10.0, angle=5.0), "ok"),
+    (row(10.0, angle=5.1), "biased"),
+    (row(10.0, angle=30.1), "failed"),
+    (row(75.0), "biased"),  # 5 % of rated: still biased
+    (row(75.1), "failed"),
+    (row(1.0, tracking=80.0), "failed"),
+    # low speed: 50 rpm reference, ok within max(5, 3) = 5 rpm
+    (row(4.9, reference=50.0), "ok"),
+    (row(5.1, reference=50.0), "biased"),
+    # 10 rpm reference: 10 % is 1 rpm, the floor of 0.2 % of rated (3 rpm) holds
+    (row(2.9, reference=-10.0), "ok"),
+    (row(3.1, reference=-10.0), "biased"),
+    (row(math.nan), "failed"),
+    (row(1.0, angle=math.inf), "failed"),
+    (row(1.0, diverged=True), "diverged"),
+])
+def test_verdict_known_answers(cell, expected):
+    assert verdict(cell, RATED) == expected
