@@ -24,7 +24,8 @@ synchronous electrical speed at T = 50, 100, 200 us (the model's power-series
 branch; a tenth of them at standstill, within 1 rad/s and one at exactly 0) and
 within 3000 rad/s at T = 1 and 2 ms (mostly the closed-form
 branch); each sample is labelled by the branch the model takes
-(``zoh_in_series_range``).
+(``zoh_in_series_range``), the series samples within 1 rad/s of standstill
+apart ("standstill").
 
 Error measure, per quantity: the predicted current and flux (2-vectors) and
 the blocks of rows 0-3 of the Jacobian (2 x 2 blocks d i/d i, d i/d psi,
@@ -197,7 +198,9 @@ def main() -> None:
             x_pred, A = np.zeros(5), np.zeros((5, 5))
             zoh_predict(x, u[0], u[1], params, T, x_pred, A)
             series = zoh_in_series_range(x[4], filter_constants(params, T), T)
-            key = ("series" if series else "closed form", name, T)
+            branch = ("closed form" if not series
+                      else "standstill" if abs(x[4]) <= 1.0 else "series")
+            key = (branch, name, T)
             lists = sets.setdefault(key, {s: ([], []) for s in ("imekf", "scipy", "mpmath")})
             for source, (px, pa) in (("imekf", (x_pred[:4], A[:4, :].ravel())),
                                      ("scipy", float64_expm(motor, x, u, T)),
@@ -209,7 +212,7 @@ def main() -> None:
     print(f"{'branch':12} {'model':14} {'samples':>7}  " + "  ".join(f"{g:>11}" for g in GROUPS)
           + f"  {'all':>8}  (worst: motor, period)")
     results = {}
-    for branch in ("series", "closed form"):
+    for branch in ("series", "standstill", "closed form"):
         keys = [k for k in sets if k[0] == branch]
         if not keys:
             continue

@@ -3,6 +3,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import imekf
 
@@ -14,13 +15,14 @@ def test_every_public_name_imports_from_the_package():
             "REGISTRY", "run_estimator"} <= set(imekf.__all__)
 
 
-def test_the_readme_example_runs_through_the_public_names():
-    motor = imekf.load_motor("motulator-2.2kw")
-    result = imekf.simulate_drive(motor, imekf.DriveConfig(),
-                                  imekf.Profile.ramp(0.4, 0.6, 0.0, 600.0), 0.0, 0.8)
-    estimate = imekf.run_ekf(motor, result.applied_voltage, result.sampled_current,
-                             imekf.EkfConfig(initial_covariance=(0.01, 0.01, 1e-6, 1e-6, 1.0)))
-    assert abs(estimate.speed_rpm[-1] - result.speed_rpm[-1]) < 10.0
+def test_the_readme_example_runs(capsys):
+    """The Python example of the README, as printed there, runs and prints a NIS."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    code = readme.split("```python\n", 1)[1].split("```", 1)[0]
+    assert "from imekf import" in code
+    exec(compile(code, "README.md", "exec"), {})
+    # about 0.36: the default R, (0.05 A)^2, is above this run's 0.02 A of noise
+    assert 0.1 < float(capsys.readouterr().out.split()[-1]) < 2.0
 
 
 def test_import_imekf_loads_no_compiled_code():

@@ -15,8 +15,34 @@ def reproduced(tmp_path_factory):
     return out
 
 
-def test_reproduce_meets_the_paper_targets(reproduced):
+# The figures README.md and docs/drive.md give for `imekf reproduce`, and how far a
+# run may stray from them. The run is one realisation of noise and 12-bit
+# quantisation in a closed loop: the same build gives the same numbers, but a change
+# of the last bits anywhere (another CPU's or compiler's fused multiply-adds) moves
+# the trajectory by an LSB at some sample, from where the quantisation errors are a
+# new realisation. How much that moves each figure was measured on ten seeds of the
+# drive's noise (`DriveConfig.seed` 0..9, paper-startup, Dec 16 2026): the bands are
+# about 3 standard deviations of that spread (and cover its extremes).
+DOCUMENTED = {
+    # peak-to-peak of |psi_hat|: an extreme of the noise, the most sensitive figure
+    # (seeds: 0.066 to 0.132 %, sd 0.020)
+    "flux_magnitude_ripple_percent": (0.10, 0.06),
+    # the fundamentals' phase over 50 periods (seeds: 89.985 to 90.010, sd 0.0068)
+    "flux_phase_shift_deg": (89.995, 0.02),
+    # an RMS over 1 s of 10 kHz samples (seeds: 0.2597 to 0.2708 %, sd 0.0038)
+    "flux_estimation_error_percent": (0.26, 0.015),
+    # an RMS over 1 s (seeds: 1.828 to 1.929 rpm, sd 0.032)
+    "speed_error_rms_rpm_steady": (1.85, 0.1),
+    # a maximum during the ramp (seeds: 21.36 to 23.90 rpm, sd 0.74)
+    "speed_error_max_rpm_startup": (22.7, 2.5),
+}
+
+
+def test_reproduce_gives_the_documented_figures(reproduced):
     m = json.loads((reproduced / "metrics.json").read_text())["metrics"]
+    for key, (value, band) in DOCUMENTED.items():
+        assert m[key] == pytest.approx(value, abs=band), key
+    # and so the paper's targets
     assert m["flux_magnitude_ripple_percent"] < 1.0
     assert abs(m["flux_phase_shift_deg"] - 90.0) <= 1.0
     assert m["flux_estimation_error_percent"] < 2.0

@@ -53,6 +53,7 @@ from imekf.frames import inverse_park, limit_vector, park
 from imekf.inverter.svm import limit_voltage
 from imekf.motor.model import electrical_derivatives, electromagnetic_torque, model_coefficients
 from imekf.motor.parameters import INERTIA, LM, LR, POLE_PAIRS
+from imekf.validation import check_number
 
 
 class ControllerSettings(NamedTuple):
@@ -511,13 +512,11 @@ def pack_controller(
         "flux_ref": flux_ref,
     }
     for name, value in values.items():
-        if not (math.isfinite(value) and value > 0):
-            raise ParameterError(f"controller {name} must be positive, got {value!r}")
+        check_number("controller", name, value)
     for name, value in (("flux_ramp_time", flux_ramp_time),
                         ("magnetizing_time", magnetizing_time),
                         ("delay_compensation", delay_compensation)):
-        if not (math.isfinite(value) and value >= 0):
-            raise ParameterError(f"controller {name} must be zero or positive, got {value!r}")
+        check_number("controller", name, value, allow_zero=True)
     params = np.ascontiguousarray(params, dtype=np.float64)
     kp_c, ki_c = current_controller_gains(params, float(current_bandwidth))
     kp_s, ki_s = speed_controller_gains(params, float(speed_bandwidth))

@@ -205,6 +205,16 @@ class EkfResult:
     estimator: str = "ekf"
     extra_state: np.ndarray | None = field(default=None, repr=False)
 
+    @classmethod
+    def from_rows(cls, time, states, covariance_diagonal, innovation, motor: MotorParameters,
+                  config: EkfConfig, **optional) -> EkfResult:
+        """A result from per-row arrays: ``states`` (N, >= 5) in the state layout, the
+        covariance diagonal (N, 5), the innovations (N, 2); ``optional`` fields by name."""
+        return cls(time=time, stator_current=states[:, 0:2], rotor_flux=states[:, 2:4],
+                   electrical_speed=states[:, 4], covariance_diagonal=covariance_diagonal,
+                   innovation=innovation, pole_pairs=motor.pole_pairs, config=config,
+                   **optional)
+
     @property
     def total_log_likelihood(self) -> float:
         """Sum of :attr:`log_likelihood` over the record."""
@@ -229,6 +239,19 @@ class EkfResult:
     def speed_rpm(self) -> np.ndarray:
         """Estimated mechanical speed, rpm."""
         return self.electrical_speed * 60.0 / (2.0 * math.pi * self.pole_pairs)
+
+
+def prepare_record(stator_voltage, stator_current, config: EkfConfig, time=None):
+    """Checked arrays of a record: (voltage (N, 2), current (N, 2), T in s, time (N,) in s),
+    the time k T unless given; ParameterError for shapes or fewer than 2 rows."""
+    current = as_record("stator_current", stator_current)
+    n = current.shape[0]
+    voltage = as_record("stator_voltage", stator_voltage, n)
+    if n < 2:
+        raise ParameterError(f"an estimator needs at least 2 samples, got {n}")
+    T = config.resolved_sample_period
+    t = np.arange(n) * T if time is None else np.asarray(time, float)
+    return voltage, current, T, t
 
 
 def as_record(name: str, values, n: int | None = None) -> np.ndarray:
@@ -283,13 +306,8 @@ def run_ekf(
         With the sample index and time where the filter failed.
     """
     config = EkfConfig() if config is None else config
-    current = as_record("stator_current", stator_current)
-    n = current.shape[0]
-    voltage = as_record("stator_voltage", stator_voltage, n)
-    if n < 2:
-        raise ParameterError(f"the EKF needs at least 2 samples, got {n}")
-    T = config.resolved_sample_period
-    t = np.arange(n) * T if time is None else np.asarray(time, float)
+    voltage, current, T, t = prepare_record(stator_voltage, stator_current, config, time)
+    n = len(t)
     states = np.empty((n, 5))
     diag = np.empty((n, 5))
     innovations = np.empty((n, 2))
@@ -297,35 +315,49 @@ def run_ekf(
     log_likelihood = np.empty(n)
     x = np.array(config.initial_state)
     P = config.initial_covariance_matrix
+    run_in_chunks(lambda start, stop: kernel.run_sequence(
+        x, P, voltage, current, config.process_noise, config.measurement_covariance,
+        motor.pack(), T, config.discretization_code, start, stop,
+        states, diag, innovations, nis, log_likelihood,
+    ), t, "EKF", progress)
+    return EkfResult.from_rows(t, states, diag, innovations, motor, config, nis=nis,
+                               log_likelihood=log_likelihood)
+
+
+def run_in_chunks(run_chunk: Callable[[int, int], tuple[int, int]], time: np.ndarray,
+                  label: str, progress: Callable[[float], None] | None) -> None:
+    """Run a compiled record loop over all rows: in one call, or in chunks of
+    :data:`CHUNK_ROWS` with ``progress(fraction)`` after each.
+
+    Parameters
+    ----------
+    run_chunk : callable
+        ``run_chunk(start, stop) -> (status, row)`` runs rows [start, stop).
+    time : ndarray, shape (N,)
+        Sample instants, s, for the message.
+    label : str
+        What diverged, for the message.
+    progress : callable or None
+
+    Raises
+    ------
+    DivergenceError
+        With the row and time of the first failure.
+    """
+    n = len(time)
     chunk = n if progress is None else CHUNK_ROWS
     for start in range(0, n, chunk):
         stop = min(start + chunk, n)
-        status, index = kernel.run_sequence(
-            x, P, voltage, current, config.process_noise, config.measurement_covariance,
-            motor.pack(), T, config.discretization_code, start, stop,
-            states, diag, innovations, nis, log_likelihood,
-        )
+        status, index = run_chunk(start, stop)
         if status != status_codes.OK:
             raise DivergenceError(
-                f"EKF diverged at sample {index} (t = {t[index]:.6g} s): "
+                f"{label} diverged at sample {index} (t = {time[index]:.6g} s): "
                 f"{status_codes.status_message(status)}",
                 sample_index=int(index),
-                time=float(t[index]),
+                time=float(time[index]),
             )
         if progress is not None:
             progress(stop / n)
-    return EkfResult(
-        time=t,
-        stator_current=states[:, 0:2],
-        rotor_flux=states[:, 2:4],
-        electrical_speed=states[:, 4],
-        covariance_diagonal=diag,
-        innovation=innovations,
-        pole_pairs=motor.pole_pairs,
-        config=config,
-        nis=nis,
-        log_likelihood=log_likelihood,
-    )
 
 
 class ExtendedKalmanFilter:

@@ -12,8 +12,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from imekf.errors import DivergenceError, ParameterError
-from imekf.estimators.ekf import CHUNK_ROWS, EkfConfig, EkfResult, as_record, run_ekf
+from imekf.errors import ParameterError
+from imekf.estimators.ekf import (
+    EkfConfig,
+    EkfResult,
+    prepare_record,
+    run_ekf,
+    run_in_chunks,
+)
 from imekf.estimators.filter_model import filter_constants
 from imekf.estimators.registry import (
     REGISTRY,
@@ -24,7 +30,6 @@ from imekf.estimators.registry import (
     make_workspace,
     run_record,
 )
-from imekf.estimators.status import OK, status_message
 from imekf.motor.parameters import MotorParameters
 
 
@@ -79,7 +84,8 @@ def run_estimator(
     time : array_like, shape (N,), optional
         Sample instants for the result and messages; k T by default.
     progress : callable, optional
-        Called with the fraction done after each chunk of :data:`CHUNK_ROWS` rows.
+        Called with the fraction done after each chunk of
+        :data:`~imekf.estimators.ekf.CHUNK_ROWS` rows.
 
     Returns
     -------
@@ -98,45 +104,21 @@ def run_estimator(
         return run_ekf(motor, stator_voltage, stator_current, config, time, progress)
     config = EkfConfig() if config is None else config
     settings = EstimatorSettings() if settings is None else settings
-    current = as_record("stator_current", stator_current)
-    n = current.shape[0]
-    voltage = as_record("stator_voltage", stator_voltage, n)
-    if n < 2:
-        raise ParameterError(f"the estimator needs at least 2 samples, got {n}")
-    T = config.resolved_sample_period
-    t = np.arange(n) * T if time is None else np.asarray(time, float)
+    voltage, current, T, t = prepare_record(stator_voltage, stator_current, config, time)
+    n = len(t)
     params = motor.pack()
     ws = make_workspace(estimator, config, settings, motor, np.array(config.initial_state))
     states = np.empty((n, 6))
     diag = np.empty((n, 5))
     innovations = np.empty((n, 2))
-    chunk = n if progress is None else CHUNK_ROWS
     constants = filter_constants(params, T)
-    for start in range(0, n, chunk):
-        stop = min(start + chunk, n)
-        status, index = run_record(spec.code, ws, voltage, current, params, constants, T,
-                                   config.discretization_code, start, stop, states, diag,
-                                   innovations)
-        if status != OK:
-            raise DivergenceError(
-                f"{estimator} diverged at sample {index} (t = {t[index]:.6g} s): "
-                f"{status_message(status)}",
-                sample_index=int(index), time=float(t[index]))
-        if progress is not None:
-            progress(stop / n)
+    run_in_chunks(lambda start, stop: run_record(
+        spec.code, ws, voltage, current, params, constants, T, config.discretization_code,
+        start, stop, states, diag, innovations), t, estimator, progress)
     kalman = spec.covariance_size > 0
     if not kalman:
         diag[:] = np.nan
         innovations[:] = np.nan
-    return EkfResult(
-        time=t,
-        stator_current=states[:, 0:2],
-        rotor_flux=states[:, 2:4],
-        electrical_speed=states[:, 4],
-        covariance_diagonal=diag,
-        innovation=innovations,
-        pole_pairs=motor.pole_pairs,
-        config=config,
-        estimator=estimator,
-        extra_state=states[:, 5].copy() if REGISTRY[estimator].extra_quantity else None,
-    )
+    extra = states[:, 5].copy() if spec.extra_quantity else None
+    return EkfResult.from_rows(t, states, diag, innovations, motor, config,
+                               estimator=estimator, extra_state=extra)

@@ -14,7 +14,11 @@ innovation covariance S, gain K, measurement z.
 
 Nothing here is taken from :mod:`imekf.estimators.filter_model`: the
 discrete model and its Jacobian are derived again from the continuous
-equations (the docstring of :mod:`imekf.motor.model`), in another form.
+equations (the docstring of :mod:`imekf.motor.model`), in another form. This
+second writing is deliberate, a test oracle: the equations the drive and the
+filter run stay in :mod:`imekf.motor.model` and :mod:`.filter_model`, and
+:func:`continuous_matrices` is itself checked against
+:func:`imekf.motor.model.electrical_derivatives` (``tests/estimators/test_reference.py``).
 
 Continuous model (stationary frame, x_e = [i_sa, i_sb, psi_ra, psi_rb],
 speed omega_r in electrical rad/s, held constant over a period as in the paper):
@@ -175,6 +179,17 @@ def jacobian(x, u, motor: MotorParameters, T: float, discretization: str) -> np.
 def predict(x, P, u, Q, motor: MotorParameters, T: float, discretization: str):
     """Prior at t_k+1: x = f(x, u), P = F P F^T + Q (F at the given x).
 
+    Parameters
+    ----------
+    x, P : ndarray, shapes (5,) and (5, 5)
+        Posterior at t_k (A, Wb, electrical rad/s) and its covariance.
+    u : array_like, shape (2,)
+        Voltage held over [t_k, t_k+1), V.
+    Q : ndarray, shape (5, 5)
+        Process noise covariance per step (A^2, Wb^2, (rad/s)^2).
+    motor, T, discretization
+        As :func:`f`.
+
     Returns
     -------
     x : ndarray, shape (5,)
@@ -187,6 +202,15 @@ def predict(x, P, u, Q, motor: MotorParameters, T: float, discretization: str):
 
 def update(x, P, z, R):
     """Correct the prior (x, P) with the measured current z (A), Joseph form.
+
+    Parameters
+    ----------
+    x, P : ndarray, shapes (5,) and (5, 5)
+        Prior state and covariance.
+    z : array_like, shape (2,)
+        Measured stator current alpha, beta, A.
+    R : ndarray, shape (2, 2)
+        Measurement noise covariance, A^2.
 
     Returns
     -------

@@ -33,7 +33,6 @@ module add its :class:`EstimatorSpec` to :data:`REGISTRY`, a branch to
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -52,6 +51,7 @@ from imekf.estimators.variants import (
     N_VARIANT_STATES,
     variant_step,
 )
+from imekf.validation import check_number
 
 EKF = 0
 """Kernel code of the paper's filter."""
@@ -110,9 +110,7 @@ class EstimatorSettings:
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
-            if not (isinstance(value, (int, float)) and not isinstance(value, bool)
-                    and math.isfinite(value) and value > 0):
-                raise ParameterError(f"estimator.{name} must be a positive number, got {value!r}")
+            check_number("estimator", name, value)
 
 
 class Workspace(NamedTuple):
