@@ -36,6 +36,11 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_no_html(p) -> None:
+    p.add_argument("--no-html", dest="html", action="store_false",
+                   help="do not write the interactive page report.html")
+
+
 def register(sub) -> None:
     """Add the sub-command parsers to ``sub`` (an argparse sub-parsers action)."""
     p = sub.add_parser(
@@ -61,20 +66,11 @@ def register(sub) -> None:
                         "to t_k+1; applied-until: it is the one applied up to t_k")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
+    _add_no_html(p)
     p.set_defaults(handler=_cmd_estimate)
     register_drive_commands(sub)
     register_compare(sub)
 
-
-# The paper's figures (Fig. 3) set no numeric targets; these are the project's
-# acceptance limits for the reproduction (issue "sensorless vector control ...").
-REPRODUCE_LIMITS = {
-    "flux_magnitude_ripple_percent": lambda v: ("< 1 %", v < 1.0),
-    "flux_phase_shift_deg": lambda v: ("90 +- 1 deg", abs(v - 90.0) <= 1.0),
-    "flux_estimation_error_percent": lambda v: ("< 2 %", v < 2.0),
-    "speed_error_rms_rpm_steady": lambda v: ("< 3 rpm", v < 3.0),
-    "speed_error_max_rpm_startup": lambda v: ("< 30 rpm", v < 30.0),
-}
 
 ASSUMPTIONS = (
     "The paper gives the motor's circuit and nameplate only. Assumed here (each settable):",
@@ -115,7 +111,7 @@ def _report_divergence(result) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import time
 
-    from imekf.reports.run_report import metrics_table, write_run
+    from imekf.reports.run_report import REPRODUCE_LIMITS, metrics_table, write_run
     from imekf.scenarios.scenario_file import load_scenario
 
     scenario = load_scenario("paper-startup")
@@ -126,8 +122,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     result = _run_with_progress(scenario, "reproduce", args.progress)
     simulated = time.perf_counter() - start
     report = write_run(
-        scenario, result, args.out, speed_plot_until=2.2,
+        scenario, result, args.out, speed_plot_until=2.2, limits=REPRODUCE_LIMITS,
         extra={"assumptions": list(ASSUMPTIONS), "simulation_wall_time_s": simulated},
+        html=args.html,
     )
     print("imekf reproduce: the paper's experiment (Fig. 3), paper's motor, sensorless EKF")
     print("\n".join(ASSUMPTIONS))
@@ -159,7 +156,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         scenario = scenario.shortened(args.duration)
     result = _run_with_progress(scenario, "simulate", args.progress)
     out = args.out or f"imekf-{scenario.name}"
-    report = write_run(scenario, result, out)
+    report = write_run(scenario, result, out, html=args.html)
     print(f"scenario {scenario.name}: {scenario.description}")
     print(metrics_table(report["metrics"]))
     _report_divergence(result)
@@ -181,6 +178,7 @@ def register_drive_commands(sub) -> None:
                    help="use the paper's Euler filter model instead of the zero-order hold")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
+    _add_no_html(p)
     p.set_defaults(handler=_cmd_reproduce)
 
     p = sub.add_parser("simulate", help="run a drive scenario (TOML file or shipped name)")
@@ -194,6 +192,7 @@ def register_drive_commands(sub) -> None:
     p.add_argument("--duration", type=float, metavar="S", help="cut the run to S seconds")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
+    _add_no_html(p)
     p.set_defaults(handler=_cmd_simulate)
 
 
@@ -263,4 +262,5 @@ def register_compare(sub) -> None:
                    help="cut every scenario to at most S seconds (quick look)")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
+    _add_no_html(p)
     p.set_defaults(handler=_cmd_compare)

@@ -120,12 +120,21 @@ TRACE_UNITS = {
     "i_beta": "A (true)",
     "i_alpha_measured": "A (ADC)",
     "i_beta_measured": "A (ADC)",
+    "i_d": "A (measured, controller frame)",
+    "i_q": "A (measured, controller frame)",
     "i_d_reference": "A",
     "i_q_reference": "A",
     "u_alpha": "V (average applied)",
     "u_beta": "V (average applied)",
     "torque": "N m (electromagnetic, true)",
     "load_torque": "N m",
+    "torque_reference": "N m (speed PI output T*)",
+    "psi_reference": "Wb (psi*)",
+    "p_i_alpha": "A^2 (EKF covariance diagonal)",
+    "p_i_beta": "A^2 (EKF covariance diagonal)",
+    "p_psi_alpha": "Wb^2 (EKF covariance diagonal)",
+    "p_psi_beta": "Wb^2 (EKF covariance diagonal)",
+    "p_omega": "(el. rad/s)^2 (EKF covariance diagonal)",
 }
 """Columns of the traces file and their units."""
 
@@ -148,12 +157,21 @@ def drive_traces(result: DriveResult, every: int = 1) -> dict[str, np.ndarray]:
         "i_beta": result.stator_current[s, 1],
         "i_alpha_measured": result.sampled_current[s, 0],
         "i_beta_measured": result.sampled_current[s, 1],
+        "i_d": result.current_dq[s, 0],
+        "i_q": result.current_dq[s, 1],
         "i_d_reference": result.current_reference_dq[s, 0],
         "i_q_reference": result.current_reference_dq[s, 1],
         "u_alpha": result.applied_voltage[s, 0],
         "u_beta": result.applied_voltage[s, 1],
         "torque": result.torque[s],
         "load_torque": result.load_torque[s],
+        "torque_reference": result.torque_reference[s],
+        "psi_reference": result.flux_reference[s],
+        "p_i_alpha": result.covariance_diagonal[s, 0],
+        "p_i_beta": result.covariance_diagonal[s, 1],
+        "p_psi_alpha": result.covariance_diagonal[s, 2],
+        "p_psi_beta": result.covariance_diagonal[s, 3],
+        "p_omega": result.covariance_diagonal[s, 4],
     }
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from imekf.io.atomic import atomic_write_text
@@ -49,22 +49,83 @@ def scenario_settings(scenario: Scenario, result: DriveResult) -> dict:
     }
 
 
+@dataclass(frozen=True)
+class Limit:
+    """An acceptance limit on one metric: ``lower <= value <= upper`` (either may be None).
+
+    Attributes
+    ----------
+    text : str
+        How the page and the terminal show it, e.g. ``"< 1 %"``.
+    lower, upper : float or None
+        Bounds, in the metric's unit.
+    """
+
+    text: str
+    lower: float | None = None
+    upper: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.lower is None and self.upper is None:
+            raise ValueError(f"limit {self.text!r} needs a lower or an upper bound")
+
+    def met(self, value: float) -> bool:
+        """True when ``value`` is finite and within the bounds."""
+        if not math.isfinite(value):
+            return False
+        return (self.lower is None or value >= self.lower) and \
+            (self.upper is None or value <= self.upper)
+
+    def __call__(self, value: float) -> tuple[str, bool]:
+        return self.text, self.met(value)
+
+
+# The paper's figures (Fig. 3) set no numeric targets; these are the project's
+# acceptance limits for the reproduction (issue "sensorless vector control ...").
+REPRODUCE_LIMITS = {
+    "flux_magnitude_ripple_percent": Limit("< 1 %", upper=1.0),
+    "flux_phase_shift_deg": Limit("90 +- 1 deg", lower=89.0, upper=91.0),
+    "flux_estimation_error_percent": Limit("< 2 %", upper=2.0),
+    "speed_error_rms_rpm_steady": Limit("< 3 rpm", upper=3.0),
+    "speed_error_max_rpm_startup": Limit("< 30 rpm", upper=30.0),
+}
+"""Acceptance limits of ``imekf reproduce`` (metric key to :class:`Limit`)."""
+
+
+def limits_document(metrics: dict, limits: dict[str, Limit]) -> dict:
+    """The limits and whether each is met, for ``metrics.json`` and the page."""
+    return {key: {"text": limit.text, "lower": limit.lower, "upper": limit.upper,
+                  "met": limit.met(metrics[key])}
+            for key, limit in limits.items() if key in metrics}
+
+
 def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
-              extra: dict | None = None, speed_plot_until: float | None = None) -> dict:
-    """Write ``traces.csv``, ``metrics.json`` and the figures of a run into ``out_dir``.
+              extra: dict | None = None, speed_plot_until: float | None = None,
+              limits: dict[str, Limit] | None = None, html: bool = True) -> dict:
+    """Write ``traces.csv``, ``metrics.json``, the figures and ``report.html`` of a run.
+
+    Parameters
+    ----------
+    limits : dict of str to Limit, optional
+        Acceptance limits, written with their verdicts to ``metrics.json``.
+    html : bool
+        Write the interactive page ``report.html`` (see docs/reports.md).
 
     Returns
     -------
     dict
         ``{"metrics": {...}, "files": {label: path}}``.
     """
+    from imekf.reports.compare_report import cell_metrics
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     metrics = drive_metrics(result, scenario.steady_window)
     title = f"{scenario.name}: {scenario.motor.name}, " + (
         "sensorless (EKF)" if result.config.sensorless else "sensored")
+    columns = drive_traces(result)
     files = {
-        "traces": write_table(out / "traces.csv", drive_traces(result)),
+        "traces": write_table(out / "traces.csv", columns),
         "flux": plot_flux_steady(result, out / "flux_steady.png",
                                  title=f"{title}: estimated rotor flux, steady state"),
         "flux_with_truth": plot_flux_steady(result, out / "flux_steady_with_truth.png",
@@ -84,11 +145,27 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
         "settings": scenario_settings(scenario, result),
         "trace_columns": TRACE_UNITS,
     }
+    if limits:
+        document["limits"] = limits_document(metrics, limits)
+    cell = cell_metrics(scenario, result.config.estimator, result)
+    document["assessment"] = {"verdict": cell["verdict"], "rule": ASSESSMENT_RULE}
     if extra:
         document.update(extra)
+    document = _jsonable(document)
     files["metrics"] = out / "metrics.json"
-    atomic_write_text(files["metrics"], json.dumps(_jsonable(document), indent=2, default=str))
+    atomic_write_text(files["metrics"], json.dumps(document, indent=2, default=str))
+    if html:
+        from imekf.reports.html.run_page import write_run_page
+
+        files["report"] = write_run_page(out, columns, document)
     return {"metrics": metrics, "files": files}
+
+
+ASSESSMENT_RULE = ("ok: steady-state speed error and tracking within 1 % of rated speed (at "
+                   "low speed 10 % of the speed, never tighter than 0.2 % of rated), flux "
+                   "angle error RMS within 5 deg; biased: within 5 % and 30 deg; failed: "
+                   "worse; diverged: the run stopped (reports/compare_report.py: verdict).")
+"""The verdict rule, as the page states it."""
 
 
 METRIC_LABELS = {

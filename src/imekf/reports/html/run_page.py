@@ -1,0 +1,323 @@
+"""The page of one closed-loop run (``reproduce``, ``simulate``): linked traces,
+metrics with thresholds and verdicts, the settings that made the run.
+
+The page is built from the run folder's own data (the columns of ``traces.csv``
+and the document of ``metrics.json``), so ``imekf report RUN_DIR`` rebuilds it
+from the files alone.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from imekf.errors import InputDataError
+from imekf.io.atomic import atomic_write_text
+from imekf.reports.html import document as doc
+from imekf.reports.html.envelope import DEFAULT_MAX_POINTS, Decimation
+
+REFERENCE = {"color": "#888888", "dash": "dot", "width": 1.2}
+TRUE = {"color": "#111111", "width": 1.3}
+ESTIMATED = {"color": "#1f77b4", "width": 1.0}
+ERROR = {"color": "#d62728", "width": 1.0}
+_PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd")
+
+
+@dataclass(frozen=True)
+class Trace:
+    """One drawn line: ``source`` is a column name, ``("diff", a, b)`` (a - b, taken
+    at full resolution before decimation) or ``("sqrt", a)``."""
+
+    label: str
+    source: str | tuple
+    line: Mapping
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """The trace columns it needs."""
+        return (self.source,) if isinstance(self.source, str) else tuple(self.source[1:])
+
+    def values(self, columns: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Its values at full resolution."""
+        if isinstance(self.source, str):
+            return np.asarray(columns[self.source], dtype=np.float64)
+        kind = self.source[0]
+        a = np.asarray(columns[self.source[1]], dtype=np.float64)
+        if kind == "diff":
+            return a - np.asarray(columns[self.source[2]], dtype=np.float64)
+        if kind == "sqrt":
+            return np.sqrt(np.maximum(a, 0.0))
+        raise ValueError(f"unknown trace kind {kind!r}")
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One row of linked plots."""
+
+    title: str
+    unit: str
+    traces: tuple[Trace, ...]
+    log: bool = False
+
+
+RUN_PANELS = (
+    Panel("speed", "rpm", (
+        Trace("reference", "speed_reference_rpm", REFERENCE),
+        Trace("true", "speed_rpm", TRUE),
+        Trace("estimated", "speed_rpm_hat", ESTIMATED))),
+    Panel("speed estimation error", "rpm", (
+        Trace("estimated - true", ("diff", "speed_rpm_hat", "speed_rpm"), ERROR),)),
+    Panel("rotor flux magnitude", "Wb", (
+        Trace("reference psi*", "psi_reference", REFERENCE),
+        Trace("true |psi_r|", "psi_magnitude", TRUE),
+        Trace("estimated |psi_r|", "psi_magnitude_hat", ESTIMATED))),
+    Panel("rotor flux alpha, beta", "Wb", (
+        Trace("true psi_alpha", "psi_alpha", {"color": "#111111", "width": 1.0}),
+        Trace("true psi_beta", "psi_beta", {"color": "#777777", "width": 1.0}),
+        Trace("estimated psi_alpha", "psi_alpha_hat", {"color": "#1f77b4", "width": 1.0,
+                                                      "dash": "dash"}),
+        Trace("estimated psi_beta", "psi_beta_hat", {"color": "#ff7f0e", "width": 1.0,
+                                                    "dash": "dash"}))),
+    Panel("torque", "N m", (
+        Trace("reference T*", "torque_reference", REFERENCE),
+        Trace("electromagnetic (true)", "torque", TRUE),
+        Trace("load", "load_torque", ERROR))),
+    Panel("d-q currents (controller frame)", "A", (
+        Trace("i_d", "i_d", {"color": "#1f77b4", "width": 1.0}),
+        Trace("i_q", "i_q", {"color": "#ff7f0e", "width": 1.0}),
+        Trace("i_d*", "i_d_reference", {"color": "#1f77b4", "width": 1.2, "dash": "dot"}),
+        Trace("i_q*", "i_q_reference", {"color": "#ff7f0e", "width": 1.2, "dash": "dot"}))),
+    Panel("estimator covariance: sqrt(P_ii)", "A, Wb, el. rad/s", tuple(
+        Trace(label, ("sqrt", column), {"color": colour, "width": 1.0})
+        for (label, column), colour in zip((
+            ("sigma i_alpha (A)", "p_i_alpha"), ("sigma i_beta (A)", "p_i_beta"),
+            ("sigma psi_alpha (Wb)", "p_psi_alpha"), ("sigma psi_beta (Wb)", "p_psi_beta"),
+            ("sigma omega (el. rad/s)", "p_omega")), _PALETTE, strict=True)), log=True),
+)
+"""The linked rows of a run page and the traces columns they draw."""
+
+
+def panel_data(columns: Mapping[str, np.ndarray], panels=RUN_PANELS,
+               max_points: int = DEFAULT_MAX_POINTS) -> dict:
+    """What the page draws: each panel's traces, decimated.
+
+    Returns
+    -------
+    dict
+        ``decimation`` (:class:`Decimation`), ``panels`` (list of dicts with
+        ``title``, ``unit``, ``log`` and ``traces``: ``label``, ``source``,
+        ``line``, ``y`` the drawn float32 points), ``missing`` (labels of traces
+        whose columns the record lacks, e.g. a folder written before they existed).
+    """
+    if "t" not in columns:
+        raise InputDataError("traces: no column 't'")
+    decimation = Decimation.for_record(np.asarray(columns["t"]), max_points)
+    out, missing = [], []
+    for panel in panels:
+        traces = []
+        for trace in panel.traces:
+            if not all(c in columns for c in trace.columns):
+                missing.append(f"{panel.title}: {trace.label}")
+                continue
+            traces.append({"label": trace.label, "source": trace.source, "line": trace.line,
+                           "y": decimation.apply(trace.values(columns))})
+        if traces:
+            out.append({"title": panel.title, "unit": panel.unit, "log": panel.log,
+                        "traces": traces})
+    return {"decimation": decimation, "panels": out, "missing": missing}
+
+
+def linked_figure(data: dict, row_height: int = 230, title: str = ""):
+    """One plotly figure, a row per panel, all rows on one zoomable time axis."""
+    from plotly.subplots import make_subplots
+    import plotly.graph_objects as go
+
+    panels = data["panels"]
+    decimation: Decimation = data["decimation"]
+    n = len(panels)
+    figure = make_subplots(rows=n, cols=1, shared_xaxes=True, vertical_spacing=0.035 if n > 3
+                           else 0.08, subplot_titles=[p["title"] for p in panels])
+    for row, panel in enumerate(panels, start=1):
+        legend = "legend" if row == 1 else f"legend{row}"
+        for trace in panel["traces"]:
+            figure.add_trace(go.Scatter(
+                y=trace["y"], x0=decimation.start, dx=decimation.step, mode="lines",
+                name=trace["label"], line=dict(trace["line"]), legend=legend,
+                hovertemplate="%{y:.5g}<extra>" + doc.escape(trace["label"]) + "</extra>"),
+                row=row, col=1)
+        axis = figure.layout[f"yaxis{row if row > 1 else ''}"]
+        figure.update_yaxes(title_text=panel["unit"], type="log" if panel["log"] else None,
+                            row=row, col=1)
+        domain = axis.domain
+        figure.layout[legend] = dict(y=domain[1], yanchor="top", x=1.01, xanchor="left",
+                                     font=dict(size=10), tracegroupgap=2)
+    figure.update_xaxes(showspikes=True, spikemode="across", spikethickness=1)
+    figure.update_xaxes(title_text="time (s)", row=n, col=1)
+    figure.update_layout(height=row_height * n + 120, margin=dict(l=70, r=190, t=60, b=50),
+                         hovermode="x", template="plotly_white", title=title or None)
+    return figure
+
+
+def _window(columns: Mapping[str, np.ndarray], frequency: float | None,
+            periods: float = 4.0, longest: float = 0.1) -> slice:
+    """Rows of the last ``periods`` electrical periods (at most ``longest`` s)."""
+    t = np.asarray(columns["t"])
+    span = longest
+    if frequency is not None and math.isfinite(frequency) and abs(frequency) > 0.5:
+        span = min(longest, periods / abs(frequency))
+    start = int(np.searchsorted(t, t[-1] - span))
+    return slice(start, len(t))
+
+
+def detail_data(columns: Mapping[str, np.ndarray], frequency: float | None) -> dict | None:
+    """The steady-state flux window at full resolution (as the paper's Fig. 3 a, b)."""
+    needed = ("t", "psi_alpha_hat", "psi_beta_hat")
+    if not all(c in columns for c in needed) or len(columns["t"]) < 4:
+        return None
+    rows = _window(columns, frequency)
+    window = {k: np.asarray(v)[rows] for k, v in columns.items()
+              if np.asarray(v).dtype.kind == "f"}
+    panels = (RUN_PANELS[3], RUN_PANELS[1])
+    return panel_data(window, panels, max_points=len(window["t"]) + 1)
+
+
+METRIC_UNITS = {"percent": "%", "deg": "deg", "rpm": "rpm", "hz": "Hz", "wb": "Wb", "s": "s"}
+"""Unit words in metric keys (``speed_error_max_rpm_steady``) and how the page shows them."""
+
+
+def _label_and_unit(key: str) -> tuple[str, str]:
+    words = key.split("_")
+    units = [w for w in words[1:] if w in METRIC_UNITS]
+    label = " ".join(w for i, w in enumerate(words) if i == 0 or w not in METRIC_UNITS)
+    return label, METRIC_UNITS[units[-1]] if units else ""
+
+
+def metrics_rows(document: Mapping) -> tuple[list[list], list[str | None]]:
+    """Rows (metric, key, value, unit, threshold, verdict) and the verdict colours."""
+    from imekf.reports.run_report import METRIC_LABELS
+
+    metrics = document.get("metrics", {})
+    limits = document.get("limits", {}) or {}
+    keys = list(METRIC_LABELS) + [k for k in metrics if k not in METRIC_LABELS]
+    rows, colours = [], []
+    for key in keys:
+        if key not in metrics:
+            continue
+        label, unit = METRIC_LABELS.get(key) or _label_and_unit(key)
+        limit = limits.get(key)
+        value = metrics[key]
+        if limit:
+            verdict = "met" if limit["met"] else "NOT MET"
+            rows.append([label, key, value, unit, limit["text"], verdict])
+            colours.append(doc.VERDICT_COLOURS[verdict])
+        else:
+            rows.append([label, key, value, unit, "", ""])
+            colours.append(None)
+    return rows, colours
+
+
+def _assessment_html(document: Mapping) -> str:
+    assessment = document.get("assessment")
+    if not assessment:
+        return ""
+    verdict = assessment.get("verdict", "")
+    colour = doc.VERDICT_COLOURS.get(verdict, "#eee")
+    return (f'<p>Verdict (the rule of <code>imekf compare</code>): <span id="verdict" '
+            f'style="background:{colour};padding:0.1em 0.6em">{doc.escape(verdict)}</span> '
+            f'<span class="note">{doc.escape(assessment.get("rule", ""))}</span></p>')
+
+
+def run_title(document: Mapping) -> str:
+    """``scenario: motor, estimator`` from the settings of a run."""
+    settings = document.get("settings", {})
+    drive = settings.get("drive", {})
+    mode = (f"sensorless ({drive.get('estimator', 'ekf')})" if drive.get("sensorless", True)
+            else "sensored")
+    return f"{settings.get('scenario', 'run')}: {settings.get('motor', '?')}, {mode}"
+
+
+def run_page(columns: Mapping[str, np.ndarray], document: Mapping, folder: Path | None = None,
+             max_points: int = DEFAULT_MAX_POINTS) -> str:
+    """The HTML of a run page."""
+    title = run_title(document)
+    data = panel_data(columns, max_points=max_points)
+    body = [f"<h1>{doc.escape(title)}</h1>"]
+    description = document.get("settings", {}).get("description")
+    if description:
+        body.append(f"<p>{doc.escape(description)}</p>")
+    if document.get("diverged"):
+        body.append(f'<p class="banner">The run stopped early: '
+                    f'{doc.escape(document.get("divergence_message"))}. The traces hold the '
+                    f"run up to there.</p>")
+    rows, colours = metrics_rows(document)
+    body += ["<h2>Metrics</h2>", _assessment_html(document),
+             doc.table(["metric", "key", "value", "unit", "threshold", "verdict"], rows,
+                       colours, table_id="metrics"),
+             '<p class="note">Steady state: the last '
+             f'{doc.escape(document.get("settings", {}).get("steady_window_s", "?"))} s; '
+             "start-up: from the end of magnetising to the steady window.</p>"]
+    body += ["<h2>Traces</h2>",
+             '<p class="note">Drag to zoom (all rows share the time axis), double-click to '
+             'reset, click a legend entry to hide a line. <b>Decimation:</b> '
+             f'<span id="decimation">{doc.escape(data["decimation"].describe())}</span> '
+             "Full resolution: <code>traces.csv</code> and the window below.</p>"]
+    if data["missing"]:
+        body.append('<p class="note">Not in this folder\'s traces (written by an older '
+                    "version): " + doc.escape("; ".join(data["missing"])) + ".</p>")
+    body.append(doc.figure_div(linked_figure(data), "traces-plot"))
+    metrics = document.get("metrics", {})
+    detail = detail_data(columns, metrics.get("electrical_frequency_hz"))
+    if detail is not None:
+        window = detail["decimation"]
+        body += ["<h2>Steady-state window at full resolution</h2>",
+                 f'<p class="note">The last {window.samples * window.sample_period * 1e3:.4g}'
+                 f" ms ({window.samples} samples, no decimation).</p>",
+                 doc.figure_div(linked_figure(detail, row_height=260), "detail-plot")]
+    settings = dict(document.get("settings", {}))
+    body += ["<h2>Settings that made the run</h2>", doc.settings_table(settings)]
+    if document.get("assumptions"):
+        body.append("<h3>Assumptions</h3><pre>" + doc.escape(
+            "\n".join(document["assumptions"])) + "</pre>")
+    if folder is not None:
+        links = doc.file_links(folder, sorted(
+            p.name for p in folder.iterdir() if p.suffix in (".csv", ".json", ".png",
+                                                          ".parquet")))
+        if links:
+            body += ["<h2>Files of the run</h2>", links]
+    body.append('<p class="note">Rebuild this page from the folder: '
+                "<code>imekf report RUN_DIR</code>.</p>")
+    return doc.page(title, body)
+
+
+def write_run_page(folder: str | Path, columns: Mapping[str, np.ndarray], document: Mapping,
+                   max_points: int = DEFAULT_MAX_POINTS) -> Path:
+    """Write ``report.html`` of a run folder (atomically) and return its path."""
+    folder = Path(folder)
+    path = folder / "report.html"
+    atomic_write_text(path, run_page(columns, document, folder, max_points))
+    return path
+
+
+def read_run_folder(folder: Path) -> tuple[dict, dict]:
+    """The traces columns and the metrics document of a run folder."""
+    from imekf.io.tables import read_table
+
+    metrics_path = folder / "metrics.json"
+    try:
+        document = json.loads(metrics_path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputDataError(f"{metrics_path}: cannot read: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise InputDataError(f"{metrics_path}: not JSON: {exc.msg} at line {exc.lineno}") \
+            from None
+    if not isinstance(document, dict) or "metrics" not in document:
+        raise InputDataError(f"{metrics_path}: no 'metrics' (not a run's metrics file)")
+    for name in ("traces.csv", "traces.parquet"):
+        if (folder / name).exists():
+            return read_table(folder / name), document
+    raise InputDataError(f"{folder}: no traces.csv or traces.parquet beside metrics.json")
