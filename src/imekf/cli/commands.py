@@ -208,6 +208,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         markdown_table,
         plot_scenario,
     )
+    from imekf.reports.drive_report import drive_traces
+    from imekf.reports.html.compare_page import COMPARE_TRACE_COLUMNS, trace_path
+    from imekf.reports.run_report import scenario_settings
     from imekf.scenarios.batch import run_scenarios
     from imekf.scenarios.scenario_file import library_names, load_scenario
 
@@ -224,6 +227,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     total = len(scenarios) * len(estimators)
     progress = Progress("compare") if args.progress else None
     figures = []
+    settings = {"estimators": estimators, "duration_cut_s": args.duration,
+                "note": "drive.estimator in each scenario's settings is the first "
+                        "estimator's; every run of a scenario differs only in it",
+                "scenarios": []}
     for i, scenario in enumerate(scenarios):
         runs = [scenario.with_drive(estimator=e, sensorless=True) for e in estimators]
         done = i * len(estimators)
@@ -232,13 +239,26 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             if progress else None), strict=True))
         rows.extend(cell_metrics(scenario, e, r) for e, r in results.items())
         figures.append(plot_scenario(scenario, results, out / f"{scenario.name}.png"))
+        for e, r in results.items():
+            columns = drive_traces(r)
+            trace_path(out, scenario.name, e).parent.mkdir(parents=True, exist_ok=True)
+            write_table(trace_path(out, scenario.name, e),
+                        {k: columns[k] if k == "t" else columns[k].astype("float32")
+                         for k in COMPARE_TRACE_COLUMNS})
+        settings["scenarios"].append(scenario_settings(scenario, next(iter(results.values()))))
     table = markdown_table(rows)
     write_table(out / "comparison.csv", csv_columns(rows))
     atomic_write_text(out / "comparison.md", table + "\n")
     atomic_write_text(out / "comparison.json", json.dumps(rows, indent=2, default=str))
+    atomic_write_text(out / "settings.json", json.dumps(settings, indent=2, default=str))
     print(table)
     print(f"\ntable: {out / 'comparison.md'}, {out / 'comparison.csv'}")
     print("figures: " + ", ".join(str(f) for f in figures))
+    print(f"traces: {out / 'traces'}")
+    if args.html:
+        from imekf.reports.html.compare_page import write_compare_page
+
+        print(f"page: {write_compare_page(out)}")
     return 0
 
 

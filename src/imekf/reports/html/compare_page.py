@@ -1,0 +1,228 @@
+"""The page of ``imekf compare``: the sortable table with verdict colours, a
+verdict grid, and each scenario's traces per estimator on linked time axes.
+
+Built from the compare folder's files (``comparison.json``, ``settings.json``
+and ``traces/<scenario>/<estimator>.parquet``), so ``imekf report DIR`` rebuilds it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from imekf.errors import InputDataError
+from imekf.io.atomic import atomic_write_text
+from imekf.reports.compare_report import COLUMNS, _format
+from imekf.reports.html import document as doc
+from imekf.reports.html.envelope import COMPARE_MAX_POINTS
+from imekf.reports.html.run_page import ERROR, ESTIMATED, REFERENCE, TRUE, Panel, Trace, \
+    linked_figure, panel_data
+
+COMPARE_TRACE_COLUMNS = ("t", "speed_rpm", "speed_rpm_hat", "speed_reference_rpm")
+"""Columns of the per-run traces a compare folder keeps (s, rpm)."""
+
+_ESTIMATOR_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
+                      "#e377c2", "#17becf")
+
+
+def trace_path(folder: Path, scenario: str, estimator: str) -> Path:
+    """Where a compare folder keeps one run's traces."""
+    return Path(folder) / "traces" / scenario / f"{estimator}.parquet"
+
+
+def _sort_key(row: Mapping, key: str):
+    value = row.get(key)
+    if isinstance(value, bool):
+        value = int(value)
+    if isinstance(value, (int, float)):
+        return (0, float(value)) if math.isfinite(value) else (1, 0.0)
+    return (0, str(value))
+
+
+def table_figure(rows: Sequence[Mapping]):
+    """The comparison as a plotly table, sortable by any column from its menu."""
+    import plotly.graph_objects as go
+
+    headings = [h for _, h, _ in COLUMNS]
+    white = "#ffffff"
+
+    def cells(order: Sequence[Mapping]):
+        values = [[_format(r[k], f) for r in order] for k, _, f in COLUMNS]
+        colour = [doc.VERDICT_COLOURS.get(r["verdict"], white) for r in order]
+        fill = [colour if k in ("verdict", "scenario", "estimator") else [white] * len(order)
+                for k, _, _ in COLUMNS]
+        return values, fill
+
+    values, fill = cells(rows)
+    figure = go.Figure(go.Table(
+        header=dict(values=[f"<b>{doc.escape(h)}</b>" for h in headings], fill_color="#eeeeee",
+                    align="left", font=dict(size=11)),
+        cells=dict(values=values, fill_color=fill, align="left", font=dict(size=11),
+                   height=22)))
+    buttons = []
+    for key, heading, _ in COLUMNS:
+        for descending in (False, True):
+            order = sorted(rows, key=lambda r, k=key: _sort_key(r, k), reverse=descending)
+            if descending:  # keep n/a last either way
+                order = [r for r in order if _sort_key(r, key)[0] == 0] + \
+                        [r for r in order if _sort_key(r, key)[0] == 1]
+            v, f = cells(order)
+            buttons.append(dict(label=f"{heading} {'(high first)' if descending else ''}",
+                                method="restyle",
+                                args=[{"cells.values": [v], "cells.fill.color": [f]}, [0]]))
+    figure.update_layout(
+        updatemenus=[dict(buttons=buttons, direction="down", x=0.0, xanchor="left", y=1.0,
+                          yanchor="bottom", showactive=True, active=0, pad=dict(b=4))],
+        annotations=[dict(text="sort by:", x=0.0, xref="paper", y=1.0, yref="paper",
+                          xanchor="right", yanchor="bottom", showarrow=False,
+                          xshift=-6, yshift=8)],
+        height=min(90 + 23 * (len(rows) + 2), 1400), margin=dict(l=70, r=10, t=50, b=10))
+    return figure
+
+
+def verdict_grid(rows: Sequence[Mapping]) -> str:
+    """Scenario x estimator verdicts as a coloured HTML table."""
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    estimators = list(dict.fromkeys(r["estimator"] for r in rows))
+    verdicts = {(r["scenario"], r["estimator"]): r["verdict"] for r in rows}
+    out = ['<table id="verdicts"><thead><tr><th>scenario</th>'
+           + "".join(f"<th>{doc.escape(e)}</th>" for e in estimators) + "</tr></thead><tbody>"]
+    for s in scenarios:
+        cells = []
+        for e in estimators:
+            v = verdicts.get((s, e), "")
+            colour = doc.VERDICT_COLOURS.get(v, "#ffffff")
+            cells.append(f'<td style="background:{colour}">{doc.escape(v)}</td>')
+        out.append(f'<tr><td><a href="#scenario-{doc.escape(s)}">{doc.escape(s)}</a></td>'
+                   + "".join(cells) + "</tr>")
+    out.append("</tbody></table>")
+    return "\n".join(out)
+
+
+def scenario_panels(estimators: Sequence[str], rows: Mapping[str, Mapping]) -> tuple:
+    """One row per estimator (reference, true, its estimate) and one of all speed errors.
+
+    The columns of estimator ``e`` are prefixed ``e/`` in the joined record."""
+    panels = []
+    for e in estimators:
+        verdict = rows.get(e, {}).get("verdict", "")
+        panels.append(Panel(f"{e}: speed ({verdict})", "rpm", (
+            Trace("reference", f"{e}/speed_reference_rpm", REFERENCE),
+            Trace("true", f"{e}/speed_rpm", TRUE),
+            Trace("estimated", f"{e}/speed_rpm_hat", ESTIMATED))))
+    panels.append(Panel("speed estimation error, estimated - true", "rpm", tuple(
+        Trace(e, ("diff", f"{e}/speed_rpm_hat", f"{e}/speed_rpm"),
+              {"color": _ESTIMATOR_COLOURS[i % len(_ESTIMATOR_COLOURS)], "width": 1.0})
+        for i, e in enumerate(estimators))))
+    return tuple(panels)
+
+
+def joined_record(traces: Mapping[str, Mapping[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """The runs of one scenario on one time axis (``estimator/column``), each padded with
+    NaN to the longest (a diverged run is shorter)."""
+    longest = max(traces.values(), key=lambda c: len(c["t"]))
+    n = len(longest["t"])
+    joined = {"t": np.asarray(longest["t"], dtype=np.float64)}
+    for e, columns in traces.items():
+        for key in COMPARE_TRACE_COLUMNS[1:]:
+            column = np.full(n, np.nan)
+            values = np.asarray(columns[key], dtype=np.float64)
+            column[:len(values)] = values
+            joined[f"{e}/{key}"] = column
+    return joined
+
+
+def compare_page(rows: Sequence[Mapping], settings: Mapping,
+                 traces: Mapping[str, Mapping[str, Mapping[str, np.ndarray]]],
+                 max_points: int = COMPARE_MAX_POINTS) -> str:
+    """The HTML of the compare page; ``traces[scenario][estimator]`` holds the columns
+    of :data:`COMPARE_TRACE_COLUMNS` (a scenario without traces shows none)."""
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    estimators = list(dict.fromkeys(r["estimator"] for r in rows))
+    title = f"imekf compare: {len(scenarios)} scenarios x {len(estimators)} estimators"
+    body = [f"<h1>{doc.escape(title)}</h1>",
+            "<h2>Verdicts</h2>", verdict_grid(rows),
+            '<p class="note">ok: steady-state speed error and tracking within 1 % of rated '
+            "speed (at low speed 10 % of the speed, never tighter than 0.2 % of rated), flux "
+            "angle error RMS within 5 deg; biased: within 5 % and 30 deg; failed: worse; "
+            "diverged: a non-finite estimate or covariance stopped the run.</p>",
+            "<h2>Table</h2>",
+            '<p class="note">Sort with the menu above the table (each column, low or high '
+            "first; n/a last).</p>",
+            doc.figure_div(table_figure(rows), "comparison-table")]
+    descriptions = {s["scenario"]: s for s in settings.get("scenarios", [])}
+    by_cell = {(r["scenario"], r["estimator"]): r for r in rows}
+    decimations = []
+    for i, scenario in enumerate(scenarios):
+        info = descriptions.get(scenario, {})
+        body.append(f'<h2 id="scenario-{doc.escape(scenario)}">{doc.escape(scenario)}</h2>')
+        if info.get("description"):
+            body.append(f"<p>{doc.escape(info['description'])} (motor "
+                        f"{doc.escape(info.get('motor', '?'))}, "
+                        f"{doc.format_value(info.get('duration_s'))} s)</p>")
+        runs = traces.get(scenario, {})
+        if not runs:
+            body.append('<p class="note">No traces of this scenario in the folder.</p>')
+            continue
+        names = [e for e in estimators if e in runs]
+        cell_rows = {e: by_cell.get((scenario, e), {}) for e in names}
+        data = panel_data(joined_record(runs), scenario_panels(names, cell_rows), max_points)
+        decimations.append(data["decimation"])
+        body.append(f'<p class="note">Decimation: {doc.escape(data["decimation"].describe())}'
+                    "</p>")
+        body.append(doc.figure_div(linked_figure(data, row_height=170), f"scenario-plot-{i}"))
+    body += ["<h2>Settings</h2>", doc.settings_table(settings),
+             '<p class="note">Rebuild this page from the folder: '
+             "<code>imekf report DIR</code>. Files: comparison.csv, comparison.md, "
+             "comparison.json, traces/SCENARIO/ESTIMATOR.parquet.</p>"]
+    return doc.page(title, body)
+
+
+def write_compare_page(folder: str | Path, max_points: int = COMPARE_MAX_POINTS) -> Path:
+    """Build ``report.html`` of a compare folder from its files."""
+    folder = Path(folder)
+    rows, settings, traces = read_compare_folder(folder)
+    path = folder / "report.html"
+    atomic_write_text(path, compare_page(rows, settings, traces, max_points))
+    return path
+
+
+def _read_json(path: Path):
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputDataError(f"{path}: cannot read: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise InputDataError(f"{path}: not JSON: {exc.msg} at line {exc.lineno}") from None
+
+
+def read_compare_folder(folder: Path) -> tuple[list[dict], dict, dict]:
+    """Rows, settings and the per-run traces of a compare folder."""
+    from imekf.io.tables import read_table
+
+    rows = _read_json(folder / "comparison.json")
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise InputDataError(f"{folder / 'comparison.json'}: not a list of table rows")
+    needed = {k for k, _, _ in COLUMNS}
+    for i, row in enumerate(rows):
+        lacking = sorted(needed - set(row))
+        if lacking:
+            raise InputDataError(f"{folder / 'comparison.json'}: row {i + 1} lacks "
+                                 f"{', '.join(lacking)}")
+        row.setdefault("diverged", False)
+    settings = _read_json(folder / "settings.json") if (folder / "settings.json").exists() \
+        else {}
+    traces: dict[str, dict[str, dict]] = {}
+    for row in rows:
+        path = trace_path(folder, row["scenario"], row["estimator"])
+        if path.exists():
+            columns = read_table(path)
+            lacking = [c for c in COMPARE_TRACE_COLUMNS if c not in columns]
+            if lacking:
+                raise InputDataError(f"{path}: no column {lacking[0]!r}")
+            traces.setdefault(row["scenario"], {})[row["estimator"]] = columns
+    return rows, settings, traces
