@@ -30,9 +30,19 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     print(summary_text(result, log.measured_speed_rpm))
     print(f"estimates: {out}")
     if args.plot:
-        fig = plot_estimate(result, args.plot, log.measured_speed_rpm,
-                            title=f"{Path(args.input).name}, motor {motor.name}")
+        title = f"{Path(args.input).name}, motor {motor.name}"
+        fig = plot_estimate(result, args.plot, log.measured_speed_rpm, title=title)
         print(f"plot: {fig}")
+        if args.html:
+            from imekf.reports.html.estimate_page import write_estimate_page
+
+            page = write_estimate_page(
+                Path(args.plot).with_suffix(".html"), result, log.stator_current,
+                log.measured_speed_rpm,
+                {"log": str(args.input), "motor": motor.name, "estimates": str(out),
+                 "voltage_timing": args.voltage_timing},
+                summary_text(result, log.measured_speed_rpm), title)
+            print(f"page: {page}")
     return 0
 
 
@@ -70,6 +80,31 @@ def register(sub) -> None:
     p.set_defaults(handler=_cmd_estimate)
     register_drive_commands(sub)
     register_compare(sub)
+    register_report(sub)
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from imekf.reports.html import rebuild_report
+
+    print(f"page: {rebuild_report(args.run_dir, args.max_points)}")
+    return 0
+
+
+def register_report(sub) -> None:
+    p = sub.add_parser(
+        "report",
+        help="(re)build the interactive page report.html of a run or compare folder",
+        description="Build RUN_DIR/report.html from the folder's files (traces.csv and "
+                    "metrics.json of reproduce / simulate; comparison.json, settings.json "
+                    "and traces/ of compare), e.g. for runs made elsewhere or before pages "
+                    "existed. Self-contained: opens offline, from the file.",
+    )
+    p.add_argument("run_dir", metavar="RUN_DIR", help="folder written by reproduce, "
+                                                      "simulate or compare")
+    p.add_argument("--max-points", type=int, metavar="N",
+                   help="drawn points per trace (min/max envelope beyond it; default 20000 "
+                        "for a run, 3000 for a compare folder)")
+    p.set_defaults(handler=_cmd_report)
 
 
 ASSUMPTIONS = (
