@@ -139,7 +139,9 @@ def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 
           ready: str = "document.querySelectorAll('.main-svg').length > 0",
           timeout: float = 120.0) -> PageVisit:
     """Open ``page`` from its file, wait until ``ready`` holds and the page is quiet,
-    evaluate each JavaScript expression of ``queries`` and take a screenshot."""
+    evaluate each JavaScript expression of ``queries`` in order (a value
+    ``("click", expression)`` clicks the mouse at the ``[x, y]`` it returns, as a
+    user would) and take a screenshot."""
     executable = chromium_or_skip()
     visit = PageVisit()
     with tempfile.TemporaryDirectory(prefix="imekf-chromium-") as profile:
@@ -172,12 +174,24 @@ def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 
                 pipe.pump(0.25)
             pipe.pump(1.0)  # let plotly finish drawing and any late error surface
             for name, expression in queries.items():
+                click = isinstance(expression, tuple)
+                if click:  # ("click", expression giving the [x, y] to click, CSS px)
+                    expression = expression[1]
                 reply = pipe.send("Runtime.evaluate", {"expression": expression,
-                                                       "returnByValue": True},
+                                                       "returnByValue": True,
+                                                       "awaitPromise": True},
                                   session=session)
                 if "exceptionDetails" in reply:
                     raise AssertionError(f"query {name}: {reply['exceptionDetails']}")
                 visit.results[name] = reply["result"].get("value")
+                if click:
+                    x, y = visit.results[name]
+                    for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
+                        pipe.send("Input.dispatchMouseEvent",
+                                  {"type": kind, "x": x, "y": y, "button": "left",
+                                   "clickCount": 0 if kind == "mouseMoved" else 1},
+                                  session=session)
+                    pipe.pump(0.5)
             shot = pipe.send("Page.captureScreenshot", {"format": "png"}, session=session)
             visit.screenshot = base64.b64decode(shot["data"])
         finally:

@@ -22,3 +22,46 @@ from hypothesis import settings  # noqa: E402
 settings.register_profile("default", derandomize=True, deadline=None)
 settings.register_profile("explore", deadline=None)
 settings.load_profile("default")
+
+
+QUICK_SCENARIO = """
+[scenario]
+name = "quick"
+description = "a short start to 600 rpm with a load step (report tests)"
+motor = "motulator-2.2kw"
+duration = 1.2
+steady_window = 0.3
+[scenario.speed_reference]
+times = [0.0, 0.4, 0.8]
+values = [0.0, 0.0, 600.0]
+[scenario.load_torque]
+times = [0.0, 0.95, 0.951]
+values = [0.0, 0.0, 5.0]
+[drive]
+sensorless = true
+"""
+"""A 1.2 s run (12,000 samples at 10 kHz) for the tests of run folders and pages."""
+
+
+@pytest.fixture(scope="session")
+def quick_run_folder(tmp_path_factory):
+    """``imekf simulate`` of :data:`QUICK_SCENARIO`: a run folder with report.html."""
+    from imekf.cli.main import main
+
+    root = tmp_path_factory.mktemp("quick-run")
+    scenario = root / "quick.toml"
+    scenario.write_text(QUICK_SCENARIO)
+    out = root / "run"
+    assert main(["simulate", str(scenario), "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+@pytest.fixture(scope="session")
+def quick_compare_folder(tmp_path_factory):
+    """``imekf compare`` of two scenarios x two estimators cut to 0.8 s."""
+    from imekf.cli.main import main
+
+    out = tmp_path_factory.mktemp("quick-compare") / "cmp"
+    assert main(["compare", "--scenarios", "load-step", "low-speed", "--estimators", "ekf",
+                 "mras", "--duration", "0.8", "--out", str(out), "--no-progress"]) == 0
+    return out

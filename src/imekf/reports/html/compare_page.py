@@ -19,8 +19,15 @@ from imekf.io.atomic import atomic_write_text
 from imekf.reports.compare_report import COLUMNS, _format
 from imekf.reports.html import document as doc
 from imekf.reports.html.envelope import COMPARE_MAX_POINTS
-from imekf.reports.html.run_page import ERROR, ESTIMATED, REFERENCE, TRUE, Panel, Trace, \
-    linked_figure, panel_data
+from imekf.reports.html.run_page import (
+    ESTIMATED,
+    REFERENCE,
+    TRUE,
+    Panel,
+    Trace,
+    linked_figure,
+    panel_data,
+)
 
 COMPARE_TRACE_COLUMNS = ("t", "speed_rpm", "speed_rpm_hat", "speed_reference_rpm")
 """Columns of the per-run traces a compare folder keeps (s, rpm)."""
@@ -71,7 +78,7 @@ def table_figure(rows: Sequence[Mapping]):
                 order = [r for r in order if _sort_key(r, key)[0] == 0] + \
                         [r for r in order if _sort_key(r, key)[0] == 1]
             v, f = cells(order)
-            buttons.append(dict(label=f"{heading} {'(high first)' if descending else ''}",
+            buttons.append(dict(label=heading + (" (high first)" if descending else ""),
                                 method="restyle",
                                 args=[{"cells.values": [v], "cells.fill.color": [f]}, [0]]))
     figure.update_layout(
@@ -80,7 +87,9 @@ def table_figure(rows: Sequence[Mapping]):
         annotations=[dict(text="sort by:", x=0.0, xref="paper", y=1.0, yref="paper",
                           xanchor="right", yanchor="bottom", showarrow=False,
                           xshift=-6, yshift=8)],
-        height=min(90 + 23 * (len(rows) + 2), 1400), margin=dict(l=70, r=10, t=50, b=10))
+        # tall enough for the open menu's first dozen entries (it scrolls for the rest)
+        height=min(max(90 + 23 * (len(rows) + 2), 500), 1400),
+        margin=dict(l=70, r=10, t=50, b=10))
     return figure
 
 

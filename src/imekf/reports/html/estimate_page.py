@@ -16,8 +16,16 @@ from imekf.estimators.ekf import EkfResult
 from imekf.io.atomic import atomic_write_text
 from imekf.reports.html import document as doc
 from imekf.reports.html.envelope import DEFAULT_MAX_POINTS
-from imekf.reports.html.run_page import ERROR, ESTIMATED, RUN_PANELS, TRUE, Panel, Trace, \
-    linked_figure, panel_data
+from imekf.reports.html.run_page import (
+    ERROR,
+    ESTIMATED,
+    RUN_PANELS,
+    TRUE,
+    Panel,
+    Trace,
+    linked_figure,
+    panel_data,
+)
 
 ESTIMATE_PANELS = (
     Panel("speed", "rpm", (

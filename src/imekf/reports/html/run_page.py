@@ -112,7 +112,8 @@ def panel_data(columns: Mapping[str, np.ndarray], panels=RUN_PANELS,
         ``decimation`` (:class:`Decimation`), ``panels`` (list of dicts with
         ``title``, ``unit``, ``log`` and ``traces``: ``label``, ``source``,
         ``line``, ``y`` the drawn float32 points), ``missing`` (labels of traces
-        whose columns the record lacks, e.g. a folder written before they existed).
+        whose columns the record lacks, e.g. a folder written before they existed,
+        or, on a log-scale panel, that hold no positive value).
     """
     if "t" not in columns:
         raise InputDataError("traces: no column 't'")
@@ -124,8 +125,13 @@ def panel_data(columns: Mapping[str, np.ndarray], panels=RUN_PANELS,
             if not all(c in columns for c in trace.columns):
                 missing.append(f"{panel.title}: {trace.label}")
                 continue
+            values = trace.values(columns)
+            if panel.log and not np.any(values > 0):
+                missing.append(f"{panel.title}: {trace.label} (no positive values: the "
+                               "estimator has no covariance)")
+                continue
             traces.append({"label": trace.label, "source": trace.source, "line": trace.line,
-                           "y": decimation.apply(trace.values(columns))})
+                           "y": decimation.apply(values)})
         if traces:
             out.append({"title": panel.title, "unit": panel.unit, "log": panel.log,
                         "traces": traces})
@@ -134,8 +140,8 @@ def panel_data(columns: Mapping[str, np.ndarray], panels=RUN_PANELS,
 
 def linked_figure(data: dict, row_height: int = 230, title: str = ""):
     """One plotly figure, a row per panel, all rows on one zoomable time axis."""
-    from plotly.subplots import make_subplots
     import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
 
     panels = data["panels"]
     decimation: Decimation = data["decimation"]
@@ -267,8 +273,9 @@ def run_page(columns: Mapping[str, np.ndarray], document: Mapping, folder: Path 
              f'<span id="decimation">{doc.escape(data["decimation"].describe())}</span> '
              "Full resolution: <code>traces.csv</code> and the window below.</p>"]
     if data["missing"]:
-        body.append('<p class="note">Not in this folder\'s traces (written by an older '
-                    "version): " + doc.escape("; ".join(data["missing"])) + ".</p>")
+        body.append('<p class="note">Not drawn (not in this folder\'s traces, e.g. written '
+                    "by an older version, or nothing to draw): "
+                    + doc.escape("; ".join(data["missing"])) + ".</p>")
     body.append(doc.figure_div(linked_figure(data), "traces-plot"))
     metrics = document.get("metrics", {})
     detail = detail_data(columns, metrics.get("electrical_frequency_hz"))

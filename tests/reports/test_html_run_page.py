@@ -1,0 +1,118 @@
+"""The run page's data: which traces, how decimated, the envelope kept; the page:
+self-contained, plotly embedded once, under 10 MB for a 3.5 s run, limits shown."""
+
+import json
+
+import numpy as np
+import pytest
+
+from imekf.reports.drive_report import TRACE_UNITS
+from imekf.reports.html import document as doc
+from imekf.reports.html.run_page import RUN_PANELS, linked_figure, panel_data, run_page
+
+N = 35_000  # a 3.5 s run at 10 kHz
+
+
+@pytest.fixture(scope="module")
+def columns():
+    """Every trace column of a run folder, as noise (the worst case for the page size)."""
+    rng = np.random.default_rng(19)
+    record = {name: rng.normal(size=N) for name in TRACE_UNITS}
+    record["t"] = np.arange(N) * 1e-4
+    for name in TRACE_UNITS:
+        if name.startswith("p_"):
+            record[name] = rng.uniform(1e-6, 1e-2, size=N)
+    record["speed_rpm"] = np.full(N, 1500.0)
+    record["speed_rpm_hat"] = np.full(N, 1500.0)
+    record["speed_rpm_hat"][20_001] = 1530.0  # one sample 30 rpm off
+    return record
+
+
+def document(met=True):
+    return {"metrics": {"flux_magnitude_ripple_percent": 0.5 if met else 3.0,
+                        "steady_speed_rpm": 1500.0, "electrical_frequency_hz": 50.0},
+            "limits": {"flux_magnitude_ripple_percent": {"text": "< 1 %", "lower": None,
+                                                         "upper": 1.0, "met": met}},
+            "assessment": {"verdict": "ok", "rule": "the rule"},
+            "settings": {"scenario": "noise", "motor": "m", "steady_window_s": 0.5,
+                         "drive": {"sensorless": True, "estimator": "ekf",
+                                   "ekf": {"process_noise_speed": 2.5}}},
+            "diverged": False}
+
+
+def test_the_page_draws_every_panel_decimated_to_the_stated_maximum(columns):
+    data = panel_data(columns, max_points=20_000)
+    d = data["decimation"]
+    assert (d.samples, d.bucket, d.points) == (N, 4, 17_500)
+    assert d.step == pytest.approx(2e-4) and d.start == 0.0
+    assert [p["title"] for p in data["panels"]] == [p.title for p in RUN_PANELS]
+    drawn = {t["label"] for p in data["panels"] for t in p["traces"]}
+    assert {"reference", "true", "estimated", "estimated - true", "true |psi_r|",
+            "estimated psi_beta", "load", "i_q*", "sigma omega (el. rad/s)"} <= drawn
+    assert data["missing"] == []
+    for panel in data["panels"]:
+        for trace in panel["traces"]:
+            assert trace["y"].dtype == np.float32 and len(trace["y"]) == d.points
+
+
+def test_derived_traces_are_taken_before_decimation_and_keep_the_spike(columns):
+    data = panel_data(columns, max_points=20_000)
+    error = data["panels"][1]["traces"][0]
+    assert error["source"] == ("diff", "speed_rpm_hat", "speed_rpm")
+    assert error["y"].max() == pytest.approx(30.0) and error["y"].min() == 0.0
+    sigma = data["panels"][-1]["traces"][-1]["y"]
+    assert sigma.max() == pytest.approx(np.sqrt(columns["p_omega"].max()), rel=1e-6)
+    assert data["panels"][-1]["log"] is True
+
+
+def test_missing_columns_are_named_not_invented(columns):
+    old = {k: v for k, v in columns.items() if not k.startswith("p_") and k not in ("i_d",)}
+    data = panel_data(old)
+    titles = [p["title"] for p in data["panels"]]
+    assert "estimator covariance: sqrt(P_ii)" not in titles
+    assert any("i_d" in m for m in data["missing"])
+    assert sum("sigma" in m for m in data["missing"]) == 5
+
+
+def test_all_rows_share_one_zoomable_time_axis(columns):
+    figure = linked_figure(panel_data(columns))
+    n = len(RUN_PANELS)
+    assert figure.layout["xaxis"].matches == f"x{n}"  # all follow the bottom row's axis
+    for k in range(2, n):
+        assert figure.layout[f"xaxis{k}"].matches == f"x{n}"
+    assert figure.layout["yaxis7"].type == "log"
+    assert figure.data[0].x0 == 0.0 and figure.data[0].dx == pytest.approx(2e-4)
+
+
+def test_the_page_is_self_contained_and_under_10_mb(columns):
+    html = run_page(columns, document())
+    size = len(html.encode())
+    assert size < 10e6, size
+    js = doc.plotly_js()
+    assert html.count(js[:400]) == 1  # plotly.js embedded exactly once
+    ours = html.replace(js, "")  # the page without the bundle: nothing fetched from anywhere
+    assert "src=" not in ours and "https://" not in ours and "http://" not in ours
+    assert 'id="decimation"' in html and "buckets of 4 samples" in html
+    assert "process_noise_speed" in html and "2.5" in html  # the settings
+
+
+def test_metrics_table_shows_thresholds_and_verdicts(columns):
+    small = {k: v[:2000] for k, v in columns.items()}
+    good, bad = run_page(small, document(True)), run_page(small, document(False))
+    assert "&lt; 1 %" in good and ">met<" in good and "NOT MET" not in good
+    row = bad[bad.index("flux_magnitude_ripple_percent"):][:400]
+    assert "NOT MET" in row and doc.VERDICT_COLOURS["NOT MET"] in row
+    assert 'id="verdict"' in good
+
+
+def test_diverged_run_says_so(columns):
+    small = {k: v[:2000] for k, v in columns.items()}
+    d = document() | {"diverged": True, "divergence_message": "EKF covariance non-finite"}
+    assert "EKF covariance non-finite" in run_page(small, d)
+
+
+def test_settings_are_flattened_and_json_safe():
+    pairs = dict(doc.flatten({"a": {"b": 1, "c": {"d": [1, 2]}}, "e": "x"}))
+    assert pairs == {"a.b": 1, "a.c.d": [1, 2], "e": "x"}
+    assert json.loads(json.dumps(pairs))
+    assert doc.format_value(float("nan")) == "n/a" and doc.format_value(None) == "n/a"
