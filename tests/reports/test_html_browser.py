@@ -53,7 +53,7 @@ def test_run_page_in_chromium(quick_run_folder, tmp_path):
     seen = _check_page(quick_run_folder / "report.html", tmp_path / "run.png",
                        queries={"zoomed": zoom})
     r = seen.results
-    assert r["plots"] == ["traces-plot", "detail-plot"]
+    assert r["plots"] == ["traces-plot", "detail-plot", "event-plot-0"]  # load step at 0.95 s
     assert r["traces"][0] == expected == 23
     assert r["drawn_lines"] >= expected  # every line has a path
     assert "samples" in r["decimation"] and r["metrics_rows"] >= 8

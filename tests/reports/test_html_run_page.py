@@ -116,3 +116,25 @@ def test_settings_are_flattened_and_json_safe():
     assert pairs == {"a.b": 1, "a.c.d": [1, 2], "e": "x"}
     assert json.loads(json.dumps(pairs))
     assert doc.format_value(float("nan")) == "n/a" and doc.format_value(None) == "n/a"
+
+
+def test_load_steps_get_full_resolution_windows(columns):
+    from imekf.reports.html.run_page import event_data, find_events
+
+    record = dict(columns)
+    load = np.zeros(N)
+    load[15_000:15_010] = np.linspace(0.0, 14.6, 10)  # a 1 ms ramp, as load-step has
+    load[15_010:25_000] = 14.6
+    record["load_torque"] = load
+    record["speed_reference_rpm"] = np.full(N, 1438.0)
+    events = find_events(record)
+    assert [round(t, 4) for t, _ in events] == [1.5001, 2.5]
+    assert events[0][1] == "load step, 0 -> 14.6" and events[1][1] == "load step, 14.6 -> 0"
+    window = event_data(record, events[0][0])
+    d = window["decimation"]
+    assert not d.decimated and d.samples == 400  # 40 ms at 10 kHz, every sample
+    torque = next(p for p in window["panels"] if p["title"] == "torque")
+    load_drawn = next(t["y"] for t in torque["traces"] if t["label"] == "load")
+    np.testing.assert_array_equal(load_drawn, load[14_801:15_201].astype(np.float32))
+    html = run_page(record, document())
+    assert "t = 1.5 s: load step, 0 -&gt; 14.6" in html and 'id="event-plot-1"' in html

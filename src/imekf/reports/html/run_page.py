@@ -192,6 +192,53 @@ def detail_data(columns: Mapping[str, np.ndarray], frequency: float | None) -> d
     return panel_data(window, panels, max_points=len(window["t"]) + 1)
 
 
+EVENT_HALF_WIDTH = 0.02
+"""Half width of an event's full-resolution window, s (40 ms around a load step)."""
+MAX_EVENTS = 4
+"""Events drawn at full resolution on a run page (the first ones)."""
+
+
+def find_events(columns: Mapping[str, np.ndarray], half_width: float = EVENT_HALF_WIDTH,
+                max_events: int = MAX_EVENTS) -> list[tuple[float, str]]:
+    """Steps of the load torque or the speed reference: ``(time s, what)``.
+
+    A step is a change between two samples larger than 5 % of the signal's
+    largest magnitude; steps closer than two window widths count once.
+    """
+    t = np.asarray(columns["t"], dtype=np.float64)
+    found: list[tuple[float, str]] = []
+    for column, what in (("load_torque", "load step"), ("speed_reference_rpm",
+                                                        "speed reference step")):
+        if column not in columns or len(t) < 3:
+            continue
+        values = np.asarray(columns[column], dtype=np.float64)
+        scale = np.nanmax(np.abs(values))
+        if not (np.isfinite(scale) and scale > 0):
+            continue
+        steps = np.nonzero(np.abs(np.diff(values)) > 0.05 * scale)[0] + 1
+        for k in steps:
+            if all(abs(t[k] - other) > 2 * half_width for other, _ in found):
+                before = values[max(0, int(np.searchsorted(t, t[k] - half_width)) - 1)]
+                after = values[min(len(t) - 1, int(np.searchsorted(t, t[k] + half_width)))]
+                found.append((float(t[k]), f"{what}, {before:.4g} -> {after:.4g}"))
+    return sorted(found)[:max_events]
+
+
+EVENT_PANELS = (RUN_PANELS[0], RUN_PANELS[1], RUN_PANELS[4], RUN_PANELS[5])
+"""What an event window shows: speed, speed error, torque, d-q currents."""
+
+
+def event_data(columns: Mapping[str, np.ndarray], time: float,
+               half_width: float = EVENT_HALF_WIDTH) -> dict:
+    """The rows within ``half_width`` of ``time``, at full resolution."""
+    t = np.asarray(columns["t"])
+    rows = slice(int(np.searchsorted(t, time - half_width)),
+                 int(np.searchsorted(t, time + half_width)))
+    window = {k: np.asarray(v)[rows] for k, v in columns.items()
+              if np.asarray(v).dtype.kind == "f"}
+    return panel_data(window, EVENT_PANELS, max_points=len(window["t"]) + 1)
+
+
 METRIC_UNITS = {"percent": "%", "deg": "deg", "rpm": "rpm", "hz": "Hz", "wb": "Wb", "s": "s"}
 """Unit words in metric keys (``speed_error_max_rpm_steady``) and how the page shows them."""
 
@@ -285,6 +332,16 @@ def run_page(columns: Mapping[str, np.ndarray], document: Mapping, folder: Path 
                  f'<p class="note">The last {window.samples * window.sample_period * 1e3:.4g}'
                  f" ms ({window.samples} samples, no decimation).</p>",
                  doc.figure_div(linked_figure(detail, row_height=260), "detail-plot")]
+    events = find_events(columns)
+    if events:
+        body += ["<h2>Events at full resolution</h2>",
+                 f'<p class="note">{2 * EVENT_HALF_WIDTH * 1e3:.4g} ms around each step of '
+                 "the load or the speed reference (the first "
+                 f"{MAX_EVENTS} at most), every sample drawn.</p>"]
+        for i, (time, what) in enumerate(events):
+            body.append(f"<h3>t = {time:.4g} s: {doc.escape(what)}</h3>")
+            body.append(doc.figure_div(linked_figure(event_data(columns, time),
+                                                     row_height=190), f"event-plot-{i}"))
     settings = dict(document.get("settings", {}))
     body += ["<h2>Settings that made the run</h2>", doc.settings_table(settings)]
     if document.get("assumptions"):
