@@ -23,6 +23,13 @@ CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic
                   "--mute-audio", "--remote-debugging-pipe")
 
 
+PLOTS_DRAWN = ("(() => { const all = [...document.querySelectorAll('.plotly-graph-div')]; "
+               "return document.readyState === 'complete' && all.length > 0 && "
+               "all.every(d => d._fullLayout && "
+               "d.querySelector('.main-svg')); })()")
+"""JavaScript: every plotly figure on the page has been drawn."""
+
+
 def chromium_or_skip() -> str:
     """The Chromium executable; under CI=true its absence fails the test, elsewhere skips."""
     for name in ("chromium", "chromium-browser", "google-chrome"):
@@ -136,7 +143,7 @@ class _Pipe:
 
 
 def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 2400,
-          ready: str = "document.querySelectorAll('.main-svg').length > 0",
+          ready: str = PLOTS_DRAWN,
           timeout: float = 120.0) -> PageVisit:
     """Open ``page`` from its file, wait until ``ready`` holds and the page is quiet,
     evaluate each JavaScript expression of ``queries`` in order (a value
