@@ -159,7 +159,7 @@ def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 
         try:
             try:
                 target = pipe.send("Target.createTarget", {"url": "about:blank"}, timeout=60)
-            except (RuntimeError, TimeoutError) as exc:
+            except (RuntimeError, TimeoutError, OSError) as exc:
                 pytest.fail(f"Chromium ({executable}) did not start: {exc}")
             session = pipe.send("Target.attachToTarget", {"targetId": target["targetId"],
                                                           "flatten": True})["sessionId"]

@@ -39,13 +39,20 @@ def test_reproduce_writes_figures_traces_and_assumptions(reproduced):
     assert "inertia" in text and "CANNOT carry rated load" in text
     assert document["settings"]["motor"] == "paper-2.2kw"
     assert document["diverged"] is False
+    limits = document["limits"]
+    assert set(limits) == {"flux_magnitude_ripple_percent", "flux_phase_shift_deg",
+                           "flux_estimation_error_percent", "speed_error_rms_rpm_steady",
+                           "speed_error_max_rpm_startup"}
+    assert all(limit["met"] for limit in limits.values())
+    assert (reproduced / "report.html").stat().st_size < 10e6  # a 3.5 s run's page
 
 
 def test_reproduce_prints_the_table(tmp_path, capsys):
-    assert main(["reproduce", "--out", str(tmp_path), "--no-progress"]) == 0
+    assert main(["reproduce", "--out", str(tmp_path), "--no-progress", "--no-html"]) == 0
     out = capsys.readouterr().out
     assert "flux magnitude ripple" in out and "NOT MET" not in out
     assert "metrics.json" in out
+    assert "report.html" not in out and not (tmp_path / "report.html").exists()
 
 
 def test_simulate_scenario_file_and_errors(tmp_path, capsys):

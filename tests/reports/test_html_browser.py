@@ -30,6 +30,20 @@ def _check_page(page: Path, shot: Path, **kwargs):
     return seen
 
 
+def test_without_chromium_ci_fails_and_elsewhere_skips(monkeypatch):
+    import shutil
+
+    import browser_page
+
+    monkeypatch.setattr(shutil, "which", lambda name, *a, **k: None)
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI=true but no Chromium"):
+        browser_page.chromium_or_skip()
+    monkeypatch.delenv("CI")
+    with pytest.raises(pytest.skip.Exception, match="no Chromium on this machine"):
+        browser_page.chromium_or_skip()
+
+
 def test_a_page_with_an_error_is_caught(tmp_path):
     """The detector works: a console error and an exception are both reported."""
     page = tmp_path / "bad.html"

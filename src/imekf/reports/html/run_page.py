@@ -343,7 +343,10 @@ def run_page(columns: Mapping[str, np.ndarray], document: Mapping, folder: Path 
             body.append(doc.figure_div(linked_figure(event_data(columns, time),
                                                      row_height=190), f"event-plot-{i}"))
     settings = dict(document.get("settings", {}))
-    body += ["<h2>Settings that made the run</h2>", doc.settings_table(settings)]
+    body += ["<h2>Settings that made the run</h2>",
+             '<p class="note">As the run resolved them, in SI units (s, V, A, Wb, N m, '
+             "ohm, rad/s; covariances in their squares) unless the key names another "
+             "(_rpm, _nm).</p>", doc.settings_table(settings)]
     if document.get("assumptions"):
         body.append("<h3>Assumptions</h3><pre>" + doc.escape(
             "\n".join(document["assumptions"])) + "</pre>")
