@@ -34,10 +34,25 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     print(summary_text(result, log.measured_speed_rpm))
     print(f"estimates: {out}")
     if args.plot:
-        fig = plot_estimate(result, args.plot, log.measured_speed_rpm,
-                            title=f"{Path(args.input).name}, motor {motor.name}")
+        title = f"{Path(args.input).name}, motor {motor.name}"
+        fig = plot_estimate(result, args.plot, log.measured_speed_rpm, title=title)
         print(f"plot: {fig}")
+        if args.html:
+            from imekf.reports.html.estimate_page import write_estimate_page
+
+            page = write_estimate_page(
+                Path(args.plot).with_suffix(".html"), result, log.stator_current,
+                log.measured_speed_rpm,
+                {"log": str(args.input), "motor": motor.name, "estimates": str(out),
+                 "voltage_timing": args.voltage_timing},
+                summary_text(result, log.measured_speed_rpm), title)
+            print(f"page: {page}")
     return 0
+
+
+def _add_no_html(p) -> None:
+    p.add_argument("--no-html", dest="html", action="store_false",
+                   help="do not write the interactive page report.html")
 
 
 def register(sub) -> None:
@@ -69,20 +84,36 @@ def register(sub) -> None:
                         "to t_k+1; applied-until: it is the one applied up to t_k")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
+    _add_no_html(p)
     p.set_defaults(handler=_cmd_estimate)
     register_drive_commands(sub)
     register_compare(sub)
+    register_report(sub)
 
 
-# The paper's figures (Fig. 3) set no numeric targets; these are the project's
-# acceptance limits for the reproduction (issue "sensorless vector control ...").
-REPRODUCE_LIMITS = {
-    "flux_magnitude_ripple_percent": lambda v: ("< 1 %", v < 1.0),
-    "flux_phase_shift_deg": lambda v: ("90 +- 1 deg", abs(v - 90.0) <= 1.0),
-    "flux_estimation_error_percent": lambda v: ("< 2 %", v < 2.0),
-    "speed_error_rms_rpm_steady": lambda v: ("< 3 rpm", v < 3.0),
-    "speed_error_max_rpm_startup": lambda v: ("< 30 rpm", v < 30.0),
-}
+def _cmd_report(args: argparse.Namespace) -> int:
+    from imekf.reports.html import rebuild_report
+
+    print(f"page: {rebuild_report(args.run_dir, args.max_points)}")
+    return 0
+
+
+def register_report(sub) -> None:
+    p = sub.add_parser(
+        "report",
+        help="(re)build the interactive page report.html of a run or compare folder",
+        description="Build RUN_DIR/report.html from the folder's files (traces.csv and "
+                    "metrics.json of reproduce / simulate; comparison.json, settings.json "
+                    "and traces/ of compare), e.g. for runs made elsewhere or before pages "
+                    "existed. Self-contained: opens offline, from the file.",
+    )
+    p.add_argument("run_dir", metavar="RUN_DIR", help="folder written by reproduce, "
+                                                      "simulate or compare")
+    p.add_argument("--max-points", type=int, metavar="N",
+                   help="drawn points per trace (min/max envelope beyond it; default 20000 "
+                        "for a run, 3000 for a compare folder)")
+    p.set_defaults(handler=_cmd_report)
+
 
 def _run_with_progress(scenario, label: str, progress: bool):
     from imekf.scenarios.scenario import run_scenario
@@ -108,7 +139,12 @@ def _report_divergence(result) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     import time
 
-    from imekf.reports.run_report import assumptions, metrics_table, write_run
+    from imekf.reports.run_report import (
+        REPRODUCE_LIMITS,
+        assumptions,
+        metrics_table,
+        write_run,
+    )
     from imekf.scenarios.scenario_file import load_scenario
 
     scenario = load_scenario("paper-startup")
@@ -119,9 +155,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     result = _run_with_progress(scenario, "reproduce", args.progress)
     simulated = time.perf_counter() - start
     report = write_run(
-        scenario, result, args.out, speed_plot_until=2.2,
+        scenario, result, args.out, speed_plot_until=2.2, limits=REPRODUCE_LIMITS,
         extra={"assumptions": assumptions(scenario, result),
                "simulation_wall_time_s": simulated},
+        html=args.html,
     )
     print("imekf reproduce: the paper's experiment (Fig. 3), paper's motor, sensorless EKF")
     print("\n".join(assumptions(scenario, result)))
@@ -153,7 +190,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         scenario = scenario.shortened(args.duration)
     result = _run_with_progress(scenario, "simulate", args.progress)
     out = args.out or f"imekf-{scenario.name}"
-    report = write_run(scenario, result, out)
+    report = write_run(scenario, result, out, html=args.html)
     print(f"scenario {scenario.name}: {scenario.description}")
     print(metrics_table(report["metrics"]))
     _report_divergence(result)
@@ -175,6 +212,7 @@ def register_drive_commands(sub) -> None:
                    help="use the paper's Euler filter model instead of the zero-order hold")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
+    _add_no_html(p)
     p.set_defaults(handler=_cmd_reproduce)
 
     p = sub.add_parser("simulate", help="run a drive scenario (TOML file or shipped name)")
@@ -188,6 +226,7 @@ def register_drive_commands(sub) -> None:
     p.add_argument("--duration", type=float, metavar="S", help="cut the run to S seconds")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
+    _add_no_html(p)
     p.set_defaults(handler=_cmd_simulate)
 
 
@@ -203,6 +242,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         markdown_table,
         plot_scenario,
     )
+    from imekf.reports.drive_report import drive_traces
+    from imekf.reports.html.compare_page import COMPARE_TRACE_COLUMNS, trace_path
+    from imekf.reports.run_report import scenario_settings
     from imekf.scenarios.batch import run_scenarios
     from imekf.scenarios.scenario_file import library_names, load_scenario
 
@@ -219,6 +261,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     total = len(scenarios) * len(estimators)
     progress = Progress("compare") if args.progress else None
     figures = []
+    settings = {"estimators": estimators, "duration_cut_s": args.duration,
+                "note": "drive.estimator in each scenario's settings is the first "
+                        "estimator's; every run of a scenario differs only in it",
+                "scenarios": []}
     for i, scenario in enumerate(scenarios):
         runs = [scenario.with_drive(estimator=e, sensorless=True) for e in estimators]
         done = i * len(estimators)
@@ -227,13 +273,26 @@ def _cmd_compare(args: argparse.Namespace) -> int:
             if progress else None), strict=True))
         rows.extend(cell_metrics(scenario, e, r) for e, r in results.items())
         figures.append(plot_scenario(scenario, results, out / f"{scenario.name}.png"))
+        for e, r in results.items():
+            columns = drive_traces(r)
+            trace_path(out, scenario.name, e).parent.mkdir(parents=True, exist_ok=True)
+            write_table(trace_path(out, scenario.name, e),
+                        {k: columns[k] if k == "t" else columns[k].astype("float32")
+                         for k in COMPARE_TRACE_COLUMNS})
+        settings["scenarios"].append(scenario_settings(scenario, next(iter(results.values()))))
     table = markdown_table(rows)
     write_table(out / "comparison.csv", csv_columns(rows))
     atomic_write_text(out / "comparison.md", table + "\n")
     atomic_write_text(out / "comparison.json", json.dumps(rows, indent=2, default=str))
+    atomic_write_text(out / "settings.json", json.dumps(settings, indent=2, default=str))
     print(table)
     print(f"\ntable: {out / 'comparison.md'}, {out / 'comparison.csv'}")
     print("figures: " + ", ".join(str(f) for f in figures))
+    print(f"traces: {out / 'traces'}")
+    if args.html:
+        from imekf.reports.html.compare_page import write_compare_page
+
+        print(f"page: {write_compare_page(out)}")
     return 0
 
 
@@ -255,4 +314,5 @@ def register_compare(sub) -> None:
                    help="cut every scenario to at most S seconds (quick look)")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
+    _add_no_html(p)
     p.set_defaults(handler=_cmd_compare)
