@@ -45,9 +45,10 @@ def test_agrees_with_filterpy(loaded_motor, rated_load_log, discretization):
     innovation diagnostics) against filterpy's ExtendedKalmanFilter given an
     independently written f and F, the same Q, R, P0 and data.
 
-    Tolerance 1e-11 of each quantity's range: the two compute the same
+    Tolerance 1e-12 of each quantity's range: the two compute the same
     recursion by different operations (rounding of 1e-16 per step, carried over
-    800 steps through the convergence from zero speed; measured 3e-14).
+    800 steps through the convergence from zero speed; measured at most 2.6e-14,
+    the state of the Euler filter).
     """
     voltage, current, _ = rated_load_log
     n = 800
@@ -84,7 +85,7 @@ def test_agrees_with_filterpy(loaded_motor, rated_load_log, discretization):
            "log-likelihood": ours.log_likelihood}
     for name, theirs in expected.items():
         scale = np.abs(theirs).max(axis=0)
-        np.testing.assert_allclose(got[name] / scale, theirs / scale, rtol=0, atol=1e-11,
+        np.testing.assert_allclose(got[name] / scale, theirs / scale, rtol=0, atol=1e-12,
                                    err_msg=name)
     # the full covariance at the end, through the step API
     ekf = ExtendedKalmanFilter(loaded_motor, config)
@@ -92,7 +93,7 @@ def test_agrees_with_filterpy(loaded_motor, rated_load_log, discretization):
     for k in range(1, n):
         ekf.step(voltage[k - 1], current[k])
     scale = np.sqrt(np.outer(np.diag(fp.P), np.diag(fp.P)))
-    np.testing.assert_allclose(ekf.covariance / scale, fp.P / scale, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(ekf.covariance / scale, fp.P / scale, rtol=0, atol=1e-12)
 
 
 def test_converges_at_rated_load_from_zero_speed(loaded_motor, rated_load_log):
