@@ -18,26 +18,21 @@ Keys left out keep their defaults. An unknown key is an error that names it.
 
 from __future__ import annotations
 
-from dataclasses import fields
 from pathlib import Path
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.estimators.ekf import EkfConfig
-from imekf.io.toml_file import check_keys, read_toml
+from imekf.io.toml_file import check_keys, kinds_of, read_toml, typed_values
 
 
 def ekf_config_from_mapping(table: dict, where: str = "[ekf]",
                             base: EkfConfig | None = None) -> EkfConfig:
-    """An :class:`EkfConfig` from the keys of an ``[ekf]`` table over ``base``."""
+    """An :class:`EkfConfig` from the keys of an ``[ekf]`` table over ``base``.
+
+    Each key is read with the type of its field (a boolean is never a number).
+    """
     base = EkfConfig() if base is None else base
-    names = [f.name for f in fields(EkfConfig)]
-    check_keys(table, names, where)
-    values = dict(table)
-    for key in ("initial_covariance", "initial_state"):
-        if key in values:
-            if not isinstance(values[key], list):
-                raise InputDataError(f"{where}: {key} must be a list of 5 numbers")
-            values[key] = tuple(values[key])
+    values = typed_values(table, kinds_of(EkfConfig), where)
     try:
         return base.with_changes(**values)
     except ParameterError as exc:
@@ -48,6 +43,6 @@ def read_ekf_config(path: str | Path, base: EkfConfig | None = None) -> EkfConfi
     """Read an EKF configuration file (one ``[ekf]`` table)."""
     data = read_toml(path)
     check_keys(data, ["ekf"], str(path))
-    if "ekf" not in data or not isinstance(data["ekf"], dict):
+    if "ekf" not in data:
         raise InputDataError(f"{path}: no [ekf] table")
     return ekf_config_from_mapping(data["ekf"], f"{path} [ekf]", base)

@@ -28,10 +28,21 @@ accepted (:func:`load_motor`).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.io.toml_file import check_keys, read_named_toml, read_toml, shipped_names
+from imekf.io.toml_file import (
+    INTEGER,
+    NUMBER,
+    STRING,
+    TABLE,
+    check_keys,
+    read_named_toml,
+    read_toml,
+    shipped_names,
+    typed_values,
+)
 from imekf.motor.parameters import MotorParameters, RatedValues
 
 MOTOR_KEYS = (
@@ -57,25 +68,26 @@ def preset_names() -> list[str]:
 def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters:
     """Build and validate a motor from a parsed TOML document (``{"motor": {...}}``).
 
-    Errors name the file (``where``), the table and the key.
+    Every key is read with its type (:func:`imekf.io.toml_file.typed_values`):
+    a boolean or a string is never taken as a number. Errors name the file
+    (``where``), the table and the key; an unknown top-level table is an error,
+    as in scenario files.
     """
-    if "motor" not in data or not isinstance(data["motor"], dict):
+    check_keys(data, ["motor"], where)
+    if "motor" not in data:
         raise InputDataError(f"{where}: no [motor] table")
-    table = data["motor"]
-    check_keys(table, MOTOR_KEYS + _OPTIONAL_MOTOR_KEYS, f"{where} [motor]")
-    missing = [k for k in MOTOR_KEYS if k not in table]
-    if missing:
-        raise InputDataError(f"{where} [motor]: missing key(s) {', '.join(missing)}")
-    rated = table.get("rated")
-    if not isinstance(rated, dict):
+    kinds = {k: INTEGER if k == "pole_pairs" else NUMBER for k in MOTOR_KEYS}
+    kinds.update(name=STRING, source=STRING, rated=TABLE)
+    table = typed_values(data["motor"], kinds, f"{where} [motor]", required=MOTOR_KEYS)
+    if "rated" not in table:
         raise InputDataError(f"{where}: no [motor.rated] table")
-    check_keys(rated, RATED_KEYS + _OPTIONAL_RATED_KEYS, f"{where} [motor.rated]")
-    missing = [k for k in RATED_KEYS if k not in rated]
-    if missing:
-        raise InputDataError(f"{where} [motor.rated]: missing key(s) {', '.join(missing)}")
+    rated_kinds = dict.fromkeys(RATED_KEYS, NUMBER)
+    rated_kinds.update(connection=STRING)
+    rated = typed_values(table.pop("rated"), rated_kinds, f"{where} [motor.rated]",
+                         required=RATED_KEYS)
     try:
         rated_values = RatedValues(**rated)
-        return MotorParameters(
+        motor = MotorParameters(
             name=str(table.get("name", where)),
             source=str(table.get("source", where)),
             rated=rated_values,
@@ -83,6 +95,26 @@ def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters
         )
     except ParameterError as exc:
         raise ParameterError(f"{where}: {exc}") from None
+    _check_derived(motor, where)
+    return motor
+
+
+_DERIVED = ("leakage_factor", "rotor_time_constant", "stator_time_constant",
+            "transient_inductance", "rated_torque", "rated_slip", "rated_electrical_speed")
+
+
+def _check_derived(motor: MotorParameters, where: str) -> None:
+    """Refuse values whose derived quantities overflow (e.g. an inductance of 1e300 H)."""
+    for name in _DERIVED:
+        try:
+            value = float(getattr(motor, name))
+        except ArithmeticError:
+            value = math.nan
+        if not math.isfinite(value):
+            raise ParameterError(
+                f"{where} [motor]: the {name.replace('_', ' ')} derived from these values is "
+                f"not a finite number; check the magnitudes (SI units: ohm, H, kg m^2, W, V, A)"
+            )
 
 
 def read_motor_file(path: str | Path) -> MotorParameters:

@@ -20,6 +20,14 @@ from imekf.simulation.drive import DriveConfig, DriveResult, simulate_drive
 from imekf.simulation.profiles import Profile
 
 
+MAX_RUN_SAMPLES = 10**8
+"""Most sample periods one run may have: 10^4 s at 100 us. Every sample keeps about
+40 float64 traces (about 320 bytes), so this is some 32 GB: a longer run is refused
+before it starts instead of failing for memory after a long wait."""
+MIN_RUN_SAMPLES = 10
+"""Fewest sample periods a run must have (a shorter one has nothing to show)."""
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A drive experiment.
@@ -63,8 +71,22 @@ class Scenario:
     steady_window: float = 0.5
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.duration) and self.duration > 0):
+        if isinstance(self.duration, bool) or not (
+                isinstance(self.duration, (int, float)) and math.isfinite(self.duration)
+                and self.duration > 0):
             raise ParameterError(f"scenario.duration must be positive, got {self.duration!r}")
+        samples = self.duration / self.drive.sample_period
+        if samples < MIN_RUN_SAMPLES:
+            raise ParameterError(
+                f"scenario.duration {self.duration:g} s is shorter than {MIN_RUN_SAMPLES} "
+                f"sample periods of {self.drive.sample_period:g} s (drive.sample_period)"
+            )
+        if samples > MAX_RUN_SAMPLES:
+            raise ParameterError(
+                f"scenario.duration {self.duration:g} s needs {samples:.3g} samples of "
+                f"{self.drive.sample_period:g} s, more than the {MAX_RUN_SAMPLES:.0e} a run "
+                "holds in memory (imekf.scenarios.scenario.MAX_RUN_SAMPLES)"
+            )
         if not (0 < self.steady_window <= self.duration):
             raise ParameterError(
                 f"scenario.steady_window must be in (0, duration], got {self.steady_window!r}"

@@ -45,18 +45,31 @@ from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
 
-from imekf.errors import InputDataError, ParameterError
+from imekf.errors import ImekfError, InputDataError, ParameterError
 from imekf.estimators.choice import EstimatorSettings
 from imekf.estimators.config_file import ekf_config_from_mapping
-from imekf.io.toml_file import check_keys, read_named_toml, shipped_names
+from imekf.io.toml_file import (
+    NUMBER,
+    STRING,
+    TABLE,
+    check_keys,
+    kinds_of,
+    numbers,
+    read_named_toml,
+    shipped_names,
+    typed_values,
+)
 from imekf.motor.motor_file import load_motor
 from imekf.scenarios.scenario import Scenario
 from imekf.simulation.drive import DriveConfig
 from imekf.simulation.profiles import Profile
 
-_SCENARIO_KEYS = ("name", "description", "motor", "duration", "steady_window",
-                  "plant_initial_speed_rpm", "speed_reference", "load_torque", "plant_scaling")
-_PROFILE_KEYS = ("times", "values", "unit")
+_SCENARIO_KINDS = {
+    "name": STRING, "description": STRING, "motor": STRING, "duration": NUMBER,
+    "steady_window": NUMBER, "plant_initial_speed_rpm": NUMBER,
+    "speed_reference": "profile", "load_torque": "profile", "plant_scaling": TABLE,
+}
+_PROFILE_KINDS = {"times": numbers(), "values": numbers(), "unit": STRING}
 
 
 def library_names() -> list[str]:
@@ -65,31 +78,30 @@ def library_names() -> list[str]:
 
 
 def _profile(table, where: str, rated: float | None = None) -> Profile:
-    if isinstance(table, (int, float)):
+    """A piecewise-linear profile from a table (times, values, unit) or one number."""
+    if isinstance(table, (int, float)) and not isinstance(table, bool):
         table = {"times": [0.0], "values": [float(table)]}
     if not isinstance(table, dict):
-        raise InputDataError(f"{where} must be a table with times and values, or a number")
-    check_keys(table, _PROFILE_KEYS, where)
-    for key in ("times", "values"):
-        if key not in table:
-            raise InputDataError(f"{where}: missing key '{key}'")
-    unit = table.get("unit", "N m" if rated is not None else "rpm")
-    values = table["values"]
+        raise InputDataError(f"{where} must be a table with times and values, or a number, "
+                             f"got {table!r}")
+    values = typed_values(table, _PROFILE_KINDS, where, required=("times", "values"))
+    unit = values.get("unit", "N m" if rated is not None else "rpm")
+    points = values["values"]
     if rated is not None and unit == "rated":
-        values = [v * rated for v in values]
-    elif unit not in ("N m", "rpm"):
-        raise InputDataError(f"{where}: unit must be 'N m' or 'rated', got {unit!r}")
+        points = tuple(v * rated for v in points)
+    elif unit not in (("N m",) if rated is not None else ("rpm",)):
+        accepted = "'N m' or 'rated'" if rated is not None else "'rpm'"
+        raise InputDataError(f"{where}: unit must be {accepted}, got {unit!r}")
     try:
-        return Profile(tuple(table["times"]), tuple(values))
-    except (ParameterError, TypeError) as exc:
+        return Profile(values["times"], points)
+    except ParameterError as exc:
         raise InputDataError(f"{where}: {exc}") from None
 
 
 def drive_config_from_mapping(table: dict, where: str, base: DriveConfig) -> DriveConfig:
-    """A DriveConfig from a ``[drive]`` table over ``base``."""
-    names = [f.name for f in fields(DriveConfig) if f.name not in ("ekf", "estimator_settings")]
-    check_keys(table, names, where)
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
+    """A DriveConfig from a ``[drive]`` table over ``base`` (each key read with its type)."""
+    values = typed_values(table, kinds_of(DriveConfig, skip=("ekf", "estimator_settings")),
+                          where)
     try:
         return replace(base, **values)
     except ParameterError as exc:
@@ -99,52 +111,54 @@ def drive_config_from_mapping(table: dict, where: str, base: DriveConfig) -> Dri
 def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) -> Scenario:
     """Build a Scenario from a parsed scenario document."""
     check_keys(data, ["scenario", "drive", "ekf", "estimator"], where)
-    table = data.get("scenario")
-    if not isinstance(table, dict):
+    if "scenario" not in data:
         raise InputDataError(f"{where}: no [scenario] table")
-    check_keys(table, _SCENARIO_KEYS, f"{where} [scenario]")
-    for key in ("motor", "duration", "speed_reference"):
-        if key not in table:
-            raise InputDataError(f"{where} [scenario]: missing key '{key}'")
-    motor_ref = str(table["motor"])
+    raw = data["scenario"]
+    profiles = {k: raw.pop(k) for k in ("speed_reference", "load_torque")
+                if isinstance(raw, dict) and k in raw}
+    kinds = {k: v for k, v in _SCENARIO_KINDS.items() if v != "profile"}
+    table = typed_values(raw, kinds, f"{where} [scenario]", required=("motor", "duration"))
+    if "speed_reference" not in profiles:
+        raise InputDataError(f"{where} [scenario]: missing key 'speed_reference'")
+    motor_ref = table["motor"]
     if folder is not None and motor_ref.endswith(".toml") and not Path(motor_ref).is_absolute():
         motor_ref = str(folder / motor_ref)
-    motor = load_motor(motor_ref)
+    try:
+        motor = load_motor(motor_ref)
+    except ImekfError as exc:
+        raise type(exc)(f"{where} [scenario] motor: {exc}") from None
     drive = DriveConfig()
     if "ekf" in data:
         drive = replace(drive, ekf=ekf_config_from_mapping(data["ekf"], f"{where} [ekf]",
                                                            base=drive.ekf))
     if "estimator" in data:
-        table_e = data["estimator"]
-        check_keys(table_e, [f.name for f in fields(EstimatorSettings)], f"{where} [estimator]")
+        settings = typed_values(data["estimator"], kinds_of(EstimatorSettings),
+                                f"{where} [estimator]")
         try:
-            drive = replace(drive, estimator_settings=EstimatorSettings(**table_e))
+            drive = replace(drive, estimator_settings=EstimatorSettings(**settings))
         except ParameterError as exc:
             raise ParameterError(f"{where} [estimator]: {exc}") from None
     if "drive" in data:
         drive = drive_config_from_mapping(data["drive"], f"{where} [drive]", drive)
-    scaling = table.get("plant_scaling", {})
-    if not isinstance(scaling, dict):
-        raise InputDataError(f"{where} [scenario.plant_scaling] must be a table")
-    check_keys(scaling, [f.name for f in fields(motor) if isinstance(getattr(motor, f.name),
-                                                                      float)],
-               f"{where} [scenario.plant_scaling]")
+    scalable = {f.name: NUMBER for f in fields(motor) if isinstance(getattr(motor, f.name), float)}
+    scaling = typed_values(table.get("plant_scaling", {}), scalable,
+                           f"{where} [scenario.plant_scaling]")
     try:
         return Scenario(
-            name=str(table.get("name", Path(where).stem)),
-            description=str(table.get("description", "")),
+            name=table.get("name", Path(where).stem),
+            description=table.get("description", ""),
             motor=motor,
-            duration=float(table["duration"]),
-            speed_reference=_profile(table["speed_reference"],
+            duration=table["duration"],
+            speed_reference=_profile(profiles["speed_reference"],
                                      f"{where} [scenario.speed_reference]"),
-            load_torque=_profile(table.get("load_torque", 0.0),
+            load_torque=_profile(profiles.get("load_torque", 0.0),
                                  f"{where} [scenario.load_torque]", motor.rated_torque),
             drive=drive,
-            plant_scaling=dict(scaling),
-            plant_initial_speed_rpm=float(table.get("plant_initial_speed_rpm", 0.0)),
-            steady_window=float(table.get("steady_window", 0.5)),
+            plant_scaling=scaling,
+            plant_initial_speed_rpm=table.get("plant_initial_speed_rpm", 0.0),
+            steady_window=table.get("steady_window", 0.5),
         )
-    except (ParameterError, TypeError, ValueError) as exc:
+    except ParameterError as exc:
         raise ParameterError(f"{where}: {exc}") from None
 
 
