@@ -9,29 +9,77 @@ from imekf.cli.progress import Progress
 from imekf.errors import ImekfError
 
 
+def _file_input(ref) -> str | None:
+    """``ref`` when it names an existing file (an input to protect), else None (a preset)."""
+    return str(ref) if ref is not None and Path(str(ref)).exists() else None
+
+
+def _positive_seconds(text: str) -> float:
+    """argparse type of a duration or period, s: a positive finite number."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of seconds")
+    return value
+
+
 def _cmd_estimate(args: argparse.Namespace) -> int:
+    import sys
+
+    from imekf.errors import DivergenceError
     from imekf.estimators.config_file import read_ekf_config
     from imekf.estimators.ekf import EkfConfig, run_ekf
-    from imekf.io.logs import read_log
-    from imekf.io.tables import write_table
+    from imekf.io.logs import check_sample_period_plausible, read_log
+    from imekf.io.output_paths import Outputs
+    from imekf.io.tables import TABLE_SUFFIXES, write_table
+    from imekf.io.toml_file import read_toml
     from imekf.motor.motor_file import load_motor
     from imekf.reports.estimate_report import estimate_columns, plot_estimate, summary_text
+    from imekf.reports.plotting import FIGURE_SUFFIXES
 
+    outputs = Outputs([args.input, _file_input(args.motor), args.config])
+    out = outputs.file(args.out, "--out", TABLE_SUFFIXES)
+    plot = outputs.file(args.plot, "--plot", FIGURE_SUFFIXES) if args.plot else None
     motor = load_motor(args.motor)
     config = read_ekf_config(args.config) if args.config else EkfConfig()
-    log = read_log(args.input, sample_period=args.sample_period,
-                   voltage_timing=args.voltage_timing)
-    # the record's own sampling (checked against --sample-period when given) drives the filter
+    expected = args.sample_period
+    if args.config and "sample_period" in read_toml(args.config).get("ekf", {}):
+        if expected is not None and abs(expected - config.sample_period) > 1e-9 * expected:
+            raise ImekfError(
+                f"{args.config} [ekf]: sample_period = {config.sample_period:g} s disagrees "
+                f"with --sample-period {expected:g} s; give one of them"
+            )
+        expected = config.sample_period
+    log = read_log(args.input, sample_period=expected, voltage_timing=args.voltage_timing,
+                   time_unit=args.time_unit)
+    if log.time_unit_note:
+        print(f"note: {log.source}: {log.time_unit_note}", file=sys.stderr)
+    warning = check_sample_period_plausible(log.sample_period)
+    if warning:
+        print(f"warning: {log.source}: {warning}", file=sys.stderr)
+    # the record's own sampling (checked against the expected one when given) drives the filter
     config = config.with_changes(sample_period=log.sample_period)
-    result = run_ekf(motor, log.stator_voltage, log.stator_current, config, time=log.time,
-                     progress=Progress("estimate") if args.progress else None)
-    out = write_table(args.out, estimate_columns(result))
+    try:
+        result = run_ekf(motor, log.stator_voltage, log.stator_current, config, time=log.time,
+                         progress=Progress("estimate") if args.progress else None)
+    except DivergenceError as exc:
+        raise DivergenceError(f"{log.source}: {exc}", exc.sample_index, exc.time) from None
+    write_table(out, estimate_columns(result))
     print(f"motor {motor.name}; log {log.source}")
     print(summary_text(result, log.measured_speed_rpm))
     print(f"estimates: {out}")
-    if args.plot:
-        fig = plot_estimate(result, args.plot, log.measured_speed_rpm,
-                            title=f"{Path(args.input).name}, motor {motor.name}")
+    if plot is not None:
+        try:
+            fig = plot_estimate(result, plot, log.measured_speed_rpm,
+                                title=f"{Path(args.input).name}, motor {motor.name}")
+        except (ImekfError, OSError) as exc:
+            text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+            raise ImekfError(f"--plot {plot}: {text} (the estimates {out} were written "
+                             "and are kept)") from None
         print(f"plot: {fig}")
     return 0
 
@@ -53,8 +101,13 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="estimates to write (.csv or .parquet)")
     p.add_argument("--plot", metavar="FIG.png", help="plot estimated vs measured speed and flux")
     p.add_argument("--config", metavar="EKF.toml", help="EKF settings ([ekf] table)")
-    p.add_argument("--sample-period", type=float, metavar="S",
-                   help="expected sample period in s (checked against the time column)")
+    p.add_argument("--sample-period", type=_positive_seconds, metavar="S",
+                   help="expected sample period in s (checked against the time column; "
+                        "an [ekf] sample_period of --config is checked the same way)")
+    p.add_argument("--time-unit", choices=["auto", "s", "ms", "us", "ns"], default="auto",
+                   help="unit of the time column; auto (default): s, or ms/us/ns for UNIX "
+                        "epoch time stamps recognised by their size (the unit assumed is "
+                        "printed)")
     p.add_argument("--voltage-timing", choices=["applied-from", "applied-until"],
                    default="applied-from",
                    help="applied-from (default): the voltage in row k is applied from t_k "
@@ -104,6 +157,38 @@ def _print_files(files: dict) -> None:
         print(f"  {label:18} {path}")
 
 
+RUN_FILES = ("traces.csv", "metrics.json", "flux_steady.png", "flux_steady_with_truth.png",
+             "speed.png", "speed_with_truth.png", "overview.png")
+"""The files :func:`imekf.reports.run_report.write_run` writes into a run folder."""
+
+
+def _check_run_folder(path, inputs) -> Path:
+    from imekf.io.output_paths import Outputs
+
+    return Outputs(inputs).folder(path, "--out", RUN_FILES)
+
+
+def _shortened(scenario, duration: float):
+    """The scenario cut to ``duration`` s (--duration), refusing one longer than the run."""
+    if duration > scenario.duration:
+        raise ImekfError(f"--duration {duration:g} s is longer than scenario {scenario.name}'s "
+                         f"{scenario.duration:g} s; give at most that")
+    try:
+        return scenario.shortened(duration)
+    except ImekfError as exc:
+        raise ImekfError(f"--duration {duration:g}: {exc}") from None
+
+
+def _runaway_status(result) -> int:
+    """Exit status 1 (with one line on stderr) when the drive ran away from its reference."""
+    if not result.runaway:
+        return 0
+    import sys
+
+    print(f"error: the run failed its reference: {result.runaway_message}", file=sys.stderr)
+    return 1
+
+
 def _report_divergence(result) -> None:
     if result.diverged:
         import sys
@@ -118,6 +203,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from imekf.reports.run_report import metrics_table, write_run
     from imekf.scenarios.scenario_file import load_scenario
 
+    out = _check_run_folder(args.out, [])
     scenario = load_scenario("paper-startup")
     if args.euler:
         scenario = scenario.with_drive(ekf=scenario.drive.ekf.with_changes(
@@ -126,7 +212,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     result = _run_with_progress(scenario, "reproduce", args.progress)
     simulated = time.perf_counter() - start
     report = write_run(
-        scenario, result, args.out, speed_plot_until=2.2,
+        scenario, result, out, speed_plot_until=2.2,
         extra={"assumptions": list(ASSUMPTIONS), "simulation_wall_time_s": simulated},
     )
     print("imekf reproduce: the paper's experiment (Fig. 3), paper's motor, sensorless EKF")
@@ -136,7 +222,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     print(metrics_table(report["metrics"], REPRODUCE_LIMITS))
     _report_divergence(result)
     _print_files(report["files"])
-    return 0
+    return _runaway_status(result)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -153,18 +239,19 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             print(f"{'':16} {scenario_library_path(name)}")
         return 0
     scenario = load_scenario(args.scenario)
+    out = _check_run_folder(args.out or f"imekf-{scenario.name}",
+                            [_file_input(args.scenario), _file_input(scenario.motor.source)])
     if args.sensored:
         scenario = scenario.with_drive(sensorless=False)
-    if args.duration:
-        scenario = scenario.shortened(args.duration)
+    if args.duration is not None:
+        scenario = _shortened(scenario, args.duration)
     result = _run_with_progress(scenario, "simulate", args.progress)
-    out = args.out or f"imekf-{scenario.name}"
     report = write_run(scenario, result, out)
     print(f"scenario {scenario.name}: {scenario.description}")
     print(metrics_table(report["metrics"]))
     _report_divergence(result)
     _print_files(report["files"])
-    return 0
+    return _runaway_status(result)
 
 
 def register_drive_commands(sub) -> None:
@@ -191,7 +278,8 @@ def register_drive_commands(sub) -> None:
     p.add_argument("--out", metavar="DIR", help="output folder (default imekf-NAME)")
     p.add_argument("--sensored", action="store_true",
                    help="use the true flux angle and speed instead of the EKF")
-    p.add_argument("--duration", type=float, metavar="S", help="cut the run to S seconds")
+    p.add_argument("--duration", type=_positive_seconds, metavar="S",
+                   help="cut the run to S seconds")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
     p.set_defaults(handler=_cmd_simulate)
@@ -202,6 +290,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     from imekf.estimators.choice import ESTIMATORS, check_estimator
     from imekf.io.atomic import atomic_write_text
+    from imekf.io.output_paths import Outputs
     from imekf.io.tables import write_table
     from imekf.reports.compare_report import (
         cell_metrics,
@@ -217,9 +306,13 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     for name in estimators:
         check_estimator(name)
     scenarios = [load_scenario(name) for name in scenario_names]
-    if args.duration:
-        scenarios = [s.shortened(min(args.duration, s.duration)) for s in scenarios]
-    out = Path(args.out)
+    inputs = [_file_input(n) for n in scenario_names] + [_file_input(s.motor.source)
+                                                          for s in scenarios]
+    figure_names = [f"{s.name}.png" for s in scenarios]
+    out = Outputs(inputs).folder(args.out, "--out", ["comparison.csv", "comparison.md",
+                                                     "comparison.json", *figure_names])
+    if args.duration is not None:
+        scenarios = [_shortened(s, min(args.duration, s.duration)) for s in scenarios]
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     total = len(scenarios) * len(estimators)
@@ -259,7 +352,7 @@ def register_compare(sub) -> None:
                    help=f"estimators (default: all: {', '.join(ESTIMATORS)})")
     p.add_argument("--out", default="imekf-compare", metavar="DIR",
                    help="output folder (default imekf-compare)")
-    p.add_argument("--duration", type=float, metavar="S",
+    p.add_argument("--duration", type=_positive_seconds, metavar="S",
                    help="cut every scenario to at most S seconds (quick look)")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")

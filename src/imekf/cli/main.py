@@ -1,17 +1,49 @@
 """The ``imekf`` command: argument parsing, progress and exit codes only.
 
-Every command resolves its inputs, calls the library and reports. An
-:class:`~imekf.errors.ImekfError` becomes one line ``error: ...`` on stderr
-and exit status 2; no traceback reaches the user.
+Every command resolves its inputs, checks all its output paths
+(:class:`imekf.io.output_paths.Outputs`) before the work starts, calls the
+library and reports.
+
+Exit status
+-----------
+0
+    Done.
+1
+    The run completed but failed: a closed-loop drive ran away from its
+    speed reference (:attr:`imekf.simulation.drive.DriveResult.runaway`).
+2
+    Bad input (a file, a key, a column, a flag, an output path) or a file
+    system error: one line ``error: ...`` on stderr naming the file and the
+    key, column or row; no traceback, no file written, no input changed.
+130, 143
+    Interrupted by SIGINT (Ctrl-C) or terminated by SIGTERM: temporary files
+    are removed, earlier outputs are left as they were, one line on stderr.
+
+The error boundary (:func:`main`) turns imekf's own errors and the operating
+system's (:class:`OSError`: a full disk, a permission, a name too long) into
+that one line. Any other exception is a bug and keeps its traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
 
 from imekf import __version__
 from imekf.errors import ImekfError
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread when SIGTERM arrives (cleaned up like Ctrl-C)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the contract's one-line ``error: ...`` (exit 2) for a bad flag."""
+
+    def error(self, message: str):  # noqa: D401 -- argparse's hook
+        self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
 
 
 def _cmd_motor(args: argparse.Namespace) -> int:
@@ -24,20 +56,25 @@ def _cmd_motor(args: argparse.Namespace) -> int:
     if args.motor is None:
         raise ImekfError("give a motor preset name or a .toml file (presets: "
                          + ", ".join(preset_names()) + ")")
+    from imekf.io.output_paths import Outputs
+    from imekf.reports.plotting import FIGURE_SUFFIXES
+
+    outputs = Outputs([args.motor])
+    plot = outputs.file(args.plot, "--plot", FIGURE_SUFFIXES) if args.plot else None
     motor = load_motor(args.motor)
     print(motor_report_text(motor))
-    if args.plot:
-        print(f"torque-speed plot: {plot_torque_speed(motor, args.plot)}")
+    if plot is not None:
+        print(f"torque-speed plot: {plot_torque_speed(motor, plot)}")
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="imekf",
         description="Speed-sensorless induction-motor drives with an Extended Kalman Filter.",
     )
     parser.add_argument("--version", action="version", version=f"imekf {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
     p = sub.add_parser("motor", help="motor parameters, derived values and nameplate check")
     p.add_argument("motor", nargs="?", help="preset name or motor .toml file")
@@ -51,25 +88,64 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
-        return 2
-    try:
-        return int(args.handler(args) or 0)
-    except ImekfError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
-        return 130
-    except BrokenPipeError:  # output piped into a reader that stopped (e.g. head)
-        import os
+def _os_error_text(exc: OSError) -> str:
+    """``path: reason`` of an operating-system error (Python's wording left out)."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    names = [str(n) for n in (exc.filename, exc.filename2) if n is not None]
+    return f"{' -> '.join(names)}: {reason}" if names else reason
 
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """Make SIGTERM raise :class:`Terminated` (main thread only), restoring the old handler."""
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except (ValueError, OSError):  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the ``imekf`` command line; return the exit status (see the module docstring)."""
+    parser = build_parser()
+    with _sigterm_as_interrupt():
+        try:
+            args = parser.parse_args(argv)
+            if args.command is None:
+                parser.print_help()
+                return 2
+            return int(args.handler(args) or 0)
+        except ImekfError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        except OSError as exc:
+            if isinstance(exc, BrokenPipeError):  # piped into a reader that stopped (head)
+                import os
+
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                return 0
+            print(f"error: {_os_error_text(exc)}", file=sys.stderr)
+            return 2
+        except MemoryError:
+            print("error: not enough memory for this run (try a shorter duration or log)",
+                  file=sys.stderr)
+            return 2
+        except Terminated:
+            print("error: terminated (SIGTERM); temporary files removed, earlier outputs "
+                  "unchanged", file=sys.stderr)
+            return 143
+        except KeyboardInterrupt:
+            print("error: interrupted; temporary files removed, earlier outputs unchanged",
+                  file=sys.stderr)
+            return 130
 
 
 if __name__ == "__main__":

@@ -251,7 +251,7 @@ def run_ekf(
         )
         if status != kernel.OK:
             raise DivergenceError(
-                f"EKF diverged at sample {index} (t = {t[index]:.6g} s): "
+                f"EKF diverged at row {index + 1} (rows counted from 1; t = {t[index]:.6g} s): "
                 f"{kernel.status_message(status)}",
                 sample_index=int(index),
                 time=float(t[index]),

@@ -8,8 +8,16 @@ the temporary file is removed and an existing target is left untouched, so a
 crash or a bad value never leaves a half-written result behind.
 
 The temporary name keeps the target's suffix (``fig.png`` is written as
-``.fig.tmp-1a2b3c4d.png``) so that writers inferring the format from the name,
-such as ``matplotlib.figure.Figure.savefig``, behave as with the real name.
+``.fig.tmp-4711-1a2b3c4d.png``, 4711 being the writing process's id) so that
+writers inferring the format from the name, such as
+``matplotlib.figure.Figure.savefig``, behave as with the real name. The stem
+is shortened when needed so that the temporary name is never longer than the
+longest name the file system allows (any legal target name can be written).
+
+A process killed outright (SIGKILL, power loss) cannot remove its temporary
+file. Every write therefore first sweeps the target's folder of temporary
+files that carry this module's pattern and the id of a process that no longer
+exists (:func:`sweep_stale_temporaries`).
 """
 
 from __future__ import annotations
@@ -17,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import re
 import secrets
 import stat
 from collections.abc import Iterator
@@ -25,7 +34,16 @@ from typing import IO, Any
 
 from imekf.errors import ParameterError
 
-__all__ = ["atomic_open", "atomic_write", "atomic_write_bytes", "atomic_write_text"]
+__all__ = [
+    "atomic_open",
+    "atomic_write",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "sweep_stale_temporaries",
+]
+
+_TEMP_PATTERN = re.compile(r"^\..*\.tmp-(\d+)-[0-9a-f]{8}(\.[^.]*)?$")
+_NAME_MAX_FALLBACK = 255
 
 _TEXT_MODES = ("w", "wt")
 _BINARY_MODES = ("wb",)
@@ -44,6 +62,58 @@ def _resolve_target(path: str | os.PathLike[str]) -> Path:
     return target
 
 
+def _name_max(folder: Path) -> int:
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return _NAME_MAX_FALLBACK
+
+
+def _temp_name(target: Path) -> str:
+    """``.<stem>.tmp-<pid>-<8 hex><suffix>``, the stem cut to fit the name limit."""
+    tail = f".tmp-{os.getpid()}-{secrets.token_hex(4)}{target.suffix}"
+    room = _name_max(target.parent) - len(os.fsencode(tail)) - 1
+    stem = target.stem
+    while len(os.fsencode(stem)) > max(room, 0):
+        stem = stem[:-1]
+    return f".{stem}{tail}"
+
+
+def _process_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True  # exists (another user's) or cannot tell: keep its file
+    return True
+
+
+def sweep_stale_temporaries(folder: str | os.PathLike[str]) -> list[Path]:
+    """Delete the temporary files of earlier, killed writes in ``folder``.
+
+    Only files named like this module's temporaries whose process id belongs
+    to no running process are removed. Returns the paths removed.
+    """
+    removed = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for entry in entries:
+        match = _TEMP_PATTERN.match(entry.name)
+        if match is None or not entry.is_file(follow_symlinks=False):
+            continue
+        if _process_alive(int(match.group(1))):
+            continue
+        with contextlib.suppress(OSError):
+            os.unlink(entry.path)
+            removed.append(Path(entry.path))
+    return removed
+
+
 def _create_temp(target: Path) -> Path:
     """Create an empty, exclusively owned temporary file next to ``target``.
 
@@ -52,8 +122,7 @@ def _create_temp(target: Path) -> Path:
     force 0o600 onto the final file).
     """
     for _ in range(100):
-        name = f".{target.stem}.tmp-{secrets.token_hex(4)}{target.suffix}"
-        candidate = target.with_name(name)
+        candidate = target.with_name(_temp_name(target))
         try:
             fd = os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         except FileExistsError:
@@ -122,6 +191,7 @@ def atomic_write(path: str | os.PathLike[str], *, durable: bool = True) -> Itera
     ...     figure.savefig(tmp)                        # format from the ".png" suffix
     """
     target = _resolve_target(path)
+    sweep_stale_temporaries(target.parent)
     temp = _create_temp(target)
     try:
         yield temp

@@ -6,7 +6,12 @@ One row per sample, a header row naming the columns (matched exactly after
 stripping whitespace; other columns are ignored):
 
 ``t``
-    Sample time, s. Strictly increasing and uniformly sampled.
+    Sample time. Strictly increasing and uniformly sampled. Seconds, or UNIX
+    epoch time stamps in seconds, milliseconds, microseconds or nanoseconds
+    (``time_unit``; by default the unit of an epoch column is recognised from
+    its size and reported). Large time stamps are read exactly (integer and
+    fraction apart, nanosecond integers as integers), so that the sampling of
+    ``t = 1.7e9 + k * 1e-4`` is checked at full precision.
 ``u_alpha, u_beta, i_alpha, i_beta``
     Stator voltage (V) and current (A) in the stationary alpha-beta frame,
     amplitude invariant, **or**
@@ -18,6 +23,10 @@ stripping whitespace; other columns are ignored):
 
 CSV files may be compressed (``.csv.gz``, ``.csv.bz2``, ``.csv.zst``...,
 detected by suffix); ``.parquet`` and ``.pq`` files are read as Parquet.
+
+Rows are counted from 1 everywhere: the first row after the header is data
+row 1 (its line number in the file is also given for CSV); Parquet rows
+likewise start at 1.
 
 Timing convention
 -----------------
@@ -41,6 +50,7 @@ import numpy as np
 import numpy.typing as npt
 import pyarrow as pa
 import pyarrow.compute as pc
+import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
 from imekf.errors import InputDataError, ParameterError
@@ -54,6 +64,11 @@ __all__ = [
     "TIME_COLUMN",
     "VOLTAGE_TIMINGS",
     "LoggedData",
+    "MAX_ABS_CURRENT",
+    "MAX_ABS_VOLTAGE",
+    "PLAUSIBLE_SAMPLE_PERIOD",
+    "TIME_UNITS",
+    "check_sample_period_plausible",
     "read_log",
 ]
 
@@ -69,6 +84,25 @@ VOLTAGE_TIMINGS = ("applied-from", "applied-until")
 """Accepted values of ``read_log(voltage_timing=...)``."""
 PARQUET_SUFFIXES = (".parquet", ".pq")
 """File suffixes read as Parquet; any other file is read as CSV."""
+
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+"""Units of the time column accepted by ``read_log(time_unit=...)`` (besides "auto")."""
+_EPOCH_UNIT_THRESHOLDS = ((1e17, "ns"), (1e14, "us"), (1e11, "ms"), (1e8, "s"))
+"""Size of the first time stamp from which "auto" takes a column for UNIX epoch time in
+that unit: today (about 1.7e9 s) is 1.7e12 ms, 1.7e15 us, 1.7e18 ns; 1e8 s is 1973."""
+_EXACT_TIME_FROM = 1e6
+"""First time stamp (in the column's unit) from which the time column is read exactly
+(integer and fraction apart): beyond it float64 rounding of the stamps matters."""
+MAX_ABS_VOLTAGE = 1e5
+"""Largest magnitude accepted in a voltage column, V (100 kV: beyond any drive an
+estimator runs on; a larger value is a corrupt or wrongly scaled log, named by column
+and row instead of surfacing as an EKF divergence)."""
+MAX_ABS_CURRENT = 1e5
+"""Largest magnitude accepted in a current column, A (100 kA, same reasoning)."""
+PLAUSIBLE_SAMPLE_PERIOD = (1e-6, 5e-3)
+"""Sample periods, s, that a drive's current sampling plausibly has (1 us to 5 ms;
+inverters switch at 1 to 20 kHz). Outside, ``imekf estimate`` warns: the EKF's
+discretisation needs several samples per stator transient time constant (ms)."""
 
 _KNOWN = frozenset((TIME_COLUMN, SPEED_COLUMN, *ALPHA_BETA_COLUMNS, *PHASE_COLUMNS))
 _CLOSE_MATCH = 0.6  # difflib ratio for "did you mean"
@@ -103,6 +137,9 @@ class LoggedData:
         Sampling period, s.
     source : str
         Path of the file the data was read from (empty if built in memory).
+    time_unit_note : str
+        How the time column was read when that was not plain seconds (e.g.
+        "time column 't' read as UNIX epoch milliseconds"), else empty.
 
     Notes
     -----
@@ -116,6 +153,7 @@ class LoggedData:
     measured_speed_rpm: FloatArray | None
     sample_period: float
     source: str = ""
+    time_unit_note: str = ""
 
     def __post_init__(self) -> None:
         def convert(name: str, value: object, shape: tuple[int, ...]) -> FloatArray:
@@ -162,6 +200,7 @@ def read_log(
     voltage_timing: str = "applied-from",
     time_tolerance: float = 1e-3,
     min_rows: int = 10,
+    time_unit: str = "auto",
 ) -> LoggedData:
     """Read and validate a logged drive record (CSV or Parquet).
 
@@ -203,6 +242,11 @@ def read_log(
         ``time_tolerance * median_step`` of the median step. Default 1e-3.
     min_rows : int, optional
         Fewest samples accepted in the result (at least 2). Default 10.
+    time_unit : {"auto", "s", "ms", "us", "ns"}, optional
+        Unit of the time column. "auto" (default): seconds, unless the first
+        time stamp is as large as a UNIX epoch time in ns, us, ms or s
+        (:data:`_EPOCH_UNIT_THRESHOLDS`); the unit assumed is then reported in
+        :attr:`LoggedData.time_unit_note`. The returned time is in seconds.
 
     Returns
     -------
@@ -225,6 +269,8 @@ def read_log(
         An argument is invalid (e.g. an unknown ``voltage_timing``).
     """
     period = _check_arguments(sample_period, voltage_timing, time_tolerance, min_rows)
+    if time_unit != "auto" and time_unit not in TIME_UNITS:
+        raise ParameterError(f"time_unit={time_unit!r}: use auto, {', '.join(TIME_UNITS)}")
     label = os.fspath(path)
     file = Path(path)
     _csv.check_file(file, label)
@@ -244,8 +290,12 @@ def read_log(
             _check_finite(values[1:], name, label, lambda i: source.where(i + 1))
         else:
             _check_finite(values, name, label, source.where)
-    time = columns[TIME_COLUMN]
-    median_step = _check_time(time, time_tolerance, label, source.where)
+    for name, values in columns.items():
+        if name.startswith(("u_", "i_")):
+            _check_magnitude(values, name, label, source.where)
+    time, relative, note = _time_in_seconds(columns[TIME_COLUMN], time_unit, source, label)
+    median_step = _check_time(relative, time_tolerance, label, source.where,
+                              relative_to_first=relative is not time)
     if period is not None:
         if abs(period - median_step) > time_tolerance * median_step:
             raise InputDataError(
@@ -254,7 +304,7 @@ def read_log(
                 f"(relative tolerance {time_tolerance:g})"
             )
     else:
-        period = float(time[-1] - time[0]) / (rows - 1)
+        period = float(relative[-1] - relative[0]) / (rows - 1)
 
     if phases:
         voltage = _clarke_stack(columns["u_a"], columns["u_b"], columns["u_c"])
@@ -273,7 +323,49 @@ def read_log(
         measured_speed_rpm=None if speed is None else _owned(speed),
         sample_period=period,
         source=label,
+        time_unit_note=note,
     )
+
+
+def check_sample_period_plausible(period: float) -> str | None:
+    """A warning (str) when ``period`` (s) is outside :data:`PLAUSIBLE_SAMPLE_PERIOD`."""
+    low, high = PLAUSIBLE_SAMPLE_PERIOD
+    if low <= period <= high:
+        return None
+    return (f"sample period {period:.6g} s is implausible for a drive's current sampling "
+            f"(expected {low:g} to {high:g} s); check the time column and --time-unit")
+
+
+def _time_in_seconds(values: FloatArray, time_unit: str, source: _Source,
+                     label: str) -> tuple[FloatArray, FloatArray, str]:
+    """The time column in seconds: (absolute, relative for the checks, note).
+
+    For small time stamps ``relative`` is ``absolute`` itself. For large ones
+    (epoch) it is the exact offset from the first row, s.
+    """
+    first = abs(float(values[0]))
+    unit, note = time_unit, ""
+    if time_unit == "auto":
+        unit = "s"
+        for threshold, name in _EPOCH_UNIT_THRESHOLDS:
+            if first >= threshold:
+                unit = name
+                words = {"s": "seconds", "ms": "milliseconds", "us": "microseconds",
+                         "ns": "nanoseconds"}[name]
+                note = (f"time column {TIME_COLUMN!r} read as UNIX epoch {words} (from the "
+                        f"size of its first value, {float(values[0]):.6g}; --time-unit "
+                        "to choose)")
+                break
+    elif time_unit != "s":
+        note = f"time column {TIME_COLUMN!r} read in {time_unit} (time_unit)"
+    scale = TIME_UNITS[unit]
+    absolute = values * scale if scale != 1.0 else values
+    if first < _EXACT_TIME_FROM:
+        return absolute, absolute, note
+    offsets = source.exact_offsets(TIME_COLUMN)
+    if offsets is None:
+        offsets = values - values[0]
+    return absolute, offsets * scale, note
 
 
 # --------------------------------------------------------------------------- checks
@@ -332,17 +424,36 @@ def _check_finite(values: FloatArray, name: str, label: str, where: Callable[[in
     raise InputDataError(f"{label}: column {name!r}, {where(index)}: value is {what}")
 
 
+def _check_magnitude(values: FloatArray, name: str, label: str,
+                     where: Callable[[int], str]) -> None:
+    """Reject voltages and currents beyond any drive (a corrupt or mis-scaled log)."""
+    voltage = name.startswith("u_")
+    limit = MAX_ABS_VOLTAGE if voltage else MAX_ABS_CURRENT
+    beyond = np.flatnonzero(np.abs(values) > limit)
+    if beyond.size:
+        index = int(beyond[0])
+        unit, constant = ("V", "MAX_ABS_VOLTAGE") if voltage else ("A", "MAX_ABS_CURRENT")
+        raise InputDataError(
+            f"{label}: column {name!r}, {where(index)}: value {values[index]:.6g} {unit} is "
+            f"beyond any drive (limit {limit:g} {unit}, imekf.io.logs.{constant}); a corrupt "
+            "or wrongly scaled log?"
+        )
+
+
 def _check_time(
-    time: FloatArray, tolerance: float, label: str, where: Callable[[int], str]
+    time: FloatArray, tolerance: float, label: str, where: Callable[[int], str],
+    relative_to_first: bool = False,
 ) -> float:
     """Require strictly increasing, uniformly sampled times; return the median step (s)."""
     steps = np.diff(time)
     not_increasing = np.flatnonzero(steps <= 0.0)
+    after = " after the first row" if relative_to_first else ""
     if not_increasing.size:
         i = int(not_increasing[0])
         raise InputDataError(
-            f"{label}: column {TIME_COLUMN!r}, {where(i + 1)}: time {time[i + 1]:.10g} s is "
-            f"not after the previous row's {time[i]:.10g} s (time must be strictly increasing)"
+            f"{label}: column {TIME_COLUMN!r}, {where(i + 1)}: time {time[i + 1]:.10g} s"
+            f"{after} is not after the previous row's {time[i]:.10g} s (time must be "
+            "strictly increasing)"
         )
     median = float(np.median(steps))
     uneven = np.flatnonzero(np.abs(steps - median) > tolerance * median)
@@ -454,6 +565,11 @@ class _Source:
         """Read the ``wanted`` columns as float64 arrays (possibly read-only views)."""
         raise NotImplementedError
 
+    def exact_offsets(self, name: str) -> FloatArray | None:
+        """Column ``name`` minus its first value, computed without float64 rounding of
+        the large stamps (in the column's unit), or None when it cannot be done better."""
+        return None
+
 
 class _CsvSource(_Source):
     def __init__(self, path: Path, label: str) -> None:
@@ -474,6 +590,17 @@ class _CsvSource(_Source):
             name: np.asarray(table.column(f"c{position}").to_numpy(), dtype=np.float64)
             for name, position in zip(wanted, positions, strict=True)
         }
+
+    def exact_offsets(self, name: str) -> FloatArray | None:
+        position = self.names.index(name)
+        table = pacsv.read_csv(
+            str(self.path),
+            read_options=pacsv.ReadOptions(column_names=_csv.generated_names(len(self.names)),
+                                           skip_rows=1, block_size=4 << 20),
+            convert_options=pacsv.ConvertOptions(
+                include_columns=[f"c{position}"], column_types={f"c{position}": pa.string()}),
+        )
+        return _exact_decimal_offsets(table.column(0))
 
 
 class _ParquetSource(_Source):
@@ -498,6 +625,17 @@ class _ParquetSource(_Source):
             raise InputDataError(f"{self.label}: cannot read as Parquet: {exc}") from None
         return {name: self._to_float(table.column(i), name) for i, name in enumerate(wanted)}
 
+    def exact_offsets(self, name: str) -> FloatArray | None:
+        raw = self._raw[self.names.index(name)]
+        column = self._file.read(columns=[raw]).column(0)
+        kind = column.type
+        if pa.types.is_timestamp(kind) or pa.types.is_integer(kind):
+            ints = np.asarray(column.cast(pa.int64()).to_numpy(), dtype=np.int64)
+            return (ints - ints[0]).astype(np.float64)
+        if pa.types.is_string(kind) or pa.types.is_large_string(kind):
+            return _exact_decimal_offsets(column)
+        return None
+
     def _to_float(self, column: pa.ChunkedArray, name: str) -> FloatArray:
         """Convert a Parquet column to float64, locating nulls and non-numbers."""
         prefix = f"{self.label}: column {name!r}"
@@ -519,6 +657,35 @@ class _ParquetSource(_Source):
         ):
             raise InputDataError(f"{prefix}: has type {kind}, expected numbers")
         return np.asarray(column.cast(pa.float64()).to_numpy(), dtype=np.float64)
+
+
+_DECIMAL = r"^\s*(?P<sign>[+-]?)(?P<whole>\d+)(?:\.(?P<fraction>\d*))?\s*$"
+
+
+def _exact_decimal_offsets(column: pa.ChunkedArray) -> FloatArray | None:
+    """Offsets from the first value of decimal strings, whole and fractional parts apart.
+
+    ``"1700000000.0001"`` minus ``"1700000000.0000"`` is 1e-4 exactly, where
+    float64 of the stamps is only good to 2.4e-7. None when a value is not a
+    plain decimal (e.g. ``1.7e9``) or its whole part exceeds 18 digits.
+    """
+    parts = pc.extract_regex(column, _DECIMAL)
+    if parts.null_count:
+        return None
+    whole_text = pc.struct_field(parts, "whole")
+    if int(pc.max(pc.utf8_length(whole_text)).as_py() or 0) > 18:
+        return None
+    sign = np.where(np.asarray(pc.equal(pc.struct_field(parts, "sign"), "-")), -1, 1)
+    whole = np.asarray(pc.cast(whole_text, pa.int64()).to_numpy(), dtype=np.int64)
+    fraction_text = pc.struct_field(parts, "fraction")
+    fraction_text = pc.if_else(pc.equal(fraction_text, ""), "0", fraction_text)
+    fraction = np.asarray(
+        pc.cast(pc.binary_join_element_wise("0", fraction_text, "."), pa.float64()).to_numpy(),
+        dtype=np.float64,
+    )
+    whole = sign * whole
+    fraction = sign * fraction
+    return (whole - whole[0]).astype(np.float64) + (fraction - fraction[0])
 
 
 def _owned(values: np.ndarray) -> FloatArray:

@@ -8,8 +8,12 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.backend_bases import FigureCanvasBase  # noqa: E402
 
 from imekf.io.atomic import atomic_write  # noqa: E402
+
+FIGURE_SUFFIXES = tuple(sorted("." + k for k in FigureCanvasBase.get_supported_filetypes()))
+"""File suffixes matplotlib can save a figure as (``.png``, ``.pdf``, ``.svg``, ...)."""
 
 
 def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
@@ -21,4 +25,4 @@ def save_figure(fig, path: str | Path, dpi: int = 120) -> Path:
     return path
 
 
-__all__ = ["plt", "save_figure"]
+__all__ = ["FIGURE_SUFFIXES", "plt", "save_figure"]

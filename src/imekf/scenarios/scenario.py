@@ -19,7 +19,6 @@ from imekf.motor.parameters import MotorParameters
 from imekf.simulation.drive import DriveConfig, DriveResult, simulate_drive
 from imekf.simulation.profiles import Profile
 
-
 MAX_RUN_SAMPLES = 10**8
 """Most sample periods one run may have: 10^4 s at 100 us. Every sample keeps about
 40 float64 traces (about 320 bytes), so this is some 32 GB: a longer run is refused

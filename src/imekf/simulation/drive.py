@@ -297,6 +297,15 @@ class DriveConfig:
         return float(limit_voltage(2.0 * u_dc, 0.0, u_dc)[0])
 
 
+RUNAWAY_SPEED_FACTOR = 1.5
+"""A run whose true speed exceeds this factor times its largest speed reference
+has failed it (:attr:`DriveResult.runaway`). The project's choice: a drive's
+overspeed trip is typically set 10 to 50 % above the top speed; 1.5 is the
+lenient end, so that only a true runaway (not a transient overshoot) is flagged."""
+RUNAWAY_MIN_LIMIT_RPM = 300.0
+"""Lowest runaway limit, rpm, for runs whose reference is zero or small."""
+
+
 @dataclass(frozen=True)
 class DriveResult:
     """A closed-loop run: one row per sample instant t_k = k T (N rows).
@@ -379,6 +388,43 @@ class DriveResult:
     def diverged(self) -> bool:
         """True when the run stopped early."""
         return self.diverged_at is not None
+
+    @property
+    def runaway_limit_rpm(self) -> float:
+        """Speed beyond which the run counts as a runaway, rpm.
+
+        ``RUNAWAY_SPEED_FACTOR`` (1.5) times the largest speed reference of
+        the run, but at least ``RUNAWAY_MIN_LIMIT_RPM`` (300 rpm, so that a
+        standstill or a slow reference does not flag a small overshoot).
+        """
+        reference = np.abs(self.speed_reference_rpm)
+        largest = float(reference.max()) if reference.size else 0.0
+        return max(RUNAWAY_SPEED_FACTOR * largest, RUNAWAY_MIN_LIMIT_RPM)
+
+    @property
+    def runaway(self) -> bool:
+        """True when the true speed left the reference far behind (the run failed it).
+
+        A drive whose estimator model is badly off (e.g. the model's stator
+        resistance 5 times and rotor resistance 0.2 times the real motor's)
+        can accelerate the motor to several times its reference while every
+        estimate looks fine; a real drive would trip on overspeed. Flagged when
+        ``max |speed_rpm| > runaway_limit_rpm``.
+        """
+        speed = np.abs(self.speed_rpm)
+        return bool(speed.size) and bool(np.nanmax(speed) > self.runaway_limit_rpm)
+
+    @property
+    def runaway_message(self) -> str | None:
+        """What ran away, where and when (rows counted from 1), or None."""
+        if not self.runaway:
+            return None
+        index = int(np.argmax(np.abs(self.speed_rpm) > self.runaway_limit_rpm))
+        peak = float(np.nanmax(np.abs(self.speed_rpm)))
+        return (f"the motor ran away: true speed {abs(self.speed_rpm[index]):.0f} rpm at row "
+                f"{index + 1} (t = {self.time[index]:.4g} s, rows counted from 1) exceeds "
+                f"{self.runaway_limit_rpm:.0f} rpm ({RUNAWAY_SPEED_FACTOR:g} x the largest "
+                f"reference), peak {peak:.0f} rpm; the estimator's motor model is likely off")
 
     @property
     def flux_magnitude(self) -> np.ndarray:

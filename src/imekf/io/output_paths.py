@@ -1,0 +1,193 @@
+"""Every output path of a command, resolved and checked before the work starts.
+
+A command names its inputs and then each file or folder it will write; each
+is checked at once, so that a bad ``--out`` or ``--plot`` fails in a
+millisecond with one message instead of after a long run, and nothing is
+written. Refused:
+
+- an output that is, or resolves to (symbolic links and hard links
+  included), one of the run's inputs, or another output of the same run;
+- an output file that is a folder, whose folder does not exist or is not a
+  folder, or whose name is longer than the file system allows;
+- a file suffix the writer does not know (e.g. a figure format);
+- a run folder that exists as a file, or whose files would replace an input.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+from imekf.errors import ImekfError
+
+__all__ = ["OutputPathError", "Outputs"]
+
+
+class OutputPathError(ImekfError, ValueError):
+    """An output path cannot or must not be written (names the option and the path)."""
+
+
+def _name_max(folder: Path) -> int:
+    """Longest file name (bytes) in ``folder``; 255 where the system does not say."""
+    try:
+        return int(os.pathconf(folder, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        return 255
+
+
+def _identity(path: Path) -> tuple[str, tuple[int, int] | None]:
+    """The real path (links resolved) and (device, inode) of an existing file."""
+    real = os.path.realpath(path)
+    try:
+        st = os.stat(real)
+        return real, (st.st_dev, st.st_ino)
+    except OSError:
+        return real, None
+
+
+class Outputs:
+    """Checks the output paths of one command against its inputs and each other.
+
+    Parameters
+    ----------
+    inputs : iterable of path or None
+        The files the command reads (None entries, e.g. a preset name that is
+        not a file, are skipped; paths that do not exist are kept by name).
+
+    Examples
+    --------
+    >>> outputs = Outputs(["log.csv", "motor.toml"])          # doctest: +SKIP
+    >>> out = outputs.file("log.csv", "--out", (".csv",))     # doctest: +SKIP
+    OutputPathError: --out log.csv: is an input of this run (log.csv); ...
+    """
+
+    def __init__(self, inputs: Iterable[str | os.PathLike[str] | None]) -> None:
+        self._inputs: list[tuple[str, str, tuple[int, int] | None]] = []
+        for item in inputs:
+            if item is None:
+                continue
+            path = Path(item)
+            real, key = _identity(path)
+            self._inputs.append((str(item), real, key))
+        self._outputs: list[tuple[str, str, str]] = []
+
+    def _clash(self, path: Path, option: str) -> None:
+        real, key = _identity(path)
+        for label, input_real, input_key in self._inputs:
+            if real == input_real or (key is not None and key == input_key):
+                raise OutputPathError(
+                    f"{option} {path}: is an input of this run ({label}); refusing to "
+                    "overwrite it, choose another output name"
+                )
+        for label, other_option, output_real in self._outputs:
+            if real == output_real:
+                raise OutputPathError(
+                    f"{option} {path}: is also the output of {other_option} ({label}); "
+                    "give each output its own name"
+                )
+        self._outputs.append((str(path), option, real))
+
+    def file(self, path: str | os.PathLike[str], option: str,
+             suffixes: Sequence[str] | None = None) -> Path:
+        """Check a file the command will write; return it as a Path.
+
+        Parameters
+        ----------
+        path : path
+            The output file.
+        option : str
+            The command-line option or label that named it, for messages.
+        suffixes : sequence of str, optional
+            Accepted suffixes, lower case with the dot (e.g. ``(".csv", ".parquet")``).
+
+        Raises
+        ------
+        OutputPathError
+            For any of the cases listed in the module docstring.
+        """
+        text = os.fspath(path)
+        if not text.strip():
+            raise OutputPathError(f"{option}: empty file name")
+        target = Path(text)
+        if suffixes is not None and target.suffix.lower() not in suffixes:
+            shown = repr(target.suffix) if target.suffix else "no suffix"
+            raise OutputPathError(
+                f"{option} {text}: unknown format ({shown}); use one of {', '.join(suffixes)}"
+            )
+        if target.is_dir():
+            raise OutputPathError(f"{option} {text}: is a folder, expected a file name")
+        real = Path(os.path.realpath(target))
+        folder = real.parent
+        if not folder.exists():
+            raise OutputPathError(
+                f"{option} {text}: the folder {target.parent} does not exist (create it first)"
+            )
+        if not folder.is_dir():
+            raise OutputPathError(f"{option} {text}: {target.parent} is not a folder")
+        limit = _name_max(folder)
+        if len(os.fsencode(real.name)) > limit:
+            raise OutputPathError(
+                f"{option} {text}: the file name is {len(os.fsencode(real.name))} bytes long, "
+                f"the file system allows {limit}"
+            )
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise OutputPathError(f"{option} {text}: cannot write in the folder {target.parent}")
+        self._clash(target, option)
+        return target
+
+    def folder(self, path: str | os.PathLike[str], option: str,
+               files: Sequence[str] = ()) -> Path:
+        """Check a run folder the command will create or fill; return it as a Path.
+
+        The folder may exist (its listed ``files`` are then replaced) or not
+        (it is created, with missing parents, when the results are written).
+
+        Parameters
+        ----------
+        path : path
+            The output folder.
+        option : str
+            The option that named it, for messages.
+        files : sequence of str
+            Names of the files the command will write in it (each is checked
+            like an output file).
+
+        Raises
+        ------
+        OutputPathError
+            The path is an existing file, lies under a file, is too long, or
+            one of its files is an input of the run.
+        """
+        text = os.fspath(path)
+        if not text.strip():
+            raise OutputPathError(f"{option}: empty folder name")
+        target = Path(text)
+        if target.exists() and not target.is_dir():
+            raise OutputPathError(
+                f"{option} {text}: is an existing file, expected a folder for the run's files"
+            )
+        ancestor = Path(os.path.realpath(target))
+        while not ancestor.exists():
+            limit = _name_max(ancestor.parent) if ancestor.parent.exists() else 255
+            if len(os.fsencode(ancestor.name)) > limit:
+                raise OutputPathError(
+                    f"{option} {text}: the name {ancestor.name[:20]}... is "
+                    f"{len(os.fsencode(ancestor.name))} bytes long, the file system allows "
+                    f"{limit}"
+                )
+            ancestor = ancestor.parent
+        if not ancestor.is_dir():
+            raise OutputPathError(f"{option} {text}: {ancestor} is a file, not a folder")
+        if not os.access(ancestor, os.W_OK | os.X_OK):
+            raise OutputPathError(f"{option} {text}: cannot write in the folder {ancestor}")
+        self._clash(target, option)
+        for name in files:
+            real, key = _identity(target / name)
+            for label, input_real, input_key in self._inputs:
+                if real == input_real or (key is not None and key == input_key):
+                    raise OutputPathError(
+                        f"{option} {text}: the run writes {name} there, which is an input of "
+                        f"this run ({label}); choose another folder"
+                    )
+        return target
