@@ -181,7 +181,7 @@ def _shortened(scenario, duration: float):
 
 def _runaway_status(result) -> int:
     """Exit status 1 (with one line on stderr) when the drive ran away from its reference."""
-    if not result.runaway:
+    if not result.failed_reference:
         return 0
     import sys
 

@@ -667,16 +667,17 @@ def _exact_decimal_offsets(column: pa.ChunkedArray) -> FloatArray | None:
 
     ``"1700000000.0001"`` minus ``"1700000000.0000"`` is 1e-4 exactly, where
     float64 of the stamps is only good to 2.4e-7. None when a value is not a
-    plain decimal (e.g. ``1.7e9``) or its whole part exceeds 18 digits.
+    plain decimal (e.g. ``1.7e9``) or its whole part does not fit an int64.
     """
     parts = pc.extract_regex(column, _DECIMAL)
     if parts.null_count:
         return None
     whole_text = pc.struct_field(parts, "whole")
-    if int(pc.max(pc.utf8_length(whole_text)).as_py() or 0) > 18:
-        return None
     sign = np.where(np.asarray(pc.equal(pc.struct_field(parts, "sign"), "-")), -1, 1)
-    whole = np.asarray(pc.cast(whole_text, pa.int64()).to_numpy(), dtype=np.int64)
+    try:
+        whole = np.asarray(pc.cast(whole_text, pa.int64()).to_numpy(), dtype=np.int64)
+    except pa.ArrowInvalid:  # beyond int64 (19 digits)
+        return None
     fraction_text = pc.struct_field(parts, "fraction")
     fraction_text = pc.if_else(pc.equal(fraction_text, ""), "0", fraction_text)
     fraction = np.asarray(

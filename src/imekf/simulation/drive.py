@@ -304,6 +304,12 @@ overspeed trip is typically set 10 to 50 % above the top speed; 1.5 is the
 lenient end, so that only a true runaway (not a transient overshoot) is flagged."""
 RUNAWAY_MIN_LIMIT_RPM = 300.0
 """Lowest runaway limit, rpm, for runs whose reference is zero or small."""
+TRACKING_LIMIT_FRACTION = 0.5
+"""A run whose true speed ends (mean over the last ``FINAL_WINDOW_FRACTION``) further
+from its reference than this fraction of the largest reference (at least
+``RUNAWAY_MIN_LIMIT_RPM / RUNAWAY_SPEED_FACTOR``) failed it."""
+FINAL_WINDOW_FRACTION = 0.1
+"""Final part of a run over which the speed error is judged (last 10 %)."""
 
 
 @dataclass(frozen=True)
@@ -415,16 +421,57 @@ class DriveResult:
         return bool(speed.size) and bool(np.nanmax(speed) > self.runaway_limit_rpm)
 
     @property
+    def final_speed_error_rpm(self) -> float:
+        """Mean |true speed - reference| over the last ``FINAL_WINDOW_FRACTION`` of the run, rpm."""
+        n = self.speed_rpm.shape[0]
+        if n == 0:
+            return 0.0
+        start = int(n * (1.0 - FINAL_WINDOW_FRACTION))
+        error = np.abs(self.speed_rpm[start:] - self.speed_reference_rpm[start:])
+        return float(np.mean(error))
+
+    @property
+    def failed_reference(self) -> bool:
+        """True when the run ran away (:attr:`runaway`) or ended far from its reference.
+
+        "Far": the mean |true speed - reference| over the last
+        ``FINAL_WINDOW_FRACTION`` (10 %) of the run exceeds
+        ``TRACKING_LIMIT_FRACTION`` (0.5) of the largest reference (at least
+        200 rpm): a motor stalled or driven backwards by
+        its load. The shipped scenarios end within 90 rpm of their reference.
+        """
+        return self.runaway or self.final_speed_error_rpm > self._tracking_limit_rpm
+
+    @property
+    def _tracking_limit_rpm(self) -> float:
+        return TRACKING_LIMIT_FRACTION * self.runaway_limit_rpm / RUNAWAY_SPEED_FACTOR
+
+    @property
+    def verdict(self) -> str:
+        """"ok", "diverged" (stopped early), "runaway" or "failed-reference"."""
+        if self.runaway:
+            return "runaway"
+        if self.failed_reference:
+            return "failed-reference"
+        return "diverged" if self.diverged else "ok"
+
+    @property
     def runaway_message(self) -> str | None:
-        """What ran away, where and when (rows counted from 1), or None."""
-        if not self.runaway:
-            return None
-        index = int(np.argmax(np.abs(self.speed_rpm) > self.runaway_limit_rpm))
-        peak = float(np.nanmax(np.abs(self.speed_rpm)))
-        return (f"the motor ran away: true speed {abs(self.speed_rpm[index]):.0f} rpm at row "
-                f"{index + 1} (t = {self.time[index]:.4g} s, rows counted from 1) exceeds "
-                f"{self.runaway_limit_rpm:.0f} rpm ({RUNAWAY_SPEED_FACTOR:g} x the largest "
-                f"reference), peak {peak:.0f} rpm; the estimator's motor model is likely off")
+        """What failed the reference, where and when (rows counted from 1), or None."""
+        if self.runaway:
+            index = int(np.argmax(np.abs(self.speed_rpm) > self.runaway_limit_rpm))
+            peak = float(np.nanmax(np.abs(self.speed_rpm)))
+            return (f"the motor ran away: true speed {abs(self.speed_rpm[index]):.0f} rpm at "
+                    f"row {index + 1} (t = {self.time[index]:.4g} s, rows counted from 1) "
+                    f"exceeds {self.runaway_limit_rpm:.0f} rpm ({RUNAWAY_SPEED_FACTOR:g} x the "
+                    f"largest reference), peak {peak:.0f} rpm; the estimator's motor model is "
+                    "likely off")
+        if self.failed_reference:
+            return (f"the true speed ended {self.final_speed_error_rpm:.0f} rpm (mean over the "
+                    f"last {FINAL_WINDOW_FRACTION:.0%} of the run) from its reference, more "
+                    f"than {self._tracking_limit_rpm:.0f} rpm: stalled or driven by its load; "
+                    "the estimator's motor model is likely off")
+        return None
 
     @property
     def flux_magnitude(self) -> np.ndarray:
