@@ -1,0 +1,87 @@
+"""The command-line contract, checked for one bad input.
+
+Every bad input (a file, a TOML key, a flag, an output path) must give: exit
+status 2; exactly one line on stderr, starting ``error: `` and naming the file
+and the key or column; no traceback; no file created anywhere in the working
+folder; no file changed (compared by SHA-256).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import io
+import os
+from collections import Counter
+from pathlib import Path
+
+from imekf.cli.main import main
+
+CORPUS: Counter[str] = Counter()
+"""Bad inputs tried, by category (printed by tests/cli/test_contract_summary.py)."""
+
+
+def snapshot(folder: Path) -> dict[str, str]:
+    """SHA-256 of every file (hidden ones included) under ``folder``; links by target."""
+    state = {}
+    for root, dirs, files in os.walk(folder):
+        for name in dirs + files:
+            path = Path(root, name)
+            rel = str(path.relative_to(folder))
+            if path.is_symlink():
+                state[rel] = "link->" + os.readlink(path)
+            elif path.is_file():
+                state[rel] = hashlib.sha256(path.read_bytes()).hexdigest()
+            elif path.is_dir():
+                state[rel] = "dir"
+    return state
+
+
+def run_cli(argv: list[str]) -> tuple[int, str, str]:
+    """``main(argv)`` in-process: (status, stdout, stderr); argparse's exit is caught."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            status = main(argv)
+        except SystemExit as exc:  # argparse
+            status = exc.code if isinstance(exc.code, int) else 2
+    return status, out.getvalue(), err.getvalue()
+
+
+def assert_refused(argv: list[str], folder: Path, names: list[str], category: str,
+                   *, chdir: bool = True) -> str:
+    """Run ``argv`` and check the contract; return the error line.
+
+    Parameters
+    ----------
+    argv : list of str
+        The command line (without ``imekf``); relative paths are taken from
+        ``folder`` (the working directory during the call).
+    folder : Path
+        Where the inputs are and every output would go; must not change.
+    names : list of str
+        Words the error line must contain (the file, the key or column, the row).
+    category : str
+        Corpus category, for the count.
+    """
+    CORPUS[category] += 1
+    before = snapshot(folder)
+    cwd = os.getcwd()
+    if chdir:
+        os.chdir(folder)
+    try:
+        status, out, err = run_cli(argv)
+    finally:
+        os.chdir(cwd)
+    after = snapshot(folder)
+    lines = [line for line in err.splitlines() if line.strip()]
+    context = f"argv={argv}\nstderr={err!r}\nstdout={out[-500:]!r}"
+    assert status == 2, context
+    assert "Traceback" not in err, context
+    assert len(lines) == 1, context
+    assert lines[0].startswith("error: "), context
+    for word in names:
+        assert word in lines[0], f"{word!r} not named\n{context}"
+    assert after == before, f"files changed or created\n{context}\n" \
+        f"new: {sorted(set(after) - set(before))}"
+    return lines[0]
