@@ -239,7 +239,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             print(f"{'':16} {scenario_library_path(name)}")
         return 0
     scenario = load_scenario(args.scenario)
-    out = _check_run_folder(args.out or f"imekf-{scenario.name}",
+    out = _check_run_folder(args.out if args.out is not None else f"imekf-{scenario.name}",
                             [_file_input(args.scenario), _file_input(scenario.motor.source)])
     if args.sensored:
         scenario = scenario.with_drive(sensorless=False)
@@ -304,7 +304,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     scenario_names = args.scenarios or library_names()
     estimators = args.estimators or list(ESTIMATORS)
     for name in estimators:
-        check_estimator(name)
+        try:
+            check_estimator(name)
+        except ImekfError as exc:
+            raise ImekfError(f"--estimators {name}: {exc}") from None
     scenarios = [load_scenario(name) for name in scenario_names]
     inputs = [_file_input(n) for n in scenario_names] + [_file_input(s.motor.source)
                                                           for s in scenarios]

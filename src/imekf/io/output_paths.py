@@ -36,6 +36,25 @@ def _name_max(folder: Path) -> int:
         return 255
 
 
+def _check_name_lengths(text: str, option: str) -> None:
+    """Refuse a path with a component longer than the file system allows (checked by name,
+    before anything is looked up: the system would answer "File name too long")."""
+    parts = Path(text).parts
+    base = Path(os.path.abspath(text)).anchor or "/"
+    folder = Path(base)
+    for part in parts:
+        size = len(os.fsencode(part))
+        limit = _name_max(folder) if os.path.isdir(folder) else 255
+        if size > limit:
+            raise OutputPathError(
+                f"{option} {text[:60]}{'...' if len(text) > 60 else ''}: the name "
+                f"{part[:20]}... is {size} bytes long, the file system allows {limit}"
+            )
+        folder = folder / part
+    if len(os.fsencode(os.path.abspath(text))) >= 4096:
+        raise OutputPathError(f"{option} {text[:60]}...: the path is longer than 4096 bytes")
+
+
 def _identity(path: Path) -> tuple[str, tuple[int, int] | None]:
     """The real path (links resolved) and (device, inode) of an existing file."""
     real = os.path.realpath(path)
@@ -109,28 +128,24 @@ class Outputs:
         text = os.fspath(path)
         if not text.strip():
             raise OutputPathError(f"{option}: empty file name")
+        _check_name_lengths(text, option)
         target = Path(text)
+        if os.path.isdir(target):
+            raise OutputPathError(f"{option} {text}: is a folder, expected a file name")
         if suffixes is not None and target.suffix.lower() not in suffixes:
             shown = repr(target.suffix) if target.suffix else "no suffix"
             raise OutputPathError(
                 f"{option} {text}: unknown format ({shown}); use one of {', '.join(suffixes)}"
             )
-        if target.is_dir():
-            raise OutputPathError(f"{option} {text}: is a folder, expected a file name")
         real = Path(os.path.realpath(target))
         folder = real.parent
-        if not folder.exists():
+        if not os.path.exists(folder):
             raise OutputPathError(
                 f"{option} {text}: the folder {target.parent} does not exist (create it first)"
             )
-        if not folder.is_dir():
+        if not os.path.isdir(folder):
             raise OutputPathError(f"{option} {text}: {target.parent} is not a folder")
-        limit = _name_max(folder)
-        if len(os.fsencode(real.name)) > limit:
-            raise OutputPathError(
-                f"{option} {text}: the file name is {len(os.fsencode(real.name))} bytes long, "
-                f"the file system allows {limit}"
-            )
+        _check_name_lengths(str(real), option)  # a link may point to a longer name
         if not os.access(folder, os.W_OK | os.X_OK):
             raise OutputPathError(f"{option} {text}: cannot write in the folder {target.parent}")
         self._clash(target, option)
@@ -162,22 +177,16 @@ class Outputs:
         text = os.fspath(path)
         if not text.strip():
             raise OutputPathError(f"{option}: empty folder name")
+        _check_name_lengths(text, option)
         target = Path(text)
-        if target.exists() and not target.is_dir():
+        if os.path.lexists(target) and not os.path.isdir(target):
             raise OutputPathError(
                 f"{option} {text}: is an existing file, expected a folder for the run's files"
             )
         ancestor = Path(os.path.realpath(target))
-        while not ancestor.exists():
-            limit = _name_max(ancestor.parent) if ancestor.parent.exists() else 255
-            if len(os.fsencode(ancestor.name)) > limit:
-                raise OutputPathError(
-                    f"{option} {text}: the name {ancestor.name[:20]}... is "
-                    f"{len(os.fsencode(ancestor.name))} bytes long, the file system allows "
-                    f"{limit}"
-                )
+        while not os.path.lexists(ancestor):
             ancestor = ancestor.parent
-        if not ancestor.is_dir():
+        if not os.path.isdir(ancestor):
             raise OutputPathError(f"{option} {text}: {ancestor} is a file, not a folder")
         if not os.access(ancestor, os.W_OK | os.X_OK):
             raise OutputPathError(f"{option} {text}: cannot write in the folder {ancestor}")
