@@ -18,7 +18,7 @@ from pathlib import Path
 from imekf.cli.main import main
 
 CORPUS: Counter[str] = Counter()
-"""Bad inputs tried, by category (printed by tests/cli/test_contract_summary.py)."""
+"""Bad inputs tried in this process, by category (docs/cli-contract.md shows how to count)."""
 
 
 def snapshot(folder: Path) -> dict[str, str]:
