@@ -135,3 +135,36 @@ def test_savefig_infers_format_from_kept_suffix(tmp_path):
             figure.savefig(temp)
         assert (tmp_path / name).read_bytes().startswith(magic)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.pdf", "fig.png"]
+
+
+def _dead_pid() -> int:
+    """A process id that belongs to no running process."""
+    import subprocess
+    import sys
+
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()
+    return child.pid
+
+
+def test_stale_temporaries_of_dead_processes_are_swept(tmp_path):
+    dead = tmp_path / f".est.tmp-{_dead_pid()}-0123abcd.csv"
+    alive = tmp_path / f".est.tmp-{os.getppid()}-0123abcd.csv"    # a running process's
+    mine = tmp_path / f".other.tmp-{os.getpid()}-89abcdef.png"
+    unrelated = tmp_path / ".est.tmp-notapid.csv"
+    for path in (dead, alive, mine, unrelated):
+        path.write_text("x")
+    atomic_write_text(tmp_path / "est.csv", "new")
+    assert not dead.exists()
+    assert alive.exists() and mine.exists() and unrelated.exists()
+    assert (tmp_path / "est.csv").read_text() == "new"
+
+
+def test_temporary_name_fits_the_name_limit_for_any_legal_name(tmp_path):
+    limit = os.pathconf(tmp_path, "PC_NAME_MAX")
+    name = "n" * (limit - 4) + ".csv"  # the longest legal name
+    with atomic_write(tmp_path / name) as temp:
+        assert len(os.fsencode(temp.name)) <= limit
+        assert temp.suffix == ".csv" and f".tmp-{os.getpid()}-" in temp.name
+        temp.write_text("x")
+    assert (tmp_path / name).read_text() == "x"

@@ -498,3 +498,86 @@ def test_parquet_non_numeric_type(tmp_path):
     write_table(tmp_path / "log.parquet", {**columns, "i_beta": np.zeros(n, dtype=bool)})
     with pytest.raises(InputDataError, match="column 'i_beta': has type bool, expected numbers"):
         read_log(tmp_path / "log.parquet")
+
+
+# --------------------------------------------------------------------------- epoch time stamps
+
+EPOCH_S = 1_700_000_000
+
+
+def _epoch_csv(path, stamps: list[str], n: int) -> None:
+    columns = log_columns_for_epoch(n)
+    lines = ["t,u_alpha,u_beta,i_alpha,i_beta"]
+    for k in range(n):
+        lines.append(",".join([stamps[k]] + [repr(float(columns[c][k]))
+                                             for c in ("u_alpha", "u_beta", "i_alpha", "i_beta")]))
+    path.write_text("\n".join(lines) + "\n")
+
+
+def log_columns_for_epoch(n):
+    angle = 2 * math.pi * 50.0 * np.arange(n) * DT
+    return {"u_alpha": 300 * np.cos(angle), "u_beta": 300 * np.sin(angle),
+            "i_alpha": 5 * np.cos(angle - 0.4), "i_beta": 5 * np.sin(angle - 0.4)}
+
+
+@pytest.mark.parametrize("unit, stamp, words", [
+    ("s", lambda k: f"{EPOCH_S + k // 10000}.{k % 10000:04d}", "epoch seconds"),
+    ("ms", lambda k: f"{EPOCH_S * 1000 + k // 10}.{k % 10}", "epoch milliseconds"),
+    ("us", lambda k: f"{EPOCH_S * 10**6 + 100 * k}", "epoch microseconds"),
+    ("ns", lambda k: f"{EPOCH_S * 10**9 + 100_000 * k}", "epoch nanoseconds"),
+])
+def test_epoch_time_stamps_are_read_at_full_precision(tmp_path, unit, stamp, words):
+    # At 1.7e9 s a float64 is good to 2.4e-7 s, 0.24 % of the 1e-4 s sample period:
+    # read as floats these stamps fail the 1e-3 uniformity check.
+    n = 25_000  # crosses whole seconds (and 9999 -> 10000 in the fraction)
+    path = tmp_path / "epoch.csv"
+    _epoch_csv(path, [stamp(k) for k in range(n)], n)
+    data = read_log(path)
+    assert data.sample_period == pytest.approx(DT, rel=1e-9)
+    assert words in data.time_unit_note
+    assert data.time[0] == pytest.approx(EPOCH_S, rel=1e-12)
+    explicit = read_log(path, time_unit=unit)
+    assert explicit.sample_period == pytest.approx(DT, rel=1e-9)
+
+
+def test_epoch_nanoseconds_in_parquet_are_read_as_integers(tmp_path):
+    n = 2000
+    columns = log_columns_for_epoch(n)
+    stamps = EPOCH_S * 10**9 + 100_000 * np.arange(n, dtype=np.int64)
+    for t in (pa.array(stamps), pa.array(stamps).cast(pa.timestamp("ns"))):
+        pq.write_table(pa.table({"t": t, **columns}), tmp_path / "e.parquet")
+        data = read_log(tmp_path / "e.parquet")
+        assert "nanoseconds" in data.time_unit_note
+        assert data.sample_period == pytest.approx(DT, rel=1e-12)
+        assert data.time[0] == pytest.approx(EPOCH_S, rel=1e-15)
+
+
+def test_epoch_stamp_going_back_names_the_row(tmp_path):
+    n = 50
+    stamps = [f"{EPOCH_S}.{k:04d}" for k in range(n)]
+    stamps[20] = stamps[19]
+    _epoch_csv(tmp_path / "e.csv", stamps, n)
+    with pytest.raises(InputDataError, match=r"data row 21 \(line 22\).*after the first row"):
+        read_log(tmp_path / "e.csv")
+
+
+def test_small_time_stamps_stay_seconds_without_a_note(logs):
+    data = read_log(logs.write())
+    assert data.time_unit_note == ""
+
+
+def test_time_unit_scales_the_column(logs):
+    columns = logs.columns(20)
+    path = logs.write_cells(logs.cells({**columns, "t": columns["t"] * 1e6}))  # microseconds
+    data = read_log(path, time_unit="us")
+    assert data.sample_period == pytest.approx(DT, rel=1e-9)
+    np.testing.assert_allclose(data.time, columns["t"], rtol=1e-12, atol=1e-15)
+    assert "us" in data.time_unit_note
+
+
+@pytest.mark.parametrize("column, value", [("u_alpha", 1e300), ("i_beta", -2e5)])
+def test_absurd_voltage_or_current_is_named(logs, column, value):
+    columns = logs.columns(20)
+    columns[column][12] = value
+    with pytest.raises(InputDataError, match=rf"column '{column}', data row 13 .*beyond any drive"):
+        read_log(logs.write_cells(logs.cells(columns)))

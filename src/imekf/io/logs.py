@@ -643,6 +643,9 @@ class _ParquetSource(_Source):
             index = int(np.argmax(pc.is_null(column).to_numpy(zero_copy_only=False)))
             raise InputDataError(f"{prefix}, {self.where(index)}: value is missing (null)")
         kind = column.type
+        if pa.types.is_timestamp(kind):  # epoch stamps in the type's unit (auto detects it)
+            column = column.cast(pa.int64())
+            kind = column.type
         if pa.types.is_dictionary(kind):
             column = column.cast(kind.value_type)
             kind = column.type
@@ -656,7 +659,8 @@ class _ParquetSource(_Source):
             pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_decimal(kind)
         ):
             raise InputDataError(f"{prefix}: has type {kind}, expected numbers")
-        return np.asarray(column.cast(pa.float64()).to_numpy(), dtype=np.float64)
+        # unsafe: int64 nanosecond stamps beyond 2**53 are rounded (exact_offsets keeps them)
+        return np.asarray(pc.cast(column, pa.float64(), safe=False).to_numpy(), dtype=np.float64)
 
 
 _DECIMAL = r"^\s*(?P<sign>[+-]?)(?P<whole>\d+)(?:\.(?P<fraction>\d*))?\s*$"
