@@ -248,3 +248,26 @@ def test_runs_uncompiled():
         assert done.returncode == 0, done.stderr
         outputs.append(np.array(done.stdout.split(), dtype=float))
     assert np.allclose(outputs[0], outputs[1], rtol=1e-6, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- runaway verdict
+
+
+def test_runaway_of_a_badly_wrong_estimator_model_is_flagged(loaded_motor):
+    """Model Rs x5, Rr x0.2 of the real motor, half rated load: the motor runs away
+    (thousands of rpm, backwards) while the estimates look steady; the result says so."""
+    m = loaded_motor
+    model = m.with_changes(stator_resistance=5 * m.stator_resistance,
+                           rotor_resistance=0.2 * m.rotor_resistance)
+    reference = Profile.ramp(0.4, 1.0, 0.0, 1400.0)
+    bad = simulate_drive(m, DriveConfig(), reference, 0.5 * m.rated_torque, 1.5,
+                         model_motor=model, raise_on_divergence=False)
+    assert not bad.diverged
+    assert np.abs(bad.speed_rpm).max() > 2 * 1400.0
+    assert bad.runaway and bad.failed_reference and bad.verdict == "runaway"
+    assert bad.runaway_limit_rpm == pytest.approx(drive_module.RUNAWAY_SPEED_FACTOR * 1400.0)
+    assert "ran away" in bad.runaway_message and "rows counted from 1" in bad.runaway_message
+    good = simulate_drive(m, DriveConfig(), reference, 0.5 * m.rated_torque, 1.5,
+                          raise_on_divergence=False)
+    assert good.verdict == "ok" and not good.runaway and good.runaway_message is None
+    assert good.final_speed_error_rpm < 50.0
