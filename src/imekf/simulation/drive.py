@@ -651,7 +651,8 @@ def simulate_drive(
         rows = diverged_at
         what = ("the plant state is not finite" if status == loop.PLANT_NOT_FINITE
                 else f"{config.estimator}: {ekf_kernel.status_message(status)}")
-        message = f"drive diverged at sample {index} (t = {index * T:.6g} s): {what}"
+        message = (f"drive diverged at row {index + 1} (rows counted from 1; "
+                   f"t = {index * T:.6g} s): {what}")
         if raise_on_divergence:
             raise DivergenceError(message, sample_index=diverged_at, time=index * T)
     return _result(log[:rows], T, plant_motor, config, diverged_at, message)
