@@ -134,7 +134,9 @@ def test_divergence_is_reported_with_index_and_time(loaded_motor, rated_load_log
         run_ekf(loaded_motor, voltage, bad)
     assert info.value.sample_index == 1234
     assert info.value.time == pytest.approx(1234e-4)
-    assert "sample 1234" in str(info.value) and "t = 0.1234 s" in str(info.value)
+    # sample index 1234 (from 0) is row 1235 (rows counted from 1, as the log reader does)
+    assert "row 1235 (rows counted from 1" in str(info.value)
+    assert "t = 0.1234 s" in str(info.value)
 
 
 def test_step_divergence_raises(loaded_motor):

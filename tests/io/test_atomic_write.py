@@ -168,3 +168,20 @@ def test_temporary_name_fits_the_name_limit_for_any_legal_name(tmp_path):
         assert temp.suffix == ".csv" and f".tmp-{os.getpid()}-" in temp.name
         temp.write_text("x")
     assert (tmp_path / name).read_text() == "x"
+
+
+def test_an_interrupt_right_after_the_temporary_is_created_leaves_nothing(tmp_path, monkeypatch):
+    """The window a signal hit in practice: the file exists, the writer has not begun."""
+    import imekf.io.atomic as atomic
+
+    real_close = os.close
+
+    def interrupted_close(fd):
+        real_close(fd)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(atomic.os, "close", interrupted_close)
+    with pytest.raises(KeyboardInterrupt), atomic_write(tmp_path / "out.csv"):
+        pass
+    monkeypatch.undo()
+    assert list(tmp_path.iterdir()) == []

@@ -185,7 +185,7 @@ ABSURD_EKF = EkfConfig(process_noise_speed=1e20)
 
 
 def test_divergence_raises_with_index_and_time(loaded_motor):
-    with pytest.raises(DivergenceError, match="sample") as info:
+    with pytest.raises(DivergenceError, match="rows counted from 1") as info:
         simulate_drive(loaded_motor, DriveConfig(ekf=ABSURD_EKF), 500.0, 0.0, 0.5)
     assert info.value.sample_index > 0
     assert info.value.time == pytest.approx(info.value.sample_index * T)
@@ -196,7 +196,7 @@ def test_divergence_as_a_result(loaded_motor):
                        raise_on_divergence=False)
     assert r.diverged and r.diverged_at > 0
     assert len(r.time) == r.diverged_at
-    assert f"sample {r.diverged_at}" in r.divergence_message
+    assert f"row {r.diverged_at + 1} (rows counted from 1" in r.divergence_message
     assert np.all(np.isfinite(r.estimated_flux))
 
 

@@ -114,22 +114,26 @@ def sweep_stale_temporaries(folder: str | os.PathLike[str]) -> list[Path]:
     return removed
 
 
-def _create_temp(target: Path) -> Path:
-    """Create an empty, exclusively owned temporary file next to ``target``.
+def _new_temp_names(target: Path) -> Iterator[Path]:
+    """Candidate temporary names next to ``target`` (100 tries)."""
+    for _ in range(100):
+        yield target.with_name(_temp_name(target))
+    raise FileExistsError(errno.EEXIST, "could not find a free temporary name", str(target))
+
+
+def _create(candidate: Path) -> bool:
+    """Create ``candidate`` empty and exclusively; False if the name is taken.
 
     ``os.open`` with mode 0o666 lets the process umask decide the permissions,
     like an ordinary ``open(target, "w")`` would (``tempfile.mkstemp`` would
     force 0o600 onto the final file).
     """
-    for _ in range(100):
-        candidate = target.with_name(_temp_name(target))
-        try:
-            fd = os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        except FileExistsError:
-            continue
-        os.close(fd)
-        return candidate
-    raise FileExistsError(errno.EEXIST, "could not find a free temporary name", str(target))
+    try:
+        fd = os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except FileExistsError:
+        return False
+    os.close(fd)
+    return True
 
 
 def _fsync_path(path: Path, *, directory: bool = False) -> None:
@@ -192,8 +196,15 @@ def atomic_write(path: str | os.PathLike[str], *, durable: bool = True) -> Itera
     """
     target = _resolve_target(path)
     sweep_stale_temporaries(target.parent)
-    temp = _create_temp(target)
+    temp: Path | None = None
     try:
+        # The name is bound before the file exists, so that an exception at any point
+        # (a signal arriving as KeyboardInterrupt included) finds the file to remove.
+        for temp in _new_temp_names(target):
+            if _create(temp):
+                break
+            temp = None
+        assert temp is not None
         yield temp
         with contextlib.suppress(FileNotFoundError):
             # Keep the permissions of the file being replaced (e.g. a private 0o600 file).
@@ -202,8 +213,9 @@ def atomic_write(path: str | os.PathLike[str], *, durable: bool = True) -> Itera
             _fsync_path(temp)
         os.replace(temp, target)
     except BaseException:
-        with contextlib.suppress(OSError):
-            temp.unlink()
+        if temp is not None:
+            with contextlib.suppress(OSError):
+                temp.unlink()
         raise
     if durable:
         _fsync_path(target.parent, directory=True)
