@@ -157,15 +157,11 @@ def _print_files(files: dict) -> None:
         print(f"  {label:18} {path}")
 
 
-RUN_FILES = ("traces.csv", "metrics.json", "flux_steady.png", "flux_steady_with_truth.png",
-             "speed.png", "speed_with_truth.png", "overview.png")
-"""The files :func:`imekf.reports.run_report.write_run` writes into a run folder."""
-
-
 def _check_run_folder(path, inputs) -> Path:
     from imekf.io.output_paths import Outputs
+    from imekf.reports.run_report import RUN_FILES
 
-    return Outputs(inputs).folder(path, "--out", RUN_FILES)
+    return Outputs(inputs).folder(path, "--out", list(RUN_FILES.values()))
 
 
 def _shortened(scenario, duration: float):

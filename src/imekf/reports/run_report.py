@@ -49,6 +49,15 @@ def scenario_settings(scenario: Scenario, result: DriveResult) -> dict:
     }
 
 
+RUN_FILES = {
+    "traces": "traces.csv", "flux": "flux_steady.png",
+    "flux_with_truth": "flux_steady_with_truth.png", "speed": "speed.png",
+    "speed_with_truth": "speed_with_truth.png", "overview": "overview.png",
+    "metrics": "metrics.json",
+}
+"""The files :func:`write_run` writes into a run folder (label: name)."""
+
+
 def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
               extra: dict | None = None, speed_plot_until: float | None = None) -> dict:
     """Write ``traces.csv``, ``metrics.json`` and the figures of a run into ``out_dir``.
@@ -64,18 +73,19 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     title = f"{scenario.name}: {scenario.motor.name}, " + (
         "sensorless (EKF)" if result.config.sensorless else "sensored")
     files = {
-        "traces": write_table(out / "traces.csv", drive_traces(result)),
-        "flux": plot_flux_steady(result, out / "flux_steady.png",
+        "traces": write_table(out / RUN_FILES["traces"], drive_traces(result)),
+        "flux": plot_flux_steady(result, out / RUN_FILES["flux"],
                                  title=f"{title}: estimated rotor flux, steady state"),
-        "flux_with_truth": plot_flux_steady(result, out / "flux_steady_with_truth.png",
+        "flux_with_truth": plot_flux_steady(result, out / RUN_FILES["flux_with_truth"],
                                             with_truth=True,
                                             title=f"{title}: rotor flux, estimated and true"),
-        "speed": plot_speed(result, out / "speed.png", with_truth=False, t_max=speed_plot_until,
+        "speed": plot_speed(result, out / RUN_FILES["speed"], with_truth=False,
+                            t_max=speed_plot_until,
                             title=f"{title}: estimated and measured speed"),
-        "speed_with_truth": plot_speed(result, out / "speed_with_truth.png", with_truth=True,
+        "speed_with_truth": plot_speed(result, out / RUN_FILES["speed_with_truth"], with_truth=True,
                                        t_max=speed_plot_until,
                                        title=f"{title}: speed, estimated over true"),
-        "overview": plot_overview(result, out / "overview.png", title=title),
+        "overview": plot_overview(result, out / RUN_FILES["overview"], title=title),
     }
     document = {
         "metrics": metrics,
@@ -92,7 +102,7 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     }
     if extra:
         document.update(extra)
-    files["metrics"] = out / "metrics.json"
+    files["metrics"] = out / RUN_FILES["metrics"]
     atomic_write_text(files["metrics"], json.dumps(_jsonable(document), indent=2, default=str))
     return {"metrics": metrics, "files": files}
 
