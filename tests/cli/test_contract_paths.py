@@ -130,7 +130,8 @@ def test_run_folders(folder, command, out, words):
 
 def test_run_folder_whose_files_would_replace_an_input(folder):
     (folder / "run").mkdir()
-    (folder / "run" / "metrics.json").write_text(MOTOR_FILE)   # a motor file, oddly named
+    (folder / "run" / "metrics.json").write_text(               # a motor file, oddly named
+        MOTOR_FILE.replace("[motor]\n", '[motor]\nsource = "data sheet"\n'))
     (folder / "s2.toml").write_text(SCENARIO_FILE.replace('"m.toml"', '"run/metrics.json"'))
     assert_refused(["simulate", "s2.toml", "--out", "run", "--no-progress"], folder,
                    ["--out run", "metrics.json", "input"], "paths: simulate --out")

@@ -223,7 +223,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from imekf.reports.run_report import metrics_table, write_run
-    from imekf.scenarios.scenario_file import load_scenario
+    from imekf.scenarios.scenario_file import load_scenario, scenario_input_files
 
     if args.list or args.scenario is None:
         from imekf.scenarios.scenario_file import library_names, scenario_library_path
@@ -236,7 +236,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         return 0
     scenario = load_scenario(args.scenario)
     out = _check_run_folder(args.out if args.out is not None else f"imekf-{scenario.name}",
-                            [_file_input(args.scenario), _file_input(scenario.motor.source)])
+                            scenario_input_files(args.scenario))
     if args.sensored:
         scenario = scenario.with_drive(sensorless=False)
     if args.duration is not None:
@@ -295,7 +295,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         plot_scenario,
     )
     from imekf.scenarios.batch import run_scenarios
-    from imekf.scenarios.scenario_file import library_names, load_scenario
+    from imekf.scenarios.scenario_file import library_names, load_scenario, scenario_input_files
 
     scenario_names = args.scenarios or library_names()
     estimators = args.estimators or list(ESTIMATORS)
@@ -305,8 +305,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         except ImekfError as exc:
             raise ImekfError(f"--estimators {name}: {exc}") from None
     scenarios = [load_scenario(name) for name in scenario_names]
-    inputs = [_file_input(n) for n in scenario_names] + [_file_input(s.motor.source)
-                                                          for s in scenarios]
+    inputs = [path for name in scenario_names for path in scenario_input_files(name)]
     figure_names = [f"{s.name}.png" for s in scenarios]
     out = Outputs(inputs).folder(args.out, "--out", ["comparison.csv", "comparison.md",
                                                      "comparison.json", *figure_names])

@@ -120,9 +120,7 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
     table = typed_values(raw, kinds, f"{where} [scenario]", required=("motor", "duration"))
     if "speed_reference" not in profiles:
         raise InputDataError(f"{where} [scenario]: missing key 'speed_reference'")
-    motor_ref = table["motor"]
-    if folder is not None and motor_ref.endswith(".toml") and not Path(motor_ref).is_absolute():
-        motor_ref = str(folder / motor_ref)
+    motor_ref = _motor_reference(table["motor"], folder)
     try:
         motor = load_motor(motor_ref)
     except ImekfError as exc:
@@ -160,6 +158,31 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
         )
     except ParameterError as exc:
         raise ParameterError(f"{where}: {exc}") from None
+
+
+def _motor_reference(ref: str, folder: Path | None) -> str:
+    """A scenario's motor: a preset name, or a .toml path relative to the scenario's folder."""
+    if folder is not None and ref.endswith(".toml") and not Path(ref).is_absolute():
+        return str(folder / ref)
+    return ref
+
+
+def scenario_input_files(name_or_path: str | Path) -> list[Path]:
+    """The user's files a scenario reads (its own file and a motor file), for output checks.
+
+    Shipped scenarios and preset motors are not files of the user's and are left out.
+    Call after :func:`load_scenario` succeeded (the document is known to be valid).
+    """
+    document, _, folder = read_named_toml(name_or_path, "imekf.scenarios", "library", "scenario")
+    if folder is None:
+        return []
+    files = [Path(name_or_path)]
+    ref = document.get("scenario", {}).get("motor")
+    if isinstance(ref, str):
+        motor = Path(_motor_reference(ref, folder))
+        if motor.is_file():
+            files.append(motor)
+    return files
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
