@@ -196,3 +196,26 @@ def test_csv_property_any_bad_cell_is_named_with_its_row(tmp_path_factory, colum
         # a time stamp far ahead: the next row is where time stops increasing
         words[-1] = f"data row {row + 1}"
     assert_refused(estimate(), folder, words, "log: values (generated)")
+
+
+@pytest.mark.parametrize("data, words", [
+    (("t," + ",".join(f"c{i}" for i in range(100_000)) + "\n0,1\n").encode(), ["'u_alpha'"]),
+    ((csv_text(good_rows()[:4]) + "0.0004," + "1" * 5_000_000 + "\n").encode(),
+     ["data row 5 (line 6)", "longer than"]),
+    (("t,u_alpha," + "x" * 5_000_000 + "\n").encode(), ["line 1", "CSV header"]),
+    (csv_text(good_rows()[:9]).encode(), ["9 data rows", "at least 10"]),
+])
+def test_csv_sizes(tmp_path, data, words):
+    (tmp_path / "log.csv").write_bytes(data)
+    assert_refused(estimate(), tmp_path, ["log.csv", *words], "log: sizes")
+
+
+def test_csv_with_a_byte_order_mark_and_crlf_line_ends_is_read(tmp_path, monkeypatch):
+    from contract_check import run_cli
+
+    text = csv_text(good_rows()).replace("\n", "\r\n")
+    (tmp_path / "log.csv").write_bytes(b"\xef\xbb\xbf" + text.encode())
+    monkeypatch.chdir(tmp_path)
+    status, out, err = run_cli(estimate())
+    assert status == 0, err
+    assert "samples 30" in out

@@ -278,7 +278,37 @@ def _explain(
                     f"{counts.group(1)} columns"
                 )
             return InputDataError(f"{label}: {where}: cannot parse the row: {message}")
+    if "straddl" in message:  # a row longer than pyarrow's block
+        where = _first_long_line(path, read.block_size)
+        return InputDataError(
+            f"{label}: {where}is longer than {read.block_size} bytes; a log row is a few "
+            "hundred bytes (a missing line break or a binary file?)"
+        )
     return InputDataError(f"{label}: cannot read as CSV: {message}")
+
+
+def _first_long_line(path: Path, limit: int) -> str:
+    """``"data row k (line n) "`` of the first line longer than ``limit`` bytes, or ``"a row "``."""
+    line_no, length, data_rows = 1, 0, 0
+    try:
+        with pa.input_stream(str(path), compression="detect") as stream:
+            while chunk := stream.read(_READ_CHUNK):
+                start = 0
+                while True:
+                    end = chunk.find(b"\n", start)
+                    length += (len(chunk) if end < 0 else end) - start
+                    if length > limit:
+                        if line_no == 1:
+                            return "the header line "
+                        return f"data row {data_rows + 1} (line {line_no}) "
+                    if end < 0:
+                        break
+                    if line_no > 1 and length > 0:
+                        data_rows += 1
+                    line_no, length, start = line_no + 1, 0, end + 1
+    except (OSError, pa.ArrowException):
+        pass
+    return "a row "
 
 
 def _locate_bad_number(
