@@ -12,6 +12,8 @@ import os
 
 import pytest
 from contract_check import assert_refused, run_cli
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 LOG = "t,u_alpha,u_beta,i_alpha,i_beta\n" + "".join(
     f"{k * 1e-4:.4f},{300.0 if k % 2 else -300.0},0,{0.1 * k},0\n" for k in range(40))
@@ -193,3 +195,21 @@ def test_an_implausible_sample_period_is_warned_not_refused(folder, monkeypatch)
 ])
 def test_flags(folder, argv, words):
     assert_refused(argv, folder, words, f"flags: {argv[0]}")
+
+
+@settings(max_examples=40, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(steps=st.lists(st.sampled_from(["./", "sub/../", "sub/./../", ".//", "chain/../"]),
+                      max_size=4),
+       via=st.sampled_from(["log.csv", "link.csv", "hard.csv", "chain-link.csv"]))
+def test_property_any_spelling_of_an_input_is_refused_as_output(tmp_path_factory, steps, via):
+    folder = tmp_path_factory.mktemp("spell")
+    (folder / "log.csv").write_text(LOG)
+    (folder / "m.toml").write_text(MOTOR_FILE)
+    (folder / "sub").mkdir()
+    (folder / "chain").mkdir()
+    (folder / "link.csv").symlink_to("log.csv")
+    (folder / "chain-link.csv").symlink_to("chain/../link.csv")   # a link to a link
+    os.link(folder / "log.csv", folder / "hard.csv")
+    out = "".join(steps) + via
+    assert_refused(["estimate", "log.csv", "--motor", "m.toml", "--out", out, "--no-progress"],
+                   folder, [f"--out {out}", "input"], "paths: estimate --out (generated)")

@@ -91,21 +91,21 @@ class Outputs:
             self._inputs.append((str(item), real, key))
         self._outputs: list[tuple[str, str, str]] = []
 
-    def _clash(self, path: Path, option: str) -> None:
+    def _clash(self, path: Path, option: str, text: str) -> None:
         real, key = _identity(path)
         for label, input_real, input_key in self._inputs:
             if real == input_real or (key is not None and key == input_key):
                 raise OutputPathError(
-                    f"{option} {path}: is an input of this run ({label}); refusing to "
+                    f"{option} {text}: is an input of this run ({label}); refusing to "
                     "overwrite it, choose another output name"
                 )
         for label, other_option, output_real in self._outputs:
             if real == output_real:
                 raise OutputPathError(
-                    f"{option} {path}: is also the output of {other_option} ({label}); "
+                    f"{option} {text}: is also the output of {other_option} ({label}); "
                     "give each output its own name"
                 )
-        self._outputs.append((str(path), option, real))
+        self._outputs.append((text, option, real))
 
     def file(self, path: str | os.PathLike[str], option: str,
              suffixes: Sequence[str] | None = None) -> Path:
@@ -148,7 +148,7 @@ class Outputs:
         _check_name_lengths(str(real), option)  # a link may point to a longer name
         if not os.access(folder, os.W_OK | os.X_OK):
             raise OutputPathError(f"{option} {text}: cannot write in the folder {target.parent}")
-        self._clash(target, option)
+        self._clash(target, option, text)
         return target
 
     def folder(self, path: str | os.PathLike[str], option: str,
@@ -190,7 +190,7 @@ class Outputs:
             raise OutputPathError(f"{option} {text}: {ancestor} is a file, not a folder")
         if not os.access(ancestor, os.W_OK | os.X_OK):
             raise OutputPathError(f"{option} {text}: cannot write in the folder {ancestor}")
-        self._clash(target, option)
+        self._clash(target, option, text)
         for name in files:
             real, key = _identity(target / name)
             for label, input_real, input_key in self._inputs:
