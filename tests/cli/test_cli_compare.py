@@ -53,4 +53,4 @@ def test_failures_are_reported_not_hidden(tmp_path, capsys):
 
 def test_unknown_estimator_exits_2(tmp_path, capsys):
     assert main(["compare", "--estimators", "kalman", "--out", str(tmp_path)]) == 2
-    assert "--estimators must be one of" in capsys.readouterr().err
+    assert "--estimators kalman: must be one of" in capsys.readouterr().err

@@ -9,39 +9,88 @@ from imekf.cli.progress import Progress
 from imekf.errors import ImekfError
 
 
+def _file_input(ref) -> str | None:
+    """``ref`` when it names an existing file (an input to protect), else None (a preset)."""
+    return str(ref) if ref is not None and Path(str(ref)).exists() else None
+
+
+def _positive_seconds(text: str) -> float:
+    """argparse type of a duration or period, s: a positive finite number."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of seconds")
+    return value
+
+
 def _cmd_estimate(args: argparse.Namespace) -> int:
+    import sys
+
+    from imekf.errors import DivergenceError
     from imekf.estimators.config_file import read_ekf_config
     from imekf.estimators.ekf import EkfConfig
     from imekf.estimators.record import check_runs_on_a_log, run_estimator
-    from imekf.io.logs import read_log
-    from imekf.io.tables import write_table
+    from imekf.io.logs import check_sample_period_plausible, read_log
+    from imekf.io.output_paths import Outputs
+    from imekf.io.tables import TABLE_SUFFIXES, write_table
     from imekf.motor.motor_file import load_motor
     from imekf.reports.estimate_report import estimate_columns, plot_estimate, summary_text
+    from imekf.reports.plotting import FIGURE_SUFFIXES
 
     check_runs_on_a_log(args.estimator)
+    outputs = Outputs([args.input, _file_input(args.motor), args.config])
+    out = outputs.file(args.out, "--out", TABLE_SUFFIXES)
+    plot = outputs.file(args.plot, "--plot", FIGURE_SUFFIXES) if args.plot else None
+    page = (outputs.file(plot.with_suffix(".html"), "--plot (its page)", (".html",))
+            if plot is not None and args.html else None)
     motor = load_motor(args.motor)
     config = read_ekf_config(args.config) if args.config else EkfConfig()
-    log = read_log(args.input, sample_period=args.sample_period,
-                   voltage_timing=args.voltage_timing)
-    # the record's own sampling (checked against --sample-period when given) drives the
+    expected = args.sample_period
+    if config.sample_period is not None:  # set in the config file
+        if expected is not None and abs(expected - config.sample_period) > 1e-9 * expected:
+            raise ImekfError(
+                f"{args.config} [ekf]: sample_period = {config.sample_period:g} s disagrees "
+                f"with --sample-period {expected:g} s; give one of them"
+            )
+        expected = config.sample_period
+    log = read_log(args.input, sample_period=expected, voltage_timing=args.voltage_timing,
+                   time_unit=args.time_unit)
+    if log.time_unit_note:
+        print(f"note: {log.source}: {log.time_unit_note}", file=sys.stderr)
+    warning = check_sample_period_plausible(log.sample_period)
+    if warning:
+        print(f"warning: {log.source}: {warning}", file=sys.stderr)
+    # the record's own sampling (checked against the expected one when given) drives the
     # filter; an [ekf] sample_period that contradicts it is refused
     config = config.at_sample_period(log.sample_period, f"the log {args.input}")
-    result = run_estimator(motor, log.stator_voltage, log.stator_current, args.estimator,
-                           config, time=log.time,
-                           progress=Progress("estimate") if args.progress else None)
-    out = write_table(args.out, estimate_columns(result))
+    try:
+        result = run_estimator(motor, log.stator_voltage, log.stator_current, args.estimator,
+                               config, time=log.time,
+                               progress=Progress("estimate") if args.progress else None)
+    except DivergenceError as exc:
+        raise DivergenceError(f"{log.source}: {exc}", exc.sample_index, exc.time) from None
+    write_table(out, estimate_columns(result))
     print(f"estimator {args.estimator}; motor {motor.name}; log {log.source}")
     print(summary_text(result, log.measured_speed_rpm))
     print(f"estimates: {out}")
-    if args.plot:
+    if plot is not None:
         title = f"{Path(args.input).name}, motor {motor.name}"
-        fig = plot_estimate(result, args.plot, log.measured_speed_rpm, title=title)
+        try:
+            fig = plot_estimate(result, plot, log.measured_speed_rpm, title=title)
+        except (ImekfError, OSError) as exc:
+            text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+            raise ImekfError(f"--plot {plot}: {text} (the estimates {out} were written "
+                             "and are kept)") from None
         print(f"plot: {fig}")
         if args.html:
             from imekf.reports.html.estimate_page import write_estimate_page
 
             page = write_estimate_page(
-                Path(args.plot).with_suffix(".html"), result, log.stator_current,
+                page, result, log.stator_current,
                 log.measured_speed_rpm,
                 {"log": str(args.input), "motor": motor.name, "estimates": str(out),
                  "voltage_timing": args.voltage_timing},
@@ -76,8 +125,13 @@ def register(sub) -> None:
     p.add_argument("--estimator", default="ekf", metavar="NAME",
                    help="an estimator of imekf.estimators.registry that needs no true "
                         "speed (default ekf, the paper's; a wrong name lists the choices)")
-    p.add_argument("--sample-period", type=float, metavar="S",
-                   help="expected sample period in s (checked against the time column)")
+    p.add_argument("--sample-period", type=_positive_seconds, metavar="S",
+                   help="expected sample period in s (checked against the time column; "
+                        "an [ekf] sample_period of --config is checked the same way)")
+    p.add_argument("--time-unit", choices=["auto", "s", "ms", "us", "ns"], default="auto",
+                   help="unit of the time column; auto (default): s, or ms/us/ns for UNIX "
+                        "epoch time stamps recognised by their size (the unit assumed is "
+                        "printed)")
     p.add_argument("--voltage-timing", choices=["applied-from", "applied-until"],
                    default="applied-from",
                    help="applied-from (default): the voltage in row k is applied from t_k "
@@ -128,6 +182,34 @@ def _print_files(files: dict) -> None:
         print(f"  {label:18} {path}")
 
 
+def _check_run_folder(path, inputs) -> Path:
+    from imekf.io.output_paths import Outputs
+    from imekf.reports.run_report import RUN_FILES
+
+    return Outputs(inputs).folder(path, "--out", list(RUN_FILES.values()))
+
+
+def _shortened(scenario, duration: float):
+    """The scenario cut to ``duration`` s (--duration), refusing one longer than the run."""
+    if duration > scenario.duration:
+        raise ImekfError(f"--duration {duration:g} s is longer than scenario {scenario.name}'s "
+                         f"{scenario.duration:g} s; give at most that")
+    try:
+        return scenario.shortened(duration)
+    except ImekfError as exc:
+        raise ImekfError(f"--duration {duration:g}: {exc}") from None
+
+
+def _runaway_status(result) -> int:
+    """Exit status 1 (with one line on stderr) when the drive ran away from its reference."""
+    if not result.failed_reference:
+        return 0
+    import sys
+
+    print(f"error: the run failed its reference: {result.runaway_message}", file=sys.stderr)
+    return 1
+
+
 def _report_divergence(result) -> None:
     if result.diverged:
         import sys
@@ -147,6 +229,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     )
     from imekf.scenarios.scenario_file import load_scenario
 
+    out = _check_run_folder(args.out, [])
     scenario = load_scenario("paper-startup")
     if args.euler:
         scenario = scenario.with_drive(ekf=scenario.drive.ekf.with_changes(
@@ -155,7 +238,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     result = _run_with_progress(scenario, "reproduce", args.progress)
     simulated = time.perf_counter() - start
     report = write_run(
-        scenario, result, args.out, speed_plot_until=2.2, limits=REPRODUCE_LIMITS,
+        scenario, result, out, speed_plot_until=2.2, limits=REPRODUCE_LIMITS,
         extra={"assumptions": assumptions(scenario, result),
                "simulation_wall_time_s": simulated},
         html=args.html,
@@ -167,12 +250,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     print(metrics_table(report["metrics"], REPRODUCE_LIMITS))
     _report_divergence(result)
     _print_files(report["files"])
-    return 0
+    return _runaway_status(result)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from imekf.reports.run_report import metrics_table, write_run
-    from imekf.scenarios.scenario_file import load_scenario
+    from imekf.scenarios.scenario_file import load_scenario, scenario_input_files
 
     if args.list or args.scenario is None:
         from imekf.scenarios.scenario_file import library_names, scenario_library_path
@@ -184,18 +267,19 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             print(f"{'':16} {scenario_library_path(name)}")
         return 0
     scenario = load_scenario(args.scenario)
+    out = _check_run_folder(args.out if args.out is not None else f"imekf-{scenario.name}",
+                            scenario_input_files(args.scenario))
     if args.sensored:
         scenario = scenario.with_drive(sensorless=False)
-    if args.duration:
-        scenario = scenario.shortened(args.duration)
+    if args.duration is not None:
+        scenario = _shortened(scenario, args.duration)
     result = _run_with_progress(scenario, "simulate", args.progress)
-    out = args.out or f"imekf-{scenario.name}"
     report = write_run(scenario, result, out, html=args.html)
     print(f"scenario {scenario.name}: {scenario.description}")
     print(metrics_table(report["metrics"]))
     _report_divergence(result)
     _print_files(report["files"])
-    return 0
+    return _runaway_status(result)
 
 
 def register_drive_commands(sub) -> None:
@@ -223,7 +307,8 @@ def register_drive_commands(sub) -> None:
     p.add_argument("--out", metavar="DIR", help="output folder (default imekf-NAME)")
     p.add_argument("--sensored", action="store_true",
                    help="use the true flux angle and speed instead of the EKF")
-    p.add_argument("--duration", type=float, metavar="S", help="cut the run to S seconds")
+    p.add_argument("--duration", type=_positive_seconds, metavar="S",
+                   help="cut the run to S seconds")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
     _add_no_html(p)
@@ -235,6 +320,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     from imekf.estimators.registry import estimator_names, estimator_spec
     from imekf.io.atomic import atomic_write_text
+    from imekf.io.output_paths import Outputs
     from imekf.io.tables import write_table
     from imekf.reports.compare_report import (
         cell_metrics,
@@ -246,16 +332,19 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from imekf.reports.html.compare_page import COMPARE_TRACE_COLUMNS, trace_path
     from imekf.reports.run_report import scenario_settings
     from imekf.scenarios.batch import run_scenarios
-    from imekf.scenarios.scenario_file import library_names, load_scenario
+    from imekf.scenarios.scenario_file import library_names, load_scenario, scenario_input_files
 
     scenario_names = args.scenarios or library_names()
     estimators = args.estimators or estimator_names()
     for name in estimators:
-        estimator_spec(name, "--estimators")
+        estimator_spec(name, f"--estimators {name}:")
     scenarios = [load_scenario(name) for name in scenario_names]
-    if args.duration:
-        scenarios = [s.shortened(min(args.duration, s.duration)) for s in scenarios]
-    out = Path(args.out)
+    inputs = [path for name in scenario_names for path in scenario_input_files(name)]
+    figure_names = [f"{s.name}.png" for s in scenarios]
+    out = Outputs(inputs).folder(args.out, "--out", ["comparison.csv", "comparison.md",
+                                                     "comparison.json", *figure_names])
+    if args.duration is not None:
+        scenarios = [_shortened(s, min(args.duration, s.duration)) for s in scenarios]
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     total = len(scenarios) * len(estimators)
@@ -310,7 +399,7 @@ def register_compare(sub) -> None:
                         "a wrong name lists them)")
     p.add_argument("--out", default="imekf-compare", metavar="DIR",
                    help="output folder (default imekf-compare)")
-    p.add_argument("--duration", type=float, metavar="S",
+    p.add_argument("--duration", type=_positive_seconds, metavar="S",
                    help="cut every scenario to at most S seconds (quick look)")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")

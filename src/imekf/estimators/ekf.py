@@ -351,8 +351,8 @@ def run_in_chunks(run_chunk: Callable[[int, int], tuple[int, int]], time: np.nda
         status, index = run_chunk(start, stop)
         if status != status_codes.OK:
             raise DivergenceError(
-                f"{label} diverged at sample {index} (t = {time[index]:.6g} s): "
-                f"{status_codes.status_message(status)}",
+                f"{label} diverged at row {index + 1} (rows counted from 1; "
+                f"t = {time[index]:.6g} s): {status_codes.status_message(status)}",
                 sample_index=int(index),
                 time=float(time[index]),
             )

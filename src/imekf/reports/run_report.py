@@ -144,6 +144,15 @@ def limits_document(metrics: dict, limits: dict[str, Limit]) -> dict:
             for key, limit in limits.items() if key in metrics}
 
 
+RUN_FILES = {
+    "traces": "traces.csv", "flux": "flux_steady.png",
+    "flux_with_truth": "flux_steady_with_truth.png", "speed": "speed.png",
+    "speed_with_truth": "speed_with_truth.png", "overview": "overview.png",
+    "metrics": "metrics.json", "report": "report.html",
+}
+"""The files :func:`write_run` writes into a run folder (label: name)."""
+
+
 def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
               extra: dict | None = None, speed_plot_until: float | None = None,
               limits: dict[str, Limit] | None = None, html: bool = True) -> dict:
@@ -170,23 +179,30 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
         "sensorless (EKF)" if result.config.sensorless else "sensored")
     columns = drive_traces(result)
     files = {
-        "traces": write_table(out / "traces.csv", columns),
-        "flux": plot_flux_steady(result, out / "flux_steady.png",
+        "traces": write_table(out / RUN_FILES["traces"], columns),
+        "flux": plot_flux_steady(result, out / RUN_FILES["flux"],
                                  title=f"{title}: estimated rotor flux, steady state"),
-        "flux_with_truth": plot_flux_steady(result, out / "flux_steady_with_truth.png",
+        "flux_with_truth": plot_flux_steady(result, out / RUN_FILES["flux_with_truth"],
                                             with_truth=True,
                                             title=f"{title}: rotor flux, estimated and true"),
-        "speed": plot_speed(result, out / "speed.png", with_truth=False, t_max=speed_plot_until,
+        "speed": plot_speed(result, out / RUN_FILES["speed"], with_truth=False,
+                            t_max=speed_plot_until,
                             title=f"{title}: estimated and measured speed"),
-        "speed_with_truth": plot_speed(result, out / "speed_with_truth.png", with_truth=True,
-                                       t_max=speed_plot_until,
+        "speed_with_truth": plot_speed(result, out / RUN_FILES["speed_with_truth"],
+                                       with_truth=True, t_max=speed_plot_until,
                                        title=f"{title}: speed, estimated over true"),
-        "overview": plot_overview(result, out / "overview.png", title=title),
+        "overview": plot_overview(result, out / RUN_FILES["overview"], title=title),
     }
     document = {
         "metrics": metrics,
         "diverged": result.diverged,
         "divergence_message": result.divergence_message,
+        "verdict": result.verdict,
+        "runaway": result.runaway,
+        "failed_reference": result.failed_reference,
+        "final_speed_error_rpm": result.final_speed_error_rpm,
+        "runaway_limit_rpm": result.runaway_limit_rpm,
+        "runaway_message": result.runaway_message,
         "settings": scenario_settings(scenario, result),
         "trace_columns": TRACE_UNITS,
     }
@@ -197,7 +213,7 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     if extra:
         document.update(extra)
     document = _jsonable(document)
-    files["metrics"] = out / "metrics.json"
+    files["metrics"] = out / RUN_FILES["metrics"]
     atomic_write_text(files["metrics"], json.dumps(document, indent=2, default=str))
     if html:
         from imekf.reports.html.run_page import write_run_page
