@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import re
+import textwrap
 from dataclasses import dataclass, fields
 from importlib import resources
 
@@ -126,8 +127,18 @@ def _settings_lines(motor: MotorParameters, config: EkfConfig, precision: str) -
     return lines
 
 
+def _wrapped(lines: list[str], width: int = 92) -> list[str]:
+    """Lines longer than ``width`` broken at spaces, continued with 4 more spaces."""
+    out = []
+    for line in lines:
+        indent = " " * (len(line) - len(line.lstrip()) + 4)
+        out.extend(textwrap.wrap(line, width, subsequent_indent=indent,
+                                 break_long_words=False, break_on_hyphens=False) or [""])
+    return out
+
+
 def _comment(lines: list[str], prefix: str = " * ") -> str:
-    body = "\n".join((prefix + line).rstrip() for line in lines)
+    body = "\n".join((prefix + line).rstrip() for line in _wrapped(lines))
     return "/*\n" + body + "\n */"
 
 
@@ -163,7 +174,7 @@ def substitutions(motor: MotorParameters, config: EkfConfig, precision: str,
     lines = header_lines(motor, config, precision, counts)
     return {
         "HEADER_COMMENT": _comment(lines),
-        "HEADER_COMMENT_MAKE": "\n".join(("# " + line).rstrip() for line in lines),
+        "HEADER_COMMENT_MAKE": "\n".join(("# " + line).rstrip() for line in _wrapped(lines)),
         "PRECISION": precision,
         "SINGLE": "1" if precision == "float32" else "0",
         "REAL": "float" if precision == "float32" else "double",

@@ -1,0 +1,157 @@
+"""``imekf export-c`` as a function: generate, measure, write.
+
+:func:`export_c` generates the C of :mod:`.c_code` for one motor and
+configuration, measures it with the compilers that are installed (operations
+per step with ``g++``, stack with ``gcc`` and ``arm-none-eabi-gcc``, code size
+on the Cortex-M4F), prints those counts into the header comments and writes the
+files. Every file is written whole or not at all (:mod:`imekf.io.atomic`) and
+only after all the work is done.
+"""
+
+from __future__ import annotations
+
+import errno
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from imekf.errors import ParameterError
+from imekf.estimators.ekf import EkfConfig
+from imekf.export import c_code, flops, toolchain
+from imekf.io.atomic import atomic_write_text
+from imekf.motor.parameters import MotorParameters
+
+CXX = "g++"
+
+
+@dataclass(frozen=True)
+class ExportReport:
+    """What :func:`export_c` wrote and measured.
+
+    Attributes
+    ----------
+    files : tuple of Path
+        The files written.
+    precision, discretization : str
+        Of the generated filter.
+    state_bytes : int
+        ``sizeof(imekf_ekf_state)``, bytes.
+    flop_counts : dict or None
+        Operations per step of the C by path (``series``, ``closed_form``) and
+        kind (:data:`~.flops.KINDS`); None if no C++ compiler was found.
+    host_stack, arm : StackUse, CrossBuild or None
+        Host stack use and the Cortex-M4F build; None without the compiler.
+    counts : MeasuredCounts
+        The counts as printed in the headers.
+    """
+
+    files: tuple[Path, ...]
+    precision: str
+    discretization: str
+    state_bytes: int
+    flop_counts: dict | None
+    host_stack: toolchain.StackUse | None
+    arm: toolchain.CrossBuild | None
+    counts: c_code.MeasuredCounts
+
+    def summary_lines(self) -> list[str]:
+        """Lines for the command's output."""
+        lines = [f"filter: {self.discretization} model, {self.precision}",
+                 f"floating-point operations per step: {self.counts.flops}",
+                 f"state: {self.state_bytes} bytes",
+                 f"stack: {self.counts.stack}"]
+        if self.arm is not None:
+            lines.append(f"Cortex-M4F object: text {self.arm.text} B, data {self.arm.data} B, "
+                         f"bss {self.arm.bss} B; double-precision helpers called: "
+                         f"{', '.join(self.arm.soft_double_calls) or 'none'}")
+        return lines
+
+
+def check_output_folder(out_dir: str | Path) -> Path:
+    """The output folder, checked before any work: a folder (or nothing yet) whose
+    parent exists, with no folder in the place of a file to write."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"--out {out}: exists and is not a folder")
+    if not out.exists() and not out.parent.is_dir():
+        raise ParameterError(f"--out {out}: the parent folder {out.parent} does not exist")
+    for name in c_code.FILES:
+        if (out / name).is_dir():
+            raise ParameterError(f"--out {out}: {out / name} is a folder, cannot write the file")
+    return out
+
+
+def _flops_text(counts: dict, discretization: str) -> str:
+    series = counts["series"]
+    parts = (f"{flops.flops_of(series)} ({series['add']} add/sub, {series['mul']} mul, "
+             f"{series['div']} div")
+    if discretization == "zoh":
+        closed = counts["closed_form"]
+        return (f"{parts}) on the power-series path of the ZOH model; "
+                f"{flops.flops_of(closed)} and {closed['call']} math.h calls on its "
+                f"closed-form path (large |omega_r T|); counted by running the step on a "
+                f"counting number type")
+    return f"{parts}); counted by running the step on a counting number type"
+
+
+def measure(folder: Path, discretization: str, precision: str):
+    """Operation counts, host stack and Cortex-M4F build of the C in ``folder``, each
+    None if its compiler is missing."""
+    counts = flops.count_c_step(folder, CXX) if toolchain.have(CXX) else None
+    host = toolchain.host_stack(folder) if toolchain.have(toolchain.HOST_CC) else None
+    arm = None
+    if all(toolchain.have(t) for t in (toolchain.ARM_CC, toolchain.ARM_SIZE, toolchain.ARM_NM)):
+        arm = toolchain.cortex_m4f_build(folder)
+    stack_parts = []
+    if arm is not None:
+        stack_parts.append(f"Cortex-M4F {arm.stack.text()}")
+    if host is not None:
+        stack_parts.append(f"host {host.text()}")
+    text = c_code.MeasuredCounts(
+        flops=(_flops_text(counts, discretization) if counts is not None
+               else f"not measured ({CXX} not found)"),
+        stack="; ".join(stack_parts) or "not measured (no C compiler found)",
+    )
+    return counts, host, arm, text
+
+
+def export_c(motor: MotorParameters, config: EkfConfig, precision: str,
+             out_dir: str | Path) -> ExportReport:
+    """Generate the C filter into ``out_dir`` (created if missing) and measure it.
+
+    Parameters
+    ----------
+    motor : MotorParameters
+        The filter's model of the motor.
+    config : EkfConfig
+        Filter settings, discretization included.
+    precision : str
+        ``"float32"`` or ``"float64"``.
+    out_dir : path
+        Output folder; its four files (:data:`~.c_code.FILES`) are replaced.
+
+    Returns
+    -------
+    ExportReport
+    """
+    c_code.check_precision(precision)
+    out = check_output_folder(out_dir)
+    with tempfile.TemporaryDirectory(prefix="imekf-export-") as tmp:
+        for name, text in c_code.generate_c(motor, config, precision).items():
+            (Path(tmp) / name).write_text(text, encoding="utf-8")
+        counts, host, arm, measured = measure(Path(tmp), config.discretization, precision)
+    files = c_code.generate_c(motor, config, precision, measured)
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise ParameterError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    written = []
+    for name, text in files.items():
+        try:
+            atomic_write_text(out / name, text)
+        except OSError as exc:
+            reason = exc.strerror or errno.errorcode.get(exc.errno or 0, str(exc))
+            raise ParameterError(f"{out / name}: cannot write ({reason})") from None
+        written.append(out / name)
+    return ExportReport(tuple(Path(p) for p in written), precision, config.discretization,
+                        c_code.state_bytes(precision), counts, host, arm, measured)
