@@ -6,14 +6,19 @@ import argparse
 
 
 def _cmd_export_c(args: argparse.Namespace) -> int:
+    from imekf.errors import ParameterError
     from imekf.estimators.config_file import read_ekf_config
     from imekf.estimators.ekf import EkfConfig
+    from imekf.estimators.filter_model import DISCRETIZATIONS
     from imekf.export.c_code import check_precision
     from imekf.export.export import check_output_folder, export_c
     from imekf.motor.motor_file import load_motor
 
     # every argument checked before the work starts
     check_precision(args.precision)
+    if args.discretization is not None and args.discretization not in DISCRETIZATIONS:
+        raise ParameterError(f"--discretization must be one of {', '.join(DISCRETIZATIONS)}, "
+                             f"got {args.discretization!r}")
     check_output_folder(args.out)
     motor = load_motor(args.motor)
     config = read_ekf_config(args.config) if args.config else EkfConfig()

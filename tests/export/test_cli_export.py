@@ -1,0 +1,68 @@
+"""imekf export-c: files, counts, byte-for-byte repeatability, bad input."""
+
+import pytest
+
+from imekf.cli.main import main
+from imekf.export.c_code import FILES
+
+
+def test_writes_the_files_and_prints_the_counts(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main(["export-c", "--motor", "motulator-2.2kw", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == sorted(FILES)
+    assert "floating-point operations per step:" in printed
+    assert "state: 88 bytes" in printed
+    assert "stack:" in printed
+    header = (out / "imekf_ekf.h").read_text()
+    assert "floating-point operations per step:" in header and "state: 88 bytes" in header
+    # again: the same bytes
+    first = {name: (out / name).read_bytes() for name in FILES}
+    assert main(["export-c", "--motor", "motulator-2.2kw", "--out", str(out)]) == 0
+    assert first == {name: (out / name).read_bytes() for name in FILES}
+
+
+def test_config_and_discretization(tmp_path):
+    config = tmp_path / "ekf.toml"
+    config.write_text('[ekf]\nprocess_noise_speed = 0.5\ndiscretization = "euler"\n')
+    out = tmp_path / "c"
+    assert main(["export-c", "--motor", "paper-2.2kw", "--config", str(config),
+                 "--precision", "float64", "--out", str(out)]) == 0
+    header = (out / "imekf_ekf.h").read_text()
+    assert "euler filter model" in header and "process_noise_speed = 0.5" in header
+    assert "typedef double imekf_real;" in header
+    assert main(["export-c", "--motor", "paper-2.2kw", "--config", str(config),
+                 "--discretization", "zoh", "--out", str(out)]) == 0
+    assert "zoh filter model" in (out / "imekf_ekf.h").read_text()
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--precision", "float16"], "error: precision must be one of float32, float64, got 'float16'"),
+    (["--discretization", "rk4"], "error: --discretization must be one of euler, zoh"),
+    (["--motor", "no-such-motor"], "no-such-motor"),
+])
+def test_bad_input_exits_2_names_it_and_writes_nothing(tmp_path, capsys, arguments, message):
+    out = tmp_path / "c"
+    argv = ["export-c", "--motor", "motulator-2.2kw", "--out", str(out), *arguments]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: ") and message in err
+    assert not out.exists()
+
+
+def test_invalid_motor_file(tmp_path, capsys):
+    motor = tmp_path / "m.toml"
+    motor.write_text("[motor]\nname = 'x'\nstator_resistance = -1\n")
+    out = tmp_path / "c"
+    assert main(["export-c", "--motor", str(motor), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "m.toml" in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_output_folder_that_is_a_file(tmp_path, capsys):
+    out = tmp_path / "c"
+    out.write_text("keep me")
+    assert main(["export-c", "--motor", "motulator-2.2kw", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == f"error: --out {out}: exists and is not a folder\n"
+    assert out.read_text() == "keep me"

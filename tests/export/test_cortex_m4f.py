@@ -1,0 +1,29 @@
+"""Cross build for a Cortex-M4F (Debian gcc-arm-none-eabi): single precision only."""
+
+import pytest
+from conftest import require
+
+from imekf.export import toolchain
+
+ARM_TOOLS = (toolchain.ARM_CC, toolchain.ARM_SIZE, toolchain.ARM_NM)
+
+
+@pytest.mark.parametrize("discretization", ["zoh", "euler"])
+def test_float32_builds_with_no_double_precision_operation(c_filters, discretization):
+    require(*ARM_TOOLS)
+    folder, _ = c_filters["float32", discretization]
+    build = toolchain.cortex_m4f_build(folder)  # -Wdouble-promotion -Werror
+    assert build.soft_double_calls == ()
+    assert not any(s.startswith("__aeabi_") for s in build.undefined), build.undefined
+    assert 1000 < build.text < 20000
+    assert build.data == build.bss == 0  # no globals
+    assert 0 < build.stack.step < 2048
+
+
+def test_the_double_check_is_live(c_filters):
+    """The same check finds the software-double helpers of a float64 build."""
+    require(*ARM_TOOLS)
+    folder, _ = c_filters["float64", "zoh"]
+    build = toolchain.cortex_m4f_build(folder)
+    assert "__aeabi_dmul" in build.soft_double_calls
+    assert "__aeabi_dadd" in build.soft_double_calls

@@ -1,0 +1,45 @@
+"""Operations per step: the counting numbers, the Python kernel's count and the C's."""
+
+import pytest
+from conftest import require
+
+from imekf.export import flops
+
+
+def test_counting_numbers_count_a_complex_product():
+    flops._COUNTS.clear()
+    a = flops.CountedComplex(1.0, 2.0)
+    b = flops.CountedComplex(3.0, -1.0)
+    c = a * b
+    assert (c.real.v, c.imag.v) == (5.0, 5.0)
+    assert dict(flops._COUNTS) == {"mul": 4, "add": 2}
+    flops._COUNTS.clear()
+    d = 2.0 - flops.CountedReal(0.5) / 4.0 + flops.CountedReal(1.0) * 3.0
+    assert d.v == 4.875
+    assert dict(flops._COUNTS) == {"add": 2, "div": 1, "mul": 1}
+
+
+@pytest.fixture(scope="module")
+def python_zoh():
+    return flops.count_python_step("zoh")
+
+
+def test_python_kernel_count(python_zoh):
+    # the ZOH step: model (complex arithmetic), A P A^T + Q, the Joseph update, the checks
+    assert 900 < flops.flops_of(python_zoh) < 1500
+    assert python_zoh["div"] == 3  # |m22|^2, det S, det of the current block
+    assert python_zoh["sqrt"] == python_zoh["call"] == 0  # series path: no library call
+
+
+@pytest.mark.parametrize("precision", ["float32", "float64"])
+def test_c_count_is_the_kernels_less_what_was_folded(c_filters, python_zoh, precision):
+    """The C does the kernel's arithmetic except the zero entries of Q and R (31 operations:
+    10 sums of Q, 1 of R in S, 20 in K R) and the products of constants the compiler folds."""
+    require("g++")
+    counts = flops.count_c_step(c_filters[precision, "zoh"][0])
+    c = counts["series"]
+    assert c["div"] == python_zoh["div"]
+    folded = flops.flops_of(python_zoh) - flops.flops_of(c)
+    assert 31 <= folded <= 60
+    closed = counts["closed_form"]
+    assert closed["sqrt"] == 2 and closed["call"] == 5  # expm1, 2 sin, 2 cos
