@@ -173,8 +173,8 @@ def main() -> None:
                     build = toolchain.cortex_m4f_build(folder)
                     report["cortex_m4f"][discretization] = {
                         "text": build.text, "data": build.data, "bss": build.bss,
-                        "stack_step": build.stack.step,
-                        "stack_closed_form": build.stack.closed_form,
+                        "stack_usual": build.stack.usual, "stack_worst": build.stack.worst,
+                        "stack_frames": build.stack.frames,
                         "soft_double_calls": list(build.soft_double_calls),
                         "undefined": list(build.undefined), "compiler": build.stack.compiler}
                     series = flops.flops_of(counts["series"])
@@ -213,7 +213,8 @@ def main() -> None:
     for d, m in report["cortex_m4f"].items():
         e = report["estimate"][d]
         print(f"Cortex-M4F float32 {d}: text {m['text']} B, data {m['data']}, bss {m['bss']}, "
-              f"stack {m['stack_step']} B (+{m['stack_closed_form']} closed form), soft-double "
+              f"stack {m['stack_usual']} B ({m['stack_worst']} closed form; {m['stack_frames']}), "
+              f"soft-double "
               f"helpers {m['soft_double_calls'] or 'none'}; estimate {e['flops_per_step']} "
               f"cycles = {e['us_at_168_MHz']:.2f} us at 168 MHz = "
               f"{100 * e['share_of_10kHz_period']:.1f} % of a 10 kHz period")

@@ -14,10 +14,13 @@ def test_float32_builds_with_no_double_precision_operation(c_filters, discretiza
     folder, _ = c_filters["float32", discretization]
     build = toolchain.cortex_m4f_build(folder)  # -Wdouble-promotion -Werror
     assert build.soft_double_calls == ()
-    assert not any(s.startswith("__aeabi_") for s in build.undefined), build.undefined
+    # nothing from elsewhere but math.h (no libc, no run-time helpers)
+    assert set(build.undefined) <= {"sqrtf", "expm1f", "sinf", "cosf", "hypotf", "atan2f"}, \
+        build.undefined
     assert 1000 < build.text < 20000
     assert build.data == build.bss == 0  # no globals
-    assert 0 < build.stack.step < 2048
+    assert 0 < build.stack.usual <= build.stack.worst < 2048
+    assert "imekf_ekf_step" in build.stack.frames
 
 
 def test_the_double_check_is_live(c_filters):

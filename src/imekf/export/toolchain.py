@@ -85,56 +85,98 @@ def build_example(folder: str | Path, output: str | Path,
     return output
 
 
-def _stack_usage(su_file: Path) -> dict[str, int]:
-    """Function -> bytes from a gcc ``.su`` file (``file:line:col:name<TAB>bytes<TAB>kind``)."""
-    usage = {}
-    for line in su_file.read_text().splitlines():
-        location, size, _ = line.split("\t")
-        usage[location.rsplit(":", 1)[-1]] = int(size)
-    return usage
+def _call_graph(ci_file: Path) -> tuple[dict[str, int | None], dict[str, set[str]]]:
+    """Frames (bytes; None for functions defined elsewhere) and callees from gcc's
+    ``-fcallgraph-info=su`` file, keyed by function name."""
+    frames: dict[str, int | None] = {}
+    callees: dict[str, set[str]] = {}
+    for line in ci_file.read_text().splitlines():
+        node = re.match(r'node: \{ title: "([^"]+)" label: "([^"]*)"', line)
+        if node:
+            size = re.search(r"\\n(\d+) bytes", node.group(2))
+            frames[node.group(1).rsplit(":", 1)[-1]] = int(size.group(1)) if size else None
+        edge = re.match(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', line)
+        if edge:
+            source, target = (name.rsplit(":", 1)[-1] for name in edge.groups())
+            callees.setdefault(source, set()).add(target)
+    return frames, callees
+
+
+def _deepest(name: str, frames, callees, skip: frozenset = frozenset()) -> int:
+    """Largest sum of frames on a call path from ``name`` (the file's functions only)."""
+    below = [_deepest(c, frames, callees, skip) for c in callees.get(name, ())
+             if c not in skip and c != name]
+    return (frames.get(name) or 0) + max(below, default=0)
 
 
 @dataclass(frozen=True)
 class StackUse:
-    """Stack of a step from ``-fstack-usage``, bytes.
+    """Stack of a step from ``-fstack-usage`` frames along gcc's call graph, bytes.
 
     Attributes
     ----------
     compiler : str
-        Compiler and version.
-    step : int
-        Frame of ``imekf_ekf_step`` (the model, prediction and correction inlined into it).
-    closed_form : int
-        Frame of the ZOH model's closed-form branch (a separate function, called
-        only at large |omega_r T|; 0 for Euler).
+        Compiler, version and target.
+    frames : dict
+        Frame of each function of the file that is on a path from ``imekf_ekf_step``
+        (the functions gcc did not inline).
+    worst : int
+        Deepest path from ``imekf_ekf_step``, the closed-form branch of the ZOH model
+        included (called only at large |omega_r T|).
+    usual : int
+        Deepest path without that branch.
+    external : tuple of str
+        Functions called from elsewhere (math.h), whose stack is not included.
     """
 
     compiler: str
-    step: int
-    closed_form: int
-
-    @property
-    def worst(self) -> int:
-        """Step plus the closed-form branch (library calls of math.h not included)."""
-        return self.step + self.closed_form
+    frames: dict
+    worst: int
+    usual: int
+    external: tuple[str, ...]
 
     def text(self) -> str:
-        extra = (f", {self.worst} with the closed-form branch" if self.closed_form else "")
-        return f"{self.step} bytes{extra} ({self.compiler} -O2; math.h calls not included)"
+        frames = " + ".join(f"{n} {b}" for n, b in self.frames.items())
+        extra = f", {self.worst} with the closed-form branch" if self.worst != self.usual else ""
+        calls = f"; not counted: {', '.join(self.external)}" if self.external else ""
+        return (f"{self.usual} bytes{extra} (frames {frames}; {self.compiler} -O2{calls})")
 
 
-def _object(folder: Path, cc: str, flags: tuple[str, ...], tmp: Path) -> tuple[Path, dict]:
+def _reachable(name: str, callees) -> list[str]:
+    seen: list[str] = []
+    stack = [name]
+    while stack:
+        current = stack.pop()
+        if current not in seen:
+            seen.append(current)
+            stack.extend(sorted(callees.get(current, ()), reverse=True))
+    return seen
+
+
+def _object(folder: Path, cc: str, flags: tuple[str, ...], tmp: Path):
     obj = tmp / "imekf_ekf.o"
-    _run([_need(cc), *flags, "-fstack-usage", "-c", str(folder / "imekf_ekf.c"), "-o", str(obj)],
-         f"{cc} build")
-    return obj, _stack_usage(obj.with_suffix(".su"))
+    _run([_need(cc), *flags, "-fstack-usage", "-fcallgraph-info=su", "-c",
+          str(folder / "imekf_ekf.c"), "-o", str(obj)], f"{cc} build")
+    return obj, _call_graph(obj.with_suffix(".ci"))
+
+
+def _stack(compiler: str, graph) -> StackUse:
+    frames, callees = graph
+    reachable = _reachable(_STEP, callees)
+    return StackUse(
+        compiler=compiler,
+        frames={n: frames[n] for n in reachable if frames.get(n) is not None},
+        worst=_deepest(_STEP, frames, callees),
+        usual=_deepest(_STEP, frames, callees, frozenset({_CLOSED_FORM})),
+        external=tuple(sorted(n for n in reachable if frames.get(n) is None)),
+    )
 
 
 def host_stack(folder: str | Path) -> StackUse:
     """Stack use of the step, host gcc with :data:`STRICT_FLAGS`."""
     with tempfile.TemporaryDirectory(prefix="imekf-su-") as tmp:
-        _, usage = _object(Path(folder), HOST_CC, STRICT_FLAGS, Path(tmp))
-    return StackUse(compiler_version(HOST_CC), usage[_STEP], usage.get(_CLOSED_FORM, 0))
+        _, graph = _object(Path(folder), HOST_CC, STRICT_FLAGS, Path(tmp))
+    return _stack(compiler_version(HOST_CC), graph)
 
 
 @dataclass(frozen=True)
@@ -165,14 +207,13 @@ class CrossBuild:
 def cortex_m4f_build(folder: str | Path) -> CrossBuild:
     """Cross-compile ``folder/imekf_ekf.c`` with :data:`CORTEX_M4F_FLAGS` and inspect it."""
     with tempfile.TemporaryDirectory(prefix="imekf-m4f-") as tmp:
-        obj, usage = _object(Path(folder), ARM_CC, CORTEX_M4F_FLAGS, Path(tmp))
+        obj, graph = _object(Path(folder), ARM_CC, CORTEX_M4F_FLAGS, Path(tmp))
         size_lines = _run([_need(ARM_SIZE), str(obj)], "arm-none-eabi-size").splitlines()
         text, data, bss = (int(v) for v in size_lines[1].split()[:3])
         undefined = tuple(sorted(
             line.split()[-1] for line in
             _run([_need(ARM_NM), "-u", str(obj)], "arm-none-eabi-nm").splitlines()
             if line.strip()))
-    stack = StackUse(compiler_version(ARM_CC) + " cortex-m4 hard-float", usage[_STEP],
-                     usage.get(_CLOSED_FORM, 0))
+    stack = _stack(compiler_version(ARM_CC) + " cortex-m4 hard-float", graph)
     return CrossBuild(text, data, bss, stack,
                       tuple(s for s in undefined if s.startswith(SOFT_DOUBLE_PREFIX)), undefined)
