@@ -158,6 +158,19 @@ def _list(values, precision: str) -> str:
     return ", ".join(f"K({c_literal(v, precision)})" for v in values)
 
 
+def _init_lines(config: EkfConfig, precision: str) -> str:
+    """Assignments of x0 and of the lower triangle of P0 = diag(initial_covariance)."""
+    lines = [f"    s->x[{i}] = K({c_literal(v, precision)});"
+             for i, v in enumerate(config.initial_state)]
+    n = 0
+    for i in range(5):
+        for j in range(i + 1):
+            value = config.initial_covariance[i] if i == j else 0.0
+            lines.append(f"    s->p[{n}] = K({c_literal(value, precision)});")
+            n += 1
+    return "\n".join(lines)
+
+
 def template_text(name: str) -> str:
     """A shipped template by file name (package data)."""
     return (resources.files("imekf.export") / "templates" / _TEMPLATES[name]).read_text(
@@ -195,8 +208,7 @@ def substitutions(motor: MotorParameters, config: EkfConfig, precision: str,
         "SINH_M1": _list(filter_model._SINH_M1, precision),
         "COS_M1": _list(filter_model._COS_M1, precision),
         "SIN_T": _list(filter_model._SIN, precision),
-        "X0": _list(config.initial_state, precision),
-        "P0": _list(config.initial_covariance, precision),
+        "INIT": _init_lines(config, precision),
         **{f"STATUS_{name}": str(code) for name, code in STATUS_CODES.items()},
     }
 
