@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "tests" / "export"))
 
-from conftest import CFilter, rpm  # noqa: E402
+from c_helpers import CFilter, rpm  # noqa: E402
 from sim_data import loaded_steady_state_log  # noqa: E402
 
 from imekf.cli.main import main as imekf  # noqa: E402

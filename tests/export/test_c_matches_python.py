@@ -8,7 +8,7 @@ never failing where float64 does not, the float32 covariance positive definite.
 
 import numpy as np
 import pytest
-from conftest import rpm
+from c_helpers import rpm
 
 from imekf.estimators.ekf import EkfConfig, run_ekf
 from imekf.io.logs import read_log

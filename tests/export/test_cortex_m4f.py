@@ -1,7 +1,7 @@
 """Cross build for a Cortex-M4F (Debian gcc-arm-none-eabi): single precision only."""
 
 import pytest
-from conftest import require
+from c_helpers import require
 
 from imekf.export import toolchain
 

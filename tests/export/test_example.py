@@ -6,7 +6,7 @@ import subprocess
 import numpy as np
 import pyarrow.csv as pacsv
 import pytest
-from conftest import require
+from c_helpers import require
 
 from imekf.cli.main import main
 

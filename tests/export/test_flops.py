@@ -1,7 +1,7 @@
 """Operations per step: the counting numbers, the Python kernel's count and the C's."""
 
 import pytest
-from conftest import require
+from c_helpers import require
 
 from imekf.export import flops
 
