@@ -143,6 +143,9 @@ def register(sub) -> None:
     register_drive_commands(sub)
     register_compare(sub)
     register_report(sub)
+    from imekf.cli.export_command import register_export
+
+    register_export(sub)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:

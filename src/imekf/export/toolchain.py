@@ -1,0 +1,219 @@
+"""Compiling the generated C: host builds, the Cortex-M4F cross build, stack and size.
+
+The compilers are external tools found on ``PATH``: ``gcc`` (host) and
+``arm-none-eabi-gcc`` with ``arm-none-eabi-size`` and ``arm-none-eabi-nm``
+(Debian package ``gcc-arm-none-eabi``). Functions that need a missing tool
+raise :class:`ToolMissing`.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from imekf.errors import ImekfError
+
+HOST_CC = "gcc"
+ARM_CC = "arm-none-eabi-gcc"
+ARM_SIZE = "arm-none-eabi-size"
+ARM_NM = "arm-none-eabi-nm"
+
+STRICT_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
+"""Host flags the generated C must compile with, warning-free."""
+CORTEX_M4F_FLAGS = ("-std=c99", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard",
+                    "-mfpu=fpv4-sp-d16", "-O2", "-Wall", "-Wextra", "-pedantic",
+                    "-Wdouble-promotion", "-Werror")
+"""Cortex-M4F flags (single-precision FPU, hard-float calling convention)."""
+
+SOFT_DOUBLE_PREFIX = "__aeabi_d"
+"""ARM run-time helpers of double-precision arithmetic (software emulation on an M4F)."""
+
+_STEP = "imekf_ekf_step"
+_CLOSED_FORM = "closed_form_functions"
+
+
+class ToolMissing(ImekfError):
+    """An external compiler or binary tool is not installed."""
+
+
+def have(tool: str) -> bool:
+    """Is ``tool`` on PATH?"""
+    return shutil.which(tool) is not None
+
+
+def _need(tool: str) -> str:
+    path = shutil.which(tool)
+    if path is None:
+        raise ToolMissing(f"{tool} not found (install it to build or measure the C)")
+    return path
+
+
+def _run(cmd: list[str], what: str) -> str:
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    if done.returncode != 0:
+        raise ImekfError(f"{what} failed: {' '.join(cmd)}\n{done.stderr.strip()[:3000]}")
+    return done.stdout
+
+
+def compiler_version(tool: str) -> str:
+    """First line of ``tool --version``, shortened (e.g. ``gcc 12.2.0``)."""
+    line = _run([_need(tool), "--version"], f"{tool} --version").splitlines()[0]
+    match = re.search(r"(\d+\.\d+\.\d+)", line)
+    return f"{tool} {match.group(1)}" if match else line
+
+
+def build_shared_library(folder: str | Path, output: str | Path,
+                         flags: tuple[str, ...] = STRICT_FLAGS) -> Path:
+    """Compile ``folder/imekf_ekf.c`` into a host shared library (for ctypes)."""
+    output = Path(output)
+    _run([_need(HOST_CC), *flags, "-shared", "-fPIC", "-o", str(output),
+          str(Path(folder) / "imekf_ekf.c"), "-lm"], "host build")
+    return output
+
+
+def build_example(folder: str | Path, output: str | Path,
+                  flags: tuple[str, ...] = STRICT_FLAGS) -> Path:
+    """Compile the example (``main.c`` and ``imekf_ekf.c``) into an executable."""
+    folder = Path(folder)
+    output = Path(output)
+    _run([_need(HOST_CC), *flags, "-o", str(output), str(folder / "main.c"),
+          str(folder / "imekf_ekf.c"), "-lm"], "example build")
+    return output
+
+
+def _call_graph(ci_file: Path) -> tuple[dict[str, int | None], dict[str, set[str]]]:
+    """Frames (bytes; None for functions defined elsewhere) and callees from gcc's
+    ``-fcallgraph-info=su`` file, keyed by function name."""
+    frames: dict[str, int | None] = {}
+    callees: dict[str, set[str]] = {}
+    for line in ci_file.read_text().splitlines():
+        node = re.match(r'node: \{ title: "([^"]+)" label: "([^"]*)"', line)
+        if node:
+            size = re.search(r"\\n(\d+) bytes", node.group(2))
+            frames[node.group(1).rsplit(":", 1)[-1]] = int(size.group(1)) if size else None
+        edge = re.match(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', line)
+        if edge:
+            source, target = (name.rsplit(":", 1)[-1] for name in edge.groups())
+            callees.setdefault(source, set()).add(target)
+    return frames, callees
+
+
+def _deepest(name: str, frames, callees, skip: frozenset = frozenset()) -> int:
+    """Largest sum of frames on a call path from ``name`` (the file's functions only)."""
+    below = [_deepest(c, frames, callees, skip) for c in callees.get(name, ())
+             if c not in skip and c != name]
+    return (frames.get(name) or 0) + max(below, default=0)
+
+
+@dataclass(frozen=True)
+class StackUse:
+    """Stack of a step from ``-fstack-usage`` frames along gcc's call graph, bytes.
+
+    Attributes
+    ----------
+    compiler : str
+        Compiler, version and target.
+    frames : dict
+        Frame of each function of the file that is on a path from ``imekf_ekf_step``
+        (the functions gcc did not inline).
+    worst : int
+        Deepest path from ``imekf_ekf_step``, the closed-form branch of the ZOH model
+        included (called only at large |omega_r T|).
+    usual : int
+        Deepest path without that branch.
+    external : tuple of str
+        Functions called from elsewhere (math.h), whose stack is not included.
+    """
+
+    compiler: str
+    frames: dict
+    worst: int
+    usual: int
+    external: tuple[str, ...]
+
+    def text(self) -> str:
+        frames = " + ".join(f"{n} {b}" for n, b in self.frames.items())
+        extra = f", {self.worst} with the closed-form branch" if self.worst != self.usual else ""
+        calls = f"; not counted: {', '.join(self.external)}" if self.external else ""
+        return (f"{self.usual} bytes{extra} (frames {frames}; {self.compiler} -O2{calls})")
+
+
+def _reachable(name: str, callees) -> list[str]:
+    seen: list[str] = []
+    stack = [name]
+    while stack:
+        current = stack.pop()
+        if current not in seen:
+            seen.append(current)
+            stack.extend(sorted(callees.get(current, ()), reverse=True))
+    return seen
+
+
+def _object(folder: Path, cc: str, flags: tuple[str, ...], tmp: Path):
+    obj = tmp / "imekf_ekf.o"
+    _run([_need(cc), *flags, "-fstack-usage", "-fcallgraph-info=su", "-c",
+          str(folder / "imekf_ekf.c"), "-o", str(obj)], f"{cc} build")
+    return obj, _call_graph(obj.with_suffix(".ci"))
+
+
+def _stack(compiler: str, graph) -> StackUse:
+    frames, callees = graph
+    reachable = _reachable(_STEP, callees)
+    return StackUse(
+        compiler=compiler,
+        frames={n: frames[n] for n in reachable if frames.get(n) is not None},
+        worst=_deepest(_STEP, frames, callees),
+        usual=_deepest(_STEP, frames, callees, frozenset({_CLOSED_FORM})),
+        external=tuple(sorted(n for n in reachable if frames.get(n) is None)),
+    )
+
+
+def host_stack(folder: str | Path) -> StackUse:
+    """Stack use of the step, host gcc with :data:`STRICT_FLAGS`."""
+    with tempfile.TemporaryDirectory(prefix="imekf-su-") as tmp:
+        _, graph = _object(Path(folder), HOST_CC, STRICT_FLAGS, Path(tmp))
+    return _stack(compiler_version(HOST_CC), graph)
+
+
+@dataclass(frozen=True)
+class CrossBuild:
+    """The Cortex-M4F object of the filter.
+
+    Attributes
+    ----------
+    text, data, bss : int
+        Section sizes from ``arm-none-eabi-size``, bytes (code and constants in text).
+    stack : StackUse
+        From ``-fstack-usage``.
+    soft_double_calls : tuple of str
+        ``__aeabi_d*`` helpers the object calls (software double precision); empty
+        when all arithmetic is single precision on the FPU.
+    undefined : tuple of str
+        Every symbol the object needs from elsewhere (math.h functions, helpers).
+    """
+
+    text: int
+    data: int
+    bss: int
+    stack: StackUse
+    soft_double_calls: tuple[str, ...]
+    undefined: tuple[str, ...]
+
+
+def cortex_m4f_build(folder: str | Path) -> CrossBuild:
+    """Cross-compile ``folder/imekf_ekf.c`` with :data:`CORTEX_M4F_FLAGS` and inspect it."""
+    with tempfile.TemporaryDirectory(prefix="imekf-m4f-") as tmp:
+        obj, graph = _object(Path(folder), ARM_CC, CORTEX_M4F_FLAGS, Path(tmp))
+        size_lines = _run([_need(ARM_SIZE), str(obj)], "arm-none-eabi-size").splitlines()
+        text, data, bss = (int(v) for v in size_lines[1].split()[:3])
+        undefined = tuple(sorted(
+            line.split()[-1] for line in
+            _run([_need(ARM_NM), "-u", str(obj)], "arm-none-eabi-nm").splitlines()
+            if line.strip()))
+    stack = _stack(compiler_version(ARM_CC) + " cortex-m4 hard-float", graph)
+    return CrossBuild(text, data, bss, stack,
+                      tuple(s for s in undefined if s.startswith(SOFT_DOUBLE_PREFIX)), undefined)
