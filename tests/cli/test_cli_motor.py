@@ -70,7 +70,7 @@ frequency = 50
         (GOOD_TOML.replace("friction = 0.0\n", ""), "missing key(s) friction"),
         (GOOD_TOML.replace("pole_pairs", "pole_pair"), "unknown key 'pole_pair'"),
         (GOOD_TOML.replace("speed = 1438", "sped = 1438"), "[motor.rated]: unknown key 'sped'"),
-        (GOOD_TOML.replace("[motor.rated]", "[other]"), "no [motor.rated] table"),
+        (GOOD_TOML.replace("frequency = 50\n", ""), "[motor.rated]: missing key(s) frequency"),
         (GOOD_TOML.replace("magnetizing_inductance = 0.224", "magnetizing_inductance = 0.3"),
          "magnetizing_inductance must be below stator_inductance"),
     ],
@@ -89,6 +89,18 @@ def test_good_motor_file(tmp_path, capsys):
     path = tmp_path / "good.toml"
     path.write_text(GOOD_TOML)
     assert main(["motor", str(path)]) == 0
+
+
+def test_motor_file_without_nameplate_is_valid_and_check_is_skipped(tmp_path, capsys):
+    path = tmp_path / "plain.toml"
+    path.write_text(GOOD_TOML.split("[motor.rated]")[0])
+    assert main(["motor", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "nameplate check skipped" in out
+    assert "rotor time constant" in out
+    assert main(["motor", str(path), "--plot", str(tmp_path / "ts.png")]) == 2
+    assert "has no nameplate" in capsys.readouterr().err
+    assert not (tmp_path / "ts.png").exists()
 
 
 def test_missing_file_exits_2(tmp_path, capsys):

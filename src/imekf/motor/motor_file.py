@@ -14,13 +14,19 @@ Format (SI units; speed in rpm, voltage line-to-line rms, current rms)::
     inertia = 0.015                # kg m^2
     friction = 0.0                 # N m s / rad
 
-    [motor.rated]
+    [motor.rated]      # optional: the nameplate
     power = 2200       # W
     voltage = 400      # V line-to-line rms
     current = 5.0      # A rms
     speed = 1438       # rpm
     frequency = 50     # Hz
     connection = "star"  # optional, "star" (default) or "delta"
+
+The ``[motor.rated]`` table is optional: the circuit is complete without it
+(``imekf identify`` writes none unless given ``--rated``). Without it
+``imekf motor`` skips the nameplate check, ``estimate`` and ``identify`` work
+as with one, and a simulated drive needs the settings otherwise derived from
+the nameplate (see :meth:`imekf.simulation.drive.DriveConfig.resolve`).
 
 Everywhere a motor is asked for, a preset name or a path to such a file is
 accepted (:func:`load_motor`).
@@ -67,14 +73,15 @@ def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters
     if missing:
         raise InputDataError(f"{where} [motor]: missing key(s) {', '.join(missing)}")
     rated = table.get("rated")
-    if not isinstance(rated, dict):
-        raise InputDataError(f"{where}: no [motor.rated] table")
-    check_keys(rated, RATED_KEYS + _OPTIONAL_RATED_KEYS, f"{where} [motor.rated]")
-    missing = [k for k in RATED_KEYS if k not in rated]
-    if missing:
-        raise InputDataError(f"{where} [motor.rated]: missing key(s) {', '.join(missing)}")
+    if rated is not None and not isinstance(rated, dict):
+        raise InputDataError(f"{where} [motor]: 'rated' must be a table ([motor.rated])")
+    if rated is not None:
+        check_keys(rated, RATED_KEYS + _OPTIONAL_RATED_KEYS, f"{where} [motor.rated]")
+        missing = [k for k in RATED_KEYS if k not in rated]
+        if missing:
+            raise InputDataError(f"{where} [motor.rated]: missing key(s) {', '.join(missing)}")
     try:
-        rated_values = RatedValues(**rated)
+        rated_values = None if rated is None else RatedValues(**rated)
         return MotorParameters(
             name=str(table.get("name", where)),
             source=str(table.get("source", where)),

@@ -112,8 +112,12 @@ class MotorParameters:
         J, rotor (plus coupled load) inertia, kg m^2.
     friction : float
         B, viscous friction coefficient, N m s / rad (zero allowed).
-    rated : RatedValues
-        The nameplate.
+    rated : RatedValues or None
+        The nameplate, or None when it is not known (a motor file made by
+        ``imekf identify`` without ``--rated``). The circuit is complete
+        without it; what needs it (rated torque and speed, the nameplate
+        check, the drive's nameplate-based defaults) raises
+        :class:`~imekf.errors.ParameterError` naming what to give instead.
     source : str
         Where the values come from (printed in reports).
     """
@@ -127,7 +131,7 @@ class MotorParameters:
     pole_pairs: int
     inertia: float
     friction: float
-    rated: RatedValues
+    rated: RatedValues | None = None
     source: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
@@ -154,8 +158,28 @@ class MotorParameters:
                 "motor.magnetizing_inductance must not exceed rotor_inductance "
                 f"({self.magnetizing_inductance!r} > {self.rotor_inductance!r} H)"
             )
-        if not isinstance(self.rated, RatedValues):
-            raise ParameterError("motor.rated must be a RatedValues")
+        if self.rated is not None and not isinstance(self.rated, RatedValues):
+            raise ParameterError("motor.rated must be a RatedValues or None")
+
+    @property
+    def has_nameplate(self) -> bool:
+        """True when the motor carries a nameplate (:attr:`rated` is not None)."""
+        return self.rated is not None
+
+    def nameplate(self, needed_for: str) -> RatedValues:
+        """The nameplate, or a ParameterError saying what needs it.
+
+        Parameters
+        ----------
+        needed_for : str
+            What asks for it (for the message), e.g. ``"the rated torque"``.
+        """
+        if self.rated is None:
+            raise ParameterError(
+                f"motor {self.name!r} has no nameplate ([motor.rated] table): {needed_for} "
+                "needs it; add one to the motor file (imekf identify --rated MOTOR copies one)"
+            )
+        return self.rated
 
     # Derived quantities (equations.md, "Conventions") -------------------------
 
@@ -194,22 +218,23 @@ class MotorParameters:
     @property
     def rated_torque(self) -> float:
         """Rated torque from the nameplate, N m."""
-        return self.rated.torque
+        return self.nameplate("the rated torque").torque
 
     @property
     def synchronous_speed_rpm(self) -> float:
         """Synchronous speed at rated frequency, rpm."""
-        return 60.0 * self.rated.frequency / self.pole_pairs
+        return 60.0 * self.nameplate("the synchronous speed").frequency / self.pole_pairs
 
     @property
     def rated_slip(self) -> float:
         """Nameplate slip, dimensionless."""
-        return 1.0 - self.rated.speed / self.synchronous_speed_rpm
+        return 1.0 - self.nameplate("the rated slip").speed / self.synchronous_speed_rpm
 
     @property
     def rated_electrical_speed(self) -> float:
         """Rated rotor speed in electrical rad/s (omega_r = p omega_m)."""
-        return self.rated.speed * 2.0 * math.pi / 60.0 * self.pole_pairs
+        return (self.nameplate("the rated speed").speed * 2.0 * math.pi / 60.0
+                * self.pole_pairs)
 
     def rpm_from_electrical(self, omega_r):
         """Mechanical rpm from electrical rad/s (works on arrays)."""

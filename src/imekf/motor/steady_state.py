@@ -93,8 +93,10 @@ def operating_point(
     frequency : float, optional
         Supply frequency, Hz; rated by default.
     """
-    v = motor.rated.phase_voltage if phase_voltage is None else phase_voltage
-    f = motor.rated.frequency if frequency is None else frequency
+    if phase_voltage is None or frequency is None:
+        rated = motor.nameplate("the rated voltage and frequency of the circuit")
+    v = rated.phase_voltage if phase_voltage is None else phase_voltage
+    f = rated.frequency if frequency is None else frequency
     w_s = 2.0 * math.pi * f
     z_stator = motor.stator_resistance + 1j * w_s * motor.stator_leakage_inductance
     z_mag = 1j * w_s * motor.magnetizing_inductance
@@ -138,7 +140,7 @@ def operating_point_at_speed(
     frequency: float | None = None,
 ) -> OperatingPoint:
     """:func:`operating_point` at a mechanical speed (rpm) instead of a slip."""
-    f = motor.rated.frequency if frequency is None else frequency
+    f = motor.nameplate("the rated frequency").frequency if frequency is None else frequency
     synchronous = 60.0 * f / motor.pole_pairs
     return operating_point(motor, 1.0 - speed_rpm / synchronous, phase_voltage, frequency)
 
@@ -160,7 +162,7 @@ def torque_speed_curve(
     current : ndarray
         Stator current, A rms.
     """
-    f = motor.rated.frequency if frequency is None else frequency
+    f = motor.nameplate("the rated frequency").frequency if frequency is None else frequency
     synchronous = 60.0 * f / motor.pole_pairs
     if speeds_rpm is None:
         speeds_rpm = np.linspace(0.0, synchronous, 400)
@@ -253,7 +255,14 @@ above which the report warns."""
 
 
 def consistency_report(motor: MotorParameters) -> ConsistencyReport:
-    """Check the circuit parameters against the nameplate (rated voltage, frequency)."""
+    """Check the circuit parameters against the nameplate (rated voltage, frequency).
+
+    Raises
+    ------
+    ParameterError
+        If the motor has no nameplate (``motor.rated`` is None).
+    """
+    motor.nameplate("the nameplate check")
     rated_torque = motor.rated_torque
     at_speed = operating_point_at_speed(motor, motor.rated.speed)
     breakdown = breakdown_point(motor)

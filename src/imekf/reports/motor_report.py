@@ -9,10 +9,12 @@ from imekf.motor.steady_state import ConsistencyReport, consistency_report, torq
 
 
 def motor_report_text(motor: MotorParameters, report: ConsistencyReport | None = None) -> str:
-    """A plain-text report: parameters, derived values and the nameplate check."""
-    report = consistency_report(motor) if report is None else report
-    r = motor.rated
-    lines = [
+    """A plain-text report: parameters, derived values and the nameplate check.
+
+    A motor without a nameplate gets its parameters and derived values, and a
+    line saying that the nameplate check was skipped.
+    """
+    head = [
         f"motor {motor.name}",
         f"  source: {motor.source}" if motor.source else "",
         "parameters (T-equivalent circuit, per phase, referred to the stator)",
@@ -24,10 +26,8 @@ def motor_report_text(motor: MotorParameters, report: ConsistencyReport | None =
         f"  pole_pairs              {motor.pole_pairs:10d}",
         f"  inertia                 {motor.inertia:10.5f} kg m^2",
         f"  friction                {motor.friction:10.6f} N m s/rad",
-        "nameplate",
-        f"  {r.power / 1e3:.2f} kW, {r.voltage:.0f} V ({r.connection}), {r.current:.2f} A, "
-        f"{r.speed:.0f} rpm, {r.frequency:.0f} Hz; rated torque {motor.rated_torque:.2f} N m, "
-        f"slip {100 * motor.rated_slip:.2f} %",
+    ]
+    derived = [
         "derived",
         f"  leakage factor sigma    {motor.leakage_factor:10.4f}",
         f"  rotor time constant     {motor.rotor_time_constant * 1e3:10.2f} ms",
@@ -35,6 +35,20 @@ def motor_report_text(motor: MotorParameters, report: ConsistencyReport | None =
         f"  transient inductance    {motor.transient_inductance * 1e3:10.3f} mH",
         f"  leakage (stator/rotor)  {motor.stator_leakage_inductance * 1e3:6.2f} / "
         f"{motor.rotor_leakage_inductance * 1e3:.2f} mH",
+    ]
+    if not motor.has_nameplate:
+        lines = [*head, "nameplate", "  none in the motor file", *derived,
+                 "consistency: nameplate check skipped (no [motor.rated] table)"]
+        return "\n".join(line for line in lines if line)
+    report = consistency_report(motor) if report is None else report
+    r = motor.rated
+    lines = [
+        *head,
+        "nameplate",
+        f"  {r.power / 1e3:.2f} kW, {r.voltage:.0f} V ({r.connection}), {r.current:.2f} A, "
+        f"{r.speed:.0f} rpm, {r.frequency:.0f} Hz; rated torque {motor.rated_torque:.2f} N m, "
+        f"slip {100 * motor.rated_slip:.2f} %",
+        *derived,
         f"equivalent circuit at rated voltage ({r.phase_voltage:.1f} V phase) "
         f"and {r.frequency:g} Hz",
     ]
@@ -72,6 +86,7 @@ def plot_torque_speed(motor: MotorParameters, path: str | Path) -> Path:
     """Torque and current against speed at rated voltage and frequency, saved to ``path``."""
     from imekf.reports.plotting import plt, save_figure
 
+    motor.nameplate("the torque-speed plot (at rated voltage and frequency)")
     speeds, torque, current = torque_speed_curve(motor)
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ax.plot(speeds, torque, label="torque")

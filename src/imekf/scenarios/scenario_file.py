@@ -41,6 +41,7 @@ Unknown keys are errors that name the key and the table.
 
 from __future__ import annotations
 
+import math
 from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
@@ -76,6 +77,9 @@ def _profile(table, where: str, rated: float | None = None) -> Profile:
     unit = table.get("unit", "N m" if rated is not None else "rpm")
     values = table["values"]
     if rated is not None and unit == "rated":
+        if math.isnan(rated):
+            raise InputDataError(f"{where}: unit 'rated' needs the motor's nameplate "
+                                 "([motor.rated]); give the load in 'N m'")
         values = [v * rated for v in values]
     elif unit not in ("N m", "rpm"):
         raise InputDataError(f"{where}: unit must be 'N m' or 'rated', got {unit!r}")
@@ -138,7 +142,8 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
             speed_reference=_profile(table["speed_reference"],
                                      f"{where} [scenario.speed_reference]"),
             load_torque=_profile(table.get("load_torque", 0.0),
-                                 f"{where} [scenario.load_torque]", motor.rated_torque),
+                                 f"{where} [scenario.load_torque]",
+                                 motor.rated_torque if motor.has_nameplate else math.nan),
             drive=drive,
             plant_scaling=dict(scaling),
             plant_initial_speed_rpm=float(table.get("plant_initial_speed_rpm", 0.0)),

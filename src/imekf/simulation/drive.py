@@ -96,10 +96,15 @@ INVERTERS = {"averaged": loop.INVERTER_AVERAGED, "switched": loop.INVERTER_SWITC
 ESTIMATOR_VOLTAGES = {"commanded": loop.FEED_COMMANDED, "true-average": loop.FEED_TRUE_AVERAGE}
 
 
+_NAMEPLATE_DEFAULTS = ("dc_link_voltage", "adc_full_scale", "torque_limit", "current_limit",
+                       "flux_reference")
+"""The DriveConfig settings whose defaults (None) come from the nameplate."""
+
+
 def default_dc_link_voltage(motor: MotorParameters) -> float:
     """sqrt(2) x rated line voltage, rounded to the volt: the DC link of a
     diode-bridge rectifier at light load (537 V for 380 V, 566 V for 400 V)."""
-    return float(round(math.sqrt(2.0) * motor.rated.voltage))
+    return float(round(math.sqrt(2.0) * motor.nameplate("the default DC link").voltage))
 
 
 def no_load_rotor_flux(motor: MotorParameters) -> float:
@@ -272,7 +277,24 @@ class DriveConfig:
         return replace(self, **changes)
 
     def resolve(self, motor: MotorParameters) -> DriveConfig:
-        """This config with every motor-dependent default (None) filled in for ``motor``."""
+        """This config with every motor-dependent default (None) filled in for ``motor``.
+
+        Raises
+        ------
+        ParameterError
+            If ``motor`` has no nameplate and a default that comes from it
+            (DC link, ADC range, torque and current limits, flux reference) is
+            not given; the message lists the settings to give.
+        """
+        if not motor.has_nameplate:
+            missing = [name for name in _NAMEPLATE_DEFAULTS if getattr(self, name) is None]
+            if missing:
+                raise ParameterError(
+                    f"motor {motor.name!r} has no nameplate ([motor.rated]), from which the "
+                    f"drive's defaults come: give drive.{', drive.'.join(missing)} "
+                    "(or add a [motor.rated] table to the motor file)"
+                )
+            return self
         peak_current = math.sqrt(2.0) * motor.rated.current
         return replace(
             self,
