@@ -64,6 +64,9 @@ def register(sub) -> None:
     p.set_defaults(handler=_cmd_estimate)
     register_drive_commands(sub)
     register_compare(sub)
+    from imekf.cli import identify_command  # its library imports are lazy, in the command
+
+    identify_command.register(sub)
 
 
 # The paper's figures (Fig. 3) set no numeric targets; these are the project's

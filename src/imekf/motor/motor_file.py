@@ -109,3 +109,43 @@ def load_motor(name_or_path: str | Path | MotorParameters) -> MotorParameters:
         return name_or_path
     document, where, _ = read_named_toml(name_or_path, "imekf.motor", "presets", "motor")
     return motor_from_mapping(document, where)
+
+
+def _toml_string(text: str) -> str:
+    escaped = text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ")
+    return f'"{escaped}"'
+
+
+def motor_to_toml(motor: MotorParameters, header: str = "",
+                  comments: dict[str, str] | None = None) -> str:
+    """A motor file's text (the format above) for ``motor``, readable by :func:`load_motor`.
+
+    Parameters
+    ----------
+    motor : MotorParameters
+        The motor; its ``[motor.rated]`` table is written only if it has a nameplate.
+    header : str
+        Comment lines for the top of the file (``# `` is added).
+    comments : dict of str to str, optional
+        End-of-line comments by motor key (units are added by default).
+    """
+    units = {"stator_resistance": "ohm", "rotor_resistance": "ohm, referred to the stator",
+             "stator_inductance": "H", "rotor_inductance": "H",
+             "magnetizing_inductance": "H", "inertia": "kg m^2", "friction": "N m s/rad"}
+    comments = {} if comments is None else comments
+    lines = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
+    lines += ["[motor]", f"name = {_toml_string(motor.name)}",
+              f"source = {_toml_string(motor.source)}"]
+    for key in MOTOR_KEYS:
+        value = getattr(motor, key)
+        text = f"{key} = {value}" if key == "pole_pairs" else f"{key} = {float(value)!r}"
+        note = comments.get(key, units.get(key, ""))
+        lines.append(f"{text:40} # {note}" if note else text)
+    if motor.rated is not None:
+        r = motor.rated
+        lines += ["", "[motor.rated]", f"power = {float(r.power)!r}  # W",
+                  f"voltage = {float(r.voltage)!r}  # V line-to-line rms",
+                  f"current = {float(r.current)!r}  # A rms", f"speed = {float(r.speed)!r}  # rpm",
+                  f"frequency = {float(r.frequency)!r}  # Hz",
+                  f"connection = {_toml_string(r.connection)}"]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,388 @@
+"""Fits of the designed identification tests (DC, single-axis standstill, no-load).
+
+All work on the inverse-Gamma parameters (:mod:`imekf.identify.circuit`); the
+equations are those of :mod:`imekf.motor.model` written in that form. Along one
+axis at standstill (omega_r = 0) with psi_R = (L_m/L_r) psi_r:
+
+    u = R_s i + L_sigma di/dt + d psi_R/dt,   d psi_R/dt = R_R i - (R_R / L_M) psi_R
+
+so in DC steady state u = R_s i (plus the inverter's voltage error), and in
+sinusoidal steady state at stator angular frequency omega and slip s the
+impedance is Z = R_s + j omega L_sigma + (R_R/s) j omega L_M / (R_R/s + j omega L_M),
+which at no load (s -> 0) is R_s + j omega L_s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import linalg, optimize, signal
+
+from imekf.errors import InputDataError
+from imekf.identify.checks import held_levels, test_axis
+from imekf.identify.circuit import Z_95, Estimate
+from imekf.io.logs import LoggedData
+
+DC_SETTLED_FRACTION = 0.25
+"""The DC fit uses the last quarter of each held level."""
+DC_SETTLED_DRIFT = 0.003
+"""Voltage drift over the settled window above this x its mean: the level was
+not held long enough for the rotor flux to settle (too short for tau_r)."""
+MIN_TIME_CONSTANTS = 3.0
+"""The single-axis test must last this many fitted rotor time constants."""
+SINGLE_AXIS_OFF_AXIS = 0.1
+"""Off-axis current RMS above this x the on-axis RMS: not a single-axis test."""
+NO_LOAD_WINDOW = 0.4
+"""The no-load fit uses the last 40 % of the log (after start-up)."""
+NO_LOAD_STEADY = 0.05
+"""Spread (std / mean) of the current magnitude in the window above this: not steady."""
+
+
+@dataclass(frozen=True)
+class TestFit:
+    """One log's fit.
+
+    Attributes
+    ----------
+    kind : str
+        The log kind (:data:`imekf.identify.checks.KINDS`).
+    source : str
+        The log file.
+    parameters : dict of str to Estimate
+        What the test gives (SI units; keys ``stator_resistance``,
+        ``voltage_error``, ``leakage_inductance``, ``rotor_resistance``,
+        ``magnetizing_inductance``, ``stator_inductance``, ``rotor_time_constant``).
+    residual_rms : float
+        RMS of measured minus model current over the fitted samples, A (the DC
+        test: over 10 ms block means).
+    time, measured, model : ndarray
+        For the plot: time (s), measured and model current (A) along the
+        test's axis (standstill) or the alpha axis (rotating).
+    notes : tuple of str
+        What the fit assumed.
+    """
+
+    kind: str
+    source: str
+    parameters: dict[str, Estimate]
+    residual_rms: float
+    time: np.ndarray = field(repr=False)
+    measured: np.ndarray = field(repr=False)
+    model: np.ndarray = field(repr=False)
+    notes: tuple[str, ...] = ()
+
+
+def _block_stats(values: np.ndarray, block: int) -> tuple[float, float]:
+    """Mean and its standard error from block means (blocks absorb correlation)."""
+    n = values.size // block
+    if n < 2:
+        return float(np.mean(values)), math.inf
+    means = values[: n * block].reshape(n, block).mean(axis=1)
+    return float(np.mean(values)), float(np.std(means, ddof=1) / math.sqrt(n))
+
+
+def fit_dc(log: LoggedData) -> TestFit:
+    """R_s and the inverter voltage error from a DC test (two or more held levels).
+
+    On each level's settled last quarter the mean voltage U and current I along
+    the test axis are taken; the line U = R_s I + u_0 through them (weighted
+    least squares) gives R_s (slope) and the voltage error u_0 (intercept:
+    dead time and device drops, with the sign of the current).
+
+    Raises
+    ------
+    InputDataError
+        Fewer than two distinct levels, or a level not held long enough for
+        the rotor flux to settle.
+    """
+    T = log.sample_period
+    axis = test_axis(log.stator_current)
+    i = log.stator_current @ axis
+    u = log.stator_voltage @ axis
+    peak = float(np.max(np.abs(i)))
+    block = max(2, int(round(0.01 / T)))
+    points = []
+    windows = []
+    for start, stop in held_levels(i, T):
+        if abs(np.mean(i[start:stop])) < 0.05 * peak or (stop - start) < 8 * block:
+            continue
+        a = stop - int((stop - start) * DC_SETTLED_FRACTION)
+        u_mean, u_se = _block_stats(u[a:stop], block)
+        i_mean, i_se = _block_stats(i[a:stop], block)
+        half = (stop - a) // 2
+        drift = abs(np.mean(u[a + half:stop]) - np.mean(u[a:a + half]))
+        if drift > DC_SETTLED_DRIFT * abs(u_mean) + 4 * u_se:
+            raise InputDataError(
+                f"{log.source}: DC level at {i_mean:.3g} A ({start * T:.3g}-{stop * T:.3g} s) "
+                f"has not settled: its voltage still drifts by {drift:.3g} V over the last "
+                f"quarter; the test is too short for the rotor time constant (hold each "
+                "level for at least 5 tau_r)"
+            )
+        points.append((i_mean, u_mean, i_se, u_se))
+        windows.append((a, stop))
+    levels = sorted(p[0] for p in points)
+    distinct = len(levels) >= 2 and levels[-1] - levels[0] > 0.2 * abs(levels[-1])
+    if not distinct:
+        raise InputDataError(
+            f"{log.source}: a DC test needs two or more current levels (at least 20 % "
+            f"apart) held at standstill; found {len(points)} level(s)"
+        )
+    I = np.array([p[0] for p in points])
+    U = np.array([p[1] for p in points])
+    slope0 = np.polyfit(I, U, 1)[0]
+    var = np.array([p[3] ** 2 + (slope0 * p[2]) ** 2 for p in points])
+    W = 1.0 / np.maximum(var, 1e-30)
+    X = np.column_stack((I, np.ones_like(I)))
+    cov = np.linalg.inv(X.T @ (X * W[:, None]))
+    theta = cov @ (X.T @ (W * U))
+    if len(points) > 2:
+        chi2 = float(np.sum(W * (U - X @ theta) ** 2)) / (len(points) - 2)
+        cov = cov * max(1.0, chi2)
+    rs, u0 = float(theta[0]), float(theta[1])
+    if not rs > 0:
+        raise InputDataError(f"{log.source}: the DC test gives a non-positive resistance "
+                             f"({rs:.3g} ohm): voltage and current do not match")
+    # residual and plot on 10 ms block means: per sample, the current loop's
+    # proportional gain puts the sensor noise on the voltage (kp / R_s A per A)
+    sel = np.concatenate([np.arange(a, a + (b - a) // block * block) for a, b in windows])
+    shape = (sel.size // block, block)
+    i_blocks = i[sel].reshape(shape).mean(axis=1)
+    model = (u[sel].reshape(shape).mean(axis=1) - u0) / rs
+    t_blocks = log.time[sel].reshape(shape).mean(axis=1)
+    return TestFit(
+        kind="dc", source=log.source,
+        parameters={
+            "stator_resistance": Estimate(rs, Z_95 * math.sqrt(cov[0, 0]), "ohm"),
+            "voltage_error": Estimate(u0, Z_95 * math.sqrt(cov[1, 1]), "V"),
+        },
+        residual_rms=float(np.sqrt(np.mean((i_blocks - model) ** 2))),
+        time=t_blocks, measured=i_blocks, model=model,
+        notes=(f"{len(points)} levels, {', '.join(f'{v:.3g}' for v in I)} A; test axis "
+               f"({axis[0]:+.3f}, {axis[1]:+.3f}) in alpha-beta",),
+    )
+
+
+def _single_axis_response(theta: np.ndarray, rs: float, u: np.ndarray, T: float) -> np.ndarray:
+    """Current along the axis from the voltage (ZOH exact), zero initial state.
+
+    ``theta`` = log of (L_sigma, R_R, L_M), SI.
+    """
+    l_sigma, r_r, l_m = np.exp(theta)
+    A = np.array([[-(rs + r_r) / l_sigma, r_r / (l_m * l_sigma)], [r_r, -r_r / l_m]])
+    M = np.zeros((3, 3))
+    M[:2, :2] = A * T
+    M[0, 2] = T / l_sigma
+    E = linalg.expm(M)
+    Ad, Bd = E[:2, :2], E[:2, 2]
+    num = [0.0, Bd[0], Ad[0, 1] * Bd[1] - Ad[1, 1] * Bd[0]]
+    den = [1.0, -(Ad[0, 0] + Ad[1, 1]), Ad[0, 0] * Ad[1, 1] - Ad[0, 1] * Ad[1, 0]]
+    return signal.lfilter(num, den, u)
+
+
+def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
+                    voltage_error: float = 0.0) -> TestFit:
+    """L_sigma, R_R and L_M (hence tau_r) from a single-axis standstill test.
+
+    Output-error least squares (:func:`scipy.optimize.least_squares`): the
+    current the standstill model gives for the logged voltage (corrected by
+    ``voltage_error`` with the sign of the current) against the measured one.
+    Intervals from the residuals (s^2 (J^T J)^-1).
+
+    Parameters
+    ----------
+    log : LoggedData
+        The test (starting de-energised).
+    stator_resistance : float, optional
+        R_s from the DC test, ohm; if None it is fitted too.
+    voltage_error : float
+        The DC test's voltage error along the same axis, V.
+
+    Raises
+    ------
+    InputDataError
+        Current off the axis, a start that is not de-energised, or a test
+        shorter than :data:`MIN_TIME_CONSTANTS` fitted rotor time constants.
+    """
+    T = log.sample_period
+    axis = test_axis(log.stator_current)
+    i = log.stator_current @ axis
+    off = log.stator_current @ np.array([-axis[1], axis[0]])
+    rms_i = float(np.sqrt(np.mean(i**2)))
+    if np.sqrt(np.mean(off**2)) > SINGLE_AXIS_OFF_AXIS * rms_i:
+        raise InputDataError(
+            f"{log.source}: not a single-axis test: {np.sqrt(np.mean(off**2)):.3g} A RMS of "
+            f"the current is off its main axis (against {rms_i:.3g} A on it)"
+        )
+    peak = float(np.max(np.abs(i)))
+    if abs(i[0]) > 0.05 * peak:
+        raise InputDataError(
+            f"{log.source}: the single-axis test must start de-energised; the current in the "
+            f"first row is {i[0]:.3g} A (peak {peak:.3g} A)"
+        )
+    u = log.stator_voltage @ axis - voltage_error * np.sign(np.where(i == 0, 1.0, i))
+    # a rough start: equation error on first differences (L di/dt + R i = u)
+    di = np.diff(i) / T
+    X = np.column_stack((di, i[:-1]))
+    rough = np.linalg.lstsq(X, u[:-1], rcond=None)[0]
+    l0 = abs(rough[0]) if rough[0] != 0 else 0.01
+    rs_fixed = stator_resistance
+    best = None
+    for tau in (0.05, 0.2, 1.0):
+        r0 = max(abs(rough[1]) * 0.5, 1e-3) if rs_fixed is None else max(rs_fixed, 1e-3)
+        start = [math.log(l0), math.log(r0), math.log(r0 * tau)]
+        if rs_fixed is None:
+            start.append(math.log(r0))
+
+        def residual(theta):
+            rs = rs_fixed if rs_fixed is not None else math.exp(theta[3])
+            return _single_axis_response(theta[:3], rs, u, T) - i
+
+        fit = optimize.least_squares(residual, np.array(start), method="lm",
+                                     x_scale=1.0)
+        if best is None or fit.cost < best.cost:
+            best = fit
+    theta = best.x
+    n, p = i.size, theta.size
+    s2 = 2.0 * best.cost / max(n - p, 1)
+    try:
+        cov = s2 * np.linalg.inv(best.jac.T @ best.jac)
+        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    except np.linalg.LinAlgError:
+        cov = np.full((p, p), np.inf)
+        sd = np.full(p, np.inf)
+    values = np.exp(theta)
+    l_sigma, r_r, l_m = values[:3]
+    rs = rs_fixed if rs_fixed is not None else float(values[3])
+    tau = l_m / r_r
+    # tau = exp(theta2 - theta1): var of the log = var2 + var1 - 2 cov12
+    var_log_tau = cov[2, 2] + cov[1, 1] - 2 * cov[1, 2]
+    duration = n * T
+    if duration < MIN_TIME_CONSTANTS * tau:
+        raise InputDataError(
+            f"{log.source}: the single-axis test lasts {duration:.3g} s, too short for the "
+            f"rotor time constant it shows ({tau:.3g} s): it needs at least "
+            f"{MIN_TIME_CONSTANTS:g} tau_r ({MIN_TIME_CONSTANTS * tau:.3g} s)"
+        )
+    params = {
+        "leakage_inductance": Estimate(float(l_sigma), Z_95 * float(l_sigma * sd[0]), "H"),
+        "rotor_resistance": Estimate(float(r_r), Z_95 * float(r_r * sd[1]), "ohm"),
+        "magnetizing_inductance": Estimate(float(l_m), Z_95 * float(l_m * sd[2]), "H"),
+        "rotor_time_constant": Estimate(float(tau),
+                                        Z_95 * float(tau * math.sqrt(max(var_log_tau, 0))),
+                                        "s"),
+    }
+    notes = [f"voltage error {voltage_error:.3g} V (from the DC test) removed"
+             if voltage_error else "no voltage-error correction (no DC test)"]
+    if rs_fixed is None:
+        params["stator_resistance"] = Estimate(rs, Z_95 * float(rs * sd[3]), "ohm")
+        notes.append("R_s fitted here (no DC test)")
+    else:
+        notes.append(f"R_s = {rs:.4g} ohm from the DC test")
+    model = _single_axis_response(theta[:3], rs, u, T)
+    return TestFit(kind="single-axis", source=log.source, parameters=params,
+                   residual_rms=float(np.sqrt(np.mean((model - i) ** 2))),
+                   time=log.time, measured=i, model=model, notes=tuple(notes))
+
+
+def stator_frequency(voltage: np.ndarray, T: float) -> float:
+    """Angular frequency of a rotating voltage vector, rad/s (LS slope of its angle)."""
+    angle = np.unwrap(np.arctan2(voltage[:, 1], voltage[:, 0]))
+    t = np.arange(angle.size) * T
+    return float(np.polyfit(t, angle, 1)[0])
+
+
+def no_load_impedance(stator_resistance: float, rotor_resistance: float,
+                      leakage_inductance: float, magnetizing_inductance: float,
+                      omega: float, slip_frequency: float) -> complex:
+    """Inverse-Gamma steady-state impedance, ohm, at stator frequency ``omega`` (rad/s)
+    and slip angular frequency ``slip_frequency`` = omega - omega_r (rad/s)."""
+    z = stator_resistance + 1j * omega * leakage_inductance
+    jxm = 1j * omega * magnetizing_inductance
+    if slip_frequency == 0.0:
+        return z + jxm
+    r = rotor_resistance * omega / slip_frequency
+    return z + jxm * r / (jxm + r)
+
+
+def fit_no_load(log: LoggedData, leakage_inductance: Estimate | None,
+                rotor_resistance: float | None = None, stator_resistance: float | None = None,
+                pole_pairs: int | None = None) -> TestFit:
+    """L_s (hence L_M = L_s - L_sigma) from a no-load run at constant speed.
+
+    On the last :data:`NO_LOAD_WINDOW` of the log the impedance Z = U/I is
+    found by least squares over all samples (voltage phasor moved back half a
+    sample to the current's sampling instant). Without a speed column the slip
+    is taken as zero and L_s = Im Z / omega; with one (and the pole pairs) the
+    rotor branch at the measured slip is included. The voltage error of the
+    inverter is in phase with the current and leaves Im Z alone. The interval
+    comes from the spread of Z over blocks of one electrical period.
+    """
+    T = log.sample_period
+    n = log.time.size
+    a = int(n * (1.0 - NO_LOAD_WINDOW))
+    i = log.stator_current[a:, 0] + 1j * log.stator_current[a:, 1]
+    mag = np.abs(i)
+    if np.std(mag) > NO_LOAD_STEADY * np.mean(mag):
+        raise InputDataError(
+            f"{log.source}: no steady no-load run: the current magnitude varies by "
+            f"{100 * np.std(mag) / np.mean(mag):.0f} % over the last {100 * NO_LOAD_WINDOW:.0f} "
+            "% of the log (run at constant speed without load)"
+        )
+    omega = stator_frequency(log.stator_voltage[a:], T)
+    u = (log.stator_voltage[a:, 0] + 1j * log.stator_voltage[a:, 1]) * np.exp(-0.5j * omega * T)
+    u = u * math.sin(0.5 * omega * T) / (0.5 * omega * T)  # fundamental of the staircase
+    period = max(4, int(round(2 * math.pi / abs(omega) / T)))
+    blocks = max(2, u.size // period)
+    zs = np.array([np.vdot(i[k * period:(k + 1) * period], u[k * period:(k + 1) * period])
+                   / np.vdot(i[k * period:(k + 1) * period], i[k * period:(k + 1) * period])
+                   for k in range(blocks)])
+    z = np.vdot(i, u) / np.vdot(i, i)
+    ls = float(z.imag / omega)
+    ls_se = float(np.std(zs.imag / omega, ddof=1) / math.sqrt(blocks))
+    params = {"stator_inductance": Estimate(ls, Z_95 * ls_se, "H")}
+    notes = [f"stator frequency {omega / (2 * math.pi):.2f} Hz"]
+    speed = log.measured_speed_rpm
+    slip_frequency = 0.0
+    if speed is not None and pole_pairs is not None:
+        omega_r = pole_pairs * float(np.mean(speed[a:])) * 2 * math.pi / 60
+        slip_frequency = omega - omega_r
+        notes.append(f"measured slip {100 * slip_frequency / omega:.3f} %")
+    else:
+        notes.append("slip taken as zero (no speed column)")
+    if leakage_inductance is not None:
+        l_sigma = leakage_inductance.value
+        l_m = ls - l_sigma
+        if slip_frequency != 0.0 and rotor_resistance is not None and stator_resistance:
+            def im_error(lm):
+                return (no_load_impedance(stator_resistance, rotor_resistance, l_sigma, lm,
+                                          omega, slip_frequency).imag - z.imag)
+            lo, hi = 0.2 * l_m, 5.0 * l_m
+            if im_error(lo) * im_error(hi) < 0:
+                l_m = optimize.brentq(im_error, lo, hi, xtol=1e-12)
+        half = math.hypot(Z_95 * ls_se, leakage_inductance.half_width)
+        if not l_m > 0:
+            raise InputDataError(f"{log.source}: the no-load inductance {ls:.4g} H is below "
+                                 f"the leakage inductance {l_sigma:.4g} H of the standstill "
+                                 "test: the logs do not belong to one motor")
+        params["magnetizing_inductance"] = Estimate(float(l_m), half, "H")
+    model = u / z
+    full_t = log.time[a:]
+    return TestFit(kind="no-load", source=log.source, parameters=params,
+                   residual_rms=float(np.sqrt(np.mean(np.abs(model - i) ** 2) / 2)),
+                   time=full_t, measured=i.real, model=model.real, notes=tuple(notes))
+
+
+def pole_pairs_from_speed(log: LoggedData) -> int | None:
+    """Pole pairs from a rotating log with speed: stator frequency / mechanical speed."""
+    speed = log.measured_speed_rpm
+    if speed is None:
+        return None
+    a = int(log.time.size * (1.0 - NO_LOAD_WINDOW))
+    omega_m = float(np.mean(speed[a:])) * 2 * math.pi / 60
+    if abs(omega_m) < 1.0:
+        return None
+    omega = stator_frequency(log.stator_voltage[a:], log.sample_period)
+    p = omega / omega_m
+    return int(round(p)) if p > 0.5 else None

@@ -1,0 +1,117 @@
+"""Reports of ``imekf identify``: parameter table with intervals, motor-file text, plots."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from imekf.identify.circuit import CONFIDENCE, Estimate
+from imekf.identify.designed import TestFit
+from imekf.identify.session import INVERSE_GAMMA_KEYS, Identification
+from imekf.motor.motor_file import motor_to_toml
+
+_LABELS = {
+    "stator_resistance": ("R_s", 1.0, "ohm"),
+    "rotor_resistance": ("R_R", 1.0, "ohm"),
+    "leakage_inductance": ("L_sigma = sigma L_s", 1e3, "mH"),
+    "magnetizing_inductance": ("L_M", 1e3, "mH"),
+    "stator_inductance": ("L_s", 1e3, "mH"),
+    "rotor_time_constant": ("tau_r", 1e3, "ms"),
+    "voltage_error": ("inverter voltage error", 1.0, "V"),
+}
+
+
+def _line(key: str, estimate: Estimate, origin: str = "") -> str:
+    label, scale, unit = _LABELS.get(key, (key, 1.0, estimate.unit))
+    flag = "" if estimate.well_determined or key == "voltage_error" else "  POORLY DETERMINED"
+    where = f"  [{origin}]" if origin else ""
+    return (f"  {label:24} {estimate.value * scale:11.5g} +- {estimate.half_width * scale:.2g} "
+            f"{unit} ({100 * estimate.relative_half_width:.2g} %){where}{flag}")
+
+
+def identify_report_text(result: Identification) -> str:
+    """Per-test values with intervals and residual RMS, the inverse-Gamma set, the T circuit."""
+    level = f"{100 * CONFIDENCE:.0f} %"
+    lines = []
+    for fit in result.fits:
+        lines.append(f"{fit.kind} test {fit.source}: residual RMS {fit.residual_rms:.4g} A")
+        lines.extend(_line(k, v) for k, v in fit.parameters.items())
+        lines.extend(f"  note: {n}" for n in fit.notes)
+    lines.append(f"identified, inverse-Gamma circuit ({level} intervals from the residuals)")
+    for key in INVERSE_GAMMA_KEYS:
+        lines.append(_line(key, result.parameters[key], result.origin[key]))
+    if "voltage_error" in result.parameters:
+        lines.append(_line("voltage_error", result.parameters["voltage_error"], "dc"))
+    m = result.motor
+    lines.append(f"motor file (T circuit, {result.split} split)")
+    lines.append(f"  stator_resistance {m.stator_resistance:.5g} ohm, rotor_resistance "
+                 f"{m.rotor_resistance:.5g} ohm, stator_inductance "
+                 f"{m.stator_inductance * 1e3:.5g} mH, rotor_inductance "
+                 f"{m.rotor_inductance * 1e3:.5g} mH, magnetizing_inductance "
+                 f"{m.magnetizing_inductance * 1e3:.5g} mH")
+    lines.append(f"  pole_pairs {m.pole_pairs}, inertia {m.inertia:.5g} kg m^2, friction "
+                 f"{m.friction:.5g} N m s/rad; nameplate: "
+                 f"{'copied' if m.has_nameplate else 'none (imekf motor skips the check)'}")
+    lines.extend(f"note: {n}" for n in result.notes)
+    poor = result.poorly_determined
+    if poor:
+        lines.append(f"WARNING: poorly determined (interval wider than 10 %): {', '.join(poor)}"
+                     "; the logs do not pin them down, the values are not precise")
+    return "\n".join(lines)
+
+
+def motor_file_text(result: Identification, extra_notes: tuple[str, ...] = ()) -> str:
+    """The motor file ``imekf identify`` writes, with intervals and the split as comments."""
+    p = result.parameters
+    header = [
+        "Identified by imekf identify. The terminals determine four parameters (inverse",
+        "Gamma, 95 % intervals from the residuals):",
+    ]
+    for key in INVERSE_GAMMA_KEYS:
+        label, scale, unit = _LABELS[key]
+        e = p[key]
+        header.append(f"  {label:22} {e.value * scale:.6g} +- {e.half_width * scale:.2g} {unit}"
+                      f" [{result.origin[key]}]")
+    header.append(f"Leakage split: {result.split} ({result.notes[-2].split(': ', 1)[-1]})")
+    header.extend(extra_notes)
+    return motor_to_toml(result.motor, "\n".join(header))
+
+
+def plot_fit(fit: TestFit, path: str | Path) -> Path:
+    """Measured against model current of one test, saved to ``path``."""
+    from imekf.reports.plotting import plt, save_figure
+
+    fig, (ax, ax_r) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True,
+                                   gridspec_kw={"height_ratios": [3, 1]})
+    t, measured, model = fit.time, fit.measured, fit.model
+    step = max(1, t.size // 20000)
+    marker = "." if fit.kind == "dc" else None
+    ax.plot(t[::step], measured[::step], lw=0.8, marker=marker, ls="" if marker else "-",
+            ms=2, label="measured")
+    ax.plot(t[::step], model[::step], lw=0.8, marker=marker, ls="" if marker else "--",
+            ms=2, label="model")
+    axis = "along the test axis" if fit.kind in ("dc", "single-axis") else "alpha"
+    ax.set_ylabel(f"current {axis} (A)")
+    ax.set_title(f"{fit.kind} test {Path(fit.source).name}: residual RMS "
+                 f"{fit.residual_rms:.3g} A")
+    ax.legend(loc="best")
+    ax.grid(True, alpha=0.3)
+    ax_r.plot(t[::step], (measured - model)[::step], lw=0.6, color="tab:red")
+    ax_r.set_ylabel("residual (A)")
+    ax_r.set_xlabel("time (s)")
+    ax_r.grid(True, alpha=0.3)
+    return save_figure(fig, path)
+
+
+def plot_paths(out: str | Path, fits: list[TestFit] | tuple[TestFit, ...] | list[str]
+               ) -> list[Path]:
+    """Where the plots of the tests go: ``<out stem>-<kind>.png`` beside the motor file."""
+    out = Path(out)
+    kinds = [f if isinstance(f, str) else f.kind for f in fits]
+    return [out.with_name(f"{out.stem}-{kind}.png") for kind in kinds]
+
+
+def residual_columns(fit: TestFit) -> dict[str, np.ndarray]:
+    """Measured and model current of a fit as columns (for a table)."""
+    return {"t": fit.time, "i_measured": fit.measured, "i_model": fit.model}
