@@ -26,6 +26,8 @@ ROTATING_TURNS = 3.0
 STEADY_SPEED = 0.02
 """A measured speed whose spread (std / mean) over the last half is below this is
 constant (a no-load run)."""
+STEADY_CURRENT = 0.05
+"""... and the current magnitude's spread over the last half below this."""
 LEVEL_BLOCK = 0.01
 """s: block length for finding the held levels of a standstill test."""
 LEVEL_CHANGE = 0.05
@@ -118,17 +120,22 @@ def held_levels(current: np.ndarray, sample_period: float) -> list[tuple[int, in
 def detect_kind(log: LoggedData) -> str:
     """The kind of a log (one of :data:`KINDS`) from its content.
 
-    A turning current vector is a running log: ``no-load`` if its measured
-    speed is constant over the last half or it has no speed column, else
-    ``running``. A current on one axis is a standstill test: ``dc`` if it is
-    held at a few long levels, else ``single-axis``.
+    A turning current vector is a running log: ``no-load`` if it has no
+    speed column, or if its measured speed is constant over the last half and
+    its current magnitude over the last half, else ``running``. A current on
+    one axis is a standstill test: ``dc`` if it is held at a few long levels,
+    else ``single-axis``.
     """
     if turns(log) >= ROTATING_TURNS:
         speed = log.measured_speed_rpm
         if speed is None:
             return "no-load"
         tail = speed[speed.size // 2:]
-        if abs(np.mean(tail)) > 0 and np.std(tail) < STEADY_SPEED * abs(np.mean(tail)):
+        i = log.stator_current[log.time.size // 2:]
+        magnitude = np.hypot(i[:, 0], i[:, 1])
+        steady_current = np.std(magnitude) < STEADY_CURRENT * np.mean(magnitude)
+        if (abs(np.mean(tail)) > 0 and np.std(tail) < STEADY_SPEED * abs(np.mean(tail))
+                and steady_current):
             return "no-load"
         return "running"
     axis = test_axis(log.stator_current)

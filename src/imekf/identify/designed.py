@@ -21,15 +21,14 @@ import numpy as np
 from scipy import linalg, optimize, signal
 
 from imekf.errors import InputDataError
-from imekf.identify.checks import held_levels, test_axis
+from imekf.identify.checks import current_noise, held_levels, test_axis
 from imekf.identify.circuit import Z_95, Estimate
 from imekf.io.logs import LoggedData
 
 DC_SETTLED_FRACTION = 0.25
 """The DC fit uses the last quarter of each held level."""
-DC_SETTLED_DRIFT = 0.003
-"""Voltage drift over the settled window above this x its mean: the level was
-not held long enough for the rotor flux to settle (too short for tau_r)."""
+DC_MIN_TIME_CONSTANTS = 3.0
+"""A DC level must last this many rotor time constants (the decay its voltage shows)."""
 MIN_TIME_CONSTANTS = 3.0
 """The single-axis test must last this many fitted rotor time constants."""
 SINGLE_AXIS_OFF_AXIS = 0.1
@@ -56,7 +55,7 @@ class TestFit:
         ``magnetizing_inductance``, ``stator_inductance``, ``rotor_time_constant``).
     residual_rms : float
         RMS of measured minus model current over the fitted samples, A (the DC
-        test: over 10 ms block means).
+        test: against the line's current at each level's mean voltage).
     time, measured, model : ndarray
         For the plot: time (s), measured and model current (A) along the
         test's axis (standstill) or the alpha axis (rotating).
@@ -86,10 +85,13 @@ def _block_stats(values: np.ndarray, block: int) -> tuple[float, float]:
 def fit_dc(log: LoggedData) -> TestFit:
     """R_s and the inverter voltage error from a DC test (two or more held levels).
 
-    On each level's settled last quarter the mean voltage U and current I along
-    the test axis are taken; the line U = R_s I + u_0 through them (weighted
-    least squares) gives R_s (slope) and the voltage error u_0 (intercept:
-    dead time and device drops, with the sign of the current).
+    Along the test axis, the 10 ms block means of voltage and current of all
+    levels are fitted (least squares) with u = R_s i + u_0 + c sum_j dI_j
+    exp(-(t - t_j)/tau): after each current step dI_j at t_j the voltage
+    decays with the rotor time constant while the flux settles (c = R_R, tau
+    on a grid). R_s is the slope, u_0 the inverter's voltage error (dead time
+    and device drops, with the sign of the current). Without a significant
+    decay the last term is dropped.
 
     Raises
     ------
@@ -103,64 +105,83 @@ def fit_dc(log: LoggedData) -> TestFit:
     u = log.stator_voltage @ axis
     peak = float(np.max(np.abs(i)))
     block = max(2, int(round(0.01 / T)))
-    points = []
-    windows = []
-    for start, stop in held_levels(i, T):
-        if abs(np.mean(i[start:stop])) < 0.05 * peak or (stop - start) < 8 * block:
-            continue
-        a = stop - int((stop - start) * DC_SETTLED_FRACTION)
-        u_mean, u_se = _block_stats(u[a:stop], block)
-        i_mean, i_se = _block_stats(i[a:stop], block)
-        half = (stop - a) // 2
-        drift = abs(np.mean(u[a + half:stop]) - np.mean(u[a:a + half]))
-        if drift > DC_SETTLED_DRIFT * abs(u_mean) + 4 * u_se:
-            raise InputDataError(
-                f"{log.source}: DC level at {i_mean:.3g} A ({start * T:.3g}-{stop * T:.3g} s) "
-                f"has not settled: its voltage still drifts by {drift:.3g} V over the last "
-                f"quarter; the test is too short for the rotor time constant (hold each "
-                "level for at least 5 tau_r)"
-            )
-        points.append((i_mean, u_mean, i_se, u_se))
-        windows.append((a, stop))
-    levels = sorted(p[0] for p in points)
-    distinct = len(levels) >= 2 and levels[-1] - levels[0] > 0.2 * abs(levels[-1])
+    ranges = [(start, stop) for start, stop in held_levels(i, T)
+              if abs(np.mean(i[start:stop])) >= 0.05 * peak and stop - start >= 8 * block]
+    windows = [(stop - int((stop - start) * DC_SETTLED_FRACTION), stop)
+               for start, stop in ranges]
+    I = np.array([np.mean(i[a:b]) for a, b in windows])
+    distinct = I.size >= 2 and np.ptp(I) > 0.2 * np.max(np.abs(I))
     if not distinct:
         raise InputDataError(
             f"{log.source}: a DC test needs two or more current levels (at least 20 % "
-            f"apart) held at standstill; found {len(points)} level(s)"
+            f"apart) held at standstill; found {I.size} level(s)"
         )
-    I = np.array([p[0] for p in points])
-    U = np.array([p[1] for p in points])
-    slope0 = np.polyfit(I, U, 1)[0]
-    var = np.array([p[3] ** 2 + (slope0 * p[2]) ** 2 for p in points])
-    W = 1.0 / np.maximum(var, 1e-30)
-    X = np.column_stack((I, np.ones_like(I)))
-    cov = np.linalg.inv(X.T @ (X * W[:, None]))
-    theta = cov @ (X.T @ (W * U))
-    if len(points) > 2:
-        chi2 = float(np.sum(W * (U - X @ theta) ** 2)) / (len(points) - 2)
-        cov = cov * max(1.0, chi2)
+    # 10 ms block means of each level, from its third block
+    t_b, i_b, u_b = [], [], []
+    for start, stop in ranges:
+        nb = (stop - start) // block
+        for name, src in (("i", i), ("u", u)):
+            means = src[start:start + nb * block].reshape(nb, block).mean(axis=1)[2:]
+            (i_b if name == "i" else u_b).append(means)
+        t_b.append(log.time[start] + (np.arange(2, nb) + 0.5) * block * T)
+    t_b, i_b, u_b = (np.concatenate(x) for x in (t_b, i_b, u_b))
+    step_times = np.array([log.time[start] for start, _ in ranges])
+    steps = np.diff(np.concatenate(([0.0], I)))
+
+    def decay_column(tau):
+        lag = t_b[:, None] - step_times[None, :]
+        return np.sum(np.where(lag >= 0, steps * np.exp(-np.maximum(lag, 0) / tau), 0.0),
+                      axis=1)
+
+    base = np.column_stack((i_b, np.ones_like(i_b)))
+    best = None
+    for tau in np.geomspace(1e-3, 30.0, 80):
+        X = np.column_stack((base, decay_column(tau)))
+        theta, *_ = np.linalg.lstsq(X, u_b, rcond=None)
+        ssr = float(np.sum((u_b - X @ theta) ** 2))
+        if best is None or ssr < best[0]:
+            best = (ssr, tau, X, theta)
+    ssr, tau, X, theta = best
+    dof = max(u_b.size - 3, 1)
+    cov = ssr / dof * np.linalg.inv(X.T @ X)
+    decaying = theta[2] > 3.0 * math.sqrt(cov[2, 2])
+    shortest = min(stop - start for start, stop in ranges) * T
+    if decaying and shortest < DC_MIN_TIME_CONSTANTS * tau:
+        raise InputDataError(
+            f"{log.source}: the DC levels are held {shortest:.3g} s, too short for the rotor "
+            f"time constant their voltage decays with ({tau:.3g} s): hold each level for at "
+            f"least {DC_MIN_TIME_CONSTANTS:g} tau_r (better 5)"
+        )
+    if not decaying:
+        X = base
+        theta, *_ = np.linalg.lstsq(X, u_b, rcond=None)
+        ssr = float(np.sum((u_b - X @ theta) ** 2))
+        cov = ssr / max(u_b.size - 2, 1) * np.linalg.inv(X.T @ X)
     rs, u0 = float(theta[0]), float(theta[1])
     if not rs > 0:
         raise InputDataError(f"{log.source}: the DC test gives a non-positive resistance "
                              f"({rs:.3g} ohm): voltage and current do not match")
-    # residual and plot on 10 ms block means: per sample, the current loop's
-    # proportional gain puts the sensor noise on the voltage (kp / R_s A per A)
-    sel = np.concatenate([np.arange(a, a + (b - a) // block * block) for a, b in windows])
-    shape = (sel.size // block, block)
-    i_blocks = i[sel].reshape(shape).mean(axis=1)
-    model = (u[sel].reshape(shape).mean(axis=1) - u0) / rs
-    t_blocks = log.time[sel].reshape(shape).mean(axis=1)
+    # per level: the measured current against the model's current at the level's mean
+    # voltage (per-sample voltages carry the sensor noise times the loop gain kp)
+    sel = np.concatenate([np.arange(a, b) for a, b in windows])
+    excess = decay_column(tau) if decaying else np.zeros_like(t_b)
+    model = np.concatenate([
+        np.full(b - a, (np.mean(u[a:b]) - u0
+                        - (theta[2] * np.interp(log.time[a:b].mean(), t_b, excess)
+                           if decaying else 0.0)) / rs)
+        for a, b in windows])
     return TestFit(
         kind="dc", source=log.source,
         parameters={
             "stator_resistance": Estimate(rs, Z_95 * math.sqrt(cov[0, 0]), "ohm"),
             "voltage_error": Estimate(u0, Z_95 * math.sqrt(cov[1, 1]), "V"),
         },
-        residual_rms=float(np.sqrt(np.mean((i_blocks - model) ** 2))),
-        time=t_blocks, measured=i_blocks, model=model,
-        notes=(f"{len(points)} levels, {', '.join(f'{v:.3g}' for v in I)} A; test axis "
-               f"({axis[0]:+.3f}, {axis[1]:+.3f}) in alpha-beta",),
+        residual_rms=float(np.sqrt(np.mean((i[sel] - model) ** 2))),
+        time=log.time[sel], measured=i[sel], model=model,
+        notes=(f"{I.size} levels, {', '.join(f'{v:.3g}' for v in I)} A; test axis "
+               f"({axis[0]:+.3f}, {axis[1]:+.3f}) in alpha-beta",
+               f"flux settling: decay {tau:.3g} s fitted out" if decaying
+               else "flux settled (no decay seen)"),
     )
 
 
@@ -210,7 +231,8 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
     i = log.stator_current @ axis
     off = log.stator_current @ np.array([-axis[1], axis[0]])
     rms_i = float(np.sqrt(np.mean(i**2)))
-    if np.sqrt(np.mean(off**2)) > SINGLE_AXIS_OFF_AXIS * rms_i:
+    noise = current_noise(log.stator_current)
+    if np.sqrt(np.mean(off**2)) > max(SINGLE_AXIS_OFF_AXIS * rms_i, 3.0 * noise):
         raise InputDataError(
             f"{log.source}: not a single-axis test: {np.sqrt(np.mean(off**2)):.3g} A RMS of "
             f"the current is off its main axis (against {rms_i:.3g} A on it)"

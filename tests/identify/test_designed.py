@@ -1,0 +1,66 @@
+"""The designed tests on the three shipped motors: Rs within 1 %, sigma Ls, Rr, Lm within 3 %.
+
+The plant has a switched inverter with 2 us dead time, a 12-bit ADC and 0.02 A noise;
+the logs hold the commanded voltage (tests/identify/conftest.py).
+"""
+
+import numpy as np
+import pytest
+
+from imekf.identify.circuit import InverseGamma
+from imekf.identify.designed import fit_dc
+from imekf.identify.session import identify
+from tests.identify.conftest import MOTORS, PLANT_SPLIT, designed_logs
+
+
+@pytest.mark.parametrize("name", MOTORS)
+def test_designed_tests_recover_the_plant(name):
+    motor, dc, sa, nl = designed_logs(name)
+    result = identify([dc, sa, nl], pole_pairs=motor.pole_pairs, inertia=motor.inertia,
+                      split=PLANT_SPLIT[name])
+    assert [f.kind for f in result.fits] == ["dc", "single-axis", "no-load"]
+    truth = InverseGamma.from_motor(motor)
+    p = result.parameters
+    assert p["stator_resistance"].value == pytest.approx(truth.stator_resistance, rel=0.01)
+    assert p["leakage_inductance"].value == pytest.approx(truth.leakage_inductance, rel=0.03)
+    assert p["rotor_resistance"].value == pytest.approx(truth.rotor_resistance, rel=0.03)
+    assert p["magnetizing_inductance"].value == pytest.approx(truth.magnetizing_inductance,
+                                                              rel=0.03)
+    identified = result.motor
+    for key in ("rotor_resistance", "magnetizing_inductance", "transient_inductance",
+                "stator_inductance", "rotor_inductance"):
+        assert getattr(identified, key) == pytest.approx(getattr(motor, key), rel=0.03), key
+    assert result.poorly_determined == []
+    for fit in result.fits:  # residuals at the level of the 0.02 A sensor noise
+        assert fit.residual_rms < 0.06
+
+
+@pytest.mark.parametrize("name", MOTORS)
+def test_dead_time_voltage_error_from_the_intercept(name):
+    motor, dc, _, _ = designed_logs(name)
+    fit = fit_dc(dc)
+    rs = fit.parameters["stator_resistance"].value
+    assert rs == pytest.approx(motor.stator_resistance, rel=0.03)
+    # dead time 2 us of 100 us on a DC link of sqrt(2) x rated voltage, current along
+    # phase a: the alpha voltage falls by (4/3) u_dc t_d / T
+    u_dc = round(np.sqrt(2) * motor.rated.voltage)
+    assert fit.parameters["voltage_error"].value == pytest.approx(4 / 3 * u_dc * 0.02,
+                                                                  rel=0.02)
+    # without the intercept (voltage / current at one level) Rs would be far off
+    level = dc.stator_current[: dc.time.size // 2, 0]
+    volts = dc.stator_voltage[: dc.time.size // 2, 0]
+    naive = volts[-1000:].mean() / level[-1000:].mean()
+    assert abs(naive / motor.stator_resistance - 1) > 0.1
+
+
+def test_intervals_cover_the_scatter_of_repeated_tests():
+    """Independent noise seeds: the spread of R_s is within the reported interval."""
+    from imekf.identify import runs
+    from imekf.motor.motor_file import load_motor
+
+    motor = load_motor("motulator-2.2kw")
+    fits = [fit_dc(runs.dc_test_log(motor, hold=0.6, seed=seed)) for seed in range(6)]
+    values = np.array([f.parameters["stator_resistance"].value for f in fits])
+    half = np.mean([f.parameters["stator_resistance"].half_width for f in fits])
+    assert np.std(values, ddof=1) * 1.96 < 2.5 * half
+    assert np.std(values, ddof=1) * 1.96 > 0.2 * half
