@@ -1,0 +1,139 @@
+"""`imekf identify`: logs in, a motor file out that motor, estimate and simulate accept;
+bad input exits 2 with one line and writes nothing."""
+
+import numpy as np
+import pytest
+
+from imekf.cli import identify_command
+from imekf.cli.main import main
+from imekf.identify import checks, circuit, runs
+from imekf.io.tables import read_table, write_table
+from tests.identify.conftest import designed_logs
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("logs")
+    motor, dc, sa, nl = designed_logs("motulator-2.2kw")
+    paths = {}
+    for kind, log in (("dc", dc), ("sa", sa), ("nl", nl)):
+        paths[kind] = str(runs.write_log(log, folder / f"{kind}.csv"))
+    paths["run"] = str(runs.write_log(runs.running_log(motor, duration=2.5),
+                                      folder / "run.csv"))
+    return paths
+
+
+def test_constants_match_the_library():
+    assert identify_command.KINDS == checks.KINDS
+    assert identify_command.LEAKAGE_SPLITS == circuit.LEAKAGE_SPLITS
+    assert identify_command.DEFAULT_LEAKAGE_SPLIT == circuit.DEFAULT_LEAKAGE_SPLIT
+
+
+def test_identify_motor_estimate_simulate(tmp_path, logs, capsys):
+    out = tmp_path / "mine.toml"
+    code = main(["identify", logs["dc"], logs["sa"], logs["nl"], "--out", str(out),
+                 "--pole-pairs", "2", "--inertia", "0.015", "--split", "inverse-gamma",
+                 "--no-progress"])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "residual RMS" in text and "+-" in text and "leakage split inverse-gamma" in text
+    assert "four inverse-Gamma parameters" in text
+    for kind in ("dc", "single-axis", "no-load"):
+        assert (tmp_path / f"mine-{kind}.png").stat().st_size > 1000
+    assert main(["motor", str(out)]) == 0
+    assert "nameplate check skipped" in capsys.readouterr().out
+    est = tmp_path / "est.csv"
+    assert main(["estimate", logs["run"], "--motor", str(out), "--out", str(est),
+                 "--no-progress"]) == 0
+    estimate = read_table(est)
+    assert np.all(np.isfinite(estimate["speed_rpm_hat"]))
+    # simulate: without a nameplate the drive names the settings it needs ...
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'[scenario]\nmotor = "{out}"\nduration = 0.6\n'
+                        "[scenario.speed_reference]\ntimes = [0.4, 0.6]\nvalues = [0, 300]\n")
+    capsys.readouterr()
+    assert main(["simulate", str(scenario), "--out", str(tmp_path / "sim"),
+                 "--no-progress"]) == 2
+    assert "give drive.dc_link_voltage" in capsys.readouterr().err
+    # ... and runs when they are given
+    scenario.write_text(scenario.read_text() + "[drive]\ndc_link_voltage = 566.0\n"
+                        "adc_full_scale = 17.7\ntorque_limit = 29.0\ncurrent_limit = 10.6\n"
+                        "flux_reference = 0.9\n")
+    assert main(["simulate", str(scenario), "--out", str(tmp_path / "sim"),
+                 "--no-progress"]) == 0
+
+
+def test_rated_copies_the_nameplate_and_running_log_alone(tmp_path, logs, capsys):
+    out = tmp_path / "run.toml"
+    assert main(["identify", logs["run"], "--out", str(out), "--rated", "motulator-2.2kw",
+                 "--no-progress", "--no-plots"]) == 0
+    text = capsys.readouterr().out
+    assert "running test" in text and "pole pairs 2 copied from motulator-2.2kw" in text
+    assert "[motor.rated]" in out.read_text()
+    assert main(["motor", str(out)]) == 0
+    assert "nameplate check skipped" not in capsys.readouterr().out
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(f'[scenario]\nmotor = "{out}"\nduration = 0.5\n'
+                        "[scenario.speed_reference]\ntimes = [0.4, 0.5]\nvalues = [0, 200]\n")
+    assert main(["simulate", str(scenario), "--out", str(tmp_path / "sim"),
+                 "--no-progress"]) == 0
+
+
+def test_kinds_given_with_test(tmp_path, logs, capsys):
+    out = tmp_path / "m.toml"
+    assert main(["identify", logs["sa"], "--test", "single-axis", "--out", str(out),
+                 "--pole-pairs", "2", "--inertia", "0.015", "--no-plots",
+                 "--no-progress"]) == 0
+    assert "R_s fitted here (no DC test)" in capsys.readouterr().out
+
+
+def _bad_log(tmp_path, name, columns):
+    path = tmp_path / name
+    write_table(path, columns)
+    return str(path)
+
+
+@pytest.mark.parametrize("case", ["missing-column", "no-excitation", "dead-phase", "out-is-log",
+                                  "no-inertia", "no-pole-pairs", "too-short"])
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, logs, capsys, case):
+    columns = read_table(logs["nl"])
+    out = tmp_path / "m.toml"
+    args = ["--pole-pairs", "2", "--inertia", "0.015", "--no-progress"]
+    if case == "missing-column":
+        del columns["i_beta"]
+        argv = [_bad_log(tmp_path, "log.csv", columns), "--out", str(out), *args]
+        words = "missing column 'i_beta'"
+    elif case == "no-excitation":
+        columns["i_alpha"] = np.zeros_like(columns["i_alpha"])
+        columns["i_beta"] = np.zeros_like(columns["i_beta"])
+        argv = [_bad_log(tmp_path, "quiet.csv", columns), "--out", str(out), *args]
+        words = "no excitation"
+    elif case == "dead-phase":
+        columns["i_beta"] = columns["i_alpha"] / np.sqrt(3.0)  # phase b open
+        argv = [_bad_log(tmp_path, "open.csv", columns), "--out", str(out), *args]
+        words = "no current in phase b"
+    elif case == "out-is-log":
+        out = tmp_path / "log.toml"
+        out.write_text("not a log")
+        argv = [str(out), "--out", str(out), *args]
+        words = "is one of the input logs"
+    elif case == "no-inertia":
+        argv = [logs["dc"], logs["sa"], "--out", str(out), "--pole-pairs", "2"]
+        words = "give --inertia"
+    elif case == "no-pole-pairs":
+        argv = [logs["dc"], logs["sa"], "--out", str(out), "--inertia", "0.015"]
+        words = "give --pole-pairs"
+    else:
+        from imekf.motor.motor_file import load_motor
+
+        short = runs.dc_test_log(load_motor("paper-2.2kw"), hold=0.5)  # tau_r 1.43 s
+        argv = [str(runs.write_log(short, tmp_path / "short.csv")), "--test", "dc", "--out",
+                str(out), *args]
+        words = "too short"
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert main(["identify", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and words in err and "Traceback" not in err
+    assert err.count("\n") == 1
+    after = sorted(p.name for p in tmp_path.iterdir())
+    assert after == before
