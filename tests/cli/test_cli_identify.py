@@ -18,7 +18,7 @@ def logs(tmp_path_factory):
     paths = {}
     for kind, log in (("dc", dc), ("sa", sa), ("nl", nl)):
         paths[kind] = str(runs.write_log(log, folder / f"{kind}.csv"))
-    paths["run"] = str(runs.write_log(runs.running_log(motor, duration=2.5),
+    paths["run"] = str(runs.write_log(runs.no_load_log(motor, duration=1.5, with_speed=True),
                                       folder / "run.csv"))
     return paths
 
@@ -63,12 +63,13 @@ def test_identify_motor_estimate_simulate(tmp_path, logs, capsys):
                  "--no-progress"]) == 0
 
 
-def test_rated_copies_the_nameplate_and_running_log_alone(tmp_path, logs, capsys):
+def test_rated_copies_the_nameplate(tmp_path, logs, capsys):
     out = tmp_path / "run.toml"
-    assert main(["identify", logs["run"], "--out", str(out), "--rated", "motulator-2.2kw",
-                 "--no-progress", "--no-plots"]) == 0
+    assert main(["identify", logs["dc"], logs["sa"], logs["nl"], "--out", str(out),
+                 "--rated", "motulator-2.2kw", "--no-progress", "--no-plots"]) == 0
     text = capsys.readouterr().out
-    assert "running test" in text and "pole pairs 2 copied from motulator-2.2kw" in text
+    assert "pole pairs 2 copied from motulator-2.2kw" in text
+    assert "inertia 0.015 kg m^2 copied from motulator-2.2kw" in text
     assert "[motor.rated]" in out.read_text()
     assert main(["motor", str(out)]) == 0
     assert "nameplate check skipped" not in capsys.readouterr().out

@@ -6,12 +6,16 @@ import pytest
 from imekf.errors import InputDataError
 from imekf.identify.circuit import InverseGamma
 from imekf.identify.running import fit_running
+from imekf.identify.session import identify
 from imekf.motor.motor_file import load_motor
 
 
 def test_running_log_recovers_the_plant(motulator_running):
     motor = load_motor("motulator-2.2kw")
-    fit = fit_running(motulator_running, motor.pole_pairs)
+    result = identify([motulator_running], inertia=motor.inertia)  # pole pairs from speed
+    assert result.motor.pole_pairs == 2 and "pole pairs 2 from the speed" in result.notes[0]
+    fit = result.fits[0]
+    assert fit.kind == "running"
     truth = InverseGamma.from_motor(motor)
     for key in ("stator_resistance", "rotor_resistance", "leakage_inductance",
                 "magnetizing_inductance"):

@@ -39,6 +39,7 @@ from numba import njit
 from scipy import optimize, signal
 
 from imekf.errors import InputDataError
+from imekf.identify.checks import current_noise
 from imekf.identify.circuit import Z_95, Estimate
 from imekf.identify.designed import TestFit
 from imekf.io.logs import LoggedData
@@ -141,6 +142,7 @@ def fit_running(log: LoggedData, pole_pairs: int,
         error = (sim - i_meas).ravel()
         return error if np.all(np.isfinite(error)) else np.full(i_meas.size, 1e6)
 
+    noise = max(current_noise(i_meas), 1e-3)
     best = None
     for factor in (1.0, 0.5, 2.0):
         q0 = np.concatenate((svf.x + np.log([1.0, 1.0, factor, 1.0]), [0.0, 0.0]))
@@ -150,6 +152,9 @@ def fit_running(log: LoggedData, pole_pairs: int,
             continue
         if np.isfinite(fit.cost) and (best is None or fit.cost < best.cost):
             best = fit
+        # residual at the sensor-noise level: the optimum, no other start needed
+        if best is not None and math.sqrt(2.0 * best.cost / best.fun.size) < 3.0 * noise:
+            break
     if best is None:
         raise InputDataError(f"{log.source}: the running-log fit did not converge")
     n_res = best.fun.size

@@ -85,7 +85,7 @@ def plot_fit(fit: TestFit, path: str | Path) -> Path:
     fig, (ax, ax_r) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True,
                                    gridspec_kw={"height_ratios": [3, 1]})
     t, measured, model = fit.time, fit.measured, fit.model
-    step = max(1, t.size // 20000)
+    step = max(1, t.size // 8000)
     marker = "." if fit.kind == "dc" else None
     ax.plot(t[::step], measured[::step], lw=0.8, marker=marker, ls="" if marker else "-",
             ms=2, label="measured")
