@@ -27,6 +27,9 @@ from imekf.io.logs import LoggedData
 
 DC_SETTLED_FRACTION = 0.25
 """The DC fit uses the last quarter of each held level."""
+DC_TAU_RANGE = (0.02, 30.0)
+"""s: rotor time constants the DC fit looks for (20 ms to 30 s covers induction
+motors from a few hundred watts to megawatts)."""
 DC_MIN_TIME_CONSTANTS = 3.0
 """A DC level must last this many rotor time constants (the decay its voltage shows)."""
 MIN_TIME_CONSTANTS = 3.0
@@ -86,10 +89,11 @@ def fit_dc(log: LoggedData) -> TestFit:
     """R_s and the inverter voltage error from a DC test (two or more held levels).
 
     Along the test axis, the 10 ms block means of voltage and current of all
-    levels are fitted (least squares) with u = R_s i + u_0 + c sum_j dI_j
-    exp(-(t - t_j)/tau): after each current step dI_j at t_j the voltage
-    decays with the rotor time constant while the flux settles (c = R_R, tau
-    on a grid). R_s is the slope, u_0 the inverter's voltage error (dead time
+    levels are fitted (least squares) with u = R_s i + u_0 + c (i - i_lag):
+    while the flux settles after a current step the voltage carries
+    d psi_R/dt = R_R (i - psi_R / L_M), psi_R / L_M being the current through a
+    first-order lag of the rotor time constant (c = R_R; tau on a grid, then
+    refined). R_s is the slope, u_0 the inverter's voltage error (dead time
     and device drops, with the sign of the current). Without a significant
     decay the last term is dropped.
 
@@ -117,36 +121,47 @@ def fit_dc(log: LoggedData) -> TestFit:
             f"apart) held at standstill; found {I.size} level(s)"
         )
     # 10 ms block means of each level, from its third block
-    t_b, i_b, u_b = [], [], []
-    for start, stop in ranges:
-        nb = (stop - start) // block
-        for name, src in (("i", i), ("u", u)):
-            means = src[start:start + nb * block].reshape(nb, block).mean(axis=1)[2:]
-            (i_b if name == "i" else u_b).append(means)
-        t_b.append(log.time[start] + (np.arange(2, nb) + 0.5) * block * T)
-    t_b, i_b, u_b = (np.concatenate(x) for x in (t_b, i_b, u_b))
-    step_times = np.array([log.time[start] for start, _ in ranges])
-    steps = np.diff(np.concatenate(([0.0], I)))
+    rows = np.concatenate([start + np.arange(2 * block, (stop - start) // block * block)
+                           for start, stop in ranges])
+    n_rows = rows.size // block * block
+    rows = rows[:n_rows]
+
+    def blocks(x):
+        return x[rows].reshape(-1, block).mean(axis=1)
+
+    t_b, i_b, u_b = blocks(log.time), blocks(i), blocks(u)
 
     def decay_column(tau):
-        lag = t_b[:, None] - step_times[None, :]
-        return np.sum(np.where(lag >= 0, steps * np.exp(-np.maximum(lag, 0) / tau), 0.0),
-                      axis=1)
+        # d psi_R/dt / R_R = i - psi_R / L_M, the flux a first-order lag (tau) of the current
+        a = math.exp(-T / tau)
+        lag = signal.lfilter([0.0, 1.0 - a], [1.0, -a], i)
+        return blocks(i - lag)
 
     base = np.column_stack((i_b, np.ones_like(i_b)))
-    best = None
-    for tau in np.geomspace(1e-3, 30.0, 80):
-        X = np.column_stack((base, decay_column(tau)))
+
+    def with_decay(log_tau):
+        X = np.column_stack((base, decay_column(math.exp(log_tau))))
         theta, *_ = np.linalg.lstsq(X, u_b, rcond=None)
-        ssr = float(np.sum((u_b - X @ theta) ** 2))
-        if best is None or ssr < best[0]:
-            best = (ssr, tau, X, theta)
-    ssr, tau, X, theta = best
+        return float(np.sum((u_b - X @ theta) ** 2)), X, theta
+
+    def cost(log_tau):
+        ssr, _, theta = with_decay(log_tau)
+        return ssr if theta[2] > 0 else math.inf  # R_R > 0: the voltage decays, never rises
+
+    grid = np.log(np.geomspace(DC_TAU_RANGE[0], DC_TAU_RANGE[1], 80))
+    k = int(np.argmin([cost(g) for g in grid]))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    log_tau = (optimize.minimize_scalar(cost, bounds=(lo, hi), method="bounded").x
+               if hi > lo else grid[k])
+    tau = math.exp(log_tau)
+    ssr, X, theta = with_decay(log_tau)
     dof = max(u_b.size - 3, 1)
     cov = ssr / dof * np.linalg.inv(X.T @ X)
     decaying = theta[2] > 3.0 * math.sqrt(cov[2, 2])
     shortest = min(stop - start for start, stop in ranges) * T
-    if decaying and shortest < DC_MIN_TIME_CONSTANTS * tau:
+    # a decay slower than the levels, significant or not (then it cannot be told from
+    # the slope: the flux never settled), means the levels were too short
+    if theta[2] > 0 and shortest < DC_MIN_TIME_CONSTANTS * tau:
         raise InputDataError(
             f"{log.source}: the DC levels are held {shortest:.3g} s, too short for the rotor "
             f"time constant their voltage decays with ({tau:.3g} s): hold each level for at "
