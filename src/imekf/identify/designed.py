@@ -265,21 +265,24 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
     rough = np.linalg.lstsq(X, u[:-1], rcond=None)[0]
     l0 = abs(rough[0]) if rough[0] != 0 else 0.01
     rs_fixed = stator_resistance
+
+    def residual_free(theta):
+        return _single_axis_response(theta[:3], math.exp(theta[3]), u, T) - i
+
+    def residual_fixed(theta):
+        return _single_axis_response(theta, rs_fixed, u, T) - i
+
+    # R_s free first (its extra freedom keeps the fit out of the local minima a fixed,
+    # slightly wrong R_s leads to), from several rotor time constants
     best = None
+    r0 = max(abs(rough[1]) * 0.5, 1e-3) if rs_fixed is None else max(rs_fixed, 1e-3)
     for tau in (0.05, 0.2, 1.0):
-        r0 = max(abs(rough[1]) * 0.5, 1e-3) if rs_fixed is None else max(rs_fixed, 1e-3)
-        start = [math.log(l0), math.log(r0), math.log(r0 * tau)]
-        if rs_fixed is None:
-            start.append(math.log(r0))
-
-        def residual(theta):
-            rs = rs_fixed if rs_fixed is not None else math.exp(theta[3])
-            return _single_axis_response(theta[:3], rs, u, T) - i
-
-        fit = optimize.least_squares(residual, np.array(start), method="lm",
-                                     x_scale=1.0)
+        start = np.array([math.log(l0), math.log(r0), math.log(r0 * tau), math.log(r0)])
+        fit = optimize.least_squares(residual_free, start, method="lm")
         if best is None or fit.cost < best.cost:
             best = fit
+    if rs_fixed is not None:  # then R_s from the DC test, from the free fit's values
+        best = optimize.least_squares(residual_fixed, best.x[:3], method="lm")
     theta = best.x
     n, p = i.size, theta.size
     s2 = 2.0 * best.cost / max(n - p, 1)
