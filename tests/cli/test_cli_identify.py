@@ -85,7 +85,7 @@ def test_kinds_given_with_test(tmp_path, logs, capsys):
     assert main(["identify", logs["sa"], "--test", "single-axis", "--out", str(out),
                  "--pole-pairs", "2", "--inertia", "0.015", "--no-plots",
                  "--no-progress"]) == 0
-    assert "R_s fitted here (no DC test)" in capsys.readouterr().out
+    assert "R_s and the voltage error fitted here (no DC test)" in capsys.readouterr().out
 
 
 def _bad_log(tmp_path, name, columns):

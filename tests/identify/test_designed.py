@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from imekf.identify.circuit import InverseGamma
-from imekf.identify.designed import fit_dc
+from imekf.identify.designed import fit_dc, fit_single_axis
 from imekf.identify.session import identify
 from tests.identify.conftest import MOTORS, PLANT_SPLIT, designed_logs
 
@@ -64,3 +64,13 @@ def test_intervals_cover_the_scatter_of_repeated_tests():
     half = np.mean([f.parameters["stator_resistance"].half_width for f in fits])
     assert np.std(values, ddof=1) * 1.96 < 2.5 * half
     assert np.std(values, ddof=1) * 1.96 > 0.2 * half
+
+
+def test_single_axis_alone_fits_rs_and_the_voltage_error(motulator_logs):
+    motor, _, sa, _ = motulator_logs
+    fit = fit_single_axis(sa)  # no DC test: R_s and the dead-time voltage error free
+    assert fit.parameters["stator_resistance"].value == pytest.approx(motor.stator_resistance,
+                                                                      rel=0.01)
+    u_dc = round(np.sqrt(2) * motor.rated.voltage)
+    assert fit.parameters["voltage_error"].value == pytest.approx(4 / 3 * u_dc * 0.02,
+                                                                  rel=0.02)

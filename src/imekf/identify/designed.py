@@ -266,8 +266,12 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
     l0 = abs(rough[0]) if rough[0] != 0 else 0.01
     rs_fixed = stator_resistance
 
+    sign = np.sign(np.where(i == 0, 1.0, i))
+    fit_u0 = rs_fixed is None  # no DC test: the voltage error is fitted here too
+
     def residual_free(theta):
-        return _single_axis_response(theta[:3], math.exp(theta[3]), u, T) - i
+        volts = u - theta[4] * sign if fit_u0 else u
+        return _single_axis_response(theta[:3], math.exp(theta[3]), volts, T) - i
 
     def residual_fixed(theta):
         return _single_axis_response(theta, rs_fixed, u, T) - i
@@ -277,8 +281,9 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
     best = None
     r0 = max(abs(rough[1]) * 0.5, 1e-3) if rs_fixed is None else max(rs_fixed, 1e-3)
     for tau in (0.05, 0.2, 1.0):
-        start = np.array([math.log(l0), math.log(r0), math.log(r0 * tau), math.log(r0)])
-        fit = optimize.least_squares(residual_free, start, method="lm")
+        start = [math.log(l0), math.log(r0), math.log(r0 * tau), math.log(r0)]
+        fit = optimize.least_squares(residual_free, np.array(start + [0.0] * fit_u0),
+                                     method="lm")
         if best is None or fit.cost < best.cost:
             best = fit
     if rs_fixed is not None:  # then R_s from the DC test, from the free fit's values
@@ -297,7 +302,7 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
     rs = rs_fixed if rs_fixed is not None else float(values[3])
     tau = l_m / r_r
     # tau = exp(theta2 - theta1): var of the log = var2 + var1 - 2 cov12
-    var_log_tau = cov[2, 2] + cov[1, 1] - 2 * cov[1, 2]
+    var_log_tau = (cov[2, 2] + cov[1, 1] - 2 * cov[1, 2]) if np.all(np.isfinite(cov)) else np.inf
     duration = n * T
     if duration < MIN_TIME_CONSTANTS * tau:
         raise InputDataError(
@@ -314,12 +319,15 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
                                         "s"),
     }
     notes = [f"voltage error {voltage_error:.3g} V (from the DC test) removed"
-             if voltage_error else "no voltage-error correction (no DC test)"]
+             if voltage_error else "no voltage-error correction from a DC test"]
     if rs_fixed is None:
         params["stator_resistance"] = Estimate(rs, Z_95 * float(rs * sd[3]), "ohm")
-        notes.append("R_s fitted here (no DC test)")
+        params["voltage_error"] = Estimate(float(theta[4]), Z_95 * float(sd[4]), "V")
+        notes.append("R_s and the voltage error fitted here (no DC test)")
     else:
         notes.append(f"R_s = {rs:.4g} ohm from the DC test")
+    if fit_u0:
+        u = u - theta[4] * sign
     model = _single_axis_response(theta[:3], rs, u, T)
     return TestFit(kind="single-axis", source=log.source, parameters=params,
                    residual_rms=float(np.sqrt(np.mean((model - i) ** 2))),

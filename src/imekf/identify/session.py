@@ -13,7 +13,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.identify.checks import KINDS, check_excitation, detect_kind
+from imekf.identify.checks import KINDS, check_excitation, current_noise, detect_kind
 from imekf.identify.circuit import (
     DEFAULT_LEAKAGE_SPLIT,
     LEAKAGE_SPLITS,
@@ -34,6 +34,10 @@ from imekf.motor.parameters import MotorParameters, RatedValues
 INVERSE_GAMMA_KEYS = ("stator_resistance", "rotor_resistance", "leakage_inductance",
                       "magnetizing_inductance")
 """The four parameters the terminals determine (:class:`InverseGamma` fields)."""
+MISFIT = 4.0
+"""A fit whose residual RMS exceeds this x the sensor noise of its log is reported
+as not describing the log (the no-load fit, whose model current carries the noise
+through the current controller, sits at about 2.5 x on the paper's motor)."""
 
 
 @dataclass(frozen=True)
@@ -186,7 +190,8 @@ def identify(
         sa = fit_single_axis(by_kind["single-axis"], None if rs is None else rs.value,
                              0.0 if u0 is None else u0.value)
         fits.append(sa)
-        take(sa, ("stator_resistance", "leakage_inductance", "rotor_resistance"))
+        take(sa, ("stator_resistance", "voltage_error", "leakage_inductance",
+                  "rotor_resistance"))
         standstill_lm = sa.parameters["magnetizing_inductance"]
     else:
         standstill_lm = None
@@ -216,6 +221,14 @@ def identify(
             "single-axis standstill test (and a DC test, a no-load run) or a running log "
             "with speed"
         )
+    for fit in fits:
+        noise = current_noise(by_kind[fit.kind].stator_current)
+        if fit.residual_rms > MISFIT * max(noise, 1e-6):
+            notes.append(
+                f"WARNING: the {fit.kind} fit leaves a residual of {fit.residual_rms:.3g} A "
+                f"RMS against {noise:.3g} A of sensor noise in {fit.source}: the model does "
+                "not describe this log well; treat its values with care"
+            )
     circuit = InverseGamma(**{k: params[k].value for k in INVERSE_GAMMA_KEYS})
     notes.append(f"leakage split {split}: {SPLIT_DESCRIPTIONS[split]}")
     notes.append("terminal quantities determine only the four inverse-Gamma parameters; "

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from imekf.identify.circuit import CONFIDENCE, Estimate
+from imekf.identify.circuit import CONFIDENCE, SPLIT_DESCRIPTIONS, Estimate
 from imekf.identify.designed import TestFit
 from imekf.identify.session import INVERSE_GAMMA_KEYS, Identification
 from imekf.motor.motor_file import motor_to_toml
@@ -42,7 +42,8 @@ def identify_report_text(result: Identification) -> str:
     for key in INVERSE_GAMMA_KEYS:
         lines.append(_line(key, result.parameters[key], result.origin[key]))
     if "voltage_error" in result.parameters:
-        lines.append(_line("voltage_error", result.parameters["voltage_error"], "dc"))
+        lines.append(_line("voltage_error", result.parameters["voltage_error"],
+                           result.origin["voltage_error"]))
     m = result.motor
     lines.append(f"motor file (T circuit, {result.split} split)")
     lines.append(f"  stator_resistance {m.stator_resistance:.5g} ohm, rotor_resistance "
@@ -53,7 +54,7 @@ def identify_report_text(result: Identification) -> str:
     lines.append(f"  pole_pairs {m.pole_pairs}, inertia {m.inertia:.5g} kg m^2, friction "
                  f"{m.friction:.5g} N m s/rad; nameplate: "
                  f"{'copied' if m.has_nameplate else 'none (imekf motor skips the check)'}")
-    lines.extend(f"note: {n}" for n in result.notes)
+    lines.extend(n if n.startswith("WARNING") else f"note: {n}" for n in result.notes)
     poor = result.poorly_determined
     if poor:
         lines.append(f"WARNING: poorly determined (interval wider than 10 %): {', '.join(poor)}"
@@ -73,7 +74,7 @@ def motor_file_text(result: Identification, extra_notes: tuple[str, ...] = ()) -
         e = p[key]
         header.append(f"  {label:22} {e.value * scale:.6g} +- {e.half_width * scale:.2g} {unit}"
                       f" [{result.origin[key]}]")
-    header.append(f"Leakage split: {result.split} ({result.notes[-2].split(': ', 1)[-1]})")
+    header.append(f"Leakage split: {result.split} ({SPLIT_DESCRIPTIONS[result.split]})")
     header.extend(extra_notes)
     return motor_to_toml(result.motor, "\n".join(header))
 
