@@ -95,7 +95,8 @@ def _bad_log(tmp_path, name, columns):
 
 
 @pytest.mark.parametrize("case", ["missing-column", "no-excitation", "dead-phase", "out-is-log",
-                                  "no-inertia", "no-pole-pairs", "too-short"])
+                                  "no-inertia", "no-pole-pairs", "too-short",
+                                  "no-out-folder"])
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, logs, capsys, case):
     columns = read_table(logs["nl"])
     out = tmp_path / "m.toml"
@@ -118,6 +119,9 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, logs, capsys, case):
         out.write_text("not a log")
         argv = [str(out), "--out", str(out), *args]
         words = "is one of the input logs"
+    elif case == "no-out-folder":
+        argv = [logs["dc"], "--out", str(tmp_path / "none" / "m.toml"), *args]
+        words = "does not exist"
     elif case == "no-inertia":
         argv = [logs["dc"], logs["sa"], "--out", str(out), "--pole-pairs", "2"]
         words = "give --inertia"
