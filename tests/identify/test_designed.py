@@ -74,3 +74,16 @@ def test_single_axis_alone_fits_rs_and_the_voltage_error(motulator_logs):
     u_dc = round(np.sqrt(2) * motor.rated.voltage)
     assert fit.parameters["voltage_error"].value == pytest.approx(4 / 3 * u_dc * 0.02,
                                                                   rel=0.02)
+
+
+def test_inertia_and_friction_from_the_no_load_start_up():
+    """simscape-4kw has friction; the no-load run with speed_rpm logs its start-up."""
+    from imekf.identify import runs
+
+    motor, dc, sa, _ = designed_logs("simscape-4kw")
+    nl = runs.no_load_log(motor, with_speed=True)
+    result = identify([dc, sa, nl])  # pole pairs from the speed, inertia from the start-up
+    assert result.motor.pole_pairs == motor.pole_pairs
+    assert result.motor.inertia == pytest.approx(motor.inertia, rel=0.03)
+    assert result.motor.friction == pytest.approx(motor.friction, rel=0.05)
+    assert result.origin["inertia"] == "no-load"

@@ -36,7 +36,12 @@ def _check_out(path: Path, logs: list[str]) -> None:
 
 
 def cmd_identify(args: argparse.Namespace) -> int:
-    from imekf.identify.session import identify, log_kinds, needs_pole_pairs
+    from imekf.identify.session import (
+        can_give_mechanics,
+        identify,
+        log_kinds,
+        needs_pole_pairs,
+    )
     from imekf.io.atomic import atomic_write_text
     from imekf.io.logs import read_log
     from imekf.motor.motor_file import load_motor, motor_from_mapping
@@ -54,14 +59,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
                              "give it once per log, in the same order")
     rated_motor = load_motor(args.rated) if args.rated else None
     notes = []
-    if args.inertia is not None:
-        inertia = args.inertia
-    elif rated_motor is not None:
-        inertia = rated_motor.inertia
-        notes.append(f"inertia {inertia:g} kg m^2 copied from {args.rated}")
-    else:
-        raise InputDataError("the inertia is not in terminal logs: give --inertia KGM2 "
-                             "(or --rated MOTOR to copy that motor's)")
+    inertia = args.inertia
     if args.inertia is not None and not args.inertia > 0:
         raise InputDataError(f"--inertia must be positive, got {args.inertia!r}")
     pole_pairs = args.pole_pairs
@@ -78,6 +76,14 @@ def cmd_identify(args: argparse.Namespace) -> int:
     kinds = None if not args.test else (args.test * len(logs) if len(args.test) == 1
                                         else args.test)
     found = log_kinds(logs, kinds)
+    if inertia is None and not any(k == "no-load" and can_give_mechanics(log)
+                                   for k, log in zip(found, logs, strict=True)):
+        if rated_motor is None:
+            raise InputDataError("the inertia is not in these logs (a no-load run with "
+                                 "speed_rpm and its start-up gives it): give --inertia KGM2 "
+                                 "(or --rated MOTOR to copy that motor's)")
+        inertia = rated_motor.inertia
+        notes.append(f"inertia {inertia:g} kg m^2 copied from {args.rated}")
     if pole_pairs is None and needs_pole_pairs(found, logs):
         raise InputDataError("the pole pairs are not in the logs (no rotating log with a "
                              "speed_rpm column): give --pole-pairs N or --rated MOTOR")
@@ -119,9 +125,11 @@ def register(sub) -> None:
                         "(and pole pairs, inertia unless given)")
     p.add_argument("--pole-pairs", type=int, metavar="N",
                    help="pole pairs (a rotating log with speed_rpm gives them)")
-    p.add_argument("--inertia", type=float, metavar="KGM2", help="rotor inertia, kg m^2")
-    p.add_argument("--friction", type=float, default=0.0, metavar="NMS",
-                   help="viscous friction, N m s/rad (default 0: not identified)")
+    p.add_argument("--inertia", type=float, metavar="KGM2",
+                   help="rotor inertia, kg m^2 (default: from the start-up of a no-load "
+                        "log with speed_rpm, else required)")
+    p.add_argument("--friction", type=float, metavar="NMS",
+                   help="viscous friction, N m s/rad (default: with the inertia, else 0)")
     p.add_argument("--split", choices=LEAKAGE_SPLITS, default=DEFAULT_LEAKAGE_SPLIT,
                    help="leakage split of the T circuit (default: equal, L_ls = L_lr)")
     p.add_argument("--name", help="motor name (default: the --out file's stem)")

@@ -434,3 +434,77 @@ def pole_pairs_from_speed(log: LoggedData) -> int | None:
     omega = stator_frequency(log.stator_voltage[a:], log.sample_period)
     p = omega / omega_m
     return int(round(p)) if p > 0.5 else None
+
+
+MECHANICS_BANDWIDTH = 2.0 * math.pi * 5.0
+"""rad/s: first-order state-variable filter of the mechanical fit (5 Hz: passes the
+speed ramp of a start-up, removes the PWM-rate torque ripple)."""
+MIN_ACCELERATION_SPAN = 0.2
+"""The mechanical fit needs a speed change of this x the final speed (a start-up)."""
+
+
+def fit_mechanics(log: LoggedData, circuit, pole_pairs: int) -> dict[str, Estimate]:
+    """Inertia and viscous friction from a log with speed that holds a speed change.
+
+    The rotor flux is rebuilt from the measured current and speed with the
+    identified circuit (d psi_R/dt = R_R i - (R_R/L_M - j omega) psi_R, each
+    period advanced exactly), the torque is T_e = (3/2) p Im(conj(psi_R) i),
+    and T_e = J d omega_m/dt + B omega_m is fitted by least squares after a
+    first-order state-variable filter (:data:`MECHANICS_BANDWIDTH`) on both
+    sides. Valid for a log without load torque (the no-load run's start-up).
+
+    Parameters
+    ----------
+    log : LoggedData
+        With ``measured_speed_rpm``.
+    circuit : InverseGamma
+        The identified electrical parameters.
+    pole_pairs : int
+        p.
+
+    Returns
+    -------
+    dict
+        ``inertia`` (kg m^2) and ``friction`` (N m s/rad) estimates.
+
+    Raises
+    ------
+    InputDataError
+        No speed column or no speed change.
+    """
+    speed = log.measured_speed_rpm
+    if speed is None or np.ptp(speed) < MIN_ACCELERATION_SPAN * max(np.max(np.abs(speed)),
+                                                                      1e-9):
+        raise InputDataError(f"{log.source}: the inertia needs a logged speed change "
+                             "(a start-up with speed_rpm)")
+    T = log.sample_period
+    omega_m = speed * 2 * math.pi / 60
+    omega = pole_pairs * omega_m
+    i = log.stator_current[:, 0] + 1j * log.stator_current[:, 1]
+    a = circuit.rotor_resistance / circuit.magnetizing_inductance
+    c = a - 1j * omega
+    e = np.exp(-c * T)
+    gain = circuit.rotor_resistance * (1 - e) / c
+    drive = 0.5 * (i + np.concatenate((i[1:], i[-1:])))
+    psi = np.empty_like(i)
+    value = 0.0j
+    for k in range(i.size):  # first-order recursion with varying coefficients
+        psi[k] = value
+        value = value * e[k] + gain[k] * drive[k]
+    torque = 1.5 * pole_pairs * np.imag(np.conj(psi) * i)
+    lam = MECHANICS_BANDWIDTH
+    b = math.exp(-lam * T)
+    torque_f = signal.lfilter([1 - b], [1, -b], torque)
+    speed_f = signal.lfilter([1 - b], [1, -b], omega_m)
+    accel_f = lam * (omega_m - speed_f)  # s F omega_m for F = lam / (s + lam)
+    start = int(5.0 / (lam * T))
+    X = np.column_stack((accel_f, speed_f))[start:]
+    y = torque_f[start:]
+    theta, *_ = np.linalg.lstsq(X, y, rcond=None)
+    res = y - X @ theta
+    # filtered residuals are correlated over about 1/lam: count independent samples
+    n_eff = max(res.size * lam * T / 2.0, 3.0)
+    cov = float(np.sum(res**2)) / res.size * np.linalg.inv(X.T @ X / res.size) / n_eff
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return {"inertia": Estimate(float(theta[0]), Z_95 * float(sd[0]), "kg m^2"),
+            "friction": Estimate(float(theta[1]), Z_95 * float(sd[1]), "N m s/rad")}

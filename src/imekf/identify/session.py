@@ -12,6 +12,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from imekf.errors import InputDataError, ParameterError
 from imekf.identify.checks import KINDS, check_excitation, current_noise, detect_kind
 from imekf.identify.circuit import (
@@ -22,8 +24,10 @@ from imekf.identify.circuit import (
     InverseGamma,
 )
 from imekf.identify.designed import (
+    MIN_ACCELERATION_SPAN,
     TestFit,
     fit_dc,
+    fit_mechanics,
     fit_no_load,
     fit_single_axis,
     pole_pairs_from_speed,
@@ -98,6 +102,13 @@ def log_kinds(logs: Sequence[LoggedData], kinds: Sequence[str | None] | None = N
     return found
 
 
+def can_give_mechanics(log: LoggedData) -> bool:
+    """True if a (no-load) log has a speed column with a start-up in it."""
+    speed = log.measured_speed_rpm
+    return speed is not None and bool(
+        np.ptp(speed) >= MIN_ACCELERATION_SPAN * max(np.max(np.abs(speed)), 1e-9))
+
+
 def needs_pole_pairs(kinds: Sequence[str], logs: Sequence[LoggedData]) -> bool:
     """True if the pole pairs must come from the user (no rotating log with speed)."""
     return not any(k in ("no-load", "running") and log.measured_speed_rpm is not None
@@ -109,8 +120,8 @@ def identify(
     kinds: Sequence[str | None] | None = None,
     *,
     pole_pairs: int | None = None,
-    inertia: float,
-    friction: float = 0.0,
+    inertia: float | None = None,
+    friction: float | None = None,
     rated: RatedValues | None = None,
     split: str = DEFAULT_LEAKAGE_SPLIT,
     name: str = "identified",
@@ -127,10 +138,11 @@ def identify(
         found from the content.
     pole_pairs : int, optional
         Needed unless a rotating log has a ``speed_rpm`` column.
-    inertia : float
-        kg m^2 (terminal logs do not give it).
-    friction : float
-        N m s / rad (default zero: not identified).
+    inertia : float, optional
+        kg m^2; None: from the start-up of a no-load log with ``speed_rpm``
+        (:func:`imekf.identify.designed.fit_mechanics`), else an error.
+    friction : float, optional
+        N m s / rad; None: from that fit too, else zero (not identified).
     rated : RatedValues, optional
         The nameplate to copy into the motor file.
     split : str
@@ -230,6 +242,25 @@ def identify(
                 "not describe this log well; treat its values with care"
             )
     circuit = InverseGamma(**{k: params[k].value for k in INVERSE_GAMMA_KEYS})
+    nl_log = by_kind.get("no-load")
+    if (inertia is None or friction is None) and nl_log is not None \
+            and can_give_mechanics(nl_log):
+        mech = fit_mechanics(nl_log, circuit, pole_pairs)
+        for key, given in (("inertia", inertia), ("friction", friction)):
+            if given is None:
+                params[key] = mech[key]
+                origin[key] = "no-load"
+        inertia = mech["inertia"].value if inertia is None else inertia
+        friction = mech["friction"].value if friction is None else friction
+        notes.append(f"inertia and friction from the start-up in {nl_log.source} (load "
+                     "torque taken as zero)")
+    if inertia is None:
+        raise InputDataError("the inertia is not in the logs (no no-load log with speed_rpm "
+                             "and a start-up): give --inertia")
+    if not inertia > 0:
+        raise InputDataError(f"the identified inertia {inertia:.3g} kg m^2 is not positive: "
+                             "give --inertia")
+    friction = 0.0 if friction is None else max(friction, 0.0)
     notes.append(f"leakage split {split}: {SPLIT_DESCRIPTIONS[split]}")
     notes.append("terminal quantities determine only the four inverse-Gamma parameters; "
                  "the split is an assumption and changes no current, only the flux scale")

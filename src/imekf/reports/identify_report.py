@@ -19,6 +19,8 @@ _LABELS = {
     "stator_inductance": ("L_s", 1e3, "mH"),
     "rotor_time_constant": ("tau_r", 1e3, "ms"),
     "voltage_error": ("inverter voltage error", 1.0, "V"),
+    "inertia": ("J", 1.0, "kg m^2"),
+    "friction": ("B", 1.0, "N m s/rad"),
 }
 
 
@@ -41,9 +43,9 @@ def identify_report_text(result: Identification) -> str:
     lines.append(f"identified, inverse-Gamma circuit ({level} intervals from the residuals)")
     for key in INVERSE_GAMMA_KEYS:
         lines.append(_line(key, result.parameters[key], result.origin[key]))
-    if "voltage_error" in result.parameters:
-        lines.append(_line("voltage_error", result.parameters["voltage_error"],
-                           result.origin["voltage_error"]))
+    for key in ("voltage_error", "inertia", "friction"):
+        if key in result.parameters:
+            lines.append(_line(key, result.parameters[key], result.origin[key]))
     m = result.motor
     lines.append(f"motor file (T circuit, {result.split} split)")
     lines.append(f"  stator_resistance {m.stator_resistance:.5g} ohm, rotor_resistance "
