@@ -15,7 +15,7 @@ import numpy as np
 
 from imekf.identify import runs
 from imekf.identify.circuit import InverseGamma
-from imekf.identify.designed import fit_dc
+from imekf.identify.designed import fit_dc, fit_mechanics
 from imekf.identify.session import INVERSE_GAMMA_KEYS, identify
 from imekf.motor.motor_file import load_motor
 from imekf.simulation.drive import DriveConfig, simulate_drive
@@ -60,6 +60,11 @@ def main() -> None:
         print(f"{'':34} voltage error {u0:.3f} V (expected (4/3) u_dc t_d / T = "
               f"{4 / 3 * round(np.sqrt(2) * motor.rated.voltage) * 0.02:.3f} V); residual RMS "
               + ", ".join(f"{f.kind} {f.residual_rms:.4f} A" for f in designed.fits))
+        mech = fit_mechanics(runs.no_load_log(motor, with_speed=True), designed.circuit,
+                             motor.pole_pairs)
+        print(f"{'':34} no-load start-up with speed_rpm: J {mech['inertia'].value:.5f} "
+              f"(plant {motor.inertia:.5f}) kg m^2, B {mech['friction'].value:.6f} "
+              f"(plant {motor.friction:.6f}) N m s/rad")
         load = 0.25 if name == "paper-2.2kw" else 0.8
         running = identify([runs.running_log(motor, load=load)], inertia=motor.inertia)
         _row(f"{name} running log (load {load:g})", running.parameters, truth)
