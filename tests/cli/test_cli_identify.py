@@ -3,12 +3,12 @@ bad input exits 2 with one line and writes nothing."""
 
 import numpy as np
 import pytest
+from identify_data import designed_logs
 
 from imekf.cli import identify_command
 from imekf.cli.main import main
 from imekf.identify import checks, circuit, runs
 from imekf.io.tables import read_table, write_table
-from tests.identify.conftest import designed_logs
 
 
 @pytest.fixture(scope="module")

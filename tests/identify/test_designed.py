@@ -6,11 +6,11 @@ the logs hold the commanded voltage (tests/identify/conftest.py).
 
 import numpy as np
 import pytest
+from identify_data import MOTORS, PLANT_SPLIT, designed_logs
 
 from imekf.identify.circuit import InverseGamma
 from imekf.identify.designed import fit_dc, fit_single_axis
 from imekf.identify.session import identify
-from tests.identify.conftest import MOTORS, PLANT_SPLIT, designed_logs
 
 
 @pytest.mark.parametrize("name", MOTORS)

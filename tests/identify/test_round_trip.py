@@ -1,11 +1,11 @@
 """Round trip: the identified motor in the sensorless drive, against the true parameters."""
 
 import numpy as np
+from identify_data import PLANT_SPLIT, designed_logs
 
 from imekf.identify.session import identify
 from imekf.simulation.drive import DriveConfig, simulate_drive
 from imekf.simulation.profiles import Profile
-from tests.identify.conftest import PLANT_SPLIT, designed_logs
 
 
 def _steady_speed_error(plant, model):
