@@ -127,7 +127,6 @@ def test_motor_missing_key(tmp_path, key):
     (MOTOR.split("[motor.rated]")[0] + 'rated = "x"\n', "rated"),
     ("[motors]\nx = 1\n", "motors"),
     ("", "[motor]"),
-    (MOTOR.split("[motor.rated]")[0], "[motor.rated]"),
 ])
 def test_motor_missing_or_extra_tables_and_keys(tmp_path, text, word):
     write(tmp_path, "m.toml", text)

@@ -146,6 +146,9 @@ def register(sub) -> None:
     from imekf.cli.export_command import register_export
 
     register_export(sub)
+    from imekf.cli import identify_command  # its library imports are lazy, in the command
+
+    identify_command.register(sub)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:

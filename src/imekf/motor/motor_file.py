@@ -14,13 +14,19 @@ Format (SI units; speed in rpm, voltage line-to-line rms, current rms)::
     inertia = 0.015                # kg m^2
     friction = 0.0                 # N m s / rad
 
-    [motor.rated]
+    [motor.rated]      # optional: the nameplate
     power = 2200       # W
     voltage = 400      # V line-to-line rms
     current = 5.0      # A rms
     speed = 1438       # rpm
     frequency = 50     # Hz
     connection = "star"  # optional, "star" (default) or "delta"
+
+The ``[motor.rated]`` table is optional: the circuit is complete without it
+(``imekf identify`` writes none unless given ``--rated``). Without it
+``imekf motor`` skips the nameplate check, ``estimate`` and ``identify`` work
+as with one, and a simulated drive needs the settings otherwise derived from
+the nameplate (see :meth:`imekf.simulation.drive.DriveConfig.resolve`).
 
 Everywhere a motor is asked for, a preset name or a path to such a file is
 accepted (:func:`load_motor`).
@@ -79,14 +85,14 @@ def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters
     kinds = {k: INTEGER if k == "pole_pairs" else NUMBER for k in MOTOR_KEYS}
     kinds.update(name=STRING, source=STRING, rated=TABLE)
     table = typed_values(data["motor"], kinds, f"{where} [motor]", required=MOTOR_KEYS)
-    if "rated" not in table:
-        raise InputDataError(f"{where}: no [motor.rated] table")
-    rated_kinds = dict.fromkeys(RATED_KEYS, NUMBER)
-    rated_kinds.update(connection=STRING)
-    rated = typed_values(table.pop("rated"), rated_kinds, f"{where} [motor.rated]",
-                         required=RATED_KEYS)
+    rated = None
+    if "rated" in table:  # optional: a motor without a nameplate (e.g. identified)
+        rated_kinds = dict.fromkeys(RATED_KEYS, NUMBER)
+        rated_kinds.update(connection=STRING)
+        rated = typed_values(table.pop("rated"), rated_kinds, f"{where} [motor.rated]",
+                             required=RATED_KEYS)
     try:
-        rated_values = RatedValues(**rated)
+        rated_values = None if rated is None else RatedValues(**rated)
         motor = MotorParameters(
             name=str(table.get("name", where)),
             source=str(table.get("source", where)),
@@ -106,6 +112,8 @@ _DERIVED = ("leakage_factor", "rotor_time_constant", "stator_time_constant",
 def _check_derived(motor: MotorParameters, where: str) -> None:
     """Refuse values whose derived quantities overflow (e.g. an inductance of 1e300 H)."""
     for name in _DERIVED:
+        if name.startswith("rated") and not motor.has_nameplate:
+            continue
         try:
             value = float(getattr(motor, name))
         except ArithmeticError:
@@ -134,3 +142,43 @@ def load_motor(name_or_path: str | Path | MotorParameters) -> MotorParameters:
         return name_or_path
     document, where, _ = read_named_toml(name_or_path, "imekf.motor", "presets", "motor")
     return motor_from_mapping(document, where)
+
+
+def _toml_string(text: str) -> str:
+    escaped = text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ")
+    return f'"{escaped}"'
+
+
+def motor_to_toml(motor: MotorParameters, header: str = "",
+                  comments: dict[str, str] | None = None) -> str:
+    """A motor file's text (the format above) for ``motor``, readable by :func:`load_motor`.
+
+    Parameters
+    ----------
+    motor : MotorParameters
+        The motor; its ``[motor.rated]`` table is written only if it has a nameplate.
+    header : str
+        Comment lines for the top of the file (``# `` is added).
+    comments : dict of str to str, optional
+        End-of-line comments by motor key (units are added by default).
+    """
+    units = {"stator_resistance": "ohm", "rotor_resistance": "ohm, referred to the stator",
+             "stator_inductance": "H", "rotor_inductance": "H",
+             "magnetizing_inductance": "H", "inertia": "kg m^2", "friction": "N m s/rad"}
+    comments = {} if comments is None else comments
+    lines = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
+    lines += ["[motor]", f"name = {_toml_string(motor.name)}",
+              f"source = {_toml_string(motor.source)}"]
+    for key in MOTOR_KEYS:
+        value = getattr(motor, key)
+        text = f"{key} = {value}" if key == "pole_pairs" else f"{key} = {float(value)!r}"
+        note = comments.get(key, units.get(key, ""))
+        lines.append(f"{text:40} # {note}" if note else text)
+    if motor.rated is not None:
+        r = motor.rated
+        lines += ["", "[motor.rated]", f"power = {float(r.power)!r}  # W",
+                  f"voltage = {float(r.voltage)!r}  # V line-to-line rms",
+                  f"current = {float(r.current)!r}  # A rms", f"speed = {float(r.speed)!r}  # rpm",
+                  f"frequency = {float(r.frequency)!r}  # Hz",
+                  f"connection = {_toml_string(r.connection)}"]
+    return "\n".join(lines) + "\n"

@@ -208,8 +208,13 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     }
     if limits:
         document["limits"] = limits_document(metrics, limits)
-    cell = cell_metrics(scenario, result.config.estimator, result)
-    document["assessment"] = {"verdict": cell["verdict"], "rule": ASSESSMENT_RULE}
+    if scenario.motor.has_nameplate:  # the verdict's bands are shares of rated speed
+        cell = cell_metrics(scenario, result.config.estimator, result)
+        document["assessment"] = {"verdict": cell["verdict"], "rule": ASSESSMENT_RULE}
+    else:
+        document["assessment"] = {"verdict": "n/a",
+                                  "rule": "no verdict: the motor file has no nameplate, and "
+                                          "the verdict's bands are shares of rated speed"}
     if extra:
         document.update(extra)
     document = _jsonable(document)

@@ -41,6 +41,7 @@ Unknown keys are errors that name the key and the table.
 
 from __future__ import annotations
 
+import math
 from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
@@ -88,6 +89,9 @@ def _profile(table, where: str, rated: float | None = None) -> Profile:
     unit = values.get("unit", "N m" if rated is not None else "rpm")
     points = values["values"]
     if rated is not None and unit == "rated":
+        if math.isnan(rated):
+            raise InputDataError(f"{where}: unit 'rated' needs the motor's nameplate "
+                                 "([motor.rated]); give the load in 'N m'")
         points = tuple(v * rated for v in points)
     elif unit not in (("N m",) if rated is not None else ("rpm",)):
         accepted = "'N m' or 'rated'" if rated is not None else "'rpm'"
@@ -150,7 +154,8 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
             speed_reference=_profile(profiles["speed_reference"],
                                      f"{where} [scenario.speed_reference]"),
             load_torque=_profile(profiles.get("load_torque", 0.0),
-                                 f"{where} [scenario.load_torque]", motor.rated_torque),
+                                 f"{where} [scenario.load_torque]",
+                                 motor.rated_torque if motor.has_nameplate else math.nan),
             drive=drive,
             plant_scaling=scaling,
             plant_initial_speed_rpm=table.get("plant_initial_speed_rpm", 0.0),

@@ -1,0 +1,510 @@
+"""Fits of the designed identification tests (DC, single-axis standstill, no-load).
+
+All work on the inverse-Gamma parameters (:mod:`imekf.identify.circuit`); the
+equations are those of :mod:`imekf.motor.model` written in that form. Along one
+axis at standstill (omega_r = 0) with psi_R = (L_m/L_r) psi_r:
+
+    u = R_s i + L_sigma di/dt + d psi_R/dt,   d psi_R/dt = R_R i - (R_R / L_M) psi_R
+
+so in DC steady state u = R_s i (plus the inverter's voltage error), and in
+sinusoidal steady state at stator angular frequency omega and slip s the
+impedance is Z = R_s + j omega L_sigma + (R_R/s) j omega L_M / (R_R/s + j omega L_M),
+which at no load (s -> 0) is R_s + j omega L_s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import linalg, optimize, signal
+
+from imekf.errors import InputDataError
+from imekf.identify.checks import current_noise, held_levels, test_axis
+from imekf.identify.circuit import Z_95, Estimate
+from imekf.io.logs import LoggedData
+
+DC_SETTLED_FRACTION = 0.25
+"""The DC fit uses the last quarter of each held level."""
+DC_TAU_RANGE = (0.02, 30.0)
+"""s: rotor time constants the DC fit looks for (20 ms to 30 s covers induction
+motors from a few hundred watts to megawatts)."""
+DC_MIN_TIME_CONSTANTS = 3.0
+"""A DC level must last this many rotor time constants (the decay its voltage shows)."""
+MIN_TIME_CONSTANTS = 3.0
+"""The single-axis test must last this many fitted rotor time constants."""
+SINGLE_AXIS_OFF_AXIS = 0.1
+"""Off-axis current RMS above this x the on-axis RMS: not a single-axis test."""
+NO_LOAD_WINDOW = 0.4
+"""The no-load fit uses the last 40 % of the log (after start-up)."""
+NO_LOAD_STEADY = 0.05
+"""Spread (std / mean) of the current magnitude in the window above this: not steady."""
+
+
+@dataclass(frozen=True)
+class TestFit:
+    """One log's fit.
+
+    Attributes
+    ----------
+    kind : str
+        The log kind (:data:`imekf.identify.checks.KINDS`).
+    source : str
+        The log file.
+    parameters : dict of str to Estimate
+        What the test gives (SI units; keys ``stator_resistance``,
+        ``voltage_error``, ``leakage_inductance``, ``rotor_resistance``,
+        ``magnetizing_inductance``, ``stator_inductance``, ``rotor_time_constant``).
+    residual_rms : float
+        RMS of measured minus model current over the fitted samples, A (the DC
+        test: against the line's current at each level's mean voltage).
+    time, measured, model : ndarray
+        For the plot: time (s), measured and model current (A) along the
+        test's axis (standstill) or the alpha axis (rotating).
+    notes : tuple of str
+        What the fit assumed.
+    """
+
+    kind: str
+    source: str
+    parameters: dict[str, Estimate]
+    residual_rms: float
+    time: np.ndarray = field(repr=False)
+    measured: np.ndarray = field(repr=False)
+    model: np.ndarray = field(repr=False)
+    notes: tuple[str, ...] = ()
+
+
+def _block_stats(values: np.ndarray, block: int) -> tuple[float, float]:
+    """Mean and its standard error from block means (blocks absorb correlation)."""
+    n = values.size // block
+    if n < 2:
+        return float(np.mean(values)), math.inf
+    means = values[: n * block].reshape(n, block).mean(axis=1)
+    return float(np.mean(values)), float(np.std(means, ddof=1) / math.sqrt(n))
+
+
+def fit_dc(log: LoggedData) -> TestFit:
+    """R_s and the inverter voltage error from a DC test (two or more held levels).
+
+    Along the test axis, the 10 ms block means of voltage and current of all
+    levels are fitted (least squares) with u = R_s i + u_0 + c (i - i_lag):
+    while the flux settles after a current step the voltage carries
+    d psi_R/dt = R_R (i - psi_R / L_M), psi_R / L_M being the current through a
+    first-order lag of the rotor time constant (c = R_R; tau on a grid, then
+    refined). R_s is the slope, u_0 the inverter's voltage error (dead time
+    and device drops, with the sign of the current). Without a significant
+    decay the last term is dropped.
+
+    Raises
+    ------
+    InputDataError
+        Fewer than two distinct levels, or a level not held long enough for
+        the rotor flux to settle.
+    """
+    T = log.sample_period
+    axis = test_axis(log.stator_current)
+    i = log.stator_current @ axis
+    u = log.stator_voltage @ axis
+    peak = float(np.max(np.abs(i)))
+    block = max(2, int(round(0.01 / T)))
+    ranges = [(start, stop) for start, stop in held_levels(i, T)
+              if abs(np.mean(i[start:stop])) >= 0.05 * peak and stop - start >= 8 * block]
+    windows = [(stop - int((stop - start) * DC_SETTLED_FRACTION), stop)
+               for start, stop in ranges]
+    I = np.array([np.mean(i[a:b]) for a, b in windows])
+    distinct = I.size >= 2 and np.ptp(I) > 0.2 * np.max(np.abs(I))
+    if not distinct:
+        raise InputDataError(
+            f"{log.source}: a DC test needs two or more current levels (at least 20 % "
+            f"apart) held at standstill; found {I.size} level(s)"
+        )
+    # 10 ms block means of each level, from its third block
+    rows = np.concatenate([start + np.arange(2 * block, (stop - start) // block * block)
+                           for start, stop in ranges])
+    n_rows = rows.size // block * block
+    rows = rows[:n_rows]
+
+    def blocks(x):
+        return x[rows].reshape(-1, block).mean(axis=1)
+
+    t_b, i_b, u_b = blocks(log.time), blocks(i), blocks(u)
+
+    def decay_column(tau):
+        # d psi_R/dt / R_R = i - psi_R / L_M, the flux a first-order lag (tau) of the current
+        a = math.exp(-T / tau)
+        lag = signal.lfilter([0.0, 1.0 - a], [1.0, -a], i)
+        return blocks(i - lag)
+
+    base = np.column_stack((i_b, np.ones_like(i_b)))
+
+    def with_decay(log_tau):
+        X = np.column_stack((base, decay_column(math.exp(log_tau))))
+        theta, *_ = np.linalg.lstsq(X, u_b, rcond=None)
+        return float(np.sum((u_b - X @ theta) ** 2)), X, theta
+
+    def cost(log_tau):
+        ssr, _, theta = with_decay(log_tau)
+        return ssr if theta[2] > 0 else math.inf  # R_R > 0: the voltage decays, never rises
+
+    grid = np.log(np.geomspace(DC_TAU_RANGE[0], DC_TAU_RANGE[1], 80))
+    k = int(np.argmin([cost(g) for g in grid]))
+    lo, hi = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+    log_tau = (optimize.minimize_scalar(cost, bounds=(lo, hi), method="bounded").x
+               if hi > lo else grid[k])
+    tau = math.exp(log_tau)
+    ssr, X, theta = with_decay(log_tau)
+    dof = max(u_b.size - 3, 1)
+    cov = ssr / dof * np.linalg.inv(X.T @ X)
+    decaying = theta[2] > 3.0 * math.sqrt(cov[2, 2])
+    shortest = min(stop - start for start, stop in ranges) * T
+    # a decay slower than the levels, significant or not (then it cannot be told from
+    # the slope: the flux never settled), means the levels were too short
+    if theta[2] > 0 and shortest < DC_MIN_TIME_CONSTANTS * tau:
+        raise InputDataError(
+            f"{log.source}: the DC levels are held {shortest:.3g} s, too short for the rotor "
+            f"time constant their voltage decays with ({tau:.3g} s): hold each level for at "
+            f"least {DC_MIN_TIME_CONSTANTS:g} tau_r (better 5)"
+        )
+    if not decaying:
+        X = base
+        theta, *_ = np.linalg.lstsq(X, u_b, rcond=None)
+        ssr = float(np.sum((u_b - X @ theta) ** 2))
+        cov = ssr / max(u_b.size - 2, 1) * np.linalg.inv(X.T @ X)
+    rs, u0 = float(theta[0]), float(theta[1])
+    if not rs > 0:
+        raise InputDataError(f"{log.source}: the DC test gives a non-positive resistance "
+                             f"({rs:.3g} ohm): voltage and current do not match")
+    # per level: the measured current against the model's current at the level's mean
+    # voltage (per-sample voltages carry the sensor noise times the loop gain kp)
+    sel = np.concatenate([np.arange(a, b) for a, b in windows])
+    excess = decay_column(tau) if decaying else np.zeros_like(t_b)
+    model = np.concatenate([
+        np.full(b - a, (np.mean(u[a:b]) - u0
+                        - (theta[2] * np.interp(log.time[a:b].mean(), t_b, excess)
+                           if decaying else 0.0)) / rs)
+        for a, b in windows])
+    return TestFit(
+        kind="dc", source=log.source,
+        parameters={
+            "stator_resistance": Estimate(rs, Z_95 * math.sqrt(cov[0, 0]), "ohm"),
+            "voltage_error": Estimate(u0, Z_95 * math.sqrt(cov[1, 1]), "V"),
+        },
+        residual_rms=float(np.sqrt(np.mean((i[sel] - model) ** 2))),
+        time=log.time[sel], measured=i[sel], model=model,
+        notes=(f"{I.size} levels, {', '.join(f'{v:.3g}' for v in I)} A; test axis "
+               f"({axis[0]:+.3f}, {axis[1]:+.3f}) in alpha-beta",
+               f"flux settling: decay {tau:.3g} s fitted out" if decaying
+               else "flux settled (no decay seen)"),
+    )
+
+
+def _single_axis_response(theta: np.ndarray, rs: float, u: np.ndarray, T: float) -> np.ndarray:
+    """Current along the axis from the voltage (ZOH exact), zero initial state.
+
+    ``theta`` = log of (L_sigma, R_R, L_M), SI.
+    """
+    l_sigma, r_r, l_m = np.exp(theta)
+    A = np.array([[-(rs + r_r) / l_sigma, r_r / (l_m * l_sigma)], [r_r, -r_r / l_m]])
+    M = np.zeros((3, 3))
+    M[:2, :2] = A * T
+    M[0, 2] = T / l_sigma
+    E = linalg.expm(M)
+    Ad, Bd = E[:2, :2], E[:2, 2]
+    num = [0.0, Bd[0], Ad[0, 1] * Bd[1] - Ad[1, 1] * Bd[0]]
+    den = [1.0, -(Ad[0, 0] + Ad[1, 1]), Ad[0, 0] * Ad[1, 1] - Ad[0, 1] * Ad[1, 0]]
+    return signal.lfilter(num, den, u)
+
+
+def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
+                    voltage_error: float = 0.0) -> TestFit:
+    """L_sigma, R_R and L_M (hence tau_r) from a single-axis standstill test.
+
+    Output-error least squares (:func:`scipy.optimize.least_squares`): the
+    current the standstill model gives for the logged voltage (corrected by
+    ``voltage_error`` with the sign of the current) against the measured one.
+    Intervals from the residuals (s^2 (J^T J)^-1).
+
+    Parameters
+    ----------
+    log : LoggedData
+        The test (starting de-energised).
+    stator_resistance : float, optional
+        R_s from the DC test, ohm; if None it is fitted too.
+    voltage_error : float
+        The DC test's voltage error along the same axis, V.
+
+    Raises
+    ------
+    InputDataError
+        Current off the axis, a start that is not de-energised, or a test
+        shorter than :data:`MIN_TIME_CONSTANTS` fitted rotor time constants.
+    """
+    T = log.sample_period
+    axis = test_axis(log.stator_current)
+    i = log.stator_current @ axis
+    off = log.stator_current @ np.array([-axis[1], axis[0]])
+    rms_i = float(np.sqrt(np.mean(i**2)))
+    noise = current_noise(log.stator_current)
+    if np.sqrt(np.mean(off**2)) > max(SINGLE_AXIS_OFF_AXIS * rms_i, 3.0 * noise):
+        raise InputDataError(
+            f"{log.source}: not a single-axis test: {np.sqrt(np.mean(off**2)):.3g} A RMS of "
+            f"the current is off its main axis (against {rms_i:.3g} A on it)"
+        )
+    peak = float(np.max(np.abs(i)))
+    if abs(i[0]) > 0.05 * peak:
+        raise InputDataError(
+            f"{log.source}: the single-axis test must start de-energised; the current in the "
+            f"first row is {i[0]:.3g} A (peak {peak:.3g} A)"
+        )
+    u = log.stator_voltage @ axis - voltage_error * np.sign(np.where(i == 0, 1.0, i))
+    # a rough start: equation error on first differences (L di/dt + R i = u)
+    di = np.diff(i) / T
+    X = np.column_stack((di, i[:-1]))
+    rough = np.linalg.lstsq(X, u[:-1], rcond=None)[0]
+    l0 = abs(rough[0]) if rough[0] != 0 else 0.01
+    rs_fixed = stator_resistance
+
+    sign = np.sign(np.where(i == 0, 1.0, i))
+    fit_u0 = rs_fixed is None  # no DC test: the voltage error is fitted here too
+
+    def residual_free(theta):
+        volts = u - theta[4] * sign if fit_u0 else u
+        return _single_axis_response(theta[:3], math.exp(theta[3]), volts, T) - i
+
+    def residual_fixed(theta):
+        return _single_axis_response(theta, rs_fixed, u, T) - i
+
+    # R_s free first (its extra freedom keeps the fit out of the local minima a fixed,
+    # slightly wrong R_s leads to), from several rotor time constants
+    best = None
+    r0 = max(abs(rough[1]) * 0.5, 1e-3) if rs_fixed is None else max(rs_fixed, 1e-3)
+    for tau in (0.05, 0.2, 1.0):
+        start = [math.log(l0), math.log(r0), math.log(r0 * tau), math.log(r0)]
+        fit = optimize.least_squares(residual_free, np.array(start + [0.0] * fit_u0),
+                                     method="lm")
+        if best is None or fit.cost < best.cost:
+            best = fit
+    if rs_fixed is not None:  # then R_s from the DC test, from the free fit's values
+        best = optimize.least_squares(residual_fixed, best.x[:3], method="lm")
+    theta = best.x
+    n, p = i.size, theta.size
+    s2 = 2.0 * best.cost / max(n - p, 1)
+    try:
+        cov = s2 * np.linalg.inv(best.jac.T @ best.jac)
+        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    except np.linalg.LinAlgError:
+        cov = np.full((p, p), np.inf)
+        sd = np.full(p, np.inf)
+    values = np.exp(theta)
+    l_sigma, r_r, l_m = values[:3]
+    rs = rs_fixed if rs_fixed is not None else float(values[3])
+    tau = l_m / r_r
+    # tau = exp(theta2 - theta1): var of the log = var2 + var1 - 2 cov12
+    var_log_tau = (cov[2, 2] + cov[1, 1] - 2 * cov[1, 2]) if np.all(np.isfinite(cov)) else np.inf
+    duration = n * T
+    if duration < MIN_TIME_CONSTANTS * tau:
+        raise InputDataError(
+            f"{log.source}: the single-axis test lasts {duration:.3g} s, too short for the "
+            f"rotor time constant it shows ({tau:.3g} s): it needs at least "
+            f"{MIN_TIME_CONSTANTS:g} tau_r ({MIN_TIME_CONSTANTS * tau:.3g} s)"
+        )
+    params = {
+        "leakage_inductance": Estimate(float(l_sigma), Z_95 * float(l_sigma * sd[0]), "H"),
+        "rotor_resistance": Estimate(float(r_r), Z_95 * float(r_r * sd[1]), "ohm"),
+        "magnetizing_inductance": Estimate(float(l_m), Z_95 * float(l_m * sd[2]), "H"),
+        "rotor_time_constant": Estimate(float(tau),
+                                        Z_95 * float(tau * math.sqrt(max(var_log_tau, 0))),
+                                        "s"),
+    }
+    notes = [f"voltage error {voltage_error:.3g} V (from the DC test) removed"
+             if voltage_error else "no voltage-error correction from a DC test"]
+    if rs_fixed is None:
+        params["stator_resistance"] = Estimate(rs, Z_95 * float(rs * sd[3]), "ohm")
+        params["voltage_error"] = Estimate(float(theta[4]), Z_95 * float(sd[4]), "V")
+        notes.append("R_s and the voltage error fitted here (no DC test)")
+    else:
+        notes.append(f"R_s = {rs:.4g} ohm from the DC test")
+    if fit_u0:
+        u = u - theta[4] * sign
+    model = _single_axis_response(theta[:3], rs, u, T)
+    return TestFit(kind="single-axis", source=log.source, parameters=params,
+                   residual_rms=float(np.sqrt(np.mean((model - i) ** 2))),
+                   time=log.time, measured=i, model=model, notes=tuple(notes))
+
+
+def stator_frequency(voltage: np.ndarray, T: float) -> float:
+    """Angular frequency of a rotating voltage vector, rad/s (LS slope of its angle)."""
+    angle = np.unwrap(np.arctan2(voltage[:, 1], voltage[:, 0]))
+    t = np.arange(angle.size) * T
+    return float(np.polyfit(t, angle, 1)[0])
+
+
+def no_load_impedance(stator_resistance: float, rotor_resistance: float,
+                      leakage_inductance: float, magnetizing_inductance: float,
+                      omega: float, slip_frequency: float) -> complex:
+    """Inverse-Gamma steady-state impedance, ohm, at stator frequency ``omega`` (rad/s)
+    and slip angular frequency ``slip_frequency`` = omega - omega_r (rad/s)."""
+    z = stator_resistance + 1j * omega * leakage_inductance
+    jxm = 1j * omega * magnetizing_inductance
+    if slip_frequency == 0.0:
+        return z + jxm
+    r = rotor_resistance * omega / slip_frequency
+    return z + jxm * r / (jxm + r)
+
+
+def fit_no_load(log: LoggedData, leakage_inductance: Estimate | None,
+                rotor_resistance: float | None = None, stator_resistance: float | None = None,
+                pole_pairs: int | None = None) -> TestFit:
+    """L_s (hence L_M = L_s - L_sigma) from a no-load run at constant speed.
+
+    On the last :data:`NO_LOAD_WINDOW` of the log the impedance Z = U/I is
+    found by least squares over all samples (voltage phasor moved back half a
+    sample to the current's sampling instant). Without a speed column the slip
+    is taken as zero and L_s = Im Z / omega; with one (and the pole pairs) the
+    rotor branch at the measured slip is included. The voltage error of the
+    inverter is in phase with the current and leaves Im Z alone. The interval
+    comes from the spread of Z over blocks of one electrical period.
+    """
+    T = log.sample_period
+    n = log.time.size
+    a = int(n * (1.0 - NO_LOAD_WINDOW))
+    i = log.stator_current[a:, 0] + 1j * log.stator_current[a:, 1]
+    mag = np.abs(i)
+    if np.std(mag) > NO_LOAD_STEADY * np.mean(mag):
+        raise InputDataError(
+            f"{log.source}: no steady no-load run: the current magnitude varies by "
+            f"{100 * np.std(mag) / np.mean(mag):.0f} % over the last {100 * NO_LOAD_WINDOW:.0f} "
+            "% of the log (run at constant speed without load)"
+        )
+    omega = stator_frequency(log.stator_voltage[a:], T)
+    u = (log.stator_voltage[a:, 0] + 1j * log.stator_voltage[a:, 1]) * np.exp(-0.5j * omega * T)
+    u = u * math.sin(0.5 * omega * T) / (0.5 * omega * T)  # fundamental of the staircase
+    period = max(4, int(round(2 * math.pi / abs(omega) / T)))
+    blocks = max(2, u.size // period)
+    zs = np.array([np.vdot(i[k * period:(k + 1) * period], u[k * period:(k + 1) * period])
+                   / np.vdot(i[k * period:(k + 1) * period], i[k * period:(k + 1) * period])
+                   for k in range(blocks)])
+    z = np.vdot(i, u) / np.vdot(i, i)
+    ls = float(z.imag / omega)
+    ls_se = float(np.std(zs.imag / omega, ddof=1) / math.sqrt(blocks))
+    params = {"stator_inductance": Estimate(ls, Z_95 * ls_se, "H")}
+    notes = [f"stator frequency {omega / (2 * math.pi):.2f} Hz"]
+    speed = log.measured_speed_rpm
+    slip_frequency = 0.0
+    if speed is not None and pole_pairs is not None:
+        omega_r = pole_pairs * float(np.mean(speed[a:])) * 2 * math.pi / 60
+        slip_frequency = omega - omega_r
+        notes.append(f"measured slip {100 * slip_frequency / omega:.3f} %")
+    else:
+        notes.append("slip taken as zero (no speed column)")
+    if leakage_inductance is not None:
+        l_sigma = leakage_inductance.value
+        l_m = ls - l_sigma
+        if slip_frequency != 0.0 and rotor_resistance is not None and stator_resistance:
+            def im_error(lm):
+                return (no_load_impedance(stator_resistance, rotor_resistance, l_sigma, lm,
+                                          omega, slip_frequency).imag - z.imag)
+            lo, hi = 0.2 * l_m, 5.0 * l_m
+            if im_error(lo) * im_error(hi) < 0:
+                l_m = optimize.brentq(im_error, lo, hi, xtol=1e-12)
+        half = math.hypot(Z_95 * ls_se, leakage_inductance.half_width)
+        if not l_m > 0:
+            raise InputDataError(f"{log.source}: the no-load inductance {ls:.4g} H is below "
+                                 f"the leakage inductance {l_sigma:.4g} H of the standstill "
+                                 "test: the logs do not belong to one motor")
+        params["magnetizing_inductance"] = Estimate(float(l_m), half, "H")
+    model = u / z
+    full_t = log.time[a:]
+    return TestFit(kind="no-load", source=log.source, parameters=params,
+                   residual_rms=float(np.sqrt(np.mean(np.abs(model - i) ** 2) / 2)),
+                   time=full_t, measured=i.real, model=model.real, notes=tuple(notes))
+
+
+def pole_pairs_from_speed(log: LoggedData) -> int | None:
+    """Pole pairs from a rotating log with speed: stator frequency / mechanical speed."""
+    speed = log.measured_speed_rpm
+    if speed is None:
+        return None
+    a = int(log.time.size * (1.0 - NO_LOAD_WINDOW))
+    omega_m = float(np.mean(speed[a:])) * 2 * math.pi / 60
+    if abs(omega_m) < 1.0:
+        return None
+    omega = stator_frequency(log.stator_voltage[a:], log.sample_period)
+    p = omega / omega_m
+    return int(round(p)) if p > 0.5 else None
+
+
+MECHANICS_BANDWIDTH = 2.0 * math.pi * 5.0
+"""rad/s: first-order state-variable filter of the mechanical fit (5 Hz: passes the
+speed ramp of a start-up, removes the PWM-rate torque ripple)."""
+MIN_ACCELERATION_SPAN = 0.2
+"""The mechanical fit needs a speed change of this x the final speed (a start-up)."""
+
+
+def fit_mechanics(log: LoggedData, circuit, pole_pairs: int) -> dict[str, Estimate]:
+    """Inertia and viscous friction from a log with speed that holds a speed change.
+
+    The rotor flux is rebuilt from the measured current and speed with the
+    identified circuit (d psi_R/dt = R_R i - (R_R/L_M - j omega) psi_R, each
+    period advanced exactly), the torque is T_e = (3/2) p Im(conj(psi_R) i),
+    and T_e = J d omega_m/dt + B omega_m is fitted by least squares after a
+    first-order state-variable filter (:data:`MECHANICS_BANDWIDTH`) on both
+    sides. Valid for a log without load torque (the no-load run's start-up).
+
+    Parameters
+    ----------
+    log : LoggedData
+        With ``measured_speed_rpm``.
+    circuit : InverseGamma
+        The identified electrical parameters.
+    pole_pairs : int
+        p.
+
+    Returns
+    -------
+    dict
+        ``inertia`` (kg m^2) and ``friction`` (N m s/rad) estimates.
+
+    Raises
+    ------
+    InputDataError
+        No speed column or no speed change.
+    """
+    speed = log.measured_speed_rpm
+    if speed is None or np.ptp(speed) < MIN_ACCELERATION_SPAN * max(np.max(np.abs(speed)),
+                                                                      1e-9):
+        raise InputDataError(f"{log.source}: the inertia needs a logged speed change "
+                             "(a start-up with speed_rpm)")
+    T = log.sample_period
+    omega_m = speed * 2 * math.pi / 60
+    omega = pole_pairs * omega_m
+    i = log.stator_current[:, 0] + 1j * log.stator_current[:, 1]
+    a = circuit.rotor_resistance / circuit.magnetizing_inductance
+    c = a - 1j * omega
+    e = np.exp(-c * T)
+    gain = circuit.rotor_resistance * (1 - e) / c
+    drive = 0.5 * (i + np.concatenate((i[1:], i[-1:])))
+    psi = np.empty_like(i)
+    value = 0.0j
+    for k in range(i.size):  # first-order recursion with varying coefficients
+        psi[k] = value
+        value = value * e[k] + gain[k] * drive[k]
+    torque = 1.5 * pole_pairs * np.imag(np.conj(psi) * i)
+    lam = MECHANICS_BANDWIDTH
+    b = math.exp(-lam * T)
+    torque_f = signal.lfilter([1 - b], [1, -b], torque)
+    speed_f = signal.lfilter([1 - b], [1, -b], omega_m)
+    accel_f = lam * (omega_m - speed_f)  # s F omega_m for F = lam / (s + lam)
+    start = int(5.0 / (lam * T))
+    X = np.column_stack((accel_f, speed_f))[start:]
+    y = torque_f[start:]
+    theta, *_ = np.linalg.lstsq(X, y, rcond=None)
+    res = y - X @ theta
+    # filtered residuals are correlated over about 1/lam: count independent samples
+    n_eff = max(res.size * lam * T / 2.0, 3.0)
+    cov = float(np.sum(res**2)) / res.size * np.linalg.inv(X.T @ X / res.size) / n_eff
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return {"inertia": Estimate(float(theta[0]), Z_95 * float(sd[0]), "kg m^2"),
+            "friction": Estimate(float(theta[1]), Z_95 * float(sd[1]), "N m s/rad")}
