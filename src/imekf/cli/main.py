@@ -48,6 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
     from imekf.cli import commands
 
     commands.register(sub)
+    from imekf.cli import sweep_command
+
+    sweep_command.register(sub)
     return parser
 
 

@@ -37,3 +37,64 @@ class Progress:
                 self._last_decile = decile
                 self.stream.write(f"{self.label}: {percent:.0f} % ({elapsed:.1f} s)\n")
                 self.stream.flush()
+
+
+class RunProgress:
+    """Callable ``(done, total, failures)`` for many runs: a bar, the failures and the
+    time left (estimated from this session's pace).
+
+    On a terminal the bar is redrawn in place; otherwise a line is written per
+    10 % of the runs.
+    """
+
+    WIDTH = 30
+
+    def __init__(self, label: str, stream=None):
+        self.label = label
+        self.stream = sys.stderr if stream is None else stream
+        self.live = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.started = time.perf_counter()
+        self._first: int | None = None
+        self._last_decile = -1
+
+    def line(self, done: int, total: int, failures: int) -> str:
+        """The text shown for these counts."""
+        elapsed = time.perf_counter() - self.started
+        if self._first is None:
+            self._first = done
+        fraction = done / total if total else 1.0
+        filled = int(round(self.WIDTH * fraction))
+        bar = "#" * filled + "." * (self.WIDTH - filled)
+        ran = done - self._first
+        if done >= total:
+            left = "done"
+        elif ran > 0:
+            left = f"~{_clock(elapsed / ran * (total - done))} left"
+        else:
+            left = "time left unknown"
+        return (f"{self.label}: [{bar}] {done}/{total} runs, {failures} failed, "
+                f"{_clock(elapsed)}, {left}")
+
+    def __call__(self, done: int, total: int, failures: int) -> None:
+        text = self.line(done, total, failures)
+        if self.live:
+            end = "\n" if done >= total else ""
+            self.stream.write(f"\r{text}{end}")
+            self.stream.flush()
+        else:
+            decile = int(10 * done // total) if total else 10
+            if decile > self._last_decile:
+                self._last_decile = decile
+                self.stream.write(text + "\n")
+                self.stream.flush()
+
+
+def _clock(seconds: float) -> str:
+    seconds = max(0.0, seconds)
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    minutes, secs = divmod(int(round(seconds)), 60)
+    if minutes < 60:
+        return f"{minutes} min {secs:02d} s"
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours} h {minutes:02d} min"

@@ -1,0 +1,121 @@
+"""``imekf sweep``: run a study (many runs) here or on a Dask cluster, write its table
+and figures. The engine is imported only when the command runs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from imekf.cli.progress import RunProgress
+from imekf.errors import ImekfError
+
+
+def _study_text(name_or_path: str) -> str:
+    from imekf.sweep import study_names, study_path
+
+    path = study_path(name_or_path) if name_or_path in study_names() else Path(name_or_path)
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError:
+        return ""
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from imekf.sweep import load_study, study_names, study_path
+
+    if args.list or args.study is None:
+        if args.study is None and not args.list:
+            raise ImekfError("give a study name or .toml file (imekf sweep --list)")
+        for name in study_names():
+            study = load_study(name)
+            print(f"{name:20} {study.description}")
+            print(f"{'':20} {study.size} runs; {study_path(name)}")
+        return 0
+    from imekf.io.atomic import atomic_write_text
+    from imekf.reports.sweep_report import metric_summary, status_counts, write_figures
+    from imekf.sweep.execute import run_study, table_schema
+
+    study = load_study(args.study)
+    out = Path(args.out or f"imekf-sweep-{study.name}")
+    progress = RunProgress("sweep") if args.progress else None
+    where = args.scheduler or f"{args.workers or 'all'} local {args.mode}"
+    runs = study.size if args.limit is None else min(args.limit, study.size)
+    print(f"study {study.name} (hash {study.source_hash}): {study.description}")
+    print(f"{runs} of {study.size} runs on {where}; results in {out}")
+    outcome = run_study(study, out, limit=args.limit, resume=args.resume,
+                        scheduler=args.scheduler, workers=args.workers, mode=args.mode,
+                        chunk=args.chunk, progress=progress, study_text=_study_text(args.study))
+    table = outcome.table
+    units = json.loads(table_schema(study).metadata[b"imekf.axis_units"])
+    figures = [] if args.no_figures else write_figures(
+        table, study.metrics, study.main_axes, out / "figures", units, study.name)
+    counts = status_counts(table)
+    summary = {
+        "study": study.name, "hash": study.source_hash, "runs_total": study.size,
+        "runs_finished": table.num_rows, "status_counts": counts,
+        "session": {"runs": outcome.ran, "wall_s": outcome.wall_seconds,
+                    "compute_s": outcome.compute_seconds, "workers": outcome.workers,
+                    "where": outcome.where, "chunk_runs": outcome.chunk_runs,
+                    "runs_per_s": outcome.runs_per_second,
+                    "overhead_share": outcome.overhead_share},
+        "metrics": metric_summary(table, study.metrics),
+    }
+    atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, default=str) + "\n")
+    print(f"finished {table.num_rows}/{study.size} runs ("
+          + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())) + ")")
+    if outcome.ran:
+        print(f"this session: {outcome.ran} runs in {outcome.wall_seconds:.1f} s "
+              f"({outcome.runs_per_second:.2f} runs/s, {outcome.workers} workers, "
+              f"{outcome.chunk_runs} runs per chunk, overhead share "
+              f"{100 * outcome.overhead_share:.1f} %)")
+    print(f"\ntable:   {out / 'results.parquet'} (parts: {out / 'parts'})")
+    print(f"summary: {out / 'summary.json'}")
+    if figures:
+        print("figures: " + ", ".join(str(f) for f in figures))
+    if table.num_rows < study.size:
+        print(f"{study.size - table.num_rows} runs left: imekf sweep {args.study} --out {out} "
+              "--resume")
+    return 0
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def register(sub) -> None:
+    """Add the ``sweep`` parser to ``sub`` (an argparse sub-parsers action)."""
+    p = sub.add_parser(
+        "sweep",
+        help="run a study of many runs (detuning, operating points, noise Monte Carlo)",
+        description="Run every run of a study file (a base scenario or log, grid and Monte "
+                    "Carlo axes, metrics) on this machine's cores or on a Dask cluster; "
+                    "write one Parquet table (a row per run), heat maps and a stability map. "
+                    "Finished chunks are kept: --resume continues an interrupted study.",
+    )
+    p.add_argument("study", nargs="?", help="study .toml file or shipped name "
+                                            "(see imekf sweep --list)")
+    p.add_argument("--list", action="store_true", help="list the shipped studies")
+    p.add_argument("--out", metavar="DIR", help="output folder (default imekf-sweep-NAME)")
+    p.add_argument("--limit", type=_positive, metavar="N",
+                   help="run only the first N runs of the study (a quick look)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the study in --out (only the runs missing there)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask distributed cluster (e.g. tcp://10.0.0.5:8786)")
+    p.add_argument("--workers", type=_positive, metavar="N",
+                   help="local threads or processes (default: one per core)")
+    p.add_argument("--mode", choices=["threads", "processes"], default="threads",
+                   help="local threads over the compiled loop (default) or processes")
+    p.add_argument("--chunk", type=_positive, metavar="RUNS",
+                   help="runs per chunk (default: about 1 s of work per chunk)")
+    p.add_argument("--no-figures", action="store_true", help="write the table only")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="do not print progress")
+    p.set_defaults(handler=_cmd_sweep)
