@@ -182,13 +182,19 @@ def study_from_mapping(document: dict, where: str, folder: Path | None = None) -
     log = None
     scenario = None
     if "log" in table:
-        log = _log_input(table, document, where, folder)
+        try:
+            log = _log_input(table, document, where, folder)
+        except ImekfError as exc:
+            raise type(exc)(f"{where} [study] log: {exc}") from None
         base = f"log {log.digest} motor {log.motor!r} ekf {log.ekf!r}"
     else:
         if "motor" in table:
             raise InputDataError(f"{where} [study]: 'motor' is for log studies (the scenario "
                                  "names its motor)")
-        scenario = load_scenario(_resolve(str(table["scenario"]), folder))
+        try:
+            scenario = load_scenario(_resolve(str(table["scenario"]), folder))
+        except ImekfError as exc:
+            raise type(exc)(f"{where} [study] scenario: {exc}") from None
         if "duration" in table:
             duration = _number(table["duration"], f"{where} [study] duration")
             if not duration > 0:
@@ -235,10 +241,7 @@ def study_from_mapping(document: dict, where: str, folder: Path | None = None) -
 
 def load_study(name_or_path: str | Path) -> Study:
     """A shipped study by name, or a study TOML file by path."""
-    try:
-        document, where, folder = read_named_toml(name_or_path, PACKAGE, FOLDER, "study")
-    except ImekfError:
-        raise
+    document, where, folder = read_named_toml(name_or_path, PACKAGE, FOLDER, "study")
     if folder is None:  # shipped: relative paths are from the shipped folder
         from importlib import resources
 

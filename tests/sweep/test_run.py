@@ -1,0 +1,174 @@
+"""Running studies: the table, resume after an interruption, output checks, the CLI."""
+
+import json
+
+import pyarrow.parquet as pq
+import pytest
+from conftest import STUDY, write_study
+
+from imekf.cli.main import main
+from imekf.cli.progress import RunProgress
+from imekf.errors import InputDataError
+from imekf.sweep import load_study, run_study, sweep
+from imekf.sweep.execute import chunk_runs
+
+
+class Interrupt(Exception):
+    pass
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The tiny study run in one go, in memory, on one thread."""
+    path = write_study(tmp_path_factory.mktemp("ref"))
+    return load_study(path), run_study(load_study(path), workers=1).table
+
+
+def test_table_has_every_input_and_metric(reference):
+    study, table = reference
+    assert table.num_rows == study.size
+    assert table.column_names == ["run", "draw", "estimator.Rr", "estimator.Lm", "seed",
+                                  "status", "message", "speed_error_rms_rpm_steady",
+                                  "flux_estimation_error_percent"]
+    assert table.column("run").to_pylist() == list(range(study.size))
+    assert set(table.column("status").to_pylist()) <= {"ok", "failed", "diverged", "error"}
+    rows = table.to_pylist()
+    assert all(r["status"] != "ok" or r["speed_error_rms_rpm_steady"] >= 0 for r in rows)
+    # an honest metric: Rr errors of +-20 % give a larger steady speed error than none
+    by_rr = {}
+    for r in rows:
+        by_rr.setdefault(r["estimator.Rr"], []).append(abs(r["speed_error_rms_rpm_steady"]))
+    assert max(by_rr[-20.0]) > min(by_rr[0.0]) and max(by_rr[20.0]) > min(by_rr[0.0])
+
+
+def test_threads_and_processes_give_the_same_rows(reference, tmp_path):
+    study, table = reference
+    assert sweep(study, workers=2, mode="threads").equals(table)
+    assert sweep(study, workers=2, mode="processes", chunk=6).equals(table)
+
+
+def test_resume_after_an_interruption_loses_and_repeats_nothing(reference, tmp_path):
+    study, table = reference
+    out = tmp_path / "out"
+    calls = []
+
+    def stop_after_three_chunks(done, total, failures):
+        calls.append(done)
+        if len(calls) == 4:
+            raise Interrupt
+
+    with pytest.raises(Interrupt):
+        run_study(study, out, workers=2, chunk=2, progress=stop_after_three_chunks)
+    parts = sorted((out / "parts").glob("runs-*.parquet"))
+    assert 0 < len(parts) < 6
+    kept = pq.read_table(out / "results.parquet")
+    assert 0 < kept.num_rows < study.size
+    with pytest.raises(InputDataError, match="use --resume"):
+        run_study(study, out, workers=2)
+    seen = []
+    outcome = run_study(study, out, resume=True, workers=2,
+                        progress=lambda d, t, f: seen.append((d, t)))
+    assert outcome.ran == study.size - kept.num_rows
+    assert seen[0] == (kept.num_rows, study.size) and seen[-1] == (study.size, study.size)
+    final = pq.read_table(out / "results.parquet")
+    assert final.column("run").to_pylist() == list(range(study.size))
+    assert final.equals(table.replace_schema_metadata(final.schema.metadata))
+    assert outcome.table.equals(final)
+
+
+def test_limit_then_resume_completes_the_study(reference, tmp_path):
+    study, table = reference
+    out = tmp_path / "out"
+    first = run_study(study, out, limit=5, workers=1)
+    assert first.table.column("run").to_pylist() == [0, 1, 2, 3, 4]
+    rest = run_study(study, out, resume=True, workers=2)
+    assert rest.ran == study.size - 5
+    assert rest.table.equals(table.replace_schema_metadata(rest.table.schema.metadata))
+
+
+def test_another_study_is_never_mixed_in(reference, tmp_path):
+    study, _ = reference
+    out = tmp_path / "out"
+    run_study(study, out, limit=2, workers=1)
+    other = load_study(write_study(tmp_path, STUDY.replace("seed = 7", "seed = 9")))
+    with pytest.raises(InputDataError, match="another study"):
+        run_study(other, out, resume=True)
+    assert sorted(p.name for p in (out / "parts").iterdir()) == ["runs-0000000-0000000.parquet",
+                                                                  "runs-0000001-0000001.parquet"]
+
+
+def test_chunks_are_sized_by_work_and_balance(reference):
+    study, _ = reference
+    assert chunk_runs(study, 12, 2) == 2  # balance: 4 chunks per worker at least
+    detuning = load_study("detuning-rr-lm")  # 3-s runs: about 13 per chunk
+    assert chunk_runs(detuning, 10_000, 2) == round(400_000 / 30_000)
+
+
+def test_progress_shows_runs_failures_and_time_left():
+    class Sink:
+        text = ""
+
+        def write(self, s):
+            self.text += s
+
+        def flush(self):
+            pass
+
+    sink = Sink()
+    bar = RunProgress("sweep", stream=sink)
+    bar(0, 10, 0)
+    bar(5, 10, 1)
+    bar(10, 10, 1)
+    lines = sink.text.splitlines()
+    assert "0/10 runs, 0 failed" in lines[0] and "time left unknown" in lines[0]
+    assert "5/10 runs, 1 failed" in lines[1] and "left" in lines[1]
+    assert lines[2].endswith("done")
+
+
+def test_cli_writes_table_figures_and_summary(tiny_study, tmp_path, capsys):
+    out = tmp_path / "cli"
+    assert main(["sweep", str(tiny_study), "--out", str(out), "--limit", "6",
+                 "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "finished 6/12 runs" in text and "--resume" in text
+    assert pq.read_table(out / "results.parquet").num_rows == 6
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runs_finished"] == 6 and summary["session"]["runs"] == 6
+    figures = sorted(p.name for p in (out / "figures").iterdir())
+    assert figures == ["flux_estimation_error_percent.png", "speed_error_rms_rpm_steady.png",
+                       "stability.png"]
+    assert main(["sweep", str(tiny_study), "--out", str(out), "--resume", "--no-progress",
+                 "--no-figures"]) == 0
+    assert pq.read_table(out / "results.parquet").num_rows == 12
+
+
+def test_cli_lists_the_shipped_studies(capsys):
+    assert main(["sweep", "--list"]) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("detuning-rr-lm ") and "noise-monte-carlo " in text
+
+
+@pytest.mark.parametrize("bad", [
+    ('"estimator.Lm" = [-10.0, 10.0]', '"estimator.Foo" = [1.0]'),
+    ("count = 2", "count = -1"),
+    ('"estimator.Lm" = [-10.0, 10.0]', '"estimator.Lm" = []'),
+    ('metrics = ["speed_error_rms_rpm_steady", "flux_estimation_error_percent"]',
+     'metrics = ["nope"]'),
+    ('"estimator.Lm" = [-10.0, 10.0]', '"estimator.Ls" = [-20.0]'),
+])
+def test_cli_bad_study_exit_2_and_nothing_written(tmp_path, capsys, bad):
+    path = write_study(tmp_path, STUDY.replace(*bad))
+    out = tmp_path / "never"
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1 and str(path) in err
+    assert not out.exists()
+
+
+def test_cli_refuses_a_foreign_folder(tiny_study, tmp_path, capsys):
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / "mine.txt").write_text("keep")
+    assert main(["sweep", str(tiny_study), "--out", str(out)]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert sorted(p.name for p in out.iterdir()) == ["mine.txt"]

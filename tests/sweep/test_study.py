@@ -1,0 +1,134 @@
+"""Study files: grids, distributions, seeds, the study hash, and bad files."""
+
+import math
+
+import numpy as np
+import pytest
+from conftest import STUDY, write_study
+from hypothesis import given
+from hypothesis import strategies as st
+
+from imekf.errors import ImekfError, ParameterError
+from imekf.sweep import load_study, study_names
+from imekf.sweep.study import Distribution, MonteCarlo, drive_run
+
+
+def test_grid_is_the_product_with_the_last_axis_fastest(tiny_study):
+    study = load_study(tiny_study)
+    assert study.size == 3 * 2 * 2
+    runs = study.runs()
+    assert [r["run"] for r in runs] == list(range(12))
+    assert [r["estimator.Rr"] for r in runs[:4]] == [-20.0] * 4
+    assert [r["estimator.Lm"] for r in runs[:4]] == [-10.0, -10.0, 10.0, 10.0]
+    assert [r["draw"] for r in runs[:4]] == [0, 1, 0, 1]
+    assert study.grid["estimator.Rr"] == (-20.0, 0.0, 20.0)
+    assert study.main_axes == ("estimator.Rr", "estimator.Lm")
+
+
+def test_every_grid_point_sees_the_same_draws_from_the_seed(tiny_study):
+    runs = load_study(tiny_study).runs()
+    seeds = [r["seed"] for r in runs]
+    assert seeds[0:2] == seeds[2:4] == seeds[10:12]
+    expected = np.random.default_rng(7).integers(0, 1000, 2)
+    assert seeds[0:2] == [int(v) for v in expected]
+
+
+def test_logspace_and_distributions(tmp_path):
+    text = STUDY.replace('"estimator.Lm" = [-10.0, 10.0]',
+                         '"drive.sample_period" = { logspace = [-4.0, -3.0, 3] }')
+    text = text.replace('seed = { distribution = "integers", low = 0, high = 1000 }',
+                        '"estimator.Rs" = { distribution = "normal", mean = 1.0, std = 2.0 }')
+    study = load_study(write_study(tmp_path, text))
+    assert study.grid["drive.sample_period"] == pytest.approx((1e-4, 10**-3.5, 1e-3))
+    draws = [r["estimator.Rs"] for r in study.runs()[:2]]
+    assert draws == list(np.random.default_rng(7).normal(1.0, 2.0, 2))
+
+
+@given(st.integers(0, 2**31), st.integers(1, 50))
+def test_draws_depend_on_the_seed_only(seed, count):
+    mc = MonteCarlo(count=count, seed=seed,
+                    axes={"estimator.Rr": Distribution("uniform", (-30.0, 30.0)),
+                          "seed": Distribution("integers", (0, 100))})
+    a, b = mc.draws(), mc.draws()
+    assert a == b
+    assert all(-30.0 <= v < 30.0 for v in a["estimator.Rr"])
+    assert all(0 <= v < 100 and isinstance(v, int) for v in a["seed"])
+
+
+def test_detuning_is_against_the_plant(tiny_study):
+    study = load_study(tiny_study)
+    plant = study.scenario.plant_motor
+    spec = drive_run(study.scenario, {"run": 0, "draw": 0, "estimator.Rr": -20.0,
+                                      "estimator.Lm": 10.0, "plant.Rs": 50.0, "speed": 300.0,
+                                      "load": 1.0})
+    assert spec.model.rotor_resistance == pytest.approx(0.8 * plant.rotor_resistance)
+    lm = 1.1 * plant.magnetizing_inductance
+    assert spec.model.magnetizing_inductance == pytest.approx(lm)
+    # the leakage inductances are kept when Lm changes
+    assert spec.model.stator_inductance - lm == pytest.approx(
+        plant.stator_inductance - plant.magnetizing_inductance)
+    assert spec.plant.stator_resistance == pytest.approx(1.5 * plant.stator_resistance)
+    # the drive does not know of the plant's change (no estimator.Rs axis)
+    assert spec.model.stator_resistance == study.scenario.motor.stator_resistance
+    assert max(spec.speed_reference.values) == pytest.approx(300.0)
+    assert max(spec.load_torque.values) == pytest.approx(plant.rated_torque)
+
+
+def test_hash_ignores_formatting_and_follows_values(tmp_path):
+    a = load_study(write_study(tmp_path, STUDY)).source_hash
+    b = load_study(write_study(tmp_path, "# a comment\n" + STUDY.replace(" = ", "=")))
+    assert b.source_hash == a
+    c = load_study(write_study(tmp_path, STUDY.replace("seed = 7", "seed = 8")))
+    assert c.source_hash != a
+    from conftest import BASE
+
+    d = load_study(write_study(tmp_path, STUDY, BASE.replace("600.0", "700.0")))
+    assert d.source_hash != a
+
+
+def test_shipped_studies_load():
+    assert study_names() == ["detuning-rr-lm", "noise-monte-carlo"]
+    detuning = load_study("detuning-rr-lm")
+    assert detuning.size == 13 * 13 * 3
+    assert detuning.grid["estimator.Rr"][0] == -30.0 and detuning.grid["estimator.Rr"][-1] == 30.0
+    assert detuning.scenario.duration == 3.0
+    noise = load_study("noise-monte-carlo")
+    assert noise.size == 200 and len({r["seed"] for r in noise.runs()}) == 200
+    assert math.isclose(noise.failure_tolerance_rpm, 0.05 * 1438)
+
+
+BAD = [
+    ('"estimator.Lm" = [-10.0, 10.0]', '"estimator.Xy" = [1.0]', "unknown axis 'estimator.Xy'"),
+    ('"estimator.Lm" = [-10.0, 10.0]', 'wobble = [1.0]', "unknown axis 'wobble'"),
+    ('"estimator.Lm" = [-10.0, 10.0]', '"estimator.Lm" = []', "estimator.Lm: empty grid"),
+    ('"estimator.Lm" = [-10.0, 10.0]', '"estimator.Lm" = { linspace = [0.0, 1.0, 0] }',
+     "count must be a positive integer"),
+    ("count = 2", "count = -3", "count must be a positive integer, got -3"),
+    ('metrics = ["speed_error_rms_rpm_steady", "flux_estimation_error_percent"]',
+     'metrics = ["speed_error_rms"]', "unknown metric 'speed_error_rms'"),
+    ('"estimator.Lm" = [-10.0, 10.0]', '"estimator.Ls" = [-10.0, 0.0]',
+     "estimator.Ls=-10.0"),  # L_s below L_m: not a motor
+    ('"estimator.Rr" = { linspace = [-20.0, 20.0, 3] }', '"estimator.Rr" = [-100.0]',
+     "motor.rotor_resistance"),  # zero resistance
+    ('"estimator.Lm" = [-10.0, 10.0]', '"estimator.Lm" = [-10.0, "x"]', "must all be numbers"),
+    ('scenario = "base.toml"', 'scenario = "nowhere.toml"', "file not found"),
+    ('low = 0, high = 1000', 'low = 5, high = 5', "high (5) must be above low (5)"),
+    ('name = "tiny"', 'name = "tiny"\ncolour = "red"', "unknown key 'colour'"),
+]
+
+
+@pytest.mark.parametrize(("old", "new", "words"), BAD)
+def test_bad_study_files_are_named(tmp_path, old, new, words):
+    assert old in STUDY
+    path = write_study(tmp_path, STUDY.replace(old, new))
+    with pytest.raises(ImekfError) as info:
+        load_study(path)
+    assert words in str(info.value)
+    assert str(path) in str(info.value)
+
+
+def test_invalid_motor_detuning_names_the_run(tmp_path):
+    text = STUDY.replace('"estimator.Lm" = [-10.0, 10.0]', '"estimator.Ls" = [-10.0]')
+    with pytest.raises(ParameterError, match=r"run 0 \(estimator.Rr=-20.0, estimator.Ls=-10.0"
+                                             r".*magnetizing_inductance must be below"):
+        load_study(write_study(tmp_path, text))
