@@ -409,8 +409,9 @@ def _run_dask(client, tasks: list[ChunkTask], finished) -> None:
 
     futures = [client.submit(run_chunk, task, pure=False) for task in tasks]
     try:
-        for future in as_completed(futures):
-            finished(*future.result())
+        with client.as_current():
+            for future in as_completed(futures):
+                finished(*future.result())
     except BaseException:
         client.cancel(futures)
         raise
