@@ -49,7 +49,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     table = outcome.table
     units = json.loads(table_schema(study).metadata[b"imekf.axis_units"])
     figures = [] if args.no_figures else write_figures(
-        table, study.metrics, study.main_axes, out / "figures", units, study.name)
+        table, study.metrics, study.main_axes, out / "figures", units, study.name,
+        study.axis_names)
     counts = status_counts(table)
     summary = {
         "study": study.name, "hash": study.source_hash, "runs_total": study.size,

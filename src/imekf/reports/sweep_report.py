@@ -2,9 +2,10 @@
 
 Heat maps show each metric over the study's two main axes, the median over
 everything else (other axes, Monte Carlo draws) of the runs that did not
-diverge; the stability map shows the share of runs that failed or diverged in
-each cell. With fewer than two main axes the figures are histograms (one axis:
-the metric against it, every run a dot).
+diverge, one panel per value of a third axis with few values; the stability
+map shows the share of runs that failed or diverged in each cell. With fewer
+than two main axes the figures are histograms (one axis: the metric against
+it, every run a dot).
 """
 
 from __future__ import annotations
@@ -21,17 +22,8 @@ FAILED = ("failed", "diverged", "error")
 """Statuses counted as failures in the stability map."""
 
 
-def _column(table: pa.Table, name: str) -> np.ndarray:
-    values = table.column(name).to_pylist()
-    return np.array([math.nan if v is None else v for v in values], dtype=object)
-
-
-def _cells(table: pa.Table, axes: tuple[str, str]):
-    x = table.column(axes[0]).to_pylist()
-    y = table.column(axes[1]).to_pylist()
-    xs = sorted(set(x), key=_key)
-    ys = sorted(set(y), key=_key)
-    return x, y, xs, ys
+MAX_FACETS = 6
+"""A third grid axis with at most this many values gets one panel per value."""
 
 
 def _key(v):
@@ -43,67 +35,106 @@ def _label(name: str, units: dict) -> str:
     return f"{name} ({unit})" if unit else name
 
 
+def _tick(v) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _grids(table: pa.Table, axes: tuple[str, str], facet: str | None, reduce):
+    """Per panel (facet value), a (len(ys), len(xs)) array of ``reduce(rows of the cell)``."""
+    x = table.column(axes[0]).to_pylist()
+    y = table.column(axes[1]).to_pylist()
+    f = table.column(facet).to_pylist() if facet else [None] * len(x)
+    xs = sorted(set(x), key=_key)
+    ys = sorted(set(y), key=_key)
+    fs = sorted(set(f), key=_key) if facet else [None]
+    cells: dict = {}
+    for k, key in enumerate(zip(f, x, y, strict=True)):
+        cells.setdefault(key, []).append(k)
+    panels = []
+    for fv in fs:
+        grid = np.full((len(ys), len(xs)), np.nan)
+        for i, yv in enumerate(ys):
+            for j, xv in enumerate(xs):
+                rows = cells.get((fv, xv, yv))
+                if rows:
+                    grid[i, j] = reduce(rows)
+        panels.append((fv, grid))
+    return xs, ys, panels
+
+
+def _draw(panels, xs, ys, axes, facet, units, cmap, vmin, vmax, bar_label, title,
+          annotate: bool):
+    n = len(panels)
+    fig, axs = plt.subplots(1, n, figsize=(5.2 * n + 1.0, 4.6), squeeze=False)
+    image = None
+    for ax, (fv, grid) in zip(axs[0], panels, strict=True):
+        image = ax.imshow(grid, origin="lower", aspect="auto", cmap=cmap, vmin=vmin, vmax=vmax)
+        step_x = max(1, len(xs) // 13)
+        step_y = max(1, len(ys) // 13)
+        ax.set_xticks(range(0, len(xs), step_x))
+        ax.set_xticklabels([_tick(v) for v in xs[::step_x]], rotation=45)
+        ax.set_yticks(range(0, len(ys), step_y))
+        ax.set_yticklabels([_tick(v) for v in ys[::step_y]])
+        ax.set_xlabel(_label(axes[0], units))
+        ax.set_ylabel(_label(axes[1], units))
+        if facet:
+            unit = units.get(facet, "")
+            ax.set_title(f"{facet} = {_tick(fv)} {unit}".strip())
+        if annotate and len(xs) * len(ys) <= 200:
+            for i in range(len(ys)):
+                for j in range(len(xs)):
+                    if math.isfinite(grid[i, j]):
+                        ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center",
+                                fontsize=5, color="white")
+    fig.colorbar(image, ax=list(axs[0])).set_label(bar_label)
+    fig.suptitle(title)
+    return fig
+
+
+def _facet(study_axes, main_axes, table: pa.Table) -> str | None:
+    for name in study_axes:
+        if name not in main_axes and name in table.column_names:
+            if len(set(table.column(name).to_pylist())) <= MAX_FACETS:
+                return name
+            return None
+    return None
+
+
 def heat_map(table: pa.Table, metric: str, axes: tuple[str, str], path: str | Path,
-             units: dict | None = None, title: str = "") -> Path:
-    """Median of ``metric`` per cell of the two axes, as a colour map (PNG)."""
-    units = units or {}
-    x, y, xs, ys = _cells(table, axes)
+             units: dict | None = None, title: str = "", facet: str | None = None) -> Path:
+    """Median of ``metric`` per cell of the two axes (over the runs that ran through),
+    one panel per value of ``facet`` (PNG). Blank cells: no run ran through."""
     values = table.column(metric).to_pylist()
     status = table.column("status").to_pylist()
-    grid = np.full((len(ys), len(xs)), np.nan)
-    for i, yv in enumerate(ys):
-        for j, xv in enumerate(xs):
-            cell = [v for a, b, v, s in zip(x, y, values, status, strict=True)
-                    if a == xv and b == yv and v is not None and not math.isnan(v)
-                    and s not in ("diverged", "error")]
-            if cell:
-                grid[i, j] = float(np.median(cell))
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    image = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis")
-    _ticks(ax, xs, ys)
-    ax.set_xlabel(_label(axes[0], units))
-    ax.set_ylabel(_label(axes[1], units))
-    bar = fig.colorbar(image, ax=ax)
-    bar.set_label(metric)
-    for i in range(len(ys)):
-        for j in range(len(xs)):
-            if len(xs) * len(ys) <= 200 and math.isfinite(grid[i, j]):
-                ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center", fontsize=6,
-                        color="white")
-    ax.set_title(title or f"{metric} (median per cell; blank: diverged)")
+
+    def median(rows):
+        cell = [values[k] for k in rows if values[k] is not None and not math.isnan(values[k])
+                and status[k] not in ("diverged", "error")]
+        return float(np.median(cell)) if cell else math.nan
+
+    xs, ys, panels = _grids(table, axes, facet, median)
+    finite = [g[np.isfinite(g)] for _, g in panels]
+    finite = np.concatenate(finite) if finite else np.array([])
+    # the colour scale spans the 2nd to 98th percentile, so one runaway cell does not
+    # flatten the rest (the numbers in the cells are exact)
+    vmin, vmax = ((float(np.percentile(finite, 2)), float(np.percentile(finite, 98)))
+                  if finite.size else (0.0, 1.0))
+    if not vmax > vmin:
+        vmin, vmax = vmin - 0.5, vmax + 0.5
+    fig = _draw(panels, xs, ys, axes, facet, units or {}, "viridis", vmin, vmax, metric,
+                title or f"{metric} (median per cell)", annotate=True)
     return save_figure(fig, path)
 
 
-def _ticks(ax, xs, ys) -> None:
-    step_x = max(1, len(xs) // 13)
-    step_y = max(1, len(ys) // 13)
-    ax.set_xticks(range(0, len(xs), step_x))
-    ax.set_xticklabels([f"{v:g}" if isinstance(v, float) else str(v) for v in xs[::step_x]],
-                       rotation=45)
-    ax.set_yticks(range(0, len(ys), step_y))
-    ax.set_yticklabels([f"{v:g}" if isinstance(v, float) else str(v) for v in ys[::step_y]])
-
-
 def stability_map(table: pa.Table, axes: tuple[str, str], path: str | Path,
-                  units: dict | None = None, title: str = "") -> Path:
-    """Share of failed or diverged runs per cell of the two axes (PNG)."""
-    units = units or {}
-    x, y, xs, ys = _cells(table, axes)
+                  units: dict | None = None, title: str = "", facet: str | None = None) -> Path:
+    """Share of failed or diverged runs per cell of the two axes, per ``facet`` (PNG)."""
     status = table.column("status").to_pylist()
-    share = np.full((len(ys), len(xs)), np.nan)
-    for i, yv in enumerate(ys):
-        for j, xv in enumerate(xs):
-            cell = [s for a, b, s in zip(x, y, status, strict=True) if a == xv and b == yv]
-            if cell:
-                share[i, j] = sum(s in FAILED for s in cell) / len(cell)
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    image = ax.imshow(share, origin="lower", aspect="auto", cmap="RdYlGn_r", vmin=0.0,
-                      vmax=1.0)
-    _ticks(ax, xs, ys)
-    ax.set_xlabel(_label(axes[0], units))
-    ax.set_ylabel(_label(axes[1], units))
-    fig.colorbar(image, ax=ax).set_label("share of runs failed or diverged")
-    ax.set_title(title or "stability map: where the drive fails")
+    xs, ys, panels = _grids(table, axes, facet,
+                            lambda rows: sum(status[k] in FAILED for k in rows) / len(rows))
+    fig = _draw(panels, xs, ys, axes, facet, units or {}, "RdYlGn_r", 0.0, 1.0,
+                "share of runs failed or diverged",
+                title or "stability map: where the drive fails", annotate=False)
     return save_figure(fig, path)
 
 
@@ -156,8 +187,13 @@ def metric_summary(table: pa.Table, metrics) -> dict[str, dict[str, float]]:
 
 
 def write_figures(table: pa.Table, metrics, main_axes, folder: str | Path,
-                  units: dict | None = None, study: str = "") -> list[Path]:
-    """Every figure of a study: a heat map per metric and the stability map (or histograms)."""
+                  units: dict | None = None, study: str = "",
+                  axis_order=None) -> list[Path]:
+    """Every figure of a study: a heat map per metric and the stability map (or histograms).
+
+    ``axis_order`` (the study's axes): the first one besides the main axes, if it has at
+    most :data:`MAX_FACETS` values, splits the maps into one panel per value.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     files = []
@@ -166,11 +202,14 @@ def write_figures(table: pa.Table, metrics, main_axes, folder: str | Path,
     prefix = f"{study}: " if study else ""
     if len(main_axes) >= 2:
         axes = (main_axes[0], main_axes[1])
+        facet = _facet(axis_order or (), axes, table)
         for m in metrics:
             files.append(heat_map(table, m, axes, folder / f"{m}.png", units,
-                                  f"{prefix}{m}\n(median per cell; blank: none ran through)"))
+                                  f"{prefix}{m} (median per cell; blank: none ran through)",
+                                  facet))
         files.append(stability_map(table, axes, folder / "stability.png", units,
-                                   f"{prefix}stability map (share failed or diverged)"))
+                                   f"{prefix}stability map (share of runs failed or diverged)",
+                                   facet))
     else:
         axis = main_axes[0] if main_axes else None
         for m in metrics:
