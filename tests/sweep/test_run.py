@@ -172,3 +172,12 @@ def test_cli_refuses_a_foreign_folder(tiny_study, tmp_path, capsys):
     assert main(["sweep", str(tiny_study), "--out", str(out)]) == 2
     assert "not empty" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["mine.txt"]
+
+
+def test_a_run_off_its_speed_is_reported_as_failed(tmp_path):
+    text = STUDY.replace('name = "tiny"', 'name = "tiny"\nfailure_speed_error_rpm = 1e-6')
+    study = load_study(write_study(tmp_path, text))
+    rows = sweep(study, limit=3, workers=1).to_pylist()
+    assert [r["status"] for r in rows] == ["failed"] * 3
+    assert all(r["message"].startswith("lost control: steady speed") for r in rows)
+    assert all(r["speed_error_rms_rpm_steady"] > 0 for r in rows)  # metrics are kept

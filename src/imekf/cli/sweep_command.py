@@ -43,9 +43,22 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     runs = study.size if args.limit is None else min(args.limit, study.size)
     print(f"study {study.name} (hash {study.source_hash}): {study.description}")
     print(f"{runs} of {study.size} runs on {where}; results in {out}")
-    outcome = run_study(study, out, limit=args.limit, resume=args.resume,
-                        scheduler=args.scheduler, workers=args.workers, mode=args.mode,
-                        chunk=args.chunk, progress=progress, study_text=_study_text(args.study))
+    try:
+        outcome = run_study(study, out, limit=args.limit, resume=args.resume,
+                            scheduler=args.scheduler, workers=args.workers, mode=args.mode,
+                            chunk=args.chunk, progress=progress,
+                            study_text=_study_text(args.study))
+    except KeyboardInterrupt:
+        import sys
+
+        kept = out / "results.parquet"
+        if kept.exists():
+            import pyarrow.parquet as pq
+
+            print(f"\ninterrupted: {pq.read_metadata(kept).num_rows} finished runs kept in "
+                  f"{out}; continue with: imekf sweep {args.study} --out {out} --resume",
+                  file=sys.stderr)
+        raise
     table = outcome.table
     units = json.loads(table_schema(study).metadata[b"imekf.axis_units"])
     figures = [] if args.no_figures else write_figures(

@@ -370,7 +370,14 @@ def _run_threads(tasks: list[ChunkTask], workers: int, finished) -> None:
 def _run_processes(tasks: list[ChunkTask], workers: int, finished) -> None:
     import multiprocessing
 
-    context = multiprocessing.get_context("spawn")
+    # forkserver: a clean server process (no threads of this one) imports the engine once
+    # and forks the workers from it, instead of each worker importing numba and pyarrow
+    # anew ("spawn"); plain "fork" of this process would copy its threads' locks
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["imekf.sweep.runs"])
+    else:  # pragma: no cover - not on Linux
+        context = multiprocessing.get_context("spawn")
     _run_pool(ProcessPoolExecutor(max_workers=workers, mp_context=context), tasks, finished)
 
 
