@@ -181,3 +181,22 @@ def test_a_run_off_its_speed_is_reported_as_failed(tmp_path):
     assert [r["status"] for r in rows] == ["failed"] * 3
     assert all(r["message"].startswith("lost control: steady speed") for r in rows)
     assert all(r["speed_error_rms_rpm_steady"] > 0 for r in rows)  # metrics are kept
+
+
+def test_an_unreachable_scheduler_is_named_and_nothing_written(tiny_study, tmp_path, capsys,
+                                                               monkeypatch):
+    import socket
+
+    from imekf.sweep import execute
+
+    monkeypatch.setattr(execute, "CONNECT_TIMEOUT", 2.0)
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "never"
+    code = main(["sweep", str(tiny_study), "--out", str(out), "--no-progress",
+                 "--scheduler", f"tcp://127.0.0.1:{port}"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: scheduler tcp://127.0.0.1:{port}: cannot connect")
+    assert not out.exists()

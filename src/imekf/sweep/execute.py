@@ -53,6 +53,8 @@ MODES = ("threads", "processes")
 AXIS_UNITS = {"speed": "rpm", "load": "rated torque", "drive.current_noise": "A",
               "noise": "A", "drive.sample_period": "s", "sample_period": "s"}
 """Units of the axes for the table's metadata (``estimator.``/``plant.``: percent)."""
+CONNECT_TIMEOUT = 30.0
+"""s to wait for a Dask scheduler to answer before giving up."""
 PROGRESS_TYPE = Callable[[int, int, int], None]
 
 
@@ -303,16 +305,16 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
     failures = sum(1 for s in previous.column("status").to_pylist() if s != "ok")
     total = len(wanted)
     already = len([r for r in wanted if r["run"] in done_ids])
-    if folder is not None:
-        folder.open()
     if scheduler is not None:
-        client = _dask_client(scheduler)
+        client = _dask_client(scheduler)  # before anything is written: it may fail
         n_workers = max(1, sum(client.nthreads().values()))
         where = scheduler
     else:
         client = None
         n_workers = local_workers
         where = mode
+    if folder is not None:
+        folder.open()
     size = chunk if chunk is not None else chunk_runs(study, len(todo), n_workers)
     chunks = _chunks(todo, size)
     tasks = [chunk_task(study, c) for c in chunks]
@@ -406,7 +408,7 @@ def _dask_client(address: str):
         raise ParameterError("--scheduler needs the dask and distributed packages "
                              "(pip install 'imekf[dask]')") from None
     try:
-        return Client(address, timeout=30, set_as_default=False)
+        return Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as exc:
         raise InputDataError(f"scheduler {address}: cannot connect ({exc})") from None
 

@@ -70,8 +70,6 @@ ALIASES = {
 
 _DRIVE_FIELDS = tuple(f.name for f in fields(DriveConfig)
                       if f.name not in ("ekf", "estimator_settings", "adc_offset"))
-_EKF_FIELDS = ("sample_period",)  # log studies: the record's own period is used instead
-_EKF_NUMBER_FIELDS = ()
 
 DRIVE_METRICS = (
     "speed_error_rms_rpm_steady",
@@ -493,13 +491,7 @@ def describe_run(values: dict) -> str:
 
 def check_runs(study: Study) -> None:
     """Build every run's inputs once; raise ParameterError naming the first bad run."""
-    cache: set = set()
     for values in study.runs():
-        key = tuple((k, v) for k, v in values.items() if k not in ("run", "draw", "drive.seed",
-                                                                    "seed"))
-        if key in cache:
-            continue
-        cache.add(key)
         try:
             if study.log is not None:
                 log_run(study.log, values)
