@@ -84,7 +84,7 @@ def _draw(panels, xs, ys, axes, facet, units, cmap, vmin, vmax, bar_label, title
             for i in range(len(ys)):
                 for j in range(len(xs)):
                     if math.isfinite(grid[i, j]):
-                        ax.text(j, i, f"{grid[i, j]:.3g}", ha="center", va="center",
+                        ax.text(j, i, f"{grid[i, j]:.2g}", ha="center", va="center",
                                 fontsize=5, color="white")
     fig.colorbar(image, ax=list(axs[0])).set_label(bar_label)
     fig.suptitle(title)
