@@ -1,6 +1,7 @@
 """Throughput of ``imekf sweep`` on the shipped detuning study (3-second runs).
 
     python benchmarks/bench_sweep.py [--json out.json] [--runs 200] [--growth 100,1000]
+                                     [--repeat 3] [--no-growth] [--no-dask]
 
 Measures, on the first ``--runs`` runs of ``detuning-rr-lm`` (in memory, no
 figures):
@@ -45,8 +46,13 @@ def big_study():
     return study_from_mapping(document, "detuning-rr-lm-10k", path.parent)
 
 
+REPEAT = 1
+
+
 def measure(study, label, limit, **options) -> tuple[dict, object]:
-    outcome = run_study(study, limit=limit, **options)
+    """The best (shortest wall time) of REPEAT sessions: the machine may be shared."""
+    outcome = min((run_study(study, limit=limit, **options) for _ in range(REPEAT)),
+                  key=lambda o: o.wall_seconds)
     row = {"mode": label, "runs": outcome.ran, "wall_s": round(outcome.wall_seconds, 3),
            "runs_per_s": round(outcome.runs_per_second, 3),
            "overhead_share": round(outcome.overhead_share, 4),
@@ -61,7 +67,11 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=200)
     parser.add_argument("--growth", default="100,1000")
     parser.add_argument("--no-dask", action="store_true")
+    parser.add_argument("--repeat", type=int, default=1, help="best of this many sessions")
+    parser.add_argument("--no-growth", action="store_true")
     args = parser.parse_args()
+    global REPEAT
+    REPEAT = args.repeat
     result = {"load_before": os.getloadavg()}
     study = load_study("detuning-rr-lm")
     run_study(study, limit=2, workers=1)  # compile or load the loop once
@@ -86,6 +96,12 @@ def main() -> None:
         row["speedup_vs_one_core"] = round(row["runs_per_s"] / one["runs_per_s"], 3)
         rows.append(row)
     result["modes"] = rows
+    if args.no_growth:
+        result["load_after"] = os.getloadavg()
+        print(json.dumps(result, indent=2))
+        if args.json:
+            args.json.write_text(json.dumps(result, indent=2) + "\n")
+        return
     start = time.perf_counter()
     big = big_study()
     result["load_10k_study_s"] = round(time.perf_counter() - start, 2)
