@@ -8,7 +8,7 @@ from conftest import STUDY, write_study
 
 from imekf.cli.main import main
 from imekf.cli.progress import RunProgress
-from imekf.errors import InputDataError
+from imekf.errors import ImekfError, InputDataError
 from imekf.sweep import load_study, run_study, sweep
 from imekf.sweep.execute import chunk_runs
 
@@ -200,3 +200,37 @@ def test_an_unreachable_scheduler_is_named_and_nothing_written(tiny_study, tmp_p
     err = capsys.readouterr().err
     assert err.startswith(f"error: scheduler tcp://127.0.0.1:{port}: cannot connect")
     assert not out.exists()
+
+
+OPERATING = """
+[study]
+name = "operating"
+description = "estimator x load x noise"
+scenario = "base.toml"
+metrics = ["speed_error_rms_rpm_steady", "steady_speed_rpm"]
+main_axes = ["load", "noise"]
+
+[axes]
+estimator = ["ekf", "mras"]
+load = [0.0, 0.5]
+noise = [0.0, 0.05]
+"""
+
+
+def test_estimator_load_and_noise_axes_reach_the_drive(tmp_path):
+    study = load_study(write_study(tmp_path, OPERATING))
+    rows = sweep(study, workers=2).to_pylist()
+    assert len(rows) == 8 and {r["estimator"] for r in rows} == {"ekf", "mras"}
+    by = {(r["estimator"], r["load"], r["noise"]): r for r in rows}
+    # the EKF: more sensor noise, larger speed-estimate error
+    for load in (0.0, 0.5):
+        assert by[("ekf", load, 0.05)]["speed_error_rms_rpm_steady"] > \
+            by[("ekf", load, 0.0)]["speed_error_rms_rpm_steady"]
+    # every axis changed the run
+    assert len({r["speed_error_rms_rpm_steady"] for r in rows}) == 8
+    # the load step at 0.45 s pulls the speed down in the final window
+    assert by[("ekf", 0.5, 0.0)]["steady_speed_rpm"] < \
+        by[("ekf", 0.0, 0.0)]["steady_speed_rpm"] - 10.0
+    text = OPERATING.replace('estimator = ["ekf", "mras"]', 'estimator = ["ekf", "kalman"]')
+    with pytest.raises(ImekfError, match="kalman"):
+        load_study(write_study(tmp_path, text))
