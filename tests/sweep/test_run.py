@@ -234,3 +234,30 @@ def test_estimator_load_and_noise_axes_reach_the_drive(tmp_path):
     text = OPERATING.replace('estimator = ["ekf", "mras"]', 'estimator = ["ekf", "kalman"]')
     with pytest.raises(ImekfError, match="kalman"):
         load_study(write_study(tmp_path, text))
+
+
+def test_ctrl_c_keeps_the_finished_chunks_and_says_how_to_resume(tiny_study, tmp_path, capsys,
+                                                                  monkeypatch):
+    from imekf.sweep import execute
+
+    calls = []
+    real = execute.run_chunk
+
+    def interrupted(task):
+        calls.append(task)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(task)
+
+    monkeypatch.setattr(execute, "run_chunk", interrupted)
+    out = tmp_path / "out"
+    code = main(["sweep", str(tiny_study), "--out", str(out), "--workers", "1", "--chunk", "2",
+                 "--no-progress"])
+    assert code == 130
+    err = capsys.readouterr().err
+    assert "interrupted: 2 finished runs kept" in err and "--resume" in err
+    assert pq.read_table(out / "results.parquet").column("run").to_pylist() == [0, 1]
+    monkeypatch.setattr(execute, "run_chunk", real)
+    assert main(["sweep", str(tiny_study), "--out", str(out), "--resume", "--no-progress",
+                 "--no-figures"]) == 0
+    assert pq.read_table(out / "results.parquet").column("run").to_pylist() == list(range(12))

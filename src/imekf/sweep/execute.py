@@ -187,8 +187,11 @@ class ResultFolder:
         manifest = self.path / "study.json"
         if not manifest.exists():
             study = self.study
+            from imekf import __version__
+
             record = {
                 "name": study.name, "description": study.description,
+                "imekf_version": __version__,
                 "hash": study.source_hash, "runs": study.size,
                 "grid": {k: list(v) for k, v in study.grid.items()},
                 "monte_carlo": {"count": study.monte_carlo.count,
@@ -393,8 +396,13 @@ def _run_pool(pool, tasks: list[ChunkTask], finished) -> None:
             while queue and len(pending) < limit:
                 pending.add(pool.submit(run_chunk, queue.pop()))
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            # keep every chunk that finished before raising a failed one's error
+            failed = [f for f in done if f.exception() is not None]
             for future in done:
-                finished(*future.result())
+                if future.exception() is None:
+                    finished(*future.result())
+            if failed:
+                failed[0].result()
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         raise
