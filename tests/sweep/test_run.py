@@ -4,7 +4,7 @@ import json
 
 import pyarrow.parquet as pq
 import pytest
-from conftest import STUDY, write_study
+from study_data import STUDY, write_study
 
 from imekf.cli.main import main
 from imekf.cli.progress import RunProgress

@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
-from conftest import STUDY, write_study
 from hypothesis import given
 from hypothesis import strategies as st
+from study_data import STUDY, write_study
 
 from imekf.errors import ImekfError, ParameterError
 from imekf.sweep import load_study, study_names
@@ -80,7 +80,7 @@ def test_hash_ignores_formatting_and_follows_values(tmp_path):
     assert b.source_hash == a
     c = load_study(write_study(tmp_path, STUDY.replace("seed = 7", "seed = 8")))
     assert c.source_hash != a
-    from conftest import BASE
+    from study_data import BASE
 
     d = load_study(write_study(tmp_path, STUDY, BASE.replace("600.0", "700.0")))
     assert d.source_hash != a
