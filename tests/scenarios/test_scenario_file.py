@@ -50,3 +50,14 @@ def test_errors_name_the_problem(change, words):
     change(document)
     with pytest.raises(ImekfError, match=words.replace("(", r"\(").replace(")", r"\)")):
         scenario_from_mapping(document, "s.toml")
+
+
+def test_a_drive_sample_period_carries_the_ekf_with_it():
+    """[drive] sample_period alone sets the EKF's too; a contradicting [ekf] one is named."""
+    document = {**BASE, "drive": {"sample_period": 2e-4}, "ekf": {"process_noise_speed": 0.3}}
+    scenario = scenario_from_mapping(document, "s.toml")
+    assert scenario.drive.sample_period == 2e-4
+    assert scenario.drive.resolve(scenario.motor).ekf.sample_period == 2e-4
+    document["ekf"] = {"sample_period": 1e-4}
+    with pytest.raises(ImekfError, match="contradicts"):
+        scenario_from_mapping(document, "s.toml")

@@ -50,10 +50,12 @@ def test_unknown_setting_is_named():
         DriveConfig().with_changes(bandwith=3.0)
 
 
-def test_ekf_runs_at_the_drive_sample_period():
+def test_ekf_runs_at_the_drive_sample_period(loaded_motor):
     config = DriveConfig(sample_period=50e-6, ekf=EkfConfig(process_noise_speed=2.0))
-    assert config.ekf.sample_period == 50e-6
-    assert config.ekf.process_noise_speed == 2.0
+    assert config.ekf.sample_period is None  # follows the drive's
+    resolved = config.resolve(loaded_motor)
+    assert resolved.ekf.sample_period == 50e-6  # and the resolved config says so
+    assert resolved.ekf.process_noise_speed == 2.0
 
 
 def test_defaults_from_the_nameplate(paper_motor, loaded_motor):
@@ -80,7 +82,8 @@ def test_voltage_limit_needs_a_resolved_config():
 
 def test_one_sample_period_for_the_drive_and_its_ekf():
     config = DriveConfig(sample_period=2e-4)
-    assert config.ekf.sample_period == 2e-4  # an unset EKF period follows the drive's
+    assert config.ekf.sample_period is None  # unset: it follows the drive's
+    assert config.with_changes(sample_period=1e-4).sample_period == 1e-4
     assert DriveConfig(sample_period=2e-4, ekf=EkfConfig(sample_period=2e-4)).ekf \
         .sample_period == 2e-4
     with pytest.raises(ParameterError, match="contradicts"):

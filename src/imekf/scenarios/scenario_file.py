@@ -118,6 +118,8 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
     if "scenario" not in data:
         raise InputDataError(f"{where}: no [scenario] table")
     raw = data["scenario"]
+    if isinstance(raw, dict):  # a copy: the caller's document is left as it was
+        raw = dict(raw)
     profiles = {k: raw.pop(k) for k in ("speed_reference", "load_torque")
                 if isinstance(raw, dict) and k in raw}
     kinds = {k: v for k, v in _SCENARIO_KINDS.items() if v != "profile"}

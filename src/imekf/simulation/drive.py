@@ -234,9 +234,9 @@ class DriveConfig:
         check_flag("drive", "sensorless", self.sensorless)
         if not isinstance(self.ekf, EkfConfig):
             raise ParameterError(f"drive.ekf must be an EkfConfig, got {self.ekf!r}")
-        # one sample period: the EKF runs at the drive's (a different [ekf] one is refused)
-        object.__setattr__(self, "ekf", self.ekf.at_sample_period(self.sample_period,
-                                                                  "the drive"))
+        # one sample period: the EKF runs at the drive's; an [ekf] one must be unset (it
+        # then follows the drive's, also when the drive's is changed) or equal
+        self.ekf.at_sample_period(self.sample_period, "the drive")
         estimator_spec(self.estimator, "drive.estimator")
         if not isinstance(self.estimator_settings, EstimatorSettings):
             raise ParameterError("drive.estimator_settings must be an EstimatorSettings")
@@ -259,7 +259,10 @@ class DriveConfig:
             If ``motor`` has no nameplate and a default that comes from it
             (DC link, ADC range, torque and current limits, flux reference) is
             not given; the message lists the settings to give.
+        The EKF's sample period is filled in too (the drive's), so that the resolved
+        config (:attr:`DriveResult.config`) states every value the run used.
         """
+        ekf = self.ekf.at_sample_period(self.sample_period, "the drive")
         if not motor.has_nameplate:
             missing = [name for name in _NAMEPLATE_DEFAULTS if getattr(self, name) is None]
             if missing:
@@ -268,10 +271,11 @@ class DriveConfig:
                     f"drive's defaults come: give drive.{', drive.'.join(missing)} "
                     "(or add a [motor.rated] table to the motor file)"
                 )
-            return self
+            return replace(self, ekf=ekf)
         peak_current = math.sqrt(2.0) * motor.rated.current
         return replace(
             self,
+            ekf=ekf,
             dc_link_voltage=(default_dc_link_voltage(motor) if self.dc_link_voltage is None
                              else self.dc_link_voltage),
             adc_full_scale=(ADC_FULL_SCALE_FACTOR * peak_current if self.adc_full_scale is None
