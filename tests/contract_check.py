@@ -17,6 +17,27 @@ from pathlib import Path
 
 from imekf.cli.main import main
 
+MOTOR_TOML = """\
+[motor]
+name = "t"
+stator_resistance = 3.7
+rotor_resistance = 2.1
+stator_inductance = 0.245
+rotor_inductance = 0.224
+magnetizing_inductance = 0.22
+pole_pairs = 2
+inertia = 0.015
+friction = 0.0
+
+[motor.rated]
+power = 2200
+voltage = 400
+current = 5.0
+speed = 1438
+frequency = 50
+"""
+"""A valid motor file (the motulator machine with L_m = 0.22 H) for the corpus to break."""
+
 CORPUS: Counter[str] = Counter()
 """Bad inputs tried in this process, by category (docs/cli-contract.md shows how to count)."""
 

@@ -11,29 +11,13 @@ from __future__ import annotations
 import os
 
 import pytest
-from contract_check import assert_refused, run_cli
+from contract_check import MOTOR_TOML, assert_refused, run_cli
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 LOG = "t,u_alpha,u_beta,i_alpha,i_beta\n" + "".join(
     f"{k * 1e-4:.4f},{300.0 if k % 2 else -300.0},0,{0.1 * k},0\n" for k in range(40))
-MOTOR_FILE = """\
-[motor]
-stator_resistance = 3.7
-rotor_resistance = 2.1
-stator_inductance = 0.245
-rotor_inductance = 0.224
-magnetizing_inductance = 0.22
-pole_pairs = 2
-inertia = 0.015
-friction = 0.0
-[motor.rated]
-power = 2200
-voltage = 400
-current = 5.0
-speed = 1438
-frequency = 50
-"""
+MOTOR_FILE = MOTOR_TOML
 EKF_FILE = "[ekf]\ndiscretization = \"zoh\"\n"
 SCENARIO_FILE = """\
 [scenario]

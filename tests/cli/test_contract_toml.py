@@ -11,29 +11,11 @@ from __future__ import annotations
 import re
 
 import pytest
-from contract_check import assert_refused, run_cli
+from contract_check import MOTOR_TOML, assert_refused, run_cli
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-MOTOR = """\
-[motor]
-name = "t"
-stator_resistance = 3.7
-rotor_resistance = 2.1
-stator_inductance = 0.245
-rotor_inductance = 0.224
-magnetizing_inductance = 0.22
-pole_pairs = 2
-inertia = 0.015
-friction = 0.0
-
-[motor.rated]
-power = 2200
-voltage = 400
-current = 5.0
-speed = 1438
-frequency = 50
-"""
+MOTOR = MOTOR_TOML
 MOTOR_KEYS = ["stator_resistance", "rotor_resistance", "stator_inductance", "rotor_inductance",
               "magnetizing_inductance", "pole_pairs", "inertia", "friction"]
 RATED_KEYS = ["power", "voltage", "current", "speed", "frequency"]
