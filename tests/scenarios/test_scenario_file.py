@@ -50,3 +50,32 @@ def test_errors_name_the_problem(change, words):
     change(document)
     with pytest.raises(ImekfError, match=words.replace("(", r"\(").replace(")", r"\)")):
         scenario_from_mapping(document, "s.toml")
+
+
+def test_ideal_sensors_and_the_drive_sample_period_in_toml():
+    import copy
+
+    document = copy.deepcopy(BASE)
+    document["drive"] = {"adc_bits": "none", "current_noise": 0.0, "sample_period": 125e-6}
+    document["ekf"] = {"discretization": "euler"}
+    drive = scenario_from_mapping(document, "s.toml").drive
+    assert drive.adc_bits is None and drive.current_noise == 0.0
+    assert drive.sample_period == 125e-6 and drive.ekf.sample_period == 125e-6
+    # an [ekf] period contradicting the drive's is refused, naming both
+    document["ekf"] = {"sample_period": 100e-6}
+    with pytest.raises(ImekfError, match=r"ekf\.sample_period = 0\.0001 s contradicts"):
+        scenario_from_mapping(document, "s.toml")
+    document["ekf"] = {}
+    document["drive"]["sample_period"] = "fast"
+    with pytest.raises(ImekfError, match=r"s\.toml \[drive\]: drive\.sample_period"):
+        scenario_from_mapping(document, "s.toml")
+
+
+def test_magnetise_from_zero_is_the_issue_case():
+    scenario = load_scenario("magnetise-from-zero")
+    drive = scenario.drive
+    assert scenario.motor.name == "paper-2.2kw"
+    assert drive.sample_period == 125e-6 and drive.adc_bits is None
+    assert drive.current_noise == 0.0 and drive.inverter == "averaged"
+    assert drive.flux_ramp_time == 0.0 and drive.magnetizing_time == 0.2
+    assert drive.breakdown_factor == 1.0  # the default, as for every scenario

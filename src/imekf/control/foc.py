@@ -52,7 +52,7 @@ from imekf.errors import ParameterError
 from imekf.frames import inverse_park, limit_vector, park
 from imekf.inverter.svm import limit_voltage
 from imekf.motor.model import electrical_derivatives, electromagnetic_torque, model_coefficients
-from imekf.motor.parameters import INERTIA, LM, LR, POLE_PAIRS
+from imekf.motor.parameters import INERTIA, LM, LR, LS, POLE_PAIRS
 
 
 class ControllerSettings(NamedTuple):
@@ -85,6 +85,11 @@ class ControllerSettings(NamedTuple):
         Radius of the SVM linear range, V.
     delay_compensation : float
         Periods of angle advance of the output voltage.
+    torque_limited : bool
+        Apply ``torque_limit`` (False: only the current and breakdown limits bound T*).
+    breakdown_factor : float
+        Fraction of the breakdown slip the q current may reach
+        (:func:`breakdown_current`); 0 switches the breakdown limit off.
     """
 
     kp_current: float
@@ -99,6 +104,8 @@ class ControllerSettings(NamedTuple):
     dc_link_voltage: float
     voltage_limit: float
     delay_compensation: float
+    torque_limited: bool
+    breakdown_factor: float
 
 
 # Slots of the controller state (make_controller_state).
@@ -304,7 +311,8 @@ def synchronous_speed(i_d, i_q, psi_r, omega_r, params):
 
 
 @njit(cache=True)
-def current_references(i_d_demand, torque_demand, psi_r, params, current_limit):
+def current_references(i_d_demand, torque_demand, psi_r, params, current_limit,
+                       i_q_limit=math.inf):
     """d-q current references with the current limit, i_d having priority.
 
     i_d* is the flux demand limited to the current limit (:func:`limit_vector`);
@@ -325,6 +333,8 @@ def current_references(i_d_demand, torque_demand, psi_r, params, current_limit):
         Packed motor parameters.
     current_limit : float
         i_max, largest |i_dq*|, A.
+    i_q_limit : float
+        Any further |i_q*| limit, A (the breakdown limit, :func:`breakdown_current`).
 
     Returns
     -------
@@ -334,21 +344,83 @@ def current_references(i_d_demand, torque_demand, psi_r, params, current_limit):
         i_q*, A.
     """
     i_d, _ = limit_vector(i_d_demand, 0.0, current_limit)
-    i_q_max = math.sqrt(max(current_limit * current_limit - i_d * i_d, 0.0))
+    i_q_max = min(math.sqrt(max(current_limit * current_limit - i_d * i_d, 0.0)), i_q_limit)
     i_q = torque_demand / torque_per_current(psi_r, params)
     i_q = min(max(i_q, -i_q_max), i_q_max)
     return limit_vector(i_d, i_q, current_limit)
 
 
 @njit(cache=True)
-def available_torque(i_d, psi_r, params, current_limit, torque_limit):
-    """Torque the speed PI may ask for: min(T_max, (3/2) p (L_m/L_r) psi_r i_q,max), N m.
+def breakdown_current(psi_r, params, factor):
+    """Largest q current the present rotor flux can turn into torque: the breakdown limit.
 
-    i_q,max = sqrt(i_max^2 - i_d^2) is the q current left by the d current, so
-    the speed PI's anti-windup also sees the current limit.
+    In rotor-flux coordinates the slip angular frequency is
+    omega_slip = R_r L_m i_q / (L_r psi_r) (:func:`synchronous_speed`). At a given
+    stator flux the torque peaks at the breakdown (pull-out) slip
+
+        omega_b = R_r / (sigma L_r)
+
+    (the equivalent circuit with R_s neglected; in inverse-Gamma parameters
+    R_R (L_M + L_sigma) / (L_sigma L_M)); beyond it more slip gives less torque and
+    the flux collapses. Holding the slip to ``factor`` x omega_b is
+
+        |i_q| <= factor psi_r / (sigma L_m),
+
+    a limit that scales with the flux *as it is now*: while the motor magnetises the
+    speed loop cannot demand a slip the flux cannot carry. In inverse-Gamma terms
+    (psi_R = (L_m/L_r) psi_r, L_sigma = sigma L_s, L_M = L_m^2 / L_r) this is
+    psi_R / L_sigma + psi_R / L_M, the q-axis limit "based on the maximum stator
+    current and the breakdown slip" of motulator's current-vector control
+    (``CurrentReferenceGenerator`` in Aalto-Electric-Drives/motulator,
+    ``i_sq_max = psi_R / L_sgm + i_sd_ref``, with the flux-producing current at its
+    steady-state value psi_R / L_M). omega_b is checked against the pull-out slip of
+    :func:`imekf.motor.steady_state.breakdown_point` in ``tests/control/test_limits.py``.
+
+    Parameters
+    ----------
+    psi_r : float
+        Rotor flux magnitude (estimate), Wb.
+    params : ndarray
+        Packed motor parameters.
+    factor : float
+        Fraction of the breakdown slip (> 0); 0 or less returns infinity (no limit).
+
+    Returns
+    -------
+    float
+        The largest |i_q*|, A.
     """
+    if factor <= 0.0:
+        return math.inf
+    l_m = params[LM]
+    sigma = 1.0 - l_m * l_m / (params[LS] * params[LR])
+    return factor * abs(psi_r) / (sigma * l_m)
+
+
+@njit(cache=True)
+def q_current_limit(i_d, psi_r, params, current_limit, breakdown_factor):
+    """|i_q*| limit: the smaller of the current-vector room sqrt(i_max^2 - i_d^2) (i_d
+    has priority) and :func:`breakdown_current` at the present flux, A."""
     i_q_max = math.sqrt(max(current_limit * current_limit - i_d * i_d, 0.0))
-    return min(torque_limit, torque_per_current(psi_r, params) * i_q_max)
+    return min(i_q_max, breakdown_current(psi_r, params, breakdown_factor))
+
+
+@njit(cache=True)
+def available_torque(i_d, psi_r, params, current_limit, torque_limit, torque_limited=True,
+                     breakdown_factor=0.0, psi_breakdown=-1.0):
+    """Torque the speed PI may ask for, N m.
+
+    min(T_max, (3/2) p (L_m/L_r) psi_r i_q,max) with i_q,max of
+    :func:`q_current_limit` (the current left by the d current and the breakdown
+    limit at the flux ``psi_breakdown``, default ``psi_r``), so the speed PI's
+    anti-windup sees every limit; T_max only when ``torque_limited``.
+    """
+    psi_b = psi_r if psi_breakdown < 0.0 else psi_breakdown
+    i_q_max = q_current_limit(i_d, psi_b, params, current_limit, breakdown_factor)
+    torque = torque_per_current(psi_r, params) * i_q_max
+    if torque_limited:
+        return min(torque_limit, torque)
+    return torque
 
 
 @njit(cache=True)
@@ -472,6 +544,8 @@ def pack_controller(
     flux_ramp_time: float,
     magnetizing_time: float,
     delay_compensation: float = DELAY_PERIODS,
+    torque_limited: bool = True,
+    breakdown_factor: float = 0.0,
 ) -> ControllerSettings:
     """The controller's constant settings (:class:`ControllerSettings`).
 
@@ -500,6 +574,12 @@ def pack_controller(
     delay_compensation : float
         Angle advance of the output voltage in sample periods (default
         :data:`DELAY_PERIODS`; 0 switches it off).
+    torque_limited : bool
+        Apply ``torque_limit`` (default); False leaves T* bound by the current and
+        breakdown limits only.
+    breakdown_factor : float
+        Fraction of the breakdown slip allowed (:func:`breakdown_current`); 0 (default
+        here) switches the breakdown limit off.
     """
     values = {
         "sample_period": sample_period,
@@ -515,7 +595,8 @@ def pack_controller(
             raise ParameterError(f"controller {name} must be positive, got {value!r}")
     for name, value in (("flux_ramp_time", flux_ramp_time),
                         ("magnetizing_time", magnetizing_time),
-                        ("delay_compensation", delay_compensation)):
+                        ("delay_compensation", delay_compensation),
+                        ("breakdown_factor", breakdown_factor)):
         if not (math.isfinite(value) and value >= 0):
             raise ParameterError(f"controller {name} must be zero or positive, got {value!r}")
     params = np.ascontiguousarray(params, dtype=np.float64)
@@ -535,6 +616,8 @@ def pack_controller(
         # the radius of SVM's linear range, as svm.limit_voltage defines it
         voltage_limit=float(limit_voltage(2.0 * dc_link_voltage, 0.0, dc_link_voltage)[0]),
         delay_compensation=float(delay_compensation),
+        torque_limited=bool(torque_limited),
+        breakdown_factor=float(breakdown_factor),
     )
 
 
@@ -574,8 +657,10 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
        for a bumpless start) and the frame fixed on the alpha axis (DC
        magnetisation); then the speed PI (:func:`speed_controller_step`) on mechanical speed with
        acceleration feed-forward, its torque limit reduced to what the
-       current limit leaves (:func:`available_torque`).
-    3. i_q* = T* / ((3/2) p (L_m/L_r) psi_r), current limit with i_d priority.
+       current limit and the breakdown limit at the present flux leave
+       (:func:`available_torque`).
+    3. i_q* = T* / ((3/2) p (L_m/L_r) psi_r), current limit with i_d priority and
+       the breakdown limit of the flux feedback (:func:`breakdown_current`).
     4. Current PIs in the frame of the flux angle theta with the feed-forward
        u_d,ff = -omega_s sigma L_s i_q* - (L_m R_r / L_r^2) psi_r and
        u_q,ff = omega_s sigma L_s i_d* + omega_r (L_m/L_r) psi_r, limited to the
@@ -651,14 +736,17 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
         state[C_INTEGRAL_SPEED] = settings.kp_speed * omega_r / pole_pairs
     else:
         torque_max = available_torque(i_d_limited, psi_used, params, i_max,
-                                      settings.torque_limit)
+                                      settings.torque_limit, settings.torque_limited,
+                                      settings.breakdown_factor, psi_mag)
         torque_star, state[C_INTEGRAL_SPEED] = speed_controller_step(
             speed_ref / pole_pairs, speed_ref_slope / pole_pairs, omega_r / pole_pairs,
             state[C_INTEGRAL_SPEED], settings.kp_speed, settings.ki_speed, T,
             torque_max, params[INERTIA])
 
     # 3. current references
-    i_d_star, i_q_star = current_references(i_d_demand, torque_star, psi_used, params, i_max)
+    i_q_breakdown = breakdown_current(psi_mag, params, settings.breakdown_factor)
+    i_d_star, i_q_star = current_references(i_d_demand, torque_star, psi_used, params, i_max,
+                                            i_q_breakdown)
 
     # 4. current loop in the flux frame
     i_d, i_q = park(i_alpha, i_beta, theta)

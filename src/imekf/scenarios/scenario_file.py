@@ -26,6 +26,8 @@ Format (SI units; speeds in rpm)::
     [drive]                          # optional: any field of imekf.simulation.drive.DriveConfig
     sensorless = true
     inverter = "averaged"
+    adc_bits = "none"                # no ADC quantisation (with current_noise = 0.0:
+                                     # ideal sensors)
 
     estimator = "ekf"                # or ekf-load, ekf-rr, ekf-rr-sensorless, mras,
                                      # current-model (imekf.estimators.registry)
@@ -90,8 +92,11 @@ def drive_config_from_mapping(table: dict, where: str, base: DriveConfig) -> Dri
     names = [f.name for f in fields(DriveConfig) if f.name not in ("ekf", "estimator_settings")]
     check_keys(table, names, where)
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items()}
+    # TOML has no null: "none" stands for Python's None where a setting allows it
+    if values.get("adc_bits") == "none":
+        values["adc_bits"] = None
     try:
-        return replace(base, **values)
+        return base.with_changes(**values)
     except ParameterError as exc:
         raise ParameterError(f"{where}: {exc}") from None
 
@@ -111,6 +116,13 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
         motor_ref = str(folder / motor_ref)
     motor = load_motor(motor_ref)
     drive = DriveConfig()
+    drive_table = data.get("drive", {})
+    if isinstance(drive_table, dict) and "sample_period" in drive_table:
+        # one sample period: the [ekf] table is read against the drive's
+        try:
+            drive = drive.with_changes(sample_period=drive_table["sample_period"])
+        except ParameterError as exc:
+            raise ParameterError(f"{where} [drive]: {exc}") from None
     if "ekf" in data:
         drive = replace(drive, ekf=ekf_config_from_mapping(data["ekf"], f"{where} [ekf]",
                                                            base=drive.ekf))

@@ -54,6 +54,13 @@ TORQUE_LIMIT_FACTOR = 2.0
 """Torque limit = this x rated torque (the usual short-time overload of a
 standard drive). The paper's motor cannot produce it (breakdown about 5 N m,
 docs/motors.md): there the current and voltage limits bind first."""
+DEFAULT_BREAKDOWN_FACTOR = 1.0
+"""Fraction of the breakdown slip R_r / (sigma L_r) the q current may reach at the
+present flux estimate (:func:`imekf.control.foc.breakdown_current`; motulator's
+current-vector control holds i_q to the same breakdown-slip limit). 1 never binds in
+normal operation of a magnetised motor (rated slip is a small fraction of it) and
+holds the torque demand to what the flux can carry while it builds; 0 switches the
+limit off."""
 CURRENT_LIMIT_FACTOR = 1.5
 """Current limit = this x rated peak current (the usual 150 % overload of an
 inverter rating)."""
@@ -157,6 +164,12 @@ class DriveConfig:
         kp = 2 alpha_s J, ki = alpha_s^2 J.
     torque_limit : float or None
         N m; None: :data:`TORQUE_LIMIT_FACTOR` x rated torque.
+    torque_limited : bool
+        True (default): T* is limited to ``torque_limit``; False: the torque limit is
+        off and only the current and breakdown limits bound the torque.
+    breakdown_factor : float
+        |i_q*| <= factor |psi_r| / (sigma L_m) at the present flux feedback
+        (:data:`DEFAULT_BREAKDOWN_FACTOR`; 0 switches the limit off; at most 10).
     current_limit : float or None
         |i_dq*| limit, A peak; None: :data:`CURRENT_LIMIT_FACTOR` x rated peak current.
     flux_reference : float or None
@@ -195,6 +208,8 @@ class DriveConfig:
     current_bandwidth: float = DEFAULT_CURRENT_BANDWIDTH
     speed_bandwidth: float = DEFAULT_SPEED_BANDWIDTH
     torque_limit: float | None = None
+    torque_limited: bool = True
+    breakdown_factor: float = DEFAULT_BREAKDOWN_FACTOR
     current_limit: float | None = None
     flux_reference: float | None = None
     flux_margin: float = DEFAULT_FLUX_MARGIN
@@ -227,6 +242,11 @@ class DriveConfig:
         object.__setattr__(self, "adc_offset",
                            number_tuple("drive", "adc_offset", self.adc_offset, 2))
         check_flag("drive", "sensorless", self.sensorless)
+        check_flag("drive", "torque_limited", self.torque_limited)
+        check_number("drive", "breakdown_factor", self.breakdown_factor, allow_zero=True)
+        if self.breakdown_factor > 10.0:
+            raise ParameterError(f"drive.breakdown_factor must be in 0..10 (0: off), got "
+                                 f"{self.breakdown_factor!r}")
         if not isinstance(self.ekf, EkfConfig):
             raise ParameterError(f"drive.ekf must be an EkfConfig, got {self.ekf!r}")
         # one sample period: the EKF runs at the drive's (a different [ekf] one is refused)
@@ -243,6 +263,10 @@ class DriveConfig:
         unknown = set(changes) - names
         if unknown:
             raise ParameterError(f"unknown drive setting(s): {', '.join(sorted(unknown))}")
+        if "sample_period" in changes and "ekf" not in changes \
+                and self.ekf.sample_period == self.sample_period:
+            # the EKF took this drive's period: it follows the new one
+            changes["ekf"] = self.ekf.with_changes(sample_period=None)
         return replace(self, **changes)
 
     def resolve(self, motor: MotorParameters) -> DriveConfig:
@@ -490,6 +514,7 @@ def simulate_drive(
         model_params, T, config.dc_link_voltage, config.current_bandwidth,
         config.speed_bandwidth, config.torque_limit, config.current_limit,
         config.flux_reference, config.flux_ramp_time, config.magnetizing_time,
+        torque_limited=config.torque_limited, breakdown_factor=config.breakdown_factor,
     )
     drive = _drive_settings(config)
     speed_times = speed_profile.times_array
