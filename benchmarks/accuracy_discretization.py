@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from sim_data import measured_alpha_beta  # noqa: E402
 
-from imekf.estimators.ekf import EkfConfig, run_ekf  # noqa: E402
+from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD, EkfConfig, run_ekf  # noqa: E402
 from imekf.motor.motor_file import load_motor  # noqa: E402
 from imekf.motor.plant import simulate_open_loop, sinusoidal_voltage  # noqa: E402
 
@@ -97,12 +97,13 @@ def main() -> None:
         for model in ("euler", "zoh"):
             cells = []
             for q in sweep:
-                config = EkfConfig(discretization=model, process_noise_speed=q**2)
+                config = EkfConfig(discretization=model,
+                                   process_noise_speed_density=q**2 / DEFAULT_SAMPLE_PERIOD)
                 est = run_ekf(motor, voltage, current, config)
                 err = float(np.mean(motor.rpm_from_electrical(
                     est.electrical_speed[tail] - truth[tail, 4])))
                 rows.append(dict(motor=name, case=label, sample_period_us=100.0, model=model,
-                                 process_noise_speed=q**2, speed_error_rpm=err))
+                                 process_noise_speed_per_step=q**2, speed_error_rpm=err))
                 cells.append(f"{err:9.2f}")
             print(f"{name:16} {label:18} {model:6} " + " ".join(cells))
     if args.json:

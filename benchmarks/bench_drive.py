@@ -71,10 +71,11 @@ def main() -> None:
         figures["batch"][f"{workers}_workers_simulated_s_per_wall_s"] = rate
         print(f"batch of 8 runs, {workers} worker(s): {rate:6.1f} simulated s per wall s")
     scenario = load_scenario("paper-startup")
-    for q in (scenario.drive.ekf.process_noise_speed, 0.25):
-        run = scenario.with_drive(ekf=scenario.drive.ekf.with_changes(process_noise_speed=q))
+    for q in (scenario.drive.ekf.process_noise_speed_density, 2500.0):
+        run = scenario.with_drive(
+            ekf=scenario.drive.ekf.with_changes(process_noise_speed_density=q))
         metrics = drive_metrics(run_scenario(run), scenario.steady_window)
-        figures["paper_experiment"][f"process_noise_speed={q}"] = metrics
+        figures["paper_experiment"][f"process_noise_speed_density={q}"] = metrics
         print(f"\npaper's experiment, speed process noise {q} (rad/s)^2 per step")
         for key in ("flux_magnitude_ripple_percent", "flux_estimation_error_percent",
                     "speed_error_rms_rpm_steady", "speed_error_max_rpm_startup",

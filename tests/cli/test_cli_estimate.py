@@ -75,7 +75,7 @@ def test_estimate_from_phase_columns_equals_alpha_beta(tmp_path, log_columns, ca
 
 def test_config_file_and_euler(tmp_path, log_csv, capsys):
     cfg = tmp_path / "ekf.toml"
-    cfg.write_text('[ekf]\ndiscretization = "euler"\nprocess_noise_speed = 0.01\n')
+    cfg.write_text('[ekf]\ndiscretization = "euler"\nprocess_noise_speed_density = 100.0\n')
     out = tmp_path / "est.csv"
     assert main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
                  "--config", str(cfg), "--no-progress"]) == 0
@@ -128,7 +128,7 @@ def test_unknown_motor_and_bad_config_key(tmp_path, log_csv, capsys):
     assert main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
                  "--config", str(cfg)]) == 2
     err = capsys.readouterr().err
-    assert "unknown key 'process_noise_sped'" in err and "process_noise_speed" in err
+    assert "unknown key 'process_noise_sped'" in err and "process_noise_speed_density" in err
     assert not out.exists()
 
 

@@ -42,8 +42,10 @@ def test_each_member_is_run_ekf(loaded_motor, logs, discretization):
                           measurement_noise=r, keep_speed=True)
     assert (batch.status == kernel.OK).all() and (batch.divergence_index == -1).all()
     for f in range(3):
-        member = config.with_changes(process_noise_current=q[f, 0], process_noise_flux=q[f, 2],
-                                     process_noise_speed=q[f, 4])
+        T = config.resolved_sample_period
+        member = config.with_changes(process_noise_current_density=q[f, 0] / T,
+                                     process_noise_flux_density=q[f, 2] / T,
+                                     process_noise_speed_density=q[f, 4] / T)
         if r[f, 0] != r[f, 1]:  # EkfConfig has one R entry: compare with the kernel directly
             reference = _run_sequence(motors[f], voltage[f], current[f], member,
                                       np.diag(r[f]))

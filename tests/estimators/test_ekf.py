@@ -202,7 +202,7 @@ def test_reset_rejects_a_covariance_that_is_not_one(loaded_motor, covariance):
         ({"sample_period": 0.0}, "sample_period"),
         ({"discretization": "rk4"}, "discretization"),
         ({"measurement_noise": -1.0}, "measurement_noise"),
-        ({"process_noise_speed": float("nan")}, "process_noise_speed"),
+        ({"process_noise_speed_density": float("nan")}, "process_noise_speed_density"),
         ({"initial_state": (0, 0, 0)}, "initial_state"),
         ({"initial_covariance": (1, 1, 1, 1, 0)}, "initial_covariance"),
     ],
@@ -219,3 +219,42 @@ def test_record_shape_errors(loaded_motor):
         run_ekf(loaded_motor, np.zeros((3, 2)), np.zeros((4, 2)))
     with pytest.raises(ParameterError, match="stator_current must have shape"):
         run_ekf(loaded_motor, np.zeros((3, 2)), np.zeros(3))
+
+
+def test_q_is_a_density_times_the_sample_period():
+    """Q_k = q_c T: the defaults are the per-step values tuned at 100 us, unchanged there."""
+    config = EkfConfig()
+    assert config.resolved_sample_period == 100e-6
+    assert np.allclose(np.diag(config.process_noise), [0.02**2, 0.02**2, 1e-4**2, 1e-4**2,
+                                                        0.5**2], rtol=1e-12)
+    at_200 = config.with_changes(sample_period=200e-6)
+    assert np.allclose(at_200.process_noise, 2.0 * config.process_noise, rtol=1e-12)
+    assert config.measurement_covariance[0, 0] == at_200.measurement_covariance[0, 0]
+
+
+def test_random_walk_variance_grows_as_density_times_time():
+    """The meaning of q_c: a random walk integrated from white noise of density q_c
+    gains variance q_c t, whatever the step it is simulated with (independent check)."""
+    rng = np.random.default_rng(3)
+    q_c, duration = 2500.0, 0.05
+    for dt in (100e-6, 200e-6):
+        steps = int(round(duration / dt))
+        walks = np.sum(rng.normal(0.0, np.sqrt(q_c * dt), (4000, steps)), axis=1)
+        assert np.var(walks) == pytest.approx(q_c * duration, rel=0.08)
+        q_step = EkfConfig(sample_period=dt).process_noise[4, 4]
+        assert q_step * steps == pytest.approx(q_c * duration, rel=1e-12)
+
+
+@pytest.mark.parametrize("key", ["process_noise_speed", "process_noise_current",
+                                 "process_noise_flux"])
+def test_per_step_keys_are_refused_with_the_density_named(key):
+    density = key + "_density"
+    from imekf.errors import ImekfError
+    from imekf.estimators.config_file import ekf_config_from_mapping
+
+    with pytest.raises(ParameterError, match=f"ekf.{key} \\(per step\\) is ambiguous.*{density}"):
+        EkfConfig().with_changes(**{key: 0.25})
+    with pytest.raises(ImekfError, match=f"e.toml \\[ekf\\]: ekf.{key} .*{density}"):
+        ekf_config_from_mapping({key: 0.25}, "e.toml [ekf]")
+    with pytest.raises(ImekfError, match="is 2500"):
+        ekf_config_from_mapping({"process_noise_speed": 0.25}, "e.toml [ekf]")

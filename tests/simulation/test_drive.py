@@ -146,7 +146,7 @@ def test_paper_experiment(paper_motor):
     about 17 rpm and the start-up maximum is about 27 rpm.
     """
     config = DriveConfig(current_noise=0.02, adc_bits=12,
-                         ekf=DEFAULT_EKF.with_changes(process_noise_speed=0.5))
+                         ekf=DEFAULT_EKF.with_changes(process_noise_speed_density=5000.0))
     r = simulate_drive(paper_motor, config, Profile.ramp(0.4, 1.4, 0.0, 1500.0), 0.0, 2.2)
     steady = window(r, 1.7)
     flux = r.flux_magnitude[steady]
@@ -181,7 +181,7 @@ def test_switched_inverter_stays_close_to_averaged(ramp_load_runs):
         averaged.flux_magnitude[steady].mean(), rel=0.06)
 
 
-ABSURD_EKF = EkfConfig(process_noise_speed=1e20)
+ABSURD_EKF = EkfConfig(process_noise_speed_density=1e24)
 
 
 def test_divergence_raises_with_index_and_time(loaded_motor):

@@ -34,7 +34,7 @@ from imekf.simulation.drive import DriveConfig, no_load_rotor_flux
         ({"flux_margin": 0.0}, "drive.flux_margin"),
         ({"flux_ramp_time": -0.1}, "drive.flux_ramp_time"),
         ({"magnetizing_time": math.nan}, "drive.magnetizing_time"),
-        ({"ekf": {"process_noise_speed": 1.0}}, "drive.ekf"),
+        ({"ekf": {"process_noise_speed_density": 1.0}}, "drive.ekf"),
         ({"seed": -1}, "drive.seed"),
     ],
 )
@@ -51,9 +51,9 @@ def test_unknown_setting_is_named():
 
 
 def test_ekf_runs_at_the_drive_sample_period():
-    config = DriveConfig(sample_period=50e-6, ekf=EkfConfig(process_noise_speed=2.0))
+    config = DriveConfig(sample_period=50e-6, ekf=EkfConfig(process_noise_speed_density=2.0))
     assert config.ekf.sample_period == 50e-6
-    assert config.ekf.process_noise_speed == 2.0
+    assert config.ekf.process_noise_speed_density == 2.0
 
 
 def test_defaults_from_the_nameplate(paper_motor, loaded_motor):

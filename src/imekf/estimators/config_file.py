@@ -1,19 +1,22 @@
 """Configuration files (TOML) for the estimator and the drive.
 
 An EKF configuration file holds one ``[ekf]`` table whose keys are the fields
-of :class:`imekf.estimators.ekf.EkfConfig` (SI units, variances per sample)::
+of :class:`imekf.estimators.ekf.EkfConfig` (SI units; Q as continuous-time spectral
+densities, per second, Q_k = q_c T; R per sample)::
 
     [ekf]
-    sample_period = 1e-4             # s
-    discretization = "zoh"           # or "euler" (the paper's)
-    process_noise_current = 4e-4     # A^2
-    process_noise_flux = 1e-8        # Wb^2
-    process_noise_speed = 0.25       # (electrical rad/s)^2
-    measurement_noise = 2.5e-3       # A^2
+    sample_period = 1e-4                   # s (leave out to take the drive's or log's)
+    discretization = "zoh"                 # or "euler" (the paper's)
+    process_noise_current_density = 4.0    # A^2/s         ((0.02 A)^2 per 100 us)
+    process_noise_flux_density = 1e-4      # Wb^2/s        ((1e-4 Wb)^2 per 100 us)
+    process_noise_speed_density = 2500.0   # (el. rad/s)^2/s ((0.5 rad/s)^2 per 100 us)
+    measurement_noise = 2.5e-3             # A^2 per sample
     initial_covariance = [1, 1, 0.1, 0.1, 40000]
     initial_state = [0, 0, 0, 0, 0]  # A, A, Wb, Wb, electrical rad/s
 
-Keys left out keep their defaults. An unknown key is an error that names it.
+Keys left out keep their defaults. An unknown key is an error that names it. The
+per-step keys of earlier versions (``process_noise_current``, ``process_noise_flux``,
+``process_noise_speed``) are refused with the density key to use instead.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.estimators.ekf import EkfConfig
+from imekf.estimators.ekf import PER_STEP_KEYS, EkfConfig, per_step_message
 from imekf.io.toml_file import check_keys, read_toml
 
 
@@ -31,6 +34,9 @@ def ekf_config_from_mapping(table: dict, where: str = "[ekf]",
     """An :class:`EkfConfig` from the keys of an ``[ekf]`` table over ``base``."""
     base = EkfConfig() if base is None else base
     names = [f.name for f in fields(EkfConfig)]
+    for key in table:
+        if key in PER_STEP_KEYS:
+            raise InputDataError(f"{where}: {per_step_message(key, table[key])}")
     check_keys(table, names, where)
     values = dict(table)
     for key in ("initial_covariance", "initial_state"):

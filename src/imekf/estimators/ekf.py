@@ -29,9 +29,39 @@ DEFAULT_SAMPLE_PERIOD = 100e-6
 TMS320LF2407A drive like the paper's."""
 
 
+PER_STEP_KEYS = {
+    "process_noise_current": ("process_noise_current_density", "A^2"),
+    "process_noise_flux": ("process_noise_flux_density", "Wb^2"),
+    "process_noise_speed": ("process_noise_speed_density", "(rad/s)^2"),
+}
+"""The per-step Q keys of imekf before issue 12 and the densities that replace them.
+They are refused, never converted silently: a per-step value means a different filter
+at each sample period."""
+
+
+def per_step_message(key: str, value) -> str:
+    """Why a per-step Q key is refused, and the density it would be at 100 us."""
+    density, unit = PER_STEP_KEYS[key]
+    try:
+        at_100us = f" ({value!r} {unit} per step at 100 us is {float(value) / 1e-4:.6g})"
+    except (TypeError, ValueError):
+        at_100us = ""
+    return (f"ekf.{key} (per step) is ambiguous: its meaning depends on the sample period; "
+            f"give {density} = Q per step / T, in {unit}/s{at_100us}")
+
+
 @dataclass(frozen=True)
 class EkfConfig:
-    """Settings of the speed and flux EKF (SI units, variances per sample).
+    """Settings of the speed and flux EKF (SI units; Q as continuous-time spectral
+    densities, per second; R per sample).
+
+    Q_k = q_c T for each state (:attr:`process_noise`): for a random walk
+    dx/dt = w(t) with white w of spectral density q_c, the variance gained over one
+    period T is exactly q_c T, so the same densities describe the same motor at any
+    sample period and changing T does not retune the filter. (For the currents and
+    fluxes, whose Q stands for model error, q_c T is the first-order term of the
+    integral of the transition over the period.) The defaults are the per-step values
+    that were tuned at 100 us, divided by 100 us, so results at 100 us stand.
 
     Parameters
     ----------
@@ -45,21 +75,23 @@ class EkfConfig:
         Filter model: ``"zoh"`` (exact zero-order hold of the electrical model
         with the speed frozen over T; default, chosen by measurement, see
         docs/estimator.md) or ``"euler"`` (the paper's forward Euler step).
-    process_noise_current : float
-        Q entries of i_sa, i_sb, A^2. Default (0.02 A)^2: the current a 1 %
-        voltage error drives through sigma L_s in one period is of this order
-        on the shipped motors; it mainly sets how much the currents are
-        trusted over the model.
-    process_noise_flux : float
-        Q entries of psi_ra, psi_rb, Wb^2. Default (1e-4 Wb)^2 (flux changes
-        slowly: tau_r of 0.1 to 1.4 s).
-    process_noise_speed : float
-        Q entry of omega_r, (electrical rad/s)^2. Default (0.5 rad/s)^2 per
-        step: a speed random walk that lets the estimate follow accelerations
-        of several thousand electrical rad/s^2 at 10 kHz.
+    process_noise_current_density : float
+        q_c of i_sa, i_sb, A^2/s (continuous-time spectral density; the filter's
+        per-sample Q entry is q_c T, see :attr:`process_noise`). Default 4 A^2/s:
+        (0.02 A)^2 per 100 us step, the current a 1 % voltage error drives through
+        sigma L_s in one period on the shipped motors; it mainly sets how much the
+        currents are trusted over the model.
+    process_noise_flux_density : float
+        q_c of psi_ra, psi_rb, Wb^2/s. Default 1e-4 Wb^2/s: (1e-4 Wb)^2 per 100 us
+        step (flux changes slowly: tau_r of 0.1 to 1.4 s).
+    process_noise_speed_density : float
+        q_c of omega_r, (electrical rad/s)^2/s: the intensity of the speed random
+        walk. Default 2500 (rad/s)^2/s: (0.5 rad/s)^2 per 100 us step, which lets the
+        estimate follow accelerations of several thousand electrical rad/s^2.
     measurement_noise : float
-        R diagonal, A^2. Default (0.05 A)^2, a little above the noise of a
-        12-bit current channel of a few amperes.
+        R diagonal, A^2 per sample (the variance of one sampled current, which does
+        not depend on the sample period). Default (0.05 A)^2, a little above the
+        noise of a 12-bit current channel of a few amperes.
     initial_covariance : tuple of 5 float
         P0 diagonal (A^2, A^2, Wb^2, Wb^2, (rad/s)^2). Default: 1 A^2 on the
         currents, 0.1 Wb^2 on the fluxes (about a third of a rated flux of roughly
@@ -76,9 +108,9 @@ class EkfConfig:
 
     sample_period: float | None = None
     discretization: str = "zoh"
-    process_noise_current: float = 0.02**2
-    process_noise_flux: float = 1e-4**2
-    process_noise_speed: float = 0.5**2
+    process_noise_current_density: float = 0.02**2 / DEFAULT_SAMPLE_PERIOD
+    process_noise_flux_density: float = 1e-4**2 / DEFAULT_SAMPLE_PERIOD
+    process_noise_speed_density: float = 0.5**2 / DEFAULT_SAMPLE_PERIOD
     measurement_noise: float = 0.05**2
     initial_covariance: tuple[float, float, float, float, float] = (1.0, 1.0, 0.1, 0.1, 200.0**2)
     initial_state: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
@@ -86,8 +118,8 @@ class EkfConfig:
     def __post_init__(self) -> None:
         check_number("ekf", "sample_period", self.sample_period, allow_none=True)
         check_choice("ekf", "discretization", self.discretization, list(DISCRETIZATIONS))
-        for name in ("process_noise_current", "process_noise_flux", "process_noise_speed",
-                     "measurement_noise"):
+        for name in ("process_noise_current_density", "process_noise_flux_density",
+                     "process_noise_speed_density", "measurement_noise"):
             check_number("ekf", name, getattr(self, name))
         object.__setattr__(self, "initial_covariance", number_tuple(
             "ekf", "initial_covariance", self.initial_covariance, 5, positive=True))
@@ -117,10 +149,17 @@ class EkfConfig:
         return self.with_changes(sample_period=float(sample_period))
 
     @property
+    def process_noise_per_step(self) -> tuple[float, float, float]:
+        """(current A^2, flux Wb^2, speed (rad/s)^2): Q_k = q_c T at
+        :attr:`resolved_sample_period`."""
+        T = self.resolved_sample_period
+        return (self.process_noise_current_density * T, self.process_noise_flux_density * T,
+                self.process_noise_speed_density * T)
+
+    @property
     def process_noise(self) -> np.ndarray:
-        """Q, shape (5, 5)."""
-        q_i, q_psi, q_w = (self.process_noise_current, self.process_noise_flux,
-                           self.process_noise_speed)
+        """Q of one sample period, shape (5, 5): diag(q_c) T (:attr:`process_noise_per_step`)."""
+        q_i, q_psi, q_w = self.process_noise_per_step
         return np.diag([q_i, q_i, q_psi, q_psi, q_w])
 
     @property
@@ -140,6 +179,9 @@ class EkfConfig:
     def with_changes(self, **changes) -> EkfConfig:
         """A copy with some fields replaced (validated again)."""
         names = {f.name for f in fields(self)}
+        for key in changes:
+            if key in PER_STEP_KEYS:
+                raise ParameterError(per_step_message(key, changes[key]))
         unknown = set(changes) - names
         if unknown:
             raise ParameterError(f"unknown ekf setting(s): {', '.join(sorted(unknown))}")

@@ -62,6 +62,7 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
     motor = scenario.motor
     ekf = config.ekf
     T = config.sample_period
+    q_step = ekf.with_changes(sample_period=T).process_noise_per_step
     inverter = (f"switched SVM inverter, {config.dead_time * 1e6:g} us dead time"
                 if config.inverter == "switched" else "averaged SVM inverter")
     adc = ("no ADC quantisation" if config.adc_bits is None else
@@ -78,9 +79,12 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
         f"  {adc}, {config.current_noise:g} A noise per phase, offsets "
         f"{config.adc_offset[0]:g}/{config.adc_offset[1]:g} A",
         f"  estimator {config.estimator} ({'sensorless' if config.sensorless else 'sensored'}), "
-        f"fed the {config.estimator_voltage} voltage; EKF {model} model, per step",
-        f"       Q = diag({ekf.process_noise_current:.3g} A^2, {ekf.process_noise_flux:.3g} Wb^2,"
-        f" {ekf.process_noise_speed:.3g} (rad/s)^2), R = {ekf.measurement_noise:.3g} A^2,",
+        f"fed the {config.estimator_voltage} voltage; EKF {model} model",
+        f"       Q densities ({ekf.process_noise_current_density:.3g} A^2/s, "
+        f"{ekf.process_noise_flux_density:.3g} Wb^2/s, "
+        f"{ekf.process_noise_speed_density:.3g} (rad/s)^2/s), Q_k = q_c T per step = "
+        f"diag({q_step[0]:.3g} A^2, {q_step[1]:.3g} Wb^2, {q_step[2]:.3g} (rad/s)^2), "
+        f"R = {ekf.measurement_noise:.3g} A^2 per sample,",
         "       P0 = diag(" + ", ".join(f"{v:.3g}" for v in ekf.initial_covariance) + ")",
         f"  flux reference {config.flux_reference:.4g} Wb, ramp {config.flux_ramp_time:g} s, "
         f"magnetising until {config.magnetizing_time:g} s",
