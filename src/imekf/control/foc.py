@@ -69,6 +69,9 @@ class ControllerSettings(NamedTuple):
         Speed PI proportional gain, N m s/rad (mechanical rad).
     ki_speed : float
         Speed PI integral gain, N m/rad (mechanical rad).
+    kt_speed : float
+        Speed PI reference gain, N m s/rad: 0 for the IP form, alpha_s J for the 2DOF PI
+        (:func:`speed_controller_gains`).
     torque_limit : float
         |T*| limit, N m.
     current_limit : float
@@ -90,12 +93,15 @@ class ControllerSettings(NamedTuple):
     breakdown_factor : float
         Fraction of the breakdown slip the q current may reach
         (:func:`breakdown_current`); 0 switches the breakdown limit off.
+    acceleration_feedforward : bool
+        Feed the reference's slope forward (:func:`speed_controller_step`).
     """
 
     kp_current: float
     ki_current: float
     kp_speed: float
     ki_speed: float
+    kt_speed: float
     torque_limit: float
     current_limit: float
     flux_reference: float
@@ -106,6 +112,7 @@ class ControllerSettings(NamedTuple):
     delay_compensation: float
     torque_limited: bool
     breakdown_factor: float
+    acceleration_feedforward: bool
 
 
 # Slots of the controller state (make_controller_state).
@@ -214,6 +221,42 @@ def speed_controller_gains(params, bandwidth):
     """
     inertia = params[INERTIA]
     return 2.0 * bandwidth * inertia, bandwidth * bandwidth * inertia
+
+
+SPEED_CONTROLLERS = ("ip", "2dof")
+"""Speed-controller forms: ``"ip"`` (proportional part on the measurement only,
+reference gain 0) and ``"2dof"`` (motulator's 2DOF PI, reference gain alpha_s J)."""
+
+
+def speed_reference_gain(form: str, bandwidth: float, inertia: float) -> float:
+    """k_t of the 2DOF PI T* = k_t omega* - k_p omega + integral k_i (omega* - omega), N m s/rad.
+
+    With k_p = 2 alpha_s J and k_i = alpha_s^2 J (:func:`speed_controller_gains`) the
+    closed loop with ideal torque control is
+
+        omega_m = (k_t s + k_i) / (J s^2 + k_p s + k_i) omega_m*
+                  - s / (J s^2 + k_p s + k_i) T_L,
+
+    so k_t places the reference-tracking zero and leaves the load response alone:
+
+    * ``"ip"``: k_t = 0, omega_m / omega_m* = alpha_s^2 / (s + alpha_s)^2 (no zero, no
+      overshoot, 10-90 % rise 3.36 / alpha_s, torque peak J alpha_s Delta omega / e on
+      a step);
+    * ``"2dof"``: k_t = alpha_s J, the zero cancels one pole and
+      omega_m / omega_m* = alpha_s / (s + alpha_s) (rise 2.20 / alpha_s, torque step
+      J alpha_s Delta omega at once).
+
+    Source: motulator's speed control docs ("Speed Control", 2DOF PI controller, gain
+    selection k_t = alpha_s J, k_p = (alpha_s + alpha_i) J, k_i = alpha_s alpha_i J,
+    here with alpha_i = alpha_s, its default; after Harnefors et al.); ``k_t = k_p``
+    would be the standard 1DOF PI.
+    """
+    if form == "ip":
+        return 0.0
+    if form == "2dof":
+        return bandwidth * inertia
+    raise ParameterError(f"speed_controller must be one of {', '.join(SPEED_CONTROLLERS)}, "
+                         f"got {form!r}")
 
 
 @njit(cache=True)
@@ -425,18 +468,22 @@ def available_torque(i_d, psi_r, params, current_limit, torque_limit, torque_lim
 
 @njit(cache=True)
 def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, sample_period,
-                          torque_limit, inertia):
-    """Speed PI, proportional part on the measurement, with feed-forward and anti-windup.
+                          torque_limit, inertia, kt=0.0):
+    """Speed PI in 2DOF form, with acceleration feed-forward and anti-windup.
 
-    T* = clip(I - kp omega_m + J a*, -T_max, T_max),
-    I += ki T (omega_m* - omega_m + (kp / ki) a*)   (a* = d omega_m*/dt),
+    T* = clip(I + kt omega_m* - kp omega_m + J a*, -T_max, T_max),
+    I += ki T (omega_m* - omega_m + ((kp - kt) / ki) a*)   (a* = d omega_m*/dt),
+
+    kt = 0 is the IP form (proportional part on the measurement only), kt = alpha_s J
+    the 2DOF PI (:func:`speed_reference_gain`).
 
     the increment skipped when it would drive T* further into the limit. On
     a step of the reference (a* = 0 at the sample instants) the loop answers
-    as alpha_s^2 / (s + alpha_s)^2 (:func:`speed_controller_gains`); the two
+    as (kt s + ki) / (J s^2 + kp s + ki) (:func:`speed_controller_gains`); the two
     feed-forward terms make (J s^2 + kp s + ki) omega_m = (J s^2 + kp s + ki)
-    omega_m*, so a ramp is followed without the lag 2 a* / alpha_s that the
-    proportional part on the measurement alone would leave.
+    omega_m*, so a ramp is followed without the lag (kp - kt) a* / ki (2 a* / alpha_s
+    for the IP form) that the controller alone would leave. A zero slope switches
+    the feed-forward off.
 
     Written with :func:`imekf.control.pi.pi_step` as the integrator: called
     with zero proportional gain and the output limits -T_max + kp omega_m - J a*
@@ -461,6 +508,8 @@ def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, s
         |T*| limit, N m.
     inertia : float
         J of the controller's model, kg m^2.
+    kt : float
+        Reference gain, N m s/rad (0: the IP form).
 
     Returns
     -------
@@ -469,8 +518,8 @@ def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, s
     integral : float
         New integrator state, N m.
     """
-    offset = inertia * speed_ref_slope - kp * speed
-    error = speed_ref - speed + kp / ki * speed_ref_slope
+    offset = inertia * speed_ref_slope + kt * speed_ref - kp * speed
+    error = speed_ref - speed + (kp - kt) / ki * speed_ref_slope
     output, integral = pi_step(error, integral, 0.0, ki, sample_period,
                                -torque_limit - offset, torque_limit - offset)
     return output + offset, integral
@@ -546,6 +595,8 @@ def pack_controller(
     delay_compensation: float = DELAY_PERIODS,
     torque_limited: bool = True,
     breakdown_factor: float = 0.0,
+    speed_controller: str = "ip",
+    acceleration_feedforward: bool = True,
 ) -> ControllerSettings:
     """The controller's constant settings (:class:`ControllerSettings`).
 
@@ -580,6 +631,10 @@ def pack_controller(
     breakdown_factor : float
         Fraction of the breakdown slip allowed (:func:`breakdown_current`); 0 (default
         here) switches the breakdown limit off.
+    speed_controller : str
+        ``"ip"`` (default here) or ``"2dof"`` (:func:`speed_reference_gain`).
+    acceleration_feedforward : bool
+        Feed the speed reference's slope forward (default True).
     """
     values = {
         "sample_period": sample_period,
@@ -602,11 +657,13 @@ def pack_controller(
     params = np.ascontiguousarray(params, dtype=np.float64)
     kp_c, ki_c = current_controller_gains(params, float(current_bandwidth))
     kp_s, ki_s = speed_controller_gains(params, float(speed_bandwidth))
+    kt_s = speed_reference_gain(speed_controller, float(speed_bandwidth), float(params[INERTIA]))
     return ControllerSettings(
         kp_current=kp_c,
         ki_current=ki_c,
         kp_speed=kp_s,
         ki_speed=ki_s,
+        kt_speed=kt_s,
         torque_limit=float(torque_limit),
         current_limit=float(current_limit),
         flux_reference=float(flux_ref),
@@ -618,6 +675,7 @@ def pack_controller(
         delay_compensation=float(delay_compensation),
         torque_limited=bool(torque_limited),
         breakdown_factor=float(breakdown_factor),
+        acceleration_feedforward=bool(acceleration_feedforward),
     )
 
 
@@ -627,9 +685,8 @@ def make_controller_state(settings: ControllerSettings | None = None,
 
     The current integrators start empty (the feed-forward carries the
     steady-state voltage) and the angle at 0. The speed integrator holds
-    I = kp omega_m in steady state (the proportional part acts on the
-    measurement, :func:`speed_controller_step`), so it starts at
-    kp omega_m(0): the first torque reference is zero at any initial speed
+    I = (kp - kt) omega_m in steady state (:func:`speed_controller_step`), so it
+    starts at (kp - kt) omega_m(0): the first torque reference is zero at any initial speed
     instead of a full brake on a motor that is already turning.
 
     Parameters
@@ -643,7 +700,7 @@ def make_controller_state(settings: ControllerSettings | None = None,
     if mechanical_speed != 0.0:
         if settings is None:
             raise ParameterError("make_controller_state needs the settings for a non-zero speed")
-        state[C_INTEGRAL_SPEED] = settings.kp_speed * mechanical_speed
+        state[C_INTEGRAL_SPEED] = (settings.kp_speed - settings.kt_speed) * mechanical_speed
     return state
 
 
@@ -733,15 +790,16 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
     if magnetizing:
         speed_ref = 0.0
         torque_star = 0.0
-        state[C_INTEGRAL_SPEED] = settings.kp_speed * omega_r / pole_pairs
+        state[C_INTEGRAL_SPEED] = (settings.kp_speed - settings.kt_speed) * omega_r / pole_pairs
     else:
         torque_max = available_torque(i_d_limited, psi_used, params, i_max,
                                       settings.torque_limit, settings.torque_limited,
                                       settings.breakdown_factor, psi_mag)
+        slope = speed_ref_slope if settings.acceleration_feedforward else 0.0
         torque_star, state[C_INTEGRAL_SPEED] = speed_controller_step(
-            speed_ref / pole_pairs, speed_ref_slope / pole_pairs, omega_r / pole_pairs,
+            speed_ref / pole_pairs, slope / pole_pairs, omega_r / pole_pairs,
             state[C_INTEGRAL_SPEED], settings.kp_speed, settings.ki_speed, T,
-            torque_max, params[INERTIA])
+            torque_max, params[INERTIA], settings.kt_speed)
 
     # 3. current references
     i_q_breakdown = breakdown_current(psi_mag, params, settings.breakdown_factor)

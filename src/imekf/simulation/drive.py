@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from imekf.control.foc import make_controller_state, pack_controller
+from imekf.control.foc import SPEED_CONTROLLERS, make_controller_state, pack_controller
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD, EkfConfig
 from imekf.estimators.registry import EstimatorSettings, estimator_spec, make_workspace
@@ -162,6 +162,14 @@ class DriveConfig:
     speed_bandwidth : float
         alpha_s, rad/s (:data:`DEFAULT_SPEED_BANDWIDTH`); gains
         kp = 2 alpha_s J, ki = alpha_s^2 J.
+    speed_controller : str
+        ``"ip"`` (default: proportional part on the measurement only, the speed
+        follows a step as alpha_s^2 / (s + alpha_s)^2) or ``"2dof"`` (motulator's 2DOF
+        PI with reference gain k_t = alpha_s J: alpha_s / (s + alpha_s));
+        :func:`imekf.control.foc.speed_reference_gain`.
+    acceleration_feedforward : bool
+        True (default): the speed reference's slope is fed forward (J a* and the
+        integrator term that removes the ramp lag); False: the controller alone.
     torque_limit : float or None
         N m; None: :data:`TORQUE_LIMIT_FACTOR` x rated torque.
     torque_limited : bool
@@ -207,6 +215,8 @@ class DriveConfig:
     sensorless: bool = True
     current_bandwidth: float = DEFAULT_CURRENT_BANDWIDTH
     speed_bandwidth: float = DEFAULT_SPEED_BANDWIDTH
+    speed_controller: str = "ip"
+    acceleration_feedforward: bool = True
     torque_limit: float | None = None
     torque_limited: bool = True
     breakdown_factor: float = DEFAULT_BREAKDOWN_FACTOR
@@ -243,6 +253,8 @@ class DriveConfig:
                            number_tuple("drive", "adc_offset", self.adc_offset, 2))
         check_flag("drive", "sensorless", self.sensorless)
         check_flag("drive", "torque_limited", self.torque_limited)
+        check_choice("drive", "speed_controller", self.speed_controller, SPEED_CONTROLLERS)
+        check_flag("drive", "acceleration_feedforward", self.acceleration_feedforward)
         check_number("drive", "breakdown_factor", self.breakdown_factor, allow_zero=True)
         if self.breakdown_factor > 10.0:
             raise ParameterError(f"drive.breakdown_factor must be in 0..10 (0: off), got "
@@ -515,6 +527,8 @@ def simulate_drive(
         config.speed_bandwidth, config.torque_limit, config.current_limit,
         config.flux_reference, config.flux_ramp_time, config.magnetizing_time,
         torque_limited=config.torque_limited, breakdown_factor=config.breakdown_factor,
+        speed_controller=config.speed_controller,
+        acceleration_feedforward=config.acceleration_feedforward,
     )
     drive = _drive_settings(config)
     speed_times = speed_profile.times_array
