@@ -95,6 +95,10 @@ class ControllerSettings(NamedTuple):
         (:func:`breakdown_current`); 0 switches the breakdown limit off.
     acceleration_feedforward : bool
         Feed the reference's slope forward (:func:`speed_controller_step`).
+    field_weakening_gain : float
+        k_fw of :func:`field_weakening_step`, A/(V s); 0 switches field weakening off.
+    voltage_utilisation : float
+        k_u: field weakening holds the wanted voltage at k_u x ``voltage_limit``.
     """
 
     kp_current: float
@@ -113,6 +117,8 @@ class ControllerSettings(NamedTuple):
     torque_limited: bool
     breakdown_factor: float
     acceleration_feedforward: bool
+    field_weakening_gain: float
+    voltage_utilisation: float
 
 
 # Slots of the controller state (make_controller_state).
@@ -120,7 +126,8 @@ C_INTEGRAL_D = 0  # d current PI integrator, V
 C_INTEGRAL_Q = 1  # q current PI integrator, V
 C_INTEGRAL_SPEED = 2  # speed PI integrator, N m
 C_ANGLE = 3  # last usable flux angle, rad
-N_CONTROLLER_STATES = 4
+C_FIELD_WEAKENING = 4  # reduction of i_d* by field weakening (<= 0), A
+N_CONTROLLER_STATES = 5
 
 # Slots of the per-sample outputs (foc_step).
 O_U_ALPHA = 0  # voltage reference, limited, V
@@ -146,6 +153,9 @@ FLUX_ANGLE_FLOOR = 1e-3
 """Fraction of psi_ref below which the flux angle is not trusted: the
 controller keeps the last usable angle (at standstill before magnetising, the
 flux and so its angle are zero or noise)."""
+
+FIELD_WEAKENING_FLOOR = 0.2
+"""Field weakening lowers i_d* to no less than this fraction of the flux demand."""
 
 FLUX_DIVISOR_FLOOR = 0.1
 """Fraction of psi_ref used as the smallest flux in the divisions of
@@ -526,6 +536,50 @@ def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, s
 
 
 @njit(cache=True)
+def field_weakening_step(reduction, wanted_voltage, voltage_limit, utilisation, gain,
+                         i_d_demand, sample_period):
+    """Field weakening by voltage feedback: the i_d* reduction integrates the voltage excess.
+
+        d(Delta i_d)/dt = k_fw (k_u u_max - |u_wanted|),
+        Delta i_d in [-(1 - floor) i_d,demand, 0],   i_d* = i_d,demand + Delta i_d,
+
+    with |u_wanted| the magnitude the current PIs ask for before the SVM limit. Below
+    base speed the voltage is inside k_u u_max and the reduction stays at zero; above
+    it the d current (and with tau_r the flux) falls until the voltage fits, which
+    also gives the q current more of the current limit. The breakdown limit
+    (:func:`breakdown_current`) follows the weakened flux estimate. Source: the
+    field weakening of motulator's current-vector control (``CurrentReferenceGenerator.
+    update``: ``i_sd += T k_fw (u_s_max - |u_s_ref|)``, after Hinkkanen and Luomi,
+    IEEE Trans. Ind. Appl., 2006), its default gain k_fw = 2 R_R / (omega_nom L_sigma^2).
+
+    Parameters
+    ----------
+    reduction : float
+        Delta i_d, A (<= 0).
+    wanted_voltage : float
+        |u_wanted|, V.
+    voltage_limit : float
+        u_max, V.
+    utilisation : float
+        k_u.
+    gain : float
+        k_fw, A/(V s).
+    i_d_demand : float
+        The flux's d current, A.
+    sample_period : float
+        T, s.
+
+    Returns
+    -------
+    float
+        The new Delta i_d, A.
+    """
+    reduction += sample_period * gain * (utilisation * voltage_limit - wanted_voltage)
+    lowest = -(1.0 - FIELD_WEAKENING_FLOOR) * max(i_d_demand, 0.0)
+    return min(max(reduction, lowest), 0.0)
+
+
+@njit(cache=True)
 def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral_d,
                             integral_q, kp, ki, sample_period, dc_link_voltage, voltage_limit):
     """d and q current PIs plus feed-forward, limited to the SVM circle.
@@ -597,6 +651,8 @@ def pack_controller(
     breakdown_factor: float = 0.0,
     speed_controller: str = "ip",
     acceleration_feedforward: bool = True,
+    field_weakening_gain: float = 0.0,
+    voltage_utilisation: float = 1.0,
 ) -> ControllerSettings:
     """The controller's constant settings (:class:`ControllerSettings`).
 
@@ -635,6 +691,10 @@ def pack_controller(
         ``"ip"`` (default here) or ``"2dof"`` (:func:`speed_reference_gain`).
     acceleration_feedforward : bool
         Feed the speed reference's slope forward (default True).
+    field_weakening_gain : float
+        k_fw, A/(V s) (:func:`field_weakening_step`); 0 (default here): no field weakening.
+    voltage_utilisation : float
+        k_u in (0, 1] (default 1).
     """
     values = {
         "sample_period": sample_period,
@@ -651,9 +711,13 @@ def pack_controller(
     for name, value in (("flux_ramp_time", flux_ramp_time),
                         ("magnetizing_time", magnetizing_time),
                         ("delay_compensation", delay_compensation),
-                        ("breakdown_factor", breakdown_factor)):
+                        ("breakdown_factor", breakdown_factor),
+                        ("field_weakening_gain", field_weakening_gain)):
         if not (math.isfinite(value) and value >= 0):
             raise ParameterError(f"controller {name} must be zero or positive, got {value!r}")
+    if not (math.isfinite(voltage_utilisation) and 0.0 < voltage_utilisation <= 1.0):
+        raise ParameterError(f"controller voltage_utilisation must be in (0, 1], got "
+                             f"{voltage_utilisation!r}")
     params = np.ascontiguousarray(params, dtype=np.float64)
     kp_c, ki_c = current_controller_gains(params, float(current_bandwidth))
     kp_s, ki_s = speed_controller_gains(params, float(speed_bandwidth))
@@ -676,6 +740,8 @@ def pack_controller(
         torque_limited=bool(torque_limited),
         breakdown_factor=float(breakdown_factor),
         acceleration_feedforward=bool(acceleration_feedforward),
+        field_weakening_gain=float(field_weakening_gain),
+        voltage_utilisation=float(voltage_utilisation),
     )
 
 
@@ -780,7 +846,10 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
 
     # 1. flux reference and magnetizing current
     psi_star, dpsi_star = flux_reference(t, psi_set, settings.flux_ramp_time)
-    i_d_demand = magnetizing_current(psi_star, dpsi_star, params)
+    i_d_flux = magnetizing_current(psi_star, dpsi_star, params)
+    if magnetizing or settings.field_weakening_gain <= 0.0:
+        state[C_FIELD_WEAKENING] = 0.0
+    i_d_demand = i_d_flux + state[C_FIELD_WEAKENING]
     i_d_limited, _ = limit_vector(i_d_demand, 0.0, i_max)
 
     # 2. speed loop (mechanical rad/s). While magnetising it gives no torque: the
@@ -814,6 +883,12 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
     flux_coupling = params[LM] / params[LR] * psi_mag  # (L_m/L_r) psi_r, Wb
     feed_d = -omega_s * transient_inductance * i_q_star - inv_tau_r * flux_coupling
     feed_q = omega_s * transient_inductance * i_d_star + omega_r * flux_coupling
+    if settings.field_weakening_gain > 0.0 and not magnetizing:
+        wanted = math.hypot(feed_d + settings.kp_current * (i_d_star - i_d) + state[C_INTEGRAL_D],
+                            feed_q + settings.kp_current * (i_q_star - i_q) + state[C_INTEGRAL_Q])
+        state[C_FIELD_WEAKENING] = field_weakening_step(
+            state[C_FIELD_WEAKENING], wanted, settings.voltage_limit,
+            settings.voltage_utilisation, settings.field_weakening_gain, i_d_flux, T)
     u_d, u_q, state[C_INTEGRAL_D], state[C_INTEGRAL_Q] = current_controller_step(
         i_d_star, i_q_star, i_d, i_q, feed_d, feed_q, state[C_INTEGRAL_D],
         state[C_INTEGRAL_Q], settings.kp_current, settings.ki_current, T,

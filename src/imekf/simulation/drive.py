@@ -61,6 +61,21 @@ current-vector control holds i_q to the same breakdown-slip limit). 1 never bind
 normal operation of a magnetised motor (rated slip is a small fraction of it) and
 holds the torque demand to what the flux can carry while it builds; 0 switches the
 limit off."""
+DEFAULT_VOLTAGE_UTILISATION = 1.0
+"""k_u of field weakening: i_d* is lowered when the current PIs ask for more than
+k_u x the SVM linear-range radius. 1 means field weakening starts only where the
+voltage would otherwise saturate, so a drive below base speed is unchanged
+(motulator's current-vector control uses 0.95, keeping 5 % for the current PIs)."""
+
+
+def default_field_weakening_gain(motor: MotorParameters) -> float:
+    """k_fw = 2 R_R / (omega_nom L_sigma^2), A/(V s): motulator's default
+    (R_R = R_r (L_m/L_r)^2, L_sigma = sigma L_s, omega_nom the rated angular frequency)."""
+    r_big = motor.rotor_resistance * (motor.magnetizing_inductance / motor.rotor_inductance) ** 2
+    omega_nom = 2.0 * math.pi * motor.rated.frequency
+    return 2.0 * r_big / (omega_nom * motor.transient_inductance ** 2)
+
+
 CURRENT_LIMIT_FACTOR = 1.5
 """Current limit = this x rated peak current (the usual 150 % overload of an
 inverter rating)."""
@@ -170,6 +185,17 @@ class DriveConfig:
     acceleration_feedforward : bool
         True (default): the speed reference's slope is fed forward (J a* and the
         integrator term that removes the ramp lag); False: the controller alone.
+    field_weakening : bool
+        True: above base speed i_d* is lowered until the voltage fits
+        (:func:`imekf.control.foc.field_weakening_step`); False (default): the flux
+        stays at its reference and the voltage saturates. Off by default because,
+        switched on, it also acts in the brief voltage saturations of fast transients
+        below base speed, which changes the shipped results there (measured with
+        ``imekf compare``, docs/drive.md).
+    field_weakening_gain : float or None
+        k_fw, A/(V s); None: :func:`default_field_weakening_gain`.
+    voltage_utilisation : float
+        k_u in (0, 1] (:data:`DEFAULT_VOLTAGE_UTILISATION`).
     torque_limit : float or None
         N m; None: :data:`TORQUE_LIMIT_FACTOR` x rated torque.
     torque_limited : bool
@@ -217,6 +243,9 @@ class DriveConfig:
     speed_bandwidth: float = DEFAULT_SPEED_BANDWIDTH
     speed_controller: str = "ip"
     acceleration_feedforward: bool = True
+    field_weakening: bool = False
+    field_weakening_gain: float | None = None
+    voltage_utilisation: float = DEFAULT_VOLTAGE_UTILISATION
     torque_limit: float | None = None
     torque_limited: bool = True
     breakdown_factor: float = DEFAULT_BREAKDOWN_FACTOR
@@ -255,6 +284,13 @@ class DriveConfig:
         check_flag("drive", "torque_limited", self.torque_limited)
         check_choice("drive", "speed_controller", self.speed_controller, SPEED_CONTROLLERS)
         check_flag("drive", "acceleration_feedforward", self.acceleration_feedforward)
+        check_flag("drive", "field_weakening", self.field_weakening)
+        check_number("drive", "field_weakening_gain", self.field_weakening_gain,
+                     allow_none=True)
+        check_number("drive", "voltage_utilisation", self.voltage_utilisation)
+        if self.voltage_utilisation > 1.0:
+            raise ParameterError(f"drive.voltage_utilisation must be in (0, 1], got "
+                                 f"{self.voltage_utilisation!r}")
         check_number("drive", "breakdown_factor", self.breakdown_factor, allow_zero=True)
         if self.breakdown_factor > 10.0:
             raise ParameterError(f"drive.breakdown_factor must be in 0..10 (0: off), got "
@@ -296,6 +332,9 @@ class DriveConfig:
                            else self.current_limit),
             flux_reference=(self.flux_margin * no_load_rotor_flux(motor)
                             if self.flux_reference is None else self.flux_reference),
+            field_weakening_gain=(default_field_weakening_gain(motor)
+                                  if self.field_weakening_gain is None
+                                  else self.field_weakening_gain),
         )
 
     @property
@@ -529,6 +568,8 @@ def simulate_drive(
         torque_limited=config.torque_limited, breakdown_factor=config.breakdown_factor,
         speed_controller=config.speed_controller,
         acceleration_feedforward=config.acceleration_feedforward,
+        field_weakening_gain=config.field_weakening_gain if config.field_weakening else 0.0,
+        voltage_utilisation=config.voltage_utilisation,
     )
     drive = _drive_settings(config)
     speed_times = speed_profile.times_array

@@ -1,0 +1,48 @@
+"""The shipped field-weakening scenario: twice rated speed on 540 V, sensorless."""
+
+import numpy as np
+import pytest
+
+from imekf.scenarios.scenario import run_scenario
+from imekf.scenarios.scenario_file import load_scenario
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("field-weakening")
+
+
+def _steady(result, window=0.5):
+    n = len(result.time)
+    return slice(n - int(round(window / result.config.sample_period)), n)
+
+
+def test_twice_rated_speed_with_its_power_sensorless(scenario):
+    result = run_scenario(scenario)
+    steady = _steady(result)
+    speed = result.speed_rpm[steady]
+    reference = result.speed_reference_rpm[steady]
+    assert reference.mean() == pytest.approx(2876.0)
+    assert abs(np.mean(speed - reference)) < 0.005 * 2876.0  # steady speed error < 0.5 %
+    error = result.speed_error_rpm[steady]
+    assert np.sqrt(np.mean(error**2)) < 0.005 * 2876.0  # the estimate too
+    assert result.torque[steady].mean() == pytest.approx(7.3, rel=0.02)
+    # the flux angle is never lost after magnetising
+    active = result.time >= scenario.drive.magnetizing_time
+    assert np.degrees(np.abs(result.flux_angle_error[active])).max() < 3.0
+    # the flux is weakened: below 60 % of its reference at twice rated speed
+    assert result.flux_magnitude[steady].mean() < 0.6 * result.config.flux_reference
+    # and the voltage stays on the SVM circle
+    assert np.hypot(*result.voltage_reference.T).max() <= result.config.voltage_limit * (1 + 1e-9)
+
+
+def test_field_weakening_is_off_by_default():
+    from imekf.simulation.drive import DriveConfig
+
+    assert DriveConfig().field_weakening is False
+
+
+def test_without_field_weakening_the_speed_is_not_reached(scenario):
+    result = run_scenario(scenario.with_drive(field_weakening=False))
+    steady = _steady(result)
+    assert result.speed_rpm[steady].mean() < 0.6 * 2876.0
