@@ -32,7 +32,7 @@ BASE = {"scenario": {"motor": "motulator-2.2kw", "duration": 1.0,
         (lambda d: d["scenario"].update(duraton=1.0), "unknown key 'duraton'"),
         (lambda d: d["scenario"].pop("duration"), "missing key 'duration'"),
         (lambda d: d["scenario"]["speed_reference"].update(times=[1.0, 0.5], values=[0, 1]),
-         "strictly increasing"),
+         "must be increasing"),
         (lambda d: d["scenario"].update(plant_scaling={"rotor_resistanse": 1.5}),
          "did you mean 'rotor_resistance'"),
         (lambda d: d.update(drive={"inverter": "magic"}), "drive.inverter"),
@@ -41,6 +41,13 @@ BASE = {"scenario": {"motor": "motulator-2.2kw", "duration": 1.0,
         (lambda d: d.update(drive={"estimator": "kalman"}), "drive.estimator must be one of"),
         (lambda d: d["scenario"].update(load_torque={"times": [0], "values": [1],
                                                      "unit": "kg"}), "unit must be"),
+        (lambda d: d["scenario"].update(load_torque={"times": [0], "values": [1],
+                                                     "unit": "rpm"}),
+         "unit must be one of 'N m', 'rated', got 'rpm'"),
+        (lambda d: d["scenario"]["speed_reference"].update(unit="rated"),
+         "speed_reference.: unit must be one of 'rpm', got 'rated'"),
+        (lambda d: d.update(drive={"magnetizing_time": 0.1}),
+         "drive.magnetizing_time (0.1 s) must not be shorter than flux_ramp_time (0.3 s)"),
     ],
 )
 def test_errors_name_the_problem(change, words):
@@ -50,6 +57,32 @@ def test_errors_name_the_problem(change, words):
     change(document)
     with pytest.raises(ImekfError, match=words.replace("(", r"\(").replace(")", r"\)")):
         scenario_from_mapping(document, "s.toml")
+
+
+def test_messages_name_the_file_once():
+    import copy
+
+    document = copy.deepcopy(BASE)
+    document["scenario"]["speed_reference"] = {"times": [1.0, 0.5], "values": [0, 1]}
+    with pytest.raises(ImekfError) as info:
+        scenario_from_mapping(document, "test.toml")
+    assert str(info.value).count("test.toml") == 1
+    document = copy.deepcopy(BASE)
+    document["scenario"]["steady_window"] = 5.0
+    with pytest.raises(ImekfError) as info:
+        scenario_from_mapping(document, "test.toml")
+    assert str(info.value).startswith("test.toml: scenario.steady_window")
+
+
+def test_steps_without_a_ramp_in_toml():
+    import copy
+
+    document = copy.deepcopy(BASE)
+    document["scenario"]["load_torque"] = {"times": [0.0, 1.0, 1.0], "values": [0, 0, 1],
+                                           "unit": "rated"}
+    scenario = scenario_from_mapping(document, "s.toml")
+    assert scenario.load_torque.times == (0.0, 1.0, 1.0)
+    assert scenario.load_torque(1.5) == pytest.approx(scenario.motor.rated_torque)
 
 
 def test_ideal_sensors_and_the_drive_sample_period_in_toml():

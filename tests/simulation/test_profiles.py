@@ -42,8 +42,8 @@ def test_compiled_evaluation_gives_value_and_slope():
     [
         ((), (), "at least one"),
         ((0.0, 1.0), (1.0,), "profile.values"),
-        ((0.0, 0.0), (1.0, 2.0), "strictly increasing"),
-        ((1.0, 0.5), (1.0, 2.0), "strictly increasing"),
+        ((0.0, 0.0, 0.0), (1.0, 2.0, 3.0), "given three times"),
+        ((1.0, 0.5), (1.0, 2.0), "must be increasing: entry 1"),
         ((0.0, math.inf), (1.0, 2.0), r"profile.times\[1\]"),
         ((0.0,), (math.nan,), r"profile.values\[0\]"),
         (("a",), (1.0,), "profile.times"),
@@ -52,6 +52,19 @@ def test_compiled_evaluation_gives_value_and_slope():
 def test_invalid_profiles_name_the_field(times, values, field):
     with pytest.raises(ParameterError, match=field):
         Profile(times, values)
+
+
+def test_a_time_given_twice_is_a_step():
+    from imekf.simulation.profiles import evaluate
+
+    step = Profile((0.0, 1.0, 1.0, 2.0), (0.0, 0.0, 5.0, 5.0))
+    assert step.times == (0.0, 1.0, 1.0, 2.0)  # as written
+    nudged = Profile.steps(0.0, [(1.0, 5.0)])  # the step the nextafter way
+    assert np.array_equal(step.times_array[1:3], nudged.times_array)
+    times, values = step.times_array, step.values_array
+    assert evaluate(1.0, times, values, 1e-4) == (0.0, 0.0)  # at the step: the old value
+    assert evaluate(1.0 + 1e-9, times, values, 1e-4) == (5.0, 0.0)  # after it, no slope
+    assert step(np.array([0.5, 1.0, 1.5])).tolist() == [0.0, 0.0, 5.0]
 
 
 def test_as_profile_accepts_numbers():

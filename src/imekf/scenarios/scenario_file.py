@@ -12,11 +12,12 @@ Format (SI units; speeds in rpm)::
     plant_initial_speed_rpm = 0.0    # rpm, real motor's speed at t = 0 (flying start)
 
     [scenario.speed_reference]       # piecewise linear, rpm; held outside the corners
-    times = [0.0, 0.5, 1.3]          # s, strictly increasing
+    times = [0.0, 0.5, 1.3]          # s, increasing; a time given twice is a step
     values = [0.0, 0.0, 1400.0]
+    unit = "rpm"                     # the only unit (optional)
 
     [scenario.load_torque]           # piecewise linear, N m
-    times = [0.0, 1.8, 1.8001]
+    times = [0.0, 1.8, 1.8]          # a step at 1.8 s (a sample at 1.8 s sees 0)
     values = [0.0, 0.0, 1.0]
     unit = "rated"                   # "N m" (default) or "rated": fractions of rated torque
 
@@ -75,12 +76,17 @@ def _profile(table, where: str, rated: float | None = None) -> Profile:
     for key in ("times", "values"):
         if key not in table:
             raise InputDataError(f"{where}: missing key '{key}'")
-    unit = table.get("unit", "N m" if rated is not None else "rpm")
+    allowed = ("N m", "rated") if rated is not None else ("rpm",)
+    unit = table.get("unit", allowed[0])
     values = table["values"]
-    if rated is not None and unit == "rated":
-        values = [v * rated for v in values]
-    elif unit not in ("N m", "rpm"):
-        raise InputDataError(f"{where}: unit must be 'N m' or 'rated', got {unit!r}")
+    if unit not in allowed:
+        raise InputDataError(f"{where}: unit must be one of "
+                             f"{', '.join(repr(a) for a in allowed)}, got {unit!r}")
+    if unit == "rated":
+        try:
+            values = [v * rated for v in values]
+        except TypeError:
+            raise InputDataError(f"{where}: values must be numbers, got {values!r}") from None
     try:
         return Profile(tuple(table["times"]), tuple(values))
     except (ParameterError, TypeError) as exc:
@@ -157,6 +163,8 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
             steady_window=float(table.get("steady_window", 0.5)),
         )
     except (ParameterError, TypeError, ValueError) as exc:
+        if str(exc).startswith(where):  # already names the file (and the table)
+            raise
         raise ParameterError(f"{where}: {exc}") from None
 
 

@@ -215,7 +215,8 @@ class DriveConfig:
         psi_ref from the start (for a flying start).
     magnetizing_time : float
         The speed reference is held at zero before this time, s
-        (:data:`DEFAULT_MAGNETIZING_TIME`).
+        (:data:`DEFAULT_MAGNETIZING_TIME`); not shorter than ``flux_ramp_time``,
+        except 0: no magnetising phase (a flying start).
     ekf : EkfConfig
         Q, R, P0, initial state and filter model of the EKF (default
         :data:`DEFAULT_EKF`: the P0 of a known standstill start).
@@ -271,6 +272,13 @@ class DriveConfig:
         check_choice("drive", "inverter", self.inverter, list(INVERTERS))
         check_choice("drive", "estimator_voltage", self.estimator_voltage,
                      list(ESTIMATOR_VOLTAGES))
+        if 0 < self.magnetizing_time < self.flux_ramp_time:
+            raise ParameterError(
+                f"drive.magnetizing_time ({self.magnetizing_time!r} s) must not be shorter "
+                f"than flux_ramp_time ({self.flux_ramp_time!r} s): the speed loop would "
+                "start before the flux reference is reached (0: no magnetising phase, for "
+                "a flying start)"
+            )
         if not self.dead_time < self.sample_period:
             raise ParameterError(
                 f"drive.dead_time ({self.dead_time!r} s) must be shorter than "

@@ -24,7 +24,8 @@ class Profile:
     Parameters
     ----------
     times : tuple of float
-        Corner instants, s; strictly increasing, at least one.
+        Corner instants, s; increasing, at least one. A time given twice is a step
+        (the values before and after it); never three times.
     values : tuple of float
         Values at the corners (rpm for a speed reference, N m for a load
         torque).
@@ -32,8 +33,9 @@ class Profile:
     Notes
     -----
     A step at time t is the ramp from t to the next float after t
-    (``math.nextafter(t, inf)``), so the times stay strictly increasing and a
-    sample taken at or before t sees the old value.
+    (``math.nextafter(t, inf)``): written as the time given twice, it is stored so
+    and :attr:`times_array` (what is evaluated) moves the second copy to the next
+    float; a sample taken at or before t sees the old value.
     """
 
     times: tuple[float, ...]
@@ -49,10 +51,15 @@ class Profile:
                 f"profile.values has {len(values)} entries, profile.times {len(times)}"
             )
         for k in range(1, len(times)):
-            if not times[k] > times[k - 1]:
+            if times[k] < times[k - 1]:
                 raise ParameterError(
-                    f"profile.times must be strictly increasing: entry {k} ({times[k]!r} s) "
-                    f"is not after entry {k - 1} ({times[k - 1]!r} s)"
+                    f"profile.times must be increasing: entry {k} ({times[k]!r} s) "
+                    f"is before entry {k - 1} ({times[k - 1]!r} s)"
+                )
+            if k >= 2 and times[k] == times[k - 1] == times[k - 2]:
+                raise ParameterError(
+                    f"profile.times: {times[k]!r} s is given three times (entries "
+                    f"{k - 2} to {k}); a step is one time given twice"
                 )
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "values", values)
@@ -98,8 +105,13 @@ class Profile:
 
     @property
     def times_array(self) -> np.ndarray:
-        """Corner instants as a float64 array, s."""
-        return np.array(self.times, dtype=np.float64)
+        """Corner instants as a strictly increasing float64 array, s (the second of two
+        equal times moved to the next float: a step)."""
+        times = np.array(self.times, dtype=np.float64)
+        for k in range(1, len(times)):
+            if times[k] <= times[k - 1]:
+                times[k] = math.nextafter(times[k - 1], math.inf)
+        return times
 
     @property
     def values_array(self) -> np.ndarray:
