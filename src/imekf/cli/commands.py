@@ -134,6 +134,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    import time
+
+    from imekf.reports.drive_report import windows
     from imekf.reports.run_report import metrics_table, write_run
     from imekf.scenarios.scenario_file import load_scenario
 
@@ -147,14 +150,33 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             print(f"{'':16} {scenario_library_path(name)}")
         return 0
     scenario = load_scenario(args.scenario)
+    changes = {}
     if args.sensored:
-        scenario = scenario.with_drive(sensorless=False)
+        changes["sensorless"] = False
+    if args.estimator is not None:
+        changes["estimator"] = args.estimator
+    if args.inverter is not None:
+        changes["inverter"] = args.inverter
+    if changes:
+        scenario = scenario.with_drive(**changes)
     if args.duration:
         scenario = scenario.shortened(args.duration)
+    start = time.perf_counter()
     result = _run_with_progress(scenario, "simulate", args.progress)
+    wall = time.perf_counter() - start
     out = args.out or f"imekf-{scenario.name}"
     report = write_run(scenario, result, out)
+    drive = result.config
     print(f"scenario {scenario.name}: {scenario.description}")
+    print(f"estimator {drive.estimator} ({'sensorless' if drive.sensorless else 'sensored'}), "
+          f"{drive.inverter} inverter, T = {drive.sample_period * 1e6:g} us")
+    if len(result.time):
+        startup, steady = windows(result, scenario.steady_window)
+        T = drive.sample_period
+        print(f"simulated {result.time[-1] + T:g} s in {wall:.2f} s (wall time); metrics "
+              f"windows: start-up {startup.start * T:g} - {startup.stop * T:g} s (from the "
+              f"first non-zero speed reference), steady {steady.start * T:g} - "
+              f"{steady.stop * T:g} s (the last {scenario.steady_window:g} s)")
     print(metrics_table(report["metrics"]))
     _report_divergence(result)
     _print_files(report["files"])
@@ -185,6 +207,11 @@ def register_drive_commands(sub) -> None:
     p.add_argument("--out", metavar="DIR", help="output folder (default imekf-NAME)")
     p.add_argument("--sensored", action="store_true",
                    help="use the true flux angle and speed instead of the EKF")
+    p.add_argument("--estimator", metavar="NAME",
+                   help="estimator of imekf.estimators.registry instead of the scenario's "
+                        "(a wrong name lists them)")
+    p.add_argument("--inverter", choices=["averaged", "switched"],
+                   help="inverter model instead of the scenario's")
     p.add_argument("--duration", type=float, metavar="S", help="cut the run to S seconds")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")

@@ -1,0 +1,24 @@
+"""`imekf simulate`: estimator and inverter flags, wall time and metrics windows printed."""
+
+from imekf.cli.main import main
+
+
+def test_flags_choose_estimator_and_inverter_and_the_windows_are_printed(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["simulate", "load-step", "--estimator", "mras", "--inverter", "switched",
+                 "--duration", "0.6", "--out", str(out), "--no-progress"])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "estimator mras (sensorless), switched inverter, T = 100 us" in text
+    assert "simulated 0.6 s in " in text
+    assert "steady 0.3 - 0.6 s (the last 0.3 s)" in text
+    assert (out / "metrics.json").exists()
+
+
+def test_a_wrong_estimator_is_refused_before_running(tmp_path, capsys):
+    code = main(["simulate", "load-step", "--estimator", "kalman", "--out",
+                 str(tmp_path / "x"), "--no-progress"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: drive.estimator must be one of ekf") and "'kalman'" in err
+    assert not (tmp_path / "x").exists()
