@@ -25,7 +25,7 @@ def build_in_python():
     motor = load_motor("paper-2.2kw")
     drive = DriveConfig(sample_period=125e-6, current_noise=0.0, adc_bits=None,
                         dead_time=0.0, flux_ramp_time=0.0, magnetizing_time=0.2)
-    return Scenario("magnetise-from-zero", "", motor, 2.0,
+    return Scenario("magnetise-from-zero", "", motor, 2.5,
                     Profile((0.0, 0.2, 1.2), (0.0, 0.0, 1500.0)), Profile((0.0,), (0.0,)),
                     drive=drive)
 
