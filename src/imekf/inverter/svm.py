@@ -290,3 +290,65 @@ def switched_segments(
         seg_u_beta[count] = u_beta
         count += 1
     return count
+
+
+@njit(cache=True)
+def half_carrier_segments(
+    d_a: float,
+    d_b: float,
+    d_c: float,
+    dc_link_voltage: float,
+    dead_time: float,
+    i_a: float,
+    i_b: float,
+    i_c: float,
+    half_period: float,
+    falling: bool,
+    seg_duration: npt.NDArray[np.float64],
+    seg_u_alpha: npt.NDArray[np.float64],
+    seg_u_beta: npt.NDArray[np.float64],
+) -> int:
+    """The segments of one half of the carrier, for double-update PWM.
+
+    With double update the duty cycles are loaded at every carrier valley and peak, so
+    one sample period is half a carrier period: the rising half (valley to peak,
+    ``falling`` False: a leg is high over the last ``d`` of it) or the falling half (peak
+    to valley: high over the first ``d``). These are the two halves of
+    :func:`switched_segments` over a full carrier period ``2 half_period`` with the
+    same duty cycles, cut at the peak; each half carries ``d half_period`` of volt-seconds
+    per leg, so the average is that of the averaged inverter. Approximation: a dead-time
+    delay that would carry an edge across the peak is cut there.
+
+    Parameters
+    ----------
+    d_a, d_b, d_c, dc_link_voltage, dead_time, i_a, i_b, i_c
+        As :func:`switched_segments`.
+    half_period : float
+        The sample period, half the carrier period, s.
+    falling : bool
+        False: the half from valley to peak; True: from peak to valley.
+    seg_duration, seg_u_alpha, seg_u_beta : ndarray of float64
+        Output (at least ``MAX_SWITCHED_SEGMENTS`` entries), as :func:`switched_segments`.
+
+    Returns
+    -------
+    int
+        Number of segments written, in time order; the durations sum to ``half_period``.
+    """
+    count = switched_segments(d_a, d_b, d_c, dc_link_voltage, dead_time, i_a, i_b, i_c,
+                              2.0 * half_period, seg_duration, seg_u_alpha, seg_u_beta)
+    lo = half_period if falling else 0.0
+    hi = lo + half_period
+    start = 0.0
+    kept = 0
+    for k in range(count):
+        end = start + seg_duration[k]
+        a = max(start, lo)
+        b = min(end, hi)
+        if b > a:
+            seg_duration[kept] = b - a
+            seg_u_alpha[kept] = seg_u_alpha[k]
+            seg_u_beta[kept] = seg_u_beta[k]
+            kept += 1
+        start = end
+    return kept

@@ -120,6 +120,8 @@ CHUNK_TIME = 0.1
 """s of simulated time per compiled call; ``progress`` is called between calls."""
 
 INVERTERS = {"averaged": loop.INVERTER_AVERAGED, "switched": loop.INVERTER_SWITCHED}
+PWM_UPDATES = {"single": 1, "double": 2}
+"""PWM update modes and their samples (duty-cycle loads) per carrier period."""
 ESTIMATOR_VOLTAGES = {"commanded": loop.FEED_COMMANDED, "true-average": loop.FEED_TRUE_AVERAGE}
 
 
@@ -153,6 +155,16 @@ class DriveConfig:
         time, :func:`imekf.inverter.svm.switched_segments`).
     dead_time : float
         s, switched inverter only (:data:`DEFAULT_DEAD_TIME`).
+    pwm_update : str
+        ``"single"`` (default: the duty cycles are loaded and the currents sampled once
+        per carrier period, at its valley: carrier period = ``sample_period``) or
+        ``"double"`` (at the valley and at the peak: carrier period = 2
+        ``sample_period``; the switched inverter then applies alternate halves of the
+        carrier, :func:`imekf.inverter.svm.half_carrier_segments`).
+    carrier_frequency : float or None
+        f_c, Hz; None: the one ``sample_period`` and ``pwm_update`` imply
+        (:attr:`resolved_carrier_frequency`). Given, it must agree with them
+        (1 / T single, 1 / (2 T) double) or it is refused, naming both.
     estimator_voltage : str
         Voltage fed to the EKF: ``"commanded"`` (default: the reference sent to
         the inverter, known to the DSP, used for the period it was applied in)
@@ -234,6 +246,8 @@ class DriveConfig:
     dc_link_voltage: float | None = None
     inverter: str = "averaged"
     dead_time: float = DEFAULT_DEAD_TIME
+    pwm_update: str = "single"
+    carrier_frequency: float | None = None
     estimator_voltage: str = "commanded"
     current_noise: float = DEFAULT_CURRENT_NOISE
     adc_bits: int | None = DEFAULT_ADC_BITS
@@ -270,6 +284,16 @@ class DriveConfig:
         for name in ("dead_time", "current_noise", "flux_ramp_time", "magnetizing_time"):
             check_number("drive", name, getattr(self, name), allow_zero=True)
         check_choice("drive", "inverter", self.inverter, list(INVERTERS))
+        check_choice("drive", "pwm_update", self.pwm_update, list(PWM_UPDATES))
+        check_number("drive", "carrier_frequency", self.carrier_frequency, allow_none=True)
+        if self.carrier_frequency is not None and not math.isclose(
+                self.carrier_frequency, self.resolved_carrier_frequency, rel_tol=1e-6):
+            per = PWM_UPDATES[self.pwm_update]
+            raise ParameterError(
+                f"drive.carrier_frequency = {self.carrier_frequency!r} Hz contradicts "
+                f"sample_period = {self.sample_period!r} s with {self.pwm_update} update "
+                f"({per} sample(s) per carrier period: {self.resolved_carrier_frequency:g} "
+                f"Hz); set sample_period = {1.0 / (per * self.carrier_frequency):.6g} s")
         check_choice("drive", "estimator_voltage", self.estimator_voltage,
                      list(ESTIMATOR_VOLTAGES))
         if 0 < self.magnetizing_time < self.flux_ramp_time:
@@ -312,6 +336,11 @@ class DriveConfig:
         if not isinstance(self.estimator_settings, EstimatorSettings):
             raise ParameterError("drive.estimator_settings must be an EstimatorSettings")
         check_integer("drive", "seed", self.seed, minimum=0)
+
+    @property
+    def resolved_carrier_frequency(self) -> float:
+        """f_c = 1 / (n T), Hz, with n = 1 (single update) or 2 (double update)."""
+        return 1.0 / (PWM_UPDATES[self.pwm_update] * self.sample_period)
 
     def with_changes(self, **changes) -> DriveConfig:
         """A copy with some fields replaced (validated again)."""
@@ -502,6 +531,7 @@ def _drive_settings(config: DriveConfig) -> loop.DriveSettings:
         estimator=spec.code,
         covariance_logged=min(5, spec.covariance_size),
         extra_logged=spec.extra_quantity is not None,
+        double_update=config.pwm_update == "double",
     )
 
 

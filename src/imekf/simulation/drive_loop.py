@@ -57,6 +57,7 @@ from imekf.inverter.svm import (
     MAX_SWITCHED_SEGMENTS,
     average_voltage,
     duty_cycles,
+    half_carrier_segments,
     switched_segments,
 )
 from imekf.motor.model import electromagnetic_torque
@@ -103,6 +104,11 @@ class DriveSettings(NamedTuple):
         estimator without one, at most 5).
     extra_logged : bool
         Write state entry 5 (the extra state of an EKF variant) to the log.
+    double_update : bool
+        PWM with double update: each period is half a carrier period, rising halves
+        at even k, falling at odd k (switched inverter,
+        :func:`imekf.inverter.svm.half_carrier_segments`); False: one carrier period
+        per sample period (single update).
     """
 
     sample_period: float
@@ -121,6 +127,7 @@ class DriveSettings(NamedTuple):
     estimator: int
     covariance_logged: int
     extra_logged: bool
+    double_update: bool
 
 
 class References(NamedTuple):
@@ -297,8 +304,13 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         d_a, d_b, d_c = duty_cycles(u_alpha, u_beta, u_dc)
         if switched:
             i_a, i_b, i_c = inverse_clarke(x[0], x[1])
-            count = switched_segments(d_a, d_b, d_c, u_dc, drive.dead_time, i_a, i_b, i_c, T,
-                                      seg_duration, seg_u_alpha, seg_u_beta)
+            if drive.double_update:
+                count = half_carrier_segments(d_a, d_b, d_c, u_dc, drive.dead_time, i_a, i_b,
+                                              i_c, T, k % 2 == 1, seg_duration, seg_u_alpha,
+                                              seg_u_beta)
+            else:
+                count = switched_segments(d_a, d_b, d_c, u_dc, drive.dead_time, i_a, i_b,
+                                          i_c, T, seg_duration, seg_u_alpha, seg_u_beta)
             avg_alpha = 0.0
             avg_beta = 0.0
             for s in range(count):
