@@ -138,3 +138,21 @@ def test_run_estimator_refuses_what_a_log_cannot_run(loaded_log, name):
     voltage, current, _ = loaded_log
     with pytest.raises(ParameterError, match="ekf-load"):
         run_estimator(MOTOR, voltage, current, name)
+
+
+def test_variant_q_densities_scale_with_the_sample_period(loaded_motor):
+    from imekf.estimators.ekf import EkfConfig
+    from imekf.estimators.registry import EstimatorSettings, make_workspace
+
+    settings = EstimatorSettings()
+    q = {}
+    for T in (100e-6, 200e-6):
+        for name in ("ekf-load", "ekf-rr"):
+            ws = make_workspace(name, EkfConfig(sample_period=T), settings, loaded_motor,
+                                np.zeros(5))
+            q[name, T] = np.diag(ws.process_noise)[:6].copy()
+    # at 100 us the per-step values tuned there
+    assert q["ekf-load", 100e-6][4:6] == pytest.approx([0.05**2, 0.02**2], rel=1e-12)
+    assert q["ekf-rr", 100e-6][5] == pytest.approx(1e-4**2, rel=1e-12)
+    for name in ("ekf-load", "ekf-rr"):
+        assert q[name, 200e-6] == pytest.approx(2.0 * q[name, 100e-6], rel=1e-12)

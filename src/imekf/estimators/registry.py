@@ -68,25 +68,30 @@ class EstimatorSettings:
     """Settings of the estimators beyond the paper's EKF (its own are :class:`EkfConfig`).
 
     The EKF variants take Q, R and P0 of the first five states from the
-    drive's :class:`~imekf.estimators.ekf.EkfConfig` and add:
+    drive's :class:`~imekf.estimators.ekf.EkfConfig` and add the following. Q entries
+    are continuous-time spectral densities like :class:`EkfConfig`'s (the filter uses
+    q_c T per step, T the config's sample period); the defaults are the per-step
+    values tuned at 100 us divided by 100 us.
 
     Parameters
     ----------
-    process_noise_load_torque : float
-        Q of T_L, (N m)^2 per step. Default (0.02 N m)^2: a random walk that
-        follows a rated-load step (14.6 N m) in a few tens of milliseconds.
+    process_noise_load_torque_density : float
+        q_c of T_L, (N m)^2/s. Default 4 (N m)^2/s, (0.02 N m)^2 per 100 us step: a
+        random walk that follows a rated-load step (14.6 N m) in a few tens of
+        milliseconds.
     initial_covariance_load_torque : float
         P0 of T_L, (N m)^2. Default (15 N m)^2, about rated torque.
-    process_noise_speed_with_mechanics : float
-        Q of omega_r in ``ekf-load``, (rad/s)^2 per step. Default (0.05 rad/s)^2:
-        the equation of motion now carries the speed, so it needs far less
-        random walk than the paper's filter.
-    process_noise_rotor_resistance : float
-        Q of R_r, ohm^2 per step. Default (1e-4 ohm)^2: a thermal drift.
+    process_noise_speed_with_mechanics_density : float
+        q_c of omega_r in ``ekf-load``, (rad/s)^2/s. Default 25 (rad/s)^2/s,
+        (0.05 rad/s)^2 per 100 us step: the equation of motion now carries the speed,
+        so it needs far less random walk than the paper's filter.
+    process_noise_rotor_resistance_density : float
+        q_c of R_r, ohm^2/s. Default 1e-4 ohm^2/s, (1e-4 ohm)^2 per 100 us step: a
+        thermal drift.
     initial_covariance_rotor_resistance : float
         P0 of R_r, ohm^2. Default 1 ohm^2.
     speed_measurement_noise : float
-        R of the encoder speed in ``ekf-rr``, (electrical rad/s)^2. Default 1.
+        R of the encoder speed in ``ekf-rr``, (electrical rad/s)^2 per sample. Default 1.
     mras_kp : float
         MRAS proportional gain, rad/s per unit of the normalised flux cross
         product. Default 150: with ``mras_ki`` a speed loop of about 15 Hz
@@ -98,10 +103,10 @@ class EstimatorSettings:
         Default 5 rad/s (0.8 Hz).
     """
 
-    process_noise_load_torque: float = 0.02**2
+    process_noise_load_torque_density: float = 0.02**2 / 100e-6
     initial_covariance_load_torque: float = 15.0**2
-    process_noise_speed_with_mechanics: float = 0.05**2
-    process_noise_rotor_resistance: float = 1e-4**2
+    process_noise_speed_with_mechanics_density: float = 0.05**2 / 100e-6
+    process_noise_rotor_resistance_density: float = 1e-4**2 / 100e-6
     initial_covariance_rotor_resistance: float = 1.0
     speed_measurement_noise: float = 1.0
     mras_kp: float = 150.0
@@ -194,15 +199,17 @@ class EstimatorSpec:
 
 def _configure_load_torque(ws: Workspace, ekf_config, settings: EstimatorSettings,
                            motor) -> None:
-    ws.process_noise[4, 4] = settings.process_noise_speed_with_mechanics
-    ws.process_noise[5, 5] = settings.process_noise_load_torque
+    T = ekf_config.resolved_sample_period
+    ws.process_noise[4, 4] = settings.process_noise_speed_with_mechanics_density * T
+    ws.process_noise[5, 5] = settings.process_noise_load_torque_density * T
     ws.covariance[5, 5] = settings.initial_covariance_load_torque
 
 
 def _configure_rotor_resistance(ws: Workspace, ekf_config, settings: EstimatorSettings,
                                 motor) -> None:
     ws.state[5] = motor.rotor_resistance
-    ws.process_noise[5, 5] = settings.process_noise_rotor_resistance
+    ws.process_noise[5, 5] = (settings.process_noise_rotor_resistance_density
+                              * ekf_config.resolved_sample_period)
     ws.covariance[5, 5] = settings.initial_covariance_rotor_resistance
 
 

@@ -101,6 +101,9 @@ def drive_config_from_mapping(table: dict, where: str, base: DriveConfig) -> Dri
     # TOML has no null: "none" stands for Python's None where a setting allows it
     if values.get("adc_bits") == "none":
         values["adc_bits"] = None
+    elif isinstance(values.get("adc_bits"), str):
+        raise ParameterError(f"{where}: drive.adc_bits must be an integer 2..32 or \"none\" "
+                             f"(no quantisation), got {values['adc_bits']!r}")
     try:
         return base.with_changes(**values)
     except ParameterError as exc:
