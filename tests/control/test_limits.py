@@ -97,7 +97,8 @@ def test_bad_limit_settings_are_named():
     from imekf.errors import ParameterError
     from imekf.simulation.drive import DriveConfig
 
-    with pytest.raises(ParameterError, match=r"drive\.breakdown_factor.*-1"):
+    with pytest.raises(ParameterError, match=r"drive\.breakdown_factor must be in 0\.\.10 "
+                                             r"\(0: off\), got -1"):
         DriveConfig(breakdown_factor=-1.0)
     with pytest.raises(ParameterError, match=r"drive\.breakdown_factor must be in 0\.\.10"):
         DriveConfig(breakdown_factor=11.0)

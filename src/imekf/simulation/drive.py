@@ -319,12 +319,12 @@ class DriveConfig:
         check_flag("drive", "field_weakening", self.field_weakening)
         check_number("drive", "field_weakening_gain", self.field_weakening_gain,
                      allow_none=True)
-        check_number("drive", "voltage_utilisation", self.voltage_utilisation)
-        if self.voltage_utilisation > 1.0:
+        check_number("drive", "voltage_utilisation", self.voltage_utilisation, positive=False)
+        if not 0.0 < self.voltage_utilisation <= 1.0:
             raise ParameterError(f"drive.voltage_utilisation must be in (0, 1], got "
                                  f"{self.voltage_utilisation!r}")
-        check_number("drive", "breakdown_factor", self.breakdown_factor, allow_zero=True)
-        if self.breakdown_factor > 10.0:
+        check_number("drive", "breakdown_factor", self.breakdown_factor, positive=False)
+        if not 0.0 <= self.breakdown_factor <= 10.0:
             raise ParameterError(f"drive.breakdown_factor must be in 0..10 (0: off), got "
                                  f"{self.breakdown_factor!r}")
         if not isinstance(self.ekf, EkfConfig):
