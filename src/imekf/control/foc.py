@@ -19,11 +19,15 @@ The pieces, each a plain function over floats and float64 arrays, compiled
 with numba and usable alone (also with ``NUMBA_DISABLE_JIT=1``):
 
 * :func:`current_controller_gains`: internal-model design from a bandwidth.
-* :func:`speed_controller_gains`: two-degree-of-freedom speed PI from J.
+* :func:`speed_controller_gains`, :func:`speed_reference_gain`: the speed PI from
+  J, in IP or 2DOF form.
 * :func:`flux_reference`, :func:`magnetizing_current`: the flux ramp and the
   forcing term i_d* = (psi* + tau_r dpsi*/dt) / L_m.
 * :func:`synchronous_speed`, :func:`torque_per_current`: from the motor model.
 * :func:`current_references`: torque to i_q*, current limit with i_d priority.
+* :func:`breakdown_current`, :func:`q_current_limit`, :func:`available_torque`:
+  the limits that follow the flux (breakdown slip, current vector, torque).
+* :func:`field_weakening_step`: i_d* lowered by voltage feedback above base speed.
 * :func:`speed_controller_step`, :func:`current_controller_step`: the PIs
   (:func:`imekf.control.pi.pi_step`) with anti-windup.
 * :func:`foc_step`: all of it for one sample: measured current, flux and speed
