@@ -91,7 +91,14 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
         f"  speed reference corners: {corners}",
         f"  current loops {config.current_bandwidth / (2 * math.pi):g} Hz, speed loop "
         f"{config.speed_bandwidth / (2 * math.pi):g} Hz, torque limit "
-        f"{config.torque_limit:.3g} N m, current limit {config.current_limit:.3g} A",
+        f"{config.torque_limit:.3g} N m{'' if config.torque_limited else ' (off)'}, "
+        f"current limit {config.current_limit:.3g} A",
+        f"  speed PI {config.speed_controller} form, acceleration feed-forward "
+        f"{'on' if config.acceleration_feedforward else 'off'}; breakdown limit "
+        + (f"{config.breakdown_factor:g} x the breakdown slip" if config.breakdown_factor > 0
+           else "off")
+        + f"; field weakening {'on' if config.field_weakening else 'off'}; "
+        f"{config.pwm_update} PWM update, carrier {config.resolved_carrier_frequency:g} Hz",
     ]
     warnings = consistency_report(motor).warnings
     lines += [f"Motor {motor.name}: {w}." for w in warnings]
