@@ -46,3 +46,16 @@ def test_without_field_weakening_the_speed_is_not_reached(scenario):
     result = run_scenario(scenario.with_drive(field_weakening=False))
     steady = _steady(result)
     assert result.speed_rpm[steady].mean() < 0.6 * 2876.0
+
+
+def test_overmodulation_lets_the_drive_keep_more_flux(scenario):
+    linear = run_scenario(scenario)
+    over = run_scenario(scenario.with_drive(overmodulation=True))
+    steady = _steady(over)
+    assert over.flux_magnitude[steady].mean() > 1.03 * linear.flux_magnitude[steady].mean()
+    voltage = np.hypot(*over.voltage_reference.T)
+    assert voltage.max() > 1.02 * over.config.voltage_limit  # beyond the linear range
+    assert voltage.max() <= 2.0 * 540.0 / 3.0 * (1 + 1e-9)  # never beyond the hexagon
+    reference = over.speed_reference_rpm[steady]
+    assert abs(np.mean(over.speed_rpm[steady] - reference)) < 0.005 * 2876.0
+    assert np.sqrt(np.mean(over.speed_error_rpm[steady] ** 2)) < 0.005 * 2876.0

@@ -54,7 +54,7 @@ from numba import njit
 from imekf.control.pi import pi_step
 from imekf.errors import ParameterError
 from imekf.frames import inverse_park, limit_vector, park
-from imekf.inverter.svm import limit_voltage
+from imekf.inverter.svm import hexagon_radius, limit_voltage, limit_voltage_hexagon
 from imekf.motor.model import electrical_derivatives, electromagnetic_torque, model_coefficients
 from imekf.motor.parameters import INERTIA, LM, LR, LS, POLE_PAIRS
 
@@ -101,6 +101,9 @@ class ControllerSettings(NamedTuple):
         Feed the reference's slope forward (:func:`speed_controller_step`).
     field_weakening_gain : float
         k_fw of :func:`field_weakening_step`, A/(V s); 0 switches field weakening off.
+    overmodulation : bool
+        Limit the voltage to the SVM hexagon (what the DC link allows in each
+        direction) instead of the linear-range circle.
     voltage_utilisation : float
         k_u: field weakening holds the wanted voltage at k_u x ``voltage_limit``.
     """
@@ -123,6 +126,7 @@ class ControllerSettings(NamedTuple):
     acceleration_feedforward: bool
     field_weakening_gain: float
     voltage_utilisation: float
+    overmodulation: bool
 
 
 # Slots of the controller state (make_controller_state).
@@ -585,7 +589,8 @@ def field_weakening_step(reduction, wanted_voltage, voltage_limit, utilisation, 
 
 @njit(cache=True)
 def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral_d,
-                            integral_q, kp, ki, sample_period, dc_link_voltage, voltage_limit):
+                            integral_q, kp, ki, sample_period, dc_link_voltage, voltage_limit,
+                            overmodulation_radius=0.0):
     """d and q current PIs plus feed-forward, limited to the SVM circle.
 
     u_x = ff_x + kp e_x + I_x on each axis. The vector is limited to the
@@ -615,6 +620,10 @@ def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral
         u_dc, V.
     voltage_limit : float
         u_max, radius of the SVM linear range for u_dc, V.
+    overmodulation_radius : float
+        With overmodulation, the hexagon's radius in the direction of the wanted
+        voltage (:func:`imekf.inverter.svm.hexagon_radius`), V, used instead of the
+        linear range; 0 (default): the linear range.
 
     Returns
     -------
@@ -627,7 +636,11 @@ def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral
     e_q = i_q_ref - i_q
     wanted_d = feed_d + kp * e_d + integral_d
     wanted_q = feed_q + kp * e_q + integral_q
-    limited_d, limited_q = limit_voltage(wanted_d, wanted_q, dc_link_voltage)
+    if overmodulation_radius > 0.0:
+        voltage_limit = overmodulation_radius
+        limited_d, limited_q = limit_vector(wanted_d, wanted_q, voltage_limit)
+    else:
+        limited_d, limited_q = limit_voltage(wanted_d, wanted_q, dc_link_voltage)
     square = voltage_limit * voltage_limit
     room_d = math.sqrt(max(square - limited_q * limited_q, 0.0))
     room_q = math.sqrt(max(square - limited_d * limited_d, 0.0))
@@ -635,7 +648,10 @@ def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral
                                 -room_d - feed_d, room_d - feed_d)
     out_q, integral_q = pi_step(e_q, integral_q, kp, ki, sample_period,
                                 -room_q - feed_q, room_q - feed_q)
-    u_d, u_q = limit_voltage(feed_d + out_d, feed_q + out_q, dc_link_voltage)
+    if overmodulation_radius > 0.0:
+        u_d, u_q = limit_vector(feed_d + out_d, feed_q + out_q, voltage_limit)
+    else:
+        u_d, u_q = limit_voltage(feed_d + out_d, feed_q + out_q, dc_link_voltage)
     return u_d, u_q, integral_d, integral_q
 
 
@@ -657,6 +673,7 @@ def pack_controller(
     acceleration_feedforward: bool = True,
     field_weakening_gain: float = 0.0,
     voltage_utilisation: float = 1.0,
+    overmodulation: bool = False,
 ) -> ControllerSettings:
     """The controller's constant settings (:class:`ControllerSettings`).
 
@@ -699,6 +716,8 @@ def pack_controller(
         k_fw, A/(V s) (:func:`field_weakening_step`); 0 (default here): no field weakening.
     voltage_utilisation : float
         k_u in (0, 1] (default 1).
+    overmodulation : bool
+        Voltage limit on the SVM hexagon instead of the linear range (default False).
     """
     values = {
         "sample_period": sample_period,
@@ -746,6 +765,7 @@ def pack_controller(
         acceleration_feedforward=bool(acceleration_feedforward),
         field_weakening_gain=float(field_weakening_gain),
         voltage_utilisation=float(voltage_utilisation),
+        overmodulation=bool(overmodulation),
     )
 
 
@@ -887,21 +907,31 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
     flux_coupling = params[LM] / params[LR] * psi_mag  # (L_m/L_r) psi_r, Wb
     feed_d = -omega_s * transient_inductance * i_q_star - inv_tau_r * flux_coupling
     feed_q = omega_s * transient_inductance * i_d_star + omega_r * flux_coupling
+    advance = settings.delay_compensation * omega_s * T
+    wanted_d = feed_d + settings.kp_current * (i_d_star - i_d) + state[C_INTEGRAL_D]
+    wanted_q = feed_q + settings.kp_current * (i_q_star - i_q) + state[C_INTEGRAL_Q]
+    radius = 0.0  # linear range
+    u_limit = settings.voltage_limit
+    if settings.overmodulation:
+        # the hexagon in the direction the wanted voltage will have in alpha-beta
+        radius = hexagon_radius(theta + advance + math.atan2(wanted_q, wanted_d),
+                                settings.dc_link_voltage)
+        u_limit = radius
     if settings.field_weakening_gain > 0.0 and not magnetizing:
-        wanted = math.hypot(feed_d + settings.kp_current * (i_d_star - i_d) + state[C_INTEGRAL_D],
-                            feed_q + settings.kp_current * (i_q_star - i_q) + state[C_INTEGRAL_Q])
         state[C_FIELD_WEAKENING] = field_weakening_step(
-            state[C_FIELD_WEAKENING], wanted, settings.voltage_limit,
+            state[C_FIELD_WEAKENING], math.hypot(wanted_d, wanted_q), u_limit,
             settings.voltage_utilisation, settings.field_weakening_gain, i_d_flux, T)
     u_d, u_q, state[C_INTEGRAL_D], state[C_INTEGRAL_Q] = current_controller_step(
         i_d_star, i_q_star, i_d, i_q, feed_d, feed_q, state[C_INTEGRAL_D],
         state[C_INTEGRAL_Q], settings.kp_current, settings.ki_current, T,
-        settings.dc_link_voltage, settings.voltage_limit)
+        settings.dc_link_voltage, settings.voltage_limit, radius)
 
     # 5. to the stationary frame, with the angle advanced over the output delay
-    advance = settings.delay_compensation * omega_s * T
     u_alpha, u_beta = inverse_park(u_d, u_q, theta + advance)
-    u_alpha, u_beta = limit_voltage(u_alpha, u_beta, settings.dc_link_voltage)
+    if settings.overmodulation:
+        u_alpha, u_beta = limit_voltage_hexagon(u_alpha, u_beta, settings.dc_link_voltage)
+    else:
+        u_alpha, u_beta = limit_voltage(u_alpha, u_beta, settings.dc_link_voltage)
 
     out[O_U_ALPHA] = u_alpha
     out[O_U_BETA] = u_beta

@@ -85,12 +85,38 @@ def limit_voltage(u_alpha: float, u_beta: float, dc_link_voltage: float) -> tupl
 
 
 @njit(cache=True)
+def hexagon_radius(angle: float, dc_link_voltage: float) -> float:
+    """Largest voltage the DC link gives at an alpha-beta angle: the SVM hexagon, V.
+
+    The hexagon's vertices are the active vectors, 2 u_dc / 3 at 0, 60, ... degrees;
+    its edges touch the linear-range circle u_dc / sqrt(3) at 30, 90, ... degrees, so
+
+        r(angle) = (u_dc / sqrt(3)) / cos(psi),  psi = (angle mod 60 deg) - 30 deg.
+    """
+    _check_dc_link(dc_link_voltage)
+    sector = math.pi / 3.0
+    psi = (angle % sector) - 0.5 * sector
+    return dc_link_voltage / math.sqrt(3.0) / math.cos(psi)
+
+
+@njit(cache=True)
+def limit_voltage_hexagon(u_alpha: float, u_beta: float,
+                          dc_link_voltage: float) -> tuple[float, float]:
+    """Limit a voltage reference to the SVM hexagon keeping its angle (overmodulation:
+    beyond the linear range, up to what the DC link allows in that direction), V."""
+    radius = hexagon_radius(math.atan2(u_beta, u_alpha), dc_link_voltage)
+    return limit_vector(u_alpha, u_beta, radius)
+
+
+@njit(cache=True)
 def duty_cycles(
-    u_alpha: float, u_beta: float, dc_link_voltage: float
+    u_alpha: float, u_beta: float, dc_link_voltage: float, overmodulation: bool = False
 ) -> tuple[float, float, float]:
     """Phase duty cycles that realise an alpha-beta voltage reference on average.
 
-    The reference is first limited with :func:`limit_voltage`.  The phase
+    The reference is first limited with :func:`limit_voltage` (or, with
+    ``overmodulation``, :func:`limit_voltage_hexagon`: on the hexagon one leg is
+    on and one off for the whole period).  The phase
     references from the inverse Clarke transform are shifted by the min-max
     zero-sequence voltage ``-(max + min) / 2``, which centres them in the
     DC-link range exactly as symmetric SVM with equal zero-vector times does,
@@ -114,7 +140,10 @@ def duty_cycles(
     ParameterError
         If ``dc_link_voltage`` is not positive.
     """
-    u_alpha, u_beta = limit_voltage(u_alpha, u_beta, dc_link_voltage)
+    if overmodulation:
+        u_alpha, u_beta = limit_voltage_hexagon(u_alpha, u_beta, dc_link_voltage)
+    else:
+        u_alpha, u_beta = limit_voltage(u_alpha, u_beta, dc_link_voltage)
     u_a, u_b, u_c = inverse_clarke(u_alpha, u_beta)
     u_zero = -0.5 * (max(u_a, u_b, u_c) + min(u_a, u_b, u_c))
     d_a = _clip_unit(0.5 + (u_a + u_zero) / dc_link_voltage)

@@ -61,11 +61,13 @@ current-vector control holds i_q to the same breakdown-slip limit). 1 never bind
 normal operation of a magnetised motor (rated slip is a small fraction of it) and
 holds the torque demand to what the flux can carry while it builds; 0 switches the
 limit off."""
-DEFAULT_VOLTAGE_UTILISATION = 1.0
+DEFAULT_VOLTAGE_UTILISATION = 0.95
 """k_u of field weakening: i_d* is lowered when the current PIs ask for more than
-k_u x the SVM linear-range radius. 1 means field weakening starts only where the
-voltage would otherwise saturate, so a drive below base speed is unchanged
-(motulator's current-vector control uses 0.95, keeping 5 % for the current PIs)."""
+k_u x the voltage limit (the SVM linear-range radius, or the hexagon with
+overmodulation). 0.95 is motulator's default: it keeps 5 % of the voltage for the
+current PIs, so that the currents still follow their references in field weakening
+(measured on the field-weakening scenario: with k_u = 1 the PIs sit on the limit and
+i_d is 1.81 A for a 1.73 A reference; with 0.95 both are 1.671 A)."""
 
 
 def default_field_weakening_gain(motor: MotorParameters) -> float:
@@ -208,6 +210,11 @@ class DriveConfig:
         k_fw, A/(V s); None: :func:`default_field_weakening_gain`.
     voltage_utilisation : float
         k_u in (0, 1] (:data:`DEFAULT_VOLTAGE_UTILISATION`).
+    overmodulation : bool
+        False (default): the voltage is limited to the SVM's linear range,
+        u_dc / sqrt(3); True: to the hexagon, what the DC link allows in each
+        direction (up to 2 u_dc / 3 at the active vectors;
+        :func:`imekf.inverter.svm.limit_voltage_hexagon`).
     torque_limit : float or None
         N m; None: :data:`TORQUE_LIMIT_FACTOR` x rated torque.
     torque_limited : bool
@@ -261,6 +268,7 @@ class DriveConfig:
     field_weakening: bool = False
     field_weakening_gain: float | None = None
     voltage_utilisation: float = DEFAULT_VOLTAGE_UTILISATION
+    overmodulation: bool = False
     torque_limit: float | None = None
     torque_limited: bool = True
     breakdown_factor: float = DEFAULT_BREAKDOWN_FACTOR
@@ -317,6 +325,7 @@ class DriveConfig:
         check_choice("drive", "speed_controller", self.speed_controller, SPEED_CONTROLLERS)
         check_flag("drive", "acceleration_feedforward", self.acceleration_feedforward)
         check_flag("drive", "field_weakening", self.field_weakening)
+        check_flag("drive", "overmodulation", self.overmodulation)
         check_number("drive", "field_weakening_gain", self.field_weakening_gain,
                      allow_none=True)
         check_number("drive", "voltage_utilisation", self.voltage_utilisation, positive=False)
@@ -532,6 +541,7 @@ def _drive_settings(config: DriveConfig) -> loop.DriveSettings:
         covariance_logged=min(5, spec.covariance_size),
         extra_logged=spec.extra_quantity is not None,
         double_update=config.pwm_update == "double",
+        overmodulation=bool(config.overmodulation),
     )
 
 
@@ -608,6 +618,7 @@ def simulate_drive(
         acceleration_feedforward=config.acceleration_feedforward,
         field_weakening_gain=config.field_weakening_gain if config.field_weakening else 0.0,
         voltage_utilisation=config.voltage_utilisation,
+        overmodulation=config.overmodulation,
     )
     drive = _drive_settings(config)
     speed_times = speed_profile.times_array

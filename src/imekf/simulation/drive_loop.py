@@ -109,6 +109,8 @@ class DriveSettings(NamedTuple):
         at even k, falling at odd k (switched inverter,
         :func:`imekf.inverter.svm.half_carrier_segments`); False: one carrier period
         per sample period (single update).
+    overmodulation : bool
+        Duty cycles from voltages up to the SVM hexagon (else the linear range).
     """
 
     sample_period: float
@@ -128,6 +130,7 @@ class DriveSettings(NamedTuple):
     covariance_logged: int
     extra_logged: bool
     double_update: bool
+    overmodulation: bool
 
 
 class References(NamedTuple):
@@ -301,7 +304,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         load, _ = evaluate(t, references.load_times, references.load_values, T)
         u_alpha = memory[M_U_NEXT_ALPHA]
         u_beta = memory[M_U_NEXT_BETA]
-        d_a, d_b, d_c = duty_cycles(u_alpha, u_beta, u_dc)
+        d_a, d_b, d_c = duty_cycles(u_alpha, u_beta, u_dc, drive.overmodulation)
         if switched:
             i_a, i_b, i_c = inverse_clarke(x[0], x[1])
             if drive.double_update:
