@@ -171,15 +171,15 @@ EKF = """\
 [ekf]
 sample_period = 1e-4
 discretization = "zoh"
-process_noise_current = 4e-4
-process_noise_flux = 1e-8
-process_noise_speed = 0.25
+process_noise_current_density = 4.0
+process_noise_flux_density = 1e-4
+process_noise_speed_density = 2500.0
 measurement_noise = 2.5e-3
 initial_covariance = [1, 1, 0.1, 0.1, 40000]
 initial_state = [0, 0, 0, 0, 0]
 """
-EKF_NUMBERS = ["sample_period", "process_noise_current", "process_noise_flux",
-               "process_noise_speed", "measurement_noise"]
+EKF_NUMBERS = ["sample_period", "process_noise_current_density", "process_noise_flux_density",
+               "process_noise_speed_density", "measurement_noise"]
 EKF_LISTS = ["initial_covariance", "initial_state"]
 
 

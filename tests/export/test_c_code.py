@@ -44,13 +44,13 @@ def test_status_codes_are_the_kernels(motulator):
 
 
 def test_same_inputs_same_bytes_and_the_header_names_them(motulator, paper_motor):
-    config = EkfConfig(process_noise_speed=0.3)
+    config = EkfConfig(process_noise_speed_density=3000.0)
     counts = c_code.MeasuredCounts(flops="123", stack="456 bytes")
     first = c_code.generate_c(motulator, config, "float32", counts)
     assert first == c_code.generate_c(motulator, config, "float32", counts)
     assert first != c_code.generate_c(paper_motor, config, "float32", counts)
     header = first["imekf_ekf.h"]
-    for text in ("motulator-2.2kw", "process_noise_speed = 0.3", "imekf 0.1.0", "123",
+    for text in ("motulator-2.2kw", "process_noise_speed_density = 3000", "imekf 0.1.0", "123",
                  "456 bytes", "88 bytes"):
         assert text in header
     assert all(text.startswith("/*\n * imekf") or text.startswith("# imekf")

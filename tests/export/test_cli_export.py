@@ -24,12 +24,12 @@ def test_writes_the_files_and_prints_the_counts(tmp_path, capsys):
 
 def test_config_and_discretization(tmp_path):
     config = tmp_path / "ekf.toml"
-    config.write_text('[ekf]\nprocess_noise_speed = 0.5\ndiscretization = "euler"\n')
+    config.write_text('[ekf]\nprocess_noise_speed_density = 5000\ndiscretization = "euler"\n')
     out = tmp_path / "c"
     assert main(["export-c", "--motor", "paper-2.2kw", "--config", str(config),
                  "--precision", "float64", "--out", str(out)]) == 0
     header = (out / "imekf_ekf.h").read_text()
-    assert "euler filter model" in header and "process_noise_speed = 0.5" in header
+    assert "euler filter model" in header and "process_noise_speed_density = 5000" in header
     assert "typedef double imekf_real;" in header
     assert main(["export-c", "--motor", "paper-2.2kw", "--config", str(config),
                  "--discretization", "zoh", "--out", str(out)]) == 0

@@ -32,7 +32,7 @@ BASE = {"scenario": {"motor": "motulator-2.2kw", "duration": 1.0,
         (lambda d: d["scenario"].update(duraton=1.0), "unknown key 'duraton'"),
         (lambda d: d["scenario"].pop("duration"), "missing key 'duration'"),
         (lambda d: d["scenario"]["speed_reference"].update(times=[1.0, 0.5], values=[0, 1]),
-         "strictly increasing"),
+         "must be increasing"),
         (lambda d: d["scenario"].update(plant_scaling={"rotor_resistanse": 1.5}),
          "did you mean 'rotor_resistance'"),
         (lambda d: d.update(drive={"inverter": "magic"}), "drive.inverter"),
@@ -41,6 +41,15 @@ BASE = {"scenario": {"motor": "motulator-2.2kw", "duration": 1.0,
         (lambda d: d.update(drive={"estimator": "kalman"}), "drive.estimator must be one of"),
         (lambda d: d["scenario"].update(load_torque={"times": [0], "values": [1],
                                                      "unit": "kg"}), "unit must be"),
+        (lambda d: d["scenario"].update(load_torque={"times": [0], "values": [1],
+                                                     "unit": "rpm"}),
+         "unit must be one of 'N m', 'rated', got 'rpm'"),
+        (lambda d: d["scenario"]["speed_reference"].update(unit="rated"),
+         "speed_reference.: unit must be one of 'rpm', got 'rated'"),
+        (lambda d: d.update(drive={"adc_bits": "off"}),
+         'drive.adc_bits must be an integer 2..32 or "none" (no quantisation), got \'off\''),
+        (lambda d: d.update(drive={"magnetizing_time": 0.1}),
+         "drive.magnetizing_time (0.1 s) must not be shorter than flux_ramp_time (0.3 s)"),
     ],
 )
 def test_errors_name_the_problem(change, words):
@@ -54,10 +63,66 @@ def test_errors_name_the_problem(change, words):
 
 def test_a_drive_sample_period_carries_the_ekf_with_it():
     """[drive] sample_period alone sets the EKF's too; a contradicting [ekf] one is named."""
-    document = {**BASE, "drive": {"sample_period": 2e-4}, "ekf": {"process_noise_speed": 0.3}}
+    document = {**BASE, "drive": {"sample_period": 2e-4},
+                "ekf": {"process_noise_speed_density": 3000.0}}
     scenario = scenario_from_mapping(document, "s.toml")
     assert scenario.drive.sample_period == 2e-4
     assert scenario.drive.resolve(scenario.motor).ekf.sample_period == 2e-4
     document["ekf"] = {"sample_period": 1e-4}
     with pytest.raises(ImekfError, match="contradicts"):
         scenario_from_mapping(document, "s.toml")
+def test_messages_name_the_file_once():
+    import copy
+
+    document = copy.deepcopy(BASE)
+    document["scenario"]["speed_reference"] = {"times": [1.0, 0.5], "values": [0, 1]}
+    with pytest.raises(ImekfError) as info:
+        scenario_from_mapping(document, "test.toml")
+    assert str(info.value).count("test.toml") == 1
+    document = copy.deepcopy(BASE)
+    document["scenario"]["steady_window"] = 5.0
+    with pytest.raises(ImekfError) as info:
+        scenario_from_mapping(document, "test.toml")
+    assert str(info.value).startswith("test.toml: scenario.steady_window")
+
+
+def test_steps_without_a_ramp_in_toml():
+    import copy
+
+    document = copy.deepcopy(BASE)
+    document["scenario"]["load_torque"] = {"times": [0.0, 1.0, 1.0], "values": [0, 0, 1],
+                                           "unit": "rated"}
+    scenario = scenario_from_mapping(document, "s.toml")
+    assert scenario.load_torque.times == (0.0, 1.0, 1.0)
+    assert scenario.load_torque(1.5) == pytest.approx(scenario.motor.rated_torque)
+
+
+def test_ideal_sensors_and_the_drive_sample_period_in_toml():
+    import copy
+
+    document = copy.deepcopy(BASE)
+    document["drive"] = {"adc_bits": "none", "current_noise": 0.0, "sample_period": 125e-6}
+    document["ekf"] = {"discretization": "euler"}
+    scenario = scenario_from_mapping(document, "s.toml")
+    drive = scenario.drive
+    assert drive.adc_bits is None and drive.current_noise == 0.0
+    assert drive.sample_period == 125e-6
+    assert drive.resolve(scenario.motor).ekf.sample_period == 125e-6
+    # an [ekf] period contradicting the drive's is refused, naming both
+    document["ekf"] = {"sample_period": 100e-6}
+    with pytest.raises(ImekfError, match=r"ekf\.sample_period = 0\.0001 s contradicts"):
+        scenario_from_mapping(document, "s.toml")
+    document["ekf"] = {}
+    document["drive"]["sample_period"] = "fast"
+    with pytest.raises(ImekfError, match=r"s\.toml \[drive\]: drive\.sample_period"):
+        scenario_from_mapping(document, "s.toml")
+
+
+def test_magnetise_from_zero_is_the_issue_case():
+    scenario = load_scenario("magnetise-from-zero")
+    drive = scenario.drive
+    assert scenario.motor.name == "paper-2.2kw"
+    assert drive.sample_period == 125e-6 and drive.adc_bits is None
+    assert drive.current_noise == 0.0 and drive.inverter == "averaged"
+    assert drive.flux_ramp_time == 0.0 and drive.magnetizing_time == 0.2
+    assert drive.breakdown_factor == 1.0  # the default, as for every scenario

@@ -19,11 +19,15 @@ The pieces, each a plain function over floats and float64 arrays, compiled
 with numba and usable alone (also with ``NUMBA_DISABLE_JIT=1``):
 
 * :func:`current_controller_gains`: internal-model design from a bandwidth.
-* :func:`speed_controller_gains`: two-degree-of-freedom speed PI from J.
+* :func:`speed_controller_gains`, :func:`speed_reference_gain`: the speed PI from
+  J, in IP or 2DOF form.
 * :func:`flux_reference`, :func:`magnetizing_current`: the flux ramp and the
   forcing term i_d* = (psi* + tau_r dpsi*/dt) / L_m.
 * :func:`synchronous_speed`, :func:`torque_per_current`: from the motor model.
 * :func:`current_references`: torque to i_q*, current limit with i_d priority.
+* :func:`breakdown_current`, :func:`q_current_limit`, :func:`available_torque`:
+  the limits that follow the flux (breakdown slip, current vector, torque).
+* :func:`field_weakening_step`: i_d* lowered by voltage feedback above base speed.
 * :func:`speed_controller_step`, :func:`current_controller_step`: the PIs
   (:func:`imekf.control.pi.pi_step`) with anti-windup.
 * :func:`foc_step`: all of it for one sample: measured current, flux and speed
@@ -50,9 +54,9 @@ from numba import njit
 from imekf.control.pi import pi_step
 from imekf.errors import ParameterError
 from imekf.frames import inverse_park, limit_vector, park
-from imekf.inverter.svm import limit_voltage
+from imekf.inverter.svm import hexagon_radius, limit_voltage, limit_voltage_hexagon
 from imekf.motor.model import electrical_derivatives, electromagnetic_torque, model_coefficients
-from imekf.motor.parameters import INERTIA, LM, LR, POLE_PAIRS
+from imekf.motor.parameters import INERTIA, LM, LR, LS, POLE_PAIRS
 from imekf.validation import check_number
 
 
@@ -70,6 +74,9 @@ class ControllerSettings(NamedTuple):
         Speed PI proportional gain, N m s/rad (mechanical rad).
     ki_speed : float
         Speed PI integral gain, N m/rad (mechanical rad).
+    kt_speed : float
+        Speed PI reference gain, N m s/rad: 0 for the IP form, alpha_s J for the 2DOF PI
+        (:func:`speed_controller_gains`).
     torque_limit : float
         |T*| limit, N m.
     current_limit : float
@@ -86,12 +93,27 @@ class ControllerSettings(NamedTuple):
         Radius of the SVM linear range, V.
     delay_compensation : float
         Periods of angle advance of the output voltage.
+    torque_limited : bool
+        Apply ``torque_limit`` (False: only the current and breakdown limits bound T*).
+    breakdown_factor : float
+        Fraction of the breakdown slip the q current may reach
+        (:func:`breakdown_current`); 0 switches the breakdown limit off.
+    acceleration_feedforward : bool
+        Feed the reference's slope forward (:func:`speed_controller_step`).
+    field_weakening_gain : float
+        k_fw of :func:`field_weakening_step`, A/(V s); 0 switches field weakening off.
+    overmodulation : bool
+        Limit the voltage to the SVM hexagon (what the DC link allows in each
+        direction) instead of the linear-range circle.
+    voltage_utilisation : float
+        k_u: field weakening holds the wanted voltage at k_u x ``voltage_limit``.
     """
 
     kp_current: float
     ki_current: float
     kp_speed: float
     ki_speed: float
+    kt_speed: float
     torque_limit: float
     current_limit: float
     flux_reference: float
@@ -100,6 +122,12 @@ class ControllerSettings(NamedTuple):
     dc_link_voltage: float
     voltage_limit: float
     delay_compensation: float
+    torque_limited: bool
+    breakdown_factor: float
+    acceleration_feedforward: bool
+    field_weakening_gain: float
+    voltage_utilisation: float
+    overmodulation: bool
 
 
 # Slots of the controller state (make_controller_state).
@@ -107,7 +135,8 @@ C_INTEGRAL_D = 0  # d current PI integrator, V
 C_INTEGRAL_Q = 1  # q current PI integrator, V
 C_INTEGRAL_SPEED = 2  # speed PI integrator, N m
 C_ANGLE = 3  # last usable flux angle, rad
-N_CONTROLLER_STATES = 4
+C_FIELD_WEAKENING = 4  # reduction of i_d* by field weakening (<= 0), A
+N_CONTROLLER_STATES = 5
 
 # Slots of the per-sample outputs (foc_step).
 O_U_ALPHA = 0  # voltage reference, limited, V
@@ -133,6 +162,9 @@ FLUX_ANGLE_FLOOR = 1e-3
 """Fraction of psi_ref below which the flux angle is not trusted: the
 controller keeps the last usable angle (at standstill before magnetising, the
 flux and so its angle are zero or noise)."""
+
+FIELD_WEAKENING_FLOOR = 0.2
+"""Field weakening lowers i_d* to no less than this fraction of the flux demand."""
 
 FLUX_DIVISOR_FLOOR = 0.1
 """Fraction of psi_ref used as the smallest flux in the divisions of
@@ -208,6 +240,42 @@ def speed_controller_gains(params, bandwidth):
     """
     inertia = params[INERTIA]
     return 2.0 * bandwidth * inertia, bandwidth * bandwidth * inertia
+
+
+SPEED_CONTROLLERS = ("ip", "2dof")
+"""Speed-controller forms: ``"ip"`` (proportional part on the measurement only,
+reference gain 0) and ``"2dof"`` (motulator's 2DOF PI, reference gain alpha_s J)."""
+
+
+def speed_reference_gain(form: str, bandwidth: float, inertia: float) -> float:
+    """k_t of the 2DOF PI T* = k_t omega* - k_p omega + integral k_i (omega* - omega), N m s/rad.
+
+    With k_p = 2 alpha_s J and k_i = alpha_s^2 J (:func:`speed_controller_gains`) the
+    closed loop with ideal torque control is
+
+        omega_m = (k_t s + k_i) / (J s^2 + k_p s + k_i) omega_m*
+                  - s / (J s^2 + k_p s + k_i) T_L,
+
+    so k_t places the reference-tracking zero and leaves the load response alone:
+
+    * ``"ip"``: k_t = 0, omega_m / omega_m* = alpha_s^2 / (s + alpha_s)^2 (no zero, no
+      overshoot, 10-90 % rise 3.36 / alpha_s, torque peak J alpha_s Delta omega / e on
+      a step);
+    * ``"2dof"``: k_t = alpha_s J, the zero cancels one pole and
+      omega_m / omega_m* = alpha_s / (s + alpha_s) (rise 2.20 / alpha_s, torque step
+      J alpha_s Delta omega at once).
+
+    Source: motulator's speed control docs ("Speed Control", 2DOF PI controller, gain
+    selection k_t = alpha_s J, k_p = (alpha_s + alpha_i) J, k_i = alpha_s alpha_i J,
+    here with alpha_i = alpha_s, its default; after Harnefors et al.); ``k_t = k_p``
+    would be the standard 1DOF PI.
+    """
+    if form == "ip":
+        return 0.0
+    if form == "2dof":
+        return bandwidth * inertia
+    raise ParameterError(f"speed_controller must be one of {', '.join(SPEED_CONTROLLERS)}, "
+                         f"got {form!r}")
 
 
 @njit(cache=True)
@@ -305,7 +373,8 @@ def synchronous_speed(i_d, i_q, psi_r, omega_r, params):
 
 
 @njit(cache=True)
-def current_references(i_d_demand, torque_demand, psi_r, params, current_limit):
+def current_references(i_d_demand, torque_demand, psi_r, params, current_limit,
+                       i_q_limit=math.inf):
     """d-q current references with the current limit, i_d having priority.
 
     i_d* is the flux demand limited to the current limit (:func:`limit_vector`);
@@ -326,6 +395,8 @@ def current_references(i_d_demand, torque_demand, psi_r, params, current_limit):
         Packed motor parameters.
     current_limit : float
         i_max, largest |i_dq*|, A.
+    i_q_limit : float
+        Any further |i_q*| limit, A (the breakdown limit, :func:`breakdown_current`).
 
     Returns
     -------
@@ -335,37 +406,103 @@ def current_references(i_d_demand, torque_demand, psi_r, params, current_limit):
         i_q*, A.
     """
     i_d, _ = limit_vector(i_d_demand, 0.0, current_limit)
-    i_q_max = math.sqrt(max(current_limit * current_limit - i_d * i_d, 0.0))
+    i_q_max = min(math.sqrt(max(current_limit * current_limit - i_d * i_d, 0.0)), i_q_limit)
     i_q = torque_demand / torque_per_current(psi_r, params)
     i_q = min(max(i_q, -i_q_max), i_q_max)
     return limit_vector(i_d, i_q, current_limit)
 
 
 @njit(cache=True)
-def available_torque(i_d, psi_r, params, current_limit, torque_limit):
-    """Torque the speed PI may ask for: min(T_max, (3/2) p (L_m/L_r) psi_r i_q,max), N m.
+def breakdown_current(psi_r, params, factor):
+    """Largest q current the present rotor flux can turn into torque: the breakdown limit.
 
-    i_q,max = sqrt(i_max^2 - i_d^2) is the q current left by the d current, so
-    the speed PI's anti-windup also sees the current limit.
+    In rotor-flux coordinates the slip angular frequency is
+    omega_slip = R_r L_m i_q / (L_r psi_r) (:func:`synchronous_speed`). At a given
+    stator flux the torque peaks at the breakdown (pull-out) slip
+
+        omega_b = R_r / (sigma L_r)
+
+    (the equivalent circuit with R_s neglected; in inverse-Gamma parameters
+    R_R (L_M + L_sigma) / (L_sigma L_M)); beyond it more slip gives less torque and
+    the flux collapses. Holding the slip to ``factor`` x omega_b is
+
+        |i_q| <= factor psi_r / (sigma L_m),
+
+    a limit that scales with the flux *as it is now*: while the motor magnetises the
+    speed loop cannot demand a slip the flux cannot carry. In inverse-Gamma terms
+    (psi_R = (L_m/L_r) psi_r, L_sigma = sigma L_s, L_M = L_m^2 / L_r) this is
+    psi_R / L_sigma + psi_R / L_M, the q-axis limit "based on the maximum stator
+    current and the breakdown slip" of motulator's current-vector control
+    (``CurrentReferenceGenerator`` in Aalto-Electric-Drives/motulator,
+    ``i_sq_max = psi_R / L_sgm + i_sd_ref``, with the flux-producing current at its
+    steady-state value psi_R / L_M). omega_b is checked against the pull-out slip of
+    :func:`imekf.motor.steady_state.breakdown_point` in ``tests/control/test_limits.py``.
+
+    Parameters
+    ----------
+    psi_r : float
+        Rotor flux magnitude (estimate), Wb.
+    params : ndarray
+        Packed motor parameters.
+    factor : float
+        Fraction of the breakdown slip (> 0); 0 or less returns infinity (no limit).
+
+    Returns
+    -------
+    float
+        The largest |i_q*|, A.
     """
+    if factor <= 0.0:
+        return math.inf
+    l_m = params[LM]
+    sigma = 1.0 - l_m * l_m / (params[LS] * params[LR])
+    return factor * abs(psi_r) / (sigma * l_m)
+
+
+@njit(cache=True)
+def q_current_limit(i_d, psi_r, params, current_limit, breakdown_factor):
+    """|i_q*| limit: the smaller of the current-vector room sqrt(i_max^2 - i_d^2) (i_d
+    has priority) and :func:`breakdown_current` at the present flux, A."""
     i_q_max = math.sqrt(max(current_limit * current_limit - i_d * i_d, 0.0))
-    return min(torque_limit, torque_per_current(psi_r, params) * i_q_max)
+    return min(i_q_max, breakdown_current(psi_r, params, breakdown_factor))
+
+
+@njit(cache=True)
+def available_torque(i_d, psi_r, params, current_limit, torque_limit, torque_limited=True,
+                     breakdown_factor=0.0, psi_breakdown=-1.0):
+    """Torque the speed PI may ask for, N m.
+
+    min(T_max, (3/2) p (L_m/L_r) psi_r i_q,max) with i_q,max of
+    :func:`q_current_limit` (the current left by the d current and the breakdown
+    limit at the flux ``psi_breakdown``, default ``psi_r``), so the speed PI's
+    anti-windup sees every limit; T_max only when ``torque_limited``.
+    """
+    psi_b = psi_r if psi_breakdown < 0.0 else psi_breakdown
+    i_q_max = q_current_limit(i_d, psi_b, params, current_limit, breakdown_factor)
+    torque = torque_per_current(psi_r, params) * i_q_max
+    if torque_limited:
+        return min(torque_limit, torque)
+    return torque
 
 
 @njit(cache=True)
 def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, sample_period,
-                          torque_limit, inertia):
-    """Speed PI, proportional part on the measurement, with feed-forward and anti-windup.
+                          torque_limit, inertia, kt=0.0):
+    """Speed PI in 2DOF form, with acceleration feed-forward and anti-windup.
 
-    T* = clip(I - kp omega_m + J a*, -T_max, T_max),
-    I += ki T (omega_m* - omega_m + (kp / ki) a*)   (a* = d omega_m*/dt),
+    T* = clip(I + kt omega_m* - kp omega_m + J a*, -T_max, T_max),
+    I += ki T (omega_m* - omega_m + ((kp - kt) / ki) a*)   (a* = d omega_m*/dt),
+
+    kt = 0 is the IP form (proportional part on the measurement only), kt = alpha_s J
+    the 2DOF PI (:func:`speed_reference_gain`).
 
     the increment skipped when it would drive T* further into the limit. On
     a step of the reference (a* = 0 at the sample instants) the loop answers
-    as alpha_s^2 / (s + alpha_s)^2 (:func:`speed_controller_gains`); the two
+    as (kt s + ki) / (J s^2 + kp s + ki) (:func:`speed_controller_gains`); the two
     feed-forward terms make (J s^2 + kp s + ki) omega_m = (J s^2 + kp s + ki)
-    omega_m*, so a ramp is followed without the lag 2 a* / alpha_s that the
-    proportional part on the measurement alone would leave.
+    omega_m*, so a ramp is followed without the lag (kp - kt) a* / ki (2 a* / alpha_s
+    for the IP form) that the controller alone would leave. A zero slope switches
+    the feed-forward off.
 
     Written with :func:`imekf.control.pi.pi_step` as the integrator: called
     with zero proportional gain and the output limits -T_max + kp omega_m - J a*
@@ -390,6 +527,8 @@ def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, s
         |T*| limit, N m.
     inertia : float
         J of the controller's model, kg m^2.
+    kt : float
+        Reference gain, N m s/rad (0: the IP form).
 
     Returns
     -------
@@ -398,16 +537,61 @@ def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, s
     integral : float
         New integrator state, N m.
     """
-    offset = inertia * speed_ref_slope - kp * speed
-    error = speed_ref - speed + kp / ki * speed_ref_slope
+    offset = inertia * speed_ref_slope + kt * speed_ref - kp * speed
+    error = speed_ref - speed + (kp - kt) / ki * speed_ref_slope
     output, integral = pi_step(error, integral, 0.0, ki, sample_period,
                                -torque_limit - offset, torque_limit - offset)
     return output + offset, integral
 
 
 @njit(cache=True)
+def field_weakening_step(reduction, wanted_voltage, voltage_limit, utilisation, gain,
+                         i_d_demand, sample_period):
+    """Field weakening by voltage feedback: the i_d* reduction integrates the voltage excess.
+
+        d(Delta i_d)/dt = k_fw (k_u u_max - |u_wanted|),
+        Delta i_d in [-(1 - floor) i_d,demand, 0],   i_d* = i_d,demand + Delta i_d,
+
+    with |u_wanted| the magnitude the current PIs ask for before the SVM limit. Below
+    base speed the voltage is inside k_u u_max and the reduction stays at zero; above
+    it the d current (and with tau_r the flux) falls until the voltage fits, which
+    also gives the q current more of the current limit. The breakdown limit
+    (:func:`breakdown_current`) follows the weakened flux estimate. Source: the
+    field weakening of motulator's current-vector control (``CurrentReferenceGenerator.
+    update``: ``i_sd += T k_fw (u_s_max - |u_s_ref|)``, after Hinkkanen and Luomi,
+    IEEE Trans. Ind. Appl., 2006), its default gain k_fw = 2 R_R / (omega_nom L_sigma^2).
+
+    Parameters
+    ----------
+    reduction : float
+        Delta i_d, A (<= 0).
+    wanted_voltage : float
+        |u_wanted|, V.
+    voltage_limit : float
+        u_max, V.
+    utilisation : float
+        k_u.
+    gain : float
+        k_fw, A/(V s).
+    i_d_demand : float
+        The flux's d current, A.
+    sample_period : float
+        T, s.
+
+    Returns
+    -------
+    float
+        The new Delta i_d, A.
+    """
+    reduction += sample_period * gain * (utilisation * voltage_limit - wanted_voltage)
+    lowest = -(1.0 - FIELD_WEAKENING_FLOOR) * max(i_d_demand, 0.0)
+    return min(max(reduction, lowest), 0.0)
+
+
+@njit(cache=True)
 def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral_d,
-                            integral_q, kp, ki, sample_period, dc_link_voltage, voltage_limit):
+                            integral_q, kp, ki, sample_period, dc_link_voltage, voltage_limit,
+                            overmodulation_radius=0.0):
     """d and q current PIs plus feed-forward, limited to the SVM circle.
 
     u_x = ff_x + kp e_x + I_x on each axis. The vector is limited to the
@@ -437,6 +621,10 @@ def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral
         u_dc, V.
     voltage_limit : float
         u_max, radius of the SVM linear range for u_dc, V.
+    overmodulation_radius : float
+        With overmodulation, the hexagon's radius in the direction of the wanted
+        voltage (:func:`imekf.inverter.svm.hexagon_radius`), V, used instead of the
+        linear range; 0 (default): the linear range.
 
     Returns
     -------
@@ -449,7 +637,11 @@ def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral
     e_q = i_q_ref - i_q
     wanted_d = feed_d + kp * e_d + integral_d
     wanted_q = feed_q + kp * e_q + integral_q
-    limited_d, limited_q = limit_voltage(wanted_d, wanted_q, dc_link_voltage)
+    if overmodulation_radius > 0.0:
+        voltage_limit = overmodulation_radius
+        limited_d, limited_q = limit_vector(wanted_d, wanted_q, voltage_limit)
+    else:
+        limited_d, limited_q = limit_voltage(wanted_d, wanted_q, dc_link_voltage)
     square = voltage_limit * voltage_limit
     room_d = math.sqrt(max(square - limited_q * limited_q, 0.0))
     room_q = math.sqrt(max(square - limited_d * limited_d, 0.0))
@@ -457,7 +649,10 @@ def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral
                                 -room_d - feed_d, room_d - feed_d)
     out_q, integral_q = pi_step(e_q, integral_q, kp, ki, sample_period,
                                 -room_q - feed_q, room_q - feed_q)
-    u_d, u_q = limit_voltage(feed_d + out_d, feed_q + out_q, dc_link_voltage)
+    if overmodulation_radius > 0.0:
+        u_d, u_q = limit_vector(feed_d + out_d, feed_q + out_q, voltage_limit)
+    else:
+        u_d, u_q = limit_voltage(feed_d + out_d, feed_q + out_q, dc_link_voltage)
     return u_d, u_q, integral_d, integral_q
 
 
@@ -473,6 +668,13 @@ def pack_controller(
     flux_ramp_time: float,
     magnetizing_time: float,
     delay_compensation: float = DELAY_PERIODS,
+    torque_limited: bool = True,
+    breakdown_factor: float = 0.0,
+    speed_controller: str = "ip",
+    acceleration_feedforward: bool = True,
+    field_weakening_gain: float = 0.0,
+    voltage_utilisation: float = 1.0,
+    overmodulation: bool = False,
 ) -> ControllerSettings:
     """The controller's constant settings (:class:`ControllerSettings`).
 
@@ -501,6 +703,22 @@ def pack_controller(
     delay_compensation : float
         Angle advance of the output voltage in sample periods (default
         :data:`DELAY_PERIODS`; 0 switches it off).
+    torque_limited : bool
+        Apply ``torque_limit`` (default); False leaves T* bound by the current and
+        breakdown limits only.
+    breakdown_factor : float
+        Fraction of the breakdown slip allowed (:func:`breakdown_current`); 0 (default
+        here) switches the breakdown limit off.
+    speed_controller : str
+        ``"ip"`` (default here) or ``"2dof"`` (:func:`speed_reference_gain`).
+    acceleration_feedforward : bool
+        Feed the speed reference's slope forward (default True).
+    field_weakening_gain : float
+        k_fw, A/(V s) (:func:`field_weakening_step`); 0 (default here): no field weakening.
+    voltage_utilisation : float
+        k_u in (0, 1] (default 1).
+    overmodulation : bool
+        Voltage limit on the SVM hexagon instead of the linear range (default False).
     """
     values = {
         "sample_period": sample_period,
@@ -515,16 +733,24 @@ def pack_controller(
         check_number("controller", name, value)
     for name, value in (("flux_ramp_time", flux_ramp_time),
                         ("magnetizing_time", magnetizing_time),
-                        ("delay_compensation", delay_compensation)):
+                        ("delay_compensation", delay_compensation),
+                        ("breakdown_factor", breakdown_factor),
+                        ("field_weakening_gain", field_weakening_gain)):
         check_number("controller", name, value, allow_zero=True)
+    check_number("controller", "voltage_utilisation", voltage_utilisation)
+    if not voltage_utilisation <= 1.0:
+        raise ParameterError(f"controller voltage_utilisation must be in (0, 1], got "
+                             f"{voltage_utilisation!r}")
     params = np.ascontiguousarray(params, dtype=np.float64)
     kp_c, ki_c = current_controller_gains(params, float(current_bandwidth))
     kp_s, ki_s = speed_controller_gains(params, float(speed_bandwidth))
+    kt_s = speed_reference_gain(speed_controller, float(speed_bandwidth), float(params[INERTIA]))
     return ControllerSettings(
         kp_current=kp_c,
         ki_current=ki_c,
         kp_speed=kp_s,
         ki_speed=ki_s,
+        kt_speed=kt_s,
         torque_limit=float(torque_limit),
         current_limit=float(current_limit),
         flux_reference=float(flux_ref),
@@ -534,6 +760,12 @@ def pack_controller(
         # the radius of SVM's linear range, as svm.limit_voltage defines it
         voltage_limit=float(limit_voltage(2.0 * dc_link_voltage, 0.0, dc_link_voltage)[0]),
         delay_compensation=float(delay_compensation),
+        torque_limited=bool(torque_limited),
+        breakdown_factor=float(breakdown_factor),
+        acceleration_feedforward=bool(acceleration_feedforward),
+        field_weakening_gain=float(field_weakening_gain),
+        voltage_utilisation=float(voltage_utilisation),
+        overmodulation=bool(overmodulation),
     )
 
 
@@ -543,9 +775,8 @@ def make_controller_state(settings: ControllerSettings | None = None,
 
     The current integrators start empty (the feed-forward carries the
     steady-state voltage) and the angle at 0. The speed integrator holds
-    I = kp omega_m in steady state (the proportional part acts on the
-    measurement, :func:`speed_controller_step`), so it starts at
-    kp omega_m(0): the first torque reference is zero at any initial speed
+    I = (kp - kt) omega_m in steady state (:func:`speed_controller_step`), so it
+    starts at (kp - kt) omega_m(0): the first torque reference is zero at any initial speed
     instead of a full brake on a motor that is already turning.
 
     Parameters
@@ -559,7 +790,7 @@ def make_controller_state(settings: ControllerSettings | None = None,
     if mechanical_speed != 0.0:
         if settings is None:
             raise ParameterError("make_controller_state needs the settings for a non-zero speed")
-        state[C_INTEGRAL_SPEED] = settings.kp_speed * mechanical_speed
+        state[C_INTEGRAL_SPEED] = (settings.kp_speed - settings.kt_speed) * mechanical_speed
     return state
 
 
@@ -573,8 +804,10 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
        for a bumpless start) and the frame fixed on the alpha axis (DC
        magnetisation); then the speed PI (:func:`speed_controller_step`) on mechanical speed with
        acceleration feed-forward, its torque limit reduced to what the
-       current limit leaves (:func:`available_torque`).
-    3. i_q* = T* / ((3/2) p (L_m/L_r) psi_r), current limit with i_d priority.
+       current limit and the breakdown limit at the present flux leave
+       (:func:`available_torque`).
+    3. i_q* = T* / ((3/2) p (L_m/L_r) psi_r), current limit with i_d priority and
+       the breakdown limit of the flux feedback (:func:`breakdown_current`).
     4. Current PIs in the frame of the flux angle theta with the feed-forward
        u_d,ff = -omega_s sigma L_s i_q* - (L_m R_r / L_r^2) psi_r and
        u_q,ff = omega_s sigma L_s i_d* + omega_r (L_m/L_r) psi_r, limited to the
@@ -637,7 +870,10 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
 
     # 1. flux reference and magnetizing current
     psi_star, dpsi_star = flux_reference(t, psi_set, settings.flux_ramp_time)
-    i_d_demand = magnetizing_current(psi_star, dpsi_star, params)
+    i_d_flux = magnetizing_current(psi_star, dpsi_star, params)
+    if magnetizing or settings.field_weakening_gain <= 0.0:
+        state[C_FIELD_WEAKENING] = 0.0
+    i_d_demand = i_d_flux + state[C_FIELD_WEAKENING]
     i_d_limited, _ = limit_vector(i_d_demand, 0.0, i_max)
 
     # 2. speed loop (mechanical rad/s). While magnetising it gives no torque: the
@@ -647,17 +883,21 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
     if magnetizing:
         speed_ref = 0.0
         torque_star = 0.0
-        state[C_INTEGRAL_SPEED] = settings.kp_speed * omega_r / pole_pairs
+        state[C_INTEGRAL_SPEED] = (settings.kp_speed - settings.kt_speed) * omega_r / pole_pairs
     else:
         torque_max = available_torque(i_d_limited, psi_used, params, i_max,
-                                      settings.torque_limit)
+                                      settings.torque_limit, settings.torque_limited,
+                                      settings.breakdown_factor, psi_mag)
+        slope = speed_ref_slope if settings.acceleration_feedforward else 0.0
         torque_star, state[C_INTEGRAL_SPEED] = speed_controller_step(
-            speed_ref / pole_pairs, speed_ref_slope / pole_pairs, omega_r / pole_pairs,
+            speed_ref / pole_pairs, slope / pole_pairs, omega_r / pole_pairs,
             state[C_INTEGRAL_SPEED], settings.kp_speed, settings.ki_speed, T,
-            torque_max, params[INERTIA])
+            torque_max, params[INERTIA], settings.kt_speed)
 
     # 3. current references
-    i_d_star, i_q_star = current_references(i_d_demand, torque_star, psi_used, params, i_max)
+    i_q_breakdown = breakdown_current(psi_mag, params, settings.breakdown_factor)
+    i_d_star, i_q_star = current_references(i_d_demand, torque_star, psi_used, params, i_max,
+                                            i_q_breakdown)
 
     # 4. current loop in the flux frame
     i_d, i_q = park(i_alpha, i_beta, theta)
@@ -667,15 +907,31 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
     flux_coupling = params[LM] / params[LR] * psi_mag  # (L_m/L_r) psi_r, Wb
     feed_d = -omega_s * transient_inductance * i_q_star - inv_tau_r * flux_coupling
     feed_q = omega_s * transient_inductance * i_d_star + omega_r * flux_coupling
+    advance = settings.delay_compensation * omega_s * T
+    wanted_d = feed_d + settings.kp_current * (i_d_star - i_d) + state[C_INTEGRAL_D]
+    wanted_q = feed_q + settings.kp_current * (i_q_star - i_q) + state[C_INTEGRAL_Q]
+    radius = 0.0  # linear range
+    u_limit = settings.voltage_limit
+    if settings.overmodulation:
+        # the hexagon in the direction the wanted voltage will have in alpha-beta
+        radius = hexagon_radius(theta + advance + math.atan2(wanted_q, wanted_d),
+                                settings.dc_link_voltage)
+        u_limit = radius
+    if settings.field_weakening_gain > 0.0 and not magnetizing:
+        state[C_FIELD_WEAKENING] = field_weakening_step(
+            state[C_FIELD_WEAKENING], math.hypot(wanted_d, wanted_q), u_limit,
+            settings.voltage_utilisation, settings.field_weakening_gain, i_d_flux, T)
     u_d, u_q, state[C_INTEGRAL_D], state[C_INTEGRAL_Q] = current_controller_step(
         i_d_star, i_q_star, i_d, i_q, feed_d, feed_q, state[C_INTEGRAL_D],
         state[C_INTEGRAL_Q], settings.kp_current, settings.ki_current, T,
-        settings.dc_link_voltage, settings.voltage_limit)
+        settings.dc_link_voltage, settings.voltage_limit, radius)
 
     # 5. to the stationary frame, with the angle advanced over the output delay
-    advance = settings.delay_compensation * omega_s * T
     u_alpha, u_beta = inverse_park(u_d, u_q, theta + advance)
-    u_alpha, u_beta = limit_voltage(u_alpha, u_beta, settings.dc_link_voltage)
+    if settings.overmodulation:
+        u_alpha, u_beta = limit_voltage_hexagon(u_alpha, u_beta, settings.dc_link_voltage)
+    else:
+        u_alpha, u_beta = limit_voltage(u_alpha, u_beta, settings.dc_link_voltage)
 
     out[O_U_ALPHA] = u_alpha
     out[O_U_BETA] = u_beta

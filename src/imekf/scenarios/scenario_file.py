@@ -12,11 +12,12 @@ Format (SI units; speeds in rpm)::
     plant_initial_speed_rpm = 0.0    # rpm, real motor's speed at t = 0 (flying start)
 
     [scenario.speed_reference]       # piecewise linear, rpm; held outside the corners
-    times = [0.0, 0.5, 1.3]          # s, strictly increasing
+    times = [0.0, 0.5, 1.3]          # s, increasing; a time given twice is a step
     values = [0.0, 0.0, 1400.0]
+    unit = "rpm"                     # the only unit (optional)
 
     [scenario.load_torque]           # piecewise linear, N m
-    times = [0.0, 1.8, 1.8001]
+    times = [0.0, 1.8, 1.8]          # a step at 1.8 s (a sample at 1.8 s sees 0)
     values = [0.0, 0.0, 1.0]
     unit = "rated"                   # "N m" (default) or "rated": fractions of rated torque
 
@@ -26,6 +27,8 @@ Format (SI units; speeds in rpm)::
     [drive]                          # optional: any field of imekf.simulation.drive.DriveConfig
     sensorless = true
     inverter = "averaged"
+    adc_bits = "none"                # no ADC quantisation (with current_noise = 0.0:
+                                     # ideal sensors)
 
     estimator = "ekf"                # or ekf-load, ekf-rr, ekf-rr-sensorless, mras,
                                      # current-model (imekf.estimators.registry)
@@ -86,16 +89,17 @@ def _profile(table, where: str, rated: float | None = None) -> Profile:
         raise InputDataError(f"{where} must be a table with times and values, or a number, "
                              f"got {table!r}")
     values = typed_values(table, _PROFILE_KINDS, where, required=("times", "values"))
-    unit = values.get("unit", "N m" if rated is not None else "rpm")
+    allowed = ("N m", "rated") if rated is not None else ("rpm",)
+    unit = values.get("unit", allowed[0])
     points = values["values"]
-    if rated is not None and unit == "rated":
+    if unit not in allowed:
+        raise InputDataError(f"{where}: unit must be one of "
+                             f"{', '.join(repr(a) for a in allowed)}, got {unit!r}")
+    if unit == "rated":
         if math.isnan(rated):
             raise InputDataError(f"{where}: unit 'rated' needs the motor's nameplate "
                                  "([motor.rated]); give the load in 'N m'")
         points = tuple(v * rated for v in points)
-    elif unit not in (("N m",) if rated is not None else ("rpm",)):
-        accepted = "'N m' or 'rated'" if rated is not None else "'rpm'"
-        raise InputDataError(f"{where}: unit must be {accepted}, got {unit!r}")
     try:
         return Profile(values["times"], points)
     except ParameterError as exc:
@@ -103,11 +107,21 @@ def _profile(table, where: str, rated: float | None = None) -> Profile:
 
 
 def drive_config_from_mapping(table: dict, where: str, base: DriveConfig) -> DriveConfig:
-    """A DriveConfig from a ``[drive]`` table over ``base`` (each key read with its type)."""
+    """A DriveConfig from a ``[drive]`` table over ``base`` (each key read with its type;
+    TOML has no null, so ``adc_bits = "none"`` stands for None: no quantisation)."""
+    table = dict(table) if isinstance(table, dict) else table
+    no_adc = isinstance(table, dict) and table.get("adc_bits") == "none"
+    if no_adc:
+        del table["adc_bits"]
+    elif isinstance(table, dict) and isinstance(table.get("adc_bits"), str):
+        raise ParameterError(f"{where}: drive.adc_bits must be an integer 2..32 or \"none\" "
+                             f"(no quantisation), got {table['adc_bits']!r}")
     values = typed_values(table, kinds_of(DriveConfig, skip=("ekf", "estimator_settings")),
                           where)
+    if no_adc:
+        values["adc_bits"] = None
     try:
-        return replace(base, **values)
+        return base.with_changes(**values)
     except ParameterError as exc:
         raise ParameterError(f"{where}: {exc}") from None
 
@@ -132,6 +146,13 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
     except ImekfError as exc:
         raise type(exc)(f"{where} [scenario] motor: {exc}") from None
     drive = DriveConfig()
+    drive_table = data.get("drive", {})
+    if isinstance(drive_table, dict) and "sample_period" in drive_table:
+        # one sample period: the [ekf] table is read against the drive's
+        try:
+            drive = drive.with_changes(sample_period=drive_table["sample_period"])
+        except ParameterError as exc:
+            raise ParameterError(f"{where} [drive]: {exc}") from None
     if "ekf" in data:
         drive = replace(drive, ekf=ekf_config_from_mapping(data["ekf"], f"{where} [ekf]",
                                                            base=drive.ekf))
@@ -164,6 +185,8 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
             steady_window=table.get("steady_window", 0.5),
         )
     except ParameterError as exc:
+        if str(exc).startswith(where):  # already names the file (and the table)
+            raise
         raise ParameterError(f"{where}: {exc}") from None
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from imekf.control.foc import make_controller_state, pack_controller
+from imekf.control.foc import SPEED_CONTROLLERS, make_controller_state, pack_controller
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD, EkfConfig
 from imekf.estimators.registry import EstimatorSettings, estimator_spec, make_workspace
@@ -54,6 +54,30 @@ TORQUE_LIMIT_FACTOR = 2.0
 """Torque limit = this x rated torque (the usual short-time overload of a
 standard drive). The paper's motor cannot produce it (breakdown about 5 N m,
 docs/motors.md): there the current and voltage limits bind first."""
+DEFAULT_BREAKDOWN_FACTOR = 1.0
+"""Fraction of the breakdown slip R_r / (sigma L_r) the q current may reach at the
+present flux estimate (:func:`imekf.control.foc.breakdown_current`; motulator's
+current-vector control holds i_q to the same breakdown-slip limit). 1 never binds in
+normal operation of a magnetised motor (rated slip is a small fraction of it) and
+holds the torque demand to what the flux can carry while it builds; 0 switches the
+limit off."""
+DEFAULT_VOLTAGE_UTILISATION = 0.95
+"""k_u of field weakening: i_d* is lowered when the current PIs ask for more than
+k_u x the voltage limit (the SVM linear-range radius, or the hexagon with
+overmodulation). 0.95 is motulator's default: it keeps 5 % of the voltage for the
+current PIs, so that the currents still follow their references in field weakening
+(measured on the field-weakening scenario: with k_u = 1 the PIs sit on the limit and
+i_d is 1.81 A for a 1.73 A reference; with 0.95 both are 1.671 A)."""
+
+
+def default_field_weakening_gain(motor: MotorParameters) -> float:
+    """k_fw = 2 R_R / (omega_nom L_sigma^2), A/(V s): motulator's default
+    (R_R = R_r (L_m/L_r)^2, L_sigma = sigma L_s, omega_nom the rated angular frequency)."""
+    r_big = motor.rotor_resistance * (motor.magnetizing_inductance / motor.rotor_inductance) ** 2
+    omega_nom = 2.0 * math.pi * motor.rated.frequency
+    return 2.0 * r_big / (omega_nom * motor.transient_inductance ** 2)
+
+
 CURRENT_LIMIT_FACTOR = 1.5
 """Current limit = this x rated peak current (the usual 150 % overload of an
 inverter rating)."""
@@ -98,6 +122,8 @@ CHUNK_TIME = 0.1
 """s of simulated time per compiled call; ``progress`` is called between calls."""
 
 INVERTERS = {"averaged": loop.INVERTER_AVERAGED, "switched": loop.INVERTER_SWITCHED}
+PWM_UPDATES = {"single": 1, "double": 2}
+"""PWM update modes and their samples (duty-cycle loads) per carrier period."""
 ESTIMATOR_VOLTAGES = {"commanded": loop.FEED_COMMANDED, "true-average": loop.FEED_TRUE_AVERAGE}
 
 
@@ -136,6 +162,16 @@ class DriveConfig:
         time, :func:`imekf.inverter.svm.switched_segments`).
     dead_time : float
         s, switched inverter only (:data:`DEFAULT_DEAD_TIME`).
+    pwm_update : str
+        ``"single"`` (default: the duty cycles are loaded and the currents sampled once
+        per carrier period, at its valley: carrier period = ``sample_period``) or
+        ``"double"`` (at the valley and at the peak: carrier period = 2
+        ``sample_period``; the switched inverter then applies alternate halves of the
+        carrier, :func:`imekf.inverter.svm.half_carrier_segments`).
+    carrier_frequency : float or None
+        f_c, Hz; None: the one ``sample_period`` and ``pwm_update`` imply
+        (:attr:`resolved_carrier_frequency`). Given, it must agree with them
+        (1 / T single, 1 / (2 T) double) or it is refused, naming both.
     estimator_voltage : str
         Voltage fed to the EKF: ``"commanded"`` (default: the reference sent to
         the inverter, known to the DSP, used for the period it was applied in)
@@ -160,8 +196,38 @@ class DriveConfig:
     speed_bandwidth : float
         alpha_s, rad/s (:data:`DEFAULT_SPEED_BANDWIDTH`); gains
         kp = 2 alpha_s J, ki = alpha_s^2 J.
+    speed_controller : str
+        ``"ip"`` (default: proportional part on the measurement only, the speed
+        follows a step as alpha_s^2 / (s + alpha_s)^2) or ``"2dof"`` (motulator's 2DOF
+        PI with reference gain k_t = alpha_s J: alpha_s / (s + alpha_s));
+        :func:`imekf.control.foc.speed_reference_gain`.
+    acceleration_feedforward : bool
+        True (default): the speed reference's slope is fed forward (J a* and the
+        integrator term that removes the ramp lag); False: the controller alone.
+    field_weakening : bool
+        True: above base speed i_d* is lowered until the voltage fits
+        (:func:`imekf.control.foc.field_weakening_step`); False (default): the flux
+        stays at its reference and the voltage saturates. Off by default because,
+        switched on, it also acts in the brief voltage saturations of fast transients
+        below base speed, which changes the shipped results there (measured with
+        ``imekf compare``, docs/drive.md).
+    field_weakening_gain : float or None
+        k_fw, A/(V s); None: :func:`default_field_weakening_gain`.
+    voltage_utilisation : float
+        k_u in (0, 1] (:data:`DEFAULT_VOLTAGE_UTILISATION`).
+    overmodulation : bool
+        False (default): the voltage is limited to the SVM's linear range,
+        u_dc / sqrt(3); True: to the hexagon, what the DC link allows in each
+        direction (up to 2 u_dc / 3 at the active vectors;
+        :func:`imekf.inverter.svm.limit_voltage_hexagon`).
     torque_limit : float or None
         N m; None: :data:`TORQUE_LIMIT_FACTOR` x rated torque.
+    torque_limited : bool
+        True (default): T* is limited to ``torque_limit``; False: the torque limit is
+        off and only the current and breakdown limits bound the torque.
+    breakdown_factor : float
+        |i_q*| <= factor |psi_r| / (sigma L_m) at the present flux feedback
+        (:data:`DEFAULT_BREAKDOWN_FACTOR`; 0 switches the limit off; at most 10).
     current_limit : float or None
         |i_dq*| limit, A peak; None: :data:`CURRENT_LIMIT_FACTOR` x rated peak current.
     flux_reference : float or None
@@ -173,7 +239,8 @@ class DriveConfig:
         psi_ref from the start (for a flying start).
     magnetizing_time : float
         The speed reference is held at zero before this time, s
-        (:data:`DEFAULT_MAGNETIZING_TIME`).
+        (:data:`DEFAULT_MAGNETIZING_TIME`); not shorter than ``flux_ramp_time``,
+        except 0: no magnetising phase (a flying start).
     ekf : EkfConfig
         Q, R, P0, initial state and filter model of the EKF (default
         :data:`DEFAULT_EKF`: the P0 of a known standstill start).
@@ -191,6 +258,8 @@ class DriveConfig:
     dc_link_voltage: float | None = None
     inverter: str = "averaged"
     dead_time: float = DEFAULT_DEAD_TIME
+    pwm_update: str = "single"
+    carrier_frequency: float | None = None
     estimator_voltage: str = "commanded"
     current_noise: float = DEFAULT_CURRENT_NOISE
     adc_bits: int | None = DEFAULT_ADC_BITS
@@ -199,7 +268,15 @@ class DriveConfig:
     sensorless: bool = True
     current_bandwidth: float = DEFAULT_CURRENT_BANDWIDTH
     speed_bandwidth: float = DEFAULT_SPEED_BANDWIDTH
+    speed_controller: str = "ip"
+    acceleration_feedforward: bool = True
+    field_weakening: bool = False
+    field_weakening_gain: float | None = None
+    voltage_utilisation: float = DEFAULT_VOLTAGE_UTILISATION
+    overmodulation: bool = False
     torque_limit: float | None = None
+    torque_limited: bool = True
+    breakdown_factor: float = DEFAULT_BREAKDOWN_FACTOR
     current_limit: float | None = None
     flux_reference: float | None = None
     flux_margin: float = DEFAULT_FLUX_MARGIN
@@ -220,8 +297,25 @@ class DriveConfig:
         for name in ("dead_time", "current_noise", "flux_ramp_time", "magnetizing_time"):
             check_number("drive", name, getattr(self, name), allow_zero=True)
         check_choice("drive", "inverter", self.inverter, list(INVERTERS))
+        check_choice("drive", "pwm_update", self.pwm_update, list(PWM_UPDATES))
+        check_number("drive", "carrier_frequency", self.carrier_frequency, allow_none=True)
+        if self.carrier_frequency is not None and not math.isclose(
+                self.carrier_frequency, self.resolved_carrier_frequency, rel_tol=1e-6):
+            per = PWM_UPDATES[self.pwm_update]
+            raise ParameterError(
+                f"drive.carrier_frequency = {self.carrier_frequency!r} Hz contradicts "
+                f"sample_period = {self.sample_period!r} s with {self.pwm_update} update "
+                f"({per} sample(s) per carrier period: {self.resolved_carrier_frequency:g} "
+                f"Hz); set sample_period = {1.0 / (per * self.carrier_frequency):.6g} s")
         check_choice("drive", "estimator_voltage", self.estimator_voltage,
                      list(ESTIMATOR_VOLTAGES))
+        if 0 < self.magnetizing_time < self.flux_ramp_time:
+            raise ParameterError(
+                f"drive.magnetizing_time ({self.magnetizing_time!r} s) must not be shorter "
+                f"than flux_ramp_time ({self.flux_ramp_time!r} s): the speed loop would "
+                "start before the flux reference is reached (0: no magnetising phase, for "
+                "a flying start)"
+            )
         if not self.dead_time < self.sample_period:
             raise ParameterError(
                 f"drive.dead_time ({self.dead_time!r} s) must be shorter than "
@@ -232,6 +326,21 @@ class DriveConfig:
         object.__setattr__(self, "adc_offset",
                            number_tuple("drive", "adc_offset", self.adc_offset, 2))
         check_flag("drive", "sensorless", self.sensorless)
+        check_flag("drive", "torque_limited", self.torque_limited)
+        check_choice("drive", "speed_controller", self.speed_controller, SPEED_CONTROLLERS)
+        check_flag("drive", "acceleration_feedforward", self.acceleration_feedforward)
+        check_flag("drive", "field_weakening", self.field_weakening)
+        check_flag("drive", "overmodulation", self.overmodulation)
+        check_number("drive", "field_weakening_gain", self.field_weakening_gain,
+                     allow_none=True)
+        check_number("drive", "voltage_utilisation", self.voltage_utilisation, positive=False)
+        if not 0.0 < self.voltage_utilisation <= 1.0:
+            raise ParameterError(f"drive.voltage_utilisation must be in (0, 1], got "
+                                 f"{self.voltage_utilisation!r}")
+        check_number("drive", "breakdown_factor", self.breakdown_factor, positive=False)
+        if not 0.0 <= self.breakdown_factor <= 10.0:
+            raise ParameterError(f"drive.breakdown_factor must be in 0..10 (0: off), got "
+                                 f"{self.breakdown_factor!r}")
         if not isinstance(self.ekf, EkfConfig):
             raise ParameterError(f"drive.ekf must be an EkfConfig, got {self.ekf!r}")
         # one sample period: the EKF runs at the drive's; an [ekf] one must be unset (it
@@ -242,12 +351,21 @@ class DriveConfig:
             raise ParameterError("drive.estimator_settings must be an EstimatorSettings")
         check_integer("drive", "seed", self.seed, minimum=0)
 
+    @property
+    def resolved_carrier_frequency(self) -> float:
+        """f_c = 1 / (n T), Hz, with n = 1 (single update) or 2 (double update)."""
+        return 1.0 / (PWM_UPDATES[self.pwm_update] * self.sample_period)
+
     def with_changes(self, **changes) -> DriveConfig:
         """A copy with some fields replaced (validated again)."""
         names = {f.name for f in fields(self)}
         unknown = set(changes) - names
         if unknown:
             raise ParameterError(f"unknown drive setting(s): {', '.join(sorted(unknown))}")
+        if "sample_period" in changes and "ekf" not in changes \
+                and self.ekf.sample_period == self.sample_period:
+            # the EKF took this drive's period: it follows the new one
+            changes["ekf"] = self.ekf.with_changes(sample_period=None)
         return replace(self, **changes)
 
     def resolve(self, motor: MotorParameters) -> DriveConfig:
@@ -286,6 +404,9 @@ class DriveConfig:
                            else self.current_limit),
             flux_reference=(self.flux_margin * no_load_rotor_flux(motor)
                             if self.flux_reference is None else self.flux_reference),
+            field_weakening_gain=(default_field_weakening_gain(motor)
+                                  if self.field_weakening_gain is None
+                                  else self.field_weakening_gain),
         )
 
     @property
@@ -538,6 +659,8 @@ def _drive_settings(config: DriveConfig) -> loop.DriveSettings:
         estimator=spec.code,
         covariance_logged=min(5, spec.covariance_size),
         extra_logged=spec.extra_quantity is not None,
+        double_update=config.pwm_update == "double",
+        overmodulation=bool(config.overmodulation),
     )
 
 
@@ -609,6 +732,12 @@ def simulate_drive(
         model_params, T, config.dc_link_voltage, config.current_bandwidth,
         config.speed_bandwidth, config.torque_limit, config.current_limit,
         config.flux_reference, config.flux_ramp_time, config.magnetizing_time,
+        torque_limited=config.torque_limited, breakdown_factor=config.breakdown_factor,
+        speed_controller=config.speed_controller,
+        acceleration_feedforward=config.acceleration_feedforward,
+        field_weakening_gain=config.field_weakening_gain if config.field_weakening else 0.0,
+        voltage_utilisation=config.voltage_utilisation,
+        overmodulation=config.overmodulation,
     )
     drive = _drive_settings(config)
     speed_times = speed_profile.times_array
