@@ -381,3 +381,76 @@ def half_carrier_segments(
             kept += 1
         start = end
     return kept
+
+
+# --- Dead-time compensation and voltage reconstruction (what a drive computes) ---
+#
+# With dead time T_d, a leg that switches in a period loses T_d of its high time when
+# its current flows out of it (i > 0: the lower diode conducts while both switches are
+# off after the rising edge) and gains T_d when it flows in (i < 0), so its average pole
+# voltage is u_dc (d - sign(i) T_d / T) (:func:`switched_segments` models the edges).
+# Drives feed this forward from the measured current's sign (Murai, Watanabe, Iwasaki,
+# "Waveform distortion and correction circuit for PWM inverters with switching
+# lag-times", IEEE Trans. Ind. Appl. 23(5), 1987; a linear zone around zero current
+# avoids chattering on a noisy sign, as in Choi and Sul, IEEE Trans. Power Electron.
+# 11(2), 1996) and compute the voltage really applied the same way for an observer.
+
+
+@njit(cache=True)
+def current_sign(current: float, band: float) -> float:
+    """sign(i) with a linear zone: i / band within |i| < band (A), +-1 beyond.
+
+    ``band`` zero gives the plain sign (0 at zero current).
+    """
+    if band <= 0.0:
+        return 1.0 if current > 0.0 else (-1.0 if current < 0.0 else 0.0)
+    return min(1.0, max(-1.0, current / band))
+
+
+@njit(cache=True)
+def compensate_dead_time(d_a: float, d_b: float, d_c: float, i_a: float, i_b: float,
+                         i_c: float, dead_time: float, period: float,
+                         band: float) -> tuple[float, float, float]:
+    """Duty cycles with the dead time fed forward, d + sign~(i) T_d / T, clipped to [0, 1].
+
+    Parameters
+    ----------
+    d_a, d_b, d_c : float
+        Duty cycles of :func:`duty_cycles`.
+    i_a, i_b, i_c : float
+        Phase currents the compensation takes the signs from (measured), A.
+    dead_time, period : float
+        T_d and the carrier (sample) period, s.
+    band : float
+        Linear zone of :func:`current_sign`, A.
+    """
+    share = dead_time / period
+    return (_clip_unit(d_a + share * current_sign(i_a, band)),
+            _clip_unit(d_b + share * current_sign(i_b, band)),
+            _clip_unit(d_c + share * current_sign(i_c, band)))
+
+
+@njit(cache=True)
+def _pole_average(duty: float, current: float, share: float, band: float) -> float:
+    """Average pole voltage over a period as a share of u_dc, dead time included."""
+    if duty <= 0.0 or duty >= 1.0:  # the leg does not switch: no dead time
+        return duty
+    return _clip_unit(duty - share * current_sign(current, band))
+
+
+@njit(cache=True)
+def reconstructed_voltage(d_a: float, d_b: float, d_c: float, i_a: float, i_b: float,
+                          i_c: float, dc_link_voltage: float, dead_time: float, period: float,
+                          band: float) -> tuple[float, float]:
+    """The average alpha-beta voltage applied over a period, as a drive computes it, V.
+
+    From the duty cycles loaded for the period, the measured DC link, the dead time and
+    the signs of the measured phase currents (:func:`current_sign`): pole averages
+    u_dc (d - sign~(i) T_d / T) (legs at 0 or 1 do not switch), then Clarke (the zero
+    sequence drops out). Device drops are not modelled.
+    """
+    share = dead_time / period
+    v_a = dc_link_voltage * _pole_average(d_a, i_a, share, band)
+    v_b = dc_link_voltage * _pole_average(d_b, i_b, share, band)
+    v_c = dc_link_voltage * _pole_average(d_c, i_c, share, band)
+    return clarke(v_a, v_b, v_c)

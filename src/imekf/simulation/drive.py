@@ -124,7 +124,14 @@ CHUNK_TIME = 0.1
 INVERTERS = {"averaged": loop.INVERTER_AVERAGED, "switched": loop.INVERTER_SWITCHED}
 PWM_UPDATES = {"single": 1, "double": 2}
 """PWM update modes and their samples (duty-cycle loads) per carrier period."""
-ESTIMATOR_VOLTAGES = {"commanded": loop.FEED_COMMANDED, "true-average": loop.FEED_TRUE_AVERAGE}
+ESTIMATOR_VOLTAGES = {"commanded": loop.FEED_COMMANDED, "true-average": loop.FEED_TRUE_AVERAGE,
+                      "reconstructed": loop.FEED_RECONSTRUCTED}
+DEFAULT_COMPENSATION_BAND = 0.1
+"""A: linear zone of the current sign used by the dead-time compensation and the voltage
+reconstruction. A few times the current-sensor noise (0.02 to 0.03 A in the shipped
+scenarios): a zone narrower than the noise makes the sign, and so the compensating
+voltage of (T_d / T) u_dc = 10.7 V at 2 us and 100 us on 537 V, chatter near each zero
+crossing; a much wider one leaves the dead time uncompensated near them."""
 
 
 _NAMEPLATE_DEFAULTS = ("dc_link_voltage", "adc_full_scale", "torque_limit", "current_limit",
@@ -176,7 +183,21 @@ class DriveConfig:
         Voltage fed to the EKF: ``"commanded"`` (default: the reference sent to
         the inverter, known to the DSP, used for the period it was applied in)
         or ``"true-average"`` (the average the inverter really applied, as a
-        voltage measurement would give).
+        voltage measurement would give: an oracle, kept as a reference line) or
+        ``"reconstructed"`` (what a drive can compute: the duty cycles loaded for the
+        period, the DC link, the dead time and the signs of the measured currents,
+        :func:`imekf.inverter.svm.reconstructed_voltage`).
+    dead_time_compensation : bool
+        Feed the dead time forward into the duty cycles from the signs of the measured
+        currents (:func:`imekf.inverter.svm.compensate_dead_time`); switched inverter
+        with single update only. Default off.
+    compensation_band : float
+        Linear zone of the current sign of the compensation and the reconstruction, A
+        (:data:`DEFAULT_COMPENSATION_BAND`).
+    offset_calibration_samples : int
+        Current-sensor offset calibration at power-up: this many ADC samples of each
+        phase with the inverter off (zero current) are averaged before t = 0 and the
+        mean is subtracted from every reading, as drives do. 0 (default): none.
     current_noise : float
         Std of the current-sensor noise on each measured phase, A
         (:data:`DEFAULT_CURRENT_NOISE`); zero allowed.
@@ -274,6 +295,9 @@ class DriveConfig:
     field_weakening_gain: float | None = None
     voltage_utilisation: float = DEFAULT_VOLTAGE_UTILISATION
     overmodulation: bool = False
+    dead_time_compensation: bool = False
+    compensation_band: float = DEFAULT_COMPENSATION_BAND
+    offset_calibration_samples: int = 0
     torque_limit: float | None = None
     torque_limited: bool = True
     breakdown_factor: float = DEFAULT_BREAKDOWN_FACTOR
@@ -331,6 +355,15 @@ class DriveConfig:
         check_flag("drive", "acceleration_feedforward", self.acceleration_feedforward)
         check_flag("drive", "field_weakening", self.field_weakening)
         check_flag("drive", "overmodulation", self.overmodulation)
+        check_flag("drive", "dead_time_compensation", self.dead_time_compensation)
+        check_number("drive", "compensation_band", self.compensation_band, allow_zero=True)
+        check_integer("drive", "offset_calibration_samples", self.offset_calibration_samples,
+                      minimum=0, maximum=10_000_000)
+        if self.dead_time_compensation and (self.inverter != "switched"
+                                            or self.pwm_update != "single"):
+            raise ParameterError(
+                "drive.dead_time_compensation needs inverter = \"switched\" and "
+                f"pwm_update = \"single\", got {self.inverter!r} and {self.pwm_update!r}")
         check_number("drive", "field_weakening_gain", self.field_weakening_gain,
                      allow_none=True)
         check_number("drive", "voltage_utilisation", self.voltage_utilisation, positive=False)
@@ -635,13 +668,37 @@ def _state(name: str, value) -> np.ndarray:
     return x
 
 
+def calibrated_offsets(config: DriveConfig) -> tuple[float, float]:
+    """The current-sensor offsets a power-up calibration measures, A (phases a, b).
+
+    ``config.offset_calibration_samples`` ADC readings per phase at zero current (the
+    inverter off), sensor noise and quantisation included, averaged; (0, 0) without a
+    calibration. The noise comes from its own stream of the seed, so the run's noise is
+    the same with and without it.
+    """
+    n = int(config.offset_calibration_samples)
+    if n == 0:
+        return 0.0, 0.0
+    lsb, min_code, max_code = _adc_codes(config)
+    noise = config.current_noise * np.random.default_rng([config.seed, 1]).standard_normal((n, 2))
+    return tuple(
+        float(np.mean([loop.adc_sample(0.0, noise[k, phase], config.adc_offset[phase], lsb,
+                                       min_code, max_code) for k in range(n)]))
+        for phase in (0, 1))
+
+
+def _adc_codes(config: DriveConfig) -> tuple[float, float, float]:
+    """(A per code, most negative code, most positive code); zeros without quantisation."""
+    if config.adc_bits is None:
+        return 0.0, 0.0, 0.0
+    codes = 2 ** int(config.adc_bits)
+    return 2.0 * config.adc_full_scale / codes, float(-codes // 2), float(codes // 2 - 1)
+
+
 def _drive_settings(config: DriveConfig) -> loop.DriveSettings:
     spec = estimator_spec(config.estimator)
-    if config.adc_bits is not None:
-        codes = 2 ** int(config.adc_bits)
-        lsb, min_code, max_code = 2.0 * config.adc_full_scale / codes, -codes // 2, codes // 2 - 1
-    else:
-        lsb, min_code, max_code = 0.0, 0, 0
+    lsb, min_code, max_code = _adc_codes(config)
+    offsets = calibrated_offsets(config)
     return loop.DriveSettings(
         sample_period=float(config.sample_period),
         dc_link_voltage=float(config.dc_link_voltage),
@@ -661,6 +718,10 @@ def _drive_settings(config: DriveConfig) -> loop.DriveSettings:
         extra_logged=spec.extra_quantity is not None,
         double_update=config.pwm_update == "double",
         overmodulation=bool(config.overmodulation),
+        dead_time_compensation=bool(config.dead_time_compensation),
+        compensation_band=float(config.compensation_band),
+        offset_correction_a=float(offsets[0]),
+        offset_correction_b=float(offsets[1]),
     )
 
 

@@ -56,8 +56,10 @@ from imekf.frames import clarke, inverse_clarke
 from imekf.inverter.svm import (
     MAX_SWITCHED_SEGMENTS,
     average_voltage,
+    compensate_dead_time,
     duty_cycles,
     half_carrier_segments,
+    reconstructed_voltage,
     switched_segments,
 )
 from imekf.motor.model import electromagnetic_torque
@@ -68,6 +70,7 @@ INVERTER_AVERAGED = 0
 INVERTER_SWITCHED = 1
 FEED_COMMANDED = 0
 FEED_TRUE_AVERAGE = 1
+FEED_RECONSTRUCTED = 2
 
 
 class DriveSettings(NamedTuple):
@@ -84,7 +87,9 @@ class DriveSettings(NamedTuple):
     inverter : int
         :data:`INVERTER_AVERAGED` or :data:`INVERTER_SWITCHED`.
     estimator_voltage : int
-        :data:`FEED_COMMANDED` or :data:`FEED_TRUE_AVERAGE`.
+        :data:`FEED_COMMANDED`, :data:`FEED_TRUE_AVERAGE` or :data:`FEED_RECONSTRUCTED`
+        (:func:`imekf.inverter.svm.reconstructed_voltage` from the duty cycles, the DC
+        link, the dead time and the measured currents' signs).
     sensorless : bool
         The controller uses the estimate (True) or the plant's true flux and speed.
     discretization : int
@@ -111,6 +116,15 @@ class DriveSettings(NamedTuple):
         per sample period (single update).
     overmodulation : bool
         Duty cycles from voltages up to the SVM hexagon (else the linear range).
+    dead_time_compensation : bool
+        Feed the dead time forward into the duty cycles from the signs of the currents
+        measured when the command was computed
+        (:func:`imekf.inverter.svm.compensate_dead_time`).
+    compensation_band : float
+        Linear zone of the current sign of the compensation and the reconstruction, A.
+    offset_correction_a, offset_correction_b : float
+        Offsets subtracted from the ADC readings of phases a and b (the standstill
+        calibration), A.
     """
 
     sample_period: float
@@ -131,6 +145,10 @@ class DriveSettings(NamedTuple):
     extra_logged: bool
     double_update: bool
     overmodulation: bool
+    dead_time_compensation: bool
+    compensation_band: float
+    offset_correction_a: float
+    offset_correction_b: float
 
 
 class References(NamedTuple):
@@ -155,7 +173,9 @@ M_U_NEXT_ALPHA = 0  # command computed at t_k-1, applied over [t_k, t_k+1), V
 M_U_NEXT_BETA = 1
 M_U_FILTER_ALPHA = 2  # voltage the estimator uses over [t_k-1, t_k), V
 M_U_FILTER_BETA = 3
-N_MEMORY = 4
+M_I_A = 4  # measured phase currents a, b when the command applied next was computed, A
+M_I_B = 5
+N_MEMORY = 6
 
 # Columns of the log (one row per sample instant t_k).
 L_CURRENT = 0  # true stator current alpha, beta (2), A
@@ -238,6 +258,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
     u_dc = drive.dc_link_voltage
     switched = drive.inverter == INVERTER_SWITCHED
     true_average = drive.estimator_voltage == FEED_TRUE_AVERAGE
+    reconstructed = drive.estimator_voltage == FEED_RECONSTRUCTED
     n_substeps = drive.substeps
     estimate = workspace.state
     P = workspace.covariance
@@ -255,9 +276,9 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         # 1. current sampling at t_k
         i_a, i_b, _ = inverse_clarke(x[0], x[1])
         s_a = adc_sample(i_a, noise[j, 0], drive.offset_a, drive.adc_lsb, drive.adc_min_code,
-                         drive.adc_max_code)
+                         drive.adc_max_code) - drive.offset_correction_a
         s_b = adc_sample(i_b, noise[j, 1], drive.offset_b, drive.adc_lsb, drive.adc_min_code,
-                         drive.adc_max_code)
+                         drive.adc_max_code) - drive.offset_correction_b
         y_alpha, y_beta = clarke(s_a, s_b, -s_a - s_b)
 
         # 2. estimator over [t_k-1, t_k)
@@ -305,6 +326,11 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         u_alpha = memory[M_U_NEXT_ALPHA]
         u_beta = memory[M_U_NEXT_BETA]
         d_a, d_b, d_c = duty_cycles(u_alpha, u_beta, u_dc, drive.overmodulation)
+        if drive.dead_time_compensation:
+            m_a = memory[M_I_A]
+            m_b = memory[M_I_B]
+            d_a, d_b, d_c = compensate_dead_time(d_a, d_b, d_c, m_a, m_b, -m_a - m_b,
+                                                 drive.dead_time, T, drive.compensation_band)
         if switched:
             i_a, i_b, i_c = inverse_clarke(x[0], x[1])
             if drive.double_update:
@@ -335,11 +361,17 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         if true_average:
             memory[M_U_FILTER_ALPHA] = avg_alpha
             memory[M_U_FILTER_BETA] = avg_beta
+        elif reconstructed:
+            memory[M_U_FILTER_ALPHA], memory[M_U_FILTER_BETA] = reconstructed_voltage(
+                d_a, d_b, d_c, s_a, s_b, -s_a - s_b, u_dc, drive.dead_time, T,
+                drive.compensation_band)
         else:
             memory[M_U_FILTER_ALPHA] = u_alpha
             memory[M_U_FILTER_BETA] = u_beta
         memory[M_U_NEXT_ALPHA] = out[O_U_ALPHA]
         memory[M_U_NEXT_BETA] = out[O_U_BETA]
+        memory[M_I_A] = s_a
+        memory[M_I_B] = s_b
 
         for m in range(5):
             if not math.isfinite(x[m]):
