@@ -44,3 +44,8 @@ def row(rms, tracking=0.0, angle=1.0, reference=1000.0, diverged=False):
 ])
 def test_verdict_known_answers(cell, expected):
     assert verdict(cell, RATED) == expected
+
+
+def test_a_tripped_run_fails_whatever_its_numbers():
+    tripped = {**row(1.0), "tripped": True}
+    assert verdict(row(1.0), RATED) == "ok" and verdict(tripped, RATED) == "failed"

@@ -184,16 +184,20 @@ def test_switched_inverter_stays_close_to_averaged(ramp_load_runs):
 ABSURD_EKF = EkfConfig(process_noise_speed_density=1e24)
 
 
+UNPROTECTED = DriveConfig(overcurrent_trip=0.0, overspeed_trip=0.0)
+"""The drive with its trips off (they would end these runs before the estimator fails)."""
+
+
 def test_divergence_raises_with_index_and_time(loaded_motor):
     with pytest.raises(DivergenceError, match="rows counted from 1") as info:
-        simulate_drive(loaded_motor, DriveConfig(ekf=ABSURD_EKF), 500.0, 0.0, 0.5)
+        simulate_drive(loaded_motor, UNPROTECTED.with_changes(ekf=ABSURD_EKF), 500.0, 0.0, 0.5)
     assert info.value.sample_index > 0
     assert info.value.time == pytest.approx(info.value.sample_index * T)
 
 
 def test_divergence_as_a_result(loaded_motor):
-    r = simulate_drive(loaded_motor, DriveConfig(ekf=ABSURD_EKF), 500.0, 0.0, 0.5,
-                       raise_on_divergence=False)
+    r = simulate_drive(loaded_motor, UNPROTECTED.with_changes(ekf=ABSURD_EKF), 500.0, 0.0,
+                       0.5, raise_on_divergence=False)
     assert r.diverged and r.diverged_at > 0
     assert len(r.time) == r.diverged_at
     assert f"row {r.diverged_at + 1} (rows counted from 1" in r.divergence_message
@@ -254,13 +258,19 @@ def test_runs_uncompiled():
 
 
 def test_runaway_of_a_badly_wrong_estimator_model_is_flagged(loaded_motor):
-    """Model Rs x5, Rr x0.2 of the real motor, half rated load: the motor runs away
-    (thousands of rpm, backwards) while the estimates look steady; the result says so."""
+    """Model Rs x5, Rr x0.2 of the real motor, half rated load: without its trips the
+    motor runs away (thousands of rpm, backwards) while the estimates look steady, and
+    the result says so; with them (the default) the drive trips on overspeed first."""
     m = loaded_motor
     model = m.with_changes(stator_resistance=5 * m.stator_resistance,
                            rotor_resistance=0.2 * m.rotor_resistance)
     reference = Profile.ramp(0.4, 1.0, 0.0, 1400.0)
-    bad = simulate_drive(m, DriveConfig(), reference, 0.5 * m.rated_torque, 1.5,
+    protected = simulate_drive(m, DriveConfig(), reference, 0.5 * m.rated_torque, 1.5,
+                               model_motor=model, raise_on_divergence=False)
+    assert protected.tripped and protected.verdict == "tripped" and protected.failed_reference
+    assert "overspeed" in protected.fault and "rows counted from 1" in protected.fault
+    assert np.abs(protected.speed_rpm).max() < 300.0
+    bad = simulate_drive(m, UNPROTECTED, reference, 0.5 * m.rated_torque, 1.5,
                          model_motor=model, raise_on_divergence=False)
     assert not bad.diverged
     assert np.abs(bad.speed_rpm).max() > 2 * 1400.0

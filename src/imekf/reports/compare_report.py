@@ -52,7 +52,8 @@ def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dic
     motor = scenario.motor
     rated_rpm = motor.rated.speed
     row = {"scenario": scenario.name, "estimator": estimator, "diverged": result.diverged,
-           "divergence_message": result.divergence_message or ""}
+           "divergence_message": result.divergence_message or result.fault or "",
+           "tripped": result.tripped}
     nan = float("nan")
     if len(result.time) < 10:
         row.update({key: nan for key, _, _ in COLUMNS[3:]})
@@ -106,11 +107,13 @@ def verdict(row: dict, rated_rpm: float) -> str:
     0.2 % of rated speed), the true speed within 1 % of the reference, and the flux angle error
     (RMS after magnetising) at most :data:`ANGLE_BIASED`; biased: within 5 % and
     :data:`ANGLE_FAILED`; failed: worse (the drive lost the speed, or the
-    orientation is wrong); diverged:
+    orientation is wrong, or a protection trip ended the run); diverged:
     a non-finite estimate or covariance stopped the run.
     """
     if row["diverged"]:
         return "diverged"
+    if row.get("tripped"):  # the drive's protection ended the run
+        return "failed"
     worst = max(row["speed_error_rms_rpm_steady"], abs(row["speed_tracking_error_rpm"]))
     angle = row["flux_angle_error_deg"]
     # at low speed an error is judged against the speed itself too: 10 % of the

@@ -81,6 +81,14 @@ def default_field_weakening_gain(motor: MotorParameters) -> float:
 CURRENT_LIMIT_FACTOR = 1.5
 """Current limit = this x rated peak current (the usual 150 % overload of an
 inverter rating)."""
+OVERCURRENT_TRIP_FACTOR = 2.2
+"""Overcurrent trip = this x rated peak current (a measured phase current above it ends
+the run with a named fault): above the 1.5 x current limit and its transients, below
+the 2.5 x range of the ADC that must see it (drives trip at about 2 to 2.5 x rated)."""
+OVERSPEED_TRIP_FACTOR = 1.25
+"""Overspeed trip = this x the larger of rated speed and the run's largest speed
+reference, applied to the controller's output frequency (all a sensorless drive knows
+of its speed; slip included): drives set it 10 to 50 % above the top speed."""
 DEFAULT_FLUX_MARGIN = 0.95
 """Flux reference = this x the no-load rotor flux at rated voltage and frequency.
 5 % below rated flux leaves voltage room for the current controllers: at
@@ -198,6 +206,15 @@ class DriveConfig:
         Current-sensor offset calibration at power-up: this many ADC samples of each
         phase with the inverter off (zero current) are averaged before t = 0 and the
         mean is subtracted from every reading, as drives do. 0 (default): none.
+    overcurrent_trip : float or None
+        Protection: a measured phase current above this, A peak, ends the run with a
+        named fault (:attr:`DriveResult.fault`). None: :data:`OVERCURRENT_TRIP_FACTOR` x
+        rated peak current (off for a motor without a nameplate); 0: off.
+    overspeed_trip : float or None
+        Protection: an output (synchronous) frequency of the controller above this
+        speed, mechanical rpm, ends the run with a named fault. None:
+        :data:`OVERSPEED_TRIP_FACTOR` x the larger of rated speed and the run's largest
+        speed reference; 0: off.
     current_noise : float
         Std of the current-sensor noise on each measured phase, A
         (:data:`DEFAULT_CURRENT_NOISE`); zero allowed.
@@ -298,6 +315,8 @@ class DriveConfig:
     dead_time_compensation: bool = False
     compensation_band: float = DEFAULT_COMPENSATION_BAND
     offset_calibration_samples: int = 0
+    overcurrent_trip: float | None = None
+    overspeed_trip: float | None = None
     torque_limit: float | None = None
     torque_limited: bool = True
     breakdown_factor: float = DEFAULT_BREAKDOWN_FACTOR
@@ -359,6 +378,10 @@ class DriveConfig:
         check_number("drive", "compensation_band", self.compensation_band, allow_zero=True)
         check_integer("drive", "offset_calibration_samples", self.offset_calibration_samples,
                       minimum=0, maximum=10_000_000)
+        check_number("drive", "overcurrent_trip", self.overcurrent_trip, allow_zero=True,
+                     allow_none=True)
+        check_number("drive", "overspeed_trip", self.overspeed_trip, allow_zero=True,
+                     allow_none=True)
         if self.dead_time_compensation and (self.inverter != "switched"
                                             or self.pwm_update != "single"):
             raise ParameterError(
@@ -422,7 +445,8 @@ class DriveConfig:
                     f"drive's defaults come: give drive.{', drive.'.join(missing)} "
                     "(or add a [motor.rated] table to the motor file)"
                 )
-            return replace(self, ekf=ekf)
+            return replace(self, ekf=ekf, overcurrent_trip=(
+                0.0 if self.overcurrent_trip is None else self.overcurrent_trip))
         peak_current = math.sqrt(2.0) * motor.rated.current
         return replace(
             self,
@@ -440,6 +464,8 @@ class DriveConfig:
             field_weakening_gain=(default_field_weakening_gain(motor)
                                   if self.field_weakening_gain is None
                                   else self.field_weakening_gain),
+            overcurrent_trip=(OVERCURRENT_TRIP_FACTOR * peak_current
+                              if self.overcurrent_trip is None else self.overcurrent_trip),
         )
 
     @property
@@ -516,6 +542,9 @@ class DriveResult:
         the arrays then hold the rows before it.
     divergence_message : str or None
         What failed, with the index and time.
+    fault : str or None
+        The protection trip that ended the run (overcurrent, overspeed), with the row
+        and time; the arrays then hold the rows before it. None: no trip.
     """
 
     time: np.ndarray
@@ -543,6 +572,7 @@ class DriveResult:
     pole_pairs: int = 2
     diverged_at: int | None = None
     divergence_message: str | None = None
+    fault: str | None = None
 
     @property
     def diverged(self) -> bool:
@@ -585,6 +615,11 @@ class DriveResult:
         return float(np.mean(error))
 
     @property
+    def tripped(self) -> bool:
+        """True when the drive's protection ended the run (:attr:`fault` says why)."""
+        return self.fault is not None
+
+    @property
     def failed_reference(self) -> bool:
         """True when the run ran away (:attr:`runaway`) or ended far from its reference.
 
@@ -594,7 +629,8 @@ class DriveResult:
         200 rpm): a motor stalled or driven backwards by
         its load. The shipped scenarios end within 90 rpm of their reference.
         """
-        return self.runaway or self.final_speed_error_rpm > self._tracking_limit_rpm
+        return (self.tripped or self.runaway
+                or self.final_speed_error_rpm > self._tracking_limit_rpm)
 
     @property
     def _tracking_limit_rpm(self) -> float:
@@ -602,7 +638,9 @@ class DriveResult:
 
     @property
     def verdict(self) -> str:
-        """"ok", "diverged" (stopped early), "runaway" or "failed-reference"."""
+        """"ok", "diverged" (stopped early), "tripped", "runaway" or "failed-reference"."""
+        if self.tripped:
+            return "tripped"
         if self.runaway:
             return "runaway"
         if self.failed_reference:
@@ -612,6 +650,8 @@ class DriveResult:
     @property
     def runaway_message(self) -> str | None:
         """What failed the reference, where and when (rows counted from 1), or None."""
+        if self.tripped:
+            return f"{self.fault}; the estimator's motor model is likely off"
         if self.runaway:
             index = int(np.argmax(np.abs(self.speed_rpm) > self.runaway_limit_rpm))
             peak = float(np.nanmax(np.abs(self.speed_rpm)))
@@ -695,7 +735,8 @@ def _adc_codes(config: DriveConfig) -> tuple[float, float, float]:
     return 2.0 * config.adc_full_scale / codes, float(-codes // 2), float(codes // 2 - 1)
 
 
-def _drive_settings(config: DriveConfig) -> loop.DriveSettings:
+def _drive_settings(config: DriveConfig, overspeed_trip: float = 0.0) -> loop.DriveSettings:
+    """The loop's settings of a resolved config; ``overspeed_trip`` in electrical rad/s."""
     spec = estimator_spec(config.estimator)
     lsb, min_code, max_code = _adc_codes(config)
     offsets = calibrated_offsets(config)
@@ -722,6 +763,8 @@ def _drive_settings(config: DriveConfig) -> loop.DriveSettings:
         compensation_band=float(config.compensation_band),
         offset_correction_a=float(offsets[0]),
         offset_correction_b=float(offsets[1]),
+        overcurrent_trip=float(config.overcurrent_trip or 0.0),
+        overspeed_trip=float(overspeed_trip),
     )
 
 
@@ -800,7 +843,7 @@ def simulate_drive(
         voltage_utilisation=config.voltage_utilisation,
         overmodulation=config.overmodulation,
     )
-    drive = _drive_settings(config)
+    drive = _drive_settings(config, _overspeed_trip(config, model_motor, speed_profile))
     speed_times = speed_profile.times_array
     speed_values = model_motor.electrical_from_rpm(speed_profile.values_array)
     load_times = load_profile.times_array
@@ -840,7 +883,16 @@ def simulate_drive(
     diverged_at = None
     message = None
     rows = n
-    if status != OK:
+    fault = None
+    if status in (loop.TRIP_OVERCURRENT, loop.TRIP_OVERSPEED):
+        rows = int(index)
+        what = (f"overcurrent: a measured phase current above {config.overcurrent_trip:.3g} A"
+                if status == loop.TRIP_OVERCURRENT else
+                f"overspeed: the output frequency above "
+                f"{model_motor.rpm_from_electrical(drive.overspeed_trip):.0f} rpm")
+        fault = (f"the drive tripped at row {index + 1} (rows counted from 1; "
+                 f"t = {index * T:.6g} s) on {what}")
+    elif status != OK:
         diverged_at = int(index)
         rows = diverged_at
         what = ("the plant state is not finite" if status == loop.PLANT_NOT_FINITE
@@ -849,7 +901,18 @@ def simulate_drive(
                    f"t = {index * T:.6g} s): {what}")
         if raise_on_divergence:
             raise DivergenceError(message, sample_index=diverged_at, time=index * T)
-    return _result(log[:rows], T, plant_motor, config, diverged_at, message)
+    result = _result(log[:rows], T, plant_motor, config, diverged_at, message)
+    return replace(result, fault=fault) if fault else result
+
+
+def _overspeed_trip(config: DriveConfig, motor: MotorParameters, speed: Profile) -> float:
+    """The overspeed trip of a run, electrical rad/s (0: off)."""
+    if config.overspeed_trip is not None:
+        return float(motor.electrical_from_rpm(config.overspeed_trip))
+    top = float(np.max(np.abs(speed.values_array))) if len(speed.values_array) else 0.0
+    if motor.has_nameplate:
+        top = max(top, motor.rated.speed)
+    return float(motor.electrical_from_rpm(OVERSPEED_TRIP_FACTOR * top)) if top > 0 else 0.0
 
 
 def _result(log: np.ndarray, T: float, motor: MotorParameters, config: DriveConfig,

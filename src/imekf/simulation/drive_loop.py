@@ -44,6 +44,7 @@ from imekf.control.foc import (
     O_I_Q,
     O_I_Q_REF,
     O_SPEED_REF,
+    O_SYNCHRONOUS_SPEED,
     O_TORQUE_REF,
     O_U_ALPHA,
     O_U_BETA,
@@ -125,6 +126,11 @@ class DriveSettings(NamedTuple):
     offset_correction_a, offset_correction_b : float
         Offsets subtracted from the ADC readings of phases a and b (the standstill
         calibration), A.
+    overcurrent_trip : float
+        Trip when a measured phase current exceeds this magnitude, A (0: off).
+    overspeed_trip : float
+        Trip when the controller's output (synchronous) frequency exceeds this
+        magnitude, electrical rad/s (0: off): what a sensorless drive knows of its speed.
     """
 
     sample_period: float
@@ -149,6 +155,8 @@ class DriveSettings(NamedTuple):
     compensation_band: float
     offset_correction_a: float
     offset_correction_b: float
+    overcurrent_trip: float
+    overspeed_trip: float
 
 
 class References(NamedTuple):
@@ -198,6 +206,10 @@ N_LOG = 31
 
 PLANT_NOT_FINITE = 101
 """Status returned when the plant state stops being finite (estimator codes are below 100)."""
+TRIP_OVERCURRENT = 102
+"""The drive tripped: a measured phase current above :attr:`DriveSettings.overcurrent_trip`."""
+TRIP_OVERSPEED = 103
+"""The drive tripped: its output frequency above :attr:`DriveSettings.overspeed_trip`."""
 
 
 @njit(cache=True)
@@ -251,7 +263,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
     -------
     (int, int)
         (status, index): (0, -1) when all periods ran; otherwise the estimator
-        status code (or :data:`PLANT_NOT_FINITE`) and the period where it
+        status code (or :data:`PLANT_NOT_FINITE`, a trip code) and the period where it
         failed (log rows from it on are not valid).
     """
     T = drive.sample_period
@@ -280,6 +292,9 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         s_b = adc_sample(i_b, noise[j, 1], drive.offset_b, drive.adc_lsb, drive.adc_min_code,
                          drive.adc_max_code) - drive.offset_correction_b
         y_alpha, y_beta = clarke(s_a, s_b, -s_a - s_b)
+        if drive.overcurrent_trip > 0.0 and max(abs(s_a), abs(s_b), abs(s_a + s_b)) \
+                > drive.overcurrent_trip:
+            return TRIP_OVERCURRENT, k
 
         # 2. estimator over [t_k-1, t_k)
         if k > 0:
@@ -297,6 +312,9 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         else:
             foc_step(t, T, speed_ref, speed_slope, y_alpha, y_beta, x[2], x[3], x[4],
                      model_params, controller, control_state, out)
+
+        if drive.overspeed_trip > 0.0 and abs(out[O_SYNCHRONOUS_SPEED]) > drive.overspeed_trip:
+            return TRIP_OVERSPEED, k
 
         row = log[k]
         for m in range(2):

@@ -307,6 +307,9 @@ def run_page(columns: Mapping[str, np.ndarray], document: Mapping, folder: Path 
         body.append(f'<p class="banner">The run stopped early: '
                     f'{doc.escape(document.get("divergence_message"))}. The traces hold the '
                     f"run up to there.</p>")
+    if document.get("fault"):
+        body.append(f'<p class="banner">{doc.escape(document["fault"])}. The traces hold the '
+                    f"run up to there.</p>")
     rows, colours = metrics_rows(document)
     body += ["<h2>Metrics</h2>", _assessment_html(document),
              doc.table(["metric", "key", "value", "unit", "threshold", "verdict"], rows,
