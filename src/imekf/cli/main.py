@@ -88,6 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
     from imekf.cli import sweep_command
 
     sweep_command.register(sub)
+    from imekf.cli import tune_command
+
+    tune_command.register(sub)
     return parser
 
 

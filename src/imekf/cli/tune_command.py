@@ -1,0 +1,226 @@
+"""``imekf tune``: Q, R and P0 of the EKF found from a log with measured speed, validated
+on the part of the log the search did not see. The engine is imported only when the
+command runs."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from imekf.errors import ImekfError
+
+
+class GenerationProgress:
+    """Progress of the search on stderr: live on a terminal, a line per 10 % otherwise."""
+
+    def __init__(self, generations: int, base_value: float | None = None, stream=None):
+        self.generations = max(generations, 1)
+        self.stream = sys.stderr if stream is None else stream
+        self.live = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self._last_decile = -1
+
+    def __call__(self, row: dict) -> None:
+        share = row["generation"] / self.generations
+        text = (f"tune: generation {row['generation']}/{self.generations} "
+                f"({row['evaluations']} evaluations, {row['elapsed_s']:.1f} s), "
+                f"best {row['best_so_far']:.5g}")
+        if self.live:
+            end = "\n" if row["generation"] >= self.generations else ""
+            self.stream.write(f"\r{text}{end}")
+            self.stream.flush()
+        elif int(10 * share) > self._last_decile:
+            self._last_decile = int(10 * share)
+            self.stream.write(text + "\n")
+            self.stream.flush()
+
+
+def _weights(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected W_RMS,W_MAX (two numbers), got {text!r}"
+                                         ) from None
+    if len(values) != 2:
+        raise argparse.ArgumentTypeError(f"expected W_RMS,W_MAX (two numbers), got {text!r}")
+    return values
+
+
+def _file_input(ref) -> str | None:
+    return str(ref) if ref is not None and Path(str(ref)).exists() else None
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from imekf.estimators.config_file import read_ekf_config
+    from imekf.estimators.ekf import EkfConfig
+    from imekf.io.logs import read_log
+    from imekf.io.output_paths import Outputs
+    from imekf.motor.motor_file import load_motor
+    from imekf.reports.tune_report import validation_text
+    from imekf.tune import LogSource, Objective, check_search, tune_log
+    from imekf.tune.output import OUTPUT_FILES, write_outputs
+
+    if args.scenarios is not None:
+        raise ImekfError("--scenarios is not available yet: tune on a log (--log FILE "
+                         "--motor M)")
+    if args.log is None or args.motor is None:
+        raise ImekfError("give --log FILE and --motor M (the log needs a speed_rpm column)")
+    # everything that can be refused is refused before the work starts
+    objective = Objective(args.objective, args.weights)
+    check_search(args.budget, args.population, args.time_limit, args.seed)
+    log_name = Path(args.log).stem.removesuffix(".csv")
+    out = Path(args.out or f"imekf-tune-{log_name}")
+    Outputs([args.log, _file_input(args.motor), args.config]).folder(out, "--out",
+                                                                   OUTPUT_FILES)
+    motor = load_motor(args.motor)
+    base = read_ekf_config(args.config) if args.config else EkfConfig()
+    log = read_log(args.log, sample_period=base.sample_period, time_unit=args.time_unit,
+                   voltage_timing=args.voltage_timing)
+    if log.measured_speed_rpm is None:
+        raise ImekfError(f"{args.log}: no speed_rpm column: imekf tune --log needs the "
+                         "measured speed (mechanical rpm) to score the filter against")
+    base = base.at_sample_period(log.sample_period, f"the log {args.log}")
+    source = LogSource(motor, log.stator_voltage, log.stator_current, log.measured_speed_rpm,
+                       log.sample_period, tune_fraction=args.tune_fraction,
+                       source=log.source or str(args.log))
+    generations = args.budget // args.population
+    print(f"tune: log {source.source} ({source.n_rows} rows at "
+          f"{log.sample_period * 1e6:.4g} us), motor {motor.name}; tuning on the first "
+          f"{100 * args.tune_fraction:.0f} % ({source.split} rows), validating on the rest")
+    print(f"objective {objective.describe()}; CMA-ES, population {args.population}, "
+          f"budget {args.budget} ({generations} generations), seed {args.seed}"
+          + (f", time limit {args.time_limit:g} s" if args.time_limit else ""))
+    started = time.perf_counter()
+    progress = GenerationProgress(generations) if args.progress else None
+    outcome = tune_log(source, objective, base=base, budget=args.budget,
+                       population=args.population, time_limit=args.time_limit,
+                       seed=args.seed, progress=progress)
+    run = outcome.run
+    if progress is not None and progress.live:
+        sys.stderr.write("\n")
+    if run.stopped_early:
+        print(f"\nstopped early (interrupted) after {len(run.history)} generations: "
+              "writing the best settings found so far", file=sys.stderr)
+    note = {"budget": "the evaluation budget was used",
+            "time-limit": f"the time limit of {args.time_limit} s was reached",
+            "interrupted": "STOPPED EARLY (interrupted): the best found so far"}.get(
+                run.stop_reason, f"CMA-ES stopped: {run.stop_reason}")
+    improved = ("" if run.improved else
+                "; no candidate beat the defaults on the tuning part, the defaults are kept")
+    header = (f"imekf tune: EKF settings tuned on the first {100 * args.tune_fraction:.0f} % "
+              f"of {source.source} (motor {motor.name})\n"
+              f"objective {objective.describe()}: defaults {run.base_value:.6g}, tuned "
+              f"{run.best_value:.6g} on the tuning part\n"
+              f"{run.evaluations} evaluations in {len(run.history)} generations, seed "
+              f"{args.seed}; {note}{improved}\n"
+              f"validation: see validation.csv beside this file")
+    summary = {
+        "log": source.source, "motor": motor.name, "rows": source.n_rows,
+        "sample_period_s": log.sample_period, "tune_fraction": args.tune_fraction,
+        "objective": objective.name, "objective_weights": list(objective.weights),
+        "optimizer": "CMA-ES (cma)", "population": args.population, "budget": args.budget,
+        "seed": args.seed, "time_limit_s": args.time_limit, "stop_reason": run.stop_reason,
+        "stopped_early": run.stopped_early, "evaluations": run.evaluations,
+        "generations": len(run.history), "search_wall_s": run.wall_seconds,
+        "objective_default": run.base_value, "objective_tuned": run.best_value,
+        "improved": run.improved,
+        "tuned": {name: {"value": value, "unit": unit} for (name, value), unit in zip(
+            outcome.per_second.items(), [outcome.space_units[n] for n in outcome.per_second],
+            strict=True)},
+        "box_decades": {"noise": outcome.space.decades_noise, "p0": outcome.space.decades_p0},
+        "validation": outcome.validation,
+    }
+    paths = write_outputs(out, config=outcome.tuned_config, header=header,
+                          per_second=outcome.per_second, validation=outcome.validation,
+                          history=run.history, base_value=run.base_value,
+                          objective_label=f"{objective.name} on the tuning part (rpm)",
+                          summary=summary,
+                          title=f"imekf tune: {source.source}, {objective.name}")
+    print(f"\n{note}; {run.evaluations} evaluations in {run.wall_seconds:.1f} s"
+          f" (whole command {time.perf_counter() - started:.1f} s so far)")
+    print(f"objective on the tuning part: defaults {run.base_value:.5g}, tuned "
+          f"{run.best_value:.5g}{improved}")
+    print("tuned (Q per second): " + ", ".join(
+        f"{k} {v:.4g} {outcome.space_units[k]}" for k, v in outcome.per_second.items()))
+    print("\n" + validation_text(outcome.validation))
+    print(f"\nEKF settings: {paths['ekf.toml']} (imekf estimate --config)")
+    print(f"table: {paths['validation.csv']}; convergence: {paths['convergence.png']}; "
+          f"history: {paths['history.csv']}; summary: {paths['summary.json']}")
+    return 130 if run.stopped_early else 0
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _fraction(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {value}")
+    return value
+
+
+def _seconds(text: str) -> float:
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text!r}")
+    return value
+
+
+def register(sub) -> None:
+    """Add the ``tune`` parser to ``sub`` (an argparse sub-parsers action)."""
+    from imekf.tune.objective import OBJECTIVES
+
+    p = sub.add_parser(
+        "tune",
+        help="find the EKF's Q, R and P0 from a log with measured speed (CMA-ES), validated",
+        description="Tune the EKF's diagonal Q (per second), R and P0 on the first part of a "
+                    "log with measured speed (CMA-ES, a generation of candidates as one batch "
+                    "of filters on all cores), then score the defaults and the tuned settings "
+                    "on the held-out rest; write an EKF TOML, the validation table and a "
+                    "convergence plot. Ctrl-C keeps the best found so far.",
+    )
+    p.add_argument("--log", metavar="FILE", help="log (.csv, .csv.gz, .parquet) with a "
+                                                 "speed_rpm column")
+    p.add_argument("--motor", metavar="M", help="motor preset name or .toml file")
+    p.add_argument("--scenarios", metavar="A,B,...", help="(not available yet)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default imekf-tune-LOG)")
+    p.add_argument("--config", metavar="EKF.toml",
+                   help="settings to start from and compare with (default: the defaults)")
+    p.add_argument("--objective", default="speed_rms", choices=list(OBJECTIVES),
+                   help="what is minimised (default speed_rms)")
+    p.add_argument("--weights", type=_weights, default=(1.0, 0.1), metavar="W_RMS,W_MAX",
+                   help="weights of the weighted objective (default 1,0.1)")
+    p.add_argument("--budget", type=_positive, default=1600, metavar="N",
+                   help="most candidates to score (default 1600 = 50 generations of 32)")
+    p.add_argument("--population", type=_positive, default=32, metavar="N",
+                   help="candidates per generation (default 32)")
+    p.add_argument("--time-limit", type=_seconds, metavar="S",
+                   help="stop the search after about S seconds")
+    p.add_argument("--seed", type=_positive, default=1, help="seed of the search (default 1)")
+    p.add_argument("--tune-fraction", type=_fraction, default=0.7, metavar="F",
+                   help="share of the log tuned on, from its start (default 0.7)")
+    p.add_argument("--time-unit", choices=["auto", "s", "ms", "us", "ns"], default="auto",
+                   help="unit of the log's t column (default: recognised)")
+    p.add_argument("--voltage-timing", choices=["applied-from", "applied-until"],
+                   default="applied-from",
+                   help="row k's voltage applied from t_k (default) or up to t_k")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="do not print progress")
+    p.set_defaults(handler=_cmd_tune)

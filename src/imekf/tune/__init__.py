@@ -1,0 +1,116 @@
+"""``imekf tune``: Q, R and P0 found from data, validated on data the search did not see.
+
+Source of truth: a log with measured speed (:class:`~imekf.tune.log_source.LogSource`).
+The first part (70 % by default) scores the candidates, a generation as one batch
+of filters; the rest is held out and scores the defaults and the tuned settings
+side by side (:func:`tune_log`). See docs/tune.md.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from imekf.estimators.ekf import EkfConfig
+from imekf.tune.log_source import DEFAULT_SKIP_FRACTION, DEFAULT_TUNE_FRACTION, LogSource
+from imekf.tune.objective import DEFAULT_WEIGHTS, DIVERGENCE_PENALTY_RPM, OBJECTIVES, Objective
+from imekf.tune.optimize import (
+    DEFAULT_BUDGET,
+    DEFAULT_POPULATION,
+    DEFAULT_SEED,
+    DEFAULT_SIGMA_DECADES,
+    TuneRun,
+    check_search,
+    search,
+)
+from imekf.tune.space import COORDINATES, UNITS, SearchSpace
+
+__all__ = [
+    "COORDINATES", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_SEED",
+    "DEFAULT_SIGMA_DECADES", "DEFAULT_SKIP_FRACTION", "DEFAULT_TUNE_FRACTION",
+    "DEFAULT_WEIGHTS", "DIVERGENCE_PENALTY_RPM", "OBJECTIVES", "UNITS", "LogSource",
+    "Objective", "SearchSpace", "TuneOutcome", "TuneRun", "check_search", "search", "tune_log",
+]
+
+
+@dataclass(frozen=True)
+class TuneOutcome:
+    """A finished (or interrupted) tuning with its validation.
+
+    Attributes
+    ----------
+    run : TuneRun
+        The search (history, best candidate, why it stopped).
+    space : SearchSpace
+        The box the candidates came from.
+    objective : Objective
+    default_config, tuned_config : EkfConfig
+        The settings compared (per-step Q at the log's sample period).
+    validation : list of dict
+        Rows of the validation table: ``setting`` (default / tuned) x ``part``
+        (tuning / validation), with speed errors, mean NIS and log-likelihood.
+    """
+
+    run: TuneRun
+    space: SearchSpace
+    objective: Objective
+    default_config: EkfConfig
+    tuned_config: EkfConfig
+    validation: list[dict] = field(repr=False)
+
+    def row(self, setting: str, part: str = "validation") -> dict:
+        """One row of the validation table."""
+        return next(r for r in self.validation if r["setting"] == setting and r["part"] == part)
+
+    @property
+    def space_units(self) -> dict[str, str]:
+        """Unit of each tuned coordinate."""
+        return dict(UNITS)
+
+    @property
+    def per_second(self) -> dict[str, float]:
+        """The tuned values in the tuned units (Q per second)."""
+        return dict(zip(COORDINATES, self.space.values(self.run.best_offsets), strict=True))
+
+
+def tune_log(source: LogSource, objective: Objective | None = None, *,
+             base: EkfConfig | None = None, budget: int = DEFAULT_BUDGET,
+             population: int = DEFAULT_POPULATION, time_limit: float | None = None,
+             seed: int = DEFAULT_SEED, sigma: float = DEFAULT_SIGMA_DECADES,
+             progress: Callable[[dict], None] | None = None, **box) -> TuneOutcome:
+    """Tune Q, R and P0 on the first part of a log, validate on the rest.
+
+    Parameters
+    ----------
+    source : LogSource
+        The log, the filter's motor and the split.
+    objective : Objective, optional
+        Default: speed RMS.
+    base : EkfConfig, optional
+        The settings the search starts from and the tuned ones are compared with
+        (default :class:`EkfConfig`).
+    budget, population, time_limit, seed, sigma, progress
+        As :func:`~imekf.tune.optimize.search`.
+    **box
+        ``decades_noise``, ``decades_p0`` of :class:`SearchSpace`.
+
+    Returns
+    -------
+    TuneOutcome
+    """
+    objective = Objective() if objective is None else objective
+    space = source.space(base, **box)
+    run = search(lambda x: source.score(x, space, objective), space, budget=budget,
+                 population=population, time_limit=time_limit, seed=seed, sigma=sigma,
+                 progress=progress)
+    default_config = space.config(np.zeros(space.dimension))
+    tuned_config = space.config(run.best_offsets)
+    rows = []
+    for setting, config in (("default", default_config), ("tuned", tuned_config)):
+        for row in source.evaluate(config, objective):
+            rows.append({"setting": setting, **row})
+    return TuneOutcome(run=run, space=space, objective=objective,
+                       default_config=default_config, tuned_config=tuned_config,
+                       validation=rows)

@@ -1,0 +1,80 @@
+"""The output folder of ``imekf tune``: written together, at the end, each file atomically."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from imekf.estimators.ekf import EkfConfig
+from imekf.io.atomic import atomic_write_text
+from imekf.io.tables import write_table
+from imekf.reports.tune_report import VALIDATION_COLUMNS, plot_convergence
+from imekf.tune.space import COORDINATES, UNITS
+
+#: The files ``imekf tune`` writes in its folder.
+OUTPUT_FILES = ("ekf.toml", "validation.csv", "history.csv", "convergence.png",
+                "summary.json")
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"cannot write {value!r} to an EKF file")
+    return repr(value)
+
+
+def ekf_toml(config: EkfConfig, header: str, per_second: dict[str, float]) -> str:
+    """An EKF configuration file (one ``[ekf]`` table) that ``imekf estimate --config``
+    and a scenario's ``[ekf]`` table accept, with the tuned per-second values as comments."""
+    period = config.resolved_sample_period
+    lines = [f"# {line}" if line else "#" for line in header.splitlines()]
+    lines += [
+        "# Q below is per step at sample_period (the EKF's convention); the tuned",
+        "# spectral densities (per second) are Q_step / sample_period:",
+    ]
+    lines += [f"#   {name} = {per_second[name]:.6g} {UNITS[name]}"
+              for name in COORDINATES if name.startswith("q_")]
+    lines += [
+        "", "[ekf]",
+        f"sample_period = {_toml_value(period)}  # s",
+        f"discretization = {_toml_value(config.discretization)}",
+        f"process_noise_current = {_toml_value(config.process_noise_current)}  # A^2 per step",
+        f"process_noise_flux = {_toml_value(config.process_noise_flux)}  # Wb^2 per step",
+        f"process_noise_speed = {_toml_value(config.process_noise_speed)}  "
+        "# (electrical rad/s)^2 per step",
+        f"measurement_noise = {_toml_value(config.measurement_noise)}  # A^2",
+        f"initial_covariance = {_toml_value(config.initial_covariance)}  "
+        "# A^2, A^2, Wb^2, Wb^2, (rad/s)^2",
+        f"initial_state = {_toml_value(config.initial_state)}  # A, A, Wb, Wb, rad/s",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write_outputs(folder: str | Path, *, config: EkfConfig, header: str,
+                  per_second: dict[str, float], validation: list[dict], history: list[dict],
+                  base_value: float, objective_label: str, summary: dict,
+                  title: str = "") -> dict[str, Path]:
+    """Write the tuning's files in ``folder`` (created if missing); return their paths.
+
+    The validation table is written first and the EKF file last, so that a folder
+    holding an ``ekf.toml`` from this run always holds its validation table too.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = {name: folder / name for name in OUTPUT_FILES}
+    names = [name for name, _ in VALIDATION_COLUMNS]
+    write_table(paths["validation.csv"],
+                {name: [row.get(name, float("nan") if name not in ("setting", "part", "status")
+                                else "") for row in validation] for name in names})
+    keys = ["generation", "evaluations", "elapsed_s", "best", "median", "best_so_far", "sigma"]
+    write_table(paths["history.csv"], {k: [float(r[k]) for r in history] for k in keys})
+    plot_convergence(history, base_value, paths["convergence.png"], objective_label, title)
+    atomic_write_text(paths["summary.json"],
+                      json.dumps(summary, indent=2, default=float) + "\n")
+    atomic_write_text(paths["ekf.toml"], ekf_toml(config, header, per_second))
+    return paths
