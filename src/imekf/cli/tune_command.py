@@ -96,7 +96,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     progress = GenerationProgress(generations) if args.progress else None
     outcome = tune_log(source, objective, base=base, budget=args.budget,
                        population=args.population, time_limit=args.time_limit,
-                       seed=args.seed, progress=progress)
+                       seed=args.seed, progress=progress, nis_scaling=args.nis_scaling)
     run = outcome.run
     if progress is not None and progress.live:
         sys.stderr.write("\n")
@@ -115,6 +115,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
               f"{run.best_value:.6g} on the tuning part\n"
               f"{run.evaluations} evaluations in {len(run.history)} generations, seed "
               f"{args.seed}; {note}{improved}\n"
+              f"Q, R and P0 scaled together by {outcome.nis_scale:.6g} for a mean NIS of 2 "
+              "on the tuning part (same estimates)\n"
               f"validation: see validation.csv beside this file")
     summary = {
         "log": source.source, "motor": motor.name, "rows": source.n_rows,
@@ -125,7 +127,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         "stopped_early": run.stopped_early, "evaluations": run.evaluations,
         "generations": len(run.history), "search_wall_s": run.wall_seconds,
         "objective_default": run.base_value, "objective_tuned": run.best_value,
-        "improved": run.improved,
+        "improved": run.improved, "nis_scale": outcome.nis_scale,
         "tuned": {name: {"value": value, "unit": unit} for (name, value), unit in zip(
             outcome.per_second.items(), [outcome.space_units[n] for n in outcome.per_second],
             strict=True)},
@@ -142,6 +144,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
           f" (whole command {time.perf_counter() - started:.1f} s so far)")
     print(f"objective on the tuning part: defaults {run.base_value:.5g}, tuned "
           f"{run.best_value:.5g}{improved}")
+    if outcome.nis_scale != 1.0:
+        print(f"Q, R and P0 of the best candidate scaled together by {outcome.nis_scale:.4g} "
+              "(mean NIS 2 on the tuning part; the estimates do not change)")
     print("tuned (Q per second): " + ", ".join(
         f"{k} {v:.4g} {outcome.space_units[k]}" for k, v in outcome.per_second.items()))
     print("\n" + validation_text(outcome.validation))
@@ -221,6 +226,9 @@ def register(sub) -> None:
     p.add_argument("--voltage-timing", choices=["applied-from", "applied-until"],
                    default="applied-from",
                    help="row k's voltage applied from t_k (default) or up to t_k")
+    p.add_argument("--no-nis-scaling", dest="nis_scaling", action="store_false",
+                   help="write the best candidate as found (default: Q, R and P0 scaled "
+                        "together to a mean NIS of 2 on the tuning part; same estimates)")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
     p.set_defaults(handler=_cmd_tune)

@@ -31,7 +31,8 @@ __all__ = [
     "COORDINATES", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_SEED",
     "DEFAULT_SIGMA_DECADES", "DEFAULT_SKIP_FRACTION", "DEFAULT_TUNE_FRACTION",
     "DEFAULT_WEIGHTS", "DIVERGENCE_PENALTY_RPM", "OBJECTIVES", "UNITS", "LogSource",
-    "Objective", "SearchSpace", "TuneOutcome", "TuneRun", "check_search", "search", "tune_log",
+    "Objective", "SearchSpace", "TuneOutcome", "TuneRun", "check_search", "consistent_scale",
+    "scaled", "search", "tune_log",
 ]
 
 
@@ -51,6 +52,9 @@ class TuneOutcome:
     validation : list of dict
         Rows of the validation table: ``setting`` (default / tuned) x ``part``
         (tuning / validation), with speed errors, mean NIS and log-likelihood.
+    nis_scale : float
+        Factor Q, R and P0 of the best candidate were multiplied by together so that
+        the mean NIS on the tuning part is 2 (:func:`consistent_scale`); 1 if not scaled.
     """
 
     run: TuneRun
@@ -59,6 +63,7 @@ class TuneOutcome:
     default_config: EkfConfig
     tuned_config: EkfConfig
     validation: list[dict] = field(repr=False)
+    nis_scale: float = 1.0
 
     def row(self, setting: str, part: str = "validation") -> dict:
         """One row of the validation table."""
@@ -72,14 +77,47 @@ class TuneOutcome:
     @property
     def per_second(self) -> dict[str, float]:
         """The tuned values in the tuned units (Q per second)."""
-        return dict(zip(COORDINATES, self.space.values(self.run.best_offsets), strict=True))
+        values = self.space.values(self.run.best_offsets) * self.nis_scale
+        return dict(zip(COORDINATES, values, strict=True))
+
+
+def scaled(config: EkfConfig, factor: float) -> EkfConfig:
+    """``config`` with Q, R and P0 all multiplied by ``factor``.
+
+    The EKF's gain depends on Q, R and P0 only through their ratios: with all three
+    scaled by c, every predicted and updated covariance is scaled by c, the gain
+    P~ C^T (C P~ C^T + R)^-1 is unchanged and so are the estimates (to rounding);
+    the innovation covariance S scales by c, the NIS by 1/c.
+    """
+    return config.with_changes(
+        process_noise_current=config.process_noise_current * factor,
+        process_noise_flux=config.process_noise_flux * factor,
+        process_noise_speed=config.process_noise_speed * factor,
+        measurement_noise=config.measurement_noise * factor,
+        initial_covariance=tuple(v * factor for v in config.initial_covariance))
+
+
+def consistent_scale(source: LogSource, config: EkfConfig) -> float:
+    """The common factor of Q, R and P0 that puts the mean NIS on the tuning part at 2.
+
+    A speed objective cannot see the absolute size of Q, R and P0 (:func:`scaled`),
+    only their ratios; this fixes the size from the innovations, so that the written
+    filter is consistent (mean NIS = its 2 degrees of freedom) on the data it was
+    tuned on, with the same estimates.
+    """
+    from imekf.estimators.ekf import run_ekf
+
+    stop = source.split
+    result = run_ekf(source.motor, source.voltage[:stop], source.current[:stop], config)
+    return float(np.mean(result.nis[source.tuning_rows])) / 2.0
 
 
 def tune_log(source: LogSource, objective: Objective | None = None, *,
              base: EkfConfig | None = None, budget: int = DEFAULT_BUDGET,
              population: int = DEFAULT_POPULATION, time_limit: float | None = None,
              seed: int = DEFAULT_SEED, sigma: float = DEFAULT_SIGMA_DECADES,
-             progress: Callable[[dict], None] | None = None, **box) -> TuneOutcome:
+             progress: Callable[[dict], None] | None = None, nis_scaling: bool = True,
+             **box) -> TuneOutcome:
     """Tune Q, R and P0 on the first part of a log, validate on the rest.
 
     Parameters
@@ -93,6 +131,9 @@ def tune_log(source: LogSource, objective: Objective | None = None, *,
         (default :class:`EkfConfig`).
     budget, population, time_limit, seed, sigma, progress
         As :func:`~imekf.tune.optimize.search`.
+    nis_scaling : bool
+        Scale the best candidate's Q, R and P0 together so that the mean NIS on the
+        tuning part is 2 (:func:`consistent_scale`; the estimates do not change).
     **box
         ``decades_noise``, ``decades_p0`` of :class:`SearchSpace`.
 
@@ -107,10 +148,12 @@ def tune_log(source: LogSource, objective: Objective | None = None, *,
                  progress=progress)
     default_config = space.config(np.zeros(space.dimension))
     tuned_config = space.config(run.best_offsets)
+    factor = consistent_scale(source, tuned_config) if nis_scaling else 1.0
+    tuned_config = scaled(tuned_config, factor)
     rows = []
     for setting, config in (("default", default_config), ("tuned", tuned_config)):
         for row in source.evaluate(config, objective):
             rows.append({"setting": setting, **row})
     return TuneOutcome(run=run, space=space, objective=objective,
                        default_config=default_config, tuned_config=tuned_config,
-                       validation=rows)
+                       validation=rows, nis_scale=factor)

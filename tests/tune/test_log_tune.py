@@ -1,0 +1,68 @@
+"""Tuning on a closed-loop drive log: better than the defaults on data the search did not
+see, consistent after the NIS scaling, and the written file is the tuned filter."""
+
+import numpy as np
+import pytest
+
+from imekf.errors import InputDataError
+from imekf.estimators.config_file import read_ekf_config
+from imekf.estimators.ekf import EkfConfig, run_ekf
+from imekf.tune import LogSource, Objective, scaled, tune_log
+from imekf.tune.output import write_outputs
+
+
+def test_joint_scaling_keeps_the_estimates_and_scales_the_nis(log_source):
+    s = log_source
+    config = EkfConfig(sample_period=1e-4)
+    a = run_ekf(s.motor, s.voltage, s.current, config)
+    b = run_ekf(s.motor, s.voltage, s.current, scaled(config, 7.0))
+    assert np.allclose(b.speed_rpm, a.speed_rpm, rtol=0, atol=1e-7 * np.abs(a.speed_rpm).max())
+    assert np.allclose(b.nis, a.nis / 7.0, rtol=1e-6, atol=1e-12)
+
+
+def test_a_generation_scores_as_the_single_filters(log_source):
+    s = log_source
+    space = s.space()
+    offsets = np.random.default_rng(0).uniform(-1, 1, (8, 7))
+    values = s.score(offsets, space, Objective())
+    for k in (0, 5):
+        config = space.config(offsets[k])
+        result = run_ekf(s.motor, s.voltage[:s.split], s.current[:s.split], config)
+        rows = s.tuning_rows
+        error = result.speed_rpm[rows] - s.measured_speed_rpm[rows]
+        assert values[k] == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def outcome(log_source):
+    return tune_log(log_source, budget=16 * 12, population=16, seed=1)
+
+
+def test_tuned_beats_the_defaults_on_the_held_out_part(outcome):
+    run = outcome.run
+    assert run.improved and run.best_value < run.base_value
+    tuned, default = outcome.row("tuned"), outcome.row("default")
+    assert tuned["speed_rms_rpm"] < default["speed_rms_rpm"]
+    # the search's own numbers agree with a plain run of the written settings
+    assert outcome.row("tuned", "tuning")["objective"] == pytest.approx(run.best_value,
+                                                                        rel=1e-6)
+    # consistent on the tuning part after the scaling, and not far off on the held-out part
+    assert outcome.row("tuned", "tuning")["mean_nis"] == pytest.approx(2.0, rel=1e-6)
+    assert 1.0 < tuned["mean_nis"] < 4.0
+
+
+def test_written_file_is_the_tuned_filter(outcome, tmp_path):
+    paths = write_outputs(tmp_path / "out", config=outcome.tuned_config, header="test",
+                          per_second=outcome.per_second, validation=outcome.validation,
+                          history=outcome.run.history, base_value=outcome.run.base_value,
+                          objective_label="speed_rms", summary={"ok": True})
+    assert read_ekf_config(paths["ekf.toml"]) == outcome.tuned_config
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == sorted(
+        ["ekf.toml", "validation.csv", "history.csv", "convergence.png", "summary.json"])
+
+
+def test_too_short_a_log_is_refused(log_source):
+    s = log_source
+    with pytest.raises(InputDataError, match="too few"):
+        LogSource(s.motor, s.voltage[:200], s.current[:200], s.measured_speed_rpm[:200], 1e-4,
+                  source="short.csv")
