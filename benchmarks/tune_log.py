@@ -6,7 +6,7 @@ rated load on and off, down to 500 rpm. The log holds what a DSP would: the
 applied alpha-beta voltage, the ADC currents and the (true) speed as an encoder
 would give it.
 
-    python benchmarks/tune_log.py OUT.csv [DURATION_S]   # default 4 s = 40,000 rows
+    python benchmarks/tune_log.py OUT.csv [DURATION_S [SEED]]  # default 4 s = 40,000 rows, seed 3
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ def drive_log(duration: float = 4.0, seed: int = 3) -> dict[str, np.ndarray]:
 if __name__ == "__main__":
     out = sys.argv[1] if len(sys.argv) > 1 else "tune-log.csv"
     duration = float(sys.argv[2]) if len(sys.argv) > 2 else 4.0
-    columns = drive_log(duration)
+    seed = int(sys.argv[3]) if len(sys.argv) > 3 else 3
+    columns = drive_log(duration, seed)
     write_table(out, columns)
     print(f"{out}: {len(columns['t'])} rows, {duration:g} s")
