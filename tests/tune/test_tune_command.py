@@ -58,7 +58,7 @@ def test_ctrl_c_writes_the_best_so_far_with_a_note(log_file, tmp_path, capsys, m
     (["--objective", "speed_rmse"], "invalid choice: 'speed_rmse'"),
     (["--budget", "0"], "--budget"),
     (["--budget", "8"], "less than one generation"),
-    (["--scenarios", "nope"], "--scenarios"),
+    (["--scenarios", "nope"], "nope"),
     (["--motor", "no-such-motor"], "no-such-motor"),
 ])
 def test_bad_input_exits_2_and_writes_nothing(log_file, tmp_path, capsys, extra, message):

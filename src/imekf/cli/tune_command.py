@@ -58,17 +58,19 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from imekf.io.logs import read_log
     from imekf.io.output_paths import Outputs
     from imekf.motor.motor_file import load_motor
-    from imekf.reports.tune_report import validation_text
     from imekf.tune import LogSource, Objective, check_search, tune_log
-    from imekf.tune.output import OUTPUT_FILES, write_outputs
+    from imekf.tune.output import OUTPUT_FILES
 
     if args.scenarios is not None:
-        raise ImekfError("--scenarios is not available yet: tune on a log (--log FILE "
-                         "--motor M)")
+        return _cmd_tune_scenarios(args)
     if args.log is None or args.motor is None:
-        raise ImekfError("give --log FILE and --motor M (the log needs a speed_rpm column)")
+        raise ImekfError("give --log FILE and --motor M (the log needs a speed_rpm column), "
+                         "or --scenarios A,B,...")
     # everything that can be refused is refused before the work starts
     objective = Objective(args.objective, args.weights)
+    if objective.name == "flux_angle_rms":
+        raise ImekfError("--objective flux_angle_rms needs the true flux angle, which a log "
+                         "does not have: tune on scenarios (--scenarios)")
     check_search(args.budget, args.population, args.time_limit, args.seed)
     log_name = Path(args.log).stem.removesuffix(".csv")
     out = Path(args.out or f"imekf-tune-{log_name}")
@@ -85,18 +87,76 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     source = LogSource(motor, log.stator_voltage, log.stator_current, log.measured_speed_rpm,
                        log.sample_period, tune_fraction=args.tune_fraction,
                        source=log.source or str(args.log))
-    generations = args.budget // args.population
     print(f"tune: log {source.source} ({source.n_rows} rows at "
           f"{log.sample_period * 1e6:.4g} us), motor {motor.name}; tuning on the first "
           f"{100 * args.tune_fraction:.0f} % ({source.split} rows), validating on the rest")
+    what = (f"the first {100 * args.tune_fraction:.0f} % of {source.source} "
+            f"(motor {motor.name})")
+    summary = {"log": source.source, "motor": motor.name, "rows": source.n_rows,
+               "sample_period_s": log.sample_period, "tune_fraction": args.tune_fraction}
+    return _search_and_write(args, objective, out, what, summary,
+                             lambda progress: tune_log(
+                                 source, objective, base=base, budget=args.budget,
+                                 population=args.population, time_limit=args.time_limit,
+                                 seed=args.seed, progress=progress,
+                                 nis_scaling=args.nis_scaling))
+
+
+def _names(text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ImekfError(f"no scenario names in {text!r}")
+    return names
+
+
+def _cmd_tune_scenarios(args: argparse.Namespace) -> int:
+    from imekf.estimators.config_file import read_ekf_config
+    from imekf.estimators.ekf import EkfConfig
+    from imekf.io.output_paths import Outputs
+    from imekf.scenarios.scenario_file import library_names, load_scenario
+    from imekf.tune import Objective, ScenarioSource, check_search, tune_scenarios
+    from imekf.tune.output import OUTPUT_FILES
+
+    if args.log is not None:
+        raise ImekfError("give --log or --scenarios, not both")
+    objective = Objective(args.objective, args.weights)
+    check_search(args.budget, args.population, args.time_limit, args.seed)
+    tuning = _names(args.scenarios)
+    held = (_names(args.validate) if args.validate is not None
+            else [n for n in library_names() if n not in tuning])
+    files = [n for n in tuning + held if Path(n).exists()]
+    out = Path(args.out or "imekf-tune-scenarios")
+    Outputs([*files, args.config]).folder(out, "--out", OUTPUT_FILES)
+    tune_s = [load_scenario(n) for n in tuning]
+    held_s = [load_scenario(n) for n in held]
+    base = read_ekf_config(args.config) if args.config else EkfConfig()
+    source = ScenarioSource(tune_s, held_s, scheduler=args.scheduler, workers=args.workers)
+    base = base.at_sample_period(source.sample_period, "the scenarios' drives")
+    where = args.scheduler or f"{args.workers or 'all'} local threads"
+    print(f"tune: scenarios {', '.join(s.name for s in tune_s)} (closed loop, on {where}); "
+          f"held out: {', '.join(s.name for s in held_s)}")
+    what = "the scenarios " + ", ".join(s.name for s in tune_s)
+    summary = {"scenarios": [s.name for s in tune_s], "held_out": [s.name for s in held_s],
+               "sample_period_s": source.sample_period, "scheduler": args.scheduler}
+    return _search_and_write(args, objective, out, what, summary,
+                             lambda progress: tune_scenarios(
+                                 source, objective, base=base, budget=args.budget,
+                                 population=args.population, time_limit=args.time_limit,
+                                 seed=args.seed, progress=progress,
+                                 nis_scaling=args.nis_scaling))
+
+
+def _search_and_write(args, objective, out: Path, what: str, summary: dict, tune) -> int:
+    from imekf.reports.tune_report import validation_text
+    from imekf.tune.output import write_outputs
+
+    generations = args.budget // args.population
     print(f"objective {objective.describe()}; CMA-ES, population {args.population}, "
           f"budget {args.budget} ({generations} generations), seed {args.seed}"
           + (f", time limit {args.time_limit:g} s" if args.time_limit else ""))
     started = time.perf_counter()
     progress = GenerationProgress(generations) if args.progress else None
-    outcome = tune_log(source, objective, base=base, budget=args.budget,
-                       population=args.population, time_limit=args.time_limit,
-                       seed=args.seed, progress=progress, nis_scaling=args.nis_scaling)
+    outcome = tune(progress)
     run = outcome.run
     if progress is not None and progress.live:
         sys.stderr.write("\n")
@@ -109,8 +169,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                 run.stop_reason, f"CMA-ES stopped: {run.stop_reason}")
     improved = ("" if run.improved else
                 "; no candidate beat the defaults on the tuning part, the defaults are kept")
-    header = (f"imekf tune: EKF settings tuned on the first {100 * args.tune_fraction:.0f} % "
-              f"of {source.source} (motor {motor.name})\n"
+    header = (f"imekf tune: EKF settings tuned on {what}\n"
               f"objective {objective.describe()}: defaults {run.base_value:.6g}, tuned "
               f"{run.best_value:.6g} on the tuning part\n"
               f"{run.evaluations} evaluations in {len(run.history)} generations, seed "
@@ -119,9 +178,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
               "on the tuning part (same estimates)\n"
               f"validation: see validation.csv beside this file")
     summary = {
-        "log": source.source, "motor": motor.name, "rows": source.n_rows,
-        "sample_period_s": log.sample_period, "tune_fraction": args.tune_fraction,
-        "objective": objective.name, "objective_weights": list(objective.weights),
+        **summary, "objective": objective.name, "objective_weights": list(objective.weights),
         "optimizer": "CMA-ES (cma)", "population": args.population, "budget": args.budget,
         "seed": args.seed, "time_limit_s": args.time_limit, "stop_reason": run.stop_reason,
         "stopped_early": run.stopped_early, "evaluations": run.evaluations,
@@ -137,9 +194,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     paths = write_outputs(out, config=outcome.tuned_config, header=header,
                           per_second=outcome.per_second, validation=outcome.validation,
                           history=run.history, base_value=run.base_value,
-                          objective_label=f"{objective.name} on the tuning part (rpm)",
-                          summary=summary,
-                          title=f"imekf tune: {source.source}, {objective.name}")
+                          objective_label=f"{objective.name} on the tuning part "
+                                          f"({objective.unit})",
+                          summary=summary, title=f"imekf tune: {what}, {objective.name}")
     print(f"\n{note}; {run.evaluations} evaluations in {run.wall_seconds:.1f} s"
           f" (whole command {time.perf_counter() - started:.1f} s so far)")
     print(f"objective on the tuning part: defaults {run.base_value:.5g}, tuned "
@@ -204,7 +261,14 @@ def register(sub) -> None:
     p.add_argument("--log", metavar="FILE", help="log (.csv, .csv.gz, .parquet) with a "
                                                  "speed_rpm column")
     p.add_argument("--motor", metavar="M", help="motor preset name or .toml file")
-    p.add_argument("--scenarios", metavar="A,B,...", help="(not available yet)")
+    p.add_argument("--scenarios", metavar="A,B,...",
+                   help="tune on these scenarios in closed loop (shipped names or .toml files)")
+    p.add_argument("--validate", metavar="D,E,...",
+                   help="held-out scenarios (default: the other shipped scenarios)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the scenarios on a Dask distributed cluster")
+    p.add_argument("--workers", type=_positive, metavar="N",
+                   help="local threads for the scenarios (default: one per core)")
     p.add_argument("--out", metavar="DIR", help="output folder (default imekf-tune-LOG)")
     p.add_argument("--config", metavar="EKF.toml",
                    help="settings to start from and compare with (default: the defaults)")

@@ -11,10 +11,11 @@ from imekf.reports.plotting import plt, save_figure
 
 #: Columns of the validation table, in order, with their units.
 VALIDATION_COLUMNS = (
-    ("setting", ""), ("part", ""), ("from_s", "s"), ("to_s", "s"), ("objective", "rpm"),
+    ("setting", ""), ("part", ""), ("scenario", ""), ("from_s", "s"), ("to_s", "s"),
+    ("objective", "rpm or deg"),
     ("speed_rms_rpm", "rpm"), ("speed_max_rpm", "rpm"), ("speed_mean_rpm", "rpm"),
     ("mean_nis", "(2 if consistent)"), ("nis_above_95_share", "(0.05 if consistent)"),
-    ("log_likelihood_per_sample", "nats"), ("status", ""),
+    ("log_likelihood_per_sample", "nats"), ("flux_angle_rms_deg", "deg"), ("status", ""),
 )
 
 
@@ -57,16 +58,20 @@ def plot_convergence(history: Sequence[dict], base_value: float, path: str | Pat
 
 def validation_text(rows: Sequence[dict]) -> str:
     """The validation table as aligned text for the terminal."""
-    head = ["setting", "part", "speed RMS", "speed max", "mean", "mean NIS", "NIS>5.99",
-            "loglik/sample"]
-    lines = ["  ".join(f"{h:>13}" for h in head)]
+    scenarios = any(row.get("scenario") for row in rows)
+    head = ["setting", "part", *(["scenario"] if scenarios else []), "speed RMS",
+            "speed max", "mean", "mean NIS", "NIS>5.99", "loglik/sample"]
+    lines = ["  ".join(f"{h:>14}" for h in head)]
     for row in rows:
         if row.get("status", "ok") != "ok":
-            lines.append(f"{row['setting']:>13}  {row['part']:>13}  {row['status']}")
+            where = "  ".join(f"{w:>14}" for w in [row["part"], *(
+                [row.get("scenario", "")] if scenarios else [])])
+            lines.append(f"{row['setting']:>14}  {where}  {row['status']}")
             continue
-        cells = [row["setting"], row["part"], f"{row['speed_rms_rpm']:.3f} rpm",
+        where = [row["part"], *([row.get("scenario", "")] if scenarios else [])]
+        cells = [row["setting"], *where, f"{row['speed_rms_rpm']:.3f} rpm",
                  f"{row['speed_max_rpm']:.2f} rpm", f"{row['speed_mean_rpm']:+.3f} rpm",
                  f"{row['mean_nis']:.3g}", f"{row['nis_above_95_share']:.3f}",
                  f"{row['log_likelihood_per_sample']:.4g}"]
-        lines.append("  ".join(f"{c:>13}" for c in cells))
+        lines.append("  ".join(f"{c:>14}" for c in cells))
     return "\n".join(lines)

@@ -432,3 +432,49 @@ def _run_dask(client, tasks: list[ChunkTask], finished) -> None:
     except BaseException:
         client.cancel(futures)
         raise
+
+
+def run_tasks(tasks: list[ChunkTask], *, scheduler: str | None = None,
+              workers: int | None = None, mode: str = "threads") -> list[dict]:
+    """Run chunk tasks (any runs, not a study's grid) here or on Dask; rows in task order.
+
+    The engine of :func:`run_study` without its output folder: what ``imekf tune
+    --scenarios`` scores a generation of candidates with.
+
+    Parameters
+    ----------
+    tasks : list of ChunkTask
+        Each with its base scenario, metrics and runs (value dicts with a ``run`` key).
+    scheduler, workers, mode
+        As :func:`run_study`.
+
+    Returns
+    -------
+    list of dict
+        One row per run (status, message, metrics), in the order of the tasks' runs.
+    """
+    order = [values["run"] for task in tasks for values in task.runs]
+    rows: dict = {}
+
+    def finished(chunk_rows, _seconds):
+        for row in chunk_rows:
+            rows[row["run"]] = row
+
+    if not tasks:
+        return []
+    if scheduler is not None:
+        client = _dask_client(scheduler)
+        try:
+            _run_dask(client, tasks, finished)
+        finally:
+            client.close()
+    else:
+        count = _check_local(workers, mode)
+        if count == 1:
+            for task in tasks:
+                finished(*run_chunk(task))
+        elif mode == "threads":
+            _run_threads(tasks, count, finished)
+        else:
+            _run_processes(tasks, count, finished)
+    return [rows[k] for k in order]

@@ -459,6 +459,8 @@ def drive_run(scenario: Scenario, values: dict) -> DriveRun:
                 value = int(value)
             changes[key] = value
         drive = drive.with_changes(**changes)
+    if groups["ekf"]:  # EKF settings of the drive's filter (imekf tune's candidates)
+        drive = drive.with_changes(ekf=drive.ekf.with_changes(**groups["ekf"]))
     speed = scenario.speed_reference
     if "speed" in groups:
         speed = _scaled_profile(speed, groups["speed"], "speed")

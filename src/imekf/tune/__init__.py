@@ -25,14 +25,16 @@ from imekf.tune.optimize import (
     check_search,
     search,
 )
+from imekf.tune.scenario_source import ScenarioSource
 from imekf.tune.space import COORDINATES, UNITS, SearchSpace
 
 __all__ = [
     "COORDINATES", "DEFAULT_BUDGET", "DEFAULT_POPULATION", "DEFAULT_SEED",
     "DEFAULT_SIGMA_DECADES", "DEFAULT_SKIP_FRACTION", "DEFAULT_TUNE_FRACTION",
     "DEFAULT_WEIGHTS", "DIVERGENCE_PENALTY_RPM", "OBJECTIVES", "UNITS", "LogSource",
+    "ScenarioSource",
     "Objective", "SearchSpace", "TuneOutcome", "TuneRun", "check_search", "consistent_scale",
-    "scaled", "search", "tune_log",
+    "scaled", "search", "tune_log", "tune_scenarios",
 ]
 
 
@@ -154,6 +156,41 @@ def tune_log(source: LogSource, objective: Objective | None = None, *,
     for setting, config in (("default", default_config), ("tuned", tuned_config)):
         for row in source.evaluate(config, objective):
             rows.append({"setting": setting, **row})
+    return TuneOutcome(run=run, space=space, objective=objective,
+                       default_config=default_config, tuned_config=tuned_config,
+                       validation=rows, nis_scale=factor)
+
+
+def tune_scenarios(source: ScenarioSource, objective: Objective | None = None, *,
+                   base: EkfConfig | None = None, budget: int = DEFAULT_BUDGET,
+                   population: int = DEFAULT_POPULATION, time_limit: float | None = None,
+                   seed: int = DEFAULT_SEED, sigma: float = DEFAULT_SIGMA_DECADES,
+                   progress: Callable[[dict], None] | None = None, nis_scaling: bool = True,
+                   **box) -> TuneOutcome:
+    """Tune Q, R and P0 on closed-loop scenarios, validate on held-out ones.
+
+    As :func:`tune_log`, with a
+    :class:`~imekf.tune.scenario_source.ScenarioSource`: each candidate runs every
+    tuning scenario in closed loop (through the sweep engine); the validation table
+    has a row per scenario and setting (``default``: each scenario's own EKF
+    settings). The NIS scaling uses the filter's NIS over the tuning runs' data.
+    """
+    objective = Objective() if objective is None else objective
+    space = source.space(base, **box)
+    run = search(lambda x: source.score(x, space, objective), space, budget=budget,
+                 population=population, time_limit=time_limit, seed=seed, sigma=sigma,
+                 progress=progress)
+    default_config = space.config(np.zeros(space.dimension))
+    tuned_config = space.config(run.best_offsets)
+    factor = 1.0
+    if nis_scaling:
+        nis = source.nis_of(tuned_config)
+        factor = nis / 2.0 if np.isfinite(nis) and nis > 0 else 1.0
+    tuned_config = scaled(tuned_config, factor)
+    rows = []
+    for part in ("tuning", "validation"):
+        for setting, config in (("default", None), ("tuned", tuned_config)):
+            rows += [{"setting": setting, **r} for r in source.evaluate(config, objective, part)]
     return TuneOutcome(run=run, space=space, objective=objective,
                        default_config=default_config, tuned_config=tuned_config,
                        validation=rows, nis_scale=factor)

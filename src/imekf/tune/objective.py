@@ -8,13 +8,22 @@ import numpy as np
 
 from imekf.errors import ParameterError
 
-#: The objectives a log can be scored on (speed error against the log's measured speed,
-#: mechanical rpm, over the scored rows).
+#: The named objectives. On a log: the speed error against the log's measured speed
+#: (mechanical rpm) over the scored rows. On scenarios: estimated minus true speed,
+#: the RMS the mean of the start-up and the steady window's RMS, the max the larger
+#: of their maxima (``imekf.reports.drive_report.drive_metrics``), averaged over the
+#: scenarios; ``flux_angle_rms`` (scenarios only) the RMS flux angle error, steady
+#: window, degrees.
 OBJECTIVES = {
     "speed_rms": "RMS of the speed error, rpm",
     "speed_max": "largest absolute speed error, rpm",
     "weighted": "w_rms * RMS + w_max * max of the speed error, rpm (--weights W_RMS,W_MAX)",
+    "flux_angle_rms": "RMS of the flux angle error, deg (scenarios only: needs the true flux)",
 }
+#: The closed-loop metrics the scenario objectives are made of.
+SCENARIO_METRICS = ("speed_error_rms_rpm_startup", "speed_error_rms_rpm_steady",
+                    "speed_error_max_rpm_startup", "speed_error_max_rpm_steady",
+                    "speed_error_mean_rpm_steady", "flux_angle_error_deg")
 #: Default weights (RMS, max) of the ``weighted`` objective: the max is a few times the
 #: RMS on a working filter, 0.1 lets it break ties without dominating.
 DEFAULT_WEIGHTS = (1.0, 0.1)
@@ -52,7 +61,21 @@ class Objective:
     @property
     def unit(self) -> str:
         """Unit of the objective's value."""
-        return "rpm"
+        return "deg" if self.name == "flux_angle_rms" else "rpm"
+
+    def from_metrics(self, metrics: dict) -> float:
+        """Objective of one closed-loop run from its metrics (:data:`SCENARIO_METRICS`)."""
+        if self.name == "flux_angle_rms":
+            return float(metrics["flux_angle_error_deg"])
+        rms = 0.5 * (metrics["speed_error_rms_rpm_startup"]
+                     + metrics["speed_error_rms_rpm_steady"])
+        peak = max(metrics["speed_error_max_rpm_startup"],
+                   metrics["speed_error_max_rpm_steady"])
+        if self.name == "speed_rms":
+            return float(rms)
+        if self.name == "speed_max":
+            return float(peak)
+        return float(self.weights[0] * rms + self.weights[1] * peak)
 
     def describe(self) -> str:
         """One line for reports."""
@@ -67,6 +90,9 @@ class Objective:
         Rows holding a non-finite error score :data:`DIVERGENCE_PENALTY_RPM` or more
         (:func:`penalised`).
         """
+        if self.name == "flux_angle_rms":
+            raise ParameterError("objective flux_angle_rms needs the true flux angle, which "
+                                 "a log does not have: tune on scenarios (--scenarios)")
         error = np.atleast_2d(np.asarray(error_rpm, dtype=float))
         finite = np.isfinite(error).all(axis=1)
         safe = np.where(np.isfinite(error), error, 0.0)

@@ -68,9 +68,10 @@ def write_outputs(folder: str | Path, *, config: EkfConfig, header: str,
     folder.mkdir(parents=True, exist_ok=True)
     paths = {name: folder / name for name in OUTPUT_FILES}
     names = [name for name, _ in VALIDATION_COLUMNS]
+    text = ("setting", "part", "scenario", "status")
     write_table(paths["validation.csv"],
-                {name: [row.get(name, float("nan") if name not in ("setting", "part", "status")
-                                else "") for row in validation] for name in names})
+                {name: [row.get(name, "" if name in text else float("nan")) for row in validation]
+                 for name in names})
     keys = ["generation", "evaluations", "elapsed_s", "best", "median", "best_so_far", "sigma"]
     write_table(paths["history.csv"], {k: [float(r[k]) for r in history] for k in keys})
     plot_convergence(history, base_value, paths["convergence.png"], objective_label, title)
