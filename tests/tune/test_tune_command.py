@@ -58,7 +58,9 @@ def test_ctrl_c_writes_the_best_so_far_with_a_note(log_file, tmp_path, capsys, m
     (["--objective", "speed_rmse"], "invalid choice: 'speed_rmse'"),
     (["--budget", "0"], "--budget"),
     (["--budget", "8"], "less than one generation"),
-    (["--scenarios", "nope"], "nope"),
+    (["--scenarios", "nope"], "unknown scenario 'nope'"),
+    (["--scenarios", "load-step", "--validate", "load-step"], "both tuned on and held out"),
+    (["--objective", "flux_angle_rms"], "needs the true flux angle"),
     (["--motor", "no-such-motor"], "no-such-motor"),
 ])
 def test_bad_input_exits_2_and_writes_nothing(log_file, tmp_path, capsys, extra, message):
@@ -66,6 +68,8 @@ def test_bad_input_exits_2_and_writes_nothing(log_file, tmp_path, capsys, extra,
     args = ["--log", str(log_file), "--motor", "motulator-2.2kw", "--out", str(out)]
     if extra[0] == "--motor":
         args = args[:2] + extra + args[4:]
+    elif extra[0] == "--scenarios":
+        args = ["--out", str(out), *extra]
     else:
         args = args + extra
     try:
