@@ -111,7 +111,6 @@ def _names(text: str) -> list[str]:
 
 def _cmd_tune_scenarios(args: argparse.Namespace) -> int:
     from imekf.estimators.config_file import read_ekf_config
-    from imekf.estimators.ekf import EkfConfig
     from imekf.io.output_paths import Outputs
     from imekf.scenarios.scenario_file import library_names, load_scenario
     from imekf.tune import Objective, ScenarioSource, check_search, tune_scenarios
@@ -129,9 +128,11 @@ def _cmd_tune_scenarios(args: argparse.Namespace) -> int:
     Outputs([*files, args.config]).folder(out, "--out", OUTPUT_FILES)
     tune_s = [load_scenario(n) for n in tuning]
     held_s = [load_scenario(n) for n in held]
-    base = read_ekf_config(args.config) if args.config else EkfConfig()
     source = ScenarioSource(tune_s, held_s, scheduler=args.scheduler, workers=args.workers)
-    base = base.at_sample_period(source.sample_period, "the scenarios' drives")
+    base = None  # the first tuning scenario's own EKF settings
+    if args.config:
+        base = read_ekf_config(args.config).at_sample_period(source.sample_period,
+                                                             "the scenarios' drives")
     where = args.scheduler or f"{args.workers or 'all'} local threads"
     print(f"tune: scenarios {', '.join(s.name for s in tune_s)} (closed loop, on {where}); "
           f"held out: {', '.join(s.name for s in held_s)}")

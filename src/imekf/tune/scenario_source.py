@@ -79,8 +79,9 @@ class ScenarioSource:
         return float(self.tuning[0].drive.sample_period)
 
     def space(self, base: EkfConfig | None = None, **box) -> SearchSpace:
-        """The search space around ``base`` (default EKF settings) at the drives' period."""
-        base = EkfConfig() if base is None else base
+        """The search space around ``base`` at the drives' period (default: the first
+        tuning scenario's EKF settings, the drive's defaults unless its file sets them)."""
+        base = self.tuning[0].drive.ekf if base is None else base
         return SearchSpace(base=base, sample_period=self.sample_period, **box)
 
     def _tasks(self, scenarios: Sequence[Scenario], configs: Sequence[EkfConfig]):

@@ -1,0 +1,77 @@
+"""Tuning on closed-loop scenarios through the sweep engine, validated on held-out ones."""
+
+import numpy as np
+import pytest
+
+from imekf.errors import ParameterError
+from imekf.reports.drive_report import drive_metrics
+from imekf.scenarios.scenario import run_scenario
+from imekf.scenarios.scenario_file import load_scenario
+from imekf.sweep.execute import run_tasks
+from imekf.sweep.runs import ChunkTask
+from imekf.tune import Objective, ScenarioSource, tune_scenarios
+
+
+@pytest.fixture(scope="module")
+def scenarios():
+    return {name: load_scenario(name).shortened(duration) for name, duration in
+            (("low-speed", 1.0), ("reversal", 1.0), ("load-step", 1.6))}
+
+
+def test_sweep_runs_take_ekf_settings(scenarios):
+    scenario = scenarios["low-speed"]
+    config = scenario.drive.ekf.with_changes(process_noise_speed=0.01, measurement_noise=4e-4)
+    values = {"ekf.process_noise_speed": 0.01, "ekf.measurement_noise": 4e-4}
+    metrics = ("speed_error_rms_rpm_steady",)
+    rows = run_tasks([ChunkTask(scenario, None, metrics, 72.0,
+                                ({"run": 0, "draw": 0}, {"run": 1, "draw": 0, **values}))],
+                     workers=1)
+    direct = drive_metrics(run_scenario(scenario.with_drive(ekf=config)),
+                           scenario.steady_window)
+    assert rows[1]["speed_error_rms_rpm_steady"] == direct["speed_error_rms_rpm_steady"]
+    assert rows[0]["speed_error_rms_rpm_steady"] != rows[1]["speed_error_rms_rpm_steady"]
+
+
+@pytest.fixture(scope="module")
+def source(scenarios):
+    return ScenarioSource([scenarios["low-speed"], scenarios["reversal"]],
+                          [scenarios["load-step"]], workers=2)
+
+
+def tuned_tuning_rows(outcome):
+    return [r for r in outcome.validation if r["setting"] == "tuned" and r["part"] == "tuning"]
+
+
+def test_tune_and_validate_on_held_out_scenarios(source):
+    outcome = tune_scenarios(source, Objective("speed_rms"), budget=16, population=8, seed=1,
+                             nis_scaling=False)
+    run = outcome.run
+    assert len(run.history) == 2 and run.best_value <= run.base_value
+    assert {(r["setting"], r["part"], r["scenario"]) for r in outcome.validation} == {
+        (s, p, n) for s in ("default", "tuned")
+        for p, names in (("tuning", ("low-speed", "reversal")), ("validation", ("load-step",)))
+        for n in names}
+    # the search's score (threads, through the sweep engine) is what a plain run gives
+    tuned = tuned_tuning_rows(outcome)
+    assert np.mean([r["objective"] for r in tuned]) == pytest.approx(run.best_value, rel=1e-12)
+
+
+def test_nis_scaling_in_closed_loop(source):
+    # scaling Q, R and P0 together leaves the filter's estimates equal to rounding; in
+    # closed loop (ADC quantisation, PWM) such differences grow, so the runs are close
+    # to, not equal to, the unscaled ones
+    outcome = tune_scenarios(source, Objective("speed_rms"), budget=16, population=8, seed=1)
+    tuned = tuned_tuning_rows(outcome)
+    assert np.mean([r["objective"] for r in tuned]) == pytest.approx(outcome.run.best_value,
+                                                                     rel=0.02)
+    assert np.mean([r["mean_nis"] for r in tuned]) == pytest.approx(2.0, rel=0.02)
+
+
+def test_refused_scenario_sets(scenarios):
+    with pytest.raises(ParameterError, match="both tuned on and held out"):
+        ScenarioSource([scenarios["low-speed"]], [scenarios["low-speed"]])
+    other = scenarios["reversal"].with_drive(sample_period=2e-4)
+    with pytest.raises(ParameterError, match="different sample periods"):
+        ScenarioSource([scenarios["low-speed"]], [other])
+    with pytest.raises(ParameterError, match="at least one"):
+        ScenarioSource([scenarios["low-speed"]], [])
