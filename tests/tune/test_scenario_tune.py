@@ -75,3 +75,33 @@ def test_refused_scenario_sets(scenarios):
         ScenarioSource([scenarios["low-speed"]], [other])
     with pytest.raises(ParameterError, match="at least one"):
         ScenarioSource([scenarios["low-speed"]], [])
+
+
+def test_a_generation_on_a_dask_cluster_scores_as_here(scenarios):
+    import os
+
+    if os.environ.get("CI") == "true":
+        import distributed
+    else:
+        distributed = pytest.importorskip("distributed", reason="dask is not installed")
+    source = ScenarioSource([scenarios["low-speed"]], [scenarios["reversal"]], workers=1)
+    space = source.space()
+    offsets = np.random.default_rng(1).uniform(-1, 1, (3, 7))
+    here = source.score(offsets, space, Objective())
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        remote = ScenarioSource(source.tuning, source.validation,
+                                scheduler=cluster.scheduler_address)
+        there = remote.score(offsets, space, Objective())
+    assert np.array_equal(here, there)
+
+
+def test_scenario_objectives_from_metrics():
+    metrics = {"speed_error_rms_rpm_startup": 3.0, "speed_error_rms_rpm_steady": 1.0,
+               "speed_error_max_rpm_startup": 9.0, "speed_error_max_rpm_steady": 4.0,
+               "flux_angle_error_deg": 0.5}
+    assert Objective("speed_rms").from_metrics(metrics) == 2.0
+    assert Objective("speed_max").from_metrics(metrics) == 9.0
+    assert Objective("weighted", (1.0, 0.5)).from_metrics(metrics) == 6.5
+    assert Objective("flux_angle_rms").from_metrics(metrics) == 0.5
+    assert ScenarioSource.row_value({"status": "failed", **metrics}, Objective()) > 1e5

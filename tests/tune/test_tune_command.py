@@ -98,3 +98,15 @@ def test_out_that_is_a_file_is_refused_before_the_log_is_read(tmp_path, capsys):
                         "--out", str(taken)], capsys)
     assert code == 2 and "--out" in err
     assert taken.read_text() == "x"
+
+
+def test_time_limit_stops_the_search(log_file, tmp_path, capsys):
+    out = tmp_path / "timed"
+    code, text, err = run(["--log", str(log_file), "--motor", "motulator-2.2kw", "--out",
+                           str(out), "--budget", "100000", "--population", "8",
+                           "--time-limit", "0.5"], capsys)
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["stop_reason"] in ("time-limit", "tolfun") and summary["search_wall_s"] < 2
+    assert "time limit" in (out / "ekf.toml").read_text() or summary["stop_reason"] != \
+        "time-limit"
