@@ -55,6 +55,19 @@ def ekf_toml(config: EkfConfig, header: str, per_second: dict[str, float]) -> st
     return "\n".join(lines) + "\n"
 
 
+def _json_safe(value):
+    """NaN and inf as null (JSON has no such numbers), numpy scalars as Python ones."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write_outputs(folder: str | Path, *, config: EkfConfig, header: str,
                   per_second: dict[str, float], validation: list[dict], history: list[dict],
                   base_value: float, objective_label: str, summary: dict,
@@ -76,6 +89,6 @@ def write_outputs(folder: str | Path, *, config: EkfConfig, header: str,
     write_table(paths["history.csv"], {k: [float(r[k]) for r in history] for k in keys})
     plot_convergence(history, base_value, paths["convergence.png"], objective_label, title)
     atomic_write_text(paths["summary.json"],
-                      json.dumps(summary, indent=2, default=float) + "\n")
+                      json.dumps(_json_safe(summary), indent=2, allow_nan=False) + "\n")
     atomic_write_text(paths["ekf.toml"], ekf_toml(config, header, per_second))
     return paths
