@@ -1,6 +1,6 @@
 """Speed of ``imekf tune`` on a 40,000-sample log: population 32, 50 generations.
 
-    python benchmarks/bench_tune.py [--log LOG.csv] [--repeat 3] [--cold]
+    python benchmarks/bench_tune.py [--log LOG.csv] [--repeat 3] [--cold] [--json out.json]
 
 Writes the log first if it is missing (``benchmarks/tune_log.py``: a 4 s closed-loop
 drive log at 10 kHz, 40,000 rows), then times the whole ``imekf tune`` process
@@ -32,6 +32,7 @@ def main() -> None:
     parser.add_argument("--log", default=str(Path(tempfile.gettempdir()) / "imekf-tune-40k.csv"))
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--cold", action="store_true")
+    parser.add_argument("--json", help="write the rows and the load averages here")
     args = parser.parse_args()
     log = Path(args.log)
     if not log.exists():
@@ -40,7 +41,8 @@ def main() -> None:
     env = dict(os.environ)
     if args.cold:
         env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="nb-cold-")
-    print(f"load average before: {os.getloadavg()}")
+    load_before = os.getloadavg()
+    print(f"load average before: {load_before}")
     rows = []
     for k in range(args.repeat):
         with tempfile.TemporaryDirectory() as folder:
@@ -59,9 +61,14 @@ def main() -> None:
                "rows": summary["rows"], "cold_cache": args.cold and k == 0}
         rows.append(row)
         print(json.dumps(row), flush=True)
-    print(f"load average after: {os.getloadavg()}")
+    load_after = os.getloadavg()
+    print(f"load average after: {load_after}")
     best = min(r["whole_process_s"] for r in rows)
     print(f"best whole process: {best:.2f} s (target: under 15 s)")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"runs": rows, "best_whole_process_s": best,
+                                               "load_before": load_before,
+                                               "load_after": load_after}, indent=2))
 
 
 if __name__ == "__main__":
