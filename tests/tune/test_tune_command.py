@@ -60,6 +60,7 @@ def test_ctrl_c_writes_the_best_so_far_with_a_note(log_file, tmp_path, capsys, m
     (["--budget", "8"], "less than one generation"),
     (["--scenarios", "nope"], "unknown scenario 'nope'"),
     (["--scenarios", "load-step", "--validate", "load-step"], "both tuned on and held out"),
+    (["--scenarios", "load-step", "--motor", "paper-2.2kw"], "--motor is for --log"),
     (["--objective", "flux_angle_rms"], "needs the true flux angle"),
     (["--motor", "no-such-motor"], "no-such-motor"),
 ])

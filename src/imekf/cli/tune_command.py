@@ -118,6 +118,8 @@ def _cmd_tune_scenarios(args: argparse.Namespace) -> int:
 
     if args.log is not None:
         raise ImekfError("give --log or --scenarios, not both")
+    if args.motor is not None:
+        raise ImekfError("--motor is for --log: each scenario names its own motor")
     objective = Objective(args.objective, args.weights)
     check_search(args.budget, args.population, args.time_limit, args.seed)
     tuning = _names(args.scenarios)
