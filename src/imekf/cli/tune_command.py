@@ -255,11 +255,13 @@ def register(sub) -> None:
     p = sub.add_parser(
         "tune",
         help="find the EKF's Q, R and P0 from a log with measured speed (CMA-ES), validated",
-        description="Tune the EKF's diagonal Q (per second), R and P0 on the first part of a "
-                    "log with measured speed (CMA-ES, a generation of candidates as one batch "
-                    "of filters on all cores), then score the defaults and the tuned settings "
-                    "on the held-out rest; write an EKF TOML, the validation table and a "
-                    "convergence plot. Ctrl-C keeps the best found so far.",
+        description="Tune the EKF's diagonal Q (per second), R and P0 with CMA-ES on a log "
+                    "with measured speed (the first part; a generation of candidates as one "
+                    "batch of filters on all cores) or on closed-loop scenarios (through the "
+                    "sweep engine, here or on Dask); score the defaults and the tuned "
+                    "settings on the held-out rest of the log or held-out scenarios; write "
+                    "an EKF TOML, the validation table and a convergence plot. Ctrl-C keeps "
+                    "the best found so far.",
     )
     p.add_argument("--log", metavar="FILE", help="log (.csv, .csv.gz, .parquet) with a "
                                                  "speed_rpm column")
@@ -272,7 +274,8 @@ def register(sub) -> None:
                    help="run the scenarios on a Dask distributed cluster")
     p.add_argument("--workers", type=_positive, metavar="N",
                    help="local threads for the scenarios (default: one per core)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default imekf-tune-LOG)")
+    p.add_argument("--out", metavar="DIR",
+                   help="output folder (default imekf-tune-LOG or imekf-tune-scenarios)")
     p.add_argument("--config", metavar="EKF.toml",
                    help="settings to start from and compare with (default: the defaults)")
     p.add_argument("--objective", default="speed_rms", choices=list(OBJECTIVES),
