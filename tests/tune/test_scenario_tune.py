@@ -20,8 +20,9 @@ def scenarios():
 
 def test_sweep_runs_take_ekf_settings(scenarios):
     scenario = scenarios["low-speed"]
-    config = scenario.drive.ekf.with_changes(process_noise_speed=0.01, measurement_noise=4e-4)
-    values = {"ekf.process_noise_speed": 0.01, "ekf.measurement_noise": 4e-4}
+    config = scenario.drive.ekf.with_changes(process_noise_speed_density=100.0,
+                                             measurement_noise=4e-4)
+    values = {"ekf.process_noise_speed_density": 100.0, "ekf.measurement_noise": 4e-4}
     metrics = ("speed_error_rms_rpm_steady",)
     rows = run_tasks([ChunkTask(scenario, None, metrics, 72.0,
                                 ({"run": 0, "draw": 0}, {"run": 1, "draw": 0, **values}))],

@@ -14,8 +14,8 @@ def test_zero_offsets_are_the_defaults():
     space = SearchSpace(sample_period=1e-4)
     config = space.config(np.zeros(7))
     base = EkfConfig()
-    for name in ("process_noise_current", "process_noise_flux", "process_noise_speed",
-                 "measurement_noise"):
+    for name in ("process_noise_current_density", "process_noise_flux_density",
+                 "process_noise_speed_density", "measurement_noise"):
         assert getattr(config, name) == pytest.approx(getattr(base, name), rel=1e-14)
     assert config.initial_covariance == pytest.approx(base.initial_covariance, rel=1e-14)
     assert config.sample_period == 1e-4
@@ -29,7 +29,7 @@ def test_q_is_tuned_per_second():
     assert fast.base_values()[COORDINATES.index("q_speed")] == pytest.approx(2500.0)
     density = fast.values(np.zeros(7))
     offsets = np.log10(density / slow.base_values())
-    assert slow.config(offsets).process_noise_speed == pytest.approx(0.5, rel=1e-12)
+    assert slow.config(offsets).process_noise_per_step[2] == pytest.approx(0.5, rel=1e-12)
     assert slow.config(offsets).measurement_noise == pytest.approx(0.05**2)
 
 

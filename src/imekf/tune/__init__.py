@@ -92,9 +92,9 @@ def scaled(config: EkfConfig, factor: float) -> EkfConfig:
     the innovation covariance S scales by c, the NIS by 1/c.
     """
     return config.with_changes(
-        process_noise_current=config.process_noise_current * factor,
-        process_noise_flux=config.process_noise_flux * factor,
-        process_noise_speed=config.process_noise_speed * factor,
+        process_noise_current_density=config.process_noise_current_density * factor,
+        process_noise_flux_density=config.process_noise_flux_density * factor,
+        process_noise_speed_density=config.process_noise_speed_density * factor,
         measurement_noise=config.measurement_noise * factor,
         initial_covariance=tuple(v * factor for v in config.initial_covariance))
 

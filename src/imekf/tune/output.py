@@ -34,19 +34,21 @@ def ekf_toml(config: EkfConfig, header: str, per_second: dict[str, float]) -> st
     period = config.resolved_sample_period
     lines = [f"# {line}" if line else "#" for line in header.splitlines()]
     lines += [
-        "# Q below is per step at sample_period (the EKF's convention); the tuned",
-        "# spectral densities (per second) are Q_step / sample_period:",
+        "# Q below is the tuned spectral densities (per second); the EKF's Q per step is",
+        "# density x sample_period:",
     ]
-    lines += [f"#   {name} = {per_second[name]:.6g} {UNITS[name]}"
+    lines += [f"#   {name} x T = {per_second[name] * period:.6g} {UNITS[name]} s"
               for name in COORDINATES if name.startswith("q_")]
     lines += [
         "", "[ekf]",
         f"sample_period = {_toml_value(period)}  # s",
         f"discretization = {_toml_value(config.discretization)}",
-        f"process_noise_current = {_toml_value(config.process_noise_current)}  # A^2 per step",
-        f"process_noise_flux = {_toml_value(config.process_noise_flux)}  # Wb^2 per step",
-        f"process_noise_speed = {_toml_value(config.process_noise_speed)}  "
-        "# (electrical rad/s)^2 per step",
+        f"process_noise_current_density = {_toml_value(config.process_noise_current_density)}"
+        "  # A^2/s",
+        f"process_noise_flux_density = {_toml_value(config.process_noise_flux_density)}"
+        "  # Wb^2/s",
+        f"process_noise_speed_density = {_toml_value(config.process_noise_speed_density)}"
+        "  # (electrical rad/s)^2/s",
         f"measurement_noise = {_toml_value(config.measurement_noise)}  # A^2",
         f"initial_covariance = {_toml_value(config.initial_covariance)}  "
         "# A^2, A^2, Wb^2, Wb^2, (rad/s)^2",

@@ -32,9 +32,9 @@ CHUNK_RUNS = 4
 
 
 def _ekf_values(config: EkfConfig) -> dict:
-    return {"ekf.process_noise_current": config.process_noise_current,
-            "ekf.process_noise_flux": config.process_noise_flux,
-            "ekf.process_noise_speed": config.process_noise_speed,
+    return {"ekf.process_noise_current_density": config.process_noise_current_density,
+            "ekf.process_noise_flux_density": config.process_noise_flux_density,
+            "ekf.process_noise_speed_density": config.process_noise_speed_density,
             "ekf.measurement_noise": config.measurement_noise,
             "ekf.initial_covariance": tuple(config.initial_covariance)}
 

@@ -97,10 +97,11 @@ class SearchSpace:
 
     def base_values(self) -> np.ndarray:
         """The base settings in the tuned units (Q per second), shape (7,)."""
-        c, T = self.base, self.sample_period
+        c = self.base
         p0 = c.initial_covariance
-        return np.array([c.process_noise_current / T, c.process_noise_flux / T,
-                         c.process_noise_speed / T, c.measurement_noise, p0[0], p0[2], p0[4]])
+        return np.array([c.process_noise_current_density, c.process_noise_flux_density,
+                         c.process_noise_speed_density, c.measurement_noise, p0[0], p0[2],
+                         p0[4]])
 
     def values(self, offsets) -> np.ndarray:
         """Physical values (tuned units) of candidate offsets, shape (N, 7) or (7,)."""
@@ -116,11 +117,12 @@ class SearchSpace:
         return q, r, p0
 
     def config(self, offsets) -> EkfConfig:
-        """The EKF configuration of one candidate (per-step Q at the data's period)."""
-        q, r, p0 = self.filter_arrays(offsets)
+        """The EKF configuration of one candidate (Q as densities, per second)."""
+        v = np.atleast_2d(self.values(offsets))[0]
         return self.base.with_changes(
             sample_period=self.sample_period,
-            process_noise_current=float(q[0, 0]), process_noise_flux=float(q[0, 2]),
-            process_noise_speed=float(q[0, 4]), measurement_noise=float(r[0, 0]),
-            initial_covariance=tuple(float(v) for v in p0[0]),
+            process_noise_current_density=float(v[0]), process_noise_flux_density=float(v[1]),
+            process_noise_speed_density=float(v[2]), measurement_noise=float(v[3]),
+            initial_covariance=(float(v[4]), float(v[4]), float(v[5]), float(v[5]),
+                                float(v[6])),
         )
