@@ -86,3 +86,23 @@ def test_locked_speed_matches_equivalent_circuit(request, motor_name, speed_rpm,
     assert torque == pytest.approx(expected.torque, rel=5e-3)
     flux = np.hypot(*result.rotor_flux[last_cycle].T).mean()
     assert flux == pytest.approx(math.sqrt(2) * expected.rotor_flux_rms, rel=5e-3)
+
+
+@pytest.mark.parametrize("preset", ["paper-2.2kw", "motulator-2.2kw", "simscape-4kw"])
+@pytest.mark.parametrize("frequency", [5.0, 50.0, 120.0])
+def test_breakdown_closed_form_matches_a_numerical_search(preset, frequency):
+    """The closed-form slip of maximum torque against scipy's bounded search of the
+    torque of :func:`operating_point` (a reference the closed form did not produce)."""
+    from scipy.optimize import minimize_scalar
+
+    from imekf.motor.motor_file import load_motor
+
+    motor = load_motor(preset)
+    b = breakdown_point(motor, phase_voltage=100.0, frequency=frequency)
+    found = minimize_scalar(
+        lambda s: -operating_point(motor, s, 100.0, frequency).torque,
+        bounds=(1e-5, 1.0), method="bounded", options={"xatol": 1e-12})
+    assert b.slip == pytest.approx(found.x, rel=1e-5)
+    assert b.torque == pytest.approx(-found.fun, rel=1e-10)
+    for s in (0.99 * b.slip, 1.01 * b.slip):  # a maximum, not just a stationary point
+        assert operating_point(motor, s, 100.0, frequency).torque < b.torque

@@ -39,12 +39,15 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     from imekf.io.tables import TABLE_SUFFIXES, write_table
     from imekf.motor.motor_file import load_motor
     from imekf.reports.estimate_report import estimate_columns, plot_estimate, summary_text
-    from imekf.reports.plotting import FIGURE_SUFFIXES
 
     check_runs_on_a_log(args.estimator)
     outputs = Outputs([args.input, _file_input(args.motor), args.config])
     out = outputs.file(args.out, "--out", TABLE_SUFFIXES)
-    plot = outputs.file(args.plot, "--plot", FIGURE_SUFFIXES) if args.plot else None
+    plot = None
+    if args.plot:  # matplotlib is loaded only when a figure is asked for
+        from imekf.reports.plotting import FIGURE_SUFFIXES
+
+        plot = outputs.file(args.plot, "--plot", FIGURE_SUFFIXES)
     page = (outputs.file(plot.with_suffix(".html"), "--plot (its page)", (".html",))
             if plot is not None and args.html else None)
     motor = load_motor(args.motor)

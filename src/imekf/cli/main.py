@@ -57,10 +57,13 @@ def _cmd_motor(args: argparse.Namespace) -> int:
         raise ImekfError("give a motor preset name or a .toml file (presets: "
                          + ", ".join(preset_names()) + ")")
     from imekf.io.output_paths import Outputs
-    from imekf.reports.plotting import FIGURE_SUFFIXES
 
     outputs = Outputs([args.motor])
-    plot = outputs.file(args.plot, "--plot", FIGURE_SUFFIXES) if args.plot else None
+    plot = None
+    if args.plot:  # matplotlib is loaded only when a figure is asked for
+        from imekf.reports.plotting import FIGURE_SUFFIXES
+
+        plot = outputs.file(args.plot, "--plot", FIGURE_SUFFIXES)
     motor = load_motor(args.motor)
     print(motor_report_text(motor))
     if plot is not None:

@@ -15,7 +15,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from imekf.motor.parameters import MotorParameters
 
@@ -174,23 +173,39 @@ def torque_speed_curve(
     )
 
 
+def breakdown_slip(
+    motor: MotorParameters, frequency: float | None = None
+) -> float:
+    """Slip of maximum motoring torque of the equivalent circuit, in closed form.
+
+    Seen from the rotor branch, the stator and magnetizing branches are the
+    Thevenin impedance Z_th = j X_m (R_s + j X_ls) / (R_s + j (X_ls + X_m)); the
+    air-gap power 3 |V_th|^2 (R_r/s) / |Z_th + j X_lr + R_r/s|^2 is largest when
+    R_r/s = |Z_th + j X_lr| (maximum power transfer to a resistive load), so
+    s_max = R_r / |Z_th + j X_lr|. Independent of the voltage. (Before, a numerical
+    search with scipy's bounded minimizer; the test holds the two together.)
+
+    Parameters
+    ----------
+    motor : MotorParameters
+        The motor.
+    frequency : float, optional
+        Supply frequency, Hz; rated by default.
+    """
+    f = motor.nameplate("the rated frequency").frequency if frequency is None else frequency
+    w_s = 2.0 * math.pi * f
+    z_stator = motor.stator_resistance + 1j * w_s * motor.stator_leakage_inductance
+    z_mag = 1j * w_s * motor.magnetizing_inductance
+    z_th = z_mag * z_stator / (z_mag + z_stator)
+    return motor.rotor_resistance / abs(z_th + 1j * w_s * motor.rotor_leakage_inductance)
+
+
 def breakdown_point(
     motor: MotorParameters, phase_voltage: float | None = None, frequency: float | None = None
 ) -> OperatingPoint:
-    """The motoring operating point of maximum torque (pull-out, breakdown)."""
-    # Torque is unimodal in slip on (0, 1]; bracket with a log-spaced scan first.
-    slips = np.logspace(-5, 0, 200)
-    torques = [operating_point(motor, s, phase_voltage, frequency).torque for s in slips]
-    k = int(np.argmax(torques))
-    lo = slips[max(k - 1, 0)]
-    hi = slips[min(k + 1, len(slips) - 1)]
-    best = minimize_scalar(
-        lambda s: -operating_point(motor, s, phase_voltage, frequency).torque,
-        bounds=(lo, hi),
-        method="bounded",
-        options={"xatol": 1e-10},
-    )
-    return operating_point(motor, float(best.x), phase_voltage, frequency)
+    """The motoring operating point of maximum torque (pull-out, breakdown):
+    :func:`operating_point` at :func:`breakdown_slip`."""
+    return operating_point(motor, breakdown_slip(motor, frequency), phase_voltage, frequency)
 
 
 def slip_for_torque(
