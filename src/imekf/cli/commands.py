@@ -70,6 +70,14 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     # the record's own sampling (checked against the expected one when given) drives the
     # filter; an [ekf] sample_period that contradicts it is refused
     config = config.at_sample_period(log.sample_period, f"the log {args.input}")
+    from imekf.cli.first_run import WARM_UP_ROWS, compile_first, estimate_dispatchers
+
+    rows = slice(0, WARM_UP_ROWS)
+    compile_first("estimate", estimate_dispatchers(args.estimator),
+                  lambda: run_estimator(motor, log.stator_voltage[rows],
+                                        log.stator_current[rows], args.estimator, config,
+                                        time=log.time[rows]),
+                  quiet=not args.progress)
     try:
         result = run_estimator(motor, log.stator_voltage, log.stator_current, args.estimator,
                                config, time=log.time,
@@ -178,11 +186,21 @@ def register_report(sub) -> None:
     p.set_defaults(handler=_cmd_report)
 
 
-def _run_with_progress(scenario, label: str, progress: bool):
+def _run_with_progress(scenario, label: str, progress: bool, timed: bool = False):
+    """Run ``scenario`` after the compile step (said on a first run), with progress; with
+    ``timed``, also the run's wall time in s (the compile not counted)."""
+    import time
+
+    from imekf.cli.first_run import WARM_UP_ROWS, compile_first, drive_dispatchers
     from imekf.scenarios.scenario import run_scenario
 
-    return run_scenario(scenario, progress=Progress(label) if progress else None,
-                        raise_on_divergence=False)
+    warm_up = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
+    compile_first("drive", drive_dispatchers(),
+                  lambda: run_scenario(warm_up, raise_on_divergence=False), quiet=not progress)
+    start = time.perf_counter()
+    result = run_scenario(scenario, progress=Progress(label) if progress else None,
+                          raise_on_divergence=False)
+    return (result, time.perf_counter() - start) if timed else result
 
 
 def _print_files(files: dict) -> None:
@@ -228,8 +246,6 @@ def _report_divergence(result) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    import time
-
     from imekf.reports.run_report import (
         REPRODUCE_LIMITS,
         assumptions,
@@ -243,9 +259,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.euler:
         scenario = scenario.with_drive(ekf=scenario.drive.ekf.with_changes(
             discretization="euler"))
-    start = time.perf_counter()
-    result = _run_with_progress(scenario, "reproduce", args.progress)
-    simulated = time.perf_counter() - start
+    result, simulated = _run_with_progress(scenario, "reproduce", args.progress,
+                                           timed=True)
     report = write_run(
         scenario, result, out, speed_plot_until=2.2, limits=REPRODUCE_LIMITS,
         extra={"assumptions": assumptions(scenario, result),

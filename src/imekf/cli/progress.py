@@ -7,7 +7,13 @@ import time
 
 
 class Progress:
-    """Callable taking the fraction done (0 to 1).
+    """Callable taking the fraction done (0 to 1): elapsed and remaining time.
+
+    The clock starts when the object is made: make it after the compile step
+    (:func:`imekf.cli.first_run.compile_first`) so that the times are the run's.
+    The time left is the elapsed time scaled by the share still to do (the pace
+    so far). On a terminal the line is redrawn at every call; otherwise (a log)
+    a line is written per 10 %.
 
     Parameters
     ----------
@@ -24,18 +30,29 @@ class Progress:
         self.started = time.perf_counter()
         self._last_decile = -1
 
+    def line(self, fraction: float) -> str:
+        """The text shown at ``fraction`` done (without line ends)."""
+        fraction = min(max(fraction, 0.0), 1.0)
+        elapsed = time.perf_counter() - self.started
+        if fraction >= 1.0:
+            left = "done"
+        elif fraction > 0.0:
+            left = f"~{_clock(elapsed * (1.0 - fraction) / fraction, 1)} left"
+        else:
+            left = "time left unknown"
+        return f"{self.label}: {100.0 * fraction:5.1f} % ({_clock(elapsed, 1)}, {left})"
+
     def __call__(self, fraction: float) -> None:
         percent = 100.0 * min(max(fraction, 0.0), 1.0)
-        elapsed = time.perf_counter() - self.started
         if self.live:
             end = "\n" if percent >= 100.0 else ""
-            self.stream.write(f"\r{self.label}: {percent:5.1f} % ({elapsed:.1f} s){end}")
+            self.stream.write(f"\r{self.line(fraction)}{end}")
             self.stream.flush()
         else:
             decile = int(percent // 10)
             if decile > self._last_decile:
                 self._last_decile = decile
-                self.stream.write(f"{self.label}: {percent:.0f} % ({elapsed:.1f} s)\n")
+                self.stream.write(self.line(fraction) + "\n")
                 self.stream.flush()
 
 
@@ -89,10 +106,10 @@ class RunProgress:
                 self.stream.flush()
 
 
-def _clock(seconds: float) -> str:
+def _clock(seconds: float, decimals: int = 0) -> str:
     seconds = max(0.0, seconds)
     if seconds < 60:
-        return f"{seconds:.0f} s"
+        return f"{seconds:.{decimals}f} s"
     minutes, secs = divmod(int(round(seconds)), 60)
     if minutes < 60:
         return f"{minutes} min {secs:02d} s"

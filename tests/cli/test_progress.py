@@ -1,0 +1,61 @@
+"""Progress (imekf.cli.progress): elapsed and remaining time that move with the run."""
+
+from __future__ import annotations
+
+import io
+
+import pytest
+
+from imekf.cli import progress as progress_module
+from imekf.cli.progress import Progress
+
+
+class _Clock:
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self):
+        return self.now
+
+
+@pytest.fixture
+def clock(monkeypatch):
+    fake = _Clock()
+    monkeypatch.setattr(progress_module.time, "perf_counter", fake)
+    return fake
+
+
+class _Tty(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_elapsed_and_remaining_move(clock):
+    p = Progress("run", stream=io.StringIO())
+    clock.now += 2.0
+    assert p.line(0.25) == "run:  25.0 % (2.0 s, ~6.0 s left)"
+    clock.now += 2.0
+    assert p.line(0.5) == "run:  50.0 % (4.0 s, ~4.0 s left)"
+    clock.now += 4.0
+    assert p.line(1.0) == "run: 100.0 % (8.0 s, done)"
+    assert "unknown" in p.line(0.0)
+
+
+def test_the_clock_starts_when_made(clock):
+    clock.now += 30.0  # e.g. the compile step, before the progress object exists
+    p = Progress("run", stream=io.StringIO())
+    clock.now += 1.0
+    assert "(1.0 s, ~1.0 s left)" in p.line(0.5)
+
+
+def test_a_log_gets_a_line_per_tenth_a_terminal_every_call(clock):
+    log, tty = io.StringIO(), _Tty()
+    in_log, on_tty = Progress("x", stream=log), Progress("x", stream=tty)
+    for k in range(1, 41):
+        clock.now += 0.5
+        in_log(k / 40)
+        on_tty(k / 40)
+    lines = log.getvalue().splitlines()
+    assert len(lines) == 11 and lines[-1].endswith("done)")  # the first call, then per 10 %
+    assert [line.split("(")[1].split(" s")[0] for line in lines[:3]] == ["0.5", "2.0", "4.0"]
+    assert tty.getvalue().count("\r") == 40 and tty.getvalue().endswith("done)\n")
