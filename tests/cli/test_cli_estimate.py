@@ -67,7 +67,8 @@ def test_estimate_from_phase_columns_equals_alpha_beta(tmp_path, log_columns, ca
                                       ("t", "u_alpha", "u_beta", "i_alpha", "i_beta")})
     for name in ("phases", "ab"):
         assert main(["estimate", str(tmp_path / f"{name}.csv"), "--motor", "motulator-2.2kw",
-                     "--out", str(tmp_path / f"{name}-est.csv"), "--no-progress"]) == 0
+                     "--out", str(tmp_path / f"{name}-est.csv"), "--no-progress",
+                     "--digits", "17"]) == 0
     a = read_table(tmp_path / "phases-est.csv")["speed_rpm_hat"]
     b = read_table(tmp_path / "ab-est.csv")["speed_rpm_hat"]
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-6)
@@ -149,7 +150,7 @@ def test_voltage_timing_applied_until(tmp_path, log_columns, capsys):
     for name, timing in (("until", "applied-until"), ("from", "applied-from")):
         assert main(["estimate", str(tmp_path / f"{name}.csv"), "--motor", "motulator-2.2kw",
                      "--out", str(tmp_path / f"{name}-est.csv"), "--voltage-timing", timing,
-                     "--no-progress"]) == 0
+                     "--no-progress", "--digits", "17"]) == 0
     a = read_table(tmp_path / "until-est.csv")
     b = read_table(tmp_path / "from-est.csv")
     assert len(a["t"]) == len(b["t"])  # one row per input row
@@ -183,4 +184,37 @@ def test_a_config_sample_period_that_contradicts_the_log_is_refused(tmp_path, lo
                  "--config", str(config)]) == 2
     err = capsys.readouterr().err
     assert "sample_period" in err and "log" in err
+    assert not out.exists()
+
+
+def test_digits_round_each_estimate_to_its_resolution(tmp_path, log_csv):
+    """The default CSV holds every estimate to 8 significant digits of its column's peak
+    (against the exact float64 of --digits 17), the time column exactly, in less text."""
+    runs = (("exact", ["--digits", "17"]), ("default", []), ("four", ["--digits", "4"]))
+    for name, extra in runs:
+        assert main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out",
+                     str(tmp_path / f"{name}.csv"), "--no-progress", *extra]) == 0
+    exact = read_table(tmp_path / "exact.csv")
+    for name, digits in (("default", 8), ("four", 4)):
+        table = read_table(tmp_path / f"{name}.csv")
+        assert list(table) == list(exact)
+        np.testing.assert_array_equal(table["t"], exact["t"])
+        for column, values in exact.items():
+            peak = np.max(np.abs(values))
+            resolution = 10.0 ** (np.floor(np.log10(peak)) - digits + 1)
+            error = np.max(np.abs(table[column] - values))
+            assert error <= 0.5 * resolution * (1 + 1e-9), (column, error, resolution)
+            if column != "t" and digits == 4:
+                assert error > 0.0  # it did round
+        assert (tmp_path / f"{name}.csv").stat().st_size < (tmp_path / "exact.csv").stat().st_size
+
+
+def test_digits_out_of_range_is_refused(tmp_path, log_csv, capsys):
+    out = tmp_path / "est.csv"
+    with pytest.raises(SystemExit) as stop:
+        main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
+              "--digits", "18"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "--digits" in err and err.count("\n") == 1
     assert not out.exists()

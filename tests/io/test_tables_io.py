@@ -188,3 +188,45 @@ def test_csv_written_in_parallel_slices_is_identical(tmp_path, monkeypatch):
     sliced = write_table(tmp_path / "sliced.csv", columns)
     assert sliced.read_bytes() == whole
     assert_bitwise_equal(read_table(sliced)["x"], columns["x"])
+
+
+# --- round_to_digits: the precision of the estimate CSV ------------------------------
+
+from imekf.io.tables import round_to_digits  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(arrays(np.float64, st.integers(1, 40),
+              elements=st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)),
+       st.integers(1, 15), st.sampled_from([1e-9, 1.0, 1e6]))
+def test_round_to_digits_error_and_text(tmp_path_factory, values, digits, scale):
+    values = values * scale
+    rounded = round_to_digits(values, digits)
+    peak = np.max(np.abs(values))
+    if peak == 0.0:
+        np.testing.assert_array_equal(rounded, values)
+        return
+    exponent = int(np.floor(np.log10(peak)))
+    if not -22 <= digits - 1 - exponent <= 22:  # documented: left unrounded
+        np.testing.assert_array_equal(rounded, values)
+        return
+    resolution = 10.0 ** (exponent - digits + 1)
+    assert np.all(np.abs(rounded - values) <= 0.5 * resolution * (1 + 1e-9) + 1e-12 * peak)
+    path = tmp_path_factory.mktemp("r") / "r.csv"
+    write_table(path, {"x": rounded})
+    np.testing.assert_array_equal(read_table(path)["x"], rounded)  # reads back exactly
+    # the shortest round-trip text carries no more than the digits asked for (plus the
+    # digits above the peak's decade that a carry of the rounding can add)
+    for text in path.read_text().split()[1:]:
+        mantissa = text.lstrip("-").split("e")[0].replace(".", "").strip("0")
+        assert len(mantissa) <= digits + 1, (text, digits)
+
+
+def test_round_to_digits_keeps_non_finite_and_refuses_bad_digits():
+    values = np.array([np.nan, 1.23456789, -np.inf, 0.5])
+    rounded = round_to_digits(values, 3)
+    np.testing.assert_array_equal(rounded, [np.nan, 1.23, -np.inf, 0.5])
+    np.testing.assert_array_equal(round_to_digits(np.zeros(3), 3), np.zeros(3))
+    np.testing.assert_array_equal(round_to_digits(np.arange(3), 1), np.arange(3))
+    with pytest.raises(ParameterError):
+        round_to_digits(values, 0)

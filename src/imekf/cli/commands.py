@@ -27,6 +27,27 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+ESTIMATE_CSV_DIGITS = 8
+"""Significant digits of each estimated column in a CSV estimate file (at the column's
+largest magnitude; :func:`imekf.io.tables.round_to_digits`), ``imekf estimate
+--digits``. Relative resolution 1e-7 of the peak: a hundred to ten thousand times
+below the estimates' own uncertainty (speed errors of 1 rpm in 1500, flux errors of
+0.1 to 1 %), and half the text of the 17 digits of a float64 (written twice as fast,
+docs/performance.md). The time column is written exactly; Parquet files hold the
+float64 values unrounded."""
+
+
+def _digits(text: str) -> int:
+    """argparse type of ``--digits``: an integer from 1 to 17."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 1 <= value <= 17:
+        raise argparse.ArgumentTypeError(f"{text!r}: give 1 to 17 significant digits")
+    return value
+
+
 def _cmd_estimate(args: argparse.Namespace) -> int:
     import sys
 
@@ -84,7 +105,8 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
                                progress=Progress("estimate") if args.progress else None)
     except DivergenceError as exc:
         raise DivergenceError(f"{log.source}: {exc}", exc.sample_index, exc.time) from None
-    write_table(out, estimate_columns(result))
+    digits = args.digits if out.suffix.lower() == ".csv" else None  # Parquet: float64 as is
+    write_table(out, estimate_columns(result, None if digits == 17 else digits))
     print(f"estimator {args.estimator}; motor {motor.name}; log {log.source}")
     print(summary_text(result, log.measured_speed_rpm))
     print(f"estimates: {out}")
@@ -147,6 +169,11 @@ def register(sub) -> None:
                    default="applied-from",
                    help="applied-from (default): the voltage in row k is applied from t_k "
                         "to t_k+1; applied-until: it is the one applied up to t_k")
+    p.add_argument("--digits", type=_digits, default=ESTIMATE_CSV_DIGITS, metavar="N",
+                   help="significant digits of the estimates in a CSV --out, at each "
+                        "column's largest magnitude (default 8: a resolution of 1e-7 of "
+                        "the peak; 17: every float64 exactly); the time column is written "
+                        "exactly, Parquet always holds full float64")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
     _add_no_html(p)

@@ -26,7 +26,7 @@ from imekf.errors import InputDataError, ParameterError
 from imekf.io import _csv
 from imekf.io.atomic import atomic_write
 
-__all__ = ["TABLE_SUFFIXES", "read_table", "write_table"]
+__all__ = ["TABLE_SUFFIXES", "read_table", "round_to_digits", "write_table"]
 
 TABLE_SUFFIXES = (".csv", ".parquet", ".pq")
 """Accepted file suffixes (case-insensitive)."""
@@ -34,6 +34,47 @@ TABLE_SUFFIXES = (".csv", ".parquet", ".pq")
 _CSV_BATCH_ROWS = 8192  # rows per batch of pyarrow's CSV writer (larger is slower)
 _CSV_SLICE_ROWS = 1 << 18  # rows formatted per task when several threads format
 _CSV_MAX_WORKERS = 4
+
+
+def round_to_digits(values: npt.ArrayLike, digits: int) -> np.ndarray:
+    """Float values rounded to ``digits`` significant digits at the largest magnitude.
+
+    Every value is rounded to the same decimal place, that of the ``digits``-th
+    significant digit of ``max |values|`` (so a column keeps one absolute
+    resolution: with 8 digits, a speed column peaking at 1444.6 rpm is written to
+    1e-4 rpm everywhere). The result is the float64 nearest that decimal, so the
+    CSV writer (shortest round-trip text) writes at most about ``digits`` digits
+    and reads back exactly what was rounded; the rounding error is at most half
+    that resolution, 0.5 * 10**(1 - digits) of the largest magnitude.
+
+    Parameters
+    ----------
+    values : array_like, 1-D
+        Floats (non-finite values are kept as they are).
+    digits : int
+        Significant digits, 1 to 17.
+
+    Returns
+    -------
+    numpy.ndarray
+        New array; ``values`` unchanged. All-zero or all-non-finite input,
+        integer input and columns whose rounding place is beyond 10**-22 or
+        10**22 (a peak below about 1e-15 or above 1e22) are returned as a copy,
+        unrounded.
+    """
+    if not 1 <= digits <= 17:
+        raise ParameterError(f"round_to_digits: digits must be 1 to 17, got {digits}")
+    array = np.asarray(values)
+    if array.dtype.kind != "f" or array.size == 0:
+        return array.copy()
+    finite = array[np.isfinite(array)]
+    largest = float(np.max(np.abs(finite))) if finite.size else 0.0
+    if largest == 0.0:
+        return array.copy()
+    decimals = digits - 1 - int(np.floor(np.log10(largest)))
+    if not -22 <= decimals <= 22:  # 10**decimals inexact: the result would not be the
+        return array.copy()         # float nearest the decimal (peaks below ~1e-15, > 1e22)
+    return np.round(array, decimals)
 
 
 def _format_of(path: Path) -> str:

@@ -34,10 +34,20 @@ DIAGNOSTIC_COLUMNS = ("nis", "log_likelihood")
 density in 1/A^2)."""
 
 
-def estimate_columns(result: EkfResult) -> dict[str, np.ndarray]:
+def estimate_columns(result: EkfResult, digits: int | None = None) -> dict[str, np.ndarray]:
     """The estimate as named columns, in the order of :data:`OUTPUT_COLUMNS`, then the
     extra state of an EKF variant (:data:`EXTRA_COLUMNS`) and the innovation diagnostics
-    (:data:`DIAGNOSTIC_COLUMNS`) when the result has them."""
+    (:data:`DIAGNOSTIC_COLUMNS`) when the result has them.
+
+    Parameters
+    ----------
+    result : EkfResult
+        The estimate.
+    digits : int, optional
+        Round every column but ``t`` to this many significant digits
+        (:func:`imekf.io.tables.round_to_digits`); None (default) keeps the float64
+        values as computed.
+    """
     columns = {
         "t": result.time,
         "i_alpha_hat": result.stator_current[:, 0],
@@ -55,6 +65,11 @@ def estimate_columns(result: EkfResult) -> dict[str, np.ndarray]:
     if result.nis is not None:
         columns["nis"] = result.nis
         columns["log_likelihood"] = result.log_likelihood
+    if digits is not None:
+        from imekf.io.tables import round_to_digits
+
+        columns = {name: values if name == "t" else round_to_digits(values, digits)
+                   for name, values in columns.items()}
     return columns
 
 
