@@ -230,3 +230,37 @@ def test_round_to_digits_keeps_non_finite_and_refuses_bad_digits():
     np.testing.assert_array_equal(round_to_digits(np.arange(3), 1), np.arange(3))
     with pytest.raises(ParameterError):
         round_to_digits(values, 0)
+
+
+# --- write_table_batches: a table written batch by batch ---------------------------
+
+from imekf.io.tables import write_table_batches  # noqa: E402
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_batches_write_the_same_table(tmp_path, suffix):
+    rng = np.random.default_rng(3)
+    whole = {"t": np.arange(700_000) * 1e-4, "x": rng.standard_normal(700_000)}
+    cuts = [0, 5, 300_000, 700_000]  # a tiny batch, then ones the threads cut in slices
+    spans = zip(cuts[:-1], cuts[1:], strict=True)
+    batches = ({k: v[a:b] for k, v in whole.items()} for a, b in spans)
+    write_table_batches(tmp_path / f"b{suffix}", batches)
+    write_table(tmp_path / f"w{suffix}", whole)
+    got = read_table(tmp_path / f"b{suffix}")
+    np.testing.assert_array_equal(got["t"], whole["t"])
+    np.testing.assert_array_equal(got["x"], whole["x"])
+    if suffix == ".csv":
+        assert (tmp_path / "b.csv").read_bytes() == (tmp_path / "w.csv").read_bytes()
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".parquet"])
+def test_a_batch_that_differs_leaves_nothing(tmp_path, suffix):
+    out = tmp_path / f"o{suffix}"
+    out.write_text("old")
+    batches = [{"a": np.zeros(3)}, {"b": np.zeros(3)}]
+    with pytest.raises(ParameterError, match="batch 2 has columns"):
+        write_table_batches(out, batches)
+    assert out.read_text() == "old" and sorted(p.name for p in tmp_path.iterdir()) == [out.name]
+    with pytest.raises(ParameterError, match="no batch"):
+        write_table_batches(tmp_path / f"n{suffix}", [])
+    assert not (tmp_path / f"n{suffix}").exists()

@@ -57,9 +57,9 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     from imekf.estimators.record import check_runs_on_a_log, run_estimator
     from imekf.io.logs import check_sample_period_plausible, read_log
     from imekf.io.output_paths import Outputs
-    from imekf.io.tables import TABLE_SUFFIXES, write_table
+    from imekf.io.tables import TABLE_SUFFIXES, write_table_batches
     from imekf.motor.motor_file import load_motor
-    from imekf.reports.estimate_report import estimate_columns, plot_estimate, summary_text
+    from imekf.reports.estimate_report import estimate_batches, plot_estimate, summary_text
 
     check_runs_on_a_log(args.estimator)
     outputs = Outputs([args.input, _file_input(args.motor), args.config])
@@ -106,7 +106,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     except DivergenceError as exc:
         raise DivergenceError(f"{log.source}: {exc}", exc.sample_index, exc.time) from None
     digits = args.digits if out.suffix.lower() == ".csv" else None  # Parquet: float64 as is
-    write_table(out, estimate_columns(result, None if digits == 17 else digits))
+    write_table_batches(out, estimate_batches(result, None if digits == 17 else digits))
     print(f"estimator {args.estimator}; motor {motor.name}; log {log.source}")
     print(summary_text(result, log.measured_speed_rpm))
     print(f"estimates: {out}")

@@ -8,11 +8,12 @@ atomically: an interrupted or failing write never leaves a partial file.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import os
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
@@ -26,7 +27,8 @@ from imekf.errors import InputDataError, ParameterError
 from imekf.io import _csv
 from imekf.io.atomic import atomic_write
 
-__all__ = ["TABLE_SUFFIXES", "read_table", "round_to_digits", "write_table"]
+__all__ = ["TABLE_SUFFIXES", "read_table", "round_to_digits", "write_table",
+           "write_table_batches"]
 
 TABLE_SUFFIXES = (".csv", ".parquet", ".pq")
 """Accepted file suffixes (case-insensitive)."""
@@ -36,7 +38,8 @@ _CSV_SLICE_ROWS = 1 << 18  # rows formatted per task when several threads format
 _CSV_MAX_WORKERS = 4
 
 
-def round_to_digits(values: npt.ArrayLike, digits: int) -> np.ndarray:
+def round_to_digits(values: npt.ArrayLike, digits: int, peak: float | None = None
+                    ) -> np.ndarray:
     """Float values rounded to ``digits`` significant digits at the largest magnitude.
 
     Every value is rounded to the same decimal place, that of the ``digits``-th
@@ -53,6 +56,9 @@ def round_to_digits(values: npt.ArrayLike, digits: int) -> np.ndarray:
         Floats (non-finite values are kept as they are).
     digits : int
         Significant digits, 1 to 17.
+    peak : float, optional
+        The largest magnitude to take (of the whole column when ``values`` is a
+        part of it); by default that of ``values``.
 
     Returns
     -------
@@ -67,8 +73,11 @@ def round_to_digits(values: npt.ArrayLike, digits: int) -> np.ndarray:
     array = np.asarray(values)
     if array.dtype.kind != "f" or array.size == 0:
         return array.copy()
-    finite = array[np.isfinite(array)]
-    largest = float(np.max(np.abs(finite))) if finite.size else 0.0
+    if peak is None:
+        finite = array[np.isfinite(array)]
+        largest = float(np.max(np.abs(finite))) if finite.size else 0.0
+    else:
+        largest = abs(float(peak))
     if largest == 0.0:
         return array.copy()
     decimals = digits - 1 - int(np.floor(np.log10(largest)))
@@ -189,35 +198,122 @@ def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str) -> pa.Table:
 
 
 def _write_csv(table: pa.Table, path: Path) -> None:
-    """Write ``table`` as CSV with a plain header row (names quoted only when needed).
+    """Write ``table`` as CSV with a plain header row (names quoted only when needed)."""
+    with pa.OSFile(str(path), "wb") as sink, _CsvRows(sink, table.column_names) as rows:
+        rows.write(table)
+
+
+class _CsvRows:
+    """Rows of CSV appended to an open sink, after one header row.
 
     pyarrow formats CSV on one thread; long tables are cut into slices that a
     few threads format into memory while this thread writes them out in order
     (at most ``2 * workers`` slices are held at a time).
     """
-    header = io.StringIO()
-    csv.writer(header, lineterminator="\n").writerow(table.column_names)
-    options = pacsv.WriteOptions(include_header=False, batch_size=_CSV_BATCH_ROWS)
-    workers = min(_CSV_MAX_WORKERS, os.cpu_count() or 1)
 
-    def render(start: int) -> pa.Buffer:
+    def __init__(self, sink, names: list[str]) -> None:
+        header = io.StringIO()
+        csv.writer(header, lineterminator="\n").writerow(names)
+        sink.write(header.getvalue().encode("utf-8"))
+        self.sink = sink
+        self.options = pacsv.WriteOptions(include_header=False, batch_size=_CSV_BATCH_ROWS)
+        self.workers = min(_CSV_MAX_WORKERS, os.cpu_count() or 1)
+        self.pool = ThreadPoolExecutor(max_workers=self.workers) if self.workers > 1 else None
+
+    def __enter__(self) -> _CsvRows:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def _render(self, table: pa.Table) -> pa.Buffer:
         buffer = pa.BufferOutputStream()
-        pacsv.write_csv(table.slice(start, _CSV_SLICE_ROWS), buffer, write_options=options)
+        pacsv.write_csv(table, buffer, write_options=self.options)
         return buffer.getvalue()
 
-    with pa.OSFile(str(path), "wb") as sink:
-        sink.write(header.getvalue().encode("utf-8"))
-        if workers == 1 or table.num_rows <= _CSV_SLICE_ROWS:
-            pacsv.write_csv(table, sink, write_options=options)
+    def write(self, table: pa.Table) -> None:
+        """Append the rows of ``table`` (the header's columns, in order)."""
+        if self.pool is None or table.num_rows <= _CSV_SLICE_ROWS:
+            pacsv.write_csv(table, self.sink, write_options=self.options)
             return
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            pending: deque[Future[pa.Buffer]] = deque()
-            for start in range(0, table.num_rows, _CSV_SLICE_ROWS):
-                pending.append(pool.submit(render, start))
-                if len(pending) > 2 * workers:
-                    sink.write(pending.popleft().result())
-            while pending:
-                sink.write(pending.popleft().result())
+        pending: deque[Future[pa.Buffer]] = deque()
+        for start in range(0, table.num_rows, _CSV_SLICE_ROWS):
+            pending.append(self.pool.submit(self._render, table.slice(start, _CSV_SLICE_ROWS)))
+            if len(pending) > 2 * self.workers:
+                self.sink.write(pending.popleft().result())
+        while pending:
+            self.sink.write(pending.popleft().result())
+
+
+def write_table_batches(
+    path: str | os.PathLike[str],
+    batches: Iterable[Mapping[str, npt.ArrayLike]],
+    *,
+    durable: bool = True,
+) -> Path:
+    """Write a table given as consecutive batches of rows, atomically, holding one
+    batch at a time (:func:`write_table` for a table made piece by piece).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Output file, ``.csv``, ``.parquet`` or ``.pq`` (as :func:`write_table`).
+    batches : iterable of mappings of str to array_like
+        Each batch as :func:`write_table`'s ``columns``: the same names in the same
+        order in every batch; at least one batch. The next batch is asked for only
+        when the previous one has been written.
+    durable : bool, optional
+        Flush the file to disk before it replaces ``path`` (default true).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`write_table`; also for no batch, or a batch whose column names
+        or types differ from the first one's. Nothing is left at ``path`` then.
+    """
+    target = Path(path)
+    kind = _format_of(target)
+    label = os.fspath(path)
+    if not kind:
+        raise ParameterError(
+            f"write_table: {label}: unknown suffix {target.suffix!r}; use one of {_accepted()}"
+        )
+    with atomic_write(target, durable=durable) as temp, contextlib.ExitStack() as stack:
+        writer = None
+        schema = None
+        for number, batch in enumerate(batches, start=1):
+            table = _to_arrow(batch, label)
+            if schema is None:
+                schema = table.schema
+                if kind == "parquet":
+                    writer = stack.enter_context(pq.ParquetWriter(temp, schema))
+                else:
+                    sink = stack.enter_context(pa.OSFile(str(temp), "wb"))
+                    writer = stack.enter_context(_CsvRows(sink, table.column_names))
+            elif not table.schema.equals(schema):
+                raise ParameterError(
+                    f"write_table: {label}: batch {number} has columns "
+                    f"{table.schema.names} ({', '.join(map(str, table.schema.types))}), "
+                    f"the first had {schema.names} ({', '.join(map(str, schema.types))})"
+                )
+            try:
+                if kind == "parquet":
+                    writer.write_table(table)
+                else:
+                    writer.write(table)
+            except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:
+                raise ParameterError(
+                    f"write_table: {label}: cannot write as {kind}: {exc}"
+                ) from None
+        if schema is None:
+            raise ParameterError(f"write_table: {label}: no rows given (no batch)")
+    return target
 
 
 def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:

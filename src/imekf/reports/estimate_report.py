@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -9,6 +11,7 @@ import numpy as np
 
 from imekf.estimators.ekf import EkfResult
 from imekf.estimators.registry import REGISTRY
+from imekf.frames import polar
 
 OUTPUT_COLUMNS = (
     "t",
@@ -34,6 +37,78 @@ DIAGNOSTIC_COLUMNS = ("nis", "log_likelihood")
 density in 1/A^2)."""
 
 
+BATCH_ROWS = 1 << 18
+"""Rows per batch of :func:`estimate_batches` (the estimate file is written batch by
+batch: the whole table of estimates never exists at once)."""
+
+
+def _columns(result: EkfResult, rows: slice) -> dict[str, np.ndarray]:
+    """Rows ``rows`` of the estimate as named columns (unrounded)."""
+    flux = result.rotor_flux[rows]
+    magnitude, angle = polar(flux)
+    speed = result.electrical_speed[rows]
+    columns = {
+        "t": result.time[rows],
+        "i_alpha_hat": result.stator_current[rows, 0],
+        "i_beta_hat": result.stator_current[rows, 1],
+        "psi_alpha_hat": flux[:, 0],
+        "psi_beta_hat": flux[:, 1],
+        "psi_magnitude_hat": magnitude,
+        "psi_angle_hat": angle,
+        "omega_hat": speed,
+        "speed_rpm_hat": speed * (60.0 / (2.0 * math.pi * result.pole_pairs)),
+    }
+    if result.extra_state is not None:
+        quantity = REGISTRY[result.estimator].extra_quantity
+        columns[EXTRA_COLUMNS.get(quantity, "extra_state_hat")] = result.extra_state[rows]
+    if result.nis is not None:
+        columns["nis"] = result.nis[rows]
+        columns["log_likelihood"] = result.log_likelihood[rows]
+    return columns
+
+
+def estimate_batches(result: EkfResult, digits: int | None = None,
+                     rows: int = BATCH_ROWS) -> Iterator[dict[str, np.ndarray]]:
+    """The estimate as consecutive batches of named columns (:func:`estimate_columns`
+    row by row), for :func:`imekf.io.tables.write_table_batches`.
+
+    Parameters
+    ----------
+    result : EkfResult
+        The estimate.
+    digits : int, optional
+        Round every column but ``t`` to this many significant digits of the
+        column's largest magnitude over the whole record
+        (:func:`imekf.io.tables.round_to_digits`); None (default) keeps the float64
+        values as computed.
+    rows : int, optional
+        Rows per batch (:data:`BATCH_ROWS`).
+
+    Yields
+    ------
+    dict of str to ndarray
+        The columns of the next ``rows`` rows.
+    """
+    n = len(result.time)
+    spans = [slice(start, min(start + rows, n)) for start in range(0, n, rows)] or [slice(0, 0)]
+    peaks: dict[str, float] = {}
+    if digits is not None:  # one resolution per column, from its peak over all rows
+        for span in spans:
+            for name, values in _columns(result, span).items():
+                finite = values[np.isfinite(values)]
+                if finite.size:
+                    peaks[name] = max(peaks.get(name, 0.0), float(np.max(np.abs(finite))))
+    for span in spans:
+        columns = _columns(result, span)
+        if digits is not None:
+            from imekf.io.tables import round_to_digits
+
+            columns = {name: values if name == "t" else
+                       round_to_digits(values, digits, peak=peaks.get(name, 0.0))
+                       for name, values in columns.items()}
+        yield columns
+
+
 def estimate_columns(result: EkfResult, digits: int | None = None) -> dict[str, np.ndarray]:
     """The estimate as named columns, in the order of :data:`OUTPUT_COLUMNS`, then the
     extra state of an EKF variant (:data:`EXTRA_COLUMNS`) and the innovation diagnostics
@@ -44,33 +119,9 @@ def estimate_columns(result: EkfResult, digits: int | None = None) -> dict[str, 
     result : EkfResult
         The estimate.
     digits : int, optional
-        Round every column but ``t`` to this many significant digits
-        (:func:`imekf.io.tables.round_to_digits`); None (default) keeps the float64
-        values as computed.
+        As :func:`estimate_batches`.
     """
-    columns = {
-        "t": result.time,
-        "i_alpha_hat": result.stator_current[:, 0],
-        "i_beta_hat": result.stator_current[:, 1],
-        "psi_alpha_hat": result.rotor_flux[:, 0],
-        "psi_beta_hat": result.rotor_flux[:, 1],
-        "psi_magnitude_hat": result.flux_magnitude,
-        "psi_angle_hat": result.flux_angle,
-        "omega_hat": result.electrical_speed,
-        "speed_rpm_hat": result.speed_rpm,
-    }
-    if result.extra_state is not None:
-        quantity = REGISTRY[result.estimator].extra_quantity
-        columns[EXTRA_COLUMNS.get(quantity, "extra_state_hat")] = result.extra_state
-    if result.nis is not None:
-        columns["nis"] = result.nis
-        columns["log_likelihood"] = result.log_likelihood
-    if digits is not None:
-        from imekf.io.tables import round_to_digits
-
-        columns = {name: values if name == "t" else round_to_digits(values, digits)
-                   for name, values in columns.items()}
-    return columns
+    return next(estimate_batches(result, digits, rows=max(1, len(result.time))))
 
 
 @dataclass(frozen=True)
