@@ -8,7 +8,7 @@ Runs, each in its own process so that none sees another's warm caches:
    the same data (estimates checked equal), and batches of N = 1,000 and 10,000;
 2. ``bench_drive.py``: closed-loop sensorless drive, simulated seconds per wall
    second, averaged and switched inverter, and parallel runs;
-3. ``bench_estimate.py``: ``imekf estimate`` whole process on a 6-million-row CSV
+3. ``bench_estimate.py``: ``imekf estimate`` whole process on 1.25- and 6-million-row CSVs
    (time, peak memory);
 4. ``imekf reproduce`` whole process, first run (numba cache emptied: compiling)
    and second run.
@@ -76,7 +76,8 @@ def main() -> None:
     results = {
         "ekf": run_script("bench_ekf.py"),
         "drive": run_script("bench_drive.py"),
-        "estimate": run_script("bench_estimate.py", "--minutes", str(args.minutes)),
+        "estimate": run_script("bench_estimate.py", "--rows",
+                               f"1250000,{int(round(args.minutes * 60 / 1e-4))}"),
         "reproduce": time_reproduce(),
     }
     print("imekf reproduce whole process: first run (compiling) "

@@ -1,4 +1,5 @@
-"""The estimate file's batches (reports.estimate_report.estimate_batches)."""
+"""The estimate file's batches and the summary gathered batch by batch
+(reports.estimate_report.estimate_batches, EstimateSummary)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,12 @@ import pytest
 
 from imekf.estimators.ekf import EkfConfig, run_ekf
 from imekf.motor.motor_file import load_motor
-from imekf.reports.estimate_report import estimate_batches, estimate_columns
+from imekf.reports.estimate_report import (
+    EstimateSummary,
+    estimate_batches,
+    estimate_columns,
+    summary_text,
+)
 
 
 @pytest.fixture(scope="module")
@@ -22,16 +28,40 @@ def result():
 
 @pytest.mark.parametrize("digits", [None, 3, 8])
 def test_batches_are_the_columns_cut_in_rows(result, digits):
-    whole = estimate_columns(result, digits)
+    exact = estimate_columns(result)
     batches = list(estimate_batches(result, digits, rows=700))
     assert [len(b["t"]) for b in batches] == [700, 700, 700, 700, 200]
-    for name, values in whole.items():
-        np.testing.assert_array_equal(np.concatenate([b[name] for b in batches]), values)
-    if digits is not None:  # one resolution per column: that of its peak over all rows
-        exact = estimate_columns(result)
-        for name in ("speed_rpm_hat", "psi_magnitude_hat"):
-            peak = np.max(np.abs(exact[name]))
-            step = 10.0 ** (np.floor(np.log10(peak)) - digits + 1)
-            assert np.max(np.abs(whole[name] - exact[name])) <= 0.5 * step * (1 + 1e-9)
-            np.testing.assert_allclose(whole[name] / step, np.round(whole[name] / step),
-                                       atol=1e-6)
+    for name, values in exact.items():
+        joined = np.concatenate([b[name] for b in batches])
+        if digits is None or name == "t":
+            np.testing.assert_array_equal(joined, values)
+            continue
+        for k, batch in enumerate(batches):  # the resolution of each batch's own peak
+            part = values[700 * k:700 * k + len(batch[name])]
+            peak = np.max(np.abs(part))
+            step = 10.0 ** (np.floor(np.log10(peak)) - digits + 1) if peak else 0.0
+            assert np.max(np.abs(batch[name] - part)) <= 0.5 * step * (1 + 1e-9) + 1e-300
+
+
+def _summary_reference(result, measured, skip=0.1):
+    """The figures of the summary computed on whole arrays, the way it was first written."""
+    n = len(result.time)
+    tail = slice(int(np.ceil(skip * n)), None)
+    error = result.speed_rpm[tail] - measured[tail]
+    return [f"{np.mean(result.speed_rpm[tail]):.2f}", f"{result.speed_rpm[-1]:.2f}",
+            f"{np.mean(result.flux_magnitude[tail]):.4f}", f"{np.mean(result.nis[tail]):.3g}",
+            f"{np.sum(result.log_likelihood):.6g}", f"{np.sqrt(np.mean(error**2)):.3f}",
+            f"{np.max(np.abs(error)):.3f}", f"{np.mean(error):+.3f}",
+            f"{result.time[tail.start]:.4g}"]
+
+
+@pytest.mark.parametrize("rows", [1, 299, 300, 301, 3000])
+def test_summary_in_batches_is_the_summary_of_the_whole(result, rows):
+    measured = result.speed_rpm + np.sin(np.arange(len(result.time)))
+    summary = EstimateSummary(len(result.time), measured)
+    for columns in estimate_batches(result, rows=rows):
+        summary.add(columns)
+    text = summary.text(result.config)
+    assert text == summary_text(result, measured)
+    for figure in _summary_reference(result, measured):
+        assert figure in text, (figure, text)

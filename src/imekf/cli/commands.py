@@ -54,12 +54,19 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     from imekf.errors import DivergenceError
     from imekf.estimators.config_file import read_ekf_config
     from imekf.estimators.ekf import EkfConfig
-    from imekf.estimators.record import check_runs_on_a_log, run_estimator
+    from imekf.estimators.record import check_runs_on_a_log, estimate_in_batches, run_estimator
     from imekf.io.logs import check_sample_period_plausible, read_log
     from imekf.io.output_paths import Outputs
     from imekf.io.tables import TABLE_SUFFIXES, write_table_batches
     from imekf.motor.motor_file import load_motor
-    from imekf.reports.estimate_report import estimate_batches, plot_estimate, summary_text
+    from imekf.reports.estimate_report import (
+        EstimateSummary,
+        estimate_batches,
+        estimate_columns,
+        plot_estimate,
+        rounded_columns,
+        summary_text,
+    )
 
     check_runs_on_a_log(args.estimator)
     outputs = Outputs([args.input, _file_input(args.motor), args.config])
@@ -99,16 +106,32 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
                                         log.stator_current[rows], args.estimator, config,
                                         time=log.time[rows]),
                   quiet=not args.progress)
+    digits = args.digits if out.suffix.lower() == ".csv" else None  # Parquet: float64 as is
+    digits = None if digits == 17 else digits
+    show = Progress("estimate") if args.progress else None
     try:
-        result = run_estimator(motor, log.stator_voltage, log.stator_current, args.estimator,
-                               config, time=log.time,
-                               progress=Progress("estimate") if args.progress else None)
+        if plot is None:  # batch by batch: the estimates are never all in memory at once
+            summary = EstimateSummary(len(log.time), log.measured_speed_rpm)
+
+            def batches():
+                for part in estimate_in_batches(motor, log.stator_voltage, log.stator_current,
+                                                args.estimator, config, time=log.time,
+                                                progress=show):
+                    columns = estimate_columns(part)
+                    summary.add(columns)
+                    yield rounded_columns(columns, digits)
+
+            write_table_batches(out, batches())
+            text = summary.text(config)
+        else:  # the plot and the page need the whole record
+            result = run_estimator(motor, log.stator_voltage, log.stator_current,
+                                   args.estimator, config, time=log.time, progress=show)
+            write_table_batches(out, estimate_batches(result, digits))
+            text = summary_text(result, log.measured_speed_rpm)
     except DivergenceError as exc:
         raise DivergenceError(f"{log.source}: {exc}", exc.sample_index, exc.time) from None
-    digits = args.digits if out.suffix.lower() == ".csv" else None  # Parquet: float64 as is
-    write_table_batches(out, estimate_batches(result, None if digits == 17 else digits))
     print(f"estimator {args.estimator}; motor {motor.name}; log {log.source}")
-    print(summary_text(result, log.measured_speed_rpm))
+    print(text)
     print(f"estimates: {out}")
     if plot is not None:
         title = f"{Path(args.input).name}, motor {motor.name}"
@@ -127,7 +150,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
                 log.measured_speed_rpm,
                 {"log": str(args.input), "motor": motor.name, "estimates": str(out),
                  "voltage_timing": args.voltage_timing},
-                summary_text(result, log.measured_speed_rpm), title)
+                text, title)
             print(f"page: {page}")
     return 0
 

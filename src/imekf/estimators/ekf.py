@@ -350,14 +350,20 @@ def run_in_chunks(run_chunk: Callable[[int, int], tuple[int, int]], time: np.nda
         stop = min(start + chunk, n)
         status, index = run_chunk(start, stop)
         if status != status_codes.OK:
-            raise DivergenceError(
-                f"{label} diverged at row {index + 1} (rows counted from 1; "
-                f"t = {time[index]:.6g} s): {status_codes.status_message(status)}",
-                sample_index=int(index),
-                time=float(time[index]),
-            )
+            raise divergence_error(label, status, index, time)
         if progress is not None:
             progress(stop / n)
+
+
+def divergence_error(label: str, status: int, index: int, time: np.ndarray) -> DivergenceError:
+    """The error of an estimator ``label`` that failed with ``status`` at row ``index``
+    (from 0) of a record sampled at ``time`` (s)."""
+    return DivergenceError(
+        f"{label} diverged at row {index + 1} (rows counted from 1; "
+        f"t = {time[index]:.6g} s): {status_codes.status_message(status)}",
+        sample_index=int(index),
+        time=float(time[index]),
+    )
 
 
 class ExtendedKalmanFilter:

@@ -8,14 +8,17 @@ record loop, with the innovation diagnostics); every other estimator of
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
 from imekf.errors import ParameterError
+from imekf.estimators import ekf_kernel as kernel
+from imekf.estimators import status as status_codes
 from imekf.estimators.ekf import (
     EkfConfig,
     EkfResult,
+    divergence_error,
     prepare_record,
     run_ekf,
     run_in_chunks,
@@ -122,3 +125,98 @@ def run_estimator(
     extra = states[:, 5].copy() if spec.extra_quantity else None
     return EkfResult.from_rows(t, states, diag, innovations, motor, config,
                                estimator=estimator, extra_state=extra)
+
+
+BATCH_ROWS = 1 << 18
+"""Rows per batch of :func:`estimate_in_batches` (262,144: about 40 MB of buffers)."""
+
+
+def estimate_in_batches(
+    motor: MotorParameters,
+    stator_voltage: np.ndarray,
+    stator_current: np.ndarray,
+    estimator: str = "ekf",
+    config: EkfConfig | None = None,
+    settings: EstimatorSettings | None = None,
+    time: np.ndarray | None = None,
+    rows: int = BATCH_ROWS,
+    progress: Callable[[float], None] | None = None,
+) -> Iterator[EkfResult]:
+    """:func:`run_estimator` batch by batch, in memory of one batch: the same estimates
+    (the same compiled loop, continued across batches), ``rows`` rows at a time.
+
+    Parameters
+    ----------
+    motor, stator_voltage, stator_current, estimator, config, settings, time
+        As :func:`run_estimator`.
+    rows : int, optional
+        Rows per batch (:data:`BATCH_ROWS`).
+    progress : callable, optional
+        Called with the fraction done after each batch.
+
+    Yields
+    ------
+    EkfResult
+        The estimate at the next ``rows`` sample instants (its ``time`` says which).
+        Its arrays are views of buffers that the next batch overwrites: use (or
+        copy) a batch before asking for the next.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`run_estimator`.
+    DivergenceError
+        With the row (of the whole record) and time where it failed, after the
+        batches before it were yielded.
+    """
+    spec = check_runs_on_a_log(estimator)
+    config = EkfConfig() if config is None else config
+    settings = EstimatorSettings() if settings is None else settings
+    if not (isinstance(rows, int) and rows >= 1):
+        raise ParameterError(f"rows must be a positive whole number, got {rows!r}")
+    voltage, current, T, t = prepare_record(stator_voltage, stator_current, config, time)
+    n = len(t)
+    width = min(rows, n) + 1  # a batch after the first also holds the row before it
+    ekf = estimator == "ekf"
+    states = np.empty((width, 5 if ekf else 6))
+    diag = np.empty((width, 5))
+    innovations = np.empty((width, 2))
+    nis = np.empty(width) if ekf else None
+    log_likelihood = np.empty(width) if ekf else None
+    params = motor.pack()
+    if ekf:
+        x = np.array(config.initial_state)
+        P = config.initial_covariance_matrix
+
+        def run(v, i, start, stop):
+            return kernel.run_sequence(
+                x, P, v, i, config.process_noise, config.measurement_covariance, params, T,
+                config.discretization_code, start, stop, states, diag, innovations, nis,
+                log_likelihood)
+    else:
+        ws = make_workspace(estimator, config, settings, motor, np.array(config.initial_state))
+        constants = filter_constants(params, T)
+
+        def run(v, i, start, stop):
+            return run_record(spec.code, ws, v, i, params, constants, T,
+                              config.discretization_code, start, stop, states, diag,
+                              innovations)
+    kalman = spec.covariance_size > 0
+    for first in range(0, n, rows):
+        last = min(first + rows, n)
+        window = max(first - 1, 0)  # row k is stepped from row k-1: it comes along
+        start, stop = first - window, last - window
+        status, index = run(voltage[window:last], current[window:last], start, stop)
+        if status != status_codes.OK:
+            raise divergence_error(estimator if not ekf else "EKF", status, window + index, t)
+        out = slice(start, stop)
+        if not kalman:
+            diag[out] = np.nan
+            innovations[out] = np.nan
+        optional = ({"nis": nis[out], "log_likelihood": log_likelihood[out]} if ekf else
+                    {"estimator": estimator,
+                     "extra_state": states[out, 5] if spec.extra_quantity else None})
+        yield EkfResult.from_rows(t[first:last], states[out], diag[out], innovations[out],
+                                  motor, config, **optional)
+        if progress is not None:
+            progress(last / n)

@@ -78,9 +78,8 @@ def estimate_batches(result: EkfResult, digits: int | None = None,
         The estimate.
     digits : int, optional
         Round every column but ``t`` to this many significant digits of the
-        column's largest magnitude over the whole record
-        (:func:`imekf.io.tables.round_to_digits`); None (default) keeps the float64
-        values as computed.
+        column's largest magnitude in the batch (:func:`rounded_columns`); None
+        (default) keeps the float64 values as computed.
     rows : int, optional
         Rows per batch (:data:`BATCH_ROWS`).
 
@@ -91,22 +90,21 @@ def estimate_batches(result: EkfResult, digits: int | None = None,
     """
     n = len(result.time)
     spans = [slice(start, min(start + rows, n)) for start in range(0, n, rows)] or [slice(0, 0)]
-    peaks: dict[str, float] = {}
-    if digits is not None:  # one resolution per column, from its peak over all rows
-        for span in spans:
-            for name, values in _columns(result, span).items():
-                finite = values[np.isfinite(values)]
-                if finite.size:
-                    peaks[name] = max(peaks.get(name, 0.0), float(np.max(np.abs(finite))))
     for span in spans:
-        columns = _columns(result, span)
-        if digits is not None:
-            from imekf.io.tables import round_to_digits
+        yield rounded_columns(_columns(result, span), digits)
 
-            columns = {name: values if name == "t" else
-                       round_to_digits(values, digits, peak=peaks.get(name, 0.0))
-                       for name, values in columns.items()}
-        yield columns
+
+def rounded_columns(columns: dict[str, np.ndarray], digits: int | None
+                    ) -> dict[str, np.ndarray]:
+    """``columns`` with every one but ``t`` rounded to ``digits`` significant digits of
+    its own largest magnitude (:func:`imekf.io.tables.round_to_digits`); as they are
+    for None."""
+    if digits is None:
+        return columns
+    from imekf.io.tables import round_to_digits
+
+    return {name: values if name == "t" else round_to_digits(values, digits)
+            for name, values in columns.items()}
 
 
 def estimate_columns(result: EkfResult, digits: int | None = None) -> dict[str, np.ndarray]:
@@ -161,32 +159,95 @@ def speed_error_summary(time, estimated_rpm, measured_rpm,
     )
 
 
+class EstimateSummary:
+    """The terminal summary of an estimate, gathered batch by batch (:meth:`add`), so that
+    a record written in batches is summarised without keeping it.
+
+    Parameters
+    ----------
+    rows : int
+        Rows of the whole record.
+    measured_rpm : array_like, shape (rows,), optional
+        Measured speed, rpm, for the speed error.
+    skip_fraction : float, optional
+        Share of the record at its start left out of the means and the error.
+    """
+
+    def __init__(self, rows: int, measured_rpm=None, skip_fraction: float = 0.1):
+        self.rows = rows
+        self.measured = None if measured_rpm is None else np.asarray(measured_rpm)
+        self.skip_fraction = skip_fraction
+        self.tail_start = int(np.ceil(skip_fraction * rows))
+        self.seen = 0
+        self.first_time = self.last_time = self.final_speed = math.nan
+        self.from_time = math.nan
+        self.sums = {"speed": 0.0, "flux": 0.0, "nis": 0.0, "ll": 0.0, "err": 0.0,
+                     "err2": 0.0}
+        self.max_error = 0.0
+        self.has_nis = False
+
+    def add(self, columns: dict[str, np.ndarray]) -> None:
+        """The next batch's columns (:func:`estimate_batches`, unrounded)."""
+        start, m = self.seen, len(columns["t"])
+        if m == 0:
+            return
+        if start == 0:
+            self.first_time = float(columns["t"][0])
+        self.last_time = float(columns["t"][-1])
+        speed = columns["speed_rpm_hat"]
+        self.final_speed = float(speed[-1])
+        tail = slice(max(self.tail_start - start, 0), None)
+        if self.tail_start - start < m:
+            if self.tail_start >= start:
+                self.from_time = float(columns["t"][self.tail_start - start])
+            self.sums["speed"] += float(np.sum(speed[tail]))
+            self.sums["flux"] += float(np.sum(columns["psi_magnitude_hat"][tail]))
+            if "nis" in columns:
+                self.sums["nis"] += float(np.sum(columns["nis"][tail]))
+            if self.measured is not None:
+                error = speed[tail] - self.measured[start:start + m][tail]
+                self.sums["err"] += float(np.sum(error))
+                self.sums["err2"] += float(np.sum(error**2))
+                self.max_error = max(self.max_error, float(np.max(np.abs(error))))
+        if "nis" in columns:
+            self.has_nis = True
+            self.sums["ll"] += float(np.sum(columns["log_likelihood"]))
+        self.seen += m
+
+    def text(self, config) -> str:
+        """A few lines for the terminal; ``config`` the estimator's :class:`EkfConfig`."""
+        count = self.rows - self.tail_start
+        share = f"{100 * (1 - self.skip_fraction):.0f} %"
+        lines = [
+            f"samples {self.rows}, {self.last_time - self.first_time:.4g} s at "
+            f"T = {config.resolved_sample_period * 1e6:.4g} us, "
+            f"model '{config.discretization}'",
+            f"estimated speed: mean {self.sums['speed'] / count:.2f} rpm over the last "
+            f"{share}, final {self.final_speed:.2f} rpm",
+            f"estimated rotor flux magnitude: mean {self.sums['flux'] / count:.4f} Wb",
+        ]
+        if self.has_nis:
+            lines.append(
+                f"innovations: mean NIS {self.sums['nis'] / count:.3g} over the last "
+                f"{share} (2 if the model, Q and R describe the data; "
+                f"above: R or Q too small), log-likelihood {self.sums['ll']:.6g}"
+            )
+        if self.measured is not None:
+            lines.append(
+                f"speed error vs speed_rpm after t = {self.from_time:.4g} s (first "
+                f"{100 * self.skip_fraction:.0f} % skipped): "
+                f"RMS {math.sqrt(self.sums['err2'] / count):.3f} rpm, "
+                f"max {self.max_error:.3f} rpm, mean {self.sums['err'] / count:+.3f} rpm"
+            )
+        return "\n".join(lines)
+
+
 def summary_text(result: EkfResult, measured_rpm=None, skip_fraction: float = 0.1) -> str:
-    """A few lines for the terminal."""
-    n = len(result.time)
-    tail = slice(int(np.ceil(skip_fraction * n)), None)
-    lines = [
-        f"samples {n}, {result.time[-1] - result.time[0]:.4g} s at "
-        f"T = {result.config.resolved_sample_period * 1e6:.4g} us, "
-        f"model '{result.config.discretization}'",
-        f"estimated speed: mean {np.mean(result.speed_rpm[tail]):.2f} rpm over the last "
-        f"{100 * (1 - skip_fraction):.0f} %, final {result.speed_rpm[-1]:.2f} rpm",
-        f"estimated rotor flux magnitude: mean {np.mean(result.flux_magnitude[tail]):.4f} Wb",
-    ]
-    if result.nis is not None:
-        lines.append(
-            f"innovations: mean NIS {np.mean(result.nis[tail]):.3g} over the last "
-            f"{100 * (1 - skip_fraction):.0f} % (2 if the model, Q and R describe the data; "
-            f"above: R or Q too small), log-likelihood {result.total_log_likelihood:.6g}"
-        )
-    if measured_rpm is not None:
-        s = speed_error_summary(result.time, result.speed_rpm, measured_rpm, skip_fraction)
-        lines.append(
-            f"speed error vs speed_rpm after t = {s.from_time:.4g} s (first "
-            f"{100 * skip_fraction:.0f} % skipped): RMS {s.rms_rpm:.3f} rpm, "
-            f"max {s.max_rpm:.3f} rpm, mean {s.mean_rpm:+.3f} rpm"
-        )
-    return "\n".join(lines)
+    """A few lines for the terminal (:class:`EstimateSummary` over the whole result)."""
+    summary = EstimateSummary(len(result.time), measured_rpm, skip_fraction)
+    for columns in estimate_batches(result):
+        summary.add(columns)
+    return summary.text(result.config)
 
 
 MAX_PLOT_POINTS = 20_000
