@@ -34,7 +34,7 @@ TABLE_SUFFIXES = (".csv", ".parquet", ".pq")
 """Accepted file suffixes (case-insensitive)."""
 
 _CSV_BATCH_ROWS = 8192  # rows per batch of pyarrow's CSV writer (larger is slower)
-_CSV_SLICE_ROWS = 1 << 18  # rows formatted per task when several threads format
+_CSV_SLICE_ROWS = 1 << 16  # rows formatted per task when several threads format
 _CSV_MAX_WORKERS = 4
 
 
@@ -206,9 +206,10 @@ def _write_csv(table: pa.Table, path: Path) -> None:
 class _CsvRows:
     """Rows of CSV appended to an open sink, after one header row.
 
-    pyarrow formats CSV on one thread; long tables are cut into slices that a
-    few threads format into memory while this thread writes them out in order
-    (at most ``2 * workers`` slices are held at a time).
+    pyarrow formats CSV on one thread; tables are cut into slices that a few
+    threads format into memory while this thread writes them out in order and
+    goes on making the next table (at most ``2 * workers`` slices are held at a
+    time). The rows are complete once the ``with`` block ends without an error.
     """
 
     def __init__(self, sink, names: list[str]) -> None:
@@ -219,12 +220,19 @@ class _CsvRows:
         self.options = pacsv.WriteOptions(include_header=False, batch_size=_CSV_BATCH_ROWS)
         self.workers = min(_CSV_MAX_WORKERS, os.cpu_count() or 1)
         self.pool = ThreadPoolExecutor(max_workers=self.workers) if self.workers > 1 else None
+        self.pending: deque[Future[pa.Buffer]] = deque()
 
     def __enter__(self) -> _CsvRows:
         return self
 
-    def __exit__(self, *exc) -> None:
-        if self.pool is not None:
+    def __exit__(self, kind, value, traceback) -> None:
+        if self.pool is None:
+            return
+        try:
+            if kind is None:
+                while self.pending:
+                    self.sink.write(self.pending.popleft().result())
+        finally:
             self.pool.shutdown(wait=True, cancel_futures=True)
 
     def _render(self, table: pa.Table) -> pa.Buffer:
@@ -234,16 +242,14 @@ class _CsvRows:
 
     def write(self, table: pa.Table) -> None:
         """Append the rows of ``table`` (the header's columns, in order)."""
-        if self.pool is None or table.num_rows <= _CSV_SLICE_ROWS:
+        if self.pool is None:
             pacsv.write_csv(table, self.sink, write_options=self.options)
             return
-        pending: deque[Future[pa.Buffer]] = deque()
         for start in range(0, table.num_rows, _CSV_SLICE_ROWS):
-            pending.append(self.pool.submit(self._render, table.slice(start, _CSV_SLICE_ROWS)))
-            if len(pending) > 2 * self.workers:
-                self.sink.write(pending.popleft().result())
-        while pending:
-            self.sink.write(pending.popleft().result())
+            self.pending.append(
+                self.pool.submit(self._render, table.slice(start, _CSV_SLICE_ROWS)))
+            while len(self.pending) > 2 * self.workers:
+                self.sink.write(self.pending.popleft().result())
 
 
 def write_table_batches(
