@@ -57,6 +57,25 @@ def make_log(path: Path, rows: int) -> None:
     })
 
 
+def tiled_log(path: Path, source: Path, rows: int) -> None:
+    """A log of ``rows`` rows made of ``source``'s voltages, currents and speeds repeated
+    (time continued), written batch by batch (``write_table_batches``: bounded memory).
+    For size only: the currents jump where a copy ends (the plant restarts)."""
+    from imekf.io.tables import read_table, write_table_batches
+
+    base = read_table(source)
+    m = len(base["t"])
+
+    def batches():
+        for first in range(0, rows, m):
+            count = min(m, rows - first)
+            batch = {k: v[:count] for k, v in base.items()}
+            batch["t"] = (first + np.arange(count)) * T
+            yield batch
+
+    write_table_batches(path, batches(), durable=False)
+
+
 def kernel_time(log: Path) -> float:
     """Best of 3 of the compiled record loop alone over the log, s."""
     from imekf.estimators import ekf_kernel as kernel
@@ -107,6 +126,11 @@ def main() -> None:
     parser.add_argument("--keep", help="folder to keep (and reuse) the logs in")
     parser.add_argument("--first-run", action="store_true",
                         help="first and second run in a fresh numba cache instead")
+    parser.add_argument("--tiled", action="store_true",
+                        help="make logs beyond 6,000,000 rows by repeating the 1,250,000-row "
+                             "log (for the size: 50,000,000 rows take 5 GB of CSV)")
+    parser.add_argument("--no-kernel", action="store_true",
+                        help="skip the kernel-alone time (it holds the whole log in memory)")
     parser.add_argument("--json", help="write the figures as JSON")
     args = parser.parse_args()
     folder = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="imekf-bench-"))
@@ -116,7 +140,13 @@ def main() -> None:
         log = folder / f"log-{rows}.csv"
         if not log.exists():
             t0 = time.perf_counter()
-            make_log(log, rows)
+            if args.tiled and rows > 6_000_000:
+                base = folder / "log-1250000.csv"
+                if not base.exists():
+                    make_log(base, 1_250_000)
+                tiled_log(log, base, rows)
+            else:
+                make_log(log, rows)
             print(f"log: {rows} rows, {log.stat().st_size / 1e6:.0f} MB, made in "
                   f"{time.perf_counter() - t0:.1f} s")
         if args.first_run:
@@ -137,11 +167,11 @@ def main() -> None:
                           if x.startswith("note")), end="")
             figures["logs"].append(entry)
             break
-        kernel = kernel_time(log)
+        kernel = math.nan if args.no_kernel else kernel_time(log)
         entry = {"rows": rows, "kernel_s": kernel, "kernel_ns_per_row": kernel / rows * 1e9}
-        for suffix in ("csv", "parquet"):
+        for suffix in ("csv",) if args.no_kernel else ("csv", "parquet"):
             runs = []
-            for _ in range(2):
+            for _ in range(1 if args.no_kernel else 2):
                 out = folder / f"est.{suffix}"
                 out.unlink(missing_ok=True)
                 runs.append(_run_tracked(estimate_args(log, out)))
