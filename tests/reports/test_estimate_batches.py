@@ -65,3 +65,12 @@ def test_summary_in_batches_is_the_summary_of_the_whole(result, rows):
     assert text == summary_text(result, measured)
     for figure in _summary_reference(result, measured):
         assert figure in text, (figure, text)
+
+
+def test_summary_refuses_rows_beyond_the_record(result):
+    from imekf.errors import ParameterError
+
+    summary = EstimateSummary(len(result.time))
+    summary.add(estimate_columns(result))
+    with pytest.raises(ParameterError, match="more than"):
+        summary.add(estimate_columns(result))

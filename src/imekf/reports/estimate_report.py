@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from imekf.errors import ParameterError
 from imekf.estimators.ekf import EkfResult
 from imekf.estimators.registry import REGISTRY
 from imekf.frames import polar
@@ -189,6 +190,9 @@ class EstimateSummary:
     def add(self, columns: dict[str, np.ndarray]) -> None:
         """The next batch's columns (:func:`estimate_batches`, unrounded)."""
         start, m = self.seen, len(columns["t"])
+        if start + m > self.rows:
+            raise ParameterError(f"EstimateSummary: {start + m} rows given, more than the "
+                                 f"{self.rows} of the record")
         if m == 0:
             return
         if start == 0:
