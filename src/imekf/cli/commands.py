@@ -28,12 +28,13 @@ def _positive_seconds(text: str) -> float:
 
 
 ESTIMATE_CSV_DIGITS = 8
-"""Significant digits of each estimated column in a CSV estimate file (at the column's
-largest magnitude; :func:`imekf.io.tables.round_to_digits`), ``imekf estimate
---digits``. Relative resolution 1e-7 of the peak: a hundred to ten thousand times
-below the estimates' own uncertainty (speed errors of 1 rpm in 1500, flux errors of
-0.1 to 1 %), and half the text of the 17 digits of a float64 (written twice as fast,
-docs/performance.md). The time column is written exactly; Parquet files hold the
+"""Significant digits of each estimated column in a CSV estimate file, at the column's
+largest magnitude within each batch of rows written
+(:func:`imekf.reports.estimate_report.rounded_columns`), ``imekf estimate --digits``.
+Relative resolution 1e-7 of the peak: a hundred to ten thousand times below the
+estimates' own uncertainty (speed errors of about 1 rpm in 1500, flux errors of 0.1 to
+1 %); half the text of the 17 digits of a float64, written 1.6 to 2 times faster
+(docs/performance.md). The time column is written exactly; Parquet files hold the
 float64 values unrounded."""
 
 
