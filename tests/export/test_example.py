@@ -34,7 +34,7 @@ def test_example_output_matches_imekf_estimate(float64_folder, simulate_log, tmp
     with open(tmp_path / "c.csv", "w") as out:
         subprocess.run([str(exe), str(simulate_log)], stdout=out, check=True)
     assert main(["estimate", str(simulate_log), "--motor", "motulator-2.2kw", "--out",
-                 str(tmp_path / "py.csv"), "--no-progress"]) == 0
+                 str(tmp_path / "py.csv"), "--no-progress", "--digits", "17"]) == 0
     c = pacsv.read_csv(tmp_path / "c.csv")
     py = pacsv.read_csv(tmp_path / "py.csv")
     # the estimates, named as imekf estimate names them; its innovation diagnostics
