@@ -27,24 +27,56 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+ESTIMATE_CSV_DIGITS = 8
+"""Significant digits of each estimated column in a CSV estimate file, at the column's
+largest magnitude within each batch of rows written
+(:func:`imekf.reports.estimate_report.rounded_columns`), ``imekf estimate --digits``.
+Relative resolution 1e-7 of the peak: a hundred to ten thousand times below the
+estimates' own uncertainty (speed errors of about 1 rpm in 1500, flux errors of 0.1 to
+1 %); half the text of the 17 digits of a float64, written 1.4 to 2 times faster
+(docs/performance.md). The time column is written exactly; Parquet files hold the
+float64 values unrounded."""
+
+
+def _digits(text: str) -> int:
+    """argparse type of ``--digits``: an integer from 1 to 17."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 1 <= value <= 17:
+        raise argparse.ArgumentTypeError(f"{text!r}: give 1 to 17 significant digits")
+    return value
+
+
 def _cmd_estimate(args: argparse.Namespace) -> int:
     import sys
 
     from imekf.errors import DivergenceError
     from imekf.estimators.config_file import read_ekf_config
     from imekf.estimators.ekf import EkfConfig
-    from imekf.estimators.record import check_runs_on_a_log, run_estimator
+    from imekf.estimators.record import check_runs_on_a_log, estimate_in_batches, run_estimator
     from imekf.io.logs import check_sample_period_plausible, read_log
     from imekf.io.output_paths import Outputs
-    from imekf.io.tables import TABLE_SUFFIXES, write_table
+    from imekf.io.tables import TABLE_SUFFIXES, write_table_batches
     from imekf.motor.motor_file import load_motor
-    from imekf.reports.estimate_report import estimate_columns, plot_estimate, summary_text
-    from imekf.reports.plotting import FIGURE_SUFFIXES
+    from imekf.reports.estimate_report import (
+        EstimateSummary,
+        estimate_batches,
+        estimate_columns,
+        plot_estimate,
+        rounded_columns,
+        summary_text,
+    )
 
     check_runs_on_a_log(args.estimator)
     outputs = Outputs([args.input, _file_input(args.motor), args.config])
     out = outputs.file(args.out, "--out", TABLE_SUFFIXES)
-    plot = outputs.file(args.plot, "--plot", FIGURE_SUFFIXES) if args.plot else None
+    plot = None
+    if args.plot:  # matplotlib is loaded only when a figure is asked for
+        from imekf.reports.plotting import FIGURE_SUFFIXES
+
+        plot = outputs.file(args.plot, "--plot", FIGURE_SUFFIXES)
     page = (outputs.file(plot.with_suffix(".html"), "--plot (its page)", (".html",))
             if plot is not None and args.html else None)
     motor = load_motor(args.motor)
@@ -67,15 +99,40 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     # the record's own sampling (checked against the expected one when given) drives the
     # filter; an [ekf] sample_period that contradicts it is refused
     config = config.at_sample_period(log.sample_period, f"the log {args.input}")
+    from imekf.cli.first_run import WARM_UP_ROWS, compile_first, estimate_dispatchers
+
+    rows = slice(0, WARM_UP_ROWS)
+    compile_first("estimate", estimate_dispatchers(args.estimator),
+                  lambda: run_estimator(motor, log.stator_voltage[rows],
+                                        log.stator_current[rows], args.estimator, config,
+                                        time=log.time[rows]),
+                  quiet=not args.progress)
+    digits = args.digits if out.suffix.lower() == ".csv" else None  # Parquet: float64 as is
+    digits = None if digits == 17 else digits
+    show = Progress("estimate") if args.progress else None
     try:
-        result = run_estimator(motor, log.stator_voltage, log.stator_current, args.estimator,
-                               config, time=log.time,
-                               progress=Progress("estimate") if args.progress else None)
+        if plot is None:  # batch by batch: the estimates are never all in memory at once
+            summary = EstimateSummary(len(log.time), log.measured_speed_rpm)
+
+            def batches():
+                for part in estimate_in_batches(motor, log.stator_voltage, log.stator_current,
+                                                args.estimator, config, time=log.time,
+                                                progress=show):
+                    columns = estimate_columns(part)
+                    summary.add(columns)
+                    yield rounded_columns(columns, digits)
+
+            write_table_batches(out, batches())
+            text = summary.text(config)
+        else:  # the plot and the page need the whole record
+            result = run_estimator(motor, log.stator_voltage, log.stator_current,
+                                   args.estimator, config, time=log.time, progress=show)
+            write_table_batches(out, estimate_batches(result, digits))
+            text = summary_text(result, log.measured_speed_rpm)
     except DivergenceError as exc:
         raise DivergenceError(f"{log.source}: {exc}", exc.sample_index, exc.time) from None
-    write_table(out, estimate_columns(result))
     print(f"estimator {args.estimator}; motor {motor.name}; log {log.source}")
-    print(summary_text(result, log.measured_speed_rpm))
+    print(text)
     print(f"estimates: {out}")
     if plot is not None:
         title = f"{Path(args.input).name}, motor {motor.name}"
@@ -94,7 +151,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
                 log.measured_speed_rpm,
                 {"log": str(args.input), "motor": motor.name, "estimates": str(out),
                  "voltage_timing": args.voltage_timing},
-                summary_text(result, log.measured_speed_rpm), title)
+                text, title)
             print(f"page: {page}")
     return 0
 
@@ -136,6 +193,11 @@ def register(sub) -> None:
                    default="applied-from",
                    help="applied-from (default): the voltage in row k is applied from t_k "
                         "to t_k+1; applied-until: it is the one applied up to t_k")
+    p.add_argument("--digits", type=_digits, default=ESTIMATE_CSV_DIGITS, metavar="N",
+                   help="significant digits of the estimates in a CSV --out, at each "
+                        "column's largest magnitude (default 8: a resolution of 1e-7 of "
+                        "the peak; 17: every float64 exactly); the time column is written "
+                        "exactly, Parquet always holds full float64")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
     _add_no_html(p)
@@ -175,11 +237,21 @@ def register_report(sub) -> None:
     p.set_defaults(handler=_cmd_report)
 
 
-def _run_with_progress(scenario, label: str, progress: bool):
+def _run_with_progress(scenario, label: str, progress: bool, timed: bool = False):
+    """Run ``scenario`` after the compile step (said on a first run), with progress; with
+    ``timed``, also the run's wall time in s (the compile not counted)."""
+    import time
+
+    from imekf.cli.first_run import WARM_UP_ROWS, compile_first, drive_dispatchers
     from imekf.scenarios.scenario import run_scenario
 
-    return run_scenario(scenario, progress=Progress(label) if progress else None,
-                        raise_on_divergence=False)
+    warm_up = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
+    compile_first("drive", drive_dispatchers(),
+                  lambda: run_scenario(warm_up, raise_on_divergence=False), quiet=not progress)
+    start = time.perf_counter()
+    result = run_scenario(scenario, progress=Progress(label) if progress else None,
+                          raise_on_divergence=False)
+    return (result, time.perf_counter() - start) if timed else result
 
 
 def _print_files(files: dict) -> None:
@@ -225,8 +297,6 @@ def _report_divergence(result) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    import time
-
     from imekf.reports.run_report import (
         REPRODUCE_LIMITS,
         assumptions,
@@ -240,9 +310,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.euler:
         scenario = scenario.with_drive(ekf=scenario.drive.ekf.with_changes(
             discretization="euler"))
-    start = time.perf_counter()
-    result = _run_with_progress(scenario, "reproduce", args.progress)
-    simulated = time.perf_counter() - start
+    result, simulated = _run_with_progress(scenario, "reproduce", args.progress,
+                                           timed=True)
     report = write_run(
         scenario, result, out, speed_plot_until=2.2, limits=REPRODUCE_LIMITS,
         extra={"assumptions": assumptions(scenario, result),
