@@ -111,3 +111,10 @@ def test_time_limit_stops_the_search(log_file, tmp_path, capsys):
     assert summary["stop_reason"] in ("time-limit", "tolfun") and summary["search_wall_s"] < 2
     assert "time limit" in (out / "ekf.toml").read_text() or summary["stop_reason"] != \
         "time-limit"
+
+
+def test_the_parser_names_every_objective():
+    from imekf.cli.tune_command import OBJECTIVE_NAMES
+    from imekf.tune.objective import OBJECTIVES
+
+    assert list(OBJECTIVE_NAMES) == list(OBJECTIVES)

@@ -11,6 +11,10 @@ from pathlib import Path
 
 from imekf.errors import ImekfError
 
+OBJECTIVE_NAMES = ("speed_rms", "speed_max", "weighted", "flux_angle_rms")
+"""The names of :data:`imekf.tune.objective.OBJECTIVES`, written out so that building the
+parser imports no numerical code (tests/tune/test_tune_command.py holds them equal)."""
+
 
 class GenerationProgress:
     """Progress of the search on stderr: live on a terminal, a line per 10 % otherwise."""
@@ -250,7 +254,6 @@ def _seconds(text: str) -> float:
 
 def register(sub) -> None:
     """Add the ``tune`` parser to ``sub`` (an argparse sub-parsers action)."""
-    from imekf.tune.objective import OBJECTIVES
 
     p = sub.add_parser(
         "tune",
@@ -278,7 +281,7 @@ def register(sub) -> None:
                    help="output folder (default imekf-tune-LOG or imekf-tune-scenarios)")
     p.add_argument("--config", metavar="EKF.toml",
                    help="settings to start from and compare with (default: the defaults)")
-    p.add_argument("--objective", default="speed_rms", choices=list(OBJECTIVES),
+    p.add_argument("--objective", default="speed_rms", choices=OBJECTIVE_NAMES,
                    help="what is minimised (default speed_rms)")
     p.add_argument("--weights", type=_weights, default=(1.0, 0.1), metavar="W_RMS,W_MAX",
                    help="weights of the weighted objective (default 1,0.1)")
