@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from imekf.cli.argtypes import int_in, positive_int, positive_seconds
 from imekf.cli.progress import Progress
 from imekf.errors import ImekfError
 
@@ -12,19 +13,6 @@ from imekf.errors import ImekfError
 def _file_input(ref) -> str | None:
     """``ref`` when it names an existing file (an input to protect), else None (a preset)."""
     return str(ref) if ref is not None and Path(str(ref)).exists() else None
-
-
-def _positive_seconds(text: str) -> float:
-    """argparse type of a duration or period, s: a positive finite number."""
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of seconds")
-    return value
 
 
 ESTIMATE_CSV_DIGITS = 8
@@ -36,17 +24,6 @@ estimates' own uncertainty (speed errors of about 1 rpm in 1500, flux errors of 
 1 %); half the text of the 17 digits of a float64, written 1.4 to 2 times faster
 (docs/performance.md). The time column is written exactly; Parquet files hold the
 float64 values unrounded."""
-
-
-def _digits(text: str) -> int:
-    """argparse type of ``--digits``: an integer from 1 to 17."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if not 1 <= value <= 17:
-        raise argparse.ArgumentTypeError(f"{text!r}: give 1 to 17 significant digits")
-    return value
 
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
@@ -182,7 +159,7 @@ def register(sub) -> None:
     p.add_argument("--estimator", default="ekf", metavar="NAME",
                    help="an estimator of imekf.estimators.registry that needs no true "
                         "speed (default ekf, the paper's; a wrong name lists the choices)")
-    p.add_argument("--sample-period", type=_positive_seconds, metavar="S",
+    p.add_argument("--sample-period", type=positive_seconds, metavar="S",
                    help="expected sample period in s (checked against the time column; "
                         "an [ekf] sample_period of --config is checked the same way)")
     p.add_argument("--time-unit", choices=["auto", "s", "ms", "us", "ns"], default="auto",
@@ -193,7 +170,7 @@ def register(sub) -> None:
                    default="applied-from",
                    help="applied-from (default): the voltage in row k is applied from t_k "
                         "to t_k+1; applied-until: it is the one applied up to t_k")
-    p.add_argument("--digits", type=_digits, default=ESTIMATE_CSV_DIGITS, metavar="N",
+    p.add_argument("--digits", type=int_in(1, 17), default=ESTIMATE_CSV_DIGITS, metavar="N",
                    help="significant digits of the estimates in a CSV --out, at each "
                         "column's largest magnitude (default 8: a resolution of 1e-7 of "
                         "the peak; 17: every float64 exactly); the time column is written "
@@ -231,7 +208,7 @@ def register_report(sub) -> None:
     )
     p.add_argument("run_dir", metavar="RUN_DIR", help="folder written by reproduce, "
                                                       "simulate or compare")
-    p.add_argument("--max-points", type=int, metavar="N",
+    p.add_argument("--max-points", type=positive_int, metavar="N",
                    help="drawn points per trace (min/max envelope beyond it; default 20000 "
                         "for a run, 3000 for a compare folder)")
     p.set_defaults(handler=_cmd_report)
@@ -409,7 +386,7 @@ def register_drive_commands(sub) -> None:
                         "(a wrong name lists them)")
     p.add_argument("--inverter", choices=["averaged", "switched"],
                    help="inverter model instead of the scenario's")
-    p.add_argument("--duration", type=_positive_seconds, metavar="S",
+    p.add_argument("--duration", type=positive_seconds, metavar="S",
                    help="cut the run to S seconds")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
@@ -501,7 +478,7 @@ def register_compare(sub) -> None:
                         "a wrong name lists them)")
     p.add_argument("--out", default="imekf-compare", metavar="DIR",
                    help="output folder (default imekf-compare)")
-    p.add_argument("--duration", type=_positive_seconds, metavar="S",
+    p.add_argument("--duration", type=positive_seconds, metavar="S",
                    help="cut every scenario to at most S seconds (quick look)")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")

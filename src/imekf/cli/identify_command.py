@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from imekf.cli.argtypes import positive_int
 from imekf.errors import InputDataError
 
 # Literal copies so that building the parser imports no library module; the tests
@@ -123,7 +124,7 @@ def register(sub) -> None:
     p.add_argument("--rated", metavar="MOTOR",
                    help="preset or motor file whose nameplate ([motor.rated]) is copied "
                         "(and pole pairs, inertia unless given)")
-    p.add_argument("--pole-pairs", type=int, metavar="N",
+    p.add_argument("--pole-pairs", type=positive_int, metavar="N",
                    help="pole pairs (a rotating log with speed_rpm gives them)")
     p.add_argument("--inertia", type=float, metavar="KGM2",
                    help="rotor inertia, kg m^2 (default: from the start-up of a no-load "

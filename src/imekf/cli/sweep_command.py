@@ -7,6 +7,7 @@ import argparse
 import json
 from pathlib import Path
 
+from imekf.cli.argtypes import positive_int
 from imekf.cli.progress import RunProgress
 from imekf.errors import ImekfError
 
@@ -93,16 +94,6 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
-
-
 def register(sub) -> None:
     """Add the ``sweep`` parser to ``sub`` (an argparse sub-parsers action)."""
     p = sub.add_parser(
@@ -117,17 +108,17 @@ def register(sub) -> None:
                                             "(see imekf sweep --list)")
     p.add_argument("--list", action="store_true", help="list the shipped studies")
     p.add_argument("--out", metavar="DIR", help="output folder (default imekf-sweep-NAME)")
-    p.add_argument("--limit", type=_positive, metavar="N",
+    p.add_argument("--limit", type=positive_int, metavar="N",
                    help="run only the first N runs of the study (a quick look)")
     p.add_argument("--resume", action="store_true",
                    help="continue the study in --out (only the runs missing there)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on a Dask distributed cluster (e.g. tcp://10.0.0.5:8786)")
-    p.add_argument("--workers", type=_positive, metavar="N",
+    p.add_argument("--workers", type=positive_int, metavar="N",
                    help="local threads or processes (default: one per core)")
     p.add_argument("--mode", choices=["threads", "processes"], default="threads",
                    help="local threads over the compiled loop (default) or processes")
-    p.add_argument("--chunk", type=_positive, metavar="RUNS",
+    p.add_argument("--chunk", type=positive_int, metavar="RUNS",
                    help="runs per chunk (default: about 1 s of work per chunk)")
     p.add_argument("--no-figures", action="store_true", help="write the table only")
     p.add_argument("--no-progress", dest="progress", action="store_false",

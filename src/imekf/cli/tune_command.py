@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from imekf.cli.argtypes import open_fraction, positive_int, positive_seconds
 from imekf.errors import ImekfError
 
 OBJECTIVE_NAMES = ("speed_rms", "speed_max", "weighted", "flux_angle_rms")
@@ -220,38 +221,6 @@ def _search_and_write(args, objective, out: Path, what: str, summary: dict, tune
     return 130 if run.stopped_early else 0
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
-
-
-def _fraction(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not 0.0 < value < 1.0:
-        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {value}")
-    return value
-
-
-def _seconds(text: str) -> float:
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number of seconds, got {text!r}")
-    return value
-
-
 def register(sub) -> None:
     """Add the ``tune`` parser to ``sub`` (an argparse sub-parsers action)."""
 
@@ -275,7 +244,7 @@ def register(sub) -> None:
                    help="held-out scenarios (default: the other shipped scenarios)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run the scenarios on a Dask distributed cluster")
-    p.add_argument("--workers", type=_positive, metavar="N",
+    p.add_argument("--workers", type=positive_int, metavar="N",
                    help="local threads for the scenarios (default: one per core)")
     p.add_argument("--out", metavar="DIR",
                    help="output folder (default imekf-tune-LOG or imekf-tune-scenarios)")
@@ -285,14 +254,14 @@ def register(sub) -> None:
                    help="what is minimised (default speed_rms)")
     p.add_argument("--weights", type=_weights, default=(1.0, 0.1), metavar="W_RMS,W_MAX",
                    help="weights of the weighted objective (default 1,0.1)")
-    p.add_argument("--budget", type=_positive, default=1600, metavar="N",
+    p.add_argument("--budget", type=positive_int, default=1600, metavar="N",
                    help="most candidates to score (default 1600 = 50 generations of 32)")
-    p.add_argument("--population", type=_positive, default=32, metavar="N",
+    p.add_argument("--population", type=positive_int, default=32, metavar="N",
                    help="candidates per generation (default 32)")
-    p.add_argument("--time-limit", type=_seconds, metavar="S",
+    p.add_argument("--time-limit", type=positive_seconds, metavar="S",
                    help="stop the search after about S seconds")
-    p.add_argument("--seed", type=_positive, default=1, help="seed of the search (default 1)")
-    p.add_argument("--tune-fraction", type=_fraction, default=0.7, metavar="F",
+    p.add_argument("--seed", type=positive_int, default=1, help="seed of the search (default 1)")
+    p.add_argument("--tune-fraction", type=open_fraction, default=0.7, metavar="F",
                    help="share of the log tuned on, from its start (default 0.7)")
     p.add_argument("--time-unit", choices=["auto", "s", "ms", "us", "ns"], default="auto",
                    help="unit of the log's t column (default: recognised)")
