@@ -139,14 +139,19 @@ class EkfConfig:
         Raises
         ------
         ParameterError
-            Naming both periods.
+            Naming both periods (:meth:`check_sample_period`).
         """
+        self.check_sample_period(sample_period, source)
+        return self.with_changes(sample_period=float(sample_period))
+
+    def check_sample_period(self, sample_period: float, source: str) -> None:
+        """Refuse a set :attr:`sample_period` that differs (by more than 1 ppm) from
+        ``sample_period`` (s), the period of ``source``, naming both."""
         if self.sample_period is not None and not math.isclose(
                 self.sample_period, sample_period, rel_tol=1e-6, abs_tol=0.0):
             raise ParameterError(
                 f"ekf.sample_period = {self.sample_period!r} s contradicts the sample period "
                 f"of {source} ({sample_period!r} s); leave it out to use {source}'s")
-        return self.with_changes(sample_period=float(sample_period))
 
     @property
     def process_noise_per_step(self) -> tuple[float, float, float]:

@@ -401,7 +401,7 @@ class DriveConfig:
             raise ParameterError(f"drive.ekf must be an EkfConfig, got {self.ekf!r}")
         # one sample period: the EKF runs at the drive's; an [ekf] one must be unset (it
         # then follows the drive's, also when the drive's is changed) or equal
-        self.ekf.at_sample_period(self.sample_period, "the drive")
+        self.ekf.check_sample_period(self.sample_period, "the drive")
         estimator_spec(self.estimator, "drive.estimator")
         if not isinstance(self.estimator_settings, EstimatorSettings):
             raise ParameterError("drive.estimator_settings must be an EstimatorSettings")
@@ -420,7 +420,7 @@ class DriveConfig:
             raise ParameterError(f"unknown drive setting(s): {', '.join(sorted(unknown))}")
         if "sample_period" in changes and "ekf" not in changes \
                 and self.ekf.sample_period == self.sample_period:
-            # the EKF took this drive's period: it follows the new one
+            # the EKF's period is the drive's (a resolved config): it follows the new one
             changes["ekf"] = self.ekf.with_changes(sample_period=None)
         return replace(self, **changes)
 
@@ -901,8 +901,7 @@ def simulate_drive(
                    f"t = {index * T:.6g} s): {what}")
         if raise_on_divergence:
             raise DivergenceError(message, sample_index=diverged_at, time=index * T)
-    result = _result(log[:rows], T, plant_motor, config, diverged_at, message)
-    return replace(result, fault=fault) if fault else result
+    return _result(log[:rows], T, plant_motor, config, diverged_at, message, fault)
 
 
 def _overspeed_trip(config: DriveConfig, motor: MotorParameters, speed: Profile) -> float:
@@ -916,7 +915,8 @@ def _overspeed_trip(config: DriveConfig, motor: MotorParameters, speed: Profile)
 
 
 def _result(log: np.ndarray, T: float, motor: MotorParameters, config: DriveConfig,
-            diverged_at: int | None, message: str | None) -> DriveResult:
+            diverged_at: int | None, message: str | None,
+            fault: str | None = None) -> DriveResult:
     def pair(col: int) -> np.ndarray:
         return log[:, col:col + 2].copy()
 
@@ -951,4 +951,5 @@ def _result(log: np.ndarray, T: float, motor: MotorParameters, config: DriveConf
         pole_pairs=motor.pole_pairs,
         diverged_at=diverged_at,
         divergence_message=message,
+        fault=fault,
     )
