@@ -55,7 +55,13 @@ from imekf.control.pi import pi_step
 from imekf.errors import ParameterError
 from imekf.frames import inverse_park, limit_vector, park
 from imekf.inverter.svm import hexagon_radius, limit_voltage, limit_voltage_hexagon
-from imekf.motor.model import electrical_derivatives, electromagnetic_torque, model_coefficients
+from imekf.motor.model import (
+    electrical_derivatives,
+    electromagnetic_torque,
+    is_saturable,
+    model_coefficients,
+    saturated_coefficients,
+)
 from imekf.motor.parameters import INERTIA, LM, LR, LS, POLE_PAIRS
 from imekf.validation import check_number
 
@@ -313,7 +319,10 @@ def magnetizing_current(psi, dpsi, params):
     Inverse of the rotor-flux equation in rotor-flux coordinates,
     tau_r d psi_r/dt + psi_r = L_m i_d, so i_d* = (psi* + tau_r dpsi*/dt) / L_m
     (the forcing term tau_r dpsi*/dt builds the flux along the ramp instead of
-    with the time constant tau_r: 1.43 s on the paper's motor).
+    with the time constant tau_r: 1.43 s on the paper's motor). On a motor with a
+    saturation curve, L_m = L_r = L_M(psi*) of the curve
+    (:func:`imekf.motor.model.saturated_coefficients`): i_d* = psi* / L_M(psi*) +
+    dpsi*/dt / R_r, the exact inverse of the saturated rotor equation.
 
     Parameters
     ----------
@@ -329,6 +338,9 @@ def magnetizing_current(psi, dpsi, params):
     float
         i_d*, A.
     """
+    if is_saturable(params):
+        _, _, _, inv_tau_r, lm = saturated_coefficients(psi, params)
+        return (psi + dpsi / inv_tau_r) / lm
     _, _, _, inv_tau_r = model_coefficients(params)
     return (psi + dpsi / inv_tau_r) / params[LM]
 

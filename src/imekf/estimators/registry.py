@@ -21,6 +21,7 @@ name                   what it is
 ``ekf-rr-sensorless``  + rotor resistance state, currents only (shows unobservability)
 ``current-model``      rotor current model with the true speed (sensored reference)
 ``mras``               Schauder's rotor-flux MRAS (:mod:`.flux_models`)
+``ekf-sat``            the paper's EKF with the motor's saturation curve (:mod:`.saturation`)
 =====================  ==========================================================
 
 Adding an estimator (docs/architecture.md): write its compiled step in its own module
@@ -43,6 +44,7 @@ from numba import njit
 from imekf.errors import ParameterError
 from imekf.estimators.ekf_kernel import SCRATCH_MATRICES, SCRATCH_VECTORS, ekf_step
 from imekf.estimators.flux_models import CURRENT_MODEL, MRAS, N_FLUX_MODEL_STATE, flux_model_step
+from imekf.estimators.saturation import EKF_SAT, saturation_step
 from imekf.estimators.status import UNKNOWN_ESTIMATOR
 from imekf.estimators.variants import (
     EKF_LOAD,
@@ -230,6 +232,9 @@ REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
                   "rotor current model with the true speed (sensored reference)",
                   needs_true_speed=True),
     EstimatorSpec("mras", MRAS, "Schauder's rotor-flux MRAS"),
+    EstimatorSpec("ekf-sat", EKF_SAT,
+                  "the paper's EKF with the motor's saturation curve L_M(|psi_r|)",
+                  covariance_size=5),
 )}
 """Every estimator, by name."""
 
@@ -336,6 +341,8 @@ def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants
     if code == CURRENT_MODEL or code == MRAS:
         return flux_model_step(code, ws.state, u_sa, u_sb, y_a, y_b, true_speed, params,
                                sample_period, ws.gains)
+    if code == EKF_SAT:
+        return saturation_step(ws, u_sa, u_sb, y_a, y_b, params, sample_period)
     return UNKNOWN_ESTIMATOR
 
 

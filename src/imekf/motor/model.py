@@ -19,13 +19,35 @@ paper's printed signs are wrong in three places, see docs/corrections.md):
 
 The plant integrates these; the Euler filter model of the EKF is built from
 :func:`electrical_derivatives` itself, so both use the same equations.
+
+Magnetic saturation (docs/model.md, "Magnetic saturation"): on a motor with a
+saturation curve (inverse-Gamma circuit, L_r = L_m) the magnetizing inductance is
+L_M(|psi_r|) = L_M0 / (1 + (beta |psi_r|)^S) (:func:`magnetizing_inductance_at`), and
+the same equations hold with L_m = L_r = L_M(|psi_r|), L_s = L_ls + L_M(|psi_r|)
+(:func:`saturated_parameters`, :func:`saturated_state_derivatives`). That is exact,
+not an approximation: the states (i_s, psi_r) are a constant linear map of the flux
+states (psi_s = L_ls i_s + psi_r, L_ls constant), so no dL/dt terms arise.
 """
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
-from imekf.motor.parameters import FRICTION, INERTIA, LM, LR, LS, POLE_PAIRS, RR, RS
+from imekf.motor.parameters import (
+    FRICTION,
+    INERTIA,
+    LM,
+    LR,
+    LS,
+    POLE_PAIRS,
+    RR,
+    RS,
+    SAT_COEFFICIENT,
+    SAT_EXPONENT,
+    SAT_INDUCTANCE,
+)
 
 
 @njit(cache=True)
@@ -183,3 +205,97 @@ def state_derivative(x, u_sa, u_sb, load_torque, speed_locked, params, dx):
                           speed_locked, params)
     for j in range(5):
         dx[j] = d[j]
+
+
+@njit(cache=True)
+def is_saturable(params):
+    """Does the packed motor carry a saturation curve (slot SAT_COEFFICIENT above 0)?"""
+    return params[SAT_COEFFICIENT] > 0.0
+
+
+@njit(cache=True)
+def magnetizing_inductance_at(flux, params):
+    """Magnetizing inductance at the rotor flux magnitude ``flux`` (Wb), H.
+
+    L_M(psi) = L_M0 / (1 + (beta psi)^S) from the curve slots of the packed
+    parameters (:class:`~imekf.motor.parameters.SaturationCurve`); without a curve,
+    the constant ``params[LM]``.
+    """
+    if params[SAT_COEFFICIENT] > 0.0:
+        return params[SAT_INDUCTANCE] / (
+            1.0 + (params[SAT_COEFFICIENT] * abs(flux)) ** params[SAT_EXPONENT])
+    return params[LM]
+
+
+@njit(cache=True)
+def magnetizing_inductance_slope(flux, params):
+    """d L_M / d psi at the rotor flux magnitude ``flux`` (Wb), H/Wb (0 without a curve).
+
+    d/dpsi [L_M0 / (1 + (beta psi)^S)] = -L_M0 S beta (beta psi)^(S-1) / (1 + (beta psi)^S)^2.
+    """
+    if params[SAT_COEFFICIENT] > 0.0 and flux != 0.0:
+        beta = params[SAT_COEFFICIENT]
+        s = params[SAT_EXPONENT]
+        x = beta * abs(flux)
+        power = x ** s
+        slope = -params[SAT_INDUCTANCE] * s * beta * power / x / ((1.0 + power) ** 2)
+        return slope if flux > 0.0 else -slope
+    return 0.0
+
+
+@njit(cache=True)
+def saturated_parameters(flux, params, out):
+    """The packed parameters with the inductances of the saturation curve at ``flux``.
+
+    Writes into ``out`` (length >= N_PACKED) a copy of ``params`` with
+    L_m = L_r = L_M(flux) and L_s = L_ls + L_M(flux), L_ls = params[LS] - params[LM]
+    (the stator leakage of the inverse-Gamma circuit is L_sigma, constant); every
+    function of this module then evaluates the saturated machine at that flux.
+    Without a curve the copy is exact.
+    """
+    for i in range(SAT_EXPONENT + 1):
+        out[i] = params[i]
+    if params[SAT_COEFFICIENT] > 0.0:
+        lm = magnetizing_inductance_at(flux, params)
+        out[LS] = params[LS] - params[LM] + lm
+        out[LR] = lm
+        out[LM] = lm
+
+
+@njit(cache=True)
+def saturated_coefficients(flux, params):
+    """:func:`model_coefficients` of the saturated machine at the rotor flux ``flux`` (Wb).
+
+    For the inverse-Gamma circuit with L_m = L_r = L and L_s = L_sigma + L
+    (L_sigma = params[LS] - params[LM]): sigma L_s = L_sigma, so
+    xi = (R_s + R_r) / L_sigma, eta = b = 1 / L_sigma and 1/tau_r = R_r / L;
+    only 1/tau_r follows the flux. Returns (xi, eta, b, 1/tau_r, L) (1/s, 1/H, 1/H,
+    1/s, H). Without a curve: :func:`model_coefficients` and params[LM].
+    """
+    if params[SAT_COEFFICIENT] > 0.0:
+        lm = magnetizing_inductance_at(flux, params)
+        l_sigma = params[LS] - params[LM]
+        inv_l = 1.0 / l_sigma
+        return (params[RS] + params[RR]) * inv_l, inv_l, inv_l, params[RR] / lm, lm
+    xi, eta, b, inv_tau_r = model_coefficients(params)
+    return xi, eta, b, inv_tau_r, params[LM]
+
+
+@njit(cache=True)
+def saturated_state_derivatives(i_sa, i_sb, psi_ra, psi_rb, omega_r, u_sa, u_sb, load_torque,
+                                speed_locked, params):
+    """:func:`state_derivatives` of a motor with a saturation curve (packed array).
+
+    The equations of the module docstring with L_m = L_r = L_M(|psi_r|) and
+    L_s = L_sigma + L_M(|psi_r|), evaluated at the state itself; the torque is
+    (3/2) p psi_r x i_s (L_m / L_r = 1 at any saturation).
+    """
+    xi, eta, b, inv_tau_r, lm = saturated_coefficients(math.hypot(psi_ra, psi_rb), params)
+    d0, d1, d2, d3 = electrical_derivatives_from(i_sa, i_sb, psi_ra, psi_rb, omega_r, u_sa,
+                                                 u_sb, xi, eta, b, inv_tau_r, lm)
+    if speed_locked:
+        d4 = 0.0
+    else:
+        torque = electromagnetic_torque(i_sa, i_sb, psi_ra, psi_rb, params)
+        d4 = speed_derivative(torque, load_torque, omega_r, params)
+    return d0, d1, d2, d3, d4

@@ -22,6 +22,17 @@ Format (SI units; speed in rpm, voltage line-to-line rms, current rms)::
     frequency = 50     # Hz
     connection = "star"  # optional, "star" (default) or "delta"
 
+    [motor.saturation]  # optional: a saturable magnetizing inductance (off without it)
+    unsaturated_inductance = 0.30  # H, L_M0
+    flux_coefficient = 0.9         # 1/Wb, beta
+    exponent = 7                   # S: L_M(psi) = L_M0 / (1 + (beta |psi_r|)^S)
+
+The ``[motor.saturation]`` table needs the inverse-Gamma circuit
+(``rotor_inductance`` = ``magnetizing_inductance``); ``magnetizing_inductance`` is then
+the constant value of what does not use the curve (give the curve's value at rated
+flux); see :class:`imekf.motor.parameters.SaturationCurve` and docs/model.md,
+"Magnetic saturation".
+
 The ``[motor.rated]`` table is optional: the circuit is complete without it
 (``imekf identify`` writes none unless given ``--rated``). Without it
 ``imekf motor`` skips the nameplate check, ``estimate`` and ``identify`` work
@@ -49,7 +60,7 @@ from imekf.io.toml_file import (
     shipped_names,
     typed_values,
 )
-from imekf.motor.parameters import MotorParameters, RatedValues
+from imekf.motor.parameters import MotorParameters, RatedValues, SaturationCurve
 
 MOTOR_KEYS = (
     "stator_resistance",
@@ -62,7 +73,8 @@ MOTOR_KEYS = (
     "friction",
 )
 RATED_KEYS = ("power", "voltage", "current", "speed", "frequency")
-_OPTIONAL_MOTOR_KEYS = ("name", "source", "rated")
+SATURATION_KEYS = ("unsaturated_inductance", "flux_coefficient", "exponent")
+_OPTIONAL_MOTOR_KEYS = ("name", "source", "rated", "saturation")
 _OPTIONAL_RATED_KEYS = ("connection",)
 
 
@@ -83,7 +95,7 @@ def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters
     if "motor" not in data:
         raise InputDataError(f"{where}: no [motor] table")
     kinds = {k: INTEGER if k == "pole_pairs" else NUMBER for k in MOTOR_KEYS}
-    kinds.update(name=STRING, source=STRING, rated=TABLE)
+    kinds.update(name=STRING, source=STRING, rated=TABLE, saturation=TABLE)
     table = typed_values(data["motor"], kinds, f"{where} [motor]", required=MOTOR_KEYS)
     rated = None
     if "rated" in table:  # optional: a motor without a nameplate (e.g. identified)
@@ -91,12 +103,21 @@ def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters
         rated_kinds.update(connection=STRING)
         rated = typed_values(table.pop("rated"), rated_kinds, f"{where} [motor.rated]",
                              required=RATED_KEYS)
+    curve = None
+    if "saturation" in table:  # optional: a saturable magnetizing inductance
+        values = typed_values(table.pop("saturation"), dict.fromkeys(SATURATION_KEYS, NUMBER),
+                              f"{where} [motor.saturation]", required=SATURATION_KEYS)
+        try:
+            curve = SaturationCurve(**values)
+        except ParameterError as exc:
+            raise ParameterError(f"{where} [motor.saturation]: {exc}") from None
     try:
         rated_values = None if rated is None else RatedValues(**rated)
         motor = MotorParameters(
             name=str(table.get("name", where)),
             source=str(table.get("source", where)),
             rated=rated_values,
+            saturation=curve,
             **{k: table[k] for k in MOTOR_KEYS},
         )
     except ParameterError as exc:
@@ -181,4 +202,10 @@ def motor_to_toml(motor: MotorParameters, header: str = "",
                   f"current = {float(r.current)!r}  # A rms", f"speed = {float(r.speed)!r}  # rpm",
                   f"frequency = {float(r.frequency)!r}  # Hz",
                   f"connection = {_toml_string(r.connection)}"]
+    if motor.saturation is not None:
+        c = motor.saturation
+        lines += ["", "[motor.saturation]",
+                  f"unsaturated_inductance = {float(c.unsaturated_inductance)!r}  # H",
+                  f"flux_coefficient = {float(c.flux_coefficient)!r}  # 1/Wb",
+                  f"exponent = {float(c.exponent)!r}"]
     return "\n".join(lines) + "\n"

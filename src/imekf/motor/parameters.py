@@ -27,7 +27,10 @@ LM = 4  # magnetizing (mutual) inductance, H
 POLE_PAIRS = 5  # number of pole pairs
 INERTIA = 6  # rotor inertia, kg m^2
 FRICTION = 7  # viscous friction coefficient, N m s / rad
-N_PACKED = 8
+SAT_INDUCTANCE = 8  # unsaturated magnetizing inductance L_M0 of the curve, H
+SAT_COEFFICIENT = 9  # flux coefficient beta of the curve, 1/Wb (0: no saturation)
+SAT_EXPONENT = 10  # exponent S of the curve
+N_PACKED = 11
 
 
 
@@ -82,6 +85,61 @@ class RatedValues:
         return self.power / (self.speed * 2.0 * math.pi / 60.0)
 
 
+MAX_SATURATION_EXPONENT = 50.0
+"""Largest exponent S of a saturation curve (above it the curve is a step for any flux)."""
+
+
+@dataclass(frozen=True)
+class SaturationCurve:
+    """A saturable magnetizing inductance: L_M(psi) = L_M0 / (1 + (beta |psi|)^S).
+
+    The form of motulator's saturated 2.2 kW example (there on the stator inductance
+    of the Gamma model, after Qu, Ranta, Hinkkanen and Luomi, "Loss-minimizing flux
+    level control of induction motor drives", IEEE Trans. Ind. Appl. 48(3), 2012).
+    imekf applies it to the magnetizing inductance of the inverse-Gamma circuit
+    (rotor leakage zero, L_r = L_m), as a function of the rotor flux magnitude
+    psi = |psi_R|, which is that circuit's magnetizing flux (docs/model.md,
+    "Magnetic saturation"). The magnetizing current psi / L_M(psi) =
+    psi (1 + (beta psi)^S) / L_M0 rises with psi for any beta, S > 0, so the curve
+    is a valid magnetization curve.
+
+    Parameters
+    ----------
+    unsaturated_inductance : float
+        L_M0, H: the inductance at zero flux.
+    flux_coefficient : float
+        beta, 1/Wb: 1/beta is the flux at which L_M has fallen to L_M0 / 2.
+    exponent : float
+        S, dimensionless, 1 to :data:`MAX_SATURATION_EXPONENT`: how sharp the knee is.
+    """
+
+    unsaturated_inductance: float
+    flux_coefficient: float
+    exponent: float
+
+    def __post_init__(self) -> None:
+        for name in ("unsaturated_inductance", "flux_coefficient", "exponent"):
+            _check_finite_positive("motor.saturation", name, getattr(self, name))
+        if not 1.0 <= self.exponent <= MAX_SATURATION_EXPONENT:
+            raise ParameterError(
+                f"motor.saturation.exponent must be between 1 and "
+                f"{MAX_SATURATION_EXPONENT:g}, got {self.exponent!r}")
+
+    def inductance(self, flux):
+        """L_M at the flux magnitude ``flux`` (Wb, arrays too), H."""
+        return self.unsaturated_inductance / (
+            1.0 + (self.flux_coefficient * abs(flux)) ** self.exponent)
+
+    def flux_at_inductance(self, inductance: float) -> float:
+        """The flux magnitude (Wb) at which L_M equals ``inductance`` (H, below L_M0)."""
+        ratio = self.unsaturated_inductance / inductance - 1.0
+        if not ratio > 0.0:
+            raise ParameterError(
+                f"motor.saturation: an inductance of {inductance!r} H is not below the "
+                f"unsaturated {self.unsaturated_inductance!r} H")
+        return ratio ** (1.0 / self.exponent) / self.flux_coefficient
+
+
 @dataclass(frozen=True)
 class MotorParameters:
     """Induction motor, T-equivalent circuit referred to the stator (SI units).
@@ -114,6 +172,16 @@ class MotorParameters:
         :class:`~imekf.errors.ParameterError` naming what to give instead.
     source : str
         Where the values come from (printed in reports).
+    saturation : SaturationCurve or None
+        The saturation curve of the magnetizing inductance, or None (default:
+        linear magnetics, every shipped preset but ``motulator-2.2kw-saturated``).
+        Needs the inverse-Gamma circuit (``rotor_inductance`` equal to
+        ``magnetizing_inductance``). With a curve, the plant and the
+        saturation-aware estimator (``ekf-sat``) use L_M(|psi_r|) of the curve
+        (with L_s = L_ls + L_M and L_r = L_M), while ``magnetizing_inductance``
+        stays the constant value of everything without the curve (the
+        constant-L_m estimators, the equivalent circuit); a file gives it as the
+        curve's value at rated flux, what a no-load test at rated voltage measures.
     """
 
     name: str
@@ -127,6 +195,7 @@ class MotorParameters:
     friction: float
     rated: RatedValues | None = None
     source: str = field(default="", compare=False)
+    saturation: SaturationCurve | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -154,6 +223,15 @@ class MotorParameters:
             )
         if self.rated is not None and not isinstance(self.rated, RatedValues):
             raise ParameterError("motor.rated must be a RatedValues or None")
+        if self.saturation is not None:
+            if not isinstance(self.saturation, SaturationCurve):
+                raise ParameterError("motor.saturation must be a SaturationCurve or None")
+            if self.rotor_inductance != self.magnetizing_inductance:
+                raise ParameterError(
+                    "motor.saturation needs the inverse-Gamma circuit: rotor_inductance "
+                    f"({self.rotor_inductance!r} H) must equal magnetizing_inductance "
+                    f"({self.magnetizing_inductance!r} H); convert a T circuit with "
+                    "L_M = Lm^2/Lr, L_sigma = sigma Ls, R_R = Rr (Lm/Lr)^2")
 
     @property
     def has_nameplate(self) -> bool:
@@ -239,7 +317,8 @@ class MotorParameters:
         return speed_rpm * 2.0 * math.pi * self.pole_pairs / 60.0
 
     def pack(self) -> np.ndarray:
-        """Parameters as a float64 array for compiled kernels (slots RS..FRICTION)."""
+        """Parameters as a float64 array for compiled kernels (slots RS..SAT_EXPONENT;
+        without a saturation curve SAT_COEFFICIENT is 0)."""
         packed = np.empty(N_PACKED)
         packed[RS] = self.stator_resistance
         packed[RR] = self.rotor_resistance
@@ -249,6 +328,11 @@ class MotorParameters:
         packed[POLE_PAIRS] = self.pole_pairs
         packed[INERTIA] = self.inertia
         packed[FRICTION] = self.friction
+        curve = self.saturation
+        packed[SAT_INDUCTANCE] = self.magnetizing_inductance if curve is None \
+            else curve.unsaturated_inductance
+        packed[SAT_COEFFICIENT] = 0.0 if curve is None else curve.flux_coefficient
+        packed[SAT_EXPONENT] = 1.0 if curve is None else curve.exponent
         return packed
 
     def with_changes(self, **changes) -> MotorParameters:

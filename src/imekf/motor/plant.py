@@ -16,7 +16,13 @@ import numpy as np
 from numba import njit
 
 from imekf.errors import ParameterError
-from imekf.motor.model import electromagnetic_torque, parameter_tuple, state_derivatives
+from imekf.motor.model import (
+    electromagnetic_torque,
+    is_saturable,
+    parameter_tuple,
+    saturated_state_derivatives,
+    state_derivatives,
+)
 from imekf.motor.parameters import MotorParameters
 
 N_STATES = 5
@@ -52,8 +58,14 @@ def rk4_advance(x, u_sa, u_sb, load_torque, speed_locked, params, duration, n_su
     -----
     The stages are scalar locals and the parameters a tuple read once, so the
     loop allocates nothing and the coefficient divisions of the model are
-    computed once per call rather than once per stage.
+    computed once per call rather than once per stage. A motor with a saturation
+    curve (:func:`imekf.motor.model.is_saturable`) is integrated by
+    :func:`rk4_advance_saturated` instead; without one this function is unchanged.
     """
+    if is_saturable(params):
+        rk4_advance_saturated(x, u_sa, u_sb, load_torque, speed_locked, params, duration,
+                              n_substeps)
+        return
     p = parameter_tuple(params)
     h = duration / n_substeps
     a0, a1, a2, a3, a4 = x[0], x[1], x[2], x[3], x[4]
@@ -68,6 +80,40 @@ def rk4_advance(x, u_sa, u_sb, load_torque, speed_locked, params, duration, n_su
         k4 = state_derivatives(a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2],
                                a3 + h * k3[3], a4 + h * k3[4], u_sa, u_sb, load_torque,
                                speed_locked, p)
+        w = h / 6.0
+        a0 += w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        a1 += w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        a2 += w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        a3 += w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        a4 += w * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+    x[0] = a0
+    x[1] = a1
+    x[2] = a2
+    x[3] = a3
+    x[4] = a4
+
+
+@njit(cache=True)
+def rk4_advance_saturated(x, u_sa, u_sb, load_torque, speed_locked, params, duration,
+                          n_substeps):
+    """:func:`rk4_advance` for a motor with a saturation curve (same arguments).
+
+    The same classical RK4 on :func:`imekf.motor.model.saturated_state_derivatives`:
+    the magnetizing inductance L_M(|psi_r|) is evaluated at every stage's own state.
+    """
+    h = duration / n_substeps
+    a0, a1, a2, a3, a4 = x[0], x[1], x[2], x[3], x[4]
+    f = saturated_state_derivatives
+    for _ in range(n_substeps):
+        k1 = f(a0, a1, a2, a3, a4, u_sa, u_sb, load_torque, speed_locked, params)
+        k2 = f(a0 + 0.5 * h * k1[0], a1 + 0.5 * h * k1[1], a2 + 0.5 * h * k1[2],
+               a3 + 0.5 * h * k1[3], a4 + 0.5 * h * k1[4], u_sa, u_sb, load_torque,
+               speed_locked, params)
+        k3 = f(a0 + 0.5 * h * k2[0], a1 + 0.5 * h * k2[1], a2 + 0.5 * h * k2[2],
+               a3 + 0.5 * h * k2[3], a4 + 0.5 * h * k2[4], u_sa, u_sb, load_torque,
+               speed_locked, params)
+        k4 = f(a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2], a3 + h * k3[3],
+               a4 + h * k3[4], u_sa, u_sb, load_torque, speed_locked, params)
         w = h / 6.0
         a0 += w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
         a1 += w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])

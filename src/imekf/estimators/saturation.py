@@ -1,0 +1,144 @@
+"""The saturation-aware EKF (``ekf-sat``): the paper's 5-state filter whose model uses
+the motor's saturation curve.
+
+On a motor with a saturation curve (:class:`~imekf.motor.parameters.SaturationCurve`,
+inverse-Gamma circuit) the continuous model is the linear one with
+L_m = L_r = L_M(|psi_r|) and L_s = L_sigma + L_M(|psi_r|) (:mod:`imekf.motor.model`,
+"Magnetic saturation"; exact in the states (i_s, psi_r)). The filter's discrete model
+takes the magnetizing inductance from the posterior flux estimate of each step,
+L = L_M(|psi^_r|), and holds it over the period, as the speed is held: the prediction
+is the zero-order-hold model (:func:`imekf.estimators.filter_model.zoh_model`) of the
+machine at that inductance,
+
+    x~ = f_ZOH(x^, u; L_M(|psi^_r|)).
+
+Its Jacobian is the ZOH model's plus the chain rule through the curve,
+
+    A = df/dx |_L + (df/dL) (dL_M/dpsi) (psi_r^T / |psi_r|)   (columns of psi_ra, psi_rb),
+
+with dL_M/dpsi analytic (:func:`imekf.motor.model.magnetizing_inductance_slope`) and
+df/dL a central difference of the ZOH model (relative step 1e-6), as the rotor-
+resistance column of :mod:`.variants`. On a motor without a curve L_M is the constant
+L_m, the chain-rule term is zero and the filter is the paper's (through the general
+recursion). The recursion is the kernel's general form
+(:func:`~.ekf_kernel.covariance_predict`, :func:`~.ekf_kernel.joseph_update`); every
+buffer is a slice of the :class:`~.registry.Workspace`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from imekf.estimators.ekf_kernel import covariance_predict, general_status, joseph_update
+from imekf.estimators.filter_model import ZOH, filter_constants, model
+from imekf.estimators.status import OK
+from imekf.motor.model import magnetizing_inductance_slope, saturated_parameters
+from imekf.motor.parameters import LM, LR, LS
+
+EKF_SAT = 20
+"""Kernel code of the saturation-aware EKF."""
+N_SAT_STATES = 5
+MEASURED = (0, 1)
+"""States the measurements observe: i_sa, i_sb."""
+INDUCTANCE_STEP = 1e-6
+"""Relative step of the central difference df/dL, dimensionless."""
+
+
+@njit(cache=True)
+def _with_inductance(local, l_sigma, inductance):
+    local[LM] = inductance
+    local[LR] = inductance
+    local[LS] = l_sigma + inductance
+
+
+@njit(cache=True)
+def saturated_predict(z, u_sa, u_sb, params, T, z_pred, A, local):
+    """The saturation-aware ZOH prediction of z[:5] into z_pred[:5], its Jacobian in A[:5, :5].
+
+    Parameters
+    ----------
+    z : ndarray
+        Posterior [i_sa, i_sb, psi_ra, psi_rb, omega_r] (A, Wb, electrical rad/s).
+    u_sa, u_sb : float
+        Voltage applied over the period, V.
+    params : ndarray
+        Packed motor parameters with the saturation curve.
+    T : float
+        Sample period, s.
+    z_pred : ndarray
+        Output, >= 5 entries.
+    A : ndarray
+        Output, >= 5 x 5.
+    local : ndarray
+        Scratch for the packed parameters at the saturated inductance (>= N_PACKED).
+    """
+    flux = math.hypot(z[2], z[3])
+    saturated_parameters(flux, params, local)
+    x = (z[0], z[1], z[2], z[3], z[4])
+    prediction, rows = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+    for i in range(5):
+        z_pred[i] = prediction[i]
+        for j in range(5):
+            A[i, j] = 0.0
+    for i in range(4):
+        for j in range(5):
+            A[i, j] = rows[5 * i + j]
+    A[4, 4] = 1.0
+    slope = magnetizing_inductance_slope(flux, params)
+    if slope != 0.0 and flux > 0.0:
+        inductance = local[LM]
+        l_sigma = local[LS] - inductance
+        h = INDUCTANCE_STEP * inductance
+        _with_inductance(local, l_sigma, inductance + h)
+        up, _ = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+        _with_inductance(local, l_sigma, inductance - h)
+        down, _ = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+        scale = slope / (2.0 * h * flux)
+        for i in range(4):
+            d = (up[i] - down[i]) * scale  # (df_i/dL) (dL/dpsi) / |psi|
+            A[i, 2] += d * z[2]
+            A[i, 3] += d * z[3]
+
+
+@njit(cache=True)
+def saturation_step(ws, u_sa, u_sb, y_a, y_b, params, T):
+    """One step of ``ekf-sat``: predict over [t_k, t_k+1) with u, correct at t_k+1.
+
+    Parameters
+    ----------
+    ws : Workspace
+        The estimator's arrays (state and covariance in their 5 x 5 corner, updated;
+        Q, R of the currents; scratch; the innovation, output).
+    u_sa, u_sb : float
+        Voltage applied over the period, V.
+    y_a, y_b : float
+        Stator current at its end, A.
+    params : ndarray
+        Packed motor parameters (with the saturation curve, if any).
+    T : float
+        Sample period, s.
+
+    Returns
+    -------
+    int
+        A code of :mod:`imekf.estimators.status`.
+    """
+    n = N_SAT_STATES
+    z = ws.state
+    P = ws.covariance
+    A = ws.scratch[4]
+    z_pred = ws.vectors[0]
+    saturated_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.vectors[4])
+    for i in range(n):
+        z[i] = z_pred[i]
+    covariance_predict(n, A, P, ws.process_noise, ws.scratch)
+    y = ws.vectors[1]
+    y[0] = y_a
+    y[1] = y_b
+    status = joseph_update(n, z, P, y, MEASURED, 2, ws.measurement_noise, ws.scratch,
+                           ws.vectors, ws.innovation)
+    if status != OK:
+        return status
+    return general_status(n, z, P, ws.scratch)
