@@ -29,6 +29,7 @@ COLUMNS = (
     ("speed_error_max_rpm", "speed err max (rpm)", "{:.1f}"),
     ("speed_error_max_percent", "max (% rated)", "{:.1f}"),
     ("speed_error_rms_rpm_steady", "steady RMS (rpm)", "{:.2f}"),
+    ("speed_error_mean_rpm_steady", "steady mean (rpm)", "{:.2f}"),
     ("speed_tracking_error_rpm", "true - ref, steady (rpm)", "{:.2f}"),
     ("flux_angle_error_deg", "flux angle err RMS (deg)", "{:.2f}"),
     ("flux_magnitude_error_percent", "flux mag err (%)", "{:.2f}"),
@@ -76,6 +77,7 @@ def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dic
         "speed_error_rms_rpm": float(np.sqrt(np.mean(e**2))),
         "speed_error_max_rpm": float(np.max(np.abs(e))),
         "speed_error_rms_rpm_steady": float(np.sqrt(np.mean(error[steady] ** 2))),
+        "speed_error_mean_rpm_steady": float(np.mean(error[steady])),
         "speed_tracking_error_rpm": float(np.mean(result.speed_rpm[steady]
                                                   - result.speed_reference_rpm[steady])),
         "speed_reference_rpm": float(np.mean(result.speed_reference_rpm[steady])),

@@ -36,6 +36,15 @@ def motor_report_text(motor: MotorParameters, report: ConsistencyReport | None =
         f"  leakage (stator/rotor)  {motor.stator_leakage_inductance * 1e3:6.2f} / "
         f"{motor.rotor_leakage_inductance * 1e3:.2f} mH",
     ]
+    if motor.saturation is not None:
+        c = motor.saturation
+        derived += [
+            f"saturation: L_M(psi_r) = {c.unsaturated_inductance * 1e3:.1f} mH / "
+            f"(1 + ({c.flux_coefficient:g} |psi_r| / Wb)^{c.exponent:g})",
+            "  " + ", ".join(f"{c.inductance(psi) * 1e3:.1f} mH at {psi:g} Wb"
+                             for psi in (0.5, 0.8, 1.0, 1.1)),
+            "  (the equivalent circuit below uses the constant magnetizing_inductance)",
+        ]
     if not motor.has_nameplate:
         lines = [*head, "nameplate", "  none in the motor file", *derived,
                  "consistency: nameplate check skipped (no [motor.rated] table)"]
