@@ -119,3 +119,29 @@ def test_prediction_follows_the_curve_not_the_constant(psi):
         assert gap < 1e-5
     else:
         assert gap > 1e-5
+
+
+def test_on_a_log_of_the_saturated_motor_only_ekf_sat_is_unbiased():
+    """Direct-on-line at 1.1 x rated voltage under half-rated load (the flux above rated):
+    ``run_estimator`` (the path of ``imekf estimate --estimator``) over the log."""
+    from imekf.estimators.record import run_estimator
+    from imekf.motor.plant import simulate_open_loop, sinusoidal_voltage
+
+    rated = MOTOR.rated
+    n_settle, n = 15000, 5000
+    voltage = sinusoidal_voltage(1.1 * np.sqrt(2) * rated.phase_voltage, rated.frequency,
+                                 n_settle + n, T)
+    plant = simulate_open_loop(MOTOR, voltage, T, load_torque=0.5 * MOTOR.rated_torque)
+    rows = slice(n_settle, n_settle + n)
+    truth = plant.states[rows]
+    assert np.hypot(*truth[:, 2:4].T).mean() > 1.0  # above the rated 0.948 Wb
+    rng = np.random.default_rng(3)
+    current = truth[:, :2] + 0.02 * rng.standard_normal((n, 2))
+    config = EkfConfig(sample_period=T, initial_state=tuple(truth[0]))
+    bias = {}
+    for name in ("ekf", "ekf-sat"):
+        result = run_estimator(MOTOR, voltage[rows], current, name, config)
+        error = MOTOR.rpm_from_electrical(result.electrical_speed[n // 2:] - truth[n // 2:, 4])
+        bias[name] = error.mean()
+    assert abs(bias["ekf-sat"]) < 2.0
+    assert abs(bias["ekf"]) > 10.0
