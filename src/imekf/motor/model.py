@@ -41,6 +41,7 @@ from imekf.motor.parameters import (
     LM,
     LR,
     LS,
+    N_PACKED,
     POLE_PAIRS,
     RR,
     RS,
@@ -253,7 +254,7 @@ def saturated_parameters(flux, params, out):
     function of this module then evaluates the saturated machine at that flux.
     Without a curve the copy is exact.
     """
-    for i in range(SAT_EXPONENT + 1):
+    for i in range(N_PACKED):
         out[i] = params[i]
     if params[SAT_COEFFICIENT] > 0.0:
         lm = magnetizing_inductance_at(flux, params)

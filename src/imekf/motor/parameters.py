@@ -232,6 +232,12 @@ class MotorParameters:
                     f"({self.rotor_inductance!r} H) must equal magnetizing_inductance "
                     f"({self.magnetizing_inductance!r} H); convert a T circuit with "
                     "L_M = Lm^2/Lr, L_sigma = sigma Ls, R_R = Rr (Lm/Lr)^2")
+            if not self.saturation.unsaturated_inductance > self.magnetizing_inductance:
+                raise ParameterError(
+                    "motor.saturation.unsaturated_inductance "
+                    f"({self.saturation.unsaturated_inductance!r} H) must exceed "
+                    f"magnetizing_inductance ({self.magnetizing_inductance!r} H), the curve's "
+                    "value at rated flux (every value of the curve is below L_M0)")
 
     @property
     def has_nameplate(self) -> bool:
