@@ -195,3 +195,41 @@ def test_cli_bad_curve_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ")
     assert "[motor.saturation]" in err[0] and "exponent" in err[0] and "-3.0" in err[0]
+
+
+@pytest.mark.parametrize("omega_r", [0.0, 5.0])
+def test_saturated_plant_against_the_flux_state_equations(omega_r):
+    """The plant's (i_s, psi_r) model against the flux-state form written here on its own
+    (states psi_s, psi_r; i_s = (psi_s - psi_r) / L_sigma, i_r = psi_r / L_M(|psi_r|) - i_s,
+    dpsi_s/dt = u - Rs i_s, dpsi_r/dt = -Rr i_r + j omega_r psi_r), integrated by scipy's
+    solve_ivp: a DC voltage magnetises the motor beyond the knee (|psi_r| 0.99 to
+    1.01 Wb after 0.6 s, where L_M is 0.18 to 0.19 H of the unsaturated 0.318 H) at a
+    locked speed; compared at 0.2 s (rising) and 0.6 s."""
+    from scipy.integrate import solve_ivp
+
+    motor = load_motor(SATURATED)
+    curve = motor.saturation
+    rs, rr = motor.stator_resistance, motor.rotor_resistance
+    l_sigma = motor.stator_inductance - motor.magnetizing_inductance
+    u = np.array([20.0, -5.0])
+
+    def flux_states(t, y):
+        psi_s = complex(y[0], y[1])
+        psi_r = complex(y[2], y[3])
+        i_s = (psi_s - psi_r) / l_sigma
+        i_r = psi_r / curve.inductance(abs(psi_r)) - i_s
+        d_s = complex(*u) - rs * i_s
+        d_r = -rr * i_r + 1j * omega_r * psi_r
+        return [d_s.real, d_s.imag, d_r.real, d_r.imag]
+
+    T, n = 1e-4, 6000
+    sol = solve_ivp(flux_states, (0.0, n * T), [0.0, 0.0, 0.0, 0.0], method="DOP853",
+                    rtol=1e-11, atol=1e-12, t_eval=[n * T / 3, n * T])
+    plant = simulate_open_loop(motor, np.tile(u, (n, 1)), T, locked_speed=omega_r)
+    for col, k in enumerate((n // 3, n)):
+        psi_s = sol.y[0:2, col]
+        psi_r = sol.y[2:4, col]
+        i_s = (psi_s - psi_r) / l_sigma
+        np.testing.assert_allclose(plant.rotor_flux[k], psi_r, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(plant.stator_current[k], i_s, rtol=0, atol=1e-7)
+    assert 0.95 < np.hypot(*plant.rotor_flux[-1]) < 1.2  # beyond the knee
