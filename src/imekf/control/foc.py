@@ -107,6 +107,12 @@ class ControllerSettings(NamedTuple):
         direction) instead of the linear-range circle.
     voltage_utilisation : float
         k_u: field weakening holds the wanted voltage at k_u x ``voltage_limit``.
+    injection_amplitude : float
+        Peak of the sinusoid added to i_d* after magnetising, A (0: none): the
+        low-frequency flux ripple that makes R_r observable sensorless
+        (:func:`flux_injection`).
+    injection_frequency : float
+        Its frequency, Hz.
     """
 
     kp_current: float
@@ -128,6 +134,8 @@ class ControllerSettings(NamedTuple):
     field_weakening_gain: float
     voltage_utilisation: float
     overmodulation: bool
+    injection_amplitude: float = 0.0
+    injection_frequency: float = 0.0
 
 
 # Slots of the controller state (make_controller_state).
@@ -331,6 +339,40 @@ def magnetizing_current(psi, dpsi, params):
     """
     _, _, _, inv_tau_r = model_coefficients(params)
     return (psi + dpsi / inv_tau_r) / params[LM]
+
+
+@njit(cache=True)
+def flux_injection(t, start, amplitude, frequency):
+    """The ripple added to the d-current reference: A sin(2 pi f (t - start)) from
+    ``start`` on, A (zero before it and for A = 0).
+
+    A low-frequency ripple on the flux (d-current) reference makes the rotor time
+    constant show in the stator quantities: the rotor flux follows i_d through
+    tau_r d psi_r/dt + psi_r = L_m i_d, a dynamic that involves R_r but not the speed,
+    so R_r and the speed become separately observable (Sugimoto and Tamai, "Secondary
+    resistance identification of an induction-motor applied model reference adaptive
+    system and its characteristics", IEEE Trans. Ind. Appl. 23(2), 1987; the review of
+    Toliyat, Levi and Raina, IEEE Trans. Energy Convers. 18(2), 2003, section III).
+
+    Parameters
+    ----------
+    t : float
+        Time, s.
+    start : float
+        When the ripple starts (the end of magnetising), s.
+    amplitude : float
+        Peak, A.
+    frequency : float
+        Hz.
+
+    Returns
+    -------
+    float
+        The ripple, A.
+    """
+    if amplitude <= 0.0 or t < start:
+        return 0.0
+    return amplitude * math.sin(2.0 * math.pi * frequency * (t - start))
 
 
 @njit(cache=True)
@@ -675,6 +717,8 @@ def pack_controller(
     field_weakening_gain: float = 0.0,
     voltage_utilisation: float = 1.0,
     overmodulation: bool = False,
+    injection_amplitude: float = 0.0,
+    injection_frequency: float = 0.0,
 ) -> ControllerSettings:
     """The controller's constant settings (:class:`ControllerSettings`).
 
@@ -719,6 +763,12 @@ def pack_controller(
         k_u in (0, 1] (default 1).
     overmodulation : bool
         Voltage limit on the SVM hexagon instead of the linear range (default False).
+    injection_amplitude : float
+        Peak of the d-current reference ripple, A (:func:`flux_injection`); 0 (default):
+        none.
+    injection_frequency : float
+        Its frequency, Hz; positive and below half the sample rate when the amplitude
+        is not zero.
     """
     values = {
         "sample_period": sample_period,
@@ -738,6 +788,13 @@ def pack_controller(
                         ("field_weakening_gain", field_weakening_gain)):
         check_number("controller", name, value, allow_zero=True)
     check_number("controller", "voltage_utilisation", voltage_utilisation)
+    check_number("controller", "injection_amplitude", injection_amplitude, allow_zero=True)
+    check_number("controller", "injection_frequency", injection_frequency, allow_zero=True)
+    if injection_amplitude > 0.0 and not 0.0 < injection_frequency < 0.5 / sample_period:
+        raise ParameterError(
+            f"controller injection_frequency must be in (0, {0.5 / sample_period:g}) Hz "
+            f"(half the sample rate) when injection_amplitude is set, got "
+            f"{injection_frequency!r}")
     if not voltage_utilisation <= 1.0:
         raise ParameterError(f"controller voltage_utilisation must be in (0, 1], got "
                              f"{voltage_utilisation!r}")
@@ -766,6 +823,8 @@ def pack_controller(
         field_weakening_gain=float(field_weakening_gain),
         voltage_utilisation=float(voltage_utilisation),
         overmodulation=bool(overmodulation),
+        injection_amplitude=float(injection_amplitude),
+        injection_frequency=float(injection_frequency),
     )
 
 
@@ -874,6 +933,10 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
     if magnetizing or settings.field_weakening_gain <= 0.0:
         state[C_FIELD_WEAKENING] = 0.0
     i_d_demand = i_d_flux + state[C_FIELD_WEAKENING]
+    if not magnetizing:
+        i_d_demand += flux_injection(t, settings.magnetizing_time,
+                                     settings.injection_amplitude,
+                                     settings.injection_frequency)
     i_d_limited, _ = limit_vector(i_d_demand, 0.0, i_max)
 
     # 2. speed loop (mechanical rad/s). While magnetising it gives no torque: the

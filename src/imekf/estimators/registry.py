@@ -19,6 +19,9 @@ name                   what it is
 ``ekf-load``           + load torque state and the equation of motion (:mod:`.variants`)
 ``ekf-rr``             + rotor resistance state, speed measured (:mod:`.variants`)
 ``ekf-rr-sensorless``  + rotor resistance state, currents only (shows unobservability)
+``ekf-rs``             + stator resistance state, currents only (:mod:`.variants`)
+``ekf-rs-rr``          + stator and rotor resistance states, currents only; R_r needs
+                       the flux-reference injection of the drive to be observable
 ``current-model``      rotor current model with the true speed (sensored reference)
 ``mras``               Schauder's rotor-flux MRAS (:mod:`.flux_models`)
 =====================  ==========================================================
@@ -48,6 +51,9 @@ from imekf.estimators.variants import (
     EKF_LOAD,
     EKF_RR,
     EKF_RR_SENSORLESS,
+    EKF_RS,
+    EKF_RS_RR,
+    N_RS_RR_STATES,
     N_VARIANT_STATES,
     variant_step,
 )
@@ -90,6 +96,11 @@ class EstimatorSettings:
         thermal drift.
     initial_covariance_rotor_resistance : float
         P0 of R_r, ohm^2. Default 1 ohm^2.
+    process_noise_stator_resistance_density : float
+        q_c of R_s in ``ekf-rs`` and ``ekf-rs-rr``, ohm^2/s. Default 1e-4 ohm^2/s,
+        (1e-4 ohm)^2 per 100 us step, the thermal drift of R_r's default.
+    initial_covariance_stator_resistance : float
+        P0 of R_s, ohm^2. Default 1 ohm^2.
     speed_measurement_noise : float
         R of the encoder speed in ``ekf-rr``, (electrical rad/s)^2 per sample. Default 1.
     mras_kp : float
@@ -108,6 +119,8 @@ class EstimatorSettings:
     process_noise_speed_with_mechanics_density: float = 0.05**2 / 100e-6
     process_noise_rotor_resistance_density: float = 1e-4**2 / 100e-6
     initial_covariance_rotor_resistance: float = 1.0
+    process_noise_stator_resistance_density: float = 1e-4**2 / 100e-6
+    initial_covariance_stator_resistance: float = 1.0
     speed_measurement_noise: float = 1.0
     mras_kp: float = 150.0
     mras_ki: float = 9000.0
@@ -180,6 +193,9 @@ class EstimatorSpec:
         runnable on a log without a speed column, and not sensorless.
     extra_quantity : str or None
         What state entry 5 is, with its unit, for the estimators that have one.
+    second_quantity : str or None
+        What state entry 6 is, with its unit, for the estimators that have a second
+        extra state (``ekf-rs-rr``: R_r).
     configure : callable or None
         ``configure(workspace, ekf_config, settings, motor)`` sets the estimator's own
         entries of a workspace whose first five states are already set.
@@ -193,6 +209,7 @@ class EstimatorSpec:
     needs_true_speed: bool = False
     extra_quantity: str | None = None
     configure: Callable | None = None
+    second_quantity: str | None = None
 
 
 def _configure_load_torque(ws: Workspace, ekf_config, settings: EstimatorSettings,
@@ -211,7 +228,25 @@ def _configure_rotor_resistance(ws: Workspace, ekf_config, settings: EstimatorSe
     ws.covariance[5, 5] = settings.initial_covariance_rotor_resistance
 
 
+def _configure_stator_resistance(ws: Workspace, ekf_config, settings: EstimatorSettings,
+                                 motor) -> None:
+    ws.state[5] = motor.stator_resistance
+    ws.process_noise[5, 5] = (settings.process_noise_stator_resistance_density
+                              * ekf_config.resolved_sample_period)
+    ws.covariance[5, 5] = settings.initial_covariance_stator_resistance
+
+
+def _configure_both_resistances(ws: Workspace, ekf_config, settings: EstimatorSettings,
+                                motor) -> None:
+    _configure_stator_resistance(ws, ekf_config, settings, motor)
+    ws.state[6] = motor.rotor_resistance
+    ws.process_noise[6, 6] = (settings.process_noise_rotor_resistance_density
+                              * ekf_config.resolved_sample_period)
+    ws.covariance[6, 6] = settings.initial_covariance_rotor_resistance
+
+
 _RR = "rotor resistance (ohm)"
+_RS = "stator resistance (ohm)"
 REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
     EstimatorSpec("ekf", EKF, "the paper's 5-state EKF (speed as a random walk)",
                   covariance_size=5),
@@ -226,6 +261,15 @@ REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
                   "EKF + rotor resistance state, currents only (shows unobservability)",
                   state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
                   extra_quantity=_RR, configure=_configure_rotor_resistance),
+    EstimatorSpec("ekf-rs", EKF_RS, "EKF + stator resistance state, currents only",
+                  state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
+                  extra_quantity=_RS, configure=_configure_stator_resistance),
+    EstimatorSpec("ekf-rs-rr", EKF_RS_RR,
+                  "EKF + stator and rotor resistance states, currents only (R_r needs "
+                  "the drive's flux injection)",
+                  state_size=N_RS_RR_STATES, covariance_size=N_RS_RR_STATES,
+                  extra_quantity=_RS, second_quantity=_RR,
+                  configure=_configure_both_resistances),
     EstimatorSpec("current-model", CURRENT_MODEL,
                   "rotor current model with the true speed (sensored reference)",
                   needs_true_speed=True),
@@ -330,7 +374,8 @@ def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants
         return ekf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
                         ws.measurement_noise, constants, sample_period, discretization,
                         ws.innovation)
-    if code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS:
+    if (code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS or code == EKF_RS
+            or code == EKF_RS_RR):
         return variant_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
                             sample_period)
     if code == CURRENT_MODEL or code == MRAS:

@@ -43,12 +43,19 @@ from imekf.estimators.ekf_kernel import covariance_predict, general_status, jose
 from imekf.estimators.filter_model import ZOH, filter_constants, model
 from imekf.estimators.status import OK
 from imekf.motor.model import electromagnetic_torque, speed_derivative
-from imekf.motor.parameters import FRICTION, INERTIA, LM, LR, N_PACKED, POLE_PAIRS, RR
+from imekf.motor.parameters import FRICTION, INERTIA, LM, LR, N_PACKED, POLE_PAIRS, RR, RS
 
 EKF_LOAD = 1
 EKF_RR = 2
 EKF_RR_SENSORLESS = 3
+EKF_RS = 10
+EKF_RS_RR = 11
 N_VARIANT_STATES = 6
+N_RS_RR_STATES = 7
+"""States of ``ekf-rs-rr``: the paper's five, R_s (entry 5) and R_r (entry 6)."""
+RESISTANCE_FLOOR = 0.01
+"""Fraction of the nominal value below which the models clamp an estimated resistance
+(a model with R <= 0 has no meaning; the state itself is not clamped)."""
 MEASURED = (0, 1, 4)
 """States the measurements observe: i_sa, i_sb (all variants) and omega_r (``ekf-rr``)."""
 
@@ -56,11 +63,11 @@ MEASURED = (0, 1, 4)
 @njit(cache=True)
 def _electrical_part(z, u_sa, u_sb, constants, T, z_pred, A):
     """The zero-order-hold prediction of the first five states into z_pred[:5] and
-    A[:5, :5] (speed frozen: z_pred[4] = z[4], A[4] = [0 0 0 0 1]); the rest of A[:6, :6]
+    A[:5, :5] (speed frozen: z_pred[4] = z[4], A[4] = [0 0 0 0 1]); the rest of A
     zeroed."""
     prediction, rows = model(ZOH, (z[0], z[1], z[2], z[3], z[4]), u_sa, u_sb, constants, T)
-    for i in range(6):
-        for j in range(6):
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
             A[i, j] = 0.0
     for i in range(5):
         z_pred[i] = prediction[i]
@@ -94,8 +101,53 @@ def load_torque_predict(z, u_sa, u_sb, params, constants, T, z_pred, A):
 
 
 @njit(cache=True)
+def resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, local, rs_index, rr_index):
+    """The zero-order-hold model with R_s and/or R_r as random-walk states; Jacobian in
+    A[:n, :n].
+
+    R_s is state ``rs_index`` and R_r state ``rr_index`` (-1: that resistance is the
+    nominal parameter, not a state); n = 5 + the number of resistance states. The
+    model is :func:`~.filter_model.zoh_model` with the packed parameters' R_s and R_r
+    replaced by the estimates (clamped at :data:`RESISTANCE_FLOOR` of nominal), so the
+    state columns of the Jacobian are analytic; a resistance column is a central
+    difference of the same model (relative step 1e-6).
+
+    ``local`` is scratch for the packed parameters (>= N_PACKED).
+    """
+    for i in range(N_PACKED):
+        local[i] = params[i]
+    if rs_index >= 0:
+        local[RS] = max(z[rs_index], RESISTANCE_FLOOR * params[RS])
+    if rr_index >= 0:
+        local[RR] = max(z[rr_index], RESISTANCE_FLOOR * params[RR])
+    _electrical_part(z, u_sa, u_sb, filter_constants(local, T), T, z_pred, A)
+    if rs_index >= 0:
+        _resistance_column(z, u_sa, u_sb, T, z_pred, A, local, rs_index, RS)
+    if rr_index >= 0:
+        _resistance_column(z, u_sa, u_sb, T, z_pred, A, local, rr_index, RR)
+
+
+@njit(cache=True)
+def _resistance_column(z, u_sa, u_sb, T, z_pred, A, local, index, slot):
+    """Random walk of the resistance state ``index`` (parameter ``slot`` of ``local``)
+    and its Jacobian column: the central difference of the ZOH model."""
+    z_pred[index] = z[index]
+    A[index, index] = 1.0
+    value = local[slot]
+    h = 1e-6 * max(abs(value), 1e-3)
+    x = (z[0], z[1], z[2], z[3], z[4])
+    local[slot] = value + h
+    up, _ = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+    local[slot] = value - h
+    down, _ = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+    local[slot] = value
+    for i in range(4):
+        A[i, index] = (up[i] - down[i]) / (2.0 * h)
+
+
+@njit(cache=True)
 def rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, local):
-    """6-state model with R_r as a random walk; Jacobian in A[:6, :6].
+    """6-state model with R_r (entry 5) as a random walk; Jacobian in A[:6, :6].
 
     ``local`` is scratch for the packed parameters with R_r replaced (>= N_PACKED).
     """
@@ -153,6 +205,11 @@ def variant_step(kind, ws, u_sa, u_sb, y_a, y_b, measured_speed, params, constan
     z_pred = ws.vectors[0]
     if kind == EKF_LOAD:
         load_torque_predict(z, u_sa, u_sb, params, constants, T, z_pred, A)
+    elif kind == EKF_RS:
+        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.vectors[4], 5, -1)
+    elif kind == EKF_RS_RR:
+        n = N_RS_RR_STATES
+        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.vectors[4], 5, 6)
     else:
         rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.vectors[4])
     for i in range(n):

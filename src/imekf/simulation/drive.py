@@ -134,6 +134,11 @@ PWM_UPDATES = {"single": 1, "double": 2}
 """PWM update modes and their samples (duty-cycle loads) per carrier period."""
 ESTIMATOR_VOLTAGES = {"commanded": loop.FEED_COMMANDED, "true-average": loop.FEED_TRUE_AVERAGE,
                       "reconstructed": loop.FEED_RECONSTRUCTED}
+DEFAULT_FLUX_INJECTION_FREQUENCY = 2.0
+"""Frequency of the flux-reference ripple, Hz (``DriveConfig.flux_injection_frequency``):
+near the rotor's corner frequency 1 / (2 pi tau_r) (1.5 Hz nominal, 2.2 Hz hot on
+motulator-2.2kw), where the flux follows the ripple and the rotor time constant shows
+most; measured in docs/compare.md."""
 DEFAULT_COMPENSATION_BAND = 0.1
 """A: linear zone of the current sign used by the dead-time compensation and the voltage
 reconstruction. A few times the current-sensor noise (0.02 to 0.03 A in the shipped
@@ -258,6 +263,15 @@ class DriveConfig:
         u_dc / sqrt(3); True: to the hexagon, what the DC link allows in each
         direction (up to 2 u_dc / 3 at the active vectors;
         :func:`imekf.inverter.svm.limit_voltage_hexagon`).
+    flux_injection_amplitude : float
+        Peak of a sinusoid added to the d-current reference after magnetising, A (0,
+        default: off): the low-frequency flux ripple that makes the rotor resistance
+        observable sensorless (``ekf-rs-rr``; :func:`imekf.control.foc.flux_injection`;
+        Sugimoto and Tamai, IEEE Trans. Ind. Appl. 23(2), 1987). At most half the
+        current limit.
+    flux_injection_frequency : float
+        Its frequency, Hz (:data:`DEFAULT_FLUX_INJECTION_FREQUENCY`); below half the
+        sample rate.
     torque_limit : float or None
         N m; None: :data:`TORQUE_LIMIT_FACTOR` x rated torque.
     torque_limited : bool
@@ -317,6 +331,8 @@ class DriveConfig:
     offset_calibration_samples: int = 0
     overcurrent_trip: float | None = None
     overspeed_trip: float | None = None
+    flux_injection_amplitude: float = 0.0
+    flux_injection_frequency: float = DEFAULT_FLUX_INJECTION_FREQUENCY
     torque_limit: float | None = None
     torque_limited: bool = True
     breakdown_factor: float = DEFAULT_BREAKDOWN_FACTOR
@@ -389,6 +405,18 @@ class DriveConfig:
                 f"pwm_update = \"single\", got {self.inverter!r} and {self.pwm_update!r}")
         check_number("drive", "field_weakening_gain", self.field_weakening_gain,
                      allow_none=True)
+        check_number("drive", "flux_injection_amplitude", self.flux_injection_amplitude,
+                     allow_zero=True)
+        check_number("drive", "flux_injection_frequency", self.flux_injection_frequency)
+        if not self.flux_injection_frequency < 0.5 / self.sample_period:
+            raise ParameterError(
+                f"drive.flux_injection_frequency ({self.flux_injection_frequency!r} Hz) must "
+                f"be below half the sample rate ({0.5 / self.sample_period:g} Hz)")
+        if self.current_limit is not None \
+                and self.flux_injection_amplitude > 0.5 * self.current_limit:
+            raise ParameterError(
+                f"drive.flux_injection_amplitude ({self.flux_injection_amplitude!r} A) must "
+                f"not exceed half the current limit ({0.5 * self.current_limit:g} A)")
         check_number("drive", "voltage_utilisation", self.voltage_utilisation, positive=False)
         if not 0.0 < self.voltage_utilisation <= 1.0:
             raise ParameterError(f"drive.voltage_utilisation must be in (0, 1], got "
@@ -545,6 +573,10 @@ class DriveResult:
     fault : str or None
         The protection trip that ended the run (overcurrent, overspeed), with the row
         and time; the arrays then hold the rows before it. None: no trip.
+    estimated_second_extra : ndarray (N,) or None
+        The second extra state (``ekf-rs-rr``: rotor resistance, ohm;
+        :attr:`imekf.estimators.registry.EstimatorSpec.second_quantity`), NaN for the
+        other estimators.
     """
 
     time: np.ndarray
@@ -573,6 +605,7 @@ class DriveResult:
     diverged_at: int | None = None
     divergence_message: str | None = None
     fault: str | None = None
+    estimated_second_extra: np.ndarray | None = None
 
     @property
     def diverged(self) -> bool:
@@ -757,6 +790,7 @@ def _drive_settings(config: DriveConfig, overspeed_trip: float = 0.0) -> loop.Dr
         estimator=spec.code,
         covariance_logged=min(5, spec.covariance_size),
         extra_logged=spec.extra_quantity is not None,
+        second_extra_logged=spec.second_quantity is not None,
         double_update=config.pwm_update == "double",
         overmodulation=bool(config.overmodulation),
         dead_time_compensation=bool(config.dead_time_compensation),
@@ -842,6 +876,8 @@ def simulate_drive(
         field_weakening_gain=config.field_weakening_gain if config.field_weakening else 0.0,
         voltage_utilisation=config.voltage_utilisation,
         overmodulation=config.overmodulation,
+        injection_amplitude=config.flux_injection_amplitude,
+        injection_frequency=config.flux_injection_frequency,
     )
     drive = _drive_settings(config, _overspeed_trip(config, model_motor, speed_profile))
     speed_times = speed_profile.times_array
@@ -947,6 +983,7 @@ def _result(log: np.ndarray, T: float, motor: MotorParameters, config: DriveConf
         load_torque=one(loop.L_LOAD),
         sampled_current=pair(loop.L_SAMPLED_CURRENT),
         estimated_extra=one(loop.L_EXTRA),
+        estimated_second_extra=one(loop.L_EXTRA_2),
         config=config,
         pole_pairs=motor.pole_pairs,
         diverged_at=diverged_at,

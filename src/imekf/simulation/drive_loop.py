@@ -131,6 +131,8 @@ class DriveSettings(NamedTuple):
     overspeed_trip : float
         Trip when the controller's output (synchronous) frequency exceeds this
         magnitude, electrical rad/s (0: off): what a sensorless drive knows of its speed.
+    second_extra_logged : bool
+        Write state entry 6 (the second extra state, ``ekf-rs-rr``'s R_r) to the log.
     """
 
     sample_period: float
@@ -157,6 +159,7 @@ class DriveSettings(NamedTuple):
     offset_correction_b: float
     overcurrent_trip: float
     overspeed_trip: float
+    second_extra_logged: bool = False
 
 
 class References(NamedTuple):
@@ -202,7 +205,8 @@ L_SAMPLED_CURRENT = 22  # ADC current alpha, beta (2), A
 L_COVARIANCE = 24  # diagonal of P (5)
 L_TORQUE_REF = 29  # T*, N m
 L_EXTRA = 30  # entry 5 of a variant's state (load torque N m, rotor resistance ohm)
-N_LOG = 31
+L_EXTRA_2 = 31  # entry 6 of a variant's state (ekf-rs-rr: rotor resistance, ohm)
+N_LOG = 32
 
 PLANT_NOT_FINITE = 101
 """Status returned when the plant state stops being finite (estimator codes are below 100)."""
@@ -327,6 +331,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         for m in range(drive.covariance_logged):
             row[L_COVARIANCE + m] = P[m, m]
         row[L_EXTRA] = estimate[5] if drive.extra_logged else math.nan
+        row[L_EXTRA_2] = estimate[6] if drive.second_extra_logged else math.nan
         row[L_SPEED_REF] = out[O_SPEED_REF]
         row[L_FLUX_REF] = out[O_FLUX_REF]
         row[L_CURRENT_REF] = out[O_I_D_REF]
