@@ -121,8 +121,9 @@ def test_run_estimator_runs_each_sensorless_estimator_on_a_log(loaded_log):
         result = run_estimator(MOTOR, voltage, current, name, config)
         assert result.estimator == name
         error = result.electrical_speed[tail] - truth[tail, 4]
-        # ekf-rr-sensorless trades speed for R_r (unobservable pair): it runs, but drifts
-        bound = 0.05 if name == "ekf-rr-sensorless" else 0.01
+        # ekf-rr-sensorless trades speed for R_r (unobservable pair): it runs, but drifts;
+        # so does ekf-rs-rr on a log without the flux-reference injection
+        bound = 0.05 if name in ("ekf-rr-sensorless", "ekf-rs-rr") else 0.01
         assert np.abs(error).mean() < bound * MOTOR.rated_electrical_speed, name
         assert (result.extra_state is not None) == (REGISTRY[name].extra_quantity is not None)
         if REGISTRY[name].covariance_size == 0:

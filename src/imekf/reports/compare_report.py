@@ -136,8 +136,19 @@ def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady
         truth = float(np.mean(result.load_torque[steady]))
         error = 100 * (value - truth) / scenario.motor.rated_torque
         return f"T_L {value:.2f} N m ({error:+.1f} % rated)"
-    truth = scenario.plant_motor.rotor_resistance
-    return f"R_r {value:.3f} ohm ({100 * (value / truth - 1):+.1f} %)"
+    spec = REGISTRY[estimator]
+    plant = scenario.plant_motor
+
+    def resistance(symbol: str, estimate: float, truth: float) -> str:
+        return f"{symbol} {estimate:.3f} ohm ({100 * (estimate / truth - 1):+.1f} %)"
+
+    if spec.extra_quantity.startswith("stator resistance"):
+        text = resistance("R_s", value, plant.stator_resistance)
+        if spec.second_quantity is not None and result.estimated_second_extra is not None:
+            second = float(np.mean(result.estimated_second_extra[steady]))
+            text += "; " + resistance("R_r", second, plant.rotor_resistance)
+        return text
+    return resistance("R_r", value, plant.rotor_resistance)
 
 
 def _format(value, fmt: str) -> str:

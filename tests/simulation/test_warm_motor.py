@@ -1,0 +1,46 @@
+"""The warm motor in closed loop: online R_s and sensorless R_r with the flux injection."""
+
+import numpy as np
+import pytest
+
+from imekf.errors import ParameterError
+from imekf.scenarios.scenario import run_scenario
+from imekf.scenarios.scenario_file import load_scenario
+from imekf.simulation.drive import DriveConfig
+
+
+@pytest.mark.parametrize("changes, words", [
+    ({"flux_injection_amplitude": -0.5}, "drive.flux_injection_amplitude"),
+    ({"flux_injection_frequency": 0.0}, "drive.flux_injection_frequency"),
+    ({"flux_injection_frequency": 6000.0}, "below half the sample rate"),
+    ({"flux_injection_amplitude": 6.0, "current_limit": 10.0}, "half the current limit"),
+])
+def test_bad_injection_settings_are_named(changes, words):
+    with pytest.raises(ParameterError, match=words):
+        DriveConfig(**changes)
+
+
+def test_injection_is_off_by_default():
+    assert DriveConfig().flux_injection_amplitude == 0.0
+    assert load_scenario("hot-motor").drive.flux_injection_amplitude == 0.0
+
+
+def test_hot_motor_with_injection_finds_both_resistances_sensorless():
+    """The issue's target: hot-motor (plant R_r +50 %, R_s +30 %), sensorless, with the
+    warm-motor estimates on: speed error 5 rpm or less, R_s and R_r within 5 %."""
+    scenario = load_scenario("hot-motor-estimated").with_drive(estimator="ekf-rs-rr")
+    assert scenario.drive.flux_injection_amplitude > 0
+    result = run_scenario(scenario)
+    steady = result.time > scenario.duration - scenario.steady_window
+    error = result.speed_error_rpm[steady]
+    assert np.sqrt(np.mean(error**2)) < 5.0
+    plant = scenario.plant_motor
+    assert result.estimated_extra[steady].mean() == pytest.approx(plant.stator_resistance,
+                                                                  rel=0.05)
+    rr_error = abs(result.estimated_second_extra[steady].mean() / plant.rotor_resistance - 1)
+    assert rr_error < 0.05
+    # the same drive without the injection does not hold R_r: after the transients of
+    # the start it drifts along the unobservable line (measured: +6 % at the end)
+    plain = run_scenario(load_scenario("hot-motor").with_drive(estimator="ekf-rs-rr"))
+    plain_error = abs(plain.estimated_second_extra[steady].mean() / plant.rotor_resistance - 1)
+    assert plain_error > 5 * rr_error
