@@ -134,11 +134,12 @@ PWM_UPDATES = {"single": 1, "double": 2}
 """PWM update modes and their samples (duty-cycle loads) per carrier period."""
 ESTIMATOR_VOLTAGES = {"commanded": loop.FEED_COMMANDED, "true-average": loop.FEED_TRUE_AVERAGE,
                       "reconstructed": loop.FEED_RECONSTRUCTED}
-DEFAULT_FLUX_INJECTION_FREQUENCY = 2.0
+DEFAULT_FLUX_INJECTION_FREQUENCY = 5.0
 """Frequency of the flux-reference ripple, Hz (``DriveConfig.flux_injection_frequency``):
-near the rotor's corner frequency 1 / (2 pi tau_r) (1.5 Hz nominal, 2.2 Hz hot on
-motulator-2.2kw), where the flux follows the ripple and the rotor time constant shows
-most; measured in docs/compare.md."""
+a few times the rotor's corner frequency 1 / (2 pi tau_r) (1.5 Hz nominal, 2.2 Hz hot
+on motulator-2.2kw), where the flux ripple is already attenuated (less torque-current
+compensation, less loss) and the rotor time constant still shows in the flux's phase;
+measured against 0.5 to 20 Hz in docs/compare.md ("The warm motor")."""
 DEFAULT_COMPENSATION_BAND = 0.1
 """A: linear zone of the current sign used by the dead-time compensation and the voltage
 reconstruction. A few times the current-sensor noise (0.02 to 0.03 A in the shipped
