@@ -1,6 +1,6 @@
 """The warm motor (issue 13, point 3): online R_s and sensorless R_r, measured.
 
-    python benchmarks/warm_motor.py [--json out.json]
+    python benchmarks/warm_motor.py [--json out.json] [--figure warm-motor.png]
 
 On ``hot-motor`` (plant R_r +50 %, R_s +30 %, controller and estimators nominal;
 1000 rpm, rated-load step) with the flux-reference injection off (``hot-motor``) and on
@@ -14,6 +14,7 @@ On ``hot-motor`` (plant R_r +50 %, R_s +30 %, controller and estimators nominal;
 3. the injection's amplitude and frequency for ``ekf-rs-rr``;
 4. the thermal tie alone: R_r assumed to scale with the estimated R_s (its fixed point,
    R_r model = 1.3 x nominal, for estimator and controller), with ``ekf-rs``;
+6. (printed last but one) ekf-rs-rr on every other shipped scenario, injection off and on;
 5. compute per step of each estimator: the registry's compiled step in a loop (ns, best
    of 5 over a 200,000-row record of the drive's voltages and currents).
 """
@@ -33,7 +34,7 @@ from imekf.estimators.ekf import EkfConfig
 from imekf.estimators.filter_model import ZOH, filter_constants
 from imekf.estimators.registry import REGISTRY, EstimatorSettings, estimator_step, make_workspace
 from imekf.scenarios.batch import run_scenarios
-from imekf.scenarios.scenario_file import load_scenario
+from imekf.scenarios.scenario_file import library_names, load_scenario
 
 LOSS_WINDOW = 2.0
 """s: the copper loss is averaged over the last 2 s (after the load step's transient;
@@ -92,12 +93,50 @@ def estimator_table(out: dict) -> None:
         base = load_scenario(name)
         runs = [base.with_drive(estimator=e) for e in ESTIMATORS]
         for estimator, result in zip(ESTIMATORS, run_scenarios(runs), strict=True):
+            if estimator == "ekf-rs-rr":
+                FIGURE_RUNS[name] = (base, result)
             row = measures(base, result)
             out.setdefault("estimators", {})[f"{name}/{estimator}"] = row
             print(f"| {name} | {estimator} | {row['speed_rms_rpm']:.2f} | "
                   f"{row['speed_mean_rpm']:+.2f} | {row['true_minus_ref_rpm']:+.2f} | "
                   f"{fmt(row['rs_percent'])} | {fmt(row['rr_percent'])} | "
                   f"{row['torque_pp_nm']:.2f} | {row['copper_loss_w']:.1f} |")
+
+
+FIGURE_RUNS: dict = {}
+
+
+def figure(path: str) -> None:
+    """ekf-rs-rr's R_s, R_r and speed error against time, injection off and on."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
+    for name, (_, result) in FIGURE_RUNS.items():
+        label = "injection off (hot-motor)" if name == "hot-motor" else \
+            "injection 0.5 A, 5 Hz (hot-motor-estimated)"
+        axes[0].plot(result.time, result.estimated_extra, label=label)
+        axes[1].plot(result.time, result.estimated_second_extra, label=label)
+        axes[2].plot(result.time, result.speed_error_rpm, label=label, lw=0.8)
+    plant = load_scenario("hot-motor").plant_motor
+    for ax, value, what in ((axes[0], plant.stator_resistance, "R_s"),
+                            (axes[1], plant.rotor_resistance, "R_r")):
+        ax.axhline(value, color="k", ls=":", label=f"plant {what} {value:.3f} ohm")
+        ax.axhspan(0.95 * value, 1.05 * value, color="0.9", label="plant +-5 %")
+        ax.set_ylabel(f"{what} estimate (ohm)")
+        ax.set_ylim(0.8 * value, 1.2 * value)
+        ax.legend(fontsize=8, loc="lower right")
+    axes[2].axhline(0.0, color="k", lw=0.5)
+    axes[2].set_ylim(-20, 20)
+    axes[2].set_ylabel("speed est. - true (rpm)")
+    axes[2].set_xlabel("time (s)")
+    axes[0].set_title("ekf-rs-rr on the hot motor (plant R_s +30 %, R_r +50 %; filter "
+                      "starts at nominal)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"\nfigure: {path}")
 
 
 def injection_table(out: dict) -> None:
@@ -176,17 +215,43 @@ def compute_per_step(out: dict) -> None:
     out["ns_per_step"] = timings
 
 
+def other_scenarios(out: dict) -> None:
+    print("\n6. ekf-rs-rr on every shipped scenario, injection off / on (0.5 A, 5 Hz), "
+          "against the paper's ekf (steady speed-estimate error RMS, rpm; R_s, R_r "
+          "against the plant's)\n")
+    print("| scenario | ekf | ekf-rs-rr, off | ekf-rs-rr, on | R_s, R_r off | R_s, R_r on |")
+    print("|---|---|---|---|---|---|")
+    names = [n for n in library_names() if not n.startswith("hot-motor")]
+    runs = []
+    for name in names:
+        base = load_scenario(name)
+        runs += [base.with_drive(estimator="ekf"), base.with_drive(estimator="ekf-rs-rr"),
+                 base.with_drive(estimator="ekf-rs-rr", flux_injection_amplitude=0.5,
+                                 flux_injection_frequency=5.0)]
+    results = run_scenarios(runs)
+    for i, name in enumerate(names):
+        base = load_scenario(name)
+        rows = [measures(base, r) for r in results[3 * i:3 * i + 3]]
+        out.setdefault("other_scenarios", {})[name] = rows
+        pair = [f"{fmt(r['rs_percent'])}, {fmt(r['rr_percent'])}" for r in rows[1:]]
+        print(f"| {name} | {rows[0]['speed_rms_rpm']:.2f} | {rows[1]['speed_rms_rpm']:.2f} | "
+              f"{rows[2]['speed_rms_rpm']:.2f} | {pair[0]} | {pair[1]} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", help="write the figures here")
-    parser.add_argument("--only", choices=("estimators", "injection", "tie", "compute"))
+    parser.add_argument("--only", choices=("estimators", "injection", "tie", "others", "compute"))
+    parser.add_argument("--figure", help="write the R_s / R_r figure (PNG) here")
     args = parser.parse_args()
     out: dict = {}
     parts = {"estimators": estimator_table, "injection": injection_table,
-             "tie": thermal_tie, "compute": compute_per_step}
+             "tie": thermal_tie, "others": other_scenarios, "compute": compute_per_step}
     for key, part in parts.items():
         if args.only in (None, key):
             part(out)
+    if args.figure and FIGURE_RUNS:
+        figure(args.figure)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)

@@ -349,10 +349,12 @@ def flux_injection(t, start, amplitude, frequency):
     A low-frequency ripple on the flux (d-current) reference makes the rotor time
     constant show in the stator quantities: the rotor flux follows i_d through
     tau_r d psi_r/dt + psi_r = L_m i_d, a dynamic that involves R_r but not the speed,
-    so R_r and the speed become separately observable (Sugimoto and Tamai, "Secondary
-    resistance identification of an induction-motor applied model reference adaptive
-    system and its characteristics", IEEE Trans. Ind. Appl. 23(2), 1987; the review of
-    Toliyat, Levi and Raina, IEEE Trans. Energy Convers. 18(2), 2003, section III).
+    so R_r and the speed become separately observable (an AC component superimposed on
+    the flux current as in Sugimoto and Tamai, "Secondary resistance identification of
+    an induction-motor applied model reference adaptive system and its
+    characteristics", IEEE Trans. Ind. Appl. 23(2), 1987; reviewed with the other
+    injection methods by Toliyat, Levi and Raina, "A review of RFO induction motor
+    parameter estimation techniques", IEEE Trans. Energy Convers. 18(2), 2003).
 
     Parameters
     ----------

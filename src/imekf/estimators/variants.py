@@ -21,13 +21,29 @@ flux (entries 2, 3) and speed (entry 4) from any of them; ``extra`` is:
     R_r L_m i_q / L_r = (omega_s - omega_r) |psi_r| and nothing else about the
     pair), so this variant converges to a wrong (speed, R_r) pair: it is in
     the comparison to show that, not as a working estimator.
+``ekf-rs`` (:data:`EKF_RS`)
+    the stator resistance R_s (ohm) as a random walk, currents only. Observable in
+    steady state: the stator impedance at the stator frequency gives two real
+    equations, and R_s and the rotor branch (R_r / slip) are its two unknowns. The
+    resistance as an EKF state is the approach of the braided EKF of Barut, Bogosyan
+    and Gokasan ("Experimental evaluation of braided EKF for sensorless control of
+    induction motors", IEEE Trans. Ind. Electron. 55(2), 2008), which alternates two
+    filters, one with R_s and one with R_r.
+``ekf-rs-rr`` (:data:`EKF_RS_RR`)
+    R_s (entry 5) and R_r (entry 6), currents only, in one 7-state filter. R_r is
+    separable from the speed only when the flux changes (the rotor time constant then
+    shows in the stator quantities): the drive's flux-reference injection
+    (``DriveConfig.flux_injection_amplitude``, :func:`imekf.control.foc.flux_injection`)
+    supplies that excitation; without it R_r drifts along the unobservable line as in
+    ``ekf-rr-sensorless`` (docs/compare.md, "The warm motor").
 
 Electrical prediction: the exact zero-order hold of the motor model
 (:func:`imekf.estimators.filter_model.zoh_model`), speed frozen over the
 period; the mechanical step is forward Euler from
 :func:`imekf.motor.model.speed_derivative` (the motor's own equation). The
-Jacobian's R_r column is a central difference of the zero-order-hold model
-(relative step 1e-6); every other entry is analytic.
+Jacobian's R_r and R_s columns are central differences of the zero-order-hold model
+(relative step 1e-6); every other entry is analytic. Tests hold the model and the
+whole Jacobian to the independent scipy reference (:mod:`.reference`).
 
 The recursion is the kernel's general form (:func:`~.ekf_kernel.covariance_predict`,
 :func:`~.ekf_kernel.joseph_update`); this module holds only the models. Every
