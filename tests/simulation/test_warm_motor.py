@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from imekf.errors import ParameterError
+from imekf.reports.compare_report import cell_metrics
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import load_scenario
 from imekf.simulation.drive import DriveConfig
@@ -39,6 +40,9 @@ def test_hot_motor_with_injection_finds_both_resistances_sensorless():
                                                                   rel=0.05)
     rr_error = abs(result.estimated_second_extra[steady].mean() / plant.rotor_resistance - 1)
     assert rr_error < 0.05
+    row = cell_metrics(scenario, "ekf-rs-rr", result)  # the compare table shows both
+    assert row["verdict"] == "ok"
+    assert row["extra_error"].startswith("R_s 4.81") and "; R_r 3.1" in row["extra_error"]
     # the same drive without the injection does not hold R_r: after the transients of
     # the start it drifts along the unobservable line (measured: +6 % at the end)
     plain = run_scenario(load_scenario("hot-motor").with_drive(estimator="ekf-rs-rr"))

@@ -29,7 +29,8 @@ OUTPUT_COLUMNS = (
 
 
 EXTRA_COLUMNS = {"load torque (N m)": "load_torque_hat",
-                 "rotor resistance (ohm)": "rotor_resistance_hat"}
+                 "rotor resistance (ohm)": "rotor_resistance_hat",
+                 "stator resistance (ohm)": "stator_resistance_hat"}
 """Column of an EKF variant's extra state (N m or ohm), after :data:`OUTPUT_COLUMNS`."""
 
 DIAGNOSTIC_COLUMNS = ("nis", "log_likelihood")
