@@ -9,8 +9,9 @@ extra state is, how its workspace starts) and a branch of the compiled
 Every estimator works in the same :class:`Workspace`: a state vector whose first five
 entries are ``[i_sa, i_sb, psi_ra, psi_rb, omega_r]`` (A, Wb, electrical rad/s), so the
 controller reads the flux (entries 2, 3) and the speed (entry 4) of whichever runs; entry
-5 holds the extra quantity of an EKF variant (load torque, N m; rotor resistance, ohm);
-the flux models keep their memory in the entries after it.
+5 holds the extra quantity of an EKF variant (load torque, N m; rotor or stator
+resistance, ohm), entry 6 the second one of ``ekf-rs-rr`` (rotor resistance, ohm); the
+flux models keep their memory in the entries after the paper's five.
 
 =====================  ==========================================================
 name                   what it is
@@ -183,8 +184,8 @@ class EstimatorSpec:
     description : str
         One line for listings.
     state_size : int
-        Entries of the state that are estimates (5, or 6 with an extra state); the
-        rest of the workspace state is the estimator's memory.
+        Entries of the state that are estimates (5, or 6 and 7 with one and two extra
+        states); the rest of the workspace state is the estimator's memory.
     covariance_size : int
         Size of the covariance block a Kalman filter keeps; 0 for an estimator
         without one.
