@@ -198,7 +198,7 @@ def compute_per_step(out: dict) -> None:
     params = base.motor.pack()
     constants = filter_constants(params, T)
     timings = {}
-    for name in ("ekf", "ekf-rr-sensorless", "ekf-rs", "ekf-rs-rr"):
+    for name in ("ekf", "ekf-load", "ekf-rr-sensorless", "ekf-rs", "ekf-rs-rr"):
         code = REGISTRY[name].code
         best = math.inf
         for repeat in range(6):  # the first compiles
