@@ -14,7 +14,9 @@ On ``hot-motor`` (plant R_r +50 %, R_s +30 %, controller and estimators nominal;
 3. the injection's amplitude and frequency for ``ekf-rs-rr``;
 4. the thermal tie alone: R_r assumed to scale with the estimated R_s (its fixed point,
    R_r model = 1.3 x nominal, for estimator and controller), with ``ekf-rs``;
-6. (printed last but one) ekf-rs-rr on every other shipped scenario, injection off and on;
+6. (printed after 4) ekf-rs-rr on every other shipped scenario, injection off and on;
+7. (printed after 6) ekf-rs-rr with other noise seeds and on the real inverter of
+   realism-compensated;
 5. compute per step of each estimator: the registry's compiled step in a loop (ns, best
    of 5 over a 200,000-row record of the drive's voltages and currents).
 """
@@ -238,15 +240,41 @@ def other_scenarios(out: dict) -> None:
               f"{rows[2]['speed_rms_rpm']:.2f} | {pair[0]} | {pair[1]} |")
 
 
+REAL_INVERTER = {"inverter": "switched", "dead_time": 2e-6, "current_noise": 0.03,
+                 "adc_offset": (0.02, -0.015), "dead_time_compensation": True,
+                 "estimator_voltage": "reconstructed", "offset_calibration_samples": 1000}
+"""The drive of realism-compensated (switched inverter, dead time compensated, voltage
+reconstructed, offsets calibrated)."""
+
+
+def robustness(out: dict) -> None:
+    print("\n7. ekf-rs-rr on hot-motor-estimated: other noise seeds, and the real inverter "
+          "of realism-compensated\n")
+    base = load_scenario("hot-motor-estimated").with_drive(estimator="ekf-rs-rr")
+    cases = {f"seed {s}": {"seed": s} for s in (1, 2, 3)}
+    cases["real inverter, injection on"] = REAL_INVERTER
+    cases["real inverter, injection off"] = {**REAL_INVERTER, "flux_injection_amplitude": 0.0}
+    cases["real inverter, ekf"] = {**REAL_INVERTER, "estimator": "ekf"}
+    results = run_scenarios([base.with_drive(**c) for c in cases.values()])
+    for label, result in zip(cases, results, strict=True):
+        row = measures(base, result)
+        out.setdefault("robustness", {})[label] = row
+        print(f"  {label}: {row['speed_rms_rpm']:.2f} rpm (mean {row['speed_mean_rpm']:+.2f}), "
+              f"R_s {fmt(row['rs_percent'], '{:+.2f} %')}, "
+              f"R_r {fmt(row['rr_percent'], '{:+.2f} %')}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", help="write the figures here")
-    parser.add_argument("--only", choices=("estimators", "injection", "tie", "others", "compute"))
+    parser.add_argument("--only", choices=("estimators", "injection", "tie", "others", "robustness",
+                                           "compute"))
     parser.add_argument("--figure", help="write the R_s / R_r figure (PNG) here")
     args = parser.parse_args()
     out: dict = {}
     parts = {"estimators": estimator_table, "injection": injection_table,
-             "tie": thermal_tie, "others": other_scenarios, "compute": compute_per_step}
+             "tie": thermal_tie, "others": other_scenarios, "robustness": robustness,
+             "compute": compute_per_step}
     for key, part in parts.items():
         if args.only in (None, key):
             part(out)
