@@ -248,13 +248,19 @@ reconstructed, offsets calibrated)."""
 
 
 def robustness(out: dict) -> None:
-    print("\n7. ekf-rs-rr on hot-motor-estimated: other noise seeds, and the real inverter "
-          "of realism-compensated\n")
+    print("\n7. ekf-rs-rr on hot-motor-estimated: other noise seeds, the real inverter "
+          "of realism-compensated, a smaller R_r random walk without the injection\n")
     base = load_scenario("hot-motor-estimated").with_drive(estimator="ekf-rs-rr")
     cases = {f"seed {s}": {"seed": s} for s in (1, 2, 3)}
     cases["real inverter, injection on"] = REAL_INVERTER
     cases["real inverter, injection off"] = {**REAL_INVERTER, "flux_injection_amplitude": 0.0}
     cases["real inverter, ekf"] = {**REAL_INVERTER, "estimator": "ekf"}
+    settings = base.drive.estimator_settings
+    for factor in (100, 10_000):  # does a smaller random walk stop the drift? (no)
+        quieter = replace(settings, process_noise_rotor_resistance_density=(
+            settings.process_noise_rotor_resistance_density / factor))
+        cases[f"injection off, R_r process noise / {factor}"] = {
+            "flux_injection_amplitude": 0.0, "estimator_settings": quieter}
     results = run_scenarios([base.with_drive(**c) for c in cases.values()])
     for label, result in zip(cases, results, strict=True):
         row = measures(base, result)
