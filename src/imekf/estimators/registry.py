@@ -9,8 +9,9 @@ extra state is, how its workspace starts) and a branch of the compiled
 Every estimator works in the same :class:`Workspace`: a state vector whose first five
 entries are ``[i_sa, i_sb, psi_ra, psi_rb, omega_r]`` (A, Wb, electrical rad/s), so the
 controller reads the flux (entries 2, 3) and the speed (entry 4) of whichever runs; entry
-5 holds the extra quantity of an EKF variant (load torque, N m; rotor resistance, ohm);
-the flux models keep their memory in the entries after it.
+5 holds the extra quantity of an EKF variant (load torque, N m; rotor or stator
+resistance, ohm), entry 6 the second one of ``ekf-rs-rr`` (rotor resistance, ohm); the
+flux models keep their memory in the entries after the paper's five.
 
 =====================  ==========================================================
 name                   what it is
@@ -19,6 +20,9 @@ name                   what it is
 ``ekf-load``           + load torque state and the equation of motion (:mod:`.variants`)
 ``ekf-rr``             + rotor resistance state, speed measured (:mod:`.variants`)
 ``ekf-rr-sensorless``  + rotor resistance state, currents only (shows unobservability)
+``ekf-rs``             + stator resistance state, currents only (:mod:`.variants`)
+``ekf-rs-rr``          + stator and rotor resistance states, currents only; R_r needs
+                       the flux-reference injection of the drive to be observable
 ``current-model``      rotor current model with the true speed (sensored reference)
 ``mras``               Schauder's rotor-flux MRAS (:mod:`.flux_models`)
 ``ekf-sat``            the paper's EKF with the motor's saturation curve (:mod:`.saturation`)
@@ -50,6 +54,9 @@ from imekf.estimators.variants import (
     EKF_LOAD,
     EKF_RR,
     EKF_RR_SENSORLESS,
+    EKF_RS,
+    EKF_RS_RR,
+    N_RS_RR_STATES,
     N_VARIANT_STATES,
     variant_step,
 )
@@ -92,6 +99,11 @@ class EstimatorSettings:
         thermal drift.
     initial_covariance_rotor_resistance : float
         P0 of R_r, ohm^2. Default 1 ohm^2.
+    process_noise_stator_resistance_density : float
+        q_c of R_s in ``ekf-rs`` and ``ekf-rs-rr``, ohm^2/s. Default 1e-4 ohm^2/s,
+        (1e-4 ohm)^2 per 100 us step, the thermal drift of R_r's default.
+    initial_covariance_stator_resistance : float
+        P0 of R_s, ohm^2. Default 1 ohm^2.
     speed_measurement_noise : float
         R of the encoder speed in ``ekf-rr``, (electrical rad/s)^2 per sample. Default 1.
     mras_kp : float
@@ -110,6 +122,8 @@ class EstimatorSettings:
     process_noise_speed_with_mechanics_density: float = 0.05**2 / 100e-6
     process_noise_rotor_resistance_density: float = 1e-4**2 / 100e-6
     initial_covariance_rotor_resistance: float = 1.0
+    process_noise_stator_resistance_density: float = 1e-4**2 / 100e-6
+    initial_covariance_stator_resistance: float = 1.0
     speed_measurement_noise: float = 1.0
     mras_kp: float = 150.0
     mras_ki: float = 9000.0
@@ -172,8 +186,8 @@ class EstimatorSpec:
     description : str
         One line for listings.
     state_size : int
-        Entries of the state that are estimates (5, or 6 with an extra state); the
-        rest of the workspace state is the estimator's memory.
+        Entries of the state that are estimates (5, or 6 and 7 with one and two extra
+        states); the rest of the workspace state is the estimator's memory.
     covariance_size : int
         Size of the covariance block a Kalman filter keeps; 0 for an estimator
         without one.
@@ -182,6 +196,9 @@ class EstimatorSpec:
         runnable on a log without a speed column, and not sensorless.
     extra_quantity : str or None
         What state entry 5 is, with its unit, for the estimators that have one.
+    second_quantity : str or None
+        What state entry 6 is, with its unit, for the estimators that have a second
+        extra state (``ekf-rs-rr``: R_r).
     configure : callable or None
         ``configure(workspace, ekf_config, settings, motor)`` sets the estimator's own
         entries of a workspace whose first five states are already set.
@@ -195,6 +212,7 @@ class EstimatorSpec:
     needs_true_speed: bool = False
     extra_quantity: str | None = None
     configure: Callable | None = None
+    second_quantity: str | None = None
 
 
 def _configure_load_torque(ws: Workspace, ekf_config, settings: EstimatorSettings,
@@ -213,7 +231,25 @@ def _configure_rotor_resistance(ws: Workspace, ekf_config, settings: EstimatorSe
     ws.covariance[5, 5] = settings.initial_covariance_rotor_resistance
 
 
+def _configure_stator_resistance(ws: Workspace, ekf_config, settings: EstimatorSettings,
+                                 motor) -> None:
+    ws.state[5] = motor.stator_resistance
+    ws.process_noise[5, 5] = (settings.process_noise_stator_resistance_density
+                              * ekf_config.resolved_sample_period)
+    ws.covariance[5, 5] = settings.initial_covariance_stator_resistance
+
+
+def _configure_both_resistances(ws: Workspace, ekf_config, settings: EstimatorSettings,
+                                motor) -> None:
+    _configure_stator_resistance(ws, ekf_config, settings, motor)
+    ws.state[6] = motor.rotor_resistance
+    ws.process_noise[6, 6] = (settings.process_noise_rotor_resistance_density
+                              * ekf_config.resolved_sample_period)
+    ws.covariance[6, 6] = settings.initial_covariance_rotor_resistance
+
+
 _RR = "rotor resistance (ohm)"
+_RS = "stator resistance (ohm)"
 REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
     EstimatorSpec("ekf", EKF, "the paper's 5-state EKF (speed as a random walk)",
                   covariance_size=5),
@@ -228,6 +264,15 @@ REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
                   "EKF + rotor resistance state, currents only (shows unobservability)",
                   state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
                   extra_quantity=_RR, configure=_configure_rotor_resistance),
+    EstimatorSpec("ekf-rs", EKF_RS, "EKF + stator resistance state, currents only",
+                  state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
+                  extra_quantity=_RS, configure=_configure_stator_resistance),
+    EstimatorSpec("ekf-rs-rr", EKF_RS_RR,
+                  "EKF + stator and rotor resistance states, currents only (R_r needs "
+                  "the drive's flux injection)",
+                  state_size=N_RS_RR_STATES, covariance_size=N_RS_RR_STATES,
+                  extra_quantity=_RS, second_quantity=_RR,
+                  configure=_configure_both_resistances),
     EstimatorSpec("current-model", CURRENT_MODEL,
                   "rotor current model with the true speed (sensored reference)",
                   needs_true_speed=True),
@@ -335,7 +380,8 @@ def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants
         return ekf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
                         ws.measurement_noise, constants, sample_period, discretization,
                         ws.innovation)
-    if code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS:
+    if (code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS or code == EKF_RS
+            or code == EKF_RS_RR):
         return variant_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
                             sample_period)
     if code == CURRENT_MODEL or code == MRAS:
