@@ -22,6 +22,15 @@ def test_writes_the_files_and_prints_the_counts(tmp_path, capsys):
     assert first == {name: (out / name).read_bytes() for name in FILES}
 
 
+def test_saturated_motor_warns_that_the_constant_lm_filter_is_exported(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert main(["export-c", "--motor", "motulator-2.2kw-saturated", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("warning: motulator-2.2kw-saturated: the motor has a saturation curve")
+    assert main(["export-c", "--motor", "motulator-2.2kw", "--out", str(out)]) == 0
+    assert "warning" not in capsys.readouterr().err
+
+
 def test_config_and_discretization(tmp_path):
     config = tmp_path / "ekf.toml"
     config.write_text('[ekf]\nprocess_noise_speed_density = 5000\ndiscretization = "euler"\n')

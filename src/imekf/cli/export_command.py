@@ -24,6 +24,11 @@ def _cmd_export_c(args: argparse.Namespace) -> int:
     config = read_ekf_config(args.config) if args.config else EkfConfig()
     if args.discretization is not None:
         config = config.with_changes(discretization=args.discretization)
+    if motor.saturation is not None:
+        import sys
+        print(f"warning: {args.motor}: the motor has a saturation curve; the exported filter "
+              "is the paper's constant-L_m EKF at the file's magnetizing_inductance "
+              "(ekf-sat is not exported)", file=sys.stderr)
     report = export_c(motor, config, args.precision, args.out)
     print(f"motor {motor.name}; " + "; ".join(report.summary_lines()[:1]))
     for line in report.summary_lines()[1:]:
