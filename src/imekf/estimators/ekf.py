@@ -21,6 +21,7 @@ from imekf.estimators import ekf_kernel as kernel
 from imekf.estimators import status as status_codes
 from imekf.estimators.filter_model import DISCRETIZATIONS, filter_constants
 from imekf.frames import polar
+from imekf.motor.model import model_coefficients
 from imekf.motor.parameters import MotorParameters
 from imekf.validation import check_choice, check_number, number_tuple
 
@@ -86,8 +87,13 @@ class EkfConfig:
         step (flux changes slowly: tau_r of 0.1 to 1.4 s).
     process_noise_speed_density : float
         q_c of omega_r, (electrical rad/s)^2/s: the intensity of the speed random
-        walk. Default 2500 (rad/s)^2/s: (0.5 rad/s)^2 per 100 us step, which lets the
-        estimate follow accelerations of several thousand electrical rad/s^2.
+        walk. Default 2500 (rad/s)^2/s: (0.5 rad/s)^2 per 100 us step. With the default
+        q_i it gives the speed estimate a bandwidth of about eta |psi_r| sqrt(q_w / q_i)
+        (:func:`speed_bandwidth`): 81 rad/s on the paper's motor at its 0.82 Wb, a lag
+        of 16 rpm behind a 1500 rpm/s ramp, five times that at a fifth of the flux and
+        the same acceleration. A higher q_w (or lower q_i) shortens the lag and raises
+        the steady noise of the estimate about as much as the bandwidth (docs/drive.md,
+        "The speed process noise: lag against noise").
     measurement_noise : float
         R diagonal, A^2 per sample (the variance of one sampled current, which does
         not depend on the sample period). Default (0.05 A)^2, a little above the
@@ -286,6 +292,42 @@ class EkfResult:
     def speed_rpm(self) -> np.ndarray:
         """Estimated mechanical speed, rpm."""
         return self.electrical_speed * 60.0 / (2.0 * math.pi * self.pole_pairs)
+
+
+def speed_bandwidth(motor: MotorParameters, flux: float, config: EkfConfig) -> float:
+    """Approximate bandwidth of the EKF's speed estimate, rad/s: eta |psi_r| sqrt(q_w / q_i).
+
+    The speed enters the current equations as eta omega_r psi_r (eta = L_m / (sigma L_s
+    L_r), :func:`imekf.motor.model.model_coefficients`), so with the currents measured
+    well (R small against the current model noise) a current increment over T measures
+    the speed with variance q_i T / (eta |psi_r| T)^2: a continuous measurement of
+    omega_r with noise density q_i / (eta |psi_r|)^2. A random walk of density q_w
+    observed so is estimated by a first-order Kalman-Bucy filter of bandwidth
+    sqrt(q_w / r) = eta |psi_r| sqrt(q_w / q_i), which follows a speed ramp of slope a
+    (electrical rad/s^2) with the lag a / bandwidth. It does not depend on the sample
+    period (Q per step is q_c T for both). An approximation: it neglects R and the
+    flux states; measured in the drive it is within 20 % of the ramp lag while the
+    current noise dominates (docs/drive.md, "The speed process noise: lag against
+    noise").
+
+    Parameters
+    ----------
+    motor : MotorParameters
+        The filter's motor.
+    flux : float
+        Rotor flux magnitude, Wb.
+    config : EkfConfig
+        Its q_i (``process_noise_current_density``, A^2/s) and q_w
+        (``process_noise_speed_density``, (electrical rad/s)^2/s).
+
+    Returns
+    -------
+    float
+        Bandwidth, rad/s.
+    """
+    _, eta, _, _ = model_coefficients(motor.pack())
+    return float(eta * abs(flux) * math.sqrt(config.process_noise_speed_density
+                                             / config.process_noise_current_density))
 
 
 def prepare_record(stator_voltage, stator_current, config: EkfConfig, time=None):

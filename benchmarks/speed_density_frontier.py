@@ -1,0 +1,99 @@
+"""Issue 12's first target against the other scenarios: one Q for all of them?
+
+    python benchmarks/speed_density_frontier.py
+    python benchmarks/speed_density_frontier.py --current 4 0.04 --speed 2500 1e4
+
+For each pair of process-noise densities (current q_i in A^2/s, speed q_w in
+(electrical rad/s)^2/s) given as the drive's defaults, runs every shipped scenario
+with the paper's EKF (sensorless; the Q keys a scenario file sets itself stay, except
+on `magnetise-from-zero`, which runs with the pair) and prints:
+`magnetise-from-zero`'s speed-estimate error RMS / max and flux-angle error max for
+t >= 0.2 s (the target: 2.80 / 6.78 rpm and 3 deg), the steady estimate noise of
+`load-step` (steady-window RMS, rpm), and every `imekf compare` cell (speed error
+RMS, max, steady RMS, flux angle RMS) of the other scenarios that is worse than with
+today's defaults by more than 2 % + 0.01.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+from dataclasses import replace
+
+import numpy as np
+
+from imekf.reports.compare_report import cell_metrics
+from imekf.scenarios.batch import run_scenarios
+from imekf.scenarios.scenario_file import library_names, load_scenario
+from imekf.simulation.drive import DEFAULT_EKF
+
+Q_KEYS = ("process_noise_current_density", "process_noise_speed_density")
+CELLS = ("speed_error_rms_rpm", "speed_error_max_rpm", "speed_error_rms_rpm_steady",
+         "flux_angle_error_deg")
+TARGET = "magnetise-from-zero"
+
+
+def scenarios_with(q_i: float, q_w: float) -> list:
+    """Every shipped scenario with (q_i, q_w) where its file leaves the default."""
+    runs = []
+    for name in library_names():
+        scenario = load_scenario(name)
+        ekf = scenario.drive.ekf
+        changes = {}
+        for key, value in zip(Q_KEYS, (q_i, q_w), strict=True):
+            if name == TARGET or getattr(ekf, key) == getattr(DEFAULT_EKF, key):
+                changes[key] = value
+        if name == TARGET:  # its own [ekf] table dropped: the defaults only
+            changes["process_noise_flux_density"] = DEFAULT_EKF.process_noise_flux_density
+        runs.append(replace(scenario, drive=replace(scenario.drive, ekf=ekf.with_changes(
+            **changes))).with_drive(estimator="ekf", sensorless=True))
+    return runs
+
+
+def measure(q_i: float, q_w: float) -> tuple[dict, str]:
+    runs = scenarios_with(q_i, q_w)
+    cells, target = {}, ""
+    for scenario, result in zip(runs, run_scenarios(runs), strict=True):
+        cells[scenario.name] = cell_metrics(scenario, "ekf", result)
+        if scenario.name == TARGET:
+            after = result.time >= 0.2
+            e = result.speed_error_rpm[after]
+            angle = np.degrees(np.abs(result.flux_angle_error[after])).max()
+            target = f"{np.sqrt(np.mean(e**2)):.2f} / {np.abs(e).max():.2f}, {angle:.2f}"
+    return cells, target
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--current", type=float, nargs="+", default=[4.0, 0.4, 0.04, 0.004],
+                        help="q_i densities, A^2/s (default 4 0.4 0.04 0.004)")
+    parser.add_argument("--speed", type=float, nargs="+",
+                        default=[300.0, 1000.0, 2500.0, 1e4, 4e4, 4e5],
+                        help="q_w densities, (rad/s)^2/s (default 300 1000 2500 1e4 4e4 4e5)")
+    args = parser.parse_args()
+    base, _ = measure(DEFAULT_EKF.process_noise_current_density,
+                      DEFAULT_EKF.process_noise_speed_density)
+    print(f"defaults: q_i = {DEFAULT_EKF.process_noise_current_density:g} A^2/s, "
+          f"q_w = {DEFAULT_EKF.process_noise_speed_density:g} (rad/s)^2/s")
+    print("| q_i (A^2/s) | q_w ((rad/s)^2/s) | magnetise-from-zero RMS / max (rpm), angle max "
+          "(deg) | load-step steady RMS (rpm) | cells worse than the defaults |")
+    print("|---|---|---|---|---|")
+    for q_i, q_w in itertools.product(args.current, args.speed):
+        cells, target = measure(q_i, q_w)
+        worse = []
+        for name, row in cells.items():
+            if name in (TARGET, "paper-startup"):  # the target; the paper's own Q
+                continue
+            for key in CELLS:
+                before, now = base[name][key], row[key]
+                if now > 1.02 * before + 0.01:
+                    worse.append(f"{name} {key.replace('speed_error_', '')} "
+                                 f"{before:.2f}->{now:.2f}")
+        listed = "; ".join(worse[:4]) + ("; ..." if len(worse) > 4 else "")
+        print(f"| {q_i:g} | {q_w:g} | {target} | "
+              f"{cells['load-step']['speed_error_rms_rpm_steady']:.2f} | {len(worse)}"
+              f"{': ' + listed if worse else ''} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
