@@ -2,9 +2,11 @@
 
     python benchmarks/speed_density_frontier.py
     python benchmarks/speed_density_frontier.py --current 4 0.04 --speed 2500 1e4
+    python benchmarks/speed_density_frontier.py --measurement 1e-2 --current 0.004 --speed 4e4
 
 For each pair of process-noise densities (current q_i in A^2/s, speed q_w in
-(electrical rad/s)^2/s) given as the drive's defaults, runs every shipped scenario
+(electrical rad/s)^2/s) and each R (A^2 per sample; default only today's) given as
+the drive's defaults, runs every shipped scenario
 with the paper's EKF (sensorless; the Q keys a scenario file sets itself stay, except
 on `magnetise-from-zero`, which runs with the pair) and prints:
 `magnetise-from-zero`'s speed-estimate error RMS / max and flux-angle error max for
@@ -27,20 +29,20 @@ from imekf.scenarios.batch import run_scenarios
 from imekf.scenarios.scenario_file import library_names, load_scenario
 from imekf.simulation.drive import DEFAULT_EKF
 
-Q_KEYS = ("process_noise_current_density", "process_noise_speed_density")
+Q_KEYS = ("process_noise_current_density", "process_noise_speed_density", "measurement_noise")
 CELLS = ("speed_error_rms_rpm", "speed_error_max_rpm", "speed_error_rms_rpm_steady",
          "flux_angle_error_deg")
 TARGET = "magnetise-from-zero"
 
 
-def scenarios_with(q_i: float, q_w: float) -> list:
-    """Every shipped scenario with (q_i, q_w) where its file leaves the default."""
+def scenarios_with(q_i: float, q_w: float, r: float) -> list:
+    """Every shipped scenario with (q_i, q_w, R) where its file leaves the default."""
     runs = []
     for name in library_names():
         scenario = load_scenario(name)
         ekf = scenario.drive.ekf
         changes = {}
-        for key, value in zip(Q_KEYS, (q_i, q_w), strict=True):
+        for key, value in zip(Q_KEYS, (q_i, q_w, r), strict=True):
             if name == TARGET or getattr(ekf, key) == getattr(DEFAULT_EKF, key):
                 changes[key] = value
         if name == TARGET:  # its own [ekf] table dropped: the defaults only
@@ -50,8 +52,8 @@ def scenarios_with(q_i: float, q_w: float) -> list:
     return runs
 
 
-def measure(q_i: float, q_w: float) -> tuple[dict, str]:
-    runs = scenarios_with(q_i, q_w)
+def measure(q_i: float, q_w: float, r: float) -> tuple[dict, str]:
+    runs = scenarios_with(q_i, q_w, r)
     cells, target = {}, ""
     for scenario, result in zip(runs, run_scenarios(runs), strict=True):
         cells[scenario.name] = cell_metrics(scenario, "ekf", result)
@@ -70,16 +72,20 @@ def main() -> None:
     parser.add_argument("--speed", type=float, nargs="+",
                         default=[300.0, 1000.0, 2500.0, 1e4, 4e4, 4e5],
                         help="q_w densities, (rad/s)^2/s (default 300 1000 2500 1e4 4e4 4e5)")
+    parser.add_argument("--measurement", type=float, nargs="+",
+                        default=[DEFAULT_EKF.measurement_noise],
+                        help="R values, A^2 per sample (default the default, 0.0025)")
     args = parser.parse_args()
     base, _ = measure(DEFAULT_EKF.process_noise_current_density,
-                      DEFAULT_EKF.process_noise_speed_density)
+                      DEFAULT_EKF.process_noise_speed_density, DEFAULT_EKF.measurement_noise)
     print(f"defaults: q_i = {DEFAULT_EKF.process_noise_current_density:g} A^2/s, "
-          f"q_w = {DEFAULT_EKF.process_noise_speed_density:g} (rad/s)^2/s")
-    print("| q_i (A^2/s) | q_w ((rad/s)^2/s) | magnetise-from-zero RMS / max (rpm), angle max "
-          "(deg) | load-step steady RMS (rpm) | cells worse than the defaults |")
-    print("|---|---|---|---|---|")
-    for q_i, q_w in itertools.product(args.current, args.speed):
-        cells, target = measure(q_i, q_w)
+          f"q_w = {DEFAULT_EKF.process_noise_speed_density:g} (rad/s)^2/s, "
+          f"R = {DEFAULT_EKF.measurement_noise:g} A^2")
+    print("| R (A^2) | q_i (A^2/s) | q_w ((rad/s)^2/s) | magnetise-from-zero RMS / max "
+          "(rpm), angle max (deg) | load-step steady RMS (rpm) | cells worse than the defaults |")
+    print("|---|---|---|---|---|---|")
+    for r, q_i, q_w in itertools.product(args.measurement, args.current, args.speed):
+        cells, target = measure(q_i, q_w, r)
         worse = []
         for name, row in cells.items():
             if name in (TARGET, "paper-startup"):  # the target; the paper's own Q
@@ -90,7 +96,7 @@ def main() -> None:
                     worse.append(f"{name} {key.replace('speed_error_', '')} "
                                  f"{before:.2f}->{now:.2f}")
         listed = "; ".join(worse[:4]) + ("; ..." if len(worse) > 4 else "")
-        print(f"| {q_i:g} | {q_w:g} | {target} | "
+        print(f"| {r:g} | {q_i:g} | {q_w:g} | {target} | "
               f"{cells['load-step']['speed_error_rms_rpm_steady']:.2f} | {len(worse)}"
               f"{': ' + listed if worse else ''} |", flush=True)
 
