@@ -23,11 +23,34 @@ from imekf.estimators.filter_model import DISCRETIZATIONS, filter_constants
 from imekf.frames import polar
 from imekf.motor.model import model_coefficients
 from imekf.motor.parameters import MotorParameters
-from imekf.validation import check_choice, check_number, number_tuple
+from imekf.validation import check_choice, check_flag, check_number, number_tuple
 
 DEFAULT_SAMPLE_PERIOD = 100e-6
 """s. Not in the paper; 10 kHz is the usual PWM and control rate of a
 TMS320LF2407A drive like the paper's."""
+
+
+DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION = True
+"""Whether the speed process noise follows the commanded acceleration by default
+(:attr:`EkfConfig.speed_noise_follows_acceleration`)."""
+DEFAULT_RAMP_LAG_BUDGET_RPM = 2.0
+"""rpm: the lag budget L of the acceleration rule."""
+RAMP_LAG_BUDGET_RANGE_RPM = (0.01, 1000.0)
+"""rpm: the accepted lag budgets (bounds included)."""
+DEFAULT_RAMP_FLUX_FLOOR = 0.05
+"""Wb: psi_floor of the acceleration rule."""
+RAMP_FLUX_FLOOR_RANGE = (1e-4, 10.0)
+"""Wb: the accepted flux floors (bounds included)."""
+
+
+def check_range(owner: str, name: str, value, bounds: tuple[float, float], unit: str) -> None:
+    """A finite number within ``bounds`` (included), else a ParameterError naming the key,
+    the value and the range."""
+    check_number(owner, name, value, positive=False)
+    low, high = bounds
+    if not low <= value <= high:
+        raise ParameterError(f"{owner}.{name} must be in {low:g} .. {high:g} {unit}, "
+                             f"got {value!r}")
 
 
 PER_STEP_KEYS = {
@@ -110,6 +133,23 @@ class EkfConfig:
     initial_state : tuple of 5 float
         x0 = [i_sa, i_sb, psi_ra, psi_rb, omega_r] (A, Wb, electrical rad/s);
         default all zero (standstill, de-energised).
+    speed_noise_follows_acceleration : bool
+        In a drive, raise the speed density while the speed reference ramps, so that
+        the estimate's lag behind the commanded acceleration a* (electrical rad/s^2)
+        stays within ``ramp_lag_budget_rpm``: q_w(k) = max(q_w,
+        q_i (|a*| / (eta max(|psi_r_hat|, psi_floor) L))^2) (:mod:`.speed_noise`,
+        docs/drive.md, "The speed process noise that follows the acceleration"). With
+        a* = 0 (constant speed, load steps, speed steps; every log, which has no
+        reference) the filter is the constant-Q one, bit for bit. Applies to the
+        estimators whose speed is a random walk (``ekf``, ``ekf-rr-sensorless``).
+        Default :data:`DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION`.
+    ramp_lag_budget_rpm : float
+        L, the tolerated lag of the speed estimate behind a ramp, mechanical rpm (> 0;
+        electrical rad/s inside). Default :data:`DEFAULT_RAMP_LAG_BUDGET_RPM`.
+    ramp_flux_floor : float
+        psi_floor, Wb (> 0): the flux estimate's magnitude used by the rule is at least
+        this, which bounds q_w while the motor is de-energised. Default
+        :data:`DEFAULT_RAMP_FLUX_FLOOR`.
     """
 
     sample_period: float | None = None
@@ -120,6 +160,9 @@ class EkfConfig:
     measurement_noise: float = 0.05**2
     initial_covariance: tuple[float, float, float, float, float] = (1.0, 1.0, 0.1, 0.1, 200.0**2)
     initial_state: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    speed_noise_follows_acceleration: bool = DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION
+    ramp_lag_budget_rpm: float = DEFAULT_RAMP_LAG_BUDGET_RPM
+    ramp_flux_floor: float = DEFAULT_RAMP_FLUX_FLOOR
 
     def __post_init__(self) -> None:
         check_number("ekf", "sample_period", self.sample_period, allow_none=True)
@@ -131,6 +174,12 @@ class EkfConfig:
             "ekf", "initial_covariance", self.initial_covariance, 5, positive=True))
         object.__setattr__(self, "initial_state", number_tuple(
             "ekf", "initial_state", self.initial_state, 5))
+        check_flag("ekf", "speed_noise_follows_acceleration",
+                   self.speed_noise_follows_acceleration)
+        check_range("ekf", "ramp_lag_budget_rpm", self.ramp_lag_budget_rpm,
+                    RAMP_LAG_BUDGET_RANGE_RPM, "rpm")
+        check_range("ekf", "ramp_flux_floor", self.ramp_flux_floor, RAMP_FLUX_FLOOR_RANGE,
+                    "Wb")
 
     @property
     def resolved_sample_period(self) -> float:

@@ -43,6 +43,14 @@ from numba import njit
 from imekf.errors import ParameterError
 from imekf.estimators.ekf_kernel import SCRATCH_MATRICES, SCRATCH_VECTORS, ekf_step
 from imekf.estimators.flux_models import CURRENT_MODEL, MRAS, N_FLUX_MODEL_STATE, flux_model_step
+from imekf.estimators.speed_noise import (
+    N_SCHEDULE,
+    S_BASE,
+    S_ETA,
+    S_FLUX_FLOOR,
+    S_LAG,
+    schedule_speed_noise,
+)
 from imekf.estimators.status import UNKNOWN_ESTIMATOR
 from imekf.estimators.variants import (
     EKF_LOAD,
@@ -51,6 +59,7 @@ from imekf.estimators.variants import (
     N_VARIANT_STATES,
     variant_step,
 )
+from imekf.motor.model import model_coefficients
 from imekf.validation import check_number
 
 EKF = 0
@@ -145,6 +154,10 @@ class Workspace(NamedTuple):
         Work vectors.
     innovation : ndarray, shape (MAX_MEASUREMENTS,)
         Last measured minus predicted measurement (A; rad/s), written by the Kalman filters.
+    schedule : ndarray, shape (N_SCHEDULE,)
+        The speed process noise that follows the commanded acceleration
+        (:mod:`.speed_noise`, slots ``S_*``): the caller writes the commanded
+        acceleration; the lag budget is zero when the rule is off.
     """
 
     state: np.ndarray
@@ -155,6 +168,7 @@ class Workspace(NamedTuple):
     scratch: np.ndarray
     vectors: np.ndarray
     innovation: np.ndarray
+    schedule: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -183,6 +197,10 @@ class EstimatorSpec:
     configure : callable or None
         ``configure(workspace, ekf_config, settings, motor)`` sets the estimator's own
         entries of a workspace whose first five states are already set.
+    speed_random_walk : bool
+        Its speed model is a random walk observed through the currents (the paper's):
+        :attr:`EkfConfig.speed_noise_follows_acceleration` applies to it
+        (:mod:`.speed_noise`).
     """
 
     name: str
@@ -193,6 +211,7 @@ class EstimatorSpec:
     needs_true_speed: bool = False
     extra_quantity: str | None = None
     configure: Callable | None = None
+    speed_random_walk: bool = False
 
 
 def _configure_load_torque(ws: Workspace, ekf_config, settings: EstimatorSettings,
@@ -214,7 +233,7 @@ def _configure_rotor_resistance(ws: Workspace, ekf_config, settings: EstimatorSe
 _RR = "rotor resistance (ohm)"
 REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
     EstimatorSpec("ekf", EKF, "the paper's 5-state EKF (speed as a random walk)",
-                  covariance_size=5),
+                  covariance_size=5, speed_random_walk=True),
     EstimatorSpec("ekf-load", EKF_LOAD, "EKF + load torque state and the equation of motion",
                   state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
                   extra_quantity="load torque (N m)", configure=_configure_load_torque),
@@ -225,7 +244,8 @@ REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
     EstimatorSpec("ekf-rr-sensorless", EKF_RR_SENSORLESS,
                   "EKF + rotor resistance state, currents only (shows unobservability)",
                   state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
-                  extra_quantity=_RR, configure=_configure_rotor_resistance),
+                  extra_quantity=_RR, configure=_configure_rotor_resistance,
+                  speed_random_walk=True),
     EstimatorSpec("current-model", CURRENT_MODEL,
                   "rotor current model with the true speed (sensored reference)",
                   needs_true_speed=True),
@@ -279,6 +299,7 @@ def make_workspace(name: str, ekf_config, settings: EstimatorSettings, motor,
         scratch=np.zeros((SCRATCH_MATRICES, n, n)),
         vectors=np.zeros((SCRATCH_VECTORS, MAX_STATE)),
         innovation=np.zeros(MAX_MEASUREMENTS),
+        schedule=np.zeros(N_SCHEDULE),
     )
     ws.state[:5] = initial_state
     ws.covariance[:5, :5] = ekf_config.initial_covariance_matrix
@@ -290,6 +311,11 @@ def make_workspace(name: str, ekf_config, settings: EstimatorSettings, motor,
     for k in range(n):  # unused diagonal: keep P positive definite
         if ws.covariance[k, k] == 0.0:
             ws.covariance[k, k] = 1.0
+    ws.schedule[S_BASE] = ws.process_noise[4, 4]
+    if spec.speed_random_walk and ekf_config.speed_noise_follows_acceleration:
+        ws.schedule[S_ETA] = model_coefficients(motor.pack())[1]
+        ws.schedule[S_LAG] = motor.electrical_from_rpm(ekf_config.ramp_lag_budget_rpm)
+        ws.schedule[S_FLUX_FLOOR] = ekf_config.ramp_flux_floor
     return ws
 
 
@@ -326,6 +352,7 @@ def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants
     int
         A code of :mod:`imekf.estimators.status`.
     """
+    schedule_speed_noise(ws.schedule, ws.process_noise, ws.state)  # no-op unless on
     if code == EKF:
         return ekf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
                         ws.measurement_noise, constants, sample_period, discretization,

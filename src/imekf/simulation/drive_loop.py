@@ -45,6 +45,7 @@ from imekf.control.foc import (
     O_I_Q_REF,
     O_SPEED_REF,
     O_SYNCHRONOUS_SPEED,
+    O_TORQUE_LIMIT,
     O_TORQUE_REF,
     O_U_ALPHA,
     O_U_BETA,
@@ -52,6 +53,7 @@ from imekf.control.foc import (
 )
 from imekf.estimators.filter_model import filter_constants
 from imekf.estimators.registry import estimator_step
+from imekf.estimators.speed_noise import S_ACCELERATION
 from imekf.estimators.status import OK
 from imekf.frames import clarke, inverse_clarke
 from imekf.inverter.svm import (
@@ -64,6 +66,7 @@ from imekf.inverter.svm import (
     switched_segments,
 )
 from imekf.motor.model import electromagnetic_torque
+from imekf.motor.parameters import INERTIA, POLE_PAIRS
 from imekf.motor.plant import rk4_advance
 from imekf.simulation.profiles import evaluate
 
@@ -183,7 +186,8 @@ M_U_FILTER_ALPHA = 2  # voltage the estimator uses over [t_k-1, t_k), V
 M_U_FILTER_BETA = 3
 M_I_A = 4  # measured phase currents a, b when the command applied next was computed, A
 M_I_B = 5
-N_MEMORY = 6
+M_ACCELERATION = 6  # |acceleration| commanded up to t_k-1, held, electrical rad/s^2
+N_MEMORY = 7
 
 # Columns of the log (one row per sample instant t_k).
 L_CURRENT = 0  # true stator current alpha, beta (2), A
@@ -225,6 +229,36 @@ def adc_sample(current, noise, offset, lsb, min_code, max_code):
         code = min(max(code, min_code), max_code)
         value = code * lsb
     return value
+
+
+TORQUE_LIMIT_SHARE = 0.95
+"""Share of the speed loop's torque limit from which :func:`commanded_acceleration`
+takes the torque's acceleration instead of the reference's slope: the IP speed loop
+whose reference runs ahead of a limited motor holds T* within 1 % under the limit, not
+on it (its integrator clamped while its proportional part grows with the speed;
+measured on `magnetise-from-zero`, T* = 3.098 N m at a 3.123 N m limit at 1.25 s).
+Steady operation and the shipped load steps stay far below (the limit is 2 x rated
+torque or the breakdown torque)."""
+
+
+@njit(cache=True)
+def commanded_acceleration(t, speed_slope, torque_reference, torque_limit, magnetizing_time,
+                           params):
+    """The electrical acceleration the drive commands at t, rad/s^2.
+
+    The speed reference's slope (the acceleration the speed controller feeds forward),
+    zero while magnetising (the controller holds the reference at zero then); while the
+    speed loop's torque is at its limit (``torque_limit`` > 0 and |T*| at least
+    :data:`TORQUE_LIMIT_SHARE` of it: the reference cannot be followed, e.g. under the
+    breakdown limit at low flux, and the motor accelerates at what the limit allows,
+    also after the reference has stopped ramping) p T* / J instead, the acceleration
+    the torque gives without load (an upper bound under a braking load).
+    """
+    if t < magnetizing_time:
+        return 0.0
+    if torque_limit > 0.0 and abs(torque_reference) >= TORQUE_LIMIT_SHARE * torque_limit:
+        return params[POLE_PAIRS] * torque_reference / params[INERTIA]
+    return speed_slope
 
 
 @njit(cache=True, nogil=True)  # releases the GIL: drives can run in parallel threads
@@ -276,6 +310,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
     P = workspace.covariance
 
     constants = filter_constants(model_params, T)
+    hold_decay = math.exp(-T * 2.0 * controller.ki_speed / controller.kp_speed)
     out = np.zeros(N_OUTPUTS)
     seg_duration = np.zeros(MAX_SWITCHED_SEGMENTS)
     seg_u_alpha = np.zeros(MAX_SWITCHED_SEGMENTS)
@@ -296,8 +331,10 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
                 > drive.overcurrent_trip:
             return TRIP_OVERCURRENT, k
 
-        # 2. estimator over [t_k-1, t_k)
+        # 2. estimator over [t_k-1, t_k), told the acceleration commanded at t_k-1
+        #    (imekf.estimators.speed_noise; read only when the rule is on)
         if k > 0:
+            workspace.schedule[S_ACCELERATION] = memory[M_ACCELERATION]
             status = estimator_step(drive.estimator, workspace, memory[M_U_FILTER_ALPHA],
                                     memory[M_U_FILTER_BETA], y_alpha, y_beta, x[4],
                                     model_params, constants, T, drive.discretization)
@@ -390,6 +427,13 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         memory[M_U_NEXT_BETA] = out[O_U_BETA]
         memory[M_I_A] = s_a
         memory[M_I_B] = s_b
+        # the commanded acceleration's magnitude, held over the speed loop's response
+        # (it decays with the loop's bandwidth alpha_s = 2 ki / kp once the command stops)
+        memory[M_ACCELERATION] = max(
+            abs(commanded_acceleration(t, speed_slope, out[O_TORQUE_REF],
+                                       out[O_TORQUE_LIMIT], controller.magnetizing_time,
+                                       model_params)),
+            memory[M_ACCELERATION] * hold_decay)
 
         for m in range(5):
             if not math.isfinite(x[m]):
