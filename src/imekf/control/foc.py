@@ -150,8 +150,7 @@ O_TORQUE_REF = 7  # T*, N m
 O_SPEED_REF = 8  # the speed reference actually used (zero while magnetising), rad/s el.
 O_SYNCHRONOUS_SPEED = 9  # omega_s, electrical rad/s
 O_ANGLE = 10  # flux angle used for the Park transform, rad
-O_TORQUE_LIMIT = 11  # |T*| limit of the speed loop at this sample, N m (0 while magnetising)
-N_OUTPUTS = 12
+N_OUTPUTS = 11
 
 DELAY_PERIODS = 1.5
 """Periods between the sample instant t_k and the middle of the period
@@ -881,7 +880,6 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
     # speed is not observable while the flux is building, and a speed loop acting
     # on that estimate would only inject noise as torque. Its integrator waits at
     # kp omega_m so that the torque starts from zero when it is released.
-    torque_max = 0.0
     if magnetizing:
         speed_ref = 0.0
         torque_star = 0.0
@@ -946,4 +944,3 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
     out[O_SPEED_REF] = speed_ref
     out[O_SYNCHRONOUS_SPEED] = omega_s
     out[O_ANGLE] = theta
-    out[O_TORQUE_LIMIT] = torque_max

@@ -33,7 +33,7 @@ TMS320LF2407A drive like the paper's."""
 DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION = True
 """Whether the speed process noise follows the commanded acceleration by default
 (:attr:`EkfConfig.speed_noise_follows_acceleration`)."""
-DEFAULT_RAMP_LAG_BUDGET_RPM = 2.0
+DEFAULT_RAMP_LAG_BUDGET_RPM = 3.0
 """rpm: the lag budget L of the acceleration rule."""
 RAMP_LAG_BUDGET_RANGE_RPM = (0.01, 1000.0)
 """rpm: the accepted lag budgets (bounds included)."""

@@ -45,7 +45,6 @@ from imekf.control.foc import (
     O_I_Q_REF,
     O_SPEED_REF,
     O_SYNCHRONOUS_SPEED,
-    O_TORQUE_LIMIT,
     O_TORQUE_REF,
     O_U_ALPHA,
     O_U_BETA,
@@ -66,7 +65,7 @@ from imekf.inverter.svm import (
     switched_segments,
 )
 from imekf.motor.model import electromagnetic_torque
-from imekf.motor.parameters import INERTIA, POLE_PAIRS
+from imekf.motor.parameters import POLE_PAIRS
 from imekf.motor.plant import rk4_advance
 from imekf.simulation.profiles import evaluate
 
@@ -231,34 +230,13 @@ def adc_sample(current, noise, offset, lsb, min_code, max_code):
     return value
 
 
-TORQUE_LIMIT_SHARE = 0.95
-"""Share of the speed loop's torque limit from which :func:`commanded_acceleration`
-takes the torque's acceleration instead of the reference's slope: the IP speed loop
-whose reference runs ahead of a limited motor holds T* within 1 % under the limit, not
-on it (its integrator clamped while its proportional part grows with the speed;
-measured on `magnetise-from-zero`, T* = 3.098 N m at a 3.123 N m limit at 1.25 s).
-Steady operation and the shipped load steps stay far below (the limit is 2 x rated
-torque or the breakdown torque)."""
-
-
-@njit(cache=True)
-def commanded_acceleration(t, speed_slope, torque_reference, torque_limit, magnetizing_time,
-                           params):
-    """The electrical acceleration the drive commands at t, rad/s^2.
-
-    The speed reference's slope (the acceleration the speed controller feeds forward),
-    zero while magnetising (the controller holds the reference at zero then); while the
-    speed loop's torque is at its limit (``torque_limit`` > 0 and |T*| at least
-    :data:`TORQUE_LIMIT_SHARE` of it: the reference cannot be followed, e.g. under the
-    breakdown limit at low flux, and the motor accelerates at what the limit allows,
-    also after the reference has stopped ramping) p T* / J instead, the acceleration
-    the torque gives without load (an upper bound under a braking load).
-    """
-    if t < magnetizing_time:
-        return 0.0
-    if torque_limit > 0.0 and abs(torque_reference) >= TORQUE_LIMIT_SHARE * torque_limit:
-        return params[POLE_PAIRS] * torque_reference / params[INERTIA]
-    return speed_slope
+CATCH_UP_ERROR_RPM = 10.0
+"""rpm: while the speed feedback is further than this from the reference, the drive is
+still executing the acceleration its reference commanded (a motor held back by a limit,
+e.g. the breakdown limit at low flux, catching up after the reference has stopped
+ramping), and the commanded acceleration is held. Above the speed estimate's ramp lag
+of the shipped scenarios (at most 4 rpm with the rule) and below the 600 rpm by which
+`magnetise-from-zero`'s motor trails its reference at the ramp's end."""
 
 
 @njit(cache=True, nogil=True)  # releases the GIL: drives can run in parallel threads
@@ -311,6 +289,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
 
     constants = filter_constants(model_params, T)
     hold_decay = math.exp(-T * 2.0 * controller.ki_speed / controller.kp_speed)
+    catch_up_error = CATCH_UP_ERROR_RPM * 2.0 * math.pi / 60.0 * model_params[POLE_PAIRS]
     out = np.zeros(N_OUTPUTS)
     seg_duration = np.zeros(MAX_SWITCHED_SEGMENTS)
     seg_u_alpha = np.zeros(MAX_SWITCHED_SEGMENTS)
@@ -427,13 +406,15 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         memory[M_U_NEXT_BETA] = out[O_U_BETA]
         memory[M_I_A] = s_a
         memory[M_I_B] = s_b
-        # the commanded acceleration's magnitude, held over the speed loop's response
-        # (it decays with the loop's bandwidth alpha_s = 2 ki / kp once the command stops)
-        memory[M_ACCELERATION] = max(
-            abs(commanded_acceleration(t, speed_slope, out[O_TORQUE_REF],
-                                       out[O_TORQUE_LIMIT], controller.magnetizing_time,
-                                       model_params)),
-            memory[M_ACCELERATION] * hold_decay)
+        # the acceleration the reference commands (zero while magnetising), its
+        # magnitude held while the speed has not caught up with the reference and then
+        # decaying with the speed loop's bandwidth alpha_s = 2 ki / kp
+        slope = 0.0 if t < controller.magnetizing_time else abs(speed_slope)
+        feedback = estimate[4] if drive.sensorless else x[4]
+        held = memory[M_ACCELERATION]
+        if abs(out[O_SPEED_REF] - feedback) <= catch_up_error:
+            held *= hold_decay
+        memory[M_ACCELERATION] = max(slope, held)
 
         for m in range(5):
             if not math.isfinite(x[m]):
