@@ -7,7 +7,8 @@
 For each pair of process-noise densities (current q_i in A^2/s, speed q_w in
 (electrical rad/s)^2/s) and each R (A^2 per sample; default only today's) given as
 the drive's defaults, runs every shipped scenario
-with the paper's EKF (sensorless; the Q keys a scenario file sets itself stay, except
+with the paper's EKF (sensorless, a constant Q: ``speed_noise_follows_acceleration``
+off; the Q keys a scenario file sets itself stay, except
 on `magnetise-from-zero`, which runs with the pair) and prints:
 `magnetise-from-zero`'s speed-estimate error RMS / max and flux-angle error max for
 t >= 0.2 s (the target: 2.80 / 6.78 rpm and 3 deg), the steady estimate noise of
@@ -45,6 +46,7 @@ def scenarios_with(q_i: float, q_w: float, r: float) -> list:
         for key, value in zip(Q_KEYS, (q_i, q_w, r), strict=True):
             if name == TARGET or getattr(ekf, key) == getattr(DEFAULT_EKF, key):
                 changes[key] = value
+        changes["speed_noise_follows_acceleration"] = False  # the frontier of a constant Q
         if name == TARGET:  # its own [ekf] table dropped: the defaults only
             changes["process_noise_flux_density"] = DEFAULT_EKF.process_noise_flux_density
         runs.append(replace(scenario, drive=replace(scenario.drive, ekf=ekf.with_changes(

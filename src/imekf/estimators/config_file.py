@@ -13,6 +13,9 @@ densities, per second, Q_k = q_c T; R per sample)::
     measurement_noise = 2.5e-3             # A^2 per sample
     initial_covariance = [1, 1, 0.1, 0.1, 40000]
     initial_state = [0, 0, 0, 0, 0]  # A, A, Wb, Wb, electrical rad/s
+    speed_noise_follows_acceleration = true  # q_w follows a drive's commanded acceleration
+    ramp_lag_budget_rpm = 3.0              # rpm: the ramp lag it holds the estimate to
+    ramp_flux_floor = 0.05                 # Wb: the flux it assumes at least
 
 Keys left out keep their defaults. An unknown key is an error that names it. The
 per-step keys of earlier versions (``process_noise_current``, ``process_noise_flux``,

@@ -32,13 +32,23 @@ TMS320LF2407A drive like the paper's."""
 
 DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION = True
 """Whether the speed process noise follows the commanded acceleration by default
-(:attr:`EkfConfig.speed_noise_follows_acceleration`)."""
+(:attr:`EkfConfig.speed_noise_follows_acceleration`). On: measured (python
+benchmarks/speed_noise_acceleration.py) it meets issue 12's magnetise-from-zero target
+with the defaults and leaves every other `imekf compare` cell of the paper's EKF bit for
+bit; a log has no reference, so nothing changes there."""
 DEFAULT_RAMP_LAG_BUDGET_RPM = 3.0
-"""rpm: the lag budget L of the acceleration rule."""
+"""rpm: the lag budget L of the acceleration rule. Not in the paper; the smallest of the
+budgets measured (1, 2, 2.5, 3, 4 rpm) that leaves the scenarios with 12-bit, 20 mA
+sensors untouched (smaller ones widen their filters during ramps and let in sensor
+noise: at 2 rpm `field-weakening`'s maximum error grows from 7.3 to 8.3 rpm) while
+`magnetise-from-zero` meets 2.80 / 6.78 rpm (2.17 / 4.98 rpm; docs/drive.md)."""
 RAMP_LAG_BUDGET_RANGE_RPM = (0.01, 1000.0)
 """rpm: the accepted lag budgets (bounds included)."""
 DEFAULT_RAMP_FLUX_FLOOR = 0.05
-"""Wb: psi_floor of the acceleration rule."""
+"""Wb: psi_floor of the acceleration rule: about 5 % of the shipped motors' rated flux
+(0.8 - 1 Wb), where the speed is barely observable; below the 0.107 Wb at which
+`magnetise-from-zero`'s ramp starts, so it does not bind there (0.1 Wb gives the same
+result, measured)."""
 RAMP_FLUX_FLOOR_RANGE = (1e-4, 10.0)
 """Wb: the accepted flux floors (bounds included)."""
 

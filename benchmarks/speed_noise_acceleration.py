@@ -1,0 +1,87 @@
+"""The speed process noise that follows the commanded acceleration, measured.
+
+    python benchmarks/speed_noise_acceleration.py
+    python benchmarks/speed_noise_acceleration.py --budget 2 3
+
+Runs every shipped scenario with the paper's EKF (sensorless) with the rule off and
+with each lag budget L given (rpm; the scenario files' own [ekf] keys stay, so
+`paper-startup` keeps its constant Q), and prints `magnetise-from-zero`'s speed-estimate
+error RMS / max and flux-angle error max for t >= 0.2 s (issue 12's target: 2.80 /
+6.78 rpm and 3 deg) and every `imekf compare` cell (speed error RMS, max, steady RMS,
+flux angle RMS) of the other scenarios that differs from the rule off, as "worse" (by
+more than 0.5 % + 0.001), "better" (smaller) or "within" (larger by at most that), and
+how many are bit-identical.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from imekf.reports.compare_report import cell_metrics
+from imekf.scenarios.batch import run_scenarios
+from imekf.scenarios.scenario_file import library_names, load_scenario
+
+CELLS = ("speed_error_rms_rpm", "speed_error_max_rpm", "speed_error_rms_rpm_steady",
+         "flux_angle_error_deg")
+TARGET = "magnetise-from-zero"
+
+
+def measure(budget: float | None) -> tuple[dict, str]:
+    """Cells of every scenario and the target's numbers, the rule at ``budget`` (rpm) or off."""
+    runs = []
+    for name in library_names():
+        scenario = load_scenario(name)
+        ekf = scenario.drive.ekf
+        if budget is None:
+            ekf = ekf.with_changes(speed_noise_follows_acceleration=False)
+        elif ekf.speed_noise_follows_acceleration:
+            ekf = ekf.with_changes(ramp_lag_budget_rpm=budget)
+        runs.append(scenario.with_drive(estimator="ekf", sensorless=True, ekf=ekf))
+    cells, target = {}, ""
+    for scenario, result in zip(runs, run_scenarios(runs), strict=True):
+        cells[scenario.name] = cell_metrics(scenario, "ekf", result)
+        if scenario.name == TARGET:
+            after = result.time >= 0.2
+            e = result.speed_error_rpm[after]
+            angle = np.degrees(np.abs(result.flux_angle_error[after])).max()
+            target = f"{np.sqrt(np.mean(e**2)):.2f} / {np.abs(e).max():.2f}, {angle:.2f}"
+    return cells, target
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--budget", type=float, nargs="+", default=[1.0, 2.0, 2.5, 3.0, 4.0],
+                        help="lag budgets, rpm (default 1 2 2.5 3 4)")
+    args = parser.parse_args()
+    base, target = measure(None)
+    print("| lag budget (rpm) | `magnetise-from-zero` RMS / max (rpm), angle max (deg) | "
+          "other cells identical | worse | within | better |")
+    print("|---|---|---|---|---|---|")
+    print(f"| off | {target} | - | - | - | - |")
+    for budget in args.budget:
+        cells, target = measure(budget)
+        same, worse, better, within = 0, [], [], []
+        for name, row in cells.items():
+            if name == TARGET:
+                continue
+            for key in CELLS:
+                before, now = base[name][key], row[key]
+                label = f"{name} {key.replace('speed_error_', '')} {before:.3f}->{now:.3f}"
+                if now == before:
+                    same += 1
+                elif now > 1.005 * before + 0.001:
+                    worse.append(label)
+                elif now < before:
+                    better.append(label)
+                else:
+                    within.append(label)
+        print(f"| {budget:g} | {target} | {same} | {len(worse)}"
+              f"{': ' + '; '.join(worse) if worse else ''} | {len(within)}"
+              f"{': ' + '; '.join(within) if within else ''} | {len(better)}"
+              f"{': ' + '; '.join(better) if better else ''} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
