@@ -143,10 +143,14 @@ def test_paper_experiment(paper_motor):
     under 3 rpm, start-up maximum speed error under 30 rpm (speed errors are
     estimate minus truth). Q of the speed is (0.71 rad/s)^2 per step: with
     the EkfConfig default (0.5 rad/s)^2 the filter lags the 1500 rpm/s ramp by
-    about 17 rpm and the start-up maximum is about 27 rpm.
+    about 17 rpm and the start-up maximum is about 27 rpm. The paper's filter keeps
+    this constant Q, as the shipped `paper-startup` does (the speed noise that follows
+    the acceleration off; with it the ramp's widened filter leaves a flux transient
+    that decays with tau_r = 1.43 s and puts 1.14 % of ripple into this window).
     """
     config = DriveConfig(current_noise=0.02, adc_bits=12,
-                         ekf=DEFAULT_EKF.with_changes(process_noise_speed_density=5000.0))
+                         ekf=DEFAULT_EKF.with_changes(process_noise_speed_density=5000.0,
+                                                      speed_noise_follows_acceleration=False))
     r = simulate_drive(paper_motor, config, Profile.ramp(0.4, 1.4, 0.0, 1500.0), 0.0, 2.2)
     steady = window(r, 1.7)
     flux = r.flux_magnitude[steady]
