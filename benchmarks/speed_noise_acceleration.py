@@ -2,6 +2,7 @@
 
     python benchmarks/speed_noise_acceleration.py
     python benchmarks/speed_noise_acceleration.py --budget 2 3
+    python benchmarks/speed_noise_acceleration.py --budget 3 --plot mfz.png
 
 Runs every shipped scenario with the paper's EKF (sensorless) with the rule off and
 with each lag budget L given (rpm; the scenario files' own [ekf] keys stay, so
@@ -10,7 +11,8 @@ error RMS / max and flux-angle error max for t >= 0.2 s (issue 12's target: 2.80
 6.78 rpm and 3 deg) and every `imekf compare` cell (speed error RMS, max, steady RMS,
 flux angle RMS) of the other scenarios that differs from the rule off, as "worse" (by
 more than 0.5 % + 0.001), "better" (smaller) or "within" (larger by at most that), and
-how many are bit-identical.
+how many are bit-identical. ``--plot`` draws `magnetise-from-zero`'s speed-estimate error
+and the speed entry of P with the rule off and at the defaults.
 """
 
 from __future__ import annotations
@@ -50,11 +52,44 @@ def measure(budget: float | None) -> tuple[dict, str]:
     return cells, target
 
 
+def plot(path: str) -> None:
+    """Speed-estimate error and P[4, 4] of `magnetise-from-zero`, the rule off and on."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from imekf.scenarios.scenario import run_scenario
+
+    scenario = load_scenario(TARGET)
+    fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    for follows, label in ((False, "constant Q"), (True, "Q following the acceleration")):
+        ekf = scenario.drive.ekf.with_changes(speed_noise_follows_acceleration=follows)
+        r = run_scenario(scenario.with_drive(ekf=ekf))
+        top.plot(r.time, r.speed_error_rpm, label=label, lw=0.8)
+        bottom.semilogy(r.time, r.covariance_diagonal[:, 4], label=label, lw=0.8)
+    top.axhline(-6.78, color="k", ls=":", lw=0.8, label="motulator's max (6.78 rpm)")
+    top.axhline(6.78, color="k", ls=":", lw=0.8)
+    top.set_ylabel("speed estimate error (rpm)")
+    bottom.set_ylabel("P[4,4] ((rad/s)^2)")
+    bottom.set_xlabel("time (s)")
+    top.set_title(f"{TARGET}: speed ramp 0.2 - 1.2 s, flux from zero at t = 0")
+    top.legend(fontsize=8)
+    for axis in (top, bottom):
+        axis.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    print(f"figure: {path}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget", type=float, nargs="+", default=[1.0, 2.0, 2.5, 3.0, 4.0],
                         help="lag budgets, rpm (default 1 2 2.5 3 4)")
+    parser.add_argument("--plot", metavar="PNG", help="figure of magnetise-from-zero, off / on")
     args = parser.parse_args()
+    if args.plot:
+        plot(args.plot)
     base, target = measure(None)
     print("| lag budget (rpm) | `magnetise-from-zero` RMS / max (rpm), angle max (deg) | "
           "other cells identical | worse | within | better |")
