@@ -21,12 +21,46 @@ from imekf.estimators import ekf_kernel as kernel
 from imekf.estimators import status as status_codes
 from imekf.estimators.filter_model import DISCRETIZATIONS, filter_constants
 from imekf.frames import polar
+from imekf.motor.model import model_coefficients
 from imekf.motor.parameters import MotorParameters
-from imekf.validation import check_choice, check_number, number_tuple
+from imekf.validation import check_choice, check_flag, check_number, number_tuple
 
 DEFAULT_SAMPLE_PERIOD = 100e-6
 """s. Not in the paper; 10 kHz is the usual PWM and control rate of a
 TMS320LF2407A drive like the paper's."""
+
+
+DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION = True
+"""Whether the speed process noise follows the commanded acceleration by default
+(:attr:`EkfConfig.speed_noise_follows_acceleration`). On: measured (python
+benchmarks/speed_noise_acceleration.py) it meets issue 12's magnetise-from-zero target
+with the defaults and leaves every other `imekf compare` cell of the paper's EKF bit for
+bit; a log has no reference, so nothing changes there."""
+DEFAULT_RAMP_LAG_BUDGET_RPM = 3.0
+"""rpm: the lag budget L of the acceleration rule. Not in the paper; the smallest of the
+budgets measured (1, 2, 2.5, 3, 4 rpm) that leaves the scenarios with 12-bit, 20 mA
+sensors untouched (smaller ones widen their filters during ramps and let in sensor
+noise: at 2 rpm `field-weakening`'s maximum error grows from 7.3 to 8.3 rpm) while
+`magnetise-from-zero` meets 2.80 / 6.78 rpm (2.17 / 4.98 rpm; docs/drive.md)."""
+RAMP_LAG_BUDGET_RANGE_RPM = (0.01, 1000.0)
+"""rpm: the accepted lag budgets (bounds included)."""
+DEFAULT_RAMP_FLUX_FLOOR = 0.05
+"""Wb: psi_floor of the acceleration rule: about 5 % of the shipped motors' rated flux
+(0.8 - 1 Wb), where the speed is barely observable; below the 0.107 Wb at which
+`magnetise-from-zero`'s ramp starts, so it does not bind there (0.1 Wb gives the same
+result, measured)."""
+RAMP_FLUX_FLOOR_RANGE = (1e-4, 10.0)
+"""Wb: the accepted flux floors (bounds included)."""
+
+
+def check_range(owner: str, name: str, value, bounds: tuple[float, float], unit: str) -> None:
+    """A finite number within ``bounds`` (included), else a ParameterError naming the key,
+    the value and the range."""
+    check_number(owner, name, value, positive=False)
+    low, high = bounds
+    if not low <= value <= high:
+        raise ParameterError(f"{owner}.{name} must be in {low:g} .. {high:g} {unit}, "
+                             f"got {value!r}")
 
 
 PER_STEP_KEYS = {
@@ -86,8 +120,13 @@ class EkfConfig:
         step (flux changes slowly: tau_r of 0.1 to 1.4 s).
     process_noise_speed_density : float
         q_c of omega_r, (electrical rad/s)^2/s: the intensity of the speed random
-        walk. Default 2500 (rad/s)^2/s: (0.5 rad/s)^2 per 100 us step, which lets the
-        estimate follow accelerations of several thousand electrical rad/s^2.
+        walk. Default 2500 (rad/s)^2/s: (0.5 rad/s)^2 per 100 us step. With the default
+        q_i it gives the speed estimate a bandwidth of about eta |psi_r| sqrt(q_w / q_i)
+        (:func:`speed_bandwidth`): 81 rad/s on the paper's motor at its 0.82 Wb, a lag
+        of 16 rpm behind a 1500 rpm/s ramp, five times that at a fifth of the flux and
+        the same acceleration. A higher q_w (or lower q_i) shortens the lag and raises
+        the steady noise of the estimate about as much as the bandwidth (docs/drive.md,
+        "The speed process noise: lag against noise").
     measurement_noise : float
         R diagonal, A^2 per sample (the variance of one sampled current, which does
         not depend on the sample period). Default (0.05 A)^2, a little above the
@@ -104,6 +143,23 @@ class EkfConfig:
     initial_state : tuple of 5 float
         x0 = [i_sa, i_sb, psi_ra, psi_rb, omega_r] (A, Wb, electrical rad/s);
         default all zero (standstill, de-energised).
+    speed_noise_follows_acceleration : bool
+        In a drive, raise the speed density while the speed reference ramps, so that
+        the estimate's lag behind the commanded acceleration a* (electrical rad/s^2)
+        stays within ``ramp_lag_budget_rpm``: q_w(k) = max(q_w,
+        q_i (|a*| / (eta max(|psi_r_hat|, psi_floor) L))^2) (:mod:`.speed_noise`,
+        docs/drive.md, "The speed process noise that follows the acceleration"). With
+        a* = 0 (constant speed, load steps, speed steps; every log, which has no
+        reference) the filter is the constant-Q one, bit for bit. Applies to the
+        estimators whose speed is a random walk (``ekf``, ``ekf-rr-sensorless``).
+        Default :data:`DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION`.
+    ramp_lag_budget_rpm : float
+        L, the tolerated lag of the speed estimate behind a ramp, mechanical rpm (> 0;
+        electrical rad/s inside). Default :data:`DEFAULT_RAMP_LAG_BUDGET_RPM`.
+    ramp_flux_floor : float
+        psi_floor, Wb (> 0): the flux estimate's magnitude used by the rule is at least
+        this, which bounds q_w while the motor is de-energised. Default
+        :data:`DEFAULT_RAMP_FLUX_FLOOR`.
     """
 
     sample_period: float | None = None
@@ -114,6 +170,9 @@ class EkfConfig:
     measurement_noise: float = 0.05**2
     initial_covariance: tuple[float, float, float, float, float] = (1.0, 1.0, 0.1, 0.1, 200.0**2)
     initial_state: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    speed_noise_follows_acceleration: bool = DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION
+    ramp_lag_budget_rpm: float = DEFAULT_RAMP_LAG_BUDGET_RPM
+    ramp_flux_floor: float = DEFAULT_RAMP_FLUX_FLOOR
 
     def __post_init__(self) -> None:
         check_number("ekf", "sample_period", self.sample_period, allow_none=True)
@@ -125,6 +184,12 @@ class EkfConfig:
             "ekf", "initial_covariance", self.initial_covariance, 5, positive=True))
         object.__setattr__(self, "initial_state", number_tuple(
             "ekf", "initial_state", self.initial_state, 5))
+        check_flag("ekf", "speed_noise_follows_acceleration",
+                   self.speed_noise_follows_acceleration)
+        check_range("ekf", "ramp_lag_budget_rpm", self.ramp_lag_budget_rpm,
+                    RAMP_LAG_BUDGET_RANGE_RPM, "rpm")
+        check_range("ekf", "ramp_flux_floor", self.ramp_flux_floor, RAMP_FLUX_FLOOR_RANGE,
+                    "Wb")
 
     @property
     def resolved_sample_period(self) -> float:
@@ -286,6 +351,42 @@ class EkfResult:
     def speed_rpm(self) -> np.ndarray:
         """Estimated mechanical speed, rpm."""
         return self.electrical_speed * 60.0 / (2.0 * math.pi * self.pole_pairs)
+
+
+def speed_bandwidth(motor: MotorParameters, flux: float, config: EkfConfig) -> float:
+    """Approximate bandwidth of the EKF's speed estimate, rad/s: eta |psi_r| sqrt(q_w / q_i).
+
+    The speed enters the current equations as eta omega_r psi_r (eta = L_m / (sigma L_s
+    L_r), :func:`imekf.motor.model.model_coefficients`), so with the currents measured
+    well (R small against the current model noise) a current increment over T measures
+    the speed with variance q_i T / (eta |psi_r| T)^2: a continuous measurement of
+    omega_r with noise density q_i / (eta |psi_r|)^2. A random walk of density q_w
+    observed so is estimated by a first-order Kalman-Bucy filter of bandwidth
+    sqrt(q_w / r) = eta |psi_r| sqrt(q_w / q_i), which follows a speed ramp of slope a
+    (electrical rad/s^2) with the lag a / bandwidth. It does not depend on the sample
+    period (Q per step is q_c T for both). An approximation: it neglects R and the
+    flux states; measured in the drive it is within 20 % of the ramp lag while the
+    current noise dominates (docs/drive.md, "The speed process noise: lag against
+    noise").
+
+    Parameters
+    ----------
+    motor : MotorParameters
+        The filter's motor.
+    flux : float
+        Rotor flux magnitude, Wb.
+    config : EkfConfig
+        Its q_i (``process_noise_current_density``, A^2/s) and q_w
+        (``process_noise_speed_density``, (electrical rad/s)^2/s).
+
+    Returns
+    -------
+    float
+        Bandwidth, rad/s.
+    """
+    _, eta, _, _ = model_coefficients(motor.pack())
+    return float(eta * abs(flux) * math.sqrt(config.process_noise_speed_density
+                                             / config.process_noise_current_density))
 
 
 def prepare_record(stator_voltage, stator_current, config: EkfConfig, time=None):

@@ -52,6 +52,7 @@ from imekf.control.foc import (
 )
 from imekf.estimators.filter_model import filter_constants
 from imekf.estimators.registry import estimator_step
+from imekf.estimators.speed_noise import S_ACCELERATION
 from imekf.estimators.status import OK
 from imekf.frames import clarke, inverse_clarke
 from imekf.inverter.svm import (
@@ -64,6 +65,7 @@ from imekf.inverter.svm import (
     switched_segments,
 )
 from imekf.motor.model import electromagnetic_torque
+from imekf.motor.parameters import POLE_PAIRS
 from imekf.motor.plant import rk4_advance
 from imekf.simulation.profiles import evaluate
 
@@ -186,7 +188,8 @@ M_U_FILTER_ALPHA = 2  # voltage the estimator uses over [t_k-1, t_k), V
 M_U_FILTER_BETA = 3
 M_I_A = 4  # measured phase currents a, b when the command applied next was computed, A
 M_I_B = 5
-N_MEMORY = 6
+M_ACCELERATION = 6  # |acceleration| commanded up to t_k-1, held, electrical rad/s^2
+N_MEMORY = 7
 
 # Columns of the log (one row per sample instant t_k).
 L_CURRENT = 0  # true stator current alpha, beta (2), A
@@ -229,6 +232,15 @@ def adc_sample(current, noise, offset, lsb, min_code, max_code):
         code = min(max(code, min_code), max_code)
         value = code * lsb
     return value
+
+
+CATCH_UP_ERROR_RPM = 10.0
+"""rpm: while the speed feedback is further than this from the reference, the drive is
+still executing the acceleration its reference commanded (a motor held back by a limit,
+e.g. the breakdown limit at low flux, catching up after the reference has stopped
+ramping), and the commanded acceleration is held. Above the speed estimate's ramp lag
+of the shipped scenarios (at most 4 rpm with the rule) and below the 600 rpm by which
+`magnetise-from-zero`'s motor trails its reference at the ramp's end."""
 
 
 @njit(cache=True, nogil=True)  # releases the GIL: drives can run in parallel threads
@@ -280,6 +292,8 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
     P = workspace.covariance
 
     constants = filter_constants(model_params, T)
+    hold_decay = math.exp(-T * 2.0 * controller.ki_speed / controller.kp_speed)
+    catch_up_error = CATCH_UP_ERROR_RPM * 2.0 * math.pi / 60.0 * model_params[POLE_PAIRS]
     out = np.zeros(N_OUTPUTS)
     seg_duration = np.zeros(MAX_SWITCHED_SEGMENTS)
     seg_u_alpha = np.zeros(MAX_SWITCHED_SEGMENTS)
@@ -300,8 +314,10 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
                 > drive.overcurrent_trip:
             return TRIP_OVERCURRENT, k
 
-        # 2. estimator over [t_k-1, t_k)
+        # 2. estimator over [t_k-1, t_k), told the acceleration commanded at t_k-1
+        #    (imekf.estimators.speed_noise; read only when the rule is on)
         if k > 0:
+            workspace.schedule[S_ACCELERATION] = memory[M_ACCELERATION]
             status = estimator_step(drive.estimator, workspace, memory[M_U_FILTER_ALPHA],
                                     memory[M_U_FILTER_BETA], y_alpha, y_beta, x[4],
                                     model_params, constants, T, drive.discretization)
@@ -395,6 +411,15 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         memory[M_U_NEXT_BETA] = out[O_U_BETA]
         memory[M_I_A] = s_a
         memory[M_I_B] = s_b
+        # the acceleration the reference commands (zero while magnetising), its
+        # magnitude held while the speed has not caught up with the reference and then
+        # decaying with the speed loop's bandwidth alpha_s = 2 ki / kp
+        slope = 0.0 if t < controller.magnetizing_time else abs(speed_slope)
+        feedback = estimate[4] if drive.sensorless else x[4]
+        held = memory[M_ACCELERATION]
+        if abs(out[O_SPEED_REF] - feedback) <= catch_up_error:
+            held *= hold_decay
+        memory[M_ACCELERATION] = max(slope, held)
 
         for m in range(5):
             if not math.isfinite(x[m]):
