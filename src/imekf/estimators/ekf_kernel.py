@@ -31,8 +31,12 @@ How it is kept fast (docs/performance.md has the measurements and the why):
   row 4 of A P is row 4 of P; C = [I2 0], so S and K read two columns of P~ and
   I - K C differs from I in two columns, which the Joseph products use; P is
   symmetric by construction (one triangle is computed);
+- with R diagonal (every configuration's R = r I) the two currents update the
+  estimate one after the other, each a scalar Joseph-form update
+  (:func:`sequential_correction`): no 2 x 2 inverse;
 - the positive-definiteness check needs one division (a Schur complement and
-  Sylvester's criterion, :func:`covariance_is_positive_definite`);
+  Sylvester's criterion, :func:`covariance_is_positive_definite`), the
+  finiteness check one sum of the entries;
 - the model's per-record constants (:func:`~.filter_model.filter_constants`)
   are computed once per call of :func:`run_rows`, not per step;
 - products and sums may be fused (``fastmath={"contract"}``: one rounding
@@ -242,26 +246,96 @@ def correction(x, p, y_a, y_b, r):
 
 
 @njit(cache=True, inline="always")
-def _all_finite(values):
-    """Are all entries of a tuple finite? (0 * v is 0 for every finite v and NaN
-    for an infinity or a NaN: one comparison, no branch per entry.)"""
-    zero = 0.0
-    for v in values:
-        zero += v * 0.0
-    return zero == 0.0
+def _scalar_update(x, p, e, m, inv_s, r):
+    """Joseph-form update with one scalar measurement of state m (0 or 1).
+
+    With c = P e_m (column m of P), k = c / s and s = P_mm + r (``inv_s`` = 1/s,
+    or 0 for no update): the lower triangle of
+    (I - k e_m^T) P (I - k e_m^T)^T + r k k^T, formed as written (M = (I - k e_m^T) P,
+    then M - (M e_m) k^T + r k k^T), not simplified to P - k c^T.
+    """
+    r0, r1, r2, r3, r4 = _rows(p)
+    c = (r0[m], r1[m], r2[m], r3[m], r4[m])
+    k = (c[0] * inv_s, c[1] * inv_s, c[2] * inv_s, c[3] * inv_s, c[4] * inv_s)
+    x = (x[0] + k[0] * e, x[1] + k[1] * e, x[2] + k[2] * e, x[3] + k[3] * e,
+         x[4] + k[4] * e)
+    c_m = c[m]
+    d = (c[0] - k[0] * c_m, c[1] - k[1] * c_m, c[2] - k[2] * c_m, c[3] - k[3] * c_m,
+         c[4] - k[4] * c_m)  # M e_m
+    rk = (r * k[0], r * k[1], r * k[2], r * k[3], r * k[4])
+    p = ((r0[0] - k[0] * c[0]) - d[0] * k[0] + rk[0] * k[0],
+         (r1[0] - k[1] * c[0]) - d[1] * k[0] + rk[1] * k[0],
+         (r1[1] - k[1] * c[1]) - d[1] * k[1] + rk[1] * k[1],
+         (r2[0] - k[2] * c[0]) - d[2] * k[0] + rk[2] * k[0],
+         (r2[1] - k[2] * c[1]) - d[2] * k[1] + rk[2] * k[1],
+         (r2[2] - k[2] * c[2]) - d[2] * k[2] + rk[2] * k[2],
+         (r3[0] - k[3] * c[0]) - d[3] * k[0] + rk[3] * k[0],
+         (r3[1] - k[3] * c[1]) - d[3] * k[1] + rk[3] * k[1],
+         (r3[2] - k[3] * c[2]) - d[3] * k[2] + rk[3] * k[2],
+         (r3[3] - k[3] * c[3]) - d[3] * k[3] + rk[3] * k[3],
+         (r4[0] - k[4] * c[0]) - d[4] * k[0] + rk[4] * k[0],
+         (r4[1] - k[4] * c[1]) - d[4] * k[1] + rk[4] * k[1],
+         (r4[2] - k[4] * c[2]) - d[4] * k[2] + rk[4] * k[2],
+         (r4[3] - k[4] * c[3]) - d[4] * k[3] + rk[4] * k[3],
+         (r4[4] - k[4] * c[4]) - d[4] * k[4] + rk[4] * k[4])
+    return x, p
 
 
 @njit(cache=True, inline="always")
-def covariance_is_positive_definite(p):
-    """Is the symmetric 5 x 5 matrix with lower triangle ``p`` finite and positive definite?
+def sequential_correction(x, p, y_a, y_b, r):
+    """:func:`correction` for a diagonal R (r[1] == 0): the two currents one after
+    the other, each a scalar Joseph-form update (:func:`_scalar_update`).
 
-    With P = [[A, B^T], [B, D]] (A the 2 x 2 current block), P > 0 exactly when
-    A > 0 and its Schur complement D - B A^-1 B^T > 0 (3 x 3); A > 0 when
-    A00 > 0 and det A > 0, and the complement by Sylvester's criterion: its
-    leading minors of orders 1, 2 and 3 positive. One division, by det A;
-    the minors scale as the third power of the entries, which stays far from
-    overflow and underflow for any covariance in SI units.
+    With R diagonal the two measurement noises are independent, and updating with
+    i_sa and then with i_sb is the same filter as the update with both at once
+    (the same x and P in exact arithmetic; here equal to rounding, about 1e-15 of
+    their range, tested): 2 scalar divisions and about 140 operations instead of
+    the 2 x 2 inverse and about 165. The second update's innovation variance is
+    s11 - s10^2 / s00, the second pivot of S; ``ok`` is that of :func:`correction`
+    (S positive definite), and without it neither update runs. Arguments and
+    results as :func:`correction` (the innovation is y - C x before both).
     """
+    s00 = p[0] + r[0]
+    s10 = p[1] + r[1]
+    s11 = p[2] + r[2]
+    det = s00 * s11 - s10 * s10
+    ok = (det > 0.0) & (s00 > 0.0)
+    inv_s0 = 1.0 / s00 if ok else 0.0  # zero gain if S is not positive definite
+    inv_s1 = s00 / det if ok else 0.0  # 1 / (s11 - s10^2 / s00)
+    e_a = y_a - x[0]
+    e_b = y_b - x[1]
+    x, p = _scalar_update(x, p, e_a, 0, inv_s0, r[0])
+    x, p = _scalar_update(x, p, y_b - x[1], 1, inv_s1, r[2])
+    return x, p, (e_a, e_b), ok
+
+
+@njit(cache=True, inline="always")
+def update(x, p, y_a, y_b, r):
+    """The measurement update of the record loop and the step: :func:`sequential_correction`
+    if R is diagonal (every :class:`~imekf.estimators.ekf.EkfConfig`: R = r I), else
+    :func:`correction`. Arguments and results as :func:`correction`."""
+    if r[1] == 0.0:
+        return sequential_correction(x, p, y_a, y_b, r)
+    return correction(x, p, y_a, y_b, r)
+
+
+@njit(cache=True, inline="always")
+def _sum_is_finite(values):
+    """Are all entries of a tuple finite, from their sum? (A sum with an infinity
+    or a NaN in it is not finite; finite entries give a finite sum unless it
+    overflows, beyond 1.7e308: far beyond any state or covariance in SI units,
+    and then reported as not finite.) n additions, one product, one comparison:
+    half the work of testing each entry (the sum of v * 0 over the entries)."""
+    total = 0.0
+    for v in values:
+        total += v
+    return total * 0.0 == 0.0
+
+
+@njit(cache=True, inline="always")
+def _positive_definite_if_finite(p):
+    """:func:`covariance_is_positive_definite` for a ``p`` known to be finite (an
+    infinite entry may pass this test)."""
     (p00,
      p10, p11,
      p20, p21, p22,
@@ -283,8 +357,21 @@ def covariance_is_positive_definite(p):
     minor3 = (minor2 * s44 - s43 * (s22 * s43 - s32 * s42)
               + s42 * (s32 * s43 - s33 * s42))
     # & rather than and: no branch, so that loops over filters vectorize (batch_lanes)
-    return (_all_finite(p) & (p00 > 0.0) & (det_a > 0.0) & (s22 > 0.0) & (minor2 > 0.0)
-            & (minor3 > 0.0))
+    return ((p00 > 0.0) & (det_a > 0.0) & (s22 > 0.0) & (minor2 > 0.0) & (minor3 > 0.0))
+
+
+@njit(cache=True, inline="always")
+def covariance_is_positive_definite(p):
+    """Is the symmetric 5 x 5 matrix with lower triangle ``p`` finite and positive definite?
+
+    With P = [[A, B^T], [B, D]] (A the 2 x 2 current block), P > 0 exactly when
+    A > 0 and its Schur complement D - B A^-1 B^T > 0 (3 x 3); A > 0 when
+    A00 > 0 and det A > 0, and the complement by Sylvester's criterion: its
+    leading minors of orders 1, 2 and 3 positive. One division, by det A;
+    the minors scale as the third power of the entries, which stays far from
+    overflow and underflow for any covariance in SI units.
+    """
+    return _sum_is_finite(p) & _positive_definite_if_finite(p)
 
 
 @njit(cache=True, inline="always")
@@ -307,8 +394,8 @@ def step_status(x, p, ok):
         entry of x or P is not finite, else :data:`NOT_POSITIVE_DEFINITE` or
         :data:`OK`.
     """
-    code = OK if covariance_is_positive_definite(p) else NOT_POSITIVE_DEFINITE
-    code = code if _all_finite(x) & _all_finite(p) else NOT_FINITE
+    code = OK if _positive_definite_if_finite(p) else NOT_POSITIVE_DEFINITE
+    code = code if _sum_is_finite(x + p) else NOT_FINITE
     return code if ok else INNOVATION_SINGULAR
 
 
@@ -369,7 +456,7 @@ def _prediction(x, p, u_sa, u_sb, q, constants, sample_period, discretization):
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def measurement_update(x, P, y_a, y_b, R, innovation):
-    """Correct (x, P) in place with a stator-current measurement (:func:`correction`).
+    """Correct (x, P) in place with a stator-current measurement (:func:`update`).
 
     Parameters
     ----------
@@ -392,8 +479,7 @@ def measurement_update(x, P, y_a, y_b, R, innovation):
         positive definite: then x, P and ``innovation`` are left as they were.
     """
     state = (x[0], x[1], x[2], x[3], x[4])
-    state, p, e, ok = correction(state, lower_triangle(P), y_a, y_b,
-                                 (R[0, 0], R[1, 0], R[1, 1]))
+    state, p, e, ok = update(state, lower_triangle(P), y_a, y_b, (R[0, 0], R[1, 0], R[1, 1]))
     if not ok:
         return INNOVATION_SINGULAR
     for i in range(N_STATES):
@@ -442,7 +528,7 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, constants, sample_period, discret
     state, p = _prediction((x[0], x[1], x[2], x[3], x[4]), lower_triangle(P), u_sa, u_sb,
                            lower_triangle(Q), constants, sample_period,
                            discretization)
-    state, p, e, ok = correction(state, p, y_a, y_b, (R[0, 0], R[1, 0], R[1, 1]))
+    state, p, e, ok = update(state, p, y_a, y_b, (R[0, 0], R[1, 0], R[1, 1]))
     for i in range(N_STATES):
         x[i] = state[i]
     store_symmetric(p, P)
@@ -513,7 +599,7 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
                                    q, constants, sample_period, discretization)
         # k = 0: the given x, P corrected with current 0
         prior = p
-        state, p, e, ok = correction(state, p, stator_current[k, 0], stator_current[k, 1], r)
+        state, p, e, ok = update(state, p, stator_current[k, 0], stator_current[k, 1], r)
         status = step_status(state, p, ok)
         if status != OK:
             failed_at = k

@@ -39,10 +39,12 @@ and :func:`predict` take the packed parameters and write caller arrays.
 
 The ZOH model needs e^{sT}, cosh(qT) and sinh(qT)/q. At the usual sample
 rates |qT| and |omega_r T| are small (|qT|^2 is about 0.02 at 3000 rad/s and
-100 us for the shipped motors), and there they come from power series in
-(qT)^2 and (omega_r T / 2)^2, truncated where the next term is below 1e-17 of
-the sum: no square root (cosh(qT) and sinh(qT)/q are functions of q^2), no
-sin, cos or expm1. Beyond the series' range the closed forms are used.
+100 us for the shipped motors, 1e-4 at their rated speed), and there they come
+from power series in (qT)^2 and (omega_r T / 2)^2, truncated where the next term
+is below 1e-17 of the sum: 4 terms up to 1e-3, 6 up to 1/16
+(:data:`ZOH_SHORT_SERIES_BOUND`, :data:`ZOH_SERIES_BOUND`); no square root
+(cosh(qT) and sinh(qT)/q are functions of q^2), no sin, cos or expm1. Beyond the
+series' range the closed forms are used.
 """
 
 from __future__ import annotations
@@ -97,6 +99,13 @@ N_CONSTANTS = 8
 # the first omitted term is below 1e-17 of the sum.
 ZOH_SERIES_BOUND = 1.0 / 16.0
 """|qT|^2 and (omega_r T / 2)^2 up to which the ZOH model uses its power series."""
+ZOH_SHORT_SERIES_BOUND = 1.0e-3
+"""|qT|^2 and (omega_r T / 2)^2 up to which the first 4 terms of each series are
+enough: there too the first omitted term is below 1e-17 of the sum (at most 2.8e-18,
+the sine's). At T = 100 us that is the speeds below about 600 electrical rad/s for
+the shipped motors (twice their rated speed), where a drive spends most of its time;
+the 2 terms fewer save about 4 ns of a ZOH step of about 100 (docs/performance.md)."""
+SHORT_TERMS = 4
 _COSH_M1 = tuple(1.0 / math.factorial(2 * n) for n in range(1, 7))  # (cosh(qT) - 1) / z
 _SINH_M1 = tuple(1.0 / math.factorial(2 * n + 1) for n in range(1, 7))  # (sinh(qT)/(qT) - 1) / z
 _COS_M1 = tuple((-1.0) ** n / math.factorial(2 * n) for n in range(1, 7))  # (cos t - 1) / t^2
@@ -128,6 +137,18 @@ def _series(z, z2, z4, c):
 def _series_real(t, t2, t4, c):
     """:func:`_series` for real t."""
     return (c[0] + c[1] * t) + t2 * (c[2] + c[3] * t) + t4 * (c[4] + c[5] * t)
+
+
+@njit(cache=True, inline="always")
+def _short_series(z, z2, c):
+    """The first :data:`SHORT_TERMS` terms of :func:`_series`, given z^2."""
+    return (c[0] + _scale(z, c[1])) + z2 * (c[2] + _scale(z, c[3]))
+
+
+@njit(cache=True, inline="always")
+def _short_series_real(t, t2, c):
+    """:func:`_short_series` for real t."""
+    return (c[0] + c[1] * t) + t2 * (c[2] + c[3] * t)
 
 
 @njit(cache=True, inline="always")
@@ -185,6 +206,15 @@ def _in_series_range(q2, theta, sample_period):
 
 
 @njit(cache=True, inline="always")
+def _in_short_series_range(q2, theta, sample_period):
+    """|q2 T^2| and theta^2 within :data:`ZOH_SHORT_SERIES_BOUND`?"""
+    z = _scale(q2, sample_period * sample_period)
+    return ((z.real * z.real + z.imag * z.imag
+             <= ZOH_SHORT_SERIES_BOUND * ZOH_SHORT_SERIES_BOUND)
+            & (theta * theta <= ZOH_SHORT_SERIES_BOUND))
+
+
+@njit(cache=True, inline="always")
 def zoh_in_series_range(w, constants, sample_period):
     """Does :func:`zoh_model_series` hold at speed w (electrical rad/s)?"""
     _, q2 = _q2(w, constants)
@@ -210,6 +240,22 @@ def _series_functions(q2, theta, sample_period):
     t8 = t4 * t4
     return ((z * c1, _scale(1.0 + z * s1, T), _scale(c1 - s1, 0.5 * T * T * T)),
             (t2 * _series_real(t2, t4, t8, _COS_M1), theta * _series_real(t2, t4, t8, _SIN)))
+
+
+@njit(cache=True, inline="always")
+def _short_series_functions(q2, theta, sample_period):
+    """:func:`_series_functions` from the first :data:`SHORT_TERMS` terms of each
+    series (within :data:`ZOH_SHORT_SERIES_BOUND`)."""
+    T = sample_period
+    z = _scale(q2, T * T)
+    z2 = z * z
+    c1 = _short_series(z, z2, _COSH_M1)
+    s1 = _short_series(z, z2, _SINH_M1)
+    t2 = theta * theta
+    t4 = t2 * t2
+    return ((z * c1, _scale(1.0 + z * s1, T), _scale(c1 - s1, 0.5 * T * T * T)),
+            (t2 * _short_series_real(t2, t4, _COS_M1),
+             theta * _short_series_real(t2, t4, _SIN)))
 
 
 @njit(cache=True)
@@ -347,7 +393,9 @@ def zoh_model(x, u_sa, u_sb, constants, sample_period):
     """
     theta = 0.5 * x[4] * sample_period
     h, q2 = _q2(x[4], constants)
-    if _in_series_range(q2, theta, sample_period):
+    if _in_short_series_range(q2, theta, sample_period):
+        functions = _short_series_functions(q2, theta, sample_period)
+    elif _in_series_range(q2, theta, sample_period):
         functions = _series_functions(q2, theta, sample_period)
     else:
         functions = _closed_form_functions(q2, theta, sample_period)

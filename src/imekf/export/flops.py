@@ -18,6 +18,14 @@ negations, comparisons, fabs, copysign. The per-record constants of
 :func:`~imekf.estimators.filter_model.filter_constants` are not part of a step.
 A step normally takes the power-series path of the ZOH model; at large
 |omega_r T| it takes the closed forms (``closed_form=True``).
+
+Counted is the kernel's general path, the one the C transcribes: the 2 x 2
+measurement update (:func:`~imekf.estimators.ekf_kernel.correction`) and the
+6-term power series. The compiled record loop and step take two shortcuts of
+the same filter, equal to rounding (docs/performance.md): with R diagonal the
+two scalar updates of :func:`~imekf.estimators.ekf_kernel.sequential_correction`,
+and below :data:`~imekf.estimators.filter_model.ZOH_SHORT_SERIES_BOUND` 4 terms
+of each series.
 """
 
 from __future__ import annotations
@@ -189,6 +197,7 @@ def _count_in_this_process(discretization: str, closed_form: bool) -> dict[str, 
         raise RuntimeError("counting needs NUMBA_DISABLE_JIT=1")
     filter_model.complex = CountedComplex
     filter_model.math = _CountedMath()
+    filter_model.ZOH_SHORT_SERIES_BOUND = 0.0  # the general path (module docstring)
     config = EkfConfig(discretization=discretization)
     motor = load_motor("motulator-2.2kw")
     C = CountedReal
