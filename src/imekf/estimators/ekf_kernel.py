@@ -50,7 +50,12 @@ import math
 import numpy as np
 from numba import njit
 
-from imekf.estimators.filter_model import filter_constants, model
+from imekf.estimators.filter_model import (
+    filter_constants,
+    model,
+    zoh_coefficients,
+    zoh_from_coefficients,
+)
 from imekf.estimators.linalg import cholesky_lower
 from imekf.estimators.status import (  # noqa: F401  (re-exported: the kernel's codes)
     INNOVATION_SINGULAR,
@@ -660,6 +665,91 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
                     filter_constants(params, sample_period), sample_period, discretization,
                     start, stop, states, covariance_diagonal, innovations, np.empty(0),
                     nis, log_likelihood)
+
+
+ZOH_REUSE_TOLERANCE = 1.0
+"""Speed change (electrical rad/s) up to which :func:`run_rows_reusing_zoh` reuses
+the ZOH coefficients, as measured in docs/performance.md: at 1 rad/s the loaded
+2.2 kW record recomputes them at 0.4 % of its steps, its estimates move by up to
+9e-3 rad/s and 5e-5 Wb and their error against the true speed and flux is unchanged
+to four digits. Not used by the filter's configuration (an experiment of the step's
+speed, kept with its measurements)."""
+
+
+@njit(cache=True, error_model="numpy", fastmath=_FAST)
+def run_rows_reusing_zoh(x, P, stator_voltage, stator_current, Q, R, constants,
+                         sample_period, tolerance, start, stop, states, covariance_diagonal,
+                         innovations):
+    """:func:`run_rows` with the ZOH model, its coefficients reused while the speed
+    estimate stays within ``tolerance`` of the speed they were computed at.
+
+    The ZOH model is linear in the state and the voltage with 12 coefficients that
+    depend on the speed alone (:func:`~.filter_model.zoh_coefficients`). This loop
+    computes them when the speed estimate has moved by more than ``tolerance``
+    (electrical rad/s) since they were last computed, and otherwise moves them to
+    the present speed to first order (:func:`~.filter_model.zoh_from_coefficients`):
+    an approximation of the model, not the exact step (a negative tolerance
+    recomputes at every step: :func:`run_rows` to rounding). The prediction, the
+    update and the checks are those of :func:`run_rows`.
+
+    Parameters
+    ----------
+    x, P, stator_voltage, stator_current, Q, R, constants, sample_period
+        As :func:`run_rows`.
+    tolerance : float
+        Speed change, electrical rad/s (:data:`ZOH_REUSE_TOLERANCE` is the measured one).
+    start, stop, states, covariance_diagonal, innovations
+        As :func:`run_rows` (all three outputs written; their rows must exist).
+
+    Returns
+    -------
+    (int, int, int)
+        Status and failing row as :func:`run_rows`, and the number of steps at which
+        the coefficients were computed.
+    """
+    q = lower_triangle(Q)
+    r = (R[0, 0], R[1, 0], R[1, 1])
+    b = constants[2]
+    state = (x[0], x[1], x[2], x[3], x[4])
+    p = lower_triangle(P)
+    status = OK
+    failed_at = -1
+    speed_at = state[4]
+    coefficients = zoh_coefficients(speed_at, constants, sample_period)
+    computed = 1
+    for k in range(start, stop):
+        if k > 0:
+            delta = state[4] - speed_at
+            if not abs(delta) <= tolerance:
+                speed_at = state[4]
+                coefficients = zoh_coefficients(speed_at, constants, sample_period)
+                computed += 1
+                delta = 0.0
+            state, jacobian = zoh_from_coefficients(state, stator_voltage[k - 1, 0],
+                                                    stator_voltage[k - 1, 1], b, coefficients,
+                                                    delta)
+            p = covariance_prediction(p, jacobian, q)
+        state, p, e, ok = update(state, p, stator_current[k, 0], stator_current[k, 1], r)
+        status = step_status(state, p, ok)
+        if status != OK:
+            failed_at = k
+            break
+        states[k, 0] = state[0]
+        states[k, 1] = state[1]
+        states[k, 2] = state[2]
+        states[k, 3] = state[3]
+        states[k, 4] = state[4]
+        covariance_diagonal[k, 0] = p[0]
+        covariance_diagonal[k, 1] = p[2]
+        covariance_diagonal[k, 2] = p[5]
+        covariance_diagonal[k, 3] = p[9]
+        covariance_diagonal[k, 4] = p[14]
+        innovations[k, 0] = e[0]
+        innovations[k, 1] = e[1]
+    for i in range(N_STATES):
+        x[i] = state[i]
+    store_symmetric(p, P)
+    return status, failed_at, computed
 
 
 # --- The same recursion for n states and m direct measurements (the EKF variants) ---

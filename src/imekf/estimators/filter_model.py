@@ -413,6 +413,132 @@ def zoh_model_series(x, u_sa, u_sb, constants, sample_period):
 
 
 @njit(cache=True, inline="always")
+def zoh_coefficients(w, constants, sample_period):
+    """The ZOH model at speed w as 12 complex coefficients, and their speed derivatives.
+
+    With the speed frozen the model is linear in i, psi and b u (complex notation of
+    the module docstring): x~ = Phi [i, psi] + Gamma u with
+
+        i~ = p11 i + p12 psi + G1 b u,   psi~ = p21 i + p22 psi + G2 b u,
+
+    and its speed column is the same with the derivatives dp11 ... dG2. These are
+    the quantities of :func:`_zoh_with` (G1 b u and G2 b u its Gamma u), gathered so
+    that :func:`zoh_from_coefficients` can reuse them at a nearby speed
+    (:func:`imekf.estimators.ekf_kernel.run_rows_reusing_zoh`).
+
+    Parameters
+    ----------
+    w : float
+        Electrical rotor speed, rad/s.
+    constants : tuple of float
+        :func:`filter_constants` of the motor parameters and ``sample_period``.
+    sample_period : float
+        T, s.
+
+    Returns
+    -------
+    tuple of 12 complex
+        (p11, p12, p21, p22, G1, G2, dp11, dp12, dp21, dp22, dG1, dG2); p and dp
+        dimensionless and s (per rad/s), G and dG in s and s^2 (b u is in A/s).
+    """
+    T = sample_period
+    xi, eta, _, inv_tau_r, lm, exp_sigma, expm1_sigma, inv_rho = constants
+    theta = 0.5 * w * T
+    h, q2 = _q2(w, constants)
+    if _in_short_series_range(q2, theta, T):
+        functions = _short_series_functions(q2, theta, T)
+    elif _in_series_range(q2, theta, T):
+        functions = _series_functions(q2, theta, T)
+    else:
+        functions = _closed_form_functions(q2, theta, T)
+    (ch_minus_1, g, dg_dq2), (cos_m1, sin_half) = functions
+    # as in _zoh_with
+    m12 = complex(eta * inv_tau_r, -eta * w)
+    m21 = lm * inv_tau_r
+    m22 = complex(-inv_tau_r, w)
+    dq2 = complex(h.imag, -h.real - eta * m21)
+    e = complex(exp_sigma * (1.0 + cos_m1), exp_sigma * sin_half)
+    e_minus_1 = complex(expm1_sigma * (1.0 + cos_m1) + cos_m1, exp_sigma * sin_half)
+    ch = 1.0 + ch_minus_1
+    dch_dq2 = _scale(g, 0.5 * T)
+    eg = e * g
+    gh = g * h
+    p11 = e * (ch + gh)
+    p12 = eg * m12
+    p21 = _scale(eg, m21)
+    p22 = e * (ch - gh)
+    inv_m22 = _scale(m22.conjugate(), 1.0 / (m22.real * m22.real + m22.imag * m22.imag))
+    p11_minus_1 = e_minus_1 + e * ch_minus_1 + eg * h
+    g1 = _scale(p11_minus_1 + _scale(p21, eta), -inv_rho)
+    g2 = (_scale(p11_minus_1, m21 * inv_rho) + _scale(p21, xi * inv_rho)) * inv_m22
+    dch = dch_dq2 * dq2
+    dg = dg_dq2 * dq2
+    half_T = T * 0.5
+    g_dh = _times_j(g, -0.5)
+    dgh = dg * h
+    dp11 = _times_j(p11, half_T) + e * (dch + dgh + g_dh)
+    dp12 = _times_j(p12, half_T) + e * (dg * m12 + _times_j(g, -eta))
+    dp21 = _times_j(p21, half_T) + e * _scale(dg, m21)
+    dp22 = _times_j(p22, half_T) + e * (dch - dgh - g_dh)
+    dg1 = _scale(dp11 + _scale(dp21, eta), -inv_rho)
+    j_g2 = _times_j(g2, 1.0)
+    dg2 = (_scale(dp11 + _scale(j_g2, eta), m21 * inv_rho)
+           + _scale(dp21 - j_g2, xi * inv_rho)) * inv_m22
+    return (p11, p12, p21, p22, g1, g2, dp11, dp12, dp21, dp22, dg1, dg2)
+
+
+@njit(cache=True, inline="always")
+def zoh_from_coefficients(x, u_sa, u_sb, b, coefficients, delta):
+    """The ZOH model from :func:`zoh_coefficients` taken at the speed x[4] - delta.
+
+    Phi and Gamma are moved to x[4] to first order (p + dp delta, G + dG delta; the
+    error is about (delta T / 2)^2 / 2 of Phi), the speed column is used as it is
+    (relative error about delta T / 2). With delta = 0 this is the model itself
+    (:func:`zoh_model`, to rounding).
+
+    Parameters
+    ----------
+    x : tuple of 5 float
+        Estimate at t_k (A, Wb, electrical rad/s).
+    u_sa, u_sb : float
+        Stator voltage over [t_k, t_k+1), V.
+    b : float
+        1 / (sigma L_s), 1/H (``filter_constants(...)[2]``).
+    coefficients : tuple of 12 complex
+        :func:`zoh_coefficients` at speed x[4] - delta.
+    delta : float
+        Speed change since the coefficients were computed, electrical rad/s.
+
+    Returns
+    -------
+    prediction, jacobian
+        As :func:`zoh_model`.
+    """
+    p11, p12, p21, p22, g1, g2, dp11, dp12, dp21, dp22, dg1, dg2 = coefficients
+    p11 = p11 + _scale(dp11, delta)
+    p12 = p12 + _scale(dp12, delta)
+    p21 = p21 + _scale(dp21, delta)
+    p22 = p22 + _scale(dp22, delta)
+    g1 = g1 + _scale(dg1, delta)
+    g2 = g2 + _scale(dg2, delta)
+    i0 = complex(x[0], x[1])
+    psi0 = complex(x[2], x[3])
+    bu = complex(b * u_sa, b * u_sb)
+    i1 = p11 * i0 + p12 * psi0 + g1 * bu
+    psi1 = p21 * i0 + p22 * psi0 + g2 * bu
+    di = dp11 * i0 + dp12 * psi0 + dg1 * bu
+    dpsi = dp21 * i0 + dp22 * psi0 + dg2 * bu
+    prediction = (i1.real, i1.imag, psi1.real, psi1.imag, x[4])
+    jacobian = (
+        p11.real, -p11.imag, p12.real, -p12.imag, di.real,
+        p11.imag, p11.real, p12.imag, p12.real, di.imag,
+        p21.real, -p21.imag, p22.real, -p22.imag, dpsi.real,
+        p21.imag, p21.real, p22.imag, p22.real, dpsi.imag,
+    )
+    return prediction, jacobian
+
+
+@njit(cache=True, inline="always")
 def model(discretization, x, u_sa, u_sb, constants, sample_period):
     """:func:`zoh_model` or :func:`euler_model` by code (:data:`ZOH` or :data:`EULER`)."""
     if discretization == ZOH:
