@@ -491,10 +491,11 @@ def zoh_coefficients(w, constants, sample_period):
 def zoh_from_coefficients(x, u_sa, u_sb, b, coefficients, delta):
     """The ZOH model from :func:`zoh_coefficients` taken at the speed x[4] - delta.
 
-    Phi and Gamma are moved to x[4] to first order (p + dp delta, G + dG delta; the
-    error is about (delta T / 2)^2 / 2 of Phi), the speed column is used as it is
-    (relative error about delta T / 2). With delta = 0 this is the model itself
-    (:func:`zoh_model`, to rounding).
+    Phi and Gamma are moved to x[4] to first order (p + dp delta, G + dG delta: an
+    error that grows as delta^2, 2.3e-7 in the largest entry of Phi, d i / d psi of
+    size 1.4, at delta = 1 rad/s for the 2.2 kW motor at T = 100 us), the speed
+    column is used as it is (an error of about T |delta| of its size). With
+    delta = 0 this is the model itself (:func:`zoh_model`, to rounding; tested).
 
     Parameters
     ----------
