@@ -2,7 +2,7 @@
 
     python benchmarks/bench_ekf.py [--samples 200000] [--reference-samples 3000]
                                    [--batch-samples 1000] [--batch-sizes 1000 10000]
-                                   [--repeats 5] [--json out.json]
+                                   [--repeats 5] [--clock wall|cpu] [--json out.json]
 
 One run, one data set: a loaded steady state of the self-consistent 2.2 kW motor
 from the project's plant (tests/sim_data.py: rated load on a sinusoidal supply,
@@ -21,7 +21,12 @@ from the project's plant (tests/sim_data.py: rated load on a sinusoidal supply,
     measurement goes in as a (2, 1) column: a 1-D vector silently corrupts x);
 (c) a plain NumPy EKF written below (general 5 x 5 products, Joseph form,
     Cholesky check) on the same models, same samples as (b);
-(d) the compiled pieces of one step alone, each in its own compiled loop;
+(d) the compiled pieces of one step alone, each in its own compiled loop, and
+    the step without its health check (what the check costs inside the step);
+(f) the experiment of :func:`ekf_kernel.run_rows_reusing_zoh`: the ZOH
+    coefficients reused while the speed moves less than
+    ``--reuse-tolerance`` (an approximation: its time, how often it recomputes
+    and how far its estimates move from the exact filter's);
 (e) :func:`imekf.estimators.batch.run_ekf_batch` with N filters on one shared
     record of ``--batch-samples`` samples, 1 and 2 Numba threads: the
     per-filter path (every filter through ``run_rows``, as before the lanes)
@@ -29,7 +34,11 @@ from the project's plant (tests/sim_data.py: rated load on a sinusoidal supply,
     what ``run_ekf_batch`` uses for N >= LANES).
 
 It checks that (b), (c) and a batch member give the kernel's estimates (prints
-the largest difference) and prints the ratios. Not part of the test suite.
+the largest difference) and prints the ratios. ``--clock cpu`` times the
+single-threaded parts (a, b, c, d, f) by the calling thread's CPU time instead of
+the wall clock: on a machine shared with other jobs that leaves out the time the
+thread waits for a core (the batches always use the wall clock). Not part of the
+test suite.
 """
 
 from __future__ import annotations
@@ -69,13 +78,18 @@ MODELS = {"euler": euler_predict, "zoh": zoh_predict}
 C = np.hstack([np.eye(2), np.zeros((2, 3))])
 
 
-def best_of(repeats: int, fn) -> float:
-    """Smallest wall time of ``repeats`` calls of fn(), s."""
+CLOCK = {"wall": time.perf_counter, "cpu": time.thread_time}
+_clock = time.perf_counter
+
+
+def best_of(repeats: int, fn, clock=None) -> float:
+    """Smallest time of ``repeats`` calls of fn(), s (the ``--clock`` unless given)."""
+    clock = clock or _clock
     best = math.inf
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, clock() - start)
     return best
 
 
@@ -205,8 +219,38 @@ def _loop_health(states, P):
     failures = 0
     for k in range(states.shape[0]):
         x = (states[k, 0], states[k, 1], states[k, 2], states[k, 3], states[k, 4])
+        # P made to depend on the row (one product and sum; 0 * x is not folded): a
+        # constant P would let the compiler take its whole test out of the loop
+        p = (p[0] + 0.0 * x[0],) + p[1:]
         failures += kernel.step_status(x, p, True) != kernel.OK
     return failures
+
+
+@njit(**_PIECE)
+def _loop_without_health(x, P, voltage, current, Q, R, constants, T, discretization, states,
+                         covariance_diagonal, innovations):
+    """run_rows's loop (outputs as kernel_run writes them) without the health check:
+    timing only, to see what the check costs inside the step."""
+    q, r = kernel.lower_triangle(Q), (R[0, 0], R[1, 0], R[1, 1])
+    state = (x[0], x[1], x[2], x[3], x[4])
+    p = kernel.lower_triangle(P)
+    for k in range(current.shape[0]):
+        if k > 0:
+            state, p = kernel._prediction(state, p, voltage[k - 1, 0], voltage[k - 1, 1], q,
+                                          constants, T, discretization)
+        state, p, e, ok = kernel.update(state, p, current[k, 0], current[k, 1], r)
+        if not ok:
+            break
+        for i in range(5):
+            states[k, i] = state[i]
+        covariance_diagonal[k, 0] = p[0]
+        covariance_diagonal[k, 1] = p[2]
+        covariance_diagonal[k, 2] = p[5]
+        covariance_diagonal[k, 3] = p[9]
+        covariance_diagonal[k, 4] = p[14]
+        innovations[k, 0] = e[0]
+        innovations[k, 1] = e[1]
+    return state[4]
 
 
 def components(motor, voltage, current, result, repeats: int) -> dict:
@@ -217,7 +261,9 @@ def components(motor, voltage, current, result, repeats: int) -> dict:
     constants = filter_constants(params, T)
     states = np.ascontiguousarray(estimates(result))
     n = len(states)
-    x_end, P0 = np.array(config.initial_state), config.initial_covariance_matrix
+    x_end, P0 = np.array(config.initial_state), config.initial_covariance_matrix.copy()
+    outputs = (np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)))
+    x_start, P_start = np.array(config.initial_state), config.initial_covariance_matrix
     kernel.run_sequence(x_end, P0, voltage, current, config.process_noise,  # P0: final P
                         config.measurement_covariance, params, T, config.discretization_code,
                         0, n, np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)))
@@ -232,10 +278,40 @@ def components(motor, voltage, current, result, repeats: int) -> dict:
         "covariance prediction A P A^T + Q": lambda: _loop_covariance(n, P0, A, Q),
         "measurement update (gain, state, Joseph)": lambda: _loop_update(states, current, P0, R),
         "health check (finite x, P positive definite)": lambda: _loop_health(states, P0),
+        "step without the health check": lambda: _loop_without_health(
+            x_start, P_start, voltage, current, Q, R, constants, T, code, *outputs),
     }
     for fn in runs.values():
         fn()  # compile or load
     return {name: best_of(repeats, fn) / n * 1e9 for name, fn in runs.items()}
+
+
+def reuse_experiment(motor, voltage, current, tolerance: float, repeats: int) -> dict:
+    """(f): time, recomputations and the estimates' distance from the exact ZOH filter."""
+    config = EkfConfig(discretization="zoh")
+    T = config.resolved_sample_period
+    n = len(current)
+    constants = filter_constants(motor.pack(), T)
+    exact = run_ekf(motor, voltage, current, config)
+    outputs = (np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)))
+    calls = []
+
+    def run():
+        calls.append(kernel.run_rows_reusing_zoh(
+            np.array(config.initial_state), config.initial_covariance_matrix, voltage, current,
+            config.process_noise, config.measurement_covariance, constants, T, tolerance, 0, n,
+            *outputs))
+
+    run()
+    seconds = best_of(repeats, run)
+    states = outputs[0]
+    return {"tolerance_rad_s": tolerance, "ns_per_step": seconds / n * 1e9,
+            "computed_fraction": calls[-1][2] / n,
+            "max_speed_difference_rad_s": float(np.abs(states[:, 4]
+                                                       - exact.electrical_speed).max()),
+            "max_flux_difference_wb": float(np.abs(states[:, 2:4] - exact.rotor_flux).max()),
+            "max_current_difference_a": float(np.abs(states[:, :2]
+                                                     - exact.stator_current).max())}
 
 
 def machine() -> dict:
@@ -260,8 +336,15 @@ def main() -> None:
     parser.add_argument("--batch-samples", type=int, default=1000)
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1000, 10_000])
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--clock", choices=sorted(CLOCK), default="wall",
+                        help="time the single-threaded parts by the wall clock (default) "
+                             "or the thread's CPU time")
+    parser.add_argument("--reuse-tolerance", type=float, default=kernel.ZOH_REUSE_TOLERANCE,
+                        help="speed change (electrical rad/s) of the reuse experiment (f)")
     parser.add_argument("--json", help="write the figures as JSON to this path")
     args = parser.parse_args()
+    global _clock
+    _clock = CLOCK[args.clock]
 
     start = time.perf_counter()
     motor = load_motor("motulator-2.2kw")
@@ -269,12 +352,12 @@ def main() -> None:
     voltage, current, _ = loaded_steady_state_log(motor, motor.rated_torque,
                                                   duration=args.samples * T, settle=0.5)
     params = motor.pack()
-    report = {"machine": machine(), "samples": len(current), "kernel": {}, "filterpy": {},
-              "numpy": {}, "components": {}, "batch": []}
+    report = {"machine": machine(), "clock": args.clock, "samples": len(current), "kernel": {},
+              "filterpy": {}, "numpy": {}, "components": {}, "batch": []}
     print(f"data: {len(current)} samples of the loaded 2.2 kW motor at 10 kHz "
           f"({time.perf_counter() - start:.1f} s to simulate)")
     m = report["machine"]
-    print(f"machine: {m['cpu']}, {m['nproc']} CPUs, numba {m['numba']}, "
+    print(f"clock: {args.clock}; machine: {m['cpu']}, {m['nproc']} CPUs, numba {m['numba']}, "
           f"numpy {m['numpy']}, python {m['python']}")
 
     n_ref = min(args.reference_samples, len(current))
@@ -310,6 +393,12 @@ def main() -> None:
             "max_speed_difference_rad_s": float(np.abs(npy[:, 4] - ours[:, 4]).max()),
         }
         report["components"][name] = components(motor, voltage, current, result, args.repeats)
+        if name == "zoh":
+            reuse = reuse_experiment(motor, voltage, current, args.reuse_tolerance,
+                                     args.repeats)
+            reuse["ratio_filterpy_to_it"] = report["filterpy"]["zoh"]["ns_per_step"] / reuse[
+                "ns_per_step"]
+            report["zoh_reuse"] = reuse
 
     max_threads = numba.config.NUMBA_NUM_THREADS
     threads = sorted({1, min(2, max_threads)})
@@ -326,7 +415,8 @@ def main() -> None:
                 for t in threads:
                     seconds = best_of(max(1, min(args.repeats, 2)), lambda c=config, x0=x0, t=t:
                                       run_ekf_batch(motor, record_v, record_i, c,
-                                                    initial_state=x0, threads=t))
+                                                    initial_state=x0, threads=t),
+                                  clock=time.perf_counter)
                     batch = run_ekf_batch(motor, record_v, record_i, config,
                                           initial_state=x0[:16], keep_speed=True)
                     report["batch"].append({
@@ -364,6 +454,13 @@ def main() -> None:
                   for d in ("euler", "zoh")]
         label = piece.replace("euler model", "model")
         print(row.format("  " + label[:42], *(f"{v:.0f}" for v in values)))
+    z = report["zoh_reuse"]
+    print(f"ZOH, coefficients reused within {z['tolerance_rad_s']:g} rad/s "
+          f"(run_rows_reusing_zoh, an approximation):")
+    print(f"  {z['ns_per_step']:.0f} ns/step, {z['ratio_filterpy_to_it']:.0f}x filterpy; "
+          f"computed at {100 * z['computed_fraction']:.1f} % of the steps; estimates moved by "
+          f"up to {z['max_speed_difference_rad_s']:.1e} rad/s, "
+          f"{z['max_flux_difference_wb']:.1e} Wb, {z['max_current_difference_a']:.1e} A")
     print(f"batch, one shared record of {len(record_i)} samples (ns per filter-step):")
     for path, label in (("filters", "per filter"), ("lanes", f"lanes of {LANES}")):
         for n_filters in args.batch_sizes:
