@@ -24,7 +24,8 @@ synchronous electrical speed at T = 50, 100, 200 us (the model's power-series
 branch; a tenth of them at standstill, within 1 rad/s and one at exactly 0) and
 within 3000 rad/s at T = 1 and 2 ms (mostly the closed-form
 branch); each sample is labelled by the branch the model takes
-(``zoh_in_series_range``), the series samples within 1 rad/s of standstill
+(``zoh_in_series_range``; "short series": the 4-term series within
+``ZOH_SHORT_SERIES_BOUND``), the series samples within 1 rad/s of standstill
 apart ("standstill").
 
 Error measure, per quantity: the predicted current and flux (2-vectors) and
@@ -56,7 +57,13 @@ import mpmath
 import numpy as np
 from scipy.linalg import expm
 
-from imekf.estimators.filter_model import filter_constants, zoh_in_series_range, zoh_predict
+from imekf.estimators.filter_model import (
+    _in_short_series_range,
+    _q2,
+    filter_constants,
+    zoh_in_series_range,
+    zoh_predict,
+)
 from imekf.motor.model import electrical_derivatives
 from imekf.motor.motor_file import load_motor
 
@@ -197,9 +204,12 @@ def main() -> None:
         for x, u, T in cases:
             x_pred, A = np.zeros(5), np.zeros((5, 5))
             zoh_predict(x, u[0], u[1], params, T, x_pred, A)
-            series = zoh_in_series_range(x[4], filter_constants(params, T), T)
+            constants = filter_constants(params, T)
+            series = zoh_in_series_range(x[4], constants, T)
+            short = _in_short_series_range(_q2(x[4], constants)[1], 0.5 * x[4] * T, T)
             branch = ("closed form" if not series
-                      else "standstill" if abs(x[4]) <= 1.0 else "series")
+                      else "standstill" if abs(x[4]) <= 1.0
+                      else "short series" if short else "series")
             key = (branch, name, T)
             lists = sets.setdefault(key, {s: ([], []) for s in ("imekf", "scipy", "mpmath")})
             for source, (px, pa) in (("imekf", (x_pred[:4], A[:4, :].ravel())),
@@ -212,7 +222,7 @@ def main() -> None:
     print(f"{'branch':12} {'model':14} {'samples':>7}  " + "  ".join(f"{g:>11}" for g in GROUPS)
           + f"  {'all':>8}  (worst: motor, period)")
     results = {}
-    for branch in ("series", "standstill", "closed form"):
+    for branch in ("short series", "series", "standstill", "closed form"):
         keys = [k for k in sets if k[0] == branch]
         if not keys:
             continue

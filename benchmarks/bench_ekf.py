@@ -286,8 +286,9 @@ def components(motor, voltage, current, result, repeats: int) -> dict:
     return {name: best_of(repeats, fn) / n * 1e9 for name, fn in runs.items()}
 
 
-def reuse_experiment(motor, voltage, current, tolerance: float, repeats: int) -> dict:
-    """(f): time, recomputations and the estimates' distance from the exact ZOH filter."""
+def reuse_experiment(motor, voltage, current, truth, tolerance: float, repeats: int) -> dict:
+    """(f): time, recomputations, the estimates' distance from the exact ZOH filter's
+    and the errors of both against the plant's true states (second half of the record)."""
     config = EkfConfig(discretization="zoh")
     T = config.resolved_sample_period
     n = len(current)
@@ -305,7 +306,16 @@ def reuse_experiment(motor, voltage, current, tolerance: float, repeats: int) ->
     run()
     seconds = best_of(repeats, run)
     states = outputs[0]
+    half = n // 2
+
+    def rms(estimate_speed, estimate_flux):
+        return (float(np.sqrt(np.mean((estimate_speed[half:] - truth[half:, 4]) ** 2))),
+                float(np.sqrt(np.mean(np.sum((estimate_flux[half:] - truth[half:, 2:4]) ** 2,
+                                             axis=1)))))
+
     return {"tolerance_rad_s": tolerance, "ns_per_step": seconds / n * 1e9,
+            "rms_error_exact_speed_rad_s_flux_wb": rms(exact.electrical_speed, exact.rotor_flux),
+            "rms_error_reuse_speed_rad_s_flux_wb": rms(states[:, 4], states[:, 2:4]),
             "computed_fraction": calls[-1][2] / n,
             "max_speed_difference_rad_s": float(np.abs(states[:, 4]
                                                        - exact.electrical_speed).max()),
@@ -349,8 +359,8 @@ def main() -> None:
     start = time.perf_counter()
     motor = load_motor("motulator-2.2kw")
     T = EkfConfig().resolved_sample_period
-    voltage, current, _ = loaded_steady_state_log(motor, motor.rated_torque,
-                                                  duration=args.samples * T, settle=0.5)
+    voltage, current, truth = loaded_steady_state_log(motor, motor.rated_torque,
+                                                      duration=args.samples * T, settle=0.5)
     params = motor.pack()
     report = {"machine": machine(), "clock": args.clock, "samples": len(current), "kernel": {},
               "filterpy": {}, "numpy": {}, "components": {}, "batch": []}
@@ -394,7 +404,7 @@ def main() -> None:
         }
         report["components"][name] = components(motor, voltage, current, result, args.repeats)
         if name == "zoh":
-            reuse = reuse_experiment(motor, voltage, current, args.reuse_tolerance,
+            reuse = reuse_experiment(motor, voltage, current, truth, args.reuse_tolerance,
                                      args.repeats)
             reuse["ratio_filterpy_to_it"] = report["filterpy"]["zoh"]["ns_per_step"] / reuse[
                 "ns_per_step"]
@@ -461,6 +471,10 @@ def main() -> None:
           f"computed at {100 * z['computed_fraction']:.1f} % of the steps; estimates moved by "
           f"up to {z['max_speed_difference_rad_s']:.1e} rad/s, "
           f"{z['max_flux_difference_wb']:.1e} Wb, {z['max_current_difference_a']:.1e} A")
+    (es, ef), (rs, rf) = (z["rms_error_exact_speed_rad_s_flux_wb"],
+                          z["rms_error_reuse_speed_rad_s_flux_wb"])
+    print(f"  rms error against the true states (second half): speed {es:.5f} rad/s exact, "
+          f"{rs:.5f} reused; flux {ef:.4e} Wb exact, {rf:.4e} reused")
     print(f"batch, one shared record of {len(record_i)} samples (ns per filter-step):")
     for path, label in (("filters", "per filter"), ("lanes", f"lanes of {LANES}")):
         for n_filters in args.batch_sizes:
