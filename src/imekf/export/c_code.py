@@ -12,7 +12,11 @@
   for expression transcription of :mod:`imekf.estimators.filter_model` and
   :mod:`imekf.estimators.ekf_kernel` (the same operations in the same order),
   except that the zero off-diagonal entries of Q and R of an
-  :class:`EkfConfig` (both diagonal, R = r I) are folded away;
+  :class:`EkfConfig` (both diagonal, R = r I) are folded away; of the kernel's
+  general path: the C has the 6-term series and the 2 x 2 update of
+  :func:`~imekf.estimators.ekf_kernel.correction`, not the record loop's
+  shortcuts (the 4-term series at low |qT|, the two scalar updates for a
+  diagonal R), which give the same numbers to rounding;
 - the tests run it against :func:`imekf.estimators.ekf.run_ekf`.
 
 The output depends only on its inputs (no dates, no paths): the same motor,
