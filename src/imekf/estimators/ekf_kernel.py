@@ -325,16 +325,22 @@ def update(x, p, y_a, y_b, r):
 
 
 @njit(cache=True, inline="always")
-def _sum_is_finite(values):
-    """Are all entries of a tuple finite, from their sum? (A sum with an infinity
-    or a NaN in it is not finite; finite entries give a finite sum unless it
-    overflows, beyond 1.7e308: far beyond any state or covariance in SI units,
-    and then reported as not finite.) n additions, one product, one comparison:
-    half the work of testing each entry (the sum of v * 0 over the entries)."""
+def _sum(values):
+    """The sum of the entries of a tuple, first to last."""
     total = 0.0
     for v in values:
         total += v
-    return total * 0.0 == 0.0
+    return total
+
+
+@njit(cache=True, inline="always")
+def _sum_is_finite(values, start=0.0):
+    """Are all entries of a tuple (and ``start``) finite, from their sum? (A sum with
+    an infinity or a NaN in it is not finite; finite entries give a finite sum unless
+    it overflows, beyond 1.7e308: far beyond any state or covariance in SI units, and
+    then reported as not finite.) n additions, one product, one comparison: about a
+    third of the work of testing each entry (the sum of v * 0 over the entries)."""
+    return (start + _sum(values)) * 0.0 == 0.0
 
 
 @njit(cache=True, inline="always")
@@ -400,7 +406,7 @@ def step_status(x, p, ok):
         :data:`OK`.
     """
     code = OK if _positive_definite_if_finite(p) else NOT_POSITIVE_DEFINITE
-    code = code if _sum_is_finite(x + p) else NOT_FINITE
+    code = code if _sum_is_finite(p, _sum(x)) else NOT_FINITE
     return code if ok else INNOVATION_SINGULAR
 
 
