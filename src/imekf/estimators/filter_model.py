@@ -39,10 +39,12 @@ and :func:`predict` take the packed parameters and write caller arrays.
 
 The ZOH model needs e^{sT}, cosh(qT) and sinh(qT)/q. At the usual sample
 rates |qT| and |omega_r T| are small (|qT|^2 is about 0.02 at 3000 rad/s and
-100 us for the shipped motors), and there they come from power series in
-(qT)^2 and (omega_r T / 2)^2, truncated where the next term is below 1e-17 of
-the sum: no square root (cosh(qT) and sinh(qT)/q are functions of q^2), no
-sin, cos or expm1. Beyond the series' range the closed forms are used.
+100 us for the shipped motors, 1e-4 at their rated speed), and there they come
+from power series in (qT)^2 and (omega_r T / 2)^2, truncated where the next term
+is below 1e-17 of the sum: 4 terms up to 1e-3, 6 up to 1/16
+(:data:`ZOH_SHORT_SERIES_BOUND`, :data:`ZOH_SERIES_BOUND`); no square root
+(cosh(qT) and sinh(qT)/q are functions of q^2), no sin, cos or expm1. Beyond the
+series' range the closed forms are used.
 """
 
 from __future__ import annotations
@@ -97,6 +99,13 @@ N_CONSTANTS = 8
 # the first omitted term is below 1e-17 of the sum.
 ZOH_SERIES_BOUND = 1.0 / 16.0
 """|qT|^2 and (omega_r T / 2)^2 up to which the ZOH model uses its power series."""
+ZOH_SHORT_SERIES_BOUND = 1.0e-3
+"""|qT|^2 and (omega_r T / 2)^2 up to which the first 4 terms of each series are
+enough: there too the first omitted term is below 1e-17 of the sum (at most 2.8e-18,
+the sine's). At T = 100 us that is the speeds below about 600 electrical rad/s for
+the shipped motors (twice their rated speed), where a drive spends most of its time;
+the 2 terms fewer save about 4 ns of a ZOH step of about 100 (docs/performance.md)."""
+SHORT_TERMS = 4
 _COSH_M1 = tuple(1.0 / math.factorial(2 * n) for n in range(1, 7))  # (cosh(qT) - 1) / z
 _SINH_M1 = tuple(1.0 / math.factorial(2 * n + 1) for n in range(1, 7))  # (sinh(qT)/(qT) - 1) / z
 _COS_M1 = tuple((-1.0) ** n / math.factorial(2 * n) for n in range(1, 7))  # (cos t - 1) / t^2
@@ -128,6 +137,18 @@ def _series(z, z2, z4, c):
 def _series_real(t, t2, t4, c):
     """:func:`_series` for real t."""
     return (c[0] + c[1] * t) + t2 * (c[2] + c[3] * t) + t4 * (c[4] + c[5] * t)
+
+
+@njit(cache=True, inline="always")
+def _short_series(z, z2, c):
+    """The first :data:`SHORT_TERMS` terms of :func:`_series`, given z^2."""
+    return (c[0] + _scale(z, c[1])) + z2 * (c[2] + _scale(z, c[3]))
+
+
+@njit(cache=True, inline="always")
+def _short_series_real(t, t2, c):
+    """:func:`_short_series` for real t."""
+    return (c[0] + c[1] * t) + t2 * (c[2] + c[3] * t)
 
 
 @njit(cache=True, inline="always")
@@ -185,6 +206,15 @@ def _in_series_range(q2, theta, sample_period):
 
 
 @njit(cache=True, inline="always")
+def _in_short_series_range(q2, theta, sample_period):
+    """|q2 T^2| and theta^2 within :data:`ZOH_SHORT_SERIES_BOUND`?"""
+    z = _scale(q2, sample_period * sample_period)
+    return ((z.real * z.real + z.imag * z.imag
+             <= ZOH_SHORT_SERIES_BOUND * ZOH_SHORT_SERIES_BOUND)
+            & (theta * theta <= ZOH_SHORT_SERIES_BOUND))
+
+
+@njit(cache=True, inline="always")
 def zoh_in_series_range(w, constants, sample_period):
     """Does :func:`zoh_model_series` hold at speed w (electrical rad/s)?"""
     _, q2 = _q2(w, constants)
@@ -210,6 +240,22 @@ def _series_functions(q2, theta, sample_period):
     t8 = t4 * t4
     return ((z * c1, _scale(1.0 + z * s1, T), _scale(c1 - s1, 0.5 * T * T * T)),
             (t2 * _series_real(t2, t4, t8, _COS_M1), theta * _series_real(t2, t4, t8, _SIN)))
+
+
+@njit(cache=True, inline="always")
+def _short_series_functions(q2, theta, sample_period):
+    """:func:`_series_functions` from the first :data:`SHORT_TERMS` terms of each
+    series (within :data:`ZOH_SHORT_SERIES_BOUND`)."""
+    T = sample_period
+    z = _scale(q2, T * T)
+    z2 = z * z
+    c1 = _short_series(z, z2, _COSH_M1)
+    s1 = _short_series(z, z2, _SINH_M1)
+    t2 = theta * theta
+    t4 = t2 * t2
+    return ((z * c1, _scale(1.0 + z * s1, T), _scale(c1 - s1, 0.5 * T * T * T)),
+            (t2 * _short_series_real(t2, t4, _COS_M1),
+             theta * _short_series_real(t2, t4, _SIN)))
 
 
 @njit(cache=True)
@@ -347,7 +393,9 @@ def zoh_model(x, u_sa, u_sb, constants, sample_period):
     """
     theta = 0.5 * x[4] * sample_period
     h, q2 = _q2(x[4], constants)
-    if _in_series_range(q2, theta, sample_period):
+    if _in_short_series_range(q2, theta, sample_period):
+        functions = _short_series_functions(q2, theta, sample_period)
+    elif _in_series_range(q2, theta, sample_period):
         functions = _series_functions(q2, theta, sample_period)
     else:
         functions = _closed_form_functions(q2, theta, sample_period)
@@ -362,6 +410,133 @@ def zoh_model_series(x, u_sa, u_sb, constants, sample_period):
     h, q2 = _q2(x[4], constants)
     return _zoh_with(x, u_sa, u_sb, constants, sample_period, h,
                      _series_functions(q2, theta, sample_period))
+
+
+@njit(cache=True, inline="always")
+def zoh_coefficients(w, constants, sample_period):
+    """The ZOH model at speed w as 12 complex coefficients, and their speed derivatives.
+
+    With the speed frozen the model is linear in i, psi and b u (complex notation of
+    the module docstring): x~ = Phi [i, psi] + Gamma u with
+
+        i~ = p11 i + p12 psi + G1 b u,   psi~ = p21 i + p22 psi + G2 b u,
+
+    and its speed column is the same with the derivatives dp11 ... dG2. These are
+    the quantities of :func:`_zoh_with` (G1 b u and G2 b u its Gamma u), gathered so
+    that :func:`zoh_from_coefficients` can reuse them at a nearby speed
+    (:func:`imekf.estimators.ekf_kernel.run_rows_reusing_zoh`).
+
+    Parameters
+    ----------
+    w : float
+        Electrical rotor speed, rad/s.
+    constants : tuple of float
+        :func:`filter_constants` of the motor parameters and ``sample_period``.
+    sample_period : float
+        T, s.
+
+    Returns
+    -------
+    tuple of 12 complex
+        (p11, p12, p21, p22, G1, G2, dp11, dp12, dp21, dp22, dG1, dG2); p and dp
+        dimensionless and s (per rad/s), G and dG in s and s^2 (b u is in A/s).
+    """
+    T = sample_period
+    xi, eta, _, inv_tau_r, lm, exp_sigma, expm1_sigma, inv_rho = constants
+    theta = 0.5 * w * T
+    h, q2 = _q2(w, constants)
+    if _in_short_series_range(q2, theta, T):
+        functions = _short_series_functions(q2, theta, T)
+    elif _in_series_range(q2, theta, T):
+        functions = _series_functions(q2, theta, T)
+    else:
+        functions = _closed_form_functions(q2, theta, T)
+    (ch_minus_1, g, dg_dq2), (cos_m1, sin_half) = functions
+    # as in _zoh_with
+    m12 = complex(eta * inv_tau_r, -eta * w)
+    m21 = lm * inv_tau_r
+    m22 = complex(-inv_tau_r, w)
+    dq2 = complex(h.imag, -h.real - eta * m21)
+    e = complex(exp_sigma * (1.0 + cos_m1), exp_sigma * sin_half)
+    e_minus_1 = complex(expm1_sigma * (1.0 + cos_m1) + cos_m1, exp_sigma * sin_half)
+    ch = 1.0 + ch_minus_1
+    dch_dq2 = _scale(g, 0.5 * T)
+    eg = e * g
+    gh = g * h
+    p11 = e * (ch + gh)
+    p12 = eg * m12
+    p21 = _scale(eg, m21)
+    p22 = e * (ch - gh)
+    inv_m22 = _scale(m22.conjugate(), 1.0 / (m22.real * m22.real + m22.imag * m22.imag))
+    p11_minus_1 = e_minus_1 + e * ch_minus_1 + eg * h
+    g1 = _scale(p11_minus_1 + _scale(p21, eta), -inv_rho)
+    g2 = (_scale(p11_minus_1, m21 * inv_rho) + _scale(p21, xi * inv_rho)) * inv_m22
+    dch = dch_dq2 * dq2
+    dg = dg_dq2 * dq2
+    half_T = T * 0.5
+    g_dh = _times_j(g, -0.5)
+    dgh = dg * h
+    dp11 = _times_j(p11, half_T) + e * (dch + dgh + g_dh)
+    dp12 = _times_j(p12, half_T) + e * (dg * m12 + _times_j(g, -eta))
+    dp21 = _times_j(p21, half_T) + e * _scale(dg, m21)
+    dp22 = _times_j(p22, half_T) + e * (dch - dgh - g_dh)
+    dg1 = _scale(dp11 + _scale(dp21, eta), -inv_rho)
+    j_g2 = _times_j(g2, 1.0)
+    dg2 = (_scale(dp11 + _scale(j_g2, eta), m21 * inv_rho)
+           + _scale(dp21 - j_g2, xi * inv_rho)) * inv_m22
+    return (p11, p12, p21, p22, g1, g2, dp11, dp12, dp21, dp22, dg1, dg2)
+
+
+@njit(cache=True, inline="always")
+def zoh_from_coefficients(x, u_sa, u_sb, b, coefficients, delta):
+    """The ZOH model from :func:`zoh_coefficients` taken at the speed x[4] - delta.
+
+    Phi and Gamma are moved to x[4] to first order (p + dp delta, G + dG delta: an
+    error that grows as delta^2, 2.3e-7 in the largest entry of Phi, d i / d psi of
+    size 1.4, at delta = 1 rad/s for the 2.2 kW motor at T = 100 us), the speed
+    column is used as it is (an error of about T |delta| of its size). With
+    delta = 0 this is the model itself (:func:`zoh_model`, to rounding; tested).
+
+    Parameters
+    ----------
+    x : tuple of 5 float
+        Estimate at t_k (A, Wb, electrical rad/s).
+    u_sa, u_sb : float
+        Stator voltage over [t_k, t_k+1), V.
+    b : float
+        1 / (sigma L_s), 1/H (``filter_constants(...)[2]``).
+    coefficients : tuple of 12 complex
+        :func:`zoh_coefficients` at speed x[4] - delta.
+    delta : float
+        Speed change since the coefficients were computed, electrical rad/s.
+
+    Returns
+    -------
+    prediction, jacobian
+        As :func:`zoh_model`.
+    """
+    p11, p12, p21, p22, g1, g2, dp11, dp12, dp21, dp22, dg1, dg2 = coefficients
+    p11 = p11 + _scale(dp11, delta)
+    p12 = p12 + _scale(dp12, delta)
+    p21 = p21 + _scale(dp21, delta)
+    p22 = p22 + _scale(dp22, delta)
+    g1 = g1 + _scale(dg1, delta)
+    g2 = g2 + _scale(dg2, delta)
+    i0 = complex(x[0], x[1])
+    psi0 = complex(x[2], x[3])
+    bu = complex(b * u_sa, b * u_sb)
+    i1 = p11 * i0 + p12 * psi0 + g1 * bu
+    psi1 = p21 * i0 + p22 * psi0 + g2 * bu
+    di = dp11 * i0 + dp12 * psi0 + dg1 * bu
+    dpsi = dp21 * i0 + dp22 * psi0 + dg2 * bu
+    prediction = (i1.real, i1.imag, psi1.real, psi1.imag, x[4])
+    jacobian = (
+        p11.real, -p11.imag, p12.real, -p12.imag, di.real,
+        p11.imag, p11.real, p12.imag, p12.real, di.imag,
+        p21.real, -p21.imag, p22.real, -p22.imag, dpsi.real,
+        p21.imag, p21.real, p22.imag, p22.real, dpsi.imag,
+    )
+    return prediction, jacobian
 
 
 @njit(cache=True, inline="always")
