@@ -186,3 +186,8 @@ def polar(vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     return (np.hypot(vectors[:, 0], vectors[:, 1]),
             np.arctan2(vectors[:, 1], vectors[:, 0]))
+
+
+def angle_difference(angle: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``angle - reference`` wrapped to (-pi, pi], rad (element by element)."""
+    return np.angle(np.exp(1j * (angle - reference)))

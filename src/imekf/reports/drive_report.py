@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from imekf.frames import angle_difference, polar
 from imekf.simulation.drive import DriveResult
 
 
@@ -66,9 +67,11 @@ def drive_metrics(result: DriveResult, steady_window: float = 0.5) -> dict[str, 
     t = result.time
     est = result.estimated_flux[steady]
     true = result.rotor_flux[steady]
-    est_mag = result.estimated_flux_magnitude[steady]
-    true_mag = result.flux_magnitude[steady]
-    angle = np.unwrap(result.flux_angle[steady])
+    # magnitudes and angles of the steady window only (element by element the same
+    # values as the DriveResult properties over the whole run, at a sixth of the work)
+    est_mag, est_angle = polar(est)
+    true_mag, true_angle = polar(true)
+    angle = np.unwrap(true_angle)
     frequency = (angle[-1] - angle[0]) / (t[steady][-1] - t[steady][0]) / (2 * math.pi)
     if abs(frequency) > 0.5:
         a = _fundamental(est[:, 0], t[steady], frequency)
@@ -78,7 +81,7 @@ def drive_metrics(result: DriveResult, steady_window: float = 0.5) -> dict[str, 
         shift = -math.degrees(np.angle(b / a))
     else:
         shift = float("nan")
-    angle_error = np.degrees(result.flux_angle_error[steady])
+    angle_error = np.degrees(angle_difference(est_angle, true_angle))
     speed_error = result.speed_error_rpm
     ss = speed_error[steady]
     su = speed_error[startup] if startup.stop > startup.start else speed_error[steady]

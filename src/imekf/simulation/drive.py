@@ -24,7 +24,7 @@ from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD, EkfConfig
 from imekf.estimators.registry import EstimatorSettings, estimator_spec, make_workspace
 from imekf.estimators.status import OK, status_message
-from imekf.frames import polar
+from imekf.frames import angle_difference, polar
 from imekf.inverter.svm import limit_voltage
 from imekf.motor.parameters import MotorParameters
 from imekf.motor.plant import substeps_for
@@ -690,7 +690,7 @@ class DriveResult:
     @property
     def flux_angle_error(self) -> np.ndarray:
         """Estimated minus true flux angle, wrapped to (-pi, pi], rad."""
-        return np.angle(np.exp(1j * (self.estimated_flux_angle - self.flux_angle)))
+        return angle_difference(self.estimated_flux_angle, self.flux_angle)
 
     @property
     def speed_error_rpm(self) -> np.ndarray:
@@ -860,10 +860,13 @@ def simulate_drive(
     feedback_speed = x_hat[4] if config.sensorless else x[4]
     control_state = make_controller_state(controller, feedback_speed / model_motor.pole_pairs)
     memory = np.zeros(loop.N_MEMORY)
-    log = np.zeros((n, loop.N_LOG))
+    block = np.zeros((min(n, loop.LOG_BLOCK_ROWS), loop.N_LOG))
+    record = np.empty(n * loop.N_LOG)
     rng = np.random.default_rng(config.seed)
 
-    chunk = max(1, int(round(CHUNK_TIME / T)))
+    # without a progress callback the whole run is one compiled call (one draw of the
+    # noise: the same stream as the chunks' draws, tests/simulation/test_drive.py)
+    chunk = n if progress is None else max(1, int(round(CHUNK_TIME / T)))
     status, index = OK, -1
     for start in range(0, n, chunk):
         stop = min(start + chunk, n)
@@ -871,9 +874,9 @@ def simulate_drive(
             noise = config.current_noise * rng.standard_normal((stop - start, 2))
         else:
             noise = np.zeros((stop - start, 2))
-        status, index = loop.run_drive(
+        status, index = loop.run_drive_logged(
             start, stop, plant_params, model_params, drive, controller, references, noise, x,
-            workspace, control_state, memory, log,
+            workspace, control_state, memory, block, record,
         )
         if status != OK:
             break
@@ -901,7 +904,7 @@ def simulate_drive(
                    f"t = {index * T:.6g} s): {what}")
         if raise_on_divergence:
             raise DivergenceError(message, sample_index=diverged_at, time=index * T)
-    return _result(log[:rows], T, plant_motor, config, diverged_at, message, fault)
+    return _result(record, rows, T, plant_motor, config, diverged_at, message, fault)
 
 
 def _overspeed_trip(config: DriveConfig, motor: MotorParameters, speed: Profile) -> float:
@@ -914,39 +917,34 @@ def _overspeed_trip(config: DriveConfig, motor: MotorParameters, speed: Profile)
     return float(motor.electrical_from_rpm(OVERSPEED_TRIP_FACTOR * top)) if top > 0 else 0.0
 
 
-def _result(log: np.ndarray, T: float, motor: MotorParameters, config: DriveConfig,
-            diverged_at: int | None, message: str | None,
+def _result(record: np.ndarray, rows: int, T: float, motor: MotorParameters,
+            config: DriveConfig, diverged_at: int | None, message: str | None,
             fault: str | None = None) -> DriveResult:
-    def pair(col: int) -> np.ndarray:
-        return log[:, col:col + 2].copy()
-
-    def one(col: int) -> np.ndarray:
-        return log[:, col].copy()
-
-    speed = one(loop.L_SPEED)
-    est_speed = one(loop.L_ESTIMATE + 4)
+    (current, flux, speed, torque, est_current, est_flux, est_speed, covariance, speed_ref,
+     flux_ref, torque_ref, current_ref, current_dq, voltage_ref, applied, load, sampled,
+     extra) = loop.record_quantities(record, rows)
     return DriveResult(
-        time=np.arange(log.shape[0]) * T,
-        stator_current=pair(loop.L_CURRENT),
-        rotor_flux=pair(loop.L_FLUX),
+        time=np.arange(rows) * T,
+        stator_current=current,
+        rotor_flux=flux,
         electrical_speed=speed,
         speed_rpm=motor.rpm_from_electrical(speed),
-        torque=one(loop.L_TORQUE),
-        estimated_current=pair(loop.L_ESTIMATE),
-        estimated_flux=pair(loop.L_ESTIMATE + 2),
+        torque=torque,
+        estimated_current=est_current,
+        estimated_flux=est_flux,
         estimated_electrical_speed=est_speed,
         estimated_speed_rpm=motor.rpm_from_electrical(est_speed),
-        covariance_diagonal=log[:, loop.L_COVARIANCE:loop.L_COVARIANCE + 5].copy(),
-        speed_reference_rpm=motor.rpm_from_electrical(one(loop.L_SPEED_REF)),
-        flux_reference=one(loop.L_FLUX_REF),
-        torque_reference=one(loop.L_TORQUE_REF),
-        current_reference_dq=pair(loop.L_CURRENT_REF),
-        current_dq=pair(loop.L_CURRENT_DQ),
-        voltage_reference=pair(loop.L_VOLTAGE_REF),
-        applied_voltage=pair(loop.L_VOLTAGE_APPLIED),
-        load_torque=one(loop.L_LOAD),
-        sampled_current=pair(loop.L_SAMPLED_CURRENT),
-        estimated_extra=one(loop.L_EXTRA),
+        covariance_diagonal=covariance,
+        speed_reference_rpm=motor.rpm_from_electrical(speed_ref),
+        flux_reference=flux_ref,
+        torque_reference=torque_ref,
+        current_reference_dq=current_ref,
+        current_dq=current_dq,
+        voltage_reference=voltage_ref,
+        applied_voltage=applied,
+        load_torque=load,
+        sampled_current=sampled,
+        estimated_extra=extra,
         config=config,
         pole_pairs=motor.pole_pairs,
         diverged_at=diverged_at,

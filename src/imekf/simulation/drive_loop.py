@@ -23,9 +23,11 @@ Constants come in NamedTuples (:class:`DriveSettings`, :class:`References`,
 :class:`~imekf.control.foc.ControllerSettings`); everything the loop remembers lives
 in arrays passed in (the plant state, the estimator's
 :class:`~imekf.estimators.registry.Workspace`, the controller state, the loop memory),
-so consecutive calls over [k_start, k_stop) continue exactly. Row k of the log holds the values
-at t_k (plant state before step 4, posterior estimate, references) and the
-voltages of period k (slots ``L_*``).
+so consecutive calls over [k_start, k_stop) continue exactly. Row k of the log (row
+k - k_start of a call's log) holds the values at t_k (plant state before step 4,
+posterior estimate, references) and the voltages of period k (slots ``L_*``).
+:func:`run_drive_logged` runs a long range in blocks of :data:`LOG_BLOCK_ROWS` rows and
+keeps the log as one record of separate quantities (the arrays of the result).
 """
 
 from __future__ import annotations
@@ -256,8 +258,9 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         Controller memory; updated.
     memory : ndarray, shape (N_MEMORY,)
         Loop memory (slots ``M_*``); updated.
-    log : ndarray, shape (N, N_LOG)
-        Rows k_start .. k_stop - 1 are written.
+    log : ndarray, shape (k_stop - k_start, N_LOG)
+        Row k - k_start is written for period k (slots ``L_*``; :func:`run_drive_logged`
+        keeps these rows of a long run).
 
     Returns
     -------
@@ -316,7 +319,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         if drive.overspeed_trip > 0.0 and abs(out[O_SYNCHRONOUS_SPEED]) > drive.overspeed_trip:
             return TRIP_OVERSPEED, k
 
-        row = log[k]
+        row = log[j]
         for m in range(2):
             row[L_CURRENT + m] = x[m]
             row[L_FLUX + m] = x[2 + m]
@@ -395,3 +398,88 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
             if not math.isfinite(x[m]):
                 return PLANT_NOT_FINITE, k
     return OK, -1
+
+
+
+
+LOG_COLUMNS = (
+    (L_CURRENT, 2), (L_FLUX, 2), (L_SPEED, 1), (L_TORQUE, 1), (L_ESTIMATE, 2),
+    (L_ESTIMATE + 2, 2), (L_ESTIMATE + 4, 1), (L_COVARIANCE, 5), (L_SPEED_REF, 1),
+    (L_FLUX_REF, 1), (L_TORQUE_REF, 1), (L_CURRENT_REF, 2), (L_CURRENT_DQ, 2),
+    (L_VOLTAGE_REF, 2), (L_VOLTAGE_APPLIED, 2), (L_LOAD, 1), (L_SAMPLED_CURRENT, 2),
+    (L_EXTRA, 1),
+)
+"""(first slot, width) of each quantity of the log, in the order of the record of
+:func:`run_drive_logged` (every slot once)."""
+LOG_BLOCK_ROWS = 512
+"""Rows of the log block :func:`run_drive_logged` fills and copies in turn: 127 kB,
+which stays in a core's cache (a whole 3-s run's log is 7.4 MB)."""
+
+
+@njit(cache=True, nogil=True)  # releases the GIL: drives can run in parallel threads
+def run_drive_logged(k_start, k_stop, plant_params, model_params, drive, controller,
+                     references, noise, x, workspace, control_state, memory, block, record):
+    """:func:`run_drive` over periods k_start .. k_stop - 1, logged into ``record``.
+
+    The loop writes its log rows into ``block`` (shape (B, N_LOG), zeros at the start of
+    the run), B rows at a time; after each B periods the rows are copied into
+    ``record`` by quantity (:func:`copy_rows`), so that the log of a long run is written
+    once, in the layout of the result, and read back from the cache instead of memory.
+    Arguments as :func:`run_drive`; ``record`` has shape (N * N_LOG,) for a run of N
+    periods (:func:`record_quantities`). Returns (status, index) as :func:`run_drive`;
+    the record holds the periods before ``index``.
+    """
+    n = record.shape[0] // N_LOG
+    rows = block.shape[0]
+    for first in range(k_start, k_stop, rows):
+        stop = min(first + rows, k_stop)
+        status, index = run_drive(first, stop, plant_params, model_params, drive, controller,
+                                  references, noise[first - k_start:stop - k_start], x,
+                                  workspace, control_state, memory, block)
+        copy_rows(block, first, stop if status == OK else index, record, n)
+        if status != OK:
+            return status, index
+    return OK, -1
+
+
+@njit(cache=True)
+def copy_rows(block, first, stop, record, n):
+    """Copy log rows of periods first .. stop - 1 (rows 0 .. of ``block``) into ``record``.
+
+    ``record`` (shape (n * N_LOG,)) holds the quantities of :data:`LOG_COLUMNS` one after
+    the other, each as an (n, width) array in C order.
+    """
+    for k in range(first, stop):
+        row = block[k - first]
+        offset = 0
+        for j in range(len(LOG_COLUMNS)):
+            slot, width = LOG_COLUMNS[j]
+            base = offset + k * width
+            for m in range(width):
+                record[base + m] = row[slot + m]
+            offset += n * width
+
+
+def record_quantities(record: np.ndarray, rows: int) -> list[np.ndarray]:
+    """The quantities of a record (:func:`run_drive_logged`) as C-contiguous views.
+
+    Parameters
+    ----------
+    record : ndarray, shape (N * N_LOG,)
+        Filled for periods 0 .. ``rows`` - 1.
+    rows : int
+        Valid periods (N, or fewer when the run stopped early).
+
+    Returns
+    -------
+    list of ndarray
+        In the order of :data:`LOG_COLUMNS`: (rows, width) arrays, or (rows,) for width 1.
+    """
+    n = record.shape[0] // N_LOG
+    arrays = []
+    offset = 0
+    for _, width in LOG_COLUMNS:
+        segment = record[offset:offset + rows * width]
+        arrays.append(segment.reshape(rows, width) if width > 1 else segment)
+        offset += n * width
+    return arrays
