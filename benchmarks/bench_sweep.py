@@ -8,7 +8,10 @@ figures):
 
 1. runs per second on one core (one thread), on both cores with threads and with
    processes, and on a local Dask cluster of two one-thread worker processes
-   (``distributed.LocalCluster``, the same client path as ``--scheduler``);
+   (``distributed.LocalCluster``, the same client path as ``--scheduler``); with
+   ``--repeat R`` each mode's best of R sessions, the local modes taking turns in each
+   round (one core, threads, processes, then again) so that a load from other jobs that
+   comes and goes falls on all of them;
 2. the scheduling overhead share of each: 1 - (time inside the runs) / (wall
    time x workers);
 3. that every mode gives the one-core rows bit for bit;
@@ -49,16 +52,37 @@ def big_study():
 REPEAT = 1
 
 
+def _row(outcome, label) -> dict:
+    return {"mode": label, "runs": outcome.ran, "wall_s": round(outcome.wall_seconds, 3),
+            "runs_per_s": round(outcome.runs_per_second, 3),
+            "overhead_share": round(outcome.overhead_share, 4),
+            "workers": outcome.workers, "chunk_runs": outcome.chunk_runs}
+
+
 def measure(study, label, limit, **options) -> tuple[dict, object]:
     """The best (shortest wall time) of REPEAT sessions: the machine may be shared."""
     outcome = min((run_study(study, limit=limit, **options) for _ in range(REPEAT)),
                   key=lambda o: o.wall_seconds)
-    row = {"mode": label, "runs": outcome.ran, "wall_s": round(outcome.wall_seconds, 3),
-           "runs_per_s": round(outcome.runs_per_second, 3),
-           "overhead_share": round(outcome.overhead_share, 4),
-           "workers": outcome.workers, "chunk_runs": outcome.chunk_runs}
+    row = _row(outcome, label)
     print(json.dumps(row), flush=True)
     return row, outcome.table
+
+
+def measure_rounds(study, modes, limit) -> list[tuple[dict, object]]:
+    """The best of REPEAT sessions of each mode, the modes taking turns in each round (on
+    a shared machine a load that comes and goes then falls on every mode alike)."""
+    best: dict[str, object] = {}
+    for _ in range(REPEAT):
+        for label, options in modes:
+            outcome = run_study(study, limit=limit, **options)
+            if label not in best or outcome.wall_seconds < best[label].wall_seconds:
+                best[label] = outcome
+    results = []
+    for label, _ in modes:
+        row = _row(best[label], label)
+        print(json.dumps(row), flush=True)
+        results.append((row, best[label].table))
+    return results
 
 
 def main() -> None:
@@ -67,7 +91,8 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=200)
     parser.add_argument("--growth", default="100,1000")
     parser.add_argument("--no-dask", action="store_true")
-    parser.add_argument("--repeat", type=int, default=1, help="best of this many sessions")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="best of this many sessions (the modes take turns)")
     parser.add_argument("--no-growth", action="store_true")
     args = parser.parse_args()
     global REPEAT
@@ -75,12 +100,12 @@ def main() -> None:
     result = {"load_before": os.getloadavg()}
     study = load_study("detuning-rr-lm")
     run_study(study, limit=2, workers=1)  # compile or load the loop once
-    rows = []
-    one, reference = measure(study, "one core (1 thread)", args.runs, workers=1)
-    rows.append(one)
-    for label, options in (("both cores, threads", {"workers": 2, "mode": "threads"}),
-                           ("both cores, processes", {"workers": 2, "mode": "processes"})):
-        row, table = measure(study, label, args.runs, **options)
+    modes = [("one core (1 thread)", {"workers": 1}),
+             ("both cores, threads", {"workers": 2, "mode": "threads"}),
+             ("both cores, processes", {"workers": 2, "mode": "processes"})]
+    measured = measure_rounds(study, modes, args.runs)
+    (one, reference), rows = measured[0], [measured[0][0]]
+    for row, table in measured[1:]:
         row["identical_to_one_core"] = table.equals(reference)
         row["speedup_vs_one_core"] = round(row["runs_per_s"] / one["runs_per_s"], 3)
         rows.append(row)
