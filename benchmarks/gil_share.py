@@ -1,7 +1,8 @@
 """How much of a sweep run holds the GIL: the Amdahl ceiling of threads, measured in ways
 that do not depend on what else the machine runs.
 
-    python benchmarks/gil_share.py [--runs 60] [--seconds 20] [--py-spy PATH] [--json out.json]
+    python benchmarks/gil_share.py [--runs 60] [--seconds 20] [--rounds 3] [--py-spy PATH]
+                                   [--no-py-spy] [--json out.json]
 
 Runs of the shipped ``detuning-rr-lm`` study (3-s closed-loop runs), as the sweep runs
 them (:func:`imekf.sweep.runs.run_chunk`):
@@ -18,6 +19,11 @@ them (:func:`imekf.sweep.runs.run_chunk`):
    samples where it holds the GIL: ``f`` = their ratio. Then two worker threads, and
    the share of each one's samples it spends waiting (idle: blocked on the GIL; a
    thread that waits for a CPU held by another process is not idle).
+
+3. **corrected speedup** (Linux scheduler statistics, :func:`corrected`): one thread
+   and two threads take turns on ``--runs`` / 2 runs per thread; each thread's wall
+   time less the time it waited for a CPU (runnable, not running) gives the speedup
+   two threads would have with two CPUs of their own.
 
 Amdahl's ceiling for two threads is 2 / (1 + f): a run is f serial, 1 - f parallel.
 """
@@ -69,7 +75,9 @@ def bound(count: int) -> dict:
         setattr(owner, name, wrapper)
         return owner, name, original
 
-    patches = [timed(drive_module.loop, "run_drive_logged", "compiled loop (GIL released)"),
+    compiled = ("run_drive_logged" if hasattr(drive_module.loop, "run_drive_logged")
+                else "run_drive")  # the code before the record (for a comparison)
+    patches = [timed(drive_module.loop, compiled, "compiled loop (GIL released)"),
                timed(sweep_runs, "drive_run", "run set-up (study values to inputs)"),
                timed(sweep_runs, "simulate_drive", "simulate_drive (incl. the loop)"),
                timed(sweep_runs, "drive_metrics", "metrics")]
@@ -85,6 +93,70 @@ def bound(count: int) -> dict:
     return {"runs": count, "cpu_ms_per_run": round(1e3 * total / count, 3),
             "phases_ms_per_run": {k: round(1e3 * v / count, 3) for k, v in spent.items()},
             "f_bound": round(f, 4), "ceiling_2_threads_bound": round(2.0 / (1.0 + f), 3)}
+
+
+def _schedstat() -> tuple[float, float]:
+    """(s on a CPU, s waiting for a CPU while runnable) of the calling thread so far."""
+    on_cpu, waiting, _ = open("/proc/thread-self/schedstat").read().split()
+    return int(on_cpu) * 1e-9, int(waiting) * 1e-9
+
+
+def corrected(count: int, rounds: int) -> dict:
+    """Two threads against one with the time spent waiting for a CPU taken out.
+
+    Each worker thread reads its scheduler statistics (``/proc/thread-self/schedstat``:
+    time on a CPU, time runnable but waiting for one) around its runs. Its wall time
+    minus the time it waited for a CPU is what its runs would have taken with a CPU of
+    its own: on a quiet machine that wait is zero. What is left of the two threads'
+    slowdown against one thread is their effect on each other: the GIL (a thread blocked
+    on it is not runnable, so that time stays in) and shared caches and memory. The
+    estimate errs low on a loaded machine: a thread that holds the GIL while it waits
+    for a CPU makes the other one wait for the GIL too. The one- and two-thread phases
+    take turns, ``rounds`` times, on ``count`` runs per thread.
+    """
+    from imekf.sweep import runs as sweep_runs
+
+    study, values = _runs(2 * count)
+
+    def worker(part, out, i):
+        cpu0, wait0 = _schedstat()
+        start = time.perf_counter()
+        for k in range(0, len(part), 10):
+            sweep_runs.run_chunk(sweep_runs.chunk_task(study, part[k:k + 10]))
+        wall = time.perf_counter() - start
+        cpu1, wait1 = _schedstat()
+        out[i] = {"wall": wall, "cpu": cpu1 - cpu0, "cpu_wait": wait1 - wait0}
+
+    def phase(threads):
+        out: dict[int, dict] = {}
+        pool = [threading.Thread(target=worker, args=(values[i * count:(i + 1) * count], out, i))
+                for i in range(threads)]
+        for t in pool:
+            t.start()
+        for t in pool:
+            t.join()
+        return [out[i] for i in range(threads)]
+
+    result = []
+    for _ in range(rounds):
+        one = phase(1)[0]
+        two = phase(2)
+        t1 = (one["wall"] - one["cpu_wait"]) / count
+        t2 = sum(w["wall"] - w["cpu_wait"] for w in two) / (2 * count)
+        result.append({
+            "one_thread_ms_per_run": {"wall": round(1e3 * one["wall"] / count, 2),
+                                      "without_cpu_wait": round(1e3 * t1, 2),
+                                      "on_cpu": round(1e3 * one["cpu"] / count, 2)},
+            "two_threads_ms_per_run_per_thread": {
+                "wall": round(1e3 * sum(w["wall"] for w in two) / (2 * count), 2),
+                "without_cpu_wait": round(1e3 * t2, 2),
+                "on_cpu": round(1e3 * sum(w["cpu"] for w in two) / (2 * count), 2)},
+            "raw_speedup": round(2.0 * one["wall"] / max(w["wall"] for w in two), 3),
+            "corrected_speedup": round(2.0 * t1 / t2, 3)})
+        print(json.dumps(result[-1]), flush=True)
+    speedups = sorted(r["corrected_speedup"] for r in result)
+    return {"runs_per_thread": count, "rounds": result,
+            "corrected_speedup_median": speedups[len(speedups) // 2]}
 
 
 def workload(threads: int, seconds: float, ready: Path) -> None:
@@ -166,6 +238,9 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=60)
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--py-spy", dest="py_spy", default=shutil.which("py-spy"))
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="rounds of the CPU-wait-corrected speedup (0: none)")
+    parser.add_argument("--no-py-spy", action="store_true")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--workload", type=int, help=argparse.SUPPRESS)
     parser.add_argument("--ready", type=Path, help=argparse.SUPPRESS)
@@ -175,7 +250,9 @@ def main() -> None:
         return
     result = {"load_before": os.getloadavg(), "bound": bound(args.runs)}
     print(json.dumps({"bound": result["bound"]}, indent=2), flush=True)
-    if args.py_spy:
+    if args.rounds:
+        result["corrected"] = corrected(args.runs // 2 or 1, args.rounds)
+    if args.py_spy and not args.no_py_spy:
         one = sampled(args.py_spy, 1, args.seconds)
         f = one["workers"][0]["holding_gil"]
         result["sampled_one_thread"] = one
