@@ -104,3 +104,30 @@ def test_result_arrays_are_the_record(loaded_motor):
     assert np.array_equal(r.speed_rpm, loaded_motor.rpm_from_electrical(log[:, loop.L_SPEED]))
     assert np.array_equal(r.sampled_current,
                           log[:, loop.L_SAMPLED_CURRENT:loop.L_SAMPLED_CURRENT + 2])
+
+
+def test_whole_run_noise_is_the_seeded_stream_and_kept_per_thread():
+    first = drive_module._sensor_noise(11, 300, 0.02)
+    assert np.array_equal(first, 0.02 * np.random.default_rng(11).standard_normal((300, 2)))
+    assert drive_module._sensor_noise(11, 300, 0.02) is first  # drawn once
+    assert not np.array_equal(drive_module._sensor_noise(12, 300, 0.02)[:5], first[:5])
+    again = drive_module._sensor_noise(11, 300, 0.02)
+    assert again is not first and np.array_equal(again, first)  # only the last is kept
+    assert np.array_equal(drive_module._sensor_noise(11, 300, 0.03),
+                          0.03 * np.random.default_rng(11).standard_normal((300, 2)))
+
+
+def test_runs_sharing_a_seed_give_what_each_gives_alone(loaded_motor):
+    """Run B after run A (same seed: B gets A's noise array) equals B in a fresh thread."""
+    import threading
+
+    config = DriveConfig(seed=9)
+    simulate_drive(loaded_motor, config, SPEED, 0.0, 0.15)
+    after = simulate_drive(loaded_motor, config, SPEED, LOAD, 0.15)
+    alone = {}
+    thread = threading.Thread(target=lambda: alone.setdefault(
+        "r", simulate_drive(loaded_motor, config, SPEED, LOAD, 0.15)))
+    thread.start()
+    thread.join()
+    assert np.array_equal(after.sampled_current, alone["r"].sampled_current)
+    assert np.array_equal(after.estimated_flux, alone["r"].estimated_flux)

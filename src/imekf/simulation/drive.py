@@ -14,6 +14,7 @@ drive is set up for (``model_motor``, by default the plant motor).
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields, replace
 
@@ -862,18 +863,19 @@ def simulate_drive(
     memory = np.zeros(loop.N_MEMORY)
     block = np.zeros((min(n, loop.LOG_BLOCK_ROWS), loop.N_LOG))
     record = np.empty(n * loop.N_LOG)
-    rng = np.random.default_rng(config.seed)
-
-    # without a progress callback the whole run is one compiled call (one draw of the
-    # noise: the same stream as the chunks' draws, tests/simulation/test_drive.py)
+    # without a progress callback the whole run is one compiled call with one draw of
+    # the noise (the same stream as the chunks' draws, tests/simulation/test_drive.py)
     chunk = n if progress is None else max(1, int(round(CHUNK_TIME / T)))
+    rng = None if chunk == n else np.random.default_rng(config.seed)
     status, index = OK, -1
     for start in range(0, n, chunk):
         stop = min(start + chunk, n)
-        if config.current_noise > 0:
-            noise = config.current_noise * rng.standard_normal((stop - start, 2))
-        else:
+        if config.current_noise <= 0:
             noise = np.zeros((stop - start, 2))
+        elif rng is None:
+            noise = _sensor_noise(config.seed, n, config.current_noise)
+        else:
+            noise = config.current_noise * rng.standard_normal((stop - start, 2))
         status, index = loop.run_drive_logged(
             start, stop, plant_params, model_params, drive, controller, references, noise, x,
             workspace, control_state, memory, block, record,
@@ -905,6 +907,28 @@ def simulate_drive(
         if raise_on_divergence:
             raise DivergenceError(message, sample_index=diverged_at, time=index * T)
     return _result(record, rows, T, plant_motor, config, diverged_at, message, fault)
+
+
+_LAST_NOISE = threading.local()
+"""Per thread: the last whole-run sensor noise drawn, with its (seed, periods, std)."""
+
+
+def _sensor_noise(seed: int, periods: int, std: float) -> np.ndarray:
+    """A whole run's current-sensor noise: ``std`` x the first ``periods`` x 2 standard
+    normals of ``numpy.random.default_rng(seed)``, A (phases a, b per period; read only by
+    the loop).
+
+    The last one drawn is kept per thread and handed out again for the same (seed,
+    periods, std): the runs of a study that share a seed (common random numbers, e.g.
+    every run of a detuning grid) then draw it once per thread instead of once per run.
+    """
+    key = (int(seed), int(periods), float(std))
+    last = getattr(_LAST_NOISE, "value", None)
+    if last is not None and last[0] == key:
+        return last[1]
+    noise = std * np.random.default_rng(seed).standard_normal((periods, 2))
+    _LAST_NOISE.value = (key, noise)
+    return noise
 
 
 def _overspeed_trip(config: DriveConfig, motor: MotorParameters, speed: Profile) -> float:
