@@ -437,6 +437,8 @@ class DriveConfig:
         The EKF's sample period is filled in too (the drive's), so that the resolved
         config (:attr:`DriveResult.config`) states every value the run used.
         """
+        if self._resolved(motor):
+            return self  # what the replace below would build, field for field
         ekf = self.ekf.at_sample_period(self.sample_period, "the drive")
         if not motor.has_nameplate:
             missing = [name for name in _NAMEPLATE_DEFAULTS if getattr(self, name) is None]
@@ -468,6 +470,14 @@ class DriveConfig:
             overcurrent_trip=(OVERCURRENT_TRIP_FACTOR * peak_current
                               if self.overcurrent_trip is None else self.overcurrent_trip),
         )
+
+    def _resolved(self, motor: MotorParameters) -> bool:
+        """True when :meth:`resolve` has nothing to fill in for ``motor`` (a resolved
+        config: the sweep resolves each run's settings once, when it checks them)."""
+        return (self.ekf.sample_period == float(self.sample_period)
+                and self.overcurrent_trip is not None
+                and all(getattr(self, name) is not None for name in _NAMEPLATE_DEFAULTS)
+                and (self.field_weakening_gain is not None or not motor.has_nameplate))
 
     @property
     def voltage_limit(self) -> float:

@@ -470,7 +470,7 @@ def drive_run(scenario: Scenario, values: dict) -> DriveRun:
     if drive.sample_period * 2 > scenario.duration:
         raise ParameterError(f"drive.sample_period {drive.sample_period!r} s is too long for "
                              f"{scenario.duration!r} s")
-    drive.resolve(model)  # raises for settings the motor cannot take
+    drive = drive.resolve(model)  # raises for settings the motor cannot take
     return DriveRun(plant, model, drive, speed, load, scenario.duration,
                     scenario.plant_initial_speed_rpm, scenario.steady_window)
 
