@@ -131,3 +131,11 @@ def test_runs_sharing_a_seed_give_what_each_gives_alone(loaded_motor):
     thread.join()
     assert np.array_equal(after.sampled_current, alone["r"].sampled_current)
     assert np.array_equal(after.estimated_flux, alone["r"].estimated_flux)
+
+
+def test_the_noise_of_a_long_run_is_not_kept(monkeypatch):
+    monkeypatch.setattr(drive_module, "NOISE_KEPT_PERIODS", 100)
+    long = drive_module._sensor_noise(13, 101, 0.02)
+    assert drive_module._sensor_noise(13, 101, 0.02) is not long
+    short = drive_module._sensor_noise(13, 100, 0.02)
+    assert drive_module._sensor_noise(13, 100, 0.02) is short

@@ -921,6 +921,9 @@ def simulate_drive(
 
 _LAST_NOISE = threading.local()
 """Per thread: the last whole-run sensor noise drawn, with its (seed, periods, std)."""
+NOISE_KEPT_PERIODS = 1_000_000
+"""Longest run whose noise :func:`_sensor_noise` keeps for the next run (16 MB, 100 s at
+10 kHz): a longer run's is not held after it."""
 
 
 def _sensor_noise(seed: int, periods: int, std: float) -> np.ndarray:
@@ -928,16 +931,17 @@ def _sensor_noise(seed: int, periods: int, std: float) -> np.ndarray:
     normals of ``numpy.random.default_rng(seed)``, A (phases a, b per period; read only by
     the loop).
 
-    The last one drawn is kept per thread and handed out again for the same (seed,
-    periods, std): the runs of a study that share a seed (common random numbers, e.g.
-    every run of a detuning grid) then draw it once per thread instead of once per run.
+    The last one drawn (for runs up to :data:`NOISE_KEPT_PERIODS`) is kept per thread
+    and handed out again for the same (seed, periods, std): the runs of a study that
+    share a seed (common random numbers, e.g. every run of a detuning grid) then draw it
+    once per thread instead of once per run.
     """
     key = (int(seed), int(periods), float(std))
     last = getattr(_LAST_NOISE, "value", None)
     if last is not None and last[0] == key:
         return last[1]
     noise = std * np.random.default_rng(seed).standard_normal((periods, 2))
-    _LAST_NOISE.value = (key, noise)
+    _LAST_NOISE.value = (key, noise) if periods <= NOISE_KEPT_PERIODS else None
     return noise
 
 

@@ -400,8 +400,6 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
     return OK, -1
 
 
-
-
 LOG_COLUMNS = (
     (L_CURRENT, 2), (L_FLUX, 2), (L_SPEED, 1), (L_TORQUE, 1), (L_ESTIMATE, 2),
     (L_ESTIMATE + 2, 2), (L_ESTIMATE + 4, 1), (L_COVARIANCE, 5), (L_SPEED_REF, 1),
