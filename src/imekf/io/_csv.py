@@ -25,6 +25,7 @@ _HEADER_LIMIT = 1 << 20  # bytes; a longer first line is not a header
 _READ_CHUNK = 1 << 20  # bytes per read when scanning a file for a line number
 _BLOCK = 1 << 16  # values per cast when searching for an unparsable value
 _SHOWN = 40  # characters of a bad value quoted in a message
+_TAIL = 1 << 16  # bytes kept of a file's end to find its last line
 
 
 def check_file(path: Path, label: str) -> None:
@@ -257,14 +258,16 @@ def _explain(
     if "CSV parse error" in message:
         row = re.search(r"Row #(\d+)", message)
         if row is None:  # pyarrow knows the row only when parsing single-threaded
-            try:
-                pacsv.read_csv(
+            try:  # streamed: the memory of a block, whatever the file's length
+                for _ in pacsv.open_csv(
                     str(path),
                     read_options=pacsv.ReadOptions(
-                        column_names=read.column_names, skip_rows=1, use_threads=False
+                        column_names=read.column_names, skip_rows=1, use_threads=False,
+                        block_size=read.block_size,
                     ),
                     convert_options=convert,
-                )
+                ):
+                    pass
             except pa.ArrowInvalid as again:
                 message = str(again)
                 row = re.search(r"Row #(\d+)", message)
@@ -272,6 +275,12 @@ def _explain(
         if row is not None:
             # pyarrow's "Row #n" counts the header as row 1.
             where = where_data_row(path, int(row.group(1)) - 1)
+            if _first_long_line(path, read.block_size) == f"{where} ":
+                # a row longer than a block, which the whole-file reader refused as such
+                return InputDataError(
+                    f"{label}: {where} is longer than {read.block_size} bytes; a log row is "
+                    "a few hundred bytes (a missing line break or a binary file?)"
+                )
             if counts is not None:
                 return InputDataError(
                     f"{label}: {where}: {counts.group(2)} fields, but the header has "
@@ -325,15 +334,20 @@ def _locate_bad_number(
         strings_can_be_null=False,
     )
     read = pacsv.ReadOptions(column_names=names, skip_rows=1, block_size=4 << 20)
-    try:
-        column = pacsv.read_csv(str(path), read_options=read, convert_options=convert).column(0)
+    offset = 0
+    try:  # streamed, block by block: the memory of a block, whatever the file's length
+        for batch in pacsv.open_csv(str(path), read_options=read, convert_options=convert):
+            column = batch.column(0)
+            index = first_unparsable(column)
+            if index is not None:
+                break
+            offset += len(column)
+        else:
+            return None
     except (OSError, pa.ArrowException):
         return None
-    index = first_unparsable(column)
-    if index is None:
-        return None
     reason = describe_bad_value(column[index].as_py())
-    where = where_data_row(path, index + 1)
+    where = where_data_row(path, offset + index + 1)
     return InputDataError(f"{label}: column {header[position]!r}, {where}: {reason}")
 
 
@@ -345,3 +359,104 @@ def duplicated(names: Sequence[str], wanted: Iterable[str]) -> str | None:
             listed = ", ".join(str(p) for p in positions)
             return f"column {name!r} appears {len(positions)} times (columns {listed})"
     return None
+
+
+STREAM_BLOCK = 4 << 20
+"""Bytes per block of the streaming CSV reader (:func:`stream_csv`): about 40,000 rows
+of a log; one block at a time is parsed and held."""
+
+
+def stream_csv(
+    path: Path,
+    label: str,
+    header: Sequence[str],
+    *,
+    include: Sequence[int],
+    float_columns: Sequence[int] = (),
+    string_columns: Sequence[int] = (),
+    block_size: int = STREAM_BLOCK,
+) -> Iterable[pa.RecordBatch]:
+    """:func:`read_csv` block by block (``strict_numbers``), with the same errors.
+
+    Parameters
+    ----------
+    path, label, header
+        As :func:`read_csv`.
+    include : sequence of int
+        Positions of the columns to return (as ``c0, c1, ...``).
+    float_columns, string_columns : sequence of int
+        Positions converted to float64 (a value that is not a number raises
+        InputDataError naming the column, the data row counted from the start of the
+        file and the value) or kept as text.
+    block_size : int, optional
+        Bytes per block (:data:`STREAM_BLOCK`).
+
+    Yields
+    ------
+    pyarrow.RecordBatch
+        The next rows, in file order.
+    """
+    names = generated_names(len(header))
+    types = {names[i]: pa.float64() for i in float_columns}
+    types.update({names[i]: pa.string() for i in string_columns})
+    convert = pacsv.ConvertOptions(column_types=types, include_columns=[names[i] for i in include],
+                                   null_values=[], strings_can_be_null=False)
+    read = pacsv.ReadOptions(column_names=names, skip_rows=1, block_size=block_size)
+    try:
+        reader = pacsv.open_csv(str(path), read_options=read, convert_options=convert)
+        with reader:
+            yield from reader
+    except pa.ArrowInvalid as exc:
+        raise _explain(path, label, header, exc, read, convert) from None
+    except (OSError, pa.ArrowException) as exc:
+        raise InputDataError(f"{label}: cannot read the file: {exc}") from None
+
+
+def first_data_line(path: Path, label: str) -> bytes | None:
+    """The first non-blank line after the header (without its line end), or None."""
+    data = b""
+    try:
+        with _open_stream(path, label) as stream:
+            while True:
+                lines = data.split(b"\n")
+                for line in lines[1:-1]:
+                    if line.rstrip(b"\r"):
+                        return line.rstrip(b"\r")
+                chunk = stream.read(1 << 16)
+                if not chunk or len(data) > _HEADER_LIMIT + _READ_CHUNK:
+                    tail = lines[-1].rstrip(b"\r") if len(lines) > 1 else b""
+                    return tail or None
+                data += chunk
+    except (OSError, pa.ArrowException):
+        return None
+
+
+def count_lines(path: Path, label: str) -> tuple[int, bytes]:
+    """Data rows of a CSV counted as line breaks, and its last non-blank line.
+
+    Returns
+    -------
+    rows : int
+        Lines after the header, by counting ``\\n`` (NumPy, a few GB/s). Blank lines
+        are counted too, unlike pyarrow's rows: a caller that needs the exact count
+        compares it with the rows read (:class:`imekf.io.logs.LogStream` does).
+    last : bytes
+        The last line that is not blank, without its line end (``b""`` for none).
+    """
+    import numpy as np
+
+    count = 0
+    window = b""  # the file's last bytes
+    try:
+        with _open_stream(path, label) as stream:
+            while chunk := stream.read(16 << 20):
+                count += int(np.count_nonzero(np.frombuffer(chunk, np.uint8) == 10))
+                window = (window + chunk[-_TAIL:])[-_TAIL:]
+    except (OSError, pa.ArrowException) as exc:
+        raise InputDataError(f"{label}: cannot read the file: {exc}") from None
+    pieces = window.split(b"\n")
+    if len(window) == _TAIL:
+        pieces = pieces[1:]  # the first piece may be the end of a longer line
+    last = next((line.rstrip(b"\r") for line in reversed(pieces) if line.strip(b"\r \t")), b"")
+    lines = count + (0 if window.endswith(b"\n") else 1)
+    return max(lines - 1, 0), last

@@ -38,19 +38,20 @@ that convention ("applied-from"): ``stator_current[k]`` was sampled at
 
 from __future__ import annotations
 
+import csv
 import difflib
 import math
 import numbers
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
 from imekf.errors import InputDataError, ParameterError
@@ -68,6 +69,10 @@ __all__ = [
     "MAX_ABS_VOLTAGE",
     "PLAUSIBLE_SAMPLE_PERIOD",
     "TIME_UNITS",
+    "BATCH_ROWS",
+    "LogLengthChanged",
+    "LogStream",
+    "open_log",
     "check_sample_period_plausible",
     "read_log",
 ]
@@ -268,63 +273,157 @@ def read_log(
     ParameterError
         An argument is invalid (e.g. an unknown ``voltage_timing``).
     """
-    period = _check_arguments(sample_period, voltage_timing, time_tolerance, min_rows)
-    if time_unit != "auto" and time_unit not in TIME_UNITS:
-        raise ParameterError(f"time_unit={time_unit!r}: use auto, {', '.join(TIME_UNITS)}")
-    label = os.fspath(path)
-    file = Path(path)
-    _csv.check_file(file, label)
-    source: _Source
-    if file.suffix.lower() in PARQUET_SUFFIXES:
-        source = _ParquetSource(file, label)
-    else:
-        source = _CsvSource(file, label)
-
-    wanted, phases = _select_columns(source.names, label, source.hint)
-    columns = source.read_floats(wanted)
-    rows = len(columns[TIME_COLUMN])
-    _check_row_count(rows, min_rows, label)
-    for name, values in columns.items():
-        if voltage_timing == "applied-until" and name.startswith("u_"):
-            # Row 1 holds the voltage applied before the first sample; it is discarded.
-            _check_finite(values[1:], name, label, lambda i: source.where(i + 1))
-        else:
-            _check_finite(values, name, label, source.where)
-    for name, values in columns.items():
-        if name.startswith(("u_", "i_")):
-            _check_magnitude(values, name, label, source.where)
-    time, relative, note = _time_in_seconds(columns[TIME_COLUMN], time_unit, source, label)
-    median_step = _check_time(relative, time_tolerance, label, source.where,
-                              relative_to_first=relative is not time)
-    if period is not None:
-        if abs(period - median_step) > time_tolerance * median_step:
-            raise InputDataError(
-                f"{label}: sample_period={period:.9g} s was given, but the median time step "
-                f"in column {TIME_COLUMN!r} is {median_step:.9g} s "
-                f"(relative tolerance {time_tolerance:g})"
-            )
-    else:
-        period = float(relative[-1] - relative[0]) / (rows - 1)
-
-    if phases:
-        voltage = _clarke_stack(columns["u_a"], columns["u_b"], columns["u_c"])
-        current = _clarke_stack(columns["i_a"], columns["i_b"], columns["i_c"])
-    else:
-        voltage = np.column_stack((columns["u_alpha"], columns["u_beta"]))
-        current = np.column_stack((columns["i_alpha"], columns["i_beta"]))
-    speed = columns.get(SPEED_COLUMN)
-
-    if voltage_timing == "applied-until":
-        voltage = np.ascontiguousarray(np.vstack((voltage[1:], voltage[-1:])))
+    reader = _LogReader(path, sample_period, voltage_timing, time_tolerance, min_rows,
+                        time_unit, BATCH_ROWS)
+    parts = list(reader.checked())
+    time = _joined([part.time for part in parts])
+    relative = _joined([part.relative for part in parts])
+    speed = None if not reader.has_speed else _joined([part.speed for part in parts])
     return LoggedData(
-        time=_owned(time),
-        stator_voltage=voltage,
-        stator_current=current,
-        measured_speed_rpm=None if speed is None else _owned(speed),
-        sample_period=period,
-        source=label,
-        time_unit_note=note,
+        time=time,
+        stator_voltage=_joined([part.voltage for part in parts]),
+        stator_current=_joined([part.current for part in parts]),
+        measured_speed_rpm=speed,
+        sample_period=reader.period_from(relative[0], relative[-1], len(time)),
+        source=reader.label,
+        time_unit_note=reader.note,
     )
+
+
+BATCH_ROWS = 1 << 18
+"""Rows per batch of :func:`open_log` (262,144: about 13 MB of float64 columns), the
+rows :func:`read_log` validates at a time, and the rows over which the median time
+step is taken (the first batch)."""
+
+
+def open_log(
+    path: str | os.PathLike[str],
+    *,
+    sample_period: float | None = None,
+    voltage_timing: str = "applied-from",
+    time_tolerance: float = 1e-3,
+    min_rows: int = 10,
+    time_unit: str = "auto",
+    batch_rows: int = BATCH_ROWS,
+) -> LogStream:
+    """Open a log to read it batch by batch, in the memory of a batch whatever its length.
+
+    The same file layout, checks and messages as :func:`read_log` (which gathers these
+    batches); the rows of a message are counted from the start of the file.
+
+    Parameters
+    ----------
+    path, sample_period, voltage_timing, time_tolerance, min_rows, time_unit
+        As :func:`read_log`.
+    batch_rows : int, optional
+        Rows per batch (:data:`BATCH_ROWS`); the last batch may be shorter.
+
+    Returns
+    -------
+    LogStream
+        The first batch read and checked; the row count and the sample period known
+        (a CSV is counted line by line first, a Parquet file from its metadata).
+
+    Raises
+    ------
+    InputDataError
+        As :func:`read_log`, for the header and the first batch; iterating the
+        stream raises it for a later batch.
+    ParameterError
+        As :func:`read_log`.
+    """
+    if isinstance(batch_rows, bool) or not isinstance(batch_rows, int) or batch_rows < 2:
+        raise ParameterError(f"open_log: batch_rows={batch_rows!r}, expected an integer >= 2")
+    reader = _LogReader(path, sample_period, voltage_timing, time_tolerance, min_rows,
+                        time_unit, batch_rows)
+    return LogStream(reader)
+
+
+class LogStream:
+    """A log read batch by batch (:func:`open_log`): iterate it once for its batches.
+
+    Attributes
+    ----------
+    source : str
+        Path of the file.
+    rows : int
+        Samples of the whole log.
+    sample_period : float
+        Sampling period, s: as :attr:`LoggedData.sample_period` of :func:`read_log`
+        (the one given, else the mean time step of the file).
+    time_unit_note : str
+        As :attr:`LoggedData.time_unit_note`.
+    has_speed : bool
+        Whether the batches carry ``measured_speed_rpm``.
+    first : LoggedData
+        The first batch (also the first one iterated).
+
+    Notes
+    -----
+    The row count and the last time stamp of a CSV come from counting its lines
+    (blank lines included) and reading its last line, before the batches; iterating
+    checks them against the rows read. Should they differ (blank lines, line ends of a
+    lone carriage return), the last batch raises :class:`LogLengthChanged` carrying the
+    rows and sample period read, with which a caller can start again
+    (:meth:`reopened`).
+    """
+
+    def __init__(self, reader: _LogReader, known: tuple[int, float] | None = None) -> None:
+        self._reader = reader
+        self._batches = reader.checked()
+        first = next(self._batches)
+        self.source = reader.label
+        self.time_unit_note = reader.note
+        self.has_speed = reader.has_speed
+        if reader.finished:  # the first batch is the whole log
+            rows, last_relative = len(first.time), float(first.relative[-1])
+        elif known is None:
+            rows, last = reader.source.extent()
+            last_relative = reader.relative_of(last)
+        else:
+            rows, last_relative = known
+        reader.check_rows(rows)
+        self.rows = rows
+        self._last_relative = last_relative
+        self.sample_period = reader.period_from(first.relative[0], last_relative, rows)
+        self.first = self._logged(first)
+        self._first_last = float(first.relative[-1])
+        self._used = False
+
+    def _logged(self, part: _Part) -> LoggedData:
+        return LoggedData(time=part.time, stator_voltage=part.voltage,
+                          stator_current=part.current, measured_speed_rpm=part.speed,
+                          sample_period=self.sample_period, source=self.source,
+                          time_unit_note=self.time_unit_note)
+
+    def __iter__(self) -> Iterator[LoggedData]:
+        if self._used:
+            raise ParameterError(f"{self.source}: a LogStream is iterated once")
+        self._used = True
+        yield self.first
+        rows, last = len(self.first.time), self._first_last
+        for part in self._batches:
+            rows += len(part.time)
+            last = float(part.relative[-1])
+            yield self._logged(part)
+        if rows != self.rows or last != self._last_relative:
+            raise LogLengthChanged(self.source, rows, last)
+
+    def reopened(self, changed: LogLengthChanged) -> LogStream:
+        """The same log opened again with the rows and last time ``changed`` found."""
+        reader = self._reader.again()
+        return LogStream(reader, (changed.rows, changed.last_relative))
+
+
+class LogLengthChanged(InputDataError):
+    """The rows read differ from the lines counted before (see :class:`LogStream`)."""
+
+    def __init__(self, source: str, rows: int, last_relative: float) -> None:
+        super().__init__(f"{source}: {rows} data rows were read, but the lines counted "
+                         "before reading differ (blank lines, lone carriage returns, or "
+                         "the file changed while it was read)")
+        self.rows = rows
+        self.last_relative = last_relative
 
 
 def check_sample_period_plausible(period: float) -> str | None:
@@ -334,38 +433,6 @@ def check_sample_period_plausible(period: float) -> str | None:
         return None
     return (f"sample period {period:.6g} s is implausible for a drive's current sampling "
             f"(expected {low:g} to {high:g} s); check the time column and --time-unit")
-
-
-def _time_in_seconds(values: FloatArray, time_unit: str, source: _Source,
-                     label: str) -> tuple[FloatArray, FloatArray, str]:
-    """The time column in seconds: (absolute, relative for the checks, note).
-
-    For small time stamps ``relative`` is ``absolute`` itself. For large ones
-    (epoch) it is the exact offset from the first row, s.
-    """
-    first = abs(float(values[0]))
-    unit, note = time_unit, ""
-    if time_unit == "auto":
-        unit = "s"
-        for threshold, name in _EPOCH_UNIT_THRESHOLDS:
-            if first >= threshold:
-                unit = name
-                words = {"s": "seconds", "ms": "milliseconds", "us": "microseconds",
-                         "ns": "nanoseconds"}[name]
-                note = (f"time column {TIME_COLUMN!r} read as UNIX epoch {words} (from the "
-                        f"size of its first value, {float(values[0]):.6g}; --time-unit "
-                        "to choose)")
-                break
-    elif time_unit != "s":
-        note = f"time column {TIME_COLUMN!r} read in {time_unit} (time_unit)"
-    scale = TIME_UNITS[unit]
-    absolute = values * scale if scale != 1.0 else values
-    if first < _EXACT_TIME_FROM:
-        return absolute, absolute, note
-    offsets = source.exact_offsets(TIME_COLUMN)
-    if offsets is None:
-        offsets = values - values[0]
-    return absolute, offsets * scale, note
 
 
 # --------------------------------------------------------------------------- checks
@@ -442,27 +509,36 @@ def _check_magnitude(values: FloatArray, name: str, label: str,
 
 def _check_time(
     time: FloatArray, tolerance: float, label: str, where: Callable[[int], str],
-    relative_to_first: bool = False,
+    relative_to_first: bool = False, previous: float | None = None,
+    median: float | None = None,
 ) -> float:
-    """Require strictly increasing, uniformly sampled times; return the median step (s)."""
-    steps = np.diff(time)
+    """Require strictly increasing, uniformly sampled times; return the median step (s).
+
+    ``previous`` is the time of the row before ``time[0]`` (a batch after the first),
+    ``median`` the step to hold the steps to (by default the median of these steps).
+    """
+    series = time if previous is None else np.concatenate(([previous], time))
+    shift = 0 if previous is None else -1  # steps[i] ends at row i + 1 + shift of the batch
+    steps = np.diff(series)
     not_increasing = np.flatnonzero(steps <= 0.0)
     after = " after the first row" if relative_to_first else ""
     if not_increasing.size:
         i = int(not_increasing[0])
         raise InputDataError(
-            f"{label}: column {TIME_COLUMN!r}, {where(i + 1)}: time {time[i + 1]:.10g} s"
-            f"{after} is not after the previous row's {time[i]:.10g} s (time must be "
-            "strictly increasing)"
+            f"{label}: column {TIME_COLUMN!r}, {where(i + 1 + shift)}: time "
+            f"{series[i + 1]:.10g} s{after} is not after the previous row's {series[i]:.10g} s "
+            "(time must be strictly increasing)"
         )
-    median = float(np.median(steps))
+    if median is None:
+        median = float(np.median(steps))
     uneven = np.flatnonzero(np.abs(steps - median) > tolerance * median)
     if uneven.size:
         i = int(uneven[0])
         raise InputDataError(
-            f"{label}: column {TIME_COLUMN!r}, {where(i + 1)}: time step {steps[i]:.9g} s from "
-            f"the previous row, expected {median:.9g} s (the median step) within a relative "
-            f"tolerance of {tolerance:g}; the log must be uniformly sampled"
+            f"{label}: column {TIME_COLUMN!r}, {where(i + 1 + shift)}: time step "
+            f"{steps[i]:.9g} s from the previous row, expected {median:.9g} s (the median "
+            f"step) within a relative tolerance of {tolerance:g}; the log must be "
+            "uniformly sampled"
         )
     return median
 
@@ -551,8 +627,244 @@ def _suggest(missing: Sequence[str], candidates: Sequence[str]) -> dict[str, str
 # --------------------------------------------------------------------------- sources
 
 
+class _Part(NamedTuple):
+    """A checked batch: time (s), time for the checks (s), voltage (V), current (A),
+    measured speed (rpm) or None."""
+
+    time: FloatArray
+    relative: FloatArray
+    voltage: FloatArray
+    current: FloatArray
+    speed: FloatArray | None
+
+
+class _Raw(NamedTuple):
+    """A block as read: float columns, the exact time offsets from the file's first row
+    (column unit) or None, and the 0-based row of its first row in the file."""
+
+    columns: dict[str, FloatArray]
+    offsets: FloatArray | None
+    start: int
+
+
+class _LogReader:
+    """The checks of :func:`read_log`, batch by batch (:meth:`checked`)."""
+
+    def __init__(self, path, sample_period, voltage_timing, time_tolerance, min_rows,
+                 time_unit, batch_rows) -> None:
+        self.args = (path, sample_period, voltage_timing, time_tolerance, min_rows, time_unit,
+                     batch_rows)
+        self.period = _check_arguments(sample_period, voltage_timing, time_tolerance, min_rows)
+        if time_unit != "auto" and time_unit not in TIME_UNITS:
+            raise ParameterError(f"time_unit={time_unit!r}: use auto, {', '.join(TIME_UNITS)}")
+        self.voltage_timing, self.tolerance, self.min_rows = (voltage_timing, time_tolerance,
+                                                              min_rows)
+        self.time_unit, self.batch_rows = time_unit, batch_rows
+        self.label = os.fspath(path)
+        file = Path(path)
+        _csv.check_file(file, self.label)
+        source: _Source
+        if file.suffix.lower() in PARQUET_SUFFIXES:
+            source = _ParquetSource(file, self.label)
+        else:
+            source = _CsvSource(file, self.label)
+        self.source = source
+        self.wanted, self.phases = _select_columns(source.names, self.label, source.hint)
+        self.has_speed = SPEED_COLUMN in self.wanted
+        self.note = ""
+        self.scale = 1.0
+        self.exact = False
+        self.finished = False
+        self.first_value = math.nan
+        self.median = math.nan
+
+    def again(self) -> _LogReader:
+        """A new reader of the same file with the same settings."""
+        return _LogReader(*self.args)
+
+    def check_rows(self, rows: int) -> None:
+        _check_row_count(rows, self.min_rows, self.label)
+
+    def period_from(self, first: float, last: float, rows: int) -> float:
+        """The sample period, s: the one given, else the mean step of ``rows`` rows from
+        relative time ``first`` to ``last``."""
+        if self.period is not None:
+            return self.period
+        return float(last - first) / (rows - 1)
+
+    def relative_of(self, raw: pa.Array | None) -> float:
+        """The relative time (s) of a one-row time column ``raw`` as the batches compute
+        it (NaN when it is not a number)."""
+        if raw is None:
+            return math.nan
+        try:
+            values, offsets = self.source.time_block(raw, 0, self.exact)
+        except InputDataError:
+            return math.nan
+        return float(self._relative(values, offsets)[0])
+
+    def _unit(self, first: float) -> None:
+        """The time unit and the note, from the first time stamp."""
+        unit, note = self.time_unit, ""
+        if self.time_unit == "auto":
+            unit = "s"
+            for threshold, name in _EPOCH_UNIT_THRESHOLDS:
+                if abs(first) >= threshold:
+                    unit = name
+                    words = {"s": "seconds", "ms": "milliseconds", "us": "microseconds",
+                             "ns": "nanoseconds"}[name]
+                    note = (f"time column {TIME_COLUMN!r} read as UNIX epoch {words} (from "
+                            f"the size of its first value, {first:.6g}; --time-unit "
+                            "to choose)")
+                    break
+        elif self.time_unit != "s":
+            note = f"time column {TIME_COLUMN!r} read in {self.time_unit} (time_unit)"
+        self.scale, self.note = TIME_UNITS[unit], note
+
+    def _relative(self, values: FloatArray, offsets: FloatArray | None) -> FloatArray:
+        scale = self.scale
+        if not self.exact:
+            return values * scale if scale != 1.0 else values
+        if offsets is None:
+            offsets = values - self.first_value
+        return offsets * scale
+
+    def _blocks(self) -> Iterator[_Raw]:
+        """The source's blocks cut into batches of ``batch_rows`` rows."""
+        pending: list[_Raw] = []
+        held = 0
+        first = math.nan
+        for raw in self.source.blocks(self.wanted, self.exact_hint()):
+            m = len(raw.columns[TIME_COLUMN])
+            if m == 0:
+                continue
+            if raw.start == 0:
+                first = float(raw.columns[TIME_COLUMN][0])
+            if raw.offsets is None and abs(first) >= _EXACT_TIME_FROM:
+                # not plain decimals (or floats): offsets of the float64 stamps
+                raw = raw._replace(offsets=raw.columns[TIME_COLUMN] - first)
+            pending.append(raw)
+            held += m
+            while held >= self.batch_rows:
+                batch, pending = _cut(pending, self.batch_rows)
+                held -= self.batch_rows
+                yield batch
+        if held:
+            yield _cut(pending, held)[0]
+
+    def exact_hint(self) -> bool:
+        """Whether the time stamps are large (read exactly): from the first data row."""
+        first = self.source.first_time()
+        self.exact = first is not None and abs(first) >= _EXACT_TIME_FROM
+        return self.exact
+
+    def checked(self) -> Iterator[_Part]:
+        """The log's batches, each checked (in the order of :func:`read_log`'s checks)."""
+        blocks = self._blocks()
+        raw = next(blocks, None)
+        if raw is None:
+            self.finished = True
+            self.check_rows(0)
+        previous: float | None = None
+        held: _Part | None = None
+        until = self.voltage_timing == "applied-until"
+        while raw is not None:
+            following = next(blocks, None)
+            start = raw.start
+            columns = raw.columns
+            if start == 0 and following is None:
+                self.finished = True
+                self.check_rows(len(columns[TIME_COLUMN]))
+
+            def where(i: int, start: int = start) -> str:
+                return self.source.where(start + i)
+
+            for name, values in columns.items():
+                if until and start == 0 and name.startswith("u_"):
+                    # Row 1 holds the voltage applied before the first sample; discarded.
+                    _check_finite(values[1:], name, self.label, lambda i: where(i + 1))
+                else:
+                    _check_finite(values, name, self.label, where)
+            for name, values in columns.items():
+                if name.startswith(("u_", "i_")):
+                    _check_magnitude(values, name, self.label, where)
+            values = columns[TIME_COLUMN]
+            if start == 0:
+                self.first_value = float(values[0])
+                self._unit(self.first_value)
+                self.exact = abs(self.first_value) >= _EXACT_TIME_FROM
+            time = values * self.scale if self.scale != 1.0 else values
+            relative = self._relative(values, raw.offsets) if self.exact else time
+            median = _check_time(relative, self.tolerance, self.label, where,
+                                 relative_to_first=self.exact, previous=previous,
+                                 median=None if start == 0 else self.median)
+            if start == 0:
+                self.median = median
+                if self.period is not None and (abs(self.period - median)
+                                                > self.tolerance * median):
+                    raise InputDataError(
+                        f"{self.label}: sample_period={self.period:.9g} s was given, but the "
+                        f"median time step in column {TIME_COLUMN!r} is {median:.9g} s "
+                        f"(relative tolerance {self.tolerance:g})"
+                    )
+            previous = float(relative[-1])
+            if self.phases:
+                voltage = _clarke_stack(columns["u_a"], columns["u_b"], columns["u_c"])
+                current = _clarke_stack(columns["i_a"], columns["i_b"], columns["i_c"])
+            else:
+                voltage = np.column_stack((columns["u_alpha"], columns["u_beta"]))
+                current = np.column_stack((columns["i_alpha"], columns["i_beta"]))
+            speed = columns.get(SPEED_COLUMN)
+            part = _Part(_owned(time), relative, voltage, current,
+                         None if speed is None else _owned(speed))
+            if until:  # the voltage of row k + 1 is the one applied from t_k
+                if held is not None:
+                    yield held._replace(voltage=np.vstack((held.voltage[1:], voltage[:1])))
+                held = part
+            else:
+                yield part
+            raw = following
+        if held is not None:
+            yield held._replace(voltage=np.vstack((held.voltage[1:], held.voltage[-1:])))
+
+
+def _cut(pending: list[_Raw], rows: int) -> tuple[_Raw, list[_Raw]]:
+    """The first ``rows`` rows of ``pending`` as one block, and what is left."""
+    taken: list[_Raw] = []
+    count = 0
+    rest = list(pending)
+    while count < rows:
+        raw = rest.pop(0)
+        m = len(raw.columns[TIME_COLUMN])
+        if count + m > rows:
+            k = rows - count
+            taken.append(_slice(raw, 0, k))
+            rest.insert(0, _slice(raw, k, m))
+            count = rows
+        else:
+            taken.append(raw)
+            count += m
+    if len(taken) == 1:
+        return taken[0], rest
+    names = taken[0].columns
+    offsets = None
+    if all(raw.offsets is not None for raw in taken):
+        offsets = np.concatenate([raw.offsets for raw in taken])
+    columns = {name: np.concatenate([raw.columns[name] for raw in taken]) for name in names}
+    return _Raw(columns, offsets, taken[0].start), rest
+
+
+def _slice(raw: _Raw, start: int, stop: int) -> _Raw:
+    return _Raw({name: values[start:stop] for name, values in raw.columns.items()},
+                None if raw.offsets is None else raw.offsets[start:stop], raw.start + start)
+
+
+def _joined(parts: list[FloatArray]) -> FloatArray:
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
 class _Source:
-    """A tabular file: its stripped column names and a reader of float columns."""
+    """A tabular file: its stripped column names and a reader of float columns by block."""
 
     names: list[str]
     hint: str = ""
@@ -561,14 +873,41 @@ class _Source:
         """Describe the 0-based row ``index`` for a message."""
         raise NotImplementedError
 
-    def read_floats(self, wanted: Sequence[str]) -> dict[str, FloatArray]:
-        """Read the ``wanted`` columns as float64 arrays (possibly read-only views)."""
+    def first_time(self) -> float | None:
+        """The first time stamp (column unit) when it can be known before reading."""
         raise NotImplementedError
 
-    def exact_offsets(self, name: str) -> FloatArray | None:
-        """Column ``name`` minus its first value, computed without float64 rounding of
-        the large stamps (in the column's unit), or None when it cannot be done better."""
-        return None
+    def blocks(self, wanted: Sequence[str], exact: bool) -> Iterator[_Raw]:
+        """The ``wanted`` columns as float64 blocks, in file order; with the exact time
+        offsets from the first row when ``exact``."""
+        raise NotImplementedError
+
+    def time_block(self, raw: pa.Array, start: int, exact: bool
+                   ) -> tuple[FloatArray, FloatArray | None]:
+        """A block of the time column as read: (float64 values, exact offsets or None)."""
+        raise NotImplementedError
+
+    def extent(self) -> tuple[int, pa.Array | None]:
+        """(Data rows, the last row's time column as a one-row array) before reading."""
+        raise NotImplementedError
+
+
+class _DecimalOrigin:
+    """The first row's decimal parts, for the exact offsets of the rows after it."""
+
+    def __init__(self) -> None:
+        self.parts: tuple[int, float] | None = None
+        self.known = False
+
+    def offsets(self, column: pa.Array) -> FloatArray | None:
+        parts = _decimal_parts(column)
+        if not self.known:
+            self.known = True
+            self.parts = None if parts is None else (int(parts[0][0]), float(parts[1][0]))
+        if parts is None or self.parts is None:
+            return None
+        whole, fraction = parts
+        return (whole - self.parts[0]).astype(np.float64) + (fraction - self.parts[1])
 
 
 class _CsvSource(_Source):
@@ -577,30 +916,61 @@ class _CsvSource(_Source):
         self.label = label
         self.names = _csv.read_header(path, label)
         self.hint = _csv.separator_hint(self.names)
+        self.origin = _DecimalOrigin()
 
     def where(self, index: int) -> str:
         return _csv.where_data_row(self.path, index + 1)
 
-    def read_floats(self, wanted: Sequence[str]) -> dict[str, FloatArray]:
-        positions = [self.names.index(name) for name in wanted]
-        table = _csv.read_csv(
-            self.path, self.label, self.names, include=positions, float_columns=positions
-        )
-        return {
-            name: np.asarray(table.column(f"c{position}").to_numpy(), dtype=np.float64)
-            for name, position in zip(wanted, positions, strict=True)
-        }
+    def first_time(self) -> float | None:
+        line = _csv.first_data_line(self.path, self.label)
+        if line is None:
+            return None
+        try:
+            fields = next(csv.reader([line.decode("utf-8")]))
+            return float(fields[self.names.index(TIME_COLUMN)])
+        except (UnicodeDecodeError, IndexError, ValueError, StopIteration):
+            return None
 
-    def exact_offsets(self, name: str) -> FloatArray | None:
-        position = self.names.index(name)
-        table = pacsv.read_csv(
-            str(self.path),
-            read_options=pacsv.ReadOptions(column_names=_csv.generated_names(len(self.names)),
-                                           skip_rows=1, block_size=4 << 20),
-            convert_options=pacsv.ConvertOptions(
-                include_columns=[f"c{position}"], column_types={f"c{position}": pa.string()}),
-        )
-        return _exact_decimal_offsets(table.column(0))
+    def blocks(self, wanted: Sequence[str], exact: bool) -> Iterator[_Raw]:
+        positions = [self.names.index(name) for name in wanted]
+        time = self.names.index(TIME_COLUMN)
+        floats = [p for p in positions if not (exact and p == time)]
+        strings = [time] if exact else []
+        start = 0
+        for batch in _csv.stream_csv(self.path, self.label, self.names, include=positions,
+                                     float_columns=floats, string_columns=strings):
+            columns: dict[str, FloatArray] = {}
+            offsets = None
+            for name, position in zip(wanted, positions, strict=True):
+                column = batch.column(batch.schema.get_field_index(f"c{position}"))
+                if exact and position == time:
+                    columns[name], offsets = self.time_block(column, start, True)
+                else:
+                    columns[name] = np.asarray(column.to_numpy(), dtype=np.float64)
+            yield _Raw(columns, offsets, start)
+            start += batch.num_rows
+
+    def time_block(self, raw: pa.Array, start: int, exact: bool
+                   ) -> tuple[FloatArray, FloatArray | None]:
+        if not pa.types.is_string(raw.type):
+            return np.asarray(raw.to_numpy(), dtype=np.float64), None
+        index = _csv.first_unparsable(raw)
+        if index is not None:
+            reason = _csv.describe_bad_value(raw[index].as_py())
+            raise InputDataError(f"{self.label}: column {TIME_COLUMN!r}, "
+                                 f"{self.where(start + index)}: {reason}")
+        values = pc.cast(pc.utf8_trim_whitespace(raw), pa.float64())
+        return (np.asarray(values.to_numpy(), dtype=np.float64),
+                self.origin.offsets(raw) if exact else None)
+
+    def extent(self) -> tuple[int, pa.Array | None]:
+        rows, last = _csv.count_lines(self.path, self.label)
+        try:
+            fields = next(csv.reader([last.decode("utf-8")]))
+            text = fields[self.names.index(TIME_COLUMN)]
+        except (UnicodeDecodeError, IndexError, StopIteration):
+            return rows, None
+        return rows, pa.array([text], pa.string())
 
 
 class _ParquetSource(_Source):
@@ -613,35 +983,68 @@ class _ParquetSource(_Source):
         except (OSError, pa.ArrowException) as exc:
             raise InputDataError(f"{label}: cannot read as Parquet: {exc}") from None
         self.names = [name.strip() for name in self._raw]
+        self.origin = _DecimalOrigin()
+        self.first_int: int | None = None
 
     def where(self, index: int) -> str:
         return f"row {index + 1}"
 
-    def read_floats(self, wanted: Sequence[str]) -> dict[str, FloatArray]:
+    def first_time(self) -> float | None:
+        return None  # the offsets come from the same typed column: decided per block
+
+    def blocks(self, wanted: Sequence[str], exact: bool) -> Iterator[_Raw]:
         raw = [self._raw[self.names.index(name)] for name in wanted]
+        start = 0
         try:
-            table = self._file.read(columns=raw)
+            for batch in self._file.iter_batches(batch_size=BATCH_ROWS, columns=raw,
+                                                 use_threads=True):
+                columns: dict[str, FloatArray] = {}
+                offsets = None
+                for i, name in enumerate(wanted):
+                    if name == TIME_COLUMN:
+                        columns[name], offsets = self.time_block(batch.column(i), start, True)
+                    else:
+                        columns[name] = self._to_float(batch.column(i), name, start)
+                yield _Raw(columns, offsets, start)
+                start += batch.num_rows
         except (OSError, pa.ArrowException) as exc:
             raise InputDataError(f"{self.label}: cannot read as Parquet: {exc}") from None
-        return {name: self._to_float(table.column(i), name) for i, name in enumerate(wanted)}
 
-    def exact_offsets(self, name: str) -> FloatArray | None:
-        raw = self._raw[self.names.index(name)]
-        column = self._file.read(columns=[raw]).column(0)
-        kind = column.type
+    def time_block(self, raw: pa.Array, start: int, exact: bool
+                   ) -> tuple[FloatArray, FloatArray | None]:
+        values = self._to_float(raw, TIME_COLUMN, start)
+        kind = raw.type
+        if pa.types.is_dictionary(kind):
+            raw = raw.cast(kind.value_type)
+            kind = raw.type
         if pa.types.is_timestamp(kind) or pa.types.is_integer(kind):
-            ints = np.asarray(column.cast(pa.int64()).to_numpy(), dtype=np.int64)
-            return (ints - ints[0]).astype(np.float64)
+            ints = np.asarray(raw.cast(pa.int64()).to_numpy(), dtype=np.int64)
+            if self.first_int is None:
+                self.first_int = int(ints[0])
+            return values, (ints - self.first_int).astype(np.float64)
         if pa.types.is_string(kind) or pa.types.is_large_string(kind):
-            return _exact_decimal_offsets(column)
-        return None
+            return values, self.origin.offsets(raw)
+        return values, None
 
-    def _to_float(self, column: pa.ChunkedArray, name: str) -> FloatArray:
+    def extent(self) -> tuple[int, pa.Array | None]:
+        meta = self._file.metadata
+        rows = meta.num_rows
+        if rows == 0 or meta.num_row_groups == 0:
+            return rows, None
+        column = self._raw[self.names.index(TIME_COLUMN)]
+        try:
+            last = self._file.read_row_group(meta.num_row_groups - 1, columns=[column])
+        except (OSError, pa.ArrowException):
+            return rows, None
+        return rows, last.column(0).combine_chunks()[-1:]
+
+    def _to_float(self, column: pa.Array, name: str, start: int = 0) -> FloatArray:
         """Convert a Parquet column to float64, locating nulls and non-numbers."""
         prefix = f"{self.label}: column {name!r}"
         if column.null_count:
             index = int(np.argmax(pc.is_null(column).to_numpy(zero_copy_only=False)))
-            raise InputDataError(f"{prefix}, {self.where(index)}: value is missing (null)")
+            raise InputDataError(f"{prefix}, {self.where(start + index)}: value is missing "
+                                 "(null)")
         kind = column.type
         if pa.types.is_timestamp(kind):  # epoch stamps in the type's unit (auto detects it)
             column = column.cast(pa.int64())
@@ -653,24 +1056,23 @@ class _ParquetSource(_Source):
             index = _csv.first_unparsable(column)
             if index is not None:
                 reason = _csv.describe_bad_value(column[index].as_py())
-                raise InputDataError(f"{prefix}, {self.where(index)}: {reason}")
+                raise InputDataError(f"{prefix}, {self.where(start + index)}: {reason}")
             column = pc.cast(pc.utf8_trim_whitespace(column), pa.float64())
         elif not (
             pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_decimal(kind)
         ):
             raise InputDataError(f"{prefix}: has type {kind}, expected numbers")
-        # unsafe: int64 nanosecond stamps beyond 2**53 are rounded (exact_offsets keeps them)
+        # unsafe: int64 nanosecond stamps beyond 2**53 are rounded (the offsets keep them)
         return np.asarray(pc.cast(column, pa.float64(), safe=False).to_numpy(), dtype=np.float64)
 
 
 _DECIMAL = r"^\s*(?P<sign>[+-]?)(?P<whole>\d+)(?:\.(?P<fraction>\d*))?\s*$"
 
 
-def _exact_decimal_offsets(column: pa.ChunkedArray) -> FloatArray | None:
-    """Offsets from the first value of decimal strings, whole and fractional parts apart.
-
-    ``"1700000000.0001"`` minus ``"1700000000.0000"`` is 1e-4 exactly, where
-    float64 of the stamps is only good to 2.4e-7. None when a value is not a
+def _decimal_parts(column: pa.Array) -> tuple[npt.NDArray[np.int64], FloatArray] | None:
+    """Signed whole and fractional parts of decimal strings, for offsets computed without
+    float64 rounding: ``"1700000000.0001"`` minus ``"1700000000.0000"`` is 1e-4 exactly,
+    where float64 of the stamps is only good to 2.4e-7. None when a value is not a
     plain decimal (e.g. ``1.7e9``) or its whole part does not fit an int64.
     """
     parts = pc.extract_regex(column, _DECIMAL)
@@ -688,9 +1090,7 @@ def _exact_decimal_offsets(column: pa.ChunkedArray) -> FloatArray | None:
         pc.cast(pc.binary_join_element_wise("0", fraction_text, "."), pa.float64()).to_numpy(),
         dtype=np.float64,
     )
-    whole = sign * whole
-    fraction = sign * fraction
-    return (whole - whole[0]).astype(np.float64) + (fraction - fraction[0])
+    return sign * whole, sign * fraction
 
 
 def _owned(values: np.ndarray) -> FloatArray:
