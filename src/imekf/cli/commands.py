@@ -32,8 +32,8 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     from imekf.errors import DivergenceError
     from imekf.estimators.config_file import read_ekf_config
     from imekf.estimators.ekf import EkfConfig
-    from imekf.estimators.record import check_runs_on_a_log, estimate_in_batches, run_estimator
-    from imekf.io.logs import check_sample_period_plausible, read_log
+    from imekf.estimators.record import check_runs_on_a_log, estimate_stream, run_estimator
+    from imekf.io.logs import LogLengthChanged, check_sample_period_plausible, open_log, read_log
     from imekf.io.output_paths import Outputs
     from imekf.io.tables import TABLE_SUFFIXES, write_table_batches
     from imekf.motor.motor_file import load_motor
@@ -66,8 +66,14 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
                 f"with --sample-period {expected:g} s; give one of them"
             )
         expected = config.sample_period
-    log = read_log(args.input, sample_period=expected, voltage_timing=args.voltage_timing,
-                   time_unit=args.time_unit)
+    options = {"sample_period": expected, "voltage_timing": args.voltage_timing,
+               "time_unit": args.time_unit}
+    if plot is None:  # batch by batch: neither the log nor the estimates all in memory
+        log = open_log(args.input, **options)
+        first = log.first
+    else:  # the plot and the page need the whole record
+        log = read_log(args.input, **options)
+        first = log
     if log.time_unit_note:
         print(f"note: {log.source}: {log.time_unit_note}", file=sys.stderr)
     warning = check_sample_period_plausible(log.sample_period)
@@ -75,33 +81,50 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
         print(f"warning: {log.source}: {warning}", file=sys.stderr)
     # the record's own sampling (checked against the expected one when given) drives the
     # filter; an [ekf] sample_period that contradicts it is refused
-    config = config.at_sample_period(log.sample_period, f"the log {args.input}")
+    given = config
+    config = given.at_sample_period(log.sample_period, f"the log {args.input}")
     from imekf.cli.first_run import WARM_UP_ROWS, compile_first, estimate_dispatchers
 
     rows = slice(0, WARM_UP_ROWS)
     compile_first("estimate", estimate_dispatchers(args.estimator),
-                  lambda: run_estimator(motor, log.stator_voltage[rows],
-                                        log.stator_current[rows], args.estimator, config,
-                                        time=log.time[rows]),
+                  lambda: run_estimator(motor, first.stator_voltage[rows],
+                                        first.stator_current[rows], args.estimator, config,
+                                        time=first.time[rows]),
                   quiet=not args.progress)
     digits = args.digits if out.suffix.lower() == ".csv" else None  # Parquet: float64 as is
     digits = None if digits == 17 else digits
     show = Progress("estimate") if args.progress else None
     try:
-        if plot is None:  # batch by batch: the estimates are never all in memory at once
-            summary = EstimateSummary(len(log.time), log.measured_speed_rpm)
+        if plot is None:
+            while True:
+                summary = EstimateSummary(log.rows, measured_in_batches=log.has_speed)
 
-            def batches():
-                for part in estimate_in_batches(motor, log.stator_voltage, log.stator_current,
-                                                args.estimator, config, time=log.time,
-                                                progress=show):
-                    columns = estimate_columns(part)
-                    summary.add(columns)
-                    yield rounded_columns(columns, digits)
+                def batches(log=log, summary=summary, config=config, show=show):
+                    parts = ((part.stator_voltage, part.stator_current, part.time, part)
+                             for part in log)
+                    speeds = []
 
-            write_table_batches(out, batches())
+                    def inputs():
+                        for v, i, t, part in parts:
+                            speeds.append(part.measured_speed_rpm)
+                            yield v, i, t
+
+                    for estimate in estimate_stream(motor, inputs(), args.estimator, config,
+                                                    rows=log.rows, progress=show):
+                        columns = estimate_columns(estimate)
+                        summary.add(columns, speeds.pop())
+                        yield rounded_columns(columns, digits)
+
+                try:
+                    write_table_batches(out, batches())
+                    break
+                except LogLengthChanged as changed:  # blank lines: counted again as read
+                    log = log.reopened(changed)
+                    config = given.at_sample_period(log.sample_period,
+                                                    f"the log {args.input}")
+                    show = Progress("estimate") if args.progress else None
             text = summary.text(config)
-        else:  # the plot and the page need the whole record
+        else:
             result = run_estimator(motor, log.stator_voltage, log.stator_current,
                                    args.estimator, config, time=log.time, progress=show)
             write_table_batches(out, estimate_batches(result, digits))

@@ -8,7 +8,7 @@ record loop, with the innovation diagnostics); every other estimator of
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from imekf.estimators import status as status_codes
 from imekf.estimators.ekf import (
     EkfConfig,
     EkfResult,
+    as_record,
     divergence_error,
     prepare_record,
     run_ekf,
@@ -169,46 +170,120 @@ def estimate_in_batches(
         With the row (of the whole record) and time where it failed, after the
         batches before it were yielded.
     """
+    check_runs_on_a_log(estimator)
+    if not (isinstance(rows, int) and rows >= 1):
+        raise ParameterError(f"rows must be a positive whole number, got {rows!r}")
+    config = EkfConfig() if config is None else config
+    voltage, current, _, t = prepare_record(stator_voltage, stator_current, config, time)
+    n = len(t)
+    parts = ((voltage[first:first + rows], current[first:first + rows], t[first:first + rows])
+             for first in range(0, n, rows))
+    yield from estimate_stream(motor, parts, estimator, config, settings, rows=n,
+                               progress=progress)
+
+
+class _TimeFrom:
+    """``time[k]`` for rows ``k`` of a whole record, from the part starting at ``first``."""
+
+    def __init__(self, time: np.ndarray, first: int) -> None:
+        self.time, self.first = time, first
+
+    def __getitem__(self, k: int) -> float:
+        return self.time[k - self.first]
+
+
+def estimate_stream(
+    motor: MotorParameters,
+    parts: Iterable[tuple[np.ndarray, np.ndarray, np.ndarray]],
+    estimator: str = "ekf",
+    config: EkfConfig | None = None,
+    settings: EstimatorSettings | None = None,
+    rows: int | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Iterator[EkfResult]:
+    """:func:`run_estimator` over a record given part by part (for instance read from a
+    file batch by batch), in the memory of one part: the same estimates, bit for bit,
+    as over the whole record (the same compiled loop, continued across parts).
+
+    Parameters
+    ----------
+    motor, estimator, config, settings
+        As :func:`run_estimator`.
+    parts : iterable of (stator_voltage, stator_current, time)
+        Consecutive rows of the record: alpha-beta voltage (m, 2), V, applied from
+        each row's instant to the next; alpha-beta current (m, 2), A; sample instants
+        (m,), s. Asked for one at a time, after the previous part's estimate is used.
+    rows : int, optional
+        Rows of the whole record, for ``progress``.
+    progress : callable, optional
+        Called with the fraction of ``rows`` done after each part.
+
+    Yields
+    ------
+    EkfResult
+        The estimate at the part's instants. Its arrays are views of buffers that the
+        next part overwrites: use (or copy) it before asking for the next.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`run_estimator`; a part of bad shape; fewer than 2 rows in all.
+    DivergenceError
+        With the row (of the whole record, from 1) and the time where it failed, after
+        the parts before it were yielded.
+    """
     spec = check_runs_on_a_log(estimator)
     config = EkfConfig() if config is None else config
     settings = EstimatorSettings() if settings is None else settings
-    if not (isinstance(rows, int) and rows >= 1):
-        raise ParameterError(f"rows must be a positive whole number, got {rows!r}")
-    voltage, current, T, t = prepare_record(stator_voltage, stator_current, config, time)
-    n = len(t)
-    width = min(rows, n) + 1  # a batch after the first also holds the row before it
+    T = config.resolved_sample_period
     ekf = estimator == "ekf"
-    states = np.empty((width, 5 if ekf else 6))
-    diag = np.empty((width, 5))
-    innovations = np.empty((width, 2))
-    nis = np.empty(width) if ekf else None
-    log_likelihood = np.empty(width) if ekf else None
     params = motor.pack()
     if ekf:
         x = np.array(config.initial_state)
         P = config.initial_covariance_matrix
-
-        def run(v, i, start, stop):
-            return kernel.run_sequence(
-                x, P, v, i, config.process_noise, config.measurement_covariance, params, T,
-                config.discretization_code, start, stop, states, diag, innovations, nis,
-                log_likelihood)
     else:
         ws = make_workspace(estimator, config, settings, motor, np.array(config.initial_state))
         constants = filter_constants(params, T)
-
-        def run(v, i, start, stop):
-            return run_record(spec.code, ws, v, i, params, constants, T,
-                              config.discretization_code, start, stop, states, diag,
-                              innovations)
     kalman = spec.covariance_size > 0
-    for first in range(0, n, rows):
-        last = min(first + rows, n)
-        window = max(first - 1, 0)  # row k is stepped from row k-1: it comes along
-        start, stop = first - window, last - window
-        status, index = run(voltage[window:last], current[window:last], start, stop)
+    label = estimator if not ekf else "EKF"
+    width = 0
+    done = 0
+    before: tuple[np.ndarray, np.ndarray] | None = None  # the last row of the part before
+    for part_voltage, part_current, part_time in parts:
+        current = as_record("stator_current", part_current)
+        m = current.shape[0]
+        voltage = as_record("stator_voltage", part_voltage, m)
+        t = np.asarray(part_time, dtype=float)
+        if t.shape != (m,):
+            raise ParameterError(f"time has shape {t.shape}, expected ({m},)")
+        if m == 0:
+            continue
+        if m + 1 > width:  # buffers of the largest part yet (a part after the first also
+            width = m + 1  # holds the row before it)
+            states = np.empty((width, 5 if ekf else 6))
+            diag = np.empty((width, 5))
+            innovations = np.empty((width, 2))
+            nis = np.empty(width) if ekf else None
+            log_likelihood = np.empty(width) if ekf else None
+        if before is None:
+            start, v, i = 0, voltage, current
+        else:  # row k is stepped from row k-1: it comes along
+            start = 1
+            v = np.concatenate((before[0], voltage))
+            i = np.concatenate((before[1], current))
+        stop = start + m
+        if ekf:
+            status, index = kernel.run_sequence(
+                x, P, v, i, config.process_noise, config.measurement_covariance, params, T,
+                config.discretization_code, start, stop, states, diag, innovations, nis,
+                log_likelihood)
+        else:
+            status, index = run_record(spec.code, ws, v, i, params, constants, T,
+                                       config.discretization_code, start, stop, states, diag,
+                                       innovations)
         if status != status_codes.OK:
-            raise divergence_error(estimator if not ekf else "EKF", status, window + index, t)
+            raise divergence_error(label, status, done + index - start,
+                                   _TimeFrom(t, done))  # type: ignore[arg-type]
         out = slice(start, stop)
         if not kalman:
             diag[out] = np.nan
@@ -216,7 +291,11 @@ def estimate_in_batches(
         optional = ({"nis": nis[out], "log_likelihood": log_likelihood[out]} if ekf else
                     {"estimator": estimator,
                      "extra_state": states[out, 5] if spec.extra_quantity else None})
-        yield EkfResult.from_rows(t[first:last], states[out], diag[out], innovations[out],
-                                  motor, config, **optional)
-        if progress is not None:
-            progress(last / n)
+        before = (voltage[-1:], current[-1:])
+        done += m
+        yield EkfResult.from_rows(t, states[out], diag[out], innovations[out], motor, config,
+                                  **optional)
+        if progress is not None and rows:
+            progress(min(done / rows, 1.0))
+    if done < 2:
+        raise ParameterError(f"an estimator needs at least 2 samples, got {done}")

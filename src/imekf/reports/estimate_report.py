@@ -172,11 +172,15 @@ class EstimateSummary:
         Measured speed, rpm, for the speed error.
     skip_fraction : float, optional
         Share of the record at its start left out of the means and the error.
+    measured_in_batches : bool, optional
+        The measured speed comes with each batch (:meth:`add`) instead.
     """
 
-    def __init__(self, rows: int, measured_rpm=None, skip_fraction: float = 0.1):
+    def __init__(self, rows: int, measured_rpm=None, skip_fraction: float = 0.1,
+                 measured_in_batches: bool = False):
         self.rows = rows
         self.measured = None if measured_rpm is None else np.asarray(measured_rpm)
+        self.has_measured = self.measured is not None or measured_in_batches
         self.skip_fraction = skip_fraction
         self.tail_start = int(np.ceil(skip_fraction * rows))
         self.seen = 0
@@ -187,8 +191,9 @@ class EstimateSummary:
         self.max_error = 0.0
         self.has_nis = False
 
-    def add(self, columns: dict[str, np.ndarray]) -> None:
-        """The next batch's columns (:func:`estimate_batches`, unrounded)."""
+    def add(self, columns: dict[str, np.ndarray], measured_rpm=None) -> None:
+        """The next batch's columns (:func:`estimate_batches`, unrounded), and its
+        measured speed, rpm, when the summary was made with ``measured_in_batches``."""
         start, m = self.seen, len(columns["t"])
         if start + m > self.rows:
             raise ParameterError(f"EstimateSummary: {start + m} rows given, more than the "
@@ -208,8 +213,10 @@ class EstimateSummary:
             self.sums["flux"] += float(np.sum(columns["psi_magnitude_hat"][tail]))
             if "nis" in columns:
                 self.sums["nis"] += float(np.sum(columns["nis"][tail]))
-            if self.measured is not None:
-                error = speed[tail] - self.measured[start:start + m][tail]
+            if self.has_measured:
+                measured = (self.measured[start:start + m] if measured_rpm is None
+                            else np.asarray(measured_rpm))
+                error = speed[tail] - measured[tail]
                 self.sums["err"] += float(np.sum(error))
                 self.sums["err2"] += float(np.sum(error**2))
                 self.max_error = max(self.max_error, float(np.max(np.abs(error))))
@@ -236,7 +243,7 @@ class EstimateSummary:
                 f"{share} (2 if the model, Q and R describe the data; "
                 f"above: R or Q too small), log-likelihood {self.sums['ll']:.6g}"
             )
-        if self.measured is not None:
+        if self.has_measured:
             lines.append(
                 f"speed error vs speed_rpm after t = {self.from_time:.4g} s (first "
                 f"{100 * self.skip_fraction:.0f} % skipped): "
