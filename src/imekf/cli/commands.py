@@ -74,11 +74,16 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     else:  # the plot and the page need the whole record
         log = read_log(args.input, **options)
         first = log
-    if log.time_unit_note:
-        print(f"note: {log.source}: {log.time_unit_note}", file=sys.stderr)
-    warning = check_sample_period_plausible(log.sample_period)
-    if warning:
-        print(f"warning: {log.source}: {warning}", file=sys.stderr)
+
+    def notes() -> None:  # after the whole log was read: an error's line comes alone
+        if log.time_unit_note:
+            print(f"note: {log.source}: {log.time_unit_note}", file=sys.stderr)
+        warning = check_sample_period_plausible(log.sample_period)
+        if warning:
+            print(f"warning: {log.source}: {warning}", file=sys.stderr)
+
+    if plot is not None:
+        notes()
     # the record's own sampling (checked against the expected one when given) drives the
     # filter; an [ekf] sample_period that contradicts it is refused
     given = config
@@ -123,6 +128,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
                     config = given.at_sample_period(log.sample_period,
                                                     f"the log {args.input}")
                     show = Progress("estimate") if args.progress else None
+            notes()
             text = summary.text(config)
         else:
             result = run_estimator(motor, log.stator_voltage, log.stator_current,

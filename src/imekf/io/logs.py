@@ -304,7 +304,7 @@ def open_log(
     time_tolerance: float = 1e-3,
     min_rows: int = 10,
     time_unit: str = "auto",
-    batch_rows: int = BATCH_ROWS,
+    batch_rows: int | None = None,
 ) -> LogStream:
     """Open a log to read it batch by batch, in the memory of a batch whatever its length.
 
@@ -316,7 +316,7 @@ def open_log(
     path, sample_period, voltage_timing, time_tolerance, min_rows, time_unit
         As :func:`read_log`.
     batch_rows : int, optional
-        Rows per batch (:data:`BATCH_ROWS`); the last batch may be shorter.
+        Rows per batch (by default :data:`BATCH_ROWS`); the last batch may be shorter.
 
     Returns
     -------
@@ -332,6 +332,7 @@ def open_log(
     ParameterError
         As :func:`read_log`.
     """
+    batch_rows = BATCH_ROWS if batch_rows is None else batch_rows
     if isinstance(batch_rows, bool) or not isinstance(batch_rows, int) or batch_rows < 2:
         raise ParameterError(f"open_log: batch_rows={batch_rows!r}, expected an integer >= 2")
     reader = _LogReader(path, sample_period, voltage_timing, time_tolerance, min_rows,
@@ -511,8 +512,9 @@ def _check_time(
     time: FloatArray, tolerance: float, label: str, where: Callable[[int], str],
     relative_to_first: bool = False, previous: float | None = None,
     median: float | None = None,
-) -> float:
-    """Require strictly increasing, uniformly sampled times; return the median step (s).
+) -> tuple[float, InputDataError | None]:
+    """Require strictly increasing times (raising InputDataError); return the median
+    step (s) and the error of the first uneven step, if any, with its step index.
 
     ``previous`` is the time of the row before ``time[0]`` (a batch after the first),
     ``median`` the step to hold the steps to (by default the median of these steps).
@@ -532,15 +534,17 @@ def _check_time(
     if median is None:
         median = float(np.median(steps))
     uneven = np.flatnonzero(np.abs(steps - median) > tolerance * median)
-    if uneven.size:
-        i = int(uneven[0])
-        raise InputDataError(
-            f"{label}: column {TIME_COLUMN!r}, {where(i + 1 + shift)}: time step "
-            f"{steps[i]:.9g} s from the previous row, expected {median:.9g} s (the median "
-            f"step) within a relative tolerance of {tolerance:g}; the log must be "
-            "uniformly sampled"
-        )
-    return median
+    if not uneven.size:
+        return median, None
+    i = int(uneven[0])
+    error = InputDataError(
+        f"{label}: column {TIME_COLUMN!r}, {where(i + 1 + shift)}: time step "
+        f"{steps[i]:.9g} s from the previous row, expected {median:.9g} s (the median "
+        f"step) within a relative tolerance of {tolerance:g}; the log must be "
+        "uniformly sampled"
+    )
+    error.last_step = i == len(steps) - 1  # type: ignore[attr-defined]
+    return median, error
 
 
 def _clarke_stack(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
@@ -766,6 +770,7 @@ class _LogReader:
             self.finished = True
             self.check_rows(0)
         previous: float | None = None
+        pending: InputDataError | None = None
         held: _Part | None = None
         until = self.voltage_timing == "applied-until"
         while raw is not None:
@@ -795,9 +800,17 @@ class _LogReader:
                 self.exact = abs(self.first_value) >= _EXACT_TIME_FROM
             time = values * self.scale if self.scale != 1.0 else values
             relative = self._relative(values, raw.offsets) if self.exact else time
-            median = _check_time(relative, self.tolerance, self.label, where,
-                                 relative_to_first=self.exact, previous=previous,
-                                 median=None if start == 0 else self.median)
+            median, uneven = _check_time(relative, self.tolerance, self.label, where,
+                                         relative_to_first=self.exact, previous=previous,
+                                         median=None if start == 0 else self.median)
+            if pending is not None:  # this batch's times increase: the uneven step stands
+                raise pending
+            if uneven is not None:
+                if not (uneven.last_step and following is not None):  # type: ignore[attr-defined]
+                    raise uneven
+                # an outlier stamp at the batch's end: the next row may go back in time,
+                # which is reported first (as when the whole column is checked at once)
+                pending = uneven
             if start == 0:
                 self.median = median
                 if self.period is not None and (abs(self.period - median)
