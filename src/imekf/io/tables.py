@@ -160,8 +160,10 @@ def write_table(
     return target
 
 
-def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str) -> pa.Table:
-    """Validate the columns and build a pyarrow table."""
+def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str, copy: bool = False
+              ) -> pa.Table:
+    """Validate the columns and build a pyarrow table (of copies of the values when
+    ``copy``: pyarrow takes NumPy's memory as is, which a caller may reuse)."""
     if not isinstance(columns, Mapping) or not columns:
         raise ParameterError(f"write_table: {label}: columns must be a non-empty mapping")
     arrays: dict[str, pa.Array] = {}
@@ -188,7 +190,7 @@ def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str) -> pa.Table:
                 f"column {first!r} has {length}"
             )
         try:
-            arrays[name] = pa.array(array)
+            arrays[name] = pa.array(array.copy() if copy else array)
         except (pa.ArrowException, TypeError, ValueError) as exc:
             raise ParameterError(
                 f"write_table: {label}: column {name!r} (dtype {array.dtype}) cannot be "
@@ -294,7 +296,9 @@ def write_table_batches(
         writer = None
         schema = None
         for number, batch in enumerate(batches, start=1):
-            table = _to_arrow(batch, label)
+            # copied: the rows are formatted by other threads after the next batch is
+            # asked for, which may reuse the memory of this one
+            table = _to_arrow(batch, label, copy=True)
             if schema is None:
                 schema = table.schema
                 if kind == "parquet":
