@@ -42,7 +42,6 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
         estimate_batches,
         estimate_columns,
         plot_estimate,
-        rounded_columns,
         summary_text,
     )
 
@@ -118,10 +117,10 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
                                                     rows=log.rows, progress=show):
                         columns = estimate_columns(estimate)
                         summary.add(columns, speeds.pop())
-                        yield rounded_columns(columns, digits)
+                        yield columns
 
                 try:
-                    write_table_batches(out, batches())
+                    write_table_batches(out, batches(), digits=digits, exact=("t",))
                     break
                 except LogLengthChanged as changed:  # blank lines: counted again as read
                     log = log.reopened(changed)
@@ -133,7 +132,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
         else:
             result = run_estimator(motor, log.stator_voltage, log.stator_current,
                                    args.estimator, config, time=log.time, progress=show)
-            write_table_batches(out, estimate_batches(result, digits))
+            write_table_batches(out, estimate_batches(result), digits=digits, exact=("t",))
             text = summary_text(result, log.measured_speed_rpm)
     except DivergenceError as exc:
         raise DivergenceError(f"{log.source}: {exc}", exc.sample_index, exc.time) from None

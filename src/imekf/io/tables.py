@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
@@ -68,22 +69,29 @@ def round_to_digits(values: npt.ArrayLike, digits: int, peak: float | None = Non
         10**22 (a peak below about 1e-15 or above 1e22) are returned as a copy,
         unrounded.
     """
+    array = np.asarray(values)
+    decimals = _rounding_place(array, digits, peak)
+    return array.copy() if decimals is None else np.round(array, decimals)
+
+
+def _rounding_place(array: np.ndarray, digits: int, peak: float | None = None) -> int | None:
+    """The decimal place :func:`round_to_digits` rounds ``array`` to, or None when it
+    leaves the values as they are."""
     if not 1 <= digits <= 17:
         raise ParameterError(f"round_to_digits: digits must be 1 to 17, got {digits}")
-    array = np.asarray(values)
     if array.dtype.kind != "f" or array.size == 0:
-        return array.copy()
+        return None
     if peak is None:
         finite = array[np.isfinite(array)]
         largest = float(np.max(np.abs(finite))) if finite.size else 0.0
     else:
         largest = abs(float(peak))
     if largest == 0.0:
-        return array.copy()
+        return None
     decimals = digits - 1 - int(np.floor(np.log10(largest)))
     if not -22 <= decimals <= 22:  # 10**decimals inexact: the result would not be the
-        return array.copy()         # float nearest the decimal (peaks below ~1e-15, > 1e22)
-    return np.round(array, decimals)
+        return None                 # float nearest the decimal (peaks below ~1e-15, > 1e22)
+    return decimals
 
 
 def _format_of(path: Path) -> str:
@@ -242,6 +250,37 @@ class _CsvRows:
         pacsv.write_csv(table, buffer, write_options=self.options)
         return buffer.getvalue()
 
+    def write_rounded(self, table: pa.Table, digits: int, exact: frozenset[str]) -> None:
+        """Append the rows of ``table``, its float columns but ``exact`` rounded to
+        ``digits`` significant digits of their largest magnitude in ``table``."""
+        from imekf.io import _csv_format
+
+        n = table.num_rows
+        names = table.column_names
+        values = np.empty((len(names), n))
+        decimals = np.zeros(len(names), np.int64)
+        text: dict[int, pa.Array] = {}
+        for c, name in enumerate(names):
+            array = table.column(c).to_numpy()
+            place = None if name in exact else _rounding_place(array, digits)
+            if array.dtype.kind == "f" and place is not None and _csv_format.fixed_point_ok(
+                    np.ascontiguousarray(array, dtype=np.float64), place):
+                values[c] = array
+                decimals[c] = place
+            else:  # as pyarrow writes it (exact, or rounded but not fixed-point)
+                rounded = array if place is None else np.round(array, place)
+                text[c] = pa.array(rounded)
+        for start in range(0, n, _CSV_SLICE_ROWS):
+            stop = min(start + _CSV_SLICE_ROWS, n)
+            task = (values[:, start:stop], decimals,
+                    {c: column[start:stop] for c, column in text.items()})
+            if self.pool is None:
+                self.sink.write(_formatted(*task))
+                continue
+            self.pending.append(self.pool.submit(_formatted, *task))
+            while len(self.pending) > 2 * self.workers:
+                self.sink.write(self.pending.popleft().result())
+
     def write(self, table: pa.Table) -> None:
         """Append the rows of ``table`` (the header's columns, in order)."""
         if self.pool is None:
@@ -254,11 +293,58 @@ class _CsvRows:
                 self.sink.write(self.pending.popleft().result())
 
 
+def _all_numeric(table: pa.Table) -> bool:
+    """Whether every column is a float or an integer (no text to quote)."""
+    return all(pa.types.is_floating(t) or pa.types.is_integer(t) for t in table.schema.types)
+
+
+def _formatted(values: np.ndarray, decimals: np.ndarray, text: dict[int, pa.Array]
+               ) -> memoryview:
+    """Rows of CSV of fixed-point ``values`` (columns x rows) and ``text`` columns (as
+    pyarrow's CSV writer writes them), by the compiled formatter."""
+    from imekf.io import _csv_format
+
+    columns, rows = values.shape
+    is_text = np.zeros(columns, np.bool_)
+    offsets = np.zeros((columns, rows + 1), np.int64)
+    pieces = []
+    base = 0
+    bound = 1 + columns  # separators and the line end, per row
+    for c, column in text.items():
+        strings = pc.cast(column, pa.string())
+        data, start = _string_buffers(strings)
+        is_text[c] = True
+        offsets[c] = start + base
+        pieces.append(data)
+        base += len(data)
+        bound += int(np.max(np.diff(start))) if rows else 0
+    bound += int(np.sum(np.where(is_text, 0, decimals + 22)))
+    joined = np.concatenate(pieces) if pieces else np.zeros(1, np.uint8)
+    out = np.empty(rows * bound, np.uint8)
+    used = _csv_format.format_rows(np.ascontiguousarray(values), decimals, is_text, joined,
+                                   offsets, out)
+    return memoryview(out[:used])
+
+
+def _string_buffers(strings: pa.Array) -> tuple[np.ndarray, np.ndarray]:
+    """The bytes of a string array and where each value starts (rows + 1 offsets, from 0)."""
+    _, offset_buffer, data_buffer = strings.buffers()
+    offsets = np.frombuffer(offset_buffer, np.int32)[strings.offset:
+                                                    strings.offset + len(strings) + 1]
+    offsets = offsets.astype(np.int64)
+    data = np.frombuffer(data_buffer, np.uint8) if data_buffer is not None else np.zeros(
+        0, np.uint8)
+    first = int(offsets[0])
+    return data[first:int(offsets[-1])], offsets - first
+
+
 def write_table_batches(
     path: str | os.PathLike[str],
     batches: Iterable[Mapping[str, npt.ArrayLike]],
     *,
     durable: bool = True,
+    digits: int | None = None,
+    exact: Iterable[str] = (),
 ) -> Path:
     """Write a table given as consecutive batches of rows, atomically, holding one
     batch at a time (:func:`write_table` for a table made piece by piece).
@@ -273,6 +359,14 @@ def write_table_batches(
         when the previous one has been written.
     durable : bool, optional
         Flush the file to disk before it replaces ``path`` (default true).
+    digits : int, optional
+        For CSV: every float column not named in ``exact`` rounded to this many
+        significant digits of its largest magnitude in the batch (the values of
+        :func:`round_to_digits`, read back bit for bit), written by a compiled
+        fixed-point formatter (``imekf.io._csv_format``). None (default): every value
+        exactly. Parquet files hold the values as given.
+    exact : iterable of str, optional
+        Columns written exactly when ``digits`` is given (e.g. the time).
 
     Returns
     -------
@@ -285,6 +379,9 @@ def write_table_batches(
         As :func:`write_table`; also for no batch, or a batch whose column names
         or types differ from the first one's. Nothing is left at ``path`` then.
     """
+    if digits is not None and not (isinstance(digits, int) and 1 <= digits <= 17):
+        raise ParameterError(f"write_table: digits must be 1 to 17, got {digits!r}")
+    exact = frozenset(exact)
     target = Path(path)
     kind = _format_of(target)
     label = os.fspath(path)
@@ -315,6 +412,8 @@ def write_table_batches(
             try:
                 if kind == "parquet":
                     writer.write_table(table)
+                elif digits is not None and _all_numeric(table):
+                    writer.write_rounded(table, digits, exact)
                 else:
                     writer.write(table)
             except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:

@@ -1,0 +1,102 @@
+"""Compiled CSV formatting of rounded float columns (``imekf estimate --digits``).
+
+A column rounded to ``d`` decimal places (:func:`imekf.io.tables.round_to_digits`,
+``np.round(x, d)`` = ``rint(x * 10**d) / 10**d``) is written as the decimal
+``I / 10**d`` with ``I = rint(x * 10**d)``, an integer below 2**53, trailing zeros
+dropped. Reading that text gives the float64 nearest ``I / 10**d``, which is exactly
+the rounded value (IEEE division of two exact numbers is correctly rounded): the file
+reads back bit for bit what was rounded, as with the shortest round-trip text of
+pyarrow's writer, at a fraction of its cost. Columns that are not of that kind (the
+exact time column, non-finite values, places beyond :data:`MAX_DECIMALS`) come as
+text made by pyarrow and are copied in.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+MAX_DECIMALS = 17
+"""Most decimal places written by the fixed-point path; beyond, the column is text."""
+_EXACT_INTEGER = 2.0**53
+
+
+@njit(cache=True, nogil=True)
+def fixed_point_ok(values: np.ndarray, decimals: int) -> bool:
+    """Whether every value is finite and ``rint(value * 10**decimals)`` below 2**53."""
+    if decimals < 0 or decimals > MAX_DECIMALS:
+        return False
+    scale = 10.0**decimals
+    for k in range(values.shape[0]):
+        y = values[k] * scale
+        if not (abs(y) < _EXACT_INTEGER):  # also false for NaN
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def format_rows(fixed: np.ndarray, decimals: np.ndarray, is_text: np.ndarray,
+                text: np.ndarray, text_offsets: np.ndarray, out: np.ndarray) -> int:
+    """Write rows of CSV (no header) into ``out``; return the bytes written.
+
+    Parameters
+    ----------
+    fixed : ndarray, shape (columns, rows), float64
+        The values of the fixed-point columns (rows of the text columns unused).
+    decimals : ndarray, shape (columns,), int64
+        Decimal places of each fixed-point column.
+    is_text : ndarray, shape (columns,), bool
+        Columns given as text instead.
+    text : ndarray, uint8
+        The text columns' bytes, one after the other.
+    text_offsets : ndarray, shape (columns, rows + 1), int64
+        Where value ``k`` of text column ``c`` is: ``text[offsets[c, k]:offsets[c, k + 1]]``.
+    out : ndarray, uint8
+        Room for the rows (:func:`row_bound` bytes a row).
+    """
+    n_columns, n_rows = fixed.shape
+    digits = np.empty(24, np.uint8)
+    scales = np.empty(n_columns)
+    for c in range(n_columns):
+        scales[c] = 10.0 ** decimals[c]
+    ten = np.uint64(10)
+    pos = 0
+    for k in range(n_rows):
+        for c in range(n_columns):
+            if c > 0:
+                out[pos] = 44  # ','
+                pos += 1
+            if is_text[c]:
+                for b in range(text_offsets[c, k], text_offsets[c, k + 1]):
+                    out[pos] = text[b]
+                    pos += 1
+                continue
+            d = decimals[c]
+            x = fixed[c, k]
+            y = np.rint(x * scales[c])
+            if y < 0.0 or (y == 0.0 and np.signbit(y)):
+                out[pos] = 45  # '-'
+                pos += 1
+                y = -y
+            value = np.uint64(y)
+            count = 0  # digits of value, least significant first
+            while value > 0 or count <= d:
+                rest = value // ten
+                digits[count] = np.uint8(48 + (value - rest * ten))
+                value = rest
+                count += 1
+            low = 0  # trailing zeros of the fraction, dropped
+            while low < d and digits[low] == 48:
+                low += 1
+            for i in range(count - 1, d - 1, -1):  # the whole part (at least "0")
+                out[pos] = digits[i]
+                pos += 1
+            if low < d:
+                out[pos] = 46  # '.'
+                pos += 1
+                for i in range(d - 1, low - 1, -1):
+                    out[pos] = digits[i]
+                    pos += 1
+        out[pos] = 10  # '\n'
+        pos += 1
+    return pos
