@@ -43,6 +43,8 @@ import difflib
 import math
 import numbers
 import os
+import queue
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -403,7 +405,7 @@ class LogStream:
         self._used = True
         yield self.first
         rows, last = len(self.first.time), self._first_last
-        for part in self._batches:
+        for part in _read_ahead(self._batches, READ_AHEAD):
             rows += len(part.time)
             last = float(part.relative[-1])
             yield self._logged(part)
@@ -414,6 +416,56 @@ class LogStream:
         """The same log opened again with the rows and last time ``changed`` found."""
         reader = self._reader.again()
         return LogStream(reader, (changed.rows, changed.last_relative))
+
+
+READ_AHEAD = 2
+"""Batches a :class:`LogStream` reads and checks ahead, in a thread of its own, while
+the caller works on the one before (0: none, all in the caller's thread)."""
+
+
+def _read_ahead(items: Iterator[_Part], depth: int) -> Iterator[_Part]:
+    """``items`` produced by a thread of their own, up to ``depth`` ahead of the caller;
+    an exception is raised where the item that raised it would have come."""
+    if depth < 1:
+        yield from items
+        return
+    ready: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+
+    def produce() -> None:
+        try:
+            for item in items:
+                while not stop.is_set():
+                    try:
+                        ready.put((True, item), timeout=0.05)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            ready.put((False, None))
+        except BaseException as exc:  # noqa: BLE001 -- handed to the consumer
+            ready.put((False, exc))
+
+    worker = threading.Thread(target=produce, name="imekf-log-reader", daemon=True)
+    worker.start()
+    try:
+        while True:
+            more, item = ready.get()
+            if more:
+                yield item
+            elif item is None:
+                return
+            else:
+                raise item
+    finally:
+        stop.set()
+        while worker.is_alive():  # let a producer blocked on a full queue see the stop
+            try:
+                ready.get_nowait()
+            except queue.Empty:
+                pass
+            worker.join(timeout=0.05)
 
 
 class LogLengthChanged(InputDataError):
