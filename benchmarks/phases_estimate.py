@@ -1,6 +1,8 @@
-"""The phases of `imekf estimate` timed in one process: imports, reading, the compiled
-code's loading, the estimator alone, and estimating with writing CSV (8 digits and
-exact) and Parquet.
+"""The phases of `imekf estimate` timed in one process (wall and CPU seconds): imports,
+opening the log (header, first batch, line count), loading the compiled code, reading
+alone, the estimator alone, the writers alone (the compiled fixed-point formatter,
+pyarrow's CSV writer, polars' if installed) and the whole streamed pipeline as the
+command runs it (CSV at 8 digits, CSV exact, Parquet).
 
     python benchmarks/phases_estimate.py LOG.csv     # e.g. a log of bench_estimate.py
 """
@@ -13,48 +15,109 @@ import time
 from pathlib import Path
 
 
+class Clock:
+    """Wall and process CPU time of the phases, printed as a table."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[str, float, float]] = []
+
+    def __call__(self, name: str, work):
+        wall, cpu = time.perf_counter(), time.process_time()
+        result = work()
+        self.rows.append((name, time.perf_counter() - wall, time.process_time() - cpu))
+        return result
+
+    def show(self) -> None:
+        print("| phase | wall s | CPU s |\n|---|---|---|")
+        for name, wall, cpu in self.rows:
+            print(f"| {name} | {wall:.3f} | {cpu:.3f} |")
+
+
 def main() -> None:
-    t0 = time.perf_counter()
-    import imekf.cli.main  # noqa: F401
+    clock = Clock()
+    log_path = Path(sys.argv[1])
+
+    def imports():
+        import imekf.cli.main  # noqa: F401
+        import imekf.estimators.record  # noqa: F401
+        import imekf.io.logs  # noqa: F401
+        import imekf.io.tables  # noqa: F401
+        import imekf.reports.estimate_report  # noqa: F401
+
+    clock("imports (numpy, pyarrow, numba, imekf)", imports)
+    import numpy as np
+
     from imekf.estimators.ekf import EkfConfig
-    from imekf.estimators.record import estimate_in_batches
-    from imekf.io.logs import read_log
-    from imekf.io.tables import write_table_batches
+    from imekf.estimators.record import estimate_in_batches, estimate_stream
+    from imekf.io import _csv
+    from imekf.io.logs import open_log, read_log
+    from imekf.io.tables import round_to_digits, write_table_batches
     from imekf.motor.motor_file import load_motor
-    from imekf.reports.estimate_report import EstimateSummary, estimate_columns, rounded_columns
-    t1 = time.perf_counter()
-    log = read_log(sys.argv[1])
-    t2 = time.perf_counter()
+    from imekf.reports.estimate_report import estimate_columns
+
+    clock("counting the lines alone", lambda: _csv.count_lines(log_path, "log"))
+    stream = clock("open_log (header, first batch, line count)", lambda: open_log(log_path))
     motor = load_motor("motulator-2.2kw")
-    config = EkfConfig().at_sample_period(log.sample_period, "the log")
-    v, i, t = log.stator_voltage, log.stator_current, log.time
-    for _ in estimate_in_batches(motor, v[:16], i[:16], "ekf", config, time=t[:16]):
-        pass
-    t3 = time.perf_counter()
-
-    def batches(digits):
-        summary = EstimateSummary(len(t), log.measured_speed_rpm)
-        for part in estimate_in_batches(motor, v, i, "ekf", config, time=t):
-            columns = estimate_columns(part)
-            summary.add(columns)
-            yield rounded_columns(columns, digits)
-
-    start = time.perf_counter()
-    for _ in estimate_in_batches(motor, v, i, "ekf", config, time=t):
-        pass
-    alone = time.perf_counter() - start
+    config = EkfConfig().at_sample_period(stream.sample_period, "the log")
+    first = stream.first
     folder = Path(tempfile.mkdtemp(prefix="imekf-phases-"))
-    times = {}
-    for name, digits in (("est8.csv", 8), ("est17.csv", None), ("est.parquet", None)):
-        start = time.perf_counter()
-        write_table_batches(folder / name, batches(digits))
-        times[name] = time.perf_counter() - start
-        (folder / name).unlink()
+
+    def warm_up():
+        parts = [(first.stator_voltage[:16], first.stator_current[:16], first.time[:16])]
+        for part in estimate_stream(motor, parts, "ekf", config, rows=16):
+            write_table_batches(folder / "w.csv", [estimate_columns(part)], digits=8,
+                                exact=("t",))
+
+    clock("loading the compiled code (warm-up on 16 rows)", warm_up)
+    clock("reading and checking alone (open_log, all batches)",
+          lambda: sum(len(p.time) for p in open_log(log_path)))
+    log = read_log(log_path)
+    v, i, t = log.stator_voltage, log.stator_current, log.time
+
+    def estimator():
+        for _ in estimate_in_batches(motor, v, i, "ekf", config, time=t):
+            pass
+
+    clock("the estimator alone (estimate_in_batches, in memory)", estimator)
+    tables = [{k: c.copy() for k, c in estimate_columns(part).items()}
+              for part in estimate_in_batches(motor, v, i, "ekf", config, time=t)]
+    rounded = [{k: (c if k == "t" else round_to_digits(c, 8)) for k, c in table.items()}
+               for table in tables]
+    clock("writing alone, CSV 8 digits, compiled formatter",
+          lambda: write_table_batches(folder / "a.csv", tables, digits=8, exact=("t",)))
+    clock("writing alone, the same values, pyarrow's CSV writer",
+          lambda: write_table_batches(folder / "b.csv", rounded))
+    try:
+        import polars as pl
+    except ImportError:
+        pl = None
+    if pl is not None:
+        frames = [pl.DataFrame(table) for table in rounded]
+
+        def polars_csv():
+            with open(folder / "c.csv", "wb") as sink:
+                for k, frame in enumerate(frames):
+                    frame.write_csv(sink, include_header=k == 0)
+
+        clock("writing alone, the same values, polars write_csv", polars_csv)
+
+
+    def pipeline(name, digits):
+        stream = open_log(log_path)
+        parts = ((p.stator_voltage, p.stator_current, p.time) for p in stream)
+        batches = (estimate_columns(e) for e in
+                   estimate_stream(motor, parts, "ekf", config, rows=stream.rows))
+        write_table_batches(folder / name, batches, digits=digits, exact=("t",))
+
+    clock("whole pipeline: read, estimate, write CSV 8 digits", lambda: pipeline("p.csv", 8))
+    clock("whole pipeline, CSV every float64 exactly (--digits 17)",
+          lambda: pipeline("q.csv", None))
+    clock("whole pipeline, Parquet", lambda: pipeline("r.parquet", None))
+    for path in folder.iterdir():
+        path.unlink()
     folder.rmdir()
-    print(f"imports {t1 - t0:.2f} s, read_log {t2 - t1:.2f} s, load compiled code "
-          f"{t3 - t2:.2f} s, estimator in batches alone {alone:.2f} s, estimate + columns "
-          f"+ write CSV 8 digits {times['est8.csv']:.2f} s, CSV exact {times['est17.csv']:.2f} "
-          f"s, Parquet {times['est.parquet']:.2f} s")
+    print(f"{log_path}: {stream.rows} rows; numpy {np.__version__}")
+    clock.show()
 
 
 if __name__ == "__main__":

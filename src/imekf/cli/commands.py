@@ -88,12 +88,16 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     given = config
     config = given.at_sample_period(log.sample_period, f"the log {args.input}")
     from imekf.cli.first_run import WARM_UP_ROWS, compile_first, estimate_dispatchers
+    from imekf.io import _csv_format
 
     rows = slice(0, WARM_UP_ROWS)
-    compile_first("estimate", estimate_dispatchers(args.estimator),
-                  lambda: run_estimator(motor, first.stator_voltage[rows],
-                                        first.stator_current[rows], args.estimator, config,
-                                        time=first.time[rows]),
+
+    def warm_up() -> None:
+        _csv_format.warm_up()
+        run_estimator(motor, first.stator_voltage[rows], first.stator_current[rows],
+                      args.estimator, config, time=first.time[rows])
+
+    compile_first("estimate", estimate_dispatchers(args.estimator), warm_up,
                   quiet=not args.progress)
     digits = args.digits if out.suffix.lower() == ".csv" else None  # Parquet: float64 as is
     digits = None if digits == 17 else digits

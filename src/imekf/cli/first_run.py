@@ -96,14 +96,17 @@ def compile_first(what: str, dispatchers: Iterable[object], warm_up: Callable[[]
 
 
 def estimate_dispatchers(estimator: str) -> list[object]:
-    """The compiled record loops ``imekf estimate --estimator NAME`` calls."""
+    """The compiled record loops ``imekf estimate --estimator NAME`` calls, and the CSV
+    formatter it writes with."""
+    from imekf.io._csv_format import DISPATCHERS
+
     if estimator == "ekf":
         from imekf.estimators.ekf_kernel import run_sequence
 
-        return [run_sequence]
+        return [run_sequence, *DISPATCHERS]
     from imekf.estimators.registry import run_record
 
-    return [run_record]
+    return [run_record, *DISPATCHERS]
 
 
 def drive_dispatchers() -> list[object]:

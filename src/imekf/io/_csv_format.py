@@ -22,6 +22,17 @@ _EXACT_INTEGER = 2.0**53
 
 
 @njit(cache=True, nogil=True)
+def finite_peak(values: np.ndarray) -> float:
+    """The largest magnitude of the finite values (0 when there is none)."""
+    peak = 0.0
+    for k in range(values.shape[0]):
+        a = abs(values[k])
+        if a > peak and a < np.inf:
+            peak = a
+    return peak
+
+
+@njit(cache=True, nogil=True)
 def fixed_point_ok(values: np.ndarray, decimals: int) -> bool:
     """Whether every value is finite and ``rint(value * 10**decimals)`` below 2**53."""
     if decimals < 0 or decimals > MAX_DECIMALS:
@@ -100,3 +111,16 @@ def format_rows(fixed: np.ndarray, decimals: np.ndarray, is_text: np.ndarray,
         out[pos] = 10  # '\n'
         pos += 1
     return pos
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) the formatter's functions on two rows."""
+    values = np.array([[0.5, -1.25]])
+    fixed_point_ok(values[0], 2)
+    finite_peak(values[0])
+    format_rows(values, np.array([2], np.int64), np.zeros(1, np.bool_), np.zeros(1, np.uint8),
+                np.zeros((1, 3), np.int64), np.empty(64, np.uint8))
+
+
+DISPATCHERS = (format_rows, finite_peak, fixed_point_ok)
+"""The compiled functions, for the first run's compile notice."""

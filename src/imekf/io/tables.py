@@ -172,9 +172,23 @@ def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str, copy: bool = Fal
               ) -> pa.Table:
     """Validate the columns and build a pyarrow table (of copies of the values when
     ``copy``: pyarrow takes NumPy's memory as is, which a caller may reuse)."""
+    arrays: dict[str, pa.Array] = {}
+    for name, array in _checked_arrays(columns, label).items():
+        try:
+            arrays[name] = pa.array(array.copy() if copy else array)
+        except (pa.ArrowException, TypeError, ValueError) as exc:
+            raise ParameterError(
+                f"write_table: {label}: column {name!r} (dtype {array.dtype}) cannot be "
+                f"stored: {exc}"
+            ) from None
+    return pa.table(arrays)
+
+
+def _checked_arrays(columns: Mapping[str, npt.ArrayLike], label: str) -> dict[str, np.ndarray]:
+    """The columns as 1-D NumPy arrays of one length, their names checked."""
     if not isinstance(columns, Mapping) or not columns:
         raise ParameterError(f"write_table: {label}: columns must be a non-empty mapping")
-    arrays: dict[str, pa.Array] = {}
+    arrays: dict[str, np.ndarray] = {}
     length: int | None = None
     first = ""
     for name, values in columns.items():
@@ -197,14 +211,8 @@ def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str, copy: bool = Fal
                 f"write_table: {label}: column {name!r} has {array.shape[0]} values but "
                 f"column {first!r} has {length}"
             )
-        try:
-            arrays[name] = pa.array(array.copy() if copy else array)
-        except (pa.ArrowException, TypeError, ValueError) as exc:
-            raise ParameterError(
-                f"write_table: {label}: column {name!r} (dtype {array.dtype}) cannot be "
-                f"stored: {exc}"
-            ) from None
-    return pa.table(arrays)
+        arrays[name] = array
+    return arrays
 
 
 def _write_csv(table: pa.Table, path: Path) -> None:
@@ -250,26 +258,29 @@ class _CsvRows:
         pacsv.write_csv(table, buffer, write_options=self.options)
         return buffer.getvalue()
 
-    def write_rounded(self, table: pa.Table, digits: int, exact: frozenset[str]) -> None:
-        """Append the rows of ``table``, its float columns but ``exact`` rounded to
-        ``digits`` significant digits of their largest magnitude in ``table``."""
+    def write_rounded(self, arrays: dict[str, np.ndarray], digits: int,
+                      exact: frozenset[str]) -> None:
+        """Append the rows of ``arrays`` (numbers), the float columns but ``exact``
+        rounded to ``digits`` significant digits of their largest magnitude here."""
         from imekf.io import _csv_format
 
-        n = table.num_rows
-        names = table.column_names
-        values = np.empty((len(names), n))
+        names = list(arrays)
+        n = len(arrays[names[0]])
+        values = np.empty((len(names), n))  # a copy: the caller may reuse its arrays
         decimals = np.zeros(len(names), np.int64)
         text: dict[int, pa.Array] = {}
         for c, name in enumerate(names):
-            array = table.column(c).to_numpy()
-            place = None if name in exact else _rounding_place(array, digits)
-            if array.dtype.kind == "f" and place is not None and _csv_format.fixed_point_ok(
-                    np.ascontiguousarray(array, dtype=np.float64), place):
+            array = arrays[name]
+            place = None
+            if name not in exact and array.dtype.kind == "f" and n:
                 values[c] = array
-                decimals[c] = place
-            else:  # as pyarrow writes it (exact, or rounded but not fixed-point)
-                rounded = array if place is None else np.round(array, place)
-                text[c] = pa.array(rounded)
+                peak = _csv_format.finite_peak(values[c])
+                place = _rounding_place(values[c], digits, peak)
+                if place is not None and _csv_format.fixed_point_ok(values[c], place):
+                    decimals[c] = place
+                    continue
+            # as pyarrow writes it (exact, or rounded but not fixed-point)
+            text[c] = pa.array(array.copy() if place is None else np.round(array, place))
         for start in range(0, n, _CSV_SLICE_ROWS):
             stop = min(start + _CSV_SLICE_ROWS, n)
             task = (values[:, start:stop], decimals,
@@ -291,11 +302,6 @@ class _CsvRows:
                 self.pool.submit(self._render, table.slice(start, _CSV_SLICE_ROWS)))
             while len(self.pending) > 2 * self.workers:
                 self.sink.write(self.pending.popleft().result())
-
-
-def _all_numeric(table: pa.Table) -> bool:
-    """Whether every column is a float or an integer (no text to quote)."""
-    return all(pa.types.is_floating(t) or pa.types.is_integer(t) for t in table.schema.types)
 
 
 def _formatted(values: np.ndarray, decimals: np.ndarray, text: dict[int, pa.Array]
@@ -393,27 +399,36 @@ def write_table_batches(
         writer = None
         schema = None
         for number, batch in enumerate(batches, start=1):
-            # copied: the rows are formatted by other threads after the next batch is
-            # asked for, which may reuse the memory of this one
-            table = _to_arrow(batch, label, copy=True)
+            arrays = _checked_arrays(batch, label)
+            rounded = kind == "csv" and digits is not None and all(
+                array.dtype.kind in "fiu" for array in arrays.values())
+            if rounded:  # no pyarrow table: the compiled formatter reads the arrays
+                table = None
+                batch_schema = pa.schema([(name, pa.from_numpy_dtype(array.dtype))
+                                          for name, array in arrays.items()])
+            else:
+                # copied: the rows are formatted by other threads after the next batch
+                # is asked for, which may reuse the memory of this one
+                table = _to_arrow(arrays, label, copy=True)
+                batch_schema = table.schema
             if schema is None:
-                schema = table.schema
+                schema = batch_schema
                 if kind == "parquet":
                     writer = stack.enter_context(pq.ParquetWriter(temp, schema))
                 else:
                     sink = stack.enter_context(pa.OSFile(str(temp), "wb"))
-                    writer = stack.enter_context(_CsvRows(sink, table.column_names))
-            elif not table.schema.equals(schema):
+                    writer = stack.enter_context(_CsvRows(sink, list(arrays)))
+            elif not batch_schema.equals(schema):
                 raise ParameterError(
                     f"write_table: {label}: batch {number} has columns "
-                    f"{table.schema.names} ({', '.join(map(str, table.schema.types))}), "
+                    f"{batch_schema.names} ({', '.join(map(str, batch_schema.types))}), "
                     f"the first had {schema.names} ({', '.join(map(str, schema.types))})"
                 )
             try:
                 if kind == "parquet":
                     writer.write_table(table)
-                elif digits is not None and _all_numeric(table):
-                    writer.write_rounded(table, digits, exact)
+                elif rounded:
+                    writer.write_rounded(arrays, digits, exact)
                 else:
                     writer.write(table)
             except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:
