@@ -26,6 +26,36 @@ estimates' own uncertainty (speed errors of about 1 rpm in 1500, flux errors of 
 float64 values unrounded."""
 
 
+def _warm_up_in_a_thread(motor, config, period: float | None, args: argparse.Namespace):
+    """A started thread that compiles (or loads from numba's cache) the loops of ``imekf
+    estimate`` on a few synthetic samples, saying so on a first run
+    (:func:`imekf.cli.first_run.compile_first`), while the log is opened; join it."""
+    import threading
+
+    import numpy as np
+
+    from imekf.cli.first_run import WARM_UP_ROWS, compile_first, estimate_dispatchers
+    from imekf.estimators.record import run_estimator
+    from imekf.io import _csv_format
+
+    if config.sample_period is None:
+        config = config.at_sample_period(period or 1e-4, "the warm-up")
+    angle = np.arange(WARM_UP_ROWS) * 0.03
+    voltage = 100.0 * np.column_stack((np.cos(angle), np.sin(angle)))
+    current = np.roll(voltage, 1, axis=0) / 50.0
+
+    def warm_up() -> None:
+        _csv_format.warm_up()
+        run_estimator(motor, voltage, current, args.estimator, config)
+
+    thread = threading.Thread(
+        target=compile_first, name="imekf-warm-up",
+        args=("estimate", estimate_dispatchers(args.estimator), warm_up),
+        kwargs={"quiet": not args.progress})
+    thread.start()
+    return thread
+
+
 def _cmd_estimate(args: argparse.Namespace) -> int:
     import sys
 
@@ -67,12 +97,14 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
         expected = config.sample_period
     options = {"sample_period": expected, "voltage_timing": args.voltage_timing,
                "time_unit": args.time_unit}
-    if plot is None:  # batch by batch: neither the log nor the estimates all in memory
-        log = open_log(args.input, **options)
-        first = log.first
-    else:  # the plot and the page need the whole record
-        log = read_log(args.input, **options)
-        first = log
+    warm = _warm_up_in_a_thread(motor, config, expected, args)
+    try:
+        if plot is None:  # batch by batch: neither the log nor the estimates all in memory
+            log = open_log(args.input, **options)
+        else:  # the plot and the page need the whole record
+            log = read_log(args.input, **options)
+    finally:
+        warm.join()  # the compiled code loaded (or compiled) meanwhile
 
     def notes() -> None:  # after the whole log was read: an error's line comes alone
         if log.time_unit_note:
@@ -87,18 +119,6 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     # filter; an [ekf] sample_period that contradicts it is refused
     given = config
     config = given.at_sample_period(log.sample_period, f"the log {args.input}")
-    from imekf.cli.first_run import WARM_UP_ROWS, compile_first, estimate_dispatchers
-    from imekf.io import _csv_format
-
-    rows = slice(0, WARM_UP_ROWS)
-
-    def warm_up() -> None:
-        _csv_format.warm_up()
-        run_estimator(motor, first.stator_voltage[rows], first.stator_current[rows],
-                      args.estimator, config, time=first.time[rows])
-
-    compile_first("estimate", estimate_dispatchers(args.estimator), warm_up,
-                  quiet=not args.progress)
     digits = args.digits if out.suffix.lower() == ".csv" else None  # Parquet: float64 as is
     digits = None if digits == 17 else digits
     show = Progress("estimate") if args.progress else None
