@@ -374,14 +374,29 @@ class LogStream:
     def __init__(self, reader: _LogReader, known: tuple[int, float] | None = None) -> None:
         self._reader = reader
         self._batches = reader.checked()
-        first = next(self._batches)
+        extent: list = []
+        counting = None
+        if known is None and reader.source.count_apart:  # counted while the first batch
+            # is read (a CSV's lines; a Parquet file's metadata is read after, by the
+            # same file object: pyarrow's ParquetFile is not for two threads at once)
+            counting = threading.Thread(target=lambda: extent.append(_tried(
+                reader.source.extent)), name="imekf-line-count", daemon=True)
+            counting.start()
+        try:
+            first = next(self._batches)
+        finally:
+            if counting is not None:
+                counting.join()
         self.source = reader.label
         self.time_unit_note = reader.note
         self.has_speed = reader.has_speed
         if reader.finished:  # the first batch is the whole log
             rows, last_relative = len(first.time), float(first.relative[-1])
         elif known is None:
-            rows, last = reader.source.extent()
+            ok, value = extent[0] if extent else _tried(reader.source.extent)
+            if not ok:
+                raise value
+            rows, last = value
             last_relative = reader.relative_of(last)
         else:
             rows, last_relative = known
@@ -416,6 +431,14 @@ class LogStream:
         """The same log opened again with the rows and last time ``changed`` found."""
         reader = self._reader.again()
         return LogStream(reader, (changed.rows, changed.last_relative))
+
+
+def _tried(work: Callable[[], object]) -> tuple[bool, object]:
+    """(True, result) of ``work()``, or (False, the exception it raised)."""
+    try:
+        return True, work()
+    except Exception as exc:  # noqa: BLE001 -- raised again by the caller
+        return False, exc
 
 
 READ_AHEAD = 2
@@ -933,6 +956,8 @@ class _Source:
 
     names: list[str]
     hint: str = ""
+    count_apart = False
+    """Whether :meth:`extent` may run in another thread while blocks are read."""
 
     def where(self, index: int) -> str:
         """Describe the 0-based row ``index`` for a message."""
@@ -976,6 +1001,8 @@ class _DecimalOrigin:
 
 
 class _CsvSource(_Source):
+    count_apart = True  # a file of its own is opened to count the lines
+
     def __init__(self, path: Path, label: str) -> None:
         self.path = path
         self.label = label
