@@ -2,6 +2,7 @@
 
     python benchmarks/bench_estimate.py [--rows 1250000,6000000] [--keep DIR] [--json out.json]
     python benchmarks/bench_estimate.py --first-run      # first and second runs, fresh cache
+    python benchmarks/bench_estimate.py --src /tmp/old/src   # also an older tree, alternating
 
 Writes each log once (the plant of the self-consistent 2.2 kW motor at rated load
 on a sinusoidal supply, 12-bit ADC and 0.02 A noise on the currents; kept in
@@ -114,6 +115,13 @@ def _run_tracked(args: list[str], env=None, cwd=None) -> dict:
     return {"wall_s": wall, "peak_rss_mb": usage.ru_maxrss / 1024, "stderr": err.decode()}
 
 
+def source_env(src: str | None) -> dict | None:
+    """The environment running ``imekf`` from the source tree ``src`` (None: as installed)."""
+    if src is None:
+        return None
+    return dict(os.environ, PYTHONPATH=str(Path(src).resolve()))
+
+
 def estimate_args(log: Path, out: Path) -> list[str]:
     return ["estimate", str(log), "--motor", "motulator-2.2kw", "--out", str(out),
             "--no-progress"]
@@ -132,6 +140,9 @@ def main() -> None:
     parser.add_argument("--no-kernel", action="store_true",
                         help="skip the kernel-alone time (it holds the whole log in memory)")
     parser.add_argument("--json", help="write the figures as JSON")
+    parser.add_argument("--src", help="also time `imekf estimate` from this source tree "
+                                      "(e.g. an older commit's src, from `git archive`), "
+                                      "alternating with this one, CSV out")
     args = parser.parse_args()
     folder = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="imekf-bench-"))
     folder.mkdir(parents=True, exist_ok=True)
@@ -170,11 +181,21 @@ def main() -> None:
         kernel = math.nan if args.no_kernel else kernel_time(log)
         entry = {"rows": rows, "kernel_s": kernel, "kernel_ns_per_row": kernel / rows * 1e9}
         for suffix in ("csv",) if args.no_kernel else ("csv", "parquet"):
-            runs = []
+            runs, other = [], []
             for _ in range(1 if args.no_kernel else 2):
                 out = folder / f"est.{suffix}"
                 out.unlink(missing_ok=True)
                 runs.append(_run_tracked(estimate_args(log, out)))
+                if args.src and suffix == "csv":
+                    out.unlink(missing_ok=True)
+                    other.append(_run_tracked(estimate_args(log, out), source_env(args.src)))
+            if other:
+                best = min(r["wall_s"] for r in other)
+                entry["other_src"] = {"wall_s": [r["wall_s"] for r in other],
+                                      "peak_rss_mb": max(r["peak_rss_mb"] for r in other)}
+                print(f"{rows} rows, csv out, {args.src}: whole process {best:.2f} s (runs "
+                      + ", ".join(f"{r['wall_s']:.2f}" for r in other)
+                      + f"); peak memory {entry['other_src']['peak_rss_mb']:.0f} MB")
             best = min(r["wall_s"] for r in runs)
             entry[suffix] = {"wall_s": [r["wall_s"] for r in runs],
                              "peak_rss_mb": max(r["peak_rss_mb"] for r in runs),

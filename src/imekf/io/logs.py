@@ -225,9 +225,10 @@ def read_log(
         columns are ignored.
     sample_period : float, optional
         Expected sampling period, s. When given, the median time step of the
-        file must agree with it within ``time_tolerance`` (relative), and it is
-        returned as :attr:`LoggedData.sample_period`. When omitted the mean
-        time step ``(t[-1] - t[0]) / (rows - 1)`` of the file is returned.
+        first :data:`BATCH_ROWS` rows (the whole file when shorter) must agree
+        with it within ``time_tolerance`` (relative), and it is returned as
+        :attr:`LoggedData.sample_period`. When omitted the mean time step
+        ``(t[-1] - t[0]) / (rows - 1)`` of the file is returned.
     voltage_timing : {"applied-from", "applied-until"}, optional
         How the file's voltage columns relate to its time column.
 
@@ -246,7 +247,8 @@ def read_log(
             of the file keeps its currents and gets an estimate.
     time_tolerance : float, optional
         Relative tolerance of the sampling: every time step must lie within
-        ``time_tolerance * median_step`` of the median step. Default 1e-3.
+        ``time_tolerance * median_step`` of the median step (of the first
+        :data:`BATCH_ROWS` rows). Default 1e-3.
     min_rows : int, optional
         Fewest samples accepted in the result (at least 2). Default 10.
     time_unit : {"auto", "s", "ms", "us", "ns"}, optional
@@ -274,6 +276,13 @@ def read_log(
         its line number in the file, for Parquet the 1-based row.
     ParameterError
         An argument is invalid (e.g. an unknown ``voltage_timing``).
+
+    Notes
+    -----
+    The file is read and checked batch by batch, as :func:`open_log` reads it (the
+    same checks and messages; batches of :data:`BATCH_ROWS` rows), and the batches
+    joined: a file with several errors reports the first batch's, and within a batch
+    the first of: bad values, magnitudes, time stamps.
     """
     reader = _LogReader(path, sample_period, voltage_timing, time_tolerance, min_rows,
                         time_unit, BATCH_ROWS)
