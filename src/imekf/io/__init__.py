@@ -4,7 +4,9 @@ Modules
 -------
 :mod:`imekf.io.logs`
     :func:`~imekf.io.logs.read_log` reads a logged drive record (CSV or
-    Parquet) into :class:`~imekf.io.logs.LoggedData`.
+    Parquet) into :class:`~imekf.io.logs.LoggedData`;
+    :func:`~imekf.io.logs.open_log` reads it batch by batch
+    (:class:`~imekf.io.logs.LogStream`), in bounded memory.
 :mod:`imekf.io.tables`
     :func:`~imekf.io.tables.write_table` / :func:`~imekf.io.tables.read_table`
     for column tables (CSV or Parquet).
@@ -23,9 +25,12 @@ from typing import Any
 
 _LAZY = {
     "LoggedData": "imekf.io.logs",
+    "LogStream": "imekf.io.logs",
+    "open_log": "imekf.io.logs",
     "read_log": "imekf.io.logs",
     "read_table": "imekf.io.tables",
     "write_table": "imekf.io.tables",
+    "write_table_batches": "imekf.io.tables",
     "atomic_open": "imekf.io.atomic",
     "atomic_write": "imekf.io.atomic",
     "atomic_write_bytes": "imekf.io.atomic",
