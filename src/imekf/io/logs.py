@@ -54,7 +54,6 @@ import numpy as np
 import numpy.typing as npt
 import pyarrow as pa
 import pyarrow.compute as pc
-import pyarrow.parquet as pq
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.io import _csv
@@ -1079,6 +1078,8 @@ class _ParquetSource(_Source):
         self.path = path
         self.label = label
         try:
+            import pyarrow.parquet as pq  # loaded for Parquet logs only
+
             self._file = pq.ParquetFile(path)
             self._raw = list(self._file.schema_arrow.names)
         except (OSError, pa.ArrowException) as exc:

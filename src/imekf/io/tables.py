@@ -22,7 +22,6 @@ import numpy.typing as npt
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.csv as pacsv
-import pyarrow.parquet as pq
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.io import _csv
@@ -158,6 +157,8 @@ def write_table(
     with atomic_write(target, durable=durable) as temp:
         try:
             if kind == "parquet":
+                import pyarrow.parquet as pq  # loaded for Parquet only
+
                 pq.write_table(table, temp)
             else:
                 _write_csv(table, temp)
@@ -414,6 +415,8 @@ def write_table_batches(
             if schema is None:
                 schema = batch_schema
                 if kind == "parquet":
+                    import pyarrow.parquet as pq  # loaded for Parquet only
+
                     writer = stack.enter_context(pq.ParquetWriter(temp, schema))
                 else:
                     sink = stack.enter_context(pa.OSFile(str(temp), "wb"))
@@ -473,6 +476,8 @@ def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     _csv.check_file(file, label)
     if kind == "parquet":
         try:
+            import pyarrow.parquet as pq  # loaded for Parquet only
+
             table = pq.read_table(file)
         except (OSError, pa.ArrowException) as exc:
             raise InputDataError(f"{label}: cannot read as Parquet: {exc}") from None
