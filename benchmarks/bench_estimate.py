@@ -78,6 +78,16 @@ def tiled_log(path: Path, source: Path, rows: int) -> None:
 
 
 def kernel_time(log: Path) -> float:
+    """:func:`kernel_time_here` in a process of its own (so that this one stays small:
+    a child's peak memory counts its parent's at the fork)."""
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); import bench_estimate as b; "
+            "print(b.kernel_time_here(b.Path(sys.argv[2])))")
+    out = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(log)],
+                         check=True, capture_output=True, text=True).stdout
+    return float(out.split()[-1])
+
+
+def kernel_time_here(log: Path) -> float:
     """Best of 3 of the compiled record loop alone over the log, s."""
     from imekf.estimators import ekf_kernel as kernel
     from imekf.estimators.ekf import EkfConfig

@@ -46,26 +46,26 @@ def fixed_point_ok(values: np.ndarray, decimals: int) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def format_rows(fixed: np.ndarray, decimals: np.ndarray, is_text: np.ndarray,
+def format_rows(fixed: np.ndarray, decimals: np.ndarray, text_index: np.ndarray,
                 text: np.ndarray, text_offsets: np.ndarray, out: np.ndarray) -> int:
     """Write rows of CSV (no header) into ``out``; return the bytes written.
 
     Parameters
     ----------
-    fixed : ndarray, shape (columns, rows), float64
-        The values of the fixed-point columns (rows of the text columns unused).
+    fixed : ndarray, shape (rows, columns), float64, C-contiguous
+        The values of the fixed-point columns (those of the text columns unused).
     decimals : ndarray, shape (columns,), int64
         Decimal places of each fixed-point column.
-    is_text : ndarray, shape (columns,), bool
-        Columns given as text instead.
+    text_index : ndarray, shape (columns,), int64
+        For a column given as text, its row ``j`` in ``text_offsets``; -1 for the others.
     text : ndarray, uint8
         The text columns' bytes, one after the other.
-    text_offsets : ndarray, shape (columns, rows + 1), int64
-        Where value ``k`` of text column ``c`` is: ``text[offsets[c, k]:offsets[c, k + 1]]``.
+    text_offsets : ndarray, shape (text columns, rows + 1), int64
+        Where value ``k`` of text column ``j`` is: ``text[offsets[j, k]:offsets[j, k + 1]]``.
     out : ndarray, uint8
-        Room for the rows (:func:`row_bound` bytes a row).
+        Room for the rows (each fixed-point value takes at most ``decimals + 22`` bytes).
     """
-    n_columns, n_rows = fixed.shape
+    n_rows, n_columns = fixed.shape
     digits = np.empty(24, np.uint8)
     scales = np.empty(n_columns)
     for c in range(n_columns):
@@ -77,13 +77,14 @@ def format_rows(fixed: np.ndarray, decimals: np.ndarray, is_text: np.ndarray,
             if c > 0:
                 out[pos] = 44  # ','
                 pos += 1
-            if is_text[c]:
-                for b in range(text_offsets[c, k], text_offsets[c, k + 1]):
+            j = text_index[c]
+            if j >= 0:
+                for b in range(text_offsets[j, k], text_offsets[j, k + 1]):
                     out[pos] = text[b]
                     pos += 1
                 continue
             d = decimals[c]
-            x = fixed[c, k]
+            x = fixed[k, c]
             y = np.rint(x * scales[c])
             if y < 0.0 or (y == 0.0 and np.signbit(y)):
                 out[pos] = 45  # '-'
@@ -115,11 +116,11 @@ def format_rows(fixed: np.ndarray, decimals: np.ndarray, is_text: np.ndarray,
 
 def warm_up() -> None:
     """Compile (or load from the cache) the formatter's functions on two rows."""
-    values = np.array([[0.5, -1.25]])
-    fixed_point_ok(values[0], 2)
-    finite_peak(values[0])
-    format_rows(values, np.array([2], np.int64), np.zeros(1, np.bool_), np.zeros(1, np.uint8),
-                np.zeros((1, 3), np.int64), np.empty(64, np.uint8))
+    values = np.array([[0.5], [-1.25]])
+    fixed_point_ok(values[:, 0].copy(), 2)
+    finite_peak(values[:, 0].copy())
+    format_rows(values, np.array([2], np.int64), np.full(1, -1, np.int64),
+                np.zeros(1, np.uint8), np.zeros((0, 3), np.int64), np.empty(64, np.uint8))
 
 
 DISPATCHERS = (format_rows, finite_peak, fixed_point_ok)
