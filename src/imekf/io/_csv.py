@@ -375,6 +375,7 @@ def stream_csv(
     float_columns: Sequence[int] = (),
     string_columns: Sequence[int] = (),
     block_size: int = STREAM_BLOCK,
+    use_threads: bool = False,
 ) -> Iterable[pa.RecordBatch]:
     """:func:`read_csv` block by block (``strict_numbers``), with the same errors.
 
@@ -390,6 +391,8 @@ def stream_csv(
         file and the value) or kept as text.
     block_size : int, optional
         Bytes per block (:data:`STREAM_BLOCK`).
+    use_threads : bool, optional
+        Let pyarrow parse blocks in its threads (default: one thread).
 
     Yields
     ------
@@ -401,7 +404,10 @@ def stream_csv(
     types.update({names[i]: pa.string() for i in string_columns})
     convert = pacsv.ConvertOptions(column_types=types, include_columns=[names[i] for i in include],
                                    null_values=[], strings_can_be_null=False)
-    read = pacsv.ReadOptions(column_names=names, skip_rows=1, block_size=block_size)
+    # one thread: the caller reads ahead in a thread of its own (LogStream); pyarrow's
+    # threads took half as much CPU again for the same blocks on 2 cores
+    read = pacsv.ReadOptions(column_names=names, skip_rows=1, block_size=block_size,
+                             use_threads=use_threads)
     try:
         reader = pacsv.open_csv(str(path), read_options=read, convert_options=convert)
         with reader:
