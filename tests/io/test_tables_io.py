@@ -142,7 +142,7 @@ def test_failed_write_keeps_old_file(tmp_path, monkeypatch, name):
     def fail(*args, **kwargs):
         raise OSError("disk full")
 
-    monkeypatch.setattr("imekf.io.tables.pq.write_table", fail)
+    monkeypatch.setattr("pyarrow.parquet.write_table", fail)  # imported when used
     monkeypatch.setattr("imekf.io.tables.pacsv.write_csv", fail)
     with pytest.raises(OSError, match="disk full"):
         write_table(target, {"a": [3.0, 4.0]})
