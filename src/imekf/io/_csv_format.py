@@ -46,33 +46,39 @@ def fixed_point_ok(values: np.ndarray, decimals: int) -> bool:
 
 
 @njit(cache=True, nogil=True)
-def format_rows(fixed: np.ndarray, decimals: np.ndarray, text_index: np.ndarray,
-                text: np.ndarray, text_offsets: np.ndarray, out: np.ndarray) -> int:
-    """Write rows of CSV (no header) into ``out``; return the bytes written.
+def format_rows(fixed: np.ndarray, first: int, stop: int, decimals: np.ndarray,
+                text_index: np.ndarray, text: np.ndarray, text_offsets: np.ndarray,
+                out: np.ndarray) -> int:
+    """Write rows ``first`` to ``stop`` of CSV (no header) into ``out``; return the bytes
+    written.
 
     Parameters
     ----------
-    fixed : ndarray, shape (rows, columns), float64, C-contiguous
+    fixed : ndarray, shape (columns, rows), float64, C-contiguous
         The values of the fixed-point columns (those of the text columns unused).
+    first, stop : int
+        The rows to write (``stop`` excluded).
     decimals : ndarray, shape (columns,), int64
         Decimal places of each fixed-point column.
     text_index : ndarray, shape (columns,), int64
         For a column given as text, its row ``j`` in ``text_offsets``; -1 for the others.
     text : ndarray, uint8
         The text columns' bytes, one after the other.
-    text_offsets : ndarray, shape (text columns, rows + 1), int64
-        Where value ``k`` of text column ``j`` is: ``text[offsets[j, k]:offsets[j, k + 1]]``.
+    text_offsets : ndarray, shape (text columns, stop - first + 1), int64
+        Where value ``first + k`` of text column ``j`` is:
+        ``text[offsets[j, k]:offsets[j, k + 1]]``.
     out : ndarray, uint8
         Room for the rows (each fixed-point value takes at most ``decimals + 22`` bytes).
     """
-    n_rows, n_columns = fixed.shape
+    n_columns = fixed.shape[0]
     digits = np.empty(24, np.uint8)
     scales = np.empty(n_columns)
     for c in range(n_columns):
         scales[c] = 10.0 ** decimals[c]
     ten = np.uint64(10)
     pos = 0
-    for k in range(n_rows):
+    for row in range(first, stop):
+        k = row - first
         for c in range(n_columns):
             if c > 0:
                 out[pos] = 44  # ','
@@ -84,7 +90,7 @@ def format_rows(fixed: np.ndarray, decimals: np.ndarray, text_index: np.ndarray,
                     pos += 1
                 continue
             d = decimals[c]
-            x = fixed[k, c]
+            x = fixed[c, row]
             y = np.rint(x * scales[c])
             if y < 0.0 or (y == 0.0 and np.signbit(y)):
                 out[pos] = 45  # '-'
@@ -116,10 +122,10 @@ def format_rows(fixed: np.ndarray, decimals: np.ndarray, text_index: np.ndarray,
 
 def warm_up() -> None:
     """Compile (or load from the cache) the formatter's functions on two rows."""
-    values = np.array([[0.5], [-1.25]])
-    fixed_point_ok(values[:, 0].copy(), 2)
-    finite_peak(values[:, 0].copy())
-    format_rows(values, np.array([2], np.int64), np.full(1, -1, np.int64),
+    values = np.array([[0.5, -1.25]])
+    fixed_point_ok(values[0], 2)
+    finite_peak(values[0])
+    format_rows(values, 0, 2, np.array([2], np.int64), np.full(1, -1, np.int64),
                 np.zeros(1, np.uint8), np.zeros((0, 3), np.int64), np.empty(64, np.uint8))
 
 

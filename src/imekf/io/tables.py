@@ -267,25 +267,24 @@ class _CsvRows:
 
         names = list(arrays)
         n = len(arrays[names[0]])
-        values = np.empty((n, len(names)))  # rows: a copy, as the caller may reuse its
-        decimals = np.zeros(len(names), np.int64)  # arrays, read row by row
+        values = np.empty((len(names), n))  # a copy: the caller may reuse its arrays
+        decimals = np.zeros(len(names), np.int64)
         text: dict[int, pa.Array] = {}
         for c, name in enumerate(names):
             array = arrays[name]
             place = None
             if name not in exact and array.dtype.kind == "f" and n:
-                column = np.ascontiguousarray(array, dtype=np.float64)
-                peak = _csv_format.finite_peak(column)
-                place = _rounding_place(column, digits, peak)
-                if place is not None and _csv_format.fixed_point_ok(column, place):
-                    values[:, c] = column
+                values[c] = array
+                peak = _csv_format.finite_peak(values[c])
+                place = _rounding_place(values[c], digits, peak)
+                if place is not None and _csv_format.fixed_point_ok(values[c], place):
                     decimals[c] = place
                     continue
             # as pyarrow writes it (exact, or rounded but not fixed-point)
             text[c] = pa.array(array.copy() if place is None else np.round(array, place))
         for start in range(0, n, _CSV_SLICE_ROWS):
             stop = min(start + _CSV_SLICE_ROWS, n)
-            task = (values[start:stop], decimals,
+            task = (values, start, stop, decimals,
                     {c: column[start:stop] for c, column in text.items()})
             if self.pool is None:
                 self.sink.write(_formatted(*task))
@@ -306,13 +305,14 @@ class _CsvRows:
                 self.sink.write(self.pending.popleft().result())
 
 
-def _formatted(values: np.ndarray, decimals: np.ndarray, text: dict[int, pa.Array]
-               ) -> memoryview:
-    """Rows of CSV of fixed-point ``values`` (rows x columns) and ``text`` columns (as
-    pyarrow's CSV writer writes them), by the compiled formatter."""
+def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
+               text: dict[int, pa.Array]) -> memoryview:
+    """Rows ``first`` to ``stop`` of CSV of fixed-point ``values`` (columns x rows) and
+    ``text`` columns (these rows only, as pyarrow's CSV writer writes them), by the
+    compiled formatter."""
     from imekf.io import _csv_format
 
-    rows, columns = values.shape
+    columns, rows = values.shape[0], stop - first
     text_index = np.full(columns, -1, np.int64)
     offsets = np.zeros((len(text), rows + 1), np.int64)
     pieces = []
@@ -329,7 +329,8 @@ def _formatted(values: np.ndarray, decimals: np.ndarray, text: dict[int, pa.Arra
     bound += int(np.sum(np.where(text_index >= 0, 0, decimals + 22)))
     joined = np.concatenate(pieces) if pieces else np.zeros(1, np.uint8)
     out = np.empty(rows * bound, np.uint8)
-    used = _csv_format.format_rows(values, decimals, text_index, joined, offsets, out)
+    used = _csv_format.format_rows(values, first, stop, decimals, text_index, joined, offsets,
+                                   out)
     return memoryview(out[:used])
 
 
