@@ -816,28 +816,30 @@ class _LogReader:
             offsets = values - self.first_value
         return offsets * scale
 
-    def _blocks(self) -> Iterator[_Raw]:
-        """The source's blocks cut into batches of ``batch_rows`` rows."""
+    def _blocks(self) -> Iterator[tuple[_Raw, bool]]:
+        """The source's blocks cut into batches of ``batch_rows`` rows, each with whether
+        it is the last (known by reading one block ahead)."""
         pending: list[_Raw] = []
         held = 0
         first = math.nan
-        for raw in self.source.blocks(self.wanted, self.exact_hint()):
-            m = len(raw.columns[TIME_COLUMN])
-            if m == 0:
-                continue
+        blocks = (raw for raw in self.source.blocks(self.wanted, self.exact_hint())
+                  if len(raw.columns[TIME_COLUMN]))
+        coming = next(blocks, None)
+        while coming is not None:
+            raw, coming = coming, next(blocks, None)
             if raw.start == 0:
                 first = float(raw.columns[TIME_COLUMN][0])
             if raw.offsets is None and abs(first) >= _EXACT_TIME_FROM:
                 # not plain decimals (or floats): offsets of the float64 stamps
                 raw = raw._replace(offsets=raw.columns[TIME_COLUMN] - first)
             pending.append(raw)
-            held += m
+            held += len(raw.columns[TIME_COLUMN])
             while held >= self.batch_rows:
                 batch, pending = _cut(pending, self.batch_rows)
                 held -= self.batch_rows
-                yield batch
+                yield batch, coming is None and held == 0
         if held:
-            yield _cut(pending, held)[0]
+            yield _cut(pending, held)[0], True
 
     def exact_hint(self) -> bool:
         """Whether the time stamps are large (read exactly): from the first data row."""
@@ -848,19 +850,19 @@ class _LogReader:
     def checked(self) -> Iterator[_Part]:
         """The log's batches, each checked (in the order of :func:`read_log`'s checks)."""
         blocks = self._blocks()
-        raw = next(blocks, None)
-        if raw is None:
+        coming = next(blocks, None)
+        if coming is None:
             self.finished = True
             self.check_rows(0)
         previous: float | None = None
         pending: InputDataError | None = None
         held: _Part | None = None
         until = self.voltage_timing == "applied-until"
-        while raw is not None:
-            following = next(blocks, None)
+        while coming is not None:
+            raw, last = coming
             start = raw.start
             columns = raw.columns
-            if start == 0 and following is None:
+            if start == 0 and last:
                 self.finished = True
                 self.check_rows(len(columns[TIME_COLUMN]))
 
@@ -889,7 +891,7 @@ class _LogReader:
             if pending is not None:  # this batch's times increase: the uneven step stands
                 raise pending
             if uneven is not None:
-                if not (uneven.last_step and following is not None):  # type: ignore[attr-defined]
+                if not (uneven.last_step and not last):  # type: ignore[attr-defined]
                     raise uneven
                 # an outlier stamp at the batch's end: the next row may go back in time,
                 # which is reported first (as when the whole column is checked at once)
@@ -919,7 +921,7 @@ class _LogReader:
                 held = part
             else:
                 yield part
-            raw = following
+            coming = None if last else next(blocks, None)
         if held is not None:
             yield held._replace(voltage=np.vstack((held.voltage[1:], held.voltage[-1:])))
 
