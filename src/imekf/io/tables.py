@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.csv as pacsv
-import pyarrow.parquet as pq
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.io import _csv
@@ -68,22 +68,29 @@ def round_to_digits(values: npt.ArrayLike, digits: int, peak: float | None = Non
         10**22 (a peak below about 1e-15 or above 1e22) are returned as a copy,
         unrounded.
     """
+    array = np.asarray(values)
+    decimals = _rounding_place(array, digits, peak)
+    return array.copy() if decimals is None else np.round(array, decimals)
+
+
+def _rounding_place(array: np.ndarray, digits: int, peak: float | None = None) -> int | None:
+    """The decimal place :func:`round_to_digits` rounds ``array`` to, or None when it
+    leaves the values as they are."""
     if not 1 <= digits <= 17:
         raise ParameterError(f"round_to_digits: digits must be 1 to 17, got {digits}")
-    array = np.asarray(values)
     if array.dtype.kind != "f" or array.size == 0:
-        return array.copy()
+        return None
     if peak is None:
         finite = array[np.isfinite(array)]
         largest = float(np.max(np.abs(finite))) if finite.size else 0.0
     else:
         largest = abs(float(peak))
     if largest == 0.0:
-        return array.copy()
+        return None
     decimals = digits - 1 - int(np.floor(np.log10(largest)))
     if not -22 <= decimals <= 22:  # 10**decimals inexact: the result would not be the
-        return array.copy()         # float nearest the decimal (peaks below ~1e-15, > 1e22)
-    return np.round(array, decimals)
+        return None                 # float nearest the decimal (peaks below ~1e-15, > 1e22)
+    return decimals
 
 
 def _format_of(path: Path) -> str:
@@ -150,6 +157,8 @@ def write_table(
     with atomic_write(target, durable=durable) as temp:
         try:
             if kind == "parquet":
+                import pyarrow.parquet as pq  # loaded for Parquet only
+
                 pq.write_table(table, temp)
             else:
                 _write_csv(table, temp)
@@ -160,11 +169,27 @@ def write_table(
     return target
 
 
-def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str) -> pa.Table:
-    """Validate the columns and build a pyarrow table."""
+def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str, copy: bool = False
+              ) -> pa.Table:
+    """Validate the columns and build a pyarrow table (of copies of the values when
+    ``copy``: pyarrow takes NumPy's memory as is, which a caller may reuse)."""
+    arrays: dict[str, pa.Array] = {}
+    for name, array in _checked_arrays(columns, label).items():
+        try:
+            arrays[name] = pa.array(array.copy() if copy else array)
+        except (pa.ArrowException, TypeError, ValueError) as exc:
+            raise ParameterError(
+                f"write_table: {label}: column {name!r} (dtype {array.dtype}) cannot be "
+                f"stored: {exc}"
+            ) from None
+    return pa.table(arrays)
+
+
+def _checked_arrays(columns: Mapping[str, npt.ArrayLike], label: str) -> dict[str, np.ndarray]:
+    """The columns as 1-D NumPy arrays of one length, their names checked."""
     if not isinstance(columns, Mapping) or not columns:
         raise ParameterError(f"write_table: {label}: columns must be a non-empty mapping")
-    arrays: dict[str, pa.Array] = {}
+    arrays: dict[str, np.ndarray] = {}
     length: int | None = None
     first = ""
     for name, values in columns.items():
@@ -187,14 +212,8 @@ def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str) -> pa.Table:
                 f"write_table: {label}: column {name!r} has {array.shape[0]} values but "
                 f"column {first!r} has {length}"
             )
-        try:
-            arrays[name] = pa.array(array)
-        except (pa.ArrowException, TypeError, ValueError) as exc:
-            raise ParameterError(
-                f"write_table: {label}: column {name!r} (dtype {array.dtype}) cannot be "
-                f"stored: {exc}"
-            ) from None
-    return pa.table(arrays)
+        arrays[name] = array
+    return arrays
 
 
 def _write_csv(table: pa.Table, path: Path) -> None:
@@ -240,6 +259,40 @@ class _CsvRows:
         pacsv.write_csv(table, buffer, write_options=self.options)
         return buffer.getvalue()
 
+    def write_rounded(self, arrays: dict[str, np.ndarray], digits: int,
+                      exact: frozenset[str]) -> None:
+        """Append the rows of ``arrays`` (numbers), the float columns but ``exact``
+        rounded to ``digits`` significant digits of their largest magnitude here."""
+        from imekf.io import _csv_format
+
+        names = list(arrays)
+        n = len(arrays[names[0]])
+        values = np.empty((len(names), n))  # a copy: the caller may reuse its arrays
+        decimals = np.zeros(len(names), np.int64)
+        text: dict[int, pa.Array] = {}
+        for c, name in enumerate(names):
+            array = arrays[name]
+            place = None
+            if name not in exact and array.dtype.kind == "f" and n:
+                values[c] = array
+                peak = _csv_format.finite_peak(values[c])
+                place = _rounding_place(values[c], digits, peak)
+                if place is not None and _csv_format.fixed_point_ok(values[c], place):
+                    decimals[c] = place
+                    continue
+            # as pyarrow writes it (exact, or rounded but not fixed-point)
+            text[c] = pa.array(array.copy() if place is None else np.round(array, place))
+        for start in range(0, n, _CSV_SLICE_ROWS):
+            stop = min(start + _CSV_SLICE_ROWS, n)
+            task = (values, start, stop, decimals,
+                    {c: column[start:stop] for c, column in text.items()})
+            if self.pool is None:
+                self.sink.write(_formatted(*task))
+                continue
+            self.pending.append(self.pool.submit(_formatted, *task))
+            while len(self.pending) > 2 * self.workers:
+                self.sink.write(self.pending.popleft().result())
+
     def write(self, table: pa.Table) -> None:
         """Append the rows of ``table`` (the header's columns, in order)."""
         if self.pool is None:
@@ -252,11 +305,54 @@ class _CsvRows:
                 self.sink.write(self.pending.popleft().result())
 
 
+def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
+               text: dict[int, pa.Array]) -> memoryview:
+    """Rows ``first`` to ``stop`` of CSV of fixed-point ``values`` (columns x rows) and
+    ``text`` columns (these rows only, as pyarrow's CSV writer writes them), by the
+    compiled formatter."""
+    from imekf.io import _csv_format
+
+    columns, rows = values.shape[0], stop - first
+    text_index = np.full(columns, -1, np.int64)
+    offsets = np.zeros((len(text), rows + 1), np.int64)
+    pieces = []
+    base = 0
+    bound = 1 + columns  # separators and the line end, per row
+    for j, (c, column) in enumerate(text.items()):
+        strings = pc.cast(column, pa.string())
+        data, start = _string_buffers(strings)
+        text_index[c] = j
+        offsets[j] = start + base
+        pieces.append(data)
+        base += len(data)
+        bound += int(np.max(np.diff(start))) if rows else 0
+    bound += int(np.sum(np.where(text_index >= 0, 0, decimals + 22)))
+    joined = np.concatenate(pieces) if pieces else np.zeros(1, np.uint8)
+    out = np.empty(rows * bound, np.uint8)
+    used = _csv_format.format_rows(values, first, stop, decimals, text_index, joined, offsets,
+                                   out)
+    return memoryview(out[:used])
+
+
+def _string_buffers(strings: pa.Array) -> tuple[np.ndarray, np.ndarray]:
+    """The bytes of a string array and where each value starts (rows + 1 offsets, from 0)."""
+    _, offset_buffer, data_buffer = strings.buffers()
+    offsets = np.frombuffer(offset_buffer, np.int32)[strings.offset:
+                                                    strings.offset + len(strings) + 1]
+    offsets = offsets.astype(np.int64)
+    data = np.frombuffer(data_buffer, np.uint8) if data_buffer is not None else np.zeros(
+        0, np.uint8)
+    first = int(offsets[0])
+    return data[first:int(offsets[-1])], offsets - first
+
+
 def write_table_batches(
     path: str | os.PathLike[str],
     batches: Iterable[Mapping[str, npt.ArrayLike]],
     *,
     durable: bool = True,
+    digits: int | None = None,
+    exact: Iterable[str] = (),
 ) -> Path:
     """Write a table given as consecutive batches of rows, atomically, holding one
     batch at a time (:func:`write_table` for a table made piece by piece).
@@ -271,6 +367,14 @@ def write_table_batches(
         when the previous one has been written.
     durable : bool, optional
         Flush the file to disk before it replaces ``path`` (default true).
+    digits : int, optional
+        For CSV: every float column not named in ``exact`` rounded to this many
+        significant digits of its largest magnitude in the batch (the values of
+        :func:`round_to_digits`, read back bit for bit), written by a compiled
+        fixed-point formatter (``imekf.io._csv_format``). None (default): every value
+        exactly. Parquet files hold the values as given.
+    exact : iterable of str, optional
+        Columns written exactly when ``digits`` is given (e.g. the time).
 
     Returns
     -------
@@ -283,6 +387,9 @@ def write_table_batches(
         As :func:`write_table`; also for no batch, or a batch whose column names
         or types differ from the first one's. Nothing is left at ``path`` then.
     """
+    if digits is not None and not (isinstance(digits, int) and 1 <= digits <= 17):
+        raise ParameterError(f"write_table: digits must be 1 to 17, got {digits!r}")
+    exact = frozenset(exact)
     target = Path(path)
     kind = _format_of(target)
     label = os.fspath(path)
@@ -294,23 +401,38 @@ def write_table_batches(
         writer = None
         schema = None
         for number, batch in enumerate(batches, start=1):
-            table = _to_arrow(batch, label)
+            arrays = _checked_arrays(batch, label)
+            rounded = kind == "csv" and digits is not None and all(
+                array.dtype.kind in "fiu" for array in arrays.values())
+            if rounded:  # no pyarrow table: the compiled formatter reads the arrays
+                table = None
+                batch_schema = pa.schema([(name, pa.from_numpy_dtype(array.dtype))
+                                          for name, array in arrays.items()])
+            else:
+                # copied: the rows are formatted by other threads after the next batch
+                # is asked for, which may reuse the memory of this one
+                table = _to_arrow(arrays, label, copy=True)
+                batch_schema = table.schema
             if schema is None:
-                schema = table.schema
+                schema = batch_schema
                 if kind == "parquet":
+                    import pyarrow.parquet as pq  # loaded for Parquet only
+
                     writer = stack.enter_context(pq.ParquetWriter(temp, schema))
                 else:
                     sink = stack.enter_context(pa.OSFile(str(temp), "wb"))
-                    writer = stack.enter_context(_CsvRows(sink, table.column_names))
-            elif not table.schema.equals(schema):
+                    writer = stack.enter_context(_CsvRows(sink, list(arrays)))
+            elif not batch_schema.equals(schema):
                 raise ParameterError(
                     f"write_table: {label}: batch {number} has columns "
-                    f"{table.schema.names} ({', '.join(map(str, table.schema.types))}), "
+                    f"{batch_schema.names} ({', '.join(map(str, batch_schema.types))}), "
                     f"the first had {schema.names} ({', '.join(map(str, schema.types))})"
                 )
             try:
                 if kind == "parquet":
                     writer.write_table(table)
+                elif rounded:
+                    writer.write_rounded(arrays, digits, exact)
                 else:
                     writer.write(table)
             except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:
@@ -355,6 +477,8 @@ def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     _csv.check_file(file, label)
     if kind == "parquet":
         try:
+            import pyarrow.parquet as pq  # loaded for Parquet only
+
             table = pq.read_table(file)
         except (OSError, pa.ArrowException) as exc:
             raise InputDataError(f"{label}: cannot read as Parquet: {exc}") from None
