@@ -15,12 +15,13 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 
-COMPILE_SECONDS = {"estimate": 8, "drive": 30}
+COMPILE_SECONDS = {"estimate": 8, "drive": 50}
 """About how long the first compile takes, s, by what is compiled: ``estimate``
 (the EKF record loop, or another estimator's) and ``drive`` (the closed loop of
 ``reproduce``, ``simulate``, ``compare``). Measured on the project's reference
-machine (2 shared cores, 2.6 GHz, loaded by other jobs): 5 to 8 s and 20 to 29 s
-(first and second runs in a fresh cache: docs/performance.md). Only said to
+machine (2 shared cores, 2.6 GHz): 5 to 8 s, and 49 s on a quiet machine for the
+drive since the loop holds nine estimators and the saturated plant (20 to 29 s
+before; docs/performance.md). Only said to
 the user, never used for anything else."""
 
 WARM_UP_ROWS = 16
