@@ -85,7 +85,10 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
         f"{ekf.process_noise_speed_density:.3g} (rad/s)^2/s), Q_k = q_c T per step = "
         f"diag({q_step[0]:.3g} A^2, {q_step[1]:.3g} Wb^2, {q_step[2]:.3g} (rad/s)^2), "
         f"R = {ekf.measurement_noise:.3g} A^2 per sample,",
-        "       P0 = diag(" + ", ".join(f"{v:.3g}" for v in ekf.initial_covariance) + ")",
+        "       P0 = diag(" + ", ".join(f"{v:.3g}" for v in ekf.initial_covariance) + "); "
+        + (f"speed Q follows the commanded acceleration (ramp lag budget "
+           f"{ekf.ramp_lag_budget_rpm:g} rpm)" if ekf.speed_noise_follows_acceleration
+           else "speed Q constant"),
         f"  flux reference {config.flux_reference:.4g} Wb, ramp {config.flux_ramp_time:g} s, "
         f"magnetising until {config.magnetizing_time:g} s",
         f"  speed reference corners: {corners}",
