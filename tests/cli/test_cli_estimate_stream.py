@@ -10,6 +10,7 @@ from sim_data import loaded_steady_state_log
 from imekf.cli.main import main
 from imekf.io import logs
 from imekf.io.tables import read_table, write_table
+from imekf.motor.motor_file import load_motor
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +33,7 @@ def estimate(tmp_path, log, name, *extra):
     return out
 
 
-@pytest.mark.parametrize("estimator", ["ekf", "ekf-load"])
+@pytest.mark.parametrize("estimator", ["ekf", "ekf-load", "ekf-rs-rr"])
 def test_streamed_estimates_equal_the_whole_log_bit_for_bit(tmp_path, log_columns, estimator,
                                                             monkeypatch, capsys):
     log = tmp_path / "log.csv"
@@ -47,6 +48,14 @@ def test_streamed_estimates_equal_the_whole_log_bit_for_bit(tmp_path, log_column
     assert streamed.read_bytes() == whole.read_bytes()
     columns = read_table(streamed)
     assert len(columns["t"]) == len(log_columns["t"])
+    if estimator == "ekf-rs-rr":  # both resistance estimates written, starting nominal
+        for name, nominal in (("stator_resistance_hat", "stator_resistance"),
+                              ("rotor_resistance_hat", "rotor_resistance")):
+            value = getattr(load_motor("motulator-2.2kw"), nominal)
+            assert columns[name][0] == pytest.approx(value)
+            assert np.all(np.isfinite(columns[name]))
+        assert not np.array_equal(columns["rotor_resistance_hat"],
+                                  columns["stator_resistance_hat"])
 
 
 def test_blank_lines_are_counted_again(tmp_path, log_columns, monkeypatch, capsys):

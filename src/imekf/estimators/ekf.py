@@ -302,6 +302,10 @@ class EkfResult:
     extra_state : ndarray, shape (N,) or None
         State entry 5 of an EKF variant (load torque N m, rotor resistance ohm; see
         :attr:`~imekf.estimators.registry.EstimatorSpec.extra_quantity`), else None.
+    second_extra_state : ndarray, shape (N,) or None
+        State entry 6 of an estimator with a second extra state (``ekf-rs-rr``: rotor
+        resistance, ohm; :attr:`~imekf.estimators.registry.EstimatorSpec.second_quantity`),
+        else None.
     """
 
     time: np.ndarray
@@ -316,6 +320,7 @@ class EkfResult:
     log_likelihood: np.ndarray | None = field(default=None, repr=False)
     estimator: str = "ekf"
     extra_state: np.ndarray | None = field(default=None, repr=False)
+    second_extra_state: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def from_rows(cls, time, states, covariance_diagonal, innovation, motor: MotorParameters,

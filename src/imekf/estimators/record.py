@@ -112,7 +112,7 @@ def run_estimator(
     n = len(t)
     params = motor.pack()
     ws = make_workspace(estimator, config, settings, motor, np.array(config.initial_state))
-    states = np.empty((n, 6))
+    states = np.empty((n, 7 if spec.second_quantity else 6))
     diag = np.empty((n, 5))
     innovations = np.empty((n, 2))
     constants = filter_constants(params, T)
@@ -124,8 +124,10 @@ def run_estimator(
         diag[:] = np.nan
         innovations[:] = np.nan
     extra = states[:, 5].copy() if spec.extra_quantity else None
+    second = states[:, 6].copy() if spec.second_quantity else None
     return EkfResult.from_rows(t, states, diag, innovations, motor, config,
-                               estimator=estimator, extra_state=extra)
+                               estimator=estimator, extra_state=extra,
+                               second_extra_state=second)
 
 
 BATCH_ROWS = 1 << 18
@@ -260,7 +262,7 @@ def estimate_stream(
             continue
         if m + 1 > width:  # buffers of the largest part yet (a part after the first also
             width = m + 1  # holds the row before it)
-            states = np.empty((width, 5 if ekf else 6))
+            states = np.empty((width, 5 if ekf else 7 if spec.second_quantity else 6))
             diag = np.empty((width, 5))
             innovations = np.empty((width, 2))
             nis = np.empty(width) if ekf else None
@@ -290,7 +292,8 @@ def estimate_stream(
             innovations[out] = np.nan
         optional = ({"nis": nis[out], "log_likelihood": log_likelihood[out]} if ekf else
                     {"estimator": estimator,
-                     "extra_state": states[out, 5] if spec.extra_quantity else None})
+                     "extra_state": states[out, 5] if spec.extra_quantity else None,
+                     "second_extra_state": states[out, 6] if spec.second_quantity else None})
         before = (voltage[-1:], current[-1:])
         done += m
         yield EkfResult.from_rows(t, states[out], diag[out], innovations[out], motor, config,

@@ -448,8 +448,9 @@ def run_record(code, ws, stator_voltage, stator_current, params, constants, samp
         Filter model code of the paper's EKF.
     start, stop : int
         Rows to run.
-    states : ndarray, shape (N, 6)
-        Output: state entries 0-5 per row.
+    states : ndarray, shape (N, 6) or (N, 7)
+        Output: state entries 0-5 (or 0-6, for ``ekf-rs-rr``'s second extra state) per
+        row.
     covariance_diagonal : ndarray, shape (N, 5)
         Output: the diagonal of P (first five entries) per row.
     innovations : ndarray, shape (N, 2)
@@ -467,7 +468,7 @@ def run_record(code, ws, stator_voltage, stator_current, params, constants, samp
                                     constants, sample_period, discretization)
             if status != 0:
                 return status, k
-        for m in range(6):
+        for m in range(states.shape[1]):
             states[k, m] = ws.state[m]
         for m in range(5):
             covariance_diagonal[k, m] = ws.covariance[m, m]

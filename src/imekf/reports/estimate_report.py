@@ -63,6 +63,10 @@ def _columns(result: EkfResult, rows: slice) -> dict[str, np.ndarray]:
     if result.extra_state is not None:
         quantity = REGISTRY[result.estimator].extra_quantity
         columns[EXTRA_COLUMNS.get(quantity, "extra_state_hat")] = result.extra_state[rows]
+    if result.second_extra_state is not None:
+        quantity = REGISTRY[result.estimator].second_quantity
+        columns[EXTRA_COLUMNS.get(quantity, "second_extra_state_hat")] = (
+            result.second_extra_state[rows])
     if result.nis is not None:
         columns["nis"] = result.nis[rows]
         columns["log_likelihood"] = result.log_likelihood[rows]
