@@ -55,7 +55,12 @@ def scenarios_with(q_i: float, q_w: float, r: float) -> list:
 
 
 def measure(q_i: float, q_w: float, r: float) -> tuple[dict, str]:
-    runs = scenarios_with(q_i, q_w, r)
+    return cells_and_target(scenarios_with(q_i, q_w, r))
+
+
+def cells_and_target(runs: list) -> tuple[dict, str]:
+    """Run ``runs`` (sensorless ``ekf``): each scenario's compare cell, and the target's
+    speed error RMS / max (rpm, t >= 0.2 s) and flux angle error max (deg) as text."""
     cells, target = {}, ""
     for scenario, result in zip(runs, run_scenarios(runs), strict=True):
         cells[scenario.name] = cell_metrics(scenario, "ekf", result)

@@ -19,15 +19,12 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
+from speed_density_frontier import TARGET, cells_and_target
 
-from imekf.reports.compare_report import cell_metrics
-from imekf.scenarios.batch import run_scenarios
 from imekf.scenarios.scenario_file import library_names, load_scenario
 
 CELLS = ("speed_error_rms_rpm", "speed_error_max_rpm", "speed_error_rms_rpm_steady",
          "flux_angle_error_deg")
-TARGET = "magnetise-from-zero"
 
 
 def measure(budget: float | None) -> tuple[dict, str]:
@@ -41,15 +38,7 @@ def measure(budget: float | None) -> tuple[dict, str]:
         elif ekf.speed_noise_follows_acceleration:
             ekf = ekf.with_changes(ramp_lag_budget_rpm=budget)
         runs.append(scenario.with_drive(estimator="ekf", sensorless=True, ekf=ekf))
-    cells, target = {}, ""
-    for scenario, result in zip(runs, run_scenarios(runs), strict=True):
-        cells[scenario.name] = cell_metrics(scenario, "ekf", result)
-        if scenario.name == TARGET:
-            after = result.time >= 0.2
-            e = result.speed_error_rpm[after]
-            angle = np.degrees(np.abs(result.flux_angle_error[after])).max()
-            target = f"{np.sqrt(np.mean(e**2)):.2f} / {np.abs(e).max():.2f}, {angle:.2f}"
-    return cells, target
+    return cells_and_target(runs)
 
 
 def plot(path: str) -> None:
