@@ -27,14 +27,21 @@ float64 values unrounded."""
 
 
 def _warm_up_in_a_thread(motor, config, period: float | None, args: argparse.Namespace):
-    """A started thread that compiles (or loads from numba's cache) the loops of ``imekf
-    estimate`` on a few synthetic samples, saying so on a first run
-    (:func:`imekf.cli.first_run.compile_first`), while the log is opened; join it."""
+    """A started thread that loads the precompiled library of ``imekf estimate``
+    (building it on the first run: :func:`imekf.cli.first_run.use_estimate_library`) and
+    compiles (or loads from numba's cache) the loops it does not hold on a few synthetic
+    samples, saying so on a first run (:func:`imekf.cli.first_run.compile_first`), while
+    the log is opened; join it."""
     import threading
 
     import numpy as np
 
-    from imekf.cli.first_run import WARM_UP_ROWS, compile_first, estimate_dispatchers
+    from imekf.cli.first_run import (
+        WARM_UP_ROWS,
+        compile_first,
+        estimate_dispatchers,
+        use_estimate_library,
+    )
     from imekf.estimators.record import run_estimator
     from imekf.io import _csv_format
 
@@ -44,14 +51,20 @@ def _warm_up_in_a_thread(motor, config, period: float | None, args: argparse.Nam
     voltage = 100.0 * np.column_stack((np.cos(angle), np.sin(angle)))
     current = np.roll(voltage, 1, axis=0) / 50.0
 
-    def warm_up() -> None:
-        _csv_format.warm_up()
+    def warm_up(precompiled: bool) -> None:
+        if not precompiled:
+            _csv_format.warm_up()
         run_estimator(motor, voltage, current, args.estimator, config)
 
-    thread = threading.Thread(
-        target=compile_first, name="imekf-warm-up",
-        args=("estimate", estimate_dispatchers(args.estimator), warm_up),
-        kwargs={"quiet": not args.progress})
+    def load() -> None:
+        quiet = not args.progress
+        precompiled = use_estimate_library(quiet=quiet)
+        if precompiled and args.estimator == "ekf":
+            return  # nothing just in time to load
+        dispatchers = estimate_dispatchers(args.estimator)[:1 if precompiled else None]
+        compile_first("estimate", dispatchers, lambda: warm_up(precompiled), quiet=quiet)
+
+    thread = threading.Thread(target=load, name="imekf-warm-up")
     thread.start()
     return thread
 

@@ -15,14 +15,15 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 
-COMPILE_SECONDS = {"estimate": 8, "drive": 50}
+COMPILE_SECONDS = {"estimate": 8, "drive": 50, "precompiled": 12}
 """About how long the first compile takes, s, by what is compiled: ``estimate``
 (the EKF record loop, or another estimator's) and ``drive`` (the closed loop of
 ``reproduce``, ``simulate``, ``compare``). Measured on the project's reference
 machine (2 shared cores, 2.6 GHz): 5 to 8 s, and 49 s on a quiet machine for the
 drive since the loop holds nine estimators and the saturated plant (20 to 29 s
-before; docs/performance.md). Only said to
-the user, never used for anything else."""
+before; docs/performance.md); ``precompiled``: the library of ``imekf estimate``
+built ahead of time (:data:`ESTIMATE_LIBRARY`). Only said to the user, never used
+for anything else."""
 
 WARM_UP_ROWS = 16
 """Samples of the real data run to compile (or load) the loops before the run."""
@@ -115,3 +116,47 @@ def drive_dispatchers() -> list[object]:
     from imekf.simulation.drive_loop import run_drive
 
     return [run_drive]
+
+
+def estimate_library():
+    """The paper's EKF record loop and the CSV formatter, compiled ahead of time for
+    ``imekf estimate`` (:mod:`imekf.precompiled`): the run then loads no just-in-time
+    code for them."""
+    from imekf.estimators.ekf_kernel import RUN_SEQUENCE_SIGNATURE, run_sequence
+    from imekf.io._csv_format import PRECOMPILED
+    from imekf.precompiled import Export, Library
+
+    exports = [Export(run_sequence, RUN_SEQUENCE_SIGNATURE)]
+    exports += [Export(function, signature) for function, signature in PRECOMPILED]
+    return Library("estimate", tuple(exports))
+
+
+def use_estimate_library(stream=None, quiet: bool = False) -> bool:
+    """Load the library of :func:`estimate_library`, building it on the first run (said
+    once, as :func:`compile_first`); True when loaded. A build that fails is said once
+    and the just-in-time code is used (the failure is remembered for these sources)."""
+    from imekf import precompiled
+
+    stream = sys.stderr if stream is None else stream
+    started: list[float] = []
+
+    def on_build() -> None:
+        started.append(time.perf_counter())
+        if not quiet:
+            stream.write(f"note: first run: building imekf's precompiled estimate code, "
+                         f"about {COMPILE_SECONDS['precompiled']} s; this happens once "
+                         f"(kept in {precompiled.folder()})\n")
+            stream.flush()
+
+    library = estimate_library()
+    outcome = precompiled.use(library, on_build=on_build)
+    if started and not quiet:
+        if outcome == "built":
+            stream.write(f"note: built in {time.perf_counter() - started[0]:.1f} s\n")
+        else:
+            stream.write(f"note: the precompiled code could not be built ({outcome[8:]}); "
+                         "the just-in-time compiled code is used instead, and the build is "
+                         "not tried again for this version (delete "
+                         f"{precompiled.failure_path(library)} to try again)\n")
+        stream.flush()
+    return outcome in ("loaded", "built")

@@ -23,6 +23,7 @@ from imekf.estimators.filter_model import DISCRETIZATIONS, filter_constants
 from imekf.frames import polar
 from imekf.motor.model import model_coefficients
 from imekf.motor.parameters import MotorParameters
+from imekf.precompiled import fast
 from imekf.validation import check_choice, check_flag, check_number, number_tuple
 
 DEFAULT_SAMPLE_PERIOD = 100e-6
@@ -468,7 +469,7 @@ def run_ekf(
     log_likelihood = np.empty(n)
     x = np.array(config.initial_state)
     P = config.initial_covariance_matrix
-    run_in_chunks(lambda start, stop: kernel.run_sequence(
+    run_in_chunks(lambda start, stop: fast(kernel.run_sequence)(  # C-contiguous float64
         x, P, voltage, current, config.process_noise, config.measurement_covariance,
         motor.pack(), T, config.discretization_code, start, stop,
         states, diag, innovations, nis, log_likelihood,

@@ -673,6 +673,14 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
                     nis, log_likelihood)
 
 
+
+RUN_SEQUENCE_SIGNATURE = (
+    "UniTuple(i8, 2)(f8[::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[:, ::1], "
+    "f8[::1], f8, i8, i8, i8, f8[:, ::1], f8[:, ::1], f8[:, ::1], f8[::1], f8[::1])")
+"""The argument types of :func:`run_sequence` compiled ahead of time
+(:mod:`imekf.precompiled`): every array float64 and C-contiguous, ``nis`` and
+``log_likelihood`` given."""
+
 ZOH_REUSE_TOLERANCE = 1.0
 """Speed change (electrical rad/s) up to which :func:`run_rows_reusing_zoh` reuses
 the ZOH coefficients, as measured in docs/performance.md: at 1 rad/s the loaded

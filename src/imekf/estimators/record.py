@@ -35,6 +35,7 @@ from imekf.estimators.registry import (
     run_record,
 )
 from imekf.motor.parameters import MotorParameters
+from imekf.precompiled import fast
 
 
 def check_runs_on_a_log(estimator: str) -> EstimatorSpec:
@@ -275,7 +276,7 @@ def estimate_stream(
             i = np.concatenate((before[1], current))
         stop = start + m
         if ekf:
-            status, index = kernel.run_sequence(
+            status, index = fast(kernel.run_sequence)(  # arrays C-contiguous float64
                 x, P, v, i, config.process_noise, config.measurement_covariance, params, T,
                 config.discretization_code, start, stop, states, diag, innovations, nis,
                 log_likelihood)

@@ -129,5 +129,13 @@ def warm_up() -> None:
                 np.zeros(1, np.uint8), np.zeros((0, 3), np.int64), np.empty(64, np.uint8))
 
 
-DISPATCHERS = (format_rows, finite_peak, fixed_point_ok)
+PRECOMPILED = (
+    (format_rows, "i8(f8[:, ::1], i8, i8, i8[::1], i8[::1], u1[::1], i8[:, ::1], u1[::1])"),
+    (finite_peak, "f8(f8[::1])"),
+    (fixed_point_ok, "b1(f8[::1], i8)"),
+)
+"""The compiled functions and their argument types when compiled ahead of time
+(:mod:`imekf.precompiled`; arrays C-contiguous)."""
+
+DISPATCHERS = tuple(function for function, _ in PRECOMPILED)
 """The compiled functions, for the first run's compile notice."""

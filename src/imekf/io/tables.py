@@ -26,6 +26,7 @@ import pyarrow.csv as pacsv
 from imekf.errors import InputDataError, ParameterError
 from imekf.io import _csv
 from imekf.io.atomic import atomic_write
+from imekf.precompiled import fast
 
 __all__ = ["TABLE_SUFFIXES", "read_table", "round_to_digits", "write_table",
            "write_table_batches"]
@@ -275,9 +276,9 @@ class _CsvRows:
             place = None
             if name not in exact and array.dtype.kind == "f" and n:
                 values[c] = array
-                peak = _csv_format.finite_peak(values[c])
+                peak = fast(_csv_format.finite_peak)(values[c])
                 place = _rounding_place(values[c], digits, peak)
-                if place is not None and _csv_format.fixed_point_ok(values[c], place):
+                if place is not None and fast(_csv_format.fixed_point_ok)(values[c], place):
                     decimals[c] = place
                     continue
             # as pyarrow writes it (exact, or rounded but not fixed-point)
@@ -329,8 +330,8 @@ def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
     bound += int(np.sum(np.where(text_index >= 0, 0, decimals + 22)))
     joined = np.concatenate(pieces) if pieces else np.zeros(1, np.uint8)
     out = np.empty(rows * bound, np.uint8)
-    used = _csv_format.format_rows(values, first, stop, decimals, text_index, joined, offsets,
-                                   out)
+    used = fast(_csv_format.format_rows)(values, first, stop, decimals, text_index, joined,
+                                         offsets, out)
     return memoryview(out[:used])
 
 

@@ -1,0 +1,273 @@
+"""Ahead-of-time compiled copies of the hot loops of short commands.
+
+imekf's loops are Numba functions compiled on first use and cached on disk. A
+process that loads them from that cache still pays for Numba's compiler: its
+start-up (LLVM, the CPU target, and through Numba's linear algebra SciPy's
+BLAS) and the loading of each function, about half a second, several times the
+EKF's own time on a million-sample log. ``imekf estimate`` therefore runs the
+paper's EKF and the CSV formatter from a *library* compiled ahead of time by
+``numba.pycc``: an ordinary extension module built once from the same Numba
+functions (the same source, the same compiler, the machine's own CPU), so its
+results are bit for bit those of the just-in-time functions (held by
+``tests/test_precompiled.py``).
+
+- :func:`use` loads the library of a :class:`Library` if it was built for the
+  present sources, Numba and CPU (the file name carries a hash of them), else
+  builds it (a C compiler and linker are needed: ``cc`` on POSIX), then loads it.
+  A build that fails is remembered for these sources (the reason is kept in a
+  ``.failed`` file beside) and the just-in-time functions are used instead.
+- :func:`fast` gives the compiled copy of a function when a loaded library has
+  one, else the function itself: callers write ``fast(kernel.run_sequence)(...)``.
+
+This module imports nothing of imekf and no Numba until a library is built, so
+that it can sit below every layer.
+
+Settings (environment variables):
+
+``IMEKF_PRECOMPILED``
+    ``0`` turns the libraries off (every function just in time). They are off
+    under ``NUMBA_DISABLE_JIT=1`` too.
+``IMEKF_PRECOMPILED_DIR``
+    The folder of the built libraries. Default: ``$NUMBA_CACHE_DIR/imekf-precompiled``
+    when ``NUMBA_CACHE_DIR`` is set, else ``$XDG_CACHE_HOME/imekf/precompiled``
+    (``~/.cache/imekf/precompiled``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import os
+import platform
+import sys
+import tempfile
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+__all__ = ["Export", "Library", "build", "enabled", "failure_path", "fast", "folder",
+           "library_path", "load", "use"]
+
+SWITCH = "IMEKF_PRECOMPILED"
+FOLDER = "IMEKF_PRECOMPILED_DIR"
+
+_PACKAGE = Path(__file__).resolve().parent
+_LOADED: dict[tuple[str, str], Callable] = {}
+_LOCK = threading.Lock()
+
+
+@dataclass(frozen=True)
+class Export:
+    """One function of a library.
+
+    Parameters
+    ----------
+    function : numba dispatcher
+        An ``@njit`` function (its Python function is what is compiled).
+    signature : str
+        Its Numba signature, e.g. ``"f8(f8[::1])"``: the only argument types the
+        compiled copy takes (arrays C-contiguous as written).
+    """
+
+    function: object
+    signature: str
+
+    @property
+    def key(self) -> tuple[str, str]:
+        """(module, name) of the function."""
+        python = getattr(self.function, "py_func", self.function)
+        return python.__module__, python.__qualname__
+
+    @property
+    def symbol(self) -> str:
+        """The function's name in the built module."""
+        module, name = self.key
+        return f"{module.replace('.', '_')}__{name}"
+
+
+@dataclass(frozen=True)
+class Library:
+    """A set of functions compiled into one extension module.
+
+    Parameters
+    ----------
+    name : str
+        A short name (letters, digits, ``_``), part of the module's file name.
+    exports : tuple of Export
+    """
+
+    name: str
+    exports: tuple[Export, ...]
+
+    def __post_init__(self) -> None:
+        if not self.name.isidentifier() or not self.exports:
+            raise ValueError(f"Library: bad name {self.name!r} or no exports")
+
+
+def enabled() -> bool:
+    """Whether libraries are used (``IMEKF_PRECOMPILED`` not 0, JIT not disabled)."""
+    return (os.environ.get(SWITCH, "1").strip() != "0"
+            and os.environ.get("NUMBA_DISABLE_JIT", "0").strip() in ("", "0"))
+
+
+def folder() -> Path:
+    """Where the built libraries are kept (see the module's settings)."""
+    given = os.environ.get(FOLDER)
+    if given:
+        return Path(given)
+    numba_cache = os.environ.get("NUMBA_CACHE_DIR")
+    if numba_cache:
+        return Path(numba_cache) / "imekf-precompiled"
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "imekf" / "precompiled"
+
+
+def _sources_digest() -> str:
+    """A hash of what the compiled code depends on: imekf's sources, Numba's and
+    llvmlite's versions, the Python, the machine and its CPU's features."""
+    digest = hashlib.sha256()
+    for path in sorted(_PACKAGE.rglob("*.py")):
+        digest.update(path.relative_to(_PACKAGE).as_posix().encode())
+        digest.update(path.read_bytes())
+    for dependency in ("numba", "llvmlite"):
+        spec = importlib.util.find_spec(dependency)
+        version = Path(spec.origin).with_name("_version.py") if spec and spec.origin else None
+        digest.update(version.read_bytes() if version and version.exists() else b"?")
+    digest.update(f"{sys.version}|{platform.machine()}|{_cpu_features()}".encode())
+    return digest.hexdigest()[:16]
+
+
+def _cpu_features() -> str:
+    """The CPU's model and feature flags where the system tells them (Linux), else ''."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as info:
+            lines = [line for line in info if line.startswith(("model name", "flags"))]
+    except OSError:
+        return platform.processor()
+    return "".join(sorted(set(lines)))
+
+
+def module_name(library: Library) -> str:
+    """The extension module's name for the present sources (a new one after any change)."""
+    return f"imekf_precompiled_{library.name}_{_sources_digest()}"
+
+
+def library_path(library: Library) -> Path:
+    """The built module's file in :func:`folder` (it may not exist)."""
+    suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
+    return folder() / f"{module_name(library)}{suffix}"
+
+
+def failure_path(library: Library) -> Path:
+    """Where a failed build's reason is kept (delete it to try again)."""
+    return library_path(library).with_suffix(".failed")
+
+
+def load(library: Library) -> ModuleType | None:
+    """Load the library built for the present sources, if there is one (never builds);
+    its functions are then what :func:`fast` gives. None when not built or off."""
+    if not enabled():
+        return None
+    path = library_path(library)
+    if not path.exists():
+        return None
+    name = path.name.split(".")[0]
+    with _LOCK:
+        module = sys.modules.get(name)
+        if module is None:
+            spec = importlib.util.spec_from_file_location(name, path)
+            if spec is None or spec.loader is None:
+                return None
+            module = importlib.util.module_from_spec(spec)
+            try:
+                spec.loader.exec_module(module)
+            except ImportError:  # a damaged file: built again next time
+                return None
+            sys.modules[name] = module
+        for export in library.exports:
+            _LOADED[export.key] = getattr(module, export.symbol)
+    return module
+
+
+def build(library: Library) -> Path:
+    """Compile the library into :func:`folder` (atomically: a concurrent build or run sees
+    the whole file or none) and return its path.
+
+    Raises
+    ------
+    Exception
+        Whatever the compiler or the linker raises (no C compiler, say).
+    """
+    import warnings
+
+    with warnings.catch_warnings():  # pycc is "pending deprecation" with no replacement yet
+        warnings.simplefilter("ignore")
+        from numba.pycc import CC
+
+    target = library_path(library)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=target.parent, prefix=".build-") as temporary:
+        compiler = CC(target.name.split(".")[0])
+        compiler.output_dir = temporary
+        compiler.target_cpu = "host"  # as the JIT compiles: the same instructions, bits
+        compiler.verbose = False
+        for export in library.exports:
+            python = getattr(export.function, "py_func", export.function)
+            compiler.export(export.symbol, export.signature)(python)
+        compiler.compile()
+        built = Path(temporary) / target.name
+        os.replace(built, target)
+    return target
+
+
+def use(library: Library, on_build: Callable[[], object] | None = None) -> str:
+    """Load the library, building it first when needed and possible.
+
+    Parameters
+    ----------
+    library : Library
+    on_build : callable, optional
+        Called once before a build starts (to tell the user it takes a while).
+
+    Returns
+    -------
+    str
+        ``"loaded"``, ``"built"`` (built now and loaded), ``"off"`` (switched off),
+        or ``"failed: <reason>"`` (this build, or an earlier one for the same sources,
+        failed: the just-in-time functions are used).
+    """
+    if not enabled():
+        return "off"
+    if load(library) is not None:
+        return "loaded"
+    failure = failure_path(library)
+    if failure.exists():
+        return f"failed: {failure.read_text(encoding='utf-8', errors='replace').strip()}"
+    if on_build is not None:
+        on_build()
+    try:
+        build(library)
+    except Exception as exc:  # noqa: BLE001 -- any failure: the JIT functions instead
+        reason = f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
+        try:
+            failure.parent.mkdir(parents=True, exist_ok=True)
+            failure.write_text(reason + "\n", encoding="utf-8")
+        except OSError:
+            pass
+        return f"failed: {reason}"
+    return "built" if load(library) is not None else "failed: the built module did not load"
+
+
+def fast(function: Callable) -> Callable:
+    """The compiled copy of ``function`` from a loaded library, else ``function``."""
+    python = getattr(function, "py_func", function)
+    return _LOADED.get((python.__module__, python.__qualname__), function)
+
+
+def forget() -> None:
+    """Use the just-in-time functions again (the loaded modules stay in memory); for tests."""
+    with _LOCK:
+        _LOADED.clear()

@@ -1,0 +1,207 @@
+"""Ahead-of-time compiled libraries (imekf.precompiled): the estimate library built
+from the Numba functions gives their results bit for bit, ``imekf estimate`` runs from
+it without loading just-in-time code, and a failed build falls back and is said once."""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from imekf import precompiled
+from imekf.cli.first_run import estimate_library, use_estimate_library
+from imekf.estimators import ekf_kernel
+from imekf.estimators.ekf import EkfConfig
+from imekf.io import _csv_format
+from imekf.motor.motor_file import load_motor
+
+IN_CI = os.environ.get("CI", "").lower() == "true"
+
+
+@pytest.fixture(autouse=True)
+def _just_in_time_after():
+    yield
+    precompiled.forget()
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """The estimate library built once in a folder of its own (a real build, ~10 s)."""
+    if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+        pytest.skip("no compiled code under NUMBA_DISABLE_JIT=1")
+    if shutil.which("cc") is None and shutil.which("gcc") is None:
+        if IN_CI:
+            pytest.fail("no C compiler in CI (.ci/run installs gcc)")
+        pytest.skip("no C compiler to link the library")
+    folder = tmp_path_factory.mktemp("precompiled")
+    mp = pytest.MonkeyPatch()
+    mp.setenv(precompiled.FOLDER, str(folder))
+    mp.delenv(precompiled.SWITCH, raising=False)
+    path = precompiled.build(estimate_library())
+    yield folder, path
+    mp.undo()
+
+
+def _record(n=4000, seed=1):
+    rng = np.random.default_rng(seed)
+    angle = np.arange(n) * 2 * np.pi * 50 * 1e-4
+    voltage = 300.0 * np.column_stack((np.cos(angle), np.sin(angle)))
+    current = 5.0 * np.column_stack((np.cos(angle - 0.6), np.sin(angle - 0.6)))
+    return voltage, current + 0.05 * rng.standard_normal((n, 2))
+
+
+def _run(function, discretization):
+    motor = load_motor("motulator-2.2kw")
+    config = EkfConfig(discretization=discretization).at_sample_period(1e-4, "the test")
+    voltage, current = _record()
+    n = len(voltage)
+    out = [np.zeros((n, 5)), np.zeros((n, 5)), np.zeros((n, 2)), np.zeros(n), np.zeros(n)]
+    x = np.array(config.initial_state)
+    P = config.initial_covariance_matrix
+    result = function(x, P, voltage, current, config.process_noise,
+                      config.measurement_covariance, motor.pack(), 1e-4,
+                      config.discretization_code, 0, n, *out)
+    return tuple(result), x, P, out
+
+
+def test_nothing_loaded_gives_the_function_itself():
+    assert precompiled.fast(ekf_kernel.run_sequence) is ekf_kernel.run_sequence
+
+
+def test_switches_and_folder(monkeypatch, tmp_path):
+    monkeypatch.setenv(precompiled.SWITCH, "0")
+    assert not precompiled.enabled()
+    assert precompiled.use(estimate_library()) == "off"
+    monkeypatch.setenv(precompiled.SWITCH, "1")
+    monkeypatch.setenv("NUMBA_DISABLE_JIT", "1")
+    assert not precompiled.enabled()
+    monkeypatch.delenv("NUMBA_DISABLE_JIT")
+    assert precompiled.enabled()
+    monkeypatch.setenv(precompiled.FOLDER, str(tmp_path / "given"))
+    assert precompiled.folder() == tmp_path / "given"
+    monkeypatch.delenv(precompiled.FOLDER)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
+    assert precompiled.folder() == tmp_path / "numba" / "imekf-precompiled"
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert precompiled.folder() == tmp_path / "xdg" / "imekf" / "precompiled"
+
+
+def test_the_name_follows_the_sources(monkeypatch, tmp_path):
+    """Any change of a source file gives another module (a stale build is never loaded)."""
+    (tmp_path / "a.py").write_text("x = 1\n")
+    monkeypatch.setattr(precompiled, "_PACKAGE", tmp_path)
+    first = precompiled.module_name(estimate_library())
+    assert first == precompiled.module_name(estimate_library())
+    (tmp_path / "a.py").write_text("x = 2\n")
+    assert precompiled.module_name(estimate_library()) != first
+
+
+@pytest.mark.parametrize("discretization", ["zoh", "euler"])
+def test_the_library_gives_the_jit_results_bit_for_bit(built, discretization):
+    assert precompiled.load(estimate_library()) is not None
+    compiled = precompiled.fast(ekf_kernel.run_sequence)
+    assert compiled is not ekf_kernel.run_sequence
+    status, x, P, out = _run(compiled, discretization)
+    status_jit, x_jit, P_jit, out_jit = _run(ekf_kernel.run_sequence, discretization)
+    assert status == status_jit == (0, -1)
+    assert np.array_equal(x, x_jit) and np.array_equal(P, P_jit)
+    for a, b in zip(out, out_jit, strict=True):
+        assert np.array_equal(a, b)
+
+
+def test_the_library_reports_a_divergence_as_the_jit(built):
+    precompiled.load(estimate_library())
+    motor = load_motor("motulator-2.2kw")
+    config = EkfConfig().at_sample_period(1e-4, "the test")
+    voltage, current = _record(200)
+    current[120] = np.nan
+    n = len(voltage)
+    results = []
+    for function in (precompiled.fast(ekf_kernel.run_sequence), ekf_kernel.run_sequence):
+        out = [np.zeros((n, 5)), np.zeros((n, 5)), np.zeros((n, 2)), np.zeros(n), np.zeros(n)]
+        results.append(tuple(function(
+            np.array(config.initial_state), config.initial_covariance_matrix, voltage,
+            current, config.process_noise, config.measurement_covariance, motor.pack(), 1e-4,
+            config.discretization_code, 0, n, *out)))
+    assert results[0] == results[1] and results[0][1] == 120
+
+
+def test_the_formatter_gives_the_same_text(built):
+    precompiled.load(estimate_library())
+    rng = np.random.default_rng(3)
+    values = np.ascontiguousarray(rng.standard_normal((3, 500)) * [[1.0], [1e3], [1e-4]])
+    decimals = np.array([7, 4, 11], np.int64)
+    texts = []
+    for pick in (precompiled.fast, lambda f: f):
+        out = np.empty(500 * 80, np.uint8)
+        used = pick(_csv_format.format_rows)(
+            values, 0, 500, decimals, np.full(3, -1, np.int64), np.zeros(1, np.uint8),
+            np.zeros((0, 501), np.int64), out)
+        texts.append(bytes(out[:used]))
+        assert pick(_csv_format.finite_peak)(values[1]) == np.max(np.abs(values[1]))
+        assert pick(_csv_format.fixed_point_ok)(values[0], 7)
+    assert texts[0] == texts[1]
+
+
+_ESTIMATE = textwrap.dedent("""
+    import sys
+    from imekf.cli.main import main
+    code = main(["estimate", sys.argv[1], "--motor", "motulator-2.2kw", "--out", sys.argv[2],
+                 "--no-progress"])
+    print(code, "numba.np.arraymath" in sys.modules)
+""")
+
+
+def test_imekf_estimate_runs_from_the_library(built, tmp_path):
+    """The same file as with the just-in-time code, and no just-in-time code loaded
+    (Numba's CPU target, which loading a cached function sets up, never started)."""
+    from imekf.io.tables import write_table
+
+    folder, _ = built
+    voltage, current = _record(3000)
+    log = tmp_path / "log.csv"
+    write_table(log, {"t": np.arange(3000) * 1e-4, "u_alpha": voltage[:, 0],
+                      "u_beta": voltage[:, 1], "i_alpha": current[:, 0],
+                      "i_beta": current[:, 1]})
+    printed = {}
+    for mode in ("1", "0"):
+        env = dict(os.environ, **{precompiled.FOLDER: str(folder), precompiled.SWITCH: mode})
+        env.pop("NUMBA_DISABLE_JIT", None)
+        out = tmp_path / f"est-{mode}.csv"
+        done = subprocess.run([sys.executable, "-c", _ESTIMATE, str(log), str(out)], env=env,
+                              capture_output=True, text=True, timeout=300, check=True)
+        printed[mode] = done.stdout.split()[-2:]
+    assert printed["1"] == ["0", "False"]  # ran from the library alone
+    assert printed["0"] == ["0", "True"]
+    assert (tmp_path / "est-1.csv").read_bytes() == (tmp_path / "est-0.csv").read_bytes()
+
+
+def test_a_failed_build_is_said_once_and_falls_back(monkeypatch, tmp_path):
+    monkeypatch.setenv(precompiled.FOLDER, str(tmp_path))
+    monkeypatch.delenv(precompiled.SWITCH, raising=False)
+    monkeypatch.delenv("NUMBA_DISABLE_JIT", raising=False)
+    calls = []
+
+    def failing(library):
+        calls.append(library.name)
+        raise OSError("no compiler here")
+
+    monkeypatch.setattr(precompiled, "build", failing)
+    sink = io.StringIO()
+    assert use_estimate_library(stream=sink) is False
+    said = sink.getvalue()
+    assert "building imekf's precompiled estimate code" in said
+    assert "could not be built (OSError: no compiler here)" in said
+    assert f"delete {precompiled.failure_path(estimate_library())} to try again" in said
+    assert precompiled.fast(ekf_kernel.run_sequence) is ekf_kernel.run_sequence
+    sink = io.StringIO()  # the failure is remembered for these sources: not tried again
+    assert use_estimate_library(stream=sink) is False
+    assert calls == ["estimate"] and sink.getvalue() == ""
+    assert precompiled.use(estimate_library()) == "failed: OSError: no compiler here"
