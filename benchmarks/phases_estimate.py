@@ -68,6 +68,11 @@ def main() -> None:
             write_table_batches(folder / "w.csv", [estimate_columns(part)], digits=8,
                                 exact=("t",))
 
+    from imekf.cli.first_run import use_estimate_library
+
+    # IMEKF_PRECOMPILED=0: the just-in-time code is loaded by the warm-up instead
+    clock("loading the precompiled code (imekf.precompiled; built if missing)",
+          lambda: use_estimate_library(quiet=True))
     clock("loading the compiled code (warm-up on 16 rows)", warm_up)
     clock("reading and checking alone (open_log, all batches)",
           lambda: sum(len(p.time) for p in open_log(log_path)))

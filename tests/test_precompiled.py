@@ -205,3 +205,16 @@ def test_a_failed_build_is_said_once_and_falls_back(monkeypatch, tmp_path):
     assert use_estimate_library(stream=sink) is False
     assert calls == ["estimate"] and sink.getvalue() == ""
     assert precompiled.use(estimate_library()) == "failed: OSError: no compiler here"
+
+
+def test_builds_for_other_sources_are_removed(monkeypatch, tmp_path):
+    monkeypatch.setenv(precompiled.FOLDER, str(tmp_path))
+    library = estimate_library()
+    current = precompiled.library_path(library)
+    stale = [tmp_path / "imekf_precompiled_estimate_0123456789abcdef.cpython-311-x.so",
+             tmp_path / "imekf_precompiled_estimate_0123456789abcdef.cpython-311-x.failed"]
+    other = tmp_path / "imekf_precompiled_other_0123456789abcdef.so"
+    for path in (current, *stale, other):
+        path.write_bytes(b"")
+    assert sorted(precompiled.remove_stale(library)) == sorted(stale)
+    assert current.exists() and other.exists()

@@ -49,7 +49,7 @@ from pathlib import Path
 from types import ModuleType
 
 __all__ = ["Export", "Library", "build", "enabled", "failure_path", "fast", "folder",
-           "library_path", "load", "use"]
+           "library_path", "load", "remove_stale", "use"]
 
 SWITCH = "IMEKF_PRECOMPILED"
 FOLDER = "IMEKF_PRECOMPILED_DIR"
@@ -220,7 +220,25 @@ def build(library: Library) -> Path:
         compiler.compile()
         built = Path(temporary) / target.name
         os.replace(built, target)
+    remove_stale(library)
     return target
+
+
+def remove_stale(library: Library) -> list[Path]:
+    """Delete the builds (and remembered failures) of ``library`` for other sources from
+    :func:`folder`; return what was deleted. A file that cannot be deleted (in use on
+    Windows, say) is left."""
+    keep = library_path(library)
+    prefix = f"imekf_precompiled_{library.name}_"
+    removed = []
+    for path in keep.parent.glob(prefix + "*"):
+        if path.name.split(".")[0] != keep.name.split(".")[0]:
+            try:
+                path.unlink()
+            except OSError:
+                continue
+            removed.append(path)
+    return removed
 
 
 def use(library: Library, on_build: Callable[[], object] | None = None) -> str:
