@@ -43,7 +43,12 @@ def built(tmp_path_factory):
     mp = pytest.MonkeyPatch()
     mp.setenv(precompiled.FOLDER, str(folder))
     mp.delenv(precompiled.SWITCH, raising=False)
-    path = precompiled.build(estimate_library())
+    try:
+        path = precompiled.build(estimate_library())
+    except Exception as exc:  # noqa: BLE001 -- no headers or linker: the JIT fallback
+        if IN_CI:
+            raise
+        pytest.skip(f"the library cannot be built here: {exc}")
     yield folder, path
     mp.undo()
 
@@ -71,6 +76,7 @@ def _run(function, discretization):
 
 
 def test_nothing_loaded_gives_the_function_itself():
+    precompiled.forget()  # earlier tests of `imekf estimate` in this process load it
     assert precompiled.fast(ekf_kernel.run_sequence) is ekf_kernel.run_sequence
 
 
