@@ -15,7 +15,7 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 
-COMPILE_SECONDS = {"estimate": 8, "drive": 50, "precompiled": 12}
+COMPILE_SECONDS = {"estimate": 8, "drive": 50, "precompiled": 14}
 """About how long the first compile takes, s, by what is compiled: ``estimate``
 (the EKF record loop, or another estimator's) and ``drive`` (the closed loop of
 ``reproduce``, ``simulate``, ``compare``). Measured on the project's reference
