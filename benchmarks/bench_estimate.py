@@ -98,7 +98,8 @@ def kernel_time_here(log: Path) -> float:
     config = EkfConfig().at_sample_period(data.sample_period, "the log")
     v, i = data.stator_voltage, data.stator_current
     n = len(data.time)
-    out = [np.zeros((n, 5)), np.zeros((n, 5)), np.zeros((n, 2)), np.zeros(n), np.zeros(n)]
+    out = [np.zeros((n, 5)), np.zeros((n, 5)), np.zeros((n, 2)), config.zoh_reuse_tolerance,
+           np.zeros(n), np.zeros(n)]
     best = math.inf
     for _ in range(3):
         x = np.array(config.initial_state)

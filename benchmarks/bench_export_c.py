@@ -111,7 +111,7 @@ def numba_ns_per_step(motor, voltage, current, config, repeats):
         kernel.run_sequence(x, config.initial_covariance_matrix, voltage, current,
                             config.process_noise, config.measurement_covariance, motor.pack(),
                             config.resolved_sample_period, config.discretization_code, 0, n,
-                            *outputs)
+                            *outputs, config.zoh_reuse_tolerance)
 
     run()  # compile
     seconds = best_of(repeats, run)

@@ -66,7 +66,7 @@ def _run_sequence(motor, voltage, current, config, R):
     status, _ = kernel.run_sequence(
         np.array(config.initial_state), config.initial_covariance_matrix, voltage, current,
         config.process_noise, R, motor.pack(), config.resolved_sample_period,
-        config.discretization_code, 0, n, states, np.empty((n, 5)), np.empty((n, 2)))
+        config.discretization_code, 0, n, states, np.empty((n, 5)), np.empty((n, 2)), 0.0)
     assert status == kernel.OK
     return states
 

@@ -52,7 +52,7 @@ def _reference(params, q, r, x0, p0, voltage, current, config):
     status, index = kernel.run_sequence(
         x0.copy(), P, voltage, current, np.diag(q), np.diag(r), params,
         config.resolved_sample_period, config.discretization_code, 0, n, states, diagonal,
-        np.empty((n, 2)))
+        np.empty((n, 2)), 0.0)
     return status, index, states, diagonal, P
 
 

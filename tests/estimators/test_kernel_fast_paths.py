@@ -245,7 +245,7 @@ def test_no_allocation_per_step(loaded_motor, short_log):
         args = (np.zeros(5), config.initial_covariance_matrix, voltage, current,
                 config.process_noise, config.measurement_covariance, loaded_motor.pack(),
                 config.resolved_sample_period, config.discretization_code, 0, n, np.empty((n, 5)),
-                np.empty((n, 5)), np.empty((n, 2)))
+                np.empty((n, 5)), np.empty((n, 2)), 0.0)
         before = rtsys.get_allocation_stats().alloc
         status, _ = kernel.run_sequence(*args)
         assert status == kernel.OK

@@ -5,8 +5,8 @@
 - the two scalar Joseph updates of ``sequential_correction`` (diagonal R) against
   the 2 x 2 update of ``correction`` and the textbook formula;
 - the finiteness test from one sum against every non-finite entry;
-- the ZOH model as 12 coefficients, and the loop that reuses them
-  (``run_rows_reusing_zoh``), against the model and ``run_rows``;
+- the ZOH model as 12 coefficients against the model (the loop that reuses them:
+  ``test_zoh_reuse.py``);
 - all of it in plain Python (``NUMBA_DISABLE_JIT=1``) against the compiled code.
 """
 
@@ -22,11 +22,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from sim_data import loaded_steady_state_log
 
 from imekf.estimators import ekf_kernel as kernel
 from imekf.estimators import filter_model as fm
-from imekf.estimators.ekf import EkfConfig, run_ekf
 from imekf.motor.motor_file import load_motor
 
 MOTORS = {name: load_motor(name).pack() for name in ("paper-2.2kw", "motulator-2.2kw",
@@ -208,49 +206,6 @@ def test_coefficients_moved_to_first_order(delta):
     assert column < 2 * T * abs(delta) * np.abs(B[:, 4]).max()  # about T |delta| of its size
 
 
-@pytest.fixture(scope="module")
-def short_record(loaded_motor):
-    voltage, current, _ = loaded_steady_state_log(loaded_motor, loaded_motor.rated_torque,
-                                                  duration=0.15, settle=0.5)
-    return voltage, current
-
-
-def _reusing(motor, voltage, current, tolerance):
-    config = EkfConfig(discretization="zoh")
-    n = len(current)
-    outputs = (np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)))
-    T = config.resolved_sample_period
-    status, failed_at, computed = kernel.run_rows_reusing_zoh(
-        np.array(config.initial_state), config.initial_covariance_matrix.copy(), voltage,
-        current, config.process_noise, config.measurement_covariance,
-        fm.filter_constants(motor.pack(), T), T, tolerance, 0, n, *outputs)
-    assert status == kernel.OK and failed_at == -1
-    return outputs, computed
-
-
-def test_reuse_with_no_tolerance_is_the_filter(loaded_motor, short_record):
-    voltage, current = short_record
-    (states, diagonal, innovations), computed = _reusing(loaded_motor, voltage, current, -1.0)
-    assert computed == len(current)
-    result = run_ekf(loaded_motor, voltage, current, EkfConfig(discretization="zoh"))
-    for got, want in ((states[:, 4], result.electrical_speed),
-                      (states[:, 2:4], result.rotor_flux), (diagonal, result.covariance_diagonal),
-                      (innovations, result.innovation)):
-        scale = np.abs(want).max(axis=0)
-        np.testing.assert_allclose(got / scale, want / scale, rtol=0, atol=1e-12)
-
-
-def test_reuse_at_the_tolerance_moves_the_estimates_little(loaded_motor, short_record):
-    voltage, current = short_record
-    (states, _, _), computed = _reusing(loaded_motor, voltage, current,
-                                        kernel.ZOH_REUSE_TOLERANCE)
-    assert computed < len(current) // 4
-    result = run_ekf(loaded_motor, voltage, current, EkfConfig(discretization="zoh"))
-    speed_moved = np.abs(states[:, 4] - result.electrical_speed).max()
-    assert 0 < speed_moved < 0.05  # rad/s; docs/performance.md measures it
-    assert np.abs(states[:, 2:4] - result.rotor_flux).max() < 1e-3  # Wb
-
-
 # --- plain Python ------------------------------------------------------------------------
 
 _SCRIPT = """
@@ -259,7 +214,6 @@ import numpy as np
 sys.path.insert(0, {tests!r})
 from sim_data import loaded_steady_state_log
 from imekf.estimators import ekf_kernel as kernel
-from imekf.estimators.filter_model import filter_constants
 from imekf.estimators.ekf import EkfConfig
 from imekf.motor.motor_file import load_motor
 motor = load_motor("motulator-2.2kw")
@@ -271,17 +225,12 @@ for name in ("euler", "zoh"):
     T, n = config.resolved_sample_period, len(current)
     args = (config.process_noise, config.measurement_covariance)
     results = []
-    for reuse in (False, True):
+    for tolerance in (0.0, 1.0):  # the exact step, the ZOH coefficients reused
         states = np.empty((n, 5))
         x, P = np.array(config.initial_state), config.initial_covariance_matrix.copy()
-        if reuse:
-            kernel.run_rows_reusing_zoh(x, P, voltage, current, *args,
-                                        filter_constants(motor.pack(), T), T, 1.0, 0, n,
-                                        states, np.empty((n, 5)), np.empty((n, 2)))
-        else:
-            kernel.run_sequence(x, P, voltage, current, *args, motor.pack(), T,
-                                config.discretization_code, 0, n, states, np.empty((n, 5)),
-                                np.empty((n, 2)))
+        kernel.run_sequence(x, P, voltage, current, *args, motor.pack(), T,
+                            config.discretization_code, 0, n, states, np.empty((n, 5)),
+                            np.empty((n, 2)), tolerance)
         results.append(states.tolist())
     out[name] = results
 print(json.dumps(out))

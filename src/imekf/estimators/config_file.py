@@ -16,6 +16,8 @@ densities, per second, Q_k = q_c T; R per sample)::
     speed_noise_follows_acceleration = true  # q_w follows a drive's commanded acceleration
     ramp_lag_budget_rpm = 3.0              # rpm: the ramp lag it holds the estimate to
     ramp_flux_floor = 0.05                 # Wb: the flux it assumes at least
+    zoh_reuse_tolerance = 0.0              # el. rad/s: 0 = exact ZOH step; 1.0 measured
+                                           # (faster, an approximation: docs/performance.md)
 
 Keys left out keep their defaults. An unknown key is an error that names it. The
 per-step keys of earlier versions (``process_noise_current``, ``process_noise_flux``,

@@ -19,7 +19,11 @@ import numpy as np
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators import ekf_kernel as kernel
 from imekf.estimators import status as status_codes
-from imekf.estimators.filter_model import DISCRETIZATIONS, filter_constants
+from imekf.estimators.filter_model import (
+    DEFAULT_ZOH_REUSE_TOLERANCE,
+    DISCRETIZATIONS,
+    filter_constants,
+)
 from imekf.frames import polar
 from imekf.motor.model import model_coefficients
 from imekf.motor.parameters import MotorParameters
@@ -51,6 +55,12 @@ DEFAULT_RAMP_FLUX_FLOOR = 0.05
 result, measured)."""
 RAMP_FLUX_FLOOR_RANGE = (1e-4, 10.0)
 """Wb: the accepted flux floors (bounds included)."""
+MEASURED_ZOH_REUSE_TOLERANCE = 1.0
+"""Electrical rad/s: the reuse tolerance measured in docs/performance.md ("The ZOH
+coefficients reused"), for :attr:`EkfConfig.zoh_reuse_tolerance`: on the benchmark's loaded
+2.2 kW record and a start-up ramp it meets 300x filterpy while the estimates' error against
+the plant's true speed and flux stays the same to the digits stated there. Not the default
+(:data:`~imekf.estimators.filter_model.DEFAULT_ZOH_REUSE_TOLERANCE`, 0: the exact step)."""
 
 
 def check_range(owner: str, name: str, value, bounds: tuple[float, float], unit: str) -> None:
@@ -160,6 +170,21 @@ class EkfConfig:
         psi_floor, Wb (> 0): the flux estimate's magnitude used by the rule is at least
         this, which bounds q_w while the motor is de-energised. Default
         :data:`DEFAULT_RAMP_FLUX_FLOOR`.
+    zoh_reuse_tolerance : float
+        h, electrical rad/s (>= 0). 0 (default,
+        :data:`~imekf.estimators.filter_model.DEFAULT_ZOH_REUSE_TOLERANCE`): the exact ZOH
+        model at every step. h > 0: a faster approximation of it for records
+        (:func:`run_ekf`, ``imekf estimate``): the model's 12 speed-dependent
+        coefficients are computed at the multiple of 2 h nearest the speed estimate,
+        kept while that grid point stays, and moved to the estimate to first order
+        (:func:`~imekf.estimators.filter_model.reused_zoh_model`). The model's error
+        grows as h^2 (Phi) and h (its speed column). Measured at
+        :data:`MEASURED_ZOH_REUSE_TOLERANCE` = 1 rad/s (docs/performance.md, "The ZOH
+        coefficients reused"): the step about a quarter faster, estimates moved by
+        about 1e-2 rad/s, their error against the true speed unchanged to four digits.
+        Ignored with ``discretization = "euler"``; the closed loop of a drive
+        (``imekf simulate``, ``compare``, ``reproduce``), the EKF variants, the batch and
+        ``imekf export-c`` run the exact step.
     """
 
     sample_period: float | None = None
@@ -173,6 +198,7 @@ class EkfConfig:
     speed_noise_follows_acceleration: bool = DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION
     ramp_lag_budget_rpm: float = DEFAULT_RAMP_LAG_BUDGET_RPM
     ramp_flux_floor: float = DEFAULT_RAMP_FLUX_FLOOR
+    zoh_reuse_tolerance: float = DEFAULT_ZOH_REUSE_TOLERANCE
 
     def __post_init__(self) -> None:
         check_number("ekf", "sample_period", self.sample_period, allow_none=True)
@@ -190,6 +216,8 @@ class EkfConfig:
                     RAMP_LAG_BUDGET_RANGE_RPM, "rpm")
         check_range("ekf", "ramp_flux_floor", self.ramp_flux_floor, RAMP_FLUX_FLOOR_RANGE,
                     "Wb")
+        check_number("ekf", "zoh_reuse_tolerance", self.zoh_reuse_tolerance, allow_zero=True)
+        object.__setattr__(self, "zoh_reuse_tolerance", float(self.zoh_reuse_tolerance))
 
     @property
     def resolved_sample_period(self) -> float:
@@ -471,7 +499,7 @@ def run_ekf(
     run_in_chunks(lambda start, stop: kernel.run_sequence(
         x, P, voltage, current, config.process_noise, config.measurement_covariance,
         motor.pack(), T, config.discretization_code, start, stop,
-        states, diag, innovations, nis, log_likelihood,
+        states, diag, innovations, config.zoh_reuse_tolerance, nis, log_likelihood,
     ), t, "EKF", progress)
     return EkfResult.from_rows(t, states, diag, innovations, motor, config, nis=nis,
                                log_likelihood=log_likelihood)

@@ -51,10 +51,12 @@ import numpy as np
 from numba import njit
 
 from imekf.estimators.filter_model import (
+    ZOH,
     filter_constants,
     model,
     zoh_coefficients,
     zoh_from_coefficients,
+    zoh_reuse_anchor,
 )
 from imekf.estimators.linalg import cholesky_lower
 from imekf.estimators.status import (  # noqa: F401  (re-exported: the kernel's codes)
@@ -552,7 +554,7 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, constants, sample_period, discret
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
 def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_period,
              discretization, start, stop, states, covariance_diagonal, innovations, speed,
-             nis=None, log_likelihood=None):
+             nis=None, log_likelihood=None, zoh_reuse_tolerance=None):
     """The filter over rows [start, stop) of a record: the loop of every compiled runner.
 
     Parameters
@@ -586,6 +588,13 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
         with e the innovation and S = C P~ C^T + R its covariance at that
         row (filterpy's ``mahalanobis**2`` and ``log_likelihood``;
         :mod:`imekf.estimators.reference` states them).
+    zoh_reuse_tolerance : float or None, optional
+        None (default): the filter model itself at every step (the exact step; this
+        argument's branches are removed when Numba compiles the call, so that loop is
+        the code it was before the option existed). A float h > 0, with the ZOH model:
+        its coefficients reused across speeds, electrical rad/s
+        (:func:`reused_zoh_model`, an approximation; ``EkfConfig.zoh_reuse_tolerance``).
+        Ignored with the Euler model.
 
     Returns
     -------
@@ -604,10 +613,42 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
     p = lower_triangle(P)
     status = OK
     failed_at = -1
+    if zoh_reuse_tolerance is not None:  # (this branch and the next are compiled only for
+        # a float tolerance: Numba prunes them when the argument is None)
+        reuse = discretization == ZOH and zoh_reuse_tolerance > 0.0
+        anchor = zoh_reuse_anchor(state[4], zoh_reuse_tolerance) if reuse else 0.0
+        coefficients = zoh_coefficients(anchor, constants, sample_period)
+        # the grid point before, kept too: a speed that hovers about the middle between
+        # two grid points finds both computed
+        other_anchor = anchor
+        other = coefficients
     for k in range(start, stop):
         if k > 0:
-            state, p = _prediction(state, p, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
-                                   q, constants, sample_period, discretization)
+            if zoh_reuse_tolerance is not None:
+                if reuse:
+                    # reused_zoh_model, its coefficients kept while the grid point stays
+                    now = zoh_reuse_anchor(state[4], zoh_reuse_tolerance)
+                    if now != anchor:  # (a NaN speed computes NaN coefficients: not finite)
+                        if now == other_anchor:
+                            anchor, other_anchor = other_anchor, anchor
+                            coefficients, other = other, coefficients
+                        else:
+                            other_anchor = anchor
+                            other = coefficients
+                            anchor = now
+                            coefficients = zoh_coefficients(anchor, constants, sample_period)
+                    state, jacobian = zoh_from_coefficients(
+                        state, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
+                        constants[2], coefficients, state[4] - anchor)
+                    p = covariance_prediction(p, jacobian, q)
+                else:
+                    state, p = _prediction(state, p, stator_voltage[k - 1, 0],
+                                           stator_voltage[k - 1, 1], q, constants,
+                                           sample_period, discretization)
+            else:
+                state, p = _prediction(state, p, stator_voltage[k - 1, 0],
+                                       stator_voltage[k - 1, 1], q, constants, sample_period,
+                                       discretization)
         # k = 0: the given x, P corrected with current 0
         prior = p
         state, p, e, ok = update(state, p, stator_current[k, 0], stator_current[k, 1], r)
@@ -649,15 +690,21 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
 @njit(cache=True)
 def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_period,
                  discretization, start, stop, states, covariance_diagonal, innovations,
-                 nis=None, log_likelihood=None):
+                 zoh_reuse_tolerance, nis=None, log_likelihood=None):
     """Run the filter over rows [start, stop) of a record, x and P updated in place.
 
     Row k of the record holds the current sampled at t_k and the voltage
     applied over [t_k, t_k+1). Output row k is the posterior at t_k: for k > 0,
     predicted from row k-1 with voltage k-1 and corrected with current k; for
     k = 0 (when ``start`` is 0) the given x, P corrected with current 0. Calls
-    with consecutive ranges continue exactly where the previous one stopped.
+    with consecutive ranges continue exactly where the previous one stopped
+    (with a reuse tolerance too: which coefficients a step uses depends on the
+    speed alone, :func:`reused_zoh_model`).
 
+    ``zoh_reuse_tolerance`` (float, electrical rad/s;
+    ``EkfConfig.zoh_reuse_tolerance``): 0 runs the exact step (the loop compiled
+    without the reuse, bit for bit the filter before the option), h > 0 with the
+    ZOH model reuses its coefficients within h of the speed (:func:`run_rows`).
     ``nis`` and ``log_likelihood`` (optional, shape (N,)) receive the
     innovation diagnostics of :func:`run_rows`.
 
@@ -667,95 +714,14 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
         (status, index): :data:`OK` and -1 on success, else the failure code and
         the row where it happened (rows from it on are left unwritten).
     """
-    return run_rows(x, P, stator_voltage, stator_current, Q, R,
-                    filter_constants(params, sample_period), sample_period, discretization,
-                    start, stop, states, covariance_diagonal, innovations, np.empty(0),
-                    nis, log_likelihood)
-
-
-ZOH_REUSE_TOLERANCE = 1.0
-"""Speed change (electrical rad/s) up to which :func:`run_rows_reusing_zoh` reuses
-the ZOH coefficients, as measured in docs/performance.md: at 1 rad/s the loaded
-2.2 kW record recomputes them at 0.4 % of its steps, its estimates move by up to
-9e-3 rad/s and 5e-5 Wb and their error against the true speed and flux is unchanged
-to four digits. Not used by the filter's configuration (an experiment of the step's
-speed, kept with its measurements)."""
-
-
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
-def run_rows_reusing_zoh(x, P, stator_voltage, stator_current, Q, R, constants,
-                         sample_period, tolerance, start, stop, states, covariance_diagonal,
-                         innovations):
-    """:func:`run_rows` with the ZOH model, its coefficients reused while the speed
-    estimate stays within ``tolerance`` of the speed they were computed at.
-
-    The ZOH model is linear in the state and the voltage with 12 coefficients that
-    depend on the speed alone (:func:`~.filter_model.zoh_coefficients`). This loop
-    computes them when the speed estimate has moved by more than ``tolerance``
-    (electrical rad/s) since they were last computed, and otherwise moves them to
-    the present speed to first order (:func:`~.filter_model.zoh_from_coefficients`):
-    an approximation of the model, not the exact step (a negative tolerance
-    recomputes at every step: :func:`run_rows` to rounding). The prediction, the
-    update and the checks are those of :func:`run_rows`.
-
-    Parameters
-    ----------
-    x, P, stator_voltage, stator_current, Q, R, constants, sample_period
-        As :func:`run_rows`.
-    tolerance : float
-        Speed change, electrical rad/s (:data:`ZOH_REUSE_TOLERANCE` is the measured one).
-    start, stop, states, covariance_diagonal, innovations
-        As :func:`run_rows` (all three outputs written; their rows must exist).
-
-    Returns
-    -------
-    (int, int, int)
-        Status and failing row as :func:`run_rows`, and the number of steps at which
-        the coefficients were computed.
-    """
-    q = lower_triangle(Q)
-    r = (R[0, 0], R[1, 0], R[1, 1])
-    b = constants[2]
-    state = (x[0], x[1], x[2], x[3], x[4])
-    p = lower_triangle(P)
-    status = OK
-    failed_at = -1
-    speed_at = state[4]
-    coefficients = zoh_coefficients(speed_at, constants, sample_period)
-    computed = 1
-    for k in range(start, stop):
-        if k > 0:
-            delta = state[4] - speed_at
-            if not abs(delta) <= tolerance:
-                speed_at = state[4]
-                coefficients = zoh_coefficients(speed_at, constants, sample_period)
-                computed += 1
-                delta = 0.0
-            state, jacobian = zoh_from_coefficients(state, stator_voltage[k - 1, 0],
-                                                    stator_voltage[k - 1, 1], b, coefficients,
-                                                    delta)
-            p = covariance_prediction(p, jacobian, q)
-        state, p, e, ok = update(state, p, stator_current[k, 0], stator_current[k, 1], r)
-        status = step_status(state, p, ok)
-        if status != OK:
-            failed_at = k
-            break
-        states[k, 0] = state[0]
-        states[k, 1] = state[1]
-        states[k, 2] = state[2]
-        states[k, 3] = state[3]
-        states[k, 4] = state[4]
-        covariance_diagonal[k, 0] = p[0]
-        covariance_diagonal[k, 1] = p[2]
-        covariance_diagonal[k, 2] = p[5]
-        covariance_diagonal[k, 3] = p[9]
-        covariance_diagonal[k, 4] = p[14]
-        innovations[k, 0] = e[0]
-        innovations[k, 1] = e[1]
-    for i in range(N_STATES):
-        x[i] = state[i]
-    store_symmetric(p, P)
-    return status, failed_at, computed
+    constants = filter_constants(params, sample_period)
+    if discretization == ZOH and zoh_reuse_tolerance > 0.0:
+        return run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_period,
+                        discretization, start, stop, states, covariance_diagonal, innovations,
+                        np.empty(0), nis, log_likelihood, zoh_reuse_tolerance)
+    return run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_period,
+                    discretization, start, stop, states, covariance_diagonal, innovations,
+                    np.empty(0), nis, log_likelihood)
 
 
 # --- The same recursion for n states and m direct measurements (the EKF variants) ---

@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from imekf.motor.model import electrical_derivatives_from, model_coefficients
@@ -424,7 +425,7 @@ def zoh_coefficients(w, constants, sample_period):
     and its speed column is the same with the derivatives dp11 ... dG2. These are
     the quantities of :func:`_zoh_with` (G1 b u and G2 b u its Gamma u), gathered so
     that :func:`zoh_from_coefficients` can reuse them at a nearby speed
-    (:func:`imekf.estimators.ekf_kernel.run_rows_reusing_zoh`).
+    (:func:`reused_zoh_model`).
 
     Parameters
     ----------
@@ -537,6 +538,50 @@ def zoh_from_coefficients(x, u_sa, u_sb, b, coefficients, delta):
         p21.imag, p21.real, p22.imag, p22.real, dpsi.imag,
     )
     return prediction, jacobian
+
+
+DEFAULT_ZOH_REUSE_TOLERANCE = 0.0
+"""Electrical rad/s: the default of ``EkfConfig.zoh_reuse_tolerance``, the exact ZOH
+model at every step (no reuse)."""
+
+
+@njit(cache=True, inline="always")
+def zoh_reuse_anchor(w, tolerance):
+    """The speed whose ZOH coefficients :func:`reused_zoh_model` takes at speed w: the
+    multiple of 2 h (h = ``tolerance`` > 0) nearest w, electrical rad/s; within h of w."""
+    spacing = 2.0 * tolerance
+    return spacing * np.floor(w / spacing + 0.5)
+
+
+@njit(cache=True, inline="always")
+def reused_zoh_model(x, u_sa, u_sb, constants, sample_period, tolerance):
+    """The ZOH model with its coefficients taken on a grid of speeds (an approximation).
+
+    :func:`zoh_coefficients` at the grid point a nearest the speed
+    (:func:`zoh_reuse_anchor`: a multiple of 2 h, |x[4] - a| <= h), moved to x[4] to
+    first order (:func:`zoh_from_coefficients`). It depends on the state alone, not on
+    where the speed was before, so a loop may keep the coefficients while the grid point
+    stays (``ekf_kernel.run_rows``) and gives the same numbers as this function, in
+    chunks too. Its error against :func:`zoh_model` grows as h^2 in Phi and Gamma and as
+    h in the speed column (:func:`zoh_from_coefficients`; docs/performance.md measures
+    what it costs the estimates).
+
+    Parameters
+    ----------
+    x, u_sa, u_sb, constants, sample_period
+        As :func:`zoh_model`.
+    tolerance : float
+        h > 0, electrical rad/s (``EkfConfig.zoh_reuse_tolerance``).
+
+    Returns
+    -------
+    prediction, jacobian
+        As :func:`zoh_model`.
+    """
+    anchor = zoh_reuse_anchor(x[4], tolerance)
+    return zoh_from_coefficients(x, u_sa, u_sb, constants[2],
+                                 zoh_coefficients(anchor, constants, sample_period),
+                                 x[4] - anchor)
 
 
 @njit(cache=True, inline="always")

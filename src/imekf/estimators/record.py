@@ -277,8 +277,8 @@ def estimate_stream(
         if ekf:
             status, index = kernel.run_sequence(
                 x, P, v, i, config.process_noise, config.measurement_covariance, params, T,
-                config.discretization_code, start, stop, states, diag, innovations, nis,
-                log_likelihood)
+                config.discretization_code, start, stop, states, diag, innovations,
+                config.zoh_reuse_tolerance, nis, log_likelihood)
         else:
             status, index = run_record(spec.code, ws, v, i, params, constants, T,
                                        config.discretization_code, start, stop, states, diag,
