@@ -3,6 +3,7 @@
     python benchmarks/bench_ekf.py [--samples 200000] [--reference-samples 3000]
                                    [--batch-samples 1000] [--batch-sizes 1000 10000]
                                    [--repeats 5] [--clock wall|cpu] [--json out.json]
+                                   [--reuse-tolerance 1.0] [--no-batch]
 
 One run, one data set: a loaded steady state of the self-consistent 2.2 kW motor
 from the project's plant (tests/sim_data.py: rated load on a sinusoidal supply,
@@ -23,10 +24,15 @@ from the project's plant (tests/sim_data.py: rated load on a sinusoidal supply,
     Cholesky check) on the same models, same samples as (b);
 (d) the compiled pieces of one step alone, each in its own compiled loop, and
     the step without its health check (what the check costs inside the step);
-(f) the experiment of :func:`ekf_kernel.run_rows_reusing_zoh`: the ZOH
-    coefficients reused while the speed moves less than
-    ``--reuse-tolerance`` (an approximation: its time, how often it recomputes
-    and how far its estimates move from the exact filter's);
+(f) the ZOH model with its coefficients reused, ``EkfConfig.zoh_reuse_tolerance`` =
+    ``--reuse-tolerance`` (an approximation, ``filter_model.reused_zoh_model``):
+    ``run_sequence`` timed with it, alternately with the exact ZOH (a), against the
+    same filterpy run; how often it computes the coefficients and how far its
+    estimates move from the exact filter's, on the benchmark's record and, against
+    the plant's true speed and flux, on the closed-loop logs of three shipped
+    scenarios (a ramp at no load, a loaded ramp into field weakening, low speed
+    and standstill under load) run through ``run_ekf`` with each scenario's EKF
+    settings;
 (e) :func:`imekf.estimators.batch.run_ekf_batch` with N filters on one shared
     record of ``--batch-samples`` samples, 1 and 2 Numba threads: the
     per-filter path (every filter through ``run_rows``, as before the lanes)
@@ -34,11 +40,11 @@ from the project's plant (tests/sim_data.py: rated load on a sinusoidal supply,
     what ``run_ekf_batch`` uses for N >= LANES).
 
 It checks that (b), (c) and a batch member give the kernel's estimates (prints
-the largest difference) and prints the ratios. ``--clock cpu`` times the
-single-threaded parts (a, b, c, d, f) by the calling thread's CPU time instead of
-the wall clock: on a machine shared with other jobs that leaves out the time the
-thread waits for a core (the batches always use the wall clock). Not part of the
-test suite.
+the largest difference) and prints the ratios (``--no-batch`` leaves out (e)).
+``--clock cpu`` times the single-threaded parts (a, b, c, d, f) by the calling
+thread's CPU time instead of the wall clock: on a machine shared with other jobs
+that leaves out the time the thread waits for a core (the batches always use the
+wall clock). Not part of the test suite.
 """
 
 from __future__ import annotations
@@ -64,7 +70,11 @@ from imekf.estimators import batch as batch_module  # noqa: E402
 from imekf.estimators import ekf_kernel as kernel  # noqa: E402
 from imekf.estimators.batch import run_ekf_batch  # noqa: E402
 from imekf.estimators.batch_lanes import LANES  # noqa: E402
-from imekf.estimators.ekf import EkfConfig, run_ekf  # noqa: E402
+from imekf.estimators.ekf import (  # noqa: E402
+    MEASURED_ZOH_REUSE_TOLERANCE,
+    EkfConfig,
+    run_ekf,
+)
 from imekf.estimators.filter_model import (  # noqa: E402
     euler_predict,
     filter_constants,
@@ -110,7 +120,19 @@ def kernel_run(params, voltage, current, config: EkfConfig) -> None:
     kernel.run_sequence(np.array(config.initial_state), config.initial_covariance_matrix,
                         voltage, current, config.process_noise, config.measurement_covariance,
                         params, config.resolved_sample_period, config.discretization_code, 0, n,
-                        *_OUTPUTS["arrays"])
+                        *_OUTPUTS["arrays"], config.zoh_reuse_tolerance)
+
+
+def best_alternating(repeats: int, runs: dict) -> dict:
+    """The smallest time (s) of each of ``runs`` (name: fn), the runs timed in turn in
+    each of ``repeats`` rounds (so that a change of the machine's load hits all)."""
+    best = dict.fromkeys(runs, math.inf)
+    for _ in range(repeats):
+        for name, fn in runs.items():
+            start = _clock()
+            fn()
+            best[name] = min(best[name], _clock() - start)
+    return best
 
 
 def filterpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
@@ -266,7 +288,7 @@ def components(motor, voltage, current, result, repeats: int) -> dict:
     x_start, P_start = np.array(config.initial_state), config.initial_covariance_matrix
     kernel.run_sequence(x_end, P0, voltage, current, config.process_noise,  # P0: final P
                         config.measurement_covariance, params, T, config.discretization_code,
-                        0, n, np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)))
+                        0, n, np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)), 0.0)
     x_pred, A = np.empty(5), np.empty((5, 5))
     predict(config.discretization_code, x_end, voltage[-1, 0], voltage[-1, 1], params, T,
             x_pred, A)
@@ -286,42 +308,94 @@ def components(motor, voltage, current, result, repeats: int) -> dict:
     return {name: best_of(repeats, fn) / n * 1e9 for name, fn in runs.items()}
 
 
-def reuse_experiment(motor, voltage, current, truth, tolerance: float, repeats: int) -> dict:
-    """(f): time, recomputations, the estimates' distance from the exact ZOH filter's
-    and the errors of both against the plant's true states (second half of the record)."""
-    config = EkfConfig(discretization="zoh")
-    T = config.resolved_sample_period
+def computed_steps(speed: np.ndarray, tolerance: float) -> int:
+    """How many times ``run_rows`` computes the ZOH coefficients over a record whose
+    speed estimates are ``speed``: the grid point of the speed before each step
+    (``filter_model.zoh_reuse_anchor``), the two last ones kept."""
+    anchors = 2.0 * tolerance * np.floor(speed[:-1] / (2.0 * tolerance) + 0.5)
+    changes = np.flatnonzero(np.diff(anchors)) + 1
+    current, other, count = anchors[0], anchors[0], 1
+    for now in anchors[changes]:
+        if now == other:
+            current, other = other, current
+        else:
+            current, other, count = now, current, count + 1
+    return count
+
+
+def moved(reused, exact, skip: int = 0) -> dict:
+    """Largest differences of two results' estimates (from row ``skip``)."""
+    return {"speed_rad_s": float(np.abs(reused.electrical_speed[skip:]
+                                        - exact.electrical_speed[skip:]).max()),
+            "flux_wb": float(np.abs(reused.rotor_flux[skip:] - exact.rotor_flux[skip:]).max()),
+            "current_a": float(np.abs(reused.stator_current[skip:]
+                                      - exact.stator_current[skip:]).max())}
+
+
+def rms_errors(result, speed, flux, skip: int) -> tuple[float, float]:
+    """RMS error of the speed (electrical rad/s) and flux (Wb, vector) estimates against
+    the true ones, from row ``skip``."""
+    return (float(np.sqrt(np.mean((result.electrical_speed[skip:] - speed[skip:]) ** 2))),
+            float(np.sqrt(np.mean(np.sum((result.rotor_flux[skip:] - flux[skip:]) ** 2,
+                                         axis=1)))))
+
+
+def reuse_accuracy(motor, voltage, current, truth, tolerance: float) -> dict:
+    """(f) on the benchmark's record: how often the coefficients are computed, how far
+    the estimates move from the exact filter's (all rows; after the first 0.1 s, where
+    the filter has converged from zero) and both filters' errors against the plant's
+    true states (second half of the record)."""
+    exact = run_ekf(motor, voltage, current, EkfConfig(discretization="zoh"))
+    reused = run_ekf(motor, voltage, current,
+                     EkfConfig(discretization="zoh", zoh_reuse_tolerance=tolerance))
     n = len(current)
-    constants = filter_constants(motor.pack(), T)
-    exact = run_ekf(motor, voltage, current, config)
-    outputs = (np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)))
-    calls = []
+    settled = int(round(0.1 / exact.config.resolved_sample_period))
+    return {"tolerance_rad_s": tolerance,
+            "computed_fraction": computed_steps(reused.electrical_speed, tolerance) / n,
+            "max_moved": moved(reused, exact), "max_moved_after_0.1_s": moved(reused, exact,
+                                                                            settled),
+            "rms_error_exact_speed_rad_s_flux_wb": rms_errors(exact, truth[:, 4],
+                                                              truth[:, 2:4], n // 2),
+            "rms_error_reuse_speed_rad_s_flux_wb": rms_errors(reused, truth[:, 4],
+                                                              truth[:, 2:4], n // 2)}
 
-    def run():
-        calls.append(kernel.run_rows_reusing_zoh(
-            np.array(config.initial_state), config.initial_covariance_matrix, voltage, current,
-            config.process_noise, config.measurement_covariance, constants, T, tolerance, 0, n,
-            *outputs))
 
-    run()
-    seconds = best_of(repeats, run)
-    states = outputs[0]
-    half = n // 2
+REUSE_SCENARIOS = ("paper-startup", "field-weakening", "low-speed")
+"""Shipped scenarios whose closed-loop logs (f) runs the reuse on: a ramp to 1500 rpm at
+no load, a ramp to twice rated speed with a load (field weakening), 30 rpm and standstill
+under half load."""
 
-    def rms(estimate_speed, estimate_flux):
-        return (float(np.sqrt(np.mean((estimate_speed[half:] - truth[half:, 4]) ** 2))),
-                float(np.sqrt(np.mean(np.sum((estimate_flux[half:] - truth[half:, 2:4]) ** 2,
-                                             axis=1)))))
 
-    return {"tolerance_rad_s": tolerance, "ns_per_step": seconds / n * 1e9,
-            "rms_error_exact_speed_rad_s_flux_wb": rms(exact.electrical_speed, exact.rotor_flux),
-            "rms_error_reuse_speed_rad_s_flux_wb": rms(states[:, 4], states[:, 2:4]),
-            "computed_fraction": calls[-1][2] / n,
-            "max_speed_difference_rad_s": float(np.abs(states[:, 4]
-                                                       - exact.electrical_speed).max()),
-            "max_flux_difference_wb": float(np.abs(states[:, 2:4] - exact.rotor_flux).max()),
-            "max_current_difference_a": float(np.abs(states[:, :2]
-                                                     - exact.stator_current).max())}
+def reuse_on_scenarios(tolerance: float) -> list[dict]:
+    """(f) on closed-loop logs: each scenario run in closed loop with its own settings
+    (the exact filter in the loop), its applied voltage and sampled current then run
+    through run_ekf with the scenario's EKF settings, exact and reused; errors against
+    the plant's true speed and flux after the first 0.1 s (the filter starts from zero)."""
+    from imekf.scenarios.scenario import run_scenario
+    from imekf.scenarios.scenario_file import load_scenario
+
+    rows = []
+    for name in REUSE_SCENARIOS:
+        scenario = load_scenario(name)
+        drive = run_scenario(scenario)
+        config = drive.config.ekf
+        exact = run_ekf(scenario.motor, drive.applied_voltage, drive.sampled_current, config)
+        reused = run_ekf(scenario.motor, drive.applied_voltage, drive.sampled_current,
+                         config.with_changes(zoh_reuse_tolerance=tolerance))
+        skip = int(round(0.1 / config.resolved_sample_period))
+        n = len(drive.time)
+        rows.append({
+            "scenario": name, "rows": n, "tolerance_rad_s": tolerance,
+            "speed_range_rad_s": [float(drive.electrical_speed.min()),
+                                  float(drive.electrical_speed.max())],
+            "computed_fraction": computed_steps(reused.electrical_speed, tolerance) / n,
+            "max_moved_after_0.1_s": moved(reused, exact, skip),
+            "rms_error_exact_speed_rad_s_flux_wb": rms_errors(
+                exact, drive.electrical_speed, drive.rotor_flux, skip),
+            "rms_error_reuse_speed_rad_s_flux_wb": rms_errors(
+                reused, drive.electrical_speed, drive.rotor_flux, skip),
+        })
+    return rows
 
 
 def machine() -> dict:
@@ -349,8 +423,9 @@ def main() -> None:
     parser.add_argument("--clock", choices=sorted(CLOCK), default="wall",
                         help="time the single-threaded parts by the wall clock (default) "
                              "or the thread's CPU time")
-    parser.add_argument("--reuse-tolerance", type=float, default=kernel.ZOH_REUSE_TOLERANCE,
-                        help="speed change (electrical rad/s) of the reuse experiment (f)")
+    parser.add_argument("--reuse-tolerance", type=float, default=MEASURED_ZOH_REUSE_TOLERANCE,
+                        help="EkfConfig.zoh_reuse_tolerance of (f), electrical rad/s")
+    parser.add_argument("--no-batch", action="store_true", help="leave out the batches (e)")
     parser.add_argument("--json", help="write the figures as JSON to this path")
     args = parser.parse_args()
     global _clock
@@ -371,11 +446,16 @@ def main() -> None:
           f"numpy {m['numpy']}, python {m['python']}")
 
     n_ref = min(args.reference_samples, len(current))
+    reuse_config = EkfConfig(discretization="zoh", zoh_reuse_tolerance=args.reuse_tolerance)
     for name in ("euler", "zoh"):
         config = EkfConfig(discretization=name)
         run_ekf(motor, voltage[:10], current[:10], config)  # compile or load
-        seconds = best_of(args.repeats, lambda c=config: kernel_run(params, voltage, current, c))
-        kernel_ns = seconds / len(current) * 1e9
+        runs = {name: lambda c=config: kernel_run(params, voltage, current, c)}
+        if name == "zoh":
+            run_ekf(motor, voltage[:10], current[:10], reuse_config)
+            runs["reuse"] = lambda: kernel_run(params, voltage, current, reuse_config)
+        best = best_alternating(args.repeats, runs)
+        kernel_ns = best[name] / len(current) * 1e9
         whole_ns = best_of(args.repeats, lambda c=config: run_ekf(motor, voltage, current, c)
                            ) / len(current) * 1e9
         result = run_ekf(motor, voltage, current, config)
@@ -404,17 +484,18 @@ def main() -> None:
         }
         report["components"][name] = components(motor, voltage, current, result, args.repeats)
         if name == "zoh":
-            reuse = reuse_experiment(motor, voltage, current, truth, args.reuse_tolerance,
-                                     args.repeats)
+            reuse = {"ns_per_step": best["reuse"] / len(current) * 1e9}
             reuse["ratio_filterpy_to_it"] = report["filterpy"]["zoh"]["ns_per_step"] / reuse[
                 "ns_per_step"]
+            reuse.update(reuse_accuracy(motor, voltage, current, truth, args.reuse_tolerance))
             report["zoh_reuse"] = reuse
+    report["zoh_reuse_scenarios"] = reuse_on_scenarios(args.reuse_tolerance)
 
     max_threads = numba.config.NUMBA_NUM_THREADS
     threads = sorted({1, min(2, max_threads)})
     record_v = voltage[:args.batch_samples]
     record_i = current[:args.batch_samples]
-    for name in ("euler", "zoh"):
+    for name in () if args.no_batch else ("euler", "zoh"):
         config = EkfConfig(discretization=name)
         single = run_ekf(motor, record_v, record_i, config)
         for path in ("filters", "lanes"):
@@ -466,18 +547,31 @@ def main() -> None:
         print(row.format("  " + label[:42], *(f"{v:.0f}" for v in values)))
     z = report["zoh_reuse"]
     print(f"ZOH, coefficients reused within {z['tolerance_rad_s']:g} rad/s "
-          f"(run_rows_reusing_zoh, an approximation):")
-    print(f"  {z['ns_per_step']:.0f} ns/step, {z['ratio_filterpy_to_it']:.0f}x filterpy; "
-          f"computed at {100 * z['computed_fraction']:.1f} % of the steps; estimates moved by "
-          f"up to {z['max_speed_difference_rad_s']:.1e} rad/s, "
-          f"{z['max_flux_difference_wb']:.1e} Wb, {z['max_current_difference_a']:.1e} A")
+          f"(EkfConfig.zoh_reuse_tolerance, an approximation):")
+    print(f"  {z['ns_per_step']:.0f} ns/step, {z['ratio_filterpy_to_it']:.0f}x filterpy "
+          f"(exact ZOH {k['zoh']['ns_per_step']:.0f} ns, timed in turn with it); coefficients "
+          f"computed at {100 * z['computed_fraction']:.2f} % of the steps")
+    for label, key in (("all rows", "max_moved"), ("after 0.1 s", "max_moved_after_0.1_s")):
+        m = z[key]
+        print(f"  estimates moved by up to {m['speed_rad_s']:.1e} rad/s, "
+              f"{m['flux_wb']:.1e} Wb, {m['current_a']:.1e} A ({label})")
     (es, ef), (rs, rf) = (z["rms_error_exact_speed_rad_s_flux_wb"],
                           z["rms_error_reuse_speed_rad_s_flux_wb"])
-    print(f"  rms error against the true states (second half): speed {es:.5f} rad/s exact, "
-          f"{rs:.5f} reused; flux {ef:.4e} Wb exact, {rf:.4e} reused")
-    print(f"batch, one shared record of {len(record_i)} samples (ns per filter-step):")
+    print(f"  rms error against the true states (second half): speed {es:.6f} rad/s exact, "
+          f"{rs:.6f} reused; flux {ef:.6e} Wb exact, {rf:.6e} reused")
+    for z in report["zoh_reuse_scenarios"]:
+        (es, ef), (rs, rf) = (z["rms_error_exact_speed_rad_s_flux_wb"],
+                              z["rms_error_reuse_speed_rad_s_flux_wb"])
+        m = z["max_moved_after_0.1_s"]
+        low, high = z["speed_range_rad_s"]
+        print(f"  {z['scenario']} ({z['rows']} rows, speed {low:.0f} to {high:.0f} rad/s): "
+              f"computed at {100 * z['computed_fraction']:.2f} %; moved up to "
+              f"{m['speed_rad_s']:.1e} rad/s, {m['flux_wb']:.1e} Wb; rms error speed "
+              f"{es:.6f} -> {rs:.6f} rad/s, flux {ef:.6e} -> {rf:.6e} Wb")
+    if report["batch"]:
+        print(f"batch, one shared record of {len(record_i)} samples (ns per filter-step):")
     for path, label in (("filters", "per filter"), ("lanes", f"lanes of {LANES}")):
-        for n_filters in args.batch_sizes:
+        for n_filters in args.batch_sizes if report["batch"] else ():
             for t in threads:
                 cells = [next(b for b in report["batch"] if b["discretization"] == d
                               and b["path"] == path and b["filters"] == n_filters
@@ -485,8 +579,10 @@ def main() -> None:
                          for d in ("euler", "zoh")]
                 print(row.format(f"  {label}, N = {n_filters}, {t} thread{'s' if t > 1 else ''}",
                                  *(f"{c['ns_per_filter_step']:.0f}" for c in cells)))
-    worst = max(b["member_max_speed_difference_rad_s"] for b in report["batch"])
-    print(f"  batch members (16, both paths) vs run_ekf, max speed difference: {worst:.1e} rad/s")
+    if report["batch"]:
+        worst = max(b["member_max_speed_difference_rad_s"] for b in report["batch"])
+        print(f"  batch members (16, both paths) vs run_ekf, max speed difference: "
+              f"{worst:.1e} rad/s")
     report["wall_s"] = time.perf_counter() - start
     print(f"total {report['wall_s']:.0f} s")
     if args.json:
