@@ -37,9 +37,14 @@ divided by the largest magnitude of its entries over the same samples ("of the
 quantity's range");
 the table gives the largest of these per group and overall, for the ZOH model
 and, as the baseline of a good double-precision exponential, for
-``scipy.linalg.expm`` of the same block matrix in float64.
+``scipy.linalg.expm`` of the same block matrix in float64; and for the ZOH model
+with its coefficients reused (``EkfConfig.zoh_reuse_tolerance`` = h,
+``--reuse-tolerance``, default the measured 1 rad/s) at its worst: the
+coefficients taken at the speed h below the state's and moved by h
+(``filter_model.zoh_from_coefficients``; in the filter the distance is at most h).
 
-    python benchmarks/accuracy_zoh_mpmath.py [--samples 100] [--json out.json]
+    python benchmarks/accuracy_zoh_mpmath.py [--samples 100] [--reuse-tolerance 1.0]
+                                             [--json out.json]
 
 Needs mpmath (``pip install -e ".[bench]"``). About a minute at the default
 100 samples per motor and period.
@@ -57,10 +62,13 @@ import mpmath
 import numpy as np
 from scipy.linalg import expm
 
+from imekf.estimators.ekf import MEASURED_ZOH_REUSE_TOLERANCE
 from imekf.estimators.filter_model import (
     _in_short_series_range,
     _q2,
     filter_constants,
+    zoh_coefficients,
+    zoh_from_coefficients,
     zoh_in_series_range,
     zoh_predict,
 )
@@ -81,6 +89,9 @@ GROUPS = {  # each a 2-vector or a 2 x 2 block (one complex number of the model)
     "d i/d w": [("A", 5 * i + 4) for i in (0, 1)],
     "d psi/d w": [("A", 5 * i + 4) for i in (2, 3)],
 }
+
+
+SOURCES = ("imekf", "reused", "scipy", "mpmath")
 
 
 def continuous_matrix(motor, omega_r):
@@ -186,6 +197,8 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=100,
                         help="random states per motor and sample period (default 100)")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--reuse-tolerance", type=float, default=MEASURED_ZOH_REUSE_TOLERANCE,
+                        help="h of the reused coefficients, electrical rad/s (default 1)")
     parser.add_argument("--json", help="also write the results as JSON")
     args = parser.parse_args()
     mpmath.mp.dps = DIGITS
@@ -211,8 +224,12 @@ def main() -> None:
                       else "standstill" if abs(x[4]) <= 1.0
                       else "short series" if short else "series")
             key = (branch, name, T)
-            lists = sets.setdefault(key, {s: ([], []) for s in ("imekf", "scipy", "mpmath")})
+            lists = sets.setdefault(key, {s: ([], []) for s in SOURCES})
+            h = args.reuse_tolerance
+            reused_x, reused_a = zoh_from_coefficients(
+                tuple(x), u[0], u[1], constants[2], zoh_coefficients(x[4] - h, constants, T), h)
             for source, (px, pa) in (("imekf", (x_pred[:4], A[:4, :].ravel())),
+                                     ("reused", (np.array(reused_x[:4]), np.array(reused_a))),
                                      ("scipy", float64_expm(motor, x, u, T)),
                                      ("mpmath", reference(motor, x, u, T))):
                 lists[source][0].append(px)
@@ -228,7 +245,8 @@ def main() -> None:
             continue
         count = sum(len(sets[k]["mpmath"][0]) for k in keys)
         results[branch] = {"samples": count}
-        for source, label in (("imekf", "imekf zoh"), ("scipy", "scipy expm f64")):
+        for source, label in (("imekf", "imekf zoh"), ("scipy", "scipy expm f64"),
+                              ("reused", f"reused, {args.reuse_tolerance:g}")):
             rows = [relative_errors(*sets[k][source], *sets[k]["mpmath"]) for k in keys]
             row = {g: max(r[g] for r in rows) for g in rows[0]}
             worst = max(range(len(keys)), key=lambda i: rows[i]["all"])
