@@ -203,3 +203,31 @@ def test_a_failure_is_reported_where_the_exact_loop_reports_it(loaded_motor, rec
         reports.append((status, row))
     assert reports[0] == reports[1]
     assert reports[0][0] != kernel.OK and reports[0][1] == 41
+
+
+def test_imekf_estimate_takes_the_setting(tmp_path, loaded_motor, records, capsys):
+    """From an [ekf] file through the streamed record loop: the summary names the option
+    and the speeds are those of run_ekf with it (to the 17 digits written)."""
+    from imekf.cli.main import main
+    from imekf.io.tables import read_table, write_table
+
+    voltage, current, _ = records["ramp"]
+    n = len(current)
+    log = tmp_path / "log.csv"
+    write_table(log, {"t": np.arange(n) * 1e-4, "u_alpha": voltage[:, 0],
+                      "u_beta": voltage[:, 1], "i_alpha": current[:, 0],
+                      "i_beta": current[:, 1]})
+    config = tmp_path / "ekf.toml"
+    config.write_text("[ekf]\nzoh_reuse_tolerance = 1.0\n")
+    out = tmp_path / "est.csv"
+    assert main(["estimate", str(log), "--motor", "motulator-2.2kw", "--config", str(config),
+                 "--out", str(out), "--no-progress", "--digits", "17"]) == 0
+    assert "coefficients reused within 1 rad/s" in capsys.readouterr().out
+    logged = read_table(log)
+    want = run_ekf(loaded_motor, np.column_stack([logged["u_alpha"], logged["u_beta"]]),
+                   np.column_stack([logged["i_alpha"], logged["i_beta"]]),
+                   EkfConfig(zoh_reuse_tolerance=1.0))
+    exact = run_ekf(loaded_motor, voltage, current, EkfConfig())
+    got = read_table(out)["omega_hat"]
+    np.testing.assert_allclose(got, want.electrical_speed, rtol=1e-15, atol=0)
+    assert not np.allclose(got, exact.electrical_speed, rtol=1e-9, atol=0)
