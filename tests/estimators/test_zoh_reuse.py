@@ -231,3 +231,14 @@ def test_imekf_estimate_takes_the_setting(tmp_path, loaded_motor, records, capsy
     got = read_table(out)["omega_hat"]
     np.testing.assert_allclose(got, want.electrical_speed, rtol=1e-15, atol=0)
     assert not np.allclose(got, exact.electrical_speed, rtol=1e-9, atol=0)
+
+
+def test_the_c_export_says_it_runs_the_exact_step(loaded_motor):
+    from imekf.export.c_code import _settings_lines
+
+    def line(config):
+        return next(x for x in _settings_lines(loaded_motor, config, "double")
+                    if "zoh_reuse_tolerance" in x)
+
+    assert line(EkfConfig()) == "  zoh_reuse_tolerance = 0.0"
+    assert "not in this C: it runs the exact step" in line(EkfConfig(zoh_reuse_tolerance=1.0))

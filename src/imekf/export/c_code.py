@@ -127,7 +127,9 @@ def _settings_lines(motor: MotorParameters, config: EkfConfig, precision: str) -
         "EKF configuration (SI units, variances per sample):",
     ]
     for f in fields(config):
-        lines.append(f"  {f.name} = {getattr(config, f.name)!r}")
+        note = (" (not in this C: it runs the exact step)"
+                if f.name == "zoh_reuse_tolerance" and getattr(config, f.name) else "")
+        lines.append(f"  {f.name} = {getattr(config, f.name)!r}{note}")
     return lines
 
 
