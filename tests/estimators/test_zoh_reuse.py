@@ -69,22 +69,24 @@ def records(loaded_motor):
 
 
 def _rows(motor, voltage, current, config, chunks=(0,), tolerance=None):
-    """run_rows over the record (in consecutive calls starting at ``chunks``), with the
-    tolerance as given (None: the call without it): states, covariance diagonals,
-    innovations."""
+    """The record loop over the record (in consecutive calls starting at ``chunks``):
+    run_rows without the tolerance (None), else run_sequence with it; states, covariance
+    diagonals, innovations."""
     n = len(current)
     T = config.resolved_sample_period
     outputs = (np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)))
     x, P = np.array(config.initial_state), config.initial_covariance_matrix.copy()
-    constants = fm.filter_constants(motor.pack(), T)
     bounds = (*chunks, n)
     for start, stop in zip(bounds[:-1], bounds[1:], strict=True):
-        args = (x, P, voltage, current, config.process_noise, config.measurement_covariance,
-                constants, T, config.discretization_code, start, stop, *outputs, np.empty(0))
         if tolerance is None:
-            status, _ = kernel.run_rows(*args)
+            status, _ = kernel.run_rows(
+                x, P, voltage, current, config.process_noise, config.measurement_covariance,
+                fm.filter_constants(motor.pack(), T), T, config.discretization_code, start,
+                stop, *outputs, np.empty(0))
         else:
-            status, _ = kernel.run_rows(*args, None, None, tolerance)
+            status, _ = kernel.run_sequence(
+                x, P, voltage, current, config.process_noise, config.measurement_covariance,
+                motor.pack(), T, config.discretization_code, start, stop, *outputs, tolerance)
         assert status == kernel.OK
     return outputs
 

@@ -54,7 +54,7 @@ from imekf.estimators.filter_model import (
     ZOH,
     filter_constants,
     model,
-    zoh_coefficients,
+    zoh_coefficients_call,
     zoh_from_coefficients,
     zoh_reuse_anchor,
 )
@@ -589,12 +589,13 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
         row (filterpy's ``mahalanobis**2`` and ``log_likelihood``;
         :mod:`imekf.estimators.reference` states them).
     zoh_reuse_tolerance : float or None, optional
-        None (default): the filter model itself at every step (the exact step; this
-        argument's branches are removed when Numba compiles the call, so that loop is
-        the code it was before the option existed). A float h > 0, with the ZOH model:
-        its coefficients reused across speeds, electrical rad/s
-        (:func:`reused_zoh_model`, an approximation; ``EkfConfig.zoh_reuse_tolerance``).
-        Ignored with the Euler model.
+        Electrical rad/s (``EkfConfig.zoh_reuse_tolerance``). A float h > 0 with the
+        ZOH model: its coefficients reused across speeds
+        (:func:`~.filter_model.reused_zoh_model`, an approximation). 0 or the Euler
+        model: the filter model itself at every step (a branch at run time; the numbers
+        are those of the loop before the option, bit for bit: measured, and tested
+        against the call without the argument). None (default, the batch's call): the
+        exact step, the option's branches removed when Numba compiles the call.
 
     Returns
     -------
@@ -616,35 +617,32 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
     if zoh_reuse_tolerance is not None:  # (this branch and the next are compiled only for
         # a float tolerance: Numba prunes them when the argument is None)
         reuse = discretization == ZOH and zoh_reuse_tolerance > 0.0
-        anchor = zoh_reuse_anchor(state[4], zoh_reuse_tolerance) if reuse else 0.0
-        coefficients = zoh_coefficients(anchor, constants, sample_period)
-        # the grid point before, kept too: a speed that hovers about the middle between
-        # two grid points finds both computed
-        other_anchor = anchor
+        # the coefficients of the present grid point and of the one before, so that a
+        # speed that hovers about the middle between two grid points finds both computed
+        # (NaN: none yet; the first step computes them)
+        anchor = math.nan
+        other_anchor = math.nan
+        zero = complex(0.0, 0.0)
+        coefficients = (zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero, zero)
         other = coefficients
     for k in range(start, stop):
         if k > 0:
-            if zoh_reuse_tolerance is not None:
-                if reuse:
-                    # reused_zoh_model, its coefficients kept while the grid point stays
-                    now = zoh_reuse_anchor(state[4], zoh_reuse_tolerance)
-                    if now != anchor:  # (a NaN speed computes NaN coefficients: not finite)
-                        if now == other_anchor:
-                            anchor, other_anchor = other_anchor, anchor
-                            coefficients, other = other, coefficients
-                        else:
-                            other_anchor = anchor
-                            other = coefficients
-                            anchor = now
-                            coefficients = zoh_coefficients(anchor, constants, sample_period)
-                    state, jacobian = zoh_from_coefficients(
-                        state, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1],
-                        constants[2], coefficients, state[4] - anchor)
-                    p = covariance_prediction(p, jacobian, q)
-                else:
-                    state, p = _prediction(state, p, stator_voltage[k - 1, 0],
-                                           stator_voltage[k - 1, 1], q, constants,
-                                           sample_period, discretization)
+            if zoh_reuse_tolerance is not None and reuse:
+                # reused_zoh_model, its coefficients kept while the grid point stays
+                now = zoh_reuse_anchor(state[4], zoh_reuse_tolerance)
+                if now != anchor:  # (a NaN speed computes NaN coefficients: not finite)
+                    if now == other_anchor:
+                        anchor, other_anchor = other_anchor, anchor
+                        coefficients, other = other, coefficients
+                    else:
+                        other_anchor = anchor
+                        other = coefficients
+                        anchor = now
+                        coefficients = zoh_coefficients_call(anchor, constants, sample_period)
+                state, jacobian = zoh_from_coefficients(
+                    state, stator_voltage[k - 1, 0], stator_voltage[k - 1, 1], constants[2],
+                    coefficients, state[4] - anchor)
+                p = covariance_prediction(p, jacobian, q)
             else:
                 state, p = _prediction(state, p, stator_voltage[k - 1, 0],
                                        stator_voltage[k - 1, 1], q, constants, sample_period,
@@ -702,9 +700,9 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
     speed alone, :func:`reused_zoh_model`).
 
     ``zoh_reuse_tolerance`` (float, electrical rad/s;
-    ``EkfConfig.zoh_reuse_tolerance``): 0 runs the exact step (the loop compiled
-    without the reuse, bit for bit the filter before the option), h > 0 with the
-    ZOH model reuses its coefficients within h of the speed (:func:`run_rows`).
+    ``EkfConfig.zoh_reuse_tolerance``): 0 runs the exact step (bit for bit the
+    filter before the option), h > 0 with the ZOH model reuses its coefficients
+    within h of the speed (:func:`run_rows`; one compiled loop for both).
     ``nis`` and ``log_likelihood`` (optional, shape (N,)) receive the
     innovation diagnostics of :func:`run_rows`.
 
@@ -714,14 +712,10 @@ def run_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_peri
         (status, index): :data:`OK` and -1 on success, else the failure code and
         the row where it happened (rows from it on are left unwritten).
     """
-    constants = filter_constants(params, sample_period)
-    if discretization == ZOH and zoh_reuse_tolerance > 0.0:
-        return run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_period,
-                        discretization, start, stop, states, covariance_diagonal, innovations,
-                        np.empty(0), nis, log_likelihood, zoh_reuse_tolerance)
-    return run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_period,
-                    discretization, start, stop, states, covariance_diagonal, innovations,
-                    np.empty(0), nis, log_likelihood)
+    return run_rows(x, P, stator_voltage, stator_current, Q, R,
+                    filter_constants(params, sample_period), sample_period, discretization,
+                    start, stop, states, covariance_diagonal, innovations, np.empty(0), nis,
+                    log_likelihood, zoh_reuse_tolerance)
 
 
 # --- The same recursion for n states and m direct measurements (the EKF variants) ---

@@ -488,6 +488,14 @@ def zoh_coefficients(w, constants, sample_period):
     return (p11, p12, p21, p22, g1, g2, dp11, dp12, dp21, dp22, dg1, dg2)
 
 
+@njit(cache=True)
+def zoh_coefficients_call(w, constants, sample_period):
+    """:func:`zoh_coefficients` compiled as a function of its own, for a loop that
+    computes them rarely: a call there instead of another inlined copy of the model
+    (shorter compilation, smaller loop)."""
+    return zoh_coefficients(w, constants, sample_period)
+
+
 @njit(cache=True, inline="always")
 def zoh_from_coefficients(x, u_sa, u_sb, b, coefficients, delta):
     """The ZOH model from :func:`zoh_coefficients` taken at the speed x[4] - delta.
