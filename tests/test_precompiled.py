@@ -61,9 +61,10 @@ def _record(n=4000, seed=1):
     return voltage, current + 0.05 * rng.standard_normal((n, 2))
 
 
-def _run(function, discretization):
+def _run(function, discretization, tolerance=0.0):
     motor = load_motor("motulator-2.2kw")
-    config = EkfConfig(discretization=discretization).at_sample_period(1e-4, "the test")
+    config = EkfConfig(discretization=discretization,
+                       zoh_reuse_tolerance=tolerance).at_sample_period(1e-4, "the test")
     voltage, current = _record()
     n = len(voltage)
     out = [np.zeros((n, 5)), np.zeros((n, 5)), np.zeros((n, 2)), np.zeros(n), np.zeros(n)]
@@ -71,7 +72,8 @@ def _run(function, discretization):
     P = config.initial_covariance_matrix
     result = function(x, P, voltage, current, config.process_noise,
                       config.measurement_covariance, motor.pack(), 1e-4,
-                      config.discretization_code, 0, n, *out)
+                      config.discretization_code, 0, n, *out[:3], config.zoh_reuse_tolerance,
+                      *out[3:])
     return tuple(result), x, P, out
 
 
@@ -109,13 +111,15 @@ def test_the_name_follows_the_sources(monkeypatch, tmp_path):
     assert precompiled.module_name(estimate_library()) != first
 
 
-@pytest.mark.parametrize("discretization", ["zoh", "euler"])
-def test_the_library_gives_the_jit_results_bit_for_bit(built, discretization):
+@pytest.mark.parametrize(("discretization", "tolerance"),
+                         [("zoh", 0.0), ("euler", 0.0), ("zoh", 1.0)])
+def test_the_library_gives_the_jit_results_bit_for_bit(built, discretization, tolerance):
     assert precompiled.load(estimate_library()) is not None
     compiled = precompiled.fast(ekf_kernel.run_sequence)
     assert compiled is not ekf_kernel.run_sequence
-    status, x, P, out = _run(compiled, discretization)
-    status_jit, x_jit, P_jit, out_jit = _run(ekf_kernel.run_sequence, discretization)
+    status, x, P, out = _run(compiled, discretization, tolerance)
+    status_jit, x_jit, P_jit, out_jit = _run(ekf_kernel.run_sequence, discretization,
+                                             tolerance)
     assert status == status_jit == (0, -1)
     assert np.array_equal(x, x_jit) and np.array_equal(P, P_jit)
     for a, b in zip(out, out_jit, strict=True):
@@ -135,7 +139,7 @@ def test_the_library_reports_a_divergence_as_the_jit(built):
         results.append(tuple(function(
             np.array(config.initial_state), config.initial_covariance_matrix, voltage,
             current, config.process_noise, config.measurement_covariance, motor.pack(), 1e-4,
-            config.discretization_code, 0, n, *out)))
+            config.discretization_code, 0, n, *out[:3], 0.0, *out[3:])))
     assert results[0] == results[1] and results[0][1] == 120
 
 

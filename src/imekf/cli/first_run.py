@@ -15,11 +15,12 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 
-COMPILE_SECONDS = {"estimate": 8, "drive": 50, "precompiled": 14}
+COMPILE_SECONDS = {"estimate": 11, "drive": 50, "precompiled": 14}
 """About how long the first compile takes, s, by what is compiled: ``estimate``
 (the EKF record loop, or another estimator's) and ``drive`` (the closed loop of
 ``reproduce``, ``simulate``, ``compare``). Measured on the project's reference
-machine (2 shared cores, 2.6 GHz): 5 to 8 s, and 49 s on a quiet machine for the
+machine (2 shared cores, 2.6 GHz): 8 to 11 s (10.6 s since the record loop holds the
+ZOH reuse, :attr:`EkfConfig.zoh_reuse_tolerance`), and 49 s on a quiet machine for the
 drive since the loop holds nine estimators and the saturated plant (20 to 29 s
 before; docs/performance.md); ``precompiled``: the library of ``imekf estimate``
 built ahead of time (:data:`ESTIMATE_LIBRARY`). Only said to the user, never used
