@@ -126,3 +126,17 @@ def test_magnetise_from_zero_is_the_issue_case():
     assert drive.current_noise == 0.0 and drive.inverter == "averaged"
     assert drive.flux_ramp_time == 0.0 and drive.magnetizing_time == 0.2
     assert drive.breakdown_factor == 1.0  # the default, as for every scenario
+
+
+def test_a_zoh_reuse_tolerance_is_refused_for_the_closed_loop():
+    """The closed loop runs the exact ZOH step: an [ekf] zoh_reuse_tolerance is named and
+    refused, not silently left unused (0, the default, is accepted)."""
+    import copy
+
+    document = copy.deepcopy(BASE)
+    document["ekf"] = {"zoh_reuse_tolerance": 0.0}
+    scenario_from_mapping(document, "s.toml")
+    document["ekf"] = {"zoh_reuse_tolerance": 1.0}
+    with pytest.raises(ImekfError, match=r"s\.toml \[ekf\]: ekf\.zoh_reuse_tolerance = 1\.0: the "
+                                         r"closed loop runs the exact ZOH step"):
+        scenario_from_mapping(document, "s.toml")

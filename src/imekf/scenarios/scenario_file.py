@@ -154,8 +154,11 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
         except ParameterError as exc:
             raise ParameterError(f"{where} [drive]: {exc}") from None
     if "ekf" in data:
-        drive = replace(drive, ekf=ekf_config_from_mapping(data["ekf"], f"{where} [ekf]",
-                                                           base=drive.ekf))
+        ekf = ekf_config_from_mapping(data["ekf"], f"{where} [ekf]", base=drive.ekf)
+        try:
+            drive = replace(drive, ekf=ekf)
+        except ParameterError as exc:  # what the drive refuses of a valid EKF config
+            raise ParameterError(f"{where} [ekf]: {exc}") from None
     if "estimator" in data:
         settings = typed_values(data["estimator"], kinds_of(EstimatorSettings),
                                 f"{where} [estimator]")

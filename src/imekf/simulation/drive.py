@@ -432,6 +432,11 @@ class DriveConfig:
         # one sample period: the EKF runs at the drive's; an [ekf] one must be unset (it
         # then follows the drive's, also when the drive's is changed) or equal
         self.ekf.check_sample_period(self.sample_period, "the drive")
+        if self.ekf.zoh_reuse_tolerance != 0.0:  # refused rather than silently not used
+            raise ParameterError(
+                f"ekf.zoh_reuse_tolerance = {self.ekf.zoh_reuse_tolerance!r}: the closed loop "
+                "runs the exact ZOH step (the reuse is for records: imekf estimate, "
+                "run_ekf); set it to 0 or remove it")
         estimator_spec(self.estimator, "drive.estimator")
         if not isinstance(self.estimator_settings, EstimatorSettings):
             raise ParameterError("drive.estimator_settings must be an EstimatorSettings")
