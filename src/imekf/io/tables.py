@@ -259,33 +259,51 @@ class _CsvRows:
         pacsv.write_csv(table, buffer, write_options=self.options)
         return buffer.getvalue()
 
-    def write_rounded(self, arrays: dict[str, np.ndarray], digits: int,
+    def write_numbers(self, arrays: dict[str, np.ndarray], digits: int | None,
                       exact: frozenset[str]) -> None:
-        """Append the rows of ``arrays`` (numbers), the float columns but ``exact``
-        rounded to ``digits`` significant digits of their largest magnitude here."""
+        """Append the rows of ``arrays`` (numbers) by the compiled formatter: with
+        ``digits``, the float columns but ``exact`` rounded to ``digits`` significant
+        digits of their largest magnitude here; the others as pyarrow's CSV writer writes
+        them (float64 by the compiled shortest round trip, other types as pyarrow's text).
+        """
         from imekf.io import _csv_format
 
         names = list(arrays)
         n = len(arrays[names[0]])
         values = np.empty((len(names), n))  # a copy: the caller may reuse its arrays
         decimals = np.zeros(len(names), np.int64)
-        text: dict[int, pa.Array] = {}
+        exact_columns: dict[int, pa.Array | None] = {}  # None: float64, shortest here
+        rounding = [c for c, name in enumerate(names)
+                    if digits is not None and name not in exact
+                    and arrays[name].dtype.kind == "f" and n]
+        for c in rounding:
+            values[c] = arrays[names[c]]
+        peaks = np.zeros(len(names))
+        nonfinite = np.zeros(len(names), np.int64)
+        if rounding:
+            _csv_format.scan_columns(values, peaks, nonfinite)
         for c, name in enumerate(names):
             array = arrays[name]
             place = None
-            if name not in exact and array.dtype.kind == "f" and n:
-                values[c] = array
-                peak = _csv_format.finite_peak(values[c])
-                place = _rounding_place(values[c], digits, peak)
-                if place is not None and _csv_format.fixed_point_ok(values[c], place):
-                    decimals[c] = place
+            if c in rounding:
+                place = _rounding_place(values[c], digits, peaks[c])
+                if (place is not None and nonfinite[c] == 0 and 0 <= place <= _csv_format.
+                        MAX_DECIMALS and peaks[c] * 10.0**place < _csv_format.EXACT_INTEGER):
+                    decimals[c] = place  # every rint(value * 10**place) below 2**53
                     continue
+                if place is not None:
+                    array = np.round(array, place)
             # as pyarrow writes it (exact, or rounded but not fixed-point)
-            text[c] = pa.array(array.copy() if place is None else np.round(array, place))
+            if array.dtype == np.float64:
+                values[c] = array
+                exact_columns[c] = None
+            else:
+                exact_columns[c] = pa.array(array.copy() if place is None else array)
         for start in range(0, n, _CSV_SLICE_ROWS):
             stop = min(start + _CSV_SLICE_ROWS, n)
             task = (values, start, stop, decimals,
-                    {c: column[start:stop] for c, column in text.items()})
+                    {c: None if column is None else column[start:stop]
+                     for c, column in exact_columns.items()})
             if self.pool is None:
                 self.sink.write(_formatted(*task))
                 continue
@@ -306,31 +324,52 @@ class _CsvRows:
 
 
 def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
-               text: dict[int, pa.Array]) -> memoryview:
-    """Rows ``first`` to ``stop`` of CSV of fixed-point ``values`` (columns x rows) and
-    ``text`` columns (these rows only, as pyarrow's CSV writer writes them), by the
-    compiled formatter."""
+               exact: dict[int, pa.Array | None]) -> memoryview:
+    """Rows ``first`` to ``stop`` of CSV of ``values`` (columns x rows) by the compiled
+    formatter: fixed-point at ``decimals``, but the ``exact`` columns as pyarrow's CSV
+    writer writes them: given as a pyarrow array of these rows (written as its text), or
+    None for the float64 of ``values`` (the compiled shortest round trip, the values it
+    leaves written as pyarrow's text)."""
     from imekf.io import _csv_format
 
     columns, rows = values.shape[0], stop - first
     text_index = np.full(columns, -1, np.int64)
-    offsets = np.zeros((len(text), rows + 1), np.int64)
+    short_digits = np.zeros((len(exact), rows), np.int64)
+    short_places = np.full((len(exact), rows), -1, np.int64)
+    offsets = np.zeros((len(exact), rows + 1), np.int64)
     pieces = []
     base = 0
     bound = 1 + columns  # separators and the line end, per row
-    for j, (c, column) in enumerate(text.items()):
-        strings = pc.cast(column, pa.string())
-        data, start = _string_buffers(strings)
+    for j, (c, column) in enumerate(exact.items()):
         text_index[c] = j
-        offsets[j] = start + base
+        if column is None:
+            misses = _csv_format.shortest_digits(values[c], first, stop, short_digits[j],
+                                                 short_places[j])
+            longest = _csv_format.SHORTEST_BYTES
+            if not misses:
+                bound += longest
+                continue
+            where = np.flatnonzero(short_places[j] < 0)
+            column = pa.array(values[c, first:stop][where])
+        else:
+            where = None
+            longest = 0
+        data, start = _string_buffers(pc.cast(column, pa.string()))
+        lengths = np.diff(start)
+        if where is not None:
+            spread = np.zeros(rows, np.int64)
+            spread[where] = lengths
+            lengths = spread
+        offsets[j, 1:] = np.cumsum(lengths)
+        offsets[j] += base
         pieces.append(data)
         base += len(data)
-        bound += int(np.max(np.diff(start))) if rows else 0
+        bound += max(longest, int(np.max(lengths)) if rows else 0)
     bound += int(np.sum(np.where(text_index >= 0, 0, decimals + 22)))
     joined = np.concatenate(pieces) if pieces else np.zeros(1, np.uint8)
     out = np.empty(rows * bound, np.uint8)
-    used = _csv_format.format_rows(values, first, stop, decimals, text_index, joined, offsets,
-                                   out)
+    used = _csv_format.format_rows(values, first, stop, decimals, text_index, short_digits,
+                                   short_places, joined, offsets, out)
     return memoryview(out[:used])
 
 
@@ -402,9 +441,9 @@ def write_table_batches(
         schema = None
         for number, batch in enumerate(batches, start=1):
             arrays = _checked_arrays(batch, label)
-            rounded = kind == "csv" and digits is not None and all(
-                array.dtype.kind in "fiu" for array in arrays.values())
-            if rounded:  # no pyarrow table: the compiled formatter reads the arrays
+            numbers = kind == "csv" and all(array.dtype.kind in "fiu"
+                                            for array in arrays.values())
+            if numbers:  # no pyarrow table: the compiled formatter reads the arrays
                 table = None
                 batch_schema = pa.schema([(name, pa.from_numpy_dtype(array.dtype))
                                           for name, array in arrays.items()])
@@ -431,8 +470,8 @@ def write_table_batches(
             try:
                 if kind == "parquet":
                     writer.write_table(table)
-                elif rounded:
-                    writer.write_rounded(arrays, digits, exact)
+                elif numbers:
+                    writer.write_numbers(arrays, digits, exact)
                 else:
                     writer.write(table)
             except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:

@@ -1,0 +1,145 @@
+"""The I/O of `imekf estimate` phase by phase, against the kernel's time in the same run.
+
+    python benchmarks/bench_log_io.py [LOG.csv] [--repeat 5] [--src /tmp/base/src] [--json out.json]
+
+LOG defaults to ``/tmp/logs14/log-1250000.csv`` (``bench_estimate.py --keep /tmp/logs14``
+makes it). In a process of its own for each source tree (this one, and ``--src``, e.g.
+an older commit's ``src`` from ``git archive``, alternating), best of ``--repeat``:
+
+- **read+check**: ``open_log(LOG)`` iterated over all its batches (header, line count,
+  pyarrow's streaming reader, the checks, the read-ahead thread), as the command does;
+- **write CSV 8 digits** / **write CSV exact (--digits 17)** / **write Parquet**:
+  ``write_table_batches`` of the estimate's 11 columns over all the rows, in the
+  command's batches (262,144 rows), each batch a fresh copy (the estimator reuses its
+  buffers), ``durable=False`` (no ``fsync``: the disk is not what is measured);
+- **kernel**: ``ekf_kernel.run_sequence`` over the log's arrays into result arrays
+  allocated and touched once (as ``bench_estimate.py``).
+
+Wall and CPU seconds (CPU: the process's, all threads: it can exceed the wall time when
+threads overlap); the ratios are to the kernel's wall time in the same process. The
+estimate columns are computed once, by the estimator, before the timings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+PHASES = ("read+check", "write CSV 8 digits", "write CSV exact", "write Parquet", "kernel")
+
+
+def best_of(work, repeat: int) -> tuple[float, float]:
+    """(wall s, CPU s) of the fastest of ``repeat`` runs of ``work()``."""
+    best = (math.inf, math.inf)
+    for _ in range(repeat):
+        wall, cpu = time.perf_counter(), time.process_time()
+        work()
+        best = min(best, (time.perf_counter() - wall, time.process_time() - cpu))
+    return best
+
+
+def measure_here(log: Path, repeat: int) -> dict[str, tuple[float, float]]:
+    """The phases in this process (the ``imekf`` first on ``sys.path``)."""
+    import numpy as np
+
+    from imekf.estimators import ekf_kernel as kernel
+    from imekf.estimators.ekf import EkfConfig
+    from imekf.estimators.record import estimate_in_batches
+    from imekf.io import _csv_format
+    from imekf.io.logs import open_log, read_log
+    from imekf.io.tables import write_table_batches
+    from imekf.motor.motor_file import load_motor
+    from imekf.reports.estimate_report import estimate_columns
+
+    data = read_log(log)
+    motor = load_motor("motulator-2.2kw")
+    config = EkfConfig().at_sample_period(data.sample_period, "the log")
+    v, i = data.stator_voltage, data.stator_current
+    tables = [{k: c.copy() for k, c in estimate_columns(part).items()}
+              for part in estimate_in_batches(motor, v, i, "ekf", config, time=data.time)]
+    _csv_format.warm_up()
+    folder = Path(tempfile.mkdtemp(prefix="imekf-log-io-"))
+    n = len(data.time)
+    out = [np.zeros((n, 5)), np.zeros((n, 5)), np.zeros((n, 2)), np.zeros(n), np.zeros(n)]
+
+    def run_kernel() -> None:
+        x = np.array(config.initial_state)
+        kernel.run_sequence(x, config.initial_covariance_matrix, v, i, config.process_noise,
+                            config.measurement_covariance, motor.pack(), data.sample_period,
+                            config.discretization_code, 0, n, *out)
+
+    def batches():  # fresh copies, as the estimator hands out its reused buffers
+        return ({k: c.copy() for k, c in table.items()} for table in tables)
+
+    work = {
+        "read+check": lambda: sum(len(p.time) for p in open_log(log)),
+        "write CSV 8 digits": lambda: write_table_batches(
+            folder / "a.csv", batches(), digits=8, exact=("t",), durable=False),
+        "write CSV exact": lambda: write_table_batches(
+            folder / "b.csv", batches(), exact=("t",), durable=False),
+        "write Parquet": lambda: write_table_batches(folder / "c.parquet", batches(),
+                                                     durable=False),
+        "kernel": run_kernel,
+    }
+    run_kernel()
+    times = {name: best_of(job, repeat) for name, job in work.items()}
+    for path in folder.iterdir():
+        path.unlink()
+    folder.rmdir()
+    return times
+
+
+def measure(log: Path, repeat: int, src: str | None) -> dict[str, tuple[float, float]]:
+    """:func:`measure_here` in a child process running ``src`` (None: this tree)."""
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = str(Path(src).resolve())
+    code = ("import sys, json; sys.path.insert(0, sys.argv[1]); import bench_log_io as b; "
+            "print(json.dumps(b.measure_here(b.Path(sys.argv[2]), int(sys.argv[3]))))")
+    done = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(log),
+                           str(repeat)], capture_output=True, text=True, env=env)
+    if done.returncode:
+        raise SystemExit(done.stderr)
+    return {k: tuple(v) for k, v in json.loads(done.stdout.splitlines()[-1]).items()}
+
+
+def show(label: str, times: dict[str, tuple[float, float]]) -> None:
+    kernel = times["kernel"][0]
+    print(f"\n{label}")
+    print("| phase | wall s | CPU s | wall / kernel |\n|---|---|---|---|")
+    for name in PHASES:
+        wall, cpu = times[name]
+        print(f"| {name} | {wall:.3f} | {cpu:.3f} | {wall / kernel:.2f} |")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("log", nargs="?", default="/tmp/logs14/log-1250000.csv")
+    parser.add_argument("--repeat", type=int, default=5, help="runs of each phase (best)")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="rounds of (this tree, --src tree) alternating")
+    parser.add_argument("--src", help="also measure this source tree (e.g. an older commit)")
+    parser.add_argument("--json", help="write the figures as JSON")
+    args = parser.parse_args()
+    log = Path(args.log)
+    figures: dict = {"log": str(log), "load_1min": os.getloadavg()[0], "rounds": []}
+    for k in range(args.rounds):
+        entry = {"this": measure(log, args.repeat, None)}
+        show(f"round {k + 1}: this tree (load {os.getloadavg()[0]:.1f})", entry["this"])
+        if args.src:
+            entry["src"] = measure(log, args.repeat, args.src)
+            show(f"round {k + 1}: {args.src} (load {os.getloadavg()[0]:.1f})", entry["src"])
+        figures["rounds"].append(entry)
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=1))
+
+
+if __name__ == "__main__":
+    main()
