@@ -150,7 +150,7 @@ def test_exact_text_is_pyarrows_byte_for_byte(values):
     parts = pyarrow_csv({"x": x}).decode().splitlines()[1:]
     assert "\n".join(parts) == "\n".join(pa.compute.cast(pa.array(x), pa.string()).to_pylist())
     assert want  # the reference itself
-    got = tables._formatted(x[None, :].copy(), 0, n, np.zeros(1, np.int64), {0: None})
+    got, _ = tables._formatted(x[None, :].copy(), 0, n, np.zeros(1, np.int64), {0: None})
     assert bytes(got).decode().splitlines() == parts
 
 

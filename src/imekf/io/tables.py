@@ -12,6 +12,7 @@ import contextlib
 import csv
 import io
 import os
+import threading
 from collections import deque
 from collections.abc import Iterable, Mapping
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -239,7 +240,8 @@ class _CsvRows:
         self.options = pacsv.WriteOptions(include_header=False, batch_size=_CSV_BATCH_ROWS)
         self.workers = min(_CSV_MAX_WORKERS, os.cpu_count() or 1)
         self.pool = ThreadPoolExecutor(max_workers=self.workers) if self.workers > 1 else None
-        self.pending: deque[Future[pa.Buffer]] = deque()
+        self.pending: deque[Future] = deque()
+        self.buffers = _Buffers(2 * self.workers + 2)
 
     def __enter__(self) -> _CsvRows:
         return self
@@ -250,7 +252,7 @@ class _CsvRows:
         try:
             if kind is None:
                 while self.pending:
-                    self.sink.write(self.pending.popleft().result())
+                    self._write(self.pending.popleft().result())
         finally:
             self.pool.shutdown(wait=True, cancel_futures=True)
 
@@ -305,11 +307,19 @@ class _CsvRows:
                     {c: None if column is None else column[start:stop]
                      for c, column in exact_columns.items()})
             if self.pool is None:
-                self.sink.write(_formatted(*task))
+                self._write(_formatted(*task, self.buffers))
                 continue
-            self.pending.append(self.pool.submit(_formatted, *task))
+            self.pending.append(self.pool.submit(_formatted, *task, self.buffers))
             while len(self.pending) > 2 * self.workers:
-                self.sink.write(self.pending.popleft().result())
+                self._write(self.pending.popleft().result())
+
+    def _write(self, done: pa.Buffer | tuple[memoryview, np.ndarray]) -> None:
+        """Write a slice's text (and give its buffer back for the next slices)."""
+        if isinstance(done, tuple):
+            self.sink.write(done[0])
+            self.buffers.give(done[1])
+        else:
+            self.sink.write(done)
 
     def write(self, table: pa.Table) -> None:
         """Append the rows of ``table`` (the header's columns, in order)."""
@@ -320,16 +330,41 @@ class _CsvRows:
             self.pending.append(
                 self.pool.submit(self._render, table.slice(start, _CSV_SLICE_ROWS)))
             while len(self.pending) > 2 * self.workers:
-                self.sink.write(self.pending.popleft().result())
+                self._write(self.pending.popleft().result())
+
+
+class _Buffers:
+    """Output buffers of the formatter, reused from slice to slice (fresh memory for each
+    slice cost a page fault every 4 kB, in the formatting threads at once)."""
+
+    def __init__(self, keep: int) -> None:
+        self.lock = threading.Lock()
+        self.free: list[np.ndarray] = []
+        self.keep = keep
+
+    def take(self, size: int) -> np.ndarray:
+        with self.lock:
+            for i, buffer in enumerate(self.free):
+                if len(buffer) >= size:
+                    return self.free.pop(i)
+        return np.empty(size, np.uint8)
+
+    def give(self, buffer: np.ndarray) -> None:
+        with self.lock:
+            self.free.append(buffer)
+            if len(self.free) > self.keep:
+                self.free.pop(min(range(len(self.free)), key=lambda i: len(self.free[i])))
 
 
 def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
-               exact: dict[int, pa.Array | None]) -> memoryview:
+               exact: dict[int, pa.Array | None], buffers: _Buffers | None = None
+               ) -> tuple[memoryview, np.ndarray]:
     """Rows ``first`` to ``stop`` of CSV of ``values`` (columns x rows) by the compiled
     formatter: fixed-point at ``decimals``, but the ``exact`` columns as pyarrow's CSV
     writer writes them: given as a pyarrow array of these rows (written as its text), or
     None for the float64 of ``values`` (the compiled shortest round trip, the values it
-    leaves written as pyarrow's text)."""
+    leaves written as pyarrow's text). Returns the text and the buffer that holds it
+    (from ``buffers``, to be given back once written)."""
     from imekf.io import _csv_format
 
     columns, rows = values.shape[0], stop - first
@@ -367,10 +402,11 @@ def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
         bound += max(longest, int(np.max(lengths)) if rows else 0)
     bound += int(np.sum(np.where(text_index >= 0, 0, decimals + 22)))
     joined = np.concatenate(pieces) if pieces else np.zeros(1, np.uint8)
-    out = np.empty(rows * bound, np.uint8)
+    size = rows * bound
+    out = np.empty(size, np.uint8) if buffers is None else buffers.take(size)
     used = _csv_format.format_rows(values, first, stop, decimals, text_index, short_digits,
                                    short_places, joined, offsets, out)
-    return memoryview(out[:used])
+    return memoryview(out[:used]), out
 
 
 def _string_buffers(strings: pa.Array) -> tuple[np.ndarray, np.ndarray]:
