@@ -264,3 +264,52 @@ def test_a_batch_that_differs_leaves_nothing(tmp_path, suffix):
     with pytest.raises(ParameterError, match="no batch"):
         write_table_batches(tmp_path / f"n{suffix}", [])
     assert not (tmp_path / f"n{suffix}").exists()
+
+
+def test_in_order_runs_jobs_in_order_and_raises_the_first_error():
+    from imekf.io.tables import _InOrder
+
+    done = []
+    with _InOrder(2) as behind:
+        for k in range(20):
+            behind.submit(lambda k=k: done.append(k))
+    assert done == list(range(20))
+
+    def fail():
+        raise ValueError("boom")
+
+    with pytest.raises(ValueError, match="boom"), _InOrder(1) as behind:
+        behind.submit(fail)
+        for k in range(5):
+            behind.submit(lambda k=k: done.append(100 + k))  # raises once the error is seen
+    assert done == list(range(20))  # the jobs after the error were dropped
+
+
+@pytest.mark.parametrize("suffix", ["csv", "parquet"])
+def test_an_error_in_the_writing_threads_leaves_nothing(tmp_path, monkeypatch, suffix):
+    from imekf.io import tables
+
+    monkeypatch.setattr(tables, "_CSV_SLICE_ROWS", 4)
+    calls = []
+
+    def broken(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise RuntimeError("formatting failed")
+        return real(*args, **kwargs)
+
+    if suffix == "csv":
+        real = tables._formatted
+        monkeypatch.setattr(tables, "_formatted", broken)
+    else:
+        import pyarrow.parquet as pq
+
+        real = pq.ParquetWriter.write_table
+        monkeypatch.setattr(pq.ParquetWriter, "write_table",
+                            lambda self, table, **k: broken(self, table, **k))
+    path = tmp_path / f"x.{suffix}"
+    batches = [{"x": np.arange(10.0) + k} for k in range(5)]
+    with pytest.raises(RuntimeError, match="formatting failed"):
+        tables.write_table_batches(path, batches, digits=8 if suffix == "csv" else None,
+                                   durable=False)
+    assert list(tmp_path.iterdir()) == []

@@ -12,10 +12,10 @@ import contextlib
 import csv
 import io
 import os
+import queue
 import threading
-from collections import deque
 from collections.abc import Iterable, Mapping
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -226,10 +226,11 @@ def _write_csv(table: pa.Table, path: Path) -> None:
 class _CsvRows:
     """Rows of CSV appended to an open sink, after one header row.
 
-    pyarrow formats CSV on one thread; tables are cut into slices that a few
-    threads format into memory while this thread writes them out in order and
-    goes on making the next table (at most ``2 * workers`` slices are held at a
-    time). The rows are complete once the ``with`` block ends without an error.
+    Tables are cut into slices that a few threads format into memory (pyarrow's
+    writer, or the compiled formatter) while a thread of its own writes them out in
+    order and this one goes on making the next table (at most ``2 * workers`` slices
+    are held at a time). The rows are complete once the ``with`` block ends without an
+    error.
     """
 
     def __init__(self, sink, names: list[str]) -> None:
@@ -240,8 +241,8 @@ class _CsvRows:
         self.options = pacsv.WriteOptions(include_header=False, batch_size=_CSV_BATCH_ROWS)
         self.workers = min(_CSV_MAX_WORKERS, os.cpu_count() or 1)
         self.pool = ThreadPoolExecutor(max_workers=self.workers) if self.workers > 1 else None
-        self.pending: deque[Future] = deque()
         self.buffers = _Buffers(2 * self.workers + 2)
+        self.behind = _InOrder(2 * self.workers) if self.pool is not None else None
 
     def __enter__(self) -> _CsvRows:
         return self
@@ -250,11 +251,14 @@ class _CsvRows:
         if self.pool is None:
             return
         try:
-            if kind is None:
-                while self.pending:
-                    self._write(self.pending.popleft().result())
+            self.behind.__exit__(kind, value, traceback)  # the rows written (or dropped)
         finally:
             self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def _later(self, work, *task) -> None:
+        """Format ``task`` in the pool; write the result in order in the writer thread."""
+        future = self.pool.submit(work, *task)
+        self.behind.submit(lambda: self._write(future.result()))
 
     def _render(self, table: pa.Table) -> pa.Buffer:
         buffer = pa.BufferOutputStream()
@@ -309,9 +313,7 @@ class _CsvRows:
             if self.pool is None:
                 self._write(_formatted(*task, self.buffers))
                 continue
-            self.pending.append(self.pool.submit(_formatted, *task, self.buffers))
-            while len(self.pending) > 2 * self.workers:
-                self._write(self.pending.popleft().result())
+            self._later(_formatted, *task, self.buffers)
 
     def _write(self, done: pa.Buffer | tuple[memoryview, np.ndarray]) -> None:
         """Write a slice's text (and give its buffer back for the next slices)."""
@@ -327,10 +329,50 @@ class _CsvRows:
             pacsv.write_csv(table, self.sink, write_options=self.options)
             return
         for start in range(0, table.num_rows, _CSV_SLICE_ROWS):
-            self.pending.append(
-                self.pool.submit(self._render, table.slice(start, _CSV_SLICE_ROWS)))
-            while len(self.pending) > 2 * self.workers:
-                self._write(self.pending.popleft().result())
+            self._later(self._render, table.slice(start, _CSV_SLICE_ROWS))
+
+
+class _InOrder:
+    """Jobs run one after the other in a thread of their own, at most ``depth`` waiting
+    (:meth:`submit` blocks beyond); the first error is raised by the next
+    :meth:`submit` or by leaving the ``with`` block, and the jobs after it are dropped."""
+
+    def __init__(self, depth: int) -> None:
+        self.jobs: queue.Queue = queue.Queue(maxsize=depth)
+        self.error: BaseException | None = None
+        self.dropping = False
+        self.thread = threading.Thread(target=self._run, name="imekf-writer", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while (job := self.jobs.get()) is not None:
+            if self.error is None and not self.dropping:
+                try:
+                    job()
+                except BaseException as exc:  # noqa: BLE001 -- raised in the caller's thread
+                    self.error = exc
+
+    def _raise(self) -> None:
+        if self.error is not None:
+            error, self.error = self.error, None
+            self.dropping = True
+            raise error
+
+    def submit(self, job) -> None:
+        self._raise()
+        self.jobs.put(job)
+
+    def __enter__(self) -> _InOrder:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is not None:
+            self.dropping = True  # an error elsewhere: what is left is not written
+        if self.thread.is_alive():
+            self.jobs.put(None)
+            self.thread.join()
+        if kind is None:
+            self._raise()
 
 
 class _Buffers:
@@ -494,6 +536,9 @@ def write_table_batches(
                     import pyarrow.parquet as pq  # loaded for Parquet only
 
                     writer = stack.enter_context(pq.ParquetWriter(temp, schema))
+                    # encoded and written in a thread of its own while the next batch is
+                    # made (closed before the writer: the rows written, in order)
+                    behind = stack.enter_context(_InOrder(1))
                 else:
                     sink = stack.enter_context(pa.OSFile(str(temp), "wb"))
                     writer = stack.enter_context(_CsvRows(sink, list(arrays)))
@@ -505,7 +550,7 @@ def write_table_batches(
                 )
             try:
                 if kind == "parquet":
-                    writer.write_table(table)
+                    behind.submit(lambda writer=writer, table=table: writer.write_table(table))
                 elif numbers:
                     writer.write_numbers(arrays, digits, exact)
                 else:
@@ -516,6 +561,11 @@ def write_table_batches(
                 ) from None
         if schema is None:
             raise ParameterError(f"write_table: {label}: no rows given (no batch)")
+        try:  # the rows handed to other threads written, their errors raised here
+            stack.close()
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:
+            raise ParameterError(f"write_table: {label}: cannot write as {kind}: {exc}"
+                                 ) from None
     return target
 
 
