@@ -1,6 +1,7 @@
 """The I/O of `imekf estimate` phase by phase, against the kernel's time in the same run.
 
     python benchmarks/bench_log_io.py [LOG.csv] [--repeat 5] [--src /tmp/base/src] [--json out.json]
+    python benchmarks/bench_log_io.py [LOG.csv] --whole 3 [--src /tmp/base/src]
 
 LOG defaults to ``/tmp/logs14/log-1250000.csv`` (``bench_estimate.py --keep /tmp/logs14``
 makes it). In a process of its own for each source tree (this one, and ``--src``, e.g.
@@ -18,6 +19,11 @@ an older commit's ``src`` from ``git archive``, alternating), best of ``--repeat
 Wall and CPU seconds (CPU: the process's, all threads: it can exceed the wall time when
 threads overlap); the ratios are to the kernel's wall time in the same process. The
 estimate columns are computed once, by the estimator, before the timings.
+
+``--whole N``: instead, ``imekf estimate LOG --out est.csv`` (``--digits 8``, the
+default; ``--digits 17``; ``est.parquet``) as a user runs it, N rounds alternating the
+trees, each run's wall time and CPU time (user + system, from ``wait4``): on a machine
+shared with other work the CPU time moves less than the wall time.
 """
 
 from __future__ import annotations
@@ -110,6 +116,44 @@ def measure(log: Path, repeat: int, src: str | None) -> dict[str, tuple[float, f
     return {k: tuple(v) for k, v in json.loads(done.stdout.splitlines()[-1]).items()}
 
 
+def whole_runs(log: Path, rounds: int, src: str | None) -> dict:
+    """``imekf estimate`` as separate processes, alternating this tree and ``src``."""
+    trees = {"this": None} | ({"src": src} if src else {})
+    kinds = {"csv 8 digits": ("est.csv", []), "csv --digits 17": ("est.csv", ["--digits", "17"]),
+             "parquet": ("est.parquet", [])}
+    folder = Path(tempfile.mkdtemp(prefix="imekf-whole-"))
+    runs: dict = {tree: {kind: [] for kind in kinds} for tree in trees}
+    for _ in range(rounds):
+        for kind, (name, extra) in kinds.items():
+            for tree, path in trees.items():
+                out = folder / name
+                out.unlink(missing_ok=True)
+                env = dict(os.environ)
+                if path is not None:
+                    env["PYTHONPATH"] = str(Path(path).resolve())
+                start = time.perf_counter()
+                proc = subprocess.Popen(
+                    [sys.executable, "-m", "imekf.cli.main", "estimate", str(log), "--motor",
+                     "motulator-2.2kw", "--out", str(out), "--no-progress", *extra],
+                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+                err = proc.stderr.read()
+                _, status, usage = os.wait4(proc.pid, 0)
+                if os.waitstatus_to_exitcode(status):
+                    raise SystemExit(err.decode())
+                runs[tree][kind].append((time.perf_counter() - start,
+                                         usage.ru_utime + usage.ru_stime))
+    for path in folder.iterdir():
+        path.unlink()
+    folder.rmdir()
+    for tree in trees:
+        print(f"\n{tree if tree == 'this' else src}: wall s / CPU s of each run")
+        for kind, values in runs[tree].items():
+            shown = ", ".join(f"{w:.2f}/{c:.2f}" for w, c in values)
+            print(f"  {kind}: {shown}; best wall {min(w for w, _ in values):.2f} s, "
+                  f"best CPU {min(c for _, c in values):.2f} s")
+    return runs
+
+
 def show(label: str, times: dict[str, tuple[float, float]]) -> None:
     kernel = times["kernel"][0]
     print(f"\n{label}")
@@ -126,9 +170,18 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=1,
                         help="rounds of (this tree, --src tree) alternating")
     parser.add_argument("--src", help="also measure this source tree (e.g. an older commit)")
+    parser.add_argument("--whole", type=int, default=0, metavar="N",
+                        help="time N rounds of the whole `imekf estimate` instead")
     parser.add_argument("--json", help="write the figures as JSON")
     args = parser.parse_args()
     log = Path(args.log)
+    if args.whole:
+        print(f"load average at the start {os.getloadavg()[0]:.1f}")
+        runs = whole_runs(log, args.whole, args.src)
+        print(f"load average at the end {os.getloadavg()[0]:.1f}")
+        if args.json:
+            Path(args.json).write_text(json.dumps(runs, indent=1))
+        return
     figures: dict = {"log": str(log), "load_1min": os.getloadavg()[0], "rounds": []}
     for k in range(args.rounds):
         entry = {"this": measure(log, args.repeat, None)}
