@@ -41,10 +41,13 @@ from pathlib import Path
 PHASES = ("read+check", "write CSV 8 digits", "write CSV exact", "write Parquet", "kernel")
 
 
-def best_of(work, repeat: int) -> tuple[float, float]:
-    """(wall s, CPU s) of the fastest of ``repeat`` runs of ``work()``."""
+def best_of(work, repeat: int, folder: Path) -> tuple[float, float]:
+    """(wall s, CPU s) of the fastest of ``repeat`` runs of ``work()``, each after the
+    files of ``folder`` were removed (replacing a file would time its removal too)."""
     best = (math.inf, math.inf)
     for _ in range(repeat):
+        for path in folder.iterdir():
+            path.unlink()
         wall, cpu = time.perf_counter(), time.process_time()
         work()
         best = min(best, (time.perf_counter() - wall, time.process_time() - cpu))
@@ -95,7 +98,7 @@ def measure_here(log: Path, repeat: int) -> dict[str, tuple[float, float]]:
         "kernel": run_kernel,
     }
     run_kernel()
-    times = {name: best_of(job, repeat) for name, job in work.items()}
+    times = {name: best_of(job, repeat, folder) for name, job in work.items()}
     for path in folder.iterdir():
         path.unlink()
     folder.rmdir()
