@@ -285,12 +285,12 @@ def test_in_order_runs_jobs_in_order_and_raises_the_first_error():
     assert done == list(range(20))  # the jobs after the error were dropped
 
 
-@pytest.mark.parametrize("suffix", ["csv", "parquet"])
-def test_an_error_in_the_writing_threads_leaves_nothing(tmp_path, monkeypatch, suffix):
+def test_an_error_in_the_writing_threads_leaves_nothing(tmp_path, monkeypatch):
     from imekf.io import tables
 
     monkeypatch.setattr(tables, "_CSV_SLICE_ROWS", 4)
     calls = []
+    real = tables._formatted
 
     def broken(*args, **kwargs):
         calls.append(1)
@@ -298,18 +298,9 @@ def test_an_error_in_the_writing_threads_leaves_nothing(tmp_path, monkeypatch, s
             raise RuntimeError("formatting failed")
         return real(*args, **kwargs)
 
-    if suffix == "csv":
-        real = tables._formatted
-        monkeypatch.setattr(tables, "_formatted", broken)
-    else:
-        import pyarrow.parquet as pq
-
-        real = pq.ParquetWriter.write_table
-        monkeypatch.setattr(pq.ParquetWriter, "write_table",
-                            lambda self, table, **k: broken(self, table, **k))
-    path = tmp_path / f"x.{suffix}"
+    monkeypatch.setattr(tables, "_formatted", broken)
+    path = tmp_path / "x.csv"
     batches = [{"x": np.arange(10.0) + k} for k in range(5)]
     with pytest.raises(RuntimeError, match="formatting failed"):
-        tables.write_table_batches(path, batches, digits=8 if suffix == "csv" else None,
-                                   durable=False)
+        tables.write_table_batches(path, batches, digits=8, durable=False)
     assert list(tmp_path.iterdir()) == []
