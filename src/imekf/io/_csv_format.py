@@ -66,7 +66,7 @@ _MISS = -1
 
 @njit(cache=True, nogil=True)
 def scan_columns(values: np.ndarray, peaks: np.ndarray, nonfinite: np.ndarray) -> None:
-    """The largest finite magnitude and the count of non-finite values of each row.
+    """The largest finite magnitude and the count of non-finite values of each column.
 
     Parameters
     ----------

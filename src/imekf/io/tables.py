@@ -293,9 +293,11 @@ class _CsvRows:
             place = None
             if c in rounding:
                 place = _rounding_place(values[c], digits, peaks[c])
-                if (place is not None and nonfinite[c] == 0 and 0 <= place <= _csv_format.
-                        MAX_DECIMALS and peaks[c] * 10.0**place < _csv_format.EXACT_INTEGER):
-                    decimals[c] = place  # every rint(value * 10**place) below 2**53
+                fixed = (place is not None and nonfinite[c] == 0
+                         and 0 <= place <= _csv_format.MAX_DECIMALS
+                         and peaks[c] * 10.0**place < _csv_format.EXACT_INTEGER)
+                if fixed:  # every |value| * 10**place below 2**53 (monotone rounding)
+                    decimals[c] = place
                     continue
                 if place is not None:
                     array = np.round(array, place)
