@@ -108,38 +108,51 @@ def _shortest(x: float, pow5: np.ndarray, pow10: np.ndarray) -> tuple[int, int]:
     m_lo = m & np.uint64(0xFFFFFFFF)
     m_hi = m >> np.uint64(32)
     e10 = int(np.floor((exponent - 1) * 0.30102999566398120))  # floor(log10 x) or one less
-    whole = digits = rest = np.uint64(0)
+    # P = m 5**k for the 15-digit candidate, the exponent settled so that floor(P / 2**s)
+    # has 15 digits (then e10 = floor(log10 x) exactly); the 16- and 17-digit ones are
+    # 5 P and 25 P, one place more each
+    k = 0
+    lo = hi = np.uint64(0)
+    whole = rest = np.uint64(0)
+    settled = False
+    for _ in range(4):
+        k = 14 - e10
+        s = -(q + k)
+        if k < 0 or k > 22 or s < 1 or s > 63:
+            return 0, _MISS
+        p = pow5[k]
+        p_lo = p & np.uint64(0xFFFFFFFF)
+        p_hi = p >> np.uint64(32)
+        low = m_lo * p_lo
+        mid = m_hi * p_lo + m_lo * p_hi + (low >> np.uint64(32))  # below 2**55
+        lo = ((mid & np.uint64(0xFFFFFFFF)) << np.uint64(32)) | (low & np.uint64(0xFFFFFFFF))
+        hi = m_hi * p_hi + (mid >> np.uint64(32))
+        shift = np.uint64(s)
+        whole = (hi << (np.uint64(64) - shift)) | (lo >> shift)  # P >> s (below 2**58)
+        if whole >= pow10[15]:  # floor(x 10**k) has 15 digits iff e10 = floor(log10 x)
+            e10 += 1
+        elif whole < pow10[14]:
+            e10 -= 1
+        else:
+            settled = True
+            break
+    if not settled:
+        return 0, _MISS
     for n in range(15, 18):
-        settled = False
-        k = 0
-        p = np.uint64(1)
-        shift = np.uint64(1)
-        for _ in range(4):  # settle the exponent: D must have n digits
-            k = n - 1 - e10
-            s = -(q + k)
-            if k < 0 or k > 22 or s < 1 or s > 63:
-                return 0, _MISS
-            p = pow5[k]
-            p_lo = p & np.uint64(0xFFFFFFFF)
-            p_hi = p >> np.uint64(32)
-            low = m_lo * p_lo
-            mid = m_hi * p_lo + m_lo * p_hi + (low >> np.uint64(32))  # below 2**55
+        if n > 15:  # P times 5 (below 2**128: m 5**24 < 2**109), one more place
+            k += 1
+            low = (lo & np.uint64(0xFFFFFFFF)) * np.uint64(5)  # by 32-bit halves: no
+            mid = (lo >> np.uint64(32)) * np.uint64(5) + (low >> np.uint64(32))  # overflow
             lo = ((mid & np.uint64(0xFFFFFFFF)) << np.uint64(32)) | (low & np.uint64(0xFFFFFFFF))
-            hi = m_hi * p_hi + (mid >> np.uint64(32))
-            shift = np.uint64(s)
-            whole = (hi << (np.uint64(64) - shift)) | (lo >> shift)  # P >> s (below 2**58)
-            rest = lo & ((np.uint64(1) << shift) - np.uint64(1))
-            half = np.uint64(1) << (shift - np.uint64(1))
-            if rest == half:  # a tie: left to pyarrow
-                return 0, _MISS
-            if whole >= pow10[n]:  # floor(x 10**k) has n digits iff e10 = floor(log10 x)
-                e10 += 1
-            elif whole < pow10[n - 1]:
-                e10 -= 1
-            else:
-                settled = True
-                break
-        if not settled:
+            hi = hi * np.uint64(5) + (mid >> np.uint64(32))
+        s = -(q + k)
+        if k > 22 or s < 1 or s > 63:
+            return 0, _MISS
+        shift = np.uint64(s)
+        whole = (hi << (np.uint64(64) - shift)) | (lo >> shift)  # P >> s: n digits
+        rest = lo & ((np.uint64(1) << shift) - np.uint64(1))
+        half = np.uint64(1) << (shift - np.uint64(1))
+        if rest == half:  # a tie: left to pyarrow
             return 0, _MISS
         digits = whole + np.uint64(1) if rest > half else whole  # may round up to 10**n
         lead = e10 + 1 if digits == pow10[n] else e10  # the text's leading digit's place
@@ -147,9 +160,10 @@ def _shortest(x: float, pow5: np.ndarray, pow10: np.ndarray) -> tuple[int, int]:
             return 0, _MISS
         error = rest if digits == whole else (np.uint64(1) << shift) - rest  # |D 2**s - P|
         twice = error + error
-        if twice < p:
+        five = pow5[k]
+        if twice < five:
             return np.int64(digits), k
-        if twice == p:  # on the boundary: round-half-even's business, left to pyarrow
+        if twice == five:  # on the boundary: round-half-even's business, left to pyarrow
             return 0, _MISS
     return 0, _MISS
 
