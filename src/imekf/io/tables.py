@@ -413,9 +413,9 @@ def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
 
     columns, rows = values.shape[0], stop - first
     text_index = np.full(columns, -1, np.int64)
-    short_digits = np.zeros((len(exact), rows), np.int64)
-    short_places = np.full((len(exact), rows), -1, np.int64)
-    offsets = np.zeros((len(exact), rows + 1), np.int64)
+    short_digits = _scratch("digits", (len(exact), rows))  # set where used
+    short_places = _scratch("places", (len(exact), rows))
+    offsets = _scratch("offsets", (len(exact), rows + 1))
     pieces = []
     base = 0
     bound = 1 + columns  # separators and the line end, per row
@@ -426,6 +426,7 @@ def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
                                                  short_places[j])
             longest = _csv_format.SHORTEST_BYTES
             if not misses:
+                offsets[j] = base  # no text
                 bound += longest
                 continue
             where = np.flatnonzero(short_places[j] < 0)
@@ -439,6 +440,7 @@ def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
             spread = np.zeros(rows, np.int64)
             spread[where] = lengths
             lengths = spread
+        offsets[j, 0] = 0
         offsets[j, 1:] = np.cumsum(lengths)
         offsets[j] += base
         pieces.append(data)
@@ -451,6 +453,22 @@ def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
     used = _csv_format.format_rows(values, first, stop, decimals, text_index, short_digits,
                                    short_places, joined, offsets, out)
     return memoryview(out[:used]), out
+
+
+_THREAD = threading.local()
+
+
+def _scratch(name: str, shape: tuple[int, int]) -> np.ndarray:
+    """An int64 array of ``shape``, uninitialised, kept by the calling thread for its next
+    slices (fresh arrays of megabytes for every slice, freed in several threads at once,
+    cost more system time than the formatting: 0.4 to 3 s for the 1.25 M rows at
+    ``--digits 17``)."""
+    size = shape[0] * shape[1]
+    kept = getattr(_THREAD, name, None)
+    if kept is None or kept.size < size:
+        kept = np.empty(max(size, 1), np.int64)
+        setattr(_THREAD, name, kept)
+    return kept[:size].reshape(shape)
 
 
 def _string_buffers(strings: pa.Array) -> tuple[np.ndarray, np.ndarray]:
