@@ -22,8 +22,9 @@ estimate columns are computed once, by the estimator, before the timings.
 
 ``--whole N``: instead, ``imekf estimate LOG --out est.csv`` (``--digits 8``, the
 default; ``--digits 17``; ``est.parquet``) as a user runs it, N rounds alternating the
-trees, each run's wall time and CPU time (user + system, from ``wait4``): on a machine
-shared with other work the CPU time moves less than the wall time.
+trees (which one goes first alternating too), each run's wall time and CPU time (user
++ system, from ``wait4``): on a machine shared with other work the CPU time moves less
+than the wall time.
 """
 
 from __future__ import annotations
@@ -126,11 +127,13 @@ def whole_runs(log: Path, rounds: int, src: str | None) -> dict:
              "parquet": ("est.parquet", [])}
     folder = Path(tempfile.mkdtemp(prefix="imekf-whole-"))
     runs: dict = {tree: {kind: [] for kind in kinds} for tree in trees}
-    for _ in range(rounds):
+    for k in range(rounds):
         for kind, (name, extra) in kinds.items():
-            for tree, path in trees.items():
+            order = list(trees.items())
+            for tree, path in order if k % 2 == 0 else order[::-1]:  # who goes first
+                for old in folder.iterdir():  # no earlier output to replace
+                    old.unlink()
                 out = folder / name
-                out.unlink(missing_ok=True)
                 env = dict(os.environ)
                 if path is not None:
                     env["PYTHONPATH"] = str(Path(path).resolve())
