@@ -285,22 +285,31 @@ def test_in_order_runs_jobs_in_order_and_raises_the_first_error():
     assert done == list(range(20))  # the jobs after the error were dropped
 
 
-def test_an_error_in_the_writing_threads_leaves_nothing(tmp_path, monkeypatch):
+@pytest.mark.parametrize("suffix", ["csv", "parquet"])
+def test_an_error_in_the_writing_threads_leaves_nothing(tmp_path, monkeypatch, suffix):
     from imekf.io import tables
 
     monkeypatch.setattr(tables, "_CSV_SLICE_ROWS", 4)
     calls = []
-    real = tables._formatted
 
-    def broken(*args, **kwargs):
+    def broken(real, *args, **kwargs):
         calls.append(1)
         if len(calls) == 3:
             raise RuntimeError("formatting failed")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(tables, "_formatted", broken)
-    path = tmp_path / "x.csv"
+    if suffix == "csv":
+        real = tables._formatted
+        monkeypatch.setattr(tables, "_formatted", lambda *a, **k: broken(real, *a, **k))
+    else:
+        import pyarrow.parquet as pq
+
+        write = pq.ParquetWriter.write_table
+        monkeypatch.setattr(pq.ParquetWriter, "write_table",
+                            lambda self, table, **k: broken(write, self, table, **k))
+    path = tmp_path / f"x.{suffix}"
     batches = [{"x": np.arange(10.0) + k} for k in range(5)]
     with pytest.raises(RuntimeError, match="formatting failed"):
-        tables.write_table_batches(path, batches, digits=8, durable=False)
+        tables.write_table_batches(path, batches, digits=8 if suffix == "csv" else None,
+                                   durable=False)
     assert list(tmp_path.iterdir()) == []

@@ -555,9 +555,10 @@ def write_table_batches(
                 if kind == "parquet":
                     import pyarrow.parquet as pq  # loaded for Parquet only
 
-                    # in this thread: encoding the batches in a thread of their own took
-                    # 0.3 s more CPU in all for 1.25 M rows (docs/performance.md)
                     writer = stack.enter_context(pq.ParquetWriter(temp, schema))
+                    # encoded and written in a thread of its own while the next batch is
+                    # made (closed before the writer: the rows written, in order)
+                    behind = stack.enter_context(_InOrder(1))
                 else:
                     sink = stack.enter_context(pa.OSFile(str(temp), "wb"))
                     writer = stack.enter_context(_CsvRows(sink, list(arrays)))
@@ -569,7 +570,7 @@ def write_table_batches(
                 )
             try:
                 if kind == "parquet":
-                    writer.write_table(table)
+                    behind.submit(lambda writer=writer, table=table: writer.write_table(table))
                 elif numbers:
                     writer.write_numbers(arrays, digits, exact)
                 else:
