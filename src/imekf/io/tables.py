@@ -12,9 +12,10 @@ import contextlib
 import csv
 import io
 import os
-from collections import deque
+import queue
+import threading
 from collections.abc import Iterable, Mapping
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -226,10 +227,11 @@ def _write_csv(table: pa.Table, path: Path) -> None:
 class _CsvRows:
     """Rows of CSV appended to an open sink, after one header row.
 
-    pyarrow formats CSV on one thread; tables are cut into slices that a few
-    threads format into memory while this thread writes them out in order and
-    goes on making the next table (at most ``2 * workers`` slices are held at a
-    time). The rows are complete once the ``with`` block ends without an error.
+    Tables are cut into slices that a few threads format into memory (pyarrow's
+    writer, or the compiled formatter) while a thread of its own writes them out in
+    order and this one goes on making the next table (at most ``2 * workers`` slices
+    are held at a time). The rows are complete once the ``with`` block ends without an
+    error.
     """
 
     def __init__(self, sink, names: list[str]) -> None:
@@ -240,7 +242,8 @@ class _CsvRows:
         self.options = pacsv.WriteOptions(include_header=False, batch_size=_CSV_BATCH_ROWS)
         self.workers = min(_CSV_MAX_WORKERS, os.cpu_count() or 1)
         self.pool = ThreadPoolExecutor(max_workers=self.workers) if self.workers > 1 else None
-        self.pending: deque[Future[pa.Buffer]] = deque()
+        self.buffers = _Buffers(2 * self.workers + 2)
+        self.behind = _InOrder(2 * self.workers) if self.pool is not None else None
 
     def __enter__(self) -> _CsvRows:
         return self
@@ -249,50 +252,79 @@ class _CsvRows:
         if self.pool is None:
             return
         try:
-            if kind is None:
-                while self.pending:
-                    self.sink.write(self.pending.popleft().result())
+            self.behind.__exit__(kind, value, traceback)  # the rows written (or dropped)
         finally:
             self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def _later(self, work, *task) -> None:
+        """Format ``task`` in the pool; write the result in order in the writer thread."""
+        future = self.pool.submit(work, *task)
+        self.behind.submit(lambda: self._write(future.result()))
 
     def _render(self, table: pa.Table) -> pa.Buffer:
         buffer = pa.BufferOutputStream()
         pacsv.write_csv(table, buffer, write_options=self.options)
         return buffer.getvalue()
 
-    def write_rounded(self, arrays: dict[str, np.ndarray], digits: int,
+    def write_numbers(self, arrays: dict[str, np.ndarray], digits: int | None,
                       exact: frozenset[str]) -> None:
-        """Append the rows of ``arrays`` (numbers), the float columns but ``exact``
-        rounded to ``digits`` significant digits of their largest magnitude here."""
+        """Append the rows of ``arrays`` (numbers) by the compiled formatter: with
+        ``digits``, the float columns but ``exact`` rounded to ``digits`` significant
+        digits of their largest magnitude here; the others as pyarrow's CSV writer writes
+        them (float64 by the compiled shortest round trip, other types as pyarrow's text).
+        """
         from imekf.io import _csv_format
 
         names = list(arrays)
         n = len(arrays[names[0]])
         values = np.empty((len(names), n))  # a copy: the caller may reuse its arrays
         decimals = np.zeros(len(names), np.int64)
-        text: dict[int, pa.Array] = {}
+        exact_columns: dict[int, pa.Array | None] = {}  # None: float64, shortest here
+        rounding = [c for c, name in enumerate(names)
+                    if digits is not None and name not in exact
+                    and arrays[name].dtype.kind == "f" and n]
+        for c in rounding:
+            values[c] = arrays[names[c]]
+        peaks = np.zeros(len(names))
+        nonfinite = np.zeros(len(names), np.int64)
+        if rounding:
+            fast(_csv_format.scan_columns)(values, peaks, nonfinite)
         for c, name in enumerate(names):
             array = arrays[name]
             place = None
-            if name not in exact and array.dtype.kind == "f" and n:
-                values[c] = array
-                peak = fast(_csv_format.finite_peak)(values[c])
-                place = _rounding_place(values[c], digits, peak)
-                if place is not None and fast(_csv_format.fixed_point_ok)(values[c], place):
+            if c in rounding:
+                place = _rounding_place(values[c], digits, peaks[c])
+                fixed = (place is not None and nonfinite[c] == 0
+                         and 0 <= place <= _csv_format.MAX_DECIMALS
+                         and peaks[c] * 10.0**place < _csv_format.EXACT_INTEGER)
+                if fixed:  # every |value| * 10**place below 2**53 (monotone rounding)
                     decimals[c] = place
                     continue
+                if place is not None:
+                    array = np.round(array, place)
             # as pyarrow writes it (exact, or rounded but not fixed-point)
-            text[c] = pa.array(array.copy() if place is None else np.round(array, place))
+            if array.dtype == np.float64:
+                values[c] = array
+                exact_columns[c] = None
+            else:
+                exact_columns[c] = pa.array(array.copy() if place is None else array)
         for start in range(0, n, _CSV_SLICE_ROWS):
             stop = min(start + _CSV_SLICE_ROWS, n)
             task = (values, start, stop, decimals,
-                    {c: column[start:stop] for c, column in text.items()})
+                    {c: None if column is None else column[start:stop]
+                     for c, column in exact_columns.items()})
             if self.pool is None:
-                self.sink.write(_formatted(*task))
+                self._write(_formatted(*task, self.buffers))
                 continue
-            self.pending.append(self.pool.submit(_formatted, *task))
-            while len(self.pending) > 2 * self.workers:
-                self.sink.write(self.pending.popleft().result())
+            self._later(_formatted, *task, self.buffers)
+
+    def _write(self, done: pa.Buffer | tuple[memoryview, np.ndarray]) -> None:
+        """Write a slice's text (and give its buffer back for the next slices)."""
+        if isinstance(done, tuple):
+            self.sink.write(done[0])
+            self.buffers.give(done[1])
+        else:
+            self.sink.write(done)
 
     def write(self, table: pa.Table) -> None:
         """Append the rows of ``table`` (the header's columns, in order)."""
@@ -300,39 +332,144 @@ class _CsvRows:
             pacsv.write_csv(table, self.sink, write_options=self.options)
             return
         for start in range(0, table.num_rows, _CSV_SLICE_ROWS):
-            self.pending.append(
-                self.pool.submit(self._render, table.slice(start, _CSV_SLICE_ROWS)))
-            while len(self.pending) > 2 * self.workers:
-                self.sink.write(self.pending.popleft().result())
+            self._later(self._render, table.slice(start, _CSV_SLICE_ROWS))
+
+
+class _InOrder:
+    """Jobs run one after the other in a thread of their own, at most ``depth`` waiting
+    (:meth:`submit` blocks beyond); the first error is raised by the next
+    :meth:`submit` or by leaving the ``with`` block, and the jobs after it are dropped."""
+
+    def __init__(self, depth: int) -> None:
+        self.jobs: queue.Queue = queue.Queue(maxsize=depth)
+        self.error: BaseException | None = None
+        self.dropping = False
+        self.thread = threading.Thread(target=self._run, name="imekf-writer", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while (job := self.jobs.get()) is not None:
+            if self.error is None and not self.dropping:
+                try:
+                    job()
+                except BaseException as exc:  # noqa: BLE001 -- raised in the caller's thread
+                    self.error = exc
+
+    def _raise(self) -> None:
+        if self.error is not None:
+            error, self.error = self.error, None
+            self.dropping = True
+            raise error
+
+    def submit(self, job) -> None:
+        self._raise()
+        self.jobs.put(job)
+
+    def __enter__(self) -> _InOrder:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is not None:
+            self.dropping = True  # an error elsewhere: what is left is not written
+        if self.thread.is_alive():
+            self.jobs.put(None)
+            self.thread.join()
+        if kind is None:
+            self._raise()
+
+
+class _Buffers:
+    """Output buffers of the formatter, reused from slice to slice (fresh memory for each
+    slice cost a page fault every 4 kB, in the formatting threads at once)."""
+
+    def __init__(self, keep: int) -> None:
+        self.lock = threading.Lock()
+        self.free: list[np.ndarray] = []
+        self.keep = keep
+
+    def take(self, size: int) -> np.ndarray:
+        with self.lock:
+            for i, buffer in enumerate(self.free):
+                if len(buffer) >= size:
+                    return self.free.pop(i)
+        return np.empty(size, np.uint8)
+
+    def give(self, buffer: np.ndarray) -> None:
+        with self.lock:
+            self.free.append(buffer)
+            if len(self.free) > self.keep:
+                self.free.pop(min(range(len(self.free)), key=lambda i: len(self.free[i])))
 
 
 def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
-               text: dict[int, pa.Array]) -> memoryview:
-    """Rows ``first`` to ``stop`` of CSV of fixed-point ``values`` (columns x rows) and
-    ``text`` columns (these rows only, as pyarrow's CSV writer writes them), by the
-    compiled formatter."""
+               exact: dict[int, pa.Array | None], buffers: _Buffers | None = None
+               ) -> tuple[memoryview, np.ndarray]:
+    """Rows ``first`` to ``stop`` of CSV of ``values`` (columns x rows) by the compiled
+    formatter: fixed-point at ``decimals``, but the ``exact`` columns as pyarrow's CSV
+    writer writes them: given as a pyarrow array of these rows (written as its text), or
+    None for the float64 of ``values`` (the compiled shortest round trip, the values it
+    leaves written as pyarrow's text). Returns the text and the buffer that holds it
+    (from ``buffers``, to be given back once written)."""
     from imekf.io import _csv_format
 
     columns, rows = values.shape[0], stop - first
     text_index = np.full(columns, -1, np.int64)
-    offsets = np.zeros((len(text), rows + 1), np.int64)
+    short_digits = _scratch("digits", (len(exact), rows))  # set where used
+    short_places = _scratch("places", (len(exact), rows))
+    offsets = _scratch("offsets", (len(exact), rows + 1))
     pieces = []
     base = 0
     bound = 1 + columns  # separators and the line end, per row
-    for j, (c, column) in enumerate(text.items()):
-        strings = pc.cast(column, pa.string())
-        data, start = _string_buffers(strings)
+    for j, (c, column) in enumerate(exact.items()):
         text_index[c] = j
-        offsets[j] = start + base
+        if column is None:
+            misses = fast(_csv_format.shortest_digits)(values[c], first, stop,
+                                                       short_digits[j], short_places[j])
+            longest = _csv_format.SHORTEST_BYTES
+            if not misses:
+                offsets[j] = base  # no text
+                bound += longest
+                continue
+            where = np.flatnonzero(short_places[j] < 0)
+            column = pa.array(values[c, first:stop][where])
+        else:
+            where = None
+            longest = 0
+        data, start = _string_buffers(pc.cast(column, pa.string()))
+        lengths = np.diff(start)
+        if where is not None:
+            spread = np.zeros(rows, np.int64)
+            spread[where] = lengths
+            lengths = spread
+        offsets[j, 0] = 0
+        offsets[j, 1:] = np.cumsum(lengths)
+        offsets[j] += base
         pieces.append(data)
         base += len(data)
-        bound += int(np.max(np.diff(start))) if rows else 0
+        bound += max(longest, int(np.max(lengths)) if rows else 0)
     bound += int(np.sum(np.where(text_index >= 0, 0, decimals + 22)))
     joined = np.concatenate(pieces) if pieces else np.zeros(1, np.uint8)
-    out = np.empty(rows * bound, np.uint8)
-    used = fast(_csv_format.format_rows)(values, first, stop, decimals, text_index, joined,
-                                         offsets, out)
-    return memoryview(out[:used])
+    size = rows * bound
+    out = np.empty(size, np.uint8) if buffers is None else buffers.take(size)
+    used = fast(_csv_format.format_rows)(values, first, stop, decimals, text_index,
+                                         short_digits, short_places, joined, offsets, out)
+    return memoryview(out[:used]), out
+
+
+_THREAD = threading.local()
+
+
+def _scratch(name: str, shape: tuple[int, int]) -> np.ndarray:
+    """An int64 array of ``shape``, uninitialised, kept by the calling thread for its next
+    slices (fresh arrays of megabytes for every slice, freed in several threads at once,
+    cost more system time than the formatting: 0.4 to 3 s for the 1.25 M rows at
+    ``--digits 17``)."""
+    size = shape[0] * shape[1]
+    kept = getattr(_THREAD, name, None)
+    if kept is None or kept.size < size:
+        kept = np.empty(max(size, 1), np.int64)
+        setattr(_THREAD, name, kept)
+    return kept[:size].reshape(shape)
 
 
 def _string_buffers(strings: pa.Array) -> tuple[np.ndarray, np.ndarray]:
@@ -403,9 +540,9 @@ def write_table_batches(
         schema = None
         for number, batch in enumerate(batches, start=1):
             arrays = _checked_arrays(batch, label)
-            rounded = kind == "csv" and digits is not None and all(
-                array.dtype.kind in "fiu" for array in arrays.values())
-            if rounded:  # no pyarrow table: the compiled formatter reads the arrays
+            numbers = kind == "csv" and all(array.dtype.kind in "fiu"
+                                            for array in arrays.values())
+            if numbers:  # no pyarrow table: the compiled formatter reads the arrays
                 table = None
                 batch_schema = pa.schema([(name, pa.from_numpy_dtype(array.dtype))
                                           for name, array in arrays.items()])
@@ -420,6 +557,9 @@ def write_table_batches(
                     import pyarrow.parquet as pq  # loaded for Parquet only
 
                     writer = stack.enter_context(pq.ParquetWriter(temp, schema))
+                    # encoded and written in a thread of its own while the next batch is
+                    # made (closed before the writer: the rows written, in order)
+                    behind = stack.enter_context(_InOrder(1))
                 else:
                     sink = stack.enter_context(pa.OSFile(str(temp), "wb"))
                     writer = stack.enter_context(_CsvRows(sink, list(arrays)))
@@ -431,9 +571,9 @@ def write_table_batches(
                 )
             try:
                 if kind == "parquet":
-                    writer.write_table(table)
-                elif rounded:
-                    writer.write_rounded(arrays, digits, exact)
+                    behind.submit(lambda writer=writer, table=table: writer.write_table(table))
+                elif numbers:
+                    writer.write_numbers(arrays, digits, exact)
                 else:
                     writer.write(table)
             except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:
@@ -442,6 +582,11 @@ def write_table_batches(
                 ) from None
         if schema is None:
             raise ParameterError(f"write_table: {label}: no rows given (no batch)")
+        try:  # the rows handed to other threads written, their errors raised here
+            stack.close()
+        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:
+            raise ParameterError(f"write_table: {label}: cannot write as {kind}: {exc}"
+                                 ) from None
     return target
 
 
