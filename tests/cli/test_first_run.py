@@ -83,3 +83,39 @@ def test_a_failing_warm_up_is_left_to_the_run():
 @pytest.mark.parametrize("thing", [object(), len])
 def test_no_notice_for_what_is_not_a_cached_dispatcher(thing):
     assert not needs_compiling(thing)
+
+
+class _FakeCacheFile:
+    def __init__(self, keys):
+        self.keys = keys
+
+    def _load_index(self):
+        return {key: None for key in self.keys}
+
+
+class _FakeDispatcher:
+    """The two places needs_compiling reads: versions in memory, the cache's index."""
+
+    def __init__(self, in_memory=(), cached=()):
+        self.overloads = {signature: None for signature in in_memory}
+        self._cache = type("Cache", (), {"_cache_file": _FakeCacheFile(
+            [(signature, "target") for signature in cached])})()
+
+
+def test_a_loop_compiled_per_estimator_kind_is_told_per_kind():
+    """The closed loop is compiled once per estimator kind: the notice counts only the
+    versions of the kind the run needs."""
+    from imekf.cli.first_run import drive_loop_kind
+
+    assert drive_loop_kind("ekf") == ("drive-ekf", "PaperEkfInLoop")
+    assert drive_loop_kind("mras") == ("drive", "AnyEstimatorInLoop")
+    paper = "(float64, PaperEkfInLoop(int64 x 1))"
+    other = "(float64, AnyEstimatorInLoop(int64 x 1))"
+    cached_paper = _FakeDispatcher(cached=[paper])
+    assert not needs_compiling(cached_paper)
+    assert not needs_compiling(cached_paper, "PaperEkfInLoop")
+    assert needs_compiling(cached_paper, "AnyEstimatorInLoop")
+    in_memory = _FakeDispatcher(in_memory=[other])
+    assert not needs_compiling(in_memory, "AnyEstimatorInLoop")
+    assert needs_compiling(in_memory, "PaperEkfInLoop")
+    assert needs_compiling(_FakeDispatcher())

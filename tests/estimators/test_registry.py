@@ -3,6 +3,7 @@ over a record, and the general recursion of the variants equal to the paper's ke
 
 import numpy as np
 import pytest
+from numba import njit
 from sim_data import loaded_steady_state_log
 
 from imekf.errors import ParameterError
@@ -12,9 +13,13 @@ from imekf.estimators.filter_model import ZOH, filter_constants, predict
 from imekf.estimators.record import run_estimator
 from imekf.estimators.registry import (
     REGISTRY,
+    AnyEstimatorInLoop,
     EstimatorSettings,
+    PaperEkfInLoop,
     estimator_names,
     estimator_step,
+    loop_estimator,
+    loop_estimator_step,
     make_workspace,
 )
 from imekf.estimators.status import OK, UNKNOWN_ESTIMATOR
@@ -157,3 +162,45 @@ def test_variant_q_densities_scale_with_the_sample_period(loaded_motor):
     assert q["ekf-rr", 100e-6][5] == pytest.approx(1e-4**2, rel=1e-12)
     for name in ("ekf-load", "ekf-rr"):
         assert q[name, 200e-6] == pytest.approx(2.0 * q[name, 100e-6], rel=1e-12)
+
+
+@njit(cache=True)
+def _steps_in_a_loop(estimator, ws, voltage, current, params, constants):
+    """loop_estimator_step as a compiled loop calls it."""
+    for k in range(1, current.shape[0]):
+        status = loop_estimator_step(estimator, ws, voltage[k - 1, 0], voltage[k - 1, 1],
+                                     current[k, 0], current[k, 1], 100.0, params, constants,
+                                     1e-4, 1)
+        if status != 0:
+            return status
+    return 0
+
+
+@pytest.mark.parametrize("name", ["ekf", "ekf-rs-rr", "mras", "ekf-sat"])
+def test_the_loop_estimator_step_is_the_estimator_step_bit_for_bit(loaded_log, name):
+    """The paper's EKF has a loop of its own (its branch alone, chosen by the argument's
+    type when the loop is compiled); every other estimator the loop of all. Both give
+    estimator_step's numbers, compiled and in plain Python."""
+    voltage, current, _ = loaded_log
+    voltage, current = voltage[:400], current[:400]
+    code = REGISTRY[name].code
+    estimator = loop_estimator(code)
+    assert isinstance(estimator, PaperEkfInLoop if name == "ekf" else AnyEstimatorInLoop)
+    assert estimator.code == code
+    params = MOTOR.pack()
+    constants = filter_constants(params, T)
+    reference = _workspace(name)
+    for k in range(1, len(current)):
+        assert estimator_step(code, reference, voltage[k - 1, 0], voltage[k - 1, 1],
+                              current[k, 0], current[k, 1], 100.0, params, constants, T,
+                              ZOH) == OK
+    compiled = _workspace(name)
+    assert _steps_in_a_loop(estimator, compiled, voltage, current, params, constants) == OK
+    plain = _workspace(name)
+    for k in range(1, len(current)):
+        assert loop_estimator_step(estimator, plain, voltage[k - 1, 0], voltage[k - 1, 1],
+                                   current[k, 0], current[k, 1], 100.0, params, constants, T,
+                                   ZOH) == OK
+    for ws in (compiled, plain):
+        for a, b in zip(ws, reference, strict=True):
+            assert np.array_equal(a, b, equal_nan=True), name

@@ -65,12 +65,12 @@ def test_record_equals_the_loop_log_bit_for_bit(loaded_motor, block_rows, case):
     # the reference: one call of the loop over the whole run into a full log
     ref = _copy_state(args)
     log = np.zeros((n, loop.N_LOG))
-    ref_status, ref_index = loop.run_drive(*ref[:12], log)
+    ref_status, ref_index = loop.run_drive(*ref[:12], log, ref[14])
     # the record, in blocks of block_rows
     new = _copy_state(args)
     block = np.zeros((min(n, block_rows), loop.N_LOG))
     record = np.full(n * loop.N_LOG, np.nan)
-    status, index = loop.run_drive_logged(*new[:12], block, record)
+    status, index = loop.run_drive_logged(*new[:12], block, record, new[14])
     assert (status, index) == (ref_status, ref_index)
     if case != "runs through":
         assert status != 0 and 0 < index < n
@@ -94,7 +94,7 @@ def test_result_arrays_are_the_record(loaded_motor):
     args = _inputs(loaded_motor, config, 0.2)
     n = args[1] - args[0]
     log = np.zeros((n, loop.N_LOG))
-    loop.run_drive(*_copy_state(args)[:12], log)
+    loop.run_drive(*_copy_state(args)[:12], log, args[14])
     r = simulate_drive(loaded_motor, config, SPEED, LOAD, 0.2)
     assert np.array_equal(r.stator_current, log[:, loop.L_CURRENT:loop.L_CURRENT + 2])
     assert np.array_equal(r.estimated_flux, log[:, loop.L_ESTIMATE + 2:loop.L_ESTIMATE + 4])

@@ -284,12 +284,19 @@ def _run_with_progress(scenario, label: str, progress: bool, timed: bool = False
     ``timed``, also the run's wall time in s (the compile not counted)."""
     import time
 
-    from imekf.cli.first_run import WARM_UP_ROWS, compile_first, drive_dispatchers
+    from imekf.cli.first_run import (
+        WARM_UP_ROWS,
+        compile_first,
+        drive_dispatchers,
+        drive_loop_kind,
+    )
     from imekf.scenarios.scenario import run_scenario
 
     warm_up = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
-    compile_first("drive", drive_dispatchers(),
-                  lambda: run_scenario(warm_up, raise_on_divergence=False), quiet=not progress)
+    kind, signature_part = drive_loop_kind(scenario.drive.estimator)
+    compile_first(kind, drive_dispatchers(),
+                  lambda: run_scenario(warm_up, raise_on_divergence=False), quiet=not progress,
+                  signature_part=signature_part)
     start = time.perf_counter()
     result = run_scenario(scenario, progress=Progress(label) if progress else None,
                           raise_on_divergence=False)

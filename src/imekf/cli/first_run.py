@@ -15,22 +15,26 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 
-COMPILE_SECONDS = {"estimate": 11, "drive": 50, "precompiled": 14}
-"""About how long the first compile takes, s, by what is compiled: ``estimate``
-(the EKF record loop, or another estimator's) and ``drive`` (the closed loop of
-``reproduce``, ``simulate``, ``compare``). Measured on the project's reference
-machine (2 shared cores, 2.6 GHz): 8 to 11 s (10.6 s since the record loop holds the
-ZOH reuse, :attr:`EkfConfig.zoh_reuse_tolerance`), and 49 s on a quiet machine for the
-drive since the loop holds nine estimators and the saturated plant (20 to 29 s
-before; docs/performance.md); ``precompiled``: the library of ``imekf estimate``
-built ahead of time (:data:`ESTIMATE_LIBRARY`). Only said to the user, never used
-for anything else."""
+COMPILE_SECONDS = {"estimate": 11, "drive-ekf": 20, "drive": 50, "precompiled": 14}
+"""About how long the first compile takes, s, by what is compiled, as measured on the
+project's reference machine (2 shared cores, 2.6 GHz; docs/performance.md):
+
+- ``estimate``: the EKF record loop, or another estimator's, 8 to 11 s;
+- ``drive-ekf``: the closed loop (``reproduce``, ``simulate``, ``compare``) of the
+  paper's EKF, which holds that estimator alone
+  (:func:`imekf.estimators.registry.loop_estimator`), 17 to 19 s;
+- ``drive``: the closed loop of every other estimator (all nine in one loop, and the
+  saturated plant), 49 s on a quiet machine;
+- ``precompiled``: the library of ``imekf estimate`` built ahead of time
+  (:func:`estimate_library`), 12 to 14 s.
+
+Only said to the user, never used for anything else."""
 
 WARM_UP_ROWS = 16
 """Samples of the real data run to compile (or load) the loops before the run."""
 
 
-def needs_compiling(dispatcher) -> bool:
+def needs_compiling(dispatcher, signature_part: str | None = None) -> bool:
     """True when a Numba-compiled function has neither a compiled version in memory
     nor a valid one in its on-disk cache (so its first call will compile).
 
@@ -38,6 +42,9 @@ def needs_compiling(dispatcher) -> bool:
     ----------
     dispatcher : numba.core.registry.CPUDispatcher
         A function decorated with ``@njit(cache=True)``.
+    signature_part : str, optional
+        Only versions whose argument types' text contains this count (a loop compiled
+        once per type of one argument: ``"PaperEkfInLoop"``).
 
     Notes
     -----
@@ -46,16 +53,21 @@ def needs_compiling(dispatcher) -> bool:
     Under ``NUMBA_DISABLE_JIT=1`` (plain Python functions) nothing compiles.
     If Numba's internals differ from what is expected, False (no notice).
     """
-    if getattr(dispatcher, "overloads", None):
+    def wanted(signature) -> bool:
+        return signature_part is None or signature_part in str(signature)
+
+    if any(wanted(signature) for signature in getattr(dispatcher, "overloads", None) or ()):
         return False
     try:
-        return not dispatcher._cache._cache_file._load_index()
+        index = dispatcher._cache._cache_file._load_index()
+        return not any(wanted(key[0]) for key in index)
     except Exception:  # noqa: BLE001 -- a private API: no notice rather than a failure
         return False
 
 
 def compile_first(what: str, dispatchers: Iterable[object], warm_up: Callable[[], object],
-                  stream=None, quiet: bool = False) -> float | None:
+                  stream=None, quiet: bool = False,
+                  signature_part: str | None = None) -> float | None:
     """Run ``warm_up`` (a few samples of the real work), announcing the compile if one
     of ``dispatchers`` needs it.
 
@@ -73,6 +85,8 @@ def compile_first(what: str, dispatchers: Iterable[object], warm_up: Callable[[]
         Where the notice goes (stderr by default).
     quiet : bool, optional
         Say nothing (``--no-progress``); the warm-up still runs.
+    signature_part : str, optional
+        As :func:`needs_compiling`.
 
     Returns
     -------
@@ -80,7 +94,7 @@ def compile_first(what: str, dispatchers: Iterable[object], warm_up: Callable[[]
         Seconds spent compiling when it compiled, else None.
     """
     stream = sys.stderr if stream is None else stream
-    compiling = any(needs_compiling(d) for d in dispatchers)
+    compiling = any(needs_compiling(d, signature_part) for d in dispatchers)
     if compiling and not quiet:
         stream.write(f"note: first run: compiling imekf's {what} loops, about "
                      f"{COMPILE_SECONDS[what]} s; this happens once (the compiled code is "
@@ -117,6 +131,16 @@ def drive_dispatchers() -> list[object]:
     from imekf.simulation.drive_loop import run_drive
 
     return [run_drive]
+
+
+def drive_loop_kind(estimator: str) -> tuple[str, str]:
+    """(:data:`COMPILE_SECONDS` key, signature part) of the closed loop of ``estimator``:
+    the paper's EKF has a loop of its own
+    (:func:`imekf.estimators.registry.loop_estimator`)."""
+    from imekf.estimators.registry import REGISTRY, loop_estimator
+
+    tag = type(loop_estimator(REGISTRY[estimator].code)).__name__
+    return ("drive-ekf" if tag == "PaperEkfInLoop" else "drive"), tag
 
 
 def estimate_library():

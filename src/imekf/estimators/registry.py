@@ -44,6 +44,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from imekf.errors import ParameterError
 from imekf.estimators.ekf_kernel import SCRATCH_MATRICES, SCRATCH_VECTORS, ekf_step
@@ -418,6 +419,61 @@ def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants
     if code == EKF_SAT:
         return saturation_step(ws, u_sa, u_sb, y_a, y_b, params, sample_period)
     return UNKNOWN_ESTIMATOR
+
+
+class PaperEkfInLoop(NamedTuple):
+    """A compiled loop's estimator when it is the paper's EKF (:func:`loop_estimator`):
+    :func:`loop_estimator_step` compiles that branch of :func:`estimator_step` alone."""
+
+    code: int
+
+
+class AnyEstimatorInLoop(NamedTuple):
+    """A compiled loop's estimator otherwise: :func:`estimator_step`, every branch."""
+
+    code: int
+
+
+def loop_estimator(code: int) -> PaperEkfInLoop | AnyEstimatorInLoop:
+    """The estimator ``code`` as a compiled loop takes it (:func:`loop_estimator_step`).
+
+    Numba compiles a loop once per argument type, so that the drive loop of the paper's
+    EKF, its most common run, holds that one estimator and compiles in about a third of
+    the time of the loop that holds them all (17 s against 49 s on the reference
+    machine; docs/performance.md); every other estimator shares the loop of all.
+    """
+    return PaperEkfInLoop(code) if code == EKF else AnyEstimatorInLoop(code)
+
+
+def loop_estimator_step(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+                        sample_period, discretization):
+    """:func:`estimator_step` of ``estimator`` (a :func:`loop_estimator`), arguments and
+    result as there. Plain Python: that call. Compiled: the branch its type names,
+    chosen when the caller is compiled (:func:`_loop_estimator_step`)."""
+    return estimator_step(estimator.code, ws, u_sa, u_sb, y_a, y_b, true_speed, params,
+                          constants, sample_period, discretization)
+
+
+@overload(loop_estimator_step)
+def _loop_estimator_step(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+                         sample_period, discretization):
+    """The compiled :func:`loop_estimator_step`, chosen by the estimator's type."""
+    if getattr(estimator, "instance_class", None) is PaperEkfInLoop:
+        def paper_ekf(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+                      sample_period, discretization):
+            schedule_speed_noise(ws.schedule, ws.process_noise, ws.state)  # as there
+            return ekf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
+                            ws.measurement_noise, constants, sample_period, discretization,
+                            ws.innovation)
+
+        return paper_ekf
+
+    def any_estimator(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+                      sample_period, discretization):
+        return estimator_step(estimator.code, ws, u_sa, u_sb, y_a, y_b, true_speed, params,
+                              constants, sample_period, discretization)
+
+    return any_estimator
 
 
 @njit(cache=True, nogil=True)

@@ -23,7 +23,12 @@ import numpy as np
 from imekf.control.foc import SPEED_CONTROLLERS, make_controller_state, pack_controller
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD, EkfConfig
-from imekf.estimators.registry import EstimatorSettings, estimator_spec, make_workspace
+from imekf.estimators.registry import (
+    EstimatorSettings,
+    estimator_spec,
+    loop_estimator,
+    make_workspace,
+)
 from imekf.estimators.status import OK, status_message
 from imekf.frames import angle_difference, polar
 from imekf.inverter.svm import limit_voltage
@@ -910,6 +915,7 @@ def simulate_drive(
     workspace = make_workspace(config.estimator, config.ekf, config.estimator_settings,
                                model_motor, x_hat)
     references = loop.References(speed_times, speed_values, load_times, load_values)
+    estimator = loop_estimator(int(drive.estimator))  # the loop compiled for it
     feedback_speed = x_hat[4] if config.sensorless else x[4]
     control_state = make_controller_state(controller, feedback_speed / model_motor.pole_pairs)
     memory = np.zeros(loop.N_MEMORY)
@@ -930,7 +936,7 @@ def simulate_drive(
             noise = config.current_noise * rng.standard_normal((stop - start, 2))
         status, index = loop.run_drive_logged(
             start, stop, plant_params, model_params, drive, controller, references, noise, x,
-            workspace, control_state, memory, block, record,
+            workspace, control_state, memory, block, record, estimator,
         )
         if status != OK:
             break

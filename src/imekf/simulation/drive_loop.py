@@ -53,7 +53,7 @@ from imekf.control.foc import (
     foc_step,
 )
 from imekf.estimators.filter_model import filter_constants
-from imekf.estimators.registry import estimator_step
+from imekf.estimators.registry import loop_estimator_step
 from imekf.estimators.speed_noise import S_ACCELERATION
 from imekf.estimators.status import OK
 from imekf.frames import clarke, inverse_clarke
@@ -247,7 +247,7 @@ of the shipped scenarios (at most 4 rpm with the rule) and below the 600 rpm by 
 
 @njit(cache=True, nogil=True)  # releases the GIL: drives can run in parallel threads
 def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, references,
-              noise, x, workspace, control_state, memory, log):
+              noise, x, workspace, control_state, memory, log, estimator):
     """Run periods k_start .. k_stop - 1 of the closed loop, state updated in place.
 
     Parameters
@@ -321,9 +321,9 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         #    (imekf.estimators.speed_noise; read only when the rule is on)
         if k > 0:
             workspace.schedule[S_ACCELERATION] = memory[M_ACCELERATION]
-            status = estimator_step(drive.estimator, workspace, memory[M_U_FILTER_ALPHA],
-                                    memory[M_U_FILTER_BETA], y_alpha, y_beta, x[4],
-                                    model_params, constants, T, drive.discretization)
+            status = loop_estimator_step(estimator, workspace, memory[M_U_FILTER_ALPHA],
+                                         memory[M_U_FILTER_BETA], y_alpha, y_beta, x[4],
+                                         model_params, constants, T, drive.discretization)
             if status != OK:
                 return status, k
 
@@ -446,7 +446,8 @@ which stays in a core's cache (a whole 3-s run's log is 7.4 MB)."""
 
 @njit(cache=True, nogil=True)  # releases the GIL: drives can run in parallel threads
 def run_drive_logged(k_start, k_stop, plant_params, model_params, drive, controller,
-                     references, noise, x, workspace, control_state, memory, block, record):
+                     references, noise, x, workspace, control_state, memory, block, record,
+                     estimator):
     """:func:`run_drive` over periods k_start .. k_stop - 1, logged into ``record``.
 
     The loop writes its log rows into ``block`` (shape (B, N_LOG), zeros at the start of
@@ -463,7 +464,7 @@ def run_drive_logged(k_start, k_stop, plant_params, model_params, drive, control
         stop = min(first + rows, k_stop)
         status, index = run_drive(first, stop, plant_params, model_params, drive, controller,
                                   references, noise[first - k_start:stop - k_start], x,
-                                  workspace, control_state, memory, block)
+                                  workspace, control_state, memory, block, estimator)
         copy_rows(block, first, stop if status == OK else index, record, n)
         if status != OK:
             return status, index
