@@ -15,7 +15,7 @@ import sys
 import time
 from collections.abc import Callable, Iterable
 
-COMPILE_SECONDS = {"estimate": 11, "drive-ekf": 20, "drive": 50, "precompiled": 14}
+COMPILE_SECONDS = {"estimate": 11, "drive-ekf": 20, "drive": 50, "precompiled": 17}
 """About how long the first compile takes, s, by what is compiled, as measured on the
 project's reference machine (2 shared cores, 2.6 GHz; docs/performance.md):
 
@@ -26,9 +26,13 @@ project's reference machine (2 shared cores, 2.6 GHz; docs/performance.md):
 - ``drive``: the closed loop of every other estimator (all nine in one loop, and the
   saturated plant), 49 s on a quiet machine;
 - ``precompiled``: the library of ``imekf estimate`` built ahead of time
-  (:func:`estimate_library`), 12 to 14 s.
+  (:func:`estimate_library`), 12 to 17 s (17.2 s in a fresh venv).
 
 Only said to the user, never used for anything else."""
+
+COMPILED_WHAT = {"estimate": "estimate loops", "drive-ekf": "closed loop of the paper's EKF",
+                 "drive": "closed loop"}
+"""What the notice says is compiled, by :data:`COMPILE_SECONDS` key."""
 
 WARM_UP_ROWS = 16
 """Samples of the real data run to compile (or load) the loops before the run."""
@@ -96,7 +100,7 @@ def compile_first(what: str, dispatchers: Iterable[object], warm_up: Callable[[]
     stream = sys.stderr if stream is None else stream
     compiling = any(needs_compiling(d, signature_part) for d in dispatchers)
     if compiling and not quiet:
-        stream.write(f"note: first run: compiling imekf's {what} loops, about "
+        stream.write(f"note: first run: compiling imekf's {COMPILED_WHAT[what]}, about "
                      f"{COMPILE_SECONDS[what]} s; this happens once (the compiled code is "
                      "cached for the next runs)\n")
         stream.flush()
