@@ -61,6 +61,7 @@ def _warm_up_in_a_thread(motor, config, period: float | None, args: argparse.Nam
         precompiled = use_estimate_library(quiet=quiet)
         if precompiled and args.estimator == "ekf":
             return  # nothing just in time to load
+        # [record loop, formatter...]: with the library, only the record loop is left
         dispatchers = estimate_dispatchers(args.estimator)[:1 if precompiled else None]
         compile_first("estimate", dispatchers, lambda: warm_up(precompiled), quiet=quiet)
 
