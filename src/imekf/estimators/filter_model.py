@@ -297,41 +297,37 @@ def _closed_form_functions(q2, theta, sample_period):
 
 
 @njit(cache=True, inline="always")
-def _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions):
-    """The ZOH model and its Jacobian from h and the elementary functions
-    (:func:`_series_functions` or :func:`_closed_form_functions`).
-
-    The expressions of the module docstring, evaluated for speed:
+def _phi(w, constants, sample_period, h, functions):
+    """Phi = e^{A_c T} of the ZOH model, its derivative in the speed and the terms of
+    Gamma, from h and the elementary functions (:func:`_elementary_functions`); the one
+    place of these expressions (:func:`_zoh_with`, :func:`zoh_coefficients`).
 
     - e^{sT} = e^sigma e^{j omega_r T/2} from the constants e^sigma and
-      e^sigma - 1; e ch - 1 = (e^{sT} - 1) + e^{sT} (cosh(qT) - 1), every term
-      free of cancellation;
-    - as m12 = -eta m22, det M = -rho m22 with rho = R_s / (sigma L_s), and
-      M^-1 = -(1/rho) [[1, eta], [-m21 / m22, m11 / m22]]: one division (by
-      |m22|^2) per step, none by det M;
-    - M_11 = -xi and M_21 = Lm / tau_r are real and dM/d omega_r is imaginary,
-      so their products are :func:`_scale` and :func:`_times_j`, not complex
-      products (the skipped terms are exact zeros).
+      e^sigma - 1; Phi_11 - 1 = (e^{sT} - 1) + e^{sT} (cosh(qT) - 1) + e g h, every
+      term free of cancellation;
+    - M = [[m11, m12], [m21, m22]] (m11, m21 real); as m12 = -eta m22, det M = -rho m22
+      with rho = R_s / (sigma L_s), and M^-1 = -(1/rho) [[1, eta], [-m21 / m22,
+      m11 / m22]]: one division (by |m22|^2), none by det M;
+    - d Phi / d omega = T ds Phi + e (dch I + dg N + g dN), ds = j/2,
+      dN = [[dh, dm12], [0, -dh]]; dM/d omega_r = [[0, -j eta], [0, j]] is imaginary.
+
+    Returns
+    -------
+    tuple of complex (and m21 real)
+        (p11, p12, p21, p22, dp11, dp12, dp21, dp22, Phi_11 - 1, m21, 1 / m22).
     """
     T = sample_period
-    xi, eta, b, inv_tau_r, lm, exp_sigma, expm1_sigma, inv_rho = constants
+    _, eta, _, inv_tau_r, lm, exp_sigma, expm1_sigma, _ = constants
     (ch_minus_1, g, dg_dq2), (cos_m1, sin_half) = functions
-    w = x[4]
-    i0 = complex(x[0], x[1])
-    psi0 = complex(x[2], x[3])
-
-    # M = [[m11, m12], [m21, m22]] (m11, m21 real); d/d omega_r = [[0, -j eta], [0, j]]
     m12 = complex(eta * inv_tau_r, -eta * w)
     m21 = lm * inv_tau_r
     m22 = complex(-inv_tau_r, w)
     # dq2 = 2 h dh + dm12 m21 with dh = -j / 2
     dq2 = complex(h.imag, -h.real - eta * m21)
-
     e = complex(exp_sigma * (1.0 + cos_m1), exp_sigma * sin_half)  # e^{sT}
     e_minus_1 = complex(expm1_sigma * (1.0 + cos_m1) + cos_m1, exp_sigma * sin_half)
     ch = 1.0 + ch_minus_1  # cosh(qT)
     dch_dq2 = _scale(g, 0.5 * T)  # d cosh(qT) / d(q^2) = T sinh(qT) / (2q)
-
     # Phi = e (ch I + g N), N = [[h, m12], [m21, -h]]
     eg = e * g
     gh = g * h
@@ -339,21 +335,8 @@ def _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions):
     p12 = eg * m12
     p21 = _scale(eg, m21)
     p22 = e * (ch - gh)
-
-    # Gamma u = M^-1 (Phi - I) [b u, 0]; Phi_11 - 1 = (e ch - 1) + e g h with
-    # e ch - 1 = (e - 1) + e (ch - 1), free of cancellation. As m12 = -eta m22,
-    # det M = -rho m22 (rho = R_s / (sigma L_s)) and
-    # M^-1 = -(1/rho) [[1, eta], [-m21 / m22, m11 / m22]]: one division, by |m22|^2
     inv_m22 = _scale(m22.conjugate(), 1.0 / (m22.real * m22.real + m22.imag * m22.imag))
-    bu = complex(b * u_sa, b * u_sb)
-    w1 = (e_minus_1 + e * ch_minus_1 + eg * h) * bu
-    w2 = p21 * bu
-    gu1 = _scale(w1 + _scale(w2, eta), -inv_rho)
-    gu2 = (_scale(w1, m21 * inv_rho) + _scale(w2, xi * inv_rho)) * inv_m22
-    i1 = p11 * i0 + p12 * psi0 + gu1
-    psi1 = p21 * i0 + p22 * psi0 + gu2
-
-    # d Phi / d omega = T ds Phi + e (dch I + dg N + g dN), ds = j/2, dN = [[dh, dm12], [0, -dh]]
+    p11_minus_1 = e_minus_1 + e * ch_minus_1 + eg * h
     dch = dch_dq2 * dq2
     dg = dg_dq2 * dq2
     half_T = T * 0.5
@@ -363,6 +346,49 @@ def _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions):
     dp12 = _times_j(p12, half_T) + e * (dg * m12 + _times_j(g, -eta))
     dp21 = _times_j(p21, half_T) + e * _scale(dg, m21)
     dp22 = _times_j(p22, half_T) + e * (dch - dgh - g_dh)
+    return p11, p12, p21, p22, dp11, dp12, dp21, dp22, p11_minus_1, m21, inv_m22
+
+
+@njit(cache=True, inline="always")
+def _elementary_functions(w, constants, sample_period):
+    """h and the elementary functions of the ZOH model at speed w: the short series,
+    the series or the closed form, by where (q T)^2 and (omega_r T / 2) are."""
+    theta = 0.5 * w * sample_period
+    h, q2 = _q2(w, constants)
+    if _in_short_series_range(q2, theta, sample_period):
+        return h, _short_series_functions(q2, theta, sample_period)
+    if _in_series_range(q2, theta, sample_period):
+        return h, _series_functions(q2, theta, sample_period)
+    return h, _closed_form_functions(q2, theta, sample_period)
+
+
+@njit(cache=True, inline="always")
+def _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions):
+    """The ZOH model and its Jacobian from h and the elementary functions
+    (:func:`_elementary_functions`).
+
+    The expressions of the module docstring, evaluated for speed: Phi, its speed
+    derivative and M^-1 from :func:`_phi`; here Gamma u and its speed derivative.
+    M_11 = -xi and M_21 = Lm / tau_r are real and dM/d omega_r is imaginary, so their
+    products are :func:`_scale` and :func:`_times_j`, not complex products (the
+    skipped terms are exact zeros).
+    """
+    T = sample_period
+    xi, eta, b, _, _, _, _, inv_rho = constants
+    i0 = complex(x[0], x[1])
+    psi0 = complex(x[2], x[3])
+    p11, p12, p21, p22, dp11, dp12, dp21, dp22, p11_minus_1, m21, inv_m22 = _phi(
+        x[4], constants, T, h, functions)
+
+    # Gamma u = M^-1 (Phi - I) [b u, 0] (M^-1: :func:`_phi`)
+    bu = complex(b * u_sa, b * u_sb)
+    w1 = p11_minus_1 * bu
+    w2 = p21 * bu
+    gu1 = _scale(w1 + _scale(w2, eta), -inv_rho)
+    gu2 = (_scale(w1, m21 * inv_rho) + _scale(w2, xi * inv_rho)) * inv_m22
+    i1 = p11 * i0 + p12 * psi0 + gu1
+    psi1 = p21 * i0 + p22 * psi0 + gu2
+
     # d(Gamma u) / d omega = M^-1 (dPhi [b u, 0] - dM Gamma u), dM Gamma u = j gu2 [-eta, 1]
     # (whose part in the first row of M^-1 cancels exactly: dropped)
     v1 = dp11 * bu
@@ -375,7 +401,7 @@ def _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions):
     dpsi = dp21 * i0 + dp22 * psi0 + dgu2
 
     # the 2 x 2 blocks of A are multiplications by p11, p12, p21, p22
-    prediction = (i1.real, i1.imag, psi1.real, psi1.imag, w)
+    prediction = (i1.real, i1.imag, psi1.real, psi1.imag, x[4])
     jacobian = (
         p11.real, -p11.imag, p12.real, -p12.imag, di.real,
         p11.imag, p11.real, p12.imag, p12.real, di.imag,
@@ -392,14 +418,7 @@ def zoh_model(x, u_sa, u_sb, constants, sample_period):
     Arguments and results as :func:`euler_model`: the prediction x~ at t_k+1
     (the speed unchanged) and rows 0-3 of A = d x~ / d x, as tuples.
     """
-    theta = 0.5 * x[4] * sample_period
-    h, q2 = _q2(x[4], constants)
-    if _in_short_series_range(q2, theta, sample_period):
-        functions = _short_series_functions(q2, theta, sample_period)
-    elif _in_series_range(q2, theta, sample_period):
-        functions = _series_functions(q2, theta, sample_period)
-    else:
-        functions = _closed_form_functions(q2, theta, sample_period)
+    h, functions = _elementary_functions(x[4], constants, sample_period)
     return _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions)
 
 
@@ -442,45 +461,12 @@ def zoh_coefficients(w, constants, sample_period):
         (p11, p12, p21, p22, G1, G2, dp11, dp12, dp21, dp22, dG1, dG2); p and dp
         dimensionless and s (per rad/s), G and dG in s and s^2 (b u is in A/s).
     """
-    T = sample_period
-    xi, eta, _, inv_tau_r, lm, exp_sigma, expm1_sigma, inv_rho = constants
-    theta = 0.5 * w * T
-    h, q2 = _q2(w, constants)
-    if _in_short_series_range(q2, theta, T):
-        functions = _short_series_functions(q2, theta, T)
-    elif _in_series_range(q2, theta, T):
-        functions = _series_functions(q2, theta, T)
-    else:
-        functions = _closed_form_functions(q2, theta, T)
-    (ch_minus_1, g, dg_dq2), (cos_m1, sin_half) = functions
-    # as in _zoh_with
-    m12 = complex(eta * inv_tau_r, -eta * w)
-    m21 = lm * inv_tau_r
-    m22 = complex(-inv_tau_r, w)
-    dq2 = complex(h.imag, -h.real - eta * m21)
-    e = complex(exp_sigma * (1.0 + cos_m1), exp_sigma * sin_half)
-    e_minus_1 = complex(expm1_sigma * (1.0 + cos_m1) + cos_m1, exp_sigma * sin_half)
-    ch = 1.0 + ch_minus_1
-    dch_dq2 = _scale(g, 0.5 * T)
-    eg = e * g
-    gh = g * h
-    p11 = e * (ch + gh)
-    p12 = eg * m12
-    p21 = _scale(eg, m21)
-    p22 = e * (ch - gh)
-    inv_m22 = _scale(m22.conjugate(), 1.0 / (m22.real * m22.real + m22.imag * m22.imag))
-    p11_minus_1 = e_minus_1 + e * ch_minus_1 + eg * h
+    xi, eta, _, _, _, _, _, inv_rho = constants
+    h, functions = _elementary_functions(w, constants, sample_period)
+    p11, p12, p21, p22, dp11, dp12, dp21, dp22, p11_minus_1, m21, inv_m22 = _phi(
+        w, constants, sample_period, h, functions)
     g1 = _scale(p11_minus_1 + _scale(p21, eta), -inv_rho)
     g2 = (_scale(p11_minus_1, m21 * inv_rho) + _scale(p21, xi * inv_rho)) * inv_m22
-    dch = dch_dq2 * dq2
-    dg = dg_dq2 * dq2
-    half_T = T * 0.5
-    g_dh = _times_j(g, -0.5)
-    dgh = dg * h
-    dp11 = _times_j(p11, half_T) + e * (dch + dgh + g_dh)
-    dp12 = _times_j(p12, half_T) + e * (dg * m12 + _times_j(g, -eta))
-    dp21 = _times_j(p21, half_T) + e * _scale(dg, m21)
-    dp22 = _times_j(p22, half_T) + e * (dch - dgh - g_dh)
     dg1 = _scale(dp11 + _scale(dp21, eta), -inv_rho)
     j_g2 = _times_j(g2, 1.0)
     dg2 = (_scale(dp11 + _scale(j_g2, eta), m21 * inv_rho)
