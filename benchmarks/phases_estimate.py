@@ -34,6 +34,9 @@ class Clock:
 
 
 def main() -> None:
+    from imekf.cli.main import no_huge_pages
+
+    no_huge_pages()  # as in the imekf process
     clock = Clock()
     log_path = Path(sys.argv[1])
 

@@ -171,13 +171,13 @@ _ESTIMATE = textwrap.dedent("""
     from imekf.cli.main import main
     code = main(["estimate", sys.argv[1], "--motor", "motulator-2.2kw", "--out", sys.argv[2],
                  "--no-progress"])
-    print(code, "numba.np.arraymath" in sys.modules)
+    print(code, "numba" in sys.modules)
 """)
 
 
 def test_imekf_estimate_runs_from_the_library(built, tmp_path):
-    """The same file as with the just-in-time code, and no just-in-time code loaded
-    (Numba's CPU target, which loading a cached function sets up, never started)."""
+    """The same file as with the just-in-time code, and Numba not even imported
+    (:func:`imekf.precompiled.njit` defers it to a first compile)."""
     from imekf.io.tables import write_table
 
     folder, _ = built
@@ -234,3 +234,37 @@ def test_builds_for_other_sources_are_removed(monkeypatch, tmp_path):
         path.write_bytes(b"")
     assert sorted(precompiled.remove_stale(library)) == sorted(stale)
     assert current.exists() and other.exists()
+
+
+_DEFERRED_PROBE = textwrap.dedent("""
+    import pickle, sys
+    from imekf import precompiled
+    from imekf.estimators import ekf_kernel
+    from imekf import frames
+    from imekf.frames import park
+    before = "numba" in sys.modules
+    deferred = type(frames.park) is precompiled.Deferred
+    same = pickle.loads(pickle.dumps(frames.park)) is frames.park
+    named = (park.__name__, park.__module__, park.py_func.__name__)
+    value = park(1.0, 2.0, 0.5)  # compiled: Numba loaded, every dispatcher made
+    from numba.core.registry import CPUDispatcher
+    print(before, deferred, same, named == ("park", "imekf.frames", "park"),
+          value == park.py_func(1.0, 2.0, 0.5), "numba" in sys.modules,
+          isinstance(frames.park, CPUDispatcher),
+          isinstance(ekf_kernel.run_sequence, CPUDispatcher),
+          isinstance(precompiled.njit(lambda x: x), CPUDispatcher),
+          park.signatures == frames.park.signatures)
+""")
+
+
+def test_numba_is_imported_when_first_needed(tmp_path):
+    """Modules import without Numba (their functions deferred, picklable by name); the
+    first call loads it, makes every dispatcher and puts them in the modules; a later
+    njit is a dispatcher at once; the deferred name still works (by the dispatcher)."""
+    if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+        pytest.skip("no dispatchers under NUMBA_DISABLE_JIT=1")
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    done = subprocess.run([sys.executable, "-c", _DEFERRED_PROBE], env=env,
+                          capture_output=True, text=True, timeout=300, check=True)
+    assert done.stdout.split() == ["False", "True", "True", "True", "True", "True", "True",
+                                   "True", "True", "True"]

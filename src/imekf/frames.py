@@ -27,9 +27,9 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 
 from imekf.errors import ParameterError
+from imekf.precompiled import njit
 
 FloatOrArray = float | npt.NDArray[np.float64]
 """A float scalar or a float64 array (element-wise operation)."""

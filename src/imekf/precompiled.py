@@ -19,8 +19,21 @@ results are bit for bit those of the just-in-time functions (held by
 - :func:`fast` gives the compiled copy of a function when a loaded library has
   one, else the function itself: callers write ``fast(kernel.run_sequence)(...)``.
 
-This module imports nothing of imekf and no Numba until a library is built, so
-that it can sit below every layer.
+This module imports nothing of imekf and no Numba until a library is built or a
+function is compiled, so that it can sit below every layer.
+
+Numba imported when first needed
+--------------------------------
+Importing Numba takes about 0.2 s (LLVM, its typing tables). imekf's modules
+therefore write :func:`njit` (this module's) where they would write ``numba.njit``: it
+keeps the function as a :class:`Deferred` and makes the Numba dispatcher, for all of
+them at once, when one is first called, compiled or asked for a dispatcher's
+attribute (:func:`numba_ready`). A command that runs only the libraries' copies
+(``imekf estimate`` of the paper's EKF) never imports Numba. Inside compiled code a
+:class:`Deferred` is its dispatcher (Numba types it by ``_numba_type_``), and once
+Numba is loaded the modules' names are given the dispatchers themselves. Code that
+needs Numba at import (``prange``, ``@overload``) registers with :func:`on_numba`, or
+imports Numba and calls :func:`numba_ready`.
 
 Settings (environment variables):
 
@@ -35,7 +48,9 @@ Settings (environment variables):
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib
 import importlib.machinery
 import importlib.util
 import os
@@ -48,8 +63,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["Export", "Library", "build", "enabled", "failure_path", "fast", "folder",
-           "library_path", "load", "remove_stale", "use"]
+__all__ = ["Deferred", "Export", "Library", "build", "enabled", "failure_path", "fast",
+           "folder", "library_path", "load", "njit", "numba_ready", "on_numba", "remove_stale",
+           "use"]
 
 SWITCH = "IMEKF_PRECOMPILED"
 FOLDER = "IMEKF_PRECOMPILED_DIR"
@@ -289,3 +305,108 @@ def forget() -> None:
     """Use the just-in-time functions again (the loaded modules stay in memory); for tests."""
     with _LOCK:
         _LOADED.clear()
+
+
+_DEFERRED: list[Deferred] = []
+_ON_NUMBA: list[Callable[[], object]] = []
+_NUMBA_LOCK = threading.RLock()
+_numba_loaded = False
+
+
+class Deferred:
+    """A function of :func:`njit` whose Numba dispatcher is made when first needed.
+
+    Calling it calls the dispatcher; any attribute it does not have itself
+    (``signatures``, ``compile``, ``_numba_type_``...) is the dispatcher's; ``py_func``,
+    ``__name__``, ``__qualname__`` and ``__module__`` are the Python function's and load
+    nothing.
+    """
+
+    def __init__(self, function: Callable, options: dict) -> None:
+        self._dispatcher = None
+        self.py_func = function
+        self.options = options
+        functools.update_wrapper(self, function)
+
+    @property
+    def dispatcher(self):
+        """The Numba dispatcher (Numba imported and every dispatcher made, the first time)."""
+        if self._dispatcher is None:
+            numba_ready()
+        return self._dispatcher
+
+    def __call__(self, *args, **kwargs):
+        return self.dispatcher(*args, **kwargs)
+
+    def __getattr__(self, name: str):
+        if name.startswith("__") or name == "_dispatcher":
+            raise AttributeError(name)
+        return getattr(self.dispatcher, name)
+
+    def __reduce__(self):  # by name, as a module's function (pickled for other processes)
+        return _by_name, (self.__module__, self.__qualname__)
+
+    def __repr__(self) -> str:
+        return f"<imekf.precompiled.Deferred {self.__module__}.{self.__qualname__}>"
+
+
+def _by_name(module: str, qualname: str):
+    """The object ``qualname`` of ``module`` (how a :class:`Deferred` is unpickled)."""
+    found = importlib.import_module(module)
+    for part in qualname.split("."):
+        found = getattr(found, part)
+    return found
+
+
+def njit(function: Callable | None = None, /, **options):
+    """``numba.njit`` with the same options, Numba imported only when first needed.
+
+    Used as ``@njit(cache=True)`` (or bare ``@njit``). Before Numba is loaded it returns
+    a :class:`Deferred`; after, the dispatcher itself.
+    """
+    def decorate(python: Callable):
+        with _NUMBA_LOCK:
+            if not _numba_loaded:
+                deferred = Deferred(python, options)
+                _DEFERRED.append(deferred)
+                return deferred
+        import numba
+
+        return numba.njit(**options)(python)
+
+    return decorate if function is None else decorate(function)
+
+
+def on_numba(callback: Callable[[], object]) -> None:
+    """Run ``callback`` once Numba is loaded (now, if it is): for registrations with
+    Numba (``numba.extending.overload``) that must come before anything compiles."""
+    with _NUMBA_LOCK:
+        if not _numba_loaded:
+            _ON_NUMBA.append(callback)
+            return
+    callback()
+
+
+def numba_ready() -> None:
+    """Import Numba, make the dispatcher of every :class:`Deferred` so far, run the
+    :func:`on_numba` callbacks and give imekf's modules the dispatchers in place of
+    their :class:`Deferred` names. Once; safe from several threads."""
+    global _numba_loaded
+    with _NUMBA_LOCK:
+        if _numba_loaded:
+            return
+        import numba
+
+        for deferred in _DEFERRED:
+            deferred._dispatcher = numba.njit(**deferred.options)(deferred.py_func)
+        _numba_loaded = True
+        for callback in _ON_NUMBA:
+            callback()
+        _ON_NUMBA.clear()
+        for name, module in list(sys.modules.items()):
+            if name.split(".")[0] != "imekf" or module is None:
+                continue
+            names = vars(module)
+            for key, value in list(names.items()):
+                if type(value) is Deferred and value._dispatcher is not None:
+                    names[key] = value._dispatcher

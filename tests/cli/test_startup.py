@@ -52,3 +52,28 @@ def test_the_probe_sees_a_heavy_import():
     """The check above can fail: a command that plots loads matplotlib."""
     loaded = _loaded_after("import imekf.reports.plotting")
     assert "matplotlib" in loaded
+
+
+_THP_PROBE = """
+import contextlib, ctypes, io
+ctypes.CDLL(None).prctl(41, 0, 0, 0, 0)  # as a fresh shell: the flag is inherited
+from imekf.cli.main import main
+with contextlib.redirect_stdout(io.StringIO()):
+    main(['motor', '--list'])
+print(ctypes.CDLL(None).prctl(42, 0, 0, 0, 0))  # PR_GET_THP_DISABLE
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="prctl is Linux's")
+@pytest.mark.parametrize(("keep", "disabled"), [(None, "1"), ("1", "0")])
+def test_the_command_opts_out_of_huge_pages(keep, disabled):
+    """``imekf`` turns transparent huge pages off for its process (their compaction
+    stalls on first touch), unless IMEKF_HUGE_PAGES=1."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "IMEKF_HUGE_PAGES"}
+    if keep is not None:
+        env["IMEKF_HUGE_PAGES"] = keep
+    done = subprocess.run([sys.executable, "-c", _THP_PROBE], capture_output=True, text=True,
+                          timeout=120, check=True, env=env)
+    assert done.stdout.strip().splitlines()[-1] == disabled

@@ -19,6 +19,17 @@ Exit status
     Interrupted by SIGINT (Ctrl-C) or terminated by SIGTERM: temporary files
     are removed, earlier outputs are left as they were, one line on stderr.
 
+Huge pages
+----------
+On Linux the ``imekf`` process opts out of transparent huge pages
+(``prctl(PR_SET_THP_DISABLE)``, inherited by the processes it starts), unless the
+environment sets ``IMEKF_HUGE_PAGES=1``. NumPy asks for huge pages for every array of
+4 MB or more; where the kernel then compacts memory to find them
+(``/sys/kernel/mm/transparent_hugepage/defrag`` = ``madvise``, a common default), the
+first touch of fresh memory stalls: on the 2-core machine of ``docs/performance.md``,
+600 MB of new array took 0.11 to 6.9 s with huge pages and 0.21 to 0.24 s without, and
+``imekf estimate`` on 1.25 M rows 1.8 to 3.7 s against 1.4 to 1.5 s.
+
 The error boundary (:func:`main`) turns imekf's own errors and the operating
 system's (:class:`OSError`: a full disk, a permission, a name too long) into
 that one line. Any other exception is a bug and keeps its traceback.
@@ -28,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import signal
 import sys
 
@@ -122,8 +134,28 @@ def _sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, previous)
 
 
+HUGE_PAGES_VARIABLE = "IMEKF_HUGE_PAGES"
+"""Set to ``1`` to keep transparent huge pages in the ``imekf`` process (see above)."""
+
+_PR_SET_THP_DISABLE = 41  # linux/prctl.h
+
+
+def no_huge_pages() -> bool:
+    """Opt this process (and those it starts) out of transparent huge pages, on Linux
+    unless :data:`HUGE_PAGES_VARIABLE` is ``1``; return whether it was done."""
+    if not sys.platform.startswith("linux") or os.environ.get(HUGE_PAGES_VARIABLE) == "1":
+        return False
+    try:
+        import ctypes
+
+        return ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_THP_DISABLE, 1, 0, 0, 0) == 0
+    except (OSError, AttributeError):  # no libc prctl: nothing to do
+        return False
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the ``imekf`` command line; return the exit status (see the module docstring)."""
+    no_huge_pages()
     parser = build_parser()
     with _sigterm_as_interrupt():
         try:

@@ -49,7 +49,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from imekf.control.pi import pi_step
 from imekf.errors import ParameterError
@@ -63,6 +62,7 @@ from imekf.motor.model import (
     saturated_coefficients,
 )
 from imekf.motor.parameters import INERTIA, LM, LR, LS, POLE_PAIRS
+from imekf.precompiled import njit
 from imekf.validation import check_number
 
 

@@ -24,7 +24,7 @@ scalars.  The vector limit for d-q current references is
 
 from __future__ import annotations
 
-from numba import njit
+from imekf.precompiled import njit
 
 
 @njit(cache=True)

@@ -30,6 +30,9 @@ from imekf.estimators.batch_lanes import LANES, run_lanes
 from imekf.estimators.ekf import EkfConfig
 from imekf.estimators.filter_model import filter_constants
 from imekf.motor.parameters import LM, LR, LS, N_PACKED, RR, RS, MotorParameters
+from imekf.precompiled import numba_ready
+
+numba_ready()  # prange and Numba's own njit here: every dispatcher made first
 
 N_STATES = kernel.N_STATES
 _USE_LANES = True  # False: every filter on the per-filter path (for benchmarks and tests)

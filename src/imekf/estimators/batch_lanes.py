@@ -55,6 +55,9 @@ from imekf.estimators.filter_model import (
     zoh_model_series,
 )
 from imekf.estimators.status import OK
+from imekf.precompiled import numba_ready
+
+numba_ready()  # prange and Numba's own njit here: every dispatcher made first
 
 LANES = 8
 """Filters per group (8 doubles fill an AVX-512 register, two AVX2 registers)."""

@@ -48,7 +48,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from imekf.estimators.filter_model import (
     ZOH,
@@ -66,6 +65,7 @@ from imekf.estimators.status import (  # noqa: F401  (re-exported: the kernel's 
     OK,
     status_message,
 )
+from imekf.precompiled import njit
 
 N_STATES = 5
 

@@ -52,10 +52,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from imekf.motor.model import electrical_derivatives_from, model_coefficients
 from imekf.motor.parameters import LM, RS
+from imekf.precompiled import njit
 
 EULER = 0
 ZOH = 1

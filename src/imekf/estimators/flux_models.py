@@ -42,10 +42,9 @@ from __future__ import annotations
 import cmath
 import math
 
-from numba import njit
-
 from imekf.estimators.status import NOT_FINITE, OK
 from imekf.motor.parameters import LM, LR, LS, RR, RS
+from imekf.precompiled import njit
 
 CURRENT_MODEL = 4
 MRAS = 5

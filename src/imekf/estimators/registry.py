@@ -43,8 +43,6 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
-from numba.extending import overload
 
 from imekf.errors import ParameterError
 from imekf.estimators.ekf_kernel import SCRATCH_MATRICES, SCRATCH_VECTORS, ekf_step
@@ -70,6 +68,7 @@ from imekf.estimators.variants import (
     variant_step,
 )
 from imekf.motor.model import model_coefficients
+from imekf.precompiled import njit, on_numba
 from imekf.validation import check_number
 
 EKF = 0
@@ -454,7 +453,6 @@ def loop_estimator_step(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params,
                           constants, sample_period, discretization)
 
 
-@overload(loop_estimator_step)
 def _loop_estimator_step(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
                          sample_period, discretization):
     """The compiled :func:`loop_estimator_step`, chosen by the estimator's type."""
@@ -474,6 +472,15 @@ def _loop_estimator_step(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params
                               constants, sample_period, discretization)
 
     return any_estimator
+
+
+def _register_overload() -> None:
+    from numba.extending import overload
+
+    overload(loop_estimator_step)(_loop_estimator_step)
+
+
+on_numba(_register_overload)  # with Numba, before anything compiles
 
 
 @njit(cache=True, nogil=True)

@@ -29,13 +29,12 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from imekf.estimators.ekf_kernel import covariance_predict, general_status, joseph_update
 from imekf.estimators.filter_model import ZOH, filter_constants, model
 from imekf.estimators.status import OK
 from imekf.motor.model import magnetizing_inductance_slope, saturated_parameters
 from imekf.motor.parameters import LM, LR, LS
+from imekf.precompiled import njit
 
 EKF_SAT = 20
 """Kernel code of the saturation-aware EKF."""

@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from imekf.precompiled import njit
 
 S_ACCELERATION = 0
 """Slot of the commanded electrical acceleration a* over the coming prediction, rad/s^2."""

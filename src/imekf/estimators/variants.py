@@ -53,13 +53,12 @@ nothing is allocated per step.
 
 from __future__ import annotations
 
-from numba import njit
-
 from imekf.estimators.ekf_kernel import covariance_predict, general_status, joseph_update
 from imekf.estimators.filter_model import ZOH, filter_constants, model
 from imekf.estimators.status import OK
 from imekf.motor.model import electromagnetic_torque, speed_derivative
 from imekf.motor.parameters import FRICTION, INERTIA, LM, LR, N_PACKED, POLE_PAIRS, RR, RS
+from imekf.precompiled import njit
 
 EKF_LOAD = 1
 EKF_RR = 2

@@ -35,7 +35,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from scipy import optimize, signal
 
 from imekf.errors import InputDataError
@@ -43,6 +42,7 @@ from imekf.identify.checks import current_noise
 from imekf.identify.circuit import Z_95, Estimate
 from imekf.identify.designed import TestFit
 from imekf.io.logs import LoggedData
+from imekf.precompiled import njit
 
 SVF_BANDWIDTH = 2.0 * math.pi * 100.0
 """lambda, rad/s: corner of the state-variable filter (100 Hz: above the stator

@@ -31,7 +31,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from imekf.errors import ParameterError
 from imekf.frames import clarke, inverse_clarke
@@ -46,6 +45,7 @@ from imekf.io.logs import LoggedData
 from imekf.io.tables import write_table
 from imekf.motor.parameters import MotorParameters
 from imekf.motor.plant import rk4_advance, substeps_for
+from imekf.precompiled import njit
 from imekf.simulation.drive import (
     ADC_FULL_SCALE_FACTOR,
     DEFAULT_ADC_BITS,

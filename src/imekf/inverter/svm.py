@@ -30,10 +30,10 @@ import math
 
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 
 from imekf.errors import ParameterError
 from imekf.frames import clarke, inverse_clarke, limit_vector
+from imekf.precompiled import njit
 
 MAX_SWITCHED_SEGMENTS = 7
 """Most segments :func:`switched_segments` can write in one period.

@@ -48,7 +48,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from imekf.precompiled import njit
 
 MAX_DECIMALS = 17
 """Most decimal places written by the fixed-point path; beyond, the column is exact."""

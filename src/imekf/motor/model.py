@@ -33,8 +33,6 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
 from imekf.motor.parameters import (
     FRICTION,
     INERTIA,
@@ -49,6 +47,7 @@ from imekf.motor.parameters import (
     SAT_EXPONENT,
     SAT_INDUCTANCE,
 )
+from imekf.precompiled import njit
 
 
 @njit(cache=True)

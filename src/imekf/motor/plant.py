@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from imekf.errors import ParameterError
 from imekf.motor.model import (
@@ -24,6 +23,7 @@ from imekf.motor.model import (
     state_derivatives,
 )
 from imekf.motor.parameters import MotorParameters
+from imekf.precompiled import njit
 
 N_STATES = 5
 DEFAULT_MAX_SUBSTEP = 20e-6

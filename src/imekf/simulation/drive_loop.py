@@ -36,7 +36,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from imekf.control.foc import (
     N_OUTPUTS,
@@ -69,6 +68,7 @@ from imekf.inverter.svm import (
 from imekf.motor.model import electromagnetic_torque
 from imekf.motor.parameters import POLE_PAIRS
 from imekf.motor.plant import rk4_advance
+from imekf.precompiled import njit
 from imekf.simulation.profiles import evaluate
 
 INVERTER_AVERAGED = 0

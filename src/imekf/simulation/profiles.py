@@ -12,9 +12,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
 from imekf.errors import ParameterError
+from imekf.precompiled import njit
 
 
 @dataclass(frozen=True)
