@@ -127,10 +127,14 @@ def _run_tracked(args: list[str], env=None, cwd=None) -> dict:
 
 
 def source_env(src: str | None) -> dict | None:
-    """The environment running ``imekf`` from the source tree ``src`` (None: as installed)."""
+    """The environment running ``imekf`` from the source tree ``src`` (None: as installed),
+    with its precompiled library in a folder of its own (a build deletes the builds of
+    other sources in its folder: alternating trees would build at every run)."""
     if src is None:
         return None
-    return dict(os.environ, PYTHONPATH=str(Path(src).resolve()))
+    src = Path(src).resolve()
+    return dict(os.environ, PYTHONPATH=str(src),
+                IMEKF_PRECOMPILED_DIR=str(src.parent / "imekf-precompiled"))
 
 
 def estimate_args(log: Path, out: Path) -> list[str]:

@@ -47,7 +47,7 @@ def main() -> None:
         import imekf.io.tables  # noqa: F401
         import imekf.reports.estimate_report  # noqa: F401
 
-    clock("imports (numpy, pyarrow, numba, imekf)", imports)
+    clock("imports (numpy, pyarrow, imekf; Numba deferred)", imports)
     import numpy as np
 
     from imekf.estimators.ekf import EkfConfig
