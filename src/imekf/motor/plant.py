@@ -66,31 +66,8 @@ def rk4_advance(x, u_sa, u_sb, load_torque, speed_locked, params, duration, n_su
         rk4_advance_saturated(x, u_sa, u_sb, load_torque, speed_locked, params, duration,
                               n_substeps)
         return
-    p = parameter_tuple(params)
-    h = duration / n_substeps
-    a0, a1, a2, a3, a4 = x[0], x[1], x[2], x[3], x[4]
-    for _ in range(n_substeps):
-        k1 = state_derivatives(a0, a1, a2, a3, a4, u_sa, u_sb, load_torque, speed_locked, p)
-        k2 = state_derivatives(a0 + 0.5 * h * k1[0], a1 + 0.5 * h * k1[1],
-                               a2 + 0.5 * h * k1[2], a3 + 0.5 * h * k1[3],
-                               a4 + 0.5 * h * k1[4], u_sa, u_sb, load_torque, speed_locked, p)
-        k3 = state_derivatives(a0 + 0.5 * h * k2[0], a1 + 0.5 * h * k2[1],
-                               a2 + 0.5 * h * k2[2], a3 + 0.5 * h * k2[3],
-                               a4 + 0.5 * h * k2[4], u_sa, u_sb, load_torque, speed_locked, p)
-        k4 = state_derivatives(a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2],
-                               a3 + h * k3[3], a4 + h * k3[4], u_sa, u_sb, load_torque,
-                               speed_locked, p)
-        w = h / 6.0
-        a0 += w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-        a1 += w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-        a2 += w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-        a3 += w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
-        a4 += w * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
-    x[0] = a0
-    x[1] = a1
-    x[2] = a2
-    x[3] = a3
-    x[4] = a4
+    _rk4_substeps(state_derivatives, parameter_tuple(params), x, u_sa, u_sb, load_torque,
+                  speed_locked, duration / n_substeps, n_substeps)
 
 
 @njit(cache=True)
@@ -101,19 +78,26 @@ def rk4_advance_saturated(x, u_sa, u_sb, load_torque, speed_locked, params, dura
     The same classical RK4 on :func:`imekf.motor.model.saturated_state_derivatives`:
     the magnetizing inductance L_M(|psi_r|) is evaluated at every stage's own state.
     """
-    h = duration / n_substeps
+    _rk4_substeps(saturated_state_derivatives, params, x, u_sa, u_sb, load_torque,
+                  speed_locked, duration / n_substeps, n_substeps)
+
+
+@njit(cache=True, inline="always")
+def _rk4_substeps(f, p, x, u_sa, u_sb, load_torque, speed_locked, h, n_substeps):
+    """``n_substeps`` classical RK4 steps of ``h`` (s) of ``x`` in place, the derivatives
+    ``f(i_sa, i_sb, psi_ra, psi_rb, omega_r, u_sa, u_sb, load_torque, speed_locked, p)``
+    (the model's, with its parameters ``p`` as ``f`` takes them); on scalar locals."""
     a0, a1, a2, a3, a4 = x[0], x[1], x[2], x[3], x[4]
-    f = saturated_state_derivatives
     for _ in range(n_substeps):
-        k1 = f(a0, a1, a2, a3, a4, u_sa, u_sb, load_torque, speed_locked, params)
+        k1 = f(a0, a1, a2, a3, a4, u_sa, u_sb, load_torque, speed_locked, p)
         k2 = f(a0 + 0.5 * h * k1[0], a1 + 0.5 * h * k1[1], a2 + 0.5 * h * k1[2],
                a3 + 0.5 * h * k1[3], a4 + 0.5 * h * k1[4], u_sa, u_sb, load_torque,
-               speed_locked, params)
+               speed_locked, p)
         k3 = f(a0 + 0.5 * h * k2[0], a1 + 0.5 * h * k2[1], a2 + 0.5 * h * k2[2],
                a3 + 0.5 * h * k2[3], a4 + 0.5 * h * k2[4], u_sa, u_sb, load_torque,
-               speed_locked, params)
+               speed_locked, p)
         k4 = f(a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2], a3 + h * k3[3],
-               a4 + h * k3[4], u_sa, u_sb, load_torque, speed_locked, params)
+               a4 + h * k3[4], u_sa, u_sb, load_torque, speed_locked, p)
         w = h / 6.0
         a0 += w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
         a1 += w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
