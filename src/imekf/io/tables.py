@@ -556,7 +556,12 @@ def write_table_batches(
                 if kind == "parquet":
                     import pyarrow.parquet as pq  # loaded for Parquet only
 
-                    writer = stack.enter_context(pq.ParquetWriter(temp, schema))
+                    # no dictionary for float columns: their values hardly repeat, and
+                    # trying one took 70 % of the writing (docs/performance.md)
+                    coded = [field.name for field in schema
+                             if not pa.types.is_floating(field.type)]
+                    writer = stack.enter_context(pq.ParquetWriter(
+                        temp, schema, use_dictionary=coded or False))
                     # encoded and written in a thread of its own while the next batch is
                     # made (closed before the writer: the rows written, in order)
                     behind = stack.enter_context(_InOrder(1))
