@@ -183,7 +183,8 @@ def use_estimate_library(stream=None, quiet: bool = False) -> bool:
         if outcome == "built":
             stream.write(f"note: built in {time.perf_counter() - started[0]:.1f} s\n")
         else:
-            stream.write(f"note: the precompiled code could not be built ({outcome[8:]}); "
+            reason = outcome.removeprefix("failed: ")
+            stream.write(f"note: the precompiled code could not be built ({reason}); "
                          "the just-in-time compiled code is used instead, and the build is "
                          "not tried again for this version (delete "
                          f"{precompiled.failure_path(library)} to try again)\n")

@@ -113,7 +113,7 @@ def run_estimator(
     n = len(t)
     params = motor.pack()
     ws = make_workspace(estimator, config, settings, motor, np.array(config.initial_state))
-    states = np.empty((n, 7 if spec.second_quantity else 6))
+    states = np.empty((n, spec.record_columns))
     diag = np.empty((n, 5))
     innovations = np.empty((n, 2))
     constants = filter_constants(params, T)
@@ -263,7 +263,7 @@ def estimate_stream(
             continue
         if m + 1 > width:  # buffers of the largest part yet (a part after the first also
             width = m + 1  # holds the row before it)
-            states = np.empty((width, 5 if ekf else 7 if spec.second_quantity else 6))
+            states = np.empty((width, 5 if ekf else spec.record_columns))
             diag = np.empty((width, 5))
             innovations = np.empty((width, 2))
             nis = np.empty(width) if ekf else None

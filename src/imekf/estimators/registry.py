@@ -233,6 +233,12 @@ class EstimatorSpec:
     second_quantity: str | None = None
     speed_random_walk: bool = False
 
+    @property
+    def record_columns(self) -> int:
+        """Columns of the states :func:`run_record` writes: entries 0-5, and 6 for a
+        second extra state."""
+        return 7 if self.second_quantity else 6
+
 
 def _configure_load_torque(ws: Workspace, ekf_config, settings: EstimatorSettings,
                            motor) -> None:
@@ -370,6 +376,14 @@ def make_workspace(name: str, ekf_config, settings: EstimatorSettings, motor,
     return ws
 
 
+@njit(cache=True, inline="always")
+def _paper_ekf_step(ws, u_sa, u_sb, y_a, y_b, constants, sample_period, discretization):
+    """The paper's EKF's branch of :func:`estimator_step` (after the speed noise rule)."""
+    return ekf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
+                    ws.measurement_noise, constants, sample_period, discretization,
+                    ws.innovation)
+
+
 @njit(cache=True)
 def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
                    sample_period, discretization):
@@ -405,9 +419,8 @@ def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants
     """
     schedule_speed_noise(ws.schedule, ws.process_noise, ws.state)  # no-op unless on
     if code == EKF:
-        return ekf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
-                        ws.measurement_noise, constants, sample_period, discretization,
-                        ws.innovation)
+        return _paper_ekf_step(ws, u_sa, u_sb, y_a, y_b, constants, sample_period,
+                               discretization)
     if (code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS or code == EKF_RS
             or code == EKF_RS_RR):
         return variant_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
@@ -460,9 +473,8 @@ def _loop_estimator_step(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params
         def paper_ekf(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
                       sample_period, discretization):
             schedule_speed_noise(ws.schedule, ws.process_noise, ws.state)  # as there
-            return ekf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
-                            ws.measurement_noise, constants, sample_period, discretization,
-                            ws.innovation)
+            return _paper_ekf_step(ws, u_sa, u_sb, y_a, y_b, constants, sample_period,
+                                   discretization)
 
         return paper_ekf
 

@@ -234,14 +234,13 @@ class EstimateSummary:
         """A few lines for the terminal; ``config`` the estimator's :class:`EkfConfig`."""
         count = self.rows - self.tail_start
         share = f"{100 * (1 - self.skip_fraction):.0f} %"
+        reuse = (f", its coefficients reused within {config.zoh_reuse_tolerance:g} rad/s "
+                 "(ekf.zoh_reuse_tolerance, an approximation)"
+                 if config.discretization == "zoh" and config.zoh_reuse_tolerance else "")
         lines = [
             f"samples {self.rows}, {self.last_time - self.first_time:.4g} s at "
             f"T = {config.resolved_sample_period * 1e6:.4g} us, "
-            f"model '{config.discretization}'" + (
-                f", its coefficients reused within {config.zoh_reuse_tolerance:g} rad/s "
-                f"(ekf.zoh_reuse_tolerance, an approximation)"
-                if config.discretization == "zoh" and getattr(config, "zoh_reuse_tolerance", 0.0)
-                else ""),
+            f"model '{config.discretization}'{reuse}",
             f"estimated speed: mean {self.sums['speed'] / count:.2f} rpm over the last "
             f"{share}, final {self.final_speed:.2f} rpm",
             f"estimated rotor flux magnitude: mean {self.sums['flux'] / count:.4f} Wb",
