@@ -39,6 +39,10 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_estimate import source_env  # noqa: E402
+
 PHASES = ("read+check", "write CSV 8 digits", "write CSV exact", "write Parquet", "kernel")
 
 
@@ -108,9 +112,7 @@ def measure_here(log: Path, repeat: int) -> dict[str, tuple[float, float]]:
 
 def measure(log: Path, repeat: int, src: str | None) -> dict[str, tuple[float, float]]:
     """:func:`measure_here` in a child process running ``src`` (None: this tree)."""
-    env = dict(os.environ)
-    if src is not None:
-        env["PYTHONPATH"] = str(Path(src).resolve())
+    env = source_env(src)
     code = ("import sys, json; sys.path.insert(0, sys.argv[1]); import bench_log_io as b; "
             "print(json.dumps(b.measure_here(b.Path(sys.argv[2]), int(sys.argv[3]))))")
     done = subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(log),
@@ -134,9 +136,7 @@ def whole_runs(log: Path, rounds: int, src: str | None) -> dict:
                 for old in folder.iterdir():  # no earlier output to replace
                     old.unlink()
                 out = folder / name
-                env = dict(os.environ)
-                if path is not None:
-                    env["PYTHONPATH"] = str(Path(path).resolve())
+                env = source_env(path)
                 start = time.perf_counter()
                 proc = subprocess.Popen(
                     [sys.executable, "-m", "imekf.cli.main", "estimate", str(log), "--motor",
