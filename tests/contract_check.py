@@ -58,6 +58,27 @@ def snapshot(folder: Path) -> dict[str, str]:
     return state
 
 
+def fail_at_write(monkeypatch, nth: int, exc: BaseException) -> list[str]:
+    """Make the ``nth`` file that imekf finishes writing (its temporary flushed before it
+    takes its name: :mod:`imekf.io.atomic`) raise ``exc`` instead: a disk that fills up
+    (``OSError(28, ...)``), Ctrl-C (``KeyboardInterrupt``) or SIGTERM (``Terminated``) at
+    that file. Returns the names of the files flushed, the failing one last."""
+    from imekf.io import atomic
+
+    flushed: list[str] = []
+    real = atomic._fsync_path
+
+    def flush(path, *, directory=False):
+        if not directory and Path(path).name.count(".tmp-") == 1:  # not a nested temporary
+            flushed.append(Path(path).name)
+            if len(flushed) == nth:
+                raise exc
+        return real(path, directory=directory)
+
+    monkeypatch.setattr(atomic, "_fsync_path", flush)
+    return flushed
+
+
 def run_cli(argv: list[str]) -> tuple[int, str, str]:
     """``main(argv)`` in-process: (status, stdout, stderr); argparse's exit is caught."""
     out, err = io.StringIO(), io.StringIO()

@@ -25,3 +25,8 @@ class DivergenceError(ImekfError, ArithmeticError):
         super().__init__(message)
         self.sample_index = sample_index
         self.time = time
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread by the ``imekf`` command and cleaned up like
+    Ctrl-C (exit status 143 instead of 130)."""

@@ -14,9 +14,11 @@ from imekf.errors import ParameterError
 
 
 def check_number(owner: str, name: str, value, *, positive: bool = True,
-                 allow_zero: bool = False, allow_none: bool = False) -> None:
+                 allow_zero: bool = False, allow_none: bool = False,
+                 maximum: float | None = None, why: str = "") -> None:
     """A finite real number, positive (or zero or positive with ``allow_zero``; any
-    sign with ``positive=False``); None only with ``allow_none``."""
+    sign with ``positive=False``), at most ``maximum`` in magnitude (``why`` says where
+    that limit comes from); None only with ``allow_none``."""
     if value is None and allow_none:
         return
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
@@ -27,6 +29,9 @@ def check_number(owner: str, name: str, value, *, positive: bool = True,
         raise ParameterError(f"{owner}.{name} must be zero or positive, got {value!r}")
     if positive and not allow_zero and not value > 0:
         raise ParameterError(f"{owner}.{name} must be positive, got {value!r}")
+    if maximum is not None and abs(value) > maximum:
+        raise ParameterError(f"{owner}.{name} = {value!r} is beyond reason: at most "
+                             f"{maximum:g} in magnitude{f' ({why})' if why else ''}")
 
 
 def check_integer(owner: str, name: str, value, *, minimum: int | None = None,

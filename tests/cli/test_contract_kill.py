@@ -38,7 +38,9 @@ def start(log, out) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "imekf.cli.main", "estimate", str(log), "--motor",
          "motulator-2.2kw", "--out", str(out), "--no-progress"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+        # a shell's background job inherits SIGINT ignored, and Python then keeps it so
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def signal_during_write(process, folder, signum, timeout=120.0) -> None:
@@ -54,13 +56,23 @@ def signal_during_write(process, folder, signum, timeout=120.0) -> None:
     process.send_signal(signum)
 
 
+ATTEMPTS = 5
+"""Runs tried for one signal: on a busy machine the test may send it only after the
+write has ended (the run then exits 0 with its output complete, a late signal and no
+failure of the code); the code is judged on the first run the signal reaches in time."""
+
+
 @pytest.mark.parametrize("signum, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_signal_during_the_write_keeps_the_previous_output(tmp_path, big_log, signum, status):
     out = tmp_path / "est.csv"
-    out.write_text("previous estimates\n")
-    process = start(big_log, out)
-    signal_during_write(process, tmp_path, signum)
-    _, err = process.communicate(timeout=120)
+    for _ in range(ATTEMPTS):
+        out.write_text("previous estimates\n")
+        process = start(big_log, out)
+        signal_during_write(process, tmp_path, signum)
+        _, err = process.communicate(timeout=120)
+        if process.returncode != 0:
+            break
+        assert out.read_text().startswith("t,"), "exit 0 without the estimates written"
     assert process.returncode == status, err
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: "), err

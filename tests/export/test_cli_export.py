@@ -46,7 +46,8 @@ def test_config_and_discretization(tmp_path):
 
 
 @pytest.mark.parametrize("arguments, message", [
-    (["--precision", "float16"], "error: precision must be one of float32, float64, got 'float16'"),
+    (["--precision", "float16"],
+     "error: --precision: precision must be one of float32, float64, got 'float16'"),
     (["--discretization", "rk4"], "error: --discretization must be one of euler, zoh"),
     (["--motor", "no-such-motor"], "no-such-motor"),
 ])
@@ -73,5 +74,6 @@ def test_output_folder_that_is_a_file(tmp_path, capsys):
     out = tmp_path / "c"
     out.write_text("keep me")
     assert main(["export-c", "--motor", "motulator-2.2kw", "--out", str(out)]) == 2
-    assert capsys.readouterr().err == f"error: --out {out}: exists and is not a folder\n"
+    assert capsys.readouterr().err == (f"error: --out {out}: is an existing file, expected a "
+                                       "folder for the run's files\n")
     assert out.read_text() == "keep me"

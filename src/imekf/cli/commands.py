@@ -471,7 +471,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     import json
 
     from imekf.estimators.registry import estimator_names, estimator_spec
-    from imekf.io.atomic import atomic_write_text
+    from imekf.io.atomic import FileSet
     from imekf.io.output_paths import Outputs
     from imekf.io.tables import write_table
     from imekf.reports.compare_report import (
@@ -497,7 +497,6 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                                                      "comparison.json", *figure_names])
     if args.duration is not None:
         scenarios = [_shortened(s, min(args.duration, s.duration)) for s in scenarios]
-    out.mkdir(parents=True, exist_ok=True)
     rows = []
     total = len(scenarios) * len(estimators)
     progress = Progress("compare") if args.progress else None
@@ -506,26 +505,32 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                 "note": "drive.estimator in each scenario's settings is the first "
                         "estimator's; every run of a scenario differs only in it",
                 "scenarios": []}
-    for i, scenario in enumerate(scenarios):
-        runs = [scenario.with_drive(estimator=e, sensorless=True) for e in estimators]
-        done = i * len(estimators)
-        results = dict(zip(estimators, run_scenarios(
-            runs, progress=(lambda f, d=done: progress((d + f * len(estimators)) / total))
-            if progress else None), strict=True))
-        rows.extend(cell_metrics(scenario, e, r) for e, r in results.items())
-        figures.append(plot_scenario(scenario, results, out / f"{scenario.name}.png"))
-        for e, r in results.items():
-            columns = drive_traces(r)
-            trace_path(out, scenario.name, e).parent.mkdir(parents=True, exist_ok=True)
-            write_table(trace_path(out, scenario.name, e),
-                        {k: columns[k] if k == "t" else columns[k].astype("float32")
-                         for k in COMPARE_TRACE_COLUMNS})
-        settings["scenarios"].append(scenario_settings(scenario, next(iter(results.values()))))
-    table = markdown_table(rows)
-    write_table(out / "comparison.csv", csv_columns(rows))
-    atomic_write_text(out / "comparison.md", table + "\n")
-    atomic_write_text(out / "comparison.json", json.dumps(rows, indent=2, default=str))
-    atomic_write_text(out / "settings.json", json.dumps(settings, indent=2, default=str))
+    with FileSet() as files:  # the whole comparison, or nothing
+        files.folder(out)
+        for i, scenario in enumerate(scenarios):
+            runs = [scenario.with_drive(estimator=e, sensorless=True) for e in estimators]
+            done = i * len(estimators)
+            results = dict(zip(estimators, run_scenarios(
+                runs, progress=(lambda f, d=done: progress((d + f * len(estimators)) / total))
+                if progress else None), strict=True))
+            rows.extend(cell_metrics(scenario, e, r) for e, r in results.items())
+            figure = out / f"{scenario.name}.png"
+            with files.writing(figure) as temp:
+                plot_scenario(scenario, results, temp)
+            figures.append(figure)
+            for e, r in results.items():
+                columns = drive_traces(r)
+                with files.writing(trace_path(out, scenario.name, e)) as temp:
+                    write_table(temp, {k: columns[k] if k == "t" else columns[k].astype("float32")
+                                       for k in COMPARE_TRACE_COLUMNS})
+            settings["scenarios"].append(scenario_settings(scenario,
+                                                           next(iter(results.values()))))
+        table = markdown_table(rows)
+        with files.writing(out / "comparison.csv") as temp:
+            write_table(temp, csv_columns(rows))
+        files.write_text(out / "comparison.md", table + "\n")
+        files.write_text(out / "comparison.json", json.dumps(rows, indent=2, default=str))
+        files.write_text(out / "settings.json", json.dumps(settings, indent=2, default=str))
     print(table)
     print(f"\ntable: {out / 'comparison.md'}, {out / 'comparison.csv'}")
     print("figures: " + ", ".join(str(f) for f in figures))

@@ -15,11 +15,17 @@ def _cmd_export_c(args: argparse.Namespace) -> int:
     from imekf.motor.motor_file import load_motor
 
     # every argument checked before the work starts
-    check_precision(args.precision)
+    try:
+        check_precision(args.precision)
+    except ParameterError as exc:
+        raise ParameterError(f"--precision: {exc}") from None
     if args.discretization is not None and args.discretization not in DISCRETIZATIONS:
         raise ParameterError(f"--discretization must be one of {', '.join(DISCRETIZATIONS)}, "
                              f"got {args.discretization!r}")
-    check_output_folder(args.out)
+    from pathlib import Path
+
+    inputs = [args.config, args.motor if Path(args.motor).is_file() else None]
+    check_output_folder(args.out, inputs)
     motor = load_motor(args.motor)
     config = read_ekf_config(args.config) if args.config else EkfConfig()
     if args.discretization is not None:
@@ -29,7 +35,12 @@ def _cmd_export_c(args: argparse.Namespace) -> int:
         print(f"warning: {args.motor}: the motor has a saturation curve; the exported filter "
               "is the paper's constant-L_m EKF at the file's magnetizing_inductance "
               "(ekf-sat is not exported)", file=sys.stderr)
-    report = export_c(motor, config, args.precision, args.out)
+    try:
+        report = export_c(motor, config, args.precision, args.out, inputs)
+    except ParameterError as exc:  # a value of the motor or the settings the C cannot hold
+        made_from = f"--motor {args.motor}" + (f", --config {args.config}" if args.config
+                                                else "")
+        raise ParameterError(f"{made_from}: {exc}") from None
     print(f"motor {motor.name}; " + "; ".join(report.summary_lines()[:1]))
     for line in report.summary_lines()[1:]:
         print(line)

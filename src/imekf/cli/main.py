@@ -44,11 +44,7 @@ import signal
 import sys
 
 from imekf import __version__
-from imekf.errors import ImekfError
-
-
-class Terminated(KeyboardInterrupt):
-    """Raised in the main thread when SIGTERM arrives (cleaned up like Ctrl-C)."""
+from imekf.errors import ImekfError, Terminated
 
 
 class _Parser(argparse.ArgumentParser):
@@ -189,5 +185,19 @@ def main(argv: list[str] | None = None) -> int:
             return 130
 
 
+def entry() -> None:
+    """The ``imekf`` program: :func:`main`, then exit with its status.
+
+    Once :func:`main` has returned, its outcome is decided and written: SIGINT and
+    SIGTERM are then held back, so that a signal arriving while the interpreter shuts
+    down (joining threads, running exit handlers) cannot end the process by the signal
+    itself instead of with that status.
+    """
+    status = main()
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    sys.exit(status)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -78,17 +78,15 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                          "does not have: tune on scenarios (--scenarios)")
     check_search(args.budget, args.population, args.time_limit, args.seed)
     log_name = Path(args.log).stem.removesuffix(".csv")
-    out = Path(args.out or f"imekf-tune-{log_name}")
-    Outputs([args.log, _file_input(args.motor), args.config]).folder(out, "--out",
-                                                                   OUTPUT_FILES)
+    out = Outputs([args.log, _file_input(args.motor), args.config]).folder(
+        args.out if args.out is not None else f"imekf-tune-{log_name}", "--out", OUTPUT_FILES)
     motor = load_motor(args.motor)
     base = read_ekf_config(args.config) if args.config else EkfConfig()
-    log = read_log(args.log, sample_period=base.sample_period, time_unit=args.time_unit,
-                   voltage_timing=args.voltage_timing)
+    log = read_log(args.log, time_unit=args.time_unit, voltage_timing=args.voltage_timing)
     if log.measured_speed_rpm is None:
         raise ImekfError(f"{args.log}: no speed_rpm column: imekf tune --log needs the "
                          "measured speed (mechanical rpm) to score the filter against")
-    base = base.at_sample_period(log.sample_period, f"the log {args.log}")
+    base = _at_period(base, log.sample_period, f"the log {args.log}", args.config)
     source = LogSource(motor, log.stator_voltage, log.stator_current, log.measured_speed_rpm,
                        log.sample_period, tune_fraction=args.tune_fraction,
                        source=log.source or str(args.log))
@@ -105,6 +103,18 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                                  population=args.population, time_limit=args.time_limit,
                                  seed=args.seed, progress=progress,
                                  nis_scaling=args.nis_scaling))
+
+
+def _at_period(config, period: float, source: str, config_file: str | None):
+    """``config`` at the sample period of its data; a contradicting ``sample_period`` of
+    the EKF file is refused naming that file."""
+    from imekf.errors import ParameterError
+
+    try:
+        return config.at_sample_period(period, source)
+    except ParameterError as exc:
+        raise ParameterError(f"{config_file} [ekf]: {exc}" if config_file else str(exc)) \
+            from None
 
 
 def _names(text: str) -> list[str]:
@@ -128,18 +138,22 @@ def _cmd_tune_scenarios(args: argparse.Namespace) -> int:
     objective = Objective(args.objective, args.weights)
     check_search(args.budget, args.population, args.time_limit, args.seed)
     tuning = _names(args.scenarios)
-    held = (_names(args.validate) if args.validate is not None
-            else [n for n in library_names() if n not in tuning])
+    held = _names(args.validate) if args.validate is not None else []
     files = [n for n in tuning + held if Path(n).exists()]
-    out = Path(args.out or "imekf-tune-scenarios")
-    Outputs([*files, args.config]).folder(out, "--out", OUTPUT_FILES)
+    out = Outputs([*files, args.config]).folder(
+        args.out if args.out is not None else "imekf-tune-scenarios", "--out", OUTPUT_FILES)
     tune_s = [load_scenario(n) for n in tuning]
-    held_s = [load_scenario(n) for n in held]
+    if args.validate is None:  # the other shipped scenarios the tuned settings can run
+        periods = {s.drive.sample_period for s in tune_s}
+        held_s = [s for s in (load_scenario(n) for n in library_names() if n not in tuning)
+                  if s.drive.sample_period in periods]
+    else:
+        held_s = [load_scenario(n) for n in held]
     source = ScenarioSource(tune_s, held_s, scheduler=args.scheduler, workers=args.workers)
     base = None  # the first tuning scenario's own EKF settings
     if args.config:
-        base = read_ekf_config(args.config).at_sample_period(source.sample_period,
-                                                             "the scenarios' drives")
+        base = _at_period(read_ekf_config(args.config), source.sample_period,
+                          "the scenarios' drives", args.config)
     where = args.scheduler or f"{args.workers or 'all'} local threads"
     print(f"tune: scenarios {', '.join(s.name for s in tune_s)} (closed loop, on {where}); "
           f"held out: {', '.join(s.name for s in held_s)}")
@@ -168,13 +182,15 @@ def _search_and_write(args, objective, out: Path, what: str, summary: dict, tune
     run = outcome.run
     if progress is not None and progress.live:
         sys.stderr.write("\n")
+    signal_name = {"interrupted": "SIGINT", "terminated": "SIGTERM"}.get(run.stop_reason)
     if run.stopped_early:
-        print(f"\nstopped early (interrupted) after {len(run.history)} generations: "
+        print(f"\nstopped early ({signal_name}) after {len(run.history)} generations: "
               "writing the best settings found so far", file=sys.stderr)
     note = {"budget": "the evaluation budget was used",
-            "time-limit": f"the time limit of {args.time_limit} s was reached",
-            "interrupted": "STOPPED EARLY (interrupted): the best found so far"}.get(
+            "time-limit": f"the time limit of {args.time_limit} s was reached"}.get(
                 run.stop_reason, f"CMA-ES stopped: {run.stop_reason}")
+    if run.stopped_early:
+        note = f"STOPPED EARLY ({signal_name}): the best found so far"
     improved = ("" if run.improved else
                 "; no candidate beat the defaults on the tuning part, the defaults are kept")
     header = (f"imekf tune: EKF settings tuned on {what}\n"
@@ -218,7 +234,7 @@ def _search_and_write(args, objective, out: Path, what: str, summary: dict, tune
     print(f"\nEKF settings: {paths['ekf.toml']} (imekf estimate --config)")
     print(f"table: {paths['validation.csv']}; convergence: {paths['convergence.png']}; "
           f"history: {paths['history.csv']}; summary: {paths['summary.json']}")
-    return 130 if run.stopped_early else 0
+    return {"interrupted": 130, "terminated": 143}.get(run.stop_reason, 0)
 
 
 def register(sub) -> None:
@@ -241,7 +257,8 @@ def register(sub) -> None:
     p.add_argument("--scenarios", metavar="A,B,...",
                    help="tune on these scenarios in closed loop (shipped names or .toml files)")
     p.add_argument("--validate", metavar="D,E,...",
-                   help="held-out scenarios (default: the other shipped scenarios)")
+                   help="held-out scenarios (default: the other shipped scenarios at the "
+                        "tuning scenarios' sample period)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run the scenarios on a Dask distributed cluster")
     p.add_argument("--workers", type=positive_int, metavar="N",

@@ -91,6 +91,11 @@ def c_literal(value: float, precision: str) -> str:
     if precision == "float64":
         text = repr(float(value))
     else:
+        largest = float(np.finfo(np.float32).max)
+        if abs(value) > largest:
+            raise ParameterError(f"the constant {value!r} does not fit float32 (at most "
+                                 f"{largest:.4g}): check the motor's values, or export with "
+                                 "--precision float64")
         text = np.format_float_scientific(np.float32(value), unique=True, trim="0")
     if "e" not in text and "." not in text:
         text += ".0"

@@ -10,15 +10,14 @@ only after all the work is done.
 
 from __future__ import annotations
 
-import errno
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from imekf.errors import ParameterError
 from imekf.estimators.ekf import EkfConfig
 from imekf.export import c_code, flops, toolchain
-from imekf.io.atomic import atomic_write_text
+from imekf.io.atomic import FileSet
+from imekf.io.output_paths import Outputs
 from imekf.motor.parameters import MotorParameters
 
 CXX = "g++"
@@ -67,18 +66,11 @@ class ExportReport:
         return lines
 
 
-def check_output_folder(out_dir: str | Path) -> Path:
-    """The output folder, checked before any work: a folder (or nothing yet) whose
-    parent exists, with no folder in the place of a file to write."""
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"--out {out}: exists and is not a folder")
-    if not out.exists() and not out.parent.is_dir():
-        raise ParameterError(f"--out {out}: the parent folder {out.parent} does not exist")
-    for name in c_code.FILES:
-        if (out / name).is_dir():
-            raise ParameterError(f"--out {out}: {out / name} is a folder, cannot write the file")
-    return out
+def check_output_folder(out_dir: str | Path, inputs=()) -> Path:
+    """The output folder, checked before any work
+    (:meth:`imekf.io.output_paths.Outputs.folder`: not a file, not under one, none of
+    its files a folder or one of ``inputs``, the files the export reads)."""
+    return Outputs(inputs).folder(out_dir, "--out", c_code.FILES)
 
 
 def _flops_text(counts: dict, discretization: str) -> str:
@@ -116,7 +108,7 @@ def measure(folder: Path, discretization: str, precision: str):
 
 
 def export_c(motor: MotorParameters, config: EkfConfig, precision: str,
-             out_dir: str | Path) -> ExportReport:
+             out_dir: str | Path, inputs=()) -> ExportReport:
     """Generate the C filter into ``out_dir`` (created if missing) and measure it.
 
     Parameters
@@ -128,30 +120,24 @@ def export_c(motor: MotorParameters, config: EkfConfig, precision: str,
     precision : str
         ``"float32"`` or ``"float64"``.
     out_dir : path
-        Output folder; its four files (:data:`~.c_code.FILES`) are replaced.
+        Output folder; its four files (:data:`~.c_code.FILES`) are replaced, all or
+        none.
+    inputs : iterable of path
+        Files the export was made from (a motor file, an EKF file): never replaced.
 
     Returns
     -------
     ExportReport
     """
     c_code.check_precision(precision)
-    out = check_output_folder(out_dir)
+    out = check_output_folder(out_dir, inputs)
     with tempfile.TemporaryDirectory(prefix="imekf-export-") as tmp:
         for name, text in c_code.generate_c(motor, config, precision).items():
             (Path(tmp) / name).write_text(text, encoding="utf-8")
         counts, host, arm, measured = measure(Path(tmp), config.discretization, precision)
     files = c_code.generate_c(motor, config, precision, measured)
-    try:
-        out.mkdir(exist_ok=True)
-    except OSError as exc:
-        raise ParameterError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
-    written = []
-    for name, text in files.items():
-        try:
-            atomic_write_text(out / name, text)
-        except OSError as exc:
-            reason = exc.strerror or errno.errorcode.get(exc.errno or 0, str(exc))
-            raise ParameterError(f"{out / name}: cannot write ({reason})") from None
-        written.append(out / name)
+    with FileSet() as fileset:  # the four files, or none
+        fileset.folder(out)
+        written = [fileset.write_text(out / name, text) for name, text in files.items()]
     return ExportReport(tuple(Path(p) for p in written), precision, config.discretization,
                         c_code.state_bytes(precision), counts, host, arm, measured)

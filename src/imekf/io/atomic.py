@@ -35,6 +35,7 @@ from typing import IO, Any
 from imekf.errors import ParameterError
 
 __all__ = [
+    "FileSet",
     "atomic_open",
     "atomic_write",
     "atomic_write_bytes",
@@ -212,13 +213,134 @@ def atomic_write(path: str | os.PathLike[str], *, durable: bool = True) -> Itera
         if durable:
             _fsync_path(temp)
         os.replace(temp, target)
-    except BaseException:
+    except BaseException as exc:
         if temp is not None:
             with contextlib.suppress(OSError):
                 temp.unlink()
+        if isinstance(exc, OSError) and _about(exc, temp):
+            raise _naming(exc, Path(path)) from None
         raise
     if durable:
         _fsync_path(target.parent, directory=True)
+
+
+def _about(exc: OSError, temp: Path | None) -> bool:
+    """Whether ``exc`` is about writing ``temp``: it names that file or none (an error
+    naming another file, an input read while writing, is left as it is)."""
+    return exc.filename is None or (temp is not None and os.fspath(exc.filename) == str(temp))
+
+
+_ERRNO_IN_TEXT = re.compile(r"\[errno (\d+)\]", re.IGNORECASE)
+
+
+def _naming(exc: OSError, target: Path) -> OSError:
+    """The error of a failed write, naming the file being written instead of its temporary
+    (or no file at all, as the writers of pyarrow and matplotlib report it)."""
+    number = exc.errno
+    if number is None:  # "Error writing bytes to file. Detail: [errno 28] No space ..."
+        found = _ERRNO_IN_TEXT.search(str(exc))
+        number = int(found.group(1)) if found else None
+    reason = os.strerror(number) if number is not None else (exc.strerror or str(exc))
+    return OSError(number, f"cannot write ({reason})", str(target))
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM back for a few system calls (delivered when they are done);
+    a no-op where signal masks do not exist or outside the main thread."""
+    import signal
+    import threading
+
+    held = {signal.SIGINT, getattr(signal, "SIGTERM", signal.SIGINT)}
+    if not hasattr(signal, "pthread_sigmask") or \
+            threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+class FileSet:
+    """Files that are written together: all of them, or none.
+
+    Each file is written to a temporary beside its target (named like
+    :func:`atomic_write`'s, so a killed process's leftovers are swept); when the
+    ``with`` block ends without an exception, every temporary is renamed onto its
+    target, with SIGINT and SIGTERM held back for those few renames. On any exception
+    (a full disk, Ctrl-C, SIGTERM) every temporary is removed, again with the signals
+    held, and so is every folder the set created: the targets keep what they held
+    before. A file that cannot be written is named by its target.
+
+    Examples
+    --------
+    >>> with FileSet() as files:                                  # doctest: +SKIP
+    ...     with files.writing(out / "history.csv") as tmp:
+    ...         write_table(tmp, history)
+    ...     files.write_text(out / "summary.json", text)
+    """
+
+    def __init__(self) -> None:
+        self._pending: list[tuple[Path, Path]] = []
+        self._created: list[Path] = []
+
+    def __enter__(self) -> FileSet:
+        return self
+
+    def __exit__(self, kind, exc, tb) -> None:
+        with _signals_held():
+            if exc is None:
+                for temp, target in self._pending:
+                    os.replace(temp, target)
+                for folder in {target.parent for _, target in self._pending}:
+                    _fsync_path(folder, directory=True)
+                return
+            for temp, _ in self._pending:
+                with contextlib.suppress(OSError):
+                    temp.unlink()
+            for folder in reversed(self._created):
+                with contextlib.suppress(OSError):
+                    folder.rmdir()
+
+    def folder(self, path: str | os.PathLike[str]) -> Path:
+        """Create ``path`` (and missing parents) as part of the set: removed on failure."""
+        missing = []
+        folder = Path(path)
+        while not os.path.lexists(folder):
+            missing.append(folder)
+            folder = folder.parent
+        for item in reversed(missing):
+            item.mkdir()
+            self._created.append(item)
+        return Path(path)
+
+    @contextlib.contextmanager
+    def writing(self, path: str | os.PathLike[str]) -> Iterator[Path]:
+        """Yield the temporary to fill for ``path`` (its folder created if missing)."""
+        self.folder(Path(path).parent)
+        target = _resolve_target(path)
+        sweep_stale_temporaries(target.parent)
+        for temp in _new_temp_names(target):
+            if _create(temp):
+                break
+        self._pending.append((temp, target))
+        try:
+            yield temp
+            with contextlib.suppress(FileNotFoundError):
+                os.chmod(temp, stat.S_IMODE(target.stat().st_mode))
+            _fsync_path(temp)
+        except OSError as exc:
+            if _about(exc, temp):
+                raise _naming(exc, Path(path)) from None
+            raise
+
+    def write_text(self, path: str | os.PathLike[str], text: str) -> Path:
+        """Add a UTF-8 text file to the set; return its target."""
+        with self.writing(path) as temp:
+            temp.write_bytes(text.encode("utf-8"))
+        return Path(path)
 
 
 @contextlib.contextmanager

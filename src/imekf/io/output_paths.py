@@ -10,7 +10,8 @@ written. Refused:
 - an output file that is a folder, whose folder does not exist or is not a
   folder, or whose name is longer than the file system allows;
 - a file suffix the writer does not know (e.g. a figure format);
-- a run folder that exists as a file, or whose files would replace an input.
+- a run folder that exists as a file, or whose files would replace an input or a
+  folder.
 """
 
 from __future__ import annotations
@@ -172,7 +173,7 @@ class Outputs:
         ------
         OutputPathError
             The path is an existing file, lies under a file, is too long, or
-            one of its files is an input of the run.
+            one of its files is a folder or an input of the run.
         """
         text = os.fspath(path)
         if not text.strip():
@@ -192,6 +193,11 @@ class Outputs:
             raise OutputPathError(f"{option} {text}: cannot write in the folder {ancestor}")
         self._clash(target, option, text)
         for name in files:
+            if os.path.isdir(target / name):
+                raise OutputPathError(
+                    f"{option} {text}: {target / name} is a folder; the run writes a file "
+                    "of that name there"
+                )
             real, key = _identity(target / name)
             for label, input_real, input_key in self._inputs:
                 if real == input_real or (key is not None and key == input_key):

@@ -265,6 +265,9 @@ def read_named_toml(name_or_path: str | Path, package: str, folder: str,
     """
     text = str(name_or_path)
     names = shipped_names(package, folder)
+    if not text.strip():
+        raise InputDataError(f"empty {kind} name: give a shipped {kind} "
+                             f"({', '.join(names)}) or a .toml file")
     if text in names:
         resource = resources.files(package) / folder / f"{text}.toml"
         return _parse(_decode(resource.read_bytes(), text), text), text, None

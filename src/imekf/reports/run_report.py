@@ -7,7 +7,7 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from imekf.io.atomic import atomic_write_text
+from imekf.io.atomic import FileSet
 from imekf.io.tables import write_table
 from imekf.motor.steady_state import consistency_report
 from imekf.reports.drive_report import (
@@ -172,6 +172,10 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
               limits: dict[str, Limit] | None = None, html: bool = True) -> dict:
     """Write ``traces.csv``, ``metrics.json``, the figures and ``report.html`` of a run.
 
+    The traces, figures and metrics are written together (all or none, see
+    :class:`~imekf.io.atomic.FileSet`); the page, built from them, follows (a page
+    that could not be written is rebuilt by ``imekf report``).
+
     Parameters
     ----------
     limits : dict of str to Limit, optional
@@ -187,25 +191,22 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     from imekf.reports.compare_report import cell_metrics
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     metrics = drive_metrics(result, scenario.steady_window)
     title = f"{scenario.name}: {scenario.motor.name}, " + (
         "sensorless (EKF)" if result.config.sensorless else "sensored")
     columns = drive_traces(result)
-    files = {
-        "traces": write_table(out / RUN_FILES["traces"], columns),
-        "flux": plot_flux_steady(result, out / RUN_FILES["flux"],
-                                 title=f"{title}: estimated rotor flux, steady state"),
-        "flux_with_truth": plot_flux_steady(result, out / RUN_FILES["flux_with_truth"],
-                                            with_truth=True,
-                                            title=f"{title}: rotor flux, estimated and true"),
-        "speed": plot_speed(result, out / RUN_FILES["speed"], with_truth=False,
-                            t_max=speed_plot_until,
-                            title=f"{title}: estimated and measured speed"),
-        "speed_with_truth": plot_speed(result, out / RUN_FILES["speed_with_truth"],
-                                       with_truth=True, t_max=speed_plot_until,
-                                       title=f"{title}: speed, estimated over true"),
-        "overview": plot_overview(result, out / RUN_FILES["overview"], title=title),
+    plots = {
+        "flux": lambda path: plot_flux_steady(
+            result, path, title=f"{title}: estimated rotor flux, steady state"),
+        "flux_with_truth": lambda path: plot_flux_steady(
+            result, path, with_truth=True, title=f"{title}: rotor flux, estimated and true"),
+        "speed": lambda path: plot_speed(
+            result, path, with_truth=False, t_max=speed_plot_until,
+            title=f"{title}: estimated and measured speed"),
+        "speed_with_truth": lambda path: plot_speed(
+            result, path, with_truth=True, t_max=speed_plot_until,
+            title=f"{title}: speed, estimated over true"),
+        "overview": lambda path: plot_overview(result, path, title=title),
     }
     document = {
         "metrics": metrics,
@@ -233,9 +234,16 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     if extra:
         document.update(extra)
     document = _jsonable(document)
-    files["metrics"] = out / RUN_FILES["metrics"]
-    atomic_write_text(files["metrics"], json.dumps(document, indent=2, default=str))
-    if html:
+    files = {label: out / RUN_FILES[label] for label in ("traces", *plots, "metrics")}
+    with FileSet() as written:  # all the run's files, or none of them
+        written.folder(out)
+        with written.writing(files["traces"]) as temp:
+            write_table(temp, columns)
+        for label, plot in plots.items():
+            with written.writing(files[label]) as temp:
+                plot(temp)
+        written.write_text(files["metrics"], json.dumps(document, indent=2, default=str))
+    if html:  # the page lists the folder's files, so it comes once they are in place
         from imekf.reports.html.run_page import write_run_page
 
         files["report"] = write_run_page(out, columns, document)

@@ -25,6 +25,15 @@ MAX_RUN_SAMPLES = 10**8
 before it starts instead of failing for memory after a long wait."""
 MIN_RUN_SAMPLES = 10
 """Fewest sample periods a run must have (a shorter one has nothing to show)."""
+MAX_SPEED_REFERENCE_RPM = 100e3
+"""Largest |speed reference| accepted, rpm: above the fastest induction machines built
+(high-speed spindles of 60,000 to 100,000 rpm). A larger value is a typo."""
+MAX_LOAD_TORQUE_FACTOR = 10.0
+"""Largest |load torque| accepted, as a multiple of the rated torque (a motor's
+breakdown torque is 2 to 4 times rated, so such a load stalls any drive at once)."""
+MAX_LOAD_TORQUE_NM = 1e6
+"""Largest |load torque| accepted for a motor without a nameplate, N m (the rated
+torque of the largest induction motors, tens of MW at a few hundred rpm)."""
 
 
 @dataclass(frozen=True)
@@ -90,6 +99,7 @@ class Scenario:
             raise ParameterError(
                 f"scenario.steady_window must be in (0, duration], got {self.steady_window!r}"
             )
+        self._check_beyond_reason()
         if not math.isfinite(self.plant_initial_speed_rpm):
             raise ParameterError("scenario.plant_initial_speed_rpm must be finite")
         for key, factor in self.plant_scaling.items():
@@ -98,6 +108,27 @@ class Scenario:
                     f"scenario.plant_scaling.{key} must be a positive factor, got {factor!r}"
                 )
         self.plant_motor  # noqa: B018 -- validates the scaled motor now
+        self.drive.resolve(self.motor)  # the settings that follow the motor, checked now
+
+    def _check_beyond_reason(self) -> None:
+        """Refuse references no drive could mean (the limits above)."""
+        if self.motor.has_nameplate:
+            torque_limit = MAX_LOAD_TORQUE_FACTOR * self.motor.rated_torque
+            why = f"MAX_LOAD_TORQUE_FACTOR {MAX_LOAD_TORQUE_FACTOR:g} x rated torque"
+        else:
+            torque_limit, why = MAX_LOAD_TORQUE_NM, "MAX_LOAD_TORQUE_NM, no nameplate"
+        for key, profile, limit, unit, reason in (
+                ("speed_reference", self.speed_reference, MAX_SPEED_REFERENCE_RPM, "rpm",
+                 "MAX_SPEED_REFERENCE_RPM"),
+                ("load_torque", self.load_torque, torque_limit, "N m", why)):
+            peak = float(np.max(np.abs(profile.values_array)))
+            if peak > limit:
+                raise ParameterError(f"scenario.{key} reaches {peak:g} {unit}, beyond reason: "
+                                     f"at most {limit:g} {unit} ({reason})")
+        if abs(self.plant_initial_speed_rpm) > MAX_SPEED_REFERENCE_RPM:
+            raise ParameterError(f"scenario.plant_initial_speed_rpm = "
+                                 f"{self.plant_initial_speed_rpm!r} is beyond reason: at most "
+                                 f"{MAX_SPEED_REFERENCE_RPM:g} rpm (MAX_SPEED_REFERENCE_RPM)")
 
     @property
     def plant_motor(self) -> MotorParameters:

@@ -154,6 +154,11 @@ voltage of (T_d / T) u_dc = 10.7 V at 2 us and 100 us on 537 V, chatter near eac
 crossing; a much wider one leaves the dead time uncompensated near them."""
 
 
+MAX_DC_LINK_VOLTAGE = 100e3
+"""Largest DC-link voltage accepted, V: ten times the 10 kV of the largest medium-voltage
+drives; the same bound as a log's voltages (``imekf.io.logs.MAX_ABS_VOLTAGE``). A larger
+value is a typo, and overflows the drive's arithmetic."""
+
 _NAMEPLATE_DEFAULTS = ("dc_link_voltage", "adc_full_scale", "torque_limit", "current_limit",
                        "flux_reference")
 """The DriveConfig settings whose defaults (None) come from the nameplate."""
@@ -355,9 +360,10 @@ class DriveConfig:
 
     def __post_init__(self) -> None:
         check_number("drive", "sample_period", self.sample_period)
-        for name in ("dc_link_voltage", "adc_full_scale", "torque_limit", "current_limit",
-                     "flux_reference"):
+        for name in ("adc_full_scale", "torque_limit", "current_limit", "flux_reference"):
             check_number("drive", name, getattr(self, name), allow_none=True)
+        check_number("drive", "dc_link_voltage", self.dc_link_voltage, allow_none=True,
+                     maximum=MAX_DC_LINK_VOLTAGE, why="MAX_DC_LINK_VOLTAGE")
         for name in ("current_bandwidth", "speed_bandwidth", "flux_margin"):
             check_number("drive", name, getattr(self, name))
         for name in ("dead_time", "current_noise", "flux_ramp_time", "magnetizing_time"):

@@ -67,9 +67,9 @@ class LogSource:
         tuned, held = self.split, n - self.split
         if min(tuned, held) * (1.0 - self.skip_fraction) < MIN_PART_ROWS:
             raise InputDataError(
-                f"{self.source}: {n} rows are too few to tune on {100 * self.tune_fraction:.0f} "
-                f"% and validate on the rest (each part needs at least {MIN_PART_ROWS} scored "
-                "rows)")
+                f"{self.source}: {n} rows are too few to tune on {tuned} rows (tune fraction "
+                f"{self.tune_fraction:g}, --tune-fraction) and validate on the other {held} "
+                f"(each part needs at least {MIN_PART_ROWS} scored rows)")
 
     @property
     def n_rows(self) -> int:

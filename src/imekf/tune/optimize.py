@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from imekf.errors import ParameterError
+from imekf.errors import ParameterError, Terminated
 from imekf.tune.space import SearchSpace
 
 #: Default population (candidates per generation): a multiple of the batch's 8 SIMD
@@ -49,7 +49,8 @@ class TuneRun:
         Per generation: ``generation``, ``evaluations``, ``elapsed_s``, ``best``
         (of the generation), ``median``, ``best_so_far``, ``sigma`` (decades).
     stop_reason : str
-        ``budget``, ``time-limit``, ``interrupted`` or CMA-ES's termination names.
+        ``budget``, ``time-limit``, ``interrupted`` (SIGINT), ``terminated`` (SIGTERM)
+        or CMA-ES's termination names.
     evaluations : int
         Candidates scored (the base's score not counted).
     wall_seconds : float
@@ -66,8 +67,8 @@ class TuneRun:
 
     @property
     def stopped_early(self) -> bool:
-        """True when Ctrl-C ended the search."""
-        return self.stop_reason == "interrupted"
+        """True when Ctrl-C (SIGINT) or SIGTERM ended the search."""
+        return self.stop_reason in ("interrupted", "terminated")
 
     @property
     def improved(self) -> bool:
@@ -168,8 +169,8 @@ def search(
             history.append(row)
             if progress is not None:
                 progress(row)
-    except KeyboardInterrupt:
-        stop_reason = "interrupted"
+    except KeyboardInterrupt as exc:
+        stop_reason = "terminated" if isinstance(exc, Terminated) else "interrupted"
     return TuneRun(best_offsets=best_offsets, best_value=best_value, base_value=base_value,
                    history=history, stop_reason=stop_reason, evaluations=evaluations,
                    wall_seconds=time.perf_counter() - started)

@@ -1,4 +1,4 @@
-"""The output folder of ``imekf tune``: written together, at the end, each file atomically."""
+"""The output folder of ``imekf tune``: its files written together at the end, all or none."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 
 from imekf.estimators.ekf import EkfConfig
-from imekf.io.atomic import atomic_write_text
+from imekf.io.atomic import FileSet
 from imekf.io.tables import write_table
 from imekf.reports.tune_report import VALIDATION_COLUMNS, plot_convergence
 from imekf.tune.space import COORDINATES, UNITS
@@ -76,21 +76,24 @@ def write_outputs(folder: str | Path, *, config: EkfConfig, header: str,
                   title: str = "") -> dict[str, Path]:
     """Write the tuning's files in ``folder`` (created if missing); return their paths.
 
-    The validation table is written first and the EKF file last, so that a folder
-    holding an ``ekf.toml`` from this run always holds its validation table too.
+    The files are one :class:`~imekf.io.atomic.FileSet`: a full disk, Ctrl-C or SIGTERM
+    while they are written leaves none of them (and the folder as it was).
     """
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     paths = {name: folder / name for name in OUTPUT_FILES}
     names = [name for name, _ in VALIDATION_COLUMNS]
     text = ("setting", "part", "scenario", "status")
-    write_table(paths["validation.csv"],
-                {name: [row.get(name, "" if name in text else float("nan")) for row in validation]
-                 for name in names})
     keys = ["generation", "evaluations", "elapsed_s", "best", "median", "best_so_far", "sigma"]
-    write_table(paths["history.csv"], {k: [float(r[k]) for r in history] for k in keys})
-    plot_convergence(history, base_value, paths["convergence.png"], objective_label, title)
-    atomic_write_text(paths["summary.json"],
-                      json.dumps(_json_safe(summary), indent=2, allow_nan=False) + "\n")
-    atomic_write_text(paths["ekf.toml"], ekf_toml(config, header, per_second))
+    with FileSet() as files:
+        files.folder(folder)
+        with files.writing(paths["validation.csv"]) as temp:
+            write_table(temp, {name: [row.get(name, "" if name in text else float("nan"))
+                                      for row in validation] for name in names})
+        with files.writing(paths["history.csv"]) as temp:
+            write_table(temp, {k: [float(r[k]) for r in history] for k in keys})
+        with files.writing(paths["convergence.png"]) as temp:
+            plot_convergence(history, base_value, temp, objective_label, title)
+        files.write_text(paths["summary.json"],
+                         json.dumps(_json_safe(summary), indent=2, allow_nan=False) + "\n")
+        files.write_text(paths["ekf.toml"], ekf_toml(config, header, per_second))
     return paths
