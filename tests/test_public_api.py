@@ -5,6 +5,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import imekf
 
 
@@ -20,9 +22,18 @@ def test_the_readme_example_runs(capsys):
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     code = readme.split("```python\n", 1)[1].split("```", 1)[0]
     assert "from imekf import" in code
-    exec(compile(code, "README.md", "exec"), {})
-    # about 0.36: the default R, (0.05 A)^2, is above this run's 0.02 A of noise
-    assert 0.1 < float(capsys.readouterr().out.split()[-1]) < 2.0
+    names = {}
+    exec(compile(code, "README.md", "exec"), names)
+    printed = float(capsys.readouterr().out.split()[-1])
+    assert printed == names["estimate"].mean_nis
+    # an independent prediction: each of the 2 innovations carries the sensor noise and
+    # the ADC's quantisation (uniform, q^2 / 12), scaled by the filter's R; the state's
+    # own uncertainty adds a little
+    drive = names["result"].config
+    q = 2 * drive.adc_full_scale / 2**drive.adc_bits
+    predicted = 2 * (drive.current_noise**2 + q**2 / 12) / names["EkfConfig"]().measurement_noise
+    assert predicted == pytest.approx(0.325, abs=1e-3)
+    assert printed == pytest.approx(predicted, rel=0.15)
 
 
 def test_import_imekf_loads_no_compiled_code():

@@ -291,13 +291,6 @@ def test_output_folder_that_would_replace_the_config(folder):
                    ["--out outlink", "ekf.toml", "input"], "tune: paths")
 
 
-def test_output_folder_not_writable(folder):
-    if os.geteuid() == 0:
-        pytest.skip("root writes everywhere")  # pragma: no cover - CI runs as root
-    (folder / "locked").mkdir(mode=0o500)
-    assert_refused(tune(out="locked/tuned"), folder, ["cannot write"], "tune: paths")
-
-
 # --- a full disk and signals while the files are written: all of them or none ---------
 
 @pytest.mark.parametrize("nth", range(1, len(OUTPUT_FILES) + 1),

@@ -25,10 +25,12 @@ def python_zoh():
 
 
 def test_python_kernel_count(python_zoh):
-    # the ZOH step: model (complex arithmetic), A P A^T + Q, the Joseph update, the checks
-    assert 900 < flops.flops_of(python_zoh) < 1500
-    assert python_zoh["div"] == 3  # |m22|^2, det S, det of the current block
-    assert python_zoh["sqrt"] == python_zoh["call"] == 0  # series path: no library call
+    # the ZOH step: model (complex arithmetic), A P A^T + Q, the Joseph update, the checks;
+    # the count docs/export-c.md quotes: a change of the kernel's arithmetic changes it
+    # (and the C's, test below), and the figure in the docs must follow
+    assert dict(python_zoh) == {"add": 493, "mul": 645, "div": 3, "sqrt": 0, "call": 0}
+    assert flops.flops_of(python_zoh) == 1141
+    # div: |m22|^2, det S, det of the current block; series path: no library call
 
 
 @pytest.mark.parametrize("precision", ["float32", "float64"])

@@ -8,6 +8,7 @@ angle > 30 degrees or either is not finite; biased otherwise.
 
 import math
 
+import numpy as np
 import pytest
 
 from imekf.reports.compare_report import verdict
@@ -49,3 +50,21 @@ def test_verdict_known_answers(cell, expected):
 def test_a_tripped_run_fails_whatever_its_numbers():
     tripped = {**row(1.0), "tripped": True}
     assert verdict(row(1.0), RATED) == "ok" and verdict(tripped, RATED) == "failed"
+
+
+@pytest.mark.parametrize("error, expected", [
+    pytest.param([9.0, 5.0, 1.0, 0.5, -1.0, 0.0], 0.2, id="settles-at-the-third-sample"),
+    pytest.param([9.0, 1.0, 3.0, 0.5, 1.0, -2.0], 0.3, id="leaves-once-more-then-settles"),
+    pytest.param([1.0, 0.0, -1.0, 1.0, 0.0, 1.0], 0.0, id="never-out"),
+    pytest.param([0.0, 0.0, 0.0, 0.0, 0.0, 7.0], math.nan, id="out-at-the-end"),
+    pytest.param([3.0, 2.0, 2.0, 2.0, 2.0, 2.0], 0.1, id="band-edge-counts-as-in"),
+])
+def test_convergence_time_on_hand_made_traces(error, expected):
+    from imekf.reports.compare_report import convergence_time
+
+    time = 0.1 * np.arange(len(error))
+    got = convergence_time(time, np.array(error), band=2.0)
+    if math.isnan(expected):
+        assert math.isnan(got)
+    else:
+        assert got == pytest.approx(expected, abs=1e-12)

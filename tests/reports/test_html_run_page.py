@@ -1,7 +1,7 @@
 """The run page's data: which traces, how decimated, the envelope kept; the page:
 self-contained, plotly embedded once, under 10 MB for a 3.5 s run, limits shown."""
 
-import json
+import re
 
 import numpy as np
 import pytest
@@ -114,7 +114,9 @@ def test_diverged_run_says_so(columns):
 def test_settings_are_flattened_and_json_safe():
     pairs = dict(doc.flatten({"a": {"b": 1, "c": {"d": [1, 2]}}, "e": "x"}))
     assert pairs == {"a.b": 1, "a.c.d": [1, 2], "e": "x"}
-    assert json.loads(json.dumps(pairs))
+    table = doc.settings_table({"a": {"c": {"d": [1, 2]}}, "e": "x", "f": {}})
+    rows = re.findall(r"<tr><td>(.*?)</td><td>(.*?)</td></tr>", table)
+    assert rows == [("a.c.d", "[1, 2]"), ("e", "x"), ("f", "{}")]  # lists and {} as JSON
     assert doc.format_value(float("nan")) == "n/a" and doc.format_value(None) == "n/a"
 
 

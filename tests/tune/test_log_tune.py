@@ -33,6 +33,33 @@ def test_a_generation_scores_as_the_single_filters(log_source):
         assert values[k] == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-9)
 
 
+def test_the_held_out_rows_are_not_the_tuning_rows(log_source):
+    """A change of the measured speed in one part changes that part's score only, and
+    each part is scored on its own rows after its own convergence skip."""
+    from dataclasses import replace
+
+    s = log_source
+    config = EkfConfig(sample_period=1e-4)
+    base = {r["part"]: r for r in s.evaluate(config, Objective())}
+    n, split = s.n_rows, s.split
+    assert split == round(0.7 * n)
+    for part, rows in (("tuning", slice(0, split)), ("validation", slice(split, n))):
+        speed = s.measured_speed_rpm.copy()
+        speed[rows] += 500.0
+        moved = {r["part"]: r for r in replace(s, measured_speed_rpm=speed).evaluate(
+            config, Objective())}
+        other = "validation" if part == "tuning" else "tuning"
+        assert moved[other]["objective"] == base[other]["objective"]
+        assert moved[part]["speed_mean_rpm"] == pytest.approx(
+            base[part]["speed_mean_rpm"] - 500.0, abs=1e-6)
+    tuning, held = base["tuning"], base["validation"]
+    skip = lambda rows: int(np.ceil(0.1 * rows))  # noqa: E731
+    assert tuning["from_s"] == pytest.approx(skip(split) * 1e-4)
+    assert tuning["to_s"] == pytest.approx(split * 1e-4)
+    assert held["from_s"] == pytest.approx((split + skip(n - split)) * 1e-4)
+    assert held["to_s"] == pytest.approx(n * 1e-4)
+
+
 @pytest.fixture(scope="module")
 def outcome(log_source):
     return tune_log(log_source, budget=16 * 12, population=16, seed=1)

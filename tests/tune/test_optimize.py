@@ -16,13 +16,29 @@ def bowl(x):
 
 
 def test_finds_the_minimum_inside_the_box():
-    run = search(bowl, SearchSpace(), budget=1600, population=16, seed=3)
+    seen = []  # every candidate and its value, as the search scored them
+
+    def recorded(x):
+        values = bowl(x)
+        seen.extend(zip(np.atleast_2d(x).tolist(), values.tolist(), strict=True))
+        return values
+
+    run = search(recorded, SearchSpace(), budget=1600, population=16, seed=3)
     assert run.best_value == pytest.approx(1.0, abs=1e-6)
     assert run.best_offsets == pytest.approx(TARGET, abs=1e-3)
     assert run.base_value == pytest.approx(bowl(np.zeros(7))[0])
-    assert all(a["best_so_far"] >= b["best_so_far"] for a, b in zip(run.history[:-1],
-                                                                    run.history[1:],
-                                                                    strict=True))
+    # the reported best is the best setting scored (the base, zeros, scored first), and
+    # its value is that setting's
+    candidates = seen[1:]
+    assert run.best_value == min(v for _, v in seen)
+    assert bowl(run.best_offsets)[0] == pytest.approx(run.best_value, rel=1e-12)
+    # each generation's row: its own best and median, and the best of all so far
+    for k, row in enumerate(run.history):
+        generation = [v for _, v in candidates[16 * k:16 * (k + 1)]]
+        assert row["best"] == min(generation)
+        assert row["median"] == pytest.approx(float(np.median(generation)))
+        assert row["best_so_far"] == min(v for _, v in seen[:1 + 16 * (k + 1)])
+        assert row["evaluations"] == 16 * (k + 1)
 
 
 def test_minimum_outside_the_box_stops_at_the_bound():

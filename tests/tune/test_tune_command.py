@@ -28,6 +28,20 @@ def test_tune_writes_the_folder_estimate_accepts(log_file, tmp_path, capsys):
     assert len(table) == 5 and table[0].startswith("setting,part,")
     config = read_ekf_config(out / "ekf.toml")
     assert config.sample_period == pytest.approx(1e-4)
+    # the files agree on the values: the table's tuned score is the search's best, the
+    # history's last best so far, and the EKF file holds the settings the summary states
+    from imekf.io.tables import read_table
+
+    rows = read_table(out / "validation.csv")
+    tuned = [k for k in range(len(rows["setting"]))
+             if rows["setting"][k] == "tuned" and rows["part"][k] == "tuning"]
+    assert rows["objective"][tuned[0]] == pytest.approx(summary["objective_tuned"], rel=1e-6)
+    assert read_table(out / "history.csv")["best_so_far"][-1] == pytest.approx(
+        summary["objective_tuned"], rel=1e-9)
+    assert config.measurement_noise == pytest.approx(
+        summary["tuned"]["r_current"]["value"], rel=1e-9)
+    assert config.process_noise_speed_density == pytest.approx(
+        summary["tuned"]["q_speed"]["value"], rel=1e-9)
     est = tmp_path / "est.csv"
     assert main(["estimate", str(log_file), "--motor", "motulator-2.2kw", "--config",
                  str(out / "ekf.toml"), "--out", str(est), "--no-progress"]) == 0

@@ -87,18 +87,37 @@ def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dic
     })
     row["speed_error_rms_percent"] = 100 * row["speed_error_rms_rpm"] / rated_rpm
     row["speed_error_max_percent"] = 100 * row["speed_error_max_rpm"] / rated_rpm
-    outside = np.nonzero(np.abs(error) > CONVERGENCE_BAND * rated_rpm)[0]
-    if result.diverged:
-        row["convergence_time_s"] = nan
-    elif len(outside) == 0:
-        row["convergence_time_s"] = 0.0
-    elif outside[-1] + 1 < len(error):
-        row["convergence_time_s"] = float(result.time[outside[-1] + 1])
-    else:
-        row["convergence_time_s"] = nan
+    row["convergence_time_s"] = (nan if result.diverged else convergence_time(
+        result.time, error, CONVERGENCE_BAND * rated_rpm))
     row["extra_error"] = _extra_error(scenario, estimator, result, steady)
     row["verdict"] = verdict(row, rated_rpm)
     return row
+
+
+def convergence_time(time: np.ndarray, error: np.ndarray, band: float) -> float:
+    """The first sample time from which ``|error|`` stays within ``band`` to the end.
+
+    Parameters
+    ----------
+    time : ndarray (N,)
+        Sample times, s.
+    error : ndarray (N,)
+        The error (any unit, ``band``'s).
+    band : float
+        Largest error counted as converged (inclusive).
+
+    Returns
+    -------
+    float
+        s: ``time[0]`` when the error never leaves the band, NaN when it is outside
+        the band at the last sample.
+    """
+    outside = np.nonzero(np.abs(error) > band)[0]
+    if len(outside) == 0:
+        return float(time[0])
+    if outside[-1] + 1 < len(error):
+        return float(time[outside[-1] + 1])
+    return float("nan")
 
 
 def verdict(row: dict, rated_rpm: float) -> str:

@@ -79,6 +79,11 @@ class Scenario:
     steady_window: float = 0.5
 
     def __post_init__(self) -> None:
+        name = self.name
+        if not isinstance(name, str) or not name.strip() or name in (".", "..") \
+                or any(c in name for c in "/\\\0") or not name.isprintable():
+            raise ParameterError(f"scenario.name must be a plain name (it names the run's "
+                                 f"folder and files: no '/', '\\', '..'), got {name!r}")
         if isinstance(self.duration, bool) or not (
                 isinstance(self.duration, (int, float)) and math.isfinite(self.duration)
                 and self.duration > 0):
