@@ -7,7 +7,7 @@ from identify_data import designed_logs
 
 from imekf.cli import identify_command
 from imekf.cli.main import main
-from imekf.identify import checks, circuit, runs
+from imekf.identify import checks, circuit, runs, session
 from imekf.io.tables import read_table, write_table
 
 
@@ -27,6 +27,7 @@ def test_constants_match_the_library():
     assert identify_command.KINDS == checks.KINDS
     assert identify_command.LEAKAGE_SPLITS == circuit.LEAKAGE_SPLITS
     assert identify_command.DEFAULT_LEAKAGE_SPLIT == circuit.DEFAULT_LEAKAGE_SPLIT
+    assert identify_command.MAX_POLE_PAIRS == session.MAX_POLE_PAIRS
 
 
 def test_identify_motor_estimate_simulate(tmp_path, logs, capsys):
@@ -118,7 +119,7 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, logs, capsys, case):
         out = tmp_path / "log.toml"
         out.write_text("not a log")
         argv = [str(out), "--out", str(out), *args]
-        words = "is one of the input logs"
+        words = "is an input of this run"
     elif case == "no-out-folder":
         argv = [logs["dc"], "--out", str(tmp_path / "none" / "m.toml"), *args]
         words = "does not exist"

@@ -76,3 +76,37 @@ def test_poorly_conditioned_fit_reports_wide_intervals():
     assert not lm.well_determined and not rr.well_determined
     assert abs(lm.value - truth.magnetizing_inductance) < lm.half_width
     assert abs(rr.value - truth.rotor_resistance) < rr.half_width
+
+
+def test_a_one_level_dc_log_is_named_when_the_kinds_are_found(motulator_logs):
+    """Not "a second log of kind 'single-axis'" against the good single-axis test."""
+    from imekf.identify.session import log_kinds
+
+    motor, _, sa, nl = motulator_logs
+    one = dataclasses.replace(runs.dc_test_log(motor, levels=(0.8,), hold=1.0),
+                              source="dc.csv")
+    with pytest.raises(InputDataError, match="^dc.csv: a DC test needs at least two current "
+                                             "levels"):
+        log_kinds([one, sa, nl])
+    assert log_kinds([one, sa, nl], ["dc", "single-axis", "no-load"])[0] == "dc"
+
+
+def test_a_given_kind_must_suit_the_log(motulator_logs):
+    from imekf.identify.session import log_kinds
+
+    _, dc, _, nl = motulator_logs
+    with pytest.raises(InputDataError, match="turns"):
+        log_kinds([dataclasses.replace(nl, source="nl.csv")], ["single-axis"])
+    with pytest.raises(InputDataError, match="turns"):
+        log_kinds([dataclasses.replace(dc, source="dc.csv")], ["no-load"])
+
+
+@pytest.mark.parametrize("options", [{"friction": -0.01}, {"friction": float("nan")},
+                                     {"inertia": 0.0}, {"inertia": float("inf")},
+                                     {"pole_pairs": 0}])
+def test_given_mechanics_are_checked(motulator_logs, options):
+    from imekf.errors import ParameterError
+
+    _, dc, sa, nl = motulator_logs
+    with pytest.raises(ParameterError, match=next(iter(options))):
+        identify([dc, sa, nl], **({"pole_pairs": 2, "inertia": 0.015} | options))

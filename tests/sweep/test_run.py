@@ -254,8 +254,10 @@ def test_ctrl_c_keeps_the_finished_chunks_and_says_how_to_resume(tiny_study, tmp
     code = main(["sweep", str(tiny_study), "--out", str(out), "--workers", "1", "--chunk", "2",
                  "--no-progress"])
     assert code == 130
-    err = capsys.readouterr().err
-    assert "interrupted: 2 finished runs kept" in err and "--resume" in err
+    captured = capsys.readouterr()
+    assert captured.err == ("error: interrupted; temporary files removed, earlier outputs "
+                            "unchanged\n")  # the one line; how to go on is on stdout
+    assert "interrupted: 2 finished runs kept" in captured.out and "--resume" in captured.out
     assert pq.read_table(out / "results.parquet").column("run").to_pylist() == [0, 1]
     monkeypatch.setattr(execute, "run_chunk", real)
     assert main(["sweep", str(tiny_study), "--out", str(out), "--resume", "--no-progress",

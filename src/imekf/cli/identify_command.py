@@ -1,115 +1,159 @@
-"""``imekf identify``: test logs in, motor file out (parses, checks, calls, reports)."""
+"""``imekf identify``: test logs in, motor file out (parses, checks, calls, reports).
+
+Every output (the motor file and the plot of each test) is checked before a log
+is read; the plots and the motor file are written together, all or none
+(:class:`imekf.io.atomic.FileSet`).
+"""
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+import math
+import os
 
-from imekf.cli.argtypes import positive_int
+from imekf.cli.argtypes import int_in
 from imekf.errors import InputDataError
 
 # Literal copies so that building the parser imports no library module; the tests
-# check them against imekf.identify.checks.KINDS and imekf.identify.circuit.
+# check them against imekf.identify.checks.KINDS, imekf.identify.circuit and
+# imekf.identify.session.MAX_POLE_PAIRS.
 KINDS = ("dc", "single-axis", "no-load", "running")
 LEAKAGE_SPLITS = ("equal", "inverse-gamma")
 DEFAULT_LEAKAGE_SPLIT = "equal"
+MAX_POLE_PAIRS = 1000
 
 DESCRIPTION = (
     "Identify the motor's parameters from test logs (format of imekf estimate: t, "
     "u_alpha,u_beta,i_alpha,i_beta or phase columns, optional speed_rpm): a DC test "
     "(R_s, inverter voltage error), a single-axis standstill test (sigma L_s, R_R, tau_r), "
-    "a no-load run (L_s, hence L_m) and/or a running log with speed_rpm. Writes a motor "
+    "a no-load run (L_s, hence L_M) and/or a running log with speed_rpm. Writes a motor "
     "file with the inverse-Gamma parameters converted to a T circuit by a stated leakage "
     "split, and a plot of measured vs model current per test. See docs/identify.md."
 )
 
 
-def _check_out(path: Path, logs: list[str]) -> None:
-    if path.suffix.lower() != ".toml":
-        raise InputDataError(f"--out {path}: a motor file must end in .toml")
-    if not path.parent.is_dir():
-        raise InputDataError(f"--out {path}: folder {path.parent} does not exist")
-    resolved = path.resolve()
-    for log in logs:
-        if Path(log).resolve() == resolved:
-            raise InputDataError(f"--out {path} is one of the input logs; it would be "
-                                 "overwritten")
+def _number(positive: bool):
+    """argparse type of a finite number, positive or at least zero."""
+    def check(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: must be a {'positive' if positive else 'non-negative'} finite "
+                "number")
+        return value
+    return check
+
+
+def _name(text: str) -> str:
+    """argparse type of a motor name: printable text, not blank."""
+    if not text.strip() or not text.isprintable():
+        raise argparse.ArgumentTypeError(f"{text!r}: give a printable, non-blank name")
+    return text
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.realpath(a) == os.path.realpath(b)
 
 
 def cmd_identify(args: argparse.Namespace) -> int:
-    from imekf.identify.session import (
-        can_give_mechanics,
-        identify,
-        log_kinds,
-        needs_pole_pairs,
-    )
-    from imekf.io.atomic import atomic_write_text
-    from imekf.io.logs import read_log
-    from imekf.motor.motor_file import load_motor, motor_from_mapping
-    from imekf.reports.identify_report import (
-        identify_report_text,
-        motor_file_text,
-        plot_fit,
-        plot_paths,
-    )
+    from imekf.io.output_paths import Outputs
 
-    out = Path(args.out)
-    _check_out(out, args.logs)
-    if args.test and len(args.test) not in (1, len(args.logs)):
-        raise InputDataError(f"--test given {len(args.test)} times for {len(args.logs)} logs: "
-                             "give it once per log, in the same order")
+    logs_given = list(args.logs)
+    if args.test and len(args.test) != len(logs_given):
+        times = "once" if len(args.test) == 1 else f"{len(args.test)} times"
+        raise InputDataError(f"--test given {times} for {len(logs_given)} logs: give it once "
+                             "per log, in the same order")
+    for k, path in enumerate(logs_given):
+        for other in logs_given[:k]:
+            if _same_file(path, other):
+                raise InputDataError(f"{path}: given twice (as {other} too); give each test's "
+                                     "log once")
+    rated_file = args.rated if args.rated and os.path.lexists(args.rated) else None
+    outputs = Outputs([*logs_given, rated_file])
+    out = outputs.file(args.out, "--out", (".toml",))
+    from imekf.reports.identify_report import plot_paths
+
+    # the plots of the kinds given, or of every kind a log could be found to be
+    plot_kinds = [] if args.no_plots else list(dict.fromkeys(args.test or KINDS))
+    plots = {kind: outputs.file(path, f"--out {args.out}: plot", (".png",))
+             for kind, path in zip(plot_kinds, plot_paths(out, plot_kinds), strict=True)}
+
+    from imekf.io.logs import read_log
+    from imekf.motor.motor_file import load_motor
+
     rated_motor = load_motor(args.rated) if args.rated else None
     notes = []
-    inertia = args.inertia
-    if args.inertia is not None and not args.inertia > 0:
-        raise InputDataError(f"--inertia must be positive, got {args.inertia!r}")
     pole_pairs = args.pole_pairs
     if pole_pairs is None and rated_motor is not None:
         pole_pairs = rated_motor.pole_pairs
         notes.append(f"pole pairs {pole_pairs} copied from {args.rated}")
-    if pole_pairs is not None and pole_pairs < 1:
-        raise InputDataError(f"--pole-pairs must be a positive integer, got {pole_pairs}")
     rated = None if rated_motor is None else rated_motor.rated
     if rated_motor is not None and rated is None:
         raise InputDataError(f"--rated {args.rated}: that motor has no nameplate to copy")
 
-    logs = [read_log(path, voltage_timing=args.voltage_timing) for path in args.logs]
-    kinds = None if not args.test else (args.test * len(logs) if len(args.test) == 1
-                                        else args.test)
-    found = log_kinds(logs, kinds)
+    from imekf.identify.session import can_give_mechanics, identify, log_kinds, needs_pole_pairs
+
+    logs = [read_log(path, voltage_timing=args.voltage_timing) for path in logs_given]
+    found = log_kinds(logs, args.test)
+    inertia = args.inertia
     if inertia is None and not any(k == "no-load" and can_give_mechanics(log)
                                    for k, log in zip(found, logs, strict=True)):
         if rated_motor is None:
-            raise InputDataError("the inertia is not in these logs (a no-load run with "
-                                 "speed_rpm and its start-up gives it): give --inertia KGM2 "
-                                 "(or --rated MOTOR to copy that motor's)")
+            raise InputDataError(f"the inertia is not in the logs ({', '.join(logs_given)}: a "
+                                 "no-load run with speed_rpm and its start-up gives it): give "
+                                 "--inertia KGM2 (or --rated MOTOR to copy that motor's)")
         inertia = rated_motor.inertia
         notes.append(f"inertia {inertia:g} kg m^2 copied from {args.rated}")
     if pole_pairs is None and needs_pole_pairs(found, logs):
-        raise InputDataError("the pole pairs are not in the logs (no rotating log with a "
-                             "speed_rpm column): give --pole-pairs N or --rated MOTOR")
-    for path in plot_paths(out, found):
-        if path.resolve() in {Path(p).resolve() for p in args.logs}:
-            raise InputDataError(f"plot {path} would overwrite an input log")
+        raise InputDataError(f"the pole pairs are not in the logs ({', '.join(logs_given)}: "
+                             "no rotating log with a speed_rpm column): give --pole-pairs N "
+                             "or --rated MOTOR")
 
     progress = (lambda what: print(f"fitting {what}", flush=True)) if args.progress else None
     result = identify(logs, found, pole_pairs=pole_pairs, inertia=inertia,
                       friction=args.friction, rated=rated, split=args.split,
                       name=args.name or out.stem, progress=progress)
-    # the file must load as a motor file before it is written
-    text = motor_file_text(result, tuple(notes))
-    import tomllib
+    from imekf.reports.identify_report import identify_report_text, motor_file_text, plot_fit
 
-    motor_from_mapping(tomllib.loads(text), str(out))
+    text = motor_file_text(result, tuple(notes))
+    _check_motor_text(text, out, logs_given)
     print(identify_report_text(result))
     for note in notes:
         print(f"note: {note}")
-    if not args.no_plots:
-        for fit, path in zip(result.fits, plot_paths(out, result.fits), strict=True):
-            print(f"plot: {plot_fit(fit, path)}")
-    atomic_write_text(out, text)
+
+    from imekf.io.atomic import FileSet
+
+    written = []
+    with FileSet() as files:
+        for fit in result.fits if plots else ():
+            with files.writing(plots[fit.kind]) as temporary:
+                plot_fit(fit, temporary)
+            written.append(plots[fit.kind])
+        files.write_text(out, text)
+    for path in written:
+        print(f"plot: {path}")
     print(f"motor file: {out} (check it: imekf motor {out})")
     return 0
+
+
+def _check_motor_text(text: str, out, logs: list[str]) -> None:
+    """The motor file must load as one before anything is written."""
+    import tomllib
+
+    from imekf.errors import ImekfError
+    from imekf.motor.motor_file import motor_from_mapping
+
+    try:
+        motor_from_mapping(tomllib.loads(text), str(out))
+    except (ImekfError, tomllib.TOMLDecodeError) as exc:
+        raise InputDataError(f"the motor identified from {', '.join(logs)} does not make a "
+                             f"valid motor file ({exc}); nothing written") from None
 
 
 def register(sub) -> None:
@@ -117,23 +161,25 @@ def register(sub) -> None:
     p = sub.add_parser("identify", help="motor parameters from test logs -> motor file",
                        description=DESCRIPTION)
     p.add_argument("logs", nargs="+", metavar="LOG", help="test logs (.csv, .parquet)")
-    p.add_argument("--out", required=True, metavar="MOTOR.toml", help="motor file to write")
+    p.add_argument("--out", required=True, metavar="MOTOR.toml",
+                   help="motor file to write (the plots go beside it, MOTOR-KIND.png)")
     p.add_argument("--test", action="append", choices=KINDS, metavar="KIND",
-                   help=f"kind of each log, in order ({', '.join(KINDS)}); default: found "
-                        "from the content")
+                   help=f"kind of each log, once per log in order ({', '.join(KINDS)}); "
+                        "default: found from the content")
     p.add_argument("--rated", metavar="MOTOR",
                    help="preset or motor file whose nameplate ([motor.rated]) is copied "
                         "(and pole pairs, inertia unless given)")
-    p.add_argument("--pole-pairs", type=positive_int, metavar="N",
+    p.add_argument("--pole-pairs", type=int_in(1, MAX_POLE_PAIRS), metavar="N",
                    help="pole pairs (a rotating log with speed_rpm gives them)")
-    p.add_argument("--inertia", type=float, metavar="KGM2",
+    p.add_argument("--inertia", type=_number(positive=True), metavar="KGM2",
                    help="rotor inertia, kg m^2 (default: from the start-up of a no-load "
                         "log with speed_rpm, else required)")
-    p.add_argument("--friction", type=float, metavar="NMS",
-                   help="viscous friction, N m s/rad (default: with the inertia, else 0)")
+    p.add_argument("--friction", type=_number(positive=False), metavar="NMS",
+                   help="viscous friction, N m s/rad, zero or more (default: with the "
+                        "inertia, else 0)")
     p.add_argument("--split", choices=LEAKAGE_SPLITS, default=DEFAULT_LEAKAGE_SPLIT,
                    help="leakage split of the T circuit (default: equal, L_ls = L_lr)")
-    p.add_argument("--name", help="motor name (default: the --out file's stem)")
+    p.add_argument("--name", type=_name, help="motor name (default: the --out file's stem)")
     p.add_argument("--voltage-timing", choices=["applied-from", "applied-until"],
                    default="applied-from", help="as for imekf estimate")
     p.add_argument("--no-plots", action="store_true", help="do not write the plots")

@@ -259,6 +259,7 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
             f"first row is {i[0]:.3g} A (peak {peak:.3g} A)"
         )
     u = log.stator_voltage @ axis - voltage_error * np.sign(np.where(i == 0, 1.0, i))
+    n_rows = i.size
     # a rough start: equation error on first differences (L di/dt + R i = u)
     di = np.diff(i) / T
     X = np.column_stack((di, i[:-1]))
@@ -282,10 +283,19 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
     r0 = max(abs(rough[1]) * 0.5, 1e-3) if rs_fixed is None else max(rs_fixed, 1e-3)
     for tau in (0.05, 0.2, 1.0):
         start = [math.log(l0), math.log(r0), math.log(r0 * tau), math.log(r0)]
-        fit = optimize.least_squares(residual_free, np.array(start + [0.0] * fit_u0),
-                                     method="lm")
-        if best is None or fit.cost < best.cost:
+        try:
+            with np.errstate(divide="raise", over="raise", invalid="raise"):
+                fit = optimize.least_squares(residual_free, np.array(start + [0.0] * fit_u0),
+                                             method="lm")
+        except (ArithmeticError, ValueError):  # this start ran off to infinity: the next
+            continue
+        if np.isfinite(fit.cost) and (best is None or fit.cost < best.cost):
             best = fit
+    if best is None:
+        raise InputDataError(
+            f"{log.source}: the single-axis fit runs off to infinity from every start: the "
+            f"log ({n_rows} rows, {n_rows * T:.3g} s) holds no usable single-axis test"
+        )
     if rs_fixed is not None:  # then R_s from the DC test, from the free fit's values
         best = optimize.least_squares(residual_fixed, best.x[:3], method="lm")
     theta = best.x
@@ -356,7 +366,8 @@ def no_load_impedance(stator_resistance: float, rotor_resistance: float,
 
 def fit_no_load(log: LoggedData, leakage_inductance: Estimate | None,
                 rotor_resistance: float | None = None, stator_resistance: float | None = None,
-                pole_pairs: int | None = None) -> TestFit:
+                pole_pairs: int | None = None,
+                leakage_source: str = "the standstill test") -> TestFit:
     """L_s (hence L_M = L_s - L_sigma) from a no-load run at constant speed.
 
     On the last :data:`NO_LOAD_WINDOW` of the log the impedance Z = U/I is
@@ -366,6 +377,7 @@ def fit_no_load(log: LoggedData, leakage_inductance: Estimate | None,
     rotor branch at the measured slip is included. The voltage error of the
     inverter is in phase with the current and leaves Im Z alone. The interval
     comes from the spread of Z over blocks of one electrical period.
+    ``leakage_source`` names the log ``leakage_inductance`` comes from, in messages.
     """
     T = log.sample_period
     n = log.time.size
@@ -412,8 +424,8 @@ def fit_no_load(log: LoggedData, leakage_inductance: Estimate | None,
         half = math.hypot(Z_95 * ls_se, leakage_inductance.half_width)
         if not l_m > 0:
             raise InputDataError(f"{log.source}: the no-load inductance {ls:.4g} H is below "
-                                 f"the leakage inductance {l_sigma:.4g} H of the standstill "
-                                 "test: the logs do not belong to one motor")
+                                 f"the leakage inductance {l_sigma:.4g} H of {leakage_source}: "
+                                 "the logs do not belong to one motor")
         params["magnetizing_inductance"] = Estimate(float(l_m), half, "H")
     model = u / z
     full_t = log.time[a:]

@@ -9,13 +9,25 @@ four when the designed tests are missing (:mod:`imekf.identify.running`).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import contextlib
+import math
+import warnings
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from imekf.errors import InputDataError, ParameterError
-from imekf.identify.checks import KINDS, check_excitation, current_noise, detect_kind
+from imekf.errors import ImekfError, InputDataError, ParameterError
+from imekf.identify.checks import (
+    KINDS,
+    STANDSTILL_KINDS,
+    check_excitation,
+    check_kind,
+    check_length,
+    current_noise,
+    detect_kind,
+    failed_dc_test,
+)
 from imekf.identify.circuit import (
     DEFAULT_LEAKAGE_SPLIT,
     LEAKAGE_SPLITS,
@@ -38,6 +50,14 @@ from imekf.motor.parameters import MotorParameters, RatedValues
 INVERSE_GAMMA_KEYS = ("stator_resistance", "rotor_resistance", "leakage_inductance",
                       "magnetizing_inductance")
 """The four parameters the terminals determine (:class:`InverseGamma` fields)."""
+MAX_POLE_PAIRS = 1000
+"""Most pole pairs a motor is given (``--pole-pairs``) or found to have."""
+PLAUSIBLE_CIRCUIT = (1e-6, 1e6)
+"""Range of every inverse-Gamma value (ohm, H) of a motor from watts to megawatts; a fit
+beyond it has run off on a log that holds no such test."""
+LM_AGREEMENT = 3.0
+"""L_M of the no-load run and of the single-axis test further apart than this factor are
+reported (saturation alone moves it by tens of percent)."""
 MISFIT = 4.0
 """A fit whose residual RMS exceeds this x the sensor noise of its log is reported
 as not describing the log (the no-load fit, whose model current carries the noise
@@ -81,24 +101,86 @@ class Identification:
         return [k for k in INVERSE_GAMMA_KEYS if not self.parameters[k].well_determined]
 
 
+@contextlib.contextmanager
+def numeric_guard(log: LoggedData, what: str) -> Iterator[None]:
+    """Turn a numerical breakdown on a log into an :class:`InputDataError` naming it.
+
+    Inside the block NumPy's overflow, division by zero and invalid operations raise
+    (and so do RuntimeWarnings): a degenerate log (too short, constant, of another
+    kind) that drives a fit off to infinity is refused with the log's name instead of
+    printing warnings or surfacing as a traceback. Errors that name no file (a
+    non-finite estimate) get the log's name.
+    """
+    try:
+        with np.errstate(divide="raise", over="raise", invalid="raise"), \
+                warnings.catch_warnings():
+            warnings.simplefilter("error", RuntimeWarning)
+            yield
+    except InputDataError:
+        raise
+    except ParameterError as exc:
+        raise InputDataError(f"{log.source}: the {what} gives no usable values ({exc}); "
+                             "is the log what it is taken for?") from None
+    except ImekfError:
+        raise
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError, RuntimeWarning) as exc:
+        reason = str(exc) or type(exc).__name__
+        raise InputDataError(
+            f"{log.source}: the {what} breaks down on this log ({reason}): it holds no "
+            f"usable test of that kind ({log.time.size} rows, "
+            f"{log.time.size * log.sample_period:.3g} s; see docs/identify.md)"
+        ) from None
+
+
 def log_kinds(logs: Sequence[LoggedData], kinds: Sequence[str | None] | None = None
               ) -> list[str]:
-    """The kind of each log: given, or found from its content (after the excitation check)."""
+    """The kind of each log: given, or found from its content.
+
+    Every log must hold :data:`~imekf.identify.checks.MIN_LOG_ROWS` rows and an
+    excitation; a given kind must suit the log (standstill or rotating,
+    :func:`~imekf.identify.checks.check_kind`); a log found to be a single-axis
+    test that looks like an unusable DC test (one level, levels held too briefly)
+    is refused with that reason, not taken for a second single-axis test.
+
+    Raises
+    ------
+    InputDataError
+        Naming the log that is wrong and why, or the two logs of one kind.
+    """
     kinds = [None] * len(logs) if kinds is None else list(kinds)
     if len(kinds) != len(logs):
         raise ParameterError(f"{len(kinds)} kinds for {len(logs)} logs")
     found = []
     for log, kind in zip(logs, kinds, strict=True):
-        check_excitation(log)
         if kind is not None and kind not in KINDS:
             raise ParameterError(f"test kind must be one of {', '.join(KINDS)}, got {kind!r}")
-        found.append(detect_kind(log) if kind is None else kind)
-    seen = set()
-    for log, kind in zip(logs, found, strict=True):
-        if kind in seen:
-            raise InputDataError(f"{log.source}: a second log of kind {kind!r}; give one "
-                                 "log per test")
-        seen.add(kind)
+        check_length(log)
+        with numeric_guard(log, "check of its kind"):
+            check_excitation(log)
+            if kind is not None:
+                check_kind(log, kind)
+                found.append(kind)
+                continue
+            guessed = detect_kind(log)
+            if guessed in STANDSTILL_KINDS:
+                check_kind(log, guessed)
+            if guessed == "single-axis":
+                trouble = failed_dc_test(log)
+                if trouble is not None:
+                    raise InputDataError(
+                        f"{log.source}: {trouble} (if it is a single-axis test, say so with "
+                        "--test single-axis)")
+            found.append(guessed)
+    first: dict[str, LoggedData] = {}
+    for log, kind, given in zip(logs, found, kinds, strict=True):
+        if kind in first and given is not None:
+            raise InputDataError(f"{log.source}: a second log given as {kind!r} "
+                                 f"({first[kind].source} is one too); give one log per test")
+        if kind in first:
+            raise InputDataError(f"{first[kind].source} and {log.source} both look like a "
+                                 f"{kind} test (kinds found from the content); give one log "
+                                 "per test, or each log's kind with --test")
+        first[kind] = log
     return found
 
 
@@ -161,8 +243,20 @@ def identify(
     if split not in LEAKAGE_SPLITS:
         raise ParameterError(f"leakage split must be one of {', '.join(LEAKAGE_SPLITS)}, "
                              f"got {split!r}")
+    for key, value, positive in (("inertia", inertia, True), ("friction", friction, False)):
+        if value is not None and not (isinstance(value, (int, float))
+                                      and not isinstance(value, bool) and math.isfinite(value)
+                                      and (value > 0 if positive else value >= 0)):
+            raise ParameterError(f"{key} must be a {'positive' if positive else 'non-negative'}"
+                                 f" finite number, got {value!r}")
+    if pole_pairs is not None and not (isinstance(pole_pairs, int) and not
+                                       isinstance(pole_pairs, bool)
+                                       and 1 <= pole_pairs <= MAX_POLE_PAIRS):
+        raise ParameterError(f"pole_pairs must be an integer from 1 to {MAX_POLE_PAIRS}, got "
+                             f"{pole_pairs!r}")
     found = log_kinds(logs, kinds)
     by_kind = dict(zip(found, logs, strict=True))
+    names = ", ".join(f"{k} {log.source}" for k, log in by_kind.items())
     fits: list[TestFit] = []
     params: dict[str, Estimate] = {}
     origin: dict[str, str] = {}
@@ -178,30 +272,39 @@ def identify(
                 params[key] = fit.parameters[key]
                 origin[key] = fit.kind
 
+    def fitted(kind: str, fit: Callable[..., TestFit], *args) -> TestFit:
+        say(kind)
+        with numeric_guard(by_kind[kind], f"{kind} fit"):
+            result = fit(by_kind[kind], *args)
+        fits.append(result)
+        return result
+
     if pole_pairs is None:
         for kind in ("no-load", "running"):
             if kind in by_kind:
-                pole_pairs = pole_pairs_from_speed(by_kind[kind])
+                with numeric_guard(by_kind[kind], "pole pairs from its speed"):
+                    pole_pairs = pole_pairs_from_speed(by_kind[kind])
+                if pole_pairs is not None and pole_pairs > MAX_POLE_PAIRS:
+                    raise InputDataError(
+                        f"{by_kind[kind].source}: its stator frequency and speed_rpm give "
+                        f"{pole_pairs} pole pairs (more than {MAX_POLE_PAIRS}): is speed_rpm "
+                        "the shaft speed in r/min?")
                 if pole_pairs is not None:
                     notes.append(f"pole pairs {pole_pairs} from the speed in {kind} log "
                                  f"{by_kind[kind].source}")
                     break
     if pole_pairs is None:
-        raise InputDataError("the pole pairs are not in the logs (no rotating log with a "
-                             "speed_rpm column): give --pole-pairs")
+        raise InputDataError(f"the pole pairs are not in the logs ({names}: no rotating log "
+                             "with a speed_rpm column that turns): give --pole-pairs")
 
     if "dc" in by_kind:
-        say("dc")
-        dc = fit_dc(by_kind["dc"])
-        fits.append(dc)
+        dc = fitted("dc", fit_dc)
         take(dc, ("stator_resistance", "voltage_error"))
     if "single-axis" in by_kind:
         rs = params.get("stator_resistance")
         u0 = params.get("voltage_error")
-        say("single-axis")
-        sa = fit_single_axis(by_kind["single-axis"], None if rs is None else rs.value,
-                             0.0 if u0 is None else u0.value)
-        fits.append(sa)
+        sa = _single_axis(by_kind, fitted, None if rs is None else rs.value,
+                          0.0 if u0 is None else u0.value)
         take(sa, ("stator_resistance", "voltage_error", "leakage_inductance",
                   "rotor_resistance"))
         standstill_lm = sa.parameters["magnetizing_inductance"]
@@ -210,26 +313,35 @@ def identify(
     if "running" in by_kind:
         from imekf.identify.running import fit_running
 
-        say("running")
-        run = fit_running(by_kind["running"], pole_pairs)
-        fits.append(run)
+        run = fitted("running", fit_running, pole_pairs)
+        _check_plausible(run, by_kind["running"])
         take(run, ("stator_resistance", "leakage_inductance", "rotor_resistance"))
         if "no-load" not in by_kind and standstill_lm is None:
             take(run, ("magnetizing_inductance",))
     if "no-load" in by_kind:
-        say("no-load")
-        nl = fit_no_load(by_kind["no-load"], params.get("leakage_inductance"),
-                         _value(params.get("rotor_resistance")),
-                         _value(params.get("stator_resistance")), pole_pairs)
-        fits.append(nl)
+        leakage = origin.get("leakage_inductance")
+        source = (f"the {leakage} test {by_kind[leakage].source}" if leakage
+                  else "the standstill test")
+        nl = fitted("no-load", fit_no_load, params.get("leakage_inductance"),
+                    _value(params.get("rotor_resistance")),
+                    _value(params.get("stator_resistance")), pole_pairs, source)
+        _check_plausible(nl, by_kind["no-load"])
         take(nl, ("magnetizing_inductance",))
+        if standstill_lm is not None and "magnetizing_inductance" in nl.parameters:
+            ratio = nl.parameters["magnetizing_inductance"].value / standstill_lm.value
+            if not 1 / LM_AGREEMENT <= ratio <= LM_AGREEMENT:
+                notes.append(
+                    f"WARNING: L_M of the no-load run {by_kind['no-load'].source} is "
+                    f"{ratio:.3g} x that of the single-axis test "
+                    f"{by_kind['single-axis'].source}: do the logs belong to one motor, "
+                    "each scaled right?")
     if "magnetizing_inductance" not in params and standstill_lm is not None:
         params["magnetizing_inductance"] = standstill_lm
         origin["magnetizing_inductance"] = "single-axis"
     missing = [k for k in INVERSE_GAMMA_KEYS if k not in params]
     if missing:
         raise InputDataError(
-            f"the logs ({', '.join(found)}) do not determine {', '.join(missing)}: give a "
+            f"the logs ({names}) do not determine {', '.join(missing)}: give a "
             "single-axis standstill test (and a DC test, a no-load run) or a running log "
             "with speed"
         )
@@ -241,11 +353,21 @@ def identify(
                 f"RMS against {noise:.3g} A of sensor noise in {fit.source}: the model does "
                 "not describe this log well; treat its values with care"
             )
+    for key in INVERSE_GAMMA_KEYS:
+        value = params[key].value
+        low, high = PLAUSIBLE_CIRCUIT
+        if not low <= value <= high:
+            log = by_kind[origin[key]]
+            raise InputDataError(
+                f"{log.source}: the {origin[key]} fit gives {key} = {value:.3g} "
+                f"{params[key].unit}, beyond any motor ({low:g} to {high:g}): the log holds "
+                f"no usable {origin[key]} test")
     circuit = InverseGamma(**{k: params[k].value for k in INVERSE_GAMMA_KEYS})
     nl_log = by_kind.get("no-load")
     if (inertia is None or friction is None) and nl_log is not None \
             and can_give_mechanics(nl_log):
-        mech = fit_mechanics(nl_log, circuit, pole_pairs)
+        with numeric_guard(nl_log, "fit of inertia and friction"):
+            mech = fit_mechanics(nl_log, circuit, pole_pairs)
         for key, given in (("inertia", inertia), ("friction", friction)):
             if given is None:
                 params[key] = mech[key]
@@ -254,22 +376,81 @@ def identify(
         friction = mech["friction"].value if friction is None else friction
         notes.append(f"inertia and friction from the start-up in {nl_log.source} (load "
                      "torque taken as zero)")
+        if not inertia > 0:
+            raise InputDataError(f"{nl_log.source}: the inertia identified from its start-up "
+                                 f"({inertia:.3g} kg m^2) is not positive: give --inertia")
+        if friction < 0:
+            notes.append(f"the friction identified from {nl_log.source} ({friction:.3g} N m "
+                         "s/rad) is negative: zero written")
+            friction = 0.0
     if inertia is None:
-        raise InputDataError("the inertia is not in the logs (no no-load log with speed_rpm "
-                             "and a start-up): give --inertia")
-    if not inertia > 0:
-        raise InputDataError(f"the identified inertia {inertia:.3g} kg m^2 is not positive: "
-                             "give --inertia")
-    friction = 0.0 if friction is None else max(friction, 0.0)
+        raise InputDataError(f"the inertia is not in the logs ({names}: no no-load log with "
+                             "speed_rpm and a start-up): give --inertia")
+    friction = 0.0 if friction is None else friction
     notes.append(f"leakage split {split}: {SPLIT_DESCRIPTIONS[split]}")
     notes.append("terminal quantities determine only the four inverse-Gamma parameters; "
                  "the split is an assumption and changes no current, only the flux scale")
     sources = ", ".join(f"{f.kind} {f.source}" for f in fits)
-    motor = circuit.motor(name=name, pole_pairs=int(pole_pairs), inertia=inertia,
-                          friction=friction, split=split, rated=rated,
-                          source=f"imekf identify from {sources}")
+    try:
+        motor = circuit.motor(name=name, pole_pairs=int(pole_pairs), inertia=inertia,
+                              friction=friction, split=split, rated=rated,
+                              source=f"imekf identify from {sources}")
+    except (ParameterError, ArithmeticError) as exc:
+        raise InputDataError(f"the logs ({names}) give no valid motor: {exc}") from None
     return Identification(fits=tuple(fits), parameters=params, origin=origin, circuit=circuit,
                           motor=motor, split=split, notes=tuple(notes))
+
+
+def _implausible(fit: TestFit) -> str | None:
+    """The first value of a fit beyond :data:`PLAUSIBLE_CIRCUIT`, described, or None."""
+    low, high = PLAUSIBLE_CIRCUIT
+    for key in (*INVERSE_GAMMA_KEYS, "stator_inductance"):
+        estimate = fit.parameters.get(key)
+        if estimate is not None and not low <= estimate.value <= high:
+            return f"{key} = {estimate.value:.3g} {estimate.unit}"
+    return None
+
+
+def _check_plausible(fit: TestFit, log: LoggedData) -> None:
+    found = _implausible(fit)
+    if found is not None:
+        low, high = PLAUSIBLE_CIRCUIT
+        raise InputDataError(f"{log.source}: the {fit.kind} fit gives {found}, beyond any "
+                             f"motor ({low:g} to {high:g}): the log holds no usable "
+                             f"{fit.kind} test (or is wrongly scaled)")
+
+
+def _single_axis(by_kind: dict, fitted: Callable[..., TestFit], rs: float | None,
+                 u0: float) -> TestFit:
+    """The single-axis fit with the DC test's R_s and voltage error; if it fails or runs
+    beyond any motor with them but works without them, the two logs are named as not
+    fitting together (either may be the one of another motor or wrongly scaled)."""
+    log = by_kind["single-axis"]
+    try:
+        fit = fitted("single-axis", fit_single_axis, rs, u0)
+        problem = None if _implausible(fit) is None else fit
+    except InputDataError as exc:
+        problem = exc
+    if problem is None:
+        return fit
+    if rs is not None:
+        try:
+            with numeric_guard(log, "single-axis fit"):
+                alone = fit_single_axis(log)
+        except InputDataError:
+            alone = None
+        if alone is not None and _implausible(alone) is None:
+            dc = by_kind["dc"].source
+            own = alone.parameters["stator_resistance"].value
+            raise InputDataError(
+                f"{dc} and {log.source} do not fit together: the single-axis test "
+                f"{log.source} fits alone (R_s {own:.4g} ohm) but not with the R_s "
+                f"({rs:.4g} ohm) and voltage error ({u0:.3g} V) of the DC test {dc}: are "
+                "both logs of one motor, each scaled right?")
+    if isinstance(problem, InputDataError):
+        raise problem
+    _check_plausible(problem, log)
+    return problem
 
 
 def _value(estimate: Estimate | None) -> float | None:

@@ -104,7 +104,10 @@ def plot_fit(fit: TestFit, path: str | Path) -> Path:
     ax_r.set_ylabel("residual (A)")
     ax_r.set_xlabel("time (s)")
     ax_r.grid(True, alpha=0.3)
-    return save_figure(fig, path)
+    try:
+        return save_figure(fig, path)
+    finally:
+        plt.close(fig)  # also when the save fails (a full disk, Ctrl-C)
 
 
 def plot_paths(out: str | Path, fits: list[TestFit] | tuple[TestFit, ...] | list[str]

@@ -101,7 +101,8 @@ def _facet(study_axes, main_axes, table: pa.Table) -> str | None:
 
 
 def heat_map(table: pa.Table, metric: str, axes: tuple[str, str], path: str | Path,
-             units: dict | None = None, title: str = "", facet: str | None = None) -> Path:
+             units: dict | None = None, title: str = "", facet: str | None = None,
+             save=save_figure) -> Path:
     """Median of ``metric`` per cell of the two axes (over the runs that ran through),
     one panel per value of ``facet`` (PNG). Blank cells: no run ran through."""
     values = table.column(metric).to_pylist()
@@ -123,11 +124,12 @@ def heat_map(table: pa.Table, metric: str, axes: tuple[str, str], path: str | Pa
         vmin, vmax = vmin - 0.5, vmax + 0.5
     fig = _draw(panels, xs, ys, axes, facet, units or {}, "viridis", vmin, vmax, metric,
                 title or f"{metric} (median per cell)", annotate=True)
-    return save_figure(fig, path)
+    return save(fig, path)
 
 
 def stability_map(table: pa.Table, axes: tuple[str, str], path: str | Path,
-                  units: dict | None = None, title: str = "", facet: str | None = None) -> Path:
+                  units: dict | None = None, title: str = "", facet: str | None = None,
+                  save=save_figure) -> Path:
     """Share of failed or diverged runs per cell of the two axes, per ``facet`` (PNG)."""
     status = table.column("status").to_pylist()
     xs, ys, panels = _grids(table, axes, facet,
@@ -135,11 +137,11 @@ def stability_map(table: pa.Table, axes: tuple[str, str], path: str | Path,
     fig = _draw(panels, xs, ys, axes, facet, units or {}, "RdYlGn_r", 0.0, 1.0,
                 "share of runs failed or diverged",
                 title or "stability map: where the drive fails", annotate=False)
-    return save_figure(fig, path)
+    return save(fig, path)
 
 
 def histogram(table: pa.Table, metric: str, path: str | Path, axis: str | None = None,
-              units: dict | None = None, title: str = "") -> Path:
+              units: dict | None = None, title: str = "", save=save_figure) -> Path:
     """Histogram of ``metric`` over the runs (or the metric against one axis)."""
     units = units or {}
     values = np.array([math.nan if v is None else v for v in table.column(metric).to_pylist()],
@@ -160,7 +162,7 @@ def histogram(table: pa.Table, metric: str, path: str | Path, axis: str | None =
         ax.set_ylabel(metric)
         ax.set_title(title or metric)
     ax.grid(True, alpha=0.3)
-    return save_figure(fig, path)
+    return save(fig, path)
 
 
 def status_counts(table: pa.Table) -> dict[str, int]:
@@ -186,34 +188,56 @@ def metric_summary(table: pa.Table, metrics) -> dict[str, dict[str, float]]:
     return out
 
 
+def _saver(files):
+    """``save(fig, path)``: atomically on its own, or as part of ``files`` (a FileSet)."""
+    if files is None:
+        return save_figure
+
+    def save(fig, path: Path) -> Path:
+        try:
+            with files.writing(path) as tmp:
+                fig.savefig(tmp, dpi=120, bbox_inches="tight")
+        finally:
+            plt.close(fig)
+        return Path(path)
+
+    return save
+
+
 def write_figures(table: pa.Table, metrics, main_axes, folder: str | Path,
                   units: dict | None = None, study: str = "",
-                  axis_order=None) -> list[Path]:
+                  axis_order=None, files=None) -> list[Path]:
     """Every figure of a study: a heat map per metric and the stability map (or histograms).
 
     ``axis_order`` (the study's axes): the first one besides the main axes, if it has at
-    most :data:`MAX_FACETS` values, splits the maps into one panel per value.
+    most :data:`MAX_FACETS` values, splits the maps into one panel per value. ``files``
+    (an :class:`imekf.io.atomic.FileSet`): the figures are written as part of it (all
+    of them or none, with the set's other files); else each atomically.
     """
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    files = []
     if table.num_rows == 0:
-        return files
+        return []
+    if files is None:
+        folder.mkdir(parents=True, exist_ok=True)
+    else:
+        files.folder(folder)
+    written = []
+    save = _saver(files)
     prefix = f"{study}: " if study else ""
     if len(main_axes) >= 2:
         axes = (main_axes[0], main_axes[1])
         facet = _facet(axis_order or (), axes, table)
         for m in metrics:
-            files.append(heat_map(table, m, axes, folder / f"{m}.png", units,
-                                  f"{prefix}{m} (median per cell; blank: none ran through)",
-                                  facet))
-        files.append(stability_map(table, axes, folder / "stability.png", units,
-                                   f"{prefix}stability map (share of runs failed or diverged)",
-                                   facet))
+            written.append(heat_map(table, m, axes, folder / f"{m}.png", units,
+                                    f"{prefix}{m} (median per cell; blank: none ran through)",
+                                    facet, save=save))
+        written.append(stability_map(table, axes, folder / "stability.png", units,
+                                     f"{prefix}stability map (share of runs failed or diverged)",
+                                     facet, save=save))
     else:
         axis = main_axes[0] if main_axes else None
         for m in metrics:
-            files.append(histogram(table, m, folder / f"{m}.png", axis, units))
+            written.append(histogram(table, m, folder / f"{m}.png", axis, units, save=save))
         counts = status_counts(table)
         fig, ax = plt.subplots(figsize=(5.0, 3.2))
         names = list(counts)
@@ -221,5 +245,5 @@ def write_figures(table: pa.Table, metrics, main_axes, folder: str | Path,
                color=["tab:green" if n == "ok" else "tab:red" for n in names])
         ax.set_ylabel("runs")
         ax.set_title(f"{prefix}runs per status")
-        files.append(save_figure(fig, folder / "stability.png"))
-    return files
+        written.append(save(fig, folder / "stability.png"))
+    return written

@@ -35,15 +35,17 @@ def sweep(study: Study | str | Path, out: str | Path | None = None, **options) -
         :mod:`imekf.sweep.execute`); None: in memory only.
     **options
         ``limit``, ``resume``, ``scheduler``, ``workers``, ``mode``, ``chunk``,
-        ``progress`` of :func:`imekf.sweep.execute.run_study`.
+        ``progress``, ``note`` of :func:`imekf.sweep.execute.run_study`; ``limit`` and
+        ``allow_large`` also reach :func:`load_study` when ``study`` is not loaded.
 
     Returns
     -------
     pyarrow.Table
         Columns run, draw, each axis, status, message and each metric.
     """
+    allow_large = options.pop("allow_large", False)
     if not isinstance(study, Study):
-        study = load_study(study)
+        study = load_study(study, allow_large=allow_large, limit=options.get("limit"))
     return run_study(study, out, **options).table
 
 

@@ -11,7 +11,11 @@ Output folder::
 The parts folder is itself one Parquet dataset (``pyarrow.dataset.dataset(DIR /
 "parts")``); ``results.parquet`` is the same rows in one file. A resumed study
 (``resume=True``) reads the parts, checks that they carry the same study hash,
-and runs only the runs that are missing.
+and runs only the runs that are missing; a part that cannot be read (empty,
+truncated, garbage) is removed with a note and its runs are run again. The folder,
+``parts/``, ``study.toml`` and ``study.json`` are created together or not at all
+(:class:`imekf.io.atomic.FileSet`), so that a failure at any point (a full disk
+included) leaves a folder that is either absent or continued by ``resume``.
 
 Chunks: :func:`chunk_runs` sizes them at about :data:`CHUNK_TARGET_STEPS` sample
 periods of simulation (about a second of one core's work), so that the cost of
@@ -23,9 +27,12 @@ wherever it runs, so the rows do not depend on where or in which order they ran.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
+import re
+import sys
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
@@ -36,7 +43,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.io.atomic import atomic_write, atomic_write_text
+from imekf.io.atomic import FileSet, atomic_write
 from imekf.scenarios.batch import default_workers
 from imekf.sweep.runs import ChunkTask, chunk_task, run_chunk
 from imekf.sweep.study import Study
@@ -55,7 +62,70 @@ AXIS_UNITS = {"speed": "rpm", "load": "rated torque", "drive.current_noise": "A"
 """Units of the axes for the table's metadata (``estimator.``/``plant.``: percent)."""
 CONNECT_TIMEOUT = 30.0
 """s to wait for a Dask scheduler to answer before giving up."""
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+"""Address schemes of ``dask.distributed`` (its ``distributed.comm`` backends)."""
 PROGRESS_TYPE = Callable[[int, int, int], None]
+NOTE_TYPE = Callable[[str], None]
+_TEMPORARY = re.compile(r"^\..*\.tmp-(\d+)-[0-9a-f]{8}(\.[^.]*)?$")
+"""Names of :mod:`imekf.io.atomic`'s temporaries (a killed writer's leftovers)."""
+_HOST = re.compile(r"^(\[[0-9A-Fa-f:.%a-z]+\]|[A-Za-z0-9_]([A-Za-z0-9._-]*[A-Za-z0-9_])?)$")
+
+
+def check_scheduler_address(address, label: str = "scheduler") -> str:
+    """``address`` if it has the form of a Dask scheduler's address, else ParameterError.
+
+    ``SCHEME://HOST:PORT`` with a scheme of :data:`SCHEDULER_SCHEMES` (``tcp://10.0.0.5:8786``,
+    ``tls://[::1]:8786``), or ``inproc://HOST/PID/N``; checked before anything connects
+    (``distributed`` would take ``foo`` as ``tcp://foo`` and fail in its own words).
+    """
+    def refuse(why: str) -> ParameterError:
+        return ParameterError(
+            f"{label} {address!r}: {why}; give SCHEME://HOST:PORT with SCHEME one of "
+            f"{', '.join(SCHEDULER_SCHEMES)}, e.g. tcp://10.0.0.5:8786")
+
+    if not isinstance(address, str) or not address.strip():
+        raise refuse("empty address")
+    if address != address.strip() or any(c.isspace() for c in address):
+        raise refuse("spaces in the address")
+    scheme, sep, loc = address.partition("://")
+    if not sep:
+        raise refuse("not an address (no SCHEME://)")
+    if scheme not in SCHEDULER_SCHEMES:
+        raise refuse(f"unknown scheme {scheme!r}")
+    if scheme == "inproc":
+        if not re.fullmatch(r"[^/]+/\d+/\d+", loc):
+            raise refuse("an inproc address is inproc://HOST/PID/N")
+        return address
+    if loc.startswith("["):
+        host, bracket, port = loc.partition("]")
+        host += bracket
+        if not port.startswith(":"):
+            raise refuse("no port")
+        port = port[1:]
+    else:
+        host, colon, port = loc.rpartition(":")
+        if not colon:
+            raise refuse("no port")
+    if not host:
+        raise refuse("no host")
+    if not _HOST.match(host):
+        raise refuse(f"{host!r} is not a host name or IP address")
+    if not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise refuse(f"port {port!r} is not a number 1 to 65535")
+    return address
+
+
+def _note(text: str) -> None:
+    print(f"note: {text}", file=sys.stderr)
+
+
+def finished_runs(path: str | Path) -> int:
+    """Runs in the readable parts of the output folder ``path`` (0 if none)."""
+    count = 0
+    for part in sorted((Path(path) / "parts").glob("runs-*.parquet")):
+        with contextlib.suppress(OSError, pa.ArrowException):
+            count += pq.read_metadata(part).num_rows
+    return count
 
 
 @dataclass(frozen=True)
@@ -160,7 +230,7 @@ class ResultFolder:
             try:
                 old = json.loads(manifest.read_text(encoding="utf-8"))
                 old_hash = old["hash"]
-            except (OSError, ValueError, KeyError):
+            except (OSError, ValueError, KeyError, TypeError):
                 raise InputDataError(f"{manifest}: unreadable study record; choose another "
                                      "--out") from None
             if not resume:
@@ -172,7 +242,10 @@ class ResultFolder:
                                      f"{old_hash}, this one {self.study.source_hash}); "
                                      "results of two studies are never mixed: choose "
                                      "another --out")
-        elif path.is_dir() and any(path.iterdir()):
+            if os.path.lexists(self.parts) and not self.parts.is_dir():
+                raise InputDataError(f"{self.parts}: is not a folder (the study's parts "
+                                     "folder); choose another --out")
+        elif path.is_dir() and not _unstarted(path):
             raise InputDataError(f"{path}: folder is not empty and holds no study; choose "
                                  "another --out")
         parent = path.parent if not path.exists() else path
@@ -182,46 +255,82 @@ class ResultFolder:
             raise InputDataError(f"{path}: cannot write there (permission denied)")
 
     def open(self) -> None:
-        """Create the folder and write the study record (first session only)."""
-        self.parts.mkdir(parents=True, exist_ok=True)
+        """Create the folder, its parts folder and the study record, all or nothing (first
+        session only: a failure, a full disk included, leaves none of them)."""
         manifest = self.path / "study.json"
-        if not manifest.exists():
-            study = self.study
-            from imekf import __version__
+        if manifest.exists():
+            self.parts.mkdir(exist_ok=True)
+            return
+        study = self.study
+        from imekf import __version__
 
-            record = {
-                "name": study.name, "description": study.description,
-                "imekf_version": __version__,
-                "hash": study.source_hash, "runs": study.size,
-                "grid": {k: list(v) for k, v in study.grid.items()},
-                "monte_carlo": {"count": study.monte_carlo.count,
-                                "seed": study.monte_carlo.seed,
-                                "axes": {k: {"distribution": d.kind,
-                                             "parameters": list(d.parameters)}
-                                         for k, d in study.monte_carlo.axes.items()}},
-                "metrics": list(study.metrics), "main_axes": list(study.main_axes),
-                "failure_tolerance_rpm": study.failure_tolerance_rpm,
-                "units": json.loads(self.schema.metadata[b"imekf.axis_units"]),
-            }
+        record = {
+            "name": study.name, "description": study.description,
+            "imekf_version": __version__,
+            "hash": study.source_hash, "runs": study.size,
+            "grid": {k: list(v) for k, v in study.grid.items()},
+            "monte_carlo": {"count": study.monte_carlo.count,
+                            "seed": study.monte_carlo.seed,
+                            "axes": {k: {"distribution": d.kind,
+                                         "parameters": list(d.parameters)}
+                                     for k, d in study.monte_carlo.axes.items()}},
+            "metrics": list(study.metrics), "main_axes": list(study.main_axes),
+            "failure_tolerance_rpm": study.failure_tolerance_rpm,
+            "units": json.loads(self.schema.metadata[b"imekf.axis_units"]),
+        }
+        with FileSet() as files:
+            files.folder(self.parts)
             if self.study_text:
-                atomic_write_text(self.path / "study.toml", self.study_text)
-            atomic_write_text(manifest, json.dumps(record, indent=2) + "\n")
+                files.write_text(self.path / "study.toml", self.study_text)
+            files.write_text(manifest, json.dumps(record, indent=2) + "\n")
 
-    def done(self) -> pa.Table:
-        """Every run in the parts (an empty table when there are none)."""
+    def scan(self) -> tuple[pa.Table, list[tuple[Path, str]]]:
+        """Every run in the readable parts (sorted by run; an empty table when there are
+        none), and the parts that cannot be read, with why.
+
+        A part that is not a Parquet table of this study's columns (empty, truncated,
+        garbage) is *damaged*: the command writes each part atomically, so it was damaged
+        afterwards (a disk fault, a copy cut short). A readable part of another study is
+        an error: that file is not this study's.
+        """
         tables = []
+        damaged = []
         if self.parts.is_dir():
             for part in sorted(self.parts.glob("runs-*.parquet")):
-                table = pq.read_table(part)
+                data = part.read_bytes()  # an OSError (permission, a folder) names the file
+                try:
+                    table = pq.read_table(pa.BufferReader(data))
+                except (pa.ArrowException, OSError, ValueError) as exc:
+                    damaged.append((part, _reason(exc)))
+                    continue
                 meta = table.schema.metadata or {}
-                if meta.get(b"imekf.study_hash", b"").decode() != self.study.source_hash:
+                if meta.get(b"imekf.study_hash", b"").decode(errors="replace") \
+                        != self.study.source_hash:
                     raise InputDataError(f"{part}: belongs to another study; choose another "
                                          "--out")
-                tables.append(table.cast(self.schema))
+                try:
+                    tables.append(table.select(self.schema.names).cast(self.schema))
+                except (pa.ArrowException, KeyError, ValueError) as exc:
+                    damaged.append((part, _reason(exc)))
         if not tables:
-            return self.schema.empty_table()
-        table = pa.concat_tables(tables)
-        return table.sort_by("run")
+            return self.schema.empty_table(), damaged
+        return pa.concat_tables(tables).sort_by("run"), damaged
+
+    def done(self) -> pa.Table:
+        """Every run in the readable parts (an empty table when there are none)."""
+        return self.scan()[0]
+
+    def remove_damaged(self, damaged: list[tuple[Path, str]], note: NOTE_TYPE) -> None:
+        """Delete damaged parts (:meth:`scan`), one note each: their runs run again.
+
+        Deleted rather than refused: a part is the command's own file, and its runs are
+        a pure function of the study (the same rows bit for bit when run again), so
+        nothing is lost but their time; refusing would only make the user delete the
+        file by hand. The note names the file, so the damage is not hidden.
+        """
+        for part, reason in damaged:
+            part.unlink(missing_ok=True)
+            note(f"{part}: unreadable ({reason}); removed, its runs are run again")
 
     def write_part(self, rows: list[dict]) -> None:
         """Write a finished chunk (atomically)."""
@@ -237,6 +346,48 @@ class ResultFolder:
         with atomic_write(path) as tmp:
             pq.write_table(table, tmp)
         return path
+
+
+def _unstarted(path: Path) -> bool:
+    """Whether a folder without a study record holds nothing of anyone's: nothing but a
+    killed writer's temporaries, or what a process killed (SIGKILL) amid the few renames
+    that create a study's folder leaves (``study.toml`` and an empty ``parts``)."""
+    names = set()
+    for entry in path.iterdir():
+        found = _TEMPORARY.match(entry.name)
+        if found:
+            if _process_alive(int(found.group(1))):
+                return False  # another process is writing there
+        elif entry.name == "parts" and entry.is_dir() and not entry.is_symlink():
+            if any(entry.iterdir()):
+                return False
+            names.add("parts")
+        elif entry.name == "study.toml" and entry.is_file():
+            names.add("study.toml")
+        else:
+            return False
+    # a study.toml alone may be anyone's; with the empty parts folder beside it, it is
+    # the copy of a creation cut short (the parts folder is made first)
+    return "study.toml" not in names or "parts" in names
+
+
+def _process_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError, OSError):
+        return True  # exists (another user's) or cannot tell
+    return True
+
+
+def _reason(exc: BaseException) -> str:
+    """The first line of a reader's error, without pyarrow's "Could not open ...: "."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    text = re.sub(r"^Could not open Parquet input source '[^']*': ", "", text)
+    return text.split(". ")[0].rstrip(".")[:120]
 
 
 def _check_local(workers: int | None, mode: str) -> int:
@@ -256,7 +407,8 @@ def _chunks(todo: list[dict], size: int) -> list[list[dict]]:
 def run_study(study: Study, out: str | Path | None = None, *, limit: int | None = None,
               resume: bool = False, scheduler: str | None = None, workers: int | None = None,
               mode: str = "threads", chunk: int | None = None,
-              progress: PROGRESS_TYPE | None = None, study_text: str = "") -> SweepOutcome:
+              progress: PROGRESS_TYPE | None = None, study_text: str = "",
+              note: NOTE_TYPE | None = None) -> SweepOutcome:
     """Run a study (or its first ``limit`` runs) and return its table.
 
     Parameters
@@ -270,7 +422,8 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
         Run only the first ``limit`` runs of the study (a quick look; a later
         ``resume`` with a larger limit or none continues).
     resume : bool
-        Continue the study in ``out`` (refused if ``out`` holds another study).
+        Continue the study in ``out`` (refused if ``out`` holds another study). A part
+        that cannot be read is removed (a ``note``) and its runs are run again.
     scheduler : str, optional
         Address of a Dask distributed scheduler (``tcp://host:8786``); None: this
         machine.
@@ -285,10 +438,19 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
         runs, including earlier sessions' when resuming).
     study_text : str
         The study file's text, copied into ``out``.
+    note : callable, optional
+        Called with the text of a note (a damaged part removed); default: a ``note:``
+        line on stderr.
 
     Returns
     -------
     SweepOutcome
+
+    Notes
+    -----
+    Each finished chunk is written at once. On any exception (a full disk, Ctrl-C,
+    SIGTERM) the chunks written so far stay, ``results.parquet`` is brought up to date
+    if it can be, and the folder can be continued with ``resume=True``.
     """
     if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int)
                               or limit < 1):
@@ -298,11 +460,14 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
         raise ParameterError(f"chunk must be a positive integer, got {chunk!r}")
     if resume and out is None:
         raise ParameterError("resume needs an output folder")
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
+    note = _note if note is None else note
     local_workers = _check_local(workers, mode)
     folder = ResultFolder(out, study, resume, study_text) if out is not None else None
-    all_runs = study.runs()
-    wanted = all_runs if limit is None else all_runs[:limit]
-    previous = folder.done() if folder is not None else table_schema(study).empty_table()
+    wanted = study.runs(limit)
+    previous, damaged = (folder.scan() if folder is not None
+                         else (table_schema(study).empty_table(), []))
     done_ids = set(previous.column("run").to_pylist())
     todo = [r for r in wanted if r["run"] not in done_ids]
     failures = sum(1 for s in previous.column("status").to_pylist() if s != "ok")
@@ -316,8 +481,14 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
         client = None
         n_workers = local_workers
         where = mode
-    if folder is not None:
-        folder.open()
+    try:
+        if folder is not None:
+            folder.open()
+            folder.remove_damaged(damaged, note)
+    except BaseException:
+        if client is not None:
+            client.close()
+        raise
     size = chunk if chunk is not None else chunk_runs(study, len(todo), n_workers)
     chunks = _chunks(todo, size)
     tasks = [chunk_task(study, c) for c in chunks]
@@ -335,10 +506,10 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
         if progress is not None:
             progress(counter["done"], total, counter["failures"])
 
-    if progress is not None:
-        progress(counter["done"], total, counter["failures"])
     start = time.perf_counter()
     try:
+        if progress is not None:
+            progress(counter["done"], total, counter["failures"])
         if not tasks:
             pass
         elif client is not None:
@@ -347,15 +518,22 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
             _run_threads(tasks, local_workers, finished)
         else:
             _run_processes(tasks, local_workers, finished)
-    finally:
-        wall = time.perf_counter() - start
+    except BaseException:
+        # the parts written are the study's record; the table is brought up to date if
+        # the disk allows (a resume rebuilds it anyway), without hiding the first error
         if client is not None:
-            client.close()
-        if folder is not None and (new_rows or not (folder.path / "results.parquet").exists()):
-            table = folder.done()
-            folder.write_results(table)
+            with contextlib.suppress(Exception):
+                client.close()
+        if folder is not None and new_rows:
+            with contextlib.suppress(OSError, pa.ArrowException):
+                folder.write_results(folder.done())
+        raise
+    wall = time.perf_counter() - start
+    if client is not None:
+        client.close()
     if folder is not None:
         table = folder.done()
+        folder.write_results(table)
     else:
         table = _rows_table(new_rows, schema).sort_by("run") if new_rows else schema.empty_table()
     return SweepOutcome(table, len(new_rows), wall, counter["compute"], n_workers, where, size)
@@ -390,12 +568,16 @@ def _run_pool(pool, tasks: list[ChunkTask], finished) -> None:
     """Keep the pool busy with at most 2 x workers chunks in flight; write them as they end."""
     pending = set()
     queue = list(reversed(tasks))
+    order: dict = {}
     limit = 2 * pool._max_workers  # noqa: SLF001 -- the executors' own size
     try:
         while queue or pending:
             while queue and len(pending) < limit:
-                pending.add(pool.submit(run_chunk, queue.pop()))
+                future = pool.submit(run_chunk, queue.pop())
+                order[future] = len(order)
+                pending.add(future)
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            done = sorted(done, key=order.pop)  # chunks that finished together: in order
             # keep every chunk that finished before raising a failed one's error
             failed = [f for f in done if f.exception() is not None]
             for future in done:
@@ -410,6 +592,7 @@ def _run_pool(pool, tasks: list[ChunkTask], finished) -> None:
 
 
 def _dask_client(address: str):
+    check_scheduler_address(address)
     try:
         from distributed import Client
     except ImportError:  # pragma: no cover - dask is a dependency
@@ -417,8 +600,32 @@ def _dask_client(address: str):
                              "(pip install 'imekf[dask]')") from None
     try:
         return Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise InputDataError(f"scheduler {address}: cannot connect ({exc})") from None
+    except Exception as exc:  # noqa: BLE001 -- any failure of distributed's to connect
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        _drop_failed_client(exc, Client)
+        raise InputDataError(f"scheduler {address}: cannot connect ({reason})") from None
+
+
+def _drop_failed_client(exc: BaseException, client_type) -> None:
+    """Close the Client that a failed ``Client(...)`` left half made, and free it.
+
+    The constructor's frame (in the error's traceback) holds it; left there, it is
+    garbage collected at some later time and its ``__del__`` waits for a scheduler that
+    never answers, then prints a traceback ("Exception ignored in Client.__del__").
+    """
+    import traceback
+
+    tb = exc.__traceback__
+    while tb is not None:
+        client = tb.tb_frame.f_locals.get("self")
+        if isinstance(client, client_type):
+            with contextlib.suppress(Exception):
+                client.status = "closed"  # its close() (and __del__) now returns at once
+                client._loop_runner.stop()  # noqa: SLF001 -- the loop thread it started
+            break
+        tb = tb.tb_next
+    traceback.clear_frames(exc.__traceback__)
+    exc.__traceback__ = None
 
 
 def _run_dask(client, tasks: list[ChunkTask], finished) -> None:

@@ -39,6 +39,7 @@ import hashlib
 import itertools
 import json
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
@@ -46,7 +47,7 @@ import numpy as np
 from imekf.errors import ImekfError, ParameterError
 from imekf.estimators.ekf import EkfConfig
 from imekf.motor.parameters import MotorParameters
-from imekf.scenarios.scenario import Scenario
+from imekf.scenarios.scenario import MAX_RUN_SAMPLES, MIN_RUN_SAMPLES, Scenario
 from imekf.simulation.drive import DriveConfig
 from imekf.simulation.profiles import Profile
 
@@ -145,25 +146,69 @@ class Distribution:
         names = DISTRIBUTIONS[self.kind]
         if len(self.parameters) != len(names):
             raise ParameterError(f"{self.kind} takes {', '.join(names)}")
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                   and math.isfinite(v) for v in self.parameters):
-            raise ParameterError(f"{self.kind}: {', '.join(names)} must be finite numbers")
-        a, b = self.parameters
+        for name, v in zip(names, self.parameters, strict=True):
+            if not _finite_number(v):
+                raise ParameterError(f"{self.kind}: {name} must be a finite number, got "
+                                     f"{_shown(v)}")
+        a, b = (float(v) for v in self.parameters)
         if self.kind == "normal" and not b >= 0:
             raise ParameterError(f"normal: std must not be negative, got {b!r}")
+        if self.kind == "normal" and not math.isfinite(abs(a) + 40.0 * b):
+            raise ParameterError(f"normal: mean {a!r} and std {b!r} give draws beyond the "
+                                 "range of a float")
         if self.kind in ("uniform", "integers") and not b > a:
-            raise ParameterError(f"{self.kind}: high ({b!r}) must be above low ({a!r})")
-        if self.kind == "integers" and not (float(a).is_integer() and float(b).is_integer()):
-            raise ParameterError("integers: low and high must be whole numbers")
+            raise ParameterError(f"{self.kind}: high ({self.parameters[1]!r}) must be above "
+                                 f"low ({self.parameters[0]!r})")
+        if self.kind == "uniform" and not math.isfinite(b - a):
+            raise ParameterError(f"uniform: high - low ({b!r} - {a!r}) is beyond the range "
+                                 "of a float")
+        if self.kind == "integers":
+            if not (a.is_integer() and b.is_integer()):
+                raise ParameterError("integers: low and high must be whole numbers")
+            if not (-2**63 <= int(self.parameters[0]) and int(self.parameters[1]) <= 2**63):
+                raise ParameterError("integers: low and high must be within -2**63 .. 2**63 "
+                                     "(64-bit integers)")
 
     def draw(self, rng: np.random.Generator, count: int) -> list:
         """``count`` values (Python floats, or ints for ``integers``)."""
+        kind = int if self.kind == "integers" else float
+        return [kind(v) for v in self._sample(rng, count)]
+
+    def skip(self, rng: np.random.Generator, count: int) -> None:
+        """Draw ``count`` values and keep none (in blocks: no memory for a large count),
+        leaving ``rng`` where :meth:`draw` of ``count`` values would."""
+        while count > 0:
+            block = min(count, _SKIP_BLOCK)
+            self._sample(rng, block)
+            count -= block
+
+    def _sample(self, rng: np.random.Generator, count: int) -> np.ndarray:
         a, b = self.parameters
         if self.kind == "uniform":
-            return [float(v) for v in rng.uniform(a, b, count)]
+            return rng.uniform(a, b, count)
         if self.kind == "normal":
-            return [float(v) for v in rng.normal(a, b, count)]
-        return [int(v) for v in rng.integers(int(a), int(b), count)]
+            return rng.normal(a, b, count)
+        return rng.integers(int(a), int(b), count)
+
+
+_SKIP_BLOCK = 1 << 20
+"""Values drawn at a time by :meth:`Distribution.skip` (8 MB of float64)."""
+
+
+def _finite_number(value) -> bool:
+    """A number (not a boolean) that is finite and within a float's range."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    if isinstance(value, int):
+        return abs(value) <= 2**63
+    return math.isfinite(value)
+
+
+def _shown(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 @dataclass(frozen=True)
@@ -190,10 +235,19 @@ class MonteCarlo:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ParameterError(f"seed must be a non-negative integer, got {self.seed!r}")
 
-    def draws(self) -> dict[str, list]:
-        """Every axis's ``count`` values, drawn in the order of ``axes``."""
+    def draws(self, limit: int | None = None) -> dict[str, list]:
+        """Every axis's ``count`` values, drawn in the order of ``axes``; with ``limit``,
+        only the first ``limit`` of each are kept (the same values: NumPy's generators
+        draw a block of values as they draw them one by one, and the rest are drawn and
+        dropped so that the next axis starts where it would)."""
         rng = np.random.default_rng(self.seed)
-        return {name: dist.draw(rng, self.count) for name, dist in self.axes.items()}
+        keep = self.count if limit is None else min(self.count, limit)
+        out = {}
+        for name, dist in self.axes.items():
+            out[name] = dist.draw(rng, keep)
+            if keep < self.count:
+                dist.skip(rng, self.count - keep)
+        return out
 
 
 @dataclass(frozen=True)
@@ -272,6 +326,13 @@ class Study:
     def __post_init__(self) -> None:
         if (self.scenario is None) == (self.log is None):
             raise ParameterError("a study needs exactly one of a base scenario and a log")
+        seen: dict[str, str] = {}
+        for name in self.axis_names:
+            axis = canonical_axis(name)
+            if axis in seen:
+                raise ParameterError(f"axis {name} is the axis {seen[axis]} again "
+                                     f"(both stand for {axis})")
+            seen[axis] = name
         for name, values in self.grid.items():
             check_axis_name(name, log_study=self.log is not None)
             if len(values) == 0:
@@ -291,10 +352,15 @@ class Study:
                 raise ParameterError(f"main_axes: '{name}' is not an axis of the study")
         if not self.main_axes:
             object.__setattr__(self, "main_axes", tuple(self.grid)[:2])
+        if len(set(self.metrics)) != len(self.metrics):
+            twice = next(m for m in self.metrics if self.metrics.count(m) > 1)
+            raise ParameterError(f"metrics: '{twice}' is named twice")
+        if len(set(self.main_axes)) != len(self.main_axes):
+            raise ParameterError(f"main_axes: '{self.main_axes[0]}' is named twice")
         tol = self.failure_speed_error_rpm
-        if tol is not None and not (isinstance(tol, (int, float)) and math.isfinite(tol)
-                                    and tol > 0):
-            raise ParameterError(f"failure_speed_error_rpm must be positive, got {tol!r}")
+        if tol is not None and not (_finite_number(tol) and tol > 0):
+            raise ParameterError(f"failure_speed_error_rpm must be a positive number, got "
+                                 f"{_shown(tol)}")
 
     @property
     def axis_names(self) -> tuple[str, ...]:
@@ -321,19 +387,24 @@ class Study:
             return int(len(self.log.time))
         return max(1, int(round(self.scenario.duration / self.scenario.drive.sample_period)))
 
-    def runs(self) -> list[dict]:
-        """Every run's axis values, in run order: ``{"run": k, "draw": d, axis: value}``."""
-        draws = self.monte_carlo.draws()
-        out = []
+    def runs(self, limit: int | None = None) -> list[dict]:
+        """Every run's axis values (or the first ``limit`` runs'), in run order:
+        ``{"run": k, "draw": d, axis: value}``."""
+        return list(self.iter_runs(limit))
+
+    def iter_runs(self, limit: int | None = None) -> Iterator[dict]:
+        """The runs of :meth:`runs`, one at a time (none is kept)."""
+        draws = self.monte_carlo.draws(limit)  # only the draws the runs use
         k = 0
         for point in itertools.product(*self.grid.values()):
             for d in range(self.monte_carlo.count):
+                if limit is not None and k >= limit:
+                    return
                 row = {"run": k, "draw": d}
                 row.update(zip(self.grid, point, strict=True))
                 row.update({name: values[d] for name, values in draws.items()})
-                out.append(row)
+                yield row
                 k += 1
-        return out
 
 
 def canonical_axis(name: str) -> str:
@@ -366,6 +437,18 @@ def check_axis_name(name: str, log_study: bool = False) -> None:
         f"unknown axis '{name}' (estimator.P, plant.P with P in {', '.join(MOTOR_FIELDS)}; "
         f"speed; load; drive.F with F a DriveConfig field; {', '.join(ALIASES)})"
     )
+
+
+def axis_kind(name: str) -> str:
+    """What values an axis takes: ``"number"``, ``"integer"``, ``"boolean"`` or
+    ``"string"`` (the kinds of :mod:`imekf.io.toml_file`); for a checked name."""
+    name = canonical_axis(name)
+    head, _, tail = name.partition(".")
+    if head == "drive" and tail:
+        from imekf.io.toml_file import kinds_of
+
+        return kinds_of(DriveConfig).get(tail, "number")
+    return "number"  # estimator., plant., speed, load, ekf. (number fields only)
 
 
 def _ekf_number_fields() -> tuple[str, ...]:
@@ -467,9 +550,15 @@ def drive_run(scenario: Scenario, values: dict) -> DriveRun:
     load = scenario.load_torque
     if "load" in groups:
         load = _scaled_profile(load, groups["load"] * scenario.motor.rated_torque, "load")
-    if drive.sample_period * 2 > scenario.duration:
+    samples = scenario.duration / drive.sample_period
+    if samples < MIN_RUN_SAMPLES:
         raise ParameterError(f"drive.sample_period {drive.sample_period!r} s is too long for "
-                             f"{scenario.duration!r} s")
+                             f"{scenario.duration!r} s (fewer than {MIN_RUN_SAMPLES} samples)")
+    if samples > MAX_RUN_SAMPLES:
+        raise ParameterError(f"drive.sample_period {drive.sample_period!r} s gives {samples:.3g} "
+                             f"samples in {scenario.duration!r} s, more than the "
+                             f"{MAX_RUN_SAMPLES:.0e} a run holds in memory "
+                             "(imekf.scenarios.scenario.MAX_RUN_SAMPLES)")
     drive = drive.resolve(model)  # raises for settings the motor cannot take
     return DriveRun(plant, model, drive, speed, load, scenario.duration,
                     scenario.plant_initial_speed_rpm, scenario.steady_window)
@@ -491,9 +580,10 @@ def describe_run(values: dict) -> str:
     return f"run {values['run']} ({inner})"
 
 
-def check_runs(study: Study) -> None:
-    """Build every run's inputs once; raise ParameterError naming the first bad run."""
-    for values in study.runs():
+def check_runs(study: Study, count: int | None = None) -> None:
+    """Build every run's inputs once (or the first ``count`` runs'); raise ParameterError
+    naming the first bad run."""
+    for values in study.iter_runs(count):
         try:
             if study.log is not None:
                 log_run(study.log, values)

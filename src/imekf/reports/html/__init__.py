@@ -17,17 +17,22 @@ __all__ = ["folder_kind", "rebuild_report"]
 
 
 def folder_kind(folder: Path) -> str:
-    """``"run"`` (metrics.json) or ``"compare"`` (comparison.json)."""
-    if (folder / "comparison.json").exists():
+    """``"compare"`` (comparison.json) or ``"run"`` (metrics.json); a link counts."""
+    if os.path.lexists(folder / "comparison.json"):
         return "compare"
-    if (folder / "metrics.json").exists():
+    if os.path.lexists(folder / "metrics.json"):
         return "run"
     raise InputDataError(f"{folder}: neither metrics.json (a reproduce or simulate folder) "
                          "nor comparison.json (a compare folder)")
 
 
-def rebuild_report(folder: str | Path, max_points: int | None = None) -> Path:
+def rebuild_report(folder: str | os.PathLike[str], max_points: int | None = None) -> Path:
     """(Re)write ``FOLDER/report.html`` from the folder's files.
+
+    The page's path is checked first (:class:`imekf.io.output_paths.Outputs`: not a
+    folder, not a link to one of the files read, a folder that can be written); then
+    every file is read and checked (:mod:`imekf.reports.html.folder_files`); the page
+    is written last, atomically.
 
     Parameters
     ----------
@@ -40,24 +45,48 @@ def rebuild_report(folder: str | Path, max_points: int | None = None) -> Path:
     Raises
     ------
     InputDataError
-        Not such a folder, unreadable or malformed files, or no write access.
+        Not such a folder, unreadable or malformed files (naming the file, the
+        key or column and the row), or a page that cannot be written there.
     """
-    folder = Path(folder)
-    if not folder.is_dir():
+    text = os.fspath(folder)
+    if not text.strip():
+        raise InputDataError("RUN_DIR: empty folder name")
+    folder = Path(text)
+    if not os.path.lexists(folder):
         raise InputDataError(f"{folder}: no such folder")
+    if not folder.is_dir():
+        raise InputDataError(f"{folder}: not a folder (give the folder a run or compare "
+                             "wrote)")
     kind = folder_kind(folder)
     if max_points is not None and max_points < 2:
         raise InputDataError(f"--max-points must be at least 2, got {max_points}")
-    target = folder / "report.html"
-    if not os.access(folder, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
-        raise InputDataError(f"{target}: cannot write here")
+    from imekf.io.output_paths import Outputs
+
     if kind == "compare":
-        from imekf.reports.html.compare_page import write_compare_page
+        from imekf.reports.html.compare_page import input_files
+
+        inputs = input_files(folder)
+    else:
+        from imekf.reports.html.run_page import TRACES_FILES
+
+        inputs = [folder / "metrics.json", *(folder / name for name in TRACES_FILES)]
+    target = Outputs(inputs).file(folder / "report.html", "the page", (".html",))
+    if os.path.lexists(target) and not os.access(target, os.W_OK):
+        raise InputDataError(f"{target}: cannot write here (the file is read-only)")
+    if kind == "compare":
+        from imekf.reports.html.compare_page import compare_page, read_compare_folder
         from imekf.reports.html.envelope import COMPARE_MAX_POINTS
 
-        return write_compare_page(folder, max_points or COMPARE_MAX_POINTS)
-    from imekf.reports.html.envelope import DEFAULT_MAX_POINTS
-    from imekf.reports.html.run_page import read_run_folder, write_run_page
+        rows, settings, traces = read_compare_folder(folder)
+        page = compare_page(rows, settings, traces, max_points or COMPARE_MAX_POINTS)
+    else:
+        from imekf.reports.html.envelope import DEFAULT_MAX_POINTS
+        from imekf.reports.html.run_page import read_run_folder, run_page
 
-    columns, document = read_run_folder(folder)
-    return write_run_page(folder, columns, document, max_points or DEFAULT_MAX_POINTS)
+        columns, document = read_run_folder(folder)
+        page = run_page(columns, document, folder, max_points or DEFAULT_MAX_POINTS)
+    from imekf.io.atomic import FileSet
+
+    with FileSet() as files:
+        files.write_text(target, page)
+    return target

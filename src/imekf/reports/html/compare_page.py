@@ -7,14 +7,13 @@ and ``traces/<scenario>/<estimator>.parquet``), so ``imekf report DIR`` rebuilds
 
 from __future__ import annotations
 
-import json
 import math
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from imekf.errors import InputDataError
 from imekf.io.atomic import atomic_write_text
 from imekf.reports.compare_report import COLUMNS, _format
 from imekf.reports.html import document as doc
@@ -200,38 +199,40 @@ def write_compare_page(folder: str | Path, max_points: int = COMPARE_MAX_POINTS)
     return path
 
 
-def _read_json(path: Path):
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputDataError(f"{path}: cannot read: {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise InputDataError(f"{path}: not JSON: {exc.msg} at line {exc.lineno}") from None
-
-
 def read_compare_folder(folder: Path) -> tuple[list[dict], dict, dict]:
-    """Rows, settings and the per-run traces of a compare folder."""
-    from imekf.io.tables import read_table
+    """Rows, settings and the per-run traces of a compare folder, every value checked
+    (:mod:`imekf.reports.html.folder_files`)."""
+    from imekf.reports.html.folder_files import (
+        check_compare_rows,
+        check_compare_settings,
+        check_same_time,
+        read_json,
+        read_traces,
+    )
 
-    rows = _read_json(folder / "comparison.json")
-    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
-        raise InputDataError(f"{folder / 'comparison.json'}: not a list of table rows")
-    needed = {k for k, _, _ in COLUMNS}
-    for i, row in enumerate(rows):
-        lacking = sorted(needed - set(row))
-        if lacking:
-            raise InputDataError(f"{folder / 'comparison.json'}: row {i + 1} lacks "
-                                 f"{', '.join(lacking)}")
+    comparison = folder / "comparison.json"
+    rows = check_compare_rows(read_json(comparison), str(comparison), COLUMNS)
+    for row in rows:
         row.setdefault("diverged", False)
-    settings = _read_json(folder / "settings.json") if (folder / "settings.json").exists() \
-        else {}
+    settings_path = folder / "settings.json"
+    settings = check_compare_settings(read_json(settings_path), str(settings_path)) \
+        if os.path.lexists(settings_path) else {}
     traces: dict[str, dict[str, dict]] = {}
+    labels: dict[str, dict[str, str]] = {}
     for row in rows:
         path = trace_path(folder, row["scenario"], row["estimator"])
-        if path.exists():
-            columns = read_table(path)
-            lacking = [c for c in COMPARE_TRACE_COLUMNS if c not in columns]
-            if lacking:
-                raise InputDataError(f"{path}: no column {lacking[0]!r}")
-            traces.setdefault(row["scenario"], {})[row["estimator"]] = columns
+        if os.path.lexists(path):
+            traces.setdefault(row["scenario"], {})[row["estimator"]] = read_traces(
+                path, COMPARE_TRACE_COLUMNS)
+            labels.setdefault(row["scenario"], {})[row["estimator"]] = str(path)
+    for scenario, runs in traces.items():
+        check_same_time(runs, labels[scenario])
     return rows, settings, traces
+
+
+def input_files(folder: Path) -> list[Path]:
+    """Every file a compare folder's page is built from (for the output check)."""
+    files = [folder / "comparison.json", folder / "settings.json"]
+    if (folder / "traces").is_dir():
+        files += sorted(p for p in (folder / "traces").rglob("*") if not p.is_dir())
+    return [p for p in files if os.path.lexists(p)]

@@ -8,15 +8,15 @@ from the files alone.
 
 from __future__ import annotations
 
-import json
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from imekf.errors import InputDataError
+from imekf.errors import InputDataError, ParameterError
 from imekf.io.atomic import atomic_write_text
 from imekf.reports.html import document as doc
 from imekf.reports.html.envelope import DEFAULT_MAX_POINTS, Decimation
@@ -116,7 +116,7 @@ def panel_data(columns: Mapping[str, np.ndarray], panels=RUN_PANELS,
         or, on a log-scale panel, that hold no positive value).
     """
     if "t" not in columns:
-        raise InputDataError("traces: no column 't'")
+        raise ParameterError("panel_data: the record has no time column 't'")
     decimation = Decimation.for_record(np.asarray(columns["t"]), max_points)
     out, missing = [], []
     for panel in panels:
@@ -373,21 +373,30 @@ def write_run_page(folder: str | Path, columns: Mapping[str, np.ndarray], docume
     return path
 
 
+TRACES_FILES = ("traces.csv", "traces.parquet")
+"""Where a run folder keeps its traces (the first that exists is read)."""
+
+
+def traces_file(folder: Path) -> Path:
+    """The traces file of a run folder (a link counts, even a dangling one)."""
+    for name in TRACES_FILES:
+        if os.path.lexists(folder / name):
+            return folder / name
+    raise InputDataError(f"{folder}: no traces.csv or traces.parquet beside metrics.json")
+
+
+def drawn_columns(panels=RUN_PANELS) -> list[str]:
+    """The trace columns the panels draw, in order."""
+    return list(dict.fromkeys(c for panel in panels for trace in panel.traces
+                              for c in trace.columns))
+
+
 def read_run_folder(folder: Path) -> tuple[dict, dict]:
-    """The traces columns and the metrics document of a run folder."""
-    from imekf.io.tables import read_table
+    """The traces columns and the metrics document of a run folder, every value checked
+    (:mod:`imekf.reports.html.folder_files`)."""
+    from imekf.reports.html.folder_files import check_run_document, read_json, read_traces
 
     metrics_path = folder / "metrics.json"
-    try:
-        document = json.loads(metrics_path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputDataError(f"{metrics_path}: cannot read: {exc}") from None
-    except json.JSONDecodeError as exc:
-        raise InputDataError(f"{metrics_path}: not JSON: {exc.msg} at line {exc.lineno}") \
-            from None
-    if not isinstance(document, dict) or "metrics" not in document:
-        raise InputDataError(f"{metrics_path}: no 'metrics' (not a run's metrics file)")
-    for name in ("traces.csv", "traces.parquet"):
-        if (folder / name).exists():
-            return read_table(folder / name), document
-    raise InputDataError(f"{folder}: no traces.csv or traces.parquet beside metrics.json")
+    document = check_run_document(read_json(metrics_path), str(metrics_path))
+    columns = read_traces(traces_file(folder), ("t",), drawn_columns())
+    return columns, document
