@@ -536,9 +536,10 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     print("figures: " + ", ".join(str(f) for f in figures))
     print(f"traces: {out / 'traces'}")
     if args.html:
+        from imekf.reports.html import page_after_results
         from imekf.reports.html.compare_page import write_compare_page
 
-        print(f"page: {write_compare_page(out)}")
+        print(f"page: {page_after_results(out, lambda: write_compare_page(out))}")
     return 0
 
 

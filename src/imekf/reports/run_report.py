@@ -244,9 +244,11 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
                 plot(temp)
         written.write_text(files["metrics"], json.dumps(document, indent=2, default=str))
     if html:  # the page lists the folder's files, so it comes once they are in place
+        from imekf.reports.html import page_after_results
         from imekf.reports.html.run_page import write_run_page
 
-        files["report"] = write_run_page(out, columns, document)
+        files["report"] = page_after_results(out, lambda: write_run_page(out, columns,
+                                                                         document))
     return {"metrics": metrics, "files": files}
 
 

@@ -13,7 +13,19 @@ from pathlib import Path
 
 from imekf.errors import InputDataError
 
-__all__ = ["folder_kind", "rebuild_report"]
+__all__ = ["folder_kind", "page_after_results", "rebuild_report"]
+
+
+def page_after_results(folder: Path, write) -> Path:
+    """``write()`` the page of a folder whose results are already in place; return its
+    path. A page that cannot be written (a full disk) is one error that says the results
+    stand and how to build the page later."""
+    try:
+        return write()
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        raise InputDataError(f"{where}{exc.strerror or exc}; the results in {folder} are "
+                             f"complete: imekf report {folder} builds the page") from None
 
 
 def folder_kind(folder: Path) -> str:
