@@ -1,4 +1,4 @@
-"""Issue 12's first target: the paper's motor magnetised from zero flux at t = 0.
+"""The magnetise-from-zero target: the paper's motor magnetised from zero flux at t = 0.
 
 Paper's motor, speed ramp 0 -> 1500 rpm during 0.2 - 1.2 s, no load, 125 us, ideal
 sensors (no ADC, no noise), averaged inverter (no dead time), sensorless with the

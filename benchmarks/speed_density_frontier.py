@@ -1,4 +1,4 @@
-"""Issue 12's first target against the other scenarios: one Q for all of them?
+"""The magnetise-from-zero target against the other scenarios: one Q for all of them?
 
     python benchmarks/speed_density_frontier.py
     python benchmarks/speed_density_frontier.py --current 4 0.04 --speed 2500 1e4

@@ -7,7 +7,7 @@
 Runs every shipped scenario with the paper's EKF (sensorless) with the rule off and
 with each lag budget L given (rpm; the scenario files' own [ekf] keys stay, so
 `paper-startup` keeps its constant Q), and prints `magnetise-from-zero`'s speed-estimate
-error RMS / max and flux-angle error max for t >= 0.2 s (issue 12's target: 2.80 /
+error RMS / max and flux-angle error max for t >= 0.2 s (the target: motulator's 2.80 /
 6.78 rpm and 3 deg) and every `imekf compare` cell (speed error RMS, max, steady RMS,
 flux angle RMS) of the other scenarios that differs from the rule off, as "worse" (by
 more than 0.5 % + 0.001), "better" (smaller) or "within" (larger by at most that), and

@@ -1,4 +1,4 @@
-"""The warm motor (issue 13, point 3): online R_s and sensorless R_r, measured.
+"""The warm motor: online R_s and sensorless R_r, measured.
 
     python benchmarks/warm_motor.py [--json out.json] [--figure warm-motor.png]
 

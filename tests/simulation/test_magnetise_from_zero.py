@@ -1,4 +1,4 @@
-"""Issue 12's first target on `magnetise-from-zero` (the peer's 2.80 / 6.78 rpm speed
+"""The target on `magnetise-from-zero` (the peer's 2.80 / 6.78 rpm speed
 error RMS / max and a flux angle error under 3 degrees, t >= 0.2 s), met with the
 drive's defaults: the speed process noise follows the commanded acceleration."""
 

@@ -1,4 +1,4 @@
-"""Issue 12/13's reversal target: through zero speed under rated load, sensorless,
+"""The reversal target: through zero speed under rated load, sensorless,
 with the defaults, without divergence and without losing the flux angle."""
 
 import numpy as np

@@ -38,7 +38,8 @@ TMS320LF2407A drive like the paper's."""
 DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION = True
 """Whether the speed process noise follows the commanded acceleration by default
 (:attr:`EkfConfig.speed_noise_follows_acceleration`). On: measured (python
-benchmarks/speed_noise_acceleration.py) it meets issue 12's magnetise-from-zero target
+benchmarks/speed_noise_acceleration.py) it meets the magnetise-from-zero target (motulator's
+2.80 / 6.78 rpm, docs/drive.md)
 with the defaults and leaves every other `imekf compare` cell of the paper's EKF bit for
 bit; a log has no reference, so nothing changes there."""
 DEFAULT_RAMP_LAG_BUDGET_RPM = 3.0
@@ -79,7 +80,7 @@ PER_STEP_KEYS = {
     "process_noise_flux": ("process_noise_flux_density", "Wb^2"),
     "process_noise_speed": ("process_noise_speed_density", "(rad/s)^2"),
 }
-"""The per-step Q keys of imekf before issue 12 and the densities that replace them.
+"""Per-step Q keys that imekf does not take, and the densities to give instead.
 They are refused, never converted silently: a per-step value means a different filter
 at each sample period."""
 

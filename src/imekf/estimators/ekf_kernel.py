@@ -592,9 +592,8 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
         Electrical rad/s (``EkfConfig.zoh_reuse_tolerance``). A float h > 0 with the
         ZOH model: its coefficients reused across speeds
         (:func:`~.filter_model.reused_zoh_model`, an approximation). 0 or the Euler
-        model: the filter model itself at every step (a branch at run time; the numbers
-        are those of the loop before the option, bit for bit: measured, and tested
-        against the call without the argument). None (default, the batch's call): the
+        model: the filter model itself at every step (a branch at run time; the same
+        numbers, bit for bit, as the call without the argument: tested). None (default, the batch's call): the
         exact step, the option's branches removed when Numba compiles the call.
 
     Returns
@@ -733,7 +732,8 @@ RUN_SEQUENCE_SIGNATURE = (
 # measurement; they run the general form below, which is the same prediction and the same
 # Joseph-form update on the leading n x n block of arrays, allocating nothing (every
 # buffer is a slice of the scratch array the caller owns). The tests hold the two forms
-# equal on the paper's filter (tests/estimators/test_ekf_kernel_general.py).
+# equal on the paper's filter (tests/estimators/test_registry.py:
+# test_the_general_recursion_equals_the_paper_kernel).
 
 SCRATCH_MATRICES = 8
 """Matrices in the scratch array of the general recursion (see :func:`joseph_update`)."""

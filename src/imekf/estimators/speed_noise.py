@@ -1,4 +1,4 @@
-"""The speed process noise that follows the commanded acceleration (issue 12).
+"""The speed process noise that follows the commanded acceleration.
 
 The paper's EKF takes the speed for a random walk of density q_w. Its estimate then
 follows a ramp of slope a (electrical rad/s^2) with the lag a / omega_bw, where
