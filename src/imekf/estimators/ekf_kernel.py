@@ -593,8 +593,9 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
         ZOH model: its coefficients reused across speeds
         (:func:`~.filter_model.reused_zoh_model`, an approximation). 0 or the Euler
         model: the filter model itself at every step (a branch at run time; the same
-        numbers, bit for bit, as the call without the argument: tested). None (default, the batch's call): the
-        exact step, the option's branches removed when Numba compiles the call.
+        numbers, bit for bit, as the call without the argument: tested). None
+        (default, the batch's call): the exact step, the option's branches removed
+        when Numba compiles the call.
 
     Returns
     -------
