@@ -80,7 +80,15 @@ def _temp_name(target: Path) -> str:
     return f".{stem}{tail}"
 
 
-def _process_alive(pid: int) -> bool:
+def temporary_writer(name: str) -> int | None:
+    """The process id in the name of one of this module's temporaries; None for any
+    other name."""
+    match = _TEMP_PATTERN.match(name)
+    return None if match is None else int(match.group(1))
+
+
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (or cannot be told not to: another user's)."""
     if pid == os.getpid():
         return True
     try:
@@ -104,10 +112,10 @@ def sweep_stale_temporaries(folder: str | os.PathLike[str]) -> list[Path]:
     except OSError:
         return removed
     for entry in entries:
-        match = _TEMP_PATTERN.match(entry.name)
-        if match is None or not entry.is_file(follow_symlinks=False):
+        writer = temporary_writer(entry.name)
+        if writer is None or not entry.is_file(follow_symlinks=False):
             continue
-        if _process_alive(int(match.group(1))):
+        if process_alive(writer):
             continue
         with contextlib.suppress(OSError):
             os.unlink(entry.path)

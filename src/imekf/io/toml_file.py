@@ -111,7 +111,8 @@ def kinds_of(cls: type, skip: tuple[str, ...] = ()) -> dict[str, str]:
     return kinds
 
 
-def _type_name(value: Any) -> str:
+def type_name(value: Any) -> str:
+    """What a TOML value is, for messages ("a boolean", "an integer", "a table", ...)."""
     if isinstance(value, bool):
         return "a boolean"
     if isinstance(value, int):
@@ -127,7 +128,8 @@ def _type_name(value: Any) -> str:
     return f"a {type(value).__name__}"  # dates and times
 
 
-def _shown(value: Any) -> str:
+def shown(value: Any) -> str:
+    """A TOML value as a message shows it (TOML's true/false, at most 40 characters)."""
     text = repr(value) if isinstance(value, str) else str(value)
     if isinstance(value, bool):
         text = "true" if value else "false"
@@ -155,7 +157,7 @@ def typed_value(value: Any, kind: str, where: str, key: str) -> Any:
     """
     def fail(expected: str) -> InputDataError:
         return InputDataError(
-            f"{where}: key '{key}' must be {expected}, got {_shown(value)} ({_type_name(value)})"
+            f"{where}: key '{key}' must be {expected}, got {shown(value)} ({type_name(value)})"
         )
 
     if kind == NUMBER:
@@ -194,7 +196,7 @@ def typed_value(value: Any, kind: str, where: str, key: str) -> Any:
             if not _is_number(item) or not math.isfinite(float(item)):
                 raise InputDataError(
                     f"{where}: key '{key}' must be {expected}; item {i + 1} is "
-                    f"{_shown(item)} ({_type_name(item)})"
+                    f"{shown(item)} ({type_name(item)})"
                 )
             items.append(float(item))
         return tuple(items)
@@ -230,7 +232,7 @@ def typed_values(table: Any, kinds: Mapping[str, str], where: str,
     """
     if not isinstance(table, dict):
         raise InputDataError(
-            f"{where} must be a table, got {_shown(table)} ({_type_name(table)})"
+            f"{where} must be a table, got {shown(table)} ({type_name(table)})"
         )
     check_keys(table, list(kinds), where)
     missing = [k for k in required if k not in table]
@@ -285,7 +287,7 @@ def check_keys(table: dict, allowed: list[str] | tuple[str, ...], where: str) ->
     """Raise InputDataError naming the first key of ``table`` not in ``allowed``."""
     if not isinstance(table, dict):
         raise InputDataError(
-            f"{where} must be a table, got {_shown(table)} ({_type_name(table)})"
+            f"{where} must be a table, got {shown(table)} ({type_name(table)})"
         )
     for key in table:
         if key not in allowed:

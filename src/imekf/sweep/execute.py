@@ -43,7 +43,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.io.atomic import FileSet, atomic_write
+from imekf.io.atomic import FileSet, atomic_write, process_alive, temporary_writer
 from imekf.scenarios.batch import default_workers
 from imekf.sweep.runs import ChunkTask, chunk_task, run_chunk
 from imekf.sweep.study import Study
@@ -66,8 +66,6 @@ SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
 """Address schemes of ``dask.distributed`` (its ``distributed.comm`` backends)."""
 PROGRESS_TYPE = Callable[[int, int, int], None]
 NOTE_TYPE = Callable[[str], None]
-_TEMPORARY = re.compile(r"^\..*\.tmp-(\d+)-[0-9a-f]{8}(\.[^.]*)?$")
-"""Names of :mod:`imekf.io.atomic`'s temporaries (a killed writer's leftovers)."""
 _HOST = re.compile(r"^(\[[0-9A-Fa-f:.%a-z]+\]|[A-Za-z0-9_]([A-Za-z0-9._-]*[A-Za-z0-9_])?)$")
 
 
@@ -354,9 +352,9 @@ def _unstarted(path: Path) -> bool:
     that create a study's folder leaves (``study.toml`` and an empty ``parts``)."""
     names = set()
     for entry in path.iterdir():
-        found = _TEMPORARY.match(entry.name)
-        if found:
-            if _process_alive(int(found.group(1))):
+        writer = temporary_writer(entry.name)
+        if writer is not None:
+            if process_alive(writer):
                 return False  # another process is writing there
         elif entry.name == "parts" and entry.is_dir() and not entry.is_symlink():
             if any(entry.iterdir()):
@@ -369,18 +367,6 @@ def _unstarted(path: Path) -> bool:
     # a study.toml alone may be anyone's; with the empty parts folder beside it, it is
     # the copy of a creation cut short (the parts folder is made first)
     return "study.toml" not in names or "parts" in names
-
-
-def _process_alive(pid: int) -> bool:
-    if pid == os.getpid():
-        return True
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OverflowError, OSError):
-        return True  # exists (another user's) or cannot tell
-    return True
 
 
 def _reason(exc: BaseException) -> str:

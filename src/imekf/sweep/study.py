@@ -46,6 +46,7 @@ import numpy as np
 
 from imekf.errors import ImekfError, ParameterError
 from imekf.estimators.ekf import EkfConfig
+from imekf.io.toml_file import shown
 from imekf.motor.parameters import MotorParameters
 from imekf.scenarios.scenario import MAX_RUN_SAMPLES, MIN_RUN_SAMPLES, Scenario
 from imekf.simulation.drive import DriveConfig
@@ -149,7 +150,7 @@ class Distribution:
         for name, v in zip(names, self.parameters, strict=True):
             if not _finite_number(v):
                 raise ParameterError(f"{self.kind}: {name} must be a finite number, got "
-                                     f"{_shown(v)}")
+                                     f"{shown(v)}")
         a, b = (float(v) for v in self.parameters)
         if self.kind == "normal" and not b >= 0:
             raise ParameterError(f"normal: std must not be negative, got {b!r}")
@@ -202,13 +203,6 @@ def _finite_number(value) -> bool:
     if isinstance(value, int):
         return abs(value) <= 2**63
     return math.isfinite(value)
-
-
-def _shown(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
 
 
 @dataclass(frozen=True)
@@ -360,7 +354,7 @@ class Study:
         tol = self.failure_speed_error_rpm
         if tol is not None and not (_finite_number(tol) and tol > 0):
             raise ParameterError(f"failure_speed_error_rpm must be a positive number, got "
-                                 f"{_shown(tol)}")
+                                 f"{shown(tol)}")
 
     @property
     def axis_names(self) -> tuple[str, ...]:

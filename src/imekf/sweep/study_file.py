@@ -53,6 +53,8 @@ from imekf.io.toml_file import (
     check_keys,
     read_named_toml,
     shipped_names,
+    shown,
+    type_name,
     typed_value,
 )
 from imekf.motor.motor_file import load_motor
@@ -90,29 +92,6 @@ def study_names() -> list[str]:
     return [n for n in shipped_names(PACKAGE, FOLDER) if not n.endswith("-base")]
 
 
-def _shown(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-def _kind_name(value) -> str:
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, int):
-        return "an integer"
-    if isinstance(value, float):
-        return "a number"
-    if isinstance(value, str):
-        return "a string"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, dict):
-        return "a table"
-    return f"a {type(value).__name__}"
-
-
 def _is_number(value) -> bool:
     """A number (a boolean is not one) that is finite and within a float's range."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -122,16 +101,16 @@ def _is_number(value) -> bool:
 
 def _number(value, where: str) -> float:
     if not _is_number(value):
-        raise InputDataError(f"{where} must be a finite number, got {_shown(value)} "
-                             f"({_kind_name(value)})")
+        raise InputDataError(f"{where} must be a finite number, got {shown(value)} "
+                             f"({type_name(value)})")
     return float(value)
 
 
 def _whole(value, where: str, low: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < low:
         what = "a positive integer" if low == 1 else "a non-negative integer"
-        raise InputDataError(f"{where} must be {what}, got {_shown(value)} "
-                             f"({_kind_name(value)})")
+        raise InputDataError(f"{where} must be {what}, got {shown(value)} "
+                             f"({type_name(value)})")
     return value
 
 
@@ -140,7 +119,7 @@ def _check_name(name: str, where: str) -> str:
     if not name.strip() or not _NAME.match(name) or name.startswith(".") \
             or len(name) > MAX_NAME_LENGTH:
         raise InputDataError(
-            f"{where} [study] name {_shown(name)}: must be 1 to {MAX_NAME_LENGTH} "
+            f"{where} [study] name {shown(name)}: must be 1 to {MAX_NAME_LENGTH} "
             "characters without '/', '\\' or control characters, not starting with '.' "
             "(it names the output folder imekf-sweep-NAME)")
     return name
@@ -149,11 +128,11 @@ def _check_name(name: str, where: str) -> str:
 def _strings(value, where: str, key: str) -> tuple[str, ...]:
     if not isinstance(value, list):
         raise InputDataError(f"{where}: key '{key}' must be a list of names, got "
-                             f"{_shown(value)} ({_kind_name(value)})")
+                             f"{shown(value)} ({type_name(value)})")
     for i, item in enumerate(value):
         if not isinstance(item, str):
             raise InputDataError(f"{where}: key '{key}' must be a list of names; item "
-                                 f"{i + 1} is {_shown(item)} ({_kind_name(item)})")
+                                 f"{i + 1} is {shown(item)} ({type_name(item)})")
     return tuple(value)
 
 
@@ -187,19 +166,19 @@ def _grid_length(value, where: str) -> int:
         (kind, spec), = value.items()
         if not isinstance(spec, list) or len(spec) != 3:
             raise InputDataError(f"{where}.{kind} must be [start, stop, count], got "
-                                 f"{_shown(spec)}")
+                                 f"{shown(spec)}")
         _number(spec[0], f"{where}.{kind} start")
         _number(spec[1], f"{where}.{kind} stop")
         count = spec[2]
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
             raise InputDataError(f"{where}.{kind}: count must be a positive integer, "
-                                 f"got {_shown(count)} ({_kind_name(count)})")
+                                 f"got {shown(count)} ({type_name(count)})")
         if count > MAX_GRID_POINTS:
             raise InputDataError(f"{where}.{kind}: count {count} exceeds {MAX_GRID_POINTS} "
                                  "(imekf.sweep.study_file.MAX_GRID_POINTS)")
         return count
     raise InputDataError(f"{where} must be a list of values or a table with linspace or "
-                         f"logspace, got {_shown(value)} ({_kind_name(value)})")
+                         f"logspace, got {shown(value)} ({type_name(value)})")
 
 
 _EXPECTED = {"number": "numbers", "integer": "integers", "boolean": "true or false",
@@ -216,7 +195,7 @@ def _grid_value(value, kind: str, where: str, index: int):
           "string": isinstance(value, str)}[kind]
     if not ok:
         raise InputDataError(f"{where}: values must all be {_EXPECTED[kind]}; item {index} is "
-                             f"{_shown(value)} ({_kind_name(value)})")
+                             f"{shown(value)} ({type_name(value)})")
     return value
 
 
@@ -241,8 +220,8 @@ def _grid(value, where: str, kind: str) -> tuple:
 
 def _monte_carlo_count(table, where: str) -> tuple[dict, int]:
     if not isinstance(table, dict):
-        raise InputDataError(f"{where} must be a table, got {_shown(table)} "
-                             f"({_kind_name(table)})")
+        raise InputDataError(f"{where} must be a table, got {shown(table)} "
+                             f"({type_name(table)})")
     check_keys(table, ["count", "seed", "axes"], where)
     return table, _whole(table.get("count", 1), f"{where} count", 1)
 
@@ -251,8 +230,8 @@ def _monte_carlo(table: dict, count: int, where: str, log_study: bool) -> MonteC
     seed = _whole(table.get("seed", 0), f"{where} seed", 0)
     axes_table = table.get("axes", {})
     if not isinstance(axes_table, dict):
-        raise InputDataError(f"{where}.axes must be a table, got {_shown(axes_table)} "
-                             f"({_kind_name(axes_table)})")
+        raise InputDataError(f"{where}.axes must be a table, got {shown(axes_table)} "
+                             f"({type_name(axes_table)})")
     axes = {}
     for name, spec in axes_table.items():
         at = f"{where}.axes.{name}"
@@ -262,10 +241,10 @@ def _monte_carlo(table: dict, count: int, where: str, log_study: bool) -> MonteC
             raise InputDataError(f"{at}: {exc}") from None
         if not isinstance(spec, dict) or "distribution" not in spec:
             raise InputDataError(f"{at} must be a table with a distribution, got "
-                                 f"{_shown(spec)}")
+                                 f"{shown(spec)}")
         kind = spec["distribution"]
         if not isinstance(kind, str) or kind not in DISTRIBUTIONS:
-            raise InputDataError(f"{at}: unknown distribution {_shown(kind)} (known: "
+            raise InputDataError(f"{at}: unknown distribution {shown(kind)} (known: "
                                  f"{', '.join(DISTRIBUTIONS)})")
         names = DISTRIBUTIONS[kind]
         check_keys(spec, ["distribution", *names], at)
@@ -358,8 +337,8 @@ def study_from_mapping(document: dict, where: str, folder: Path | None = None, *
     # the study's size from the lengths its file gives, before any value or run is built
     axes_table = document.get("axes", {})
     if not isinstance(axes_table, dict):
-        raise InputDataError(f"{where} [axes] must be a table, got {_shown(axes_table)} "
-                             f"({_kind_name(axes_table)})")
+        raise InputDataError(f"{where} [axes] must be a table, got {shown(axes_table)} "
+                             f"({type_name(axes_table)})")
     lengths = {}
     for name, value in axes_table.items():
         at = f"{where} [axes] {name}"
