@@ -79,14 +79,21 @@ def fail_at_write(monkeypatch, nth: int, exc: BaseException) -> list[str]:
     return flushed
 
 
-def run_cli(argv: list[str]) -> tuple[int, str, str]:
-    """``main(argv)`` in-process: (status, stdout, stderr); argparse's exit is caught."""
+def run_cli(argv: list[str], folder: Path | None = None) -> tuple[int, str, str]:
+    """``main(argv)`` in-process, in ``folder`` if given (the working directory during
+    the call): (status, stdout, stderr); argparse's exit is caught."""
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            status = main(argv)
-        except SystemExit as exc:  # argparse
-            status = exc.code if isinstance(exc.code, int) else 2
+    cwd = os.getcwd()
+    if folder is not None:
+        os.chdir(folder)
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                status = main(argv)
+            except SystemExit as exc:  # argparse
+                status = exc.code if isinstance(exc.code, int) else 2
+    finally:
+        os.chdir(cwd)
     return status, out.getvalue(), err.getvalue()
 
 
@@ -108,13 +115,7 @@ def assert_refused(argv: list[str], folder: Path, names: list[str], category: st
     """
     CORPUS[category] += 1
     before = snapshot(folder)
-    cwd = os.getcwd()
-    if chdir:
-        os.chdir(folder)
-    try:
-        status, out, err = run_cli(argv)
-    finally:
-        os.chdir(cwd)
+    status, out, err = run_cli(argv, folder if chdir else None)
     after = snapshot(folder)
     lines = [line for line in err.splitlines() if line.strip()]
     context = f"argv={argv}\nstderr={err!r}\nstdout={out[-500:]!r}"

@@ -199,7 +199,7 @@ def test_disk_full_leaves_no_file(folder, monkeypatch, no_toolchain, nth):
 
 def test_disk_full_in_a_folder_that_exists_keeps_its_files(folder, monkeypatch,
                                                            no_toolchain):
-    assert run_in(folder, export_c(out="sub"))[0] == 0
+    assert run_cli(export_c(out="sub"), folder)[0] == 0
     fail_at_write(monkeypatch, 2, OSError(28, "No space left on device"))
     (folder / "ekf.toml").write_text('[ekf]\ndiscretization = "euler"\n')
     assert_refused(export_c("--config", "ekf.toml", out="sub"), folder,
@@ -211,22 +211,15 @@ def test_disk_full_in_a_folder_that_exists_keeps_its_files(folder, monkeypatch,
 def test_signal_while_writing_leaves_no_file(folder, monkeypatch, no_toolchain, exc, status):
     fail_at_write(monkeypatch, 3, exc())
     before = snapshot(folder)
-    code, _, err = run_in(folder, export_c())
+    code, _, err = run_cli(export_c(), folder)
     assert code == status and "Traceback" not in err, err
     assert len(err.strip().splitlines()) == 1 and err.startswith("error: ")
     assert snapshot(folder) == before
 
 
 def test_a_good_export_writes_the_four_files(folder, no_toolchain):
-    code, out, err = run_in(folder, export_c("--config", "ekf.toml"))
+    code, out, err = run_cli(export_c("--config", "ekf.toml"), folder)
     assert code == 0, err
     assert sorted(os.listdir(folder / "out")) == sorted(c_code.FILES)
 
 
-def run_in(folder, argv):
-    cwd = os.getcwd()
-    os.chdir(folder)
-    try:
-        return run_cli(argv)
-    finally:
-        os.chdir(cwd)

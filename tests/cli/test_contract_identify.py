@@ -408,7 +408,7 @@ def test_out_folder_refused_before_any_fit(folder, monkeypatch):
 def test_plots_of_given_kinds_only_are_checked(folder):
     """With --test the plots of other kinds are not written, so not checked."""
     (folder / "out-running.png").mkdir()
-    status, _, err = run_cli_in(folder, identify("sa.csv", "--test", "single-axis"))
+    status, _, err = run_cli(identify("sa.csv", "--test", "single-axis"), folder)
     assert status == 0, err
     assert (folder / "out-single-axis.png").is_file() and (folder / "out.toml").is_file()
 
@@ -456,13 +456,6 @@ def test_a_wrongly_scaled_log_is_named(folder, log, quantity, factor, words):
 
 # ------------------------------------------------------- full disk, interruption
 
-def run_cli_in(folder: Path, argv: list[str]):
-    cwd = os.getcwd()
-    os.chdir(folder)
-    try:
-        return run_cli(argv)
-    finally:
-        os.chdir(cwd)
 
 
 @pytest.fixture(scope="module")
@@ -543,7 +536,7 @@ def assert_interrupted(argv: list[str], folder: Path) -> None:
     """Exit 130, one ``error:`` line, every file as it was."""
     CORPUS["identify: interrupted"] += 1
     before = snapshot(folder)
-    status, _, err = run_cli_in(folder, argv)
+    status, _, err = run_cli(argv, folder)
     lines = [line for line in err.splitlines() if line.strip()]
     assert status == 130, err
     assert len(lines) == 1 and lines[0].startswith("error: ") and "interrupted" in lines[0]
@@ -570,7 +563,7 @@ def test_ctrl_c_during_a_fit(folder, monkeypatch):
 # --------------------------------------------------------------------- and a good run
 
 def test_the_good_logs_give_a_motor_and_its_plots(written):
-    status, out, err = run_cli_in(written, identify("dc.csv", "sa.csv", "nl.csv"))
+    status, out, err = run_cli(identify("dc.csv", "sa.csv", "nl.csv"), written)
     assert status == 0, err
     assert err == ""
     for name in WRITES:

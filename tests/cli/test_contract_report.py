@@ -547,12 +547,7 @@ def test_ctrl_c_while_writing_leaves_the_earlier_page(run, cmp, which, monkeypat
     _failing_write(monkeypatch, KeyboardInterrupt())
     CORPUS["report: interrupted"] += 1
     before = snapshot(folder.parent)
-    cwd = os.getcwd()
-    os.chdir(folder.parent)
-    try:
-        status, _, err = run_cli(report(which))
-    finally:
-        os.chdir(cwd)
+    status, _, err = run_cli(report(which), folder.parent)
     lines = [line for line in err.splitlines() if line.strip()]
     assert status == 130, err
     assert len(lines) == 1 and "interrupted" in lines[0] and "Traceback" not in err

@@ -538,12 +538,7 @@ def finished(tmp_path_factory):
     root = tmp_path_factory.mktemp("finished")
     (root / "base.toml").write_text(BASE)
     (root / "s.toml").write_text(STUDY)
-    cwd = os.getcwd()
-    os.chdir(root)
-    try:
-        status, out, err = run_cli(sweep("--out", "done", "--chunk", "1"))
-    finally:
-        os.chdir(cwd)
+    status, out, err = run_cli(sweep("--out", "done", "--chunk", "1"), root)
     assert status == 0, err
     return root, pq.read_table(root / "done" / "results.parquet")
 

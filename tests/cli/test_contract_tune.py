@@ -307,7 +307,7 @@ def test_disk_full_leaves_no_file(folder, monkeypatch, nth):
 def test_signal_while_writing_leaves_no_file(folder, monkeypatch, exc, status):
     fail_at_write(monkeypatch, 3, exc())
     before = snapshot(folder)
-    code, _, err = run_cli_in(folder, tune())
+    code, _, err = run_cli(tune(), folder)
     assert code == status, err
     assert snapshot(folder) == before
     assert "Traceback" not in err
@@ -325,7 +325,7 @@ def test_sigterm_in_the_search_writes_the_best_so_far_and_exits_143(folder, monk
         return score(self, *a, **k)
 
     monkeypatch.setattr(LogSource, "score", terminated)
-    code, _, err = run_cli_in(folder, tune("--budget", "40"))
+    code, _, err = run_cli(tune("--budget", "40"), folder)
     assert code == 143, err
     assert "SIGTERM" in err
     summary = json.loads((folder / "tuned" / "summary.json").read_text())
@@ -334,16 +334,9 @@ def test_sigterm_in_the_search_writes_the_best_so_far_and_exits_143(folder, monk
 
 
 def test_a_good_run_writes_every_file(folder):
-    code, _, err = run_cli_in(folder, tune())
+    code, _, err = run_cli(tune(), folder)
     assert code == 0, err
     assert sorted(os.listdir(folder / "tuned")) == sorted(OUTPUT_FILES)
 
 
-def run_cli_in(folder, argv):
-    cwd = os.getcwd()
-    os.chdir(folder)
-    try:
-        return run_cli(argv)
-    finally:
-        os.chdir(cwd)
 

@@ -82,12 +82,7 @@ def test_sigterm_while_writing_leaves_nothing(folder, monkeypatch, argv, nth):
 def check_signal(folder, monkeypatch, argv, nth, exc, status):
     fail_at_write(monkeypatch, nth, exc)
     before = snapshot(folder)
-    cwd = os.getcwd()
-    os.chdir(folder)
-    try:
-        code, _, err = run_cli(argv)
-    finally:
-        os.chdir(cwd)
+    code, _, err = run_cli(argv, folder)
     lines = err.strip().splitlines()
     assert code == status and len(lines) == 1 and lines[0].startswith("error: "), err
     assert snapshot(folder) == before
@@ -95,12 +90,7 @@ def check_signal(folder, monkeypatch, argv, nth, exc, status):
 
 def test_disk_full_keeps_an_earlier_run_whole(folder, monkeypatch):
     argv, files = COMMANDS["simulate"]
-    cwd = os.getcwd()
-    os.chdir(folder)
-    try:
-        assert run_cli(argv)[0] == 0
-    finally:
-        os.chdir(cwd)
+    assert run_cli(argv, folder)[0] == 0
     assert len(os.listdir(folder / "run")) == files
     (folder / "s.toml").write_text(SCENARIO.replace("200.0", "300.0"))
     fail_at_write(monkeypatch, files, DISK_FULL)
