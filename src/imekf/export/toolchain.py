@@ -75,16 +75,6 @@ def build_shared_library(folder: str | Path, output: str | Path,
     return output
 
 
-def build_example(folder: str | Path, output: str | Path,
-                  flags: tuple[str, ...] = STRICT_FLAGS) -> Path:
-    """Compile the example (``main.c`` and ``imekf_ekf.c``) into an executable."""
-    folder = Path(folder)
-    output = Path(output)
-    _run([_need(HOST_CC), *flags, "-o", str(output), str(folder / "main.c"),
-          str(folder / "imekf_ekf.c"), "-lm"], "example build")
-    return output
-
-
 def _call_graph(ci_file: Path) -> tuple[dict[str, int | None], dict[str, set[str]]]:
     """Frames (bytes; None for functions defined elsewhere) and callees from gcc's
     ``-fcallgraph-info=su`` file, keyed by function name."""

@@ -76,15 +76,6 @@ class TestFit:
     notes: tuple[str, ...] = ()
 
 
-def _block_stats(values: np.ndarray, block: int) -> tuple[float, float]:
-    """Mean and its standard error from block means (blocks absorb correlation)."""
-    n = values.size // block
-    if n < 2:
-        return float(np.mean(values)), math.inf
-    means = values[: n * block].reshape(n, block).mean(axis=1)
-    return float(np.mean(values)), float(np.std(means, ddof=1) / math.sqrt(n))
-
-
 def fit_dc(log: LoggedData) -> TestFit:
     """R_s and the inverter voltage error from a DC test (two or more held levels).
 

@@ -56,7 +56,6 @@ from imekf.io.toml_file import (
     TABLE,
     check_keys,
     read_named_toml,
-    read_toml,
     shipped_names,
     typed_values,
 )
@@ -74,8 +73,6 @@ MOTOR_KEYS = (
 )
 RATED_KEYS = ("power", "voltage", "current", "speed", "frequency")
 SATURATION_KEYS = ("unsaturated_inductance", "flux_coefficient", "exponent")
-_OPTIONAL_MOTOR_KEYS = ("name", "source", "rated", "saturation")
-_OPTIONAL_RATED_KEYS = ("connection",)
 
 
 def preset_names() -> list[str]:
@@ -144,11 +141,6 @@ def _check_derived(motor: MotorParameters, where: str) -> None:
                 f"{where} [motor]: the {name.replace('_', ' ')} derived from these values is "
                 f"not a finite number; check the magnitudes (SI units: ohm, H, kg m^2, W, V, A)"
             )
-
-
-def read_motor_file(path: str | Path) -> MotorParameters:
-    """Read and validate a motor TOML file."""
-    return motor_from_mapping(read_toml(path), where=str(path))
 
 
 def load_motor(name_or_path: str | Path | MotorParameters) -> MotorParameters:

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from imekf.identify.circuit import CONFIDENCE, SPLIT_DESCRIPTIONS, Estimate
 from imekf.identify.designed import TestFit
 from imekf.identify.session import INVERSE_GAMMA_KEYS, Identification
@@ -118,6 +116,3 @@ def plot_paths(out: str | Path, fits: list[TestFit] | tuple[TestFit, ...] | list
     return [out.with_name(f"{out.stem}-{kind}.png") for kind in kinds]
 
 
-def residual_columns(fit: TestFit) -> dict[str, np.ndarray]:
-    """Measured and model current of a fit as columns (for a table)."""
-    return {"t": fit.time, "i_measured": fit.measured, "i_model": fit.model}

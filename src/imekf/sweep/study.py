@@ -40,7 +40,7 @@ import itertools
 import json
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -598,6 +598,3 @@ def study_hash(document: dict, base: str) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
 
 
-def with_hash(study: Study, digest: str) -> Study:
-    """A copy carrying ``digest`` as its hash."""
-    return replace(study, source_hash=digest)
