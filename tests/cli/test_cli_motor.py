@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -23,9 +24,20 @@ def test_motor_report_of_loaded_motor_is_clean(capsys):
     assert "WARNING" not in out
 
 
-def test_motor_list(capsys):
+def test_motor_list_says_where_each_preset_is(capsys, tmp_path):
     assert main(["motor", "--list"]) == 0
-    assert "paper-2.2kw" in capsys.readouterr().out.split()
+    lines = capsys.readouterr().out.splitlines()
+    rows = dict(line.split() for line in lines if line.endswith(".toml"))
+    assert set(rows) == {"paper-2.2kw", "motulator-2.2kw", "motulator-2.2kw-saturated",
+                         "simscape-4kw"}
+    # each path is the preset's file: a copy of it loads as the same motor
+    from imekf.motor.motor_file import load_motor
+
+    for name, path in rows.items():
+        copy = tmp_path / f"mine-{name}.toml"
+        copy.write_bytes(Path(path).read_bytes())
+        assert load_motor(copy) == load_motor(name)
+    assert any("imekf identify" in line for line in lines)
 
 
 def test_torque_speed_plot(tmp_path, capsys):
@@ -115,3 +127,11 @@ def test_console_script_has_no_traceback():
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.startswith("error: ")
+
+
+def test_the_readme_motor_file_loads(tmp_path, capsys):
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    text = readme.split("```toml\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "my-motor.toml").write_text(text)
+    assert main(["motor", str(tmp_path / "my-motor.toml")]) == 0
+    assert "agree with the nameplate" in capsys.readouterr().out

@@ -93,3 +93,27 @@ def test_phase_shift_of_a_negative_sequence_estimate_is_minus_90():
     mirrored = result.estimated_flux * [1.0, -1.0]
     m = drive_metrics(dataclasses.replace(result, estimated_flux=mirrored), 0.5)
     assert m["flux_phase_shift_deg"] == pytest.approx(-90.0, abs=1e-6)
+
+
+
+@pytest.mark.parametrize("estimator, sensorless, words", [
+    ("mras", True, "load-step: motulator-2.2kw, sensorless (mras)"),
+    ("ekf-rs-rr", True, "load-step: motulator-2.2kw, sensorless (ekf-rs-rr)"),
+    ("ekf", False, "load-step: motulator-2.2kw, sensored (ekf estimating)"),
+])
+def test_figures_name_the_estimator_that_ran(tmp_path, monkeypatch, estimator, sensorless,
+                                             words):
+    from imekf.reports.drive_report import plot_speed
+    from imekf.reports.plotting import plt
+    from imekf.reports.run_report import figure_title
+    from imekf.scenarios.scenario_file import load_scenario
+
+    base = synthetic_result()
+    result = dataclasses.replace(base, config=dataclasses.replace(
+        base.config, estimator=estimator, sensorless=sensorless))
+    assert figure_title(load_scenario("load-step"), result) == words
+    labels = []
+    monkeypatch.setattr(plt, "close", lambda fig: labels.extend(
+        line.get_label() for ax in fig.axes for line in ax.get_lines()))
+    plot_speed(result, tmp_path / "speed.png")
+    assert f"estimated ({estimator})" in labels

@@ -55,11 +55,14 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _cmd_motor(args: argparse.Namespace) -> int:
-    from imekf.motor.motor_file import load_motor, preset_names
+    from imekf.motor.motor_file import load_motor, preset_names, preset_path
     from imekf.reports.motor_report import motor_report_text, plot_torque_speed
 
     if args.list:
-        print("\n".join(preset_names()))
+        for name in preset_names():
+            print(f"{name:28} {preset_path(name)}")
+        print("\nyour own motor: copy one of these files, edit its values, and give its path "
+              "(imekf motor my-motor.toml); or write one from test logs: imekf identify")
         return 0
     if args.motor is None:
         raise ImekfError("give a motor preset name or a .toml file (presets: "

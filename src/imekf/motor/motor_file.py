@@ -80,6 +80,13 @@ def preset_names() -> list[str]:
     return shipped_names("imekf.motor", "presets")
 
 
+def preset_path(name: str) -> Path:
+    """Where a shipped preset's file is (to copy and edit as a motor file of one's own)."""
+    from importlib import resources
+
+    return Path(str(resources.files("imekf.motor") / "presets" / f"{name}.toml"))
+
+
 def motor_from_mapping(data: dict, where: str = "motor file") -> MotorParameters:
     """Build and validate a motor from a parsed TOML document (``{"motor": {...}}``).
 

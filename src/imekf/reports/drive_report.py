@@ -215,7 +215,7 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
     fig, axes = plt.subplots(3 if with_truth else 2, 1, figsize=(8, 8 if with_truth else 5.5),
                              sharex=True)
     axes[0].plot(t, result.estimated_speed_rpm[rows], color="tab:blue", lw=1.2,
-                 label="estimated (EKF)")
+                 label=f"estimated ({result.config.estimator})")
     axes[0].plot(t, result.speed_reference_rpm[rows], color="grey", lw=0.8, ls=":",
                  label="reference")
     axes[0].set_ylabel("estimated speed (rpm)")

@@ -167,6 +167,14 @@ RUN_FILES = {
 """The files :func:`write_run` writes into a run folder (label: name)."""
 
 
+def figure_title(scenario: Scenario, result: DriveResult) -> str:
+    """``scenario: motor, sensorless (estimator)``: what the figures of a run say ran."""
+    config = result.config
+    mode = (f"sensorless ({config.estimator})" if config.sensorless
+            else f"sensored ({config.estimator} estimating)")
+    return f"{scenario.name}: {scenario.motor.name}, {mode}"
+
+
 def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
               extra: dict | None = None, speed_plot_until: float | None = None,
               limits: dict[str, Limit] | None = None, html: bool = True) -> dict:
@@ -192,8 +200,7 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
 
     out = Path(out_dir)
     metrics = drive_metrics(result, scenario.steady_window)
-    title = f"{scenario.name}: {scenario.motor.name}, " + (
-        "sensorless (EKF)" if result.config.sensorless else "sensored")
+    title = figure_title(scenario, result)
     columns = drive_traces(result)
     plots = {
         "flux": lambda path: plot_flux_steady(

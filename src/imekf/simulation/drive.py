@@ -710,23 +710,51 @@ class DriveResult:
 
     @property
     def runaway_message(self) -> str | None:
-        """What failed the reference, where and when (rows counted from 1), or None."""
+        """What failed the reference, where and when (rows counted from 1), then the likely
+        causes, most likely first (:meth:`likely_causes`); None if nothing failed."""
         if self.tripped:
-            return f"{self.fault}; the estimator's motor model is likely off"
-        if self.runaway:
+            observed = self.fault
+        elif self.runaway:
             index = int(np.argmax(np.abs(self.speed_rpm) > self.runaway_limit_rpm))
             peak = float(np.nanmax(np.abs(self.speed_rpm)))
-            return (f"the motor ran away: true speed {abs(self.speed_rpm[index]):.0f} rpm at "
-                    f"row {index + 1} (t = {self.time[index]:.4g} s, rows counted from 1) "
-                    f"exceeds {self.runaway_limit_rpm:.0f} rpm ({RUNAWAY_SPEED_FACTOR:g} x the "
-                    f"largest reference), peak {peak:.0f} rpm; the estimator's motor model is "
-                    "likely off")
-        if self.failed_reference:
-            return (f"the true speed ended {self.final_speed_error_rpm:.0f} rpm (mean over the "
-                    f"last {FINAL_WINDOW_FRACTION:.0%} of the run) from its reference, more "
-                    f"than {self._tracking_limit_rpm:.0f} rpm: stalled or driven by its load; "
-                    "the estimator's motor model is likely off")
-        return None
+            observed = (f"the motor ran away: true speed {abs(self.speed_rpm[index]):.0f} rpm "
+                        f"at row {index + 1} (t = {self.time[index]:.4g} s, rows counted from "
+                        f"1) exceeds {self.runaway_limit_rpm:.0f} rpm ({RUNAWAY_SPEED_FACTOR:g} "
+                        f"x the largest reference), peak {peak:.0f} rpm")
+        elif self.failed_reference:
+            observed = (f"the true speed ended {self.final_speed_error_rpm:.0f} rpm (mean over "
+                        f"the last {FINAL_WINDOW_FRACTION:.0%} of the run) from its reference, "
+                        f"more than {self._tracking_limit_rpm:.0f} rpm: stalled or driven by "
+                        "its load")
+        else:
+            return None
+        causes = self.likely_causes()
+        return observed + "; likely causes, most likely first: " + "; ".join(
+            f"({k}) {cause}" for k, cause in enumerate(causes, start=1))
+
+    def likely_causes(self) -> list[str]:
+        """What in this run's settings and traces can make a drive lose its reference,
+        most likely first; the estimator's model of the motor last, as the cause left when
+        the drive itself is sound."""
+        config = self.config
+        causes = []
+        if config.inverter == "switched" and config.dead_time > 0 \
+                and not config.dead_time_compensation:
+            causes.append(f"the inverter's dead time of {config.dead_time * 1e6:.3g} us, not "
+                          "compensated: the estimator is given a voltage the motor does not "
+                          "get (drive.dead_time_compensation = true)")
+        if any(config.adc_offset) and config.offset_calibration_samples == 0:
+            causes.append(f"the current sensors' offsets {config.adc_offset} A, not "
+                          "calibrated (drive.offset_calibration_samples)")
+        if config.torque_limit is not None and len(self.load_torque) \
+                and float(np.max(np.abs(self.load_torque))) > config.torque_limit:
+            causes.append(f"a load of up to {np.max(np.abs(self.load_torque)):.3g} N m, above "
+                          f"the drive's torque limit of {config.torque_limit:.3g} N m")
+        model = "estimator" if config.sensorless else "controller"
+        causes.append(f"the {model}'s model of the motor differs from the motor (detuned or "
+                      "warm: imekf identify" + (", or an estimator with resistance states)"
+                                                 if config.sensorless else ")"))
+        return causes
 
     @property
     def flux_magnitude(self) -> np.ndarray:

@@ -289,8 +289,9 @@ def run_title(document: Mapping) -> str:
     """``scenario: motor, estimator`` from the settings of a run."""
     settings = document.get("settings", {})
     drive = settings.get("drive", {})
-    mode = (f"sensorless ({drive.get('estimator', 'ekf')})" if drive.get("sensorless", True)
-            else "sensored")
+    estimator = drive.get("estimator", "ekf")
+    mode = (f"sensorless ({estimator})" if drive.get("sensorless", True)
+            else f"sensored ({estimator} estimating)")
     return f"{settings.get('scenario', 'run')}: {settings.get('motor', '?')}, {mode}"
 
 
