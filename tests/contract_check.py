@@ -69,8 +69,12 @@ def fail_at_write(monkeypatch, nth: int, exc: BaseException) -> list[str]:
     real = atomic._fsync_path
 
     def flush(path, *, directory=False):
-        if not directory and Path(path).name.count(".tmp-") == 1:  # not a nested temporary
-            flushed.append(Path(path).name)
+        # a file is finished by its outermost writer: its own temporary, or its place in a
+        # FileSet's new folder; a temporary within either is a nested writer's
+        path = Path(path)
+        depth = path.name.count(".tmp-") + any(".tmp-" in p.name for p in path.parents)
+        if not directory and depth == 1:
+            flushed.append(path.name)
             if len(flushed) == nth:
                 raise exc
         return real(path, directory=directory)

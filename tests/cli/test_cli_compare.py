@@ -54,3 +54,15 @@ def test_failures_are_reported_not_hidden(tmp_path, capsys):
 def test_unknown_estimator_exits_2(tmp_path, capsys):
     assert main(["compare", "--estimators", "kalman", "--out", str(tmp_path)]) == 2
     assert "--estimators kalman: must be one of" in capsys.readouterr().err
+
+
+def test_help_lists_every_estimator_with_what_it_needs(capsys):
+    from imekf.estimators.registry import estimator_names, estimator_spec
+
+    with pytest.raises(SystemExit):
+        main(["compare", "--help"])
+    text = capsys.readouterr().out
+    sensorless, sensored = text.split("  sensored (")
+    for name in estimator_names():
+        part = sensored if estimator_spec(name).needs_true_speed else sensorless
+        assert f"    {name} " in part, name

@@ -276,7 +276,8 @@ OUTS = [
     pytest.param("log.csv", ["--out log.csv"], id="the-log"),
     pytest.param("", ["--out", "empty"], id="empty-name"),
     pytest.param("  ", ["--out", "empty"], id="blank-name"),
-    pytest.param("holds", ["history.csv", "folder"], id="a-file-name-is-a-folder"),
+    pytest.param("holds", ["--out holds", "no ekf.toml", "not one this command wrote"],
+                 id="a-folder-tune-did-not-write"),
     pytest.param("a" * 256, ["--out", "bytes long"], id="name-too-long"),
 ]
 

@@ -65,7 +65,7 @@ def test_disk_full_names_the_file_and_leaves_nothing(folder, monkeypatch, argv, 
     flushed = fail_at_write(monkeypatch, nth, DISK_FULL)
     line = assert_refused(argv, folder, ["No space left on device", "cannot write"],
                           "writes: disk full")
-    failed = flushed[-1].split(".tmp-")[0].lstrip(".")  # the stem of the file being written
+    failed = flushed[-1].split(".tmp-")[0].lstrip(".").rsplit(".", 1)[0]  # its stem
     assert failed in line, (line, flushed)
 
 
@@ -95,3 +95,55 @@ def test_disk_full_keeps_an_earlier_run_whole(folder, monkeypatch):
     (folder / "s.toml").write_text(SCENARIO.replace("200.0", "300.0"))
     fail_at_write(monkeypatch, files, DISK_FULL)
     assert_refused(argv, folder, ["No space left on device"], "writes: disk full")
+
+
+# --- a folder of the run's own: replaced whole, never a mix of two runs ---------------
+
+FOLDER_COMMANDS = {
+    "simulate": (["simulate", "s.toml", "--out", "run", "--no-progress", "--no-html"],
+                 "run", "metrics.json"),
+    "compare": (["compare", "--scenarios", "s.toml", "--estimators", "ekf", "--out", "cmp",
+                 "--no-progress", "--no-html"], "cmp", "comparison.json"),
+}
+
+
+@pytest.mark.parametrize("name", FOLDER_COMMANDS)
+def test_a_second_run_replaces_the_folder_whole(folder, name):
+    argv, out, _ = FOLDER_COMMANDS[name]
+    assert run_cli(argv, folder)[0] == 0
+    first = sorted(os.listdir(folder / out))
+    (folder / out / "stale.png").write_bytes(b"an earlier run's figure")
+    (folder / out / "old-traces").mkdir()
+    (folder / "unrelated.txt").write_text("")  # beside the folder: not the run's
+    assert run_cli(argv, folder)[0] == 0
+    assert sorted(os.listdir(folder / out)) == first
+    assert not [n for n in os.listdir(folder) if ".tmp-" in n]
+    assert (folder / "unrelated.txt").exists()
+
+
+@pytest.mark.parametrize("name", FOLDER_COMMANDS)
+def test_a_folder_the_command_did_not_write_is_refused(folder, name):
+    argv, out, own = FOLDER_COMMANDS[name]
+    (folder / out).mkdir()
+    (folder / out / "notes.txt").write_text("mine")
+    assert_refused(argv, folder, [f"--out {out}", own, "not one this command wrote"],
+                   "writes: foreign folder")
+
+
+def test_a_run_folder_holding_an_input_is_refused(folder):
+    argv, out, own = FOLDER_COMMANDS["simulate"]
+    assert run_cli(argv, folder)[0] == 0
+    (folder / out / "s.toml").write_text(SCENARIO)
+    argv = [("run/s.toml" if a == "s.toml" else a) for a in argv]
+    assert_refused(argv, folder, ["--out run", "s.toml", "input"], "writes: foreign folder")
+
+
+def test_a_killed_runs_new_folder_is_swept_by_the_next(folder):
+    """SIGKILL amid a replacing run leaves its new folder (named as a temporary, with the
+    process id of no running process); the next write in that place removes it."""
+    stale = folder / ".run.tmp-999999999-0123abcd"
+    stale.mkdir()
+    (stale / "traces.csv").write_text("t\n")
+    argv, out, _ = FOLDER_COMMANDS["simulate"]
+    assert run_cli(argv, folder)[0] == 0
+    assert not stale.exists() and (folder / out / "metrics.json").is_file()

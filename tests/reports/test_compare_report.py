@@ -68,3 +68,20 @@ def test_convergence_time_on_hand_made_traces(error, expected):
         assert math.isnan(got)
     else:
         assert got == pytest.approx(expected, abs=1e-12)
+
+
+def test_sensored_estimators_are_kept_apart_in_the_table():
+    from imekf.reports.compare_report import COLUMNS, csv_columns, markdown_table
+
+    def row(estimator):
+        cells = {key: 1.0 for key, _, _ in COLUMNS}
+        return cells | {"scenario": "s", "estimator": estimator, "verdict": "ok",
+                        "extra_error": "-", "diverged": False, "divergence_message": ""}
+
+    rows = [row("ekf-rr"), row("ekf"), row("current-model"), row("mras")]
+    sensorless, sensored = markdown_table(rows).split("\n\nSensored")
+    assert sensorless.startswith("Sensorless:")
+    assert "| ekf |" in sensorless and "| mras |" in sensorless
+    assert "ekf-rr" not in sensorless and "current-model" not in sensorless
+    assert "| ekf-rr |" in sensored and "| current-model |" in sensored
+    assert csv_columns(rows)["sensored"] == [1, 0, 1, 0]

@@ -314,7 +314,8 @@ def _check_run_folder(path, inputs) -> Path:
     from imekf.io.output_paths import Outputs
     from imekf.reports.run_report import RUN_FILES
 
-    return Outputs(inputs).folder(path, "--out", list(RUN_FILES.values()))
+    return Outputs(inputs).folder(path, "--out", list(RUN_FILES.values()),
+                                  own=RUN_FILES["metrics"])
 
 
 def _shortened(scenario, duration: float):
@@ -366,7 +367,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         scenario, result, out, speed_plot_until=2.2, limits=REPRODUCE_LIMITS,
         extra={"assumptions": assumptions(scenario, result),
                "simulation_wall_time_s": simulated},
-        html=args.html,
+        html=args.html, replace_folder=True,
     )
     print("imekf reproduce: the paper's experiment (Fig. 3), paper's motor, sensorless EKF")
     print("\n".join(assumptions(scenario, result)))
@@ -411,7 +412,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     result = _run_with_progress(scenario, "simulate", args.progress)
     wall = time.perf_counter() - start
-    report = write_run(scenario, result, out, html=args.html)
+    report = write_run(scenario, result, out, html=args.html, replace_folder=True)
     drive = result.config
     print(f"scenario {scenario.name}: {scenario.description}")
     print(f"estimator {drive.estimator} ({'sensorless' if drive.sensorless else 'sensored'}), "
@@ -494,7 +495,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     inputs = [path for name in scenario_names for path in scenario_input_files(name)]
     figure_names = [f"{s.name}.png" for s in scenarios]
     out = Outputs(inputs).folder(args.out, "--out", ["comparison.csv", "comparison.md",
-                                                     "comparison.json", *figure_names])
+                                                     "comparison.json", *figure_names],
+                                 own="comparison.json")
     if args.duration is not None:
         scenarios = [_shortened(s, min(args.duration, s.duration)) for s in scenarios]
     rows = []
@@ -505,8 +507,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                 "note": "drive.estimator in each scenario's settings is the first "
                         "estimator's; every run of a scenario differs only in it",
                 "scenarios": []}
-    with FileSet() as files:  # the whole comparison, or nothing
-        files.folder(out)
+    with FileSet() as files:  # the whole comparison, or nothing; an earlier one replaced
+        files.folder(out, replace=True)
         for i, scenario in enumerate(scenarios):
             runs = [scenario.with_drive(estimator=e, sensorless=True) for e in estimators]
             done = i * len(estimators)
@@ -543,18 +545,33 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def estimators_text() -> str:
+    """The estimators of the registry with what each needs, for ``--help``."""
+    from imekf.estimators.registry import estimator_names, estimator_spec
+
+    specs = [estimator_spec(name) for name in estimator_names()]
+    lines = ["estimators (imekf.estimators.registry):", "  sensorless (stator voltages and "
+             "currents only):"]
+    lines += [f"    {s.name:20} {s.description}" for s in specs if not s.needs_true_speed]
+    lines += ["  sensored (they read the encoder's speed; kept apart in the table):"]
+    lines += [f"    {s.name:20} {s.description}" for s in specs if s.needs_true_speed]
+    return "\n".join(lines)
+
+
 def register_compare(sub) -> None:
     p = sub.add_parser(
         "compare",
         help="estimators side by side on the standard scenarios",
         description="Run every scenario with every estimator (each closing the loop) and "
-                    "write a table (Markdown, CSV, JSON) and one figure per scenario.",
+                    "write a table (Markdown, CSV, JSON) and one figure per scenario. "
+                    "Estimators that read the encoder's speed are listed apart from the "
+                    "sensorless ones.",
+        epilog=estimators_text, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--scenarios", nargs="+", metavar="NAME_OR_TOML",
                    help="scenario names or files (default: all shipped)")
     p.add_argument("--estimators", nargs="+", metavar="NAME",
-                   help="estimators (default: every one in imekf.estimators.registry; "
-                        "a wrong name lists them)")
+                   help="estimators (default: every one, listed below)")
     p.add_argument("--out", default="imekf-compare", metavar="DIR",
                    help="output folder (default imekf-compare)")
     p.add_argument("--duration", type=positive_seconds, metavar="S",

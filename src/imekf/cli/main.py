@@ -53,6 +53,13 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # noqa: D401 -- argparse's hook
         self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
 
+    def format_help(self) -> str:
+        """The help; an ``epilog`` given as a callable is made only now (it may import
+        what building the parser must not)."""
+        if callable(self.epilog):
+            self.epilog = self.epilog()
+        return super().format_help()
+
 
 def _cmd_motor(args: argparse.Namespace) -> int:
     from imekf.motor.motor_file import load_motor, preset_names, preset_path

@@ -79,7 +79,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     check_search(args.budget, args.population, args.time_limit, args.seed)
     log_name = Path(args.log).stem.removesuffix(".csv")
     out = Outputs([args.log, _file_input(args.motor), args.config]).folder(
-        args.out if args.out is not None else f"imekf-tune-{log_name}", "--out", OUTPUT_FILES)
+        args.out if args.out is not None else f"imekf-tune-{log_name}", "--out", OUTPUT_FILES,
+        own="ekf.toml")
     motor = load_motor(args.motor)
     base = read_ekf_config(args.config) if args.config else EkfConfig()
     log = read_log(args.log, time_unit=args.time_unit, voltage_timing=args.voltage_timing)
@@ -141,7 +142,8 @@ def _cmd_tune_scenarios(args: argparse.Namespace) -> int:
     held = _names(args.validate) if args.validate is not None else []
     files = [n for n in tuning + held if Path(n).exists()]
     out = Outputs([*files, args.config]).folder(
-        args.out if args.out is not None else "imekf-tune-scenarios", "--out", OUTPUT_FILES)
+        args.out if args.out is not None else "imekf-tune-scenarios", "--out", OUTPUT_FILES,
+        own="ekf.toml")
     tune_s = [load_scenario(n) for n in tuning]
     if args.validate is None:  # the other shipped scenarios the tuned settings can run
         periods = {s.drive.sample_period for s in tune_s}
@@ -220,7 +222,8 @@ def _search_and_write(args, objective, out: Path, what: str, summary: dict, tune
                           history=run.history, base_value=run.base_value,
                           objective_label=f"{objective.name} on the tuning part "
                                           f"({objective.unit})",
-                          summary=summary, title=f"imekf tune: {what}, {objective.name}")
+                          summary=summary, title=f"imekf tune: {what}, {objective.name}",
+                          replace_folder=True)
     print(f"\n{note}; {run.evaluations} evaluations in {run.wall_seconds:.1f} s"
           f" (whole command {time.perf_counter() - started:.1f} s so far)")
     print(f"objective on the tuning part: defaults {run.base_value:.5g}, tuned "

@@ -80,6 +80,16 @@ def _temp_name(target: Path) -> str:
     return f".{stem}{tail}"
 
 
+def _temp_folder_name(folder: Path) -> str:
+    """``.<name>.tmp-<pid>-<8 hex>`` beside ``folder``, the name cut to fit the limit."""
+    tail = f".tmp-{os.getpid()}-{secrets.token_hex(4)}"
+    room = _name_max(folder.parent) - len(os.fsencode(tail)) - 1
+    name = folder.name
+    while len(os.fsencode(name)) > max(room, 0):
+        name = name[:-1]
+    return f".{name}{tail}"
+
+
 def temporary_writer(name: str) -> int | None:
     """The process id in the name of one of this module's temporaries; None for any
     other name."""
@@ -101,9 +111,10 @@ def process_alive(pid: int) -> bool:
 
 
 def sweep_stale_temporaries(folder: str | os.PathLike[str]) -> list[Path]:
-    """Delete the temporary files of earlier, killed writes in ``folder``.
+    """Delete the temporary files (and a :class:`FileSet`'s folders) of earlier, killed
+    writes in ``folder``.
 
-    Only files named like this module's temporaries whose process id belongs
+    Only entries named like this module's temporaries whose process id belongs
     to no running process are removed. Returns the paths removed.
     """
     removed = []
@@ -113,13 +124,17 @@ def sweep_stale_temporaries(folder: str | os.PathLike[str]) -> list[Path]:
         return removed
     for entry in entries:
         writer = temporary_writer(entry.name)
-        if writer is None or not entry.is_file(follow_symlinks=False):
+        if writer is None or entry.is_symlink() or process_alive(writer):
             continue
-        if process_alive(writer):
-            continue
-        with contextlib.suppress(OSError):
-            os.unlink(entry.path)
+        if entry.is_dir(follow_symlinks=False):  # a FileSet's new or old folder
+            import shutil
+
+            shutil.rmtree(entry.path, ignore_errors=True)
             removed.append(Path(entry.path))
+        elif entry.is_file(follow_symlinks=False):
+            with contextlib.suppress(OSError):
+                os.unlink(entry.path)
+                removed.append(Path(entry.path))
     return removed
 
 
@@ -282,6 +297,11 @@ class FileSet:
     held, and so is every folder the set created: the targets keep what they held
     before. A file that cannot be written is named by its target.
 
+    A folder given with ``folder(path, replace=True)`` is the set's alone: the files
+    under it are written into a new folder beside it, which takes its place when the
+    set is complete (the old folder, and all it held, removed): never a mix of two
+    runs' files.
+
     Examples
     --------
     >>> with FileSet() as files:                                  # doctest: +SKIP
@@ -293,27 +313,63 @@ class FileSet:
     def __init__(self) -> None:
         self._pending: list[tuple[Path, Path]] = []
         self._created: list[Path] = []
+        self._replaced: list[tuple[Path, Path]] = []  # (new folder, folder it replaces)
 
     def __enter__(self) -> FileSet:
         return self
 
     def __exit__(self, kind, exc, tb) -> None:
+        import shutil
+
         with _signals_held():
             if exc is None:
+                for new, folder in self._replaced:
+                    old = None
+                    if os.path.lexists(folder):
+                        old = folder.with_name(_temp_folder_name(folder))
+                        os.rename(folder, old)
+                    os.rename(new, folder)
+                    if old is not None:
+                        shutil.rmtree(old, ignore_errors=True)
                 for temp, target in self._pending:
                     os.replace(temp, target)
-                for folder in {target.parent for _, target in self._pending}:
+                for folder in {target.parent for _, target in self._pending} | {
+                        folder.parent for _, folder in self._replaced}:
                     _fsync_path(folder, directory=True)
                 return
             for temp, _ in self._pending:
                 with contextlib.suppress(OSError):
                     temp.unlink()
+            for new, _ in self._replaced:
+                shutil.rmtree(new, ignore_errors=True)
             for folder in reversed(self._created):
                 with contextlib.suppress(OSError):
                     folder.rmdir()
 
-    def folder(self, path: str | os.PathLike[str]) -> Path:
-        """Create ``path`` (and missing parents) as part of the set: removed on failure."""
+    def _in_replaced(self, path: Path) -> Path | None:
+        """Where a file under a replaced folder is written (in its new folder), or None."""
+        absolute = Path(os.path.abspath(path))
+        for new, folder in self._replaced:
+            if absolute.is_relative_to(folder):
+                return new / absolute.relative_to(folder)
+        return None
+
+    def folder(self, path: str | os.PathLike[str], *, replace: bool = False) -> Path:
+        """Create ``path`` (and missing parents) as part of the set: removed on failure.
+
+        With ``replace``, ``path`` is the set's alone (see the class): an existing
+        folder there is replaced whole when the set is complete.
+        """
+        if replace:
+            folder = Path(os.path.realpath(path))
+            self.folder(folder.parent)
+            sweep_stale_temporaries(folder.parent)
+            new = folder.with_name(_temp_folder_name(folder))
+            new.mkdir()
+            self._replaced.append((new, folder))
+            return Path(path)
+        if self._in_replaced(Path(path)) is not None:
+            return Path(path)
         missing = []
         folder = Path(path)
         while not os.path.lexists(folder):
@@ -327,6 +383,17 @@ class FileSet:
     @contextlib.contextmanager
     def writing(self, path: str | os.PathLike[str]) -> Iterator[Path]:
         """Yield the temporary to fill for ``path`` (its folder created if missing)."""
+        inside = self._in_replaced(Path(path))
+        if inside is not None:  # written where it will stand once the new folder moves in
+            inside.parent.mkdir(parents=True, exist_ok=True)
+            try:
+                yield inside
+                _fsync_path(inside)
+            except OSError as exc:
+                if _about(exc, inside):
+                    raise _naming(exc, Path(path)) from None
+                raise
+            return
         self.folder(Path(path).parent)
         target = _resolve_target(path)
         sweep_stale_temporaries(target.parent)

@@ -153,11 +153,14 @@ class Outputs:
         return target
 
     def folder(self, path: str | os.PathLike[str], option: str,
-               files: Sequence[str] = ()) -> Path:
+               files: Sequence[str] = (), own: str | None = None) -> Path:
         """Check a run folder the command will create or fill; return it as a Path.
 
         The folder may exist (its listed ``files`` are then replaced) or not
         (it is created, with missing parents, when the results are written).
+        With ``own``, the name of the file by which the command knows a folder it
+        wrote, the folder is the run's alone and is replaced whole: an existing
+        folder that is not empty must hold ``own`` and no input of the run.
 
         Parameters
         ----------
@@ -192,6 +195,20 @@ class Outputs:
         if not os.access(ancestor, os.W_OK | os.X_OK):
             raise OutputPathError(f"{option} {text}: cannot write in the folder {ancestor}")
         self._clash(target, option, text)
+        if own is not None and os.path.isdir(target) and any(os.scandir(target)):
+            if not os.path.lexists(target / own):
+                raise OutputPathError(
+                    f"{option} {text}: the folder holds files and no {own}, so it is not "
+                    "one this command wrote, and the run replaces its folder whole; choose "
+                    "another folder (or a new name)"
+                )
+            inside = os.path.realpath(target) + os.sep
+            for label, input_real, _ in self._inputs:
+                if input_real.startswith(inside):
+                    raise OutputPathError(
+                        f"{option} {text}: holds {label}, an input of this run, and the run "
+                        "replaces its folder whole; choose another folder"
+                    )
         for name in files:
             if os.path.isdir(target / name):
                 raise OutputPathError(

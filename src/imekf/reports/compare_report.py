@@ -180,20 +180,38 @@ def _format(value, fmt: str) -> str:
     return fmt.format(value)
 
 
+def sensored(estimator: str) -> bool:
+    """Whether an estimator reads the encoder's speed (not comparable with sensorless
+    ones: :attr:`imekf.estimators.registry.EstimatorSpec.needs_true_speed`)."""
+    from imekf.estimators.registry import estimator_spec
+
+    return estimator_spec(estimator).needs_true_speed
+
+
 def markdown_table(rows: list[dict]) -> str:
-    """The grid as a Markdown table."""
-    lines = ["| " + " | ".join(h for _, h, _ in COLUMNS) + " |",
-             "|" + "---|" * len(COLUMNS)]
-    for row in rows:
-        lines.append("| " + " | ".join(_format(row[k], f) for k, _, f in COLUMNS) + " |")
-    return "\n".join(lines)
+    """The grid as Markdown: the sensorless estimators' table, then (under a heading of
+    its own) that of the estimators that read the encoder's speed."""
+    header = ["| " + " | ".join(h for _, h, _ in COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    parts = []
+    for title, group in (("Sensorless", [r for r in rows if not sensored(r["estimator"])]),
+                         ("Sensored: these read the encoder's speed (a reference, not "
+                          "comparable with the sensorless rows)",
+                          [r for r in rows if sensored(r["estimator"])])):
+        if group:
+            lines = [f"{title}:", "", *header]
+            lines += ["| " + " | ".join(_format(row[k], f) for k, _, f in COLUMNS) + " |"
+                      for row in group]
+            parts.append("\n".join(lines))
+    return "\n\n".join(parts)
 
 
 def csv_columns(rows: list[dict]) -> dict[str, list]:
     """The grid as columns for :func:`imekf.io.tables.write_table` (numbers stay numbers)."""
     keys = [k for k, _, _ in COLUMNS] + ["diverged", "divergence_message"]
-    return {k: [row[k] if not isinstance(row[k], bool) else int(row[k]) for row in rows]
-            for k in keys}
+    columns = {k: [row[k] if not isinstance(row[k], bool) else int(row[k]) for row in rows]
+               for k in keys}
+    columns["sensored"] = [int(sensored(row["estimator"])) for row in rows]
+    return columns
 
 
 def plot_scenario(scenario: Scenario, results: dict[str, DriveResult], path: str | Path) -> Path:

@@ -177,7 +177,8 @@ def figure_title(scenario: Scenario, result: DriveResult) -> str:
 
 def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
               extra: dict | None = None, speed_plot_until: float | None = None,
-              limits: dict[str, Limit] | None = None, html: bool = True) -> dict:
+              limits: dict[str, Limit] | None = None, html: bool = True,
+              replace_folder: bool = False) -> dict:
     """Write ``traces.csv``, ``metrics.json``, the figures and ``report.html`` of a run.
 
     The traces, figures and metrics are written together (all or none, see
@@ -190,6 +191,10 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
         Acceptance limits, written with their verdicts to ``metrics.json``.
     html : bool
         Write the interactive page ``report.html`` (see docs/reports.md).
+    replace_folder : bool
+        The folder is the run's alone: an earlier folder there is replaced whole
+        (:meth:`imekf.io.atomic.FileSet.folder`); else the run's files are replaced
+        and other files kept.
 
     Returns
     -------
@@ -243,7 +248,7 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     document = _jsonable(document)
     files = {label: out / RUN_FILES[label] for label in ("traces", *plots, "metrics")}
     with FileSet() as written:  # all the run's files, or none of them
-        written.folder(out)
+        written.folder(out, replace=replace_folder)
         with written.writing(files["traces"]) as temp:
             write_table(temp, columns)
         for label, plot in plots.items():

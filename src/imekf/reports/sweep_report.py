@@ -62,6 +62,26 @@ def _grids(table: pa.Table, axes: tuple[str, str], facet: str | None, reduce):
     return xs, ys, panels
 
 
+SAVE_DPI = 120
+"""Resolution the figures are saved at, dots per inch."""
+CELL_DIGIT_PX = 10
+"""Least height of a digit in a heat map's cells at the saved size, px."""
+CELL_FONT_PT = math.ceil(2 * CELL_DIGIT_PX / 0.72 * 72 / SAVE_DPI) / 2
+"""The cells' font size, pt: digits of DejaVu Sans stand 0.72 of the font size high,
+so this gives at least :data:`CELL_DIGIT_PX` at :data:`SAVE_DPI`."""
+
+
+def _cells_hold_numbers(fig, ax, columns: int, rows: int) -> bool:
+    """Whether a cell at the saved size fits a number of the cells' font ("-0.12",
+    5 characters about 0.6 of the font size wide, and a line of 1.4 of it)."""
+    fig.canvas.draw()  # the axes' final place
+    box = ax.get_window_extent()
+    scale = SAVE_DPI / fig.dpi
+    font_px = CELL_FONT_PT * SAVE_DPI / 72
+    return (box.width * scale / columns >= 5 * 0.6 * font_px
+            and box.height * scale / rows >= 1.4 * font_px)
+
+
 def _draw(panels, xs, ys, axes, facet, units, cmap, vmin, vmax, bar_label, title,
           annotate: bool):
     n = len(panels)
@@ -80,12 +100,12 @@ def _draw(panels, xs, ys, axes, facet, units, cmap, vmin, vmax, bar_label, title
         if facet:
             unit = units.get(facet, "")
             ax.set_title(f"{facet} = {_tick(fv)} {unit}".strip())
-        if annotate and len(xs) * len(ys) <= 200:
+        if annotate and _cells_hold_numbers(fig, ax, len(xs), len(ys)):
             for i in range(len(ys)):
                 for j in range(len(xs)):
                     if math.isfinite(grid[i, j]):
                         ax.text(j, i, f"{grid[i, j]:.2g}", ha="center", va="center",
-                                fontsize=5, color="white")
+                                fontsize=CELL_FONT_PT, color="white")
     fig.colorbar(image, ax=list(axs[0])).set_label(bar_label)
     fig.suptitle(title)
     return fig
@@ -104,7 +124,9 @@ def heat_map(table: pa.Table, metric: str, axes: tuple[str, str], path: str | Pa
              units: dict | None = None, title: str = "", facet: str | None = None,
              save=save_figure) -> Path:
     """Median of ``metric`` per cell of the two axes (over the runs that ran through),
-    one panel per value of ``facet`` (PNG). Blank cells: no run ran through."""
+    one panel per value of ``facet`` (PNG). A white cell: none of its runs finished
+    without diverging. The cells show their numbers where these fit at the saved size
+    with digits :data:`CELL_DIGIT_PX` high."""
     values = table.column(metric).to_pylist()
     status = table.column("status").to_pylist()
 
@@ -196,7 +218,7 @@ def _saver(files):
     def save(fig, path: Path) -> Path:
         try:
             with files.writing(path) as tmp:
-                fig.savefig(tmp, dpi=120, bbox_inches="tight")
+                fig.savefig(tmp, dpi=SAVE_DPI, bbox_inches="tight")
         finally:
             plt.close(fig)
         return Path(path)
@@ -229,7 +251,8 @@ def write_figures(table: pa.Table, metrics, main_axes, folder: str | Path,
         facet = _facet(axis_order or (), axes, table)
         for m in metrics:
             written.append(heat_map(table, m, axes, folder / f"{m}.png", units,
-                                    f"{prefix}{m} (median per cell; blank: none ran through)",
+                                    f"{prefix}{m} (median per cell; a white cell: none of "
+                                    "its runs finished without diverging)",
                                     facet, save=save))
         written.append(stability_map(table, axes, folder / "stability.png", units,
                                      f"{prefix}stability map (share of runs failed or diverged)",

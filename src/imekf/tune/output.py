@@ -73,11 +73,12 @@ def _json_safe(value):
 def write_outputs(folder: str | Path, *, config: EkfConfig, header: str,
                   per_second: dict[str, float], validation: list[dict], history: list[dict],
                   base_value: float, objective_label: str, summary: dict,
-                  title: str = "") -> dict[str, Path]:
+                  title: str = "", replace_folder: bool = False) -> dict[str, Path]:
     """Write the tuning's files in ``folder`` (created if missing); return their paths.
 
     The files are one :class:`~imekf.io.atomic.FileSet`: a full disk, Ctrl-C or SIGTERM
-    while they are written leaves none of them (and the folder as it was).
+    while they are written leaves none of them (and the folder as it was). With
+    ``replace_folder`` an earlier folder there is replaced whole.
     """
     folder = Path(folder)
     paths = {name: folder / name for name in OUTPUT_FILES}
@@ -85,7 +86,7 @@ def write_outputs(folder: str | Path, *, config: EkfConfig, header: str,
     text = ("setting", "part", "scenario", "status")
     keys = ["generation", "evaluations", "elapsed_s", "best", "median", "best_so_far", "sigma"]
     with FileSet() as files:
-        files.folder(folder)
+        files.folder(folder, replace=replace_folder)
         with files.writing(paths["validation.csv"]) as temp:
             write_table(temp, {name: [row.get(name, "" if name in text else float("nan"))
                                       for row in validation] for name in names})

@@ -93,12 +93,26 @@ def table_figure(rows: Sequence[Mapping]):
 
 
 def verdict_grid(rows: Sequence[Mapping]) -> str:
-    """Scenario x estimator verdicts as a coloured HTML table."""
+    """Scenario x estimator verdicts as a coloured HTML table: the sensorless estimators
+    first, then, marked, those that read the encoder's speed."""
+    from imekf.errors import ImekfError
+    from imekf.reports.compare_report import sensored
+
+    def reads_speed(name: str) -> bool:
+        try:
+            return sensored(name)
+        except ImekfError:  # a name of another version's registry
+            return False
+
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
-    estimators = list(dict.fromkeys(r["estimator"] for r in rows))
+    named = list(dict.fromkeys(r["estimator"] for r in rows))
+    estimators = ([e for e in named if not reads_speed(e)]
+                  + [e for e in named if reads_speed(e)])
     verdicts = {(r["scenario"], r["estimator"]): r["verdict"] for r in rows}
     out = ['<table id="verdicts"><thead><tr><th>scenario</th>'
-           + "".join(f"<th>{doc.escape(e)}</th>" for e in estimators) + "</tr></thead><tbody>"]
+           + "".join(f"<th>{doc.escape(e)}</th>" if not reads_speed(e)
+                     else f"<th>{doc.escape(e)} (sensored: reads the encoder)</th>"
+                     for e in estimators) + "</tr></thead><tbody>"]
     for s in scenarios:
         cells = []
         for e in estimators:
