@@ -77,3 +77,14 @@ def test_output_folder_that_is_a_file(tmp_path, capsys):
     assert capsys.readouterr().err == (f"error: --out {out}: is an existing file, expected a "
                                        "folder for the run's files\n")
     assert out.read_text() == "keep me"
+
+
+def test_a_missing_compiler_is_said_not_measured(tmp_path, monkeypatch):
+    from imekf.export import export, toolchain
+
+    monkeypatch.setattr(toolchain, "have", lambda tool: False)
+    counts, host, arm, text = export.measure(tmp_path, "zoh", "float32")
+    assert (counts, host, arm) == (None, None, None)
+    assert text.flops == "not measured (g++ not found)"
+    assert text.stack == ("Cortex-M4F not measured (arm-none-eabi-gcc not found); "
+                          "host not measured (gcc not found)")

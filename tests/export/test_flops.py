@@ -45,3 +45,23 @@ def test_c_count_is_the_kernels_less_what_was_folded(c_filters, python_zoh, prec
     assert 31 <= folded <= 60
     closed = counts["closed_form"]
     assert closed["sqrt"] == 2 and closed["call"] == 5  # expm1, 2 sin, 2 cos
+
+
+def test_the_stack_text_names_the_path_its_bytes_add_up_on():
+    """The figure printed is the deepest call path's, and its frames add up to it."""
+    import re
+
+    from imekf.export import toolchain
+
+    frames = {"imekf_ekf_step": 336, "closed_form_functions": 96, "correct_into": 472,
+              "series": 8, "deep_closed_form": 500}
+    callees = {"imekf_ekf_step": {"closed_form_functions", "correct_into", "series"},
+               "closed_form_functions": {"deep_closed_form", "expm1f"}}
+    use = toolchain._stack("gcc", (frames | {"expm1f": None}, callees))
+    assert (use.usual, use.usual_path) == (808, ("imekf_ekf_step", "correct_into"))
+    assert (use.worst, use.worst_path) == (
+        932, ("imekf_ekf_step", "closed_form_functions", "deep_closed_form"))
+    text = use.text()
+    for total, path in re.findall(r"(\d+) bytes[^(]*\(([^)]*)\)", text)[:2]:
+        assert int(total) == sum(int(n) for n in re.findall(r" (\d+)", " " + path))
+    assert "expm1f" in text

@@ -42,6 +42,12 @@ def test_tune_writes_the_folder_estimate_accepts(log_file, tmp_path, capsys):
         summary["tuned"]["r_current"]["value"], rel=1e-9)
     assert config.process_noise_speed_density == pytest.approx(
         summary["tuned"]["q_speed"]["value"], rel=1e-9)
+    # as docs/tune.md says: densities as keys, the per-step Q (density x T) as comments
+    text = (out / "ekf.toml").read_text()
+    step = next(line for line in text.splitlines() if line.startswith("#   q_speed x T ="))
+    assert float(step.split("=")[1].split()[0]) == pytest.approx(
+        config.process_noise_speed_density * 1e-4, rel=1e-5)
+    assert step.endswith("(rad/s)^2") and "process_noise_speed_density = " in text
     est = tmp_path / "est.csv"
     assert main(["estimate", str(log_file), "--motor", "motulator-2.2kw", "--config",
                  str(out / "ekf.toml"), "--out", str(est), "--no-progress"]) == 0

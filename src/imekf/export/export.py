@@ -97,12 +97,16 @@ def measure(folder: Path, discretization: str, precision: str):
     stack_parts = []
     if arm is not None:
         stack_parts.append(f"Cortex-M4F {arm.stack.text()}")
+    else:
+        stack_parts.append(f"Cortex-M4F not measured ({toolchain.ARM_CC} not found)")
     if host is not None:
         stack_parts.append(f"host {host.text()}")
+    else:
+        stack_parts.append(f"host not measured ({toolchain.HOST_CC} not found)")
     text = c_code.MeasuredCounts(
         flops=(_flops_text(counts, discretization) if counts is not None
                else f"not measured ({CXX} not found)"),
-        stack="; ".join(stack_parts) or "not measured (no C compiler found)",
+        stack="; ".join(stack_parts),
     )
     return counts, host, arm, text
 

@@ -92,11 +92,14 @@ def _call_graph(ci_file: Path) -> tuple[dict[str, int | None], dict[str, set[str
     return frames, callees
 
 
-def _deepest(name: str, frames, callees, skip: frozenset = frozenset()) -> int:
-    """Largest sum of frames on a call path from ``name`` (the file's functions only)."""
+def _deepest(name: str, frames, callees, skip: frozenset = frozenset()
+             ) -> tuple[int, tuple[str, ...]]:
+    """Largest sum of frames on a call path from ``name`` (the file's functions only),
+    bytes, and that path."""
     below = [_deepest(c, frames, callees, skip) for c in callees.get(name, ())
              if c not in skip and c != name]
-    return (frames.get(name) or 0) + max(below, default=0)
+    size, path = max(below, default=(0, ()))
+    return (frames.get(name) or 0) + size, (name, *path)
 
 
 @dataclass(frozen=True)
@@ -112,9 +115,11 @@ class StackUse:
         (the functions gcc did not inline).
     worst : int
         Deepest path from ``imekf_ekf_step``, the closed-form branch of the ZOH model
-        included (called only at large |omega_r T|).
+        included (called only at large |omega_r T|), bytes.
     usual : int
-        Deepest path without that branch.
+        Deepest path without that branch, bytes.
+    worst_path, usual_path : tuple of str
+        The functions on those paths, from ``imekf_ekf_step``.
     external : tuple of str
         Functions called from elsewhere (math.h), whose stack is not included.
     """
@@ -124,12 +129,20 @@ class StackUse:
     worst: int
     usual: int
     external: tuple[str, ...]
+    worst_path: tuple[str, ...] = ()
+    usual_path: tuple[str, ...] = ()
+
+    def _path(self, path: tuple[str, ...]) -> str:
+        return " + ".join(f"{n} {self.frames[n]}" for n in path if n in self.frames)
 
     def text(self) -> str:
-        frames = " + ".join(f"{n} {b}" for n, b in self.frames.items())
-        extra = f", {self.worst} with the closed-form branch" if self.worst != self.usual else ""
+        """``N bytes on the deepest call path (its frames)``, the closed-form branch's
+        deeper path if any, the compiler and what is not counted."""
+        extra = (f"; {self.worst} bytes with the closed-form branch "
+                 f"({self._path(self.worst_path)})" if self.worst != self.usual else "")
         calls = f"; not counted: {', '.join(self.external)}" if self.external else ""
-        return (f"{self.usual} bytes{extra} (frames {frames}; {self.compiler} -O2{calls})")
+        return (f"{self.usual} bytes on the deepest call path ({self._path(self.usual_path)})"
+                f"{extra} ({self.compiler} -O2{calls})")
 
 
 def _reachable(name: str, callees) -> list[str]:
@@ -153,11 +166,12 @@ def _object(folder: Path, cc: str, flags: tuple[str, ...], tmp: Path):
 def _stack(compiler: str, graph) -> StackUse:
     frames, callees = graph
     reachable = _reachable(_STEP, callees)
+    worst, worst_path = _deepest(_STEP, frames, callees)
+    usual, usual_path = _deepest(_STEP, frames, callees, frozenset({_CLOSED_FORM}))
     return StackUse(
         compiler=compiler,
         frames={n: frames[n] for n in reachable if frames.get(n) is not None},
-        worst=_deepest(_STEP, frames, callees),
-        usual=_deepest(_STEP, frames, callees, frozenset({_CLOSED_FORM})),
+        worst=worst, usual=usual, worst_path=worst_path, usual_path=usual_path,
         external=tuple(sorted(n for n in reachable if frames.get(n) is None)),
     )
 

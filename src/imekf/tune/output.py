@@ -34,10 +34,10 @@ def ekf_toml(config: EkfConfig, header: str, per_second: dict[str, float]) -> st
     period = config.resolved_sample_period
     lines = [f"# {line}" if line else "#" for line in header.splitlines()]
     lines += [
-        "# Q below is the tuned spectral densities (per second); the EKF's Q per step is",
-        "# density x sample_period:",
+        "# The *_density keys below are the tuned spectral densities (per second); the",
+        "# EKF's Q per step is density x sample_period, here:",
     ]
-    lines += [f"#   {name} x T = {per_second[name] * period:.6g} {UNITS[name]} s"
+    lines += [f"#   {name} x T = {per_second[name] * period:.6g} {UNITS[name].removesuffix('/s')}"
               for name in COORDINATES if name.startswith("q_")]
     lines += [
         "", "[ekf]",
