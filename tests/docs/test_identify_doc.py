@@ -1,0 +1,40 @@
+"""docs/identify.md's example: its Python makes the logs, its command prints what the
+page shows (every line of the page's block is in the output)."""
+
+import os
+import re
+from pathlib import Path
+
+from contract_check import run_cli
+
+DOC = Path(__file__).resolve().parents[2] / "docs" / "identify.md"
+
+
+def test_the_documented_identification_prints_what_the_page_shows(tmp_path):
+    text = DOC.read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    assert "runs.write_log" in code
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        exec(compile(code, str(DOC), "exec"), {})
+    finally:
+        os.chdir(cwd)
+    found = re.search(r"then `(imekf identify [^`]+)` prints", text)
+    status, out, err = run_cli(found.group(1).split()[1:] + ["--no-progress"], tmp_path)
+    assert status == 0, err
+    block = text[found.end():].split("\n\n", 2)[1]
+    printed = [" ".join(line.split()) for line in out.splitlines()]
+    for line in block.splitlines():
+        shown = " ".join(line.split())
+        if shown != "...":
+            assert shown in printed, shown
+    # the plant the page compares with is the preset's
+    from imekf.motor.motor_file import load_motor
+
+    m = load_motor("paper-2.2kw")
+    plant = re.search(r"against the plant's ([^(]*)\(", text).group(1)
+    assert plant.split() == (f"{m.stator_resistance:.4g} ohm, {m.rotor_resistance:.4g} ohm, "
+                             f"{1e3 * m.stator_inductance:.5g} mH, "
+                             f"{1e3 * m.rotor_inductance:.5g} mH, "
+                             f"{1e3 * m.magnetizing_inductance:.5g} mH").split()
