@@ -383,7 +383,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     import time
 
     from imekf.reports.drive_report import windows
-    from imekf.reports.run_report import metrics_table, write_run
+    from imekf.reports.run_report import extra_states_text, metrics_table, write_run
     from imekf.scenarios.scenario_file import load_scenario, scenario_input_files
 
     if args.list or args.scenario is None:
@@ -425,6 +425,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
               f"first non-zero speed reference), steady {steady.start * T:g} - "
               f"{steady.stop * T:g} s (the last {scenario.steady_window:g} s)")
     print(metrics_table(report["metrics"]))
+    if report["extra_states"]:
+        print(extra_states_text(report["extra_states"]))
     _report_divergence(result)
     _print_files(report["files"])
     return _runaway_status(result)

@@ -188,6 +188,39 @@ class Workspace(NamedTuple):
 
 
 @dataclass(frozen=True)
+class ExtraState:
+    """A state an estimator keeps beside the paper's five, as its outputs name it and as
+    a simulation checks it.
+
+    Attributes
+    ----------
+    key : str
+        Its name in outputs: the column ``<key>_hat`` of traces and estimates, the key
+        of ``metrics.json``'s ``extra_states``.
+    symbol, unit : str
+        For tables and figures (``R_s``, ``ohm``).
+    truth : str
+        What a simulation compares it with: ``"load_torque"``, the run's load, or a
+        field of the plant's motor parameters (``"stator_resistance"``).
+    """
+
+    key: str
+    symbol: str
+    unit: str
+    truth: str
+
+    @property
+    def label(self) -> str:
+        """``stator resistance (ohm)``."""
+        return f"{self.key.replace('_', ' ')} ({self.unit})"
+
+
+LOAD_TORQUE = ExtraState("load_torque", "T_L", "N m", "load_torque")
+STATOR_RESISTANCE = ExtraState("stator_resistance", "R_s", "ohm", "stator_resistance")
+ROTOR_RESISTANCE = ExtraState("rotor_resistance", "R_r", "ohm", "rotor_resistance")
+
+
+@dataclass(frozen=True)
 class EstimatorSpec:
     """One entry of the registry.
 
@@ -208,11 +241,8 @@ class EstimatorSpec:
     needs_true_speed : bool
         The step reads the encoder speed (``ekf-rr``, ``current-model``): not
         runnable on a log without a speed column, and not sensorless.
-    extra_quantity : str or None
-        What state entry 5 is, with its unit, for the estimators that have one.
-    second_quantity : str or None
-        What state entry 6 is, with its unit, for the estimators that have a second
-        extra state (``ekf-rs-rr``: R_r).
+    extras : tuple of ExtraState
+        What state entries 5 and on are, for the estimators that have them.
     configure : callable or None
         ``configure(workspace, ekf_config, settings, motor)`` sets the estimator's own
         entries of a workspace whose first five states are already set.
@@ -228,16 +258,25 @@ class EstimatorSpec:
     state_size: int = 5
     covariance_size: int = 0
     needs_true_speed: bool = False
-    extra_quantity: str | None = None
+    extras: tuple[ExtraState, ...] = ()
     configure: Callable | None = None
-    second_quantity: str | None = None
     speed_random_walk: bool = False
+
+    @property
+    def extra_quantity(self) -> str | None:
+        """What state entry 5 is, with its unit (:attr:`ExtraState.label`), or None."""
+        return self.extras[0].label if self.extras else None
+
+    @property
+    def second_quantity(self) -> str | None:
+        """What state entry 6 is, with its unit, or None."""
+        return self.extras[1].label if len(self.extras) > 1 else None
 
     @property
     def record_columns(self) -> int:
         """Columns of the states :func:`run_record` writes: entries 0-5, and 6 for a
         second extra state."""
-        return 7 if self.second_quantity else 6
+        return 7 if len(self.extras) > 1 else 6
 
 
 def _configure_load_torque(ws: Workspace, ekf_config, settings: EstimatorSettings,
@@ -273,32 +312,30 @@ def _configure_both_resistances(ws: Workspace, ekf_config, settings: EstimatorSe
     ws.covariance[6, 6] = settings.initial_covariance_rotor_resistance
 
 
-_RR = "rotor resistance (ohm)"
-_RS = "stator resistance (ohm)"
 REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
     EstimatorSpec("ekf", EKF, "the paper's 5-state EKF (speed as a random walk)",
                   covariance_size=5, speed_random_walk=True),
     EstimatorSpec("ekf-load", EKF_LOAD, "EKF + load torque state and the equation of motion",
                   state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
-                  extra_quantity="load torque (N m)", configure=_configure_load_torque),
+                  extras=(LOAD_TORQUE,), configure=_configure_load_torque),
     EstimatorSpec("ekf-rr", EKF_RR, "EKF + rotor resistance state, speed measured",
                   state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
-                  needs_true_speed=True, extra_quantity=_RR,
+                  needs_true_speed=True, extras=(ROTOR_RESISTANCE,),
                   configure=_configure_rotor_resistance),
     EstimatorSpec("ekf-rr-sensorless", EKF_RR_SENSORLESS,
                   "EKF + rotor resistance state, currents only (shows unobservability)",
                   state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
-                  extra_quantity=_RR, configure=_configure_rotor_resistance,
+                  extras=(ROTOR_RESISTANCE,), configure=_configure_rotor_resistance,
                   speed_random_walk=True),
     EstimatorSpec("ekf-rs", EKF_RS, "EKF + stator resistance state, currents only",
                   state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
-                  extra_quantity=_RS, configure=_configure_stator_resistance,
+                  extras=(STATOR_RESISTANCE,), configure=_configure_stator_resistance,
                   speed_random_walk=True),
     EstimatorSpec("ekf-rs-rr", EKF_RS_RR,
                   "EKF + stator and rotor resistance states, currents only (R_r needs "
                   "the drive's flux injection)",
                   state_size=N_RS_RR_STATES, covariance_size=N_RS_RR_STATES,
-                  extra_quantity=_RS, second_quantity=_RR,
+                  extras=(STATOR_RESISTANCE, ROTOR_RESISTANCE),
                   configure=_configure_both_resistances, speed_random_walk=True),
     EstimatorSpec("current-model", CURRENT_MODEL,
                   "rotor current model with the true speed (sensored reference)",

@@ -147,29 +147,46 @@ def verdict(row: dict, rated_rpm: float) -> str:
     return "ok" if worst <= ok_limit and angle <= ANGLE_BIASED else "biased"
 
 
+def extra_states(scenario: Scenario, result: DriveResult, steady: slice) -> list[dict]:
+    """Each extra state of the run's estimator (:attr:`EstimatorSpec.extras`): its mean
+    over the steady window, the truth it estimates (the run's load, or the plant's
+    parameter) and the error: in % of rated torque for a load torque (N m without a
+    nameplate), in % of the true value for a parameter.
+
+    Returns
+    -------
+    list of dict
+        ``key``, ``symbol``, ``unit``, ``final``, ``truth``, ``error``, ``error_unit``.
+    """
+    spec = REGISTRY[result.config.estimator]
+    rows = []
+    for extra, values in zip(spec.extras, (result.estimated_extra,
+                                           result.estimated_second_extra), strict=False):
+        final = float(np.mean(values[steady]))
+        if extra.truth == "load_torque":
+            truth = float(np.mean(result.load_torque[steady]))
+            if scenario.motor.has_nameplate:
+                error, unit = 100 * (final - truth) / scenario.motor.rated_torque, "% rated"
+            else:
+                error, unit = final - truth, extra.unit
+        else:
+            truth = float(getattr(scenario.plant_motor, extra.truth))
+            error, unit = 100 * (final / truth - 1), "%"
+        rows.append({"key": extra.key, "symbol": extra.symbol, "unit": extra.unit,
+                     "final": final, "truth": truth, "error": error, "error_unit": unit})
+    return rows
+
+
 def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady) -> str:
-    if REGISTRY[estimator].extra_quantity is None:
+    if not REGISTRY[estimator].extras:
         return "-"
     if result.diverged:
         return "diverged"
-    value = float(np.mean(result.estimated_extra[steady]))
-    if estimator == "ekf-load":
-        truth = float(np.mean(result.load_torque[steady]))
-        error = 100 * (value - truth) / scenario.motor.rated_torque
-        return f"T_L {value:.2f} N m ({error:+.1f} % rated)"
-    spec = REGISTRY[estimator]
-    plant = scenario.plant_motor
-
-    def resistance(symbol: str, estimate: float, truth: float) -> str:
-        return f"{symbol} {estimate:.3f} ohm ({100 * (estimate / truth - 1):+.1f} %)"
-
-    if spec.extra_quantity.startswith("stator resistance"):
-        text = resistance("R_s", value, plant.stator_resistance)
-        if spec.second_quantity is not None and result.estimated_second_extra is not None:
-            second = float(np.mean(result.estimated_second_extra[steady]))
-            text += "; " + resistance("R_r", second, plant.rotor_resistance)
-        return text
-    return resistance("R_r", value, plant.rotor_resistance)
+    digits = {"N m": 2, "ohm": 3}
+    return "; ".join(
+        f"{e['symbol']} {e['final']:.{digits.get(e['unit'], 3)}f} {e['unit']} "
+        f"({e['error']:+.1f} {e['error_unit']})"
+        for e in extra_states(scenario, result, steady))
 
 
 def _format(value, fmt: str) -> str:

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from imekf.estimators.registry import REGISTRY
 from imekf.frames import angle_difference, polar
 from imekf.simulation.drive import DriveResult
 
@@ -143,9 +144,10 @@ TRACE_UNITS = {
 
 
 def drive_traces(result: DriveResult, every: int = 1) -> dict[str, np.ndarray]:
-    """The run as named columns (see :data:`TRACE_UNITS`), every ``every``-th row."""
+    """The run as named columns (see :data:`TRACE_UNITS`; an estimator's extra states as
+    ``<ExtraState.key>_hat``, N m or ohm), every ``every``-th row."""
     s = slice(None, None, every)
-    return {
+    columns = {
         "t": result.time[s],
         "speed_rpm": result.speed_rpm[s],
         "speed_rpm_hat": result.estimated_speed_rpm[s],
@@ -176,6 +178,11 @@ def drive_traces(result: DriveResult, every: int = 1) -> dict[str, np.ndarray]:
         "p_psi_beta": result.covariance_diagonal[s, 3],
         "p_omega": result.covariance_diagonal[s, 4],
     }
+    for extra, values in zip(REGISTRY[result.config.estimator].extras,
+                             (result.estimated_extra, result.estimated_second_extra),
+                             strict=False):
+        columns[f"{extra.key}_hat"] = values[s]
+    return columns
 
 
 def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0,
@@ -239,11 +246,21 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
 
 
 def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Path:
-    """Whole run: speed (true, estimated, reference), flux magnitude, torque, d-q currents."""
+    """Whole run: speed (true, estimated, reference), flux magnitude, torque, d-q currents,
+    and a row per extra state of the estimator (its estimate; a load torque with the
+    true load)."""
     from imekf.reports.plotting import plt, save_figure
 
     t = result.time
-    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+    extras = list(zip(REGISTRY[result.config.estimator].extras,
+                      (result.estimated_extra, result.estimated_second_extra), strict=False))
+    fig, axes = plt.subplots(4 + len(extras), 1, figsize=(9, 10 + 2.2 * len(extras)),
+                             sharex=True)
+    for ax, (extra, values) in zip(axes[4:], extras, strict=True):
+        if extra.truth == "load_torque":
+            ax.plot(t, result.load_torque, color="k", label="load (true)")
+        ax.plot(t, values, color="tab:blue", lw=0.8, label=f"estimated {extra.symbol}")
+        ax.set_ylabel(f"{extra.symbol} ({extra.unit})")
     axes[0].plot(t, result.speed_reference_rpm, color="grey", ls=":", label="reference")
     axes[0].plot(t, result.speed_rpm, color="k", label="true")
     axes[0].plot(t, result.estimated_speed_rpm, color="tab:blue", lw=0.8, label="estimated")
@@ -263,7 +280,7 @@ def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Pat
     axes[3].plot(t, result.current_reference_dq[:, 1], ls=":", color="tab:orange",
                  label="i_q*")
     axes[3].set_ylabel("current (A)")
-    axes[3].set_xlabel("time (s)")
+    axes[-1].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)

@@ -28,11 +28,6 @@ OUTPUT_COLUMNS = (
 """Columns of the estimate file: s, A, A, Wb, Wb, Wb, rad, electrical rad/s, rpm."""
 
 
-EXTRA_COLUMNS = {"load torque (N m)": "load_torque_hat",
-                 "rotor resistance (ohm)": "rotor_resistance_hat",
-                 "stator resistance (ohm)": "stator_resistance_hat"}
-"""Column of an EKF variant's extra state (N m or ohm), after :data:`OUTPUT_COLUMNS`."""
-
 DIAGNOSTIC_COLUMNS = ("nis", "log_likelihood")
 """Innovation diagnostics per row, after the estimate when the filter has them
 (:attr:`EkfResult.nis`, dimensionless; :attr:`EkfResult.log_likelihood`, of a
@@ -60,13 +55,10 @@ def _columns(result: EkfResult, rows: slice) -> dict[str, np.ndarray]:
         "omega_hat": speed,
         "speed_rpm_hat": speed * (60.0 / (2.0 * math.pi * result.pole_pairs)),
     }
-    if result.extra_state is not None:
-        quantity = REGISTRY[result.estimator].extra_quantity
-        columns[EXTRA_COLUMNS.get(quantity, "extra_state_hat")] = result.extra_state[rows]
-    if result.second_extra_state is not None:
-        quantity = REGISTRY[result.estimator].second_quantity
-        columns[EXTRA_COLUMNS.get(quantity, "second_extra_state_hat")] = (
-            result.second_extra_state[rows])
+    # an estimator's extra states (N m or ohm) as ``<key>_hat`` (ExtraState.key)
+    for extra, values in zip(REGISTRY[result.estimator].extras,
+                             (result.extra_state, result.second_extra_state), strict=False):
+        columns[f"{extra.key}_hat"] = values[rows]
     if result.nis is not None:
         columns["nis"] = result.nis[rows]
         columns["log_likelihood"] = result.log_likelihood[rows]
@@ -115,7 +107,7 @@ def rounded_columns(columns: dict[str, np.ndarray], digits: int | None
 
 def estimate_columns(result: EkfResult, digits: int | None = None) -> dict[str, np.ndarray]:
     """The estimate as named columns, in the order of :data:`OUTPUT_COLUMNS`, then the
-    extra state of an EKF variant (:data:`EXTRA_COLUMNS`) and the innovation diagnostics
+    extra states of an EKF variant (``<ExtraState.key>_hat``) and the innovation diagnostics
     (:data:`DIAGNOSTIC_COLUMNS`) when the result has them.
 
     Parameters

@@ -17,6 +17,7 @@ from imekf.reports.drive_report import (
     plot_flux_steady,
     plot_overview,
     plot_speed,
+    windows,
 )
 from imekf.scenarios.scenario import Scenario
 from imekf.simulation.drive import DriveResult
@@ -199,7 +200,8 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     Returns
     -------
     dict
-        ``{"metrics": {...}, "files": {label: path}}``.
+        ``{"metrics": {...}, "files": {label: path}, "extra_states": {key: {...}}}``
+        (the last as ``metrics.json`` holds them: :func:`compare_report.extra_states`).
     """
     from imekf.reports.compare_report import cell_metrics
 
@@ -236,6 +238,12 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     }
     if limits:
         document["limits"] = limits_document(metrics, limits)
+    if not result.diverged:  # the estimator's extra states: final value, truth, error
+        from imekf.reports.compare_report import extra_states
+
+        _, steady = windows(result, scenario.steady_window)
+        document["extra_states"] = {e.pop("key"): e for e in extra_states(
+            scenario, result, steady)}
     if scenario.motor.has_nameplate:  # the verdict's bands are shares of rated speed
         cell = cell_metrics(scenario, result.config.estimator, result)
         document["assessment"] = {"verdict": cell["verdict"], "rule": ASSESSMENT_RULE}
@@ -261,7 +269,8 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
 
         files["report"] = page_after_results(out, lambda: write_run_page(out, columns,
                                                                          document))
-    return {"metrics": metrics, "files": files}
+    return {"metrics": metrics, "files": files,
+            "extra_states": document.get("extra_states", {})}
 
 
 ASSESSMENT_RULE = ("ok: steady-state speed error and tracking within 1 % of rated speed (at "
@@ -281,6 +290,14 @@ METRIC_LABELS = {
     "speed_error_rms_rpm_steady": ("speed estimation error RMS, steady state", "rpm"),
     "steady_speed_rpm": ("steady-state speed (true)", "rpm"),
 }
+
+
+def extra_states_text(extra_states: dict) -> str:
+    """The estimator's extra states: steady mean, the truth and the error, a line each."""
+    return "\n".join(
+        f"  {'estimated ' + e['symbol'] + ' (steady mean)':46} {e['final']:10.4g} "
+        f"{e['unit']:4}  true {e['truth']:.4g} {e['unit']}, error {e['error']:+.2f} "
+        f"{e['error_unit']}" for e in extra_states.values())
 
 
 def metrics_table(metrics: dict, limits: dict | None = None) -> str:

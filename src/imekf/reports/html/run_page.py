@@ -101,6 +101,27 @@ RUN_PANELS = (
 )
 """The linked rows of a run page and the traces columns they draw."""
 
+EXTRA_STATE_PANELS = (
+    Panel("load torque: estimated and true", "N m", (
+        Trace("load (true)", "load_torque", TRUE),
+        Trace("estimated T_L", "load_torque_hat", ESTIMATED))),
+    Panel("stator resistance: estimated", "ohm", (
+        Trace("estimated R_s", "stator_resistance_hat", ESTIMATED),)),
+    Panel("rotor resistance: estimated", "ohm", (
+        Trace("estimated R_r", "rotor_resistance_hat", ESTIMATED),)),
+)
+"""Rows drawn for an estimator's extra states (``<ExtraState.key>_hat`` columns), on the
+pages of the runs whose traces hold them."""
+
+
+def run_panels(columns: Mapping[str, np.ndarray]) -> tuple:
+    """:data:`RUN_PANELS`, and the rows of :data:`EXTRA_STATE_PANELS` whose estimated
+    columns the traces hold."""
+    extra = tuple(p for p in EXTRA_STATE_PANELS if any(
+        isinstance(t.source, str) and t.source.endswith("_hat") and t.source in columns
+        for t in p.traces))
+    return RUN_PANELS + extra
+
 
 def panel_data(columns: Mapping[str, np.ndarray], panels=RUN_PANELS,
                max_points: int = DEFAULT_MAX_POINTS) -> dict:
@@ -299,7 +320,7 @@ def run_page(columns: Mapping[str, np.ndarray], document: Mapping, folder: Path 
              max_points: int = DEFAULT_MAX_POINTS) -> str:
     """The HTML of a run page."""
     title = run_title(document)
-    data = panel_data(columns, max_points=max_points)
+    data = panel_data(columns, run_panels(columns), max_points=max_points)
     body = [f"<h1>{doc.escape(title)}</h1>"]
     description = document.get("settings", {}).get("description")
     if description:
