@@ -38,6 +38,17 @@ frequency = 50
 """
 """A valid motor file (the motulator machine with L_m = 0.22 H) for the corpus to break."""
 
+WAIT_NOTES = ("note: first run:", "note: compiled in", "note: built in")
+"""The lines by which a command says a wait (a first compile) before its work: a run that
+fails later, in its work, has them before its error line."""
+
+def error_lines(err: str) -> list[str]:
+    """The lines of stderr but the blank ones and those that say a wait
+    (:data:`WAIT_NOTES`)."""
+    return [line for line in err.splitlines() if line.strip()
+            and not line.startswith(WAIT_NOTES)]
+
+
 CORPUS: Counter[str] = Counter()
 """Bad inputs tried in this process, by category (docs/cli-contract.md shows how to count)."""
 
@@ -121,7 +132,7 @@ def assert_refused(argv: list[str], folder: Path, names: list[str], category: st
     before = snapshot(folder)
     status, out, err = run_cli(argv, folder if chdir else None)
     after = snapshot(folder)
-    lines = [line for line in err.splitlines() if line.strip()]
+    lines = error_lines(err)
     context = f"argv={argv}\nstderr={err!r}\nstdout={out[-500:]!r}"
     assert status == 2, context
     assert "Traceback" not in err, context

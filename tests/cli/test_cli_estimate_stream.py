@@ -5,6 +5,7 @@ and gives the same estimates; a bad value in a later batch leaves nothing writte
 
 import numpy as np
 import pytest
+from contract_check import error_lines
 from sim_data import loaded_steady_state_log
 
 from imekf.cli.main import main
@@ -86,7 +87,7 @@ def test_a_bad_value_in_a_late_batch_writes_nothing(tmp_path, log_columns, monke
     out = tmp_path / "est.csv"
     code = main(["estimate", str(log), "--motor", "motulator-2.2kw", "--out", str(out),
                  "--no-progress"])
-    err = capsys.readouterr().err.strip().splitlines()
+    err = error_lines(capsys.readouterr().err)
     assert code == 2
     assert err == [f"error: {log}: column 'i_alpha', data row 1900 (line 1901): 'oops' is not "
                    "a number"]

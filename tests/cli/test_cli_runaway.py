@@ -2,7 +2,7 @@
 
 import json
 
-from contract_check import run_cli
+from contract_check import error_lines, run_cli
 
 SCENARIO = """\
 [scenario]
@@ -32,7 +32,7 @@ def test_simulate_flags_a_run_that_failed_its_reference(tmp_path):
     status, out, err = run_cli(["simulate", str(tmp_path / "s.toml"), "--out",
                                 str(tmp_path / "run"), "--no-progress"])
     assert status == 1, err
-    lines = err.strip().splitlines()
+    lines = error_lines(err)
     assert len(lines) == 1 and lines[0].startswith("error: the run failed its reference")
     report = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert report["verdict"] in ("runaway", "failed-reference")

@@ -8,7 +8,7 @@ from __future__ import annotations
 import os
 
 import pytest
-from contract_check import MOTOR_TOML, assert_refused, fail_at_write, run_cli, snapshot
+from contract_check import MOTOR_TOML, assert_refused, error_lines, fail_at_write, run_cli, snapshot
 
 from imekf.errors import Terminated
 from imekf.export import c_code, export
@@ -213,7 +213,8 @@ def test_signal_while_writing_leaves_no_file(folder, monkeypatch, no_toolchain, 
     before = snapshot(folder)
     code, _, err = run_cli(export_c(), folder)
     assert code == status and "Traceback" not in err, err
-    assert len(err.strip().splitlines()) == 1 and err.startswith("error: ")
+    lines = error_lines(err)
+    assert len(lines) == 1 and lines[0].startswith("error: ")
     assert snapshot(folder) == before
 
 

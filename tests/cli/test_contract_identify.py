@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from contract_check import CORPUS, MOTOR_TOML, assert_refused, run_cli, snapshot
+from contract_check import CORPUS, MOTOR_TOML, assert_refused, error_lines, run_cli, snapshot
 
 from imekf.identify import runs
 from imekf.io.tables import read_table, write_table
@@ -537,7 +537,7 @@ def assert_interrupted(argv: list[str], folder: Path) -> None:
     CORPUS["identify: interrupted"] += 1
     before = snapshot(folder)
     status, _, err = run_cli(argv, folder)
-    lines = [line for line in err.splitlines() if line.strip()]
+    lines = error_lines(err)
     assert status == 130, err
     assert len(lines) == 1 and lines[0].startswith("error: ") and "interrupted" in lines[0]
     assert "Traceback" not in err

@@ -21,7 +21,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from contract_check import CORPUS, assert_refused, run_cli, snapshot
+from contract_check import CORPUS, assert_refused, error_lines, run_cli, snapshot
 
 from imekf.io.tables import write_table
 from imekf.reports.compare_report import COLUMNS
@@ -548,7 +548,7 @@ def test_ctrl_c_while_writing_leaves_the_earlier_page(run, cmp, which, monkeypat
     CORPUS["report: interrupted"] += 1
     before = snapshot(folder.parent)
     status, _, err = run_cli(report(which), folder.parent)
-    lines = [line for line in err.splitlines() if line.strip()]
+    lines = error_lines(err)
     assert status == 130, err
     assert len(lines) == 1 and "interrupted" in lines[0] and "Traceback" not in err
     assert snapshot(folder.parent) == before

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from contract_check import MOTOR_TOML, assert_refused, run_cli, snapshot
+from contract_check import MOTOR_TOML, assert_refused, error_lines, run_cli, snapshot
 
 try:
     from imekf.errors import Terminated
@@ -573,7 +573,7 @@ def test_resume_reruns_an_unreadable_part_and_says_so(folder, finished, damage, 
     monkeypatch.chdir(folder)
     status, stdout, err = run_cli(sweep("--out", "done", "--resume"))
     assert status == 0, err
-    lines = err.splitlines()
+    lines = error_lines(err)
     assert lines == [f"note: done/parts/{part.name}: unreadable "
                      f"({lines[0].split('(', 1)[1].split(')')[0]}); removed, its runs are run "
                      "again"], err
@@ -753,7 +753,7 @@ def test_disk_full_at_any_write_names_it_and_the_folder_resumes(folder, finished
     with monkeypatch.context() as m:
         flushed = fail_at_write(m, nth, OSError(errno.ENOSPC, "No space left on device"))
         status, _, err = run_cli(sweep("--out", "run", "--chunk", "1", "--workers", "1"))
-    lines = err.splitlines()
+    lines = error_lines(err)
     assert status == 2 and len(lines) == 1 and "Traceback" not in err, err
     stem = flushed[nth - 1].split(".tmp-")[0].lstrip(".")  # (then the table, best effort)
     assert SWEEP_WRITES[nth - 1].startswith(stem), flushed

@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 
 import pytest
-from contract_check import assert_refused, fail_at_write, run_cli, snapshot
+from contract_check import assert_refused, error_lines, fail_at_write, run_cli, snapshot
 
 from imekf.errors import Terminated
 
@@ -83,7 +83,7 @@ def check_signal(folder, monkeypatch, argv, nth, exc, status):
     fail_at_write(monkeypatch, nth, exc)
     before = snapshot(folder)
     code, _, err = run_cli(argv, folder)
-    lines = err.strip().splitlines()
+    lines = error_lines(err)
     assert code == status and len(lines) == 1 and lines[0].startswith("error: "), err
     assert snapshot(folder) == before
 

@@ -56,6 +56,29 @@ def test_a_log_gets_a_line_per_tenth_a_terminal_every_call(clock):
         in_log(k / 40)
         on_tty(k / 40)
     lines = log.getvalue().splitlines()
-    assert len(lines) == 11 and lines[-1].endswith("done)")  # the first call, then per 10 %
-    assert [line.split("(")[1].split(" s")[0] for line in lines[:3]] == ["0.5", "2.0", "4.0"]
+    # nothing in the first 2 s, then a line per 10 %: 10 % came at 2.0 s
+    assert len(lines) == 10 and lines[-1].endswith("done)")
+    assert [line.split("(")[1].split(" s")[0] for line in lines[:3]] == ["2.0", "4.0", "6.0"]
     assert tty.getvalue().count("\r") == 40 and tty.getvalue().endswith("done)\n")
+
+
+def test_a_run_shorter_than_the_quiet_time_writes_no_line_to_a_log(clock):
+    log = io.StringIO()
+    p = Progress("x", stream=log)
+    for k in range(0, 11):
+        clock.now += 0.15
+        p(k / 10)
+    assert log.getvalue() == ""
+
+
+def test_a_late_decile_is_written_once_the_quiet_time_has_passed(clock):
+    """A run whose first 40 % took 3 s: its first line is the 40 % one, then one per 10 %."""
+    log = io.StringIO()
+    p = Progress("x", stream=log)
+    clock.now += 3.0
+    p(0.4)
+    clock.now += 0.5
+    p(0.45)
+    p(0.5)
+    assert [line.split("%")[0].split()[-1] for line in log.getvalue().splitlines()] == [
+        "40.0", "50.0"]

@@ -57,13 +57,12 @@ def _warm_up_in_a_thread(motor, config, period: float | None, args: argparse.Nam
         run_estimator(motor, voltage, current, args.estimator, config)
 
     def load() -> None:
-        quiet = not args.progress
-        precompiled = use_estimate_library(quiet=quiet)
+        precompiled = use_estimate_library()  # a wait is said, --no-progress or not
         if precompiled and args.estimator == "ekf":
             return  # nothing just in time to load
         # [record loop, formatter...]: with the library, only the record loop is left
         dispatchers = estimate_dispatchers(args.estimator)[:1 if precompiled else None]
-        compile_first("estimate", dispatchers, lambda: warm_up(precompiled), quiet=quiet)
+        compile_first("estimate", dispatchers, lambda: warm_up(precompiled))
 
     thread = threading.Thread(target=load, name="imekf-warm-up")
     thread.start()
@@ -296,8 +295,8 @@ def _run_with_progress(scenario, label: str, progress: bool, timed: bool = False
     warm_up = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
     kind, signature_part = drive_loop_kind(scenario.drive.estimator)
     compile_first(kind, drive_dispatchers(),
-                  lambda: run_scenario(warm_up, raise_on_divergence=False), quiet=not progress,
-                  signature_part=signature_part)
+                  lambda: run_scenario(warm_up, raise_on_divergence=False),
+                  signature_part=signature_part)  # said with or without --no-progress
     start = time.perf_counter()
     result = run_scenario(scenario, progress=Progress(label) if progress else None,
                           raise_on_divergence=False)

@@ -88,7 +88,8 @@ def compile_first(what: str, dispatchers: Iterable[object], warm_up: Callable[[]
     stream : file, optional
         Where the notice goes (stderr by default).
     quiet : bool, optional
-        Say nothing (``--no-progress``); the warm-up still runs.
+        Say nothing (for a caller of the library; the ``imekf`` command always says a
+        compile, ``--no-progress`` or not); the warm-up still runs.
     signature_part : str, optional
         As :func:`needs_compiling`.
 

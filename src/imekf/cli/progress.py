@@ -1,9 +1,20 @@
-"""Progress on stderr: a live percentage on a terminal, a line per 10 % otherwise."""
+"""Progress on stderr: a live percentage on a terminal, a line per 10 % otherwise (none
+for work done within :data:`QUIET_SECONDS`)."""
 
 from __future__ import annotations
 
 import sys
 import time
+
+QUIET_SECONDS = 2.0
+"""Off a terminal, no progress line is written before this much time has passed, s: a
+run shorter than this writes none."""
+
+
+def log_line_due(started: float, decile: int, last_decile: int) -> bool:
+    """Whether a log (not a terminal) gets a line for ``decile`` (0 to 10) now: a decile
+    not written yet, once :data:`QUIET_SECONDS` have passed since ``started``."""
+    return decile > last_decile and time.perf_counter() - started >= QUIET_SECONDS
 
 
 class Progress:
@@ -13,7 +24,7 @@ class Progress:
     (:func:`imekf.cli.first_run.compile_first`) so that the times are the run's.
     The time left is the elapsed time scaled by the share still to do (the pace
     so far). On a terminal the line is redrawn at every call; otherwise (a log)
-    a line is written per 10 %.
+    a line is written per 10 %, from :data:`QUIET_SECONDS` on.
 
     Parameters
     ----------
@@ -50,7 +61,7 @@ class Progress:
             self.stream.flush()
         else:
             decile = int(percent // 10)
-            if decile > self._last_decile:
+            if log_line_due(self.started, decile, self._last_decile):
                 self._last_decile = decile
                 self.stream.write(self.line(fraction) + "\n")
                 self.stream.flush()
@@ -61,7 +72,7 @@ class RunProgress:
     time left (estimated from this session's pace).
 
     On a terminal the bar is redrawn in place; otherwise a line is written per
-    10 % of the runs.
+    10 % of the runs, from :data:`QUIET_SECONDS` on.
     """
 
     WIDTH = 30
@@ -100,7 +111,7 @@ class RunProgress:
             self.stream.flush()
         else:
             decile = int(10 * done // total) if total else 10
-            if decile > self._last_decile:
+            if log_line_due(self.started, decile, self._last_decile):
                 self._last_decile = decile
                 self.stream.write(text + "\n")
                 self.stream.flush()
