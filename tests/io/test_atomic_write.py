@@ -8,7 +8,13 @@ import stat
 import pytest
 
 from imekf.errors import ParameterError
-from imekf.io.atomic import atomic_open, atomic_write, atomic_write_bytes, atomic_write_text
+from imekf.io.atomic import (
+    FileSet,
+    atomic_open,
+    atomic_write,
+    atomic_write_bytes,
+    atomic_write_text,
+)
 
 
 class Boom(Exception):
@@ -185,3 +191,55 @@ def test_an_interrupt_right_after_the_temporary_is_created_leaves_nothing(tmp_pa
         pass
     monkeypatch.undo()
     assert list(tmp_path.iterdir()) == []
+
+
+# --- FileSet: files written together, all or none -------------------------------------
+
+def _tree(folder):
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*"))
+
+
+def test_a_file_set_appears_whole_when_complete(tmp_path):
+    (tmp_path / "kept.txt").write_text("old")
+    with FileSet() as files:
+        files.write_text(tmp_path / "new" / "a.txt", "a")
+        with files.writing(tmp_path / "kept.txt") as temp:
+            temp.write_text("replaced")
+        assert _tree(tmp_path) != ["kept.txt", "new", "new/a.txt"]  # not yet in place
+        assert (tmp_path / "kept.txt").read_text() == "old"
+    assert (tmp_path / "new" / "a.txt").read_text() == "a"
+    assert (tmp_path / "kept.txt").read_text() == "replaced"
+    assert _tree(tmp_path) == ["kept.txt", "new", "new/a.txt"]
+
+
+@pytest.mark.parametrize("exc", [OSError(28, "No space left on device"), KeyboardInterrupt()],
+                         ids=["disk-full", "ctrl-c"])
+def test_a_file_set_that_fails_leaves_nothing(tmp_path, exc):
+    (tmp_path / "kept.txt").write_text("old")
+    with pytest.raises(type(exc)) as raised, FileSet() as files:
+        files.write_text(tmp_path / "deep" / "er" / "a.txt", "a")
+        files.write_text(tmp_path / "kept.txt", "new")
+        with files.writing(tmp_path / "deep" / "b.csv"):
+            raise exc
+    assert _tree(tmp_path) == ["kept.txt"] and (tmp_path / "kept.txt").read_text() == "old"
+    if isinstance(exc, OSError):  # named by the file being written, not its temporary
+        assert raised.value.filename == str(tmp_path / "deep" / "b.csv")
+        assert "No space left on device" in raised.value.strerror
+
+
+def test_a_replaced_folder_holds_only_the_new_files(tmp_path):
+    run = tmp_path / "run"
+    (run / "old-traces").mkdir(parents=True)
+    (run / "stale.png").write_text("old")
+    (run / "metrics.json").write_text("old")
+    with pytest.raises(KeyboardInterrupt), FileSet() as files:  # a failed run: the old stays
+        files.folder(run, replace=True)
+        files.write_text(run / "metrics.json", "new")
+        raise KeyboardInterrupt
+    assert _tree(tmp_path) == ["run", "run/metrics.json", "run/old-traces", "run/stale.png"]
+    with FileSet() as files:
+        files.folder(run, replace=True)
+        files.write_text(run / "metrics.json", "new")
+        files.write_text(run / "traces" / "a.csv", "t\n")
+    assert _tree(tmp_path) == ["run", "run/metrics.json", "run/traces", "run/traces/a.csv"]
+    assert (run / "metrics.json").read_text() == "new"

@@ -70,24 +70,16 @@ def _name_max(folder: Path) -> int:
         return _NAME_MAX_FALLBACK
 
 
-def _temp_name(target: Path) -> str:
-    """``.<stem>.tmp-<pid>-<8 hex><suffix>``, the stem cut to fit the name limit."""
-    tail = f".tmp-{os.getpid()}-{secrets.token_hex(4)}{target.suffix}"
+def _temp_name(target: Path, keep_suffix: bool = True) -> str:
+    """``.<stem>.tmp-<pid>-<8 hex><suffix>`` (a folder's: ``.<name>.tmp-<pid>-<8 hex>``,
+    ``keep_suffix`` false), the stem cut to fit the name limit."""
+    suffix = target.suffix if keep_suffix else ""
+    tail = f".tmp-{os.getpid()}-{secrets.token_hex(4)}{suffix}"
     room = _name_max(target.parent) - len(os.fsencode(tail)) - 1
-    stem = target.stem
+    stem = target.stem if keep_suffix else target.name
     while len(os.fsencode(stem)) > max(room, 0):
         stem = stem[:-1]
     return f".{stem}{tail}"
-
-
-def _temp_folder_name(folder: Path) -> str:
-    """``.<name>.tmp-<pid>-<8 hex>`` beside ``folder``, the name cut to fit the limit."""
-    tail = f".tmp-{os.getpid()}-{secrets.token_hex(4)}"
-    room = _name_max(folder.parent) - len(os.fsencode(tail)) - 1
-    name = folder.name
-    while len(os.fsencode(name)) > max(room, 0):
-        name = name[:-1]
-    return f".{name}{tail}"
 
 
 def temporary_writer(name: str) -> int | None:
@@ -326,7 +318,7 @@ class FileSet:
                 for new, folder in self._replaced:
                     old = None
                     if os.path.lexists(folder):
-                        old = folder.with_name(_temp_folder_name(folder))
+                        old = folder.with_name(_temp_name(folder, keep_suffix=False))
                         os.rename(folder, old)
                     os.rename(new, folder)
                     if old is not None:
@@ -364,7 +356,7 @@ class FileSet:
             folder = Path(os.path.realpath(path))
             self.folder(folder.parent)
             sweep_stale_temporaries(folder.parent)
-            new = folder.with_name(_temp_folder_name(folder))
+            new = folder.with_name(_temp_name(folder, keep_suffix=False))
             new.mkdir()
             self._replaced.append((new, folder))
             return Path(path)
