@@ -104,7 +104,12 @@ def test_chunks_are_sized_by_work_and_balance(reference):
     assert chunk_runs(detuning, 10_000, 2) == round(400_000 / 30_000)
 
 
-def test_progress_shows_runs_failures_and_time_left():
+def test_progress_shows_runs_failures_and_time_left(monkeypatch):
+    from imekf.cli import progress
+
+    now = [100.0]
+    monkeypatch.setattr(progress.time, "perf_counter", lambda: now[0])
+
     class Sink:
         text = ""
 
@@ -116,7 +121,9 @@ def test_progress_shows_runs_failures_and_time_left():
 
     sink = Sink()
     bar = RunProgress("sweep", stream=sink)
+    now[0] += 2.5  # a log gets lines once the quiet time (2 s) has passed
     bar(0, 10, 0)
+    now[0] += 2.5
     bar(5, 10, 1)
     bar(10, 10, 1)
     lines = sink.text.splitlines()
