@@ -110,3 +110,48 @@ def test_given_mechanics_are_checked(motulator_logs, options):
     _, dc, sa, nl = motulator_logs
     with pytest.raises(ParameterError, match=next(iter(options))):
         identify([dc, sa, nl], **({"pole_pairs": 2, "inertia": 0.015} | options))
+
+
+def test_current_noise_is_the_sensor_noise_of_a_smooth_current():
+    """Second differences remove a smooth current (a 50 Hz sine of 5 A at 10 kHz) and leave
+    the noise: the estimate is the noise's standard deviation."""
+    from imekf.identify.checks import current_noise
+
+    rng = np.random.default_rng(2)
+    t = np.arange(40_000) * 1e-4
+    smooth = 5.0 * np.column_stack((np.cos(2 * np.pi * 50 * t), np.sin(2 * np.pi * 50 * t)))
+    for sigma in (0.005, 0.02, 0.1):
+        noisy = smooth + sigma * rng.standard_normal(smooth.shape)
+        assert current_noise(noisy) == pytest.approx(sigma, rel=0.04)
+    assert current_noise(smooth) < 0.003  # the sine's own second difference: 2 mA
+    assert current_noise(smooth[:2]) == 0.0
+
+
+def test_turns_axis_and_held_levels_of_made_currents():
+    from imekf.identify.checks import held_levels, test_axis, turns
+    from imekf.io.logs import LoggedData
+
+    n, T = 20_000, 1e-4
+    t = np.arange(n) * T
+    for f in (10.0, -25.0, 0.0):  # |f| turns a second
+        angle = 2 * np.pi * f * t
+        log = LoggedData(time=t, stator_voltage=np.zeros((n, 2)),
+                              stator_current=3.0 * np.column_stack((np.cos(angle),
+                                                                    np.sin(angle))),
+                              measured_speed_rpm=None, sample_period=T)
+        assert turns(log) == pytest.approx(abs(f) * t[-1], rel=1e-9, abs=1e-12)
+    # a current along 30 degrees, positive: the axis is (cos 30, sin 30)
+    phi = np.radians(30.0)
+    level = np.where(t < 1.0, 2.0, 6.0)
+    current = level[:, None] * np.array([np.cos(phi), np.sin(phi)])
+    np.testing.assert_allclose(test_axis(current), [np.cos(phi), np.sin(phi)], atol=1e-12)
+    np.testing.assert_allclose(test_axis(-current), [-np.cos(phi), -np.sin(phi)], atol=1e-12)
+    # levels held 0 - 0.5 s, 0.5 - 1.2 s, 1.2 - 2 s: row ranges in 10 ms blocks
+    steps = np.select([t < 0.5, t < 1.2], [1.0, 4.0], 2.5)
+    assert held_levels(steps, T) == [(0, 5000), (5000, 12000), (12000, 20000)]
+    # a change of 4 % of the peak is not a new level, one of 6 % is
+    small = np.where(t < 1.0, 4.0, 4.0 * 1.04)
+    assert held_levels(small, T) == [(0, 20000)]
+    large = np.where(t < 1.0, 4.0, 4.0 * 1.07)
+    assert held_levels(large, T) == [(0, 10000), (10000, 20000)]
+    assert held_levels(steps[:50], T) == []

@@ -87,3 +87,7 @@ def test_inertia_and_friction_from_the_no_load_start_up():
     assert result.motor.inertia == pytest.approx(motor.inertia, rel=0.03)
     assert result.motor.friction == pytest.approx(motor.friction, rel=0.05)
     assert result.origin["inertia"] == "no-load"
+    inertia, friction = result.parameters["inertia"], result.parameters["friction"]
+    assert (inertia.unit, friction.unit) == ("kg m^2", "N m s/rad")
+    assert 0 < inertia.half_width < 0.01 * motor.inertia
+    assert 0 < friction.half_width < 0.05 * motor.friction

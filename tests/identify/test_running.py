@@ -20,7 +20,15 @@ def test_running_log_recovers_the_plant(motulator_running):
     for key in ("stator_resistance", "rotor_resistance", "leakage_inductance",
                 "magnetizing_inductance"):
         assert fit.parameters[key].value == pytest.approx(getattr(truth, key), rel=0.05), key
+    assert [fit.parameters[k].unit for k in ("stator_resistance", "rotor_resistance",
+                                             "leakage_inductance", "magnetizing_inductance")
+            ] == ["ohm", "ohm", "H", "H"]
     assert fit.residual_rms < 0.05
+    # the fit's model current is the logged current but for the sensor noise (0.02 A)
+    assert fit.residual_rms == pytest.approx(
+        np.sqrt(np.mean((fit.model - fit.measured) ** 2)), rel=0.5)
+    np.testing.assert_array_equal(fit.time, motulator_running.time)
+    np.testing.assert_array_equal(fit.measured, motulator_running.stator_current[:, 0])
 
 
 def test_running_log_needs_a_speed_change(motulator_running):
@@ -31,3 +39,78 @@ def test_running_log_needs_a_speed_change(motulator_running):
                                source="flat.csv")
     with pytest.raises(InputDataError, match="flat.csv: the measured speed varies"):
         fit_running(flat, 2)
+
+
+def test_pole_pairs_come_from_a_rotating_log_with_speed(motulator_logs, motulator_running):
+    """Only a no-load or running log with a speed column tells the pole pairs (its stator
+    frequency over its mechanical speed); standstill logs never do."""
+    import dataclasses
+
+    from imekf.identify.designed import pole_pairs_from_speed
+    from imekf.identify.session import can_give_mechanics, needs_pole_pairs
+
+    _, dc, sa, nl = motulator_logs
+    running = motulator_running
+    assert needs_pole_pairs(["dc", "single-axis"], [dc, sa])
+    assert needs_pole_pairs(["dc", "no-load"], [dc, nl])  # no speed column
+    assert not needs_pole_pairs(["dc", "running"], [dc, running])
+    assert not needs_pole_pairs(["no-load"], [dataclasses.replace(
+        nl, measured_speed_rpm=np.full(nl.time.size, 1150.0))])
+    # a speed column on a standstill log does not count
+    assert needs_pole_pairs(["dc"], [dataclasses.replace(
+        dc, measured_speed_rpm=np.full(dc.time.size, 1150.0))])
+    assert pole_pairs_from_speed(running) == 2
+    assert pole_pairs_from_speed(nl) is None
+    # a speed ten times the shaft's would mean 0.2 pole pairs: none
+    assert pole_pairs_from_speed(dataclasses.replace(
+        running, measured_speed_rpm=10 * running.measured_speed_rpm)) is None
+    # the start-up in the running log gives the mechanics; a constant speed does not
+    assert can_give_mechanics(running)
+    assert not can_give_mechanics(nl)
+    assert not can_give_mechanics(dataclasses.replace(
+        running, measured_speed_rpm=np.full(running.time.size, 1150.0)))
+
+
+def test_running_intervals_are_those_of_the_least_squares_fit(motulator_running):
+    """The intervals are s^2 (J^T J)^-1 of the output-error fit of the four parameters and
+    the initial flux, here with a Jacobian of central differences of the model current in
+    the log of each parameter; the initial flux, on which the model current depends
+    linearly, is fitted here by linear least squares."""
+    import math
+
+    from imekf.identify.circuit import Z_95
+    from imekf.identify.running import _simulate
+
+    log = motulator_running
+    fit = fit_running(log, 2)
+    keys = ("stator_resistance", "rotor_resistance", "leakage_inductance",
+            "magnetizing_inductance")
+    values = np.array([fit.parameters[k].value for k in keys])
+    omega = 2 * log.measured_speed_rpm * 2 * math.pi / 60
+    volt = np.ascontiguousarray(log.stator_voltage)
+    measured = log.stator_current.ravel()
+
+    def simulate(q, voltage, i0, psi0):
+        out = np.empty_like(log.stator_current)
+        _simulate(voltage, omega, i0, psi0[0], psi0[1], *np.exp(q), log.sample_period, out)
+        return out.ravel()
+
+    q = np.log(values)
+    zero_v, zero_i = np.zeros_like(volt), np.zeros(2)
+    flux_columns = np.column_stack([simulate(q, zero_v, zero_i, e) for e in np.eye(2)])
+    forced = simulate(q, volt, log.stator_current[0], np.zeros(2))
+    psi0 = np.linalg.lstsq(flux_columns, measured - forced, rcond=None)[0]
+
+    def model(q):
+        return simulate(q, volt, log.stator_current[0], psi0)
+
+    residual = model(q) - measured
+    h = 1e-5
+    jac = np.column_stack([(model(q + h * e) - model(q - h * e)) / (2 * h)
+                           for e in np.eye(4)] + [flux_columns])
+    s2 = residual @ residual / (residual.size - 6)
+    sd = np.sqrt(np.diag(s2 * np.linalg.inv(jac.T @ jac)))[:4]
+    halves = np.array([fit.parameters[k].half_width for k in keys])
+    np.testing.assert_allclose(halves, Z_95 * values * sd, rtol=0.03)
+    # the residual is the sensor noise (0.02 A): the model describes the log
+    assert math.sqrt(s2) == pytest.approx(0.02, rel=0.25)
