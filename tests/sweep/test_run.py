@@ -1,7 +1,10 @@
 """Running studies: the table, resume after an interruption, output checks, the CLI."""
 
 import json
+import math
+from collections import Counter
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from study_data import STUDY, write_study
@@ -9,6 +12,7 @@ from study_data import STUDY, write_study
 from imekf.cli.main import main
 from imekf.cli.progress import RunProgress
 from imekf.errors import ImekfError, InputDataError
+from imekf.simulation.drive import simulate_drive
 from imekf.sweep import load_study, run_study, sweep
 from imekf.sweep.execute import chunk_runs
 
@@ -39,6 +43,49 @@ def test_table_has_every_input_and_metric(reference):
     for r in rows:
         by_rr.setdefault(r["estimator.Rr"], []).append(abs(r["speed_error_rms_rpm_steady"]))
     assert max(by_rr[-20.0]) > min(by_rr[0.0]) and max(by_rr[20.0]) > min(by_rr[0.0])
+
+
+def direct_row(study, values):
+    """One run of the tiny study made by hand: the drive's model detuned against the plant
+    as the study documents it (R_r, L_m by their percent, the leakages kept), the run's
+    seed, and the two metrics computed here from the run's traces."""
+    scenario = study.scenario
+    plant = scenario.plant_motor
+    lm = plant.magnetizing_inductance * (1 + values["estimator.Lm"] / 100)
+    model = scenario.motor.with_changes(
+        rotor_resistance=plant.rotor_resistance * (1 + values["estimator.Rr"] / 100),
+        magnetizing_inductance=lm,
+        stator_inductance=plant.stator_inductance - plant.magnetizing_inductance + lm,
+        rotor_inductance=plant.rotor_inductance - plant.magnetizing_inductance + lm)
+    drive = scenario.drive.with_changes(seed=values["seed"]).resolve(model)
+    r = simulate_drive(plant, drive, scenario.speed_reference, scenario.load_torque,
+                       scenario.duration, model_motor=model, raise_on_divergence=False)
+    steady = slice(len(r.time) - round(scenario.steady_window / drive.sample_period), None)
+    error = r.estimated_speed_rpm[steady] - r.speed_rpm[steady]
+    flux_error = r.estimated_flux[steady] - r.rotor_flux[steady]
+    true_flux = np.hypot(r.rotor_flux[steady, 0], r.rotor_flux[steady, 1])
+    tracking = np.mean(r.speed_rpm[steady] - r.speed_reference_rpm[steady])
+    tol = 0.05 * plant.rated.speed
+    return {
+        "speed_error_rms_rpm_steady": math.sqrt(np.mean(error**2)),
+        "flux_estimation_error_percent": 100 * math.sqrt(np.mean(np.sum(flux_error**2, 1)))
+        / np.mean(true_flux),
+        "status": "ok" if abs(tracking) <= tol and abs(np.mean(error)) <= tol else "failed",
+    }
+
+
+@pytest.mark.parametrize("run", [0, 7, 11])
+def test_rows_hold_the_values_of_the_runs_made_by_hand(reference, run):
+    study, table = reference
+    row = table.to_pylist()[run]
+    values = study.runs()[run]
+    assert {k: row[k] for k in values} == values
+    expected = direct_row(study, values)
+    assert row["status"] == expected["status"]
+    assert (row["message"] == "") == (row["status"] == "ok")
+    assert row["status"] == "ok" or row["message"].startswith("lost control")
+    for metric in study.metrics:
+        assert row[metric] == pytest.approx(expected[metric], rel=1e-9), metric
 
 
 def test_threads_and_processes_give_the_same_rows(reference, tmp_path):
@@ -134,6 +181,16 @@ def test_cli_writes_table_figures_and_summary(tiny_study, tmp_path, capsys):
     assert pq.read_table(out / "results.parquet").num_rows == 6
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs_finished"] == 6 and summary["session"]["runs"] == 6
+    # the summary's numbers are NumPy's over the table's rows
+    rows = pq.read_table(out / "results.parquet").to_pylist()
+    assert summary["status_counts"] == dict(Counter(r["status"] for r in rows))
+    for metric in ("speed_error_rms_rpm_steady", "flux_estimation_error_percent"):
+        v = np.array([r[metric] for r in rows])
+        assert summary["metrics"][metric] == {
+            "runs": 6, "median": pytest.approx(float(np.median(v)), rel=1e-12),
+            "p05": pytest.approx(float(np.percentile(v, 5)), rel=1e-12),
+            "p95": pytest.approx(float(np.percentile(v, 95)), rel=1e-12)}
+        assert summary["metrics"][metric]["p05"] < summary["metrics"][metric]["p95"]
     figures = sorted(p.name for p in (out / "figures").iterdir())
     assert figures == ["flux_estimation_error_percent.png", "speed_error_rms_rpm_steady.png",
                        "stability.png"]

@@ -44,15 +44,40 @@ def test_logspace_and_distributions(tmp_path):
     assert draws == list(np.random.default_rng(7).normal(1.0, 2.0, 2))
 
 
-@given(st.integers(0, 2**31), st.integers(1, 50))
-def test_draws_depend_on_the_seed_only(seed, count):
+@given(st.integers(0, 2**31), st.integers(1, 50), st.integers(1, 60))
+def test_draws_are_numpys_from_the_seed_axis_by_axis(seed, count, limit):
+    """The draws are NumPy's default_rng(seed): each axis's ``count`` values in the order of
+    the axes, from its distribution; ``limit`` keeps the first ones of the same values."""
     mc = MonteCarlo(count=count, seed=seed,
                     axes={"estimator.Rr": Distribution("uniform", (-30.0, 30.0)),
+                          "noise": Distribution("normal", (0.02, 0.005)),
                           "seed": Distribution("integers", (0, 100))})
-    a, b = mc.draws(), mc.draws()
-    assert a == b
-    assert all(-30.0 <= v < 30.0 for v in a["estimator.Rr"])
-    assert all(0 <= v < 100 and isinstance(v, int) for v in a["seed"])
+    rng = np.random.default_rng(seed)
+    expected = {"estimator.Rr": rng.uniform(-30.0, 30.0, count).tolist(),
+                "noise": rng.normal(0.02, 0.005, count).tolist(),
+                "seed": rng.integers(0, 100, count).tolist()}
+    draws = mc.draws()
+    assert draws == expected
+    assert all(type(v) is float for v in draws["estimator.Rr"] + draws["noise"])
+    assert all(type(v) is int for v in draws["seed"])
+    keep = min(count, limit)
+    assert mc.draws(limit) == {k: v[:keep] for k, v in expected.items()}
+
+
+def test_draws_follow_their_distributions():
+    """Many draws: the uniform's mean and range, the normal's mean and sd, the integers'
+    range with its high end excluded (a check of the distributions, not of the code)."""
+    n = 20_000
+    mc = MonteCarlo(count=n, seed=11,
+                    axes={"u": Distribution("uniform", (-30.0, 10.0)),
+                          "g": Distribution("normal", (5.0, 2.0)),
+                          "k": Distribution("integers", (3, 7))})
+    draws = {k: np.array(v) for k, v in mc.draws().items()}
+    assert draws["u"].min() >= -30.0 and draws["u"].max() < 10.0
+    assert np.mean(draws["u"]) == pytest.approx(-10.0, abs=4 * 40 / np.sqrt(12 * n))
+    assert np.mean(draws["g"]) == pytest.approx(5.0, abs=4 * 2.0 / np.sqrt(n))
+    assert np.std(draws["g"]) == pytest.approx(2.0, rel=0.03)
+    assert set(draws["k"].tolist()) == {3, 4, 5, 6}
 
 
 def test_detuning_is_against_the_plant(tiny_study):
