@@ -68,3 +68,46 @@ def test_convergence_time_on_hand_made_traces(error, expected):
         assert math.isnan(got)
     else:
         assert got == pytest.approx(expected, abs=1e-12)
+
+
+def test_cell_metrics_of_a_run_made_from_formulas():
+    """The comparison row of the synthetic run of test_drive_report.py (answers by hand):
+    speed errors from the end of magnetising (0.2 s) to the end and in the last 0.5 s,
+    the flux errors over the fluxed time, the shares of rated speed, the verdict."""
+    import dataclasses
+
+    from test_drive_report import MOVING, STEADY, N, T, synthetic_result
+
+    from imekf.reports.compare_report import cell_metrics
+    from imekf.scenarios.scenario_file import load_scenario
+    from imekf.simulation.drive import DriveConfig
+
+    scenario = dataclasses.replace(load_scenario("load-step"), steady_window=0.5)
+    rated = scenario.motor.rated.speed
+    result = dataclasses.replace(synthetic_result(),
+                                 config=DriveConfig(sample_period=T, flux_reference=0.9))
+    row = cell_metrics(scenario, "ekf", result)
+    n_startup = N - STEADY - MOVING
+    mean_square = ((n_startup - 1) * 100.0 + 625.0 + STEADY * 4.25) / (N - MOVING)
+    assert row["speed_error_rms_rpm"] == pytest.approx(math.sqrt(mean_square), rel=1e-9)
+    assert row["speed_error_max_rpm"] == 25.0
+    assert row["speed_error_rms_percent"] == pytest.approx(100 * math.sqrt(mean_square)
+                                                           / rated, rel=1e-9)
+    assert row["speed_error_max_percent"] == pytest.approx(2500.0 / rated, rel=1e-12)
+    assert row["speed_error_rms_rpm_steady"] == pytest.approx(math.sqrt(4.25), rel=1e-9)
+    assert row["speed_error_mean_rpm_steady"] == pytest.approx(1.5, rel=1e-9)
+    assert row["speed_tracking_error_rpm"] == pytest.approx(3.0, rel=1e-9)
+    assert row["speed_reference_rpm"] == 1000.0
+    assert row["flux_angle_error_deg"] == pytest.approx(2.0, rel=1e-9)
+    # |psi_hat| - |psi| = 0.02 + 0.01 cos(2 pi 100 t) over whole periods: RMS sqrt(4.5e-4)
+    assert row["flux_magnitude_error_percent"] == pytest.approx(100 * math.sqrt(4.5e-4),
+                                                                rel=1e-9)
+    assert row["convergence_time_s"] == 0.0  # the error never leaves 2 % of rated speed
+    assert row["verdict"] == "ok" and row["extra_error"] == "-"
+    assert (row["scenario"], row["estimator"], row["diverged"]) == ("load-step", "ekf", False)
+    # a start-up error beyond the band: converged after its last sample out of it
+    late = result.estimated_speed_rpm.copy()
+    late[12_000] += 400.0
+    row = cell_metrics(scenario, "ekf", dataclasses.replace(result, estimated_speed_rpm=late))
+    assert row["convergence_time_s"] == pytest.approx(12_001 * T, rel=1e-12)
+    assert row["speed_error_max_rpm"] == 410.0
