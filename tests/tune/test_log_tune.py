@@ -93,3 +93,32 @@ def test_too_short_a_log_is_refused(log_source):
     with pytest.raises(InputDataError, match="too few"):
         LogSource(s.motor, s.voltage[:200], s.current[:200], s.measured_speed_rpm[:200], 1e-4,
                   source="short.csv")
+
+
+def test_each_part_is_scored_as_numpy_scores_the_filter_run(log_source):
+    """Every number of a validation row, from one filter run over the whole log: speed
+    error RMS, max and mean, mean NIS, the share of NIS above the chi-square 95 % point
+    with 2 degrees of freedom (-2 ln 0.05) and the mean log-likelihood."""
+    import math
+
+    s = log_source
+    config = EkfConfig(sample_period=1e-4, measurement_noise=5e-4)
+    rows = {r["part"]: r for r in s.evaluate(config, Objective("speed_max"))}
+    result = run_ekf(s.motor, s.voltage, s.current, config)
+    n, split = s.n_rows, s.split
+    for part, start, stop in (("tuning", 0, split), ("validation", split, n)):
+        scored = slice(start + math.ceil(0.1 * (stop - start)), stop)
+        error = result.speed_rpm[scored] - s.measured_speed_rpm[scored]
+        nis = result.nis[scored]
+        row = rows[part]
+        assert row["status"] == "ok"
+        assert row["speed_rms_rpm"] == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-12)
+        assert row["speed_max_rpm"] == pytest.approx(np.max(np.abs(error)), rel=1e-12)
+        assert row["objective"] == row["speed_max_rpm"]
+        assert row["speed_mean_rpm"] == pytest.approx(np.mean(error), rel=1e-12)
+        assert row["mean_nis"] == pytest.approx(np.mean(nis), rel=1e-12)
+        share = np.mean(nis > -2 * math.log(0.05))
+        assert row["nis_above_95_share"] == pytest.approx(share, rel=1e-12)
+        assert 0.0 < share < 1.0
+        assert row["log_likelihood_per_sample"] == pytest.approx(
+            np.mean(result.log_likelihood[scored]), rel=1e-12)

@@ -106,6 +106,12 @@ def test_scenario_objectives_from_metrics():
     assert Objective("weighted", (1.0, 0.5)).from_metrics(metrics) == 6.5
     assert Objective("flux_angle_rms").from_metrics(metrics) == 0.5
     assert ScenarioSource.row_value({"status": "failed", **metrics}, Objective()) > 1e5
+    # a run that ran through scores its objective; one with a non-finite metric the
+    # penalty of a filter that ran none of its rows (twice the divergence penalty)
+    assert ScenarioSource.row_value({"status": "ok", **metrics}, Objective()) == 2.0
+    broken = {"status": "ok", **metrics, "speed_error_rms_rpm_steady": float("nan")}
+    assert ScenarioSource.row_value(broken, Objective()) == 2e5
+    assert ScenarioSource.row_value({"status": "diverged", **metrics}, Objective()) == 2e5
 
 
 def test_the_nis_is_scored_after_the_filters_convergence(source):
@@ -120,6 +126,18 @@ def test_the_nis_is_scored_after_the_filters_convergence(source):
                   scenario.drive.ekf.with_changes(sample_period=source.sample_period)).nis
     start = len(nis) // 10
     assert row["mean_nis"] == pytest.approx(float(np.mean(nis[start:])), rel=1e-12)
+    assert row["nis_above_95_share"] == pytest.approx(
+        float(np.mean(nis[start:] > -2 * np.log(0.05))), rel=1e-12)
+    metrics = drive_metrics(result, scenario.steady_window)
+    assert row["speed_rms_rpm"] == pytest.approx(0.5 * (metrics["speed_error_rms_rpm_startup"]
+                                                        + metrics["speed_error_rms_rpm_steady"]))
+    assert row["speed_max_rpm"] == max(metrics["speed_error_max_rpm_startup"],
+                                       metrics["speed_error_max_rpm_steady"])
+    assert row["speed_mean_rpm"] == metrics["speed_error_mean_rpm_steady"]
+    assert row["flux_angle_rms_deg"] == metrics["flux_angle_error_deg"]
+    assert row["objective"] == row["speed_rms_rpm"]
+    assert (row["part"], row["scenario"], row["status"]) == ("validation", "load-step", "ok")
+    assert (row["from_s"], row["to_s"]) == (0.0, scenario.duration)
     # the skipped start is not like the rest (magnetising): leaving it in changes the score
     # by far more than the tolerance above
     assert abs(np.mean(nis) - np.mean(nis[start:])) > 1e-4 * np.mean(nis[start:])
