@@ -9,6 +9,7 @@ from imekf.cli import identify_command
 from imekf.cli.main import main
 from imekf.identify import checks, circuit, runs, session
 from imekf.io.tables import read_table, write_table
+from imekf.motor.motor_file import load_motor
 
 
 @pytest.fixture(scope="module")
@@ -39,8 +40,18 @@ def test_identify_motor_estimate_simulate(tmp_path, logs, capsys):
     text = capsys.readouterr().out
     assert "residual RMS" in text and "+-" in text and "leakage split inverse-gamma" in text
     assert "four inverse-Gamma parameters" in text
-    for kind in ("dc", "single-axis", "no-load"):
-        assert (tmp_path / f"mine-{kind}.png").stat().st_size > 1000
+    for kind in ("dc", "single-axis", "no-load"):  # one figure per fit, each a PNG
+        assert (tmp_path / f"mine-{kind}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the motor file holds the plant's values (its preset is given in the inverse-Gamma
+    # split, so the T circuit comes back as it was): R_s within 1 %, the rest within 3 %
+    plant = designed_logs("motulator-2.2kw")[0]
+    written = load_motor(out)
+    assert written.stator_resistance == pytest.approx(plant.stator_resistance, rel=0.01)
+    for key in ("rotor_resistance", "stator_inductance", "rotor_inductance",
+                "magnetizing_inductance", "transient_inductance"):
+        assert getattr(written, key) == pytest.approx(getattr(plant, key), rel=0.03), key
+    assert written.rotor_inductance == written.magnetizing_inductance  # L_lr = 0
+    assert (written.pole_pairs, written.inertia, written.friction) == (2, 0.015, 0.0)
     assert main(["motor", str(out)]) == 0
     assert "nameplate check skipped" in capsys.readouterr().out
     est = tmp_path / "est.csv"
@@ -130,8 +141,6 @@ def test_bad_input_exits_2_and_writes_nothing(tmp_path, logs, capsys, case):
         argv = [logs["dc"], logs["sa"], "--out", str(out), "--inertia", "0.015"]
         words = "give --pole-pairs"
     else:
-        from imekf.motor.motor_file import load_motor
-
         short = runs.dc_test_log(load_motor("paper-2.2kw"), hold=0.5)  # tau_r 1.43 s
         argv = [str(runs.write_log(short, tmp_path / "short.csv")), "--test", "dc", "--out",
                 str(out), *args]

@@ -1,6 +1,13 @@
-"""`imekf simulate`: estimator and inverter flags, wall time and metrics windows printed."""
+"""`imekf simulate`: estimator and inverter flags, wall time and metrics windows printed;
+the metrics written are those of the traces written."""
+
+import json
+
+import numpy as np
+import pytest
 
 from imekf.cli.main import main
+from imekf.io.tables import read_table
 
 
 def test_flags_choose_estimator_and_inverter_and_the_windows_are_printed(tmp_path, capsys):
@@ -13,7 +20,27 @@ def test_flags_choose_estimator_and_inverter_and_the_windows_are_printed(tmp_pat
     assert "estimator ekf-load (sensorless), switched inverter, T = 100 us" in text
     assert "simulated 0.6 s in " in text
     assert "steady 0.3 - 0.6 s (the last 0.3 s)" in text
-    assert (out / "metrics.json").exists()
+    document = json.loads((out / "metrics.json").read_text())
+    traces = read_table(out / "traces.csv")
+    t = traces["t"]
+    assert t.size == 6000 and t[0] == 0.0 and t[-1] == pytest.approx(0.5999)
+    # the steady metrics, computed here from the traces' last 0.3 s (3000 rows)
+    steady = slice(3000, None)
+    error = traces["speed_rpm_hat"][steady] - traces["speed_rpm"][steady]
+    m = document["metrics"]
+    assert m["speed_error_rms_rpm_steady"] == pytest.approx(np.sqrt(np.mean(error**2)),
+                                                            rel=1e-9)
+    assert m["speed_error_mean_rpm_steady"] == pytest.approx(np.mean(error), rel=1e-9)
+    assert m["speed_error_max_rpm_steady"] == pytest.approx(np.max(np.abs(error)), rel=1e-9)
+    assert m["steady_speed_rpm"] == pytest.approx(np.mean(traces["speed_rpm"][steady]),
+                                                  rel=1e-12)
+    assert m["steady_flux_wb"] == pytest.approx(np.mean(traces["psi_magnitude"][steady]),
+                                                rel=1e-12)
+    assert m["speed_reference_rpm"] == traces["speed_reference_rpm"][-1]
+    assert not document["diverged"] and document["divergence_message"] in ("", None)
+    # load-step.toml steps the load at 1.5 s: --duration 0.6 ends the run before it
+    assert np.all(traces["load_torque"] == 0.0)
+    assert list(document["trace_columns"]) == list(traces)
 
 
 def test_a_wrong_estimator_is_refused_before_running(tmp_path, capsys):
