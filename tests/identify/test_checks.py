@@ -146,6 +146,8 @@ def test_turns_axis_and_held_levels_of_made_currents():
     current = level[:, None] * np.array([np.cos(phi), np.sin(phi)])
     np.testing.assert_allclose(test_axis(current), [np.cos(phi), np.sin(phi)], atol=1e-12)
     np.testing.assert_allclose(test_axis(-current), [-np.cos(phi), -np.sin(phi)], atol=1e-12)
+    np.testing.assert_allclose(test_axis(0.1 * current), [np.cos(phi), np.sin(phi)],
+                               atol=1e-12)  # a small current: still its own sign
     # levels held 0 - 0.5 s, 0.5 - 1.2 s, 1.2 - 2 s: row ranges in 10 ms blocks
     steps = np.select([t < 0.5, t < 1.2], [1.0, 4.0], 2.5)
     assert held_levels(steps, T) == [(0, 5000), (5000, 12000), (12000, 20000)]
@@ -155,3 +157,4 @@ def test_turns_axis_and_held_levels_of_made_currents():
     large = np.where(t < 1.0, 4.0, 4.0 * 1.07)
     assert held_levels(large, T) == [(0, 10000), (10000, 20000)]
     assert held_levels(steps[:50], T) == []
+    assert held_levels(steps[:100], T) == [(0, 100)]  # one block: one level

@@ -1,0 +1,87 @@
+"""identify(): which fit each value comes from, the mechanics given or fitted, the
+warnings it must give, and the values passed from one fit to the next."""
+
+import dataclasses
+
+import pytest
+from identify_data import designed_logs
+
+from imekf.identify import runs
+from imekf.identify.designed import fit_no_load
+from imekf.identify.session import identify
+
+
+def test_each_value_comes_from_the_test_that_measures_it(motulator_logs):
+    """R_s and the voltage error from the DC test, L_sigma and R_R from the single-axis
+    test (fitted with the DC test's R_s, so it reports none of its own), L_M from the
+    no-load run; the split asked for is the one kept."""
+    motor, dc, sa, nl = motulator_logs
+    result = identify([dc, sa, nl], pole_pairs=2, inertia=0.015, split="inverse-gamma")
+    assert result.origin == {"stator_resistance": "dc", "voltage_error": "dc",
+                             "leakage_inductance": "single-axis",
+                             "rotor_resistance": "single-axis",
+                             "magnetizing_inductance": "no-load"}
+    single_axis = result.fits[1]
+    assert "stator_resistance" not in single_axis.parameters
+    assert result.parameters["stator_resistance"] == result.fits[0].parameters[
+        "stator_resistance"]
+    assert result.parameters["magnetizing_inductance"] == result.fits[2].parameters[
+        "magnetizing_inductance"]
+    assert result.split == "inverse-gamma" and result.motor.rotor_inductance == \
+        result.motor.magnetizing_inductance
+    assert not [n for n in result.notes if n.startswith("WARNING")]
+    # without the no-load run, L_M is the single-axis test's
+    alone = identify([dc, sa], pole_pairs=2, inertia=0.015)
+    assert alone.origin["magnetizing_inductance"] == "single-axis"
+    assert alone.parameters["magnetizing_inductance"] == alone.fits[1].parameters[
+        "magnetizing_inductance"]
+
+
+def test_the_no_load_fit_gets_the_slip_data_and_the_mechanics_their_source():
+    """With a speed column the no-load L_M is the slip-corrected one, from the L_sigma,
+    R_R and R_s of the other tests and the pole pairs from the speed; inertia and
+    friction come from the start-up unless given (a given value wins)."""
+    motor, dc, sa, _ = designed_logs("simscape-4kw")
+    nl = runs.no_load_log(motor, with_speed=True)
+    result = identify([dc, sa, nl])
+    p = result.parameters
+    expected = fit_no_load(nl, p["leakage_inductance"], p["rotor_resistance"].value,
+                           p["stator_resistance"].value, motor.pole_pairs)
+    assert p["magnetizing_inductance"] == expected.parameters["magnetizing_inductance"]
+    assert result.motor.pole_pairs == motor.pole_pairs
+    fitted_inertia, fitted_friction = p["inertia"].value, p["friction"].value
+    given = identify([dc, sa, nl], inertia=0.02)
+    assert given.motor.inertia == 0.02 and "inertia" not in given.origin
+    assert given.motor.friction == pytest.approx(fitted_friction, rel=1e-12)
+    assert given.origin["friction"] == "no-load"
+    no_friction = identify([dc, sa, nl], friction=0.0)  # zero friction is a value
+    assert no_friction.motor.friction == 0.0
+    assert no_friction.motor.inertia == pytest.approx(fitted_inertia, rel=1e-12)
+
+
+def test_a_no_load_run_of_another_motor_is_named(motulator_logs):
+    """A no-load run whose L_M is four times the single-axis test's (its current scaled
+    down by 4) draws the warning that the logs may not be of one motor."""
+    _, dc, sa, nl = motulator_logs
+    other = dataclasses.replace(nl, stator_current=nl.stator_current / 4, source="other.csv")
+    result = identify([dc, sa, other], pole_pairs=2, inertia=0.015)
+    warnings = [n for n in result.notes if n.startswith("WARNING: L_M of the no-load run")]
+    assert len(warnings) == 1 and "other.csv" in warnings[0]
+    assert result.parameters["magnetizing_inductance"].value > 3 * result.fits[1].parameters[
+        "magnetizing_inductance"].value
+
+
+def test_a_fit_that_does_not_describe_its_log_is_named(motulator_logs):
+    """Noise added to a no-load log after its fit's model (0.12 A, 6 times the sensor
+    noise, as steps every 10 ms that its second differences do not see) leaves a
+    residual beyond 4 x the log's noise: a warning names the fit and the log."""
+    import numpy as np
+
+    _, dc, sa, nl = motulator_logs
+    rng = np.random.default_rng(3)
+    steps = np.repeat(rng.normal(0.0, 0.12, (nl.time.size // 100 + 1, 2)), 100, axis=0)
+    bad = dataclasses.replace(nl, stator_current=nl.stator_current + steps[:nl.time.size],
+                              source="bad.csv")
+    result = identify([dc, sa, bad], pole_pairs=2, inertia=0.015)
+    warnings = [n for n in result.notes if n.startswith("WARNING: the no-load fit")]
+    assert len(warnings) == 1 and "bad.csv" in warnings[0]
