@@ -99,3 +99,23 @@ def test_a_creation_cut_short_is_started_anew_but_a_user_s_file_is_not(tmp_path)
     (mine / "study.toml").write_text(STUDY)          # someone's study file alone
     with pytest.raises(InputDataError, match="not empty and holds no study"):
         ResultFolder(mine, study, resume=True)
+
+
+def test_estimate_size_is_the_documented_sum():
+    """The figures of imekf.sweep.size by hand: per run 64 bytes a value of its inputs
+    (axes + run, draw), 70 a value of its row, 24 a value in the tables, 150 its message;
+    on disk every row twice at 10 bytes a value plus its message, and 400 bytes a column
+    for each part (one part per 400,000 / steps runs, at least 4 per worker)."""
+    runs, axes, metrics = 1000, 3, 5
+    values = axes + metrics + 4
+    size = estimate_size(runs, axes, metrics, steps_per_run=30_000, chunk_steps=400_000,
+                         workers=2)
+    per_run = (axes + 2) * 64 + values * 70 + values * 24 + 150
+    assert size.runs == runs and size.memory_bytes == runs * per_run
+    parts = -(-runs // (400_000 // 30_000))  # 13 runs a part
+    assert size.disk_bytes == runs * 2 * (values * 10 + 150) + parts * values * 400
+    # few runs: a part per run at most, and at least 4 per worker while runs allow
+    few = estimate_size(6, axes, metrics, 30_000, 400_000, 2)
+    assert few.disk_bytes == 6 * 2 * (values * 10 + 150) + 6 * values * 400
+    long_runs = estimate_size(100, axes, metrics, 10**6, 400_000, 2)  # a part per run
+    assert long_runs.disk_bytes == 100 * 2 * (values * 10 + 150) + 100 * values * 400
