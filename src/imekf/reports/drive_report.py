@@ -143,6 +143,13 @@ TRACE_UNITS = {
 """Columns of the traces file and their units."""
 
 
+def trace_units(result: DriveResult) -> dict[str, str]:
+    """The unit of each column of :func:`drive_traces` for this run: :data:`TRACE_UNITS`
+    and the estimator's extra states."""
+    extras = REGISTRY[result.config.estimator].extras
+    return TRACE_UNITS | {f"{e.key}_hat": f"{e.unit} (estimated)" for e in extras}
+
+
 def drive_traces(result: DriveResult, every: int = 1) -> dict[str, np.ndarray]:
     """The run as named columns (see :data:`TRACE_UNITS`; an estimator's extra states as
     ``<ExtraState.key>_hat``, N m or ohm), every ``every``-th row."""

@@ -11,12 +11,12 @@ from imekf.io.atomic import FileSet
 from imekf.io.tables import write_table
 from imekf.motor.steady_state import consistency_report
 from imekf.reports.drive_report import (
-    TRACE_UNITS,
     drive_metrics,
     drive_traces,
     plot_flux_steady,
     plot_overview,
     plot_speed,
+    trace_units,
     windows,
 )
 from imekf.scenarios.scenario import Scenario
@@ -234,7 +234,7 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
         "runaway_limit_rpm": result.runaway_limit_rpm,
         "runaway_message": result.runaway_message,
         "settings": scenario_settings(scenario, result),
-        "trace_columns": TRACE_UNITS,
+        "trace_columns": trace_units(result),
     }
     if limits:
         document["limits"] = limits_document(metrics, limits)
