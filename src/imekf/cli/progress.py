@@ -69,7 +69,7 @@ class Progress:
 
 class RunProgress:
     """Callable ``(done, total, failures)`` for many runs: a bar, the failures and the
-    time left (estimated from this session's pace).
+    time left (estimated from the pace so far).
 
     On a terminal the bar is redrawn in place; otherwise a line is written per
     10 % of the runs, from :data:`QUIET_SECONDS` on.

@@ -133,11 +133,11 @@ class SweepOutcome:
     Attributes
     ----------
     table : pyarrow.Table
-        Every finished run of the study (this session's and earlier ones'), by run.
+        Every finished run of the study (this call's and earlier calls'), by run.
     ran : int
-        Runs computed in this session.
+        Runs computed in this call.
     wall_seconds : float
-        Wall time of this session's runs, s (set-up excluded).
+        Wall time of this call's runs, s (set-up excluded).
     compute_seconds : float
         Sum over chunks of the time spent inside the runs, s.
     workers : int
@@ -158,7 +158,7 @@ class SweepOutcome:
 
     @property
     def runs_per_second(self) -> float:
-        """This session's runs per wall second."""
+        """This call's runs per wall second."""
         return self.ran / self.wall_seconds if self.wall_seconds > 0 else math.nan
 
     @property
@@ -421,7 +421,7 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
         Runs per chunk (default :func:`chunk_runs`).
     progress : callable, optional
         Called as ``progress(done, total, failures)`` after each chunk (counts of
-        runs, including earlier sessions' when resuming).
+        runs, including earlier calls' when resuming).
     study_text : str
         The study file's text, copied into ``out``.
     note : callable, optional
