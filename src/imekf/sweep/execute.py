@@ -253,8 +253,8 @@ class ResultFolder:
             raise InputDataError(f"{path}: cannot write there (permission denied)")
 
     def open(self) -> None:
-        """Create the folder, its parts folder and the study record, all or nothing (first
-        session only: a failure, a full disk included, leaves none of them)."""
+        """Create the folder, its parts folder and the study record, all or nothing (the
+        study's first call only: a failure, a full disk included, leaves none of them)."""
         manifest = self.path / "study.json"
         if manifest.exists():
             self.parts.mkdir(exist_ok=True)
