@@ -577,7 +577,7 @@ def test_resume_reruns_an_unreadable_part_and_says_so(folder, finished, damage, 
     assert lines == [f"note: done/parts/{part.name}: unreadable "
                      f"({lines[0].split('(', 1)[1].split(')')[0]}); removed, its runs are run "
                      "again"], err
-    assert "this session: 1 runs" in stdout
+    assert "this call: 1 runs" in stdout
     assert_complete(out, finished[1])
 
 

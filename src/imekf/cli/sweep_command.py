@@ -134,7 +134,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     print(f"finished {table.num_rows}/{study.size} runs ("
           + ", ".join(f"{v} {k}" for k, v in sorted(counts.items())) + ")")
     if outcome.ran:
-        print(f"this session: {outcome.ran} runs in {outcome.wall_seconds:.1f} s "
+        print(f"this call: {outcome.ran} runs in {outcome.wall_seconds:.1f} s "
               f"({outcome.runs_per_second:.2f} runs/s, {outcome.workers} workers, "
               f"{outcome.chunk_runs} runs per chunk, overhead share "
               f"{100 * outcome.overhead_share:.1f} %)")
