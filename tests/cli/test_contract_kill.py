@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 import pytest
+from contract_check import error_lines
 
 from imekf.io.tables import write_table
 
@@ -74,7 +75,7 @@ def test_signal_during_the_write_keeps_the_previous_output(tmp_path, big_log, si
             break
         assert out.read_text().startswith("t,"), "exit 0 without the estimates written"
     assert process.returncode == status, err
-    lines = [line for line in err.splitlines() if line.strip()]
+    lines = error_lines(err)  # a first run's build is said before the work: not an error
     assert len(lines) == 1 and lines[0].startswith("error: "), err
     assert "Traceback" not in err
     assert out.read_text() == "previous estimates\n"
