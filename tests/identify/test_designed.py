@@ -74,6 +74,26 @@ def test_single_axis_alone_fits_rs_and_the_voltage_error(motulator_logs):
     u_dc = round(np.sqrt(2) * motor.rated.voltage)
     assert fit.parameters["voltage_error"].value == pytest.approx(4 / 3 * u_dc * 0.02,
                                                                   rel=0.02)
+    assert fit.residual_rms < 0.06  # the model with the voltage error describes the log
+
+
+def test_the_voltage_error_has_the_sign_of_the_current():
+    """Steps of negative current: the dead time's voltage error is against the current
+    again, so the fit finds the same positive error (applied with the current's sign)."""
+    from imekf.identify import runs
+    from imekf.motor.motor_file import load_motor
+
+    motor = load_motor("motulator-2.2kw")
+    log = runs.standstill_test_log(motor, duration=1.0, test_current=-4.0,
+                                   dwells=(0.002, 0.15), dead_time=2e-6)
+    assert np.all(log.stator_current[10:, 0] < 0)
+    fit = fit_single_axis(log)
+    u_dc = round(np.sqrt(2) * motor.rated.voltage)
+    assert fit.parameters["voltage_error"].value == pytest.approx(4 / 3 * u_dc * 0.02,
+                                                                  rel=0.03)
+    assert fit.parameters["stator_resistance"].value == pytest.approx(motor.stator_resistance,
+                                                                      rel=0.02)
+    assert fit.residual_rms < 0.06
 
 
 def test_inertia_and_friction_from_the_no_load_start_up():
@@ -91,3 +111,20 @@ def test_inertia_and_friction_from_the_no_load_start_up():
     assert (inertia.unit, friction.unit) == ("kg m^2", "N m s/rad")
     assert 0 < inertia.half_width < 0.01 * motor.inertia
     assert 0 < friction.half_width < 0.05 * motor.friction
+
+
+def test_no_load_impedance_of_the_inverse_gamma_circuit_by_hand():
+    """Z = R_s + j w L_sigma + (j w L_M parallel R_R w / w_slip): at zero slip the rotor
+    branch is open (Z = R_s + j w L_s), at standstill slip (w_slip = w) it is R_R."""
+    from imekf.identify.designed import no_load_impedance
+
+    rs, rr, l_sigma, l_m, w = 3.7, 2.1, 0.021, 0.224, 2 * np.pi * 40
+    assert no_load_impedance(rs, rr, l_sigma, l_m, w, 0.0) == pytest.approx(
+        complex(rs, w * (l_sigma + l_m)), rel=1e-15)
+    jx = 1j * w * l_m
+    assert no_load_impedance(rs, rr, l_sigma, l_m, w, w) == pytest.approx(
+        rs + 1j * w * l_sigma + jx * rr / (jx + rr), rel=1e-15)
+    slip = 0.01 * w
+    r = rr * w / slip
+    assert no_load_impedance(rs, rr, l_sigma, l_m, w, slip) == pytest.approx(
+        rs + 1j * w * l_sigma + 1 / (1 / jx + 1 / r), rel=1e-12)

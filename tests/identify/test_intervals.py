@@ -115,6 +115,20 @@ def test_single_axis_intervals_are_the_delta_method_of_the_least_squares_fit():
         assert e.half_width == pytest.approx(Z_95 * e.value * math.sqrt(cov[k, k]), rel=0.01)
     assert p["voltage_error"].half_width == pytest.approx(Z_95 * math.sqrt(cov[4, 4]),
                                                           rel=0.01)
+    assert [p[k].unit for k in ("leakage_inductance", "rotor_resistance",
+                                "magnetizing_inductance", "stator_resistance",
+                                "voltage_error", "rotor_time_constant")] == [
+        "H", "ohm", "H", "ohm", "V", "s"]
+    # the fit's record for its plot: the log's time and current, the model's current, and
+    # their difference's RMS as the residual
+    assert fit.kind == "single-axis" and fit.source == log.source
+    np.testing.assert_array_equal(fit.time, log.time)
+    np.testing.assert_allclose(fit.measured, i, atol=1e-5)  # along the fitted axis
+    np.testing.assert_allclose(fit.model, model(x), atol=1e-5)
+    assert fit.residual_rms == pytest.approx(
+        np.sqrt(np.mean((fit.model - fit.measured) ** 2)), rel=1e-12)
+    assert fit.residual_rms == pytest.approx(0.02, rel=0.1)  # the sensor noise
+    assert any("fitted here (no DC test)" in n for n in fit.notes)
 
 
 def test_dc_interval_holds_r_s_about_95_percent_of_the_time():
@@ -132,6 +146,13 @@ def test_dc_interval_holds_r_s_about_95_percent_of_the_time():
     # no dead time: no voltage error, and its interval says so
     u0 = [f.parameters["voltage_error"] for f in fits]
     assert np.mean([abs(e.value) <= e.half_width for e in u0]) >= 21 / 24
+    assert {e.unit for e in rs} == {"ohm"} and {e.unit for e in u0} == {"V"}
+    # the record for the plot: the settled windows' current and the model's, their RMS
+    f = fits[0]
+    assert f.kind == "dc" and f.time.shape == f.measured.shape == f.model.shape
+    assert f.residual_rms == pytest.approx(np.sqrt(np.mean((f.model - f.measured) ** 2)),
+                                           rel=1e-12)
+    assert f.residual_rms < 0.05
 
 
 def test_no_load_l_m_adds_the_leakage_uncertainty_in_quadrature(motulator_logs):
@@ -144,6 +165,7 @@ def test_no_load_l_m_adds_the_leakage_uncertainty_in_quadrature(motulator_logs):
     ls = narrow.parameters["stator_inductance"]
     assert ls.value == pytest.approx(motor.stator_inductance, rel=0.01)
     assert abs(ls.value - motor.stator_inductance) <= 3 * ls.half_width + 0.002
+    assert ls.unit == "H" and narrow.parameters["magnetizing_inductance"].unit == "H"
     for fit, leak in ((narrow, 1e-6), (wide, 0.004)):
         lm = fit.parameters["magnetizing_inductance"]
         assert lm.value == pytest.approx(ls.value - l_sigma, rel=1e-12)

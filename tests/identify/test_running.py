@@ -69,6 +69,8 @@ def test_pole_pairs_come_from_a_rotating_log_with_speed(motulator_logs, motulato
     assert not can_give_mechanics(nl)
     assert not can_give_mechanics(dataclasses.replace(
         running, measured_speed_rpm=np.full(running.time.size, 1150.0)))
+    wobble = 1150.0 + 50.0 * np.sin(np.arange(running.time.size) * 1e-3)  # 9 %: no start-up
+    assert not can_give_mechanics(dataclasses.replace(running, measured_speed_rpm=wobble))
 
 
 def test_running_intervals_are_those_of_the_least_squares_fit(motulator_running):
@@ -114,3 +116,60 @@ def test_running_intervals_are_those_of_the_least_squares_fit(motulator_running)
     np.testing.assert_allclose(halves, Z_95 * values * sd, rtol=0.03)
     # the residual is the sensor noise (0.02 A): the model describes the log
     assert math.sqrt(s2) == pytest.approx(0.02, rel=0.25)
+
+
+def test_the_state_variable_filter_is_exact_for_a_held_step():
+    """F(s) = lambda^2 / (s + lambda)^2 of a unit step held from t = 0 (zero-order hold:
+    row k holds the input up to t_k, so the response is one row late), and its first and
+    second derivative, against their closed forms; first-order hold of a ramp likewise."""
+    import math
+
+    from imekf.identify.running import _filtered
+
+    T, lam = 1e-4, 2 * math.pi * 100.0
+    n = 400
+    t = np.arange(n) * T
+    f0, f1, f2 = _filtered(np.ones(n), T, lam, "zoh")
+    tk = t[:-1]  # the response at t_k+1 to the input held from t_0
+    np.testing.assert_allclose(f0[1:], 1 - np.exp(-lam * (tk + T)) * (1 + lam * (tk + T)),
+                               atol=1e-12)
+    np.testing.assert_allclose(f1[1:], lam**2 * (tk + T) * np.exp(-lam * (tk + T)),
+                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(f2[1:], lam**2 * np.exp(-lam * (tk + T)) * (1 - lam * (tk + T)),
+                               rtol=1e-6, atol=1e-3)
+    assert f0[0] == 0.0 and f1[0] == 0.0
+    # a ramp sampled exactly (first-order hold): F of t is t - 2/lam + (t + 2/lam) e^-lam t
+    g0, g1, _ = _filtered(t, T, lam, "foh")
+    np.testing.assert_allclose(g0, t - 2 / lam + (t + 2 / lam) * np.exp(-lam * t), atol=1e-12)
+    np.testing.assert_allclose(g1, 1 - np.exp(-lam * t) * (1 + lam * t), atol=1e-9)
+
+
+def test_the_regression_parameters_are_the_documented_ones():
+    """th1 = 1/L_sigma, th2 = a/L_sigma, th3 = (R_s + R_R)/L_sigma + a, th4 = R_s a/L_sigma,
+    th5 = R_s/L_sigma with a = R_R/L_M (running.py's docstring), by hand."""
+    from imekf.identify.running import _theta
+
+    rs, rr, ls, lm = 3.7, 2.1, 0.021, 0.224
+    a = rr / lm
+    np.testing.assert_allclose(_theta(np.log([rs, rr, ls, lm])),
+                               [1 / ls, a / ls, (rs + rr) / ls + a, rs * a / ls, rs / ls],
+                               rtol=1e-12)
+
+
+def test_the_regression_gives_start_values_near_the_plant(motulator_running):
+    """The state-variable-filter regression, the first stage, gives start values within
+    tens of percent of the plant's (running.py: its discretisation error on a 10 kHz log);
+    the fit reports them in its notes, and refines them to within 5 %."""
+    import re
+
+    fit = fit_running(motulator_running, 2)
+    truth = InverseGamma.from_motor(load_motor("motulator-2.2kw"))
+    (note,) = fit.notes
+    found = dict(re.findall(r"(R_s|R_R|L_sigma|L_M) ([0-9.e+-]+)", note))
+    starts = {k: float(v) for k, v in found.items()}
+    assert set(starts) == {"R_s", "R_R", "L_sigma", "L_M"}
+    for key, true in (("R_s", truth.stator_resistance), ("R_R", truth.rotor_resistance),
+                      ("L_sigma", truth.leakage_inductance),
+                      ("L_M", truth.magnetizing_inductance)):
+        assert 0.5 < starts[key] / true < 2.0, (key, starts[key], true)
+    assert "state-variable filter 100 Hz regression" in note and "2 pole pairs" in note

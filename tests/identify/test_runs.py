@@ -146,3 +146,22 @@ def test_output_error_model_matches_the_plant(motor):
     _simulate(v, np.full(2000, omega), np.zeros(2), 0.0, 0.0, ig.stator_resistance,
               ig.rotor_resistance, ig.leakage_inductance, ig.magnetizing_inductance, T, out)
     np.testing.assert_allclose(out, plant.stator_current[:-1], atol=1e-6)
+
+
+def test_the_adc_clips_at_its_end_codes(motor):
+    """A 12-bit ADC has codes -2048 .. 2047 of 5 x peak / 4096 A each: a current beyond the
+    range reads as the end code (the controller, blind to it, pushes on)."""
+    lsb = 2 * 2.5 * math.sqrt(2.0) * motor.rated.current / 4096
+    for sign, code in ((1.0, 2047), (-1.0, -2048)):
+        ref = np.zeros((400, 2))
+        ref[50:, 0] = sign * 3.0 * 2.5 * math.sqrt(2.0) * motor.rated.current
+        log = runs.current_controlled_log(motor, ref, current_noise=0.0, adc_bits=12)
+        a = log.stator_current[:, 0]
+        assert (a.max() if sign > 0 else a.min()) == pytest.approx(code * lsb, rel=1e-12)
+
+
+def test_the_default_steps_are_seeded():
+    """The single-axis test's steps are the same every run (seed 1), another seed others."""
+    a = runs.standstill_reference(20_000, 1e-4, 5.0)
+    np.testing.assert_array_equal(a, runs.standstill_reference(20_000, 1e-4, 5.0, seed=1))
+    assert not np.array_equal(a, runs.standstill_reference(20_000, 1e-4, 5.0, seed=2))

@@ -85,3 +85,14 @@ def test_a_fit_that_does_not_describe_its_log_is_named(motulator_logs):
     result = identify([dc, sa, bad], pole_pairs=2, inertia=0.015)
     warnings = [n for n in result.notes if n.startswith("WARNING: the no-load fit")]
     assert len(warnings) == 1 and "bad.csv" in warnings[0]
+
+
+def test_logs_that_leave_the_leakage_open_are_refused_by_name(motulator_logs):
+    """A DC test and a no-load run give R_s and L_s but not how L_s splits: the set is
+    refused, naming what is missing."""
+    from imekf.errors import InputDataError
+
+    _, dc, _, nl = motulator_logs
+    with pytest.raises(InputDataError, match="do not determine rotor_resistance, "
+                                             "leakage_inductance, magnetizing_inductance"):
+        identify([dc, nl], pole_pairs=2, inertia=0.015)
