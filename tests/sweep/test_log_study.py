@@ -107,3 +107,14 @@ def test_log_rows_that_fail_diverge_or_are_refused(log_study):
     (row,), _ = run_chunk(ChunkTask(None, blind, metrics, 1e-3, runs[:1]))
     assert row["status"] == "ok" and np.isfinite(row["final_speed_rpm"])
     assert all(np.isnan(row[m]) for m in metrics[:3])
+
+
+def test_a_diverging_filter_is_a_diverged_row(log_study):
+    from imekf.sweep.runs import ChunkTask, run_chunk
+
+    study = load_study(log_study)
+    metrics = ("speed_error_rms_rpm", "final_speed_rpm")
+    values = {"run": 0, "draw": 0, "ekf.process_noise_speed_density": 1e300}
+    (row,), _ = run_chunk(ChunkTask(None, study.log, metrics, 1e3, (values,)))
+    assert row["status"] == "diverged" and row["message"]
+    assert all(np.isnan(row[m]) for m in metrics)

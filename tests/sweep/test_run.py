@@ -74,18 +74,44 @@ def direct_row(study, values):
     }
 
 
-@pytest.mark.parametrize("run", [0, 7, 11])
-def test_rows_hold_the_values_of_the_runs_made_by_hand(reference, run):
-    study, table = reference
-    row = table.to_pylist()[run]
-    values = study.runs()[run]
-    assert {k: row[k] for k in values} == values
-    expected = direct_row(study, values)
-    assert row["status"] == expected["status"]
-    assert (row["message"] == "") == (row["status"] == "ok")
-    assert row["status"] == "ok" or row["message"].startswith("lost control")
-    for metric in study.metrics:
-        assert row[metric] == pytest.approx(expected[metric], rel=1e-9), metric
+def test_rows_hold_the_values_of_the_runs_made_by_hand(tiny_study):
+    """Runs 0 (failed), 7 and 11 (ok) of the tiny study, run here as one chunk, against
+    the same runs made by hand."""
+    from imekf.sweep.runs import chunk_task, run_chunk
+
+    study = load_study(tiny_study)
+    values = [study.runs()[k] for k in (0, 7, 11)]
+    rows, _ = run_chunk(chunk_task(study, values))
+    for row, v in zip(rows, values, strict=True):
+        assert {k: row[k] for k in v} == v
+        expected = direct_row(study, v)
+        assert row["status"] == expected["status"]
+        assert (row["message"] == "") == (row["status"] == "ok")
+        assert row["status"] == "ok" or row["message"].startswith("lost control")
+        for metric in study.metrics:
+            assert row[metric] == pytest.approx(expected[metric], rel=1e-9), metric
+    assert [r["status"] for r in rows] == ["failed", "ok", "ok"]
+
+
+def test_refused_and_flying_runs_give_their_rows(reference):
+    """A run whose inputs the drive refuses is an error row with the reason and NaN
+    metrics; a run from a turning plant (flying start) runs and keeps its metrics."""
+    import dataclasses
+
+    from imekf.scenarios.scenario_file import load_scenario
+    from imekf.sweep.runs import ChunkTask, run_chunk
+
+    study, _ = reference
+    metrics = ("speed_error_rms_rpm_steady", "steady_speed_rpm")
+    bad = {"run": 0, "draw": 0, "drive.current_noise": -1.0}
+    (row,), _ = run_chunk(ChunkTask(study.scenario, None, metrics, 72.0, (bad,)))
+    assert row["status"] == "error" and "current_noise" in row["message"]
+    assert all(math.isnan(row[m]) for m in metrics)
+    flying = load_scenario("flying-start")
+    flying = dataclasses.replace(flying.shortened(0.6), steady_window=0.1)
+    assert flying.plant_initial_speed_rpm
+    (row,), _ = run_chunk(ChunkTask(flying, None, metrics, 1e6, ({"run": 0, "draw": 0},)))
+    assert row["status"] == "ok" and all(math.isfinite(row[m]) for m in metrics)
 
 
 def test_threads_and_processes_give_the_same_rows(reference, tmp_path):
@@ -320,3 +346,29 @@ def test_ctrl_c_keeps_the_finished_chunks_and_says_how_to_resume(tiny_study, tmp
     assert main(["sweep", str(tiny_study), "--out", str(out), "--resume", "--no-progress",
                  "--no-figures"]) == 0
     assert pq.read_table(out / "results.parquet").column("run").to_pylist() == list(range(12))
+
+
+def test_chunk_sizes_at_their_floors():
+    """One run a chunk at least, whatever the balance or the length of a run."""
+    from types import SimpleNamespace
+
+    long_runs = SimpleNamespace(steps_per_run=10**6)  # more than a chunk's 400,000 steps
+    assert chunk_runs(long_runs, 100, 1) == 1
+    short = SimpleNamespace(steps_per_run=1000)  # 400 runs of work a chunk
+    assert chunk_runs(short, 3, 2) == 1  # 3 runs over 2 workers x 4 chunks
+    assert chunk_runs(short, 12, 1) == 3  # one worker: 4 chunks of 3
+    assert chunk_runs(short, 12, 0) == 3  # no worker counted: as one
+    assert chunk_runs(short, 10_000, 2) == 400
+
+
+def test_a_diverging_drive_is_a_diverged_row(reference):
+    """The drive's filter blown up (a speed process noise of 1e300): the run stops, the row
+    says diverged with the drive's message and has no metrics."""
+    from imekf.sweep.runs import ChunkTask, run_chunk
+
+    study, _ = reference
+    metrics = ("speed_error_rms_rpm_steady", "steady_speed_rpm")
+    values = {"run": 0, "draw": 0, "ekf.process_noise_speed_density": 1e300}
+    (row,), _ = run_chunk(ChunkTask(study.scenario, None, metrics, 72.0, (values,)))
+    assert row["status"] == "diverged" and row["message"]
+    assert all(math.isnan(row[m]) for m in metrics)

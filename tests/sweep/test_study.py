@@ -97,6 +97,33 @@ def test_detuning_is_against_the_plant(tiny_study):
     assert spec.model.stator_resistance == study.scenario.motor.stator_resistance
     assert max(spec.speed_reference.values) == pytest.approx(300.0)
     assert max(spec.load_torque.values) == pytest.approx(plant.rated_torque)
+    assert (spec.duration, spec.steady_window, spec.plant_initial_speed_rpm) == (
+        study.scenario.duration, study.scenario.steady_window,
+        study.scenario.plant_initial_speed_rpm)
+
+
+def test_detuning_of_a_changed_plant_and_explicit_inductances(tiny_study):
+    """The drive's error is against the plant as changed: plant R_r +20 %, drive R_r -10 %
+    of that; an explicit L_s change wins over the one L_m implies; a whole-number seed
+    given as a float is the integer seed."""
+    study = load_study(tiny_study)
+    base = study.scenario.plant_motor
+    spec = drive_run(study.scenario, {"run": 0, "draw": 0, "plant.Rr": 20.0,
+                                      "estimator.Rr": -10.0, "estimator.Lm": 10.0,
+                                      "estimator.Ls": 5.0, "seed": 3.0})
+    assert spec.plant.rotor_resistance == pytest.approx(1.2 * base.rotor_resistance)
+    assert spec.model.rotor_resistance == pytest.approx(1.2 * 0.9 * base.rotor_resistance)
+    lm = 1.1 * base.magnetizing_inductance
+    assert spec.model.magnetizing_inductance == pytest.approx(lm)
+    assert spec.model.stator_inductance == pytest.approx(1.05 * base.stator_inductance)
+    assert spec.model.rotor_inductance == pytest.approx(
+        base.rotor_inductance - base.magnetizing_inductance + lm)
+    assert spec.drive.seed == 3 and type(spec.drive.seed) is int
+    rotor = drive_run(study.scenario, {"run": 0, "draw": 0, "estimator.Lm": 10.0,
+                                       "estimator.Lr": 20.0})
+    assert rotor.model.rotor_inductance == pytest.approx(1.2 * base.rotor_inductance)
+    assert rotor.model.stator_inductance == pytest.approx(
+        base.stator_inductance - base.magnetizing_inductance + lm)
 
 
 def test_hash_ignores_formatting_and_follows_values(tmp_path):
@@ -157,3 +184,20 @@ def test_invalid_motor_detuning_names_the_run(tmp_path):
     with pytest.raises(ParameterError, match=r"run 0 \(estimator.Rr=-20.0, estimator.Ls=-10.0"
                                              r".*magnetizing_inductance must be below"):
         load_study(write_study(tmp_path, text))
+
+
+def test_profiles_are_scaled_to_their_peak():
+    """A profile scaled so that its largest magnitude is the axis value, shape and sign
+    kept; a profile zero throughout scales to zero only."""
+    from imekf.simulation.profiles import Profile
+    from imekf.sweep.study import _scaled_profile
+
+    base = Profile((0.0, 1.0, 2.0), (0.0, -400.0, 200.0))
+    scaled = _scaled_profile(base, 100.0, "speed")
+    assert scaled.times == base.times and scaled.values == pytest.approx((0.0, -100.0, 50.0))
+    zero = Profile((0.0, 1.0), (0.0, 0.0))
+    assert _scaled_profile(zero, 0.0, "load") == zero
+    with pytest.raises(ParameterError, match="load: the base scenario's profile is zero"):
+        _scaled_profile(zero, 1.0, "load")
+    with pytest.raises(ParameterError, match="speed must be a number"):
+        _scaled_profile(base, float("nan"), "speed")
