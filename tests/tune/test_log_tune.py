@@ -122,3 +122,15 @@ def test_each_part_is_scored_as_numpy_scores_the_filter_run(log_source):
         assert 0.0 < share < 1.0
         assert row["log_likelihood_per_sample"] == pytest.approx(
             np.mean(result.log_likelihood[scored]), rel=1e-12)
+
+
+def test_the_space_is_around_the_given_base_at_the_logs_period(log_source):
+    from dataclasses import replace
+
+    base = EkfConfig(measurement_noise=1e-3)
+    space = log_source.space(base, decades_noise=2.0, decades_p0=1.0)
+    assert space.base == base and space.sample_period == 1e-4
+    assert (space.decades_noise, space.decades_p0) == (2.0, 1.0)
+    assert log_source.space().base == EkfConfig()
+    slow = replace(log_source, sample_period=2e-4)
+    assert slow.space().sample_period == 2e-4

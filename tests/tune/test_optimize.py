@@ -88,3 +88,39 @@ def test_ctrl_c_keeps_the_best_so_far():
 def test_refused_settings(kwargs, match):
     with pytest.raises(ParameterError, match=match):
         search(bowl, SearchSpace(), **kwargs)
+
+
+def test_a_search_that_converges_says_why():
+    """A smooth bowl inside the box: CMA-ES's own tests stop it long before the budget, and
+    the stop reason names them; the best is the bowl's bottom."""
+    space = SearchSpace(sample_period=1e-4)
+    target = np.full(7, 0.3)
+    run = search(lambda x: np.sum((np.atleast_2d(x) - target) ** 2, axis=1), space,
+                 budget=100_000, population=8, seed=3)
+    assert run.evaluations < 100_000 and run.stop_reason not in ("budget", "time-limit")
+    assert all(name.startswith("tol") for name in run.stop_reason.split(","))
+    np.testing.assert_allclose(run.best_offsets, target, atol=1e-3)
+
+
+def test_the_history_counts_generations_and_time():
+    """One row per generation, numbered from 1, its evaluations a population each, its
+    elapsed time growing and within the search's; SIGTERM (Terminated) is its own reason."""
+    from imekf.errors import Terminated
+
+    space = SearchSpace(sample_period=1e-4)
+    run = search(bowl, space, budget=40, population=8, seed=2)
+    assert [r["generation"] for r in run.history] == [1, 2, 3, 4, 5]
+    assert [r["evaluations"] for r in run.history] == [8, 16, 24, 32, 40]
+    elapsed = [r["elapsed_s"] for r in run.history]
+    assert elapsed == sorted(elapsed) and 0 < elapsed[-1] <= run.wall_seconds
+    calls = []
+
+    def terminated(x):
+        calls.append(1)
+        if len(calls) == 3:
+            raise Terminated
+        return bowl(x)
+
+    stopped = search(terminated, space, budget=80, population=8, seed=2)
+    assert stopped.stop_reason == "terminated" and stopped.stopped_early
+    assert len(stopped.history) == 1

@@ -119,15 +119,18 @@ def test_the_nis_is_scored_after_the_filters_convergence(source):
     start, where the filter converges from its initial state, is left out."""
     from imekf.estimators.ekf import run_ekf
 
-    (row,) = source.evaluate(None, Objective(), "validation")
+    (row,) = source.evaluate(None, Objective())  # the held-out part by default
     scenario = source.validation[0]
     result = run_scenario(scenario, raise_on_divergence=False)
-    nis = run_ekf(scenario.motor, result.applied_voltage, result.sampled_current,
-                  scenario.drive.ekf.with_changes(sample_period=source.sample_period)).nis
+    filt = run_ekf(scenario.motor, result.applied_voltage, result.sampled_current,
+                   scenario.drive.ekf.with_changes(sample_period=source.sample_period))
+    nis = filt.nis
     start = len(nis) // 10
     assert row["mean_nis"] == pytest.approx(float(np.mean(nis[start:])), rel=1e-12)
     assert row["nis_above_95_share"] == pytest.approx(
         float(np.mean(nis[start:] > -2 * np.log(0.05))), rel=1e-12)
+    assert row["log_likelihood_per_sample"] == pytest.approx(
+        float(np.mean(filt.log_likelihood[start:])), rel=1e-12)
     metrics = drive_metrics(result, scenario.steady_window)
     assert row["speed_rms_rpm"] == pytest.approx(0.5 * (metrics["speed_error_rms_rpm_startup"]
                                                         + metrics["speed_error_rms_rpm_steady"]))
@@ -141,3 +144,18 @@ def test_the_nis_is_scored_after_the_filters_convergence(source):
     # the skipped start is not like the rest (magnetising): leaving it in changes the score
     # by far more than the tolerance above
     assert abs(np.mean(nis) - np.mean(nis[start:])) > 1e-4 * np.mean(nis[start:])
+
+
+def test_a_diverging_setting_is_reported_per_scenario_and_the_rest_still_run(source):
+    """A setting whose filter blows up (a speed process noise of 1e300) diverges in every
+    tuning scenario: each row says so (the runs go on to the next scenario), none has a
+    score, and the NIS over them is NaN."""
+    import math
+
+    from imekf.estimators.ekf import EkfConfig
+
+    bad = EkfConfig(process_noise_speed_density=1e300)
+    rows = source.evaluate(bad, Objective(), "tuning")
+    assert [r["scenario"] for r in rows] == ["low-speed", "reversal"]
+    assert all(r["status"].startswith("diverged: ") and "objective" not in r for r in rows)
+    assert math.isnan(source.nis_of(bad))

@@ -50,3 +50,14 @@ def test_box_and_bad_space():
     assert list(space.lower) == [-2.0] * 4 + [-1.0] * 3
     with pytest.raises(ParameterError, match="sample_period"):
         SearchSpace(sample_period=0.0)
+
+
+def test_base_values_are_the_configs_own():
+    """Each coordinate's base value from its own entry of the base configuration (P0 of
+    the first current, the first flux and the speed)."""
+    base = EkfConfig(initial_covariance=(1.0, 2.0, 3.0, 4.0, 5.0), measurement_noise=7e-4,
+                     process_noise_current_density=11.0, process_noise_flux_density=0.5,
+                     process_noise_speed_density=900.0)
+    space = SearchSpace(base=base, sample_period=1e-4)
+    np.testing.assert_array_equal(space.base_values(), [11.0, 0.5, 900.0, 7e-4, 1.0, 3.0, 5.0])
+    np.testing.assert_allclose(space.values(np.ones(7)), 10 * space.base_values(), rtol=1e-15)
