@@ -58,6 +58,7 @@ def test_a_tripped_run_fails_whatever_its_numbers():
     pytest.param([1.0, 0.0, -1.0, 1.0, 0.0, 1.0], 0.0, id="never-out"),
     pytest.param([0.0, 0.0, 0.0, 0.0, 0.0, 7.0], math.nan, id="out-at-the-end"),
     pytest.param([3.0, 2.0, 2.0, 2.0, 2.0, 2.0], 0.1, id="band-edge-counts-as-in"),
+    pytest.param([9.0, 0.0, 0.0, 0.0, 5.0, 0.0], 0.5, id="in-at-the-last-sample"),
 ])
 def test_convergence_time_on_hand_made_traces(error, expected):
     from imekf.reports.compare_report import convergence_time
@@ -111,3 +112,31 @@ def test_cell_metrics_of_a_run_made_from_formulas():
     row = cell_metrics(scenario, "ekf", dataclasses.replace(result, estimated_speed_rpm=late))
     assert row["convergence_time_s"] == pytest.approx(12_001 * T, rel=1e-12)
     assert row["speed_error_max_rpm"] == 410.0
+
+
+def test_cell_metrics_of_a_run_cut_short_and_of_an_extra_state():
+    """A run that diverged within its first samples has no numbers, and says so; a variant
+    with an extra state (ekf-load) reports its final error against the truth."""
+    import dataclasses
+
+    import numpy as np
+    from test_drive_report import T, synthetic_result
+
+    from imekf.reports.compare_report import cell_metrics
+    from imekf.scenarios.scenario_file import load_scenario
+    from imekf.simulation.drive import DriveConfig
+
+    scenario = dataclasses.replace(load_scenario("load-step"), steady_window=0.5)
+    result = dataclasses.replace(synthetic_result(),
+                                 config=DriveConfig(sample_period=T, flux_reference=0.9))
+    short = {f.name: getattr(result, f.name)[:5] for f in dataclasses.fields(result)
+             if isinstance(getattr(result, f.name), np.ndarray)}
+    cut = dataclasses.replace(result, diverged_at=4, **short)
+    row = cell_metrics(scenario, "ekf", cut)
+    assert (row["verdict"], row["extra_error"], row["diverged"]) == ("diverged", "diverged",
+                                                                   True)
+    assert math.isnan(row["speed_error_rms_rpm"]) and math.isnan(row["convergence_time_s"])
+    load = dataclasses.replace(result, estimated_extra=np.full(result.time.size, 1.46))
+    row = cell_metrics(scenario, "ekf-load", load)
+    torque = scenario.motor.rated_torque
+    assert row["extra_error"] == f"T_L 1.46 N m ({100 * 1.46 / torque:+.1f} % rated)"

@@ -93,3 +93,24 @@ def test_phase_shift_of_a_negative_sequence_estimate_is_minus_90():
     mirrored = result.estimated_flux * [1.0, -1.0]
     m = drive_metrics(dataclasses.replace(result, estimated_flux=mirrored), 0.5)
     assert m["flux_phase_shift_deg"] == pytest.approx(-90.0, abs=1e-6)
+
+
+def test_a_run_that_never_moves_starts_up_at_its_first_sample():
+    result = synthetic_result()
+    still = dataclasses.replace(result, speed_reference_rpm=np.zeros(N))
+    startup, steady = windows(still, 0.5)
+    assert (startup.start, startup.stop) == (0, N - STEADY)
+
+
+def test_the_phase_shift_of_a_slow_flux_is_measured_from_1_hz():
+    """Above 0.5 Hz the shift is measured (here a 1 Hz flux); at standstill it is NaN."""
+    t = np.arange(N) * T
+    theta = 2 * math.pi * 1.0 * t
+    flux = np.column_stack([np.cos(theta), np.sin(theta)])
+    slow = dataclasses.replace(synthetic_result(), rotor_flux=flux, estimated_flux=flux)
+    m = drive_metrics(slow, 0.5)
+    assert m["electrical_frequency_hz"] == pytest.approx(1.0, rel=1e-9)
+    assert math.isfinite(m["flux_phase_shift_deg"])
+    still = dataclasses.replace(synthetic_result(), rotor_flux=np.tile([1.0, 0.0], (N, 1)),
+                                estimated_flux=np.tile([1.0, 0.0], (N, 1)))
+    assert math.isnan(drive_metrics(still, 0.5)["flux_phase_shift_deg"])

@@ -23,6 +23,7 @@ def test_the_error_after_the_skipped_share_by_hand():
     assert s.max_rpm == 4.0
     assert s.mean_rpm == pytest.approx((9 * 3 - 8 * 3 + 4) / 18, rel=1e-12)
     assert s.from_time == 1.0 and s.skipped_fraction == 0.1
+    assert speed_error_summary(time, measured + error, measured) == s  # 10 % by default
     # the skip is rounded up: 10 % of 25 rows is 2.5, so 3 rows are skipped
     t25 = 0.1 * np.arange(25)
     e25 = np.zeros(25)
