@@ -9,6 +9,7 @@ Command (from the project root of a checkout installed with ``pip install -e ".[
     python benchmarks/mutation.py --diffs        # ... and each survivor's diff
     python benchmarks/mutation.py --only imekf.identify.designed   # one module (or a glob)
     python benchmarks/mutation.py --sample 900 --seed 1   # a seeded random sample of mutants
+    python benchmarks/mutation.py --rerun-survivors   # the last run's survivors, tests added
 
 :data:`SELECTION` names the functions mutated, module by module; mutmut's settings
 (``[tool.mutmut]`` in pyproject.toml) name the files they live in, the test folders
@@ -186,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="run a seeded random sample of N of the selection's mutants "
                              "(they must exist: after a first run)")
     parser.add_argument("--seed", type=int, default=1, help="seed of --sample (default 1)")
+    parser.add_argument("--rerun-survivors", action="store_true",
+                        help="run again only the mutants that survived the last run (after "
+                             "tests were added: a killed mutant stays killed)")
     parser.add_argument("--workers", type=int, default=1,
                         help="mutants run at once (default 1: one heavy process)")
     args = parser.parse_args(argv)
@@ -199,6 +203,12 @@ def main(argv: list[str] | None = None) -> int:
             parser.error("--sample needs the mutants of a first run (run without it once)")
         sample = sorted(random.Random(args.seed).sample(known, min(args.sample, len(known))))
         globs = sample
+    if args.rerun_survivors:
+        known = selected(results(), args.only)
+        globs = sorted(k for k, v in known.items() if v in SURVIVED)
+        if not globs:
+            print("no survivors to run again")
+            args.report = True
     start = time.perf_counter()
     if not args.report:
         env = dict(os.environ)
