@@ -158,3 +158,40 @@ def test_turns_axis_and_held_levels_of_made_currents():
     assert held_levels(large, T) == [(0, 10000), (10000, 20000)]
     assert held_levels(steps[:50], T) == []
     assert held_levels(steps[:100], T) == [(0, 100)]  # one block: one level
+
+
+def test_a_standstill_log_of_short_levels_is_not_a_dc_test():
+    """Three levels of 0.1 s (held, but under the DC test's 0.2 s) are a single-axis test;
+    the same levels held 0.5 s are a DC test."""
+    from imekf.io.logs import LoggedData
+
+    rng = np.random.default_rng(1)
+    for hold, kind in ((0.1, "single-axis"), (0.5, "dc")):
+        level = np.repeat([2.0, 4.0, 6.0], round(hold / 1e-4))
+        current = np.column_stack((level + 0.02 * rng.standard_normal(level.size),
+                                   0.02 * rng.standard_normal(level.size)))
+        log = LoggedData(time=np.arange(level.size) * 1e-4, stator_voltage=3.7 * current,
+                         stator_current=current, measured_speed_rpm=None, sample_period=1e-4)
+        assert detect_kind(log) == kind
+
+
+def test_pole_pairs_from_the_settled_speed_of_made_logs():
+    """Stator frequency over mechanical speed in the last 40 % of the log: 50 Hz at 3000
+    rpm is one pole pair, 0.5 Hz at 15 rpm two (1.6 rad/s: slow but turning), and the
+    start-up before the window does not count."""
+    from imekf.identify.designed import pole_pairs_from_speed
+    from imekf.io.logs import LoggedData
+
+    def log(f, rpm):
+        t = np.arange(40_000) * 1e-4
+        angle = 2 * np.pi * f * t
+        speed = np.where(t < 2.0, rpm * t / 2.0, rpm)  # a start-up, then steady
+        return LoggedData(time=t, stator_voltage=np.column_stack((np.cos(angle),
+                                                                  np.sin(angle))),
+                          stator_current=np.zeros((t.size, 2)), measured_speed_rpm=speed,
+                          sample_period=1e-4)
+
+    assert pole_pairs_from_speed(log(50.0, 3000.0)) == 1
+    assert pole_pairs_from_speed(log(50.0, 1500.0)) == 2
+    assert pole_pairs_from_speed(log(0.5, 15.0)) == 2
+    assert pole_pairs_from_speed(log(0.5, 5.0)) is None  # under 1 rad/s: standing

@@ -171,6 +171,12 @@ def test_no_load_l_m_adds_the_leakage_uncertainty_in_quadrature(motulator_logs):
         assert lm.value == pytest.approx(ls.value - l_sigma, rel=1e-12)
         assert lm.half_width == pytest.approx(math.hypot(ls.half_width, leak), rel=1e-9)
     assert wide.parameters["magnetizing_inductance"].half_width >= 0.004
+    # the record for the plot: the last 40 % of the log, alpha current and the model's
+    a = int(nl.time.size * 0.6)
+    np.testing.assert_array_equal(narrow.time, nl.time[a:])
+    np.testing.assert_array_equal(narrow.measured, nl.stator_current[a:, 0])
+    assert narrow.residual_rms == pytest.approx(
+        np.sqrt(np.mean((narrow.model - narrow.measured) ** 2)), rel=0.1)
 
 
 def test_no_load_with_speed_includes_the_slip():
@@ -192,3 +198,47 @@ def test_no_load_with_speed_includes_the_slip():
     slip = [n for n in with_slip.notes if n.startswith("measured slip")]
     assert slip == ["measured slip 0.076 %"]
     assert "slip taken as zero (no speed column)" in without.notes
+
+
+def resistive_dc_log(seed, rs=3.7, u0=15.1, levels=(2.83, 5.66), hold=1.0, T=1e-4):
+    """A DC test of a resistor with a constant voltage error, made by hand: the current
+    held at each level (0.02 A sensor noise), the voltage R_s i + u_0 (0.3 V noise), no
+    flux to settle."""
+    from imekf.io.logs import LoggedData
+
+    rng = np.random.default_rng(seed)
+    per = round(hold / T)
+    i = np.repeat(levels, per) + 0.02 * rng.standard_normal(per * len(levels))
+    u = rs * np.repeat(levels, per) + u0 + 0.3 * rng.standard_normal(i.size)
+    zeros = np.zeros_like(i)
+    return LoggedData(time=np.arange(i.size) * T, stator_voltage=np.column_stack((u, zeros)),
+                      stator_current=np.column_stack((i, zeros)), measured_speed_rpm=None,
+                      sample_period=T, source=f"resistor-{seed}.csv")
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_dc_fit_of_a_log_without_a_decay_is_ordinary_least_squares(seed):
+    """No decay in the voltage: the fit says so, and R_s, u_0 and their intervals are the
+    ordinary least squares of u = R_s i + u_0 over 10 ms block means of the settled
+    rows (from each level's third block), computed here with NumPy, and the model
+    current of a level is its mean voltage less u_0, over R_s."""
+    log = resistive_dc_log(seed)
+    fit = fit_dc(log)
+    assert fit.notes[1] == "flux settled (no decay seen)"
+    i, u = log.stator_current[:, 0], log.stator_voltage[:, 0]
+    rows = np.concatenate([np.arange(200, 10_000), 10_000 + np.arange(200, 10_000)])
+    i_b, u_b = i[rows].reshape(-1, 100).mean(axis=1), u[rows].reshape(-1, 100).mean(axis=1)
+    x = np.column_stack((i_b, np.ones_like(i_b)))
+    theta, ssr, *_ = np.linalg.lstsq(x, u_b, rcond=None)
+    cov = ssr[0] / (u_b.size - 2) * np.linalg.inv(x.T @ x)
+    p = fit.parameters
+    assert p["stator_resistance"].value == pytest.approx(theta[0], rel=1e-9)
+    assert p["voltage_error"].value == pytest.approx(theta[1], rel=1e-9)
+    assert p["stator_resistance"].half_width == pytest.approx(Z_95 * np.sqrt(cov[0, 0]),
+                                                              rel=1e-6)
+    assert p["voltage_error"].half_width == pytest.approx(Z_95 * np.sqrt(cov[1, 1]), rel=1e-6)
+    assert abs(p["stator_resistance"].value - 3.7) <= 3 * p["stator_resistance"].half_width
+    windows = fit.model.reshape(2, -1)
+    np.testing.assert_allclose(windows[:, 0], [(np.mean(u[7500:10_000]) - theta[1]) / theta[0],
+                                               (np.mean(u[17_500:]) - theta[1]) / theta[0]],
+                               rtol=1e-6)

@@ -96,3 +96,34 @@ def test_logs_that_leave_the_leakage_open_are_refused_by_name(motulator_logs):
     with pytest.raises(InputDataError, match="do not determine rotor_resistance, "
                                              "leakage_inductance, magnetizing_inductance"):
         identify([dc, nl], pole_pairs=2, inertia=0.015)
+
+
+def test_given_kinds_and_pole_pairs_are_the_ones_used(motulator_logs):
+    """A kind given wins over the one found (a no-load run with a start-up, given as a
+    running log, is fitted as one); 1 and MAX_POLE_PAIRS pole pairs are accepted."""
+    from imekf.identify.session import MAX_POLE_PAIRS
+
+    motor, dc, sa, _ = designed_logs("simscape-4kw")
+    nl = runs.no_load_log(motor, with_speed=True)
+    result = identify([dc, sa, nl], kinds=[None, None, "running"], inertia=motor.inertia)
+    assert [f.kind for f in result.fits] == ["dc", "single-axis", "running"]
+    _, dc, sa, nl = motulator_logs
+    for p in (1, MAX_POLE_PAIRS):
+        assert identify([dc, sa, nl], pole_pairs=p, inertia=0.015).motor.pole_pairs == p
+
+
+def test_implausible_values_are_named():
+    import numpy as np
+
+    from imekf.identify.circuit import Estimate
+    from imekf.identify.designed import TestFit
+    from imekf.identify.session import _implausible
+
+    def fit(**values):
+        return TestFit("no-load", "x.csv", {k: Estimate(v, 0.0, "H") for k, v in values.items()},
+                       0.0, np.zeros(1), np.zeros(1), np.zeros(1))
+
+    assert _implausible(fit(stator_inductance=0.2, magnetizing_inductance=0.18)) is None
+    assert _implausible(fit(stator_inductance=2e6)) == "stator_inductance = 2e+06 H"
+    assert _implausible(fit(magnetizing_inductance=1e-7)) == "magnetizing_inductance = 1e-07 H"
+    assert _implausible(fit(stator_inductance=1e6)) is None  # the range's ends are in it

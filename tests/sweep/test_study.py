@@ -110,7 +110,7 @@ def test_detuning_of_a_changed_plant_and_explicit_inductances(tiny_study):
     base = study.scenario.plant_motor
     spec = drive_run(study.scenario, {"run": 0, "draw": 0, "plant.Rr": 20.0,
                                       "estimator.Rr": -10.0, "estimator.Lm": 10.0,
-                                      "estimator.Ls": 5.0, "seed": 3.0})
+                                      "estimator.Ls": 5.0, "seed": 3.0, "noise": 1.0})
     assert spec.plant.rotor_resistance == pytest.approx(1.2 * base.rotor_resistance)
     assert spec.model.rotor_resistance == pytest.approx(1.2 * 0.9 * base.rotor_resistance)
     lm = 1.1 * base.magnetizing_inductance
@@ -119,6 +119,7 @@ def test_detuning_of_a_changed_plant_and_explicit_inductances(tiny_study):
     assert spec.model.rotor_inductance == pytest.approx(
         base.rotor_inductance - base.magnetizing_inductance + lm)
     assert spec.drive.seed == 3 and type(spec.drive.seed) is int
+    assert spec.drive.current_noise == 1.0 and type(spec.drive.current_noise) is float
     rotor = drive_run(study.scenario, {"run": 0, "draw": 0, "estimator.Lm": 10.0,
                                        "estimator.Lr": 20.0})
     assert rotor.model.rotor_inductance == pytest.approx(1.2 * base.rotor_inductance)
@@ -201,3 +202,15 @@ def test_profiles_are_scaled_to_their_peak():
         _scaled_profile(zero, 1.0, "load")
     with pytest.raises(ParameterError, match="speed must be a number"):
         _scaled_profile(base, float("nan"), "speed")
+    with pytest.raises(ParameterError, match="speed must be a number"):
+        _scaled_profile(base, True, "speed")
+
+
+def test_detuning_must_be_a_number():
+    from imekf.motor.motor_file import load_motor
+    from imekf.sweep.study import _scaled_motor
+
+    motor = load_motor("motulator-2.2kw")
+    for bad in (True, "10", float("inf")):
+        with pytest.raises(ParameterError, match=r"estimator.Rr must be a number \(percent\)"):
+            _scaled_motor(motor, {"Rr": bad}, "estimator")
