@@ -22,6 +22,10 @@ Each mutant runs in a fork of mutmut's process, so Numba's parallel loops use it
 functions alone: the Numba kernels (``@njit``) and properties are never mutated. One
 mutant runs at a time (``--workers`` changes it).
 
+``--rerun-survivors`` runs only the last run's survivors: mutmut forgets the results of
+the functions whose tests changed, so the report keeps each other mutant's last status
+(``mutants/mutation-results.json``; valid while tests are only added).
+
 Survival rate: the mutants that no test killed (``survived``, and ``no tests``: the
 function is reached by none) over all mutants of the selection; a mutant that times
 out counts as killed. mutmut keeps its work in ``mutants/`` (git-ignored): a second
@@ -33,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
+import json
 import os
 import random
 import shutil
@@ -133,6 +138,19 @@ def results() -> dict[str, str]:
     return found
 
 
+SAVED = ROOT / "mutants" / "mutation-results.json"
+"""The statuses of the last report: mutmut forgets the results of every function whose
+tests changed, so a re-run of the survivors after tests were added would leave the
+mutants killed before as "not checked"; those keep their saved status (a mutant killed
+by a test stays killed when tests are only added)."""
+
+
+def merged(found: dict[str, str]) -> dict[str, str]:
+    """``found`` with each "not checked" mutant given its saved status, if any."""
+    saved = json.loads(SAVED.read_text(encoding="utf-8")) if SAVED.is_file() else {}
+    return {k: saved.get(k, v) if v == "not checked" else v for k, v in found.items()}
+
+
 def selected(found: dict[str, str], only: str | None) -> dict[str, str]:
     globs = patterns(only)
     return {k: v for k, v in found.items() if any(fnmatch.fnmatchcase(k, g) for g in globs)}
@@ -204,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
         sample = sorted(random.Random(args.seed).sample(known, min(args.sample, len(known))))
         globs = sample
     if args.rerun_survivors:
-        known = selected(results(), args.only)
+        known = selected(merged(results()), args.only)
         globs = sorted(k for k, v in known.items() if v in SURVIVED)
         if not globs:
             print("no survivors to run again")
@@ -221,7 +239,9 @@ def main(argv: list[str] | None = None) -> int:
         if run.returncode != 0:
             print(f"mutmut run failed (exit {run.returncode})", file=sys.stderr)
             return run.returncode
-    found = selected(results(), args.only)
+    found = selected(merged(results()), args.only)
+    if sample is None and args.only is None:
+        SAVED.write_text(json.dumps(found), encoding="utf-8")
     if sample is not None:
         found = {k: v for k, v in found.items() if k in set(sample)}
         print(f"a sample of {len(found)} of the selection's mutants (seed {args.seed})")
