@@ -35,7 +35,7 @@ from the project's plant (tests/sim_data.py: rated load on a sinusoidal supply,
     settings;
 (e) :func:`imekf.estimators.batch.run_ekf_batch` with N filters on one shared
     record of ``--batch-samples`` samples, 1 and 2 Numba threads: the
-    per-filter path (every filter through ``run_rows``, as before the lanes)
+    per-filter path (every filter through ``run_rows``, ``lanes=False``)
     and the lane path (groups of ``batch_lanes.LANES`` filters in SIMD lanes,
     what ``run_ekf_batch`` uses for N >= LANES).
 
@@ -66,7 +66,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from sim_data import loaded_steady_state_log  # noqa: E402
 
-from imekf.estimators import batch as batch_module  # noqa: E402
 from imekf.estimators import ekf_kernel as kernel  # noqa: E402
 from imekf.estimators.batch import run_ekf_batch  # noqa: E402
 from imekf.estimators.batch_lanes import LANES  # noqa: E402
@@ -499,15 +498,18 @@ def main() -> None:
         config = EkfConfig(discretization=name)
         single = run_ekf(motor, record_v, record_i, config)
         for path in ("filters", "lanes"):
-            batch_module._USE_LANES = path == "lanes"
-            run_ekf_batch(motor, record_v, record_i, config, initial_state=np.zeros((16, 5)))
+            lanes = path == "lanes"
+            run_ekf_batch(motor, record_v, record_i, config, initial_state=np.zeros((16, 5)),
+                          lanes=lanes)
             for n_filters in args.batch_sizes:
                 x0 = np.zeros((n_filters, 5))
                 for t in threads:
-                    seconds = best_of(max(1, min(args.repeats, 2)), lambda c=config, x0=x0, t=t:
-                                      run_ekf_batch(motor, record_v, record_i, c,
-                                                    initial_state=x0, threads=t),
-                                  clock=time.perf_counter)
+                    def timed(c=config, x0=x0, t=t, lanes=lanes):
+                        return run_ekf_batch(motor, record_v, record_i, c, initial_state=x0,
+                                             threads=t, lanes=lanes)
+
+                    seconds = best_of(max(1, min(args.repeats, 2)), timed,
+                                      clock=time.perf_counter)
                     batch = run_ekf_batch(motor, record_v, record_i, config,
                                           initial_state=x0[:16], keep_speed=True)
                     report["batch"].append({
@@ -517,7 +519,6 @@ def main() -> None:
                         "member_max_speed_difference_rad_s": float(
                             np.abs(batch.speed - single.electrical_speed).max()),
                     })
-    batch_module._USE_LANES = True
 
     print()
     print(f"{'':44s}{'euler':>12s}{'zoh':>12s}")

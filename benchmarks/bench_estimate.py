@@ -177,7 +177,7 @@ def main() -> None:
                   f"{time.perf_counter() - t0:.1f} s")
         if args.first_run:
             cache = tempfile.mkdtemp(prefix="imekf-numba-")
-            env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+            env = dict(os.environ, IMEKF_CACHE_DIR=cache)
             entry = {"rows": rows, "estimate": [], "reproduce": []}
             for k in (1, 2):
                 (folder / "est.csv").unlink(missing_ok=True)

@@ -40,7 +40,7 @@ def main() -> None:
                        check=True)
     env = dict(os.environ)
     if args.cold:
-        env["NUMBA_CACHE_DIR"] = tempfile.mkdtemp(prefix="nb-cold-")
+        env["IMEKF_CACHE_DIR"] = tempfile.mkdtemp(prefix="nb-cold-")
     load_before = os.getloadavg()
     print(f"load average before: {load_before}")
     rows = []

@@ -46,11 +46,10 @@ def run_script(name: str, *extra: str) -> dict:
 
 
 def clear_numba_cache() -> None:
-    for path in (ROOT / "src").rglob("*.nb[ic]"):
-        path.unlink()
-    for path in (ROOT / "src").rglob("__pycache__"):
-        for cached in path.glob("*.nb[ic]"):
-            cached.unlink()
+    """Delete the present version's cache folder of compiled code (a first run follows)."""
+    from imekf.precompiled import compiled_folder
+
+    shutil.rmtree(compiled_folder(), ignore_errors=True)
 
 
 def time_reproduce() -> dict:

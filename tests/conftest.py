@@ -78,3 +78,26 @@ def one_blas_thread():
 
     with threadpool_limits(limits=1, user_api="blas"):
         yield
+
+
+@pytest.hookimpl(tryfirst=True)  # before the terminal's header
+def pytest_sessionstart(session):
+    """Compile the suite's late loops in a second process on a first run
+    (tests/compile_ahead.py); not in an xdist worker (its controller starts it)."""
+    import compile_ahead
+
+    if not hasattr(session.config, "workerinput"):
+        session.config._compile_ahead = compile_ahead.start()
+
+
+def pytest_sessionfinish(session):
+    import compile_ahead
+
+    compile_ahead.stop(getattr(session.config, "_compile_ahead", None))
+
+
+def pytest_report_header(config):
+    if getattr(config, "_compile_ahead", None) is not None:
+        return ("imekf: first run of this version of the compiled code: the batch loops "
+                "compile in a second process (tests/compile_ahead.py)")
+    return None

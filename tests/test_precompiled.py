@@ -94,21 +94,79 @@ def test_switches_and_folder(monkeypatch, tmp_path):
     monkeypatch.setenv(precompiled.FOLDER, str(tmp_path / "given"))
     assert precompiled.folder() == tmp_path / "given"
     monkeypatch.delenv(precompiled.FOLDER)
+    monkeypatch.delenv(precompiled.CACHE, raising=False)
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
-    assert precompiled.folder() == tmp_path / "numba" / "imekf-precompiled"
+    assert precompiled.folder() == precompiled.compiled_folder()
+    assert precompiled.folder().parent == tmp_path / "numba"
     monkeypatch.delenv("NUMBA_CACHE_DIR")
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
-    assert precompiled.folder() == tmp_path / "xdg" / "imekf" / "precompiled"
+    assert precompiled.cache_base() == tmp_path / "xdg" / "imekf"
+    monkeypatch.setenv(precompiled.CACHE, str(tmp_path / "mine"))
+    assert precompiled.folder().parent == tmp_path / "mine"
 
 
-def test_the_name_follows_the_sources(monkeypatch, tmp_path):
-    """Any change of a source file gives another module (a stale build is never loaded)."""
-    (tmp_path / "a.py").write_text("x = 1\n")
-    monkeypatch.setattr(precompiled, "_PACKAGE", tmp_path)
-    first = precompiled.module_name(estimate_library())
-    assert first == precompiled.module_name(estimate_library())
-    (tmp_path / "a.py").write_text("x = 2\n")
-    assert precompiled.module_name(estimate_library()) != first
+def _package(root, files: dict[str, str]):
+    for name, text in files.items():
+        path = root / "imekf" / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(textwrap.dedent(text))
+    return root / "imekf"
+
+
+def test_the_compiled_sources_are_the_compiled_modules_and_what_they_import(monkeypatch,
+                                                                            tmp_path):
+    package = _package(tmp_path, {
+        "__init__.py": "",
+        "kernel.py": """
+            from imekf.constants import GAIN
+            from imekf.maths import (helpers,
+                                     other)
+
+            @njit(cache=True)
+            def f(x):
+                from imekf.late import LATE
+                return GAIN * x
+            """,
+        "constants.py": "from imekf.units import RPM\nGAIN = 2.0\n",
+        "units.py": "RPM = 1.0\n",
+        "late.py": "LATE = 1\n",
+        "maths/__init__.py": "",
+        "maths/helpers.py": "",
+        "maths/other.py": "",
+        "maths/unused.py": "",
+        "reports.py": "import imekf.kernel\n# @njit in a comment is not code\n",
+        "overloads.py": "@overload(len)\ndef g(x):\n    pass\n",
+    })
+    monkeypatch.setattr(precompiled, "_PACKAGE", package)
+    found = {p.relative_to(package).as_posix() for p in precompiled.compiled_sources()}
+    assert found == {"__init__.py", "kernel.py", "constants.py", "units.py", "late.py",
+                     "maths/__init__.py", "maths/helpers.py", "maths/other.py",
+                     "overloads.py"}
+
+
+def test_the_name_follows_the_compiled_sources_only(monkeypatch, tmp_path):
+    """Any change of a source the compiled code depends on gives another cache folder and
+    library (a stale build is never loaded); other sources do not."""
+    package = _package(tmp_path, {
+        "__init__.py": "",
+        "kernel.py": "from imekf.constants import GAIN\n@njit\ndef f(x):\n    return x\n",
+        "constants.py": "GAIN = 2.0\n",
+        "reports.py": "import imekf.kernel\n",
+    })
+    monkeypatch.setattr(precompiled, "_PACKAGE", package)
+
+    def name():
+        precompiled._sources_digest.cache_clear()
+        return precompiled.module_name(estimate_library()), precompiled.compiled_folder()
+
+    first = name()
+    assert first == name()
+    (package / "reports.py").write_text("import imekf.kernel\nx = 1\n")
+    assert name() == first
+    (package / "constants.py").write_text("GAIN = 3.0\n")
+    second = name()
+    assert second[0] != first[0] and second[1] != first[1]
+    precompiled._sources_digest.cache_clear()
 
 
 @pytest.mark.parametrize(("discretization", "tolerance"),
@@ -263,7 +321,7 @@ def test_numba_is_imported_when_first_needed(tmp_path):
     njit is a dispatcher at once; the deferred name still works (by the dispatcher)."""
     if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         pytest.skip("no dispatchers under NUMBA_DISABLE_JIT=1")
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    env = dict(os.environ, IMEKF_CACHE_DIR=str(tmp_path))
     done = subprocess.run([sys.executable, "-c", _DEFERRED_PROBE], env=env,
                           capture_output=True, text=True, timeout=300, check=True)
     assert done.stdout.split() == ["False", "True", "True", "True", "True", "True", "True",

@@ -35,15 +35,30 @@ Numba is loaded the modules' names are given the dispatchers themselves. Code th
 needs Numba at import (``prange``, ``@overload``) registers with :func:`on_numba`, or
 imports Numba and calls :func:`numba_ready`.
 
+One cache folder per version of the compiled code
+-------------------------------------------------
+Numba checks a cached function against its own source file only: a function whose
+callee, or a constant it reads from another module, changed would be loaded stale.
+imekf therefore keeps all its compiled code (Numba's cache and the libraries) in a
+folder named by a hash of every source it can depend on (:func:`compiled_sources`:
+each module that holds a Numba function and every imekf module those import, then
+Numba's and llvmlite's versions, the Python and the CPU): any edit of any of them
+gives a new, empty folder. :func:`numba_ready` points Numba there
+(``NUMBA_CACHE_DIR``, for the whole process, before Numba is imported) and keeps the
+:data:`KEEP_FOLDERS` most recently used folders, deleting older ones.
+
 Settings (environment variables):
 
+``IMEKF_CACHE_DIR``
+    Where those folders are kept. Default: ``$NUMBA_CACHE_DIR`` when it is set, else
+    ``$XDG_CACHE_HOME/imekf`` (``~/.cache/imekf``). imekf sets it for its own
+    processes' children, so that they share the folders.
 ``IMEKF_PRECOMPILED``
     ``0`` turns the libraries off (every function just in time). They are off
     under ``NUMBA_DISABLE_JIT=1`` too.
 ``IMEKF_PRECOMPILED_DIR``
-    The folder of the built libraries. Default: ``$NUMBA_CACHE_DIR/imekf-precompiled``
-    when ``NUMBA_CACHE_DIR`` is set, else ``$XDG_CACHE_HOME/imekf/precompiled``
-    (``~/.cache/imekf/precompiled``).
+    The folder of the built libraries. Default: the version's cache folder
+    (:func:`compiled_folder`).
 """
 
 from __future__ import annotations
@@ -55,6 +70,8 @@ import importlib.machinery
 import importlib.util
 import os
 import platform
+import re
+import shutil
 import sys
 import tempfile
 import threading
@@ -63,12 +80,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-__all__ = ["Deferred", "Export", "Library", "build", "enabled", "failure_path", "fast",
-           "folder", "library_path", "load", "njit", "numba_ready", "on_numba", "remove_stale",
-           "use"]
+__all__ = ["Deferred", "Export", "Library", "build", "cache_base", "compiled_folder",
+           "compiled_sources", "enabled", "failure_path", "fast", "folder", "library_path",
+           "load", "njit", "numba_ready", "on_numba", "remove_stale", "use",
+           "use_compiled_folder"]
 
 SWITCH = "IMEKF_PRECOMPILED"
 FOLDER = "IMEKF_PRECOMPILED_DIR"
+CACHE = "IMEKF_CACHE_DIR"
+
+KEEP_FOLDERS = 4
+"""Cache folders kept (the present one and the most recently used others): a contributor
+going back and forth between branches keeps theirs; each holds about 15 MB."""
 
 _PACKAGE = Path(__file__).resolve().parent
 _LOADED: dict[tuple[str, str], Callable] = {}
@@ -132,20 +155,66 @@ def enabled() -> bool:
 def folder() -> Path:
     """Where the built libraries are kept (see the module's settings)."""
     given = os.environ.get(FOLDER)
+    return Path(given) if given else compiled_folder()
+
+
+def cache_base() -> Path:
+    """The folder of the versions' cache folders (``IMEKF_CACHE_DIR``, see the module)."""
+    given = os.environ.get(CACHE) or os.environ.get("NUMBA_CACHE_DIR")
     if given:
         return Path(given)
-    numba_cache = os.environ.get("NUMBA_CACHE_DIR")
-    if numba_cache:
-        return Path(numba_cache) / "imekf-precompiled"
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "imekf" / "precompiled"
+    return Path(base) / "imekf"
 
 
+def compiled_folder() -> Path:
+    """The cache folder of the present compiled code (:func:`compiled_sources`)."""
+    return cache_base() / f"compiled-{_sources_digest()}"
+
+
+_COMPILED = re.compile(r"^\s*@(?:numba\.)?(?:njit|overload|vectorize|guvectorize)\b", re.M)
+_IMPORT = re.compile(r"^[ \t]*(?:from[ \t]+(imekf(?:\.\w+)*)[ \t]+import[ \t]+"
+                     r"(?:\(([^)]*)\)|([\w \t,]*))|import[ \t]+(imekf(?:\.\w+)*))", re.M)
+
+
+def compiled_sources() -> list[Path]:
+    """imekf's source files that compiled code can depend on: every module with a Numba
+    function (a line ``@njit``, ``@numba.njit``, ``@overload``...) and every imekf module
+    those import, directly or not, at their top or inside a function. Sorted."""
+    files = {}
+    for path in _PACKAGE.rglob("*.py"):
+        parts = ("imekf", *path.relative_to(_PACKAGE).with_suffix("").parts)
+        files[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    texts = {name: path.read_text(encoding="utf-8") for name, path in files.items()}
+
+    def imported(text: str) -> set[str]:
+        found = set()
+        for source, bracketed, names, plain in _IMPORT.findall(text):
+            module = source or plain
+            found.add(module)
+            found.update(f"{module}.{name.split()[0]}" for name in
+                         (bracketed or names).split(",")
+                         if name.strip() and f"{module}.{name.split()[0]}" in files)
+        parts = {tuple(module.split(".")) for module in found}
+        return {".".join(p[:i]) for p in parts for i in range(1, len(p) + 1)
+                if ".".join(p[:i]) in files}
+
+    todo = [name for name, text in texts.items() if _COMPILED.search(text)]
+    seen = set(todo)
+    while todo:
+        for module in imported(texts[todo.pop()]) - seen:
+            seen.add(module)
+            todo.append(module)
+    return sorted(files[name] for name in seen)
+
+
+@functools.cache
 def _sources_digest() -> str:
-    """A hash of what the compiled code depends on: imekf's sources, Numba's and
-    llvmlite's versions, the Python, the machine and its CPU's features."""
+    """A hash of what the compiled code depends on: the :func:`compiled_sources`, Numba's
+    and llvmlite's versions, the Python, the machine and its CPU's features (once per
+    process)."""
     digest = hashlib.sha256()
-    for path in sorted(_PACKAGE.rglob("*.py")):
+    for path in compiled_sources():
         digest.update(path.relative_to(_PACKAGE).as_posix().encode())
         digest.update(path.read_bytes())
     for dependency in ("numba", "llvmlite"):
@@ -154,6 +223,28 @@ def _sources_digest() -> str:
         digest.update(version.read_bytes() if version and version.exists() else b"?")
     digest.update(f"{sys.version}|{platform.machine()}|{_cpu_features()}".encode())
     return digest.hexdigest()[:16]
+
+
+def use_compiled_folder() -> Path:
+    """Point Numba's cache at :func:`compiled_folder` for this process and its children
+    (``NUMBA_CACHE_DIR``; Numba's setting too when Numba is imported already), mark the
+    folder used and delete all but the :data:`KEEP_FOLDERS` most recently used ones.
+    Returns the folder."""
+    base, present = cache_base(), compiled_folder()
+    os.environ[CACHE] = str(base)
+    os.environ["NUMBA_CACHE_DIR"] = str(present)
+    if "numba" in sys.modules:
+        sys.modules["numba"].config.CACHE_DIR = str(present)
+    try:
+        present.mkdir(parents=True, exist_ok=True)
+        os.utime(present)
+        others = sorted((p for p in base.glob("compiled-*") if p != present and p.is_dir()),
+                        key=lambda p: p.stat().st_mtime, reverse=True)
+    except OSError:  # a read-only home: Numba says it cannot cache, the code still runs
+        return present
+    for old in others[KEEP_FOLDERS - 1:]:
+        shutil.rmtree(old, ignore_errors=True)
+    return present
 
 
 def _cpu_features() -> str:
@@ -395,6 +486,7 @@ def numba_ready() -> None:
     with _NUMBA_LOCK:
         if _numba_loaded:
             return
+        use_compiled_folder()
         import numba
 
         for deferred in _DEFERRED:

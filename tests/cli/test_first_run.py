@@ -11,10 +11,10 @@ import textwrap
 
 import pytest
 
-from imekf.cli.first_run import compile_first, needs_compiling
+from imekf.cli.first_run import compile_first, needs_compiling, warm_marker
 
 _MODULE = textwrap.dedent("""
-    from numba import njit
+    from imekf.precompiled import njit
 
     @njit(cache=True)
     def twice(x):
@@ -24,19 +24,24 @@ _MODULE = textwrap.dedent("""
 _PROBE = textwrap.dedent("""
     import io, sys
     sys.path.insert(0, sys.argv[1])
+    from imekf import precompiled
+    if sys.argv[2] == "edited":  # another version of the compiled code
+        precompiled._sources_digest = lambda: "0123456789abcdef"
     import tiny
     from imekf.cli.first_run import compile_first, needs_compiling
-    before = needs_compiling(tiny.twice)
+    before = needs_compiling("tiny", [tiny.twice])
     sink = io.StringIO()
-    took = compile_first("estimate", [tiny.twice], lambda: tiny.twice(1.0), stream=sink)
-    print(before, needs_compiling(tiny.twice), took is not None, repr(sink.getvalue()))
+    took = compile_first("estimate", "tiny", lambda: tiny.twice(1.0), [tiny.twice],
+                         stream=sink)
+    print(before, needs_compiling("tiny", [tiny.twice]), took is not None,
+          repr(sink.getvalue()))
 """)
 
 
-def _probe(folder, cache) -> list[str]:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
+def _probe(folder, cache, version="present") -> list[str]:
+    env = dict(os.environ, IMEKF_CACHE_DIR=str(cache))
     env.pop("NUMBA_DISABLE_JIT", None)
-    done = subprocess.run([sys.executable, "-c", _PROBE, str(folder)], env=env,
+    done = subprocess.run([sys.executable, "-c", _PROBE, str(folder), version], env=env,
                           capture_output=True, text=True, timeout=120, check=True)
     return done.stdout.strip().split(" ", 3)
 
@@ -49,73 +54,65 @@ def test_the_first_run_is_told_and_the_second_is_not(tmp_path):
     assert "first run: compiling" in said and "once" in said and "compiled in" in said
     before, after, compiled, said = _probe(tmp_path, cache)  # loaded from the cache
     assert (before, after, compiled, said) == ("False", "False", "False", "''")
-    (tmp_path / "tiny.py").write_text(_MODULE + "\n# edited\n")  # stale cache: compiles
-    os.utime(tmp_path / "tiny.py", (1e9, 1e9))
-    assert _probe(tmp_path, cache)[0] == "True"
-
-
-def test_quiet_says_nothing_but_warms_up():
-    calls = []
-    sink = io.StringIO()
-
-    class Uncompiled:  # stands for a dispatcher with neither memory nor disk cache
-        overloads: dict = {}
-
-        class _cache:  # noqa: N801
-            class _cache_file:  # noqa: N801
-                @staticmethod
-                def _load_index():
-                    return {}
-
-    assert needs_compiling(Uncompiled())
-    assert compile_first("drive", [Uncompiled()], lambda: calls.append(1), stream=sink,
-                         quiet=True) is not None
-    assert calls == [1] and sink.getvalue() == ""
-
-
-def test_a_failing_warm_up_is_left_to_the_run():
-    def fails():
-        raise ValueError("bad data")
-
-    assert compile_first("estimate", [], fails, stream=io.StringIO()) is None
-
-
-@pytest.mark.parametrize("thing", [object(), len])
-def test_no_notice_for_what_is_not_a_cached_dispatcher(thing):
-    assert not needs_compiling(thing)
-
-
-class _FakeCacheFile:
-    def __init__(self, keys):
-        self.keys = keys
-
-    def _load_index(self):
-        return {key: None for key in self.keys}
+    assert [p.name.startswith("compiled-") for p in cache.iterdir()] == [True]
+    before, after, compiled, said = _probe(tmp_path, cache, "edited")  # a new version
+    assert (before, compiled) == ("True", "True") and "compiled in" in said
+    assert (cache / "compiled-0123456789abcdef" / "warm" / "tiny").is_file()
 
 
 class _FakeDispatcher:
-    """The two places needs_compiling reads: versions in memory, the cache's index."""
+    """What needs_compiling reads of a dispatcher: the versions in memory."""
 
-    def __init__(self, in_memory=(), cached=()):
-        self.overloads = {signature: None for signature in in_memory}
-        self._cache = type("Cache", (), {"_cache_file": _FakeCacheFile(
-            [(signature, "target") for signature in cached])})()
+    def __init__(self, in_memory=()):
+        self.signatures = list(in_memory)
 
 
-def test_a_loop_compiled_per_estimator_kind_is_told_per_kind():
+@pytest.fixture()
+def empty_cache(monkeypatch, tmp_path):
+    monkeypatch.setenv("IMEKF_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("NUMBA_DISABLE_JIT", raising=False)
+    return tmp_path
+
+
+def test_quiet_says_nothing_but_warms_up_and_marks(empty_cache):
+    calls = []
+    sink = io.StringIO()
+    assert needs_compiling("drive-x", [_FakeDispatcher()])
+    assert compile_first("drive", "drive-x", lambda: calls.append(1), [_FakeDispatcher()],
+                         stream=sink, quiet=True) is not None
+    assert calls == [1] and sink.getvalue() == ""
+    assert warm_marker("drive-x").is_file() and not needs_compiling("drive-x")
+
+
+def test_a_failing_warm_up_is_left_to_the_run_and_not_marked(empty_cache):
+    def fails():
+        raise ValueError("bad data")
+
+    sink = io.StringIO()
+    assert compile_first("estimate", "estimate-x", fails, stream=sink) is not None
+    assert "compiling" in sink.getvalue() and not warm_marker("estimate-x").exists()
+    assert needs_compiling("estimate-x")
+
+
+def test_nothing_compiles_without_the_jit(empty_cache, monkeypatch):
+    monkeypatch.setenv("NUMBA_DISABLE_JIT", "1")
+    sink = io.StringIO()
+    assert not needs_compiling("estimate-x")
+    assert compile_first("estimate", "estimate-x", lambda: None, stream=sink) is None
+    assert sink.getvalue() == "" and not warm_marker("estimate-x").exists()
+
+
+def test_a_loop_compiled_per_estimator_kind_is_told_per_kind(empty_cache):
     """The closed loop is compiled once per estimator kind: the notice counts only the
     versions of the kind the run needs."""
     from imekf.cli.first_run import drive_loop_kind
 
     assert drive_loop_kind("ekf") == ("drive-ekf", "PaperEkfInLoop")
     assert drive_loop_kind("mras") == ("drive", "AnyEstimatorInLoop")
-    paper = "(float64, PaperEkfInLoop(int64 x 1))"
     other = "(float64, AnyEstimatorInLoop(int64 x 1))"
-    cached_paper = _FakeDispatcher(cached=[paper])
-    assert not needs_compiling(cached_paper)
-    assert not needs_compiling(cached_paper, "PaperEkfInLoop")
-    assert needs_compiling(cached_paper, "AnyEstimatorInLoop")
     in_memory = _FakeDispatcher(in_memory=[other])
-    assert not needs_compiling(in_memory, "AnyEstimatorInLoop")
-    assert needs_compiling(in_memory, "PaperEkfInLoop")
-    assert needs_compiling(_FakeDispatcher())
+    assert not needs_compiling("drive-AnyEstimatorInLoop", [in_memory], "AnyEstimatorInLoop")
+    assert needs_compiling("drive-PaperEkfInLoop", [in_memory], "PaperEkfInLoop")
+    warm_marker("drive-PaperEkfInLoop").parent.mkdir(parents=True)
+    warm_marker("drive-PaperEkfInLoop").touch()
+    assert not needs_compiling("drive-PaperEkfInLoop", [in_memory], "PaperEkfInLoop")

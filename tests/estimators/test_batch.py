@@ -140,3 +140,22 @@ def test_bad_records_and_motors_are_refused(loaded_motor, logs):
         run_ekf_batch(bad, voltage[:50], current[:50])
     with pytest.raises(ParameterError, match="motors"):
         run_ekf_batch("motor", voltage[:50], current[:50])
+
+
+def test_without_lanes_each_filter_is_run_ekf_bit_for_bit(loaded_motor, logs):
+    """``lanes=False`` runs a batch of more than one lane group filter by filter, each as
+    :func:`run_ekf` does; the lanes round differently, within 1e-9 of the speed's range."""
+    from imekf.estimators.batch_lanes import LANES
+
+    config = EkfConfig()
+    motors = [loaded_motor.with_changes(rotor_resistance=(1 + 0.02 * f)
+                                        * loaded_motor.rotor_resistance)
+              for f in range(LANES + 1)]
+    voltage, current = logs[0]
+    alone = run_ekf_batch(motors, voltage, current, config, keep_speed=True, lanes=False)
+    lanes = run_ekf_batch(motors, voltage, current, config, keep_speed=True)
+    for f in (0, LANES - 1, LANES):
+        expected = run_ekf(motors[f], voltage, current, config).electrical_speed
+        np.testing.assert_array_equal(alone.speed[f], expected)
+        np.testing.assert_allclose(lanes.speed[f], expected, rtol=0,
+                                   atol=1e-9 * np.ptp(expected))

@@ -62,7 +62,8 @@ def _warm_up_in_a_thread(motor, config, period: float | None, args: argparse.Nam
             return  # nothing just in time to load
         # [record loop, formatter...]: with the library, only the record loop is left
         dispatchers = estimate_dispatchers(args.estimator)[:1 if precompiled else None]
-        compile_first("estimate", dispatchers, lambda: warm_up(precompiled))
+        key = f"estimate-{args.estimator}{'-with-library' if precompiled else ''}"
+        compile_first("estimate", key, lambda: warm_up(precompiled), dispatchers)
 
     thread = threading.Thread(target=load, name="imekf-warm-up")
     thread.start()
@@ -294,9 +295,9 @@ def _run_with_progress(scenario, label: str, progress: bool, timed: bool = False
 
     warm_up = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
     kind, signature_part = drive_loop_kind(scenario.drive.estimator)
-    compile_first(kind, drive_dispatchers(),
+    compile_first(kind, f"drive-{signature_part}",
                   lambda: run_scenario(warm_up, raise_on_divergence=False),
-                  signature_part=signature_part)  # said with or without --no-progress
+                  drive_dispatchers(), signature_part=signature_part)  # --no-progress or not
     start = time.perf_counter()
     result = run_scenario(scenario, progress=Progress(label) if progress else None,
                           raise_on_divergence=False)

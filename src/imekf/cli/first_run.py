@@ -1,19 +1,22 @@
 """The first run's compile step, said once and kept out of the run's progress.
 
-imekf's loops are compiled by Numba on first use and cached on disk
-(``cache=True``; ``NUMBA_CACHE_DIR`` or the package's ``__pycache__``). The
-first run after an install or an upgrade therefore waits for the compiler.
-:func:`compile_first` tells the user before that wait, how long it takes about
-and that it happens once, and runs a few samples of the real work to compile
-(or load from the cache) every loop the run needs, so that the progress shown
-afterwards measures the run alone.
+imekf's loops are compiled by Numba on first use and cached on disk, in the cache folder
+of the present version of the code (:func:`imekf.precompiled.compiled_folder`). The
+first run after an install, an upgrade or an edit of the compiled code therefore waits
+for the compiler. :func:`compile_first` tells the user before that wait, how long it
+takes about and that it happens once, and runs a few samples of the real work to
+compile (or load from the cache) every loop the run needs, so that the progress shown
+afterwards measures the run alone. A warm-up that ran to its end leaves a marker in the
+cache folder (:func:`warm_marker`): the next run of that version says nothing.
 """
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections.abc import Callable, Iterable
+from pathlib import Path
 
 COMPILE_SECONDS = {"estimate": 11, "drive-ekf": 20, "drive": 50, "precompiled": 17}
 """About how long the first compile takes, s, by what is compiled, as measured on the
@@ -38,53 +41,62 @@ WARM_UP_ROWS = 16
 """Samples of the real data run to compile (or load) the loops before the run."""
 
 
-def needs_compiling(dispatcher, signature_part: str | None = None) -> bool:
-    """True when a Numba-compiled function has neither a compiled version in memory
-    nor a valid one in its on-disk cache (so its first call will compile).
+def warm_marker(key: str) -> Path:
+    """The file that says the warm-up of ``key`` (what a run compiles, e.g.
+    ``drive-PaperEkfInLoop``) ran to its end with this version of the code."""
+    from imekf.precompiled import compiled_folder
+
+    return compiled_folder() / "warm" / key
+
+
+def _jit_disabled() -> bool:
+    return os.environ.get("NUMBA_DISABLE_JIT", "0").strip() not in ("", "0")
+
+
+def needs_compiling(key: str, dispatchers: Iterable[object] = (),
+                    signature_part: str | None = None) -> bool:
+    """True when a run's first call will compile: the JIT is on, none of ``dispatchers``
+    holds a compiled version in memory and no earlier warm-up of ``key`` ran to its end
+    with this version of the code (:func:`warm_marker`).
 
     Parameters
     ----------
-    dispatcher : numba.core.registry.CPUDispatcher
-        A function decorated with ``@njit(cache=True)``.
+    key : str
+        What the run compiles (a file name).
+    dispatchers : iterable
+        The Numba functions the run calls (their ``signatures``: the versions compiled or
+        loaded in this process).
     signature_part : str, optional
         Only versions whose argument types' text contains this count (a loop compiled
         once per type of one argument: ``"PaperEkfInLoop"``).
-
-    Notes
-    -----
-    Reads the cache's index through Numba's (private) cache object; the index is
-    empty when missing or when the source file changed since it was written.
-    Under ``NUMBA_DISABLE_JIT=1`` (plain Python functions) nothing compiles.
-    If Numba's internals differ from what is expected, False (no notice).
     """
-    def wanted(signature) -> bool:
-        return signature_part is None or signature_part in str(signature)
-
-    if any(wanted(signature) for signature in getattr(dispatcher, "overloads", None) or ()):
+    if _jit_disabled():
         return False
-    try:
-        index = dispatcher._cache._cache_file._load_index()
-        return not any(wanted(key[0]) for key in index)
-    except Exception:  # noqa: BLE001 -- a private API: no notice rather than a failure
-        return False
+    for dispatcher in dispatchers:
+        signatures = getattr(dispatcher, "signatures", None) or ()
+        if any(signature_part is None or signature_part in str(s) for s in signatures):
+            return False
+    return not warm_marker(key).exists()
 
 
-def compile_first(what: str, dispatchers: Iterable[object], warm_up: Callable[[], object],
-                  stream=None, quiet: bool = False,
+def compile_first(what: str, key: str, warm_up: Callable[[], object],
+                  dispatchers: Iterable[object] = (), stream=None, quiet: bool = False,
                   signature_part: str | None = None) -> float | None:
-    """Run ``warm_up`` (a few samples of the real work), announcing the compile if one
-    of ``dispatchers`` needs it.
+    """Run ``warm_up`` (a few samples of the real work), announcing the compile if it
+    needs one (:func:`needs_compiling`); mark ``key`` warm when it ran to its end.
 
     Parameters
     ----------
-    what : {"estimate", "drive"}
-        Key of :data:`COMPILE_SECONDS`.
-    dispatchers : iterable
-        The compiled functions the run calls.
+    what : {"estimate", "drive-ekf", "drive"}
+        Key of :data:`COMPILE_SECONDS`: what the notice says.
+    key : str
+        What is compiled, as :func:`needs_compiling`.
     warm_up : callable
         Runs the work on a few samples; its result is discarded and its
         exceptions are left to the real run (which raises them again with the
         whole data).
+    dispatchers : iterable, optional
+        The compiled functions the run calls, as :func:`needs_compiling`.
     stream : file, optional
         Where the notice goes (stderr by default).
     quiet : bool, optional
@@ -99,7 +111,8 @@ def compile_first(what: str, dispatchers: Iterable[object], warm_up: Callable[[]
         Seconds spent compiling when it compiled, else None.
     """
     stream = sys.stderr if stream is None else stream
-    compiling = any(needs_compiling(d, signature_part) for d in dispatchers)
+    dispatchers = list(dispatchers)
+    compiling = needs_compiling(key, dispatchers, signature_part)
     if compiling and not quiet:
         stream.write(f"note: first run: compiling imekf's {COMPILED_WHAT[what]}, about "
                      f"{COMPILE_SECONDS[what]} s; this happens once (the compiled code is "
@@ -110,11 +123,22 @@ def compile_first(what: str, dispatchers: Iterable[object], warm_up: Callable[[]
         warm_up()
     except Exception:  # noqa: BLE001 -- the real run reports it with the whole data
         pass
+    else:
+        if not _jit_disabled():
+            _mark(warm_marker(key))
     took = time.perf_counter() - start
     if compiling and not quiet:
         stream.write(f"note: compiled in {took:.1f} s\n")
         stream.flush()
     return took if compiling else None
+
+
+def _mark(marker: Path) -> None:
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.touch()
+    except OSError:  # a read-only cache: the notice comes again, nothing else changes
+        pass
 
 
 def estimate_dispatchers(estimator: str) -> list[object]:

@@ -19,9 +19,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import numba
 import numpy as np
-from numba import njit, prange
 
 from imekf.errors import ParameterError
 from imekf.estimators import ekf_kernel as kernel
@@ -30,12 +28,13 @@ from imekf.estimators.batch_lanes import LANES, run_lanes
 from imekf.estimators.ekf import EkfConfig
 from imekf.estimators.filter_model import filter_constants
 from imekf.motor.parameters import LM, LR, LS, N_PACKED, RR, RS, MotorParameters
-from imekf.precompiled import numba_ready
+from imekf.precompiled import njit, numba_ready
 
-numba_ready()  # prange and Numba's own njit here: every dispatcher made first
+numba_ready()  # Numba imported (its cache folder set, every dispatcher made) for prange
+import numba  # noqa: E402
+from numba import prange  # noqa: E402
 
 N_STATES = kernel.N_STATES
-_USE_LANES = True  # False: every filter on the per-filter path (for benchmarks and tests)
 
 
 @dataclass(frozen=True)
@@ -121,10 +120,11 @@ def _run_batch(params, q_diag, r_diag, x0, p0_diag, voltage, current, sample_per
 
 
 def _run_lanes_and_rest(params, q, r, x0, p0, voltage, current, sample_period,
-                        discretization, states, covariances, status, index, speed):
-    """Groups of LANES filters in SIMD lanes (:mod:`.batch_lanes`), the rest one by one."""
+                        discretization, states, covariances, status, index, speed, lanes):
+    """Groups of LANES filters in SIMD lanes (:mod:`.batch_lanes`) if ``lanes``, the rest
+    one by one."""
     n_filters = params.shape[0]
-    n_groups = n_filters // LANES if _USE_LANES else 0
+    n_groups = n_filters // LANES if lanes else 0
     if n_groups > 0:
         run_lanes(n_groups, params, q, r, x0, p0, voltage, current, sample_period,
                   discretization, states, covariances, status, index, speed)
@@ -206,6 +206,7 @@ def run_ekf_batch(
     initial_covariance=None,
     keep_speed: bool = False,
     threads: int | None = None,
+    lanes: bool = True,
 ) -> BatchResult:
     """Run N independent EKFs in parallel; a diverging member is reported, not raised.
 
@@ -236,6 +237,10 @@ def run_ekf_batch(
         Keep every filter's speed estimate at every sample (N x n floats).
     threads : int, optional
         Numba threads for this call (default: Numba's current setting).
+    lanes : bool
+        Run groups of :data:`~imekf.estimators.batch_lanes.LANES` filters in SIMD lanes
+        (default). False runs each filter alone, as :func:`~imekf.estimators.ekf.run_ekf`
+        does, bit for bit (the lanes round differently in the last bits) and slower.
 
     Returns
     -------
@@ -294,7 +299,7 @@ def run_ekf_batch(
     try:
         _run_lanes_and_rest(params, q, r, x0, p0, voltage, current,
                             float(config.resolved_sample_period), config.discretization_code,
-                            states, covariances, status, index, speed)
+                            states, covariances, status, index, speed, lanes)
     finally:
         if threads is not None:
             numba.set_num_threads(previous)

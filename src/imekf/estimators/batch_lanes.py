@@ -37,7 +37,6 @@ restarted from its initial state so that it keeps computing finite numbers
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
 
 from imekf.estimators.ekf_kernel import (
     N_STATES,
@@ -55,9 +54,10 @@ from imekf.estimators.filter_model import (
     zoh_model_series,
 )
 from imekf.estimators.status import OK
-from imekf.precompiled import numba_ready
+from imekf.precompiled import njit, numba_ready
 
-numba_ready()  # prange and Numba's own njit here: every dispatcher made first
+numba_ready()  # Numba imported (its cache folder set, every dispatcher made) for prange
+from numba import prange  # noqa: E402
 
 LANES = 8
 """Filters per group (8 doubles fill an AVX-512 register, two AVX2 registers)."""

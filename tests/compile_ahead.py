@@ -1,0 +1,130 @@
+"""Compile, in a second process, the loops the suite needs late, while the suite runs.
+
+On the first run of a version of the compiled code (an empty cache folder:
+:func:`imekf.precompiled.compiled_folder`) nearly all of the suite's time is Numba
+compiling, one loop after another in the one pytest process, while the machine's second
+core waits. :func:`start` (called by ``conftest.py`` when the session starts) runs this
+module in a second process: it calls each of :data:`UNITS` on a few samples, so that
+their compiled code is in the cache folder when the tests reach them, and then leaves a
+marker there (:data:`MARKER`) so that later runs start nothing. The tests themselves
+are not changed: a test that comes before its loop is cached compiles it as it would
+alone. The units are the costliest compiles of the suite that its first tests
+(``tests/cli``) do not need, in the order the tests reach them.
+
+``python tests/compile_ahead.py`` runs the units in this process (and prints their
+times).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+MARKER = "tests-compiled-ahead"
+"""The warm-up marker (:func:`imekf.cli.first_run.warm_marker`) written when all units
+compiled."""
+
+
+def _records(n: int = 40):
+    import numpy as np
+
+    angle = np.arange(n) * 0.03
+    voltage = 100.0 * np.column_stack((np.cos(angle), np.sin(angle)))
+    return voltage, np.roll(voltage, 1, axis=0) / 50.0
+
+
+def batch() -> None:
+    """The batch of EKFs: the SIMD lanes and the per-filter path, with and without the
+    speed traces (tests/estimators/test_batch*.py, tune and sweep)."""
+    import numpy as np
+
+    from imekf.estimators.batch import run_ekf_batch
+    from imekf.estimators.batch_lanes import LANES
+    from imekf.estimators.ekf import EkfConfig
+    from imekf.motor.motor_file import load_motor
+
+    motor = load_motor("motulator-2.2kw")
+    voltage, current = _records()
+    for keep_speed in (False, True):
+        run_ekf_batch(motor, voltage, current, EkfConfig(),
+                      initial_state=np.zeros((LANES + 1, 5)), keep_speed=keep_speed)
+
+
+def record_loops() -> None:
+    """The EKF's record loop called directly, with and without the ZOH reuse tolerance,
+    and the resistance variants' model (tests/estimators)."""
+    import numpy as np
+
+    from imekf.estimators import ekf_kernel as kernel
+    from imekf.estimators import filter_model as fm
+    from imekf.estimators.ekf import EkfConfig
+    from imekf.estimators.variants import resistance_predict
+    from imekf.motor.motor_file import load_motor
+
+    motor = load_motor("motulator-2.2kw")
+    voltage, current = _records()
+    n = len(current)
+    for discretization in ("zoh", "euler"):
+        config = EkfConfig(discretization=discretization)
+        T = config.resolved_sample_period
+        outputs = (np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)))
+        x, P = np.array(config.initial_state), config.initial_covariance_matrix.copy()
+        kernel.run_rows(x, P, voltage, current, config.process_noise,
+                        config.measurement_covariance, fm.filter_constants(motor.pack(), T),
+                        T, config.discretization_code, 0, n, *outputs, np.empty(0))
+        kernel.run_sequence(x, P, voltage, current, config.process_noise,
+                            config.measurement_covariance, motor.pack(), T,
+                            config.discretization_code, 0, n, *outputs, 1.0)
+    z = np.array([3.0, -2.0, 0.6, 0.5, 250.0, 4.5, 1.0])
+    for rotor_slot in (6, -1):
+        resistance_predict(z, 200.0, -100.0, motor.pack(), 1e-4, np.zeros(7),
+                           np.zeros((7, 7)), np.zeros(14), 5, rotor_slot)
+
+
+UNITS = (batch, record_loops)
+"""What is compiled, in this order."""
+
+
+def main() -> int:
+    from imekf.cli.first_run import warm_marker
+
+    for unit in UNITS:
+        start = time.perf_counter()
+        unit()
+        print(f"{unit.__name__}: {time.perf_counter() - start:.1f} s", flush=True)
+    marker = warm_marker(MARKER)
+    marker.parent.mkdir(parents=True, exist_ok=True)
+    marker.touch()
+    return 0
+
+
+def start() -> subprocess.Popen | None:
+    """Start :func:`main` in a second process when the JIT is on and the units are not
+    compiled yet for this version of the code; None when nothing is to be done."""
+    if os.environ.get("NUMBA_DISABLE_JIT", "0").strip() not in ("", "0"):
+        return None
+    from imekf.cli.first_run import warm_marker
+
+    if warm_marker(MARKER).exists():
+        return None
+    return subprocess.Popen([sys.executable, str(Path(__file__))],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+
+
+def stop(process: subprocess.Popen | None) -> None:
+    """End the second process if it is still compiling (the session is over)."""
+    if process is not None and process.poll() is None:
+        process.terminate()
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
