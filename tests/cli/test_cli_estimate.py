@@ -187,6 +187,25 @@ def test_a_config_sample_period_that_contradicts_the_log_is_refused(tmp_path, lo
     assert not out.exists()
 
 
+@pytest.mark.parametrize("given, refused", [("2e-4", True), ("1.00000001e-4", False)])
+def test_a_config_and_a_flag_agree_on_the_sample_period_to_1_ppm(tmp_path, log_csv, capsys,
+                                                                  given, refused):
+    """--sample-period against the config's [ekf] sample_period: one reconciliation,
+    the 1 ppm of EkfConfig (0.1 ppm apart is the same period), the file named."""
+    config = tmp_path / "ekf.toml"
+    config.write_text("[ekf]\nsample_period = 1e-4\n")
+    out = tmp_path / "est.csv"
+    code = main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
+                 "--config", str(config), "--sample-period", given, "--no-progress"])
+    err = capsys.readouterr().err
+    if refused:
+        assert code == 2 and err.count("\n") == 1 and not out.exists()
+        assert err.startswith(f"error: {config} [ekf]: ekf.sample_period = 0.0001 s "
+                              "contradicts the sample period of --sample-period (0.0002 s)")
+    else:
+        assert code == 0 and out.exists()
+
+
 def test_digits_round_each_estimate_to_its_resolution(tmp_path, log_csv):
     """The default CSV holds every estimate to 8 significant digits of its column's peak
     (against the exact float64 of --digits 17), the time column exactly, in less text."""

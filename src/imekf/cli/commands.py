@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from imekf.cli.argtypes import int_in, positive_int, positive_seconds
@@ -26,12 +27,12 @@ estimates' own uncertainty (speed errors of about 1 rpm in 1500, flux errors of 
 float64 values unrounded."""
 
 
-def _warm_up_in_a_thread(motor, config, period: float | None, args: argparse.Namespace):
-    """A started thread that loads the precompiled library of ``imekf estimate``
-    (building it on the first run: :func:`imekf.cli.first_run.use_estimate_library`) and
-    compiles (or loads from numba's cache) the loops it does not hold on a few synthetic
-    samples, saying so on a first run (:func:`imekf.cli.first_run.compile_first`), while
-    the log is opened; join it."""
+def _warm_up_in_a_thread(motor, args: argparse.Namespace):
+    """``while_opening`` of :func:`imekf.replay.estimate_log`: a thread that loads the
+    precompiled library of ``imekf estimate`` (building it on the first run:
+    :func:`imekf.cli.first_run.use_estimate_library`) and compiles (or loads from the
+    cache) the loops it does not hold on a few synthetic samples, saying so on a first run
+    (:func:`imekf.cli.first_run.compile_first`), while the log is opened; its ``join``."""
     import threading
 
     import numpy as np
@@ -45,51 +46,41 @@ def _warm_up_in_a_thread(motor, config, period: float | None, args: argparse.Nam
     from imekf.estimators.record import run_estimator
     from imekf.io import _csv_format
 
-    if config.sample_period is None:
-        config = config.at_sample_period(period or 1e-4, "the warm-up")
-    angle = np.arange(WARM_UP_ROWS) * 0.03
-    voltage = 100.0 * np.column_stack((np.cos(angle), np.sin(angle)))
-    current = np.roll(voltage, 1, axis=0) / 50.0
+    def start(config):
+        angle = np.arange(WARM_UP_ROWS) * 0.03
+        voltage = 100.0 * np.column_stack((np.cos(angle), np.sin(angle)))
+        current = np.roll(voltage, 1, axis=0) / 50.0
 
-    def warm_up(precompiled: bool) -> None:
-        if not precompiled:
-            _csv_format.warm_up()
-        run_estimator(motor, voltage, current, args.estimator, config)
+        def warm_up(precompiled: bool) -> None:
+            if not precompiled:
+                _csv_format.warm_up()
+            run_estimator(motor, voltage, current, args.estimator, config)
 
-    def load() -> None:
-        precompiled = use_estimate_library()  # a wait is said, --no-progress or not
-        if precompiled and args.estimator == "ekf":
-            return  # nothing just in time to load
-        # [record loop, formatter...]: with the library, only the record loop is left
-        dispatchers = estimate_dispatchers(args.estimator)[:1 if precompiled else None]
-        key = f"estimate-{args.estimator}{'-with-library' if precompiled else ''}"
-        compile_first("estimate", key, lambda: warm_up(precompiled), dispatchers)
+        def load() -> None:
+            precompiled = use_estimate_library()  # a wait is said, --no-progress or not
+            if precompiled and args.estimator == "ekf":
+                return  # nothing just in time to load
+            # [record loop, formatter...]: with the library, only the record loop is left
+            dispatchers = estimate_dispatchers(args.estimator)[:1 if precompiled else None]
+            key = f"estimate-{args.estimator}{'-with-library' if precompiled else ''}"
+            compile_first("estimate", key, lambda: warm_up(precompiled), dispatchers)
 
-    thread = threading.Thread(target=load, name="imekf-warm-up")
-    thread.start()
-    return thread
+        thread = threading.Thread(target=load, name="imekf-warm-up")
+        thread.start()
+        return thread.join
+
+    return start
 
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
-    import sys
-
-    from imekf.errors import DivergenceError
     from imekf.estimators.config_file import read_ekf_config
     from imekf.estimators.ekf import EkfConfig
-    from imekf.estimators.record import check_runs_on_a_log, estimate_stream, run_estimator
-    from imekf.io.logs import LogLengthChanged, check_sample_period_plausible, open_log, read_log
     from imekf.io.output_paths import Outputs
-    from imekf.io.tables import TABLE_SUFFIXES, write_table_batches
+    from imekf.io.tables import TABLE_SUFFIXES
     from imekf.motor.motor_file import load_motor
-    from imekf.reports.estimate_report import (
-        EstimateSummary,
-        estimate_batches,
-        estimate_columns,
-        plot_estimate,
-        summary_text,
-    )
+    from imekf.replay import estimate_log
+    from imekf.reports.estimate_report import plot_estimate
 
-    check_runs_on_a_log(args.estimator)
     outputs = Outputs([args.input, _file_input(args.motor), args.config])
     out = outputs.file(args.out, "--out", TABLE_SUFFIXES)
     plot = None
@@ -101,86 +92,23 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
             if plot is not None and args.html else None)
     motor = load_motor(args.motor)
     config = read_ekf_config(args.config) if args.config else EkfConfig()
-    expected = args.sample_period
-    if config.sample_period is not None:  # set in the config file
-        if expected is not None and abs(expected - config.sample_period) > 1e-9 * expected:
-            raise ImekfError(
-                f"{args.config} [ekf]: sample_period = {config.sample_period:g} s disagrees "
-                f"with --sample-period {expected:g} s; give one of them"
-            )
-        expected = config.sample_period
-    options = {"sample_period": expected, "voltage_timing": args.voltage_timing,
-               "time_unit": args.time_unit}
-    warm = _warm_up_in_a_thread(motor, config, expected, args)
-    try:
-        if plot is None:  # batch by batch: neither the log nor the estimates all in memory
-            log = open_log(args.input, **options)
-        else:  # the plot and the page need the whole record
-            log = read_log(args.input, **options)
-    finally:
-        warm.join()  # the compiled code loaded (or compiled) meanwhile
-
-    def notes() -> None:  # after the whole log was read: an error's line comes alone
-        if log.time_unit_note:
-            print(f"note: {log.source}: {log.time_unit_note}", file=sys.stderr)
-        warning = check_sample_period_plausible(log.sample_period)
-        if warning:
-            print(f"warning: {log.source}: {warning}", file=sys.stderr)
-
-    if plot is not None:
-        notes()
-    # the record's own sampling (checked against the expected one when given) drives the
-    # filter; an [ekf] sample_period that contradicts it is refused
-    given = config
-    config = given.at_sample_period(log.sample_period, f"the log {args.input}")
     digits = args.digits if out.suffix.lower() == ".csv" else None  # Parquet: float64 as is
-    digits = None if digits == 17 else digits
-    show = Progress("estimate") if args.progress else None
-    try:
-        if plot is None:
-            while True:
-                summary = EstimateSummary(log.rows, measured_in_batches=log.has_speed)
-
-                def batches(log=log, summary=summary, config=config, show=show):
-                    parts = ((part.stator_voltage, part.stator_current, part.time, part)
-                             for part in log)
-                    speeds = []
-
-                    def inputs():
-                        for v, i, t, part in parts:
-                            speeds.append(part.measured_speed_rpm)
-                            yield v, i, t
-
-                    for estimate in estimate_stream(motor, inputs(), args.estimator, config,
-                                                    rows=log.rows, progress=show):
-                        columns = estimate_columns(estimate)
-                        summary.add(columns, speeds.pop())
-                        yield columns
-
-                try:
-                    write_table_batches(out, batches(), digits=digits, exact=("t",))
-                    break
-                except LogLengthChanged as changed:  # blank lines: counted again as read
-                    log = log.reopened(changed)
-                    config = given.at_sample_period(log.sample_period,
-                                                    f"the log {args.input}")
-                    show = Progress("estimate") if args.progress else None
-            notes()
-            text = summary.text(config)
-        else:
-            result = run_estimator(motor, log.stator_voltage, log.stator_current,
-                                   args.estimator, config, time=log.time, progress=show)
-            write_table_batches(out, estimate_batches(result), digits=digits, exact=("t",))
-            text = summary_text(result, log.measured_speed_rpm)
-    except DivergenceError as exc:
-        raise DivergenceError(f"{log.source}: {exc}", exc.sample_index, exc.time) from None
-    print(f"estimator {args.estimator}; motor {motor.name}; log {log.source}")
-    print(text)
+    run = estimate_log(
+        args.input, out, motor, args.estimator, config, sample_period=args.sample_period,
+        voltage_timing=args.voltage_timing, time_unit=args.time_unit,
+        digits=None if digits == 17 else digits, keep=plot is not None,
+        progress=Progress("estimate") if args.progress else None,
+        config_source=f"{args.config} [ekf]" if args.config else None,
+        while_opening=_warm_up_in_a_thread(motor, args))
+    for line in run.notes:
+        print(line, file=sys.stderr)
+    print(f"estimator {args.estimator}; motor {motor.name}; log {run.source}")
+    print(run.summary)
     print(f"estimates: {out}")
     if plot is not None:
         title = f"{Path(args.input).name}, motor {motor.name}"
         try:
-            fig = plot_estimate(result, plot, log.measured_speed_rpm, title=title)
+            fig = plot_estimate(run.result, plot, run.measured_speed_rpm, title=title)
         except (ImekfError, OSError) as exc:
             text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
             raise ImekfError(f"--plot {plot}: {text} (the estimates {out} were written "
@@ -190,11 +118,10 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
             from imekf.reports.html.estimate_page import write_estimate_page
 
             page = write_estimate_page(
-                page, result, log.stator_current,
-                log.measured_speed_rpm,
+                page, run.result, run.stator_current, run.measured_speed_rpm,
                 {"log": str(args.input), "motor": motor.name, "estimates": str(out),
                  "voltage_timing": args.voltage_timing},
-                text, title)
+                run.summary, title)
             print(f"page: {page}")
     return 0
 

@@ -33,6 +33,19 @@ def windows(result: DriveResult, steady_window: float) -> tuple[slice, slice]:
     return slice(startup_start, steady_start), slice(steady_start, n)
 
 
+METRIC_LABELS = {
+    "flux_magnitude_ripple_percent": ("flux magnitude ripple (peak-peak / mean)", "%"),
+    "flux_phase_shift_deg": ("psi_alpha to psi_beta phase shift", "deg"),
+    "flux_estimation_error_percent": ("flux estimation error (RMS vector / |psi|)", "%"),
+    "flux_angle_error_deg": ("flux angle error (RMS)", "deg"),
+    "speed_error_rms_rpm_startup": ("speed estimation error RMS, start-up", "rpm"),
+    "speed_error_max_rpm_startup": ("speed estimation error max, start-up", "rpm"),
+    "speed_error_rms_rpm_steady": ("speed estimation error RMS, steady state", "rpm"),
+    "steady_speed_rpm": ("steady-state speed (true)", "rpm"),
+}
+"""Label and unit of the main :func:`drive_metrics`, in the order reports show them."""
+
+
 def drive_metrics(result: DriveResult, steady_window: float = 0.5) -> dict[str, float]:
     """The numbers of a run (SI except where the name gives rpm, deg or percent).
 

@@ -11,6 +11,7 @@ from imekf.io.atomic import FileSet
 from imekf.io.tables import write_table
 from imekf.motor.steady_state import consistency_report
 from imekf.reports.drive_report import (
+    METRIC_LABELS,
     drive_metrics,
     drive_traces,
     plot_flux_steady,
@@ -279,17 +280,6 @@ ASSESSMENT_RULE = ("ok: steady-state speed error and tracking within 1 % of rate
                    "worse; diverged: the run stopped (reports/compare_report.py: verdict).")
 """The verdict rule, as the page states it."""
 
-
-METRIC_LABELS = {
-    "flux_magnitude_ripple_percent": ("flux magnitude ripple (peak-peak / mean)", "%"),
-    "flux_phase_shift_deg": ("psi_alpha to psi_beta phase shift", "deg"),
-    "flux_estimation_error_percent": ("flux estimation error (RMS vector / |psi|)", "%"),
-    "flux_angle_error_deg": ("flux angle error (RMS)", "deg"),
-    "speed_error_rms_rpm_startup": ("speed estimation error RMS, start-up", "rpm"),
-    "speed_error_max_rpm_startup": ("speed estimation error max, start-up", "rpm"),
-    "speed_error_rms_rpm_steady": ("speed estimation error RMS, steady state", "rpm"),
-    "steady_speed_rpm": ("steady-state speed (true)", "rpm"),
-}
 
 
 def extra_states_text(extra_states: dict) -> str:

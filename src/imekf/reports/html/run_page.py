@@ -18,6 +18,7 @@ import numpy as np
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.io.atomic import atomic_write_text
+from imekf.reports.drive_report import METRIC_LABELS
 from imekf.reports.html import document as doc
 from imekf.reports.html.envelope import DEFAULT_MAX_POINTS, Decimation
 
@@ -273,7 +274,6 @@ def _label_and_unit(key: str) -> tuple[str, str]:
 
 def metrics_rows(document: Mapping) -> tuple[list[list], list[str | None]]:
     """Rows (metric, key, value, unit, threshold, verdict) and the verdict colours."""
-    from imekf.reports.run_report import METRIC_LABELS
 
     metrics = document.get("metrics", {})
     limits = document.get("limits", {}) or {}
