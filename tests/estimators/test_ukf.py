@@ -86,8 +86,10 @@ def _filterpy_run(motor, voltage, current, config, settings):
 def test_equals_filterpy(loaded_motor, load_step_log, discretization):
     """Every state, over the whole record, within 1e-10 of that state's range over the run
     of filterpy's UnscentedKalmanFilter with MerweScaledSigmaPoints(5, alpha, beta, kappa);
-    the covariance diagonal and the residual too. (Measured: at most 3e-14 with ZOH,
-    6e-13 with Euler; the two sum the same terms in different orders.)"""
+    the covariance diagonal and the residual too. (Measured: the states within 3e-14 with
+    ZOH and 6e-13 with Euler, the covariance diagonal and the residual within 4e-13 and
+    8e-13; the two sum the same terms in different orders. At alpha = 1e-3 the states
+    differ by up to 9e-9 and 4e-8: see UkfSettings.)"""
     voltage, current, truth = load_step_log
     rpm = _rpm(loaded_motor, truth[:, 4])
     assert rpm[:LOAD_STEP_ROW].mean() - rpm[-500:].mean() > 40.0  # the speed changes
