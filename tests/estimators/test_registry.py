@@ -38,9 +38,33 @@ def _workspace(name, x0=(0.1, -0.2, 0.8, 0.1, 100.0)):
     return make_workspace(name, EkfConfig(), EstimatorSettings(), MOTOR, np.array(x0))
 
 
-def test_every_workspace_has_the_same_shapes():
-    shapes = {name: tuple(a.shape for a in _workspace(name)) for name in REGISTRY}
-    assert len(set(shapes.values())) == 1, shapes
+def _arrays(workspace) -> list[np.ndarray]:
+    """Every array of a workspace, its named work arrays' included."""
+    if isinstance(workspace, np.ndarray):
+        return [workspace]
+    return [a for part in workspace for a in _arrays(part)]
+
+
+def test_every_workspace_is_sized_from_its_spec_and_typed_alike():
+    """Sizes from the declaration (no ceiling), one Numba type for all: one loop compiles
+    for every estimator."""
+    import numba
+
+    types = set()
+    for name, spec in REGISTRY.items():
+        ws = _workspace(name)
+        n, m = spec.covariance_states, spec.measurements
+        assert ws.state.shape == (spec.state_length,), name
+        assert spec.state_length >= spec.state_size + spec.memory
+        assert ws.covariance.shape == ws.process_noise.shape == (n, n), name
+        assert ws.measurement_noise.shape == (m, m) and ws.innovation.shape == (m,), name
+        assert ws.kalman.gain.shape == (n, m) and ws.kalman.predicted.shape == ws.state.shape
+        points = ws.unscented.buffers.sigmas.shape
+        assert points == ((2 * n + 1, n) if spec.unscented else (1, 0)), name
+        types.add(numba.typeof(ws))
+    assert len(types) == 1, types
+    assert REGISTRY["ekf-rs-rr"].covariance_states == 7
+    assert REGISTRY["ekf-rr"].measurements == 3 and REGISTRY["mras"].state_length == 14
 
 
 def test_codes_are_unique_and_each_has_its_own_branch():
@@ -101,17 +125,47 @@ def test_the_general_recursion_equals_the_paper_kernel():
         x_general, P_general = np.zeros(5), P.copy()
         A = np.zeros((5, 5))
         predict(ZOH, x, u_a, u_b, params, T, x_general, A)
-        scratch = np.zeros((kernel.SCRATCH_MATRICES, 5, 5))
-        vectors = np.zeros((kernel.SCRATCH_VECTORS, 5))
-        kernel.covariance_predict(5, A, P_general, Q, scratch)
+        work = kernel.kalman_work(5, 2)
+        kernel.covariance_predict(5, A, P_general, Q, work)
         assert kernel.joseph_update(5, x_general, P_general, np.array([y_a, y_b]), (0, 1), 2,
-                                    R, scratch, vectors, np.zeros(2)) == OK
+                                    R, work, np.zeros(2)) == OK
         scale = np.sqrt(np.outer(np.diag(P_fast), np.diag(P_fast)))
         # the same arithmetic in another order (and fused multiply-adds in the kernel):
         # equal to rounding, measured on the scale of the state
         np.testing.assert_allclose(x_general, x_fast, rtol=0,
                                    atol=1e-11 * np.abs(x_fast).max())
         np.testing.assert_array_less(np.abs(P_general - P_fast), 1e-10 * scale)
+
+
+def test_the_ukf_through_the_registry_is_its_step(loaded_log):
+    """The registry's UKF over a record (estimator_step in run_record, row 0 the initial
+    state) = ukf_step called row by row with the weights of the settings' alpha, beta
+    and kappa."""
+    from imekf.estimators.ukf import UKF, UkfSettings, ukf_buffers, ukf_step
+
+    voltage, current, _ = loaded_log
+    voltage, current = voltage[:3000], current[:3000]
+    config = EkfConfig()
+    params = MOTOR.pack()
+    constants = filter_constants(params, T)
+    for settings in (EstimatorSettings(), EstimatorSettings(ukf_alpha=0.5, ukf_kappa=1.0)):
+        ours = run_estimator(MOTOR, voltage, current, "ukf", config, settings=settings)
+        Wm, Wc, spread = UkfSettings(settings.ukf_alpha, settings.ukf_beta,
+                                     settings.ukf_kappa).weights(5)
+        x, P = np.array(config.initial_state), config.initial_covariance_matrix.copy()
+        buffers, innovation = ukf_buffers(5, 2), np.zeros(2)
+        speed = [x[4]]
+        for k in range(1, len(current)):
+            assert ukf_step(x, P, *voltage[k - 1], *current[k], config.process_noise,
+                            config.measurement_covariance, constants, T, ZOH, Wm, Wc, spread,
+                            buffers, innovation) == OK
+            speed.append(x[4])
+        np.testing.assert_allclose(ours.electrical_speed, speed, rtol=0,
+                                   atol=1e-12 * np.ptp(speed))
+        np.testing.assert_allclose(ours.rotor_flux[-1], x[2:4], rtol=0, atol=1e-12)
+    assert REGISTRY["ukf"].code == UKF
+    with pytest.raises(ParameterError, match="kappa"):
+        make_workspace("ukf", config, EstimatorSettings(ukf_kappa=-5.0), MOTOR, np.zeros(5))
 
 
 def test_run_estimator_runs_each_sensorless_estimator_on_a_log(loaded_log):
@@ -202,5 +256,5 @@ def test_the_loop_estimator_step_is_the_estimator_step_bit_for_bit(loaded_log, n
                                    current[k, 0], current[k, 1], 100.0, params, constants, T,
                                    ZOH) == OK
     for ws in (compiled, plain):
-        for a, b in zip(ws, reference, strict=True):
+        for a, b in zip(_arrays(ws), _arrays(reference), strict=True):
             assert np.array_equal(a, b, equal_nan=True), name

@@ -18,7 +18,7 @@ def test_every_extra_state_has_its_own_column_name():
     assert set(keys) == {"load_torque", "stator_resistance", "rotor_resistance"}
     for spec in REGISTRY.values():
         assert len({e.key for e in spec.extras}) == len(spec.extras)
-        assert spec.record_columns == 5 + max(1, len(spec.extras))
+        assert spec.record_columns == 5 + len(spec.extras)
 
 
 @pytest.fixture(scope="module")

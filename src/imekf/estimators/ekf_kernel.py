@@ -46,6 +46,7 @@ How it is kept fast (docs/performance.md has the measurements and the why):
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -65,6 +66,7 @@ from imekf.estimators.status import (  # noqa: F401  (re-exported: the kernel's 
     OK,
     status_message,
 )
+from imekf.motor.parameters import N_PACKED
 from imekf.precompiled import njit
 
 N_STATES = 5
@@ -729,17 +731,76 @@ RUN_SEQUENCE_SIGNATURE = (
 # --- The same recursion for n states and m direct measurements (the EKF variants) ---
 #
 # The paper's filter above is written out for its structure (5 states, C = [I2 0]). The
-# variants of :mod:`.variants` carry a sixth state and, for ``ekf-rr``, a third
-# measurement; they run the general form below, which is the same prediction and the same
-# Joseph-form update on the leading n x n block of arrays, allocating nothing (every
-# buffer is a slice of the scratch array the caller owns). The tests hold the two forms
-# equal on the paper's filter (tests/estimators/test_registry.py:
+# variants of :mod:`.variants` carry a sixth and seventh state and, for ``ekf-rr``, a
+# third measurement; they run the general form below, which is the same prediction and
+# the same Joseph-form update on arrays of any size, allocating nothing (every buffer is
+# a named array of the caller's KalmanWork). The tests hold the two forms equal on the
+# paper's filter (tests/estimators/test_registry.py:
 # test_the_general_recursion_equals_the_paper_kernel).
 
-SCRATCH_MATRICES = 8
-"""Matrices in the scratch array of the general recursion (see :func:`joseph_update`)."""
-SCRATCH_VECTORS = 6
-"""Vectors in its scratch vector array."""
+
+class KalmanWork(NamedTuple):
+    """The work arrays of the general recursion for n states, m measurements and a state
+    vector of ``length`` entries (:func:`kalman_work`): each step writes them, none is
+    read before it is written.
+
+    Attributes
+    ----------
+    jacobian : ndarray, shape (n, n)
+        F, the model's Jacobian at the posterior (written by the estimator's model).
+    predicted : ndarray, shape (length,)
+        The model's prediction of the state.
+    parameters : ndarray, shape (N_PACKED,)
+        The packed motor parameters with estimated ones put in (the variants' models).
+    measurement : ndarray, shape (m,)
+        z, the measurements of the step.
+    product : ndarray, shape (n, n)
+        F P in :func:`covariance_predict`.
+    innovation_covariance : ndarray, shape (m, m)
+        S = H P H^T + R.
+    innovation_factor : ndarray, shape (m, m)
+        Lower Cholesky factor of S.
+    innovation_inverse : ndarray, shape (m, m)
+        S^-1.
+    solution : ndarray, shape (m,)
+        A column of S^-1 being solved for.
+    gain : ndarray, shape (n, m)
+        K = P H^T S^-1.
+    i_minus_kh : ndarray, shape (n, n)
+        I - K H.
+    i_minus_kh_p : ndarray, shape (n, n)
+        (I - K H) P.
+    covariance_factor : ndarray, shape (n, n)
+        Lower Cholesky factor of the posterior P (its health check).
+    """
+
+    jacobian: np.ndarray
+    predicted: np.ndarray
+    parameters: np.ndarray
+    measurement: np.ndarray
+    product: np.ndarray
+    innovation_covariance: np.ndarray
+    innovation_factor: np.ndarray
+    innovation_inverse: np.ndarray
+    solution: np.ndarray
+    gain: np.ndarray
+    i_minus_kh: np.ndarray
+    i_minus_kh_p: np.ndarray
+    covariance_factor: np.ndarray
+
+
+def kalman_work(n: int, m: int, length: int | None = None) -> KalmanWork:
+    """Zeroed :class:`KalmanWork` for ``n`` states, ``m`` measurements and a state vector
+    of ``length`` entries (default ``n``)."""
+    length = n if length is None else length
+    square = (n, n)
+    return KalmanWork(
+        jacobian=np.zeros(square), predicted=np.zeros(length),
+        parameters=np.zeros(N_PACKED), measurement=np.zeros(m), product=np.zeros(square),
+        innovation_covariance=np.zeros((m, m)), innovation_factor=np.zeros((m, m)),
+        innovation_inverse=np.zeros((m, m)), solution=np.zeros(m), gain=np.zeros((n, m)),
+        i_minus_kh=np.zeros(square), i_minus_kh_p=np.zeros(square),
+        covariance_factor=np.zeros(square))
 
 
 @njit(cache=True)
@@ -754,8 +815,8 @@ def matrix_product(X, Y, n, out):
 
 
 @njit(cache=True)
-def covariance_predict(n, A, P, Q, scratch):
-    """P[:n, :n] = A P A^T + Q in place, symmetric by construction.
+def covariance_predict(n, A, P, Q, work):
+    """P[:n, :n] = A P A^T + Q in place, symmetric by construction (A is F).
 
     Parameters
     ----------
@@ -767,10 +828,10 @@ def covariance_predict(n, A, P, Q, scratch):
         Posterior covariance, replaced by the prior.
     Q : ndarray, shape (>= n, >= n)
         Process noise covariance per step.
-    scratch : ndarray, shape (SCRATCH_MATRICES, >= n, >= n)
-        Work space (matrix 0 holds A P).
+    work : KalmanWork
+        Work arrays (``product`` holds A P).
     """
-    AP = scratch[0]
+    AP = work.product
     matrix_product(A, P, n, AP)
     for i in range(n):
         for j in range(i + 1):
@@ -782,7 +843,7 @@ def covariance_predict(n, A, P, Q, scratch):
 
 
 @njit(cache=True)
-def joseph_update(n, z, P, y, measured, m, R, scratch, vectors, innovation):
+def joseph_update(n, z, P, y, measured, m, R, work, innovation):
     """Joseph-form update of (z, P[:n, :n]) with m direct measurements, in place.
 
     Measurement j observes state ``measured[j]`` (C is a selection matrix) with noise
@@ -807,11 +868,8 @@ def joseph_update(n, z, P, y, measured, m, R, scratch, vectors, innovation):
         Number of measurements (at most 3).
     R : ndarray, shape (>= m, >= m)
         Measurement noise covariance.
-    scratch : ndarray, shape (SCRATCH_MATRICES, >= n, >= n)
-        Work space: 0 S, 1 K, 2 I - K C, 3 (I - K C) P, 6 the Cholesky factor of S,
-        7 S^-1.
-    vectors : ndarray, shape (SCRATCH_VECTORS, >= n)
-        Work space (vector 2).
+    work : KalmanWork
+        Work arrays (S, its factor and inverse, K, I - K C, (I - K C) P).
     innovation : ndarray, shape (>= m,)
         Output: y - C z before the update.
 
@@ -820,13 +878,13 @@ def joseph_update(n, z, P, y, measured, m, R, scratch, vectors, innovation):
     int
         :data:`OK`, or :data:`INNOVATION_SINGULAR` (then z and P are unchanged).
     """
-    S = scratch[0]
-    K = scratch[1]
-    IKC = scratch[2]
-    M = scratch[3]
-    L = scratch[6]
-    inv = scratch[7]
-    v = vectors[2]
+    S = work.innovation_covariance
+    K = work.gain
+    IKC = work.i_minus_kh
+    M = work.i_minus_kh_p
+    L = work.innovation_factor
+    inv = work.innovation_inverse
+    v = work.solution
     for a in range(m):
         for b in range(m):
             S[a, b] = P[measured[a], measured[b]] + R[a, b]
@@ -877,12 +935,12 @@ def joseph_update(n, z, P, y, measured, m, R, scratch, vectors, innovation):
 
 
 @njit(cache=True)
-def general_status(n, z, P, scratch):
+def general_status(n, z, P, work):
     """:data:`OK`, :data:`NOT_FINITE` (state) or :data:`NOT_POSITIVE_DEFINITE` (P[:n, :n],
-    Cholesky into scratch matrix 5) of a corrected n-state step."""
+    its Cholesky factor into ``work.covariance_factor``) of a corrected n-state step."""
     for i in range(n):
         if not math.isfinite(z[i]):
             return NOT_FINITE
-    if not cholesky_lower(P, n, scratch[5]):
+    if not cholesky_lower(P, n, work.covariance_factor):
         return NOT_POSITIVE_DEFINITE
     return OK

@@ -45,7 +45,7 @@ from typing import NamedTuple
 import numpy as np
 
 from imekf.errors import ParameterError
-from imekf.estimators.ekf_kernel import SCRATCH_MATRICES, SCRATCH_VECTORS, ekf_step
+from imekf.estimators.ekf_kernel import KalmanWork, ekf_step, kalman_work
 from imekf.estimators.flux_models import CURRENT_MODEL, MRAS, N_FLUX_MODEL_STATE, flux_model_step
 from imekf.estimators.saturation import EKF_SAT, saturation_step
 from imekf.estimators.speed_noise import (
@@ -57,6 +57,7 @@ from imekf.estimators.speed_noise import (
     schedule_speed_noise,
 )
 from imekf.estimators.status import UNKNOWN_ESTIMATOR
+from imekf.estimators.ukf import UKF, UkfBuffers, UkfSettings, ukf_buffers, ukf_step
 from imekf.estimators.variants import (
     EKF_LOAD,
     EKF_RR,
@@ -73,12 +74,9 @@ from imekf.validation import check_number
 
 EKF = 0
 """Kernel code of the paper's filter."""
-MAX_STATE = N_FLUX_MODEL_STATE
-"""Length of every workspace's state vector (the longest estimator memory, the MRAS's)."""
-MAX_COVARIANCE = 7
-"""Size of every workspace's square matrices (room for one state more than the variants)."""
-MAX_MEASUREMENTS = 3
-"""Size of R: the two currents and a measured speed."""
+PAPER_STATES = 5
+"""The entries every estimator's state begins with: [i_sa, i_sb, psi_ra, psi_rb, omega_r]
+(A, A, Wb, Wb, electrical rad/s); the controller reads the flux and the speed there."""
 
 
 @dataclass(frozen=True)
@@ -124,6 +122,9 @@ class EstimatorSettings:
     mras_cutoff : float
         Low-pass cutoff replacing the voltage model's integrator, rad/s.
         Default 5 rad/s (0.8 Hz).
+    ukf_alpha, ukf_beta, ukf_kappa : float
+        The UKF's sigma-point spread, prior and secondary scaling
+        (:class:`~imekf.estimators.ukf.UkfSettings`, whose defaults they are: 1, 2, 0).
     """
 
     process_noise_load_torque_density: float = 0.02**2 / 100e-6
@@ -137,38 +138,70 @@ class EstimatorSettings:
     mras_kp: float = 150.0
     mras_ki: float = 9000.0
     mras_cutoff: float = 5.0
+    ukf_alpha: float = UkfSettings.alpha
+    ukf_beta: float = UkfSettings.beta
+    ukf_kappa: float = UkfSettings.kappa
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
-            check_number("estimator", name, value)
+            if not name.startswith("ukf_"):  # those: UkfSettings, where they are defined
+                check_number("estimator", name, value)
+        self.ukf  # noqa: B018 -- validated on creation
+
+    @property
+    def ukf(self) -> UkfSettings:
+        """The UKF's settings (:class:`~imekf.estimators.ukf.UkfSettings`)."""
+        return UkfSettings(self.ukf_alpha, self.ukf_beta, self.ukf_kappa)
 
 
-class Workspace(NamedTuple):
-    """The arrays of one running estimator, the same shapes for every estimator.
-
-    Passed whole to the compiled steps (Numba takes a NamedTuple of arrays as one
-    argument); every array is owned by the caller and updated in place, and the steps
-    allocate nothing.
+class UnscentedWork(NamedTuple):
+    """The UKF's part of a :class:`Workspace` (empty arrays for the other estimators).
 
     Attributes
     ----------
-    state : ndarray, shape (MAX_STATE,)
+    weights_mean, weights_covariance : ndarray, shape (2n + 1,)
+        Wm and Wc of the sigma points (:meth:`~imekf.estimators.ukf.UkfSettings.weights`).
+    spread : ndarray, shape (1,) or (0,)
+        n + lambda.
+    buffers : UkfBuffers
+        The step's work arrays (:func:`~imekf.estimators.ukf.ukf_buffers`).
+    """
+
+    weights_mean: np.ndarray
+    weights_covariance: np.ndarray
+    spread: np.ndarray
+    buffers: UkfBuffers
+
+
+class Workspace(NamedTuple):
+    """The arrays of one running estimator, sized from its :class:`EstimatorSpec`
+    (:func:`make_workspace`); the same types for every estimator, so that one compiled loop
+    runs them all.
+
+    Passed whole to the compiled steps (Numba takes a NamedTuple of arrays as one
+    argument); every array is owned by the caller and updated in place, and the steps
+    allocate nothing. n is :attr:`EstimatorSpec.covariance_states`, m
+    :attr:`EstimatorSpec.measurements`.
+
+    Attributes
+    ----------
+    state : ndarray, shape (EstimatorSpec.state_length,)
         ``[i_sa, i_sb, psi_ra, psi_rb, omega_r, ...]`` (A, Wb, electrical rad/s, then
-        the estimator's own entries).
-    covariance : ndarray, shape (MAX_COVARIANCE, MAX_COVARIANCE)
-        P of a Kalman filter in its leading block (units of the state's squares); unused
-        diagonal entries are 1.
-    process_noise : ndarray, shape (MAX_COVARIANCE, MAX_COVARIANCE)
+        the estimator's extra states and its memory).
+    covariance : ndarray, shape (n, n)
+        P of a Kalman filter (units of the state's squares); for an estimator without one,
+        the initial covariance of the paper's five states, unused.
+    process_noise : ndarray, shape (n, n)
         Q per step, units of P.
-    measurement_noise : ndarray, shape (MAX_MEASUREMENTS, MAX_MEASUREMENTS)
+    measurement_noise : ndarray, shape (m, m)
         R of the two currents (A^2) and of a measured speed ((electrical rad/s)^2).
     gains : ndarray, shape (3,)
         MRAS kp (rad/s), ki (rad/s^2), low-pass cutoff (rad/s).
-    scratch : ndarray, shape (SCRATCH_MATRICES, MAX_COVARIANCE, MAX_COVARIANCE)
-        Work space of the general recursion (:func:`~.ekf_kernel.joseph_update`).
-    vectors : ndarray, shape (SCRATCH_VECTORS, MAX_STATE)
-        Work vectors.
-    innovation : ndarray, shape (MAX_MEASUREMENTS,)
+    kalman : KalmanWork
+        Named work arrays of the EKF recursion (:class:`~.ekf_kernel.KalmanWork`).
+    unscented : UnscentedWork
+        The UKF's weights and work arrays.
+    innovation : ndarray, shape (m,)
         Last measured minus predicted measurement (A; rad/s), written by the Kalman filters.
     schedule : ndarray, shape (N_SCHEDULE,)
         The speed process noise that follows the commanded acceleration
@@ -181,8 +214,8 @@ class Workspace(NamedTuple):
     process_noise: np.ndarray
     measurement_noise: np.ndarray
     gains: np.ndarray
-    scratch: np.ndarray
-    vectors: np.ndarray
+    kalman: KalmanWork
+    unscented: UnscentedWork
     innovation: np.ndarray
     schedule: np.ndarray
 
@@ -250,6 +283,12 @@ class EstimatorSpec:
         Its speed model is a random walk observed through the currents (the paper's):
         :attr:`EkfConfig.speed_noise_follows_acceleration` applies to it
         (:mod:`.speed_noise`).
+    measurements : int
+        What its correction reads: the two currents, or 3 with the encoder's speed.
+    memory : int
+        State entries after its estimates that hold its own memory (the flux models').
+    unscented : bool
+        It is a sigma-point filter: its workspace holds the UKF's weights and buffers.
     """
 
     name: str
@@ -261,6 +300,20 @@ class EstimatorSpec:
     extras: tuple[ExtraState, ...] = ()
     configure: Callable | None = None
     speed_random_walk: bool = False
+    measurements: int = 2
+    memory: int = 0
+    unscented: bool = False
+
+    @property
+    def covariance_states(self) -> int:
+        """n of the workspace's square matrices: the covariance block, at least the paper's
+        five states (their P0 and Q are set for every estimator)."""
+        return max(PAPER_STATES, self.covariance_size)
+
+    @property
+    def state_length(self) -> int:
+        """Entries of the workspace's state: the estimates, then the memory."""
+        return max(self.state_size + self.memory, self.covariance_states)
 
     @property
     def extra_quantity(self) -> str | None:
@@ -274,9 +327,9 @@ class EstimatorSpec:
 
     @property
     def record_columns(self) -> int:
-        """Columns of the states :func:`run_record` writes: entries 0-5, and 6 for a
-        second extra state."""
-        return 7 if len(self.extras) > 1 else 6
+        """Columns of the states :func:`run_record` writes: the paper's five, then each
+        extra state."""
+        return PAPER_STATES + len(self.extras)
 
 
 def _configure_load_torque(ws: Workspace, ekf_config, settings: EstimatorSettings,
@@ -320,7 +373,7 @@ REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
                   extras=(LOAD_TORQUE,), configure=_configure_load_torque),
     EstimatorSpec("ekf-rr", EKF_RR, "EKF + rotor resistance state, speed measured",
                   state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
-                  needs_true_speed=True, extras=(ROTOR_RESISTANCE,),
+                  needs_true_speed=True, extras=(ROTOR_RESISTANCE,), measurements=3,
                   configure=_configure_rotor_resistance),
     EstimatorSpec("ekf-rr-sensorless", EKF_RR_SENSORLESS,
                   "EKF + rotor resistance state, currents only (shows unobservability)",
@@ -339,11 +392,15 @@ REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
                   configure=_configure_both_resistances, speed_random_walk=True),
     EstimatorSpec("current-model", CURRENT_MODEL,
                   "rotor current model with the true speed (sensored reference)",
-                  needs_true_speed=True),
-    EstimatorSpec("mras", MRAS, "Schauder's rotor-flux MRAS"),
+                  needs_true_speed=True, memory=N_FLUX_MODEL_STATE - PAPER_STATES),
+    EstimatorSpec("mras", MRAS, "Schauder's rotor-flux MRAS",
+                  memory=N_FLUX_MODEL_STATE - PAPER_STATES),
     EstimatorSpec("ekf-sat", EKF_SAT,
                   "the paper's EKF with the motor's saturation curve L_M(|psi_r|)",
                   covariance_size=5, speed_random_walk=True),
+    EstimatorSpec("ukf", UKF, "the paper's model in an unscented Kalman filter (Van der "
+                  "Merwe's sigma points)", covariance_size=5, speed_random_walk=True,
+                  unscented=True),
 )}
 """Every estimator, by name."""
 
@@ -383,28 +440,32 @@ def make_workspace(name: str, ekf_config, settings: EstimatorSettings, motor,
         Initial ``[i_sa, i_sb, psi_ra, psi_rb, omega_r]`` (A, Wb, electrical rad/s).
     """
     spec = estimator_spec(name)
-    n = MAX_COVARIANCE
+    n, m = spec.covariance_states, spec.measurements
+    if spec.unscented:
+        weights_mean, weights_covariance, spread = settings.ukf.weights(spec.covariance_size)
+        unscented = UnscentedWork(weights_mean, weights_covariance, np.array([spread]),
+                                  ukf_buffers(spec.covariance_size, m))
+    else:
+        unscented = UnscentedWork(np.zeros(0), np.zeros(0), np.zeros(0), ukf_buffers(0, 0))
     ws = Workspace(
-        state=np.zeros(MAX_STATE),
+        state=np.zeros(spec.state_length),
         covariance=np.zeros((n, n)),
         process_noise=np.zeros((n, n)),
-        measurement_noise=np.zeros((MAX_MEASUREMENTS, MAX_MEASUREMENTS)),
+        measurement_noise=np.zeros((m, m)),
         gains=np.array([settings.mras_kp, settings.mras_ki, settings.mras_cutoff]),
-        scratch=np.zeros((SCRATCH_MATRICES, n, n)),
-        vectors=np.zeros((SCRATCH_VECTORS, MAX_STATE)),
-        innovation=np.zeros(MAX_MEASUREMENTS),
+        kalman=kalman_work(n, m, spec.state_length),
+        unscented=unscented,
+        innovation=np.zeros(m),
         schedule=np.zeros(N_SCHEDULE),
     )
     ws.state[:5] = initial_state
     ws.covariance[:5, :5] = ekf_config.initial_covariance_matrix
     ws.process_noise[:5, :5] = ekf_config.process_noise
     ws.measurement_noise[:2, :2] = ekf_config.measurement_covariance
-    ws.measurement_noise[2, 2] = settings.speed_measurement_noise
+    if m > 2:
+        ws.measurement_noise[2, 2] = settings.speed_measurement_noise
     if spec.configure is not None:
         spec.configure(ws, ekf_config, settings, motor)
-    for k in range(n):  # unused diagonal: keep P positive definite
-        if ws.covariance[k, k] == 0.0:
-            ws.covariance[k, k] = 1.0
     ws.schedule[S_BASE] = ws.process_noise[4, 4]
     if spec.speed_random_walk and ekf_config.speed_noise_follows_acceleration:
         ws.schedule[S_ETA] = model_coefficients(motor.pack())[1]
@@ -467,6 +528,12 @@ def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants
                                sample_period, ws.gains)
     if code == EKF_SAT:
         return saturation_step(ws, u_sa, u_sb, y_a, y_b, params, sample_period)
+    if code == UKF:
+        u = ws.unscented
+        return ukf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
+                        ws.measurement_noise, constants, sample_period, discretization,
+                        u.weights_mean, u.weights_covariance, u.spread[0], u.buffers,
+                        ws.innovation)
     return UNKNOWN_ESTIMATOR
 
 

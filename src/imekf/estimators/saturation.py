@@ -109,7 +109,7 @@ def saturation_step(ws, u_sa, u_sb, y_a, y_b, params, T):
     ----------
     ws : Workspace
         The estimator's arrays (state and covariance in their 5 x 5 corner, updated;
-        Q, R of the currents; scratch; the innovation, output).
+        Q, R of the currents; the named work arrays; the innovation, output).
     u_sa, u_sb : float
         Voltage applied over the period, V.
     y_a, y_b : float
@@ -127,17 +127,17 @@ def saturation_step(ws, u_sa, u_sb, y_a, y_b, params, T):
     n = N_SAT_STATES
     z = ws.state
     P = ws.covariance
-    A = ws.scratch[4]
-    z_pred = ws.vectors[0]
-    saturated_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.vectors[4])
+    A = ws.kalman.jacobian
+    z_pred = ws.kalman.predicted
+    saturated_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.kalman.parameters)
     for i in range(n):
         z[i] = z_pred[i]
-    covariance_predict(n, A, P, ws.process_noise, ws.scratch)
-    y = ws.vectors[1]
+    covariance_predict(n, A, P, ws.process_noise, ws.kalman)
+    y = ws.kalman.measurement
     y[0] = y_a
     y[1] = y_b
-    status = joseph_update(n, z, P, y, MEASURED, 2, ws.measurement_noise, ws.scratch,
-                           ws.vectors, ws.innovation)
+    status = joseph_update(n, z, P, y, MEASURED, 2, ws.measurement_noise, ws.kalman,
+                           ws.innovation)
     if status != OK:
         return status
-    return general_status(n, z, P, ws.scratch)
+    return general_status(n, z, P, ws.kalman)

@@ -85,6 +85,8 @@ from imekf.estimators.status import INNOVATION_SINGULAR, NOT_FINITE, NOT_POSITIV
 from imekf.motor.parameters import MotorParameters
 from imekf.precompiled import njit
 
+UKF = 30
+"""Kernel code of the UKF in the estimator registry."""
 N_STATES = 5
 """States of the paper's model: [i_sa, i_sb, psi_ra, psi_rb, omega_r]."""
 N_MEASUREMENTS = 2

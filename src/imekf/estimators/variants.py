@@ -194,7 +194,7 @@ def variant_step(kind, ws, u_sa, u_sb, y_a, y_b, measured_speed, params, constan
         The estimator's arrays (:class:`~.registry.Workspace`): state z (A, A, Wb, Wb,
         electrical rad/s, N m or ohm) and covariance in its 6 x 6 corner, both updated;
         Q in the 6 x 6 corner; R of the two currents (2 x 2 corner, A^2) and of the
-        measured speed (entry 2, 2, (rad/s)^2); scratch; the innovation (output).
+        measured speed (entry 2, 2, (rad/s)^2); the named work arrays; the innovation (output).
     u_sa, u_sb : float
         Voltage applied over the period, V.
     y_a, y_b : float
@@ -216,27 +216,29 @@ def variant_step(kind, ws, u_sa, u_sb, y_a, y_b, measured_speed, params, constan
     n = N_VARIANT_STATES
     z = ws.state
     P = ws.covariance
-    A = ws.scratch[4]
-    z_pred = ws.vectors[0]
+    A = ws.kalman.jacobian
+    z_pred = ws.kalman.predicted
     if kind == EKF_LOAD:
         load_torque_predict(z, u_sa, u_sb, params, constants, T, z_pred, A)
     elif kind == EKF_RS:
-        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.vectors[4], 5, -1)
+        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.kalman.parameters, 5, -1)
     elif kind == EKF_RS_RR:
         n = N_RS_RR_STATES
-        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.vectors[4], 5, 6)
+        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.kalman.parameters, 5, 6)
     else:
-        rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.vectors[4])
+        rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.kalman.parameters)
     for i in range(n):
         z[i] = z_pred[i]
-    covariance_predict(n, A, P, ws.process_noise, ws.scratch)
-    y = ws.vectors[1]
+    covariance_predict(n, A, P, ws.process_noise, ws.kalman)
+    y = ws.kalman.measurement
     y[0] = y_a
     y[1] = y_b
-    y[2] = measured_speed
-    m = 3 if kind == EKF_RR else 2
-    status = joseph_update(n, z, P, y, MEASURED, m, ws.measurement_noise, ws.scratch,
-                           ws.vectors, ws.innovation)
+    m = 2
+    if kind == EKF_RR:
+        y[2] = measured_speed
+        m = 3
+    status = joseph_update(n, z, P, y, MEASURED, m, ws.measurement_noise, ws.kalman,
+                           ws.innovation)
     if status != OK:
         return status
-    return general_status(n, z, P, ws.scratch)
+    return general_status(n, z, P, ws.kalman)
