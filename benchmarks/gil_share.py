@@ -75,9 +75,7 @@ def bound(count: int) -> dict:
         setattr(owner, name, wrapper)
         return owner, name, original
 
-    compiled = ("run_drive_logged" if hasattr(drive_module.loop, "run_drive_logged")
-                else "run_drive")  # the code before the record (for a comparison)
-    patches = [timed(drive_module.loop, compiled, "compiled loop (GIL released)"),
+    patches = [timed(drive_module.loop, "run_drive_logged", "compiled loop (GIL released)"),
                timed(sweep_runs, "drive_run", "run set-up (study values to inputs)"),
                timed(sweep_runs, "simulate_drive", "simulate_drive (incl. the loop)"),
                timed(sweep_runs, "drive_metrics", "metrics")]

@@ -1,8 +1,8 @@
 """Q in physical units: a scenario run at 100 us and at 200 us with nothing else changed.
 
-With Q as spectral densities (Q_k = q_c T) the filter is the same at both periods; the
-per-step Q of earlier versions (the same Q_k at 200 us, i.e. half the density) is run
-beside it for contrast. Prints the EKF's speed-estimate error (RMS from the end of
+With Q as spectral densities (Q_k = q_c T) the filter is the same at both periods; a
+per-step Q (the same Q_k at 200 us, i.e. half the density) is run beside it for
+contrast. Prints the EKF's speed-estimate error (RMS from the end of
 magnetising, steady-window RMS, max) and the flux-angle error RMS.
 
     python benchmarks/sample_period_tuning.py                 # load-step

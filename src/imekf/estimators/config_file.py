@@ -19,9 +19,10 @@ densities, per second, Q_k = q_c T; R per sample)::
     zoh_reuse_tolerance = 0.0              # el. rad/s: 0 = exact ZOH step; 1.0 measured
                                            # (faster, an approximation: docs/performance.md)
 
-Keys left out keep their defaults. An unknown key is an error that names it. The
-per-step keys of earlier versions (``process_noise_current``, ``process_noise_flux``,
-``process_noise_speed``) are refused with the density key to use instead.
+Keys left out keep their defaults. An unknown key is an error that names it. Per-step
+Q keys (``process_noise_current``, ``process_noise_flux``, ``process_noise_speed``) are
+refused with the density key to use instead: a per-step value means a different filter
+at each sample period.
 """
 
 from __future__ import annotations

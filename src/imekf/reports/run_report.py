@@ -142,7 +142,7 @@ class Limit:
 
 
 # The paper's figures (Fig. 3) set no numeric targets; these are the project's
-# acceptance limits for the reproduction (issue "sensorless vector control ...").
+# acceptance limits for the reproduction (docs/drive.md, "The paper's experiment").
 REPRODUCE_LIMITS = {
     "flux_magnitude_ripple_percent": Limit("< 1 %", upper=1.0),
     "flux_phase_shift_deg": Limit("90 +- 1 deg", lower=89.0, upper=91.0),
