@@ -19,8 +19,8 @@ import json
 import time
 from pathlib import Path
 
+from imekf.metrics.drive import drive_metrics
 from imekf.motor.motor_file import load_motor
-from imekf.reports.drive_report import drive_metrics
 from imekf.scenarios.batch import run_scenarios
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import load_scenario

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from imekf.reports.compare_report import cell_metrics
+from imekf.metrics.compare import cell_metrics
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import load_scenario
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from imekf.reports.compare_report import cell_metrics
+from imekf.metrics.compare import cell_metrics
 from imekf.scenarios.batch import run_scenarios
 from imekf.scenarios.scenario_file import load_scenario
 

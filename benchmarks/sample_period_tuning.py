@@ -20,7 +20,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="load-step")
     args = parser.parse_args()
-    from imekf.reports.drive_report import windows
+    from imekf.metrics.drive import windows
     from imekf.scenarios.scenario import run_scenario
     from imekf.scenarios.scenario_file import load_scenario
 

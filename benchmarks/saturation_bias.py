@@ -21,8 +21,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from imekf.reports.compare_report import cell_metrics
-from imekf.reports.drive_report import windows
+from imekf.metrics.compare import cell_metrics
+from imekf.metrics.drive import windows
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import load_scenario
 

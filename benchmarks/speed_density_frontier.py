@@ -25,7 +25,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from imekf.reports.compare_report import cell_metrics
+from imekf.metrics.compare import cell_metrics
 from imekf.scenarios.batch import run_scenarios
 from imekf.scenarios.scenario_file import library_names, load_scenario
 from imekf.simulation.drive import DEFAULT_EKF

@@ -13,7 +13,7 @@ import pytest
 from contract_check import MOTOR_TOML, assert_refused, fail_at_write, run_cli, snapshot
 
 from imekf.errors import Terminated
-from imekf.tune.output import OUTPUT_FILES
+from imekf.reports.tune_output import OUTPUT_FILES
 
 ROWS = 1200
 PERIOD = 1e-4

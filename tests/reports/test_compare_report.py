@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from imekf.reports.compare_report import verdict
+from imekf.metrics.compare import verdict
 
 RATED = 1500.0  # rpm: 1 % = 15, 5 % = 75, 0.2 % = 3
 
@@ -61,7 +61,7 @@ def test_a_tripped_run_fails_whatever_its_numbers():
     pytest.param([9.0, 0.0, 0.0, 0.0, 5.0, 0.0], 0.5, id="in-at-the-last-sample"),
 ])
 def test_convergence_time_on_hand_made_traces(error, expected):
-    from imekf.reports.compare_report import convergence_time
+    from imekf.metrics.compare import convergence_time
 
     time = 0.1 * np.arange(len(error))
     got = convergence_time(time, np.array(error), band=2.0)
@@ -96,7 +96,7 @@ def test_cell_metrics_of_a_run_made_from_formulas():
 
     from test_drive_report import MOVING, STEADY, N, T, synthetic_result
 
-    from imekf.reports.compare_report import cell_metrics
+    from imekf.metrics.compare import cell_metrics
     from imekf.scenarios.scenario_file import load_scenario
     from imekf.simulation.drive import DriveConfig
 
@@ -139,7 +139,7 @@ def test_cell_metrics_of_a_run_cut_short_and_of_an_extra_state():
     import numpy as np
     from test_drive_report import T, synthetic_result
 
-    from imekf.reports.compare_report import cell_metrics
+    from imekf.metrics.compare import cell_metrics
     from imekf.scenarios.scenario_file import load_scenario
     from imekf.simulation.drive import DriveConfig
 

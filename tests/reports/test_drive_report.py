@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from imekf.reports.drive_report import drive_metrics, windows
+from imekf.metrics.drive import drive_metrics, windows
 from imekf.simulation.drive import DriveConfig, DriveResult
 
 T = 1e-4  # s

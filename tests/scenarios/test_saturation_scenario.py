@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from imekf.control.foc import magnetizing_current
-from imekf.reports.drive_report import windows
+from imekf.metrics.drive import windows
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import load_scenario
 

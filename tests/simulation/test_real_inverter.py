@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from imekf.errors import ParameterError
-from imekf.reports.compare_report import cell_metrics
+from imekf.metrics.compare import cell_metrics
 from imekf.scenarios.batch import run_scenarios
 from imekf.scenarios.scenario_file import load_scenario
 from imekf.simulation.drive import DriveConfig, calibrated_offsets

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from imekf.errors import ParameterError
-from imekf.reports.compare_report import cell_metrics
+from imekf.metrics.compare import cell_metrics
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import load_scenario
 from imekf.simulation.drive import DriveConfig

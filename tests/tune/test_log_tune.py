@@ -7,8 +7,8 @@ import pytest
 from imekf.errors import InputDataError
 from imekf.estimators.config_file import read_ekf_config
 from imekf.estimators.ekf import EkfConfig, run_ekf
+from imekf.reports.tune_output import write_outputs
 from imekf.tune import LogSource, Objective, scaled, tune_log
-from imekf.tune.output import write_outputs
 
 
 def test_joint_scaling_keeps_the_estimates_and_scales_the_nis(log_source):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from imekf.errors import ParameterError
-from imekf.reports.drive_report import drive_metrics
+from imekf.metrics.drive import drive_metrics
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import load_scenario
 from imekf.sweep.execute import run_tasks

@@ -309,7 +309,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import time
 
-    from imekf.reports.drive_report import windows
+    from imekf.metrics.drive import windows
     from imekf.reports.run_report import extra_states_text, metrics_table, write_run
     from imekf.scenarios.scenario_file import load_scenario, scenario_input_files
 
@@ -404,12 +404,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from imekf.io.atomic import FileSet
     from imekf.io.output_paths import Outputs
     from imekf.io.tables import write_table
-    from imekf.reports.compare_report import (
-        cell_metrics,
-        csv_columns,
-        markdown_table,
-        plot_scenario,
-    )
+    from imekf.metrics.compare import cell_metrics
+    from imekf.reports.compare_report import csv_columns, markdown_table, plot_scenario
     from imekf.reports.drive_report import drive_traces
     from imekf.reports.html.compare_page import COMPARE_TRACE_COLUMNS, trace_path
     from imekf.reports.run_report import scenario_settings

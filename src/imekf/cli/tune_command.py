@@ -66,8 +66,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from imekf.io.logs import read_log
     from imekf.io.output_paths import Outputs
     from imekf.motor.motor_file import load_motor
+    from imekf.reports.tune_output import OUTPUT_FILES
     from imekf.tune import LogSource, Objective, check_search, tune_log
-    from imekf.tune.output import OUTPUT_FILES
 
     if args.scenarios is not None:
         return _cmd_tune_scenarios(args)
@@ -131,9 +131,9 @@ def _names(text: str) -> list[str]:
 def _cmd_tune_scenarios(args: argparse.Namespace) -> int:
     from imekf.estimators.config_file import read_ekf_config
     from imekf.io.output_paths import Outputs
+    from imekf.reports.tune_output import OUTPUT_FILES
     from imekf.scenarios.scenario_file import library_names, load_scenario
     from imekf.tune import Objective, ScenarioSource, check_search, tune_scenarios
-    from imekf.tune.output import OUTPUT_FILES
 
     if args.log is not None:
         raise ImekfError("give --log or --scenarios, not both")
@@ -174,8 +174,8 @@ def _cmd_tune_scenarios(args: argparse.Namespace) -> int:
 
 
 def _search_and_write(args, objective, out: Path, what: str, summary: dict, tune) -> int:
+    from imekf.reports.tune_output import write_outputs
     from imekf.reports.tune_report import validation_text
-    from imekf.tune.output import write_outputs
 
     generations = args.budget // args.population
     print(f"objective {objective.describe()}; CMA-ES, population {args.population}, "

@@ -9,16 +9,14 @@ from pathlib import Path
 
 from imekf.io.atomic import FileSet
 from imekf.io.tables import write_table
+from imekf.metrics.drive import METRIC_LABELS, drive_metrics, windows
 from imekf.motor.steady_state import consistency_report
 from imekf.reports.drive_report import (
-    METRIC_LABELS,
-    drive_metrics,
     drive_traces,
     plot_flux_steady,
     plot_overview,
     plot_speed,
     trace_units,
-    windows,
 )
 from imekf.scenarios.scenario import Scenario
 from imekf.simulation.drive import DriveResult
@@ -202,9 +200,9 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     -------
     dict
         ``{"metrics": {...}, "files": {label: path}, "extra_states": {key: {...}}}``
-        (the last as ``metrics.json`` holds them: :func:`compare_report.extra_states`).
+        (the last as ``metrics.json`` holds them: :func:`imekf.metrics.compare.extra_states`).
     """
-    from imekf.reports.compare_report import cell_metrics
+    from imekf.metrics.compare import cell_metrics
 
     out = Path(out_dir)
     metrics = drive_metrics(result, scenario.steady_window)
@@ -240,7 +238,7 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     if limits:
         document["limits"] = limits_document(metrics, limits)
     if not result.diverged:  # the estimator's extra states: final value, truth, error
-        from imekf.reports.compare_report import extra_states
+        from imekf.metrics.compare import extra_states
 
         _, steady = windows(result, scenario.steady_window)
         document["extra_states"] = {e.pop("key"): e for e in extra_states(

@@ -16,8 +16,8 @@ import numpy as np
 
 from imekf.errors import DivergenceError, ImekfError
 from imekf.estimators.ekf import run_ekf
-from imekf.reports.drive_report import drive_metrics
-from imekf.reports.estimate_report import speed_error_summary
+from imekf.metrics.drive import drive_metrics
+from imekf.metrics.estimate import speed_error_summary
 from imekf.simulation.drive import simulate_drive
 from imekf.sweep.study import LOG_SKIP_FRACTION, LogInput, Study, drive_run, log_run
 

@@ -89,7 +89,7 @@ DRIVE_METRICS = (
     "steady_flux_wb",
     "electrical_frequency_hz",
 )
-"""Metrics a closed-loop study may keep (:func:`imekf.reports.drive_report.drive_metrics`)."""
+"""Metrics a closed-loop study may keep (:func:`imekf.metrics.drive.drive_metrics`)."""
 
 DEFAULT_DRIVE_METRICS = (
     "speed_error_rms_rpm_steady",

@@ -11,7 +11,7 @@ from imekf.errors import ParameterError
 #: The named objectives. On a log: the speed error against the log's measured speed
 #: (mechanical rpm) over the scored rows. On scenarios: estimated minus true speed,
 #: the RMS the mean of the start-up and the steady window's RMS, the max the larger
-#: of their maxima (``imekf.reports.drive_report.drive_metrics``), averaged over the
+#: of their maxima (``imekf.metrics.drive.drive_metrics``), averaged over the
 #: scenarios; ``flux_angle_rms`` (scenarios only) the RMS flux angle error, steady
 #: window, degrees.
 OBJECTIVES = {

@@ -18,7 +18,7 @@ import numpy as np
 
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators.ekf import EkfConfig, run_ekf
-from imekf.reports.drive_report import drive_metrics
+from imekf.metrics.drive import drive_metrics
 from imekf.scenarios.scenario import Scenario, run_scenario
 from imekf.sweep.execute import run_tasks
 from imekf.sweep.runs import ChunkTask

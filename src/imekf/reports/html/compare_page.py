@@ -96,7 +96,7 @@ def verdict_grid(rows: Sequence[Mapping]) -> str:
     """Scenario x estimator verdicts as a coloured HTML table: the sensorless estimators
     first, then, marked, those that read the encoder's speed."""
     from imekf.errors import ImekfError
-    from imekf.reports.compare_report import sensored
+    from imekf.metrics.compare import sensored
 
     def reads_speed(name: str) -> bool:
         try:

@@ -18,7 +18,7 @@ import numpy as np
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.io.atomic import atomic_write_text
-from imekf.reports.drive_report import METRIC_LABELS
+from imekf.metrics.drive import METRIC_LABELS
 from imekf.reports.html import document as doc
 from imekf.reports.html.envelope import DEFAULT_MAX_POINTS, Decimation
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from imekf.reports.estimate_report import speed_error_summary
+from imekf.metrics.estimate import speed_error_summary
 
 
 def test_the_error_after_the_skipped_share_by_hand():

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from imekf.reports.drive_report import _fundamental, drive_metrics, windows
+from imekf.metrics.drive import _fundamental, drive_metrics, windows
 from imekf.simulation.drive import DriveConfig, simulate_drive
 from imekf.simulation.profiles import Profile
 

@@ -1,0 +1,189 @@
+"""A comparison cell's metrics: speed and flux errors, convergence time, extra states,
+the verdict (``imekf compare``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from imekf.estimators.registry import REGISTRY
+from imekf.metrics.drive import windows
+from imekf.scenarios.scenario import Scenario
+from imekf.simulation.drive import DriveResult
+
+CELL_NUMBERS = (
+    "speed_error_rms_rpm", "speed_error_rms_percent", "speed_error_max_rpm",
+    "speed_error_max_percent", "speed_error_rms_rpm_steady", "speed_error_mean_rpm_steady",
+    "speed_tracking_error_rpm", "flux_angle_error_deg", "flux_magnitude_error_percent",
+    "convergence_time_s",
+)
+"""The numbers of a cell (:func:`cell_metrics`), NaN for a run too short to measure."""
+CONVERGENCE_BAND = 0.02
+"""Convergence: the speed error stays within this share of rated speed from then on."""
+
+
+ANGLE_BIASED = 5.0
+"""Flux angle error RMS (degrees) above which a cell is at best 'biased'."""
+
+
+ANGLE_FAILED = 30.0
+"""Flux angle error RMS (degrees) above which a cell has 'failed'."""
+
+
+def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dict:
+    """The numbers of one scenario x estimator run.
+
+    Speed errors are estimated minus true speed from the end of magnetising to
+    the end (``_rpm``, ``_percent`` of rated speed) and in the steady window;
+    flux errors are RMS over the time after magnetising; ``extra_error`` is the
+    final error of a variant's extra state against the truth in the steady
+    window (load torque in % of rated torque, rotor resistance in % of the
+    plant's value); ``convergence_time_s`` is the time from which the speed
+    error stays within :data:`CONVERGENCE_BAND` of rated speed (NaN: never).
+    """
+    motor = scenario.motor
+    rated_rpm = motor.rated.speed
+    row = {"scenario": scenario.name, "estimator": estimator, "diverged": result.diverged,
+           "divergence_message": result.divergence_message or result.fault or "",
+           "tripped": result.tripped}
+    nan = float("nan")
+    if len(result.time) < 10:
+        row.update({key: nan for key in CELL_NUMBERS})
+        row["extra_error"] = "diverged"
+        row["verdict"] = "diverged"
+        return row
+    startup, steady = windows(result, min(scenario.steady_window, 0.5 * result.time[-1]))
+    active = slice(startup.start, None)
+    error = result.speed_error_rpm
+    e = error[active]
+    # flux errors where there is a flux to speak of (half the reference or more)
+    fluxed = np.zeros(len(result.time), dtype=bool)
+    fluxed[active] = result.flux_magnitude[active] > 0.5 * result.config.flux_reference
+    if not fluxed.any():
+        fluxed[active] = True
+    angle = np.degrees(result.flux_angle_error[fluxed])
+    true_mag = result.flux_magnitude[fluxed]
+    est_mag = result.estimated_flux_magnitude[fluxed]
+    row.update({
+        "speed_error_rms_rpm": float(np.sqrt(np.mean(e**2))),
+        "speed_error_max_rpm": float(np.max(np.abs(e))),
+        "speed_error_rms_rpm_steady": float(np.sqrt(np.mean(error[steady] ** 2))),
+        "speed_error_mean_rpm_steady": float(np.mean(error[steady])),
+        "speed_tracking_error_rpm": float(np.mean(result.speed_rpm[steady]
+                                                  - result.speed_reference_rpm[steady])),
+        "speed_reference_rpm": float(np.mean(result.speed_reference_rpm[steady])),
+        "flux_angle_error_deg": float(np.sqrt(np.mean(angle**2))),
+        "flux_magnitude_error_percent": float(100 * np.sqrt(np.mean((est_mag - true_mag) ** 2))
+                                              / np.mean(true_mag)),
+    })
+    row["speed_error_rms_percent"] = 100 * row["speed_error_rms_rpm"] / rated_rpm
+    row["speed_error_max_percent"] = 100 * row["speed_error_max_rpm"] / rated_rpm
+    row["convergence_time_s"] = (nan if result.diverged else convergence_time(
+        result.time, error, CONVERGENCE_BAND * rated_rpm))
+    row["extra_error"] = _extra_error(scenario, estimator, result, steady)
+    row["verdict"] = verdict(row, rated_rpm)
+    return row
+
+
+def convergence_time(time: np.ndarray, error: np.ndarray, band: float) -> float:
+    """The first sample time from which ``|error|`` stays within ``band`` to the end.
+
+    Parameters
+    ----------
+    time : ndarray (N,)
+        Sample times, s.
+    error : ndarray (N,)
+        The error (any unit, ``band``'s).
+    band : float
+        Largest error counted as converged (inclusive).
+
+    Returns
+    -------
+    float
+        s: ``time[0]`` when the error never leaves the band, NaN when it is outside
+        the band at the last sample.
+    """
+    outside = np.nonzero(np.abs(error) > band)[0]
+    if len(outside) == 0:
+        return float(time[0])
+    if outside[-1] + 1 < len(error):
+        return float(time[outside[-1] + 1])
+    return float("nan")
+
+
+def verdict(row: dict, rated_rpm: float) -> str:
+    """``ok``, ``biased``, ``failed`` or ``diverged`` from a row of :func:`cell_metrics`.
+
+    ok: in the steady window the speed estimate is within 1 % of rated speed
+    (RMS; at low speed within 10 % of the reference, but never tighter than
+    0.2 % of rated speed), the true speed within 1 % of the reference, and the flux angle error
+    (RMS after magnetising) at most :data:`ANGLE_BIASED`; biased: within 5 % and
+    :data:`ANGLE_FAILED`; failed: worse (the drive lost the speed, or the
+    orientation is wrong, or a protection trip ended the run); diverged:
+    a non-finite estimate or covariance stopped the run.
+    """
+    if row["diverged"]:
+        return "diverged"
+    if row.get("tripped"):  # the drive's protection ended the run
+        return "failed"
+    worst = max(row["speed_error_rms_rpm_steady"], abs(row["speed_tracking_error_rpm"]))
+    angle = row["flux_angle_error_deg"]
+    # at low speed an error is judged against the speed itself too: 10 % of the
+    # reference, but no tighter than 0.2 % of rated speed
+    low = max(0.1 * abs(row["speed_reference_rpm"]), 0.002 * rated_rpm)
+    ok_limit = min(0.01 * rated_rpm, low)
+    if not (math.isfinite(worst) and math.isfinite(angle)) or worst > 0.05 * rated_rpm \
+            or angle > ANGLE_FAILED:
+        return "failed"
+    return "ok" if worst <= ok_limit and angle <= ANGLE_BIASED else "biased"
+
+
+def extra_states(scenario: Scenario, result: DriveResult, steady: slice) -> list[dict]:
+    """Each extra state of the run's estimator (:attr:`EstimatorSpec.extras`): its mean
+    over the steady window, the truth it estimates (the run's load, or the plant's
+    parameter) and the error: in % of rated torque for a load torque (N m without a
+    nameplate), in % of the true value for a parameter.
+
+    Returns
+    -------
+    list of dict
+        ``key``, ``symbol``, ``unit``, ``final``, ``truth``, ``error``, ``error_unit``.
+    """
+    spec = REGISTRY[result.config.estimator]
+    rows = []
+    for extra, values in zip(spec.extras, (result.estimated_extra,
+                                           result.estimated_second_extra), strict=False):
+        final = float(np.mean(values[steady]))
+        if extra.truth == "load_torque":
+            truth = float(np.mean(result.load_torque[steady]))
+            if scenario.motor.has_nameplate:
+                error, unit = 100 * (final - truth) / scenario.motor.rated_torque, "% rated"
+            else:
+                error, unit = final - truth, extra.unit
+        else:
+            truth = float(getattr(scenario.plant_motor, extra.truth))
+            error, unit = 100 * (final / truth - 1), "%"
+        rows.append({"key": extra.key, "symbol": extra.symbol, "unit": extra.unit,
+                     "final": final, "truth": truth, "error": error, "error_unit": unit})
+    return rows
+
+
+def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady) -> str:
+    if not REGISTRY[estimator].extras:
+        return "-"
+    if result.diverged:
+        return "diverged"
+    digits = {"N m": 2, "ohm": 3}
+    return "; ".join(
+        f"{e['symbol']} {e['final']:.{digits.get(e['unit'], 3)}f} {e['unit']} "
+        f"({e['error']:+.1f} {e['error_unit']})"
+        for e in extra_states(scenario, result, steady))
+
+
+def sensored(estimator: str) -> bool:
+    """Whether an estimator reads the encoder's speed (not comparable with sensorless
+    ones: :attr:`imekf.estimators.registry.EstimatorSpec.needs_true_speed`)."""
+    from imekf.estimators.registry import estimator_spec
+
+    return estimator_spec(estimator).needs_true_speed
