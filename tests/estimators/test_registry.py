@@ -118,16 +118,16 @@ def test_the_general_recursion_equals_the_paper_kernel():
         x = rng.normal([0, 0, 0.5, 0.5, 100], [5, 5, 0.3, 0.3, 100])
         B = rng.normal(size=(5, 5)) * [0.1, 0.1, 0.01, 0.01, 5.0]
         P = B @ B.T + 1e-6 * np.eye(5)
-        u_a, u_b, y_a, y_b = rng.normal(0, [100, 100, 5, 5])
+        u_a, u_b, z_sa, z_sb = rng.normal(0, [100, 100, 5, 5])
         x_fast, P_fast = x.copy(), P.copy()
-        assert kernel.ekf_step(x_fast, P_fast, u_a, u_b, y_a, y_b, Q, R, constants, T, ZOH,
+        assert kernel.ekf_step(x_fast, P_fast, u_a, u_b, z_sa, z_sb, Q, R, constants, T, ZOH,
                                np.zeros(2)) == OK
         x_general, P_general = np.zeros(5), P.copy()
         A = np.zeros((5, 5))
         predict(ZOH, x, u_a, u_b, params, T, x_general, A)
         work = kernel.kalman_work(5, 2)
         kernel.covariance_predict(5, A, P_general, Q, work)
-        assert kernel.joseph_update(5, x_general, P_general, np.array([y_a, y_b]), (0, 1), 2,
+        assert kernel.joseph_update(5, x_general, P_general, np.array([z_sa, z_sb]), (0, 1), 2,
                                     R, work, np.zeros(2)) == OK
         scale = np.sqrt(np.outer(np.diag(P_fast), np.diag(P_fast)))
         # the same arithmetic in another order (and fused multiply-adds in the kernel):

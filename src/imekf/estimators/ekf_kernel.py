@@ -5,9 +5,9 @@ One step, from the posterior at t_k to the posterior at t_k+1
 
     x~ = f(x^, u_k)                       (filter model, :mod:`.filter_model`)
     P~ = A P A^T + Q                      (A = df/dx at x^)
-    S  = C P~ C^T + R,  K = P~ C^T S^-1   (C = [I2 0]: y = stator current)
-    x^ = x~ + K (y_k+1 - C x~)
-    P  = (I - K C) P~ (I - K C)^T + K R K^T   (Joseph form)
+    S  = H P~ H^T + R,  K = P~ H^T S^-1   (H = [I2 0]: z = stator current)
+    x^ = x~ + K (z_k+1 - H x~)
+    P  = (I - K H) P~ (I - K H)^T + K R K^T   (Joseph form)
 
 The specification is :mod:`imekf.estimators.reference`: the same filter in
 plain NumPy with the literature's names (x, P, F, H, Q, R, K, S, y), its model
@@ -28,8 +28,8 @@ How it is kept fast (docs/performance.md has the measurements and the why):
   registers, not arrays: no loads and stores between the pieces of a step, no
   aliasing for the compiler to fear and no reference counting;
 - the structure is used, not general products: row 4 of A is [0 0 0 0 1], so
-  row 4 of A P is row 4 of P; C = [I2 0], so S and K read two columns of P~ and
-  I - K C differs from I in two columns, which the Joseph products use; P is
+  row 4 of A P is row 4 of P; H = [I2 0], so S and K read two columns of P~ and
+  I - K H differs from I in two columns, which the Joseph products use; P is
   symmetric by construction (one triangle is computed);
 - with R diagonal (every configuration's R = r I) the two currents update the
   estimate one after the other, each a scalar Joseph-form update
@@ -169,12 +169,12 @@ def _plus(a, b):
 
 @njit(cache=True, inline="always")
 def _joseph_entry(kr_i, m_i, k_j, l_j):
-    """(K R K^T + M (I - K C)^T)[i, j] without the M[i, j] term of j >= 2."""
+    """(K R K^T + M (I - K H)^T)[i, j] without the M[i, j] term of j >= 2."""
     return kr_i[0] * k_j[0] + kr_i[1] * k_j[1] + m_i[0] * l_j[0] + m_i[1] * l_j[1]
 
 
 @njit(cache=True, inline="always")
-def correction(x, p, y_a, y_b, r):
+def correction(x, p, z_sa, z_sb, r):
     """Correct (x, P) with a stator-current measurement.
 
     Parameters
@@ -183,7 +183,7 @@ def correction(x, p, y_a, y_b, r):
         Prior state (A, Wb, rad/s).
     p : tuple of 15 float
         Lower triangle of the prior covariance.
-    y_a, y_b : float
+    z_sa, z_sb : float
         Measured stator current alpha, beta, A.
     r : tuple of 3 float
         Lower triangle of the measurement noise covariance (R00, R10, R11), A^2.
@@ -195,9 +195,9 @@ def correction(x, p, y_a, y_b, r):
     p : tuple of 15 float
         Lower triangle of the posterior covariance (Joseph form).
     innovation : tuple of 2 float
-        y - C x (before the update), A.
+        the residual y = z - H x (before the update), A.
     ok : bool
-        False if S = C P C^T + R is not positive definite: then the update ran
+        False if S = H P H^T + R is not positive definite: then the update ran
         with K = 0, which leaves a finite x and P exactly as they were.
     """
     rows = _rows(p)
@@ -211,24 +211,24 @@ def correction(x, p, y_a, y_b, r):
     i00 = s11 * inv_det
     i10 = -s10 * inv_det
     i11 = s00 * inv_det
-    # K = P C^T S^-1: row i is (P_i0, P_i1) S^-1
+    # K = P H^T S^-1: row i is (P_i0, P_i1) S^-1
     k0 = (r0[0] * i00 + r0[1] * i10, r0[0] * i10 + r0[1] * i11)
     k1 = (r1[0] * i00 + r1[1] * i10, r1[0] * i10 + r1[1] * i11)
     k2 = (r2[0] * i00 + r2[1] * i10, r2[0] * i10 + r2[1] * i11)
     k3 = (r3[0] * i00 + r3[1] * i10, r3[0] * i10 + r3[1] * i11)
     k4 = (r4[0] * i00 + r4[1] * i10, r4[0] * i10 + r4[1] * i11)
-    e_a = y_a - x[0]
-    e_b = y_b - x[1]
+    e_a = z_sa - x[0]
+    e_b = z_sb - x[1]
     x = (x[0] + (k0[0] * e_a + k0[1] * e_b), x[1] + (k1[0] * e_a + k1[1] * e_b),
          x[2] + (k2[0] * e_a + k2[1] * e_b), x[3] + (k3[0] * e_a + k3[1] * e_b),
          x[4] + (k4[0] * e_a + k4[1] * e_b))
-    # I - K C differs from I in columns 0 and 1; row j of it, columns 0-1: l_j
+    # I - K H differs from I in columns 0 and 1; row j of it, columns 0-1: l_j
     l0 = (1.0 - k0[0], -k0[1])
     l1 = (-k1[0], 1.0 - k1[1])
     l2 = (-k2[0], -k2[1])
     l3 = (-k3[0], -k3[1])
     l4 = (-k4[0], -k4[1])
-    # M = (I - K C) P, row by row: row i of P (for i >= 2) plus l_i of rows 0 and 1
+    # M = (I - K H) P, row by row: row i of P (for i >= 2) plus l_i of rows 0 and 1
     m0 = _combination(l0, r0, r1)
     m1 = _combination(l1, r0, r1)
     m2 = _plus(_combination(l2, r0, r1), r2)
@@ -240,7 +240,7 @@ def correction(x, p, y_a, y_b, r):
     kr2 = (k2[0] * r[0] + k2[1] * r[1], k2[0] * r[1] + k2[1] * r[2])
     kr3 = (k3[0] * r[0] + k3[1] * r[1], k3[0] * r[1] + k3[1] * r[2])
     kr4 = (k4[0] * r[0] + k4[1] * r[1], k4[0] * r[1] + k4[1] * r[2])
-    # P = M (I - K C)^T + K R K^T, lower triangle; columns j >= 2 of (I - K C)^T
+    # P = M (I - K H)^T + K R K^T, lower triangle; columns j >= 2 of (I - K H)^T
     # are the unit vectors, which add M[i, j]
     p = (_joseph_entry(kr0, m0, k0, l0),
          _joseph_entry(kr1, m1, k0, l0), _joseph_entry(kr1, m1, k1, l1),
@@ -291,7 +291,7 @@ def _scalar_update(x, p, e, m, inv_s, r):
 
 
 @njit(cache=True, inline="always")
-def sequential_correction(x, p, y_a, y_b, r):
+def sequential_correction(x, p, z_sa, z_sb, r):
     """:func:`correction` for a diagonal R (r[1] == 0): the two currents one after
     the other, each a scalar Joseph-form update (:func:`_scalar_update`).
 
@@ -302,7 +302,7 @@ def sequential_correction(x, p, y_a, y_b, r):
     the 2 x 2 inverse and about 165. The second update's innovation variance is
     s11 - s10^2 / s00, the second pivot of S; ``ok`` is that of :func:`correction`
     (S positive definite), and without it neither update runs. Arguments and
-    results as :func:`correction` (the innovation is y - C x before both).
+    results as :func:`correction` (the innovation is the residual y = z - H x before both).
     """
     s00 = p[0] + r[0]
     s10 = p[1] + r[1]
@@ -311,21 +311,21 @@ def sequential_correction(x, p, y_a, y_b, r):
     ok = (det > 0.0) & (s00 > 0.0)
     inv_s0 = 1.0 / s00 if ok else 0.0  # zero gain if S is not positive definite
     inv_s1 = s00 / det if ok else 0.0  # 1 / (s11 - s10^2 / s00)
-    e_a = y_a - x[0]
-    e_b = y_b - x[1]
+    e_a = z_sa - x[0]
+    e_b = z_sb - x[1]
     x, p = _scalar_update(x, p, e_a, 0, inv_s0, r[0])
-    x, p = _scalar_update(x, p, y_b - x[1], 1, inv_s1, r[2])
+    x, p = _scalar_update(x, p, z_sb - x[1], 1, inv_s1, r[2])
     return x, p, (e_a, e_b), ok
 
 
 @njit(cache=True, inline="always")
-def update(x, p, y_a, y_b, r):
+def update(x, p, z_sa, z_sb, r):
     """The measurement update of the record loop and the step: :func:`sequential_correction`
     if R is diagonal (every :class:`~imekf.estimators.ekf.EkfConfig`: R = r I), else
     :func:`correction`. Arguments and results as :func:`correction`."""
     if r[1] == 0.0:
-        return sequential_correction(x, p, y_a, y_b, r)
-    return correction(x, p, y_a, y_b, r)
+        return sequential_correction(x, p, z_sa, z_sb, r)
+    return correction(x, p, z_sa, z_sb, r)
 
 
 @njit(cache=True, inline="always")
@@ -470,7 +470,7 @@ def _prediction(x, p, u_sa, u_sb, q, constants, sample_period, discretization):
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def measurement_update(x, P, y_a, y_b, R, innovation):
+def measurement_update(x, P, z_sa, z_sb, R, innovation):
     """Correct (x, P) in place with a stator-current measurement (:func:`update`).
 
     Parameters
@@ -480,21 +480,21 @@ def measurement_update(x, P, y_a, y_b, R, innovation):
     P : ndarray, shape (5, 5)
         Prior covariance (its lower triangle is read), replaced by the
         posterior (Joseph form, symmetric).
-    y_a, y_b : float
+    z_sa, z_sb : float
         Measured stator current alpha, beta, A.
     R : ndarray, shape (2, 2)
         Measurement noise covariance, A^2 (its lower triangle is read).
     innovation : ndarray, shape (2,)
-        Output: y - C x (before the update), A.
+        Output: the residual y = z - H x (before the update), A.
 
     Returns
     -------
     int
-        :data:`OK`, or :data:`INNOVATION_SINGULAR` if S = C P C^T + R is not
+        :data:`OK`, or :data:`INNOVATION_SINGULAR` if S = H P H^T + R is not
         positive definite: then x, P and ``innovation`` are left as they were.
     """
     state = (x[0], x[1], x[2], x[3], x[4])
-    state, p, e, ok = update(state, lower_triangle(P), y_a, y_b, (R[0, 0], R[1, 0], R[1, 1]))
+    state, p, e, ok = update(state, lower_triangle(P), z_sa, z_sb, (R[0, 0], R[1, 0], R[1, 1]))
     if not ok:
         return INNOVATION_SINGULAR
     for i in range(N_STATES):
@@ -506,7 +506,7 @@ def measurement_update(x, P, y_a, y_b, R, innovation):
 
 
 @njit(cache=True, error_model="numpy", fastmath=_FAST)
-def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, constants, sample_period, discretization,
+def ekf_step(x, P, u_sa, u_sb, z_sa, z_sb, Q, R, constants, sample_period, discretization,
              innovation):
     """One EKF step in place: predict over [t_k, t_k+1) with u_k, correct with y_k+1.
 
@@ -518,7 +518,7 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, constants, sample_period, discret
         Its covariance (symmetric; the lower triangle is read); updated.
     u_sa, u_sb : float
         Voltage applied over [t_k, t_k+1), V.
-    y_a, y_b : float
+    z_sa, z_sb : float
         Stator current sampled at t_k+1, A.
     Q : ndarray, shape (5, 5)
         Process noise covariance per step (A^2, Wb^2, (rad/s)^2), symmetric.
@@ -543,7 +543,7 @@ def ekf_step(x, P, u_sa, u_sb, y_a, y_b, Q, R, constants, sample_period, discret
     state, p = _prediction((x[0], x[1], x[2], x[3], x[4]), lower_triangle(P), u_sa, u_sb,
                            lower_triangle(Q), constants, sample_period,
                            discretization)
-    state, p, e, ok = update(state, p, y_a, y_b, (R[0, 0], R[1, 0], R[1, 1]))
+    state, p, e, ok = update(state, p, z_sa, z_sb, (R[0, 0], R[1, 0], R[1, 1]))
     for i in range(N_STATES):
         x[i] = state[i]
     store_symmetric(p, P)
@@ -587,7 +587,7 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
         Innovation diagnostics per row, written only if ``nis`` has rows (then
         both must): the normalised innovation squared e^T S^-1 e and the
         log-likelihood log N(e; 0, S) = -(e^T S^-1 e + log det(2 pi S)) / 2,
-        with e the innovation and S = C P~ C^T + R its covariance at that
+        with e the innovation and S = H P~ H^T + R its covariance at that
         row (filterpy's ``mahalanobis**2`` and ``log_likelihood``;
         :mod:`imekf.estimators.reference` states them).
     zoh_reuse_tolerance : float or None, optional
@@ -657,7 +657,7 @@ def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_perio
             failed_at = k
             break
         if write_nis:
-            # S = C P~ C^T + R of this row (positive definite: the step was OK)
+            # S = H P~ H^T + R of this row (positive definite: the step was OK)
             s00 = prior[0] + r[0]
             s10 = prior[1] + r[1]
             s11 = prior[2] + r[2]
@@ -730,7 +730,7 @@ RUN_SEQUENCE_SIGNATURE = (
 
 # --- The same recursion for n states and m direct measurements (the EKF variants) ---
 #
-# The paper's filter above is written out for its structure (5 states, C = [I2 0]). The
+# The paper's filter above is written out for its structure (5 states, H = [I2 0]). The
 # variants of :mod:`.variants` carry a sixth and seventh state and, for ``ekf-rr``, a
 # third measurement; they run the general form below, which is the same prediction and
 # the same Joseph-form update on arrays of any size, allocating nothing (every buffer is
@@ -843,24 +843,24 @@ def covariance_predict(n, A, P, Q, work):
 
 
 @njit(cache=True)
-def joseph_update(n, z, P, y, measured, m, R, work, innovation):
-    """Joseph-form update of (z, P[:n, :n]) with m direct measurements, in place.
+def joseph_update(n, x, P, z, measured, m, R, work, innovation):
+    """Joseph-form update of (x, P[:n, :n]) with m direct measurements, in place.
 
-    Measurement j observes state ``measured[j]`` (C is a selection matrix) with noise
+    Measurement j observes state ``measured[j]`` (H is a selection matrix) with noise
     covariance R[:m, :m]:
 
-        S = C P C^T + R,  K = P C^T S^-1,  z += K (y - C z),
-        P = (I - K C) P (I - K C)^T + K R K^T.
+        S = H P H^T + R,  K = P H^T S^-1,  y = z - H x,  x += K y,
+        P = (I - K H) P (I - K H)^T + K R K^T.
 
     Parameters
     ----------
     n : int
         Number of states.
-    z : ndarray, shape (>= n,)
+    x : ndarray, shape (>= n,)
         Prior state, replaced by the posterior.
     P : ndarray, shape (>= n, >= n)
         Prior covariance (symmetric), replaced by the posterior.
-    y : ndarray, shape (>= m,)
+    z : ndarray, shape (>= m,)
         Measurements.
     measured : tuple of int
         The state each measurement observes.
@@ -869,14 +869,14 @@ def joseph_update(n, z, P, y, measured, m, R, work, innovation):
     R : ndarray, shape (>= m, >= m)
         Measurement noise covariance.
     work : KalmanWork
-        Work arrays (S, its factor and inverse, K, I - K C, (I - K C) P).
+        Work arrays (S, its factor and inverse, K, I - K H, (I - K H) P).
     innovation : ndarray, shape (>= m,)
-        Output: y - C z before the update.
+        Output: the residual y = z - H x before the update.
 
     Returns
     -------
     int
-        :data:`OK`, or :data:`INNOVATION_SINGULAR` (then z and P are unchanged).
+        :data:`OK`, or :data:`INNOVATION_SINGULAR` (then x and P are unchanged).
     """
     S = work.innovation_covariance
     K = work.gain
@@ -911,10 +911,10 @@ def joseph_update(n, z, P, y, measured, m, R, work, innovation):
                 acc += P[i, measured[a]] * inv[a, b]
             K[i, b] = acc
     for a in range(m):
-        innovation[a] = y[a] - z[measured[a]]
+        innovation[a] = z[a] - x[measured[a]]
     for i in range(n):
         for a in range(m):
-            z[i] += K[i, a] * innovation[a]
+            x[i] += K[i, a] * innovation[a]
     for i in range(n):
         for j in range(n):
             IKC[i, j] = 1.0 if i == j else 0.0
@@ -935,11 +935,11 @@ def joseph_update(n, z, P, y, measured, m, R, work, innovation):
 
 
 @njit(cache=True)
-def general_status(n, z, P, work):
+def general_status(n, x, P, work):
     """:data:`OK`, :data:`NOT_FINITE` (state) or :data:`NOT_POSITIVE_DEFINITE` (P[:n, :n],
     its Cholesky factor into ``work.covariance_factor``) of a corrected n-state step."""
     for i in range(n):
-        if not math.isfinite(z[i]):
+        if not math.isfinite(x[i]):
             return NOT_FINITE
     if not cholesky_lower(P, n, work.covariance_factor):
         return NOT_POSITIVE_DEFINITE

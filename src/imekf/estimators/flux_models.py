@@ -75,7 +75,7 @@ def current_model_advance(psi, i_mean, omega_r, params, T):
 
 
 @njit(cache=True)
-def flux_model_step(kind, z, u_sa, u_sb, y_a, y_b, true_speed, params, T, gains):
+def flux_model_step(kind, z, u_sa, u_sb, z_sa, z_sb, true_speed, params, T, gains):
     """One period of the current model or the MRAS, z updated in place.
 
     Parameters
@@ -87,7 +87,7 @@ def flux_model_step(kind, z, u_sa, u_sb, y_a, y_b, true_speed, params, T, gains)
         previous current is taken as the present one.
     u_sa, u_sb : float
         Voltage applied over the period just ended, V.
-    y_a, y_b : float
+    z_sa, z_sb : float
         Stator current sampled at its end, A.
     true_speed : float
         Encoder speed, electrical rad/s (current model only).
@@ -103,14 +103,14 @@ def flux_model_step(kind, z, u_sa, u_sb, y_a, y_b, true_speed, params, T, gains)
     int
         :data:`OK` or :data:`NOT_FINITE`.
     """
-    i_now = complex(y_a, y_b)
+    i_now = complex(z_sa, z_sb)
     i_prev = complex(z[12], z[13])
     i_mean = 0.5 * (i_now + i_prev)
     psi_prev = complex(z[2], z[3])
     speed = true_speed if kind == CURRENT_MODEL else z[4]
     psi = current_model_advance(psi_prev, i_mean, speed, params, T)
-    z[0] = y_a
-    z[1] = y_b
+    z[0] = z_sa
+    z[1] = z_sb
     z[2] = psi.real
     z[3] = psi.imag
     if kind == CURRENT_MODEL:
@@ -141,8 +141,8 @@ def flux_model_step(kind, z, u_sa, u_sb, y_a, y_b, true_speed, params, T, gains)
         z[9] = psi_hp.imag
         z[10] = i_hp.real
         z[11] = i_hp.imag
-    z[12] = y_a
-    z[13] = y_b
+    z[12] = z_sa
+    z[13] = z_sb
     for k in range(N_FLUX_MODEL_STATE):
         if not math.isfinite(z[k]):
             return NOT_FINITE

@@ -475,15 +475,15 @@ def make_workspace(name: str, ekf_config, settings: EstimatorSettings, motor,
 
 
 @njit(cache=True, inline="always")
-def _paper_ekf_step(ws, u_sa, u_sb, y_a, y_b, constants, sample_period, discretization):
+def _paper_ekf_step(ws, u_sa, u_sb, z_sa, z_sb, constants, sample_period, discretization):
     """The paper's EKF's branch of :func:`estimator_step` (after the speed noise rule)."""
-    return ekf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
+    return ekf_step(ws.state, ws.covariance, u_sa, u_sb, z_sa, z_sb, ws.process_noise,
                     ws.measurement_noise, constants, sample_period, discretization,
                     ws.innovation)
 
 
 @njit(cache=True)
-def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+def estimator_step(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
                    sample_period, discretization):
     """One period of the estimator ``code``: from t_k to t_k+1, the workspace in place.
 
@@ -495,7 +495,7 @@ def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants
         The estimator's arrays; updated.
     u_sa, u_sb : float
         Voltage applied over [t_k, t_k+1), V.
-    y_a, y_b : float
+    z_sa, z_sb : float
         Stator current sampled at t_k+1, A.
     true_speed : float
         Encoder speed at t_k+1, electrical rad/s (read only by the estimators that
@@ -517,20 +517,20 @@ def estimator_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants
     """
     schedule_speed_noise(ws.schedule, ws.process_noise, ws.state)  # no-op unless on
     if code == EKF:
-        return _paper_ekf_step(ws, u_sa, u_sb, y_a, y_b, constants, sample_period,
+        return _paper_ekf_step(ws, u_sa, u_sb, z_sa, z_sb, constants, sample_period,
                                discretization)
     if (code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS or code == EKF_RS
             or code == EKF_RS_RR):
-        return variant_step(code, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+        return variant_step(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
                             sample_period)
     if code == CURRENT_MODEL or code == MRAS:
-        return flux_model_step(code, ws.state, u_sa, u_sb, y_a, y_b, true_speed, params,
+        return flux_model_step(code, ws.state, u_sa, u_sb, z_sa, z_sb, true_speed, params,
                                sample_period, ws.gains)
     if code == EKF_SAT:
-        return saturation_step(ws, u_sa, u_sb, y_a, y_b, params, sample_period)
+        return saturation_step(ws, u_sa, u_sb, z_sa, z_sb, params, sample_period)
     if code == UKF:
         u = ws.unscented
-        return ukf_step(ws.state, ws.covariance, u_sa, u_sb, y_a, y_b, ws.process_noise,
+        return ukf_step(ws.state, ws.covariance, u_sa, u_sb, z_sa, z_sb, ws.process_noise,
                         ws.measurement_noise, constants, sample_period, discretization,
                         u.weights_mean, u.weights_covariance, u.spread[0], u.buffers,
                         ws.innovation)
@@ -561,30 +561,30 @@ def loop_estimator(code: int) -> PaperEkfInLoop | AnyEstimatorInLoop:
     return PaperEkfInLoop(code) if code == EKF else AnyEstimatorInLoop(code)
 
 
-def loop_estimator_step(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+def loop_estimator_step(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
                         sample_period, discretization):
     """:func:`estimator_step` of ``estimator`` (a :func:`loop_estimator`), arguments and
     result as there. Plain Python: that call. Compiled: the branch its type names,
     chosen when the caller is compiled (:func:`_loop_estimator_step`)."""
-    return estimator_step(estimator.code, ws, u_sa, u_sb, y_a, y_b, true_speed, params,
+    return estimator_step(estimator.code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params,
                           constants, sample_period, discretization)
 
 
-def _loop_estimator_step(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+def _loop_estimator_step(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
                          sample_period, discretization):
     """The compiled :func:`loop_estimator_step`, chosen by the estimator's type."""
     if getattr(estimator, "instance_class", None) is PaperEkfInLoop:
-        def paper_ekf(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+        def paper_ekf(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
                       sample_period, discretization):
             schedule_speed_noise(ws.schedule, ws.process_noise, ws.state)  # as there
-            return _paper_ekf_step(ws, u_sa, u_sb, y_a, y_b, constants, sample_period,
+            return _paper_ekf_step(ws, u_sa, u_sb, z_sa, z_sb, constants, sample_period,
                                    discretization)
 
         return paper_ekf
 
-    def any_estimator(estimator, ws, u_sa, u_sb, y_a, y_b, true_speed, params, constants,
+    def any_estimator(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
                       sample_period, discretization):
-        return estimator_step(estimator.code, ws, u_sa, u_sb, y_a, y_b, true_speed, params,
+        return estimator_step(estimator.code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params,
                               constants, sample_period, discretization)
 
     return any_estimator

@@ -102,7 +102,7 @@ def saturated_predict(z, u_sa, u_sb, params, T, z_pred, A, local):
 
 
 @njit(cache=True)
-def saturation_step(ws, u_sa, u_sb, y_a, y_b, params, T):
+def saturation_step(ws, u_sa, u_sb, z_sa, z_sb, params, T):
     """One step of ``ekf-sat``: predict over [t_k, t_k+1) with u, correct at t_k+1.
 
     Parameters
@@ -112,7 +112,7 @@ def saturation_step(ws, u_sa, u_sb, y_a, y_b, params, T):
         Q, R of the currents; the named work arrays; the innovation, output).
     u_sa, u_sb : float
         Voltage applied over the period, V.
-    y_a, y_b : float
+    z_sa, z_sb : float
         Stator current at its end, A.
     params : ndarray
         Packed motor parameters (with the saturation curve, if any).
@@ -134,8 +134,8 @@ def saturation_step(ws, u_sa, u_sb, y_a, y_b, params, T):
         z[i] = z_pred[i]
     covariance_predict(n, A, P, ws.process_noise, ws.kalman)
     y = ws.kalman.measurement
-    y[0] = y_a
-    y[1] = y_b
+    y[0] = z_sa
+    y[1] = z_sb
     status = joseph_update(n, z, P, y, MEASURED, 2, ws.measurement_noise, ws.kalman,
                            ws.innovation)
     if status != OK:

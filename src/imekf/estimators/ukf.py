@@ -484,7 +484,7 @@ def cholesky_solve_rows(L, m, B, X):
 
 
 @njit(cache=True)
-def ukf_update(x, P, z_a, z_b, R, Wm, Wc, spread, buffers, innovation):
+def ukf_update(x, P, z_sa, z_sb, R, Wm, Wc, spread, buffers, innovation):
     """The correction with the stator current at t_k+1, in place: (x~, P~) become (x, P).
 
     Parameters
@@ -494,7 +494,7 @@ def ukf_update(x, P, z_a, z_b, R, Wm, Wc, spread, buffers, innovation):
     P : ndarray, shape (n, n)
         Prior covariance, symmetric; becomes the posterior's, P~ - K S K^T
         (symmetric by construction).
-    z_a, z_b : float
+    z_sa, z_sb : float
         Measured stator current alpha, beta, A.
     R : ndarray, shape (2, 2)
         Measurement noise covariance, A^2, symmetric.
@@ -528,12 +528,12 @@ def ukf_update(x, P, z_a, z_b, R, Wm, Wc, spread, buffers, innovation):
         return INNOVATION_SINGULAR
     cross_covariance(b.sigmas, x, b.sigmas_h, b.z_pred, Wc, b.Pxz)
     cholesky_solve_rows(b.S_cholesky, m, b.Pxz, b.K)  # K = Pxz S^-1
-    y_a = z_a - b.z_pred[0]
-    y_b = z_b - b.z_pred[1]
-    innovation[0] = y_a
-    innovation[1] = y_b
+    z_sa = z_sa - b.z_pred[0]
+    z_sb = z_sb - b.z_pred[1]
+    innovation[0] = z_sa
+    innovation[1] = z_sb
     for i in range(n):
-        x[i] += b.K[i, 0] * y_a + b.K[i, 1] * y_b
+        x[i] += b.K[i, 0] * z_sa + b.K[i, 1] * z_sb
     # P - K S K^T = P - Pxz K^T, lower triangle mirrored
     for i in range(n):
         for j in range(i + 1):
@@ -548,7 +548,7 @@ def ukf_update(x, P, z_a, z_b, R, Wm, Wc, spread, buffers, innovation):
 
 
 @njit(cache=True)
-def ukf_step(x, P, u_sa, u_sb, z_a, z_b, Q, R, constants, sample_period, discretization,
+def ukf_step(x, P, u_sa, u_sb, z_sa, z_sb, Q, R, constants, sample_period, discretization,
              Wm, Wc, spread, buffers, innovation):
     """One UKF step in place: predict over [t_k, t_k+1) with u_k, correct with z_k+1.
 
@@ -561,7 +561,7 @@ def ukf_step(x, P, u_sa, u_sb, z_a, z_b, Q, R, constants, sample_period, discret
         Its covariance (symmetric); updated (symmetric).
     u_sa, u_sb : float
         Voltage applied over [t_k, t_k+1), V.
-    z_a, z_b : float
+    z_sa, z_sb : float
         Stator current sampled at t_k+1, A.
     Q : ndarray, shape (5, 5)
         Process noise covariance per step (A^2, Wb^2, (rad/s)^2), symmetric.
@@ -594,7 +594,7 @@ def ukf_step(x, P, u_sa, u_sb, z_a, z_b, Q, R, constants, sample_period, discret
                          Wm, Wc, spread, buffers)
     if status != OK:
         return status
-    return ukf_update(x, P, z_a, z_b, R, Wm, Wc, spread, buffers, innovation)
+    return ukf_update(x, P, z_sa, z_sb, R, Wm, Wc, spread, buffers, innovation)
 
 
 @njit(cache=True)

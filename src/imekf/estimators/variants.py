@@ -183,7 +183,7 @@ def rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, local):
 
 
 @njit(cache=True)
-def variant_step(kind, ws, u_sa, u_sb, y_a, y_b, measured_speed, params, constants, T):
+def variant_step(kind, ws, u_sa, u_sb, z_sa, z_sb, measured_speed, params, constants, T):
     """One step of an EKF variant: predict over [t_k, t_k+1) with u, correct at t_k+1.
 
     Parameters
@@ -197,7 +197,7 @@ def variant_step(kind, ws, u_sa, u_sb, y_a, y_b, measured_speed, params, constan
         measured speed (entry 2, 2, (rad/s)^2); the named work arrays; the innovation (output).
     u_sa, u_sb : float
         Voltage applied over the period, V.
-    y_a, y_b : float
+    z_sa, z_sb : float
         Stator current at its end, A.
     measured_speed : float
         Measured rotor speed, electrical rad/s (used by :data:`EKF_RR` only).
@@ -231,8 +231,8 @@ def variant_step(kind, ws, u_sa, u_sb, y_a, y_b, measured_speed, params, constan
         z[i] = z_pred[i]
     covariance_predict(n, A, P, ws.process_noise, ws.kalman)
     y = ws.kalman.measurement
-    y[0] = y_a
-    y[1] = y_b
+    y[0] = z_sa
+    y[1] = z_sb
     m = 2
     if kind == EKF_RR:
         y[2] = measured_speed

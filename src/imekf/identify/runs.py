@@ -108,16 +108,16 @@ def _current_controlled(params, reference, T, u_dc, dead_time, kp, ki, noise, ls
         i_a, i_b, _ = inverse_clarke(x[0], x[1])
         s_a = adc_sample(i_a, noise[k, 0], 0.0, lsb, min_code, max_code)
         s_b = adc_sample(i_b, noise[k, 1], 0.0, lsb, min_code, max_code)
-        y_a, y_b = clarke(s_a, s_b, -s_a - s_b)
-        current_log[k, 0] = y_a
-        current_log[k, 1] = y_b
+        z_sa, z_sb = clarke(s_a, s_b, -s_a - s_b)
+        current_log[k, 0] = z_sa
+        current_log[k, 1] = z_sb
         u_a = u_next_a
         u_b = u_next_b
         voltage_log[k, 0] = u_a
         voltage_log[k, 1] = u_b
         # PI at t_k, applied over [t_k+1, t_k+2); the integrator stops at the limit
-        e_a = reference[k, 0] - y_a
-        e_b = reference[k, 1] - y_b
+        e_a = reference[k, 0] - z_sa
+        e_b = reference[k, 1] - z_sb
         c_a = kp * e_a + int_a + ki * T * e_a
         c_b = kp * e_b + int_b + ki * T * e_b
         l_a, l_b = limit_voltage(c_a, c_b, u_dc)
