@@ -12,7 +12,7 @@ name                         what it is
 ``EkfConfig``                the paper's EKF settings (Q, R, P0, model, period)
 ``run_ekf``                  the paper's EKF over a record (compiled)
 ``ExtendedKalmanFilter``     the same, one sample at a time
-``EkfResult``                estimates, covariance, innovations, NIS
+``EstimateResult``           any estimator's estimates, covariance, innovations, NIS
 ``REGISTRY``                 every estimator: name -> :class:`EstimatorSpec`
 ``EstimatorSpec``            one registry entry
 ``EstimatorSettings``        settings of the estimators beyond the paper's EKF
@@ -42,7 +42,7 @@ _API = {
     "EkfConfig": "imekf.estimators.ekf",
     "run_ekf": "imekf.estimators.ekf",
     "ExtendedKalmanFilter": "imekf.estimators.ekf",
-    "EkfResult": "imekf.estimators.ekf",
+    "EstimateResult": "imekf.estimators.ekf",
     "REGISTRY": "imekf.estimators.registry",
     "EstimatorSpec": "imekf.estimators.registry",
     "EstimatorSettings": "imekf.estimators.registry",

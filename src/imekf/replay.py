@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from imekf.errors import DivergenceError, ParameterError
-from imekf.estimators.ekf import EkfConfig, EkfResult
+from imekf.estimators.ekf import EkfConfig, EstimateResult
 from imekf.estimators.record import check_runs_on_a_log, estimate_stream, run_estimator
 from imekf.io.logs import LogLengthChanged, check_sample_period_plausible, open_log, read_log
 from imekf.io.tables import write_table_batches
@@ -52,7 +52,7 @@ class LogEstimate:
     notes : tuple of str
         ``note: ...`` and ``warning: ...`` lines about the log (its time unit, an
         implausible sample period), to be shown before the summary.
-    result : EkfResult or None
+    result : EstimateResult or None
         The whole record's estimates when kept (``keep=True``).
     stator_current : ndarray or None
         The log's alpha-beta stator current, A, shape (N, 2), when kept.
@@ -64,7 +64,7 @@ class LogEstimate:
     config: EkfConfig
     summary: str
     notes: tuple[str, ...]
-    result: EkfResult | None = None
+    result: EstimateResult | None = None
     stator_current: np.ndarray | None = None
     measured_speed_rpm: np.ndarray | None = None
 

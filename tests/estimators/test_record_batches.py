@@ -33,12 +33,13 @@ def test_batches_join_to_the_whole_run(record, estimator, rows):
         seen.append((part.time.copy(), part.rotor_flux.copy(), part.electrical_speed.copy(),
                      part.covariance_diagonal.copy(), part.innovation.copy(),
                      None if part.nis is None else part.nis.copy(),
-                     None if part.extra_state is None else part.extra_state.copy()))
+                     part.extra_states.get("load_torque")))
     assert fractions[-1] == 1.0 and len(fractions) == -(-len(t) // rows)
     joined = [np.concatenate(column) if column[0] is not None else None
               for column in zip(*seen, strict=True)]
     expected = [whole.time, whole.rotor_flux, whole.electrical_speed,
-                whole.covariance_diagonal, whole.innovation, whole.nis, whole.extra_state]
+                whole.covariance_diagonal, whole.innovation, whole.nis,
+                whole.extra_states.get("load_torque")]
     for got, want in zip(joined, expected, strict=True):
         if want is None:
             assert got is None

@@ -184,12 +184,12 @@ def test_run_estimator_runs_each_sensorless_estimator_on_a_log(loaded_log):
         # so does ekf-rs-rr on a log without the flux-reference injection
         bound = 0.05 if name in ("ekf-rr-sensorless", "ekf-rs-rr") else 0.01
         assert np.abs(error).mean() < bound * MOTOR.rated_electrical_speed, name
-        assert (result.extra_state is not None) == (REGISTRY[name].extra_quantity is not None)
+        assert list(result.extra_states) == [e.key for e in REGISTRY[name].extras]
         if REGISTRY[name].covariance_size == 0:
             assert np.isnan(result.covariance_diagonal).all()
     load = run_estimator(MOTOR, voltage, current, "ekf-load",
                          EkfConfig(initial_state=tuple(truth[0])))
-    assert load.extra_state[tail].mean() == pytest.approx(0.5 * MOTOR.rated_torque,
+    assert load.extra_states["load_torque"][tail].mean() == pytest.approx(0.5 * MOTOR.rated_torque,
                                                           abs=0.05 * MOTOR.rated_torque)
 
 

@@ -289,7 +289,7 @@ class EkfConfig:
 
 
 @dataclass(frozen=True)
-class EkfResult:
+class EstimateResult:
     """Estimates at each sample instant (one row per input row).
 
     Attributes
@@ -329,13 +329,12 @@ class EkfResult:
         The registry name of the estimator that made it (:func:`run_estimator` runs any
         that needs no true speed; for estimators without a covariance,
         ``covariance_diagonal``, ``innovation`` and the diagnostics are NaN or None).
-    extra_state : ndarray, shape (N,) or None
-        State entry 5 of an EKF variant (load torque N m, rotor resistance ohm; see
-        :attr:`~imekf.estimators.registry.EstimatorSpec.extra_quantity`), else None.
-    second_extra_state : ndarray, shape (N,) or None
-        State entry 6 of an estimator with a second extra state (``ekf-rs-rr``: rotor
-        resistance, ohm; :attr:`~imekf.estimators.registry.EstimatorSpec.second_quantity`),
-        else None.
+    extra_states : dict of str to ndarray, shape (N,)
+        The estimator's states beyond the paper's five, by
+        :attr:`~imekf.estimators.registry.ExtraState.key` (``"load_torque"`` N m,
+        ``"stator_resistance"``, ``"rotor_resistance"`` ohm), in the order of its
+        :attr:`~imekf.estimators.registry.EstimatorSpec.extras` (their descriptors:
+        symbol, unit, the truth a simulation compares them with); empty for the others.
     """
 
     time: np.ndarray
@@ -349,12 +348,11 @@ class EkfResult:
     nis: np.ndarray | None = field(default=None, repr=False)
     log_likelihood: np.ndarray | None = field(default=None, repr=False)
     estimator: str = "ekf"
-    extra_state: np.ndarray | None = field(default=None, repr=False)
-    second_extra_state: np.ndarray | None = field(default=None, repr=False)
+    extra_states: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     @classmethod
     def from_rows(cls, time, states, covariance_diagonal, innovation, motor: MotorParameters,
-                  config: EkfConfig, **optional) -> EkfResult:
+                  config: EkfConfig, **optional) -> EstimateResult:
         """A result from per-row arrays: ``states`` (N, >= 5) in the state layout, the
         covariance diagonal (N, 5), the innovations (N, 2); ``optional`` fields by name."""
         return cls(time=time, stator_current=states[:, 0:2], rotor_flux=states[:, 2:4],
@@ -459,7 +457,7 @@ def run_ekf(
     config: EkfConfig | None = None,
     time: np.ndarray | None = None,
     progress: Callable[[float], None] | None = None,
-) -> EkfResult:
+) -> EstimateResult:
     """Estimate speed and rotor flux over a whole record (compiled).
 
     Parameters
@@ -480,7 +478,7 @@ def run_ekf(
 
     Returns
     -------
-    EkfResult
+    EstimateResult
         Row 0 is the initial state corrected with the current at t_0.
 
     Raises
@@ -503,7 +501,7 @@ def run_ekf(
         motor.pack(), T, config.discretization_code, start, stop,
         states, diag, innovations, config.zoh_reuse_tolerance, nis, log_likelihood,
     ), t, "EKF", progress)
-    return EkfResult.from_rows(t, states, diag, innovations, motor, config, nis=nis,
+    return EstimateResult.from_rows(t, states, diag, innovations, motor, config, nis=nis,
                                log_likelihood=log_likelihood)
 
 

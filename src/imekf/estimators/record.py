@@ -17,7 +17,7 @@ from imekf.estimators import ekf_kernel as kernel
 from imekf.estimators import status as status_codes
 from imekf.estimators.ekf import (
     EkfConfig,
-    EkfResult,
+    EstimateResult,
     as_record,
     divergence_error,
     prepare_record,
@@ -57,6 +57,12 @@ def check_runs_on_a_log(estimator: str) -> EstimatorSpec:
     return spec
 
 
+def extra_states(spec: EstimatorSpec, states: np.ndarray) -> dict[str, np.ndarray]:
+    """The columns of ``states`` (rows of the state layout) after the paper's five, by
+    the key of the spec's extra states (copies)."""
+    return {extra.key: states[:, 5 + k].copy() for k, extra in enumerate(spec.extras)}
+
+
 def run_estimator(
     motor: MotorParameters,
     stator_voltage: np.ndarray,
@@ -66,7 +72,7 @@ def run_estimator(
     settings: EstimatorSettings | None = None,
     time: np.ndarray | None = None,
     progress: Callable[[float], None] | None = None,
-) -> EkfResult:
+) -> EstimateResult:
     """Estimate speed and rotor flux over a record with any estimator that needs no
     true speed.
 
@@ -94,8 +100,8 @@ def run_estimator(
 
     Returns
     -------
-    EkfResult
-        With ``estimator`` set; ``extra_state`` for the EKF variants.
+    EstimateResult
+        With ``estimator`` set; ``extra_states`` for the EKF variants.
 
     Raises
     ------
@@ -124,11 +130,8 @@ def run_estimator(
     if not kalman:
         diag[:] = np.nan
         innovations[:] = np.nan
-    extra = states[:, 5].copy() if spec.extra_quantity else None
-    second = states[:, 6].copy() if spec.second_quantity else None
-    return EkfResult.from_rows(t, states, diag, innovations, motor, config,
-                               estimator=estimator, extra_state=extra,
-                               second_extra_state=second)
+    return EstimateResult.from_rows(t, states, diag, innovations, motor, config,
+                               estimator=estimator, extra_states=extra_states(spec, states))
 
 
 BATCH_ROWS = 1 << 18
@@ -145,7 +148,7 @@ def estimate_in_batches(
     time: np.ndarray | None = None,
     rows: int = BATCH_ROWS,
     progress: Callable[[float], None] | None = None,
-) -> Iterator[EkfResult]:
+) -> Iterator[EstimateResult]:
     """:func:`run_estimator` batch by batch, in memory of one batch: the same estimates
     (the same compiled loop, continued across batches), ``rows`` rows at a time.
 
@@ -160,7 +163,7 @@ def estimate_in_batches(
 
     Yields
     ------
-    EkfResult
+    EstimateResult
         The estimate at the next ``rows`` sample instants (its ``time`` says which).
         Its arrays are views of buffers that the next batch overwrites: use (or
         copy) a batch before asking for the next.
@@ -203,7 +206,7 @@ def estimate_stream(
     settings: EstimatorSettings | None = None,
     rows: int | None = None,
     progress: Callable[[float], None] | None = None,
-) -> Iterator[EkfResult]:
+) -> Iterator[EstimateResult]:
     """:func:`run_estimator` over a record given part by part (for instance read from a
     file batch by batch), in the memory of one part: the same estimates, bit for bit,
     as over the whole record (the same compiled loop, continued across parts).
@@ -223,7 +226,7 @@ def estimate_stream(
 
     Yields
     ------
-    EkfResult
+    EstimateResult
         The estimate at the part's instants. Its arrays are views of buffers that the
         next part overwrites: use (or copy) it before asking for the next.
 
@@ -292,12 +295,10 @@ def estimate_stream(
             diag[out] = np.nan
             innovations[out] = np.nan
         optional = ({"nis": nis[out], "log_likelihood": log_likelihood[out]} if ekf else
-                    {"estimator": estimator,
-                     "extra_state": states[out, 5] if spec.extra_quantity else None,
-                     "second_extra_state": states[out, 6] if spec.second_quantity else None})
+                    {"estimator": estimator, "extra_states": extra_states(spec, states[out])})
         before = (voltage[-1:], current[-1:])
         done += m
-        yield EkfResult.from_rows(t, states[out], diag[out], innovations[out], motor, config,
+        yield EstimateResult.from_rows(t, states[out], diag[out], innovations[out], motor, config,
                                   **optional)
         if progress is not None and rows:
             progress(min(done / rows, 1.0))

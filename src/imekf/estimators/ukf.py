@@ -78,7 +78,7 @@ from typing import NamedTuple
 import numpy as np
 
 from imekf.errors import ParameterError
-from imekf.estimators.ekf import EkfConfig, EkfResult, prepare_record, run_in_chunks
+from imekf.estimators.ekf import EkfConfig, EstimateResult, prepare_record, run_in_chunks
 from imekf.estimators.filter_model import filter_constants, model
 from imekf.estimators.linalg import cholesky_lower
 from imekf.estimators.status import INNOVATION_SINGULAR, NOT_FINITE, NOT_POSITIVE_DEFINITE, OK
@@ -668,7 +668,7 @@ def run_ukf_sequence(x, P, stator_voltage, stator_current, Q, R, params, sample_
 
 def run_ukf(motor: MotorParameters, stator_voltage: np.ndarray, stator_current: np.ndarray,
             config: EkfConfig | None = None, settings: UkfSettings | None = None,
-            time: np.ndarray | None = None) -> EkfResult:
+            time: np.ndarray | None = None) -> EstimateResult:
     """Estimate speed and rotor flux over a whole record with the UKF (compiled).
 
     Parameters
@@ -690,7 +690,7 @@ def run_ukf(motor: MotorParameters, stator_voltage: np.ndarray, stator_current: 
 
     Returns
     -------
-    EkfResult
+    EstimateResult
         Row 0 is the initial state corrected with the current at t_0;
         ``estimator`` is ``"ukf"``; no innovation diagnostics (``nis`` None).
 
@@ -716,4 +716,4 @@ def run_ukf(motor: MotorParameters, stator_voltage: np.ndarray, stator_current: 
     run_in_chunks(lambda start, stop: run_ukf_sequence(
         x, P, voltage, current, Q, R, params, T, config.discretization_code, start, stop,
         Wm, Wc, spread, buffers, states, diag, innovations), t, "UKF", None)
-    return EkfResult.from_rows(t, states, diag, innovations, motor, config, estimator="ukf")
+    return EstimateResult.from_rows(t, states, diag, innovations, motor, config, estimator="ukf")

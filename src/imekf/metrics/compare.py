@@ -152,8 +152,7 @@ def extra_states(scenario: Scenario, result: DriveResult, steady: slice) -> list
     """
     spec = REGISTRY[result.config.estimator]
     rows = []
-    for extra, values in zip(spec.extras, (result.estimated_extra,
-                                           result.estimated_second_extra), strict=False):
+    for extra, values in zip(spec.extras, result.extra_states.values(), strict=True):
         final = float(np.mean(values[steady]))
         if extra.truth == "load_torque":
             truth = float(np.mean(result.load_torque[steady]))

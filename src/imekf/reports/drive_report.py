@@ -87,10 +87,8 @@ def drive_traces(result: DriveResult, every: int = 1) -> dict[str, np.ndarray]:
         "p_psi_beta": result.covariance_diagonal[s, 3],
         "p_omega": result.covariance_diagonal[s, 4],
     }
-    for extra, values in zip(REGISTRY[result.config.estimator].extras,
-                             (result.estimated_extra, result.estimated_second_extra),
-                             strict=False):
-        columns[f"{extra.key}_hat"] = values[s]
+    for key, values in result.extra_states.items():
+        columns[f"{key}_hat"] = values[s]
     return columns
 
 
@@ -162,7 +160,7 @@ def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Pat
 
     t = result.time
     extras = list(zip(REGISTRY[result.config.estimator].extras,
-                      (result.estimated_extra, result.estimated_second_extra), strict=False))
+                      result.extra_states.values(), strict=True))
     fig, axes = plt.subplots(4 + len(extras), 1, figsize=(9, 10 + 2.2 * len(extras)),
                              sharex=True)
     for ax, (extra, values) in zip(axes[4:], extras, strict=True):

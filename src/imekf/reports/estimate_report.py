@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from imekf.errors import ParameterError
-from imekf.estimators.ekf import EkfResult
-from imekf.estimators.registry import REGISTRY
+from imekf.estimators.ekf import EstimateResult
 from imekf.frames import polar
 
 OUTPUT_COLUMNS = (
@@ -29,7 +28,7 @@ OUTPUT_COLUMNS = (
 
 DIAGNOSTIC_COLUMNS = ("nis", "log_likelihood")
 """Innovation diagnostics per row, after the estimate when the filter has them
-(:attr:`EkfResult.nis`, dimensionless; :attr:`EkfResult.log_likelihood`, of a
+(:attr:`EstimateResult.nis`, dimensionless; :attr:`EstimateResult.log_likelihood`, of a
 density in 1/A^2)."""
 
 
@@ -38,7 +37,7 @@ BATCH_ROWS = 1 << 18
 batch: the whole table of estimates never exists at once)."""
 
 
-def _columns(result: EkfResult, rows: slice) -> dict[str, np.ndarray]:
+def _columns(result: EstimateResult, rows: slice) -> dict[str, np.ndarray]:
     """Rows ``rows`` of the estimate as named columns (unrounded)."""
     flux = result.rotor_flux[rows]
     magnitude, angle = polar(flux)
@@ -55,23 +54,22 @@ def _columns(result: EkfResult, rows: slice) -> dict[str, np.ndarray]:
         "speed_rpm_hat": speed * (60.0 / (2.0 * math.pi * result.pole_pairs)),
     }
     # an estimator's extra states (N m or ohm) as ``<key>_hat`` (ExtraState.key)
-    for extra, values in zip(REGISTRY[result.estimator].extras,
-                             (result.extra_state, result.second_extra_state), strict=False):
-        columns[f"{extra.key}_hat"] = values[rows]
+    for key, values in result.extra_states.items():
+        columns[f"{key}_hat"] = values[rows]
     if result.nis is not None:
         columns["nis"] = result.nis[rows]
         columns["log_likelihood"] = result.log_likelihood[rows]
     return columns
 
 
-def estimate_batches(result: EkfResult, digits: int | None = None,
+def estimate_batches(result: EstimateResult, digits: int | None = None,
                      rows: int = BATCH_ROWS) -> Iterator[dict[str, np.ndarray]]:
     """The estimate as consecutive batches of named columns (:func:`estimate_columns`
     row by row), for :func:`imekf.io.tables.write_table_batches`.
 
     Parameters
     ----------
-    result : EkfResult
+    result : EstimateResult
         The estimate.
     digits : int, optional
         Round every column but ``t`` to this many significant digits of the
@@ -104,14 +102,14 @@ def rounded_columns(columns: dict[str, np.ndarray], digits: int | None
             for name, values in columns.items()}
 
 
-def estimate_columns(result: EkfResult, digits: int | None = None) -> dict[str, np.ndarray]:
+def estimate_columns(result: EstimateResult, digits: int | None = None) -> dict[str, np.ndarray]:
     """The estimate as named columns, in the order of :data:`OUTPUT_COLUMNS`, then the
     extra states of an EKF variant (``<ExtraState.key>_hat``) and the innovation diagnostics
     (:data:`DIAGNOSTIC_COLUMNS`) when the result has them.
 
     Parameters
     ----------
-    result : EkfResult
+    result : EstimateResult
         The estimate.
     digits : int, optional
         As :func:`estimate_batches`.
@@ -215,7 +213,7 @@ class EstimateSummary:
         return "\n".join(lines)
 
 
-def summary_text(result: EkfResult, measured_rpm=None, skip_fraction: float = 0.1) -> str:
+def summary_text(result: EstimateResult, measured_rpm=None, skip_fraction: float = 0.1) -> str:
     """A few lines for the terminal (:class:`EstimateSummary` over the whole result)."""
     summary = EstimateSummary(len(result.time), measured_rpm, skip_fraction)
     for columns in estimate_batches(result):
@@ -230,7 +228,7 @@ def _decimate(n: int) -> slice:
     return slice(None, None, max(1, n // MAX_PLOT_POINTS))
 
 
-def plot_estimate(result: EkfResult, path: str | Path, measured_rpm=None,
+def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
                   title: str = "", zoom_duration: float = 0.1) -> Path:
     """Three panels: estimated (and measured) speed over the record, the estimated
     flux magnitude over the record, and the flux components over its last

@@ -636,6 +636,15 @@ class DriveResult:
     estimated_second_extra: np.ndarray | None = None
 
     @property
+    def extra_states(self) -> dict[str, np.ndarray]:
+        """The estimator's states beyond the paper's five by
+        :attr:`~imekf.estimators.registry.ExtraState.key`, in the order of its
+        :attr:`~imekf.estimators.registry.EstimatorSpec.extras` (empty for the others)."""
+        extras = estimator_spec(self.config.estimator).extras
+        return dict(zip((e.key for e in extras),
+                        (self.estimated_extra, self.estimated_second_extra), strict=False))
+
+    @property
     def diverged(self) -> bool:
         """True when the run stopped early."""
         return self.diverged_at is not None

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from imekf.estimators.ekf import EkfResult
+from imekf.estimators.ekf import EstimateResult
 from imekf.io.atomic import atomic_write_text
 from imekf.reports.html import document as doc
 from imekf.reports.html.envelope import DEFAULT_MAX_POINTS
@@ -49,7 +49,7 @@ ESTIMATE_PANELS = (
 """The linked rows of an estimate page."""
 
 
-def estimate_record(result: EkfResult, measured_current: np.ndarray,
+def estimate_record(result: EstimateResult, measured_current: np.ndarray,
                     measured_rpm: np.ndarray | None) -> dict[str, np.ndarray]:
     """The columns the estimate page draws (s, rpm, Wb, A, covariance diagonal)."""
     columns = {
@@ -90,7 +90,7 @@ def estimate_page(columns: Mapping[str, np.ndarray], settings: Mapping, summary:
     return doc.page(title, body)
 
 
-def write_estimate_page(path: str | Path, result: EkfResult, measured_current: np.ndarray,
+def write_estimate_page(path: str | Path, result: EstimateResult, measured_current: np.ndarray,
                         measured_rpm: np.ndarray | None, settings: Mapping, summary: str,
                         title: str) -> Path:
     """Write the estimate page to ``path`` (atomically) and return it."""
