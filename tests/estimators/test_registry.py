@@ -50,6 +50,9 @@ def test_every_workspace_is_sized_from_its_spec_and_typed_alike():
     for every estimator."""
     import numba
 
+    from imekf.estimators.ekf_kernel import kalman_views
+    from imekf.estimators.registry import unscented_views
+
     types = set()
     for name, spec in REGISTRY.items():
         ws = _workspace(name)
@@ -58,9 +61,22 @@ def test_every_workspace_is_sized_from_its_spec_and_typed_alike():
         assert spec.state_length >= spec.state_size + spec.memory
         assert ws.covariance.shape == ws.process_noise.shape == (n, n), name
         assert ws.measurement_noise.shape == (m, m) and ws.innovation.shape == (m,), name
-        assert ws.kalman.gain.shape == (n, m) and ws.kalman.predicted.shape == ws.state.shape
-        points = ws.unscented.buffers.sigmas.shape
-        assert points == ((2 * n + 1, n) if spec.unscented else (1, 0)), name
+        assert ws.work.shape == (spec.work_size,), name
+        if spec.unscented:  # the weights in place: the mean weights sum to 1
+            work = unscented_views(ws.work, n, m)
+            assert work.buffers.sigmas.shape == (2 * n + 1, n) and work.spread[0] > 0
+            assert work.weights_mean.sum() == pytest.approx(1.0, abs=1e-12)
+            parts = [work.weights_mean, work.weights_covariance, work.spread, *work.buffers]
+            assert sum(a.size for a in parts) == ws.work.size
+        elif spec.covariance_size:  # views that tile the array, none overlapping
+            work = kalman_views(ws.work, n, m, spec.state_length)
+            assert work.gain.shape == (n, m) and work.predicted.shape == ws.state.shape
+            assert sum(a.size for a in work) == ws.work.size
+            for k, a in enumerate(work):
+                a[...] = k + 1
+            assert sorted(set(ws.work)) == list(range(1, len(work) + 1))
+        else:
+            assert spec.work_size == 0
         types.add(numba.typeof(ws))
     assert len(types) == 1, types
     assert REGISTRY["ekf-rs-rr"].covariance_states == 7

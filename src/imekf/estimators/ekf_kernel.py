@@ -741,8 +741,8 @@ RUN_SEQUENCE_SIGNATURE = (
 
 class KalmanWork(NamedTuple):
     """The work arrays of the general recursion for n states, m measurements and a state
-    vector of ``length`` entries (:func:`kalman_work`): each step writes them, none is
-    read before it is written.
+    vector of ``length`` entries (:func:`kalman_views` of one array, :func:`kalman_work`):
+    each step writes them, none is read before it is written.
 
     Attributes
     ----------
@@ -789,18 +789,44 @@ class KalmanWork(NamedTuple):
     covariance_factor: np.ndarray
 
 
+def kalman_work_size(n: int, m: int, length: int) -> int:
+    """Floats of the one array that holds a :class:`KalmanWork` (:func:`kalman_views`)."""
+    return 5 * n * n + length + N_PACKED + 2 * m + 3 * m * m + n * m
+
+
+@njit(cache=True)
+def kalman_views(arena, n, m, length):
+    """The :class:`KalmanWork` of ``n`` states, ``m`` measurements and a state of
+    ``length`` entries as views of one float array of :func:`kalman_work_size` entries
+    (the arrays named, one array passed around: a workspace of few arrays is cheap to
+    hand to a compiled step each period)."""
+    nn, mm = n * n, m * m
+    a1 = nn
+    a2 = a1 + length
+    a3 = a2 + N_PACKED
+    a4 = a3 + m
+    a5 = a4 + nn
+    a6 = a5 + mm
+    a7 = a6 + mm
+    a8 = a7 + mm
+    a9 = a8 + m
+    a10 = a9 + n * m
+    a11 = a10 + nn
+    a12 = a11 + nn
+    a13 = a12 + nn
+    return KalmanWork(arena[:a1].reshape((n, n)), arena[a1:a2], arena[a2:a3], arena[a3:a4],
+                      arena[a4:a5].reshape((n, n)), arena[a5:a6].reshape((m, m)),
+                      arena[a6:a7].reshape((m, m)), arena[a7:a8].reshape((m, m)),
+                      arena[a8:a9], arena[a9:a10].reshape((n, m)),
+                      arena[a10:a11].reshape((n, n)), arena[a11:a12].reshape((n, n)),
+                      arena[a12:a13].reshape((n, n)))
+
+
 def kalman_work(n: int, m: int, length: int | None = None) -> KalmanWork:
     """Zeroed :class:`KalmanWork` for ``n`` states, ``m`` measurements and a state vector
-    of ``length`` entries (default ``n``)."""
+    of ``length`` entries (default ``n``), in an array of its own."""
     length = n if length is None else length
-    square = (n, n)
-    return KalmanWork(
-        jacobian=np.zeros(square), predicted=np.zeros(length),
-        parameters=np.zeros(N_PACKED), measurement=np.zeros(m), product=np.zeros(square),
-        innovation_covariance=np.zeros((m, m)), innovation_factor=np.zeros((m, m)),
-        innovation_inverse=np.zeros((m, m)), solution=np.zeros(m), gain=np.zeros((n, m)),
-        i_minus_kh=np.zeros(square), i_minus_kh_p=np.zeros(square),
-        covariance_factor=np.zeros(square))
+    return kalman_views(np.zeros(kalman_work_size(n, m, length)), n, m, length)
 
 
 @njit(cache=True)

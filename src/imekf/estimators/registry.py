@@ -45,7 +45,7 @@ from typing import NamedTuple
 import numpy as np
 
 from imekf.errors import ParameterError
-from imekf.estimators.ekf_kernel import KalmanWork, ekf_step, kalman_work
+from imekf.estimators.ekf_kernel import ekf_step, kalman_work_size
 from imekf.estimators.flux_models import CURRENT_MODEL, MRAS, N_FLUX_MODEL_STATE, flux_model_step
 from imekf.estimators.saturation import EKF_SAT, saturation_step
 from imekf.estimators.speed_noise import (
@@ -57,7 +57,14 @@ from imekf.estimators.speed_noise import (
     schedule_speed_noise,
 )
 from imekf.estimators.status import UNKNOWN_ESTIMATOR
-from imekf.estimators.ukf import UKF, UkfBuffers, UkfSettings, ukf_buffers, ukf_step
+from imekf.estimators.ukf import (
+    UKF,
+    UkfBuffers,
+    UkfSettings,
+    ukf_buffers_size,
+    ukf_step,
+    ukf_views,
+)
 from imekf.estimators.variants import (
     EKF_LOAD,
     EKF_RR,
@@ -155,22 +162,36 @@ class EstimatorSettings:
 
 
 class UnscentedWork(NamedTuple):
-    """The UKF's part of a :class:`Workspace` (empty arrays for the other estimators).
+    """The UKF's part of a workspace: views of its ``work`` array (:func:`unscented_views`).
 
     Attributes
     ----------
     weights_mean, weights_covariance : ndarray, shape (2n + 1,)
         Wm and Wc of the sigma points (:meth:`~imekf.estimators.ukf.UkfSettings.weights`).
-    spread : ndarray, shape (1,) or (0,)
+    spread : ndarray, shape (1,)
         n + lambda.
     buffers : UkfBuffers
-        The step's work arrays (:func:`~imekf.estimators.ukf.ukf_buffers`).
+        The step's work arrays (:func:`~imekf.estimators.ukf.ukf_views`).
     """
 
     weights_mean: np.ndarray
     weights_covariance: np.ndarray
     spread: np.ndarray
     buffers: UkfBuffers
+
+
+def unscented_size(n: int, m: int) -> int:
+    """Floats of a UKF's ``work`` array (:func:`unscented_views`)."""
+    return 2 * (2 * n + 1) + 1 + ukf_buffers_size(n, m)
+
+
+@njit(cache=True)
+def unscented_views(work, n, m):
+    """The :class:`UnscentedWork` of ``n`` states and ``m`` measurements in ``work``."""
+    points = 2 * n + 1
+    return UnscentedWork(work[:points], work[points:2 * points],
+                         work[2 * points:2 * points + 1],
+                         ukf_views(work[2 * points + 1:], n, m))
 
 
 class Workspace(NamedTuple):
@@ -197,10 +218,11 @@ class Workspace(NamedTuple):
         R of the two currents (A^2) and of a measured speed ((electrical rad/s)^2).
     gains : ndarray, shape (3,)
         MRAS kp (rad/s), ki (rad/s^2), low-pass cutoff (rad/s).
-    kalman : KalmanWork
-        Named work arrays of the EKF recursion (:class:`~.ekf_kernel.KalmanWork`).
-    unscented : UnscentedWork
-        The UKF's weights and work arrays.
+    work : ndarray, shape (EstimatorSpec.work_size,)
+        The step's named work arrays, as views of one array: the EKF recursion's
+        :class:`~.ekf_kernel.KalmanWork` (:func:`~.ekf_kernel.kalman_views`), or the UKF's
+        weights and buffers (:func:`unscented_views`). One array, so that the workspace a
+        compiled loop hands to the step each period stays small.
     innovation : ndarray, shape (m,)
         Last measured minus predicted measurement (A; rad/s), written by the Kalman filters.
     schedule : ndarray, shape (N_SCHEDULE,)
@@ -214,8 +236,7 @@ class Workspace(NamedTuple):
     process_noise: np.ndarray
     measurement_noise: np.ndarray
     gains: np.ndarray
-    kalman: KalmanWork
-    unscented: UnscentedWork
+    work: np.ndarray
     innovation: np.ndarray
     schedule: np.ndarray
 
@@ -309,6 +330,15 @@ class EstimatorSpec:
         """n of the workspace's square matrices: the covariance block, at least the paper's
         five states (their P0 and Q are set for every estimator)."""
         return max(PAPER_STATES, self.covariance_size)
+
+    @property
+    def work_size(self) -> int:
+        """Floats of the workspace's ``work`` array: the UKF's weights and buffers, or the
+        EKF recursion's :class:`~.ekf_kernel.KalmanWork`, or none."""
+        n, m = self.covariance_states, self.measurements
+        if self.unscented:
+            return unscented_size(n, m)
+        return kalman_work_size(n, m, self.state_length) if self.covariance_size else 0
 
     @property
     def state_length(self) -> int:
@@ -441,23 +471,22 @@ def make_workspace(name: str, ekf_config, settings: EstimatorSettings, motor,
     """
     spec = estimator_spec(name)
     n, m = spec.covariance_states, spec.measurements
-    if spec.unscented:
-        weights_mean, weights_covariance, spread = settings.ukf.weights(spec.covariance_size)
-        unscented = UnscentedWork(weights_mean, weights_covariance, np.array([spread]),
-                                  ukf_buffers(spec.covariance_size, m))
-    else:
-        unscented = UnscentedWork(np.zeros(0), np.zeros(0), np.zeros(0), ukf_buffers(0, 0))
     ws = Workspace(
         state=np.zeros(spec.state_length),
         covariance=np.zeros((n, n)),
         process_noise=np.zeros((n, n)),
         measurement_noise=np.zeros((m, m)),
         gains=np.array([settings.mras_kp, settings.mras_ki, settings.mras_cutoff]),
-        kalman=kalman_work(n, m, spec.state_length),
-        unscented=unscented,
+        work=np.zeros(spec.work_size),
         innovation=np.zeros(m),
         schedule=np.zeros(N_SCHEDULE),
     )
+    if spec.unscented:
+        weights_mean, weights_covariance, spread = settings.ukf.weights(n)
+        unscented = unscented_views(ws.work, n, m)
+        unscented.weights_mean[:] = weights_mean
+        unscented.weights_covariance[:] = weights_covariance
+        unscented.spread[0] = spread
     ws.state[:5] = initial_state
     ws.covariance[:5, :5] = ekf_config.initial_covariance_matrix
     ws.process_noise[:5, :5] = ekf_config.process_noise
@@ -529,7 +558,7 @@ def estimator_step(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constan
     if code == EKF_SAT:
         return saturation_step(ws, u_sa, u_sb, z_sa, z_sb, params, sample_period)
     if code == UKF:
-        u = ws.unscented
+        u = unscented_views(ws.work, ws.covariance.shape[0], ws.measurement_noise.shape[0])
         return ukf_step(ws.state, ws.covariance, u_sa, u_sb, z_sa, z_sb, ws.process_noise,
                         ws.measurement_noise, constants, sample_period, discretization,
                         u.weights_mean, u.weights_covariance, u.spread[0], u.buffers,
@@ -593,7 +622,7 @@ def _loop_estimator_step(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, para
 def _register_overload() -> None:
     from numba.extending import overload
 
-    overload(loop_estimator_step)(_loop_estimator_step)
+    overload(loop_estimator_step, inline="always")(_loop_estimator_step)
 
 
 on_numba(_register_overload)  # with Numba, before anything compiles

@@ -29,7 +29,12 @@ from __future__ import annotations
 
 import math
 
-from imekf.estimators.ekf_kernel import covariance_predict, general_status, joseph_update
+from imekf.estimators.ekf_kernel import (
+    covariance_predict,
+    general_status,
+    joseph_update,
+    kalman_views,
+)
 from imekf.estimators.filter_model import ZOH, filter_constants, model
 from imekf.estimators.status import OK
 from imekf.motor.model import magnetizing_inductance_slope, saturated_parameters
@@ -127,17 +132,18 @@ def saturation_step(ws, u_sa, u_sb, z_sa, z_sb, params, T):
     n = N_SAT_STATES
     z = ws.state
     P = ws.covariance
-    A = ws.kalman.jacobian
-    z_pred = ws.kalman.predicted
-    saturated_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.kalman.parameters)
+    work = kalman_views(ws.work, P.shape[0], ws.measurement_noise.shape[0], z.shape[0])
+    A = work.jacobian
+    z_pred = work.predicted
+    saturated_predict(z, u_sa, u_sb, params, T, z_pred, A, work.parameters)
     for i in range(n):
         z[i] = z_pred[i]
-    covariance_predict(n, A, P, ws.process_noise, ws.kalman)
-    y = ws.kalman.measurement
+    covariance_predict(n, A, P, ws.process_noise, work)
+    y = work.measurement
     y[0] = z_sa
     y[1] = z_sb
-    status = joseph_update(n, z, P, y, MEASURED, 2, ws.measurement_noise, ws.kalman,
+    status = joseph_update(n, z, P, y, MEASURED, 2, ws.measurement_noise, work,
                            ws.innovation)
     if status != OK:
         return status
-    return general_status(n, z, P, ws.kalman)
+    return general_status(n, z, P, work)

@@ -216,16 +216,40 @@ class UkfBuffers(NamedTuple):
     y: np.ndarray
 
 
+def ukf_buffers_size(n: int, m: int) -> int:
+    """Floats of the one array that holds a :class:`UkfBuffers` (:func:`ukf_views`)."""
+    points = 2 * n + 1
+    return 2 * points * n + points * m + 2 * n * n + 2 * m + 2 * m * m + 2 * n * m
+
+
+@njit(cache=True)
+def ukf_views(arena, n, m):
+    """The :class:`UkfBuffers` of ``n`` states and ``m`` measurements as views of one
+    float array of :func:`ukf_buffers_size` entries."""
+    points = 2 * n + 1
+    a1 = points * n
+    a2 = a1 + points * n
+    a3 = a2 + points * m
+    a4 = a3 + n * n
+    a5 = a4 + n * n
+    a6 = a5 + m
+    a7 = a6 + m * m
+    a8 = a7 + m * m
+    a9 = a8 + n * m
+    a10 = a9 + n * m
+    a11 = a10 + m
+    return UkfBuffers(arena[:a1].reshape((points, n)), arena[a1:a2].reshape((points, n)),
+                      arena[a2:a3].reshape((points, m)), arena[a3:a4].reshape((n, n)),
+                      arena[a4:a5].reshape((n, n)), arena[a5:a6], arena[a6:a7].reshape((m, m)),
+                      arena[a7:a8].reshape((m, m)), arena[a8:a9].reshape((n, m)),
+                      arena[a9:a10].reshape((n, m)), arena[a10:a11])
+
+
 def ukf_buffers(n_states: int = N_STATES, n_measurements: int = N_MEASUREMENTS) -> UkfBuffers:
     """Zeroed :class:`UkfBuffers` for ``n_states`` states and ``n_measurements``
-    measurements (C-contiguous float64)."""
+    measurements, in an array of their own."""
     n, m = int(n_states), int(n_measurements)
-    points = 2 * n + 1
-    return UkfBuffers(
-        sigmas=np.zeros((points, n)), sigmas_f=np.zeros((points, n)),
-        sigmas_h=np.zeros((points, m)), scaled_covariance=np.zeros((n, n)),
-        cholesky=np.zeros((n, n)), z_pred=np.zeros(m), S=np.zeros((m, m)),
-        S_cholesky=np.zeros((m, m)), Pxz=np.zeros((n, m)), K=np.zeros((n, m)), y=np.zeros(m))
+    return ukf_views(np.zeros(ukf_buffers_size(n, m)), n, m)
 
 
 @njit(cache=True)

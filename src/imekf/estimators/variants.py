@@ -53,7 +53,12 @@ nothing is allocated per step.
 
 from __future__ import annotations
 
-from imekf.estimators.ekf_kernel import covariance_predict, general_status, joseph_update
+from imekf.estimators.ekf_kernel import (
+    covariance_predict,
+    general_status,
+    joseph_update,
+    kalman_views,
+)
 from imekf.estimators.filter_model import ZOH, filter_constants, model
 from imekf.estimators.status import OK
 from imekf.motor.model import electromagnetic_torque, speed_derivative
@@ -216,29 +221,30 @@ def variant_step(kind, ws, u_sa, u_sb, z_sa, z_sb, measured_speed, params, const
     n = N_VARIANT_STATES
     z = ws.state
     P = ws.covariance
-    A = ws.kalman.jacobian
-    z_pred = ws.kalman.predicted
+    work = kalman_views(ws.work, P.shape[0], ws.measurement_noise.shape[0], z.shape[0])
+    A = work.jacobian
+    z_pred = work.predicted
     if kind == EKF_LOAD:
         load_torque_predict(z, u_sa, u_sb, params, constants, T, z_pred, A)
     elif kind == EKF_RS:
-        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.kalman.parameters, 5, -1)
+        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, work.parameters, 5, -1)
     elif kind == EKF_RS_RR:
         n = N_RS_RR_STATES
-        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.kalman.parameters, 5, 6)
+        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, work.parameters, 5, 6)
     else:
-        rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, ws.kalman.parameters)
+        rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, work.parameters)
     for i in range(n):
         z[i] = z_pred[i]
-    covariance_predict(n, A, P, ws.process_noise, ws.kalman)
-    y = ws.kalman.measurement
+    covariance_predict(n, A, P, ws.process_noise, work)
+    y = work.measurement
     y[0] = z_sa
     y[1] = z_sb
     m = 2
     if kind == EKF_RR:
         y[2] = measured_speed
         m = 3
-    status = joseph_update(n, z, P, y, MEASURED, m, ws.measurement_noise, ws.kalman,
+    status = joseph_update(n, z, P, y, MEASURED, m, ws.measurement_noise, work,
                            ws.innovation)
     if status != OK:
         return status
-    return general_status(n, z, P, ws.kalman)
+    return general_status(n, z, P, work)
