@@ -19,6 +19,7 @@ import json
 import time
 from pathlib import Path
 
+from imekf.inverter.config import InverterConfig
 from imekf.metrics.drive import drive_metrics
 from imekf.motor.motor_file import load_motor
 from imekf.scenarios.batch import run_scenarios
@@ -60,7 +61,8 @@ def main() -> None:
     for name in ("paper-2.2kw", "motulator-2.2kw"):
         motor = load_motor(name)
         for inverter in ("averaged", "switched"):
-            seconds = wall_time(motor, DriveConfig(inverter=inverter), args.repeat)
+            seconds = wall_time(motor, DriveConfig(inverter=InverterConfig(model=inverter)),
+                                args.repeat)
             figures["single_run"].append({"motor": name, "inverter": inverter,
                                           "wall_ms_per_simulated_s": 1e3 * seconds,
                                           "real_time_factor": 1.0 / seconds})
@@ -71,9 +73,9 @@ def main() -> None:
         figures["batch"][f"{workers}_workers_simulated_s_per_wall_s"] = rate
         print(f"batch of 8 runs, {workers} worker(s): {rate:6.1f} simulated s per wall s")
     scenario = load_scenario("paper-startup")
-    for q in (scenario.drive.ekf.process_noise_speed_density, 2500.0):
-        run = scenario.with_drive(
-            ekf=scenario.drive.ekf.with_changes(process_noise_speed_density=q))
+    for q in (scenario.drive.estimator.ekf.process_noise_speed_density, 2500.0):
+        run = scenario.with_drive(estimator={"ekf": scenario.drive.estimator.ekf.with_changes(
+            process_noise_speed_density=q)})
         metrics = drive_metrics(run_scenario(run), scenario.steady_window)
         figures["paper_experiment"][f"process_noise_speed_density={q}"] = metrics
         print(f"\npaper's experiment, speed process noise {q} (rad/s)^2 per step")

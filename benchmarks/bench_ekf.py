@@ -377,7 +377,7 @@ def reuse_on_scenarios(tolerance: float) -> list[dict]:
     for name in REUSE_SCENARIOS:
         scenario = load_scenario(name)
         drive = run_scenario(scenario)
-        config = drive.config.ekf
+        config = drive.config.estimator.ekf
         exact = run_ekf(scenario.motor, drive.applied_voltage, drive.sampled_current, config)
         reused = run_ekf(scenario.motor, drive.applied_voltage, drive.sampled_current,
                          config.with_changes(zoh_reuse_tolerance=tolerance))

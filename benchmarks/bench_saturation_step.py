@@ -25,7 +25,7 @@ REPEATS = 5
 
 
 def main() -> None:
-    scenario = load_scenario("saturation").with_drive(sensorless=False)
+    scenario = load_scenario("saturation").with_drive(sensing={"sensorless": False})
     result = run_scenario(scenario)
     voltage = np.ascontiguousarray(result.applied_voltage)
     current = np.ascontiguousarray(result.sampled_current)

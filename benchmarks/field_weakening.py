@@ -18,10 +18,11 @@ def main() -> None:
           "| torque (N m) |")
     print("|---|---|---|---|---|---|---|---|---|")
     for on, over in ((True, False), (True, True), (False, False)):
-        result = run_scenario(base.with_drive(field_weakening=on, overmodulation=over))
+        result = run_scenario(base.with_drive(inverter={"overmodulation": over},
+                                              controller={"field_weakening": on}))
         n = len(result.time)
         steady = slice(n - int(round(base.steady_window / result.config.sample_period)), n)
-        active = result.time >= base.drive.magnetizing_time
+        active = result.time >= base.drive.controller.magnetizing_time
         e = result.speed_error_rpm[steady]
         i_dq = result.current_reference_dq[steady].mean(axis=0)
         print(f"| {'on' if on else 'off'} | {'hexagon' if over else 'linear'} | "

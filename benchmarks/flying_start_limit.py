@@ -26,8 +26,9 @@ def main() -> None:
     for estimator in ("ekf", "ekf-rr-sensorless", "mras"):
         print(estimator)
         for factor in (0.0, 1.0):
-            scenario = base.with_drive(estimator=estimator, sensorless=True,
-                                       breakdown_factor=factor)
+            scenario = base.with_drive(sensing={"sensorless": True},
+                                       limits={"breakdown_factor": factor}, estimator={
+                                           "name": estimator})
             r = run_scenario(scenario, raise_on_divergence=False)
             row = cell_metrics(scenario, estimator, r)
             squared = r.speed_error_rpm**2

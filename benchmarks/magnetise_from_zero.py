@@ -17,14 +17,19 @@ import numpy as np
 
 
 def build_in_python():
+    from imekf.control.config import ControllerConfig
+    from imekf.inverter.config import InverterConfig
     from imekf.motor.motor_file import load_motor
     from imekf.scenarios.scenario import Scenario
     from imekf.simulation.drive import DriveConfig
+    from imekf.simulation.drive_config import SensingConfig
     from imekf.simulation.profiles import Profile
 
     motor = load_motor("paper-2.2kw")
-    drive = DriveConfig(sample_period=125e-6, current_noise=0.0, adc_bits=None,
-                        dead_time=0.0, flux_ramp_time=0.0, magnetizing_time=0.2)
+    drive = DriveConfig(sample_period=125e-6, inverter=InverterConfig(dead_time=0.0),
+                        sensing=SensingConfig(current_noise=0.0,
+                                              adc_bits=None), controller=ControllerConfig(
+                                                  flux_ramp_time=0.0, magnetizing_time=0.2))
     return Scenario("magnetise-from-zero", "", motor, 2.5,
                     Profile((0.0, 0.2, 1.2), (0.0, 0.0, 1500.0)), Profile((0.0,), (0.0,)),
                     drive=drive)

@@ -27,7 +27,8 @@ def main() -> None:
     for name in library_names():
         scenario = load_scenario(name)
         for estimator in REGISTRY:
-            r = run_scenario(scenario.with_drive(estimator=estimator), raise_on_divergence=False)
+            r = run_scenario(scenario.with_drive(estimator={"name": estimator}),
+                             raise_on_divergence=False)
             print(f"{name:16} {estimator:18} {np.abs(r.speed_rpm).max():11.0f} "
                   f"{r.runaway_limit_rpm:6.0f} {r.final_speed_error_rpm:9.1f}  {r.verdict}")
             if r.verdict == "ok" and r.final_speed_error_rpm > worst_ok[0]:

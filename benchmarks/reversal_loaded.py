@@ -47,7 +47,7 @@ def main() -> None:
                 speed_reference=Profile((0.0, 0.4, 0.9, 1.8, end),
                                         (0.0, 0.0, 1000.0, 1000.0, -1000.0)),
                 load_torque=Profile((0.0, 0.9, 1.0), (0.0, 0.0, share * rated)),
-            ).with_drive(estimator=args.estimator, sensorless=True)
+            ).with_drive(sensing={"sensorless": True}, estimator={"name": args.estimator})
             r = run_scenario(scenario, raise_on_divergence=False)
             after = r.time >= 1.8
             e = r.speed_error_rpm[after]

@@ -25,7 +25,7 @@ def main() -> None:
     from imekf.scenarios.scenario_file import load_scenario
 
     base = load_scenario(args.scenario)
-    ekf = base.drive.ekf
+    ekf = base.drive.estimator.ekf
     cases = [("100 us, densities", 100e-6, ekf), ("200 us, densities", 200e-6, ekf),
              ("200 us, per-step Q of 100 us kept", 200e-6, ekf.with_changes(
                  process_noise_current_density=ekf.process_noise_current_density / 2,
@@ -34,7 +34,7 @@ def main() -> None:
     print(f"scenario {base.name}")
     for label, period, config in cases:
         scenario = base.with_drive(sample_period=period,
-                                   ekf=config.with_changes(sample_period=None))
+                                   estimator={"ekf": config.with_changes(sample_period=None)})
         result = run_scenario(scenario)
         startup, steady = windows(result, scenario.steady_window)
         e = result.speed_error_rpm

@@ -39,14 +39,15 @@ def main() -> None:
     for margin in MARGINS:
         for sensorless in (False, True):
             for estimator in ("ekf", "ekf-sat"):
-                drive = base.drive.with_changes(flux_margin=margin, estimator=estimator,
-                                                sensorless=sensorless)
+                drive = base.drive.with_changes(sensing={"sensorless": sensorless},
+                                                controller={"flux_margin": margin}, estimator={
+                                                    "name": estimator})
                 scenario = replace(base, drive=drive)
                 result = run_scenario(scenario)
                 row = cell_metrics(scenario, estimator, result)
                 _, steady = windows(result, scenario.steady_window)
                 mean = float(np.mean(result.speed_error_rpm[steady]))
-                psi = result.config.flux_reference
+                psi = result.config.controller.flux_reference
                 print(f"| {margin:.2f} | {curve.inductance(psi):.3f} | "
                       f"{'sensorless' if sensorless else 'sensored'} | {estimator} | "
                       f"{row['speed_error_rms_rpm_steady']:.2f} | {mean:+.2f} | "

@@ -31,8 +31,10 @@ def measure(result):
 
 
 def main() -> None:
+    from imekf.control.config import ControllerConfig
     from imekf.motor.motor_file import load_motor
     from imekf.simulation.drive import DriveConfig, simulate_drive
+    from imekf.simulation.drive_config import SensingConfig
     from imekf.simulation.profiles import Profile
 
     motor = load_motor("motulator-2.2kw")
@@ -42,7 +44,8 @@ def main() -> None:
     print("|---|---|---|---|---|")
     for form in ("ip", "2dof"):
         for sensorless in (False, True):
-            config = DriveConfig(speed_controller=form, sensorless=sensorless)
+            config = DriveConfig(sensing=SensingConfig(sensorless=sensorless),
+                                 controller=ControllerConfig(speed_controller=form))
             result = simulate_drive(motor, config, profile, 0.0, 2.5)
             rise, overshoot, peak = measure(result)
             print(f"| {form} | {'EKF' if sensorless else 'sensored'} | {rise * 1e3:.1f} | "

@@ -41,7 +41,7 @@ def scenarios_with(q_i: float, q_w: float, r: float) -> list:
     runs = []
     for name in library_names():
         scenario = load_scenario(name)
-        ekf = scenario.drive.ekf
+        ekf = scenario.drive.estimator.ekf
         changes = {}
         for key, value in zip(Q_KEYS, (q_i, q_w, r), strict=True):
             if name == TARGET or getattr(ekf, key) == getattr(DEFAULT_EKF, key):
@@ -49,8 +49,9 @@ def scenarios_with(q_i: float, q_w: float, r: float) -> list:
         changes["speed_noise_follows_acceleration"] = False  # the frontier of a constant Q
         if name == TARGET:  # its own [ekf] table dropped: the defaults only
             changes["process_noise_flux_density"] = DEFAULT_EKF.process_noise_flux_density
-        runs.append(replace(scenario, drive=replace(scenario.drive, ekf=ekf.with_changes(
-            **changes))).with_drive(estimator="ekf", sensorless=True))
+        runs.append(replace(scenario,
+                            drive=scenario.drive.with_changes(estimator={"ekf": ekf.with_changes(
+            **changes)})).with_drive(sensing={"sensorless": True}, estimator={"name": "ekf"}))
     return runs
 
 

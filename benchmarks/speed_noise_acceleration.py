@@ -32,12 +32,13 @@ def measure(budget: float | None) -> tuple[dict, str]:
     runs = []
     for name in library_names():
         scenario = load_scenario(name)
-        ekf = scenario.drive.ekf
+        ekf = scenario.drive.estimator.ekf
         if budget is None:
             ekf = ekf.with_changes(speed_noise_follows_acceleration=False)
         elif ekf.speed_noise_follows_acceleration:
             ekf = ekf.with_changes(ramp_lag_budget_rpm=budget)
-        runs.append(scenario.with_drive(estimator="ekf", sensorless=True, ekf=ekf))
+        runs.append(scenario.with_drive(sensing={"sensorless": True}, estimator={"name": "ekf",
+                                                                                 "ekf": ekf}))
     return cells_and_target(runs)
 
 
@@ -53,8 +54,8 @@ def plot(path: str) -> None:
     scenario = load_scenario(TARGET)
     fig, (top, bottom) = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     for follows, label in ((False, "constant Q"), (True, "Q following the acceleration")):
-        ekf = scenario.drive.ekf.with_changes(speed_noise_follows_acceleration=follows)
-        r = run_scenario(scenario.with_drive(ekf=ekf))
+        ekf = scenario.drive.estimator.ekf.with_changes(speed_noise_follows_acceleration=follows)
+        r = run_scenario(scenario.with_drive(estimator={"ekf": ekf}))
         top.plot(r.time, r.speed_error_rpm, label=label, lw=0.8)
         bottom.semilogy(r.time, r.covariance_diagonal[:, 4], label=label, lw=0.8)
     top.axhline(-6.78, color="k", ls=":", lw=0.8, label="motulator's max (6.78 rpm)")

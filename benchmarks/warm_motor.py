@@ -71,7 +71,7 @@ def measures(scenario, result) -> dict:
         "rr_percent": math.nan,
     }
     extra = float(np.mean(result.estimated_extra[steady]))
-    name = result.config.estimator
+    name = result.config.estimator.name
     if name in ("ekf-rs", "ekf-rs-rr"):
         row["rs_percent"] = 100 * (extra / plant.stator_resistance - 1)
     if name in ("ekf-rr", "ekf-rr-sensorless"):
@@ -93,7 +93,7 @@ def estimator_table(out: dict) -> None:
     print("|---|---|---|---|---|---|---|---|---|")
     for name in ("hot-motor", "hot-motor-estimated"):
         base = load_scenario(name)
-        runs = [base.with_drive(estimator=e) for e in ESTIMATORS]
+        runs = [base.with_drive(estimator={"name": e}) for e in ESTIMATORS]
         for estimator, result in zip(ESTIMATORS, run_scenarios(runs), strict=True):
             if estimator == "ekf-rs-rr":
                 FIGURE_RUNS[name] = (base, result)
@@ -146,10 +146,11 @@ def injection_table(out: dict) -> None:
     print("| amplitude (A) | frequency (Hz) | speed err RMS (rpm) | R_s est. | R_r est. "
           "| torque p-p (N m) | extra copper loss (W) |")
     print("|---|---|---|---|---|---|---|")
-    base = load_scenario("hot-motor").with_drive(estimator="ekf-rs-rr")
+    base = load_scenario("hot-motor").with_drive(estimator={"name": "ekf-rs-rr"})
     grid = [(0.0, 5.0)] + [(a, 5.0) for a in (0.1, 0.25, 0.5, 1.0, 2.0)] \
         + [(0.5, f) for f in (0.5, 1.0, 2.0, 10.0, 20.0)] + [(1.0, 2.0)]
-    runs = [base.with_drive(flux_injection_amplitude=a, flux_injection_frequency=f)
+    runs = [base.with_drive(controller={"flux_injection_amplitude": a,
+                                        "flux_injection_frequency": f})
             for a, f in grid]
     rows = [measures(base, r) for r in run_scenarios(runs)]
     reference_loss = rows[0]["copper_loss_w"]
@@ -169,7 +170,7 @@ def thermal_tie(out: dict) -> None:
         plant_scaling={**base.plant_scaling, "rotor_resistance": 1.5 / 1.3})
     assert math.isclose(tied.plant_motor.rotor_resistance, base.plant_motor.rotor_resistance)
     for label, scenario in (("nominal R_r", base), ("tied R_r (1.3 x)", tied)):
-        (result,) = run_scenarios([scenario.with_drive(estimator="ekf-rs")])
+        (result,) = run_scenarios([scenario.with_drive(estimator={"name": "ekf-rs"})])
         row = measures(scenario, result)
         out.setdefault("thermal_tie", {})[label] = row
         print(f"  ekf-rs, {label}: speed err RMS {row['speed_rms_rpm']:.2f} rpm "
@@ -190,7 +191,7 @@ def _steps(code, ws, voltage, current, params, constants, T):
 def compute_per_step(out: dict) -> None:
     print("\n5. compute per step: estimator_step in a compiled loop over 200,000 rows, "
           "best of 5\n")
-    base = load_scenario("hot-motor-estimated").with_drive(estimator="ekf")
+    base = load_scenario("hot-motor-estimated").with_drive(estimator={"name": "ekf"})
     (result,) = run_scenarios([base])
     n = 200_000
     voltage = np.ascontiguousarray(np.tile(result.applied_voltage, (6, 1))[:n])
@@ -227,9 +228,11 @@ def other_scenarios(out: dict) -> None:
     runs = []
     for name in names:
         base = load_scenario(name)
-        runs += [base.with_drive(estimator="ekf"), base.with_drive(estimator="ekf-rs-rr"),
-                 base.with_drive(estimator="ekf-rs-rr", flux_injection_amplitude=0.5,
-                                 flux_injection_frequency=5.0)]
+        runs += [base.with_drive(estimator={"name": "ekf"}),
+                 base.with_drive(estimator={"name": "ekf-rs-rr"}),
+                 base.with_drive(controller={"flux_injection_amplitude": 0.5,
+                                             "flux_injection_frequency": 5.0}, estimator={
+                                                 "name": "ekf-rs-rr"})]
     results = run_scenarios(runs)
     for i, name in enumerate(names):
         base = load_scenario(name)
@@ -250,12 +253,12 @@ reconstructed, offsets calibrated)."""
 def robustness(out: dict) -> None:
     print("\n7. ekf-rs-rr on hot-motor-estimated: other noise seeds, the real inverter "
           "of realism-compensated, a smaller R_r random walk without the injection\n")
-    base = load_scenario("hot-motor-estimated").with_drive(estimator="ekf-rs-rr")
+    base = load_scenario("hot-motor-estimated").with_drive(estimator={"name": "ekf-rs-rr"})
     cases = {f"seed {s}": {"seed": s} for s in (1, 2, 3)}
     cases["real inverter, injection on"] = REAL_INVERTER
     cases["real inverter, injection off"] = {**REAL_INVERTER, "flux_injection_amplitude": 0.0}
     cases["real inverter, ekf"] = {**REAL_INVERTER, "estimator": "ekf"}
-    settings = base.drive.estimator_settings
+    settings = base.drive.estimator.settings
     for factor in (100, 10_000):  # does a smaller random walk stop the drift? (no)
         quieter = replace(settings, process_noise_rotor_resistance_density=(
             settings.process_noise_rotor_resistance_density / factor))

@@ -30,8 +30,9 @@ def test_the_readme_example_runs(capsys):
     # the ADC's quantisation (uniform, q^2 / 12), scaled by the filter's R; the state's
     # own uncertainty adds a little
     drive = names["result"].config
-    q = 2 * drive.adc_full_scale / 2**drive.adc_bits
-    predicted = 2 * (drive.current_noise**2 + q**2 / 12) / names["EkfConfig"]().measurement_noise
+    q = 2 * drive.sensing.adc_full_scale / 2**drive.sensing.adc_bits
+    noise = drive.sensing.current_noise
+    predicted = 2 * (noise**2 + q**2 / 12) / names["EkfConfig"]().measurement_noise
     assert predicted == pytest.approx(0.325, abs=1e-3)
     assert printed == pytest.approx(predicted, rel=0.15)
 

@@ -18,7 +18,12 @@ name                         what it is
 ``EstimatorSettings``        settings of the estimators beyond the paper's EKF
 ``estimator_names``          registry names (optionally: those needing no encoder)
 ``run_estimator``            any registered estimator over a record
-``DriveConfig``              the closed-loop drive's settings
+``DriveConfig``              the closed-loop drive's settings, of five groups:
+``InverterConfig``           the power stage and its modulator
+``SensingConfig``            the current sensors, ADC, estimator voltage
+``ControllerConfig``         the current and speed loops, flux, field weakening
+``LimitsConfig``             torque, current and breakdown limits, trips
+``EstimatorConfig``          the estimator's name, EKF and other settings
 ``Profile``                  a piecewise-linear reference (speed, load)
 ``simulate_drive``           the closed loop (compiled)
 ``DriveResult``              a closed-loop run's named arrays
@@ -49,6 +54,11 @@ _API = {
     "estimator_names": "imekf.estimators.registry",
     "run_estimator": "imekf.estimators.record",
     "DriveConfig": "imekf.simulation.drive",
+    "InverterConfig": "imekf.inverter.config",
+    "SensingConfig": "imekf.simulation.drive_config",
+    "ControllerConfig": "imekf.control.config",
+    "LimitsConfig": "imekf.control.config",
+    "EstimatorConfig": "imekf.simulation.drive_config",
     "Profile": "imekf.simulation.profiles",
     "simulate_drive": "imekf.simulation.drive",
     "DriveResult": "imekf.simulation.drive",

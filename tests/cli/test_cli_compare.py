@@ -24,7 +24,7 @@ def test_every_cell_of_a_shortened_grid_runs(tmp_path, capsys):
 
 
 def test_rotor_resistance_variant_recovers_the_hot_rotor():
-    scenario = load_scenario("hot-motor").with_drive(estimator="ekf-rr")
+    scenario = load_scenario("hot-motor").with_drive(estimator={"name": "ekf-rr"})
     result = run_scenario(scenario)
     steady = result.time > scenario.duration - scenario.steady_window
     estimate = result.estimated_extra[steady].mean()
@@ -32,7 +32,7 @@ def test_rotor_resistance_variant_recovers_the_hot_rotor():
 
 
 def test_load_torque_variant_tracks_the_step():
-    scenario = load_scenario("load-step").with_drive(estimator="ekf-load")
+    scenario = load_scenario("load-step").with_drive(estimator={"name": "ekf-load"})
     result = run_scenario(scenario)
     rated = scenario.motor.rated_torque
     loaded = (result.time > 2.0) & (result.time < 2.5)  # step at 1.5 s, removed at 2.5 s

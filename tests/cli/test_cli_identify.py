@@ -66,7 +66,7 @@ def test_identify_motor_estimate_simulate(tmp_path, logs, capsys):
     capsys.readouterr()
     assert main(["simulate", str(scenario), "--out", str(tmp_path / "sim"),
                  "--no-progress"]) == 2
-    assert "give drive.dc_link_voltage" in capsys.readouterr().err
+    assert "give drive.inverter.dc_link_voltage" in capsys.readouterr().err
     # ... and runs when they are given
     scenario.write_text(scenario.read_text() + "[drive]\ndc_link_voltage = 566.0\n"
                         "adc_full_scale = 17.7\ntorque_limit = 29.0\ncurrent_limit = 10.6\n"

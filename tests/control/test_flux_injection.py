@@ -8,7 +8,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from imekf.control import foc
+from imekf.control.config import ControllerConfig, LimitsConfig
 from imekf.errors import ParameterError
+from imekf.inverter.config import InverterConfig
 from imekf.motor.motor_file import load_motor
 
 T = 1e-4
@@ -27,9 +29,14 @@ def test_injection_is_a_sinusoid_from_its_start(t, amplitude, frequency):
     assert abs(value) <= amplitude
 
 
-def _settings(**changes):
-    return foc.pack_controller(PARAMS, T, 537.0, 1256.6, 31.4, 28.0, 10.6, 0.8, 0.3, 0.4,
-                               **changes)
+def _settings(injection_amplitude=0.0, injection_frequency=5.0):
+    controller = ControllerConfig(current_bandwidth=1256.6, speed_bandwidth=31.4,
+                                  flux_reference=0.8, flux_ramp_time=0.3, magnetizing_time=0.4,
+                                  flux_injection_amplitude=injection_amplitude,
+                                  flux_injection_frequency=injection_frequency)
+    return foc.controller_settings(PARAMS, T, InverterConfig(dc_link_voltage=537.0), controller,
+                                   LimitsConfig(torque_limit=28.0, current_limit=10.6,
+                                                breakdown_factor=0.0))
 
 
 @pytest.mark.parametrize("t", [0.2, 0.4125, 0.5, 0.61])

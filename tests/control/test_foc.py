@@ -8,7 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from imekf.control import foc
+from imekf.control.config import ControllerConfig, LimitsConfig
 from imekf.errors import ParameterError
+from imekf.inverter.config import InverterConfig
 
 SAMPLE_PERIOD = 100e-6  # s
 
@@ -219,8 +221,11 @@ def test_voltage_saturated_current_loop_recovers_without_windup(motor):
 
 def test_foc_step_orients_on_the_flux(motor):
     params = motor.pack()
-    settings_ = foc.pack_controller(params, SAMPLE_PERIOD, 566.0, 1256.6, 31.4, 29.2, 10.6,
-                                    0.9, 0.3, 0.4)
+    settings_ = foc.controller_settings(
+        params, SAMPLE_PERIOD, InverterConfig(dc_link_voltage=566.0),
+        ControllerConfig(current_bandwidth=1256.6, speed_bandwidth=31.4, flux_reference=0.9,
+                         flux_ramp_time=0.3, magnetizing_time=0.4),
+        LimitsConfig(torque_limit=29.2, current_limit=10.6, breakdown_factor=0.0))
     state = foc.make_controller_state()
     out = np.zeros(foc.N_OUTPUTS)
     theta = 0.7
@@ -244,10 +249,15 @@ def test_foc_step_orients_on_the_flux(motor):
     assert out[foc.O_ANGLE] == 0.0
 
 
-def test_pack_controller_names_bad_settings(motor):
-    with pytest.raises(ParameterError, match="current_limit"):
-        foc.pack_controller(motor.pack(), SAMPLE_PERIOD, 566.0, 1e3, 30.0, 29.0, -1.0, 0.9, 0.3,
-                            0.4)
-    with pytest.raises(ParameterError, match="flux_ramp_time"):
-        foc.pack_controller(motor.pack(), SAMPLE_PERIOD, 566.0, 1e3, 30.0, 29.0, 10.0, 0.9,
-                            -0.3, 0.4)
+def test_controller_settings_names_an_unresolved_setting(motor):
+    controller = ControllerConfig(flux_reference=0.9)
+    limits = LimitsConfig(torque_limit=29.0, current_limit=10.0)
+    with pytest.raises(ParameterError, match=r"drive\.inverter\.dc_link_voltage is not resolved"):
+        foc.controller_settings(motor.pack(), SAMPLE_PERIOD, InverterConfig(), controller,
+                                limits)
+    with pytest.raises(ParameterError, match=r"drive\.limits\.current_limit is not resolved"):
+        foc.controller_settings(motor.pack(), SAMPLE_PERIOD, InverterConfig(dc_link_voltage=566.0),
+                                controller, LimitsConfig(torque_limit=29.0))
+    with pytest.raises(ParameterError, match="field_weakening_gain is not resolved"):
+        foc.controller_settings(motor.pack(), SAMPLE_PERIOD, InverterConfig(dc_link_voltage=566.0),
+                                ControllerConfig(flux_reference=0.9, field_weakening=True), limits)

@@ -8,6 +8,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from imekf.control import foc
+from imekf.control.config import ControllerConfig, LimitsConfig
+from imekf.inverter.config import InverterConfig
 from imekf.motor.steady_state import breakdown_point
 
 SAMPLE_PERIOD = 125e-6  # s
@@ -73,8 +75,11 @@ def test_q_current_and_torque_limits(paper_motor):
 
 def test_foc_step_limits_i_q_by_the_present_flux(paper_motor):
     params = paper_motor.pack()
-    settings = foc.pack_controller(params, SAMPLE_PERIOD, 537.0, 1256.6, 31.4, 28.0, 9.5,
-                                   0.82, 0.0, 0.2, breakdown_factor=1.0)
+    settings = foc.controller_settings(
+        params, SAMPLE_PERIOD, InverterConfig(dc_link_voltage=537.0),
+        ControllerConfig(current_bandwidth=1256.6, speed_bandwidth=31.4, flux_reference=0.82,
+                         flux_ramp_time=0.0, magnetizing_time=0.2),
+        LimitsConfig(torque_limit=28.0, current_limit=9.5, breakdown_factor=1.0))
     state = foc.make_controller_state()
     out = np.zeros(foc.N_OUTPUTS)
     for psi in (0.1, 0.2, 0.4, 0.8):
@@ -99,8 +104,8 @@ def test_bad_limit_settings_are_named():
 
     with pytest.raises(ParameterError, match=r"drive\.breakdown_factor must be in 0\.\.10 "
                                              r"\(0: off\), got -1"):
-        DriveConfig(breakdown_factor=-1.0)
+        DriveConfig(limits=LimitsConfig(breakdown_factor=-1.0))
     with pytest.raises(ParameterError, match=r"drive\.breakdown_factor must be in 0\.\.10"):
-        DriveConfig(breakdown_factor=11.0)
+        DriveConfig(limits=LimitsConfig(breakdown_factor=11.0))
     with pytest.raises(ParameterError, match=r"drive\.torque_limited"):
-        DriveConfig(torque_limited="yes")
+        DriveConfig(limits=LimitsConfig(torque_limited="yes"))

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from imekf.control import foc
+from imekf.control.config import ControllerConfig
 from imekf.errors import ParameterError
 
 J = 0.015  # kg m^2
@@ -80,7 +81,8 @@ def test_drive_config_names_bad_forms():
     from imekf.simulation.drive import DriveConfig
 
     with pytest.raises(ParameterError, match=r"drive\.speed_controller must be one of ip, 2dof"):
-        DriveConfig(speed_controller="pid")
+        DriveConfig(controller=ControllerConfig(speed_controller="pid"))
     with pytest.raises(ParameterError, match=r"drive\.acceleration_feedforward"):
-        DriveConfig(acceleration_feedforward=1)
-    assert DriveConfig(speed_controller="2dof").speed_controller == "2dof"
+        DriveConfig(controller=ControllerConfig(acceleration_feedforward=1))
+    assert DriveConfig(controller=ControllerConfig(
+        speed_controller="2dof")).speed_controller == "2dof"

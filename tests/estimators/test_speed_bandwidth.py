@@ -35,7 +35,7 @@ def paper_ramp():
 def test_the_ramp_lag_is_the_acceleration_over_the_bandwidth(paper_ramp, q_i, q_w):
     ekf = paper_ramp.drive.ekf.with_changes(process_noise_current_density=q_i,
                                             process_noise_speed_density=q_w)
-    scenario = replace(paper_ramp, drive=replace(paper_ramp.drive, ekf=ekf))
+    scenario = replace(paper_ramp, drive=paper_ramp.drive.with_changes(estimator={"ekf": ekf}))
     result = run_scenario(scenario)
     motor = scenario.motor
     ramp = (result.time > 0.9) & (result.time < 1.35)  # the lag settled, the ramp on

@@ -11,6 +11,7 @@ from imekf.identify.running import _simulate
 from imekf.motor.motor_file import load_motor
 from imekf.motor.plant import simulate_open_loop
 from imekf.simulation.drive import DriveConfig
+from imekf.simulation.drive_config import SensingConfig
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +30,8 @@ def test_standstill_log_voltage_drives_the_plant_to_the_logged_current(motor):
 
 def test_drive_log_voltage_is_the_applied_one(motor):
     log = runs.no_load_log(motor, duration=0.8,
-                           config=DriveConfig(current_noise=0.0, adc_bits=None))
+                           config=DriveConfig(sensing=SensingConfig(current_noise=0.0,
+                                                                    adc_bits=None)))
     replay = simulate_open_loop(motor, log.stator_voltage, log.sample_period)
     np.testing.assert_allclose(replay.stator_current[:-1], log.stator_current, atol=1e-6)
 

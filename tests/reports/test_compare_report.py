@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from imekf.control.config import ControllerConfig
 from imekf.metrics.compare import verdict
 
 RATED = 1500.0  # rpm: 1 % = 15, 5 % = 75, 0.2 % = 3
@@ -103,7 +104,8 @@ def test_cell_metrics_of_a_run_made_from_formulas():
     scenario = dataclasses.replace(load_scenario("load-step"), steady_window=0.5)
     rated = scenario.motor.rated.speed
     result = dataclasses.replace(synthetic_result(),
-                                 config=DriveConfig(sample_period=T, flux_reference=0.9))
+                                 config=DriveConfig(sample_period=T,
+                                                    controller=ControllerConfig(flux_reference=0.9)))
     row = cell_metrics(scenario, "ekf", result)
     n_startup = N - STEADY - MOVING
     mean_square = ((n_startup - 1) * 100.0 + 625.0 + STEADY * 4.25) / (N - MOVING)
@@ -145,7 +147,8 @@ def test_cell_metrics_of_a_run_cut_short_and_of_an_extra_state():
 
     scenario = dataclasses.replace(load_scenario("load-step"), steady_window=0.5)
     result = dataclasses.replace(synthetic_result(),
-                                 config=DriveConfig(sample_period=T, flux_reference=0.9))
+                                 config=DriveConfig(sample_period=T,
+                                                    controller=ControllerConfig(flux_reference=0.9)))
     short = {f.name: getattr(result, f.name)[:5] for f in dataclasses.fields(result)
              if isinstance(getattr(result, f.name), np.ndarray)}
     cut = dataclasses.replace(result, diverged_at=4, **short)
@@ -154,7 +157,7 @@ def test_cell_metrics_of_a_run_cut_short_and_of_an_extra_state():
                                                                    True)
     assert math.isnan(row["speed_error_rms_rpm"]) and math.isnan(row["convergence_time_s"])
     load = dataclasses.replace(result, estimated_extra=np.full(result.time.size, 1.46),
-                               config=dataclasses.replace(result.config, estimator="ekf-load"))
+                               config=result.config.with_changes(estimator={"name": "ekf-load"}))
     row = cell_metrics(scenario, "ekf-load", load)
     torque = scenario.motor.rated_torque
     assert row["extra_error"] == f"T_L 1.46 N m ({100 * 1.46 / torque:+.1f} % rated)"

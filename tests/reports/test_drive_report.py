@@ -108,8 +108,9 @@ def test_figures_name_the_estimator_that_ran(tmp_path, monkeypatch, estimator, s
     from imekf.scenarios.scenario_file import load_scenario
 
     base = synthetic_result()
-    result = dataclasses.replace(base, config=dataclasses.replace(
-        base.config, estimator=estimator, sensorless=sensorless))
+    result = dataclasses.replace(base,
+                                 config=base.config.with_changes(sensing={
+                                     "sensorless": sensorless}, estimator={"name": estimator}))
     assert figure_title(load_scenario("load-step"), result) == words
     labels = []
     monkeypatch.setattr(plt, "close", lambda fig: labels.extend(

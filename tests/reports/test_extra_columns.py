@@ -23,8 +23,8 @@ def test_every_extra_state_has_its_own_column_name():
 
 @pytest.fixture(scope="module")
 def warm_run(tmp_path_factory):
-    scenario = load_scenario("hot-motor-estimated").shortened(1.2).with_drive(
-        estimator="ekf-rs-rr")
+    scenario = load_scenario("hot-motor-estimated").shortened(1.2).with_drive(estimator={
+        "name": "ekf-rs-rr"})
     result = run_scenario(scenario)
     out = tmp_path_factory.mktemp("extras") / "run"
     report = write_run(scenario, result, out, html=True)

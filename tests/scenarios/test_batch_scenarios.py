@@ -9,7 +9,8 @@ from imekf.scenarios.scenario_file import load_scenario
 
 def test_parallel_runs_equal_serial_runs():
     base = load_scenario("load-step").shortened(0.6)
-    runs = [base.with_drive(seed=k) for k in range(3)] + [base.with_drive(estimator="mras")]
+    runs = [base.with_drive(seed=k) for k in range(3)] + [base.with_drive(estimator={
+        "name": "mras"})]
     seen = []
     parallel = run_scenarios(runs, workers=2, progress=seen.append)
     for scenario, result in zip(runs, parallel, strict=True):

@@ -15,7 +15,7 @@ def runs():
     scenario = load_scenario("saturation")
     out = {}
     for estimator in ("ekf", "ekf-sat"):
-        s = scenario.with_drive(estimator=estimator)
+        s = scenario.with_drive(estimator={"name": estimator})
         result = run_scenario(s)
         _, steady = windows(result, s.steady_window)
         out[estimator] = (result, result.speed_error_rpm[steady])

@@ -35,10 +35,10 @@ BASE = {"scenario": {"motor": "motulator-2.2kw", "duration": 1.0,
          "must be increasing"),
         (lambda d: d["scenario"].update(plant_scaling={"rotor_resistanse": 1.5}),
          "did you mean 'rotor_resistance'"),
-        (lambda d: d.update(drive={"inverter": "magic"}), "drive.inverter"),
+        (lambda d: d.update(drive={"inverter": "magic"}), "drive.inverter.model"),
         (lambda d: d.update(ekf={"discretization": "rk4"}), "ekf.discretization"),
         (lambda d: d.update(estimator={"mras_kp": -1.0}), "estimator.mras_kp"),
-        (lambda d: d.update(drive={"estimator": "kalman"}), "drive.estimator must be one of"),
+        (lambda d: d.update(drive={"estimator": "kalman"}), "drive.estimator.name must be one of"),
         (lambda d: d["scenario"].update(load_torque={"times": [0], "values": [1],
                                                      "unit": "kg"}), "unit must be"),
         (lambda d: d["scenario"].update(load_torque={"times": [0], "values": [1],
@@ -47,9 +47,9 @@ BASE = {"scenario": {"motor": "motulator-2.2kw", "duration": 1.0,
         (lambda d: d["scenario"]["speed_reference"].update(unit="rated"),
          "speed_reference.: unit must be one of 'rpm', got 'rated'"),
         (lambda d: d.update(drive={"adc_bits": "off"}),
-         'drive.adc_bits must be an integer 2..32 or "none" (no quantisation), got \'off\''),
+         'drive.sensing.adc_bits must be an integer 2..32 or "none" (no quantisation), got \'off\''),
         (lambda d: d.update(drive={"magnetizing_time": 0.1}),
-         "drive.magnetizing_time (0.1 s) must not be shorter than flux_ramp_time (0.3 s)"),
+         "drive.controller.magnetizing_time (0.1 s) must not be shorter than flux_ramp_time (0.3 s)"),
     ],
 )
 def test_errors_name_the_problem(change, words):
@@ -105,7 +105,7 @@ def test_ideal_sensors_and_the_drive_sample_period_in_toml():
     document["ekf"] = {"discretization": "euler"}
     scenario = scenario_from_mapping(document, "s.toml")
     drive = scenario.drive
-    assert drive.adc_bits is None and drive.current_noise == 0.0
+    assert drive.sensing.adc_bits is None and drive.sensing.current_noise == 0.0
     assert drive.sample_period == 125e-6
     assert drive.resolve(scenario.motor).ekf.sample_period == 125e-6
     # an [ekf] period contradicting the drive's is refused, naming both
@@ -122,10 +122,10 @@ def test_magnetise_from_zero_is_the_issue_case():
     scenario = load_scenario("magnetise-from-zero")
     drive = scenario.drive
     assert scenario.motor.name == "paper-2.2kw"
-    assert drive.sample_period == 125e-6 and drive.adc_bits is None
-    assert drive.current_noise == 0.0 and drive.inverter == "averaged"
-    assert drive.flux_ramp_time == 0.0 and drive.magnetizing_time == 0.2
-    assert drive.breakdown_factor == 1.0  # the default, as for every scenario
+    assert drive.sample_period == 125e-6 and drive.sensing.adc_bits is None
+    assert drive.sensing.current_noise == 0.0 and drive.inverter.model == "averaged"
+    assert drive.controller.flux_ramp_time == 0.0 and drive.controller.magnetizing_time == 0.2
+    assert drive.limits.breakdown_factor == 1.0  # the default, as for every scenario
 
 
 def test_a_zoh_reuse_tolerance_is_refused_for_the_closed_loop():

@@ -20,7 +20,16 @@ import pytest
 from imekf.errors import DivergenceError
 from imekf.estimators.ekf import EkfConfig
 from imekf.simulation import drive as drive_module
-from imekf.simulation.drive import DEFAULT_EKF, DriveConfig, simulate_drive
+from imekf.simulation.drive import (
+    DEFAULT_EKF,
+    ControllerConfig,
+    DriveConfig,
+    EstimatorConfig,
+    InverterConfig,
+    LimitsConfig,
+    SensingConfig,
+    simulate_drive,
+)
 from imekf.simulation.profiles import Profile
 
 T = 100e-6
@@ -40,7 +49,8 @@ def rms(x):
 
 @pytest.fixture(scope="module")
 def sensored_step(loaded_motor):
-    return simulate_drive(loaded_motor, DriveConfig(sensorless=False), STEP, 0.0, 1.0)
+    return simulate_drive(loaded_motor, DriveConfig(sensing=SensingConfig(sensorless=False)), STEP,
+                          0.0, 1.0)
 
 
 @pytest.fixture(scope="module")
@@ -48,11 +58,13 @@ def ramp_load_runs(loaded_motor):
     """Ramp to 1000 rpm, 7 N m at 1 s: sensored, sensorless, switched inverters."""
     runs = {}
     for name, config in {
-        "sensored": DriveConfig(sensorless=False),
+        "sensored": DriveConfig(sensing=SensingConfig(sensorless=False)),
         "sensorless": DriveConfig(),
-        "switched-sensored": DriveConfig(inverter="switched", sensorless=False),
-        "switched": DriveConfig(inverter="switched", estimator_voltage="true-average"),
-        "switched-commanded": DriveConfig(inverter="switched"),
+        "switched-sensored": DriveConfig(inverter=InverterConfig(model="switched"),
+                                         sensing=SensingConfig(sensorless=False)),
+        "switched": DriveConfig(inverter=InverterConfig(model="switched"),
+                                sensing=SensingConfig(estimator_voltage="true-average")),
+        "switched-commanded": DriveConfig(inverter=InverterConfig(model="switched")),
     }.items():
         runs[name] = simulate_drive(loaded_motor, config, duration=1.4, **RAMP_LOAD)
     return runs
@@ -74,7 +86,7 @@ def test_sensored_speed_step_follows_the_design(sensored_step):
 
 def test_sensored_flux_follows_its_ramp(sensored_step):
     r = sensored_step
-    psi_ref = r.config.flux_reference
+    psi_ref = r.config.controller.flux_reference
     ramp = window(r, 0.02, 0.3)
     assert np.max(np.abs(r.flux_magnitude[ramp] - r.flux_reference[ramp])) < 0.01 * psi_ref
     held = window(r, 0.35)
@@ -148,9 +160,9 @@ def test_paper_experiment(paper_motor):
     the acceleration off; with it the ramp's widened filter leaves a flux transient
     that decays with tau_r = 1.43 s and puts 1.14 % of ripple into this window).
     """
-    config = DriveConfig(current_noise=0.02, adc_bits=12,
-                         ekf=DEFAULT_EKF.with_changes(process_noise_speed_density=5000.0,
-                                                      speed_noise_follows_acceleration=False))
+    config = DriveConfig(sensing=SensingConfig(current_noise=0.02, adc_bits=12),
+                         estimator=EstimatorConfig(ekf=DEFAULT_EKF.with_changes(process_noise_speed_density=5000.0,
+                                                      speed_noise_follows_acceleration=False)))
     r = simulate_drive(paper_motor, config, Profile.ramp(0.4, 1.4, 0.0, 1500.0), 0.0, 2.2)
     steady = window(r, 1.7)
     flux = r.flux_magnitude[steady]
@@ -188,19 +200,21 @@ def test_switched_inverter_stays_close_to_averaged(ramp_load_runs):
 ABSURD_EKF = EkfConfig(process_noise_speed_density=1e24)
 
 
-UNPROTECTED = DriveConfig(overcurrent_trip=0.0, overspeed_trip=0.0)
+UNPROTECTED = DriveConfig(limits=LimitsConfig(overcurrent_trip=0.0, overspeed_trip=0.0))
 """The drive with its trips off (they would end these runs before the estimator fails)."""
 
 
 def test_divergence_raises_with_index_and_time(loaded_motor):
     with pytest.raises(DivergenceError, match="rows counted from 1") as info:
-        simulate_drive(loaded_motor, UNPROTECTED.with_changes(ekf=ABSURD_EKF), 500.0, 0.0, 0.5)
+        simulate_drive(loaded_motor, UNPROTECTED.with_changes(estimator={"ekf": ABSURD_EKF}),
+                       500.0, 0.0, 0.5)
     assert info.value.sample_index > 0
     assert info.value.time == pytest.approx(info.value.sample_index * T)
 
 
 def test_divergence_as_a_result(loaded_motor):
-    r = simulate_drive(loaded_motor, UNPROTECTED.with_changes(ekf=ABSURD_EKF), 500.0, 0.0,
+    r = simulate_drive(loaded_motor, UNPROTECTED.with_changes(estimator={"ekf": ABSURD_EKF}),
+                       500.0, 0.0,
                        0.5, raise_on_divergence=False)
     assert r.diverged and r.diverged_at > 0
     assert len(r.time) == r.diverged_at
@@ -226,7 +240,8 @@ def test_flying_start_and_model_mismatch(loaded_motor, sensored_step):
     state = np.concatenate([sensored_step.stator_current[-1], sensored_step.rotor_flux[-1],
                             [sensored_step.electrical_speed[-1]]])
     model = loaded_motor.with_changes(rotor_resistance=1.2 * loaded_motor.rotor_resistance)
-    r = simulate_drive(loaded_motor, DriveConfig(flux_ramp_time=0.0, magnetizing_time=0.0),
+    r = simulate_drive(loaded_motor, DriveConfig(controller=ControllerConfig(flux_ramp_time=0.0,
+                                                                             magnetizing_time=0.0)),
                        1000.0, 3.0, 0.4, model_motor=model, plant_initial_state=state,
                        estimator_initial_state=state)
     assert np.all(np.abs(r.speed_rpm - 1000.0) < 30.0)

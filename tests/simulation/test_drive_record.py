@@ -56,9 +56,9 @@ def _copy_state(args):
 def test_record_equals_the_loop_log_bit_for_bit(loaded_motor, block_rows, case):
     config = DriveConfig(seed=3)
     if case != "runs through":  # an absurd Q (as in test_drive.py): the run stops part-way
-        config = config.with_changes(ekf=ABSURD_EKF)
+        config = config.with_changes(estimator={"ekf": ABSURD_EKF})
     if case == "diverges":  # without the protection: the filter fails
-        config = config.with_changes(overcurrent_trip=0.0, overspeed_trip=0.0)
+        config = config.with_changes(limits={"overcurrent_trip": 0.0, "overspeed_trip": 0.0})
     args = _inputs(loaded_motor, config, 0.3)
     k_start, k_stop = args[0], args[1]
     n = k_stop - k_start

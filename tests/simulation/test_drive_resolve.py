@@ -4,6 +4,7 @@ full resolution would build again, field for field, with and without a nameplate
 import dataclasses
 
 from imekf.simulation.drive import DriveConfig
+from imekf.simulation.drive_config import SensingConfig
 
 
 def _rebuilt(config, motor):
@@ -17,7 +18,7 @@ def _rebuilt(config, motor):
 
 
 def test_resolving_twice_changes_nothing(loaded_motor):
-    once = DriveConfig(seed=4, current_noise=0.03).resolve(loaded_motor)
+    once = DriveConfig(seed=4, sensing=SensingConfig(current_noise=0.03)).resolve(loaded_motor)
     assert not DriveConfig()._resolved(loaded_motor)
     assert once._resolved(loaded_motor)
     assert once.resolve(loaded_motor) is once
@@ -30,12 +31,13 @@ def test_without_a_nameplate(loaded_motor):
              for name in ("dc_link_voltage", "adc_full_scale", "torque_limit",
                           "current_limit", "flux_reference")}
     once = DriveConfig(**given).resolve(bare)
-    assert once.field_weakening_gain is None and once.overcurrent_trip == 0.0
+    assert once.controller.field_weakening_gain is None and once.limits.overcurrent_trip == 0.0
     assert once.resolve(bare) is once and _rebuilt(once, bare) == once
 
 
 def test_an_unresolved_ekf_period_is_filled_in(loaded_motor):
     once = DriveConfig().resolve(loaded_motor)
-    changed = dataclasses.replace(once, ekf=once.ekf.with_changes(sample_period=None))
+    changed = once.with_changes(estimator={"ekf": once.estimator.ekf.with_changes(
+        sample_period=None)})
     assert not changed._resolved(loaded_motor)
     assert changed.resolve(loaded_motor) == once

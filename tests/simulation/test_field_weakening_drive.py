@@ -28,10 +28,10 @@ def test_twice_rated_speed_with_its_power_sensorless(scenario):
     assert np.sqrt(np.mean(error**2)) < 0.005 * 2876.0  # the estimate too
     assert result.torque[steady].mean() == pytest.approx(7.3, rel=0.02)
     # the flux angle is never lost after magnetising
-    active = result.time >= scenario.drive.magnetizing_time
+    active = result.time >= scenario.drive.controller.magnetizing_time
     assert np.degrees(np.abs(result.flux_angle_error[active])).max() < 3.0
     # the flux is weakened: below 60 % of its reference at twice rated speed
-    assert result.flux_magnitude[steady].mean() < 0.6 * result.config.flux_reference
+    assert result.flux_magnitude[steady].mean() < 0.6 * result.config.controller.flux_reference
     # and the voltage stays on the SVM circle
     assert np.hypot(*result.voltage_reference.T).max() <= result.config.voltage_limit * (1 + 1e-9)
 
@@ -43,14 +43,14 @@ def test_field_weakening_is_off_by_default():
 
 
 def test_without_field_weakening_the_speed_is_not_reached(scenario):
-    result = run_scenario(scenario.with_drive(field_weakening=False))
+    result = run_scenario(scenario.with_drive(controller={"field_weakening": False}))
     steady = _steady(result)
     assert result.speed_rpm[steady].mean() < 0.6 * 2876.0
 
 
 def test_overmodulation_lets_the_drive_keep_more_flux(scenario):
     linear = run_scenario(scenario)
-    over = run_scenario(scenario.with_drive(overmodulation=True))
+    over = run_scenario(scenario.with_drive(inverter={"overmodulation": True}))
     steady = _steady(over)
     assert over.flux_magnitude[steady].mean() > 1.03 * linear.flux_magnitude[steady].mean()
     voltage = np.hypot(*over.voltage_reference.T)

@@ -12,7 +12,7 @@ from imekf.scenarios.scenario_file import load_scenario
 def runs():
     scenario = load_scenario("magnetise-from-zero").shortened(0.6)
     limited = run_scenario(scenario)
-    unlimited = run_scenario(scenario.with_drive(breakdown_factor=0.0))
+    unlimited = run_scenario(scenario.with_drive(limits={"breakdown_factor": 0.0}))
     return scenario, limited, unlimited
 
 

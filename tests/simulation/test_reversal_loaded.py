@@ -17,7 +17,7 @@ def run():
 def test_the_scenario_is_a_rated_load_reversal_through_zero_frequency(run):
     scenario, result = run
     drive = scenario.drive
-    assert drive.sensorless and drive.estimator == "ekf"
+    assert drive.sensing.sensorless and drive.estimator.name == "ekf"
     assert scenario.load_torque(3.0) == pytest.approx(scenario.motor.rated_torque)
     assert scenario.speed_reference(1.8) == 1000.0 and scenario.speed_reference(5.8) == -1000.0
     # the true rotor flux (the stator frequency) stands still and turns back under load

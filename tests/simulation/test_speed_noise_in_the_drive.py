@@ -7,14 +7,15 @@ import numpy as np
 from imekf.motor.motor_file import load_motor
 from imekf.scenarios.scenario_file import load_scenario
 from imekf.simulation.drive import DEFAULT_EKF, DriveConfig, simulate_drive
+from imekf.simulation.drive_config import EstimatorConfig
 from imekf.simulation.profiles import Profile
 
 MOTOR = load_motor("motulator-2.2kw")
 
 
 def run(speed, follows, duration=0.9):
-    config = DriveConfig(ekf=DEFAULT_EKF.with_changes(
-        speed_noise_follows_acceleration=follows, ramp_lag_budget_rpm=0.5))
+    config = DriveConfig(estimator=EstimatorConfig(ekf=DEFAULT_EKF.with_changes(
+        speed_noise_follows_acceleration=follows, ramp_lag_budget_rpm=0.5)))
     load = Profile.steps(0.0, [(0.6, 7.0)])
     return simulate_drive(MOTOR, config, speed, load, duration)
 
@@ -40,4 +41,4 @@ def test_a_ramp_raises_the_speed_covariance_while_it_lasts():
 
 
 def test_the_paper_experiment_keeps_its_constant_q():
-    assert not load_scenario("paper-startup").drive.ekf.speed_noise_follows_acceleration
+    assert not load_scenario("paper-startup").drive.estimator.ekf.speed_noise_follows_acceleration

@@ -11,8 +11,8 @@ from imekf.simulation.drive import DriveConfig
 
 
 @pytest.mark.parametrize("changes, words", [
-    ({"flux_injection_amplitude": -0.5}, "drive.flux_injection_amplitude"),
-    ({"flux_injection_frequency": 0.0}, "drive.flux_injection_frequency"),
+    ({"flux_injection_amplitude": -0.5}, "drive.controller.flux_injection_amplitude"),
+    ({"flux_injection_frequency": 0.0}, "drive.controller.flux_injection_frequency"),
     ({"flux_injection_frequency": 6000.0}, "below half the sample rate"),
     ({"flux_injection_amplitude": 6.0, "current_limit": 10.0}, "half the current limit"),
 ])
@@ -23,14 +23,14 @@ def test_bad_injection_settings_are_named(changes, words):
 
 def test_injection_is_off_by_default():
     assert DriveConfig().flux_injection_amplitude == 0.0
-    assert load_scenario("hot-motor").drive.flux_injection_amplitude == 0.0
+    assert load_scenario("hot-motor").drive.controller.flux_injection_amplitude == 0.0
 
 
 def test_hot_motor_with_injection_finds_both_resistances_sensorless():
     """The issue's target: hot-motor (plant R_r +50 %, R_s +30 %), sensorless, with the
     warm-motor estimates on: speed error 5 rpm or less, R_s and R_r within 5 %."""
-    scenario = load_scenario("hot-motor-estimated").with_drive(estimator="ekf-rs-rr")
-    assert scenario.drive.flux_injection_amplitude > 0
+    scenario = load_scenario("hot-motor-estimated").with_drive(estimator={"name": "ekf-rs-rr"})
+    assert scenario.drive.controller.flux_injection_amplitude > 0
     result = run_scenario(scenario)
     steady = result.time > scenario.duration - scenario.steady_window
     error = result.speed_error_rpm[steady]
@@ -45,6 +45,6 @@ def test_hot_motor_with_injection_finds_both_resistances_sensorless():
     assert row["extra_error"].startswith("R_s 4.81") and "; R_r 3.1" in row["extra_error"]
     # the same drive without the injection does not hold R_r: after the transients of
     # the start it drifts along the unobservable line (measured: +6 % at the end)
-    plain = run_scenario(load_scenario("hot-motor").with_drive(estimator="ekf-rs-rr"))
+    plain = run_scenario(load_scenario("hot-motor").with_drive(estimator={"name": "ekf-rs-rr"}))
     plain_error = abs(plain.estimated_second_extra[steady].mean() / plant.rotor_resistance - 1)
     assert plain_error > 5 * rr_error

@@ -103,7 +103,7 @@ def test_refused_and_flying_runs_give_their_rows(reference):
 
     study, _ = reference
     metrics = ("speed_error_rms_rpm_steady", "steady_speed_rpm")
-    bad = {"run": 0, "draw": 0, "drive.current_noise": -1.0}
+    bad = {"run": 0, "draw": 0, "drive.sensing.current_noise": -1.0}
     (row,), _ = run_chunk(ChunkTask(study.scenario, None, metrics, 72.0, (bad,)))
     assert row["status"] == "error" and "current_noise" in row["message"]
     assert all(math.isnan(row[m]) for m in metrics)

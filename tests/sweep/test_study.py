@@ -119,7 +119,8 @@ def test_detuning_of_a_changed_plant_and_explicit_inductances(tiny_study):
     assert spec.model.rotor_inductance == pytest.approx(
         base.rotor_inductance - base.magnetizing_inductance + lm)
     assert spec.drive.seed == 3 and type(spec.drive.seed) is int
-    assert spec.drive.current_noise == 1.0 and type(spec.drive.current_noise) is float
+    assert spec.drive.sensing.current_noise == 1.0 and type(
+        spec.drive.sensing.current_noise) is float
     rotor = drive_run(study.scenario, {"run": 0, "draw": 0, "estimator.Lm": 10.0,
                                        "estimator.Lr": 20.0})
     assert rotor.model.rotor_inductance == pytest.approx(1.2 * base.rotor_inductance)

@@ -20,14 +20,14 @@ def scenarios():
 
 def test_sweep_runs_take_ekf_settings(scenarios):
     scenario = scenarios["low-speed"]
-    config = scenario.drive.ekf.with_changes(process_noise_speed_density=100.0,
+    config = scenario.drive.estimator.ekf.with_changes(process_noise_speed_density=100.0,
                                              measurement_noise=4e-4)
     values = {"ekf.process_noise_speed_density": 100.0, "ekf.measurement_noise": 4e-4}
     metrics = ("speed_error_rms_rpm_steady",)
     rows = run_tasks([ChunkTask(scenario, None, metrics, 72.0,
                                 ({"run": 0, "draw": 0}, {"run": 1, "draw": 0, **values}))],
                      workers=1)
-    direct = drive_metrics(run_scenario(scenario.with_drive(ekf=config)),
+    direct = drive_metrics(run_scenario(scenario.with_drive(estimator={"ekf": config})),
                            scenario.steady_window)
     assert rows[1]["speed_error_rms_rpm_steady"] == direct["speed_error_rms_rpm_steady"]
     assert rows[0]["speed_error_rms_rpm_steady"] != rows[1]["speed_error_rms_rpm_steady"]
@@ -123,7 +123,7 @@ def test_the_nis_is_scored_after_the_filters_convergence(source):
     scenario = source.validation[0]
     result = run_scenario(scenario, raise_on_divergence=False)
     filt = run_ekf(scenario.motor, result.applied_voltage, result.sampled_current,
-                   scenario.drive.ekf.with_changes(sample_period=source.sample_period))
+                   scenario.drive.estimator.ekf.with_changes(sample_period=source.sample_period))
     nis = filt.nis
     start = len(nis) // 10
     assert row["mean_nis"] == pytest.approx(float(np.mean(nis[start:])), rel=1e-12)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from imekf.cli.argtypes import int_in, positive_int, positive_seconds
@@ -221,7 +222,7 @@ def _run_with_progress(scenario, label: str, progress: bool, timed: bool = False
     from imekf.scenarios.scenario import run_scenario
 
     warm_up = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
-    kind, signature_part = drive_loop_kind(scenario.drive.estimator)
+    kind, signature_part = drive_loop_kind(scenario.drive.estimator.name)
     compile_first(kind, f"drive-{signature_part}",
                   lambda: run_scenario(warm_up, raise_on_divergence=False),
                   drive_dispatchers(), signature_part=signature_part)  # --no-progress or not
@@ -286,8 +287,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     out = _check_run_folder(args.out, [])
     scenario = load_scenario("paper-startup")
     if args.euler:
-        scenario = scenario.with_drive(ekf=scenario.drive.ekf.with_changes(
-            discretization="euler"))
+        scenario = scenario.with_drive(estimator={"ekf": scenario.drive.estimator.ekf.with_changes(
+            discretization="euler")})
     result, simulated = _run_with_progress(scenario, "reproduce", args.progress,
                                            timed=True)
     report = write_run(
@@ -325,15 +326,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     out = _check_run_folder(args.out if args.out is not None else f"imekf-{scenario.name}",
                             scenario_input_files(args.scenario))
-    changes = {}
+    settings = {}
     if args.sensored:
-        changes["sensorless"] = False
+        settings["sensing.sensorless"] = False
     if args.estimator is not None:
-        changes["estimator"] = args.estimator
+        settings["estimator"] = args.estimator
     if args.inverter is not None:
-        changes["inverter"] = args.inverter
-    if changes:
-        scenario = scenario.with_drive(**changes)
+        settings["inverter.model"] = args.inverter
+    if settings:
+        scenario = replace(scenario, drive=scenario.drive.with_settings(settings))
     if args.duration is not None:
         scenario = _shortened(scenario, args.duration)
     start = time.perf_counter()
@@ -342,8 +343,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     report = write_run(scenario, result, out, html=args.html, replace_folder=True)
     drive = result.config
     print(f"scenario {scenario.name}: {scenario.description}")
-    print(f"estimator {drive.estimator} ({'sensorless' if drive.sensorless else 'sensored'}), "
-          f"{drive.inverter} inverter, T = {drive.sample_period * 1e6:g} us")
+    mode = "sensorless" if drive.sensing.sensorless else "sensored"
+    print(f"estimator {drive.estimator.name} ({mode}), "
+          f"{drive.inverter.model} inverter, T = {drive.sample_period * 1e6:g} us")
     if len(result.time):
         startup, steady = windows(result, scenario.steady_window)
         T = drive.sample_period
@@ -435,7 +437,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     with FileSet() as files:  # the whole comparison, or nothing; an earlier one replaced
         files.folder(out, replace=True)
         for i, scenario in enumerate(scenarios):
-            runs = [scenario.with_drive(estimator=e, sensorless=True) for e in estimators]
+            runs = [scenario.with_drive(sensing={"sensorless": True}, estimator={"name": e})
+                    for e in estimators]
             done = i * len(estimators)
             results = dict(zip(estimators, run_scenarios(
                 runs, progress=(lambda f, d=done: progress((d + f * len(estimators)) / total))

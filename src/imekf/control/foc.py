@@ -34,7 +34,7 @@ with numba and usable alone (also with ``NUMBA_DISABLE_JIT=1``):
   in, limited alpha-beta voltage reference out.
 
 Constant settings are one :class:`ControllerSettings` (a NamedTuple, which compiled
-code takes as one argument) made by :func:`pack_controller`; the controller's memory
+code takes as one argument) made by :func:`controller_settings`; the controller's memory
 is a float64 array made by :func:`make_controller_state` (slots ``C_*``);
 :func:`foc_step` writes its signals into an array of ``N_OUTPUTS`` slots (``O_*``).
 
@@ -50,9 +50,11 @@ from typing import NamedTuple
 
 import numpy as np
 
+from imekf.control.config import SPEED_CONTROLLERS, ControllerConfig, LimitsConfig
 from imekf.control.pi import pi_step
 from imekf.errors import ParameterError
 from imekf.frames import inverse_park, limit_vector, park
+from imekf.inverter.config import InverterConfig
 from imekf.inverter.svm import hexagon_radius, limit_voltage, limit_voltage_hexagon
 from imekf.motor.model import (
     electrical_derivatives,
@@ -67,7 +69,7 @@ from imekf.validation import check_number
 
 
 class ControllerSettings(NamedTuple):
-    """The controller's constants, made by :func:`pack_controller` (one argument of the
+    """The controller's constants, made by :func:`controller_settings` (one argument of the
     compiled :func:`foc_step`; the sample period is the drive's and is passed to it).
 
     Attributes
@@ -254,11 +256,6 @@ def speed_controller_gains(params, bandwidth):
     """
     inertia = params[INERTIA]
     return 2.0 * bandwidth * inertia, bandwidth * bandwidth * inertia
-
-
-SPEED_CONTROLLERS = ("ip", "2dof")
-"""Speed-controller forms: ``"ip"`` (proportional part on the measurement only,
-reference gain 0) and ``"2dof"`` (motulator's 2DOF PI, reference gain alpha_s J)."""
 
 
 def speed_reference_gain(form: str, bandwidth: float, inertia: float) -> float:
@@ -712,133 +709,82 @@ def current_controller_step(i_d_ref, i_q_ref, i_d, i_q, feed_d, feed_q, integral
     return u_d, u_q, integral_d, integral_q
 
 
-def pack_controller(
+def controller_settings(
     params: np.ndarray,
     sample_period: float,
-    dc_link_voltage: float,
-    current_bandwidth: float,
-    speed_bandwidth: float,
-    torque_limit: float,
-    current_limit: float,
-    flux_ref: float,
-    flux_ramp_time: float,
-    magnetizing_time: float,
+    inverter: InverterConfig,
+    controller: ControllerConfig,
+    limits: LimitsConfig,
     delay_compensation: float = DELAY_PERIODS,
-    torque_limited: bool = True,
-    breakdown_factor: float = 0.0,
-    speed_controller: str = "ip",
-    acceleration_feedforward: bool = True,
-    field_weakening_gain: float = 0.0,
-    voltage_utilisation: float = 1.0,
-    overmodulation: bool = False,
-    injection_amplitude: float = 0.0,
-    injection_frequency: float = 0.0,
 ) -> ControllerSettings:
-    """The controller's constant settings (:class:`ControllerSettings`).
+    """The controller's constant settings (:class:`ControllerSettings`) from its
+    configurations, each field read from the one that holds it.
 
     Parameters
     ----------
     params : ndarray
         Packed motor parameters of the controller's model of the motor.
     sample_period : float
-        T, s (validated here; the compiled step takes it as an argument).
-    dc_link_voltage : float
-        u_dc, V.
-    current_bandwidth : float
-        alpha_c, rad/s (:func:`current_controller_gains`).
-    speed_bandwidth : float
-        alpha_s, rad/s (:func:`speed_controller_gains`).
-    torque_limit : float
-        N m.
-    current_limit : float
-        A, peak (amplitude-invariant d-q magnitude).
-    flux_ref : float
-        psi_ref, Wb.
-    flux_ramp_time : float
-        s.
-    magnetizing_time : float
-        The speed reference is held at zero before this time, s.
+        T, s (the compiled step takes it as an argument).
+    inverter : InverterConfig
+        ``dc_link_voltage`` (given, not None) and ``overmodulation``.
+    controller : ControllerConfig
+        The loops, with ``flux_reference`` given (and ``field_weakening_gain`` when
+        ``field_weakening``): a resolved configuration
+        (:meth:`imekf.simulation.drive.DriveConfig.resolve`).
+    limits : LimitsConfig
+        With ``torque_limit`` and ``current_limit`` given.
     delay_compensation : float
         Angle advance of the output voltage in sample periods (default
         :data:`DELAY_PERIODS`; 0 switches it off).
-    torque_limited : bool
-        Apply ``torque_limit`` (default); False leaves T* bound by the current and
-        breakdown limits only.
-    breakdown_factor : float
-        Fraction of the breakdown slip allowed (:func:`breakdown_current`); 0 (default
-        here) switches the breakdown limit off.
-    speed_controller : str
-        ``"ip"`` (default here) or ``"2dof"`` (:func:`speed_reference_gain`).
-    acceleration_feedforward : bool
-        Feed the speed reference's slope forward (default True).
-    field_weakening_gain : float
-        k_fw, A/(V s) (:func:`field_weakening_step`); 0 (default here): no field weakening.
-    voltage_utilisation : float
-        k_u in (0, 1] (default 1).
-    overmodulation : bool
-        Voltage limit on the SVM hexagon instead of the linear range (default False).
-    injection_amplitude : float
-        Peak of the d-current reference ripple, A (:func:`flux_injection`); 0 (default):
-        none.
-    injection_frequency : float
-        Its frequency, Hz; positive and below half the sample rate when the amplitude
-        is not zero.
     """
-    values = {
-        "sample_period": sample_period,
-        "dc_link_voltage": dc_link_voltage,
-        "current_bandwidth": current_bandwidth,
-        "speed_bandwidth": speed_bandwidth,
-        "torque_limit": torque_limit,
-        "current_limit": current_limit,
-        "flux_ref": flux_ref,
-    }
-    for name, value in values.items():
-        check_number("controller", name, value)
-    for name, value in (("flux_ramp_time", flux_ramp_time),
-                        ("magnetizing_time", magnetizing_time),
-                        ("delay_compensation", delay_compensation),
-                        ("breakdown_factor", breakdown_factor),
-                        ("field_weakening_gain", field_weakening_gain)):
-        check_number("controller", name, value, allow_zero=True)
-    check_number("controller", "voltage_utilisation", voltage_utilisation)
-    check_number("controller", "injection_amplitude", injection_amplitude, allow_zero=True)
-    check_number("controller", "injection_frequency", injection_frequency, allow_zero=True)
-    if injection_amplitude > 0.0 and not 0.0 < injection_frequency < 0.5 / sample_period:
+    check_number("controller", "sample_period", sample_period)
+    check_number("controller", "delay_compensation", delay_compensation, allow_zero=True)
+    for owner, config, names in (
+            ("drive.inverter", inverter, ("dc_link_voltage",)),
+            ("drive.controller", controller, ("flux_reference",)
+             + (("field_weakening_gain",) if controller.field_weakening else ())),
+            ("drive.limits", limits, ("torque_limit", "current_limit"))):
+        for name in names:
+            if getattr(config, name) is None:
+                raise ParameterError(f"{owner}.{name} is not resolved; call "
+                                     "DriveConfig.resolve(motor) first")
+    if controller.flux_injection_amplitude > 0.0 \
+            and not controller.flux_injection_frequency < 0.5 / sample_period:
         raise ParameterError(
-            f"controller injection_frequency must be in (0, {0.5 / sample_period:g}) Hz "
-            f"(half the sample rate) when injection_amplitude is set, got "
-            f"{injection_frequency!r}")
-    if not voltage_utilisation <= 1.0:
-        raise ParameterError(f"controller voltage_utilisation must be in (0, 1], got "
-                             f"{voltage_utilisation!r}")
+            f"drive.controller.flux_injection_frequency must be below half the sample rate "
+            f"({0.5 / sample_period:g} Hz) when flux_injection_amplitude is set, got "
+            f"{controller.flux_injection_frequency!r}")
     params = np.ascontiguousarray(params, dtype=np.float64)
-    kp_c, ki_c = current_controller_gains(params, float(current_bandwidth))
-    kp_s, ki_s = speed_controller_gains(params, float(speed_bandwidth))
-    kt_s = speed_reference_gain(speed_controller, float(speed_bandwidth), float(params[INERTIA]))
+    bandwidth = float(controller.speed_bandwidth)
+    kp_c, ki_c = current_controller_gains(params, float(controller.current_bandwidth))
+    kp_s, ki_s = speed_controller_gains(params, bandwidth)
+    kt_s = speed_reference_gain(controller.speed_controller, bandwidth, float(params[INERTIA]))
+    dc_link_voltage = float(inverter.dc_link_voltage)
     return ControllerSettings(
         kp_current=kp_c,
         ki_current=ki_c,
         kp_speed=kp_s,
         ki_speed=ki_s,
         kt_speed=kt_s,
-        torque_limit=float(torque_limit),
-        current_limit=float(current_limit),
-        flux_reference=float(flux_ref),
-        flux_ramp_time=float(flux_ramp_time),
-        magnetizing_time=float(magnetizing_time),
-        dc_link_voltage=float(dc_link_voltage),
+        torque_limit=float(limits.torque_limit),
+        current_limit=float(limits.current_limit),
+        flux_reference=float(controller.flux_reference),
+        flux_ramp_time=float(controller.flux_ramp_time),
+        magnetizing_time=float(controller.magnetizing_time),
+        dc_link_voltage=dc_link_voltage,
         # the radius of SVM's linear range, as svm.limit_voltage defines it
         voltage_limit=float(limit_voltage(2.0 * dc_link_voltage, 0.0, dc_link_voltage)[0]),
         delay_compensation=float(delay_compensation),
-        torque_limited=bool(torque_limited),
-        breakdown_factor=float(breakdown_factor),
-        acceleration_feedforward=bool(acceleration_feedforward),
-        field_weakening_gain=float(field_weakening_gain),
-        voltage_utilisation=float(voltage_utilisation),
-        overmodulation=bool(overmodulation),
-        injection_amplitude=float(injection_amplitude),
-        injection_frequency=float(injection_frequency),
+        torque_limited=bool(limits.torque_limited),
+        breakdown_factor=float(limits.breakdown_factor),
+        acceleration_feedforward=bool(controller.acceleration_feedforward),
+        field_weakening_gain=(float(controller.field_weakening_gain)
+                              if controller.field_weakening else 0.0),
+        voltage_utilisation=float(controller.voltage_utilisation),
+        overmodulation=bool(inverter.overmodulation),
+        injection_amplitude=float(controller.flux_injection_amplitude),
+        injection_frequency=float(controller.flux_injection_frequency),
     )
 
 
@@ -855,7 +801,7 @@ def make_controller_state(settings: ControllerSettings | None = None,
     Parameters
     ----------
     settings : ControllerSettings, optional
-        :func:`pack_controller` (needed when ``mechanical_speed`` is not zero).
+        :func:`controller_settings` (needed when ``mechanical_speed`` is not zero).
     mechanical_speed : float
         Speed feedback at the start, mechanical rad/s.
     """
@@ -914,7 +860,7 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
     params : ndarray
         Packed motor parameters (the controller's model of the motor).
     settings : ControllerSettings
-        :func:`pack_controller`.
+        :func:`controller_settings`.
     state : ndarray
         :func:`make_controller_state`; updated in place.
     out : ndarray, shape (N_OUTPUTS,)

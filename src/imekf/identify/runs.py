@@ -322,7 +322,7 @@ def no_load_log(
     speed = (DEFAULT_NO_LOAD_SPEED * motor.nameplate("the no-load speed").speed
              if speed_rpm is None else speed_rpm)
     cfg = DriveConfig() if config is None else config
-    start = cfg.magnetizing_time
+    start = cfg.controller.magnetizing_time
     profile = Profile((start, start + 1.0), (0.0, speed))
     return _drive_log(motor, cfg, profile, 0.0, duration, with_speed)
 
@@ -351,7 +351,7 @@ def running_log(
     """
     speed = 0.8 * motor.nameplate("the running speed").speed if speed_rpm is None else speed_rpm
     cfg = DriveConfig() if config is None else config
-    start = cfg.magnetizing_time
+    start = cfg.controller.magnetizing_time
     profile = Profile((start, start + 1.0), (0.0, speed))
     t_load = 0.6 * duration
     torque = load * motor.rated_torque

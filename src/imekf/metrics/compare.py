@@ -59,7 +59,7 @@ def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dic
     e = error[active]
     # flux errors where there is a flux to speak of (half the reference or more)
     fluxed = np.zeros(len(result.time), dtype=bool)
-    fluxed[active] = result.flux_magnitude[active] > 0.5 * result.config.flux_reference
+    fluxed[active] = result.flux_magnitude[active] > 0.5 * result.config.controller.flux_reference
     if not fluxed.any():
         fluxed[active] = True
     angle = np.degrees(result.flux_angle_error[fluxed])
@@ -150,7 +150,7 @@ def extra_states(scenario: Scenario, result: DriveResult, steady: slice) -> list
     list of dict
         ``key``, ``symbol``, ``unit``, ``final``, ``truth``, ``error``, ``error_unit``.
     """
-    spec = REGISTRY[result.config.estimator]
+    spec = REGISTRY[result.config.estimator.name]
     rows = []
     for extra, values in zip(spec.extras, (result.estimated_extra,
                                            result.estimated_second_extra), strict=False):

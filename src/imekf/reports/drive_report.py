@@ -48,7 +48,7 @@ TRACE_UNITS = {
 def trace_units(result: DriveResult) -> dict[str, str]:
     """The unit of each column of :func:`drive_traces` for this run: :data:`TRACE_UNITS`
     and the estimator's extra states."""
-    extras = REGISTRY[result.config.estimator].extras
+    extras = REGISTRY[result.config.estimator.name].extras
     return TRACE_UNITS | {f"{e.key}_hat": f"{e.unit} (estimated)" for e in extras}
 
 
@@ -87,7 +87,7 @@ def drive_traces(result: DriveResult, every: int = 1) -> dict[str, np.ndarray]:
         "p_psi_beta": result.covariance_diagonal[s, 3],
         "p_omega": result.covariance_diagonal[s, 4],
     }
-    for extra, values in zip(REGISTRY[result.config.estimator].extras,
+    for extra, values in zip(REGISTRY[result.config.estimator.name].extras,
                              (result.estimated_extra, result.estimated_second_extra),
                              strict=False):
         columns[f"{extra.key}_hat"] = values[s]
@@ -131,7 +131,7 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
     fig, axes = plt.subplots(3 if with_truth else 2, 1, figsize=(8, 8 if with_truth else 5.5),
                              sharex=True)
     axes[0].plot(t, result.estimated_speed_rpm[rows], color="tab:blue", lw=1.2,
-                 label=f"estimated ({result.config.estimator})")
+                 label=f"estimated ({result.config.estimator.name})")
     axes[0].plot(t, result.speed_reference_rpm[rows], color="grey", lw=0.8, ls=":",
                  label="reference")
     axes[0].set_ylabel("estimated speed (rpm)")
@@ -161,7 +161,7 @@ def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Pat
     from imekf.reports.plotting import plt, save_figure
 
     t = result.time
-    extras = list(zip(REGISTRY[result.config.estimator].extras,
+    extras = list(zip(REGISTRY[result.config.estimator.name].extras,
                       (result.estimated_extra, result.estimated_second_extra), strict=False))
     fig, axes = plt.subplots(4 + len(extras), 1, figsize=(9, 10 + 2.2 * len(extras)),
                              sharex=True)

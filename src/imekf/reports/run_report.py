@@ -60,13 +60,14 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
     """
     config = result.config
     motor = scenario.motor
-    ekf = config.ekf
+    ekf = config.estimator.ekf
+    inv, sens, ctl, lim = config.inverter, config.sensing, config.controller, config.limits
     T = config.sample_period
     q_step = ekf.with_changes(sample_period=T).process_noise_per_step
-    inverter = (f"switched SVM inverter, {config.dead_time * 1e6:g} us dead time"
-                if config.inverter == "switched" else "averaged SVM inverter")
-    adc = ("no ADC quantisation" if config.adc_bits is None else
-           f"{config.adc_bits}-bit current ADC over +-{config.adc_full_scale:.3g} A")
+    inverter = (f"switched SVM inverter, {inv.dead_time * 1e6:g} us dead time"
+                if inv.model == "switched" else "averaged SVM inverter")
+    adc = ("no ADC quantisation" if sens.adc_bits is None else
+           f"{sens.adc_bits}-bit current ADC over +-{sens.adc_full_scale:.3g} A")
     model = {"zoh": "zero-order-hold", "euler": "the paper's forward-Euler"}[ekf.discretization]
     speed = scenario.speed_reference
     corners = ", ".join(f"{v:g} rpm at {t:g} s" for t, v in zip(speed.times, speed.values,
@@ -75,11 +76,11 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
         "Assumed (the paper gives the motor's circuit and nameplate only; each is a setting):",
         f"  rotor inertia {motor.inertia:g} kg m^2, friction {motor.friction:g} N m s/rad "
         f"(motor {motor.name})",
-        f"  sample/PWM period {T * 1e6:g} us, {config.dc_link_voltage:g} V DC link, {inverter}",
-        f"  {adc}, {config.current_noise:g} A noise per phase, offsets "
-        f"{config.adc_offset[0]:g}/{config.adc_offset[1]:g} A",
-        f"  estimator {config.estimator} ({'sensorless' if config.sensorless else 'sensored'}), "
-        f"fed the {config.estimator_voltage} voltage; EKF {model} model",
+        f"  sample/PWM period {T * 1e6:g} us, {inv.dc_link_voltage:g} V DC link, {inverter}",
+        f"  {adc}, {sens.current_noise:g} A noise per phase, offsets "
+        f"{sens.adc_offset[0]:g}/{sens.adc_offset[1]:g} A",
+        f"  estimator {config.estimator.name} ({'sensorless' if sens.sensorless else 'sensored'}), "
+        f"fed the {sens.estimator_voltage} voltage; EKF {model} model",
         f"       Q densities ({ekf.process_noise_current_density:.3g} A^2/s, "
         f"{ekf.process_noise_flux_density:.3g} Wb^2/s, "
         f"{ekf.process_noise_speed_density:.3g} (rad/s)^2/s), Q_k = q_c T per step = "
@@ -89,19 +90,19 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
         + (f"speed Q follows the commanded acceleration (ramp lag budget "
            f"{ekf.ramp_lag_budget_rpm:g} rpm)" if ekf.speed_noise_follows_acceleration
            else "speed Q constant"),
-        f"  flux reference {config.flux_reference:.4g} Wb, ramp {config.flux_ramp_time:g} s, "
-        f"magnetising until {config.magnetizing_time:g} s",
+        f"  flux reference {ctl.flux_reference:.4g} Wb, ramp {ctl.flux_ramp_time:g} s, "
+        f"magnetising until {ctl.magnetizing_time:g} s",
         f"  speed reference corners: {corners}",
-        f"  current loops {config.current_bandwidth / (2 * math.pi):g} Hz, speed loop "
-        f"{config.speed_bandwidth / (2 * math.pi):g} Hz, torque limit "
-        f"{config.torque_limit:.3g} N m{'' if config.torque_limited else ' (off)'}, "
-        f"current limit {config.current_limit:.3g} A",
-        f"  speed PI {config.speed_controller} form, acceleration feed-forward "
-        f"{'on' if config.acceleration_feedforward else 'off'}; breakdown limit "
-        + (f"{config.breakdown_factor:g} x the breakdown slip" if config.breakdown_factor > 0
+        f"  current loops {ctl.current_bandwidth / (2 * math.pi):g} Hz, speed loop "
+        f"{ctl.speed_bandwidth / (2 * math.pi):g} Hz, torque limit "
+        f"{lim.torque_limit:.3g} N m{'' if lim.torque_limited else ' (off)'}, "
+        f"current limit {lim.current_limit:.3g} A",
+        f"  speed PI {ctl.speed_controller} form, acceleration feed-forward "
+        f"{'on' if ctl.acceleration_feedforward else 'off'}; breakdown limit "
+        + (f"{lim.breakdown_factor:g} x the breakdown slip" if lim.breakdown_factor > 0
            else "off")
-        + f"; field weakening {'on' if config.field_weakening else 'off'}; "
-        f"{config.pwm_update} PWM update, carrier {config.resolved_carrier_frequency:g} Hz",
+        + f"; field weakening {'on' if ctl.field_weakening else 'off'}; "
+        f"{inv.pwm_update} PWM update, carrier {config.resolved_carrier_frequency:g} Hz",
     ]
     warnings = consistency_report(motor).warnings
     lines += [f"Motor {motor.name}: {w}." for w in warnings]
@@ -170,8 +171,8 @@ RUN_FILES = {
 def figure_title(scenario: Scenario, result: DriveResult) -> str:
     """``scenario: motor, sensorless (estimator)``: what the figures of a run say ran."""
     config = result.config
-    mode = (f"sensorless ({config.estimator})" if config.sensorless
-            else f"sensored ({config.estimator} estimating)")
+    mode = (f"sensorless ({config.estimator.name})" if config.sensing.sensorless
+            else f"sensored ({config.estimator.name} estimating)")
     return f"{scenario.name}: {scenario.motor.name}, {mode}"
 
 
@@ -244,7 +245,7 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
         document["extra_states"] = {e.pop("key"): e for e in extra_states(
             scenario, result, steady)}
     if scenario.motor.has_nameplate:  # the verdict's bands are shares of rated speed
-        cell = cell_metrics(scenario, result.config.estimator, result)
+        cell = cell_metrics(scenario, result.config.estimator.name, result)
         document["assessment"] = {"verdict": cell["verdict"], "rule": ASSESSMENT_RULE}
     else:
         document["assessment"] = {"verdict": "n/a",

@@ -150,8 +150,10 @@ class Scenario:
         return self.motor.with_changes(**changes)
 
     def with_drive(self, **changes) -> Scenario:
-        """A copy with some drive settings replaced."""
-        return replace(self, drive=replace(self.drive, **changes))
+        """A copy with some drive settings replaced
+        (:meth:`~imekf.simulation.drive.DriveConfig.with_changes`: a sub-configuration's
+        changes as a mapping, ``with_drive(sensing={"sensorless": False})``)."""
+        return replace(self, drive=self.drive.with_changes(**changes))
 
     def shortened(self, duration: float) -> Scenario:
         """A copy cut to ``duration`` seconds (for quick checks)."""

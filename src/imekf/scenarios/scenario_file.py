@@ -24,14 +24,26 @@ Format (SI units; speeds in rpm)::
     [scenario.plant_scaling]         # optional: the real motor differs from the nominal
     rotor_resistance = 1.5           # factor on the field of the same name
 
-    [drive]                          # optional: any field of imekf.simulation.drive.DriveConfig
-    sensorless = true
-    inverter = "averaged"
-    adc_bits = "none"                # no ADC quantisation (with current_noise = 0.0:
-                                     # ideal sensors)
-
+    [drive]                          # optional: imekf.simulation.drive.DriveConfig
+    sample_period = 1e-4             # s
+    seed = 0                         # of the current-sensor noise
     estimator = "ekf"                # or ekf-load, ekf-rr, ekf-rr-sensorless, mras,
                                      # current-model (imekf.estimators.registry)
+
+    [drive.inverter]                 # optional: imekf.inverter.config.InverterConfig
+    model = "averaged"               # or "switched"
+    dead_time = 2e-6                 # s
+
+    [drive.sensing]                  # optional: imekf.simulation.drive_config.SensingConfig
+    sensorless = true
+    adc_bits = "none"                # no ADC quantisation (with current_noise = 0.0:
+    current_noise = 0.0              # ideal sensors)
+
+    [drive.controller]               # optional: imekf.control.config.ControllerConfig
+    speed_bandwidth = 31.4           # rad/s
+
+    [drive.limits]                   # optional: imekf.control.config.LimitsConfig
+    torque_limit = 29.2              # N m
 
     [ekf]                            # optional: any field of imekf.estimators.ekf.EkfConfig
     discretization = "zoh"
@@ -39,7 +51,13 @@ Format (SI units; speeds in rpm)::
     [estimator]                      # optional: imekf.estimators.registry.EstimatorSettings
     mras_kp = 150.0
 
-Unknown keys are errors that name the key and the table.
+The ``[drive]`` tables mirror the sub-configurations of
+:class:`~imekf.simulation.drive.DriveConfig`; the estimator's settings are the ``[ekf]``
+and ``[estimator]`` tables, the same ``[ekf]`` table as an EKF configuration file
+(:mod:`imekf.estimators.config_file`), so that a tuned ``[ekf]`` table fits either.
+Unknown keys are errors that name the key and the table; a sub-configuration's setting
+in ``[drive]`` itself is refused with its table (``dead_time belongs in
+[drive.inverter]``).
 """
 
 from __future__ import annotations
@@ -49,10 +67,13 @@ from dataclasses import fields, replace
 from importlib import resources
 from pathlib import Path
 
+from imekf.control.config import ControllerConfig, LimitsConfig
 from imekf.errors import ImekfError, InputDataError, ParameterError
 from imekf.estimators.config_file import ekf_config_from_mapping
 from imekf.estimators.registry import EstimatorSettings
+from imekf.inverter.config import InverterConfig
 from imekf.io.toml_file import (
+    INTEGER,
     NUMBER,
     STRING,
     TABLE,
@@ -65,7 +86,8 @@ from imekf.io.toml_file import (
 )
 from imekf.motor.motor_file import load_motor
 from imekf.scenarios.scenario import Scenario
-from imekf.simulation.drive import DriveConfig
+from imekf.simulation.drive import DriveConfig, setting_group
+from imekf.simulation.drive_config import SensingConfig
 from imekf.simulation.profiles import Profile
 
 _SCENARIO_KINDS = {
@@ -74,6 +96,10 @@ _SCENARIO_KINDS = {
     "speed_reference": "profile", "load_torque": "profile", "plant_scaling": TABLE,
 }
 _PROFILE_KINDS = {"times": numbers(), "values": numbers(), "unit": STRING}
+DRIVE_TABLES = {"inverter": InverterConfig, "sensing": SensingConfig,
+                "controller": ControllerConfig, "limits": LimitsConfig}
+"""The tables of ``[drive]`` (``[drive.inverter]``, ...) and the sub-configurations of
+:class:`~imekf.simulation.drive.DriveConfig` they hold."""
 
 
 def library_names() -> list[str]:
@@ -106,22 +132,62 @@ def _profile(table, where: str, rated: float | None = None) -> Profile:
         raise InputDataError(f"{where}: {exc}") from None
 
 
+_DRIVE_KINDS = {"sample_period": NUMBER, "seed": INTEGER, "estimator": STRING,
+                **{group: TABLE for group in DRIVE_TABLES}}
+"""The keys of ``[drive]``: the drive's own settings and its sub-configurations' tables."""
+
+
+def _old_place(key: str, value) -> str | None:
+    """Where a setting given in ``[drive]`` itself belongs (None: not a setting of the
+    drive's sub-configurations)."""
+    if key == "inverter" and not isinstance(value, dict):
+        return "inverter belongs in [drive.inverter] as model"
+    if key == "ekf":
+        return "ekf belongs in the [ekf] table"
+    if key == "estimator_settings":
+        return "estimator_settings belongs in the [estimator] table"
+    group = setting_group(key)
+    if group in DRIVE_TABLES:
+        return f"{key} belongs in [drive.{group}]"
+    return None
+
+
 def drive_config_from_mapping(table: dict, where: str, base: DriveConfig) -> DriveConfig:
-    """A DriveConfig from a ``[drive]`` table over ``base`` (each key read with its type;
-    TOML has no null, so ``adc_bits = "none"`` stands for None: no quantisation)."""
-    table = dict(table) if isinstance(table, dict) else table
-    no_adc = isinstance(table, dict) and table.get("adc_bits") == "none"
-    if no_adc:
-        del table["adc_bits"]
-    elif isinstance(table, dict) and isinstance(table.get("adc_bits"), str):
-        raise ParameterError(f"{where}: drive.adc_bits must be an integer 2..32 or \"none\" "
-                             f"(no quantisation), got {table['adc_bits']!r}")
-    values = typed_values(table, kinds_of(DriveConfig, skip=("ekf", "estimator_settings")),
-                          where)
-    if no_adc:
-        values["adc_bits"] = None
+    """A DriveConfig from a ``[drive]`` table over ``base``: its own keys
+    (``sample_period``, ``seed``, ``estimator``) and the tables of its sub-configurations
+    (``[drive.inverter]``, ``[drive.sensing]``, ``[drive.controller]``,
+    ``[drive.limits]``), each key read with its type. A sub-configuration's setting in
+    ``[drive]`` itself is refused, naming its table. TOML has no null, so
+    ``adc_bits = "none"`` stands for None: no quantisation."""
+    if isinstance(table, dict):
+        for key, value in table.items():
+            place = _old_place(key, value)
+            if place is not None:
+                raise InputDataError(f"{where}: {place}")
+    values = typed_values(table, _DRIVE_KINDS, where)
+    changes: dict = {key: values[key] for key in ("sample_period", "seed") if key in values}
+    if "estimator" in values:
+        changes["estimator"] = {"name": values["estimator"]}
+    for group, cls in DRIVE_TABLES.items():
+        if group not in values:
+            continue
+        sub = dict(values[group])
+        here = f"{where.removesuffix(' [drive]')} [drive.{group}]"
+        no_adc = group == "sensing" and sub.get("adc_bits") == "none"
+        if no_adc:
+            del sub["adc_bits"]
+        elif group == "sensing" and isinstance(sub.get("adc_bits"), str):
+            raise ParameterError(f"{here}: adc_bits must be an integer 2..32 or \"none\" "
+                                 f"(no quantisation), got {sub['adc_bits']!r}")
+        group_values = typed_values(sub, kinds_of(cls), here)
+        if no_adc:
+            group_values["adc_bits"] = None
+        try:
+            changes[group] = replace(getattr(base, group), **group_values)
+        except ParameterError as exc:
+            raise ParameterError(f"{here}: {exc}") from None
     try:
-        return base.with_changes(**values)
+        return base.with_changes(**changes)
     except ParameterError as exc:
         raise ParameterError(f"{where}: {exc}") from None
 
@@ -154,16 +220,16 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
         except ParameterError as exc:
             raise ParameterError(f"{where} [drive]: {exc}") from None
     if "ekf" in data:
-        ekf = ekf_config_from_mapping(data["ekf"], f"{where} [ekf]", base=drive.ekf)
+        ekf = ekf_config_from_mapping(data["ekf"], f"{where} [ekf]", base=drive.estimator.ekf)
         try:
-            drive = replace(drive, ekf=ekf)
+            drive = drive.with_changes(estimator={"ekf": ekf})
         except ParameterError as exc:  # what the drive refuses of a valid EKF config
             raise ParameterError(f"{where} [ekf]: {exc}") from None
     if "estimator" in data:
         settings = typed_values(data["estimator"], kinds_of(EstimatorSettings),
                                 f"{where} [estimator]")
         try:
-            drive = replace(drive, estimator_settings=EstimatorSettings(**settings))
+            drive = drive.with_changes(estimator={"settings": EstimatorSettings(**settings)})
         except ParameterError as exc:
             raise ParameterError(f"{where} [estimator]: {exc}") from None
     if "drive" in data:

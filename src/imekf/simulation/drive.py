@@ -5,7 +5,9 @@
 :class:`~imekf.simulation.profiles.Profile`, with the settings of a
 :class:`DriveConfig`, and returns a :class:`DriveResult` of named arrays.
 
-Every default of :class:`DriveConfig` is named below with its reason. Those
+Every default of the sub-configurations of :class:`DriveConfig` is named, with its
+reason, where the sub-configuration is defined (:mod:`imekf.inverter.config`,
+:mod:`imekf.simulation.drive_config`, :mod:`imekf.control.config`). Those
 left as ``None`` depend on the motor and are filled in by
 :meth:`DriveConfig.resolve` from the nameplate and circuit of the motor the
 drive is set up for (``model_motor``, by default the plant motor).
@@ -15,153 +17,65 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from imekf.control.foc import SPEED_CONTROLLERS, make_controller_state, pack_controller
-from imekf.errors import DivergenceError, ParameterError
-from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD, EkfConfig
-from imekf.estimators.registry import (
-    EstimatorSettings,
-    estimator_spec,
-    loop_estimator,
-    make_workspace,
+from imekf.control.config import (
+    CURRENT_LIMIT_FACTOR,
+    OVERCURRENT_TRIP_FACTOR,
+    OVERSPEED_TRIP_FACTOR,
+    TORQUE_LIMIT_FACTOR,
+    ControllerConfig,
+    LimitsConfig,
+    default_field_weakening_gain,
 )
+from imekf.control.foc import controller_settings, make_controller_state
+from imekf.errors import DivergenceError, ParameterError
+from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD
+from imekf.estimators.registry import estimator_spec, loop_estimator, make_workspace
 from imekf.estimators.status import OK, status_message
 from imekf.frames import angle_difference, polar
+from imekf.inverter.config import InverterConfig
 from imekf.inverter.svm import limit_voltage
 from imekf.motor.parameters import MotorParameters
 from imekf.motor.plant import substeps_for
 from imekf.motor.steady_state import operating_point
 from imekf.simulation import drive_loop as loop
-from imekf.simulation.profiles import Profile, as_profile
-from imekf.validation import (
-    check_choice,
-    check_flag,
-    check_integer,
-    check_number,
-    number_tuple,
+from imekf.simulation.drive_config import (
+    ADC_FULL_SCALE_FACTOR,
+    ESTIMATOR_VOLTAGES,
+    EstimatorConfig,
+    SensingConfig,
 )
+from imekf.simulation.profiles import Profile, as_profile
+from imekf.validation import check_integer, check_number
 
-DEFAULT_DEAD_TIME = 2e-6
-"""s: a typical interlock time of IGBT modules of a few kW."""
-DEFAULT_CURRENT_NOISE = 0.02
-"""A (std per phase): not in the paper; the value assumed for its experiment
-(docs/corrections.md, "Values the paper does not give")."""
-DEFAULT_ADC_BITS = 12
-"""The ADC of a TMS320LF2407A (10 bits there; 12 bits is the common C2000 part
-and the value assumed for the paper's experiment, docs/corrections.md)."""
-ADC_FULL_SCALE_FACTOR = 2.5
-"""ADC range +-(this x rated peak current): room for the 1.5 x rated current
-limit and for transients, at about 8 mA per code on the 2.2 kW motors."""
-TORQUE_LIMIT_FACTOR = 2.0
-"""Torque limit = this x rated torque (the usual short-time overload of a
-standard drive). The paper's motor cannot produce it (breakdown about 5 N m,
-docs/motors.md): there the current and voltage limits bind first."""
-DEFAULT_BREAKDOWN_FACTOR = 1.0
-"""Fraction of the breakdown slip R_r / (sigma L_r) the q current may reach at the
-present flux estimate (:func:`imekf.control.foc.breakdown_current`; motulator's
-current-vector control holds i_q to the same breakdown-slip limit). 1 never binds in
-normal operation of a magnetised motor (rated slip is a small fraction of it) and
-holds the torque demand to what the flux can carry while it builds; 0 switches the
-limit off."""
-DEFAULT_VOLTAGE_UTILISATION = 0.95
-"""k_u of field weakening: i_d* is lowered when the current PIs ask for more than
-k_u x the voltage limit (the SVM linear-range radius, or the hexagon with
-overmodulation). 0.95 is motulator's default: it keeps 5 % of the voltage for the
-current PIs, so that the currents still follow their references in field weakening
-(measured on the field-weakening scenario: with k_u = 1 the PIs sit on the limit and
-i_d is 1.81 A for a 1.73 A reference; with 0.95 both are 1.671 A)."""
-
-
-def default_field_weakening_gain(motor: MotorParameters) -> float:
-    """k_fw = 2 R_R / (omega_nom L_sigma^2), A/(V s): motulator's default
-    (R_R = R_r (L_m/L_r)^2, L_sigma = sigma L_s, omega_nom the rated angular frequency)."""
-    r_big = motor.rotor_resistance * (motor.magnetizing_inductance / motor.rotor_inductance) ** 2
-    omega_nom = 2.0 * math.pi * motor.rated.frequency
-    return 2.0 * r_big / (omega_nom * motor.transient_inductance ** 2)
-
-
-CURRENT_LIMIT_FACTOR = 1.5
-"""Current limit = this x rated peak current (the usual 150 % overload of an
-inverter rating)."""
-OVERCURRENT_TRIP_FACTOR = 2.2
-"""Overcurrent trip = this x rated peak current (a measured phase current above it ends
-the run with a named fault): above the 1.5 x current limit and its transients, below
-the 2.5 x range of the ADC that must see it (drives trip at about 2 to 2.5 x rated)."""
-OVERSPEED_TRIP_FACTOR = 1.25
-"""Overspeed trip = this x the larger of rated speed and the run's largest speed
-reference, applied to the controller's output frequency (all a sensorless drive knows
-of its speed; slip included): drives set it 10 to 50 % above the top speed."""
-DEFAULT_FLUX_MARGIN = 0.95
-"""Flux reference = this x the no-load rotor flux at rated voltage and frequency.
-5 % below rated flux leaves voltage room for the current controllers: at
-1500 rpm the paper's motor needs about 297 V at 0.82 Wb of the 310 V that the
-default 537 V link allows (the full 0.86 Wb would need 310 V), and the
-motulator machine carries rated torque at 1400 rpm with about 322 V of 327 V."""
-DEFAULT_CURRENT_BANDWIDTH = 2.0 * math.pi * 200.0
-"""rad/s (200 Hz): four times the rated 50 Hz and 1/50 of the sampling rate.
-The DSP's delay of 1.5 T costs 1.5 T alpha_c = 11 degrees of the loop's 90, so
-the phase margin is 79 degrees. Not higher because kp = alpha_c sigma L_s puts
-current-sensor noise on the voltage: 279 V/A on the paper's motor (sigma L_s
-= 0.22 H), so 0.02 A of noise is about 6 V, against the 14 V of headroom at
-1500 rpm (26 V/A on the motulator machine)."""
-DEFAULT_SPEED_BANDWIDTH = 2.0 * math.pi * 5.0
-"""rad/s (5 Hz): critically damped speed loop, within 2 % of a step after
-5.83 / alpha_s = 0.19 s; slow enough for the EKF speed estimate, whose noise the
-loop would otherwise amplify; ratio 80 to the current loop."""
-DEFAULT_FLUX_RAMP_TIME = 0.3
-"""s. With the forcing term the d current during the ramp is
-(psi* + tau_r psi_ref / t_ramp) / L_m, at most 5.9 A on the paper's motor
-(tau_r 1.43 s), within its 9.5 A limit (5.5 A of 10.6 A on the motulator
-machine)."""
-DEFAULT_MAGNETIZING_TIME = 0.4
-"""s: the flux ramp plus 0.1 s for the current step at the ramp's end and the
-EKF's flux estimate to settle."""
-STANDSTILL_COVARIANCE = (0.1**2, 0.1**2, 1e-3**2, 1e-3**2, 1.0**2)
-"""P0 diagonal (A^2, A^2, Wb^2, Wb^2, (electrical rad/s)^2) of the drive's default
-EKF: a drive switched on knows its motor is de-energised and standing (the
-default plant start), so the filter starts at zero with 0.1 A, 1 mWb and
-1 rad/s of doubt instead of the wide P0 of :class:`EkfConfig` (meant for logs
-of unknown start). With the wide P0 the unobservable speed at standstill
-(zero stator frequency while magnetising) lets the estimate swing by 60 rpm
-on the paper's motor, and the sensorless speed loop moves the rotor with it.
-For a flying start give ``ekf`` a P0 that matches the initial estimate."""
-DEFAULT_EKF = EkfConfig(initial_covariance=STANDSTILL_COVARIANCE)
-"""The EKF settings of :class:`DriveConfig` by default: :class:`EkfConfig`'s Q, R
-and filter model with :data:`STANDSTILL_COVARIANCE`."""
 CHUNK_TIME = 0.1
 """s of simulated time per compiled call; ``progress`` is called between calls."""
 
 INVERTERS = {"averaged": loop.INVERTER_AVERAGED, "switched": loop.INVERTER_SWITCHED}
-PWM_UPDATES = {"single": 1, "double": 2}
-"""PWM update modes and their samples (duty-cycle loads) per carrier period."""
-ESTIMATOR_VOLTAGES = {"commanded": loop.FEED_COMMANDED, "true-average": loop.FEED_TRUE_AVERAGE,
-                      "reconstructed": loop.FEED_RECONSTRUCTED}
-DEFAULT_FLUX_INJECTION_FREQUENCY = 5.0
-"""Frequency of the flux-reference ripple, Hz (``DriveConfig.flux_injection_frequency``):
-a few times the rotor's corner frequency 1 / (2 pi tau_r) (1.5 Hz nominal, 2.2 Hz hot
-on motulator-2.2kw), where the flux ripple is already attenuated (less torque-current
-compensation, less loss) and the rotor time constant still shows in the flux's phase;
-measured against 0.5 to 20 Hz in docs/compare.md ("The warm motor")."""
-DEFAULT_COMPENSATION_BAND = 0.1
-"""A: linear zone of the current sign used by the dead-time compensation and the voltage
-reconstruction. A few times the current-sensor noise (0.02 to 0.03 A in the shipped
-scenarios): a zone narrower than the noise makes the sign, and so the compensating
-voltage of (T_d / T) u_dc = 10.7 V at 2 us and 100 us on 537 V, chatter near each zero
-crossing; a much wider one leaves the dead time uncompensated near them."""
+"""``InverterConfig.model`` names and their loop codes."""
+
+SETTING_GROUPS = {"inverter": InverterConfig, "sensing": SensingConfig,
+                  "controller": ControllerConfig, "limits": LimitsConfig,
+                  "estimator": EstimatorConfig}
+"""The sub-configurations of :class:`DriveConfig`: field name -> class."""
+
+_NAMEPLATE_DEFAULTS = (("inverter", "dc_link_voltage"), ("sensing", "adc_full_scale"),
+                       ("limits", "torque_limit"), ("limits", "current_limit"),
+                       ("controller", "flux_reference"))
+"""The settings (group, field) whose defaults (None) come from the nameplate."""
 
 
-MAX_DC_LINK_VOLTAGE = 100e3
-"""Largest DC-link voltage accepted, V: ten times the 10 kV of the largest medium-voltage
-drives; the same bound as a log's voltages (``imekf.io.logs.MAX_ABS_VOLTAGE``). A larger
-value is a typo, and overflows the drive's arithmetic."""
-
-_NAMEPLATE_DEFAULTS = ("dc_link_voltage", "adc_full_scale", "torque_limit", "current_limit",
-                       "flux_reference")
-"""The DriveConfig settings whose defaults (None) come from the nameplate."""
+def setting_group(name: str) -> str | None:
+    """The sub-configuration of :class:`DriveConfig` that holds a setting ``name`` (one
+    of :data:`SETTING_GROUPS`), or None for a name none of them holds."""
+    for group, cls in SETTING_GROUPS.items():
+        if name in {f.name for f in fields(cls)}:
+            return group
+    return None
 
 
 def default_dc_link_voltage(motor: MotorParameters) -> float:
@@ -180,295 +94,143 @@ def no_load_rotor_flux(motor: MotorParameters) -> float:
 class DriveConfig:
     """Settings of the closed-loop drive (SI units; validated when built).
 
+    The settings are grouped as a drive engineer sets a drive up, one sub-configuration
+    per part of the drive, each validated where it is defined: the power stage and its
+    modulator (:class:`~imekf.inverter.config.InverterConfig`), the sensors and what the
+    estimator is fed (:class:`~imekf.simulation.drive_config.SensingConfig`), the
+    control loops and the flux they hold
+    (:class:`~imekf.control.config.ControllerConfig`), the torque and current limits and
+    the protection trips (:class:`~imekf.control.config.LimitsConfig`), and the observer
+    (:class:`~imekf.simulation.drive_config.EstimatorConfig`). The sample period and the
+    seed belong to the whole drive. Checks that span groups or need the sample period
+    are made here.
+
     Parameters
     ----------
     sample_period : float
         T, s: sampling, control, PWM and estimator period
-        (:data:`~imekf.estimators.ekf.DEFAULT_SAMPLE_PERIOD`). ``ekf.sample_period``
-        must be unset (it then takes this one) or equal to it.
-    dc_link_voltage : float or None
-        u_dc, V; None: :func:`default_dc_link_voltage` of the nameplate.
-    inverter : str
-        ``"averaged"`` (each period's average voltage, default) or
-        ``"switched"`` (the pole voltages of a center-aligned carrier with dead
-        time, :func:`imekf.inverter.svm.switched_segments`).
-    dead_time : float
-        s, switched inverter only (:data:`DEFAULT_DEAD_TIME`).
-    pwm_update : str
-        ``"single"`` (default: the duty cycles are loaded and the currents sampled once
-        per carrier period, at its valley: carrier period = ``sample_period``) or
-        ``"double"`` (at the valley and at the peak: carrier period = 2
-        ``sample_period``; the switched inverter then applies alternate halves of the
-        carrier, :func:`imekf.inverter.svm.half_carrier_segments`).
-    carrier_frequency : float or None
-        f_c, Hz; None: the one ``sample_period`` and ``pwm_update`` imply
-        (:attr:`resolved_carrier_frequency`). Given, it must agree with them
-        (1 / T single, 1 / (2 T) double) or it is refused, naming both.
-    estimator_voltage : str
-        Voltage fed to the EKF: ``"commanded"`` (default: the reference sent to
-        the inverter, known to the DSP, used for the period it was applied in)
-        or ``"true-average"`` (the average the inverter really applied, as a
-        voltage measurement would give: an oracle, kept as a reference line) or
-        ``"reconstructed"`` (what a drive can compute: the duty cycles loaded for the
-        period, the DC link, the dead time and the signs of the measured currents,
-        :func:`imekf.inverter.svm.reconstructed_voltage`).
-    dead_time_compensation : bool
-        Feed the dead time forward into the duty cycles from the signs of the measured
-        currents (:func:`imekf.inverter.svm.compensate_dead_time`); switched inverter
-        with single update only. Default off.
-    compensation_band : float
-        Linear zone of the current sign of the compensation and the reconstruction, A
-        (:data:`DEFAULT_COMPENSATION_BAND`).
-    offset_calibration_samples : int
-        Current-sensor offset calibration at power-up: this many ADC samples of each
-        phase with the inverter off (zero current) are averaged before t = 0 and the
-        mean is subtracted from every reading, as drives do. 0 (default): none.
-    overcurrent_trip : float or None
-        Protection: a measured phase current above this, A peak, ends the run with a
-        named fault (:attr:`DriveResult.fault`). None: :data:`OVERCURRENT_TRIP_FACTOR` x
-        rated peak current (off for a motor without a nameplate); 0: off.
-    overspeed_trip : float or None
-        Protection: an output (synchronous) frequency of the controller above this
-        speed, mechanical rpm, ends the run with a named fault. None:
-        :data:`OVERSPEED_TRIP_FACTOR` x the larger of rated speed and the run's largest
-        speed reference; 0: off.
-    current_noise : float
-        Std of the current-sensor noise on each measured phase, A
-        (:data:`DEFAULT_CURRENT_NOISE`); zero allowed.
-    adc_bits : int or None
-        ADC resolution (:data:`DEFAULT_ADC_BITS`); None: no quantisation.
-    adc_full_scale : float or None
-        ADC range +-full scale, A; None: :data:`ADC_FULL_SCALE_FACTOR` x rated
-        peak current.
-    adc_offset : tuple of 2 float
-        Offset of the phase a and phase b current channels, A (default none).
-    sensorless : bool
-        True (default): the controller uses the EKF's flux angle and speed;
-        False: the true rotor-flux angle and speed (ideal sensors).
-    current_bandwidth : float
-        alpha_c, rad/s (:data:`DEFAULT_CURRENT_BANDWIDTH`); gains
-        kp = alpha_c sigma L_s, ki = alpha_c R_sigma.
-    speed_bandwidth : float
-        alpha_s, rad/s (:data:`DEFAULT_SPEED_BANDWIDTH`); gains
-        kp = 2 alpha_s J, ki = alpha_s^2 J.
-    speed_controller : str
-        ``"ip"`` (default: proportional part on the measurement only, the speed
-        follows a step as alpha_s^2 / (s + alpha_s)^2) or ``"2dof"`` (motulator's 2DOF
-        PI with reference gain k_t = alpha_s J: alpha_s / (s + alpha_s));
-        :func:`imekf.control.foc.speed_reference_gain`.
-    acceleration_feedforward : bool
-        True (default): the speed reference's slope is fed forward (J a* and the
-        integrator term that removes the ramp lag); False: the controller alone.
-    field_weakening : bool
-        True: above base speed i_d* is lowered until the voltage fits
-        (:func:`imekf.control.foc.field_weakening_step`); False (default): the flux
-        stays at its reference and the voltage saturates. Off by default because,
-        switched on, it also acts in the brief voltage saturations of fast transients
-        below base speed, which changes the shipped results there (measured with
-        ``imekf compare``, docs/drive.md).
-    field_weakening_gain : float or None
-        k_fw, A/(V s); None: :func:`default_field_weakening_gain`.
-    voltage_utilisation : float
-        k_u in (0, 1] (:data:`DEFAULT_VOLTAGE_UTILISATION`).
-    overmodulation : bool
-        False (default): the voltage is limited to the SVM's linear range,
-        u_dc / sqrt(3); True: to the hexagon, what the DC link allows in each
-        direction (up to 2 u_dc / 3 at the active vectors;
-        :func:`imekf.inverter.svm.limit_voltage_hexagon`).
-    flux_injection_amplitude : float
-        Peak of a sinusoid added to the d-current reference after magnetising, A (0,
-        default: off): the low-frequency flux ripple that makes the rotor resistance
-        observable sensorless (``ekf-rs-rr``; :func:`imekf.control.foc.flux_injection`;
-        Sugimoto and Tamai, IEEE Trans. Ind. Appl. 23(2), 1987). At most half the
-        current limit.
-    flux_injection_frequency : float
-        Its frequency, Hz (:data:`DEFAULT_FLUX_INJECTION_FREQUENCY`); below half the
-        sample rate.
-    torque_limit : float or None
-        N m; None: :data:`TORQUE_LIMIT_FACTOR` x rated torque.
-    torque_limited : bool
-        True (default): T* is limited to ``torque_limit``; False: the torque limit is
-        off and only the current and breakdown limits bound the torque.
-    breakdown_factor : float
-        |i_q*| <= factor |psi_r| / (sigma L_m) at the present flux feedback
-        (:data:`DEFAULT_BREAKDOWN_FACTOR`; 0 switches the limit off; at most 10).
-    current_limit : float or None
-        |i_dq*| limit, A peak; None: :data:`CURRENT_LIMIT_FACTOR` x rated peak current.
-    flux_reference : float or None
-        psi_ref, Wb; None: ``flux_margin`` x :func:`no_load_rotor_flux`.
-    flux_margin : float
-        Factor for the default flux reference (:data:`DEFAULT_FLUX_MARGIN`).
-    flux_ramp_time : float
-        Ramp of psi* from 0 to psi_ref, s (:data:`DEFAULT_FLUX_RAMP_TIME`); zero:
-        psi_ref from the start (for a flying start).
-    magnetizing_time : float
-        The speed reference is held at zero before this time, s
-        (:data:`DEFAULT_MAGNETIZING_TIME`); not shorter than ``flux_ramp_time``,
-        except 0: no magnetising phase (a flying start).
-    ekf : EkfConfig
-        Q, R, P0, initial state and filter model of the EKF (default
-        :data:`DEFAULT_EKF`: the P0 of a known standstill start).
+        (:data:`~imekf.estimators.ekf.DEFAULT_SAMPLE_PERIOD`). ``estimator.ekf``'s
+        sample period must be unset (it then takes this one) or equal to it; the
+        inverter's dead time is shorter, its carrier frequency (when given) agrees with
+        it, and the controller's flux injection is below half its rate.
     seed : int
         Seed of the current-sensor noise.
-    estimator : str
-        What gives the controller its flux angle and speed when ``sensorless``:
-        a name of :data:`imekf.estimators.registry.REGISTRY` (default ``"ekf"``,
-        the paper's filter). ``current-model`` uses the true speed.
-    estimator_settings : EstimatorSettings
-        Settings of the estimators other than the paper's EKF.
+    inverter : InverterConfig
+        DC link, inverter model, dead time, PWM update and carrier, overmodulation,
+        dead-time compensation.
+    sensing : SensingConfig
+        Current-sensor noise, ADC, offsets and their calibration, the estimator's
+        voltage, sensorless or sensored.
+    controller : ControllerConfig
+        Current and speed PIs, flux reference and build-up, field weakening, flux
+        injection (its amplitude at most half the current limit).
+    limits : LimitsConfig
+        Torque, current and breakdown limits, overcurrent and overspeed trips.
+    estimator : EstimatorConfig
+        The estimator's name, the EKF's settings and the other estimators'.
     """
 
     sample_period: float = DEFAULT_SAMPLE_PERIOD
-    dc_link_voltage: float | None = None
-    inverter: str = "averaged"
-    dead_time: float = DEFAULT_DEAD_TIME
-    pwm_update: str = "single"
-    carrier_frequency: float | None = None
-    estimator_voltage: str = "commanded"
-    current_noise: float = DEFAULT_CURRENT_NOISE
-    adc_bits: int | None = DEFAULT_ADC_BITS
-    adc_full_scale: float | None = None
-    adc_offset: tuple[float, float] = (0.0, 0.0)
-    sensorless: bool = True
-    current_bandwidth: float = DEFAULT_CURRENT_BANDWIDTH
-    speed_bandwidth: float = DEFAULT_SPEED_BANDWIDTH
-    speed_controller: str = "ip"
-    acceleration_feedforward: bool = True
-    field_weakening: bool = False
-    field_weakening_gain: float | None = None
-    voltage_utilisation: float = DEFAULT_VOLTAGE_UTILISATION
-    overmodulation: bool = False
-    dead_time_compensation: bool = False
-    compensation_band: float = DEFAULT_COMPENSATION_BAND
-    offset_calibration_samples: int = 0
-    overcurrent_trip: float | None = None
-    overspeed_trip: float | None = None
-    flux_injection_amplitude: float = 0.0
-    flux_injection_frequency: float = DEFAULT_FLUX_INJECTION_FREQUENCY
-    torque_limit: float | None = None
-    torque_limited: bool = True
-    breakdown_factor: float = DEFAULT_BREAKDOWN_FACTOR
-    current_limit: float | None = None
-    flux_reference: float | None = None
-    flux_margin: float = DEFAULT_FLUX_MARGIN
-    flux_ramp_time: float = DEFAULT_FLUX_RAMP_TIME
-    magnetizing_time: float = DEFAULT_MAGNETIZING_TIME
-    ekf: EkfConfig = DEFAULT_EKF
     seed: int = 0
-    estimator: str = "ekf"
-    estimator_settings: EstimatorSettings = field(default_factory=EstimatorSettings)
+    inverter: InverterConfig = field(default_factory=InverterConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    limits: LimitsConfig = field(default_factory=LimitsConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
 
     def __post_init__(self) -> None:
         check_number("drive", "sample_period", self.sample_period)
-        for name in ("adc_full_scale", "torque_limit", "current_limit", "flux_reference"):
-            check_number("drive", name, getattr(self, name), allow_none=True)
-        check_number("drive", "dc_link_voltage", self.dc_link_voltage, allow_none=True,
-                     maximum=MAX_DC_LINK_VOLTAGE, why="MAX_DC_LINK_VOLTAGE")
-        for name in ("current_bandwidth", "speed_bandwidth", "flux_margin"):
-            check_number("drive", name, getattr(self, name))
-        for name in ("dead_time", "current_noise", "flux_ramp_time", "magnetizing_time"):
-            check_number("drive", name, getattr(self, name), allow_zero=True)
-        check_choice("drive", "inverter", self.inverter, list(INVERTERS))
-        check_choice("drive", "pwm_update", self.pwm_update, list(PWM_UPDATES))
-        check_number("drive", "carrier_frequency", self.carrier_frequency, allow_none=True)
-        if self.carrier_frequency is not None and not math.isclose(
-                self.carrier_frequency, self.resolved_carrier_frequency, rel_tol=1e-6):
-            per = PWM_UPDATES[self.pwm_update]
+        check_integer("drive", "seed", self.seed, minimum=0)
+        for group, cls in SETTING_GROUPS.items():
+            if not isinstance(getattr(self, group), cls):
+                raise ParameterError(f"drive.{group} must be a {cls.__name__}, got "
+                                     f"{getattr(self, group)!r}")
+        inverter, controller = self.inverter, self.controller
+        if inverter.carrier_frequency is not None and not math.isclose(
+                inverter.carrier_frequency, self.resolved_carrier_frequency, rel_tol=1e-6):
+            per = inverter.samples_per_carrier
             raise ParameterError(
-                f"drive.carrier_frequency = {self.carrier_frequency!r} Hz contradicts "
-                f"sample_period = {self.sample_period!r} s with {self.pwm_update} update "
-                f"({per} sample(s) per carrier period: {self.resolved_carrier_frequency:g} "
-                f"Hz); set sample_period = {1.0 / (per * self.carrier_frequency):.6g} s")
-        check_choice("drive", "estimator_voltage", self.estimator_voltage,
-                     list(ESTIMATOR_VOLTAGES))
-        if 0 < self.magnetizing_time < self.flux_ramp_time:
+                f"drive.inverter.carrier_frequency = {inverter.carrier_frequency!r} Hz "
+                f"contradicts sample_period = {self.sample_period!r} s with "
+                f"{inverter.pwm_update} update ({per} sample(s) per carrier period: "
+                f"{self.resolved_carrier_frequency:g} Hz); set sample_period = "
+                f"{1.0 / (per * inverter.carrier_frequency):.6g} s")
+        if not inverter.dead_time < self.sample_period:
             raise ParameterError(
-                f"drive.magnetizing_time ({self.magnetizing_time!r} s) must not be shorter "
-                f"than flux_ramp_time ({self.flux_ramp_time!r} s): the speed loop would "
-                "start before the flux reference is reached (0: no magnetising phase, for "
-                "a flying start)"
-            )
-        if not self.dead_time < self.sample_period:
-            raise ParameterError(
-                f"drive.dead_time ({self.dead_time!r} s) must be shorter than "
+                f"drive.inverter.dead_time ({inverter.dead_time!r} s) must be shorter than "
                 f"sample_period ({self.sample_period!r} s)"
             )
-        check_integer("drive", "adc_bits", self.adc_bits, minimum=2, maximum=32,
-                      allow_none=True)
-        object.__setattr__(self, "adc_offset",
-                           number_tuple("drive", "adc_offset", self.adc_offset, 2))
-        check_flag("drive", "sensorless", self.sensorless)
-        check_flag("drive", "torque_limited", self.torque_limited)
-        check_choice("drive", "speed_controller", self.speed_controller, SPEED_CONTROLLERS)
-        check_flag("drive", "acceleration_feedforward", self.acceleration_feedforward)
-        check_flag("drive", "field_weakening", self.field_weakening)
-        check_flag("drive", "overmodulation", self.overmodulation)
-        check_flag("drive", "dead_time_compensation", self.dead_time_compensation)
-        check_number("drive", "compensation_band", self.compensation_band, allow_zero=True)
-        check_integer("drive", "offset_calibration_samples", self.offset_calibration_samples,
-                      minimum=0, maximum=10_000_000)
-        check_number("drive", "overcurrent_trip", self.overcurrent_trip, allow_zero=True,
-                     allow_none=True)
-        check_number("drive", "overspeed_trip", self.overspeed_trip, allow_zero=True,
-                     allow_none=True)
-        if self.dead_time_compensation and (self.inverter != "switched"
-                                            or self.pwm_update != "single"):
+        if not controller.flux_injection_frequency < 0.5 / self.sample_period:
             raise ParameterError(
-                "drive.dead_time_compensation needs inverter = \"switched\" and "
-                f"pwm_update = \"single\", got {self.inverter!r} and {self.pwm_update!r}")
-        check_number("drive", "field_weakening_gain", self.field_weakening_gain,
-                     allow_none=True)
-        check_number("drive", "flux_injection_amplitude", self.flux_injection_amplitude,
-                     allow_zero=True)
-        check_number("drive", "flux_injection_frequency", self.flux_injection_frequency)
-        if not self.flux_injection_frequency < 0.5 / self.sample_period:
+                f"drive.controller.flux_injection_frequency "
+                f"({controller.flux_injection_frequency!r} Hz) must be below half the "
+                f"sample rate ({0.5 / self.sample_period:g} Hz)")
+        current_limit = self.limits.current_limit
+        if current_limit is not None \
+                and controller.flux_injection_amplitude > 0.5 * current_limit:
             raise ParameterError(
-                f"drive.flux_injection_frequency ({self.flux_injection_frequency!r} Hz) must "
-                f"be below half the sample rate ({0.5 / self.sample_period:g} Hz)")
-        if self.current_limit is not None \
-                and self.flux_injection_amplitude > 0.5 * self.current_limit:
-            raise ParameterError(
-                f"drive.flux_injection_amplitude ({self.flux_injection_amplitude!r} A) must "
-                f"not exceed half the current limit ({0.5 * self.current_limit:g} A)")
-        check_number("drive", "voltage_utilisation", self.voltage_utilisation, positive=False)
-        if not 0.0 < self.voltage_utilisation <= 1.0:
-            raise ParameterError(f"drive.voltage_utilisation must be in (0, 1], got "
-                                 f"{self.voltage_utilisation!r}")
-        check_number("drive", "breakdown_factor", self.breakdown_factor, positive=False)
-        if not 0.0 <= self.breakdown_factor <= 10.0:
-            raise ParameterError(f"drive.breakdown_factor must be in 0..10 (0: off), got "
-                                 f"{self.breakdown_factor!r}")
-        if not isinstance(self.ekf, EkfConfig):
-            raise ParameterError(f"drive.ekf must be an EkfConfig, got {self.ekf!r}")
+                f"drive.controller.flux_injection_amplitude "
+                f"({controller.flux_injection_amplitude!r} A) must not exceed half the "
+                f"current limit ({0.5 * current_limit:g} A, drive.limits.current_limit)")
         # one sample period: the EKF runs at the drive's; an [ekf] one must be unset (it
         # then follows the drive's, also when the drive's is changed) or equal
-        self.ekf.check_sample_period(self.sample_period, "the drive")
-        if self.ekf.zoh_reuse_tolerance != 0.0:  # refused rather than silently not used
-            raise ParameterError(
-                f"ekf.zoh_reuse_tolerance = {self.ekf.zoh_reuse_tolerance!r}: the closed loop "
-                "runs the exact ZOH step (the reuse is for records: imekf estimate, "
-                "run_ekf); set it to 0 or remove it")
-        estimator_spec(self.estimator, "drive.estimator")
-        if not isinstance(self.estimator_settings, EstimatorSettings):
-            raise ParameterError("drive.estimator_settings must be an EstimatorSettings")
-        check_integer("drive", "seed", self.seed, minimum=0)
+        self.estimator.ekf.check_sample_period(self.sample_period, "the drive")
 
     @property
     def resolved_carrier_frequency(self) -> float:
         """f_c = 1 / (n T), Hz, with n = 1 (single update) or 2 (double update)."""
-        return 1.0 / (PWM_UPDATES[self.pwm_update] * self.sample_period)
+        return 1.0 / (self.inverter.samples_per_carrier * self.sample_period)
 
     def with_changes(self, **changes) -> DriveConfig:
-        """A copy with some fields replaced (validated again)."""
+        """A copy with some settings replaced (validated again).
+
+        Keys are the fields of :class:`DriveConfig`; a sub-configuration's value is a
+        new sub-configuration or a mapping of changes to its fields, e.g.
+        ``config.with_changes(sample_period=2e-4, inverter={"dead_time": 1e-6})``. A
+        setting of a sub-configuration given alone (``dead_time=...``) is refused,
+        naming the sub-configuration that holds it.
+        """
         names = {f.name for f in fields(self)}
-        unknown = set(changes) - names
-        if unknown:
-            raise ParameterError(f"unknown drive setting(s): {', '.join(sorted(unknown))}")
-        if "sample_period" in changes and "ekf" not in changes \
-                and self.ekf.sample_period == self.sample_period:
+        for name in sorted(set(changes) - names):
+            group = setting_group(name)
+            if group is not None:
+                raise ParameterError(f"drive setting {name} belongs in drive.{group}: "
+                                     f"with_changes({group}={{{name!r}: ...}})")
+            raise ParameterError(f"unknown drive setting {name}")
+        for group in SETTING_GROUPS:
+            value = changes.get(group)
+            if isinstance(value, Mapping):
+                unknown = set(value) - {f.name for f in fields(SETTING_GROUPS[group])}
+                if unknown:
+                    raise ParameterError(f"unknown drive.{group} setting(s): "
+                                         f"{', '.join(sorted(unknown))}")
+                changes[group] = replace(getattr(self, group), **value)
+        estimator = changes.get("estimator", self.estimator)
+        if "sample_period" in changes and estimator.ekf is self.estimator.ekf \
+                and self.estimator.ekf.sample_period == self.sample_period:
             # the EKF's period is the drive's (a resolved config): it follows the new one
-            changes["ekf"] = self.ekf.with_changes(sample_period=None)
+            changes["estimator"] = replace(
+                estimator, ekf=self.estimator.ekf.with_changes(sample_period=None))
         return replace(self, **changes)
+
+    def with_settings(self, settings: Mapping[str, object]) -> DriveConfig:
+        """A copy with settings named by their place replaced: ``"sample_period"``,
+        ``"seed"``, ``"estimator"`` (the estimator's name) or ``"group.field"`` with
+        group one of :data:`SETTING_GROUPS` (``"inverter.dead_time"``); what a study's
+        ``drive.`` axes and a scenario's tables name."""
+        changes: dict[str, object] = {}
+        for path, value in settings.items():
+            group, _, name = path.partition(".")
+            if path == "estimator":
+                changes.setdefault("estimator", {})["name"] = value
+            elif name and group in SETTING_GROUPS:
+                changes.setdefault(group, {})[name] = value
+            elif group in ("sample_period", "seed") and not name:
+                changes[group] = value
+            else:
+                raise ParameterError(f"unknown drive setting {path}"
+                                     + _place_hint(path))
+        return self.with_changes(**changes)
 
     def resolve(self, motor: MotorParameters) -> DriveConfig:
         """This config with every motor-dependent default (None) filled in for ``motor``.
@@ -484,53 +246,80 @@ class DriveConfig:
         """
         if self._resolved(motor):
             return self  # what the replace below would build, field for field
-        ekf = self.ekf.at_sample_period(self.sample_period, "the drive")
+        estimator = replace(self.estimator,
+                            ekf=self.estimator.ekf.at_sample_period(self.sample_period,
+                                                                    "the drive"))
+        inverter, sensing, controller, limits = (self.inverter, self.sensing,
+                                                 self.controller, self.limits)
         if not motor.has_nameplate:
-            missing = [name for name in _NAMEPLATE_DEFAULTS if getattr(self, name) is None]
+            missing = [f"drive.{group}.{name}" for group, name in _NAMEPLATE_DEFAULTS
+                       if getattr(getattr(self, group), name) is None]
             if missing:
                 raise ParameterError(
                     f"motor {motor.name!r} has no nameplate ([motor.rated]), from which the "
-                    f"drive's defaults come: give drive.{', drive.'.join(missing)} "
+                    f"drive's defaults come: give {', '.join(missing)} "
                     "(or add a [motor.rated] table to the motor file)"
                 )
-            return replace(self, ekf=ekf, overcurrent_trip=(
-                0.0 if self.overcurrent_trip is None else self.overcurrent_trip))
+            return replace(self, estimator=estimator, limits=replace(limits, overcurrent_trip=(
+                0.0 if limits.overcurrent_trip is None else limits.overcurrent_trip)))
         peak_current = math.sqrt(2.0) * motor.rated.current
         return replace(
             self,
-            ekf=ekf,
-            dc_link_voltage=(default_dc_link_voltage(motor) if self.dc_link_voltage is None
-                             else self.dc_link_voltage),
-            adc_full_scale=(ADC_FULL_SCALE_FACTOR * peak_current if self.adc_full_scale is None
-                            else self.adc_full_scale),
-            torque_limit=(TORQUE_LIMIT_FACTOR * motor.rated_torque if self.torque_limit is None
-                          else self.torque_limit),
-            current_limit=(CURRENT_LIMIT_FACTOR * peak_current if self.current_limit is None
-                           else self.current_limit),
-            flux_reference=(self.flux_margin * no_load_rotor_flux(motor)
-                            if self.flux_reference is None else self.flux_reference),
-            field_weakening_gain=(default_field_weakening_gain(motor)
-                                  if self.field_weakening_gain is None
-                                  else self.field_weakening_gain),
-            overcurrent_trip=(OVERCURRENT_TRIP_FACTOR * peak_current
-                              if self.overcurrent_trip is None else self.overcurrent_trip),
+            estimator=estimator,
+            inverter=replace(inverter, dc_link_voltage=(
+                default_dc_link_voltage(motor) if inverter.dc_link_voltage is None
+                else inverter.dc_link_voltage)),
+            sensing=replace(sensing, adc_full_scale=(
+                ADC_FULL_SCALE_FACTOR * peak_current if sensing.adc_full_scale is None
+                else sensing.adc_full_scale)),
+            limits=replace(
+                limits,
+                torque_limit=(TORQUE_LIMIT_FACTOR * motor.rated_torque
+                              if limits.torque_limit is None else limits.torque_limit),
+                current_limit=(CURRENT_LIMIT_FACTOR * peak_current
+                               if limits.current_limit is None else limits.current_limit),
+                overcurrent_trip=(OVERCURRENT_TRIP_FACTOR * peak_current
+                                  if limits.overcurrent_trip is None
+                                  else limits.overcurrent_trip)),
+            controller=replace(
+                controller,
+                flux_reference=(controller.flux_margin * no_load_rotor_flux(motor)
+                                if controller.flux_reference is None
+                                else controller.flux_reference),
+                field_weakening_gain=(default_field_weakening_gain(motor)
+                                      if controller.field_weakening_gain is None
+                                      else controller.field_weakening_gain)),
         )
 
     def _resolved(self, motor: MotorParameters) -> bool:
         """True when :meth:`resolve` has nothing to fill in for ``motor`` (a resolved
         config: the sweep resolves each run's settings once, when it checks them)."""
-        return (self.ekf.sample_period == float(self.sample_period)
-                and self.overcurrent_trip is not None
-                and all(getattr(self, name) is not None for name in _NAMEPLATE_DEFAULTS)
-                and (self.field_weakening_gain is not None or not motor.has_nameplate))
+        return (self.estimator.ekf.sample_period == float(self.sample_period)
+                and self.limits.overcurrent_trip is not None
+                and all(getattr(getattr(self, group), name) is not None
+                        for group, name in _NAMEPLATE_DEFAULTS)
+                and (self.controller.field_weakening_gain is not None
+                     or not motor.has_nameplate))
 
     @property
     def voltage_limit(self) -> float:
         """Radius of the SVM linear range (u_dc / sqrt 3), V (resolved configs only)."""
-        if self.dc_link_voltage is None:
-            raise ParameterError("drive.dc_link_voltage is not resolved; call resolve(motor)")
-        u_dc = float(self.dc_link_voltage)
+        if self.inverter.dc_link_voltage is None:
+            raise ParameterError("drive.inverter.dc_link_voltage is not resolved; call "
+                                 "resolve(motor)")
+        u_dc = float(self.inverter.dc_link_voltage)
         return float(limit_voltage(2.0 * u_dc, 0.0, u_dc)[0])
+
+
+def _place_hint(path: str) -> str:
+    """`` (it belongs in drive.GROUP)`` for a setting named without its group."""
+    name = path.removeprefix("drive.")
+    if name == "inverter":
+        return " (the inverter's model is drive.inverter.model)"
+    if name in ("ekf", "estimator_settings"):
+        return " (the estimator's settings are drive.estimator.ekf and .settings)"
+    group = setting_group(name)
+    return f" (it belongs in drive.{group}: drive.{group}.{name})" if group else ""
 
 
 RUNAWAY_SPEED_FACTOR = 1.5
@@ -736,24 +525,24 @@ class DriveResult:
         """What in this run's settings and traces can make a drive lose its reference,
         most likely first; the estimator's model of the motor last, as the cause left when
         the drive itself is sound."""
-        config = self.config
+        inverter, sensing, limits = self.config.inverter, self.config.sensing, self.config.limits
         causes = []
-        if config.inverter == "switched" and config.dead_time > 0 \
-                and not config.dead_time_compensation:
-            causes.append(f"the inverter's dead time of {config.dead_time * 1e6:.3g} us, not "
+        if inverter.model == "switched" and inverter.dead_time > 0 \
+                and not inverter.dead_time_compensation:
+            causes.append(f"the inverter's dead time of {inverter.dead_time * 1e6:.3g} us, not "
                           "compensated: the estimator is given a voltage the motor does not "
-                          "get (drive.dead_time_compensation = true)")
-        if any(config.adc_offset) and config.offset_calibration_samples == 0:
-            causes.append(f"the current sensors' offsets {config.adc_offset} A, not "
-                          "calibrated (drive.offset_calibration_samples)")
-        if config.torque_limit is not None and len(self.load_torque) \
-                and float(np.max(np.abs(self.load_torque))) > config.torque_limit:
+                          "get (drive.inverter.dead_time_compensation = true)")
+        if any(sensing.adc_offset) and sensing.offset_calibration_samples == 0:
+            causes.append(f"the current sensors' offsets {sensing.adc_offset} A, not "
+                          "calibrated (drive.sensing.offset_calibration_samples)")
+        if limits.torque_limit is not None and len(self.load_torque) \
+                and float(np.max(np.abs(self.load_torque))) > limits.torque_limit:
             causes.append(f"a load of up to {np.max(np.abs(self.load_torque)):.3g} N m, above "
-                          f"the drive's torque limit of {config.torque_limit:.3g} N m")
-        model = "estimator" if config.sensorless else "controller"
+                          f"the drive's torque limit of {limits.torque_limit:.3g} N m")
+        model = "estimator" if sensing.sensorless else "controller"
         causes.append(f"the {model}'s model of the motor differs from the motor (detuned or "
                       "warm: imekf identify" + (", or an estimator with resistance states)"
-                                                 if config.sensorless else ")"))
+                                                 if sensing.sensorless else ")"))
         return causes
 
     @property
@@ -800,60 +589,65 @@ def _state(name: str, value) -> np.ndarray:
 def calibrated_offsets(config: DriveConfig) -> tuple[float, float]:
     """The current-sensor offsets a power-up calibration measures, A (phases a, b).
 
-    ``config.offset_calibration_samples`` ADC readings per phase at zero current (the
-    inverter off), sensor noise and quantisation included, averaged; (0, 0) without a
-    calibration. The noise comes from its own stream of the seed, so the run's noise is
+    ``config.sensing.offset_calibration_samples`` ADC readings per phase at zero current
+    (the inverter off), sensor noise and quantisation included, averaged; (0, 0) without
+    a calibration. The noise comes from its own stream of the seed, so the run's noise is
     the same with and without it.
     """
-    n = int(config.offset_calibration_samples)
+    sensing = config.sensing
+    n = int(sensing.offset_calibration_samples)
     if n == 0:
         return 0.0, 0.0
-    lsb, min_code, max_code = _adc_codes(config)
-    noise = config.current_noise * np.random.default_rng([config.seed, 1]).standard_normal((n, 2))
+    lsb, min_code, max_code = _adc_codes(sensing)
+    noise = sensing.current_noise * np.random.default_rng([config.seed, 1]).standard_normal(
+        (n, 2))
     return tuple(
-        float(np.mean([loop.adc_sample(0.0, noise[k, phase], config.adc_offset[phase], lsb,
+        float(np.mean([loop.adc_sample(0.0, noise[k, phase], sensing.adc_offset[phase], lsb,
                                        min_code, max_code) for k in range(n)]))
         for phase in (0, 1))
 
 
-def _adc_codes(config: DriveConfig) -> tuple[float, float, float]:
+def _adc_codes(sensing: SensingConfig) -> tuple[float, float, float]:
     """(A per code, most negative code, most positive code); zeros without quantisation."""
-    if config.adc_bits is None:
+    if sensing.adc_bits is None:
         return 0.0, 0.0, 0.0
-    codes = 2 ** int(config.adc_bits)
-    return 2.0 * config.adc_full_scale / codes, float(-codes // 2), float(codes // 2 - 1)
+    codes = 2 ** int(sensing.adc_bits)
+    return 2.0 * sensing.adc_full_scale / codes, float(-codes // 2), float(codes // 2 - 1)
 
 
-def _drive_settings(config: DriveConfig, overspeed_trip: float = 0.0) -> loop.DriveSettings:
-    """The loop's settings of a resolved config; ``overspeed_trip`` in electrical rad/s."""
-    spec = estimator_spec(config.estimator)
-    lsb, min_code, max_code = _adc_codes(config)
+def drive_settings(config: DriveConfig, overspeed_trip: float = 0.0) -> loop.DriveSettings:
+    """The loop's settings (:class:`~imekf.simulation.drive_loop.DriveSettings`) of a
+    resolved config, each read from the sub-configuration that holds it;
+    ``overspeed_trip`` in electrical rad/s (:func:`_overspeed_trip`)."""
+    inverter, sensing, estimator = config.inverter, config.sensing, config.estimator
+    spec = estimator_spec(estimator.name)
+    lsb, min_code, max_code = _adc_codes(sensing)
     offsets = calibrated_offsets(config)
     return loop.DriveSettings(
         sample_period=float(config.sample_period),
-        dc_link_voltage=float(config.dc_link_voltage),
-        dead_time=float(config.dead_time),
-        inverter=INVERTERS[config.inverter],
-        estimator_voltage=ESTIMATOR_VOLTAGES[config.estimator_voltage],
-        sensorless=bool(config.sensorless),
-        discretization=config.ekf.discretization_code,
+        dc_link_voltage=float(inverter.dc_link_voltage),
+        dead_time=float(inverter.dead_time),
+        inverter=INVERTERS[inverter.model],
+        estimator_voltage=ESTIMATOR_VOLTAGES[sensing.estimator_voltage],
+        sensorless=bool(sensing.sensorless),
+        discretization=estimator.ekf.discretization_code,
         substeps=substeps_for(config.sample_period),
         adc_lsb=float(lsb),
         adc_min_code=float(min_code),
         adc_max_code=float(max_code),
-        offset_a=float(config.adc_offset[0]),
-        offset_b=float(config.adc_offset[1]),
+        offset_a=float(sensing.adc_offset[0]),
+        offset_b=float(sensing.adc_offset[1]),
         estimator=spec.code,
         covariance_logged=min(5, spec.covariance_size),
         extra_logged=spec.extra_quantity is not None,
         second_extra_logged=spec.second_quantity is not None,
-        double_update=config.pwm_update == "double",
-        overmodulation=bool(config.overmodulation),
-        dead_time_compensation=bool(config.dead_time_compensation),
-        compensation_band=float(config.compensation_band),
+        double_update=inverter.pwm_update == "double",
+        overmodulation=bool(inverter.overmodulation),
+        dead_time_compensation=bool(inverter.dead_time_compensation),
+        compensation_band=float(inverter.compensation_band),
         offset_correction_a=float(offsets[0]),
         offset_correction_b=float(offsets[1]),
-        overcurrent_trip=float(config.overcurrent_trip or 0.0),
+        overcurrent_trip=float(config.limits.overcurrent_trip or 0.0),
         overspeed_trip=float(overspeed_trip),
     )
 
@@ -881,7 +675,7 @@ def simulate_drive(
         defaults are resolved for ``model_motor``.
     speed_reference : Profile or float
         Mechanical speed reference, rpm, against time (s). It is overridden
-        with zero before ``config.magnetizing_time``.
+        with zero before ``config.controller.magnetizing_time``.
     load_torque : Profile or float
         Load torque, N m (positive opposes positive rotation).
     duration : float
@@ -893,7 +687,7 @@ def simulate_drive(
         True [i_sa, i_sb, psi_ra, psi_rb, omega_r] at t = 0 (A, Wb, electrical
         rad/s); default zero (standstill, de-energised). For a flying start.
     estimator_initial_state : array_like (5,), optional
-        EKF initial estimate; default ``config.ekf.initial_state``.
+        EKF initial estimate; default ``config.estimator.ekf.initial_state``.
     progress : callable, optional
         Called with the fraction done (0 to 1) after each :data:`CHUNK_TIME`
         of simulated time.
@@ -922,20 +716,9 @@ def simulate_drive(
 
     model_params = model_motor.pack()
     plant_params = plant_motor.pack()
-    controller = pack_controller(
-        model_params, T, config.dc_link_voltage, config.current_bandwidth,
-        config.speed_bandwidth, config.torque_limit, config.current_limit,
-        config.flux_reference, config.flux_ramp_time, config.magnetizing_time,
-        torque_limited=config.torque_limited, breakdown_factor=config.breakdown_factor,
-        speed_controller=config.speed_controller,
-        acceleration_feedforward=config.acceleration_feedforward,
-        field_weakening_gain=config.field_weakening_gain if config.field_weakening else 0.0,
-        voltage_utilisation=config.voltage_utilisation,
-        overmodulation=config.overmodulation,
-        injection_amplitude=config.flux_injection_amplitude,
-        injection_frequency=config.flux_injection_frequency,
-    )
-    drive = _drive_settings(config, _overspeed_trip(config, model_motor, speed_profile))
+    controller = controller_settings(model_params, T, config.inverter, config.controller,
+                                     config.limits)
+    drive = drive_settings(config, _overspeed_trip(config, model_motor, speed_profile))
     speed_times = speed_profile.times_array
     speed_values = model_motor.electrical_from_rpm(speed_profile.values_array)
     load_times = load_profile.times_array
@@ -944,13 +727,13 @@ def simulate_drive(
     x = (np.zeros(5) if plant_initial_state is None
          else _state("plant_initial_state", plant_initial_state))
     x_hat = _state("estimator_initial_state",
-                   config.ekf.initial_state if estimator_initial_state is None
+                   config.estimator.ekf.initial_state if estimator_initial_state is None
                    else estimator_initial_state)
-    workspace = make_workspace(config.estimator, config.ekf, config.estimator_settings,
-                               model_motor, x_hat)
+    workspace = make_workspace(config.estimator.name, config.estimator.ekf,
+                               config.estimator.settings, model_motor, x_hat)
     references = loop.References(speed_times, speed_values, load_times, load_values)
     estimator = loop_estimator(int(drive.estimator))  # the loop compiled for it
-    feedback_speed = x_hat[4] if config.sensorless else x[4]
+    feedback_speed = x_hat[4] if config.sensing.sensorless else x[4]
     control_state = make_controller_state(controller, feedback_speed / model_motor.pole_pairs)
     memory = np.zeros(loop.N_MEMORY)
     block = np.zeros((min(n, loop.LOG_BLOCK_ROWS), loop.N_LOG))
@@ -960,14 +743,15 @@ def simulate_drive(
     chunk = n if progress is None else max(1, int(round(CHUNK_TIME / T)))
     rng = None if chunk == n else np.random.default_rng(config.seed)
     status, index = OK, -1
+    std = config.sensing.current_noise
     for start in range(0, n, chunk):
         stop = min(start + chunk, n)
-        if config.current_noise <= 0:
+        if std <= 0:
             noise = np.zeros((stop - start, 2))
         elif rng is None:
-            noise = _sensor_noise(config.seed, n, config.current_noise)
+            noise = _sensor_noise(config.seed, n, std)
         else:
-            noise = config.current_noise * rng.standard_normal((stop - start, 2))
+            noise = std * rng.standard_normal((stop - start, 2))
         status, index = loop.run_drive_logged(
             start, stop, plant_params, model_params, drive, controller, references, noise, x,
             workspace, control_state, memory, block, record, estimator,
@@ -983,7 +767,8 @@ def simulate_drive(
     fault = None
     if status in (loop.TRIP_OVERCURRENT, loop.TRIP_OVERSPEED):
         rows = int(index)
-        what = (f"overcurrent: a measured phase current above {config.overcurrent_trip:.3g} A"
+        what = (f"overcurrent: a measured phase current above "
+                f"{config.limits.overcurrent_trip:.3g} A"
                 if status == loop.TRIP_OVERCURRENT else
                 f"overspeed: the output frequency above "
                 f"{model_motor.rpm_from_electrical(drive.overspeed_trip):.0f} rpm")
@@ -993,7 +778,7 @@ def simulate_drive(
         diverged_at = int(index)
         rows = diverged_at
         what = ("the plant state is not finite" if status == loop.PLANT_NOT_FINITE
-                else f"{config.estimator}: {status_message(status)}")
+                else f"{config.estimator.name}: {status_message(status)}")
         message = (f"drive diverged at row {index + 1} (rows counted from 1; "
                    f"t = {index * T:.6g} s): {what}")
         if raise_on_divergence:
@@ -1029,8 +814,8 @@ def _sensor_noise(seed: int, periods: int, std: float) -> np.ndarray:
 
 def _overspeed_trip(config: DriveConfig, motor: MotorParameters, speed: Profile) -> float:
     """The overspeed trip of a run, electrical rad/s (0: off)."""
-    if config.overspeed_trip is not None:
-        return float(motor.electrical_from_rpm(config.overspeed_trip))
+    if config.limits.overspeed_trip is not None:
+        return float(motor.electrical_from_rpm(config.limits.overspeed_trip))
     top = float(np.max(np.abs(speed.values_array))) if len(speed.values_array) else 0.0
     if motor.has_nameplate:
         top = max(top, motor.rated.speed)

@@ -57,7 +57,7 @@ MIN_CHUNKS_PER_WORKER = 4
 last chunks do not leave workers idle for long."""
 MODES = ("threads", "processes")
 """Local execution: threads over the compiled loop (it releases the GIL) or processes."""
-AXIS_UNITS = {"speed": "rpm", "load": "rated torque", "drive.current_noise": "A",
+AXIS_UNITS = {"speed": "rpm", "load": "rated torque", "drive.sensing.current_noise": "A",
               "noise": "A", "drive.sample_period": "s", "sample_period": "s"}
 """Units of the axes for the table's metadata (``estimator.``/``plant.``: percent)."""
 CONNECT_TIMEOUT = 30.0

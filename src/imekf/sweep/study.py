@@ -22,12 +22,18 @@ Axis names and units (what a value means):
 ``load``
     Fractions of rated torque: the base load profile scaled so that its largest
     magnitude is this many rated torques (the base must have a load).
-``drive.F``
-    Any field F of :class:`~imekf.simulation.drive.DriveConfig` with a number,
-    string or boolean value, in its own unit (``drive.current_noise`` A,
-    ``drive.sample_period`` s, ``drive.seed``, ``drive.estimator``, ...). The
+``drive.G.F``
+    Any setting F with a number, string or boolean value of the sub-configuration G
+    (``inverter``, ``sensing``, ``controller``, ``limits``) of
+    :class:`~imekf.simulation.drive.DriveConfig`, in its own unit: the key F of the
+    scenario table ``[drive.G]`` (``drive.sensing.current_noise`` A,
+    ``drive.inverter.dead_time`` s, ``drive.controller.speed_bandwidth`` rad/s, ...).
+    A setting named without its table (``drive.dead_time``) is refused with the axis
+    name to use.
+``drive.sample_period``, ``drive.seed``, ``drive.estimator``
+    The keys of ``[drive]`` itself: s, the noise seed, the estimator's name. The
     short names ``noise``, ``sample_period``, ``seed`` and ``estimator`` are
-    the same axes.
+    the same axes (``noise``: ``drive.sensing.current_noise``).
 ``ekf.F``
     Filter-only studies (a log instead of a scenario): any number field F of
     :class:`~imekf.estimators.ekf.EkfConfig`.
@@ -46,10 +52,11 @@ import numpy as np
 
 from imekf.errors import ImekfError, ParameterError
 from imekf.estimators.ekf import EkfConfig
-from imekf.io.toml_file import shown
+from imekf.io.toml_file import kinds_of, shown
 from imekf.motor.parameters import MotorParameters
 from imekf.scenarios.scenario import MAX_RUN_SAMPLES, MIN_RUN_SAMPLES, Scenario
-from imekf.simulation.drive import DriveConfig
+from imekf.scenarios.scenario_file import DRIVE_TABLES
+from imekf.simulation.drive import DriveConfig, setting_group
 from imekf.simulation.profiles import Profile
 
 MOTOR_FIELDS = {
@@ -63,15 +70,18 @@ MOTOR_FIELDS = {
 """Short parameter names of the ``estimator.`` and ``plant.`` axes: MotorParameters fields."""
 
 ALIASES = {
-    "noise": "drive.current_noise",
+    "noise": "drive.sensing.current_noise",
     "sample_period": "drive.sample_period",
     "seed": "drive.seed",
     "estimator": "drive.estimator",
 }
 """Short axis names and the axes they stand for."""
 
-_DRIVE_FIELDS = tuple(f.name for f in fields(DriveConfig)
-                      if f.name not in ("ekf", "estimator_settings", "adc_offset"))
+_DRIVE_KINDS = {"sample_period": "number", "seed": "integer", "estimator": "string",
+                **{f"{group}.{name}": kind for group, cls in DRIVE_TABLES.items()
+                   for name, kind in kinds_of(cls, skip=("adc_offset",)).items()}}
+"""The settings a ``drive.`` axis may name (``sample_period``, ``inverter.dead_time``,
+...) and what values they take."""
 
 DRIVE_METRICS = (
     "speed_error_rms_rpm_steady",
@@ -425,11 +435,17 @@ def check_axis_name(name: str, log_study: bool = False) -> None:
                              f"{', '.join(_ekf_number_fields())})")
     if name in ("speed", "load"):
         return
-    if head == "drive" and tail in _DRIVE_FIELDS:
+    if head == "drive" and tail in _DRIVE_KINDS:
         return
+    group = setting_group(tail) if head == "drive" else None
+    if group in DRIVE_TABLES:
+        raise ParameterError(f"axis '{name}': {tail} belongs in drive.{group}: name the axis "
+                             f"drive.{group}.{tail}")
     raise ParameterError(
         f"unknown axis '{name}' (estimator.P, plant.P with P in {', '.join(MOTOR_FIELDS)}; "
-        f"speed; load; drive.F with F a DriveConfig field; {', '.join(ALIASES)})"
+        f"speed; load; drive.G.F with F a setting of [drive.G], G one of "
+        f"{', '.join(DRIVE_TABLES)}; drive.sample_period, drive.seed, drive.estimator; "
+        f"{', '.join(ALIASES)})"
     )
 
 
@@ -439,9 +455,7 @@ def axis_kind(name: str) -> str:
     name = canonical_axis(name)
     head, _, tail = name.partition(".")
     if head == "drive" and tail:
-        from imekf.io.toml_file import kinds_of
-
-        return kinds_of(DriveConfig).get(tail, "number")
+        return _DRIVE_KINDS.get(tail, "number")
     return "number"  # estimator., plant., speed, load, ekf. (number fields only)
 
 
@@ -535,9 +549,10 @@ def drive_run(scenario: Scenario, values: dict) -> DriveRun:
             if key == "seed" and isinstance(value, float) and value.is_integer():
                 value = int(value)
             changes[key] = value
-        drive = drive.with_changes(**changes)
+        drive = drive.with_settings(changes)
     if groups["ekf"]:  # EKF settings of the drive's filter (imekf tune's candidates)
-        drive = drive.with_changes(ekf=drive.ekf.with_changes(**groups["ekf"]))
+        ekf = drive.estimator.ekf.with_changes(**groups["ekf"])
+        drive = drive.with_changes(estimator={"ekf": ekf})
     speed = scenario.speed_reference
     if "speed" in groups:
         speed = _scaled_profile(speed, groups["speed"], "speed")

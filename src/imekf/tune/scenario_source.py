@@ -81,7 +81,7 @@ class ScenarioSource:
     def space(self, base: EkfConfig | None = None, **box) -> SearchSpace:
         """The search space around ``base`` at the drives' period (default: the first
         tuning scenario's EKF settings, the drive's defaults unless its file sets them)."""
-        base = self.tuning[0].drive.ekf if base is None else base
+        base = self.tuning[0].drive.estimator.ekf if base is None else base
         return SearchSpace(base=base, sample_period=self.sample_period, **box)
 
     def _tasks(self, scenarios: Sequence[Scenario], configs: Sequence[EkfConfig]):
@@ -128,9 +128,10 @@ class ScenarioSource:
         """
         rows = []
         for scenario in (self.validation if part == "validation" else self.tuning):
-            ekf = scenario.drive.ekf if config is None else scenario.drive.ekf.with_changes(
+            ekf = scenario.drive.estimator.ekf
+            ekf = ekf if config is None else ekf.with_changes(
                 **{k.removeprefix("ekf."): v for k, v in _ekf_values(config).items()})
-            run = scenario.with_drive(ekf=ekf)
+            run = scenario.with_drive(estimator={"ekf": ekf})
             result = run_scenario(run, raise_on_divergence=False)
             row = {"part": part, "scenario": scenario.name, "from_s": 0.0,
                    "to_s": scenario.duration}
