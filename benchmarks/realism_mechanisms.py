@@ -11,6 +11,8 @@ realism-compensated scenario), and the oracle true-average voltage as a referenc
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from imekf.metrics.compare import cell_metrics
@@ -19,13 +21,13 @@ from imekf.scenarios.scenario_file import load_scenario
 
 VARIANTS = {
     "as shipped (commanded voltage)": {},
-    "dead-time compensation": {"dead_time_compensation": True},
-    "reconstructed voltage": {"estimator_voltage": "reconstructed"},
-    "offset calibration (1000 samples)": {"offset_calibration_samples": 1000},
-    "all three (realism-compensated)": {"dead_time_compensation": True,
-                                        "estimator_voltage": "reconstructed",
-                                        "offset_calibration_samples": 1000},
-    "oracle: true-average voltage": {"estimator_voltage": "true-average"},
+    "dead-time compensation": {"inverter.dead_time_compensation": True},
+    "reconstructed voltage": {"sensing.estimator_voltage": "reconstructed"},
+    "offset calibration (1000 samples)": {"sensing.offset_calibration_samples": 1000},
+    "all three (realism-compensated)": {"inverter.dead_time_compensation": True,
+                                        "sensing.estimator_voltage": "reconstructed",
+                                        "sensing.offset_calibration_samples": 1000},
+    "oracle: true-average voltage": {"sensing.estimator_voltage": "true-average"},
 }
 ESTIMATORS = ("ekf", "ekf-load", "mras")
 
@@ -35,7 +37,8 @@ def main() -> None:
     print("| variant | " + " | ".join(ESTIMATORS) + " |")
     print("|---|" + "---|" * len(ESTIMATORS))
     for label, changes in VARIANTS.items():
-        runs = [base.with_drive(estimator=e, **changes) for e in ESTIMATORS]
+        runs = [replace(base, drive=base.drive.with_settings({"estimator": e, **changes}))
+                for e in ESTIMATORS]
         cells = []
         for estimator, result in zip(ESTIMATORS, run_scenarios(runs), strict=True):
             row = cell_metrics(base, estimator, result)

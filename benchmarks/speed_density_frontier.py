@@ -28,7 +28,7 @@ import numpy as np
 from imekf.metrics.compare import cell_metrics
 from imekf.scenarios.batch import run_scenarios
 from imekf.scenarios.scenario_file import library_names, load_scenario
-from imekf.simulation.drive import DEFAULT_EKF
+from imekf.simulation.drive_config import DEFAULT_EKF
 
 Q_KEYS = ("process_noise_current_density", "process_noise_speed_density", "measurement_noise")
 CELLS = ("speed_error_rms_rpm", "speed_error_max_rpm", "speed_error_rms_rpm_steady",

@@ -243,9 +243,11 @@ def other_scenarios(out: dict) -> None:
               f"{rows[2]['speed_rms_rpm']:.2f} | {pair[0]} | {pair[1]} |")
 
 
-REAL_INVERTER = {"inverter": "switched", "dead_time": 2e-6, "current_noise": 0.03,
-                 "adc_offset": (0.02, -0.015), "dead_time_compensation": True,
-                 "estimator_voltage": "reconstructed", "offset_calibration_samples": 1000}
+REAL_INVERTER = {"inverter.model": "switched", "inverter.dead_time": 2e-6,
+                 "sensing.current_noise": 0.03, "sensing.adc_offset": (0.02, -0.015),
+                 "inverter.dead_time_compensation": True,
+                 "sensing.estimator_voltage": "reconstructed",
+                 "sensing.offset_calibration_samples": 1000}
 """The drive of realism-compensated (switched inverter, dead time compensated, voltage
 reconstructed, offsets calibrated)."""
 
@@ -256,15 +258,17 @@ def robustness(out: dict) -> None:
     base = load_scenario("hot-motor-estimated").with_drive(estimator={"name": "ekf-rs-rr"})
     cases = {f"seed {s}": {"seed": s} for s in (1, 2, 3)}
     cases["real inverter, injection on"] = REAL_INVERTER
-    cases["real inverter, injection off"] = {**REAL_INVERTER, "flux_injection_amplitude": 0.0}
+    cases["real inverter, injection off"] = {**REAL_INVERTER,
+                                             "controller.flux_injection_amplitude": 0.0}
     cases["real inverter, ekf"] = {**REAL_INVERTER, "estimator": "ekf"}
     settings = base.drive.estimator.settings
     for factor in (100, 10_000):  # does a smaller random walk stop the drift? (no)
         quieter = replace(settings, process_noise_rotor_resistance_density=(
             settings.process_noise_rotor_resistance_density / factor))
         cases[f"injection off, R_r process noise / {factor}"] = {
-            "flux_injection_amplitude": 0.0, "estimator_settings": quieter}
-    results = run_scenarios([base.with_drive(**c) for c in cases.values()])
+            "controller.flux_injection_amplitude": 0.0, "estimator.settings": quieter}
+    results = run_scenarios([replace(base, drive=base.drive.with_settings(c))
+                             for c in cases.values()])
     for label, result in zip(cases, results, strict=True):
         row = measures(base, result)
         out.setdefault("robustness", {})[label] = row

@@ -37,7 +37,7 @@ values = [0.0, 0.0, 600.0]
 [scenario.load_torque]
 times = [0.0, 0.95, 0.951]
 values = [0.0, 0.0, 5.0]
-[drive]
+[drive.sensing]
 sensorless = true
 """
 """A 1.2 s run (12,000 samples at 10 kHz) for the tests of run folders and pages."""

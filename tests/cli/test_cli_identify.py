@@ -68,9 +68,10 @@ def test_identify_motor_estimate_simulate(tmp_path, logs, capsys):
                  "--no-progress"]) == 2
     assert "give drive.inverter.dc_link_voltage" in capsys.readouterr().err
     # ... and runs when they are given
-    scenario.write_text(scenario.read_text() + "[drive]\ndc_link_voltage = 566.0\n"
-                        "adc_full_scale = 17.7\ntorque_limit = 29.0\ncurrent_limit = 10.6\n"
-                        "flux_reference = 0.9\n")
+    scenario.write_text(scenario.read_text() + "[drive.inverter]\ndc_link_voltage = 566.0\n"
+                        "[drive.sensing]\nadc_full_scale = 17.7\n"
+                        "[drive.limits]\ntorque_limit = 29.0\ncurrent_limit = 10.6\n"
+                        "[drive.controller]\nflux_reference = 0.9\n")
     assert main(["simulate", str(scenario), "--out", str(tmp_path / "sim"),
                  "--no-progress"]) == 0
 

@@ -94,7 +94,7 @@ steady_window = 0.3
 [scenario.speed_reference]
 times = [0.0, 0.4, 0.8]
 values = [0.0, 0.0, 600.0]
-[drive]
+[drive.sensing]
 sensorless = true
 """)
     out = tmp_path / "run"

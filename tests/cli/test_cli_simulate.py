@@ -48,7 +48,7 @@ def test_a_wrong_estimator_is_refused_before_running(tmp_path, capsys):
                  str(tmp_path / "x"), "--no-progress"])
     assert code == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: drive.estimator.name must be one of ekf") and "'kalman'" in err
+    assert err.startswith("error: drive.estimator must be one of ekf") and "'kalman'" in err
     assert not (tmp_path / "x").exists()
 
 
@@ -56,10 +56,11 @@ def test_a_bad_new_key_in_a_scenario_file_exits_2_naming_key_value_and_range(tmp
     scenario = tmp_path / "bad.toml"
     scenario.write_text('[scenario]\nmotor = "motulator-2.2kw"\nduration = 1.0\n'
                         '[scenario.speed_reference]\ntimes = [0.0]\nvalues = [100.0]\n'
-                        '[drive]\nvoltage_utilisation = 1.5\n')
+                        '[drive.controller]\nvoltage_utilisation = 1.5\n')
     code = main(["simulate", str(scenario), "--out", str(tmp_path / "x"), "--no-progress"])
     assert code == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and err.startswith("error: ")
-    assert "bad.toml [drive]: drive.controller.voltage_utilisation must be in (0, 1], got 1.5" in err
+    assert ("bad.toml [drive.controller]: drive.controller.voltage_utilisation must be in "
+            "(0, 1], got 1.5") in err
     assert err.count("bad.toml") == 1

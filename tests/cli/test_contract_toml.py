@@ -289,13 +289,17 @@ unit = "rated"
 [scenario.plant_scaling]
 rotor_resistance = 1.2
 
-[drive]
-sensorless = true
-inverter = "averaged"
+[drive.inverter]
+model = "averaged"
 dead_time = 2e-6
+
+[drive.sensing]
+sensorless = true
 current_noise = 0.01
 adc_bits = 12
 adc_offset = [0.0, 0.0]
+
+[drive.controller]
 current_bandwidth = 200.0
 
 [ekf]
@@ -329,7 +333,7 @@ def test_scenario_number_of_the_wrong_type(tmp_path, key, value):
 
 @pytest.mark.parametrize("key, value", [
     ("motor", "5"), ("motor", "true"), ("name", "[1]"), ("description", "2"),
-    ("sensorless", "1"), ("sensorless", '"yes"'), ("inverter", "1"), ("adc_bits", "12.5"),
+    ("sensorless", "1"), ("sensorless", '"yes"'), ("model", "1"), ("adc_bits", "12.5"),
     ("adc_bits", "true"), ("adc_offset", "[0.0]"), ("adc_offset", '["a", "b"]'),
     ("adc_offset", "0.0"), ("unit", "1"), ("times", '"0, 0.2"'), ("values", "[true, 100.0]"),
     ("rotor_resistance", "true"), ("discretization", "1"),
@@ -342,7 +346,10 @@ def test_scenario_other_types(tmp_path, key, value):
 @pytest.mark.parametrize("text, words", [
     ("[scenario]\nmotor = 'motulator-2.2kw'\nduration = 1.0\nspeed_reference = 100.0\n"
      "drive = 5\n", ["drive"]),
-    (SCENARIO.replace("[drive]\n", "[drive]\nfoo = 1\n"), ["foo"]),
+    (SCENARIO.replace("[drive.sensing]\n", "[drive.sensing]\nfoo = 1\n"), ["foo"]),
+    (SCENARIO.replace("[drive.sensing]\n", "[drive]\nfoo = 1\n[drive.sensing]\n"), ["foo"]),
+    (SCENARIO.replace("[drive.sensing]\n", "[drive]\nadc_bits = 12\n[drive.sensing]\n"),
+     ["[drive]", "adc_bits belongs in [drive.sensing]"]),
     (SCENARIO + "[extra]\n", ["extra"]),
     (SCENARIO.replace("[estimator]\n", "[estimator]\nmras_kq = 1.0\n"), ["mras_kq"]),
     (SCENARIO.replace("unit = \"rated\"", "unit = \"rated\"\nshape = 1"), ["shape"]),

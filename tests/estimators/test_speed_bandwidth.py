@@ -33,7 +33,7 @@ def paper_ramp():
 
 @pytest.mark.parametrize("q_i, q_w", [(4.0, 2500.0), (4.0, 1e4), (1.0, 2500.0)])
 def test_the_ramp_lag_is_the_acceleration_over_the_bandwidth(paper_ramp, q_i, q_w):
-    ekf = paper_ramp.drive.ekf.with_changes(process_noise_current_density=q_i,
+    ekf = paper_ramp.drive.estimator.ekf.with_changes(process_noise_current_density=q_i,
                                             process_noise_speed_density=q_w)
     scenario = replace(paper_ramp, drive=paper_ramp.drive.with_changes(estimator={"ekf": ekf}))
     result = run_scenario(scenario)

@@ -35,8 +35,9 @@ def document(met=True):
                                                          "upper": 1.0, "met": met}},
             "assessment": {"verdict": "ok", "rule": "the rule"},
             "settings": {"scenario": "noise", "motor": "m", "steady_window_s": 0.5,
-                         "drive": {"sensorless": True, "estimator": "ekf",
-                                   "ekf": {"process_noise_speed": 2.5}}},
+                         "drive": {"sensing": {"sensorless": True},
+                                   "estimator": {"name": "ekf",
+                                                 "ekf": {"process_noise_speed": 2.5}}}},
             "diverged": False}
 
 
@@ -140,3 +141,16 @@ def test_load_steps_get_full_resolution_windows(columns):
     np.testing.assert_array_equal(load_drawn, load[14_801:15_201].astype(np.float32))
     html = run_page(record, document())
     assert "t = 1.5 s: load step, 0 -&gt; 14.6" in html and 'id="event-plot-1"' in html
+
+
+def test_the_title_names_the_estimator_and_the_feedback():
+    from imekf.reports.html.run_page import run_title
+
+    assert run_title(document()) == "noise: m, sensorless (ekf)"
+    sensored = document()
+    sensored["settings"]["drive"] = {"sensing": {"sensorless": False},
+                                     "estimator": {"name": "mras"}}
+    assert run_title(sensored) == "noise: m, sensored (mras estimating)"
+    flat = document()  # one flat table of drive settings
+    flat["settings"]["drive"] = {"sensorless": False, "estimator": "ekf-rr"}
+    assert run_title(flat) == "noise: m, sensored (ekf-rr estimating)"

@@ -17,19 +17,13 @@ import sys
 import numpy as np
 import pytest
 
+from imekf.control.config import ControllerConfig, LimitsConfig
 from imekf.errors import DivergenceError
 from imekf.estimators.ekf import EkfConfig
+from imekf.inverter.config import InverterConfig
 from imekf.simulation import drive as drive_module
-from imekf.simulation.drive import (
-    DEFAULT_EKF,
-    ControllerConfig,
-    DriveConfig,
-    EstimatorConfig,
-    InverterConfig,
-    LimitsConfig,
-    SensingConfig,
-    simulate_drive,
-)
+from imekf.simulation.drive import DriveConfig, simulate_drive
+from imekf.simulation.drive_config import DEFAULT_EKF, EstimatorConfig, SensingConfig
 from imekf.simulation.profiles import Profile
 
 T = 100e-6

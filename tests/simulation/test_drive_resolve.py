@@ -27,10 +27,12 @@ def test_resolving_twice_changes_nothing(loaded_motor):
 
 def test_without_a_nameplate(loaded_motor):
     bare = dataclasses.replace(loaded_motor, rated=None)
-    given = {name: getattr(DriveConfig().resolve(loaded_motor), name)
-             for name in ("dc_link_voltage", "adc_full_scale", "torque_limit",
-                          "current_limit", "flux_reference")}
-    once = DriveConfig(**given).resolve(bare)
+    resolved = DriveConfig().resolve(loaded_motor)
+    given = {f"{group}.{name}": getattr(getattr(resolved, group), name)
+             for group, name in (("inverter", "dc_link_voltage"), ("sensing", "adc_full_scale"),
+                                 ("limits", "torque_limit"), ("limits", "current_limit"),
+                                 ("controller", "flux_reference"))}
+    once = DriveConfig().with_settings(given).resolve(bare)
     assert once.controller.field_weakening_gain is None and once.limits.overcurrent_trip == 0.0
     assert once.resolve(bare) is once and _rebuilt(once, bare) == once
 

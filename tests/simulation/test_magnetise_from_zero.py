@@ -9,7 +9,7 @@ import pytest
 
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import load_scenario
-from imekf.simulation.drive import DEFAULT_EKF
+from imekf.simulation.drive_config import DEFAULT_EKF
 
 
 def errors(scenario):

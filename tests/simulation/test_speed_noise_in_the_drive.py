@@ -6,8 +6,8 @@ import numpy as np
 
 from imekf.motor.motor_file import load_motor
 from imekf.scenarios.scenario_file import load_scenario
-from imekf.simulation.drive import DEFAULT_EKF, DriveConfig, simulate_drive
-from imekf.simulation.drive_config import EstimatorConfig
+from imekf.simulation.drive import DriveConfig, simulate_drive
+from imekf.simulation.drive_config import DEFAULT_EKF, EstimatorConfig
 from imekf.simulation.profiles import Profile
 
 MOTOR = load_motor("motulator-2.2kw")

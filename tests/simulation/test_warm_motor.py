@@ -11,18 +11,19 @@ from imekf.simulation.drive import DriveConfig
 
 
 @pytest.mark.parametrize("changes, words", [
-    ({"flux_injection_amplitude": -0.5}, "drive.controller.flux_injection_amplitude"),
-    ({"flux_injection_frequency": 0.0}, "drive.controller.flux_injection_frequency"),
-    ({"flux_injection_frequency": 6000.0}, "below half the sample rate"),
-    ({"flux_injection_amplitude": 6.0, "current_limit": 10.0}, "half the current limit"),
+    ({"controller.flux_injection_amplitude": -0.5}, "drive.controller.flux_injection_amplitude"),
+    ({"controller.flux_injection_frequency": 0.0}, "drive.controller.flux_injection_frequency"),
+    ({"controller.flux_injection_frequency": 6000.0}, "below half the sample rate"),
+    ({"controller.flux_injection_amplitude": 6.0, "limits.current_limit": 10.0},
+     "half the current limit"),
 ])
 def test_bad_injection_settings_are_named(changes, words):
     with pytest.raises(ParameterError, match=words):
-        DriveConfig(**changes)
+        DriveConfig().with_settings(changes)
 
 
 def test_injection_is_off_by_default():
-    assert DriveConfig().flux_injection_amplitude == 0.0
+    assert DriveConfig().controller.flux_injection_amplitude == 0.0
     assert load_scenario("hot-motor").drive.controller.flux_injection_amplitude == 0.0
 
 

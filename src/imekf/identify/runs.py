@@ -47,13 +47,15 @@ from imekf.motor.parameters import MotorParameters
 from imekf.motor.plant import rk4_advance, substeps_for
 from imekf.precompiled import njit
 from imekf.simulation.drive import (
-    ADC_FULL_SCALE_FACTOR,
-    DEFAULT_ADC_BITS,
-    DEFAULT_CURRENT_NOISE,
     DEFAULT_SAMPLE_PERIOD,
     DriveConfig,
     default_dc_link_voltage,
     simulate_drive,
+)
+from imekf.simulation.drive_config import (
+    ADC_FULL_SCALE_FACTOR,
+    DEFAULT_ADC_BITS,
+    DEFAULT_CURRENT_NOISE,
 )
 from imekf.simulation.drive_loop import adc_sample
 from imekf.simulation.profiles import Profile

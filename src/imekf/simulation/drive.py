@@ -143,7 +143,7 @@ class DriveConfig:
         check_integer("drive", "seed", self.seed, minimum=0)
         for group, cls in SETTING_GROUPS.items():
             if not isinstance(getattr(self, group), cls):
-                raise ParameterError(f"drive.{group} must be a {cls.__name__}, got "
+                raise ParameterError(f"drive.{group} must be of type {cls.__name__}, got "
                                      f"{getattr(self, group)!r}")
         inverter, controller = self.inverter, self.controller
         if inverter.carrier_frequency is not None and not math.isclose(

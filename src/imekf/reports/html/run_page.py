@@ -310,9 +310,13 @@ def run_title(document: Mapping) -> str:
     """``scenario: motor, estimator`` from the settings of a run."""
     settings = document.get("settings", {})
     drive = settings.get("drive", {})
-    estimator = drive.get("estimator", "ekf")
-    mode = (f"sensorless ({estimator})" if drive.get("sensorless", True)
-            else f"sensored ({estimator} estimating)")
+    estimator = drive.get("estimator", {})  # DriveConfig's groups, as the tables of [drive]
+    sensing = drive.get("sensing", {})
+    if not isinstance(estimator, Mapping):  # a file whose drive settings are one flat table
+        estimator, sensing = {"name": estimator}, drive
+    name = estimator.get("name", "ekf")
+    mode = (f"sensorless ({name})" if sensing.get("sensorless", True)
+            else f"sensored ({name} estimating)")
     return f"{settings.get('scenario', 'run')}: {settings.get('motor', '?')}, {mode}"
 
 

@@ -1,0 +1,55 @@
+"""InverterConfig: each setting validated, the message naming it in [drive.inverter]."""
+
+import math
+import re
+
+import pytest
+
+from imekf.errors import ParameterError
+from imekf.inverter.config import (
+    DEFAULT_COMPENSATION_BAND,
+    DEFAULT_DEAD_TIME,
+    MAX_DC_LINK_VOLTAGE,
+    InverterConfig,
+)
+
+
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"dc_link_voltage": -540.0}, "drive.inverter.dc_link_voltage must be positive"),
+        ({"dc_link_voltage": 2 * MAX_DC_LINK_VOLTAGE}, "drive.inverter.dc_link_voltage = "
+                                                       "200000.0 is beyond reason"),
+        ({"model": "ideal"}, "drive.inverter.model must be one of averaged, switched"),
+        ({"dead_time": -1e-6}, "drive.inverter.dead_time must be zero or positive"),
+        ({"dead_time": True}, "drive.inverter.dead_time must be a number"),
+        ({"pwm_update": "triple"}, "drive.inverter.pwm_update must be one of single, double"),
+        ({"carrier_frequency": 0.0}, "drive.inverter.carrier_frequency must be positive"),
+        ({"overmodulation": 1}, "drive.inverter.overmodulation must be true or false"),
+        ({"dead_time_compensation": "on"},
+         "drive.inverter.dead_time_compensation must be true or false"),
+        ({"compensation_band": -0.1}, "drive.inverter.compensation_band must be zero or "
+                                      "positive"),
+        ({"dead_time_compensation": True},
+         'drive.inverter.dead_time_compensation needs model = "switched" and pwm_update = '
+         "\"single\", got 'averaged' and 'single'"),
+        ({"dead_time_compensation": True, "model": "switched", "pwm_update": "double"},
+         "got 'switched' and 'double'"),
+    ],
+)
+def test_invalid_settings_name_the_field(changes, message):
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        InverterConfig(**changes)
+
+
+def test_defaults_and_their_sources():
+    config = InverterConfig()
+    assert config.dc_link_voltage is None  # from the nameplate (DriveConfig.resolve)
+    assert (config.model, config.pwm_update) == ("averaged", "single")
+    assert config.dead_time == DEFAULT_DEAD_TIME == 2e-6
+    assert config.compensation_band == DEFAULT_COMPENSATION_BAND
+    assert not (config.overmodulation or config.dead_time_compensation)
+    assert config.samples_per_carrier == 1
+    assert InverterConfig(pwm_update="double").samples_per_carrier == 2
+    assert InverterConfig(model="switched", dead_time_compensation=True).dead_time_compensation
+    assert math.isclose(InverterConfig(dc_link_voltage=540).dc_link_voltage, 540.0)
