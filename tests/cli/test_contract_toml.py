@@ -376,7 +376,7 @@ def test_scenario_missing_or_extra(tmp_path, text, words):
     ("steady_window", "0.0", "steady_window"), ("plant_initial_speed_rpm", "inf", "plant_init"),
     ("rotor_resistance", "-1.0", "rotor_resistance"), ("rotor_resistance", "0.0", "rotor_res"),
     ("values", "[0.0]", "speed_reference"), ("times", "[0.2, 0.0]", "speed_reference"),
-    ("unit", '"kg"', "unit"), ("inverter", '"magic"', "inverter"),
+    ("unit", '"kg"', "unit"), ("model", '"magic"', "model"),
     ("dead_time", "-1e-6", "dead_time"), ("adc_bits", "0", "adc_bits"),
     ("current_bandwidth", "0.0", "current_bandwidth"), ("mras_kp", "-1.0", "mras_kp"),
     ("discretization", '"rk4"', "discretization"), ("motor", '"no-such-motor"', "no-such-motor"),

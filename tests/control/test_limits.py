@@ -102,10 +102,10 @@ def test_bad_limit_settings_are_named():
     from imekf.errors import ParameterError
     from imekf.simulation.drive import DriveConfig
 
-    with pytest.raises(ParameterError, match=r"drive\.breakdown_factor must be in 0\.\.10 "
+    with pytest.raises(ParameterError, match=r"drive\.limits\.breakdown_factor must be in 0\.\.10 "
                                              r"\(0: off\), got -1"):
         DriveConfig(limits=LimitsConfig(breakdown_factor=-1.0))
-    with pytest.raises(ParameterError, match=r"drive\.breakdown_factor must be in 0\.\.10"):
+    with pytest.raises(ParameterError, match=r"drive\.limits\.breakdown_factor must be in 0\.\.10"):
         DriveConfig(limits=LimitsConfig(breakdown_factor=11.0))
-    with pytest.raises(ParameterError, match=r"drive\.torque_limited"):
+    with pytest.raises(ParameterError, match=r"drive\.limits\.torque_limited"):
         DriveConfig(limits=LimitsConfig(torque_limited="yes"))

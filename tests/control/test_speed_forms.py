@@ -80,9 +80,10 @@ def test_ramp_lag_without_and_with_feed_forward(form, lag_factor):
 def test_drive_config_names_bad_forms():
     from imekf.simulation.drive import DriveConfig
 
-    with pytest.raises(ParameterError, match=r"drive\.speed_controller must be one of ip, 2dof"):
+    with pytest.raises(ParameterError,
+                       match=r"drive\.controller\.speed_controller must be one of ip, 2dof"):
         DriveConfig(controller=ControllerConfig(speed_controller="pid"))
-    with pytest.raises(ParameterError, match=r"drive\.acceleration_feedforward"):
+    with pytest.raises(ParameterError, match=r"drive\.controller\.acceleration_feedforward"):
         DriveConfig(controller=ControllerConfig(acceleration_feedforward=1))
     assert DriveConfig(controller=ControllerConfig(
-        speed_controller="2dof")).speed_controller == "2dof"
+        speed_controller="2dof")).controller.speed_controller == "2dof"

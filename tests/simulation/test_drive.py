@@ -252,8 +252,10 @@ def test_runs_uncompiled():
         "from imekf.simulation import DriveConfig, simulate_drive\n"
         "m = load_motor('motulator-2.2kw')\n"
         "for inverter in ('averaged', 'switched'):\n"
-        "    config = DriveConfig(inverter=inverter, flux_ramp_time=0.01, magnetizing_time=0.01,\n"
-        "                         current_noise=0.0, adc_bits=None)\n"
+        "    config = DriveConfig().with_settings({\n"
+        "        'inverter.model': inverter, 'controller.flux_ramp_time': 0.01,\n"
+        "        'controller.magnetizing_time': 0.01, 'sensing.current_noise': 0.0,\n"
+        "        'sensing.adc_bits': None})\n"
         "    r = simulate_drive(m, config, 300.0, 0.0, 0.02)\n"
         "    print(repr(float(r.speed_rpm[-1])), repr(float(r.flux_magnitude[-1])))\n"
     )
@@ -300,11 +302,12 @@ def test_runaway_of_a_badly_wrong_estimator_model_is_flagged(loaded_motor):
 
 
 @pytest.mark.parametrize("changes, first", [
-    pytest.param({"inverter": "switched", "dead_time": 2e-6}, "dead time of 2 us, not "
+    pytest.param({"inverter.model": "switched", "inverter.dead_time": 2e-6},
+                 "dead time of 2 us, not "
                  "compensated", id="dead-time"),
-    pytest.param({"adc_offset": (0.02, 0.0)}, "offsets (0.02, 0.0) A, not calibrated",
+    pytest.param({"sensing.adc_offset": (0.02, 0.0)}, "offsets (0.02, 0.0) A, not calibrated",
                  id="sensor-offsets"),
-    pytest.param({"torque_limit": 1.0}, "above the drive's torque limit of 1 N m",
+    pytest.param({"limits.torque_limit": 1.0}, "above the drive's torque limit of 1 N m",
                  id="load-above-the-limit"),
 ])
 def test_the_likely_causes_follow_the_settings(loaded_motor, changes, first):
@@ -312,7 +315,7 @@ def test_the_likely_causes_follow_the_settings(loaded_motor, changes, first):
     import dataclasses
 
     result = simulate_drive(loaded_motor, DriveConfig(), 100.0, 0.0, 0.05)
-    config = dataclasses.replace(result.config, **changes)
+    config = result.config.with_settings(changes)
     causes = dataclasses.replace(result, config=config,
                                  load_torque=np.full_like(result.time, 5.0)).likely_causes()
     assert first in causes[0]

@@ -39,7 +39,7 @@ def test_twice_rated_speed_with_its_power_sensorless(scenario):
 def test_field_weakening_is_off_by_default():
     from imekf.simulation.drive import DriveConfig
 
-    assert DriveConfig().field_weakening is False
+    assert DriveConfig().controller.field_weakening is False
 
 
 def test_without_field_weakening_the_speed_is_not_reached(scenario):

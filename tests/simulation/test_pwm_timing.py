@@ -16,14 +16,15 @@ def test_carrier_frequency_follows_the_update_mode():
     assert double.resolved_carrier_frequency == pytest.approx(5e3)
     assert DriveConfig(sample_period=2e-4,
                        inverter=InverterConfig(carrier_frequency=5e3)).sample_period == 2e-4
-    with pytest.raises(ParameterError, match=r"drive\.carrier_frequency = 5000\.0 Hz "
+    with pytest.raises(ParameterError, match=r"drive\.inverter\.carrier_frequency = 5000\.0 Hz "
                        r"contradicts sample_period = 0\.0001 s with single update.*"
                        r"set sample_period = 0\.0002 s"):
         DriveConfig(inverter=InverterConfig(carrier_frequency=5e3))
-    with pytest.raises(ParameterError, match=r"drive\.pwm_update must be one of single, "
+    with pytest.raises(ParameterError, match=r"drive\.inverter\.pwm_update must be one of single, "
                                              r"double, got 'triple'"):
         DriveConfig(inverter=InverterConfig(pwm_update="triple"))
-    with pytest.raises(ParameterError, match=r"drive\.carrier_frequency must be positive"):
+    with pytest.raises(ParameterError,
+                       match=r"drive\.inverter\.carrier_frequency must be positive"):
         DriveConfig(inverter=InverterConfig(carrier_frequency=-1.0))
 
 

@@ -33,9 +33,10 @@ flux (entries 2, 3) and speed (entry 4) from any of them; ``extra`` is:
     R_s (entry 5) and R_r (entry 6), currents only, in one 7-state filter. R_r is
     separable from the speed only when the flux changes (the rotor time constant then
     shows in the stator quantities): the drive's flux-reference injection
-    (``DriveConfig.flux_injection_amplitude``, :func:`imekf.control.foc.flux_injection`)
-    supplies that excitation; without it R_r drifts along the unobservable line as in
-    ``ekf-rr-sensorless`` (docs/compare.md, "The warm motor").
+    (``DriveConfig.controller.flux_injection_amplitude``,
+    :func:`imekf.control.foc.flux_injection`) supplies that excitation; without it R_r
+    drifts along the unobservable line as in ``ekf-rr-sensorless`` (docs/compare.md,
+    "The warm motor").
 
 Electrical prediction: the exact zero-order hold of the motor model
 (:func:`imekf.estimators.filter_model.zoh_model`), speed frozen over the
