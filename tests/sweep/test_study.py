@@ -215,3 +215,31 @@ def test_detuning_must_be_a_number():
     for bad in (True, "10", float("inf")):
         with pytest.raises(ParameterError, match=r"estimator.Rr must be a number \(percent\)"):
             _scaled_motor(motor, {"Rr": bad}, "estimator")
+
+
+def test_drive_axes_name_the_table_of_their_setting(tiny_study):
+    """``drive.G.F`` names the key F of ``[drive.G]``; the keys of ``[drive]`` itself keep
+    their short names; a setting named without its table is refused with the name to use."""
+    from imekf.sweep.study import axis_kind, check_axis_name
+
+    study = load_study(tiny_study)
+    spec = drive_run(study.scenario, {"run": 0, "draw": 0, "drive.inverter.model": "switched",
+                                      "drive.inverter.dead_time": 1e-6,
+                                      "drive.controller.speed_bandwidth": 20.0,
+                                      "drive.limits.torque_limited": False,
+                                      "drive.estimator": "mras"})
+    drive = spec.drive
+    assert (drive.inverter.model, drive.inverter.dead_time) == ("switched", 1e-6)
+    assert drive.controller.speed_bandwidth == 20.0 and not drive.limits.torque_limited
+    assert drive.estimator.name == "mras"
+    for name, kind in (("drive.inverter.model", "string"), ("drive.sensing.adc_bits", "integer"),
+                       ("drive.limits.torque_limited", "boolean"), ("drive.seed", "integer"),
+                       ("drive.sample_period", "number"), ("drive.estimator", "string")):
+        check_axis_name(name)
+        assert axis_kind(name) == kind
+    with pytest.raises(ParameterError) as caught:
+        check_axis_name("drive.dead_time")
+    assert str(caught.value) == ("axis 'drive.dead_time': dead_time belongs in drive.inverter: "
+                                 "name the axis drive.inverter.dead_time")
+    with pytest.raises(ParameterError, match="unknown axis 'drive.inverter.dead_tme'"):
+        check_axis_name("drive.inverter.dead_tme")
