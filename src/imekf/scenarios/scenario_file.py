@@ -137,7 +137,7 @@ _DRIVE_KINDS = {"sample_period": NUMBER, "seed": INTEGER, "estimator": STRING,
 """The keys of ``[drive]``: the drive's own settings and its sub-configurations' tables."""
 
 
-def _old_place(key: str, value) -> str | None:
+def _table_of_setting(key: str, value) -> str | None:
     """Where a setting given in ``[drive]`` itself belongs (None: not a setting of the
     drive's sub-configurations)."""
     if key == "inverter" and not isinstance(value, dict):
@@ -161,7 +161,7 @@ def drive_config_from_mapping(table: dict, where: str, base: DriveConfig) -> Dri
     ``adc_bits = "none"`` stands for None: no quantisation."""
     if isinstance(table, dict):
         for key, value in table.items():
-            place = _old_place(key, value)
+            place = _table_of_setting(key, value)
             if place is not None:
                 raise InputDataError(f"{where}: {place}")
     values = typed_values(table, _DRIVE_KINDS, where)
