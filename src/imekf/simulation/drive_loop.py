@@ -260,7 +260,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
     drive : DriveSettings
         Loop settings.
     controller : ControllerSettings
-        :func:`imekf.control.foc.pack_controller`.
+        :func:`imekf.control.foc.controller_settings`.
     references : References
         Speed reference and load torque corners.
     noise : ndarray, shape (k_stop - k_start, 2)
