@@ -158,3 +158,113 @@ def test_cell_metrics_of_a_run_cut_short_and_of_an_extra_state():
     row = cell_metrics(scenario, "ekf-load", load)
     torque = scenario.motor.rated_torque
     assert row["extra_error"] == f"T_L 1.46 N m ({100 * 1.46 / torque:+.1f} % rated)"
+
+
+def _compare_run():
+    import dataclasses
+
+    from test_drive_report import T, synthetic_result
+
+    from imekf.scenarios.scenario_file import load_scenario
+    from imekf.simulation.drive import DriveConfig
+
+    scenario = dataclasses.replace(load_scenario("load-step"), steady_window=0.5)
+    result = dataclasses.replace(synthetic_result(),
+                                 config=DriveConfig(sample_period=T, flux_reference=0.9))
+    return scenario, result
+
+
+def test_flux_errors_count_only_the_fluxed_samples():
+    """Flux errors over the samples after magnetising whose true |psi| is above half the
+    reference (0.45 Wb of 0.9): a weak flux (0.3 Wb, 20 degrees off) and one exactly at
+    half (0.45 Wb, 10 degrees off) are left out; 0.5 Wb (-4 degrees) and 1 Wb (2 degrees)
+    count. The estimate is 1.02 x the true magnitude, so the magnitude error is 2 % of
+    each sample's true |psi|, over the mean true |psi| of the counted samples."""
+    import dataclasses
+
+    from test_drive_report import MOVING, N
+
+    from imekf.reports.compare_report import cell_metrics
+
+    scenario, result = _compare_run()
+    magnitude = np.ones(N)
+    offset = np.full(N, 2.0)
+    segments = ((0.3, 20.0), (0.45, 10.0), (0.5, -4.0))
+    for k, (m, deg) in enumerate(segments):
+        rows = slice(MOVING + 2000 * k, MOVING + 2000 * (k + 1))
+        magnitude[rows], offset[rows] = m, deg
+    theta = 2 * math.pi * 10.0 * result.time
+    theta[MOVING + 2000:MOVING + 4000] = 0.0  # on the alpha axis: |psi| is exactly 0.45
+    true = magnitude[:, None] * np.column_stack([np.cos(theta), np.sin(theta)])
+    est_angle = theta + np.radians(offset)
+    estimated = 1.02 * magnitude[:, None] * np.column_stack([np.cos(est_angle),
+                                                            np.sin(est_angle)])
+    run = dataclasses.replace(result, rotor_flux=true, estimated_flux=estimated)
+    row = cell_metrics(scenario, "ekf", run)
+    counted = np.zeros(N, dtype=bool)
+    counted[MOVING + 4000:] = True  # the 0.5 Wb segment and the 1 Wb rest
+    n_half, n_one = 2000, counted.sum() - 2000
+    assert row["flux_angle_error_deg"] == pytest.approx(
+        math.sqrt((n_half * 16.0 + n_one * 4.0) / (n_half + n_one)), rel=1e-9)
+    mean_true = (n_half * 0.5 + n_one * 1.0) / (n_half + n_one)
+    rms_error = math.sqrt((n_half * 0.01**2 + n_one * 0.02**2) / (n_half + n_one))
+    assert row["flux_magnitude_error_percent"] == pytest.approx(100 * rms_error / mean_true,
+                                                                rel=1e-9)
+
+
+def test_flux_errors_of_a_run_that_never_fluxes_are_over_all_its_samples():
+    """No sample above half the reference: the flux errors are over every sample after
+    magnetising (here 0.2 Wb, 3 degrees off, estimate 1.1 x: 10 %)."""
+    import dataclasses
+
+    from imekf.reports.compare_report import cell_metrics
+
+    scenario, result = _compare_run()
+    theta = 2 * math.pi * 10.0 * result.time
+    true = 0.2 * np.column_stack([np.cos(theta), np.sin(theta)])
+    est = theta + math.radians(3.0)
+    estimated = 0.22 * np.column_stack([np.cos(est), np.sin(est)])
+    row = cell_metrics(scenario, "ekf", dataclasses.replace(result, rotor_flux=true,
+                                                            estimated_flux=estimated))
+    assert row["flux_angle_error_deg"] == pytest.approx(3.0, rel=1e-9)
+    assert row["flux_magnitude_error_percent"] == pytest.approx(10.0, rel=1e-9)
+
+
+def test_the_steady_window_of_a_short_run_is_its_second_half():
+    """A run of 6007 samples (0.6006 s) with a 0.5 s steady window: the window is half the
+    run's duration, round(0.3003 s / 0.1 ms) = 3003 samples, rows 3004 to 6006. A steady
+    error of 1 rpm there and 50 rpm before (row 3003 included) tells which rows count."""
+    import dataclasses
+
+    from imekf.reports.compare_report import cell_metrics
+
+    scenario, result = _compare_run()
+    n = 6007
+    short = {f.name: getattr(result, f.name)[:n] for f in dataclasses.fields(result)
+             if isinstance(getattr(result, f.name), np.ndarray)}
+    run = dataclasses.replace(result, **short)
+    error = np.where(np.arange(n) >= 3004, 1.0, 50.0)
+    run = dataclasses.replace(run, estimated_speed_rpm=run.speed_rpm + error)
+    row = cell_metrics(scenario, "ekf", run)
+    assert row["speed_error_rms_rpm_steady"] == pytest.approx(1.0, rel=1e-12)
+    assert row["speed_error_mean_rpm_steady"] == pytest.approx(1.0, rel=1e-12)
+
+
+def test_the_row_names_what_stopped_the_run():
+    """divergence_message: the run's divergence message, else its fault (a trip), else
+    empty."""
+    import dataclasses
+
+    from imekf.reports.compare_report import cell_metrics
+
+    scenario, result = _compare_run()
+    diverged = dataclasses.replace(result, diverged_at=result.time.size,
+                                   divergence_message="EKF covariance not finite at row 7")
+    assert cell_metrics(scenario, "ekf", diverged)["divergence_message"] == (
+        "EKF covariance not finite at row 7")
+    tripped = dataclasses.replace(result, diverged_at=result.time.size,
+                                  fault="overcurrent at row 9")
+    row = cell_metrics(scenario, "ekf", tripped)
+    assert row["divergence_message"] == "overcurrent at row 9" and row["tripped"] is True
+    row = cell_metrics(scenario, "ekf", result)
+    assert row["divergence_message"] == "" and row["tripped"] is False
