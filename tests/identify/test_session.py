@@ -127,3 +127,88 @@ def test_implausible_values_are_named():
     assert _implausible(fit(stator_inductance=2e6)) == "stator_inductance = 2e+06 H"
     assert _implausible(fit(magnetizing_inductance=1e-7)) == "magnetizing_inductance = 1e-07 H"
     assert _implausible(fit(stator_inductance=1e6)) is None  # the range's ends are in it
+
+
+def test_a_single_axis_test_alone_gives_r_s_and_the_voltage_error(motulator_logs):
+    """Without a DC test the single-axis test fits R_s and the dead-time voltage error
+    itself (starting from no error), and identify() keeps both; no friction given or
+    identified is zero; the motor gets the name asked for; the circuit is the four values
+    kept; each fit is announced before it runs."""
+    import numpy as np
+
+    from imekf.identify.circuit import InverseGamma
+
+    motor, _, sa, _ = motulator_logs
+    said = []
+    result = identify([sa], pole_pairs=2, inertia=0.015, name="bench motor",
+                      progress=said.append)
+    assert result.origin["stator_resistance"] == "single-axis"
+    assert result.origin["voltage_error"] == "single-axis"
+    u_dc = round(np.sqrt(2) * motor.rated.voltage)  # 2 us dead time of a 100 us period
+    assert result.parameters["voltage_error"].value == pytest.approx(4 / 3 * u_dc * 0.02,
+                                                                     rel=0.02)
+    assert result.parameters["stator_resistance"].value == pytest.approx(
+        motor.stator_resistance, rel=0.01)
+    assert result.motor.friction == 0.0 and result.motor.inertia == 0.015
+    assert result.motor.name == "bench motor"
+    keys = ("stator_resistance", "rotor_resistance", "leakage_inductance",
+            "magnetizing_inductance")
+    assert result.circuit == InverseGamma(**{k: result.parameters[k].value for k in keys})
+    assert said == [f"single-axis test {sa.source}"]
+
+
+def test_a_no_load_inductance_below_the_leakage_names_where_the_leakage_came_from(
+        motulator_logs):
+    """A no-load run whose current is 20 times too large gives L_s = L_M/20 or so, below the
+    single-axis test's L_sigma: refused, naming the test the leakage came from (the
+    standstill test when fit_no_load is not told)."""
+    from imekf.errors import InputDataError
+
+    _, dc, sa, nl = motulator_logs
+    scaled = dataclasses.replace(nl, stator_current=20 * nl.stator_current,
+                                 source="scaled.csv")
+    with pytest.raises(InputDataError, match=f"of the single-axis test {sa.source}: the logs "
+                                             "do not belong"):
+        identify([dc, sa, scaled], pole_pairs=2, inertia=0.015)
+    leakage = identify([dc, sa], pole_pairs=2, inertia=0.015).parameters["leakage_inductance"]
+    with pytest.raises(InputDataError, match="of the standstill test: the logs do not"):
+        fit_no_load(scaled, leakage)
+
+
+def test_a_no_load_inductance_within_a_factor_3_draws_no_warning(motulator_logs):
+    """L_M of a no-load run half the single-axis test's (its current doubled) is within the
+    factor LM_AGREEMENT = 3 of it: no warning; the default motor name is "identified"."""
+    _, dc, sa, nl = motulator_logs
+    doubled = dataclasses.replace(nl, stator_current=2 * nl.stator_current)
+    result = identify([dc, sa, doubled], pole_pairs=2, inertia=0.015)
+    ratio = (result.parameters["magnetizing_inductance"].value
+             / result.fits[1].parameters["magnetizing_inductance"].value)
+    assert 0.4 < ratio < 0.6
+    assert not [n for n in result.notes if n.startswith("WARNING: L_M")]
+    assert result.motor.name == "identified"
+
+
+def test_a_running_log_with_standstill_tests_leaves_l_m_to_the_single_axis_test(
+        motulator_logs, motulator_running):
+    """Without a no-load run, L_M comes from the single-axis test when there is one, not
+    from the running log (which gives it only when nothing else does)."""
+    _, dc, sa, _ = motulator_logs
+    result = identify([dc, sa, motulator_running], inertia=0.015)
+    assert result.origin["magnetizing_inductance"] == "single-axis"
+    assert result.parameters["magnetizing_inductance"] == result.fits[1].parameters[
+        "magnetizing_inductance"]
+    alone = identify([motulator_running], inertia=0.015)
+    assert alone.origin["magnetizing_inductance"] == "running"
+
+
+def test_a_running_log_and_a_no_load_run_give_the_four_values(motulator_logs,
+                                                              motulator_running):
+    """A running log gives R_s, L_sigma and R_R, a no-load run without speed L_M (no
+    single-axis L_M to compare it with); the pole pairs come from the running log."""
+    _, _, _, nl = motulator_logs
+    result = identify([motulator_running, nl], inertia=0.015)
+    assert result.origin == {"stator_resistance": "running", "leakage_inductance": "running",
+                             "rotor_resistance": "running",
+                             "magnetizing_inductance": "no-load"}
+    assert result.motor.pole_pairs == 2
+    assert result.parameters["magnetizing_inductance"].value == pytest.approx(0.224, rel=0.05)
