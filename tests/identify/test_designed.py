@@ -128,3 +128,87 @@ def test_no_load_impedance_of_the_inverse_gamma_circuit_by_hand():
     r = rr * w / slip
     assert no_load_impedance(rs, rr, l_sigma, l_m, w, slip) == pytest.approx(
         rs + 1j * w * l_sigma + 1 / (1 / jx + 1 / r), rel=1e-12)
+
+
+def _rotated(log, degrees):
+    """The same standstill test with its axis turned by ``degrees`` (an isotropic
+    machine: the same currents along the new axis)."""
+    import dataclasses
+    import math
+
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    turn = np.array([[c, -s], [s, c]])
+    return dataclasses.replace(log, stator_voltage=log.stator_voltage @ turn.T,
+                               stator_current=log.stator_current @ turn.T)
+
+
+def _with_off_axis_current(log, share, degrees):
+    """``log`` turned by ``degrees`` plus a current across the axis whose RMS is ``share``
+    x the on-axis RMS: a 5 Hz sine made orthogonal (over the record) to the on-axis
+    current, so the principal axis stays where it was."""
+    import dataclasses
+    import math
+
+    turned = _rotated(log, degrees)
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    axis, across = np.array([c, s]), np.array([-s, c])
+    i = turned.stator_current @ axis
+    w = np.sin(2 * math.pi * 5.0 * turned.time)
+    w = w - (w @ i) / (i @ i) * i
+    w *= share * math.sqrt(np.mean(i**2)) / math.sqrt(np.mean(w**2))
+    # the record's own small cross-axis current (noise) is replaced by the made one
+    current = np.outer(i, axis) + np.outer(w, across)
+    return dataclasses.replace(turned, stator_current=current, source="turned.csv")
+
+
+def test_an_off_axis_current_above_a_tenth_of_the_on_axis_one_is_refused(motulator_logs):
+    """Off-axis RMS over 0.1 x the on-axis RMS (SINGLE_AXIS_OFF_AXIS; the 3 x noise floor
+    is lower here): not a single-axis test, along any axis (30 degrees here); 0.9 x that
+    is accepted and fits the plant."""
+    from imekf.errors import InputDataError
+    from imekf.identify.circuit import InverseGamma
+
+    motor, _, sa, _ = motulator_logs
+    with pytest.raises(InputDataError, match="turned.csv: not a single-axis test"):
+        fit_single_axis(_with_off_axis_current(sa, 0.11, 30.0))
+    fit = fit_single_axis(_with_off_axis_current(sa, 0.09, 30.0))
+    truth = InverseGamma.from_motor(motor)
+    for key in ("leakage_inductance", "rotor_resistance", "magnetizing_inductance"):
+        assert fit.parameters[key].value == pytest.approx(getattr(truth, key), rel=0.03), key
+
+
+def test_a_single_axis_test_that_starts_energised_is_refused(motulator_logs):
+    """The first row must be de-energised (within 5 % of the peak current): a record cut
+    where the current is at its level is refused."""
+    import dataclasses
+
+    from imekf.errors import InputDataError
+
+    _, _, sa, _ = motulator_logs
+    i = sa.stator_current[:, 0]
+    first = int(np.argmax(np.abs(i) > 0.9 * np.max(np.abs(i))))
+    cut = dataclasses.replace(sa, time=sa.time[first:] - sa.time[first],
+                              stator_voltage=sa.stator_voltage[first:],
+                              stator_current=sa.stator_current[first:], source="cut.csv")
+    with pytest.raises(InputDataError, match="cut.csv: the single-axis test must start"):
+        fit_single_axis(cut)
+
+
+def test_a_given_voltage_error_is_applied_against_a_negative_current():
+    """Steps of negative current with the DC test's R_s and dead-time voltage error given:
+    the error is subtracted with the current's sign (added here), and the fit finds the
+    plant's L_sigma, R_R and L_M."""
+    from imekf.identify import runs
+    from imekf.identify.circuit import InverseGamma
+    from imekf.motor.motor_file import load_motor
+
+    motor = load_motor("motulator-2.2kw")
+    log = runs.standstill_test_log(motor, duration=1.0, test_current=-4.0,
+                                   dwells=(0.002, 0.15), dead_time=2e-6)
+    assert np.all(log.stator_current[10:, 0] < 0)
+    u_dc = round(np.sqrt(2) * motor.rated.voltage)
+    fit = fit_single_axis(log, stator_resistance=motor.stator_resistance,
+                          voltage_error=4 / 3 * u_dc * 0.02)
+    truth = InverseGamma.from_motor(motor)
+    for key in ("leakage_inductance", "rotor_resistance", "magnetizing_inductance"):
+        assert fit.parameters[key].value == pytest.approx(getattr(truth, key), rel=0.03), key
