@@ -173,3 +173,105 @@ def test_the_regression_gives_start_values_near_the_plant(motulator_running):
                       ("L_M", truth.magnetizing_inductance)):
         assert 0.5 < starts[key] / true < 2.0, (key, starts[key], true)
     assert "state-variable filter 100 Hz regression" in note and "2 pole pairs" in note
+
+
+TRUTH = {"stator_resistance": 3.7, "rotor_resistance": 2.1, "leakage_inductance": 0.021,
+         "magnetizing_inductance": 0.224}  # motulator-2.2kw's inverse-Gamma circuit
+NOISE = 0.02  # A, per current component
+
+
+def _made_running_log():
+    """A running log of the inverse-Gamma model made here, independently of imekf: each
+    100 us period advanced exactly (scipy's expm of the real 4-state system with the held
+    voltage as extra states), the speed held in 5 ms steps, ramping from 1000 to 1250 rpm
+    (2 pole pairs), V/f voltage at 3 Hz slip plus a fifth at -10 Hz (a second frequency).
+    The first 0.1 s are run and dropped, so the log starts with current and flux; then
+    0.02 A of Gaussian noise per component. Returns (log, the noise added)."""
+    import math
+
+    from scipy.linalg import expm
+
+    from imekf.io.logs import LoggedData
+
+    rs, rr, ls, lm = TRUTH.values()
+    T, n, block, dropped = 1e-4, 9000, 50, 1000
+    t = np.arange(n) * T
+    held = t[::block].repeat(block)[:n]
+    rpm = 1000.0 + 250.0 * np.clip((held - 0.1) / 0.7, 0.0, 1.0)
+    w = 2 * rpm * 2 * math.pi / 60
+    fs = w / (2 * math.pi) + 3.0
+    u = 3.0 * fs * np.exp(1j * np.cumsum(2 * math.pi * fs) * T)
+    u = u + 0.2 * np.abs(u) * np.exp(-2j * math.pi * 10.0 * t)
+    a = rr / lm
+    step = {}
+    current = np.empty((n, 2))
+    x = np.zeros(4)  # i_alpha, i_beta, psi_alpha, psi_beta
+    for k in range(n):
+        if w[k] not in step:
+            m = np.array([[-(rs + rr) / ls, (a - 1j * w[k]) / ls], [rr, -(a - 1j * w[k])]])
+            big = np.zeros((6, 6))
+            big[0:4:2, 0:4:2] = big[1:4:2, 1:4:2] = m.real
+            big[0:4:2, 1:4:2], big[1:4:2, 0:4:2] = -m.imag, m.imag
+            big[0, 4] = big[1, 5] = 1 / ls
+            step[w[k]] = expm(big * T)[:4]
+        current[k] = x[:2]
+        x = step[w[k]] @ np.concatenate((x, [u[k].real, u[k].imag]))
+    noise = NOISE * np.random.default_rng(1).standard_normal((n - dropped, 2))
+    keep = slice(dropped, None)
+    log = LoggedData(time=t[keep] - t[dropped],
+                     stator_voltage=np.column_stack((u.real, u.imag))[keep],
+                     stator_current=current[keep] + noise, measured_speed_rpm=rpm[keep],
+                     sample_period=T, source="made-running.csv")
+    return log, noise
+
+
+@pytest.fixture(scope="module")
+def made_running():
+    return _made_running_log()
+
+
+def test_a_made_running_log_gives_start_values_near_the_plant(made_running):
+    """With the speed varying slowly (the regression neglects d omega/dt) and two stator
+    frequencies, the state-variable-filter regression itself lands within 1 % of R_s, R_R
+    and L_sigma (L_M, seen only through the slow a = R_R/L_M, within 10 %), once the
+    filters' start-up transient is skipped (the log starts mid-run); the output-error
+    fit refines all four to within 0.1 %. The speed varies by 250 of 1250 rpm, exactly
+    the minimum span (MIN_SPEED_SPAN = 0.2): accepted."""
+    import re
+
+    log, _ = made_running
+    assert np.ptp(log.measured_speed_rpm) == 250.0 and np.max(log.measured_speed_rpm) == 1250.0
+    fit = fit_running(log, 2)
+    starts = dict(zip(("stator_resistance", "rotor_resistance", "leakage_inductance",
+                       "magnetizing_inductance"),
+                      (float(v) for v in re.findall(r"(?:R_s|R_R|L_sigma|L_M) ([0-9.e+-]+)",
+                                                    fit.notes[0])), strict=True))
+    for key, true in TRUTH.items():
+        assert starts[key] == pytest.approx(true, rel=0.1 if key[0] == "m" else 0.01), key
+        assert fit.parameters[key].value == pytest.approx(true, rel=1e-3), key
+    assert fit.source == "made-running.csv" and fit.kind == "running"
+
+
+def test_the_running_fit_leaves_the_sensor_noise_as_its_residual(made_running):
+    """The model with the true parameters leaves exactly the added noise, so the least-
+    squares optimum leaves at most that (and, fitting 6 of 16000 numbers, hardly less):
+    residual_rms, the RMS per current component, is 0.999 to 1 x the noise's RMS (the
+    optimiser stops within 0.3 % of its optimum); the model starts from the logged first
+    current."""
+    log, noise = made_running
+    fit = fit_running(log, 2)
+    ratio = fit.residual_rms / np.sqrt(np.mean(noise**2))
+    assert 0.999 < ratio <= 1.003
+
+
+def test_a_speed_change_below_a_fifth_of_the_top_speed_is_refused(made_running):
+    """A speed varying by 100 of 1250 rpm (8 %) does not tell the flux equation's terms
+    apart: refused."""
+    import dataclasses
+
+    log, _ = made_running
+    slow = dataclasses.replace(log, measured_speed_rpm=np.linspace(1150.0, 1250.0,
+                                                                   log.time.size),
+                               source="slow.csv")
+    with pytest.raises(InputDataError, match="slow.csv: the measured speed varies by 100"):
+        fit_running(slow, 2)
