@@ -195,3 +195,38 @@ def test_pole_pairs_from_the_settled_speed_of_made_logs():
     assert pole_pairs_from_speed(log(50.0, 1500.0)) == 2
     assert pole_pairs_from_speed(log(0.5, 15.0)) == 2
     assert pole_pairs_from_speed(log(0.5, 5.0)) is None  # under 1 rad/s: standing
+
+
+def _current_log(current):
+    from imekf.io.logs import LoggedData
+
+    n = current.shape[0]
+    return LoggedData(time=np.arange(n) * 1e-4, stator_voltage=np.zeros((n, 2)),
+                      stator_current=current, measured_speed_rpm=None, sample_period=1e-4)
+
+
+def test_turns_count_only_the_current_above_a_fifth_of_its_peak():
+    """3 turns at 10 A, then 2 at 2.5 A (above 0.2 x 10 A), then 5 at 1 A (below): 5
+    turns, from a start at 1 rad (the count is the angle turned, not where it ends)."""
+    from imekf.identify.checks import turns
+
+    per_turn = 1000
+    amplitude = np.concatenate((np.full(3 * per_turn, 10.0), np.full(2 * per_turn, 2.5),
+                                np.full(5 * per_turn, 1.0)))
+    angle = 1.0 + 2 * np.pi * np.arange(amplitude.size) / per_turn
+    current = amplitude[:, None] * np.column_stack((np.cos(angle), np.sin(angle)))
+    last_big = 5 * per_turn - 1
+    assert turns(_current_log(current)) == pytest.approx(
+        (angle[last_big] - angle[0]) / (2 * np.pi), rel=1e-9)
+
+
+def test_turns_of_one_or_two_large_samples():
+    """One sample above a fifth of the peak: no turn; two, a quarter turn apart: 0.25."""
+    from imekf.identify.checks import turns
+
+    one = np.full((100, 2), 0.01)
+    one[40] = (5.0, 0.0)
+    assert turns(_current_log(one)) == 0.0
+    two = one.copy()
+    two[60] = (0.0, 5.0)
+    assert turns(_current_log(two)) == pytest.approx(0.25, rel=1e-12)

@@ -212,3 +212,41 @@ def test_a_given_voltage_error_is_applied_against_a_negative_current():
     truth = InverseGamma.from_motor(motor)
     for key in ("leakage_inductance", "rotor_resistance", "magnetizing_inductance"):
         assert fit.parameters[key].value == pytest.approx(getattr(truth, key), rel=0.03), key
+
+
+def test_dc_fit_of_a_decaying_voltage_models_each_level_with_its_decay():
+    """A DC test made here from the inverse-Gamma model at standstill: current levels of 2 A
+    and 5 A, each held 0.375 s (3.5 rotor time constants), voltage R_s i + u_0 + R_R (i -
+    psi_R/L_M) with the flux a first-order lag of the current (tau_r = L_M/R_R = 0.107 s,
+    exact between the steps). The fit finds R_s, u_0 and the decay, and its model current
+    of each level, the level's mean voltage less u_0 and less the decay left at the
+    window, over R_s, is the held current: without the decay term it would be off by
+    R_R x 5 % of the step over R_s, some 0.08 A."""
+    import math
+    import re
+
+    from imekf.io.logs import LoggedData
+
+    rs, rr, lm, u0 = 3.7, 2.1, 0.224, 0.5
+    tau = lm / rr
+    T, n_level = 1e-4, 3750
+    t = np.arange(2 * n_level) * T
+    i = np.where(np.arange(t.size) < n_level, 2.0, 5.0)
+    lag = np.empty_like(t)  # psi_R / L_M
+    first = t < n_level * T
+    lag[first] = 2.0 * (1 - np.exp(-t[first] / tau))
+    at_step = 2.0 * (1 - math.exp(-n_level * T / tau))
+    lag[~first] = 5.0 + (at_step - 5.0) * np.exp(-(t[~first] - n_level * T) / tau)
+    u = rs * i + u0 + rr * (i - lag)
+    zeros = np.zeros_like(t)
+    log = LoggedData(time=t, stator_voltage=np.column_stack((u, zeros)),
+                     stator_current=np.column_stack((i, zeros)), measured_speed_rpm=None,
+                     sample_period=T, source="decaying-dc.csv")
+    fit = fit_dc(log)
+    assert fit.source == "decaying-dc.csv"
+    assert fit.parameters["stator_resistance"].value == pytest.approx(rs, rel=2e-3)
+    assert fit.parameters["voltage_error"].value == pytest.approx(u0, abs=0.01)
+    (decay,) = re.findall(r"decay ([0-9.]+) s fitted out", fit.notes[1])
+    assert float(decay) == pytest.approx(tau, rel=0.05)
+    assert set(np.unique(fit.measured)) == {2.0, 5.0}  # the settled windows of the levels
+    assert fit.residual_rms < 0.01
