@@ -137,3 +137,18 @@ def test_the_phase_shift_of_a_slow_flux_is_measured_from_1_hz():
     still = dataclasses.replace(synthetic_result(), rotor_flux=np.tile([1.0, 0.0], (N, 1)),
                                 estimated_flux=np.tile([1.0, 0.0], (N, 1)))
     assert math.isnan(drive_metrics(still, 0.5)["flux_phase_shift_deg"])
+
+
+def test_the_start_up_begins_at_the_first_nonzero_reference_however_small():
+    """The start-up window opens at the first sample whose speed reference is not zero
+    (0.5 rpm here, from row 3000); a steady window longer than the run is all of it; the
+    reported reference is the last sample's."""
+    result = synthetic_result()
+    reference = np.where(np.arange(N) >= 3000, 0.5, 0.0)
+    reference[-1] = 0.75
+    slow = dataclasses.replace(result, speed_reference_rpm=reference)
+    startup, steady = windows(slow, 0.5)
+    assert (startup.start, startup.stop) == (3000, N - STEADY)
+    assert (steady.start, steady.stop) == (N - STEADY, N)
+    assert windows(slow, 10.0)[1] == slice(0, N)
+    assert drive_metrics(slow)["speed_reference_rpm"] == 0.75

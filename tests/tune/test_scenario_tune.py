@@ -159,3 +159,21 @@ def test_a_diverging_setting_is_reported_per_scenario_and_the_rest_still_run(sou
     assert [r["scenario"] for r in rows] == ["low-speed", "reversal"]
     assert all(r["status"].startswith("diverged: ") and "objective" not in r for r in rows)
     assert math.isnan(source.nis_of(bad))
+
+
+def test_a_filter_that_diverges_on_the_logged_data_has_no_nis(source, monkeypatch):
+    """The drive ran through but the filter re-run on its logged data diverges: the run's
+    scores stand and its NIS, NIS share and log-likelihood are NaN (not numbers)."""
+    import math
+
+    from imekf.errors import DivergenceError
+    from imekf.tune import scenario_source
+
+    def diverging(*args, **kwargs):
+        raise DivergenceError("covariance not positive definite", 7, 7e-4)
+
+    monkeypatch.setattr(scenario_source, "run_ekf", diverging)
+    (row,) = source.evaluate(None, Objective())
+    assert row["status"] == "ok" and math.isfinite(row["objective"])
+    for key in ("mean_nis", "nis_above_95_share", "log_likelihood_per_sample"):
+        assert isinstance(row[key], float) and math.isnan(row[key]), key
