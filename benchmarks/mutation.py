@@ -24,7 +24,8 @@ mutant runs at a time (``--workers`` changes it).
 
 ``--rerun-survivors`` runs only the last run's survivors: mutmut forgets the results of
 the functions whose tests changed, so the report keeps each other mutant's last status
-(``mutants/mutation-results.json``; valid while tests are only added).
+(``mutants/mutation-results.json``, updated by every run and report that is not a
+``--sample``, with ``--only`` for its modules; valid while tests are only added).
 
 Survival rate: the mutants that no test killed (``survived``, and ``no tests``: the
 function is reached by none) over all mutants of the selection; a mutant that times
@@ -240,8 +241,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"mutmut run failed (exit {run.returncode})", file=sys.stderr)
             return run.returncode
     found = selected(merged(results()), args.only)
-    if sample is None and args.only is None:
-        SAVED.write_text(json.dumps(found), encoding="utf-8")
+    if sample is None:
+        # the statuses found update the saved ones (all of them, or those of the modules
+        # matching --only: a run of one module keeps what it killed)
+        saved = json.loads(SAVED.read_text(encoding="utf-8")) if SAVED.is_file() else {}
+        SAVED.write_text(json.dumps(saved | found), encoding="utf-8")
     if sample is not None:
         found = {k: v for k, v in found.items() if k in set(sample)}
         print(f"a sample of {len(found)} of the selection's mutants (seed {args.seed})")
