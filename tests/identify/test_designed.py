@@ -128,3 +128,125 @@ def test_no_load_impedance_of_the_inverse_gamma_circuit_by_hand():
     r = rr * w / slip
     assert no_load_impedance(rs, rr, l_sigma, l_m, w, slip) == pytest.approx(
         rs + 1j * w * l_sigma + 1 / (1 / jx + 1 / r), rel=1e-12)
+
+
+def _rotated(log, degrees):
+    """The same standstill test with its axis turned by ``degrees`` (an isotropic
+    machine: the same currents along the new axis)."""
+    import dataclasses
+    import math
+
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    turn = np.array([[c, -s], [s, c]])
+    return dataclasses.replace(log, stator_voltage=log.stator_voltage @ turn.T,
+                               stator_current=log.stator_current @ turn.T)
+
+
+def _with_off_axis_current(log, share, degrees):
+    """``log`` turned by ``degrees`` plus a current across the axis whose RMS is ``share``
+    x the on-axis RMS: a 5 Hz sine made orthogonal (over the record) to the on-axis
+    current, so the principal axis stays where it was."""
+    import dataclasses
+    import math
+
+    turned = _rotated(log, degrees)
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    axis, across = np.array([c, s]), np.array([-s, c])
+    i = turned.stator_current @ axis
+    w = np.sin(2 * math.pi * 5.0 * turned.time)
+    w = w - (w @ i) / (i @ i) * i
+    w *= share * math.sqrt(np.mean(i**2)) / math.sqrt(np.mean(w**2))
+    # the record's own small cross-axis current (noise) is replaced by the made one
+    current = np.outer(i, axis) + np.outer(w, across)
+    return dataclasses.replace(turned, stator_current=current, source="turned.csv")
+
+
+def test_an_off_axis_current_above_a_tenth_of_the_on_axis_one_is_refused(motulator_logs):
+    """Off-axis RMS over 0.1 x the on-axis RMS (SINGLE_AXIS_OFF_AXIS; the 3 x noise floor
+    is lower here): not a single-axis test, along any axis (30 degrees here); 0.9 x that
+    is accepted and fits the plant."""
+    from imekf.errors import InputDataError
+    from imekf.identify.circuit import InverseGamma
+
+    motor, _, sa, _ = motulator_logs
+    with pytest.raises(InputDataError, match="turned.csv: not a single-axis test"):
+        fit_single_axis(_with_off_axis_current(sa, 0.11, 30.0))
+    fit = fit_single_axis(_with_off_axis_current(sa, 0.09, 30.0))
+    truth = InverseGamma.from_motor(motor)
+    for key in ("leakage_inductance", "rotor_resistance", "magnetizing_inductance"):
+        assert fit.parameters[key].value == pytest.approx(getattr(truth, key), rel=0.03), key
+
+
+def test_a_single_axis_test_that_starts_energised_is_refused(motulator_logs):
+    """The first row must be de-energised (within 5 % of the peak current): a record cut
+    where the current is at its level is refused."""
+    import dataclasses
+
+    from imekf.errors import InputDataError
+
+    _, _, sa, _ = motulator_logs
+    i = sa.stator_current[:, 0]
+    first = int(np.argmax(np.abs(i) > 0.9 * np.max(np.abs(i))))
+    cut = dataclasses.replace(sa, time=sa.time[first:] - sa.time[first],
+                              stator_voltage=sa.stator_voltage[first:],
+                              stator_current=sa.stator_current[first:], source="cut.csv")
+    with pytest.raises(InputDataError, match="cut.csv: the single-axis test must start"):
+        fit_single_axis(cut)
+
+
+def test_a_given_voltage_error_is_applied_against_a_negative_current():
+    """Steps of negative current with the DC test's R_s and dead-time voltage error given:
+    the error is subtracted with the current's sign (added here), and the fit finds the
+    plant's L_sigma, R_R and L_M."""
+    from imekf.identify import runs
+    from imekf.identify.circuit import InverseGamma
+    from imekf.motor.motor_file import load_motor
+
+    motor = load_motor("motulator-2.2kw")
+    log = runs.standstill_test_log(motor, duration=1.0, test_current=-4.0,
+                                   dwells=(0.002, 0.15), dead_time=2e-6)
+    assert np.all(log.stator_current[10:, 0] < 0)
+    u_dc = round(np.sqrt(2) * motor.rated.voltage)
+    fit = fit_single_axis(log, stator_resistance=motor.stator_resistance,
+                          voltage_error=4 / 3 * u_dc * 0.02)
+    truth = InverseGamma.from_motor(motor)
+    for key in ("leakage_inductance", "rotor_resistance", "magnetizing_inductance"):
+        assert fit.parameters[key].value == pytest.approx(getattr(truth, key), rel=0.03), key
+
+
+def test_dc_fit_of_a_decaying_voltage_models_each_level_with_its_decay():
+    """A DC test made here from the inverse-Gamma model at standstill: current levels of 2 A
+    and 5 A, each held 0.375 s (3.5 rotor time constants), voltage R_s i + u_0 + R_R (i -
+    psi_R/L_M) with the flux a first-order lag of the current (tau_r = L_M/R_R = 0.107 s,
+    exact between the steps). The fit finds R_s, u_0 and the decay, and its model current
+    of each level, the level's mean voltage less u_0 and less the decay left at the
+    window, over R_s, is the held current: without the decay term it would be off by
+    R_R x 5 % of the step over R_s, some 0.08 A."""
+    import math
+    import re
+
+    from imekf.io.logs import LoggedData
+
+    rs, rr, lm, u0 = 3.7, 2.1, 0.224, 0.5
+    tau = lm / rr
+    T, n_level = 1e-4, 3750
+    t = np.arange(2 * n_level) * T
+    i = np.where(np.arange(t.size) < n_level, 2.0, 5.0)
+    lag = np.empty_like(t)  # psi_R / L_M
+    first = t < n_level * T
+    lag[first] = 2.0 * (1 - np.exp(-t[first] / tau))
+    at_step = 2.0 * (1 - math.exp(-n_level * T / tau))
+    lag[~first] = 5.0 + (at_step - 5.0) * np.exp(-(t[~first] - n_level * T) / tau)
+    u = rs * i + u0 + rr * (i - lag)
+    zeros = np.zeros_like(t)
+    log = LoggedData(time=t, stator_voltage=np.column_stack((u, zeros)),
+                     stator_current=np.column_stack((i, zeros)), measured_speed_rpm=None,
+                     sample_period=T, source="decaying-dc.csv")
+    fit = fit_dc(log)
+    assert fit.source == "decaying-dc.csv"
+    assert fit.parameters["stator_resistance"].value == pytest.approx(rs, rel=2e-3)
+    assert fit.parameters["voltage_error"].value == pytest.approx(u0, abs=0.01)
+    (decay,) = re.findall(r"decay ([0-9.]+) s fitted out", fit.notes[1])
+    assert float(decay) == pytest.approx(tau, rel=0.05)
+    assert set(np.unique(fit.measured)) == {2.0, 5.0}  # the settled windows of the levels
+    assert fit.residual_rms < 0.01
