@@ -13,9 +13,10 @@ Command (from the project root of a checkout installed with ``pip install -e ".[
 
 :data:`SELECTION` names the functions mutated, module by module; mutmut's settings
 (``[tool.mutmut]`` in pyproject.toml) name the files they live in, the test folders
-(``tests/identify``, ``tests/tune``, ``tests/sweep``, ``tests/reports``) and the lines
-that are not mutated (raising, notes and progress: message text). Each mutant runs only
-the tests of those folders that reached its function in mutmut's first, recorded pass
+(``tests/identify``, ``tests/tune``, ``tests/sweep``, ``tests/reports``,
+``tests/metrics``) and the lines that are not mutated (raising, notes and progress:
+message text). Each mutant runs only the tests of those folders that reached its
+function in mutmut's first, recorded pass
 (the fastest first, stopping at the first failure).
 Each mutant runs in a fork of mutmut's process, so Numba's parallel loops use its
 ``workqueue`` threading layer (GNU OpenMP aborts in a fork). mutmut leaves decorated
@@ -92,9 +93,9 @@ SELECTION: dict[str, tuple[str, ...]] = {
     "imekf.sweep.runs": ("_drive_row", "_log_row"),
     "imekf.sweep.execute": ("chunk_runs",),
     "imekf.sweep.size": ("estimate_size",),
-    "imekf.reports.drive_report": ("_fundamental", "windows", "drive_metrics"),
-    "imekf.reports.estimate_report": ("speed_error_summary",),
-    "imekf.reports.compare_report": ("cell_metrics", "convergence_time", "verdict"),
+    "imekf.metrics.drive": ("_fundamental", "windows", "drive_metrics"),
+    "imekf.metrics.estimate": ("speed_error_summary",),
+    "imekf.metrics.compare": ("cell_metrics", "convergence_time", "verdict"),
     "imekf.reports.sweep_report": ("metric_summary", "status_counts"),
 }
 

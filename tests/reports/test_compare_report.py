@@ -173,7 +173,8 @@ def _compare_run():
 
     scenario = dataclasses.replace(load_scenario("load-step"), steady_window=0.5)
     result = dataclasses.replace(synthetic_result(),
-                                 config=DriveConfig(sample_period=T, flux_reference=0.9))
+                                 config=DriveConfig(sample_period=T,
+                                                    controller=ControllerConfig(flux_reference=0.9)))
     return scenario, result
 
 
@@ -187,7 +188,7 @@ def test_flux_errors_count_only_the_fluxed_samples():
 
     from test_drive_report import MOVING, N
 
-    from imekf.reports.compare_report import cell_metrics
+    from imekf.metrics.compare import cell_metrics
 
     scenario, result = _compare_run()
     magnitude = np.ones(N)
@@ -220,7 +221,7 @@ def test_flux_errors_of_a_run_that_never_fluxes_are_over_all_its_samples():
     magnetising (here 0.2 Wb, 3 degrees off, estimate 1.1 x: 10 %)."""
     import dataclasses
 
-    from imekf.reports.compare_report import cell_metrics
+    from imekf.metrics.compare import cell_metrics
 
     scenario, result = _compare_run()
     theta = 2 * math.pi * 10.0 * result.time
@@ -239,7 +240,7 @@ def test_the_steady_window_of_a_short_run_is_its_second_half():
     error of 1 rpm there and 50 rpm before (row 3003 included) tells which rows count."""
     import dataclasses
 
-    from imekf.reports.compare_report import cell_metrics
+    from imekf.metrics.compare import cell_metrics
 
     scenario, result = _compare_run()
     n = 6007
@@ -258,7 +259,7 @@ def test_the_row_names_what_stopped_the_run():
     empty."""
     import dataclasses
 
-    from imekf.reports.compare_report import cell_metrics
+    from imekf.metrics.compare import cell_metrics
 
     scenario, result = _compare_run()
     diverged = dataclasses.replace(result, diverged_at=result.time.size,
