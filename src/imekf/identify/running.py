@@ -20,10 +20,13 @@ sampled current. The five th are fitted as functions of the four parameters
 (:func:`scipy.optimize.least_squares`), real and imaginary parts stacked.
 
 The regression's terms are some 25 times larger than its left side and cancel,
-so its discretisation error is amplified: with the true parameters its residual
-is 6 % of the left side at a 100 us sample period and 0.24 % at 20 us (measured
-on the motulator machine, locked rotor, 40 Hz), and on a 10 kHz drive log its
-estimates are off by tens of percent. They serve as start values of an
+so whatever the elimination leaves out is amplified. At constant speed its residual
+with the true parameters is small (0.04 % of the left side at a 100 us sample
+period, 0.002 % at 20 us, on a log discretised exactly); while the speed changes,
+the term the elimination drops (j (d omega / dt) psi_R / L_sigma) dominates: on a
+start-up log (:func:`imekf.identify.runs.running_log`) the residual with the true
+parameters is 86 % of the left side, and the estimates are off by tens of percent.
+They serve as start values of an
 output-error refinement: the model's current for the logged voltage and speed
 (each period advanced exactly, :func:`_simulate`) against the measured one,
 with the initial rotor flux as two more unknowns. The intervals come from
