@@ -155,9 +155,10 @@ def estimate_log(
         raise ParameterError(f"{config_source}: {exc}" if config_source else str(exc)) from None
     options = {"sample_period": expected, "voltage_timing": voltage_timing,
                "time_unit": time_unit}
-    opened = while_opening(given if expected is None
-                           else given.at_sample_period(expected, "the log")) \
-        if while_opening is not None else None
+    opened = None
+    if while_opening is not None:
+        expecting = given if expected is None else given.at_sample_period(expected, "the log")
+        opened = while_opening(expecting)
     try:
         log = read_log(log_path, **options) if keep else open_log(log_path, **options)
     finally:
