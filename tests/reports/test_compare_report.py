@@ -272,3 +272,13 @@ def test_the_row_names_what_stopped_the_run():
     assert row["divergence_message"] == "overcurrent at row 9" and row["tripped"] is True
     row = cell_metrics(scenario, "ekf", result)
     assert row["divergence_message"] == "" and row["tripped"] is False
+
+
+def test_the_table_shows_every_number_of_a_cell():
+    """The table's number columns are the cell's numbers (imekf.metrics.compare), no more,
+    no fewer: a metric added to one and not the other is caught."""
+    from imekf.metrics.compare import CELL_NUMBERS
+    from imekf.reports.compare_report import COLUMNS
+
+    shown = [key for key, _, fmt in COLUMNS if fmt != "{}"]
+    assert sorted(shown) == sorted(CELL_NUMBERS)
