@@ -82,12 +82,12 @@ LONG_PERIODS = (1e-3, 2e-3)
 GROUPS = {  # each a 2-vector or a 2 x 2 block (one complex number of the model)
     "current": [("x", 0), ("x", 1)],
     "flux": [("x", 2), ("x", 3)],
-    "d i/d i": [("A", 5 * i + j) for i in (0, 1) for j in (0, 1)],
-    "d i/d psi": [("A", 5 * i + j) for i in (0, 1) for j in (2, 3)],
-    "d psi/d i": [("A", 5 * i + j) for i in (2, 3) for j in (0, 1)],
-    "d psi/d psi": [("A", 5 * i + j) for i in (2, 3) for j in (2, 3)],
-    "d i/d w": [("A", 5 * i + 4) for i in (0, 1)],
-    "d psi/d w": [("A", 5 * i + 4) for i in (2, 3)],
+    "d i/d i": [("F", 5 * i + j) for i in (0, 1) for j in (0, 1)],
+    "d i/d psi": [("F", 5 * i + j) for i in (0, 1) for j in (2, 3)],
+    "d psi/d i": [("F", 5 * i + j) for i in (2, 3) for j in (0, 1)],
+    "d psi/d psi": [("F", 5 * i + j) for i in (2, 3) for j in (2, 3)],
+    "d i/d w": [("F", 5 * i + 4) for i in (0, 1)],
+    "d psi/d w": [("F", 5 * i + 4) for i in (2, 3)],
 }
 
 
@@ -181,8 +181,8 @@ def samples(motor, periods, speed_limit, n, rng, standstill=0):
 def relative_errors(got_x, got_a, want_x, want_a):
     """Per group of :data:`GROUPS`: the largest error of its entries over the samples
     divided by the largest magnitude of its entries (module docstring)."""
-    got = {"x": np.array(got_x), "A": np.array(got_a)}
-    want = {"x": np.array(want_x), "A": np.array(want_a)}
+    got = {"x": np.array(got_x), "F": np.array(got_a)}
+    want = {"x": np.array(want_x), "F": np.array(want_a)}
     row = {}
     for group, members in GROUPS.items():
         error = max(np.abs(got[k][:, i] - want[k][:, i]).max() for k, i in members)
@@ -215,8 +215,8 @@ def main() -> None:
                          standstill=max(args.samples // 10, 1))
                  + samples(motor, LONG_PERIODS, 3000.0, args.samples, rng))
         for x, u, T in cases:
-            x_pred, A = np.zeros(5), np.zeros((5, 5))
-            zoh_predict(x, u[0], u[1], params, T, x_pred, A)
+            x_pred, F = np.zeros(5), np.zeros((5, 5))
+            zoh_predict(x, u[0], u[1], params, T, x_pred, F)
             constants = filter_constants(params, T)
             series = zoh_in_series_range(x[4], constants, T)
             short = _in_short_series_range(_q2(x[4], constants)[1], 0.5 * x[4] * T, T)
@@ -228,7 +228,7 @@ def main() -> None:
             h = args.reuse_tolerance
             reused_x, reused_a = zoh_from_coefficients(
                 tuple(x), u[0], u[1], constants[2], zoh_coefficients(x[4] - h, constants, T), h)
-            for source, (px, pa) in (("imekf", (x_pred[:4], A[:4, :].ravel())),
+            for source, (px, pa) in (("imekf", (x_pred[:4], F[:4, :].ravel())),
                                      ("reused", (np.array(reused_x[:4]), np.array(reused_a))),
                                      ("scipy", float64_expm(motor, x, u, T)),
                                      ("mpmath", reference(motor, x, u, T))):

@@ -84,7 +84,7 @@ from imekf.estimators.filter_model import (  # noqa: E402
 from imekf.motor.motor_file import load_motor  # noqa: E402
 
 MODELS = {"euler": euler_predict, "zoh": zoh_predict}
-C = np.hstack([np.eye(2), np.zeros((2, 3))])
+H = np.hstack([np.eye(2), np.zeros((2, 3))])
 
 
 CLOCK = {"wall": time.perf_counter, "cpu": time.thread_time}
@@ -135,7 +135,7 @@ def best_alternating(repeats: int, runs: dict) -> dict:
 
 
 def filterpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
-    """filterpy's EKF with the project's model as f (predict_x) and A (F)."""
+    """filterpy's EKF with the project's model as f (predict_x) and its Jacobian as F."""
     from filterpy.kalman import ExtendedKalmanFilter
 
     model = MODELS[config.discretization]
@@ -147,18 +147,18 @@ def filterpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
     ekf.R = config.measurement_covariance
 
     def predict_x(u):
-        x_pred, A = np.empty(5), np.empty((5, 5))
-        model(ekf.x.ravel(), u[0], u[1], params, T, x_pred, A)
-        ekf.F = A  # predict() then forms P = F P F^T + Q
+        x_pred, F = np.empty(5), np.empty((5, 5))
+        model(ekf.x.ravel(), u[0], u[1], params, T, x_pred, F)
+        ekf.F = F  # predict() then forms P = F P F^T + Q
         ekf.x = x_pred.reshape(5, 1)
 
     ekf.predict_x = predict_x
 
     def hx(x):
-        return C @ x
+        return H @ x
 
     def h_jacobian(x):
-        return C
+        return H
 
     out = np.empty((len(current), 5))
     ekf.update(current[0].reshape(2, 1), h_jacobian, hx)
@@ -178,18 +178,18 @@ def numpy_run(params, voltage, current, config: EkfConfig) -> np.ndarray:
     eye = np.eye(5)
     x = np.array(config.initial_state)
     P = config.initial_covariance_matrix
-    x_pred, A = np.empty(5), np.empty((5, 5))
+    x_pred, F = np.empty(5), np.empty((5, 5))
     out = np.empty((len(current), 5))
     for k in range(len(current)):
         if k > 0:
-            model(x, voltage[k - 1, 0], voltage[k - 1, 1], params, T, x_pred, A)
+            model(x, voltage[k - 1, 0], voltage[k - 1, 1], params, T, x_pred, F)
             x = x_pred.copy()
-            P = A @ P @ A.T + Q
-        S = C @ P @ C.T + R
-        K = P @ C.T @ np.linalg.inv(S)
-        x = x + K @ (current[k] - C @ x)
-        IKC = eye - K @ C
-        P = IKC @ P @ IKC.T + K @ R @ K.T
+            P = F @ P @ F.T + Q
+        S = H @ P @ H.T + R
+        K = P @ H.T @ np.linalg.inv(S)
+        x = x + K @ (current[k] - H @ x)
+        IKH = eye - K @ H
+        P = IKH @ P @ IKH.T + K @ R @ K.T
         P = 0.5 * (P + P.T)
         np.linalg.cholesky(P)
         out[k] = x
@@ -288,15 +288,15 @@ def components(motor, voltage, current, result, repeats: int) -> dict:
     kernel.run_sequence(x_end, P0, voltage, current, config.process_noise,  # P0: final P
                         config.measurement_covariance, params, T, config.discretization_code,
                         0, n, np.empty((n, 5)), np.empty((n, 5)), np.empty((n, 2)), 0.0)
-    x_pred, A = np.empty(5), np.empty((5, 5))
+    x_pred, F = np.empty(5), np.empty((5, 5))
     predict(config.discretization_code, x_end, voltage[-1, 0], voltage[-1, 1], params, T,
-            x_pred, A)
+            x_pred, F)
     Q, R = config.process_noise, config.measurement_covariance
     code = config.discretization_code
     runs = {
         f"{config.discretization} model (prediction + Jacobian)":
             lambda: _loop_model(code, states, voltage, constants, T),
-        "covariance prediction A P A^T + Q": lambda: _loop_covariance(n, P0, A, Q),
+        "covariance prediction F P F^T + Q": lambda: _loop_covariance(n, P0, F, Q),
         "measurement update (gain, state, Joseph)": lambda: _loop_update(states, current, P0, R),
         "health check (finite x, P positive definite)": lambda: _loop_health(states, P0),
         "step without the health check": lambda: _loop_without_health(

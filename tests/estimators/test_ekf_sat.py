@@ -24,61 +24,61 @@ states = st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(-1.3, 1.3),
 voltages = st.tuples(st.floats(-300, 300), st.floats(-300, 300))
 
 
-def _predict(z, u, params=PARAMS):
-    z_pred, A = np.zeros(5), np.zeros((5, 5))
-    saturated_predict(np.array(z, dtype=float), u[0], u[1], params, T, z_pred, A, np.zeros(14))
-    return z_pred, A
+def _predict(x, u, params=PARAMS):
+    x_pred, F = np.zeros(5), np.zeros((5, 5))
+    saturated_predict(np.array(x, dtype=float), u[0], u[1], params, T, x_pred, F, np.zeros(14))
+    return x_pred, F
 
 
 @settings(max_examples=30, deadline=None)
 @given(states, voltages)
-def test_prediction_is_the_exponential_of_the_saturated_machine(z, u):
+def test_prediction_is_the_exponential_of_the_saturated_machine(x, u):
     """x~ = exp(A_c T) x + int exp(A_c s) ds B_c u for the linear machine at
     L_M(|psi^|) (reference.py's own A_c, scipy's expm of the augmented matrix)."""
-    flux = np.hypot(z[2], z[3])
+    flux = np.hypot(x[2], x[3])
     lm = MOTOR.saturation.inductance(flux)
     leakage = MOTOR.stator_inductance - MOTOR.magnetizing_inductance
     at = MOTOR.with_changes(saturation=None, magnetizing_inductance=lm, rotor_inductance=lm,
                             stator_inductance=leakage + lm)
-    A_c, B_c = continuous_matrices(at, z[4])
+    A_c, B_c = continuous_matrices(at, x[4])
     augmented = np.zeros((6, 6))
     augmented[:4, :4] = A_c
     augmented[:4, 4:] = B_c
     E = scipy.linalg.expm(augmented * T)
-    expected = E[:4, :4] @ np.array(z[:4]) + E[:4, 4:] @ np.array(u)
-    z_pred, _ = _predict(z, u)
-    np.testing.assert_allclose(z_pred[:4], expected, rtol=1e-9, atol=1e-9)
-    assert z_pred[4] == z[4]
+    expected = E[:4, :4] @ np.array(x[:4]) + E[:4, 4:] @ np.array(u)
+    x_pred, _ = _predict(x, u)
+    np.testing.assert_allclose(x_pred[:4], expected, rtol=1e-9, atol=1e-9)
+    assert x_pred[4] == x[4]
 
 
 @settings(max_examples=40, deadline=None)
 @given(states, voltages)
-def test_jacobian_equals_central_differences(z, u):
-    z = np.array(z)
-    _, A = _predict(z, u)
+def test_jacobian_equals_central_differences(x, u):
+    x = np.array(x)
+    _, F = _predict(x, u)
     J = np.zeros((5, 5))
     for j in range(5):
-        h = 1e-5 * max(1.0, abs(z[j]))
-        up, down = z.copy(), z.copy()
+        h = 1e-5 * max(1.0, abs(x[j]))
+        up, down = x.copy(), x.copy()
         up[j] += h
         down[j] -= h
         J[:, j] = (_predict(up, u)[0] - _predict(down, u)[0]) / (2 * h)
-    scale = np.maximum(np.abs(A), 1e-3 * np.abs(A).max(axis=1, keepdims=True))
-    np.testing.assert_array_less(np.abs(J - A), 1e-4 * scale + 1e-9)
+    scale = np.maximum(np.abs(F), 1e-3 * np.abs(F).max(axis=1, keepdims=True))
+    np.testing.assert_array_less(np.abs(J - F), 1e-4 * scale + 1e-9)
 
 
 def test_the_chain_rule_term_matters():
     """Above the knee the flux columns differ from the constant-L Jacobian: the
     finite-difference test above would catch a Jacobian without the curve's slope."""
-    z = (3.0, -1.0, 1.0, 0.2, 300.0)
-    _, A = _predict(z, (200.0, 50.0))
+    x = (3.0, -1.0, 1.0, 0.2, 300.0)
+    _, F = _predict(x, (200.0, 50.0))
     local = np.zeros(14)
     from imekf.motor.model import saturated_parameters
     saturated_parameters(np.hypot(1.0, 0.2), PARAMS, local)
     from imekf.estimators.filter_model import model
-    _, rows = model(ZOH, z, 200.0, 50.0, filter_constants(local, T), T)
+    _, rows = model(ZOH, x, 200.0, 50.0, filter_constants(local, T), T)
     frozen = np.array(rows).reshape(4, 5)
-    assert np.abs(A[:4, 2:4] - frozen[:, 2:4]).max() > 1e-3 * np.abs(frozen[:, 2:4]).max()
+    assert np.abs(F[:4, 2:4] - frozen[:, 2:4]).max() > 1e-3 * np.abs(frozen[:, 2:4]).max()
 
 
 def test_without_a_curve_it_is_the_papers_ekf():
@@ -110,11 +110,11 @@ def test_registered():
 @pytest.mark.parametrize("psi", [0.5, 0.95, 1.1])
 def test_prediction_follows_the_curve_not_the_constant(psi):
     """At rated flux the two models agree; away from it they do not."""
-    z = (2.0, 0.0, psi, 0.0, 300.0)
-    z_pred, _ = _predict(z, (100.0, 20.0))
+    x = (2.0, 0.0, psi, 0.0, 300.0)
+    x_pred, _ = _predict(x, (100.0, 20.0))
     constant = MOTOR.with_changes(saturation=None).pack()
-    z_lin, _ = _predict(z, (100.0, 20.0), constant)
-    gap = abs(z_pred[2] - z_lin[2])
+    x_lin, _ = _predict(x, (100.0, 20.0), constant)
+    gap = abs(x_pred[2] - x_lin[2])
     if psi == 0.95:
         assert gap < 1e-5
     else:

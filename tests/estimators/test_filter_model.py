@@ -43,11 +43,11 @@ def test_jacobian_equals_central_differences(x, u, motor, T, which):
     fn = euler_predict if which == "euler" else zoh_predict
     x = np.array(x)
     params = MOTORS[motor]
-    x_pred, A = np.zeros(5), np.zeros((5, 5))
-    fn(x, *u, params, T, x_pred, A)
+    x_pred, F = np.zeros(5), np.zeros((5, 5))
+    fn(x, *u, params, T, x_pred, F)
     J = _finite_difference_jacobian(fn, x, u, params, T)
-    scale = np.maximum(np.abs(A), 1e-3 * np.abs(A).max(axis=1, keepdims=True))
-    np.testing.assert_array_less(np.abs(J - A), 2e-5 * scale + 1e-10)
+    scale = np.maximum(np.abs(F), 1e-3 * np.abs(F).max(axis=1, keepdims=True))
+    np.testing.assert_array_less(np.abs(J - F), 2e-5 * scale + 1e-10)
 
 
 def test_euler_jacobian_is_the_checked_matrix():
@@ -56,14 +56,14 @@ def test_euler_jacobian_is_the_checked_matrix():
     m = load_motor("motulator-2.2kw")
     T = 1e-4
     x = np.array([1.0, 2.0, 0.3, -0.6, 250.0])
-    A = np.zeros((5, 5))
-    euler_predict(x, 0.0, 0.0, params, T, np.zeros(5), A)
+    F = np.zeros((5, 5))
+    euler_predict(x, 0.0, 0.0, params, T, np.zeros(5), F)
     sigma, tau_r = m.leakage_factor, m.rotor_time_constant
     eta = m.magnetizing_inductance / (sigma * m.stator_inductance * m.rotor_inductance)
-    assert np.isclose(A[1, 3], +eta * T / tau_r)  # paper: minus
-    assert np.isclose(A[1, 4], -eta * T * x[2])  # paper: psi_rb
-    assert np.isclose(A[3, 3], 1 - T / tau_r)  # paper: -T/tau_r
-    np.testing.assert_array_equal(A[4], [0, 0, 0, 0, 1])
+    assert np.isclose(F[1, 3], +eta * T / tau_r)  # paper: minus
+    assert np.isclose(F[1, 4], -eta * T * x[2])  # paper: psi_rb
+    assert np.isclose(F[3, 3], 1 - T / tau_r)  # paper: -T/tau_r
+    np.testing.assert_array_equal(F[4], [0, 0, 0, 0, 1])
 
 
 @settings(max_examples=40, deadline=None)
@@ -87,11 +87,11 @@ def test_zoh_equals_scipy_expm_of_the_continuous_model(x, u, motor, T):
     block[:4, 4:] = Bc
     E = expm(block * T)
     expected = E[:4, :4] @ np.array(x[:4]) + E[:4, 4:] @ np.array(u)
-    x_pred, A = np.zeros(5), np.zeros((5, 5))
-    zoh_predict(np.array(x), *u, params, T, x_pred, A)
+    x_pred, F = np.zeros(5), np.zeros((5, 5))
+    zoh_predict(np.array(x), *u, params, T, x_pred, F)
     tol = 1e-12 * (1 + np.abs(expected).max())
     np.testing.assert_allclose(x_pred[:4], expected, rtol=1e-10, atol=tol)
-    np.testing.assert_allclose(A[:4, :4], E[:4, :4], rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(F[:4, :4], E[:4, :4], rtol=1e-10, atol=1e-13)
     assert x_pred[4] == w
 
 
@@ -106,11 +106,11 @@ def test_models_equal_the_reference_filter(x, u, motor, T, which):
     fn = euler_predict if which == "euler" else zoh_predict
     parameters = MOTOR_PARAMETERS[motor]
     x = np.array(x)
-    x_pred, A = np.zeros(5), np.zeros((5, 5))
-    fn(x, *u, parameters.pack(), T, x_pred, A)
+    x_pred, F = np.zeros(5), np.zeros((5, 5))
+    fn(x, *u, parameters.pack(), T, x_pred, F)
     expected = reference.f(x, u, parameters, T, which)
-    F = reference.jacobian(x, u, parameters, T, which)
+    F_ref = reference.jacobian(x, u, parameters, T, which)
     np.testing.assert_allclose(x_pred, expected, rtol=1e-12,
                                atol=1e-12 * np.abs(expected).max())
-    column_scale = np.abs(F).max(axis=0)
-    np.testing.assert_allclose(A / column_scale, F / column_scale, rtol=0, atol=1e-12)
+    column_scale = np.abs(F_ref).max(axis=0)
+    np.testing.assert_allclose(F / column_scale, F_ref / column_scale, rtol=0, atol=1e-12)

@@ -1,7 +1,7 @@
 """The structured, allocation-free EKF kernel against a straightforward reference.
 
 The reference below is the filter as first written: general 5 x 5 products,
-A P A^T + Q, K = P C^T S^-1, the Joseph form (I - K C) P (I - K C)^T + K R K^T,
+F P F^T + Q, K = P H^T S^-1, the Joseph form (I - K H) P (I - K H)^T + K R K^T,
 a Cholesky check, and the ZOH model evaluated with ``cmath`` as in the module
 docstring of :mod:`imekf.estimators.filter_model` (closed forms, no power
 series). The kernel must give the same numbers to 1e-12 (relative to each
@@ -27,7 +27,7 @@ from imekf.motor.parameters import LM
 
 MOTORS = {name: load_motor(name).pack() for name in ("paper-2.2kw", "motulator-2.2kw",
                                                      "simscape-4kw")}
-C = np.hstack([np.eye(2), np.zeros((2, 3))])
+H = np.hstack([np.eye(2), np.zeros((2, 3))])
 
 
 # --- reference -------------------------------------------------------------------------
@@ -37,14 +37,14 @@ def reference_euler(x, u, params, T):
     xi, eta, _, itr = model_coefficients(params)
     lm = params[LM]
     w, psi_ra, psi_rb = x[4], x[2], x[3]
-    A = np.array([
+    F = np.array([
         [1 - xi * T, 0, eta * T * itr, eta * T * w, eta * T * psi_rb],
         [0, 1 - xi * T, -eta * T * w, eta * T * itr, -eta * T * psi_ra],
         [lm * T * itr, 0, 1 - T * itr, -T * w, -T * psi_rb],
         [0, lm * T * itr, T * w, 1 - T * itr, T * psi_ra],
         [0, 0, 0, 0, 1.0],
     ])
-    return np.append(x[:4] + T * np.array(d), x[4]), A
+    return np.append(x[:4] + T * np.array(d), x[4]), F
 
 
 def _expm1(z):
@@ -94,20 +94,20 @@ def reference_zoh(x, u, params, T):
     def block(c):
         return np.array([[c.real, -c.imag], [c.imag, c.real]])
 
-    A = np.zeros((5, 5))
-    A[0:2, 0:2], A[0:2, 2:4], A[2:4, 0:2], A[2:4, 2:4] = block(p11), block(p12), block(p21), \
+    F = np.zeros((5, 5))
+    F[0:2, 0:2], F[0:2, 2:4], F[2:4, 0:2], F[2:4, 2:4] = block(p11), block(p12), block(p21), \
         block(p22)
-    A[0:4, 4] = di.real, di.imag, dpsi.real, dpsi.imag
-    A[4, 4] = 1.0
-    return np.array([i1.real, i1.imag, psi1.real, psi1.imag, w]), A
+    F[0:4, 4] = di.real, di.imag, dpsi.real, dpsi.imag
+    F[4, 4] = 1.0
+    return np.array([i1.real, i1.imag, psi1.real, psi1.imag, w]), F
 
 
-def reference_update(x, P, y, R):
-    S = C @ P @ C.T + R
-    K = P @ C.T @ np.linalg.inv(S)
-    innovation = y - C @ x
-    IKC = np.eye(5) - K @ C
-    P = IKC @ P @ IKC.T + K @ R @ K.T
+def reference_update(x, P, z, R):
+    S = H @ P @ H.T + R
+    K = P @ H.T @ np.linalg.inv(S)
+    innovation = z - H @ x
+    IKH = np.eye(5) - K @ H
+    P = IKH @ P @ IKH.T + K @ R @ K.T
     return x + K @ innovation, 0.5 * (P + P.T), innovation
 
 
@@ -118,8 +118,8 @@ def reference_run(params, voltage, current, config):
     rows = []
     for k in range(len(current)):
         if k > 0:
-            x, A = model(x, voltage[k - 1], params, T)
-            P = A @ P @ A.T + Q
+            x, F = model(x, voltage[k - 1], params, T)
+            P = F @ P @ F.T + Q
         x, P, innovation = reference_update(x, P, current[k], R)
         np.linalg.cholesky(P)  # the health check of the reference
         rows.append(np.concatenate([x, np.diag(P), innovation]))
@@ -164,13 +164,13 @@ def test_zoh_model_equals_the_cmath_reference(x, u, motor, T):
     """Same numbers as the first implementation, on both sides of the series bound
     (at 1 ms and high speed |qT|^2 and (omega_r T / 2)^2 exceed it)."""
     params = MOTORS[motor]
-    expected_x, expected_A = reference_zoh(np.array(x), u, params, T)
-    x_pred, A = np.zeros(5), np.zeros((5, 5))
-    fm.zoh_predict(np.array(x), *u, params, T, x_pred, A)
+    expected_x, expected_F = reference_zoh(np.array(x), u, params, T)
+    x_pred, F = np.zeros(5), np.zeros((5, 5))
+    fm.zoh_predict(np.array(x), *u, params, T, x_pred, F)
     np.testing.assert_allclose(x_pred, expected_x, rtol=1e-12,
                                atol=1e-12 * np.abs(expected_x).max())
-    column_scale = np.abs(expected_A).max(axis=0)
-    np.testing.assert_allclose(A / column_scale, expected_A / column_scale, rtol=0, atol=1e-12)
+    column_scale = np.abs(expected_F).max(axis=0)
+    np.testing.assert_allclose(F / column_scale, expected_F / column_scale, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("functions", ["series", "closed form"])
@@ -202,7 +202,7 @@ def test_model_entry_points_agree(x, u, motor):
     x = np.array(x)
     constants = fm.filter_constants(params, T)
     assert constants[:4] == model_coefficients(params) and constants[4] == params[LM]
-    expected_x, expected_A = reference_euler(x, u, params, T)
+    expected_x, expected_F = reference_euler(x, u, params, T)
     for code, function in ((fm.EULER, fm.euler_predict), (fm.ZOH, fm.zoh_predict)):
         results = [(np.zeros(5), np.zeros((5, 5))), (np.zeros(5), np.zeros((5, 5)))]
         function(x, *u, params, T, *results[0])
@@ -210,12 +210,12 @@ def test_model_entry_points_agree(x, u, motor):
         prediction, rows = fm.model(code, tuple(x), *u, constants, T)
         results.append((np.array(prediction), np.vstack([np.reshape(rows, (4, 5)),
                                                          [0, 0, 0, 0, 1.0]])))
-        for xp, A in results:
+        for xp, F in results:
             np.testing.assert_array_equal(xp, results[0][0])
-            np.testing.assert_array_equal(A, results[0][1])
+            np.testing.assert_array_equal(F, results[0][1])
         if code == fm.EULER:
             np.testing.assert_array_equal(results[0][0], expected_x)
-            np.testing.assert_array_equal(results[0][1], expected_A)
+            np.testing.assert_array_equal(results[0][1], expected_F)
 
 
 @pytest.mark.parametrize("discretization", ["euler", "zoh"])
@@ -352,14 +352,14 @@ def test_update_reads_the_lower_triangle_and_matches_the_general_formula():
     P = B @ B.T + np.eye(5)
     P[0, 3] += 0.01  # an upper entry: not read, the matrix is taken as symmetric
     x, R = rng.normal(size=5), 0.01 * np.eye(2)
-    y = rng.normal(size=2)
+    z = rng.normal(size=2)
     symmetric = np.tril(P) + np.tril(P, -1).T
-    S = C @ symmetric @ C.T + R
-    K = symmetric @ C.T @ np.linalg.inv(S)
-    IKC = np.eye(5) - K @ C
-    expected = IKC @ symmetric @ IKC.T + K @ R @ K.T
+    S = H @ symmetric @ H.T + R
+    K = symmetric @ H.T @ np.linalg.inv(S)
+    IKH = np.eye(5) - K @ H
+    expected = IKH @ symmetric @ IKH.T + K @ R @ K.T
     got_x, got_P = x.copy(), P.copy()
-    kernel.measurement_update(got_x, got_P, *y, R, np.zeros(2))
+    kernel.measurement_update(got_x, got_P, *z, R, np.zeros(2))
     np.testing.assert_allclose(got_P, 0.5 * (expected + expected.T), rtol=1e-12, atol=1e-14)
     np.testing.assert_array_equal(got_P, got_P.T)
-    np.testing.assert_allclose(got_x, x + K @ (y - C @ x), rtol=1e-12)
+    np.testing.assert_allclose(got_x, x + K @ (z - H @ x), rtol=1e-12)

@@ -21,42 +21,42 @@ states7 = st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(-1.2, 1.2)
                     st.floats(0.5, 8.0))
 
 
-def _reference_model(z, u):
-    """The reference (scipy expm) ZOH model with R_s = z[5], R_r = z[6]: the first 5
+def _reference_model(x, u):
+    """The reference (scipy expm) ZOH model with R_s = x[5], R_r = x[6]: the first 5
     states of the prediction."""
-    motor = MOTOR.with_changes(stator_resistance=z[5], rotor_resistance=z[6])
-    return reference.f(np.asarray(z[:5]), u, motor, T, "zoh")
+    motor = MOTOR.with_changes(stator_resistance=x[5], rotor_resistance=x[6])
+    return reference.f(np.asarray(x[:5]), u, motor, T, "zoh")
 
 
 @settings(max_examples=25, deadline=None)
 @given(states7, st.tuples(st.floats(-300, 300), st.floats(-300, 300)))
-def test_resistance_model_and_jacobian_equal_the_reference(z, u):
-    z = np.array(z)
-    z_pred, A = np.zeros(7), np.zeros((7, 7))
-    resistance_predict(z, u[0], u[1], MOTOR.pack(), T, z_pred, A, np.zeros(14), 5, 6)
-    expected = _reference_model(z, u)
-    np.testing.assert_allclose(z_pred[:5], expected, rtol=1e-9, atol=1e-9)
-    np.testing.assert_array_equal(z_pred[5:], z[5:])  # random walks
+def test_resistance_model_and_jacobian_equal_the_reference(x, u):
+    x = np.array(x)
+    x_pred, F = np.zeros(7), np.zeros((7, 7))
+    resistance_predict(x, u[0], u[1], MOTOR.pack(), T, x_pred, F, np.zeros(14), 5, 6)
+    expected = _reference_model(x, u)
+    np.testing.assert_allclose(x_pred[:5], expected, rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(x_pred[5:], x[5:])  # random walks
     J = np.zeros((7, 7))
     J[5, 5] = J[6, 6] = 1.0
     for j in range(7):  # central differences of the reference model
-        h = 1e-5 * max(1.0, abs(z[j]))
-        up, down = z.copy(), z.copy()
+        h = 1e-5 * max(1.0, abs(x[j]))
+        up, down = x.copy(), x.copy()
         up[j] += h
         down[j] -= h
         J[:5, j] = (_reference_model(up, u) - _reference_model(down, u)) / (2 * h)
-    scale = np.maximum(np.abs(A), 1e-3 * np.abs(A).max(axis=1, keepdims=True))
-    np.testing.assert_array_less(np.abs(J - A), 1e-4 * scale + 1e-8)
+    scale = np.maximum(np.abs(F), 1e-3 * np.abs(F).max(axis=1, keepdims=True))
+    np.testing.assert_array_less(np.abs(J - F), 1e-4 * scale + 1e-8)
 
 
 def test_stator_only_model_keeps_the_nominal_rotor_resistance():
-    z = np.array([3.0, -2.0, 0.6, 0.5, 250.0, 4.5])
-    z_pred, A = np.zeros(7), np.zeros((7, 7))
-    resistance_predict(z, 200.0, -100.0, MOTOR.pack(), T, z_pred, A, np.zeros(14), 5, -1)
-    full = np.append(z, MOTOR.rotor_resistance)
-    np.testing.assert_allclose(z_pred[:5], _reference_model(full, (200.0, -100.0)),
+    x = np.array([3.0, -2.0, 0.6, 0.5, 250.0, 4.5])
+    x_pred, F = np.zeros(7), np.zeros((7, 7))
+    resistance_predict(x, 200.0, -100.0, MOTOR.pack(), T, x_pred, F, np.zeros(14), 5, -1)
+    full = np.append(x, MOTOR.rotor_resistance)
+    np.testing.assert_allclose(x_pred[:5], _reference_model(full, (200.0, -100.0)),
                                rtol=1e-9, atol=1e-9)
-    assert not A[:, 6].any() and not A[6].any()
+    assert not F[:, 6].any() and not F[6].any()
 
 
 def test_specs_describe_the_extra_states():

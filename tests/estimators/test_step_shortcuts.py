@@ -29,7 +29,7 @@ from imekf.motor.motor_file import load_motor
 
 MOTORS = {name: load_motor(name).pack() for name in ("paper-2.2kw", "motulator-2.2kw",
                                                      "simscape-4kw")}
-C = np.hstack([np.eye(2), np.zeros((2, 3))])
+H = np.hstack([np.eye(2), np.zeros((2, 3))])
 
 
 # --- the short series ------------------------------------------------------------------
@@ -74,24 +74,24 @@ def _random_covariance(rng, scale=1.0):
     return scale * (B @ B.T + 1e-3 * np.eye(5))
 
 
-def _textbook(x, P, y, R):
-    S = C @ P @ C.T + R
-    K = P @ C.T @ np.linalg.inv(S)
-    IKC = np.eye(5) - K @ C
-    return x + K @ (y - C @ x), IKC @ P @ IKC.T + K @ R @ K.T
+def _textbook(x, P, z, R):
+    S = H @ P @ H.T + R
+    K = P @ H.T @ np.linalg.inv(S)
+    IKH = np.eye(5) - K @ H
+    return x + K @ (z - H @ x), IKH @ P @ IKH.T + K @ R @ K.T
 
 
 @pytest.mark.parametrize("seed", range(40))
 def test_sequential_update_is_the_joint_update(seed):
     rng = np.random.default_rng(seed)
     P = _random_covariance(rng, scale=10.0 ** rng.uniform(-6, 3))
-    x, y = rng.normal(size=5), rng.normal(size=2)
+    x, z = rng.normal(size=5), rng.normal(size=2)
     r = (10.0 ** rng.uniform(-6, 0), 0.0, 10.0 ** rng.uniform(-6, 0))
     p = kernel.lower_triangle(P)
-    xs, ps, es, oks = kernel.sequential_correction(tuple(x), p, *y, r)
-    xj, pj, ej, okj = kernel.correction(tuple(x), p, *y, r)
+    xs, ps, es, oks = kernel.sequential_correction(tuple(x), p, *z, r)
+    xj, pj, ej, okj = kernel.correction(tuple(x), p, *z, r)
     assert oks and okj and es == ej
-    expected_x, expected_P = _textbook(x, P, y, np.array([[r[0], r[1]], [r[1], r[2]]]))
+    expected_x, expected_P = _textbook(x, P, z, np.array([[r[0], r[1]], [r[1], r[2]]]))
     # errors relative to the prior's size (the posterior is a difference; against a
     # 50-digit reference both updates are within 2.1e-14 of it over 200 such cases)
     scale = np.abs(P).max()
@@ -107,16 +107,16 @@ def test_sequential_update_is_the_joint_update(seed):
 def test_update_takes_the_joint_form_for_a_full_r():
     rng = np.random.default_rng(7)
     P = _random_covariance(rng)
-    x, y = tuple(rng.normal(size=5)), tuple(rng.normal(size=2))
+    x, z = tuple(rng.normal(size=5)), tuple(rng.normal(size=2))
     r_full, r_diagonal = (0.01, 0.004, 0.02), (0.01, 0.0, 0.02)
-    assert kernel.update(x, kernel.lower_triangle(P), *y, r_full) == kernel.correction(
-        x, kernel.lower_triangle(P), *y, r_full)
-    assert kernel.update(x, kernel.lower_triangle(P), *y, r_diagonal) == (
-        kernel.sequential_correction(x, kernel.lower_triangle(P), *y, r_diagonal))
+    assert kernel.update(x, kernel.lower_triangle(P), *z, r_full) == kernel.correction(
+        x, kernel.lower_triangle(P), *z, r_full)
+    assert kernel.update(x, kernel.lower_triangle(P), *z, r_diagonal) == (
+        kernel.sequential_correction(x, kernel.lower_triangle(P), *z, r_diagonal))
     R = np.array([[0.01, 0.004], [0.004, 0.02]])
-    expected_x, _ = _textbook(np.array(x), P, np.array(y), R)
+    expected_x, _ = _textbook(np.array(x), P, np.array(z), R)
     got_x, got_P = np.array(x), P.copy()
-    assert kernel.measurement_update(got_x, got_P, *y, R, np.zeros(2)) == kernel.OK
+    assert kernel.measurement_update(got_x, got_P, *z, R, np.zeros(2)) == kernel.OK
     np.testing.assert_allclose(got_x, expected_x, rtol=1e-12)
 
 
@@ -170,15 +170,15 @@ def test_coefficients_give_the_model(x, u_a, u_b, motor, T):
     got_x, got_rows = fm.zoh_from_coefficients(x, u_a, u_b, constants[2], coefficients, 0.0)
     scale = max(abs(v) for v in expected_x) + 1.0
     np.testing.assert_allclose(got_x, expected_x, rtol=0, atol=1e-13 * scale)
-    A, B = np.reshape(got_rows, (4, 5)), np.reshape(expected_rows, (4, 5))
+    F, B = np.reshape(got_rows, (4, 5)), np.reshape(expected_rows, (4, 5))
     column_scale = np.abs(B).max(axis=0) + 1e-300
-    np.testing.assert_allclose(A[:, :4] / column_scale[:4], B[:, :4] / column_scale[:4],
+    np.testing.assert_allclose(F[:, :4] / column_scale[:4], B[:, :4] / column_scale[:4],
                                rtol=0, atol=1e-12)
     # near standstill both forms lose digits in the speed column's input part (against a
     # 40-digit mpmath exponential at x = 0, omega_r = 0: 1.5e-10 of its size for the model,
     # 2.2e-11 for the coefficients; 5e-16 at 290 rad/s)
     tolerance = 1e-12 if abs(x[4]) > 10.0 else 1e-9
-    np.testing.assert_allclose(A[:, 4] / column_scale[4], B[:, 4] / column_scale[4], rtol=0,
+    np.testing.assert_allclose(F[:, 4] / column_scale[4], B[:, 4] / column_scale[4], rtol=0,
                                atol=tolerance)
 
 
@@ -195,8 +195,8 @@ def test_coefficients_moved_to_first_order(delta):
     def errors(d):
         coefficients = fm.zoh_coefficients(x[4] - d, constants, T)
         _, rows = fm.zoh_from_coefficients(x, 200.0, -50.0, constants[2], coefficients, d)
-        A = np.reshape(rows, (4, 5))
-        return np.abs(A[:, :4] - B[:, :4]).max(), np.abs(A[:, 4] - B[:, 4]).max()
+        F = np.reshape(rows, (4, 5))
+        return np.abs(F[:, :4] - B[:, :4]).max(), np.abs(F[:, 4] - B[:, 4]).max()
 
     (phi, column), (phi_half, column_half) = errors(delta), errors(0.5 * delta)
     assert 3.5 < phi / phi_half < 4.5

@@ -29,30 +29,30 @@ states6 = st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(-1.2, 1.2)
 @settings(max_examples=40, deadline=None)
 @given(states6, st.tuples(st.floats(-300, 300), st.floats(-300, 300)),
        st.sampled_from(["load", "rr"]))
-def test_variant_jacobians_equal_central_differences(z, u, which):
+def test_variant_jacobians_equal_central_differences(x, u, which):
     T = 1e-4
 
-    def fn(z, u_a, u_b, params, T, z_pred, A):
+    def fn(x, u_a, u_b, params, T, x_pred, F):
         if which == "load":
-            load_torque_predict(z, u_a, u_b, params, filter_constants(params, T), T, z_pred, A)
+            load_torque_predict(x, u_a, u_b, params, filter_constants(params, T), T, x_pred, F)
         else:
-            rotor_resistance_predict(z, u_a, u_b, params, T, z_pred, A, np.zeros(14))
+            rotor_resistance_predict(x, u_a, u_b, params, T, x_pred, F, np.zeros(14))
 
-    z = np.array(z)
-    z_pred, A = np.zeros(6), np.zeros((6, 6))
-    fn(z, *u, PARAMS, T, z_pred, A)
+    x = np.array(x)
+    x_pred, F = np.zeros(6), np.zeros((6, 6))
+    fn(x, *u, PARAMS, T, x_pred, F)
     J = np.zeros((6, 6))
     for j in range(6):
-        h = 1e-5 * max(1.0, abs(z[j]))
-        up, down = z.copy(), z.copy()
+        h = 1e-5 * max(1.0, abs(x[j]))
+        up, down = x.copy(), x.copy()
         up[j] += h
         down[j] -= h
         f_up, f_down = np.zeros(6), np.zeros(6)
         fn(up, *u, PARAMS, T, f_up, np.zeros((6, 6)))
         fn(down, *u, PARAMS, T, f_down, np.zeros((6, 6)))
         J[:, j] = (f_up - f_down) / (2 * h)
-    scale = np.maximum(np.abs(A), 1e-3 * np.abs(A).max(axis=1, keepdims=True))
-    np.testing.assert_array_less(np.abs(J - A), 1e-4 * scale + 1e-9)
+    scale = np.maximum(np.abs(F), 1e-3 * np.abs(F).max(axis=1, keepdims=True))
+    np.testing.assert_array_less(np.abs(J - F), 1e-4 * scale + 1e-9)
 
 
 @pytest.fixture(scope="module")
@@ -79,16 +79,16 @@ def _run(kind, nominal, voltage, current, truth):
 
 def test_rotor_resistance_ekf_with_speed_finds_the_hot_rotor(hot_log):
     nominal, hot, voltage, current, truth = hot_log
-    z = _run(EKF_RR, nominal, voltage, current, truth)
-    assert z[5] == pytest.approx(hot.rotor_resistance, rel=0.02)
+    x = _run(EKF_RR, nominal, voltage, current, truth)
+    assert x[5] == pytest.approx(hot.rotor_resistance, rel=0.02)
 
 
 def test_load_torque_ekf_finds_the_load(hot_log):
     nominal, hot, voltage, current, truth = hot_log
     loaded = loaded_steady_state_log(nominal, nominal.rated_torque, duration=1.0)
-    z = _run(EKF_LOAD, nominal, *loaded)
-    assert z[5] == pytest.approx(nominal.rated_torque, abs=0.02 * nominal.rated_torque)
-    assert z[4] == pytest.approx(loaded[2][-1, 4], abs=0.5)
+    x = _run(EKF_LOAD, nominal, *loaded)
+    assert x[5] == pytest.approx(nominal.rated_torque, abs=0.02 * nominal.rated_torque)
+    assert x[4] == pytest.approx(loaded[2][-1, 4], abs=0.5)
 
 
 @pytest.mark.parametrize("kind", [MRAS, CURRENT_MODEL])
@@ -96,14 +96,14 @@ def test_flux_models_track_the_flux_and_speed(kind):
     motor = load_motor("motulator-2.2kw")
     voltage, current, truth = loaded_steady_state_log(motor, 0.5 * motor.rated_torque,
                                                       duration=1.5)
-    z = np.zeros(14)
-    z[4] = truth[0, 4] if kind == MRAS else 0.0
+    x = np.zeros(14)
+    x[4] = truth[0, 4] if kind == MRAS else 0.0
     gains = np.array([150.0, 9000.0, 5.0])
     angle_error = []
     for k in range(1, len(current)):
-        assert flux_model_step(kind, z, voltage[k - 1, 0], voltage[k - 1, 1], current[k, 0],
+        assert flux_model_step(kind, x, voltage[k - 1, 0], voltage[k - 1, 1], current[k, 0],
                                current[k, 1], truth[k, 4], motor.pack(), 1e-4, gains) == 0
-        angle_error.append(math.remainder(math.atan2(z[3], z[2])
+        angle_error.append(math.remainder(math.atan2(x[3], x[2])
                                           - math.atan2(truth[k, 3], truth[k, 2]), 2 * math.pi))
-    assert abs(z[4] - truth[-1, 4]) < 0.01 * motor.rated_electrical_speed
+    assert abs(x[4] - truth[-1, 4]) < 0.01 * motor.rated_electrical_speed
     assert np.degrees(np.abs(angle_error[-2000:])).max() < 2.0

@@ -25,7 +25,7 @@ def python_zoh():
 
 
 def test_python_kernel_count(python_zoh):
-    # the ZOH step: model (complex arithmetic), A P A^T + Q, the Joseph update, the checks;
+    # the ZOH step: model (complex arithmetic), F P F^T + Q, the Joseph update, the checks;
     # the count docs/export-c.md quotes: a change of the kernel's arithmetic changes it
     # (and the C's, test below), and the figure in the docs must follow
     assert dict(python_zoh) == {"add": 493, "mul": 645, "div": 3, "sqrt": 0, "call": 0}

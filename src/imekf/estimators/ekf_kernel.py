@@ -4,7 +4,7 @@ One step, from the posterior at t_k to the posterior at t_k+1
 (docs/model.md, "The EKF recursion"):
 
     x~ = f(x^, u_k)                       (filter model, :mod:`.filter_model`)
-    P~ = A P A^T + Q                      (A = df/dx at x^)
+    P~ = F P F^T + Q                      (F = df/dx at x^)
     S  = H P~ H^T + R,  K = P~ H^T S^-1   (H = [I2 0]: z = stator current)
     x^ = x~ + K (z_k+1 - H x~)
     P  = (I - K H) P~ (I - K H)^T + K R K^T   (Joseph form)
@@ -27,8 +27,8 @@ How it is kept fast (docs/performance.md has the measurements and the why):
   filter models return tuples too. Inside a compiled loop these are values in
   registers, not arrays: no loads and stores between the pieces of a step, no
   aliasing for the compiler to fear and no reference counting;
-- the structure is used, not general products: row 4 of A is [0 0 0 0 1], so
-  row 4 of A P is row 4 of P; H = [I2 0], so S and K read two columns of P~ and
+- the structure is used, not general products: row 4 of F is [0 0 0 0 1], so
+  row 4 of F P is row 4 of P; H = [I2 0], so S and K read two columns of P~ and
   I - K H differs from I in two columns, which the Joseph products use; P is
   symmetric by construction (one triangle is computed);
 - with R diagonal (every configuration's R = r I) the two currents update the
@@ -119,7 +119,7 @@ def _dot(a, b):
 
 @njit(cache=True, inline="always")
 def covariance_prediction(p, jacobian, q):
-    """Lower triangle of A P A^T + Q.
+    """Lower triangle of F P F^T + Q.
 
     Parameters
     ----------
@@ -127,7 +127,7 @@ def covariance_prediction(p, jacobian, q):
         Lower triangle of the posterior covariance at t_k, row by row
         (A^2, Wb^2, (rad/s)^2 and their products).
     jacobian : tuple of 20 float
-        Rows 0-3 of A = d f / d x at the posterior (:mod:`.filter_model`);
+        Rows 0-3 of F = d f / d x at the posterior (:mod:`.filter_model`);
         row 4 is [0 0 0 0 1].
     q : tuple of 15 float
         Lower triangle of the process noise covariance per step, units of P.
@@ -139,12 +139,12 @@ def covariance_prediction(p, jacobian, q):
     """
     a0, a1, a2, a3 = jacobian[0:5], jacobian[5:10], jacobian[10:15], jacobian[15:20]
     r0, r1, r2, r3, r4 = _rows(p)
-    # W = A P (row 4 of W is row 4 of P); column j of P is row j
+    # W = F P (row 4 of W is row 4 of P); column j of P is row j
     w0 = (_dot(a0, r0), _dot(a0, r1), _dot(a0, r2), _dot(a0, r3), _dot(a0, r4))
     w1 = (_dot(a1, r0), _dot(a1, r1), _dot(a1, r2), _dot(a1, r3), _dot(a1, r4))
     w2 = (_dot(a2, r0), _dot(a2, r1), _dot(a2, r2), _dot(a2, r3), _dot(a2, r4))
     w3 = (_dot(a3, r0), _dot(a3, r1), _dot(a3, r2), _dot(a3, r3), _dot(a3, r4))
-    # W A^T + Q: entry (i, j) is row i of W . row j of A; (4, 4) is P44 + Q44
+    # W F^T + Q: entry (i, j) is row i of W . row j of F; (4, 4) is P44 + Q44
     return (q[0] + _dot(w0, a0),
             q[1] + _dot(w1, a0), q[2] + _dot(w1, a1),
             q[3] + _dot(w2, a0), q[4] + _dot(w2, a1), q[5] + _dot(w2, a2),
@@ -841,29 +841,29 @@ def matrix_product(X, Y, n, out):
 
 
 @njit(cache=True)
-def covariance_predict(n, A, P, Q, work):
-    """P[:n, :n] = A P A^T + Q in place, symmetric by construction (A is F).
+def covariance_predict(n, F, P, Q, work):
+    """P[:n, :n] = F P F^T + Q in place, symmetric by construction.
 
     Parameters
     ----------
     n : int
         Number of states.
-    A : ndarray, shape (>= n, >= n)
+    F : ndarray, shape (>= n, >= n)
         Jacobian of the model at the posterior.
     P : ndarray, shape (>= n, >= n)
         Posterior covariance, replaced by the prior.
     Q : ndarray, shape (>= n, >= n)
         Process noise covariance per step.
     work : KalmanWork
-        Work arrays (``product`` holds A P).
+        Work arrays (``product`` holds F P).
     """
-    AP = work.product
-    matrix_product(A, P, n, AP)
+    FP = work.product
+    matrix_product(F, P, n, FP)
     for i in range(n):
         for j in range(i + 1):
             acc = Q[i, j]
             for k in range(n):
-                acc += AP[i, k] * A[j, k]
+                acc += FP[i, k] * F[j, k]
             P[i, j] = acc
             P[j, i] = acc
 

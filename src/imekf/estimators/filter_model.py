@@ -30,7 +30,7 @@ continuous model (:mod:`imekf.motor.model`):
 
 The models take the state as a tuple and return tuples, (prediction,
 jacobian): the predicted state [i_sa, i_sb, psi_ra, psi_rb, omega_r] and rows
-0-3 of A = d x~ / d x, row by row (20 floats; row 4 is always [0 0 0 0 1]).
+0-3 of F = d x~ / d x, row by row (20 floats; row 4 is always [0 0 0 0 1]).
 They hold no array, so a compiled loop keeps them in registers with no
 reference counting (docs/performance.md). :func:`euler_model` and
 :func:`zoh_model` take the per-record constants of :func:`filter_constants`,
@@ -173,7 +173,7 @@ def euler_model(x, u_sa, u_sb, constants, sample_period):
         x~ = x + T dx/dt at t_k+1 (the speed unchanged), dx/dt from the motor
         model itself (:func:`imekf.motor.model.electrical_derivatives_from`).
     jacobian : tuple of 20 float
-        Rows 0-3 of A = d x~ / d x, row by row.
+        Rows 0-3 of F = d x~ / d x, row by row.
     """
     T = sample_period
     xi, eta, b, inv_tau_r, lm, _, _, _ = constants
@@ -400,7 +400,7 @@ def _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions):
     di = dp11 * i0 + dp12 * psi0 + dgu1
     dpsi = dp21 * i0 + dp22 * psi0 + dgu2
 
-    # the 2 x 2 blocks of A are multiplications by p11, p12, p21, p22
+    # the 2 x 2 blocks of F are multiplications by p11, p12, p21, p22
     prediction = (i1.real, i1.imag, psi1.real, psi1.imag, x[4])
     jacobian = (
         p11.real, -p11.imag, p12.real, -p12.imag, di.real,
@@ -416,7 +416,7 @@ def zoh_model(x, u_sa, u_sb, constants, sample_period):
     """Exact zero-order-hold filter model (speed frozen over T) and its Jacobian.
 
     Arguments and results as :func:`euler_model`: the prediction x~ at t_k+1
-    (the speed unchanged) and rows 0-3 of A = d x~ / d x, as tuples.
+    (the speed unchanged) and rows 0-3 of F = d x~ / d x, as tuples.
     """
     h, functions = _elementary_functions(x[4], constants, sample_period)
     return _zoh_with(x, u_sa, u_sb, constants, sample_period, h, functions)
@@ -587,16 +587,16 @@ def model(discretization, x, u_sa, u_sb, constants, sample_period):
 
 
 @njit(cache=True)
-def _write(prediction, jacobian, x_pred, A):
-    """Store a model's tuples into x_pred (5,) and A (5, 5)."""
+def _write(prediction, jacobian, x_pred, F):
+    """Store a model's tuples into x_pred (5,) and F (5, 5)."""
     for i in range(5):
         x_pred[i] = prediction[i]
     for i in range(4):
         for j in range(5):
-            A[i, j] = jacobian[5 * i + j]
+            F[i, j] = jacobian[5 * i + j]
     for j in range(4):
-        A[4, j] = 0.0
-    A[4, 4] = 1.0
+        F[4, j] = 0.0
+    F[4, 4] = 1.0
 
 
 @njit(cache=True)
@@ -618,7 +618,7 @@ def predict(discretization, x, u_sa, u_sb, params, sample_period, x_pred, jacobi
     x_pred : ndarray, shape (5,)
         Output: predicted state at t_k+1.
     jacobian : ndarray, shape (5, 5)
-        Output: A = d x_pred / d x.
+        Output: F = d x_pred / d x.
     """
     prediction, rows = model(discretization, (x[0], x[1], x[2], x[3], x[4]), u_sa, u_sb,
                              filter_constants(params, sample_period), sample_period)

@@ -1,7 +1,7 @@
 """Rotor-flux MRAS speed estimator (Schauder) and the sensored current model.
 
 Both work on the same state layout as the EKFs in their first five entries,
-``z = [i_sa, i_sb, psi_ra, psi_rb, omega_r, ...]`` (measured current, the
+``x = [i_sa, i_sb, psi_ra, psi_rb, omega_r, ...]`` (measured current, the
 rotor flux used for orientation, the speed), so the controller reads any
 estimator the same way.
 
@@ -32,7 +32,7 @@ estimator the same way.
     times ``cutoff`` in stator frequency the reference model loses the flux
     and the scheme fails: this is the weakness the paper argues against.
 
-State slots beyond the first five (``z`` has :data:`N_FLUX_MODEL_STATE` entries):
+State slots beyond the first five (``x`` has :data:`N_FLUX_MODEL_STATE` entries):
 5 speed integrator, 6-7 lambda (V s), 8-9 high-passed adjustable flux (Wb),
 10-11 high-passed current (A), 12-13 previous measured current (A).
 """
@@ -75,14 +75,14 @@ def current_model_advance(psi, i_mean, omega_r, params, T):
 
 
 @njit(cache=True)
-def flux_model_step(kind, z, u_sa, u_sb, z_sa, z_sb, true_speed, params, T, gains):
-    """One period of the current model or the MRAS, z updated in place.
+def flux_model_step(kind, x, u_sa, u_sb, z_sa, z_sb, true_speed, params, T, gains):
+    """One period of the current model or the MRAS, x updated in place.
 
     Parameters
     ----------
     kind : int
         :data:`CURRENT_MODEL` or :data:`MRAS`.
-    z : ndarray, shape (N_FLUX_MODEL_STATE,)
+    x : ndarray, shape (N_FLUX_MODEL_STATE,)
         State (see the module docstring); on the first call (all zero) the
         previous current is taken as the present one.
     u_sa, u_sb : float
@@ -104,17 +104,17 @@ def flux_model_step(kind, z, u_sa, u_sb, z_sa, z_sb, true_speed, params, T, gain
         :data:`OK` or :data:`NOT_FINITE`.
     """
     i_now = complex(z_sa, z_sb)
-    i_prev = complex(z[12], z[13])
+    i_prev = complex(x[12], x[13])
     i_mean = 0.5 * (i_now + i_prev)
-    psi_prev = complex(z[2], z[3])
-    speed = true_speed if kind == CURRENT_MODEL else z[4]
+    psi_prev = complex(x[2], x[3])
+    speed = true_speed if kind == CURRENT_MODEL else x[4]
     psi = current_model_advance(psi_prev, i_mean, speed, params, T)
-    z[0] = z_sa
-    z[1] = z_sb
-    z[2] = psi.real
-    z[3] = psi.imag
+    x[0] = z_sa
+    x[1] = z_sb
+    x[2] = psi.real
+    x[3] = psi.imag
     if kind == CURRENT_MODEL:
-        z[4] = true_speed
+        x[4] = true_speed
     else:
         kp = gains[0]
         ki = gains[1]
@@ -123,9 +123,9 @@ def flux_model_step(kind, z, u_sa, u_sb, z_sa, z_sb, true_speed, params, T, gain
         gain = (1.0 - alpha) / (cutoff * T)  # discrete 1/(s + c) over one period
         # reference model: lambda = LPF(integral of u - Rs i) = HPF(stator flux)
         emf = complex(u_sa, u_sb) - params[RS] * i_mean
-        lam = alpha * complex(z[6], z[7]) + gain * T * emf
-        i_hp = alpha * complex(z[10], z[11]) + gain * (i_now - i_prev)
-        psi_hp = alpha * complex(z[8], z[9]) + gain * (psi - psi_prev)
+        lam = alpha * complex(x[6], x[7]) + gain * T * emf
+        i_hp = alpha * complex(x[10], x[11]) + gain * (i_now - i_prev)
+        psi_hp = alpha * complex(x[8], x[9]) + gain * (psi - psi_prev)
         lm = params[LM]
         lr = params[LR]
         sigma_ls = params[LS] - lm * lm / lr
@@ -133,17 +133,17 @@ def flux_model_step(kind, z, u_sa, u_sb, z_sa, z_sb, true_speed, params, T, gain
         cross = psi_hp.real * psi_v.imag - psi_hp.imag * psi_v.real
         norm = abs(psi_hp) * abs(psi_v)
         error = cross / norm if norm > 1e-9 else 0.0
-        z[5] += ki * T * error
-        z[4] = z[5] + kp * error
-        z[6] = lam.real
-        z[7] = lam.imag
-        z[8] = psi_hp.real
-        z[9] = psi_hp.imag
-        z[10] = i_hp.real
-        z[11] = i_hp.imag
-    z[12] = z_sa
-    z[13] = z_sb
+        x[5] += ki * T * error
+        x[4] = x[5] + kp * error
+        x[6] = lam.real
+        x[7] = lam.imag
+        x[8] = psi_hp.real
+        x[9] = psi_hp.imag
+        x[10] = i_hp.real
+        x[11] = i_hp.imag
+    x[12] = z_sa
+    x[13] = z_sb
     for k in range(N_FLUX_MODEL_STATE):
-        if not math.isfinite(z[k]):
+        if not math.isfinite(x[k]):
             return NOT_FINITE
     return OK

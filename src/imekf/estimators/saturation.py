@@ -58,12 +58,12 @@ def _with_inductance(local, l_sigma, inductance):
 
 
 @njit(cache=True)
-def saturated_predict(z, u_sa, u_sb, params, T, z_pred, A, local):
-    """The saturation-aware ZOH prediction of z[:5] into z_pred[:5], its Jacobian in A[:5, :5].
+def saturated_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
+    """The saturation-aware ZOH prediction of x[:5] into x_pred[:5], its Jacobian in F[:5, :5].
 
     Parameters
     ----------
-    z : ndarray
+    x : ndarray
         Posterior [i_sa, i_sb, psi_ra, psi_rb, omega_r] (A, Wb, electrical rad/s).
     u_sa, u_sb : float
         Voltage applied over the period, V.
@@ -71,39 +71,39 @@ def saturated_predict(z, u_sa, u_sb, params, T, z_pred, A, local):
         Packed motor parameters with the saturation curve.
     T : float
         Sample period, s.
-    z_pred : ndarray
+    x_pred : ndarray
         Output, >= 5 entries.
-    A : ndarray
+    F : ndarray
         Output, >= 5 x 5.
     local : ndarray
         Scratch for the packed parameters at the saturated inductance (>= N_PACKED).
     """
-    flux = math.hypot(z[2], z[3])
+    flux = math.hypot(x[2], x[3])
     saturated_parameters(flux, params, local)
-    x = (z[0], z[1], z[2], z[3], z[4])
-    prediction, rows = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+    x5 = (x[0], x[1], x[2], x[3], x[4])
+    prediction, rows = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
     for i in range(5):
-        z_pred[i] = prediction[i]
+        x_pred[i] = prediction[i]
         for j in range(5):
-            A[i, j] = 0.0
+            F[i, j] = 0.0
     for i in range(4):
         for j in range(5):
-            A[i, j] = rows[5 * i + j]
-    A[4, 4] = 1.0
+            F[i, j] = rows[5 * i + j]
+    F[4, 4] = 1.0
     slope = magnetizing_inductance_slope(flux, params)
     if slope != 0.0 and flux > 0.0:
         inductance = local[LM]
         l_sigma = local[LS] - inductance
         h = INDUCTANCE_STEP * inductance
         _with_inductance(local, l_sigma, inductance + h)
-        up, _ = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+        up, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
         _with_inductance(local, l_sigma, inductance - h)
-        down, _ = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+        down, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
         scale = slope / (2.0 * h * flux)
         for i in range(4):
             d = (up[i] - down[i]) * scale  # (df_i/dL) (dL/dpsi) / |psi|
-            A[i, 2] += d * z[2]
-            A[i, 3] += d * z[3]
+            F[i, 2] += d * x[2]
+            F[i, 3] += d * x[3]
 
 
 @njit(cache=True)
@@ -130,20 +130,20 @@ def saturation_step(ws, u_sa, u_sb, z_sa, z_sb, params, T):
         A code of :mod:`imekf.estimators.status`.
     """
     n = N_SAT_STATES
-    z = ws.state
+    x = ws.state
     P = ws.covariance
-    work = kalman_views(ws.work, P.shape[0], ws.measurement_noise.shape[0], z.shape[0])
-    A = work.jacobian
-    z_pred = work.predicted
-    saturated_predict(z, u_sa, u_sb, params, T, z_pred, A, work.parameters)
+    work = kalman_views(ws.work, P.shape[0], ws.measurement_noise.shape[0], x.shape[0])
+    F = work.jacobian
+    x_pred = work.predicted
+    saturated_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
     for i in range(n):
-        z[i] = z_pred[i]
-    covariance_predict(n, A, P, ws.process_noise, work)
-    y = work.measurement
-    y[0] = z_sa
-    y[1] = z_sb
-    status = joseph_update(n, z, P, y, MEASURED, 2, ws.measurement_noise, work,
+        x[i] = x_pred[i]
+    covariance_predict(n, F, P, ws.process_noise, work)
+    z = work.measurement
+    z[0] = z_sa
+    z[1] = z_sb
+    status = joseph_update(n, x, P, z, MEASURED, 2, ws.measurement_noise, work,
                            ws.innovation)
     if status != OK:
         return status
-    return general_status(n, z, P, work)
+    return general_status(n, x, P, work)

@@ -1,7 +1,7 @@
 """Extended EKF variants beside the paper's 5-state filter.
 
 All share the state layout of the paper's filter in their first five entries,
-``z = [i_sa, i_sb, psi_ra, psi_rb, omega_r, extra]``, so a controller reads the
+``x = [i_sa, i_sb, psi_ra, psi_rb, omega_r, extra]``, so a controller reads the
 flux (entries 2, 3) and speed (entry 4) from any of them; ``extra`` is:
 
 ``ekf-load`` (:data:`EKF_LOAD`)
@@ -82,49 +82,49 @@ MEASURED = (0, 1, 4)
 
 
 @njit(cache=True)
-def _electrical_part(z, u_sa, u_sb, constants, T, z_pred, A):
-    """The zero-order-hold prediction of the first five states into z_pred[:5] and
-    A[:5, :5] (speed frozen: z_pred[4] = z[4], A[4] = [0 0 0 0 1]); the rest of A
+def _electrical_part(x, u_sa, u_sb, constants, T, x_pred, F):
+    """The zero-order-hold prediction of the first five states into x_pred[:5] and
+    F[:5, :5] (speed frozen: x_pred[4] = x[4], F[4] = [0 0 0 0 1]); the rest of F
     zeroed."""
-    prediction, rows = model(ZOH, (z[0], z[1], z[2], z[3], z[4]), u_sa, u_sb, constants, T)
-    for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
-            A[i, j] = 0.0
+    prediction, rows = model(ZOH, (x[0], x[1], x[2], x[3], x[4]), u_sa, u_sb, constants, T)
+    for i in range(F.shape[0]):
+        for j in range(F.shape[1]):
+            F[i, j] = 0.0
     for i in range(5):
-        z_pred[i] = prediction[i]
+        x_pred[i] = prediction[i]
     for i in range(4):
         for j in range(5):
-            A[i, j] = rows[5 * i + j]
-    A[4, 4] = 1.0
+            F[i, j] = rows[5 * i + j]
+    F[4, 4] = 1.0
 
 
 @njit(cache=True)
-def load_torque_predict(z, u_sa, u_sb, params, constants, T, z_pred, A):
-    """6-state model with load torque and the equation of motion; Jacobian in A[:6, :6].
+def load_torque_predict(x, u_sa, u_sb, params, constants, T, x_pred, F):
+    """6-state model with load torque and the equation of motion; Jacobian in F[:6, :6].
 
     ``constants`` are :func:`~.filter_model.filter_constants` of ``params`` and T.
     """
-    _electrical_part(z, u_sa, u_sb, constants, T, z_pred, A)
-    torque = electromagnetic_torque(z[0], z[1], z[2], z[3], params)
-    z_pred[4] = z[4] + T * speed_derivative(torque, z[5], z[4], params)
-    z_pred[5] = z[5]
+    _electrical_part(x, u_sa, u_sb, constants, T, x_pred, F)
+    torque = electromagnetic_torque(x[0], x[1], x[2], x[3], params)
+    x_pred[4] = x[4] + T * speed_derivative(torque, x[5], x[4], params)
+    x_pred[5] = x[5]
     p = params[POLE_PAIRS]
     J = params[INERTIA]
     k_t = 1.5 * p * params[LM] / params[LR]  # T_e = k_t (psi_ra i_sb - psi_rb i_sa)
     g = T * p / J  # d omega_r(k+1) / d T_e
-    A[4, 0] = -g * k_t * z[3]
-    A[4, 1] = g * k_t * z[2]
-    A[4, 2] = g * k_t * z[1]
-    A[4, 3] = -g * k_t * z[0]
-    A[4, 4] = 1.0 - T * params[FRICTION] / J
-    A[4, 5] = -g
-    A[5, 5] = 1.0
+    F[4, 0] = -g * k_t * x[3]
+    F[4, 1] = g * k_t * x[2]
+    F[4, 2] = g * k_t * x[1]
+    F[4, 3] = -g * k_t * x[0]
+    F[4, 4] = 1.0 - T * params[FRICTION] / J
+    F[4, 5] = -g
+    F[5, 5] = 1.0
 
 
 @njit(cache=True)
-def resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, local, rs_index, rr_index):
+def resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, local, rs_index, rr_index):
     """The zero-order-hold model with R_s and/or R_r as random-walk states; Jacobian in
-    A[:n, :n].
+    F[:n, :n].
 
     R_s is state ``rs_index`` and R_r state ``rr_index`` (-1: that resistance is the
     nominal parameter, not a state); n = 5 + the number of resistance states. The
@@ -138,54 +138,54 @@ def resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, local, rs_index, rr_
     for i in range(N_PACKED):
         local[i] = params[i]
     if rs_index >= 0:
-        local[RS] = max(z[rs_index], RESISTANCE_FLOOR * params[RS])
+        local[RS] = max(x[rs_index], RESISTANCE_FLOOR * params[RS])
     if rr_index >= 0:
-        local[RR] = max(z[rr_index], RESISTANCE_FLOOR * params[RR])
-    _electrical_part(z, u_sa, u_sb, filter_constants(local, T), T, z_pred, A)
+        local[RR] = max(x[rr_index], RESISTANCE_FLOOR * params[RR])
+    _electrical_part(x, u_sa, u_sb, filter_constants(local, T), T, x_pred, F)
     if rs_index >= 0:
-        _resistance_column(z, u_sa, u_sb, T, z_pred, A, local, rs_index, RS)
+        _resistance_column(x, u_sa, u_sb, T, x_pred, F, local, rs_index, RS)
     if rr_index >= 0:
-        _resistance_column(z, u_sa, u_sb, T, z_pred, A, local, rr_index, RR)
+        _resistance_column(x, u_sa, u_sb, T, x_pred, F, local, rr_index, RR)
 
 
 @njit(cache=True)
-def _resistance_column(z, u_sa, u_sb, T, z_pred, A, local, index, slot):
+def _resistance_column(x, u_sa, u_sb, T, x_pred, F, local, index, slot):
     """Random walk of the resistance state ``index`` (parameter ``slot`` of ``local``)
     and its Jacobian column: the central difference of the ZOH model."""
-    z_pred[index] = z[index]
-    A[index, index] = 1.0
+    x_pred[index] = x[index]
+    F[index, index] = 1.0
     value = local[slot]
     h = 1e-6 * max(abs(value), 1e-3)
-    x = (z[0], z[1], z[2], z[3], z[4])
+    x5 = (x[0], x[1], x[2], x[3], x[4])
     local[slot] = value + h
-    up, _ = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+    up, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
     local[slot] = value - h
-    down, _ = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+    down, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
     local[slot] = value
     for i in range(4):
-        A[i, index] = (up[i] - down[i]) / (2.0 * h)
+        F[i, index] = (up[i] - down[i]) / (2.0 * h)
 
 
 @njit(cache=True)
-def rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, local):
-    """6-state model with R_r (entry 5) as a random walk; Jacobian in A[:6, :6].
+def rotor_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
+    """6-state model with R_r (entry 5) as a random walk; Jacobian in F[:6, :6].
 
     ``local`` is scratch for the packed parameters with R_r replaced (>= N_PACKED).
     """
     for i in range(N_PACKED):
         local[i] = params[i]
-    local[RR] = z[5]
-    _electrical_part(z, u_sa, u_sb, filter_constants(local, T), T, z_pred, A)
-    z_pred[5] = z[5]
-    A[5, 5] = 1.0
-    h = 1e-6 * max(abs(z[5]), 1e-3)
-    x = (z[0], z[1], z[2], z[3], z[4])
-    local[RR] = z[5] + h
-    up, _ = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
-    local[RR] = z[5] - h
-    down, _ = model(ZOH, x, u_sa, u_sb, filter_constants(local, T), T)
+    local[RR] = x[5]
+    _electrical_part(x, u_sa, u_sb, filter_constants(local, T), T, x_pred, F)
+    x_pred[5] = x[5]
+    F[5, 5] = 1.0
+    h = 1e-6 * max(abs(x[5]), 1e-3)
+    x5 = (x[0], x[1], x[2], x[3], x[4])
+    local[RR] = x[5] + h
+    up, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
+    local[RR] = x[5] - h
+    down, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
     for i in range(4):
-        A[i, 5] = (up[i] - down[i]) / (2.0 * h)
+        F[i, 5] = (up[i] - down[i]) / (2.0 * h)
 
 
 @njit(cache=True)
@@ -197,7 +197,7 @@ def variant_step(kind, ws, u_sa, u_sb, z_sa, z_sb, measured_speed, params, const
     kind : int
         :data:`EKF_LOAD`, :data:`EKF_RR` or :data:`EKF_RR_SENSORLESS`.
     ws : Workspace
-        The estimator's arrays (:class:`~.registry.Workspace`): state z (A, A, Wb, Wb,
+        The estimator's arrays (:class:`~.registry.Workspace`): state x (A, A, Wb, Wb,
         electrical rad/s, N m or ohm) and covariance in its 6 x 6 corner, both updated;
         Q in the 6 x 6 corner; R of the two currents (2 x 2 corner, A^2) and of the
         measured speed (entry 2, 2, (rad/s)^2); the named work arrays; the innovation (output).
@@ -220,32 +220,32 @@ def variant_step(kind, ws, u_sa, u_sb, z_sa, z_sb, measured_speed, params, const
         A code of :mod:`imekf.estimators.status`.
     """
     n = N_VARIANT_STATES
-    z = ws.state
+    x = ws.state
     P = ws.covariance
-    work = kalman_views(ws.work, P.shape[0], ws.measurement_noise.shape[0], z.shape[0])
-    A = work.jacobian
-    z_pred = work.predicted
+    work = kalman_views(ws.work, P.shape[0], ws.measurement_noise.shape[0], x.shape[0])
+    F = work.jacobian
+    x_pred = work.predicted
     if kind == EKF_LOAD:
-        load_torque_predict(z, u_sa, u_sb, params, constants, T, z_pred, A)
+        load_torque_predict(x, u_sa, u_sb, params, constants, T, x_pred, F)
     elif kind == EKF_RS:
-        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, work.parameters, 5, -1)
+        resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters, 5, -1)
     elif kind == EKF_RS_RR:
         n = N_RS_RR_STATES
-        resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, work.parameters, 5, 6)
+        resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters, 5, 6)
     else:
-        rotor_resistance_predict(z, u_sa, u_sb, params, T, z_pred, A, work.parameters)
+        rotor_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
     for i in range(n):
-        z[i] = z_pred[i]
-    covariance_predict(n, A, P, ws.process_noise, work)
-    y = work.measurement
-    y[0] = z_sa
-    y[1] = z_sb
+        x[i] = x_pred[i]
+    covariance_predict(n, F, P, ws.process_noise, work)
+    z = work.measurement
+    z[0] = z_sa
+    z[1] = z_sb
     m = 2
     if kind == EKF_RR:
-        y[2] = measured_speed
+        z[2] = measured_speed
         m = 3
-    status = joseph_update(n, z, P, y, MEASURED, m, ws.measurement_noise, work,
+    status = joseph_update(n, x, P, z, MEASURED, m, ws.measurement_noise, work,
                            ws.innovation)
     if status != OK:
         return status
-    return general_status(n, z, P, work)
+    return general_status(n, x, P, work)
