@@ -75,6 +75,7 @@ import shutil
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -478,6 +479,72 @@ def on_numba(callback: Callable[[], object]) -> None:
     callback()
 
 
+class _CompileClock:
+    """Seconds spent in Numba's compiler (compiling, or loading from its cache) in this
+    process, from Numba's event API (``numba.core.event``, the ``numba:compile``
+    event); the outermost compile of a nest is given to the observers."""
+
+    def __init__(self) -> None:
+        self.lock = threading.RLock()
+        self.depth = 0
+        self.started = 0.0
+        self.total = 0.0
+        self.observers: list = []
+
+    def begin(self, data: dict) -> None:
+        with self.lock:
+            self.depth += 1
+            if self.depth == 1:
+                self.started = time.perf_counter()
+                for observer in self.observers:
+                    observer.begin(data)
+
+    def end(self) -> None:
+        with self.lock:
+            self.depth -= 1
+            if self.depth == 0:
+                took = time.perf_counter() - self.started
+                self.total += took
+                for observer in self.observers:
+                    observer.end(took)
+
+    def seconds(self) -> float:
+        with self.lock:
+            return self.total + (time.perf_counter() - self.started if self.depth else 0.0)
+
+
+_COMPILES = _CompileClock()
+
+
+def compile_seconds() -> float:
+    """Seconds this process has spent in Numba's compiler so far (compiling, or loading
+    compiled code from the cache), a compile under way counted up to now; 0 before
+    Numba is loaded. For leaving the compiler's time out of a run's measured time."""
+    return _COMPILES.seconds()
+
+
+def observe_compiles(observer) -> None:
+    """Give ``observer`` every outermost compile: ``observer.begin(data)`` as it starts
+    (``data``: the event's, with ``dispatcher`` and ``args``) and
+    ``observer.end(seconds)`` as it ends, in the compiling thread."""
+    with _COMPILES.lock:
+        if observer not in _COMPILES.observers:
+            _COMPILES.observers.append(observer)
+
+
+def _listen_to_compiles() -> None:
+    from numba.core import event
+
+    class Listener(event.Listener):
+        def on_start(self, event_) -> None:
+            _COMPILES.begin(event_.data or {})
+
+        def on_end(self, event_) -> None:
+            _COMPILES.end()
+
+    event.register("numba:compile", Listener())
+
+
 def numba_ready() -> None:
     """Import Numba, make the dispatcher of every :class:`Deferred` so far, run the
     :func:`on_numba` callbacks and give imekf's modules the dispatchers in place of
@@ -489,6 +556,7 @@ def numba_ready() -> None:
         use_compiled_folder()
         import numba
 
+        _listen_to_compiles()
         for deferred in _DEFERRED:
             deferred._dispatcher = numba.njit(**deferred.options)(deferred.py_func)
         _numba_loaded = True

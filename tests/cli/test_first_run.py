@@ -116,3 +116,77 @@ def test_a_loop_compiled_per_estimator_kind_is_told_per_kind(empty_cache):
     warm_marker("drive-PaperEkfInLoop").parent.mkdir(parents=True)
     warm_marker("drive-PaperEkfInLoop").touch()
     assert not needs_compiling("drive-PaperEkfInLoop", [in_memory], "PaperEkfInLoop")
+
+
+_WATCHED = textwrap.dedent("""
+    import io, sys
+    sys.path.insert(0, sys.argv[1])
+    from imekf import precompiled
+    from imekf.cli import first_run
+    first_run.NOTICE_AFTER = float(sys.argv[2])
+    sink = io.StringIO()
+    first_run.watch_compiles(sink)
+    before = precompiled.compile_seconds()
+    import tiny
+    tiny.twice(1.0)
+    print(before, precompiled.compile_seconds() > 0.0, repr(sink.getvalue()))
+""")
+
+
+def _watched(folder, cache, notice_after: float) -> list[str]:
+    env = dict(os.environ, IMEKF_CACHE_DIR=str(cache))
+    env.pop("NUMBA_DISABLE_JIT", None)
+    done = subprocess.run([sys.executable, "-c", _WATCHED, str(folder), str(notice_after)],
+                          env=env, capture_output=True, text=True, timeout=120, check=True)
+    return done.stdout.strip().split(" ", 2)
+
+
+def test_the_watch_says_a_compile_that_lasts_and_counts_its_time(tmp_path):
+    """Any compile, not only a command's warm-up, is said once it has lasted
+    NOTICE_AFTER (here 0 s), with its end; a short one (here NOTICE_AFTER 60 s) is not."""
+    (tmp_path / "tiny.py").write_text(_MODULE)
+    before, counted, said = _watched(tmp_path, tmp_path / "cache", 0.0)
+    assert before == "0.0" and counted == "True"
+    assert "note: compiling imekf's twice" in said and "compiled in" in said
+    assert said.count("note:") == 2
+    before, counted, said = _watched(tmp_path, tmp_path / "other-cache", 60.0)
+    assert counted == "True" and said == "''"
+
+
+def test_a_warm_up_is_said_once(empty_cache, monkeypatch):
+    """During compile_first's warm-up the watch stays silent: one notice, the warm-up's."""
+    from imekf.cli import first_run
+
+    sink = io.StringIO()
+    monkeypatch.setattr(first_run._WATCH, "stream", sink)
+    monkeypatch.setattr(first_run._WATCH, "on", True)
+    monkeypatch.setattr(first_run, "NOTICE_AFTER", 0.0)
+
+    def compiles():
+        first_run._WATCH.begin({})
+        import time
+        time.sleep(0.2)  # past NOTICE_AFTER: the watch would have said it
+        first_run._WATCH.end(0.2)
+
+    compile_first("drive", "drive-y", compiles, [_FakeDispatcher()], stream=sink)
+    said = sink.getvalue()
+    assert said.count("compiling") == 1 and said.startswith("note: first run: compiling")
+
+
+@pytest.mark.parametrize(("load", "cores", "expected"), [
+    (0.0, 2, 20.0), (2.0, 2, 20.0), (4.0, 2, 40.0), (6.0, 2, 60.0), (3.0, 1, 60.0)])
+def test_the_estimate_scales_with_the_load_over_the_cores(load, cores, expected):
+    from imekf.cli.first_run import expected_seconds
+
+    assert expected_seconds("drive-ekf", load=load, cores=cores) == (20.0, expected)
+
+
+def test_the_notice_names_the_load_when_it_lengthens_the_wait(monkeypatch):
+    from imekf.cli import first_run
+
+    monkeypatch.setattr(first_run.os, "getloadavg", lambda: (8.0, 8.0, 8.0))
+    monkeypatch.setattr(first_run.os, "cpu_count", lambda: 2)
+    assert first_run._about("drive-ekf") == ("about 20 s on an idle core, 80 s at this "
+                                             "machine's load")
+    monkeypatch.setattr(first_run.os, "getloadavg", lambda: (0.5, 0.5, 0.5))
+    assert first_run._about("drive-ekf") == "about 20 s"

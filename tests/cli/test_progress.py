@@ -48,6 +48,32 @@ def test_the_clock_starts_when_made(clock):
     assert "(1.0 s, ~1.0 s left)" in p.line(0.5)
 
 
+def test_time_compiled_meanwhile_is_not_the_run_s(clock, monkeypatch):
+    """A compile during the run (a loop first met mid-run) counts neither in the elapsed
+    time nor in the pace."""
+    compiled = [0.0]
+    monkeypatch.setattr(progress_module, "compile_seconds", lambda: compiled[0])
+    p = Progress("run", stream=io.StringIO())
+    clock.now += 12.0
+    compiled[0] = 10.0  # 10 of the 12 s were the compiler's
+    assert p.line(0.5) == "run:  50.0 % (2.0 s, ~2.0 s left)"
+
+
+def test_a_compile_holds_back_a_log_s_first_line(clock, monkeypatch):
+    """Off a terminal no line comes before QUIET_SECONDS of work, however long a compile
+    took: a run of 1 s after a 30 s compile writes none."""
+    compiled = [0.0]
+    monkeypatch.setattr(progress_module, "compile_seconds", lambda: compiled[0])
+    log = io.StringIO()
+    p = Progress("x", stream=log)
+    clock.now += 30.0
+    compiled[0] = 30.0
+    for k in range(1, 11):
+        clock.now += 0.1
+        p(k / 10)
+    assert log.getvalue() == ""
+
+
 def test_a_log_gets_a_line_per_tenth_a_terminal_every_call(clock):
     log, tty = io.StringIO(), _Tty()
     in_log, on_tty = Progress("x", stream=log), Progress("x", stream=tty)

@@ -3,24 +3,35 @@
 imekf's loops are compiled by Numba on first use and cached on disk, in the cache folder
 of the present version of the code (:func:`imekf.precompiled.compiled_folder`). The
 first run after an install, an upgrade or an edit of the compiled code therefore waits
-for the compiler. :func:`compile_first` tells the user before that wait, how long it
-takes about and that it happens once, and runs a few samples of the real work to
-compile (or load from the cache) every loop the run needs, so that the progress shown
-afterwards measures the run alone. A warm-up that ran to its end leaves a marker in the
-cache folder (:func:`warm_marker`): the next run of that version says nothing.
+for the compiler.
+
+- :func:`compile_first` tells the user before that wait, how long it takes about and
+  that it happens once, and runs a few samples of the real work to compile (or load
+  from the cache) every loop the run needs, so that the progress shown afterwards
+  measures the run alone. A warm-up that ran to its end leaves a marker in the cache
+  folder (:func:`warm_marker`): the next run of that version says nothing.
+- :func:`watch_compiles` (the ``imekf`` command turns it on for every command) catches
+  every other compile through Numba's event API (``numba.core.event``): a compile
+  still running after :data:`NOTICE_AFTER` seconds is said on stderr, with what is
+  compiled and about how long it takes (:func:`expected_seconds`), and its end with the
+  time it took. The progress lines leave the time spent compiling
+  (:func:`imekf.precompiled.compile_seconds`) out of the run's elapsed time and pace
+  (:mod:`imekf.cli.progress`).
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-COMPILE_SECONDS = {"estimate": 11, "drive-ekf": 20, "drive": 50, "precompiled": 17}
-"""About how long the first compile takes, s, by what is compiled, as measured on the
-project's reference machine (2 shared cores, 2.6 GHz; docs/performance.md):
+COMPILE_SECONDS = {"estimate": 11, "drive-ekf": 20, "drive": 50, "precompiled": 17,
+                   "batch": 25, "identify": 4}
+"""About how long the first compile takes on an idle core, s, by what is compiled, as
+measured on the project's reference machine (2 cores, 2.6 GHz; docs/performance.md):
 
 - ``estimate``: the EKF record loop, or another estimator's, 8 to 11 s;
 - ``drive-ekf``: the closed loop (``reproduce``, ``simulate``, ``compare``) of the
@@ -29,13 +40,60 @@ project's reference machine (2 shared cores, 2.6 GHz; docs/performance.md):
 - ``drive``: the closed loop of every other estimator (all nine in one loop, and the
   saturated plant), 49 s on a quiet machine;
 - ``precompiled``: the library of ``imekf estimate`` built ahead of time
-  (:func:`estimate_library`), 12 to 17 s (17.2 s in a fresh venv).
+  (:func:`estimate_library`), 12 to 17 s (17.2 s in a fresh venv);
+- ``batch``: the batch of filters of ``imekf tune --log`` and of sweeps over a log
+  (:func:`imekf.estimators.batch.run_ekf_batch`, both of its paths);
+- ``identify``: the model fits of ``imekf identify``.
 
-Only said to the user, never used for anything else."""
+Only said to the user (scaled by the machine's load, :func:`expected_seconds`), never
+used for anything else."""
 
 COMPILED_WHAT = {"estimate": "estimate loops", "drive-ekf": "closed loop of the paper's EKF",
-                 "drive": "closed loop"}
+                 "drive": "closed loop", "precompiled": "precompiled estimate code",
+                 "batch": "batch of filters", "identify": "identification fits"}
 """What the notice says is compiled, by :data:`COMPILE_SECONDS` key."""
+
+NOTICE_AFTER = 1.0
+"""A compile that :func:`watch_compiles` sees running this long is said, s (waits over
+2 s are all said: the notice comes before the wait has lasted 2 s)."""
+
+_FUNCTION_KIND = {"run_drive": "drive", "run_drive_logged": "drive",
+                  "run_sequence": "estimate", "run_record": "estimate",
+                  "_run_batch": "batch", "run_lanes": "batch", "_simulate": "identify"}
+"""The :data:`COMPILE_SECONDS` key of a compiled function, by its name (a closed loop is
+``drive-ekf`` when its estimator is the paper's EKF)."""
+
+
+def expected_seconds(what: str, load: float | None = None, cores: int | None = None
+                     ) -> tuple[float, float]:
+    """(on an idle core, at the machine's present load) seconds a compile of ``what``
+    takes about: :data:`COMPILE_SECONDS`, scaled by the load average over the cores (a
+    compile runs on one core; with more runnable processes than cores it gets a share).
+
+    Parameters
+    ----------
+    what : str
+        A :data:`COMPILE_SECONDS` key.
+    load : float, optional
+        Runnable processes (default: the one-minute load average, 0 where unknown).
+    cores : int, optional
+        Cores (default: ``os.cpu_count()``).
+    """
+    idle = float(COMPILE_SECONDS[what])
+    if load is None:
+        try:
+            load = os.getloadavg()[0]
+        except OSError:
+            load = 0.0
+    cores = cores or os.cpu_count() or 1
+    return idle, idle * max(1.0, load / cores)
+
+
+def _about(what: str) -> str:
+    idle, now = expected_seconds(what)
+    if now > 1.3 * idle:
+        return f"about {idle:.0f} s on an idle core, {now:.0f} s at this machine's load"
+    return f"about {idle:.0f} s"
 
 WARM_UP_ROWS = 16
 """Samples of the real data run to compile (or load) the loops before the run."""
@@ -114,11 +172,12 @@ def compile_first(what: str, key: str, warm_up: Callable[[], object],
     dispatchers = list(dispatchers)
     compiling = needs_compiling(key, dispatchers, signature_part)
     if compiling and not quiet:
-        stream.write(f"note: first run: compiling imekf's {COMPILED_WHAT[what]}, about "
-                     f"{COMPILE_SECONDS[what]} s; this happens once (the compiled code is "
-                     "cached for the next runs)\n")
+        stream.write(f"note: first run: compiling imekf's {COMPILED_WHAT[what]}, "
+                     f"{_about(what)}; this happens once (the compiled code is cached "
+                     "for the next runs)\n")
         stream.flush()
     start = time.perf_counter()
+    _WATCH.said_by_caller += 1  # the watch says nothing of this warm-up's compiles
     try:
         warm_up()
     except Exception:  # noqa: BLE001 -- the real run reports it with the whole data
@@ -126,6 +185,8 @@ def compile_first(what: str, key: str, warm_up: Callable[[], object],
     else:
         if not _jit_disabled():
             _mark(warm_marker(key))
+    finally:
+        _WATCH.said_by_caller -= 1
     took = time.perf_counter() - start
     if compiling and not quiet:
         stream.write(f"note: compiled in {took:.1f} s\n")
@@ -198,7 +259,7 @@ def use_estimate_library(stream=None, quiet: bool = False) -> bool:
         started.append(time.perf_counter())
         if not quiet:
             stream.write(f"note: first run: building imekf's precompiled estimate code, "
-                         f"about {COMPILE_SECONDS['precompiled']} s; this happens once "
+                         f"{_about('precompiled')}; this happens once "
                          f"(kept in {precompiled.folder()})\n")
             stream.flush()
 
@@ -215,3 +276,81 @@ def use_estimate_library(stream=None, quiet: bool = False) -> bool:
                          f"{precompiled.failure_path(library)} to try again)\n")
         stream.flush()
     return outcome in ("loaded", "built")
+
+
+class _CompileWatch:
+    """The observer of :func:`watch_compiles` (:func:`imekf.precompiled.observe_compiles`):
+    a timer per outermost compile that says it once it has lasted :data:`NOTICE_AFTER`,
+    and its end if it was said."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.on = False
+        self.stream = None  # None: sys.stderr at the time of writing
+        self.timer: threading.Timer | None = None
+        self.said = False
+        self.said_by_caller = 0
+
+    def begin(self, data: dict) -> None:
+        with self.lock:
+            self.said = False
+            if self.on and not self.said_by_caller:
+                self.timer = threading.Timer(NOTICE_AFTER, self._say, (_compiled_kind(data),))
+                self.timer.daemon = True
+                self.timer.start()
+
+    def _write(self, text: str) -> None:
+        stream = sys.stderr if self.stream is None else self.stream
+        try:
+            stream.write(text)
+            stream.flush()
+        except (OSError, ValueError):  # a closed stream: the compile goes on regardless
+            pass
+
+    def _say(self, what: str) -> None:
+        with self.lock:
+            if self.timer is None:
+                return
+            self.said = True
+            how_long = _about(what) if what in COMPILE_SECONDS else "time not known"
+            self._write(f"note: compiling imekf's {COMPILED_WHAT.get(what, what)} (first use "
+                        f"of this version), {how_long}; this happens once (the compiled "
+                        "code is cached for the next runs)\n")
+
+    def end(self, seconds: float) -> None:
+        with self.lock:
+            if self.timer is not None:
+                self.timer.cancel()
+                self.timer = None
+            if self.said:
+                self._write(f"note: compiled in {seconds:.1f} s\n")
+            self.said = False
+
+
+_WATCH = _CompileWatch()
+
+
+def _compiled_kind(data: dict) -> str:
+    """The :data:`COMPILE_SECONDS` key of the function a compile event is for (its name
+    if it has none)."""
+    dispatcher = data.get("dispatcher")
+    name = getattr(getattr(dispatcher, "py_func", None), "__name__", "code")
+    kind = _FUNCTION_KIND.get(name, name)
+    if kind == "drive" and "PaperEkfInLoop" in str(data.get("args", "")):
+        return "drive-ekf"
+    return kind
+
+
+def watch_compiles(stream=None) -> None:
+    """Say every compile that lasts :data:`NOTICE_AFTER` or more, with what is compiled,
+    about how long it takes, and its end.
+
+    Parameters
+    ----------
+    stream : file, optional
+        Where the notices go (by default ``sys.stderr`` as it is when one is written).
+    """
+    from imekf.precompiled import observe_compiles
+
+    _WATCH.on, _WATCH.stream = True, stream
+    observe_compiles(_WATCH)

@@ -162,6 +162,9 @@ def no_huge_pages() -> bool:
 def main(argv: list[str] | None = None) -> int:
     """Run the ``imekf`` command line; return the exit status (see the module docstring)."""
     no_huge_pages()
+    from imekf.cli.first_run import watch_compiles
+
+    watch_compiles()  # every compile that lasts is said, --no-progress or not
     parser = build_parser()
     with _sigterm_as_interrupt():
         try:

@@ -1,30 +1,45 @@
 """Progress on stderr: a live percentage on a terminal, a line per 10 % otherwise (none
-for work done within :data:`QUIET_SECONDS`)."""
+for work done within :data:`QUIET_SECONDS`). Time spent compiling
+(:func:`imekf.precompiled.compile_seconds`) is left out of the elapsed time and the
+pace."""
 
 from __future__ import annotations
 
 import sys
 import time
 
+from imekf.precompiled import compile_seconds
+
 QUIET_SECONDS = 2.0
 """Off a terminal, no progress line is written before this much time has passed, s: a
 run shorter than this writes none."""
 
 
-def log_line_due(started: float, decile: int, last_decile: int) -> bool:
+def log_line_due(elapsed: float, decile: int, last_decile: int) -> bool:
     """Whether a log (not a terminal) gets a line for ``decile`` (0 to 10) now: a decile
-    not written yet, once :data:`QUIET_SECONDS` have passed since ``started``."""
-    return decile > last_decile and time.perf_counter() - started >= QUIET_SECONDS
+    not written yet, once :data:`QUIET_SECONDS` of work have passed (``elapsed``, s)."""
+    return decile > last_decile and elapsed >= QUIET_SECONDS
+
+
+class WorkClock:
+    """Seconds of work since it was made: the wall time less the time compiled meanwhile."""
+
+    def __init__(self) -> None:
+        self.started = time.perf_counter()
+        self.compiled = compile_seconds()
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.started - (compile_seconds() - self.compiled)
 
 
 class Progress:
     """Callable taking the fraction done (0 to 1): elapsed and remaining time.
 
-    The clock starts when the object is made: make it after the compile step
-    (:func:`imekf.cli.first_run.compile_first`) so that the times are the run's.
-    The time left is the elapsed time scaled by the share still to do (the pace
-    so far). On a terminal the line is redrawn at every call; otherwise (a log)
-    a line is written per 10 %, from :data:`QUIET_SECONDS` on.
+    The clock starts when the object is made and leaves out the time compiled since
+    (so that the times are the run's). The time left is the elapsed time scaled by
+    the share still to do (the pace so far). On a terminal the line is redrawn at
+    every call; otherwise (a log) a line is written per 10 %, from
+    :data:`QUIET_SECONDS` of work on.
 
     Parameters
     ----------
@@ -38,13 +53,13 @@ class Progress:
         self.label = label
         self.stream = sys.stderr if stream is None else stream
         self.live = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.started = time.perf_counter()
+        self.clock = WorkClock()
         self._last_decile = -1
 
     def line(self, fraction: float) -> str:
         """The text shown at ``fraction`` done (without line ends)."""
         fraction = min(max(fraction, 0.0), 1.0)
-        elapsed = time.perf_counter() - self.started
+        elapsed = self.clock.elapsed()
         if fraction >= 1.0:
             left = "done"
         elif fraction > 0.0:
@@ -61,7 +76,7 @@ class Progress:
             self.stream.flush()
         else:
             decile = int(percent // 10)
-            if log_line_due(self.started, decile, self._last_decile):
+            if log_line_due(self.clock.elapsed(), decile, self._last_decile):
                 self._last_decile = decile
                 self.stream.write(self.line(fraction) + "\n")
                 self.stream.flush()
@@ -81,13 +96,13 @@ class RunProgress:
         self.label = label
         self.stream = sys.stderr if stream is None else stream
         self.live = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.started = time.perf_counter()
+        self.clock = WorkClock()
         self._first: int | None = None
         self._last_decile = -1
 
     def line(self, done: int, total: int, failures: int) -> str:
         """The text shown for these counts."""
-        elapsed = time.perf_counter() - self.started
+        elapsed = self.clock.elapsed()
         if self._first is None:
             self._first = done
         fraction = done / total if total else 1.0
@@ -111,7 +126,7 @@ class RunProgress:
             self.stream.flush()
         else:
             decile = int(10 * done // total) if total else 10
-            if log_line_due(self.started, decile, self._last_decile):
+            if log_line_due(self.clock.elapsed(), decile, self._last_decile):
                 self._last_decile = decile
                 self.stream.write(text + "\n")
                 self.stream.flush()

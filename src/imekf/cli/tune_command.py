@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 from imekf.cli.argtypes import open_fraction, positive_int, positive_seconds
-from imekf.cli.progress import log_line_due
+from imekf.cli.progress import WorkClock, log_line_due
 from imekf.errors import ImekfError
 
 OBJECTIVE_NAMES = ("speed_rms", "speed_max", "weighted", "flux_angle_rms")
@@ -20,25 +20,26 @@ parser imports no numerical code (tests/tune/test_tune_command.py holds them equ
 
 class GenerationProgress:
     """Progress of the search on stderr: live on a terminal, a line per 10 % otherwise
-    (from :data:`imekf.cli.progress.QUIET_SECONDS` on)."""
+    (from :data:`imekf.cli.progress.QUIET_SECONDS` on); the time shown leaves out the
+    time compiled (:class:`imekf.cli.progress.WorkClock`)."""
 
     def __init__(self, generations: int, base_value: float | None = None, stream=None):
         self.generations = max(generations, 1)
         self.stream = sys.stderr if stream is None else stream
         self.live = hasattr(self.stream, "isatty") and self.stream.isatty()
         self._last_decile = -1
-        self.started = time.perf_counter()
+        self.clock = WorkClock()
 
     def __call__(self, row: dict) -> None:
         share = row["generation"] / self.generations
         text = (f"tune: generation {row['generation']}/{self.generations} "
-                f"({row['evaluations']} evaluations, {row['elapsed_s']:.1f} s), "
+                f"({row['evaluations']} evaluations, {self.clock.elapsed():.1f} s), "
                 f"best {row['best_so_far']:.5g}")
         if self.live:
             end = "\n" if row["generation"] >= self.generations else ""
             self.stream.write(f"\r{text}{end}")
             self.stream.flush()
-        elif log_line_due(self.started, int(10 * share), self._last_decile):
+        elif log_line_due(self.clock.elapsed(), int(10 * share), self._last_decile):
             self._last_decile = int(10 * share)
             self.stream.write(text + "\n")
             self.stream.flush()

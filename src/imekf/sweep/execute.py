@@ -44,6 +44,7 @@ import pyarrow.parquet as pq
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.io.atomic import FileSet, atomic_write, process_alive, temporary_writer
+from imekf.precompiled import compile_seconds
 from imekf.scenarios.batch import default_workers
 from imekf.sweep.runs import ChunkTask, chunk_task, run_chunk
 from imekf.sweep.study import Study
@@ -137,9 +138,12 @@ class SweepOutcome:
     ran : int
         Runs computed in this call.
     wall_seconds : float
-        Wall time of this call's runs, s (set-up excluded).
+        Wall time of this call's runs, s (set-up and this process's time in Numba's
+        compiler excluded; the first run runs here first, so that local workers load
+        the compiled loop from the cache).
     compute_seconds : float
-        Sum over chunks of the time spent inside the runs, s.
+        Sum over chunks of the time spent inside the runs, s (the compiler's time
+        excluded).
     workers : int
         Parallel workers (threads, processes or Dask worker threads).
     where : str
@@ -492,7 +496,7 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
         if progress is not None:
             progress(counter["done"], total, counter["failures"])
 
-    start = time.perf_counter()
+    start, compiled = time.perf_counter(), compile_seconds()
     try:
         if progress is not None:
             progress(counter["done"], total, counter["failures"])
@@ -514,7 +518,7 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
             with contextlib.suppress(OSError, pa.ArrowException):
                 folder.write_results(folder.done())
         raise
-    wall = time.perf_counter() - start
+    wall = time.perf_counter() - start - (compile_seconds() - compiled)
     if client is not None:
         client.close()
     if folder is not None:
@@ -525,19 +529,29 @@ def run_study(study: Study, out: str | Path | None = None, *, limit: int | None 
     return SweepOutcome(table, len(new_rows), wall, counter["compute"], n_workers, where, size)
 
 
-def _run_threads(tasks: list[ChunkTask], workers: int, finished) -> None:
-    # the first run alone first: it compiles (or loads) the loop before the threads start
+def _first_run_alone(tasks: list[ChunkTask], finished) -> list[ChunkTask]:
+    """Run the first run in this process and return the tasks left: it compiles the loop
+    (or loads it from the cache) once, here, before the workers start, so that they load
+    it from the cache and the compiler's time is this process's
+    (:func:`imekf.precompiled.compile_seconds`)."""
     first = tasks[0]
     head = ChunkTask(first.scenario, first.log, first.metrics, first.failure_tolerance_rpm,
                      first.runs[:1])
     finished(*run_chunk(head))
     rest = [ChunkTask(first.scenario, first.log, first.metrics, first.failure_tolerance_rpm,
                       first.runs[1:])] if len(first.runs) > 1 else []
-    _run_pool(ThreadPoolExecutor(max_workers=workers), rest + tasks[1:], finished)
+    return rest + tasks[1:]
+
+
+def _run_threads(tasks: list[ChunkTask], workers: int, finished) -> None:
+    _run_pool(ThreadPoolExecutor(max_workers=workers), _first_run_alone(tasks, finished),
+              finished)
 
 
 def _run_processes(tasks: list[ChunkTask], workers: int, finished) -> None:
     import multiprocessing
+
+    tasks = _first_run_alone(tasks, finished)
 
     # forkserver: a clean server process (no threads of this one) imports the engine once
     # and forks the workers from it, instead of each worker importing numba and pyarrow

@@ -18,6 +18,7 @@ from imekf.errors import DivergenceError, ImekfError
 from imekf.estimators.ekf import run_ekf
 from imekf.metrics.drive import drive_metrics
 from imekf.metrics.estimate import speed_error_summary
+from imekf.precompiled import compile_seconds
 from imekf.simulation.drive import simulate_drive
 from imekf.sweep.study import LOG_SKIP_FRACTION, LogInput, Study, drive_run, log_run
 
@@ -112,8 +113,9 @@ def _log_row(task: ChunkTask, values: dict) -> dict:
 
 
 def run_chunk(task: ChunkTask) -> tuple[list[dict], float]:
-    """Run a chunk; returns its rows (in the order given) and its compute time, s."""
-    start = time.perf_counter()
+    """Run a chunk; returns its rows (in the order given) and its compute time, s (the
+    time in Numba's compiler left out, :func:`imekf.precompiled.compile_seconds`)."""
+    start, compiled = time.perf_counter(), compile_seconds()
     one = _log_row if task.log is not None else _drive_row
     rows = [one(task, values) for values in task.runs]
-    return rows, time.perf_counter() - start
+    return rows, time.perf_counter() - start - (compile_seconds() - compiled)
