@@ -29,7 +29,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 COMPILE_SECONDS = {"estimate": 11, "drive-ekf": 20, "drive": 50, "precompiled": 17,
-                   "batch": 25, "identify": 4}
+                   "batch": 24, "identify": 1}
 """About how long the first compile takes on an idle core, s, by what is compiled, as
 measured on the project's reference machine (2 cores, 2.6 GHz; docs/performance.md):
 
@@ -41,9 +41,10 @@ measured on the project's reference machine (2 cores, 2.6 GHz; docs/performance.
   saturated plant), 49 s on a quiet machine;
 - ``precompiled``: the library of ``imekf estimate`` built ahead of time
   (:func:`estimate_library`), 12 to 17 s (17.2 s in a fresh venv);
-- ``batch``: the batch of filters of ``imekf tune --log`` and of sweeps over a log
-  (:func:`imekf.estimators.batch.run_ekf_batch`, both of its paths);
-- ``identify``: the model fits of ``imekf identify``.
+- ``batch``: the batch of filters of ``imekf tune --log``
+  (:func:`imekf.estimators.batch.run_ekf_batch`): 24 s of CPU for the lanes path, 8 s
+  for the per-filter path (a fresh cache folder, another job on the other core);
+- ``identify``: the model fit of ``imekf identify --test running``, 0.8 s of CPU.
 
 Only said to the user (scaled by the machine's load, :func:`expected_seconds`), never
 used for anything else."""
