@@ -27,6 +27,7 @@ def folder(tmp_path):
     (tmp_path / "c" / "Makefile").write_text(MOTOR_TOML)           # a motor file named Makefile
     (tmp_path / "clink").symlink_to("c")
     (tmp_path / "holds").mkdir()
+    (tmp_path / "holds" / "imekf_ekf.h").write_text("")            # an export's folder
     (tmp_path / "holds" / "imekf_ekf.c").mkdir()                   # a folder where a file goes
     os.link(tmp_path / "ekf.toml", tmp_path / "c" / "imekf_ekf.h")  # a hard link to an input
     return tmp_path
@@ -224,3 +225,21 @@ def test_a_good_export_writes_the_four_files(folder, no_toolchain):
     assert sorted(os.listdir(folder / "out")) == sorted(c_code.FILES)
 
 
+
+
+def test_a_second_export_replaces_the_first_whole(folder, no_toolchain):
+    """The folder of an earlier export is replaced whole: nothing of the earlier one is
+    mixed in (a file it no longer writes, one added by hand, is gone)."""
+    assert run_cli(export_c(), folder)[0] == 0
+    (folder / "out" / "stale.c").write_text("/* from another export */\n")
+    code, _, err = run_cli(export_c(), folder)
+    assert code == 0, err
+    assert sorted(os.listdir(folder / "out")) == sorted(c_code.FILES)
+
+
+def test_a_folder_no_export_wrote_is_refused_untouched(folder, no_toolchain):
+    (folder / "firmware").mkdir()
+    (folder / "firmware" / "main.c").write_text("int main(void) { return 0; }\n")
+    assert_refused(export_c(out="firmware"), folder, ["firmware", "imekf_ekf.h",
+                                                      "another folder"],
+                   "export-c: a foreign folder")

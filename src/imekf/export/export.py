@@ -69,8 +69,10 @@ class ExportReport:
 def check_output_folder(out_dir: str | Path, inputs=()) -> Path:
     """The output folder, checked before any work
     (:meth:`imekf.io.output_paths.Outputs.folder`: not a file, not under one, none of
-    its files a folder or one of ``inputs``, the files the export reads)."""
-    return Outputs(inputs).folder(out_dir, "--out", c_code.FILES)
+    its files a folder or one of ``inputs``, the files the export reads; a folder that
+    is not empty must be one an export wrote, known by its header, as the export
+    replaces it whole)."""
+    return Outputs(inputs).folder(out_dir, "--out", c_code.FILES, own=c_code.HEADER)
 
 
 def _flops_text(counts: dict, discretization: str) -> str:
@@ -140,8 +142,8 @@ def export_c(motor: MotorParameters, config: EkfConfig, precision: str,
             (Path(tmp) / name).write_text(text, encoding="utf-8")
         counts, host, arm, measured = measure(Path(tmp), config.discretization, precision)
     files = c_code.generate_c(motor, config, precision, measured)
-    with FileSet() as fileset:  # the four files, or none
-        fileset.folder(out)
+    with FileSet() as fileset:  # the four files, or none; an earlier export replaced
+        fileset.folder(out, replace=True)
         written = [fileset.write_text(out / name, text) for name, text in files.items()]
     return ExportReport(tuple(Path(p) for p in written), precision, config.discretization,
                         c_code.state_bytes(precision), counts, host, arm, measured)
