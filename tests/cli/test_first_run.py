@@ -108,10 +108,11 @@ def test_a_loop_compiled_per_estimator_kind_is_told_per_kind(empty_cache):
     from imekf.cli.first_run import drive_loop_kind
 
     assert drive_loop_kind("ekf") == ("drive-ekf", "PaperEkfInLoop")
-    assert drive_loop_kind("mras") == ("drive", "AnyEstimatorInLoop")
-    other = "(float64, AnyEstimatorInLoop(int64 x 1))"
+    assert drive_loop_kind("mras") == ("drive-flux", "FluxModelInLoop")
+    assert drive_loop_kind("ekf-rs-rr") == ("drive-variants", "VariantEkfInLoop")
+    other = "(float64, FluxModelInLoop(int64 x 1))"
     in_memory = _FakeDispatcher(in_memory=[other])
-    assert not needs_compiling("drive-AnyEstimatorInLoop", [in_memory], "AnyEstimatorInLoop")
+    assert not needs_compiling("drive-FluxModelInLoop", [in_memory], "FluxModelInLoop")
     assert needs_compiling("drive-PaperEkfInLoop", [in_memory], "PaperEkfInLoop")
     warm_marker("drive-PaperEkfInLoop").parent.mkdir(parents=True)
     warm_marker("drive-PaperEkfInLoop").touch()
@@ -174,19 +175,34 @@ def test_a_warm_up_is_said_once(empty_cache, monkeypatch):
 
 
 @pytest.mark.parametrize(("load", "cores", "expected"), [
-    (0.0, 2, 20.0), (2.0, 2, 20.0), (4.0, 2, 40.0), (6.0, 2, 60.0), (3.0, 1, 60.0)])
-def test_the_estimate_scales_with_the_load_over_the_cores(load, cores, expected):
+    (0.0, 2, 17.0), (2.0, 2, 17.0), (4.0, 2, 34.0), (6.0, 2, 51.0), (3.0, 1, 51.0)])
+def test_the_estimate_scales_with_the_load_over_the_cores(empty_cache, load, cores,
+                                                           expected):
     from imekf.cli.first_run import expected_seconds
 
-    assert expected_seconds("drive-ekf", load=load, cores=cores) == (20.0, expected)
+    assert expected_seconds("drive-ekf", load=load, cores=cores) == (17.0, expected)
 
 
-def test_the_notice_names_the_load_when_it_lengthens_the_wait(monkeypatch):
+def test_a_family_s_loop_after_another_s_counts_only_its_own_part(empty_cache):
+    """The closed loop's shared part (plant, inverter, controller) is compiled with the
+    first family's loop; the next family's estimate leaves it out."""
+    from imekf.cli.first_run import COMPILE_SECONDS, expected_seconds
+
+    alone = COMPILE_SECONDS["drive-flux"]
+    assert expected_seconds("drive-flux", load=0.0)[0] == alone + COMPILE_SECONDS[
+        "drive-shared"]
+    warm_marker("drive-ekf").parent.mkdir(parents=True)
+    warm_marker("drive-ekf").touch()
+    assert expected_seconds("drive-flux", load=0.0)[0] == alone
+    assert expected_seconds("estimate", load=0.0)[0] == COMPILE_SECONDS["estimate"]
+
+
+def test_the_notice_names_the_load_when_it_lengthens_the_wait(empty_cache, monkeypatch):
     from imekf.cli import first_run
 
     monkeypatch.setattr(first_run.os, "getloadavg", lambda: (8.0, 8.0, 8.0))
     monkeypatch.setattr(first_run.os, "cpu_count", lambda: 2)
-    assert first_run._about("drive-ekf") == ("about 20 s on an idle core, 80 s at this "
+    assert first_run._about("drive-ekf") == ("about 17 s on an idle core, 68 s at this "
                                              "machine's load")
     monkeypatch.setattr(first_run.os, "getloadavg", lambda: (0.5, 0.5, 0.5))
-    assert first_run._about("drive-ekf") == "about 20 s"
+    assert first_run._about("drive-ekf") == "about 17 s"

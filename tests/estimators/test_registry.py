@@ -12,10 +12,15 @@ from imekf.estimators.ekf import EkfConfig, run_ekf
 from imekf.estimators.filter_model import ZOH, filter_constants, predict
 from imekf.estimators.record import run_estimator
 from imekf.estimators.registry import (
+    LOOP_FAMILIES,
     REGISTRY,
     AnyEstimatorInLoop,
     EstimatorSettings,
+    FluxModelInLoop,
     PaperEkfInLoop,
+    SaturationEkfInLoop,
+    UnscentedInLoop,
+    VariantEkfInLoop,
     estimator_names,
     estimator_step,
     loop_estimator,
@@ -246,16 +251,29 @@ def _steps_in_a_loop(estimator, ws, voltage, current, params, constants):
     return 0
 
 
-@pytest.mark.parametrize("name", ["ekf", "ekf-rs-rr", "mras", "ekf-sat"])
+FAMILY_OF = {"ekf": PaperEkfInLoop, "ekf-rs-rr": VariantEkfInLoop, "ekf-load": VariantEkfInLoop,
+             "mras": FluxModelInLoop, "current-model": FluxModelInLoop,
+             "ekf-sat": SaturationEkfInLoop, "ukf": UnscentedInLoop}
+
+
+def test_every_estimator_has_a_loop_family_of_its_own_kind():
+    """Each registry code is in exactly one family, so that no run compiles the loop of
+    every estimator; a code of none gets that loop."""
+    codes = [code for _, family_codes, _ in LOOP_FAMILIES for code in family_codes]
+    assert sorted(codes) == sorted(spec.code for spec in REGISTRY.values())
+    assert isinstance(loop_estimator(999), AnyEstimatorInLoop)
+
+
+@pytest.mark.parametrize("name", list(FAMILY_OF))
 def test_the_loop_estimator_step_is_the_estimator_step_bit_for_bit(loaded_log, name):
-    """The paper's EKF has a loop of its own (its branch alone, chosen by the argument's
-    type when the loop is compiled); every other estimator the loop of all. Both give
-    estimator_step's numbers, compiled and in plain Python."""
+    """Each family of estimators has a loop of its own (its step alone, chosen by the
+    argument's type when the loop is compiled). It gives estimator_step's numbers,
+    compiled and in plain Python."""
     voltage, current, _ = loaded_log
     voltage, current = voltage[:400], current[:400]
     code = REGISTRY[name].code
     estimator = loop_estimator(code)
-    assert isinstance(estimator, PaperEkfInLoop if name == "ekf" else AnyEstimatorInLoop)
+    assert isinstance(estimator, FAMILY_OF[name])
     assert estimator.code == code
     params = MOTOR.pack()
     constants = filter_constants(params, T)

@@ -223,7 +223,7 @@ def _run_with_progress(scenario, label: str, progress: bool, timed: bool = False
 
     warm_up = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
     kind, signature_part = drive_loop_kind(scenario.drive.estimator.name)
-    compile_first(kind, f"drive-{signature_part}",
+    compile_first(kind, kind,
                   lambda: run_scenario(warm_up, raise_on_divergence=False),
                   drive_dispatchers(), signature_part=signature_part)  # --no-progress or not
     start = time.perf_counter()

@@ -28,30 +28,38 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-COMPILE_SECONDS = {"estimate": 11, "drive-ekf": 20, "drive": 50, "precompiled": 17,
-                   "batch": 24, "identify": 1}
+COMPILE_SECONDS = {"estimate": 11, "precompiled": 17, "batch": 24, "identify": 1,
+                   "drive-shared": 12, "drive-ekf": 5, "drive-variants": 12, "drive-flux": 4,
+                   "drive-sat": 7, "drive-ukf": 13, "drive": 45}
 """About how long the first compile takes on an idle core, s, by what is compiled, as
-measured on the project's reference machine (2 cores, 2.6 GHz; docs/performance.md):
+measured on the project's reference machine (2 cores, 2.6 GHz; CPU time of the compiling
+thread, a fresh cache folder; docs/performance.md, "Compile time"):
 
 - ``estimate``: the EKF record loop, or another estimator's, 8 to 11 s;
-- ``drive-ekf``: the closed loop (``reproduce``, ``simulate``, ``compare``) of the
-  paper's EKF, which holds that estimator alone
-  (:func:`imekf.estimators.registry.loop_estimator`), 17 to 19 s;
-- ``drive``: the closed loop of every other estimator (all nine in one loop, and the
-  saturated plant), 49 s on a quiet machine;
 - ``precompiled``: the library of ``imekf estimate`` built ahead of time
   (:func:`estimate_library`), 12 to 17 s (17.2 s in a fresh venv);
 - ``batch``: the batch of filters of ``imekf tune --log``
-  (:func:`imekf.estimators.batch.run_ekf_batch`): 24 s of CPU for the lanes path, 8 s
-  for the per-filter path (a fresh cache folder, another job on the other core);
-- ``identify``: the model fit of ``imekf identify --test running``, 0.8 s of CPU.
+  (:func:`imekf.estimators.batch.run_ekf_batch`): 24 s for the lanes path, 8 s for the
+  per-filter path;
+- ``identify``: the model fit of ``imekf identify --test running``, 0.8 s;
+- the closed loop (``reproduce``, ``simulate``, ``compare``, ``sweep``), one per family
+  of estimators (:func:`imekf.estimators.registry.loop_estimator`): the part every
+  family shares (plant, inverter, controller, the loop itself; compiled with the first
+  family, then loaded from the cache), ``drive-shared``, 11 to 12 s; then each family's
+  estimators: the paper's EKF (``drive-ekf``) 5 s, the EKFs with extra states 12 s,
+  the current model and MRAS 4 s, the saturation-aware EKF 7 s, the UKF 12 to 13 s;
+  ``drive``: the loop of every estimator at once (an estimator of no family).
 
 Only said to the user (scaled by the machine's load, :func:`expected_seconds`), never
 used for anything else."""
 
-COMPILED_WHAT = {"estimate": "estimate loops", "drive-ekf": "closed loop of the paper's EKF",
-                 "drive": "closed loop", "precompiled": "precompiled estimate code",
-                 "batch": "batch of filters", "identify": "identification fits"}
+COMPILED_WHAT = {"estimate": "estimate loops", "precompiled": "precompiled estimate code",
+                 "batch": "batch of filters", "identify": "identification fits",
+                 "drive-ekf": "closed loop of the paper's EKF",
+                 "drive-variants": "closed loop of the EKFs with extra states",
+                 "drive-flux": "closed loop of the current model and the MRAS",
+                 "drive-sat": "closed loop of the saturation-aware EKF",
+                 "drive-ukf": "closed loop of the UKF", "drive": "closed loop"}
 """What the notice says is compiled, by :data:`COMPILE_SECONDS` key."""
 
 NOTICE_AFTER = 1.0
@@ -81,6 +89,8 @@ def expected_seconds(what: str, load: float | None = None, cores: int | None = N
         Cores (default: ``os.cpu_count()``).
     """
     idle = float(COMPILE_SECONDS[what])
+    if what.startswith("drive") and not _drive_loop_compiled():
+        idle += COMPILE_SECONDS["drive-shared"]
     if load is None:
         try:
             load = os.getloadavg()[0]
@@ -88,6 +98,15 @@ def expected_seconds(what: str, load: float | None = None, cores: int | None = N
             load = 0.0
     cores = cores or os.cpu_count() or 1
     return idle, idle * max(1.0, load / cores)
+
+
+def _drive_loop_compiled() -> bool:
+    """Whether the loop of some family ran here with this version of the code (its warm
+    marker, :func:`warm_marker`): the part the families share is then in the cache."""
+    try:
+        return any((warm_marker("drive").parent).glob("drive-*"))
+    except OSError:
+        return False
 
 
 def _about(what: str) -> str:
@@ -224,14 +243,22 @@ def drive_dispatchers() -> list[object]:
     return [run_drive]
 
 
+DRIVE_LOOP_KEYS = {"PaperEkfInLoop": "drive-ekf", "VariantEkfInLoop": "drive-variants",
+                   "FluxModelInLoop": "drive-flux", "SaturationEkfInLoop": "drive-sat",
+                   "UnscentedInLoop": "drive-ukf"}
+"""The :data:`COMPILE_SECONDS` key of the closed loop of each estimator family, by the type
+that names the family (:data:`imekf.estimators.registry.LOOP_FAMILIES`); ``drive`` for
+the loop of every estimator."""
+
+
 def drive_loop_kind(estimator: str) -> tuple[str, str]:
     """(:data:`COMPILE_SECONDS` key, signature part) of the closed loop of ``estimator``:
-    the paper's EKF has a loop of its own
+    each family of estimators has a loop of its own
     (:func:`imekf.estimators.registry.loop_estimator`)."""
     from imekf.estimators.registry import REGISTRY, loop_estimator
 
     tag = type(loop_estimator(REGISTRY[estimator].code)).__name__
-    return ("drive-ekf" if tag == "PaperEkfInLoop" else "drive"), tag
+    return DRIVE_LOOP_KEYS.get(tag, "drive"), tag
 
 
 def estimate_library():
@@ -291,12 +318,14 @@ class _CompileWatch:
         self.timer: threading.Timer | None = None
         self.said = False
         self.said_by_caller = 0
+        self.kind = ""
 
     def begin(self, data: dict) -> None:
         with self.lock:
             self.said = False
+            self.kind = _compiled_kind(data)
             if self.on and not self.said_by_caller:
-                self.timer = threading.Timer(NOTICE_AFTER, self._say, (_compiled_kind(data),))
+                self.timer = threading.Timer(NOTICE_AFTER, self._say, (self.kind,))
                 self.timer.daemon = True
                 self.timer.start()
 
@@ -326,6 +355,8 @@ class _CompileWatch:
             if self.said:
                 self._write(f"note: compiled in {seconds:.1f} s\n")
             self.said = False
+            if self.on and self.kind.startswith("drive") and not _jit_disabled():
+                _mark(warm_marker(self.kind))  # its shared part is in the cache now
 
 
 _WATCH = _CompileWatch()
@@ -337,8 +368,10 @@ def _compiled_kind(data: dict) -> str:
     dispatcher = data.get("dispatcher")
     name = getattr(getattr(dispatcher, "py_func", None), "__name__", "code")
     kind = _FUNCTION_KIND.get(name, name)
-    if kind == "drive" and "PaperEkfInLoop" in str(data.get("args", "")):
-        return "drive-ekf"
+    if kind == "drive":
+        arguments = str(data.get("args", ""))
+        return next((key for tag, key in DRIVE_LOOP_KEYS.items() if tag in arguments),
+                    kind)
     return kind
 
 

@@ -587,6 +587,19 @@ def model(discretization, x, u_sa, u_sb, constants, sample_period):
 
 
 @njit(cache=True)
+def zoh_prediction(x, u_sa, u_sb, constants, sample_period):
+    """:func:`zoh_model` compiled as a function of its own, called rather than inlined.
+
+    For the models that evaluate the filter model several times a step (the finite
+    differences of the R_s, R_r and saturation-aware EKFs): each inlined copy is
+    compiled on its own, and three to five of them took most of the closed loop's
+    compile (docs/performance.md, "Compile time"). Arguments and results as
+    :func:`zoh_model`, bit for bit.
+    """
+    return zoh_model(x, u_sa, u_sb, constants, sample_period)
+
+
+@njit(cache=True)
 def _write(prediction, jacobian, x_pred, F):
     """Store a model's tuples into x_pred (5,) and F (5, 5)."""
     for i in range(5):

@@ -512,6 +512,43 @@ def _paper_ekf_step(ws, u_sa, u_sb, z_sa, z_sb, constants, sample_period, discre
 
 
 @njit(cache=True)
+def _paper_ekf_family(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
+                      sample_period, discretization):
+    return _paper_ekf_step(ws, u_sa, u_sb, z_sa, z_sb, constants, sample_period,
+                           discretization)
+
+
+@njit(cache=True)
+def _variant_family(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
+                    sample_period, discretization):
+    return variant_step(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
+                        sample_period)
+
+
+@njit(cache=True)
+def _flux_model_family(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
+                       sample_period, discretization):
+    return flux_model_step(code, ws.state, u_sa, u_sb, z_sa, z_sb, true_speed, params,
+                           sample_period, ws.gains)
+
+
+@njit(cache=True)
+def _saturation_family(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
+                       sample_period, discretization):
+    return saturation_step(ws, u_sa, u_sb, z_sa, z_sb, params, sample_period)
+
+
+@njit(cache=True)
+def _unscented_family(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
+                      sample_period, discretization):
+    u = unscented_views(ws.work, ws.covariance.shape[0], ws.measurement_noise.shape[0])
+    return ukf_step(ws.state, ws.covariance, u_sa, u_sb, z_sa, z_sb, ws.process_noise,
+                    ws.measurement_noise, constants, sample_period, discretization,
+                    u.weights_mean, u.weights_covariance, u.spread[0], u.buffers,
+                    ws.innovation)
+
+
+@njit(cache=True)
 def estimator_step(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
                    sample_period, discretization):
     """One period of the estimator ``code``: from t_k to t_k+1, the workspace in place.
@@ -545,56 +582,91 @@ def estimator_step(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constan
         A code of :mod:`imekf.estimators.status`.
     """
     schedule_speed_noise(ws.schedule, ws.process_noise, ws.state)  # no-op unless on
+    arguments = (code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
+                 sample_period, discretization)
     if code == EKF:
-        return _paper_ekf_step(ws, u_sa, u_sb, z_sa, z_sb, constants, sample_period,
-                               discretization)
+        return _paper_ekf_family(*arguments)
     if (code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS or code == EKF_RS
             or code == EKF_RS_RR):
-        return variant_step(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
-                            sample_period)
+        return _variant_family(*arguments)
     if code == CURRENT_MODEL or code == MRAS:
-        return flux_model_step(code, ws.state, u_sa, u_sb, z_sa, z_sb, true_speed, params,
-                               sample_period, ws.gains)
+        return _flux_model_family(*arguments)
     if code == EKF_SAT:
-        return saturation_step(ws, u_sa, u_sb, z_sa, z_sb, params, sample_period)
+        return _saturation_family(*arguments)
     if code == UKF:
-        u = unscented_views(ws.work, ws.covariance.shape[0], ws.measurement_noise.shape[0])
-        return ukf_step(ws.state, ws.covariance, u_sa, u_sb, z_sa, z_sb, ws.process_noise,
-                        ws.measurement_noise, constants, sample_period, discretization,
-                        u.weights_mean, u.weights_covariance, u.spread[0], u.buffers,
-                        ws.innovation)
+        return _unscented_family(*arguments)
     return UNKNOWN_ESTIMATOR
 
 
 class PaperEkfInLoop(NamedTuple):
-    """A compiled loop's estimator when it is the paper's EKF (:func:`loop_estimator`):
-    :func:`loop_estimator_step` compiles that branch of :func:`estimator_step` alone."""
+    """A compiled loop's estimator when it is the paper's EKF (:func:`loop_estimator`)."""
+
+    code: int
+
+
+class VariantEkfInLoop(NamedTuple):
+    """... an EKF with extra states (load torque, R_s, R_r)."""
+
+    code: int
+
+
+class FluxModelInLoop(NamedTuple):
+    """... the current model or the MRAS."""
+
+    code: int
+
+
+class SaturationEkfInLoop(NamedTuple):
+    """... the saturation-aware EKF."""
+
+    code: int
+
+
+class UnscentedInLoop(NamedTuple):
+    """... the UKF."""
 
     code: int
 
 
 class AnyEstimatorInLoop(NamedTuple):
-    """A compiled loop's estimator otherwise: :func:`estimator_step`, every branch."""
+    """... an estimator of no family below: :func:`estimator_step`, every branch."""
 
     code: int
 
 
-def loop_estimator(code: int) -> PaperEkfInLoop | AnyEstimatorInLoop:
-    """The estimator ``code`` as a compiled loop takes it (:func:`loop_estimator_step`).
+LOOP_FAMILIES = (
+    (PaperEkfInLoop, (EKF,), _paper_ekf_family),
+    (VariantEkfInLoop, (EKF_LOAD, EKF_RR, EKF_RR_SENSORLESS, EKF_RS, EKF_RS_RR),
+     _variant_family),
+    (FluxModelInLoop, (CURRENT_MODEL, MRAS), _flux_model_family),
+    (SaturationEkfInLoop, (EKF_SAT,), _saturation_family),
+    (UnscentedInLoop, (UKF,), _unscented_family),
+)
+"""(argument type, estimator codes, step) of each family of estimators that a compiled
+loop holds alone (:func:`loop_estimator`)."""
 
-    Numba compiles a loop once per argument type, so that the drive loop of the paper's
-    EKF, its most common run, holds that one estimator and compiles in about a third of
-    the time of the loop that holds them all (17 s against 49 s on the reference
-    machine; docs/performance.md); every other estimator shares the loop of all.
+
+def loop_estimator(code: int):
+    """The estimator ``code`` as a compiled loop takes it (:func:`loop_estimator_step`):
+    a ``NamedTuple`` whose type names its family (:data:`LOOP_FAMILIES`).
+
+    Numba compiles a loop once per argument type, so that each family's loop holds that
+    family's estimators alone: a run compiles only the estimator it needs, the rest of
+    the loop (plant, inverter, controller) being loaded from the cache once compiled for
+    any of them (compile times in docs/performance.md, "Compile time"). A code of no
+    family gets the loop of :func:`estimator_step`, which holds every estimator.
     """
-    return PaperEkfInLoop(code) if code == EKF else AnyEstimatorInLoop(code)
+    for kind, codes, _ in LOOP_FAMILIES:
+        if code in codes:
+            return kind(code)
+    return AnyEstimatorInLoop(code)
 
 
 def loop_estimator_step(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
                         sample_period, discretization):
     """:func:`estimator_step` of ``estimator`` (a :func:`loop_estimator`), arguments and
-    result as there. Plain Python: that call. Compiled: the branch its type names,
-    chosen when the caller is compiled (:func:`_loop_estimator_step`)."""
+    result as there. Plain Python: that call. Compiled: the step of the family its type
+    names, chosen when the caller is compiled (:func:`_loop_estimator_step`)."""
     return estimator_step(estimator.code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params,
                           constants, sample_period, discretization)
 
@@ -602,21 +674,23 @@ def loop_estimator_step(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, param
 def _loop_estimator_step(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
                          sample_period, discretization):
     """The compiled :func:`loop_estimator_step`, chosen by the estimator's type."""
-    if getattr(estimator, "instance_class", None) is PaperEkfInLoop:
-        def paper_ekf(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
-                      sample_period, discretization):
-            schedule_speed_noise(ws.schedule, ws.process_noise, ws.state)  # as there
-            return _paper_ekf_step(ws, u_sa, u_sb, z_sa, z_sb, constants, sample_period,
-                                   discretization)
+    kind = getattr(estimator, "instance_class", None)
+    step = next((step for family, _, step in LOOP_FAMILIES if family is kind), None)
+    if step is None:
+        def any_estimator(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params,
+                          constants, sample_period, discretization):
+            return estimator_step(estimator.code, ws, u_sa, u_sb, z_sa, z_sb, true_speed,
+                                  params, constants, sample_period, discretization)
 
-        return paper_ekf
+        return any_estimator
 
-    def any_estimator(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
-                      sample_period, discretization):
-        return estimator_step(estimator.code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params,
-                              constants, sample_period, discretization)
+    def family(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
+               sample_period, discretization):
+        schedule_speed_noise(ws.schedule, ws.process_noise, ws.state)  # as there
+        return step(estimator.code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params,
+                    constants, sample_period, discretization)
 
-    return any_estimator
+    return family
 
 
 def _register_overload() -> None:

@@ -35,7 +35,7 @@ from imekf.estimators.ekf_kernel import (
     joseph_update,
     kalman_views,
 )
-from imekf.estimators.filter_model import ZOH, filter_constants, model
+from imekf.estimators.filter_model import filter_constants, zoh_prediction
 from imekf.estimators.status import OK
 from imekf.motor.model import magnetizing_inductance_slope, saturated_parameters
 from imekf.motor.parameters import LM, LR, LS
@@ -81,7 +81,7 @@ def saturated_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
     flux = math.hypot(x[2], x[3])
     saturated_parameters(flux, params, local)
     x5 = (x[0], x[1], x[2], x[3], x[4])
-    prediction, rows = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
+    prediction, rows = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
     for i in range(5):
         x_pred[i] = prediction[i]
         for j in range(5):
@@ -96,9 +96,9 @@ def saturated_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
         l_sigma = local[LS] - inductance
         h = INDUCTANCE_STEP * inductance
         _with_inductance(local, l_sigma, inductance + h)
-        up, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
+        up, _ = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
         _with_inductance(local, l_sigma, inductance - h)
-        down, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
+        down, _ = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
         scale = slope / (2.0 * h * flux)
         for i in range(4):
             d = (up[i] - down[i]) * scale  # (df_i/dL) (dL/dpsi) / |psi|

@@ -60,7 +60,7 @@ from imekf.estimators.ekf_kernel import (
     joseph_update,
     kalman_views,
 )
-from imekf.estimators.filter_model import ZOH, filter_constants, model
+from imekf.estimators.filter_model import filter_constants, zoh_prediction
 from imekf.estimators.status import OK
 from imekf.motor.model import electromagnetic_torque, speed_derivative
 from imekf.motor.parameters import FRICTION, INERTIA, LM, LR, N_PACKED, POLE_PAIRS, RR, RS
@@ -86,7 +86,7 @@ def _electrical_part(x, u_sa, u_sb, constants, T, x_pred, F):
     """The zero-order-hold prediction of the first five states into x_pred[:5] and
     F[:5, :5] (speed frozen: x_pred[4] = x[4], F[4] = [0 0 0 0 1]); the rest of F
     zeroed."""
-    prediction, rows = model(ZOH, (x[0], x[1], x[2], x[3], x[4]), u_sa, u_sb, constants, T)
+    prediction, rows = zoh_prediction((x[0], x[1], x[2], x[3], x[4]), u_sa, u_sb, constants, T)
     for i in range(F.shape[0]):
         for j in range(F.shape[1]):
             F[i, j] = 0.0
@@ -158,9 +158,9 @@ def _resistance_column(x, u_sa, u_sb, T, x_pred, F, local, index, slot):
     h = 1e-6 * max(abs(value), 1e-3)
     x5 = (x[0], x[1], x[2], x[3], x[4])
     local[slot] = value + h
-    up, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
+    up, _ = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
     local[slot] = value - h
-    down, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
+    down, _ = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
     local[slot] = value
     for i in range(4):
         F[i, index] = (up[i] - down[i]) / (2.0 * h)
@@ -181,9 +181,9 @@ def rotor_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
     h = 1e-6 * max(abs(x[5]), 1e-3)
     x5 = (x[0], x[1], x[2], x[3], x[4])
     local[RR] = x[5] + h
-    up, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
+    up, _ = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
     local[RR] = x[5] - h
-    down, _ = model(ZOH, x5, u_sa, u_sb, filter_constants(local, T), T)
+    down, _ = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
     for i in range(4):
         F[i, 5] = (up[i] - down[i]) / (2.0 * h)
 
