@@ -60,10 +60,7 @@ def test_text_is_plain_fixed_point_without_trailing_zeros(tmp_path):
         "x", "1444.6", "-0.0001", "0", "-0", "3", "0", "-1500"]
 
 
-def test_batches_round_at_their_own_peak_and_slices_join(tmp_path, monkeypatch):
-    from imekf.io import tables
-
-    monkeypatch.setattr(tables, "_CSV_SLICE_ROWS", 7)  # slices formatted by the pool
+def test_batches_round_at_their_own_peak(tmp_path):
     rng = np.random.default_rng(3)
     parts = [rng.normal(size=50) * s for s in (1.0, 1000.0, 1e-5)]
     path = tmp_path / "x.csv"
@@ -150,20 +147,17 @@ def test_exact_text_is_pyarrows_byte_for_byte(values):
     parts = pyarrow_csv({"x": x}).decode().splitlines()[1:]
     assert "\n".join(parts) == "\n".join(pa.compute.cast(pa.array(x), pa.string()).to_pylist())
     assert want  # the reference itself
-    got, _ = tables._formatted(x[None, :].copy(), 0, n, np.zeros(1, np.int64), {0: None})
+    got = tables._CsvNumbers(None, frozenset()).text({"x": x})
     assert bytes(got).decode().splitlines() == parts
 
 
 @settings(max_examples=60, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(values=hnp.arrays(np.float64, st.integers(1, 80), elements=interesting_floats()),
-       digits=st.one_of(st.none(), st.integers(1, 17)), batch=st.integers(1, 30),
-       slices=st.integers(1, 9))
-def test_files_are_byte_for_byte_the_reference(tmp_path, monkeypatch, values, digits, batch,
-                                               slices):
-    """Whole files, in batches and slices: the exact columns (``t``, and every column
-    without digits) as pyarrow's writer, the rounded ones as the formatter before."""
-    monkeypatch.setattr(tables, "_CSV_SLICE_ROWS", slices)
+       digits=st.one_of(st.none(), st.integers(1, 17)), batch=st.integers(1, 30))
+def test_files_are_byte_for_byte_the_reference(tmp_path, values, digits, batch):
+    """Whole files, in batches: the exact columns (``t``, and every column without
+    digits) as pyarrow's writer, the rounded ones as the formatter before."""
     n = len(values)
     columns = {"t": np.arange(n) * 1e-4 + 1700000000.0, "x": values,
                "y": values[::-1] * 1e-3, "k": np.arange(n, dtype=np.int64) * 3**30,

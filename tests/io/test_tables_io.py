@@ -179,17 +179,6 @@ def test_type_csv_cannot_hold(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_csv_written_in_parallel_slices_is_identical(tmp_path, monkeypatch):
-    rng = np.random.default_rng(3)
-    columns = {"t": np.arange(1000) * 1e-4, "x": rng.normal(size=1000)}
-    whole = write_table(tmp_path / "whole.csv", columns).read_bytes()
-    monkeypatch.setattr("imekf.io.tables._CSV_SLICE_ROWS", 64)
-    monkeypatch.setattr("imekf.io.tables.os.cpu_count", lambda: 2)
-    sliced = write_table(tmp_path / "sliced.csv", columns)
-    assert sliced.read_bytes() == whole
-    assert_bitwise_equal(read_table(sliced)["x"], columns["x"])
-
-
 # --- round_to_digits: the precision of the estimate CSV ------------------------------
 
 from imekf.io.tables import round_to_digits  # noqa: E402
@@ -266,30 +255,10 @@ def test_a_batch_that_differs_leaves_nothing(tmp_path, suffix):
     assert not (tmp_path / f"n{suffix}").exists()
 
 
-def test_in_order_runs_jobs_in_order_and_raises_the_first_error():
-    from imekf.io.tables import _InOrder
-
-    done = []
-    with _InOrder(2) as behind:
-        for k in range(20):
-            behind.submit(lambda k=k: done.append(k))
-    assert done == list(range(20))
-
-    def fail():
-        raise ValueError("boom")
-
-    with pytest.raises(ValueError, match="boom"), _InOrder(1) as behind:
-        behind.submit(fail)
-        for k in range(5):
-            behind.submit(lambda k=k: done.append(100 + k))  # raises once the error is seen
-    assert done == list(range(20))  # the jobs after the error were dropped
-
-
 @pytest.mark.parametrize("suffix", ["csv", "parquet"])
 def test_an_error_in_the_writing_threads_leaves_nothing(tmp_path, monkeypatch, suffix):
     from imekf.io import tables
 
-    monkeypatch.setattr(tables, "_CSV_SLICE_ROWS", 4)
     calls = []
 
     def broken(real, *args, **kwargs):
@@ -299,8 +268,8 @@ def test_an_error_in_the_writing_threads_leaves_nothing(tmp_path, monkeypatch, s
         return real(*args, **kwargs)
 
     if suffix == "csv":
-        real = tables._formatted
-        monkeypatch.setattr(tables, "_formatted", lambda *a, **k: broken(real, *a, **k))
+        real = tables._CsvNumbers.text
+        monkeypatch.setattr(tables._CsvNumbers, "text", lambda *a, **k: broken(real, *a, **k))
     else:
         import pyarrow.parquet as pq
 

@@ -1039,8 +1039,9 @@ class _CsvSource(_Source):
         floats = [p for p in positions if not (exact and p == time)]
         strings = [time] if exact else []
         start = 0
+        types = {**{p: pa.float64() for p in floats}, **{p: pa.string() for p in strings}}
         for batch in _csv.stream_csv(self.path, self.label, self.names, include=positions,
-                                     float_columns=floats, string_columns=strings):
+                                     types=types):
             columns: dict[str, FloatArray] = {}
             offsets = None
             for name, position in zip(wanted, positions, strict=True):

@@ -12,9 +12,7 @@ import contextlib
 import csv
 import io
 import os
-import queue
-import threading
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -35,9 +33,8 @@ __all__ = ["TABLE_SUFFIXES", "read_table", "round_to_digits", "write_table",
 TABLE_SUFFIXES = (".csv", ".parquet", ".pq")
 """Accepted file suffixes (case-insensitive)."""
 
-_CSV_BATCH_ROWS = 8192  # rows per batch of pyarrow's CSV writer (larger is slower)
-_CSV_SLICE_ROWS = 1 << 16  # rows formatted per task when several threads format
-_CSV_MAX_WORKERS = 4
+_CSV_OPTIONS = pacsv.WriteOptions(include_header=False, batch_size=8192)  # larger is slower
+_ARROW_ERRORS = (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError)
 
 
 def round_to_digits(values: npt.ArrayLike, digits: int, peak: float | None = None
@@ -84,29 +81,22 @@ def _rounding_place(array: np.ndarray, digits: int, peak: float | None = None) -
         return None
     if peak is None:
         finite = array[np.isfinite(array)]
-        largest = float(np.max(np.abs(finite))) if finite.size else 0.0
-    else:
-        largest = abs(float(peak))
-    if largest == 0.0:
+        peak = float(np.max(np.abs(finite))) if finite.size else 0.0
+    if peak == 0.0:
         return None
-    decimals = digits - 1 - int(np.floor(np.log10(largest)))
+    decimals = digits - 1 - int(np.floor(np.log10(abs(peak))))
     if not -22 <= decimals <= 22:  # 10**decimals inexact: the result would not be the
         return None                 # float nearest the decimal (peaks below ~1e-15, > 1e22)
     return decimals
 
 
-def _format_of(path: Path) -> str:
-    """Return "csv" or "parquet" from the suffix, or "" if it is not accepted."""
-    suffix = path.suffix.lower()
-    if suffix == ".csv":
-        return "csv"
-    if suffix in (".parquet", ".pq"):
-        return "parquet"
-    return ""
-
-
-def _accepted() -> str:
-    return ", ".join(repr(s) for s in TABLE_SUFFIXES)
+def _format_of(path: str | os.PathLike[str], error: type[Exception], prefix: str = "") -> str:
+    """"csv" or "parquet" from the suffix; ``error`` for another suffix."""
+    suffix = Path(path).suffix
+    if suffix.lower() not in TABLE_SUFFIXES:
+        accepted = ", ".join(repr(s) for s in TABLE_SUFFIXES)
+        raise error(f"{prefix}{os.fspath(path)}: unknown suffix {suffix!r}; use one of {accepted}")
+    return "csv" if suffix.lower() == ".csv" else "parquet"
 
 
 def write_table(
@@ -148,43 +138,42 @@ def write_table(
     :func:`read_table` returns them bit for bit, ``nan``, ``inf`` and ``-0``
     included.
     """
-    target = Path(path)
-    kind = _format_of(target)
-    if not kind:
-        raise ParameterError(
-            f"write_table: {os.fspath(path)}: unknown suffix {target.suffix!r}; "
-            f"use one of {_accepted()}"
-        )
-    table = _to_arrow(columns, os.fspath(path))
-    with atomic_write(target, durable=durable) as temp:
+    label = os.fspath(path)
+    kind = _format_of(path, ParameterError, "write_table: ")
+    table = _to_arrow(_checked_arrays(columns, label), label)
+    with atomic_write(path, durable=durable) as temp, _storing(label, kind):
+        if kind == "parquet":
+            import pyarrow.parquet as pq  # loaded for Parquet only
+
+            pq.write_table(table, temp)
+        else:
+            with pa.OSFile(str(temp), "wb") as sink:
+                _write_header(sink, table.column_names)
+                pacsv.write_csv(table, sink, write_options=_CSV_OPTIONS)
+    return Path(path)
+
+
+@contextlib.contextmanager
+def _storing(label: str, kind: str) -> Iterator[None]:
+    """pyarrow's refusal of a value as the ParameterError of the table's file."""
+    try:
+        yield
+    except _ARROW_ERRORS as exc:
+        raise ParameterError(f"write_table: {label}: cannot write as {kind}: {exc}") from None
+
+
+def _to_arrow(arrays: dict[str, np.ndarray], label: str) -> pa.Table:
+    """A pyarrow table of the checked columns (it takes NumPy's memory as is)."""
+    columns: dict[str, pa.Array] = {}
+    for name, array in arrays.items():
         try:
-            if kind == "parquet":
-                import pyarrow.parquet as pq  # loaded for Parquet only
-
-                pq.write_table(table, temp)
-            else:
-                _write_csv(table, temp)
-        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:
-            raise ParameterError(
-                f"write_table: {os.fspath(path)}: cannot write as {kind}: {exc}"
-            ) from None
-    return target
-
-
-def _to_arrow(columns: Mapping[str, npt.ArrayLike], label: str, copy: bool = False
-              ) -> pa.Table:
-    """Validate the columns and build a pyarrow table (of copies of the values when
-    ``copy``: pyarrow takes NumPy's memory as is, which a caller may reuse)."""
-    arrays: dict[str, pa.Array] = {}
-    for name, array in _checked_arrays(columns, label).items():
-        try:
-            arrays[name] = pa.array(array.copy() if copy else array)
+            columns[name] = pa.array(array)
         except (pa.ArrowException, TypeError, ValueError) as exc:
             raise ParameterError(
                 f"write_table: {label}: column {name!r} (dtype {array.dtype}) cannot be "
                 f"stored: {exc}"
             ) from None
-    return pa.table(arrays)
+    return pa.table(columns)
 
 
 def _checked_arrays(columns: Mapping[str, npt.ArrayLike], label: str) -> dict[str, np.ndarray]:
@@ -192,8 +181,6 @@ def _checked_arrays(columns: Mapping[str, npt.ArrayLike], label: str) -> dict[st
     if not isinstance(columns, Mapping) or not columns:
         raise ParameterError(f"write_table: {label}: columns must be a non-empty mapping")
     arrays: dict[str, np.ndarray] = {}
-    length: int | None = None
-    first = ""
     for name, values in columns.items():
         if not isinstance(name, str) or not name or name != name.strip():
             raise ParameterError(
@@ -207,269 +194,101 @@ def _checked_arrays(columns: Mapping[str, npt.ArrayLike], label: str) -> dict[st
             raise ParameterError(
                 f"write_table: {label}: column {name!r} has shape {array.shape}, expected 1-D"
             )
-        if length is None:
-            length, first = array.shape[0], name
-        elif array.shape[0] != length:
-            raise ParameterError(
-                f"write_table: {label}: column {name!r} has {array.shape[0]} values but "
-                f"column {first!r} has {length}"
-            )
         arrays[name] = array
+        first = next(iter(arrays))
+        if len(array) != len(arrays[first]):
+            raise ParameterError(
+                f"write_table: {label}: column {name!r} has {len(array)} values but "
+                f"column {first!r} has {len(arrays[first])}"
+            )
     return arrays
 
 
-def _write_csv(table: pa.Table, path: Path) -> None:
-    """Write ``table`` as CSV with a plain header row (names quoted only when needed)."""
-    with pa.OSFile(str(path), "wb") as sink, _CsvRows(sink, table.column_names) as rows:
-        rows.write(table)
+def _write_header(sink, names: list[str]) -> None:
+    """One plain CSV header row (names quoted only when needed)."""
+    header = io.StringIO()
+    csv.writer(header, lineterminator="\n").writerow(names)
+    sink.write(header.getvalue().encode("utf-8"))
 
 
-class _CsvRows:
-    """Rows of CSV appended to an open sink, after one header row.
+class _CsvNumbers:
+    """CSV rows of numeric columns by the compiled formatter (``imekf.io._csv_format``),
+    its arrays kept from batch to batch (fresh megabytes for every batch cost page faults)."""
 
-    Tables are cut into slices that a few threads format into memory (pyarrow's
-    writer, or the compiled formatter) while a thread of its own writes them out in
-    order and this one goes on making the next table (at most ``2 * workers`` slices
-    are held at a time). The rows are complete once the ``with`` block ends without an
-    error.
-    """
+    def __init__(self, digits: int | None, exact: frozenset[str]) -> None:
+        self.digits, self.exact = digits, exact
+        self.kept: dict[str, np.ndarray] = {}
 
-    def __init__(self, sink, names: list[str]) -> None:
-        header = io.StringIO()
-        csv.writer(header, lineterminator="\n").writerow(names)
-        sink.write(header.getvalue().encode("utf-8"))
-        self.sink = sink
-        self.options = pacsv.WriteOptions(include_header=False, batch_size=_CSV_BATCH_ROWS)
-        self.workers = min(_CSV_MAX_WORKERS, os.cpu_count() or 1)
-        self.pool = ThreadPoolExecutor(max_workers=self.workers) if self.workers > 1 else None
-        self.buffers = _Buffers(2 * self.workers + 2)
-        self.behind = _InOrder(2 * self.workers) if self.pool is not None else None
+    def _array(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
+        size = int(np.prod(shape))
+        kept = self.kept.get(name)
+        if kept is None or kept.size < size or kept.dtype != dtype:
+            kept = self.kept[name] = np.empty(max(size, 1), dtype)
+        return kept[:size].reshape(shape)
 
-    def __enter__(self) -> _CsvRows:
-        return self
-
-    def __exit__(self, kind, value, traceback) -> None:
-        if self.pool is None:
-            return
-        try:
-            self.behind.__exit__(kind, value, traceback)  # the rows written (or dropped)
-        finally:
-            self.pool.shutdown(wait=True, cancel_futures=True)
-
-    def _later(self, work, *task) -> None:
-        """Format ``task`` in the pool; write the result in order in the writer thread."""
-        future = self.pool.submit(work, *task)
-        self.behind.submit(lambda: self._write(future.result()))
-
-    def _render(self, table: pa.Table) -> pa.Buffer:
-        buffer = pa.BufferOutputStream()
-        pacsv.write_csv(table, buffer, write_options=self.options)
-        return buffer.getvalue()
-
-    def write_numbers(self, arrays: dict[str, np.ndarray], digits: int | None,
-                      exact: frozenset[str]) -> None:
-        """Append the rows of ``arrays`` (numbers) by the compiled formatter: with
-        ``digits``, the float columns but ``exact`` rounded to ``digits`` significant
-        digits of their largest magnitude here; the others as pyarrow's CSV writer writes
-        them (float64 by the compiled shortest round trip, other types as pyarrow's text).
-        """
-        from imekf.io import _csv_format
+    def text(self, arrays: dict[str, np.ndarray]) -> memoryview:
+        """The rows of ``arrays``: with ``digits``, the float columns but ``exact`` rounded to
+        ``digits`` significant digits of their largest magnitude (fixed point when every
+        value is finite and ``rint(|x| 10**d)`` stays below 2**53, else ``np.round`` and the
+        exact text); every other column as pyarrow's CSV writer writes it (float64 by the
+        compiled shortest round trip, the values it leaves and other types as pyarrow's
+        text)."""
+        from imekf.io import _csv_format as fmt
 
         names = list(arrays)
-        n = len(arrays[names[0]])
-        values = np.empty((len(names), n))  # a copy: the caller may reuse its arrays
-        decimals = np.zeros(len(names), np.int64)
-        exact_columns: dict[int, pa.Array | None] = {}  # None: float64, shortest here
-        rounding = [c for c, name in enumerate(names)
-                    if digits is not None and name not in exact
-                    and arrays[name].dtype.kind == "f" and n]
-        for c in rounding:
-            values[c] = arrays[names[c]]
-        peaks = np.zeros(len(names))
-        nonfinite = np.zeros(len(names), np.int64)
-        if rounding:
-            fast(_csv_format.scan_columns)(values, peaks, nonfinite)
+        columns, rows = len(names), len(arrays[names[0]])
+        values = self._array("values", (columns, rows), np.float64)
+        decimals = np.zeros(columns, np.int64)
+        texts: dict[int, pa.Array | None] = {}  # None: float64, the shortest round trip here
         for c, name in enumerate(names):
             array = arrays[name]
             place = None
-            if c in rounding:
-                place = _rounding_place(values[c], digits, peaks[c])
-                fixed = (place is not None and nonfinite[c] == 0
-                         and 0 <= place <= _csv_format.MAX_DECIMALS
-                         and peaks[c] * 10.0**place < _csv_format.EXACT_INTEGER)
-                if fixed:  # every |value| * 10**place below 2**53 (monotone rounding)
-                    decimals[c] = place
+            if self.digits is not None and name not in self.exact and array.dtype.kind == "f":
+                finite = bool(np.isfinite(array).all())
+                peak = float(np.max(np.abs(array), initial=0.0)) if finite else None
+                place = _rounding_place(array, self.digits, peak)
+                if finite and place is not None and 0 <= place <= fmt.MAX_DECIMALS and \
+                        peak * 10.0**place < fmt.EXACT_INTEGER:  # monotone rounding
+                    values[c], decimals[c] = array, place
                     continue
                 if place is not None:
                     array = np.round(array, place)
-            # as pyarrow writes it (exact, or rounded but not fixed-point)
             if array.dtype == np.float64:
-                values[c] = array
-                exact_columns[c] = None
+                values[c], texts[c] = array, None
             else:
-                exact_columns[c] = pa.array(array.copy() if place is None else array)
-        for start in range(0, n, _CSV_SLICE_ROWS):
-            stop = min(start + _CSV_SLICE_ROWS, n)
-            task = (values, start, stop, decimals,
-                    {c: None if column is None else column[start:stop]
-                     for c, column in exact_columns.items()})
-            if self.pool is None:
-                self._write(_formatted(*task, self.buffers))
-                continue
-            self._later(_formatted, *task, self.buffers)
-
-    def _write(self, done: pa.Buffer | tuple[memoryview, np.ndarray]) -> None:
-        """Write a slice's text (and give its buffer back for the next slices)."""
-        if isinstance(done, tuple):
-            self.sink.write(done[0])
-            self.buffers.give(done[1])
-        else:
-            self.sink.write(done)
-
-    def write(self, table: pa.Table) -> None:
-        """Append the rows of ``table`` (the header's columns, in order)."""
-        if self.pool is None:
-            pacsv.write_csv(table, self.sink, write_options=self.options)
-            return
-        for start in range(0, table.num_rows, _CSV_SLICE_ROWS):
-            self._later(self._render, table.slice(start, _CSV_SLICE_ROWS))
-
-
-class _InOrder:
-    """Jobs run one after the other in a thread of their own, at most ``depth`` waiting
-    (:meth:`submit` blocks beyond); the first error is raised by the next
-    :meth:`submit` or by leaving the ``with`` block, and the jobs after it are dropped."""
-
-    def __init__(self, depth: int) -> None:
-        self.jobs: queue.Queue = queue.Queue(maxsize=depth)
-        self.error: BaseException | None = None
-        self.dropping = False
-        self.thread = threading.Thread(target=self._run, name="imekf-writer", daemon=True)
-        self.thread.start()
-
-    def _run(self) -> None:
-        while (job := self.jobs.get()) is not None:
-            if self.error is None and not self.dropping:
-                try:
-                    job()
-                except BaseException as exc:  # noqa: BLE001 -- raised in the caller's thread
-                    self.error = exc
-
-    def _raise(self) -> None:
-        if self.error is not None:
-            error, self.error = self.error, None
-            self.dropping = True
-            raise error
-
-    def submit(self, job) -> None:
-        self._raise()
-        self.jobs.put(job)
-
-    def __enter__(self) -> _InOrder:
-        return self
-
-    def __exit__(self, kind, value, traceback) -> None:
-        if kind is not None:
-            self.dropping = True  # an error elsewhere: what is left is not written
-        if self.thread.is_alive():
-            self.jobs.put(None)
-            self.thread.join()
-        if kind is None:
-            self._raise()
-
-
-class _Buffers:
-    """Output buffers of the formatter, reused from slice to slice (fresh memory for each
-    slice cost a page fault every 4 kB, in the formatting threads at once)."""
-
-    def __init__(self, keep: int) -> None:
-        self.lock = threading.Lock()
-        self.free: list[np.ndarray] = []
-        self.keep = keep
-
-    def take(self, size: int) -> np.ndarray:
-        with self.lock:
-            for i, buffer in enumerate(self.free):
-                if len(buffer) >= size:
-                    return self.free.pop(i)
-        return np.empty(size, np.uint8)
-
-    def give(self, buffer: np.ndarray) -> None:
-        with self.lock:
-            self.free.append(buffer)
-            if len(self.free) > self.keep:
-                self.free.pop(min(range(len(self.free)), key=lambda i: len(self.free[i])))
-
-
-def _formatted(values: np.ndarray, first: int, stop: int, decimals: np.ndarray,
-               exact: dict[int, pa.Array | None], buffers: _Buffers | None = None
-               ) -> tuple[memoryview, np.ndarray]:
-    """Rows ``first`` to ``stop`` of CSV of ``values`` (columns x rows) by the compiled
-    formatter: fixed-point at ``decimals``, but the ``exact`` columns as pyarrow's CSV
-    writer writes them: given as a pyarrow array of these rows (written as its text), or
-    None for the float64 of ``values`` (the compiled shortest round trip, the values it
-    leaves written as pyarrow's text). Returns the text and the buffer that holds it
-    (from ``buffers``, to be given back once written)."""
-    from imekf.io import _csv_format
-
-    columns, rows = values.shape[0], stop - first
-    text_index = np.full(columns, -1, np.int64)
-    short_digits = _scratch("digits", (len(exact), rows))  # set where used
-    short_places = _scratch("places", (len(exact), rows))
-    offsets = _scratch("offsets", (len(exact), rows + 1))
-    pieces = []
-    base = 0
-    bound = 1 + columns  # separators and the line end, per row
-    for j, (c, column) in enumerate(exact.items()):
-        text_index[c] = j
-        if column is None:
-            misses = fast(_csv_format.shortest_digits)(values[c], first, stop,
-                                                       short_digits[j], short_places[j])
-            longest = _csv_format.SHORTEST_BYTES
-            if not misses:
-                offsets[j] = base  # no text
-                bound += longest
-                continue
-            where = np.flatnonzero(short_places[j] < 0)
-            column = pa.array(values[c, first:stop][where])
-        else:
-            where = None
-            longest = 0
-        data, start = _string_buffers(pc.cast(column, pa.string()))
-        lengths = np.diff(start)
-        if where is not None:
-            spread = np.zeros(rows, np.int64)
-            spread[where] = lengths
-            lengths = spread
-        offsets[j, 0] = 0
-        offsets[j, 1:] = np.cumsum(lengths)
-        offsets[j] += base
-        pieces.append(data)
-        base += len(data)
-        bound += max(longest, int(np.max(lengths)) if rows else 0)
-    bound += int(np.sum(np.where(text_index >= 0, 0, decimals + 22)))
-    joined = np.concatenate(pieces) if pieces else np.zeros(1, np.uint8)
-    size = rows * bound
-    out = np.empty(size, np.uint8) if buffers is None else buffers.take(size)
-    used = fast(_csv_format.format_rows)(values, first, stop, decimals, text_index,
-                                         short_digits, short_places, joined, offsets, out)
-    return memoryview(out[:used]), out
-
-
-_THREAD = threading.local()
-
-
-def _scratch(name: str, shape: tuple[int, int]) -> np.ndarray:
-    """An int64 array of ``shape``, uninitialised, kept by the calling thread for its next
-    slices (fresh arrays of megabytes for every slice, freed in several threads at once,
-    cost more system time than the formatting: 0.4 to 3 s for the 1.25 M rows at
-    ``--digits 17``)."""
-    size = shape[0] * shape[1]
-    kept = getattr(_THREAD, name, None)
-    if kept is None or kept.size < size:
-        kept = np.empty(max(size, 1), np.int64)
-        setattr(_THREAD, name, kept)
-    return kept[:size].reshape(shape)
+                texts[c] = pa.array(array)
+        text_index = np.full(columns, -1, np.int64)
+        digits = self._array("digits", (len(texts), rows), np.int64)
+        places = self._array("places", (len(texts), rows), np.int64)
+        offsets = self._array("offsets", (len(texts), rows + 1), np.int64)
+        pieces, base, bound = [], 0, 1 + columns  # bound: bytes per row at most
+        for j, (c, column) in enumerate(texts.items()):
+            text_index[c], where, longest = j, None, 0
+            if column is None:
+                misses = fast(fmt.shortest_digits)(values[c], 0, rows, digits[j], places[j])
+                longest = fmt.SHORTEST_BYTES
+                if not misses:
+                    offsets[j], bound = base, bound + longest  # no text
+                    continue
+                where = np.flatnonzero(places[j] < 0)
+                column = pa.array(values[c, where])
+            data, start = _string_buffers(pc.cast(column, pa.string()))
+            lengths = np.diff(start)
+            if where is not None:
+                lengths = np.zeros(rows, np.int64)
+                lengths[where] = np.diff(start)
+            offsets[j, 0] = 0
+            np.cumsum(lengths, out=offsets[j, 1:])
+            offsets[j] += base
+            pieces.append(data)
+            base += len(data)
+            bound += max(longest, int(np.max(lengths, initial=0)))
+        bound += int(np.sum(np.where(text_index >= 0, 0, decimals + 22)))
+        joined = np.concatenate(pieces) if pieces else np.zeros(1, np.uint8)
+        out = self._array("out", (rows * bound,), np.uint8)
+        used = fast(fmt.format_rows)(values, 0, rows, decimals, text_index, digits, places,
+                                     joined, offsets, out)
+        return memoryview(out[:used])
 
 
 def _string_buffers(strings: pa.Array) -> tuple[np.ndarray, np.ndarray]:
@@ -478,10 +297,32 @@ def _string_buffers(strings: pa.Array) -> tuple[np.ndarray, np.ndarray]:
     offsets = np.frombuffer(offset_buffer, np.int32)[strings.offset:
                                                     strings.offset + len(strings) + 1]
     offsets = offsets.astype(np.int64)
-    data = np.frombuffer(data_buffer, np.uint8) if data_buffer is not None else np.zeros(
-        0, np.uint8)
-    first = int(offsets[0])
-    return data[first:int(offsets[-1])], offsets - first
+    data = np.zeros(0, np.uint8) if data_buffer is None else np.frombuffer(data_buffer, np.uint8)
+    return data[offsets[0]:offsets[-1]], offsets - offsets[0]
+
+
+def _writer(kind: str, temp: Path, schema: pa.Schema, stack: contextlib.ExitStack,
+            digits: int | None, exact: frozenset[str]
+            ) -> Callable[[pa.Table, dict[str, np.ndarray]], None]:
+    """What writes a batch (as a table and as arrays) to ``temp``, closed by ``stack``."""
+    if kind == "parquet":
+        import pyarrow.parquet as pq  # loaded for Parquet only
+
+        # no dictionary for float columns: their values hardly repeat, and trying one took
+        # 70 % of the writing (docs/performance.md)
+        coded = [field.name for field in schema if not pa.types.is_floating(field.type)]
+        writer = stack.enter_context(pq.ParquetWriter(temp, schema, use_dictionary=coded or False))
+        return lambda table, arrays: writer.write_table(table)
+    sink = stack.enter_context(pa.OSFile(str(temp), "wb"))
+    _write_header(sink, schema.names)
+    numbers = _CsvNumbers(digits, exact)
+
+    def write(table: pa.Table, arrays: dict[str, np.ndarray]) -> None:
+        if all(array.dtype.kind in "fiu" for array in arrays.values()):
+            sink.write(numbers.text(arrays))
+        else:
+            pacsv.write_csv(table, sink, write_options=_CSV_OPTIONS)
+    return write
 
 
 def write_table_batches(
@@ -501,8 +342,8 @@ def write_table_batches(
         Output file, ``.csv``, ``.parquet`` or ``.pq`` (as :func:`write_table`).
     batches : iterable of mappings of str to array_like
         Each batch as :func:`write_table`'s ``columns``: the same names in the same
-        order in every batch; at least one batch. The next batch is asked for only
-        when the previous one has been written.
+        order in every batch; at least one batch. Each batch is copied, then written
+        in a thread of its own while the next one is asked for.
     durable : bool, optional
         Flush the file to disk before it replaces ``path`` (default true).
     digits : int, optional
@@ -527,72 +368,31 @@ def write_table_batches(
     """
     if digits is not None and not (isinstance(digits, int) and 1 <= digits <= 17):
         raise ParameterError(f"write_table: digits must be 1 to 17, got {digits!r}")
-    exact = frozenset(exact)
-    target = Path(path)
-    kind = _format_of(target)
     label = os.fspath(path)
-    if not kind:
-        raise ParameterError(
-            f"write_table: {label}: unknown suffix {target.suffix!r}; use one of {_accepted()}"
-        )
-    with atomic_write(target, durable=durable) as temp, contextlib.ExitStack() as stack:
-        writer = None
-        schema = None
+    kind = _format_of(path, ParameterError, "write_table: ")
+    with atomic_write(path, durable=durable) as temp, _storing(label, kind), \
+            contextlib.ExitStack() as stack:
+        schema = writing = None
         for number, batch in enumerate(batches, start=1):
-            arrays = _checked_arrays(batch, label)
-            numbers = kind == "csv" and all(array.dtype.kind in "fiu"
-                                            for array in arrays.values())
-            if numbers:  # no pyarrow table: the compiled formatter reads the arrays
-                table = None
-                batch_schema = pa.schema([(name, pa.from_numpy_dtype(array.dtype))
-                                          for name, array in arrays.items()])
-            else:
-                # copied: the rows are formatted by other threads after the next batch
-                # is asked for, which may reuse the memory of this one
-                table = _to_arrow(arrays, label, copy=True)
-                batch_schema = table.schema
+            # copied: written by the thread after the next batch, which may reuse the memory
+            arrays = {k: v.copy() for k, v in _checked_arrays(batch, label).items()}
+            table = _to_arrow(arrays, label)
             if schema is None:
-                schema = batch_schema
-                if kind == "parquet":
-                    import pyarrow.parquet as pq  # loaded for Parquet only
-
-                    # no dictionary for float columns: their values hardly repeat, and
-                    # trying one took 70 % of the writing (docs/performance.md)
-                    coded = [field.name for field in schema
-                             if not pa.types.is_floating(field.type)]
-                    writer = stack.enter_context(pq.ParquetWriter(
-                        temp, schema, use_dictionary=coded or False))
-                    # encoded and written in a thread of its own while the next batch is
-                    # made (closed before the writer: the rows written, in order)
-                    behind = stack.enter_context(_InOrder(1))
-                else:
-                    sink = stack.enter_context(pa.OSFile(str(temp), "wb"))
-                    writer = stack.enter_context(_CsvRows(sink, list(arrays)))
-            elif not batch_schema.equals(schema):
+                schema = table.schema
+                write = _writer(kind, temp, schema, stack, digits, frozenset(exact))
+                behind = stack.enter_context(ThreadPoolExecutor(1, "imekf-writer"))
+            elif not table.schema.equals(schema):
                 raise ParameterError(
                     f"write_table: {label}: batch {number} has columns "
-                    f"{batch_schema.names} ({', '.join(map(str, batch_schema.types))}), "
-                    f"the first had {schema.names} ({', '.join(map(str, schema.types))})"
-                )
-            try:
-                if kind == "parquet":
-                    behind.submit(lambda writer=writer, table=table: writer.write_table(table))
-                elif numbers:
-                    writer.write_numbers(arrays, digits, exact)
-                else:
-                    writer.write(table)
-            except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:
-                raise ParameterError(
-                    f"write_table: {label}: cannot write as {kind}: {exc}"
-                ) from None
+                    f"{table.schema.names} ({', '.join(map(str, table.schema.types))}), "
+                    f"the first had {schema.names} ({', '.join(map(str, schema.types))})")
+            if writing is not None:
+                writing.result()  # the batch before written (or its error raised)
+            writing = behind.submit(write, table, arrays)
         if schema is None:
             raise ParameterError(f"write_table: {label}: no rows given (no batch)")
-        try:  # the rows handed to other threads written, their errors raised here
-            stack.close()
-        except (pa.ArrowInvalid, pa.ArrowNotImplementedError, pa.ArrowTypeError) as exc:
-            raise ParameterError(f"write_table: {label}: cannot write as {kind}: {exc}"
-                                 ) from None
-    return target
+        writing.result()
+    return Path(path)
 
 
 def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
@@ -622,9 +422,7 @@ def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     """
     label = os.fspath(path)
     file = Path(path)
-    kind = _format_of(file)
-    if not kind:
-        raise InputDataError(f"{label}: unknown suffix {file.suffix!r}; use one of {_accepted()}")
+    kind = _format_of(path, InputDataError)
     _csv.check_file(file, label)
     if kind == "parquet":
         try:
@@ -645,36 +443,19 @@ def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
 
 
 def _read_csv_typed(path: Path, label: str, names: list[str]) -> pa.Table:
-    """Read a CSV, converting the columns that look numeric straight to float64.
-
-    Types are inferred from the first block; reading those columns as float64
-    (rather than letting ``1`` become int64) keeps ``-0`` and integral floats
-    exact. If a later row breaks the guess, pyarrow's own inference is used.
-    """
-    generated = _csv.generated_names(len(names))
+    """Read a CSV, the columns that look numeric in the first block straight to float64
+    (not int64: ``-0`` and integral floats stay exact); if a later row breaks the guess,
+    with pyarrow's own inference."""
     numeric: list[int] = []
-    try:
-        reader = pacsv.open_csv(
-            str(path),
-            read_options=pacsv.ReadOptions(column_names=generated, skip_rows=1),
-        )
-        schema = reader.schema
-        reader.close()
-    except (OSError, pa.ArrowException):
-        schema = None  # let the full read below report the problem with its location
-    if schema is not None:
-        numeric = [
-            i
-            for i, field in enumerate(schema)
-            if pa.types.is_integer(field.type)
-            or pa.types.is_floating(field.type)
-            or pa.types.is_null(field.type)
-        ]
-    try:
-        return _csv.read_csv(path, label, names, float_columns=numeric, strict_numbers=False)
-    except InputDataError:
-        if not numeric:
-            raise
+    read = pacsv.ReadOptions(column_names=_csv.generated_names(len(names)), skip_rows=1)
+    with contextlib.suppress(OSError, pa.ArrowException):  # reported by the read below
+        with pacsv.open_csv(str(path), read_options=read) as reader:
+            numeric = [i for i, field in enumerate(reader.schema)
+                       if pa.types.is_integer(field.type) or pa.types.is_floating(field.type)
+                       or pa.types.is_null(field.type)]
+    if numeric:
+        with contextlib.suppress(InputDataError):
+            return _csv.read_csv(path, label, names, float_columns=numeric, strict_numbers=False)
     return _csv.read_csv(path, label, names, strict_numbers=False)
 
 
@@ -688,6 +469,4 @@ def _to_numpy(column: pa.ChunkedArray, *, csv: bool) -> np.ndarray:
     if csv and pa.types.is_integer(column.type):
         column = column.cast(pa.float64())
     array = column.to_numpy()
-    if not array.flags.writeable:
-        array = array.copy()
-    return array
+    return array if array.flags.writeable else array.copy()
