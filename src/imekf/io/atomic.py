@@ -210,6 +210,17 @@ def atomic_write(path: str | os.PathLike[str], *, durable: bool = True) -> Itera
     >>> with atomic_write("speed.png") as tmp:        # doctest: +SKIP
     ...     figure.savefig(tmp)                        # format from the ".png" suffix
     """
+    with _temporary(path, durable=durable, replace=True) as (temp, _):
+        yield temp
+
+
+@contextlib.contextmanager
+def _temporary(path: str | os.PathLike[str], *, durable: bool, replace: bool
+               ) -> Iterator[tuple[Path, Path]]:
+    """A new, empty temporary beside the target of ``path``, and the target. Once filled it
+    takes the target's permission bits and is flushed (``durable``), and with ``replace``
+    moved onto the target; on any exception it is removed, and a failed write is named by
+    ``path``."""
     target = _resolve_target(path)
     sweep_stale_temporaries(target.parent)
     temp: Path | None = None
@@ -221,13 +232,14 @@ def atomic_write(path: str | os.PathLike[str], *, durable: bool = True) -> Itera
                 break
             temp = None
         assert temp is not None
-        yield temp
+        yield temp, target
         with contextlib.suppress(FileNotFoundError):
             # Keep the permissions of the file being replaced (e.g. a private 0o600 file).
             os.chmod(temp, stat.S_IMODE(target.stat().st_mode))
         if durable:
             _fsync_path(temp)
-        os.replace(temp, target)
+        if replace:
+            os.replace(temp, target)
     except BaseException as exc:
         if temp is not None:
             with contextlib.suppress(OSError):
@@ -235,7 +247,7 @@ def atomic_write(path: str | os.PathLike[str], *, durable: bool = True) -> Itera
         if isinstance(exc, OSError) and _about(exc, temp):
             raise _naming(exc, Path(path)) from None
         raise
-    if durable:
+    if durable and replace:
         _fsync_path(target.parent, directory=True)
 
 
@@ -387,21 +399,9 @@ class FileSet:
                 raise
             return
         self.folder(Path(path).parent)
-        target = _resolve_target(path)
-        sweep_stale_temporaries(target.parent)
-        for temp in _new_temp_names(target):
-            if _create(temp):
-                break
-        self._pending.append((temp, target))
-        try:
+        with _temporary(path, durable=True, replace=False) as (temp, target):
+            self._pending.append((temp, target))
             yield temp
-            with contextlib.suppress(FileNotFoundError):
-                os.chmod(temp, stat.S_IMODE(target.stat().st_mode))
-            _fsync_path(temp)
-        except OSError as exc:
-            if _about(exc, temp):
-                raise _naming(exc, Path(path)) from None
-            raise
 
     def write_text(self, path: str | os.PathLike[str], text: str) -> Path:
         """Add a UTF-8 text file to the set; return its target."""

@@ -43,9 +43,8 @@ import difflib
 import math
 import numbers
 import os
-import queue
-import threading
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -372,45 +371,32 @@ class LogStream:
     Notes
     -----
     The row count and the last time stamp of a CSV come from counting its lines
-    (blank lines included) and reading its last line, before the batches; iterating
-    checks them against the rows read. Should they differ (blank lines, line ends of a
-    lone carriage return), the last batch raises :class:`LogLengthChanged` carrying the
-    rows and sample period read, with which a caller can start again
-    (:meth:`reopened`).
+    (blank lines included) and reading its last line, in a thread while the first batch
+    is read; iterating checks them against the rows read. Should they differ (blank
+    lines, line ends of a lone carriage return), the last batch raises
+    :class:`LogLengthChanged` carrying the rows and sample period read, with which a
+    caller can start again (:meth:`reopened`). The batch after the one the caller
+    works on is read and checked in a thread of its own.
     """
 
     def __init__(self, reader: _LogReader, known: tuple[int, float] | None = None) -> None:
         self._reader = reader
         self._batches = reader.checked()
-        extent: list = []
-        counting = None
-        if known is None and reader.source.count_apart:  # counted while the first batch
-            # is read (a CSV's lines; a Parquet file's metadata is read after, by the
-            # same file object: pyarrow's ParquetFile is not for two threads at once)
-            counting = threading.Thread(target=lambda: extent.append(_tried(
-                reader.source.extent)), name="imekf-line-count", daemon=True)
-            counting.start()
-        try:
+        parquet = reader.source.parquet  # a ParquetFile is not for two threads at once
+        with ThreadPoolExecutor(1, "imekf-line-count") as pool:
+            counting = None if known or parquet else pool.submit(reader.source.extent)
             first = next(self._batches)
-        finally:
-            if counting is not None:
-                counting.join()
-        self.source = reader.label
-        self.time_unit_note = reader.note
-        self.has_speed = reader.has_speed
-        if reader.finished:  # the first batch is the whole log
+        if len(first.time) < reader.batch_rows:  # the first batch is the whole log
             rows, last_relative = len(first.time), float(first.relative[-1])
         elif known is None:
-            ok, value = extent[0] if extent else _tried(reader.source.extent)
-            if not ok:
-                raise value
-            rows, last = value
+            rows, last = counting.result() if counting else reader.source.extent()
             last_relative = reader.relative_of(last)
         else:
             rows, last_relative = known
         reader.check_rows(rows)
-        self.rows = rows
-        self._last_relative = last_relative
+        self.source, self.time_unit_note = reader.label, reader.note
+        self.has_speed = reader.has_speed
+        self.rows, self._last_relative = rows, last_relative
         self.sample_period = reader.period_from(first.relative[0], last_relative, rows)
         self.first = self._logged(first)
         self._first_last = float(first.relative[-1])
@@ -428,75 +414,18 @@ class LogStream:
         self._used = True
         yield self.first
         rows, last = len(self.first.time), self._first_last
-        for part in _read_ahead(self._batches, READ_AHEAD):
-            rows += len(part.time)
-            last = float(part.relative[-1])
-            yield self._logged(part)
+        with ThreadPoolExecutor(1, "imekf-log-reader") as pool:
+            coming = pool.submit(next, self._batches, None)
+            while (part := coming.result()) is not None:
+                coming = pool.submit(next, self._batches, None)  # read while this is used
+                rows, last = rows + len(part.time), float(part.relative[-1])
+                yield self._logged(part)
         if rows != self.rows or last != self._last_relative:
             raise LogLengthChanged(self.source, rows, last)
 
     def reopened(self, changed: LogLengthChanged) -> LogStream:
         """The same log opened again with the rows and last time ``changed`` found."""
-        reader = self._reader.again()
-        return LogStream(reader, (changed.rows, changed.last_relative))
-
-
-def _tried(work: Callable[[], object]) -> tuple[bool, object]:
-    """(True, result) of ``work()``, or (False, the exception it raised)."""
-    try:
-        return True, work()
-    except Exception as exc:  # noqa: BLE001 -- raised again by the caller
-        return False, exc
-
-
-READ_AHEAD = 2
-"""Batches a :class:`LogStream` reads and checks ahead, in a thread of its own, while
-the caller works on the one before (0: none, all in the caller's thread)."""
-
-
-def _read_ahead(items: Iterator[_Part], depth: int) -> Iterator[_Part]:
-    """``items`` produced by a thread of their own, up to ``depth`` ahead of the caller;
-    an exception is raised where the item that raised it would have come."""
-    if depth < 1:
-        yield from items
-        return
-    ready: queue.Queue = queue.Queue(maxsize=depth)
-    stop = threading.Event()
-
-    def produce() -> None:
-        try:
-            for item in items:
-                while not stop.is_set():
-                    try:
-                        ready.put((True, item), timeout=0.05)
-                        break
-                    except queue.Full:
-                        continue
-                if stop.is_set():
-                    return
-            ready.put((False, None))
-        except BaseException as exc:  # noqa: BLE001 -- handed to the consumer
-            ready.put((False, exc))
-
-    worker = threading.Thread(target=produce, name="imekf-log-reader", daemon=True)
-    worker.start()
-    try:
-        while True:
-            more, item = ready.get()
-            if more:
-                yield item
-            elif item is None:
-                return
-            else:
-                raise item
-    finally:
-        stop.set()
-        while worker.is_alive():  # let a producer blocked on a full queue see the stop
-            try:
-                ready.get_nowait()
-            except queue.Empty:
-                pass
-            worker.join(timeout=0.05)
+        return LogStream(self._reader.again(), (changed.rows, changed.last_relative))
 
 
 class LogLengthChanged(InputDataError):
@@ -711,7 +640,7 @@ def _suggest(missing: Sequence[str], candidates: Sequence[str]) -> dict[str, str
     return pairs
 
 
-# --------------------------------------------------------------------------- sources
+# --------------------------------------------------------------------------- reading
 
 
 class _Part(NamedTuple):
@@ -725,13 +654,98 @@ class _Part(NamedTuple):
     speed: FloatArray | None
 
 
-class _Raw(NamedTuple):
-    """A block as read: float columns, the exact time offsets from the file's first row
-    (column unit) or None, and the 0-based row of its first row in the file."""
+class _Source:
+    """A CSV or Parquet log: its stripped column names, its batches as read, its rows for
+    messages and its extent."""
 
-    columns: dict[str, FloatArray]
-    offsets: FloatArray | None
-    start: int
+    def __init__(self, path: Path, label: str) -> None:
+        self.path, self.label, self.hint = path, label, ""
+        self.parquet = path.suffix.lower() in PARQUET_SUFFIXES
+        if not self.parquet:
+            self.names = _csv.read_header(path, label)
+            self.hint = _csv.separator_hint(self.names)
+            return
+        try:
+            import pyarrow.parquet as pq  # loaded for Parquet logs only
+
+            self.file = pq.ParquetFile(path)
+        except (OSError, pa.ArrowException) as exc:
+            raise InputDataError(f"{label}: cannot read as Parquet: {exc}") from None
+        self.raw = list(self.file.schema_arrow.names)
+        self.names = [name.strip() for name in self.raw]
+
+    def where(self, index: int) -> str:
+        """Describe the 0-based row ``index`` for a message."""
+        return f"row {index + 1}" if self.parquet else _csv.where_data_row(self.path, index + 1)
+
+    def batches(self, wanted: Sequence[str]) -> Iterator[pa.RecordBatch]:
+        """The ``wanted`` columns, in that order, block by block (CSV: the time column as
+        text, for exact time stamps; the others float64)."""
+        if self.parquet:
+            columns = [self.raw[self.names.index(name)] for name in wanted]
+            try:
+                for batch in self.file.iter_batches(batch_size=BATCH_ROWS, columns=columns,
+                                                    use_threads=True):
+                    yield batch.select(columns)
+            except (OSError, pa.ArrowException) as exc:
+                raise InputDataError(f"{self.label}: cannot read as Parquet: {exc}") from None
+            return
+        positions = [self.names.index(name) for name in wanted]
+        types = {p: pa.string() if name == TIME_COLUMN else pa.float64()
+                 for p, name in zip(positions, wanted, strict=True)}
+        for batch in _csv.stream_csv(self.path, self.label, self.names, include=positions,
+                                     types=types):
+            yield batch.select([f"c{p}" for p in positions])
+
+    def extent(self) -> tuple[int, pa.Array | None]:
+        """(Data rows, the last row's time column as a one-row array) before reading."""
+        if self.parquet:
+            meta = self.file.metadata
+            if meta.num_rows == 0 or meta.num_row_groups == 0:
+                return meta.num_rows, None
+            column = self.raw[self.names.index(TIME_COLUMN)]
+            try:
+                last = self.file.read_row_group(meta.num_row_groups - 1, columns=[column])
+            except (OSError, pa.ArrowException):
+                return meta.num_rows, None
+            return meta.num_rows, last.column(0).combine_chunks()[-1:]
+        rows, last = _csv.count_lines(self.path, self.label)
+        try:
+            fields = next(csv.reader([last.decode("utf-8")]))
+            return rows, pa.array([fields[self.names.index(TIME_COLUMN)]], pa.string())
+        except (UnicodeDecodeError, IndexError, StopIteration):
+            return rows, None
+
+    def floats(self, column: pa.Array, name: str, start: int) -> FloatArray:
+        """A column as float64 (timestamps as integers of their unit), its first null or
+        value that is not a number named by its row (``start``: of the column's first)."""
+        prefix = f"{self.label}: column {name!r}"
+        if column.null_count:
+            index = pc.index(pc.is_null(column), True).as_py()
+            raise InputDataError(f"{prefix}, {self.where(start + index)}: value is missing "
+                                 "(null)")
+        column = _decoded(column)
+        kind = column.type
+        if pa.types.is_string(kind) or pa.types.is_large_string(kind):
+            try:
+                column = pc.cast(pc.utf8_trim_whitespace(column), pa.float64())
+            except pa.ArrowInvalid:
+                index = _csv.first_unparsable(column)
+                reason = _csv.describe_bad_value(column[index].as_py())
+                raise InputDataError(f"{prefix}, {self.where(start + index)}: {reason}"
+                                     ) from None
+        elif not (pa.types.is_integer(kind) or pa.types.is_floating(kind)
+                  or pa.types.is_decimal(kind)):
+            raise InputDataError(f"{prefix}: has type {kind}, expected numbers")
+        # unsafe: int64 nanosecond stamps beyond 2**53 are rounded (the offsets keep them)
+        return np.asarray(pc.cast(column, pa.float64(), safe=False).to_numpy(), dtype=np.float64)
+
+
+def _decoded(column: pa.Array) -> pa.Array:
+    """A dictionary column as its values, a timestamp as the integers of its unit."""
+    if pa.types.is_dictionary(column.type):
+        column = column.cast(column.type.value_type)
+    return column.cast(pa.int64()) if pa.types.is_timestamp(column.type) else column
 
 
 class _LogReader:
@@ -748,22 +762,14 @@ class _LogReader:
                                                               min_rows)
         self.time_unit, self.batch_rows = time_unit, batch_rows
         self.label = os.fspath(path)
-        file = Path(path)
-        _csv.check_file(file, self.label)
-        source: _Source
-        if file.suffix.lower() in PARQUET_SUFFIXES:
-            source = _ParquetSource(file, self.label)
-        else:
-            source = _CsvSource(file, self.label)
-        self.source = source
-        self.wanted, self.phases = _select_columns(source.names, self.label, source.hint)
+        _csv.check_file(Path(path), self.label)
+        self.source = _Source(Path(path), self.label)
+        self.wanted, self.phases = _select_columns(self.source.names, self.label,
+                                                   self.source.hint)
         self.has_speed = SPEED_COLUMN in self.wanted
-        self.note = ""
-        self.scale = 1.0
-        self.exact = False
-        self.finished = False
-        self.first_value = math.nan
-        self.median = math.nan
+        self.note, self.scale, self.exact = "", 1.0, False
+        self.first_value = self.median = math.nan
+        self.origin: object = None  # the first row's stamp as integer or decimal parts
 
     def again(self) -> _LogReader:
         """A new reader of the same file with the same settings."""
@@ -785,13 +791,14 @@ class _LogReader:
         if raw is None:
             return math.nan
         try:
-            values, offsets = self.source.time_block(raw, 0, self.exact)
+            values = self.source.floats(raw, TIME_COLUMN, 0)
         except InputDataError:
             return math.nan
-        return float(self._relative(values, offsets)[0])
+        return float(self._relative(raw, values)[0])
 
     def _unit(self, first: float) -> None:
-        """The time unit and the note, from the first time stamp."""
+        """The time unit, the note and whether the stamps are read exactly, from the first
+        time stamp."""
         unit, note = self.time_unit, ""
         if self.time_unit == "auto":
             unit = "s"
@@ -807,64 +814,60 @@ class _LogReader:
         elif self.time_unit != "s":
             note = f"time column {TIME_COLUMN!r} read in {self.time_unit} (time_unit)"
         self.scale, self.note = TIME_UNITS[unit], note
+        self.first_value, self.exact = first, abs(first) >= _EXACT_TIME_FROM
 
-    def _relative(self, values: FloatArray, offsets: FloatArray | None) -> FloatArray:
-        scale = self.scale
+    def _relative(self, raw: pa.Array, values: FloatArray) -> FloatArray:
+        """The time (s) the checks use: large stamps as exact offsets from the first row
+        (integers, or plain decimals apart from their fraction), else ``values`` scaled."""
         if not self.exact:
-            return values * scale if scale != 1.0 else values
-        if offsets is None:
+            return values * self.scale if self.scale != 1.0 else values
+        raw = _decoded(raw)
+        offsets = None
+        if pa.types.is_integer(raw.type):
+            ints = np.asarray(raw.to_numpy(), dtype=np.int64)
+            self.origin = int(ints[0]) if self.origin is None else self.origin
+            offsets = (ints - self.origin).astype(np.float64)
+        elif pa.types.is_string(raw.type) or pa.types.is_large_string(raw.type):
+            parts = _decimal_parts(raw)
+            if self.origin is None:  # decided by the first row: decimal parts, or none
+                self.origin = False if parts is None else (int(parts[0][0]), float(parts[1][0]))
+            if parts is not None and self.origin is not False:
+                whole, fraction = parts
+                offsets = (whole - self.origin[0]).astype(np.float64) + (
+                    fraction - self.origin[1])
+        if offsets is None:  # not plain decimals (or floats): offsets of the float64 stamps
             offsets = values - self.first_value
-        return offsets * scale
+        return offsets * self.scale
 
-    def _blocks(self) -> Iterator[tuple[_Raw, bool]]:
-        """The source's blocks cut into batches of ``batch_rows`` rows, each with whether
-        it is the last (known by reading one block ahead)."""
-        pending: list[_Raw] = []
-        held = 0
-        first = math.nan
-        blocks = (raw for raw in self.source.blocks(self.wanted, self.exact_hint())
-                  if len(raw.columns[TIME_COLUMN]))
-        coming = next(blocks, None)
-        while coming is not None:
-            raw, coming = coming, next(blocks, None)
-            if raw.start == 0:
-                first = float(raw.columns[TIME_COLUMN][0])
-            if raw.offsets is None and abs(first) >= _EXACT_TIME_FROM:
-                # not plain decimals (or floats): offsets of the float64 stamps
-                raw = raw._replace(offsets=raw.columns[TIME_COLUMN] - first)
-            pending.append(raw)
-            held += len(raw.columns[TIME_COLUMN])
+    def _batches(self) -> Iterator[tuple[pa.Table, int]]:
+        """The source's blocks joined and cut into tables of ``batch_rows`` rows (the last
+        one shorter), each with the 0-based row of its first row."""
+        pending: list[pa.RecordBatch] = []
+        held = start = 0
+        for block in self.source.batches(self.wanted):
+            pending.append(block)
+            held += block.num_rows
             while held >= self.batch_rows:
-                batch, pending = _cut(pending, self.batch_rows)
-                held -= self.batch_rows
-                yield batch, coming is None and held == 0
+                table = pa.Table.from_batches(pending)
+                yield table.slice(0, self.batch_rows), start
+                pending = table.slice(self.batch_rows).to_batches()
+                held, start = held - self.batch_rows, start + self.batch_rows
         if held:
-            yield _cut(pending, held)[0], True
-
-    def exact_hint(self) -> bool:
-        """Whether the time stamps are large (read exactly): from the first data row."""
-        first = self.source.first_time()
-        self.exact = first is not None and abs(first) >= _EXACT_TIME_FROM
-        return self.exact
+            yield pa.Table.from_batches(pending), start
 
     def checked(self) -> Iterator[_Part]:
         """The log's batches, each checked (in the order of :func:`read_log`'s checks)."""
-        blocks = self._blocks()
-        coming = next(blocks, None)
-        if coming is None:
-            self.finished = True
-            self.check_rows(0)
         previous: float | None = None
         pending: InputDataError | None = None
         held: _Part | None = None
+        rows = 0
         until = self.voltage_timing == "applied-until"
-        while coming is not None:
-            raw, last = coming
-            start = raw.start
-            columns = raw.columns
-            if start == 0 and last:
-                self.finished = True
-                self.check_rows(len(columns[TIME_COLUMN]))
+        for table, start in self._batches():
+            if start == 0 and table.num_rows < self.batch_rows:  # the whole log
+                self.check_rows(table.num_rows)
+            raw = {name: table.column(i).combine_chunks() for i, name in enumerate(self.wanted)}
+            columns = {name: self.source.floats(column, name, start)
+                       for name, column in raw.items()}
 
             def where(i: int, start: int = start) -> str:
                 return self.source.where(start + i)
@@ -880,22 +883,19 @@ class _LogReader:
                     _check_magnitude(values, name, self.label, where)
             values = columns[TIME_COLUMN]
             if start == 0:
-                self.first_value = float(values[0])
-                self._unit(self.first_value)
-                self.exact = abs(self.first_value) >= _EXACT_TIME_FROM
+                self._unit(float(values[0]))
             time = values * self.scale if self.scale != 1.0 else values
-            relative = self._relative(values, raw.offsets) if self.exact else time
+            relative = self._relative(raw[TIME_COLUMN], values)
             median, uneven = _check_time(relative, self.tolerance, self.label, where,
                                          relative_to_first=self.exact, previous=previous,
                                          median=None if start == 0 else self.median)
             if pending is not None:  # this batch's times increase: the uneven step stands
                 raise pending
-            if uneven is not None:
-                if not (uneven.last_step and not last):  # type: ignore[attr-defined]
-                    raise uneven
-                # an outlier stamp at the batch's end: the next row may go back in time,
-                # which is reported first (as when the whole column is checked at once)
-                pending = uneven
+            if uneven is not None and not uneven.last_step:  # type: ignore[attr-defined]
+                raise uneven
+            # an uneven step into the batch's last row: the next row may go back in time,
+            # which is reported first (as when the whole column is checked at once)
+            pending = uneven
             if start == 0:
                 self.median = median
                 if self.period is not None and (abs(self.period - median)
@@ -906,6 +906,7 @@ class _LogReader:
                         f"(relative tolerance {self.tolerance:g})"
                     )
             previous = float(relative[-1])
+            rows += table.num_rows
             if self.phases:
                 voltage = _clarke_stack(columns["u_a"], columns["u_b"], columns["u_c"])
                 current = _clarke_stack(columns["i_a"], columns["i_b"], columns["i_c"])
@@ -921,254 +922,15 @@ class _LogReader:
                 held = part
             else:
                 yield part
-            coming = None if last else next(blocks, None)
+        if pending is not None:
+            raise pending
+        self.check_rows(rows)
         if held is not None:
             yield held._replace(voltage=np.vstack((held.voltage[1:], held.voltage[-1:])))
 
 
-def _cut(pending: list[_Raw], rows: int) -> tuple[_Raw, list[_Raw]]:
-    """The first ``rows`` rows of ``pending`` as one block, and what is left."""
-    taken: list[_Raw] = []
-    count = 0
-    rest = list(pending)
-    while count < rows:
-        raw = rest.pop(0)
-        m = len(raw.columns[TIME_COLUMN])
-        if count + m > rows:
-            k = rows - count
-            taken.append(_slice(raw, 0, k))
-            rest.insert(0, _slice(raw, k, m))
-            count = rows
-        else:
-            taken.append(raw)
-            count += m
-    if len(taken) == 1:
-        return taken[0], rest
-    names = taken[0].columns
-    offsets = None
-    if all(raw.offsets is not None for raw in taken):
-        offsets = np.concatenate([raw.offsets for raw in taken])
-    columns = {name: np.concatenate([raw.columns[name] for raw in taken]) for name in names}
-    return _Raw(columns, offsets, taken[0].start), rest
-
-
-def _slice(raw: _Raw, start: int, stop: int) -> _Raw:
-    return _Raw({name: values[start:stop] for name, values in raw.columns.items()},
-                None if raw.offsets is None else raw.offsets[start:stop], raw.start + start)
-
-
 def _joined(parts: list[FloatArray]) -> FloatArray:
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
-
-
-class _Source:
-    """A tabular file: its stripped column names and a reader of float columns by block."""
-
-    names: list[str]
-    hint: str = ""
-    count_apart = False
-    """Whether :meth:`extent` may run in another thread while blocks are read."""
-
-    def where(self, index: int) -> str:
-        """Describe the 0-based row ``index`` for a message."""
-        raise NotImplementedError
-
-    def first_time(self) -> float | None:
-        """The first time stamp (column unit) when it can be known before reading."""
-        raise NotImplementedError
-
-    def blocks(self, wanted: Sequence[str], exact: bool) -> Iterator[_Raw]:
-        """The ``wanted`` columns as float64 blocks, in file order; with the exact time
-        offsets from the first row when ``exact``."""
-        raise NotImplementedError
-
-    def time_block(self, raw: pa.Array, start: int, exact: bool
-                   ) -> tuple[FloatArray, FloatArray | None]:
-        """A block of the time column as read: (float64 values, exact offsets or None)."""
-        raise NotImplementedError
-
-    def extent(self) -> tuple[int, pa.Array | None]:
-        """(Data rows, the last row's time column as a one-row array) before reading."""
-        raise NotImplementedError
-
-
-class _DecimalOrigin:
-    """The first row's decimal parts, for the exact offsets of the rows after it."""
-
-    def __init__(self) -> None:
-        self.parts: tuple[int, float] | None = None
-        self.known = False
-
-    def offsets(self, column: pa.Array) -> FloatArray | None:
-        parts = _decimal_parts(column)
-        if not self.known:
-            self.known = True
-            self.parts = None if parts is None else (int(parts[0][0]), float(parts[1][0]))
-        if parts is None or self.parts is None:
-            return None
-        whole, fraction = parts
-        return (whole - self.parts[0]).astype(np.float64) + (fraction - self.parts[1])
-
-
-class _CsvSource(_Source):
-    count_apart = True  # a file of its own is opened to count the lines
-
-    def __init__(self, path: Path, label: str) -> None:
-        self.path = path
-        self.label = label
-        self.names = _csv.read_header(path, label)
-        self.hint = _csv.separator_hint(self.names)
-        self.origin = _DecimalOrigin()
-
-    def where(self, index: int) -> str:
-        return _csv.where_data_row(self.path, index + 1)
-
-    def first_time(self) -> float | None:
-        line = _csv.first_data_line(self.path, self.label)
-        if line is None:
-            return None
-        try:
-            fields = next(csv.reader([line.decode("utf-8")]))
-            return float(fields[self.names.index(TIME_COLUMN)])
-        except (UnicodeDecodeError, IndexError, ValueError, StopIteration):
-            return None
-
-    def blocks(self, wanted: Sequence[str], exact: bool) -> Iterator[_Raw]:
-        positions = [self.names.index(name) for name in wanted]
-        time = self.names.index(TIME_COLUMN)
-        floats = [p for p in positions if not (exact and p == time)]
-        strings = [time] if exact else []
-        start = 0
-        types = {**{p: pa.float64() for p in floats}, **{p: pa.string() for p in strings}}
-        for batch in _csv.stream_csv(self.path, self.label, self.names, include=positions,
-                                     types=types):
-            columns: dict[str, FloatArray] = {}
-            offsets = None
-            for name, position in zip(wanted, positions, strict=True):
-                column = batch.column(batch.schema.get_field_index(f"c{position}"))
-                if exact and position == time:
-                    columns[name], offsets = self.time_block(column, start, True)
-                else:
-                    columns[name] = np.asarray(column.to_numpy(), dtype=np.float64)
-            yield _Raw(columns, offsets, start)
-            start += batch.num_rows
-
-    def time_block(self, raw: pa.Array, start: int, exact: bool
-                   ) -> tuple[FloatArray, FloatArray | None]:
-        if not pa.types.is_string(raw.type):
-            return np.asarray(raw.to_numpy(), dtype=np.float64), None
-        index = _csv.first_unparsable(raw)
-        if index is not None:
-            reason = _csv.describe_bad_value(raw[index].as_py())
-            raise InputDataError(f"{self.label}: column {TIME_COLUMN!r}, "
-                                 f"{self.where(start + index)}: {reason}")
-        values = pc.cast(pc.utf8_trim_whitespace(raw), pa.float64())
-        return (np.asarray(values.to_numpy(), dtype=np.float64),
-                self.origin.offsets(raw) if exact else None)
-
-    def extent(self) -> tuple[int, pa.Array | None]:
-        rows, last = _csv.count_lines(self.path, self.label)
-        try:
-            fields = next(csv.reader([last.decode("utf-8")]))
-            text = fields[self.names.index(TIME_COLUMN)]
-        except (UnicodeDecodeError, IndexError, StopIteration):
-            return rows, None
-        return rows, pa.array([text], pa.string())
-
-
-class _ParquetSource(_Source):
-    def __init__(self, path: Path, label: str) -> None:
-        self.path = path
-        self.label = label
-        try:
-            import pyarrow.parquet as pq  # loaded for Parquet logs only
-
-            self._file = pq.ParquetFile(path)
-            self._raw = list(self._file.schema_arrow.names)
-        except (OSError, pa.ArrowException) as exc:
-            raise InputDataError(f"{label}: cannot read as Parquet: {exc}") from None
-        self.names = [name.strip() for name in self._raw]
-        self.origin = _DecimalOrigin()
-        self.first_int: int | None = None
-
-    def where(self, index: int) -> str:
-        return f"row {index + 1}"
-
-    def first_time(self) -> float | None:
-        return None  # the offsets come from the same typed column: decided per block
-
-    def blocks(self, wanted: Sequence[str], exact: bool) -> Iterator[_Raw]:
-        raw = [self._raw[self.names.index(name)] for name in wanted]
-        start = 0
-        try:
-            for batch in self._file.iter_batches(batch_size=BATCH_ROWS, columns=raw,
-                                                 use_threads=True):
-                columns: dict[str, FloatArray] = {}
-                offsets = None
-                for i, name in enumerate(wanted):
-                    if name == TIME_COLUMN:
-                        columns[name], offsets = self.time_block(batch.column(i), start, True)
-                    else:
-                        columns[name] = self._to_float(batch.column(i), name, start)
-                yield _Raw(columns, offsets, start)
-                start += batch.num_rows
-        except (OSError, pa.ArrowException) as exc:
-            raise InputDataError(f"{self.label}: cannot read as Parquet: {exc}") from None
-
-    def time_block(self, raw: pa.Array, start: int, exact: bool
-                   ) -> tuple[FloatArray, FloatArray | None]:
-        values = self._to_float(raw, TIME_COLUMN, start)
-        kind = raw.type
-        if pa.types.is_dictionary(kind):
-            raw = raw.cast(kind.value_type)
-            kind = raw.type
-        if pa.types.is_timestamp(kind) or pa.types.is_integer(kind):
-            ints = np.asarray(raw.cast(pa.int64()).to_numpy(), dtype=np.int64)
-            if self.first_int is None:
-                self.first_int = int(ints[0])
-            return values, (ints - self.first_int).astype(np.float64)
-        if pa.types.is_string(kind) or pa.types.is_large_string(kind):
-            return values, self.origin.offsets(raw)
-        return values, None
-
-    def extent(self) -> tuple[int, pa.Array | None]:
-        meta = self._file.metadata
-        rows = meta.num_rows
-        if rows == 0 or meta.num_row_groups == 0:
-            return rows, None
-        column = self._raw[self.names.index(TIME_COLUMN)]
-        try:
-            last = self._file.read_row_group(meta.num_row_groups - 1, columns=[column])
-        except (OSError, pa.ArrowException):
-            return rows, None
-        return rows, last.column(0).combine_chunks()[-1:]
-
-    def _to_float(self, column: pa.Array, name: str, start: int = 0) -> FloatArray:
-        """Convert a Parquet column to float64, locating nulls and non-numbers."""
-        prefix = f"{self.label}: column {name!r}"
-        if column.null_count:
-            index = int(np.argmax(pc.is_null(column).to_numpy(zero_copy_only=False)))
-            raise InputDataError(f"{prefix}, {self.where(start + index)}: value is missing "
-                                 "(null)")
-        kind = column.type
-        if pa.types.is_timestamp(kind):  # epoch stamps in the type's unit (auto detects it)
-            column = column.cast(pa.int64())
-            kind = column.type
-        if pa.types.is_dictionary(kind):
-            column = column.cast(kind.value_type)
-            kind = column.type
-        if pa.types.is_string(kind) or pa.types.is_large_string(kind):
-            index = _csv.first_unparsable(column)
-            if index is not None:
-                reason = _csv.describe_bad_value(column[index].as_py())
-                raise InputDataError(f"{prefix}, {self.where(start + index)}: {reason}")
-            column = pc.cast(pc.utf8_trim_whitespace(column), pa.float64())
-        elif not (
-            pa.types.is_integer(kind) or pa.types.is_floating(kind) or pa.types.is_decimal(kind)
-        ):
-            raise InputDataError(f"{prefix}: has type {kind}, expected numbers")
-        # unsafe: int64 nanosecond stamps beyond 2**53 are rounded (the offsets keep them)
-        return np.asarray(pc.cast(column, pa.float64(), safe=False).to_numpy(), dtype=np.float64)
 
 
 _DECIMAL = r"^\s*(?P<sign>[+-]?)(?P<whole>\d+)(?:\.(?P<fraction>\d*))?\s*$"
