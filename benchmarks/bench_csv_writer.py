@@ -2,10 +2,11 @@
 
 The table of ``imekf estimate``: a time column written exactly and 13 float columns
 rounded to ``--digits`` significant digits of their peak (or all exact at 17).
-"pyarrow" rounds each column with NumPy (:func:`imekf.io.tables.round_to_digits`) and
-writes with ``pyarrow.csv.write_csv``, batch by batch, two batches formatted at a time
-in threads (as imekf's writer). Both files are checked byte for byte equal. Prints the
-wall time of each, alternating, best of ``--repeats``::
+"pyarrow" is the fastest library route measured: each batch's columns rounded with NumPy
+(:func:`imekf.io.tables.round_to_digits`) in this thread while one
+``pyarrow.csv.CSVWriter`` writes the batch before in a thread of its own (as imekf's
+writer thread). Both files are checked byte for byte equal. Prints the wall time of
+each, alternating, best of ``--repeats``::
 
     python benchmarks/bench_csv_writer.py                # 1.25 M rows, 8 digits and exact
     python benchmarks/bench_csv_writer.py --rows 250000 --repeats 5
@@ -50,19 +51,20 @@ def ours(data, path: Path, digits: int | None) -> None:
 
 
 def arrow(data, path: Path, digits: int | None) -> None:
+    schema = pa.schema([(name, pa.float64()) for name in NAMES])
     options = pacsv.WriteOptions(include_header=False)
-
-    def render(batch):
-        if digits is not None:
-            batch = {k: v if k == "t" else round_to_digits(v, digits) for k, v in batch.items()}
-        out = pa.BufferOutputStream()
-        pacsv.write_csv(pa.table(batch), out, write_options=options)
-        return out.getvalue()
-
-    with open(path, "wb") as sink, ThreadPoolExecutor(2) as pool:
+    with pa.OSFile(str(path), "wb") as sink, ThreadPoolExecutor(1) as behind:
         sink.write((",".join(NAMES) + "\n").encode())
-        for text in pool.map(render, batches(data)):
-            sink.write(text)
+        writing = None
+        with pacsv.CSVWriter(sink, schema, write_options=options) as writer:
+            for batch in batches(data):
+                if digits is not None:
+                    batch = {k: v if k == "t" else round_to_digits(v, digits)
+                             for k, v in batch.items()}
+                if writing is not None:
+                    writing.result()
+                writing = behind.submit(writer.write_batch, pa.record_batch(batch))
+            writing.result()
 
 
 def main() -> None:

@@ -202,26 +202,21 @@ def test_the_library_reports_a_divergence_as_the_jit(built):
 
 
 def test_the_formatter_gives_the_same_text(built):
-    """Fixed-point and shortest round-trip columns, a NaN among them: the same peaks,
-    digits and bytes."""
+    """Fixed-point and shortest round-trip columns: the same digits and bytes."""
     precompiled.load(estimate_library())
     rng = np.random.default_rng(3)
-    values = np.ascontiguousarray(rng.standard_normal((3, 500)) * [[1.0], [1e3], [1e-4]])
-    values[2, 7] = np.nan
+    values = np.ascontiguousarray(rng.standard_normal((2, 500)) * [[1.0], [1e3]])
     results = []
     for pick in (precompiled.fast, lambda f: f):
-        peaks, nonfinite = np.empty(3), np.empty(3, np.int64)
-        pick(_csv_format.scan_columns)(values, peaks, nonfinite)
         digits, places = np.empty((1, 500), np.int64), np.empty((1, 500), np.int64)
         misses = pick(_csv_format.shortest_digits)(values[1], 0, 500, digits[0], places[0])
         out = np.empty(500 * 80, np.uint8)
         used = pick(_csv_format.format_rows)(
-            values[:2].copy(), 0, 500, np.array([7, 0], np.int64), np.array([-1, 0], np.int64),
+            values, 0, 500, np.array([7, 0], np.int64), np.array([-1, 0], np.int64),
             digits, places, np.zeros(1, np.uint8), np.zeros((1, 501), np.int64), out)
-        results.append((peaks.tolist(), nonfinite.tolist(), misses, digits.tolist(),
-                        places.tolist(), bytes(out[:used])))
+        results.append((misses, digits.tolist(), places.tolist(), bytes(out[:used])))
     assert results[0] == results[1]
-    assert results[0][1] == [0, 0, 1] and results[0][2] == 0
+    assert results[0][0] == 0
 
 
 _ESTIMATE = textwrap.dedent("""

@@ -70,14 +70,6 @@ def test_batches_round_at_their_own_peak(tmp_path):
     np.testing.assert_array_equal(bits(back), bits(want))
 
 
-def test_column_scan():
-    values = np.array([[np.inf, -3.0, np.nan, 2.0], [0.0, -0.0, 1e-300, -5.0]])
-    peaks, nonfinite = np.empty(2), np.empty(2, np.int64)
-    _csv_format.scan_columns(values, peaks, nonfinite)
-    assert list(peaks) == [3.0, 5.0]
-    assert list(nonfinite) == [2, 0]
-
-
 @pytest.mark.parametrize("peak, digits, fixed", [
     (0.0225, 2, True), (1e7, 8, True), (1e10, 8, False), (1e-9, 8, True),
     (1e-12, 8, False),

@@ -198,26 +198,11 @@ def read_csv(
 ) -> pa.Table:
     """Read a whole CSV with pyarrow's threads, its errors as located InputDataErrors.
 
-    Parameters
-    ----------
-    path : pathlib.Path
-        The CSV file; its first line is the header.
-    label : str
-        The file name used in messages.
-    header : sequence of str
-        Names from :func:`read_header`; columns are returned as ``c0, c1, ...``
-        (their 0-based position) because real names may repeat.
-    float_columns : sequence of int, optional
-        Positions of columns converted to float64; a value that is not a number
-        raises InputDataError naming the column, the data row and the value.
-    strict_numbers : bool, optional
-        When true, empty fields and ``NA``-like words are not read as nulls, so
-        in a float column they are reported as not numbers (``nan``/``inf`` are
-        still parsed and left to the caller to judge).
-
-    Returns
-    -------
-    pyarrow.Table
+    ``header`` are the names of :func:`read_header`; the columns come as ``c0, c1, ...``
+    (their position: real names may repeat). ``float_columns`` are positions read as
+    float64 (a value that is not a number is named by column, data row and value); with
+    ``strict_numbers`` an empty field or ``NA``-like word is not a null, so it is not a
+    number in a float column (``nan``/``inf`` are, left to the caller to judge).
     """
     types = {i: pa.float64() for i in float_columns}
     read, convert = _options(header, None, types, strict_numbers, threads=True)
@@ -306,17 +291,9 @@ def first_data_line(path: Path, label: str) -> bytes | None:
 
 
 def count_lines(path: Path, label: str) -> tuple[int, bytes]:
-    """Data rows of a CSV counted as line breaks, and its last non-blank line.
-
-    Returns
-    -------
-    rows : int
-        Lines after the header, by counting ``\\n`` (NumPy, a few GB/s). Blank lines
-        are counted too, unlike pyarrow's rows: a caller that needs the exact count
-        compares it with the rows read (:class:`imekf.io.logs.LogStream` does).
-    last : bytes
-        The last line that is not blank, without its line end (``b""`` for none).
-    """
+    """The lines after the header, by counting ``\\n`` with NumPy (a few GB/s; blank lines
+    too, unlike pyarrow's rows: :class:`imekf.io.logs.LogStream` compares the count with
+    the rows read), and the last non-blank line without its line end (``b""``: none)."""
     count = 0
     window = b""  # the file's last bytes
     for chunk in _chunks(path, label, 16 << 20):

@@ -65,33 +65,6 @@ _MISS = -1
 """``places`` of a value :func:`shortest_digits` leaves to pyarrow's text."""
 
 
-@njit(cache=True, nogil=True)
-def scan_columns(values: np.ndarray, peaks: np.ndarray, nonfinite: np.ndarray) -> None:
-    """The largest finite magnitude and the count of non-finite values of each column.
-
-    Parameters
-    ----------
-    values : ndarray, shape (columns, rows), float64
-        The columns (any unit).
-    peaks : ndarray, shape (columns,), float64
-        Set to the largest magnitude of the finite values of each column (0 for none).
-    nonfinite : ndarray, shape (columns,), int64
-        Set to the number of NaN and infinite values of each column.
-    """
-    for c in range(values.shape[0]):
-        peak = 0.0
-        bad = 0
-        for k in range(values.shape[1]):
-            a = abs(values[c, k])
-            if a < np.inf:
-                if a > peak:
-                    peak = a
-            else:  # inf or NaN
-                bad += 1
-        peaks[c] = peak
-        nonfinite[c] = bad
-
-
 @njit(cache=True, nogil=True, inline="always")
 def _shortest(x: float, pow5: np.ndarray, pow10: np.ndarray) -> tuple[int, int]:
     """(digits, decimal places) of the shortest round-trip plain text of ``|x|``, or
@@ -334,7 +307,6 @@ def format_rows(fixed: np.ndarray, first: int, stop: int, decimals: np.ndarray,
 def warm_up() -> None:
     """Compile (or load from the cache) the formatter's functions on two rows."""
     values = np.array([[0.5, -1.25], [1e-4, 3e-4]])
-    scan_columns(values, np.empty(2), np.empty(2, np.int64))
     digits, places = np.empty((1, 2), np.int64), np.empty((1, 2), np.int64)
     shortest_digits(values[1], 0, 2, digits[0], places[0])
     format_rows(values, 0, 2, np.array([2, 0], np.int64), np.array([-1, 0], np.int64),
@@ -346,7 +318,6 @@ PRECOMPILED = (
     (format_rows, "i8(f8[:, ::1], i8, i8, i8[::1], i8[::1], i8[:, ::1], i8[:, ::1], u1[::1], "
                   "i8[:, ::1], u1[::1])"),
     (shortest_digits, "i8(f8[::1], i8, i8, i8[::1], i8[::1])"),
-    (scan_columns, "void(f8[:, ::1], f8[::1], i8[::1])"),
 )
 """The compiled functions and their argument types when compiled ahead of time
 (:mod:`imekf.precompiled`; arrays C-contiguous)."""

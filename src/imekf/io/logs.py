@@ -58,23 +58,10 @@ from imekf.errors import InputDataError, ParameterError
 from imekf.io import _csv
 
 __all__ = [
-    "ALPHA_BETA_COLUMNS",
-    "PARQUET_SUFFIXES",
-    "PHASE_COLUMNS",
-    "SPEED_COLUMN",
-    "TIME_COLUMN",
-    "VOLTAGE_TIMINGS",
-    "LoggedData",
-    "MAX_ABS_CURRENT",
-    "MAX_ABS_VOLTAGE",
-    "PLAUSIBLE_SAMPLE_PERIOD",
-    "TIME_UNITS",
-    "BATCH_ROWS",
-    "LogLengthChanged",
-    "LogStream",
-    "open_log",
-    "check_sample_period_plausible",
-    "read_log",
+    "ALPHA_BETA_COLUMNS", "BATCH_ROWS", "MAX_ABS_CURRENT", "MAX_ABS_VOLTAGE",
+    "PARQUET_SUFFIXES", "PHASE_COLUMNS", "PLAUSIBLE_SAMPLE_PERIOD", "SPEED_COLUMN",
+    "TIME_COLUMN", "TIME_UNITS", "VOLTAGE_TIMINGS", "LogLengthChanged", "LogStream",
+    "LoggedData", "check_sample_period_plausible", "open_log", "read_log",
 ]
 
 TIME_COLUMN = "t"
@@ -161,29 +148,20 @@ class LoggedData:
     time_unit_note: str = ""
 
     def __post_init__(self) -> None:
-        def convert(name: str, value: object, shape: tuple[int, ...]) -> FloatArray:
-            array = np.ascontiguousarray(value, dtype=np.float64)
-            if array.shape != shape:
-                raise ParameterError(f"LoggedData.{name}: shape {array.shape}, expected {shape}")
-            return array
-
         time = np.ascontiguousarray(self.time, dtype=np.float64)
         if time.ndim != 1:
             raise ParameterError(f"LoggedData.time: shape {time.shape}, expected (N,)")
         n = time.shape[0]
         object.__setattr__(self, "time", time)
-        object.__setattr__(
-            self, "stator_voltage", convert("stator_voltage", self.stator_voltage, (n, 2))
-        )
-        object.__setattr__(
-            self, "stator_current", convert("stator_current", self.stator_current, (n, 2))
-        )
-        if self.measured_speed_rpm is not None:
-            object.__setattr__(
-                self,
-                "measured_speed_rpm",
-                convert("measured_speed_rpm", self.measured_speed_rpm, (n,)),
-            )
+        for name, shape in (("stator_voltage", (n, 2)), ("stator_current", (n, 2)),
+                            ("measured_speed_rpm", (n,))):
+            value = getattr(self, name)
+            if value is None and name == "measured_speed_rpm":
+                continue
+            array = np.ascontiguousarray(value, dtype=np.float64)
+            if array.shape != shape:
+                raise ParameterError(f"LoggedData.{name}: shape {array.shape}, expected {shape}")
+            object.__setattr__(self, name, array)
         period = float(self.sample_period)
         if not (math.isfinite(period) and period > 0.0):
             raise ParameterError(
@@ -460,27 +438,23 @@ def _check_arguments(
         raise ParameterError(
             f"read_log: voltage_timing={voltage_timing!r} is not accepted; use one of {accepted}"
         )
-    if isinstance(time_tolerance, bool) or not (
-        isinstance(time_tolerance, numbers.Real)
-        and math.isfinite(time_tolerance)
-        and time_tolerance >= 0
-    ):
+    if not _is_real(time_tolerance) or not time_tolerance >= 0:
         raise ParameterError(
             f"read_log: time_tolerance={time_tolerance!r}, expected a non-negative number"
         )
     if isinstance(min_rows, bool) or not isinstance(min_rows, numbers.Integral) or min_rows < 2:
         raise ParameterError(f"read_log: min_rows={min_rows!r}, expected an integer >= 2")
-    if sample_period is None:
-        return None
-    if isinstance(sample_period, bool) or not (
-        isinstance(sample_period, numbers.Real)
-        and math.isfinite(sample_period)
-        and sample_period > 0
-    ):
+    if sample_period is not None and (not _is_real(sample_period) or not sample_period > 0):
         raise ParameterError(
             f"read_log: sample_period={sample_period!r} s, expected a positive number"
         )
-    return float(sample_period)
+    return None if sample_period is None else float(sample_period)
+
+
+def _is_real(value: object) -> bool:
+    """A finite real number, not a bool."""
+    return (not isinstance(value, bool) and isinstance(value, numbers.Real)
+            and math.isfinite(value))
 
 
 def _check_row_count(rows: int, min_rows: int, label: str) -> None:

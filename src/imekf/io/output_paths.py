@@ -21,20 +21,13 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from imekf.errors import ImekfError
+from imekf.io.atomic import _name_max
 
 __all__ = ["OutputPathError", "Outputs"]
 
 
 class OutputPathError(ImekfError, ValueError):
     """An output path cannot or must not be written (names the option and the path)."""
-
-
-def _name_max(folder: Path) -> int:
-    """Longest file name (bytes) in ``folder``; 255 where the system does not say."""
-    try:
-        return int(os.pathconf(folder, "PC_NAME_MAX"))
-    except (OSError, ValueError, AttributeError):
-        return 255
 
 
 def _check_name_lengths(text: str, option: str) -> None:

@@ -111,20 +111,15 @@ def kinds_of(cls: type, skip: tuple[str, ...] = ()) -> dict[str, str]:
     return kinds
 
 
+_TYPE_NAMES = ((bool, "a boolean"), (int, "an integer"), (float, "a number"),
+               (str, "a string"), (list, "a list"), (dict, "a table"))
+
+
 def type_name(value: Any) -> str:
     """What a TOML value is, for messages ("a boolean", "an integer", "a table", ...)."""
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, int):
-        return "an integer"
-    if isinstance(value, float):
-        return "a number"
-    if isinstance(value, str):
-        return "a string"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, dict):
-        return "a table"
+    for kind, name in _TYPE_NAMES:  # bool before int: True is an int too
+        if isinstance(value, kind):
+            return name
     return f"a {type(value).__name__}"  # dates and times
 
 
@@ -140,6 +135,12 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+_ACCEPTS = {
+    INTEGER: lambda value: isinstance(value, int) and not isinstance(value, bool),
+    BOOLEAN: lambda value: isinstance(value, bool),
+    STRING: lambda value: isinstance(value, str),
+    TABLE: lambda value: isinstance(value, dict),
+}
 _EXPECTED = {
     NUMBER: "a number",
     INTEGER: "an integer",
@@ -169,21 +170,10 @@ def typed_value(value: Any, kind: str, where: str, key: str) -> Any:
         if not math.isfinite(number):
             raise fail("a finite number")
         return number
-    if kind == INTEGER:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise fail(_EXPECTED[INTEGER])
-        return value
-    if kind == BOOLEAN:
-        if not isinstance(value, bool):
-            raise fail(_EXPECTED[BOOLEAN])
-        return value
-    if kind == STRING:
-        if not isinstance(value, str):
-            raise fail(_EXPECTED[STRING])
-        return value
-    if kind == TABLE:
-        if not isinstance(value, dict):
-            raise fail(_EXPECTED[TABLE] + f" ([{key}] or {key} = {{...}})")
+    if kind in _ACCEPTS:
+        if not _ACCEPTS[kind](value):
+            hint = f" ([{key}] or {key} = {{...}})" if kind == TABLE else ""
+            raise fail(_EXPECTED[kind] + hint)
         return value
     if kind.startswith("numbers"):
         count = int(kind[8:-1]) if kind != "numbers" else None
@@ -230,11 +220,7 @@ def typed_values(table: Any, kinds: Mapping[str, str], where: str,
         Naming the file, the table and the key: an unknown key (with a close
         match), a missing required key, or a value of the wrong type.
     """
-    if not isinstance(table, dict):
-        raise InputDataError(
-            f"{where} must be a table, got {shown(table)} ({type_name(table)})"
-        )
-    check_keys(table, list(kinds), where)
+    check_keys(table, list(kinds), where)  # a table, of known keys
     missing = [k for k in required if k not in table]
     if missing:
         plural = "s" if len(missing) > 1 else ""
