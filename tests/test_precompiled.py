@@ -202,21 +202,23 @@ def test_the_library_reports_a_divergence_as_the_jit(built):
 
 
 def test_the_formatter_gives_the_same_text(built):
-    """Fixed-point and shortest round-trip columns: the same digits and bytes."""
+    """A fixed-point column and a text column: the same bytes."""
     precompiled.load(estimate_library())
     rng = np.random.default_rng(3)
     values = np.ascontiguousarray(rng.standard_normal((2, 500)) * [[1.0], [1e3]])
+    pieces = [repr(float(v)).encode() for v in values[1]]
+    text = np.frombuffer(b"".join(pieces), np.uint8)
+    offsets = np.concatenate(([0], np.cumsum([len(p) for p in pieces])))[None, :]
     results = []
     for pick in (precompiled.fast, lambda f: f):
-        digits, places = np.empty((1, 500), np.int64), np.empty((1, 500), np.int64)
-        misses = pick(_csv_format.shortest_digits)(values[1], 0, 500, digits[0], places[0])
         out = np.empty(500 * 80, np.uint8)
         used = pick(_csv_format.format_rows)(
-            values, 0, 500, np.array([7, 0], np.int64), np.array([-1, 0], np.int64),
-            digits, places, np.zeros(1, np.uint8), np.zeros((1, 501), np.int64), out)
-        results.append((misses, digits.tolist(), places.tolist(), bytes(out[:used])))
+            values, np.array([7, 0], np.int64), np.array([-1, 0], np.int64), text,
+            np.ascontiguousarray(offsets, np.int64), out)
+        results.append(bytes(out[:used]))
     assert results[0] == results[1]
-    assert results[0][0] == 0
+    assert results[0].split(b"\n")[0] == b"%s,%s" % (
+        f"{np.round(values[0, 0], 7):.7f}".rstrip("0").encode(), pieces[0])
 
 
 _ESTIMATE = textwrap.dedent("""

@@ -1,8 +1,7 @@
 """The compiled CSV formatter (``write_table_batches``): with ``digits=N`` what it writes
 reads back, bit for bit, as ``round_to_digits`` of the values, byte for byte the text of
-the fixed-point formatter before (a plain reference below); the exact columns and every
-column without ``digits`` are byte for byte the text of pyarrow's CSV writer (the
-compiled shortest round trip, the values it leaves as pyarrow's text)."""
+a plain fixed-point reference (below); the exact columns and every column without
+``digits`` are byte for byte the text of pyarrow's CSV writer."""
 
 from __future__ import annotations
 
@@ -16,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from imekf.io import _csv_format, tables
+from imekf.io import tables
 from imekf.io.tables import read_table, round_to_digits, write_table_batches
 
 
@@ -127,20 +126,18 @@ def interesting_floats():
                      st.floats(width=64), st.floats(-1e10, 1e10))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(values=st.lists(interesting_floats(), min_size=1, max_size=60))
-def test_exact_text_is_pyarrows_byte_for_byte(values):
+def test_an_exact_column_is_pyarrows_text_byte_for_byte(tmp_path, values):
+    """A column named in ``exact`` beside a fixed-point one, copied in as pyarrow's text."""
     x = np.array(values, dtype=np.float64)
-    n = len(x)
-    digits, places = np.empty(n, np.int64), np.empty(n, np.int64)
-    _csv_format.shortest_digits(x, 0, n, digits, places)
-    text, _ = tables._string_buffers(pa.compute.cast(pa.array(x), pa.string()))
-    want = bytes(text).decode()
-    parts = pyarrow_csv({"x": x}).decode().splitlines()[1:]
-    assert "\n".join(parts) == "\n".join(pa.compute.cast(pa.array(x), pa.string()).to_pylist())
-    assert want  # the reference itself
-    got = tables._CsvNumbers(None, frozenset()).text({"x": x})
-    assert bytes(got).decode().splitlines() == parts
+    path = tmp_path / "x.csv"
+    write_table_batches(path, [{"x": x, "y": np.full(len(x), 0.5)}], digits=8, exact=("x",),
+                        durable=False)
+    want = pyarrow_csv({"x": x}).decode().splitlines()[1:]
+    assert want == pa.compute.cast(pa.array(x), pa.string()).to_pylist()
+    assert path.read_text().splitlines()[1:] == [f"{text},0.5" for text in want]
 
 
 @settings(max_examples=60, deadline=None,

@@ -268,8 +268,8 @@ def test_an_error_in_the_writing_threads_leaves_nothing(tmp_path, monkeypatch, s
         return real(*args, **kwargs)
 
     if suffix == "csv":
-        real = tables._CsvNumbers.text
-        monkeypatch.setattr(tables._CsvNumbers, "text", lambda *a, **k: broken(real, *a, **k))
+        real = tables._FixedPoint.text
+        monkeypatch.setattr(tables._FixedPoint, "text", lambda *a, **k: broken(real, *a, **k))
     else:
         import pyarrow.parquet as pq
 

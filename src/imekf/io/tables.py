@@ -211,39 +211,38 @@ def _write_header(sink, names: list[str]) -> None:
     sink.write(header.getvalue().encode("utf-8"))
 
 
-class _CsvNumbers:
-    """CSV rows of numeric columns by the compiled formatter (``imekf.io._csv_format``),
-    its arrays kept from batch to batch (fresh megabytes for every batch cost page faults)."""
+class _FixedPoint:
+    """CSV rows of numeric columns, the float ones rounded by the compiled fixed-point
+    formatter (``imekf.io._csv_format``); its arrays kept from batch to batch (fresh
+    megabytes for every batch cost page faults)."""
 
-    def __init__(self, digits: int | None, exact: frozenset[str]) -> None:
+    def __init__(self, digits: int, exact: frozenset[str]) -> None:
         self.digits, self.exact = digits, exact
         self.kept: dict[str, np.ndarray] = {}
 
     def _array(self, name: str, shape: tuple[int, ...], dtype: type) -> np.ndarray:
         size = int(np.prod(shape))
         kept = self.kept.get(name)
-        if kept is None or kept.size < size or kept.dtype != dtype:
+        if kept is None or kept.size < size:
             kept = self.kept[name] = np.empty(max(size, 1), dtype)
         return kept[:size].reshape(shape)
 
     def text(self, arrays: dict[str, np.ndarray]) -> memoryview:
-        """The rows of ``arrays``: with ``digits``, the float columns but ``exact`` rounded to
-        ``digits`` significant digits of their largest magnitude (fixed point when every
-        value is finite and ``rint(|x| 10**d)`` stays below 2**53, else ``np.round`` and the
-        exact text); every other column as pyarrow's CSV writer writes it (float64 by the
-        compiled shortest round trip, the values it leaves and other types as pyarrow's
-        text)."""
+        """The rows of ``arrays``: the float columns but ``exact`` rounded to ``digits``
+        significant digits of their largest magnitude (fixed point when every value is
+        finite and ``rint(|x| 10**d)`` stays below 2**53, else ``np.round`` and pyarrow's
+        text); the other columns as pyarrow's CSV writer writes them."""
         from imekf.io import _csv_format as fmt
 
         names = list(arrays)
         columns, rows = len(names), len(arrays[names[0]])
         values = self._array("values", (columns, rows), np.float64)
         decimals = np.zeros(columns, np.int64)
-        texts: dict[int, pa.Array | None] = {}  # None: float64, the shortest round trip here
+        text_index = np.full(columns, -1, np.int64)
+        texts: list[tuple[np.ndarray, np.ndarray]] = []
         for c, name in enumerate(names):
             array = arrays[name]
-            place = None
-            if self.digits is not None and name not in self.exact and array.dtype.kind == "f":
+            if name not in self.exact and array.dtype.kind == "f":
                 finite = bool(np.isfinite(array).all())
                 peak = float(np.max(np.abs(array), initial=0.0)) if finite else None
                 place = _rounding_place(array, self.digits, peak)
@@ -253,41 +252,18 @@ class _CsvNumbers:
                     continue
                 if place is not None:
                     array = np.round(array, place)
-            if array.dtype == np.float64:
-                values[c], texts[c] = array, None
-            else:
-                texts[c] = pa.array(array)
-        text_index = np.full(columns, -1, np.int64)
-        digits = self._array("digits", (len(texts), rows), np.int64)
-        places = self._array("places", (len(texts), rows), np.int64)
+            text_index[c] = len(texts)
+            texts.append(_string_buffers(pc.cast(pa.array(array), pa.string())))
         offsets = self._array("offsets", (len(texts), rows + 1), np.int64)
-        pieces, base, bound = [], 0, 1 + columns  # bound: bytes per row at most
-        for j, (c, column) in enumerate(texts.items()):
-            text_index[c], where, longest = j, None, 0
-            if column is None:
-                misses = fast(fmt.shortest_digits)(values[c], 0, rows, digits[j], places[j])
-                longest = fmt.SHORTEST_BYTES
-                if not misses:
-                    offsets[j], bound = base, bound + longest  # no text
-                    continue
-                where = np.flatnonzero(places[j] < 0)
-                column = pa.array(values[c, where])
-            data, start = _string_buffers(pc.cast(column, pa.string()))
-            lengths = np.diff(start)
-            if where is not None:
-                lengths = np.zeros(rows, np.int64)
-                lengths[where] = np.diff(start)
-            offsets[j, 0] = 0
-            np.cumsum(lengths, out=offsets[j, 1:])
-            offsets[j] += base
-            pieces.append(data)
+        base = bound = 0  # bound: bytes of a row at most
+        for j, (data, start) in enumerate(texts):
+            offsets[j] = start + base
             base += len(data)
-            bound += max(longest, int(np.max(lengths, initial=0)))
-        bound += int(np.sum(np.where(text_index >= 0, 0, decimals + 22)))
-        joined = np.concatenate(pieces) if pieces else np.zeros(1, np.uint8)
+            bound += int(np.max(np.diff(start), initial=0))
+        bound += 1 + columns + int(np.sum(np.where(text_index >= 0, 0, decimals + 22)))
+        joined = np.concatenate([data for data, _ in texts] or [np.zeros(1, np.uint8)])
         out = self._array("out", (rows * bound,), np.uint8)
-        used = fast(fmt.format_rows)(values, 0, rows, decimals, text_index, digits, places,
-                                     joined, offsets, out)
+        used = fast(fmt.format_rows)(values, decimals, text_index, joined, offsets, out)
         return memoryview(out[:used])
 
 
@@ -315,11 +291,11 @@ def _writer(kind: str, temp: Path, schema: pa.Schema, stack: contextlib.ExitStac
         return lambda table, arrays: writer.write_table(table)
     sink = stack.enter_context(pa.OSFile(str(temp), "wb"))
     _write_header(sink, schema.names)
-    numbers = _CsvNumbers(digits, exact)
+    fixed = None if digits is None else _FixedPoint(digits, exact)
 
     def write(table: pa.Table, arrays: dict[str, np.ndarray]) -> None:
-        if all(array.dtype.kind in "fiu" for array in arrays.values()):
-            sink.write(numbers.text(arrays))
+        if fixed is not None and all(array.dtype.kind in "fiu" for array in arrays.values()):
+            sink.write(fixed.text(arrays))
         else:
             pacsv.write_csv(table, sink, write_options=_CSV_OPTIONS)
     return write
