@@ -87,7 +87,7 @@ def measure_here(log: Path, repeat: int) -> dict[str, tuple[float, float]]:
         x = np.array(config.initial_state)
         kernel.run_sequence(x, config.initial_covariance_matrix, v, i, config.process_noise,
                             config.measurement_covariance, motor.pack(), data.sample_period,
-                            config.discretization_code, 0, n, *out)
+                            config.discretization_code, 0, n, *out[:3], 0.0, *out[3:])
 
     def batches():  # fresh copies, as the estimator hands out its reused buffers
         return ({k: c.copy() for k, c in table.items()} for table in tables)
