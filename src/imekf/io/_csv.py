@@ -278,18 +278,6 @@ def _first_long_line(path: Path) -> str | None:
     return None
 
 
-def first_data_line(path: Path, label: str) -> bytes | None:
-    """The first non-blank line after the header (without its line end), or None."""
-    data = b""
-    for chunk in _chunks(path, label, 1 << 16):
-        data += chunk
-        lines = data.split(b"\n")
-        if any(line.rstrip(b"\r") for line in lines[1:-1]) or len(data) > 2 * _HEADER_LIMIT:
-            break
-    return next((line.rstrip(b"\r") for line in data.split(b"\n")[1:] if line.rstrip(b"\r")),
-                None)
-
-
 def count_lines(path: Path, label: str) -> tuple[int, bytes]:
     """The lines after the header, by counting ``\\n`` with NumPy (a few GB/s; blank lines
     too, unlike pyarrow's rows: :class:`imekf.io.logs.LogStream` compares the count with

@@ -76,23 +76,26 @@ class Outputs:
     """
 
     def __init__(self, inputs: Iterable[str | os.PathLike[str] | None]) -> None:
-        self._inputs: list[tuple[str, str, tuple[int, int] | None]] = []
-        for item in inputs:
-            if item is None:
-                continue
-            path = Path(item)
-            real, key = _identity(path)
-            self._inputs.append((str(item), real, key))
+        self._inputs = [(str(item), *_identity(Path(item))) for item in inputs
+                        if item is not None]
         self._outputs: list[tuple[str, str, str]] = []
 
-    def _clash(self, path: Path, option: str, text: str) -> None:
+    def _input_at(self, path: Path) -> str | None:
+        """The input that ``path`` is (by name or by link), or None."""
         real, key = _identity(path)
         for label, input_real, input_key in self._inputs:
             if real == input_real or (key is not None and key == input_key):
-                raise OutputPathError(
-                    f"{option} {text}: is an input of this run ({label}); refusing to "
-                    "overwrite it, choose another output name"
-                )
+                return label
+        return None
+
+    def _clash(self, path: Path, option: str, text: str) -> None:
+        label = self._input_at(path)
+        if label is not None:
+            raise OutputPathError(
+                f"{option} {text}: is an input of this run ({label}); refusing to "
+                "overwrite it, choose another output name"
+            )
+        real = os.path.realpath(path)
         for label, other_option, output_real in self._outputs:
             if real == output_real:
                 raise OutputPathError(
@@ -208,11 +211,10 @@ class Outputs:
                     f"{option} {text}: {target / name} is a folder; the run writes a file "
                     "of that name there"
                 )
-            real, key = _identity(target / name)
-            for label, input_real, input_key in self._inputs:
-                if real == input_real or (key is not None and key == input_key):
-                    raise OutputPathError(
-                        f"{option} {text}: the run writes {name} there, which is an input of "
-                        f"this run ({label}); choose another folder"
-                    )
+            label = self._input_at(target / name)
+            if label is not None:
+                raise OutputPathError(
+                    f"{option} {text}: the run writes {name} there, which is an input of "
+                    f"this run ({label}); choose another folder"
+                )
         return target
