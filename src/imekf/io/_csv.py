@@ -250,8 +250,9 @@ def _explain(path: Path, label: str, header: Sequence[str], message: str) -> Inp
     column = re.search(r"In CSV column #(\d+)", message)
     value = re.search(r"invalid value '(.*)'$", message, re.DOTALL)
     counts = re.search(r"Expected (\d+) columns, got (\d+)", message)
-    long = _first_long_line(path) if "straddl" in message or row else None
-    if long is not None and ("straddl" in message or long == where):
+    straddles = "straddl" in message  # a row longer than a block, refused as such
+    long = _first_long_line(path) if straddles or (row and not column) else None
+    if long is not None and (straddles or long == where):
         return InputDataError(
             f"{label}: {long} is longer than {STREAM_BLOCK} bytes; a log row is a few "
             "hundred bytes (a missing line break or a binary file?)")
