@@ -1,8 +1,7 @@
 """The compiled CSV formatter (``write_table_batches``): with ``digits=N`` what it writes
 reads back, bit for bit, as ``round_to_digits`` of the values, byte for byte the text of
-the fixed-point formatter before (a plain reference below); the exact columns and every
-column without ``digits`` are byte for byte the text of pyarrow's CSV writer (the
-compiled shortest round trip, the values it leaves as pyarrow's text)."""
+a plain fixed-point reference (below); the exact columns and every column without
+``digits`` are byte for byte the text of pyarrow's CSV writer."""
 
 from __future__ import annotations
 
@@ -16,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from imekf.io import _csv_format, tables
+from imekf.io import tables
 from imekf.io.tables import read_table, round_to_digits, write_table_batches
 
 
@@ -60,10 +59,7 @@ def test_text_is_plain_fixed_point_without_trailing_zeros(tmp_path):
         "x", "1444.6", "-0.0001", "0", "-0", "3", "0", "-1500"]
 
 
-def test_batches_round_at_their_own_peak_and_slices_join(tmp_path, monkeypatch):
-    from imekf.io import tables
-
-    monkeypatch.setattr(tables, "_CSV_SLICE_ROWS", 7)  # slices formatted by the pool
+def test_batches_round_at_their_own_peak(tmp_path):
     rng = np.random.default_rng(3)
     parts = [rng.normal(size=50) * s for s in (1.0, 1000.0, 1e-5)]
     path = tmp_path / "x.csv"
@@ -71,14 +67,6 @@ def test_batches_round_at_their_own_peak_and_slices_join(tmp_path, monkeypatch):
     back = read_table(path)["x"]
     want = np.concatenate([round_to_digits(p, 6) for p in parts])
     np.testing.assert_array_equal(bits(back), bits(want))
-
-
-def test_column_scan():
-    values = np.array([[np.inf, -3.0, np.nan, 2.0], [0.0, -0.0, 1e-300, -5.0]])
-    peaks, nonfinite = np.empty(2), np.empty(2, np.int64)
-    _csv_format.scan_columns(values, peaks, nonfinite)
-    assert list(peaks) == [3.0, 5.0]
-    assert list(nonfinite) == [2, 0]
 
 
 @pytest.mark.parametrize("peak, digits, fixed", [
@@ -138,32 +126,27 @@ def interesting_floats():
                      st.floats(width=64), st.floats(-1e10, 1e10))
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=200, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(values=st.lists(interesting_floats(), min_size=1, max_size=60))
-def test_exact_text_is_pyarrows_byte_for_byte(values):
+def test_an_exact_column_is_pyarrows_text_byte_for_byte(tmp_path, values):
+    """A column named in ``exact`` beside a fixed-point one, copied in as pyarrow's text."""
     x = np.array(values, dtype=np.float64)
-    n = len(x)
-    digits, places = np.empty(n, np.int64), np.empty(n, np.int64)
-    _csv_format.shortest_digits(x, 0, n, digits, places)
-    text, _ = tables._string_buffers(pa.compute.cast(pa.array(x), pa.string()))
-    want = bytes(text).decode()
-    parts = pyarrow_csv({"x": x}).decode().splitlines()[1:]
-    assert "\n".join(parts) == "\n".join(pa.compute.cast(pa.array(x), pa.string()).to_pylist())
-    assert want  # the reference itself
-    got, _ = tables._formatted(x[None, :].copy(), 0, n, np.zeros(1, np.int64), {0: None})
-    assert bytes(got).decode().splitlines() == parts
+    path = tmp_path / "x.csv"
+    write_table_batches(path, [{"x": x, "y": np.full(len(x), 0.5)}], digits=8, exact=("x",),
+                        durable=False)
+    want = pyarrow_csv({"x": x}).decode().splitlines()[1:]
+    assert want == pa.compute.cast(pa.array(x), pa.string()).to_pylist()
+    assert path.read_text().splitlines()[1:] == [f"{text},0.5" for text in want]
 
 
 @settings(max_examples=60, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(values=hnp.arrays(np.float64, st.integers(1, 80), elements=interesting_floats()),
-       digits=st.one_of(st.none(), st.integers(1, 17)), batch=st.integers(1, 30),
-       slices=st.integers(1, 9))
-def test_files_are_byte_for_byte_the_reference(tmp_path, monkeypatch, values, digits, batch,
-                                               slices):
-    """Whole files, in batches and slices: the exact columns (``t``, and every column
-    without digits) as pyarrow's writer, the rounded ones as the formatter before."""
-    monkeypatch.setattr(tables, "_CSV_SLICE_ROWS", slices)
+       digits=st.one_of(st.none(), st.integers(1, 17)), batch=st.integers(1, 30))
+def test_files_are_byte_for_byte_the_reference(tmp_path, values, digits, batch):
+    """Whole files, in batches: the exact columns (``t``, and every column without
+    digits) as pyarrow's writer, the rounded ones as the formatter before."""
     n = len(values)
     columns = {"t": np.arange(n) * 1e-4 + 1700000000.0, "x": values,
                "y": values[::-1] * 1e-3, "k": np.arange(n, dtype=np.int64) * 3**30,
