@@ -162,7 +162,7 @@ def test_estimate_runs_another_registered_estimator(tmp_path, log_csv, capsys):
     assert main(["estimate", str(log_csv), "--motor", "motulator-2.2kw", "--out", str(out),
                  "--estimator", "ekf-load", "--no-progress"]) == 0
     table = read_table(out)
-    assert "load_torque_hat" in table
+    assert list(table)[-1] == "load_torque_nm_hat" and "load_torque_hat" not in table
     assert "estimator ekf-load" in capsys.readouterr().out
 
 

@@ -50,13 +50,13 @@ def test_streamed_estimates_equal_the_whole_log_bit_for_bit(tmp_path, log_column
     columns = read_table(streamed)
     assert len(columns["t"]) == len(log_columns["t"])
     if estimator == "ekf-rs-rr":  # both resistance estimates written, starting nominal
-        for name, nominal in (("stator_resistance_hat", "stator_resistance"),
-                              ("rotor_resistance_hat", "rotor_resistance")):
+        for name, nominal in (("stator_resistance_ohm_hat", "stator_resistance"),
+                              ("rotor_resistance_ohm_hat", "rotor_resistance")):
             value = getattr(load_motor("motulator-2.2kw"), nominal)
             assert columns[name][0] == pytest.approx(value)
             assert np.all(np.isfinite(columns[name]))
-        assert not np.array_equal(columns["rotor_resistance_hat"],
-                                  columns["stator_resistance_hat"])
+        assert not np.array_equal(columns["rotor_resistance_ohm_hat"],
+                                  columns["stator_resistance_ohm_hat"])
 
 
 def test_blank_lines_are_counted_again(tmp_path, log_columns, monkeypatch, capsys):

@@ -1,4 +1,5 @@
-"""A closed loop that fails its reference exits 1, says so in one line and in metrics.json."""
+"""A closed loop that fails its reference exits 1, says so in one line (what was observed,
+then the likely causes from the run's own settings) and in metrics.json and the page."""
 
 import json
 
@@ -35,9 +36,39 @@ def test_simulate_flags_a_run_that_failed_its_reference(tmp_path):
     lines = error_lines(err)
     assert len(lines) == 1 and lines[0].startswith("error: the run failed its reference")
     report = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert report["verdict"] in ("runaway", "failed-reference")
+    assert report["verdict"] in ("runaway", "failed-reference", "tripped")
     assert report["failed_reference"] is True
     assert report["final_speed_error_rpm"] > 700.0
+    # the drive is sound (averaged inverter, no offsets): the model is the first cause
+    message = report["failure_message"]
+    assert lines[0] == f"error: the run failed its reference: {message}"
+    assert "the reference was +1400 rpm" in message or "reference +1400 rpm" in message
+    assert "(1) the controller's and the estimator's (ekf) model of the motor differs from " \
+           "the motor: R_s of the motor x 0.2 the model's" in message
+    assert "R_r of the motor x 5 the model's" in message and "dead time" not in message
+    page = (tmp_path / "run" / "report.html").read_text()
+    assert 'id="failure"' in page and "R_s of the motor x 0.2" in page
+
+
+def test_the_runaway_of_realism_blames_the_dead_time_first(tmp_path):
+    """imekf simulate realism with the MRAS: the motor runs away backwards (docs/compare.md,
+    protection); the uncompensated dead time is the first cause, and the model of the motor
+    (the plant's own) none."""
+    status, out, err = run_cli(["simulate", "realism", "--estimator", "mras", "--out",
+                                str(tmp_path / "run"), "--no-progress", "--no-html"])
+    assert status == 1, err
+    message = error_lines(err)[0]
+    assert "the motor ran away: the true speed passed -1500 rpm" in message
+    assert "the reference was +1000 rpm" in message and "the estimate +" in message
+    assert "the speed estimate first left the true speed by more than 100 rpm at t = " \
+        in message
+    causes = message.split("likely causes, most likely first: ")[1]
+    assert causes.startswith("(1) the inverter's dead time of 2 us, not compensated: the "
+                             "estimator (mras) is given the commanded voltage")
+    assert "(2) the current sensors' offsets (0.02, -0.015) A" in causes
+    assert "model of the motor" not in causes
+    assert causes.endswith("(3) the tuning of the estimator (mras): its settings (the "
+                           "scenario's [estimator] table)")
 
 
 def test_a_good_run_exits_0_with_verdict_ok(tmp_path):

@@ -17,8 +17,9 @@ def test_flags_choose_estimator_and_inverter_and_the_windows_are_printed(tmp_pat
                  "--duration", "0.6", "--out", str(out), "--no-progress"])
     assert code == 0
     text = capsys.readouterr().out
-    assert "estimator ekf-load (sensorless), switched inverter, T = 100 us" in text
-    assert "simulated 0.6 s in " in text
+    assert ("estimator sensorless (ekf-load): EKF + load torque state and the equation of "
+            "motion; switched inverter, T = 100 us") in text
+    assert "simulated 0.6 s in " in text and "(wall time, the compile not counted)" in text
     assert "steady 0.3 - 0.6 s (the last 0.3 s)" in text
     document = json.loads((out / "metrics.json").read_text())
     traces = read_table(out / "traces.csv")

@@ -161,6 +161,15 @@ def test_cell_metrics_of_a_run_cut_short_and_of_an_extra_state():
     row = cell_metrics(scenario, "ekf-load", load)
     torque = scenario.motor.rated_torque
     assert row["extra_error"] == f"T_L 1.46 N m ({100 * 1.46 / torque:+.1f} % rated)"
+    assert row["extra_states"]["load_torque"] == {
+        "symbol": "T_L", "unit": "N m", "column": "load_torque_nm", "final": 1.46,
+        "truth": 0.0, "error": pytest.approx(100 * 1.46 / torque), "error_unit": "% rated",
+        "window_s": [pytest.approx(1.5), pytest.approx(1.9999)]}
+    assert row["sensored"] is False and "extra_states" not in cell_metrics(scenario, "ekf",
+                                                                           result)
+    reads_speed = dataclasses.replace(result, config=result.config.with_changes(
+        estimator={"name": "ekf-rr"}), estimated_extra=np.full(result.time.size, 2.1))
+    assert cell_metrics(scenario, "ekf-rr", reads_speed)["sensored"] is True
 
 
 def _compare_run():

@@ -98,11 +98,15 @@ def test_phase_shift_of_a_negative_sequence_estimate_is_minus_90():
 @pytest.mark.parametrize("estimator, sensorless, words", [
     ("mras", True, "load-step: motulator-2.2kw, sensorless (mras)"),
     ("ekf-rs-rr", True, "load-step: motulator-2.2kw, sensorless (ekf-rs-rr)"),
+    ("ekf-rr", True, "load-step: motulator-2.2kw, speed-sensored (ekf-rr reads the measured "
+                     "speed)"),
+    ("current-model", True, "load-step: motulator-2.2kw, speed-sensored (current-model reads "
+                            "the measured speed)"),
     ("ekf", False, "load-step: motulator-2.2kw, sensored (ekf estimating)"),
 ])
 def test_figures_name_the_estimator_that_ran(tmp_path, monkeypatch, estimator, sensorless,
                                              words):
-    from imekf.reports.drive_report import plot_speed
+    from imekf.reports.drive_report import plot_flux_steady, plot_overview, plot_speed
     from imekf.reports.plotting import plt
     from imekf.reports.run_report import figure_title
     from imekf.scenarios.scenario_file import load_scenario
@@ -112,11 +116,22 @@ def test_figures_name_the_estimator_that_ran(tmp_path, monkeypatch, estimator, s
                                  config=base.config.with_changes(sensing={
                                      "sensorless": sensorless}, estimator={"name": estimator}))
     assert figure_title(load_scenario("load-step"), result) == words
-    labels = []
-    monkeypatch.setattr(plt, "close", lambda fig: labels.extend(
-        line.get_label() for ax in fig.axes for line in ax.get_lines()))
-    plot_speed(result, tmp_path / "speed.png")
-    assert f"estimated ({estimator})" in labels
+    figures = {}
+    close = plt.close
+    for plot in (plot_speed, plot_flux_steady, plot_overview):
+        monkeypatch.setattr(plt, "close", lambda fig, p=plot: (figures.__setitem__(p, fig),
+                                                               close(fig)))
+        plot(result, tmp_path / "f.png", title=words)
+
+    def labels(plot):
+        return [line.get_label() for ax in figures[plot].axes for line in ax.get_lines()]
+
+    assert f"estimated ({estimator})" in labels(plot_speed)
+    assert f"estimated psi_alpha ({estimator})" in labels(plot_flux_steady)
+    assert f"estimated |psi_r| ({estimator})" in labels(plot_overview)
+    for plot, fig in figures.items():
+        assert fig.axes[0].get_title() == words, plot
+        assert not any("EKF" in label for label in labels(plot)), plot
 
 
 def test_a_run_that_never_moves_starts_up_at_its_first_sample():

@@ -154,3 +154,45 @@ def test_the_title_names_the_estimator_and_the_feedback():
     flat = document()  # one flat table of drive settings
     flat["settings"]["drive"] = {"sensorless": False, "estimator": "ekf-rr"}
     assert run_title(flat) == "noise: m, sensored (ekf-rr estimating)"
+
+
+def test_the_title_and_the_estimator_line_come_from_the_runs_estimator_entry(columns):
+    from imekf.reports.html.run_page import run_title
+
+    small = {k: v[:2000] for k, v in columns.items()}
+    d = document() | {"estimator": {"name": "ekf-rr", "description": "EKF + R_r, speed "
+                                    "measured", "reads_measured_speed": True,
+                                    "mode": "speed-sensored (ekf-rr reads the measured speed)"}}
+    assert run_title(d) == "noise: m, speed-sensored (ekf-rr reads the measured speed)"
+    html = run_page(small, d)
+    assert "<h1>noise: m, speed-sensored (ekf-rr reads the measured speed)</h1>" in html
+    assert ("Estimator <code>ekf-rr</code>: EKF + R_r, speed measured (it reads the measured "
+            "speed: not a sensorless result).") in html
+
+
+def test_a_run_that_failed_its_reference_says_what_and_why(columns):
+    small = {k: v[:2000] for k, v in columns.items()}
+    d = document() | {"failed_reference": True, "failure_message": "the motor ran away: ...; "
+                      "likely causes, most likely first: (1) the inverter's dead time"}
+    html = run_page(small, d)
+    assert '<p class="banner" id="failure">The run failed its reference: the motor ran ' \
+           "away: ...; likely causes, most likely first: (1) the inverter&#x27;s dead time" \
+           in html
+    assert 'id="failure"' not in run_page(small, document())
+
+
+def test_the_extra_states_table_says_final_truth_and_error(columns):
+    from imekf.reports.html.run_page import extra_state_rows
+
+    d = document() | {"extra_states": {
+        "stator_resistance": {"symbol": "R_s", "unit": "ohm", "column": "stator_resistance_ohm",
+                              "final": 4.8, "truth": 4.7, "error": 2.1276, "error_unit": "%",
+                              "window_s": [3.0, 3.5]},
+        "load_torque": {"symbol": "T_L", "unit": "N m", "column": "load_torque_nm",
+                        "final": 7.0, "truth": None, "error": None, "error_unit": "N m",
+                        "window_s": [1.2, 1.2]}}}
+    assert extra_state_rows(d) == [
+        ["R_s", 4.8, 4.7, "ohm", "+2.13 %", "mean of t = 3 - 3.5 s"],
+        ["T_L", 7.0, "", "N m", "", "t = 1.2 s, the last row"]]
+    html = run_page({k: v[:2000] for k, v in columns.items()}, d)
+    assert '<table id="extra-states">' in html

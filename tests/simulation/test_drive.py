@@ -291,32 +291,11 @@ def test_runaway_of_a_badly_wrong_estimator_model_is_flagged(loaded_motor):
     assert np.abs(bad.speed_rpm).max() > 2 * 1400.0
     assert bad.runaway and bad.failed_reference and bad.verdict == "runaway"
     assert bad.runaway_limit_rpm == pytest.approx(drive_module.RUNAWAY_SPEED_FACTOR * 1400.0)
-    assert "ran away" in bad.runaway_message and "rows counted from 1" in bad.runaway_message
-    # the drive itself is sound (averaged inverter, no offsets): the model is the one cause
-    assert bad.likely_causes() == [bad.likely_causes()[-1]]
-    assert "model of the motor differs" in bad.runaway_message
     good = simulate_drive(m, DriveConfig(), reference, 0.5 * m.rated_torque, 1.5,
                           raise_on_divergence=False)
-    assert good.verdict == "ok" and not good.runaway and good.runaway_message is None
+    assert good.verdict == "ok" and not good.runaway and not good.failed_reference
     assert good.final_speed_error_rpm < 50.0
+    assert good.tracking_limit_rpm == pytest.approx(drive_module.TRACKING_LIMIT_FRACTION
+                                                    * 1400.0)
 
 
-@pytest.mark.parametrize("changes, first", [
-    pytest.param({"inverter.model": "switched", "inverter.dead_time": 2e-6},
-                 "dead time of 2 us, not "
-                 "compensated", id="dead-time"),
-    pytest.param({"sensing.adc_offset": (0.02, 0.0)}, "offsets (0.02, 0.0) A, not calibrated",
-                 id="sensor-offsets"),
-    pytest.param({"limits.torque_limit": 1.0}, "above the drive's torque limit of 1 N m",
-                 id="load-above-the-limit"),
-])
-def test_the_likely_causes_follow_the_settings(loaded_motor, changes, first):
-    """The causes a failed run names, most likely first, from its own settings."""
-    import dataclasses
-
-    result = simulate_drive(loaded_motor, DriveConfig(), 100.0, 0.0, 0.05)
-    config = result.config.with_settings(changes)
-    causes = dataclasses.replace(result, config=config,
-                                 load_torque=np.full_like(result.time, 5.0)).likely_causes()
-    assert first in causes[0]
-    assert "model of the motor differs" in causes[-1] and len(causes) == 2

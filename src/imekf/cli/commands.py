@@ -107,7 +107,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     print(run.summary)
     print(f"estimates: {out}")
     if plot is not None:
-        title = f"{Path(args.input).name}, motor {motor.name}"
+        title = f"{Path(args.input).name}, motor {motor.name}, estimator {args.estimator}"
         try:
             fig = plot_estimate(run.result, plot, run.measured_speed_rpm, title=title)
         except (ImekfError, OSError) as exc:
@@ -257,13 +257,12 @@ def _shortened(scenario, duration: float):
         raise ImekfError(f"--duration {duration:g}: {exc}") from None
 
 
-def _runaway_status(result) -> int:
-    """Exit status 1 (with one line on stderr) when the drive ran away from its reference."""
+def _runaway_status(result, report: dict) -> int:
+    """Exit status 1 (with one line on stderr: what was observed, the likely causes) when
+    the drive failed its reference (``report``: :func:`~imekf.reports.run_report.write_run`'s)."""
     if not result.failed_reference:
         return 0
-    import sys
-
-    print(f"error: the run failed its reference: {result.runaway_message}", file=sys.stderr)
+    print(f"error: the run failed its reference: {report['failure_message']}", file=sys.stderr)
     return 1
 
 
@@ -276,6 +275,7 @@ def _report_divergence(result) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from imekf.reports.drive_report import drive_mode
     from imekf.reports.run_report import (
         REPRODUCE_LIMITS,
         assumptions,
@@ -297,20 +297,21 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
                "simulation_wall_time_s": simulated},
         html=args.html, replace_folder=True,
     )
-    print("imekf reproduce: the paper's experiment (Fig. 3), paper's motor, sensorless EKF")
+    print(f"imekf reproduce: the paper's experiment (Fig. 3), motor {scenario.motor.name}, "
+          f"{drive_mode(result.config)}")
     print("\n".join(assumptions(scenario, result)))
     print(f"\nsimulated {scenario.duration:g} s in {simulated:.2f} s; metrics "
           f"(steady state = last {scenario.steady_window:g} s):")
     print(metrics_table(report["metrics"], REPRODUCE_LIMITS))
     _report_divergence(result)
     _print_files(report["files"])
-    return _runaway_status(result)
+    return _runaway_status(result, report)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    import time
-
+    from imekf.estimators.registry import estimator_spec
     from imekf.metrics.drive import windows
+    from imekf.reports.drive_report import drive_mode
     from imekf.reports.run_report import extra_states_text, metrics_table, write_run
     from imekf.scenarios.scenario_file import load_scenario, scenario_input_files
 
@@ -337,19 +338,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         scenario = replace(scenario, drive=scenario.drive.with_settings(settings))
     if args.duration is not None:
         scenario = _shortened(scenario, args.duration)
-    start = time.perf_counter()
-    result = _run_with_progress(scenario, "simulate", args.progress)
-    wall = time.perf_counter() - start
+    result, wall = _run_with_progress(scenario, "simulate", args.progress, timed=True)
     report = write_run(scenario, result, out, html=args.html, replace_folder=True)
     drive = result.config
     print(f"scenario {scenario.name}: {scenario.description}")
-    mode = "sensorless" if drive.sensing.sensorless else "sensored"
-    print(f"estimator {drive.estimator.name} ({mode}), "
+    print(f"estimator {drive_mode(drive)}: {estimator_spec(drive.estimator.name).description}; "
           f"{drive.inverter.model} inverter, T = {drive.sample_period * 1e6:g} us")
     if len(result.time):
         startup, steady = windows(result, scenario.steady_window)
         T = drive.sample_period
-        print(f"simulated {result.time[-1] + T:g} s in {wall:.2f} s (wall time); metrics "
+        print(f"simulated {result.time[-1] + T:g} s in {wall:.2f} s (wall time, the compile "
+              f"not counted); metrics "
               f"windows: start-up {startup.start * T:g} - {startup.stop * T:g} s (from the "
               f"first non-zero speed reference), steady {steady.start * T:g} - "
               f"{steady.stop * T:g} s (the last {scenario.steady_window:g} s)")
@@ -358,7 +357,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(extra_states_text(report["extra_states"]))
     _report_divergence(result)
     _print_files(report["files"])
-    return _runaway_status(result)
+    return _runaway_status(result, report)
 
 
 def register_drive_commands(sub) -> None:

@@ -249,8 +249,8 @@ class ExtraState:
     Attributes
     ----------
     key : str
-        Its name in outputs: the column ``<key>_hat`` of traces and estimates, the key
-        of ``metrics.json``'s ``extra_states``.
+        Its name: the key of ``metrics.json``'s ``extra_states`` and of
+        ``extra_states`` of the results; its columns are :attr:`column`.
     symbol, unit : str
         For tables and figures (``R_s``, ``ohm``).
     truth : str
@@ -267,6 +267,14 @@ class ExtraState:
     def label(self) -> str:
         """``stator resistance (ohm)``."""
         return f"{self.key.replace('_', ' ')} ({self.unit})"
+
+    @property
+    def column(self) -> str:
+        """Its name with its unit, as tables name it (``stator_resistance_ohm``,
+        ``load_torque_nm``: the unit's letters, lower case): ``<column>_hat`` is the
+        estimate in traces and estimate files, ``<column>`` the truth beside it in a
+        simulation's traces."""
+        return f"{self.key}_{''.join(c for c in self.unit.lower() if c.isalnum())}"
 
 
 LOAD_TORQUE = ExtraState("load_torque", "T_L", "N m", "load_torque")

@@ -7,8 +7,9 @@ import math
 
 import numpy as np
 
-from imekf.estimators.registry import REGISTRY
+from imekf.estimators.registry import REGISTRY, estimator_spec
 from imekf.metrics.drive import windows
+from imekf.metrics.extra_states import extra_states
 from imekf.scenarios.scenario import Scenario
 from imekf.simulation.drive import DriveResult
 
@@ -37,14 +38,18 @@ def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dic
     Speed errors are estimated minus true speed from the end of magnetising to
     the end (``_rpm``, ``_percent`` of rated speed) and in the steady window;
     flux errors are RMS over the time after magnetising; ``extra_error`` is the
-    final error of a variant's extra state against the truth in the steady
-    window (load torque in % of rated torque, rotor resistance in % of the
-    plant's value); ``convergence_time_s`` is the time from which the speed
-    error stays within :data:`CONVERGENCE_BAND` of rated speed (NaN: never).
+    final value and error of each extra state of the estimator against the truth in the
+    steady window (load torque in % of rated torque, a resistance in % of the plant's
+    value), as text, and ``extra_states`` the same as numbers (:func:`cell_extra_states`
+    by key; only for an estimator with extra states and a run that did not stop);
+    ``convergence_time_s`` is the time from which the speed error stays within
+    :data:`CONVERGENCE_BAND` of rated speed (NaN: never); ``sensored``: the estimator
+    reads the measured speed (:func:`sensored`), so its cell is no sensorless result.
     """
     motor = scenario.motor
     rated_rpm = motor.rated.speed
-    row = {"scenario": scenario.name, "estimator": estimator, "diverged": result.diverged,
+    row = {"scenario": scenario.name, "estimator": estimator, "sensored": sensored(estimator),
+           "diverged": result.diverged,
            "divergence_message": result.divergence_message or result.fault or "",
            "tripped": result.tripped}
     nan = float("nan")
@@ -82,6 +87,9 @@ def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dic
     row["convergence_time_s"] = (nan if result.diverged else convergence_time(
         result.time, error, CONVERGENCE_BAND * rated_rpm))
     row["extra_error"] = _extra_error(scenario, estimator, result, steady)
+    if REGISTRY[estimator].extras and not result.diverged:
+        row["extra_states"] = {e.pop("key"): e for e in cell_extra_states(scenario, result,
+                                                                          steady)}
     row["verdict"] = verdict(row, rated_rpm)
     return row
 
@@ -139,33 +147,12 @@ def verdict(row: dict, rated_rpm: float) -> str:
     return "ok" if worst <= ok_limit and angle <= ANGLE_BIASED else "biased"
 
 
-def extra_states(scenario: Scenario, result: DriveResult, steady: slice) -> list[dict]:
-    """Each extra state of the run's estimator (:attr:`EstimatorSpec.extras`): its mean
-    over the steady window, the truth it estimates (the run's load, or the plant's
-    parameter) and the error: in % of rated torque for a load torque (N m without a
-    nameplate), in % of the true value for a parameter.
-
-    Returns
-    -------
-    list of dict
-        ``key``, ``symbol``, ``unit``, ``final``, ``truth``, ``error``, ``error_unit``.
-    """
-    spec = REGISTRY[result.config.estimator.name]
-    rows = []
-    for extra, values in zip(spec.extras, result.extra_states.values(), strict=True):
-        final = float(np.mean(values[steady]))
-        if extra.truth == "load_torque":
-            truth = float(np.mean(result.load_torque[steady]))
-            if scenario.motor.has_nameplate:
-                error, unit = 100 * (final - truth) / scenario.motor.rated_torque, "% rated"
-            else:
-                error, unit = final - truth, extra.unit
-        else:
-            truth = float(getattr(scenario.plant_motor, extra.truth))
-            error, unit = 100 * (final / truth - 1), "%"
-        rows.append({"key": extra.key, "symbol": extra.symbol, "unit": extra.unit,
-                     "final": final, "truth": truth, "error": error, "error_unit": unit})
-    return rows
+def cell_extra_states(scenario: Scenario, result: DriveResult, steady: slice) -> list[dict]:
+    """The run's extra states over the steady window
+    (:func:`imekf.metrics.extra_states.extra_states`, a load torque's error in % of rated
+    torque when the motor has a nameplate)."""
+    rated = scenario.motor.rated_torque if scenario.motor.has_nameplate else None
+    return extra_states(result, scenario.plant_motor, steady, rated)
 
 
 def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady) -> str:
@@ -174,15 +161,16 @@ def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady
     if result.diverged:
         return "diverged"
     digits = {"N m": 2, "ohm": 3}
+
+    def error(e: dict) -> str:
+        return "" if e["error"] is None else f" ({e['error']:+.1f} {e['error_unit']})"
+
     return "; ".join(
-        f"{e['symbol']} {e['final']:.{digits.get(e['unit'], 3)}f} {e['unit']} "
-        f"({e['error']:+.1f} {e['error_unit']})"
-        for e in extra_states(scenario, result, steady))
+        f"{e['symbol']} {e['final']:.{digits.get(e['unit'], 3)}f} {e['unit']}{error(e)}"
+        for e in cell_extra_states(scenario, result, steady))
 
 
 def sensored(estimator: str) -> bool:
-    """Whether an estimator reads the encoder's speed (not comparable with sensorless
-    ones: :attr:`imekf.estimators.registry.EstimatorSpec.needs_true_speed`)."""
-    from imekf.estimators.registry import estimator_spec
-
+    """Whether an estimator reads the measured (encoder) speed: not comparable with the
+    sensorless ones (:attr:`imekf.estimators.registry.EstimatorSpec.needs_true_speed`)."""
     return estimator_spec(estimator).needs_true_speed

@@ -7,9 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from imekf.estimators.registry import REGISTRY
+from imekf.estimators.registry import estimator_spec
 from imekf.metrics.drive import drive_metrics
-from imekf.simulation.drive import DriveResult
+from imekf.metrics.extra_states import run_extras, truth_traces
+from imekf.motor.parameters import MotorParameters
+from imekf.simulation.drive import DriveConfig, DriveResult
 
 TRACE_UNITS = {
     "t": "s",
@@ -45,16 +47,40 @@ TRACE_UNITS = {
 """Columns of the traces file and their units."""
 
 
-def trace_units(result: DriveResult) -> dict[str, str]:
-    """The unit of each column of :func:`drive_traces` for this run: :data:`TRACE_UNITS`
-    and the estimator's extra states."""
-    extras = REGISTRY[result.config.estimator.name].extras
-    return TRACE_UNITS | {f"{e.key}_hat": f"{e.unit} (estimated)" for e in extras}
+def drive_mode(config: DriveConfig) -> str:
+    """What closed the loop, for titles and the terminal, from the estimator's spec:
+    ``sensorless (mras)``; ``speed-sensored (ekf-rr reads the measured speed)`` for an
+    estimator that needs the true speed; ``sensored (ekf estimating)`` when the
+    controller runs on the true flux and speed (``drive.sensing.sensorless = false``)."""
+    name = config.estimator.name
+    if not config.sensing.sensorless:
+        return f"sensored ({name} estimating)"
+    if estimator_spec(name).needs_true_speed:
+        return f"speed-sensored ({name} reads the measured speed)"
+    return f"sensorless ({name})"
 
 
-def drive_traces(result: DriveResult, every: int = 1) -> dict[str, np.ndarray]:
-    """The run as named columns (see :data:`TRACE_UNITS`; an estimator's extra states as
-    ``<ExtraState.key>_hat``, N m or ohm), every ``every``-th row."""
+def trace_units(result: DriveResult, plant_motor: MotorParameters | None = None
+                ) -> dict[str, str]:
+    """The unit of each column of :func:`drive_traces` for this run: :data:`TRACE_UNITS`,
+    then each extra state of the estimator (``<ExtraState.column>_hat``) and its truth
+    (``<ExtraState.column>``) where the run knows it."""
+    truths = truth_traces(result, plant_motor)
+    units = dict(TRACE_UNITS)
+    for extra, _ in run_extras(result):
+        units[f"{extra.column}_hat"] = f"{extra.unit} (estimated {extra.symbol})"
+        if extra.key in truths:
+            units[extra.column] = f"{extra.unit} (true {extra.symbol})"
+    return units
+
+
+def drive_traces(result: DriveResult, every: int = 1,
+                 plant_motor: MotorParameters | None = None) -> dict[str, np.ndarray]:
+    """The run as named columns (see :data:`TRACE_UNITS`), every ``every``-th row; then
+    each extra state of the estimator as ``<ExtraState.column>_hat`` (its unit in the
+    name: ``stator_resistance_ohm_hat``, ``load_torque_nm_hat``) with its truth beside
+    it as ``<ExtraState.column>`` where the run knows it (the load; a parameter of
+    ``plant_motor``, the motor that ran)."""
     s = slice(None, None, every)
     columns = {
         "t": result.time[s],
@@ -87,8 +113,11 @@ def drive_traces(result: DriveResult, every: int = 1) -> dict[str, np.ndarray]:
         "p_psi_beta": result.covariance_diagonal[s, 3],
         "p_omega": result.covariance_diagonal[s, 4],
     }
-    for key, values in result.extra_states.items():
-        columns[f"{key}_hat"] = values[s]
+    truths = truth_traces(result, plant_motor)
+    for extra, values in run_extras(result):
+        columns[f"{extra.column}_hat"] = values[s]
+        if extra.key in truths:
+            columns[extra.column] = truths[extra.key][s]
     return columns
 
 
@@ -105,7 +134,7 @@ def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     for k, (ax, name) in enumerate(zip(axes, ("alpha", "beta"), strict=True)):
         ax.plot(t, result.estimated_flux[rows, k], color="tab:blue", lw=1.3,
-                label=f"estimated psi_{name}")
+                label=f"estimated psi_{name} ({result.config.estimator.name})")
         if with_truth:
             ax.plot(t, result.rotor_flux[rows, k], color="k", lw=1.0, ls="--",
                     label=f"true psi_{name}")
@@ -139,7 +168,7 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
     axes[1].set_ylabel("measured speed (rpm)")
     if with_truth:
         axes[1].plot(t, result.estimated_speed_rpm[rows], color="tab:blue", lw=0.8,
-                     alpha=0.7, label="estimated")
+                     alpha=0.7, label=f"estimated ({result.config.estimator.name})")
         axes[2].plot(t, result.speed_error_rpm[rows], color="tab:red", lw=0.8)
         axes[2].set_ylabel("estimated - true (rpm)")
     for ax in axes:
@@ -153,29 +182,22 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
 
 
 def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Path:
-    """Whole run: speed (true, estimated, reference), flux magnitude, torque, d-q currents,
-    and a row per extra state of the estimator (its estimate; a load torque with the
-    true load)."""
+    """Whole run: speed (true, estimated, reference), flux magnitude, torque and d-q
+    currents (an estimator's extra states: :func:`plot_extra_states`)."""
     from imekf.reports.plotting import plt, save_figure
 
     t = result.time
-    extras = list(zip(REGISTRY[result.config.estimator.name].extras,
-                      result.extra_states.values(), strict=True))
-    fig, axes = plt.subplots(4 + len(extras), 1, figsize=(9, 10 + 2.2 * len(extras)),
-                             sharex=True)
-    for ax, (extra, values) in zip(axes[4:], extras, strict=True):
-        if extra.truth == "load_torque":
-            ax.plot(t, result.load_torque, color="k", label="load (true)")
-        ax.plot(t, values, color="tab:blue", lw=0.8, label=f"estimated {extra.symbol}")
-        ax.set_ylabel(f"{extra.symbol} ({extra.unit})")
+    name = result.config.estimator.name
+    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
     axes[0].plot(t, result.speed_reference_rpm, color="grey", ls=":", label="reference")
     axes[0].plot(t, result.speed_rpm, color="k", label="true")
-    axes[0].plot(t, result.estimated_speed_rpm, color="tab:blue", lw=0.8, label="estimated")
+    axes[0].plot(t, result.estimated_speed_rpm, color="tab:blue", lw=0.8,
+                 label=f"estimated ({name})")
     axes[0].set_ylabel("speed (rpm)")
     axes[1].plot(t, result.flux_reference, color="grey", ls=":", label="reference")
     axes[1].plot(t, result.flux_magnitude, color="k", label="true |psi_r|")
     axes[1].plot(t, result.estimated_flux_magnitude, color="tab:blue", lw=0.8,
-                 label="estimated |psi_r|")
+                 label=f"estimated |psi_r| ({name})")
     axes[1].set_ylabel("rotor flux (Wb)")
     axes[2].plot(t, result.torque, color="k", lw=0.8, label="electromagnetic")
     axes[2].plot(t, result.load_torque, color="tab:red", label="load")
@@ -193,5 +215,40 @@ def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Pat
         ax.legend(loc="best", fontsize=8)
     if title:
         axes[0].set_title(title)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def plot_extra_states(result: DriveResult, path: str | Path,
+                      plant_motor: MotorParameters | None = None, title: str = "") -> Path:
+    """A panel per extra state of the estimator (:attr:`EstimatorSpec.extras
+    <imekf.estimators.registry.EstimatorSpec.extras>`): its estimate over the run and,
+    where the run knows it, the truth (the load; the parameter of ``plant_motor``).
+
+    Raises
+    ------
+    ValueError
+        For an estimator without extra states (nothing to draw).
+    """
+    from imekf.reports.plotting import plt, save_figure
+
+    extras = run_extras(result)
+    if not extras:
+        raise ValueError(f"estimator {result.config.estimator.name} has no extra states")
+    truths = truth_traces(result, plant_motor)
+    t = result.time
+    name = result.config.estimator.name
+    fig, axes = plt.subplots(len(extras), 1, figsize=(9, 1.0 + 2.6 * len(extras)),
+                             sharex=True, squeeze=False)
+    for ax, (extra, values) in zip(axes[:, 0], extras, strict=True):
+        if extra.key in truths:
+            ax.plot(t, truths[extra.key], color="k", lw=1.2, ls="--",
+                    label=f"true {extra.symbol}")
+        ax.plot(t, values, color="tab:blue", lw=0.9, label=f"estimated {extra.symbol} ({name})")
+        ax.set_ylabel(f"{extra.symbol} ({extra.unit})")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[0, 0].set_title(title or f"extra states of {name}: estimated and true")
+    axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
     return save_figure(fig, path)

@@ -10,6 +10,7 @@ import numpy as np
 
 from imekf.errors import ParameterError
 from imekf.estimators.ekf import EstimateResult
+from imekf.estimators.registry import ExtraState, estimator_spec
 from imekf.frames import polar
 
 OUTPUT_COLUMNS = (
@@ -37,6 +38,13 @@ BATCH_ROWS = 1 << 18
 batch: the whole table of estimates never exists at once)."""
 
 
+def estimate_extras(result: EstimateResult) -> list[tuple[ExtraState, np.ndarray]]:
+    """The estimate's extra states: each descriptor of its estimator with its values (its
+    unit), in the order of the estimator's declaration; empty for one without any."""
+    extras = estimator_spec(result.estimator).extras
+    return list(zip(extras, result.extra_states.values(), strict=True))
+
+
 def _columns(result: EstimateResult, rows: slice) -> dict[str, np.ndarray]:
     """Rows ``rows`` of the estimate as named columns (unrounded)."""
     flux = result.rotor_flux[rows]
@@ -53,9 +61,9 @@ def _columns(result: EstimateResult, rows: slice) -> dict[str, np.ndarray]:
         "omega_hat": speed,
         "speed_rpm_hat": speed * (60.0 / (2.0 * math.pi * result.pole_pairs)),
     }
-    # an estimator's extra states (N m or ohm) as ``<key>_hat`` (ExtraState.key)
-    for key, values in result.extra_states.items():
-        columns[f"{key}_hat"] = values[rows]
+    # an estimator's extra states with their unit in the name (ExtraState.column)
+    for extra, values in estimate_extras(result):
+        columns[f"{extra.column}_hat"] = values[rows]
     if result.nis is not None:
         columns["nis"] = result.nis[rows]
         columns["log_likelihood"] = result.log_likelihood[rows]
@@ -104,8 +112,9 @@ def rounded_columns(columns: dict[str, np.ndarray], digits: int | None
 
 def estimate_columns(result: EstimateResult, digits: int | None = None) -> dict[str, np.ndarray]:
     """The estimate as named columns, in the order of :data:`OUTPUT_COLUMNS`, then the
-    extra states of an EKF variant (``<ExtraState.key>_hat``) and the innovation diagnostics
-    (:data:`DIAGNOSTIC_COLUMNS`) when the result has them.
+    extra states of an EKF variant (``<ExtraState.column>_hat``, the unit in the name:
+    ``stator_resistance_ohm_hat``, ``load_torque_nm_hat``) and the innovation
+    diagnostics (:data:`DIAGNOSTIC_COLUMNS`) when the result has them.
 
     Parameters
     ----------
@@ -232,30 +241,40 @@ def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
                   title: str = "", zoom_duration: float = 0.1) -> Path:
     """Three panels: estimated (and measured) speed over the record, the estimated
     flux magnitude over the record, and the flux components over its last
-    ``zoom_duration`` seconds at full resolution (long records are thinned to
-    about :data:`MAX_PLOT_POINTS` points in the first two)."""
+    ``zoom_duration`` seconds at full resolution; then a panel per extra state of the
+    estimator (R_s, R_r, load torque). Long records are thinned to about
+    :data:`MAX_PLOT_POINTS` points but for the zoom; every label names the estimator."""
     from imekf.reports.plotting import plt, save_figure
 
     every = _decimate(len(result.time))
     t = result.time[every]
-    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(9, 8.5))
+    name = result.estimator
+    extras = estimate_extras(result)
+    fig, axes = plt.subplots(3 + len(extras), 1, figsize=(9, 8.5 + 2.4 * len(extras)))
+    ax1, ax2, ax3 = axes[:3]
     if measured_rpm is not None:
         ax1.plot(t, np.asarray(measured_rpm)[every], color="k", lw=1.0, label="measured")
-    ax1.plot(t, result.speed_rpm[every], color="tab:blue", lw=1.0, label="estimated")
+    ax1.plot(t, result.speed_rpm[every], color="tab:blue", lw=1.0,
+             label=f"estimated ({name})")
     ax1.set_ylabel("speed (rpm)")
     ax1.legend(loc="best")
     ax2.plot(t, result.flux_magnitude[every], color="k", lw=1.0)
-    ax2.set_ylabel("|psi_r| estimated (Wb)")
+    ax2.set_ylabel(f"|psi_r| estimated by {name} (Wb)")
     ax2.set_xlabel("time (s)")
     zoom = result.time >= result.time[-1] - zoom_duration
-    ax3.plot(result.time[zoom], result.rotor_flux[zoom, 0], label="psi_alpha")
-    ax3.plot(result.time[zoom], result.rotor_flux[zoom, 1], label="psi_beta")
+    ax3.plot(result.time[zoom], result.rotor_flux[zoom, 0], label=f"psi_alpha ({name})")
+    ax3.plot(result.time[zoom], result.rotor_flux[zoom, 1], label=f"psi_beta ({name})")
     ax3.set_ylabel("rotor flux estimated (Wb)")
     ax3.set_xlabel(f"time (s), last {zoom_duration:g} s")
     ax3.legend(loc="upper right")
-    for ax in (ax1, ax2, ax3):
+    for ax, (extra, values) in zip(axes[3:], extras, strict=True):
+        ax.plot(t, values[every], color="tab:blue", lw=1.0,
+                label=f"estimated {extra.symbol} ({name})")
+        ax.set_ylabel(f"{extra.symbol} ({extra.unit})")
+        ax.set_xlabel("time (s)")
+        ax.legend(loc="best")
+    for ax in axes:
         ax.grid(True, alpha=0.3)
-    if title:
-        ax1.set_title(title)
+    ax1.set_title(title or f"estimates of {name}")
     fig.tight_layout()
     return save_figure(fig, path)

@@ -7,12 +7,17 @@ import math
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from imekf.estimators.registry import estimator_spec
 from imekf.io.atomic import FileSet
 from imekf.io.tables import write_table
 from imekf.metrics.drive import METRIC_LABELS, drive_metrics, windows
+from imekf.metrics.extra_states import extra_states
+from imekf.metrics.failure import failure_message
 from imekf.motor.steady_state import consistency_report
 from imekf.reports.drive_report import (
+    drive_mode,
     drive_traces,
+    plot_extra_states,
     plot_flux_steady,
     plot_overview,
     plot_speed,
@@ -79,8 +84,8 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
         f"  sample/PWM period {T * 1e6:g} us, {inv.dc_link_voltage:g} V DC link, {inverter}",
         f"  {adc}, {sens.current_noise:g} A noise per phase, offsets "
         f"{sens.adc_offset[0]:g}/{sens.adc_offset[1]:g} A",
-        f"  estimator {config.estimator.name} ({'sensorless' if sens.sensorless else 'sensored'}), "
-        f"fed the {sens.estimator_voltage} voltage; EKF {model} model",
+        f"  estimator {drive_mode(config)}, fed the {sens.estimator_voltage} voltage; EKF "
+        f"{model} model",
         f"       Q densities ({ekf.process_noise_current_density:.3g} A^2/s, "
         f"{ekf.process_noise_flux_density:.3g} Wb^2/s, "
         f"{ekf.process_noise_speed_density:.3g} (rad/s)^2/s), Q_k = q_c T per step = "
@@ -163,17 +168,44 @@ RUN_FILES = {
     "traces": "traces.csv", "flux": "flux_steady.png",
     "flux_with_truth": "flux_steady_with_truth.png", "speed": "speed.png",
     "speed_with_truth": "speed_with_truth.png", "overview": "overview.png",
-    "metrics": "metrics.json", "report": "report.html",
+    "extra_states": "extra_states.png", "metrics": "metrics.json", "report": "report.html",
 }
-"""The files :func:`write_run` writes into a run folder (label: name)."""
+"""The files :func:`write_run` writes into a run folder (label: name);
+``extra_states.png`` only for an estimator with extra states."""
 
 
 def figure_title(scenario: Scenario, result: DriveResult) -> str:
-    """``scenario: motor, sensorless (estimator)``: what the figures of a run say ran."""
-    config = result.config
-    mode = (f"sensorless ({config.estimator.name})" if config.sensing.sensorless
-            else f"sensored ({config.estimator.name} estimating)")
-    return f"{scenario.name}: {scenario.motor.name}, {mode}"
+    """``scenario: motor, sensorless (estimator)``: what the figures of a run say ran
+    (:func:`~imekf.reports.drive_report.drive_mode`)."""
+    return f"{scenario.name}: {scenario.motor.name}, {drive_mode(result.config)}"
+
+
+def estimator_document(result: DriveResult) -> dict:
+    """What ran, for ``metrics.json`` and the page (from the estimator's spec): ``name``,
+    ``description``, ``reads_measured_speed`` (it needs the true speed: no sensorless
+    result) and ``mode`` (:func:`~imekf.reports.drive_report.drive_mode`)."""
+    spec = estimator_spec(result.config.estimator.name)
+    return {"name": spec.name, "description": spec.description,
+            "reads_measured_speed": spec.needs_true_speed, "mode": drive_mode(result.config)}
+
+
+def run_extra_states(scenario: Scenario, result: DriveResult) -> dict:
+    """The extra states of a run by key (:func:`imekf.metrics.extra_states.extra_states`
+    without the key): over the steady window, or the last row of a run that stopped."""
+    if result.diverged or not len(result.time):
+        window = slice(max(len(result.time) - 1, 0), None)
+    else:
+        window = windows(result, scenario.steady_window)[1]
+    rated = scenario.motor.rated_torque if scenario.motor.has_nameplate else None
+    return {e.pop("key"): e for e in extra_states(result, scenario.plant_motor, window,
+                                                  rated)}
+
+
+def run_failure_message(scenario: Scenario, result: DriveResult) -> str | None:
+    """:func:`imekf.metrics.failure.failure_message` of a scenario's run: what failed the
+    reference and its likely causes from the scenario's settings; None if nothing did."""
+    return failure_message(result, scenario.plant_motor, scenario.motor,
+                           scenario.plant_initial_speed_rpm)
 
 
 def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
@@ -200,15 +232,17 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     Returns
     -------
     dict
-        ``{"metrics": {...}, "files": {label: path}, "extra_states": {key: {...}}}``
-        (the last as ``metrics.json`` holds them: :func:`imekf.metrics.compare.extra_states`).
+        ``{"metrics": {...}, "files": {label: path}, "extra_states": {key: {...}},
+        "failure_message": str or None}`` (the last two as ``metrics.json`` holds them:
+        :func:`run_extra_states`, :func:`run_failure_message`).
     """
     from imekf.metrics.compare import cell_metrics
 
     out = Path(out_dir)
     metrics = drive_metrics(result, scenario.steady_window)
     title = figure_title(scenario, result)
-    columns = drive_traces(result)
+    plant = scenario.plant_motor
+    columns = drive_traces(result, plant_motor=plant)
     plots = {
         "flux": lambda path: plot_flux_steady(
             result, path, title=f"{title}: estimated rotor flux, steady state"),
@@ -222,8 +256,12 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
             title=f"{title}: speed, estimated over true"),
         "overview": lambda path: plot_overview(result, path, title=title),
     }
+    if result.extra_states:
+        plots["extra_states"] = lambda path: plot_extra_states(
+            result, path, plant, title=f"{title}: extra states, estimated and true")
     document = {
         "metrics": metrics,
+        "estimator": estimator_document(result),
         "diverged": result.diverged,
         "divergence_message": result.divergence_message,
         "fault": result.fault,
@@ -232,18 +270,13 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
         "failed_reference": result.failed_reference,
         "final_speed_error_rpm": result.final_speed_error_rpm,
         "runaway_limit_rpm": result.runaway_limit_rpm,
-        "runaway_message": result.runaway_message,
+        "failure_message": run_failure_message(scenario, result),
         "settings": scenario_settings(scenario, result),
-        "trace_columns": trace_units(result),
+        "trace_columns": trace_units(result, plant),
+        "extra_states": run_extra_states(scenario, result),
     }
     if limits:
         document["limits"] = limits_document(metrics, limits)
-    if not result.diverged:  # the estimator's extra states: final value, truth, error
-        from imekf.metrics.compare import extra_states
-
-        _, steady = windows(result, scenario.steady_window)
-        document["extra_states"] = {e.pop("key"): e for e in extra_states(
-            scenario, result, steady)}
     if scenario.motor.has_nameplate:  # the verdict's bands are shares of rated speed
         cell = cell_metrics(scenario, result.config.estimator.name, result)
         document["assessment"] = {"verdict": cell["verdict"], "rule": ASSESSMENT_RULE}
@@ -269,8 +302,8 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
 
         files["report"] = page_after_results(out, lambda: write_run_page(out, columns,
                                                                          document))
-    return {"metrics": metrics, "files": files,
-            "extra_states": document.get("extra_states", {})}
+    return {"metrics": metrics, "files": files, "extra_states": document["extra_states"],
+            "failure_message": document["failure_message"]}
 
 
 ASSESSMENT_RULE = ("ok: steady-state speed error and tracking within 1 % of rated speed (at "
@@ -282,11 +315,20 @@ ASSESSMENT_RULE = ("ok: steady-state speed error and tracking within 1 % of rate
 
 
 def extra_states_text(extra_states: dict) -> str:
-    """The estimator's extra states: steady mean, the truth and the error, a line each."""
-    return "\n".join(
-        f"  {'estimated ' + e['symbol'] + ' (steady mean)':46} {e['final']:10.4g} "
-        f"{e['unit']:4}  true {e['truth']:.4g} {e['unit']}, error {e['error']:+.2f} "
-        f"{e['error_unit']}" for e in extra_states.values())
+    """The estimator's extra states (:func:`run_extra_states`): the final value (steady
+    mean, or the last value of a run that stopped), the truth and the error, a line each."""
+    lines = []
+    for e in extra_states.values():
+        start, end = e["window_s"] or (math.nan, math.nan)
+        over = "steady mean" if end > start else f"at t = {end:.4g} s"
+        final = "n/a" if e["final"] is None else f"{e['final']:.4g}"
+        line = f"  {'estimated ' + e['symbol'] + ' (' + over + ')':46} {final:>10} " \
+               f"{e['unit']:4}"
+        if e["truth"] is not None and e["error"] is not None:
+            line += f"  true {e['truth']:.4g} {e['unit']}, error {e['error']:+.2f} " \
+                    f"{e['error_unit']}"
+        lines.append(line)
+    return "\n".join(lines)
 
 
 def metrics_table(metrics: dict, limits: dict | None = None) -> str:

@@ -352,11 +352,13 @@ class DriveResult:
     torque : ndarray (N,)
         True electromagnetic torque, N m.
     estimated_current, estimated_flux : ndarray (N, 2)
-        EKF posterior at t_k, A and Wb.
+        The estimator's current and rotor flux at t_k (a Kalman filter's posterior), A
+        and Wb.
     estimated_electrical_speed, estimated_speed_rpm : ndarray (N,)
-        EKF speed, electrical rad/s and rpm.
+        The estimator's speed, electrical rad/s and rpm.
     covariance_diagonal : ndarray (N, 5)
-        Diagonal of the EKF covariance (A^2, Wb^2, (rad/s)^2).
+        Diagonal of a Kalman filter's covariance of the paper's five states (A^2, Wb^2,
+        (rad/s)^2); for an estimator without one, its unused initial covariance.
     speed_reference_rpm : ndarray (N,)
         Speed reference the controller used (zero while magnetising), rpm.
     flux_reference : ndarray (N,)
@@ -375,9 +377,9 @@ class DriveResult:
     sampled_current : ndarray (N, 2)
         ADC current at t_k (noise, offset, quantisation), alpha-beta, A.
     estimated_extra : ndarray (N,)
-        The extra state of an EKF variant (load torque, N m, or rotor
-        resistance, ohm; :attr:`imekf.estimators.registry.EstimatorSpec.extra_quantity`), NaN
-        for the other estimators.
+        The first extra state of an EKF variant (load torque, N m, or a resistance, ohm;
+        :attr:`imekf.estimators.registry.EstimatorSpec.extra_quantity`), NaN for the
+        other estimators; read it by name from :attr:`extra_states`.
     config : DriveConfig
         The resolved settings.
     pole_pairs : int
@@ -489,10 +491,14 @@ class DriveResult:
         its load. The shipped scenarios end within 90 rpm of their reference.
         """
         return (self.tripped or self.runaway
-                or self.final_speed_error_rpm > self._tracking_limit_rpm)
+                or self.final_speed_error_rpm > self.tracking_limit_rpm)
 
     @property
-    def _tracking_limit_rpm(self) -> float:
+    def tracking_limit_rpm(self) -> float:
+        """Mean distance from the reference at the end of the run beyond which it failed
+        its reference (:attr:`failed_reference`), rpm: ``TRACKING_LIMIT_FRACTION`` of the
+        largest reference, that taken as at least ``RUNAWAY_MIN_LIMIT_RPM /
+        RUNAWAY_SPEED_FACTOR`` (200 rpm), so at least 100 rpm."""
         return TRACKING_LIMIT_FRACTION * self.runaway_limit_rpm / RUNAWAY_SPEED_FACTOR
 
     @property
@@ -505,54 +511,6 @@ class DriveResult:
         if self.failed_reference:
             return "failed-reference"
         return "diverged" if self.diverged else "ok"
-
-    @property
-    def runaway_message(self) -> str | None:
-        """What failed the reference, where and when (rows counted from 1), then the likely
-        causes, most likely first (:meth:`likely_causes`); None if nothing failed."""
-        if self.tripped:
-            observed = self.fault
-        elif self.runaway:
-            index = int(np.argmax(np.abs(self.speed_rpm) > self.runaway_limit_rpm))
-            peak = float(np.nanmax(np.abs(self.speed_rpm)))
-            observed = (f"the motor ran away: true speed {abs(self.speed_rpm[index]):.0f} rpm "
-                        f"at row {index + 1} (t = {self.time[index]:.4g} s, rows counted from "
-                        f"1) exceeds {self.runaway_limit_rpm:.0f} rpm ({RUNAWAY_SPEED_FACTOR:g} "
-                        f"x the largest reference), peak {peak:.0f} rpm")
-        elif self.failed_reference:
-            observed = (f"the true speed ended {self.final_speed_error_rpm:.0f} rpm (mean over "
-                        f"the last {FINAL_WINDOW_FRACTION:.0%} of the run) from its reference, "
-                        f"more than {self._tracking_limit_rpm:.0f} rpm: stalled or driven by "
-                        "its load")
-        else:
-            return None
-        causes = self.likely_causes()
-        return observed + "; likely causes, most likely first: " + "; ".join(
-            f"({k}) {cause}" for k, cause in enumerate(causes, start=1))
-
-    def likely_causes(self) -> list[str]:
-        """What in this run's settings and traces can make a drive lose its reference,
-        most likely first; the estimator's model of the motor last, as the cause left when
-        the drive itself is sound."""
-        inverter, sensing, limits = self.config.inverter, self.config.sensing, self.config.limits
-        causes = []
-        if inverter.model == "switched" and inverter.dead_time > 0 \
-                and not inverter.dead_time_compensation:
-            causes.append(f"the inverter's dead time of {inverter.dead_time * 1e6:.3g} us, not "
-                          "compensated: the estimator is given a voltage the motor does not "
-                          "get (drive.inverter.dead_time_compensation = true)")
-        if any(sensing.adc_offset) and sensing.offset_calibration_samples == 0:
-            causes.append(f"the current sensors' offsets {sensing.adc_offset} A, not "
-                          "calibrated (drive.sensing.offset_calibration_samples)")
-        if limits.torque_limit is not None and len(self.load_torque) \
-                and float(np.max(np.abs(self.load_torque))) > limits.torque_limit:
-            causes.append(f"a load of up to {np.max(np.abs(self.load_torque)):.3g} N m, above "
-                          f"the drive's torque limit of {limits.torque_limit:.3g} N m")
-        model = "estimator" if sensing.sensorless else "controller"
-        causes.append(f"the {model}'s model of the motor differs from the motor (detuned or "
-                      "warm: imekf identify" + (", or an estimator with resistance states)"
-                                                 if sensing.sensorless else ")"))
-        return causes
 
     @property
     def flux_magnitude(self) -> np.ndarray:

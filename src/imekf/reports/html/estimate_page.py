@@ -14,6 +14,7 @@ import numpy as np
 
 from imekf.estimators.ekf import EstimateResult
 from imekf.io.atomic import atomic_write_text
+from imekf.reports.estimate_report import estimate_extras
 from imekf.reports.html import document as doc
 from imekf.reports.html.envelope import DEFAULT_MAX_POINTS
 from imekf.reports.html.run_page import (
@@ -46,12 +47,21 @@ ESTIMATE_PANELS = (
         Trace("beta", "innovation_beta", {"color": "#ff7f0e", "width": 1.0}))),
     RUN_PANELS[-1],
 )
-"""The linked rows of an estimate page."""
+"""The linked rows of an estimate page (then :func:`extra_state_panels`)."""
+
+
+def extra_state_panels(result: EstimateResult) -> tuple[Panel, ...]:
+    """A row per extra state of the estimator (its ``<ExtraState.column>_hat`` column of
+    :func:`estimate_record`), from its descriptors."""
+    return tuple(Panel(f"{extra.symbol}: estimated by {result.estimator}", extra.unit, (
+        Trace(f"estimated {extra.symbol}", f"{extra.column}_hat", ESTIMATED),))
+        for extra, _ in estimate_extras(result))
 
 
 def estimate_record(result: EstimateResult, measured_current: np.ndarray,
                     measured_rpm: np.ndarray | None) -> dict[str, np.ndarray]:
-    """The columns the estimate page draws (s, rpm, Wb, A, covariance diagonal)."""
+    """The columns the estimate page draws (s, rpm, Wb, A, covariance diagonal, then the
+    extra states as ``<ExtraState.column>_hat``, their units)."""
     columns = {
         "t": result.time,
         "speed_rpm_hat": result.speed_rpm,
@@ -68,13 +78,16 @@ def estimate_record(result: EstimateResult, measured_current: np.ndarray,
         columns[name] = result.covariance_diagonal[:, k]
     if measured_rpm is not None:
         columns["speed_rpm"] = np.asarray(measured_rpm, dtype=np.float64)
+    for extra, values in estimate_extras(result):
+        columns[f"{extra.column}_hat"] = values
     return columns
 
 
 def estimate_page(columns: Mapping[str, np.ndarray], settings: Mapping, summary: str,
-                  title: str, max_points: int = DEFAULT_MAX_POINTS) -> str:
-    """The HTML of an estimate page."""
-    data = panel_data(columns, ESTIMATE_PANELS, max_points)
+                  title: str, max_points: int = DEFAULT_MAX_POINTS,
+                  extra_panels: tuple[Panel, ...] = ()) -> str:
+    """The HTML of an estimate page: :data:`ESTIMATE_PANELS`, then ``extra_panels``."""
+    data = panel_data(columns, ESTIMATE_PANELS + tuple(extra_panels), max_points)
     body = [f"<h1>{doc.escape(title)}</h1>",
             "<h2>Summary</h2>", "<pre id=\"summary\">" + doc.escape(summary) + "</pre>",
             "<h2>Traces</h2>",
@@ -96,7 +109,9 @@ def write_estimate_page(path: str | Path, result: EstimateResult, measured_curre
     """Write the estimate page to ``path`` (atomically) and return it."""
     path = Path(path)
     settings = dict(settings)
+    settings.setdefault("estimator", result.estimator)
     settings["ekf"] = asdict(result.config)
     columns = estimate_record(result, measured_current, measured_rpm)
-    atomic_write_text(path, estimate_page(columns, settings, summary, title))
+    atomic_write_text(path, estimate_page(columns, settings, summary, title,
+                                          extra_panels=extra_state_panels(result)))
     return path

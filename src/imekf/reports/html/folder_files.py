@@ -166,8 +166,9 @@ def check_run_document(document, label: str) -> dict:
     """Check the keys of a run's ``metrics.json`` the page reads; return the document.
 
     ``metrics`` (an object of numbers or null) is required; ``limits``,
-    ``assessment``, ``settings`` (with ``drive``), ``diverged``,
-    ``divergence_message``, ``fault`` and ``assumptions`` are checked when present.
+    ``assessment``, ``settings`` (with ``drive``), ``diverged``, ``failed_reference``,
+    ``divergence_message``, ``fault``, ``failure_message``, ``estimator``,
+    ``extra_states`` and ``assumptions`` are checked when present.
     """
     if not isinstance(document, dict):
         raise InputDataError(f"{label}: holds {_what(document)}, expected an object with "
@@ -200,9 +201,35 @@ def check_run_document(document, label: str) -> dict:
             "an object of drive settings")
     _expect(settings.get("description"), (str,), label, "settings.description", "text",
             optional=True)
-    _expect(document.get("diverged", False), (bool,), label, "'diverged'", "true/false")
-    for key in ("divergence_message", "fault"):
+    for key in ("diverged", "failed_reference"):
+        _expect(document.get(key, False), (bool,), label, f"'{key}'", "true/false")
+    for key in ("divergence_message", "fault", "failure_message"):
         _expect(document.get(key), (str,), label, f"'{key}'", "text or null", optional=True)
+    estimator = document.get("estimator")
+    _expect(estimator, (dict,), label, "'estimator'", "an object", optional=True)
+    for field in ("name", "description", "mode"):
+        _expect((estimator or {}).get(field), (str,), label, f"estimator.{field}", "text",
+                optional=True)
+    _expect((estimator or {}).get("reads_measured_speed", False), (bool,), label,
+            "estimator.reads_measured_speed", "true/false")
+    extra_states = document.get("extra_states")
+    _expect(extra_states, (dict,), label, "'extra_states'", "an object of extra states",
+            optional=True)
+    for key, entry in (extra_states or {}).items():
+        where = f"extra_states.{key}"
+        _expect(entry, (dict,), label, where, "an object")
+        for field in ("symbol", "unit", "column", "error_unit"):
+            _expect(entry.get(field), (str,), label, f"{where}.{field}", "text",
+                    optional=True)
+        for field in ("final", "truth", "error"):
+            _expect(entry.get(field), _NUMBER_TYPES, label, f"{where}.{field}",
+                    "a number or null", optional=True)
+        window = entry.get("window_s")
+        _expect(window, (list,), label, f"{where}.window_s", "a list of two times",
+                optional=True)
+        if window is not None and (len(window) != 2 or not all(
+                isinstance(v, _NUMBER_TYPES) and not isinstance(v, bool) for v in window)):
+            raise InputDataError(f"{label}: {where}.window_s is not two times in s")
     assumptions = document.get("assumptions")
     _expect(assumptions, (list,), label, "'assumptions'", "a list of text", optional=True)
     for k, item in enumerate(assumptions or [], start=1):
@@ -224,7 +251,8 @@ def check_compare_rows(rows, label: str, columns: Sequence[tuple[str, str, str]]
     A non-empty list of objects, each with every key of ``columns`` (the table's):
     ``scenario`` and ``estimator`` plain names (they name the traces' files),
     ``verdict`` and ``extra_error`` text, the others numbers (NaN for n/a);
-    ``diverged`` true/false when present; no scenario and estimator twice.
+    ``diverged`` and ``sensored`` true/false when present; no scenario and estimator
+    twice.
     """
     if not isinstance(rows, list):
         raise InputDataError(f"{label}: holds {_what(rows)}, expected a list of table rows "
@@ -254,8 +282,8 @@ def check_compare_rows(rows, label: str, columns: Sequence[tuple[str, str, str]]
             else:
                 _expect(value, _NUMBER_TYPES, label, f"{where}: '{key}'",
                         "a number (NaN for n/a)")
-        _expect(row.get("diverged", False), (bool,), label, f"{where}: 'diverged'",
-                "true/false")
+        for key in ("diverged", "sensored"):
+            _expect(row.get(key, False), (bool,), label, f"{where}: '{key}'", "true/false")
         cell = (row["scenario"], row["estimator"])
         if cell in seen:
             raise InputDataError(f"{label}: {where} repeats scenario {cell[0]!r} with "

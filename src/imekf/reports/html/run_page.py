@@ -102,26 +102,25 @@ RUN_PANELS = (
 )
 """The linked rows of a run page and the traces columns they draw."""
 
-EXTRA_STATE_PANELS = (
-    Panel("load torque: estimated and true", "N m", (
-        Trace("load (true)", "load_torque", TRUE),
-        Trace("estimated T_L", "load_torque_hat", ESTIMATED))),
-    Panel("stator resistance: estimated", "ohm", (
-        Trace("estimated R_s", "stator_resistance_hat", ESTIMATED),)),
-    Panel("rotor resistance: estimated", "ohm", (
-        Trace("estimated R_r", "rotor_resistance_hat", ESTIMATED),)),
-)
-"""Rows drawn for an estimator's extra states (``<ExtraState.key>_hat`` columns), on the
-pages of the runs whose traces hold them."""
+def extra_state_panels(document: Mapping) -> tuple[Panel, ...]:
+    """A row per extra state of the run's estimator, from its descriptors in
+    ``metrics.json`` (``extra_states``: symbol, unit, column): the truth (``<column>``)
+    and the estimate (``<column>_hat``). An entry without ``column`` (a folder whose
+    traces named the estimate ``<key>_hat``) is drawn under its key."""
+    panels = []
+    for key, entry in (document.get("extra_states") or {}).items():
+        column = entry.get("column", key)
+        symbol, unit = entry.get("symbol", key), entry.get("unit", "")
+        panels.append(Panel(f"{symbol}: estimated and true", unit, (
+            Trace(f"true {symbol}", column, TRUE),
+            Trace(f"estimated {symbol}", f"{column}_hat", ESTIMATED))))
+    return tuple(panels)
 
 
-def run_panels(columns: Mapping[str, np.ndarray]) -> tuple:
-    """:data:`RUN_PANELS`, and the rows of :data:`EXTRA_STATE_PANELS` whose estimated
-    columns the traces hold."""
-    extra = tuple(p for p in EXTRA_STATE_PANELS if any(
-        isinstance(t.source, str) and t.source.endswith("_hat") and t.source in columns
-        for t in p.traces))
-    return RUN_PANELS + extra
+def run_panels(document: Mapping) -> tuple:
+    """:data:`RUN_PANELS`, then the rows of the estimator's extra states
+    (:func:`extra_state_panels`)."""
+    return RUN_PANELS + extra_state_panels(document)
 
 
 def panel_data(columns: Mapping[str, np.ndarray], panels=RUN_PANELS,
@@ -295,6 +294,25 @@ def metrics_rows(document: Mapping) -> tuple[list[list], list[str | None]]:
     return rows, colours
 
 
+def extra_state_rows(document: Mapping) -> list[list]:
+    """Rows (symbol, final, truth, unit, error with its unit, window) of the run's extra
+    states (``metrics.json``'s ``extra_states``); the truth and error blank when unknown."""
+    rows = []
+    for key, entry in (document.get("extra_states") or {}).items():
+        window = entry.get("window_s") or []
+        over = ""
+        if len(window) == 2:
+            over = (f"mean of t = {window[0]:.4g} - {window[1]:.4g} s" if window[1] > window[0]
+                    else f"t = {window[1]:.4g} s, the last row")
+        error = entry.get("error")
+        rows.append([entry.get("symbol", key), entry.get("final"),
+                     "" if entry.get("truth") is None else entry["truth"],
+                     entry.get("unit", ""),
+                     "" if error is None else f"{error:+.3g} {entry.get('error_unit', '')}",
+                     over])
+    return rows
+
+
 def _assessment_html(document: Mapping) -> str:
     assessment = document.get("assessment")
     if not assessment:
@@ -307,8 +325,12 @@ def _assessment_html(document: Mapping) -> str:
 
 
 def run_title(document: Mapping) -> str:
-    """``scenario: motor, estimator`` from the settings of a run."""
+    """``scenario: motor, sensorless (estimator)``: the run's ``estimator`` entry's
+    ``mode`` (:func:`imekf.reports.drive_report.drive_mode`), else from its settings."""
     settings = document.get("settings", {})
+    mode = (document.get("estimator") or {}).get("mode")
+    if mode:
+        return f"{settings.get('scenario', 'run')}: {settings.get('motor', '?')}, {mode}"
     drive = settings.get("drive", {})
     estimator = drive.get("estimator", {})  # DriveConfig's groups, as the tables of [drive]
     sensing = drive.get("sensing", {})
@@ -324,7 +346,7 @@ def run_page(columns: Mapping[str, np.ndarray], document: Mapping, folder: Path 
              max_points: int = DEFAULT_MAX_POINTS) -> str:
     """The HTML of a run page."""
     title = run_title(document)
-    data = panel_data(columns, run_panels(columns), max_points=max_points)
+    data = panel_data(columns, run_panels(document), max_points=max_points)
     body = [f"<h1>{doc.escape(title)}</h1>"]
     description = document.get("settings", {}).get("description")
     if description:
@@ -336,6 +358,15 @@ def run_page(columns: Mapping[str, np.ndarray], document: Mapping, folder: Path 
     if document.get("fault"):
         body.append(f'<p class="banner">{doc.escape(document["fault"])}. The traces hold the '
                     f"run up to there.</p>")
+    if document.get("failed_reference") and document.get("failure_message"):
+        body.append('<p class="banner" id="failure">The run failed its reference: '
+                    f'{doc.escape(document["failure_message"])}.</p>')
+    estimator = document.get("estimator") or {}
+    if estimator.get("description"):
+        body.append(f'<p>Estimator <code>{doc.escape(estimator.get("name", "?"))}</code>: '
+                    f'{doc.escape(estimator["description"])}'
+                    + (" (it reads the measured speed: not a sensorless result)"
+                       if estimator.get("reads_measured_speed") else "") + ".</p>")
     rows, colours = metrics_rows(document)
     body += ["<h2>Metrics</h2>", _assessment_html(document),
              doc.table(["metric", "key", "value", "unit", "threshold", "verdict"], rows,
@@ -343,6 +374,12 @@ def run_page(columns: Mapping[str, np.ndarray], document: Mapping, folder: Path 
              '<p class="note">Steady state: the last '
              f'{doc.escape(document.get("settings", {}).get("steady_window_s", "?"))} s; '
              "start-up: from the end of magnetising to the steady window.</p>"]
+    extra_rows = extra_state_rows(document)
+    if extra_rows:
+        body += [f"<h2>Extra states of {doc.escape(estimator.get('name', 'the estimator'))}"
+                 "</h2>",
+                 doc.table(["state", "final", "true", "unit", "error", "over"], extra_rows,
+                           table_id="extra-states")]
     body += ["<h2>Traces</h2>",
              '<p class="note">Drag to zoom (all rows share the time axis), double-click to '
              'reset, click a legend entry to hide a line. <b>Decimation:</b> '
