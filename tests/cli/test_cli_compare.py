@@ -66,3 +66,47 @@ def test_help_lists_every_estimator_with_what_it_needs(capsys):
     for name in estimator_names():
         part = sensored if estimator_spec(name).needs_true_speed else sensorless
         assert f"    {name} " in part, name
+    assert sensored.startswith("they also need the measured speed; kept apart in the table, "
+                               "the verdicts, the figures and the page, not ranked")
+
+
+@pytest.mark.parametrize("command, apart", [
+    ("simulate", "the drive is then not sensorless"),
+    ("estimate", "not runnable here: a log's speed_rpm is for comparison only"),
+])
+def test_simulate_and_estimate_help_list_the_estimators_too(capsys, command, apart):
+    from imekf.estimators.registry import estimator_names, estimator_spec
+
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = capsys.readouterr().out
+    sensorless, sensored = text.split("  sensored (they also need the measured speed; ")
+    assert sensored.startswith(apart)
+    for name in estimator_names():
+        spec = estimator_spec(name)
+        part = sensored if spec.needs_true_speed else sensorless
+        assert f"    {name:20} {spec.description}" in part, name
+    # the description is wrapped, the list kept as written
+    assert max(len(line) for line in sensorless.split("estimators (")[0].splitlines()) <= 100
+
+
+def test_the_sensored_estimators_stand_apart_and_extra_states_are_numbers(tmp_path, capsys):
+    import json
+
+    assert main(["compare", "--scenarios", "hot-motor", "--estimators", "ekf-rr", "ekf-rs",
+                 "--duration", "0.6", "--out", str(tmp_path), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    sensorless, sensored = printed.split("Sensored: reads the measured speed")
+    assert "| ekf-rs |" in sensorless and "ekf-rr" not in sensorless
+    assert "| ekf-rr |" in sensored
+    rows = {r["estimator"]: r for r in json.loads((tmp_path / "comparison.json").read_text())}
+    assert rows["ekf-rr"]["sensored"] is True and rows["ekf-rs"]["sensored"] is False
+    plant = load_scenario("hot-motor").plant_motor
+    rr = rows["ekf-rr"]["extra_states"]["rotor_resistance"]
+    assert rr["truth"] == pytest.approx(plant.rotor_resistance)
+    assert rr["error"] == pytest.approx(100 * (rr["final"] / rr["truth"] - 1))
+    assert rows["ekf-rs"]["extra_states"]["stator_resistance"]["truth"] == pytest.approx(
+        plant.stator_resistance)
+    page = (tmp_path / "report.html").read_text()
+    assert '<table id="verdicts-sensored">' in page
+    assert 'id="comparison-table-sensored"' in page

@@ -85,8 +85,36 @@ def test_sensored_estimators_are_kept_apart_in_the_table():
     assert sensorless.startswith("Sensorless:")
     assert "| ekf |" in sensorless and "| mras |" in sensorless
     assert "ekf-rr" not in sensorless and "current-model" not in sensorless
+    assert sensored.startswith(": reads the measured speed (a reference, not comparable")
     assert "| ekf-rr |" in sensored and "| current-model |" in sensored
     assert csv_columns(rows)["sensored"] == [1, 0, 1, 0]
+    # a row's own flag first (a folder's rows), the registry for a row without one
+    rows[1]["sensored"] = True
+    assert csv_columns(rows)["sensored"] == [1, 1, 1, 0]
+
+
+def test_the_figure_puts_the_sensored_estimators_last_and_marks_them(tmp_path, monkeypatch):
+    import dataclasses
+
+    from test_drive_report import synthetic_result
+
+    from imekf.reports.compare_report import plot_scenario
+    from imekf.reports.plotting import plt
+    from imekf.scenarios.scenario_file import load_scenario
+
+    base = synthetic_result()
+    results = {name: dataclasses.replace(base, config=base.config.with_changes(
+        estimator={"name": name})) for name in ("current-model", "ekf", "ekf-rr", "mras")}
+    figures = []
+    close = plt.close
+    monkeypatch.setattr(plt, "close", lambda fig: (figures.append(fig), close(fig)))
+    plot_scenario(load_scenario("load-step"), results, tmp_path / "s.png")
+    titles = [ax.get_title(loc="left") for ax in figures[0].axes]
+    assert titles == ["ekf  (sensorless)", "mras  (sensorless)",
+                      "current-model  (sensored: reads the measured speed, not ranked with "
+                      "the sensorless)",
+                      "ekf-rr  (sensored: reads the measured speed, not ranked with the "
+                      "sensorless)"]
 
 
 def test_cell_metrics_of_a_run_made_from_formulas():

@@ -91,3 +91,30 @@ def test_a_malformed_comparison_file_names_file_and_row(tmp_path, bad):
     (tmp_path / "comparison.json").write_text(json.dumps(bad))
     with pytest.raises(InputDataError, match="comparison.json"):
         read_compare_folder(tmp_path)
+
+
+def test_the_sensored_estimators_have_their_own_verdicts_table_and_plots():
+    """ekf-rr reads the measured speed: its verdicts and its table stand apart (not ranked
+    with the sensorless estimators), its plot row is marked, its error drawn on its own row;
+    a row's ``sensored`` flag is taken, the registry asked for a row without one."""
+    from imekf.reports.html.compare_page import scenario_panels
+
+    rows = ROWS + [row("a", "ekf-rr", "ok", 1.0) | {"sensored": True},
+                   row("b", "current-model", "ok", 0.5)]
+    grid = verdict_grid(rows)
+    sensorless, sensored = grid.split('<table id="verdicts-sensored">')
+    assert '<table id="verdicts">' in sensorless and "<h3>Sensorless</h3>" in sensorless
+    assert "ekf-rr" not in sensorless and "current-model" not in sensorless
+    assert "<th>ekf-rr</th><th>current-model</th>" in sensored
+    assert "<h3>Sensored: reads the measured speed" in sensorless  # its heading, before it
+    html = compare_page(rows, {}, {})
+    assert 'id="comparison-table"' in html and 'id="comparison-table-sensored"' in html
+    names = ["ekf-rr", "ekf", "mras"]
+    panels = scenario_panels(names, {r["estimator"]: r for r in rows if r["scenario"] == "a"})
+    assert [p.title for p in panels] == [
+        "ekf (sensorless): speed (ok)", "mras (sensorless): speed (failed)",
+        "ekf-rr (sensored: reads the measured speed): speed (ok)",
+        "speed estimation error, estimated - true (sensorless)",
+        "speed estimation error, estimated - true (sensored: reads the measured speed)"]
+    assert [tr.label for tr in panels[3].traces] == ["ekf", "mras"]
+    assert [tr.label for tr in panels[4].traces] == ["ekf-rr"]

@@ -12,6 +12,16 @@ from imekf.cli.progress import Progress
 from imekf.errors import ImekfError
 
 
+class ListsAsWritten(argparse.HelpFormatter):
+    """Help whose paragraphs are wrapped and whose text with line breaks (the list of
+    estimators, :func:`estimators_text`) is kept as written."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if "\n" in text:
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
+
+
 def _file_input(ref) -> str | None:
     """``ref`` when it names an existing file (an input to protect), else None (a preset)."""
     return str(ref) if ref is not None and Path(str(ref)).exists() else None
@@ -144,6 +154,8 @@ def register(sub) -> None:
             "optionally speed_rpm (measured, for comparison). Row k: currents sampled "
             "at t_k, voltage applied from t_k to t_k+1 (see --voltage-timing)."
         ),
+        epilog=lambda: estimators_text("estimate"),
+        formatter_class=ListsAsWritten,
     )
     p.add_argument("input", help="log file (.csv, .csv.gz, .parquet)")
     p.add_argument("--motor", required=True, help="motor preset name or .toml file")
@@ -151,8 +163,7 @@ def register(sub) -> None:
     p.add_argument("--plot", metavar="FIG.png", help="plot estimated vs measured speed and flux")
     p.add_argument("--config", metavar="EKF.toml", help="EKF settings ([ekf] table)")
     p.add_argument("--estimator", default="ekf", metavar="NAME",
-                   help="an estimator of imekf.estimators.registry that needs no true "
-                        "speed (default ekf, the paper's; a wrong name lists the choices)")
+                   help="a sensorless estimator (default ekf, the paper's; listed below)")
     p.add_argument("--sample-period", type=positive_seconds, metavar="S",
                    help="expected sample period in s (checked against the time column; "
                         "an [ekf] sample_period of --config is checked the same way)")
@@ -377,17 +388,20 @@ def register_drive_commands(sub) -> None:
     _add_no_html(p)
     p.set_defaults(handler=_cmd_reproduce)
 
-    p = sub.add_parser("simulate", help="run a drive scenario (TOML file or shipped name)")
+    p = sub.add_parser("simulate", help="run a drive scenario (TOML file or shipped name)",
+                       epilog=lambda: estimators_text("simulate"),
+                       formatter_class=ListsAsWritten)
     p.add_argument("scenario", nargs="?", help="scenario .toml file or shipped name "
                                                "(see imekf simulate --list)")
     p.add_argument("--list", action="store_true",
                    help="list the shipped scenarios and where their files are (to copy)")
     p.add_argument("--out", metavar="DIR", help="output folder (default imekf-NAME)")
     p.add_argument("--sensored", action="store_true",
-                   help="use the true flux angle and speed instead of the EKF")
+                   help="the controller uses the true flux angle and speed instead of the "
+                        "estimator's (which still runs, for its traces)")
     p.add_argument("--estimator", metavar="NAME",
-                   help="estimator of imekf.estimators.registry instead of the scenario's "
-                        "(a wrong name lists them)")
+                   help="estimator instead of the scenario's (listed below with what each "
+                        "needs)")
     p.add_argument("--inverter", choices=["averaged", "switched"],
                    help="inverter model instead of the scenario's")
     p.add_argument("--duration", type=positive_seconds, metavar="S",
@@ -472,15 +486,24 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def estimators_text() -> str:
-    """The estimators of the registry with what each needs, for ``--help``."""
+def estimators_text(where: str = "compare") -> str:
+    """The estimators of the registry with what each needs, for ``--help``: the
+    sensorless ones (stator voltages and currents), then the sensored ones (they need
+    the measured speed: :attr:`EstimatorSpec.needs_true_speed
+    <imekf.estimators.registry.EstimatorSpec.needs_true_speed>`), said for ``where``:
+    ``"compare"``, ``"simulate"`` or ``"estimate"`` (which runs the sensorless ones
+    only: a log's speed is for comparison)."""
     from imekf.estimators.registry import estimator_names, estimator_spec
 
     specs = [estimator_spec(name) for name in estimator_names()]
-    lines = ["estimators (imekf.estimators.registry):", "  sensorless (stator voltages and "
-             "currents only):"]
+    apart = {"compare": "kept apart in the table, the verdicts, the figures and the page, "
+                        "not ranked with the sensorless ones",
+             "simulate": "the drive is then not sensorless",
+             "estimate": "not runnable here: a log's speed_rpm is for comparison only"}[where]
+    lines = ["estimators (imekf.estimators.registry):",
+             "  sensorless (they need the stator voltages and currents only):"]
     lines += [f"    {s.name:20} {s.description}" for s in specs if not s.needs_true_speed]
-    lines += ["  sensored (they read the encoder's speed; kept apart in the table):"]
+    lines += [f"  sensored (they also need the measured speed; {apart}):"]
     lines += [f"    {s.name:20} {s.description}" for s in specs if s.needs_true_speed]
     return "\n".join(lines)
 
@@ -493,7 +516,7 @@ def register_compare(sub) -> None:
                     "write a table (Markdown, CSV, JSON) and one figure per scenario. "
                     "Estimators that read the encoder's speed are listed apart from the "
                     "sensorless ones.",
-        epilog=estimators_text, formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=estimators_text, formatter_class=ListsAsWritten,
     )
     p.add_argument("--scenarios", nargs="+", metavar="NAME_OR_TOML",
                    help="scenario names or files (default: all shipped)")

@@ -36,15 +36,39 @@ def _format(value, fmt: str) -> str:
     return fmt.format(value)
 
 
+SENSORED_NOTE = ("sensored: reads the measured speed (a reference, not comparable with "
+                 "the sensorless estimators, and not ranked with them)")
+"""How tables, figures and pages mark an estimator that needs the true speed."""
+
+
+def row_sensored(row: dict) -> bool:
+    """Whether a table row's estimator reads the measured speed: the row's ``sensored``
+    (:func:`imekf.metrics.compare.cell_metrics`), else the registry's spec; False for a
+    name the registry does not hold (a folder of another version)."""
+    if isinstance(row.get("sensored"), bool):
+        return row["sensored"]
+    from imekf.errors import ImekfError
+
+    try:
+        return sensored(row["estimator"])
+    except ImekfError:
+        return False
+
+
+def sensorless_and_sensored(rows: list[dict]) -> tuple[list[dict], list[dict]]:
+    """The rows of the sensorless estimators, and apart those of the sensored ones
+    (:func:`row_sensored`), each in the given order."""
+    return ([r for r in rows if not row_sensored(r)], [r for r in rows if row_sensored(r)])
+
+
 def markdown_table(rows: list[dict]) -> str:
     """The grid as Markdown: the sensorless estimators' table, then (under a heading of
-    its own) that of the estimators that read the encoder's speed."""
+    its own) that of the estimators that read the measured speed."""
     header = ["| " + " | ".join(h for _, h, _ in COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
     parts = []
-    for title, group in (("Sensorless", [r for r in rows if not sensored(r["estimator"])]),
-                         ("Sensored: these read the encoder's speed (a reference, not "
-                          "comparable with the sensorless rows)",
-                          [r for r in rows if sensored(r["estimator"])])):
+    sensorless, reads_speed = sensorless_and_sensored(rows)
+    for title, group in (("Sensorless", sensorless),
+                         (SENSORED_NOTE[0].upper() + SENSORED_NOTE[1:], reads_speed)):
         if group:
             lines = [f"{title}:", "", *header]
             lines += ["| " + " | ".join(_format(row[k], f) for k, _, f in COLUMNS) + " |"
@@ -54,26 +78,33 @@ def markdown_table(rows: list[dict]) -> str:
 
 
 def csv_columns(rows: list[dict]) -> dict[str, list]:
-    """The grid as columns for :func:`imekf.io.tables.write_table` (numbers stay numbers)."""
+    """The grid as columns for :func:`imekf.io.tables.write_table` (numbers stay numbers),
+    with ``sensored`` (1: the estimator reads the measured speed)."""
     keys = [k for k, _, _ in COLUMNS] + ["diverged", "divergence_message"]
     columns = {k: [row[k] if not isinstance(row[k], bool) else int(row[k]) for row in rows]
                for k in keys}
-    columns["sensored"] = [int(sensored(row["estimator"])) for row in rows]
+    columns["sensored"] = [int(row_sensored(row)) for row in rows]
     return columns
 
 
 def plot_scenario(scenario: Scenario, results: dict[str, DriveResult], path: str | Path) -> Path:
-    """One panel per estimator: its estimated speed against the true speed of its run."""
+    """One panel per estimator: its estimated speed against the true speed of its run; the
+    sensorless estimators first, then, marked, those that read the measured speed."""
     from imekf.reports.plotting import plt, save_figure
 
-    n = len(results)
+    order = ([e for e in results if not sensored(e)] + [e for e in results if sensored(e)])
+    n = len(order)
     fig, axes = plt.subplots(n, 1, figsize=(9, 1.9 * n + 1.0), sharex=True, squeeze=False)
-    for ax, (name, result) in zip(axes[:, 0], results.items(), strict=True):
+    for ax, name in zip(axes[:, 0], order, strict=True):
+        result = results[name]
         t = result.time
         ax.plot(t, result.speed_reference_rpm, color="grey", ls=":", lw=0.8, label="reference")
         ax.plot(t, result.speed_rpm, color="k", lw=1.2, label="true")
-        ax.plot(t, result.estimated_speed_rpm, color="tab:blue", lw=0.8, label="estimated")
-        label = name + ("  (DIVERGED)" if result.diverged else "")
+        ax.plot(t, result.estimated_speed_rpm, color="tab:orange" if sensored(name)
+                else "tab:blue", lw=0.8, label="estimated")
+        label = name + ("  (sensored: reads the measured speed, not ranked with the "
+                        "sensorless)" if sensored(name) else "  (sensorless)") \
+            + ("  DIVERGED" if result.diverged else "")
         ax.set_ylabel("rpm")
         ax.set_title(label, fontsize=9, loc="left")
         ax.grid(True, alpha=0.3)

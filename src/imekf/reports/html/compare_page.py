@@ -15,7 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from imekf.io.atomic import atomic_write_text
-from imekf.reports.compare_report import COLUMNS, _format
+from imekf.reports.compare_report import (
+    COLUMNS,
+    SENSORED_NOTE,
+    _format,
+    row_sensored,
+    sensorless_and_sensored,
+)
 from imekf.reports.html import document as doc
 from imekf.reports.html.envelope import COMPARE_MAX_POINTS
 from imekf.reports.html.run_page import (
@@ -92,27 +98,12 @@ def table_figure(rows: Sequence[Mapping]):
     return figure
 
 
-def verdict_grid(rows: Sequence[Mapping]) -> str:
-    """Scenario x estimator verdicts as a coloured HTML table: the sensorless estimators
-    first, then, marked, those that read the encoder's speed."""
-    from imekf.errors import ImekfError
-    from imekf.metrics.compare import sensored
-
-    def reads_speed(name: str) -> bool:
-        try:
-            return sensored(name)
-        except ImekfError:  # a name of another version's registry
-            return False
-
+def _grid(rows: Sequence[Mapping], table_id: str) -> str:
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
-    named = list(dict.fromkeys(r["estimator"] for r in rows))
-    estimators = ([e for e in named if not reads_speed(e)]
-                  + [e for e in named if reads_speed(e)])
+    estimators = list(dict.fromkeys(r["estimator"] for r in rows))
     verdicts = {(r["scenario"], r["estimator"]): r["verdict"] for r in rows}
-    out = ['<table id="verdicts"><thead><tr><th>scenario</th>'
-           + "".join(f"<th>{doc.escape(e)}</th>" if not reads_speed(e)
-                     else f"<th>{doc.escape(e)} (sensored: reads the encoder)</th>"
-                     for e in estimators) + "</tr></thead><tbody>"]
+    out = [f'<table id="{table_id}"><thead><tr><th>scenario</th>'
+           + "".join(f"<th>{doc.escape(e)}</th>" for e in estimators) + "</tr></thead><tbody>"]
     for s in scenarios:
         cells = []
         for e in estimators:
@@ -125,21 +116,47 @@ def verdict_grid(rows: Sequence[Mapping]) -> str:
     return "\n".join(out)
 
 
+def verdict_grid(rows: Sequence[Mapping]) -> str:
+    """Scenario x estimator verdicts as coloured HTML tables: the sensorless estimators'
+    (``id="verdicts"``), then apart, under a heading of its own, those of the estimators
+    that read the measured speed (``id="verdicts-sensored"``)."""
+    sensorless, reads_speed = sensorless_and_sensored(list(rows))
+    parts = []
+    if sensorless:
+        parts += ["<h3>Sensorless</h3>", _grid(sensorless, "verdicts")]
+    if reads_speed:
+        parts += [f"<h3>{doc.escape(SENSORED_NOTE[0].upper() + SENSORED_NOTE[1:])}</h3>",
+                  _grid(reads_speed, "verdicts-sensored")]
+    return "\n".join(parts)
+
+
 def scenario_panels(estimators: Sequence[str], rows: Mapping[str, Mapping]) -> tuple:
-    """One row per estimator (reference, true, its estimate) and one of all speed errors.
+    """One row per estimator (reference, true, its estimate), the sensorless ones first,
+    then, marked, those that read the measured speed; then a row of the sensorless
+    estimators' speed errors and, apart, one of the sensored ones'.
 
     The columns of estimator ``e`` are prefixed ``e/`` in the joined record."""
+    def reads_speed(e: str) -> bool:
+        return row_sensored({"estimator": e, **rows.get(e, {})})
+
+    groups = (("sensorless", [e for e in estimators if not reads_speed(e)]),
+              ("sensored: reads the measured speed", [e for e in estimators if reads_speed(e)]))
     panels = []
-    for e in estimators:
-        verdict = rows.get(e, {}).get("verdict", "")
-        panels.append(Panel(f"{e}: speed ({verdict})", "rpm", (
-            Trace("reference", f"{e}/speed_reference_rpm", REFERENCE),
-            Trace("true", f"{e}/speed_rpm", TRUE),
-            Trace("estimated", f"{e}/speed_rpm_hat", ESTIMATED))))
-    panels.append(Panel("speed estimation error, estimated - true", "rpm", tuple(
-        Trace(e, ("diff", f"{e}/speed_rpm_hat", f"{e}/speed_rpm"),
-              {"color": _ESTIMATOR_COLOURS[i % len(_ESTIMATOR_COLOURS)], "width": 1.0})
-        for i, e in enumerate(estimators))))
+    for kind, names in groups:
+        for e in names:
+            verdict = rows.get(e, {}).get("verdict", "")
+            panels.append(Panel(f"{e} ({kind}): speed ({verdict})", "rpm", (
+                Trace("reference", f"{e}/speed_reference_rpm", REFERENCE),
+                Trace("true", f"{e}/speed_rpm", TRUE),
+                Trace("estimated", f"{e}/speed_rpm_hat", ESTIMATED))))
+    for kind, names in groups:
+        if names:
+            panels.append(Panel(f"speed estimation error, estimated - true ({kind})", "rpm",
+                                tuple(Trace(e, ("diff", f"{e}/speed_rpm_hat", f"{e}/speed_rpm"),
+                                            {"color": _ESTIMATOR_COLOURS[
+                                                estimators.index(e) % len(_ESTIMATOR_COLOURS)],
+                                             "width": 1.0})
+                                      for e in names)))
     return tuple(panels)
 
 
@@ -166,6 +183,7 @@ def compare_page(rows: Sequence[Mapping], settings: Mapping,
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     estimators = list(dict.fromkeys(r["estimator"] for r in rows))
     title = f"imekf compare: {len(scenarios)} scenarios x {len(estimators)} estimators"
+    sensorless, reads_speed = sensorless_and_sensored(list(rows))
     body = [f"<h1>{doc.escape(title)}</h1>",
             "<h2>Verdicts</h2>", verdict_grid(rows),
             '<p class="note">ok: steady-state speed error and tracking within 1 % of rated '
@@ -173,9 +191,15 @@ def compare_page(rows: Sequence[Mapping], settings: Mapping,
             "angle error RMS within 5 deg; biased: within 5 % and 30 deg; failed: worse; "
             "diverged: a non-finite estimate or covariance stopped the run.</p>",
             "<h2>Table</h2>",
-            '<p class="note">Sort with the menu above the table (each column, low or high '
-            "first; n/a last).</p>",
-            doc.figure_div(table_figure(rows), "comparison-table")]
+            '<p class="note">Sort with the menu above each table (each column, low or high '
+            "first; n/a last). The estimators that read the measured speed have a table of "
+            "their own: they are not ranked with the sensorless ones.</p>"]
+    if sensorless:
+        body += ["<h3>Sensorless</h3>", doc.figure_div(table_figure(sensorless),
+                                                       "comparison-table")]
+    if reads_speed:
+        body += [f"<h3>{doc.escape(SENSORED_NOTE[0].upper() + SENSORED_NOTE[1:])}</h3>",
+                 doc.figure_div(table_figure(reads_speed), "comparison-table-sensored")]
     descriptions = {s["scenario"]: s for s in settings.get("scenarios", [])}
     by_cell = {(r["scenario"], r["estimator"]): r for r in rows}
     decimations = []
