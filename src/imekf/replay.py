@@ -24,6 +24,7 @@ import numpy as np
 from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators.ekf import EkfConfig, EstimateResult
 from imekf.estimators.record import check_runs_on_a_log, estimate_stream, run_estimator
+from imekf.estimators.registry import estimator_spec
 from imekf.io.logs import LogLengthChanged, check_sample_period_plausible, open_log, read_log
 from imekf.io.tables import write_table_batches
 from imekf.motor.parameters import MotorParameters
@@ -198,7 +199,8 @@ def _whole(log, out, motor, estimator, given, digits, progress) -> LogEstimate:
 
 def _in_batches(log, out, motor, estimator, given, digits, progress) -> LogEstimate:
     config = given.at_sample_period(log.sample_period, f"the log {log.source}")
-    summary = EstimateSummary(log.rows, measured_in_batches=log.has_speed)
+    summary = EstimateSummary(log.rows, measured_in_batches=log.has_speed,
+                              extras=estimator_spec(estimator).extras)
     speeds = []
 
     def inputs():

@@ -163,7 +163,11 @@ def test_estimate_runs_another_registered_estimator(tmp_path, log_csv, capsys):
                  "--estimator", "ekf-load", "--no-progress"]) == 0
     table = read_table(out)
     assert list(table)[-1] == "load_torque_nm_hat" and "load_torque_hat" not in table
-    assert "estimator ekf-load" in capsys.readouterr().out
+    out_text = capsys.readouterr().out
+    assert "estimator ekf-load" in out_text
+    tail = table["load_torque_nm_hat"][500:]  # the last 90 % of the 5,000 rows
+    assert (f"estimated T_L: mean {np.mean(tail):.4g} N m over the last 90 %, final "
+            f"{table['load_torque_nm_hat'][-1]:.4g} N m") in out_text
 
 
 @pytest.mark.parametrize("name", ["ekf-rr", "current-model", "nope"])

@@ -140,10 +140,13 @@ class EstimateSummary:
         Share of the record at its start left out of the means and the error.
     measured_in_batches : bool, optional
         The measured speed comes with each batch (:meth:`add`) instead.
+    extras : tuple of ExtraState, optional
+        The estimator's extra states (its spec's ``extras``): a line each, their mean
+        over the same rows and their final value.
     """
 
     def __init__(self, rows: int, measured_rpm=None, skip_fraction: float = 0.1,
-                 measured_in_batches: bool = False):
+                 measured_in_batches: bool = False, extras: tuple[ExtraState, ...] = ()):
         self.rows = rows
         self.measured = None if measured_rpm is None else np.asarray(measured_rpm)
         self.has_measured = self.measured is not None or measured_in_batches
@@ -156,6 +159,9 @@ class EstimateSummary:
                      "err2": 0.0}
         self.max_error = 0.0
         self.has_nis = False
+        self.extras = tuple(extras)
+        self.extra_sums = {e.key: 0.0 for e in self.extras}
+        self.extra_final = {e.key: math.nan for e in self.extras}
 
     def add(self, columns: dict[str, np.ndarray], measured_rpm=None) -> None:
         """The next batch's columns (:func:`estimate_batches`, unrounded), and its
@@ -171,6 +177,8 @@ class EstimateSummary:
         self.last_time = float(columns["t"][-1])
         speed = columns["speed_rpm_hat"]
         self.final_speed = float(speed[-1])
+        for e in self.extras:
+            self.extra_final[e.key] = float(columns[f"{e.column}_hat"][-1])
         tail = slice(max(self.tail_start - start, 0), None)
         if self.tail_start - start < m:
             if self.tail_start >= start:
@@ -179,6 +187,8 @@ class EstimateSummary:
             self.sums["flux"] += float(np.sum(columns["psi_magnitude_hat"][tail]))
             if "nis" in columns:
                 self.sums["nis"] += float(np.sum(columns["nis"][tail]))
+            for e in self.extras:
+                self.extra_sums[e.key] += float(np.sum(columns[f"{e.column}_hat"][tail]))
             if self.has_measured:
                 measured = (self.measured[start:start + m] if measured_rpm is None
                             else np.asarray(measured_rpm))
@@ -206,6 +216,9 @@ class EstimateSummary:
             f"{share}, final {self.final_speed:.2f} rpm",
             f"estimated rotor flux magnitude: mean {self.sums['flux'] / count:.4f} Wb",
         ]
+        lines += [f"estimated {e.symbol}: mean {self.extra_sums[e.key] / count:.4g} {e.unit} "
+                  f"over the last {share}, final {self.extra_final[e.key]:.4g} {e.unit}"
+                  for e in self.extras]
         if self.has_nis:
             lines.append(
                 f"innovations: mean NIS {self.sums['nis'] / count:.3g} over the last "
@@ -224,7 +237,8 @@ class EstimateSummary:
 
 def summary_text(result: EstimateResult, measured_rpm=None, skip_fraction: float = 0.1) -> str:
     """A few lines for the terminal (:class:`EstimateSummary` over the whole result)."""
-    summary = EstimateSummary(len(result.time), measured_rpm, skip_fraction)
+    summary = EstimateSummary(len(result.time), measured_rpm, skip_fraction,
+                              extras=estimator_spec(result.estimator).extras)
     for columns in estimate_batches(result):
         summary.add(columns)
     return summary.text(result.config)
