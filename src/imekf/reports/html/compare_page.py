@@ -1,5 +1,6 @@
-"""The page of ``imekf compare``: the sortable table with verdict colours, a
-verdict grid, and each scenario's traces per estimator on linked time axes.
+"""The page of ``imekf compare``: verdict grids and sortable tables with verdict colours,
+one each for the sensorless estimators and, apart, for those that read the measured
+speed, and each scenario's traces per estimator on linked time axes.
 
 Built from the compare folder's files (``comparison.json``, ``settings.json``
 and ``traces/<scenario>/<estimator>.parquet``), so ``imekf report DIR`` rebuilds it.
