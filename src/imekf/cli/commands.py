@@ -12,6 +12,16 @@ from imekf.cli.progress import Progress
 from imekf.errors import ImekfError
 
 
+class ListsAsWritten(argparse.HelpFormatter):
+    """Help whose paragraphs are wrapped and whose text with line breaks (the list of
+    estimators, :func:`estimators_text`) is kept as written."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if "\n" in text:
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
+
+
 def _file_input(ref) -> str | None:
     """``ref`` when it names an existing file (an input to protect), else None (a preset)."""
     return str(ref) if ref is not None and Path(str(ref)).exists() else None
@@ -107,7 +117,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     print(run.summary)
     print(f"estimates: {out}")
     if plot is not None:
-        title = f"{Path(args.input).name}, motor {motor.name}"
+        title = f"{Path(args.input).name}, motor {motor.name}, estimator {args.estimator}"
         try:
             fig = plot_estimate(run.result, plot, run.measured_speed_rpm, title=title)
         except (ImekfError, OSError) as exc:
@@ -144,6 +154,8 @@ def register(sub) -> None:
             "optionally speed_rpm (measured, for comparison). Row k: currents sampled "
             "at t_k, voltage applied from t_k to t_k+1 (see --voltage-timing)."
         ),
+        epilog=lambda: estimators_text("estimate"),
+        formatter_class=ListsAsWritten,
     )
     p.add_argument("input", help="log file (.csv, .csv.gz, .parquet)")
     p.add_argument("--motor", required=True, help="motor preset name or .toml file")
@@ -151,8 +163,7 @@ def register(sub) -> None:
     p.add_argument("--plot", metavar="FIG.png", help="plot estimated vs measured speed and flux")
     p.add_argument("--config", metavar="EKF.toml", help="EKF settings ([ekf] table)")
     p.add_argument("--estimator", default="ekf", metavar="NAME",
-                   help="an estimator of imekf.estimators.registry that needs no true "
-                        "speed (default ekf, the paper's; a wrong name lists the choices)")
+                   help="a sensorless estimator (default ekf, the paper's; listed below)")
     p.add_argument("--sample-period", type=positive_seconds, metavar="S",
                    help="expected sample period in s (checked against the time column; "
                         "an [ekf] sample_period of --config is checked the same way)")
@@ -257,13 +268,12 @@ def _shortened(scenario, duration: float):
         raise ImekfError(f"--duration {duration:g}: {exc}") from None
 
 
-def _runaway_status(result) -> int:
-    """Exit status 1 (with one line on stderr) when the drive ran away from its reference."""
+def _runaway_status(result, report: dict) -> int:
+    """Exit status 1 (with one line on stderr: what was observed, the likely causes) when
+    the drive failed its reference (``report``: :func:`~imekf.reports.run_report.write_run`'s)."""
     if not result.failed_reference:
         return 0
-    import sys
-
-    print(f"error: the run failed its reference: {result.runaway_message}", file=sys.stderr)
+    print(f"error: the run failed its reference: {report['failure_message']}", file=sys.stderr)
     return 1
 
 
@@ -276,6 +286,7 @@ def _report_divergence(result) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from imekf.reports.drive_report import drive_mode
     from imekf.reports.run_report import (
         REPRODUCE_LIMITS,
         assumptions,
@@ -297,20 +308,21 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
                "simulation_wall_time_s": simulated},
         html=args.html, replace_folder=True,
     )
-    print("imekf reproduce: the paper's experiment (Fig. 3), paper's motor, sensorless EKF")
+    print(f"imekf reproduce: the paper's experiment (Fig. 3), motor {scenario.motor.name}, "
+          f"{drive_mode(result.config)}")
     print("\n".join(assumptions(scenario, result)))
     print(f"\nsimulated {scenario.duration:g} s in {simulated:.2f} s; metrics "
           f"(steady state = last {scenario.steady_window:g} s):")
     print(metrics_table(report["metrics"], REPRODUCE_LIMITS))
     _report_divergence(result)
     _print_files(report["files"])
-    return _runaway_status(result)
+    return _runaway_status(result, report)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    import time
-
+    from imekf.estimators.registry import estimator_spec
     from imekf.metrics.drive import windows
+    from imekf.reports.drive_report import drive_mode
     from imekf.reports.run_report import extra_states_text, metrics_table, write_run
     from imekf.scenarios.scenario_file import load_scenario, scenario_input_files
 
@@ -337,19 +349,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         scenario = replace(scenario, drive=scenario.drive.with_settings(settings))
     if args.duration is not None:
         scenario = _shortened(scenario, args.duration)
-    start = time.perf_counter()
-    result = _run_with_progress(scenario, "simulate", args.progress)
-    wall = time.perf_counter() - start
+    result, wall = _run_with_progress(scenario, "simulate", args.progress, timed=True)
     report = write_run(scenario, result, out, html=args.html, replace_folder=True)
     drive = result.config
     print(f"scenario {scenario.name}: {scenario.description}")
-    mode = "sensorless" if drive.sensing.sensorless else "sensored"
-    print(f"estimator {drive.estimator.name} ({mode}), "
+    print(f"estimator {drive_mode(drive)}: {estimator_spec(drive.estimator.name).description}; "
           f"{drive.inverter.model} inverter, T = {drive.sample_period * 1e6:g} us")
     if len(result.time):
         startup, steady = windows(result, scenario.steady_window)
         T = drive.sample_period
-        print(f"simulated {result.time[-1] + T:g} s in {wall:.2f} s (wall time); metrics "
+        print(f"simulated {result.time[-1] + T:g} s in {wall:.2f} s (wall time, the compile "
+              f"not counted); metrics "
               f"windows: start-up {startup.start * T:g} - {startup.stop * T:g} s (from the "
               f"first non-zero speed reference), steady {steady.start * T:g} - "
               f"{steady.stop * T:g} s (the last {scenario.steady_window:g} s)")
@@ -358,7 +368,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(extra_states_text(report["extra_states"]))
     _report_divergence(result)
     _print_files(report["files"])
-    return _runaway_status(result)
+    return _runaway_status(result, report)
 
 
 def register_drive_commands(sub) -> None:
@@ -378,17 +388,20 @@ def register_drive_commands(sub) -> None:
     _add_no_html(p)
     p.set_defaults(handler=_cmd_reproduce)
 
-    p = sub.add_parser("simulate", help="run a drive scenario (TOML file or shipped name)")
+    p = sub.add_parser("simulate", help="run a drive scenario (TOML file or shipped name)",
+                       epilog=lambda: estimators_text("simulate"),
+                       formatter_class=ListsAsWritten)
     p.add_argument("scenario", nargs="?", help="scenario .toml file or shipped name "
                                                "(see imekf simulate --list)")
     p.add_argument("--list", action="store_true",
                    help="list the shipped scenarios and where their files are (to copy)")
     p.add_argument("--out", metavar="DIR", help="output folder (default imekf-NAME)")
     p.add_argument("--sensored", action="store_true",
-                   help="use the true flux angle and speed instead of the EKF")
+                   help="the controller uses the true flux angle and speed instead of the "
+                        "estimator's (which still runs, for its traces)")
     p.add_argument("--estimator", metavar="NAME",
-                   help="estimator of imekf.estimators.registry instead of the scenario's "
-                        "(a wrong name lists them)")
+                   help="estimator instead of the scenario's (listed below with what each "
+                        "needs)")
     p.add_argument("--inverter", choices=["averaged", "switched"],
                    help="inverter model instead of the scenario's")
     p.add_argument("--duration", type=positive_seconds, metavar="S",
@@ -473,15 +486,24 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
-def estimators_text() -> str:
-    """The estimators of the registry with what each needs, for ``--help``."""
+def estimators_text(where: str = "compare") -> str:
+    """The estimators of the registry with what each needs, for ``--help``: the
+    sensorless ones (stator voltages and currents), then the sensored ones (they need
+    the measured speed: :attr:`EstimatorSpec.needs_true_speed
+    <imekf.estimators.registry.EstimatorSpec.needs_true_speed>`), said for ``where``:
+    ``"compare"``, ``"simulate"`` or ``"estimate"`` (which runs the sensorless ones
+    only: a log's speed is for comparison)."""
     from imekf.estimators.registry import estimator_names, estimator_spec
 
     specs = [estimator_spec(name) for name in estimator_names()]
-    lines = ["estimators (imekf.estimators.registry):", "  sensorless (stator voltages and "
-             "currents only):"]
+    apart = {"compare": "kept apart in the table, the verdicts, the figures and the page, "
+                        "not ranked with the sensorless ones",
+             "simulate": "the drive is then not sensorless",
+             "estimate": "not runnable here: a log's speed_rpm is for comparison only"}[where]
+    lines = ["estimators (imekf.estimators.registry):",
+             "  sensorless (they need the stator voltages and currents only):"]
     lines += [f"    {s.name:20} {s.description}" for s in specs if not s.needs_true_speed]
-    lines += ["  sensored (they read the encoder's speed; kept apart in the table):"]
+    lines += [f"  sensored (they also need the measured speed; {apart}):"]
     lines += [f"    {s.name:20} {s.description}" for s in specs if s.needs_true_speed]
     return "\n".join(lines)
 
@@ -494,7 +516,7 @@ def register_compare(sub) -> None:
                     "write a table (Markdown, CSV, JSON) and one figure per scenario. "
                     "Estimators that read the encoder's speed are listed apart from the "
                     "sensorless ones.",
-        epilog=estimators_text, formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=estimators_text, formatter_class=ListsAsWritten,
     )
     p.add_argument("--scenarios", nargs="+", metavar="NAME_OR_TOML",
                    help="scenario names or files (default: all shipped)")

@@ -10,6 +10,7 @@ import numpy as np
 
 from imekf.errors import ParameterError
 from imekf.estimators.ekf import EstimateResult
+from imekf.estimators.registry import ExtraState, estimator_spec
 from imekf.frames import polar
 
 OUTPUT_COLUMNS = (
@@ -37,6 +38,13 @@ BATCH_ROWS = 1 << 18
 batch: the whole table of estimates never exists at once)."""
 
 
+def estimate_extras(result: EstimateResult) -> list[tuple[ExtraState, np.ndarray]]:
+    """The estimate's extra states: each descriptor of its estimator with its values (its
+    unit), in the order of the estimator's declaration; empty for one without any."""
+    extras = estimator_spec(result.estimator).extras
+    return list(zip(extras, result.extra_states.values(), strict=True))
+
+
 def _columns(result: EstimateResult, rows: slice) -> dict[str, np.ndarray]:
     """Rows ``rows`` of the estimate as named columns (unrounded)."""
     flux = result.rotor_flux[rows]
@@ -53,9 +61,9 @@ def _columns(result: EstimateResult, rows: slice) -> dict[str, np.ndarray]:
         "omega_hat": speed,
         "speed_rpm_hat": speed * (60.0 / (2.0 * math.pi * result.pole_pairs)),
     }
-    # an estimator's extra states (N m or ohm) as ``<key>_hat`` (ExtraState.key)
-    for key, values in result.extra_states.items():
-        columns[f"{key}_hat"] = values[rows]
+    # an estimator's extra states with their unit in the name (ExtraState.column)
+    for extra, values in estimate_extras(result):
+        columns[f"{extra.column}_hat"] = values[rows]
     if result.nis is not None:
         columns["nis"] = result.nis[rows]
         columns["log_likelihood"] = result.log_likelihood[rows]
@@ -104,8 +112,9 @@ def rounded_columns(columns: dict[str, np.ndarray], digits: int | None
 
 def estimate_columns(result: EstimateResult, digits: int | None = None) -> dict[str, np.ndarray]:
     """The estimate as named columns, in the order of :data:`OUTPUT_COLUMNS`, then the
-    extra states of an EKF variant (``<ExtraState.key>_hat``) and the innovation diagnostics
-    (:data:`DIAGNOSTIC_COLUMNS`) when the result has them.
+    extra states of an EKF variant (``<ExtraState.column>_hat``, the unit in the name:
+    ``stator_resistance_ohm_hat``, ``load_torque_nm_hat``) and the innovation
+    diagnostics (:data:`DIAGNOSTIC_COLUMNS`) when the result has them.
 
     Parameters
     ----------
@@ -131,10 +140,13 @@ class EstimateSummary:
         Share of the record at its start left out of the means and the error.
     measured_in_batches : bool, optional
         The measured speed comes with each batch (:meth:`add`) instead.
+    extras : tuple of ExtraState, optional
+        The estimator's extra states (its spec's ``extras``): a line each, their mean
+        over the same rows and their final value.
     """
 
     def __init__(self, rows: int, measured_rpm=None, skip_fraction: float = 0.1,
-                 measured_in_batches: bool = False):
+                 measured_in_batches: bool = False, extras: tuple[ExtraState, ...] = ()):
         self.rows = rows
         self.measured = None if measured_rpm is None else np.asarray(measured_rpm)
         self.has_measured = self.measured is not None or measured_in_batches
@@ -147,6 +159,9 @@ class EstimateSummary:
                      "err2": 0.0}
         self.max_error = 0.0
         self.has_nis = False
+        self.extras = tuple(extras)
+        self.extra_sums = {e.key: 0.0 for e in self.extras}
+        self.extra_final = {e.key: math.nan for e in self.extras}
 
     def add(self, columns: dict[str, np.ndarray], measured_rpm=None) -> None:
         """The next batch's columns (:func:`estimate_batches`, unrounded), and its
@@ -162,6 +177,8 @@ class EstimateSummary:
         self.last_time = float(columns["t"][-1])
         speed = columns["speed_rpm_hat"]
         self.final_speed = float(speed[-1])
+        for e in self.extras:
+            self.extra_final[e.key] = float(columns[f"{e.column}_hat"][-1])
         tail = slice(max(self.tail_start - start, 0), None)
         if self.tail_start - start < m:
             if self.tail_start >= start:
@@ -170,6 +187,8 @@ class EstimateSummary:
             self.sums["flux"] += float(np.sum(columns["psi_magnitude_hat"][tail]))
             if "nis" in columns:
                 self.sums["nis"] += float(np.sum(columns["nis"][tail]))
+            for e in self.extras:
+                self.extra_sums[e.key] += float(np.sum(columns[f"{e.column}_hat"][tail]))
             if self.has_measured:
                 measured = (self.measured[start:start + m] if measured_rpm is None
                             else np.asarray(measured_rpm))
@@ -197,6 +216,9 @@ class EstimateSummary:
             f"{share}, final {self.final_speed:.2f} rpm",
             f"estimated rotor flux magnitude: mean {self.sums['flux'] / count:.4f} Wb",
         ]
+        lines += [f"estimated {e.symbol}: mean {self.extra_sums[e.key] / count:.4g} {e.unit} "
+                  f"over the last {share}, final {self.extra_final[e.key]:.4g} {e.unit}"
+                  for e in self.extras]
         if self.has_nis:
             lines.append(
                 f"innovations: mean NIS {self.sums['nis'] / count:.3g} over the last "
@@ -215,7 +237,8 @@ class EstimateSummary:
 
 def summary_text(result: EstimateResult, measured_rpm=None, skip_fraction: float = 0.1) -> str:
     """A few lines for the terminal (:class:`EstimateSummary` over the whole result)."""
-    summary = EstimateSummary(len(result.time), measured_rpm, skip_fraction)
+    summary = EstimateSummary(len(result.time), measured_rpm, skip_fraction,
+                              extras=estimator_spec(result.estimator).extras)
     for columns in estimate_batches(result):
         summary.add(columns)
     return summary.text(result.config)
@@ -232,30 +255,40 @@ def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
                   title: str = "", zoom_duration: float = 0.1) -> Path:
     """Three panels: estimated (and measured) speed over the record, the estimated
     flux magnitude over the record, and the flux components over its last
-    ``zoom_duration`` seconds at full resolution (long records are thinned to
-    about :data:`MAX_PLOT_POINTS` points in the first two)."""
+    ``zoom_duration`` seconds at full resolution; then a panel per extra state of the
+    estimator (R_s, R_r, load torque). Long records are thinned to about
+    :data:`MAX_PLOT_POINTS` points but for the zoom; every label names the estimator."""
     from imekf.reports.plotting import plt, save_figure
 
     every = _decimate(len(result.time))
     t = result.time[every]
-    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(9, 8.5))
+    name = result.estimator
+    extras = estimate_extras(result)
+    fig, axes = plt.subplots(3 + len(extras), 1, figsize=(9, 8.5 + 2.4 * len(extras)))
+    ax1, ax2, ax3 = axes[:3]
     if measured_rpm is not None:
         ax1.plot(t, np.asarray(measured_rpm)[every], color="k", lw=1.0, label="measured")
-    ax1.plot(t, result.speed_rpm[every], color="tab:blue", lw=1.0, label="estimated")
+    ax1.plot(t, result.speed_rpm[every], color="tab:blue", lw=1.0,
+             label=f"estimated ({name})")
     ax1.set_ylabel("speed (rpm)")
     ax1.legend(loc="best")
     ax2.plot(t, result.flux_magnitude[every], color="k", lw=1.0)
-    ax2.set_ylabel("|psi_r| estimated (Wb)")
+    ax2.set_ylabel(f"|psi_r| estimated by {name} (Wb)")
     ax2.set_xlabel("time (s)")
     zoom = result.time >= result.time[-1] - zoom_duration
-    ax3.plot(result.time[zoom], result.rotor_flux[zoom, 0], label="psi_alpha")
-    ax3.plot(result.time[zoom], result.rotor_flux[zoom, 1], label="psi_beta")
+    ax3.plot(result.time[zoom], result.rotor_flux[zoom, 0], label=f"psi_alpha ({name})")
+    ax3.plot(result.time[zoom], result.rotor_flux[zoom, 1], label=f"psi_beta ({name})")
     ax3.set_ylabel("rotor flux estimated (Wb)")
     ax3.set_xlabel(f"time (s), last {zoom_duration:g} s")
     ax3.legend(loc="upper right")
-    for ax in (ax1, ax2, ax3):
+    for ax, (extra, values) in zip(axes[3:], extras, strict=True):
+        ax.plot(t, values[every], color="tab:blue", lw=1.0,
+                label=f"estimated {extra.symbol} ({name})")
+        ax.set_ylabel(f"{extra.symbol} ({extra.unit})")
+        ax.set_xlabel("time (s)")
+        ax.legend(loc="best")
+    for ax in axes:
         ax.grid(True, alpha=0.3)
-    if title:
-        ax1.set_title(title)
+    ax1.set_title(title or f"estimates of {name}")
     fig.tight_layout()
     return save_figure(fig, path)
