@@ -38,7 +38,7 @@ frequency = 50
 """
 """A valid motor file (the motulator machine with L_m = 0.22 H) for the corpus to break."""
 
-WAIT_NOTES = ("note: first run:", "note: compiled in", "note: built in")
+WAIT_NOTES = ("note: first run:", "note: compiling", "note: compiled in", "note: built in")
 """The lines by which a command says a wait (a first compile) before its work: a run that
 fails later, in its work, has them before its error line."""
 

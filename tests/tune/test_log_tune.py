@@ -33,6 +33,31 @@ def test_a_generation_scores_as_the_single_filters(log_source):
         assert values[k] == pytest.approx(np.sqrt(np.mean(error**2)), rel=1e-9)
 
 
+@pytest.mark.parametrize("count", [1, 3, 11])
+def test_a_generation_of_any_size_scores_in_the_lanes(log_source, monkeypatch, count):
+    """Candidates are padded to whole groups of SIMD lanes (the per-filter loop is never
+    compiled for tune), and each scores as it does in a full group."""
+    from imekf.estimators import batch
+    from imekf.estimators.batch_lanes import LANES
+    from imekf.tune import log_source as module
+
+    sizes = []
+    real = batch.run_ekf_batch
+
+    def counted(*args, **kwargs):
+        sizes.append(len(kwargs["process_noise"]))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, "run_ekf_batch", counted)
+    s = log_source
+    space = s.space()
+    offsets = np.random.default_rng(1).uniform(-1, 1, (16, 7))
+    full = s.score(offsets, space, Objective())
+    part = s.score(offsets[:count], space, Objective())
+    assert part.shape == (count,) and sizes[-1] % LANES == 0 and sizes[-1] >= count
+    np.testing.assert_array_equal(part, full[:count])
+
+
 def test_the_held_out_rows_are_not_the_tuning_rows(log_source):
     """A change of the measured speed in one part changes that part's score only, and
     each part is scored on its own rows after its own convergence skip."""

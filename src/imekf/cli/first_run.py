@@ -21,11 +21,12 @@ for the compiler.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
 COMPILE_SECONDS = {"estimate": 11, "precompiled": 17, "batch": 24, "identify": 1,
@@ -197,16 +198,14 @@ def compile_first(what: str, key: str, warm_up: Callable[[], object],
                      "for the next runs)\n")
         stream.flush()
     start = time.perf_counter()
-    _WATCH.said_by_caller += 1  # the watch says nothing of this warm-up's compiles
-    try:
-        warm_up()
-    except Exception:  # noqa: BLE001 -- the real run reports it with the whole data
-        pass
-    else:
-        if not _jit_disabled():
-            _mark(warm_marker(key))
-    finally:
-        _WATCH.said_by_caller -= 1
+    with _said_here():
+        try:
+            warm_up()
+        except Exception:  # noqa: BLE001 -- the real run reports it with the whole data
+            pass
+        else:
+            if not _jit_disabled():
+                _mark(warm_marker(key))
     took = time.perf_counter() - start
     if compiling and not quiet:
         stream.write(f"note: compiled in {took:.1f} s\n")
@@ -292,7 +291,8 @@ def use_estimate_library(stream=None, quiet: bool = False) -> bool:
             stream.flush()
 
     library = estimate_library()
-    outcome = precompiled.use(library, on_build=on_build)
+    with _said_here():
+        outcome = precompiled.use(library, on_build=on_build)
     if started and not quiet:
         if outcome == "built":
             stream.write(f"note: built in {time.perf_counter() - started[0]:.1f} s\n")
@@ -360,6 +360,18 @@ class _CompileWatch:
 
 
 _WATCH = _CompileWatch()
+
+
+@contextlib.contextmanager
+def _said_here() -> Iterator[None]:
+    """The compiles within are said by the caller: :func:`watch_compiles` stays silent."""
+    with _WATCH.lock:
+        _WATCH.said_by_caller += 1
+    try:
+        yield
+    finally:
+        with _WATCH.lock:
+            _WATCH.said_by_caller -= 1
 
 
 def _compiled_kind(data: dict) -> str:

@@ -8,6 +8,7 @@ import numpy as np
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.estimators.batch import run_ekf_batch
+from imekf.estimators.batch_lanes import LANES
 from imekf.estimators.ekf import EkfConfig, run_ekf
 from imekf.motor.parameters import MotorParameters
 from imekf.tune.objective import Objective
@@ -112,6 +113,11 @@ class LogSource:
         ndarray, shape (N,)
             Objective values (rpm); a diverged filter scores the penalty.
         """
+        offsets = np.atleast_2d(np.asarray(offsets, dtype=float))
+        wanted = len(offsets)
+        short = -wanted % LANES  # copies of the last: every filter in the SIMD lanes, so
+        if short:                # the batch's per-filter loop is never compiled for tune
+            offsets = np.concatenate([offsets, np.repeat(offsets[-1:], short, axis=0)])
         q, r, p0 = space.filter_arrays(offsets)
         stop = self.split
         result = run_ekf_batch(self.motor, self.voltage[:stop], self.current[:stop],
@@ -119,7 +125,7 @@ class LogSource:
                                process_noise=q, measurement_noise=r, initial_covariance=p0,
                                keep_speed=True)
         rows = self.tuning_rows
-        error = (self.motor.rpm_from_electrical(result.speed[:, rows])
+        error = (self.motor.rpm_from_electrical(result.speed[:wanted, rows])
                  - self.measured_speed_rpm[rows])
         return objective.score(error)
 
