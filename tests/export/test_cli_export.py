@@ -13,7 +13,7 @@ def test_writes_the_files_and_prints_the_counts(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == sorted(FILES)
     assert "floating-point operations per step:" in printed
     assert "state: 88 bytes" in printed
-    assert "stack:" in printed
+    assert "stack, host: " in printed and "stack, Cortex-M4F: " in printed
     header = (out / "imekf_ekf.h").read_text()
     assert "floating-point operations per step:" in header and "state: 88 bytes" in header
     # again: the same bytes
@@ -86,5 +86,36 @@ def test_a_missing_compiler_is_said_not_measured(tmp_path, monkeypatch):
     counts, host, arm, text = export.measure(tmp_path, "zoh", "float32")
     assert (counts, host, arm) == (None, None, None)
     assert text.flops == "not measured (g++ not found)"
-    assert text.stack == ("Cortex-M4F not measured (arm-none-eabi-gcc not found); "
-                          "host not measured (gcc not found)")
+    assert text.stack.splitlines() == ["Cortex-M4F: not measured (arm-none-eabi-gcc not found)",
+                                       "host: not measured (gcc not found)"]
+    assert text.cortex_m4f_object == "not measured (arm-none-eabi-gcc not found)"
+
+
+def test_a_missing_arm_toolchain_is_said_on_every_line_it_empties(tmp_path, monkeypatch,
+                                                                   capsys):
+    """Without arm-none-eabi-gcc the command's output says so where the Cortex-M4F
+    figures would be, and still gives the host's."""
+    from imekf.export import toolchain
+
+    real = toolchain.have
+    monkeypatch.setattr(toolchain, "have", lambda tool: not tool.startswith("arm-none-eabi")
+                        and real(tool))
+    assert main(["export-c", "--motor", "motulator-2.2kw", "--out", str(tmp_path / "c")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert "stack, Cortex-M4F: not measured (arm-none-eabi-gcc not found)" in out
+    assert "Cortex-M4F object: not measured (arm-none-eabi-gcc not found)" in out
+    if real("gcc"):
+        assert any(line.startswith("stack, host: deepest call path ") for line in out)
+    header = (tmp_path / "c" / "imekf_ekf.h").read_text()
+    assert "stack, Cortex-M4F: not measured (arm-none-eabi-gcc not found)" in header
+
+
+def test_only_the_size_tool_missing_is_named(tmp_path, monkeypatch):
+    from imekf.export import export, toolchain
+
+    monkeypatch.setattr(toolchain, "have", lambda tool: tool != toolchain.ARM_SIZE)
+    monkeypatch.setattr(export.flops, "count_c_step", lambda folder, cxx: None)
+    monkeypatch.setattr(toolchain, "host_stack", lambda folder: None)
+    _, _, arm, text = export.measure(tmp_path, "zoh", "float32")
+    assert arm is None
+    assert text.cortex_m4f_object == "not measured (arm-none-eabi-size not found)"

@@ -48,7 +48,8 @@ def test_c_count_is_the_kernels_less_what_was_folded(c_filters, python_zoh, prec
 
 
 def test_the_stack_text_names_the_path_its_bytes_add_up_on():
-    """The figure printed is the deepest call path's, and its frames add up to it."""
+    """The figure printed is the deepest call path's, its frames add up to it, and the
+    sum of every function's frame is said apart, as what it is."""
     import re
 
     from imekf.export import toolchain
@@ -61,7 +62,23 @@ def test_the_stack_text_names_the_path_its_bytes_add_up_on():
     assert (use.usual, use.usual_path) == (808, ("imekf_ekf_step", "correct_into"))
     assert (use.worst, use.worst_path) == (
         932, ("imekf_ekf_step", "closed_form_functions", "deep_closed_form"))
+    assert use.all_frames == 1412
     text = use.text()
-    for total, path in re.findall(r"(\d+) bytes[^(]*\(([^)]*)\)", text)[:2]:
+    paths = re.findall(r"(?:deepest call path|with the closed-form branch) (\d+) bytes "
+                       r"\(([^)]*)\)", text)
+    assert [int(total) for total, _ in paths] == [808, 932]
+    for total, path in paths:
         assert int(total) == sum(int(n) for n in re.findall(r" (\d+)", " " + path))
+    everything = re.search(r"frames of all 5 functions (\d+) bytes \(([^)]*)\)", text)
+    assert int(everything.group(1)) == 1412 == sum(
+        int(n) for n in re.findall(r" (\d+)", everything.group(2)))
     assert "expm1f" in text
+
+
+def test_the_stack_text_has_no_sum_of_frames_when_one_path_holds_them_all():
+    from imekf.export import toolchain
+
+    use = toolchain._stack("gcc", ({"imekf_ekf_step": 200, "correct_into": 300},
+                                   {"imekf_ekf_step": {"correct_into"}}))
+    assert use.text() == ("deepest call path 500 bytes (imekf_ekf_step 200 + correct_into 300)"
+                          " (gcc -O2)")

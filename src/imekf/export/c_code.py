@@ -111,11 +111,16 @@ class MeasuredCounts:
     flops : str
         Floating-point operations per step, with how they were counted (or why not).
     stack : str
-        Stack use of the step, from the compiler's ``-fstack-usage`` (or why not).
+        Stack use of the step, from the compiler's ``-fstack-usage`` (or why not), a
+        line per target.
+    cortex_m4f_object : str
+        Section sizes of the Cortex-M4F object and the double-precision helpers it calls
+        (or why not); printed by ``imekf export-c``, not in the header.
     """
 
     flops: str = "not measured"
     stack: str = "not measured"
+    cortex_m4f_object: str = "not measured"
 
 
 def _settings_lines(motor: MotorParameters, config: EkfConfig, precision: str) -> list[str]:
@@ -161,7 +166,7 @@ def header_lines(motor: MotorParameters, config: EkfConfig, precision: str,
         f"  floating-point operations per step: {counts.flops}",
         f"  state: {state_bytes(precision)} bytes (imekf_ekf_state, "
         f"{N_STATE_REALS} x {precision})",
-        f"  stack: {counts.stack}",
+        *(f"  stack, {line}" for line in counts.stack.splitlines()),
     ]
 
 

@@ -54,15 +54,13 @@ class ExportReport:
     counts: c_code.MeasuredCounts
 
     def summary_lines(self) -> list[str]:
-        """Lines for the command's output."""
+        """Lines for the command's output: what was measured, and for each count that was
+        not, the tool that was missing."""
         lines = [f"filter: {self.discretization} model, {self.precision}",
                  f"floating-point operations per step: {self.counts.flops}",
-                 f"state: {self.state_bytes} bytes",
-                 f"stack: {self.counts.stack}"]
-        if self.arm is not None:
-            lines.append(f"Cortex-M4F object: text {self.arm.text} B, data {self.arm.data} B, "
-                         f"bss {self.arm.bss} B; double-precision helpers called: "
-                         f"{', '.join(self.arm.soft_double_calls) or 'none'}")
+                 f"state: {self.state_bytes} bytes"]
+        lines += [f"stack, {line}" for line in self.counts.stack.splitlines()]
+        lines.append(f"Cortex-M4F object: {self.counts.cortex_m4f_object}")
         return lines
 
 
@@ -91,22 +89,21 @@ def measure(folder: Path, discretization: str, precision: str):
     None if its compiler is missing."""
     counts = flops.count_c_step(folder, CXX) if toolchain.have(CXX) else None
     host = toolchain.host_stack(folder) if toolchain.have(toolchain.HOST_CC) else None
-    arm = None
-    if all(toolchain.have(t) for t in (toolchain.ARM_CC, toolchain.ARM_SIZE, toolchain.ARM_NM)):
-        arm = toolchain.cortex_m4f_build(folder)
-    stack_parts = []
-    if arm is not None:
-        stack_parts.append(f"Cortex-M4F {arm.stack.text()}")
-    else:
-        stack_parts.append(f"Cortex-M4F not measured ({toolchain.ARM_CC} not found)")
-    if host is not None:
-        stack_parts.append(f"host {host.text()}")
-    else:
-        stack_parts.append(f"host not measured ({toolchain.HOST_CC} not found)")
+    missing_arm = next((t for t in (toolchain.ARM_CC, toolchain.ARM_SIZE, toolchain.ARM_NM)
+                        if not toolchain.have(t)), None)
+    arm = toolchain.cortex_m4f_build(folder) if missing_arm is None else None
+    stack_lines = [f"Cortex-M4F: {arm.stack.text()}" if arm is not None
+                   else f"Cortex-M4F: not measured ({missing_arm} not found)",
+                   f"host: {host.text()}" if host is not None
+                   else f"host: not measured ({toolchain.HOST_CC} not found)"]
     text = c_code.MeasuredCounts(
         flops=(_flops_text(counts, discretization) if counts is not None
                else f"not measured ({CXX} not found)"),
-        stack="; ".join(stack_parts),
+        stack="\n".join(stack_lines),
+        cortex_m4f_object=(
+            f"text {arm.text} B, data {arm.data} B, bss {arm.bss} B; double-precision "
+            f"helpers called: {', '.join(arm.soft_double_calls) or 'none'}" if arm is not None
+            else f"not measured ({missing_arm} not found)"),
     )
     return counts, host, arm, text
 

@@ -135,14 +135,27 @@ class StackUse:
     def _path(self, path: tuple[str, ...]) -> str:
         return " + ".join(f"{n} {self.frames[n]}" for n in path if n in self.frames)
 
+    @property
+    def all_frames(self) -> int:
+        """Sum of the frames of every function on a path from ``imekf_ekf_step``, bytes:
+        more than the stack ever holds when no one path goes through them all."""
+        return sum(self.frames.values())
+
     def text(self) -> str:
-        """``N bytes on the deepest call path (its frames)``, the closed-form branch's
-        deeper path if any, the compiler and what is not counted."""
-        extra = (f"; {self.worst} bytes with the closed-form branch "
-                 f"({self._path(self.worst_path)})" if self.worst != self.usual else "")
-        calls = f"; not counted: {', '.join(self.external)}" if self.external else ""
-        return (f"{self.usual} bytes on the deepest call path ({self._path(self.usual_path)})"
-                f"{extra} ({self.compiler} -O2{calls})")
+        """``deepest call path N bytes (its frames)``, the closed-form branch's deeper
+        path if any, the sum of all the functions' frames when it is more than the
+        deepest path, the compiler and what is not counted."""
+        parts = [f"deepest call path {self.usual} bytes ({self._path(self.usual_path)})"]
+        if self.worst != self.usual:
+            parts.append(f"with the closed-form branch {self.worst} bytes "
+                         f"({self._path(self.worst_path)})")
+        if self.all_frames > self.worst:
+            frames = ", ".join(f"{n} {b}" for n, b in self.frames.items())
+            parts.append(f"frames of all {len(self.frames)} functions {self.all_frames} bytes "
+                         f"({frames}), never all on the stack at once")
+        calls = (f"; not counted, defined elsewhere: {', '.join(self.external)}"
+                 if self.external else "")
+        return "; ".join(parts) + f" ({self.compiler} -O2{calls})"
 
 
 def _reachable(name: str, callees) -> list[str]:
