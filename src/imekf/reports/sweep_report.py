@@ -71,6 +71,42 @@ CELL_FONT_PT = math.ceil(2 * CELL_DIGIT_PX / 0.72 * 72 / SAVE_DPI) / 2
 so this gives at least :data:`CELL_DIGIT_PX` at :data:`SAVE_DPI`."""
 
 
+def _save(fig, path: str | Path) -> Path:
+    """Save at :data:`SAVE_DPI`, atomically, and close."""
+    return save_figure(fig, path, dpi=SAVE_DPI)
+
+
+def _plural(count: int, one: str, many: str) -> str:
+    return f"{count} {one if count == 1 else many}"
+
+
+NOTE_ID = "empty-cells"
+"""The ``gid`` of the line under a map that says what its empty cells are."""
+UNFINISHED_GREY = "0.78"
+"""Fill of a heat map's cell whose runs all stopped without a value (matplotlib grey)."""
+
+
+def empty_cells_note(not_run: int, none_finished: int = 0) -> str:
+    """What the white and grey cells of a map are, in words, or "" when there are none.
+
+    Parameters
+    ----------
+    not_run : int
+        Cells with no run in the table (white: a study cut by ``--limit``, or one still
+        running).
+    none_finished : int
+        Cells with runs, none of which finished with a value (grey: each diverged,
+        stopped with an error, or gave no value of the metric).
+    """
+    parts = []
+    if not_run:
+        parts.append("white: " + _plural(not_run, "cell", "cells") + " not run")
+    if none_finished:
+        parts.append("grey: " + _plural(none_finished, "cell", "cells")
+                     + " where no run finished (diverged, error or no value)")
+    return "; ".join(parts)
+
+
 def _cells_hold_numbers(fig, ax, columns: int, rows: int) -> bool:
     """Whether a cell at the saved size fits a number of the cells' font ("-0.12",
     5 characters about 0.6 of the font size wide, and a line of 1.4 of it)."""
@@ -83,12 +119,18 @@ def _cells_hold_numbers(fig, ax, columns: int, rows: int) -> bool:
 
 
 def _draw(panels, xs, ys, axes, facet, units, cmap, vmin, vmax, bar_label, title,
-          annotate: bool):
+          annotate: bool, note: str = "", unfinished=None):
+    """The panels' maps; ``unfinished``: per panel, a boolean grid of the cells drawn grey."""
+    from matplotlib.colors import ListedColormap
+
     n = len(panels)
     fig, axs = plt.subplots(1, n, figsize=(5.2 * n + 1.0, 4.6), squeeze=False)
     image = None
-    for ax, (fv, grid) in zip(axs[0], panels, strict=True):
+    for k, (ax, (fv, grid)) in enumerate(zip(axs[0], panels, strict=True)):
         image = ax.imshow(grid, origin="lower", aspect="auto", cmap=cmap, vmin=vmin, vmax=vmax)
+        if unfinished is not None and unfinished[k].any():
+            ax.imshow(np.where(unfinished[k], 1.0, np.nan), origin="lower", aspect="auto",
+                      cmap=ListedColormap([UNFINISHED_GREY]), vmin=0.0, vmax=1.0)
         step_x = max(1, len(xs) // 13)
         step_y = max(1, len(ys) // 13)
         ax.set_xticks(range(0, len(xs), step_x))
@@ -108,7 +150,23 @@ def _draw(panels, xs, ys, axes, facet, units, cmap, vmin, vmax, bar_label, title
                                 fontsize=CELL_FONT_PT, color="white")
     fig.colorbar(image, ax=list(axs[0])).set_label(bar_label)
     fig.suptitle(title)
+    if note:  # below the axes' labels; the tight bounding box of the saved file takes it in
+        fig.text(0.02, -0.02, note, ha="left", va="top", fontsize=CELL_FONT_PT,
+                 gid=NOTE_ID)
     return fig
+
+
+def _unfinished_cells(table: pa.Table, axes, facet, filled) -> list[np.ndarray]:
+    """Per panel, the cells with runs in the table but nothing in ``filled`` (NaN)."""
+    _, _, runs = _grids(table, axes, facet, len)
+    return [np.isfinite(count) & np.isnan(grid)
+            for (_, count), (_, grid) in zip(runs, filled, strict=True)]
+
+
+def _not_run(table: pa.Table, axes, facet) -> int:
+    """Cells of the maps (all panels) with no run in the table."""
+    _, _, runs = _grids(table, axes, facet, len)
+    return sum(int(np.isnan(count).sum()) for _, count in runs)
 
 
 def _facet(study_axes, main_axes, table: pa.Table) -> str | None:
@@ -122,11 +180,12 @@ def _facet(study_axes, main_axes, table: pa.Table) -> str | None:
 
 def heat_map(table: pa.Table, metric: str, axes: tuple[str, str], path: str | Path,
              units: dict | None = None, title: str = "", facet: str | None = None,
-             save=save_figure) -> Path:
+             save=_save) -> Path:
     """Median of ``metric`` per cell of the two axes (over the runs that ran through),
-    one panel per value of ``facet`` (PNG). A white cell: none of its runs finished
-    without diverging. The cells show their numbers where these fit at the saved size
-    with digits :data:`CELL_DIGIT_PX` high."""
+    one panel per value of ``facet`` (PNG). A white cell: not run; a grey one: none of
+    its runs finished with a value (diverged, error); a line under the map says how
+    many of each (:func:`empty_cells_note`). The cells show their numbers where these fit at the
+    saved size with digits :data:`CELL_DIGIT_PX` high."""
     values = table.column(metric).to_pylist()
     status = table.column("status").to_pylist()
 
@@ -144,26 +203,31 @@ def heat_map(table: pa.Table, metric: str, axes: tuple[str, str], path: str | Pa
                   if finite.size else (0.0, 1.0))
     if not vmax > vmin:
         vmin, vmax = vmin - 0.5, vmax + 0.5
+    unfinished = _unfinished_cells(table, axes, facet, panels)
+    note = empty_cells_note(_not_run(table, axes, facet), sum(int(u.sum()) for u in unfinished))
     fig = _draw(panels, xs, ys, axes, facet, units or {}, "viridis", vmin, vmax, metric,
-                title or f"{metric} (median per cell)", annotate=True)
+                title or f"{metric} (median per cell)", annotate=True, note=note,
+                unfinished=unfinished)
     return save(fig, path)
 
 
 def stability_map(table: pa.Table, axes: tuple[str, str], path: str | Path,
                   units: dict | None = None, title: str = "", facet: str | None = None,
-                  save=save_figure) -> Path:
-    """Share of failed or diverged runs per cell of the two axes, per ``facet`` (PNG)."""
+                  save=_save) -> Path:
+    """Share of failed or diverged runs per cell of the two axes, per ``facet`` (PNG); a
+    white cell: not run (a line under the map says how many)."""
     status = table.column("status").to_pylist()
     xs, ys, panels = _grids(table, axes, facet,
                             lambda rows: sum(status[k] in FAILED for k in rows) / len(rows))
+    note = empty_cells_note(_not_run(table, axes, facet))
     fig = _draw(panels, xs, ys, axes, facet, units or {}, "RdYlGn_r", 0.0, 1.0,
                 "share of runs failed or diverged",
-                title or "stability map: where the drive fails", annotate=False)
+                title or "stability map: where the drive fails", annotate=False, note=note)
     return save(fig, path)
 
 
 def histogram(table: pa.Table, metric: str, path: str | Path, axis: str | None = None,
-              units: dict | None = None, title: str = "", save=save_figure) -> Path:
+              units: dict | None = None, title: str = "", save=_save) -> Path:
     """Histogram of ``metric`` over the runs (or the metric against one axis)."""
     units = units or {}
     values = np.array([math.nan if v is None else v for v in table.column(metric).to_pylist()],
@@ -213,7 +277,7 @@ def metric_summary(table: pa.Table, metrics) -> dict[str, dict[str, float]]:
 def _saver(files):
     """``save(fig, path)``: atomically on its own, or as part of ``files`` (a FileSet)."""
     if files is None:
-        return save_figure
+        return _save
 
     def save(fig, path: Path) -> Path:
         try:
@@ -251,9 +315,7 @@ def write_figures(table: pa.Table, metrics, main_axes, folder: str | Path,
         facet = _facet(axis_order or (), axes, table)
         for m in metrics:
             written.append(heat_map(table, m, axes, folder / f"{m}.png", units,
-                                    f"{prefix}{m} (median per cell; a white cell: none of "
-                                    "its runs finished without diverging)",
-                                    facet, save=save))
+                                    f"{prefix}{m} (median per cell)", facet, save=save))
         written.append(stability_map(table, axes, folder / "stability.png", units,
                                      f"{prefix}stability map (share of runs failed or diverged)",
                                      facet, save=save))
