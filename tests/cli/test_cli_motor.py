@@ -27,7 +27,8 @@ def test_motor_report_of_loaded_motor_is_clean(capsys):
 def test_motor_list_says_where_each_preset_is(capsys, tmp_path):
     assert main(["motor", "--list"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    rows = dict(line.split() for line in lines if line.endswith(".toml"))
+    rows = dict(parts for parts in map(str.split, lines)
+                if len(parts) == 2 and parts[1].endswith(".toml"))
     assert set(rows) == {"paper-2.2kw", "motulator-2.2kw", "motulator-2.2kw-saturated",
                          "simscape-4kw"}
     # each path is the preset's file: a copy of it loads as the same motor
@@ -38,6 +39,28 @@ def test_motor_list_says_where_each_preset_is(capsys, tmp_path):
         copy.write_bytes(Path(path).read_bytes())
         assert load_motor(copy) == load_motor(name)
     assert any("imekf identify" in line for line in lines)
+
+
+def test_motor_list_says_how_to_make_ones_own_and_its_commands_work(capsys, tmp_path,
+                                                                     monkeypatch):
+    """The copy it prints is of an installed preset's file (as importlib.resources finds
+    it), and the commands it prints run on the copy."""
+    import shlex
+    import shutil
+    from importlib import resources
+
+    assert main(["motor", "--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    commands = [shlex.split(line) for line in lines if line.startswith("  ")]
+    copy = next(c for c in commands if c[0] == "cp")
+    assert Path(copy[1]) == Path(str(resources.files("imekf.motor") / "presets"
+                                     / "motulator-2.2kw.toml"))
+    monkeypatch.chdir(tmp_path)
+    shutil.copy(copy[1], copy[2])
+    motor = next(c for c in commands if c[:2] == ["imekf", "motor"])
+    assert main(motor[1:]) == 0
+    assert "motor motulator-2.2kw" in capsys.readouterr().out
+    assert any(c[:2] == ["imekf", "estimate"] and "my-motor.toml" in c for c in commands)
 
 
 def test_torque_speed_plot(tmp_path, capsys):

@@ -66,10 +66,20 @@ def _cmd_motor(args: argparse.Namespace) -> int:
     from imekf.reports.motor_report import motor_report_text, plot_torque_speed
 
     if args.list:
-        for name in preset_names():
+        import shlex
+
+        names = preset_names()
+        print(f"{'preset':28} file (installed with imekf)")
+        for name in names:
             print(f"{name:28} {preset_path(name)}")
-        print("\nyour own motor: copy one of these files, edit its values, and give its path "
-              "(imekf motor my-motor.toml); or write one from test logs: imekf identify")
+        example = "motulator-2.2kw" if "motulator-2.2kw" in names else names[0]
+        print("\nyour own motor: copy a preset's file, edit its values (SI units), and give "
+              "its path where a motor is asked for:")
+        print(f"  cp {shlex.quote(str(preset_path(example)))} my-motor.toml")
+        print("  imekf motor my-motor.toml")
+        print("  imekf estimate log.csv --motor my-motor.toml --out est.csv")
+        print("or make one from test logs: imekf identify dc.csv single-axis.csv no-load.csv "
+              "--out my-motor.toml")
         return 0
     if args.motor is None:
         raise ImekfError("give a motor preset name or a .toml file (presets: "
