@@ -101,3 +101,19 @@ def pytest_report_header(config):
         return ("imekf: first run of this version of the compiled code: the batch loops "
                 "compile in a second process (tests/compile_ahead.py)")
     return None
+
+
+def pytest_addoption(parser):
+    parser.addoption("--run-slow", action="store_true",
+                     help="also run the tests marked slow: the docs' measured runs of the "
+                          "full data (tests/docs/test_docs.py), a minute or more each")
+
+
+def pytest_collection_modifyitems(config, items):
+    if config.getoption("--run-slow"):
+        return
+    skip = pytest.mark.skip(reason="slow: a page's measured run on the full data "
+                                   "(--run-slow runs it)")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)

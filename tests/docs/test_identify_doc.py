@@ -1,8 +1,8 @@
 """docs/identify.md's example: its Python makes the logs, its command prints what the
 page shows (every line of the page's block is in the output)."""
 
-import os
 import re
+import shutil
 from pathlib import Path
 
 from contract_check import run_cli
@@ -10,16 +10,13 @@ from contract_check import run_cli
 DOC = Path(__file__).resolve().parents[2] / "docs" / "identify.md"
 
 
-def test_the_documented_identification_prints_what_the_page_shows(tmp_path):
+def test_the_documented_identification_prints_what_the_page_shows(identification_logs,
+                                                                   tmp_path):
+    """The page's Python (run by the fixture, as printed) made the logs; its command on
+    them prints every line the page shows."""
     text = DOC.read_text()
-    code = text.split("```python\n", 1)[1].split("```", 1)[0]
-    assert "runs.write_log" in code
-    cwd = os.getcwd()
-    os.chdir(tmp_path)
-    try:
-        exec(compile(code, str(DOC), "exec"), {})
-    finally:
-        os.chdir(cwd)
+    for log in identification_logs.iterdir():
+        shutil.copy(log, tmp_path)
     found = re.search(r"then `(imekf identify [^`]+)` prints", text)
     status, out, err = run_cli(found.group(1).split()[1:] + ["--no-progress"], tmp_path)
     assert status == 0, err
