@@ -15,14 +15,16 @@ def reproduced(tmp_path_factory):
     return out
 
 
-# The figures README.md and docs/drive.md give for `imekf reproduce`, and how far a
-# run may stray from them. The run is one realisation of noise and 12-bit
-# quantisation in a closed loop: the same build gives the same numbers, but a change
-# of the last bits anywhere (another CPU's or compiler's fused multiply-adds) moves
-# the trajectory by an LSB at some sample, from where the quantisation errors are a
-# new realisation. How much that moves each figure was measured on ten seeds of the
-# drive's noise (`DriveConfig.seed` 0..9, paper-startup, Dec 16 2026): the bands are
-# about 3 standard deviations of that spread (and cover its extremes).
+# The figures of `imekf reproduce`, at the middle of their spread over noise seeds, and
+# how far a run may stray from them (the figures README.md and docs/drive.md print are
+# checked against the run, within these bands, by tests/docs/test_docs.py). The run is
+# one realisation of noise and 12-bit quantisation in a closed loop: the same build
+# gives the same numbers, but a change of the last bits anywhere (another CPU's or
+# compiler's fused multiply-adds) moves the trajectory by an LSB at some sample, from
+# where the quantisation errors are a new realisation. How much that moves each figure
+# was measured on ten seeds of the drive's noise (`DriveConfig.seed` 0..9,
+# paper-startup, Dec 16 2026): the bands are about 3 standard deviations of that spread
+# (and cover its extremes).
 DOCUMENTED = {
     # peak-to-peak of |psi_hat|: an extreme of the noise, the most sensitive figure
     # (seeds: 0.066 to 0.132 %, sd 0.020)

@@ -464,7 +464,8 @@ def test_every_command_of_the_pages_has_an_entry():
     found = doc_commands("imekf") | doc_commands("python")
     missing = {c: where for c, where in found.items() if c not in COMMANDS}
     assert not missing, f"commands of the pages without an entry in COMMANDS: {missing}"
-    stale = set(COMMANDS) - set(found) - set(NOT_ON_A_PAGE)
+    stale = {c for c in set(COMMANDS) - set(found) - set(NOT_ON_A_PAGE)
+             if not c.startswith(SLOW_PREFIX)}
     assert not stale, f"entries of COMMANDS no page has (any more): {sorted(stale)}"
 
 
@@ -524,11 +525,11 @@ def _half_unit(text: str) -> float:
 
 @dataclass(frozen=True)
 class Value:
-    """A value of the program: ``value``, and ``printed`` when it is read from a print
-    (its rounding then counts too)."""
+    """A value of the program: ``value``, and ``rounding`` (half the unit of the last
+    digit, in the value's unit) when it is read from a print."""
 
     value: float
-    printed: str = ""
+    rounding: float = 0.0
 
 
 def printed(command: str, pattern: str, *, scale: float = 1.0, python: bool = False):
@@ -538,7 +539,8 @@ def printed(command: str, pattern: str, *, scale: float = 1.0, python: bool = Fa
         out = runner.python(command)[1] if python else runner.run(command).out
         found = re.search(pattern, out, re.M)
         assert found, f"{command} printed nothing that matches {pattern!r}:\n{out[-3000:]}"
-        return [Value(float(g.replace(",", "")) * scale, g) for g in found.groups()]
+        return [Value(float(g.replace(",", "")) * scale, _half_unit(g) * abs(scale))
+                for g in found.groups()]
     return read
 
 
@@ -770,6 +772,10 @@ QUOTES: list[Quote] = [
                              r"breakdown\s+\S+ rpm:\s+\S+ A,\s+(\S+) N m")(r)]),
     Quote(MOTORS_MD, "L_M is {} mH at 0.8 Wb",
           _motor("motulator-2.2kw-saturated", r"(\S+) mH at 0.8 Wb")),
+    # docs/model.md: the Euler step's bound, as its command prints it
+    Quote("docs/model.md", "lambda = -{} +- {} j (1/s), so Euler grows for T above {} us",
+          lambda r: [*printed(MODEL_EIGENVALUES, r"^\[-(\S+)\s*\+(\S+)j")(r),
+                     *printed(MODEL_EIGENVALUES, r"\] (\S+)$", scale=1e6)(r)]),
     # docs/sweep.md
     Quote("docs/sweep.md", "imekf sweep detuning-rr-lm --out det # {} runs of 3 s",
           printed("imekf sweep detuning-rr-lm --out det", r" of (\d+) runs")),
@@ -875,9 +881,14 @@ def _closed_form_counts(runner: Runner):
 
 
 def _cycles(runner: Runner):
-    zoh, euler = _c_counts(runner, "zoh")[3].value, _c_counts(runner, "euler")[3].value
-    us = [cycles / 168.0 for cycles in (zoh, euler)]  # at 168 MHz
-    return zoh, us[0], us[0] / 100 * 100, euler, us[1], us[1] / 100 * 100
+    """export-c.md's estimate: a cycle per flop of the C, at 168 MHz, against the
+    100 us period of 10 kHz: cycles, us and percent for ZOH, then Euler."""
+    figures = []
+    for discretization in ("zoh", "euler"):
+        cycles = _c_counts(runner, discretization)[3].value
+        us = cycles / 168.0
+        figures += [cycles, us, 100.0 * us / 100.0]
+    return tuple(figures)
 
 
 def _host_frames(runner: Runner) -> list[Value]:
@@ -903,8 +914,7 @@ def _check(quote: Quote, runner: Runner) -> None:
     program = quote.values(runner)
     assert len(page) == len(program), (str(quote), page, program)
     for shown, value in zip(page, program, strict=True):
-        tolerance = (_half_unit(shown) + (_half_unit(value.printed) if value.printed else 0.0)
-                     + quote.band + 1e-9 * abs(value.value))
+        tolerance = _half_unit(shown) + value.rounding + quote.band + 1e-9 * abs(value.value)
         number = float(shown.replace(",", ""))
         if quote.at_most:
             assert value.value <= number + tolerance, (str(quote), shown, value)
@@ -994,8 +1004,12 @@ SLOW: dict[str, tuple[str, ...]] = {
 }
 
 
+SLOW_PREFIX = "slow: "
+
+
 def _slow(runner: Runner, name: str) -> Ran:
-    command = f"slow: {name}"
+    """A run of :data:`SLOW`, as the entry ``slow: NAME`` of :data:`COMMANDS`."""
+    command = SLOW_PREFIX + name
     if command not in COMMANDS:
         COMMANDS[command] = Run(SLOW[name], "the page's measured run",
                                 needs=(TUNE_40K,) if name != "scenarios" else ())
