@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
-from conftest import (
+from doc_pages import (
     ROOT,
     doc_command_lines,
     doc_commands,
