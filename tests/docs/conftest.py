@@ -1,0 +1,20 @@
+"""What the tests of the docs share: the logs of docs/identify.md, made by its Python."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from doc_pages import python_blocks, run_python_block
+
+
+@pytest.fixture(scope="session")
+def identification_logs(tmp_path_factory) -> Path:
+    """docs/identify.md's Python, run as printed: a folder with its dc.csv,
+    single-axis.csv and no-load.csv (the logs its commands read)."""
+    (block,) = [b for key, b in python_blocks().items() if key.startswith("docs/identify.md")]
+    folder = tmp_path_factory.mktemp("identification-logs")
+    run_python_block(block.text, folder, f"{block.doc}:{block.line}")
+    assert sorted(p.name for p in folder.iterdir()) == ["dc.csv", "no-load.csv",
+                                                        "single-axis.csv"]
+    return folder
