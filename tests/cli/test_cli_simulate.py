@@ -65,3 +65,56 @@ def test_a_bad_new_key_in_a_scenario_file_exits_2_naming_key_value_and_range(tmp
     assert ("bad.toml [drive.controller]: drive.controller.voltage_utilisation must be in "
             "(0, 1], got 1.5") in err
     assert err.count("bad.toml") == 1
+
+
+def test_the_run_s_log_is_what_the_processor_saw_and_estimate_reads_it(tmp_path, capsys):
+    """log.csv holds the ADC's currents and the voltage the estimator was given, so that
+    `imekf estimate` reads it as it is; a traces.csv is refused, pointing to it."""
+    out = tmp_path / "run"
+    assert main(["simulate", "load-step", "--duration", "0.4", "--out", str(out),
+                 "--no-progress", "--no-html"]) == 0
+    log = read_table(out / "log.csv")
+    traces = read_table(out / "traces.csv")
+    assert list(log) == ["t", "u_alpha", "u_beta", "i_alpha", "i_beta", "speed_rpm"]
+    np.testing.assert_array_equal(log["i_alpha"], traces["i_alpha_measured"])
+    np.testing.assert_array_equal(log["speed_rpm"], traces["speed_rpm"])
+    assert not np.array_equal(log["i_alpha"], traces["i_alpha"])  # not the true current
+    capsys.readouterr()
+    assert main(["estimate", str(out / "log.csv"), "--motor", "motulator-2.2kw", "--out",
+                 str(tmp_path / "e.csv"), "--no-progress"]) == 0
+    assert main(["estimate", str(out / "traces.csv"), "--motor", "motulator-2.2kw", "--out",
+                 str(tmp_path / "t.csv"), "--no-progress"]) == 2
+    error = capsys.readouterr().err
+    assert "traces.csv: a simulation's traces" in error
+    assert str(out / "log.csv") in error and not (tmp_path / "t.csv").exists()
+
+
+def test_the_paper_s_ekf_over_the_log_follows_the_drive_s_own():
+    """The EKF run over the log with the drive's settings gives the estimates the drive
+    logged (to the difference of their first row: a record's row 0 is corrected with
+    its current, the loop's estimator starts from the prior, and at standstill that
+    difference lasts), while the inverter's true voltage, which the drive's estimator was
+    not given (the command, with 2 us of dead time), gives estimates a hundred times
+    further off. The rule that scales the speed noise by the commanded acceleration is
+    off: a log does not hold the acceleration commanded."""
+    from imekf.estimators.ekf import run_ekf
+    from imekf.reports.drive_report import drive_log
+    from imekf.scenarios.scenario import run_scenario
+    from imekf.scenarios.scenario_file import load_scenario
+
+    scenario = load_scenario("load-step").shortened(0.3)
+    ekf = scenario.drive.estimator.ekf.with_changes(speed_noise_follows_acceleration=False)
+    scenario = scenario.with_drive(sensing={"estimator_voltage": "commanded"},
+                                   inverter={"model": "switched", "dead_time": 2e-6},
+                                   estimator={"ekf": ekf})
+    result = run_scenario(scenario)
+    log = drive_log(result)
+    current = np.column_stack([log["i_alpha"], log["i_beta"]])
+    config = result.config.estimator.ekf
+
+    def off(voltage) -> float:
+        replayed = run_ekf(scenario.motor, voltage, current, config)
+        return float(np.max(np.abs(replayed.speed_rpm - result.estimated_speed_rpm)))
+
+    assert off(np.column_stack([log["u_alpha"], log["u_beta"]])) < 0.02
+    assert off(result.applied_voltage) > 0.2

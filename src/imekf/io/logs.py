@@ -547,9 +547,22 @@ def _clarke_stack(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
 # --------------------------------------------------------------------------- columns
 
 
+TRACES_SIGNATURE = ("speed_rpm_hat", "i_alpha_measured", "i_beta_measured")
+"""Columns by which a simulation's ``traces.csv`` is known: its ``i_alpha``, ``i_beta``
+are the plant's true, noise-free currents and its ``u_alpha``, ``u_beta`` the inverter's
+true average voltage, not what a drive's processor sees, so it is refused as a log."""
+
+
 def _select_columns(names: Sequence[str], label: str, hint: str) -> tuple[list[str], bool]:
     """Choose the column set to read; return (names, uses_phase_quantities)."""
     present = set(names)
+    if present.issuperset(TRACES_SIGNATURE):
+        folder = Path(label).parent
+        raise InputDataError(
+            f"{label}: a simulation's traces (true, noise-free currents), not a log of "
+            f"what the drive's processor sees; estimate the run's log: "
+            f"{folder / 'log.csv'} (the sampled currents, the voltage the estimator is "
+            "given, the encoder's speed)")
     has_time = TIME_COLUMN in present
     if has_time and present.issuperset(ALPHA_BETA_COLUMNS):
         layout, phases = list(ALPHA_BETA_COLUMNS), False

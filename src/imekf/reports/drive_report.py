@@ -121,6 +121,18 @@ def drive_traces(result: DriveResult, every: int = 1,
     return columns
 
 
+def drive_log(result: DriveResult) -> dict[str, np.ndarray]:
+    """The run as its drive's processor logs it, in ``imekf estimate``'s format
+    (:func:`imekf.io.logs.read_log`, voltage ``applied-from``): ``t`` (s), ``u_alpha``,
+    ``u_beta`` (the voltage the estimator is given for [t_k, t_k+1), V), ``i_alpha``,
+    ``i_beta`` (the ADC's currents at t_k, A) and ``speed_rpm`` (the rotor's speed,
+    mechanical rpm, as an encoder gives it: for ``imekf tune --log``)."""
+    voltage = result.estimator_voltage
+    return {"t": result.time, "u_alpha": voltage[:, 0], "u_beta": voltage[:, 1],
+            "i_alpha": result.sampled_current[:, 0], "i_beta": result.sampled_current[:, 1],
+            "speed_rpm": result.speed_rpm}
+
+
 def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0,
                      with_truth: bool = False, title: str = "") -> Path:
     """Like the paper's Fig. 3 (a), (b): estimated psi_alpha and psi_beta over a few

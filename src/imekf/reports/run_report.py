@@ -15,6 +15,7 @@ from imekf.metrics.extra_states import extra_states
 from imekf.metrics.failure import failure_message
 from imekf.motor.steady_state import consistency_report
 from imekf.reports.drive_report import (
+    drive_log,
     drive_mode,
     drive_traces,
     plot_extra_states,
@@ -165,13 +166,15 @@ def limits_document(metrics: dict, limits: dict[str, Limit]) -> dict:
 
 
 RUN_FILES = {
-    "traces": "traces.csv", "flux": "flux_steady.png",
+    "traces": "traces.csv", "log": "log.csv", "flux": "flux_steady.png",
     "flux_with_truth": "flux_steady_with_truth.png", "speed": "speed.png",
     "speed_with_truth": "speed_with_truth.png", "overview": "overview.png",
     "extra_states": "extra_states.png", "metrics": "metrics.json", "report": "report.html",
 }
 """The files :func:`write_run` writes into a run folder (label: name);
-``extra_states.png`` only for an estimator with extra states."""
+``extra_states.png`` only for an estimator with extra states. ``log.csv`` is what the
+drive's processor saw (:func:`~imekf.reports.drive_report.drive_log`), for ``imekf
+estimate`` and ``imekf tune --log``."""
 
 
 def figure_title(scenario: Scenario, result: DriveResult) -> str:
@@ -212,7 +215,8 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
               extra: dict | None = None, speed_plot_until: float | None = None,
               limits: dict[str, Limit] | None = None, html: bool = True,
               replace_folder: bool = False) -> dict:
-    """Write ``traces.csv``, ``metrics.json``, the figures and ``report.html`` of a run.
+    """Write ``traces.csv``, ``log.csv``, ``metrics.json``, the figures and ``report.html``
+    of a run.
 
     The traces, figures and metrics are written together (all or none, see
     :class:`~imekf.io.atomic.FileSet`); the page, built from them, follows (a page
@@ -287,11 +291,13 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     if extra:
         document.update(extra)
     document = _jsonable(document)
-    files = {label: out / RUN_FILES[label] for label in ("traces", *plots, "metrics")}
+    files = {label: out / RUN_FILES[label] for label in ("traces", "log", *plots, "metrics")}
     with FileSet() as written:  # all the run's files, or none of them
         written.folder(out, replace=replace_folder)
         with written.writing(files["traces"]) as temp:
             write_table(temp, columns)
+        with written.writing(files["log"]) as temp:
+            write_table(temp, drive_log(result))
         for label, plot in plots.items():
             with written.writing(files[label]) as temp:
                 plot(temp)

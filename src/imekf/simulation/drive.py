@@ -396,6 +396,10 @@ class DriveResult:
         The second extra state (``ekf-rs-rr``: rotor resistance, ohm;
         :attr:`imekf.estimators.registry.EstimatorSpec.second_quantity`), NaN for the
         other estimators.
+    estimator_voltage : ndarray (N, 2) or None
+        The alpha-beta voltage the estimator is given for [t_k, t_k+1), V: the command,
+        the true average or the reconstruction (``SensingConfig.estimator_voltage``),
+        what a drive's processor holds (:func:`imekf.reports.drive_report.drive_log`).
     """
 
     time: np.ndarray
@@ -425,6 +429,7 @@ class DriveResult:
     divergence_message: str | None = None
     fault: str | None = None
     estimated_second_extra: np.ndarray | None = None
+    estimator_voltage: np.ndarray | None = None
 
     @property
     def extra_states(self) -> dict[str, np.ndarray]:
@@ -794,7 +799,7 @@ def _result(record: np.ndarray, rows: int, T: float, motor: MotorParameters,
             fault: str | None = None) -> DriveResult:
     (current, flux, speed, torque, est_current, est_flux, est_speed, covariance, speed_ref,
      flux_ref, torque_ref, current_ref, current_dq, voltage_ref, applied, load, sampled,
-     extra, second_extra) = loop.record_quantities(record, rows)
+     extra, second_extra, estimator_voltage) = loop.record_quantities(record, rows)
     return DriveResult(
         time=np.arange(rows) * T,
         stator_current=current,
@@ -818,6 +823,7 @@ def _result(record: np.ndarray, rows: int, T: float, motor: MotorParameters,
         sampled_current=sampled,
         estimated_extra=extra,
         estimated_second_extra=second_extra,
+        estimator_voltage=estimator_voltage,
         config=config,
         pole_pairs=motor.pole_pairs,
         diverged_at=diverged_at,

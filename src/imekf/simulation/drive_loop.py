@@ -211,7 +211,8 @@ L_COVARIANCE = 24  # diagonal of P (5)
 L_TORQUE_REF = 29  # T*, N m
 L_EXTRA = 30  # entry 5 of a variant's state (load torque N m, rotor resistance ohm)
 L_EXTRA_2 = 31  # entry 6 of a variant's state (ekf-rs-rr: rotor resistance, ohm)
-N_LOG = 32
+L_VOLTAGE_ESTIMATOR = 32  # voltage the estimator is given for [t_k, t_k+1) (2), V
+N_LOG = 34
 
 PLANT_NOT_FINITE = 101
 """Status returned when the plant state stops being finite (estimator codes are below 100)."""
@@ -410,6 +411,8 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         else:
             memory[M_U_FILTER_ALPHA] = u_alpha
             memory[M_U_FILTER_BETA] = u_beta
+        row[L_VOLTAGE_ESTIMATOR] = memory[M_U_FILTER_ALPHA]
+        row[L_VOLTAGE_ESTIMATOR + 1] = memory[M_U_FILTER_BETA]
         memory[M_U_NEXT_ALPHA] = out[O_U_ALPHA]
         memory[M_U_NEXT_BETA] = out[O_U_BETA]
         memory[M_I_A] = s_a
@@ -435,7 +438,7 @@ LOG_COLUMNS = (
     (L_ESTIMATE + 2, 2), (L_ESTIMATE + 4, 1), (L_COVARIANCE, 5), (L_SPEED_REF, 1),
     (L_FLUX_REF, 1), (L_TORQUE_REF, 1), (L_CURRENT_REF, 2), (L_CURRENT_DQ, 2),
     (L_VOLTAGE_REF, 2), (L_VOLTAGE_APPLIED, 2), (L_LOAD, 1), (L_SAMPLED_CURRENT, 2),
-    (L_EXTRA, 1), (L_EXTRA_2, 1),
+    (L_EXTRA, 1), (L_EXTRA_2, 1), (L_VOLTAGE_ESTIMATOR, 2),
 )
 """(first slot, width) of each quantity of the log, in the order of the record of
 :func:`run_drive_logged` (every slot once)."""
