@@ -33,8 +33,8 @@ COMMANDS = {
                           "e.parquet", "--no-progress"], 1),
     "estimate-with-plot": (["estimate", "log.csv", "--motor", "motulator-2.2kw", "--out",
                             "e.csv", "--plot", "e.png", "--no-html", "--no-progress"], 1),
-    "simulate": (["simulate", "s.toml", "--out", "run", "--no-progress", "--no-html"], 7),
-    "reproduce": (["reproduce", "--out", "rep", "--no-progress", "--no-html"], 7),
+    "simulate": (["simulate", "s.toml", "--out", "run", "--no-progress", "--no-html"], 8),
+    "reproduce": (["reproduce", "--out", "rep", "--no-progress", "--no-html"], 8),
     "compare": (["compare", "--scenarios", "s.toml", "--estimators", "ekf", "--out", "cmp",
                  "--no-progress", "--no-html"], 6),
 }
