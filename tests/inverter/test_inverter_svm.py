@@ -2,12 +2,13 @@
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from imekf.errors import ParameterError
-from imekf.inverter.svm import average_voltage, duty_cycles, limit_voltage
+from imekf.inverter.svm import _sort_in_place, average_voltage, duty_cycles, limit_voltage
 
 dc_links = st.floats(min_value=10.0, max_value=1000.0)
 angles = st.floats(min_value=-math.pi, max_value=math.pi)
@@ -83,3 +84,14 @@ def test_limit_voltage_keeps_angle():
 def test_non_positive_dc_link_is_rejected(u_dc):
     with pytest.raises(ParameterError, match="dc_link_voltage"):
         duty_cycles(1.0, 0.0, u_dc)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-1e-3, 1e-3, allow_nan=False), min_size=1, max_size=9))
+def test_the_instants_sort_is_numpy_s(values):
+    """The switching instants are sorted in place as np.sort sorts them (ties and signs
+    included)."""
+    array = np.array(values)
+    expected = np.sort(array)
+    _sort_in_place(array)
+    np.testing.assert_array_equal(array, expected)

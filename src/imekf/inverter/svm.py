@@ -202,6 +202,20 @@ def _leg_high_interval(
 
 
 @njit(cache=True)
+def _sort_in_place(values: np.ndarray) -> None:
+    """Sort a few floats in place, ascending (insertion sort: eight switching instants a
+    period, no allocation, and a few lines to compile where ``np.sort`` brings Numba's
+    quicksort)."""
+    for i in range(1, values.shape[0]):
+        value = values[i]
+        j = i - 1
+        while j >= 0 and values[j] > value:
+            values[j + 1] = values[j]
+            j -= 1
+        values[j + 1] = value
+
+
+@njit(cache=True)
 def switched_segments(
     d_a: float,
     d_b: float,
@@ -298,7 +312,7 @@ def switched_segments(
     instants[5] = off_b
     instants[6] = on_c
     instants[7] = off_c
-    instants = np.sort(instants)
+    _sort_in_place(instants)
 
     count = 0
     for k in range(7):
