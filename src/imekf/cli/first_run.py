@@ -29,7 +29,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
-COMPILE_SECONDS = {"estimate": 11, "precompiled": 17, "batch": 24, "identify": 1,
+COMPILE_SECONDS = {"estimate": 11, "precompiled": 17, "batch": 30, "identify": 1,
                    "drive-shared": 12, "drive-ekf": 5, "drive-variants": 12, "drive-flux": 4,
                    "drive-sat": 7, "drive-ukf": 13, "drive": 45}
 """About how long the first compile takes on an idle core, s, by what is compiled, as
@@ -40,8 +40,9 @@ thread, a fresh cache folder; docs/performance.md, "Compile time"):
 - ``precompiled``: the library of ``imekf estimate`` built ahead of time
   (:func:`estimate_library`), 12 to 17 s (17.2 s in a fresh venv);
 - ``batch``: the batch of filters of ``imekf tune --log``
-  (:func:`imekf.estimators.batch.run_ekf_batch`): 24 s for the lanes path, 8 s for the
-  per-filter path;
+  (:func:`imekf.estimators.batch.run_ekf_batch`): its lanes path 24 s of CPU, 32 to 44 s
+  of wall time with other work on the machine (``tune`` scores whole groups of lanes,
+  so the per-filter path, 8 s, is not compiled for it);
 - ``identify``: the model fit of ``imekf identify --test running``, 0.8 s;
 - the closed loop (``reproduce``, ``simulate``, ``compare``, ``sweep``), one per family
   of estimators (:func:`imekf.estimators.registry.loop_estimator`): the part every
