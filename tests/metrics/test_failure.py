@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from drive_results import made_result
 
 from imekf.metrics.failure import (
     departure,
@@ -29,14 +30,7 @@ def made_run(speed, estimate, reference=None, config=None, load=0.0, **fields) -
              "speed_reference_rpm": (np.where(np.arange(N) >= MOVING, 1000.0, 0.0)
                                      if reference is None else np.asarray(reference, float)),
              "load_torque": np.full(N, load), "config": config or DriveConfig(sample_period=T)}
-    values = {}
-    for f in dataclasses.fields(DriveResult):
-        if f.name in given:
-            values[f.name] = given[f.name]
-        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            values[f.name] = np.zeros((N, 2)) if f.name.endswith(("_dq", "current", "voltage")) \
-                else np.zeros(N)
-    return dataclasses.replace(DriveResult(**values), **fields)
+    return dataclasses.replace(made_result(N, given), **fields)
 
 
 def backwards_runaway(config=None, estimate=None) -> DriveResult:

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from drive_results import made_result
 
 from imekf.metrics.drive import drive_metrics, windows
 from imekf.simulation.drive import DriveConfig, DriveResult
@@ -43,14 +44,7 @@ def synthetic_result() -> DriveResult:
     given = {"time": t, "rotor_flux": true_flux, "estimated_flux": estimated_flux,
              "speed_rpm": speed, "estimated_speed_rpm": speed + error,
              "speed_reference_rpm": reference, "config": DriveConfig(sample_period=T)}
-    values = {}
-    for f in dataclasses.fields(DriveResult):
-        if f.name in given:
-            values[f.name] = given[f.name]
-        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            values[f.name] = np.zeros((N, 2)) if f.name.endswith(("_dq", "current", "voltage")) \
-                else np.zeros(N)
-    return DriveResult(**values)
+    return made_result(N, given)
 
 
 def test_windows():
