@@ -35,13 +35,14 @@ def c_filters(tmp_path_factory, motulator):
 
 @pytest.fixture(scope="session")
 def simulate_log(tmp_path_factory):
-    """traces.csv of `imekf simulate reversal` (4 s: start-up from standstill to
-    1000 rpm, a 25 % load step at 0.9 s, reversal to -1000 rpm from 1.8 to 2.8 s)."""
+    """log.csv of `imekf simulate reversal` (4 s: start-up from standstill to
+    1000 rpm, a 25 % load step at 0.9 s, reversal to -1000 rpm from 1.8 to 2.8 s): the
+    ADC's currents and the voltage the drive's estimator was given."""
     from imekf.cli.main import main
 
     out = tmp_path_factory.mktemp("simulate") / "reversal"
     assert main(["simulate", "reversal", "--out", str(out), "--no-progress"]) == 0
-    return out / "traces.csv"
+    return out / "log.csv"
 
 
 @pytest.fixture(scope="session")
