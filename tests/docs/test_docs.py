@@ -189,7 +189,7 @@ COMMANDS: dict[str, Run] = {
     "python benchmarks/run_all.py --json benchmarks-result.json": Run(not_run=BENCHMARK),
     "python benchmarks/bench_ekf.py --clock cpu --no-batch --json bench.json": Run(
         not_run=BENCHMARK),
-    "python benchmarks/bench_log_io.py /tmp/logs/log-1250000.csv --repeat 5 --rounds 3": Run(
+    "python benchmarks/bench_log_io.py /tmp/logs/log-1250000.csv --repeat 3 --rounds 2": Run(
         not_run=BENCHMARK),
     "python -X importtime -c from imekf.cli.main import main; main(['motor', "
     "'motulator-2.2kw'])": Run(),
