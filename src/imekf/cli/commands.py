@@ -33,8 +33,8 @@ largest magnitude within each batch of rows written
 (:func:`imekf.reports.estimate_report.rounded_columns`), ``imekf estimate --digits``.
 Relative resolution 1e-7 of the peak: a hundred to ten thousand times below the
 estimates' own uncertainty (speed errors of about 1 rpm in 1500, flux errors of 0.1 to
-1 %); half the text of the 17 digits of a float64, written 1.4 to 2 times faster
-(docs/performance.md). The time column is written exactly; Parquet files hold the
+1 %); half the text of the 17 digits of a float64, and the write phase 2.8 times
+faster (0.30 against 0.84 s for 1.25 M rows; docs/performance.md, "imekf estimate"). The time column is written exactly; Parquet files hold the
 float64 values unrounded."""
 
 
