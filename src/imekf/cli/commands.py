@@ -205,17 +205,23 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def register_report(sub) -> None:
     p = sub.add_parser(
         "report",
-        help="(re)build the interactive page report.html of a run or compare folder",
-        description="Build RUN_DIR/report.html from the folder's files (traces.csv and "
+        help="(re)build the interactive page of a folder a command wrote (report.html), or "
+             "of an identification (MOTOR.html)",
+        description="Build RUN_DIR/report.html from the folder's files: traces.csv and "
                     "metrics.json of reproduce / simulate; comparison.json, settings.json "
-                    "and traces/ of compare), e.g. for runs made elsewhere or before pages "
-                    "existed. Self-contained: opens offline, from the file.",
+                    "and traces/ of compare; study.json, results.parquet and summary.json of "
+                    "sweep; ekf.toml, summary.json and history.csv of tune. Given the motor "
+                    "file MOTOR.toml of identify, build MOTOR.html from it and "
+                    "MOTOR-fits.json, MOTOR-fits.parquet beside it. E.g. for folders made "
+                    "elsewhere (a cluster). Self-contained: opens offline, from the file.",
     )
-    p.add_argument("run_dir", metavar="RUN_DIR", help="folder written by reproduce, "
-                                                      "simulate or compare")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="folder written by reproduce, simulate, "
+                                                      "compare, sweep or tune, or the motor "
+                                                      "file of identify")
     p.add_argument("--max-points", type=positive_int, metavar="N",
                    help="drawn points per trace (min/max envelope beyond it; default 20000 "
-                        "for a run, 3000 for a compare folder)")
+                        "for a run, 3000 for a compare folder, 6000 for an identification; "
+                        "sweep and tune pages draw no traces)")
     p.set_defaults(handler=_cmd_report)
 
 

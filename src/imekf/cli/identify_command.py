@@ -1,8 +1,9 @@
 """``imekf identify``: test logs in, motor file out (parses, checks, calls, reports).
 
-Every output (the motor file and the plot of each test) is checked before a log
-is read; the plots and the motor file are written together, all or none
-(:class:`imekf.io.atomic.FileSet`).
+Every output (the motor file, the plot of each test, the fits beside the motor file and
+its page) is checked before a log is read; the plots, the fits and the motor file are
+written together, all or none (:class:`imekf.io.atomic.FileSet`); the page
+``MOTOR.html`` comes after them (``imekf report MOTOR.toml`` builds it again).
 """
 
 from __future__ import annotations
@@ -77,12 +78,17 @@ def cmd_identify(args: argparse.Namespace) -> int:
     rated_file = args.rated if args.rated and os.path.lexists(args.rated) else None
     outputs = Outputs([*logs_given, rated_file])
     out = outputs.file(args.out, "--out", (".toml",))
-    from imekf.reports.identify_report import plot_paths
+    from imekf.reports.identify_report import fits_paths, page_path, plot_paths
 
     # the plots of the kinds given, or of every kind a log could be found to be
     plot_kinds = [] if args.no_plots else list(dict.fromkeys(args.test or KINDS))
     plots = {kind: outputs.file(path, f"--out {args.out}: plot", (".png",))
              for kind, path in zip(plot_kinds, plot_paths(out, plot_kinds), strict=True)}
+    fits_json, fits_table = fits_paths(out)
+    outputs.file(fits_json, f"--out {args.out}: fits", (".json",))
+    outputs.file(fits_table, f"--out {args.out}: fits", (".parquet",))
+    page = outputs.file(page_path(out), f"--out {args.out}: page", (".html",)) \
+        if args.html else None
 
     from imekf.io.logs import read_log
     from imekf.motor.motor_file import load_motor
@@ -119,7 +125,13 @@ def cmd_identify(args: argparse.Namespace) -> int:
     result = identify(logs, found, pole_pairs=pole_pairs, inertia=inertia,
                       friction=args.friction, rated=rated, split=args.split,
                       name=args.name or out.stem, progress=progress)
-    from imekf.reports.identify_report import identify_report_text, motor_file_text, plot_fit
+    from imekf.reports.identify_report import (
+        fit_traces,
+        fits_document,
+        identify_report_text,
+        motor_file_text,
+        plot_fit,
+    )
 
     text = motor_file_text(result, tuple(notes))
     _check_motor_text(text, out, logs_given)
@@ -127,7 +139,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
     for note in notes:
         print(f"note: {note}")
 
+    import json
+
     from imekf.io.atomic import FileSet
+    from imekf.io.tables import write_table
 
     written = []
     with FileSet() as files:
@@ -135,10 +150,20 @@ def cmd_identify(args: argparse.Namespace) -> int:
             with files.writing(plots[fit.kind]) as temporary:
                 plot_fit(fit, temporary)
             written.append(plots[fit.kind])
+        with files.writing(fits_table) as temporary:
+            write_table(temporary, fit_traces(result))
+        files.write_text(fits_json, json.dumps(fits_document(result, out, tuple(notes)),
+                                               indent=2, allow_nan=False) + "\n")
         files.write_text(out, text)
     for path in written:
         print(f"plot: {path}")
+    print(f"fits: {fits_json}, {fits_table}")
     print(f"motor file: {out} (check it: imekf motor {out})")
+    if page is not None:
+        from imekf.reports.html import page_after_results
+        from imekf.reports.html.identify_page import write_identify_page
+
+        print(f"page: {page_after_results(out.parent, lambda: write_identify_page(out), out)}")
     return 0
 
 
@@ -162,7 +187,8 @@ def register(sub) -> None:
                        description=DESCRIPTION)
     p.add_argument("logs", nargs="+", metavar="LOG", help="test logs (.csv, .parquet)")
     p.add_argument("--out", required=True, metavar="MOTOR.toml",
-                   help="motor file to write (the plots go beside it, MOTOR-KIND.png)")
+                   help="motor file to write (beside it the plots MOTOR-KIND.png, the fits "
+                        "MOTOR-fits.json and MOTOR-fits.parquet, the page MOTOR.html)")
     p.add_argument("--test", action="append", choices=KINDS, metavar="KIND",
                    help=f"kind of each log, once per log in order ({', '.join(KINDS)}); "
                         "default: found from the content")
@@ -183,6 +209,8 @@ def register(sub) -> None:
     p.add_argument("--voltage-timing", choices=["applied-from", "applied-until"],
                    default="applied-from", help="as for imekf estimate")
     p.add_argument("--no-plots", action="store_true", help="do not write the plots")
+    p.add_argument("--no-html", dest="html", action="store_false",
+                   help="do not write the interactive page MOTOR.html")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print which fit is running")
     p.set_defaults(handler=cmd_identify)

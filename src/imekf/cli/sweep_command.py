@@ -22,7 +22,8 @@ from imekf.cli.progress import RunProgress
 from imekf.errors import ImekfError
 
 RESULT_FILES = ("study.json", "results.parquet", "summary.json")
-"""Files the sweep writes in its folder besides ``study.toml``, the parts and figures."""
+"""Files the sweep writes in its folder besides ``study.toml``, the parts, the figures and
+the page ``report.html``."""
 
 
 def _study_text(name_or_path: str) -> str:
@@ -49,6 +50,8 @@ def _check_out(args: argparse.Namespace) -> Path:
     files = list(RESULT_FILES)
     if not os.path.exists(os.path.join(out, "study.json")):  # a resumed study keeps its copy
         files.append("study.toml")
+    if args.html:
+        files.append("report.html")
     return Outputs(inputs).folder(out, "--out", files)
 
 
@@ -142,6 +145,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     print(f"summary: {out / 'summary.json'}")
     if figures:
         print("figures: " + ", ".join(str(f) for f in figures))
+    if args.html:  # the page after the results: if it fails, imekf report DIR builds it
+        from imekf.reports.html import page_after_results
+        from imekf.reports.html.sweep_page import write_sweep_page
+
+        print(f"page:    {page_after_results(out, lambda: write_sweep_page(out))}")
     if table.num_rows < study.size:
         print(f"{study.size - table.num_rows} runs left: imekf sweep {args.study} --out {out} "
               "--resume")
@@ -155,7 +163,8 @@ def register(sub) -> None:
         help="run a study of many runs (detuning, operating points, noise Monte Carlo)",
         description="Run every run of a study file (a base scenario or log, grid and Monte "
                     "Carlo axes, metrics) on this machine's cores or on a Dask cluster; "
-                    "write one Parquet table (a row per run), heat maps and a stability map. "
+                    "write one Parquet table (a row per run), heat maps, a stability map and "
+                    "the interactive page report.html. "
                     "Finished chunks are kept: --resume continues an interrupted study.",
     )
     p.add_argument("study", nargs="?", help="study .toml file or shipped name "
@@ -177,7 +186,10 @@ def register(sub) -> None:
     p.add_argument("--allow-large", action="store_true",
                    help="run a study larger than the default caps (100,000 runs, 2 GiB of "
                         "memory or of disk: imekf.sweep.size)")
-    p.add_argument("--no-figures", action="store_true", help="write the table only")
+    p.add_argument("--no-figures", action="store_true",
+                   help="write the table without the PNG figures")
+    p.add_argument("--no-html", dest="html", action="store_false",
+                   help="do not write the interactive page report.html")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
     p.set_defaults(handler=_cmd_sweep)

@@ -67,7 +67,6 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from imekf.io.logs import read_log
     from imekf.io.output_paths import Outputs
     from imekf.motor.motor_file import load_motor
-    from imekf.reports.tune_output import OUTPUT_FILES
     from imekf.tune import LogSource, Objective, check_search, tune_log
 
     if args.scenarios is not None:
@@ -83,8 +82,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     check_search(args.budget, args.population, args.time_limit, args.seed)
     log_name = Path(args.log).stem.removesuffix(".csv")
     out = Outputs([args.log, _file_input(args.motor), args.config]).folder(
-        args.out if args.out is not None else f"imekf-tune-{log_name}", "--out", OUTPUT_FILES,
-        own="ekf.toml")
+        args.out if args.out is not None else f"imekf-tune-{log_name}", "--out",
+        _written(args), own="ekf.toml")
     motor = load_motor(args.motor)
     base = read_ekf_config(args.config) if args.config else EkfConfig()
     log = read_log(args.log, time_unit=args.time_unit, voltage_timing=args.voltage_timing)
@@ -110,6 +109,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                                  nis_scaling=args.nis_scaling))
 
 
+def _written(args: argparse.Namespace) -> tuple[str, ...]:
+    """The files the command writes in its folder: the tuning's and the page."""
+    from imekf.reports.tune_output import OUTPUT_FILES
+
+    return OUTPUT_FILES + (("report.html",) if args.html else ())
+
+
 def _at_period(config, period: float, source: str, config_file: str | None):
     """``config`` at the sample period of its data; a contradicting ``sample_period`` of
     the EKF file is refused naming that file."""
@@ -132,7 +138,6 @@ def _names(text: str) -> list[str]:
 def _cmd_tune_scenarios(args: argparse.Namespace) -> int:
     from imekf.estimators.config_file import read_ekf_config
     from imekf.io.output_paths import Outputs
-    from imekf.reports.tune_output import OUTPUT_FILES
     from imekf.scenarios.scenario_file import library_names, load_scenario
     from imekf.tune import Objective, ScenarioSource, check_search, tune_scenarios
 
@@ -146,8 +151,8 @@ def _cmd_tune_scenarios(args: argparse.Namespace) -> int:
     held = _names(args.validate) if args.validate is not None else []
     files = [n for n in tuning + held if Path(n).exists()]
     out = Outputs([*files, args.config]).folder(
-        args.out if args.out is not None else "imekf-tune-scenarios", "--out", OUTPUT_FILES,
-        own="ekf.toml")
+        args.out if args.out is not None else "imekf-tune-scenarios", "--out",
+        _written(args), own="ekf.toml")
     tune_s = [load_scenario(n) for n in tuning]
     if args.validate is None:  # the other shipped scenarios the tuned settings can run
         periods = {s.drive.sample_period for s in tune_s}
@@ -215,9 +220,9 @@ def _search_and_write(args, objective, out: Path, what: str, summary: dict, tune
         "generations": len(run.history), "search_wall_s": run.wall_seconds,
         "objective_default": run.base_value, "objective_tuned": run.best_value,
         "improved": run.improved, "nis_scale": outcome.nis_scale,
-        "tuned": {name: {"value": value, "unit": unit} for (name, value), unit in zip(
-            outcome.per_second.items(), [outcome.space_units[n] for n in outcome.per_second],
-            strict=True)},
+        "tuned": {name: {"value": value, "unit": outcome.space_units[name], "base": base}
+                  for (name, value), base in zip(outcome.per_second.items(),
+                                                 outcome.space.base_values(), strict=True)},
         "box_decades": {"noise": outcome.space.decades_noise, "p0": outcome.space.decades_p0},
         "validation": outcome.validation,
     }
@@ -241,6 +246,11 @@ def _search_and_write(args, objective, out: Path, what: str, summary: dict, tune
     print(f"\nEKF settings: {paths['ekf.toml']} (imekf estimate --config)")
     print(f"table: {paths['validation.csv']}; convergence: {paths['convergence.png']}; "
           f"history: {paths['history.csv']}; summary: {paths['summary.json']}")
+    if args.html:  # the page after the results: if it fails, imekf report DIR builds it
+        from imekf.reports.html import page_after_results
+        from imekf.reports.html.tune_page import write_tune_page
+
+        print(f"page: {page_after_results(out, lambda: write_tune_page(out))}")
     return {"interrupted": 130, "terminated": 143}.get(run.stop_reason, 0)
 
 
@@ -297,4 +307,6 @@ def register(sub) -> None:
                         "together to a mean NIS of 2 on the tuning part; same estimates)")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
+    p.add_argument("--no-html", dest="html", action="store_false",
+                   help="do not write the interactive page report.html")
     p.set_defaults(handler=_cmd_tune)

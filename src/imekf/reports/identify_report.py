@@ -1,8 +1,19 @@
-"""Reports of ``imekf identify``: parameter table with intervals, motor-file text, plots."""
+"""Reports of ``imekf identify``: parameter table with intervals, motor-file text, plots,
+and the fits beside the motor file that its page is built from.
+
+Beside ``MOTOR.toml`` identify writes ``MOTOR-KIND.png`` (a plot per test),
+``MOTOR-fits.json`` (:func:`fits_document`: each test's values with their intervals and
+residual, the identified set, the split, the notes), ``MOTOR-fits.parquet``
+(:func:`fit_traces`: each test's measured and model current) and the page ``MOTOR.html``
+(:mod:`imekf.reports.html.identify_page`).
+"""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+
+import numpy as np
 
 from imekf.identify.circuit import CONFIDENCE, SPLIT_DESCRIPTIONS, Estimate
 from imekf.identify.designed import TestFit
@@ -20,6 +31,9 @@ _LABELS = {
     "inertia": ("J", 1.0, "kg m^2"),
     "friction": ("B", 1.0, "N m s/rad"),
 }
+PARAMETER_LABELS = _LABELS
+"""Each identified quantity's symbol, the factor to the unit shown and that unit
+(``"leakage_inductance": ("L_sigma = sigma L_s", 1e3, "mH")``)."""
 
 
 def _line(key: str, estimate: Estimate, origin: str = "") -> str:
@@ -116,3 +130,60 @@ def plot_paths(out: str | Path, fits: list[TestFit] | tuple[TestFit, ...] | list
     return [out.with_name(f"{out.stem}-{kind}.png") for kind in kinds]
 
 
+
+
+def fits_paths(out: str | Path) -> tuple[Path, Path]:
+    """Where the fits of a motor file go: ``<out stem>-fits.json`` and
+    ``<out stem>-fits.parquet`` beside it."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}-fits.json"), out.with_name(f"{out.stem}-fits.parquet")
+
+
+def page_path(out: str | Path) -> Path:
+    """The page of an identification: ``<out stem>.html`` beside the motor file."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}.html")
+
+
+def _estimate(estimate: Estimate) -> dict:
+    width = estimate.half_width
+    return {"value": estimate.value, "half_width": width if math.isfinite(width) else None,
+            "unit": estimate.unit, "well_determined": estimate.well_determined}
+
+
+def fits_document(result: Identification, motor_file: str | Path,
+                  extra_notes: tuple[str, ...] = ()) -> dict:
+    """What ``MOTOR-fits.json`` holds (SI units; a half-width of null: not determined).
+
+    Keys: ``motor_file`` (its name), ``name``, ``confidence`` (0.95), ``split`` and
+    ``split_description``; ``tests``, one per log in the order fitted (``kind``,
+    ``source``, ``residual_rms_a``, ``samples`` drawn, ``parameters``: name ->
+    ``value``, ``half_width``, ``unit``, ``well_determined``, and ``notes``);
+    ``identified`` (the inverse-Gamma set and the voltage error, inertia and friction
+    when found, each with the kind of test it comes from: ``origin``); ``notes`` (the
+    command's, then the identification's) and ``poorly_determined``.
+    """
+    tests = [{"kind": fit.kind, "source": fit.source, "residual_rms_a": fit.residual_rms,
+              "samples": int(fit.time.size),
+              "parameters": {k: _estimate(v) for k, v in fit.parameters.items()},
+              "notes": list(fit.notes)} for fit in result.fits]
+    identified = {key: {**_estimate(estimate), "origin": result.origin[key]}
+                  for key, estimate in result.parameters.items()}
+    return {"motor_file": Path(motor_file).name, "name": result.motor.name,
+            "confidence": CONFIDENCE, "split": result.split,
+            "split_description": SPLIT_DESCRIPTIONS[result.split], "tests": tests,
+            "identified": identified, "notes": [*extra_notes, *result.notes],
+            "poorly_determined": list(result.poorly_determined)}
+
+
+def fit_traces(result: Identification) -> dict[str, np.ndarray]:
+    """The columns of ``MOTOR-fits.parquet``: ``test`` (the kind), ``t`` (s),
+    ``measured_a`` and ``model_a`` (A), each test's rows in time order, one test after
+    another."""
+    return {"test": np.concatenate([np.full(f.time.size, f.kind, dtype=object)
+                                    for f in result.fits]),
+            "t": np.concatenate([np.asarray(f.time, dtype=np.float64) for f in result.fits]),
+            "measured_a": np.concatenate([np.asarray(f.measured, dtype=np.float64)
+                                          for f in result.fits]),
+            "model_a": np.concatenate([np.asarray(f.model, dtype=np.float64)
+                                       for f in result.fits])}

@@ -11,6 +11,7 @@ it, every run a dot).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,14 +40,19 @@ def _tick(v) -> str:
     return f"{v:g}" if isinstance(v, float) else str(v)
 
 
-def _grids(table: pa.Table, axes: tuple[str, str], facet: str | None, reduce):
-    """Per panel (facet value), a (len(ys), len(xs)) array of ``reduce(rows of the cell)``."""
+def _grids(table: pa.Table, axes: tuple[str, str], facet: str | None, reduce,
+           grid: dict | None = None):
+    """Per panel (facet value), a (len(ys), len(xs)) array of ``reduce(rows of the cell)``.
+
+    The cells are the values of each axis in the table, or, for an axis of ``grid``
+    (axis -> the study's values), all the study's values."""
     x = table.column(axes[0]).to_pylist()
     y = table.column(axes[1]).to_pylist()
     f = table.column(facet).to_pylist() if facet else [None] * len(x)
-    xs = sorted(set(x), key=_key)
-    ys = sorted(set(y), key=_key)
-    fs = sorted(set(f), key=_key) if facet else [None]
+    grid = grid or {}
+    xs = sorted(set(grid.get(axes[0], x)), key=_key)
+    ys = sorted(set(grid.get(axes[1], y)), key=_key)
+    fs = sorted(set(grid.get(facet, f)), key=_key) if facet else [None]
     cells: dict = {}
     for k, key in enumerate(zip(f, x, y, strict=True)):
         cells.setdefault(key, []).append(k)
@@ -156,26 +162,100 @@ def _draw(panels, xs, ys, axes, facet, units, cmap, vmin, vmax, bar_label, title
     return fig
 
 
-def _unfinished_cells(table: pa.Table, axes, facet, filled) -> list[np.ndarray]:
-    """Per panel, the cells with runs in the table but nothing in ``filled`` (NaN)."""
-    _, _, runs = _grids(table, axes, facet, len)
-    return [np.isfinite(count) & np.isnan(grid)
-            for (_, count), (_, grid) in zip(runs, filled, strict=True)]
-
-
-def _not_run(table: pa.Table, axes, facet) -> int:
-    """Cells of the maps (all panels) with no run in the table."""
-    _, _, runs = _grids(table, axes, facet, len)
-    return sum(int(np.isnan(count).sum()) for _, count in runs)
-
-
-def _facet(study_axes, main_axes, table: pa.Table) -> str | None:
+def facet_axis(study_axes, main_axes, table: pa.Table) -> str | None:
+    """The axis that splits a study's maps into panels: the first of ``study_axes`` that
+    is not a main axis, if it has at most :data:`MAX_FACETS` values in ``table``."""
     for name in study_axes:
         if name not in main_axes and name in table.column_names:
             if len(set(table.column(name).to_pylist())) <= MAX_FACETS:
                 return name
             return None
     return None
+
+
+@dataclass(frozen=True)
+class CellMaps:
+    """One value per cell of a study's two main axes, per panel (a value of the facet).
+
+    Attributes
+    ----------
+    xs, ys : list
+        The values of the first and the second axis, sorted (columns and rows).
+    facets : list
+        The facet's values, one per panel (``[None]`` without a facet).
+    values : list of ndarray
+        Per panel, (len(ys), len(xs)) values of the cells (NaN: none).
+    runs : list of ndarray
+        Per panel, the runs in each cell (NaN: no run in the table).
+    """
+
+    xs: list
+    ys: list
+    facets: list
+    values: list
+    runs: list
+
+    @property
+    def unfinished(self) -> list[np.ndarray]:
+        """Per panel, the cells with runs but no value (none of their runs finished)."""
+        return [np.isfinite(count) & np.isnan(grid)
+                for count, grid in zip(self.runs, self.values, strict=True)]
+
+    @property
+    def not_run(self) -> int:
+        """Cells of all panels with no run in the table."""
+        return sum(int(np.isnan(count).sum()) for count in self.runs)
+
+    @property
+    def none_finished(self) -> int:
+        """Cells of all panels whose runs all stopped without a value."""
+        return sum(int(u.sum()) for u in self.unfinished)
+
+    def colour_range(self) -> tuple[float, float]:
+        """The colour scale of a metric's map: the 2nd to 98th percentile of the cells'
+        values, so that one runaway cell does not flatten the rest (a span of 1 around
+        a single value; 0 to 1 without values)."""
+        finite = [g[np.isfinite(g)] for g in self.values]
+        finite = np.concatenate(finite) if finite else np.array([])
+        vmin, vmax = ((float(np.percentile(finite, 2)), float(np.percentile(finite, 98)))
+                      if finite.size else (0.0, 1.0))
+        if not vmax > vmin:
+            vmin, vmax = vmin - 0.5, vmax + 0.5
+        return vmin, vmax
+
+
+def _maps(table: pa.Table, axes, facet, reduce, grid) -> CellMaps:
+    xs, ys, panels = _grids(table, axes, facet, reduce, grid)
+    _, _, runs = _grids(table, axes, facet, len, grid)
+    return CellMaps(xs, ys, [fv for fv, _ in panels], [g for _, g in panels],
+                    [count for _, count in runs])
+
+
+def median_maps(table: pa.Table, metric: str, axes: tuple[str, str],
+                facet: str | None = None, grid: dict | None = None) -> CellMaps:
+    """The median of ``metric`` per cell over the runs that did not diverge or stop with
+    an error and have a value (NaN counts as none).
+
+    The cells are the values of each axis in the table, or, for an axis of ``grid``
+    (axis -> the study's values: a study cut short has cells not run), all of them."""
+    values = table.column(metric).to_pylist()
+    status = table.column("status").to_pylist()
+
+    def median(rows):
+        cell = [values[k] for k in rows if values[k] is not None and not math.isnan(values[k])
+                and status[k] not in ("diverged", "error")]
+        return float(np.median(cell)) if cell else math.nan
+
+    return _maps(table, axes, facet, median, grid)
+
+
+def failure_maps(table: pa.Table, axes: tuple[str, str], facet: str | None = None,
+                 grid: dict | None = None) -> CellMaps:
+    """The share of runs per cell that failed, diverged or stopped with an error
+    (:data:`FAILED`); cells as :func:`median_maps`."""
+    status = table.column("status").to_pylist()
+    return _maps(table, axes, facet,
+                 lambda rows: sum(status[k] in FAILED for k in rows) / len(rows), grid)
 
 
 def heat_map(table: pa.Table, metric: str, axes: tuple[str, str], path: str | Path,
@@ -186,28 +266,13 @@ def heat_map(table: pa.Table, metric: str, axes: tuple[str, str], path: str | Pa
     its runs finished with a value (diverged, error); a line under the map says how
     many of each (:func:`empty_cells_note`). The cells show their numbers where these fit at the
     saved size with digits :data:`CELL_DIGIT_PX` high."""
-    values = table.column(metric).to_pylist()
-    status = table.column("status").to_pylist()
-
-    def median(rows):
-        cell = [values[k] for k in rows if values[k] is not None and not math.isnan(values[k])
-                and status[k] not in ("diverged", "error")]
-        return float(np.median(cell)) if cell else math.nan
-
-    xs, ys, panels = _grids(table, axes, facet, median)
-    finite = [g[np.isfinite(g)] for _, g in panels]
-    finite = np.concatenate(finite) if finite else np.array([])
-    # the colour scale spans the 2nd to 98th percentile, so one runaway cell does not
-    # flatten the rest (the numbers in the cells are exact)
-    vmin, vmax = ((float(np.percentile(finite, 2)), float(np.percentile(finite, 98)))
-                  if finite.size else (0.0, 1.0))
-    if not vmax > vmin:
-        vmin, vmax = vmin - 0.5, vmax + 0.5
-    unfinished = _unfinished_cells(table, axes, facet, panels)
-    note = empty_cells_note(_not_run(table, axes, facet), sum(int(u.sum()) for u in unfinished))
-    fig = _draw(panels, xs, ys, axes, facet, units or {}, "viridis", vmin, vmax, metric,
-                title or f"{metric} (median per cell)", annotate=True, note=note,
-                unfinished=unfinished)
+    maps = median_maps(table, metric, axes, facet)
+    vmin, vmax = maps.colour_range()
+    note = empty_cells_note(maps.not_run, maps.none_finished)
+    panels = list(zip(maps.facets, maps.values, strict=True))
+    fig = _draw(panels, maps.xs, maps.ys, axes, facet, units or {}, "viridis", vmin, vmax,
+                metric, title or f"{metric} (median per cell)", annotate=True, note=note,
+                unfinished=maps.unfinished)
     return save(fig, path)
 
 
@@ -216,11 +281,10 @@ def stability_map(table: pa.Table, axes: tuple[str, str], path: str | Path,
                   save=_save) -> Path:
     """Share of failed or diverged runs per cell of the two axes, per ``facet`` (PNG); a
     white cell: not run (a line under the map says how many)."""
-    status = table.column("status").to_pylist()
-    xs, ys, panels = _grids(table, axes, facet,
-                            lambda rows: sum(status[k] in FAILED for k in rows) / len(rows))
-    note = empty_cells_note(_not_run(table, axes, facet))
-    fig = _draw(panels, xs, ys, axes, facet, units or {}, "RdYlGn_r", 0.0, 1.0,
+    maps = failure_maps(table, axes, facet)
+    note = empty_cells_note(maps.not_run)
+    panels = list(zip(maps.facets, maps.values, strict=True))
+    fig = _draw(panels, maps.xs, maps.ys, axes, facet, units or {}, "RdYlGn_r", 0.0, 1.0,
                 "share of runs failed or diverged",
                 title or "stability map: where the drive fails", annotate=False, note=note)
     return save(fig, path)
@@ -312,7 +376,7 @@ def write_figures(table: pa.Table, metrics, main_axes, folder: str | Path,
     prefix = f"{study}: " if study else ""
     if len(main_axes) >= 2:
         axes = (main_axes[0], main_axes[1])
-        facet = _facet(axis_order or (), axes, table)
+        facet = facet_axis(axis_order or (), axes, table)
         for m in metrics:
             written.append(heat_map(table, m, axes, folder / f"{m}.png", units,
                                     f"{prefix}{m} (median per cell)", facet, save=save))

@@ -85,11 +85,14 @@ def format_value(value) -> str:
 
 def table(headings: list[str], rows: Iterable[list], colours: Iterable[str | None] = (),
           table_id: str = "") -> str:
-    """An HTML table; ``colours`` gives a background per row's last cell."""
+    """An HTML table; ``colours`` gives a background per row's last cell; no
+    ``headings``: no heading row."""
     colours = list(colours)
-    out = [f'<table id="{escape(table_id)}">' if table_id else "<table>",
-           "<thead><tr>" + "".join(f"<th>{escape(h)}</th>" for h in headings)
-           + "</tr></thead><tbody>"]
+    out = [f'<table id="{escape(table_id)}">' if table_id else "<table>"]
+    if headings:
+        out.append("<thead><tr>" + "".join(f"<th>{escape(h)}</th>" for h in headings)
+                   + "</tr></thead>")
+    out.append("<tbody>")
     for i, row in enumerate(rows):
         cells = []
         for j, value in enumerate(row):

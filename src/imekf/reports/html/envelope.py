@@ -149,3 +149,42 @@ def envelope(values: np.ndarray, bucket: int) -> np.ndarray:
     out[0::2][bad] = np.nan
     out[1::2][bad] = np.nan
     return out
+
+
+def envelope_indices(values: np.ndarray, bucket: int) -> np.ndarray:
+    """Where the min/max envelope's points are: for each bucket of ``bucket`` samples the
+    rows of its minimum and maximum, the earlier first (NaN ignored; a bucket of NaN only
+    gives its first row twice). For a record with uneven or interrupted time, drawn at the
+    extremes' own times.
+
+    Parameters
+    ----------
+    values : ndarray (N,)
+        The trace (any unit).
+    bucket : int
+        Samples per bucket, >= 1; the last bucket may be shorter.
+
+    Returns
+    -------
+    ndarray of int (2 * ceil(N / bucket),)
+        Row indices into ``values``, increasing.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    n = len(values)
+    if bucket < 1:
+        raise ValueError(f"bucket must be >= 1, got {bucket}")
+    count = math.ceil(n / bucket)
+    rows = np.full(count * bucket, np.nan)
+    rows[:n] = values
+    rows = rows.reshape(count, bucket)
+    if n % bucket:  # the short last bucket: repeat its last sample, no extreme of padding
+        rows[-1, n % bucket:] = values[-1]
+    empty = np.isnan(rows).all(axis=1)
+    safe = np.where(empty[:, None], 0.0, rows)
+    low = np.nanargmin(np.where(np.isnan(safe), np.inf, safe), axis=1)
+    high = np.nanargmax(np.where(np.isnan(safe), -np.inf, safe), axis=1)
+    start = np.arange(count) * bucket
+    out = np.empty(2 * count, dtype=np.int64)
+    out[0::2] = start + np.minimum(low, high)
+    out[1::2] = start + np.maximum(low, high)
+    return np.minimum(out, n - 1)

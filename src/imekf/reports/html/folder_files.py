@@ -1,7 +1,10 @@
-"""The files of a run or compare folder, read for its page with every value checked.
+"""The files of a command's folder, read for its page with every value checked.
 
 ``imekf report`` builds a page from files that may come from elsewhere, from an
-older version, or be damaged. Each reader here names the file (as the folder was
+older version, or be damaged. This module reads every kind of file (JSON, text,
+traces tables, Parquet tables) and checks the documents of run and compare folders;
+:mod:`imekf.reports.html.result_files` checks those of sweep and tune folders and of
+an identification, with the same readers. Each reader here names the file (as the folder was
 given, e.g. ``run/traces.csv``), the key or column and, for tables, the row
 (counted from 1 after the header) of the first thing wrong: a file that is
 missing, a folder, not a regular file, empty, unreadable, not UTF-8, not JSON or
@@ -27,13 +30,20 @@ from imekf.errors import InputDataError
 __all__ = [
     "MAX_JSON_BYTES",
     "MAX_JSON_DEPTH",
+    "MAX_TABLE_BYTES",
+    "MAX_TEXT_BYTES",
     "MAX_TRACE_MAGNITUDE",
     "check_compare_rows",
     "check_compare_settings",
     "check_run_document",
     "check_same_time",
+    "expect",
+    "numbers",
     "read_json",
+    "read_parquet",
+    "read_text",
     "read_traces",
+    "what",
 ]
 
 MAX_JSON_BYTES = 256 * 2**20
@@ -44,6 +54,12 @@ MAX_JSON_DEPTH = 64
 MAX_TRACE_MAGNITUDE = 1e38
 """Largest magnitude of a trace value: the page draws single-precision floats (up to
 3.4e38), and a difference of two traces stays within that."""
+MAX_TEXT_BYTES = 2**20
+"""Largest text file shown on a page (1 MiB, as the TOML readers' cap: a study file, an
+EKF or motor file is a few kB)."""
+MAX_TABLE_BYTES = 2**30
+"""Largest Parquet table a page is built from (1 GiB; a study of 100,000 runs keeps some
+10 MB)."""
 UNEVEN_STEP = 0.01
 """A time step further than this share from the mean step is uneven (the page draws
 rows evenly spaced)."""
@@ -133,6 +149,58 @@ def read_json(path: str | os.PathLike[str]):
     return document
 
 
+def read_text(path: str | os.PathLike[str], limit: int = MAX_TEXT_BYTES) -> str:
+    """The text of a file shown on a page (UTF-8, an optional byte-order mark).
+
+    Raises
+    ------
+    InputDataError
+        Missing, a folder or not a regular file, empty, larger than ``limit`` bytes,
+        unreadable, or not UTF-8 (the byte and line).
+    """
+    label = os.fspath(path)
+    _regular_file(Path(path), label, limit)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise InputDataError(f"{label}: cannot read: {exc.strerror or exc}") from None
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise InputDataError(f"{label}: not UTF-8 text (byte 0x{data[exc.start]:02x} on line "
+                             f"{line})") from None
+
+
+def read_parquet(path: str | os.PathLike[str]):
+    """A Parquet file as a ``pyarrow.Table`` (its columns are checked by the caller).
+
+    Raises
+    ------
+    InputDataError
+        Missing, a folder or not a regular file, empty, larger than
+        :data:`MAX_TABLE_BYTES`, unreadable, or not a Parquet table (pyarrow's reason,
+        its first sentence).
+    """
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    label = os.fspath(path)
+    _regular_file(Path(path), label, MAX_TABLE_BYTES)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise InputDataError(f"{label}: cannot read: {exc.strerror or exc}") from None
+    try:
+        return pq.read_table(pa.BufferReader(data))
+    except (pa.ArrowException, OSError, ValueError) as exc:
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        raise InputDataError(f"{label}: not a Parquet table ({text.split('. ')[0][:160]})"
+                             ) from None
+
+
 def _depth(document) -> int:
     """How deep lists and objects nest in a JSON document (without recursion)."""
     deepest = 0
@@ -160,6 +228,13 @@ def _expect(value, kinds: tuple, label: str, key: str, expected: str,
 
 
 _NUMBER_TYPES = (int, float)
+
+
+what = _what
+"""How a JSON value is named in a message (``text ('x')``, ``a list``, ``null``)."""
+expect = _expect
+"""``expect(value, kinds, label, key, expected, optional=False)``: refuse a value of
+another type, naming the file (``label``) and the key."""
 
 
 def check_run_document(document, label: str) -> dict:
@@ -338,6 +413,11 @@ def _numbers(values: np.ndarray, name: str, label: str) -> np.ndarray:
         raise InputDataError(f"{label}: column {name!r} holds numbers stored as text "
                              f"(row 1: {values[0]!r})")
     raise InputDataError(f"{label}: column {name!r} holds {values.dtype} values, not numbers")
+
+
+numbers = _numbers
+"""``numbers(values, name, label)``: a column as float64; text, true/false and other types
+refused with the column and the first row."""
 
 
 def _finite(values: np.ndarray, name: str, label: str) -> None:
