@@ -28,6 +28,7 @@ wherever it runs, so the rows do not depend on where or in which order they ran.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import json
 import math
 import os
@@ -569,12 +570,13 @@ def _run_pool(pool, tasks: list[ChunkTask], finished) -> None:
     pending = set()
     queue = list(reversed(tasks))
     order: dict = {}
+    submitted = itertools.count()  # each future's place (len(order) shrinks as they end)
     limit = 2 * pool._max_workers  # noqa: SLF001 -- the executors' own size
     try:
         while queue or pending:
             while queue and len(pending) < limit:
                 future = pool.submit(run_chunk, queue.pop())
-                order[future] = len(order)
+                order[future] = next(submitted)
                 pending.add(future)
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             done = sorted(done, key=order.pop)  # chunks that finished together: in order
