@@ -18,7 +18,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from contract_check import CORPUS, MOTOR_TOML, assert_refused, error_lines, run_cli, snapshot
+from contract_check import (
+    CORPUS,
+    MOTOR_TOML,
+    assert_refused,
+    error_lines,
+    fail_at_write,
+    run_cli,
+    snapshot,
+)
 
 from imekf.identify import runs
 from imekf.io.tables import read_table, write_table
@@ -381,6 +389,34 @@ def test_bad_plot_path_is_refused_before_a_log_is_read(folder, plot, make, words
     assert_refused(identify("dc.csv", "sa.csv", "nl.csv"), folder, words, "identify: plots")
 
 
+@pytest.mark.parametrize("name, make, words", [
+    ("out-fits.json", lambda p: p.mkdir(), ["out-fits.json", "folder"]),
+    ("out-fits.parquet", lambda p: p.symlink_to("sa.csv"), ["out-fits.parquet", "input"]),
+    ("out.html", lambda p: p.mkdir(), ["out.html", "folder"]),
+    ("out.html", lambda p: os.link(p.parent / "nl.csv", p), ["out.html", "input"]),
+], ids=["fits-a-folder", "fits-a-link-to-a-log", "page-a-folder", "page-a-hard-link-of-a-log"])
+def test_bad_fits_or_page_path_is_refused_before_a_log_is_read(folder, name, make, words,
+                                                                monkeypatch):
+    make(folder / name)
+    import imekf.io.logs
+
+    def never(*args, **kwargs):
+        raise AssertionError("a log was read before the outputs were checked")
+
+    monkeypatch.setattr(imekf.io.logs, "read_log", never)
+    assert_refused(identify("dc.csv", "sa.csv", "nl.csv"), folder, words,
+                   "identify: fits, page")
+
+
+def test_no_html_does_not_check_the_page(folder):
+    (folder / "out.html").mkdir()
+    status, out, err = run_cli(identify("sa.csv", "--test", "single-axis", "--no-html"),
+                               folder)
+    assert status == 0, err
+    assert (folder / "out.toml").is_file() and (folder / "out-fits.json").is_file()
+    assert "page:" not in out
+
+
 def test_out_in_a_folder_without_write_permission(folder, monkeypatch):
     real_access = os.access
 
@@ -508,8 +544,13 @@ def _failing_writers(monkeypatch, n: int, error: BaseException) -> Failing:
     return failing
 
 
-WRITES = ["out-dc.png", "out-single-axis.png", "out-no-load.png", "out.toml"]
-"""The files identify writes for the three logs, in order."""
+WRITES = ["out-dc.png", "out-single-axis.png", "out-no-load.png", "out-fits.json", "out.toml"]
+"""The files identify writes for the three logs, in order, by matplotlib or as bytes (the
+fits' table out-fits.parquet, by pyarrow, is written between the plots and out-fits.json:
+:func:`test_a_full_disk_at_any_file`)."""
+FLUSHED = ["out-dc.png", "out-single-axis.png", "out-no-load.png", "out-fits.parquet",
+           "out-fits.json", "out.toml"]
+"""Every file of the set, in the order each is complete (then the page, out.html)."""
 
 
 @pytest.mark.parametrize("n", range(1, len(WRITES) + 1), ids=WRITES)
@@ -520,14 +561,33 @@ def test_a_full_disk_leaves_every_output_as_it_was(written, monkeypatch, n):
     assert ".tmp-" not in line
 
 
+@pytest.mark.parametrize("n", range(1, len(FLUSHED) + 1), ids=FLUSHED)
+def test_a_full_disk_at_any_file(written, monkeypatch, n):
+    fail_at_write(monkeypatch, n, OSError(errno.ENOSPC, "No space left on device"))
+    assert_refused(identify("dc.csv", "sa.csv", "nl.csv"), written,
+                   [FLUSHED[n - 1], "No space left on device"], "identify: disk full")
+
+
+def test_a_page_that_cannot_be_written_keeps_the_results(written, monkeypatch):
+    """The page comes after the motor file and its fits: a full disk there is one error
+    line that says they stand and how to build the page."""
+    fail_at_write(monkeypatch, len(FLUSHED) + 1, OSError(errno.ENOSPC, "No space left"))
+    status, _, err = run_cli(identify("dc.csv", "sa.csv", "nl.csv"), written)
+    lines = error_lines(err)
+    assert status == 2 and len(lines) == 1, err
+    assert "out.html" in lines[0] and "imekf report out.toml" in lines[0], lines[0]
+    assert (written / "out.toml").read_text().startswith("# Identified")
+    assert not (written / "out.html").exists()
+
+
 def test_a_full_disk_without_plots(written, monkeypatch):
-    _failing_writers(monkeypatch, 1, OSError(errno.ENOSPC, "No space left on device"))
+    _failing_writers(monkeypatch, 2, OSError(errno.ENOSPC, "No space left on device"))
     assert_refused(identify("dc.csv", "sa.csv", "nl.csv", "--no-plots"), written,
                    ["out.toml", "No space left on device"], "identify: disk full")
 
 
 def test_a_full_disk_through_the_real_fits(folder, monkeypatch):
-    _failing_writers(monkeypatch, 2, OSError(errno.ENOSPC, "No space left on device"))
+    _failing_writers(monkeypatch, 3, OSError(errno.ENOSPC, "No space left on device"))
     assert_refused(identify("sa.csv", "--test", "single-axis"), folder,
                    ["out.toml", "No space left on device"], "identify: disk full")
 
@@ -566,7 +626,7 @@ def test_the_good_logs_give_a_motor_and_its_plots(written):
     status, out, err = run_cli(identify("dc.csv", "sa.csv", "nl.csv"), written)
     assert status == 0, err
     assert err == ""
-    for name in WRITES:
+    for name in [*FLUSHED, "out.html"]:
         assert (written / name).stat().st_size > 100, name
     assert not [p for p in os.listdir(written) if ".tmp-" in p]
-    assert "motor file: out.toml" in out
+    assert "motor file: out.toml" in out and "page: out.html" in out

@@ -767,6 +767,39 @@ def test_disk_full_at_any_write_names_it_and_the_folder_resumes(folder, finished
     assert_resumable(folder, "run", finished)
 
 
+def test_a_page_that_cannot_be_written_keeps_the_results(folder, monkeypatch):
+    """The page comes after the table, the summary and the figures: a full disk there is
+    one error line that says they stand and how to build the page."""
+    from contract_check import fail_at_write
+
+    monkeypatch.chdir(folder)
+    with monkeypatch.context() as m:
+        fail_at_write(m, len(SWEEP_WRITES) + 1, OSError(errno.ENOSPC, "No space left"))
+        status, _, err = run_cli(sweep("--out", "run", "--chunk", "1", "--workers", "1"))
+    lines = error_lines(err)
+    assert status == 2 and len(lines) == 1, err
+    assert "run/report.html" in lines[0] and "imekf report run" in lines[0], lines[0]
+    assert (folder / "run" / "summary.json").is_file()
+    assert not (folder / "run" / "report.html").exists()
+    assert pq.read_table(folder / "run" / "results.parquet").num_rows == 4
+
+
+def test_the_page_is_written_last_and_no_html_skips_it(folder, finished):
+    assert (finished[0] / "done" / "report.html").stat().st_size > 1e6
+    status, out, err = run_cli(sweep("--out", "run", "--no-html"), folder)
+    assert status == 0, err
+    assert (folder / "run" / "summary.json").is_file()
+    assert not (folder / "run" / "report.html").exists() and "page:" not in out
+
+
+def test_a_page_path_that_is_a_folder_is_refused_before_the_runs(folder, finished):
+    done = copy_finished(finished, folder)
+    (done / "report.html").unlink()
+    (done / "report.html").mkdir()
+    assert_refused(sweep("--out", "done", "--resume"), folder,
+                   ["--out done", "report.html", "folder"], "paths: sweep --out")
+
+
 @pytest.mark.parametrize(("nth", "signal", "status"), [
     (1, KeyboardInterrupt, 130), (4, KeyboardInterrupt, 130), (2, Terminated, 143),
     (7, Terminated, 143),

@@ -331,12 +331,32 @@ def test_sigterm_in_the_search_writes_the_best_so_far_and_exits_143(folder, monk
     assert "SIGTERM" in err
     summary = json.loads((folder / "tuned" / "summary.json").read_text())
     assert summary["stop_reason"] == "terminated" and summary["stopped_early"]
-    assert sorted(os.listdir(folder / "tuned")) == sorted(OUTPUT_FILES)
+    assert sorted(os.listdir(folder / "tuned")) == sorted([*OUTPUT_FILES, "report.html"])
+    page = (folder / "tuned" / "report.html").read_text()
+    assert "STOPPED EARLY: the search was terminated (SIGTERM)" in page
 
 
 def test_a_good_run_writes_every_file(folder):
     code, _, err = run_cli(tune(), folder)
     assert code == 0, err
+    assert sorted(os.listdir(folder / "tuned")) == sorted([*OUTPUT_FILES, "report.html"])
+
+
+def test_no_html_writes_no_page(folder):
+    code, out, err = run_cli(tune("--no-html"), folder)
+    assert code == 0, err
+    assert sorted(os.listdir(folder / "tuned")) == sorted(OUTPUT_FILES)
+    assert "page:" not in out
+
+
+def test_a_page_that_cannot_be_written_keeps_the_results(folder, monkeypatch):
+    """The page comes after the five files: a full disk there is one error line that says
+    they stand and how to build the page."""
+    fail_at_write(monkeypatch, len(OUTPUT_FILES) + 1, OSError(28, "No space left on device"))
+    code, _, err = run_cli(tune(), folder)
+    lines = [line for line in err.splitlines() if line.startswith("error:")]
+    assert code == 2 and len(lines) == 1, err
+    assert "report.html" in lines[0] and "imekf report tuned" in lines[0], lines[0]
     assert sorted(os.listdir(folder / "tuned")) == sorted(OUTPUT_FILES)
 
 
