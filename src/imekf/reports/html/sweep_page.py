@@ -310,7 +310,7 @@ def _summary_rows(summary: Mapping[str, Mapping]) -> list[list]:
     return rows
 
 
-def _session_html(data: SweepFolder, folder: Path | None) -> list[str]:
+def _session_html(data: SweepFolder) -> list[str]:
     summary = data.summary
     finished = data.table.num_rows
     if summary is None:
@@ -330,7 +330,7 @@ def _session_html(data: SweepFolder, folder: Path | None) -> list[str]:
         out.append(f'<p class="banner" id="summary-behind">summary.json counts '
                    f'{summary["runs_finished"]} finished runs, results.parquet holds {finished}: '
                    "a later call was cut short after its runs were kept; this page shows "
-                   f"results.parquet. <code>imekf sweep STUDY --out {doc.escape(folder or 'DIR')} "
+                   "results.parquet. <code>imekf sweep STUDY --out DIR "
                    "--resume</code> writes the summary.</p>")
     return out
 
@@ -354,7 +354,7 @@ def sweep_page(data: SweepFolder, folder: Path | None = None) -> str:
              f"({share:.3g} %): {doc.escape(counts_text)}.</p>"]
     if finished < study["runs"]:
         body.append(f'<p class="note">{study["runs"] - finished:,} runs not run yet: '
-                    f"<code>imekf sweep STUDY --out {doc.escape(folder or 'DIR')} --resume</code> "
+                    "<code>imekf sweep STUDY --out DIR --resume</code> "
                     "continues the study (STUDY: its file or shipped name).</p>")
     facts = [["study hash", study["hash"]], ["runs", study["runs"]],
              ["metrics", ", ".join(study["metrics"])], ["main axes", ", ".join(main)]]
@@ -377,7 +377,7 @@ def sweep_page(data: SweepFolder, folder: Path | None = None) -> str:
              "by more than the tolerance); diverged: the estimator or the plant blew up and "
              "the run stopped; error: the run's inputs were refused (its message says why)."
              "</p>",
-             *_session_html(data, folder)]
+             *_session_html(data)]
     summary = metric_summary(table, study["metrics"])
     body += ["<h2>Metrics</h2>",
              doc.table(["metric", "runs with a value", "median", "5th percentile",
