@@ -61,17 +61,24 @@ def _object(document, label: str, what_it_is: str) -> dict:
     return document
 
 
+def _shown(where: str, key: str) -> str:
+    """How a message names a key: ``'monte_carlo.count'`` (``where`` a path of keys), or
+    ``tests item 2: 'kind'`` (``where`` an item of a list and ": ", then a path)."""
+    item, colon, path = where.rpartition(": ")
+    return f"{item}{colon}'{path}{key}'"
+
+
 def _key(document: Mapping, key: str, kinds: tuple, label: str, expected: str,
          where: str = "", optional: bool = False):
     """``document[key]`` of one of ``kinds``; a missing key is refused unless
     ``optional`` (then None)."""
-    name = f"{where}{key}"
+    name = _shown(where, key)
     if key not in document:
         if optional:
             return None
-        raise InputDataError(f"{label}: no '{name}'")
+        raise InputDataError(f"{label}: no {name}")
     value = document[key]
-    expect(value, kinds, label, f"'{name}'", expected, optional=optional)
+    expect(value, kinds, label, name, expected, optional=optional)
     return value
 
 
@@ -79,14 +86,16 @@ def _count(document: Mapping, key: str, label: str, where: str = "", least: int 
            optional: bool = False) -> int | None:
     value = _key(document, key, (int,), label, "a whole number", where, optional)
     if value is not None and value < least:
-        raise InputDataError(f"{label}: '{where}{key}' is {value}, expected at least {least}")
+        raise InputDataError(f"{label}: {_shown(where, key)} is {value}, expected at least "
+                             f"{least}")
     return value
 
 
-def _texts(value, label: str, key: str) -> list[str]:
-    expect(value, (list,), label, f"'{key}'", "a list of text")
+def _texts(value, label: str, key: str, where: str = "") -> list[str]:
+    name = _shown(where, key)
+    expect(value, (list,), label, name, "a list of text")
     for k, item in enumerate(value, start=1):
-        expect(item, (str,), label, f"'{key}' item {k}", "text")
+        expect(item, (str,), label, f"{name} item {k}", "text")
     return value
 
 
@@ -480,18 +489,22 @@ def read_history(path) -> dict[str, np.ndarray]:
 
 # ------------------------------------------------------------------------ identification
 
-def _estimate(entry, label: str, key: str) -> None:
+def _estimate(entry, label: str, key: str, item: str = "") -> None:
     """An identified quantity: ``value`` (finite), ``half_width`` (at least 0, or null:
-    not determined), ``unit`` (text), ``well_determined`` (true/false)."""
-    expect(entry, (dict,), label, f"'{key}'", "an object with 'value', 'half_width', 'unit'")
-    _finite_number(_key(entry, "value", _NUMBER, label, "a number", f"{key}."), label,
-                   f"'{key}.value'", optional=False)
+    not determined), ``unit`` (text), ``well_determined`` (true/false); ``item``: the list
+    item it is in (``tests item 1: ``)."""
+    expect(entry, (dict,), label, f"{item}'{key}'",
+           "an object with 'value', 'half_width', 'unit'")
+    _finite_number(_key(entry, "value", _NUMBER, label, "a number", f"{item}{key}."), label,
+                   f"{item}'{key}.value'", optional=False)
     width = _finite_number(_key(entry, "half_width", _NUMBER, label, "a number or null",
-                                f"{key}.", optional=True), label, f"'{key}.half_width'")
+                                f"{item}{key}.", optional=True), label,
+                           f"{item}'{key}.half_width'")
     if width is not None and width < 0:
-        raise InputDataError(f"{label}: '{key}.half_width' is {width}, expected at least 0")
-    _key(entry, "unit", (str,), label, "text", f"{key}.")
-    _key(entry, "well_determined", (bool,), label, "true/false", f"{key}.")
+        raise InputDataError(f"{label}: {item}'{key}.half_width' is {width}, expected at "
+                             "least 0")
+    _key(entry, "unit", (str,), label, "text", f"{item}{key}.")
+    _key(entry, "well_determined", (bool,), label, "true/false", f"{item}{key}.")
 
 
 def check_fits_document(document, label: str) -> dict:
@@ -524,7 +537,7 @@ def check_fits_document(document, label: str) -> dict:
             raise InputDataError(f"{label}: {where} is {what(test)}, expected an object")
         kind = _key(test, "kind", (str,), label, "the kind of the test", f"{where}: ")
         if kind not in IDENTIFY_KINDS:
-            raise InputDataError(f"{label}: '{where}: kind' {kind!r} is not a kind of test "
+            raise InputDataError(f"{label}: {where}: 'kind' {kind!r} is not a kind of test "
                                  f"({', '.join(IDENTIFY_KINDS)})")
         if kind in kinds:
             raise InputDataError(f"{label}: {where}: a second {kind} test (item "
@@ -532,17 +545,17 @@ def check_fits_document(document, label: str) -> dict:
         kinds.append(kind)
         _key(test, "source", (str,), label, "the log's name", f"{where}: ")
         rms = _finite_number(_key(test, "residual_rms_a", _NUMBER, label, "a number",
-                                  f"{where}: "), label, f"'{where}: residual_rms_a'",
+                                  f"{where}: "), label, f"{where}: 'residual_rms_a'",
                              optional=False)
         if rms < 0:
-            raise InputDataError(f"{label}: '{where}: residual_rms_a' is {rms}, expected at "
+            raise InputDataError(f"{label}: {where}: 'residual_rms_a' is {rms}, expected at "
                                  "least 0")
         _count(test, "samples", label, f"{where}: ", optional=True)
         parameters = _key(test, "parameters", (dict,), label, "an object of quantities",
                           f"{where}: ")
         for key, entry in parameters.items():
-            _estimate(entry, label, f"{where}: parameters.{key}")
-        _texts(test.get("notes", []), label, f"{where}: notes")
+            _estimate(entry, label, f"parameters.{key}", f"{where}: ")
+        _texts(test.get("notes", []), label, "notes", f"{where}: ")
     identified = _key(fits, "identified", (dict,), label, "an object of quantities")
     if not identified:
         raise InputDataError(f"{label}: 'identified' is empty (no parameter identified)")
