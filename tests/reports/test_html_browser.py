@@ -107,3 +107,52 @@ def test_compare_page_in_chromium(quick_compare_folder, tmp_path):
     assert r["menu_shows"] == "speed err RMS (rpm) (high first)"
     numbers = [float(v) for v in r["before"] if v != "n/a"]
     assert [float(v) for v in r["after"] if v != "n/a"] == sorted(numbers, reverse=True)
+
+
+RUNS_MENU = "document.querySelector('#runs-table .updatemenu-header')"
+RUNS_HIGH_FIRST = ("[...document.querySelectorAll('#runs-table .updatemenu-dropdown-button')]"
+                   ".find(b => b.textContent == 'speed_error_rms_rpm_steady (high first)')")
+RUNS_CELLS = "document.getElementById('runs-table').data[0].cells.values[5]"
+
+
+def test_sweep_page_in_chromium(tmp_path):
+    import result_folders
+
+    from imekf.reports.html.sweep_page import write_sweep_page
+
+    folder = result_folders.sweep_folder(tmp_path / "sweep")
+    queries = {"before": RUNS_CELLS, "open_menu": ("click", CENTRE.format(RUNS_MENU)),
+               "pick": ("click", CENTRE.format(RUNS_HIGH_FIRST)), "after": RUNS_CELLS,
+               "heat_maps": "document.querySelectorAll('.heatmaplayer .hm image').length"}
+    seen = _check_page(write_sweep_page(folder), tmp_path / "sweep.png", queries=queries,
+                       height=3600)
+    r = seen.results
+    assert r["plots"] == ["map-plot-0", "map-plot-1", "map-plot-stability", "runs-table"]
+    # two panels (c = 1, 2) a map, each with the grey cells where no run finished
+    assert r["traces"] == [4, 4, 2, 1]
+    assert r["heat_maps"] == 4 + 4 + 2
+    numbers = [float(v) for v in r["before"] if v != "n/a"]
+    assert [float(v) for v in r["after"] if v != "n/a"] == sorted(numbers, reverse=True)
+
+
+def test_tune_page_in_chromium(tmp_path):
+    import result_folders
+
+    from imekf.reports.html.tune_page import write_tune_page
+
+    folder = result_folders.tune_folder(tmp_path / "tuned")
+    seen = _check_page(write_tune_page(folder), tmp_path / "tune.png")
+    assert seen.results["plots"] == ["history-plot"] and seen.results["traces"] == [3]
+    assert seen.results["drawn_lines"] >= 2  # the median and the best so far
+
+
+def test_identify_page_in_chromium(tmp_path):
+    import result_folders
+
+    from imekf.reports.html.identify_page import write_identify_page
+
+    motor_file = result_folders.identify_files(tmp_path / "id")
+    seen = _check_page(write_identify_page(motor_file), tmp_path / "identify.png", height=3000)
+    assert seen.results["plots"] == ["fit-plot-0", "fit-plot-1"]
+    assert seen.results["traces"] == [3, 3]
+    assert seen.results["drawn_lines"] >= 3  # the single-axis test's (the DC test: markers)
