@@ -95,6 +95,7 @@ TUNE_40K = "imekf tune --log /tmp/imekf-tune-40k.csv --motor motulator-2.2kw --o
 TUNE_LOG_40K = "python benchmarks/tune_log.py /tmp/imekf-tune-40k.csv"
 REPRODUCE = "imekf reproduce"
 SWEEP_LIMIT = "imekf sweep detuning-rr-lm --out det --limit 20"
+SWEEP_LIMIT_4 = "imekf sweep detuning-rr-lm --out det --limit 4"
 TUNE_LOG = "imekf tune --log drive.csv --motor motulator-2.2kw --out tuned"
 LOAD_STEP = "imekf simulate load-step"
 MODEL_EIGENVALUES = (
@@ -129,7 +130,8 @@ COMMANDS: dict[str, Run] = {
     "imekf identify dc.csv single-axis.csv no-load.csv --out my-motor.toml --rated NAMEPLATE":
         Run((IDENTIFY,), "NAMEPLATE: a motor file with a nameplate (the paper preset's file, "
             "as the logs are of that motor)", inputs=(*LOGS, "my-nameplate.toml"),
-            makes=("my-motor.toml",)),
+            makes=("my-motor.toml", "my-motor.html", "my-motor-fits.json",
+                   "my-motor-fits.parquet")),
     "imekf sweep detuning-rr-lm --out det": Run(
         ("imekf sweep detuning-rr-lm --out det --limit 2",), "2 of its 507 runs",
         makes=("det/results.parquet",)),
@@ -137,7 +139,7 @@ COMMANDS: dict[str, Run] = {
     TUNE_LOG: Run((f"{TUNE_LOG} {TUNE_SHORT}",), TUNE_WHY, inputs=("drive.csv",),
                   makes=tuple(f"tuned/{name}" for name in (
                       "ekf.toml", "validation.csv", "convergence.png", "history.csv",
-                      "summary.json"))),
+                      "summary.json", "report.html"))),
     "python -m pytest -q": Run(not_run="the suite itself"),
     # docs/cli-contract.md
     "python -m pytest -q tests/cli -k contract -p contract_count": Run(
@@ -173,7 +175,9 @@ COMMANDS: dict[str, Run] = {
     "imekf export-c --motor motulator-2.2kw --precision float32 --discretization zoh "
     "--out c": Run(),
     # docs/identify.md
-    IDENTIFY: Run(inputs=(*LOGS, "my-nameplate.toml"), makes=("my-motor.toml",)),
+    IDENTIFY: Run(inputs=(*LOGS, "my-nameplate.toml"), makes=("my-motor.toml",
+                                                                "my-motor.html")),
+    "imekf report my-motor.toml": Run(needs=(IDENTIFY,)),
     "imekf motor my-motor.toml": Run(needs=(IDENTIFY,)),
     "imekf estimate log.csv --motor my-motor.toml --out est.csv": Run(
         inputs=("log.csv",), needs=(IDENTIFY,)),
@@ -199,6 +203,7 @@ COMMANDS: dict[str, Run] = {
     "imekf report RUN_DIR --max-points 40000": Run(
         ("imekf report imekf-reproduce --max-points 40000",),
         "RUN_DIR: the folder of imekf reproduce", needs=(REPRODUCE,)),
+    SWEEP_LIMIT_4: Run(makes=("det/report.html", "det/results.parquet")),
     # docs/sweep.md
     "imekf sweep --list": Run(),
     SWEEP_LIMIT: Run(("imekf sweep detuning-rr-lm --out det --limit 2",), "2 runs, not 20"),
@@ -693,7 +698,36 @@ def _tuned_value(name: str, command: str = TUNE_40K, folder: str = "tuned"):
     return value
 
 
+def _sweep_page(runner: Runner) -> tuple:
+    """What the page of the 4 runs of ``detuning-rr-lm`` shows from its files: runs
+    finished, the study's runs, the share in percent, failed and ok runs, the cells of
+    its maps not run (13 x 13 x 3 cells)."""
+    import pyarrow.parquet as pq
+
+    from imekf.reports.sweep_report import status_counts
+
+    folder = runner.run(SWEEP_LIMIT_4).folder / "det"
+    study = json.loads((folder / "study.json").read_text())
+    table = pq.read_table(folder / "results.parquet")
+    counts = status_counts(table)
+    page = (folder / "report.html").read_text()
+    cells = math.prod(len(v) for v in study["grid"].values())
+    assert f"white: {cells - table.num_rows} cells not run" in page
+    return (table.num_rows, study["runs"], 100 * table.num_rows / study["runs"],
+            counts.get("failed", 0), counts.get("ok", 0), cells - table.num_rows)
+
+
+def _of_sweep_page(*keys: int):
+    def read(runner: Runner) -> list[Value]:
+        values = _sweep_page(runner)
+        return computed(lambda _: tuple(values[k] for k in keys))(runner)
+    return read
+
+
 QUOTES: list[Quote] = [
+    Quote("docs/reports.md", "`{} of {} runs finished ({} %): {} failed, {} ok`",
+          _of_sweep_page(0, 1, 2, 3, 4)),
+    Quote("docs/reports.md", "(`white: {} cells not run`)", _of_sweep_page(5)),
     # README.md: what `imekf reproduce` measures
     Quote("README.md", "flux ripple {} %", printed(REPRODUCE, REPRODUCED["ripple"]), RIPPLE),
     Quote("README.md", "alpha-beta phase shift {} deg", printed(REPRODUCE, REPRODUCED["phase"]),

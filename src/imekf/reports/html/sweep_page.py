@@ -36,8 +36,10 @@ from imekf.reports.sweep_report import (
 MAX_TABLE_ROWS = 250
 """Rows the table of runs shows in each order: a study of more runs shows, sorted by any
 column, the first 250 of all its runs (the page carries the table once per order)."""
-MAX_CELL_NUMBERS = 400
-"""A map of at most this many cells per panel writes the value in each cell."""
+NUMBER_COLUMNS = 24
+"""A map of at most this many columns in all its panels (and rows) writes each cell's
+value in it (10 px digits fit a cell of a page some 1,300 px wide); a wider one says it on
+hover only."""
 MESSAGE_CHARACTERS = 120
 """A run's message is cut to this many characters in the table (results.parquet holds it
 whole)."""
@@ -216,7 +218,8 @@ def map_figure(maps: CellMaps, axes: tuple[str, str], facet: str | None, units: 
                            horizontal_spacing=0.04 if n > 1 else 0.2)
     xs = [_tick(v) for v in maps.xs]
     ys = [_tick(v) for v in maps.ys]
-    write_numbers = numbers is not None and len(xs) * len(ys) <= MAX_CELL_NUMBERS
+    write_numbers = (numbers is not None and len(xs) * n <= NUMBER_COLUMNS
+                     and len(ys) <= NUMBER_COLUMNS)
     for k in range(n):
         z = np.where(np.isfinite(maps.values[k]), maps.values[k], np.nan)
         trace = dict(z=z, x=xs, y=ys, colorscale=colorscale, zmin=zrange[0], zmax=zrange[1],
@@ -225,6 +228,7 @@ def map_figure(maps: CellMaps, axes: tuple[str, str], facet: str | None, units: 
                      colorbar=dict(title=dict(text=bar_label, side="right")))
         if write_numbers:
             trace["texttemplate"] = "%{z:" + numbers + "}"
+            trace["textfont"] = dict(size=10)
         figure.add_trace(go.Heatmap(**trace), row=1, col=k + 1)
         unfinished = maps.unfinished[k]
         if unfinished.any():
