@@ -34,8 +34,8 @@ largest magnitude within each batch of rows written
 Relative resolution 1e-7 of the peak: a hundred to ten thousand times below the
 estimates' own uncertainty (speed errors of about 1 rpm in 1500, flux errors of 0.1 to
 1 %); half the text of the 17 digits of a float64, and the write phase 2.8 times
-faster (0.30 against 0.84 s for 1.25 M rows; docs/performance.md, "imekf estimate"). The time column is written exactly; Parquet files hold the
-float64 values unrounded."""
+faster (0.30 against 0.84 s for 1.25 M rows; docs/performance.md, "imekf estimate").
+The time column is written exactly; Parquet files hold the float64 values unrounded."""
 
 
 def _warm_up_in_a_thread(motor, args: argparse.Namespace):
