@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
-from doc_pages import python_blocks, run_python_block
+from doc_pages import python_blocks
 
 
 @pytest.fixture(scope="session")
@@ -14,7 +16,9 @@ def identification_logs(tmp_path_factory) -> Path:
     single-axis.csv and no-load.csv (the logs its commands read)."""
     (block,) = [b for key, b in python_blocks().items() if key.startswith("docs/identify.md")]
     folder = tmp_path_factory.mktemp("identification-logs")
-    run_python_block(block.text, folder, f"{block.doc}:{block.line}")
+    # in a process of its own, as a user runs it: what earlier tests left in this one
+    # (compiled versions, loaded libraries) cannot reach the logs
+    subprocess.run([sys.executable, "-c", block.text], cwd=folder, check=True, timeout=600)
     assert sorted(p.name for p in folder.iterdir()) == ["dc.csv", "no-load.csv",
                                                         "single-axis.csv"]
     return folder

@@ -3,9 +3,9 @@ page shows (every line of the page's block is in the output)."""
 
 import re
 import shutil
+import subprocess
+import sys
 from pathlib import Path
-
-from contract_check import run_cli
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "identify.md"
 
@@ -18,7 +18,11 @@ def test_the_documented_identification_prints_what_the_page_shows(identification
     for log in identification_logs.iterdir():
         shutil.copy(log, tmp_path)
     found = re.search(r"then `(imekf identify [^`]+)` prints", text)
-    status, out, err = run_cli(found.group(1).split()[1:] + ["--no-progress"], tmp_path)
+    # in a process of its own, as a user runs it
+    done = subprocess.run([sys.executable, "-c", "from imekf.cli.main import entry; entry()",
+                           *found.group(1).split()[1:], "--no-progress"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=600)
+    status, out, err = done.returncode, done.stdout, done.stderr
     assert status == 0, err
     block = text[found.end():].split("\n\n", 2)[1]
     printed = [" ".join(line.split()) for line in out.splitlines()]
