@@ -120,19 +120,7 @@ def read_json(path: str | os.PathLike[str]):
         JSON (the line and column) or nested too deeply.
     """
     label = os.fspath(path)
-    _regular_file(Path(path), label, MAX_JSON_BYTES)
-    try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise InputDataError(f"{label}: cannot read: {exc.strerror or exc}") from None
-    if data.startswith(b"\xef\xbb\xbf"):
-        data = data[3:]
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        line = data[:exc.start].count(b"\n") + 1
-        raise InputDataError(f"{label}: not UTF-8 text (byte 0x{data[exc.start]:02x} on line "
-                             f"{line})") from None
+    text = read_text(path, MAX_JSON_BYTES)
     try:
         document = json.loads(text)
     except json.JSONDecodeError as exc:
