@@ -10,6 +10,7 @@ from pathlib import Path
 from imekf.cli.argtypes import int_in, positive_int, positive_seconds
 from imekf.cli.progress import Progress
 from imekf.errors import ImekfError
+from imekf.inverter.config import INVERTER_MODELS
 
 
 class ListsAsWritten(argparse.HelpFormatter):
@@ -408,7 +409,7 @@ def register_drive_commands(sub) -> None:
     p.add_argument("--estimator", metavar="NAME",
                    help="estimator instead of the scenario's (listed below with what each "
                         "needs)")
-    p.add_argument("--inverter", choices=["averaged", "switched"],
+    p.add_argument("--inverter", choices=list(INVERTER_MODELS),
                    help="inverter model instead of the scenario's")
     p.add_argument("--duration", type=positive_seconds, metavar="S",
                    help="cut the run to S seconds")

@@ -18,7 +18,13 @@ Conventions
 * The switched model (:func:`switched_segments`) uses a center-aligned
   (triangular) carrier over one sample period starting at the carrier valley,
   so each leg's high interval is centred at the middle of the period, and
-  models the dead time with the phase-current sign held over the period.
+  models the dead time and the switches' on-state drop with the phase current
+  sampled at the period's start held over the period.
+* The inverter's voltage error, per phase and averaged over a period, is
+  :func:`voltage_error`: the one equation the averaged plant with errors, the
+  switched plant's drops, the dead-time compensation and the voltage
+  reconstruction use (the switched plant realises its dead-time part as edge
+  delays, whose average is that equation's).
 
 All functions are compiled with numba and take float scalars (the switched
 model also takes preallocated float64 output arrays).
@@ -176,17 +182,21 @@ def average_voltage(
 
 @njit(cache=True)
 def _leg_high_interval(
-    duty: float, dead_time: float, current: float, period: float
+    duty: float, dead_time: float, sign: float, period: float
 ) -> tuple[float, float]:
     """Interval ``[t_on, t_off)`` (s, from the period start) when a pole is at u_dc.
 
     Commanded high interval: centred at ``period / 2`` and ``duty * period``
-    long.  With dead time the pole follows the diode during ``dead_time``
-    after each commanded edge: for ``current > 0`` (A) the lower diode
-    conducts, so the rising edge is delayed; for ``current < 0`` the upper
-    diode conducts, so the falling edge is delayed; for zero current the
-    edges are ideal.  Times are clipped to the period.  A leg with duty 0
-    or 1 does not switch in the period and is not affected by dead time.
+    long.  With dead time the pole follows the diode after a commanded edge:
+    for a current out of the leg (``sign`` s(i) > 0, :func:`current_sign`) the
+    lower diode conducts, so the rising edge is delayed by ``s dead_time``; for
+    a current into it (s < 0) the upper diode conducts, so the falling edge is
+    delayed by ``|s| dead_time``; s = 0 gives ideal edges.  A smooth sign
+    (|s| < 1 near zero current: the switches' output capacitance only partly
+    swings the pole within the dead time) is a shorter delay of the same edge,
+    which carries the same volt-seconds.  Times are clipped to the period.  A
+    leg with duty 0 or 1 does not switch in the period and is not affected by
+    dead time.
     """
     if duty <= 0.0:
         return 0.0, 0.0
@@ -194,10 +204,10 @@ def _leg_high_interval(
         return 0.0, period
     t_on = 0.5 * (1.0 - duty) * period
     t_off = 0.5 * (1.0 + duty) * period
-    if current > 0.0:
-        t_on = min(t_on + dead_time, t_off)
-    elif current < 0.0:
-        t_off = min(t_off + dead_time, period)
+    if sign > 0.0:
+        t_on = min(t_on + sign * dead_time, t_off)
+    elif sign < 0.0:
+        t_off = min(t_off - sign * dead_time, period)
     return t_on, t_off
 
 
@@ -229,8 +239,12 @@ def switched_segments(
     seg_duration: npt.NDArray[np.float64],
     seg_u_alpha: npt.NDArray[np.float64],
     seg_u_beta: npt.NDArray[np.float64],
+    sign_current: float = 0.0,
+    threshold_voltage: float = 0.0,
+    on_resistance: float = 0.0,
 ) -> int:
-    """Piecewise-constant inverter voltage over one sample period, with dead time.
+    """Piecewise-constant inverter voltage over one sample period, with dead time
+    and the switches' on-state drop.
 
     Carrier: center-aligned triangle over one sample period, starting at the
     valley (0 at ``t = 0``, 1 at ``t = period / 2``, 0 at ``t = period``).
@@ -244,12 +258,21 @@ def switched_segments(
     i.e. by the sign of the phase current: current > 0 (out of the leg) makes
     the lower diode conduct (pole at 0 V), current < 0 the upper diode (pole
     at ``u_dc``).  The net effect is that for ``i > 0`` the rising edge is
-    delayed by ``dead_time`` and for ``i < 0`` the falling edge is.  A zero
-    current gives ideal edges.  Edge times are clipped to the period.
+    delayed by ``s(i) dead_time`` and for ``i < 0`` the falling edge by
+    ``|s(i)| dead_time`` (:func:`current_sign` with ``sign_current``: the hard
+    sign for 0, a smooth one otherwise).  A zero current gives ideal edges.
+    Edge times are clipped to the period.
+
+    On-state drop: whichever switch or diode conducts, the pole voltage is
+    lowered by ``threshold_voltage s(i) + on_resistance i``
+    (:func:`voltage_error` with no dead time), in every segment.
 
     Approximation: the currents are those sampled at the start of the period
-    and their signs are held over the whole period (zero crossings inside the
-    period are ignored).
+    and held over the whole period (zero crossings inside the period are
+    ignored).  Over a period the segments average to the poles'
+    u_dc d - :func:`voltage_error` (:func:`pole_average`), except where a
+    falling edge delayed past the period's end is cut there (a current into a
+    leg with d > 1 - 2 dead_time / period).
 
     Parameters
     ----------
@@ -268,8 +291,15 @@ def switched_segments(
     seg_duration : ndarray of float64
         Output: durations of the segments, in s.
     seg_u_alpha, seg_u_beta : ndarray of float64
-        Output: alpha-beta voltage of each segment, in V; each is one of the
-        7 distinct inverter voltage vectors (magnitude 0 or ``2/3 u_dc``).
+        Output: alpha-beta voltage of each segment, in V; without on-state drop
+        each is one of the 7 distinct inverter voltage vectors (magnitude 0 or
+        ``2/3 u_dc``), with it that vector less the drops' Clarke transform.
+    sign_current : float
+        i_c of the smooth current sign of the dead time, A (0: the hard sign).
+    threshold_voltage : float
+        Threshold (knee) voltage of the conducting switch or diode, V.
+    on_resistance : float
+        Its on-state (slope) resistance, ohm.
 
     Returns
     -------
@@ -298,9 +328,16 @@ def switched_segments(
     ):
         raise ParameterError("switched_segments: output arrays need at least 7 entries")
 
-    on_a, off_a = _leg_high_interval(d_a, dead_time, i_a, period)
-    on_b, off_b = _leg_high_interval(d_b, dead_time, i_b, period)
-    on_c, off_c = _leg_high_interval(d_c, dead_time, i_c, period)
+    on_a, off_a = _leg_high_interval(d_a, dead_time, current_sign(i_a, sign_current), period)
+    on_b, off_b = _leg_high_interval(d_b, dead_time, current_sign(i_b, sign_current), period)
+    on_c, off_c = _leg_high_interval(d_c, dead_time, current_sign(i_c, sign_current), period)
+    drop_alpha, drop_beta = clarke(
+        voltage_error(i_a, dc_link_voltage, 0.0, period, sign_current, threshold_voltage,
+                      on_resistance),
+        voltage_error(i_b, dc_link_voltage, 0.0, period, sign_current, threshold_voltage,
+                      on_resistance),
+        voltage_error(i_c, dc_link_voltage, 0.0, period, sign_current, threshold_voltage,
+                      on_resistance))
 
     # Instants where some pole may change, plus the period boundaries.
     instants = np.empty(8)
@@ -329,8 +366,8 @@ def switched_segments(
         pole_c = dc_link_voltage if on_c <= middle < off_c else 0.0
         u_alpha, u_beta = clarke(pole_a, pole_b, pole_c)
         seg_duration[count] = duration
-        seg_u_alpha[count] = u_alpha
-        seg_u_beta[count] = u_beta
+        seg_u_alpha[count] = u_alpha - drop_alpha
+        seg_u_beta[count] = u_beta - drop_beta
         count += 1
     return count
 
@@ -350,6 +387,9 @@ def half_carrier_segments(
     seg_duration: npt.NDArray[np.float64],
     seg_u_alpha: npt.NDArray[np.float64],
     seg_u_beta: npt.NDArray[np.float64],
+    sign_current: float = 0.0,
+    threshold_voltage: float = 0.0,
+    on_resistance: float = 0.0,
 ) -> int:
     """The segments of one half of the carrier, for double-update PWM.
 
@@ -365,7 +405,8 @@ def half_carrier_segments(
     Parameters
     ----------
     d_a, d_b, d_c, dc_link_voltage, dead_time, i_a, i_b, i_c
-        As :func:`switched_segments`.
+        As :func:`switched_segments`; also ``sign_current``, ``threshold_voltage`` and
+        ``on_resistance``.
     half_period : float
         The sample period, half the carrier period, s.
     falling : bool
@@ -379,7 +420,8 @@ def half_carrier_segments(
         Number of segments written, in time order; the durations sum to ``half_period``.
     """
     count = switched_segments(d_a, d_b, d_c, dc_link_voltage, dead_time, i_a, i_b, i_c,
-                              2.0 * half_period, seg_duration, seg_u_alpha, seg_u_beta)
+                              2.0 * half_period, seg_duration, seg_u_alpha, seg_u_beta,
+                              sign_current, threshold_voltage, on_resistance)
     lo = half_period if falling else 0.0
     hi = lo + half_period
     start = 0.0
@@ -397,74 +439,125 @@ def half_carrier_segments(
     return kept
 
 
-# --- Dead-time compensation and voltage reconstruction (what a drive computes) ---
+# --- The inverter's voltage error, its compensation and the voltage reconstruction ---
 #
 # With dead time T_d, a leg that switches in a period loses T_d of its high time when
 # its current flows out of it (i > 0: the lower diode conducts while both switches are
-# off after the rising edge) and gains T_d when it flows in (i < 0), so its average pole
-# voltage is u_dc (d - sign(i) T_d / T) (:func:`switched_segments` models the edges).
-# Drives feed this forward from the measured current's sign (Murai, Watanabe, Iwasaki,
-# "Waveform distortion and correction circuit for PWM inverters with switching
-# lag-times", IEEE Trans. Ind. Appl. 23(5), 1987; a linear zone around zero current
-# avoids chattering on a noisy sign, as in Choi and Sul, IEEE Trans. Power Electron.
-# 11(2), 1996) and compute the voltage really applied the same way for an observer.
+# off after the rising edge) and gains T_d when it flows in (i < 0); near zero current
+# the switches' output capacitance is swung only partly within T_d, so the loss follows
+# a smooth sign of the current (2/pi) atan(i / i_c), as motulator models it. The
+# conducting switch or diode drops u_th + r_on |i| against the current. So a pole's
+# average over a period is u_dc d - e(i) (:func:`switched_segments` models the edges).
+# Drives feed e forward from the measured current (Murai, Watanabe, Iwasaki, "Waveform
+# distortion and correction circuit for PWM inverters with switching lag-times", IEEE
+# Trans. Ind. Appl. 23(5), 1987; a soft sign near zero current avoids chattering on a
+# noisy sign, as in Choi and Sul, IEEE Trans. Power Electron. 11(2), 1996) and compute
+# the voltage really applied the same way for an observer, each from its own model of
+# the inverter (the user's settings, not the plant's).
 
 
 @njit(cache=True)
-def current_sign(current: float, band: float) -> float:
-    """sign(i) with a linear zone: i / band within |i| < band (A), +-1 beyond.
-
-    ``band`` zero gives the plain sign (0 at zero current).
-    """
-    if band <= 0.0:
+def current_sign(current: float, sign_current: float) -> float:
+    """s(i) = (2/pi) atan(i / i_c), a smooth sign of a current (A, ``sign_current`` i_c
+    > 0, A); ``sign_current`` zero gives the hard sign (0 at zero current)."""
+    if sign_current <= 0.0:
         return 1.0 if current > 0.0 else (-1.0 if current < 0.0 else 0.0)
-    return min(1.0, max(-1.0, current / band))
+    return 2.0 / math.pi * math.atan(current / sign_current)
+
+
+@njit(cache=True)
+def voltage_error(current: float, dc_link_voltage: float, dead_time: float, period: float,
+                  sign_current: float, threshold_voltage: float,
+                  on_resistance: float) -> float:
+    """The voltage a switching leg loses against its pole's ideal average over a period, V:
+
+        e(i) = (u_dc T_d / T + u_th) s(i) + r_on i,   s(i) = :func:`current_sign`.
+
+    Parameters
+    ----------
+    current : float
+        Phase current, A (positive out of the inverter).
+    dc_link_voltage : float
+        u_dc, V.
+    dead_time, period : float
+        T_d and the carrier (sample) period T, s.
+    sign_current : float
+        i_c of the smooth sign, A (0: the hard sign).
+    threshold_voltage : float
+        u_th, the conducting device's threshold voltage, V.
+    on_resistance : float
+        r_on, its on-state resistance, ohm.
+    """
+    return ((dc_link_voltage * dead_time / period + threshold_voltage)
+            * current_sign(current, sign_current) + on_resistance * current)
+
+
+@njit(cache=True)
+def pole_average(duty: float, current: float, dc_link_voltage: float, dead_time: float,
+                 period: float, sign_current: float, threshold_voltage: float,
+                 on_resistance: float) -> float:
+    """Average pole voltage over a period, V: u_dc d - :func:`voltage_error`.
+
+    A leg at duty 0 or 1 does not switch and has no dead time (its devices still drop
+    their voltage), and the dead time cannot take the high time below zero or beyond
+    the period: the pole's part u_dc d - (e(i) less the drops) is kept in [0, u_dc].
+    Arguments as :func:`voltage_error`, ``duty`` in [0, 1].
+    """
+    if duty <= 0.0 or duty >= 1.0:
+        dead_time = 0.0
+    drop = voltage_error(current, dc_link_voltage, 0.0, period, sign_current,
+                         threshold_voltage, on_resistance)
+    error = voltage_error(current, dc_link_voltage, dead_time, period, sign_current,
+                          threshold_voltage, on_resistance)
+    switched = min(max(dc_link_voltage * duty - (error - drop), 0.0), dc_link_voltage)
+    return switched - drop
+
+
+@njit(cache=True)
+def average_voltage_with_errors(d_a: float, d_b: float, d_c: float, i_a: float, i_b: float,
+                                i_c: float, dc_link_voltage: float, dead_time: float,
+                                period: float, sign_current: float, threshold_voltage: float,
+                                on_resistance: float) -> tuple[float, float]:
+    """The average alpha-beta voltage an inverter with dead time and device drops applies
+    over a period, V: the Clarke transform of the poles' :func:`pole_average` (the zero
+    sequence drops out).
+
+    The averaged plant with errors computes it from the true currents and the
+    inverter's truth; the voltage reconstruction for an estimator from the measured
+    currents, the measured DC link and the drive's model of its inverter. Arguments as
+    :func:`voltage_error`; ``d_a, d_b, d_c`` the duty cycles loaded for the period,
+    ``i_a, i_b, i_c`` the phase currents, A.
+    """
+    v_a = pole_average(d_a, i_a, dc_link_voltage, dead_time, period, sign_current,
+                       threshold_voltage, on_resistance)
+    v_b = pole_average(d_b, i_b, dc_link_voltage, dead_time, period, sign_current,
+                       threshold_voltage, on_resistance)
+    v_c = pole_average(d_c, i_c, dc_link_voltage, dead_time, period, sign_current,
+                       threshold_voltage, on_resistance)
+    return clarke(v_a, v_b, v_c)
 
 
 @njit(cache=True)
 def compensate_dead_time(d_a: float, d_b: float, d_c: float, i_a: float, i_b: float,
-                         i_c: float, dead_time: float, period: float,
-                         band: float) -> tuple[float, float, float]:
-    """Duty cycles with the dead time fed forward, d + sign~(i) T_d / T, clipped to [0, 1].
+                         i_c: float, dc_link_voltage: float, dead_time: float, period: float,
+                         sign_current: float, threshold_voltage: float,
+                         on_resistance: float) -> tuple[float, float, float]:
+    """Duty cycles with the inverter's error fed forward, d + e(i) / u_dc
+    (:func:`voltage_error`), clipped to [0, 1].
 
     Parameters
     ----------
     d_a, d_b, d_c : float
         Duty cycles of :func:`duty_cycles`.
     i_a, i_b, i_c : float
-        Phase currents the compensation takes the signs from (measured), A.
-    dead_time, period : float
-        T_d and the carrier (sample) period, s.
-    band : float
-        Linear zone of :func:`current_sign`, A.
+        Phase currents the compensation reads (measured), A.
+    dc_link_voltage, dead_time, period, sign_current, threshold_voltage, on_resistance
+        The drive's model of its inverter, as :func:`voltage_error`.
     """
-    share = dead_time / period
-    return (_clip_unit(d_a + share * current_sign(i_a, band)),
-            _clip_unit(d_b + share * current_sign(i_b, band)),
-            _clip_unit(d_c + share * current_sign(i_c, band)))
-
-
-@njit(cache=True)
-def _pole_average(duty: float, current: float, share: float, band: float) -> float:
-    """Average pole voltage over a period as a share of u_dc, dead time included."""
-    if duty <= 0.0 or duty >= 1.0:  # the leg does not switch: no dead time
-        return duty
-    return _clip_unit(duty - share * current_sign(current, band))
-
-
-@njit(cache=True)
-def reconstructed_voltage(d_a: float, d_b: float, d_c: float, i_a: float, i_b: float,
-                          i_c: float, dc_link_voltage: float, dead_time: float, period: float,
-                          band: float) -> tuple[float, float]:
-    """The average alpha-beta voltage applied over a period, as a drive computes it, V.
-
-    From the duty cycles loaded for the period, the measured DC link, the dead time and
-    the signs of the measured phase currents (:func:`current_sign`): pole averages
-    u_dc (d - sign~(i) T_d / T) (legs at 0 or 1 do not switch), then Clarke (the zero
-    sequence drops out). Device drops are not modelled.
-    """
-    share = dead_time / period
-    v_a = dc_link_voltage * _pole_average(d_a, i_a, share, band)
-    v_b = dc_link_voltage * _pole_average(d_b, i_b, share, band)
-    v_c = dc_link_voltage * _pole_average(d_c, i_c, share, band)
-    return clarke(v_a, v_b, v_c)
+    return (
+        _clip_unit(d_a + voltage_error(i_a, dc_link_voltage, dead_time, period, sign_current,
+                                       threshold_voltage, on_resistance) / dc_link_voltage),
+        _clip_unit(d_b + voltage_error(i_b, dc_link_voltage, dead_time, period, sign_current,
+                                       threshold_voltage, on_resistance) / dc_link_voltage),
+        _clip_unit(d_c + voltage_error(i_c, dc_link_voltage, dead_time, period, sign_current,
+                                       threshold_voltage, on_resistance) / dc_link_voltage))

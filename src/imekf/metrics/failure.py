@@ -175,7 +175,7 @@ def likely_causes(result: DriveResult, plant_motor: MotorParameters,
     spec = estimator_spec(name)
     closes_loop = sensing.sensorless
     causes = []
-    if inverter.model == "switched" and inverter.dead_time > 0 \
+    if inverter.model != "averaged" and inverter.dead_time > 0 \
             and not inverter.dead_time_compensation:
         fed = (f"the estimator ({name}) is given the {sensing.estimator_voltage} voltage, "
                "which the motor does not get (drive.inverter.dead_time_compensation = true"

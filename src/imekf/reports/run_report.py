@@ -70,8 +70,8 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
     inv, sens, ctl, lim = config.inverter, config.sensing, config.controller, config.limits
     T = config.sample_period
     q_step = ekf.with_changes(sample_period=T).process_noise_per_step
-    inverter = (f"switched SVM inverter, {inv.dead_time * 1e6:g} us dead time"
-                if inv.model == "switched" else "averaged SVM inverter")
+    inverter = ("averaged SVM inverter" if inv.model == "averaged" else
+                f"{inv.model} SVM inverter, {inv.dead_time * 1e6:g} us dead time")
     adc = ("no ADC quantisation" if sens.adc_bits is None else
            f"{sens.adc_bits}-bit current ADC over +-{sens.adc_full_scale:.3g} A")
     model = {"zoh": "zero-order-hold", "euler": "the paper's forward-Euler"}[ekf.discretization]

@@ -55,7 +55,8 @@ from imekf.validation import check_integer, check_number
 CHUNK_TIME = 0.1
 """s of simulated time per compiled call; ``progress`` is called between calls."""
 
-INVERTERS = {"averaged": loop.INVERTER_AVERAGED, "switched": loop.INVERTER_SWITCHED}
+INVERTERS = {"averaged": loop.INVERTER_AVERAGED, "switched": loop.INVERTER_SWITCHED,
+             "averaged-errors": loop.INVERTER_AVERAGED_ERRORS}
 """``InverterConfig.model`` names and their loop codes."""
 
 SETTING_GROUPS = {"inverter": InverterConfig, "sensing": SensingConfig,
@@ -155,11 +156,11 @@ class DriveConfig:
                 f"{inverter.pwm_update} update ({per} sample(s) per carrier period: "
                 f"{self.resolved_carrier_frequency:g} Hz); set sample_period = "
                 f"{1.0 / (per * inverter.carrier_frequency):.6g} s")
-        if not inverter.dead_time < self.sample_period:
-            raise ParameterError(
-                f"drive.inverter.dead_time ({inverter.dead_time!r} s) must be shorter than "
-                f"sample_period ({self.sample_period!r} s)"
-            )
+        for name in ("dead_time", "compensation_dead_time"):
+            if not getattr(inverter, name) < self.sample_period:
+                raise ParameterError(
+                    f"drive.inverter.{name} ({getattr(inverter, name)!r} s) must be shorter "
+                    f"than sample_period ({self.sample_period!r} s)")
         if not controller.flux_injection_frequency < 0.5 / self.sample_period:
             raise ParameterError(
                 f"drive.controller.flux_injection_frequency "
@@ -616,7 +617,13 @@ def drive_settings(config: DriveConfig, overspeed_trip: float = 0.0) -> loop.Dri
         double_update=inverter.pwm_update == "double",
         overmodulation=bool(inverter.overmodulation),
         dead_time_compensation=bool(inverter.dead_time_compensation),
-        compensation_band=float(inverter.compensation_band),
+        sign_current=float(inverter.sign_current),
+        threshold_voltage=float(inverter.threshold_voltage),
+        on_resistance=float(inverter.on_resistance),
+        compensation_dead_time=float(inverter.compensation_dead_time),
+        compensation_sign_current=float(inverter.compensation_sign_current),
+        compensation_threshold_voltage=float(inverter.compensation_threshold_voltage),
+        compensation_on_resistance=float(inverter.compensation_on_resistance),
         offset_correction_a=float(offsets[0]),
         offset_correction_b=float(offsets[1]),
         overcurrent_trip=float(config.limits.overcurrent_trip or 0.0),

@@ -75,9 +75,10 @@ class SensingConfig:
         the inverter, known to the DSP, used for the period it was applied in)
         or ``"true-average"`` (the average the inverter really applied, as a
         voltage measurement would give: an oracle, kept as a reference line) or
-        ``"reconstructed"`` (what a drive can compute: the duty cycles loaded for the
-        period, the DC link, the dead time and the signs of the measured currents,
-        :func:`imekf.inverter.svm.reconstructed_voltage`).
+        ``"reconstructed"`` (what a drive can compute: from the duty cycles loaded for
+        the period, the DC link and the measured currents, with the drive's model of its
+        inverter, ``[drive.inverter] compensation_*``,
+        :func:`imekf.inverter.svm.average_voltage_with_errors`).
     sensorless : bool
         True (default): the controller uses the estimator's flux angle and speed;
         False: the true rotor-flux angle and speed (ideal flux and speed sensors).

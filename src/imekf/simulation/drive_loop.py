@@ -15,9 +15,11 @@ the PWM period, computes during it, and loads the new duty cycles for the next:
    u*_k, which the inverter applies over [t_k+1, t_k+2);
 4. the plant integrates [t_k, t_k+1) with the command computed at t_k-1
    (zero at k = 0), RK4 sub-steps (:func:`imekf.motor.plant.rk4_advance`):
-   averaged inverter, one constant voltage; switched inverter, each segment of
-   :func:`imekf.inverter.svm.switched_segments` in turn (dead time, current
-   signs from t_k).
+   averaged inverter, one constant voltage (ideal, or with the inverter's dead time
+   and drops from the currents at t_k,
+   :func:`imekf.inverter.svm.average_voltage_with_errors`); switched inverter, each
+   segment of :func:`imekf.inverter.svm.switched_segments` in turn (dead time and
+   drops, currents from t_k).
 
 Constants come in NamedTuples (:class:`DriveSettings`, :class:`References`,
 :class:`~imekf.control.foc.ControllerSettings`); everything the loop remembers lives
@@ -59,10 +61,10 @@ from imekf.frames import clarke, inverse_clarke
 from imekf.inverter.svm import (
     MAX_SWITCHED_SEGMENTS,
     average_voltage,
+    average_voltage_with_errors,
     compensate_dead_time,
     duty_cycles,
     half_carrier_segments,
-    reconstructed_voltage,
     switched_segments,
 )
 from imekf.motor.model import electromagnetic_torque
@@ -73,6 +75,7 @@ from imekf.simulation.profiles import evaluate
 
 INVERTER_AVERAGED = 0
 INVERTER_SWITCHED = 1
+INVERTER_AVERAGED_ERRORS = 2
 FEED_COMMANDED = 0
 FEED_TRUE_AVERAGE = 1
 FEED_RECONSTRUCTED = 2
@@ -88,13 +91,14 @@ class DriveSettings(NamedTuple):
     dc_link_voltage : float
         u_dc of the inverter, V.
     dead_time : float
-        s (switched inverter).
+        The inverter's dead time, s (not the ideal averaged inverter).
     inverter : int
-        :data:`INVERTER_AVERAGED` or :data:`INVERTER_SWITCHED`.
+        :data:`INVERTER_AVERAGED`, :data:`INVERTER_SWITCHED` or
+        :data:`INVERTER_AVERAGED_ERRORS`.
     estimator_voltage : int
         :data:`FEED_COMMANDED`, :data:`FEED_TRUE_AVERAGE` or :data:`FEED_RECONSTRUCTED`
-        (:func:`imekf.inverter.svm.reconstructed_voltage` from the duty cycles, the DC
-        link, the dead time and the measured currents' signs).
+        (:func:`imekf.inverter.svm.average_voltage_with_errors` from the duty cycles, the
+        DC link, the measured currents and the ``compensation_*`` model).
     sensorless : bool
         The controller uses the estimate (True) or the plant's true flux and speed.
     discretization : int
@@ -122,11 +126,17 @@ class DriveSettings(NamedTuple):
     overmodulation : bool
         Duty cycles from voltages up to the SVM hexagon (else the linear range).
     dead_time_compensation : bool
-        Feed the dead time forward into the duty cycles from the signs of the currents
-        measured when the command was computed
+        Feed the inverter's voltage error forward into the duty cycles from the currents
+        measured when the command was computed, with the ``compensation_*`` model
         (:func:`imekf.inverter.svm.compensate_dead_time`).
-    compensation_band : float
-        Linear zone of the current sign of the compensation and the reconstruction, A.
+    sign_current, threshold_voltage, on_resistance : float
+        The inverter's i_c of the smooth sign (A, 0: the hard sign), device threshold
+        voltage (V) and on-state resistance (ohm)
+        (:func:`imekf.inverter.svm.voltage_error`).
+    compensation_dead_time, compensation_sign_current, compensation_threshold_voltage, \
+compensation_on_resistance : float
+        The drive's model of its inverter, which the compensation and the reconstruction
+        use (s, A, V, ohm).
     offset_correction_a, offset_correction_b : float
         Offsets subtracted from the ADC readings of phases a and b (the standstill
         calibration), A.
@@ -158,7 +168,13 @@ class DriveSettings(NamedTuple):
     double_update: bool
     overmodulation: bool
     dead_time_compensation: bool
-    compensation_band: float
+    sign_current: float
+    threshold_voltage: float
+    on_resistance: float
+    compensation_dead_time: float
+    compensation_sign_current: float
+    compensation_threshold_voltage: float
+    compensation_on_resistance: float
     offset_correction_a: float
     offset_correction_b: float
     overcurrent_trip: float
@@ -289,6 +305,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
     T = drive.sample_period
     u_dc = drive.dc_link_voltage
     switched = drive.inverter == INVERTER_SWITCHED
+    with_errors = drive.inverter == INVERTER_AVERAGED_ERRORS
     true_average = drive.estimator_voltage == FEED_TRUE_AVERAGE
     reconstructed = drive.estimator_voltage == FEED_RECONSTRUCTED
     n_substeps = drive.substeps
@@ -372,17 +389,22 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
         if drive.dead_time_compensation:
             m_a = memory[M_I_A]
             m_b = memory[M_I_B]
-            d_a, d_b, d_c = compensate_dead_time(d_a, d_b, d_c, m_a, m_b, -m_a - m_b,
-                                                 drive.dead_time, T, drive.compensation_band)
+            d_a, d_b, d_c = compensate_dead_time(
+                d_a, d_b, d_c, m_a, m_b, -m_a - m_b, u_dc, drive.compensation_dead_time, T,
+                drive.compensation_sign_current, drive.compensation_threshold_voltage,
+                drive.compensation_on_resistance)
         if switched:
             i_a, i_b, i_c = inverse_clarke(x[0], x[1])
             if drive.double_update:
                 count = half_carrier_segments(d_a, d_b, d_c, u_dc, drive.dead_time, i_a, i_b,
                                               i_c, T, k % 2 == 1, seg_duration, seg_u_alpha,
-                                              seg_u_beta)
+                                              seg_u_beta, drive.sign_current,
+                                              drive.threshold_voltage, drive.on_resistance)
             else:
                 count = switched_segments(d_a, d_b, d_c, u_dc, drive.dead_time, i_a, i_b,
-                                          i_c, T, seg_duration, seg_u_alpha, seg_u_beta)
+                                          i_c, T, seg_duration, seg_u_alpha, seg_u_beta,
+                                          drive.sign_current, drive.threshold_voltage,
+                                          drive.on_resistance)
             avg_alpha = 0.0
             avg_beta = 0.0
             for s in range(count):
@@ -395,7 +417,13 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
             avg_alpha /= T
             avg_beta /= T
         else:
-            avg_alpha, avg_beta = average_voltage(d_a, d_b, d_c, u_dc)
+            if with_errors:
+                i_a, i_b, i_c = inverse_clarke(x[0], x[1])
+                avg_alpha, avg_beta = average_voltage_with_errors(
+                    d_a, d_b, d_c, i_a, i_b, i_c, u_dc, drive.dead_time, T,
+                    drive.sign_current, drive.threshold_voltage, drive.on_resistance)
+            else:
+                avg_alpha, avg_beta = average_voltage(d_a, d_b, d_c, u_dc)
             rk4_advance(x, avg_alpha, avg_beta, load, False, plant_params, T, n_substeps)
         row[L_VOLTAGE_APPLIED] = avg_alpha
         row[L_VOLTAGE_APPLIED + 1] = avg_beta
@@ -405,9 +433,10 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
             memory[M_U_FILTER_ALPHA] = avg_alpha
             memory[M_U_FILTER_BETA] = avg_beta
         elif reconstructed:
-            memory[M_U_FILTER_ALPHA], memory[M_U_FILTER_BETA] = reconstructed_voltage(
-                d_a, d_b, d_c, s_a, s_b, -s_a - s_b, u_dc, drive.dead_time, T,
-                drive.compensation_band)
+            memory[M_U_FILTER_ALPHA], memory[M_U_FILTER_BETA] = average_voltage_with_errors(
+                d_a, d_b, d_c, s_a, s_b, -s_a - s_b, u_dc, drive.compensation_dead_time, T,
+                drive.compensation_sign_current, drive.compensation_threshold_voltage,
+                drive.compensation_on_resistance)
         else:
             memory[M_U_FILTER_ALPHA] = u_alpha
             memory[M_U_FILTER_BETA] = u_beta
