@@ -13,6 +13,7 @@ from imekf.inverter.svm import (
 )
 
 DEAD_TIME = 2e-6
+BAND = 0.1  # A, the linear zone of the drive's default model
 # duties that stay inside (0, 1) after a T_d / T = 0.02 shift, currents away from zero
 inner = st.floats(min_value=0.03, max_value=0.97)
 away = st.one_of(st.floats(min_value=0.2, max_value=30.0), st.floats(min_value=-30.0,
@@ -27,8 +28,8 @@ def test_compensation_restores_the_commanded_average(d, i_ab):
     assume(abs(i[2]) > 0.2)
     wanted = average_voltage(*d, U_DC)
     uncompensated = time_average(*run(d, i, DEAD_TIME))
-    compensated = time_average(*run(compensate_dead_time(*d, *i, U_DC, DEAD_TIME,
-                                                         PERIOD, 0.0, 0.0, 0.0), i,
+    compensated = time_average(*run(compensate_dead_time(*d, *i, U_DC, DEAD_TIME, PERIOD,
+                                                         BAND, 0.0, 0.0, True), i,
                                      DEAD_TIME))
     np.testing.assert_allclose(compensated, wanted, atol=1e-9 * U_DC)
     # and the error it removes is the dead time's (T_d / T) u_dc scale, not nothing
@@ -45,5 +46,6 @@ def test_reconstruction_equals_the_switched_average(d, i):
     assume(all(ix > 0 or dx <= 1.0 - 2 * DEAD_TIME / PERIOD or dx >= 1.0
                for dx, ix in zip(d, i, strict=True)))
     truth = time_average(*run(d, i, DEAD_TIME))
-    reconstructed = average_voltage_with_errors(*d, *i, U_DC, DEAD_TIME, PERIOD, 0.0, 0.0, 0.0)
+    reconstructed = average_voltage_with_errors(*d, *i, U_DC, DEAD_TIME, PERIOD, BAND, 0.0,
+                                                0.0, True)
     np.testing.assert_allclose(reconstructed, truth, atol=1e-9 * U_DC)

@@ -38,6 +38,8 @@ from imekf.inverter.config import (
         ({"on_resistance": math.nan}, "drive.inverter.on_resistance must be finite"),
         ({"compensation_dead_time": -1e-6}, "drive.inverter.compensation_dead_time must be "
                                             "zero or positive"),
+        ({"compensation_sign": "atan"},
+         "drive.inverter.compensation_sign must be one of linear, smooth"),
         ({"compensation_sign_current": -0.1}, "drive.inverter.compensation_sign_current must"),
         ({"compensation_threshold_voltage": "1"},
          "drive.inverter.compensation_threshold_voltage must be a number"),
@@ -60,6 +62,7 @@ def test_defaults_and_their_sources():
     assert (config.model, config.pwm_update) == ("averaged", "single")
     assert config.dead_time == DEFAULT_DEAD_TIME == 2e-6
     assert config.compensation_sign_current == DEFAULT_COMPENSATION_SIGN_CURRENT == 0.1
+    assert config.compensation_sign == "linear"
     # the simulated inverter is ideal beyond its dead time unless asked: the hard sign
     assert (config.sign_current, config.threshold_voltage, config.on_resistance) == (
         DEFAULT_SIGN_CURRENT, DEFAULT_THRESHOLD_VOLTAGE, DEFAULT_ON_RESISTANCE) == (0, 0, 0)

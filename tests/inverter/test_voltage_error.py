@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from test_inverter_switched import PERIOD, U_DC, run, time_average
+from test_inverter_switched import PERIOD, U_DC, time_average
 
+from imekf import frames
 from imekf.inverter.config import (
     PEER_SIGN_CURRENT,
     TYPICAL_ON_RESISTANCE,
@@ -36,9 +37,14 @@ def clarke(a, b, c):
     return (2.0 / 3.0 * (a - 0.5 * (b + c)), (b - c) / math.sqrt(3.0))
 
 
-def expected_error(i, dead_time, i_c, u_th, r_on):
-    """e(i) = (u_dc T_d / T + u_th) s(i) + r_on i, s the smooth or the hard sign."""
-    s = 2.0 / math.pi * math.atan(i / i_c) if i_c > 0 else float(np.sign(i))
+def expected_error(i, dead_time, i_c, u_th, r_on, linear=False):
+    """e(i) = (u_dc T_d / T + u_th) s(i) + r_on i, V; s the smooth, linear or hard sign."""
+    if i_c <= 0:
+        s = float(np.sign(i))
+    elif linear:
+        s = float(np.clip(i / i_c, -1.0, 1.0))
+    else:
+        s = 2.0 / math.pi * math.atan(i / i_c)
     return (U_DC * dead_time / PERIOD + u_th) * s + r_on * i, s
 
 
@@ -101,17 +107,35 @@ def test_a_model_equal_to_the_truth_cancels_the_error(d, i):
 
 @settings(max_examples=60)
 @given(st.tuples(inner, inner, inner), st.tuples(current, current, current),
-       st.floats(0.0, 1.0), st.floats(0.0, 2e-6))
+       st.floats(0.0, 1.0), st.floats(0.0, 2e-6), st.booleans())
 def test_a_mismatched_model_leaves_the_difference_of_the_errors(d, i, model_i_c,
-                                                                 model_dead_time):
-    """A hard- or smooth-sign model without device drops against a plant with them: the
-    residual is the Clarke transform of e_model(i) - e_truth(i), phase by phase."""
+                                                                 model_dead_time, linear):
+    """A hard-, linear- or smooth-sign model without device drops against a plant with
+    them: the residual is the Clarke transform of e_model(i) - e_truth(i), phase by
+    phase."""
     model = (model_dead_time, model_i_c, 0.0, 0.0)
     compensated = compensate_dead_time(*d, *i, U_DC, model_dead_time, PERIOD, model_i_c,
-                                       0.0, 0.0)
+                                       0.0, 0.0, linear)
     residual = np.subtract(switched(compensated, i, TRUTH), average_voltage(*d, U_DC))
-    difference = [expected_error(ix, *model)[0] - expected_error(ix, *TRUTH)[0] for ix in i]
+    difference = [expected_error(ix, *model, linear)[0] - expected_error(ix, *TRUTH)[0]
+                  for ix in i]
     np.testing.assert_allclose(residual, clarke(*difference), atol=1e-9 * U_DC)
+
+
+@settings(max_examples=60)
+@given(st.tuples(duty, duty, duty), st.tuples(current, current, current))
+def test_the_default_model_is_the_linear_zone_exactly(d, i):
+    """The drive's default model (2 us, a 0.1 A linear zone, no drops) computes, to the
+    last bit, d + (T_d / T) sign~(i) and u_dc (d - (T_d / T) sign~(i)) (legs at 0 or 1
+    not switching): the compensation and reconstruction of the shipped scenarios."""
+    share = DEAD_TIME / PERIOD
+    sign = [min(1.0, max(-1.0, ix / 0.1)) for ix in i]
+    model = (U_DC, DEAD_TIME, PERIOD, 0.1, 0.0, 0.0, True)
+    assert compensate_dead_time(*d, *i, *model) == tuple(
+        min(max(dx + share * sx, 0.0), 1.0) for dx, sx in zip(d, sign, strict=True))
+    poles = [U_DC * (dx if dx <= 0 or dx >= 1 else min(max(dx - share * sx, 0.0), 1.0))
+             for dx, sx in zip(d, sign, strict=True)]
+    assert average_voltage_with_errors(*d, *i, *model) == frames.clarke(*poles)
 
 
 def test_the_smooth_sign_and_its_hard_limit():
@@ -120,6 +144,8 @@ def test_the_smooth_sign_and_its_hard_limit():
     assert current_sign(1e-3, 1e-9) == pytest.approx(1.0, abs=1e-6)  # i_c -> 0: the sign
     assert current_sign(0.0, 0.0) == 0.0 and current_sign(-1e-9, 0.0) == -1.0
     assert current_sign(0.0, 0.21) == 0.0
+    assert current_sign(0.05, 0.1, True) == pytest.approx(0.5)  # the linear zone
+    assert current_sign(-3.0, 0.1, True) == -1.0 and current_sign(3.0, 0.1, True) == 1.0
 
 
 def test_the_drops_reach_legs_that_do_not_switch():

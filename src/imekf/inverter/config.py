@@ -46,12 +46,17 @@ inverter; 0 is an ideal switch (:data:`DEFAULT_THRESHOLD_VOLTAGE` for a real one
 TYPICAL_ON_RESISTANCE = 0.1
 """ohm: the on-state resistance of a 2.2 kW drive's IGBT module
 (:data:`DEFAULT_THRESHOLD_VOLTAGE`)."""
+COMPENSATION_SIGNS = ("linear", "smooth")
+"""``InverterConfig.compensation_sign``: the soft current sign of the drive's model, a
+linear zone i / i_c within |i| < i_c (Choi and Sul, IEEE Trans. Power Electron. 11(2),
+1996) or the smooth (2/pi) atan(i / i_c) of a real inverter (and of motulator's
+compensation)."""
 DEFAULT_COMPENSATION_SIGN_CURRENT = 0.1
-"""A: i_c of the smooth current sign (2/pi) atan(i / i_c) the dead-time compensation and
-the voltage reconstruction use. A few times the current-sensor noise (0.02 to 0.03 A in
-the shipped scenarios): a sign steeper than the noise makes the compensating voltage of
+"""A: i_c of the soft current sign the dead-time compensation and the voltage
+reconstruction use. A few times the current-sensor noise (0.02 to 0.03 A in the shipped
+scenarios): a sign steeper than the noise makes the compensating voltage of
 (T_d / T) u_dc = 10.7 V at 2 us and 100 us on 537 V chatter near each zero crossing; a
-much softer one leaves the dead time uncompensated near them (at 1 A the sign is 0.94)."""
+much softer one leaves the dead time uncompensated near them."""
 MAX_DC_LINK_VOLTAGE = 100e3
 """Largest DC-link voltage accepted, V: ten times the 10 kV of the largest medium-voltage
 drives; the same bound as a log's voltages (``imekf.io.logs.MAX_ABS_VOLTAGE``). A larger
@@ -114,8 +119,11 @@ class InverterConfig:
         The dead time the compensation and the voltage reconstruction assume, s
         (:data:`DEFAULT_DEAD_TIME`, the same typical value as the inverter's, set
         apart: the drive knows its data sheet, not its inverter).
+    compensation_sign : str
+        The form of their soft current sign: ``"linear"`` (default, a linear zone) or
+        ``"smooth"`` (the atan of the inverter's own error); :data:`COMPENSATION_SIGNS`.
     compensation_sign_current : float
-        Their i_c of the smooth current sign, A
+        Their i_c of the soft current sign, A
         (:data:`DEFAULT_COMPENSATION_SIGN_CURRENT`; 0: the hard sign).
     compensation_threshold_voltage : float
         Their device threshold voltage, V (0: not compensated).
@@ -134,6 +142,7 @@ class InverterConfig:
     threshold_voltage: float = DEFAULT_THRESHOLD_VOLTAGE
     on_resistance: float = DEFAULT_ON_RESISTANCE
     compensation_dead_time: float = DEFAULT_DEAD_TIME
+    compensation_sign: str = "linear"
     compensation_sign_current: float = DEFAULT_COMPENSATION_SIGN_CURRENT
     compensation_threshold_voltage: float = 0.0
     compensation_on_resistance: float = 0.0
@@ -147,6 +156,7 @@ class InverterConfig:
         check_number(OWNER, "carrier_frequency", self.carrier_frequency, allow_none=True)
         check_flag(OWNER, "overmodulation", self.overmodulation)
         check_flag(OWNER, "dead_time_compensation", self.dead_time_compensation)
+        check_choice(OWNER, "compensation_sign", self.compensation_sign, COMPENSATION_SIGNS)
         for name in ("sign_current", "threshold_voltage", "on_resistance",
                      "compensation_dead_time", "compensation_sign_current",
                      "compensation_threshold_voltage", "compensation_on_resistance"):

@@ -20,8 +20,8 @@ Conventions
   so each leg's high interval is centred at the middle of the period, and
   models the dead time and the switches' on-state drop with the phase current
   sampled at the period's start held over the period.
-* The inverter's voltage error, per phase and averaged over a period, is
-  :func:`voltage_error`: the one equation the averaged plant with errors, the
+* The inverter's voltage error, per phase and averaged over a period, as a share
+  of the DC link, is :func:`duty_error`: the one equation the averaged plant with errors, the
   switched plant's drops, the dead-time compensation and the voltage
   reconstruction use (the switched plant realises its dead-time part as edge
   delays, whose average is that equation's).
@@ -265,12 +265,12 @@ def switched_segments(
 
     On-state drop: whichever switch or diode conducts, the pole voltage is
     lowered by ``threshold_voltage s(i) + on_resistance i``
-    (:func:`voltage_error` with no dead time), in every segment.
+    (u_dc times :func:`duty_error` with no dead time), in every segment.
 
     Approximation: the currents are those sampled at the start of the period
     and held over the whole period (zero crossings inside the period are
     ignored).  Over a period the segments average to the poles'
-    u_dc d - :func:`voltage_error` (:func:`pole_average`), except where a
+    u_dc (d - :func:`duty_error`) (:func:`pole_average`), except where a
     falling edge delayed past the period's end is cut there (a current into a
     leg with d > 1 - 2 dead_time / period).
 
@@ -332,12 +332,12 @@ def switched_segments(
     on_b, off_b = _leg_high_interval(d_b, dead_time, current_sign(i_b, sign_current), period)
     on_c, off_c = _leg_high_interval(d_c, dead_time, current_sign(i_c, sign_current), period)
     drop_alpha, drop_beta = clarke(
-        voltage_error(i_a, dc_link_voltage, 0.0, period, sign_current, threshold_voltage,
-                      on_resistance),
-        voltage_error(i_b, dc_link_voltage, 0.0, period, sign_current, threshold_voltage,
-                      on_resistance),
-        voltage_error(i_c, dc_link_voltage, 0.0, period, sign_current, threshold_voltage,
-                      on_resistance))
+        dc_link_voltage * duty_error(i_a, dc_link_voltage, 0.0, period, sign_current,
+                                     threshold_voltage, on_resistance),
+        dc_link_voltage * duty_error(i_b, dc_link_voltage, 0.0, period, sign_current,
+                                     threshold_voltage, on_resistance),
+        dc_link_voltage * duty_error(i_c, dc_link_voltage, 0.0, period, sign_current,
+                                     threshold_voltage, on_resistance))
 
     # Instants where some pole may change, plus the period boundaries.
     instants = np.empty(8)
@@ -453,25 +453,35 @@ def half_carrier_segments(
 # Trans. Ind. Appl. 23(5), 1987; a soft sign near zero current avoids chattering on a
 # noisy sign, as in Choi and Sul, IEEE Trans. Power Electron. 11(2), 1996) and compute
 # the voltage really applied the same way for an observer, each from its own model of
-# the inverter (the user's settings, not the plant's).
+# the inverter (the user's settings, not the plant's). A compensation may take a linear
+# zone for the soft sign instead (Choi and Sul).
 
 
 @njit(cache=True)
-def current_sign(current: float, sign_current: float) -> float:
-    """s(i) = (2/pi) atan(i / i_c), a smooth sign of a current (A, ``sign_current`` i_c
-    > 0, A); ``sign_current`` zero gives the hard sign (0 at zero current)."""
+def current_sign(current: float, sign_current: float, linear: bool = False) -> float:
+    """s(i), a sign of a current (A) that is soft near zero.
+
+    ``sign_current`` i_c > 0 (A): the smooth sign (2/pi) atan(i / i_c), or with
+    ``linear`` the linear zone i / i_c within |i| < i_c, +-1 beyond; i_c zero: the hard
+    sign (0 at zero current).
+    """
     if sign_current <= 0.0:
         return 1.0 if current > 0.0 else (-1.0 if current < 0.0 else 0.0)
+    if linear:
+        return min(1.0, max(-1.0, current / sign_current))
     return 2.0 / math.pi * math.atan(current / sign_current)
 
 
 @njit(cache=True)
-def voltage_error(current: float, dc_link_voltage: float, dead_time: float, period: float,
-                  sign_current: float, threshold_voltage: float,
-                  on_resistance: float) -> float:
-    """The voltage a switching leg loses against its pole's ideal average over a period, V:
+def duty_error(current: float, dc_link_voltage: float, dead_time: float, period: float,
+               sign_current: float, threshold_voltage: float, on_resistance: float,
+               linear_sign: bool = False) -> float:
+    """The inverter's voltage error e(i) of a switching leg over a period, as a share of
+    the DC link (the duty it loses; the error in V is u_dc times it):
 
-        e(i) = (u_dc T_d / T + u_th) s(i) + r_on i,   s(i) = :func:`current_sign`.
+        e(i) / u_dc = (T_d / T + u_th / u_dc) s(i) + r_on i / u_dc,
+
+    s(i) = :func:`current_sign`. The pole's average is u_dc d - e(i).
 
     Parameters
     ----------
@@ -482,42 +492,45 @@ def voltage_error(current: float, dc_link_voltage: float, dead_time: float, peri
     dead_time, period : float
         T_d and the carrier (sample) period T, s.
     sign_current : float
-        i_c of the smooth sign, A (0: the hard sign).
+        i_c of the sign, A (0: the hard sign).
     threshold_voltage : float
         u_th, the conducting device's threshold voltage, V.
     on_resistance : float
         r_on, its on-state resistance, ohm.
+    linear_sign : bool
+        The sign's linear zone instead of the smooth atan (a compensation's choice).
     """
-    return ((dc_link_voltage * dead_time / period + threshold_voltage)
-            * current_sign(current, sign_current) + on_resistance * current)
+    return ((dead_time / period + threshold_voltage / dc_link_voltage)
+            * current_sign(current, sign_current, linear_sign)
+            + on_resistance * current / dc_link_voltage)
 
 
 @njit(cache=True)
 def pole_average(duty: float, current: float, dc_link_voltage: float, dead_time: float,
                  period: float, sign_current: float, threshold_voltage: float,
-                 on_resistance: float) -> float:
-    """Average pole voltage over a period, V: u_dc d - :func:`voltage_error`.
+                 on_resistance: float, linear_sign: bool = False) -> float:
+    """Average pole voltage over a period, V: u_dc (d - :func:`duty_error`).
 
     A leg at duty 0 or 1 does not switch and has no dead time (its devices still drop
     their voltage), and the dead time cannot take the high time below zero or beyond
-    the period: the pole's part u_dc d - (e(i) less the drops) is kept in [0, u_dc].
-    Arguments as :func:`voltage_error`, ``duty`` in [0, 1].
+    the period: d less the dead time's part (the error less the drops) is kept in
+    [0, 1]. Arguments as :func:`duty_error`, ``duty`` in [0, 1].
     """
     if duty <= 0.0 or duty >= 1.0:
         dead_time = 0.0
-    drop = voltage_error(current, dc_link_voltage, 0.0, period, sign_current,
-                         threshold_voltage, on_resistance)
-    error = voltage_error(current, dc_link_voltage, dead_time, period, sign_current,
-                          threshold_voltage, on_resistance)
-    switched = min(max(dc_link_voltage * duty - (error - drop), 0.0), dc_link_voltage)
-    return switched - drop
+    drop = duty_error(current, dc_link_voltage, 0.0, period, sign_current,
+                      threshold_voltage, on_resistance, linear_sign)
+    error = duty_error(current, dc_link_voltage, dead_time, period, sign_current,
+                       threshold_voltage, on_resistance, linear_sign)
+    return dc_link_voltage * (_clip_unit(duty - (error - drop)) - drop)
 
 
 @njit(cache=True)
 def average_voltage_with_errors(d_a: float, d_b: float, d_c: float, i_a: float, i_b: float,
                                 i_c: float, dc_link_voltage: float, dead_time: float,
                                 period: float, sign_current: float, threshold_voltage: float,
-                                on_resistance: float) -> tuple[float, float]:
+                                on_resistance: float,
+                                linear_sign: bool = False) -> tuple[float, float]:
     """The average alpha-beta voltage an inverter with dead time and device drops applies
     over a period, V: the Clarke transform of the poles' :func:`pole_average` (the zero
     sequence drops out).
@@ -525,25 +538,25 @@ def average_voltage_with_errors(d_a: float, d_b: float, d_c: float, i_a: float, 
     The averaged plant with errors computes it from the true currents and the
     inverter's truth; the voltage reconstruction for an estimator from the measured
     currents, the measured DC link and the drive's model of its inverter. Arguments as
-    :func:`voltage_error`; ``d_a, d_b, d_c`` the duty cycles loaded for the period,
+    :func:`duty_error`; ``d_a, d_b, d_c`` the duty cycles loaded for the period,
     ``i_a, i_b, i_c`` the phase currents, A.
     """
     v_a = pole_average(d_a, i_a, dc_link_voltage, dead_time, period, sign_current,
-                       threshold_voltage, on_resistance)
+                       threshold_voltage, on_resistance, linear_sign)
     v_b = pole_average(d_b, i_b, dc_link_voltage, dead_time, period, sign_current,
-                       threshold_voltage, on_resistance)
+                       threshold_voltage, on_resistance, linear_sign)
     v_c = pole_average(d_c, i_c, dc_link_voltage, dead_time, period, sign_current,
-                       threshold_voltage, on_resistance)
+                       threshold_voltage, on_resistance, linear_sign)
     return clarke(v_a, v_b, v_c)
 
 
 @njit(cache=True)
 def compensate_dead_time(d_a: float, d_b: float, d_c: float, i_a: float, i_b: float,
                          i_c: float, dc_link_voltage: float, dead_time: float, period: float,
-                         sign_current: float, threshold_voltage: float,
-                         on_resistance: float) -> tuple[float, float, float]:
-    """Duty cycles with the inverter's error fed forward, d + e(i) / u_dc
-    (:func:`voltage_error`), clipped to [0, 1].
+                         sign_current: float, threshold_voltage: float, on_resistance: float,
+                         linear_sign: bool = False) -> tuple[float, float, float]:
+    """Duty cycles with the inverter's error fed forward, d + :func:`duty_error`, clipped
+    to [0, 1].
 
     Parameters
     ----------
@@ -551,13 +564,14 @@ def compensate_dead_time(d_a: float, d_b: float, d_c: float, i_a: float, i_b: fl
         Duty cycles of :func:`duty_cycles`.
     i_a, i_b, i_c : float
         Phase currents the compensation reads (measured), A.
-    dc_link_voltage, dead_time, period, sign_current, threshold_voltage, on_resistance
-        The drive's model of its inverter, as :func:`voltage_error`.
+    dc_link_voltage, dead_time, period, sign_current, threshold_voltage, on_resistance, \
+linear_sign
+        The drive's model of its inverter, as :func:`duty_error`.
     """
     return (
-        _clip_unit(d_a + voltage_error(i_a, dc_link_voltage, dead_time, period, sign_current,
-                                       threshold_voltage, on_resistance) / dc_link_voltage),
-        _clip_unit(d_b + voltage_error(i_b, dc_link_voltage, dead_time, period, sign_current,
-                                       threshold_voltage, on_resistance) / dc_link_voltage),
-        _clip_unit(d_c + voltage_error(i_c, dc_link_voltage, dead_time, period, sign_current,
-                                       threshold_voltage, on_resistance) / dc_link_voltage))
+        _clip_unit(d_a + duty_error(i_a, dc_link_voltage, dead_time, period, sign_current,
+                                    threshold_voltage, on_resistance, linear_sign)),
+        _clip_unit(d_b + duty_error(i_b, dc_link_voltage, dead_time, period, sign_current,
+                                    threshold_voltage, on_resistance, linear_sign)),
+        _clip_unit(d_c + duty_error(i_c, dc_link_voltage, dead_time, period, sign_current,
+                                    threshold_voltage, on_resistance, linear_sign)))

@@ -621,6 +621,7 @@ def drive_settings(config: DriveConfig, overspeed_trip: float = 0.0) -> loop.Dri
         threshold_voltage=float(inverter.threshold_voltage),
         on_resistance=float(inverter.on_resistance),
         compensation_dead_time=float(inverter.compensation_dead_time),
+        compensation_linear_sign=inverter.compensation_sign == "linear",
         compensation_sign_current=float(inverter.compensation_sign_current),
         compensation_threshold_voltage=float(inverter.compensation_threshold_voltage),
         compensation_on_resistance=float(inverter.compensation_on_resistance),

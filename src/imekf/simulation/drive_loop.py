@@ -132,11 +132,13 @@ class DriveSettings(NamedTuple):
     sign_current, threshold_voltage, on_resistance : float
         The inverter's i_c of the smooth sign (A, 0: the hard sign), device threshold
         voltage (V) and on-state resistance (ohm)
-        (:func:`imekf.inverter.svm.voltage_error`).
+        (:func:`imekf.inverter.svm.duty_error`).
     compensation_dead_time, compensation_sign_current, compensation_threshold_voltage, \
 compensation_on_resistance : float
         The drive's model of its inverter, which the compensation and the reconstruction
         use (s, A, V, ohm).
+    compensation_linear_sign : bool
+        That model's soft sign is a linear zone (else the smooth atan).
     offset_correction_a, offset_correction_b : float
         Offsets subtracted from the ADC readings of phases a and b (the standstill
         calibration), A.
@@ -172,6 +174,7 @@ compensation_on_resistance : float
     threshold_voltage: float
     on_resistance: float
     compensation_dead_time: float
+    compensation_linear_sign: bool
     compensation_sign_current: float
     compensation_threshold_voltage: float
     compensation_on_resistance: float
@@ -392,7 +395,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
             d_a, d_b, d_c = compensate_dead_time(
                 d_a, d_b, d_c, m_a, m_b, -m_a - m_b, u_dc, drive.compensation_dead_time, T,
                 drive.compensation_sign_current, drive.compensation_threshold_voltage,
-                drive.compensation_on_resistance)
+                drive.compensation_on_resistance, drive.compensation_linear_sign)
         if switched:
             i_a, i_b, i_c = inverse_clarke(x[0], x[1])
             if drive.double_update:
@@ -436,7 +439,7 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
             memory[M_U_FILTER_ALPHA], memory[M_U_FILTER_BETA] = average_voltage_with_errors(
                 d_a, d_b, d_c, s_a, s_b, -s_a - s_b, u_dc, drive.compensation_dead_time, T,
                 drive.compensation_sign_current, drive.compensation_threshold_voltage,
-                drive.compensation_on_resistance)
+                drive.compensation_on_resistance, drive.compensation_linear_sign)
         else:
             memory[M_U_FILTER_ALPHA] = u_alpha
             memory[M_U_FILTER_BETA] = u_beta
