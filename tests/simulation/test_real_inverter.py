@@ -7,12 +7,18 @@ import numpy as np
 import pytest
 
 from imekf.errors import ParameterError
-from imekf.inverter.config import InverterConfig
+from imekf.inverter.config import (
+    PEER_SIGN_CURRENT,
+    TYPICAL_ON_RESISTANCE,
+    TYPICAL_THRESHOLD_VOLTAGE,
+    InverterConfig,
+)
 from imekf.metrics.compare import cell_metrics
 from imekf.scenarios.batch import run_scenarios
 from imekf.scenarios.scenario_file import load_scenario
-from imekf.simulation.drive import DriveConfig, calibrated_offsets
+from imekf.simulation.drive import DriveConfig, calibrated_offsets, simulate_drive
 from imekf.simulation.drive_config import SensingConfig
+from imekf.simulation.profiles import Profile
 
 
 def test_the_calibration_measures_the_offsets(loaded_motor):
@@ -26,12 +32,14 @@ def test_the_calibration_measures_the_offsets(loaded_motor):
         0.0, 0.0)
 
 
-def test_compensation_needs_the_switched_inverter_with_single_update():
+def test_compensation_needs_an_inverter_with_errors_and_single_update():
     with pytest.raises(ParameterError, match="dead_time_compensation needs"):
         DriveConfig(inverter=InverterConfig(dead_time_compensation=True))
     with pytest.raises(ParameterError, match="dead_time_compensation needs"):
         DriveConfig(inverter=InverterConfig(dead_time_compensation=True, model="switched",
                                             pwm_update="double"))
+    with pytest.raises(ParameterError, match="compensation_dead_time .* must be shorter"):
+        DriveConfig(inverter=InverterConfig(compensation_dead_time=1e-4))
     DriveConfig(inverter=InverterConfig(dead_time_compensation=True, model="switched"))
 
 
@@ -46,3 +54,57 @@ def test_realism_compensated_meets_the_targets():
     assert rows["ekf-load"]["speed_error_rms_rpm_steady"] <= 2.0
     assert rows["mras"]["verdict"] == "ok"
     assert all(not r.runaway for r in results)
+
+
+TRUTH = {"dead_time": 2e-6, "sign_current": PEER_SIGN_CURRENT,
+         "threshold_voltage": TYPICAL_THRESHOLD_VOLTAGE, "on_resistance": TYPICAL_ON_RESISTANCE}
+"""An inverter as it is: smooth-sign dead time, threshold voltage, on-state resistance."""
+MODEL = {"compensation_dead_time": 2e-6, "compensation_sign": "smooth",
+         "compensation_sign_current": PEER_SIGN_CURRENT,
+         "compensation_threshold_voltage": TYPICAL_THRESHOLD_VOLTAGE,
+         "compensation_on_resistance": TYPICAL_ON_RESISTANCE}
+"""The drive's model of it, equal to it."""
+
+
+def _voltage_error(motor, **inverter):
+    """Mean |applied - commanded| over the last 50 ms of a sensored start to 600 rpm, V
+    (the command computed at t_k-1 is applied over [t_k, t_k+1)), and the run."""
+    config = DriveConfig(inverter=InverterConfig(**inverter),
+                         sensing=SensingConfig(sensorless=False))
+    result = simulate_drive(motor, config, Profile((0.0, 0.4, 0.7), (0.0, 0.0, 600.0)), 0.0,
+                            0.8)
+    error = result.applied_voltage[1:] - result.voltage_reference[:-1]
+    late = result.time[1:] > 0.75
+    return float(np.mean(np.hypot(*error[late].T))), result
+
+
+def test_the_averaged_plant_with_errors_runs_like_the_switched(loaded_motor):
+    """The same inverter errors as each period's average: the same drive within 0.5 rpm
+    and 2 V (the switched plant's current ripple and edge timing apart), and an error of
+    the size of the six-step pattern of the pole errors, 4/3 (u_dc T_d / T + u_th)."""
+    switched, s_run = _voltage_error(loaded_motor, model="switched", **TRUTH)
+    averaged, a_run = _voltage_error(loaded_motor, model="averaged-errors", **TRUTH)
+    assert np.max(np.abs(s_run.speed_rpm - a_run.speed_rpm)) < 0.5
+    assert np.max(np.abs(s_run.applied_voltage - a_run.applied_voltage)) < 2.0
+    u_dc = s_run.config.inverter.dc_link_voltage
+    scale = 4.0 / 3.0 * (u_dc * 2e-6 / 1e-4 + TYPICAL_THRESHOLD_VOLTAGE)
+    for error in (switched, averaged):
+        assert 0.8 * scale < error < 1.2 * scale
+
+
+def test_the_compensation_uses_the_drives_model_not_the_truth(loaded_motor):
+    """A model equal to the truth removes the error (to 2 % of it); the default model
+    (hard dead time with a linear zone, no device drops) leaves about the drops; a model
+    of 2 us on a 1 us inverter over-compensates by 4/3 u_dc (1 us) / T."""
+    uncompensated, _ = _voltage_error(loaded_motor, model="switched", **TRUTH)
+    for model in ("switched", "averaged-errors"):
+        exact, _ = _voltage_error(loaded_motor, model=model, dead_time_compensation=True,
+                                  **TRUTH, **MODEL)
+        assert exact < 0.02 * uncompensated
+    default, _ = _voltage_error(loaded_motor, model="switched", dead_time_compensation=True,
+                                **TRUTH)
+    assert 4.0 / 3.0 * 0.5 * TYPICAL_THRESHOLD_VOLTAGE < default < 0.2 * uncompensated
+    over, run = _voltage_error(loaded_motor, model="switched", dead_time=1e-6,
+                               dead_time_compensation=True)
+    expected = 4.0 / 3.0 * run.config.inverter.dc_link_voltage * 1e-6 / 1e-4
+    assert over == pytest.approx(expected, rel=0.2)
