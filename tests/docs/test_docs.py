@@ -155,6 +155,7 @@ COMMANDS: dict[str, Run] = {
     "python benchmarks/warm_motor.py --figure warm-motor.png": Run(not_run=BENCHMARK),
     # docs/drive.md
     "python benchmarks/bench_drive.py": Run(not_run=BENCHMARK),
+    "python benchmarks/inverter_errors.py": Run(not_run=BENCHMARK),
     "imekf simulate my-scenario.toml --out run": Run(inputs=("my-scenario.toml",),
                                                      makes=("run/report.html",)),
     "imekf simulate reversal --sensored": Run(),
