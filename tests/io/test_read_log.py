@@ -325,9 +325,10 @@ def test_missing_time_suggests_time_column(logs):
 
 
 def test_missing_phase_column_reports_phase_layout(logs):
+    # (a log without i_c is read: two phase currents; without u_c it has no voltage)
     columns = logs.columns(12, layout="phase")
-    columns["ic"] = columns.pop("i_c")
-    with pytest.raises(InputDataError, match=r"missing column 'i_c' \(did you mean 'ic'\?\)"):
+    columns["uc"] = columns.pop("u_c")
+    with pytest.raises(InputDataError, match=r"missing column 'u_c' \(did you mean 'uc'\?\)"):
         read_log(logs.write_cells(logs.cells(columns)))
 
 

@@ -60,8 +60,8 @@ class VoltageErrors:
         Interlock time T_d, s (0 to :data:`MAX_DEAD_TIME`); each switching leg's pole
         loses u_dc T_d / T sign~(i) on average (:func:`imekf.inverter.svm.reconstructed_voltage`).
     current_sign_band : float
-        Linear zone of the current sign, A (:data:`~imekf.inverter.config.DEFAULT_COMPENSATION_BAND`,
-        as the closed loop's); zero: the plain sign.
+        Linear zone of the current sign, A (the closed loop's default,
+        :data:`~imekf.inverter.config.DEFAULT_COMPENSATION_BAND`); zero: the plain sign.
     threshold_voltage : float
         Device threshold voltage u_th, V: u_th sign~(i) per phase (default 0).
     on_state_resistance : float

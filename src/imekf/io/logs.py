@@ -39,6 +39,7 @@ that convention ("applied-from"): ``stator_current[k]`` was sampled at
 from __future__ import annotations
 
 import csv
+import dataclasses
 import difflib
 import math
 import numbers
@@ -56,6 +57,7 @@ import pyarrow.compute as pc
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.io import _csv
+from imekf.io.log_format import DUTY_QUANTITIES, LogFormat
 
 __all__ = [
     "ALPHA_BETA_COLUMNS", "BATCH_ROWS", "MAX_ABS_CURRENT", "MAX_ABS_VOLTAGE",
@@ -132,6 +134,19 @@ class LoggedData:
     time_unit_note : str
         How the time column was read when that was not plain seconds (e.g.
         "time column 't' read as UNIX epoch milliseconds"), else empty.
+    duty_cycles : ndarray, shape (N, 3), or None
+        For a log of duty cycles: d_a, d_b, d_c loaded for [time[k], time[k + 1]), 0 to
+        1; ``stator_voltage`` is then None until a reconstruction
+        (:func:`imekf.replay.estimate_log`) gives it (:meth:`with_voltage`).
+    dc_link_voltage : ndarray, shape (N,), or None
+        u_dc of each period, V, beside ``duty_cycles``.
+    phase_current : ndarray, shape (N, 3), or None
+        For a log of duty cycles: i_a, i_b, i_c sampled at ``time[k]``, A (as logged;
+        i_c = -i_a - i_b when two phases are logged; from ``stator_current`` by the
+        inverse Clarke transform when the log holds alpha-beta currents).
+    layout : str
+        What the voltage and current columns were, for a note (e.g. "duty cycles d_a,
+        d_b, d_c with u_dc; two phase currents i_a, i_b").
 
     Notes
     -----
@@ -146,6 +161,10 @@ class LoggedData:
     sample_period: float
     source: str = ""
     time_unit_note: str = ""
+    duty_cycles: FloatArray | None = None
+    dc_link_voltage: FloatArray | None = None
+    phase_current: FloatArray | None = None
+    layout: str = ""
 
     def __post_init__(self) -> None:
         time = np.ascontiguousarray(self.time, dtype=np.float64)
@@ -153,10 +172,14 @@ class LoggedData:
             raise ParameterError(f"LoggedData.time: shape {time.shape}, expected (N,)")
         n = time.shape[0]
         object.__setattr__(self, "time", time)
+        duty = self.duty_cycles is not None
         for name, shape in (("stator_voltage", (n, 2)), ("stator_current", (n, 2)),
-                            ("measured_speed_rpm", (n,))):
+                            ("measured_speed_rpm", (n,)), ("duty_cycles", (n, 3)),
+                            ("dc_link_voltage", (n,)), ("phase_current", (n, 3))):
             value = getattr(self, name)
-            if value is None and name == "measured_speed_rpm":
+            optional = name not in ("stator_voltage", "stator_current") or (
+                name == "stator_voltage" and duty)
+            if value is None and optional:
                 continue
             array = np.ascontiguousarray(value, dtype=np.float64)
             if array.shape != shape:
@@ -170,10 +193,18 @@ class LoggedData:
         object.__setattr__(self, "sample_period", period)
         object.__setattr__(self, "source", str(self.source))
 
+        if duty and (self.dc_link_voltage is None or self.phase_current is None):
+            raise ParameterError("LoggedData: duty_cycles need dc_link_voltage and "
+                                 "phase_current")
+
     @property
     def n_samples(self) -> int:
         """Number of samples N."""
         return int(self.time.shape[0])
+
+    def with_voltage(self, voltage: FloatArray) -> LoggedData:
+        """The same record with ``stator_voltage`` (V, shape (N, 2)) given."""
+        return dataclasses.replace(self, stator_voltage=voltage)
 
 
 def read_log(
@@ -184,6 +215,7 @@ def read_log(
     time_tolerance: float = 1e-3,
     min_rows: int = 10,
     time_unit: str = "auto",
+    log_format: LogFormat | None = None,
 ) -> LoggedData:
     """Read and validate a logged drive record (CSV or Parquet).
 
@@ -232,6 +264,13 @@ def read_log(
         time stamp is as large as a UNIX epoch time in ns, us, ms or s
         (:data:`_EPOCH_UNIT_THRESHOLDS`); the unit assumed is then reported in
         :attr:`LoggedData.time_unit_note`. The returned time is in seconds.
+    log_format : LogFormat, optional
+        The column map and scaling of the log (:mod:`imekf.io.log_format`); by
+        default every quantity is looked up by its own name, in SI units. Besides the
+        layouts above, a log may hold two phase currents ``i_a, i_b`` (``i_c = -i_a -
+        i_b``) and, instead of a voltage, duty cycles ``d_a, d_b, d_c`` (0 to 1) with
+        the DC-link voltage ``u_dc`` (V); the voltage of these is left to the caller
+        (:attr:`LoggedData.duty_cycles`).
 
     Returns
     -------
@@ -261,20 +300,16 @@ def read_log(
     the first of: bad values, magnitudes, time stamps.
     """
     reader = _LogReader(path, sample_period, voltage_timing, time_tolerance, min_rows,
-                        time_unit, BATCH_ROWS)
+                        time_unit, BATCH_ROWS, log_format)
     parts = list(reader.checked())
     time = _joined([part.time for part in parts])
     relative = _joined([part.relative for part in parts])
     speed = None if not reader.has_speed else _joined([part.speed for part in parts])
-    return LoggedData(
-        time=time,
-        stator_voltage=_joined([part.voltage for part in parts]),
-        stator_current=_joined([part.current for part in parts]),
-        measured_speed_rpm=speed,
-        sample_period=reader.period_from(relative[0], relative[-1], len(time)),
-        source=reader.label,
-        time_unit_note=reader.note,
-    )
+    phases = (None if parts[0].phase_current is None
+              else _joined([part.phase_current for part in parts]))
+    return reader.logged(_Part(time, relative, _joined([part.voltage for part in parts]),
+                               _joined([part.current for part in parts]), speed, phases),
+                         reader.period_from(relative[0], relative[-1], len(time)))
 
 
 BATCH_ROWS = 1 << 18
@@ -292,6 +327,7 @@ def open_log(
     min_rows: int = 10,
     time_unit: str = "auto",
     batch_rows: int | None = None,
+    log_format: LogFormat | None = None,
 ) -> LogStream:
     """Open a log to read it batch by batch, in the memory of a batch whatever its length.
 
@@ -300,7 +336,7 @@ def open_log(
 
     Parameters
     ----------
-    path, sample_period, voltage_timing, time_tolerance, min_rows, time_unit
+    path, sample_period, voltage_timing, time_tolerance, min_rows, time_unit, log_format
         As :func:`read_log`.
     batch_rows : int, optional
         Rows per batch (by default :data:`BATCH_ROWS`); the last batch may be shorter.
@@ -323,7 +359,7 @@ def open_log(
     if isinstance(batch_rows, bool) or not isinstance(batch_rows, int) or batch_rows < 2:
         raise ParameterError(f"open_log: batch_rows={batch_rows!r}, expected an integer >= 2")
     reader = _LogReader(path, sample_period, voltage_timing, time_tolerance, min_rows,
-                        time_unit, batch_rows)
+                        time_unit, batch_rows, log_format)
     return LogStream(reader)
 
 
@@ -381,10 +417,7 @@ class LogStream:
         self._used = False
 
     def _logged(self, part: _Part) -> LoggedData:
-        return LoggedData(time=part.time, stator_voltage=part.voltage,
-                          stator_current=part.current, measured_speed_rpm=part.speed,
-                          sample_period=self.sample_period, source=self.source,
-                          time_unit_note=self.time_unit_note)
+        return self._reader.logged(part, self.sample_period)
 
     def __iter__(self) -> Iterator[LoggedData]:
         if self._used:
@@ -479,9 +512,10 @@ def _check_finite(values: FloatArray, name: str, label: str, where: Callable[[in
 
 
 def _check_magnitude(values: FloatArray, name: str, label: str,
-                     where: Callable[[int], str]) -> None:
-    """Reject voltages and currents beyond any drive (a corrupt or mis-scaled log)."""
-    voltage = name.startswith("u_")
+                     where: Callable[[int], str], voltage: bool | None = None) -> None:
+    """Reject voltages and currents beyond any drive (a corrupt or mis-scaled log);
+    ``voltage`` says which (by default: a name starting with ``u_``)."""
+    voltage = name.startswith("u_") if voltage is None else voltage
     limit = MAX_ABS_VOLTAGE if voltage else MAX_ABS_CURRENT
     beyond = np.flatnonzero(np.abs(values) > limit)
     if beyond.size:
@@ -533,17 +567,6 @@ def _check_time(
     return median, error
 
 
-def _clarke_stack(a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
-    """Amplitude-invariant Clarke transform of phase arrays into an (N, 2) array.
-
-    ``alpha = (2a - b - c) / 3``, ``beta = (b - c) / sqrt(3)`` (zero sequence removed).
-    """
-    from imekf.frames import clarke  # numba import only for phase logs
-
-    alpha, beta = clarke(a, b, c)
-    return np.column_stack((alpha, beta))
-
-
 # --------------------------------------------------------------------------- columns
 
 
@@ -553,8 +576,69 @@ are the plant's true, noise-free currents and its ``u_alpha``, ``u_beta`` the in
 true average voltage, not what a drive's processor sees, so it is refused as a log."""
 
 
-def _select_columns(names: Sequence[str], label: str, hint: str) -> tuple[list[str], bool]:
-    """Choose the column set to read; return (names, uses_phase_quantities)."""
+VOLTAGE_LAYOUTS = {"alpha-beta": ("u_alpha", "u_beta"), "phases": ("u_a", "u_b", "u_c"),
+                   "duty": ("d_a", "d_b", "d_c", "u_dc")}
+"""The voltage columns a log may hold, in the order of preference: alpha-beta (V), phase
+voltages (V), or duty cycles (0 to 1) with the DC-link voltage (V)."""
+CURRENT_LAYOUTS = {"alpha-beta": ("i_alpha", "i_beta"), "phases": ("i_a", "i_b", "i_c"),
+                   "two phases": ("i_a", "i_b")}
+"""The current columns a log may hold, in the order of preference: alpha-beta, three
+phases, two phases (i_c = -i_a - i_b), A."""
+_LAYOUT_WORDS = {"alpha-beta": "alpha-beta", "phases": "phase", "duty": "duty cycles",
+                 "two phases": "two phase"}
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """The columns read: ``quantities`` (time, voltage, current, optional speed),
+    ``columns`` (each quantity's column in the file), the voltage and current layouts."""
+
+    quantities: list[str]
+    columns: dict[str, str]
+    voltage: str
+    current: str
+
+    @property
+    def text(self) -> str:
+        """The layout in words, for a note."""
+        u = VOLTAGE_LAYOUTS[self.voltage]
+        i = CURRENT_LAYOUTS[self.current]
+        volts = (f"duty cycles {', '.join(u[:3])} with {u[3]}" if self.voltage == "duty"
+                 else f"{_LAYOUT_WORDS[self.voltage]} voltages {', '.join(u)}")
+        amps = f"{_LAYOUT_WORDS[self.current]} currents {', '.join(i)}"
+        if self.current == "two phases":
+            amps += " (i_c = -i_a - i_b)"
+        return f"{volts}; {amps}"
+
+    def assembled(self, columns: dict[str, FloatArray]
+                  ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """(voltage, alpha-beta current, phase currents) of a batch's SI columns: the
+        voltage alpha-beta (N, 2), or for duty cycles d_a, d_b, d_c, u_dc (N, 4) with the
+        phase currents (N, 3) their reconstruction takes the signs of."""
+        from imekf.frames import clarke, inverse_clarke  # numba import only when needed
+
+        if self.voltage == "alpha-beta":
+            voltage = np.column_stack((columns["u_alpha"], columns["u_beta"]))
+        elif self.voltage == "phases":
+            voltage = np.column_stack(clarke(columns["u_a"], columns["u_b"], columns["u_c"]))
+        else:
+            voltage = np.column_stack([columns[q] for q in VOLTAGE_LAYOUTS["duty"]])
+        if self.current == "alpha-beta":
+            current = np.column_stack((columns["i_alpha"], columns["i_beta"]))
+            phases = (None if self.voltage != "duty"
+                      else np.column_stack(inverse_clarke(current[:, 0], current[:, 1])))
+        else:
+            i_a, i_b = columns["i_a"], columns["i_b"]
+            i_c = columns["i_c"] if self.current == "phases" else -i_a - i_b
+            current = np.column_stack(clarke(i_a, i_b, i_c))
+            phases = np.column_stack((i_a, i_b, i_c)) if self.voltage == "duty" else None
+        return voltage, current, phases
+
+
+def _select_columns(names: Sequence[str], label: str, hint: str,
+                    fmt: LogFormat) -> _Layout:
+    """Choose the columns to read: the first complete voltage and current layouts
+    (among those with a mapped quantity, when the format maps one)."""
     present = set(names)
     if present.issuperset(TRACES_SIGNATURE):
         folder = Path(label).parent
@@ -563,46 +647,68 @@ def _select_columns(names: Sequence[str], label: str, hint: str) -> tuple[list[s
             f"what the drive's processor sees; estimate the run's log: "
             f"{folder / 'log.csv'} (the sampled currents, the voltage the estimator is "
             "given, the encoder's speed)")
-    has_time = TIME_COLUMN in present
-    if has_time and present.issuperset(ALPHA_BETA_COLUMNS):
-        layout, phases = list(ALPHA_BETA_COLUMNS), False
-    elif has_time and present.issuperset(PHASE_COLUMNS):
-        layout, phases = list(PHASE_COLUMNS), True
-    else:
-        raise InputDataError(_missing_message(names, label, hint))
-    wanted = [TIME_COLUMN, *layout]
-    if SPEED_COLUMN in present:
+    for quantity, channel in fmt.channels.items():
+        if channel.column not in present:
+            shown = ", ".join(repr(n) for n in names[:20]) + (", ..." if len(names) > 20
+                                                              else "")
+            guess = _suggest([channel.column], [n for n in names if n])
+            near = (f" (did you mean {guess[channel.column]!r}?)" if guess else "")
+            raise InputDataError(
+                f"{label}: column {channel.column!r}{near} of {quantity} in the log format "
+                f"{fmt.source or ''} is not in the header; the header has {shown}".replace(
+                    "format  is", "format is"))
+
+    def complete(layouts: dict[str, tuple[str, ...]]) -> str | None:
+        found = [name for name, quantities in layouts.items()
+                 if all(fmt.column(q) in present for q in quantities)]
+        mapped = [name for name in found if any(q in fmt.channels for q in layouts[name])]
+        chosen = mapped or found
+        return chosen[0] if chosen else None
+
+    voltage, current = complete(VOLTAGE_LAYOUTS), complete(CURRENT_LAYOUTS)
+    if fmt.column(TIME_COLUMN) not in present or voltage is None or current is None:
+        raise InputDataError(_missing_message(names, label, hint, fmt))
+    wanted = [TIME_COLUMN, *VOLTAGE_LAYOUTS[voltage], *CURRENT_LAYOUTS[current]]
+    if fmt.column(SPEED_COLUMN) in present:
         wanted.append(SPEED_COLUMN)
-    repeated = _csv.duplicated(names, wanted)
+    columns = {q: fmt.column(q) for q in wanted}
+    repeated = _csv.duplicated(names, list(columns.values()))
     if repeated is not None:
         raise InputDataError(f"{label}: {repeated} in the header")
-    return wanted, phases
+    return _Layout(wanted, columns, voltage, current)
 
 
-def _missing_message(names: Sequence[str], label: str, hint: str) -> str:
-    """Describe the missing columns of the layout the file comes closest to.
-
-    Closeness counts exact names and near misses; a tie goes to alpha-beta.
-    """
+def _missing_message(names: Sequence[str], label: str, hint: str, fmt: LogFormat) -> str:
+    """Describe the missing columns: of the time, and of the voltage and current layouts
+    the file comes closest to (closeness counts exact names and near misses; a tie goes
+    to the first layout)."""
     present = set(names)
-    candidates = [n for n in names if n and n not in _KNOWN]
-    options = []
-    for layout in (ALPHA_BETA_COLUMNS, PHASE_COLUMNS):
-        missing = [n for n in (TIME_COLUMN, *layout) if n not in present]
-        suggestions = _suggest(missing, candidates)
-        score = (len(layout) + 1 - len(missing) + len(suggestions)) / (len(layout) + 1)
-        options.append((score, missing, suggestions))
-    _, missing, suggestions = max(options, key=lambda option: option[0])  # first on a tie
+    known = {fmt.column(q) for q in _KNOWN | set(DUTY_QUANTITIES) | {"u_dc"}}
+    candidates = [n for n in names if n and n not in known]
+    missing: list[str] = [] if fmt.column(TIME_COLUMN) in present else [TIME_COLUMN]
+    for layouts in (VOLTAGE_LAYOUTS, CURRENT_LAYOUTS):
+        options = []
+        for quantities in layouts.values():
+            lacking = [q for q in quantities if fmt.column(q) not in present]
+            score = (len(quantities) - len(lacking)
+                     + len(_suggest(lacking, candidates))) / len(quantities)
+            options.append((score, lacking))
+        lacking = max(options, key=lambda option: option[0])[1]
+        missing += [q for q in lacking if q not in missing]
+    suggestions = _suggest(missing, candidates)
     parts = []
     for name in missing:
         guess = suggestions.get(name)
-        parts.append(f"{name!r}" + (f" (did you mean {guess!r}?)" if guess else ""))
+        column = fmt.column(name)
+        parts.append(f"{column!r}" + (f" (did you mean {guess!r}?)" if guess else ""))
     plural = "s" if len(missing) > 1 else ""
     shown = ", ".join(repr(n) for n in names[:20]) + (", ..." if len(names) > 20 else "")
+    volts = " or ".join(", ".join(map(repr, q)) for q in VOLTAGE_LAYOUTS.values())
+    amps = " or ".join(", ".join(map(repr, q)) for q in CURRENT_LAYOUTS.values())
     return (
         f"{label}: missing column{plural} {', '.join(parts)}; a log needs "
-        f"{TIME_COLUMN!r} and either {', '.join(map(repr, ALPHA_BETA_COLUMNS))} or "
-        f"{', '.join(map(repr, PHASE_COLUMNS))}; the header has {shown or 'no names'}{hint}"
+        f"{TIME_COLUMN!r}, a voltage ({volts}) and a current ({amps}); the header has "
+        f"{shown or 'no names'}{hint}"
     )
 
 
@@ -631,14 +737,16 @@ def _suggest(missing: Sequence[str], candidates: Sequence[str]) -> dict[str, str
 
 
 class _Part(NamedTuple):
-    """A checked batch: time (s), time for the checks (s), voltage (V), current (A),
-    measured speed (rpm) or None."""
+    """A checked batch: time (s), time for the checks (s), voltage (V; for a duty-cycle
+    log d_a, d_b, d_c and u_dc, V, shape (N, 4)), current (A), measured speed (rpm) or
+    None, phase currents (A, shape (N, 3)) of a duty-cycle log or None."""
 
     time: FloatArray
     relative: FloatArray
     voltage: FloatArray
     current: FloatArray
     speed: FloatArray | None
+    phase_current: FloatArray | None = None
 
 
 class _Source:
@@ -739,9 +847,10 @@ class _LogReader:
     """The checks of :func:`read_log`, batch by batch (:meth:`checked`)."""
 
     def __init__(self, path, sample_period, voltage_timing, time_tolerance, min_rows,
-                 time_unit, batch_rows) -> None:
+                 time_unit, batch_rows, log_format=None) -> None:
         self.args = (path, sample_period, voltage_timing, time_tolerance, min_rows, time_unit,
-                     batch_rows)
+                     batch_rows, log_format)
+        self.format = LogFormat() if log_format is None else log_format
         self.period = _check_arguments(sample_period, voltage_timing, time_tolerance, min_rows)
         if time_unit != "auto" and time_unit not in TIME_UNITS:
             raise ParameterError(f"time_unit={time_unit!r}: use auto, {', '.join(TIME_UNITS)}")
@@ -751,8 +860,9 @@ class _LogReader:
         self.label = os.fspath(path)
         _csv.check_file(Path(path), self.label)
         self.source = _Source(Path(path), self.label)
-        self.wanted, self.phases = _select_columns(self.source.names, self.label,
-                                                   self.source.hint)
+        self.layout = _select_columns(self.source.names, self.label, self.source.hint,
+                                      self.format)
+        self.wanted = self.layout.quantities
         self.has_speed = SPEED_COLUMN in self.wanted
         self.note, self.scale, self.exact = "", 1.0, False
         self.first_value = self.median = math.nan
@@ -764,6 +874,17 @@ class _LogReader:
 
     def check_rows(self, rows: int) -> None:
         _check_row_count(rows, self.min_rows, self.label)
+
+    def logged(self, part: _Part, period: float) -> LoggedData:
+        """A checked batch (or the joined batches) as :class:`LoggedData`."""
+        duty = self.layout.voltage == "duty"
+        return LoggedData(
+            time=part.time, stator_voltage=None if duty else part.voltage,
+            stator_current=part.current, measured_speed_rpm=part.speed,
+            sample_period=period, source=self.label, time_unit_note=self.note,
+            duty_cycles=part.voltage[:, :3] if duty else None,
+            dc_link_voltage=part.voltage[:, 3] if duty else None,
+            phase_current=part.phase_current, layout=self.layout.text)
 
     def period_from(self, first: float, last: float, rows: int) -> float:
         """The sample period, s: the one given, else the mean step of ``rows`` rows from
@@ -831,7 +952,7 @@ class _LogReader:
         one shorter), each with the 0-based row of its first row."""
         pending: list[pa.RecordBatch] = []
         held = start = 0
-        for block in self.source.batches(self.wanted):
+        for block in self.source.batches([self.layout.columns[q] for q in self.wanted]):
             pending.append(block)
             held += block.num_rows
             while held >= self.batch_rows:
@@ -853,21 +974,31 @@ class _LogReader:
             if start == 0 and table.num_rows < self.batch_rows:  # the whole log
                 self.check_rows(table.num_rows)
             raw = {name: table.column(i).combine_chunks() for i, name in enumerate(self.wanted)}
-            columns = {name: self.source.floats(column, name, start)
+            named = self.layout.columns
+            columns = {name: self.source.floats(column, named[name], start)
                        for name, column in raw.items()}
 
             def where(i: int, start: int = start) -> str:
                 return self.source.where(start + i)
 
+            def after_first(i: int) -> str:
+                return where(i + 1)
+
             for name, values in columns.items():
-                if until and start == 0 and name.startswith("u_"):
-                    # Row 1 holds the voltage applied before the first sample; discarded.
-                    _check_finite(values[1:], name, self.label, lambda i: where(i + 1))
+                if until and start == 0 and name.startswith(("u_", "d_")):
+                    # Row 1 holds the voltage applied before the first sample; discarded
+                    # (row 2's stands in for it in the checks that follow).
+                    _check_finite(values[1:], named[name], self.label, after_first)
+                    columns[name] = np.concatenate((values[1:2], values[1:]))
                 else:
-                    _check_finite(values, name, self.label, where)
-            for name, values in columns.items():
+                    _check_finite(values, named[name], self.label, where)
+            for name in list(columns):
+                if name != TIME_COLUMN:
+                    columns[name] = self.format.physical(name, columns[name], named[name],
+                                                         self.label, where)
                 if name.startswith(("u_", "i_")):
-                    _check_magnitude(values, name, self.label, where)
+                    _check_magnitude(columns[name], named[name], self.label, where,
+                                     voltage=name.startswith("u_"))
             values = columns[TIME_COLUMN]
             if start == 0:
                 self._unit(float(values[0]))
@@ -894,15 +1025,10 @@ class _LogReader:
                     )
             previous = float(relative[-1])
             rows += table.num_rows
-            if self.phases:
-                voltage = _clarke_stack(columns["u_a"], columns["u_b"], columns["u_c"])
-                current = _clarke_stack(columns["i_a"], columns["i_b"], columns["i_c"])
-            else:
-                voltage = np.column_stack((columns["u_alpha"], columns["u_beta"]))
-                current = np.column_stack((columns["i_alpha"], columns["i_beta"]))
+            voltage, current, phase_current = self.layout.assembled(columns)
             speed = columns.get(SPEED_COLUMN)
             part = _Part(_owned(time), relative, voltage, current,
-                         None if speed is None else _owned(speed))
+                         None if speed is None else _owned(speed), phase_current)
             if until:  # the voltage of row k + 1 is the one applied from t_k
                 if held is not None:
                     yield held._replace(voltage=np.vstack((held.voltage[1:], voltage[:1])))
