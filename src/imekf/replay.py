@@ -25,7 +25,15 @@ from imekf.errors import DivergenceError, ParameterError
 from imekf.estimators.ekf import EkfConfig, EstimateResult
 from imekf.estimators.record import check_runs_on_a_log, estimate_stream, run_estimator
 from imekf.estimators.registry import estimator_spec
-from imekf.io.logs import LogLengthChanged, check_sample_period_plausible, open_log, read_log
+from imekf.inverter.reconstruction import VoltageErrors, applied_voltages
+from imekf.io.log_format import LogFormat
+from imekf.io.logs import (
+    LoggedData,
+    LogLengthChanged,
+    check_sample_period_plausible,
+    open_log,
+    read_log,
+)
 from imekf.io.tables import write_table_batches
 from imekf.motor.parameters import MotorParameters
 from imekf.reports.estimate_report import (
@@ -101,6 +109,9 @@ def estimate_log(
     progress=None,
     config_source: str | None = None,
     while_opening: Callable[[EkfConfig], Callable[[], object]] | None = None,
+    log_format: LogFormat | None = None,
+    voltage_errors: dict[str, float] | None = None,
+    time_tolerance: float | None = None,
 ) -> LogEstimate:
     """Run ``estimator`` over the log ``log_path`` and write its estimates to ``out``.
 
@@ -136,6 +147,18 @@ def estimate_log(
         the estimator will run (the sample period as expected, or unset); what it
         returns is called once the log is open (e.g. a compile started meanwhile,
         then joined).
+    log_format : LogFormat, optional
+        The log's column map and scaling (:mod:`imekf.io.log_format`); its
+        ``time_unit`` and ``time_tolerance`` apply unless given here.
+    voltage_errors : dict, optional
+        Keys of :class:`~imekf.inverter.reconstruction.VoltageErrors` given by the caller
+        (flags), over those of ``log_format``: what the voltage of a duty-cycle log is
+        reconstructed with (:func:`~imekf.inverter.reconstruction.applied_voltages`);
+        none given, the voltage is u_dc times the duty cycles. Refused for a log of
+        voltages.
+    time_tolerance : float, optional
+        Relative jitter of the time steps accepted (:func:`imekf.io.logs.read_log`);
+        default ``log_format``'s, else 1e-3.
 
     Returns
     -------
@@ -154,8 +177,16 @@ def estimate_log(
         expected = expected_sample_period(given, sample_period, "--sample-period")
     except ParameterError as exc:
         raise ParameterError(f"{config_source}: {exc}" if config_source else str(exc)) from None
+    fmt = LogFormat() if log_format is None else log_format
+    given_errors = {**fmt.voltage_errors, **(voltage_errors or {})}
+    errors = _voltage_errors(given_errors, fmt.source)
+    if time_tolerance is None:
+        time_tolerance = 1e-3 if fmt.time_tolerance is None else fmt.time_tolerance
+    if time_unit in (None, "auto") and fmt.time_unit is not None:
+        time_unit = fmt.time_unit
     options = {"sample_period": expected, "voltage_timing": voltage_timing,
-               "time_unit": time_unit}
+               "time_unit": time_unit or "auto", "time_tolerance": time_tolerance,
+               "log_format": log_format}
     opened = None
     if while_opening is not None:
         expecting = given if expected is None else given.at_sample_period(expected, "the log")
@@ -166,20 +197,49 @@ def estimate_log(
         if opened is not None:
             opened()
     source = log.source
+    first = log if keep else log.first
+    if first.duty_cycles is None and given_errors:
+        raise ParameterError(
+            f"{source}: {', '.join(given_errors)} given, but the log holds voltages "
+            f"({first.layout}); the reconstruction applies to duty cycles with u_dc")
+    reconstruct = None if first.duty_cycles is None else errors
     try:
         if keep:
-            return _whole(log, out, motor, estimator, given, digits, progress)
+            return _whole(log, out, motor, estimator, given, digits, progress, reconstruct)
         while True:
             try:
-                return _in_batches(log, out, motor, estimator, given, digits, progress)
+                return _in_batches(log, out, motor, estimator, given, digits, progress,
+                                   reconstruct)
             except LogLengthChanged as changed:  # blank lines: counted again as read
                 log = log.reopened(changed)
     except DivergenceError as exc:
         raise DivergenceError(f"{source}: {exc}", exc.sample_index, exc.time) from None
 
 
-def _notes(log) -> tuple[str, ...]:
+def _voltage_errors(given: dict[str, float], source: str) -> VoltageErrors:
+    """The reconstruction's settings of the keys given, each named in a message."""
+    try:
+        return VoltageErrors(**given)
+    except ParameterError as exc:
+        raise ParameterError(f"{source}: {exc}" if source else str(exc)) from None
+
+
+def _with_voltage(part: LoggedData, errors: VoltageErrors | None) -> LoggedData:
+    """``part`` with the voltage of its duty cycles (none to reconstruct: as it is)."""
+    if errors is None:
+        return part
+    return part.with_voltage(applied_voltages(part.duty_cycles, part.dc_link_voltage,
+                                              part.phase_current, part.sample_period, errors))
+
+
+def _notes(log, errors: VoltageErrors | None) -> tuple[str, ...]:
     notes = []
+    if errors is not None:
+        notes.append(f"note: {log.source}: {log.layout}; the voltage applied is "
+                     f"reconstructed from them with {errors.text()}")
+    elif not log.layout.startswith(("alpha-beta voltages u_alpha, u_beta; alpha-beta",
+                                    "phase voltages u_a, u_b, u_c; phase")):
+        notes.append(f"note: {log.source}: read {log.layout}")  # not a plain layout
     if log.time_unit_note:
         notes.append(f"note: {log.source}: {log.time_unit_note}")
     warning = check_sample_period_plausible(log.sample_period)
@@ -188,16 +248,18 @@ def _notes(log) -> tuple[str, ...]:
     return tuple(notes)
 
 
-def _whole(log, out, motor, estimator, given, digits, progress) -> LogEstimate:
+def _whole(log, out, motor, estimator, given, digits, progress, errors) -> LogEstimate:
     config = given.at_sample_period(log.sample_period, f"the log {log.source}")
+    log = _with_voltage(log, errors)
     result = run_estimator(motor, log.stator_voltage, log.stator_current, estimator, config,
                            time=log.time, progress=progress)
     write_table_batches(out, estimate_batches(result), digits=digits, exact=("t",))
     return LogEstimate(log.source, config, summary_text(result, log.measured_speed_rpm),
-                       _notes(log), result, log.stator_current, log.measured_speed_rpm)
+                       _notes(log, errors), result, log.stator_current,
+                       log.measured_speed_rpm)
 
 
-def _in_batches(log, out, motor, estimator, given, digits, progress) -> LogEstimate:
+def _in_batches(log, out, motor, estimator, given, digits, progress, errors) -> LogEstimate:
     config = given.at_sample_period(log.sample_period, f"the log {log.source}")
     summary = EstimateSummary(log.rows, measured_in_batches=log.has_speed,
                               extras=estimator_spec(estimator).extras)
@@ -205,6 +267,7 @@ def _in_batches(log, out, motor, estimator, given, digits, progress) -> LogEstim
 
     def inputs():
         for part in log:
+            part = _with_voltage(part, errors)
             speeds.append(part.measured_speed_rpm)
             yield part.stator_voltage, part.stator_current, part.time
 
@@ -216,4 +279,4 @@ def _in_batches(log, out, motor, estimator, given, digits, progress) -> LogEstim
             yield columns
 
     write_table_batches(out, batches(), digits=digits, exact=("t",))
-    return LogEstimate(log.source, config, summary.text(config), _notes(log))
+    return LogEstimate(log.source, config, summary.text(config), _notes(log.first, errors))

@@ -45,3 +45,11 @@ def open_fraction(text: str) -> float:
     if not 0.0 < value < 1.0:
         raise argparse.ArgumentTypeError(f"{text!r}: must be between 0 and 1")
     return value
+
+
+def non_negative(text: str) -> float:
+    """A physical setting that may be zero: a finite number of at least 0."""
+    value = _number(text, float, "a number")
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number of at least 0")
+    return value

@@ -7,7 +7,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from imekf.cli.argtypes import int_in, positive_int, positive_seconds
+from imekf.cli.argtypes import int_in, non_negative, positive_int, positive_seconds
 from imekf.cli.progress import Progress
 from imekf.errors import ImekfError
 
@@ -92,7 +92,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     from imekf.replay import estimate_log
     from imekf.reports.estimate_report import plot_estimate
 
-    outputs = Outputs([args.input, _file_input(args.motor), args.config])
+    outputs = Outputs([args.input, _file_input(args.motor), args.config, args.log_format])
     out = outputs.file(args.out, "--out", TABLE_SUFFIXES)
     plot = None
     if args.plot:  # matplotlib is loaded only when a figure is asked for
@@ -103,6 +103,13 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
             if plot is not None and args.html else None)
     motor = load_motor(args.motor)
     config = read_ekf_config(args.config) if args.config else EkfConfig()
+    log_format = None
+    if args.log_format:
+        from imekf.io.log_format import read_log_format
+
+        log_format = read_log_format(args.log_format)
+    errors = {key: getattr(args, key) for key in VOLTAGE_ERROR_FLAGS
+              if getattr(args, key) is not None}
     digits = args.digits if out.suffix.lower() == ".csv" else None  # Parquet: float64 as is
     run = estimate_log(
         args.input, out, motor, args.estimator, config, sample_period=args.sample_period,
@@ -110,7 +117,8 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
         digits=None if digits == 17 else digits, keep=plot is not None,
         progress=Progress("estimate") if args.progress else None,
         config_source=f"{args.config} [ekf]" if args.config else None,
-        while_opening=_warm_up_in_a_thread(motor, args))
+        while_opening=_warm_up_in_a_thread(motor, args), log_format=log_format,
+        voltage_errors=errors, time_tolerance=args.time_tolerance)
     for line in run.notes:
         print(line, file=sys.stderr)
     print(f"estimator {args.estimator}; motor {motor.name}; log {run.source}")
@@ -135,6 +143,20 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
                 run.summary, title)
             print(f"page: {page}")
     return 0
+
+
+VOLTAGE_ERROR_FLAGS = {
+    "dead_time": ("--dead-time", "S", "dead time of the inverter, s: taken out of the "
+                  "voltage of logged duty cycles, u_dc T_d / T sign(i) per switching leg"),
+    "current_sign_band": ("--current-sign-band", "A", "linear zone of the current sign of "
+                          "the reconstruction, A (default 0.1, the closed loop's)"),
+    "threshold_voltage": ("--threshold-voltage", "V", "device threshold voltage, V: "
+                          "u_th sign(i) per phase"),
+    "on_state_resistance": ("--on-state-resistance", "OHM", "device on-state resistance, "
+                            "ohm: r_on i per phase"),
+}
+"""The flags of ``imekf estimate`` for the reconstruction of a duty-cycle log
+(:class:`imekf.inverter.reconstruction.VoltageErrors`, keys of the ``[log]`` table)."""
 
 
 def _add_no_html(p) -> None:
@@ -175,6 +197,19 @@ def register(sub) -> None:
                    default="applied-from",
                    help="applied-from (default): the voltage in row k is applied from t_k "
                         "to t_k+1; applied-until: it is the one applied up to t_k")
+    p.add_argument("--log-format", metavar="FORMAT.toml",
+                   help="the log's column map and scaling: a [log] table (names, scale, "
+                        "offset, unit V/A, pu or counts; see docs/estimator.md, \"Log "
+                        "formats\"); without it i_a, i_b and d_a, d_b, d_c with u_dc are "
+                        "recognised by name")
+    for key, (flag, metavar, text) in VOLTAGE_ERROR_FLAGS.items():
+        p.add_argument(flag, dest=key, type=non_negative, metavar=metavar,
+                       help=text + " (duty-cycle logs only; over the [log] table's; "
+                                   "default none)")
+    p.add_argument("--time-tolerance", type=non_negative, metavar="REL",
+                   help="jitter of the time steps accepted, as a share of the median step "
+                        "(default 1e-3; at most 0.5): the samples are taken as uniform at "
+                        "the mean step")
     p.add_argument("--digits", type=int_in(1, 17), default=ESTIMATE_CSV_DIGITS, metavar="N",
                    help="significant digits of the estimates in a CSV --out, at each "
                         "column's largest magnitude (default 8: a resolution of 1e-7 of "
@@ -342,8 +377,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             print(f"{'':16} {scenario_library_path(name)}")
         return 0
     scenario = load_scenario(args.scenario)
+    formats = [ref for ref in args.log_format or [] if _file_input(ref)]
     out = _check_run_folder(args.out if args.out is not None else f"imekf-{scenario.name}",
-                            scenario_input_files(args.scenario))
+                            [*scenario_input_files(args.scenario), *formats])
     settings = {}
     if args.sensored:
         settings["sensing.sensorless"] = False
@@ -355,8 +391,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         scenario = replace(scenario, drive=scenario.drive.with_settings(settings))
     if args.duration is not None:
         scenario = _shortened(scenario, args.duration)
+    wanted = _simulated_formats(args.log_format or [])
     result, wall = _run_with_progress(scenario, "simulate", args.progress, timed=True)
-    report = write_run(scenario, result, out, html=args.html, replace_folder=True)
+    log_formats = {name: make(result) for name, make in wanted.items()}
+    report = write_run(scenario, result, out, html=args.html, replace_folder=True,
+                       log_formats=log_formats)
     drive = result.config
     print(f"scenario {scenario.name}: {scenario.description}")
     print(f"estimator {drive_mode(drive)}: {estimator_spec(drive.estimator.name).description}; "
@@ -375,6 +414,35 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     _report_divergence(result)
     _print_files(report["files"])
     return _runaway_status(result, report)
+
+
+def _simulated_formats(refs: list[str]) -> dict:
+    """``--log-format`` of ``imekf simulate``: {name: result -> (LogFormat, quantities)},
+    each checked before the run (a shipped name, or a TOML file whose [log] table maps a
+    voltage and a current)."""
+    from imekf.io.log_format import read_log_format
+    from imekf.io.logs import CURRENT_LAYOUTS, VOLTAGE_LAYOUTS
+    from imekf.reports.drive_report import SIMULATED_LOG_FORMATS, simulated_log_format
+
+    wanted = {}
+    for ref in refs:
+        if ref in SIMULATED_LOG_FORMATS:
+            wanted[ref] = lambda result, name=ref: simulated_log_format(name, result)
+            continue
+        if not ref.endswith(".toml"):
+            raise ImekfError(f"--log-format {ref}: use {', '.join(SIMULATED_LOG_FORMATS)} or "
+                             "a .toml file with a [log] table")
+        fmt = read_log_format(ref)
+        mapped = set(fmt.channels)
+        layouts = [next((q for q in layouts.values() if mapped.issuperset(q)), None)
+                   for layouts in (VOLTAGE_LAYOUTS, CURRENT_LAYOUTS)]
+        if None in layouts:
+            raise ImekfError(f"{fmt.source}: [log.columns] must map a voltage and a current "
+                             "for imekf simulate to write (e.g. d_a, d_b, d_c, u_dc and "
+                             "i_a, i_b)")
+        quantities = ("t", *layouts[0], *layouts[1], "speed_rpm")
+        wanted[Path(ref).stem] = lambda result, f=fmt, q=quantities: (f, q)
+    return wanted
 
 
 def register_drive_commands(sub) -> None:
@@ -412,6 +480,11 @@ def register_drive_commands(sub) -> None:
                    help="inverter model instead of the scenario's")
     p.add_argument("--duration", type=positive_seconds, metavar="S",
                    help="cut the run to S seconds")
+    p.add_argument("--log-format", action="append", metavar="NAME_OR_TOML",
+                   help="also write the drive's log as log-NAME.csv in a format a drive "
+                        "writes (with log-NAME.toml, the [log] table that reads it back): "
+                        "phase-currents, duty, dsp, per-unit, or a .toml file with a [log] "
+                        "table; repeatable")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
     _add_no_html(p)

@@ -133,6 +133,86 @@ def drive_log(result: DriveResult) -> dict[str, np.ndarray]:
             "speed_rpm": result.speed_rpm}
 
 
+def drive_log_quantities(result: DriveResult) -> dict[str, np.ndarray]:
+    """What the drive's processor held at each period, by quantity
+    (:data:`imekf.io.log_format.QUANTITIES`; SI): those of :func:`drive_log`, the two
+    sampled phase currents ``i_a``, ``i_b`` (A; i_c = -i_a - i_b), the duty cycles
+    ``d_a``, ``d_b``, ``d_c`` loaded for [t_k, t_k+1) and ``u_dc`` (V).
+
+    The duty cycles are those of the closed loop
+    (:func:`imekf.inverter.reconstruction.loaded_duty_cycles`): the command of period k
+    is the one the controller computed at t_k-1 (zero at k = 0), and the dead-time
+    compensation, when on, takes the signs of the currents sampled at t_k-1.
+    """
+    from imekf.frames import inverse_clarke
+    from imekf.inverter.reconstruction import loaded_duty_cycles
+
+    config = result.config
+    inverter = config.inverter
+    sampled = np.column_stack(inverse_clarke(result.sampled_current[:, 0],
+                                             result.sampled_current[:, 1]))
+    sampled[:, 2] = -sampled[:, 0] - sampled[:, 1]
+    before = np.vstack((np.zeros((1, 3)), sampled[:-1]))
+    command = np.vstack((np.zeros((1, 2)), result.voltage_reference[:-1]))
+    u_dc = float(inverter.dc_link_voltage)
+    duty = loaded_duty_cycles(command, u_dc, inverter.overmodulation,
+                              before if inverter.dead_time_compensation else None,
+                              inverter.dead_time, config.sample_period,
+                              inverter.compensation_band)
+    quantities = drive_log(result)
+    speed = quantities.pop("speed_rpm")
+    quantities.update(i_a=sampled[:, 0], i_b=sampled[:, 1], d_a=duty[:, 0], d_b=duty[:, 1],
+                      d_c=duty[:, 2], u_dc=np.full(len(result.time), u_dc), speed_rpm=speed)
+    return quantities
+
+
+SIMULATED_LOG_FORMATS = {
+    "phase-currents": "u_alpha, u_beta (V), two phase currents i_a, i_b (A)",
+    "duty": "duty cycles d_a, d_b, d_c (0 to 1) with u_dc (V), two phase currents i_a, "
+            "i_b (A)",
+    "dsp": "what a DSP logs: duty cycles, u_dc (V) and the two phase currents in ADC "
+           "counts (unsigned, mid-scale at zero), with the [log] table that reads it",
+    "per-unit": "u_alpha, u_beta, i_alpha, i_beta per unit (bases u_dc / sqrt(3) and the "
+                "ADC's full scale), with the [log] table that reads it",
+}
+"""The log formats ``imekf simulate --log-format`` writes beside ``log.csv``."""
+_COLUMNS = {"phase-currents": ("t", "u_alpha", "u_beta", "i_a", "i_b", "speed_rpm"),
+            "duty": ("t", "d_a", "d_b", "d_c", "u_dc", "i_a", "i_b", "speed_rpm"),
+            "dsp": ("t", "d_a", "d_b", "d_c", "u_dc", "i_a", "i_b", "speed_rpm"),
+            "per-unit": ("t", "u_alpha", "u_beta", "i_alpha", "i_beta", "speed_rpm")}
+
+
+def simulated_log_format(name: str, result: DriveResult):
+    """The :class:`~imekf.io.log_format.LogFormat` of a named format of
+    :data:`SIMULATED_LOG_FORMATS` for this run, and the quantities it writes."""
+    import math
+
+    from imekf.io.log_format import COUNTS, PER_UNIT, Channel, LogFormat
+    from imekf.simulation.drive import calibrated_offsets
+
+    sensing = result.config.sensing
+    if name == "dsp":
+        channels = {f"d_{x}": Channel(f"d_{x}", f"DUTY_{x.upper()}") for x in "abc"}
+        channels["u_dc"] = Channel("u_dc", "VDC")
+        if sensing.adc_bits is None:  # no quantiser: the currents as they are, A
+            channels.update(i_a=Channel("i_a", "IA"), i_b=Channel("i_b", "IB"))
+            bits = None
+        else:
+            bits = int(sensing.adc_bits)
+            lsb = 2.0 * sensing.adc_full_scale / 2**bits
+            for x, corr in zip("ab", calibrated_offsets(result.config), strict=True):
+                channels[f"i_{x}"] = Channel(f"i_{x}", f"I{x.upper()}_ADC", lsb,
+                                             2 ** (bits - 1) + corr / lsb, COUNTS)
+        return LogFormat(channels=channels, adc_bits=bits), _COLUMNS[name]
+    if name == "per-unit":
+        u_base = float(result.config.inverter.dc_link_voltage) / math.sqrt(3.0)
+        i_base = float(sensing.adc_full_scale or 1.0)
+        channels = {q: Channel(q, q, u_base if q.startswith("u") else i_base, 0.0, PER_UNIT)
+                    for q in ("u_alpha", "u_beta", "i_alpha", "i_beta")}
+        return LogFormat(channels=channels), _COLUMNS[name]
+    return LogFormat(), _COLUMNS[name]
+
+
 def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0,
                      with_truth: bool = False, title: str = "") -> Path:
     """Like the paper's Fig. 3 (a), (b): estimated psi_alpha and psi_beta over a few

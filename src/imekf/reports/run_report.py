@@ -211,10 +211,29 @@ def run_failure_message(scenario: Scenario, result: DriveResult) -> str | None:
                            scenario.plant_initial_speed_rpm)
 
 
+def _write_logs(written, out: Path, result: DriveResult, log_formats: dict,
+                files: dict) -> None:
+    """The logs of ``log_formats`` (see :func:`write_run`) into the file set."""
+    from imekf.io.log_format import log_format_toml, logged_values
+    from imekf.reports.drive_report import drive_log_quantities
+
+    quantities = drive_log_quantities(result)
+    for name, (fmt, wanted) in log_formats.items():
+        path = out / f"log-{name}.csv"
+        with written.writing(path) as temp:
+            write_table(temp, logged_values({q: quantities[q] for q in wanted}, fmt))
+        files[f"log {name}"] = path
+        if fmt.channels:
+            table = out / f"log-{name}.toml"
+            written.write_text(table, log_format_toml(
+                fmt, f"imekf estimate {path.name} --log-format {table.name} ..."))
+            files[f"log {name} format"] = table
+
+
 def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
               extra: dict | None = None, speed_plot_until: float | None = None,
               limits: dict[str, Limit] | None = None, html: bool = True,
-              replace_folder: bool = False) -> dict:
+              replace_folder: bool = False, log_formats: dict | None = None) -> dict:
     """Write ``traces.csv``, ``log.csv``, ``metrics.json``, the figures and ``report.html``
     of a run.
 
@@ -232,6 +251,11 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
         The folder is the run's alone: an earlier folder there is replaced whole
         (:meth:`imekf.io.atomic.FileSet.folder`); else the run's files are replaced
         and other files kept.
+    log_formats : dict, optional
+        More logs to write beside ``log.csv``: ``{name: (LogFormat, quantities)}``
+        (:func:`~imekf.reports.drive_report.simulated_log_format`), each as
+        ``log-NAME.csv`` of those quantities, with ``log-NAME.toml``, the ``[log]`` table
+        that reads it, when its format maps a column.
 
     Returns
     -------
@@ -298,6 +322,8 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
             write_table(temp, columns)
         with written.writing(files["log"]) as temp:
             write_table(temp, drive_log(result))
+        if log_formats:
+            _write_logs(written, out, result, log_formats, files)
         for label, plot in plots.items():
             with written.writing(files[label]) as temp:
                 plot(temp)
