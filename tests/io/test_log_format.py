@@ -149,7 +149,8 @@ def test_a_count_out_of_range_names_column_and_row(tmp_path):
     raw = logged_values(_signals(), fmt)
     raw["IB"][6] = 4096
     text = _refused(tmp_path, raw, fmt)
-    assert "column 'IB', data row 7 (line 8)" in text and "count 4096 is out of range 0 .. 4095" in text
+    assert "column 'IB', data row 7 (line 8)" in text
+    assert "count 4096 is out of range 0 .. 4095" in text
 
 
 def test_a_compare_count_beyond_the_timer_period_is_refused(tmp_path):
