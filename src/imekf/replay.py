@@ -26,7 +26,7 @@ from imekf.estimators.ekf import EkfConfig, EstimateResult
 from imekf.estimators.record import check_runs_on_a_log, estimate_stream, run_estimator
 from imekf.estimators.registry import estimator_spec
 from imekf.inverter.reconstruction import VoltageErrors, applied_voltages
-from imekf.io.log_format import LogFormat
+from imekf.io.log_format import MAX_TIME_TOLERANCE, LogFormat
 from imekf.io.logs import (
     LoggedData,
     LogLengthChanged,
@@ -182,6 +182,9 @@ def estimate_log(
     errors = _voltage_errors(given_errors, fmt.source)
     if time_tolerance is None:
         time_tolerance = 1e-3 if fmt.time_tolerance is None else fmt.time_tolerance
+    elif time_tolerance > MAX_TIME_TOLERANCE:
+        raise ParameterError(f"--time-tolerance {time_tolerance:g}: give 0 to "
+                             f"{MAX_TIME_TOLERANCE:g} (a share of the median step)")
     if time_unit in (None, "auto") and fmt.time_unit is not None:
         time_unit = fmt.time_unit
     options = {"sample_period": expected, "voltage_timing": voltage_timing,

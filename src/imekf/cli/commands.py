@@ -172,9 +172,11 @@ def register(sub) -> None:
              "voltages and currents",
         description=(
             "Run the EKF (or --estimator) over a CSV or Parquet log with columns t and either "
-            "u_alpha,u_beta,i_alpha,i_beta or u_a,u_b,u_c,i_a,i_b,i_c (V, A), "
-            "optionally speed_rpm (measured, for comparison). Row k: currents sampled "
-            "at t_k, voltage applied from t_k to t_k+1 (see --voltage-timing)."
+            "a voltage (u_alpha,u_beta or u_a,u_b,u_c, V, or duty cycles d_a,d_b,d_c "
+            "0..1 with u_dc, V) and a current (i_alpha,i_beta or i_a,i_b,i_c or two "
+            "phases i_a,i_b, A), optionally speed_rpm (measured, for comparison); other "
+            "names, scales, per-unit and ADC counts by --log-format. Row k: currents "
+            "sampled at t_k, voltage applied from t_k to t_k+1 (see --voltage-timing)."
         ),
         epilog=lambda: estimators_text("estimate"),
         formatter_class=ListsAsWritten,

@@ -46,8 +46,9 @@ from imekf.io.toml_file import (
     typed_values,
 )
 
-__all__ = ["COUNTS", "DUTY_QUANTITIES", "PER_UNIT", "QUANTITIES", "VOLTAGE_ERROR_KEYS",
-           "Channel", "LogFormat", "log_format_toml", "logged_values", "read_log_format"]
+__all__ = ["COUNTS", "DUTY_QUANTITIES", "MAX_TIME_TOLERANCE", "PER_UNIT", "QUANTITIES",
+           "VOLTAGE_ERROR_KEYS", "Channel", "LogFormat", "log_format_from_table",
+           "log_format_toml", "logged_values", "read_log_format"]
 
 QUANTITIES = {
     "t": "s", "u_alpha": "V", "u_beta": "V", "u_a": "V", "u_b": "V", "u_c": "V",
