@@ -3,16 +3,11 @@ reconstructs for a log of duty cycles and DC-link voltage, and the duty cycles a
 simulated drive loaded (for the logs ``imekf simulate`` writes).
 
 The physics is that of the closed loop, from :mod:`imekf.inverter.svm`: the duty cycles
-of :func:`~imekf.inverter.svm.duty_cycles` with the dead time fed forward by
+of :func:`~imekf.inverter.svm.duty_cycles` with the inverter's error fed forward by
 :func:`~imekf.inverter.svm.compensate_dead_time`, and the average voltage of a period
-reconstructed by :func:`~imekf.inverter.svm.reconstructed_voltage` (dead time, current
-sign with a linear zone). The device drops a drive may also subtract, the threshold
-voltage and the on-state resistance, are per phase
-
-    e_x = u_th sign~(i_x) + r_on i_x   (V),
-
-with ``sign~`` the current sign of :func:`~imekf.inverter.svm.current_sign`; they are
-subtracted in alpha-beta (the Clarke transform is linear). They are zero unless given
+from :func:`~imekf.inverter.svm.average_voltage_with_errors` (the one equation of the
+error, :func:`~imekf.inverter.svm.duty_error`: dead time, threshold voltage and on-state
+resistance, the current's sign with a linear zone). They are zero unless given
 (:class:`VoltageErrors`).
 """
 
@@ -23,14 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from imekf.frames import clarke
-from imekf.inverter.config import DEFAULT_COMPENSATION_BAND, MAX_DC_LINK_VOLTAGE
-from imekf.inverter.svm import (
-    compensate_dead_time,
-    current_sign,
-    duty_cycles,
-    reconstructed_voltage,
+from imekf.inverter.config import (
+    DEFAULT_COMPENSATION_SIGN_CURRENT,
+    MAX_DC_LINK_VOLTAGE,
+    InverterConfig,
 )
+from imekf.inverter.svm import average_voltage_with_errors, compensate_dead_time, duty_cycles
 from imekf.precompiled import njit
 from imekf.validation import check_number
 
@@ -58,10 +51,10 @@ class VoltageErrors:
     ----------
     dead_time : float
         Interlock time T_d, s (0 to :data:`MAX_DEAD_TIME`); each switching leg's pole
-        loses u_dc T_d / T sign~(i) on average (:func:`imekf.inverter.svm.reconstructed_voltage`).
+        loses u_dc T_d / T s(i) on average (:func:`imekf.inverter.svm.duty_error`).
     current_sign_band : float
         Linear zone of the current sign, A (the closed loop's default,
-        :data:`~imekf.inverter.config.DEFAULT_COMPENSATION_BAND`); zero: the plain sign.
+        :data:`~imekf.inverter.config.DEFAULT_COMPENSATION_SIGN_CURRENT`); zero: the plain sign.
     threshold_voltage : float
         Device threshold voltage u_th, V: u_th sign~(i) per phase (default 0).
     on_state_resistance : float
@@ -69,7 +62,7 @@ class VoltageErrors:
     """
 
     dead_time: float = 0.0
-    current_sign_band: float = DEFAULT_COMPENSATION_BAND
+    current_sign_band: float = DEFAULT_COMPENSATION_SIGN_CURRENT
     threshold_voltage: float = 0.0
     on_state_resistance: float = 0.0
 
@@ -101,17 +94,9 @@ class VoltageErrors:
 def _applied_voltages(duty, dc_link, current, period, dead_time, band, threshold,
                       resistance, out):
     for k in range(duty.shape[0]):
-        i_a, i_b, i_c = current[k, 0], current[k, 1], current[k, 2]
-        u_alpha, u_beta = reconstructed_voltage(duty[k, 0], duty[k, 1], duty[k, 2], i_a, i_b,
-                                                i_c, dc_link[k], dead_time, period, band)
-        if threshold != 0.0 or resistance != 0.0:
-            e_alpha, e_beta = clarke(threshold * current_sign(i_a, band) + resistance * i_a,
-                                     threshold * current_sign(i_b, band) + resistance * i_b,
-                                     threshold * current_sign(i_c, band) + resistance * i_c)
-            u_alpha -= e_alpha
-            u_beta -= e_beta
-        out[k, 0] = u_alpha
-        out[k, 1] = u_beta
+        out[k, 0], out[k, 1] = average_voltage_with_errors(
+            duty[k, 0], duty[k, 1], duty[k, 2], current[k, 0], current[k, 1], current[k, 2],
+            dc_link[k], dead_time, period, band, threshold, resistance, True)
 
 
 def applied_voltages(duty: FloatArray, dc_link_voltage: FloatArray, phase_current: FloatArray,
@@ -151,20 +136,21 @@ def applied_voltages(duty: FloatArray, dc_link_voltage: FloatArray, phase_curren
 
 @njit(cache=True)
 def _loaded_duty_cycles(voltage, dc_link, overmodulation, compensate, current, dead_time,
-                        period, band, out):
+                        period, sign_current, threshold, resistance, linear_sign, out):
     for k in range(voltage.shape[0]):
         d_a, d_b, d_c = duty_cycles(voltage[k, 0], voltage[k, 1], dc_link, overmodulation)
         if compensate:
-            d_a, d_b, d_c = compensate_dead_time(d_a, d_b, d_c, current[k, 0], current[k, 1],
-                                                 current[k, 2], dead_time, period, band)
+            d_a, d_b, d_c = compensate_dead_time(
+                d_a, d_b, d_c, current[k, 0], current[k, 1], current[k, 2], dc_link,
+                dead_time, period, sign_current, threshold, resistance, linear_sign)
         out[k, 0] = d_a
         out[k, 1] = d_b
         out[k, 2] = d_c
 
 
 def loaded_duty_cycles(voltage: FloatArray, dc_link_voltage: float, overmodulation: bool,
-                       compensation_current: FloatArray | None, dead_time: float,
-                       period: float, band: float) -> FloatArray:
+                       compensation_current: FloatArray | None, period: float,
+                       inverter: InverterConfig) -> FloatArray:
     """The duty cycles a drive loads for each period, as the closed loop computes them.
 
     Parameters
@@ -178,10 +164,11 @@ def loaded_duty_cycles(voltage: FloatArray, dc_link_voltage: float, overmodulati
     compensation_current : ndarray, shape (N, 3), or None
         Phase currents the dead-time compensation takes its signs from, A; None: no
         compensation (:func:`~imekf.inverter.svm.compensate_dead_time`).
-    dead_time, period : float
-        T_d and T, s.
-    band : float
-        Linear zone of the current sign, A.
+    period : float
+        T, s.
+    inverter : InverterConfig
+        The drive's inverter: its model of the inverter's error (the ``compensation_*``
+        settings) is what the compensation feeds forward.
 
     Returns
     -------
@@ -194,5 +181,9 @@ def loaded_duty_cycles(voltage: FloatArray, dc_link_voltage: float, overmodulati
                else np.ascontiguousarray(compensation_current, dtype=np.float64))
     out = np.empty((voltage.shape[0], 3))
     _loaded_duty_cycles(voltage, float(dc_link_voltage), bool(overmodulation), compensate,
-                        current, float(dead_time), float(period), float(band), out)
+                        current, float(inverter.compensation_dead_time), float(period),
+                        float(inverter.compensation_sign_current),
+                        float(inverter.compensation_threshold_voltage),
+                        float(inverter.compensation_on_resistance),
+                        inverter.compensation_sign == "linear", out)
     return out

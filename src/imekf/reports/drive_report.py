@@ -157,8 +157,7 @@ def drive_log_quantities(result: DriveResult) -> dict[str, np.ndarray]:
     u_dc = float(inverter.dc_link_voltage)
     duty = loaded_duty_cycles(command, u_dc, inverter.overmodulation,
                               before if inverter.dead_time_compensation else None,
-                              inverter.dead_time, config.sample_period,
-                              inverter.compensation_band)
+                              config.sample_period, inverter)
     quantities = drive_log(result)
     speed = quantities.pop("speed_rpm")
     quantities.update(i_a=sampled[:, 0], i_b=sampled[:, 1], d_a=duty[:, 0], d_b=duty[:, 1],
