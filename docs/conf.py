@@ -72,3 +72,8 @@ html_static_path: list[str] = []
 html_math_renderer = "svgmath"
 html_show_sourcelink = False
 html_copy_source = False
+
+# The docstrings write a magnitude as |psi_r| (as the terminal shows them); in
+# reStructuredText that is a substitution, defined here as the same text.
+_BARS = ("psi_r", "true speed - reference", "a*", "psi_r_hat", "i_q*", "i_dq*")
+rst_prolog = "\n".join(f".. |{name}| replace:: \\|{name}\\|" for name in _BARS)

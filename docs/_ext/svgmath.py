@@ -43,7 +43,7 @@ def svg_of(tex: str) -> tuple[str, float]:
 def display_lines(latex: str) -> list[str]:
     """A display block's lines, as mathtext draws them (one equation each)."""
     body = _ENVIRONMENT.sub("", latex)
-    return [line.replace("&", " ").strip() for line in re.split(r"\\\\", body)
+    return [" ".join(line.replace("&", " ").split()) for line in re.split(r"\\\\", body)
             if line.strip()]
 
 
