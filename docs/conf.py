@@ -72,6 +72,9 @@ html_static_path: list[str] = []
 html_math_renderer = "svgmath"
 html_show_sourcelink = False
 html_copy_source = False
+# search results without the pages' summaries: those are fetched, which a browser
+# refuses for file:// pages; the index itself (searchindex.js) loads offline
+html_show_search_summary = False
 
 # The docstrings write a magnitude as |psi_r| (as the terminal shows them); in
 # reStructuredText that is a substitution, defined here as the same text.

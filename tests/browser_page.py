@@ -144,11 +144,12 @@ class _Pipe:
 
 def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 2400,
           ready: str = PLOTS_DRAWN,
-          timeout: float = 120.0) -> PageVisit:
+          timeout: float = 120.0, url_query: str = "") -> PageVisit:
     """Open ``page`` from its file, wait until ``ready`` holds and the page is quiet,
     evaluate each JavaScript expression of ``queries`` in order (a value
     ``("click", expression)`` clicks the mouse at the ``[x, y]`` it returns, as a
-    user would) and take a screenshot."""
+    user would) and take a screenshot. ``url_query`` is appended to the page's address
+    (``"?q=kalman"``)."""
     executable = chromium_or_skip()
     visit = PageVisit()
     with tempfile.TemporaryDirectory(prefix="imekf-chromium-") as profile:
@@ -168,7 +169,8 @@ def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 
             pipe.send("Emulation.setDeviceMetricsOverride",
                       {"width": width, "height": height, "deviceScaleFactor": 1,
                        "mobile": False}, session=session)
-            pipe.send("Page.navigate", {"url": page.resolve().as_uri()}, session=session)
+            pipe.send("Page.navigate", {"url": page.resolve().as_uri() + url_query},
+                      session=session)
             deadline = time.monotonic() + timeout
             while True:
                 done = pipe.send("Runtime.evaluate", {"expression": f"!!({ready})",
