@@ -141,6 +141,8 @@ COMMANDS: dict[str, Run] = {
                       "ekf.toml", "validation.csv", "convergence.png", "history.csv",
                       "summary.json", "report.html"))),
     "python -m pytest -q": Run(not_run="the suite itself"),
+    "python docs/build.py": Run(not_run="the documentation site, minutes: CI's site step "
+                                "(.ci/run), whose pages tests/docs/test_site.py opens"),
     # docs/cli-contract.md
     "python -m pytest -q tests/cli -k contract -p contract_count": Run(
         not_run="part of this suite (tests/cli), counted there"),
