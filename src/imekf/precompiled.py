@@ -168,9 +168,36 @@ def cache_base() -> Path:
     return Path(base) / "imekf"
 
 
+SEED = _PACKAGE / "compiled"
+"""The compiled code a wheel ships (``imekf/compiled/compiled-<digest>``, filled by
+``python -m imekf.cli.warm_up`` when the wheel is built on this machine)."""
+
+
 def compiled_folder() -> Path:
-    """The cache folder of the present compiled code (:func:`compiled_sources`)."""
-    return cache_base() / f"compiled-{_sources_digest()}"
+    """The cache folder of the present compiled code (:func:`compiled_sources`); when it
+    does not exist yet and the package ships one for the same digest (:data:`SEED`), a
+    copy of that."""
+    present = cache_base() / f"compiled-{_sources_digest()}"
+    _seed(present)
+    return present
+
+
+@functools.cache
+def _seed(present: Path) -> None:
+    """Copy the shipped folder of ``present``'s digest to ``present`` if there is one and
+    ``present`` does not exist (atomically: a concurrent process sees all or none). A
+    folder that cannot be written is left: the code then compiles as it would."""
+    shipped = SEED / present.name
+    if present.exists() or not shipped.is_dir() or shipped == present:
+        return
+    try:
+        present.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=present.parent, prefix=".seed-") as scratch:
+            copy = Path(scratch) / present.name
+            shutil.copytree(shipped, copy)
+            os.replace(copy, present)
+    except OSError:  # written meanwhile by another process, or not writable
+        pass
 
 
 _COMPILED = re.compile(r"^\s*@(?:numba\.)?(?:njit|overload|vectorize|guvectorize)\b", re.M)
@@ -224,6 +251,65 @@ def _sources_digest() -> str:
         digest.update(version.read_bytes() if version and version.exists() else b"?")
     digest.update(f"{sys.version}|{platform.machine()}|{_cpu_features()}".encode())
     return digest.hexdigest()[:16]
+
+
+class PackageCacheLocator:
+    """Where Numba caches a function of imekf: in :func:`compiled_folder` (Numba's
+    ``CACHE_DIR``), under the function's folder *inside the package* (``estimators``,
+    ``simulation/drive``...), not under a hash of its absolute path as Numba's own
+    locators do. The folder's name already changes with any source the code depends on
+    (:func:`compiled_sources`), so a cache filled from one copy of the package (a build
+    tree at install time, say) serves every other copy of the same sources; the stamp
+    is the source file's content hash besides.
+
+    :func:`numba_ready` puts it first in Numba's list of locators, in this process
+    only (Numba's own serve code outside the package); it has the methods of Numba's
+    ``_CacheLocator``.
+    """
+
+    def __init__(self, py_file: Path, lineno: int, cache_path: Path) -> None:
+        self._py_file = str(py_file)  # Numba names it in its warnings
+        self._lineno = lineno
+        self._cache_path = cache_path
+
+    @classmethod
+    def from_function(cls, py_func, py_file: str):
+        """The locator of ``py_func`` defined in ``py_file``; None outside the package
+        or when no cache folder is set or writable (Numba then asks its own)."""
+        from numba.core import config
+
+        base = config.CACHE_DIR
+        path = Path(py_file).resolve()
+        if not base or not path.is_relative_to(_PACKAGE) or not path.is_file():
+            return None
+        inside = path.parent.relative_to(_PACKAGE).parts
+        locator = cls(path, py_func.__code__.co_firstlineno,
+                      Path(base).joinpath("imekf", *inside))
+        try:
+            locator.ensure_cache_path()
+        except OSError:
+            return None
+        return locator
+
+    def ensure_cache_path(self) -> None:
+        """Make the function's cache folder; raises OSError when it cannot be written."""
+        self._cache_path.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=self._cache_path).close()
+
+    def get_cache_path(self) -> str:
+        return str(self._cache_path)
+
+    def get_source_stamp(self) -> str:
+        return _content_hash(Path(self._py_file))
+
+    def get_disambiguator(self) -> str:
+        return str(self._lineno)
+
+
+@functools.cache
+def _content_hash(path: Path) -> str:
+    """The SHA-256 of a source file (once per process: the folder is per sources)."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def use_compiled_folder() -> Path:
@@ -555,7 +641,12 @@ def numba_ready() -> None:
             return
         use_compiled_folder()
         import numba
+        from numba.core import caching
 
+        implementation = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # < 0.61
+        locators = implementation._locator_classes  # shared by every kind of cache
+        if PackageCacheLocator not in locators:
+            locators.insert(0, PackageCacheLocator)
         _listen_to_compiles()
         for deferred in _DEFERRED:
             deferred._dispatcher = numba.njit(**deferred.options)(deferred.py_func)

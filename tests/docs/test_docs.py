@@ -191,6 +191,7 @@ COMMANDS: dict[str, Run] = {
     "python benchmarks/saturation_curve.py": Run(not_run=BENCHMARK),
     # docs/performance.md
     "python benchmarks/run_all.py --json benchmarks-result.json": Run(not_run=BENCHMARK),
+    "python benchmarks/bench_first_run.py": Run(not_run=BENCHMARK),
     "python benchmarks/bench_ekf.py --clock cpu --no-batch --json bench.json": Run(
         not_run=BENCHMARK),
     "python benchmarks/bench_log_io.py /tmp/logs/log-1250000.csv --repeat 3 --rounds 2": Run(

@@ -29,28 +29,31 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
-COMPILE_SECONDS = {"estimate": 11, "precompiled": 17, "batch": 30, "identify": 1,
-                   "drive-shared": 12, "drive-ekf": 5, "drive-variants": 12, "drive-flux": 4,
-                   "drive-sat": 7, "drive-ukf": 13, "drive": 45}
+COMPILE_SECONDS = {"estimate": 20, "precompiled": 25, "batch": 50, "identify": 1,
+                   "drive-shared": 12, "drive-ekf": 5, "drive-variants": 17, "drive-flux": 4,
+                   "drive-sat": 9, "drive-ukf": 17, "drive": 60}
 """About how long the first compile takes on an idle core, s, by what is compiled, as
-measured on the project's reference machine (2 cores, 2.6 GHz; CPU time of the compiling
-thread, a fresh cache folder; docs/performance.md, "Compile time"):
+measured on the project's reference machine (2 cores, 2.6 GHz; wall time of the first
+run in a fresh venv and HOME, the other core idle: ``benchmarks/bench_first_run.py`` and
+``benchmarks/compile_families.py``; docs/performance.md, "First run"):
 
-- ``estimate``: the EKF record loop, or another estimator's, 8 to 11 s;
+- ``estimate``: the EKF record loop, or another estimator's (22 s in ``tune``'s first
+  run, which scores with the log-likelihood too);
 - ``precompiled``: the library of ``imekf estimate`` built ahead of time
-  (:func:`estimate_library`), 12 to 17 s (17.2 s in a fresh venv);
+  (:func:`estimate_library`), 17 to 26 s;
 - ``batch``: the batch of filters of ``imekf tune --log``
-  (:func:`imekf.estimators.batch.run_ekf_batch`): its lanes path 24 s of CPU, 32 to 44 s
-  of wall time with other work on the machine (``tune`` scores whole groups of lanes,
-  so the per-filter path, 8 s, is not compiled for it);
+  (:func:`imekf.estimators.batch.run_ekf_batch`): its lanes path, 51 s (``tune`` scores
+  whole groups of lanes, so the per-filter path is not compiled for it);
 - ``identify``: the model fit of ``imekf identify --test running``, 0.8 s;
 - the closed loop (``reproduce``, ``simulate``, ``compare``, ``sweep``), one per family
   of estimators (:func:`imekf.estimators.registry.loop_estimator`): the part every
   family shares (plant, inverter, controller, the loop itself; compiled with the first
   family, then loaded from the cache), ``drive-shared``, 11 to 12 s; then each family's
-  estimators: the paper's EKF (``drive-ekf``) 5 s, the EKFs with extra states 12 s,
-  the current model and MRAS 4 s, the saturation-aware EKF 7 s, the UKF 12 to 13 s;
+  estimators: the paper's EKF (``drive-ekf``) 5 s, the EKFs with extra states 17.5 s,
+  the current model and MRAS 4 s, the saturation-aware EKF 9.5 s, the UKF 17.4 s;
   ``drive``: the loop of every estimator at once (an estimator of no family).
+  A wheel built on the machine (``pip install .``) ships the paper's EKF's and MRAS's
+  loops compiled (:mod:`imekf.cli.warm_up`): their first run loads them.
 
 Only said to the user (scaled by the machine's load, :func:`expected_seconds`), never
 used for anything else."""
