@@ -14,23 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from imekf.inverter.config import (
-    PEER_SIGN_CURRENT,
-    TYPICAL_ON_RESISTANCE,
-    TYPICAL_THRESHOLD_VOLTAGE,
-    InverterConfig,
-)
+from imekf.inverter.config import REAL_INVERTER, REAL_INVERTER_MODEL, InverterConfig
 from imekf.motor.motor_file import load_motor
 from imekf.simulation.drive import DriveConfig, simulate_drive
 from imekf.simulation.drive_config import SensingConfig
 from imekf.simulation.profiles import Profile
 
-TRUTH = {"dead_time": 2e-6, "sign_current": PEER_SIGN_CURRENT,
-         "threshold_voltage": TYPICAL_THRESHOLD_VOLTAGE, "on_resistance": TYPICAL_ON_RESISTANCE}
-MODEL = {"compensation_dead_time": 2e-6, "compensation_sign": "smooth",
-         "compensation_sign_current": PEER_SIGN_CURRENT,
-         "compensation_threshold_voltage": TYPICAL_THRESHOLD_VOLTAGE,
-         "compensation_on_resistance": TYPICAL_ON_RESISTANCE}
+TRUTH, MODEL = REAL_INVERTER, REAL_INVERTER_MODEL
 ROWS = {
     "switched, uncompensated": {"model": "switched", **TRUTH},
     "averaged-errors, uncompensated": {"model": "averaged-errors", **TRUTH},

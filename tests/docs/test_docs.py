@@ -166,10 +166,13 @@ COMMANDS: dict[str, Run] = {
     "python benchmarks/accuracy_discretization.py": Run(not_run=BENCHMARK),
     "imekf estimate log.csv --motor motulator-2.2kw --out est.csv --plot est.png "
     "[--config EKF.toml] [--sample-period 1e-4] [--voltage-timing applied-until] "
-    "[--time-unit auto|s|ms|us|ns]": Run(
+    "[--time-unit auto|s|ms|us|ns] [--log-format FORMAT.toml] [--dead-time S] "
+    "[--time-tolerance REL]": Run(
         ("imekf estimate log.csv --motor motulator-2.2kw --out est.csv --plot est.png "
          "--config EKF.toml --sample-period 1e-4 --voltage-timing applied-until "
-         "--time-unit s",), "a synopsis: each optional flag given once",
+         "--time-unit s --time-tolerance 1e-3",),
+        "a synopsis: each optional flag a log of voltages takes given once (--log-format "
+        "and --dead-time, for a log of duty cycles: tests/cli/test_cli_estimate_formats.py)",
         inputs=("log.csv", "EKF.toml")),
     "python benchmarks/bench_estimate.py --rows 1250000,6000000": Run(not_run=BENCHMARK),
     # docs/export-c.md

@@ -8,8 +8,8 @@ import pytest
 
 from imekf.errors import ParameterError
 from imekf.inverter.config import (
-    PEER_SIGN_CURRENT,
-    TYPICAL_ON_RESISTANCE,
+    REAL_INVERTER,
+    REAL_INVERTER_MODEL,
     TYPICAL_THRESHOLD_VOLTAGE,
     InverterConfig,
 )
@@ -39,7 +39,12 @@ def test_compensation_needs_an_inverter_with_errors_and_single_update():
         DriveConfig(inverter=InverterConfig(dead_time_compensation=True, model="switched",
                                             pwm_update="double"))
     with pytest.raises(ParameterError, match="compensation_dead_time .* must be shorter"):
-        DriveConfig(inverter=InverterConfig(compensation_dead_time=1e-4))
+        DriveConfig(inverter=InverterConfig(compensation_dead_time=1e-4, model="switched",
+                                            dead_time_compensation=True))
+    with pytest.raises(ParameterError, match="compensation_dead_time .* must be shorter"):
+        DriveConfig(inverter=InverterConfig(compensation_dead_time=1e-4),
+                    sensing=SensingConfig(estimator_voltage="reconstructed"))
+    DriveConfig(inverter=InverterConfig(compensation_dead_time=1e-4))  # a model not used
     DriveConfig(inverter=InverterConfig(dead_time_compensation=True, model="switched"))
 
 
@@ -56,14 +61,7 @@ def test_realism_compensated_meets_the_targets():
     assert all(not r.runaway for r in results)
 
 
-TRUTH = {"dead_time": 2e-6, "sign_current": PEER_SIGN_CURRENT,
-         "threshold_voltage": TYPICAL_THRESHOLD_VOLTAGE, "on_resistance": TYPICAL_ON_RESISTANCE}
-"""An inverter as it is: smooth-sign dead time, threshold voltage, on-state resistance."""
-MODEL = {"compensation_dead_time": 2e-6, "compensation_sign": "smooth",
-         "compensation_sign_current": PEER_SIGN_CURRENT,
-         "compensation_threshold_voltage": TYPICAL_THRESHOLD_VOLTAGE,
-         "compensation_on_resistance": TYPICAL_ON_RESISTANCE}
-"""The drive's model of it, equal to it."""
+TRUTH, MODEL = REAL_INVERTER, REAL_INVERTER_MODEL
 
 
 def _voltage_error(motor, **inverter):

@@ -46,6 +46,16 @@ inverter; 0 is an ideal switch (:data:`DEFAULT_THRESHOLD_VOLTAGE` for a real one
 TYPICAL_ON_RESISTANCE = 0.1
 """ohm: the on-state resistance of a 2.2 kW drive's IGBT module
 (:data:`DEFAULT_THRESHOLD_VOLTAGE`)."""
+REAL_INVERTER = {"dead_time": 2e-6, "sign_current": PEER_SIGN_CURRENT,
+                 "threshold_voltage": TYPICAL_THRESHOLD_VOLTAGE,
+                 "on_resistance": TYPICAL_ON_RESISTANCE}
+"""``[drive.inverter]`` settings of an inverter as it is (s, A, V, ohm): smooth-sign dead
+time, threshold voltage, on-state resistance."""
+REAL_INVERTER_MODEL = {"compensation_dead_time": 2e-6, "compensation_sign": "smooth",
+                       "compensation_sign_current": PEER_SIGN_CURRENT,
+                       "compensation_threshold_voltage": TYPICAL_THRESHOLD_VOLTAGE,
+                       "compensation_on_resistance": TYPICAL_ON_RESISTANCE}
+"""The drive's model of :data:`REAL_INVERTER`, equal to it (the ``compensation_*`` keys)."""
 COMPENSATION_SIGNS = ("linear", "smooth")
 """``InverterConfig.compensation_sign``: the soft current sign of the drive's model, a
 linear zone i / i_c within |i| < i_c (Choi and Sul, IEEE Trans. Power Electron. 11(2),

@@ -156,7 +156,9 @@ class DriveConfig:
                 f"{inverter.pwm_update} update ({per} sample(s) per carrier period: "
                 f"{self.resolved_carrier_frequency:g} Hz); set sample_period = "
                 f"{1.0 / (per * inverter.carrier_frequency):.6g} s")
-        for name in ("dead_time", "compensation_dead_time"):
+        modelled = inverter.dead_time_compensation or \
+            self.sensing.estimator_voltage == "reconstructed"  # the drive's model is used
+        for name in ("dead_time", "compensation_dead_time")[:2 if modelled else 1]:
             if not getattr(inverter, name) < self.sample_period:
                 raise ParameterError(
                     f"drive.inverter.{name} ({getattr(inverter, name)!r} s) must be shorter "
