@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from doc_pages import own_cache_env, python_blocks
+from doc_pages import python_blocks
 
 
 @pytest.fixture(scope="session")
@@ -16,11 +16,8 @@ def identification_logs(tmp_path_factory) -> Path:
     single-axis.csv and no-load.csv (the logs its commands read)."""
     (block,) = [b for key, b in python_blocks().items() if key.startswith("docs/identify.md")]
     folder = tmp_path_factory.mktemp("identification-logs")
-    # in a process of its own with a cache folder of its own, as a user runs it on a new
-    # install: what earlier tests compiled cannot reach the logs (a cold run of the whole
-    # suite once printed another single-axis residual otherwise; docs/testing.md)
-    subprocess.run([sys.executable, "-c", block.text], cwd=folder, check=True, timeout=600,
-                   env=own_cache_env(folder.parent))
+    # in a process of its own, as a user runs it
+    subprocess.run([sys.executable, "-c", block.text], cwd=folder, check=True, timeout=600)
     assert sorted(p.name for p in folder.iterdir()) == ["dc.csv", "no-load.csv",
                                                         "single-axis.csv"]
     return folder

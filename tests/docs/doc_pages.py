@@ -139,11 +139,3 @@ def run_python_block(code: str, folder: Path, where: str) -> tuple[dict, str]:
     with working_in(folder), contextlib.redirect_stdout(printed):
         exec(compile(code, where, "exec"), names)
     return names, printed.getvalue()
-
-
-def own_cache_env(folder: Path) -> dict[str, str]:
-    """The environment with imekf's compiled code cached in ``folder``/identify-doc-cache:
-    a process that compiles for itself, as on a new install."""
-    env = dict(os.environ, IMEKF_CACHE_DIR=str(folder / "identify-doc-cache"))
-    env.pop("NUMBA_CACHE_DIR", None)
-    return env

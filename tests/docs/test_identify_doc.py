@@ -7,8 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-from doc_pages import own_cache_env
-
 DOC = Path(__file__).resolve().parents[2] / "docs" / "identify.md"
 
 
@@ -23,8 +21,7 @@ def test_the_documented_identification_prints_what_the_page_shows(identification
     # in a process of its own, as a user runs it
     done = subprocess.run([sys.executable, "-c", "from imekf.cli.main import entry; entry()",
                            *found.group(1).split()[1:], "--no-progress"], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=600,
-                          env=own_cache_env(identification_logs.parent))
+                          capture_output=True, text=True, timeout=600)
     status, out, err = done.returncode, done.stdout, done.stderr
     assert status == 0, err
     block = text[found.end():].split("\n\n", 2)[1]
