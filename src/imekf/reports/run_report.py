@@ -45,6 +45,7 @@ def scenario_settings(scenario: Scenario, result: DriveResult) -> dict:
         "scenario": scenario.name,
         "description": scenario.description,
         "motor": scenario.motor.name,
+        "model_motor": scenario.model.name,
         "plant_scaling": dict(scenario.plant_scaling),
         "duration_s": scenario.duration,
         "steady_window_s": scenario.steady_window,
@@ -81,7 +82,9 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
     lines = [
         "Assumed (the paper gives the motor's circuit and nameplate only; each is a setting):",
         f"  rotor inertia {motor.inertia:g} kg m^2, friction {motor.friction:g} N m s/rad "
-        f"(motor {motor.name})",
+        f"(motor {motor.name})"
+        + ("" if scenario.model_motor is None else
+           f"; the controller and the estimator know motor {scenario.model.name}"),
         f"  sample/PWM period {T * 1e6:g} us, {inv.dc_link_voltage:g} V DC link, {inverter}",
         f"  {adc}, {sens.current_noise:g} A noise per phase, offsets "
         f"{sens.adc_offset[0]:g}/{sens.adc_offset[1]:g} A",
@@ -207,7 +210,7 @@ def run_extra_states(scenario: Scenario, result: DriveResult) -> dict:
 def run_failure_message(scenario: Scenario, result: DriveResult) -> str | None:
     """:func:`imekf.metrics.failure.failure_message` of a scenario's run: what failed the
     reference and its likely causes from the scenario's settings; None if nothing did."""
-    return failure_message(result, scenario.plant_motor, scenario.motor,
+    return failure_message(result, scenario.plant_motor, scenario.model,
                            scenario.plant_initial_speed_rpm)
 
 

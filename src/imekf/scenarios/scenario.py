@@ -47,7 +47,8 @@ class Scenario:
     description : str
         One or two sentences for reports.
     motor : MotorParameters
-        The motor as the controller and the estimator know it (nominal values).
+        The motor (nominal values): the real one before ``plant_scaling``, and the
+        controller's and the estimator's unless ``model_motor`` is given.
     duration : float
         Simulated time, s.
     speed_reference : Profile
@@ -65,6 +66,9 @@ class Scenario:
         the estimator still starts from its own initial state).
     steady_window : float
         Length of the final window taken as steady state in metrics, s.
+    model_motor : MotorParameters or None
+        The motor as the controller and the estimator know it, when it is not ``motor``
+        (a drive set up for another motor's data); None (default): ``motor``.
     """
 
     name: str
@@ -77,6 +81,7 @@ class Scenario:
     plant_scaling: dict[str, float] = field(default_factory=dict)
     plant_initial_speed_rpm: float = 0.0
     steady_window: float = 0.5
+    model_motor: MotorParameters | None = None
 
     def __post_init__(self) -> None:
         name = self.name
@@ -112,8 +117,11 @@ class Scenario:
                 raise ParameterError(
                     f"scenario.plant_scaling.{key} must be a positive factor, got {factor!r}"
                 )
+        if self.model_motor is not None and not isinstance(self.model_motor, MotorParameters):
+            raise ParameterError(f"scenario.model_motor must be a MotorParameters, got "
+                                 f"{self.model_motor!r}")
         self.plant_motor  # noqa: B018 -- validates the scaled motor now
-        self.drive.resolve(self.motor)  # the settings that follow the motor, checked now
+        self.drive.resolve(self.model)  # the settings that follow the motor, checked now
 
     def _check_beyond_reason(self) -> None:
         """Refuse references no drive could mean (the limits above)."""
@@ -149,6 +157,12 @@ class Scenario:
             changes[key] = value * factor
         return self.motor.with_changes(**changes)
 
+    @property
+    def model(self) -> MotorParameters:
+        """The motor as the controller and the estimator know it: ``model_motor``, or
+        ``motor`` when none is given."""
+        return self.motor if self.model_motor is None else self.model_motor
+
     def with_drive(self, **changes) -> Scenario:
         """A copy with some drive settings replaced
         (:meth:`~imekf.simulation.drive.DriveConfig.with_changes`: a sub-configuration's
@@ -175,7 +189,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         scenario.speed_reference,
         scenario.load_torque,
         scenario.duration,
-        model_motor=scenario.motor if plant is not scenario.motor else None,
+        model_motor=scenario.model if plant is not scenario.model else None,
         plant_initial_state=initial,
         progress=progress,
         raise_on_divergence=raise_on_divergence,

@@ -7,6 +7,9 @@ Format (SI units; speeds in rpm)::
     description = "rated-load step at rated speed, then load removal"
     motor = "motulator-2.2kw"        # preset name, or a motor .toml path
                                      # (relative paths are from this file's folder)
+    model_motor = "paper-2.2kw"      # optional: the motor the controller and the
+                                     # estimator know (preset or path, as motor);
+                                     # default: motor (the plant is motor, scaled)
     duration = 3.0                   # s
     steady_window = 0.5              # s, final window used for steady-state metrics
     plant_initial_speed_rpm = 0.0    # rpm, real motor's speed at t = 0 (flying start)
@@ -85,13 +88,15 @@ from imekf.io.toml_file import (
     typed_values,
 )
 from imekf.motor.motor_file import load_motor
+from imekf.motor.parameters import MotorParameters
 from imekf.scenarios.scenario import Scenario
 from imekf.simulation.drive import DriveConfig, setting_group
 from imekf.simulation.drive_config import SensingConfig
 from imekf.simulation.profiles import Profile
 
 _SCENARIO_KINDS = {
-    "name": STRING, "description": STRING, "motor": STRING, "duration": NUMBER,
+    "name": STRING, "description": STRING, "motor": STRING, "model_motor": STRING,
+    "duration": NUMBER,
     "steady_window": NUMBER, "plant_initial_speed_rpm": NUMBER,
     "speed_reference": "profile", "load_torque": "profile", "plant_scaling": TABLE,
 }
@@ -206,11 +211,9 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
     table = typed_values(raw, kinds, f"{where} [scenario]", required=("motor", "duration"))
     if "speed_reference" not in profiles:
         raise InputDataError(f"{where} [scenario]: missing key 'speed_reference'")
-    motor_ref = _motor_reference(table["motor"], folder)
-    try:
-        motor = load_motor(motor_ref)
-    except ImekfError as exc:
-        raise type(exc)(f"{where} [scenario] motor: {exc}") from None
+    motor = _scenario_motor(table, "motor", where, folder)
+    model_motor = (_scenario_motor(table, "model_motor", where, folder)
+                   if "model_motor" in table else None)
     drive = DriveConfig()
     drive_table = data.get("drive", {})
     if isinstance(drive_table, dict) and "sample_period" in drive_table:
@@ -252,11 +255,21 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
             plant_scaling=scaling,
             plant_initial_speed_rpm=table.get("plant_initial_speed_rpm", 0.0),
             steady_window=table.get("steady_window", 0.5),
+            model_motor=model_motor,
         )
     except ParameterError as exc:
         if str(exc).startswith(where):  # already names the file (and the table)
             raise
         raise ParameterError(f"{where}: {exc}") from None
+
+
+def _scenario_motor(table: dict, key: str, where: str,
+                    folder: Path | None) -> MotorParameters:
+    """The motor a ``[scenario]`` key names (``motor``, ``model_motor``), loaded."""
+    try:
+        return load_motor(_motor_reference(table[key], folder))
+    except ImekfError as exc:
+        raise type(exc)(f"{where} [scenario] {key}: {exc}") from None
 
 
 def _motor_reference(ref: str, folder: Path | None) -> str:
@@ -276,11 +289,12 @@ def scenario_input_files(name_or_path: str | Path) -> list[Path]:
     if folder is None:
         return []
     files = [Path(name_or_path)]
-    ref = document.get("scenario", {}).get("motor")
-    if isinstance(ref, str):
-        motor = Path(_motor_reference(ref, folder))
-        if motor.is_file():
-            files.append(motor)
+    for key in ("motor", "model_motor"):
+        ref = document.get("scenario", {}).get(key)
+        if isinstance(ref, str):
+            motor = Path(_motor_reference(ref, folder))
+            if motor.is_file() and motor not in files:
+                files.append(motor)
     return files
 
 

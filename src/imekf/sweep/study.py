@@ -539,9 +539,9 @@ def drive_run(scenario: Scenario, values: dict) -> DriveRun:
     groups = split_values(values)
     plant = _scaled_motor(scenario.plant_motor, groups["plant"], "plant")
     if groups["estimator"]:
-        model = _scaled_motor(scenario.motor, groups["estimator"], "estimator", reference=plant)
+        model = _scaled_motor(scenario.model, groups["estimator"], "estimator", reference=plant)
     else:
-        model = scenario.motor
+        model = scenario.model
     drive = scenario.drive
     if groups["drive"]:
         changes = {}

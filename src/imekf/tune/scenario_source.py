@@ -150,7 +150,7 @@ class ScenarioSource:
                 "status": "ok",
             })
             try:
-                filt = run_ekf(scenario.motor, result.applied_voltage, result.sampled_current,
+                filt = run_ekf(scenario.model, result.applied_voltage, result.sampled_current,
                                ekf.with_changes(sample_period=self.sample_period))
                 tail = slice(len(filt.nis) // 10, None)
                 row.update(mean_nis=float(np.mean(filt.nis[tail])),
