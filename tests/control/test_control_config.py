@@ -70,7 +70,8 @@ def test_invalid_limits_name_the_field(changes, message):
 def test_defaults_and_their_sources(loaded_motor):
     controller, limits = ControllerConfig(), LimitsConfig()
     assert controller.current_bandwidth == DEFAULT_CURRENT_BANDWIDTH == 2 * math.pi * 200
-    assert controller.speed_bandwidth == DEFAULT_SPEED_BANDWIDTH == 2 * math.pi * 5
+    assert controller.speed_bandwidth is None  # DEFAULT_SPEED_BANDWIDTH when resolved
+    assert DEFAULT_SPEED_BANDWIDTH == 2 * math.pi * 5
     assert controller.voltage_utilisation == DEFAULT_VOLTAGE_UTILISATION
     assert controller.magnetizing_time == DEFAULT_MAGNETIZING_TIME
     assert (controller.flux_reference, controller.field_weakening_gain) == (None, None)

@@ -109,9 +109,17 @@ class ControllerConfig:
     current_bandwidth : float
         alpha_c, rad/s (:data:`DEFAULT_CURRENT_BANDWIDTH`); gains
         kp = alpha_c sigma L_s, ki = alpha_c R_sigma.
-    speed_bandwidth : float
-        alpha_s, rad/s (:data:`DEFAULT_SPEED_BANDWIDTH`); gains
-        kp = 2 alpha_s J, ki = alpha_s^2 J.
+    speed_bandwidth : float or None
+        alpha_s, rad/s; gains kp = 2 alpha_s J, ki = alpha_s^2 J. None (default):
+        :data:`DEFAULT_SPEED_BANDWIDTH`, filled in by
+        :meth:`imekf.simulation.drive.DriveConfig.resolve`, unless the gains are given.
+    speed_kp, speed_ki : float or None
+        The speed PI's gains given directly instead of by ``speed_bandwidth`` (both or
+        neither; not with ``speed_bandwidth``): k_p in N m s/rad (N m per mechanical
+        rad/s), k_i in N m/rad (N m per mechanical rad), the units of
+        :class:`imekf.control.foc.ControllerSettings`. The ``"2dof"`` form's reference
+        gain is then k_t = k_p / 2 (alpha_s J of the bandwidth form). None (default): the
+        bandwidth form.
     speed_controller : str
         ``"ip"`` (default: proportional part on the measurement only, the speed
         follows a step as alpha_s^2 / (s + alpha_s)^2) or ``"2dof"`` (motulator's 2DOF
@@ -155,7 +163,9 @@ class ControllerConfig:
     """
 
     current_bandwidth: float = DEFAULT_CURRENT_BANDWIDTH
-    speed_bandwidth: float = DEFAULT_SPEED_BANDWIDTH
+    speed_bandwidth: float | None = None
+    speed_kp: float | None = None
+    speed_ki: float | None = None
     speed_controller: str = "ip"
     acceleration_feedforward: bool = True
     field_weakening: bool = False
@@ -169,9 +179,16 @@ class ControllerConfig:
     flux_injection_frequency: float = DEFAULT_FLUX_INJECTION_FREQUENCY
 
     def __post_init__(self) -> None:
-        for name in ("current_bandwidth", "speed_bandwidth", "flux_margin",
-                     "flux_injection_frequency"):
+        for name in ("current_bandwidth", "flux_margin", "flux_injection_frequency"):
             check_number(CONTROLLER, name, getattr(self, name))
+        for name in ("speed_bandwidth", "speed_kp", "speed_ki"):
+            check_number(CONTROLLER, name, getattr(self, name), allow_none=True)
+        if (self.speed_kp is None) != (self.speed_ki is None):
+            raise ParameterError(f"{CONTROLLER}.speed_kp and speed_ki are given together "
+                                 "(the speed PI's gains), or neither (speed_bandwidth)")
+        if self.speed_kp is not None and self.speed_bandwidth is not None:
+            raise ParameterError(f"{CONTROLLER}: give speed_bandwidth or speed_kp and "
+                                 "speed_ki, not both (two settings of the same speed PI)")
         for name in ("flux_ramp_time", "magnetizing_time", "flux_injection_amplitude"):
             check_number(CONTROLLER, name, getattr(self, name), allow_zero=True)
         for name in ("flux_reference", "field_weakening_gain"):

@@ -743,6 +743,7 @@ def controller_settings(
     for owner, config, names in (
             ("drive.inverter", inverter, ("dc_link_voltage",)),
             ("drive.controller", controller, ("flux_reference",)
+             + (("speed_bandwidth",) if controller.speed_kp is None else ())
              + (("field_weakening_gain",) if controller.field_weakening else ())),
             ("drive.limits", limits, ("torque_limit", "current_limit"))):
         for name in names:
@@ -756,10 +757,15 @@ def controller_settings(
             f"({0.5 / sample_period:g} Hz) when flux_injection_amplitude is set, got "
             f"{controller.flux_injection_frequency!r}")
     params = np.ascontiguousarray(params, dtype=np.float64)
-    bandwidth = float(controller.speed_bandwidth)
     kp_c, ki_c = current_controller_gains(params, float(controller.current_bandwidth))
-    kp_s, ki_s = speed_controller_gains(params, bandwidth)
-    kt_s = speed_reference_gain(controller.speed_controller, bandwidth, float(params[INERTIA]))
+    if controller.speed_kp is not None:  # the gains given: k_t = k_p / 2 = alpha_s J
+        kp_s, ki_s = float(controller.speed_kp), float(controller.speed_ki)
+        kt_s = speed_reference_gain(controller.speed_controller, 0.5 * kp_s, 1.0)
+    else:
+        bandwidth = float(controller.speed_bandwidth)
+        kp_s, ki_s = speed_controller_gains(params, bandwidth)
+        kt_s = speed_reference_gain(controller.speed_controller, bandwidth,
+                                    float(params[INERTIA]))
     dc_link_voltage = float(inverter.dc_link_voltage)
     return ControllerSettings(
         kp_current=kp_c,

@@ -103,7 +103,9 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
         f"magnetising until {ctl.magnetizing_time:g} s",
         f"  speed reference corners: {corners}",
         f"  current loops {ctl.current_bandwidth / (2 * math.pi):g} Hz, speed loop "
-        f"{ctl.speed_bandwidth / (2 * math.pi):g} Hz, torque limit "
+        + (f"{ctl.speed_bandwidth / (2 * math.pi):g} Hz" if ctl.speed_kp is None else
+           f"k_p {ctl.speed_kp:.4g} N m s/rad, k_i {ctl.speed_ki:.4g} N m/rad")
+        + f", torque limit "
         f"{lim.torque_limit:.3g} N m{'' if lim.torque_limited else ' (off)'}, "
         f"current limit {lim.current_limit:.3g} A",
         f"  speed PI {ctl.speed_controller} form, acceleration feed-forward "

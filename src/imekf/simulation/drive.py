@@ -24,6 +24,7 @@ import numpy as np
 
 from imekf.control.config import (
     CURRENT_LIMIT_FACTOR,
+    DEFAULT_SPEED_BANDWIDTH,
     OVERCURRENT_TRIP_FACTOR,
     OVERSPEED_TRIP_FACTOR,
     TORQUE_LIMIT_FACTOR,
@@ -264,7 +265,9 @@ class DriveConfig:
                     "(or add a [motor.rated] table to the motor file)"
                 )
             return replace(self, estimator=estimator, limits=replace(limits, overcurrent_trip=(
-                0.0 if limits.overcurrent_trip is None else limits.overcurrent_trip)))
+                0.0 if limits.overcurrent_trip is None else limits.overcurrent_trip)),
+                           controller=replace(controller,
+                                              speed_bandwidth=_speed_bandwidth(controller)))
         peak_current = math.sqrt(2.0) * motor.rated.current
         return replace(
             self,
@@ -291,7 +294,8 @@ class DriveConfig:
                                 else controller.flux_reference),
                 field_weakening_gain=(default_field_weakening_gain(motor)
                                       if controller.field_weakening_gain is None
-                                      else controller.field_weakening_gain)),
+                                      else controller.field_weakening_gain),
+                speed_bandwidth=_speed_bandwidth(controller)),
         )
 
     def _resolved(self, motor: MotorParameters) -> bool:
@@ -302,7 +306,8 @@ class DriveConfig:
                 and all(getattr(getattr(self, group), name) is not None
                         for group, name in _NAMEPLATE_DEFAULTS)
                 and (self.controller.field_weakening_gain is not None
-                     or not motor.has_nameplate))
+                     or not motor.has_nameplate)
+                and self.controller.speed_bandwidth == _speed_bandwidth(self.controller))
 
     @property
     def voltage_limit(self) -> float:
@@ -312,6 +317,15 @@ class DriveConfig:
                                  "resolve(motor)")
         u_dc = float(self.inverter.dc_link_voltage)
         return float(limit_voltage(2.0 * u_dc, 0.0, u_dc)[0])
+
+
+def _speed_bandwidth(controller: ControllerConfig) -> float | None:
+    """The speed loop's bandwidth a resolved config states, rad/s: the given one, else
+    :data:`~imekf.control.config.DEFAULT_SPEED_BANDWIDTH`; None when the speed PI is
+    set by its gains (``speed_kp``, ``speed_ki``)."""
+    if controller.speed_bandwidth is not None or controller.speed_kp is not None:
+        return controller.speed_bandwidth
+    return DEFAULT_SPEED_BANDWIDTH
 
 
 def _place_hint(path: str) -> str:
