@@ -367,7 +367,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from imekf.estimators.registry import estimator_spec
     from imekf.metrics.drive import windows
     from imekf.reports.drive_report import drive_mode
-    from imekf.reports.run_report import extra_states_text, metrics_table, write_run
+    from imekf.reports.run_report import (
+        extra_states_text,
+        metrics_table,
+        windows_table,
+        write_run,
+    )
     from imekf.scenarios.scenario_file import load_scenario, scenario_input_files
 
     if args.list or args.scenario is None:
@@ -412,6 +417,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
               f"first non-zero speed reference), steady {steady.start * T:g} - "
               f"{steady.stop * T:g} s (the last {scenario.steady_window:g} s)")
     print(metrics_table(report["metrics"]))
+    if report["windows"]:
+        print("metrics of the scenario's windows ([[scenario.windows]]):")
+        print(windows_table(report["windows"]))
     if report["extra_states"]:
         print(extra_states_text(report["extra_states"]))
     _report_divergence(result)

@@ -2,7 +2,8 @@
 
 Windows: *steady* is the final ``steady_window`` seconds of the run; *start-up*
 runs from the end of magnetising (the speed reference leaving zero) to the
-start of the steady window.
+start of the steady window. A scenario's further windows (``[[scenario.windows]]``,
+one per segment of a multi-part profile, say) each get :func:`window_metrics`.
 """
 
 from __future__ import annotations
@@ -29,6 +30,59 @@ def windows(result: DriveResult, steady_window: float) -> tuple[slice, slice]:
     moving = np.nonzero(np.abs(result.speed_reference_rpm[:steady_start]) > 0)[0]
     startup_start = int(moving[0]) if len(moving) else 0
     return slice(startup_start, steady_start), slice(steady_start, n)
+
+
+def window_slice(result: DriveResult, start: float, stop: float) -> slice:
+    """The samples k of the window [start, stop) (s): round(start / T) <= k < round(stop / T),
+    within the run (empty where the run stopped before)."""
+    n = len(result.time)
+    T = result.config.sample_period
+    return slice(min(n, int(round(start / T))), min(n, int(round(stop / T))))
+
+
+WINDOW_METRICS = {
+    "speed_error_rms_rpm": ("speed estimation error RMS", "rpm"),
+    "speed_error_max_rpm": ("speed estimation error max |.|", "rpm"),
+    "speed_error_mean_rpm": ("speed estimation error mean", "rpm"),
+    "speed_rpm": ("speed (true) mean", "rpm"),
+    "speed_tracking_error_rpm": ("true speed minus reference, mean", "rpm"),
+    "flux_estimation_error_percent": ("flux estimation error (RMS vector / |psi|)", "%"),
+    "flux_magnitude_error_percent": ("mean estimated / mean true |psi| - 1", "%"),
+    "flux_angle_error_deg": ("flux angle error (RMS)", "deg"),
+    "flux_angle_error_max_deg": ("flux angle error max |.|", "deg"),
+    "flux_wb": ("true |psi_r| mean", "Wb"),
+}
+"""Label and unit of each of :func:`window_metrics`' numbers."""
+
+
+def window_metrics(result: DriveResult, window: slice) -> dict[str, float]:
+    """The estimation and tracking numbers of a run over one window of samples
+    (:data:`WINDOW_METRICS`: speeds in rpm, the estimate minus the truth; flux errors
+    against the true rotor flux); NaN for an empty window."""
+    if window.stop <= window.start:
+        return {key: float("nan") for key in WINDOW_METRICS}
+    est = result.estimated_flux[window]
+    true = result.rotor_flux[window]
+    est_mag, est_angle = polar(est)
+    true_mag, true_angle = polar(true)
+    angle_error = np.degrees(angle_difference(est_angle, true_angle))
+    error = result.speed_error_rpm[window]
+    speed = result.speed_rpm[window]
+    return {
+        "speed_error_rms_rpm": float(np.sqrt(np.mean(error**2))),
+        "speed_error_max_rpm": float(np.max(np.abs(error))),
+        "speed_error_mean_rpm": float(np.mean(error)),
+        "speed_rpm": float(np.mean(speed)),
+        "speed_tracking_error_rpm": float(np.mean(speed
+                                                  - result.speed_reference_rpm[window])),
+        "flux_estimation_error_percent": float(
+            100 * np.sqrt(np.mean(np.sum((est - true) ** 2, axis=1))) / np.mean(true_mag)
+        ),
+        "flux_magnitude_error_percent": float(100 * (np.mean(est_mag) / np.mean(true_mag) - 1)),
+        "flux_angle_error_deg": float(np.sqrt(np.mean(angle_error**2))),
+        "flux_angle_error_max_deg": float(np.max(np.abs(angle_error))),
+        "flux_wb": float(np.mean(true_mag)),
+    }
 
 
 METRIC_LABELS = {
@@ -78,12 +132,10 @@ def drive_metrics(result: DriveResult, steady_window: float = 0.5) -> dict[str, 
     startup, steady = windows(result, steady_window)
     t = result.time
     est = result.estimated_flux[steady]
-    true = result.rotor_flux[steady]
     # magnitudes and angles of the steady window only (element by element the same
     # values as the DriveResult properties over the whole run, at a sixth of the work)
-    est_mag, est_angle = polar(est)
-    true_mag, true_angle = polar(true)
-    angle = np.unwrap(true_angle)
+    est_mag, _ = polar(est)
+    angle = np.unwrap(polar(result.rotor_flux[steady])[1])
     frequency = (angle[-1] - angle[0]) / (t[steady][-1] - t[steady][0]) / (2 * math.pi)
     if abs(frequency) > 0.5:
         a = _fundamental(est[:, 0], t[steady], frequency)
@@ -93,28 +145,22 @@ def drive_metrics(result: DriveResult, steady_window: float = 0.5) -> dict[str, 
         shift = -math.degrees(np.angle(b / a))
     else:
         shift = float("nan")
-    angle_error = np.degrees(angle_difference(est_angle, true_angle))
-    speed_error = result.speed_error_rpm
-    ss = speed_error[steady]
-    su = speed_error[startup] if startup.stop > startup.start else speed_error[steady]
+    ss = window_metrics(result, steady)
+    su = window_metrics(result, startup if startup.stop > startup.start else steady)
     return {
         "flux_magnitude_ripple_percent": float(100 * np.ptp(est_mag) / np.mean(est_mag)),
         "flux_phase_shift_deg": float(shift),
-        "flux_estimation_error_percent": float(
-            100 * np.sqrt(np.mean(np.sum((est - true) ** 2, axis=1))) / np.mean(true_mag)
-        ),
-        "flux_magnitude_error_percent": float(100 * (np.mean(est_mag) / np.mean(true_mag) - 1)),
-        "flux_angle_error_deg": float(np.sqrt(np.mean(angle_error**2))),
-        "flux_angle_error_max_deg": float(np.max(np.abs(angle_error))),
-        "speed_error_rms_rpm_startup": float(np.sqrt(np.mean(su**2))),
-        "speed_error_max_rpm_startup": float(np.max(np.abs(su))),
-        "speed_error_rms_rpm_steady": float(np.sqrt(np.mean(ss**2))),
-        "speed_error_max_rpm_steady": float(np.max(np.abs(ss))),
-        "speed_error_mean_rpm_steady": float(np.mean(ss)),
-        "steady_speed_rpm": float(np.mean(result.speed_rpm[steady])),
+        **{key: ss[key] for key in ("flux_estimation_error_percent",
+                                    "flux_magnitude_error_percent", "flux_angle_error_deg",
+                                    "flux_angle_error_max_deg")},
+        "speed_error_rms_rpm_startup": su["speed_error_rms_rpm"],
+        "speed_error_max_rpm_startup": su["speed_error_max_rpm"],
+        "speed_error_rms_rpm_steady": ss["speed_error_rms_rpm"],
+        "speed_error_max_rpm_steady": ss["speed_error_max_rpm"],
+        "speed_error_mean_rpm_steady": ss["speed_error_mean_rpm"],
+        "steady_speed_rpm": ss["speed_rpm"],
         "speed_reference_rpm": float(result.speed_reference_rpm[-1]),
-        "speed_tracking_error_rpm": float(np.mean(result.speed_rpm[steady]
-                                                  - result.speed_reference_rpm[steady])),
-        "steady_flux_wb": float(np.mean(true_mag)),
+        "speed_tracking_error_rpm": ss["speed_tracking_error_rpm"],
+        "steady_flux_wb": ss["flux_wb"],
         "electrical_frequency_hz": float(frequency),
     }

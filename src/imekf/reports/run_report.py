@@ -10,7 +10,13 @@ from pathlib import Path
 from imekf.estimators.registry import estimator_spec
 from imekf.io.atomic import FileSet
 from imekf.io.tables import write_table
-from imekf.metrics.drive import METRIC_LABELS, drive_metrics, windows
+from imekf.metrics.drive import (
+    METRIC_LABELS,
+    drive_metrics,
+    window_metrics,
+    window_slice,
+    windows,
+)
 from imekf.metrics.extra_states import extra_states
 from imekf.metrics.failure import failure_message
 from imekf.motor.steady_state import consistency_report
@@ -49,6 +55,7 @@ def scenario_settings(scenario: Scenario, result: DriveResult) -> dict:
         "plant_scaling": dict(scenario.plant_scaling),
         "duration_s": scenario.duration,
         "steady_window_s": scenario.steady_window,
+        "windows_s": {w.name: [w.start, w.stop] for w in scenario.windows},
         "speed_reference_rpm": {"times": list(scenario.speed_reference.times),
                                 "values": list(scenario.speed_reference.values)},
         "load_torque_nm": {"times": list(scenario.load_torque.times),
@@ -209,6 +216,14 @@ def run_extra_states(scenario: Scenario, result: DriveResult) -> dict:
                                                   rated)}
 
 
+def run_window_metrics(scenario: Scenario, result: DriveResult) -> dict[str, dict]:
+    """The metrics of each of the scenario's windows by name
+    (:func:`imekf.metrics.drive.window_metrics`), with its ``start_s`` and ``stop_s``."""
+    return {w.name: {"start_s": w.start, "stop_s": w.stop,
+                     **window_metrics(result, window_slice(result, w.start, w.stop))}
+            for w in scenario.windows}
+
+
 def run_failure_message(scenario: Scenario, result: DriveResult) -> str | None:
     """:func:`imekf.metrics.failure.failure_message` of a scenario's run: what failed the
     reference and its likely causes from the scenario's settings; None if nothing did."""
@@ -266,8 +281,9 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     -------
     dict
         ``{"metrics": {...}, "files": {label: path}, "extra_states": {key: {...}},
-        "failure_message": str or None}`` (the last two as ``metrics.json`` holds them:
-        :func:`run_extra_states`, :func:`run_failure_message`).
+        "failure_message": str or None, "windows": {name: {...}}}`` (the last three as
+        ``metrics.json`` holds them: :func:`run_extra_states`, :func:`run_failure_message`,
+        :func:`run_window_metrics`; no windows: empty).
     """
     from imekf.metrics.compare import cell_metrics
 
@@ -308,6 +324,8 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
         "trace_columns": trace_units(result, plant),
         "extra_states": run_extra_states(scenario, result),
     }
+    if scenario.windows:
+        document["windows"] = run_window_metrics(scenario, result)
     if limits:
         document["limits"] = limits_document(metrics, limits)
     if scenario.motor.has_nameplate:  # the verdict's bands are shares of rated speed
@@ -340,7 +358,8 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
         files["report"] = page_after_results(out, lambda: write_run_page(out, columns,
                                                                          document))
     return {"metrics": metrics, "files": files, "extra_states": document["extra_states"],
-            "failure_message": document["failure_message"]}
+            "failure_message": document["failure_message"],
+            "windows": document.get("windows", {})}
 
 
 ASSESSMENT_RULE = ("ok: steady-state speed error and tracking within 1 % of rated speed (at "
@@ -365,6 +384,25 @@ def extra_states_text(extra_states: dict) -> str:
             line += f"  true {e['truth']:.4g} {e['unit']}, error {e['error']:+.2f} " \
                     f"{e['error_unit']}"
         lines.append(line)
+    return "\n".join(lines)
+
+
+WINDOW_COLUMNS = ("speed_error_rms_rpm", "speed_error_max_rpm", "speed_tracking_error_rpm",
+                  "flux_angle_error_deg")
+"""The numbers of each window that ``imekf simulate`` prints (metrics.json has them all)."""
+
+
+def windows_table(windows: dict) -> str:
+    """The scenario's windows (:func:`run_window_metrics`, as metrics.json holds them: a
+    number of an empty window is None) as an aligned table of :data:`WINDOW_COLUMNS`."""
+    heads = ("speed err RMS", "max", "tracking", "flux angle RMS")
+    lines = [f"  {'window':20} {'from - to (s)':>15} " + " ".join(f"{h:>14}" for h in heads),
+             f"  {'':20} {'':>15} " + " ".join(f"{u:>14}" for u in ("rpm", "rpm", "rpm", "deg"))]
+    for name, numbers in windows.items():
+        cells = ("-" if numbers[key] is None else f"{numbers[key]:.3f}"
+                 for key in WINDOW_COLUMNS)
+        span = f"{numbers['start_s']:g} - {numbers['stop_s']:g}"
+        lines.append(f"  {name:20} {span:>15} " + " ".join(f"{c:>14}" for c in cells))
     return "\n".join(lines)
 
 

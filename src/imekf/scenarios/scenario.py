@@ -37,6 +37,39 @@ torque of the largest induction motors, tens of MW at a few hundred rpm)."""
 
 
 @dataclass(frozen=True)
+class MetricWindow:
+    """A named time window of a run over which metrics are computed
+    (:func:`imekf.metrics.drive.window_metrics`), e.g. one segment of a multi-part profile.
+
+    Parameters
+    ----------
+    name : str
+        Its name in the metrics file and the terminal.
+    start, stop : float
+        The window [start, stop), s from the run's start; 0 <= start < stop.
+    """
+
+    name: str
+    start: float
+    stop: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip() \
+                or not self.name.isprintable():
+            raise ParameterError(f"scenario.windows: name must be a printable, non-empty "
+                                 f"string, got {self.name!r}")
+        for key in ("start", "stop"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value < 0:
+                raise ParameterError(f"scenario.windows {self.name!r}: {key} must be a "
+                                     f"time >= 0 s, got {value!r}")
+        if not self.start < self.stop:
+            raise ParameterError(f"scenario.windows {self.name!r}: start ({self.start!r} s) "
+                                 f"must be before stop ({self.stop!r} s)")
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A drive experiment.
 
@@ -69,6 +102,10 @@ class Scenario:
     model_motor : MotorParameters or None
         The motor as the controller and the estimator know it, when it is not ``motor``
         (a drive set up for another motor's data); None (default): ``motor``.
+    windows : tuple of MetricWindow
+        Further windows with their own metrics (one per segment of a multi-part
+        profile, say), each within the run and at least one sample period long, names
+        unique; empty (default): the start-up and steady windows only.
     """
 
     name: str
@@ -82,6 +119,7 @@ class Scenario:
     plant_initial_speed_rpm: float = 0.0
     steady_window: float = 0.5
     model_motor: MotorParameters | None = None
+    windows: tuple[MetricWindow, ...] = ()
 
     def __post_init__(self) -> None:
         name = self.name
@@ -109,6 +147,7 @@ class Scenario:
             raise ParameterError(
                 f"scenario.steady_window must be in (0, duration], got {self.steady_window!r}"
             )
+        self._check_windows()
         self._check_beyond_reason()
         if not math.isfinite(self.plant_initial_speed_rpm):
             raise ParameterError("scenario.plant_initial_speed_rpm must be finite")
@@ -122,6 +161,26 @@ class Scenario:
                                  f"{self.model_motor!r}")
         self.plant_motor  # noqa: B018 -- validates the scaled motor now
         self.drive.resolve(self.model)  # the settings that follow the motor, checked now
+
+    def _check_windows(self) -> None:
+        """Each window a MetricWindow within the run, a sample period or longer, its name
+        its own."""
+        names = set()
+        for window in self.windows:
+            if not isinstance(window, MetricWindow):
+                raise ParameterError(f"scenario.windows must hold MetricWindow, got "
+                                     f"{window!r}")
+            if window.name in names:
+                raise ParameterError(f"scenario.windows: the name {window.name!r} is given "
+                                     "twice")
+            names.add(window.name)
+            if window.stop > self.duration:
+                raise ParameterError(f"scenario.windows {window.name!r}: stop "
+                                     f"({window.stop:g} s) is after the run's end "
+                                     f"(duration {self.duration:g} s)")
+            if window.stop - window.start < self.drive.sample_period:
+                raise ParameterError(f"scenario.windows {window.name!r}: shorter than one "
+                                     f"sample period ({self.drive.sample_period:g} s)")
 
     def _check_beyond_reason(self) -> None:
         """Refuse references no drive could mean (the limits above)."""
@@ -170,8 +229,11 @@ class Scenario:
         return replace(self, drive=self.drive.with_changes(**changes))
 
     def shortened(self, duration: float) -> Scenario:
-        """A copy cut to ``duration`` seconds (for quick checks)."""
-        return replace(self, duration=duration,
+        """A copy cut to ``duration`` seconds (for quick checks; the windows cut to it,
+        those that begin after it dropped)."""
+        cut = tuple(replace(w, stop=min(w.stop, duration)) for w in self.windows
+                    if w.start + self.drive.sample_period <= duration)
+        return replace(self, duration=duration, windows=cut,
                        steady_window=min(self.steady_window, 0.5 * duration))
 
 

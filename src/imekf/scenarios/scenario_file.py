@@ -24,6 +24,11 @@ Format (SI units; speeds in rpm)::
     values = [0.0, 0.0, 1.0]
     unit = "rated"                   # "N m" (default) or "rated": fractions of rated torque
 
+    [[scenario.windows]]             # optional, one table per window: metrics over
+    name = "after-step"              # [start, stop), s, besides start-up and steady
+    start = 1.8                      # (imekf.scenarios.scenario.MetricWindow)
+    stop = 2.5
+
     [scenario.plant_scaling]         # optional: the real motor differs from the nominal
     rotor_resistance = 1.5           # factor on the field of the same name
 
@@ -89,7 +94,7 @@ from imekf.io.toml_file import (
 )
 from imekf.motor.motor_file import load_motor
 from imekf.motor.parameters import MotorParameters
-from imekf.scenarios.scenario import Scenario
+from imekf.scenarios.scenario import MetricWindow, Scenario
 from imekf.simulation.drive import DriveConfig, setting_group
 from imekf.simulation.drive_config import SensingConfig
 from imekf.simulation.profiles import Profile
@@ -99,7 +104,9 @@ _SCENARIO_KINDS = {
     "duration": NUMBER,
     "steady_window": NUMBER, "plant_initial_speed_rpm": NUMBER,
     "speed_reference": "profile", "load_torque": "profile", "plant_scaling": TABLE,
+    "windows": "windows",
 }
+_WINDOW_KINDS = {"name": STRING, "start": NUMBER, "stop": NUMBER}
 _PROFILE_KINDS = {"times": numbers(), "values": numbers(), "unit": STRING}
 DRIVE_TABLES = {"inverter": InverterConfig, "sensing": SensingConfig,
                 "controller": ControllerConfig, "limits": LimitsConfig}
@@ -207,7 +214,8 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
         raw = dict(raw)
     profiles = {k: raw.pop(k) for k in ("speed_reference", "load_torque")
                 if isinstance(raw, dict) and k in raw}
-    kinds = {k: v for k, v in _SCENARIO_KINDS.items() if v != "profile"}
+    window_rows = raw.pop("windows", []) if isinstance(raw, dict) else []
+    kinds = {k: v for k, v in _SCENARIO_KINDS.items() if v not in ("profile", "windows")}
     table = typed_values(raw, kinds, f"{where} [scenario]", required=("motor", "duration"))
     if "speed_reference" not in profiles:
         raise InputDataError(f"{where} [scenario]: missing key 'speed_reference'")
@@ -256,11 +264,28 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
             plant_initial_speed_rpm=table.get("plant_initial_speed_rpm", 0.0),
             steady_window=table.get("steady_window", 0.5),
             model_motor=model_motor,
+            windows=_windows(window_rows, where),
         )
     except ParameterError as exc:
         if str(exc).startswith(where):  # already names the file (and the table)
             raise
         raise ParameterError(f"{where}: {exc}") from None
+
+
+def _windows(rows, where: str) -> tuple[MetricWindow, ...]:
+    """The ``[[scenario.windows]]`` rows (rows counted from 1), each a MetricWindow."""
+    if not isinstance(rows, list) or not all(isinstance(row, dict) for row in rows):
+        raise InputDataError(f"{where} [scenario]: windows must be an array of tables "
+                             "([[scenario.windows]] with name, start, stop)")
+    windows = []
+    for number, row in enumerate(rows, start=1):
+        here = f"{where} [[scenario.windows]] row {number}"
+        values = typed_values(row, _WINDOW_KINDS, here, required=tuple(_WINDOW_KINDS))
+        try:
+            windows.append(MetricWindow(**values))
+        except ParameterError as exc:
+            raise ParameterError(f"{here}: {exc}") from None
+    return tuple(windows)
 
 
 def _scenario_motor(table: dict, key: str, where: str,
