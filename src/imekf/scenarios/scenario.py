@@ -37,6 +37,39 @@ torque of the largest induction motors, tens of MW at a few hundred rpm)."""
 
 
 @dataclass(frozen=True)
+class MetricWindow:
+    """A named time window of a run over which metrics are computed
+    (:func:`imekf.metrics.drive.window_metrics`), e.g. one segment of a multi-part profile.
+
+    Parameters
+    ----------
+    name : str
+        Its name in the metrics file and the terminal.
+    start, stop : float
+        The window [start, stop), s from the run's start; 0 <= start < stop.
+    """
+
+    name: str
+    start: float
+    stop: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip() \
+                or not self.name.isprintable():
+            raise ParameterError(f"scenario.windows: name must be a printable, non-empty "
+                                 f"string, got {self.name!r}")
+        for key in ("start", "stop"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                    or not math.isfinite(value) or value < 0:
+                raise ParameterError(f"scenario.windows {self.name!r}: {key} must be a "
+                                     f"time >= 0 s, got {value!r}")
+        if not self.start < self.stop:
+            raise ParameterError(f"scenario.windows {self.name!r}: start ({self.start!r} s) "
+                                 f"must be before stop ({self.stop!r} s)")
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A drive experiment.
 
@@ -47,7 +80,8 @@ class Scenario:
     description : str
         One or two sentences for reports.
     motor : MotorParameters
-        The motor as the controller and the estimator know it (nominal values).
+        The motor (nominal values): the real one before ``plant_scaling``, and the
+        controller's and the estimator's unless ``model_motor`` is given.
     duration : float
         Simulated time, s.
     speed_reference : Profile
@@ -65,6 +99,13 @@ class Scenario:
         the estimator still starts from its own initial state).
     steady_window : float
         Length of the final window taken as steady state in metrics, s.
+    model_motor : MotorParameters or None
+        The motor as the controller and the estimator know it, when it is not ``motor``
+        (a drive set up for another motor's data); None (default): ``motor``.
+    windows : tuple of MetricWindow
+        Further windows with their own metrics (one per segment of a multi-part
+        profile, say), each within the run and at least one sample period long, names
+        unique; empty (default): the start-up and steady windows only.
     """
 
     name: str
@@ -77,6 +118,8 @@ class Scenario:
     plant_scaling: dict[str, float] = field(default_factory=dict)
     plant_initial_speed_rpm: float = 0.0
     steady_window: float = 0.5
+    model_motor: MotorParameters | None = None
+    windows: tuple[MetricWindow, ...] = ()
 
     def __post_init__(self) -> None:
         name = self.name
@@ -104,6 +147,7 @@ class Scenario:
             raise ParameterError(
                 f"scenario.steady_window must be in (0, duration], got {self.steady_window!r}"
             )
+        self._check_windows()
         self._check_beyond_reason()
         if not math.isfinite(self.plant_initial_speed_rpm):
             raise ParameterError("scenario.plant_initial_speed_rpm must be finite")
@@ -112,8 +156,31 @@ class Scenario:
                 raise ParameterError(
                     f"scenario.plant_scaling.{key} must be a positive factor, got {factor!r}"
                 )
+        if self.model_motor is not None and not isinstance(self.model_motor, MotorParameters):
+            raise ParameterError(f"scenario.model_motor must be a MotorParameters, got "
+                                 f"{self.model_motor!r}")
         self.plant_motor  # noqa: B018 -- validates the scaled motor now
-        self.drive.resolve(self.motor)  # the settings that follow the motor, checked now
+        self.drive.resolve(self.model)  # the settings that follow the motor, checked now
+
+    def _check_windows(self) -> None:
+        """Each window a MetricWindow within the run, a sample period or longer, its name
+        its own."""
+        names = set()
+        for window in self.windows:
+            if not isinstance(window, MetricWindow):
+                raise ParameterError(f"scenario.windows must hold MetricWindow, got "
+                                     f"{window!r}")
+            if window.name in names:
+                raise ParameterError(f"scenario.windows: the name {window.name!r} is given "
+                                     "twice")
+            names.add(window.name)
+            if window.stop > self.duration:
+                raise ParameterError(f"scenario.windows {window.name!r}: stop "
+                                     f"({window.stop:g} s) is after the run's end "
+                                     f"(duration {self.duration:g} s)")
+            if window.stop - window.start < self.drive.sample_period:
+                raise ParameterError(f"scenario.windows {window.name!r}: shorter than one "
+                                     f"sample period ({self.drive.sample_period:g} s)")
 
     def _check_beyond_reason(self) -> None:
         """Refuse references no drive could mean (the limits above)."""
@@ -149,6 +216,12 @@ class Scenario:
             changes[key] = value * factor
         return self.motor.with_changes(**changes)
 
+    @property
+    def model(self) -> MotorParameters:
+        """The motor as the controller and the estimator know it: ``model_motor``, or
+        ``motor`` when none is given."""
+        return self.motor if self.model_motor is None else self.model_motor
+
     def with_drive(self, **changes) -> Scenario:
         """A copy with some drive settings replaced
         (:meth:`~imekf.simulation.drive.DriveConfig.with_changes`: a sub-configuration's
@@ -156,8 +229,11 @@ class Scenario:
         return replace(self, drive=self.drive.with_changes(**changes))
 
     def shortened(self, duration: float) -> Scenario:
-        """A copy cut to ``duration`` seconds (for quick checks)."""
-        return replace(self, duration=duration,
+        """A copy cut to ``duration`` seconds (for quick checks; the windows cut to it,
+        those that begin after it dropped)."""
+        cut = tuple(replace(w, stop=min(w.stop, duration)) for w in self.windows
+                    if w.start + self.drive.sample_period <= duration)
+        return replace(self, duration=duration, windows=cut,
                        steady_window=min(self.steady_window, 0.5 * duration))
 
 
@@ -175,7 +251,7 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         scenario.speed_reference,
         scenario.load_torque,
         scenario.duration,
-        model_motor=scenario.motor if plant is not scenario.motor else None,
+        model_motor=scenario.model if plant is not scenario.model else None,
         plant_initial_state=initial,
         progress=progress,
         raise_on_divergence=raise_on_divergence,

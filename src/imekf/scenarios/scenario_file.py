@@ -7,6 +7,9 @@ Format (SI units; speeds in rpm)::
     description = "rated-load step at rated speed, then load removal"
     motor = "motulator-2.2kw"        # preset name, or a motor .toml path
                                      # (relative paths are from this file's folder)
+    model_motor = "paper-2.2kw"      # optional: the motor the controller and the
+                                     # estimator know (preset or path, as motor);
+                                     # default: motor (the plant is motor, scaled)
     duration = 3.0                   # s
     steady_window = 0.5              # s, final window used for steady-state metrics
     plant_initial_speed_rpm = 0.0    # rpm, real motor's speed at t = 0 (flying start)
@@ -20,6 +23,11 @@ Format (SI units; speeds in rpm)::
     times = [0.0, 1.8, 1.8]          # a step at 1.8 s (a sample at 1.8 s sees 0)
     values = [0.0, 0.0, 1.0]
     unit = "rated"                   # "N m" (default) or "rated": fractions of rated torque
+
+    [[scenario.windows]]             # optional, one table per window: metrics over
+    name = "after-step"              # [start, stop), s, besides start-up and steady
+    start = 1.8                      # (imekf.scenarios.scenario.MetricWindow)
+    stop = 2.5
 
     [scenario.plant_scaling]         # optional: the real motor differs from the nominal
     rotor_resistance = 1.5           # factor on the field of the same name
@@ -85,16 +93,20 @@ from imekf.io.toml_file import (
     typed_values,
 )
 from imekf.motor.motor_file import load_motor
-from imekf.scenarios.scenario import Scenario
+from imekf.motor.parameters import MotorParameters
+from imekf.scenarios.scenario import MetricWindow, Scenario
 from imekf.simulation.drive import DriveConfig, setting_group
 from imekf.simulation.drive_config import SensingConfig
 from imekf.simulation.profiles import Profile
 
 _SCENARIO_KINDS = {
-    "name": STRING, "description": STRING, "motor": STRING, "duration": NUMBER,
+    "name": STRING, "description": STRING, "motor": STRING, "model_motor": STRING,
+    "duration": NUMBER,
     "steady_window": NUMBER, "plant_initial_speed_rpm": NUMBER,
     "speed_reference": "profile", "load_torque": "profile", "plant_scaling": TABLE,
+    "windows": "windows",
 }
+_WINDOW_KINDS = {"name": STRING, "start": NUMBER, "stop": NUMBER}
 _PROFILE_KINDS = {"times": numbers(), "values": numbers(), "unit": STRING}
 DRIVE_TABLES = {"inverter": InverterConfig, "sensing": SensingConfig,
                 "controller": ControllerConfig, "limits": LimitsConfig}
@@ -202,15 +214,14 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
         raw = dict(raw)
     profiles = {k: raw.pop(k) for k in ("speed_reference", "load_torque")
                 if isinstance(raw, dict) and k in raw}
-    kinds = {k: v for k, v in _SCENARIO_KINDS.items() if v != "profile"}
+    window_rows = raw.pop("windows", []) if isinstance(raw, dict) else []
+    kinds = {k: v for k, v in _SCENARIO_KINDS.items() if v not in ("profile", "windows")}
     table = typed_values(raw, kinds, f"{where} [scenario]", required=("motor", "duration"))
     if "speed_reference" not in profiles:
         raise InputDataError(f"{where} [scenario]: missing key 'speed_reference'")
-    motor_ref = _motor_reference(table["motor"], folder)
-    try:
-        motor = load_motor(motor_ref)
-    except ImekfError as exc:
-        raise type(exc)(f"{where} [scenario] motor: {exc}") from None
+    motor = _scenario_motor(table, "motor", where, folder)
+    model_motor = (_scenario_motor(table, "model_motor", where, folder)
+                   if "model_motor" in table else None)
     drive = DriveConfig()
     drive_table = data.get("drive", {})
     if isinstance(drive_table, dict) and "sample_period" in drive_table:
@@ -252,11 +263,38 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
             plant_scaling=scaling,
             plant_initial_speed_rpm=table.get("plant_initial_speed_rpm", 0.0),
             steady_window=table.get("steady_window", 0.5),
+            model_motor=model_motor,
+            windows=_windows(window_rows, where),
         )
     except ParameterError as exc:
         if str(exc).startswith(where):  # already names the file (and the table)
             raise
         raise ParameterError(f"{where}: {exc}") from None
+
+
+def _windows(rows, where: str) -> tuple[MetricWindow, ...]:
+    """The ``[[scenario.windows]]`` rows (rows counted from 1), each a MetricWindow."""
+    if not isinstance(rows, list) or not all(isinstance(row, dict) for row in rows):
+        raise InputDataError(f"{where} [scenario]: windows must be an array of tables "
+                             "([[scenario.windows]] with name, start, stop)")
+    windows = []
+    for number, row in enumerate(rows, start=1):
+        here = f"{where} [[scenario.windows]] row {number}"
+        values = typed_values(row, _WINDOW_KINDS, here, required=tuple(_WINDOW_KINDS))
+        try:
+            windows.append(MetricWindow(**values))
+        except ParameterError as exc:
+            raise ParameterError(f"{here}: {exc}") from None
+    return tuple(windows)
+
+
+def _scenario_motor(table: dict, key: str, where: str,
+                    folder: Path | None) -> MotorParameters:
+    """The motor a ``[scenario]`` key names (``motor``, ``model_motor``), loaded."""
+    try:
+        return load_motor(_motor_reference(table[key], folder))
+    except ImekfError as exc:
+        raise type(exc)(f"{where} [scenario] {key}: {exc}") from None
 
 
 def _motor_reference(ref: str, folder: Path | None) -> str:
@@ -276,11 +314,12 @@ def scenario_input_files(name_or_path: str | Path) -> list[Path]:
     if folder is None:
         return []
     files = [Path(name_or_path)]
-    ref = document.get("scenario", {}).get("motor")
-    if isinstance(ref, str):
-        motor = Path(_motor_reference(ref, folder))
-        if motor.is_file():
-            files.append(motor)
+    for key in ("motor", "model_motor"):
+        ref = document.get("scenario", {}).get(key)
+        if isinstance(ref, str):
+            motor = Path(_motor_reference(ref, folder))
+            if motor.is_file() and motor not in files:
+                files.append(motor)
     return files
 
 
