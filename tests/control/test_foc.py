@@ -250,7 +250,12 @@ def test_foc_step_orients_on_the_flux(motor):
 
 
 def test_controller_settings_names_an_unresolved_setting(motor):
-    controller = ControllerConfig(flux_reference=0.9)
+    with pytest.raises(ParameterError,
+                       match=r"drive\.controller\.speed_bandwidth is not resolved"):
+        foc.controller_settings(motor.pack(), SAMPLE_PERIOD, InverterConfig(dc_link_voltage=566.0),
+                                ControllerConfig(flux_reference=0.9),
+                                LimitsConfig(torque_limit=29.0, current_limit=10.0))
+    controller = ControllerConfig(flux_reference=0.9, speed_bandwidth=20.0)
     limits = LimitsConfig(torque_limit=29.0, current_limit=10.0)
     with pytest.raises(ParameterError, match=r"drive\.inverter\.dc_link_voltage is not resolved"):
         foc.controller_settings(motor.pack(), SAMPLE_PERIOD, InverterConfig(), controller,
@@ -260,4 +265,5 @@ def test_controller_settings_names_an_unresolved_setting(motor):
                                 controller, LimitsConfig(torque_limit=29.0))
     with pytest.raises(ParameterError, match="field_weakening_gain is not resolved"):
         foc.controller_settings(motor.pack(), SAMPLE_PERIOD, InverterConfig(dc_link_voltage=566.0),
-                                ControllerConfig(flux_reference=0.9, field_weakening=True), limits)
+                                ControllerConfig(flux_reference=0.9, field_weakening=True,
+                                                 speed_bandwidth=20.0), limits)
