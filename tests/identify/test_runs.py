@@ -121,7 +121,8 @@ def test_compiled_loops_run_as_plain_python(motor):
     outputs = []
     for fn in (runs._current_controlled, runs._current_controlled.py_func):
         v, c = np.zeros((300, 2)), np.zeros((300, 2))
-        fn(motor.pack(), ref, 1e-4, 566.0, 2e-6, 40.0, 7000.0, noise, 0.0, 0.0, 0.0, 5, v, c)
+        fn(motor.pack(), ref, 1e-4, 566.0, 2e-6, 0.21, 1.0, 0.1, 40.0, 7000.0, noise, 0.0, 0.0,
+           0.0, 5, v, c)
         outputs.append(c)
     np.testing.assert_allclose(outputs[0], outputs[1], atol=1e-9)
     volt = np.column_stack((np.full(200, 50.0), np.zeros(200)))

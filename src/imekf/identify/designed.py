@@ -23,6 +23,7 @@ from scipy import linalg, optimize, signal
 from imekf.errors import InputDataError
 from imekf.identify.checks import current_noise, held_levels, test_axis
 from imekf.identify.circuit import Z_95, Estimate
+from imekf.identify.inverter_curve import MIN_CURVE_LEVELS, InverterCurve, fit_inverter_curve
 from imekf.io.logs import LoggedData
 
 DC_SETTLED_FRACTION = 0.25
@@ -64,6 +65,9 @@ class TestFit:
         test's axis (standstill) or the alpha axis (rotating).
     notes : tuple of str
         What the fit assumed.
+    inverter_curve : InverterCurve or None
+        The DC test at :data:`~imekf.identify.inverter_curve.MIN_CURVE_LEVELS` or more
+        levels: the inverter's voltage-error curve (else None).
     """
 
     kind: str
@@ -74,6 +78,7 @@ class TestFit:
     measured: np.ndarray = field(repr=False)
     model: np.ndarray = field(repr=False)
     notes: tuple[str, ...] = ()
+    inverter_curve: InverterCurve | None = field(default=None, repr=False)
 
 
 def fit_dc(log: LoggedData) -> TestFit:
@@ -121,6 +126,10 @@ def fit_dc(log: LoggedData) -> TestFit:
         return x[rows].reshape(-1, block).mean(axis=1)
 
     t_b, i_b, u_b = blocks(log.time), blocks(i), blocks(u)
+    curve = None
+    if I.size >= MIN_CURVE_LEVELS:  # the decay is fitted on the voltage less the curve
+        curve = _dc_curve(i, u, windows, block, (float(axis[0]), float(axis[1])))
+        u_b = u_b - curve.axis_error(i_b)
 
     def decay_column(tau):
         # d psi_R/dt / R_R = i - psi_R / L_M, the flux a first-order lag (tau) of the current
@@ -164,31 +173,61 @@ def fit_dc(log: LoggedData) -> TestFit:
         ssr = float(np.sum((u_b - X @ theta) ** 2))
         cov = ssr / max(u_b.size - 2, 1) * np.linalg.inv(X.T @ X)
     rs, u0 = float(theta[0]), float(theta[1])
+    rs_se, u0_se = math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1])
+    settled_u = np.array([np.mean(u[a:b]) for a, b in windows])
+    if curve is not None:
+        rs, rs_se = curve.resistance.value, curve.resistance.half_width / Z_95
+        top = float(I[np.argmax(np.abs(I))])
+        u0 = float(curve.axis_error(top)[0])
+        u0_se = abs(u0 / curve.voltage_error.value) * curve.voltage_error.half_width / Z_95 \
+            if curve.voltage_error.value else math.inf
     if not rs > 0:
         raise InputDataError(f"{log.source}: the DC test gives a non-positive resistance "
                              f"({rs:.3g} ohm): voltage and current do not match")
     # per level: the measured current against the model's current at the level's mean
     # voltage (per-sample voltages carry the sensor noise times the loop gain kp)
     sel = np.concatenate([np.arange(a, b) for a, b in windows])
-    excess = decay_column(tau) if decaying else np.zeros_like(t_b)
+    excess = decay_column(tau) if decaying and curve is None else np.zeros_like(t_b)
+    level_error = (curve.axis_error(I) if curve is not None else np.full(I.size, u0))
     model = np.concatenate([
-        np.full(b - a, (np.mean(u[a:b]) - u0
+        np.full(b - a, (settled_u[k] - level_error[k]
                         - (theta[2] * np.interp(log.time[a:b].mean(), t_b, excess)
-                           if decaying else 0.0)) / rs)
-        for a, b in windows])
+                           if decaying and curve is None else 0.0)) / rs)
+        for k, (a, b) in enumerate(windows)])
+    parameters = {
+        "stator_resistance": Estimate(rs, Z_95 * rs_se, "ohm"),
+        "voltage_error": Estimate(u0, Z_95 * u0_se, "V"),
+    }
+    notes = [f"{I.size} levels, {', '.join(f'{v:.3g}' for v in I)} A; test axis "
+             f"({axis[0]:+.3f}, {axis[1]:+.3f}) in alpha-beta",
+             f"flux settling: decay {tau:.3g} s fitted out" if decaying
+             else "flux settled (no decay seen)"]
+    if curve is not None:
+        parameters["inverter_voltage_error"] = curve.voltage_error
+        parameters["inverter_sign_current"] = curve.sign_current
+        notes.append("inverter curve from the settled levels: U = R_s I + error of the three "
+                     "legs, each u_0 (2/pi) atan(i/i_c); R_s includes the devices' on-state "
+                     "resistance (not separable at DC); voltage error at the top level")
     return TestFit(
-        kind="dc", source=log.source,
-        parameters={
-            "stator_resistance": Estimate(rs, Z_95 * math.sqrt(cov[0, 0]), "ohm"),
-            "voltage_error": Estimate(u0, Z_95 * math.sqrt(cov[1, 1]), "V"),
-        },
+        kind="dc", source=log.source, parameters=parameters,
         residual_rms=float(np.sqrt(np.mean((i[sel] - model) ** 2))),
-        time=log.time[sel], measured=i[sel], model=model,
-        notes=(f"{I.size} levels, {', '.join(f'{v:.3g}' for v in I)} A; test axis "
-               f"({axis[0]:+.3f}, {axis[1]:+.3f}) in alpha-beta",
-               f"flux settling: decay {tau:.3g} s fitted out" if decaying
-               else "flux settled (no decay seen)"),
+        time=log.time[sel], measured=i[sel], model=model, notes=tuple(notes),
+        inverter_curve=curve,
     )
+
+
+def _dc_curve(i: np.ndarray, u: np.ndarray, windows: list[tuple[int, int]], block: int,
+              axis: tuple[float, float]) -> InverterCurve:
+    """The inverter curve from the settled window of each DC level: its mean current (A),
+    mean voltage (V) and that mean's standard error from 10 ms block means (V)."""
+    current, voltage, se = [], [], []
+    for a, b in windows:
+        n = (b - a) // block
+        means = u[b - n * block:b].reshape(n, block).mean(axis=1)
+        current.append(float(np.mean(i[a:b])))
+        voltage.append(float(np.mean(u[a:b])))
+        se.append(float(np.std(means, ddof=1) / math.sqrt(n)) if n > 1 else math.inf)
+    return fit_inverter_curve(np.array(current), np.array(voltage), np.array(se), axis)
 
 
 def _single_axis_response(theta: np.ndarray, rs: float, u: np.ndarray, T: float) -> np.ndarray:

@@ -11,7 +11,8 @@ in the format of ``imekf estimate`` (:class:`~imekf.io.logs.LoggedData`,
 time) is in the plant, not in the log.
 
 1. :func:`dc_test_log`: standstill, DC current along phase a at two or more
-   levels, each held until the rotor flux has settled;
+   levels, each held until the rotor flux has settled (at three or more, e.g.
+   :data:`DC_CURVE_LEVELS`, the inverter's voltage-error curve);
 2. :func:`standstill_test_log`: standstill, current steps along phase a
    (alpha axis, no torque) with dwell times from milliseconds to seconds;
 3. :func:`no_load_log`: the drive runs the unloaded motor at a constant speed
@@ -66,6 +67,11 @@ the voltage error of the inverter, below the rated thermal load."""
 DEFAULT_DC_LEVELS = (0.4, 0.8)
 """DC test current levels, x rated peak current: two levels a factor 2 apart
 give the slope (R_s) and the intercept (voltage error)."""
+DC_CURVE_LEVELS = (0.08, 0.16, 0.3, 0.5, 0.8)
+"""DC test levels for the inverter's voltage-error curve, x rated peak current: the
+lowest puts phases b and c at 0.04 x rated peak (0.28 A on a 2.2 kW motor), where a
+real inverter's error is well below its high-current value; adjacent levels 10 % of
+the top apart or more (so :func:`imekf.identify.checks.held_levels` tells them apart)."""
 DEFAULT_DC_HOLD = 8.0
 """s per DC level: five rotor time constants of a motor with tau_r up to 1.6 s
 (the paper's motor has 1.43 s); the fit uses the settled last quarter."""
@@ -95,8 +101,9 @@ def _adc_settings(motor: MotorParameters, adc_bits: int | None,
 
 
 @njit(cache=True)
-def _current_controlled(params, reference, T, u_dc, dead_time, kp, ki, noise, lsb, min_code,
-                        max_code, n_substeps, voltage_log, current_log):
+def _current_controlled(params, reference, T, u_dc, dead_time, sign_current, threshold,
+                        on_resistance, kp, ki, noise, lsb, min_code, max_code, n_substeps,
+                        voltage_log, current_log):
     """Standstill run under stationary-frame PI current control (arrays filled in place)."""
     x = np.zeros(5)
     seg_duration = np.zeros(MAX_SWITCHED_SEGMENTS)
@@ -130,10 +137,11 @@ def _current_controlled(params, reference, T, u_dc, dead_time, kp, ki, noise, ls
         u_next_b = l_b
         # plant over [t_k, t_k+1)
         d_a, d_b, d_c = duty_cycles(u_a, u_b, u_dc)
-        if dead_time > 0.0:
+        if dead_time > 0.0 or threshold > 0.0 or on_resistance > 0.0:
             p_a, p_b, p_c = inverse_clarke(x[0], x[1])
             count = switched_segments(d_a, d_b, d_c, u_dc, dead_time, p_a, p_b, p_c, T,
-                                      seg_duration, seg_u_alpha, seg_u_beta)
+                                      seg_duration, seg_u_alpha, seg_u_beta, sign_current,
+                                      threshold, on_resistance)
             for s in range(count):
                 steps = max(1, int(math.ceil(n_substeps * seg_duration[s] / T - 1e-9)))
                 rk4_advance(x, seg_u_alpha[s], seg_u_beta[s], 0.0, False, params,
@@ -149,6 +157,9 @@ def current_controlled_log(
     sample_period: float = DEFAULT_SAMPLE_PERIOD,
     dead_time: float = 0.0,
     dc_link_voltage: float | None = None,
+    sign_current: float = 0.0,
+    threshold_voltage: float = 0.0,
+    on_resistance: float = 0.0,
     current_noise: float = DEFAULT_CURRENT_NOISE,
     adc_bits: int | None = DEFAULT_ADC_BITS,
     adc_full_scale: float | None = None,
@@ -166,9 +177,16 @@ def current_controlled_log(
     sample_period : float
         T, s (sampling, control and PWM period).
     dead_time : float
-        Inverter dead time, s; zero: averaged inverter, else the switched model.
+        Inverter dead time, s; zero (and no device drops): averaged inverter, else the
+        switched model (:func:`imekf.inverter.svm.switched_segments`).
     dc_link_voltage : float, optional
         V; default from the nameplate (:func:`imekf.simulation.drive.default_dc_link_voltage`).
+    sign_current : float
+        i_c of the smooth current sign of the dead-time error, A (0: the hard sign).
+    threshold_voltage : float
+        Threshold voltage of the conducting switch or diode, V.
+    on_resistance : float
+        Its on-state resistance, ohm.
     current_noise : float
         Sensor noise std per phase, A.
     adc_bits : int or None
@@ -185,6 +203,10 @@ def current_controlled_log(
         raise ParameterError(f"reference must have shape (N, 2), got {ref.shape}")
     if not 0.0 <= dead_time < sample_period:
         raise ParameterError(f"dead_time must be in [0, sample_period), got {dead_time!r}")
+    for key, value in (("sign_current", sign_current), ("threshold_voltage", threshold_voltage),
+                       ("on_resistance", on_resistance)):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ParameterError(f"{key} must be a non-negative finite number, got {value!r}")
     u_dc = default_dc_link_voltage(motor) if dc_link_voltage is None else float(dc_link_voltage)
     lsb, lo, hi = _adc_settings(motor, adc_bits, adc_full_scale)
     n = ref.shape[0]
@@ -193,7 +215,8 @@ def current_controlled_log(
     current = np.zeros((n, 2))
     kp = current_bandwidth * motor.transient_inductance
     ki = current_bandwidth * motor.stator_resistance
-    _current_controlled(motor.pack(), ref, sample_period, u_dc, dead_time, kp, ki, noise, lsb,
+    _current_controlled(motor.pack(), ref, sample_period, u_dc, dead_time, float(sign_current),
+                        float(threshold_voltage), float(on_resistance), kp, ki, noise, lsb,
                         lo, hi, substeps_for(sample_period), voltage, current)
     return LoggedData(time=np.arange(n) * sample_period, stator_voltage=voltage,
                       stator_current=current, measured_speed_rpm=None,
