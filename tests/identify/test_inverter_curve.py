@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from imekf.identify import runs
-from imekf.identify.designed import fit_dc
+from imekf.identify.circuit import InverseGamma
+from imekf.identify.designed import fit_dc, fit_single_axis
 from imekf.identify.inverter_curve import (
     axis_error,
     compensation_settings,
@@ -110,3 +111,18 @@ def test_two_levels_give_todays_fit(motor):
     fit = fit_dc(runs.dc_test_log(motor, hold=1.0, dead_time=2e-6))
     assert fit.inverter_curve is None
     assert set(fit.parameters) == {"stator_resistance", "voltage_error"}
+
+
+def test_the_single_axis_fit_uses_the_curve(motor):
+    """A real inverter's soft sign: the curve removes each sample's error, the constant of
+    the two-level DC test does not (its residual is ten times the noise)."""
+    curve = fit_dc(staircase(motor, **REAL)).inverter_curve
+    sa = runs.standstill_test_log(motor, duration=2.0, dwells=(0.002, 0.15), **REAL)
+    rs = curve.resistance.value
+    fit = fit_single_axis(sa, rs, float(curve.axis_error(5.0)[0]), curve)
+    truth = InverseGamma.from_motor(motor)
+    for key in ("leakage_inductance", "rotor_resistance", "magnetizing_inductance"):
+        assert fit.parameters[key].value == pytest.approx(getattr(truth, key), rel=0.01), key
+    assert fit.residual_rms < 0.03
+    constant = fit_single_axis(sa, rs, float(curve.axis_error(5.0)[0]))
+    assert constant.residual_rms > 0.1

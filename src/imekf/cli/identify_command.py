@@ -78,7 +78,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     rated_file = args.rated if args.rated and os.path.lexists(args.rated) else None
     outputs = Outputs([*logs_given, rated_file])
     out = outputs.file(args.out, "--out", (".toml",))
-    from imekf.reports.identify_report import fits_paths, page_path, plot_paths
+    from imekf.reports.identify_report import fits_paths, inverter_path, page_path, plot_paths
 
     # the plots of the kinds given, or of every kind a log could be found to be
     plot_kinds = [] if args.no_plots else list(dict.fromkeys(args.test or KINDS))
@@ -87,6 +87,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     fits_json, fits_table = fits_paths(out)
     outputs.file(fits_json, f"--out {args.out}: fits", (".json",))
     outputs.file(fits_table, f"--out {args.out}: fits", (".parquet",))
+    inverter_file = outputs.file(inverter_path(out), f"--out {args.out}: inverter", (".toml",))
     page = outputs.file(page_path(out), f"--out {args.out}: page", (".html",)) \
         if args.html else None
 
@@ -129,6 +130,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         fit_traces,
         fits_document,
         identify_report_text,
+        inverter_file_text,
         motor_file_text,
         plot_fit,
     )
@@ -154,10 +156,15 @@ def cmd_identify(args: argparse.Namespace) -> int:
             write_table(temporary, fit_traces(result))
         files.write_text(fits_json, json.dumps(fits_document(result, out, tuple(notes)),
                                                indent=2, allow_nan=False) + "\n")
+        inverter_text = inverter_file_text(result)
+        if inverter_text is not None:
+            files.write_text(inverter_file, inverter_text)
         files.write_text(out, text)
     for path in written:
         print(f"plot: {path}")
     print(f"fits: {fits_json}, {fits_table}")
+    if inverter_text is not None:
+        print(f"inverter: {inverter_file} (its compensation settings, [drive.inverter])")
     print(f"motor file: {out} (check it: imekf motor {out})")
     if page is not None:
         from imekf.reports.html import page_after_results

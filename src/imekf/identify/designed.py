@@ -23,7 +23,12 @@ from scipy import linalg, optimize, signal
 from imekf.errors import InputDataError
 from imekf.identify.checks import current_noise, held_levels, test_axis
 from imekf.identify.circuit import Z_95, Estimate
-from imekf.identify.inverter_curve import MIN_CURVE_LEVELS, InverterCurve, fit_inverter_curve
+from imekf.identify.inverter_curve import (
+    MIN_CURVE_LEVELS,
+    InverterCurve,
+    axis_error,
+    fit_inverter_curve,
+)
 from imekf.io.logs import LoggedData
 
 DC_SETTLED_FRACTION = 0.25
@@ -128,7 +133,7 @@ def fit_dc(log: LoggedData) -> TestFit:
     t_b, i_b, u_b = blocks(log.time), blocks(i), blocks(u)
     curve = None
     if I.size >= MIN_CURVE_LEVELS:  # the decay is fitted on the voltage less the curve
-        curve = _dc_curve(i, u, windows, block, (float(axis[0]), float(axis[1])))
+        curve = _dc_curve(i, u, windows, block, (float(axis[0]), float(axis[1])), T)
         u_b = u_b - curve.axis_error(i_b)
 
     def decay_column(tau):
@@ -217,7 +222,7 @@ def fit_dc(log: LoggedData) -> TestFit:
 
 
 def _dc_curve(i: np.ndarray, u: np.ndarray, windows: list[tuple[int, int]], block: int,
-              axis: tuple[float, float]) -> InverterCurve:
+              axis: tuple[float, float], sample_period: float) -> InverterCurve:
     """The inverter curve from the settled window of each DC level: its mean current (A),
     mean voltage (V) and that mean's standard error from 10 ms block means (V)."""
     current, voltage, se = [], [], []
@@ -227,7 +232,8 @@ def _dc_curve(i: np.ndarray, u: np.ndarray, windows: list[tuple[int, int]], bloc
         current.append(float(np.mean(i[a:b])))
         voltage.append(float(np.mean(u[a:b])))
         se.append(float(np.std(means, ddof=1) / math.sqrt(n)) if n > 1 else math.inf)
-    return fit_inverter_curve(np.array(current), np.array(voltage), np.array(se), axis)
+    return fit_inverter_curve(np.array(current), np.array(voltage), np.array(se), axis,
+                              sample_period)
 
 
 def _single_axis_response(theta: np.ndarray, rs: float, u: np.ndarray, T: float) -> np.ndarray:
@@ -248,7 +254,8 @@ def _single_axis_response(theta: np.ndarray, rs: float, u: np.ndarray, T: float)
 
 
 def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
-                    voltage_error: float = 0.0) -> TestFit:
+                    voltage_error: float = 0.0,
+                    inverter_curve: InverterCurve | None = None) -> TestFit:
     """L_sigma, R_R and L_M (hence tau_r) from a single-axis standstill test.
 
     Output-error least squares (:func:`scipy.optimize.least_squares`): the
@@ -264,6 +271,9 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
         R_s from the DC test, ohm; if None it is fitted too.
     voltage_error : float
         The DC test's voltage error along the same axis, V.
+    inverter_curve : InverterCurve, optional
+        The DC test's voltage-error curve: used instead of ``voltage_error`` (each
+        sample's error at its current, along this test's axis).
 
     Raises
     ------
@@ -288,7 +298,13 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
             f"{log.source}: the single-axis test must start de-energised; the current in the "
             f"first row is {i[0]:.3g} A (peak {peak:.3g} A)"
         )
-    u = log.stator_voltage @ axis - voltage_error * np.sign(np.where(i == 0, 1.0, i))
+    if inverter_curve is not None:
+        curve = inverter_curve
+        u = log.stator_voltage @ axis - axis_error(i, (float(axis[0]), float(axis[1])),
+                                                   curve.voltage_error.value,
+                                                   curve.sign_current.value)
+    else:
+        u = log.stator_voltage @ axis - voltage_error * np.sign(np.where(i == 0, 1.0, i))
     n_rows = i.size
     # a rough start: equation error on first differences (L di/dt + R i = u)
     di = np.diff(i) / T
@@ -360,6 +376,8 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
     }
     notes = [f"voltage error {voltage_error:.3g} V (from the DC test) removed"
              if voltage_error else "no voltage-error correction from a DC test"]
+    if inverter_curve is not None:
+        notes[0] = "the DC test's inverter curve removed (each sample's error at its current)"
     if rs_fixed is None:
         params["stator_resistance"] = Estimate(rs, Z_95 * float(rs * sd[3]), "ohm")
         params["voltage_error"] = Estimate(float(theta[4]), Z_95 * float(sd[4]), "V")

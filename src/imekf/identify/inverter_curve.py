@@ -57,6 +57,8 @@ class InverterCurve:
         The measured voltage error along the axis at each level, U - R I, V.
     error_half_width : ndarray
         Its 95 % half-width from the level's scatter, V.
+    sample_period : float or None
+        T of the log, s (u_0 = u_dc T_d / T + u_th holds at it); None: not known.
     """
 
     resistance: Estimate
@@ -66,6 +68,7 @@ class InverterCurve:
     current: np.ndarray
     error: np.ndarray
     error_half_width: np.ndarray
+    sample_period: float | None = None
 
     def axis_error(self, current: np.ndarray | float) -> np.ndarray:
         """The fitted voltage error along the axis at a current along it, V (A in)."""
@@ -106,7 +109,8 @@ def axis_error(current: np.ndarray, axis: tuple[float, float], voltage_error: fl
 
 
 def fit_inverter_curve(current: np.ndarray, voltage: np.ndarray, voltage_se: np.ndarray,
-                       axis: tuple[float, float]) -> InverterCurve:
+                       axis: tuple[float, float], sample_period: float | None = None
+                       ) -> InverterCurve:
     """R, u_0 and i_c from the settled levels of a DC test (weighted least squares).
 
     Parameters
@@ -119,6 +123,8 @@ def fit_inverter_curve(current: np.ndarray, voltage: np.ndarray, voltage_se: np.
         Standard error of each mean, V (the weights).
     axis : tuple of 2 float
         The test axis, unit vector in alpha-beta.
+    sample_period : float, optional
+        T of the log, s (kept with the result).
 
     Notes
     -----
@@ -158,6 +164,7 @@ def fit_inverter_curve(current: np.ndarray, voltage: np.ndarray, voltage_se: np.
         sign_current=Estimate(ic, Z_95 * float(sd[2]), "A"),
         axis=(float(axis[0]), float(axis[1])),
         current=current, error=voltage - r * current, error_half_width=Z_95 * se,
+        sample_period=sample_period,
     )
 
 
@@ -170,3 +177,11 @@ def compensation_settings(curve: InverterCurve) -> dict[str, float | str]:
             "compensation_sign": "smooth",
             "compensation_sign_current": curve.sign_current.value,
             "compensation_on_resistance": 0.0}
+
+
+def equivalent_dead_time(curve: InverterCurve, dc_link_voltage: float) -> float:
+    """The dead time that alone gives the identified u_0 at a DC link, s:
+    T_d = u_0 T / u_dc (``dc_link_voltage`` in V; the curve's sample period T)."""
+    if curve.sample_period is None:
+        raise ValueError("the curve's sample period is not known")
+    return curve.voltage_error.value * curve.sample_period / dc_link_voltage

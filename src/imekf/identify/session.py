@@ -44,6 +44,7 @@ from imekf.identify.designed import (
     fit_single_axis,
     pole_pairs_from_speed,
 )
+from imekf.identify.inverter_curve import InverterCurve
 from imekf.io.logs import LoggedData
 from imekf.motor.parameters import MotorParameters, RatedValues
 
@@ -74,7 +75,9 @@ class Identification:
         One per log, in the order fitted.
     parameters : dict of str to Estimate
         The inverse-Gamma set (:data:`INVERSE_GAMMA_KEYS`) with 95 % intervals,
-        plus ``voltage_error`` (V) when a DC test was given.
+        plus ``voltage_error`` (V) when a DC test was given, and
+        ``inverter_voltage_error`` (u_0 per leg, V) and ``inverter_sign_current``
+        (i_c, A) when it had three or more levels (:attr:`inverter_curve`).
     origin : dict of str to str
         For each parameter, the log kind it comes from.
     circuit : InverseGamma
@@ -94,6 +97,11 @@ class Identification:
     motor: MotorParameters = field(repr=False)
     split: str = DEFAULT_LEAKAGE_SPLIT
     notes: tuple[str, ...] = ()
+
+    @property
+    def inverter_curve(self) -> InverterCurve | None:
+        """The inverter's voltage-error curve of a DC test at three or more levels, or None."""
+        return next((f.inverter_curve for f in self.fits if f.inverter_curve is not None), None)
 
     @property
     def poorly_determined(self) -> list[str]:
@@ -299,12 +307,14 @@ def identify(
 
     if "dc" in by_kind:
         dc = fitted("dc", fit_dc)
-        take(dc, ("stator_resistance", "voltage_error"))
+        take(dc, ("stator_resistance", "voltage_error", "inverter_voltage_error",
+                  "inverter_sign_current"))
     if "single-axis" in by_kind:
         rs = params.get("stator_resistance")
         u0 = params.get("voltage_error")
+        curve = next((f.inverter_curve for f in fits if f.kind == "dc"), None)
         sa = _single_axis(by_kind, fitted, None if rs is None else rs.value,
-                          0.0 if u0 is None else u0.value)
+                          0.0 if u0 is None else u0.value, curve)
         take(sa, ("stator_resistance", "voltage_error", "leakage_inductance",
                   "rotor_resistance"))
         standstill_lm = sa.parameters["magnetizing_inductance"]
@@ -421,13 +431,14 @@ def _check_plausible(fit: TestFit, log: LoggedData) -> None:
 
 
 def _single_axis(by_kind: dict, fitted: Callable[..., TestFit], rs: float | None,
-                 u0: float) -> TestFit:
-    """The single-axis fit with the DC test's R_s and voltage error; if it fails or runs
+                 u0: float, curve: InverterCurve | None = None) -> TestFit:
+    """The single-axis fit with the DC test's R_s and voltage error (its curve if it has
+    one); if it fails or runs
     beyond any motor with them but works without them, the two logs are named as not
     fitting together (either may be the one of another motor or wrongly scaled)."""
     log = by_kind["single-axis"]
     try:
-        fit = fitted("single-axis", fit_single_axis, rs, u0)
+        fit = fitted("single-axis", fit_single_axis, rs, u0, curve)
         problem = None if _implausible(fit) is None else fit
     except InputDataError as exc:
         problem = exc

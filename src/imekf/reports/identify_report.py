@@ -2,6 +2,8 @@
 and the fits beside the motor file that its page is built from.
 
 Beside ``MOTOR.toml`` identify writes ``MOTOR-KIND.png`` (a plot per test),
+``MOTOR-inverter.toml`` (:func:`inverter_file_text`: the inverter's voltage error as
+the drive's compensation settings, when a DC test had three or more levels),
 ``MOTOR-fits.json`` (:func:`fits_document`: each test's values with their intervals and
 residual, the identified set, the split, the notes), ``MOTOR-fits.parquet``
 (:func:`fit_traces`: each test's measured and model current) and the page ``MOTOR.html``
@@ -17,6 +19,7 @@ import numpy as np
 
 from imekf.identify.circuit import CONFIDENCE, SPLIT_DESCRIPTIONS, Estimate
 from imekf.identify.designed import TestFit
+from imekf.identify.inverter_curve import compensation_settings
 from imekf.identify.session import INVERSE_GAMMA_KEYS, Identification
 from imekf.motor.motor_file import motor_to_toml
 
@@ -28,9 +31,14 @@ _LABELS = {
     "stator_inductance": ("L_s", 1e3, "mH"),
     "rotor_time_constant": ("tau_r", 1e3, "ms"),
     "voltage_error": ("inverter voltage error", 1.0, "V"),
+    "inverter_voltage_error": ("u_0 per inverter leg", 1.0, "V"),
+    "inverter_sign_current": ("i_c of its soft sign", 1.0, "A"),
     "inertia": ("J", 1.0, "kg m^2"),
     "friction": ("B", 1.0, "N m s/rad"),
 }
+INVERTER_KEYS = ("voltage_error", "inverter_voltage_error", "inverter_sign_current")
+"""The inverter's values: reported, never flagged as poorly determined (a hard sign's
+i_c is zero, its relative interval infinite)."""
 PARAMETER_LABELS = _LABELS
 """Each identified quantity's symbol, the factor to the unit shown and that unit
 (``"leakage_inductance": ("L_sigma = sigma L_s", 1e3, "mH")``)."""
@@ -38,7 +46,7 @@ PARAMETER_LABELS = _LABELS
 
 def _line(key: str, estimate: Estimate, origin: str = "") -> str:
     label, scale, unit = _LABELS.get(key, (key, 1.0, estimate.unit))
-    flag = "" if estimate.well_determined or key == "voltage_error" else "  POORLY DETERMINED"
+    flag = "" if estimate.well_determined or key in INVERTER_KEYS else "  POORLY DETERMINED"
     where = f"  [{origin}]" if origin else ""
     return (f"  {label:24} {estimate.value * scale:11.5g} +- {estimate.half_width * scale:.2g} "
             f"{unit} ({100 * estimate.relative_half_width:.2g} %){where}{flag}")
@@ -55,7 +63,7 @@ def identify_report_text(result: Identification) -> str:
     lines.append(f"identified, inverse-Gamma circuit ({level} intervals from the residuals)")
     for key in INVERSE_GAMMA_KEYS:
         lines.append(_line(key, result.parameters[key], result.origin[key]))
-    for key in ("voltage_error", "inertia", "friction"):
+    for key in (*INVERTER_KEYS, "inertia", "friction"):
         if key in result.parameters:
             lines.append(_line(key, result.parameters[key], result.origin[key]))
     m = result.motor
@@ -91,6 +99,50 @@ def motor_file_text(result: Identification, extra_notes: tuple[str, ...] = ()) -
     header.append(f"Leakage split: {result.split} ({SPLIT_DESCRIPTIONS[result.split]})")
     header.extend(extra_notes)
     return motor_to_toml(result.motor, "\n".join(header))
+
+
+def inverter_path(out: str | Path) -> Path:
+    """Where the inverter's settings go: ``<out stem>-inverter.toml`` beside the motor file."""
+    out = Path(out)
+    return out.with_name(f"{out.stem}-inverter.toml")
+
+
+def inverter_file_text(result: Identification) -> str | None:
+    """``MOTOR-inverter.toml``: a ``[drive.inverter]`` table of the compensation settings
+    that reproduce the identified voltage error, the values, their intervals, the
+    conversion to a dead time and the measured points as comments; None without a curve."""
+    curve = result.inverter_curve
+    if curve is None:
+        return None
+    source = next(f.source for f in result.fits if f.inverter_curve is curve)
+    u0, ic, r = curve.voltage_error, curve.sign_current, curve.resistance
+    lines = [
+        f"# The inverter's voltage error, identified by imekf identify from the DC test {source}",
+        f"# ({100 * CONFIDENCE:.0f} % intervals). Each leg loses e(i) = u_0 s(i) + r_on i,",
+        "# s(i) = (2/pi) atan(i / i_c) (i_c = 0: the hard sign):",
+        f"#   u_0 = {u0.value:.6g} +- {u0.half_width:.2g} V (dead time and threshold voltage "
+        "together)",
+        f"#   i_c = {ic.value:.6g} +- {ic.half_width:.2g} A",
+        f"#   r_on is in R_s = {r.value:.6g} +- {r.half_width:.2g} ohm of the motor file (at DC",
+        "#   no terminal measurement tells them apart): no on-state compensation needed.",
+        "# u_0 is given as a threshold voltage, right at any DC link if it is one; a dead time",
+        "# gives the same u_0 at the DC link of the test: compensation_dead_time = u_0 T / u_dc",
+    ]
+    if curve.sample_period is not None:
+        lines.append(f"# = {u0.value * curve.sample_period:.6g} V s / u_dc (T = "
+                     f"{curve.sample_period:g} s, the log's sample period), with "
+                     "compensation_threshold_voltage = 0.")
+    lines.append(f"# Measured, along the test axis ({curve.axis[0]:+.3f}, {curve.axis[1]:+.3f}): "
+                 "current (A), voltage error U - R_s I (V), +- (V)")
+    lines.extend(f"#   {i:10.5g} {e:10.5g} {h:8.2g}"
+                 for i, e, h in zip(curve.current, curve.error, curve.error_half_width,
+                                    strict=True))
+    lines.append("# Copy into a scenario (compensation: dead_time_compensation = true, model "
+                 "\"switched\" or \"averaged-errors\").")
+    lines.append("[drive.inverter]")
+    for key, value in compensation_settings(curve).items():
+        lines.append(f'{key} = "{value}"' if isinstance(value, str) else f"{key} = {value!r}")
+    return "\n".join(lines) + "\n"
 
 
 def plot_fit(fit: TestFit, path: str | Path) -> Path:
@@ -158,7 +210,9 @@ def fits_document(result: Identification, motor_file: str | Path,
     Keys: ``motor_file`` (its name), ``name``, ``confidence`` (0.95), ``split`` and
     ``split_description``; ``tests``, one per log in the order fitted (``kind``,
     ``source``, ``residual_rms_a``, ``samples`` drawn, ``parameters``: name ->
-    ``value``, ``half_width``, ``unit``, ``well_determined``, and ``notes``);
+    ``value``, ``half_width``, ``unit``, ``well_determined``, and ``notes``; a DC test
+    at three or more levels also ``inverter_curve``: ``axis`` and ``points``, each
+    ``current_a``, ``error_v`` and ``half_width_v``);
     ``identified`` (the inverse-Gamma set and the voltage error, inertia and friction
     when found, each with the kind of test it comes from: ``origin``); ``notes`` (the
     command's, then the identification's) and ``poorly_determined``.
@@ -166,7 +220,7 @@ def fits_document(result: Identification, motor_file: str | Path,
     tests = [{"kind": fit.kind, "source": fit.source, "residual_rms_a": fit.residual_rms,
               "samples": int(fit.time.size),
               "parameters": {k: _estimate(v) for k, v in fit.parameters.items()},
-              "notes": list(fit.notes)} for fit in result.fits]
+              "notes": list(fit.notes), **_curve_points(fit)} for fit in result.fits]
     identified = {key: {**_estimate(estimate), "origin": result.origin[key]}
                   for key, estimate in result.parameters.items()}
     return {"motor_file": Path(motor_file).name, "name": result.motor.name,
@@ -174,6 +228,17 @@ def fits_document(result: Identification, motor_file: str | Path,
             "split_description": SPLIT_DESCRIPTIONS[result.split], "tests": tests,
             "identified": identified, "notes": [*extra_notes, *result.notes],
             "poorly_determined": list(result.poorly_determined)}
+
+
+def _curve_points(fit: TestFit) -> dict:
+    curve = fit.inverter_curve
+    if curve is None:
+        return {}
+    return {"inverter_curve": {
+        "axis": list(curve.axis),
+        "points": [{"current_a": float(i), "error_v": float(e), "half_width_v": float(h)}
+                   for i, e, h in zip(curve.current, curve.error, curve.error_half_width,
+                                      strict=True)]}}
 
 
 def fit_traces(result: Identification) -> dict[str, np.ndarray]:
