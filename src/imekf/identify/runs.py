@@ -28,6 +28,7 @@ the identification never reads them).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -328,6 +329,7 @@ def no_load_log(
     duration: float = 3.0,
     with_speed: bool = False,
     config: DriveConfig | None = None,
+    flux_reference: float | None = None,
 ) -> LoggedData:
     """Run 3, the no-load run: the drive holds a constant speed with no load.
 
@@ -343,10 +345,16 @@ def no_load_log(
         Log the measured speed (``speed_rpm`` column) as an encoder would.
     config : DriveConfig, optional
         Drive settings (default: the drive's defaults, 12-bit ADC, 0.02 A noise).
+    flux_reference : float, optional
+        Rotor flux reference of the drive, Wb (a no-load run per flux level gives the
+        magnetising curve, :mod:`imekf.identify.saturation`); default: the config's.
     """
     speed = (DEFAULT_NO_LOAD_SPEED * motor.nameplate("the no-load speed").speed
              if speed_rpm is None else speed_rpm)
     cfg = DriveConfig() if config is None else config
+    if flux_reference is not None:
+        cfg = dataclasses.replace(cfg, controller=dataclasses.replace(
+            cfg.controller, flux_reference=float(flux_reference)))
     start = cfg.controller.magnetizing_time
     profile = Profile((start, start + 1.0), (0.0, speed))
     return _drive_log(motor, cfg, profile, 0.0, duration, with_speed)
