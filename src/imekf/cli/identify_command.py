@@ -27,7 +27,8 @@ DESCRIPTION = (
     "Identify the motor's parameters from test logs (format of imekf estimate: t, "
     "u_alpha,u_beta,i_alpha,i_beta or phase columns, optional speed_rpm): a DC test "
     "(R_s, inverter voltage error), a single-axis standstill test (sigma L_s, R_R, tau_r), "
-    "a no-load run (L_s, hence L_M) and/or a running log with speed_rpm. Writes a motor "
+    "a no-load run (L_s, hence L_M; runs at three or more flux levels: the magnetising "
+    "curve, with --split inverse-gamma) and/or a running log with speed_rpm. Writes a motor "
     "file with the inverse-Gamma parameters converted to a T circuit by a stated leakage "
     "split, and a plot of measured vs model current per test. See docs/identify.md."
 )

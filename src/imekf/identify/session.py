@@ -45,8 +45,9 @@ from imekf.identify.designed import (
     pole_pairs_from_speed,
 )
 from imekf.identify.inverter_curve import InverterCurve
+from imekf.identify.saturation import MagnetisingPoint, fit_saturation, magnetising_point
 from imekf.io.logs import LoggedData
-from imekf.motor.parameters import MotorParameters, RatedValues
+from imekf.motor.parameters import MotorParameters, RatedValues, SaturationCurve
 
 INVERSE_GAMMA_KEYS = ("stator_resistance", "rotor_resistance", "leakage_inductance",
                       "magnetizing_inductance")
@@ -88,6 +89,9 @@ class Identification:
         The leakage split (:data:`imekf.identify.circuit.LEAKAGE_SPLITS`).
     notes : tuple of str
         Where the non-electrical values come from, the split, warnings.
+    magnetising_points : tuple of MagnetisingPoint
+        With several no-load runs, one point (flux, L_M) per run; the curve fitted
+        through them is ``motor.saturation``.
     """
 
     fits: tuple[TestFit, ...]
@@ -97,6 +101,7 @@ class Identification:
     motor: MotorParameters = field(repr=False)
     split: str = DEFAULT_LEAKAGE_SPLIT
     notes: tuple[str, ...] = ()
+    magnetising_points: tuple[MagnetisingPoint, ...] = ()
 
     @property
     def inverter_curve(self) -> InverterCurve | None:
@@ -144,6 +149,7 @@ def log_kinds(logs: Sequence[LoggedData], kinds: Sequence[str | None] | None = N
               ) -> list[str]:
     """The kind of each log: given, or found from its content.
 
+    One log per kind, except no-load runs (one per flux level: the magnetising curve).
     Every log must hold :data:`~imekf.identify.checks.MIN_LOG_ROWS` rows and an
     excitation; a given kind must suit the log (standstill or rotating,
     :func:`~imekf.identify.checks.check_kind`); a log found to be a single-axis
@@ -181,6 +187,9 @@ def log_kinds(logs: Sequence[LoggedData], kinds: Sequence[str | None] | None = N
             found.append(guessed)
     first: dict[str, LoggedData] = {}
     for log, kind, given in zip(logs, found, kinds, strict=True):
+        if kind == "no-load":  # several: one per flux level, the magnetising curve
+            first.setdefault(kind, log)
+            continue
         if kind in first and given is not None:
             raise InputDataError(f"{log.source}: a second log given as {kind!r} "
                                  f"({first[kind].source} is one too); give one log per test")
@@ -263,8 +272,16 @@ def identify(
         raise ParameterError(f"pole_pairs must be an integer from 1 to {MAX_POLE_PAIRS}, got "
                              f"{pole_pairs!r}")
     found = log_kinds(logs, kinds)
-    by_kind = dict(zip(found, logs, strict=True))
-    names = ", ".join(f"{k} {log.source}" for k, log in by_kind.items())
+    by_kind: dict[str, LoggedData] = {}
+    for kind, log in zip(found, logs, strict=True):
+        by_kind.setdefault(kind, log)
+    flux_levels = [log for kind, log in zip(found, logs, strict=True) if kind == "no-load"]
+    if len(flux_levels) > 1 and split != "inverse-gamma":
+        raise InputDataError(
+            f"{len(flux_levels)} no-load runs ({', '.join(log.source for log in flux_levels)})"
+            " give the magnetising curve, which the motor file holds for the inverse-Gamma "
+            "circuit only: give --split inverse-gamma")
+    names = ", ".join(f"{k} {log.source}" for k, log in zip(found, logs, strict=True))
     fits: list[TestFit] = []
     params: dict[str, Estimate] = {}
     origin: dict[str, str] = {}
@@ -348,6 +365,11 @@ def identify(
     if "magnetizing_inductance" not in params and standstill_lm is not None:
         params["magnetizing_inductance"] = standstill_lm
         origin["magnetizing_inductance"] = "single-axis"
+    saturation, points = None, ()
+    if len(flux_levels) > 1:
+        saturation, points = _magnetising_curve(flux_levels, params, progress)
+        notes.append(f"magnetising curve from the {len(points)} no-load runs; "
+                     f"magnetizing_inductance is that of {flux_levels[0].source} (the first)")
     missing = [k for k in INVERSE_GAMMA_KEYS if k not in params]
     if missing:
         raise InputDataError(
@@ -405,10 +427,32 @@ def identify(
         motor = circuit.motor(name=name, pole_pairs=int(pole_pairs), inertia=inertia,
                               friction=friction, split=split, rated=rated,
                               source=f"imekf identify from {sources}")
+        if saturation is not None:
+            motor = motor.with_changes(saturation=saturation)
     except (ParameterError, ArithmeticError) as exc:
         raise InputDataError(f"the logs ({names}) give no valid motor: {exc}") from None
     return Identification(fits=tuple(fits), parameters=params, origin=origin, circuit=circuit,
-                          motor=motor, split=split, notes=tuple(notes))
+                          motor=motor, split=split, notes=tuple(notes),
+                          magnetising_points=points)
+
+
+def _magnetising_curve(logs: Sequence[LoggedData], params: dict[str, Estimate],
+                       progress: Callable[[str], None] | None
+                       ) -> tuple[SaturationCurve, tuple[MagnetisingPoint, ...]]:
+    """The point of each no-load run (R_s and L_sigma identified) and the curve."""
+    if "stator_resistance" not in params or "leakage_inductance" not in params:
+        raise InputDataError(f"{', '.join(log.source for log in logs)}: the magnetising "
+                             "curve needs R_s and L_sigma: give a DC and a single-axis test")
+    points = []
+    for log in logs:
+        if progress is not None:
+            progress(f"magnetising point {log.source}")
+        with numeric_guard(log, "magnetising point"):
+            points.append(magnetising_point(log, params["stator_resistance"].value,
+                                            params["leakage_inductance"]))
+    with numeric_guard(logs[0], "magnetising curve"):
+        curve = fit_saturation(points)
+    return curve, tuple(points)
 
 
 def _implausible(fit: TestFit) -> str | None:

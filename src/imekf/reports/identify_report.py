@@ -66,6 +66,7 @@ def identify_report_text(result: Identification) -> str:
     for key in (*INVERTER_KEYS, "inertia", "friction"):
         if key in result.parameters:
             lines.append(_line(key, result.parameters[key], result.origin[key]))
+    lines.extend(_saturation_lines(result))
     m = result.motor
     lines.append(f"motor file (T circuit, {result.split} split)")
     lines.append(f"  stator_resistance {m.stator_resistance:.5g} ohm, rotor_resistance "
@@ -84,6 +85,23 @@ def identify_report_text(result: Identification) -> str:
     return "\n".join(lines)
 
 
+def _saturation_lines(result: Identification) -> list[str]:
+    """The magnetising points and the curve through them (none without several no-load
+    runs)."""
+    curve = result.motor.saturation
+    if not result.magnetising_points or curve is None:
+        return []
+    lines = [f"magnetising curve, {len(result.magnetising_points)} no-load runs: L_M0 "
+             f"{curve.unsaturated_inductance * 1e3:.5g} mH, beta {curve.flux_coefficient:.4g} "
+             f"1/Wb, S {curve.exponent:.4g} ([motor.saturation])"]
+    for p in result.magnetising_points:
+        e = p.inductance
+        lines.append(f"  psi_R {p.flux:.4g} Wb, i {p.current:.4g} A: L_M {e.value * 1e3:.5g} "
+                     f"+- {e.half_width * 1e3:.2g} mH (curve {curve.inductance(p.flux) * 1e3:.5g}"
+                     f" mH)  [{p.source}]")
+    return lines
+
+
 def motor_file_text(result: Identification, extra_notes: tuple[str, ...] = ()) -> str:
     """The motor file ``imekf identify`` writes, with intervals and the split as comments."""
     p = result.parameters
@@ -97,6 +115,7 @@ def motor_file_text(result: Identification, extra_notes: tuple[str, ...] = ()) -
         header.append(f"  {label:22} {e.value * scale:.6g} +- {e.half_width * scale:.2g} {unit}"
                       f" [{result.origin[key]}]")
     header.append(f"Leakage split: {result.split} ({SPLIT_DESCRIPTIONS[result.split]})")
+    header.extend(_saturation_lines(result))
     header.extend(extra_notes)
     return motor_to_toml(result.motor, "\n".join(header))
 
@@ -214,7 +233,10 @@ def fits_document(result: Identification, motor_file: str | Path,
     at three or more levels also ``inverter_curve``: ``axis`` and ``points``, each
     ``current_a``, ``error_v`` and ``half_width_v``);
     ``identified`` (the inverse-Gamma set and the voltage error, inertia and friction
-    when found, each with the kind of test it comes from: ``origin``); ``notes`` (the
+    when found, each with the kind of test it comes from: ``origin``); with several
+    no-load runs ``magnetising_curve`` (``unsaturated_inductance`` H,
+    ``flux_coefficient`` 1/Wb, ``exponent``, and ``points``: ``flux_wb``, ``current_a``,
+    ``inductance``, ``source``); ``notes`` (the
     command's, then the identification's) and ``poorly_determined``.
     """
     tests = [{"kind": fit.kind, "source": fit.source, "residual_rms_a": fit.residual_rms,
@@ -226,8 +248,21 @@ def fits_document(result: Identification, motor_file: str | Path,
     return {"motor_file": Path(motor_file).name, "name": result.motor.name,
             "confidence": CONFIDENCE, "split": result.split,
             "split_description": SPLIT_DESCRIPTIONS[result.split], "tests": tests,
-            "identified": identified, "notes": [*extra_notes, *result.notes],
+            "identified": identified, **_saturation_document(result),
+            "notes": [*extra_notes, *result.notes],
             "poorly_determined": list(result.poorly_determined)}
+
+
+def _saturation_document(result: Identification) -> dict:
+    curve = result.motor.saturation
+    if not result.magnetising_points or curve is None:
+        return {}
+    return {"magnetising_curve": {
+        "unsaturated_inductance": curve.unsaturated_inductance,
+        "flux_coefficient": curve.flux_coefficient, "exponent": curve.exponent,
+        "points": [{"flux_wb": p.flux, "current_a": p.current,
+                    "inductance": _estimate(p.inductance), "source": p.source}
+                   for p in result.magnetising_points]}}
 
 
 def _curve_points(fit: TestFit) -> dict:
