@@ -27,7 +27,8 @@ DESCRIPTION = (
     "Identify the motor's parameters from test logs (format of imekf estimate: t, "
     "u_alpha,u_beta,i_alpha,i_beta or phase columns, optional speed_rpm): a DC test "
     "(R_s, inverter voltage error), a single-axis standstill test (sigma L_s, R_R, tau_r), "
-    "a no-load run (L_s, hence L_M) and/or a running log with speed_rpm. Writes a motor "
+    "a no-load run (L_s, hence L_M; runs at three or more flux levels: the magnetising "
+    "curve, with --split inverse-gamma) and/or a running log with speed_rpm. Writes a motor "
     "file with the inverse-Gamma parameters converted to a T circuit by a stated leakage "
     "split, and a plot of measured vs model current per test. See docs/identify.md."
 )
@@ -78,7 +79,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     rated_file = args.rated if args.rated and os.path.lexists(args.rated) else None
     outputs = Outputs([*logs_given, rated_file])
     out = outputs.file(args.out, "--out", (".toml",))
-    from imekf.reports.identify_report import fits_paths, page_path, plot_paths
+    from imekf.reports.identify_report import fits_paths, inverter_path, page_path, plot_paths
 
     # the plots of the kinds given, or of every kind a log could be found to be
     plot_kinds = [] if args.no_plots else list(dict.fromkeys(args.test or KINDS))
@@ -87,6 +88,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     fits_json, fits_table = fits_paths(out)
     outputs.file(fits_json, f"--out {args.out}: fits", (".json",))
     outputs.file(fits_table, f"--out {args.out}: fits", (".parquet",))
+    inverter_file = outputs.file(inverter_path(out), f"--out {args.out}: inverter", (".toml",))
     page = outputs.file(page_path(out), f"--out {args.out}: page", (".html",)) \
         if args.html else None
 
@@ -129,6 +131,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
         fit_traces,
         fits_document,
         identify_report_text,
+        inverter_file_text,
         motor_file_text,
         plot_fit,
     )
@@ -154,10 +157,15 @@ def cmd_identify(args: argparse.Namespace) -> int:
             write_table(temporary, fit_traces(result))
         files.write_text(fits_json, json.dumps(fits_document(result, out, tuple(notes)),
                                                indent=2, allow_nan=False) + "\n")
+        inverter_text = inverter_file_text(result)
+        if inverter_text is not None:
+            files.write_text(inverter_file, inverter_text)
         files.write_text(out, text)
     for path in written:
         print(f"plot: {path}")
     print(f"fits: {fits_json}, {fits_table}")
+    if inverter_text is not None:
+        print(f"inverter: {inverter_file} (its compensation settings, [drive.inverter])")
     print(f"motor file: {out} (check it: imekf motor {out})")
     if page is not None:
         from imekf.reports.html import page_after_results
