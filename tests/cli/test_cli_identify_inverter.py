@@ -68,3 +68,19 @@ def test_two_levels_write_no_inverter_file(tmp_path, logs, capsys):
     printed = capsys.readouterr().out
     assert "inverter:" not in printed and "u_0 per inverter leg" not in printed
     assert not (tmp_path / "mine-inverter.toml").exists()
+
+
+def test_a_later_run_without_a_curve_removes_the_earlier_inverter_file(tmp_path, logs,
+                                                                       capsys):
+    _, paths = logs
+    out, inverter = tmp_path / "mine.toml", tmp_path / "mine-inverter.toml"
+    common = ["--out", str(out), "--pole-pairs", "2", "--inertia", "0.015", "--no-progress",
+              "--no-plots", "--no-html"]
+    assert main(["identify", paths["staircase"], paths["sa"], paths["nl"], *common]) == 0
+    assert inverter.exists()
+    assert main(["identify", paths["dc"], paths["sa_hard"], paths["nl"], *common]) == 0
+    assert f"inverter: {inverter} removed" in capsys.readouterr().out
+    assert not inverter.exists()
+    inverter.write_text("# my own notes\n")  # a file of the user's: left as it is
+    assert main(["identify", paths["dc"], paths["sa_hard"], paths["nl"], *common]) == 0
+    assert inverter.read_text() == "# my own notes\n"

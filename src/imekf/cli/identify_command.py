@@ -166,6 +166,10 @@ def cmd_identify(args: argparse.Namespace) -> int:
     print(f"fits: {fits_json}, {fits_table}")
     if inverter_text is not None:
         print(f"inverter: {inverter_file} (its compensation settings, [drive.inverter])")
+    elif _written_by_identify(inverter_file):  # an earlier run's: not this identification's
+        inverter_file.unlink()
+        print(f"inverter: {inverter_file} removed (an earlier run's; this DC test has fewer "
+              "than 3 levels)")
     print(f"motor file: {out} (check it: imekf motor {out})")
     if page is not None:
         from imekf.reports.html import page_after_results
@@ -173,6 +177,17 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
         print(f"page: {page_after_results(out.parent, lambda: write_identify_page(out), out)}")
     return 0
+
+
+def _written_by_identify(path: os.PathLike[str]) -> bool:
+    """Whether ``path`` is an inverter file ``imekf identify`` wrote (its first line)."""
+    from imekf.reports.identify_report import INVERTER_FILE_HEADER
+
+    try:
+        with open(path, encoding="utf-8", errors="replace") as file:
+            return file.readline().startswith(INVERTER_FILE_HEADER)
+    except OSError:
+        return False
 
 
 def _check_motor_text(text: str, out, logs: list[str]) -> None:

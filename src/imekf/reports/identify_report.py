@@ -126,6 +126,10 @@ def inverter_path(out: str | Path) -> Path:
     return out.with_name(f"{out.stem}-inverter.toml")
 
 
+INVERTER_FILE_HEADER = "# The inverter's voltage error, identified by imekf identify"
+"""How :func:`inverter_file_text`'s file begins (the command knows its own file by it)."""
+
+
 def inverter_file_text(result: Identification) -> str | None:
     """``MOTOR-inverter.toml``: a ``[drive.inverter]`` table of the compensation settings
     that reproduce the identified voltage error, the values, their intervals, the
@@ -136,7 +140,7 @@ def inverter_file_text(result: Identification) -> str | None:
     source = next(f.source for f in result.fits if f.inverter_curve is curve)
     u0, ic, r = curve.voltage_error, curve.sign_current, curve.resistance
     lines = [
-        f"# The inverter's voltage error, identified by imekf identify from the DC test {source}",
+        f"{INVERTER_FILE_HEADER} from the DC test {source}",
         f"# ({100 * CONFIDENCE:.0f} % intervals). Each leg loses e(i) = u_0 s(i) + r_on i,",
         "# s(i) = (2/pi) atan(i / i_c) (i_c = 0: the hard sign):",
         f"#   u_0 = {u0.value:.6g} +- {u0.half_width:.2g} V (dead time and threshold voltage "
