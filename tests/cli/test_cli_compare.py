@@ -10,17 +10,28 @@ from imekf.estimators.registry import REGISTRY
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import library_names, load_scenario
 
+HALVES = (library_names()[0::2], library_names()[1::2])
+"""The shipped scenarios in two halves: every cell of the grid runs, in two tests of about
+half the time each (the whole grid is some 25 s)."""
 
-def test_every_cell_of_a_shortened_grid_runs(tmp_path, capsys):
-    assert main(["compare", "--duration", "0.8", "--out", str(tmp_path), "--no-progress"]) == 0
+
+@pytest.mark.parametrize("scenarios", HALVES, ids=["first-half", "second-half"])
+def test_every_cell_of_a_shortened_grid_runs(tmp_path, capsys, scenarios):
+    assert main(["compare", "--scenarios", *scenarios, "--duration", "0.8", "--out",
+                 str(tmp_path), "--no-progress"]) == 0
     with open(tmp_path / "comparison.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == len(library_names()) * len(REGISTRY)
+    assert len(rows) == len(scenarios) * len(REGISTRY)
+    assert {r["scenario"] for r in rows} == set(scenarios)
     assert {r["estimator"] for r in rows} == set(REGISTRY)
     assert all(r["verdict"] in ("ok", "biased", "failed", "diverged") for r in rows)
-    for name in library_names():
+    for name in scenarios:
         assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
     assert "| scenario | estimator | verdict |" in (tmp_path / "comparison.md").read_text()
+
+
+def test_the_halves_are_the_whole_grid():
+    assert sorted(HALVES[0] + HALVES[1]) == sorted(library_names())
 
 
 def test_rotor_resistance_variant_recovers_the_hot_rotor():
