@@ -34,6 +34,7 @@ from imekf.reports.html.run_page import (
     linked_figure,
     panel_data,
 )
+from imekf.reports.html.sortable import with_sort_menu
 
 COMPARE_TRACE_COLUMNS = ("t", "speed_rpm", "speed_rpm_hat", "speed_reference_rpm")
 """Columns of the per-run traces a compare folder keeps (s, rpm)."""
@@ -87,16 +88,7 @@ def table_figure(rows: Sequence[Mapping]):
             buttons.append(dict(label=heading + (" (high first)" if descending else ""),
                                 method="restyle",
                                 args=[{"cells.values": [v], "cells.fill.color": [f]}, [0]]))
-    figure.update_layout(
-        updatemenus=[dict(buttons=buttons, direction="down", x=0.0, xanchor="left", y=1.0,
-                          yanchor="bottom", showactive=True, active=0, pad=dict(b=4))],
-        annotations=[dict(text="sort by:", x=0.0, xref="paper", y=1.0, yref="paper",
-                          xanchor="right", yanchor="bottom", showarrow=False,
-                          xshift=-6, yshift=8)],
-        # tall enough for the open menu's first dozen entries (it scrolls for the rest)
-        height=min(max(90 + 23 * (len(rows) + 2), 500), 1400),
-        margin=dict(l=70, r=10, t=50, b=10))
-    return figure
+    return with_sort_menu(figure, buttons, len(rows))
 
 
 def _grid(rows: Sequence[Mapping], table_id: str) -> str:

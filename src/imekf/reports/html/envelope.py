@@ -110,6 +110,22 @@ class Decimation:
         return envelope(values, self.bucket).astype(np.float32)
 
 
+def _buckets(values: np.ndarray, bucket: int) -> np.ndarray:
+    """The trace as rows of ``bucket`` samples (shape (ceil(N / bucket), bucket)), the short
+    last row filled with its last sample, so that the filling is no extreme."""
+    values = np.asarray(values, dtype=np.float64)
+    n = len(values)
+    if bucket < 1:
+        raise ValueError(f"bucket must be >= 1, got {bucket}")
+    count = math.ceil(n / bucket)
+    rows = np.full(count * bucket, np.nan)
+    rows[:n] = values
+    rows = rows.reshape(count, bucket)
+    if n % bucket:
+        rows[-1, n % bucket:] = values[-1]
+    return rows
+
+
 def envelope(values: np.ndarray, bucket: int) -> np.ndarray:
     """Min/max envelope: two values per bucket of ``bucket`` samples.
 
@@ -126,17 +142,8 @@ def envelope(values: np.ndarray, bucket: int) -> np.ndarray:
         For each bucket its minimum and maximum, the earlier-occurring first. A
         bucket holding a NaN yields NaN for both (a gap, not a made-up value).
     """
-    values = np.asarray(values, dtype=np.float64)
-    n = len(values)
-    if bucket < 1:
-        raise ValueError(f"bucket must be >= 1, got {bucket}")
-    count = math.ceil(n / bucket)
-    padded = np.full(count * bucket, np.nan)
-    padded[:n] = values
-    rows = padded.reshape(count, bucket)
-    # the short last bucket: repeat its last sample so the padding is no extreme
-    if n % bucket:
-        rows[-1, n % bucket:] = values[-1]
+    rows = _buckets(values, bucket)
+    count = rows.shape[0]
     low = np.argmin(rows, axis=1)
     high = np.argmax(rows, axis=1)
     first = np.minimum(low, high)
@@ -169,16 +176,8 @@ def envelope_indices(values: np.ndarray, bucket: int) -> np.ndarray:
     ndarray of int (2 * ceil(N / bucket),)
         Row indices into ``values``, increasing.
     """
-    values = np.asarray(values, dtype=np.float64)
-    n = len(values)
-    if bucket < 1:
-        raise ValueError(f"bucket must be >= 1, got {bucket}")
-    count = math.ceil(n / bucket)
-    rows = np.full(count * bucket, np.nan)
-    rows[:n] = values
-    rows = rows.reshape(count, bucket)
-    if n % bucket:  # the short last bucket: repeat its last sample, no extreme of padding
-        rows[-1, n % bucket:] = values[-1]
+    rows = _buckets(values, bucket)
+    n, count = len(values), rows.shape[0]
     empty = np.isnan(rows).all(axis=1)
     safe = np.where(empty[:, None], 0.0, rows)
     low = np.nanargmin(np.where(np.isnan(safe), np.inf, safe), axis=1)

@@ -100,13 +100,19 @@ def table_figure(rows: Sequence[Mapping], columns: Sequence[Column], shown: int,
             buttons.append(dict(label=column.heading + (" (high first)" if descending else ""),
                                 method="restyle",
                                 args=[{"cells.values": [v], "cells.fill.color": [f]}, [0]]))
+    return with_sort_menu(figure, buttons, min(len(rows), shown))
+
+
+def with_sort_menu(figure, buttons: list[dict], rows: int):
+    """``figure`` (a table) with its "sort by:" menu of ``buttons`` (each a restyle of the
+    cells), tall enough for ``rows`` rows and the open menu's first dozen entries (it
+    scrolls for the rest). Returns the figure."""
     figure.update_layout(
         updatemenus=[dict(buttons=buttons, direction="down", x=0.0, xanchor="left", y=1.0,
                           yanchor="bottom", showactive=True, active=0, pad=dict(b=4))],
         annotations=[dict(text="sort by:", x=0.0, xref="paper", y=1.0, yref="paper",
                           xanchor="right", yanchor="bottom", showarrow=False,
                           xshift=-6, yshift=8)],
-        # tall enough for the open menu's first dozen entries (it scrolls for the rest)
-        height=min(max(90 + 23 * (min(len(rows), shown) + 2), 500), 1400),
+        height=min(max(90 + 23 * (rows + 2), 500), 1400),
         margin=dict(l=70, r=10, t=50, b=10))
     return figure
