@@ -4,6 +4,7 @@ queries and a screenshot. Used by the report tests; needs no Python package."""
 
 from __future__ import annotations
 
+import atexit
 import base64
 import json
 import os
@@ -142,6 +143,38 @@ class _Pipe:
         self.process.stderr.close()
 
 
+_BROWSER: dict[str, object] = {}
+"""This process's Chromium (``pipe``) and its profile folder: one browser for all
+visits, a new page (target) for each."""
+
+
+def _browser() -> _Pipe:
+    """This process's Chromium, started on first use (and again if it has exited)."""
+    pipe = _BROWSER.get("pipe")
+    if pipe is not None and pipe.process.poll() is None:
+        return pipe
+    _close_browser()
+    executable = chromium_or_skip()
+    profile = tempfile.mkdtemp(prefix="imekf-chromium-")
+    try:
+        pipe = _Pipe(executable, profile)
+    except OSError as exc:
+        shutil.rmtree(profile, ignore_errors=True)
+        pytest.fail(f"Chromium ({executable}) cannot start: {exc}")
+    _BROWSER.update(pipe=pipe, profile=profile)
+    return pipe
+
+
+@atexit.register
+def _close_browser() -> None:
+    """Close this process's Chromium and remove its profile."""
+    pipe, profile = _BROWSER.pop("pipe", None), _BROWSER.pop("profile", None)
+    if pipe is not None:
+        pipe.close()
+    if profile is not None:
+        shutil.rmtree(profile, ignore_errors=True)
+
+
 def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 2400,
           ready: str = PLOTS_DRAWN,
           timeout: float = 120.0, url_query: str = "") -> PageVisit:
@@ -150,62 +183,64 @@ def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 
     ``("click", expression)`` clicks the mouse at the ``[x, y]`` it returns, as a
     user would) and take a screenshot. ``url_query`` is appended to the page's address
     (``"?q=kalman"``)."""
-    executable = chromium_or_skip()
+    pipe = _browser()
     visit = PageVisit()
-    with tempfile.TemporaryDirectory(prefix="imekf-chromium-") as profile:
+    session = None
+    try:
+        target = pipe.send("Target.createTarget", {"url": "about:blank"}, timeout=60)
+    except (RuntimeError, TimeoutError, OSError) as exc:
+        _close_browser()
+        pytest.fail(f"Chromium did not open a page: {exc}")
+    try:
+        session = pipe.send("Target.attachToTarget", {"targetId": target["targetId"],
+                                                      "flatten": True})["sessionId"]
+        for domain in ("Runtime", "Log", "Network", "Page"):
+            pipe.send(f"{domain}.enable", session=session)
+        pipe.send("Emulation.setDeviceMetricsOverride",
+                  {"width": width, "height": height, "deviceScaleFactor": 1,
+                   "mobile": False}, session=session)
+        pipe.send("Page.navigate", {"url": page.resolve().as_uri() + url_query},
+                  session=session)
+        deadline = time.monotonic() + timeout
+        while True:
+            done = pipe.send("Runtime.evaluate", {"expression": f"!!({ready})",
+                                                  "returnByValue": True},
+                             session=session)["result"].get("value")
+            if done:
+                break
+            if time.monotonic() > deadline:
+                pytest.fail(f"{page}: not ready after {timeout} s ({ready})")
+            pipe.pump(0.25)
+        pipe.pump(1.0)  # let plotly finish drawing and any late error surface
+        for name, expression in queries.items():
+            click = isinstance(expression, tuple)
+            if click:  # ("click", expression giving the [x, y] to click, CSS px)
+                expression = expression[1]
+            reply = pipe.send("Runtime.evaluate", {"expression": expression,
+                                                   "returnByValue": True,
+                                                   "awaitPromise": True},
+                              session=session)
+            if "exceptionDetails" in reply:
+                raise AssertionError(f"query {name}: {reply['exceptionDetails']}")
+            visit.results[name] = reply["result"].get("value")
+            if click:
+                x, y = visit.results[name]
+                for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
+                    pipe.send("Input.dispatchMouseEvent",
+                              {"type": kind, "x": x, "y": y, "button": "left",
+                               "clickCount": 0 if kind == "mouseMoved" else 1},
+                              session=session)
+                pipe.pump(0.5)
+        shot = pipe.send("Page.captureScreenshot", {"format": "png"}, session=session)
+        visit.screenshot = base64.b64decode(shot["data"])
+    finally:
         try:
-            pipe = _Pipe(executable, profile)
-        except OSError as exc:
-            pytest.fail(f"Chromium ({executable}) cannot start: {exc}")
-        try:
-            try:
-                target = pipe.send("Target.createTarget", {"url": "about:blank"}, timeout=60)
-            except (RuntimeError, TimeoutError, OSError) as exc:
-                pytest.fail(f"Chromium ({executable}) did not start: {exc}")
-            session = pipe.send("Target.attachToTarget", {"targetId": target["targetId"],
-                                                          "flatten": True})["sessionId"]
-            for domain in ("Runtime", "Log", "Network", "Page"):
-                pipe.send(f"{domain}.enable", session=session)
-            pipe.send("Emulation.setDeviceMetricsOverride",
-                      {"width": width, "height": height, "deviceScaleFactor": 1,
-                       "mobile": False}, session=session)
-            pipe.send("Page.navigate", {"url": page.resolve().as_uri() + url_query},
-                      session=session)
-            deadline = time.monotonic() + timeout
-            while True:
-                done = pipe.send("Runtime.evaluate", {"expression": f"!!({ready})",
-                                                      "returnByValue": True},
-                                 session=session)["result"].get("value")
-                if done:
-                    break
-                if time.monotonic() > deadline:
-                    pytest.fail(f"{page}: not ready after {timeout} s ({ready})")
-                pipe.pump(0.25)
-            pipe.pump(1.0)  # let plotly finish drawing and any late error surface
-            for name, expression in queries.items():
-                click = isinstance(expression, tuple)
-                if click:  # ("click", expression giving the [x, y] to click, CSS px)
-                    expression = expression[1]
-                reply = pipe.send("Runtime.evaluate", {"expression": expression,
-                                                       "returnByValue": True,
-                                                       "awaitPromise": True},
-                                  session=session)
-                if "exceptionDetails" in reply:
-                    raise AssertionError(f"query {name}: {reply['exceptionDetails']}")
-                visit.results[name] = reply["result"].get("value")
-                if click:
-                    x, y = visit.results[name]
-                    for kind in ("mouseMoved", "mousePressed", "mouseReleased"):
-                        pipe.send("Input.dispatchMouseEvent",
-                                  {"type": kind, "x": x, "y": y, "button": "left",
-                                   "clickCount": 0 if kind == "mouseMoved" else 1},
-                                  session=session)
-                    pipe.pump(0.5)
-            shot = pipe.send("Page.captureScreenshot", {"format": "png"}, session=session)
-            visit.screenshot = base64.b64decode(shot["data"])
-        finally:
-            pipe.close()
-    for event in pipe.events:
+            pipe.send("Target.closeTarget", {"targetId": target["targetId"]}, timeout=30)
+        except (RuntimeError, TimeoutError, OSError):
+            _close_browser()
+    events = [e for e in pipe.events if session and e.get("sessionId") == session]
+    pipe.events = []  # the next visit sees only its own page's events
+    for event in events:
         method, params = event.get("method"), event.get("params", {})
         if method == "Runtime.consoleAPICalled" and params.get("type") in ("error", "assert"):
             visit.console_errors.append("console.error: " + " ".join(

@@ -307,6 +307,18 @@ def test_missing_column_near_miss(logs):
     assert "'u_beta'" not in text.split(";")[0]  # present columns are not reported missing
 
 
+@pytest.mark.parametrize("extra, suggested", [(999, True), (1000, False)])
+def test_a_near_miss_is_sought_among_at_most_1000_unused_header_names(tmp_path, extra, suggested):
+    # a header of thousands of names is not a typo's: it is refused at once, with no
+    # search for the near miss (at 100,000 names that search took seconds)
+    header = ["t", "u_alpha", "u_beta", "I_alpha", "i_beta", *(f"c{k}" for k in range(extra))]
+    path = tmp_path / "log.csv"
+    path.write_text(",".join(header) + "\n" + ",".join(["0"] * len(header)) + "\n")
+    with pytest.raises(InputDataError) as excinfo:
+        read_log(path)
+    assert ("did you mean 'I_alpha'?" in message(excinfo)) is suggested
+
+
 def test_missing_columns_listed(logs):
     columns = logs.columns(12)
     del columns["u_beta"], columns["i_beta"]

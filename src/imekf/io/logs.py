@@ -100,6 +100,7 @@ discretisation needs several samples per stator transient time constant (ms)."""
 
 _KNOWN = frozenset((TIME_COLUMN, SPEED_COLUMN, *ALPHA_BETA_COLUMNS, *PHASE_COLUMNS))
 _CLOSE_MATCH = 0.6  # difflib ratio for "did you mean"
+_SUGGEST_AMONG = 1000  # unused header names searched for near misses of a missing name
 _TIME_ALIASES = ("time", "t_s", "ts", "t[s]", "t [s]", "t(s)", "t (s)", "timestamp")
 
 FloatArray = npt.NDArray[np.float64]
@@ -713,14 +714,23 @@ def _missing_message(names: Sequence[str], label: str, hint: str, fmt: LogFormat
 
 
 def _suggest(missing: Sequence[str], candidates: Sequence[str]) -> dict[str, str]:
-    """Pair missing names with near-miss header names (case-insensitive), each used once."""
+    """Pair missing names with near-miss header names (case-insensitive), each used once;
+    none among more than :data:`_SUGGEST_AMONG` candidates (a header that wide is not a typo's)."""
+    if len(candidates) > _SUGGEST_AMONG:
+        return {}
     scored = []
+    matcher = difflib.SequenceMatcher()
     for name in missing:
+        matcher.set_seq2(name.lower())  # the matcher keeps what it learns of the name
         for candidate in candidates:
             lowered = candidate.lower()
-            ratio = difflib.SequenceMatcher(None, name.lower(), lowered).ratio()
+            matcher.set_seq1(lowered)
             if name == TIME_COLUMN and (lowered.startswith("time") or lowered in _TIME_ALIASES):
-                ratio = max(ratio, 0.9)
+                ratio = max(matcher.ratio(), 0.9)
+            elif matcher.real_quick_ratio() < _CLOSE_MATCH or matcher.quick_ratio() < _CLOSE_MATCH:
+                continue  # upper bounds of the ratio: below them, no near miss
+            else:
+                ratio = matcher.ratio()
             if ratio >= _CLOSE_MATCH:
                 scored.append((ratio, name, candidate))
     scored.sort(key=lambda item: -item[0])  # stable: ties keep header order
