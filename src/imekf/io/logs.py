@@ -1,39 +1,8 @@
-"""Reading logged drive data (CSV or Parquet) for the speed and flux estimator.
+"""Reading logged drive data (CSV or Parquet) for the speed and flux estimators.
 
-File layout
------------
-One row per sample, a header row naming the columns (matched exactly after
-stripping whitespace; other columns are ignored):
-
-``t``
-    Sample time. Strictly increasing and uniformly sampled. Seconds, or UNIX
-    epoch time stamps in seconds, milliseconds, microseconds or nanoseconds
-    (``time_unit``; by default the unit of an epoch column is recognised from
-    its size and reported). Large time stamps are read exactly (integer and
-    fraction apart, nanosecond integers as integers), so that the sampling of
-    ``t = 1.7e9 + k * 1e-4`` is checked at full precision.
-``u_alpha, u_beta, i_alpha, i_beta``
-    Stator voltage (V) and current (A) in the stationary alpha-beta frame,
-    amplitude invariant, **or**
-``u_a, u_b, u_c, i_a, i_b, i_c``
-    Phase voltages (V) and currents (A), converted with the amplitude-invariant
-    Clarke transform. When both sets are complete the alpha-beta one is used.
-``speed_rpm`` (optional)
-    Measured mechanical speed, r/min, for comparison only.
-
-CSV files may be compressed (``.csv.gz``, ``.csv.bz2``, ``.csv.zst``...,
-detected by suffix); ``.parquet`` and ``.pq`` files are read as Parquet.
-
-Rows are counted from 1 everywhere: the first row after the header is data
-row 1 (its line number in the file is also given for CSV); Parquet rows
-likewise start at 1.
-
-Timing convention
------------------
-A DSP typically logs, in the interrupt at ``t_k``, the currents it has just
-sampled and the voltage it is about to apply. :class:`LoggedData` always uses
-that convention ("applied-from"): ``stator_current[k]`` was sampled at
-``time[k]`` and ``stator_voltage[k]`` is applied over ``[time[k], time[k+1])``.
+:func:`read_log` reads and checks a whole log, :func:`open_log` the same batch by batch;
+the columns, units, timing and checks are those of :func:`read_log`. Rows are counted
+from 1 (the first row after the header), CSV rows with their line in the file.
 """
 
 from __future__ import annotations
@@ -57,21 +26,17 @@ import pyarrow.compute as pc
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.io import _csv
-from imekf.io.log_format import DUTY_QUANTITIES, LogFormat
+from imekf.io.log_format import QUANTITIES, LogFormat
 
 __all__ = [
-    "ALPHA_BETA_COLUMNS", "BATCH_ROWS", "MAX_ABS_CURRENT", "MAX_ABS_VOLTAGE",
-    "PARQUET_SUFFIXES", "PHASE_COLUMNS", "PLAUSIBLE_SAMPLE_PERIOD", "SPEED_COLUMN",
-    "TIME_COLUMN", "TIME_UNITS", "VOLTAGE_TIMINGS", "LogLengthChanged", "LogStream",
-    "LoggedData", "check_sample_period_plausible", "open_log", "read_log",
+    "BATCH_ROWS", "CURRENT_LAYOUTS", "MAX_ABS_CURRENT", "MAX_ABS_VOLTAGE", "PARQUET_SUFFIXES",
+    "PLAUSIBLE_SAMPLE_PERIOD", "SPEED_COLUMN", "TIME_COLUMN", "TIME_UNITS", "VOLTAGE_LAYOUTS",
+    "VOLTAGE_TIMINGS", "LogLengthChanged", "LogStream", "LoggedData",
+    "check_sample_period_plausible", "open_log", "read_log",
 ]
 
 TIME_COLUMN = "t"
 """Name of the time column (s)."""
-ALPHA_BETA_COLUMNS = ("u_alpha", "u_beta", "i_alpha", "i_beta")
-"""Voltage (V) and current (A) columns of the alpha-beta layout."""
-PHASE_COLUMNS = ("u_a", "u_b", "u_c", "i_a", "i_b", "i_c")
-"""Voltage (V) and current (A) columns of the phase layout."""
 SPEED_COLUMN = "speed_rpm"
 """Name of the optional measured-speed column (r/min)."""
 VOLTAGE_TIMINGS = ("applied-from", "applied-until")
@@ -81,24 +46,16 @@ PARQUET_SUFFIXES = (".parquet", ".pq")
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 """Units of the time column accepted by ``read_log(time_unit=...)`` (besides "auto")."""
+# first time stamp from which "auto" takes UNIX epoch time in that unit (1e8 s is 1973)
 _EPOCH_UNIT_THRESHOLDS = ((1e17, "ns"), (1e14, "us"), (1e11, "ms"), (1e8, "s"))
-"""Size of the first time stamp from which "auto" takes a column for UNIX epoch time in
-that unit: today (about 1.7e9 s) is 1.7e12 ms, 1.7e15 us, 1.7e18 ns; 1e8 s is 1973."""
-_EXACT_TIME_FROM = 1e6
-"""First time stamp (in the column's unit) from which the time column is read exactly
-(integer and fraction apart): beyond it float64 rounding of the stamps matters."""
+_EXACT_TIME_FROM = 1e6  # from this first stamp on, stamps are read as exact offsets
 MAX_ABS_VOLTAGE = 1e5
-"""Largest magnitude accepted in a voltage column, V (100 kV: beyond any drive an
-estimator runs on; a larger value is a corrupt or wrongly scaled log, named by column
-and row instead of surfacing as an EKF divergence)."""
+"""Largest magnitude accepted in a voltage column, V: a larger one is a corrupt log."""
 MAX_ABS_CURRENT = 1e5
-"""Largest magnitude accepted in a current column, A (100 kA, same reasoning)."""
+"""Largest magnitude accepted in a current column, A."""
 PLAUSIBLE_SAMPLE_PERIOD = (1e-6, 5e-3)
-"""Sample periods, s, that a drive's current sampling plausibly has (1 us to 5 ms;
-inverters switch at 1 to 20 kHz). Outside, ``imekf estimate`` warns: the EKF's
-discretisation needs several samples per stator transient time constant (ms)."""
+"""Sample periods, s, of a drive's current sampling; outside, ``imekf estimate`` warns."""
 
-_KNOWN = frozenset((TIME_COLUMN, SPEED_COLUMN, *ALPHA_BETA_COLUMNS, *PHASE_COLUMNS))
 _CLOSE_MATCH = 0.6  # difflib ratio for "did you mean"
 _TIME_ALIASES = ("time", "t_s", "ts", "t[s]", "t [s]", "t(s)", "t (s)", "timestamp")
 
@@ -109,49 +66,37 @@ FloatArray = npt.NDArray[np.float64]
 class LoggedData:
     """Logged stator quantities of a drive, ready for an estimator.
 
-    Always in the "applied-from" timing convention: ``stator_current[k]`` was
-    sampled at ``time[k]`` and ``stator_voltage[k]`` is the voltage applied
-    from ``time[k]`` until ``time[k + 1]`` (for the last sample, until
-    ``time[-1] + sample_period``).
+    Arrays are float64, C-contiguous, converted and shape-checked on construction
+    (:class:`~imekf.errors.ParameterError`). Timing "applied-from": ``stator_current[k]``
+    was sampled at ``time[k]``, ``stator_voltage[k]`` is applied from ``time[k]`` until
+    ``time[k + 1]`` (the last until ``time[-1] + sample_period``).
 
     Attributes
     ----------
     time : ndarray, shape (N,)
         Sample times, s, strictly increasing, uniformly spaced.
-    stator_voltage : ndarray, shape (N, 2)
-        Stator voltage, V, amplitude-invariant alpha-beta components
-        (column 0 alpha, column 1 beta), float64, C-contiguous.
+    stator_voltage : ndarray, shape (N, 2), or None
+        Stator voltage, V, amplitude-invariant alpha-beta; None for a duty-cycle log
+        until :func:`imekf.replay.estimate_log` reconstructs it (:meth:`with_voltage`).
     stator_current : ndarray, shape (N, 2)
-        Stator current, A, amplitude-invariant alpha-beta components,
-        float64, C-contiguous.
+        Stator current, A, amplitude-invariant alpha-beta.
     measured_speed_rpm : ndarray, shape (N,), or None
-        Measured mechanical rotor speed, r/min (for comparison only), or None
-        when the log has no ``speed_rpm`` column.
+        Measured mechanical speed, r/min (for comparison only), if logged.
     sample_period : float
         Sampling period, s.
     source : str
-        Path of the file the data was read from (empty if built in memory).
+        Path of the file read (empty if built in memory).
     time_unit_note : str
-        How the time column was read when that was not plain seconds (e.g.
-        "time column 't' read as UNIX epoch milliseconds"), else empty.
+        How the time column was read when not plain seconds, else empty.
     duty_cycles : ndarray, shape (N, 3), or None
-        For a log of duty cycles: d_a, d_b, d_c loaded for [time[k], time[k + 1]), 0 to
-        1; ``stator_voltage`` is then None until a reconstruction
-        (:func:`imekf.replay.estimate_log`) gives it (:meth:`with_voltage`).
+        Of a duty-cycle log: d_a, d_b, d_c over [time[k], time[k + 1]), 0 to 1.
     dc_link_voltage : ndarray, shape (N,), or None
-        u_dc of each period, V, beside ``duty_cycles``.
+        Of a duty-cycle log: u_dc of each period, V.
     phase_current : ndarray, shape (N, 3), or None
-        For a log of duty cycles: i_a, i_b, i_c sampled at ``time[k]``, A (as logged;
-        i_c = -i_a - i_b when two phases are logged; from ``stator_current`` by the
-        inverse Clarke transform when the log holds alpha-beta currents).
+        Of a duty-cycle log: i_a, i_b, i_c at ``time[k]``, A (i_c = -i_a - i_b when two
+        phases are logged; by inverse Clarke from alpha-beta currents).
     layout : str
-        What the voltage and current columns were, for a note (e.g. "duty cycles d_a,
-        d_b, d_c with u_dc; two phase currents i_a, i_b").
-
-    Notes
-    -----
-    Inputs are converted to float64 C-contiguous arrays on construction;
-    inconsistent shapes raise :class:`~imekf.errors.ParameterError`.
+        The voltage and current columns in words, for a note.
     """
 
     time: FloatArray
@@ -222,100 +167,65 @@ def read_log(
     Parameters
     ----------
     path : str or os.PathLike
-        The log. ``.parquet`` / ``.pq`` files are read as Parquet, all others
-        as CSV with a header row (comma separated, ``.`` as decimal point,
-        optionally compressed, e.g. ``.csv.gz``). Required columns: ``t``
-        (s) and either ``u_alpha, u_beta, i_alpha, i_beta`` (V, A,
-        amplitude-invariant alpha-beta) or ``u_a, u_b, u_c, i_a, i_b, i_c``
-        (V, A, converted with the amplitude-invariant Clarke transform); the
-        alpha-beta set wins when both are complete. Optional ``speed_rpm``
-        (r/min). Names are matched exactly after stripping whitespace; other
-        columns are ignored.
+        The log: ``.parquet`` / ``.pq`` as Parquet, any other file as CSV with a header
+        row (comma separated, ``.`` decimal point, optionally compressed by suffix, e.g.
+        ``.csv.gz``). Columns: ``t`` (s), a voltage ``u_alpha, u_beta`` or ``u_a, u_b,
+        u_c`` (V, amplitude-invariant Clarke), a current ``i_alpha, i_beta`` or ``i_a,
+        i_b, i_c`` (A), optional ``speed_rpm`` (r/min); the first complete layout wins.
+        Names match after stripping whitespace; other columns are ignored.
     sample_period : float, optional
-        Expected sampling period, s. When given, the median time step of the
-        first :data:`BATCH_ROWS` rows (the whole file when shorter) must agree
-        with it within ``time_tolerance`` (relative), and it is returned as
-        :attr:`LoggedData.sample_period`. When omitted the mean time step
-        ``(t[-1] - t[0]) / (rows - 1)`` of the file is returned.
+        Expected sampling period, s: the median time step of the first
+        :data:`BATCH_ROWS` rows must agree within ``time_tolerance``. By default the
+        mean step ``(t[-1] - t[0]) / (rows - 1)`` is returned.
     voltage_timing : {"applied-from", "applied-until"}, optional
-        How the file's voltage columns relate to its time column.
-
-        ``"applied-from"`` (default, how a DSP usually logs)
-            Row k holds the currents sampled at ``t_k`` and the voltage
-            applied from ``t_k`` to ``t_{k+1}``. The data are returned as is.
-        ``"applied-until"``
-            Row k holds the currents sampled at ``t_k`` and the voltage that
-            was applied up to ``t_k``, i.e. over ``[t_{k-1}, t_k)``. The voltage
-            applied from ``t_k`` is therefore in row k+1: voltages are moved
-            one row earlier (``u[k] := u[k+1]``) and the voltage of the first row
-            (applied before the first current sample) is discarded. The voltage
-            applied after the last sample is not in the file: the last row
-            repeats the last logged voltage. An estimator never uses it (at
-            row k the EKF predicts with the voltage of row k-1), so every row
-            of the file keeps its currents and gets an estimate.
+        ``"applied-from"`` (default): row k holds the currents sampled at ``t_k`` and the
+        voltage applied from ``t_k``. ``"applied-until"``: row k holds the voltage
+        applied until ``t_k``; voltages are moved one row earlier, the first row's
+        dropped and the last repeated (the estimator never uses the last one).
     time_tolerance : float, optional
-        Relative tolerance of the sampling: every time step must lie within
-        ``time_tolerance * median_step`` of the median step (of the first
-        :data:`BATCH_ROWS` rows). Default 1e-3.
+        Relative tolerance of every time step against the median step. Default 1e-3.
     min_rows : int, optional
-        Fewest samples accepted in the result (at least 2). Default 10.
+        Fewest samples accepted (at least 2). Default 10.
     time_unit : {"auto", "s", "ms", "us", "ns"}, optional
-        Unit of the time column. "auto" (default): seconds, unless the first
-        time stamp is as large as a UNIX epoch time in ns, us, ms or s
-        (:data:`_EPOCH_UNIT_THRESHOLDS`); the unit assumed is then reported in
-        :attr:`LoggedData.time_unit_note`. The returned time is in seconds.
+        Unit of the time column. "auto": seconds, unless the first stamp is as large as
+        a UNIX epoch time in ns, us, ms or s (reported in
+        :attr:`LoggedData.time_unit_note`). Large stamps are checked exactly (integer
+        and fraction apart). The returned time is in seconds.
     log_format : LogFormat, optional
-        The column map and scaling of the log (:mod:`imekf.io.log_format`); by
-        default every quantity is looked up by its own name, in SI units. Besides the
-        layouts above, a log may hold two phase currents ``i_a, i_b`` (``i_c = -i_a -
-        i_b``) and, instead of a voltage, duty cycles ``d_a, d_b, d_c`` (0 to 1) with
-        the DC-link voltage ``u_dc`` (V); the voltage of these is left to the caller
+        Column map and scaling (:mod:`imekf.io.log_format`); by default every quantity
+        by its own name, in SI units. It also allows two phase currents ``i_a, i_b`` and
+        duty cycles ``d_a, d_b, d_c`` (0 to 1) with ``u_dc`` (V) for the voltage
         (:attr:`LoggedData.duty_cycles`).
 
     Returns
     -------
     LoggedData
-        Time (s), alpha-beta stator voltage (V) and current (A), optional
-        measured speed (r/min), sample period (s) and the source path.
+        Time (s), alpha-beta voltage (V) and current (A), speed (r/min), period (s).
 
     Raises
     ------
     InputDataError
-        The file is missing, unreadable or empty; a required column is
-        missing (with "did you mean" suggestions for near misses) or appears
-        twice; a value is not a number, NaN or infinite; the time column is not
-        strictly increasing or not uniformly sampled; the sampling disagrees
-        with ``sample_period``; or there are fewer than ``min_rows`` samples.
-        The message names the file, the column and the row: for CSV the
-        1-based data row (the first row after the header is data row 1) and
-        its line number in the file, for Parquet the 1-based row.
+        A missing, unreadable or empty file; a missing (with "did you mean") or
+        repeated column; a value that is not a finite number or beyond any drive; time
+        not strictly increasing or not uniform, or disagreeing with ``sample_period``;
+        fewer than ``min_rows`` rows. Named by file, column and row. The file is
+        checked batch by batch as :func:`open_log` reads it: the first bad batch is
+        reported, within it bad values, then magnitudes, then time stamps.
     ParameterError
-        An argument is invalid (e.g. an unknown ``voltage_timing``).
-
-    Notes
-    -----
-    The file is read and checked batch by batch, as :func:`open_log` reads it (the
-    same checks and messages; batches of :data:`BATCH_ROWS` rows), and the batches
-    joined: a file with several errors reports the first batch's, and within a batch
-    the first of: bad values, magnitudes, time stamps.
+        An invalid argument.
     """
     reader = _LogReader(path, sample_period, voltage_timing, time_tolerance, min_rows,
                         time_unit, BATCH_ROWS, log_format)
     parts = list(reader.checked())
-    time = _joined([part.time for part in parts])
-    relative = _joined([part.relative for part in parts])
-    speed = None if not reader.has_speed else _joined([part.speed for part in parts])
-    phases = (None if parts[0].phase_current is None
-              else _joined([part.phase_current for part in parts]))
-    return reader.logged(_Part(time, relative, _joined([part.voltage for part in parts]),
-                               _joined([part.current for part in parts]), speed, phases),
-                         reader.period_from(relative[0], relative[-1], len(time)))
+    whole = _Part(*(None if field[0] is None else _joined(field)
+                    for field in zip(*parts, strict=True)))
+    return reader.logged(whole, reader.period_from(whole.relative[0], whole.relative[-1],
+                                                   len(whole.time)))
 
 
 BATCH_ROWS = 1 << 18
-"""Rows per batch of :func:`open_log` (262,144: about 13 MB of float64 columns), the
-rows :func:`read_log` validates at a time, and the rows over which the median time
-step is taken (the first batch)."""
+"""Rows per batch of :func:`open_log` and :func:`read_log` (about 13 MB of float64); the
+median time step is that of the first batch."""
 
 
 def open_log(
@@ -331,29 +241,23 @@ def open_log(
 ) -> LogStream:
     """Open a log to read it batch by batch, in the memory of a batch whatever its length.
 
-    The same file layout, checks and messages as :func:`read_log` (which gathers these
-    batches); the rows of a message are counted from the start of the file.
-
     Parameters
     ----------
     path, sample_period, voltage_timing, time_tolerance, min_rows, time_unit, log_format
-        As :func:`read_log`.
+        As :func:`read_log` (the same checks and messages, rows counted from the start).
     batch_rows : int, optional
         Rows per batch (by default :data:`BATCH_ROWS`); the last batch may be shorter.
 
     Returns
     -------
     LogStream
-        The first batch read and checked; the row count and the sample period known
-        (a CSV is counted line by line first, a Parquet file from its metadata).
+        The first batch read and checked, the row count and sample period known.
 
     Raises
     ------
-    InputDataError
-        As :func:`read_log`, for the header and the first batch; iterating the
-        stream raises it for a later batch.
-    ParameterError
-        As :func:`read_log`.
+    InputDataError, ParameterError
+        As :func:`read_log`, for the header and the first batch; iterating the stream
+        raises InputDataError for a later batch.
     """
     batch_rows = BATCH_ROWS if batch_rows is None else batch_rows
     if isinstance(batch_rows, bool) or not isinstance(batch_rows, int) or batch_rows < 2:
@@ -373,8 +277,7 @@ class LogStream:
     rows : int
         Samples of the whole log.
     sample_period : float
-        Sampling period, s: as :attr:`LoggedData.sample_period` of :func:`read_log`
-        (the one given, else the mean time step of the file).
+        Sampling period, s (as :attr:`LoggedData.sample_period` of :func:`read_log`).
     time_unit_note : str
         As :attr:`LoggedData.time_unit_note`.
     has_speed : bool
@@ -384,13 +287,10 @@ class LogStream:
 
     Notes
     -----
-    The row count and the last time stamp of a CSV come from counting its lines
-    (blank lines included) and reading its last line, in a thread while the first batch
-    is read; iterating checks them against the rows read. Should they differ (blank
-    lines, line ends of a lone carriage return), the last batch raises
-    :class:`LogLengthChanged` carrying the rows and sample period read, with which a
-    caller can start again (:meth:`reopened`). The batch after the one the caller
-    works on is read and checked in a thread of its own.
+    A CSV's rows and last stamp are counted beforehand (in a thread, while the first
+    batch is read). Should the rows read differ (blank lines, lone carriage returns),
+    the last batch raises :class:`LogLengthChanged`, with which :meth:`reopened` starts
+    again. The next batch is read in a thread while the caller works on one.
     """
 
     def __init__(self, reader: _LogReader, known: tuple[int, float] | None = None) -> None:
@@ -412,12 +312,9 @@ class LogStream:
         self.has_speed = reader.has_speed
         self.rows, self._last_relative = rows, last_relative
         self.sample_period = reader.period_from(first.relative[0], last_relative, rows)
-        self.first = self._logged(first)
+        self.first = reader.logged(first, self.sample_period)
         self._first_last = float(first.relative[-1])
         self._used = False
-
-    def _logged(self, part: _Part) -> LoggedData:
-        return self._reader.logged(part, self.sample_period)
 
     def __iter__(self) -> Iterator[LoggedData]:
         if self._used:
@@ -430,7 +327,7 @@ class LogStream:
             while (part := coming.result()) is not None:
                 coming = pool.submit(next, self._batches, None)  # read while this is used
                 rows, last = rows + len(part.time), float(part.relative[-1])
-                yield self._logged(part)
+                yield self._reader.logged(part, self.sample_period)
         if rows != self.rows or last != self._last_relative:
             raise LogLengthChanged(self.source, rows, last)
 
@@ -462,10 +359,11 @@ def check_sample_period_plausible(period: float) -> str | None:
 # --------------------------------------------------------------------------- checks
 
 
-def _check_arguments(
-    sample_period: float | None, voltage_timing: str, time_tolerance: float, min_rows: int
-) -> float | None:
+def _check_arguments(sample_period: float | None, voltage_timing: str, time_tolerance: float,
+                     min_rows: int, time_unit: str) -> float | None:
     """Validate the keyword arguments of :func:`read_log`; return the sample period."""
+    if time_unit != "auto" and time_unit not in TIME_UNITS:
+        raise ParameterError(f"time_unit={time_unit!r}: use auto, {', '.join(TIME_UNITS)}")
     if voltage_timing not in VOLTAGE_TIMINGS:
         accepted = ", ".join(repr(v) for v in VOLTAGE_TIMINGS)
         raise ParameterError(
@@ -485,19 +383,8 @@ def _check_arguments(
 
 
 def _is_real(value: object) -> bool:
-    """A finite real number, not a bool."""
     return (not isinstance(value, bool) and isinstance(value, numbers.Real)
             and math.isfinite(value))
-
-
-def _check_row_count(rows: int, min_rows: int, label: str) -> None:
-    """Require at least ``min_rows`` samples."""
-    if rows == 0:
-        raise InputDataError(f"{label}: no data rows (at least {min_rows} are required)")
-    if rows < min_rows:
-        raise InputDataError(
-            f"{label}: only {rows} data rows, at least {min_rows} are required (min_rows)"
-        )
 
 
 def _check_finite(values: FloatArray, name: str, label: str, where: Callable[[int], str]) -> None:
@@ -512,10 +399,8 @@ def _check_finite(values: FloatArray, name: str, label: str, where: Callable[[in
 
 
 def _check_magnitude(values: FloatArray, name: str, label: str,
-                     where: Callable[[int], str], voltage: bool | None = None) -> None:
-    """Reject voltages and currents beyond any drive (a corrupt or mis-scaled log);
-    ``voltage`` says which (by default: a name starting with ``u_``)."""
-    voltage = name.startswith("u_") if voltage is None else voltage
+                     where: Callable[[int], str], voltage: bool) -> None:
+    """Reject voltages (or currents) beyond any drive (a corrupt or mis-scaled log)."""
     limit = MAX_ABS_VOLTAGE if voltage else MAX_ABS_CURRENT
     beyond = np.flatnonzero(np.abs(values) > limit)
     if beyond.size:
@@ -533,12 +418,8 @@ def _check_time(
     relative_to_first: bool = False, previous: float | None = None,
     median: float | None = None,
 ) -> tuple[float, InputDataError | None]:
-    """Require strictly increasing times (raising InputDataError); return the median
-    step (s) and the error of the first uneven step, if any, with its step index.
-
-    ``previous`` is the time of the row before ``time[0]`` (a batch after the first),
-    ``median`` the step to hold the steps to (by default the median of these steps).
-    """
+    """Require strictly increasing times (``previous``: of the row before); return the
+    median step (s, unless ``median`` is given) and the error of the first uneven step."""
     series = time if previous is None else np.concatenate(([previous], time))
     shift = 0 if previous is None else -1  # steps[i] ends at row i + 1 + shift of the batch
     steps = np.diff(series)
@@ -570,28 +451,23 @@ def _check_time(
 # --------------------------------------------------------------------------- columns
 
 
-TRACES_SIGNATURE = ("speed_rpm_hat", "i_alpha_measured", "i_beta_measured")
-"""Columns by which a simulation's ``traces.csv`` is known: its ``i_alpha``, ``i_beta``
-are the plant's true, noise-free currents and its ``u_alpha``, ``u_beta`` the inverter's
-true average voltage, not what a drive's processor sees, so it is refused as a log."""
+# the columns of a simulation's traces.csv (true, noise-free currents): refused as a log
+_TRACES_SIGNATURE = ("speed_rpm_hat", "i_alpha_measured", "i_beta_measured")
 
 
 VOLTAGE_LAYOUTS = {"alpha-beta": ("u_alpha", "u_beta"), "phases": ("u_a", "u_b", "u_c"),
                    "duty": ("d_a", "d_b", "d_c", "u_dc")}
-"""The voltage columns a log may hold, in the order of preference: alpha-beta (V), phase
-voltages (V), or duty cycles (0 to 1) with the DC-link voltage (V)."""
+"""Voltage columns a log may hold, preferred first: V, V, duty cycles (0 to 1) with V."""
 CURRENT_LAYOUTS = {"alpha-beta": ("i_alpha", "i_beta"), "phases": ("i_a", "i_b", "i_c"),
                    "two phases": ("i_a", "i_b")}
-"""The current columns a log may hold, in the order of preference: alpha-beta, three
-phases, two phases (i_c = -i_a - i_b), A."""
+"""Current columns a log may hold, preferred first, A (two phases: i_c = -i_a - i_b)."""
 _LAYOUT_WORDS = {"alpha-beta": "alpha-beta", "phases": "phase", "duty": "duty cycles",
                  "two phases": "two phase"}
 
 
 @dataclass(frozen=True)
 class _Layout:
-    """The columns read: ``quantities`` (time, voltage, current, optional speed),
-    ``columns`` (each quantity's column in the file), the voltage and current layouts."""
+    """The quantities read, each one's column in the file, the voltage and current layouts."""
 
     quantities: list[str]
     columns: dict[str, str]
@@ -612,9 +488,8 @@ class _Layout:
 
     def assembled(self, columns: dict[str, FloatArray]
                   ) -> tuple[FloatArray, FloatArray, FloatArray | None]:
-        """(voltage, alpha-beta current, phase currents) of a batch's SI columns: the
-        voltage alpha-beta (N, 2), or for duty cycles d_a, d_b, d_c, u_dc (N, 4) with the
-        phase currents (N, 3) their reconstruction takes the signs of."""
+        """(voltage, alpha-beta current, phase currents) of a batch's SI columns; for duty
+        cycles the voltage is d_a, d_b, d_c, u_dc (N, 4), with the phase currents (N, 3)."""
         from imekf.frames import clarke, inverse_clarke  # numba import only when needed
 
         if self.voltage == "alpha-beta":
@@ -637,10 +512,9 @@ class _Layout:
 
 def _select_columns(names: Sequence[str], label: str, hint: str,
                     fmt: LogFormat) -> _Layout:
-    """Choose the columns to read: the first complete voltage and current layouts
-    (among those with a mapped quantity, when the format maps one)."""
+    """The first complete voltage and current layouts (preferring mapped ones)."""
     present = set(names)
-    if present.issuperset(TRACES_SIGNATURE):
+    if present.issuperset(_TRACES_SIGNATURE):
         folder = Path(label).parent
         raise InputDataError(
             f"{label}: a simulation's traces (true, noise-free currents), not a log of "
@@ -679,11 +553,9 @@ def _select_columns(names: Sequence[str], label: str, hint: str,
 
 
 def _missing_message(names: Sequence[str], label: str, hint: str, fmt: LogFormat) -> str:
-    """Describe the missing columns: of the time, and of the voltage and current layouts
-    the file comes closest to (closeness counts exact names and near misses; a tie goes
-    to the first layout)."""
+    """The missing columns of the time and of the closest voltage and current layouts."""
     present = set(names)
-    known = {fmt.column(q) for q in _KNOWN | set(DUTY_QUANTITIES) | {"u_dc"}}
+    known = {fmt.column(q) for q in QUANTITIES}
     candidates = [n for n in names if n and n not in known]
     missing: list[str] = [] if fmt.column(TIME_COLUMN) in present else [TIME_COLUMN]
     for layouts in (VOLTAGE_LAYOUTS, CURRENT_LAYOUTS):
@@ -737,9 +609,7 @@ def _suggest(missing: Sequence[str], candidates: Sequence[str]) -> dict[str, str
 
 
 class _Part(NamedTuple):
-    """A checked batch: time (s), time for the checks (s), voltage (V; for a duty-cycle
-    log d_a, d_b, d_c and u_dc, V, shape (N, 4)), current (A), measured speed (rpm) or
-    None, phase currents (A, shape (N, 3)) of a duty-cycle log or None."""
+    """A checked batch, as :meth:`_Layout.assembled` gives it, with its times (s)."""
 
     time: FloatArray
     relative: FloatArray
@@ -750,8 +620,7 @@ class _Part(NamedTuple):
 
 
 class _Source:
-    """A CSV or Parquet log: its stripped column names, its batches as read, its rows for
-    messages and its extent."""
+    """A CSV or Parquet log: stripped column names, batches, rows for messages, extent."""
 
     def __init__(self, path: Path, label: str) -> None:
         self.path, self.label, self.hint = path, label, ""
@@ -774,8 +643,7 @@ class _Source:
         return f"row {index + 1}" if self.parquet else _csv.where_data_row(self.path, index + 1)
 
     def batches(self, wanted: Sequence[str]) -> Iterator[pa.RecordBatch]:
-        """The ``wanted`` columns, in that order, block by block (CSV: the time column as
-        text, for exact time stamps; the others float64)."""
+        """The ``wanted`` columns block by block (a CSV's time as text, for exact stamps)."""
         if self.parquet:
             columns = [self.raw[self.names.index(name)] for name in wanted]
             try:
@@ -812,8 +680,8 @@ class _Source:
             return rows, None
 
     def floats(self, column: pa.Array, name: str, start: int) -> FloatArray:
-        """A column as float64 (timestamps as integers of their unit), its first null or
-        value that is not a number named by its row (``start``: of the column's first)."""
+        """A column as float64, its first null or non-number named by row (``start``: the
+        row of its first value)."""
         prefix = f"{self.label}: column {name!r}"
         if column.null_count:
             index = pc.index(pc.is_null(column), True).as_py()
@@ -851,9 +719,8 @@ class _LogReader:
         self.args = (path, sample_period, voltage_timing, time_tolerance, min_rows, time_unit,
                      batch_rows, log_format)
         self.format = LogFormat() if log_format is None else log_format
-        self.period = _check_arguments(sample_period, voltage_timing, time_tolerance, min_rows)
-        if time_unit != "auto" and time_unit not in TIME_UNITS:
-            raise ParameterError(f"time_unit={time_unit!r}: use auto, {', '.join(TIME_UNITS)}")
+        self.period = _check_arguments(sample_period, voltage_timing, time_tolerance, min_rows,
+                                       time_unit)
         self.voltage_timing, self.tolerance, self.min_rows = (voltage_timing, time_tolerance,
                                                               min_rows)
         self.time_unit, self.batch_rows = time_unit, batch_rows
@@ -873,7 +740,13 @@ class _LogReader:
         return _LogReader(*self.args)
 
     def check_rows(self, rows: int) -> None:
-        _check_row_count(rows, self.min_rows, self.label)
+        """Require at least ``min_rows`` samples."""
+        if rows == 0:
+            raise InputDataError(f"{self.label}: no data rows (at least {self.min_rows} are "
+                                 "required)")
+        if rows < self.min_rows:
+            raise InputDataError(f"{self.label}: only {rows} data rows, at least "
+                                 f"{self.min_rows} are required (min_rows)")
 
     def logged(self, part: _Part, period: float) -> LoggedData:
         """A checked batch (or the joined batches) as :class:`LoggedData`."""
@@ -887,15 +760,13 @@ class _LogReader:
             phase_current=part.phase_current, layout=self.layout.text)
 
     def period_from(self, first: float, last: float, rows: int) -> float:
-        """The sample period, s: the one given, else the mean step of ``rows`` rows from
-        relative time ``first`` to ``last``."""
+        """The sample period given, else the mean step of ``rows`` rows, s."""
         if self.period is not None:
             return self.period
         return float(last - first) / (rows - 1)
 
     def relative_of(self, raw: pa.Array | None) -> float:
-        """The relative time (s) of a one-row time column ``raw`` as the batches compute
-        it (NaN when it is not a number)."""
+        """The relative time (s) of a one-row time column, NaN when not a number."""
         if raw is None:
             return math.nan
         try:
@@ -905,8 +776,7 @@ class _LogReader:
         return float(self._relative(raw, values)[0])
 
     def _unit(self, first: float) -> None:
-        """The time unit, the note and whether the stamps are read exactly, from the first
-        time stamp."""
+        """The time unit, its note and whether stamps are read exactly, from the first."""
         unit, note = self.time_unit, ""
         if self.time_unit == "auto":
             unit = "s"
@@ -925,8 +795,7 @@ class _LogReader:
         self.first_value, self.exact = first, abs(first) >= _EXACT_TIME_FROM
 
     def _relative(self, raw: pa.Array, values: FloatArray) -> FloatArray:
-        """The time (s) the checks use: large stamps as exact offsets from the first row
-        (integers, or plain decimals apart from their fraction), else ``values`` scaled."""
+        """The time (s) the checks use: large stamps as exact offsets from the first row."""
         if not self.exact:
             return values * self.scale if self.scale != 1.0 else values
         raw = _decoded(raw)
@@ -948,8 +817,7 @@ class _LogReader:
         return offsets * self.scale
 
     def _batches(self) -> Iterator[tuple[pa.Table, int]]:
-        """The source's blocks joined and cut into tables of ``batch_rows`` rows (the last
-        one shorter), each with the 0-based row of its first row."""
+        """Tables of ``batch_rows`` rows (the last shorter), each with its first row."""
         pending: list[pa.RecordBatch] = []
         held = start = 0
         for block in self.source.batches([self.layout.columns[q] for q in self.wanted]):
@@ -1042,7 +910,7 @@ class _LogReader:
             yield held._replace(voltage=np.vstack((held.voltage[1:], held.voltage[-1:])))
 
 
-def _joined(parts: list[FloatArray]) -> FloatArray:
+def _joined(parts: Sequence[FloatArray]) -> FloatArray:
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
@@ -1050,11 +918,8 @@ _DECIMAL = r"^\s*(?P<sign>[+-]?)(?P<whole>\d+)(?:\.(?P<fraction>\d*))?\s*$"
 
 
 def _decimal_parts(column: pa.Array) -> tuple[npt.NDArray[np.int64], FloatArray] | None:
-    """Signed whole and fractional parts of decimal strings, for offsets computed without
-    float64 rounding: ``"1700000000.0001"`` minus ``"1700000000.0000"`` is 1e-4 exactly,
-    where float64 of the stamps is only good to 2.4e-7. None when a value is not a
-    plain decimal (e.g. ``1.7e9``) or its whole part does not fit an int64.
-    """
+    """Signed whole and fractional parts of plain decimal strings (offsets exact beyond
+    float64's rounding), or None when a value is not one or does not fit an int64."""
     parts = pc.extract_regex(column, _DECIMAL)
     if parts.null_count:
         return None
@@ -1074,6 +939,6 @@ def _decimal_parts(column: pa.Array) -> tuple[npt.NDArray[np.int64], FloatArray]
 
 
 def _owned(values: np.ndarray) -> FloatArray:
-    """Return ``values`` as a writable float64 array (pyarrow may hand out read-only views)."""
+    """``values`` as a writable float64 array (pyarrow hands out read-only views)."""
     array = np.asarray(values, dtype=np.float64)
     return array if array.flags.writeable else array.copy()
