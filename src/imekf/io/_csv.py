@@ -1,10 +1,7 @@
-"""Private helpers shared by the CSV readers of :mod:`imekf.io` (pyarrow based).
+"""The CSV readers of :mod:`imekf.io` (pyarrow), their errors located for messages.
 
-Row numbering used in messages
-------------------------------
-*data row* ``r`` is the ``r``-th row after the header, counting from 1, as
-pyarrow counts them (blank lines are skipped). When it can be found, the line
-number in the file is added: ``data row 17 (line 18)``.
+Data row ``r`` is the ``r``-th row after the header, from 1, as pyarrow counts them
+(blank lines skipped), with its line in the file when found: ``data row 17 (line 18)``.
 """
 
 from __future__ import annotations
@@ -26,9 +23,7 @@ _HEADER_LIMIT = 1 << 20  # bytes; a longer first line is not a header
 _CHUNK = 1 << 20  # bytes per read when scanning a file
 _SHOWN = 40  # characters of a bad value quoted in a message
 _TAIL = 1 << 16  # bytes kept of a file's end to find its last line
-STREAM_BLOCK = 4 << 20
-"""Bytes per block of the CSV readers: about 40,000 rows of a log; one block at a time is
-parsed and held when streaming."""
+STREAM_BLOCK = 4 << 20  # bytes per block of the readers (about 40,000 rows of a log)
 
 
 def check_file(path: Path, label: str) -> None:
@@ -48,8 +43,8 @@ def check_file(path: Path, label: str) -> None:
 
 
 def _chunks(path: Path, label: str | None, size: int = _CHUNK) -> Iterator[bytes]:
-    """The file's bytes, decompressed by suffix (``.gz``, ``.bz2``, ``.zst``...); an error
-    is an InputDataError naming ``label`` (with None, the chunks just end)."""
+    """The file's bytes, decompressed by suffix; an error is an InputDataError naming
+    ``label`` (with None, the chunks just end)."""
     try:
         with pa.input_stream(str(path), compression="detect") as stream:
             while chunk := stream.read(size):
@@ -60,8 +55,7 @@ def _chunks(path: Path, label: str | None, size: int = _CHUNK) -> Iterator[bytes
 
 
 def _line_lengths(path: Path) -> Iterator[tuple[int, bool]]:
-    """(Bytes, blank) of each line of the file, without its ``\\n``; blank: empty or a lone
-    carriage return, which pyarrow does not count as a row."""
+    """(Bytes, blank) of each line; blank: empty or a lone carriage return (no row)."""
     length = first = 0
     for chunk in _chunks(path, None):
         start = 0
@@ -78,13 +72,7 @@ def _line_lengths(path: Path) -> Iterator[tuple[int, bool]]:
 
 
 def read_header(path: Path, label: str) -> list[str]:
-    """Return the column names of the header row (line 1), whitespace stripped.
-
-    Raises
-    ------
-    InputDataError
-        The file is empty, not text, or its first line is blank.
-    """
+    """The column names of the header row, stripped; InputDataError if there is none."""
     data = b""
     for chunk in _chunks(path, label):
         data += chunk
@@ -108,7 +96,7 @@ def read_header(path: Path, label: str) -> list[str]:
 
 
 def separator_hint(names: Sequence[str]) -> str:
-    """Return a hint when a one-column header looks like another separator was used."""
+    """A hint when a one-column header looks like another separator was used."""
     if len(names) != 1:
         return ""
     for sep, word in ((";", "semicolons"), ("\t", "tabs")):
@@ -128,8 +116,7 @@ def where_data_row(path: Path, data_row: int) -> str:
 
 
 def first_unparsable(values: pa.Array) -> int | None:
-    """The 0-based index of the first (string or binary) value that is not a number, or
-    None; leading and trailing whitespace is accepted, as pyarrow's CSV reader does."""
+    """The index of the first string that is not a number (whitespace aside), or None."""
     def parses(part: pa.Array) -> bool:
         try:
             pc.cast(pc.utf8_trim_whitespace(part.cast(pa.string())), pa.float64())
@@ -166,7 +153,7 @@ def generated_names(count: int) -> list[str]:
 
 
 def duplicated(names: Sequence[str], wanted: Iterable[str]) -> str | None:
-    """Return a message part about the first ``wanted`` name appearing twice, else None."""
+    """A message part about the first ``wanted`` name appearing twice, else None."""
     for name in wanted:
         positions = [i + 1 for i, n in enumerate(names) if n == name]
         if len(positions) > 1:
@@ -196,14 +183,8 @@ def read_csv(
     float_columns: Sequence[int] = (),
     strict_numbers: bool = True,
 ) -> pa.Table:
-    """Read a whole CSV with pyarrow's threads, its errors as located InputDataErrors.
-
-    ``header`` are the names of :func:`read_header`; the columns come as ``c0, c1, ...``
-    (their position: real names may repeat). ``float_columns`` are positions read as
-    float64 (a value that is not a number is named by column, data row and value); with
-    ``strict_numbers`` an empty field or ``NA``-like word is not a null, so it is not a
-    number in a float column (``nan``/``inf`` are, left to the caller to judge).
-    """
+    """A whole CSV, columns ``c0, c1, ...`` (real names may repeat), ``float_columns`` as
+    float64; with ``strict_numbers`` an empty field or ``NA`` is not a number there."""
     types = {i: pa.float64() for i in float_columns}
     read, convert = _options(header, None, types, strict_numbers, threads=True)
     try:
@@ -226,12 +207,8 @@ def stream_csv(
     types: dict[int, pa.DataType],
     strict: bool = True,
 ) -> Iterator[pa.RecordBatch]:
-    """The CSV's rows block by block (:data:`STREAM_BLOCK`), in file order, on one thread.
-
-    ``include`` are the positions of the columns returned (as ``c0, c1, ...``; None:
-    all), ``types`` the positions read as a type (float64, string); other arguments as
-    :func:`read_csv`, and the same errors, the rows counted from the start of the file.
-    """
+    """The CSV block by block on one thread: the columns at ``include`` (None: all), those
+    at the keys of ``types`` read as that type; errors as :func:`read_csv`'s."""
     read, convert = _options(header, include, types, strict, threads=False)
     try:
         with pacsv.open_csv(str(path), read_options=read, convert_options=convert) as reader:
@@ -243,8 +220,7 @@ def stream_csv(
 
 
 def _explain(path: Path, label: str, header: Sequence[str], message: str) -> InputDataError:
-    """pyarrow's CSV error (of a reader on one thread: it names the row) as an
-    InputDataError naming the column, the data row and its line."""
+    """pyarrow's CSV error (on one thread it names the row) naming column, row and line."""
     row = re.search(r"Row #(\d+)", message)  # counts the header as row 1
     where = where_data_row(path, int(row.group(1)) - 1) if row else ""
     column = re.search(r"In CSV column #(\d+)", message)
@@ -269,8 +245,7 @@ def _explain(path: Path, label: str, header: Sequence[str], message: str) -> Inp
 
 
 def _first_long_line(path: Path) -> str | None:
-    """``"data row k (line n)"`` of the first line longer than a block (``"the header
-    line"``), or None."""
+    """Where the first line longer than a block is, or None."""
     rows = 0
     for number, (length, blank) in enumerate(_line_lengths(path), start=1):
         if length > STREAM_BLOCK:
@@ -280,9 +255,7 @@ def _first_long_line(path: Path) -> str | None:
 
 
 def count_lines(path: Path, label: str) -> tuple[int, bytes]:
-    """The lines after the header, by counting ``\\n`` with NumPy (a few GB/s; blank lines
-    too, unlike pyarrow's rows: :class:`imekf.io.logs.LogStream` compares the count with
-    the rows read), and the last non-blank line without its line end (``b""``: none)."""
+    """The lines after the header (blank ones too) and the last non-blank line."""
     count = 0
     window = b""  # the file's last bytes
     for chunk in _chunks(path, label, 16 << 20):

@@ -1,23 +1,12 @@
 """Atomic file writing: a file is either written completely or not at all.
 
-A writer first fills a temporary file in the target's directory; only when it
-has finished without an exception is the temporary file moved onto the target
-with :func:`os.replace` (atomic on POSIX and Windows when both are on the same
-file system, which they are because they share a directory). On any exception
-the temporary file is removed and an existing target is left untouched, so a
-crash or a bad value never leaves a half-written result behind.
-
-The temporary name keeps the target's suffix (``fig.png`` is written as
-``.fig.tmp-4711-1a2b3c4d.png``, 4711 being the writing process's id) so that
-writers inferring the format from the name, such as
-``matplotlib.figure.Figure.savefig``, behave as with the real name. The stem
-is shortened when needed so that the temporary name is never longer than the
-longest name the file system allows (any legal target name can be written).
-
-A process killed outright (SIGKILL, power loss) cannot remove its temporary
-file. Every write therefore first sweeps the target's folder of temporary
-files that carry this module's pattern and the id of a process that no longer
-exists (:func:`sweep_stale_temporaries`).
+A writer fills a temporary file beside the target, which :func:`os.replace` moves onto
+the target once the writer has finished without an exception; on any exception it is
+removed and the target left as it was. The temporary keeps the target's suffix
+(``fig.png`` is written as ``.fig.tmp-4711-1a2b3c4d.png``, 4711 the process id) for
+writers that take the format from the name, its stem cut to the file system's name
+limit. A killed process cannot remove its temporary: every write first sweeps the
+folder of those of processes that no longer run (:func:`sweep_stale_temporaries`).
 """
 
 from __future__ import annotations
@@ -46,12 +35,8 @@ __all__ = [
 _TEMP_PATTERN = re.compile(r"^\..*\.tmp-(\d+)-[0-9a-f]{8}(\.[^.]*)?$")
 _NAME_MAX_FALLBACK = 255
 
-_TEXT_MODES = ("w", "wt")
-_BINARY_MODES = ("wb",)
-
-
 def _resolve_target(path: str | os.PathLike[str]) -> Path:
-    """Return the file to replace: a symbolic link is written through, as ``open`` does."""
+    """The file to replace: a symbolic link is written through, as ``open`` does."""
     target = Path(path)
     if target.is_symlink():
         target = target.resolve()
@@ -83,8 +68,7 @@ def _temp_name(target: Path, keep_suffix: bool = True) -> str:
 
 
 def temporary_writer(name: str) -> int | None:
-    """The process id in the name of one of this module's temporaries; None for any
-    other name."""
+    """The process id in the name of one of this module's temporaries, else None."""
     match = _TEMP_PATTERN.match(name)
     return None if match is None else int(match.group(1))
 
@@ -103,12 +87,8 @@ def process_alive(pid: int) -> bool:
 
 
 def sweep_stale_temporaries(folder: str | os.PathLike[str]) -> list[Path]:
-    """Delete the temporary files (and a :class:`FileSet`'s folders) of earlier, killed
-    writes in ``folder``.
-
-    Only entries named like this module's temporaries whose process id belongs
-    to no running process are removed. Returns the paths removed.
-    """
+    """Delete the temporaries (files, and a :class:`FileSet`'s folders) in ``folder`` of
+    processes that no longer run; return the paths removed."""
     removed = []
     try:
         entries = list(os.scandir(folder))
@@ -138,12 +118,8 @@ def _new_temp_names(target: Path) -> Iterator[Path]:
 
 
 def _create(candidate: Path) -> bool:
-    """Create ``candidate`` empty and exclusively; False if the name is taken.
-
-    ``os.open`` with mode 0o666 lets the process umask decide the permissions,
-    like an ordinary ``open(target, "w")`` would (``tempfile.mkstemp`` would
-    force 0o600 onto the final file).
-    """
+    """Create ``candidate`` empty and exclusively (False if taken), the permissions by the
+    umask as ``open`` does (``tempfile.mkstemp`` would force 0o600)."""
     try:
         fd = os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
     except FileExistsError:
@@ -177,19 +153,17 @@ def atomic_write(path: str | os.PathLike[str], *, durable: bool = True) -> Itera
     Parameters
     ----------
     path : str or os.PathLike
-        The file to create or replace. Its directory must exist. A symbolic
-        link is followed and the file it points to is replaced.
+        The file to create or replace; its directory must exist. A symbolic link is
+        followed and the file it points to replaced.
     durable : bool, optional
-        When true (default) the temporary file is flushed to disk with
-        ``fsync`` before the rename, and the directory afterwards, so that the
-        new content survives a power loss. Switch off for scratch files.
+        Flush the temporary to disk before the rename, and the directory after, so that
+        the content survives a power loss (default true).
 
     Yields
     ------
     pathlib.Path
-        A new, empty temporary file in the same directory as ``path`` whose name
-        ends with the same suffix. Write the complete content to it (writers
-        may overwrite or recreate it); do not rename or delete it.
+        A new, empty temporary beside ``path`` with its suffix: write the content to it
+        (writers may recreate it); do not rename or delete it.
 
     Raises
     ------
@@ -200,10 +174,9 @@ def atomic_write(path: str | os.PathLike[str], *, durable: bool = True) -> Itera
 
     Notes
     -----
-    On normal exit of the ``with`` block the temporary file replaces ``path``
-    in one step (keeping the permission bits of an existing target). On any
-    exception, including ``KeyboardInterrupt``, the temporary file is deleted,
-    an existing ``path`` keeps its old content, and the exception propagates.
+    On normal exit the temporary replaces ``path`` in one step, with the permission
+    bits of an existing target. On any exception (``KeyboardInterrupt`` too) it is
+    deleted, ``path`` keeps its content, and the exception propagates.
 
     Examples
     --------
@@ -217,10 +190,9 @@ def atomic_write(path: str | os.PathLike[str], *, durable: bool = True) -> Itera
 @contextlib.contextmanager
 def _temporary(path: str | os.PathLike[str], *, durable: bool, replace: bool
                ) -> Iterator[tuple[Path, Path]]:
-    """A new, empty temporary beside the target of ``path``, and the target. Once filled it
-    takes the target's permission bits and is flushed (``durable``), and with ``replace``
-    moved onto the target; on any exception it is removed, and a failed write is named by
-    ``path``."""
+    """(temporary, target) of ``path``: once filled, the temporary takes the target's
+    permission bits, is flushed (``durable``) and with ``replace`` moved onto the target;
+    on any exception it is removed, a failed write named by ``path``."""
     target = _resolve_target(path)
     sweep_stale_temporaries(target.parent)
     temp: Path | None = None
@@ -252,8 +224,7 @@ def _temporary(path: str | os.PathLike[str], *, durable: bool, replace: bool
 
 
 def _about(exc: OSError, temp: Path | None) -> bool:
-    """Whether ``exc`` is about writing ``temp``: it names that file or none (an error
-    naming another file, an input read while writing, is left as it is)."""
+    """Whether ``exc`` names ``temp`` or no file (not an input read while writing)."""
     return exc.filename is None or (temp is not None and os.fspath(exc.filename) == str(temp))
 
 
@@ -261,8 +232,7 @@ _ERRNO_IN_TEXT = re.compile(r"\[errno (\d+)\]", re.IGNORECASE)
 
 
 def _naming(exc: OSError, target: Path) -> OSError:
-    """The error of a failed write, naming the file being written instead of its temporary
-    (or no file at all, as the writers of pyarrow and matplotlib report it)."""
+    """The error of a failed write, naming ``target`` (not its temporary, or no file)."""
     number = exc.errno
     if number is None:  # "Error writing bytes to file. Detail: [errno 28] No space ..."
         found = _ERRNO_IN_TEXT.search(str(exc))
@@ -273,8 +243,7 @@ def _naming(exc: OSError, target: Path) -> OSError:
 
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """Hold SIGINT and SIGTERM back for a few system calls (delivered when they are done);
-    a no-op where signal masks do not exist or outside the main thread."""
+    """Hold SIGINT and SIGTERM back (where signal masks exist, in the main thread)."""
     import signal
     import threading
 
@@ -293,18 +262,12 @@ def _signals_held() -> Iterator[None]:
 class FileSet:
     """Files that are written together: all of them, or none.
 
-    Each file is written to a temporary beside its target (named like
-    :func:`atomic_write`'s, so a killed process's leftovers are swept); when the
-    ``with`` block ends without an exception, every temporary is renamed onto its
-    target, with SIGINT and SIGTERM held back for those few renames. On any exception
-    (a full disk, Ctrl-C, SIGTERM) every temporary is removed, again with the signals
-    held, and so is every folder the set created: the targets keep what they held
-    before. A file that cannot be written is named by its target.
-
-    A folder given with ``folder(path, replace=True)`` is the set's alone: the files
-    under it are written into a new folder beside it, which takes its place when the
-    set is complete (the old folder, and all it held, removed): never a mix of two
-    runs' files.
+    Each file is written to a temporary beside its target (as :func:`atomic_write`'s);
+    when the ``with`` block ends without an exception every temporary is renamed onto
+    its target, else removed with every folder the set created; both with SIGINT and
+    SIGTERM held back. A file that cannot be written is named by its target. The files
+    under a ``folder(path, replace=True)`` are written into a new folder that replaces
+    it whole when the set is complete: never a mix of two runs' files.
 
     Examples
     --------
@@ -351,7 +314,7 @@ class FileSet:
                     folder.rmdir()
 
     def _in_replaced(self, path: Path) -> Path | None:
-        """Where a file under a replaced folder is written (in its new folder), or None."""
+        """Where a file under a replaced folder is written, or None."""
         absolute = Path(os.path.abspath(path))
         for new, folder in self._replaced:
             if absolute.is_relative_to(folder):
@@ -359,11 +322,8 @@ class FileSet:
         return None
 
     def folder(self, path: str | os.PathLike[str], *, replace: bool = False) -> Path:
-        """Create ``path`` (and missing parents) as part of the set: removed on failure.
-
-        With ``replace``, ``path`` is the set's alone (see the class): an existing
-        folder there is replaced whole when the set is complete.
-        """
+        """Create ``path`` (and missing parents) as part of the set: removed on failure;
+        with ``replace``, replaced whole when the set is complete."""
         if replace:
             folder = Path(os.path.realpath(path))
             self.folder(folder.parent)
@@ -427,70 +387,42 @@ def atomic_open(
         The file to create or replace (see :func:`atomic_write`).
     mode : {"w", "wt", "wb"}, optional
         Text (default) or binary writing.
-    encoding : str or None, optional
-        Text encoding, ``"utf-8"`` by default; ignored in binary mode.
-    newline : str or None, optional
-        Passed to :func:`open` in text mode.
+    encoding, newline : str or None, optional
+        Of :func:`open` in text mode (``"utf-8"`` by default).
     durable : bool, optional
         Flush to disk before the rename (see :func:`atomic_write`).
 
     Yields
     ------
     file object
-        Open for writing. The target is replaced when the ``with`` block ends
-        without an exception and is left untouched otherwise.
+        Open for writing; the target is replaced when the ``with`` block ends without an
+        exception, else left untouched.
 
     Raises
     ------
     ParameterError
-        ``mode`` is not one of the accepted write modes.
+        ``mode`` is not a write mode above.
     """
-    if mode in _TEXT_MODES:
+    if mode in ("w", "wt"):
         open_kwargs: dict[str, Any] = {"encoding": encoding, "newline": newline}
-    elif mode in _BINARY_MODES:
+    elif mode == "wb":
         open_kwargs = {}
     else:
-        accepted = ", ".join(repr(m) for m in _TEXT_MODES + _BINARY_MODES)
-        raise ParameterError(f"atomic_open: mode={mode!r} is not accepted; use one of {accepted}")
+        raise ParameterError(f"atomic_open: mode={mode!r} is not accepted; use one of 'w', "
+                             "'wt', 'wb'")
     with atomic_write(path, durable=durable) as temp, open(temp, mode, **open_kwargs) as handle:
         yield handle
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, *, durable: bool = True) -> None:
-    """Replace ``path`` atomically with ``data``.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The file to create or replace.
-    data : bytes
-        The complete new content.
-    durable : bool, optional
-        Flush to disk before the rename (see :func:`atomic_write`).
-    """
+    """Replace ``path`` atomically with ``data`` (bytes; ``durable`` as :func:`atomic_write`)."""
     with atomic_open(path, "wb", durable=durable) as handle:
         handle.write(data)
 
 
-def atomic_write_text(
-    path: str | os.PathLike[str],
-    text: str,
-    *,
-    encoding: str = "utf-8",
-    durable: bool = True,
-) -> None:
-    """Replace ``path`` atomically with ``text``.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The file to create or replace.
-    text : str
-        The complete new content; line endings are written as given.
-    encoding : str, optional
-        Text encoding, ``"utf-8"`` by default.
-    durable : bool, optional
-        Flush to disk before the rename (see :func:`atomic_write`).
-    """
+def atomic_write_text(path: str | os.PathLike[str], text: str, *, encoding: str = "utf-8",
+                      durable: bool = True) -> None:
+    """Replace ``path`` atomically with ``text``, its line endings as given (``durable`` as
+    :func:`atomic_write`)."""
     with atomic_open(path, "w", encoding=encoding, newline="", durable=durable) as handle:
         handle.write(text)

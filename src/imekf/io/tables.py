@@ -1,10 +1,4 @@
-"""Writing and reading column tables (CSV or Parquet) of simulation and estimator results.
-
-The format follows the file suffix: ``.csv`` (comma separated, a header row,
-floats written with the shortest text that reads back to the identical
-float64) or ``.parquet`` / ``.pq`` (typed, compressed). Files are written
-atomically: an interrupted or failing write never leaves a partial file.
-"""
+"""Writing and reading column tables (CSV or Parquet, by suffix), written atomically."""
 
 from __future__ import annotations
 
@@ -41,13 +35,11 @@ def round_to_digits(values: npt.ArrayLike, digits: int, peak: float | None = Non
                     ) -> np.ndarray:
     """Float values rounded to ``digits`` significant digits at the largest magnitude.
 
-    Every value is rounded to the same decimal place, that of the ``digits``-th
-    significant digit of ``max |values|`` (so a column keeps one absolute
-    resolution: with 8 digits, a speed column peaking at 1444.6 rpm is written to
-    1e-4 rpm everywhere). The result is the float64 nearest that decimal, so the
-    CSV writer (shortest round-trip text) writes at most about ``digits`` digits
-    and reads back exactly what was rounded; the rounding error is at most half
-    that resolution, 0.5 * 10**(1 - digits) of the largest magnitude.
+    Every value is rounded to the decimal place of the ``digits``-th significant digit of
+    ``max |values|`` (one absolute resolution per column: 8 digits of a speed peaking at
+    1444.6 rpm is 1e-4 rpm), to the float64 nearest that decimal, which the CSV writers
+    write in at most about ``digits`` digits and read back exactly. The error is at most
+    0.5 * 10**(1 - digits) of the largest magnitude.
 
     Parameters
     ----------
@@ -56,16 +48,14 @@ def round_to_digits(values: npt.ArrayLike, digits: int, peak: float | None = Non
     digits : int
         Significant digits, 1 to 17.
     peak : float, optional
-        The largest magnitude to take (of the whole column when ``values`` is a
-        part of it); by default that of ``values``.
+        The largest magnitude to take (of the whole column when ``values`` is a part of
+        it); by default that of ``values``.
 
     Returns
     -------
     numpy.ndarray
-        New array; ``values`` unchanged. All-zero or all-non-finite input,
-        integer input and columns whose rounding place is beyond 10**-22 or
-        10**22 (a peak below about 1e-15 or above 1e22) are returned as a copy,
-        unrounded.
+        New array. All-zero, all-non-finite or integer input and peaks below about 1e-15
+        or above 1e22 (a rounding place beyond 10**+-22) are returned unrounded.
     """
     array = np.asarray(values)
     decimals = _rounding_place(array, digits, peak)
@@ -73,8 +63,7 @@ def round_to_digits(values: npt.ArrayLike, digits: int, peak: float | None = Non
 
 
 def _rounding_place(array: np.ndarray, digits: int, peak: float | None = None) -> int | None:
-    """The decimal place :func:`round_to_digits` rounds ``array`` to, or None when it
-    leaves the values as they are."""
+    """The decimal place :func:`round_to_digits` rounds to, or None: left as it is."""
     if not 1 <= digits <= 17:
         raise ParameterError(f"round_to_digits: digits must be 1 to 17, got {digits}")
     if array.dtype.kind != "f" or array.size == 0:
@@ -110,13 +99,12 @@ def write_table(
     Parameters
     ----------
     path : str or os.PathLike
-        Output file; ``.csv`` writes CSV, ``.parquet`` or ``.pq`` writes Parquet.
-        An existing file is replaced only once the new one is complete.
+        Output file: ``.csv``, or ``.parquet`` / ``.pq``. An existing file is replaced
+        only once the new one is complete.
     columns : mapping of str to array_like
-        Column name to 1-D values (numbers, booleans or strings), in the order
-        they should appear. Units are the caller's (put them in the names, e.g.
-        ``speed_rpm``). Names must be non-empty, without leading or trailing
-        whitespace (readers strip it) and without line breaks.
+        Column name to 1-D values (numbers, booleans or strings), in file order; units
+        in the names (e.g. ``speed_rpm``). Names non-empty, without surrounding
+        whitespace or line breaks.
     durable : bool, optional
         Flush the file to disk before it replaces ``path`` (default true).
 
@@ -128,15 +116,13 @@ def write_table(
     Raises
     ------
     ParameterError
-        Unknown suffix, no columns, a bad column name, a column that is not
-        1-D, columns of different lengths, or values the format cannot store.
+        Unknown suffix, no columns, a bad name, a column not 1-D, columns of different
+        lengths, or values the format cannot store.
 
     Notes
     -----
-    CSV floats are written with the shortest representation that parses back
-    to the same float64 (``0.1``, ``0.3333333333333333``, ``1e-300``), so
-    :func:`read_table` returns them bit for bit, ``nan``, ``inf`` and ``-0``
-    included.
+    CSV floats are written in the shortest text that parses back to the same float64,
+    so :func:`read_table` returns them bit for bit (``nan``, ``inf``, ``-0`` included).
     """
     label = os.fspath(path)
     kind = _format_of(path, ParameterError, "write_table: ")
@@ -212,9 +198,8 @@ def _write_header(sink, names: list[str]) -> None:
 
 
 class _FixedPoint:
-    """CSV rows of numeric columns, the float ones rounded by the compiled fixed-point
-    formatter (``imekf.io._csv_format``); its arrays kept from batch to batch (fresh
-    megabytes for every batch cost page faults)."""
+    """CSV rows of numeric columns by the compiled formatter (``imekf.io._csv_format``),
+    its arrays kept from batch to batch (fresh ones cost page faults)."""
 
     def __init__(self, digits: int, exact: frozenset[str]) -> None:
         self.digits, self.exact = digits, exact
@@ -228,10 +213,8 @@ class _FixedPoint:
         return kept[:size].reshape(shape)
 
     def text(self, arrays: dict[str, np.ndarray]) -> memoryview:
-        """The rows of ``arrays``: the float columns but ``exact`` rounded to ``digits``
-        significant digits of their largest magnitude (fixed point when every value is
-        finite and ``rint(|x| 10**d)`` stays below 2**53, else ``np.round`` and pyarrow's
-        text); the other columns as pyarrow's CSV writer writes them."""
+        """The rows of ``arrays``, float columns but ``exact`` rounded to ``digits`` (fixed
+        point when finite and below 2**53 scaled, else ``np.round`` and pyarrow's text)."""
         from imekf.io import _csv_format as fmt
 
         names = list(arrays)
@@ -268,7 +251,7 @@ class _FixedPoint:
 
 
 def _string_buffers(strings: pa.Array) -> tuple[np.ndarray, np.ndarray]:
-    """The bytes of a string array and where each value starts (rows + 1 offsets, from 0)."""
+    """The bytes of a string array and its rows + 1 offsets, from 0."""
     _, offset_buffer, data_buffer = strings.buffers()
     offsets = np.frombuffer(offset_buffer, np.int32)[strings.offset:
                                                     strings.offset + len(strings) + 1]
@@ -309,25 +292,21 @@ def write_table_batches(
     digits: int | None = None,
     exact: Iterable[str] = (),
 ) -> Path:
-    """Write a table given as consecutive batches of rows, atomically, holding one
-    batch at a time (:func:`write_table` for a table made piece by piece).
+    """Write a table given as consecutive batches of rows, atomically, holding one batch
+    at a time.
 
     Parameters
     ----------
-    path : str or os.PathLike
-        Output file, ``.csv``, ``.parquet`` or ``.pq`` (as :func:`write_table`).
+    path, durable
+        As :func:`write_table`.
     batches : iterable of mappings of str to array_like
-        Each batch as :func:`write_table`'s ``columns``: the same names in the same
-        order in every batch; at least one batch. Each batch is copied, then written
-        in a thread of its own while the next one is asked for.
-    durable : bool, optional
-        Flush the file to disk before it replaces ``path`` (default true).
+        Each as :func:`write_table`'s ``columns``, the same names and types in every
+        batch; at least one. Each is copied, then written in a thread while the next one
+        is asked for.
     digits : int, optional
-        For CSV: every float column not named in ``exact`` rounded to this many
-        significant digits of its largest magnitude in the batch (the values of
-        :func:`round_to_digits`, read back bit for bit), written by a compiled
-        fixed-point formatter (``imekf.io._csv_format``). None (default): every value
-        exactly. Parquet files hold the values as given.
+        For CSV: every float column not in ``exact`` rounded to this many significant
+        digits of its largest magnitude in the batch (:func:`round_to_digits`, read back
+        bit for bit). None (default): exact. Parquet holds the values as given.
     exact : iterable of str, optional
         Columns written exactly when ``digits`` is given (e.g. the time).
 
@@ -339,8 +318,8 @@ def write_table_batches(
     Raises
     ------
     ParameterError
-        As :func:`write_table`; also for no batch, or a batch whose column names
-        or types differ from the first one's. Nothing is left at ``path`` then.
+        As :func:`write_table`; also for no batch, or a batch whose names or types
+        differ from the first one's. Nothing is left at ``path`` then.
     """
     if digits is not None and not (isinstance(digits, int) and 1 <= digits <= 17):
         raise ParameterError(f"write_table: digits must be 1 to 17, got {digits!r}")
@@ -377,24 +356,21 @@ def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     Parameters
     ----------
     path : str or os.PathLike
-        A ``.csv``, ``.parquet`` or ``.pq`` file, e.g. one written by
-        :func:`write_table`. CSV needs a header row; names are stripped of
-        surrounding whitespace.
+        A ``.csv`` (with a header row; names stripped), ``.parquet`` or ``.pq`` file.
 
     Returns
     -------
     dict of str to ndarray
-        Columns in file order. Parquet keeps its types. CSV carries no types:
-        numeric columns are returned as float64 (exactly as written by
-        :func:`write_table`; integers beyond 2**53 lose precision), ``true`` /
-        ``false`` columns as bool, other columns as object arrays of str. Empty
-        fields and ``NA``-like words in a numeric CSV column become NaN.
+        Columns in file order. Parquet keeps its types. From CSV, numeric columns come
+        as float64 (as :func:`write_table` wrote them; integers beyond 2**53 rounded),
+        ``true`` / ``false`` as bool, others as object arrays of str; empty fields and
+        ``NA``-like words in a numeric column as NaN.
 
     Raises
     ------
     InputDataError
-        Unknown suffix, missing or unreadable file, malformed content (naming
-        the data row and line), or a column name that appears twice.
+        Unknown suffix, missing or unreadable file, malformed content (naming the data
+        row and line), or a column name that appears twice.
     """
     label = os.fspath(path)
     file = Path(path)
@@ -419,9 +395,8 @@ def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
 
 
 def _read_csv_typed(path: Path, label: str, names: list[str]) -> pa.Table:
-    """Read a CSV, the columns that look numeric in the first block straight to float64
-    (not int64: ``-0`` and integral floats stay exact); if a later row breaks the guess,
-    with pyarrow's own inference."""
+    """A CSV, the columns numeric in the first block as float64 (not int64: ``-0`` stays
+    exact); with pyarrow's own inference if a later row breaks the guess."""
     numeric: list[int] = []
     read = pacsv.ReadOptions(column_names=_csv.generated_names(len(names)), skip_rows=1)
     with contextlib.suppress(OSError, pa.ArrowException):  # reported by the read below
@@ -436,10 +411,7 @@ def _read_csv_typed(path: Path, label: str, names: list[str]) -> pa.Table:
 
 
 def _to_numpy(column: pa.ChunkedArray, *, csv: bool) -> np.ndarray:
-    """Convert a column to a writable numpy array (nulls in numeric columns become NaN).
-
-    For CSV, integer and all-null columns are returned as float64 (see :func:`read_table`).
-    """
+    """A column as a writable array, nulls as NaN (from CSV, integers as float64)."""
     if pa.types.is_null(column.type):
         return np.full(len(column), np.nan)
     if csv and pa.types.is_integer(column.type):
