@@ -1,21 +1,10 @@
 """File input and output: logged drive data, result tables, atomic writing.
 
-Modules
--------
-:mod:`imekf.io.logs`
-    :func:`~imekf.io.logs.read_log` reads a logged drive record (CSV or
-    Parquet) into :class:`~imekf.io.logs.LoggedData`;
-    :func:`~imekf.io.logs.open_log` reads it batch by batch
-    (:class:`~imekf.io.logs.LogStream`), in bounded memory.
-:mod:`imekf.io.tables`
-    :func:`~imekf.io.tables.write_table` / :func:`~imekf.io.tables.read_table`
-    for column tables (CSV or Parquet).
-:mod:`imekf.io.atomic`
-    :func:`~imekf.io.atomic.atomic_write` and helpers: write a file completely
-    or not at all.
-
-The names above are also available from :mod:`imekf.io` itself; they are
-imported on first use so that ``import imekf.io`` stays cheap.
+:func:`~imekf.io.logs.read_log` / :func:`~imekf.io.logs.open_log` read a logged drive
+record, whole or batch by batch; :func:`~imekf.io.tables.write_table` /
+:func:`~imekf.io.tables.read_table` column tables; :func:`~imekf.io.atomic.atomic_write`
+writes a file completely or not at all. These names are also imported here on first
+use, so that ``import imekf.io`` stays cheap.
 """
 
 from __future__ import annotations

@@ -181,17 +181,15 @@ def read_csv(
     header: Sequence[str],
     *,
     float_columns: Sequence[int] = (),
-    strict_numbers: bool = True,
 ) -> pa.Table:
-    """A whole CSV, columns ``c0, c1, ...`` (real names may repeat), ``float_columns`` as
-    float64; with ``strict_numbers`` an empty field or ``NA`` is not a number there."""
+    """A whole CSV on pyarrow's threads, columns ``c0, c1, ...`` (real names may repeat),
+    ``float_columns`` as float64 (empty fields and ``NA`` as nulls)."""
     types = {i: pa.float64() for i in float_columns}
-    read, convert = _options(header, None, types, strict_numbers, threads=True)
+    read, convert = _options(header, None, types, strict=False, threads=True)
     try:
         return pacsv.read_csv(str(path), read_options=read, convert_options=convert)
     except pa.ArrowInvalid as exc:  # pyarrow names the row when it reads on one thread
-        for _ in stream_csv(path, label, header, include=None, types=types,
-                            strict=strict_numbers):
+        for _ in stream_csv(path, label, header, include=None, types=types, strict=False):
             pass
         raise InputDataError(f"{label}: cannot read as CSV: {exc}") from None
     except (OSError, pa.ArrowException) as exc:
@@ -208,7 +206,8 @@ def stream_csv(
     strict: bool = True,
 ) -> Iterator[pa.RecordBatch]:
     """The CSV block by block on one thread: the columns at ``include`` (None: all), those
-    at the keys of ``types`` read as that type; errors as :func:`read_csv`'s."""
+    at the keys of ``types`` read as that type; with ``strict`` an empty field or ``NA`` is
+    not a number. Errors name the column, the data row and its line."""
     read, convert = _options(header, include, types, strict, threads=False)
     try:
         with pacsv.open_csv(str(path), read_options=read, convert_options=convert) as reader:

@@ -1,15 +1,11 @@
 """Compiled fixed-point CSV formatting of float columns (``imekf estimate --digits``).
 
-A column rounded to ``d`` decimal places (:func:`imekf.io.tables.round_to_digits`,
-``np.round(x, d)`` = ``rint(x * 10**d) / 10**d``) is written by :func:`format_rows` as
-the decimal ``I / 10**d`` with ``I = rint(x * 10**d)``, an integer below 2**53, trailing
-zeros dropped. Reading that text gives the float64 nearest ``I / 10**d``, which is
-exactly the rounded value (IEEE division of two exact numbers is correctly rounded):
-the file reads back bit for bit what was rounded. The other columns come as text
-(pyarrow's) and are copied in.
-
-The functions have fixed signatures of arrays and scalars (no optional arguments, no
-Python objects), for ahead-of-time compilation; :data:`PRECOMPILED` lists them.
+A column rounded to ``d`` places (:func:`imekf.io.tables.round_to_digits`, ``rint(x *
+10**d) / 10**d``) is written as the decimal ``I / 10**d``, ``I = rint(x * 10**d) <
+2**53``, trailing zeros dropped; reading it gives the float64 nearest ``I / 10**d``,
+the rounded value itself (a correctly rounded division of exact numbers). Other columns
+come as text and are copied in. Fixed signatures, for ahead-of-time compilation
+(:data:`PRECOMPILED`).
 """
 
 from __future__ import annotations
@@ -27,13 +23,8 @@ EXACT_INTEGER = 2.0**53
 @njit(cache=True, nogil=True)
 def _write_decimal(out: np.ndarray, pos: np.uint64, value: np.uint64, places: np.uint64,
                    pairs: np.ndarray, pow10: np.ndarray) -> np.uint64:
-    """Write ``value / 10**places`` at ``out[pos]``, trailing zeros of the fraction dropped
-    and at least ``0`` before the point; return the next position.
-
-    Backwards from the end, two digits per division by 100 (``pairs``: "00" to "99");
-    unsigned indices and a branch-free digit count (about 30 % faster than a digit per
-    division into a buffer, measured on the estimate's columns).
-    """
+    """Write ``value / 10**places`` at ``out[pos]`` (trailing zeros dropped, ``0`` before
+    the point); return the next position. Backwards, two digits per division by 100."""
     one, ten, hundred = np.uint64(1), np.uint64(10), np.uint64(100)
     while places > np.uint64(0) and value % ten == np.uint64(0):
         value //= ten
@@ -134,8 +125,7 @@ def warm_up() -> None:
 PRECOMPILED = (
     (format_rows, "i8(f8[:, ::1], i8[::1], i8[::1], u1[::1], i8[:, ::1], u1[::1])"),
 )
-"""The compiled functions and their argument types when compiled ahead of time
-(:mod:`imekf.precompiled`; arrays C-contiguous)."""
+"""The compiled functions and their argument types ahead of time (:mod:`imekf.precompiled`)."""
 
 DISPATCHERS = tuple(function for function, _ in PRECOMPILED)
 """The compiled functions, for the first run's compile notice."""

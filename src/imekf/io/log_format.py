@@ -1,15 +1,11 @@
 """What a log's columns hold: the column map and scaling of a drive's own log.
 
-A drive's processor logs what it has: two phase currents, duty cycles (0 to 1, or
-compare counts of a timer period) with the DC-link voltage, voltage references, in
-volts and amperes, per unit of base values, or ADC counts with a gain and an offset per
-channel. A :class:`LogFormat` says, for each quantity :func:`imekf.io.logs.read_log`
-knows (:data:`QUANTITIES`), which column holds it and how to scale it:
-
-    value (SI) = scale * (logged - offset).
-
-Quantities not in the map are looked up by their own names (``i_a``, ``d_a``, ...).
-Written in a TOML file as a ``[log]`` table (:func:`read_log_format`;
+A drive logs what it has: two phase currents, duty cycles (0 to 1, or timer compare
+counts) with the DC-link voltage, in SI units, per unit of base values, or ADC counts
+with a gain and an offset. A :class:`LogFormat` says, for each quantity
+:func:`imekf.io.logs.read_log` knows (:data:`QUANTITIES`), which column holds it and how
+to scale it: value (SI) = scale * (logged - offset); unmapped quantities go by their own
+names. In a TOML file, a ``[log]`` table (:func:`read_log_format`;
 :func:`log_format_toml` writes one)::
 
     [log]
@@ -21,15 +17,14 @@ Written in a TOML file as a ``[log]`` table (:func:`read_log_format`;
     i_a = { column = "IA", unit = "counts", scale = 0.00732, offset = 2048 }
     d_a = { column = "CMPA", unit = "counts" }
 
-The same reader checks every value: a mapped column missing from the file, a count that
-is not a whole number or lies outside its range, a duty cycle outside [0, 1] are refused
-naming the file, the column and the row (:mod:`imekf.io.logs`).
+A count that is not whole or out of range, a duty cycle outside [0, 1] is refused naming
+the file, the column and the row.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,14 +54,14 @@ QUANTITIES = {
 DUTY_QUANTITIES = ("d_a", "d_b", "d_c")
 """Duty cycles: the share of the period each leg's upper switch is on, 0 to 1."""
 PER_UNIT = "pu"
-"""A channel's ``unit``: per unit of a base value (``scale``, or ``voltage_base`` /
-``current_base`` of the table)."""
+"""A channel's ``unit``: per unit of ``scale`` (or the table's ``voltage_base`` /
+``current_base``)."""
 COUNTS = "counts"
 """A channel's ``unit``: whole counts (ADC codes, timer compare values)."""
 VOLTAGE_ERROR_KEYS = ("dead_time", "current_sign_band", "threshold_voltage",
                       "on_state_resistance")
-"""Keys of the ``[log]`` table for the voltage reconstruction of duty-cycle logs
-(:class:`imekf.inverter.reconstruction.VoltageErrors`: s, A, V, ohm)."""
+"""Keys of ``[log]`` for the voltage of duty-cycle logs (s, A, V, ohm; see
+:class:`imekf.inverter.reconstruction.VoltageErrors`)."""
 MAX_TIME_TOLERANCE = 0.5
 """Largest relative jitter of the time steps accepted (``time_tolerance``)."""
 
@@ -202,48 +197,46 @@ class LogFormat:
         return self.channels.get(quantity) or Channel(quantity, quantity)
 
     def physical(self, quantity: str, raw: FloatArray, name: str, label: str,
-                 where) -> FloatArray:
-        """The SI values of a column read (``name`` its column, ``label`` the file,
-        ``where(i)`` the row of index i), its counts and duty cycles checked."""
+                 where: Callable[[int], str]) -> FloatArray:
+        """The SI values of column ``name`` of file ``label`` (``where(i)``: the row of
+        index i), its counts and duty cycles checked."""
         channel = self.channel(quantity)
         prefix = f"{label}: column {name!r}"
         if channel.unit == COUNTS:
-            whole = np.flatnonzero(raw != np.round(raw))
-            if whole.size:
-                i = int(whole[0])
-                raise InputDataError(f"{prefix}, {where(i)}: value {raw[i]:.10g} is not a "
-                                     f"whole count (the column's unit is {COUNTS!r})")
+            refuse(raw != np.round(raw), prefix, where, lambda i: f"value {raw[i]:.10g} is not "
+                   f"a whole count (the column's unit is {COUNTS!r})")
             top = (self.timer_period if quantity in DUTY_QUANTITIES
                    else None if self.adc_bits is None else 2.0 ** self.adc_bits - 1)
+            what = "timer_period" if quantity in DUTY_QUANTITIES else f"adc_bits = {self.adc_bits}"
             if top is not None:
-                beyond = np.flatnonzero((raw < 0) | (raw > top))
-                if beyond.size:
-                    i = int(beyond[0])
-                    what = ("timer_period" if quantity in DUTY_QUANTITIES
-                            else f"adc_bits = {self.adc_bits}")
-                    raise InputDataError(f"{prefix}, {where(i)}: count {raw[i]:.10g} is out "
-                                         f"of range 0 .. {top:g} ({what})")
+                refuse((raw < 0) | (raw > top), prefix, where, lambda i: f"count {raw[i]:.10g} "
+                       f"is out of range 0 .. {top:g} ({what})")
         values = raw if channel.identity else channel.scale * (raw - channel.offset)
         if quantity in DUTY_QUANTITIES:
-            beyond = np.flatnonzero((values < 0.0) | (values > 1.0))
-            if beyond.size:
-                i = int(beyond[0])
-                raise InputDataError(f"{prefix}, {where(i)}: duty cycle {values[i]:.10g} is "
-                                     "outside 0 .. 1 (a wrong scale or timer_period?)")
+            refuse((values < 0.0) | (values > 1.0), prefix, where, lambda i: f"duty cycle "
+                   f"{values[i]:.10g} is outside 0 .. 1 (a wrong scale or timer_period?)")
         if quantity == "u_dc":
-            low = np.flatnonzero(values <= 0.0)
-            if low.size:
-                i = int(low[0])
-                raise InputDataError(f"{prefix}, {where(i)}: DC-link voltage "
-                                     f"{values[i]:.6g} V is not positive")
+            refuse(values <= 0.0, prefix, where,
+                   lambda i: f"DC-link voltage {values[i]:.6g} V is not positive")
+        return values
+
         return values
 
     def logged(self, quantity: str, values: FloatArray) -> np.ndarray:
-        """The logged values of SI ``values`` (the inverse of :meth:`physical`): counts
-        rounded to whole numbers (int64), the others float64."""
+        """The logged values of SI ``values`` (the inverse of :meth:`physical`; counts as
+        int64)."""
         channel = self.channel(quantity)
         raw = values if channel.identity else values / channel.scale + channel.offset
         return np.rint(raw).astype(np.int64) if channel.unit == COUNTS else raw
+
+
+def refuse(bad: np.ndarray, prefix: str, where: Callable[[int], str],
+           reason: Callable[[int], str]) -> None:
+    """Raise InputDataError ``"{prefix}, {where(i)}: {reason(i)}"`` at the first ``bad[i]``."""
+    hits = np.flatnonzero(bad)
+    if hits.size:
+        i = int(hits[0])
+        raise InputDataError(f"{prefix}, {where(i)}: {reason(i)}")
 
 
 def _channel(quantity: str, value, where: str, table: Mapping) -> Channel:
@@ -294,15 +287,9 @@ def log_format_from_table(table, where: str) -> LogFormat:
 
 
 def read_log_format(path) -> LogFormat:
-    """The ``[log]`` table of a TOML file as a :class:`LogFormat`.
-
-    Raises
-    ------
-    InputDataError
-        Naming the file, the table and the key: no ``[log]`` table, an unknown key or
-        quantity, a value of the wrong type, a per-unit or counts channel without its
-        scale.
-    """
+    """The ``[log]`` table of a TOML file as a :class:`LogFormat`; InputDataError naming
+    the file, table and key for no table, an unknown key or quantity, a value of the
+    wrong type, a per-unit or counts channel without its scale."""
     document = read_toml(path)
     if "log" not in document:
         raise InputDataError(f"{path}: no [log] table (the column map of a log)")
@@ -310,8 +297,7 @@ def read_log_format(path) -> LogFormat:
 
 
 def logged_values(physical: Mapping[str, FloatArray], fmt: LogFormat) -> dict[str, np.ndarray]:
-    """The columns of a log in ``fmt`` (file column name: logged values) from SI values
-    by quantity (``t`` in s, written as is)."""
+    """The columns of a log in ``fmt`` (name: logged values) from SI values by quantity."""
     return {fmt.column(q): (v if q == "t" else fmt.logged(q, v)) for q, v in physical.items()}
 
 

@@ -26,7 +26,7 @@ import pyarrow.compute as pc
 
 from imekf.errors import InputDataError, ParameterError
 from imekf.io import _csv
-from imekf.io.log_format import QUANTITIES, LogFormat
+from imekf.io.log_format import QUANTITIES, LogFormat, refuse
 
 __all__ = [
     "BATCH_ROWS", "CURRENT_LAYOUTS", "MAX_ABS_CURRENT", "MAX_ABS_VOLTAGE", "PARQUET_SUFFIXES",
@@ -389,28 +389,18 @@ def _is_real(value: object) -> bool:
 
 def _check_finite(values: FloatArray, name: str, label: str, where: Callable[[int], str]) -> None:
     """Reject NaN and infinite values, naming the first one."""
-    finite = np.isfinite(values)
-    if finite.all():
-        return
-    index = int(np.argmin(finite))
-    value = values[index]
-    what = "NaN" if np.isnan(value) else ("+inf" if value > 0 else "-inf")
-    raise InputDataError(f"{label}: column {name!r}, {where(index)}: value is {what}")
+    refuse(~np.isfinite(values), f"{label}: column {name!r}", where, lambda i: "value is "
+           + ("NaN" if np.isnan(values[i]) else "+inf" if values[i] > 0 else "-inf"))
 
 
 def _check_magnitude(values: FloatArray, name: str, label: str,
                      where: Callable[[int], str], voltage: bool) -> None:
     """Reject voltages (or currents) beyond any drive (a corrupt or mis-scaled log)."""
-    limit = MAX_ABS_VOLTAGE if voltage else MAX_ABS_CURRENT
-    beyond = np.flatnonzero(np.abs(values) > limit)
-    if beyond.size:
-        index = int(beyond[0])
-        unit, constant = ("V", "MAX_ABS_VOLTAGE") if voltage else ("A", "MAX_ABS_CURRENT")
-        raise InputDataError(
-            f"{label}: column {name!r}, {where(index)}: value {values[index]:.6g} {unit} is "
-            f"beyond any drive (limit {limit:g} {unit}, imekf.io.logs.{constant}); a corrupt "
-            "or wrongly scaled log?"
-        )
+    limit, unit, constant = ((MAX_ABS_VOLTAGE, "V", "MAX_ABS_VOLTAGE") if voltage
+                             else (MAX_ABS_CURRENT, "A", "MAX_ABS_CURRENT"))
+    refuse(np.abs(values) > limit, f"{label}: column {name!r}", where, lambda i: f"value "
+           f"{values[i]:.6g} {unit} is beyond any drive (limit {limit:g} {unit}, "
+           f"imekf.io.logs.{constant}); a corrupt or wrongly scaled log?")
 
 
 def _check_time(
@@ -423,15 +413,10 @@ def _check_time(
     series = time if previous is None else np.concatenate(([previous], time))
     shift = 0 if previous is None else -1  # steps[i] ends at row i + 1 + shift of the batch
     steps = np.diff(series)
-    not_increasing = np.flatnonzero(steps <= 0.0)
     after = " after the first row" if relative_to_first else ""
-    if not_increasing.size:
-        i = int(not_increasing[0])
-        raise InputDataError(
-            f"{label}: column {TIME_COLUMN!r}, {where(i + 1 + shift)}: time "
-            f"{series[i + 1]:.10g} s{after} is not after the previous row's {series[i]:.10g} s "
-            "(time must be strictly increasing)"
-        )
+    refuse(steps <= 0.0, f"{label}: column {TIME_COLUMN!r}", lambda i: where(i + 1 + shift),
+           lambda i: f"time {series[i + 1]:.10g} s{after} is not after the previous row's "
+           f"{series[i]:.10g} s (time must be strictly increasing)")
     if median is None:
         median = float(np.median(steps))
     uneven = np.flatnonzero(np.abs(steps - median) > tolerance * median)

@@ -31,8 +31,7 @@ class OutputPathError(ImekfError, ValueError):
 
 
 def _check_name_lengths(text: str, option: str) -> None:
-    """Refuse a path with a component longer than the file system allows (checked by name,
-    before anything is looked up: the system would answer "File name too long")."""
+    """Refuse a path with a component longer than the file system allows."""
     parts = Path(text).parts
     base = Path(os.path.abspath(text)).anchor or "/"
     folder = Path(base)
@@ -152,11 +151,8 @@ class Outputs:
                files: Sequence[str] = (), own: str | None = None) -> Path:
         """Check a run folder the command will create or fill; return it as a Path.
 
-        The folder may exist (its listed ``files`` are then replaced) or not
-        (it is created, with missing parents, when the results are written).
-        With ``own``, the name of the file by which the command knows a folder it
-        wrote, the folder is the run's alone and is replaced whole: an existing
-        folder that is not empty must hold ``own`` and no input of the run.
+        An existing folder's ``files`` are replaced; a missing one is created when the
+        results are written.
 
         Parameters
         ----------
@@ -165,8 +161,11 @@ class Outputs:
         option : str
             The option that named it, for messages.
         files : sequence of str
-            Names of the files the command will write in it (each is checked
-            like an output file).
+            Names of the files the command will write in it (each checked as an output).
+        own : str, optional
+            The file by which the command knows a folder it wrote: the folder is then
+            the run's alone, replaced whole; one that is not empty must hold ``own`` and
+            no input of the run.
 
         Raises
         ------

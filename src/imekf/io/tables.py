@@ -406,8 +406,8 @@ def _read_csv_typed(path: Path, label: str, names: list[str]) -> pa.Table:
                        or pa.types.is_null(field.type)]
     if numeric:
         with contextlib.suppress(InputDataError):
-            return _csv.read_csv(path, label, names, float_columns=numeric, strict_numbers=False)
-    return _csv.read_csv(path, label, names, strict_numbers=False)
+            return _csv.read_csv(path, label, names, float_columns=numeric)
+    return _csv.read_csv(path, label, names)
 
 
 def _to_numpy(column: pa.ChunkedArray, *, csv: bool) -> np.ndarray:

@@ -1,13 +1,9 @@
 """TOML plumbing: reading a file, a shipped file or a user's file by name, typed values.
 
-Used by the loaders that live beside what they load: :mod:`imekf.motor.motor_file`,
-:mod:`imekf.estimators.config_file`, :mod:`imekf.scenarios.scenario_file`.
-
-One reader of values (:func:`typed_values`) knows the expected type of every
-key, taken from the annotation of the dataclass field the key fills
-(:func:`kinds_of`): a TOML boolean is never taken as a number (Python's
-``True == 1``), a string never where a table is expected, an integer field
-takes no fraction. Files may start with a UTF-8 byte-order mark.
+For the loaders beside what they load (motor, estimator, scenario files). Every key is
+read with its expected kind (:func:`typed_values`), from the annotation of the dataclass
+field it fills (:func:`kinds_of`): a boolean is never a number, a string never a table,
+an integer takes no fraction. Files may start with a UTF-8 byte-order mark.
 """
 
 from __future__ import annotations
@@ -24,8 +20,7 @@ from typing import Any
 from imekf.errors import InputDataError
 
 MAX_TOML_BYTES = 1 << 20
-"""Largest TOML file read, bytes (1 MiB). Motor, EKF and scenario files are a few
-hundred bytes; a larger file is a wrong file, refused before it is parsed."""
+"""Largest TOML file read, bytes: settings files are a few hundred bytes."""
 
 
 def _decode(data: bytes, where: str) -> str:
@@ -92,10 +87,9 @@ _ANNOTATION_KINDS = {
 def kinds_of(cls: type, skip: tuple[str, ...] = ()) -> dict[str, str]:
     """Expected TOML kind of each field of a dataclass, from its type annotation.
 
-    ``float`` -> number, ``int`` -> integer, ``bool`` -> boolean, ``str`` ->
-    string, ``tuple[float, ...]`` of n items -> a list of n numbers; ``X | None``
-    is X (a TOML file leaves the key out for None). Fields of other types are
-    left out (their keys are then unknown), as are the names in ``skip``.
+    ``float``: number, ``int``: integer, ``bool``: boolean, ``str``: string,
+    ``tuple[float, ...]`` of n items: n numbers; ``X | None`` is X. Fields of other
+    types and those in ``skip`` are left out (their keys are then unknown).
     """
     kinds = {}
     for f in dataclasses.fields(cls):
@@ -151,11 +145,8 @@ _EXPECTED = {
 
 
 def typed_value(value: Any, kind: str, where: str, key: str) -> Any:
-    """Check one TOML value against its kind; return it as Python wants it.
-
-    Numbers come back as float (integers as int), lists of numbers as tuples
-    of float. The error names ``where`` (file and table) and the key.
-    """
+    """One TOML value checked against its kind: numbers as float, lists of numbers as
+    tuples of float; an error names ``where`` (file and table) and the key."""
     def fail(expected: str) -> InputDataError:
         return InputDataError(
             f"{where}: key '{key}' must be {expected}, got {shown(value)} ({type_name(value)})"
@@ -217,8 +208,8 @@ def typed_values(table: Any, kinds: Mapping[str, str], where: str,
     Raises
     ------
     InputDataError
-        Naming the file, the table and the key: an unknown key (with a close
-        match), a missing required key, or a value of the wrong type.
+        An unknown key (with a close match), a missing required key, or a value of the
+        wrong type, naming the file, the table and the key.
     """
     check_keys(table, list(kinds), where)  # a table, of known keys
     missing = [k for k in required if k not in table]
@@ -238,19 +229,8 @@ def shipped_names(package: str, folder: str) -> list[str]:
 
 def read_named_toml(name_or_path: str | Path, package: str, folder: str,
                     kind: str) -> tuple[dict[str, Any], str, Path | None]:
-    """Parse a shipped TOML file by name, or a user's TOML file by path.
-
-    Returns
-    -------
-    (document, where, folder)
-        The parsed document, the name or path for messages, and the folder of
-        a user's file (None for a shipped one), to resolve relative paths in it.
-
-    Raises
-    ------
-    InputDataError
-        Naming the shipped choices (and the closest one) for an unknown name.
-    """
+    """(document, name or path for messages, folder of a user's file or None) of a shipped
+    TOML file by name or a user's by path; an unknown name's error lists the shipped."""
     text = str(name_or_path)
     names = shipped_names(package, folder)
     if not text.strip():
