@@ -356,9 +356,6 @@ def check_sample_period_plausible(period: float) -> str | None:
             f"(expected {low:g} to {high:g} s); check the time column and --time-unit")
 
 
-# --------------------------------------------------------------------------- checks
-
-
 def _check_arguments(sample_period: float | None, voltage_timing: str, time_tolerance: float,
                      min_rows: int, time_unit: str) -> float | None:
     """Validate the keyword arguments of :func:`read_log`; return the sample period."""
@@ -433,9 +430,6 @@ def _check_time(
     return median, error
 
 
-# --------------------------------------------------------------------------- columns
-
-
 # the columns of a simulation's traces.csv (true, noise-free currents): refused as a log
 _TRACES_SIGNATURE = ("speed_rpm_hat", "i_alpha_measured", "i_beta_measured")
 
@@ -477,12 +471,8 @@ class _Layout:
         cycles the voltage is d_a, d_b, d_c, u_dc (N, 4), with the phase currents (N, 3)."""
         from imekf.frames import clarke, inverse_clarke  # numba import only when needed
 
-        if self.voltage == "alpha-beta":
-            voltage = np.column_stack((columns["u_alpha"], columns["u_beta"]))
-        elif self.voltage == "phases":
-            voltage = np.column_stack(clarke(columns["u_a"], columns["u_b"], columns["u_c"]))
-        else:
-            voltage = np.column_stack([columns[q] for q in VOLTAGE_LAYOUTS["duty"]])
+        u = [columns[q] for q in VOLTAGE_LAYOUTS[self.voltage]]
+        voltage = np.column_stack(clarke(*u) if self.voltage == "phases" else u)
         if self.current == "alpha-beta":
             current = np.column_stack((columns["i_alpha"], columns["i_beta"]))
             phases = (None if self.voltage != "duty"
@@ -508,13 +498,11 @@ def _select_columns(names: Sequence[str], label: str, hint: str,
             "given, the encoder's speed)")
     for quantity, channel in fmt.channels.items():
         if channel.column not in present:
-            shown = ", ".join(repr(n) for n in names[:20]) + (", ..." if len(names) > 20
-                                                              else "")
             guess = _suggest([channel.column], [n for n in names if n])
             near = (f" (did you mean {guess[channel.column]!r}?)" if guess else "")
             raise InputDataError(
                 f"{label}: column {channel.column!r}{near} of {quantity} in the log format "
-                f"{fmt.source or ''} is not in the header; the header has {shown}".replace(
+                f"{fmt.source or ''} is not in the header; the header has {_shown(names)}".replace(
                     "format  is", "format is"))
 
     def complete(layouts: dict[str, tuple[str, ...]]) -> str | None:
@@ -559,14 +547,17 @@ def _missing_message(names: Sequence[str], label: str, hint: str, fmt: LogFormat
         column = fmt.column(name)
         parts.append(f"{column!r}" + (f" (did you mean {guess!r}?)" if guess else ""))
     plural = "s" if len(missing) > 1 else ""
-    shown = ", ".join(repr(n) for n in names[:20]) + (", ..." if len(names) > 20 else "")
     volts = " or ".join(", ".join(map(repr, q)) for q in VOLTAGE_LAYOUTS.values())
     amps = " or ".join(", ".join(map(repr, q)) for q in CURRENT_LAYOUTS.values())
     return (
         f"{label}: missing column{plural} {', '.join(parts)}; a log needs "
         f"{TIME_COLUMN!r}, a voltage ({volts}) and a current ({amps}); the header has "
-        f"{shown or 'no names'}{hint}"
+        f"{_shown(names) or 'no names'}{hint}"
     )
+
+
+def _shown(names: Sequence[str]) -> str:
+    return ", ".join(repr(n) for n in names[:20]) + (", ..." if len(names) > 20 else "")
 
 
 def _suggest(missing: Sequence[str], candidates: Sequence[str]) -> dict[str, str]:
@@ -588,9 +579,6 @@ def _suggest(missing: Sequence[str], candidates: Sequence[str]) -> dict[str, str
             pairs[name] = candidate
             used.add(candidate)
     return pairs
-
-
-# --------------------------------------------------------------------------- reading
 
 
 class _Part(NamedTuple):
