@@ -129,21 +129,17 @@ def _create(candidate: Path) -> bool:
 
 
 def _fsync_path(path: Path, *, directory: bool = False) -> None:
-    """Flush ``path`` (a file, or a directory entry list) to the storage device."""
-    flags = os.O_RDONLY | (getattr(os, "O_DIRECTORY", 0) if directory else 0)
+    """Flush ``path`` (a file, or a directory entry list) to the storage device; a
+    directory where that is not supported (e.g. Windows) is passed over."""
     try:
-        fd = os.open(path, flags)
-    except OSError:
-        if directory:  # not supported everywhere (e.g. Windows); the data itself is synced
-            return
-        raise
-    try:
-        os.fsync(fd)
+        fd = os.open(path, os.O_RDONLY | (getattr(os, "O_DIRECTORY", 0) if directory else 0))
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
     except OSError:
         if not directory:
             raise
-    finally:
-        os.close(fd)
 
 
 @contextlib.contextmanager
