@@ -220,8 +220,6 @@ class LogFormat:
                    lambda i: f"DC-link voltage {values[i]:.6g} V is not positive")
         return values
 
-        return values
-
     def logged(self, quantity: str, values: FloatArray) -> np.ndarray:
         """The logged values of SI ``values`` (the inverse of :meth:`physical`; counts as
         int64)."""
