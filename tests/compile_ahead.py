@@ -84,27 +84,101 @@ def record_loops() -> None:
                            np.zeros((7, 7)), np.zeros(14), 5, rotor_slot)
 
 
+DRIVE_RUNS = (("load-step", "ekf"), ("load-step", "mras"), ("load-step", "ekf-rs-rr"),
+              ("saturation", "ekf-sat"), ("load-step", "ukf"))
+"""(scenario, estimator) whose closed loops :func:`drive_loops` compiles: one per family
+of estimators (:data:`imekf.cli.first_run.DRIVE_LOOP_KEYS`)."""
+
+
+def drive_loops() -> None:
+    """The closed loop of each family of estimators, as a command's first run compiles it
+    (``imekf simulate``, ``compare``; tests/cli, tests/reports)."""
+    from imekf.cli.first_run import (
+        WARM_UP_ROWS,
+        compile_first,
+        drive_dispatchers,
+        drive_loop_kind,
+    )
+    from imekf.scenarios.scenario import run_scenario
+    from imekf.scenarios.scenario_file import load_scenario
+
+    for name, estimator in DRIVE_RUNS:
+        scenario = load_scenario(name)
+        if estimator is not None:
+            scenario = scenario.with_drive(estimator={"name": estimator})
+        short = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
+        kind, part = drive_loop_kind(scenario.drive.estimator.name)
+        compile_first(kind, kind, lambda short=short: run_scenario(
+            short, raise_on_divergence=False), drive_dispatchers(), quiet=True,
+            signature_part=part)
+
+
+def estimate_library() -> None:
+    """The ahead-of-time library of ``imekf estimate`` (tests/test_precompiled.py,
+    tests/cli)."""
+    from imekf.cli.first_run import use_estimate_library
+
+    use_estimate_library(quiet=True)
+
+
 UNITS = (batch, record_loops)
-"""What is compiled, in this order."""
+"""What the second process compiles while a serial suite runs, in this order."""
+
+GROUPS = ((drive_loops, estimate_library), (batch, record_loops))
+"""What two processes compile side by side before parallel workers start: about equal
+halves of the suite's compiling."""
 
 
-def main() -> int:
+def main(units=UNITS) -> int:
     from imekf.cli.first_run import warm_marker
 
-    for unit in UNITS:
+    for unit in units:
         start = time.perf_counter()
         unit()
         print(f"{unit.__name__}: {time.perf_counter() - start:.1f} s", flush=True)
-    marker = warm_marker(MARKER)
-    marker.parent.mkdir(parents=True, exist_ok=True)
-    marker.touch()
+    if units == UNITS:
+        marker = warm_marker(MARKER)
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.touch()
     return 0
+
+
+def compile_all(say=print) -> float | None:
+    """Compile :data:`GROUPS` in two processes and wait (before xdist's workers start,
+    so that they do not compile the same loops side by side), saying so with ``say``;
+    the seconds it took, or None when nothing was to be done (the JIT off, or compiled
+    already)."""
+    if _jit_disabled():
+        return None
+    from imekf.cli.first_run import warm_marker
+
+    marker = warm_marker(MARKER)
+    if marker.exists():
+        return None
+    say("imekf: first run of this version of the compiled code: compiling the suite's "
+        "loops in two processes before the tests start (about 90 s on 2 cores; "
+        "tests/compile_ahead.py)")
+    start = time.perf_counter()
+    processes = [subprocess.Popen([sys.executable, str(Path(__file__)), str(group)],
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  start_new_session=True) for group in range(len(GROUPS))]
+    codes = [process.wait() for process in processes]
+    took = time.perf_counter() - start
+    say(f"imekf: compiled in {took:.0f} s")
+    if all(code == 0 for code in codes):
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.touch()
+    return took
+
+
+def _jit_disabled() -> bool:
+    return os.environ.get("NUMBA_DISABLE_JIT", "0").strip() not in ("", "0")
 
 
 def start() -> subprocess.Popen | None:
     """Start :func:`main` in a second process when the JIT is on and the units are not
     compiled yet for this version of the code; None when nothing is to be done."""
-    if os.environ.get("NUMBA_DISABLE_JIT", "0").strip() not in ("", "0"):
+    if _jit_disabled():
         return None
     from imekf.cli.first_run import warm_marker
 
@@ -127,4 +201,4 @@ def stop(process: subprocess.Popen | None) -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(GROUPS[int(sys.argv[1])] if len(sys.argv) > 1 else UNITS))

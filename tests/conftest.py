@@ -80,14 +80,22 @@ def one_blas_thread():
         yield
 
 
-@pytest.hookimpl(tryfirst=True)  # before the terminal's header
+@pytest.hookimpl(tryfirst=True)  # before the terminal's header and xdist's workers
 def pytest_sessionstart(session):
-    """Compile the suite's late loops in a second process on a first run
-    (tests/compile_ahead.py); not in an xdist worker (its controller starts it)."""
+    """On a first run of this version of the compiled code (tests/compile_ahead.py):
+    with xdist's workers, compile the suite's loops in two processes before they start
+    (so that no two workers compile the same loop); in a serial run, compile the late
+    loops in a second process while the tests run. Nothing in a worker."""
     import compile_ahead
 
-    if not hasattr(session.config, "workerinput"):
-        session.config._compile_ahead = compile_ahead.start()
+    config = session.config
+    if hasattr(config, "workerinput"):
+        return
+    if config.pluginmanager.has_plugin("dsession"):
+        reporter = config.pluginmanager.get_plugin("terminalreporter")
+        compile_ahead.compile_all(reporter.write_line if reporter else print)
+    else:
+        config._compile_ahead = compile_ahead.start()
 
 
 def pytest_sessionfinish(session):

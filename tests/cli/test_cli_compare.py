@@ -18,16 +18,20 @@ half the time each (the whole grid is some 25 s)."""
 @pytest.mark.parametrize("scenarios", HALVES, ids=["first-half", "second-half"])
 def test_every_cell_of_a_shortened_grid_runs(tmp_path, capsys, scenarios):
     assert main(["compare", "--scenarios", *scenarios, "--duration", "0.8", "--out",
-                 str(tmp_path), "--no-progress"]) == 0
+                 str(tmp_path), "--no-progress", "--no-figures"]) == 0
     with open(tmp_path / "comparison.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == len(scenarios) * len(REGISTRY)
     assert {r["scenario"] for r in rows} == set(scenarios)
     assert {r["estimator"] for r in rows} == set(REGISTRY)
     assert all(r["verdict"] in ("ok", "biased", "failed", "diverged") for r in rows)
-    for name in scenarios:
-        assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    assert not list(tmp_path.glob("*.png"))  # --no-figures (with them: the test below)
     assert "| scenario | estimator | verdict |" in (tmp_path / "comparison.md").read_text()
+
+
+def test_each_scenario_has_its_figure(quick_compare_folder):
+    for name in ("load-step", "low-speed"):
+        assert (quick_compare_folder / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def test_the_halves_are_the_whole_grid():

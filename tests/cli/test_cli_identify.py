@@ -65,7 +65,7 @@ def test_identify_motor_estimate_simulate(tmp_path, logs, capsys):
                         "[scenario.speed_reference]\ntimes = [0.4, 0.6]\nvalues = [0, 300]\n")
     capsys.readouterr()
     assert main(["simulate", str(scenario), "--out", str(tmp_path / "sim"),
-                 "--no-progress"]) == 2
+                 "--no-progress", "--no-figures"]) == 2
     assert "give drive.inverter.dc_link_voltage" in capsys.readouterr().err
     # ... and runs when they are given
     scenario.write_text(scenario.read_text() + "[drive.inverter]\ndc_link_voltage = 566.0\n"
@@ -73,7 +73,7 @@ def test_identify_motor_estimate_simulate(tmp_path, logs, capsys):
                         "[drive.limits]\ntorque_limit = 29.0\ncurrent_limit = 10.6\n"
                         "[drive.controller]\nflux_reference = 0.9\n")
     assert main(["simulate", str(scenario), "--out", str(tmp_path / "sim"),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-figures"]) == 0
 
 
 def test_rated_copies_the_nameplate(tmp_path, logs, capsys):
@@ -90,7 +90,7 @@ def test_rated_copies_the_nameplate(tmp_path, logs, capsys):
     scenario.write_text(f'[scenario]\nmotor = "{out}"\nduration = 0.5\n'
                         "[scenario.speed_reference]\ntimes = [0.4, 0.5]\nvalues = [0, 200]\n")
     assert main(["simulate", str(scenario), "--out", str(tmp_path / "sim"),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-figures"]) == 0
 
 
 def test_kinds_given_with_test(tmp_path, logs, capsys):

@@ -31,7 +31,7 @@ rotor_resistance = 5.0
 def test_simulate_flags_a_run_that_failed_its_reference(tmp_path):
     (tmp_path / "s.toml").write_text(SCENARIO)
     status, out, err = run_cli(["simulate", str(tmp_path / "s.toml"), "--out",
-                                str(tmp_path / "run"), "--no-progress"])
+                                str(tmp_path / "run"), "--no-progress", "--no-figures"])
     assert status == 1, err
     lines = error_lines(err)
     assert len(lines) == 1 and lines[0].startswith("error: the run failed its reference")
@@ -55,7 +55,8 @@ def test_the_runaway_of_realism_blames_the_dead_time_first(tmp_path):
     protection); the uncompensated dead time is the first cause, and the model of the motor
     (the plant's own) none."""
     status, out, err = run_cli(["simulate", "realism", "--estimator", "mras", "--out",
-                                str(tmp_path / "run"), "--no-progress", "--no-html"])
+                                str(tmp_path / "run"), "--no-progress", "--no-figures",
+                                "--no-html"])
     assert status == 1, err
     message = error_lines(err)[0]
     assert "the motor ran away: the true speed passed -1500 rpm" in message
@@ -74,6 +75,6 @@ def test_the_runaway_of_realism_blames_the_dead_time_first(tmp_path):
 def test_a_good_run_exits_0_with_verdict_ok(tmp_path):
     (tmp_path / "s.toml").write_text(SCENARIO.split("[scenario.plant_scaling]")[0])
     status, out, err = run_cli(["simulate", str(tmp_path / "s.toml"), "--out",
-                                str(tmp_path / "run"), "--no-progress"])
+                                str(tmp_path / "run"), "--no-progress", "--no-figures"])
     assert status == 0, err
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["verdict"] == "ok"

@@ -44,6 +44,23 @@ def test_flags_choose_estimator_and_inverter_and_the_windows_are_printed(tmp_pat
     assert list(document["trace_columns"]) == list(traces)
 
 
+def test_no_figures_writes_the_same_run_without_its_pngs(tmp_path, capsys):
+    runs = {}
+    for flags in ([], ["--no-figures"]):
+        out = tmp_path / ("plain" if flags else "drawn")
+        assert main(["simulate", "load-step", "--duration", "0.3", "--out", str(out),
+                     "--no-progress", "--no-html", *flags]) == 0
+        runs[out.name] = ({p.name for p in out.iterdir()}, json.loads(
+            (out / "metrics.json").read_text()), (out / "traces.csv").read_bytes(),
+            capsys.readouterr().out)
+    drawn, plain = runs["drawn"], runs["plain"]
+    assert drawn[0] - plain[0] == {"flux_steady.png", "flux_steady_with_truth.png",
+                                   "speed.png", "speed_with_truth.png", "overview.png"}
+    assert plain[0] == {"traces.csv", "log.csv", "metrics.json"}
+    assert drawn[1]["metrics"] == plain[1]["metrics"] and drawn[2] == plain[2]
+    assert "overview.png" in drawn[3] and ".png" not in plain[3]
+
+
 def test_a_wrong_estimator_is_refused_before_running(tmp_path, capsys):
     code = main(["simulate", "load-step", "--estimator", "kalman", "--out",
                  str(tmp_path / "x"), "--no-progress"])

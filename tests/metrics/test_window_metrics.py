@@ -88,7 +88,7 @@ def test_the_steady_window_keeps_its_metrics(run):
 
 def test_metrics_json_has_one_entry_per_window(run, tmp_path):
     scenario, result = run
-    report = write_run(scenario, result, tmp_path / "run", html=False)
+    report = write_run(scenario, result, tmp_path / "run", html=False, figures=False)
     document = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert document["windows"] == report["windows"] == json.loads(json.dumps(
         run_window_metrics(scenario, result)))
@@ -98,7 +98,8 @@ def test_metrics_json_has_one_entry_per_window(run, tmp_path):
     without = scenario_from_mapping({"scenario": {k: v for k, v in DOCUMENT["scenario"].items()
                                                   if k != "windows"}}, "s.toml")
     assert without.windows == ()
-    plain = write_run(without, result, tmp_path / "plain", html=False)
+    plain = write_run(without, result, tmp_path / "plain", html=False,
+                      figures=False)
     assert plain["windows"] == {}
     assert "windows" not in json.loads((tmp_path / "plain" / "metrics.json").read_text())
 

@@ -165,6 +165,12 @@ def _add_no_html(p) -> None:
                    help="do not write the interactive page report.html")
 
 
+def _add_no_figures(p) -> None:
+    p.add_argument("--no-figures", dest="figures", action="store_false",
+                   help="do not draw the PNG figures (about 2 s a run; the traces, "
+                        "metrics and page are written as ever)")
+
+
 def register(sub) -> None:
     """Add the sub-command parsers to ``sub`` (an argparse sub-parsers action)."""
     p = sub.add_parser(
@@ -403,7 +409,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     result, wall = _run_with_progress(scenario, "simulate", args.progress, timed=True)
     log_formats = {name: make(result) for name, make in wanted.items()}
     report = write_run(scenario, result, out, html=args.html, replace_folder=True,
-                       log_formats=log_formats)
+                       log_formats=log_formats, figures=args.figures)
     drive = result.config
     print(f"scenario {scenario.name}: {scenario.description}")
     print(f"estimator {drive_mode(drive)}: {estimator_spec(drive.estimator.name).description}; "
@@ -499,6 +505,7 @@ def register_drive_commands(sub) -> None:
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
     _add_no_html(p)
+    _add_no_figures(p)
     p.set_defaults(handler=_cmd_simulate)
 
 
@@ -547,10 +554,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                 runs, progress=(lambda f, d=done: progress((d + f * len(estimators)) / total))
                 if progress else None), strict=True))
             rows.extend(cell_metrics(scenario, e, r) for e, r in results.items())
-            figure = out / f"{scenario.name}.png"
-            with files.writing(figure) as temp:
-                plot_scenario(scenario, results, temp)
-            figures.append(figure)
+            if args.figures:
+                figure = out / f"{scenario.name}.png"
+                with files.writing(figure) as temp:
+                    plot_scenario(scenario, results, temp)
+                figures.append(figure)
             for e, r in results.items():
                 columns = drive_traces(r)
                 with files.writing(trace_path(out, scenario.name, e)) as temp:
@@ -566,7 +574,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         files.write_text(out / "settings.json", json.dumps(settings, indent=2, default=str))
     print(table)
     print(f"\ntable: {out / 'comparison.md'}, {out / 'comparison.csv'}")
-    print("figures: " + ", ".join(str(f) for f in figures))
+    if figures:
+        print("figures: " + ", ".join(str(f) for f in figures))
     print(f"traces: {out / 'traces'}")
     if args.html:
         from imekf.reports.html import page_after_results
@@ -619,4 +628,5 @@ def register_compare(sub) -> None:
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="do not print progress")
     _add_no_html(p)
+    _add_no_figures(p)
     p.set_defaults(handler=_cmd_compare)

@@ -253,7 +253,8 @@ def _write_logs(written, out: Path, result: DriveResult, log_formats: dict,
 def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
               extra: dict | None = None, speed_plot_until: float | None = None,
               limits: dict[str, Limit] | None = None, html: bool = True,
-              replace_folder: bool = False, log_formats: dict | None = None) -> dict:
+              replace_folder: bool = False, log_formats: dict | None = None,
+              figures: bool = True) -> dict:
     """Write ``traces.csv``, ``log.csv``, ``metrics.json``, the figures and ``report.html``
     of a run.
 
@@ -276,6 +277,9 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
         (:func:`~imekf.reports.drive_report.simulated_log_format`), each as
         ``log-NAME.csv`` of those quantities, with ``log-NAME.toml``, the ``[log]`` table
         that reads it, when its format maps a column.
+    figures : bool
+        Draw the PNG figures (``flux``, ``speed``, ``overview``, ... of
+        :data:`RUN_FILES`); without them the files are the traces, logs and metrics.
 
     Returns
     -------
@@ -308,6 +312,7 @@ def write_run(scenario: Scenario, result: DriveResult, out_dir: str | Path,
     if result.extra_states:
         plots["extra_states"] = lambda path: plot_extra_states(
             result, path, plant, title=f"{title}: extra states, estimated and true")
+    plots = plots if figures else {}
     document = {
         "metrics": metrics,
         "estimator": estimator_document(result),
