@@ -8,7 +8,6 @@ and ``traces/<scenario>/<estimator>.parquet``), so ``imekf report DIR`` rebuilds
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -34,7 +33,7 @@ from imekf.reports.html.run_page import (
     linked_figure,
     panel_data,
 )
-from imekf.reports.html.sortable import with_sort_menu
+from imekf.reports.html.sortable import sorted_rows, with_sort_menu
 
 COMPARE_TRACE_COLUMNS = ("t", "speed_rpm", "speed_rpm_hat", "speed_reference_rpm")
 """Columns of the per-run traces a compare folder keeps (s, rpm)."""
@@ -46,15 +45,6 @@ _ESTIMATOR_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8
 def trace_path(folder: Path, scenario: str, estimator: str) -> Path:
     """Where a compare folder keeps one run's traces."""
     return Path(folder) / "traces" / scenario / f"{estimator}.parquet"
-
-
-def _sort_key(row: Mapping, key: str):
-    value = row.get(key)
-    if isinstance(value, bool):
-        value = int(value)
-    if isinstance(value, (int, float)):
-        return (0, float(value)) if math.isfinite(value) else (1, 0.0)
-    return (0, str(value))
 
 
 def table_figure(rows: Sequence[Mapping]):
@@ -80,11 +70,7 @@ def table_figure(rows: Sequence[Mapping]):
     buttons = []
     for key, heading, _ in COLUMNS:
         for descending in (False, True):
-            order = sorted(rows, key=lambda r, k=key: _sort_key(r, k), reverse=descending)
-            if descending:  # keep n/a last either way
-                order = [r for r in order if _sort_key(r, key)[0] == 0] + \
-                        [r for r in order if _sort_key(r, key)[0] == 1]
-            v, f = cells(order)
+            v, f = cells(sorted_rows(rows, key, descending))
             buttons.append(dict(label=heading + (" (high first)" if descending else ""),
                                 method="restyle",
                                 args=[{"cells.values": [v], "cells.fill.color": [f]}, [0]]))
