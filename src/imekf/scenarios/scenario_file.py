@@ -6,7 +6,8 @@ Format (SI units; speeds in rpm)::
     name = "load-step"
     description = "rated-load step at rated speed, then load removal"
     motor = "motulator-2.2kw"        # preset name, or a motor .toml path
-                                     # (relative paths are from this file's folder)
+                                     # (relative paths are from this file's folder;
+                                     # a shipped scenario's: the library's)
     model_motor = "paper-2.2kw"      # optional: the motor the controller and the
                                      # estimator know (preset or path, as motor);
                                      # default: motor (the plant is motor, scaled)
@@ -327,6 +328,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     """A shipped scenario by name, or a scenario TOML file by path."""
     document, where, folder = read_named_toml(name_or_path, "imekf.scenarios", "library",
                                               "scenario")
+    if folder is None:  # a shipped scenario: its motor files are shipped beside it
+        folder = Path(str(resources.files("imekf.scenarios") / "library"))
     return scenario_from_mapping(document, where, folder)
 
 
