@@ -155,6 +155,10 @@ COMMANDS: dict[str, Run] = {
     "imekf compare --scenarios saturation --estimators ekf ekf-sat --out sat": Run(
         makes=("sat/saturation.png",)),
     "python benchmarks/warm_motor.py --figure warm-motor.png": Run(not_run=BENCHMARK),
+    "python benchmarks/real_world_identify.py": Run(
+        not_run="it rewrites the shipped motor files: tests/scenarios/"
+        "test_real_world_scenario.py runs it into a folder of its own and compares"),
+    "imekf simulate real-world --estimator mras": Run(makes=("imekf-real-world/metrics.json",)),
     # docs/drive.md
     "python benchmarks/bench_drive.py": Run(not_run=BENCHMARK),
     "python benchmarks/inverter_errors.py": Run(not_run=BENCHMARK),
