@@ -1,6 +1,6 @@
-"""The build's warm-up (imekf.cli.warm_up) compiles the first commands' drive runs into
-the folder it is given, marks them warm (no first-run notice after) and keeps nothing
-of other versions there."""
+"""The build's warm-up (imekf.cli.warm_up) compiles the first commands' loops into the
+folder it is given, in two processes at once, marks them warm (no first-run notice after)
+and keeps nothing of other versions there."""
 
 from __future__ import annotations
 
@@ -13,9 +13,17 @@ import pytest
 
 from imekf import precompiled
 from imekf.cli import warm_up
-from imekf.cli.first_run import WARM_UP_ROWS
-from imekf.scenarios.scenario import run_scenario
-from imekf.scenarios.scenario_file import load_scenario
+
+
+def test_the_processes_run_every_step_once():
+    """The columns of PROCESSES hold every step once, the shared part of the closed loop
+    (the paper's EKF's run) first in the first, the record loop (no drive) first in the
+    second."""
+    columns = warm_up.PROCESSES
+    assert sorted(label for column in columns for label in column) == sorted(warm_up.STEPS)
+    assert len(columns) == 2 and columns[0][:2] == ("CSV formatter", "load-step, ekf")
+    assert columns[1][0] == warm_up.RECORD_LOOP
+    assert list(warm_up.steps()) == list(warm_up.STEPS)
 
 
 @pytest.mark.skipif(os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"),
@@ -23,12 +31,8 @@ from imekf.scenarios.scenario_file import load_scenario
 def test_the_warm_up_fills_and_marks_the_folder_it_is_given(tmp_path):
     # the suite's own cache gets these loops first (later tests use them), so that the
     # copy the warm-up starts from holds them and the test times loading, not compiling
-    for name, estimator in warm_up.RUNS:
-        scenario = load_scenario(name)
-        if estimator is not None:
-            scenario = scenario.with_drive(estimator={"name": estimator})
-        run_scenario(scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period),
-                     raise_on_divergence=False)
+    for step in warm_up.steps().values():
+        step()
     present = precompiled.compiled_folder()
     base = tmp_path / "compiled"
     shutil.copytree(present, base / present.name,
@@ -39,11 +43,11 @@ def test_the_warm_up_fills_and_marks_the_folder_it_is_given(tmp_path):
     done = subprocess.run([sys.executable, "-m", "imekf.cli.warm_up", str(base)], env=env,
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    lines = done.stderr.splitlines()
-    assert [line.split(" in ")[0] for line in lines] == [
-        "imekf warm-up: CSV formatter", "imekf warm-up: load-step, ekf",
-        "imekf warm-up: load-step, mras", "imekf warm-up: paper-startup, ekf"]
+    lines = done.stderr.splitlines()  # the two processes' lines, interleaved
+    assert sorted(line.split(" in ")[0] for line in lines) == sorted(
+        f"imekf warm-up: {label}" for label in warm_up.STEPS)
     assert [p.name for p in base.iterdir()] == [present.name]
     assert sorted(p.name for p in (base / present.name / "warm").iterdir()) == [
-        "drive-ekf", "drive-flux"]
+        "drive-ekf", "drive-flux", "drive-sat", "drive-variants"]
     assert list((base / present.name / "imekf" / "simulation").glob("drive_loop.*.nbc"))
+    assert list((base / present.name / "imekf" / "estimators").glob("ekf_kernel.run_sequence*"))
