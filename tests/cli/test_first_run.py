@@ -206,3 +206,35 @@ def test_the_notice_names_the_load_when_it_lengthens_the_wait(empty_cache, monke
                                              "machine's load")
     monkeypatch.setattr(first_run.os, "getloadavg", lambda: (0.5, 0.5, 0.5))
     assert first_run._about("drive-ekf") == "about 17 s"
+
+
+def test_the_batch_of_filters_compiles_in_one_background_process(empty_cache, monkeypatch):
+    """tune's first run starts one background process for the SIMD batch (said once, with
+    the estimate), answers False until its marker is written; a second run while it runs
+    starts none; IMEKF_COMPILE_IN_BACKGROUND=0 starts none (the lanes compile in place)."""
+    from imekf.cli import first_run
+
+    started = []
+
+    class Running:
+        pid = os.getpid()  # alive: the next call finds the compile still running
+
+    monkeypatch.setattr(first_run, "needs_compiling", lambda key, dispatchers=(): True)
+    monkeypatch.setattr(subprocess, "Popen",
+                        lambda command, **options: started.append((command, options))
+                        or Running())
+    monkeypatch.delenv(first_run.BACKGROUND, raising=False)
+    sink = io.StringIO()
+    ready = first_run.batch_in_background(stream=sink)
+    assert not ready() and len(started) == 1
+    command, options = started[0]
+    assert command[1:] == ["-m", "imekf.cli.first_run", "batch"]
+    assert options["start_new_session"] and options["stdin"] == subprocess.DEVNULL
+    assert "background process, about 50 s on an idle core" in sink.getvalue()
+    again = io.StringIO()
+    assert not first_run.batch_in_background(stream=again)()
+    assert len(started) == 1 and "started by an earlier run" in again.getvalue()
+    warm_marker("batch").touch()
+    assert ready()
+    monkeypatch.setenv(first_run.BACKGROUND, "0")
+    assert first_run.batch_in_background(stream=io.StringIO())() and len(started) == 1

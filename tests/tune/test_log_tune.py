@@ -58,6 +58,39 @@ def test_a_generation_of_any_size_scores_in_the_lanes(log_source, monkeypatch, c
     np.testing.assert_array_equal(part, full[:count])
 
 
+def test_candidates_scored_one_by_one_score_as_in_the_lanes(log_source, monkeypatch):
+    """lanes=False (tune while the batch is not compiled) runs each candidate through
+    run_ekf, never the batch, and gives the lanes' scores to rounding; a candidate that
+    diverges scores the penalty of the rows it left, as in the lanes (NaN speed from the
+    failing sample on); tune_log asks a callable before each generation."""
+    from imekf.errors import DivergenceError
+    from imekf.tune import log_source as module
+    from imekf.tune.objective import penalised
+
+    s = log_source
+    space = s.space()
+    offsets = np.random.default_rng(2).uniform(-1, 1, (8, 7))
+    offsets[3] = space.upper  # the box's corner
+    lanes = s.score(offsets, space, Objective())
+    monkeypatch.setattr(module, "run_ekf_batch", None)  # not called
+    alone = s.score(offsets, space, Objective(), lanes=False)
+    np.testing.assert_allclose(alone, lanes, rtol=1e-9)
+    rows = s.tuning_rows
+
+    def diverging(*args, **kwargs):
+        raise DivergenceError("EKF diverged", sample_index=rows.start + 100)
+
+    monkeypatch.setattr(module, "run_ekf", diverging)
+    unfinished = (rows.stop - rows.start - 100) / (rows.stop - rows.start)
+    np.testing.assert_allclose(s.score(offsets[:1], space, Objective(), lanes=False),
+                               [penalised(unfinished)])
+    monkeypatch.undo()
+    asked = []
+    outcome = tune_log(s, budget=24, population=8,
+                       lanes=lambda: asked.append(1) is not None)  # False: one by one
+    assert len(asked) == 1 + 3 and outcome.run.evaluations == 24
+
+
 def test_the_held_out_rows_are_not_the_tuning_rows(log_source):
     """A change of the measured speed in one part changes that part's score only, and
     each part is scored on its own rows after its own convergence skip."""

@@ -43,7 +43,8 @@ run in a fresh venv and HOME, the other core idle: ``benchmarks/bench_first_run.
   (:func:`estimate_library`), 17 to 26 s;
 - ``batch``: the batch of filters of ``imekf tune --log``
   (:func:`imekf.estimators.batch.run_ekf_batch`): its lanes path, 51 s (``tune`` scores
-  whole groups of lanes, so the per-filter path is not compiled for it);
+  whole groups of lanes, so the per-filter path is not compiled for it; its first run
+  compiles them in a background process, :func:`batch_in_background`);
 - ``identify``: the model fit of ``imekf identify --test running``, 0.8 s;
 - the closed loop (``reproduce``, ``simulate``, ``compare``, ``sweep``), one per family
   of estimators (:func:`imekf.estimators.registry.loop_estimator`): the part every
@@ -52,8 +53,9 @@ run in a fresh venv and HOME, the other core idle: ``benchmarks/bench_first_run.
   estimators: the paper's EKF (``drive-ekf``) 5 s, the EKFs with extra states 17.5 s,
   the current model and MRAS 4 s, the saturation-aware EKF 9.5 s, the UKF 17.4 s;
   ``drive``: the loop of every estimator at once (an estimator of no family).
-  A wheel built on the machine (``pip install .``) ships the paper's EKF's and MRAS's
-  loops compiled (:mod:`imekf.cli.warm_up`): their first run loads them.
+  A wheel built on the machine (``pip install .``) ships the loops of the paper's EKF,
+  MRAS, the EKFs with extra states and the saturation-aware EKF, and ``tune``'s record
+  loop, compiled (:mod:`imekf.cli.warm_up`): their first run loads them.
 
 Only said to the user (scaled by the machine's load, :func:`expected_seconds`), never
 used for anything else."""
@@ -404,3 +406,100 @@ def watch_compiles(stream=None) -> None:
 
     _WATCH.on, _WATCH.stream = True, stream
     observe_compiles(_WATCH)
+
+
+BACKGROUND = "IMEKF_COMPILE_IN_BACKGROUND"
+"""``0`` in the environment: ``imekf tune --log`` compiles the batch of filters in its own
+process on its first generation, announced, instead of :func:`batch_in_background`."""
+
+
+def batch_in_background(stream=None, quiet: bool = False) -> Callable[[], bool]:
+    """For ``imekf tune --log``: whether each generation can run as one batch of filters
+    in SIMD lanes (:func:`imekf.estimators.batch_lanes.run_lanes`), as a function asked
+    before each generation.
+
+    Compiled (loaded in this process, or its warm marker written): always. Not compiled
+    yet: a background process compiles it into the cache (:func:`compile_batch`, said
+    once on ``stream``; one process at a time, started with the lowest priority) and the
+    function answers True once its marker is written, so that the generations before
+    run each candidate alone through the record loop (shipped compiled by the install),
+    with nothing to wait for. Under ``NUMBA_DISABLE_JIT`` or with :data:`BACKGROUND`
+    ``0``: always (the first generation then compiles it here).
+    """
+    from imekf.estimators.batch_lanes import run_lanes
+
+    if (_jit_disabled() or os.environ.get(BACKGROUND, "1").strip() == "0"
+            or not needs_compiling("batch", [run_lanes])):
+        return lambda: True
+    marker = warm_marker("batch")
+    started = _start_background(marker.with_name("batch.compiling"))
+    if not quiet:
+        stream = sys.stderr if stream is None else stream
+        idle, _ = expected_seconds("batch")
+        stream.write("note: first run: imekf's batch of filters is compiled in a background "
+                     f"process{'' if started else ' (started by an earlier run)'}, about "
+                     f"{idle:.0f} s on an idle core, once; until it is ready each candidate "
+                     "runs alone (nothing to wait for, about 3 times slower)\n")
+        stream.flush()
+    return marker.exists
+
+
+def _start_background(lock: Path) -> bool:
+    """Start ``python -m imekf.cli.first_run batch`` detached, unless the process named in
+    ``lock`` still runs; True when started."""
+    import subprocess
+
+    try:
+        pid = int(lock.read_text(encoding="utf-8").split()[0])
+        os.kill(pid, 0)
+        return False  # still compiling
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        process = subprocess.Popen(
+            [sys.executable, "-m", "imekf.cli.first_run", "batch"],
+            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            start_new_session=True)
+    except OSError:  # no process: the first generation that uses the lanes compiles them
+        return False
+    try:
+        lock.parent.mkdir(parents=True, exist_ok=True)
+        lock.write_text(f"{process.pid}\n", encoding="utf-8")
+    except OSError:
+        pass
+    return True
+
+
+def compile_batch() -> None:
+    """Compile (or load) the batch of filters in SIMD lanes for the types ``imekf tune
+    --log`` gives it (:meth:`imekf.tune.log_source.LogSource.score`), on a few samples,
+    and write its warm marker (:func:`warm_marker` ``("batch")``)."""
+    import numpy as np
+
+    from imekf.estimators.batch import run_ekf_batch
+    from imekf.estimators.batch_lanes import LANES
+    from imekf.estimators.ekf import EkfConfig
+    from imekf.motor.motor_file import load_motor
+
+    angle = np.arange(WARM_UP_ROWS) * 0.03
+    voltage = 100.0 * np.column_stack((np.cos(angle), np.sin(angle)))
+    current = np.roll(voltage, 1, axis=0) / 50.0
+    config = EkfConfig(sample_period=1e-4)
+    run_ekf_batch(load_motor("motulator-2.2kw"), voltage, current, config,
+                  process_noise=np.tile(np.diag(config.process_noise), (LANES, 1)),
+                  measurement_noise=np.tile(np.diag(config.measurement_covariance), (LANES, 1)),
+                  initial_covariance=np.tile(config.initial_covariance, (LANES, 1)),
+                  keep_speed=True)
+    _mark(warm_marker("batch"))
+
+
+if __name__ == "__main__":  # the background process of batch_in_background
+    if sys.argv[1:] != ["batch"]:
+        sys.exit(f"usage: python -m {__spec__.name} batch")
+    with contextlib.suppress(OSError):
+        os.nice(19)
+    try:
+        compile_batch()
+    finally:
+        with contextlib.suppress(OSError):
+            warm_marker("batch").with_name("batch.compiling").unlink()

@@ -62,6 +62,7 @@ def _file_input(ref) -> str | None:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    from imekf.cli.first_run import batch_in_background
     from imekf.estimators.config_file import read_ekf_config
     from imekf.estimators.ekf import EkfConfig
     from imekf.io.logs import read_log
@@ -101,12 +102,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             f"(motor {motor.name})")
     summary = {"log": source.source, "motor": motor.name, "rows": source.n_rows,
                "sample_period_s": log.sample_period, "tune_fraction": args.tune_fraction}
+    lanes = batch_in_background()  # compiled in the background on the first run
     return _search_and_write(args, objective, out, what, summary,
                              lambda progress: tune_log(
                                  source, objective, base=base, budget=args.budget,
                                  population=args.population, time_limit=args.time_limit,
                                  seed=args.seed, progress=progress,
-                                 nis_scaling=args.nis_scaling))
+                                 nis_scaling=args.nis_scaling, lanes=lanes))
 
 
 def _written(args: argparse.Namespace) -> tuple[str, ...]:

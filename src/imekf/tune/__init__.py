@@ -119,7 +119,7 @@ def tune_log(source: LogSource, objective: Objective | None = None, *,
              population: int = DEFAULT_POPULATION, time_limit: float | None = None,
              seed: int = DEFAULT_SEED, sigma: float = DEFAULT_SIGMA_DECADES,
              progress: Callable[[dict], None] | None = None, nis_scaling: bool = True,
-             **box) -> TuneOutcome:
+             lanes: bool | Callable[[], bool] = True, **box) -> TuneOutcome:
     """Tune Q, R and P0 on the first part of a log, validate on the rest.
 
     Parameters
@@ -136,6 +136,10 @@ def tune_log(source: LogSource, objective: Objective | None = None, *,
     nis_scaling : bool
         Scale the best candidate's Q, R and P0 together so that the mean NIS on the
         tuning part is 2 (:func:`consistent_scale`; the estimates do not change).
+    lanes : bool or callable
+        Score each generation as one batch of filters in SIMD lanes (default), or each
+        candidate alone (:meth:`LogSource.score`); a callable is asked before each
+        generation (``imekf tune`` uses the lanes once they are compiled).
     **box
         ``decades_noise``, ``decades_p0`` of :class:`SearchSpace`.
 
@@ -145,7 +149,12 @@ def tune_log(source: LogSource, objective: Objective | None = None, *,
     """
     objective = Objective() if objective is None else objective
     space = source.space(base, **box)
-    run = search(lambda x: source.score(x, space, objective), space, budget=budget,
+
+    def score(offsets) -> np.ndarray:
+        return source.score(offsets, space, objective,
+                            lanes=bool(lanes() if callable(lanes) else lanes))
+
+    run = search(score, space, budget=budget,
                  population=population, time_limit=time_limit, seed=seed, sigma=sigma,
                  progress=progress)
     default_config = space.config(np.zeros(space.dimension))

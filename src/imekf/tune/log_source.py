@@ -100,13 +100,21 @@ class LogSource:
         base = EkfConfig() if base is None else base
         return SearchSpace(base=base, sample_period=self.sample_period, **box)
 
-    def score(self, offsets, space: SearchSpace, objective: Objective) -> np.ndarray:
-        """Objective of each candidate over the tuning part: one batch of filters.
+    def score(self, offsets, space: SearchSpace, objective: Objective,
+              lanes: bool = True) -> np.ndarray:
+        """Objective of each candidate over the tuning part: one batch of filters, or
+        one filter after the other.
 
         Parameters
         ----------
         offsets : array_like, shape (N, 7)
             Candidates, decades from the space's base (:class:`SearchSpace`).
+        lanes : bool
+            Run the candidates as one batch of filters in SIMD lanes on every core
+            (:func:`~imekf.estimators.batch.run_ekf_batch`; default); False: each alone
+            through :func:`~imekf.estimators.ekf.run_ekf`, the loop :meth:`evaluate`
+            runs too (about 3 times slower on 2 cores, with nothing more to compile).
+            The scores are the same to rounding.
 
         Returns
         -------
@@ -114,6 +122,11 @@ class LogSource:
             Objective values (rpm); a diverged filter scores the penalty.
         """
         offsets = np.atleast_2d(np.asarray(offsets, dtype=float))
+        rows = self.tuning_rows
+        if not lanes:
+            speed = np.stack([self._speed_rpm(space.config(candidate))[rows]
+                              for candidate in offsets])
+            return objective.score(speed - self.measured_speed_rpm[rows])
         wanted = len(offsets)
         short = -wanted % LANES  # copies of the last: every filter in the SIMD lanes, so
         if short:                # the batch's per-filter loop is never compiled for tune
@@ -124,10 +137,23 @@ class LogSource:
                                space.config(np.zeros(space.dimension)),
                                process_noise=q, measurement_noise=r, initial_covariance=p0,
                                keep_speed=True)
-        rows = self.tuning_rows
         error = (self.motor.rpm_from_electrical(result.speed[:wanted, rows])
                  - self.measured_speed_rpm[rows])
         return objective.score(error)
+
+    def _speed_rpm(self, config: EkfConfig) -> np.ndarray:
+        """The speed estimate of one filter over the tuning part, rpm, shape (split,);
+        NaN from the sample it diverged at on, as in the batch's trace."""
+        from imekf.errors import DivergenceError
+
+        stop = self.split
+        try:
+            return run_ekf(self.motor, self.voltage[:stop], self.current[:stop],
+                           config).speed_rpm
+        except DivergenceError as exc:
+            speed = np.zeros(stop)
+            speed[max(exc.sample_index, 0):] = np.nan
+            return speed
 
     def evaluate(self, config: EkfConfig, objective: Objective) -> list[dict]:
         """Scores of one setting on the tuning and the held-out part (one filter run).
