@@ -16,12 +16,12 @@ from imekf.cli import warm_up
 
 
 def test_the_processes_run_every_step_once():
-    """The columns of PROCESSES hold every step once, the shared part of the closed loop
-    (the paper's EKF's run) first in the first, the record loop (no drive) first in the
-    second."""
+    """The columns of PROCESSES hold every step once; the first starts with the run that
+    compiles the shared part of the closed loop (the paper's EKF's), the second with the
+    record loop, which needs none of it."""
     columns = warm_up.PROCESSES
     assert sorted(label for column in columns for label in column) == sorted(warm_up.STEPS)
-    assert len(columns) == 2 and columns[0][:2] == ("CSV formatter", "load-step, ekf")
+    assert len(columns) == 2 and columns[0][0] == "load-step, ekf"
     assert columns[1][0] == warm_up.RECORD_LOOP
     assert list(warm_up.steps()) == list(warm_up.STEPS)
 
@@ -43,7 +43,8 @@ def test_the_warm_up_fills_and_marks_the_folder_it_is_given(tmp_path):
     done = subprocess.run([sys.executable, "-m", "imekf.cli.warm_up", str(base)], env=env,
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    lines = done.stderr.splitlines()  # the two processes' lines, interleaved
+    *lines, last = done.stderr.splitlines()  # the two processes' lines, interleaved
+    assert last.startswith("imekf warm-up: done in ") and " s and " in last
     assert sorted(line.split(" in ")[0] for line in lines) == sorted(
         f"imekf warm-up: {label}" for label in warm_up.STEPS)
     assert [p.name for p in base.iterdir()] == [present.name]

@@ -15,11 +15,13 @@ drive's loop instead of compiling it. Only the physics and the formatter run her
 build needs Numba, NumPy and SciPy, not the plotting and file libraries.
 
 The steps (:data:`STEPS`) run in two processes at once on a machine with two cores or
-more (:data:`PROCESSES`, balanced by their compile times; one process otherwise): the
-first compiles the part of the closed loop every family shares with the paper's EKF,
-the second starts with the record loop, which shares none of it, so that its drive
-runs find that part in the cache. Numba's cache is safe for processes writing it at
-once (each file is written to a temporary file and moved into place).
+more (:data:`PROCESSES`, balanced by their compile times; one process otherwise). The
+part of the closed loop every family of estimators shares (plant, inverter,
+controller) is compiled with the first family's loop and loaded from the cache by the
+others: the first process starts with the paper's EKF's run, which compiles it; the
+second with the record loop, which shares none of it, so that by its drive run most of
+that part is in the cache. Numba's cache is safe for processes writing it at once (each
+file is written to a temporary file and moved into place).
 
 The loops are compiled for the types these runs give them, so the estimators of
 :data:`RUNS` in any scenario (either inverter) are served. The UKF's loop and ``tune``'s
@@ -56,13 +58,11 @@ STEPS: tuple[str, ...] = ("CSV formatter", "load-step, ekf", "load-step, mras",
 """Every step of the warm-up, by the label it reports."""
 
 PROCESSES: tuple[tuple[str, ...], ...] = (
-    ("CSV formatter", "load-step, ekf", "load-step, mras", "paper-startup, ekf",
-     "load-step, ekf-sat"),
+    ("load-step, ekf", "load-step, mras", "paper-startup, ekf", "load-step, ekf-sat",
+     "CSV formatter"),
     (RECORD_LOOP, "load-step, ekf-rs-rr"))
-"""The steps of each process, in order, on two cores or more: about 35 s and 40 s of
-the compiler on the reference machine (the shared part and the paper's EKF 17 s, MRAS
-4 s, the saturation-aware EKF 9.5 s, the formatter and start-up 4 s; the record loop
-20 s, the EKFs with extra states 17.5 s)."""
+"""The steps of each process, in order, on two cores or more (each process about 35 s of
+CPU; docs/performance.md, "First run")."""
 
 
 def steps() -> dict[str, Callable[[], None]]:
@@ -167,11 +167,19 @@ def warm_up(folder: Path, stream=sys.stderr, processes: int | None = None) -> li
         [sys.executable, "-m", __spec__.name if __spec__ else "imekf.cli.warm_up",
          "--steps", ",".join(str(STEPS.index(label)) for label in column)]))
         for column in columns[1:]]
+    started = time.perf_counter()
     failures = run_steps(columns[0], stream)
     for column, process in others:
         if process.wait() != 0:
             failures.append(f"{', '.join(column)}: the process that ran them failed "
                             f"(exit {process.returncode})")
+    import resource
+
+    cpu = [resource.getrusage(who) for who in (resource.RUSAGE_SELF,
+                                               resource.RUSAGE_CHILDREN)]
+    print(f"imekf warm-up: done in {time.perf_counter() - started:.1f} s, CPU "
+          + " and ".join(f"{u.ru_utime + u.ru_stime:.1f} s" for u in cpu[:len(columns)]),
+          file=stream, flush=True)
     from imekf.precompiled import compiled_folder
 
     present = compiled_folder()
