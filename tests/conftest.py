@@ -1,6 +1,13 @@
 """Shared fixtures: the shipped motors."""
 
+import os
+
 import pytest
+
+# imekf tune --log compiles the SIMD batch in place on its first generation (not in a
+# background process, imekf.cli.first_run.batch_in_background): the suite compiles it
+# ahead itself (tests/compile_ahead.py) and starts no process it does not wait for
+os.environ.setdefault("IMEKF_COMPILE_IN_BACKGROUND", "0")
 
 from imekf.motor.motor_file import load_motor
 

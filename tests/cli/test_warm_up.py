@@ -18,11 +18,11 @@ from imekf.cli import warm_up
 def test_the_processes_run_every_step_once():
     """The columns of PROCESSES hold every step once; the first starts with the run that
     compiles the shared part of the closed loop (the paper's EKF's), the second with the
-    record loop, which needs none of it."""
+    steps that need none of it."""
     columns = warm_up.PROCESSES
     assert sorted(label for column in columns for label in column) == sorted(warm_up.STEPS)
     assert len(columns) == 2 and columns[0][0] == "load-step, ekf"
-    assert columns[1][0] == warm_up.RECORD_LOOP
+    assert columns[1][:2] == ("CSV formatter", warm_up.RECORD_LOOP)
     assert list(warm_up.steps()) == list(warm_up.STEPS)
 
 

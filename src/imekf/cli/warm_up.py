@@ -19,9 +19,9 @@ more (:data:`PROCESSES`, balanced by their compile times; one process otherwise)
 part of the closed loop every family of estimators shares (plant, inverter,
 controller) is compiled with the first family's loop and loaded from the cache by the
 others: the first process starts with the paper's EKF's run, which compiles it; the
-second with the record loop, which shares none of it, so that by its drive run most of
-that part is in the cache. Numba's cache is safe for processes writing it at once (each
-file is written to a temporary file and moved into place).
+second with the formatter and the record loop, which share none of it, so that by its
+drive run most of that part is in the cache. Numba's cache is safe for processes
+writing it at once (each file is written to a temporary file and moved into place).
 
 The loops are compiled for the types these runs give them, so the estimators of
 :data:`RUNS` in any scenario (either inverter) are served. The UKF's loop and ``tune``'s
@@ -58,9 +58,8 @@ STEPS: tuple[str, ...] = ("CSV formatter", "load-step, ekf", "load-step, mras",
 """Every step of the warm-up, by the label it reports."""
 
 PROCESSES: tuple[tuple[str, ...], ...] = (
-    ("load-step, ekf", "load-step, mras", "paper-startup, ekf", "load-step, ekf-sat",
-     "CSV formatter"),
-    (RECORD_LOOP, "load-step, ekf-rs-rr"))
+    ("load-step, ekf", "load-step, mras", "paper-startup, ekf", "load-step, ekf-sat"),
+    ("CSV formatter", RECORD_LOOP, "load-step, ekf-rs-rr"))
 """The steps of each process, in order, on two cores or more (each process about 35 s of
 CPU; docs/performance.md, "First run")."""
 
