@@ -60,8 +60,9 @@ STEPS: tuple[str, ...] = ("CSV formatter", "load-step, ekf", "load-step, mras",
 PROCESSES: tuple[tuple[str, ...], ...] = (
     ("load-step, ekf", "load-step, mras", "paper-startup, ekf", "load-step, ekf-sat"),
     ("CSV formatter", RECORD_LOOP, "load-step, ekf-rs-rr"))
-"""The steps of each process, in order, on two cores or more (each process about 35 s of
-CPU; docs/performance.md, "First run")."""
+"""The steps of each process, in order, on two cores or more: each about 40 s of CPU on
+the reference machine (docs/performance.md, "First run"). The first process's first
+step compiles the part of the closed loop the families share."""
 
 
 def steps() -> dict[str, Callable[[], None]]:
