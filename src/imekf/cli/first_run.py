@@ -17,6 +17,9 @@ for the compiler.
   time it took. The progress lines leave the time spent compiling
   (:func:`imekf.precompiled.compile_seconds`) out of the run's elapsed time and pace
   (:mod:`imekf.cli.progress`).
+- :func:`batch_in_background` compiles ``imekf tune --log``'s batch of filters in a
+  background process (``python -m imekf.cli.first_run batch``) while the command scores
+  its candidates one by one with the record loop compiled at install.
 """
 
 from __future__ import annotations
