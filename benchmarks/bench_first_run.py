@@ -5,7 +5,8 @@
 
 What a new user meets, as the README has it, in this order:
 
-1. ``pip install .`` of this checkout into a new venv (pip's download cache of the
+1. ``pip install .`` of a clean copy of this checkout (its files as git sees them, so
+   no ``build/`` folder of an earlier install) into a new venv (pip's download cache of the
    present HOME is used: the network is not what is measured);
 2. with a new, empty HOME (so an empty ``~/.cache/imekf``: every loop compiled on its
    first use), each command run once, timed as a whole process:
@@ -52,6 +53,21 @@ def _run(command: list[str], env: dict, cwd: Path) -> tuple[float, int, list[str
     return took, done.returncode, notes
 
 
+def _clean_copy(target: Path) -> Path:
+    """The checkout's files as git sees them (tracked and new, ignored ones left out) in
+    ``target``: a ``build/`` folder of an earlier install would hand its compiled cache
+    to the build and make it look quick."""
+    import shutil
+
+    listed = subprocess.run(["git", "ls-files", "--cached", "--others", "--exclude-standard",
+                             "-z"], cwd=ROOT, check=True, capture_output=True).stdout
+    for name in filter(None, listed.decode().split("\0")):
+        if (ROOT / name).is_file():
+            (target / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / name, target / name)
+    return target
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", type=Path)
@@ -81,7 +97,8 @@ def main() -> None:
     subprocess.run([sys.executable, str(ROOT / "benchmarks" / "tune_log.py"), str(log), "3"],
                    check=True, capture_output=True)
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    took, code, _ = _run([str(venv / "bin" / "pip"), "install", "-q", str(ROOT)],
+    source = _clean_copy(folder / "source")
+    took, code, _ = _run([str(venv / "bin" / "pip"), "install", "-q", str(source)],
                          dict(os.environ), work)
     step("install", took, code, [])
     env = {key: value for key, value in os.environ.items()
