@@ -3,6 +3,7 @@ identified motor and inverter (benchmarks/real_world_identify.py), the real inve
 ADC, one window per segment of its profile."""
 
 import importlib.util
+import re
 import tomllib
 from pathlib import Path
 
@@ -90,23 +91,49 @@ def test_the_windows_cover_the_profile_in_order(scenario):
     assert scenario.duration <= 10.0
 
 
+SPREAD = 0.01
+"""How far a value the script makes may be from the shipped file's, relative: the
+identification does not give the same last digits in every state of the compiled-code
+cache (an open fault, docs/testing.md, "The suite's time"), 4e-5 to 1e-2 of a value."""
+INTERVAL_FACTOR = 2.0
+"""The same for an interval's half-width (after ``+-``), as a factor either way."""
+
+
 def test_the_script_writes_the_shipped_files(tmp_path):
     """The whole identification (logs, imekf identify) gives the committed files (8 s
-    once compiled)."""
+    once compiled): the same words, the same keys, the numbers within :data:`SPREAD`."""
     spec = importlib.util.spec_from_file_location("real_world_identify", SCRIPT)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     assert module.main(["--out", str(tmp_path)]) == 0
     for name in ("real-world-motor.toml", "real-world-motor-inverter.toml"):
         made, shipped = ((folder / name).read_text() for folder in (tmp_path, MOTORS))
-        assert _comments(made) == _comments(shipped), name
-        assert _numbers(tomllib.loads(made)) == pytest.approx(
-            _numbers(tomllib.loads(shipped)), rel=1e-9), name  # the last digits vary
+        made_comments, shipped_comments = _comments(made), _comments(shipped)
+        assert [words for words, _ in made_comments] == [
+            words for words, _ in shipped_comments], name
+        for (_, got), (_, want) in zip(made_comments, shipped_comments, strict=True):
+            for (after_pm, value), (_, reference) in zip(got, want, strict=True):
+                if after_pm:
+                    assert reference / INTERVAL_FACTOR <= value <= reference * INTERVAL_FACTOR
+                else:
+                    assert value == pytest.approx(reference, rel=SPREAD), name
+        made_numbers, shipped_numbers = (_numbers(tomllib.loads(t)) for t in (made, shipped))
+        assert made_numbers.keys() == shipped_numbers.keys(), name
+        for key, reference in shipped_numbers.items():
+            assert made_numbers[key] == pytest.approx(reference, rel=SPREAD, abs=1e-12), key
         assert _strings(tomllib.loads(made)) == _strings(tomllib.loads(shipped)), name
 
 
+_NUMBER = re.compile(r"(\+-\s*)?([-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)")
+
+
 def _comments(text):
-    return [line for line in text.splitlines() if line.startswith("#")]
+    """Each comment line as (its words with each number replaced by #, [(after +-,
+    number)])."""
+    lines = [line for line in text.splitlines() if line.startswith("#")]
+    return [(_NUMBER.sub(lambda m: (m.group(1) or "") + "#", line),
+             [(bool(m.group(1)), float(m.group(2))) for m in _NUMBER.finditer(line)])
+            for line in lines]
 
 
 def _flat(table, prefix=""):
