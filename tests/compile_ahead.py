@@ -93,24 +93,10 @@ of estimators (:data:`imekf.cli.first_run.DRIVE_LOOP_KEYS`)."""
 def drive_loops() -> None:
     """The closed loop of each family of estimators, as a command's first run compiles it
     (``imekf simulate``, ``compare``; tests/cli, tests/reports)."""
-    from imekf.cli.first_run import (
-        WARM_UP_ROWS,
-        compile_first,
-        drive_dispatchers,
-        drive_loop_kind,
-    )
-    from imekf.scenarios.scenario import run_scenario
-    from imekf.scenarios.scenario_file import load_scenario
+    from imekf.cli.warm_up import drive_step
 
     for name, estimator in DRIVE_RUNS:
-        scenario = load_scenario(name)
-        if estimator is not None:
-            scenario = scenario.with_drive(estimator={"name": estimator})
-        short = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
-        kind, part = drive_loop_kind(scenario.drive.estimator.name)
-        compile_first(kind, kind, lambda short=short: run_scenario(
-            short, raise_on_divergence=False), drive_dispatchers(), quiet=True,
-            signature_part=part)
+        drive_step(name, estimator)[1]()
 
 
 def estimate_library() -> None:

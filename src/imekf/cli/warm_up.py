@@ -70,15 +70,7 @@ def steps() -> dict[str, Callable[[], None]]:
     from the cache), as the command's own first run does
     (:func:`~imekf.cli.first_run.compile_first`: a few samples, the warm marker written).
     """
-    from imekf.cli.first_run import (
-        WARM_UP_ROWS,
-        compile_first,
-        drive_dispatchers,
-        drive_loop_kind,
-    )
     from imekf.io._csv_format import PRECOMPILED
-    from imekf.scenarios.scenario import run_scenario
-    from imekf.scenarios.scenario_file import load_scenario
 
     def formatter() -> None:
         for function, signature in PRECOMPILED:
@@ -86,18 +78,34 @@ def steps() -> dict[str, Callable[[], None]]:
 
     found: dict[str, Callable[[], None]] = {"CSV formatter": formatter,
                                             RECORD_LOOP: record_loop}
-    for name, estimator in RUNS:
-        scenario = load_scenario(name)
-        if estimator is not None:
-            scenario = scenario.with_drive(estimator={"name": estimator})
-        short = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
-        kind, part = drive_loop_kind(scenario.drive.estimator.name)
-
-        def drive(short=short, kind=kind, part=part) -> None:
-            compile_first(kind, kind, lambda: run_scenario(short, raise_on_divergence=False),
-                          drive_dispatchers(), quiet=True, signature_part=part)
-        found[f"{name}, {scenario.drive.estimator.name}"] = drive
+    found.update(drive_step(name, estimator) for name, estimator in RUNS)
     return {label: found[label] for label in STEPS}
+
+
+def drive_step(scenario: str, estimator: str | None = None
+               ) -> tuple[str, Callable[[], None]]:
+    """(label, step) compiling (or loading) the closed loop of the shipped ``scenario``
+    with ``estimator`` (its own when None) as the command's first run does: a few samples
+    through :func:`~imekf.cli.first_run.compile_first`, quietly, the warm marker written."""
+    from imekf.cli.first_run import (
+        WARM_UP_ROWS,
+        compile_first,
+        drive_dispatchers,
+        drive_loop_kind,
+    )
+    from imekf.scenarios.scenario import run_scenario
+    from imekf.scenarios.scenario_file import load_scenario
+
+    loaded = load_scenario(scenario)
+    if estimator is not None:
+        loaded = loaded.with_drive(estimator={"name": estimator})
+    short = loaded.shortened(WARM_UP_ROWS * loaded.drive.sample_period)
+    kind, part = drive_loop_kind(loaded.drive.estimator.name)
+
+    def drive() -> None:
+        compile_first(kind, kind, lambda: run_scenario(short, raise_on_divergence=False),
+                      drive_dispatchers(), quiet=True, signature_part=part)
+    return f"{scenario}, {loaded.drive.estimator.name}", drive
 
 
 def record_loop() -> None:
