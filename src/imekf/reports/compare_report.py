@@ -109,8 +109,12 @@ def plot_scenario(scenario: Scenario, results: dict[str, DriveResult], path: str
         ax.set_title(label, fontsize=9, loc="left")
         ax.grid(True, alpha=0.3)
         ax.set_xlim(0, scenario.duration)
-    axes[0, 0].legend(loc="best", fontsize=8)
     axes[-1, 0].set_xlabel("time (s)")
-    fig.suptitle(f"{scenario.name}: {scenario.description}", fontsize=10)
-    fig.tight_layout()
-    return save_figure(fig, path)
+    # the legend in the figure's top margin, beside the title: no search for a free
+    # corner among the traces' points (loc="best", 0.3 s a figure), none hidden
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="upper right", ncol=3,
+               fontsize=8, frameon=False)
+    fig.suptitle(f"{scenario.name}: {scenario.description}", fontsize=10, x=0.01,
+                 ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.45 / fig.get_figheight()))
+    return save_figure(fig, path, laid_out=True)

@@ -235,7 +235,7 @@ def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0
     axes[0].set_title(title or f"rotor flux in steady state ({metrics_frequency:.1f} Hz)")
     axes[1].set_xlabel("time (s)")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return save_figure(fig, path, laid_out=True)
 
 
 def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
@@ -269,7 +269,7 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
     axes[0].set_title(title or "speed during start-up")
     axes[-1].set_xlabel("time (s)")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return save_figure(fig, path, laid_out=True)
 
 
 def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Path:
@@ -307,7 +307,7 @@ def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Pat
     if title:
         axes[0].set_title(title)
     fig.tight_layout()
-    return save_figure(fig, path)
+    return save_figure(fig, path, laid_out=True)
 
 
 def plot_extra_states(result: DriveResult, path: str | Path,
@@ -342,4 +342,4 @@ def plot_extra_states(result: DriveResult, path: str | Path,
     axes[0, 0].set_title(title or f"extra states of {name}: estimated and true")
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return save_figure(fig, path, laid_out=True)

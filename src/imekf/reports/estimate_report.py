@@ -291,4 +291,4 @@ def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
         ax.grid(True, alpha=0.3)
     ax1.set_title(title or f"estimates of {name}")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return save_figure(fig, path, laid_out=True)
