@@ -1,18 +1,17 @@
-"""Compile, in a second process, the loops the suite needs late, while the suite runs.
+"""Compile the suite's loops ahead of the tests on the first run of a version of the
+compiled code (an empty cache folder: :func:`imekf.precompiled.compiled_folder`).
 
-On the first run of a version of the compiled code (an empty cache folder:
-:func:`imekf.precompiled.compiled_folder`) nearly all of the suite's time is Numba
-compiling, one loop after another in the one pytest process, while the machine's second
-core waits. :func:`start` (called by ``conftest.py`` when the session starts) runs this
-module in a second process: it calls each of :data:`UNITS` on a few samples, so that
-their compiled code is in the cache folder when the tests reach them, and then leaves a
-marker there (:data:`MARKER`) so that later runs start nothing. The tests themselves
-are not changed: a test that comes before its loop is cached compiles it as it would
-alone. The units are the costliest compiles of the suite that its first tests
-(``tests/cli``) do not need, in the order the tests reach them.
+Nearly all of such a run's time would be Numba compiling, charged to whichever test
+first calls a loop. ``tests/conftest.py`` calls, when the session starts:
 
-``python tests/compile_ahead.py`` runs the units in this process (and prints their
-times).
+- with xdist's workers, :func:`compile_all`: :data:`GROUPS` in two processes side by
+  side, waited for before the workers start (no two workers compile the same loop);
+- in one process, :func:`start`: :data:`UNITS` (the loops the first tests do not need)
+  in a second process while the tests run.
+
+Each leaves a marker in the cache folder (:data:`MARKER`) so that later runs do nothing.
+``python tests/compile_ahead.py [GROUP]`` runs the units (or group ``GROUP`` of
+:data:`GROUPS`) in this process and prints their times.
 """
 
 from __future__ import annotations
