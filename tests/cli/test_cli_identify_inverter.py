@@ -32,13 +32,18 @@ def logs(tmp_path_factory):
     return motor, {k: str(runs.write_log(v, folder / f"{k}.csv")) for k, v in made.items()}
 
 
+def _identify(capsys, out, *logs) -> str:
+    """``imekf identify LOGS --out OUT`` of the 2.2 kW motor's nameplate gaps; what it
+    printed."""
+    assert main(["identify", *logs, "--out", str(out), "--pole-pairs", "2", "--inertia",
+                 "0.015", "--no-progress", "--no-plots", "--no-html"]) == 0
+    return capsys.readouterr().out
+
+
 def test_identify_writes_the_inverters_compensation_settings(tmp_path, logs, capsys):
     motor, paths = logs
     out = tmp_path / "mine.toml"
-    assert main(["identify", paths["staircase"], paths["sa"], paths["nl"], "--out", str(out),
-                 "--pole-pairs", "2", "--inertia", "0.015", "--no-progress",
-                 "--no-plots", "--no-html"]) == 0
-    printed = capsys.readouterr().out
+    printed = _identify(capsys, out, paths["staircase"], paths["sa"], paths["nl"])
     inverter = tmp_path / "mine-inverter.toml"
     assert f"inverter: {inverter}" in printed
     assert "u_0 per inverter leg" in printed and "i_c of its soft sign" in printed
@@ -62,10 +67,7 @@ def test_identify_writes_the_inverters_compensation_settings(tmp_path, logs, cap
 def test_two_levels_write_no_inverter_file(tmp_path, logs, capsys):
     _, paths = logs
     out = tmp_path / "mine.toml"
-    assert main(["identify", paths["dc"], paths["sa_hard"], paths["nl"], "--out", str(out),
-                 "--pole-pairs", "2", "--inertia", "0.015", "--no-progress",
-                 "--no-plots", "--no-html"]) == 0
-    printed = capsys.readouterr().out
+    printed = _identify(capsys, out, paths["dc"], paths["sa_hard"], paths["nl"])
     assert "inverter:" not in printed and "u_0 per inverter leg" not in printed
     assert not (tmp_path / "mine-inverter.toml").exists()
 
