@@ -36,8 +36,9 @@ def folder(tmp_path):
 @pytest.fixture()
 def no_toolchain(monkeypatch):
     """The export without running the compilers (what is checked here does not need them)."""
-    monkeypatch.setattr(export, "measure", lambda folder, discretization, precision: (
-        None, None, None, c_code.MeasuredCounts(flops="not measured", stack="not measured")))
+    monkeypatch.setattr(export, "measure", lambda folder, discretization, precision, samples: (
+        None, None, None, c_code.MeasuredCounts(flops="not measured", stack="not measured"),
+        None))
 
 
 def export_c(*extra, motor="m.toml", out="out") -> list[str]:

@@ -83,12 +83,16 @@ def test_a_missing_compiler_is_said_not_measured(tmp_path, monkeypatch):
     from imekf.export import export, toolchain
 
     monkeypatch.setattr(toolchain, "have", lambda tool: False)
-    counts, host, arm, text = export.measure(tmp_path, "zoh", "float32")
-    assert (counts, host, arm) == (None, None, None)
+    counts, host, arm, text, emulated = export.measure(tmp_path, "zoh", "float32",
+                                                       samples=((), ()))
+    assert (counts, host, arm, emulated) == (None, None, None, None)
     assert text.flops == "not measured (g++ not found)"
     assert text.stack.splitlines() == ["Cortex-M4F: not measured (arm-none-eabi-gcc not found)",
                                        "host: not measured (gcc not found)"]
     assert text.cortex_m4f_object == "not measured (arm-none-eabi-gcc not found)"
+    assert text.cycles == "not estimated (g++ not found)"
+    assert text.instructions == ("instructions on an emulated Cortex-M4: not measured "
+                                 "(arm-none-eabi-gcc not found)")
 
 
 def test_a_missing_arm_toolchain_is_said_on_every_line_it_empties(tmp_path, monkeypatch,
@@ -116,6 +120,6 @@ def test_only_the_size_tool_missing_is_named(tmp_path, monkeypatch):
     monkeypatch.setattr(toolchain, "have", lambda tool: tool != toolchain.ARM_SIZE)
     monkeypatch.setattr(export.flops, "count_c_step", lambda folder, cxx: None)
     monkeypatch.setattr(toolchain, "host_stack", lambda folder: None)
-    _, _, arm, text = export.measure(tmp_path, "zoh", "float32")
+    _, _, arm, text, _ = export.measure(tmp_path, "zoh", "float32")
     assert arm is None
     assert text.cortex_m4f_object == "not measured (arm-none-eabi-size not found)"

@@ -102,6 +102,10 @@ def c_literal(value: float, precision: str) -> str:
     return text
 
 
+INSTRUCTIONS_LABEL = "instructions on an emulated Cortex-M4"
+"""How the line of the emulated instruction count starts."""
+
+
 @dataclass(frozen=True)
 class MeasuredCounts:
     """Counts printed in the generated header and by ``imekf export-c``.
@@ -116,11 +120,20 @@ class MeasuredCounts:
     cortex_m4f_object : str
         Section sizes of the Cortex-M4F object and the double-precision helpers it calls
         (or why not); printed by ``imekf export-c``, not in the header.
+    cycles : str
+        Cycles of a step on the Cortex-M4F estimated from the operation count (or why
+        not): an estimate, never a measurement.
+    instructions : str
+        The line of the instructions of a step counted on an emulated Cortex-M4,
+        ``instructions on an emulated Cortex-M4 (<emulator>): ...``, or why not
+        (``...: not measured (...)``).
     """
 
     flops: str = "not measured"
     stack: str = "not measured"
     cortex_m4f_object: str = "not measured"
+    cycles: str = "not estimated"
+    instructions: str = f"{INSTRUCTIONS_LABEL}: not measured"
 
 
 def _settings_lines(motor: MotorParameters, config: EkfConfig, precision: str) -> list[str]:
@@ -167,6 +180,8 @@ def header_lines(motor: MotorParameters, config: EkfConfig, precision: str,
         f"  state: {state_bytes(precision)} bytes (imekf_ekf_state, "
         f"{N_STATE_REALS} x {precision})",
         *(f"  stack, {line}" for line in counts.stack.splitlines()),
+        f"  cycles per step, Cortex-M4F: {counts.cycles}",
+        f"  {counts.instructions}",
     ]
 
 
