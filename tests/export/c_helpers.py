@@ -21,6 +21,16 @@ def require(*tools):
         pytest.skip(f"{', '.join(missing)} not installed")
 
 
+def require_module(name):
+    """Skip unless the Python package ``name`` imports; in CI a missing one fails."""
+    try:
+        __import__(name)
+    except ImportError:
+        if IN_CI:
+            pytest.fail(f"{name} missing in CI (the test extra installs it)")
+        pytest.skip(f"{name} not installed")
+
+
 class CFilter:
     """A generated filter built as a host shared library, driven through ctypes."""
 

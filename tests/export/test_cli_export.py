@@ -14,6 +14,8 @@ def test_writes_the_files_and_prints_the_counts(tmp_path, capsys):
     assert "floating-point operations per step:" in printed
     assert "state: 88 bytes" in printed
     assert "stack, host: " in printed and "stack, Cortex-M4F: " in printed
+    assert "cycles per step, Cortex-M4F: " in printed
+    assert "instructions on an emulated Cortex-M4" in printed
     header = (out / "imekf_ekf.h").read_text()
     assert "floating-point operations per step:" in header and "state: 88 bytes" in header
     # again: the same bytes

@@ -163,7 +163,8 @@ class Image:
 
 
 def build_image(sources, entry_points=ENTRY_POINTS,
-                flags: tuple[str, ...] = toolchain.CORTEX_M4F_FLAGS) -> Image:
+                flags: tuple[str, ...] = toolchain.CORTEX_M4F_FLAGS,
+                elf: str | Path | None = None) -> Image:
     """Compile (or assemble) ``sources`` and link them into an :class:`Image`.
 
     Parameters
@@ -174,6 +175,8 @@ def build_image(sources, entry_points=ENTRY_POINTS,
         Functions kept by the linker (nothing calls them from inside the image).
     flags : tuple of str
         Compiler flags of the C files.
+    elf : path, optional
+        Where to keep a copy of the linked ELF file (for a disassembler).
 
     Returns
     -------
@@ -193,20 +196,22 @@ def build_image(sources, entry_points=ENTRY_POINTS,
             objects.append(str(obj))
         script = tmp_path / "image.ld"
         script.write_text(LINKER_SCRIPT)
-        elf = tmp_path / "image.elf"
+        elf_path = tmp_path / "image.elf"
         keep = [f"-Wl,--undefined={name}" for name in entry_points]
         toolchain._run([cc, *LINK_FLAGS, "-T", str(script), *keep, *objects, "-lm",
-                        "-o", str(elf)], f"{toolchain.ARM_CC} link")
+                        "-o", str(elf_path)], f"{toolchain.ARM_CC} link")
         binary = tmp_path / "image.bin"
-        toolchain._run([toolchain._need(ARM_OBJCOPY), "-O", "binary", str(elf), str(binary)],
+        toolchain._run([toolchain._need(ARM_OBJCOPY), "-O", "binary", str(elf_path), str(binary)],
                        ARM_OBJCOPY)
         symbols = {}
-        for line in toolchain._run([toolchain._need(toolchain.ARM_NM), str(elf)],
+        for line in toolchain._run([toolchain._need(toolchain.ARM_NM), str(elf_path)],
                                    toolchain.ARM_NM).splitlines():
             match = re.match(r"([0-9a-f]+) [TtDdBbRr] (\S+)$", line)
             if match:
                 symbols[match.group(2)] = int(match.group(1), 16)
         code = binary.read_bytes()
+        if elf is not None:
+            Path(elf).write_bytes(elf_path.read_bytes())
     if len(code) > STATE - BASE:
         raise EmulationError(f"image of {len(code)} bytes does not fit below the state")
     return Image(code, symbols, toolchain.compiler_version(toolchain.ARM_CC))
@@ -238,14 +243,46 @@ class CortexM4:
         uc.mem_write(SENTINEL, b"\xfe\xe7")  # b . (the emulation stops before it)
         self.uc = uc
         self.counts = dict.fromkeys(KINDS, 0)
-        self._kind_at: dict[int, str] = {}
+        self._seen: dict[int, tuple[str, tuple[tuple[int, str], ...]]] = {}
+        self._pending: set[int] = set()
         uc.hook_add(unicorn.UC_HOOK_CODE, self._count)
 
+    def _decode(self, address: int, size: int) -> tuple[str, tuple[tuple[int, str], ...]]:
+        """Kind of the instruction at ``address`` and, for an IT instruction, the
+        addresses and kinds of the instructions of its block."""
+        code = bytes(self.uc.mem_read(address, size))
+        kind = instruction_kind(code)
+        block: list[tuple[int, str]] = []
+        if size == 2 and code[1] == 0xBF and code[0] & 0x0F:  # IT{x{y{z}}} cond
+            mask = code[0] & 0x0F
+            length = 4 - (mask & -mask).bit_length() + 1
+            at = address + 2
+            for _ in range(length):
+                first = int.from_bytes(self.uc.mem_read(at, 2), "little")
+                width = 4 if first >> 11 in (0b11101, 0b11110, 0b11111) else 2
+                block.append((at, instruction_kind(bytes(self.uc.mem_read(at, width)))))
+                at += width
+        return kind, tuple(block)
+
     def _count(self, uc, address: int, size: int, _user) -> None:
-        kind = self._kind_at.get(address)
-        if kind is None:
-            kind = self._kind_at[address] = instruction_kind(bytes(uc.mem_read(address, size)))
+        """The hook: count the instruction, and with an IT instruction the whole block.
+
+        unicorn does not call the hook for an instruction of an IT block whose
+        condition fails; the processor still issues it (as no operation), so the
+        block is counted at its IT instruction and its instructions skipped here."""
+        if self._pending:
+            if address in self._pending:
+                self._pending.discard(address)
+                return
+            self._pending.clear()
+        seen = self._seen.get(address)
+        if seen is None:
+            seen = self._seen[address] = self._decode(address, size)
+        kind, block = seen
         self.counts[kind] += 1
+        for at, block_kind in block:
+            self.counts[block_kind] += 1
+            self._pending.add(at)
 
     def call(self, name: str, pointer: int = 0, reals=(), precision: str = "float32"
              ) -> tuple[int, dict]:
@@ -280,6 +317,7 @@ class CortexM4:
         for k, word in enumerate(words):
             uc.reg_write(arm.UC_ARM_REG_S0 + k, word)
         self.counts = dict.fromkeys(KINDS, 0)
+        self._pending.clear()
         try:
             uc.emu_start(self.image.symbols[name] | 1, SENTINEL)
         except KeyError:
@@ -361,7 +399,7 @@ class EmulatedSteps:
                 f"{self.compiler} -O2 {self.precision}; instructions executed, not cycles")
 
 
-def emulate_steps(folder: str | Path, voltage, current, precision: str = "float32",
+def emulate_steps(folder: str | Path | None, voltage, current, precision: str = "float32",
                   image: Image | None = None) -> EmulatedSteps:
     """Run the filter in ``folder`` on an emulated Cortex-M4 and count each step.
 
@@ -370,8 +408,9 @@ def emulate_steps(folder: str | Path, voltage, current, precision: str = "float3
 
     Parameters
     ----------
-    folder : path
-        Holds the generated ``imekf_ekf.c`` and ``imekf_ekf.h``.
+    folder : path or None
+        Holds the generated ``imekf_ekf.c`` and ``imekf_ekf.h`` (None when ``image``
+        is given).
     voltage, current : array_like, shape (N, 2)
         Alpha-beta samples, V and A.
     precision : str
