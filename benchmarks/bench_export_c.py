@@ -15,7 +15,10 @@ Same record for all (the loaded 2.2 kW motor from the project's plant, 12-bit AD
 
 Operation counts: the Python kernel's step on counting numbers and the C's compiled
 as C++ with a counting type (imekf.export.flops). Cortex-M4F: arm-none-eabi-gcc
-object size and ``-fstack-usage``; cycles per step estimated at 1 flop per cycle.
+object size and ``-fstack-usage``; cycles per step estimated at 1 flop per cycle
+(an estimate); instructions per step counted on an emulated Cortex-M4 (unicorn,
+imekf.export.emulate) over the record's first ``--emulated-steps`` steps, float32
+and float64 (software double precision).
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from sim_data import loaded_steady_state_log  # noqa: E402
 
 from imekf.estimators import ekf_kernel as kernel  # noqa: E402
 from imekf.estimators.ekf import EkfConfig  # noqa: E402
-from imekf.export import c_code, flops, toolchain  # noqa: E402
+from imekf.export import c_code, emulate, flops, toolchain  # noqa: E402
 from imekf.motor.motor_file import load_motor  # noqa: E402
 
 CLOCK_HZ = 168e6
@@ -133,6 +136,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=200_000)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--emulated-steps", type=int, default=200,
+                        help="steps run on the emulated Cortex-M4")
     parser.add_argument("--json", help="write the figures as JSON to this path")
     args = parser.parse_args()
 
@@ -143,7 +148,8 @@ def main() -> None:
     voltage = np.ascontiguousarray(voltage)
     current = np.ascontiguousarray(current)
     report = {"samples": len(current), "gcc": toolchain.compiler_version("gcc"),
-              "step_ns": {}, "flops": {}, "cortex_m4f": {}, "estimate": {}}
+              "step_ns": {}, "flops": {}, "cortex_m4f": {}, "estimate": {}, "emulated": {}}
+    missing_emulator = emulate.missing_tool()
     print(f"data: {len(current)} samples of the loaded 2.2 kW motor at 10 kHz; "
           f"{report['gcc']}")
     with tempfile.TemporaryDirectory(prefix="imekf-bench-c-") as tmp:
@@ -170,6 +176,15 @@ def main() -> None:
                     row[f"c_{precision}_last_state_max_relative_difference"] = rel
                 counts = flops.count_c_step(folder)
                 report["flops"][discretization][f"c_{precision}"] = counts
+                if missing_emulator is None:
+                    rows = slice(0, args.emulated_steps + 1)
+                    steps = emulate.emulate_steps(folder, voltage[rows], current[rows],
+                                                  precision, samples="the record")
+                    report["emulated"][f"{precision}_{discretization}"] = {
+                        "emulator": steps.emulator, "compiler": steps.compiler,
+                        "steps": len(steps.per_step), "totals": list(steps.totals),
+                        "floating_point": list(steps.floating_point),
+                        "median_by_kind": steps.median_by_kind(), "text": steps.text()}
                 if precision == "float32" and toolchain.have(toolchain.ARM_CC):
                     build = toolchain.cortex_m4f_build(folder)
                     report["cortex_m4f"][discretization] = {
@@ -219,6 +234,12 @@ def main() -> None:
               f"helpers {m['soft_double_calls'] or 'none'}; estimate {e['flops_per_step']} "
               f"cycles = {e['us_at_168_MHz']:.2f} us at 168 MHz = "
               f"{100 * e['share_of_10kHz_period']:.1f} % of a 10 kHz period")
+    for key, e in report["emulated"].items():
+        print(f"instructions on an emulated Cortex-M4 ({e['emulator']}), {key}, first "
+              f"{e['steps']} steps of the record: {e['text']}")
+    if missing_emulator is not None:
+        print(f"instructions on an emulated Cortex-M4: not measured ({missing_emulator} "
+              f"not found)")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2))
 

@@ -885,6 +885,50 @@ COMPILED: list[Quote] = [
 """Numbers of export-c.md that the compilers give: checked with the page's compilers
 (:data:`ARM_BUILD`, :data:`HOST_BUILD`) only, as other versions give other sizes."""
 
+UNICORN_BUILD = "2.1.4"
+_EMULATED = (r"instructions on an emulated Cortex-M4 \(unicorn [\d.]+\): (\d+) per step \(min / "
+             r"median / max (\d+) / (\d+) / (\d+) over \d+ steps on steady-state samples\), of "
+             r"them floating-point (\d+) \((\d+) add/sub, (\d+) mul, (\d+) div, (\d+) "
+             r"abs/neg/cmp/cvt/mov, (\d+) load/store, (\d+) core-FP moves\)")
+
+
+def _emulated(command: str):
+    """The instruction counts of ``command``'s emulated line: min, median, max, the
+    floating-point ones and their kinds (the median printed first and again in the span
+    is quoted once)."""
+    def read(runner: Runner) -> list[Value]:
+        _, low, median, high, *kinds = printed(command, _EMULATED)(runner)
+        return [low, median, high, *kinds]
+    return read
+
+
+def _emulated_cycles(runner: Runner):
+    """export-c.md's estimate from the instruction count: the count plus 13 cycles per
+    division, at 168 MHz, against the 100 us period: ZOH cycles, us, percent, then Euler
+    cycles, us."""
+    figures = []
+    for command in (_F32_ZOH, _F32_EULER):
+        counts = printed(command, _EMULATED)(runner)
+        total, divisions = counts[0], counts[7]
+        cycles = total.value + 13 * divisions.value
+        figures += [cycles, cycles / 168.0]
+        if command == _F32_ZOH:
+            figures.append(cycles / 168.0)
+    return tuple(figures)
+
+
+EMULATED: list[Quote] = [
+    Quote(EXPORT_MD, "| ZOH | {} / **{}** / {} | {} | {} | {} | {} | {} | {} | {} |",
+          _emulated(_F32_ZOH)),
+    Quote(EXPORT_MD, "| Euler | {} / **{}** / {} | {} | {} | {} | {} | {} | {} | {} |",
+          _emulated(_F32_EULER)),
+    Quote(EXPORT_MD, "the count plus 13 cycles per division, **{} cycles, {} us at 168 MHz, "
+          "{} % of the 10 kHz period** for ZOH and {} cycles, {} us for Euler",
+          computed(_emulated_cycles)),
+]
+"""Numbers of export-c.md that the emulated Cortex-M4 gives: checked with the page's
+cross compiler (:data:`ARM_BUILD`) and unicorn (:data:`UNICORN_BUILD`) only."""
+
 
 def _no_load_flux(name: str) -> float:
     from imekf.motor.motor_file import load_motor
@@ -979,6 +1023,16 @@ def test_a_size_a_page_quotes_is_the_compilers(runner, quote):
     for tool, version in ((toolchain.ARM_CC, ARM_BUILD), (toolchain.HOST_CC, HOST_BUILD)):
         if not toolchain.have(tool) or toolchain.compiler_version(tool) != version:
             pytest.skip(f"the page's sizes are {version}'s")
+    _check(quote, runner)
+
+
+@pytest.mark.parametrize("quote", EMULATED, ids=str)
+def test_an_instruction_count_a_page_quotes_is_the_emulators(runner, quote):
+    from imekf.export import emulate, toolchain
+
+    if (not toolchain.have(toolchain.ARM_CC) or toolchain.compiler_version(toolchain.ARM_CC)
+            != ARM_BUILD or emulate.unicorn_version() != UNICORN_BUILD):
+        pytest.skip(f"the page's counts are {ARM_BUILD}'s on unicorn {UNICORN_BUILD}")
     _check(quote, runner)
 
 

@@ -359,6 +359,8 @@ class EmulatedSteps:
         read from the emulated memory, shape (steps + 1, 5).
     statuses : tuple of int
         Status codes of the correction and of each step.
+    samples : str
+        What the steps were run on, for :meth:`text`.
     """
 
     emulator: str
@@ -367,6 +369,7 @@ class EmulatedSteps:
     per_step: tuple[dict, ...]
     states: np.ndarray
     statuses: tuple[int, ...]
+    samples: str = "steady-state samples"
 
     @property
     def totals(self) -> tuple[int, ...]:
@@ -394,13 +397,14 @@ class EmulatedSteps:
                  "load_store": "load/store", "transfer": "core-FP moves"}
         fp = ", ".join(f"{kinds[k]:g} {names[k]}" for k in FP_KINDS if kinds[k])
         return (f"{median(self.totals):g} per step (min / median / max {span(self.totals)} "
-                f"over {len(self.per_step)} steps on steady-state samples), of them "
+                f"over {len(self.per_step)} steps on {self.samples}), of them "
                 f"floating-point {median(self.floating_point):g} ({fp}); "
                 f"{self.compiler} -O2 {self.precision}; instructions executed, not cycles")
 
 
 def emulate_steps(folder: str | Path | None, voltage, current, precision: str = "float32",
-                  image: Image | None = None) -> EmulatedSteps:
+                  image: Image | None = None, samples: str = "steady-state samples"
+                  ) -> EmulatedSteps:
     """Run the filter in ``folder`` on an emulated Cortex-M4 and count each step.
 
     Row 0 is a correction (``imekf_ekf_correct`` with ``current[0]``), row k a step
@@ -417,6 +421,8 @@ def emulate_steps(folder: str | Path | None, voltage, current, precision: str = 
         The precision the C was generated in.
     image : Image, optional
         The image of ``folder``'s C, if already built (:func:`build_image`).
+    samples : str
+        What ``voltage`` and ``current`` are, for the text of the result.
 
     Returns
     -------
@@ -448,7 +454,7 @@ def emulate_steps(folder: str | Path | None, voltage, current, precision: str = 
         if status != 0:
             break
     return EmulatedSteps(f"{UNICORN} {m4.version}", image.compiler, precision,
-                         tuple(per_step), np.array(states), tuple(statuses))
+                         tuple(per_step), np.array(states), tuple(statuses), samples)
 
 
 DEFAULT_FREQUENCY = 50.0
