@@ -2,6 +2,7 @@
 function, the encoding classifier against the disassembler, the emulated step against the
 host build, and the line export-c prints."""
 
+import ctypes
 import re
 import struct
 import subprocess
@@ -187,6 +188,33 @@ def test_the_emulated_step_gives_the_host_builds_numbers(c_filters, step_images,
     assert steps.states.dtype == np.float32
     np.testing.assert_array_equal(steps.states, states.astype(np.float32))
     assert steps.states[-1, 4] > 1.0  # the speed estimate moved off zero
+
+
+def test_the_closed_form_branch_runs_newlibs_functions(c_filters, step_images, motulator):
+    """Above the series bound (|omega_r T / 2|^2 > 1/16: 6000 electrical rad/s at 10 kHz)
+    the ZOH step takes the closed forms, calling newlib's expm1f, sinf and cosf: more
+    instructions, and the host's state (glibc's functions) to float32 rounding."""
+    _, host = c_filters["float32", "zoh"]
+    voltage, current = emulate.steady_state_samples(
+        motulator, EkfConfig().resolved_sample_period, 2)
+    m4 = emulate.CortexM4(step_images["zoh"][0])
+    state = host.State()
+    ref = ctypes.byref(state)
+    host.lib.imekf_ekf_init(ref)
+    m4.call("imekf_ekf_init", emulate.STATE)
+    state.x[4] = 6000.0
+    m4.uc.mem_write(emulate.STATE + 16, struct.pack("<f", 6000.0))
+    assert host.lib.imekf_ekf_correct(ref, *current[0]) == 0
+    assert m4.call("imekf_ekf_correct", emulate.STATE, current[0])[0] == 0
+    _, closed = m4.call("imekf_ekf_step", emulate.STATE, (*voltage[0], *current[1]))
+    assert host.lib.imekf_ekf_step(ref, *voltage[0], *current[1]) == 0
+    np.testing.assert_allclose(m4.read_reals(emulate.STATE, 20),
+                               np.array(state.x[:] + state.p[:], dtype=np.float32),
+                               rtol=1e-5, atol=1e-7)
+    m4.call("imekf_ekf_init", emulate.STATE)
+    m4.call("imekf_ekf_correct", emulate.STATE, current[0])
+    _, usual = m4.call("imekf_ekf_step", emulate.STATE, (*voltage[0], *current[1]))
+    assert sum(closed.values()) > sum(usual.values()) + 100
 
 
 @pytest.mark.parametrize("discretization", ["zoh", "euler"])
