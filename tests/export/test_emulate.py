@@ -100,13 +100,18 @@ def test_the_counter_counts_a_hand_counted_function(hand_image, n):
     assert s[16] == 0.0  # vmovle not executed
 
 
-def test_a_faulting_call_is_an_emulation_error(hand_image):
+def test_a_faulting_call_is_an_emulation_error(hand_image, monkeypatch):
     m4 = emulate.CortexM4(hand_image)
     m4.uc.mem_write(hand_image.symbols["hand_counted"], b"\x00\xde")  # udf #0
     with pytest.raises(emulate.EmulationError, match="hand_counted: the emulated call"):
         m4.call("hand_counted", 1)
     with pytest.raises(emulate.EmulationError, match="no such function"):
         m4.call("no_such_function")
+    m4 = emulate.CortexM4(hand_image)
+    m4.uc.mem_write(hand_image.symbols["hand_counted"], b"\xfe\xe7")  # b . (for ever)
+    monkeypatch.setattr(emulate, "MAX_INSTRUCTIONS", 50)
+    with pytest.raises(emulate.EmulationError, match="did not return within 50 "):
+        m4.call("hand_counted", 1)
 
 
 _CORE_REGISTER = re.compile(r"\b(r\d+|sp|lr|ip|fp|sl|pc|apsr_nzcv)\b", re.IGNORECASE)

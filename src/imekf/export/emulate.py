@@ -10,7 +10,10 @@ model): each function is called the way the AAPCS hard-float convention calls
 it (pointer in r0, reals in s0-s3 or d0-d3) and returns to a sentinel address.
 A ``UC_HOOK_CODE`` hook counts every instruction the emulator executes, sorted
 by its encoding (:func:`instruction_kind`) into the FPv4-SP instructions
-(coprocessors 10 and 11) of each kind and the rest.
+(coprocessors 10 and 11) of each kind and the rest. An instruction of an IT
+block whose condition fails is counted too (the processor issues it as a no
+operation); unicorn does not call the hook for it, so the hook counts an IT
+block's instructions at its IT instruction.
 
 An instruction count is not a cycle count: the emulator has no pipeline, no
 wait states of the flash, no bus or memory latency, and gives every
@@ -55,6 +58,8 @@ STACK_TOP = BASE + MEMORY - 0x100
 """Initial stack pointer (the stack grows down towards :data:`STATE`)."""
 SENTINEL = BASE + MEMORY - 0x10
 """Return address of every call (a branch to itself is stored there, never run)."""
+MAX_INSTRUCTIONS = 10_000_000
+"""Instructions one call may execute before it is stopped as not returning."""
 
 LINKER_SCRIPT = f"""\
 MEMORY {{ RAM (rwx) : ORIGIN = {BASE:#x}, LENGTH = {STATE - BASE:#x} }}
@@ -75,6 +80,7 @@ LINK_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d
 """Link of the bare-metal image: newlib-nano's libm and libgcc, no start files."""
 
 ENTRY_POINTS = ("imekf_ekf_init", "imekf_ekf_correct", "imekf_ekf_step")
+"""The functions of the filter the image keeps and the emulator calls."""
 
 FP_KINDS = ("add", "mul", "multiply_accumulate", "div", "sqrt", "other_arithmetic",
             "load_store", "transfer")
@@ -112,7 +118,8 @@ def instruction_kind(code: bytes) -> str:
     """Kind of one Thumb instruction (:data:`KINDS`) from its 2 or 4 bytes.
 
     The floating-point instructions of the FPv4-SP are the 32-bit coprocessor
-    instructions ``1110 110x`` and ``1110 1110`` (first byte) on coprocessor 10 or 11
+    instructions ``1110 110x`` and ``1110 1110`` (the high byte of the first
+    halfword) on coprocessor 10 or 11
     (bits 11-8 of the second halfword ``101x``); the kinds follow the opcode
     fields of the ARMv7-M encoding (ARM DDI 0403, A6.4 and A7.9).
 
@@ -319,7 +326,7 @@ class CortexM4:
         self.counts = dict.fromkeys(KINDS, 0)
         self._pending.clear()
         try:
-            uc.emu_start(self.image.symbols[name] | 1, SENTINEL)
+            uc.emu_start(self.image.symbols[name] | 1, SENTINEL, count=MAX_INSTRUCTIONS)
         except KeyError:
             raise EmulationError(f"{name}: no such function in the image") from None
         except self._unicorn.UcError as exc:
@@ -327,7 +334,8 @@ class CortexM4:
             raise EmulationError(f"{name}: the emulated call stopped at {pc:#x}: {exc}"
                                  ) from None
         if uc.reg_read(arm.UC_ARM_REG_PC) != SENTINEL:
-            raise EmulationError(f"{name}: the emulated call did not return")
+            raise EmulationError(f"{name}: the emulated call did not return within "
+                                 f"{MAX_INSTRUCTIONS} instructions")
         return uc.reg_read(arm.UC_ARM_REG_R0), dict(self.counts)
 
     def read_reals(self, address: int, n: int, precision: str = "float32") -> np.ndarray:
