@@ -189,7 +189,7 @@ def build_image(sources, entry_points=ENTRY_POINTS,
     -------
     Image
     """
-    cc = toolchain._need(toolchain.ARM_CC)
+    cc = toolchain.need(toolchain.ARM_CC)
     with tempfile.TemporaryDirectory(prefix="imekf-m4-") as tmp:
         tmp_path = Path(tmp)
         objects = []
@@ -198,21 +198,21 @@ def build_image(sources, entry_points=ENTRY_POINTS,
             source_flags = (flags if str(source).endswith(".c")
                             else ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16",
                                   "-mfloat-abi=hard"))
-            toolchain._run([cc, *source_flags, "-c", str(source), "-o", str(obj)],
-                           f"{toolchain.ARM_CC} build")
+            toolchain.run_tool([cc, *source_flags, "-c", str(source), "-o", str(obj)],
+                               f"{toolchain.ARM_CC} build")
             objects.append(str(obj))
         script = tmp_path / "image.ld"
         script.write_text(LINKER_SCRIPT)
         elf_path = tmp_path / "image.elf"
         keep = [f"-Wl,--undefined={name}" for name in entry_points]
-        toolchain._run([cc, *LINK_FLAGS, "-T", str(script), *keep, *objects, "-lm",
-                        "-o", str(elf_path)], f"{toolchain.ARM_CC} link")
+        toolchain.run_tool([cc, *LINK_FLAGS, "-T", str(script), *keep, *objects, "-lm",
+                            "-o", str(elf_path)], f"{toolchain.ARM_CC} link")
         binary = tmp_path / "image.bin"
-        toolchain._run([toolchain._need(ARM_OBJCOPY), "-O", "binary", str(elf_path), str(binary)],
-                       ARM_OBJCOPY)
+        toolchain.run_tool([toolchain.need(ARM_OBJCOPY), "-O", "binary", str(elf_path),
+                            str(binary)], ARM_OBJCOPY)
         symbols = {}
-        for line in toolchain._run([toolchain._need(toolchain.ARM_NM), str(elf_path)],
-                                   toolchain.ARM_NM).splitlines():
+        for line in toolchain.run_tool([toolchain.need(toolchain.ARM_NM), str(elf_path)],
+                                       toolchain.ARM_NM).splitlines():
             match = re.match(r"([0-9a-f]+) [TtDdBbRr] (\S+)$", line)
             if match:
                 symbols[match.group(2)] = int(match.group(1), 16)

@@ -45,14 +45,17 @@ def have(tool: str) -> bool:
     return shutil.which(tool) is not None
 
 
-def _need(tool: str) -> str:
+def need(tool: str) -> str:
+    """The path of ``tool``; :class:`ToolMissing` when it is not on PATH."""
     path = shutil.which(tool)
     if path is None:
         raise ToolMissing(f"{tool} not found (install it to build or measure the C)")
     return path
 
 
-def _run(cmd: list[str], what: str) -> str:
+def run_tool(cmd: list[str], what: str) -> str:
+    """Run ``cmd`` (at most 300 s) and return its standard output; an :class:`ImekfError`
+    naming ``what``, the command and its standard error when it fails."""
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     if done.returncode != 0:
         raise ImekfError(f"{what} failed: {' '.join(cmd)}\n{done.stderr.strip()[:3000]}")
@@ -61,7 +64,7 @@ def _run(cmd: list[str], what: str) -> str:
 
 def compiler_version(tool: str) -> str:
     """First line of ``tool --version``, shortened (e.g. ``gcc 12.2.0``)."""
-    line = _run([_need(tool), "--version"], f"{tool} --version").splitlines()[0]
+    line = run_tool([need(tool), "--version"], f"{tool} --version").splitlines()[0]
     match = re.search(r"(\d+\.\d+\.\d+)", line)
     return f"{tool} {match.group(1)}" if match else line
 
@@ -70,7 +73,7 @@ def build_shared_library(folder: str | Path, output: str | Path,
                          flags: tuple[str, ...] = STRICT_FLAGS) -> Path:
     """Compile ``folder/imekf_ekf.c`` into a host shared library (for ctypes)."""
     output = Path(output)
-    _run([_need(HOST_CC), *flags, "-shared", "-fPIC", "-o", str(output),
+    run_tool([need(HOST_CC), *flags, "-shared", "-fPIC", "-o", str(output),
           str(Path(folder) / "imekf_ekf.c"), "-lm"], "host build")
     return output
 
@@ -171,7 +174,7 @@ def _reachable(name: str, callees) -> list[str]:
 
 def _object(folder: Path, cc: str, flags: tuple[str, ...], tmp: Path):
     obj = tmp / "imekf_ekf.o"
-    _run([_need(cc), *flags, "-fstack-usage", "-fcallgraph-info=su", "-c",
+    run_tool([need(cc), *flags, "-fstack-usage", "-fcallgraph-info=su", "-c",
           str(folder / "imekf_ekf.c"), "-o", str(obj)], f"{cc} build")
     return obj, _call_graph(obj.with_suffix(".ci"))
 
@@ -225,11 +228,11 @@ def cortex_m4f_build(folder: str | Path) -> CrossBuild:
     """Cross-compile ``folder/imekf_ekf.c`` with :data:`CORTEX_M4F_FLAGS` and inspect it."""
     with tempfile.TemporaryDirectory(prefix="imekf-m4f-") as tmp:
         obj, graph = _object(Path(folder), ARM_CC, CORTEX_M4F_FLAGS, Path(tmp))
-        size_lines = _run([_need(ARM_SIZE), str(obj)], "arm-none-eabi-size").splitlines()
+        size_lines = run_tool([need(ARM_SIZE), str(obj)], "arm-none-eabi-size").splitlines()
         text, data, bss = (int(v) for v in size_lines[1].split()[:3])
         undefined = tuple(sorted(
             line.split()[-1] for line in
-            _run([_need(ARM_NM), "-u", str(obj)], "arm-none-eabi-nm").splitlines()
+            run_tool([need(ARM_NM), "-u", str(obj)], "arm-none-eabi-nm").splitlines()
             if line.strip()))
     stack = _stack(compiler_version(ARM_CC) + " cortex-m4 hard-float", graph)
     return CrossBuild(text, data, bss, stack,
