@@ -38,6 +38,8 @@ CASES = {
     "sat-identified": (HERE / "peer-cases" / "sat-identified.toml", "sat"),
     "ls": (HERE / "peer-cases" / "ls.toml", "ls"),
     "ls-dead-time": (HERE / "peer-cases" / "ls-dead-time.toml", "ls-dead-time"),
+    "ls-dead-time-identified": (HERE / "peer-cases" / "ls-dead-time-identified.toml",
+                                "ls-dead-time"),
 }
 """Case name -> (imekf scenario: a file or a shipped scenario's name, motulator's case in
 ``peer_motulator.py``). ``sat-identified`` is ``sat`` with imekf's controller and
