@@ -269,9 +269,11 @@ def register_report(sub) -> None:
     p.set_defaults(handler=_cmd_report)
 
 
-def _run_with_progress(scenario, label: str, progress: bool, timed: bool = False):
+def _run_with_progress(scenario, label: str, progress: bool, timed: bool = False,
+                       c_estimator=None):
     """Run ``scenario`` after the compile step (said on a first run), with progress; with
-    ``timed``, also the run's wall time in s (the compile not counted)."""
+    ``timed``, also the run's wall time in s (the compile not counted); ``c_estimator``:
+    the exported C as the estimator (:func:`imekf.export.sil.c_builder`)."""
     import time
 
     from imekf.cli.first_run import (
@@ -283,13 +285,15 @@ def _run_with_progress(scenario, label: str, progress: bool, timed: bool = False
     from imekf.scenarios.scenario import run_scenario
 
     warm_up = scenario.shortened(WARM_UP_ROWS * scenario.drive.sample_period)
-    kind, signature_part = drive_loop_kind(scenario.drive.estimator.name)
+    kind, signature_part = drive_loop_kind(scenario.drive.estimator.name,
+                                           c_in_loop=c_estimator is not None)
     compile_first(kind, kind,
-                  lambda: run_scenario(warm_up, raise_on_divergence=False),
+                  lambda: run_scenario(warm_up, raise_on_divergence=False,
+                                       c_estimator=c_estimator),
                   drive_dispatchers(), signature_part=signature_part)  # --no-progress or not
     start = time.perf_counter()
     result = run_scenario(scenario, progress=Progress(label) if progress else None,
-                          raise_on_divergence=False)
+                          raise_on_divergence=False, c_estimator=c_estimator)
     return (result, time.perf_counter() - start) if timed else result
 
 
@@ -390,6 +394,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             print(f"{name:16} {load_scenario(name).description}")
             print(f"{'':16} {scenario_library_path(name)}")
         return 0
+    c_estimator = _c_estimator(args.estimator)  # no compiler: exit 2 before any work
     scenario = load_scenario(args.scenario)
     formats = [ref for ref in args.log_format or [] if _file_input(ref)]
     out = _check_run_folder(args.out if args.out is not None else f"imekf-{scenario.name}",
@@ -398,7 +403,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.sensored:
         settings["sensing.sensorless"] = False
     if args.estimator is not None:
-        settings["estimator"] = args.estimator
+        settings["estimator"] = kernel_name(args.estimator)
     if args.inverter is not None:
         settings["inverter.model"] = args.inverter
     if settings:
@@ -406,13 +411,25 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.duration is not None:
         scenario = _shortened(scenario, args.duration)
     wanted = _simulated_formats(args.log_format or [])
-    result, wall = _run_with_progress(scenario, "simulate", args.progress, timed=True)
+    extra = None
+    if c_estimator is not None:  # built (said if it takes long) before the compile step
+        built = c_estimator(scenario.model, scenario.drive.resolve(scenario.model).estimator.ekf)
+        extra = {"software_in_the_loop": {"estimator": args.estimator,
+                                          "precision": built.precision,
+                                          "library": str(built.library)}}
+    result, wall = _run_with_progress(scenario, "simulate", args.progress, timed=True,
+                                      c_estimator=c_estimator)
     log_formats = {name: make(result) for name, make in wanted.items()}
     report = write_run(scenario, result, out, html=args.html, replace_folder=True,
-                       log_formats=log_formats, figures=args.figures)
+                       log_formats=log_formats, figures=args.figures, extra=extra)
     drive = result.config
     print(f"scenario {scenario.name}: {scenario.description}")
-    print(f"estimator {drive_mode(drive)}: {estimator_spec(drive.estimator.name).description}; "
+    described = estimator_spec(drive.estimator.name).description
+    if c_estimator is not None:
+        described = (f"{args.estimator}, the paper's EKF as its exported C "
+                     f"({c_estimator.precision}, built with the system compiler, called each "
+                     f"sample through ctypes; {built.library})")
+    print(f"estimator {drive_mode(drive)}: {described}; "
           f"{drive.inverter.model} inverter, T = {drive.sample_period * 1e6:g} us")
     if len(result.time):
         startup, steady = windows(result, scenario.steady_window)
@@ -431,6 +448,28 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     _report_divergence(result)
     _print_files(report["files"])
     return _runaway_status(result, report)
+
+
+def kernel_name(name: str) -> str:
+    """The registry estimator a name runs: ``ekf`` for the C in the loop (``ekf-c``,
+    ``ekf-c32``), else the name."""
+    from imekf.estimators.c_in_loop import kernel_name as name_of
+
+    return name_of(name)
+
+
+def _c_estimator(name: str | None):
+    """The exported C's builder for ``--estimator ekf-c`` / ``ekf-c32``
+    (:func:`imekf.export.sil.c_builder`; the compiler found now, or ``error:``), else
+    None."""
+    from imekf.estimators.c_in_loop import C_IN_LOOP
+
+    if name not in C_IN_LOOP:
+        return None
+    from imekf.export import sil
+
+    sil.compiler()
+    return sil.c_builder(name, announce=True)
 
 
 def _simulated_formats(refs: list[str]) -> dict:
@@ -512,6 +551,7 @@ def register_drive_commands(sub) -> None:
 def _cmd_compare(args: argparse.Namespace) -> int:
     import json
 
+    from imekf.estimators.c_in_loop import C_IN_LOOP
     from imekf.estimators.registry import estimator_names, estimator_spec
     from imekf.io.atomic import FileSet
     from imekf.io.output_paths import Outputs
@@ -527,7 +567,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     scenario_names = args.scenarios or library_names()
     estimators = args.estimators or estimator_names()
     for name in estimators:
-        estimator_spec(name, f"--estimators {name}:")
+        if name not in C_IN_LOOP:
+            estimator_spec(name, f"--estimators {name}:")
+    builders = {e: _c_estimator(e) for e in estimators}  # no compiler: exit 2 now
     scenarios = [load_scenario(name) for name in scenario_names]
     inputs = [path for name in scenario_names for path in scenario_input_files(name)]
     figure_names = [f"{s.name}.png" for s in scenarios]
@@ -547,12 +589,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     with FileSet() as files:  # the whole comparison, or nothing; an earlier one replaced
         files.folder(out, replace=True)
         for i, scenario in enumerate(scenarios):
-            runs = [scenario.with_drive(sensing={"sensorless": True}, estimator={"name": e})
+            runs = [scenario.with_drive(sensing={"sensorless": True},
+                                        estimator={"name": kernel_name(e)})
                     for e in estimators]
             done = i * len(estimators)
             results = dict(zip(estimators, run_scenarios(
                 runs, progress=(lambda f, d=done: progress((d + f * len(estimators)) / total))
-                if progress else None), strict=True))
+                if progress else None, c_estimators=[builders[e] for e in estimators]),
+                strict=True))
             rows.extend(cell_metrics(scenario, e, r) for e, r in results.items())
             if args.figures:
                 figure = out / f"{scenario.name}.png"
@@ -604,6 +648,11 @@ def estimators_text(where: str = "compare") -> str:
     lines += [f"    {s.name:20} {s.description}" for s in specs if not s.needs_true_speed]
     lines += [f"  sensored (they also need the measured speed; {apart}):"]
     lines += [f"    {s.name:20} {s.description}" for s in specs if s.needs_true_speed]
+    if where != "estimate":
+        lines += ["  the exported C in the loop (software in the loop; built with the system C "
+                  "compiler, not in compare's default list):",
+                  f"    {'ekf-c':20} ekf as the C of imekf export-c --precision float64",
+                  f"    {'ekf-c32':20} ekf as the C of imekf export-c --precision float32"]
     return "\n".join(lines)
 
 

@@ -34,7 +34,7 @@ from pathlib import Path
 
 COMPILE_SECONDS = {"estimate": 20, "precompiled": 25, "batch": 50, "identify": 1,
                    "drive-shared": 12, "drive-ekf": 5, "drive-variants": 17, "drive-flux": 4,
-                   "drive-sat": 9, "drive-ukf": 17, "drive": 60}
+                   "drive-sat": 9, "drive-ukf": 17, "drive-c": 5, "drive": 60}
 """About how long the first compile takes on an idle core, s, by what is compiled, as
 measured on the project's reference machine (2 cores, 2.6 GHz; wall time of the first
 run in a fresh venv and HOME, the other core idle: ``benchmarks/bench_first_run.py`` and
@@ -69,7 +69,9 @@ COMPILED_WHAT = {"estimate": "estimate loops", "precompiled": "precompiled estim
                  "drive-variants": "closed loop of the EKFs with extra states",
                  "drive-flux": "closed loop of the current model and the MRAS",
                  "drive-sat": "closed loop of the saturation-aware EKF",
-                 "drive-ukf": "closed loop of the UKF", "drive": "closed loop"}
+                 "drive-ukf": "closed loop of the UKF",
+                 "drive-c": "closed loop of the exported C (software in the loop)",
+                 "drive": "closed loop"}
 """What the notice says is compiled, by :data:`COMPILE_SECONDS` key."""
 
 NOTICE_AFTER = 1.0
@@ -253,18 +255,22 @@ def drive_dispatchers() -> list[object]:
 
 DRIVE_LOOP_KEYS = {"PaperEkfInLoop": "drive-ekf", "VariantEkfInLoop": "drive-variants",
                    "FluxModelInLoop": "drive-flux", "SaturationEkfInLoop": "drive-sat",
-                   "UnscentedInLoop": "drive-ukf"}
+                   "UnscentedInLoop": "drive-ukf", "CInLoop": "drive-c"}
 """The :data:`COMPILE_SECONDS` key of the closed loop of each estimator family, by the type
 that names the family (:data:`imekf.estimators.registry.LOOP_FAMILIES`); ``drive`` for
 the loop of every estimator."""
 
 
-def drive_loop_kind(estimator: str) -> tuple[str, str]:
+def drive_loop_kind(estimator: str, c_in_loop: bool = False) -> tuple[str, str]:
     """(:data:`COMPILE_SECONDS` key, signature part) of the closed loop of ``estimator``:
     each family of estimators has a loop of its own
-    (:func:`imekf.estimators.registry.loop_estimator`)."""
+    (:func:`imekf.estimators.registry.loop_estimator`); ``c_in_loop``: the exported C's
+    (:class:`imekf.estimators.c_in_loop.CInLoop`)."""
+    from imekf.estimators.c_in_loop import CInLoop
     from imekf.estimators.registry import REGISTRY, loop_estimator
 
+    if c_in_loop:
+        return DRIVE_LOOP_KEYS[CInLoop.__name__], CInLoop.__name__
     tag = type(loop_estimator(REGISTRY[estimator].code)).__name__
     return DRIVE_LOOP_KEYS.get(tag, "drive"), tag
 

@@ -45,6 +45,7 @@ from typing import NamedTuple
 import numpy as np
 
 from imekf.errors import ParameterError
+from imekf.estimators.c_in_loop import CInLoop, c_in_loop_step
 from imekf.estimators.ekf_kernel import ekf_step, kalman_work_size
 from imekf.estimators.flux_models import CURRENT_MODEL, MRAS, N_FLUX_MODEL_STATE, flux_model_step
 from imekf.estimators.saturation import EKF_SAT, saturation_step
@@ -672,9 +673,12 @@ def loop_estimator(code: int):
 
 def loop_estimator_step(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
                         sample_period, discretization):
-    """:func:`estimator_step` of ``estimator`` (a :func:`loop_estimator`), arguments and
-    result as there. Plain Python: that call. Compiled: the step of the family its type
-    names, chosen when the caller is compiled (:func:`_loop_estimator_step`)."""
+    """:func:`estimator_step` of ``estimator`` (a :func:`loop_estimator`, or a
+    :class:`~.c_in_loop.CInLoop`: the exported C's step, :func:`~.c_in_loop.c_in_loop_step`),
+    arguments and result as there. Plain Python: that call. Compiled: the step of the
+    family its type names, chosen when the caller is compiled (:func:`_loop_estimator_step`)."""
+    if isinstance(estimator, CInLoop):
+        return c_in_loop_step(estimator, ws, u_sa, u_sb, z_sa, z_sb)
     return estimator_step(estimator.code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params,
                           constants, sample_period, discretization)
 
@@ -683,6 +687,12 @@ def _loop_estimator_step(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, para
                          sample_period, discretization):
     """The compiled :func:`loop_estimator_step`, chosen by the estimator's type."""
     kind = getattr(estimator, "instance_class", None)
+    if kind is CInLoop:
+        def exported_c(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constants,
+                       sample_period, discretization):
+            return c_in_loop_step(estimator, ws, u_sa, u_sb, z_sa, z_sb)
+
+        return exported_c
     step = next((step for family, _, step in LOOP_FAMILIES if family is kind), None)
     if step is None:
         def any_estimator(estimator, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params,

@@ -37,6 +37,7 @@ from imekf import __version__
 from imekf.errors import ParameterError
 from imekf.estimators import ekf_kernel, filter_model
 from imekf.estimators.ekf import EkfConfig
+from imekf.motor.model import model_coefficients
 from imekf.motor.parameters import MotorParameters
 
 PRECISIONS = ("float32", "float64")
@@ -222,6 +223,11 @@ def substitutions(motor: MotorParameters, config: EkfConfig, precision: str,
         "Q_FLUX": lit(config.process_noise_per_step[1]),
         "Q_SPEED": lit(config.process_noise_per_step[2]),
         "R_CURRENT": lit(config.measurement_noise),
+        # the speed noise that follows the commanded acceleration (registry.make_workspace)
+        "SPEED_NOISE_RULE": "1" if config.speed_noise_follows_acceleration else "0",
+        "SPEED_NOISE_ETA": lit(model_coefficients(motor.pack())[1]),
+        "SPEED_NOISE_LAG": lit(motor.electrical_from_rpm(config.ramp_lag_budget_rpm)),
+        "SPEED_NOISE_FLUX_FLOOR": lit(config.ramp_flux_floor),
         "COSH_M1": _list(filter_model._COSH_M1, precision),
         "SINH_M1": _list(filter_model._SINH_M1, precision),
         "COS_M1": _list(filter_model._COS_M1, precision),

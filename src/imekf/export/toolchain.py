@@ -59,6 +59,11 @@ def _run(cmd: list[str], what: str) -> str:
     return done.stdout
 
 
+def run_tool(cmd: list[str], what: str) -> str:
+    """Run ``cmd``; its stdout, or :class:`ImekfError` naming ``what`` with its stderr."""
+    return _run(cmd, what)
+
+
 def compiler_version(tool: str) -> str:
     """First line of ``tool --version``, shortened (e.g. ``gcc 12.2.0``)."""
     line = _run([_need(tool), "--version"], f"{tool} --version").splitlines()[0]

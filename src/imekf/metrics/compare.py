@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from imekf.estimators.c_in_loop import kernel_name
 from imekf.estimators.registry import REGISTRY, estimator_spec
 from imekf.metrics.drive import windows
 from imekf.metrics.extra_states import extra_states
@@ -87,7 +88,7 @@ def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dic
     row["convergence_time_s"] = (nan if result.diverged else convergence_time(
         result.time, error, CONVERGENCE_BAND * rated_rpm))
     row["extra_error"] = _extra_error(scenario, estimator, result, steady)
-    if REGISTRY[estimator].extras and not result.diverged:
+    if REGISTRY[kernel_name(estimator)].extras and not result.diverged:
         row["extra_states"] = {e.pop("key"): e for e in cell_extra_states(scenario, result,
                                                                           steady)}
     row["verdict"] = verdict(row, rated_rpm)
@@ -156,7 +157,7 @@ def cell_extra_states(scenario: Scenario, result: DriveResult, steady: slice) ->
 
 
 def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady) -> str:
-    if not REGISTRY[estimator].extras:
+    if not REGISTRY[kernel_name(estimator)].extras:
         return "-"
     if result.diverged:
         return "diverged"
@@ -173,4 +174,4 @@ def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady
 def sensored(estimator: str) -> bool:
     """Whether an estimator reads the measured (encoder) speed: not comparable with the
     sensorless ones (:attr:`imekf.estimators.registry.EstimatorSpec.needs_true_speed`)."""
-    return estimator_spec(estimator).needs_true_speed
+    return estimator_spec(kernel_name(estimator)).needs_true_speed

@@ -25,7 +25,8 @@ def default_workers() -> int:
 
 def run_scenarios(scenarios: Sequence[Scenario], workers: int | None = None,
                   progress: Callable[[float], None] | None = None,
-                  raise_on_divergence: bool = False) -> list[DriveResult]:
+                  raise_on_divergence: bool = False,
+                  c_estimators: Sequence[Callable | None] | None = None) -> list[DriveResult]:
     """Run scenarios in parallel threads; results in the order given.
 
     Parameters
@@ -39,18 +40,23 @@ def run_scenarios(scenarios: Sequence[Scenario], workers: int | None = None,
     raise_on_divergence : bool
         As in :func:`run_scenario`; false by default so that a sweep survives a
         diverging member (its result carries ``diverged_at``).
+    c_estimators : sequence, optional
+        Per run, None or the exported C as its estimator (``c_estimator`` of
+        :func:`run_scenario`).
     """
     workers = default_workers() if workers is None else max(1, int(workers))
     if not scenarios:
         return []
     # compile (or load from the cache) once before the threads start
     results: list[DriveResult | None] = [None] * len(scenarios)
-    results[0] = run_scenario(scenarios[0], raise_on_divergence=raise_on_divergence)
+    c_estimators = [None] * len(scenarios) if c_estimators is None else list(c_estimators)
+    results[0] = run_scenario(scenarios[0], raise_on_divergence=raise_on_divergence,
+                              c_estimator=c_estimators[0])
     done = 1
     if progress is not None:
         progress(done / len(scenarios))
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(run_scenario, s, None, raise_on_divergence): k
+        futures = {pool.submit(run_scenario, s, None, raise_on_divergence, c_estimators[k]): k
                    for k, s in enumerate(scenarios) if k > 0}
         for future in as_completed(futures):
             results[futures[future]] = future.result()

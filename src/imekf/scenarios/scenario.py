@@ -238,8 +238,10 @@ class Scenario:
 
 
 def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = None,
-                 raise_on_divergence: bool = True) -> DriveResult:
-    """Simulate a scenario in closed loop."""
+                 raise_on_divergence: bool = True,
+                 c_estimator: Callable | None = None) -> DriveResult:
+    """Simulate a scenario in closed loop (``c_estimator``: the exported C as the
+    estimator, :func:`~imekf.simulation.drive.simulate_drive`)."""
     plant = scenario.plant_motor
     initial = None
     if scenario.plant_initial_speed_rpm:
@@ -255,4 +257,5 @@ def run_scenario(scenario: Scenario, progress: Callable[[float], None] | None = 
         plant_initial_state=initial,
         progress=progress,
         raise_on_divergence=raise_on_divergence,
+        c_estimator=c_estimator,
     )

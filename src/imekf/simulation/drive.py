@@ -34,7 +34,8 @@ from imekf.control.config import (
 )
 from imekf.control.foc import controller_settings, make_controller_state
 from imekf.errors import DivergenceError, ParameterError
-from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD
+from imekf.estimators.c_in_loop import CFilter
+from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD, EkfConfig
 from imekf.estimators.registry import estimator_spec, loop_estimator, make_workspace
 from imekf.estimators.status import OK, status_message
 from imekf.frames import angle_difference, polar
@@ -659,6 +660,7 @@ def simulate_drive(
     estimator_initial_state=None,
     progress: Callable[[float], None] | None = None,
     raise_on_divergence: bool = True,
+    c_estimator: Callable[[MotorParameters, EkfConfig], CFilter] | None = None,
 ) -> DriveResult:
     """Simulate the speed-controlled drive in closed loop (compiled).
 
@@ -692,6 +694,12 @@ def simulate_drive(
         :class:`~imekf.errors.DivergenceError` with the sample index and time;
         if false the result is returned truncated, with ``diverged_at`` and
         ``divergence_message`` set.
+    c_estimator : callable, optional
+        Software in the loop: the estimator is the paper's EKF as its exported C. Called
+        with the run's model motor and (resolved) EKF configuration, it returns that C
+        built and loaded (:func:`imekf.export.sil.c_builder`), which the loop calls
+        each period (:mod:`imekf.estimators.c_in_loop`). ``config.estimator.name`` must
+        be ``"ekf"``. None (default): the estimator's compiled kernel.
 
     Returns
     -------
@@ -728,7 +736,14 @@ def simulate_drive(
     workspace = make_workspace(config.estimator.name, config.estimator.ekf,
                                config.estimator.settings, model_motor, x_hat)
     references = loop.References(speed_times, speed_values, load_times, load_values)
-    estimator = loop_estimator(int(drive.estimator))  # the loop compiled for it
+    if c_estimator is None:
+        estimator = loop_estimator(int(drive.estimator))  # the loop compiled for it
+    elif config.estimator.name != "ekf":
+        raise ParameterError(f"the exported C is the paper's EKF: a C run needs "
+                             f"drive.estimator = \"ekf\", got {config.estimator.name!r}")
+    else:  # the C of this run's model motor and EKF settings, its own C state
+        estimator = c_estimator(model_motor, config.estimator.ekf).in_loop(
+            int(drive.estimator), workspace)
     feedback_speed = x_hat[4] if config.sensing.sensorless else x[4]
     control_state = make_controller_state(controller, feedback_speed / model_motor.pole_pairs)
     memory = np.zeros(loop.N_MEMORY)
