@@ -1,7 +1,8 @@
 """Software in the loop: the exported C closing the drive's loop, against the kernel.
 
 One short run (``load-step`` cut to 0.7 s: magnetising to 0.4 s, then 0.3 s of the
-start-up ramp, where the speed's process noise follows the commanded acceleration),
+start-up ramp, where the speed's process noise follows the commanded acceleration, with
+a lag budget small enough that it binds),
 averaged inverter, ideal sensing (no current noise, no ADC quantisation: the loop then
 keeps a last-bit difference a last-bit difference; with the shipped sensing it amplifies
 any, the kernel's own too: benchmarks/bench_sil.py, docs/export-c.md). The kernel in the
@@ -25,6 +26,10 @@ from imekf.scenarios.scenario_file import load_scenario
 
 DURATION = 0.7
 """s: magnetising (0.4 s) and 0.3 s of the ramp."""
+LAG_BUDGET_RPM = 0.1
+"""The speed-noise rule's lag budget: the estimate lags the scenario's ramp (2400 rpm/s) by
+0.4 rpm with the constant noise, within the default 3 rpm, so that the rule binds with
+this budget only."""
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +37,9 @@ def drive():
     require(toolchain.HOST_CC)
     scenario = load_scenario("load-step").shortened(DURATION)
     assert scenario.drive.inverter.model == "averaged"
-    return scenario.with_drive(sensing={"current_noise": 0.0, "adc_bits": None})
+    ekf = scenario.drive.estimator.ekf.with_changes(ramp_lag_budget_rpm=LAG_BUDGET_RPM)
+    return scenario.with_drive(sensing={"current_noise": 0.0, "adc_bits": None},
+                               estimator={"ekf": ekf})
 
 
 @pytest.fixture(scope="module")
@@ -55,9 +62,9 @@ def test_the_run_ramps_with_the_speed_noise_rule_on(kernel_run):
     speed's variance above its constant-noise value."""
     assert kernel_run.speed_reference_rpm[-1] > 400.0
     assert kernel_run.estimated_speed_rpm[-1] > 300.0
-    ramp = kernel_run.time > 0.45
-    assert kernel_run.covariance_diagonal[ramp, 4].max() > 2.0 * \
-        kernel_run.covariance_diagonal[~ramp, 4][-1]
+    magnetising, ramp = kernel_run.time < 0.4, kernel_run.time > 0.41
+    assert kernel_run.covariance_diagonal[ramp, 4].min() > 10.0 * \
+        kernel_run.covariance_diagonal[magnetising, 4][-1]
 
 
 def test_float64_c_in_the_loop_equals_the_kernel_in_the_loop(kernel_run, c_runs):
