@@ -1,6 +1,7 @@
 """Software in the loop: the exported C against the Numba kernel, both closing the loop.
 
-    python benchmarks/bench_sil.py [--scenarios NAME ...] [--out bench-sil]
+    python benchmarks/bench_sil.py [--scenarios NAME ...] [--out bench-sil] [--repeats 5]
+    python benchmarks/bench_sil.py --cost-only [--repeats 5]
 
 For every shipped scenario (``src/imekf/scenarios/library``), the paper's EKF
 (``drive.estimator = "ekf"``, sensorless) in three drives, each run with the kernel in
@@ -29,7 +30,8 @@ estimator call from compiled code, on one record (the kernel run's of ``load-ste
 averaged): an ``njit`` loop calling :func:`imekf.estimators.c_in_loop.c_in_loop_step`
 (the C through ctypes, state copied into the workspace) against one calling
 :func:`imekf.estimators.registry.loop_estimator_step` with the paper's EKF (the loop's
-own step), best of 5, ns per step; and each drive run's wall time per period.
+own step), the best of ``--repeats`` (the machine may be shared), ns per step; and each
+drive run's wall time per period.
 
 Prints the table and writes ``sil.csv`` and ``sil.json`` into ``--out``. Not part of the
 test suite.
@@ -198,15 +200,24 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", nargs="+", help="default: every shipped one")
     parser.add_argument("--out", default="bench-sil", help="folder of sil.csv and sil.json")
+    parser.add_argument("--repeats", type=int, default=5,
+                        help="timed runs of the step cost, the best taken (default 5)")
+    parser.add_argument("--cost-only", action="store_true",
+                        help="only the per-step cost of the estimator call")
     args = parser.parse_args()
+    if args.cost_only:
+        cost = step_cost(args.repeats)
+        print(json.dumps(cost, indent=2))
+        return
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     print(f"{'scenario':20} {'drive':24} {'run (against kernel)':24} {'max |d speed|':>14} "
           f"{'max |d flux|':>12}  {'> 1e-9 rpm':>9}  loop us/period (this run / kernel's)")
     rows = _rows(args.scenarios or library_names())
-    cost = step_cost()
+    cost = step_cost(args.repeats)
     ns = cost["ns_per_step"]
-    print(f"\nestimator step from compiled code ({cost['steps']} steps, best of 5): "
+    print(f"\nestimator step from compiled code ({cost['steps']} steps, best of "
+          f"{args.repeats}): "
           + ", ".join(f"{k} {v:.0f} ns" for k, v in ns.items())
           + f"; C float64 / kernel {ns['ekf-c'] / ns['kernel']:.2f}")
     compiler = subprocess.run([sil.compiler(), "--version"], capture_output=True,

@@ -98,6 +98,7 @@ SWEEP_LIMIT = "imekf sweep detuning-rr-lm --out det --limit 20"
 SWEEP_LIMIT_4 = "imekf sweep detuning-rr-lm --out det --limit 4"
 TUNE_LOG = "imekf tune --log drive.csv --motor motulator-2.2kw --out tuned"
 LOAD_STEP = "imekf simulate load-step"
+SIL_COMPARE = "imekf compare --scenarios load-step reversal --estimators ekf ekf-c ekf-c32"
 MODEL_EIGENVALUES = (
     "python -c import numpy as np; from imekf.motor.motor_file import load_motor; from "
     "imekf.estimators.reference import continuous_matrices as c; ev = "
@@ -124,6 +125,11 @@ COMMANDS: dict[str, Run] = {
     "imekf compare": Run((SHORT_COMPARE,), COMPARE_WHY, makes=("imekf-compare/report.html",)),
     "imekf compare --scenarios saturation --estimators ekf ekf-sat": Run(),
     "imekf report imekf-reproduce": Run(needs=(REPRODUCE,)),
+    # docs/export-c.md, "Software in the loop"
+    "imekf simulate load-step --estimator ekf-c": Run(makes=("imekf-load-step/report.html",)),
+    SIL_COMPARE: Run((f"{SIL_COMPARE} --duration 0.5",),
+                     "cut to 0.5 s: the C's rows against the kernel's over whole runs are "
+                     "tests/export/test_sil.py and benchmarks/bench_sil.py"),
     "imekf export-c --motor motulator-2.2kw --out ekf-c": Run(
         makes=tuple(f"ekf-c/{name}" for name in ("imekf_ekf.h", "imekf_ekf.c", "main.c",
                                                  "Makefile"))),
