@@ -96,6 +96,22 @@ def drive_loops() -> None:
 
     for name, estimator in DRIVE_RUNS:
         drive_step(name, estimator)[1]()
+    c_in_loop()
+
+
+def c_in_loop() -> None:
+    """The closed loop of the exported C (tests/export/test_sil.py), when a C compiler is
+    there to build the C."""
+    import shutil
+
+    if not any(shutil.which(cc) for cc in ("gcc", "cc")):
+        return
+    from imekf.export.sil import c_builder
+    from imekf.scenarios.scenario import run_scenario
+    from imekf.scenarios.scenario_file import load_scenario
+
+    short = load_scenario("load-step").shortened(0.0016)
+    run_scenario(short, raise_on_divergence=False, c_estimator=c_builder("ekf-c"))
 
 
 def estimate_library() -> None:
