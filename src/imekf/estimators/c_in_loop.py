@@ -28,7 +28,9 @@ from typing import NamedTuple
 import numpy as np
 
 from imekf.errors import ParameterError
+from imekf.estimators.ekf import EkfConfig
 from imekf.estimators.speed_noise import S_ACCELERATION
+from imekf.motor.parameters import MotorParameters
 from imekf.precompiled import njit
 
 C_IN_LOOP = {"ekf-c": "float64", "ekf-c32": "float32"}
@@ -129,13 +131,14 @@ class CFilter:
     init: Callable
     set_estimate: Callable
     step: Callable
-    motor: object
-    config: object
+    motor: MotorParameters
+    config: EkfConfig
 
     def in_loop(self, code: int, ws) -> CInLoop:
-        """A fresh C state for one run, started as the run's workspace ``ws``: the C's
-        x0 and P0 (``imekf_ekf_init``), then the workspace's estimate (a run may start
-        elsewhere than the configuration's x0).
+        """A fresh C state for one run, started as the run's workspace ``ws``
+        (:class:`~imekf.estimators.registry.Workspace`): the C's x0 and P0
+        (``imekf_ekf_init``), then the workspace's estimate (a run may start elsewhere
+        than the configuration's x0); ``code`` is the paper's EKF's.
 
         Raises :class:`ParameterError` when the C's P0 is not the workspace's (to the
         C's rounding): the C was built for another configuration.
@@ -145,7 +148,7 @@ class CFilter:
         self.init(state.ctypes, out.ctypes)
         start = np.ascontiguousarray(ws.state[:5], dtype=np.float64)
         self.set_estimate(state.ctypes, start.ctypes, out.ctypes)
-        p0 = ws.covariance[np.tril_indices(5)[0], np.tril_indices(5)[1]]
+        p0 = ws.covariance[np.tril_indices(5)]  # row by row, as the C's p
         tolerance = 1e-6 if self.precision == "float32" else 0.0
         if np.any(np.abs(out[5:20] - p0) > tolerance * np.abs(p0)):
             raise ParameterError("the exported C's P0 is not the run's: it was built for "

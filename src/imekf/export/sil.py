@@ -17,6 +17,7 @@ the compiler's version: the same C is built once, and any change of it builds an
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import os
 import shutil
@@ -80,11 +81,16 @@ def _sources(motor: MotorParameters, config: EkfConfig, precision: str) -> dict[
             GLUE: glue}
 
 
+@functools.cache
+def _version(cc: str) -> str:
+    return toolchain.compiler_version(cc)
+
+
 def _key(sources: dict[str, str], cc: str) -> str:
     digest = hashlib.sha256()
     for name, text in sorted(sources.items()):
         digest.update(name.encode() + b"\0" + text.encode() + b"\0")
-    digest.update(" ".join((toolchain.compiler_version(cc), *SIL_FLAGS)).encode())
+    digest.update(" ".join((_version(cc), *SIL_FLAGS)).encode())
     return digest.hexdigest()[:20]
 
 
