@@ -9,6 +9,7 @@ any, the kernel's own too: benchmarks/bench_sil.py, docs/export-c.md). The kerne
 loop, the float64 C and the float32 C in the loop, compared sample by sample.
 """
 
+import json
 import os
 import subprocess
 import sys
@@ -128,7 +129,12 @@ def test_simulate_and_compare_run_the_c(tmp_path, capsys, c_runs):
     assert main(["simulate", "load-step", "--estimator", "ekf-c32", "--duration", "0.05",
                  "--out", str(tmp_path / "run"), "--no-progress", "--no-figures",
                  "--no-html"]) == 0
-    assert "the paper's EKF as its exported C (float32" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "the paper's EKF as its exported C (float32" in out
+    assert "estimator sensorless (ekf-c32)" in out
+    estimator = json.loads((tmp_path / "run" / "metrics.json").read_text())["estimator"]
+    assert estimator["name"] == "ekf-c32" and estimator["mode"] == "sensorless (ekf-c32)"
+    assert estimator["description"].endswith("run as its exported C (float32)")
     assert main(["compare", "--scenarios", "load-step", "--estimators", "ekf", "ekf-c",
                  "--duration", "0.05", "--out", str(tmp_path / "cmp"), "--no-progress",
                  "--no-figures", "--no-html"]) == 0

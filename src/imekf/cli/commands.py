@@ -429,7 +429,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         described = (f"{args.estimator}, the paper's EKF as its exported C "
                      f"({c_estimator.precision}, built with the system compiler, called each "
                      f"sample through ctypes; {built.library})")
-    print(f"estimator {drive_mode(drive)}: {described}; "
+    print(f"estimator {drive_mode(drive, result.estimator_name)}: {described}; "
           f"{drive.inverter.model} inverter, T = {drive.sample_period * 1e6:g} us")
     if len(result.time):
         startup, steady = windows(result, scenario.steady_window)

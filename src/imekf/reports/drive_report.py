@@ -47,15 +47,17 @@ TRACE_UNITS = {
 """Columns of the traces file and their units."""
 
 
-def drive_mode(config: DriveConfig) -> str:
+def drive_mode(config: DriveConfig, name: str | None = None) -> str:
     """What closed the loop, for titles and the terminal, from the estimator's spec:
     ``sensorless (mras)``; ``speed-sensored (ekf-rr reads the measured speed)`` for an
     estimator that needs the true speed; ``sensored (ekf estimating)`` when the
-    controller runs on the true flux and speed (``drive.sensing.sensorless = false``)."""
-    name = config.estimator.name
+    controller runs on the true flux and speed (``drive.sensing.sensorless = false``).
+    ``name``: the estimator's name when it is not the configuration's (a run's
+    :attr:`~imekf.simulation.drive.DriveResult.estimator_name`, e.g. ``ekf-c``)."""
+    name = config.estimator.name if name is None else name
     if not config.sensing.sensorless:
         return f"sensored ({name} estimating)"
-    if estimator_spec(name).needs_true_speed:
+    if estimator_spec(config.estimator.name).needs_true_speed:
         return f"speed-sensored ({name} reads the measured speed)"
     return f"sensorless ({name})"
 
@@ -225,7 +227,7 @@ def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     for k, (ax, name) in enumerate(zip(axes, ("alpha", "beta"), strict=True)):
         ax.plot(t, result.estimated_flux[rows, k], color="tab:blue", lw=1.3,
-                label=f"estimated psi_{name} ({result.config.estimator.name})")
+                label=f"estimated psi_{name} ({result.estimator_name})")
         if with_truth:
             ax.plot(t, result.rotor_flux[rows, k], color="k", lw=1.0, ls="--",
                     label=f"true psi_{name}")
@@ -249,7 +251,7 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
     fig, axes = plt.subplots(3 if with_truth else 2, 1, figsize=(8, 8 if with_truth else 5.5),
                              sharex=True)
     axes[0].plot(t, result.estimated_speed_rpm[rows], color="tab:blue", lw=1.2,
-                 label=f"estimated ({result.config.estimator.name})")
+                 label=f"estimated ({result.estimator_name})")
     axes[0].plot(t, result.speed_reference_rpm[rows], color="grey", lw=0.8, ls=":",
                  label="reference")
     axes[0].set_ylabel("estimated speed (rpm)")
@@ -259,7 +261,7 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
     axes[1].set_ylabel("measured speed (rpm)")
     if with_truth:
         axes[1].plot(t, result.estimated_speed_rpm[rows], color="tab:blue", lw=0.8,
-                     alpha=0.7, label=f"estimated ({result.config.estimator.name})")
+                     alpha=0.7, label=f"estimated ({result.estimator_name})")
         axes[2].plot(t, result.speed_error_rpm[rows], color="tab:red", lw=0.8)
         axes[2].set_ylabel("estimated - true (rpm)")
     for ax in axes:
@@ -278,7 +280,7 @@ def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Pat
     from imekf.reports.plotting import plt, save_figure
 
     t = result.time
-    name = result.config.estimator.name
+    name = result.estimator_name
     fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
     axes[0].plot(t, result.speed_reference_rpm, color="grey", ls=":", label="reference")
     axes[0].plot(t, result.speed_rpm, color="k", label="true")

@@ -95,7 +95,8 @@ def assumptions(scenario: Scenario, result: DriveResult) -> list[str]:
         f"  sample/PWM period {T * 1e6:g} us, {inv.dc_link_voltage:g} V DC link, {inverter}",
         f"  {adc}, {sens.current_noise:g} A noise per phase, offsets "
         f"{sens.adc_offset[0]:g}/{sens.adc_offset[1]:g} A",
-        f"  estimator {drive_mode(config)}, fed the {sens.estimator_voltage} voltage; EKF "
+        f"  estimator {drive_mode(config, result.estimator_name)}, fed the "
+        f"{sens.estimator_voltage} voltage; EKF "
         f"{model} model",
         f"       Q densities ({ekf.process_noise_current_density:.3g} A^2/s, "
         f"{ekf.process_noise_flux_density:.3g} Wb^2/s, "
@@ -192,7 +193,8 @@ estimate`` and ``imekf tune --log``."""
 def figure_title(scenario: Scenario, result: DriveResult) -> str:
     """``scenario: motor, sensorless (estimator)``: what the figures of a run say ran
     (:func:`~imekf.reports.drive_report.drive_mode`)."""
-    return f"{scenario.name}: {scenario.motor.name}, {drive_mode(result.config)}"
+    return (f"{scenario.name}: {scenario.motor.name}, "
+            f"{drive_mode(result.config, result.estimator_name)}")
 
 
 def estimator_document(result: DriveResult) -> dict:
@@ -200,8 +202,12 @@ def estimator_document(result: DriveResult) -> dict:
     ``description``, ``reads_measured_speed`` (it needs the true speed: no sensorless
     result) and ``mode`` (:func:`~imekf.reports.drive_report.drive_mode`)."""
     spec = estimator_spec(result.config.estimator.name)
-    return {"name": spec.name, "description": spec.description,
-            "reads_measured_speed": spec.needs_true_speed, "mode": drive_mode(result.config)}
+    description = spec.description
+    if result.exported_c is not None:
+        description = f"{description}, run as its exported C ({result.exported_c})"
+    return {"name": result.estimator_name, "description": description,
+            "reads_measured_speed": spec.needs_true_speed,
+            "mode": drive_mode(result.config, result.estimator_name)}
 
 
 def run_extra_states(scenario: Scenario, result: DriveResult) -> dict:

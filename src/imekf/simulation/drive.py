@@ -418,6 +418,10 @@ class DriveResult:
         The alpha-beta voltage the estimator is given for [t_k, t_k+1), V: the command,
         the true average or the reconstruction (``SensingConfig.estimator_voltage``),
         what a drive's processor holds (:func:`imekf.reports.drive_report.drive_log`).
+    exported_c : str or None
+        ``"float64"`` or ``"float32"`` when the estimator was the paper's EKF as its
+        exported C (software in the loop, ``simulate_drive(..., c_estimator=...)``),
+        else None.
     """
 
     time: np.ndarray
@@ -448,6 +452,15 @@ class DriveResult:
     fault: str | None = None
     estimated_second_extra: np.ndarray | None = None
     estimator_voltage: np.ndarray | None = None
+    exported_c: str | None = None
+
+    @property
+    def estimator_name(self) -> str:
+        """The estimator that ran: ``config.estimator.name``, or ``"ekf-c"`` /
+        ``"ekf-c32"`` for the paper's EKF as its exported C (:attr:`exported_c`)."""
+        if self.exported_c is None:
+            return self.config.estimator.name
+        return "ekf-c32" if self.exported_c == "float32" else "ekf-c"
 
     @property
     def extra_states(self) -> dict[str, np.ndarray]:
@@ -742,8 +755,8 @@ def simulate_drive(
         raise ParameterError(f"the exported C is the paper's EKF: a C run needs "
                              f"drive.estimator = \"ekf\", got {config.estimator.name!r}")
     else:  # the C of this run's model motor and EKF settings, its own C state
-        estimator = c_estimator(model_motor, config.estimator.ekf).in_loop(
-            int(drive.estimator), workspace)
+        c_filter = c_estimator(model_motor, config.estimator.ekf)
+        estimator = c_filter.in_loop(int(drive.estimator), workspace)
     feedback_speed = x_hat[4] if config.sensing.sensorless else x[4]
     control_state = make_controller_state(controller, feedback_speed / model_motor.pole_pairs)
     memory = np.zeros(loop.N_MEMORY)
@@ -794,7 +807,10 @@ def simulate_drive(
                    f"t = {index * T:.6g} s): {what}")
         if raise_on_divergence:
             raise DivergenceError(message, sample_index=diverged_at, time=index * T)
-    return _result(record, rows, T, plant_motor, config, diverged_at, message, fault)
+    result = _result(record, rows, T, plant_motor, config, diverged_at, message, fault)
+    if c_estimator is not None:
+        result = replace(result, exported_c=c_filter.precision)
+    return result
 
 
 _LAST_NOISE = threading.local()
