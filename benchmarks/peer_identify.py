@@ -14,13 +14,11 @@ Run: python benchmarks/peer_identify.py [--keep FOLDER] (about 10 s)
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
-from imekf.cli.main import main as imekf_main
+from real_world_identify import identification_folder, identify_in
+
 from imekf.identify import runs
 from imekf.motor.motor_file import load_motor
 
@@ -36,29 +34,20 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--keep", type=Path, help="folder for the logs, fits and plots")
     args = parser.parse_args(argv)
-    work = args.keep or Path(tempfile.mkdtemp(prefix="peer-identify-"))
-    work.mkdir(parents=True, exist_ok=True)
-    here = Path.cwd()
-    try:
+    with identification_folder(args.keep, "peer-identify-") as work:
         motor = load_motor(PLANT)
         runs.write_log(runs.dc_test_log(motor, levels=runs.DC_CURVE_LEVELS, hold=1.0,
                                         **INVERTER), work / "dc.csv")
         runs.write_log(runs.standstill_test_log(motor, duration=2.0, dwells=(0.002, 0.15),
                                                 **INVERTER), work / "single-axis.csv")
-        os.chdir(work)  # the logs by their names in the file written
-        code = imekf_main(["identify", "dc.csv", "single-axis.csv", "--out", "ls.toml",
-                           "--rated", PLANT, "--no-progress", "--no-html"])
-        os.chdir(here)
+        code = identify_in(work, ["dc.csv", "single-axis.csv", "--out", "ls.toml",
+                                  "--rated", PLANT])
         if code != 0:
             return code
         TARGET.write_text(f"# Made by `{COMMAND}` for the peer case \"LS, dead time\"; "
                           "do not edit, run the command again.\n"
                           + (work / "ls-inverter.toml").read_text())
         print(f"wrote {TARGET}")
-    finally:
-        os.chdir(here)
-        if args.keep is None:
-            shutil.rmtree(work, ignore_errors=True)
     return 0
 
 

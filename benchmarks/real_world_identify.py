@@ -31,6 +31,7 @@ import os
 import shutil
 import sys
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 from imekf.cli.main import main as imekf_main
@@ -70,31 +71,46 @@ def _with_header(text: str) -> str:
             "# scenario's inverter and sensors; do not edit, run the command again.\n" + text)
 
 
+@contextmanager
+def identification_folder(keep: Path | None, prefix: str):
+    """The folder of the logs, fits and plots: ``keep``, or a temporary one removed
+    afterwards."""
+    work = keep or Path(tempfile.mkdtemp(prefix=prefix))
+    work.mkdir(parents=True, exist_ok=True)
+    try:
+        yield work
+    finally:
+        if keep is None:
+            shutil.rmtree(work, ignore_errors=True)
+
+
+def identify_in(work: Path, arguments: list[str]) -> int:
+    """``imekf identify ARGUMENTS --no-progress --no-html`` run in ``work``, so that the
+    files it writes name the logs by their names, not a temporary path; its exit code."""
+    here = Path.cwd()
+    os.chdir(work)
+    try:
+        return imekf_main(["identify", *arguments, "--no-progress", "--no-html"])
+    finally:
+        os.chdir(here)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--keep", type=Path, help="folder for the logs, fits and plots")
     parser.add_argument("--out", type=Path, default=TARGET,
                         help="folder of the two files written (default: the library's)")
     args = parser.parse_args(argv)
-    work = args.keep or Path(tempfile.mkdtemp(prefix="real-world-identify-"))
-    work.mkdir(parents=True, exist_ok=True)
-    here = Path.cwd()
-    try:
+    with identification_folder(args.keep, "real-world-identify-") as work:
         logs = make_logs(work)
-        os.chdir(work)  # the logs by their names in the files written (no temporary path)
-        code = imekf_main(["identify", *logs, "--out", MOTOR_FILE, "--split", "inverse-gamma",
-                           "--rated", PLANT, "--no-progress", "--no-html"])
-        os.chdir(here)
+        code = identify_in(work, [*logs, "--out", MOTOR_FILE, "--split", "inverse-gamma",
+                                  "--rated", PLANT])
         if code != 0:
             return code
         args.out.mkdir(parents=True, exist_ok=True)
         for name in (MOTOR_FILE, MOTOR_FILE.replace(".toml", "-inverter.toml")):
             (args.out / name).write_text(_with_header((work / name).read_text()))
             print(f"wrote {args.out / name}")
-    finally:
-        os.chdir(here)
-        if args.keep is None:
-            shutil.rmtree(work, ignore_errors=True)
     return 0
 
 
