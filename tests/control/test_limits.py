@@ -43,20 +43,43 @@ def test_breakdown_current_holds_the_slip_to_the_breakdown_slip(psi, factor):
     motor = load_motor("paper-2.2kw")
     params = motor.pack()
     omega_b, _ = _breakdown_slip(motor)
-    i_q = foc.breakdown_current(psi, params, factor)
-    slip = foc.synchronous_speed(psi / motor.magnetizing_inductance, i_q, psi, 100.0,
-                                 params) - 100.0
+    i_d = psi / motor.magnetizing_inductance  # steady state
+    i_q = foc.breakdown_current(psi, i_d, params, factor)
+    slip = foc.synchronous_speed(i_d, i_q, psi, 100.0, params) - 100.0
     assert slip == pytest.approx(factor * omega_b, rel=1e-9)
-    assert foc.breakdown_current(psi, params, 0.0) == math.inf  # 0 switches it off
+    assert foc.breakdown_current(psi, i_d, params, 0.0) == math.inf  # 0 switches it off
+
+
+@given(st.floats(0.0, 1.2), st.floats(0.0, 10.0), st.floats(0.1, 1.0))
+def test_breakdown_current_holds_the_stator_flux_within_45_degrees(psi, i_d, factor):
+    """Any d current (a magnetising one above psi_r / L_m): at the limit the stator flux
+    psi_R + L_sigma i_dq (inverse-Gamma, computed here from the T parameters) leads the
+    rotor flux by atan(factor), 45 degrees at factor 1."""
+    from imekf.motor.motor_file import load_motor
+
+    motor = load_motor("paper-2.2kw")
+    l_m, l_r, l_s = (motor.magnetizing_inductance, motor.rotor_inductance,
+                     motor.stator_inductance)
+    psi_big_r = l_m / l_r * psi
+    l_sigma = l_s - l_m**2 / l_r
+    i_q = foc.breakdown_current(psi, i_d, motor.pack(), factor)
+    assert l_sigma * i_q == pytest.approx(factor * (psi_big_r + l_sigma * i_d), rel=1e-9)
 
 
 def test_q_current_and_torque_limits(paper_motor):
     params = paper_motor.pack()
     _, sigma_lm = _breakdown_slip(paper_motor)
     psi = 0.15  # Wb: a fifth of the flux, while magnetising
-    bd = psi / sigma_lm
-    assert bd == pytest.approx(foc.breakdown_current(psi, params, 1.0))
-    assert bd < 1.0  # A: far below the 9.5 A current limit
+    bd = psi / sigma_lm  # with the steady-state d current psi / L_m
+    assert bd == pytest.approx(foc.breakdown_current(psi, psi / paper_motor.magnetizing_inductance,
+                                                     params, 1.0))
+    # while magnetising, the d current (1 A) above psi / L_m: the stator flux carries it
+    psi_big_r = paper_motor.magnetizing_inductance / paper_motor.rotor_inductance * psi
+    l_sigma = paper_motor.stator_inductance - (paper_motor.magnetizing_inductance**2
+                                               / paper_motor.rotor_inductance)
+    bd = psi_big_r / l_sigma + 1.0
+    assert bd == pytest.approx(foc.breakdown_current(psi, 1.0, params, 1.0))
+    assert psi / sigma_lm < bd < 3.0  # A: far below the 9.5 A current limit
     # the q current of a large torque demand stops at the breakdown limit
     i_d, i_q = foc.current_references(1.0, 50.0, psi, params, 9.5, bd)
     assert i_d == pytest.approx(1.0) and i_q == pytest.approx(bd)
@@ -87,7 +110,7 @@ def test_foc_step_limits_i_q_by_the_present_flux(paper_motor):
         state[foc.C_INTEGRAL_SPEED] = 1e3
         foc.foc_step(0.5, SAMPLE_PERIOD, 300.0, 0.0, 1.0, 0.0, psi, 0.0, 0.0, params,
                      settings, state, out)
-        bd = foc.breakdown_current(psi, params, 1.0)
+        bd = foc.breakdown_current(psi, out[foc.O_I_D_REF], params, 1.0)
         room = math.sqrt(9.5**2 - out[foc.O_I_D_REF] ** 2)
         assert out[foc.O_I_Q_REF] == pytest.approx(min(bd, room))
     off = settings._replace(breakdown_factor=0.0, torque_limited=False)

@@ -466,39 +466,38 @@ def current_references(i_d_demand, torque_demand, psi_r, params, current_limit,
 
 
 @njit(cache=True)
-def breakdown_current(psi_r, params, factor):
-    """Largest q current the present rotor flux can turn into torque: the breakdown limit.
+def breakdown_current(psi_r, i_d, params, factor):
+    """Largest q current the present fluxes can turn into torque: the breakdown limit.
 
-    In rotor-flux coordinates the slip angular frequency is
-    omega_slip = R_r L_m i_q / (L_r psi_r) (:func:`synchronous_speed`). At a given
-    stator flux the torque peaks at the breakdown (pull-out) slip
+    In inverse-Gamma terms (psi_R = (L_m/L_r) psi_r, L_sigma = sigma L_s,
+    L_M = L_m^2 / L_r) the stator flux in rotor-flux coordinates is
+    psi_s = (psi_R + L_sigma i_d, L_sigma i_q). At a given stator flux the torque peaks
+    at the breakdown (pull-out) point, where psi_s leads psi_R by 45 degrees
+    (L_sigma i_q = psi_R + L_sigma i_d); beyond it more slip gives less torque and the
+    flux collapses. Holding i_q to ``factor`` x that point is
 
-        omega_b = R_r / (sigma L_r)
+        |i_q| <= factor (psi_R / L_sigma + i_d),
 
-    (the equivalent circuit with R_s neglected; in inverse-Gamma parameters
-    R_R (L_M + L_sigma) / (L_sigma L_M)); beyond it more slip gives less torque and
-    the flux collapses. Holding the slip to ``factor`` x omega_b is
-
-        |i_q| <= factor psi_r / (sigma L_m),
-
-    a limit that scales with the flux *as it is now*: while the motor magnetises the
-    speed loop cannot demand a slip the flux cannot carry. In inverse-Gamma terms
-    (psi_R = (L_m/L_r) psi_r, L_sigma = sigma L_s, L_M = L_m^2 / L_r) this is
-    psi_R / L_sigma + psi_R / L_M, the q-axis limit "based on the maximum stator
-    current and the breakdown slip" of motulator's current-vector control
-    (``CurrentReferenceGenerator`` in Aalto-Electric-Drives/motulator,
-    ``i_sq_max = psi_R / L_sgm + i_sd_ref``, with the flux-producing current at its
-    steady-state value psi_R / L_M). omega_b is checked against the pull-out slip of
+    the q-axis limit "based on the maximum stator current and the breakdown slip" of
+    motulator's current-vector control (``CurrentReferenceGenerator`` in
+    Aalto-Electric-Drives/motulator, ``i_sq_max = psi_R / L_sgm + i_sd_ref``). It scales
+    with the fluxes *as they are now*: while the motor magnetises the rotor flux is
+    small but the stator flux's d part already carries the magnetising current. In
+    steady state (i_d = psi_r / L_m) it is factor psi_r / (sigma L_m), the slip
+    ``factor`` x omega_b with omega_b = R_r / (sigma L_r) (the equivalent circuit with
+    R_s neglected); omega_b is checked against the pull-out slip of
     :func:`imekf.motor.steady_state.breakdown_point` in ``tests/control/test_limits.py``.
 
     Parameters
     ----------
     psi_r : float
         Rotor flux magnitude (estimate), Wb.
+    i_d : float
+        d current (the reference), A; a negative sum gives zero.
     params : ndarray
         Packed motor parameters.
     factor : float
-        Fraction of the breakdown slip (> 0); 0 or less returns infinity (no limit).
+        Fraction of the breakdown point (> 0); 0 or less returns infinity (no limit).
 
     Returns
     -------
@@ -508,8 +507,9 @@ def breakdown_current(psi_r, params, factor):
     if factor <= 0.0:
         return math.inf
     l_m = params[LM]
-    sigma = 1.0 - l_m * l_m / (params[LS] * params[LR])
-    return factor * abs(psi_r) / (sigma * l_m)
+    l_r = params[LR]
+    sigma = 1.0 - l_m * l_m / (params[LS] * l_r)
+    return factor * max(l_m / l_r * abs(psi_r) / (sigma * params[LS]) + i_d, 0.0)
 
 
 @njit(cache=True)
@@ -517,7 +517,7 @@ def q_current_limit(i_d, psi_r, params, current_limit, breakdown_factor):
     """|i_q*| limit: the smaller of the current-vector room sqrt(i_max^2 - i_d^2) (i_d
     has priority) and :func:`breakdown_current` at the present flux, A."""
     i_q_max = math.sqrt(max(current_limit * current_limit - i_d * i_d, 0.0))
-    return min(i_q_max, breakdown_current(psi_r, params, breakdown_factor))
+    return min(i_q_max, breakdown_current(psi_r, i_d, params, breakdown_factor))
 
 
 @njit(cache=True)
@@ -924,7 +924,7 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
             torque_max, params[INERTIA], settings.kt_speed)
 
     # 3. current references
-    i_q_breakdown = breakdown_current(psi_mag, params, settings.breakdown_factor)
+    i_q_breakdown = breakdown_current(psi_mag, i_d_limited, params, settings.breakdown_factor)
     i_d_star, i_q_star = current_references(i_d_demand, torque_star, psi_used, params, i_max,
                                             i_q_breakdown)
 
