@@ -87,3 +87,43 @@ def test_drive_config_names_bad_forms():
         DriveConfig(controller=ControllerConfig(acceleration_feedforward=1))
     assert DriveConfig(controller=ControllerConfig(
         speed_controller="2dof")).controller.speed_controller == "2dof"
+
+
+def test_2dof_holds_the_limit_until_the_speed_arrives():
+    """Torque-limited step (1 N m on J): the 2DOF PI's integrator follows the realised
+    torque (its anti-windup), so the output stays at the limit until the speed is nearly
+    there; the speed reaches 99 % within 10 ms of the minimum time 0.99 step J / T_max
+    (a clamped integrator, frozen at the limit, lets go about 30 ms late), and does not
+    overshoot."""
+    params = np.zeros(8)
+    params[foc.INERTIA] = J
+    kp, ki = foc.speed_controller_gains(params, ALPHA)
+    kt = foc.speed_reference_gain("2dof", ALPHA, J)
+    step, limit = 100.0, 1.0  # rad/s, N m
+    speed, integral, speeds = 0.0, 0.0, []
+    for _ in range(30000):
+        torque, integral = foc.speed_controller_step(step, 0.0, speed, integral, kp, ki, T,
+                                                     limit, J, kt)
+        assert abs(torque) <= limit
+        speed += T * torque / J
+        speeds.append(speed)
+    speeds = np.array(speeds)
+    t99 = (np.argmax(speeds >= 0.99 * step) + 1) * T
+    assert 0.0 <= t99 - 0.99 * step * J / limit < 0.010
+    assert speeds.max() < step * 1.005
+
+
+def test_2dof_in_its_linear_range_integrates_the_error():
+    """Unsaturated, one step of the 2DOF form adds k_i T (omega* - omega) + (k_p - k_t) T a*
+    to the integrator and outputs I + k_t omega* - k_p omega + J a*."""
+    params = np.zeros(8)
+    params[foc.INERTIA] = J
+    kp, ki = foc.speed_controller_gains(params, ALPHA)
+    kt = foc.speed_reference_gain("2dof", ALPHA, J)
+    reference, slope, speed, integral = 52.0, 30.0, 50.0, 0.4
+    torque, new = foc.speed_controller_step(reference, slope, speed, integral, kp, ki, T,
+                                            1e9, J, kt)
+    assert torque == pytest.approx(integral + kt * reference - kp * speed + J * slope,
+                                   rel=1e-12)
+    assert new == pytest.approx(integral + ki * T * (reference - speed)
+                                + (kp - kt) * T * slope, rel=1e-12)

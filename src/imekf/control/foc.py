@@ -549,7 +549,17 @@ def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, s
     kt = 0 is the IP form (proportional part on the measurement only), kt = alpha_s J
     the 2DOF PI (:func:`speed_reference_gain`).
 
-    the increment skipped when it would drive T* further into the limit. On
+    The anti-windup depends on the form. The IP form (kt = 0) integrates conditionally:
+    the increment is skipped when it would drive T* further into the limit. The 2DOF
+    PI (kt > 0) integrates the realised torque, as motulator's ``PIController`` does:
+    with the held part H = I - (kp - kt) omega_m + J a*,
+
+    T* = clip(kt (omega_m* - omega_m) + H, -T_max, T_max),
+    I += T ((ki / kt) (T* - H) + (kp - kt) a*),
+
+    the same increment as above while T* is inside its limits; at a limit H follows
+    T* with the rate ki / kt, so after a torque-limited acceleration T* leaves the
+    limit only as the speed arrives (no frozen integrator to catch up). On
     a step of the reference (a* = 0 at the sample instants) the loop answers
     as (kt s + ki) / (J s^2 + kp s + ki) (:func:`speed_controller_gains`); the two
     feed-forward terms make (J s^2 + kp s + ki) omega_m = (J s^2 + kp s + ki)
@@ -557,7 +567,7 @@ def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, s
     for the IP form) that the controller alone would leave. A zero slope switches
     the feed-forward off.
 
-    Written with :func:`imekf.control.pi.pi_step` as the integrator: called
+    The IP form is written with :func:`imekf.control.pi.pi_step` as the integrator: called
     with zero proportional gain and the output limits -T_max + kp omega_m - J a*
     and T_max + kp omega_m - J a*, its output plus J a* - kp omega_m is T*,
     and its clamping anti-windup and integrator clip see the true T*.
@@ -590,6 +600,11 @@ def speed_controller_step(speed_ref, speed_ref_slope, speed, integral, kp, ki, s
     integral : float
         New integrator state, N m.
     """
+    if kt > 0.0:
+        held = integral - (kp - kt) * speed + inertia * speed_ref_slope
+        torque = min(max(kt * (speed_ref - speed) + held, -torque_limit), torque_limit)
+        integral += sample_period * (ki / kt * (torque - held) + (kp - kt) * speed_ref_slope)
+        return torque, integral
     offset = inertia * speed_ref_slope + kt * speed_ref - kp * speed
     error = speed_ref - speed + (kp - kt) / ki * speed_ref_slope
     output, integral = pi_step(error, integral, 0.0, ki, sample_period,
