@@ -28,16 +28,16 @@ def scenario():
 def test_the_shipped_scenario_meets_the_target_with_the_defaults(scenario):
     assert scenario.drive.estimator.ekf == DEFAULT_EKF  # no [ekf] table of its own
     assert DEFAULT_EKF.speed_noise_follows_acceleration
-    rms, worst, angle = errors(scenario)  # measured 2.17 / 4.98 rpm, 0.09 deg
+    rms, worst, angle = errors(scenario)  # measured 2.21 / 5.05 rpm, 0.09 deg
     assert rms < 2.80 and worst < 6.78 and angle < 3.0
 
 
 def test_with_a_constant_q_the_paper_ekf_lags_and_the_ekf_with_mechanics_does_not(scenario):
     rms, worst, angle = errors(scenario.with_drive(estimator={"name": "ekf-load"}))
-    assert rms < 2.80 and worst < 6.78 and angle < 3.0  # measured 0.06 / 0.18 rpm
+    assert rms < 2.80 and worst < 6.78 and angle < 3.0  # measured 0.07 / 0.21 rpm
     # the paper's EKF with the rule off: the random-walk lag at low flux (docs/drive.md)
     constant = replace(scenario,
                        drive=scenario.drive.with_changes(estimator={"ekf": DEFAULT_EKF.with_changes(
         speed_noise_follows_acceleration=False)}))
     rms, worst, _ = errors(constant)
-    assert worst > 6.78  # measured 20.2 / 33.7 rpm
+    assert worst > 6.78  # measured 22.3 / 40.4 rpm

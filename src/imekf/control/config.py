@@ -67,12 +67,13 @@ TORQUE_LIMIT_FACTOR = 2.0
 standard drive). The paper's motor cannot produce it (breakdown about 5 N m,
 docs/motors.md): there the current and voltage limits bind first."""
 DEFAULT_BREAKDOWN_FACTOR = 1.0
-"""Fraction of the breakdown slip R_r / (sigma L_r) the q current may reach at the
-present flux estimate (:func:`imekf.control.foc.breakdown_current`; motulator's
-current-vector control holds i_q to the same breakdown-slip limit). 1 never binds in
-normal operation of a magnetised motor (rated slip is a small fraction of it) and
-holds the torque demand to what the flux can carry while it builds; 0 switches the
-limit off."""
+"""Fraction of the breakdown point the q current may reach at the present flux
+estimate and d reference, |i_q*| <= factor (psi_R / L_sigma + i_d*) (the stator flux
+at most 45 deg ahead of the rotor flux; in steady state the breakdown slip
+R_r / (sigma L_r); :func:`imekf.control.foc.breakdown_current`, motulator's
+current-vector limit). 1 never binds in normal operation of a magnetised motor (rated
+slip is a small fraction of it) and holds the torque demand to what the fluxes can
+carry while the rotor flux builds; 0 switches the limit off."""
 CURRENT_LIMIT_FACTOR = 1.5
 """Current limit = this x rated peak current (the usual 150 % overload of an
 inverter rating)."""
@@ -223,7 +224,9 @@ class LimitsConfig:
         True (default): T* is limited to ``torque_limit``; False: the torque limit is
         off and only the current and breakdown limits bound the torque.
     breakdown_factor : float
-        |i_q*| <= factor |psi_r| / (sigma L_m) at the present flux feedback
+        |i_q*| <= factor (psi_R / L_sigma + i_d*) at the present flux feedback
+        (psi_R = (L_m/L_r) |psi_r|, L_sigma = sigma L_s; factor |psi_r| / (sigma L_m)
+        in steady state)
         (:data:`DEFAULT_BREAKDOWN_FACTOR`; 0 switches the limit off; at most 10).
     current_limit : float or None
         |i_dq*| limit, A peak; None: :data:`CURRENT_LIMIT_FACTOR` x rated peak current.
