@@ -41,13 +41,14 @@ DEFAULT_SPEED_NOISE_FOLLOWS_ACCELERATION = True
 benchmarks/speed_noise_acceleration.py) it meets the magnetise-from-zero target (motulator's
 2.80 / 6.78 rpm, docs/drive.md)
 with the defaults and leaves every other `imekf compare` cell of the paper's EKF bit for
-bit; a log has no reference, so nothing changes there."""
+bit but the three of `real-world`, where that EKF loses the speed either way (within
+0.03 %); a log has no reference, so nothing changes there."""
 DEFAULT_RAMP_LAG_BUDGET_RPM = 3.0
 """rpm: the lag budget L of the acceleration rule. Not in the paper; the smallest of the
 budgets measured (1, 2, 2.5, 3, 4 rpm) that leaves the scenarios with 12-bit, 20 mA
 sensors untouched (smaller ones widen their filters during ramps and let in sensor
-noise: at 2 rpm `field-weakening`'s maximum error grows from 7.3 to 8.3 rpm) while
-`magnetise-from-zero` meets 2.80 / 6.78 rpm (2.17 / 4.98 rpm; docs/drive.md)."""
+noise: at 2 rpm `field-weakening`'s maximum error grows from 7.3 to 8.0 rpm) while
+`magnetise-from-zero` meets 2.80 / 6.78 rpm (2.21 / 5.05 rpm; docs/drive.md)."""
 RAMP_LAG_BUDGET_RANGE_RPM = (0.01, 1000.0)
 """rpm: the accepted lag budgets (bounds included)."""
 DEFAULT_RAMP_FLUX_FLOOR = 0.05

@@ -261,7 +261,7 @@ CATCH_UP_ERROR_RPM = 10.0
 still executing the acceleration its reference commanded (a motor held back by a limit,
 e.g. the breakdown limit at low flux, catching up after the reference has stopped
 ramping), and the commanded acceleration is held. Above the speed estimate's ramp lag
-of the shipped scenarios (at most 4 rpm with the rule) and below the 600 rpm by which
+of the shipped scenarios (at most 4 rpm with the rule) and below the 310 rpm by which
 `magnetise-from-zero`'s motor trails its reference at the ramp's end."""
 
 
