@@ -37,6 +37,7 @@ from imekf import __version__
 from imekf.errors import ParameterError
 from imekf.estimators import ekf_kernel, filter_model
 from imekf.estimators.ekf import EkfConfig
+from imekf.motor.model import model_coefficients
 from imekf.motor.parameters import MotorParameters
 
 PRECISIONS = ("float32", "float64")
@@ -102,6 +103,10 @@ def c_literal(value: float, precision: str) -> str:
     return text
 
 
+INSTRUCTIONS_LABEL = "instructions on an emulated Cortex-M4"
+"""How the line of the emulated instruction count starts."""
+
+
 @dataclass(frozen=True)
 class MeasuredCounts:
     """Counts printed in the generated header and by ``imekf export-c``.
@@ -116,11 +121,20 @@ class MeasuredCounts:
     cortex_m4f_object : str
         Section sizes of the Cortex-M4F object and the double-precision helpers it calls
         (or why not); printed by ``imekf export-c``, not in the header.
+    cycles : str
+        Cycles of a step on the Cortex-M4F estimated from the operation count (or why
+        not): an estimate, never a measurement.
+    instructions : str
+        The line of the instructions of a step counted on an emulated Cortex-M4,
+        ``instructions on an emulated Cortex-M4 (<emulator>): ...``, or why not
+        (``...: not measured (...)``).
     """
 
     flops: str = "not measured"
     stack: str = "not measured"
     cortex_m4f_object: str = "not measured"
+    cycles: str = "not estimated"
+    instructions: str = f"{INSTRUCTIONS_LABEL}: not measured"
 
 
 def _settings_lines(motor: MotorParameters, config: EkfConfig, precision: str) -> list[str]:
@@ -167,6 +181,8 @@ def header_lines(motor: MotorParameters, config: EkfConfig, precision: str,
         f"  state: {state_bytes(precision)} bytes (imekf_ekf_state, "
         f"{N_STATE_REALS} x {precision})",
         *(f"  stack, {line}" for line in counts.stack.splitlines()),
+        f"  cycles per step, Cortex-M4F: {counts.cycles}",
+        f"  {counts.instructions}",
     ]
 
 
@@ -222,6 +238,11 @@ def substitutions(motor: MotorParameters, config: EkfConfig, precision: str,
         "Q_FLUX": lit(config.process_noise_per_step[1]),
         "Q_SPEED": lit(config.process_noise_per_step[2]),
         "R_CURRENT": lit(config.measurement_noise),
+        # the speed noise that follows the commanded acceleration (registry.make_workspace)
+        "SPEED_NOISE_RULE": "1" if config.speed_noise_follows_acceleration else "0",
+        "SPEED_NOISE_ETA": lit(model_coefficients(motor.pack())[1]),
+        "SPEED_NOISE_LAG": lit(motor.electrical_from_rpm(config.ramp_lag_budget_rpm)),
+        "SPEED_NOISE_FLUX_FLOOR": lit(config.ramp_flux_floor),
         "COSH_M1": _list(filter_model._COSH_M1, precision),
         "SINH_M1": _list(filter_model._SINH_M1, precision),
         "COS_M1": _list(filter_model._COS_M1, precision),

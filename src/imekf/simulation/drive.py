@@ -34,7 +34,8 @@ from imekf.control.config import (
 )
 from imekf.control.foc import controller_settings, make_controller_state
 from imekf.errors import DivergenceError, ParameterError
-from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD
+from imekf.estimators.c_in_loop import CFilter
+from imekf.estimators.ekf import DEFAULT_SAMPLE_PERIOD, EkfConfig
 from imekf.estimators.registry import estimator_spec, loop_estimator, make_workspace
 from imekf.estimators.status import OK, status_message
 from imekf.frames import angle_difference, polar
@@ -417,6 +418,10 @@ class DriveResult:
         The alpha-beta voltage the estimator is given for [t_k, t_k+1), V: the command,
         the true average or the reconstruction (``SensingConfig.estimator_voltage``),
         what a drive's processor holds (:func:`imekf.reports.drive_report.drive_log`).
+    exported_c : str or None
+        ``"float64"`` or ``"float32"`` when the estimator was the paper's EKF as its
+        exported C (software in the loop, ``simulate_drive(..., c_estimator=...)``),
+        else None.
     """
 
     time: np.ndarray
@@ -447,6 +452,15 @@ class DriveResult:
     fault: str | None = None
     estimated_second_extra: np.ndarray | None = None
     estimator_voltage: np.ndarray | None = None
+    exported_c: str | None = None
+
+    @property
+    def estimator_name(self) -> str:
+        """The estimator that ran: ``config.estimator.name``, or ``"ekf-c"`` /
+        ``"ekf-c32"`` for the paper's EKF as its exported C (:attr:`exported_c`)."""
+        if self.exported_c is None:
+            return self.config.estimator.name
+        return "ekf-c32" if self.exported_c == "float32" else "ekf-c"
 
     @property
     def extra_states(self) -> dict[str, np.ndarray]:
@@ -659,6 +673,7 @@ def simulate_drive(
     estimator_initial_state=None,
     progress: Callable[[float], None] | None = None,
     raise_on_divergence: bool = True,
+    c_estimator: Callable[[MotorParameters, EkfConfig], CFilter] | None = None,
 ) -> DriveResult:
     """Simulate the speed-controlled drive in closed loop (compiled).
 
@@ -692,6 +707,12 @@ def simulate_drive(
         :class:`~imekf.errors.DivergenceError` with the sample index and time;
         if false the result is returned truncated, with ``diverged_at`` and
         ``divergence_message`` set.
+    c_estimator : callable, optional
+        Software in the loop: the estimator is the paper's EKF as its exported C. Called
+        with the run's model motor and (resolved) EKF configuration, it returns that C
+        built and loaded (:func:`imekf.export.sil.c_builder`), which the loop calls
+        each period (:mod:`imekf.estimators.c_in_loop`). ``config.estimator.name`` must
+        be ``"ekf"``. None (default): the estimator's compiled kernel.
 
     Returns
     -------
@@ -728,7 +749,14 @@ def simulate_drive(
     workspace = make_workspace(config.estimator.name, config.estimator.ekf,
                                config.estimator.settings, model_motor, x_hat)
     references = loop.References(speed_times, speed_values, load_times, load_values)
-    estimator = loop_estimator(int(drive.estimator))  # the loop compiled for it
+    if c_estimator is None:
+        estimator = loop_estimator(int(drive.estimator))  # the loop compiled for it
+    elif config.estimator.name != "ekf":
+        raise ParameterError(f"the exported C is the paper's EKF: a C run needs "
+                             f"drive.estimator = \"ekf\", got {config.estimator.name!r}")
+    else:  # the C of this run's model motor and EKF settings, its own C state
+        c_filter = c_estimator(model_motor, config.estimator.ekf)
+        estimator = c_filter.in_loop(int(drive.estimator), workspace)
     feedback_speed = x_hat[4] if config.sensing.sensorless else x[4]
     control_state = make_controller_state(controller, feedback_speed / model_motor.pole_pairs)
     memory = np.zeros(loop.N_MEMORY)
@@ -779,7 +807,10 @@ def simulate_drive(
                    f"t = {index * T:.6g} s): {what}")
         if raise_on_divergence:
             raise DivergenceError(message, sample_index=diverged_at, time=index * T)
-    return _result(record, rows, T, plant_motor, config, diverged_at, message, fault)
+    result = _result(record, rows, T, plant_motor, config, diverged_at, message, fault)
+    if c_estimator is not None:
+        result = replace(result, exported_c=c_filter.precision)
+    return result
 
 
 _LAST_NOISE = threading.local()
