@@ -4,7 +4,7 @@ examples, both run here, each number from the same metric.
     python benchmarks/peer_cases.py --peer-python /path/to/python3.12 --out peer-out
     python benchmarks/peer_cases.py --estimators ekf,ekf-sat --cases sat,fw
 
-imekf runs each case's scenario (``benchmarks/peer-cases/*.toml``; S2 is the shipped
+imekf runs each case's scenario (``benchmarks/peer-cases/*.toml``, and the shipped
 ``magnetise-from-zero``) with each estimator of ``--estimators``. motulator (0.18, on a
 Python >= 3.12 given by ``--peer-python`` that has it installed) runs the same cases
 through ``benchmarks/peer_motulator.py``; without ``--peer-python`` only imekf runs.
@@ -32,7 +32,8 @@ HERE = Path(__file__).resolve().parent
 CASES = {
     "s1-step": (HERE / "peer-cases" / "s1-step.toml", "s1-step"),
     "s1-ramp": (HERE / "peer-cases" / "s1-ramp.toml", "s1-ramp"),
-    "s2": ("magnetise-from-zero", "s2"),
+    "s2": (HERE / "peer-cases" / "s2.toml", "s2"),
+    "s2-defaults": ("magnetise-from-zero", "s2"),
     "fw": (HERE / "peer-cases" / "fw.toml", "fw"),
     "sat": (HERE / "peer-cases" / "sat.toml", "sat"),
     "sat-identified": (HERE / "peer-cases" / "sat-identified.toml", "sat"),
@@ -42,9 +43,13 @@ CASES = {
                                 "ls-dead-time"),
 }
 """Case name -> (imekf scenario: a file or a shipped scenario's name, motulator's case in
-``peer_motulator.py``). ``sat-identified`` is ``sat`` with imekf's controller and
-estimator given the motor ``imekf identify`` found (the shipped ``real-world``
-scenario's, identified from this plant cold), against motulator's ``sat``."""
+``peer_motulator.py``). ``s2-defaults`` is ``s2`` on imekf's defaults (the shipped
+``magnetise-from-zero``: its flux reference and IP speed PI); ``sat-identified`` is
+``sat`` with imekf's controller and estimator given the motor ``imekf identify`` found
+(the shipped ``real-world`` scenario's, identified from this plant cold);
+``ls-dead-time-identified`` is ``ls-dead-time`` compensated with the inverter model
+``imekf identify`` found (``benchmarks/peer_identify.py``); each against motulator's run
+of its case."""
 FROM = 0.2
 """s: the metric windows start here (the speed reference starts at 0.2 s)."""
 STEADY = 0.3
