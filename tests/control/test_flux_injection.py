@@ -33,7 +33,8 @@ def _settings(injection_amplitude=0.0, injection_frequency=5.0):
     controller = ControllerConfig(current_bandwidth=1256.6, speed_bandwidth=31.4,
                                   flux_reference=0.8, flux_ramp_time=0.3, magnetizing_time=0.4,
                                   flux_injection_amplitude=injection_amplitude,
-                                  flux_injection_frequency=injection_frequency)
+                                  flux_injection_frequency=injection_frequency,
+                                  field_weakening=False)
     return foc.controller_settings(PARAMS, T, InverterConfig(dc_link_voltage=537.0), controller,
                                    LimitsConfig(torque_limit=28.0, current_limit=10.6,
                                                 breakdown_factor=0.0))

@@ -224,7 +224,7 @@ def test_foc_step_orients_on_the_flux(motor):
     settings_ = foc.controller_settings(
         params, SAMPLE_PERIOD, InverterConfig(dc_link_voltage=566.0),
         ControllerConfig(current_bandwidth=1256.6, speed_bandwidth=31.4, flux_reference=0.9,
-                         flux_ramp_time=0.3, magnetizing_time=0.4),
+                         flux_ramp_time=0.3, magnetizing_time=0.4, field_weakening=False),
         LimitsConfig(torque_limit=29.2, current_limit=10.6, breakdown_factor=0.0))
     state = foc.make_controller_state()
     out = np.zeros(foc.N_OUTPUTS)
@@ -253,9 +253,10 @@ def test_controller_settings_names_an_unresolved_setting(motor):
     with pytest.raises(ParameterError,
                        match=r"drive\.controller\.speed_bandwidth is not resolved"):
         foc.controller_settings(motor.pack(), SAMPLE_PERIOD, InverterConfig(dc_link_voltage=566.0),
-                                ControllerConfig(flux_reference=0.9),
+                                ControllerConfig(flux_reference=0.9, field_weakening=False),
                                 LimitsConfig(torque_limit=29.0, current_limit=10.0))
-    controller = ControllerConfig(flux_reference=0.9, speed_bandwidth=20.0)
+    controller = ControllerConfig(flux_reference=0.9, speed_bandwidth=20.0,
+                                  field_weakening=False)
     limits = LimitsConfig(torque_limit=29.0, current_limit=10.0)
     with pytest.raises(ParameterError, match=r"drive\.inverter\.dc_link_voltage is not resolved"):
         foc.controller_settings(motor.pack(), SAMPLE_PERIOD, InverterConfig(), controller,

@@ -101,7 +101,7 @@ def test_foc_step_limits_i_q_by_the_present_flux(paper_motor):
     settings = foc.controller_settings(
         params, SAMPLE_PERIOD, InverterConfig(dc_link_voltage=537.0),
         ControllerConfig(current_bandwidth=1256.6, speed_bandwidth=31.4, flux_reference=0.82,
-                         flux_ramp_time=0.0, magnetizing_time=0.2),
+                         flux_ramp_time=0.0, magnetizing_time=0.2, field_weakening=False),
         LimitsConfig(torque_limit=28.0, current_limit=9.5, breakdown_factor=1.0))
     state = foc.make_controller_state()
     out = np.zeros(foc.N_OUTPUTS)

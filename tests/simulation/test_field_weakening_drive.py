@@ -36,10 +36,29 @@ def test_twice_rated_speed_with_its_power_sensorless(scenario):
     assert np.hypot(*result.voltage_reference.T).max() <= result.config.voltage_limit * (1 + 1e-9)
 
 
-def test_field_weakening_is_off_by_default():
+def test_field_weakening_is_on_by_default_and_off_in_the_papers_drive():
     from imekf.simulation.drive import DriveConfig
 
-    assert DriveConfig().controller.field_weakening is False
+    assert DriveConfig().controller.field_weakening is True
+    assert DriveConfig().inverter.overmodulation is False
+    paper = load_scenario("paper-startup").drive
+    assert not (paper.controller.field_weakening or paper.inverter.overmodulation)
+
+
+def test_the_default_drive_holds_rated_load_at_rated_speed():
+    """`load-step`: rated load at rated speed on the nameplate's DC link; the true speed
+    stays at its reference under the load (without field weakening the voltage runs out
+    and it sags by about 100 rpm)."""
+    loaded = load_scenario("load-step")
+    for drive, sag in (({}, None), ({"controller": {"field_weakening": False}}, 50.0)):
+        result = run_scenario(loaded.with_drive(**drive))
+        under_load = (result.time > 2.0) & (result.time < 2.5)
+        shortfall = np.max(result.speed_reference_rpm[under_load]
+                           - result.speed_rpm[under_load])
+        if sag is None:
+            assert shortfall < 1.0
+        else:
+            assert shortfall > sag
 
 
 def test_without_field_weakening_the_speed_is_not_reached(scenario):

@@ -130,12 +130,10 @@ class ControllerConfig:
         True (default): the speed reference's slope is fed forward (J a* and the
         integrator term that removes the ramp lag); False: the controller alone.
     field_weakening : bool
-        True: above base speed i_d* is lowered until the voltage fits
-        (:func:`imekf.control.foc.field_weakening_step`); False (default): the flux
-        stays at its reference and the voltage saturates. Off by default because,
-        switched on, it also acts in the brief voltage saturations of fast transients
-        below base speed, which changes the shipped results there (measured with
-        ``imekf compare``, docs/drive.md).
+        True (default): where the voltage does not fit (above base speed, and at rated
+        load near it) i_d* is lowered until it does
+        (:func:`imekf.control.foc.field_weakening_step`), as a drive does; False: the
+        flux stays at its reference and the voltage saturates (the paper's experiment).
     field_weakening_gain : float or None
         k_fw, A/(V s); None: :func:`default_field_weakening_gain` of the motor.
     voltage_utilisation : float
@@ -169,7 +167,7 @@ class ControllerConfig:
     speed_ki: float | None = None
     speed_controller: str = "ip"
     acceleration_feedforward: bool = True
-    field_weakening: bool = False
+    field_weakening: bool = True
     field_weakening_gain: float | None = None
     voltage_utilisation: float = DEFAULT_VOLTAGE_UTILISATION
     flux_reference: float | None = None
