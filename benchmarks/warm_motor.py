@@ -64,8 +64,9 @@ def measures(scenario, result) -> dict:
         "speed_mean_rpm": float(np.mean(err)),
         "true_minus_ref_rpm": float(np.mean(result.speed_rpm[steady]
                                             - result.speed_reference_rpm[steady])),
-        "torque_pp_nm": float(torque.max() - torque.min()),
-        "torque_mean_nm": float(torque.mean()),
+        # a run that stopped before its steady window (a diverged filter) has none
+        "torque_pp_nm": float(torque.max() - torque.min()) if torque.size else math.nan,
+        "torque_mean_nm": float(torque.mean()) if torque.size else math.nan,
         "copper_loss_w": float(loss.mean()),
         "rs_percent": math.nan,
         "rr_percent": math.nan,
