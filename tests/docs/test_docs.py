@@ -742,8 +742,8 @@ def _of_sweep_page(*keys: int):
 
 
 QUOTES: list[Quote] = [
-    Quote("docs/reports.md", "`{} of {} runs finished ({} %): {} failed, {} ok`",
-          _of_sweep_page(0, 1, 2, 3, 4)),
+    Quote("docs/reports.md", "`{} of {} runs finished ({} %): {} ok`",
+          _of_sweep_page(0, 1, 2, 4)),
     Quote("docs/reports.md", "(`white: {} cells not run`)", _of_sweep_page(5)),
     # README.md: what `imekf reproduce` measures
     Quote("README.md", "flux ripple {} %", printed(REPRODUCE, REPRODUCED["ripple"]), RIPPLE),
