@@ -777,7 +777,7 @@ QUOTES: list[Quote] = [
               "flux_angle_error_deg", "flux_angle_error_max_deg"))), 0.05),
     Quote("docs/drive.md", "(`load-step`: {} rpm steady RMS",
           printed(LOAD_STEP, REPRODUCED["rms_steady"]), SPEED_RMS),
-    Quote("docs/drive.md", "true speed within {} rpm of the reference after the step",
+    Quote("docs/drive.md", "speed within {} rpm of the reference there",
           computed(lambda r: abs(_metrics(LOAD_STEP, "imekf-load-step")(r)[
               "speed_tracking_error_rpm"])), at_most=True),
     # docs/motors.md: `imekf motor NAME` (and the commands beside the figures)

@@ -56,7 +56,7 @@ def test_the_default_drive_holds_rated_load_at_rated_speed():
         shortfall = np.max(result.speed_reference_rpm[under_load]
                            - result.speed_rpm[under_load])
         if sag is None:
-            assert shortfall < 1.0
+            assert shortfall < 0.5  # measured 0.22 rpm (docs/drive.md)
         else:
             assert shortfall > sag
 
