@@ -742,8 +742,8 @@ def _of_sweep_page(*keys: int):
 
 
 QUOTES: list[Quote] = [
-    Quote("docs/reports.md", "`{} of {} runs finished ({} %): {} failed, {} ok`",
-          _of_sweep_page(0, 1, 2, 3, 4)),
+    Quote("docs/reports.md", "`{} of {} runs finished ({} %): {} ok`",
+          _of_sweep_page(0, 1, 2, 4)),
     Quote("docs/reports.md", "(`white: {} cells not run`)", _of_sweep_page(5)),
     # README.md: what `imekf reproduce` measures
     Quote("README.md", "flux ripple {} %", printed(REPRODUCE, REPRODUCED["ripple"]), RIPPLE),
@@ -777,7 +777,7 @@ QUOTES: list[Quote] = [
               "flux_angle_error_deg", "flux_angle_error_max_deg"))), 0.05),
     Quote("docs/drive.md", "(`load-step`: {} rpm steady RMS",
           printed(LOAD_STEP, REPRODUCED["rms_steady"]), SPEED_RMS),
-    Quote("docs/drive.md", "true speed within {} rpm of the reference after the step",
+    Quote("docs/drive.md", "speed within {} rpm of the reference there",
           computed(lambda r: abs(_metrics(LOAD_STEP, "imekf-load-step")(r)[
               "speed_tracking_error_rpm"])), at_most=True),
     # docs/motors.md: `imekf motor NAME` (and the commands beside the figures)

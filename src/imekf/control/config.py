@@ -67,12 +67,13 @@ TORQUE_LIMIT_FACTOR = 2.0
 standard drive). The paper's motor cannot produce it (breakdown about 5 N m,
 docs/motors.md): there the current and voltage limits bind first."""
 DEFAULT_BREAKDOWN_FACTOR = 1.0
-"""Fraction of the breakdown slip R_r / (sigma L_r) the q current may reach at the
-present flux estimate (:func:`imekf.control.foc.breakdown_current`; motulator's
-current-vector control holds i_q to the same breakdown-slip limit). 1 never binds in
-normal operation of a magnetised motor (rated slip is a small fraction of it) and
-holds the torque demand to what the flux can carry while it builds; 0 switches the
-limit off."""
+"""Fraction of the breakdown point the q current may reach at the present flux
+estimate and d reference, |i_q*| <= factor (psi_R / L_sigma + i_d*) (the stator flux
+at most 45 deg ahead of the rotor flux; in steady state the breakdown slip
+R_r / (sigma L_r); :func:`imekf.control.foc.breakdown_current`, motulator's
+current-vector limit). 1 never binds in normal operation of a magnetised motor (rated
+slip is a small fraction of it) and holds the torque demand to what the fluxes can
+carry while the rotor flux builds; 0 switches the limit off."""
 CURRENT_LIMIT_FACTOR = 1.5
 """Current limit = this x rated peak current (the usual 150 % overload of an
 inverter rating)."""
@@ -129,12 +130,10 @@ class ControllerConfig:
         True (default): the speed reference's slope is fed forward (J a* and the
         integrator term that removes the ramp lag); False: the controller alone.
     field_weakening : bool
-        True: above base speed i_d* is lowered until the voltage fits
-        (:func:`imekf.control.foc.field_weakening_step`); False (default): the flux
-        stays at its reference and the voltage saturates. Off by default because,
-        switched on, it also acts in the brief voltage saturations of fast transients
-        below base speed, which changes the shipped results there (measured with
-        ``imekf compare``, docs/drive.md).
+        True (default): where the voltage does not fit (above base speed, and at rated
+        load near it) i_d* is lowered until it does
+        (:func:`imekf.control.foc.field_weakening_step`), as a drive does; False: the
+        flux stays at its reference and the voltage saturates (the paper's experiment).
     field_weakening_gain : float or None
         k_fw, A/(V s); None: :func:`default_field_weakening_gain` of the motor.
     voltage_utilisation : float
@@ -168,7 +167,7 @@ class ControllerConfig:
     speed_ki: float | None = None
     speed_controller: str = "ip"
     acceleration_feedforward: bool = True
-    field_weakening: bool = False
+    field_weakening: bool = True
     field_weakening_gain: float | None = None
     voltage_utilisation: float = DEFAULT_VOLTAGE_UTILISATION
     flux_reference: float | None = None
@@ -223,7 +222,9 @@ class LimitsConfig:
         True (default): T* is limited to ``torque_limit``; False: the torque limit is
         off and only the current and breakdown limits bound the torque.
     breakdown_factor : float
-        |i_q*| <= factor |psi_r| / (sigma L_m) at the present flux feedback
+        |i_q*| <= factor (psi_R / L_sigma + i_d*) at the present flux feedback
+        (psi_R = (L_m/L_r) |psi_r|, L_sigma = sigma L_s; factor |psi_r| / (sigma L_m)
+        in steady state)
         (:data:`DEFAULT_BREAKDOWN_FACTOR`; 0 switches the limit off; at most 10).
     current_limit : float or None
         |i_dq*| limit, A peak; None: :data:`CURRENT_LIMIT_FACTOR` x rated peak current.
