@@ -66,12 +66,15 @@ def test_identify_motor_estimate_simulate(tmp_path, logs, capsys):
     capsys.readouterr()
     assert main(["simulate", str(scenario), "--out", str(tmp_path / "sim"),
                  "--no-progress", "--no-figures"]) == 2
-    assert "give drive.inverter.dc_link_voltage" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "give drive.inverter.dc_link_voltage" in err
+    assert "drive.controller.field_weakening_gain (its default needs the rated frequency" in err
     # ... and runs when they are given
     scenario.write_text(scenario.read_text() + "[drive.inverter]\ndc_link_voltage = 566.0\n"
                         "[drive.sensing]\nadc_full_scale = 17.7\n"
                         "[drive.limits]\ntorque_limit = 29.0\ncurrent_limit = 10.6\n"
-                        "[drive.controller]\nflux_reference = 0.9\n")
+                        "[drive.controller]\nflux_reference = 0.9\n"
+                        "field_weakening_gain = 30.0\n")
     assert main(["simulate", str(scenario), "--out", str(tmp_path / "sim"),
                  "--no-progress", "--no-figures"]) == 0
 

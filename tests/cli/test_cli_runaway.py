@@ -2,6 +2,7 @@
 then the likely causes from the run's own settings) and in metrics.json and the page."""
 
 import json
+import re
 
 from contract_check import error_lines, run_cli
 
@@ -60,7 +61,8 @@ def test_the_runaway_of_realism_blames_the_dead_time_first(tmp_path):
     assert status == 1, err
     message = error_lines(err)[0]
     assert "the motor ran away: the true speed passed -1500 rpm" in message
-    assert "the reference was +1000 rpm" in message and "the estimate +" in message
+    assert re.search(r"the reference was \+1000 rpm, the true speed -1500 rpm and the "
+                     r"estimate [+-]\d+ rpm; it peaked at -\d+ rpm", message)
     assert "the speed estimate first left the true speed by more than 100 rpm at t = " \
         in message
     causes = message.split("likely causes, most likely first: ")[1]

@@ -259,6 +259,9 @@ class DriveConfig:
         if not motor.has_nameplate:
             missing = [f"drive.{group}.{name}" for group, name in _NAMEPLATE_DEFAULTS
                        if getattr(getattr(self, group), name) is None]
+            if controller.field_weakening and controller.field_weakening_gain is None:
+                missing.append("drive.controller.field_weakening_gain (its default needs the "
+                               "rated frequency; or field_weakening = false)")
             if missing:
                 raise ParameterError(
                     f"motor {motor.name!r} has no nameplate ([motor.rated]), from which the "
@@ -307,7 +310,7 @@ class DriveConfig:
                 and all(getattr(getattr(self, group), name) is not None
                         for group, name in _NAMEPLATE_DEFAULTS)
                 and (self.controller.field_weakening_gain is not None
-                     or not motor.has_nameplate)
+                     or not (motor.has_nameplate or self.controller.field_weakening))
                 and self.controller.speed_bandwidth == _speed_bandwidth(self.controller))
 
     @property
