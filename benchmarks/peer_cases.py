@@ -12,8 +12,8 @@ through ``benchmarks/peer_motulator.py``; without ``--peer-python`` only imekf r
 The metric, one function for both (:func:`speed_metrics`): the speed estimate's error
 (estimate - true speed, rpm) RMS and max |.| for t >= 0.2 s, and the same over the
 last 0.3 s ("steady"); the time at which the true speed first reaches 99 % of its final
-reference. Printed as a table; written as ``peer_cases.csv`` and ``peer_cases.json``
-into ``--out`` (with motulator's traces, ``*.npz``).
+reference. Printed as a table; written as ``peer_cases.csv``, ``peer_cases.json`` and a
+figure ``peer_cases.png`` into ``--out`` (with motulator's traces, ``*.npz``).
 """
 
 from __future__ import annotations
@@ -164,7 +164,54 @@ def main() -> None:
     for r in rows:
         print(f"{r['case']:13} {r['drive']:22} {r['rms']:7.2f} {r['max']:7.2f} "
               f"{r['steady_rms']:10.3f} {r['steady_max']:10.3f} {r['t99']:6.3f} {r['verdict']}")
-    print(f"written: {out / 'peer_cases.csv'}, {out / 'peer_cases.json'}")
+    plot(rows, cases, out / "peer_cases.png")
+    print(f"written: {out / 'peer_cases.csv'}, {out / 'peer_cases.json'}, "
+          f"{out / 'peer_cases.png'}")
+
+
+def plot(rows: list[dict], cases: list[str], path: Path) -> None:
+    """Per case, motulator's, the paper's EKF's and imekf's best (lowest RMS, among the
+    runs that ran through) speed-estimate error RMS and steady RMS (log scale, a value
+    below 1e-3 rpm drawn at 1e-3), and t99."""
+    from imekf.reports.plotting import plt, save_figure
+
+    def pick(case, which):
+        mine = [r for r in rows if r["case"] == case]
+        if which == "motulator":
+            found = [r for r in mine if r["drive"].startswith("motulator")]
+        elif which == "ekf":
+            found = [r for r in mine if r["drive"] == "imekf ekf"]
+        else:
+            found = sorted((r for r in mine if r["drive"].startswith("imekf")
+                            and r["verdict"] == "ok"), key=lambda r: r["rms"])[:1]
+        return found[0] if found else None
+
+    series = [("motulator", "tab:grey"), ("ekf", "tab:blue"), ("best", "tab:green")]
+    labels = {"motulator": "motulator", "ekf": "imekf ekf", "best": "imekf, best estimator"}
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    x = np.arange(len(cases))
+    for k, (which, color) in enumerate(series):
+        picked = [pick(case, which) for case in cases]
+        for ax, key in zip(axes, ("rms", "steady_rms", "t99"), strict=True):
+            values = [np.nan if r is None else max(r[key], 1e-3) for r in picked]
+            ax.bar(x + (k - 1) * 0.27, values, 0.27, color=color,
+                   label=labels[which])
+        for i, r in enumerate(picked):
+            if which == "best" and r is not None:
+                axes[0].annotate(r["drive"].removeprefix("imekf "), (x[i] + 0.27, r["rms"]),
+                                 ha="center", va="bottom", fontsize=7, rotation=90)
+    axes[0].set_ylabel("speed est. error RMS (rpm)")
+    axes[1].set_ylabel("steady RMS (rpm)")
+    axes[2].set_ylabel("t99 (s)")
+    for ax in axes[:2]:
+        ax.set_yscale("log")
+    for ax in axes:
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0].legend(fontsize=8, ncol=3, loc="upper left")
+    axes[2].set_xticks(x, cases, rotation=20)
+    axes[0].set_title("peer cases: imekf against motulator (benchmarks/peer_cases.py)")
+    fig.tight_layout()
+    save_figure(fig, path, laid_out=True)
 
 
 if __name__ == "__main__":
