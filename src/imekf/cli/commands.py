@@ -374,6 +374,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from imekf.estimators.c_in_loop import kernel_name
     from imekf.estimators.registry import estimator_spec
     from imekf.metrics.drive import windows
     from imekf.reports.drive_report import drive_mode
@@ -448,14 +449,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     _report_divergence(result)
     _print_files(report["files"])
     return _runaway_status(result, report)
-
-
-def kernel_name(name: str) -> str:
-    """The registry estimator a name runs: ``ekf`` for the C in the loop (``ekf-c``,
-    ``ekf-c32``), else the name."""
-    from imekf.estimators.c_in_loop import kernel_name as name_of
-
-    return name_of(name)
 
 
 def _c_estimator(name: str | None):
@@ -551,7 +544,7 @@ def register_drive_commands(sub) -> None:
 def _cmd_compare(args: argparse.Namespace) -> int:
     import json
 
-    from imekf.estimators.c_in_loop import C_IN_LOOP
+    from imekf.estimators.c_in_loop import C_IN_LOOP, kernel_name
     from imekf.estimators.registry import estimator_names, estimator_spec
     from imekf.io.atomic import FileSet
     from imekf.io.output_paths import Outputs

@@ -74,7 +74,7 @@ SECTIONS {{
 """One region, loaded as linked (so .data needs no copying; .bss is the emulator's
 zeroed memory)."""
 
-LINK_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16",
+LINK_FLAGS = (*toolchain.CORTEX_M4F_MACHINE,
               "-nostartfiles", "--specs=nano.specs", "--specs=nosys.specs",
               "-Wl,--gc-sections")
 """Link of the bare-metal image: newlib-nano's libm and libgcc, no start files."""
@@ -196,8 +196,7 @@ def build_image(sources, entry_points=ENTRY_POINTS,
         for k, source in enumerate(sources):
             obj = tmp_path / f"{k}.o"
             source_flags = (flags if str(source).endswith(".c")
-                            else ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16",
-                                  "-mfloat-abi=hard"))
+                            else toolchain.CORTEX_M4F_MACHINE)
             toolchain.run_tool([cc, *source_flags, "-c", str(source), "-o", str(obj)],
                                f"{toolchain.ARM_CC} build")
             objects.append(str(obj))

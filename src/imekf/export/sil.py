@@ -51,13 +51,6 @@ _LOADED: dict[Path, CFilter] = {}
 _LOCK = threading.Lock()
 
 
-def sil_names() -> dict[str, str]:
-    """The estimator names of the C in the loop and their precision
-    (:data:`~imekf.estimators.c_in_loop.C_IN_LOOP`): ``ekf-c`` float64, ``ekf-c32``
-    float32."""
-    return dict(C_IN_LOOP)
-
-
 def compiler() -> str:
     """The first system C compiler on PATH (:data:`COMPILERS`).
 
@@ -101,9 +94,7 @@ def _compile(sources: dict[str, str], cc: str, folder: Path) -> None:
     try:
         for name, text in sources.items():
             (work / name).write_text(text, encoding="utf-8")
-        toolchain.run_tool(
-            [shutil.which(cc) or cc, *SIL_FLAGS, "-shared", "-fPIC", "-o", str(work / LIBRARY),
-             str(work / c_code.SOURCE), str(work / GLUE), "-lm"], "software-in-the-loop build")
+        toolchain.build_shared_library(work, work / LIBRARY, SIL_FLAGS, (work / GLUE,), cc)
         try:
             os.replace(work, folder)
         except OSError:  # another process built it meanwhile
@@ -222,6 +213,6 @@ class CBuilder:
 
 
 def c_builder(name: str, announce: bool = False) -> CBuilder:
-    """The :class:`CBuilder` of an estimator name of :func:`sil_names` (``ekf-c``,
-    ``ekf-c32``)."""
+    """The :class:`CBuilder` of an estimator name of
+    :data:`~imekf.estimators.c_in_loop.C_IN_LOOP` (``ekf-c``, ``ekf-c32``)."""
     return CBuilder(C_IN_LOOP[name], announce)

@@ -24,10 +24,11 @@ ARM_NM = "arm-none-eabi-nm"
 
 STRICT_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
 """Host flags the generated C must compile with, warning-free."""
-CORTEX_M4F_FLAGS = ("-std=c99", "-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard",
-                    "-mfpu=fpv4-sp-d16", "-O2", "-Wall", "-Wextra", "-pedantic",
+CORTEX_M4F_MACHINE = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16")
+"""The Cortex-M4F target: Thumb, single-precision FPU, hard-float calling convention."""
+CORTEX_M4F_FLAGS = ("-std=c99", *CORTEX_M4F_MACHINE, "-O2", "-Wall", "-Wextra", "-pedantic",
                     "-Wdouble-promotion", "-Werror")
-"""Cortex-M4F flags (single-precision FPU, hard-float calling convention)."""
+"""Cortex-M4F flags of the generated C: the target and the warnings it must pass."""
 
 SOFT_DOUBLE_PREFIX = "__aeabi_d"
 """ARM run-time helpers of double-precision arithmetic (software emulation on an M4F)."""
@@ -70,11 +71,14 @@ def compiler_version(tool: str) -> str:
 
 
 def build_shared_library(folder: str | Path, output: str | Path,
-                         flags: tuple[str, ...] = STRICT_FLAGS) -> Path:
-    """Compile ``folder/imekf_ekf.c`` into a host shared library (for ctypes)."""
+                         flags: tuple[str, ...] = STRICT_FLAGS, extra_sources=(),
+                         cc: str = HOST_CC) -> Path:
+    """Compile ``folder/imekf_ekf.c`` (and ``extra_sources``, paths) with ``cc`` into a
+    host shared library (for ctypes)."""
     output = Path(output)
-    run_tool([need(HOST_CC), *flags, "-shared", "-fPIC", "-o", str(output),
-          str(Path(folder) / "imekf_ekf.c"), "-lm"], "host build")
+    run_tool([need(cc), *flags, "-shared", "-fPIC", "-o", str(output),
+              str(Path(folder) / "imekf_ekf.c"), *map(str, extra_sources), "-lm"],
+             f"{cc} shared-library build")
     return output
 
 
@@ -175,7 +179,7 @@ def _reachable(name: str, callees) -> list[str]:
 def _object(folder: Path, cc: str, flags: tuple[str, ...], tmp: Path):
     obj = tmp / "imekf_ekf.o"
     run_tool([need(cc), *flags, "-fstack-usage", "-fcallgraph-info=su", "-c",
-          str(folder / "imekf_ekf.c"), "-o", str(obj)], f"{cc} build")
+              str(folder / "imekf_ekf.c"), "-o", str(obj)], f"{cc} build")
     return obj, _call_graph(obj.with_suffix(".ci"))
 
 
