@@ -72,6 +72,7 @@ from imekf.estimators.variants import (
     EKF_RR_SENSORLESS,
     EKF_RS,
     EKF_RS_RR,
+    EKF_SAT_RS_RR,
     N_RS_RR_STATES,
     N_VARIANT_STATES,
     variant_step,
@@ -429,6 +430,12 @@ REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
                   state_size=N_RS_RR_STATES, covariance_size=N_RS_RR_STATES,
                   extras=(STATOR_RESISTANCE, ROTOR_RESISTANCE),
                   configure=_configure_both_resistances, speed_random_walk=True),
+    EstimatorSpec("ekf-sat-rs-rr", EKF_SAT_RS_RR,
+                  "ekf-rs-rr on the motor's saturation curve L_M(|psi_r|) (R_r needs the "
+                  "drive's flux injection)",
+                  state_size=N_RS_RR_STATES, covariance_size=N_RS_RR_STATES,
+                  extras=(STATOR_RESISTANCE, ROTOR_RESISTANCE),
+                  configure=_configure_both_resistances, speed_random_walk=True),
     EstimatorSpec("current-model", CURRENT_MODEL,
                   "rotor current model with the true speed (sensored reference)",
                   needs_true_speed=True, memory=N_FLUX_MODEL_STATE - PAPER_STATES),
@@ -596,7 +603,7 @@ def estimator_step(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constan
     if code == EKF:
         return _paper_ekf_family(*arguments)
     if (code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS or code == EKF_RS
-            or code == EKF_RS_RR):
+            or code == EKF_RS_RR or code == EKF_SAT_RS_RR):
         return _variant_family(*arguments)
     if code == CURRENT_MODEL or code == MRAS:
         return _flux_model_family(*arguments)
@@ -645,7 +652,8 @@ class AnyEstimatorInLoop(NamedTuple):
 
 LOOP_FAMILIES = (
     (PaperEkfInLoop, (EKF,), _paper_ekf_family),
-    (VariantEkfInLoop, (EKF_LOAD, EKF_RR, EKF_RR_SENSORLESS, EKF_RS, EKF_RS_RR),
+    (VariantEkfInLoop, (EKF_LOAD, EKF_RR, EKF_RR_SENSORLESS, EKF_RS, EKF_RS_RR,
+                         EKF_SAT_RS_RR),
      _variant_family),
     (FluxModelInLoop, (CURRENT_MODEL, MRAS), _flux_model_family),
     (SaturationEkfInLoop, (EKF_SAT,), _saturation_family),

@@ -80,6 +80,18 @@ def saturated_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
     """
     flux = math.hypot(x[2], x[3])
     saturated_parameters(flux, params, local)
+    saturated_zoh_prediction(x, u_sa, u_sb, local, magnetizing_inductance_slope(flux, params),
+                             T, x_pred, F)
+
+
+@njit(cache=True)
+def saturated_zoh_prediction(x, u_sa, u_sb, local, slope, T, x_pred, F):
+    """:func:`saturated_predict` from the parameters at the flux of x: ``local`` (its
+    :func:`~imekf.motor.model.saturated_parameters`, with any resistances replaced) and
+    ``slope`` = dL_M/d|psi_r| there (H/Wb; 0 without a curve). F[:5, :5] is written
+    (speed frozen: F[4] = [0 0 0 0 1]), the rest of F is left; ``local`` is used as scratch
+    and restored."""
+    flux = math.hypot(x[2], x[3])
     x5 = (x[0], x[1], x[2], x[3], x[4])
     prediction, rows = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
     for i in range(5):
@@ -90,7 +102,6 @@ def saturated_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
         for j in range(5):
             F[i, j] = rows[5 * i + j]
     F[4, 4] = 1.0
-    slope = magnetizing_inductance_slope(flux, params)
     if slope != 0.0 and flux > 0.0:
         inductance = local[LM]
         l_sigma = local[LS] - inductance
@@ -99,6 +110,7 @@ def saturated_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
         up, _ = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
         _with_inductance(local, l_sigma, inductance - h)
         down, _ = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
+        _with_inductance(local, l_sigma, inductance)
         scale = slope / (2.0 * h * flux)
         for i in range(4):
             d = (up[i] - down[i]) * scale  # (df_i/dL) (dL/dpsi) / |psi|

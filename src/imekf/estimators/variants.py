@@ -54,6 +54,8 @@ nothing is allocated per step.
 
 from __future__ import annotations
 
+import math
+
 from imekf.estimators.ekf_kernel import (
     covariance_predict,
     general_status,
@@ -61,8 +63,14 @@ from imekf.estimators.ekf_kernel import (
     kalman_views,
 )
 from imekf.estimators.filter_model import filter_constants, zoh_prediction
+from imekf.estimators.saturation import saturated_zoh_prediction
 from imekf.estimators.status import OK
-from imekf.motor.model import electromagnetic_torque, speed_derivative
+from imekf.motor.model import (
+    electromagnetic_torque,
+    magnetizing_inductance_slope,
+    saturated_parameters,
+    speed_derivative,
+)
 from imekf.motor.parameters import FRICTION, INERTIA, LM, LR, N_PACKED, POLE_PAIRS, RR, RS
 from imekf.precompiled import njit
 
@@ -71,6 +79,7 @@ EKF_RR = 2
 EKF_RR_SENSORLESS = 3
 EKF_RS = 10
 EKF_RS_RR = 11
+EKF_SAT_RS_RR = 12
 N_VARIANT_STATES = 6
 N_RS_RR_STATES = 7
 """States of ``ekf-rs-rr``: the paper's five, R_s (entry 5) and R_r (entry 6)."""
@@ -146,6 +155,32 @@ def resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, local, rs_index, rr_
         _resistance_column(x, u_sa, u_sb, T, x_pred, F, local, rs_index, RS)
     if rr_index >= 0:
         _resistance_column(x, u_sa, u_sb, T, x_pred, F, local, rr_index, RR)
+
+
+@njit(cache=True)
+def saturated_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
+    """The saturation-aware model (:mod:`.saturation`) with R_s (entry 5) and R_r
+    (entry 6) as random-walk states; Jacobian in F[:7, :7].
+
+    The model is :func:`~.saturation.saturated_predict`'s, at L_M(|psi^_r|) of the
+    posterior flux, with the packed parameters' R_s and R_r replaced by the estimates
+    (clamped at :data:`RESISTANCE_FLOOR` of nominal); the resistance columns are central
+    differences of the same model, as in :func:`resistance_predict`. On a motor without a
+    saturation curve it is :func:`resistance_predict` with both resistances.
+
+    ``local`` is scratch for the packed parameters (>= N_PACKED).
+    """
+    flux = math.hypot(x[2], x[3])
+    saturated_parameters(flux, params, local)
+    local[RS] = max(x[5], RESISTANCE_FLOOR * params[RS])
+    local[RR] = max(x[6], RESISTANCE_FLOOR * params[RR])
+    for i in range(F.shape[0]):
+        for j in range(F.shape[1]):
+            F[i, j] = 0.0
+    saturated_zoh_prediction(x, u_sa, u_sb, local, magnetizing_inductance_slope(flux, params),
+                             T, x_pred, F)
+    _resistance_column(x, u_sa, u_sb, T, x_pred, F, local, 5, RS)
+    _resistance_column(x, u_sa, u_sb, T, x_pred, F, local, 6, RR)
 
 
 @njit(cache=True)
@@ -232,6 +267,9 @@ def variant_step(kind, ws, u_sa, u_sb, z_sa, z_sb, measured_speed, params, const
     elif kind == EKF_RS_RR:
         n = N_RS_RR_STATES
         resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters, 5, 6)
+    elif kind == EKF_SAT_RS_RR:
+        n = N_RS_RR_STATES
+        saturated_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
     else:
         rotor_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
     for i in range(n):
