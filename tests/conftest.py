@@ -59,7 +59,8 @@ def quick_run_folder(tmp_path_factory):
     scenario = root / "quick.toml"
     scenario.write_text(QUICK_SCENARIO)
     out = root / "run"
-    assert main(["simulate", str(scenario), "--out", str(out), "--no-progress"]) == 0
+    assert main(["simulate", str(scenario), "--estimator", "ekf", "--out", str(out),
+                 "--no-progress"]) == 0
     return out
 
 

@@ -21,9 +21,9 @@ def test_every_cell_of_a_shortened_grid_runs(tmp_path, capsys, scenarios):
                  str(tmp_path), "--no-progress", "--no-figures"]) == 0
     with open(tmp_path / "comparison.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == len(scenarios) * len(REGISTRY)
+    assert len(rows) == len(scenarios) * (len(REGISTRY) + 1)
     assert {r["scenario"] for r in rows} == set(scenarios)
-    assert {r["estimator"] for r in rows} == set(REGISTRY)
+    assert {r["estimator"] for r in rows} == {*REGISTRY, "recommended"}
     assert all(r["verdict"] in ("ok", "biased", "failed", "diverged") for r in rows)
     assert not list(tmp_path.glob("*.png"))  # --no-figures (with them: the test below)
     assert "| scenario | estimator | verdict |" in (tmp_path / "comparison.md").read_text()

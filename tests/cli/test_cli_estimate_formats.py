@@ -41,8 +41,8 @@ speed_noise_follows_acceleration = false  # a log does not hold the acceleration
 
 
 def _simulate(folder, scenario: str, formats) -> None:
-    argv = ["simulate", scenario, "--out", str(folder), "--no-progress", "--no-figures",
-            "--no-html", "--duration", "0.6"]
+    argv = ["simulate", scenario, "--estimator", "ekf", "--out", str(folder), "--no-progress",
+            "--no-figures", "--no-html", "--duration", "0.6"]
     for name in formats:
         argv += ["--log-format", name]
     assert main(argv) == 0

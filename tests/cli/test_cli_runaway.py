@@ -31,8 +31,9 @@ rotor_resistance = 5.0
 
 def test_simulate_flags_a_run_that_failed_its_reference(tmp_path):
     (tmp_path / "s.toml").write_text(SCENARIO)
-    status, out, err = run_cli(["simulate", str(tmp_path / "s.toml"), "--out",
-                                str(tmp_path / "run"), "--no-progress", "--no-figures"])
+    status, out, err = run_cli(["simulate", str(tmp_path / "s.toml"), "--estimator", "ekf",
+                                "--out", str(tmp_path / "run"), "--no-progress",
+                                "--no-figures"])
     assert status == 1, err
     lines = error_lines(err)
     assert len(lines) == 1 and lines[0].startswith("error: the run failed its reference")

@@ -55,7 +55,8 @@ def test_no_figures_writes_the_same_run_without_its_pngs(tmp_path, capsys):
             capsys.readouterr().out)
     drawn, plain = runs["drawn"], runs["plain"]
     assert drawn[0] - plain[0] == {"flux_steady.png", "flux_steady_with_truth.png",
-                                   "speed.png", "speed_with_truth.png", "overview.png"}
+                                   "speed.png", "speed_with_truth.png", "overview.png",
+                                   "extra_states.png"}  # the recommended R_s and R_r
     assert plain[0] == {"traces.csv", "log.csv", "metrics.json"}
     assert drawn[1]["metrics"] == plain[1]["metrics"] and drawn[2] == plain[2]
     assert "overview.png" in drawn[3] and ".png" not in plain[3]

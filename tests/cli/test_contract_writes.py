@@ -33,7 +33,7 @@ COMMANDS = {
                           "e.parquet", "--no-progress"], 1),
     "estimate-with-plot": (["estimate", "log.csv", "--motor", "motulator-2.2kw", "--out",
                             "e.csv", "--plot", "e.png", "--no-html", "--no-progress"], 1),
-    "simulate": (["simulate", "s.toml", "--out", "run", "--no-progress", "--no-html"], 8),
+    "simulate": (["simulate", "s.toml", "--out", "run", "--no-progress", "--no-html"], 9),
     "reproduce": (["reproduce", "--out", "rep", "--no-progress", "--no-html"], 8),
     "compare": (["compare", "--scenarios", "s.toml", "--estimators", "ekf", "--out", "cmp",
                  "--no-progress", "--no-html"], 6),

@@ -41,7 +41,8 @@ def simulate_log(tmp_path_factory):
     from imekf.cli.main import main
 
     out = tmp_path_factory.mktemp("simulate") / "reversal"
-    assert main(["simulate", "reversal", "--out", str(out), "--no-progress", "--no-figures"]) == 0
+    assert main(["simulate", "reversal", "--estimator", "ekf", "--out", str(out),
+                 "--no-progress", "--no-figures"]) == 0
     return out / "log.csv"
 
 

@@ -385,6 +385,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         write_run,
     )
     from imekf.scenarios.scenario_file import load_scenario, scenario_input_files
+    from imekf.simulation.recommended import RECOMMENDED, describe
 
     if args.list or args.scenario is None:
         from imekf.scenarios.scenario_file import library_names, scenario_library_path
@@ -400,19 +401,23 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     formats = [ref for ref in args.log_format or [] if _file_input(ref)]
     out = _check_run_folder(args.out if args.out is not None else f"imekf-{scenario.name}",
                             [*scenario_input_files(args.scenario), *formats])
+    recommended = args.estimator == RECOMMENDED or (args.estimator is None
+                                                    and not scenario.estimator_given)
     settings = {}
-    if args.sensored:
-        settings["sensing.sensorless"] = False
-    if args.estimator is not None:
+    if args.estimator is not None and not recommended:
         settings["estimator"] = kernel_name(args.estimator)
     if args.inverter is not None:
         settings["inverter.model"] = args.inverter
     if settings:
         scenario = replace(scenario, drive=scenario.drive.with_settings(settings))
+    if recommended:  # on the inverter as chosen; sensored below if asked
+        scenario = scenario.recommended()
+    if args.sensored:
+        scenario = scenario.with_drive(sensing={"sensorless": False})
     if args.duration is not None:
         scenario = _shortened(scenario, args.duration)
     wanted = _simulated_formats(args.log_format or [])
-    extra = None
+    extra = {"configuration": describe(scenario.drive)} if recommended else None
     if c_estimator is not None:  # built (said if it takes long) before the compile step
         built = c_estimator(scenario.model, scenario.drive.resolve(scenario.model).estimator.ekf)
         extra = {"software_in_the_loop": {"estimator": args.estimator,
@@ -426,6 +431,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     drive = result.config
     print(f"scenario {scenario.name}: {scenario.description}")
     described = estimator_spec(drive.estimator.name).description
+    if recommended:
+        described = f"{described}; {describe(drive)}"
     if c_estimator is not None:
         described = (f"{args.estimator}, the paper's EKF as its exported C "
                      f"({c_estimator.precision}, built with the system compiler, called each "
@@ -523,8 +530,9 @@ def register_drive_commands(sub) -> None:
                    help="the controller uses the true flux angle and speed instead of the "
                         "estimator's (which still runs, for its traces)")
     p.add_argument("--estimator", metavar="NAME",
-                   help="estimator instead of the scenario's (listed below with what each "
-                        "needs)")
+                   help="estimator instead of the scenario's, or recommended (listed below "
+                        "with what each needs; default: the scenario's [drive] estimator, "
+                        "else recommended)")
     p.add_argument("--inverter", choices=list(INVERTER_MODELS),
                    help="inverter model instead of the scenario's")
     p.add_argument("--duration", type=positive_seconds, metavar="S",
@@ -556,11 +564,12 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     from imekf.reports.run_report import scenario_settings
     from imekf.scenarios.batch import run_scenarios
     from imekf.scenarios.scenario_file import library_names, load_scenario, scenario_input_files
+    from imekf.simulation.recommended import RECOMMENDED
 
     scenario_names = args.scenarios or library_names()
-    estimators = args.estimators or estimator_names()
+    estimators = args.estimators or [*estimator_names(), RECOMMENDED]
     for name in estimators:
-        if name not in C_IN_LOOP:
+        if name not in C_IN_LOOP and name != RECOMMENDED:
             estimator_spec(name, f"--estimators {name}:")
     builders = {e: _c_estimator(e) for e in estimators}  # no compiler: exit 2 now
     scenarios = [load_scenario(name) for name in scenario_names]
@@ -582,7 +591,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     with FileSet() as files:  # the whole comparison, or nothing; an earlier one replaced
         files.folder(out, replace=True)
         for i, scenario in enumerate(scenarios):
-            runs = [scenario.with_drive(sensing={"sensorless": True},
+            runs = [scenario.recommended() if e == RECOMMENDED else
+                    scenario.with_drive(sensing={"sensorless": True},
                                         estimator={"name": kernel_name(e)})
                     for e in estimators]
             done = i * len(estimators)
@@ -630,6 +640,7 @@ def estimators_text(where: str = "compare") -> str:
     ``"compare"``, ``"simulate"`` or ``"estimate"`` (which runs the sensorless ones
     only: a log's speed is for comparison)."""
     from imekf.estimators.registry import estimator_names, estimator_spec
+    from imekf.simulation.recommended import RECOMMENDED_ESTIMATOR
 
     specs = [estimator_spec(name) for name in estimator_names()]
     apart = {"compare": "kept apart in the table, the verdicts, the figures and the page, "
@@ -642,6 +653,11 @@ def estimators_text(where: str = "compare") -> str:
     lines += [f"  sensored (they also need the measured speed; {apart}):"]
     lines += [f"    {s.name:20} {s.description}" for s in specs if s.needs_true_speed]
     if where != "estimate":
+        lines += ["  the recommended sensorless configuration (imekf.simulation.recommended; "
+                  "imekf simulate's default when the scenario names no estimator):",
+                  f"    {'recommended':20} {RECOMMENDED_ESTIMATOR} with the flux injection, "
+                  "dead-time compensation and the reconstructed voltage on a real inverter, "
+                  "offsets calibrated"]
         lines += ["  the exported C in the loop (software in the loop; built with the system C "
                   "compiler, not in compare's default list):",
                   f"    {'ekf-c':20} ekf as the C of imekf export-c --precision float64",
@@ -662,7 +678,8 @@ def register_compare(sub) -> None:
     p.add_argument("--scenarios", nargs="+", metavar="NAME_OR_TOML",
                    help="scenario names or files (default: all shipped)")
     p.add_argument("--estimators", nargs="+", metavar="NAME",
-                   help="estimators (default: every one, listed below)")
+                   help="estimators (default: every one listed below but the exported C, "
+                        "and recommended)")
     p.add_argument("--out", default="imekf-compare", metavar="DIR",
                    help="output folder (default imekf-compare)")
     p.add_argument("--duration", type=positive_seconds, metavar="S",

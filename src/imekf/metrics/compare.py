@@ -13,6 +13,7 @@ from imekf.metrics.drive import windows
 from imekf.metrics.extra_states import extra_states
 from imekf.scenarios.scenario import Scenario
 from imekf.simulation.drive import DriveResult
+from imekf.simulation.recommended import RECOMMENDED, RECOMMENDED_ESTIMATOR
 
 CELL_NUMBERS = (
     "speed_error_rms_rpm", "speed_error_rms_percent", "speed_error_max_rpm",
@@ -88,7 +89,7 @@ def cell_metrics(scenario: Scenario, estimator: str, result: DriveResult) -> dic
     row["convergence_time_s"] = (nan if result.diverged else convergence_time(
         result.time, error, CONVERGENCE_BAND * rated_rpm))
     row["extra_error"] = _extra_error(scenario, estimator, result, steady)
-    if REGISTRY[kernel_name(estimator)].extras and not result.diverged:
+    if REGISTRY[registry_name(estimator)].extras and not result.diverged:
         row["extra_states"] = {e.pop("key"): e for e in cell_extra_states(scenario, result,
                                                                           steady)}
     row["verdict"] = verdict(row, rated_rpm)
@@ -157,7 +158,7 @@ def cell_extra_states(scenario: Scenario, result: DriveResult, steady: slice) ->
 
 
 def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady) -> str:
-    if not REGISTRY[kernel_name(estimator)].extras:
+    if not REGISTRY[registry_name(estimator)].extras:
         return "-"
     if result.diverged:
         return "diverged"
@@ -171,7 +172,14 @@ def _extra_error(scenario: Scenario, estimator: str, result: DriveResult, steady
         for e in cell_extra_states(scenario, result, steady))
 
 
+def registry_name(estimator: str) -> str:
+    """The :data:`~imekf.estimators.registry.REGISTRY` name whose spec a run of
+    ``estimator`` has: the estimator of the recommended configuration for
+    ``"recommended"``, ``"ekf"`` for the exported C, else ``estimator``."""
+    return RECOMMENDED_ESTIMATOR if estimator == RECOMMENDED else kernel_name(estimator)
+
+
 def sensored(estimator: str) -> bool:
     """Whether an estimator reads the measured (encoder) speed: not comparable with the
     sensorless ones (:attr:`imekf.estimators.registry.EstimatorSpec.needs_true_speed`)."""
-    return estimator_spec(kernel_name(estimator)).needs_true_speed
+    return estimator_spec(registry_name(estimator)).needs_true_speed

@@ -18,6 +18,7 @@ from imekf.errors import ParameterError
 from imekf.motor.parameters import MotorParameters
 from imekf.simulation.drive import DriveConfig, DriveResult, simulate_drive
 from imekf.simulation.profiles import Profile
+from imekf.simulation.recommended import recommended_drive
 
 MAX_RUN_SAMPLES = 10**8
 """Most sample periods one run may have: 10^4 s at 100 us. Every sample keeps about
@@ -106,6 +107,10 @@ class Scenario:
         Further windows with their own metrics (one per segment of a multi-part
         profile, say), each within the run and at least one sample period long, names
         unique; empty (default): the start-up and steady windows only.
+    estimator_given : bool
+        True when the scenario names its estimator (``[drive] estimator`` in its file):
+        ``imekf simulate`` then runs that one; False (default): ``imekf simulate`` runs
+        the recommended configuration (:meth:`recommended`).
     """
 
     name: str
@@ -120,6 +125,7 @@ class Scenario:
     steady_window: float = 0.5
     model_motor: MotorParameters | None = None
     windows: tuple[MetricWindow, ...] = ()
+    estimator_given: bool = False
 
     def __post_init__(self) -> None:
         name = self.name
@@ -227,6 +233,12 @@ class Scenario:
         (:meth:`~imekf.simulation.drive.DriveConfig.with_changes`: a sub-configuration's
         changes as a mapping, ``with_drive(sensing={"sensorless": False})``)."""
         return replace(self, drive=self.drive.with_changes(**changes))
+
+    def recommended(self) -> Scenario:
+        """A copy in the recommended sensorless configuration
+        (:func:`~imekf.simulation.recommended.recommended_drive`, on the drive's model of
+        the motor)."""
+        return replace(self, drive=recommended_drive(self.drive, self.model))
 
     def shortened(self, duration: float) -> Scenario:
         """A copy cut to ``duration`` seconds (for quick checks; the windows cut to it,

@@ -36,8 +36,10 @@ Format (SI units; speeds in rpm)::
     [drive]                          # optional: imekf.simulation.drive.DriveConfig
     sample_period = 1e-4             # s
     seed = 0                         # of the current-sensor noise
-    estimator = "ekf"                # or ekf-load, ekf-rr, ekf-rr-sensorless, mras,
-                                     # current-model (imekf.estimators.registry)
+    estimator = "ekf"                # a name of imekf.estimators.registry, or
+                                     # "recommended"; none given: imekf simulate runs
+                                     # the recommended configuration
+                                     # (imekf.simulation.recommended)
 
     [drive.inverter]                 # optional: imekf.inverter.config.InverterConfig
     model = "averaged"               # or "switched"
@@ -99,6 +101,7 @@ from imekf.scenarios.scenario import MetricWindow, Scenario
 from imekf.simulation.drive import DriveConfig, setting_group
 from imekf.simulation.drive_config import SensingConfig
 from imekf.simulation.profiles import Profile
+from imekf.simulation.recommended import RECOMMENDED
 
 _SCENARIO_KINDS = {
     "name": STRING, "description": STRING, "motor": STRING, "model_motor": STRING,
@@ -244,8 +247,12 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
             drive = drive.with_changes(estimator={"settings": EstimatorSettings(**settings)})
         except ParameterError as exc:
             raise ParameterError(f"{where} [estimator]: {exc}") from None
+    estimator_given = isinstance(drive_table, dict) and "estimator" in drive_table
+    if estimator_given and drive_table["estimator"] == RECOMMENDED:  # what simulate runs
+        estimator_given = False
+        drive_table = {k: v for k, v in drive_table.items() if k != "estimator"}
     if "drive" in data:
-        drive = drive_config_from_mapping(data["drive"], f"{where} [drive]", drive)
+        drive = drive_config_from_mapping(drive_table, f"{where} [drive]", drive)
     scalable = {f.name: NUMBER for f in fields(motor) if isinstance(getattr(motor, f.name), float)}
     scaling = typed_values(table.get("plant_scaling", {}), scalable,
                            f"{where} [scenario.plant_scaling]")
@@ -266,6 +273,7 @@ def scenario_from_mapping(data: dict, where: str, folder: Path | None = None) ->
             steady_window=table.get("steady_window", 0.5),
             model_motor=model_motor,
             windows=_windows(window_rows, where),
+            estimator_given=estimator_given,
         )
     except ParameterError as exc:
         if str(exc).startswith(where):  # already names the file (and the table)

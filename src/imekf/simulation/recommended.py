@@ -1,0 +1,107 @@
+"""The recommended sensorless configuration: one estimator and the drive settings it
+needs, for a drive that has every real-world condition at once (docs/compare.md, "The
+recommended configuration").
+
+:func:`recommended_drive` turns a drive's settings into it:
+
+* the estimator :data:`RECOMMENDED_ESTIMATOR` (``ekf-sat-rs-rr``): the paper's EKF with
+  the stator and rotor resistances as states, on the motor's saturation curve when the
+  motor file has one (``ekf-rs-rr`` on a motor without);
+* the flux-reference injection that makes the rotor resistance observable without a
+  speed sensor, :data:`INJECTION_FRACTION` of the magnetising current at the flux
+  reference, at the controller's injection frequency (unless the drive already injects);
+* on a non-ideal inverter (``switched`` or ``averaged-errors``): dead-time compensation
+  with the drive's own model of the inverter (the ``compensation_*`` settings as given,
+  never the plant's), and the voltage reconstructed from that model for the estimator;
+* the current sensors' offsets calibrated at power-up over
+  :data:`OFFSET_CALIBRATION_SAMPLES` samples (unless the drive already calibrates);
+* the resistance states' initial standard deviations :data:`RESISTANCE_UNCERTAINTY` of
+  the drive's values (the registry's defaults are absolute, 1 ohm, sized for the 2.2 kW
+  motor: 2.5 times the 0.4 ohm of the paper's motor, whose estimates then wander).
+
+Everything else (limits, field weakening, the PIs) is the drive's as given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from imekf.motor.parameters import MotorParameters
+from imekf.simulation.drive import DriveConfig
+
+RECOMMENDED = "recommended"
+"""The configuration's name, where an estimator's name is taken (``imekf simulate
+--estimator``, ``imekf compare --estimators``)."""
+RECOMMENDED_ESTIMATOR = "ekf-sat-rs-rr"
+"""Its estimator (:data:`imekf.estimators.registry.REGISTRY`)."""
+INJECTION_FRACTION = 0.125
+"""Peak of the flux-reference injection over the magnetising current at the flux
+reference: 0.5 A on the 2.2 kW motor's 4.0 A, the ripple of ``hot-motor-estimated``
+(docs/compare.md, "Sensorless R_r")."""
+OFFSET_CALIBRATION_SAMPLES = 1000
+"""Samples averaged at power-up for the current sensors' offsets (0.1 s at 100 us),
+as ``realism-compensated``."""
+RESISTANCE_UNCERTAINTY = 0.25
+"""Initial standard deviation of the R_s and R_r states over the drive's values: a warm
+motor's resistances lie up to about 40 % above the cold ones (copper, 0.39 %/K)."""
+IDEAL_INVERTER = "averaged"
+"""The inverter model that needs no compensation."""
+
+
+def magnetizing_current(motor: MotorParameters, flux: float) -> float:
+    """The d current that holds the rotor flux ``flux`` (Wb) in steady state, A: psi /
+    L_M(psi) on the saturation curve, psi / L_m without one."""
+    inductance = (motor.saturation.inductance(flux) if motor.saturation is not None
+                  else motor.magnetizing_inductance)
+    return flux / inductance
+
+
+def recommended_drive(drive: DriveConfig, motor: MotorParameters) -> DriveConfig:
+    """``drive`` in the recommended sensorless configuration (the module's list).
+
+    Parameters
+    ----------
+    drive : DriveConfig
+        The drive as set up (a scenario's).
+    motor : MotorParameters
+        The motor as the drive knows it (its model; the injection's size follows its
+        magnetising current).
+
+    Returns
+    -------
+    DriveConfig
+        A copy; sensorless, whatever ``drive`` was.
+    """
+    controller = drive.controller
+    settings = replace(
+        drive.estimator.settings,
+        initial_covariance_stator_resistance=(RESISTANCE_UNCERTAINTY
+                                              * motor.stator_resistance) ** 2,
+        initial_covariance_rotor_resistance=(RESISTANCE_UNCERTAINTY
+                                             * motor.rotor_resistance) ** 2)
+    changes: dict = {"estimator": {"name": RECOMMENDED_ESTIMATOR, "settings": settings}}
+    sensing = {"sensorless": True}
+    if controller.flux_injection_amplitude == 0.0:
+        flux = drive.resolve(motor).controller.flux_reference
+        changes["controller"] = {"flux_injection_amplitude":
+                                 INJECTION_FRACTION * magnetizing_current(motor, flux)}
+    if drive.inverter.model != IDEAL_INVERTER:
+        changes["inverter"] = {"dead_time_compensation": True}
+        sensing["estimator_voltage"] = "reconstructed"
+    if drive.sensing.offset_calibration_samples == 0:
+        sensing["offset_calibration_samples"] = OFFSET_CALIBRATION_SAMPLES
+    changes["sensing"] = sensing
+    return drive.with_changes(**changes)
+
+
+def describe(drive: DriveConfig) -> str:
+    """One line of what :func:`recommended_drive` set, for the terminal and the reports."""
+    parts = [f"{drive.estimator.name}",
+             f"flux injection {drive.controller.flux_injection_amplitude:.3g} A at "
+             f"{drive.controller.flux_injection_frequency:g} Hz"]
+    if drive.inverter.dead_time_compensation:
+        parts.append("dead-time compensation and the reconstructed voltage (the drive's "
+                     "inverter model)")
+    parts.append(f"offsets calibrated over {drive.sensing.offset_calibration_samples} "
+                 "samples")
+    return "recommended: " + ", ".join(parts)

@@ -1,0 +1,85 @@
+"""``ekf-sat-rs-rr``: the saturation-aware model with R_s and R_r states, its prediction
+and whole Jacobian against the independent reference (scipy's matrix exponential of the
+machine at L_M(|psi^|) with the estimated resistances, differenced centrally), and
+``ekf-rs-rr`` when the motor has no curve."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sim_data import loaded_steady_state_log
+
+from imekf.estimators import reference
+from imekf.estimators.ekf import EkfConfig
+from imekf.estimators.filter_model import ZOH, filter_constants
+from imekf.estimators.registry import REGISTRY, EstimatorSettings, estimator_step, make_workspace
+from imekf.estimators.variants import saturated_resistance_predict
+from imekf.motor.motor_file import load_motor
+
+MOTOR = load_motor("motulator-2.2kw-saturated")
+T = 1e-4
+states7 = st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(-1.3, 1.3),
+                    st.floats(-1.3, 1.3), st.floats(-600, 600), st.floats(1.0, 10.0),
+                    st.floats(0.5, 8.0))
+
+
+def _reference_model(x, u):
+    """The reference ZOH model of the linear machine at L_M(|psi|) of x, R_s = x[5],
+    R_r = x[6]: the first five states of the prediction."""
+    lm = MOTOR.saturation.inductance(float(np.hypot(x[2], x[3])))
+    leakage = MOTOR.stator_inductance - MOTOR.magnetizing_inductance
+    at = MOTOR.with_changes(saturation=None, magnetizing_inductance=lm, rotor_inductance=lm,
+                            stator_inductance=leakage + lm, stator_resistance=x[5],
+                            rotor_resistance=x[6])
+    return reference.f(np.asarray(x[:5]), u, at, T, "zoh")
+
+
+def _predict(x, u, params):
+    x_pred, F = np.zeros(7), np.zeros((7, 7))
+    saturated_resistance_predict(np.asarray(x, dtype=float), u[0], u[1], params, T, x_pred, F,
+                                 np.zeros(14))
+    return x_pred, F
+
+
+@settings(max_examples=25, deadline=None)
+@given(states7, st.tuples(st.floats(-300, 300), st.floats(-300, 300)))
+def test_model_and_jacobian_equal_the_reference(x, u):
+    x = np.array(x)
+    x_pred, F = _predict(x, u, MOTOR.pack())
+    np.testing.assert_allclose(x_pred[:5], _reference_model(x, u), rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(x_pred[5:], x[5:])  # random walks
+    J = np.zeros((7, 7))
+    J[5, 5] = J[6, 6] = 1.0
+    for j in range(7):
+        h = 1e-5 * max(1.0, abs(x[j]))
+        up, down = x.copy(), x.copy()
+        up[j] += h
+        down[j] -= h
+        J[:5, j] = (_reference_model(up, u) - _reference_model(down, u)) / (2 * h)
+    scale = np.maximum(np.abs(F), 1e-3 * np.abs(F).max(axis=1, keepdims=True))
+    np.testing.assert_array_less(np.abs(J - F), 1e-4 * scale + 1e-8)
+
+
+def test_without_a_curve_it_is_ekf_rs_rr():
+    motor = load_motor("motulator-2.2kw")
+    params = motor.pack()
+    warm = motor.with_changes(stator_resistance=1.3 * motor.stator_resistance)
+    voltage, current, truth = loaded_steady_state_log(warm, warm.rated_torque, duration=0.3)
+    config = EkfConfig(sample_period=T)
+    constants = filter_constants(params, T)
+    out = {}
+    for name in ("ekf-rs-rr", "ekf-sat-rs-rr"):
+        ws = make_workspace(name, config, EstimatorSettings(), motor, truth[0])
+        states = []
+        for k in range(1, len(voltage)):
+            status = estimator_step(REGISTRY[name].code, ws, *voltage[k - 1], *current[k],
+                                    0.0, params, constants, T, ZOH)
+            assert status == 0
+            states.append(ws.state[:7].copy())
+        out[name] = np.array(states)
+    np.testing.assert_allclose(out["ekf-sat-rs-rr"], out["ekf-rs-rr"], rtol=1e-7, atol=1e-7)
+
+
+def test_registered_with_both_resistances():
+    spec = REGISTRY["ekf-sat-rs-rr"]
+    assert (spec.state_size, spec.covariance_size, spec.needs_true_speed) == (7, 7, False)
+    assert "stator" in spec.extra_quantity and "rotor" in spec.second_quantity
