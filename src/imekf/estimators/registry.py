@@ -73,7 +73,9 @@ from imekf.estimators.variants import (
     EKF_RS,
     EKF_RS_RR,
     EKF_SAT_RS_RR,
+    EKF_SAT_RS_RR_LOAD,
     N_RS_RR_STATES,
+    N_SAT_RS_RR_LOAD_STATES,
     N_VARIANT_STATES,
     variant_step,
 )
@@ -405,6 +407,15 @@ def _configure_both_resistances(ws: Workspace, ekf_config, settings: EstimatorSe
     ws.covariance[6, 6] = settings.initial_covariance_rotor_resistance
 
 
+def _configure_resistances_and_load(ws: Workspace, ekf_config, settings: EstimatorSettings,
+                                    motor) -> None:
+    _configure_both_resistances(ws, ekf_config, settings, motor)
+    T = ekf_config.resolved_sample_period
+    ws.process_noise[4, 4] = settings.process_noise_speed_with_mechanics_density * T
+    ws.process_noise[7, 7] = settings.process_noise_load_torque_density * T
+    ws.covariance[7, 7] = settings.initial_covariance_load_torque
+
+
 REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
     EstimatorSpec("ekf", EKF, "the paper's 5-state EKF (speed as a random walk)",
                   covariance_size=5, speed_random_walk=True),
@@ -436,6 +447,11 @@ REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
                   state_size=N_RS_RR_STATES, covariance_size=N_RS_RR_STATES,
                   extras=(STATOR_RESISTANCE, ROTOR_RESISTANCE),
                   configure=_configure_both_resistances, speed_random_walk=True),
+    EstimatorSpec("ekf-sat-rs-rr-load", EKF_SAT_RS_RR_LOAD,
+                  "ekf-sat-rs-rr + load torque state and the equation of motion",
+                  state_size=N_SAT_RS_RR_LOAD_STATES, covariance_size=N_SAT_RS_RR_LOAD_STATES,
+                  extras=(STATOR_RESISTANCE, ROTOR_RESISTANCE),
+                  configure=_configure_resistances_and_load),
     EstimatorSpec("current-model", CURRENT_MODEL,
                   "rotor current model with the true speed (sensored reference)",
                   needs_true_speed=True, memory=N_FLUX_MODEL_STATE - PAPER_STATES),
@@ -603,7 +619,7 @@ def estimator_step(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constan
     if code == EKF:
         return _paper_ekf_family(*arguments)
     if (code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS or code == EKF_RS
-            or code == EKF_RS_RR or code == EKF_SAT_RS_RR):
+            or code == EKF_RS_RR or code == EKF_SAT_RS_RR or code == EKF_SAT_RS_RR_LOAD):
         return _variant_family(*arguments)
     if code == CURRENT_MODEL or code == MRAS:
         return _flux_model_family(*arguments)
@@ -653,7 +669,7 @@ class AnyEstimatorInLoop(NamedTuple):
 LOOP_FAMILIES = (
     (PaperEkfInLoop, (EKF,), _paper_ekf_family),
     (VariantEkfInLoop, (EKF_LOAD, EKF_RR, EKF_RR_SENSORLESS, EKF_RS, EKF_RS_RR,
-                         EKF_SAT_RS_RR),
+                         EKF_SAT_RS_RR, EKF_SAT_RS_RR_LOAD),
      _variant_family),
     (FluxModelInLoop, (CURRENT_MODEL, MRAS), _flux_model_family),
     (SaturationEkfInLoop, (EKF_SAT,), _saturation_family),

@@ -80,6 +80,9 @@ EKF_RR_SENSORLESS = 3
 EKF_RS = 10
 EKF_RS_RR = 11
 EKF_SAT_RS_RR = 12
+EKF_SAT_RS_RR_LOAD = 13
+N_SAT_RS_RR_LOAD_STATES = 8
+"""States of ``ekf-sat-rs-rr-load``: the paper's five, R_s, R_r and the load torque."""
 N_VARIANT_STATES = 6
 N_RS_RR_STATES = 7
 """States of ``ekf-rs-rr``: the paper's five, R_s (entry 5) and R_r (entry 6)."""
@@ -114,9 +117,16 @@ def load_torque_predict(x, u_sa, u_sb, params, constants, T, x_pred, F):
     ``constants`` are :func:`~.filter_model.filter_constants` of ``params`` and T.
     """
     _electrical_part(x, u_sa, u_sb, constants, T, x_pred, F)
+    _equation_of_motion(x, params, T, x_pred, F, 5)
+
+
+@njit(cache=True)
+def _equation_of_motion(x, params, T, x_pred, F, load_index):
+    """The speed's forward-Euler step through the equation of motion with the load
+    torque state ``load_index`` (a random walk), and their rows of F."""
     torque = electromagnetic_torque(x[0], x[1], x[2], x[3], params)
-    x_pred[4] = x[4] + T * speed_derivative(torque, x[5], x[4], params)
-    x_pred[5] = x[5]
+    x_pred[4] = x[4] + T * speed_derivative(torque, x[load_index], x[4], params)
+    x_pred[load_index] = x[load_index]
     p = params[POLE_PAIRS]
     J = params[INERTIA]
     k_t = 1.5 * p * params[LM] / params[LR]  # T_e = k_t (psi_ra i_sb - psi_rb i_sa)
@@ -126,8 +136,8 @@ def load_torque_predict(x, u_sa, u_sb, params, constants, T, x_pred, F):
     F[4, 2] = g * k_t * x[1]
     F[4, 3] = -g * k_t * x[0]
     F[4, 4] = 1.0 - T * params[FRICTION] / J
-    F[4, 5] = -g
-    F[5, 5] = 1.0
+    F[4, load_index] = -g
+    F[load_index, load_index] = 1.0
 
 
 @njit(cache=True)
@@ -270,6 +280,10 @@ def variant_step(kind, ws, u_sa, u_sb, z_sa, z_sb, measured_speed, params, const
     elif kind == EKF_SAT_RS_RR:
         n = N_RS_RR_STATES
         saturated_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
+    elif kind == EKF_SAT_RS_RR_LOAD:
+        n = N_SAT_RS_RR_LOAD_STATES
+        saturated_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
+        _equation_of_motion(x, params, T, x_pred, F, 7)
     else:
         rotor_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
     for i in range(n):
