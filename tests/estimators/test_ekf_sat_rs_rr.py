@@ -12,7 +12,11 @@ from imekf.estimators import reference
 from imekf.estimators.ekf import EkfConfig
 from imekf.estimators.filter_model import ZOH, filter_constants
 from imekf.estimators.registry import REGISTRY, EstimatorSettings, estimator_step, make_workspace
-from imekf.estimators.variants import saturated_resistance_predict
+from imekf.estimators.variants import (
+    EKF_SAT_RS_RR_LOAD,
+    equation_of_motion,
+    saturated_resistance_predict,
+)
 from imekf.motor.motor_file import load_motor
 
 MOTOR = load_motor("motulator-2.2kw-saturated")
@@ -83,3 +87,43 @@ def test_registered_with_both_resistances():
     spec = REGISTRY["ekf-sat-rs-rr"]
     assert (spec.state_size, spec.covariance_size, spec.needs_true_speed) == (7, 7, False)
     assert "stator" in spec.extra_quantity and "rotor" in spec.second_quantity
+
+
+states8 = st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(-1.3, 1.3),
+                    st.floats(-1.3, 1.3), st.floats(-600, 600), st.floats(1.0, 10.0),
+                    st.floats(0.5, 8.0), st.floats(-30, 30))
+
+
+def _reference_with_mechanics(x, u):
+    """:func:`_reference_model` with the speed's forward-Euler step of the equation of
+    motion J/p d omega_r/dt = T_e - T_L - B omega_r / p, T_e = (3/2) p (psi_ra i_sb -
+    psi_rb i_sa) (inverse-Gamma: L_m = L_r), the load torque x[7] held."""
+    out = _reference_model(x, u)
+    p, J, B = MOTOR.pole_pairs, MOTOR.inertia, MOTOR.friction
+    torque = 1.5 * p * (x[2] * x[1] - x[3] * x[0])
+    out[4] = x[4] + T * p / J * (torque - x[7] - B * x[4] / p)
+    return out
+
+
+@settings(max_examples=20, deadline=None)
+@given(states8, st.tuples(st.floats(-300, 300), st.floats(-300, 300)))
+def test_with_the_load_torque_model_and_jacobian_equal_the_reference(x, u):
+    x = np.array(x)
+    code = REGISTRY["ekf-sat-rs-rr-load"].code
+    assert code == EKF_SAT_RS_RR_LOAD
+    x_pred, F = np.zeros(8), np.zeros((8, 8))
+    saturated_resistance_predict(x, u[0], u[1], MOTOR.pack(), T, x_pred, F, np.zeros(14))
+    equation_of_motion(x, MOTOR.pack(), T, x_pred, F, 7)
+    np.testing.assert_allclose(x_pred[:5], _reference_with_mechanics(x, u), rtol=1e-9,
+                               atol=1e-9)
+    np.testing.assert_array_equal(x_pred[5:], x[5:])
+    J = np.zeros((8, 8))
+    J[5, 5] = J[6, 6] = J[7, 7] = 1.0
+    for j in range(8):
+        h = 1e-5 * max(1.0, abs(x[j]))
+        up, down = x.copy(), x.copy()
+        up[j] += h
+        down[j] -= h
+        J[:5, j] = (_reference_with_mechanics(up, u) - _reference_with_mechanics(down, u)) / (2 * h)
+    scale = np.maximum(np.abs(F), 1e-3 * np.abs(F).max(axis=1, keepdims=True))
+    np.testing.assert_array_less(np.abs(J - F), 1e-4 * scale + 1e-8)

@@ -86,9 +86,9 @@ def test_simulate_runs_the_recommended_configuration_unless_told(tmp_path, capsy
                  "--no-progress", "--no-html", "--no-figures"]) == 0
     text = capsys.readouterr().out
     assert f"estimator sensorless ({RECOMMENDED_ESTIMATOR})" in text
-    assert "recommended: ekf-sat-rs-rr, flux injection 0.5" in text
+    assert "recommended: ekf-sat-rs-rr-load, flux injection 0.5" in text
     document = json.loads((out / "metrics.json").read_text())
-    assert document["configuration"].startswith("recommended: ekf-sat-rs-rr")
+    assert document["configuration"].startswith("recommended: ekf-sat-rs-rr-load")
     assert main(["simulate", "load-step", "--estimator", "ekf", "--duration", "0.3", "--out",
                  str(out), "--no-progress", "--no-html", "--no-figures"]) == 0
     text = capsys.readouterr().out
@@ -98,3 +98,15 @@ def test_simulate_runs_the_recommended_configuration_unless_told(tmp_path, capsy
 def test_the_recommended_name_is_no_registry_estimator():
     with pytest.raises(ImekfError, match="drive.estimator must be one of"):
         DriveConfig().with_changes(estimator={"name": "recommended"})
+
+
+def test_the_load_state_is_a_faster_random_walk_than_ekf_load_s():
+    from imekf.estimators.registry import EstimatorSettings
+    from imekf.simulation.recommended import LOAD_TORQUE_NOISE_DENSITY
+
+    drive = recommended_drive(DriveConfig(), MOTOR)
+    settings = drive.estimator.settings
+    assert settings.process_noise_load_torque_density == LOAD_TORQUE_NOISE_DENSITY
+    assert LOAD_TORQUE_NOISE_DENSITY > EstimatorSettings().process_noise_load_torque_density
+    assert settings.initial_covariance_stator_resistance == pytest.approx(
+        (0.25 * MOTOR.stator_resistance) ** 2)

@@ -117,11 +117,11 @@ def load_torque_predict(x, u_sa, u_sb, params, constants, T, x_pred, F):
     ``constants`` are :func:`~.filter_model.filter_constants` of ``params`` and T.
     """
     _electrical_part(x, u_sa, u_sb, constants, T, x_pred, F)
-    _equation_of_motion(x, params, T, x_pred, F, 5)
+    equation_of_motion(x, params, T, x_pred, F, 5)
 
 
 @njit(cache=True)
-def _equation_of_motion(x, params, T, x_pred, F, load_index):
+def equation_of_motion(x, params, T, x_pred, F, load_index):
     """The speed's forward-Euler step through the equation of motion with the load
     torque state ``load_index`` (a random walk), and their rows of F."""
     torque = electromagnetic_torque(x[0], x[1], x[2], x[3], params)
@@ -283,7 +283,7 @@ def variant_step(kind, ws, u_sa, u_sb, z_sa, z_sb, measured_speed, params, const
     elif kind == EKF_SAT_RS_RR_LOAD:
         n = N_SAT_RS_RR_LOAD_STATES
         saturated_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
-        _equation_of_motion(x, params, T, x_pred, F, 7)
+        equation_of_motion(x, params, T, x_pred, F, 7)
     else:
         rotor_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
     for i in range(n):

@@ -4,9 +4,12 @@ recommended configuration").
 
 :func:`recommended_drive` turns a drive's settings into it:
 
-* the estimator :data:`RECOMMENDED_ESTIMATOR` (``ekf-sat-rs-rr``): the paper's EKF with
-  the stator and rotor resistances as states, on the motor's saturation curve when the
-  motor file has one (``ekf-rs-rr`` on a motor without);
+* the estimator :data:`RECOMMENDED_ESTIMATOR` (``ekf-sat-rs-rr-load``): the paper's EKF
+  with the stator and rotor resistances and the load torque as states, the speed through
+  the equation of motion, on the motor's saturation curve when the motor file has one;
+  its load torque a faster random walk than ``ekf-load``'s
+  (:data:`LOAD_TORQUE_NOISE_DENSITY`), so that a load step moves the load state, not
+  the speed;
 * the flux-reference injection that makes the rotor resistance observable without a
   speed sensor, :data:`INJECTION_FRACTION` of the magnetising current at the flux
   reference, at the controller's injection frequency (unless the drive already injects);
@@ -32,8 +35,16 @@ from imekf.simulation.drive import DriveConfig
 RECOMMENDED = "recommended"
 """The configuration's name, where an estimator's name is taken (``imekf simulate
 --estimator``, ``imekf compare --estimators``)."""
-RECOMMENDED_ESTIMATOR = "ekf-sat-rs-rr"
+RECOMMENDED_ESTIMATOR = "ekf-sat-rs-rr-load"
 """Its estimator (:data:`imekf.estimators.registry.REGISTRY`)."""
+LOAD_TORQUE_NOISE_DENSITY = 0.2**2 / 100e-6
+"""Process noise density of the load-torque state, N^2 m^2 / s: a random walk of
+0.2 N m per 100 us sample, against the 0.02 N m of ``ekf-load``'s default
+(``EstimatorSettings.process_noise_load_torque_density``; a hundred times its density).
+Measured on ``load-step`` in the recommended configuration: with ``ekf-load``'s density
+a rated-load step goes through to the speed estimate (48 rpm peak error, against 22 rpm
+with this one); with ten times this one the speed noise of the paper's filter comes back
+(0.76 rpm steady RMS, against 0.44 rpm)."""
 INJECTION_FRACTION = 0.125
 """Peak of the flux-reference injection over the magnetising current at the flux
 reference: 0.5 A on the 2.2 kW motor's 4.0 A, the ripple of ``hot-motor-estimated``
@@ -78,7 +89,8 @@ def recommended_drive(drive: DriveConfig, motor: MotorParameters) -> DriveConfig
         initial_covariance_stator_resistance=(RESISTANCE_UNCERTAINTY
                                               * motor.stator_resistance) ** 2,
         initial_covariance_rotor_resistance=(RESISTANCE_UNCERTAINTY
-                                             * motor.rotor_resistance) ** 2)
+                                             * motor.rotor_resistance) ** 2,
+        process_noise_load_torque_density=LOAD_TORQUE_NOISE_DENSITY)
     changes: dict = {"estimator": {"name": RECOMMENDED_ESTIMATOR, "settings": settings}}
     sensing = {"sensorless": True}
     if controller.flux_injection_amplitude == 0.0:
