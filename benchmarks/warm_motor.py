@@ -71,14 +71,14 @@ def measures(scenario, result) -> dict:
         "rs_percent": math.nan,
         "rr_percent": math.nan,
     }
-    extra = float(np.mean(result.estimated_extra[steady]))
+    extra = float(np.mean(result.estimated_extras[steady, 0]))
     name = result.config.estimator.name
     if name in ("ekf-rs", "ekf-rs-rr"):
         row["rs_percent"] = 100 * (extra / plant.stator_resistance - 1)
     if name in ("ekf-rr", "ekf-rr-sensorless"):
         row["rr_percent"] = 100 * (extra / plant.rotor_resistance - 1)
     if name == "ekf-rs-rr":
-        second = float(np.mean(result.estimated_second_extra[steady]))
+        second = float(np.mean(result.estimated_extras[steady, 1]))
         row["rr_percent"] = 100 * (second / plant.rotor_resistance - 1)
     return row
 
@@ -120,8 +120,8 @@ def figure(path: str) -> None:
     for name, (_, result) in FIGURE_RUNS.items():
         label = "injection off (hot-motor)" if name == "hot-motor" else \
             "injection 0.5 A, 5 Hz (hot-motor-estimated)"
-        axes[0].plot(result.time, result.estimated_extra, label=label)
-        axes[1].plot(result.time, result.estimated_second_extra, label=label)
+        axes[0].plot(result.time, result.estimated_extras[:, 0], label=label)
+        axes[1].plot(result.time, result.estimated_extras[:, 1], label=label)
         axes[2].plot(result.time, result.speed_error_rpm, label=label, lw=0.8)
     plant = load_scenario("hot-motor").plant_motor
     for ax, value, what in ((axes[0], plant.stator_resistance, "R_s"),

@@ -42,7 +42,7 @@ def test_rotor_resistance_variant_recovers_the_hot_rotor():
     scenario = load_scenario("hot-motor").with_drive(estimator={"name": "ekf-rr"})
     result = run_scenario(scenario)
     steady = result.time > scenario.duration - scenario.steady_window
-    estimate = result.estimated_extra[steady].mean()
+    estimate = result.estimated_extras[:, 0][steady].mean()
     assert estimate == pytest.approx(1.5 * scenario.motor.rotor_resistance, rel=0.05)
 
 
@@ -51,10 +51,10 @@ def test_load_torque_variant_tracks_the_step():
     result = run_scenario(scenario)
     rated = scenario.motor.rated_torque
     loaded = (result.time > 2.0) & (result.time < 2.5)  # step at 1.5 s, removed at 2.5 s
-    error = result.estimated_extra[loaded] - result.load_torque[loaded]
+    error = result.estimated_extras[:, 0][loaded] - result.load_torque[loaded]
     assert np.abs(error).max() < 0.05 * rated
     after = result.time > 3.0
-    assert np.abs(result.estimated_extra[after]).max() < 0.05 * rated
+    assert np.abs(result.estimated_extras[:, 0][after]).max() < 0.05 * rated
 
 
 def test_failures_are_reported_not_hidden(tmp_path, capsys):

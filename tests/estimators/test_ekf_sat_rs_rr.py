@@ -83,10 +83,14 @@ def test_without_a_curve_it_is_ekf_rs_rr():
     np.testing.assert_allclose(out["ekf-sat-rs-rr"], out["ekf-rs-rr"], rtol=1e-7, atol=1e-7)
 
 
-def test_registered_with_both_resistances():
+def test_registered_with_their_extra_states():
+    load = REGISTRY["ekf-sat-rs-rr-load"]
+    assert (load.state_size, load.covariance_size, load.needs_true_speed) == (8, 8, False)
+    assert [e.key for e in load.extras] == ["stator_resistance", "rotor_resistance",
+                                            "load_torque"]
     spec = REGISTRY["ekf-sat-rs-rr"]
     assert (spec.state_size, spec.covariance_size, spec.needs_true_speed) == (7, 7, False)
-    assert "stator" in spec.extra_quantity and "rotor" in spec.second_quantity
+    assert [e.key for e in spec.extras][:2] == ["stator_resistance", "rotor_resistance"]
 
 
 states8 = st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(-1.3, 1.3),

@@ -202,8 +202,9 @@ def test_run_estimator_runs_each_sensorless_estimator_on_a_log(loaded_log):
         assert result.estimator == name
         error = result.electrical_speed[tail] - truth[tail, 4]
         # ekf-rr-sensorless trades speed for R_r (unobservable pair): it runs, but drifts;
-        # so do ekf-rs-rr and ekf-sat-rs-rr on a log without the flux-reference injection
-        bound = 0.05 if name in ("ekf-rr-sensorless", "ekf-rs-rr", "ekf-sat-rs-rr") else 0.01
+        # so do the R_s-and-R_r filters on a log without the flux-reference injection
+        drifting = ("ekf-rr-sensorless", "ekf-rs-rr", "ekf-sat-rs-rr", "ekf-sat-rs-rr-load")
+        bound = 0.05 if name in drifting else 0.01
         assert np.abs(error).mean() < bound * MOTOR.rated_electrical_speed, name
         assert list(result.extra_states) == [e.key for e in REGISTRY[name].extras]
         if REGISTRY[name].covariance_size == 0:

@@ -63,7 +63,7 @@ def test_specs_describe_the_extra_states():
     assert REGISTRY["ekf-rs"].state_size == 6 and not REGISTRY["ekf-rs"].needs_true_speed
     spec = REGISTRY["ekf-rs-rr"]
     assert (spec.state_size, spec.covariance_size, spec.needs_true_speed) == (7, 7, False)
-    assert "stator" in spec.extra_quantity and "rotor" in spec.second_quantity
+    assert [e.key for e in spec.extras][:2] == ["stator_resistance", "rotor_resistance"]
     ws = make_workspace("ekf-rs-rr", EkfConfig(sample_period=T), EstimatorSettings(), MOTOR,
                         np.zeros(5))
     assert ws.state[5] == MOTOR.stator_resistance and ws.state[6] == MOTOR.rotor_resistance

@@ -184,7 +184,7 @@ def test_cell_metrics_of_a_run_cut_short_and_of_an_extra_state():
     assert (row["verdict"], row["extra_error"], row["diverged"]) == ("diverged", "diverged",
                                                                    True)
     assert math.isnan(row["speed_error_rms_rpm"]) and math.isnan(row["convergence_time_s"])
-    load = dataclasses.replace(result, estimated_extra=np.full(result.time.size, 1.46),
+    load = dataclasses.replace(result, estimated_extras=np.full((result.time.size, 1), 1.46),
                                config=result.config.with_changes(estimator={"name": "ekf-load"}))
     row = cell_metrics(scenario, "ekf-load", load)
     torque = scenario.motor.rated_torque
@@ -196,7 +196,7 @@ def test_cell_metrics_of_a_run_cut_short_and_of_an_extra_state():
     assert row["sensored"] is False and "extra_states" not in cell_metrics(scenario, "ekf",
                                                                            result)
     reads_speed = dataclasses.replace(result, config=result.config.with_changes(
-        estimator={"name": "ekf-rr"}), estimated_extra=np.full(result.time.size, 2.1))
+        estimator={"name": "ekf-rr"}), estimated_extras=np.full((result.time.size, 1), 2.1))
     assert cell_metrics(scenario, "ekf-rr", reads_speed)["sensored"] is True
 
 

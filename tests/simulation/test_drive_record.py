@@ -100,7 +100,8 @@ def test_result_arrays_are_the_record(loaded_motor):
     assert np.array_equal(r.estimated_flux, log[:, loop.L_ESTIMATE + 2:loop.L_ESTIMATE + 4])
     assert np.array_equal(r.covariance_diagonal,
                           log[:, loop.L_COVARIANCE:loop.L_COVARIANCE + 5])
-    assert np.array_equal(r.estimated_extra, log[:, loop.L_EXTRA], equal_nan=True)
+    assert r.estimated_extras.shape == (n, 0)  # the paper's EKF: no extra state
+    assert np.isnan(log[:, loop.L_EXTRAS:loop.L_EXTRAS + loop.N_LOGGED_EXTRAS]).all()
     assert np.array_equal(r.speed_rpm, loaded_motor.rpm_from_electrical(log[:, loop.L_SPEED]))
     assert np.array_equal(r.sampled_current,
                           log[:, loop.L_SAMPLED_CURRENT:loop.L_SAMPLED_CURRENT + 2])

@@ -37,9 +37,9 @@ def test_hot_motor_with_injection_finds_both_resistances_sensorless():
     error = result.speed_error_rpm[steady]
     assert np.sqrt(np.mean(error**2)) < 5.0
     plant = scenario.plant_motor
-    assert result.estimated_extra[steady].mean() == pytest.approx(plant.stator_resistance,
+    assert result.estimated_extras[steady, 0].mean() == pytest.approx(plant.stator_resistance,
                                                                   rel=0.05)
-    rr_error = abs(result.estimated_second_extra[steady].mean() / plant.rotor_resistance - 1)
+    rr_error = abs(result.estimated_extras[steady, 1].mean() / plant.rotor_resistance - 1)
     assert rr_error < 0.05
     row = cell_metrics(scenario, "ekf-rs-rr", result)  # the compare table shows both
     assert row["verdict"] == "ok"
@@ -47,5 +47,5 @@ def test_hot_motor_with_injection_finds_both_resistances_sensorless():
     # the same drive without the injection does not hold R_r: after the transients of
     # the start it drifts along the unobservable line (measured: +6 % at the end)
     plain = run_scenario(load_scenario("hot-motor").with_drive(estimator={"name": "ekf-rs-rr"}))
-    plain_error = abs(plain.estimated_second_extra[steady].mean() / plant.rotor_resistance - 1)
+    plain_error = abs(plain.estimated_extras[steady, 1].mean() / plant.rotor_resistance - 1)
     assert plain_error > 5 * rr_error

@@ -358,16 +358,6 @@ class EstimatorSpec:
         return max(self.state_size + self.memory, self.covariance_states)
 
     @property
-    def extra_quantity(self) -> str | None:
-        """What state entry 5 is, with its unit (:attr:`ExtraState.label`), or None."""
-        return self.extras[0].label if self.extras else None
-
-    @property
-    def second_quantity(self) -> str | None:
-        """What state entry 6 is, with its unit, or None."""
-        return self.extras[1].label if len(self.extras) > 1 else None
-
-    @property
     def record_columns(self) -> int:
         """Columns of the states :func:`run_record` writes: the paper's five, then each
         extra state."""
@@ -450,7 +440,7 @@ REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
     EstimatorSpec("ekf-sat-rs-rr-load", EKF_SAT_RS_RR_LOAD,
                   "ekf-sat-rs-rr + load torque state and the equation of motion",
                   state_size=N_SAT_RS_RR_LOAD_STATES, covariance_size=N_SAT_RS_RR_LOAD_STATES,
-                  extras=(STATOR_RESISTANCE, ROTOR_RESISTANCE),
+                  extras=(STATOR_RESISTANCE, ROTOR_RESISTANCE, LOAD_TORQUE),
                   configure=_configure_resistances_and_load),
     EstimatorSpec("current-model", CURRENT_MODEL,
                   "rotor current model with the true speed (sensored reference)",

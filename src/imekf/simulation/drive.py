@@ -397,10 +397,11 @@ class DriveResult:
         Load torque over [t_k, t_k+1), N m.
     sampled_current : ndarray (N, 2)
         ADC current at t_k (noise, offset, quantisation), alpha-beta, A.
-    estimated_extra : ndarray (N,)
-        The first extra state of an EKF variant (load torque, N m, or a resistance, ohm;
-        :attr:`imekf.estimators.registry.EstimatorSpec.extra_quantity`), NaN for the
-        other estimators; read it by name from :attr:`extra_states`.
+    estimated_extras : ndarray (N, k)
+        The extra states of an EKF variant, one column each in the order of
+        :attr:`imekf.estimators.registry.EstimatorSpec.extras` (load torque, N m, or a
+        resistance, ohm; k = 0 for the other estimators); read them by name from
+        :attr:`extra_states`.
     config : DriveConfig
         The resolved settings.
     pole_pairs : int
@@ -413,10 +414,6 @@ class DriveResult:
     fault : str or None
         The protection trip that ended the run (overcurrent, overspeed), with the row
         and time; the arrays then hold the rows before it. None: no trip.
-    estimated_second_extra : ndarray (N,) or None
-        The second extra state (``ekf-rs-rr``: rotor resistance, ohm;
-        :attr:`imekf.estimators.registry.EstimatorSpec.second_quantity`), NaN for the
-        other estimators.
     estimator_voltage : ndarray (N, 2) or None
         The alpha-beta voltage the estimator is given for [t_k, t_k+1), V: the command,
         the true average or the reconstruction (``SensingConfig.estimator_voltage``),
@@ -447,13 +444,12 @@ class DriveResult:
     applied_voltage: np.ndarray
     load_torque: np.ndarray
     sampled_current: np.ndarray
-    estimated_extra: np.ndarray
+    estimated_extras: np.ndarray
     config: DriveConfig = field(repr=False)
     pole_pairs: int = 2
     diverged_at: int | None = None
     divergence_message: str | None = None
     fault: str | None = None
-    estimated_second_extra: np.ndarray | None = None
     estimator_voltage: np.ndarray | None = None
     exported_c: str | None = None
 
@@ -471,8 +467,7 @@ class DriveResult:
         :attr:`~imekf.estimators.registry.ExtraState.key`, in the order of its
         :attr:`~imekf.estimators.registry.EstimatorSpec.extras` (empty for the others)."""
         extras = estimator_spec(self.config.estimator.name).extras
-        return dict(zip((e.key for e in extras),
-                        (self.estimated_extra, self.estimated_second_extra), strict=False))
+        return {e.key: self.estimated_extras[:, k] for k, e in enumerate(extras)}
 
     @property
     def diverged(self) -> bool:
@@ -621,6 +616,16 @@ def _adc_codes(sensing: SensingConfig) -> tuple[float, float, float]:
     return 2.0 * sensing.adc_full_scale / codes, float(-codes // 2), float(codes // 2 - 1)
 
 
+def _logged_extras(spec) -> int:
+    """How many extra states of ``spec`` the loop logs: all of them (an estimator with
+    more than the log's :data:`~.drive_loop.N_LOGGED_EXTRAS` is refused)."""
+    if len(spec.extras) > loop.N_LOGGED_EXTRAS:
+        raise ParameterError(f"estimator {spec.name} has {len(spec.extras)} extra states; the "
+                             f"drive's log holds {loop.N_LOGGED_EXTRAS} "
+                             "(imekf.simulation.drive_loop.N_LOGGED_EXTRAS)")
+    return len(spec.extras)
+
+
 def drive_settings(config: DriveConfig, overspeed_trip: float = 0.0) -> loop.DriveSettings:
     """The loop's settings (:class:`~imekf.simulation.drive_loop.DriveSettings`) of a
     resolved config, each read from the sub-configuration that holds it;
@@ -645,8 +650,7 @@ def drive_settings(config: DriveConfig, overspeed_trip: float = 0.0) -> loop.Dri
         offset_b=float(sensing.adc_offset[1]),
         estimator=spec.code,
         covariance_logged=min(5, spec.covariance_size),
-        extra_logged=spec.extra_quantity is not None,
-        second_extra_logged=spec.second_quantity is not None,
+        extras_logged=_logged_extras(spec),
         double_update=inverter.pwm_update == "double",
         overmodulation=bool(inverter.overmodulation),
         dead_time_compensation=bool(inverter.dead_time_compensation),
@@ -857,7 +861,7 @@ def _result(record: np.ndarray, rows: int, T: float, motor: MotorParameters,
             fault: str | None = None) -> DriveResult:
     (current, flux, speed, torque, est_current, est_flux, est_speed, covariance, speed_ref,
      flux_ref, torque_ref, current_ref, current_dq, voltage_ref, applied, load, sampled,
-     extra, second_extra, estimator_voltage) = loop.record_quantities(record, rows)
+     extras, estimator_voltage) = loop.record_quantities(record, rows)
     return DriveResult(
         time=np.arange(rows) * T,
         stator_current=current,
@@ -879,8 +883,7 @@ def _result(record: np.ndarray, rows: int, T: float, motor: MotorParameters,
         applied_voltage=applied,
         load_torque=load,
         sampled_current=sampled,
-        estimated_extra=extra,
-        estimated_second_extra=second_extra,
+        estimated_extras=extras[:, :len(estimator_spec(config.estimator.name).extras)],
         estimator_voltage=estimator_voltage,
         config=config,
         pole_pairs=motor.pole_pairs,

@@ -116,8 +116,10 @@ class DriveSettings(NamedTuple):
     covariance_logged : int
         Diagonal entries of the estimator's covariance written to the log (0 for an
         estimator without one, at most 5).
-    extra_logged : bool
-        Write state entry 5 (the extra state of an EKF variant) to the log.
+    extras_logged : int
+        State entries after the paper's five written to the log (an EKF variant's extra
+        states, :attr:`~imekf.estimators.registry.EstimatorSpec.extras`; at most
+        :data:`N_LOGGED_EXTRAS`).
     double_update : bool
         PWM with double update: each period is half a carrier period, rising halves
         at even k, falling at odd k (switched inverter,
@@ -147,8 +149,6 @@ compensation_on_resistance : float
     overspeed_trip : float
         Trip when the controller's output (synchronous) frequency exceeds this
         magnitude, electrical rad/s (0: off): what a sensorless drive knows of its speed.
-    second_extra_logged : bool
-        Write state entry 6 (the second extra state, ``ekf-rs-rr``'s R_r) to the log.
     """
 
     sample_period: float
@@ -166,7 +166,7 @@ compensation_on_resistance : float
     offset_b: float
     estimator: int
     covariance_logged: int
-    extra_logged: bool
+    extras_logged: int
     double_update: bool
     overmodulation: bool
     dead_time_compensation: bool
@@ -182,7 +182,6 @@ compensation_on_resistance : float
     offset_correction_b: float
     overcurrent_trip: float
     overspeed_trip: float
-    second_extra_logged: bool = False
 
 
 class References(NamedTuple):
@@ -228,10 +227,10 @@ L_LOAD = 21  # load torque over [t_k, t_k+1), N m
 L_SAMPLED_CURRENT = 22  # ADC current alpha, beta (2), A
 L_COVARIANCE = 24  # diagonal of P (5)
 L_TORQUE_REF = 29  # T*, N m
-L_EXTRA = 30  # entry 5 of a variant's state (load torque N m, rotor resistance ohm)
-L_EXTRA_2 = 31  # entry 6 of a variant's state (ekf-rs-rr: rotor resistance, ohm)
-L_VOLTAGE_ESTIMATOR = 32  # voltage the estimator is given for [t_k, t_k+1) (2), V
-N_LOG = 34
+L_EXTRAS = 30  # entries 5, 6, 7 of a variant's state (N_LOGGED_EXTRAS; NaN if none)
+N_LOGGED_EXTRAS = 3
+L_VOLTAGE_ESTIMATOR = 33  # voltage the estimator is given for [t_k, t_k+1) (2), V
+N_LOG = 35
 
 PLANT_NOT_FINITE = 101
 """Status returned when the plant state stops being finite (estimator codes are below 100)."""
@@ -370,8 +369,8 @@ def run_drive(k_start, k_stop, plant_params, model_params, drive, controller, re
             row[L_ESTIMATE + m] = estimate[m]
         for m in range(drive.covariance_logged):
             row[L_COVARIANCE + m] = P[m, m]
-        row[L_EXTRA] = estimate[5] if drive.extra_logged else math.nan
-        row[L_EXTRA_2] = estimate[6] if drive.second_extra_logged else math.nan
+        for m in range(N_LOGGED_EXTRAS):
+            row[L_EXTRAS + m] = estimate[5 + m] if m < drive.extras_logged else math.nan
         row[L_SPEED_REF] = out[O_SPEED_REF]
         row[L_FLUX_REF] = out[O_FLUX_REF]
         row[L_CURRENT_REF] = out[O_I_D_REF]
@@ -470,7 +469,7 @@ LOG_COLUMNS = (
     (L_ESTIMATE + 2, 2), (L_ESTIMATE + 4, 1), (L_COVARIANCE, 5), (L_SPEED_REF, 1),
     (L_FLUX_REF, 1), (L_TORQUE_REF, 1), (L_CURRENT_REF, 2), (L_CURRENT_DQ, 2),
     (L_VOLTAGE_REF, 2), (L_VOLTAGE_APPLIED, 2), (L_LOAD, 1), (L_SAMPLED_CURRENT, 2),
-    (L_EXTRA, 1), (L_EXTRA_2, 1), (L_VOLTAGE_ESTIMATOR, 2),
+    (L_EXTRAS, N_LOGGED_EXTRAS), (L_VOLTAGE_ESTIMATOR, 2),
 )
 """(first slot, width) of each quantity of the log, in the order of the record of
 :func:`run_drive_logged` (every slot once)."""
