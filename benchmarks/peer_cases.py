@@ -92,7 +92,9 @@ def run_imekf(case: str, estimator: str) -> dict:
     from imekf.scenarios.scenario import run_scenario
     from imekf.scenarios.scenario_file import load_scenario
 
-    scenario = load_scenario(CASES[case][0]).with_drive(estimator={"name": estimator})
+    scenario = load_scenario(CASES[case][0])
+    scenario = (scenario.recommended() if estimator == "recommended"
+                else scenario.with_drive(estimator={"name": estimator}))
     start = time.perf_counter()
     result = run_scenario(scenario)
     elapsed = time.perf_counter() - start
@@ -127,8 +129,9 @@ def run_motulator(python: str, cases: list[str], out: Path) -> tuple[dict[str, d
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--peer-python", help="a Python with motulator 0.18 installed")
-    parser.add_argument("--estimators", default="ekf,ekf-sat,ekf-load",
-                        help="imekf estimators, comma-separated (default: %(default)s)")
+    parser.add_argument("--estimators", default="ekf,ekf-sat,ekf-load,recommended",
+                        help="imekf estimators, comma-separated, or recommended (the "
+                             "recommended configuration; default: %(default)s)")
     parser.add_argument("--cases", default=",".join(CASES),
                         help="cases, comma-separated (default: all)")
     parser.add_argument("--out", default="peer-cases-out", help="output folder")
