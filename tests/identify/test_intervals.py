@@ -15,7 +15,7 @@ from scipy import signal
 
 from imekf.identify import runs
 from imekf.identify.circuit import Z_95, Estimate
-from imekf.identify.designed import fit_dc, fit_no_load, fit_single_axis
+from imekf.identify.designed import fit_dc, fit_no_load, fit_single_axis, no_load_phasors
 from imekf.motor.motor_file import load_motor
 
 SEEDS = range(24)
@@ -171,10 +171,14 @@ def test_no_load_l_m_adds_the_leakage_uncertainty_in_quadrature(motulator_logs):
         assert lm.value == pytest.approx(ls.value - l_sigma, rel=1e-12)
         assert lm.half_width == pytest.approx(math.hypot(ls.half_width, leak), rel=1e-9)
     assert wide.parameters["magnetizing_inductance"].half_width >= 0.004
-    # the record for the plot: the last 40 % of the log, alpha current and the model's
+    # the record for the plot: the last 40 % of the log in whole electrical periods, alpha
+    # current and the model's
     a = int(nl.time.size * 0.6)
-    np.testing.assert_array_equal(narrow.time, nl.time[a:])
-    np.testing.assert_array_equal(narrow.measured, nl.stator_current[a:, 0])
+    n = narrow.time.size
+    period = 2 * math.pi / no_load_phasors(nl).omega / nl.sample_period
+    assert nl.time.size - a - period < n <= nl.time.size - a
+    np.testing.assert_array_equal(narrow.time, nl.time[a:a + n])
+    np.testing.assert_array_equal(narrow.measured, nl.stator_current[a:a + n, 0])
     assert narrow.residual_rms == pytest.approx(
         np.sqrt(np.mean((narrow.model - narrow.measured) ** 2)), rel=0.1)
 

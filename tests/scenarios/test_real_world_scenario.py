@@ -7,8 +7,10 @@ import re
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from imekf.identify.circuit import InverseGamma
 from imekf.motor.motor_file import load_motor
 from imekf.scenarios.scenario_file import load_scenario, scenario_library_path
 
@@ -41,6 +43,22 @@ def test_the_drive_knows_the_identified_motor_not_the_plant(scenario):
     # the identification is of the cold machine: within a few percent of the preset
     for field in ("stator_resistance", "rotor_resistance", "magnetizing_inductance"):
         assert getattr(identified, field) == pytest.approx(getattr(preset, field), rel=0.03)
+
+
+def test_the_identified_motor_is_the_cold_plant_within_the_targets():
+    """What the drive's estimator needs in field weakening and transients: L_sigma within
+    0.5 %, L_M(psi) within 1 % over 0.3 to 1 Wb, J within 3 %, the resistances within
+    1 %."""
+    identified = load_motor(MOTORS / "real-world-motor.toml")
+    preset = load_motor("motulator-2.2kw-saturated")
+    found, truth = InverseGamma.from_motor(identified), InverseGamma.from_motor(preset)
+    assert found.leakage_inductance == pytest.approx(truth.leakage_inductance, rel=0.005)
+    for field in ("stator_resistance", "rotor_resistance", "magnetizing_inductance"):
+        assert getattr(found, field) == pytest.approx(getattr(truth, field), rel=0.01), field
+    flux = np.linspace(0.3, 1.0, 36)
+    np.testing.assert_allclose(identified.saturation.inductance(flux),
+                               preset.saturation.inductance(flux), rtol=0.01)
+    assert identified.inertia == pytest.approx(preset.inertia, rel=0.03)
 
 
 def test_the_inverter_and_its_compensation(scenario):

@@ -10,6 +10,11 @@ so in DC steady state u = R_s i (plus the inverter's voltage error), and in
 sinusoidal steady state at stator angular frequency omega and slip s the
 impedance is Z = R_s + j omega L_sigma + (R_R/s) j omega L_M / (R_R/s + j omega L_M),
 which at no load (s -> 0) is R_s + j omega L_s.
+
+A motor with main-flux saturation has the secant L_M(|psi_R|) of its magnetising curve
+in place of L_M (:class:`imekf.motor.parameters.SaturationCurve`): given the curve, the
+single-axis fit uses the standstill model with it and the mechanical fit rebuilds the
+flux with it (:func:`fit_single_axis`, :func:`fit_mechanics`).
 """
 
 from __future__ import annotations
@@ -30,6 +35,8 @@ from imekf.identify.inverter_curve import (
     fit_inverter_curve,
 )
 from imekf.io.logs import LoggedData
+from imekf.motor.parameters import SaturationCurve
+from imekf.precompiled import njit
 
 DC_SETTLED_FRACTION = 0.25
 """The DC fit uses the last quarter of each held level."""
@@ -46,6 +53,9 @@ NO_LOAD_WINDOW = 0.4
 """The no-load fit uses the last 40 % of the log (after start-up)."""
 NO_LOAD_STEADY = 0.05
 """Spread (std / mean) of the current magnitude in the window above this: not steady."""
+SATURATED_SUBSTEPS = 2
+"""RK4 steps per sample of the saturated standstill model (its fastest time constant,
+L_sigma / (R_s + R_R), is tens of samples on the motors of the library)."""
 
 
 @dataclass(frozen=True)
@@ -253,15 +263,67 @@ def _single_axis_response(theta: np.ndarray, rs: float, u: np.ndarray, T: float)
     return signal.lfilter(num, den, u)
 
 
+@njit(cache=True)
+def _saturated_derivatives(i, psi, u, rs, l_sigma, r_r, l_m0, beta, exponent):
+    """d i/dt (A/s) and d psi_R/dt (V) along the axis at standstill with L_M(|psi_R|)."""
+    d_psi = r_r * (i - psi * (1.0 + (beta * abs(psi)) ** exponent) / l_m0)
+    return (u - rs * i - d_psi) / l_sigma, d_psi
+
+
+@njit(cache=True)
+def _saturated_single_axis_kernel(l_sigma, r_r, rs, l_m0, beta, exponent, u, T, substeps,
+                                  out):
+    """Current along the axis from the voltage (``out`` filled), zero initial state: RK4,
+    ``substeps`` steps per sample, the voltage held over each sample."""
+    i = 0.0
+    psi = 0.0
+    h = T / substeps
+    out[0] = 0.0
+    for k in range(u.size - 1):
+        v = u[k]
+        for _ in range(substeps):
+            a1, b1 = _saturated_derivatives(i, psi, v, rs, l_sigma, r_r, l_m0, beta, exponent)
+            a2, b2 = _saturated_derivatives(i + 0.5 * h * a1, psi + 0.5 * h * b1, v, rs,
+                                            l_sigma, r_r, l_m0, beta, exponent)
+            a3, b3 = _saturated_derivatives(i + 0.5 * h * a2, psi + 0.5 * h * b2, v, rs,
+                                            l_sigma, r_r, l_m0, beta, exponent)
+            a4, b4 = _saturated_derivatives(i + h * a3, psi + h * b3, v, rs, l_sigma, r_r,
+                                            l_m0, beta, exponent)
+            i += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            psi += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+        out[k + 1] = i
+
+
+def _saturated_single_axis_response(theta: np.ndarray, rs: float, u: np.ndarray, T: float,
+                                    saturation: SaturationCurve) -> np.ndarray:
+    """Current along the axis from the voltage with the magnetising curve, zero initial
+    state (the voltage of row k held over [t_k, t_k+1), as the logs have it).
+
+    ``theta`` = log of (L_sigma, R_R), SI; ``saturation`` gives L_M(|psi_R|).
+    """
+    l_sigma, r_r = np.exp(theta[:2])
+    out = np.empty(u.size)
+    _saturated_single_axis_kernel(float(l_sigma), float(r_r), float(rs),
+                                  saturation.unsaturated_inductance,
+                                  saturation.flux_coefficient, saturation.exponent,
+                                  np.ascontiguousarray(u, dtype=np.float64), T,
+                                  SATURATED_SUBSTEPS, out)
+    return out
+
+
 def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
                     voltage_error: float = 0.0,
-                    inverter_curve: InverterCurve | None = None) -> TestFit:
+                    inverter_curve: InverterCurve | None = None,
+                    saturation: SaturationCurve | None = None) -> TestFit:
     """L_sigma, R_R and L_M (hence tau_r) from a single-axis standstill test.
 
     Output-error least squares (:func:`scipy.optimize.least_squares`): the
     current the standstill model gives for the logged voltage (corrected by
     ``voltage_error`` with the sign of the current) against the measured one.
-    Intervals from the residuals (s^2 (J^T J)^-1).
+    Intervals from the residuals (s^2 (J^T J)^-1). With ``saturation`` the model's
+    magnetising inductance is that curve's L_M(|psi_R|) and the fit gives L_sigma and
+    R_R (starting from the fit without it); tau_r is then L_M0 / R_R, the longest the
+    test sees.
 
     Parameters
     ----------
@@ -274,6 +336,10 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
     inverter_curve : InverterCurve, optional
         The DC test's voltage-error curve: used instead of ``voltage_error`` (each
         sample's error at its current, along this test's axis).
+    saturation : SaturationCurve, optional
+        The magnetising curve L_M(|psi_R|) (H of Wb; from no-load runs at several
+        fluxes, :func:`imekf.identify.saturation.fit_saturation`); None: a constant L_M,
+        fitted.
 
     Raises
     ------
@@ -281,6 +347,9 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
         Current off the axis, a start that is not de-energised, or a test
         shorter than :data:`MIN_TIME_CONSTANTS` fitted rotor time constants.
     """
+    if saturation is not None:
+        return _fit_saturated_single_axis(log, stator_resistance, voltage_error,
+                                          inverter_curve, saturation)
     T = log.sample_period
     axis = test_axis(log.stator_current)
     i = log.stator_current @ axis
@@ -392,6 +461,67 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
                    time=log.time, measured=i, model=model, notes=tuple(notes))
 
 
+def _fit_saturated_single_axis(log: LoggedData, stator_resistance: float | None,
+                               voltage_error: float, inverter_curve: InverterCurve | None,
+                               saturation: SaturationCurve) -> TestFit:
+    """:func:`fit_single_axis` with the magnetising curve (L_sigma, R_R; R_s and the
+    voltage error too without a DC test), from the values of the fit without it."""
+    linear = fit_single_axis(log, stator_resistance, voltage_error, inverter_curve)
+    T = log.sample_period
+    axis = test_axis(log.stator_current)
+    i = log.stator_current @ axis
+    sign = np.sign(np.where(i == 0, 1.0, i))
+    if inverter_curve is not None:
+        u = log.stator_voltage @ axis - axis_error(i, (float(axis[0]), float(axis[1])),
+                                                   inverter_curve.voltage_error.value,
+                                                   inverter_curve.sign_current.value)
+    else:
+        u = log.stator_voltage @ axis - voltage_error * sign
+    fixed = stator_resistance
+    p = linear.parameters
+    start = [math.log(p["leakage_inductance"].value), math.log(p["rotor_resistance"].value)]
+    if fixed is None:
+        start += [math.log(p["stator_resistance"].value), p["voltage_error"].value]
+
+    def volts(theta):
+        return u if fixed is not None else u - theta[3] * sign
+
+    def residual(theta):
+        rs = fixed if fixed is not None else math.exp(theta[2])
+        return _saturated_single_axis_response(theta, rs, volts(theta), T, saturation) - i
+
+    best = optimize.least_squares(residual, np.array(start), method="lm")
+    theta = best.x
+    n, n_par = i.size, theta.size
+    s2 = 2.0 * best.cost / max(n - n_par, 1)
+    try:
+        sd = np.sqrt(np.maximum(np.diag(s2 * np.linalg.inv(best.jac.T @ best.jac)), 0.0))
+    except np.linalg.LinAlgError:
+        sd = np.full(n_par, np.inf)
+    l_sigma, r_r = (float(v) for v in np.exp(theta[:2]))
+    rs = fixed if fixed is not None else math.exp(theta[2])
+    tau = saturation.unsaturated_inductance / r_r
+    params = {
+        "leakage_inductance": Estimate(l_sigma, Z_95 * float(l_sigma * sd[0]), "H"),
+        "rotor_resistance": Estimate(r_r, Z_95 * float(r_r * sd[1]), "ohm"),
+        "rotor_time_constant": Estimate(tau, Z_95 * float(tau * sd[1]), "s"),
+    }
+    notes = [linear.notes[0],
+             f"magnetising curve L_M0 {saturation.unsaturated_inductance * 1e3:.4g} mH, beta "
+             f"{saturation.flux_coefficient:.4g} 1/Wb, S {saturation.exponent:.4g} in the "
+             "model (L_sigma and R_R fitted with it)"]
+    if fixed is None:
+        params["stator_resistance"] = Estimate(rs, Z_95 * float(rs * sd[2]), "ohm")
+        params["voltage_error"] = Estimate(float(theta[3]), Z_95 * float(sd[3]), "V")
+        notes.append("R_s and the voltage error fitted here (no DC test)")
+    else:
+        notes.append(f"R_s = {rs:.4g} ohm from the DC test")
+    model = _saturated_single_axis_response(theta, rs, volts(theta), T, saturation)
+    return TestFit(kind="single-axis", source=log.source, parameters=params,
+                   residual_rms=float(np.sqrt(np.mean((model - i) ** 2))),
+                   time=log.time, measured=i, model=model, notes=tuple(notes))
+
+
 def stator_frequency(voltage: np.ndarray, T: float) -> float:
     """Angular frequency of a rotating voltage vector, rad/s (LS slope of its angle)."""
     angle = np.unwrap(np.arctan2(voltage[:, 1], voltage[:, 0]))
@@ -412,20 +542,50 @@ def no_load_impedance(stator_resistance: float, rotor_resistance: float,
     return z + jxm * r / (jxm + r)
 
 
-def fit_no_load(log: LoggedData, leakage_inductance: Estimate | None,
-                rotor_resistance: float | None = None, stator_resistance: float | None = None,
-                pole_pairs: int | None = None,
-                leakage_source: str = "the standstill test") -> TestFit:
-    """L_s (hence L_M = L_s - L_sigma) from a no-load run at constant speed.
+@dataclass(frozen=True)
+class NoLoadPhasors:
+    """The fundamental of a no-load run's settled window (:func:`no_load_phasors`).
 
-    On the last :data:`NO_LOAD_WINDOW` of the log the impedance Z = U/I is
-    found by least squares over all samples (voltage phasor moved back half a
-    sample to the current's sampling instant). Without a speed column the slip
-    is taken as zero and L_s = Im Z / omega; with one (and the pole pairs) the
-    rotor branch at the measured slip is included. The voltage error of the
-    inverter is in phase with the current and leaves Im Z alone. The interval
-    comes from the spread of Z over blocks of one electrical period.
-    ``leakage_source`` names the log ``leakage_inductance`` comes from, in messages.
+    Attributes
+    ----------
+    omega : float
+        Stator angular frequency, rad/s.
+    start : int
+        First row of the window.
+    current, voltage : ndarray
+        The window's complex current (A) and voltage (V, at the current's sampling
+        instants, the inverter's error removed when its curve was given), whole
+        electrical periods.
+    current_phasor, voltage_phasor : complex
+        Their fundamentals (complex amplitudes at exp(j omega t)), A and V.
+    period : int
+        Samples per electrical period (the blocks of the interval).
+    """
+
+    omega: float
+    start: int
+    current: np.ndarray = field(repr=False)
+    voltage: np.ndarray = field(repr=False)
+    current_phasor: complex
+    voltage_phasor: complex
+    period: int
+
+
+def no_load_phasors(log: LoggedData, inverter_curve: InverterCurve | None = None
+                    ) -> NoLoadPhasors:
+    """The fundamental voltage and current of the last :data:`NO_LOAD_WINDOW` of a run.
+
+    The voltage phasor is moved back half a sample to the current's sampling instant and
+    divided by the zero-order hold's gain; with ``inverter_curve`` the inverter's error at
+    each sampled current (:meth:`~imekf.identify.inverter_curve.InverterCurve.vector_error`)
+    is removed from the commanded voltage first. Both are projected on exp(j omega t)
+    over whole electrical periods, so the current's harmonics (the inverter's 5th and
+    7th) do not enter the impedance.
+
+    Raises
+    ------
+    InputDataError
+        A current magnitude that is not steady over the window.
     """
     T = log.sample_period
     n = log.time.size
@@ -439,18 +599,58 @@ def fit_no_load(log: LoggedData, leakage_inductance: Estimate | None,
             "% of the log (run at constant speed without load)"
         )
     omega = stator_frequency(log.stator_voltage[a:], T)
-    u = (log.stator_voltage[a:, 0] + 1j * log.stator_voltage[a:, 1]) * np.exp(-0.5j * omega * T)
+    volts = log.stator_voltage[a:]
+    if inverter_curve is not None:
+        volts = volts - inverter_curve.vector_error(log.stator_current[a:])
+    u = (volts[:, 0] + 1j * volts[:, 1]) * np.exp(-0.5j * omega * T)
     u = u * math.sin(0.5 * omega * T) / (0.5 * omega * T)  # fundamental of the staircase
-    period = max(4, int(round(2 * math.pi / abs(omega) / T)))
+    samples = 2 * math.pi / abs(omega) / T
+    whole = int(round(int(u.size / samples) * samples)) if u.size >= samples else u.size
+    i, u = i[:whole], u[:whole]
+    turn = np.exp(-1j * omega * T * np.arange(whole))
+    return NoLoadPhasors(omega=omega, start=a, current=i, voltage=u,
+                         current_phasor=complex(np.mean(i * turn)),
+                         voltage_phasor=complex(np.mean(u * turn)),
+                         period=max(4, int(round(samples))))
+
+
+def fit_no_load(log: LoggedData, leakage_inductance: Estimate | None,
+                rotor_resistance: float | None = None, stator_resistance: float | None = None,
+                pole_pairs: int | None = None,
+                leakage_source: str = "the standstill test",
+                inverter_curve: InverterCurve | None = None) -> TestFit:
+    """L_s (hence L_M = L_s - L_sigma) from a no-load run at constant speed.
+
+    On the last :data:`NO_LOAD_WINDOW` of the log the impedance Z = U/I is the
+    ratio of the fundamental phasors (:func:`no_load_phasors`: the voltage at the
+    current's sampling instant, whole periods). Without a speed column the slip
+    is taken as zero and L_s = Im Z / omega; with one (and the pole pairs) the
+    rotor branch at the measured slip is included. The fundamental of the inverter's
+    voltage error is in phase with a sinusoidal current and leaves Im Z alone; its
+    harmonics distort the current, and ``inverter_curve`` (the DC test's) removes the
+    error from the voltage. The interval comes from the spread of Z over blocks of one
+    electrical period. ``leakage_source`` names the log ``leakage_inductance`` comes
+    from, in messages.
+    """
+    T = log.sample_period
+    phasors = no_load_phasors(log, inverter_curve)
+    omega, a, i, u = phasors.omega, phasors.start, phasors.current, phasors.voltage
+    period = phasors.period
     blocks = max(2, u.size // period)
-    zs = np.array([np.vdot(i[k * period:(k + 1) * period], u[k * period:(k + 1) * period])
-                   / np.vdot(i[k * period:(k + 1) * period], i[k * period:(k + 1) * period])
-                   for k in range(blocks)])
-    z = np.vdot(i, u) / np.vdot(i, i)
+    turn = np.exp(-1j * omega * T * np.arange(u.size))
+
+    def block_impedance(k):
+        part = slice(k * period, (k + 1) * period)
+        return np.sum(u[part] * turn[part]) / np.sum(i[part] * turn[part])
+
+    zs = np.array([block_impedance(k) for k in range(blocks)])
+    z = phasors.voltage_phasor / phasors.current_phasor
     ls = float(z.imag / omega)
     ls_se = float(np.std(zs.imag / omega, ddof=1) / math.sqrt(blocks))
     params = {"stator_inductance": Estimate(ls, Z_95 * ls_se, "H")}
-    notes = [f"stator frequency {omega / (2 * math.pi):.2f} Hz"]
+    notes = [f"stator frequency {omega / (2 * math.pi):.2f} Hz",
+             "the DC test's inverter curve removed from the voltage"
+             if inverter_curve is not None else "no inverter-error correction"]
     speed = log.measured_speed_rpm
     slip_frequency = 0.0
     if speed is not None and pole_pairs is not None:
@@ -476,7 +676,7 @@ def fit_no_load(log: LoggedData, leakage_inductance: Estimate | None,
                                  "the logs do not belong to one motor")
         params["magnetizing_inductance"] = Estimate(float(l_m), half, "H")
     model = u / z
-    full_t = log.time[a:]
+    full_t = log.time[a:a + u.size]
     return TestFit(kind="no-load", source=log.source, parameters=params,
                    residual_rms=float(np.sqrt(np.mean(np.abs(model - i) ** 2) / 2)),
                    time=full_t, measured=i.real, model=model.real, notes=tuple(notes))
@@ -496,6 +696,20 @@ def pole_pairs_from_speed(log: LoggedData) -> int | None:
     return int(round(p)) if p > 0.5 else None
 
 
+@njit(cache=True)
+def _saturated_flux(drive, omega, T, r_r, l_m0, beta, exponent, psi):
+    """The rotor flux (``psi`` filled, Wb) from the period-mean current ``drive`` (A) and
+    the electrical speed ``omega`` (rad/s): each period advanced exactly with the
+    secant L_M(|psi_R|) at its start, from zero flux."""
+    value = 0.0j
+    for k in range(drive.size):
+        psi[k] = value
+        a = r_r * (1.0 + (beta * abs(value)) ** exponent) / l_m0
+        c = a - 1j * omega[k]
+        e = np.exp(-c * T)
+        value = value * e + r_r * (1.0 - e) / c * drive[k]
+
+
 MECHANICS_BANDWIDTH = 2.0 * math.pi * 5.0
 """rad/s: first-order state-variable filter of the mechanical fit (5 Hz: passes the
 speed ramp of a start-up, removes the PWM-rate torque ripple)."""
@@ -503,12 +717,14 @@ MIN_ACCELERATION_SPAN = 0.2
 """The mechanical fit needs a speed change of this x the final speed (a start-up)."""
 
 
-def fit_mechanics(log: LoggedData, circuit, pole_pairs: int) -> dict[str, Estimate]:
+def fit_mechanics(log: LoggedData, circuit, pole_pairs: int,
+                  saturation: SaturationCurve | None = None) -> dict[str, Estimate]:
     """Inertia and viscous friction from a log with speed that holds a speed change.
 
     The rotor flux is rebuilt from the measured current and speed with the
     identified circuit (d psi_R/dt = R_R i - (R_R/L_M - j omega) psi_R, each
-    period advanced exactly), the torque is T_e = (3/2) p Im(conj(psi_R) i),
+    period advanced exactly; with ``saturation``, L_M = L_M(|psi_R|) of the curve at
+    the flux at the period's start), the torque is T_e = (3/2) p Im(conj(psi_R) i),
     and T_e = J d omega_m/dt + B omega_m is fitted by least squares after a
     first-order state-variable filter (:data:`MECHANICS_BANDWIDTH`) on both
     sides. Valid for a log without load torque (the no-load run's start-up).
@@ -521,6 +737,10 @@ def fit_mechanics(log: LoggedData, circuit, pole_pairs: int) -> dict[str, Estima
         The identified electrical parameters.
     pole_pairs : int
         p.
+    saturation : SaturationCurve, optional
+        The magnetising curve (H of Wb); None: the constant L_M of ``circuit``. A
+        start-up from zero flux through the knee of the curve needs it: the constant
+        L_M gives the flux's build-up, and so its angle, wrong.
 
     Returns
     -------
@@ -541,16 +761,22 @@ def fit_mechanics(log: LoggedData, circuit, pole_pairs: int) -> dict[str, Estima
     omega_m = speed * 2 * math.pi / 60
     omega = pole_pairs * omega_m
     i = log.stator_current[:, 0] + 1j * log.stator_current[:, 1]
-    a = circuit.rotor_resistance / circuit.magnetizing_inductance
-    c = a - 1j * omega
-    e = np.exp(-c * T)
-    gain = circuit.rotor_resistance * (1 - e) / c
     drive = 0.5 * (i + np.concatenate((i[1:], i[-1:])))
-    psi = np.empty_like(i)
-    value = 0.0j
-    for k in range(i.size):  # first-order recursion with varying coefficients
-        psi[k] = value
-        value = value * e[k] + gain[k] * drive[k]
+    if saturation is None:
+        a = circuit.rotor_resistance / circuit.magnetizing_inductance
+        c = a - 1j * omega
+        e = np.exp(-c * T)
+        gain = circuit.rotor_resistance * (1 - e) / c
+        psi = np.empty_like(i)
+        value = 0.0j
+        for k in range(i.size):  # first-order recursion with varying coefficients
+            psi[k] = value
+            value = value * e[k] + gain[k] * drive[k]
+    else:
+        psi = np.empty_like(i)
+        _saturated_flux(drive, omega, T, circuit.rotor_resistance,
+                        saturation.unsaturated_inductance, saturation.flux_coefficient,
+                        saturation.exponent, psi)
     torque = 1.5 * pole_pairs * np.imag(np.conj(psi) * i)
     lam = MECHANICS_BANDWIDTH
     b = math.exp(-lam * T)

@@ -75,6 +75,21 @@ class InverterCurve:
         return axis_error(np.asarray(current, dtype=float), self.axis,
                           self.voltage_error.value, self.sign_current.value)
 
+    def vector_error(self, current: np.ndarray) -> np.ndarray:
+        """The fitted voltage error at alpha-beta currents of any direction, V (A in).
+
+        Parameters
+        ----------
+        current : ndarray, shape (N, 2)
+            Alpha-beta currents, A.
+
+        Returns
+        -------
+        ndarray, shape (N, 2)
+            The three legs' error u_0 s(i_x), Clarke-transformed, V.
+        """
+        return vector_error(current, self.voltage_error.value, self.sign_current.value)
+
 
 def soft_sign(current: np.ndarray, sign_current: float) -> np.ndarray:
     """s(i) of the inverter's model (:func:`imekf.inverter.svm.current_sign`) elementwise:
@@ -106,6 +121,34 @@ def axis_error(current: np.ndarray, axis: tuple[float, float], voltage_error: fl
     p = phase_shares(axis)
     phase = np.multiply.outer(np.atleast_1d(current), p)
     return 2.0 / 3.0 * voltage_error * (soft_sign(phase, sign_current) @ p)
+
+
+def vector_error(current: np.ndarray, voltage_error: float, sign_current: float
+                 ) -> np.ndarray:
+    """The three legs' error u_0 s(i_x) in alpha-beta, V, at alpha-beta currents (A).
+
+    Parameters
+    ----------
+    current : ndarray, shape (N, 2)
+        Alpha-beta currents, A; phase x carries i_x = i_alpha cos(theta_x) + i_beta
+        sin(theta_x) (amplitude-invariant Clarke, :data:`PHASE_ANGLES`).
+    voltage_error : float
+        u_0, V.
+    sign_current : float
+        i_c, A.
+
+    Returns
+    -------
+    ndarray, shape (N, 2)
+        (2/3) sum_x u_0 s(i_x) (cos(theta_x), sin(theta_x)), V.
+    """
+    directions = np.column_stack((np.cos(PHASE_ANGLES), np.sin(PHASE_ANGLES)))
+    phase = np.asarray(current, dtype=float) @ directions.T
+    if sign_current > 0.0:
+        signs = 2.0 / math.pi * np.arctan(phase / sign_current)
+    else:
+        signs = np.sign(phase)
+    return 2.0 / 3.0 * voltage_error * (signs @ directions)
 
 
 def fit_inverter_curve(current: np.ndarray, voltage: np.ndarray, voltage_se: np.ndarray,

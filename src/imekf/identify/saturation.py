@@ -2,20 +2,20 @@
 
 At no load (slip zero, no rotor current) the inverse-Gamma circuit's magnetising
 current is the stator current, so each run gives one point of the curve, from the
-terminals alone: the rotor flux
+terminals alone: the secant inductance L_M = Im Z / omega - L_sigma (Z = U / I, the
+fundamental phasors of :func:`imekf.identify.designed.no_load_phasors`, the inverter's
+error removed with the DC test's curve) and the rotor flux
 
-    psi_R = (U - R_s I) / (j omega) - L_sigma I
+    |psi_R| = L_M |I|
 
-(the stator flux less the leakage flux; U the voltage phasor at the current's sampling
-instant, as in :func:`imekf.identify.designed.fit_no_load`) and the secant inductance
-L_M = Im Z / omega - L_sigma (Z = U / I) at that flux. The points are fitted with the
+it holds (the voltage's real part, which carries what is left of the inverter's error,
+does not enter). The points are fitted with the
 motor file's curve L_M(psi) = L_M0 / (1 + (beta psi)^S)
 (:class:`imekf.motor.parameters.SaturationCurve`, ``[motor.saturation]``).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,7 +23,8 @@ from scipy import optimize
 
 from imekf.errors import InputDataError
 from imekf.identify.circuit import Estimate
-from imekf.identify.designed import NO_LOAD_WINDOW, fit_no_load, stator_frequency
+from imekf.identify.designed import fit_no_load, no_load_phasors
+from imekf.identify.inverter_curve import InverterCurve
 from imekf.io.logs import LoggedData
 from imekf.motor.parameters import MAX_SATURATION_EXPONENT, SaturationCurve
 
@@ -53,30 +54,24 @@ class MagnetisingPoint:
     source: str
 
 
-def magnetising_point(log: LoggedData, stator_resistance: float,
-                      leakage_inductance: Estimate) -> MagnetisingPoint:
+def magnetising_point(log: LoggedData, leakage_inductance: Estimate,
+                      inverter_curve: InverterCurve | None = None) -> MagnetisingPoint:
     """The rotor flux and L_M of a no-load run (slip taken as zero).
 
     Parameters
     ----------
     log : LoggedData
         A no-load run at constant speed.
-    stator_resistance : float
-        R_s, ohm (the DC test's).
     leakage_inductance : Estimate
         L_sigma, H (the single-axis test's).
+    inverter_curve : InverterCurve, optional
+        The DC test's voltage-error curve, removed from the run's voltage.
     """
-    fit = fit_no_load(log, leakage_inductance)
-    T = log.sample_period
-    a = int(log.time.size * (1.0 - NO_LOAD_WINDOW))
-    i = log.stator_current[a:, 0] + 1j * log.stator_current[a:, 1]
-    omega = stator_frequency(log.stator_voltage[a:], T)
-    u = (log.stator_voltage[a:, 0] + 1j * log.stator_voltage[a:, 1]) * np.exp(-0.5j * omega * T)
-    u = u * math.sin(0.5 * omega * T) / (0.5 * omega * T)  # fundamental of the staircase
-    psi = (u - stator_resistance * i) / (1j * omega) - leakage_inductance.value * i
-    return MagnetisingPoint(flux=float(np.mean(np.abs(psi))),
-                            inductance=fit.parameters["magnetizing_inductance"],
-                            current=float(np.mean(np.abs(i))), source=log.source)
+    fit = fit_no_load(log, leakage_inductance, inverter_curve=inverter_curve)
+    inductance = fit.parameters["magnetizing_inductance"]
+    current = abs(no_load_phasors(log, inverter_curve).current_phasor)
+    return MagnetisingPoint(flux=inductance.value * current, inductance=inductance,
+                            current=current, source=log.source)
 
 
 def fit_saturation(points: list[MagnetisingPoint]) -> SaturationCurve:

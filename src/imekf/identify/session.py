@@ -3,7 +3,10 @@
 Order of the fits: the DC test gives R_s and the inverter's voltage error; the
 single-axis test (with them) L_sigma, R_R and L_M; the no-load run L_s, hence
 L_M = L_s - L_sigma (preferred to the standstill L_M: the no-load run measures
-it at working flux and frequency). A running log with measured speed gives all
+it at working flux and frequency). No-load runs at several fluxes give the magnetising
+curve; then the single-axis test is fitted again with the curve in its model (its
+flux crosses the knee) and the curve again with that L_sigma, until L_sigma settles
+(:data:`SATURATION_PASSES`). A running log with measured speed gives all
 four when the designed tests are missing (:mod:`imekf.identify.running`).
 """
 
@@ -60,6 +63,11 @@ beyond it has run off on a log that holds no such test."""
 LM_AGREEMENT = 3.0
 """L_M of the no-load run and of the single-axis test further apart than this factor are
 reported (saturation alone moves it by tens of percent)."""
+SATURATION_PASSES = 4
+"""Most refits of the single-axis test with the magnetising curve (and of the curve
+with its L_sigma); they stop when L_sigma moves less than :data:`SATURATION_SETTLED`."""
+SATURATION_SETTLED = 1e-4
+"""Relative change of L_sigma between passes below which the refits stop."""
 MISFIT = 4.0
 """A fit whose residual RMS exceeds this x the sensor noise of its log is reported
 as not describing the log (the no-load fit, whose model current carries the noise
@@ -345,13 +353,24 @@ def identify(
         take(run, ("stator_resistance", "leakage_inductance", "rotor_resistance"))
         if "no-load" not in by_kind and standstill_lm is None:
             take(run, ("magnetizing_inductance",))
+    inverter = next((f.inverter_curve for f in fits if f.kind == "dc"), None)
+    saturation, points = None, ()
+    if len(flux_levels) > 1:
+        saturation, points = _magnetising_curve(flux_levels, params, progress, inverter)
+        notes.append(f"magnetising curve from the {len(points)} no-load runs; "
+                     f"magnetizing_inductance is that of {flux_levels[0].source} (the first)")
+        if origin.get("leakage_inductance") == "single-axis":
+            saturation, points = _with_saturated_single_axis(
+                by_kind["single-axis"], flux_levels, fits, params, origin, notes, saturation,
+                inverter, progress)
     if "no-load" in by_kind:
         leakage = origin.get("leakage_inductance")
         source = (f"the {leakage} test {by_kind[leakage].source}" if leakage
                   else "the standstill test")
         nl = fitted("no-load", fit_no_load, params.get("leakage_inductance"),
                     _value(params.get("rotor_resistance")),
-                    _value(params.get("stator_resistance")), pole_pairs, source)
+                    _value(params.get("stator_resistance")), pole_pairs, source,
+                    inverter)
         _check_plausible(nl, by_kind["no-load"])
         take(nl, ("magnetizing_inductance",))
         if standstill_lm is not None and "magnetizing_inductance" in nl.parameters:
@@ -365,11 +384,6 @@ def identify(
     if "magnetizing_inductance" not in params and standstill_lm is not None:
         params["magnetizing_inductance"] = standstill_lm
         origin["magnetizing_inductance"] = "single-axis"
-    saturation, points = None, ()
-    if len(flux_levels) > 1:
-        saturation, points = _magnetising_curve(flux_levels, params, progress)
-        notes.append(f"magnetising curve from the {len(points)} no-load runs; "
-                     f"magnetizing_inductance is that of {flux_levels[0].source} (the first)")
     missing = [k for k in INVERSE_GAMMA_KEYS if k not in params]
     if missing:
         raise InputDataError(
@@ -399,7 +413,7 @@ def identify(
     if (inertia is None or friction is None) and nl_log is not None \
             and can_give_mechanics(nl_log):
         with numeric_guard(nl_log, "fit of inertia and friction"):
-            mech = fit_mechanics(nl_log, circuit, pole_pairs)
+            mech = fit_mechanics(nl_log, circuit, pole_pairs, saturation)
         for key, given in (("inertia", inertia), ("friction", friction)):
             if given is None:
                 params[key] = mech[key]
@@ -437,9 +451,11 @@ def identify(
 
 
 def _magnetising_curve(logs: Sequence[LoggedData], params: dict[str, Estimate],
-                       progress: Callable[[str], None] | None
+                       progress: Callable[[str], None] | None,
+                       inverter: InverterCurve | None = None
                        ) -> tuple[SaturationCurve, tuple[MagnetisingPoint, ...]]:
-    """The point of each no-load run (R_s and L_sigma identified) and the curve."""
+    """The point of each no-load run (L_sigma identified; the DC test's inverter curve
+    removed from the voltage when there is one) and the curve."""
     if "stator_resistance" not in params or "leakage_inductance" not in params:
         raise InputDataError(f"{', '.join(log.source for log in logs)}: the magnetising "
                              "curve needs R_s and L_sigma: give a DC and a single-axis test")
@@ -448,11 +464,44 @@ def _magnetising_curve(logs: Sequence[LoggedData], params: dict[str, Estimate],
         if progress is not None:
             progress(f"magnetising point {log.source}")
         with numeric_guard(log, "magnetising point"):
-            points.append(magnetising_point(log, params["stator_resistance"].value,
-                                            params["leakage_inductance"]))
+            points.append(magnetising_point(log, params["leakage_inductance"], inverter))
     with numeric_guard(logs[0], "magnetising curve"):
         curve = fit_saturation(points)
     return curve, tuple(points)
+
+
+def _with_saturated_single_axis(
+    log: LoggedData, flux_levels: Sequence[LoggedData], fits: list[TestFit],
+    params: dict[str, Estimate], origin: dict[str, str], notes: list[str],
+    saturation: SaturationCurve, inverter: InverterCurve | None,
+    progress: Callable[[str], None] | None,
+) -> tuple[SaturationCurve, tuple[MagnetisingPoint, ...]]:
+    """The single-axis test refitted with the magnetising curve and the curve with its
+    L_sigma, in turn, until L_sigma settles (``fits``, ``params``, ``origin`` and
+    ``notes`` updated in place); the last curve and its points."""
+    rs = params["stator_resistance"].value if origin["stator_resistance"] == "dc" else None
+    u0 = params["voltage_error"].value if origin.get("voltage_error") == "dc" else 0.0
+    points: tuple[MagnetisingPoint, ...] = ()
+    passes = 0
+    while passes < SATURATION_PASSES:
+        passes += 1
+        if progress is not None:
+            progress(f"single-axis test {log.source} with the magnetising curve")
+        with numeric_guard(log, "single-axis fit with the magnetising curve"):
+            refit = fit_single_axis(log, rs, u0, inverter, saturation)
+        _check_plausible(refit, log)
+        before = params["leakage_inductance"].value
+        for key, value in refit.parameters.items():
+            if origin.get(key) == "single-axis":
+                params[key] = value
+        fits[:] = [refit if f.kind == "single-axis" else f for f in fits]
+        saturation, points = _magnetising_curve(flux_levels, params, progress, inverter)
+        change = abs(params["leakage_inductance"].value / before - 1.0)
+        if change < SATURATION_SETTLED:
+            break
+    notes.append(f"single-axis test {log.source} fitted with the magnetising curve in its "
+                 f"model, the curve with its L_sigma ({passes} passes)")
+    return saturation, points
 
 
 def _implausible(fit: TestFit) -> str | None:
