@@ -35,6 +35,7 @@ from imekf.identify.inverter_curve import (
     fit_inverter_curve,
 )
 from imekf.io.logs import LoggedData
+from imekf.motor.model import curve_inductance
 from imekf.motor.parameters import SaturationCurve
 from imekf.precompiled import njit
 
@@ -266,7 +267,7 @@ def _single_axis_response(theta: np.ndarray, rs: float, u: np.ndarray, T: float)
 @njit(cache=True)
 def _saturated_derivatives(i, psi, u, rs, l_sigma, r_r, l_m0, beta, exponent):
     """d i/dt (A/s) and d psi_R/dt (V) along the axis at standstill with L_M(|psi_R|)."""
-    d_psi = r_r * (i - psi * (1.0 + (beta * abs(psi)) ** exponent) / l_m0)
+    d_psi = r_r * (i - psi / curve_inductance(psi, l_m0, beta, exponent))
     return (u - rs * i - d_psi) / l_sigma, d_psi
 
 
@@ -704,7 +705,7 @@ def _saturated_flux(drive, omega, T, r_r, l_m0, beta, exponent, psi):
     value = 0.0j
     for k in range(drive.size):
         psi[k] = value
-        a = r_r * (1.0 + (beta * abs(value)) ** exponent) / l_m0
+        a = r_r / curve_inductance(abs(value), l_m0, beta, exponent)
         c = a - 1j * omega[k]
         e = np.exp(-c * T)
         value = value * e + r_r * (1.0 - e) / c * drive[k]

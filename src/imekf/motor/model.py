@@ -222,9 +222,17 @@ def magnetizing_inductance_at(flux, params):
     the constant ``params[LM]``.
     """
     if params[SAT_COEFFICIENT] > 0.0:
-        return params[SAT_INDUCTANCE] / (
-            1.0 + (params[SAT_COEFFICIENT] * abs(flux)) ** params[SAT_EXPONENT])
+        return curve_inductance(flux, params[SAT_INDUCTANCE], params[SAT_COEFFICIENT],
+                                params[SAT_EXPONENT])
     return params[LM]
+
+
+@njit(cache=True)
+def curve_inductance(flux, unsaturated, coefficient, exponent):
+    """The saturation curve L_M0 / (1 + (beta |psi|)^S) at the flux ``flux`` (Wb), H, from
+    its three numbers (L_M0 in H, beta in 1/Wb, S) as they are being fitted
+    (:mod:`imekf.identify`); :func:`magnetizing_inductance_at` for a motor's curve."""
+    return unsaturated / (1.0 + (coefficient * abs(flux)) ** exponent)
 
 
 @njit(cache=True)
