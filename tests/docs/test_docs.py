@@ -164,7 +164,6 @@ COMMANDS: dict[str, Run] = {
     "python benchmarks/real_world_identify.py": Run(
         not_run="it rewrites the shipped motor files: tests/scenarios/"
         "test_real_world_scenario.py runs it into a folder of its own and compares"),
-    "imekf simulate real-world --estimator mras": Run(makes=("imekf-real-world/metrics.json",)),
     "imekf compare --estimators recommended": Run(
         ("imekf compare --estimators recommended --duration 0.5",), "cut to 0.5 s"),
     "imekf simulate real-world": Run(makes=("imekf-real-world/metrics.json",)),
