@@ -37,6 +37,14 @@ flux (entries 2, 3) and speed (entry 4) from any of them; ``extra`` is:
     :func:`imekf.control.foc.flux_injection`) supplies that excitation; without it R_r
     drifts along the unobservable line as in ``ekf-rr-sensorless`` (docs/compare.md,
     "The warm motor").
+``ekf-sat-rs-rr`` (:data:`EKF_SAT_RS_RR`)
+    the same two states on the saturation-aware model of ``ekf-sat``
+    (:func:`saturated_resistance_predict`): the ZOH model at L_M(|psi^_r|) of the
+    motor's curve; ``ekf-rs-rr`` on a motor without one.
+``ekf-sat-rs-rr-load`` (:data:`EKF_SAT_RS_RR_LOAD`)
+    and the load torque (entry 7) with the equation of motion of ``ekf-load``
+    (:func:`equation_of_motion`): the estimator of the recommended configuration
+    (:mod:`imekf.simulation.recommended`).
 
 Electrical prediction: the exact zero-order hold of the motor model
 (:func:`imekf.estimators.filter_model.zoh_model`), speed frozen over the
