@@ -551,6 +551,7 @@ def register_drive_commands(sub) -> None:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     import json
+    from concurrent.futures import ThreadPoolExecutor
 
     from imekf.estimators.c_in_loop import C_IN_LOOP, kernel_name
     from imekf.estimators.registry import estimator_names, estimator_spec
@@ -588,18 +589,26 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                 "note": "drive.estimator in each scenario's settings is the first "
                         "estimator's; every run of a scenario differs only in it",
                 "scenarios": []}
-    with FileSet() as files:  # the whole comparison, or nothing; an earlier one replaced
-        files.folder(out, replace=True)
-        for i, scenario in enumerate(scenarios):
-            runs = [scenario.recommended() if e == RECOMMENDED else
-                    scenario.with_drive(sensing={"sensorless": True},
+    def run(i: int) -> list:
+        """Scenario i's runs, one per estimator, in the pool's threads."""
+        runs = [scenarios[i].recommended() if e == RECOMMENDED else
+                scenarios[i].with_drive(sensing={"sensorless": True},
                                         estimator={"name": kernel_name(e)})
-                    for e in estimators]
-            done = i * len(estimators)
-            results = dict(zip(estimators, run_scenarios(
-                runs, progress=(lambda f, d=done: progress((d + f * len(estimators)) / total))
-                if progress else None, c_estimators=[builders[e] for e in estimators]),
-                strict=True))
+                for e in estimators]
+        done = i * len(estimators)
+        return run_scenarios(
+            runs, progress=(lambda f, d=done: progress((d + f * len(estimators)) / total))
+            if progress else None, c_estimators=[builders[e] for e in estimators])
+
+    with FileSet() as files, ThreadPoolExecutor(max_workers=1) as ahead:
+        # the figure and traces of a scenario are drawn and written here while the next
+        # scenario runs (its compiled loops release the GIL)
+        files.folder(out, replace=True)
+        pending = ahead.submit(run, 0)
+        for i, scenario in enumerate(scenarios):
+            results = dict(zip(estimators, pending.result(), strict=True))
+            if i + 1 < len(scenarios):
+                pending = ahead.submit(run, i + 1)
             rows.extend(cell_metrics(scenario, e, r) for e, r in results.items())
             if args.figures:
                 figure = out / f"{scenario.name}.png"
