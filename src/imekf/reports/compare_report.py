@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 from imekf.metrics.compare import sensored
@@ -36,6 +37,8 @@ def _format(value, fmt: str) -> str:
     return fmt.format(value)
 
 
+TITLE_WIDTH = 75
+"""Characters per line of a scenario figure's title (it wraps; the legend is beside it)."""
 SENSORED_NOTE = ("sensored: reads the measured speed (a reference, not comparable with "
                  "the sensorless estimators, and not ranked with them)")
 """How tables, figures and pages mark an estimator that needs the true speed."""
@@ -114,7 +117,8 @@ def plot_scenario(scenario: Scenario, results: dict[str, DriveResult], path: str
     # corner among the traces' points (loc="best", 0.3 s a figure), none hidden
     fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="upper right", ncol=3,
                fontsize=8, frameon=False)
-    fig.suptitle(f"{scenario.name}: {scenario.description}", fontsize=10, x=0.01,
-                 ha="left")
-    fig.tight_layout(rect=(0, 0, 1, 1 - 0.45 / fig.get_figheight()))
+    title = textwrap.wrap(f"{scenario.name}: {scenario.description}", TITLE_WIDTH)
+    fig.suptitle("\n".join(title), fontsize=10, x=0.01, ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 1 - (0.28 + 0.17 * len(title))
+                           / fig.get_figheight()))
     return save_figure(fig, path, laid_out=True)

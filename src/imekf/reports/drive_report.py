@@ -234,7 +234,8 @@ def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0
         ax.set_ylabel(f"psi_r{name[0]} (Wb)")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper right")
-    axes[0].set_title(title or f"rotor flux in steady state ({metrics_frequency:.1f} Hz)")
+    axes[0].set_title(title or f"rotor flux in steady state ({metrics_frequency:.1f} Hz)",
+                      wrap=True)
     axes[1].set_xlabel("time (s)")
     fig.tight_layout()
     return save_figure(fig, path, laid_out=True)
@@ -268,7 +269,7 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
         ax.grid(True, alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="lower right")
-    axes[0].set_title(title or "speed during start-up")
+    axes[0].set_title(title or "speed during start-up", wrap=True)
     axes[-1].set_xlabel("time (s)")
     fig.tight_layout()
     return save_figure(fig, path, laid_out=True)
@@ -307,7 +308,7 @@ def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Pat
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
     if title:
-        axes[0].set_title(title)
+        axes[0].set_title(title, wrap=True)
     fig.tight_layout()
     return save_figure(fig, path, laid_out=True)
 
@@ -341,7 +342,7 @@ def plot_extra_states(result: DriveResult, path: str | Path,
         ax.set_ylabel(f"{extra.symbol} ({extra.unit})")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-    axes[0, 0].set_title(title or f"extra states of {name}: estimated and true")
+    axes[0, 0].set_title(title or f"extra states of {name}: estimated and true", wrap=True)
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
     return save_figure(fig, path, laid_out=True)
