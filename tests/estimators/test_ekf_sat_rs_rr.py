@@ -6,12 +6,13 @@ machine at L_M(|psi^|) with the estimated resistances, differenced centrally), a
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from jacobians import assert_matches_central_differences
 from sim_data import loaded_steady_state_log
 
 from imekf.estimators import reference
 from imekf.estimators.ekf import EkfConfig
-from imekf.estimators.filter_model import ZOH, filter_constants
-from imekf.estimators.registry import REGISTRY, EstimatorSettings, estimator_step, make_workspace
+from imekf.estimators.record import run_estimator
+from imekf.estimators.registry import REGISTRY
 from imekf.estimators.variants import (
     EKF_SAT_RS_RR_LOAD,
     equation_of_motion,
@@ -51,36 +52,22 @@ def test_model_and_jacobian_equal_the_reference(x, u):
     x_pred, F = _predict(x, u, MOTOR.pack())
     np.testing.assert_allclose(x_pred[:5], _reference_model(x, u), rtol=1e-9, atol=1e-9)
     np.testing.assert_array_equal(x_pred[5:], x[5:])  # random walks
-    J = np.zeros((7, 7))
-    J[5, 5] = J[6, 6] = 1.0
-    for j in range(7):
-        h = 1e-5 * max(1.0, abs(x[j]))
-        up, down = x.copy(), x.copy()
-        up[j] += h
-        down[j] -= h
-        J[:5, j] = (_reference_model(up, u) - _reference_model(down, u)) / (2 * h)
-    scale = np.maximum(np.abs(F), 1e-3 * np.abs(F).max(axis=1, keepdims=True))
-    np.testing.assert_array_less(np.abs(J - F), 1e-4 * scale + 1e-8)
+    assert_matches_central_differences(F, lambda y: _reference_model(y, u), x)
 
 
 def test_without_a_curve_it_is_ekf_rs_rr():
+    """On a log of a motor without a saturation curve (``imekf estimate``'s record path)."""
     motor = load_motor("motulator-2.2kw")
-    params = motor.pack()
     warm = motor.with_changes(stator_resistance=1.3 * motor.stator_resistance)
     voltage, current, truth = loaded_steady_state_log(warm, warm.rated_torque, duration=0.3)
-    config = EkfConfig(sample_period=T)
-    constants = filter_constants(params, T)
-    out = {}
-    for name in ("ekf-rs-rr", "ekf-sat-rs-rr"):
-        ws = make_workspace(name, config, EstimatorSettings(), motor, truth[0])
-        states = []
-        for k in range(1, len(voltage)):
-            status = estimator_step(REGISTRY[name].code, ws, *voltage[k - 1], *current[k],
-                                    0.0, params, constants, T, ZOH)
-            assert status == 0
-            states.append(ws.state[:7].copy())
-        out[name] = np.array(states)
-    np.testing.assert_allclose(out["ekf-sat-rs-rr"], out["ekf-rs-rr"], rtol=1e-7, atol=1e-7)
+    config = EkfConfig(sample_period=T, initial_state=tuple(truth[0]))
+    plain, curved = (run_estimator(motor, voltage, current, name, config)
+                     for name in ("ekf-rs-rr", "ekf-sat-rs-rr"))
+    np.testing.assert_allclose(curved.electrical_speed, plain.electrical_speed, rtol=1e-7,
+                               atol=1e-7)
+    np.testing.assert_allclose(curved.rotor_flux, plain.rotor_flux, rtol=1e-7, atol=1e-7)
+    for key, values in plain.extra_states.items():
+        np.testing.assert_allclose(curved.extra_states[key], values, rtol=1e-7, atol=1e-7)
 
 
 def test_registered_with_their_extra_states():
@@ -121,13 +108,4 @@ def test_with_the_load_torque_model_and_jacobian_equal_the_reference(x, u):
     np.testing.assert_allclose(x_pred[:5], _reference_with_mechanics(x, u), rtol=1e-9,
                                atol=1e-9)
     np.testing.assert_array_equal(x_pred[5:], x[5:])
-    J = np.zeros((8, 8))
-    J[5, 5] = J[6, 6] = J[7, 7] = 1.0
-    for j in range(8):
-        h = 1e-5 * max(1.0, abs(x[j]))
-        up, down = x.copy(), x.copy()
-        up[j] += h
-        down[j] -= h
-        J[:5, j] = (_reference_with_mechanics(up, u) - _reference_with_mechanics(down, u)) / (2 * h)
-    scale = np.maximum(np.abs(F), 1e-3 * np.abs(F).max(axis=1, keepdims=True))
-    np.testing.assert_array_less(np.abs(J - F), 1e-4 * scale + 1e-8)
+    assert_matches_central_differences(F, lambda y: _reference_with_mechanics(y, u), x)

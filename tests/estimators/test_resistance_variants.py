@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from jacobians import assert_matches_central_differences
 from sim_data import loaded_steady_state_log
 
 from imekf.estimators import reference
@@ -37,16 +38,7 @@ def test_resistance_model_and_jacobian_equal_the_reference(x, u):
     expected = _reference_model(x, u)
     np.testing.assert_allclose(x_pred[:5], expected, rtol=1e-9, atol=1e-9)
     np.testing.assert_array_equal(x_pred[5:], x[5:])  # random walks
-    J = np.zeros((7, 7))
-    J[5, 5] = J[6, 6] = 1.0
-    for j in range(7):  # central differences of the reference model
-        h = 1e-5 * max(1.0, abs(x[j]))
-        up, down = x.copy(), x.copy()
-        up[j] += h
-        down[j] -= h
-        J[:5, j] = (_reference_model(up, u) - _reference_model(down, u)) / (2 * h)
-    scale = np.maximum(np.abs(F), 1e-3 * np.abs(F).max(axis=1, keepdims=True))
-    np.testing.assert_array_less(np.abs(J - F), 1e-4 * scale + 1e-8)
+    assert_matches_central_differences(F, lambda y: _reference_model(y, u), x)
 
 
 def test_stator_only_model_keeps_the_nominal_rotor_resistance():
