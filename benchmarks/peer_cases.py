@@ -92,9 +92,7 @@ def run_imekf(case: str, estimator: str) -> dict:
     from imekf.scenarios.scenario import run_scenario
     from imekf.scenarios.scenario_file import load_scenario
 
-    scenario = load_scenario(CASES[case][0])
-    scenario = (scenario.recommended() if estimator == "recommended"
-                else scenario.with_drive(estimator={"name": estimator}))
+    scenario = load_scenario(CASES[case][0]).with_estimator(estimator)
     start = time.perf_counter()
     result = run_scenario(scenario)
     elapsed = time.perf_counter() - start

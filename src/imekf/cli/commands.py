@@ -591,10 +591,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
                 "scenarios": []}
     def run(i: int) -> list:
         """Scenario i's runs, one per estimator, in the pool's threads."""
-        runs = [scenarios[i].recommended() if e == RECOMMENDED else
-                scenarios[i].with_drive(sensing={"sensorless": True},
-                                        estimator={"name": kernel_name(e)})
-                for e in estimators]
+        sensorless = scenarios[i].with_drive(sensing={"sensorless": True})
+        runs = [sensorless.with_estimator(kernel_name(e)) for e in estimators]
         done = i * len(estimators)
         return run_scenarios(
             runs, progress=(lambda f, d=done: progress((d + f * len(estimators)) / total))

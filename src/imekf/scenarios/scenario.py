@@ -18,7 +18,7 @@ from imekf.errors import ParameterError
 from imekf.motor.parameters import MotorParameters
 from imekf.simulation.drive import DriveConfig, DriveResult, simulate_drive
 from imekf.simulation.profiles import Profile
-from imekf.simulation.recommended import recommended_drive
+from imekf.simulation.recommended import RECOMMENDED, recommended_drive
 
 MAX_RUN_SAMPLES = 10**8
 """Most sample periods one run may have: 10^4 s at 100 us. Every sample keeps about
@@ -233,6 +233,13 @@ class Scenario:
         (:meth:`~imekf.simulation.drive.DriveConfig.with_changes`: a sub-configuration's
         changes as a mapping, ``with_drive(sensing={"sensorless": False})``)."""
         return replace(self, drive=self.drive.with_changes(**changes))
+
+    def with_estimator(self, name: str) -> Scenario:
+        """A copy that runs the estimator ``name`` (a registry name), or the recommended
+        configuration for ``"recommended"`` (:meth:`recommended`)."""
+        if name == RECOMMENDED:
+            return self.recommended()
+        return self.with_drive(estimator={"name": name})
 
     def recommended(self) -> Scenario:
         """A copy in the recommended sensorless configuration
