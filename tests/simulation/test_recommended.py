@@ -15,7 +15,6 @@ from imekf.simulation.recommended import (
     INJECTION_FRACTION,
     OFFSET_CALIBRATION_SAMPLES,
     RECOMMENDED_ESTIMATOR,
-    magnetizing_current,
     recommended_drive,
 )
 
@@ -53,11 +52,13 @@ def test_what_the_drive_already_sets_is_kept():
 
 
 def test_the_injection_follows_the_saturation_curve():
-    flux = 0.9
-    assert magnetizing_current(SATURATED, flux) == pytest.approx(
-        flux / SATURATED.saturation.inductance(flux))
-    assert magnetizing_current(SATURATED, flux) != pytest.approx(
-        flux / SATURATED.magnetizing_inductance, rel=1e-3)
+    """12.5 % of psi / L_M(psi) of the curve at the flux reference, not of the constant L_M."""
+    drive = recommended_drive(DriveConfig(), SATURATED)
+    flux = DriveConfig().resolve(SATURATED).controller.flux_reference
+    assert drive.controller.flux_injection_amplitude == pytest.approx(
+        INJECTION_FRACTION * flux / SATURATED.saturation.inductance(flux))
+    assert drive.controller.flux_injection_amplitude != pytest.approx(
+        INJECTION_FRACTION * flux / SATURATED.magnetizing_inductance, rel=1e-3)
 
 
 def _file(drive_table: str) -> dict:

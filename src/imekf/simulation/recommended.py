@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from imekf.control.foc import magnetizing_current
 from imekf.motor.parameters import MotorParameters
 from imekf.simulation.drive import DriveConfig
 
@@ -59,14 +60,6 @@ IDEAL_INVERTER = "averaged"
 """The inverter model that needs no compensation."""
 
 
-def magnetizing_current(motor: MotorParameters, flux: float) -> float:
-    """The d current that holds the rotor flux ``flux`` (Wb) in steady state, A: psi /
-    L_M(psi) on the saturation curve, psi / L_m without one."""
-    inductance = (motor.saturation.inductance(flux) if motor.saturation is not None
-                  else motor.magnetizing_inductance)
-    return flux / inductance
-
-
 def recommended_drive(drive: DriveConfig, motor: MotorParameters) -> DriveConfig:
     """``drive`` in the recommended sensorless configuration (the module's list).
 
@@ -95,8 +88,8 @@ def recommended_drive(drive: DriveConfig, motor: MotorParameters) -> DriveConfig
     sensing = {"sensorless": True}
     if controller.flux_injection_amplitude == 0.0:
         flux = drive.resolve(motor).controller.flux_reference
-        changes["controller"] = {"flux_injection_amplitude":
-                                 INJECTION_FRACTION * magnetizing_current(motor, flux)}
+        held = float(magnetizing_current(flux, 0.0, motor.pack()))  # i_d in steady state
+        changes["controller"] = {"flux_injection_amplitude": INJECTION_FRACTION * held}
     if drive.inverter.model != IDEAL_INVERTER:
         changes["inverter"] = {"dead_time_compensation": True}
         sensing["estimator_voltage"] = "reconstructed"
