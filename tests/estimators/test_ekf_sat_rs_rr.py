@@ -22,9 +22,10 @@ from imekf.motor.motor_file import load_motor
 
 MOTOR = load_motor("motulator-2.2kw-saturated")
 T = 1e-4
-states7 = st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(-1.3, 1.3),
-                    st.floats(-1.3, 1.3), st.floats(-600, 600), st.floats(1.0, 10.0),
-                    st.floats(0.5, 8.0))
+STATE_RANGES = ((-15, 15), (-15, 15), (-1.3, 1.3), (-1.3, 1.3), (-600, 600), (1.0, 10.0),
+                (0.5, 8.0))
+"""[i_sa, i_sb, psi_ra, psi_rb, omega_r, R_s, R_r] (A, Wb, electrical rad/s, ohm)."""
+states7 = st.tuples(*(st.floats(*r) for r in STATE_RANGES))
 
 
 def _reference_model(x, u):
@@ -80,9 +81,7 @@ def test_registered_with_their_extra_states():
     assert [e.key for e in spec.extras][:2] == ["stator_resistance", "rotor_resistance"]
 
 
-states8 = st.tuples(st.floats(-15, 15), st.floats(-15, 15), st.floats(-1.3, 1.3),
-                    st.floats(-1.3, 1.3), st.floats(-600, 600), st.floats(1.0, 10.0),
-                    st.floats(0.5, 8.0), st.floats(-30, 30))
+states8 = st.tuples(*(st.floats(*r) for r in (*STATE_RANGES, (-30, 30))))  # and T_L, N m
 
 
 def _reference_with_mechanics(x, u):

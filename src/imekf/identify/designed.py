@@ -448,18 +448,27 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
              if voltage_error else "no voltage-error correction from a DC test"]
     if inverter_curve is not None:
         notes[0] = "the DC test's inverter curve removed (each sample's error at its current)"
-    if rs_fixed is None:
-        params["stator_resistance"] = Estimate(rs, Z_95 * float(rs * sd[3]), "ohm")
-        params["voltage_error"] = Estimate(float(theta[4]), Z_95 * float(sd[4]), "V")
-        notes.append("R_s and the voltage error fitted here (no DC test)")
-    else:
-        notes.append(f"R_s = {rs:.4g} ohm from the DC test")
+    _stator_resistance_entries(params, notes, rs, rs_fixed is None, theta, sd, 3)
     if fit_u0:
         u = u - theta[4] * sign
     model = _single_axis_response(theta[:3], rs, u, T)
     return TestFit(kind="single-axis", source=log.source, parameters=params,
                    residual_rms=float(np.sqrt(np.mean((model - i) ** 2))),
                    time=log.time, measured=i, model=model, notes=tuple(notes))
+
+
+def _stator_resistance_entries(params: dict, notes: list, rs: float, fitted: bool,
+                               theta: np.ndarray, sd: np.ndarray, index: int) -> None:
+    """R_s (ohm) and the voltage error (V) of a single-axis fit into ``params`` and
+    ``notes``: fitted here (log R_s at ``theta[index]``, the voltage error after it, their
+    standard errors in ``sd``) or, without ``fitted``, R_s from the DC test."""
+    if fitted:
+        params["stator_resistance"] = Estimate(rs, Z_95 * float(rs * sd[index]), "ohm")
+        params["voltage_error"] = Estimate(float(theta[index + 1]),
+                                           Z_95 * float(sd[index + 1]), "V")
+        notes.append("R_s and the voltage error fitted here (no DC test)")
+    else:
+        notes.append(f"R_s = {rs:.4g} ohm from the DC test")
 
 
 def _fit_saturated_single_axis(log: LoggedData, stator_resistance: float | None,
@@ -511,12 +520,7 @@ def _fit_saturated_single_axis(log: LoggedData, stator_resistance: float | None,
              f"magnetising curve L_M0 {saturation.unsaturated_inductance * 1e3:.4g} mH, beta "
              f"{saturation.flux_coefficient:.4g} 1/Wb, S {saturation.exponent:.4g} in the "
              "model (L_sigma and R_R fitted with it)"]
-    if fixed is None:
-        params["stator_resistance"] = Estimate(rs, Z_95 * float(rs * sd[2]), "ohm")
-        params["voltage_error"] = Estimate(float(theta[3]), Z_95 * float(sd[3]), "V")
-        notes.append("R_s and the voltage error fitted here (no DC test)")
-    else:
-        notes.append(f"R_s = {rs:.4g} ohm from the DC test")
+    _stator_resistance_entries(params, notes, rs, fixed is None, theta, sd, 2)
     model = _saturated_single_axis_response(theta, rs, volts(theta), T, saturation)
     return TestFit(kind="single-axis", source=log.source, parameters=params,
                    residual_rms=float(np.sqrt(np.mean((model - i) ** 2))),
