@@ -1,5 +1,6 @@
-"""Compute per step of ``ekf-sat`` against the paper's ``ekf`` (and ``ekf-load``, another
-general-recursion filter), all through the same compiled ``run_record`` on one record.
+"""Compute per step of ``ekf-sat`` and ``ekf-lm`` against the paper's ``ekf`` (and
+``ekf-load``, another general-recursion filter), all through the same compiled
+``run_record`` on one record.
 
 A record of the saturated motor (the saturation scenario's drive, sensored, logged
 currents and commanded voltages), each estimator over it 5 times; the best time per
@@ -36,7 +37,7 @@ def main() -> None:
     config = EkfConfig(sample_period=T)
     constants = filter_constants(params, T)
     times = {}
-    for name in ("ekf", "ekf-load", "ekf-sat"):
+    for name in ("ekf", "ekf-load", "ekf-sat", "ekf-lm"):
         code = REGISTRY[name].code
         best = np.inf
         for _ in range(REPEATS + 1):  # the first compiles (or loads the cache)

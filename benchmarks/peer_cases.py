@@ -127,7 +127,7 @@ def run_motulator(python: str, cases: list[str], out: Path) -> tuple[dict[str, d
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--peer-python", help="a Python with motulator 0.18 installed")
-    parser.add_argument("--estimators", default="ekf,ekf-sat,ekf-load,recommended",
+    parser.add_argument("--estimators", default="ekf,ekf-sat,ekf-lm,ekf-load,recommended",
                         help="imekf estimators, comma-separated, or recommended (the "
                              "recommended configuration; default: %(default)s)")
     parser.add_argument("--cases", default=",".join(CASES),

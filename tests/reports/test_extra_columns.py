@@ -18,7 +18,8 @@ def test_every_extra_state_has_its_own_column_name_with_its_unit():
     columns = {e.key: e.column for spec in REGISTRY.values() for e in spec.extras}
     assert columns == {"load_torque": "load_torque_nm",
                        "stator_resistance": "stator_resistance_ohm",
-                       "rotor_resistance": "rotor_resistance_ohm"}
+                       "rotor_resistance": "rotor_resistance_ohm",
+                       "magnetizing_inductance": "magnetizing_inductance_h"}
     assert ExtraState("flux_offset", "psi_0", "Wb", "x").column == "flux_offset_wb"
     for spec in REGISTRY.values():
         assert len({e.key for e in spec.extras}) == len(spec.extras)

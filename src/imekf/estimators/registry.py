@@ -67,6 +67,7 @@ from imekf.estimators.ukf import (
     ukf_views,
 )
 from imekf.estimators.variants import (
+    EKF_LM,
     EKF_LOAD,
     EKF_RR,
     EKF_RR_SENSORLESS,
@@ -122,6 +123,14 @@ class EstimatorSettings:
         (1e-4 ohm)^2 per 100 us step, the thermal drift of R_r's default.
     initial_covariance_stator_resistance : float
         P0 of R_s, ohm^2. Default 1 ohm^2.
+    process_noise_magnetizing_inductance_density : float
+        q_c of L_M in ``ekf-lm``, H^2/s. Default 3e-5 H^2/s, (5.5e-5 H)^2 per 100 us
+        step: of 1e-6, 1e-5, 3e-5, 5e-5 and 1e-4 H^2/s, the fastest that keeps the
+        ``realism`` scenario (an uncompensated inverter, whose voltage error L_M would
+        take up) from running away; on the peer case SAT (docs/compare.md) it follows
+        the saturation of a rated-load step within the step's transient.
+    initial_covariance_magnetizing_inductance : float
+        P0 of L_M, H^2. Default (0.02 H)^2, about 10 % of the 2.2 kW motors' L_M.
     speed_measurement_noise : float
         R of the encoder speed in ``ekf-rr``, (electrical rad/s)^2 per sample. Default 1.
     mras_kp : float
@@ -145,6 +154,8 @@ class EstimatorSettings:
     initial_covariance_rotor_resistance: float = 1.0
     process_noise_stator_resistance_density: float = 1e-4**2 / 100e-6
     initial_covariance_stator_resistance: float = 1.0
+    process_noise_magnetizing_inductance_density: float = 3e-5
+    initial_covariance_magnetizing_inductance: float = 0.02**2
     speed_measurement_noise: float = 1.0
     mras_kp: float = 150.0
     mras_ki: float = 9000.0
@@ -284,6 +295,8 @@ class ExtraState:
 LOAD_TORQUE = ExtraState("load_torque", "T_L", "N m", "load_torque")
 STATOR_RESISTANCE = ExtraState("stator_resistance", "R_s", "ohm", "stator_resistance")
 ROTOR_RESISTANCE = ExtraState("rotor_resistance", "R_r", "ohm", "rotor_resistance")
+MAGNETIZING_INDUCTANCE = ExtraState("magnetizing_inductance", "L_M", "H",
+                                     "magnetizing_inductance")
 
 
 @dataclass(frozen=True)
@@ -397,6 +410,14 @@ def _configure_both_resistances(ws: Workspace, ekf_config, settings: EstimatorSe
     ws.covariance[6, 6] = settings.initial_covariance_rotor_resistance
 
 
+def _configure_magnetizing_inductance(ws: Workspace, ekf_config,
+                                      settings: EstimatorSettings, motor) -> None:
+    ws.state[5] = motor.magnetizing_inductance
+    ws.process_noise[5, 5] = (settings.process_noise_magnetizing_inductance_density
+                              * ekf_config.resolved_sample_period)
+    ws.covariance[5, 5] = settings.initial_covariance_magnetizing_inductance
+
+
 def _configure_resistances_and_load(ws: Workspace, ekf_config, settings: EstimatorSettings,
                                     motor) -> None:
     _configure_both_resistances(ws, ekf_config, settings, motor)
@@ -450,6 +471,12 @@ REGISTRY: dict[str, EstimatorSpec] = {spec.name: spec for spec in (
     EstimatorSpec("ekf-sat", EKF_SAT,
                   "the paper's EKF with the motor's saturation curve L_M(|psi_r|)",
                   covariance_size=5, speed_random_walk=True),
+    EstimatorSpec("ekf-lm", EKF_LM,
+                  "EKF + magnetising inductance state, currents only (a saturating motor "
+                  "whose model has no curve)",
+                  state_size=N_VARIANT_STATES, covariance_size=N_VARIANT_STATES,
+                  extras=(MAGNETIZING_INDUCTANCE,),
+                  configure=_configure_magnetizing_inductance, speed_random_walk=True),
     EstimatorSpec("ukf", UKF, "the paper's model in an unscented Kalman filter (Van der "
                   "Merwe's sigma points)", covariance_size=5, speed_random_walk=True,
                   unscented=True),
@@ -609,7 +636,8 @@ def estimator_step(code, ws, u_sa, u_sb, z_sa, z_sb, true_speed, params, constan
     if code == EKF:
         return _paper_ekf_family(*arguments)
     if (code == EKF_LOAD or code == EKF_RR or code == EKF_RR_SENSORLESS or code == EKF_RS
-            or code == EKF_RS_RR or code == EKF_SAT_RS_RR or code == EKF_SAT_RS_RR_LOAD):
+            or code == EKF_RS_RR or code == EKF_SAT_RS_RR or code == EKF_SAT_RS_RR_LOAD
+            or code == EKF_LM):
         return _variant_family(*arguments)
     if code == CURRENT_MODEL or code == MRAS:
         return _flux_model_family(*arguments)
@@ -659,7 +687,7 @@ class AnyEstimatorInLoop(NamedTuple):
 LOOP_FAMILIES = (
     (PaperEkfInLoop, (EKF,), _paper_ekf_family),
     (VariantEkfInLoop, (EKF_LOAD, EKF_RR, EKF_RR_SENSORLESS, EKF_RS, EKF_RS_RR,
-                         EKF_SAT_RS_RR, EKF_SAT_RS_RR_LOAD),
+                         EKF_SAT_RS_RR, EKF_SAT_RS_RR_LOAD, EKF_LM),
      _variant_family),
     (FluxModelInLoop, (CURRENT_MODEL, MRAS), _flux_model_family),
     (SaturationEkfInLoop, (EKF_SAT,), _saturation_family),

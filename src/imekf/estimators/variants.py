@@ -45,6 +45,15 @@ flux (entries 2, 3) and speed (entry 4) from any of them; ``extra`` is:
     and the load torque (entry 7) with the equation of motion of ``ekf-load``
     (:func:`equation_of_motion`): the estimator of the recommended configuration
     (:mod:`imekf.simulation.recommended`).
+``ekf-lm`` (:data:`EKF_LM`)
+    the magnetising inductance L_M (H, entry 5) as a random walk, currents only, with the
+    leakage inductances kept (L_s and L_r move with L_M): for a motor that saturates
+    while its model has a constant L_M and no curve. With L_M fixed at the wrong value,
+    the stator equation (the back-EMF, from the measured voltage) and the rotor equation
+    (the flux L_M i_s builds) cannot both hold at zero slip, and the filter reads the
+    misfit as slip, a speed error that grows with the speed; with L_M a state both hold.
+    The state is the model's L_M at the present flux, the curve's L_M(|psi_r|) of a
+    saturating plant (:func:`magnetizing_predict`).
 
 Electrical prediction: the exact zero-order hold of the motor model
 (:func:`imekf.estimators.filter_model.zoh_model`), speed frozen over the
@@ -79,7 +88,7 @@ from imekf.motor.model import (
     saturated_parameters,
     speed_derivative,
 )
-from imekf.motor.parameters import FRICTION, INERTIA, LM, LR, N_PACKED, POLE_PAIRS, RR, RS
+from imekf.motor.parameters import FRICTION, INERTIA, LM, LR, LS, N_PACKED, POLE_PAIRS, RR, RS
 from imekf.precompiled import njit
 
 EKF_LOAD = 1
@@ -90,11 +99,18 @@ EKF_RS_RR = 11
 EKF_SAT_RS_RR = 12
 EKF_SAT_RS_RR_LOAD = 13
 N_SAT_RS_RR_LOAD_STATES = 8
+EKF_LM = 14
 """States of ``ekf-sat-rs-rr-load``: the paper's five, R_s, R_r and the load torque."""
 N_VARIANT_STATES = 6
 N_RS_RR_STATES = 7
 """States of ``ekf-rs-rr``: the paper's five, R_s (entry 5) and R_r (entry 6)."""
 RESISTANCE_FLOOR = 0.01
+MAGNETIZING_BOUNDS = (0.5, 1.5)
+"""The L_M the model takes from the ``ekf-lm`` state, as fractions of the nominal L_M:
+the working range of a saturating motor (``motulator-2.2kw-saturated``'s curve is 1.44
+of its rated-point L_M at no flux and 0.55 at 1.1 Wb, beyond any flux its drive sets),
+where a state that wanders beyond them (where L_M is not observable: no stator
+frequency, or a voltage error the model lacks) leaves the model."""
 """Fraction of the nominal value below which the models clamp an estimated resistance
 (a model with R <= 0 has no meaning; the state itself is not clamped)."""
 MEASURED = (0, 1, 4)
@@ -220,6 +236,45 @@ def _resistance_column(x, u_sa, u_sb, T, x_pred, F, local, index, slot):
 
 
 @njit(cache=True)
+def _set_magnetizing(local, params, value):
+    """L_M of the packed parameters ``local`` made ``value`` (H), the leakages of ``params``
+    kept: L_s = L_ls + L_M and L_r = L_lr + L_M."""
+    local[LM] = value
+    local[LS] = params[LS] - params[LM] + value
+    local[LR] = params[LR] - params[LM] + value
+
+
+@njit(cache=True)
+def magnetizing_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
+    """6-state model with L_M (entry 5) as a random walk; Jacobian in F[:6, :6].
+
+    The state is held to :data:`MAGNETIZING_BOUNDS` of the nominal L_M (its prediction
+    is the clamped value); the model is :func:`~.filter_model.zoh_model` with the packed
+    parameters' L_M (and L_s, L_r by the same amount) replaced by it; the L_M column is
+    the central difference of the same model (relative step 1e-6), as the resistance
+    columns of :func:`resistance_predict`.
+
+    ``local`` is scratch for the packed parameters (>= N_PACKED).
+    """
+    for i in range(N_PACKED):
+        local[i] = params[i]
+    value = min(max(x[5], MAGNETIZING_BOUNDS[0] * params[LM]),
+                MAGNETIZING_BOUNDS[1] * params[LM])
+    _set_magnetizing(local, params, value)
+    _electrical_part(x, u_sa, u_sb, filter_constants(local, T), T, x_pred, F)
+    x_pred[5] = value
+    F[5, 5] = 1.0
+    h = 1e-6 * value
+    x5 = (x[0], x[1], x[2], x[3], x[4])
+    _set_magnetizing(local, params, value + h)
+    up, _ = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
+    _set_magnetizing(local, params, value - h)
+    down, _ = zoh_prediction(x5, u_sa, u_sb, filter_constants(local, T), T)
+    for i in range(4):
+        F[i, 5] = (up[i] - down[i]) / (2.0 * h)
+
+
+@njit(cache=True)
 def rotor_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, local):
     """6-state model with R_r (entry 5) as a random walk; Jacobian in F[:6, :6].
 
@@ -248,7 +303,7 @@ def variant_step(kind, ws, u_sa, u_sb, z_sa, z_sb, measured_speed, params, const
     Parameters
     ----------
     kind : int
-        :data:`EKF_LOAD`, :data:`EKF_RR` or :data:`EKF_RR_SENSORLESS`.
+        A variant's code of this module (:data:`EKF_LOAD` ... :data:`EKF_LM`).
     ws : Workspace
         The estimator's arrays (:class:`~.registry.Workspace`): state x (A, A, Wb, Wb,
         electrical rad/s, N m or ohm) and covariance in its 6 x 6 corner, both updated;
@@ -292,6 +347,8 @@ def variant_step(kind, ws, u_sa, u_sb, z_sa, z_sb, measured_speed, params, const
         n = N_SAT_RS_RR_LOAD_STATES
         saturated_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
         equation_of_motion(x, params, T, x_pred, F, 7)
+    elif kind == EKF_LM:
+        magnetizing_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
     else:
         rotor_resistance_predict(x, u_sa, u_sb, params, T, x_pred, F, work.parameters)
     for i in range(n):

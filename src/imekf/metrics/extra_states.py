@@ -29,12 +29,17 @@ def truth_trace(extra: ExtraState, result: DriveResult,
     the run does not know it.
 
     ``truth`` ``"load_torque"`` is the run's load (N m); any other names a field of the
-    plant's motor parameters (constant over the run; unknown without ``plant_motor``).
+    plant's motor parameters (constant over the run; unknown without ``plant_motor``),
+    except the magnetising inductance of a plant with a saturation curve, which is the
+    curve's L_M at the run's true rotor flux (H).
     """
     if extra.truth == "load_torque":
         return np.asarray(result.load_torque, dtype=np.float64)
     if plant_motor is None or not hasattr(plant_motor, extra.truth):
         return None
+    if extra.truth == "magnetizing_inductance" and plant_motor.saturation is not None:
+        return np.asarray(plant_motor.saturation.inductance(result.flux_magnitude),
+                          dtype=np.float64)
     return np.full(len(result.time), float(getattr(plant_motor, extra.truth)))
 
 
