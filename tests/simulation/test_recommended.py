@@ -30,6 +30,7 @@ def test_on_an_ideal_inverter_the_estimator_the_injection_and_the_calibration():
     assert drive.controller.flux_injection_amplitude == pytest.approx(
         INJECTION_FRACTION * flux / MOTOR.magnetizing_inductance)
     assert drive.sensing.offset_calibration_samples == OFFSET_CALIBRATION_SAMPLES
+    assert drive.controller.magnetizing_boost and not sensored.controller.magnetizing_boost
     assert not drive.inverter.dead_time_compensation  # nothing to compensate
     assert drive.sensing.estimator_voltage == "commanded"
 

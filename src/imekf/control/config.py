@@ -159,6 +159,12 @@ class ControllerConfig:
     flux_injection_frequency : float
         Its frequency, Hz (:data:`DEFAULT_FLUX_INJECTION_FREQUENCY`); below half the
         sample rate (checked by the drive).
+    magnetizing_boost : bool
+        While magnetising, force the flux toward psi* with the d current the rotor
+        equation asks for to close the gap in :data:`~imekf.control.foc.FLUX_FORCING_TIME`
+        (up to the current limit) when that is more than the reference's own (default
+        False): the flux of a start from zero is built in the magnetising time instead
+        of the rotor time constant (:func:`imekf.control.foc.flux_forcing_current`).
     """
 
     current_bandwidth: float = DEFAULT_CURRENT_BANDWIDTH
@@ -176,6 +182,7 @@ class ControllerConfig:
     magnetizing_time: float = DEFAULT_MAGNETIZING_TIME
     flux_injection_amplitude: float = 0.0
     flux_injection_frequency: float = DEFAULT_FLUX_INJECTION_FREQUENCY
+    magnetizing_boost: bool = False
 
     def __post_init__(self) -> None:
         for name in ("current_bandwidth", "flux_margin", "flux_injection_frequency"):
@@ -195,6 +202,7 @@ class ControllerConfig:
         check_choice(CONTROLLER, "speed_controller", self.speed_controller, SPEED_CONTROLLERS)
         check_flag(CONTROLLER, "acceleration_feedforward", self.acceleration_feedforward)
         check_flag(CONTROLLER, "field_weakening", self.field_weakening)
+        check_flag(CONTROLLER, "magnetizing_boost", self.magnetizing_boost)
         check_number(CONTROLLER, "voltage_utilisation", self.voltage_utilisation,
                      positive=False)
         if not 0.0 < self.voltage_utilisation <= 1.0:

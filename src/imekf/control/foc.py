@@ -121,6 +121,8 @@ class ControllerSettings(NamedTuple):
         (:func:`flux_injection`).
     injection_frequency : float
         Its frequency, Hz.
+    magnetizing_boost : bool
+        Force the flux while magnetising (:func:`flux_forcing_current`).
     """
 
     kp_current: float
@@ -144,6 +146,7 @@ class ControllerSettings(NamedTuple):
     overmodulation: bool
     injection_amplitude: float = 0.0
     injection_frequency: float = 0.0
+    magnetizing_boost: bool = False
 
 
 # Slots of the controller state (make_controller_state).
@@ -182,6 +185,10 @@ flux and so its angle are zero or noise)."""
 FIELD_WEAKENING_FLOOR = 0.2
 """Field weakening lowers i_d* to no less than this fraction of the flux demand."""
 
+FLUX_FORCING_TIME = 0.01
+"""s: the time constant in which :func:`flux_forcing_current` asks the flux to close its
+gap to psi*, short against the magnetising times (0.2 to 0.4 s) so that the current
+limit, not this constant, sets how fast the flux builds."""
 FLUX_DIVISOR_FLOOR = 0.1
 """Fraction of psi_ref used as the smallest flux in the divisions of
 T* / ((3/2) p (L_m/L_r) psi_r) and the slip (only matters while magnetising)."""
@@ -315,6 +322,19 @@ def flux_reference(t, flux_ref, ramp_time):
         return 0.0, 0.0
     slope = flux_ref / ramp_time
     return slope * t, slope
+
+
+@njit(cache=True)
+def flux_forcing_current(psi_star, psi, params):
+    """d-axis current that makes the rotor flux close its gap to psi* with the time
+    constant :data:`FLUX_FORCING_TIME`: :func:`magnetizing_current` at the flux feedback
+    psi with d psi/dt = (psi* - psi) / FLUX_FORCING_TIME, A (limited by the caller).
+
+    From zero flux it asks tau_r / FLUX_FORCING_TIME x psi*/L_m (143 x on the paper's
+    motor, tau_r 1.43 s): the current limit binds, and the flux rises as fast as that
+    current builds it, L_m i_max (1 - exp(-t / tau_r)).
+    """
+    return magnetizing_current(psi, (psi_star - psi) / FLUX_FORCING_TIME, params)
 
 
 @njit(cache=True)
@@ -806,6 +826,7 @@ def controller_settings(
         overmodulation=bool(inverter.overmodulation),
         injection_amplitude=float(controller.flux_injection_amplitude),
         injection_frequency=float(controller.flux_injection_frequency),
+        magnetizing_boost=bool(controller.magnetizing_boost),
     )
 
 
@@ -911,6 +932,8 @@ def foc_step(t, sample_period, speed_ref, speed_ref_slope, i_alpha, i_beta, psi_
     # 1. flux reference and magnetizing current
     psi_star, dpsi_star = flux_reference(t, psi_set, settings.flux_ramp_time)
     i_d_flux = magnetizing_current(psi_star, dpsi_star, params)
+    if magnetizing and settings.magnetizing_boost:
+        i_d_flux = max(i_d_flux, flux_forcing_current(psi_star, psi_mag, params))
     if magnetizing or settings.field_weakening_gain <= 0.0:
         state[C_FIELD_WEAKENING] = 0.0
     i_d_demand = i_d_flux + state[C_FIELD_WEAKENING]

@@ -16,6 +16,8 @@ recommended configuration").
 * on a non-ideal inverter (``switched`` or ``averaged-errors``): dead-time compensation
   with the drive's own model of the inverter (the ``compensation_*`` settings as given,
   never the plant's), and the voltage reconstructed from that model for the estimator;
+* the flux forced while magnetising (``magnetizing_boost``: up to the current limit),
+  so that a start from zero flux has its flux when the speed loop starts;
 * the current sensors' offsets calibrated at power-up over
   :data:`OFFSET_CALIBRATION_SAMPLES` samples (unless the drive already calibrates);
 * the resistance states' initial standard deviations :data:`RESISTANCE_UNCERTAINTY` of
@@ -86,10 +88,11 @@ def recommended_drive(drive: DriveConfig, motor: MotorParameters) -> DriveConfig
         process_noise_load_torque_density=LOAD_TORQUE_NOISE_DENSITY)
     changes: dict = {"estimator": {"name": RECOMMENDED_ESTIMATOR, "settings": settings}}
     sensing = {"sensorless": True}
+    changes["controller"] = {"magnetizing_boost": True}
     if controller.flux_injection_amplitude == 0.0:
         flux = drive.resolve(motor).controller.flux_reference
         held = float(magnetizing_current(flux, 0.0, motor.pack()))  # i_d in steady state
-        changes["controller"] = {"flux_injection_amplitude": INJECTION_FRACTION * held}
+        changes["controller"]["flux_injection_amplitude"] = INJECTION_FRACTION * held
     if drive.inverter.model != IDEAL_INVERTER:
         changes["inverter"] = {"dead_time_compensation": True}
         sensing["estimator_voltage"] = "reconstructed"
@@ -104,6 +107,8 @@ def describe(drive: DriveConfig) -> str:
     parts = [f"{drive.estimator.name}",
              f"flux injection {drive.controller.flux_injection_amplitude:.3g} A at "
              f"{drive.controller.flux_injection_frequency:g} Hz"]
+    if drive.controller.magnetizing_boost:
+        parts.append("the flux forced while magnetising")
     if drive.inverter.dead_time_compensation:
         parts.append("dead-time compensation and the reconstructed voltage (the drive's "
                      "inverter model)")
