@@ -99,20 +99,20 @@ EKF_RS_RR = 11
 EKF_SAT_RS_RR = 12
 EKF_SAT_RS_RR_LOAD = 13
 N_SAT_RS_RR_LOAD_STATES = 8
-EKF_LM = 14
 """States of ``ekf-sat-rs-rr-load``: the paper's five, R_s, R_r and the load torque."""
+EKF_LM = 14
 N_VARIANT_STATES = 6
 N_RS_RR_STATES = 7
 """States of ``ekf-rs-rr``: the paper's five, R_s (entry 5) and R_r (entry 6)."""
 RESISTANCE_FLOOR = 0.01
-MAGNETIZING_BOUNDS = (0.5, 1.5)
-"""The L_M the model takes from the ``ekf-lm`` state, as fractions of the nominal L_M:
-the working range of a saturating motor (``motulator-2.2kw-saturated``'s curve is 1.44
-of its rated-point L_M at no flux and 0.55 at 1.1 Wb, beyond any flux its drive sets),
-where a state that wanders beyond them (where L_M is not observable: no stator
-frequency, or a voltage error the model lacks) leaves the model."""
 """Fraction of the nominal value below which the models clamp an estimated resistance
 (a model with R <= 0 has no meaning; the state itself is not clamped)."""
+MAGNETIZING_BOUNDS = (0.5, 1.5)
+"""Bounds of the ``ekf-lm`` state as fractions of the nominal L_M (its prediction holds
+it within them). They span the working range of a saturating motor
+(``motulator-2.2kw-saturated``'s curve is 1.44 of its rated-point L_M at no flux and 0.55
+at 1.1 Wb, beyond any flux its drive sets); beyond them the state wanders only where L_M
+is not observable (no stator frequency, or a voltage error the model lacks)."""
 MEASURED = (0, 1, 4)
 """States the measurements observe: i_sa, i_sb (all variants) and omega_r (``ekf-rr``)."""
 

@@ -86,9 +86,9 @@ def recommended_drive(drive: DriveConfig, motor: MotorParameters) -> DriveConfig
         initial_covariance_rotor_resistance=(RESISTANCE_UNCERTAINTY
                                              * motor.rotor_resistance) ** 2,
         process_noise_load_torque_density=LOAD_TORQUE_NOISE_DENSITY)
-    changes: dict = {"estimator": {"name": RECOMMENDED_ESTIMATOR, "settings": settings}}
+    changes: dict = {"estimator": {"name": RECOMMENDED_ESTIMATOR, "settings": settings},
+                     "controller": {"magnetizing_boost": True}}
     sensing = {"sensorless": True}
-    changes["controller"] = {"magnetizing_boost": True}
     if controller.flux_injection_amplitude == 0.0:
         flux = drive.resolve(motor).controller.flux_reference
         held = float(magnetizing_current(flux, 0.0, motor.pack()))  # i_d in steady state
