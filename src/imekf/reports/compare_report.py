@@ -93,7 +93,7 @@ def csv_columns(rows: list[dict]) -> dict[str, list]:
 def plot_scenario(scenario: Scenario, results: dict[str, DriveResult], path: str | Path) -> Path:
     """One panel per estimator: its estimated speed against the true speed of its run; the
     sensorless estimators first, then, marked, those that read the measured speed."""
-    from imekf.reports.plotting import plt, save_figure
+    from imekf.reports.plotting import plot_trace, plt, save_figure
 
     order = ([e for e in results if not sensored(e)] + [e for e in results if sensored(e)])
     n = len(order)
@@ -101,10 +101,11 @@ def plot_scenario(scenario: Scenario, results: dict[str, DriveResult], path: str
     for ax, name in zip(axes[:, 0], order, strict=True):
         result = results[name]
         t = result.time
-        ax.plot(t, result.speed_reference_rpm, color="grey", ls=":", lw=0.8, label="reference")
-        ax.plot(t, result.speed_rpm, color="k", lw=1.2, label="true")
-        ax.plot(t, result.estimated_speed_rpm, color="tab:orange" if sensored(name)
-                else "tab:blue", lw=0.8, label="estimated")
+        plot_trace(ax, t, result.speed_reference_rpm, color="grey", ls=":", lw=0.8,
+                   label="reference")
+        plot_trace(ax, t, result.speed_rpm, color="k", lw=1.2, label="true")
+        plot_trace(ax, t, result.estimated_speed_rpm, color="tab:orange" if sensored(name)
+                   else "tab:blue", lw=0.8, label="estimated")
         label = name + ("  (sensored: reads the measured speed, not ranked with the "
                         "sensorless)" if sensored(name) else "  (sensorless)") \
             + ("  DIVERGED" if result.diverged else "")

@@ -245,25 +245,25 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
                title: str = "", t_max: float | None = None) -> Path:
     """Like the paper's Fig. 3 (c), (d): estimated and measured (true) speed, one above
     the other, with the reference; a third panel shows the estimation error."""
-    from imekf.reports.plotting import plt, save_figure
+    from imekf.reports.plotting import plot_trace, plt, save_figure
 
     rows = slice(None) if t_max is None else result.time <= t_max
     t = result.time[rows]
     fig, axes = plt.subplots(3 if with_truth else 2, 1, figsize=(8, 8 if with_truth else 5.5),
                              sharex=True)
-    axes[0].plot(t, result.estimated_speed_rpm[rows], color="tab:blue", lw=1.2,
-                 label=f"estimated ({result.estimator_name})")
-    axes[0].plot(t, result.speed_reference_rpm[rows], color="grey", lw=0.8, ls=":",
-                 label="reference")
+    plot_trace(axes[0], t, result.estimated_speed_rpm[rows], color="tab:blue", lw=1.2,
+               label=f"estimated ({result.estimator_name})")
+    plot_trace(axes[0], t, result.speed_reference_rpm[rows], color="grey", lw=0.8, ls=":",
+               label="reference")
     axes[0].set_ylabel("estimated speed (rpm)")
-    axes[1].plot(t, result.speed_rpm[rows], color="k", lw=1.2, label="measured (true)")
-    axes[1].plot(t, result.speed_reference_rpm[rows], color="grey", lw=0.8, ls=":",
-                 label="reference")
+    plot_trace(axes[1], t, result.speed_rpm[rows], color="k", lw=1.2, label="measured (true)")
+    plot_trace(axes[1], t, result.speed_reference_rpm[rows], color="grey", lw=0.8, ls=":",
+               label="reference")
     axes[1].set_ylabel("measured speed (rpm)")
     if with_truth:
-        axes[1].plot(t, result.estimated_speed_rpm[rows], color="tab:blue", lw=0.8,
-                     alpha=0.7, label=f"estimated ({result.estimator_name})")
-        axes[2].plot(t, result.speed_error_rpm[rows], color="tab:red", lw=0.8)
+        plot_trace(axes[1], t, result.estimated_speed_rpm[rows], color="tab:blue", lw=0.8,
+                   alpha=0.7, label=f"estimated ({result.estimator_name})")
+        plot_trace(axes[2], t, result.speed_error_rpm[rows], color="tab:red", lw=0.8)
         axes[2].set_ylabel("estimated - true (rpm)")
     for ax in axes:
         ax.grid(True, alpha=0.3)
@@ -278,30 +278,30 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
 def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Path:
     """Whole run: speed (true, estimated, reference), flux magnitude, torque and d-q
     currents (an estimator's extra states: :func:`plot_extra_states`)."""
-    from imekf.reports.plotting import plt, save_figure
+    from imekf.reports.plotting import plot_trace, plt, save_figure
 
     t = result.time
     name = result.estimator_name
     fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
-    axes[0].plot(t, result.speed_reference_rpm, color="grey", ls=":", label="reference")
-    axes[0].plot(t, result.speed_rpm, color="k", label="true")
-    axes[0].plot(t, result.estimated_speed_rpm, color="tab:blue", lw=0.8,
-                 label=f"estimated ({name})")
+    plot_trace(axes[0], t, result.speed_reference_rpm, color="grey", ls=":", label="reference")
+    plot_trace(axes[0], t, result.speed_rpm, color="k", label="true")
+    plot_trace(axes[0], t, result.estimated_speed_rpm, color="tab:blue", lw=0.8,
+               label=f"estimated ({name})")
     axes[0].set_ylabel("speed (rpm)")
-    axes[1].plot(t, result.flux_reference, color="grey", ls=":", label="reference")
-    axes[1].plot(t, result.flux_magnitude, color="k", label="true |psi_r|")
-    axes[1].plot(t, result.estimated_flux_magnitude, color="tab:blue", lw=0.8,
-                 label=f"estimated |psi_r| ({name})")
+    plot_trace(axes[1], t, result.flux_reference, color="grey", ls=":", label="reference")
+    plot_trace(axes[1], t, result.flux_magnitude, color="k", label="true |psi_r|")
+    plot_trace(axes[1], t, result.estimated_flux_magnitude, color="tab:blue", lw=0.8,
+               label=f"estimated |psi_r| ({name})")
     axes[1].set_ylabel("rotor flux (Wb)")
-    axes[2].plot(t, result.torque, color="k", lw=0.8, label="electromagnetic")
-    axes[2].plot(t, result.load_torque, color="tab:red", label="load")
+    plot_trace(axes[2], t, result.torque, color="k", lw=0.8, label="electromagnetic")
+    plot_trace(axes[2], t, result.load_torque, color="tab:red", label="load")
     axes[2].set_ylabel("torque (N m)")
-    axes[3].plot(t, result.current_dq[:, 0], lw=0.8, label="i_d")
-    axes[3].plot(t, result.current_dq[:, 1], lw=0.8, label="i_q")
-    axes[3].plot(t, result.current_reference_dq[:, 0], ls=":", color="tab:blue",
-                 label="i_d*")
-    axes[3].plot(t, result.current_reference_dq[:, 1], ls=":", color="tab:orange",
-                 label="i_q*")
+    plot_trace(axes[3], t, result.current_dq[:, 0], lw=0.8, label="i_d")
+    plot_trace(axes[3], t, result.current_dq[:, 1], lw=0.8, label="i_q")
+    plot_trace(axes[3], t, result.current_reference_dq[:, 0], ls=":", color="tab:blue",
+               label="i_d*")
+    plot_trace(axes[3], t, result.current_reference_dq[:, 1], ls=":", color="tab:orange",
+               label="i_q*")
     axes[3].set_ylabel("current (A)")
     axes[-1].set_xlabel("time (s)")
     for ax in axes:
@@ -324,7 +324,7 @@ def plot_extra_states(result: DriveResult, path: str | Path,
     ValueError
         For an estimator without extra states (nothing to draw).
     """
-    from imekf.reports.plotting import plt, save_figure
+    from imekf.reports.plotting import plot_trace, plt, save_figure
 
     extras = run_extras(result)
     if not extras:
@@ -336,9 +336,10 @@ def plot_extra_states(result: DriveResult, path: str | Path,
                              sharex=True, squeeze=False)
     for ax, (extra, values) in zip(axes[:, 0], extras, strict=True):
         if extra.key in truths:
-            ax.plot(t, truths[extra.key], color="k", lw=1.2, ls="--",
-                    label=f"true {extra.symbol}")
-        ax.plot(t, values, color="tab:blue", lw=0.9, label=f"estimated {extra.symbol} ({name})")
+            plot_trace(ax, t, truths[extra.key], color="k", lw=1.2, ls="--",
+                       label=f"true {extra.symbol}")
+        plot_trace(ax, t, values, color="tab:blue", lw=0.9,
+                   label=f"estimated {extra.symbol} ({name})")
         ax.set_ylabel(f"{extra.symbol} ({extra.unit})")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)

@@ -244,35 +244,28 @@ def summary_text(result: EstimateResult, measured_rpm=None, skip_fraction: float
     return summary.text(result.config)
 
 
-MAX_PLOT_POINTS = 20_000
-
-
-def _decimate(n: int) -> slice:
-    return slice(None, None, max(1, n // MAX_PLOT_POINTS))
-
-
 def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
                   title: str = "", zoom_duration: float = 0.1) -> Path:
     """Three panels: estimated (and measured) speed over the record, the estimated
     flux magnitude over the record, and the flux components over its last
     ``zoom_duration`` seconds at full resolution; then a panel per extra state of the
-    estimator (R_s, R_r, load torque). Long records are thinned to about
-    :data:`MAX_PLOT_POINTS` points but for the zoom; every label names the estimator."""
-    from imekf.reports.plotting import plt, save_figure
+    estimator (R_s, R_r, load torque). Long records are drawn from their min/max envelope
+    (:func:`~imekf.reports.plotting.plot_trace`: spikes kept) but for the zoom; every
+    label names the estimator."""
+    from imekf.reports.plotting import plot_trace, plt, save_figure
 
-    every = _decimate(len(result.time))
-    t = result.time[every]
+    t = result.time
     name = result.estimator
     extras = estimate_extras(result)
     fig, axes = plt.subplots(3 + len(extras), 1, figsize=(9, 8.5 + 2.4 * len(extras)))
     ax1, ax2, ax3 = axes[:3]
     if measured_rpm is not None:
-        ax1.plot(t, np.asarray(measured_rpm)[every], color="k", lw=1.0, label="measured")
-    ax1.plot(t, result.speed_rpm[every], color="tab:blue", lw=1.0,
-             label=f"estimated ({name})")
+        plot_trace(ax1, t, np.asarray(measured_rpm), color="k", lw=1.0, label="measured")
+    plot_trace(ax1, t, result.speed_rpm, color="tab:blue", lw=1.0,
+               label=f"estimated ({name})")
     ax1.set_ylabel("speed (rpm)")
     ax1.legend(loc="best")
-    ax2.plot(t, result.flux_magnitude[every], color="k", lw=1.0)
+    plot_trace(ax2, t, result.flux_magnitude, color="k", lw=1.0)
     ax2.set_ylabel(f"|psi_r| estimated by {name} (Wb)")
     ax2.set_xlabel("time (s)")
     zoom = result.time >= result.time[-1] - zoom_duration
@@ -282,8 +275,8 @@ def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
     ax3.set_xlabel(f"time (s), last {zoom_duration:g} s")
     ax3.legend(loc="upper right")
     for ax, (extra, values) in zip(axes[3:], extras, strict=True):
-        ax.plot(t, values[every], color="tab:blue", lw=1.0,
-                label=f"estimated {extra.symbol} ({name})")
+        plot_trace(ax, t, values, color="tab:blue", lw=1.0,
+                   label=f"estimated {extra.symbol} ({name})")
         ax.set_ylabel(f"{extra.symbol} ({extra.unit})")
         ax.set_xlabel("time (s)")
         ax.legend(loc="best")

@@ -8,6 +8,8 @@ from the files alone.
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import os
 from collections.abc import Mapping
@@ -159,35 +161,57 @@ def panel_data(columns: Mapping[str, np.ndarray], panels=RUN_PANELS,
     return {"decimation": decimation, "panels": out, "missing": missing}
 
 
-def linked_figure(data: dict, row_height: int = 230, title: str = ""):
-    """One plotly figure, a row per panel, all rows on one zoomable time axis."""
-    import plotly.graph_objects as go
+@functools.lru_cache(maxsize=16)
+def _grid(titles: tuple[str, ...]) -> dict:
+    """The layout of plotly's ``make_subplots`` of a row per title on one shared time
+    axis (the axes, their domains, the rows' titles) as plain data, without a template."""
     from plotly.subplots import make_subplots
+
+    n = len(titles)
+    grid = make_subplots(rows=n, cols=1, shared_xaxes=True, vertical_spacing=0.035 if n > 3
+                         else 0.08, subplot_titles=list(titles))
+    layout = grid.layout.to_plotly_json()
+    layout.pop("template", None)
+    return layout
+
+
+def linked_figure(data: dict, row_height: int = 230, title: str = ""):
+    """One plotly figure, a row per panel, all rows on one zoomable time axis.
+
+    The grid (:func:`_grid`) takes the traces, axis titles and legends as plain data and
+    the figure is made from the whole at once (plotly checks a figure anew at each update:
+    row by row updates cost several times more)."""
+    import plotly.graph_objects as go
 
     panels = data["panels"]
     decimation: Decimation = data["decimation"]
     n = len(panels)
-    figure = make_subplots(rows=n, cols=1, shared_xaxes=True, vertical_spacing=0.035 if n > 3
-                           else 0.08, subplot_titles=[p["title"] for p in panels])
+    layout = copy.deepcopy(_grid(tuple(p["title"] for p in panels)))
+    traces = []
     for row, panel in enumerate(panels, start=1):
-        legend = "legend" if row == 1 else f"legend{row}"
+        suffix = "" if row == 1 else str(row)
+        legend = f"legend{suffix}"
         for trace in panel["traces"]:
-            figure.add_trace(go.Scatter(
-                y=trace["y"], x0=decimation.start, dx=decimation.step, mode="lines",
-                name=trace["label"], line=dict(trace["line"]), legend=legend,
-                hovertemplate="%{y:.5g}<extra>" + doc.escape(trace["label"]) + "</extra>"),
-                row=row, col=1)
-        axis = figure.layout[f"yaxis{row if row > 1 else ''}"]
-        figure.update_yaxes(title_text=panel["unit"], type="log" if panel["log"] else None,
-                            row=row, col=1)
-        domain = axis.domain
-        figure.layout[legend] = dict(y=domain[1], yanchor="top", x=1.01, xanchor="left",
-                                     font=dict(size=10), tracegroupgap=2)
-    figure.update_xaxes(showspikes=True, spikemode="across", spikethickness=1)
-    figure.update_xaxes(title_text="time (s)", row=n, col=1)
-    figure.update_layout(height=row_height * n + 120, margin=dict(l=70, r=190, t=60, b=50),
-                         hovermode="x", template="plotly_white", title=title or None)
-    return figure
+            traces.append({
+                "type": "scatter", "y": trace["y"], "x0": decimation.start,
+                "dx": decimation.step, "mode": "lines", "name": trace["label"],
+                "line": dict(trace["line"]), "legend": legend,
+                "hovertemplate": "%{y:.5g}<extra>" + doc.escape(trace["label"]) + "</extra>",
+                "xaxis": f"x{suffix}", "yaxis": f"y{suffix}"})
+        axis = layout[f"yaxis{suffix}"]
+        axis["title"] = {"text": panel["unit"]}
+        if panel["log"]:
+            axis["type"] = "log"
+        layout[legend] = dict(y=axis["domain"][1], yanchor="top", x=1.01, xanchor="left",
+                              font=dict(size=10), tracegroupgap=2)
+        layout[f"xaxis{suffix}"].update(showspikes=True, spikemode="across",
+                                        spikethickness=1)
+    layout[f"xaxis{'' if n == 1 else n}"]["title"] = {"text": "time (s)"}
+    layout.update(height=row_height * n + 120, margin=dict(l=70, r=190, t=60, b=50),
+                  hovermode="x", template="plotly_white")
+    if title:
+        layout["title"] = {"text": title}
+    return go.Figure(data=traces, layout=layout)
 
 
 def _window(columns: Mapping[str, np.ndarray], frequency: float | None,
