@@ -14,7 +14,7 @@ from matplotlib.backend_bases import FigureCanvasBase  # noqa: E402
 from matplotlib.layout_engine import PlaceHolderLayoutEngine  # noqa: E402
 
 from imekf.io.atomic import atomic_write  # noqa: E402
-from imekf.reports.html.envelope import envelope_indices  # noqa: E402
+from imekf.reports.min_max import envelope_indices  # noqa: E402
 
 FIGURE_SUFFIXES = tuple(sorted("." + k for k in FigureCanvasBase.get_supported_filetypes()))
 """File suffixes matplotlib can save a figure as (``.png``, ``.pdf``, ``.svg``, ...)."""
@@ -27,7 +27,7 @@ def drawn_points(ax, t, y) -> tuple[np.ndarray, np.ndarray]:
 
     A trace of eight samples or more per pixel column of the figure's width (at
     :data:`DPI`) is drawn from its min/max envelope
-    (:func:`~imekf.reports.html.envelope.envelope_indices`) over buckets of at most half
+    (:func:`~imekf.reports.min_max.envelope_indices`) over buckets of at most half
     a column, each extreme at its own time, and its first and last samples: column by
     column the line spans what every sample would (a one-sample spike stays), in four
     points a column. Shorter traces, and a trace holding a NaN or an infinity (its gaps

@@ -1,0 +1,52 @@
+"""The figures' long traces are drawn from their min/max envelope: the same picture in
+fewer points, every spike kept; short traces and traces with gaps as they are."""
+
+import numpy as np
+
+from imekf.reports.plotting import DPI, drawn_points, plot_trace, plt
+
+
+def _axes(width_in: float = 2.0):
+    fig, ax = plt.subplots(figsize=(width_in, 1.0))
+    return fig, ax
+
+
+def test_a_long_trace_keeps_its_extremes_its_spikes_and_its_ends():
+    fig, ax = _axes()
+    columns = int(2.0 * DPI)
+    n = 40 * columns
+    t = np.arange(n) * 1e-4
+    y = np.sin(2 * np.pi * 3.0 * t)
+    y[1234], y[5555] = 5.0, -4.0  # one-sample spikes
+    drawn_t, drawn_y = drawn_points(ax, t, y)
+    plt.close(fig)
+    assert 2 * columns <= drawn_y.size <= 4 * columns + 2  # four points a pixel column
+    assert drawn_t[0] == t[0] and drawn_t[-1] == t[-1]
+    assert np.all(np.diff(drawn_t) > 0)
+    assert drawn_t[np.argmax(drawn_y)] == t[1234] and drawn_y.max() == 5.0
+    assert drawn_t[np.argmin(drawn_y)] == t[5555] and drawn_y.min() == -4.0
+    # each point is a sample at its own time
+    np.testing.assert_array_equal(drawn_y, y[np.searchsorted(t, drawn_t)])
+    # every half column (20 samples) has its extremes drawn
+    bucket = n // (2 * columns)
+    for start in range(0, n - bucket, 97 * bucket):
+        inside = (drawn_t >= t[start]) & (drawn_t <= t[start + bucket - 1])
+        assert drawn_y[inside].max() == y[start:start + bucket].max()
+        assert drawn_y[inside].min() == y[start:start + bucket].min()
+
+
+def test_short_traces_and_traces_with_gaps_are_drawn_as_they_are():
+    fig, ax = _axes()
+    n = 8 * int(2.0 * DPI) - 1  # under eight samples a column
+    t = np.arange(n) * 1e-4
+    y = np.cos(t)
+    short_t, short_y = drawn_points(ax, t, y)
+    assert short_t is t or np.array_equal(short_t, t)
+    np.testing.assert_array_equal(short_y, y)
+    long_t = np.arange(10 * n) * 1e-4
+    gap = np.ones(10 * n)
+    gap[100] = np.nan
+    np.testing.assert_array_equal(drawn_points(ax, long_t, gap)[0], long_t)
+    (line,) = plot_trace(ax, long_t, np.sin(long_t), label="s")
+    assert line.get_label() == "s" and line.get_xdata().size < long_t.size
+    plt.close(fig)
