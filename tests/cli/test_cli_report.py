@@ -39,7 +39,7 @@ def test_no_html_skips_the_page(tmp_path):
                         "values = [0.0]\n")
     out = tmp_path / "run"
     assert main(["simulate", str(scenario), "--out", str(out), "--no-progress",
-                 "--no-html"]) == 0
+                 "--no-html", "--no-figures"]) == 0
     assert (out / "metrics.json").exists() and not (out / "report.html").exists()
 
 

@@ -100,7 +100,8 @@ values = [0.0, 0.0, 600.0]
 sensorless = true
 """)
     out = tmp_path / "run"
-    assert main(["simulate", str(scenario), "--out", str(out), "--no-progress"]) == 0
+    assert main(["simulate", str(scenario), "--out", str(out), "--no-progress",
+                 "--no-figures", "--no-html"]) == 0
     m = json.loads((out / "metrics.json").read_text())["metrics"]
     assert m["steady_speed_rpm"] == pytest.approx(600.0, abs=5.0)
     capsys.readouterr()

@@ -14,7 +14,8 @@ def test_flags_choose_estimator_and_inverter_and_the_windows_are_printed(tmp_pat
     out = tmp_path / "run"
     # (mras here would fail its reference with the switched inverter's dead time: exit 1)
     code = main(["simulate", "load-step", "--estimator", "ekf-load", "--inverter", "switched",
-                 "--duration", "0.6", "--out", str(out), "--no-progress"])
+                 "--duration", "0.6", "--out", str(out), "--no-progress", "--no-figures",
+                 "--no-html"])
     assert code == 0
     text = capsys.readouterr().out
     assert ("estimator sensorless (ekf-load): EKF + load torque state and the equation of "
@@ -90,7 +91,7 @@ def test_the_run_s_log_is_what_the_processor_saw_and_estimate_reads_it(tmp_path,
     `imekf estimate` reads it as it is; a traces.csv is refused, pointing to it."""
     out = tmp_path / "run"
     assert main(["simulate", "load-step", "--duration", "0.4", "--out", str(out),
-                 "--no-progress", "--no-html"]) == 0
+                 "--no-progress", "--no-html", "--no-figures"]) == 0
     log = read_table(out / "log.csv")
     traces = read_table(out / "traces.csv")
     assert list(log) == ["t", "u_alpha", "u_beta", "i_alpha", "i_beta", "speed_rpm"]

@@ -319,7 +319,8 @@ def simulate(name="s.toml") -> list[str]:
 def test_good_scenario_file_runs(tmp_path):
     write(tmp_path, "s.toml", SCENARIO)
     status, out, err = run_cli(simulate(str(tmp_path / "s.toml"))[:2]
-                               + ["--out", str(tmp_path / "run"), "--no-progress"])
+                               + ["--out", str(tmp_path / "run"), "--no-progress",
+                                  "--no-figures", "--no-html"])
     assert status == 0, err
     assert (tmp_path / "run" / "metrics.json").exists()
 

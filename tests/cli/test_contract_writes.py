@@ -99,11 +99,11 @@ def test_disk_full_keeps_an_earlier_run_whole(folder, monkeypatch):
 
 # --- a folder of the run's own: replaced whole, never a mix of two runs ---------------
 
-FOLDER_COMMANDS = {
-    "simulate": (["simulate", "s.toml", "--out", "run", "--no-progress", "--no-html"],
-                 "run", "metrics.json"),
+FOLDER_COMMANDS = {  # the folder is the point, not its figures
+    "simulate": (["simulate", "s.toml", "--out", "run", "--no-progress", "--no-html",
+                  "--no-figures"], "run", "metrics.json"),
     "compare": (["compare", "--scenarios", "s.toml", "--estimators", "ekf", "--out", "cmp",
-                 "--no-progress", "--no-html"], "cmp", "comparison.json"),
+                 "--no-progress", "--no-html", "--no-figures"], "cmp", "comparison.json"),
 }
 
 

@@ -150,7 +150,7 @@ def test_a_load_torque_estimate_is_compared_with_the_load(tmp_path):
     scenario = load_scenario("load-step").shortened(2.0).with_drive(estimator={
         "name": "ekf-load"})
     result = run_scenario(scenario)
-    report = write_run(scenario, result, tmp_path / "run", html=False)
+    report = write_run(scenario, result, tmp_path / "run", html=False, figures=False)
     traces = read_table(tmp_path / "run" / "traces.csv")
     np.testing.assert_array_equal(traces["load_torque_nm"], traces["load_torque"])
     entry = report["extra_states"]["load_torque"]
