@@ -116,7 +116,7 @@ def empty_cells_note(not_run: int, none_finished: int = 0) -> str:
 def _cells_hold_numbers(fig, ax, columns: int, rows: int) -> bool:
     """Whether a cell at the saved size fits a number of the cells' font ("-0.12",
     5 characters about 0.6 of the font size wide, and a line of 1.4 of it)."""
-    fig.canvas.draw()  # the axes' final place
+    ax.apply_aspect()  # the axes' place, as a draw sets it
     box = ax.get_window_extent()
     scale = SAVE_DPI / fig.dpi
     font_px = CELL_FONT_PT * SAVE_DPI / 72

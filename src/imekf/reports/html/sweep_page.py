@@ -214,34 +214,42 @@ def map_figure(maps: CellMaps, axes: tuple[str, str], facet: str | None, units: 
     n = len(maps.facets)
     unit = units.get(facet, "") if facet else ""
     titles = [f"{facet} = {_tick(v)} {unit}".strip() for v in maps.facets] if facet else None
-    figure = make_subplots(rows=1, cols=n, shared_yaxes=True, subplot_titles=titles,
-                           horizontal_spacing=0.04 if n > 1 else 0.2)
+    grid = make_subplots(rows=1, cols=n, shared_yaxes=True, subplot_titles=titles,
+                         horizontal_spacing=0.04 if n > 1 else 0.2)
+    # the grid's layout and the traces as plain data, the figure made from the whole at
+    # once (plotly checks a figure anew at each update)
+    layout = grid.layout.to_plotly_json()
+    layout.pop("template", None)
     xs = [_tick(v) for v in maps.xs]
     ys = [_tick(v) for v in maps.ys]
     write_numbers = (numbers is not None and len(xs) * n <= NUMBER_COLUMNS
                      and len(ys) <= NUMBER_COLUMNS)
+    traces = []
     for k in range(n):
+        suffix = "" if k == 0 else str(k + 1)
+        on = {"xaxis": f"x{suffix}", "yaxis": f"y{suffix}"}
         z = np.where(np.isfinite(maps.values[k]), maps.values[k], np.nan)
-        trace = dict(z=z, x=xs, y=ys, colorscale=colorscale, zmin=zrange[0], zmax=zrange[1],
-                     text=_hover_texts(maps, axes, k, what), hovertemplate="%{text}<extra></extra>",
-                     hoverongaps=True, showscale=k == 0, xgap=1, ygap=1,
-                     colorbar=dict(title=dict(text=bar_label, side="right")))
+        trace = dict(type="heatmap", z=z, x=xs, y=ys, colorscale=colorscale, zmin=zrange[0],
+                     zmax=zrange[1], text=_hover_texts(maps, axes, k, what),
+                     hovertemplate="%{text}<extra></extra>", hoverongaps=True,
+                     showscale=k == 0, xgap=1, ygap=1,
+                     colorbar=dict(title=dict(text=bar_label, side="right")), **on)
         if write_numbers:
             trace["texttemplate"] = "%{z:" + numbers + "}"
             trace["textfont"] = dict(size=10)
-        figure.add_trace(go.Heatmap(**trace), row=1, col=k + 1)
+        traces.append(trace)
         unfinished = maps.unfinished[k]
         if unfinished.any():
-            figure.add_trace(go.Heatmap(z=np.where(unfinished, 1.0, np.nan), x=xs, y=ys,
-                                        colorscale=[[0, GREY], [1, GREY]], zmin=0, zmax=1,
-                                        showscale=False, hoverinfo="skip", xgap=1, ygap=1,
-                                        name="no run finished"), row=1, col=k + 1)
-        figure.update_xaxes(type="category", title_text=_label(axes[0], units), row=1,
-                            col=k + 1)
-    figure.update_yaxes(type="category", title_text=_label(axes[1], units), row=1, col=1)
-    figure.update_layout(height=480, margin=dict(l=80, r=40, t=60, b=70),
-                         plot_bgcolor="#ffffff", template="plotly_white")
-    return figure
+            traces.append(dict(type="heatmap", z=np.where(unfinished, 1.0, np.nan), x=xs, y=ys,
+                               colorscale=[[0, GREY], [1, GREY]], zmin=0, zmax=1,
+                               showscale=False, hoverinfo="skip", xgap=1, ygap=1,
+                               name="no run finished", **on))
+        layout[f"xaxis{suffix}"].update(type="category",
+                                        title={"text": _label(axes[0], units)})
+    layout["yaxis"].update(type="category", title={"text": _label(axes[1], units)})
+    layout.update(height=480, margin=dict(l=80, r=40, t=60, b=70), plot_bgcolor="#ffffff",
+                  template="plotly_white")
+    return go.Figure(data=traces, layout=layout)
 
 
 def histogram_figure(table, metric: str, axis: str | None, units: Mapping):
