@@ -167,7 +167,7 @@ def _add_no_html(p) -> None:
 
 def _add_no_figures(p) -> None:
     p.add_argument("--no-figures", dest="figures", action="store_false",
-                   help="do not draw the PNG figures (about 2 s a run; the traces, "
+                   help="do not draw the PNG figures (about 3 s a run; the traces, "
                         "metrics and page are written as ever)")
 
 
