@@ -385,37 +385,40 @@ def _configure_load_torque(ws: Workspace, ekf_config, settings: EstimatorSetting
     ws.covariance[5, 5] = settings.initial_covariance_load_torque
 
 
+def _parameter_state(ws: Workspace, index: int, value: float, density: float,
+                     variance: float, ekf_config) -> None:
+    """State ``index`` a random walk of a motor parameter: x0 its ``value``, Q its
+    ``density`` (q_c) times the sample period, P0 its ``variance``."""
+    ws.state[index] = value
+    ws.process_noise[index, index] = density * ekf_config.resolved_sample_period
+    ws.covariance[index, index] = variance
+
+
 def _configure_rotor_resistance(ws: Workspace, ekf_config, settings: EstimatorSettings,
-                                motor) -> None:
-    ws.state[5] = motor.rotor_resistance
-    ws.process_noise[5, 5] = (settings.process_noise_rotor_resistance_density
-                              * ekf_config.resolved_sample_period)
-    ws.covariance[5, 5] = settings.initial_covariance_rotor_resistance
+                                motor, index: int = 5) -> None:
+    _parameter_state(ws, index, motor.rotor_resistance,
+                     settings.process_noise_rotor_resistance_density,
+                     settings.initial_covariance_rotor_resistance, ekf_config)
 
 
 def _configure_stator_resistance(ws: Workspace, ekf_config, settings: EstimatorSettings,
                                  motor) -> None:
-    ws.state[5] = motor.stator_resistance
-    ws.process_noise[5, 5] = (settings.process_noise_stator_resistance_density
-                              * ekf_config.resolved_sample_period)
-    ws.covariance[5, 5] = settings.initial_covariance_stator_resistance
+    _parameter_state(ws, 5, motor.stator_resistance,
+                     settings.process_noise_stator_resistance_density,
+                     settings.initial_covariance_stator_resistance, ekf_config)
 
 
 def _configure_both_resistances(ws: Workspace, ekf_config, settings: EstimatorSettings,
                                 motor) -> None:
     _configure_stator_resistance(ws, ekf_config, settings, motor)
-    ws.state[6] = motor.rotor_resistance
-    ws.process_noise[6, 6] = (settings.process_noise_rotor_resistance_density
-                              * ekf_config.resolved_sample_period)
-    ws.covariance[6, 6] = settings.initial_covariance_rotor_resistance
+    _configure_rotor_resistance(ws, ekf_config, settings, motor, index=6)
 
 
 def _configure_magnetizing_inductance(ws: Workspace, ekf_config,
                                       settings: EstimatorSettings, motor) -> None:
-    ws.state[5] = motor.magnetizing_inductance
-    ws.process_noise[5, 5] = (settings.process_noise_magnetizing_inductance_density
-                              * ekf_config.resolved_sample_period)
-    ws.covariance[5, 5] = settings.initial_covariance_magnetizing_inductance
+    _parameter_state(ws, 5, motor.magnetizing_inductance,
+                     settings.process_noise_magnetizing_inductance_density,
+                     settings.initial_covariance_magnetizing_inductance, ekf_config)
 
 
 def _configure_resistances_and_load(ws: Workspace, ekf_config, settings: EstimatorSettings,
