@@ -62,14 +62,7 @@ def envelope_indices(values: np.ndarray, bucket: int) -> np.ndarray:
     """Where the min/max envelope's points are: for each bucket of ``bucket`` samples the
     rows of its minimum and maximum, the earlier first (NaN ignored; a bucket of NaN only
     gives its first row twice). For a record with uneven or interrupted time, drawn at the
-    extremes' own times.
-
-    Parameters
-    ----------
-    values : ndarray (N,)
-        The trace (any unit).
-    bucket : int
-        Samples per bucket, >= 1; the last bucket may be shorter.
+    extremes' own times. ``values`` and ``bucket`` as in :func:`envelope`.
 
     Returns
     -------
