@@ -312,8 +312,9 @@ class EstimateResult:
     config : EkfConfig
         The settings that made it.
     nis : ndarray, shape (N,)
-        Normalised innovation squared e^T S^-1 e per sample (dimensionless),
-        e the innovation and S = C P~ C^T + R its covariance at that step.
+        Normalised innovation squared y^T S^-1 y per sample (dimensionless),
+        y the innovation (the residual z - H x~) and S = H P~ H^T + R its covariance
+        at that step.
         If the filter's model and Q, R describe the data, it is chi-square
         distributed with 2 degrees of freedom (the two measured currents):
         mean 2, and 95 % of the samples below 5.99. A mean well above 2 says

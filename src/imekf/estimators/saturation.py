@@ -14,7 +14,7 @@ machine at that inductance,
 
 Its Jacobian is the ZOH model's plus the chain rule through the curve,
 
-    A = df/dx |_L + (df/dL) (dL_M/dpsi) (psi_r^T / |psi_r|)   (columns of psi_ra, psi_rb),
+    F = df/dx |_L + (df/dL) (dL_M/dpsi) (psi_r^T / |psi_r|)   (columns of psi_ra, psi_rb),
 
 with dL_M/dpsi analytic (:func:`imekf.motor.model.magnetizing_inductance_slope`) and
 df/dL a central difference of the ZOH model (relative step 1e-6), as the rotor-

@@ -15,7 +15,7 @@ NOT_FINITE = 1
 NOT_POSITIVE_DEFINITE = 2
 """The covariance is no longer symmetric positive definite."""
 INNOVATION_SINGULAR = 3
-"""The innovation covariance S = C P C^T + R is not positive definite."""
+"""The innovation covariance S = H P H^T + R is not positive definite."""
 UNKNOWN_ESTIMATOR = 4
 """The estimator code is not one of :mod:`imekf.estimators.registry`."""
 

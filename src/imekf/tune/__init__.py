@@ -88,7 +88,7 @@ def scaled(config: EkfConfig, factor: float) -> EkfConfig:
 
     The EKF's gain depends on Q, R and P0 only through their ratios: with all three
     scaled by c, every predicted and updated covariance is scaled by c, the gain
-    P~ C^T (C P~ C^T + R)^-1 is unchanged and so are the estimates (to rounding);
+    P~ H^T (H P~ H^T + R)^-1 is unchanged and so are the estimates (to rounding);
     the innovation covariance S scales by c, the NIS by 1/c.
     """
     return config.with_changes(
