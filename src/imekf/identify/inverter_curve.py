@@ -220,11 +220,3 @@ def compensation_settings(curve: InverterCurve) -> dict[str, float | str]:
             "compensation_sign": "smooth",
             "compensation_sign_current": curve.sign_current.value,
             "compensation_on_resistance": 0.0}
-
-
-def equivalent_dead_time(curve: InverterCurve, dc_link_voltage: float) -> float:
-    """The dead time that alone gives the identified u_0 at a DC link, s:
-    T_d = u_0 T / u_dc (``dc_link_voltage`` in V; the curve's sample period T)."""
-    if curve.sample_period is None:
-        raise ValueError("the curve's sample period is not known")
-    return curve.voltage_error.value * curve.sample_period / dc_link_voltage

@@ -162,9 +162,19 @@ def state_derivatives(i_sa, i_sb, psi_ra, psi_rb, omega_r, u_sa, u_sb, load_torq
                       speed_locked, params):
     """Derivative of the full plant state, as a tuple (no arrays: for hot loops).
 
-    Same quantities as :func:`state_derivative`; ``params`` may be the packed
-    array or a tuple of its entries (a tuple lets the compiler hoist the
-    coefficient divisions out of a loop).
+    Parameters
+    ----------
+    i_sa, i_sb, psi_ra, psi_rb, omega_r : float
+        The state: stator current (A), rotor flux (Wb), speed (electrical rad/s).
+    u_sa, u_sb : float
+        Stator voltage, V.
+    load_torque : float
+        Load torque, N m.
+    speed_locked : bool
+        If true the speed is held (d omega_r/dt = 0), as on a dynamometer.
+    params : ndarray or tuple
+        The packed motor parameters, or a tuple of their entries (a tuple lets the
+        compiler hoist the coefficient divisions out of a loop).
 
     Returns
     -------
@@ -180,31 +190,6 @@ def state_derivatives(i_sa, i_sb, psi_ra, psi_rb, omega_r, u_sa, u_sb, load_torq
         torque = electromagnetic_torque(i_sa, i_sb, psi_ra, psi_rb, params)
         d4 = speed_derivative(torque, load_torque, omega_r, params)
     return d0, d1, d2, d3, d4
-
-
-@njit(cache=True)
-def state_derivative(x, u_sa, u_sb, load_torque, speed_locked, params, dx):
-    """Derivative of the full plant state x = [i_sa, i_sb, psi_ra, psi_rb, omega_r].
-
-    Parameters
-    ----------
-    x : ndarray, shape (5,)
-        State (A, A, Wb, Wb, electrical rad/s).
-    u_sa, u_sb : float
-        Stator voltage, V.
-    load_torque : float
-        Load torque, N m.
-    speed_locked : bool
-        If true the speed is held (d omega_r/dt = 0), as on a dynamometer.
-    params : ndarray
-        Packed motor parameters.
-    dx : ndarray, shape (5,)
-        Output, written in place.
-    """
-    d = state_derivatives(x[0], x[1], x[2], x[3], x[4], u_sa, u_sb, load_torque,
-                          speed_locked, params)
-    for j in range(5):
-        dx[j] = d[j]
 
 
 @njit(cache=True)
