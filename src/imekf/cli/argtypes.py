@@ -1,9 +1,28 @@
-"""argparse types for the options of every command: a bad value is one named line."""
+"""argparse types for the options of every command (a bad value is one named line), and
+the help formatter of every parser."""
 
 from __future__ import annotations
 
 import argparse
+import functools
 import math
+import shutil
+
+
+@functools.cache
+def _help_width() -> int:
+    """The width argparse wraps help to: the terminal's less 2, asked once a process."""
+    return shutil.get_terminal_size().columns - 2
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """argparse's formatter, the terminal's width asked once a process (argparse makes a
+    formatter, and asks, for each of the parsers' arguments as they are added)."""
+
+    def __init__(self, prog: str, indent_increment: int = 2, max_help_position: int = 24,
+                 width: int | None = None) -> None:
+        super().__init__(prog, indent_increment, max_help_position,
+                         _help_width() if width is None else width)
 
 
 def _number(text: str, kind, what: str):

@@ -7,13 +7,19 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from imekf.cli.argtypes import int_in, non_negative, positive_int, positive_seconds
+from imekf.cli.argtypes import (
+    HelpFormatter,
+    int_in,
+    non_negative,
+    positive_int,
+    positive_seconds,
+)
 from imekf.cli.progress import Progress
 from imekf.errors import ImekfError
 from imekf.inverter.config import INVERTER_MODELS
 
 
-class ListsAsWritten(argparse.HelpFormatter):
+class ListsAsWritten(HelpFormatter):
     """Help whose paragraphs are wrapped and whose text with line breaks (the list of
     estimators, :func:`estimators_text`) is kept as written."""
 

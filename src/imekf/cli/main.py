@@ -48,7 +48,14 @@ from imekf.errors import ImekfError, Terminated
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with the contract's one-line ``error: ...`` (exit 2) for a bad flag."""
+    """argparse with the contract's one-line ``error: ...`` (exit 2) for a bad flag, and
+    :class:`~imekf.cli.argtypes.HelpFormatter` unless another formatter is given."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        from imekf.cli.argtypes import HelpFormatter
+
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):  # noqa: D401 -- argparse's hook
         self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
