@@ -29,7 +29,7 @@ def test_the_documented_identification_prints_what_the_page_shows(identification
     for line in block.splitlines():
         shown = " ".join(line.split())
         if shown != "...":
-            assert any(_same_line(shown, p) for p in printed), shown
+            assert shown in printed, f"{shown!r} not printed; the output:\n{out}"  # spaces aside
     # the plant the page compares with is the preset's
     from imekf.motor.motor_file import load_motor
 
@@ -40,36 +40,3 @@ def test_the_documented_identification_prints_what_the_page_shows(identification
                              f"{1e3 * m.rotor_inductance:.5g} mH, "
                              f"{1e3 * m.magnetizing_inductance:.5g} mH").split()
 
-
-NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
-INTERVAL = re.compile(r"(?<=\+- )\d+(?:\.\d+)?(?:e[-+]?\d+)?|\d+(?:\.\d+)?(?= %\))")
-"""A 95 % interval's half-width (after ``+-``) or its share (before ``%)``)."""
-
-SPREAD = 0.01
-"""How far a printed value may be from the page's, relative. The single-axis fit does not
-print the same digits in every state of the compiled-code cache (an open fault,
-docs/testing.md): 221.55 against 221.77 mH, a residual of 0.02028 against 0.02046 A."""
-INTERVAL_FACTOR = 2.0
-"""How far a printed interval may be from the page's, as a factor either way: with that
-fault the intervals move more than the values (L_M's half-width 0.37 against 0.23 mH);
-the words and every other character must be the page's."""
-
-
-def _numbers(line: str) -> list[tuple[float, bool]]:
-    """The line's numbers, each with whether it is an interval."""
-    intervals = {m.start() for m in INTERVAL.finditer(line)}
-    return [(float(m.group()), m.start() in intervals) for m in NUMBER.finditer(line)]
-
-
-def _same_line(shown: str, printed: str) -> bool:
-    """The page's line and a printed one: the same words, each value within SPREAD and
-    each interval within INTERVAL_FACTOR."""
-    if NUMBER.sub("#", shown) != NUMBER.sub("#", printed):
-        return False
-    for (a, interval), (b, _) in zip(_numbers(shown), _numbers(printed), strict=True):
-        if interval:
-            if not (a / INTERVAL_FACTOR <= b <= a * INTERVAL_FACTOR):
-                return False
-        elif abs(a - b) > SPREAD * max(abs(a), 1e-300):
-            return False
-    return True
