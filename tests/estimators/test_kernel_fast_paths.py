@@ -1,6 +1,6 @@
 """The structured, allocation-free EKF kernel against a straightforward reference.
 
-The reference below is the filter as first written: general 5 x 5 products,
+The reference below is the filter in its plainest form: general 5 x 5 products,
 F P F^T + Q, K = P H^T S^-1, the Joseph form (I - K H) P (I - K H)^T + K R K^T,
 a Cholesky check, and the ZOH model evaluated with ``cmath`` as in the module
 docstring of :mod:`imekf.estimators.filter_model` (closed forms, no power
@@ -54,7 +54,7 @@ def _expm1(z):
 
 
 def reference_zoh(x, u, params, T):
-    """The ZOH model as first implemented (complex arithmetic, cmath functions)."""
+    """The ZOH model in complex arithmetic with cmath's functions (closed forms only)."""
     xi, eta, b, itr = model_coefficients(params)
     lm = params[LM]
     w = x[4]

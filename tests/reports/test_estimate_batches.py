@@ -44,7 +44,7 @@ def test_batches_are_the_columns_cut_in_rows(result, digits):
 
 
 def _summary_reference(result, measured, skip=0.1):
-    """The figures of the summary computed on whole arrays, the way it was first written."""
+    """The figures of the summary computed on whole arrays (not batch by batch)."""
     n = len(result.time)
     tail = slice(int(np.ceil(skip * n)), None)
     error = result.speed_rpm[tail] - measured[tail]
