@@ -111,8 +111,8 @@ def test_the_windows_cover_the_profile_in_order(scenario):
 
 SPREAD = 0.01
 """How far a value the script makes may be from the shipped file's, relative: made again,
-the files differ from the shipped ones in their last digits (at most 3.8e-9 relative in
-the developer's cache, docs/testing.md, "The suite's time"), and the fits are iterative:
+the files differ from the shipped ones in their last digits (at most 5.5e-9 relative in
+the developer's shell, docs/testing.md, "The suite's time"), and the fits are iterative:
 a last-bit difference of another machine can end an iteration a step earlier or later."""
 INTERVAL_FACTOR = 2.0
 """The same for an interval's half-width (after ``+-``), as a factor either way."""

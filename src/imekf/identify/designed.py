@@ -247,6 +247,18 @@ def _dc_curve(i: np.ndarray, u: np.ndarray, windows: list[tuple[int, int]], bloc
                               sample_period)
 
 
+SINGLE_AXIS_FIT = {"method": "lm", "jac": "3-point", "ftol": 1e-12, "xtol": 1e-12}
+"""How the single-axis fits run :func:`scipy.optimize.least_squares`: Levenberg-Marquardt
+on a central-difference Jacobian, to a cost and a step 1e-12 of their size. The response
+is a stiff IIR filter of the whole log (its rotor pole within 1e-4 of 1), whose last bits
+move with the BLAS kernel of the ``expm`` before it. scipy's defaults (forward
+differences, 1e-8) stopped at points 1 to 164 times the minimum's cost, a different one
+for each kernel: OpenBLAS's Haswell and SkylakeX kernels printed residuals of 0.02028 and
+0.02046 A on docs/identify.md's test. With these every start reaches the same minimum
+on both kernels, in 11 to 17 evaluations (17 to 112 before), and the printed fit is the
+same."""
+
+
 def _single_axis_response(theta: np.ndarray, rs: float, u: np.ndarray, T: float) -> np.ndarray:
     """Current along the axis from the voltage (ZOH exact), zero initial state.
 
@@ -402,7 +414,7 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
         try:
             with np.errstate(divide="raise", over="raise", invalid="raise"):
                 fit = optimize.least_squares(residual_free, np.array(start + [0.0] * fit_u0),
-                                             method="lm")
+                                             **SINGLE_AXIS_FIT)
         except (ArithmeticError, ValueError):  # this start ran off to infinity: the next
             continue
         if np.isfinite(fit.cost) and (best is None or fit.cost < best.cost):
@@ -413,7 +425,7 @@ def fit_single_axis(log: LoggedData, stator_resistance: float | None = None,
             f"log ({n_rows} rows, {n_rows * T:.3g} s) holds no usable single-axis test"
         )
     if rs_fixed is not None:  # then R_s from the DC test, from the free fit's values
-        best = optimize.least_squares(residual_fixed, best.x[:3], method="lm")
+        best = optimize.least_squares(residual_fixed, best.x[:3], **SINGLE_AXIS_FIT)
     theta = best.x
     n, p = i.size, theta.size
     s2 = 2.0 * best.cost / max(n - p, 1)
@@ -500,7 +512,7 @@ def _fit_saturated_single_axis(log: LoggedData, stator_resistance: float | None,
         rs = fixed if fixed is not None else math.exp(theta[2])
         return _saturated_single_axis_response(theta, rs, volts(theta), T, saturation) - i
 
-    best = optimize.least_squares(residual, np.array(start), method="lm")
+    best = optimize.least_squares(residual, np.array(start), **SINGLE_AXIS_FIT)
     theta = best.x
     n, n_par = i.size, theta.size
     s2 = 2.0 * best.cost / max(n - n_par, 1)
