@@ -44,6 +44,7 @@ import signal
 import sys
 
 from imekf import __version__
+from imekf.cli.argtypes import HelpFormatter
 from imekf.errors import ImekfError, Terminated
 
 
@@ -52,8 +53,6 @@ class _Parser(argparse.ArgumentParser):
     :class:`~imekf.cli.argtypes.HelpFormatter` unless another formatter is given."""
 
     def __init__(self, *args, **kwargs) -> None:
-        from imekf.cli.argtypes import HelpFormatter
-
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
 
