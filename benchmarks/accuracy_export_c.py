@@ -3,7 +3,7 @@ figures of docs/export-c.md.
 
     python benchmarks/accuracy_export_c.py [--json out.json]
 
-The log is ``imekf simulate reversal`` (4 s, motulator-2.2kw: start-up to 1000 rpm,
+The log is ``imekf simulate reversal --estimator ekf`` (4 s, motulator-2.2kw: start-up to 1000 rpm,
 25 % load step at 0.9 s, reversal to -1000 rpm from 1.8 to 2.8 s), its alpha-beta
 voltage and current columns run through ``run_ekf`` and through the C built as a host
 shared library (ctypes, as tests/export do), default EkfConfig. Also the open-loop
@@ -60,8 +60,9 @@ def main() -> None:
     report = {}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "reversal"
-        imekf(["simulate", "reversal", "--out", str(out), "--no-progress"])
-        log = read_log(out / "traces.csv")
+        imekf(["simulate", "reversal", "--estimator", "ekf", "--out", str(out), "--no-progress",
+               "--no-figures", "--no-html"])
+        log = read_log(out / "log.csv")
         noisy_u, noisy_i, _ = loaded_steady_state_log(motor, 7.0, 0.6)
         for precision in c_code.PRECISIONS:
             for discretization in ("zoh", "euler"):

@@ -679,7 +679,7 @@ _F32_EULER = _export("float32", "euler")
 _F64_ZOH = _export("float64", "zoh")
 _F64_EULER = _export("float64", "euler")
 _CORTEX = r"stack, Cortex-M4F: deepest call path (\d+) bytes \(imekf_ekf_step (\d+) \+ " \
-          r"correct_into (\d+)\)"
+          r"correct_into (\d+) \+ scalar_update (\d+)\)"
 _TEXT = r"Cortex-M4F object: text (\d+) B"
 _HOST = r"stack, host: deepest call path (\d+) bytes"
 
@@ -877,11 +877,11 @@ QUOTES: list[Quote] = [
 ARM_BUILD = "arm-none-eabi-gcc 12.2.1"
 HOST_BUILD = "gcc 12.2.0"
 COMPILED: list[Quote] = [
-    Quote(EXPORT_MD, "| ZOH | {} B | 0 | {} B (step {} + correct_into {}; closed-form branch "
-          "{} beside it)",
+    Quote(EXPORT_MD, "| ZOH | {} B | 0 | {} B (step {} + correct_into {} + scalar_update {}; "
+          "closed-form branch {} beside it)",
           lambda r: [*printed(_F32_ZOH, _TEXT)(r), *printed(_F32_ZOH, _CORTEX)(r),
                      *printed(_F32_ZOH, r"stack, Cortex-M4F: .*closed_form_functions (\d+)")(r)]),
-    Quote(EXPORT_MD, "| Euler | {} B | 0 | {} B (step {} + correct_into {}) |",
+    Quote(EXPORT_MD, "| Euler | {} B | 0 | {} B (step {} + correct_into {} + scalar_update {}) |",
           lambda r: [*printed(_F32_EULER, _TEXT)(r), *printed(_F32_EULER, _CORTEX)(r)]),
     Quote(EXPORT_MD, "text {} B (ZOH) and {} B (Euler), stack {} and {} B",
           lambda r: [*printed(_F64_ZOH, _TEXT)(r), *printed(_F64_EULER, _TEXT)(r),
@@ -889,7 +889,7 @@ COMPILED: list[Quote] = [
                      *printed(_F64_EULER, r"stack, Cortex-M4F: deepest call path (\d+)")(r)]),
     Quote(EXPORT_MD, "gcc 12.2.0 -O2) stack: float32 {} B (ZOH) and {} B (Euler)",
           lambda r: [*printed(_F32_ZOH, _HOST)(r), *printed(_F32_EULER, _HOST)(r)]),
-    Quote(EXPORT_MD, "(ZOH, host: {} + {} + {} + {} = {} bytes", lambda r: _host_frames(r)),
+    Quote(EXPORT_MD, "(ZOH, host: {} + {} + {} + {} + {} = {} bytes", lambda r: _host_frames(r)),
 ]
 """Numbers of export-c.md that the compilers give: checked with the page's compilers
 (:data:`ARM_BUILD`, :data:`HOST_BUILD`) only, as other versions give other sizes."""
@@ -990,12 +990,12 @@ def _cycles(runner: Runner):
 
 
 def _host_frames(runner: Runner) -> list[Value]:
-    """The host's frames of the four functions, and their sum, as printed."""
-    total, step, closed, correct, series = printed(
-        _F32_ZOH, r"stack, host: .*frames of all 4 functions (\d+) bytes \(imekf_ekf_step "
-                  r"(\d+), closed_form_functions (\d+), correct_into (\d+), series (\d+)\)")(
-        runner)
-    return [step, closed, correct, series, total]
+    """The host's frames of the five functions, and their sum, as printed."""
+    total, step, closed, correct, update, series = printed(
+        _F32_ZOH, r"stack, host: .*frames of all 5 functions (\d+) bytes \(imekf_ekf_step "
+                  r"(\d+), closed_form_functions (\d+), correct_into (\d+), scalar_update "
+                  r"(\d+), series (\d+)\)")(runner)
+    return [step, closed, correct, update, series, total]
 
 
 def _before_scaling(runner: Runner):

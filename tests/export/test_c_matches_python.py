@@ -1,7 +1,9 @@
 """The generated C against the Python kernel (imekf.estimators.ekf.run_ekf), through ctypes.
 
-float64: every state within 1e-9 of the Python estimate, relative to the column's
-largest magnitude over the record. float32: speed within 0.5 rpm and flux magnitude
+float64: the kernel's step (ExtendedKalmanFilter, the closed loop's step) bit for bit,
+every state and covariance entry of every row; every state within 1e-9 of the record
+loop's estimate (which fuses multiply-adds), relative to the column's largest magnitude
+over the record. float32: speed within 0.5 rpm and flux magnitude
 within 0.1 % of the record's largest flux, over start-up, load step and reversal;
 never failing where float64 does not, the float32 covariance positive definite.
 """
@@ -10,7 +12,7 @@ import numpy as np
 import pytest
 from c_helpers import rpm
 
-from imekf.estimators.ekf import EkfConfig, run_ekf
+from imekf.estimators.ekf import EkfConfig, ExtendedKalmanFilter, run_ekf
 from imekf.io.logs import read_log
 
 DISCRETIZATIONS = ("zoh", "euler")
@@ -48,6 +50,31 @@ def test_float64_within_1e9_of_the_kernel(c_filters, motulator, reversal, noisy_
     angle_error = np.angle(np.exp(1j * (getters[:, 1] - result.flux_angle)))
     assert np.abs(angle_error[result.flux_magnitude > 1e-3]).max() < 1e-6
     assert np.abs(getters[:, 2] - result.speed_rpm).max() < 1e-9 * np.abs(result.speed_rpm).max()
+
+
+@pytest.mark.parametrize("discretization", DISCRETIZATIONS)
+@pytest.mark.parametrize("data", ["reversal", "noisy"])
+def test_float64_is_the_kernels_step_bit_for_bit(c_filters, motulator, reversal, noisy_log,
+                                                 data, discretization):
+    """The C transcribes ekf_step operation for operation (the 4-term series of the
+    reversal's speeds, the two scalar updates), neither side fusing a multiply-add."""
+    voltage, current = reversal if data == "reversal" else noisy_log[:2]
+    _, c_filter = c_filters["float64", discretization]
+    states, status, p, _ = c_filter.run(voltage, current)
+    assert (status == 0).all()
+    ekf = ExtendedKalmanFilter(motulator, EkfConfig(discretization=discretization))
+    rows = np.tril_indices(5)
+    kernel_states = np.empty_like(states)
+    kernel_p = np.empty_like(p)
+    for k in range(len(current)):
+        if k == 0:
+            ekf.correct(current[0])
+        else:
+            ekf.step(voltage[k - 1], current[k])
+        kernel_states[k] = ekf.state
+        kernel_p[k] = ekf.covariance[rows]
+    np.testing.assert_array_equal(states, kernel_states)
+    np.testing.assert_array_equal(p, kernel_p)
 
 
 @pytest.mark.parametrize("discretization", DISCRETIZATIONS)

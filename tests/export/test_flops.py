@@ -25,24 +25,27 @@ def python_zoh():
 
 
 def test_python_kernel_count(python_zoh):
-    # the ZOH step: model (complex arithmetic), F P F^T + Q, the Joseph update, the checks;
-    # the count docs/export-c.md quotes: a change of the kernel's arithmetic changes it
-    # (and the C's, test below), and the figure in the docs must follow
-    assert dict(python_zoh) == {"add": 493, "mul": 645, "div": 3, "sqrt": 0, "call": 0}
-    assert flops.flops_of(python_zoh) == 1141
-    # div: |m22|^2, det S, det of the current block; series path: no library call
+    # the ZOH step: model (complex arithmetic, the 4-term series), F P F^T + Q, the two
+    # scalar Joseph updates, the checks; the count docs/export-c.md quotes: a change of the
+    # kernel's arithmetic changes it (and the C's, test below), and the figure in the docs
+    # must follow
+    assert dict(python_zoh) == {"add": 464, "mul": 585, "div": 4, "sqrt": 0, "call": 0}
+    assert flops.flops_of(python_zoh) == 1053
+    # div: |m22|^2, 1 / s00 and s00 / det S of the two updates, det of the current block;
+    # series path: no library call
 
 
 @pytest.mark.parametrize("precision", ["float32", "float64"])
 def test_c_count_is_the_kernels_less_what_was_folded(c_filters, python_zoh, precision):
-    """The C does the kernel's arithmetic except the zero entries of Q and R (31 operations:
-    10 sums of Q, 1 of R in S, 20 in K R) and the products of constants the compiler folds."""
+    """The C does the kernel's arithmetic except what the generator folds: the zero
+    entries of Q and R (10 sums with Q's off-diagonal, 1 with R's in S), 1 sum of the
+    finiteness test (the C sums x and P in one) and the 15 products of constants (1
+    sum, 14 products) that the kernel receives as numbers."""
     require("g++")
     counts = flops.count_c_step(c_filters[precision, "zoh"][0])
     c = counts["series"]
     assert c["div"] == python_zoh["div"]
-    folded = flops.flops_of(python_zoh) - flops.flops_of(c)
-    assert 31 <= folded <= 60
+    assert (python_zoh["add"] - c["add"], python_zoh["mul"] - c["mul"]) == (10 + 1 + 1 + 1, 14)
     closed = counts["closed_form"]
     assert closed["sqrt"] == 2 and closed["call"] == 5  # expm1, 2 sin, 2 cos
 

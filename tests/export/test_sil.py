@@ -2,17 +2,18 @@
 
 One short run (``load-step`` cut to 0.7 s: magnetising to 0.4 s, then 0.3 s of the
 start-up ramp, where the speed's process noise follows the commanded acceleration, with
-a lag budget small enough that it binds),
-averaged inverter, ideal sensing (no current noise, no ADC quantisation: the loop then
-keeps a last-bit difference a last-bit difference; with the shipped sensing it amplifies
-any, the kernel's own too: benchmarks/bench_sil.py, docs/export-c.md). The kernel in the
-loop, the float64 C and the float32 C in the loop, compared sample by sample.
+a lag budget small enough that it binds), averaged inverter. With the scenario's sensing
+(current noise, 12-bit ADC), where the loop amplifies any last-bit difference (the
+kernel's own too: benchmarks/bench_sil.py, docs/export-c.md), the float64 C gives the
+kernel's run bit for bit; with ideal sensing (no noise, no quantisation: a smooth loop)
+the float32 C is compared, sample by sample.
 """
 
 import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,6 @@ import pytest
 from c_helpers import require
 
 from imekf.cli.main import main
-from imekf.estimators.c_in_loop import C_IN_LOOP
 from imekf.export import sil, toolchain
 from imekf.scenarios.scenario import run_scenario
 from imekf.scenarios.scenario_file import load_scenario
@@ -38,9 +38,14 @@ def drive():
     require(toolchain.HOST_CC)
     scenario = load_scenario("load-step").shortened(DURATION)
     assert scenario.drive.inverter.model == "averaged"
+    assert scenario.drive.sensing.current_noise > 0.0 and scenario.drive.sensing.adc_bits
     ekf = scenario.drive.estimator.ekf.with_changes(ramp_lag_budget_rpm=LAG_BUDGET_RPM)
-    return scenario.with_drive(sensing={"current_noise": 0.0, "adc_bits": None},
-                               estimator={"ekf": ekf})
+    return scenario.with_drive(estimator={"ekf": ekf})
+
+
+@pytest.fixture(scope="module")
+def ideal(drive):
+    return drive.with_drive(sensing={"current_noise": 0.0, "adc_bits": None})
 
 
 @pytest.fixture(scope="module")
@@ -49,8 +54,14 @@ def kernel_run(drive):
 
 
 @pytest.fixture(scope="module")
-def c_runs(drive):
-    return {name: run_scenario(drive, c_estimator=sil.c_builder(name)) for name in C_IN_LOOP}
+def ideal_kernel_run(ideal):
+    return run_scenario(ideal)
+
+
+@pytest.fixture(scope="module")
+def c_runs(drive, ideal):
+    return {"ekf-c": run_scenario(drive, c_estimator=sil.c_builder("ekf-c")),
+            "ekf-c32": run_scenario(ideal, c_estimator=sil.c_builder("ekf-c32"))}
 
 
 def _flux_percent(a, b):
@@ -68,21 +79,34 @@ def test_the_run_ramps_with_the_speed_noise_rule_on(kernel_run):
         kernel_run.covariance_diagonal[magnetising, 4][-1]
 
 
-def test_float64_c_in_the_loop_equals_the_kernel_in_the_loop(kernel_run, c_runs):
+def test_float64_c_in_the_loop_is_the_kernel_in_the_loop_bit_for_bit(kernel_run, c_runs):
     c = c_runs["ekf-c"]
     assert len(c.time) == len(kernel_run.time) and not c.diverged
-    assert np.abs(c.estimated_speed_rpm - kernel_run.estimated_speed_rpm).max() < 1e-9
-    assert _flux_percent(kernel_run, c) < 1e-9
+    np.testing.assert_array_equal(c.estimated_speed_rpm, kernel_run.estimated_speed_rpm)
+    np.testing.assert_array_equal(c.estimated_flux_magnitude,
+                                  kernel_run.estimated_flux_magnitude)
+    np.testing.assert_array_equal(c.covariance_diagonal, kernel_run.covariance_diagonal)
     # the drive it closed: the plant's speed too
-    assert np.abs(c.speed_rpm - kernel_run.speed_rpm).max() < 1e-9
+    np.testing.assert_array_equal(c.speed_rpm, kernel_run.speed_rpm)
 
 
-def test_float32_c_within_half_an_rpm_and_a_tenth_percent_of_flux(kernel_run, c_runs):
+def test_the_loop_amplifies_a_last_bit_difference(drive, kernel_run):
+    """Why the test above asks for every bit: the kernel with its model's R_r one unit in
+    the last place larger departs from itself by far more than 1e-9 rpm, with this
+    sensing."""
+    motor = drive.model
+    nudged = replace(drive, model_motor=replace(
+        motor, rotor_resistance=float(np.nextafter(motor.rotor_resistance, np.inf))))
+    other = run_scenario(nudged)
+    assert np.abs(other.estimated_speed_rpm - kernel_run.estimated_speed_rpm).max() > 1e-3
+
+
+def test_float32_c_within_half_an_rpm_and_a_tenth_percent_of_flux(ideal_kernel_run, c_runs):
     c = c_runs["ekf-c32"]
-    assert len(c.time) == len(kernel_run.time) and not c.diverged
-    difference = np.abs(c.estimated_speed_rpm - kernel_run.estimated_speed_rpm).max()
+    assert len(c.time) == len(ideal_kernel_run.time) and not c.diverged
+    difference = np.abs(c.estimated_speed_rpm - ideal_kernel_run.estimated_speed_rpm).max()
     assert 1e-6 < difference < 0.5  # float32 indeed, and close
-    assert _flux_percent(kernel_run, c) < 0.1
+    assert _flux_percent(ideal_kernel_run, c) < 0.1
 
 
 def test_the_comparison_sees_the_speed_noise_rule(drive, kernel_run, c_runs):

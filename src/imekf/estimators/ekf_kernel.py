@@ -39,8 +39,13 @@ How it is kept fast (docs/performance.md has the measurements and the why):
   finiteness check one sum of the entries;
 - the model's per-record constants (:func:`~.filter_model.filter_constants`)
   are computed once per call of :func:`run_rows`, not per step;
-- products and sums may be fused (``fastmath={"contract"}``: one rounding
-  instead of two; nothing else of fastmath).
+- the record loop (:func:`run_rows`) may fuse products and sums
+  (``fastmath={"contract"}``: one rounding instead of two; nothing else of
+  fastmath), about 10 % of its time; the step (:func:`ekf_step`,
+  :func:`measurement_update`: the closed loop's, the filter object's) fuses nothing,
+  so that it gives the plain-Python kernel's numbers and the exported C's
+  (:mod:`imekf.export`) bit for bit, and a drive loop with the C as its estimator
+  equals the one with the kernel.
 """
 
 from __future__ import annotations
@@ -75,7 +80,7 @@ _LOG_2PI = math.log(2.0 * math.pi)
 """log(2 pi): log det(2 pi S) = 2 log(2 pi) + log det S for the 2 x 2 S."""
 
 _FAST = {"contract"}
-"""The only fastmath flag used: fused multiply-add."""
+"""The only fastmath flag used, by the record loop alone: fused multiply-add."""
 
 
 @njit(cache=True)
@@ -414,7 +419,7 @@ def step_status(x, p, ok):
     return code if ok else INNOVATION_SINGULAR
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, error_model="numpy")
 def is_positive_definite(P):
     """Is the symmetric matrix P positive definite? (Reads its lower triangle.)
 
@@ -469,7 +474,7 @@ def _prediction(x, p, u_sa, u_sb, q, constants, sample_period, discretization):
     return x, covariance_prediction(p, jacobian, q)
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, error_model="numpy")
 def measurement_update(x, P, z_sa, z_sb, R, innovation):
     """Correct (x, P) in place with a stator-current measurement (:func:`update`).
 
@@ -505,7 +510,7 @@ def measurement_update(x, P, z_sa, z_sb, R, innovation):
     return OK
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, error_model="numpy")
 def ekf_step(x, P, u_sa, u_sb, z_sa, z_sb, Q, R, constants, sample_period, discretization,
              innovation):
     """One EKF step in place: predict over [t_k, t_k+1) with u_k, correct with y_k+1.

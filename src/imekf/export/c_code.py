@@ -232,6 +232,7 @@ def substitutions(motor: MotorParameters, config: EkfConfig, precision: str,
         "LM": lit(lm), "EXP_SIGMA": lit(exp_sigma), "EXPM1_SIGMA": lit(expm1_sigma),
         "INV_RHO": lit(inv_rho), "SAMPLE_PERIOD": lit(config.resolved_sample_period),
         "SERIES_BOUND": lit(filter_model.ZOH_SERIES_BOUND),
+        "SHORT_SERIES_BOUND": lit(filter_model.ZOH_SHORT_SERIES_BOUND),
         "RPM_PER_RAD_S": lit(60.0 / (2.0 * math.pi * motor.pole_pairs)),
         # Q of one period, Q_k = q_c T (the config holds densities per second)
         "Q_CURRENT": lit(config.process_noise_per_step[0]),

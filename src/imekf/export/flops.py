@@ -19,13 +19,11 @@ negations, comparisons, fabs, copysign. The per-record constants of
 A step normally takes the power-series path of the ZOH model; at large
 |omega_r T| it takes the closed forms (``closed_form=True``).
 
-Counted is the kernel's general path, the one the C transcribes: the 2 x 2
-measurement update (:func:`~imekf.estimators.ekf_kernel.correction`) and the
-6-term power series. The compiled record loop and step take two shortcuts of
-the same filter, equal to rounding (docs/performance.md): with R diagonal the
-two scalar updates of :func:`~imekf.estimators.ekf_kernel.sequential_correction`,
-and below :data:`~imekf.estimators.filter_model.ZOH_SHORT_SERIES_BOUND` 4 terms
-of each series.
+Counted is the step's path, the one the C transcribes: with R diagonal the two
+scalar updates of :func:`~imekf.estimators.ekf_kernel.sequential_correction`
+(:func:`~imekf.estimators.ekf_kernel.update`), and the ZOH model's 4-term power
+series below :data:`~imekf.estimators.filter_model.ZOH_SHORT_SERIES_BOUND` (the
+counted speed, 150 electrical rad/s, is below it).
 """
 
 from __future__ import annotations
@@ -197,7 +195,6 @@ def _count_in_this_process(discretization: str, closed_form: bool) -> dict[str, 
         raise RuntimeError("counting needs NUMBA_DISABLE_JIT=1")
     filter_model.complex = CountedComplex
     filter_model.math = _CountedMath()
-    filter_model.ZOH_SHORT_SERIES_BOUND = 0.0  # the general path (module docstring)
     config = EkfConfig(discretization=discretization)
     motor = load_motor("motulator-2.2kw")
     C = CountedReal
@@ -212,7 +209,7 @@ def _count_in_this_process(discretization: str, closed_form: bool) -> dict[str, 
     _COUNTS.clear()
     x, p = ekf_kernel._prediction(x, p, C(100.0), C(-40.0), q, constants,
                                   C(config.resolved_sample_period), config.discretization_code)
-    x, p, _, ok = ekf_kernel.correction(x, p, C(1.1), C(-0.4), r)
+    x, p, _, ok = ekf_kernel.update(x, p, C(1.1), C(-0.4), r)
     status = ekf_kernel.step_status(x, p, ok)
     if status != ekf_kernel.OK:
         raise RuntimeError(f"counted step failed with status {status}")
