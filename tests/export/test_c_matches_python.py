@@ -1,9 +1,8 @@
 """The generated C against the Python kernel (imekf.estimators.ekf.run_ekf), through ctypes.
 
-float64: the kernel's step (ExtendedKalmanFilter, the closed loop's step) bit for bit,
-every state and covariance entry of every row; every state within 1e-9 of the record
-loop's estimate (which fuses multiply-adds), relative to the column's largest magnitude
-over the record. float32: speed within 0.5 rpm and flux magnitude
+float64: the kernel's step (ExtendedKalmanFilter, the closed loop's step) and its record
+loop (run_ekf) bit for bit, every state and covariance entry of every row; the getters
+within 1e-9. float32: speed within 0.5 rpm and flux magnitude
 within 0.1 % of the record's largest flux, over start-up, load step and reversal;
 never failing where float64 does not, the float32 covariance positive definite.
 """
@@ -57,7 +56,8 @@ def test_float64_within_1e9_of_the_kernel(c_filters, motulator, reversal, noisy_
 def test_float64_is_the_kernels_step_bit_for_bit(c_filters, motulator, reversal, noisy_log,
                                                  data, discretization):
     """The C transcribes ekf_step operation for operation (the 4-term series of the
-    reversal's speeds, the two scalar updates), neither side fusing a multiply-add."""
+    reversal's speeds, the two scalar updates), neither side fusing a multiply-add; the
+    record loop (run_ekf) gives the same numbers."""
     voltage, current = reversal if data == "reversal" else noisy_log[:2]
     _, c_filter = c_filters["float64", discretization]
     states, status, p, _ = c_filter.run(voltage, current)
@@ -75,6 +75,9 @@ def test_float64_is_the_kernels_step_bit_for_bit(c_filters, motulator, reversal,
         kernel_p[k] = ekf.covariance[rows]
     np.testing.assert_array_equal(states, kernel_states)
     np.testing.assert_array_equal(p, kernel_p)
+    # and the record loop's, which no fastmath flag makes round otherwise
+    np.testing.assert_array_equal(states, _python(motulator, voltage, current,
+                                                  discretization)[1])
 
 
 @pytest.mark.parametrize("discretization", DISCRETIZATIONS)

@@ -24,10 +24,13 @@ gives an infinity or a NaN instead of raising ZeroDivisionError, whose check
 would be a branch out of the loop that stops LLVM from vectorizing it (only a
 failing lane divides by zero, and the health check reports it). The lanes of
 a group share one array, shape (_ROWS, LANES), so that LLVM can see that its
-loads and stores do not overlap. Multiply-adds may be fused, as in the kernel
-(``fastmath={"contract"}``); which ones LLVM fuses may differ between the
-vector loop and the kernel's scalar loop, so a member equals ``run_ekf`` to
-rounding, not always to the bit.
+loads and stores do not overlap. No fastmath, as in the kernel: the functions
+this module inlines are the kernel's own, and a fastmath flag here reached the
+kernel's record loop through them (one compiled after the lanes in the same process,
+and cached so, rounded otherwise than one compiled alone: docs/performance.md). A member equals ``run_ekf`` to
+rounding, not always to the bit: the lanes take the ZOH model's 6-term series at
+every speed within its range (:func:`~.filter_model.zoh_model_series`, no branch),
+the kernel its 4-term series at low speed.
 
 A lane that fails stores its state, status and step, is marked dead, and is
 restarted from its initial state so that it keeps computing finite numbers
@@ -79,7 +82,7 @@ _ROWS = _CODE + 1
 _TRI = ((0, 1, 3, 6, 10), (1, 2, 4, 7, 11), (3, 4, 5, 8, 12), (6, 7, 8, 9, 13),
         (10, 11, 12, 13, 14))
 
-_JIT = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
+_JIT = {"cache": True, "error_model": "numpy"}
 
 _MODEL_EULER = 0
 _MODEL_ZOH_SERIES = 1

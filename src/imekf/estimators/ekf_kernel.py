@@ -39,13 +39,11 @@ How it is kept fast (docs/performance.md has the measurements and the why):
   finiteness check one sum of the entries;
 - the model's per-record constants (:func:`~.filter_model.filter_constants`)
   are computed once per call of :func:`run_rows`, not per step;
-- the record loop (:func:`run_rows`) may fuse products and sums
-  (``fastmath={"contract"}``: one rounding instead of two; nothing else of
-  fastmath), about 10 % of its time; the step (:func:`ekf_step`,
-  :func:`measurement_update`: the closed loop's, the filter object's) fuses nothing,
-  so that it gives the plain-Python kernel's numbers and the exported C's
-  (:mod:`imekf.export`) bit for bit, and a drive loop with the C as its estimator
-  equals the one with the kernel.
+- no fastmath: products and sums are not fused, so that the record loop
+  (:func:`run_rows`), the step (:func:`ekf_step`, the closed loop's and the filter
+  object's), the plain-Python kernel and the exported C (:mod:`imekf.export`) give
+  the same numbers bit for bit, whatever was compiled first (fusing would save about
+  10 % of the record loop's time).
 """
 
 from __future__ import annotations
@@ -78,10 +76,6 @@ N_STATES = 5
 
 _LOG_2PI = math.log(2.0 * math.pi)
 """log(2 pi): log det(2 pi S) = 2 log(2 pi) + log det S for the 2 x 2 S."""
-
-_FAST = {"contract"}
-"""The only fastmath flag used, by the record loop alone: fused multiply-add."""
-
 
 @njit(cache=True)
 def lower_triangle(P):
@@ -558,7 +552,7 @@ def ekf_step(x, P, u_sa, u_sb, z_sa, z_sb, Q, R, constants, sample_period, discr
     return step_status(state, p, ok)
 
 
-@njit(cache=True, error_model="numpy", fastmath=_FAST)
+@njit(cache=True, error_model="numpy")
 def run_rows(x, P, stator_voltage, stator_current, Q, R, constants, sample_period,
              discretization, start, stop, states, covariance_diagonal, innovations, speed,
              nis=None, log_likelihood=None, zoh_reuse_tolerance=None):
