@@ -27,10 +27,11 @@ a group share one array, shape (_ROWS, LANES), so that LLVM can see that its
 loads and stores do not overlap. No fastmath, as in the kernel: the functions
 this module inlines are the kernel's own, and a fastmath flag here reached the
 kernel's record loop through them (one compiled after the lanes in the same process,
-and cached so, rounded otherwise than one compiled alone: docs/performance.md). A member equals ``run_ekf`` to
-rounding, not always to the bit: the lanes take the ZOH model's 6-term series at
-every speed within its range (:func:`~.filter_model.zoh_model_series`, no branch),
-the kernel its 4-term series at low speed.
+and cached so, rounded otherwise than one compiled alone: docs/performance.md). A
+member equals ``run_ekf`` to rounding, not always to the bit: the lanes take the ZOH
+model's 6-term series at every speed within its range
+(:func:`~.filter_model.zoh_model_series`, no branch), the kernel its 4-term series at
+low speed.
 
 A lane that fails stores its state, status and step, is marked dead, and is
 restarted from its initial state so that it keeps computing finite numbers

@@ -251,12 +251,11 @@ SINGLE_AXIS_FIT = {"method": "lm", "jac": "3-point", "ftol": 1e-12, "xtol": 1e-1
 """How the single-axis fits run :func:`scipy.optimize.least_squares`: Levenberg-Marquardt
 on a central-difference Jacobian, to a cost and a step 1e-12 of their size. The response
 is a stiff IIR filter of the whole log (its rotor pole within 1e-4 of 1), whose last bits
-move with the BLAS kernel of the ``expm`` before it. scipy's defaults (forward
-differences, 1e-8) stopped at points 1 to 164 times the minimum's cost, a different one
-for each kernel: OpenBLAS's Haswell and SkylakeX kernels printed residuals of 0.02028 and
-0.02046 A on docs/identify.md's test. With these every start reaches the same minimum
-on both kernels, in 11 to 17 evaluations (17 to 112 before), and the printed fit is the
-same."""
+move with the BLAS kernel of the ``expm`` before it; forward differences and tolerances
+of 1e-8 stop at points up to 164 times the minimum's cost, a different one for each
+kernel. With these every start reaches the same minimum on OpenBLAS's Haswell and
+SkylakeX kernels, in 11 to 17 evaluations, and the printed fit is the same
+(docs/testing.md)."""
 
 
 def _single_axis_response(theta: np.ndarray, rs: float, u: np.ndarray, T: float) -> np.ndarray:
