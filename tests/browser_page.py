@@ -30,6 +30,11 @@ PLOTS_DRAWN = ("(() => { const all = [...document.querySelectorAll('.plotly-grap
                "d.querySelector('.main-svg')); })()")
 """JavaScript: every plotly figure on the page has been drawn."""
 
+SETTLED = ("new Promise(done => requestAnimationFrame(() => requestAnimationFrame("
+           "() => setTimeout(() => done(true), 100))))")
+"""JavaScript: a promise kept once two frames have been drawn and the tasks queued by
+then have run (a page's late drawing and errors come before it)."""
+
 
 def chromium_or_skip() -> str:
     """The Chromium executable; under CI=true its absence fails the test, elsewhere skips."""
@@ -175,6 +180,13 @@ def _close_browser() -> None:
         shutil.rmtree(profile, ignore_errors=True)
 
 
+def _settle(pipe: _Pipe, session: str) -> None:
+    """Wait until the page has drawn what it was drawing (:data:`SETTLED`); the events
+    sent before (console errors among them) are then in ``pipe.events``."""
+    pipe.send("Runtime.evaluate", {"expression": SETTLED, "awaitPromise": True,
+                                   "returnByValue": True}, session=session)
+
+
 def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 2400,
           ready: str = PLOTS_DRAWN,
           timeout: float = 120.0, url_query: str = "") -> PageVisit:
@@ -210,8 +222,8 @@ def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 
                 break
             if time.monotonic() > deadline:
                 pytest.fail(f"{page}: not ready after {timeout} s ({ready})")
-            pipe.pump(0.25)
-        pipe.pump(1.0)  # let plotly finish drawing and any late error surface
+            pipe.pump(0.05)
+        _settle(pipe, session)  # plotly's last drawing and any late error
         for name, expression in queries.items():
             click = isinstance(expression, tuple)
             if click:  # ("click", expression giving the [x, y] to click, CSS px)
@@ -230,7 +242,7 @@ def visit(page: Path, queries: dict[str, str], width: int = 1400, height: int = 
                               {"type": kind, "x": x, "y": y, "button": "left",
                                "clickCount": 0 if kind == "mouseMoved" else 1},
                               session=session)
-                pipe.pump(0.5)
+                _settle(pipe, session)
         shot = pipe.send("Page.captureScreenshot", {"format": "png"}, session=session)
         visit.screenshot = base64.b64decode(shot["data"])
     finally:

@@ -9,6 +9,16 @@ import pytest
 from contract_check import run_cli
 
 from imekf.cli import commands
+from imekf.cli.main import build_parser
+
+
+@pytest.fixture(autouse=True)
+def parser_of_the_patched_handler():
+    """The parser binds each command's handler when it is built (once a process): build
+    it anew around each test, which replaces a handler."""
+    build_parser.cache_clear()
+    yield
+    build_parser.cache_clear()
 
 
 def test_an_os_error_during_the_work_is_one_named_line(monkeypatch):

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import os
 import signal
 import sys
@@ -105,7 +106,11 @@ def _cmd_motor(args: argparse.Namespace) -> int:
     return 0
 
 
+@functools.cache
 def build_parser() -> argparse.ArgumentParser:
+    """The ``imekf`` parser, built once a process: building it takes about 50 ms (argparse
+    looks its message catalogue up on disk for each of its texts), which :func:`main`
+    called again and again in one process (a notebook, the tests) would pay each time."""
     parser = _Parser(
         prog="imekf",
         description="Speed-sensorless induction-motor drives with an Extended Kalman Filter.",
