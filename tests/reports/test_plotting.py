@@ -1,9 +1,11 @@
 """The figures' long traces are drawn from their min/max envelope: the same picture in
-fewer points, every spike kept; short traces and traces with gaps as they are."""
+fewer points, every spike kept; short traces and traces with gaps as they are. A legend
+goes where it covers the fewest points."""
 
 import numpy as np
+import pytest
 
-from imekf.reports.plotting import DPI, drawn_points, plot_trace, plt
+from imekf.reports.plotting import DPI, drawn_points, legend_in_quiet_corner, plot_trace, plt
 
 
 def _axes(width_in: float = 2.0):
@@ -50,3 +52,41 @@ def test_short_traces_and_traces_with_gaps_are_drawn_as_they_are():
     (line,) = plot_trace(ax, long_t, np.sin(long_t), label="s")
     assert line.get_label() == "s" and line.get_xdata().size < long_t.size
     plt.close(fig)
+
+
+def _covered_after_drawing(ax, legend, corner):
+    """Points of the lines inside the legend's box, drawn at ``corner`` (the box read
+    from the drawn figure, not from the function under test)."""
+    legend.set_loc(corner)
+    fig = ax.figure
+    fig.canvas.draw()
+    box = legend.get_window_extent()
+    xy = np.concatenate([ax.transData.transform(line.get_xydata()) for line in ax.get_lines()])
+    x, y = xy.T
+    inside = (x >= box.x0) & (x <= box.x1) & (y >= box.y0) & (y <= box.y1)
+    return int(np.count_nonzero(inside))
+
+
+@pytest.mark.parametrize("busy", ["upper right", "upper left", "lower left", "lower right"])
+def test_the_legend_goes_to_the_corner_with_the_fewest_points(busy):
+    """Traces that fill one corner and half of the axes: the legend is put in a corner
+    it covers the fewest points in, as the drawn figure measures it."""
+    vertical, horizontal = busy.split()
+    t = np.linspace(0.0, 1.0, 4001)
+    rising = t if vertical == "upper" else 1.0 - t
+    if horizontal == "left":
+        rising = rising[::-1]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(t, rising, label="a diagonal to the busy corner")
+    tail = t > 0.5 if horizontal == "right" else t < 0.5
+    ax.plot(t[tail], np.full(tail.sum(), 1.0 if vertical == "upper" else 0.0),
+            label="a trace along the busy side")
+    legend = legend_in_quiet_corner(ax, fontsize=8)
+    chosen = legend._loc  # matplotlib's code of the corner: 1 to 4
+    counts = {corner: _covered_after_drawing(ax, legend, corner)
+              for corner in ("upper right", "upper left", "lower left", "lower right")}
+    plt.close(fig)
+    codes = {"upper right": 1, "upper left": 2, "lower left": 3, "lower right": 4}
+    (chosen_name,) = [c for c, code in codes.items() if code == chosen]
+    assert chosen_name != busy
+    assert counts[chosen_name] == min(counts.values()), counts

@@ -278,7 +278,7 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
 def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Path:
     """Whole run: speed (true, estimated, reference), flux magnitude, torque and d-q
     currents (an estimator's extra states: :func:`plot_extra_states`)."""
-    from imekf.reports.plotting import plot_trace, plt, save_figure
+    from imekf.reports.plotting import legend_in_quiet_corner, plot_trace, plt, save_figure
 
     t = result.time
     name = result.estimator_name
@@ -306,7 +306,7 @@ def plot_overview(result: DriveResult, path: str | Path, title: str = "") -> Pat
     axes[-1].set_xlabel("time (s)")
     for ax in axes:
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        legend_in_quiet_corner(ax, fontsize=8)
     if title:
         axes[0].set_title(title, wrap=True)
     fig.tight_layout()
@@ -324,7 +324,7 @@ def plot_extra_states(result: DriveResult, path: str | Path,
     ValueError
         For an estimator without extra states (nothing to draw).
     """
-    from imekf.reports.plotting import plot_trace, plt, save_figure
+    from imekf.reports.plotting import legend_in_quiet_corner, plot_trace, plt, save_figure
 
     extras = run_extras(result)
     if not extras:
@@ -342,7 +342,7 @@ def plot_extra_states(result: DriveResult, path: str | Path,
                    label=f"estimated {extra.symbol} ({name})")
         ax.set_ylabel(f"{extra.symbol} ({extra.unit})")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        legend_in_quiet_corner(ax, fontsize=8)
     axes[0, 0].set_title(title or f"extra states of {name}: estimated and true", wrap=True)
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()

@@ -252,7 +252,7 @@ def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
     estimator (R_s, R_r, load torque). Long records are drawn from their min/max envelope
     (:func:`~imekf.reports.plotting.plot_trace`: spikes kept) but for the zoom; every
     label names the estimator."""
-    from imekf.reports.plotting import plot_trace, plt, save_figure
+    from imekf.reports.plotting import legend_in_quiet_corner, plot_trace, plt, save_figure
 
     t = result.time
     name = result.estimator
@@ -264,7 +264,7 @@ def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
     plot_trace(ax1, t, result.speed_rpm, color="tab:blue", lw=1.0,
                label=f"estimated ({name})")
     ax1.set_ylabel("speed (rpm)")
-    ax1.legend(loc="best")
+    legend_in_quiet_corner(ax1)
     plot_trace(ax2, t, result.flux_magnitude, color="k", lw=1.0)
     ax2.set_ylabel(f"|psi_r| estimated by {name} (Wb)")
     ax2.set_xlabel("time (s)")
@@ -279,7 +279,7 @@ def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
                    label=f"estimated {extra.symbol} ({name})")
         ax.set_ylabel(f"{extra.symbol} ({extra.unit})")
         ax.set_xlabel("time (s)")
-        ax.legend(loc="best")
+        legend_in_quiet_corner(ax)
     for ax in axes:
         ax.grid(True, alpha=0.3)
     ax1.set_title(title or f"estimates of {name}")

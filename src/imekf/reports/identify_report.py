@@ -170,7 +170,7 @@ def inverter_file_text(result: Identification) -> str | None:
 
 def plot_fit(fit: TestFit, path: str | Path) -> Path:
     """Measured against model current of one test, saved to ``path``."""
-    from imekf.reports.plotting import plt, save_figure
+    from imekf.reports.plotting import legend_in_quiet_corner, plt, save_figure
 
     fig, (ax, ax_r) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True,
                                    gridspec_kw={"height_ratios": [3, 1]})
@@ -185,7 +185,7 @@ def plot_fit(fit: TestFit, path: str | Path) -> Path:
     ax.set_ylabel(f"current {axis} (A)")
     ax.set_title(f"{fit.kind} test {Path(fit.source).name}: residual RMS "
                  f"{fit.residual_rms:.3g} A")
-    ax.legend(loc="best")
+    legend_in_quiet_corner(ax)
     ax.grid(True, alpha=0.3)
     ax_r.plot(t[::step], (measured - model)[::step], lw=0.6, color="tab:red")
     ax_r.set_ylabel("residual (A)")

@@ -47,6 +47,36 @@ def plot_trace(ax, t, y, *args, **kwargs):
     return ax.plot(*drawn_points(ax, t, y), *args, **kwargs)
 
 
+_CORNERS = ("upper right", "upper left", "lower left", "lower right")
+
+
+def legend_in_quiet_corner(ax, **kwargs):
+    """``ax.legend(**kwargs)`` in the corner of ``ax`` where it covers the fewest points
+    of the lines drawn, the first of upper right, upper left, lower left, lower right
+    on a tie.
+
+    The legend's size is measured at the upper right and mirrored to the other corners,
+    the points counted in axes coordinates (numpy, a few milliseconds an axes).
+    Matplotlib's ``loc="best"`` also weighs line segments and the edges' midpoints, at
+    about 20 ms an axes of four long traces, the time of drawing it."""
+    legend = ax.legend(loc=_CORNERS[0], **kwargs)
+    lines = [line.get_xydata() for line in ax.get_lines() if len(line.get_xydata())]
+    if not lines:
+        return legend
+    to_axes = ax.transAxes.inverted()
+    box = legend.get_window_extent(ax.figure.canvas.get_renderer()).transformed(to_axes)
+    ax.get_xlim(), ax.get_ylim()  # the view limits, autoscaled to the lines
+    x, y = (ax.transScale + ax.transLimits).transform(np.concatenate(lines)).T
+    spans = {"right": (box.x0, box.x1), "left": (1.0 - box.x1, 1.0 - box.x0),
+             "upper": (box.y0, box.y1), "lower": (1.0 - box.y1, 1.0 - box.y0)}
+    covered = []
+    for corner in _CORNERS:
+        (y0, y1), (x0, x1) = (spans[side] for side in corner.split())
+        covered.append(np.count_nonzero((x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)))
+    legend.set_loc(_CORNERS[int(np.argmin(covered))])
+    return legend
+
+
 def save_figure(fig, path: str | Path, dpi: int = DPI, laid_out: bool = False) -> Path:
     """Save a figure atomically (the format follows the suffix) and close it: whole when
     it is ``laid_out`` (its margins set), else trimmed to what is drawn
@@ -61,4 +91,5 @@ def save_figure(fig, path: str | Path, dpi: int = DPI, laid_out: bool = False) -
     return path
 
 
-__all__ = ["DPI", "FIGURE_SUFFIXES", "drawn_points", "plot_trace", "plt", "save_figure"]
+__all__ = ["DPI", "FIGURE_SUFFIXES", "drawn_points", "legend_in_quiet_corner", "plot_trace", "plt",
+           "save_figure"]
