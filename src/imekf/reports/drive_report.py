@@ -218,7 +218,7 @@ def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0
                      with_truth: bool = False, title: str = "") -> Path:
     """Like the paper's Fig. 3 (a), (b): estimated psi_alpha and psi_beta over a few
     steady-state periods, one above the other (true values dashed if asked)."""
-    from imekf.reports.plotting import plt, save_figure
+    from imekf.reports.plotting import legend_in_quiet_corner, plt, save_figure
 
     metrics_frequency = drive_metrics(result, 0.5)["electrical_frequency_hz"]
     span = periods / abs(metrics_frequency) if abs(metrics_frequency) > 0.5 else 0.1
@@ -233,7 +233,7 @@ def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0
                     label=f"true psi_{name}")
         ax.set_ylabel(f"psi_r{name[0]} (Wb)")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right")
+        legend_in_quiet_corner(ax)
     axes[0].set_title(title or f"rotor flux in steady state ({metrics_frequency:.1f} Hz)",
                       wrap=True)
     axes[1].set_xlabel("time (s)")
@@ -245,7 +245,7 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
                title: str = "", t_max: float | None = None) -> Path:
     """Like the paper's Fig. 3 (c), (d): estimated and measured (true) speed, one above
     the other, with the reference; a third panel shows the estimation error."""
-    from imekf.reports.plotting import plot_trace, plt, save_figure
+    from imekf.reports.plotting import legend_in_quiet_corner, plot_trace, plt, save_figure
 
     rows = slice(None) if t_max is None else result.time <= t_max
     t = result.time[rows]
@@ -268,7 +268,7 @@ def plot_speed(result: DriveResult, path: str | Path, with_truth: bool = True,
     for ax in axes:
         ax.grid(True, alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(loc="lower right")
+            legend_in_quiet_corner(ax)
     axes[0].set_title(title or "speed during start-up", wrap=True)
     axes[-1].set_xlabel("time (s)")
     fig.tight_layout()

@@ -273,7 +273,7 @@ def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
     ax3.plot(result.time[zoom], result.rotor_flux[zoom, 1], label=f"psi_beta ({name})")
     ax3.set_ylabel("rotor flux estimated (Wb)")
     ax3.set_xlabel(f"time (s), last {zoom_duration:g} s")
-    ax3.legend(loc="upper right")
+    legend_in_quiet_corner(ax3)
     for ax, (extra, values) in zip(axes[3:], extras, strict=True):
         plot_trace(ax, t, values, color="tab:blue", lw=1.0,
                    label=f"estimated {extra.symbol} ({name})")
