@@ -163,7 +163,12 @@ def compile_all(say=print) -> float | None:
     processes = [subprocess.Popen([sys.executable, str(Path(__file__)), str(group)],
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                   start_new_session=True) for group in range(len(GROUPS))]
-    codes = [process.wait() for process in processes]
+    try:
+        codes = [process.wait() for process in processes]
+    except BaseException:  # Ctrl-C reaches pytest alone (the compiles have a session
+        for process in processes:  # of their own): they end with it, not after it
+            stop(process)
+        raise
     took = time.perf_counter() - start
     say(f"imekf: compiled in {took:.0f} s")
     if all(code == 0 for code in codes):
@@ -191,7 +196,7 @@ def start() -> subprocess.Popen | None:
 
 
 def stop(process: subprocess.Popen | None) -> None:
-    """End the second process if it is still compiling (the session is over)."""
+    """End a compiling process if it still runs (the session is over or interrupted)."""
     if process is not None and process.poll() is None:
         process.terminate()
         try:
