@@ -108,9 +108,10 @@ def _cmd_motor(args: argparse.Namespace) -> int:
 
 @functools.cache
 def build_parser() -> argparse.ArgumentParser:
-    """The ``imekf`` parser, built once a process: building it takes about 50 ms (argparse
-    looks its message catalogue up on disk for each of its texts), which :func:`main`
-    called again and again in one process (a notebook, the tests) would pay each time."""
+    """The ``imekf`` parser, built once a process: building it takes about 3 ms (10
+    commands, 106 options; argparse looks its message catalogue up on disk for each
+    text), which :func:`main` called again and again in one process (a notebook, the
+    tests) would pay each time."""
     parser = _Parser(
         prog="imekf",
         description="Speed-sensorless induction-motor drives with an Extended Kalman Filter.",
