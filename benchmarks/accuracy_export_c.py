@@ -30,7 +30,7 @@ from sim_data import loaded_steady_state_log  # noqa: E402
 from imekf.cli.main import main as imekf  # noqa: E402
 from imekf.estimators.ekf import EkfConfig, run_ekf  # noqa: E402
 from imekf.export import c_code, toolchain  # noqa: E402
-from imekf.io.logs import read_log  # noqa: E402
+from imekf.logs.reading import read_log  # noqa: E402
 from imekf.motor.motor_file import load_motor  # noqa: E402
 
 

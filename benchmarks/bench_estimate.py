@@ -91,7 +91,7 @@ def kernel_time_here(log: Path) -> float:
     """Best of 3 of the compiled record loop alone over the log, s."""
     from imekf.estimators import ekf_kernel as kernel
     from imekf.estimators.ekf import EkfConfig
-    from imekf.io.logs import read_log
+    from imekf.logs.reading import read_log
 
     data = read_log(log)
     motor = load_motor("motulator-2.2kw")

@@ -67,8 +67,8 @@ def measure_here(log: Path, repeat: int) -> dict[str, tuple[float, float]]:
     from imekf.estimators.ekf import EkfConfig
     from imekf.estimators.record import estimate_in_batches
     from imekf.io import _csv_format
-    from imekf.io.logs import open_log, read_log
     from imekf.io.tables import write_table_batches
+    from imekf.logs.reading import open_log, read_log
     from imekf.motor.motor_file import load_motor
     from imekf.reports.estimate_report import estimate_columns
 

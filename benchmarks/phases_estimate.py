@@ -43,8 +43,8 @@ def main() -> None:
     def imports():
         import imekf.cli.main  # noqa: F401
         import imekf.estimators.record  # noqa: F401
-        import imekf.io.logs  # noqa: F401
         import imekf.io.tables  # noqa: F401
+        import imekf.logs.reading  # noqa: F401
         import imekf.reports.estimate_report  # noqa: F401
 
     clock("imports (numpy, pyarrow, imekf; Numba deferred)", imports)
@@ -52,13 +52,13 @@ def main() -> None:
 
     from imekf.estimators.ekf import EkfConfig
     from imekf.estimators.record import estimate_in_batches, estimate_stream
-    from imekf.io import _csv
-    from imekf.io.logs import open_log, read_log
+    from imekf.io import csv_reading
     from imekf.io.tables import round_to_digits, write_table_batches
+    from imekf.logs.reading import open_log, read_log
     from imekf.motor.motor_file import load_motor
     from imekf.reports.estimate_report import estimate_columns
 
-    clock("counting the lines alone", lambda: _csv.count_lines(log_path, "log"))
+    clock("counting the lines alone", lambda: csv_reading.count_lines(log_path, "log"))
     stream = clock("open_log (header, first batch, line count)", lambda: open_log(log_path))
     motor = load_motor("motulator-2.2kw")
     config = EkfConfig().at_sample_period(stream.sample_period, "the log")

@@ -65,7 +65,7 @@ _API = {
     "Scenario": "imekf.scenarios.scenario",
     "load_scenario": "imekf.scenarios.scenario_file",
     "run_scenario": "imekf.scenarios.scenario",
-    "read_log": "imekf.io.logs",
+    "read_log": "imekf.logs.reading",
 }
 
 __all__ = sorted(_API)

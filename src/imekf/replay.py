@@ -1,7 +1,7 @@
 """An estimator over a logged drive record, file to file: what ``imekf estimate`` runs.
 
 :func:`estimate_log` reads a log of stator voltages and currents (CSV or Parquet,
-:mod:`imekf.io.logs`), runs an estimator of the registry over it and writes the
+:mod:`imekf.logs.reading`), runs an estimator of the registry over it and writes the
 estimates as a table (:mod:`imekf.io.tables`), in batches: neither the log nor the
 estimates are held whole unless the caller keeps the whole record (``keep=True``, for a
 figure or a page). It returns what ran and its summary (:class:`LogEstimate`); drawing
@@ -26,15 +26,15 @@ from imekf.estimators.ekf import EkfConfig, EstimateResult
 from imekf.estimators.record import check_runs_on_a_log, estimate_stream, run_estimator
 from imekf.estimators.registry import estimator_spec
 from imekf.inverter.reconstruction import VoltageErrors, applied_voltages
-from imekf.io.log_format import MAX_TIME_TOLERANCE, LogFormat
-from imekf.io.logs import (
+from imekf.io.tables import write_table_batches
+from imekf.logs.log_format import MAX_TIME_TOLERANCE, LogFormat
+from imekf.logs.reading import (
     LoggedData,
     LogLengthChanged,
     check_sample_period_plausible,
     open_log,
     read_log,
 )
-from imekf.io.tables import write_table_batches
 from imekf.motor.parameters import MotorParameters
 from imekf.reports.estimate_report import (
     EstimateSummary,
@@ -118,7 +118,7 @@ def estimate_log(
     Parameters
     ----------
     log_path : str or Path
-        A CSV or Parquet log (:func:`imekf.io.logs.read_log`).
+        A CSV or Parquet log (:func:`imekf.logs.reading.read_log`).
     out : Path
         The estimates' table, ``.csv`` or ``.parquet``, checked by the caller (an output
         that is none of the inputs); written whole or not at all.
@@ -132,7 +132,7 @@ def estimate_log(
         The log's sampling period, s, when known (else the configuration's, else the
         log's own time column).
     voltage_timing, time_unit : str
-        As :func:`imekf.io.logs.read_log`.
+        As :func:`imekf.logs.reading.read_log`.
     digits : int, optional
         Significant digits of each estimated column of a CSV file (None: exact).
     keep : bool
@@ -148,7 +148,7 @@ def estimate_log(
         returns is called once the log is open (e.g. a compile started meanwhile,
         then joined).
     log_format : LogFormat, optional
-        The log's column map and scaling (:mod:`imekf.io.log_format`); its
+        The log's column map and scaling (:mod:`imekf.logs.log_format`); its
         ``time_unit`` and ``time_tolerance`` apply unless given here.
     voltage_errors : dict, optional
         Keys of :class:`~imekf.inverter.reconstruction.VoltageErrors` given by the caller
@@ -157,7 +157,7 @@ def estimate_log(
         none given, the voltage is u_dc times the duty cycles. Refused for a log of
         voltages.
     time_tolerance : float, optional
-        Relative jitter of the time steps accepted (:func:`imekf.io.logs.read_log`);
+        Relative jitter of the time steps accepted (:func:`imekf.logs.reading.read_log`);
         default ``log_format``'s, else 1e-3.
 
     Returns

@@ -145,8 +145,8 @@ def test_the_reconstruction_against_the_plant_s_applied_voltage(switched):
     (8.8 V at most, near the zero crossings) of a 127 V peak, and speed estimates
     12.5 rpm apart at most after 0.1 s, 0.05 rpm on average over the last 0.1 s."""
     from imekf.inverter.reconstruction import VoltageErrors, applied_voltages
-    from imekf.io.log_format import read_log_format
-    from imekf.io.logs import read_log
+    from imekf.logs.log_format import read_log_format
+    from imekf.logs.reading import read_log
 
     run = switched / "true-average"
     log = read_log(run / "log-dsp.csv", log_format=read_log_format(run / "log-dsp.toml"))

@@ -9,8 +9,8 @@ from contract_check import error_lines
 from sim_data import loaded_steady_state_log
 
 from imekf.cli.main import main
-from imekf.io import logs
 from imekf.io.tables import read_table, write_table
+from imekf.logs import reading as logs
 from imekf.motor.motor_file import load_motor
 
 

@@ -380,12 +380,12 @@ def test_bad_out(linked, out, words):
 def test_bad_plot_path_is_refused_before_a_log_is_read(folder, plot, make, words,
                                                          monkeypatch):
     make(folder / plot)
-    import imekf.io.logs
+    import imekf.logs.reading
 
     def never(*args, **kwargs):
         raise AssertionError("a log was read before the outputs were checked")
 
-    monkeypatch.setattr(imekf.io.logs, "read_log", never)
+    monkeypatch.setattr(imekf.logs.reading, "read_log", never)
     assert_refused(identify("dc.csv", "sa.csv", "nl.csv"), folder, words, "identify: plots")
 
 
@@ -398,12 +398,12 @@ def test_bad_plot_path_is_refused_before_a_log_is_read(folder, plot, make, words
 def test_bad_fits_or_page_path_is_refused_before_a_log_is_read(folder, name, make, words,
                                                                 monkeypatch):
     make(folder / name)
-    import imekf.io.logs
+    import imekf.logs.reading
 
     def never(*args, **kwargs):
         raise AssertionError("a log was read before the outputs were checked")
 
-    monkeypatch.setattr(imekf.io.logs, "read_log", never)
+    monkeypatch.setattr(imekf.logs.reading, "read_log", never)
     assert_refused(identify("dc.csv", "sa.csv", "nl.csv"), folder, words,
                    "identify: fits, page")
 
@@ -498,7 +498,7 @@ def test_a_wrongly_scaled_log_is_named(folder, log, quantity, factor, words):
 def result(source_logs):
     """The identification of the three logs, made once (the cases below test writing)."""
     from imekf.identify.session import identify as identify_logs
-    from imekf.io.logs import read_log
+    from imekf.logs.reading import read_log
 
     logs = [read_log(source_logs[name]) for name in LOGS]
     return identify_logs(logs, pole_pairs=2, inertia=0.015)

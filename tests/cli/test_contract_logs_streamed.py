@@ -15,7 +15,7 @@ from test_contract_logs import (  # noqa: F401 -- collected again, with small ba
     test_parquet_null_named_by_column_and_row,
 )
 
-from imekf.io import logs
+from imekf.logs import reading as logs
 
 
 @pytest.fixture(autouse=True)

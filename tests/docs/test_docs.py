@@ -308,7 +308,7 @@ PYTHON: dict[str, PythonRun] = {
         + ((("frame = table.to_pandas()", "pass"),) if _pandas_missing() else ()),
         "2 runs, then 4 in the folder, not 20 and all 507"
         + ("; pandas is not installed here" if _pandas_missing() else "")),
-    "docs/tune.md: from imekf.io.logs import read_log": PythonRun(
+    "docs/tune.md: from imekf.logs.reading import read_log": PythonRun(
         (("budget=1600", "budget=64"),), "2 generations of 32, not 50",
         inputs=("drive.csv",)),
 }

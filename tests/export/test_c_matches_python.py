@@ -12,7 +12,7 @@ import pytest
 from c_helpers import rpm
 
 from imekf.estimators.ekf import EkfConfig, ExtendedKalmanFilter, run_ekf
-from imekf.io.logs import read_log
+from imekf.logs.reading import read_log
 
 DISCRETIZATIONS = ("zoh", "euler")
 

@@ -129,7 +129,7 @@ def test_current_noise_is_the_sensor_noise_of_a_smooth_current():
 
 def test_turns_axis_and_held_levels_of_made_currents():
     from imekf.identify.checks import held_levels, test_axis, turns
-    from imekf.io.logs import LoggedData
+    from imekf.logs.reading import LoggedData
 
     n, T = 20_000, 1e-4
     t = np.arange(n) * T
@@ -163,7 +163,7 @@ def test_turns_axis_and_held_levels_of_made_currents():
 def test_a_standstill_log_of_short_levels_is_not_a_dc_test():
     """Three levels of 0.1 s (held, but under the DC test's 0.2 s) are a single-axis test;
     the same levels held 0.5 s are a DC test."""
-    from imekf.io.logs import LoggedData
+    from imekf.logs.reading import LoggedData
 
     rng = np.random.default_rng(1)
     for hold, kind in ((0.1, "single-axis"), (0.5, "dc")):
@@ -180,7 +180,7 @@ def test_pole_pairs_from_the_settled_speed_of_made_logs():
     rpm is one pole pair, 0.5 Hz at 15 rpm two (1.6 rad/s: slow but turning), and the
     start-up before the window does not count."""
     from imekf.identify.designed import pole_pairs_from_speed
-    from imekf.io.logs import LoggedData
+    from imekf.logs.reading import LoggedData
 
     def log(f, rpm):
         t = np.arange(40_000) * 1e-4
@@ -198,7 +198,7 @@ def test_pole_pairs_from_the_settled_speed_of_made_logs():
 
 
 def _current_log(current):
-    from imekf.io.logs import LoggedData
+    from imekf.logs.reading import LoggedData
 
     n = current.shape[0]
     return LoggedData(time=np.arange(n) * 1e-4, stator_voltage=np.zeros((n, 2)),

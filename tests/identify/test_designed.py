@@ -225,7 +225,7 @@ def test_dc_fit_of_a_decaying_voltage_models_each_level_with_its_decay():
     import math
     import re
 
-    from imekf.io.logs import LoggedData
+    from imekf.logs.reading import LoggedData
 
     rs, rr, lm, u0 = 3.7, 2.1, 0.224, 0.5
     tau = lm / rr

@@ -208,7 +208,7 @@ def resistive_dc_log(seed, rs=3.7, u0=15.1, levels=(2.83, 5.66), hold=1.0, T=1e-
     """A DC test of a resistor with a constant voltage error, made by hand: the current
     held at each level (0.02 A sensor noise), the voltage R_s i + u_0 (0.3 V noise), no
     flux to settle."""
-    from imekf.io.logs import LoggedData
+    from imekf.logs.reading import LoggedData
 
     rng = np.random.default_rng(seed)
     per = round(hold / T)

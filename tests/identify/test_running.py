@@ -191,7 +191,7 @@ def _made_running_log():
 
     from scipy.linalg import expm
 
-    from imekf.io.logs import LoggedData
+    from imekf.logs.reading import LoggedData
 
     rs, rr, ls, lm = TRUTH.values()
     T, n, block, dropped = 1e-4, 9000, 50, 1000

@@ -112,7 +112,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     config = read_ekf_config(args.config) if args.config else EkfConfig()
     log_format = None
     if args.log_format:
-        from imekf.io.log_format import read_log_format
+        from imekf.logs.log_format import read_log_format
 
         log_format = read_log_format(args.log_format)
     errors = {key: getattr(args, key) for key in VOLTAGE_ERROR_FLAGS
@@ -482,8 +482,8 @@ def _simulated_formats(refs: list[str]) -> dict:
     """``--log-format`` of ``imekf simulate``: {name: result -> (LogFormat, quantities)},
     each checked before the run (a shipped name, or a TOML file whose [log] table maps a
     voltage and a current)."""
-    from imekf.io.log_format import read_log_format
-    from imekf.io.logs import CURRENT_LAYOUTS, VOLTAGE_LAYOUTS
+    from imekf.logs.log_format import read_log_format
+    from imekf.logs.reading import CURRENT_LAYOUTS, VOLTAGE_LAYOUTS
     from imekf.reports.drive_report import SIMULATED_LOG_FORMATS, simulated_log_format
 
     wanted = {}

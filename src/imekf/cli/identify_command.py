@@ -92,7 +92,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     page = outputs.file(page_path(out), f"--out {args.out}: page", (".html",)) \
         if args.html else None
 
-    from imekf.io.logs import read_log
+    from imekf.logs.reading import read_log
     from imekf.motor.motor_file import load_motor
 
     rated_motor = load_motor(args.rated) if args.rated else None

@@ -65,8 +65,8 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from imekf.cli.first_run import batch_in_background
     from imekf.estimators.config_file import read_ekf_config
     from imekf.estimators.ekf import EkfConfig
-    from imekf.io.logs import read_log
     from imekf.io.output_paths import Outputs
+    from imekf.logs.reading import read_log
     from imekf.motor.motor_file import load_motor
     from imekf.tune import LogSource, Objective, check_search, tune_log
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from imekf.errors import InputDataError
 from imekf.frames import inverse_clarke
-from imekf.io.logs import LoggedData
+from imekf.logs.reading import LoggedData
 
 KINDS = ("dc", "single-axis", "no-load", "running")
 """Log kinds: the designed tests (DC, single-axis standstill, no-load run) and a

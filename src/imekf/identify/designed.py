@@ -34,7 +34,7 @@ from imekf.identify.inverter_curve import (
     axis_error,
     fit_inverter_curve,
 )
-from imekf.io.logs import LoggedData
+from imekf.logs.reading import LoggedData
 from imekf.motor.model import curve_inductance
 from imekf.motor.parameters import SaturationCurve
 from imekf.precompiled import njit

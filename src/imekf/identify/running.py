@@ -44,7 +44,7 @@ from imekf.errors import InputDataError
 from imekf.identify.checks import current_noise
 from imekf.identify.circuit import Z_95, Estimate
 from imekf.identify.designed import TestFit
-from imekf.io.logs import LoggedData
+from imekf.logs.reading import LoggedData
 from imekf.precompiled import njit
 
 SVF_BANDWIDTH = 2.0 * math.pi * 100.0

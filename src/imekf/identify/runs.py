@@ -4,7 +4,7 @@ Each function below is one run of the commissioning sequence documented in
 ``docs/identify.md``; it drives the RK4 plant (:mod:`imekf.motor.plant`)
 through an inverter model (averaged, or switched with dead time) and the
 current sensors (noise, 12-bit ADC) and returns the log the drive would write,
-in the format of ``imekf estimate`` (:class:`~imekf.io.logs.LoggedData`,
+in the format of ``imekf estimate`` (:class:`~imekf.logs.reading.LoggedData`,
 "applied-from" timing: the voltage in row k is the one the DSP commanded for
 [t_k, t_k+1), the current the one it sampled at t_k). The logs hold the
 *commanded* voltage, as a real drive's do: the inverter's voltage error (dead
@@ -43,8 +43,8 @@ from imekf.inverter.svm import (
     limit_voltage,
     switched_segments,
 )
-from imekf.io.logs import LoggedData
 from imekf.io.tables import write_table
+from imekf.logs.reading import LoggedData
 from imekf.motor.parameters import MotorParameters
 from imekf.motor.plant import rk4_advance, substeps_for
 from imekf.precompiled import njit

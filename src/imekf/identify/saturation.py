@@ -25,7 +25,7 @@ from imekf.errors import InputDataError
 from imekf.identify.circuit import Estimate
 from imekf.identify.designed import fit_no_load, no_load_phasors
 from imekf.identify.inverter_curve import InverterCurve
-from imekf.io.logs import LoggedData
+from imekf.logs.reading import LoggedData
 from imekf.motor.parameters import MAX_SATURATION_EXPONENT, SaturationCurve
 
 MIN_SATURATION_POINTS = 3

@@ -49,7 +49,7 @@ from imekf.identify.designed import (
 )
 from imekf.identify.inverter_curve import InverterCurve
 from imekf.identify.saturation import MagnetisingPoint, fit_saturation, magnetising_point
-from imekf.io.logs import LoggedData
+from imekf.logs.reading import LoggedData
 from imekf.motor.parameters import MotorParameters, RatedValues, SaturationCurve
 
 INVERSE_GAMMA_KEYS = ("stator_resistance", "rotor_resistance", "leakage_inductance",

@@ -69,7 +69,7 @@ scenarios): a sign steeper than the noise makes the compensating voltage of
 much softer one leaves the dead time uncompensated near them."""
 MAX_DC_LINK_VOLTAGE = 100e3
 """Largest DC-link voltage accepted, V: ten times the 10 kV of the largest medium-voltage
-drives; the same bound as a log's voltages (``imekf.io.logs.MAX_ABS_VOLTAGE``). A larger
+drives; the same bound as a log's voltages (``imekf.logs.reading.MAX_ABS_VOLTAGE``). A larger
 value is a typo, and overflows the drive's arithmetic."""
 
 OWNER = "drive.inverter"

@@ -1,10 +1,10 @@
-"""File input and output: logged drive data, result tables, atomic writing.
+"""File plumbing: column tables (CSV, Parquet), TOML files, atomic writing, output paths.
 
-:func:`~imekf.io.logs.read_log` / :func:`~imekf.io.logs.open_log` read a logged drive
-record, whole or batch by batch; :func:`~imekf.io.tables.write_table` /
-:func:`~imekf.io.tables.read_table` column tables; :func:`~imekf.io.atomic.atomic_write`
-writes a file completely or not at all. These names are also imported here on first
-use, so that ``import imekf.io`` stays cheap.
+:func:`~imekf.io.tables.write_table` / :func:`~imekf.io.tables.read_table` column
+tables; :func:`~imekf.io.atomic.atomic_write` writes a file completely or not at all;
+:mod:`imekf.io.csv_reading` reads CSV text with messages naming the row. The names
+below are also imported here on first use, so that ``import imekf.io`` stays cheap. A
+drive's logs are read by :mod:`imekf.logs`.
 """
 
 from __future__ import annotations
@@ -13,10 +13,6 @@ import importlib
 from typing import Any
 
 _LAZY = {
-    "LoggedData": "imekf.io.logs",
-    "LogStream": "imekf.io.logs",
-    "open_log": "imekf.io.logs",
-    "read_log": "imekf.io.logs",
     "read_table": "imekf.io.tables",
     "write_table": "imekf.io.tables",
     "write_table_batches": "imekf.io.tables",

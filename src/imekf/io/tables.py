@@ -17,7 +17,7 @@ import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.io import _csv
+from imekf.io import csv_reading
 from imekf.io.atomic import atomic_write
 from imekf.precompiled import fast
 
@@ -375,7 +375,7 @@ def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
     label = os.fspath(path)
     file = Path(path)
     kind = _format_of(path, InputDataError)
-    _csv.check_file(file, label)
+    csv_reading.check_file(file, label)
     if kind == "parquet":
         try:
             import pyarrow.parquet as pq  # loaded for Parquet only
@@ -385,8 +385,8 @@ def read_table(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
             raise InputDataError(f"{label}: cannot read as Parquet: {exc}") from None
         names = [name.strip() for name in table.column_names]
     else:
-        names = _csv.read_header(file, label)
-    repeated = _csv.duplicated(names, names)
+        names = csv_reading.read_header(file, label)
+    repeated = csv_reading.duplicated(names, names)
     if repeated is not None:
         raise InputDataError(f"{label}: {repeated}")
     if kind == "csv":
@@ -398,7 +398,7 @@ def _read_csv_typed(path: Path, label: str, names: list[str]) -> pa.Table:
     """A CSV, the columns numeric in the first block as float64 (not int64: ``-0`` stays
     exact); with pyarrow's own inference if a later row breaks the guess."""
     numeric: list[int] = []
-    read = pacsv.ReadOptions(column_names=_csv.generated_names(len(names)), skip_rows=1)
+    read = pacsv.ReadOptions(column_names=csv_reading.generated_names(len(names)), skip_rows=1)
     with contextlib.suppress(OSError, pa.ArrowException):  # reported by the read below
         with pacsv.open_csv(str(path), read_options=read) as reader:
             numeric = [i for i, field in enumerate(reader.schema)
@@ -406,8 +406,8 @@ def _read_csv_typed(path: Path, label: str, names: list[str]) -> pa.Table:
                        or pa.types.is_null(field.type)]
     if numeric:
         with contextlib.suppress(InputDataError):
-            return _csv.read_csv(path, label, names, float_columns=numeric)
-    return _csv.read_csv(path, label, names)
+            return csv_reading.read_csv(path, label, names, float_columns=numeric)
+    return csv_reading.read_csv(path, label, names)
 
 
 def _to_numpy(column: pa.ChunkedArray, *, csv: bool) -> np.ndarray:

@@ -125,7 +125,7 @@ def drive_traces(result: DriveResult, every: int = 1,
 
 def drive_log(result: DriveResult) -> dict[str, np.ndarray]:
     """The run as its drive's processor logs it, in ``imekf estimate``'s format
-    (:func:`imekf.io.logs.read_log`, voltage ``applied-from``): ``t`` (s), ``u_alpha``,
+    (:func:`imekf.logs.reading.read_log`, voltage ``applied-from``): ``t`` (s), ``u_alpha``,
     ``u_beta`` (the voltage the estimator is given for [t_k, t_k+1), V), ``i_alpha``,
     ``i_beta`` (the ADC's currents at t_k, A) and ``speed_rpm`` (the rotor's speed,
     mechanical rpm, as an encoder gives it: for ``imekf tune --log``)."""
@@ -137,7 +137,7 @@ def drive_log(result: DriveResult) -> dict[str, np.ndarray]:
 
 def drive_log_quantities(result: DriveResult) -> dict[str, np.ndarray]:
     """What the drive's processor held at each period, by quantity
-    (:data:`imekf.io.log_format.QUANTITIES`; SI): those of :func:`drive_log`, the two
+    (:data:`imekf.logs.log_format.QUANTITIES`; SI): those of :func:`drive_log`, the two
     sampled phase currents ``i_a``, ``i_b`` (A; i_c = -i_a - i_b), the duty cycles
     ``d_a``, ``d_b``, ``d_c`` loaded for [t_k, t_k+1) and ``u_dc`` (V).
 
@@ -184,11 +184,11 @@ _COLUMNS = {"phase-currents": ("t", "u_alpha", "u_beta", "i_a", "i_b", "speed_rp
 
 
 def simulated_log_format(name: str, result: DriveResult):
-    """The :class:`~imekf.io.log_format.LogFormat` of a named format of
+    """The :class:`~imekf.logs.log_format.LogFormat` of a named format of
     :data:`SIMULATED_LOG_FORMATS` for this run, and the quantities it writes."""
     import math
 
-    from imekf.io.log_format import COUNTS, PER_UNIT, Channel, LogFormat
+    from imekf.logs.log_format import COUNTS, PER_UNIT, Channel, LogFormat
     from imekf.simulation.drive import calibrated_offsets
 
     sensing = result.config.sensing

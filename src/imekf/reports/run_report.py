@@ -240,7 +240,7 @@ def run_failure_message(scenario: Scenario, result: DriveResult) -> str | None:
 def _write_logs(written, out: Path, result: DriveResult, log_formats: dict,
                 files: dict) -> None:
     """The logs of ``log_formats`` (see :func:`write_run`) into the file set."""
-    from imekf.io.log_format import log_format_toml, logged_values
+    from imekf.logs.log_format import log_format_toml, logged_values
     from imekf.reports.drive_report import drive_log_quantities
 
     quantities = drive_log_quantities(result)

@@ -283,7 +283,7 @@ def _log_path(ref: str, folder: Path | None) -> Path:
 
 
 def _log_input(table: dict, document: dict, where: str, folder: Path | None) -> LogInput:
-    from imekf.io.logs import read_log
+    from imekf.logs.reading import read_log
 
     if "motor" not in table:
         raise InputDataError(f"{where} [study]: a log study needs 'motor'")

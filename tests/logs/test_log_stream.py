@@ -14,8 +14,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.io import logs as logs_io
-from imekf.io.logs import LogLengthChanged, open_log, read_log
+from imekf.logs import reading as logs_io
+from imekf.logs.reading import LogLengthChanged, open_log, read_log
 
 ROWS = 50
 

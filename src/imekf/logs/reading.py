@@ -25,8 +25,8 @@ import pyarrow as pa
 import pyarrow.compute as pc
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.io import _csv
-from imekf.io.log_format import QUANTITIES, LogFormat, refuse
+from imekf.io import csv_reading
+from imekf.logs.log_format import QUANTITIES, LogFormat, refuse
 
 __all__ = [
     "BATCH_ROWS", "CURRENT_LAYOUTS", "MAX_ABS_CURRENT", "MAX_ABS_VOLTAGE", "PARQUET_SUFFIXES",
@@ -193,7 +193,7 @@ def read_log(
         :attr:`LoggedData.time_unit_note`). Large stamps are checked exactly (integer
         and fraction apart). The returned time is in seconds.
     log_format : LogFormat, optional
-        Column map and scaling (:mod:`imekf.io.log_format`); by default every quantity
+        Column map and scaling (:mod:`imekf.logs.log_format`); by default every quantity
         by its own name, in SI units. It also allows two phase currents ``i_a, i_b`` and
         duty cycles ``d_a, d_b, d_c`` (0 to 1) with ``u_dc`` (V) for the voltage
         (:attr:`LoggedData.duty_cycles`).
@@ -398,7 +398,7 @@ def _check_magnitude(values: FloatArray, name: str, label: str,
                              else (MAX_ABS_CURRENT, "A", "MAX_ABS_CURRENT"))
     refuse(np.abs(values) > limit, f"{label}: column {name!r}", where, lambda i: f"value "
            f"{values[i]:.6g} {unit} is beyond any drive (limit {limit:g} {unit}, "
-           f"imekf.io.logs.{constant}); a corrupt or wrongly scaled log?")
+           f"imekf.logs.reading.{constant}); a corrupt or wrongly scaled log?")
 
 
 def _check_time(
@@ -520,7 +520,7 @@ def _select_columns(names: Sequence[str], label: str, hint: str,
     if fmt.column(SPEED_COLUMN) in present:
         wanted.append(SPEED_COLUMN)
     columns = {q: fmt.column(q) for q in wanted}
-    repeated = _csv.duplicated(names, list(columns.values()))
+    repeated = csv_reading.duplicated(names, list(columns.values()))
     if repeated is not None:
         raise InputDataError(f"{label}: {repeated} in the header")
     return _Layout(wanted, columns, voltage, current)
@@ -609,8 +609,8 @@ class _Source:
         self.path, self.label, self.hint = path, label, ""
         self.parquet = path.suffix.lower() in PARQUET_SUFFIXES
         if not self.parquet:
-            self.names = _csv.read_header(path, label)
-            self.hint = _csv.separator_hint(self.names)
+            self.names = csv_reading.read_header(path, label)
+            self.hint = csv_reading.separator_hint(self.names)
             return
         try:
             import pyarrow.parquet as pq  # loaded for Parquet logs only
@@ -623,7 +623,9 @@ class _Source:
 
     def where(self, index: int) -> str:
         """Describe the 0-based row ``index`` for a message."""
-        return f"row {index + 1}" if self.parquet else _csv.where_data_row(self.path, index + 1)
+        if self.parquet:
+            return f"row {index + 1}"
+        return csv_reading.where_data_row(self.path, index + 1)
 
     def batches(self, wanted: Sequence[str]) -> Iterator[pa.RecordBatch]:
         """The ``wanted`` columns block by block (a CSV's time as text, for exact stamps)."""
@@ -639,7 +641,7 @@ class _Source:
         positions = [self.names.index(name) for name in wanted]
         types = {p: pa.string() if name == TIME_COLUMN else pa.float64()
                  for p, name in zip(positions, wanted, strict=True)}
-        for batch in _csv.stream_csv(self.path, self.label, self.names, include=positions,
+        for batch in csv_reading.stream_csv(self.path, self.label, self.names, include=positions,
                                      types=types):
             yield batch.select([f"c{p}" for p in positions])
 
@@ -655,7 +657,7 @@ class _Source:
             except (OSError, pa.ArrowException):
                 return meta.num_rows, None
             return meta.num_rows, last.column(0).combine_chunks()[-1:]
-        rows, last = _csv.count_lines(self.path, self.label)
+        rows, last = csv_reading.count_lines(self.path, self.label)
         try:
             fields = next(csv.reader([last.decode("utf-8")]))
             return rows, pa.array([fields[self.names.index(TIME_COLUMN)]], pa.string())
@@ -676,8 +678,8 @@ class _Source:
             try:
                 column = pc.cast(pc.utf8_trim_whitespace(column), pa.float64())
             except pa.ArrowInvalid:
-                index = _csv.first_unparsable(column)
-                reason = _csv.describe_bad_value(column[index].as_py())
+                index = csv_reading.first_unparsable(column)
+                reason = csv_reading.describe_bad_value(column[index].as_py())
                 raise InputDataError(f"{prefix}, {self.where(start + index)}: {reason}"
                                      ) from None
         elif not (pa.types.is_integer(kind) or pa.types.is_floating(kind)
@@ -708,7 +710,7 @@ class _LogReader:
                                                               min_rows)
         self.time_unit, self.batch_rows = time_unit, batch_rows
         self.label = os.fspath(path)
-        _csv.check_file(Path(path), self.label)
+        csv_reading.check_file(Path(path), self.label)
         self.source = _Source(Path(path), self.label)
         self.layout = _select_columns(self.source.names, self.label, self.source.hint,
                                       self.format)

@@ -13,8 +13,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from imekf.errors import InputDataError, ParameterError
-from imekf.io.logs import LoggedData, read_log
 from imekf.io.tables import write_table
+from imekf.logs.reading import LoggedData, read_log
 
 DT = 1e-4
 
@@ -490,7 +490,7 @@ def test_logged_data_is_frozen_and_checks_shapes():
 
 def test_unreadable_reported_without_permission(logs, monkeypatch):
     path = logs.write()
-    monkeypatch.setattr("imekf.io._csv.os.access", lambda *args, **kwargs: False)
+    monkeypatch.setattr("imekf.io.csv_reading.os.access", lambda *args, **kwargs: False)
     with pytest.raises(InputDataError, match="log.csv: cannot read the file: permission denied"):
         read_log(path)
 

@@ -1,4 +1,4 @@
-"""Log formats a drive writes (imekf.io.log_format through read_log): two phase currents,
+"""Log formats a drive writes (imekf.logs.log_format through read_log): two phase currents,
 duty cycles with u_dc, per-unit and count channels with their scaling, and what is refused,
 named by file, column and row."""
 
@@ -12,14 +12,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from imekf.errors import InputDataError
-from imekf.io.log_format import (
+from imekf.logs.log_format import (
     Channel,
     LogFormat,
     log_format_toml,
     logged_values,
     read_log_format,
 )
-from imekf.io.logs import read_log
+from imekf.logs.reading import read_log
 
 N = 20
 T = 1e-4

@@ -3,7 +3,7 @@
 A drive logs what it has: two phase currents, duty cycles (0 to 1, or timer compare
 counts) with the DC-link voltage, in SI units, per unit of base values, or ADC counts
 with a gain and an offset. A :class:`LogFormat` says, for each quantity
-:func:`imekf.io.logs.read_log` knows (:data:`QUANTITIES`), which column holds it and how
+:func:`imekf.logs.reading.read_log` knows (:data:`QUANTITIES`), which column holds it and how
 to scale it: value (SI) = scale * (logged - offset); unmapped quantities go by their own
 names. In a TOML file, a ``[log]`` table (:func:`read_log_format`;
 :func:`log_format_toml` writes one)::
