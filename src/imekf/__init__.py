@@ -36,8 +36,7 @@ name                         what it is
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from imekf.lazy import lazy_names
 
 __version__ = "0.1.0"
 
@@ -70,13 +69,4 @@ _API = {
 
 __all__ = sorted(_API)
 
-
-def __getattr__(name: str) -> Any:
-    module = _API.get(name)
-    if module is None:
-        raise AttributeError(f"module 'imekf' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_API))
+__getattr__, __dir__ = lazy_names(__name__, _API, globals())

@@ -9,8 +9,7 @@ drive's logs are read by :mod:`imekf.logs`.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from imekf.lazy import lazy_names
 
 _LAZY = {
     "read_table": "imekf.io.tables",
@@ -24,13 +23,4 @@ _LAZY = {
 
 __all__ = sorted(_LAZY)
 
-
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'imekf.io' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())

@@ -11,8 +11,7 @@ first use, so that ``import imekf.logs`` stays cheap.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from imekf.lazy import lazy_names
 
 _LAZY = {
     "LoggedData": "imekf.logs.reading",
@@ -25,13 +24,4 @@ _LAZY = {
 
 __all__ = sorted(_LAZY)
 
-
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'imekf.logs' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_names(__name__, _LAZY, globals())
