@@ -90,3 +90,19 @@ def test_the_legend_goes_to_the_corner_with_the_fewest_points(busy):
     (chosen_name,) = [c for c, code in codes.items() if code == chosen]
     assert chosen_name != busy
     assert counts[chosen_name] == min(counts.values()), counts
+
+
+def test_headroom_puts_a_legend_over_waves_above_them():
+    """Waves that fill the axes: with headroom the y span grows by that fraction above
+    them and the legend, one row, covers none of their points."""
+    t = np.linspace(0.0, 0.1, 2001)
+    fig, ax = plt.subplots(figsize=(8, 2.5))
+    ax.plot(t, np.sin(2 * np.pi * 50 * t), label="psi_alpha")
+    ax.plot(t, np.cos(2 * np.pi * 50 * t), label="psi_beta")
+    low, high = ax.get_ylim()
+    legend = legend_in_quiet_corner(ax, headroom=0.3, ncol=2)
+    assert ax.get_ylim() == pytest.approx((low, high + 0.3 * (high - low)))
+    corner = {1: "upper right", 2: "upper left", 3: "lower left", 4: "lower right"}[legend._loc]
+    assert corner.startswith("upper")
+    assert _covered_after_drawing(ax, legend, corner) == 0
+    plt.close(fig)

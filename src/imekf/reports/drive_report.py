@@ -233,9 +233,7 @@ def plot_flux_steady(result: DriveResult, path: str | Path, periods: float = 4.0
                     label=f"true psi_{name}")
         ax.set_ylabel(f"psi_r{name[0]} (Wb)")
         ax.grid(True, alpha=0.3)
-        low, high = ax.get_ylim()  # a band above the waves for the legend's one row
-        ax.set_ylim(low, high + 0.3 * (high - low))
-        legend_in_quiet_corner(ax, ncol=2)
+        legend_in_quiet_corner(ax, headroom=0.3, ncol=2)  # a band above the waves
     axes[0].set_title(title or f"rotor flux in steady state ({metrics_frequency:.1f} Hz)",
                       wrap=True)
     axes[1].set_xlabel("time (s)")

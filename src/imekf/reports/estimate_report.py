@@ -273,9 +273,7 @@ def plot_estimate(result: EstimateResult, path: str | Path, measured_rpm=None,
     ax3.plot(result.time[zoom], result.rotor_flux[zoom, 1], label=f"psi_beta ({name})")
     ax3.set_ylabel("rotor flux estimated (Wb)")
     ax3.set_xlabel(f"time (s), last {zoom_duration:g} s")
-    low, high = ax3.get_ylim()  # a band above the waves for the legend's one row
-    ax3.set_ylim(low, high + 0.3 * (high - low))
-    legend_in_quiet_corner(ax3, ncol=2)
+    legend_in_quiet_corner(ax3, headroom=0.3, ncol=2)  # a band above the waves
     for ax, (extra, values) in zip(axes[3:], extras, strict=True):
         plot_trace(ax, t, values, color="tab:blue", lw=1.0,
                    label=f"estimated {extra.symbol} ({name})")

@@ -50,15 +50,19 @@ def plot_trace(ax, t, y, *args, **kwargs):
 _CORNERS = ("upper right", "upper left", "lower left", "lower right")
 
 
-def legend_in_quiet_corner(ax, **kwargs):
+def legend_in_quiet_corner(ax, headroom: float = 0.0, **kwargs):
     """``ax.legend(**kwargs)`` in the corner of ``ax`` where it covers the fewest points
     of the lines drawn, the first of upper right, upper left, lower left, lower right
-    on a tie.
+    on a tie; ``headroom`` (a fraction of the y span) is added above the lines first,
+    room for a legend over traces that fill the axes (waves).
 
     The legend's size is measured at the upper right and mirrored to the other corners,
     the points counted in axes coordinates (numpy, a few milliseconds an axes).
     Matplotlib's ``loc="best"`` also weighs line segments and the edges' midpoints, at
     about 20 ms an axes of four long traces, the time of drawing it."""
+    if headroom:
+        low, high = ax.get_ylim()
+        ax.set_ylim(low, high + headroom * (high - low))
     legend = ax.legend(loc=_CORNERS[0], **kwargs)
     lines = [line.get_xydata() for line in ax.get_lines() if len(line.get_xydata())]
     if not lines:
